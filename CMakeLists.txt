@@ -1,0 +1,69 @@
+cmake_minimum_required(VERSION 3.18)
+project(aiactl VERSION 0.1.0 LANGUAGES C)
+
+option(AIACTL_USE_FLOAT "aia_real is float instead of double" OFF)
+option(AIACTL_BUILD_TESTS "Build the C tests (ctest)" ON)
+option(AIACTL_BUILD_BENCH "Build the C benchmark" ON)
+option(AIACTL_PYTHON "Install the shared library into the Python package (scikit-build-core)" OFF)
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+# Strict flags for every target we compile.  -ffp-contract=off keeps results
+# identical whether or not the compiler could fuse a multiply-add, so the
+# single-run and batch paths (and the host and target builds) agree bit for bit.
+set(AIACTL_WARN -Wall -Wextra -Werror -pedantic -ffp-contract=off)
+
+file(GLOB AIACTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/*.c)
+
+function(aiactl_target name type)
+  add_library(${name} ${type} ${AIACTL_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
+  target_compile_options(${name} PRIVATE ${AIACTL_WARN})
+  if(AIACTL_USE_FLOAT)
+    target_compile_definitions(${name} PUBLIC AIA_USE_FLOAT=1)
+  endif()
+  target_link_libraries(${name} PUBLIC m)
+endfunction()
+
+aiactl_target(aiactl_static STATIC)
+set_target_properties(aiactl_static PROPERTIES OUTPUT_NAME aiactl POSITION_INDEPENDENT_CODE ON)
+aiactl_target(aiactl SHARED)
+set_target_properties(aiactl PROPERTIES OUTPUT_NAME aiactl_core)
+
+if(AIACTL_PYTHON)
+  # scikit-build-core: the shared library goes inside the package, next to the
+  # cffi binding, together with the public headers (the binding's declarations
+  # are checked against them by the tests).
+  install(TARGETS aiactl LIBRARY DESTINATION aiactl RUNTIME DESTINATION aiactl)
+  install(DIRECTORY core/include/aiactl/ DESTINATION aiactl/include/aiactl)
+else()
+  install(TARGETS aiactl aiactl_static LIBRARY DESTINATION lib ARCHIVE DESTINATION lib)
+  install(DIRECTORY core/include/aiactl DESTINATION include)
+endif()
+
+if(AIACTL_BUILD_TESTS AND NOT AIACTL_PYTHON)
+  enable_testing()
+  file(GLOB AIACTL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/tests/test_*.c)
+  foreach(src ${AIACTL_TESTS})
+    get_filename_component(tname ${src} NAME_WE)
+    add_executable(${tname} ${src})
+    target_compile_options(${tname} PRIVATE ${AIACTL_WARN})
+    target_link_libraries(${tname} PRIVATE aiactl_static)
+    add_test(NAME ${tname} COMMAND ${tname})
+  endforeach()
+endif()
+
+if(AIACTL_BUILD_BENCH AND NOT AIACTL_PYTHON)
+  file(GLOB AIACTL_BENCH CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/c/*.c)
+  foreach(src ${AIACTL_BENCH})
+    get_filename_component(bname ${src} NAME_WE)
+    add_executable(${bname} ${src})
+    target_compile_options(${bname} PRIVATE ${AIACTL_WARN})
+    target_link_libraries(${bname} PRIVATE aiactl_static)
+  endforeach()
+endif()

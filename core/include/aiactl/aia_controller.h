@@ -1,0 +1,207 @@
+/**
+ * @file aia_controller.h
+ * @brief PI, PID, adaptive-interaction (AIA) PI/PID and nonlinear AIA PI/PID.
+ *
+ * One configuration struct and one state struct cover every controller of
+ * aiactl; the structure (PI or PID) and the adaptation (none, fixed eta,
+ * nonlinear eta(e)) are two fields.  The caller owns both structs; nothing is
+ * allocated, there are no globals and every function is reentrant.
+ *
+ * Units: the controller is unit-agnostic.  With the paper's plant, r and y are
+ * in mm, u in valve-command units, dt in s, kp in units/mm, ki in units/(mm s),
+ * kd in units s/mm, eta in 1/(mm^2 s) (y_p = e reading).
+ *
+ * ## Discretisation (identical in every aiactl code path)
+ * Sample k, inputs r_k and y_k, period dt.  Gains K_k are those left by step k-1.
+ *  1. If r_k or y_k is not finite: set AIA_FLAG_FAULT, output u_{k-1} (policy
+ *     AIA_FAULT_HOLD) or u_safe (AIA_FAULT_SAFE), change no other state,
+ *     return AIA_WARN_NONFINITE_INPUT.
+ *  2. e_k = r_k - y_k.
+ *  3. Derivative signal d_k (PID only).  Raw rate: on measurement
+ *     v_k = -(y_k - y_{k-1})/dt, on error v_k = (e_k - e_{k-1})/dt; v_0 = 0 on
+ *     the first sample after init/reset (no kick).  Filter (tau > 0, backward
+ *     Euler): d_k = (tau d_{k-1} + dt v_k)/(tau + dt); tau = 0 gives d_k = v_k.
+ *  4. Integral, rectangle rule including the current sample:
+ *     I_k = I_{k-1} + dt e_k.  If i_term_max is finite, I_k is clipped so that
+ *     |K_i I_k| <= i_term_max.
+ *  5. u_unsat = K_p e_k + K_i I_k + K_d d_k.
+ *  6. Output limits then slew limit: u_k = clip(u_unsat, u_min, u_max), then
+ *     clip(u_k, u_{k-1} - slew_rate dt, u_{k-1} + slew_rate dt).
+ *  7. Anti-windup (only acts when 6 changed the output):
+ *     - AIA_AW_CONDITIONAL: if the output is limited and K_i e_k pushes further
+ *       into the limit, the integration of step 4 is undone (I_k = I_{k-1}),
+ *       u_unsat recomputed and step 6 repeated.
+ *     - AIA_AW_BACKCALC: I_k += dt (u_k - u_unsat) / (K_i T_t), with T_t =
+ *       aw_tt (aw_tt = 0 means T_t = dt, i.e. one-step tracking).  Acts on the
+ *       next sample; skipped when K_i = 0.
+ *  8. Adaptation (adapt != AIA_ADAPT_NONE), which sets the gains of step k+1:
+ *     eta_k = eta (fixed) or cosh(k_n * ebar_k) (nonlinear), ebar_k = e_k
+ *     clipped to +-e_max (AIA_CLIP_EMAX), or the paper's literal rule
+ *     ebar_k = sign(e_k) sqrt(e_max) for |e_k| > e_max (AIA_CLIP_SQRT_EMAX).
+ *     Branch signals (reading AIA_READING_SIGNAL / AIA_READING_BRANCH):
+ *       y_p = e_k        or K_p e_k,
+ *       y_i = I_k        or K_i I_k,
+ *       y_d = d_k        or K_d d_k   (PID only).
+ *     g = 0 if |e_k| <= adapt_deadzone (flag AIA_FLAG_DEADZONE) else eta_k e_k.
+ *     K_{k+1} = K_k + dt (g y - leakage (K_k - K_0)), then projected onto
+ *     [K_min, K_max].  An update that is not finite is rejected (gain kept,
+ *     AIA_FLAG_GAIN_OVERFLOW).  With e = r - y and eta > 0 this descends e^2
+ *     (the paper's Eq. 13 drops this sign; Eq. 19 is what is implemented).
+ *  9. Store u_k, y_k, e_k, d_k for the next sample.
+ *
+ * With every safeguard off (aia_ctrl_config_default()) steps 4, 6 and 7 are
+ * exact no-ops, so the paper's idealised loop is reproduced bit for bit.
+ */
+#ifndef AIACTL_AIA_CONTROLLER_H
+#define AIACTL_AIA_CONTROLLER_H
+
+#include "aia_types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Derivative mode: AIA_DERIV_NONE is a PI controller, the others a PID. */
+typedef enum {
+    AIA_DERIV_NONE = 0,        /**< PI: no derivative term */
+    AIA_DERIV_MEASUREMENT = 1, /**< PID, derivative of -y (no derivative kick) */
+    AIA_DERIV_ERROR = 2        /**< PID, derivative of e */
+} aia_deriv_mode;
+
+/** Adaptation of the gains. */
+typedef enum {
+    AIA_ADAPT_NONE = 0,      /**< fixed gains (PI / PID) */
+    AIA_ADAPT_FIXED = 1,     /**< AIA with constant eta */
+    AIA_ADAPT_NONLINEAR = 2  /**< AIA with eta(e) = cosh(k_n ebar) */
+} aia_adapt_mode;
+
+/** Which signals multiply e in the AIA laws dK/dt = eta e y. */
+typedef enum {
+    AIA_READING_SIGNAL = 0, /**< signals entering the gains: y_p = e, y_i = int e, y_d = d */
+    AIA_READING_BRANCH = 1  /**< paper's text, branch outputs: y_p = Kp e, y_i = Ki int e, y_d = Kd d */
+} aia_reading;
+
+/** Error clipping rule of the nonlinear gain (Eq. 20). */
+typedef enum {
+    AIA_CLIP_EMAX = 0,      /**< ebar = sign(e) e_max outside the range (continuous) */
+    AIA_CLIP_SQRT_EMAX = 1  /**< the paper as printed: ebar = sign(e) sqrt(e_max) (jumps at e_max) */
+} aia_clip_rule;
+
+/** Anti-windup scheme used when output limits or the slew limit act. */
+typedef enum {
+    AIA_AW_NONE = 0,        /**< plain clipping of the output, integral keeps running */
+    AIA_AW_CONDITIONAL = 1, /**< conditional integration (clamping) */
+    AIA_AW_BACKCALC = 2     /**< back-calculation with tracking time constant aw_tt */
+} aia_antiwindup;
+
+/** What a step outputs on a non-finite r or y. */
+typedef enum {
+    AIA_FAULT_HOLD = 0, /**< hold the last output */
+    AIA_FAULT_SAFE = 1  /**< output u_safe */
+} aia_fault_policy;
+
+/**
+ * Controller configuration.  Fill it with aia_ctrl_config_default() (a PI with
+ * every safeguard off), then set the fields you need.  Infinite limits mean
+ * "off"; zero leakage / dead-zone mean "off".
+ */
+typedef struct {
+    aia_real dt;             /**< sample period, s, finite, > 0 */
+    aia_real kp;             /**< initial proportional gain K_p0, finite */
+    aia_real ki;             /**< initial integral gain K_i0 (1/s units), finite */
+    aia_real kd;             /**< initial derivative gain K_d0 (s units), finite; ignored for PI */
+    int deriv;               /**< aia_deriv_mode; AIA_DERIV_NONE = PI */
+    aia_real d_filter_tau;   /**< derivative filter time constant, s, >= 0 (0 = unfiltered) */
+    aia_real d_filter_n;     /**< alternative: N > 0 sets tau = kd/(kp N) at init (0 = unused) */
+
+    int adapt;               /**< aia_adapt_mode */
+    int reading;             /**< aia_reading */
+    aia_real eta;            /**< fixed adaptation gain, >= 0 (AIA_ADAPT_FIXED) */
+    aia_real k_n;            /**< rate of variation of eta(e), finite (AIA_ADAPT_NONLINEAR) */
+    aia_real e_max;          /**< range of variation of eta(e), > 0, same unit as e */
+    int clip_rule;           /**< aia_clip_rule */
+
+    /* safeguards, all off by default */
+    aia_real u_min;          /**< lower output limit (-INFINITY = none) */
+    aia_real u_max;          /**< upper output limit (+INFINITY = none) */
+    int antiwindup;          /**< aia_antiwindup, default AIA_AW_CONDITIONAL */
+    aia_real aw_tt;          /**< back-calculation tracking time constant, s, >= 0 (0 = dt) */
+    aia_real slew_rate;      /**< max |du/dt|, units/s, > 0 (INFINITY = none) */
+    aia_real i_term_max;     /**< bound on |K_i I|, output units, > 0 (INFINITY = none) */
+    aia_real kp_min, kp_max; /**< projection bounds of adaptive K_p (+-INFINITY = none) */
+    aia_real ki_min, ki_max; /**< projection bounds of adaptive K_i */
+    aia_real kd_min, kd_max; /**< projection bounds of adaptive K_d */
+    aia_real leakage;        /**< sigma-leakage lambda, 1/s, >= 0: dK/dt -= lambda (K - K0) */
+    aia_real adapt_deadzone; /**< no gradient step while |e| <= this, >= 0 */
+    int fault_policy;        /**< aia_fault_policy */
+    aia_real u_safe;         /**< output on a fault with AIA_FAULT_SAFE, finite */
+    aia_real u_initial;      /**< output assumed before the first sample (slew and HOLD), finite */
+} aia_ctrl_config;
+
+/**
+ * Controller state.  The caller owns it (static, stack or inside another
+ * struct); initialise it with aia_ctrl_init().  Fields are readable at any
+ * time (they are the read-out of the internal signals); change them only
+ * through the functions below.
+ */
+typedef struct {
+    aia_ctrl_config cfg;  /**< validated copy of the configuration */
+    aia_real kp, ki, kd;  /**< current gains (used by the next step) */
+    aia_real integ;       /**< integral state I = sum of e dt */
+    aia_real deriv;       /**< filtered derivative signal d of the last step */
+    aia_real tau;         /**< derivative filter time constant in use, s */
+    aia_real e;           /**< error of the last step */
+    aia_real p_term;      /**< K_p e of the last step */
+    aia_real i_term;      /**< K_i I of the last step */
+    aia_real d_term;      /**< K_d d of the last step */
+    aia_real u_unsat;     /**< output before limits of the last step */
+    aia_real u;           /**< output of the last step (u_initial before the first) */
+    aia_real eta;         /**< adaptation gain used by the last step (0 if no adaptation) */
+    aia_real prev_y;      /**< y of the last finite sample */
+    aia_real prev_e;      /**< e of the last finite sample */
+    unsigned int flags;   /**< AIA_FLAG_* of the last step */
+    unsigned long n_steps;  /**< finite samples processed since init/reset */
+    unsigned long n_faults; /**< non-finite samples since init/reset */
+    int initialised;      /**< magic set by aia_ctrl_init() */
+} aia_ctrl;
+
+/** Fill cfg with a PI controller (kp = 1, ki = 0, dt = 0.001) and every safeguard off. */
+aia_status aia_ctrl_config_default(aia_ctrl_config *cfg);
+
+/** Check a configuration without touching any state; the status names the bad field. */
+aia_status aia_ctrl_config_validate(const aia_ctrl_config *cfg);
+
+/** Validate cfg, copy it into c and reset c.  On error c is left untouched. */
+aia_status aia_ctrl_init(aia_ctrl *c, const aia_ctrl_config *cfg);
+
+/** Reset gains to their initial values and clear the integral, derivative and history. */
+aia_status aia_ctrl_reset(aia_ctrl *c);
+
+/**
+ * One sample: reference r, measurement y -> control output *u (see the
+ * discretisation in the file comment).  Returns AIA_OK, or
+ * AIA_WARN_NONFINITE_INPUT (output held/safe, state untouched), or an error
+ * if a pointer is NULL or c is not initialised.
+ */
+aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u);
+
+/** Set the current gains (bumpless: the integral term K_i I is preserved when ki changes). */
+aia_status aia_ctrl_set_gains(aia_ctrl *c, aia_real kp, aia_real ki, aia_real kd);
+
+/** Set the integral state so that the integral term equals i_term (for bumpless starts). */
+aia_status aia_ctrl_set_integral_term(aia_ctrl *c, aia_real i_term);
+
+/** Set the output assumed to precede the next sample (used by slew limit and HOLD). */
+aia_status aia_ctrl_set_last_output(aia_ctrl *c, aia_real u);
+
+/** eta(e) of the nonlinear gain for a given error (pure function, for plots and tests). */
+aia_real aia_nonlinear_eta(aia_real e, aia_real k_n, aia_real e_max, int clip_rule);
+
+/** cosh used by the controller: a branch-free exp-based cosh, within 2 ulp of libm. */
+aia_real aia_cosh(aia_real x);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* AIACTL_AIA_CONTROLLER_H */

@@ -1,0 +1,111 @@
+/**
+ * @file aia_sim.h
+ * @brief Closed-loop simulation: one run with traces, or a batch of runs with
+ *        traces and/or summary figures (the figures PSO tuning needs).
+ *
+ * ## One control sample k (t_k = k dt)
+ *  1. y_k  = plant output at t_k (input held at u_{k-1}, u_{-1} = ctrl u_initial).
+ *  2. ym_k = sensor(y_k): delayed by delay_samples (the first samples see y_0),
+ *            plus Gaussian noise (noise_std, seeded, reproducible), then
+ *            quantised to y_quantum (round to nearest) when y_quantum > 0.
+ *  3. u_k  = aia_ctrl_step(ctrl, r_k, ym_k).
+ *  4. Trace k stores y_k, ym_k, u_k, the gains after the step, eta_k, flags_k.
+ *  5. Summary accumulates e_k = r_k - y_k (true output, not the measurement).
+ *  6. The plant advances over dt with u_k held.
+ * A run stops early when y_k is not finite or |r_k - y_k| > diverge_limit; the
+ * rest of its traces are NaN and its summary figures are NaN with
+ * diverged_at = k.
+ *
+ * ## Summary figures (step metrics from y_initial to r_final = r_{n-1})
+ * delta = r_final - y_initial (if delta == 0, step metrics are NaN).
+ * iae, ise, itae, itse: trapezoidal rule over the samples, t measured from 0.
+ * overshoot: 100 max(0, max_k sgn(delta)(y_k - r_final)) / |delta|, percent.
+ * rise_time: 10 % to 90 % of delta, linear interpolation between samples.
+ * settling_time: t_{j+1}, j the last sample with |y_j - r_final| > settle_band |delta|
+ *   (0 if none); NaN if the last sample is outside the band.
+ * final_error: |r_{n-1} - y_{n-1}|.
+ */
+#ifndef AIACTL_AIA_SIM_H
+#define AIACTL_AIA_SIM_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "aia_types.h"
+#include "aia_controller.h"
+#include "aia_plant.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Longest sensor delay, samples. */
+#define AIA_MAX_DELAY 64
+
+/** Options of one closed-loop run. */
+typedef struct {
+    long n_steps;           /**< number of control samples, >= 1 */
+    aia_real dt;            /**< control period, s; must equal the controller's dt */
+    aia_real y_quantum;     /**< sensor quantisation step (0 = none), e.g. 0.01 mm */
+    aia_real noise_std;     /**< sensor noise standard deviation (0 = none) */
+    uint64_t noise_seed;    /**< seed of the noise generator (splitmix64 + Box-Muller) */
+    int delay_samples;      /**< sensor delay, 0..AIA_MAX_DELAY samples */
+    aia_real diverge_limit; /**< stop when |r - y| exceeds this (INFINITY = never) */
+    aia_real y_initial;     /**< start value of the step, for the summary */
+    aia_real settle_band;   /**< settling band as a fraction of |step|, > 0 (0.02) */
+} aia_sim_opts;
+
+/** Caller-provided trace buffers, each NULL or of length n_steps. */
+typedef struct {
+    aia_real *y;          /**< true plant output */
+    aia_real *ym;         /**< measurement seen by the controller */
+    aia_real *u;          /**< control output */
+    aia_real *kp, *ki, *kd; /**< gains after the step */
+    aia_real *eta;        /**< eta used by the step */
+    aia_real *i_term;     /**< integral term K_i I */
+    unsigned int *flags;  /**< AIA_FLAG_* of the step */
+} aia_trace;
+
+/** Summary figures of one run. */
+typedef struct {
+    aia_real iae, ise, itae, itse;
+    aia_real overshoot;      /**< percent of |step| */
+    aia_real rise_time;      /**< s */
+    aia_real settling_time;  /**< s */
+    aia_real final_error;    /**< |r - y| at the last sample */
+    aia_real max_abs_u;
+    aia_real time_saturated; /**< s with the output at a limit */
+    aia_real final_kp, final_ki, final_kd;
+    long n_faults;           /**< samples with a non-finite input */
+    long diverged_at;        /**< sample where the run stopped, -1 if it did not */
+} aia_summary;
+
+/** Fill opts with n_steps samples of dt, no sensor effects, no divergence limit, 2 % band. */
+aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt);
+
+/**
+ * One closed-loop run.  ctrl and plant must be initialised; they are advanced
+ * (not reset) so a run can continue another.  r has n_steps samples.  tr and
+ * sum may be NULL.  Returns AIA_OK, AIA_WARN_DIVERGED, or an error.
+ */
+aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                       const aia_real *r, aia_trace *tr, aia_summary *sum);
+
+/**
+ * A batch of n_runs independent runs in one call.  ctrls[i], plants[i] and
+ * opts[i * opts_stride] belong to run i (opts_stride 0 shares one options
+ * struct); run i's reference starts at r + i * r_stride (r_stride 0 shares
+ * one reference).  traces (n_runs entries) and sums (n_runs) may be NULL.
+ * Every run gives exactly the result aia_sim_run() would give it.
+ * Returns AIA_OK if every run was valid (divergence is recorded in sums, not
+ * an error), or the first error met (runs before it are complete).
+ */
+aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
+                         const aia_sim_opts *opts, size_t opts_stride,
+                         const aia_real *r, size_t r_stride,
+                         aia_trace *traces, aia_summary *sums);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* AIACTL_AIA_SIM_H */

@@ -1,0 +1,49 @@
+/* Status messages and build information. */
+#include "aiactl/aia_types.h"
+
+#define AIA_STR_(x) #x
+#define AIA_STR(x) AIA_STR_(x)
+
+const char *aia_status_message(aia_status status)
+{
+    switch (status) {
+    case AIA_OK: return "ok";
+    case AIA_WARN_NONFINITE_INPUT: return "non-finite r or y: output held (or u_safe), state untouched";
+    case AIA_WARN_DIVERGED: return "simulation stopped: the output diverged (non-finite or |r - y| > diverge_limit)";
+    case AIA_ERR_NULL: return "a required pointer is NULL";
+    case AIA_ERR_DT: return "dt must be finite and > 0";
+    case AIA_ERR_GAIN: return "kp, ki and kd must be finite";
+    case AIA_ERR_STRUCTURE: return "deriv must be AIA_DERIV_NONE, AIA_DERIV_MEASUREMENT or AIA_DERIV_ERROR";
+    case AIA_ERR_FILTER: return "d_filter_tau and d_filter_n must be finite and >= 0, not both > 0; d_filter_n needs kp != 0";
+    case AIA_ERR_ADAPT: return "adapt must be NONE, FIXED or NONLINEAR and reading SIGNAL or BRANCH";
+    case AIA_ERR_ETA: return "eta must be finite and >= 0";
+    case AIA_ERR_NONLINEAR: return "k_n must be finite, e_max finite and > 0, clip_rule EMAX or SQRT_EMAX";
+    case AIA_ERR_OUTPUT_LIMITS: return "output limits need u_min < u_max (use -inf/+inf for no limit), not NaN";
+    case AIA_ERR_ANTIWINDUP: return "antiwindup must be NONE, CONDITIONAL or BACKCALC and aw_tt finite and >= 0";
+    case AIA_ERR_SLEW: return "slew_rate must be > 0 (+inf for no limit)";
+    case AIA_ERR_INTEGRAL_LIMIT: return "i_term_max must be > 0 (+inf for no limit)";
+    case AIA_ERR_GAIN_BOUNDS: return "gain bounds need k_min <= initial gain <= k_max for kp, ki and kd, not NaN";
+    case AIA_ERR_LEAKAGE: return "leakage must be finite and >= 0";
+    case AIA_ERR_DEADZONE: return "adapt_deadzone must be finite and >= 0";
+    case AIA_ERR_FAULT_POLICY: return "fault_policy must be HOLD or SAFE, u_safe and u_initial finite";
+    case AIA_ERR_PLANT_ORDER: return "plant order must be between 1 and AIA_MAX_ORDER";
+    case AIA_ERR_PLANT_VALUE: return "plant matrices and initial state must be finite";
+    case AIA_ERR_PLANT_KIND: return "unknown plant kind";
+    case AIA_ERR_SUBSTEPS: return "plant substeps must be >= 1";
+    case AIA_ERR_SIM_OPTIONS: return "bad simulation options: need n_steps >= 1, y_quantum >= 0, noise_std >= 0, 0 <= delay_samples <= AIA_MAX_DELAY, diverge_limit > 0, settle_band > 0";
+    case AIA_ERR_DT_MISMATCH: return "the controller's dt differs from the simulation dt";
+    case AIA_ERR_PNEU_PARAM: return "a pneumatic plant parameter is out of range";
+    case AIA_ERR_STATE: return "the object was not initialised";
+    }
+    return "unknown status code";
+}
+
+const char *aia_version(void)
+{
+    return AIA_STR(AIA_VERSION_MAJOR) "." AIA_STR(AIA_VERSION_MINOR) "." AIA_STR(AIA_VERSION_PATCH);
+}
+
+int aia_real_size(void)
+{
+    return (int)sizeof(aia_real);
+}
