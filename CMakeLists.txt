@@ -36,10 +36,37 @@ aiactl_target(aiactl SHARED)
 set_target_properties(aiactl PROPERTIES OUTPUT_NAME aiactl_core)
 
 if(AIACTL_PYTHON)
-  # scikit-build-core: the shared library goes inside the package, next to the
-  # cffi binding, together with the public headers (the binding's declarations
-  # are checked against them by the tests).
-  install(TARGETS aiactl LIBRARY DESTINATION aiactl RUNTIME DESTINATION aiactl)
+  # scikit-build-core: both precisions of the shared library go inside the
+  # package, each with the cffi declarations generated from the public headers
+  # by the C preprocessor (so the binding cannot drift from the headers).
+  add_library(aiactl_f32 SHARED ${AIACTL_SOURCES})
+  target_include_directories(aiactl_f32 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
+  target_compile_options(aiactl_f32 PRIVATE ${AIACTL_WARN})
+  target_compile_definitions(aiactl_f32 PUBLIC AIA_USE_FLOAT=1)
+  target_link_libraries(aiactl_f32 PUBLIC m)
+  set_target_properties(aiactl_f32 PROPERTIES OUTPUT_NAME aiactl_core_f32)
+  set(CDEF_IN ${CMAKE_CURRENT_SOURCE_DIR}/core/cffi/cdef_input.h)
+  file(GLOB AIACTL_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/include/aiactl/*.h)
+  foreach(prec double float)
+    if(prec STREQUAL "float")
+      set(defs -DAIA_USE_FLOAT=1)
+    else()
+      set(defs)
+    endif()
+    add_custom_command(
+      OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/_cdef_${prec}.h
+      COMMAND ${CMAKE_C_COMPILER} -E -P -nostdinc
+              -I${CMAKE_CURRENT_SOURCE_DIR}/core/cffi/fakeinc
+              -I${CMAKE_CURRENT_SOURCE_DIR}/core/include ${defs}
+              ${CDEF_IN} -o ${CMAKE_CURRENT_BINARY_DIR}/_cdef_${prec}.h
+      DEPENDS ${CDEF_IN} ${AIACTL_HEADERS}
+      COMMENT "cffi declarations (${prec}) from the public headers")
+  endforeach()
+  add_custom_target(aiactl_cdefs ALL DEPENDS
+    ${CMAKE_CURRENT_BINARY_DIR}/_cdef_double.h ${CMAKE_CURRENT_BINARY_DIR}/_cdef_float.h)
+  install(TARGETS aiactl aiactl_f32 LIBRARY DESTINATION aiactl RUNTIME DESTINATION aiactl)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_cdef_double.h ${CMAKE_CURRENT_BINARY_DIR}/_cdef_float.h
+          DESTINATION aiactl)
   install(DIRECTORY core/include/aiactl/ DESTINATION aiactl/include/aiactl)
 else()
   install(TARGETS aiactl aiactl_static LIBRARY DESTINATION lib ARCHIVE DESTINATION lib)

@@ -347,7 +347,7 @@ static aia_real aia_adapt_gain(aia_real k, aia_real k0, aia_real g_y, aia_real d
     return kn;
 }
 
-#define AIA_LIMIT_FLAGS (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW | AIA_FLAG_SLEW)
+#define AIA_LIMIT_FLAGS ((unsigned int)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW | AIA_FLAG_SLEW))
 
 aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
 {
@@ -364,14 +364,13 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
     }
     cfg = &c->cfg;
 
-    /* 1. non-finite input: hold or safe output, no other state change */
+    /* 1. non-finite input: hold or safe output, no other state change (c->u
+     * keeps u_{k-1}, so the next finite sample, its slew limit included,
+     * continues as if this sample had never happened) */
     if (!isfinite(r) || !isfinite(y)) {
-        if (cfg->fault_policy == AIA_FAULT_SAFE) {
-            c->u = cfg->u_safe;
-        }
         c->flags = AIA_FLAG_FAULT;
         c->n_faults++;
-        *u_out = c->u;
+        *u_out = (cfg->fault_policy == AIA_FAULT_SAFE) ? cfg->u_safe : c->u;
         return AIA_WARN_NONFINITE_INPUT;
     }
 
@@ -417,6 +416,7 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
     if (u != u_unsat) {
         if (cfg->antiwindup == AIA_AW_CONDITIONAL) {
             if ((u_unsat - u) * (c->ki * e) > 0) {
+                flags &= ~AIA_FLAG_INT_LIMIT; /* the clipped I_k was discarded */
                 integ = aia_limit_integral(c, c->integ, &flags);
                 flags |= AIA_FLAG_INT_HELD;
                 iterm = c->ki * integ;
@@ -426,6 +426,14 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
                 }
                 flags &= ~AIA_LIMIT_FLAGS;
                 u = aia_limit_output(c, u_unsat, &flags);
+            }
+        } else if (cfg->antiwindup == AIA_AW_BACKCALC && c->ki != 0) {
+            /* with K_i of this sample; u_k is not recomputed (acts on the next
+             * sample), the adaptation of step 8 sees the corrected I_k */
+            aia_real tt = (cfg->aw_tt > 0) ? cfg->aw_tt : dt;
+            aia_real corr = integ + dt * (u - u_unsat) / (c->ki * tt);
+            if (isfinite(corr)) {
+                integ = corr;
             }
         }
     }
@@ -448,7 +456,7 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
             flags |= AIA_FLAG_DEADZONE;
         }
         yp = branch ? p : e;
-        yi = branch ? iterm : integ;
+        yi = branch ? c->ki * integ : integ; /* == iterm unless back-calculation corrected I_k */
         if (pid) {
             aia_real yd = branch ? dterm : d;
             c->kd = aia_adapt_gain(c->kd, cfg->kd, g * yd, dt, cfg->leakage,
@@ -458,15 +466,6 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
                                cfg->kp_min, cfg->kp_max, &flags);
         c->ki = aia_adapt_gain(c->ki, cfg->ki, g * yi, dt, cfg->leakage,
                                cfg->ki_min, cfg->ki_max, &flags);
-    }
-
-    /* back-calculation acts on the integral of the next sample */
-    if (u != u_unsat && cfg->antiwindup == AIA_AW_BACKCALC && c->ki != 0) {
-        aia_real tt = (cfg->aw_tt > 0) ? cfg->aw_tt : dt;
-        aia_real corr = integ + dt * (u - u_unsat) / (c->ki * tt);
-        if (isfinite(corr)) {
-            integ = corr;
-        }
     }
 
     /* 9. store */

@@ -32,8 +32,10 @@
  *       into the limit, the integration of step 4 is undone (I_k = I_{k-1}),
  *       u_unsat recomputed and step 6 repeated.
  *     - AIA_AW_BACKCALC: I_k += dt (u_k - u_unsat) / (K_i T_t), with T_t =
- *       aw_tt (aw_tt = 0 means T_t = dt, i.e. one-step tracking).  Acts on the
- *       next sample; skipped when K_i = 0.
+ *       aw_tt (aw_tt = 0 means T_t = dt, i.e. one-step tracking) and K_i the
+ *       gain of this sample (K_{i,k}).  u_k is not recomputed (the correction
+ *       acts on the next sample); step 8 sees the corrected I_k.  Skipped when
+ *       K_i = 0.
  *  8. Adaptation (adapt != AIA_ADAPT_NONE), which sets the gains of step k+1:
  *     eta_k = eta (fixed) or cosh(k_n * ebar_k) (nonlinear), ebar_k = e_k
  *     clipped to +-e_max (AIA_CLIP_EMAX), or the paper's literal rule
@@ -155,7 +157,7 @@ typedef struct {
     aia_real i_term;      /**< K_i I of the last step */
     aia_real d_term;      /**< K_d d of the last step */
     aia_real u_unsat;     /**< output before limits of the last step */
-    aia_real u;           /**< output of the last step (u_initial before the first) */
+    aia_real u;           /**< output of the last finite step (u_initial before the first); a fault leaves it */
     aia_real eta;         /**< adaptation gain used by the last step (0 if no adaptation) */
     aia_real prev_y;      /**< y of the last finite sample */
     aia_real prev_e;      /**< e of the last finite sample */

@@ -70,17 +70,19 @@ typedef enum {
     AIA_ERR_STATE = -24            /**< the object was not initialised */
 } aia_status;
 
-/** Flags recorded by a controller step (bitwise OR; see aia_ctrl::flags). */
-#define AIA_FLAG_SAT_HIGH      0x0001u /**< output clipped at u_max */
-#define AIA_FLAG_SAT_LOW       0x0002u /**< output clipped at u_min */
-#define AIA_FLAG_SLEW          0x0004u /**< output changed by the slew limit */
-#define AIA_FLAG_INT_HELD      0x0008u /**< integration skipped (conditional anti-windup) */
-#define AIA_FLAG_INT_LIMIT     0x0010u /**< integral term clipped at +-i_term_max */
-#define AIA_FLAG_GAIN_BOUND    0x0020u /**< an adaptive gain was projected onto its bounds */
-#define AIA_FLAG_DEADZONE      0x0040u /**< |e| inside the adaptation dead-zone: no gradient step */
-#define AIA_FLAG_FAULT         0x0080u /**< non-finite r or y: output held or set to u_safe */
-#define AIA_FLAG_GAIN_OVERFLOW 0x0100u /**< a gain update was non-finite and was rejected */
-#define AIA_FLAG_ETA_CLIPPED   0x0200u /**< |e| > e_max in the nonlinear gain */
+/** Flags recorded by a controller step (bitwise OR in aia_ctrl::flags). */
+typedef enum {
+    AIA_FLAG_SAT_HIGH = 0x0001,      /**< output clipped at u_max */
+    AIA_FLAG_SAT_LOW = 0x0002,       /**< output clipped at u_min */
+    AIA_FLAG_SLEW = 0x0004,          /**< output changed by the slew limit */
+    AIA_FLAG_INT_HELD = 0x0008,      /**< integration skipped (conditional anti-windup) */
+    AIA_FLAG_INT_LIMIT = 0x0010,     /**< integral term clipped at +-i_term_max */
+    AIA_FLAG_GAIN_BOUND = 0x0020,    /**< an adaptive gain was projected onto its bounds */
+    AIA_FLAG_DEADZONE = 0x0040,      /**< |e| inside the adaptation dead-zone: no gradient step */
+    AIA_FLAG_FAULT = 0x0080,         /**< non-finite r or y (or internal overflow): output held or u_safe */
+    AIA_FLAG_GAIN_OVERFLOW = 0x0100, /**< a gain update or the output was non-finite and was rejected */
+    AIA_FLAG_ETA_CLIPPED = 0x0200    /**< |e| > e_max in the nonlinear gain */
+} aia_flag;
 
 /** Human-readable text for a status code (never NULL). */
 const char *aia_status_message(aia_status status);

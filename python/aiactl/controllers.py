@@ -1,0 +1,440 @@
+"""Controller configurations (frozen dataclasses) and a stepping object.
+
+Four configurations map one-to-one onto the C core's ``aia_ctrl_config``:
+:class:`PI`, :class:`PID`, :class:`AIA` (fixed eta, PI or PID structure) and
+:class:`NonlinearAIA` (eta(e) = cosh(k_n ebar)).  Every safeguard of the core
+is a field, off by default, so the paper's idealised loop is exact.  The
+discretisation is documented in ``core/include/aiactl/aia_controller.h`` and
+``docs/core.md``; it is the same in the stepping object, :func:`simulate` and
+:func:`simulate_batch`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar, Mapping
+
+from ._core import Core, check, load
+from .errors import ConfigError
+
+__all__ = [
+    "PI",
+    "PID",
+    "AIA",
+    "NonlinearAIA",
+    "ControllerConfig",
+    "Controller",
+    "controller_from_toml",
+    "CONTROLLER_TYPES",
+]
+
+inf = math.inf
+
+_ENUMS: dict[str, dict[str, int]] = {
+    "derivative": {"measurement": 1, "error": 2},
+    "antiwindup": {"none": 0, "conditional": 1, "backcalc": 2},
+    "fault_policy": {"hold": 0, "safe": 1},
+    "reading": {"signal": 0, "branch": 1},
+    "clip": {"emax": 0, "sqrt_emax": 1},
+    "structure": {"pi": 0, "pid": 1},
+}
+
+
+def _num(name: str, v: Any, *, finite: bool = True, low: float | None = None,
+         low_open: bool = False, allow_inf: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) and not hasattr(v, "__float__"):
+        raise ConfigError(f"{name} must be a number, got {v!r}")
+    x = float(v)
+    if math.isnan(x):
+        raise ConfigError(f"{name} must not be NaN")
+    if finite and not allow_inf and math.isinf(x):
+        raise ConfigError(f"{name} must be finite, got {x}")
+    if low is not None and (x < low or (low_open and x == low)):
+        op = ">" if low_open else ">="
+        raise ConfigError(f"{name} must be {op} {low:g}, got {x:g}")
+    return x
+
+
+def _choice(name: str, v: Any, key: str) -> str:
+    options = _ENUMS[key]
+    if v not in options:
+        raise ConfigError(f"{name} must be one of {sorted(options)}, got {v!r}")
+    return v
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Base:
+    """Fields shared by every controller (gains and output-side safeguards)."""
+
+    TYPE: ClassVar[str] = ""
+
+    kp: float = 27.0
+    """Proportional gain (initial value for adaptive controllers)."""
+    ki: float = 3.5
+    """Integral gain, per second (initial value for adaptive controllers)."""
+    u_min: float = -inf
+    """Lower output limit; -inf = none."""
+    u_max: float = inf
+    """Upper output limit; +inf = none."""
+    antiwindup: str = "conditional"
+    """'none', 'conditional' (conditional integration) or 'backcalc' (back-calculation)."""
+    aw_tt: float = 0.0
+    """Back-calculation tracking time constant, s (0 = one control step)."""
+    slew_rate: float = inf
+    """Maximum |du/dt| in output units per second; +inf = none."""
+    i_term_max: float = inf
+    """Bound on |Ki * integral| in output units; +inf = none."""
+    fault_policy: str = "hold"
+    """On a non-finite r or y: 'hold' the last output or output 'safe' (u_safe)."""
+    u_safe: float = 0.0
+    """Output on a fault with fault_policy = 'safe'."""
+    u_initial: float = 0.0
+    """Output assumed before the first sample (slew limit, hold)."""
+
+    def __post_init__(self) -> None:
+        self._validate()
+
+    # -- validation --------------------------------------------------------
+    def _validate(self) -> None:
+        for name in ("kp", "ki", "aw_tt", "u_safe", "u_initial"):
+            object.__setattr__(self, name, _num(name, getattr(self, name)))
+        _num("aw_tt", self.aw_tt, low=0.0)
+        u_min = _num("u_min", self.u_min, allow_inf=True)
+        u_max = _num("u_max", self.u_max, allow_inf=True)
+        if not u_min < u_max:
+            raise ConfigError(f"need u_min < u_max, got u_min = {u_min:g}, u_max = {u_max:g}")
+        object.__setattr__(self, "u_min", u_min)
+        object.__setattr__(self, "u_max", u_max)
+        object.__setattr__(self, "slew_rate", _num("slew_rate", self.slew_rate, allow_inf=True, low=0.0, low_open=True))
+        object.__setattr__(self, "i_term_max", _num("i_term_max", self.i_term_max, allow_inf=True, low=0.0, low_open=True))
+        _choice("antiwindup", self.antiwindup, "antiwindup")
+        _choice("fault_policy", self.fault_policy, "fault_policy")
+        if self.fault_policy == "safe" and not (u_min <= self.u_safe <= u_max):
+            raise ConfigError(f"u_safe = {self.u_safe:g} must lie within [u_min, u_max] = [{u_min:g}, {u_max:g}]")
+
+    # -- conversion --------------------------------------------------------
+    @property
+    def type(self) -> str:
+        """TOML type name of this controller."""
+        return self.TYPE
+
+    @property
+    def is_pid(self) -> bool:
+        """True for a PID structure."""
+        return False
+
+    def replace(self, **changes: Any) -> "ControllerConfig":
+        """A copy with fields replaced (validated)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_toml_table(self) -> dict[str, Any]:
+        """The ``[controller]`` table: ``type`` and every field."""
+        t: dict[str, Any] = {"type": self.TYPE}
+        for f in fields(self):
+            t[f.name] = getattr(self, f.name)
+        return t
+
+    def to_toml(self) -> str:
+        """TOML text with a ``[controller]`` table."""
+        from ._toml import dumps
+        return dumps({"controller": self.to_toml_table()})
+
+    def _fill(self, c: Any, dt: float) -> None:
+        c.dt = dt
+        c.kp = self.kp
+        c.ki = self.ki
+        c.u_min = self.u_min
+        c.u_max = self.u_max
+        c.antiwindup = _ENUMS["antiwindup"][self.antiwindup]
+        c.aw_tt = self.aw_tt
+        c.slew_rate = self.slew_rate
+        c.i_term_max = self.i_term_max
+        c.fault_policy = _ENUMS["fault_policy"][self.fault_policy]
+        c.u_safe = self.u_safe
+        c.u_initial = self.u_initial
+
+    def c_config(self, dt: float, core: Core | None = None) -> Any:
+        """A validated ``aia_ctrl_config *`` for the C core at sample period dt."""
+        core = core or load()
+        cfg = core.ffi.new("aia_ctrl_config *")
+        core.lib.aia_ctrl_config_default(cfg)
+        self._fill(cfg, float(dt))
+        st = core.lib.aia_ctrl_config_validate(cfg)
+        if st != 0:
+            raise ConfigError(f"{self.TYPE} controller rejected by the C core: {core.message(st)}")
+        return cfg
+
+
+@dataclass(frozen=True, kw_only=True)
+class PI(_Base):
+    """PI controller u = Kp e + Ki int e dt, e = r - y.
+
+    Examples
+    --------
+    >>> PI(kp=27, ki=3.5).kp
+    27.0
+    """
+
+    TYPE: ClassVar[str] = "pi"
+
+
+@dataclass(frozen=True, kw_only=True)
+class _DerivMixin(_Base):
+    kd: float = 0.0
+    """Derivative gain, s (initial value for adaptive controllers)."""
+    derivative: str = "measurement"
+    """'measurement' (derivative of -y: no kick) or 'error'."""
+    d_filter_tau: float = 0.0
+    """First-order derivative filter time constant, s (0 = none)."""
+    d_filter_n: float = 0.0
+    """Alternative filter setting: tau = kd / (kp N) (0 = unused)."""
+
+    def _validate(self) -> None:
+        super()._validate()
+        object.__setattr__(self, "kd", _num("kd", self.kd))
+        object.__setattr__(self, "d_filter_tau", _num("d_filter_tau", self.d_filter_tau, low=0.0))
+        object.__setattr__(self, "d_filter_n", _num("d_filter_n", self.d_filter_n, low=0.0))
+        _choice("derivative", self.derivative, "derivative")
+        if self.d_filter_tau > 0 and self.d_filter_n > 0:
+            raise ConfigError("set d_filter_tau or d_filter_n, not both")
+        if self.is_pid and self.d_filter_n > 0 and (self.kp == 0 or self.kd / (self.kp * self.d_filter_n) < 0):
+            raise ConfigError("d_filter_n needs kd / kp >= 0 and kp != 0 (tau = kd / (kp N))")
+
+    def _fill(self, c: Any, dt: float) -> None:
+        super()._fill(c, dt)
+        if self.is_pid:
+            c.deriv = _ENUMS["derivative"][self.derivative]
+            c.kd = self.kd
+            c.d_filter_tau = self.d_filter_tau
+            c.d_filter_n = self.d_filter_n
+
+
+@dataclass(frozen=True, kw_only=True)
+class PID(_DerivMixin):
+    """PID controller with derivative on measurement (default) or error and a first-order filter."""
+
+    TYPE: ClassVar[str] = "pid"
+
+    @property
+    def is_pid(self) -> bool:
+        return True
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Adaptive(_DerivMixin):
+    structure: str = "pi"
+    """'pi' (adapt Kp, Ki) or 'pid' (also Kd)."""
+    reading: str = "branch"
+    """y_p, y_i of dK/dt = eta e y: 'branch' (paper's text: y_p = Kp e, y_i = Ki int e)
+    or 'signal' (adaptive-interaction framework: y_p = e, y_i = int e)."""
+    kp_min: float = -inf
+    kp_max: float = inf
+    ki_min: float = -inf
+    ki_max: float = inf
+    kd_min: float = -inf
+    kd_max: float = inf
+    leakage: float = 0.0
+    """Sigma-leakage lambda, 1/s: dK/dt -= lambda (K - K0)."""
+    adapt_deadzone: float = 0.0
+    """No gradient step while |e| <= this."""
+
+    @property
+    def is_pid(self) -> bool:
+        return self.structure == "pid"
+
+    def _validate(self) -> None:
+        _choice("structure", self.structure, "structure")
+        super()._validate()
+        _choice("reading", self.reading, "reading")
+        for g in ("kp", "ki", "kd"):
+            lo = _num(f"{g}_min", getattr(self, f"{g}_min"), allow_inf=True)
+            hi = _num(f"{g}_max", getattr(self, f"{g}_max"), allow_inf=True)
+            k0 = getattr(self, g)
+            if not lo <= k0 <= hi:
+                raise ConfigError(f"need {g}_min <= {g} <= {g}_max, got {lo:g} <= {k0:g} <= {hi:g}")
+            object.__setattr__(self, f"{g}_min", lo)
+            object.__setattr__(self, f"{g}_max", hi)
+        object.__setattr__(self, "leakage", _num("leakage", self.leakage, low=0.0))
+        object.__setattr__(self, "adapt_deadzone", _num("adapt_deadzone", self.adapt_deadzone, low=0.0))
+
+    def _fill(self, c: Any, dt: float) -> None:
+        super()._fill(c, dt)
+        c.reading = _ENUMS["reading"][self.reading]
+        c.kp_min, c.kp_max = self.kp_min, self.kp_max
+        c.ki_min, c.ki_max = self.ki_min, self.ki_max
+        c.kd_min, c.kd_max = self.kd_min, self.kd_max
+        c.leakage = self.leakage
+        c.adapt_deadzone = self.adapt_deadzone
+
+
+@dataclass(frozen=True, kw_only=True)
+class AIA(_Adaptive):
+    """Adaptive-interaction PI/PID with fixed eta: dKp/dt = eta e y_p, dKi/dt = eta e y_i (Eq. 19)."""
+
+    TYPE: ClassVar[str] = "aia"
+    eta: float = 0.01
+    """Adaptation gain, >= 0."""
+
+    def _validate(self) -> None:
+        super()._validate()
+        object.__setattr__(self, "eta", _num("eta", self.eta, low=0.0))
+
+    def _fill(self, c: Any, dt: float) -> None:
+        super()._fill(c, dt)
+        c.adapt = 1
+        c.eta = self.eta
+
+
+@dataclass(frozen=True, kw_only=True)
+class NonlinearAIA(_Adaptive):
+    """AIA PI/PID with eta(e) = cosh(k_n ebar), ebar = e clipped at +-e_max (Eq. 20).
+
+    ``clip = 'sqrt_emax'`` uses the paper's printed rule ebar = sign(e) sqrt(e_max)
+    outside the range, which makes eta jump at |e| = e_max.  eta(0) = 1.
+    """
+
+    TYPE: ClassVar[str] = "nonlinear_aia"
+    k_n: float = 0.05
+    """Rate of variation of eta(e), 1/(error unit)."""
+    e_max: float = 10.0
+    """Range of variation of eta(e), error units (> 0)."""
+    clip: str = "emax"
+    """'emax' (continuous) or 'sqrt_emax' (the paper as printed)."""
+
+    def _validate(self) -> None:
+        super()._validate()
+        object.__setattr__(self, "k_n", _num("k_n", self.k_n))
+        object.__setattr__(self, "e_max", _num("e_max", self.e_max, low=0.0, low_open=True))
+        _choice("clip", self.clip, "clip")
+
+    def _fill(self, c: Any, dt: float) -> None:
+        super()._fill(c, dt)
+        c.adapt = 2
+        c.k_n = self.k_n
+        c.e_max = self.e_max
+        c.clip_rule = _ENUMS["clip"][self.clip]
+
+    def eta_of(self, e: Any) -> Any:
+        """eta(e) for an array of errors (same cosh as the C core)."""
+        import numpy as np
+        core = load()
+        e = np.asarray(e, dtype=float)
+        f = np.frompyfunc(lambda x: core.lib.aia_nonlinear_eta(x, self.k_n, self.e_max, _ENUMS["clip"][self.clip]), 1, 1)
+        return f(e).astype(float)
+
+
+ControllerConfig = PI | PID | AIA | NonlinearAIA
+CONTROLLER_TYPES: dict[str, type] = {"pi": PI, "pid": PID, "aia": AIA, "nonlinear_aia": NonlinearAIA}
+
+
+def controller_from_toml(table: Mapping[str, Any], source: str = "[controller]") -> ControllerConfig:
+    """Build a controller from a ``[controller]`` table with a ``type`` key.
+
+    Raises
+    ------
+    ConfigError
+        Naming the table and the key that is missing, unknown or invalid.
+    """
+    if not isinstance(table, Mapping):
+        raise ConfigError("the controller must be a table", source)
+    kind = table.get("type")
+    if kind not in CONTROLLER_TYPES:
+        raise ConfigError(f"type must be one of {sorted(CONTROLLER_TYPES)}, got {kind!r}", source)
+    cls = CONTROLLER_TYPES[kind]
+    names = {f.name for f in fields(cls)}
+    extra = [k for k in table if k not in names and k not in ("type", "label")]
+    if extra:
+        raise ConfigError(f"unknown key(s) {extra} for type = {kind!r}; accepted: {sorted(names)}", source)
+    kwargs = {k: v for k, v in table.items() if k in names}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(str(exc), source) from None
+    except TypeError as exc:
+        raise ConfigError(str(exc), source) from None
+
+
+class Controller:
+    """A controller you step yourself (hardware-in-the-loop, your own plant).
+
+    Parameters
+    ----------
+    config : PI | PID | AIA | NonlinearAIA
+        The configuration.
+    dt : float
+        Sample period, s.
+    precision : {"double", "float"}
+        Which build of the C core runs it.
+
+    Examples
+    --------
+    >>> ctl = Controller(PI(kp=2.0, ki=1.0), dt=0.01)
+    >>> ctl.step(1.0, 0.0)
+    2.01
+    """
+
+    def __init__(self, config: ControllerConfig, dt: float, precision: str = "double") -> None:
+        self.config = config
+        self.dt = float(dt)
+        self._core = load(precision)  # type: ignore[arg-type]
+        self._c = self._core.ffi.new("aia_ctrl *")
+        check(self._core, self._core.lib.aia_ctrl_init(self._c, config.c_config(self.dt, self._core)), "aia_ctrl_init")
+        self._u = self._core.ffi.new(f"{self._core.real} *")
+
+    def step(self, r: float, y: float) -> float:
+        """One sample: reference r, measurement y -> control output u."""
+        check(self._core, self._core.lib.aia_ctrl_step(self._c, r, y, self._u), "aia_ctrl_step")
+        return float(self._u[0])
+
+    def reset(self) -> None:
+        """Gains back to their initial values; integral, derivative and history cleared."""
+        check(self._core, self._core.lib.aia_ctrl_reset(self._c), "aia_ctrl_reset")
+
+    def set_gains(self, kp: float, ki: float, kd: float = 0.0) -> None:
+        """Set the current gains (bumpless: the integral term is preserved)."""
+        check(self._core, self._core.lib.aia_ctrl_set_gains(self._c, kp, ki, kd), "aia_ctrl_set_gains")
+
+    def set_integral_term(self, i_term: float) -> None:
+        """Set the integral state so that Ki * integral = i_term."""
+        check(self._core, self._core.lib.aia_ctrl_set_integral_term(self._c, i_term), "aia_ctrl_set_integral_term")
+
+    def set_last_output(self, u: float) -> None:
+        """Set the output assumed before the next sample."""
+        check(self._core, self._core.lib.aia_ctrl_set_last_output(self._c, u), "aia_ctrl_set_last_output")
+
+    @property
+    def gains(self) -> tuple[float, float, float]:
+        """Current (Kp, Ki, Kd), used by the next step."""
+        return float(self._c.kp), float(self._c.ki), float(self._c.kd)
+
+    @property
+    def eta(self) -> float:
+        """eta used by the last step."""
+        return float(self._c.eta)
+
+    @property
+    def flags(self) -> int:
+        """AIA_FLAG_* bits of the last step (see :data:`aiactl.FLAGS`)."""
+        return int(self._c.flags)
+
+    @property
+    def signals(self) -> dict[str, float]:
+        """Internal signals of the last step."""
+        c = self._c
+        return {
+            "e": float(c.e), "p_term": float(c.p_term), "i_term": float(c.i_term),
+            "d_term": float(c.d_term), "integral": float(c.integ), "derivative": float(c.deriv),
+            "u_unsat": float(c.u_unsat), "u": float(c.u), "eta": float(c.eta),
+            "kp": float(c.kp), "ki": float(c.ki), "kd": float(c.kd),
+            "n_steps": int(c.n_steps), "n_faults": int(c.n_faults), "flags": int(c.flags),
+        }
+
+    @property
+    def c_struct(self) -> Any:
+        """The underlying ``aia_ctrl *`` (for advanced use)."""
+        return self._c
+
+    def __repr__(self) -> str:
+        return f"Controller({self.config!r}, dt={self.dt!r})"

@@ -1,0 +1,348 @@
+"""Plants: SISO transfer functions, state-space models and the paper's IPA model.
+
+Linear plants are converted to state space and discretised exactly with a
+zero-order hold (matrix exponential of the augmented matrix) at the plant
+sub-step ``h = dt / substeps``; the C core then advances them exactly for a
+piecewise-constant input.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Union
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+
+from .errors import ConfigError
+
+__all__ = [
+    "TransferFunction",
+    "StateSpace",
+    "LinearPlant",
+    "ipa_paper",
+    "PRESETS",
+    "plant_from_toml",
+    "load_plant",
+    "plant_to_toml",
+]
+
+
+def _coeffs(values: Any, what: str, source: str | None) -> tuple[float, ...]:
+    try:
+        arr = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what} must be a list of numbers, got {values!r}", source) from None
+    if arr.ndim != 1 or arr.size == 0:
+        raise ConfigError(f"{what} must be a non-empty list of numbers, got {values!r}", source)
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{what} has a non-finite coefficient: {arr.tolist()}", source)
+    return tuple(float(v) for v in arr)
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Continuous-time SISO state-space model dx/dt = A x + B u, y = C x + D u.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        n x n, n, n and scalar; finite.
+    name, input_unit, output_unit : str
+        Labels used in reports and plots.
+    """
+
+    A: tuple[tuple[float, ...], ...]
+    B: tuple[float, ...]
+    C: tuple[float, ...]
+    D: float = 0.0
+    name: str = "plant"
+    input_unit: str = "command"
+    output_unit: str = "mm"
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        src = self.source
+        try:
+            A = np.asarray(self.A, dtype=float)
+            B = np.asarray(self.B, dtype=float).reshape(-1)
+            C = np.asarray(self.C, dtype=float).reshape(-1)
+            D = float(np.asarray(self.D, dtype=float).reshape(()))
+        except (TypeError, ValueError):
+            raise ConfigError("A, B, C, D must be numeric (A a list of rows)", src) from None
+        if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+            raise ConfigError(f"A must be a square n x n matrix with n >= 1, got shape {A.shape}", src)
+        n = A.shape[0]
+        if B.size != n or C.size != n:
+            raise ConfigError(f"B and C must have n = {n} entries, got {B.size} and {C.size}", src)
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C)) and math.isfinite(D)):
+            raise ConfigError("A, B, C, D must be finite", src)
+        object.__setattr__(self, "A", tuple(tuple(float(v) for v in row) for row in A))
+        object.__setattr__(self, "B", tuple(float(v) for v in B))
+        object.__setattr__(self, "C", tuple(float(v) for v in C))
+        object.__setattr__(self, "D", D)
+
+    @property
+    def order(self) -> int:
+        """State dimension n."""
+        return len(self.B)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """(A, B, C, D) as NumPy arrays (A n x n, B and C length n)."""
+        return np.array(self.A), np.array(self.B), np.array(self.C), float(self.D)
+
+    def as_state_space(self) -> "StateSpace":
+        """This model."""
+        return self
+
+    def dc_gain(self) -> float:
+        """Static gain -C A^-1 B + D (inf for a plant with an integrator)."""
+        A, B, C, D = self.matrices()
+        try:
+            return float(-C @ np.linalg.solve(A, B) + D)
+        except np.linalg.LinAlgError:
+            return math.inf
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of A."""
+        return np.linalg.eigvals(np.array(self.A))
+
+    def discretize(self, dt: float, substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Exact ZOH discretisation at h = dt / substeps.
+
+        Returns
+        -------
+        Ad, Bd, C, D
+            x[j+1] = Ad x[j] + Bd u, y = C x + D u.
+        """
+        return _zoh(self, float(dt), int(substeps))
+
+
+@functools.lru_cache(maxsize=256)
+def _zoh_cached(A: tuple, B: tuple, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    A_ = np.array(A)
+    B_ = np.array(B)
+    n = A_.shape[0]
+    h = dt / substeps
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = A_ * h
+    M[:n, n] = B_ * h
+    E = scipy.linalg.expm(M)
+    Ad = E[:n, :n].copy()
+    Bd = E[:n, n].copy()
+    Ad.setflags(write=False)
+    Bd.setflags(write=False)
+    return Ad, Bd
+
+
+def _zoh(ss: StateSpace, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    if not (math.isfinite(dt) and dt > 0):
+        raise ConfigError(f"dt must be finite and > 0, got {dt}")
+    if substeps < 1:
+        raise ConfigError(f"substeps must be >= 1, got {substeps}")
+    Ad, Bd = _zoh_cached(ss.A, ss.B, dt, substeps)
+    return Ad, Bd, np.array(ss.C), float(ss.D)
+
+
+@dataclass(frozen=True)
+class TransferFunction:
+    """Continuous-time SISO transfer function num(s)/den(s).
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        Coefficients in descending powers of s.  Finite; the leading
+        denominator coefficient must be non-zero and the function proper
+        (deg num <= deg den).
+    name, input_unit, output_unit : str
+        Labels used in reports and plots.
+
+    Examples
+    --------
+    >>> G = TransferFunction([1.0], [1.0, 1.0])
+    >>> G.dc_gain()
+    1.0
+    """
+
+    num: tuple[float, ...]
+    den: tuple[float, ...]
+    name: str = "plant"
+    input_unit: str = "command"
+    output_unit: str = "mm"
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        src = self.source
+        num = list(_coeffs(self.num, "num", src))
+        den = list(_coeffs(self.den, "den", src))
+        if den[0] == 0.0:
+            raise ConfigError(
+                f"the leading denominator coefficient is zero (den = {den}); "
+                "give den in descending powers of s starting with a non-zero coefficient",
+                src,
+            )
+        while len(num) > 1 and num[0] == 0.0:
+            num.pop(0)
+        if all(v == 0.0 for v in num):
+            raise ConfigError("num is identically zero: the plant would have no effect", src)
+        if len(num) > len(den):
+            raise ConfigError(
+                f"improper transfer function: numerator degree {len(num) - 1} > "
+                f"denominator degree {len(den) - 1}; a physical plant needs deg num <= deg den",
+                src,
+            )
+        object.__setattr__(self, "num", tuple(num))
+        object.__setattr__(self, "den", tuple(den))
+
+    @property
+    def order(self) -> int:
+        """Denominator degree."""
+        return len(self.den) - 1
+
+    def as_state_space(self) -> StateSpace:
+        """Controllable-canonical state-space realisation (order >= 1)."""
+        if self.order == 0:
+            k = self.num[-1] / self.den[0]
+            return StateSpace(((0.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit)
+        A, B, C, D = scipy.signal.tf2ss(self.num, self.den)
+        return StateSpace(
+            tuple(map(tuple, A)), tuple(B.ravel()), tuple(C.ravel()), float(D.ravel()[0]),
+            self.name, self.input_unit, self.output_unit,
+        )
+
+    def dc_gain(self) -> float:
+        """num(0)/den(0) (inf for a plant with an integrator)."""
+        if self.den[-1] == 0.0:
+            return math.inf
+        return self.num[-1] / self.den[-1]
+
+    def poles(self) -> np.ndarray:
+        """Roots of den."""
+        return np.roots(self.den)
+
+    def zeros(self) -> np.ndarray:
+        """Roots of num."""
+        return np.roots(self.num)
+
+    def discretize(self, dt: float, substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Exact ZOH discretisation of the state-space realisation (see StateSpace.discretize)."""
+        return self.as_state_space().discretize(dt, substeps)
+
+    def __str__(self) -> str:
+        def poly(c: tuple[float, ...]) -> str:
+            n = len(c) - 1
+            terms = []
+            for i, v in enumerate(c):
+                p = n - i
+                s = f"{v:.6g}" + ("" if p == 0 else (" s" if p == 1 else f" s^{p}"))
+                terms.append(s)
+            return " + ".join(terms).replace("+ -", "- ")
+        return f"({poly(self.num)}) / ({poly(self.den)})"
+
+
+LinearPlant = Union[TransferFunction, StateSpace]
+
+
+def ipa_paper() -> TransferFunction:
+    """The paper's identified IPA model, Eq. (1).
+
+    G(s) = (0.3149 s^2 + 3.325 s + 0.6925) / (s^3 + 5.793 s^2 + 2.241 s + 0.2154),
+    identified with MATLAB's System Identification Toolbox from a step on the
+    valve (2000 samples at 0.01 s, 1200 estimation / 800 validation, 91.84 %
+    fit).  Input: valve command (the paper's units, here "command"); output:
+    cylinder position in mm.  DC gain 3.215 mm per command unit; poles
+    -5.384, -0.2465, -0.1623; zeros -10.35, -0.2125.
+    """
+    return TransferFunction(
+        (0.3149, 3.325, 0.6925), (1.0, 5.793, 2.241, 0.2154),
+        name="ipa-paper", input_unit="command", output_unit="mm",
+    )
+
+
+PRESETS: dict[str, Any] = {"ipa-paper": ipa_paper}
+
+
+def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
+    """Build a plant from a TOML ``[plant]`` table.
+
+    Accepted shapes::
+
+        kind = "tf"     ; num = [...]; den = [...]
+        kind = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0
+        kind = "preset" ; name = "ipa-paper"
+        kind = "pneumatic" ; preset = "default" ; [plant.params] overrides
+
+    Optional: name, input_unit, output_unit.
+    """
+    if not isinstance(table, Mapping):
+        raise ConfigError("the plant must be a table ([plant])", source)
+    kind = table.get("kind")
+    labels = {k: str(table[k]) for k in ("name", "input_unit", "output_unit") if k in table}
+
+    def need(key: str) -> Any:
+        if key not in table:
+            raise ConfigError(f"missing key '{key}' for kind = {kind!r}", source)
+        return table[key]
+
+    def reject_unknown(allowed: set[str]) -> None:
+        extra = set(table) - allowed - {"kind", "name", "input_unit", "output_unit", "identification"}
+        if extra:
+            raise ConfigError(
+                f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed)}", source
+            )
+
+    if kind == "tf":
+        reject_unknown({"num", "den"})
+        return TransferFunction(need("num"), need("den"), source=source, **labels)
+    if kind == "ss":
+        reject_unknown({"A", "B", "C", "D"})
+        return StateSpace(need("A"), need("B"), need("C"), table.get("D", 0.0), source=source, **labels)
+    if kind == "preset":
+        reject_unknown({"preset"} | {"name"})
+        name = table.get("preset", table.get("name"))
+        if name in PRESETS:
+            return PRESETS[name]()
+        if isinstance(name, str) and name.startswith("pneumatic"):
+            from .pneumatic import pneumatic_plant
+            return pneumatic_plant(name.partition(":")[2] or "default")
+        raise ConfigError(f"unknown preset {name!r}; available: {sorted(PRESETS)} or 'pneumatic[:default|light|heavy]'", source)
+    if kind == "pneumatic":
+        from .pneumatic import pneumatic_plant_from_toml
+        return pneumatic_plant_from_toml(table, source)
+    raise ConfigError(f"kind must be 'tf', 'ss', 'preset' or 'pneumatic', got {kind!r}", source)
+
+
+def load_plant(spec: str | Path) -> Any:
+    """Plant from a preset name (``ipa-paper``, ``pneumatic``, ``pneumatic:light``) or a TOML file."""
+    text = str(spec)
+    if text in PRESETS:
+        return PRESETS[text]()
+    if text.startswith("pneumatic") and not text.endswith(".toml"):
+        from .pneumatic import pneumatic_plant
+        return pneumatic_plant(text.partition(":")[2] or "default")
+    from ._toml import read_toml
+    path = Path(text)
+    doc = read_toml(path)
+    if "plant" not in doc:
+        raise ConfigError("no [plant] table", str(path))
+    return plant_from_toml(doc["plant"], f"{path}: [plant]")
+
+
+def plant_to_toml(plant: Any) -> str:
+    """TOML text of a ``[plant]`` table that :func:`plant_from_toml` reads back."""
+    from ._toml import dumps
+    if isinstance(plant, TransferFunction):
+        t = {"kind": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
+             "input_unit": plant.input_unit, "output_unit": plant.output_unit}
+    elif isinstance(plant, StateSpace):
+        t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
+             "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}
+    elif hasattr(plant, "to_toml_table"):
+        t = plant.to_toml_table()
+    else:
+        raise ConfigError(f"cannot write a plant of type {type(plant).__name__} as TOML")
+    return dumps({"plant": t})

@@ -1,0 +1,314 @@
+"""Reference signals: step, multi-step, ramp, sine, and arrays from a file.
+
+Each reference gives its values on the simulation grid t_k = k dt and, when it
+is a step, the step's initial and final values used by the step metrics.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Union
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["Step", "MultiStep", "Ramp", "Sine", "ArrayReference", "Reference",
+           "as_reference", "reference_from_toml"]
+
+
+def _f(name: str, v: Any) -> float:
+    if isinstance(v, bool):
+        raise ConfigError(f"{name} must be a number, got {v!r}")
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number, got {v!r}") from None
+    if not math.isfinite(x):
+        raise ConfigError(f"{name} must be finite, got {v!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class Step:
+    """Step from `initial` to `final` at `t_step` (s); the plant starts at rest at `initial`."""
+
+    final: float = 100.0
+    initial: float = 0.0
+    t_step: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "final", _f("final", self.final))
+        object.__setattr__(self, "initial", _f("initial", self.initial))
+        t = _f("t_step", self.t_step)
+        if t < 0:
+            raise ConfigError(f"t_step must be >= 0, got {t}")
+        object.__setattr__(self, "t_step", t)
+        if self.final == self.initial:
+            raise ConfigError("a step needs final != initial")
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        """Reference on the grid t."""
+        return np.where(t >= self.t_step - 1e-12, self.final, self.initial)
+
+    @property
+    def r_initial(self) -> float:
+        return self.initial
+
+    @property
+    def r_final(self) -> float:
+        return self.final
+
+    @property
+    def is_step(self) -> bool:
+        return True
+
+    def describe(self) -> str:
+        return f"step {self.initial:g} -> {self.final:g} at t = {self.t_step:g} s"
+
+
+@dataclass(frozen=True)
+class MultiStep:
+    """Piecewise-constant reference: `values[i]` from `times[i]` on, `initial` before `times[0]`."""
+
+    times: tuple[float, ...]
+    values_: tuple[float, ...]
+    initial: float = 0.0
+
+    def __post_init__(self) -> None:
+        t = tuple(_f("times", v) for v in self.times)
+        v = tuple(_f("values", x) for x in self.values_)
+        if len(t) != len(v) or not t:
+            raise ConfigError("multistep needs as many times as values (at least one)")
+        if any(b <= a for a, b in zip(t, t[1:])) or t[0] < 0:
+            raise ConfigError(f"multistep times must be >= 0 and increasing, got {list(t)}")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "values_", v)
+        object.__setattr__(self, "initial", _f("initial", self.initial))
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        idx = np.searchsorted(np.asarray(self.times), t + 1e-12, side="right")
+        table = np.concatenate([[self.initial], self.values_])
+        return table[idx]
+
+    @property
+    def r_initial(self) -> float:
+        return self.initial
+
+    @property
+    def r_final(self) -> float:
+        return self.values_[-1]
+
+    @property
+    def is_step(self) -> bool:
+        return len(self.times) == 1
+
+    def describe(self) -> str:
+        return "multistep " + ", ".join(f"{v:g} at {t:g} s" for t, v in zip(self.times, self.values_))
+
+
+@dataclass(frozen=True)
+class Ramp:
+    """Ramp of `slope` per second from `initial` starting at `t_start`, held at `final` if given."""
+
+    slope: float
+    initial: float = 0.0
+    t_start: float = 0.0
+    final: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "slope", _f("slope", self.slope))
+        object.__setattr__(self, "initial", _f("initial", self.initial))
+        object.__setattr__(self, "t_start", _f("t_start", self.t_start))
+        if self.final is not None:
+            object.__setattr__(self, "final", _f("final", self.final))
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        r = self.initial + self.slope * np.clip(t - self.t_start, 0.0, None)
+        if self.final is not None:
+            r = np.minimum(r, self.final) if self.slope >= 0 else np.maximum(r, self.final)
+        return r
+
+    @property
+    def r_initial(self) -> float:
+        return self.initial
+
+    @property
+    def r_final(self) -> float:
+        return self.final if self.final is not None else math.nan
+
+    @property
+    def is_step(self) -> bool:
+        return False
+
+    def describe(self) -> str:
+        return f"ramp {self.slope:g}/s from {self.initial:g} at {self.t_start:g} s"
+
+
+@dataclass(frozen=True)
+class Sine:
+    """offset + amplitude sin(2 pi frequency t + phase)."""
+
+    amplitude: float
+    frequency: float
+    offset: float = 0.0
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        for n in ("amplitude", "frequency", "offset", "phase"):
+            object.__setattr__(self, n, _f(n, getattr(self, n)))
+        if self.frequency <= 0:
+            raise ConfigError(f"frequency must be > 0 Hz, got {self.frequency}")
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        return self.offset + self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase)
+
+    @property
+    def r_initial(self) -> float:
+        return self.offset + self.amplitude * math.sin(self.phase)
+
+    @property
+    def r_final(self) -> float:
+        return math.nan
+
+    @property
+    def is_step(self) -> bool:
+        return False
+
+    def describe(self) -> str:
+        return f"sine {self.amplitude:g} at {self.frequency:g} Hz around {self.offset:g}"
+
+
+@dataclass(frozen=True, eq=False)
+class ArrayReference:
+    """Samples (t, r), held between samples (zero-order hold) onto the simulation grid."""
+
+    t: np.ndarray
+    r: np.ndarray
+    source: str = "array"
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float).ravel()
+        r = np.asarray(self.r, dtype=float).ravel()
+        if t.size != r.size or t.size == 0:
+            raise ConfigError("reference arrays t and r must have the same non-zero length", self.source)
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r))):
+            raise ConfigError("reference arrays must be finite", self.source)
+        if np.any(np.diff(t) <= 0):
+            raise ConfigError("reference times must be increasing", self.source)
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "r", r)
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        idx = np.clip(np.searchsorted(self.t, t + 1e-12, side="right") - 1, 0, self.t.size - 1)
+        return self.r[idx]
+
+    @property
+    def r_initial(self) -> float:
+        return float(self.r[0])
+
+    @property
+    def r_final(self) -> float:
+        return float(self.r[-1])
+
+    @property
+    def is_step(self) -> bool:
+        return False
+
+    def describe(self) -> str:
+        return f"array from {self.source} ({self.t.size} samples)"
+
+    @classmethod
+    def from_csv(cls, path: str | Path, time_col: str = "t", value_col: str = "r") -> "ArrayReference":
+        """Read a CSV with a header; a bad row raises ConfigError naming file and line."""
+        p = Path(path)
+        try:
+            fh = p.open(newline="", encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(f"cannot open: {exc.strerror}", str(p)) from None
+        ts: list[float] = []
+        rs: list[float] = []
+        with fh:
+            rd = csv.reader(fh)
+            header = next(rd, None)
+            if header is None:
+                raise ConfigError("empty file; expected a header line", str(p))
+            header = [h.strip() for h in header]
+            for col in (time_col, value_col):
+                if col not in header:
+                    raise ConfigError(f"no column {col!r} in the header (found {header})", f"{p}:1")
+            it, ir = header.index(time_col), header.index(value_col)
+            for lineno, row in enumerate(rd, start=2):
+                if not row or all(not c.strip() for c in row):
+                    continue
+                try:
+                    tv, rv = float(row[it]), float(row[ir])
+                except (ValueError, IndexError):
+                    raise ConfigError(f"bad row {row!r}: need numbers in columns {time_col!r}, {value_col!r}", f"{p}:{lineno}") from None
+                if not (math.isfinite(tv) and math.isfinite(rv)):
+                    raise ConfigError(f"non-finite value in row {row!r}", f"{p}:{lineno}")
+                ts.append(tv)
+                rs.append(rv)
+        if not ts:
+            raise ConfigError("no data rows", str(p))
+        return cls(np.array(ts), np.array(rs), source=str(p))
+
+
+Reference = Union[Step, MultiStep, Ramp, Sine, ArrayReference]
+
+
+def as_reference(ref: Any) -> Reference:
+    """A number is a step from 0 to it; a Reference is returned as is."""
+    if isinstance(ref, (Step, MultiStep, Ramp, Sine, ArrayReference)):
+        return ref
+    if isinstance(ref, (int, float)) and not isinstance(ref, bool):
+        return Step(final=float(ref))
+    raise ConfigError(f"reference must be a number (step size) or a Step/MultiStep/Ramp/Sine/ArrayReference, got {ref!r}")
+
+
+def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", base: Path | None = None) -> Reference:
+    """Reference from a TOML table: kind = step | multistep | ramp | sine | file."""
+    if not isinstance(table, Mapping):
+        raise ConfigError("the reference must be a table", source)
+    kind = table.get("kind", "step")
+    allowed = {
+        "step": {"final", "initial", "t_step"},
+        "multistep": {"times", "values", "initial"},
+        "ramp": {"slope", "initial", "t_start", "final"},
+        "sine": {"amplitude", "frequency", "offset", "phase"},
+        "file": {"path", "time_col", "value_col"},
+    }
+    if kind not in allowed:
+        raise ConfigError(f"kind must be one of {sorted(allowed)}, got {kind!r}", source)
+    extra = set(table) - allowed[kind] - {"kind"}
+    if extra:
+        raise ConfigError(f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed[kind])}", source)
+    try:
+        if kind == "step":
+            return Step(**{k: table[k] for k in allowed["step"] if k in table})
+        if kind == "multistep":
+            return MultiStep(tuple(table.get("times", ())), tuple(table.get("values", ())), table.get("initial", 0.0))
+        if kind == "ramp":
+            if "slope" not in table:
+                raise ConfigError("missing key 'slope'")
+            return Ramp(**{k: table[k] for k in allowed["ramp"] if k in table})
+        if kind == "sine":
+            for k in ("amplitude", "frequency"):
+                if k not in table:
+                    raise ConfigError(f"missing key {k!r}")
+            return Sine(**{k: table[k] for k in allowed["sine"] if k in table})
+        if "path" not in table:
+            raise ConfigError("missing key 'path'")
+        p = Path(table["path"])
+        if base is not None and not p.is_absolute():
+            p = base / p
+        return ArrayReference.from_csv(p, table.get("time_col", "t"), table.get("value_col", "r"))
+    except ConfigError as exc:
+        if exc.source:
+            raise
+        raise ConfigError(str(exc), source) from None
+    except TypeError as exc:
+        raise ConfigError(str(exc), source) from None

@@ -1,0 +1,463 @@
+"""Closed-loop simulation through the C core: one run, or a batch in one call.
+
+Timing (identical in the C core, :class:`~aiactl.controllers.Controller`,
+:func:`simulate` and :func:`simulate_batch`): at t_k = k dt the plant output
+y_k is measured with the input held at u_{k-1}; the sensor (delay, noise,
+quantisation) gives ym_k; the controller computes u_k from (r_k, ym_k); the
+plant advances over dt with u_k held.  The grid runs from 0 to t_end
+inclusive, n = round(t_end / dt) + 1 samples.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ._core import Core, check, load
+from .controllers import ControllerConfig
+from .errors import ConfigError
+from .plants import StateSpace, TransferFunction
+from .references import Reference, as_reference
+
+__all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS"]
+
+FLAGS: dict[str, int] = {
+    "sat_high": 0x0001, "sat_low": 0x0002, "slew": 0x0004, "int_held": 0x0008,
+    "int_limit": 0x0010, "gain_bound": 0x0020, "deadzone": 0x0040, "fault": 0x0080,
+    "gain_overflow": 0x0100, "eta_clipped": 0x0200,
+}
+
+SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settling_time",
+                  "final_error", "max_abs_u", "time_saturated", "final_kp", "final_ki",
+                  "final_kd", "n_faults", "diverged_at")
+
+_TRACE_FIELDS = ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term")
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """Measurement model applied by the simulator.
+
+    Parameters
+    ----------
+    quantum : float
+        Quantisation step (round to nearest), e.g. 0.01 mm for the IPA's encoder; 0 = none.
+    noise_std : float
+        Standard deviation of additive Gaussian noise (before quantisation); 0 = none.
+    seed : int
+        Seed of the C core's noise generator (splitmix64 + Box-Muller); same seed, same noise.
+    delay : int
+        Measurement delay in control samples (0..64).
+    """
+
+    quantum: float = 0.0
+    noise_std: float = 0.0
+    seed: int = 0
+    delay: int = 0
+
+    def __post_init__(self) -> None:
+        for n in ("quantum", "noise_std"):
+            v = float(getattr(self, n))
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"sensor {n} must be finite and >= 0, got {v}")
+            object.__setattr__(self, n, v)
+        if not isinstance(self.seed, int) or self.seed < 0 or self.seed >= 2**64:
+            raise ConfigError(f"sensor seed must be an integer in [0, 2^64), got {self.seed!r}")
+        if not isinstance(self.delay, int) or not 0 <= self.delay <= 64:
+            raise ConfigError(f"sensor delay must be an integer number of samples in 0..64, got {self.delay!r}")
+
+
+def _struct_dtype(core: Core, cname: str) -> np.dtype:
+    """NumPy structured dtype with the exact layout of a C struct of primitive fields."""
+    ffi = core.ffi
+    ct = ffi.typeof(cname)
+    prim = {"double": "f8", "float": "f4", "long": f"i{ffi.sizeof('long')}", "int": "i4",
+            "unsigned int": "u4", "uint64_t": "u8", "size_t": f"u{ffi.sizeof('size_t')}"}
+    names, formats, offsets = [], [], []
+    for name, f in ct.fields:
+        if f.type.kind != "primitive":
+            raise TypeError(f"{cname}.{name} is not primitive")
+        names.append(name)
+        formats.append(prim[f.type.cname])
+        offsets.append(f.offset)
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ffi.sizeof(ct)})
+
+
+def _grid(t_end: float, dt: float) -> tuple[int, np.ndarray]:
+    if not (math.isfinite(dt) and dt > 0):
+        raise ConfigError(f"dt must be finite and > 0, got {dt}")
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise ConfigError(f"t_end must be finite and > 0, got {t_end}")
+    n = int(round(t_end / dt)) + 1
+    if n < 2:
+        raise ConfigError(f"t_end = {t_end} s is shorter than one step dt = {dt} s")
+    return n, np.arange(n) * dt
+
+
+def _plant_struct(core: Core, plant: Any, dt: float, substeps: int, y0: float) -> tuple[Any, float]:
+    """An initialised ``aia_plant *`` at rest with output y0, and the input that holds it there."""
+    if hasattr(plant, "c_plant"):
+        return plant.c_plant(core, dt, substeps, y0)
+    if not isinstance(plant, (TransferFunction, StateSpace)):
+        raise ConfigError(f"unsupported plant {plant!r}: give a TransferFunction, StateSpace or PneumaticPlant")
+    ss = plant.as_state_space()
+    n = ss.order
+    if n > core.max_order:
+        raise ConfigError(f"plant order {n} exceeds the C core's AIA_MAX_ORDER = {core.max_order}")
+    Ad, Bd, C, D = ss.discretize(dt, substeps)
+    x0 = np.zeros(n)
+    u0 = 0.0
+    if y0 != 0.0:
+        # equilibrium of the sub-step map: x = Ad x + Bd u  ->  y = (C (I-Ad)^-1 Bd + D) u
+        try:
+            g = np.linalg.solve(np.eye(n) - Ad, Bd)
+        except np.linalg.LinAlgError:
+            raise ConfigError("the plant has an integrator: it cannot start at rest at a non-zero output; "
+                              "use a reference starting at 0") from None
+        dc = float(C @ g + D)
+        if not math.isfinite(dc) or abs(dc) < 1e-300:
+            raise ConfigError("the plant's static gain is zero or infinite: it cannot rest at a non-zero output")
+        u0 = y0 / dc
+        x0 = g * u0
+    ffi = core.ffi
+    lss = ffi.new("aia_lss *")
+    A_ = ffi.new(f"{core.real}[]", [float(v) for v in Ad.ravel()])
+    B_ = ffi.new(f"{core.real}[]", [float(v) for v in Bd])
+    C_ = ffi.new(f"{core.real}[]", [float(v) for v in C])
+    X_ = ffi.new(f"{core.real}[]", [float(v) for v in x0])
+    check(core, core.lib.aia_lss_init(lss, n, A_, B_, C_, D, X_, substeps), "aia_lss_init")
+    p = ffi.new("aia_plant *")
+    check(core, core.lib.aia_plant_from_lss(p, lss), "aia_plant_from_lss")
+    return p, u0
+
+
+def _init_ctrl(core: Core, dst: Any, cfg: ControllerConfig, dt: float, u0: float) -> None:
+    st = core.lib.aia_ctrl_init(dst, cfg.c_config(dt, core))
+    if st != 0:
+        raise ConfigError(f"controller rejected: {core.message(st)}")
+    if u0 != 0.0:
+        # bumpless start at the equilibrium: the integral term carries u0
+        if cfg.ki == 0:
+            raise ConfigError("a reference starting away from 0 needs ki != 0 to hold the plant there")
+        check(core, core.lib.aia_ctrl_set_integral_term(dst, u0), "aia_ctrl_set_integral_term")
+        check(core, core.lib.aia_ctrl_set_last_output(dst, u0), "aia_ctrl_set_last_output")
+
+
+def _opts(core: Core, n: int, dt: float, sensor: Sensor, y0: float, band: float, limit: float) -> dict[str, Any]:
+    if not (math.isfinite(band) and band > 0):
+        raise ConfigError(f"settling band must be > 0 (a fraction such as 0.02), got {band}")
+    if not limit > 0:
+        raise ConfigError(f"diverge_limit must be > 0, got {limit}")
+    return {"n_steps": n, "dt": dt, "y_quantum": sensor.quantum, "noise_std": sensor.noise_std,
+            "noise_seed": sensor.seed, "delay_samples": sensor.delay, "diverge_limit": limit,
+            "y_initial": y0, "settle_band": band}
+
+
+@dataclass(frozen=True, eq=False)
+class Response:
+    """Result of one closed-loop run (named fields, like python-control's TimeResponseData).
+
+    Attributes
+    ----------
+    t, r, y, ym, u, e : ndarray
+        Time (s), reference, true plant output, measurement, control output, error r - y.
+    kp, ki, kd, eta, i_term : ndarray
+        Gains after each step, eta used by each step, integral term.
+    faults : ndarray of uint32
+        AIA_FLAG_* bits of each step (see :data:`FLAGS`).
+    summary : dict
+        The C core's summary figures (see :data:`SUMMARY_FIELDS`).
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    y: np.ndarray
+    ym: np.ndarray
+    u: np.ndarray
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    eta: np.ndarray
+    i_term: np.ndarray
+    faults: np.ndarray
+    summary: Mapping[str, float]
+    reference: Any
+    controller: Any
+    plant: Any
+    dt: float
+    label: str = ""
+
+    @property
+    def e(self) -> np.ndarray:
+        """Error r - y (true output)."""
+        return self.r - self.y
+
+    @property
+    def diverged(self) -> bool:
+        """True if the run stopped early (non-finite output or divergence limit)."""
+        return int(self.summary["diverged_at"]) >= 0
+
+    def flag_count(self, name: str) -> int:
+        """Number of samples with a flag set (name from :data:`FLAGS`)."""
+        return int(np.count_nonzero(self.faults & FLAGS[name]))
+
+    def metrics(self, **kwargs: Any) -> Any:
+        """Step metrics of this response (:func:`aiactl.metrics.step_metrics`).
+
+        Keyword arguments are passed on (settling_band, rise_limits, ess_window).
+        The step is the reference's initial -> final value; u limits come from the controller.
+        """
+        from .metrics import step_metrics
+        ref = self.reference
+        if not ref.is_step:
+            raise ConfigError(f"step metrics need a step reference, this run used {ref.describe()}")
+        c = self.controller
+        lims = (c.u_min, c.u_max) if (math.isfinite(c.u_min) or math.isfinite(c.u_max)) else None
+        kwargs.setdefault("u_limits", lims)
+        return step_metrics(self.t, self.y, r_initial=ref.r_initial, r_final=ref.r_final,
+                            u=self.u, r=self.r, **kwargs)
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write t, r, y, ym, u, e, kp, ki, kd, eta, i_term, flags as CSV (atomically)."""
+        from ._toml import atomic_write_text
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        cols = ["t", "r", "y", "ym", "u", "e", "kp", "ki", "kd", "eta", "i_term"]
+        w.writerow(cols + ["flags"])
+        data = np.column_stack([getattr(self, c) for c in cols])
+        for row, fl in zip(data, self.faults):
+            w.writerow([repr(float(v)) for v in row] + [int(fl)])
+        return atomic_write_text(path, buf.getvalue())
+
+    def plot(self, path: str | Path | None = None, *, title: str | None = None) -> Any:
+        """Output, control and gains against time; returns the matplotlib Figure (saved if path given)."""
+        from .plotting import plot_response
+        return plot_response(self, path, title=title)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Result of :func:`simulate_batch`: summary figures per run and, on request, traces.
+
+    Attributes
+    ----------
+    summary : dict of ndarray
+        One array of length n_runs per entry of :data:`SUMMARY_FIELDS`.
+    t : ndarray
+        Time grid.
+    traces : dict of ndarray or None
+        (n_runs, n_steps) arrays y, ym, u, kp, ki, kd, eta, i_term, flags.
+    labels : list of str
+    """
+
+    summary: dict[str, np.ndarray]
+    t: np.ndarray
+    traces: dict[str, np.ndarray] | None
+    labels: list[str]
+    r: np.ndarray
+    references: list[Any]
+    controllers: list[Any]
+    plants: list[Any]
+    dt: float
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+    def response(self, i: int) -> Response:
+        """Run i as a :class:`Response` (needs traces=True)."""
+        if self.traces is None:
+            raise ConfigError("this batch was run without traces; use simulate_batch(..., traces=True)")
+        tr = self.traces
+        r = self.r[i] if self.r.ndim == 2 else self.r
+        summ = {k: float(v[i]) for k, v in self.summary.items()}
+        return Response(self.t, r, tr["y"][i], tr["ym"][i], tr["u"][i], tr["kp"][i], tr["ki"][i],
+                        tr["kd"][i], tr["eta"][i], tr["i_term"][i], tr["flags"][i], summ,
+                        self.references[i], self.controllers[i], self.plants[i], self.dt, self.labels[i])
+
+    def table(self, fields: Sequence[str] = ("overshoot", "settling_time", "final_error", "iae", "itae", "max_abs_u")) -> str:
+        """Aligned text table of summary figures."""
+        w = max([len(s) for s in self.labels] + [5])
+        lines = ["run".ljust(w) + "".join(f"{f:>15}" for f in fields)]
+        for i, lab in enumerate(self.labels):
+            lines.append(lab.ljust(w) + "".join(f"{self.summary[f][i]:>15.6g}" for f in fields))
+        return "\n".join(lines)
+
+
+def _broadcast(x: Any, n: int, what: str) -> list[Any]:
+    if isinstance(x, (list, tuple)):
+        if len(x) == n:
+            return list(x)
+        if len(x) == 1:
+            return list(x) * n
+        raise ConfigError(f"{what}: got {len(x)} items for {n} runs; give 1 or {n}")
+    return [x] * n
+
+
+def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t_end: float = 10.0,
+             dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
+             settle_band: float = 0.02, diverge_limit: float = math.inf,
+             precision: str = "double", label: str = "") -> Response:
+    """Simulate one closed loop in the C core.
+
+    Parameters
+    ----------
+    plant : TransferFunction | StateSpace | PneumaticPlant
+        The plant; linear plants are discretised exactly (ZOH) at dt / substeps.
+    controller : PI | PID | AIA | NonlinearAIA
+        The controller configuration.
+    reference : float or Reference
+        A number is a step from 0 to it at t = 0.  A step starting away from 0
+        starts the plant at rest there (equilibrium input carried by the integral).
+    t_end, dt : float
+        Horizon and control period, s.
+    substeps : int
+        Plant sub-steps per control sample.
+    sensor : Sensor, optional
+        Quantisation, noise and delay of the measurement.
+    settle_band : float
+        Settling band of the summary, fraction of the step size.
+    diverge_limit : float
+        Stop when |r - y| exceeds this.
+    precision : {"double", "float"}
+        Build of the C core to run.
+
+    Returns
+    -------
+    Response
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper, simulate
+    >>> resp = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, dt=0.001)
+    >>> round(float(resp.summary["overshoot"]), 2)
+    6.6
+    """
+    res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
+                         settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
+                         traces=True, labels=[label or getattr(controller, "TYPE", "run")])
+    return res.response(0)
+
+
+def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | ControllerConfig,
+                   references: Any = 100.0, t_end: float = 10.0, dt: float = 0.001, *,
+                   substeps: int = 1, sensor: Sensor | Sequence[Sensor] | None = None,
+                   settle_band: float = 0.02, diverge_limit: float = math.inf,
+                   precision: str = "double", traces: bool = False,
+                   labels: Sequence[str] | None = None) -> BatchResult:
+    """Run many closed loops in one call into the C core.
+
+    Each of `plants`, `controllers`, `references` and `sensor` is one item
+    (shared by every run) or a sequence with one item per run.  Every run
+    gives exactly (bit for bit) what :func:`simulate` gives it.
+
+    Returns
+    -------
+    BatchResult
+        Summary figures per run, and traces if ``traces=True``.
+    """
+    core = load(precision)  # type: ignore[arg-type]
+    ffi, lib = core.ffi, core.lib
+    n_steps, t = _grid(float(t_end), float(dt))
+    dt = float(dt)
+    if not isinstance(substeps, int) or substeps < 1:
+        raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
+    ctrls_list = list(controllers) if isinstance(controllers, (list, tuple)) else [controllers]
+    if not ctrls_list:
+        raise ConfigError("no controllers given")
+    sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
+    n_runs = max([len(ctrls_list)] + list(sizes))
+    ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
+    plants_list = _broadcast(plants, n_runs, "plants")
+    refs = [as_reference(r) for r in _broadcast(references, n_runs, "references")]
+    sensors = [s or Sensor() for s in _broadcast(sensor, n_runs, "sensor")]
+    labels = list(labels) if labels is not None else [f"run{i}" for i in range(n_runs)]
+    if len(labels) != n_runs:
+        raise ConfigError(f"{len(labels)} labels for {n_runs} runs")
+
+    # references on the grid (shared when identical objects)
+    shared_ref = all(r is refs[0] or r == refs[0] for r in refs) if not any(
+        isinstance(r, np.ndarray) for r in refs) else False
+    if shared_ref:
+        r_arr = np.ascontiguousarray(refs[0].values(t), dtype=core.dtype)
+        r_stride = 0
+    else:
+        r_arr = np.ascontiguousarray(np.stack([r.values(t) for r in refs]), dtype=core.dtype)
+        r_stride = n_steps
+
+    # plants: build each distinct (plant, y0) once, then copy the bytes
+    plants_c = ffi.new("aia_plant[]", n_runs)
+    ctrls_c = ffi.new("aia_ctrl[]", n_runs)
+    psize = ffi.sizeof("aia_plant")
+    pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, psize)
+    cache: dict[tuple[int, float], tuple[bytes, float]] = {}
+    u0s = np.zeros(n_runs)
+    for i, (pl, ref) in enumerate(zip(plants_list, refs)):
+        key = (id(pl), ref.r_initial)
+        if key not in cache:
+            p, u0 = _plant_struct(core, pl, dt, substeps, ref.r_initial)
+            cache[key] = (bytes(ffi.buffer(p)), u0)
+        raw, u0s[i] = cache[key]
+        pbuf[i] = np.frombuffer(raw, dtype=np.uint8)
+    # controllers: a validated C config per distinct configuration
+    cfg_cache: dict[Any, Any] = {}
+    for i, cfg in enumerate(ctrls_list):
+        try:
+            cc = cfg_cache.get(cfg)
+        except TypeError:
+            cc = None
+        if cc is None:
+            cc = cfg.c_config(dt, core)
+            try:
+                cfg_cache[cfg] = cc
+            except TypeError:
+                pass
+        st = lib.aia_ctrl_init(ctrls_c + i, cc)
+        if st != 0:
+            raise ConfigError(f"controller {labels[i]} rejected: {core.message(st)}")
+        if u0s[i] != 0.0:
+            if cfg.ki == 0:
+                raise ConfigError("a reference starting away from 0 needs ki != 0 to hold the plant there")
+            check(core, lib.aia_ctrl_set_integral_term(ctrls_c + i, u0s[i]), "aia_ctrl_set_integral_term")
+            check(core, lib.aia_ctrl_set_last_output(ctrls_c + i, u0s[i]), "aia_ctrl_set_last_output")
+
+    # options, one per run
+    odt = _struct_dtype(core, "aia_sim_opts")
+    opts_c = ffi.new("aia_sim_opts[]", n_runs)
+    oarr = np.frombuffer(ffi.buffer(opts_c), dtype=odt)
+    for i in range(n_runs):
+        for k, v in _opts(core, n_steps, dt, sensors[i], refs[i].r_initial, settle_band, diverge_limit).items():
+            oarr[k][i] = v
+
+    # traces
+    trace_arrays: dict[str, np.ndarray] | None = None
+    traces_c = ffi.NULL
+    if traces:
+        trace_arrays = {k: np.empty((n_runs, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS}
+        trace_arrays["flags"] = np.zeros((n_runs, n_steps), dtype=np.uint32)
+        traces_c = ffi.new("aia_trace[]", n_runs)
+        base = {k: ffi.cast(f"{core.real} *", ffi.from_buffer(a)) for k, a in trace_arrays.items() if k != "flags"}
+        fbase = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
+        for i in range(n_runs):
+            tr = traces_c[i]
+            off = i * n_steps
+            for k in _TRACE_FIELDS:
+                setattr(tr, k, base[k] + off)
+            tr.flags = fbase + off
+
+    sums_c = ffi.new("aia_summary[]", n_runs)
+    r_ptr = ffi.cast(f"{core.real} *", ffi.from_buffer(r_arr))
+    st = lib.aia_sim_batch(n_runs, ctrls_c, plants_c, opts_c, 1, r_ptr, r_stride, traces_c, sums_c)
+    check(core, st, "aia_sim_batch")
+    sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
+    summary = {k: (sarr[k].astype(float) if k not in ("n_faults", "diverged_at") else sarr[k].astype(np.int64))
+               for k in SUMMARY_FIELDS}
+    if trace_arrays is not None and core.dtype != np.float64:
+        pass  # float traces stay float32: they are the C core's exact values
+    return BatchResult(summary, t, trace_arrays, labels,
+                       np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt)
