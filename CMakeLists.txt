@@ -68,6 +68,9 @@ if(AIACTL_PYTHON)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_cdef_double.h ${CMAKE_CURRENT_BINARY_DIR}/_cdef_float.h
           DESTINATION aiactl)
   install(DIRECTORY core/include/aiactl/ DESTINATION aiactl/include/aiactl)
+  # the experiment definitions travel with the package so `aiactl reproduce`
+  # works from any installation
+  install(DIRECTORY experiments/ DESTINATION aiactl/experiments)
 else()
   install(TARGETS aiactl aiactl_static LIBRARY DESTINATION lib ARCHIVE DESTINATION lib)
   install(DIRECTORY core/include/aiactl DESTINATION include)

@@ -47,3 +47,22 @@ int aia_real_size(void)
 {
     return (int)sizeof(aia_real);
 }
+
+#if AIA_REAL_IS_FLOAT
+#define AIA_REAL_NAME "float"
+#else
+#define AIA_REAL_NAME "double"
+#endif
+#if defined(__clang__)
+#define AIA_COMPILER "clang " __clang_version__
+#elif defined(__GNUC__)
+#define AIA_COMPILER "gcc " __VERSION__
+#else
+#define AIA_COMPILER "unknown compiler"
+#endif
+
+const char *aia_build_info(void)
+{
+    return "aiactl " AIA_STR(AIA_VERSION_MAJOR) "." AIA_STR(AIA_VERSION_MINOR) "." AIA_STR(AIA_VERSION_PATCH)
+           ", aia_real = " AIA_REAL_NAME ", " AIA_COMPILER;
+}

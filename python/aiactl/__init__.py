@@ -1,3 +1,29 @@
-"""aiactl: adaptive-interaction (AIA) PI control of pneumatic actuators."""
+"""aiactl: adaptive-interaction (AIA) PI control of pneumatic actuators.
+
+The controllers run in a portable C99 core (``core/``), bound through cffi;
+this package adds plants, closed-loop simulation, metrics, PSO tuning,
+system identification and the paper's reproduction.
+
+Examples
+--------
+>>> from aiactl import NonlinearAIA, PI, ipa_paper, simulate
+>>> resp = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, dt=1e-3)
+>>> resp.y.shape
+(5001,)
+"""
 
 __version__ = "0.1.0"
+
+from .controllers import AIA, PI, PID, Controller, NonlinearAIA, controller_from_toml  # noqa: E402
+from .errors import ConfigError, CoreError  # noqa: E402
+from .plants import StateSpace, TransferFunction, ipa_paper, load_plant, plant_from_toml  # noqa: E402
+from .references import ArrayReference, MultiStep, Ramp, Sine, Step  # noqa: E402
+from .simulate import FLAGS, BatchResult, Response, Sensor, simulate, simulate_batch  # noqa: E402
+
+__all__ = [
+    "__version__", "PI", "PID", "AIA", "NonlinearAIA", "Controller", "controller_from_toml",
+    "TransferFunction", "StateSpace", "ipa_paper", "load_plant", "plant_from_toml",
+    "Step", "MultiStep", "Ramp", "Sine", "ArrayReference",
+    "Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "FLAGS",
+    "ConfigError", "CoreError",
+]

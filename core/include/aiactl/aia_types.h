@@ -90,6 +90,9 @@ const char *aia_status_message(aia_status status);
 /** "major.minor.patch" of the library. */
 const char *aia_version(void);
 
+/** One line describing the build: version, aia_real, compiler. */
+const char *aia_build_info(void);
+
 /** sizeof(aia_real): 4 for the float build, 8 for the double build. */
 int aia_real_size(void);
 
