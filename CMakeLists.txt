@@ -20,6 +20,11 @@ set(AIACTL_WARN -Wall -Wextra -Werror -pedantic -ffp-contract=off)
 
 file(GLOB AIACTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/*.c)
 
+# Link-time optimisation lets the simulator inline the controller step and the
+# plant update across files (the hot loop of every run).
+include(CheckIPOSupported)
+check_ipo_supported(RESULT AIACTL_IPO OUTPUT _ipo_msg LANGUAGES C)
+
 function(aiactl_target name type)
   add_library(${name} ${type} ${AIACTL_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
@@ -28,6 +33,9 @@ function(aiactl_target name type)
     target_compile_definitions(${name} PUBLIC AIA_USE_FLOAT=1)
   endif()
   target_link_libraries(${name} PUBLIC m)
+  if(AIACTL_IPO)
+    set_property(TARGET ${name} PROPERTY INTERPROCEDURAL_OPTIMIZATION TRUE)
+  endif()
 endfunction()
 
 aiactl_target(aiactl_static STATIC)
@@ -44,6 +52,9 @@ if(AIACTL_PYTHON)
   target_compile_options(aiactl_f32 PRIVATE ${AIACTL_WARN})
   target_compile_definitions(aiactl_f32 PUBLIC AIA_USE_FLOAT=1)
   target_link_libraries(aiactl_f32 PUBLIC m)
+  if(AIACTL_IPO)
+    set_property(TARGET aiactl_f32 PROPERTY INTERPROCEDURAL_OPTIMIZATION TRUE)
+  endif()
   set_target_properties(aiactl_f32 PROPERTIES OUTPUT_NAME aiactl_core_f32)
   set(CDEF_IN ${CMAKE_CURRENT_SOURCE_DIR}/core/cffi/cdef_input.h)
   file(GLOB AIACTL_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/include/aiactl/*.h)

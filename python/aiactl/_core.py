@@ -66,7 +66,6 @@ def _search_dirs() -> list[Path]:
     return dirs
 
 
-@functools.cache
 def load(precision: Precision = "double") -> Core:
     """Load the C core of the given precision (cached).
 
@@ -86,10 +85,15 @@ def load(precision: Precision = "double") -> Core:
     CoreError
         If the shared library or its declarations cannot be found.
     """
-    import cffi
-
     if precision not in _LIBNAMES:
         raise ConfigError(f"precision must be 'double' or 'float', got {precision!r}")
+    return _load(precision)
+
+
+@functools.cache
+def _load(precision: str) -> Core:
+    import cffi
+
     for d in _search_dirs():
         cdef = d / f"_cdef_{precision}.h"
         for name in _LIBNAMES[precision]:

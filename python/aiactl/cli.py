@@ -249,7 +249,7 @@ def sim_inputs(args: argparse.Namespace) -> dict[str, Any]:
         "substeps": int(pick("substeps", args.substeps, getattr(plant, "default_substeps", 1))),
         "settle_band": float(pick("settle_band", args.settle_band, 0.02)),
         "precision": pick("precision", args.precision, "double"),
-        "diverge_limit": float(simopt.get("diverge_limit", math.inf)),
+        "diverge_limit": simopt.get("diverge_limit"),
     }
 
 

@@ -205,6 +205,9 @@ class TransferFunction:
 
     def as_state_space(self) -> StateSpace:
         """Controllable-canonical state-space realisation (order >= 1)."""
+        return _tf2ss_cached(self.num, self.den, self.name, self.input_unit, self.output_unit)
+
+    def _as_state_space(self) -> StateSpace:
         if self.order == 0:
             k = self.num[-1] / self.den[0]
             return StateSpace(((0.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit)
@@ -242,6 +245,11 @@ class TransferFunction:
                 terms.append(s)
             return " + ".join(terms).replace("+ -", "- ")
         return f"({poly(self.num)}) / ({poly(self.den)})"
+
+
+@functools.lru_cache(maxsize=256)
+def _tf2ss_cached(num: tuple, den: tuple, name: str, iu: str, ou: str) -> StateSpace:
+    return TransferFunction(num, den, name, iu, ou)._as_state_space()
 
 
 LinearPlant = Union[TransferFunction, StateSpace]

@@ -11,6 +11,7 @@ inclusive, n = round(t_end / dt) + 1 samples.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 from dataclasses import dataclass, field
@@ -73,6 +74,7 @@ class Sensor:
             raise ConfigError(f"sensor delay must be an integer number of samples in 0..64, got {self.delay!r}")
 
 
+@functools.lru_cache(maxsize=None)
 def _struct_dtype(core: Core, cname: str) -> np.dtype:
     """NumPy structured dtype with the exact layout of a C struct of primitive fields."""
     ffi = core.ffi
@@ -301,7 +303,7 @@ def _broadcast(x: Any, n: int, what: str) -> list[Any]:
 
 def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t_end: float = 10.0,
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
-             settle_band: float = 0.02, diverge_limit: float = math.inf,
+             settle_band: float = 0.02, diverge_limit: float | None = None,
              precision: str = "double", label: str = "") -> Response:
     """Simulate one closed loop in the C core.
 
@@ -322,8 +324,9 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         Quantisation, noise and delay of the measurement.
     settle_band : float
         Settling band of the summary, fraction of the step size.
-    diverge_limit : float
-        Stop when |r - y| exceeds this.
+    diverge_limit : float, optional
+        Stop the run (and report it diverged) when |r - y| exceeds this;
+        default 1000 * max(1, max |r|).  ``math.inf`` never stops.
     precision : {"double", "float"}
         Build of the C core to run.
 
@@ -347,7 +350,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
 def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | ControllerConfig,
                    references: Any = 100.0, t_end: float = 10.0, dt: float = 0.001, *,
                    substeps: int = 1, sensor: Sensor | Sequence[Sensor] | None = None,
-                   settle_band: float = 0.02, diverge_limit: float = math.inf,
+                   settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
                    labels: Sequence[str] | None = None) -> BatchResult:
     """Run many closed loops in one call into the C core.
@@ -389,6 +392,9 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     else:
         r_arr = np.ascontiguousarray(np.stack([r.values(t) for r in refs]), dtype=core.dtype)
         r_stride = n_steps
+
+    if diverge_limit is None:
+        diverge_limit = 1000.0 * max(1.0, float(np.max(np.abs(r_arr))))
 
     # plants: build each distinct (plant, y0) once, then copy the bytes
     plants_c = ffi.new("aia_plant[]", n_runs)
