@@ -349,6 +349,16 @@ static aia_real aia_adapt_gain(aia_real k, aia_real k0, aia_real g_y, aia_real d
 
 #define AIA_LIMIT_FLAGS ((unsigned int)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW | AIA_FLAG_SLEW))
 
+/* Internal overflow (finite r, y but a non-finite u_unsat): handled like a
+ * non-finite input, with the fault policy, and the state is kept. */
+static aia_status aia_step_overflow(aia_ctrl *c, aia_real *u_out)
+{
+    c->flags = AIA_FLAG_FAULT | AIA_FLAG_GAIN_OVERFLOW;
+    c->n_faults++;
+    *u_out = (c->cfg.fault_policy == AIA_FAULT_SAFE) ? c->cfg.u_safe : c->u;
+    return AIA_WARN_NONFINITE_INPUT;
+}
+
 aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
 {
     const aia_ctrl_config *cfg;
@@ -402,11 +412,7 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
         u_unsat = u_unsat + dterm;
     }
     if (!isfinite(u_unsat)) {
-        /* internal overflow: treat like a fault, keep the state */
-        c->flags = AIA_FLAG_FAULT | AIA_FLAG_GAIN_OVERFLOW;
-        c->n_faults++;
-        *u_out = c->u;
-        return AIA_WARN_NONFINITE_INPUT;
+        return aia_step_overflow(c, u_out);
     }
 
     /* 6. limits */
@@ -423,6 +429,10 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
                 u_unsat = p + iterm;
                 if (pid) {
                     u_unsat = u_unsat + dterm;
+                }
+                if (!isfinite(u_unsat)) {
+                    /* K_i I_{k-1} can overflow where K_i I_k did not */
+                    return aia_step_overflow(c, u_out);
                 }
                 flags &= ~AIA_LIMIT_FLAGS;
                 u = aia_limit_output(c, u_unsat, &flags);

@@ -131,7 +131,8 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
         if (st != AIA_OK) {
             return st;
         }
-        if (!isfinite(y) || !(fabs((double)(r[k] - y)) <= (double)opts->diverge_limit)) {
+        /* a non-finite r_k is not a divergence: the controller reports it as a fault */
+        if (!isfinite(y) || fabs((double)(r[k] - y)) > (double)opts->diverge_limit) {
             diverged_at = k;
             break;
         }

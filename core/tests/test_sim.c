@@ -1,0 +1,658 @@
+/*
+ * Simulator tests: a linear closed loop against the exact discrete closed-loop
+ * response computed independently (augmented state-space matrix iterated in
+ * long double), the summary figures against sums computed here from the trace,
+ * aia_sim_batch against aia_sim_run (bit for bit, with shared and per-run
+ * options and references), the sensor (quantisation, delay, seeded noise),
+ * divergence detection, faults in the reference and the plant/sim validation.
+ */
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "aia_test.h"
+
+#define N 3000
+
+/* Second-order discrete plant (forward-Euler image of 1/(s^2 + 1.4 s + 1) at
+ * h = 0.01 s; any stable 2x2 system would do).  D != 0 in the second case
+ * makes the plant biproper: y_k = C x_k + D u_{k-1}. */
+static const aia_real A2[4] = {1.0, 0.01, -0.01, 0.986};
+static const aia_real B2[2] = {0.00005, 0.01};
+static const aia_real C2a[2] = {1.0, 0.0};
+static const aia_real C2b[2] = {1.0, 0.5};
+
+static void make_lss_plant(aia_plant *p, const aia_real *C, aia_real D, const aia_real *x0)
+{
+    aia_lss l;
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 2, A2, B2, C, D, x0, 1), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(p, &l), AIA_OK);
+}
+
+typedef struct {
+    aia_real y[N], ym[N], u[N], kp[N], ki[N], kd[N], eta[N], it[N];
+    unsigned int flags[N];
+} trace_buf;
+
+static void trace_bind(aia_trace *t, trace_buf *b)
+{
+    t->y = b->y;
+    t->ym = b->ym;
+    t->u = b->u;
+    t->kp = b->kp;
+    t->ki = b->ki;
+    t->kd = b->kd;
+    t->eta = b->eta;
+    t->i_term = b->it;
+    t->flags = b->flags;
+}
+
+/* The exact closed loop of a PI (no safeguards) on the plant above.
+ * Augmented state z_k = [x_k (2); I_{k-1}; u_{k-1}], a = kp + ki dt:
+ *   y_k = C x_k + D u_{k-1},  e_k = r_k - y_k,
+ *   I_k = I_{k-1} + dt e_k,   u_k = kp e_k + ki I_k = a e_k + ki I_{k-1},
+ *   x_{k+1} = A x_k + B u_k
+ * =>  z_{k+1} = M z_k + Nv r_k with
+ *   M = [ A - a B C   ki B   -a D B ]      Nv = [ a B ]
+ *       [ -dt C       1      -dt D  ]           [ dt  ]
+ *       [ -a C        ki     -a D   ]           [ a   ]
+ * and y_k = [C 0 D] z_k, u_k = z_{k+1}[3]. */
+static void exact_closed_loop(const aia_real *Cp, double D, double kp, double ki, double dt,
+                              const double *x0, double u_init, const aia_real *r, long double *y,
+                              long double *u)
+{
+    long double M[4][4], Nv[4], z[4], zn[4];
+    long double a = (long double)kp + (long double)ki * (long double)dt;
+    long double A[2][2], B[2], C[2];
+    int i, j, k;
+    for (i = 0; i < 2; i++) {
+        for (j = 0; j < 2; j++) {
+            A[i][j] = (long double)A2[i * 2 + j];
+        }
+        B[i] = (long double)B2[i];
+        C[i] = (long double)Cp[i];
+    }
+    for (i = 0; i < 2; i++) {
+        for (j = 0; j < 2; j++) {
+            M[i][j] = A[i][j] - a * B[i] * C[j];
+        }
+        M[i][2] = (long double)ki * B[i];
+        M[i][3] = -a * (long double)D * B[i];
+        Nv[i] = a * B[i];
+    }
+    M[2][0] = -(long double)dt * C[0];
+    M[2][1] = -(long double)dt * C[1];
+    M[2][2] = 1;
+    M[2][3] = -(long double)dt * (long double)D;
+    Nv[2] = (long double)dt;
+    M[3][0] = -a * C[0];
+    M[3][1] = -a * C[1];
+    M[3][2] = (long double)ki;
+    M[3][3] = -a * (long double)D;
+    Nv[3] = a;
+    z[0] = (long double)x0[0];
+    z[1] = (long double)x0[1];
+    z[2] = 0;
+    z[3] = (long double)u_init;
+    for (k = 0; k < N; k++) {
+        y[k] = C[0] * z[0] + C[1] * z[1] + (long double)D * z[3];
+        for (i = 0; i < 4; i++) {
+            long double acc = Nv[i] * (long double)r[k];
+            for (j = 0; j < 4; j++) {
+                acc += M[i][j] * z[j];
+            }
+            zn[i] = acc;
+        }
+        memcpy(z, zn, sizeof z);
+        u[k] = z[3];
+    }
+}
+
+static void test_closed_loop_exact(void)
+{
+    static aia_real r[N];
+    static trace_buf tb;
+    static long double ye[N], ue[N];
+    int variant;
+    for (variant = 0; variant < 2; variant++) {
+        aia_ctrl_config cfg;
+        aia_ctrl c;
+        aia_plant p;
+        aia_sim_opts o;
+        aia_trace tr;
+        aia_summary s;
+        const aia_real *Cp = variant ? C2b : C2a;
+        const aia_real D = variant ? (aia_real)0.1 : 0;
+        const aia_real x0r[2] = {(aia_real)0.2, (aia_real)-0.1};
+        const double x0[2] = {(double)x0r[0], (double)x0r[1]};
+        double maxy = 0, maxu = 0, erry = 0, erru = 0;
+        int k;
+        for (k = 0; k < N; k++) {
+            r[k] = (k < N / 2) ? 1 : (aia_real)-0.5; /* a step and a step back */
+        }
+        aia_ctrl_config_default(&cfg);
+        cfg.dt = (aia_real)0.01;
+        cfg.kp = 2;
+        cfg.ki = 1;
+        cfg.u_initial = variant ? (aia_real)0.3 : 0;
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+        make_lss_plant(&p, Cp, D, x0r);
+        aia_sim_opts_default(&o, N, cfg.dt);
+        trace_bind(&tr, &tb);
+        AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, &s), AIA_OK);
+        exact_closed_loop(Cp, (double)D, (double)cfg.kp, (double)cfg.ki, (double)cfg.dt, x0,
+                          (double)cfg.u_initial, r, ye, ue);
+        for (k = 0; k < N; k++) {
+            if (fabs((double)ye[k]) > maxy) maxy = fabs((double)ye[k]);
+            if (fabs((double)ue[k]) > maxu) maxu = fabs((double)ue[k]);
+        }
+        for (k = 0; k < N; k++) {
+            double dy = fabs((double)tb.y[k] - (double)ye[k]) / maxy;
+            double du = fabs((double)tb.u[k] - (double)ue[k]) / maxu;
+            if (dy > erry) erry = dy;
+            if (du > erru) erru = du;
+        }
+        printf("    variant %d: max relative error y %.2e, u %.2e (max|y| %.3f)\n", variant, erry,
+               erru, maxy);
+        AIA_CHECK(erry <= AIA_TOL(1e-12, 1e-4));
+        AIA_CHECK(erru <= AIA_TOL(1e-12, 1e-4));
+        /* the loop really moved: tracking of r = 1 then -0.5 */
+        AIA_CHECK(fabs((double)tb.y[N / 2 - 1] - 1.0) < 0.05);
+        AIA_CHECK(fabs((double)tb.y[N - 1] + 0.5) < 0.05);
+        /* ym == y without sensor effects; gains constant; eta 0 */
+        AIA_CHECK(memcmp(tb.y, tb.ym, sizeof tb.y) == 0);
+        AIA_CHECK(tb.kp[N - 1] == cfg.kp && tb.eta[N - 1] == 0);
+    }
+}
+
+/* ---------------------------------------------------------------- summary */
+
+static void test_summary(void)
+{
+    static aia_real r[N];
+    static trace_buf tb;
+    int variant;
+    for (variant = 0; variant < 2; variant++) {
+        aia_ctrl_config cfg;
+        aia_ctrl c;
+        aia_plant p;
+        aia_sim_opts o;
+        aia_trace tr;
+        aia_summary s;
+        double dt, y0 = 0, rf, delta, sg, band;
+        double iae = 0, ise = 0, itae = 0, itse = 0, os = 0, maxu = 0;
+        double t10 = NAN, t90 = NAN, settle;
+        long last_out = -1, nsat = 0;
+        int k;
+        const double tol = AIA_TOL(1e-12, 2e-4);
+
+        aia_ctrl_config_default(&cfg);
+        cfg.dt = (aia_real)0.01;
+        cfg.kp = 3;
+        cfg.ki = 2;
+        if (variant == 1) { /* AIA with saturation, a negative step */
+            cfg.adapt = AIA_ADAPT_FIXED;
+            cfg.eta = (aia_real)0.2;
+            cfg.u_min = -3;
+            cfg.u_max = 3;
+            cfg.antiwindup = AIA_AW_CONDITIONAL;
+        }
+        for (k = 0; k < N; k++) {
+            r[k] = variant ? (aia_real)-2 : 1;
+        }
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+        make_lss_plant(&p, C2a, 0, NULL);
+        aia_sim_opts_default(&o, N, cfg.dt);
+        o.y_initial = 0;
+        trace_bind(&tr, &tb);
+        AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, &s), AIA_OK);
+
+        /* the figures from the trace, in double, following the definitions
+         * of aia_sim.h (trapezoidal rule, t_k = k dt) */
+        dt = (double)cfg.dt;
+        rf = (double)r[N - 1];
+        delta = rf - y0;
+        sg = delta >= 0 ? 1 : -1;
+        band = 0.02 * fabs(delta);
+        for (k = 0; k < N; k++) {
+            double y = (double)tb.y[k], e = (double)r[k] - y, t = k * dt;
+            if (k > 0) {
+                double ep = (double)r[k - 1] - (double)tb.y[k - 1], tp = (k - 1) * dt;
+                iae += 0.5 * dt * (fabs(ep) + fabs(e));
+                ise += 0.5 * dt * (ep * ep + e * e);
+                itae += 0.5 * dt * (tp * fabs(ep) + t * fabs(e));
+                itse += 0.5 * dt * (tp * ep * ep + t * e * e);
+            }
+            if (sg * (y - rf) > os) os = sg * (y - rf);
+            if (fabs(y - rf) > band) last_out = k;
+            if (isnan(t10) && sg * (y - (y0 + 0.1 * delta)) >= 0) {
+                double yp = (double)tb.y[k - 1];
+                t10 = (k - 1) * dt + dt * ((y0 + 0.1 * delta) - yp) / (y - yp);
+            }
+            if (isnan(t90) && sg * (y - (y0 + 0.9 * delta)) >= 0) {
+                double yp = (double)tb.y[k - 1];
+                t90 = (k - 1) * dt + dt * ((y0 + 0.9 * delta) - yp) / (y - yp);
+            }
+            if (fabs((double)tb.u[k]) > maxu) maxu = fabs((double)tb.u[k]);
+            if (tb.flags[k] & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) nsat++;
+        }
+        settle = (last_out == N - 1) ? NAN : (last_out + 1) * dt;
+        printf("    variant %d: iae %.6f ise %.6f itae %.6f itse %.6f os %.3f%% rise %.4f "
+               "settle %.3f sat %.2f s\n",
+               variant, iae, ise, itae, itse, 100 * os / fabs(delta), t90 - t10, settle,
+               nsat * dt);
+        AIA_CHECK(os > 0 && last_out > 10); /* there is an overshoot and a transient */
+        AIA_CHECK_NEAR(s.iae, iae, tol);
+        AIA_CHECK_NEAR(s.ise, ise, tol);
+        AIA_CHECK_NEAR(s.itae, itae, tol);
+        AIA_CHECK_NEAR(s.itse, itse, tol);
+        AIA_CHECK_NEAR(s.overshoot, 100 * os / fabs(delta), tol * 100);
+        AIA_CHECK_NEAR(s.rise_time, t90 - t10, AIA_TOL(1e-10, 1e-3));
+        AIA_CHECK_NEAR(s.settling_time, settle, AIA_TOL(1e-12, 1e-6));
+        AIA_CHECK_NEAR(s.final_error, fabs(rf - (double)tb.y[N - 1]), tol);
+        AIA_CHECK_NEAR(s.max_abs_u, maxu, 0);
+        AIA_CHECK_NEAR(s.time_saturated, nsat * dt, AIA_TOL(1e-12, 1e-5));
+        AIA_CHECK(variant == 0 ? nsat == 0 : nsat > 10);
+        AIA_CHECK(s.final_kp == tb.kp[N - 1] && s.final_ki == tb.ki[N - 1]);
+        AIA_CHECK(s.n_faults == 0 && s.diverged_at == -1);
+    }
+}
+
+/* ------------------------------------------------------------------ batch */
+
+#define NB 6
+#define NBS 800
+
+static void setup_batch(aia_ctrl *c, aia_plant *p, aia_sim_opts *o, aia_real *r)
+{
+    int i, k;
+    for (i = 0; i < NB; i++) {
+        aia_ctrl_config cfg;
+        aia_real x0[2];
+        aia_ctrl_config_default(&cfg);
+        cfg.dt = (aia_real)0.01;
+        cfg.kp = (aia_real)(1 + 0.5 * i);
+        cfg.ki = (aia_real)(0.5 + 0.3 * i);
+        cfg.kd = (aia_real)0.05;
+        cfg.deriv = i % 3;
+        cfg.adapt = i % 3;
+        cfg.eta = (aia_real)0.4;
+        cfg.k_n = (aia_real)0.3;
+        cfg.e_max = 2;
+        if (i >= 3) {
+            cfg.u_min = -3;
+            cfg.u_max = 3;
+            cfg.slew_rate = 50;
+            cfg.antiwindup = i % 3;
+        }
+        if (i == 5) {
+            cfg.kp = -20; /* positive feedback: diverges */
+            cfg.kp_min = -30;
+            cfg.adapt = AIA_ADAPT_NONE;
+            cfg.u_min = -INFINITY;
+            cfg.u_max = INFINITY;
+        }
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c[i], &cfg), AIA_OK);
+        x0[0] = (aia_real)(0.1 * i);
+        x0[1] = 0;
+        make_lss_plant(&p[i], i % 2 ? C2b : C2a, i % 2 ? (aia_real)0.05 : 0, x0);
+        aia_sim_opts_default(&o[i], NBS, cfg.dt);
+        o[i].diverge_limit = 50;
+        if (i == 2 || i == 4) {
+            o[i].noise_std = (aia_real)0.01;
+            o[i].noise_seed = (uint64_t)(100 + i);
+            o[i].delay_samples = i;
+            o[i].y_quantum = (aia_real)0.005;
+        }
+        for (k = 0; k < NBS; k++) {
+            r[i * NBS + k] = (aia_real)((k < NBS / 3) ? 1 + 0.2 * i : -0.5);
+        }
+    }
+}
+
+static void test_batch(void)
+{
+    static aia_ctrl cb[NB], cs[NB];
+    static aia_plant pb[NB], ps[NB];
+    static aia_sim_opts o[NB];
+    static aia_real r[NB * NBS];
+    static aia_real yb[NB][NBS], ub[NB][NBS], ys[NB][NBS], us[NB][NBS], kb[NB][NBS],
+        ks[NB][NBS];
+    static unsigned int fb[NB][NBS], fs[NB][NBS];
+    aia_trace tb[NB], ts[NB];
+    aia_summary sb[NB], ss[NB];
+    int variant, i;
+    for (variant = 0; variant < 4; variant++) {
+        size_t ostride = (variant & 1) ? 1 : 0, rstride = (variant & 2) ? NBS : 0;
+        setup_batch(cb, pb, o, r);
+        memcpy(cs, cb, sizeof cb);
+        memcpy(ps, pb, sizeof pb);
+        memset(sb, 0, sizeof sb);
+        memset(ss, 0, sizeof ss);
+        memset(tb, 0, sizeof tb);
+        memset(ts, 0, sizeof ts);
+        for (i = 0; i < NB; i++) {
+            tb[i].y = yb[i];
+            tb[i].u = ub[i];
+            tb[i].ki = kb[i];
+            tb[i].flags = fb[i];
+            ts[i].y = ys[i];
+            ts[i].u = us[i];
+            ts[i].ki = ks[i];
+            ts[i].flags = fs[i];
+        }
+        AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, ostride, r, rstride, tb, sb), AIA_OK);
+        for (i = 0; i < NB; i++) {
+            aia_status st = aia_sim_run(&cs[i], &ps[i], o + i * ostride, r + i * rstride, &ts[i],
+                                        &ss[i]);
+            AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
+        }
+        AIA_CHECK(memcmp(yb, ys, sizeof yb) == 0);
+        AIA_CHECK(memcmp(ub, us, sizeof ub) == 0);
+        AIA_CHECK(memcmp(kb, ks, sizeof kb) == 0);
+        AIA_CHECK(memcmp(fb, fs, sizeof fb) == 0);
+        AIA_CHECK(memcmp(sb, ss, sizeof sb) == 0);
+        AIA_CHECK(memcmp(cb, cs, sizeof cb) == 0);
+        AIA_CHECK(memcmp(pb, ps, sizeof pb) == 0);
+        /* the runs differ from each other, and run 5 diverged */
+        AIA_CHECK(memcmp(yb[0], yb[1], sizeof yb[0]) != 0);
+        AIA_CHECK(sb[5].diverged_at > 0 && isnan(sb[5].iae));
+        AIA_CHECK(sb[0].diverged_at == -1 && isfinite(sb[0].iae));
+
+        /* summaries only (no traces): same figures */
+        setup_batch(cb, pb, o, r);
+        memset(sb, 0, sizeof sb);
+        AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, ostride, r, rstride, NULL, sb), AIA_OK);
+        AIA_CHECK(memcmp(sb, ss, sizeof sb) == 0);
+    }
+    /* errors: NULL, and the first bad run stops the batch */
+    setup_batch(cb, pb, o, r);
+    AIA_CHECK_EQ_INT(aia_sim_batch(0, NULL, NULL, NULL, 0, NULL, 0, NULL, NULL), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, 1, NULL, 0, NULL, NULL), AIA_ERR_NULL);
+    o[3].n_steps = 0;
+    AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, 1, r, NBS, NULL, sb), AIA_ERR_SIM_OPTIONS);
+}
+
+/* ----------------------------------------------------------------- sensor */
+
+static void sensor_run(const aia_sim_opts *o, aia_real *y, aia_real *ym, aia_real *u)
+{
+    static aia_real r[N];
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_plant p;
+    aia_trace tr;
+    int k;
+    for (k = 0; k < o->n_steps; k++) {
+        r[k] = 1;
+    }
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = o->dt;
+    cfg.kp = 2;
+    cfg.ki = 1;
+    aia_ctrl_init(&c, &cfg);
+    make_lss_plant(&p, C2a, 0, NULL);
+    memset(&tr, 0, sizeof tr);
+    tr.y = y;
+    tr.ym = ym;
+    tr.u = u;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, o, r, &tr, NULL), AIA_OK);
+}
+
+static void test_sensor(void)
+{
+    static aia_real y[N], ym[N], u[N], y2[N], ym2[N], u2[N];
+    aia_sim_opts o;
+    int k, d, ok;
+    double m = 0, v = 0;
+    const aia_real q = (aia_real)0.01;
+
+    /* quantisation: ym = q round(y/q), |ym - y| <= q/2 */
+    aia_sim_opts_default(&o, N, (aia_real)0.01);
+    o.y_quantum = q;
+    sensor_run(&o, y, ym, u);
+    ok = 1;
+    for (k = 0; k < N; k++) {
+        aia_real want = q * (aia_real)round((double)(y[k] / q));
+        ok = ok && aia_test_same_bits(ym[k], want) &&
+             fabs((double)(ym[k] - y[k])) <= 0.5 * (double)q * (1 + 1e-5);
+        ok = ok && fabs((double)ym[k] / (double)q - round((double)ym[k] / (double)q)) < 1e-4;
+    }
+    AIA_CHECK(ok);
+
+    /* delay: ym_k = y_{k-d} (the first d samples see y_0) */
+    for (d = 1; d <= AIA_MAX_DELAY; d += 21) {
+        aia_sim_opts_default(&o, N, (aia_real)0.01);
+        o.delay_samples = d;
+        sensor_run(&o, y, ym, u);
+        ok = 1;
+        for (k = 0; k < N; k++) {
+            ok = ok && aia_test_same_bits(ym[k], k >= d ? y[k - d] : y[0]);
+        }
+        AIA_CHECK_MSG(ok, "delay %d", d);
+    }
+
+    /* seeded noise: same seed same trace, another seed another trace,
+     * N(0, sigma^2) statistics */
+    aia_sim_opts_default(&o, N, (aia_real)0.01);
+    o.noise_std = (aia_real)0.05;
+    o.noise_seed = 12345;
+    sensor_run(&o, y, ym, u);
+    sensor_run(&o, y2, ym2, u2);
+    AIA_CHECK(memcmp(ym, ym2, sizeof ym) == 0 && memcmp(u, u2, sizeof u) == 0);
+    o.noise_seed = 12346;
+    sensor_run(&o, y2, ym2, u2);
+    AIA_CHECK(memcmp(ym, ym2, sizeof ym) != 0);
+    for (k = 0; k < N; k++) {
+        double n = (double)ym[k] - (double)y[k];
+        m += n;
+        v += n * n;
+    }
+    m /= N;
+    v = sqrt(v / N - m * m);
+    printf("    noise: mean %.4f std %.4f (want 0, 0.05)\n", m, v);
+    AIA_CHECK(fabs(m) < 4 * 0.05 / sqrt((double)N));
+    AIA_CHECK(fabs(v - 0.05) < 0.004);
+
+    /* delay + noise + quantum together: reproducible */
+    o.delay_samples = 5;
+    o.y_quantum = q;
+    sensor_run(&o, y, ym, u);
+    sensor_run(&o, y2, ym2, u2);
+    AIA_CHECK(memcmp(ym, ym2, sizeof ym) == 0 && memcmp(y, y2, sizeof y) == 0);
+}
+
+/* ------------------------------------------------------------- divergence */
+
+static void test_divergence(void)
+{
+    static aia_real r[200], y[200], u[200], kp[200];
+    static unsigned int fl[200];
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_lss l;
+    aia_plant p;
+    aia_sim_opts o;
+    aia_trace tr;
+    aia_summary s;
+    const aia_real a1 = (aia_real)1.1, b1 = 1, c1 = 1, one = 1;
+    const aia_real ahuge = (aia_real)1e30;
+    int k, ok;
+    long want;
+
+    for (k = 0; k < 200; k++) {
+        r[k] = 0;
+    }
+    aia_ctrl_config_default(&cfg);
+    cfg.kp = 0; /* open loop: u = 0 */
+    aia_ctrl_init(&c, &cfg);
+    /* x_{k+1} = 1.1 x_k, x_0 = 1: |r - y| = 1.1^k > 100 first at k = 49
+     * (1.1^48 = 97.0, 1.1^49 = 106.7) */
+    aia_lss_init(&l, 1, &a1, &b1, &c1, 0, &one, 1);
+    aia_plant_from_lss(&p, &l);
+    aia_sim_opts_default(&o, 200, cfg.dt);
+    o.diverge_limit = 100;
+    memset(&tr, 0, sizeof tr);
+    tr.y = y;
+    tr.u = u;
+    tr.kp = kp;
+    tr.flags = fl;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, &s), AIA_WARN_DIVERGED);
+    AIA_CHECK_EQ_INT(s.diverged_at, 49);
+    ok = 1;
+    for (k = 0; k < 200; k++) {
+        if (k < 49) {
+            ok = ok && isfinite(y[k]) && u[k] == 0 && fl[k] == 0;
+        } else {
+            ok = ok && isnan(y[k]) && isnan(u[k]) && isnan(kp[k]) && fl[k] == 0;
+        }
+    }
+    AIA_CHECK(ok);
+    AIA_CHECK(isnan(s.iae) && isnan(s.ise) && isnan(s.itae) && isnan(s.itse));
+    AIA_CHECK(isnan(s.overshoot) && isnan(s.rise_time) && isnan(s.settling_time));
+    AIA_CHECK(isnan(s.final_error) && isnan(s.max_abs_u) && isnan(s.time_saturated));
+
+    /* a non-finite output stops the run even without a limit: x grows by
+     * 1e30 a sample, overflowing at k = 11 (double) or k = 2 (float) */
+    aia_ctrl_init(&c, &cfg);
+    aia_lss_init(&l, 1, &ahuge, &b1, &c1, 0, &one, 1);
+    aia_plant_from_lss(&p, &l);
+    aia_sim_opts_default(&o, 200, cfg.dt);
+    want = AIA_REAL_IS_FLOAT ? 2 : 11;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, &s), AIA_WARN_DIVERGED);
+    AIA_CHECK_EQ_INT(s.diverged_at, want);
+    AIA_CHECK(isfinite(y[want - 1]) && isnan(y[want]));
+}
+
+/* A NaN in the reference is a controller fault, not a divergence. */
+static void test_reference_fault(void)
+{
+    static aia_real r[500], u[500];
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_plant p;
+    aia_sim_opts o;
+    aia_trace tr;
+    aia_summary s;
+    int k;
+    for (k = 0; k < 500; k++) {
+        r[k] = 1;
+    }
+    r[100] = (aia_real)NAN;
+    r[101] = (aia_real)INFINITY;
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = (aia_real)0.01;
+    cfg.kp = 2;
+    cfg.ki = 1;
+    aia_ctrl_init(&c, &cfg);
+    make_lss_plant(&p, C2a, 0, NULL);
+    aia_sim_opts_default(&o, 500, cfg.dt);
+    memset(&tr, 0, sizeof tr);
+    tr.u = u;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, &s), AIA_OK);
+    AIA_CHECK_EQ_INT(s.n_faults, 2);
+    AIA_CHECK_EQ_INT(s.diverged_at, -1);
+    AIA_CHECK(u[100] == u[99] && u[101] == u[99]); /* held */
+    AIA_CHECK(isfinite(u[499]));
+}
+
+/* ------------------------------------------------------------- validation */
+
+static void test_sim_validation(void)
+{
+    static aia_real r[10];
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_lss l;
+    aia_plant p;
+    aia_sim_opts o, bad;
+    aia_real Abad[4] = {1, 0, 0, 1}, Bv[2] = {0, 1}, Cv[2] = {1, 0};
+    aia_real y;
+    memset(r, 0, sizeof r);
+    aia_ctrl_config_default(&cfg);
+    aia_ctrl_init(&c, &cfg);
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 0, Abad, Bv, Cv, 0, NULL, 1), AIA_ERR_PLANT_ORDER);
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, AIA_MAX_ORDER + 1, Abad, Bv, Cv, 0, NULL, 1),
+                     AIA_ERR_PLANT_ORDER);
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 2, Abad, Bv, Cv, 0, NULL, 0), AIA_ERR_SUBSTEPS);
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 2, NULL, Bv, Cv, 0, NULL, 1), AIA_ERR_NULL);
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 2, Abad, Bv, Cv, (aia_real)NAN, NULL, 1),
+                     AIA_ERR_PLANT_VALUE);
+    Abad[3] = (aia_real)INFINITY;
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 2, Abad, Bv, Cv, 0, NULL, 1), AIA_ERR_PLANT_VALUE);
+    Abad[3] = 1;
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 2, Abad, Bv, Cv, 0, NULL, 1), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+    aia_sim_opts_default(&o, 10, cfg.dt);
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, NULL), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_sim_run(NULL, &p, &o, r, NULL, NULL), AIA_ERR_NULL);
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, NULL, NULL, NULL), AIA_ERR_NULL);
+    bad = o; bad.n_steps = 0;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_SIM_OPTIONS);
+    bad = o; bad.y_quantum = -1;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_SIM_OPTIONS);
+    bad = o; bad.noise_std = (aia_real)NAN;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_SIM_OPTIONS);
+    bad = o; bad.delay_samples = AIA_MAX_DELAY + 1;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_SIM_OPTIONS);
+    bad = o; bad.delay_samples = -1;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_SIM_OPTIONS);
+    bad = o; bad.diverge_limit = 0;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_SIM_OPTIONS);
+    bad = o; bad.settle_band = 0;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_SIM_OPTIONS);
+    bad = o; bad.dt = 0;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_DT);
+    bad = o; bad.dt = (aia_real)0.002;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &bad, r, NULL, NULL), AIA_ERR_DT_MISMATCH);
+    p.kind = 7;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, NULL), AIA_ERR_PLANT_KIND);
+    AIA_CHECK_EQ_INT(aia_plant_output(&p, 0, &y), AIA_ERR_PLANT_KIND);
+    AIA_CHECK_EQ_INT(aia_plant_advance(&p, 0, cfg.dt), AIA_ERR_PLANT_KIND);
+    /* an uninitialised controller is refused */
+    aia_plant_from_lss(&p, &l);
+    memset(&c, 0, sizeof c);
+    c.cfg.dt = cfg.dt;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, NULL), AIA_ERR_STATE);
+}
+
+/* Sub-steps: a plant sampled at h = dt/2 with two sub-steps equals the plant
+ * with the squared matrices (A^2, (A + I) B) at dt. */
+static void test_substeps_reset(void)
+{
+    const aia_real A[1] = {(aia_real)0.9}, B[1] = {(aia_real)0.1}, C[1] = {1};
+    const aia_real A2s[1] = {(aia_real)0.81}, B2s[1] = {(aia_real)0.19};
+    aia_lss l1, l2;
+    aia_plant p1, p2;
+    aia_real y1, y2;
+    int k, ok = 1;
+    aia_lss_init(&l1, 1, A, B, C, 0, NULL, 2);
+    aia_lss_init(&l2, 1, A2s, B2s, C, 0, NULL, 1);
+    aia_plant_from_lss(&p1, &l1);
+    aia_plant_from_lss(&p2, &l2);
+    for (k = 0; k < 50; k++) {
+        aia_plant_advance(&p1, 1, 0);
+        aia_plant_advance(&p2, 1, 0);
+        aia_plant_output(&p1, 0, &y1);
+        aia_plant_output(&p2, 0, &y2);
+        ok = ok && aia_test_near((double)y1, (double)y2, AIA_TOL(1e-14, 1e-6));
+    }
+    AIA_CHECK(ok);
+    AIA_CHECK_EQ_INT(aia_plant_reset(&p1), AIA_OK);
+    aia_plant_output(&p1, 0, &y1);
+    AIA_CHECK(y1 == 0);
+}
+
+int main(void)
+{
+    AIA_RUN(test_closed_loop_exact);
+    AIA_RUN(test_summary);
+    AIA_RUN(test_batch);
+    AIA_RUN(test_sensor);
+    AIA_RUN(test_divergence);
+    AIA_RUN(test_reference_fault);
+    AIA_RUN(test_sim_validation);
+    AIA_RUN(test_substeps_reset);
+    return AIA_TEST_END();
+}
