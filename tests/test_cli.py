@@ -1,0 +1,103 @@
+"""The command line: outputs, JSON, exit codes and clear errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from aiactl.cli import main
+
+
+def run(args, capsys):
+    code = main(args)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_simulate_writes_outputs_and_json(tmp_path, capsys):
+    code, out, err = run(["simulate", "--kp", "27", "--ki", "3.5", "--t-end", "2", "--out", str(tmp_path)], capsys)
+    assert code == 0, err
+    assert "overshoot" in out
+    for f in ("response.csv", "metrics.json", "response.png", "config.toml"):
+        assert (tmp_path / f).stat().st_size > 0
+    payload = json.loads((tmp_path / "metrics.json").read_text())
+    assert payload["metrics"]["overshoot"] == pytest.approx(6.68, abs=0.05)
+    # the written config reproduces the run
+    code, out2, _ = run(["simulate", "--config", str(tmp_path / "config.toml"), "--json"], capsys)
+    assert code == 0
+    assert json.loads(out2)["metrics"]["overshoot"] == payload["metrics"]["overshoot"]
+
+
+def test_info_and_help(capsys):
+    code, out, _ = run(["info", "--json"], capsys)
+    assert code == 0 and json.loads(out)["float"]["sizeof_real"] == 4
+    for verb in ("simulate", "info"):
+        with pytest.raises(SystemExit) as exc:
+            main([verb, "--help"])
+        assert exc.value.code == 0
+
+
+def test_module_entry_point_runs():
+    r = subprocess.run([sys.executable, "-m", "aiactl", "info"], capture_output=True, text=True)
+    assert r.returncode == 0 and "aia_real = double" in r.stdout
+
+
+BAD_TOML = {
+    "syntax": ("[controller\ntype = 'pi'\n", r"malformed TOML.*line 1"),
+    "unknown_table": ("[controler]\ntype = 'pi'\n", r"unknown table"),
+    "unknown_key": ("[controller]\ntype = 'pi'\nkq = 3\n", r"\[controller\].*unknown key.*kq"),
+    "bad_type": ("[controller]\ntype = 'lqr'\n", r"type must be one of"),
+    "bad_value": ("[controller]\ntype = 'aia'\neta = -1.0\n", r"eta must be >= 0"),
+    "string_gain": ("[controller]\ntype = 'pi'\nkp = 'high'\n", r"kp must be a number"),
+    "improper_tf": ("[controller]\ntype='pi'\n[plant]\nkind='tf'\nnum=[1,2,3]\nden=[1,1]\n", r"\[plant\].*improper"),
+    "leading_zero": ("[controller]\ntype='pi'\n[plant]\nkind='tf'\nnum=[1]\nden=[0,1]\n", r"leading denominator"),
+    "bad_reference": ("[controller]\ntype='pi'\n[reference]\nkind='square'\n", r"\[reference\].*kind must be"),
+    "bad_sensor": ("[controller]\ntype='pi'\n[sensor]\nquantum=-1\n", r"quantum must be"),
+    "bad_sim": ("[controller]\ntype='pi'\n[simulation]\nhorizon=3\n", r"\[simulation\] accepts"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_TOML))
+def test_bad_config_files_give_clear_errors_and_exit_2(name, tmp_path, capsys):
+    text, pattern = BAD_TOML[name]
+    f = tmp_path / f"{name}.toml"
+    f.write_text(text)
+    code, out, err = run(["simulate", "--config", str(f), "--t-end", "0.5"], capsys)
+    assert code == 2, (out, err)
+    assert "Traceback" not in err
+    assert str(f) in err
+    import re
+    assert re.search(pattern, err), err
+
+
+@pytest.mark.parametrize("args,pattern", [
+    (["simulate", "--config", "/nonexistent/x.toml"], "file not found"),
+    (["simulate", "--plant", "nosuch.toml"], "file not found"),
+    (["simulate", "--dt", "0"], "dt must be finite and > 0"),
+    (["simulate", "--t-end", "-1"], "t_end must be"),
+    (["simulate", "--set", "kp"], "KEY=VALUE"),
+    (["simulate", "--type", "aia", "--reading", "output"], "reading must be one of"),
+    (["simulate", "--substeps", "0"], "substeps"),
+    (["simulate", "--u-min", "5", "--u-max", "1"], "u_min < u_max"),
+    (["simulate", "--delay", "100"], "delay"),
+])
+def test_bad_flags_exit_2(args, pattern, capsys):
+    code, out, err = run(args, capsys)
+    assert code == 2 and pattern in err and "Traceback" not in err
+
+
+def test_bad_reference_csv_names_the_line(tmp_path, capsys):
+    f = tmp_path / "ref.csv"
+    f.write_text("t,r\n0,0\n0.5,abc\n")
+    code, _, err = run(["simulate", "--reference-file", str(f)], capsys)
+    assert code == 2 and f"{f}:3" in err
+
+
+def test_argparse_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--kp", "abc"])
+    assert exc.value.code == 2
