@@ -1,8 +1,636 @@
-/* Transitional: replaced by the physics model (issue 6). Not usable yet. */
+/*
+ * Physics-based model of the intelligent pneumatic actuator (IPA).
+ * Equations, parameters and sources: docs/pneumatic-model.md.
+ *
+ * C99, no heap, no globals (only constant tables), reentrant.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
 #include "aiactl/aia_pneumatic.h"
 
-aia_status aia_pneu_params_default(aia_pneu_params *prm) { if (!prm) return AIA_ERR_NULL; prm->dt_int = (aia_real)1e-4; return AIA_OK; }
-aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm) { (void)s; (void)prm; return AIA_ERR_PLANT_KIND; }
-aia_status aia_pneu_reset(aia_pneu *s) { (void)s; return AIA_ERR_PLANT_KIND; }
-aia_real aia_pneu_output(const aia_pneu *s) { return s->x; }
-aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt) { (void)s; (void)u; (void)dt; return AIA_ERR_PLANT_KIND; }
+#define AIA_PNEU_MAGIC 0x504E4555u /* "PNEU" */
+
+#if AIA_REAL_IS_FLOAT
+#define P_SQRT(x) sqrtf(x)
+#define P_EXP(x) expf(x)
+#define P_FABS(x) fabsf(x)
+#define P_POW(x, y) powf(x, y)
+#else
+#define P_SQRT(x) sqrt(x)
+#define P_EXP(x) exp(x)
+#define P_FABS(x) fabs(x)
+#define P_POW(x, y) pow(x, y)
+#endif
+
+#define R_(x) ((aia_real)(x))
+
+/* Stribeck term exp(-(v/vs)^2) is skipped beyond (v/vs)^2 > this (exp(-40) ~ 4e-18). */
+#define STRIBECK_CUT R_(40.0)
+/* Stuck piston with both valves closed: RK4 steps this many times dt_int. */
+#define SLOW_FACTOR 16
+
+static const char *const aia_pneu_names[AIA_PNEU_N_PARAMS] = {
+    "p_supply", "p_chamber1", "p_atm", "t_supply", "n_poly",
+    "bore", "rod", "stroke", "v_dead2", "mass", "f_load", "k_load",
+    "f_static", "f_coulomb", "c_viscous", "v_stribeck", "v_stick",
+    "c_in", "b_in", "c_out", "b_out", "c_leak", "r_lam",
+    "t_pwm", "t_open", "t_close",
+    "dt_int", "x_init", "p2_init"
+};
+
+/* ------------------------------------------------------------ parameters */
+
+aia_status aia_pneu_params_default(aia_pneu_params *prm)
+{
+    if (prm == NULL) {
+        return AIA_ERR_NULL;
+    }
+    memset(prm, 0, sizeof *prm);
+    prm->p_supply = R_(701325.0);   /* 0.6 MPa gauge + 101325 Pa */
+    prm->p_chamber1 = R_(701325.0); /* chamber 1 connected to the supply */
+    prm->p_atm = R_(101325.0);
+    prm->t_supply = R_(293.15);
+    prm->n_poly = R_(1.2);
+    prm->bore = R_(0.020);
+    prm->rod = R_(0.008);
+    prm->stroke = R_(0.200);
+    prm->v_dead2 = R_(2.0e-6);
+    prm->mass = R_(0.5);
+    prm->f_load = R_(0.0);
+    prm->k_load = R_(0.0);
+    prm->f_static = R_(8.0);
+    prm->f_coulomb = R_(5.0);
+    prm->c_viscous = R_(15.0);
+    prm->v_stribeck = R_(0.01);
+    prm->v_stick = R_(5.0e-4);
+    prm->c_in = R_(3.0e-10);
+    prm->b_in = R_(0.4);
+    prm->c_out = R_(3.0e-10);
+    prm->b_out = R_(0.4);
+    prm->c_leak = R_(2.0e-13);
+    prm->r_lam = R_(0.995);
+    prm->t_pwm = R_(0.010);
+    prm->t_open = R_(0.0020);
+    prm->t_close = R_(0.0015);
+    prm->dt_int = R_(1.0e-4);
+    prm->x_init = R_(0.0);
+    prm->p2_init = R_(0.0);
+    return AIA_OK;
+}
+
+aia_status aia_pneu_params_preset(aia_pneu_params *prm, int preset)
+{
+    aia_status st = aia_pneu_params_default(prm);
+    if (st != AIA_OK) {
+        return st;
+    }
+    switch (preset) {
+    case AIA_PNEU_PRESET_DEFAULT:
+        return AIA_OK;
+    case AIA_PNEU_PRESET_LIGHT:
+        prm->mass = R_(0.2);      /* piston, rod and sensor stripe only */
+        return AIA_OK;
+    case AIA_PNEU_PRESET_HEAVY:
+        prm->mass = R_(2.0);      /* 1.5 kg payload on a guided slide */
+        prm->f_load = R_(10.0);   /* process force opposing extension */
+        return AIA_OK;
+    default:
+        return AIA_ERR_PNEU_PARAM;
+    }
+}
+
+aia_status aia_pneu_param_name(int i, const char **name)
+{
+    if (name == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (i < 0 || i >= AIA_PNEU_N_PARAMS) {
+        *name = NULL;
+        return AIA_ERR_PNEU_PARAM;
+    }
+    *name = aia_pneu_names[i];
+    return AIA_OK;
+}
+
+#define CHECK(cond, field)              \
+    do {                                \
+        if (!(cond)) {                  \
+            if (bad_field != NULL) {    \
+                *bad_field = (field);   \
+            }                           \
+            return AIA_ERR_PNEU_PARAM;  \
+        }                               \
+    } while (0)
+
+aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_field)
+{
+    const aia_real *f;
+    int i;
+    if (bad_field != NULL) {
+        *bad_field = NULL;
+    }
+    if (prm == NULL) {
+        return AIA_ERR_NULL;
+    }
+    f = &prm->p_supply;
+    for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
+        CHECK(isfinite(f[i]), aia_pneu_names[i]);
+    }
+    CHECK(prm->p_atm > 0, "p_atm");
+    CHECK(prm->p_supply > prm->p_atm, "p_supply");
+    CHECK(prm->p_chamber1 > 0, "p_chamber1");
+    CHECK(prm->t_supply > 0, "t_supply");
+    CHECK(prm->n_poly >= 1 && prm->n_poly <= R_(1.4), "n_poly");
+    CHECK(prm->bore > 0, "bore");
+    CHECK(prm->rod >= 0 && prm->rod < prm->bore, "rod");
+    CHECK(prm->stroke > 0, "stroke");
+    CHECK(prm->v_dead2 > 0, "v_dead2");
+    CHECK(prm->mass > 0, "mass");
+    CHECK(prm->k_load >= 0, "k_load");
+    CHECK(prm->f_coulomb >= 0, "f_coulomb");
+    CHECK(prm->f_static >= prm->f_coulomb, "f_static");
+    CHECK(prm->c_viscous >= 0, "c_viscous");
+    CHECK(prm->v_stribeck > 0, "v_stribeck");
+    CHECK(prm->v_stick > 0, "v_stick");
+    CHECK(prm->r_lam > 0 && prm->r_lam < 1, "r_lam");
+    CHECK(prm->c_in >= 0, "c_in");
+    CHECK(prm->b_in >= 0 && prm->b_in < prm->r_lam, "b_in");
+    CHECK(prm->c_out >= 0, "c_out");
+    CHECK(prm->b_out >= 0 && prm->b_out < prm->r_lam, "b_out");
+    CHECK(prm->c_leak >= 0, "c_leak");
+    CHECK(prm->t_pwm > 0, "t_pwm");
+    CHECK(prm->t_open >= 0 && prm->t_open < prm->t_pwm, "t_open");
+    CHECK(prm->t_close >= 0 && prm->t_close < prm->t_pwm, "t_close");
+    CHECK(prm->dt_int > 0 && prm->dt_int <= prm->t_pwm, "dt_int");
+    CHECK(prm->x_init >= 0 && prm->x_init <= prm->stroke, "x_init");
+    CHECK(prm->p2_init == 0 || prm->p2_init > 0, "p2_init");
+    return AIA_OK;
+}
+
+#undef CHECK
+
+/* ------------------------------------------------------------------ flow */
+
+/*
+ * ISO 6358 mass flow from pu to pd (pu >= pd > 0), kg/s:
+ * k = C rho_ref sqrt(T_ref/T_u); choked for r = pd/pu <= b, subsonic ellipse
+ * up to r_lam, then linear in (1 - r) down to 0 at r = 1.
+ */
+static aia_real iso_flow_fwd(aia_real pu, aia_real r, aia_real k, aia_real b,
+                             aia_real inv_1mb, aia_real rlam, aia_real lam)
+{
+    if (r <= b) {
+        return k * pu;
+    }
+    if (r < rlam) {
+        aia_real z = (r - b) * inv_1mb;
+        return k * pu * P_SQRT(R_(1.0) - z * z);
+    }
+    return k * pu * lam * (R_(1.0) - r);
+}
+
+/* Net mass flow into chamber 2 at pressure p2 for the given valve states. */
+static aia_real net_flow(const aia_pneu *s, aia_real p2, int in, int out)
+{
+    const aia_pneu_params *p = &s->p;
+    aia_real m = 0;
+    if (in) {
+        if (p2 <= p->p_supply) {
+            m += iso_flow_fwd(p->p_supply, p2 * s->inv_p_supply, s->k_in, p->b_in,
+                              s->inv_1mb_in, p->r_lam, s->lam_in);
+        } else {
+            m -= iso_flow_fwd(p2, p->p_supply / p2, s->k_in, p->b_in,
+                              s->inv_1mb_in, p->r_lam, s->lam_in);
+        }
+    }
+    if (out || s->k_leak > 0) {
+        aia_real k = (out ? s->k_out : 0) + s->k_leak;
+        if (p2 >= p->p_atm) {
+            /* choked test without a division: pd/pu <= b  <=>  p_atm <= b p2 */
+            aia_real r = (p->p_atm <= p->b_out * p2) ? 0 : p->p_atm / p2;
+            m -= iso_flow_fwd(p2, r, k, p->b_out, s->inv_1mb_out, p->r_lam, s->lam_out);
+        } else {
+            m += iso_flow_fwd(p->p_atm, p2 / p->p_atm, k, p->b_out, s->inv_1mb_out,
+                              p->r_lam, s->lam_out);
+        }
+    }
+    return m;
+}
+
+/* ------------------------------------------------------------- mechanics */
+
+/* Net applied force (everything but friction), N. */
+static aia_real applied_force(const aia_pneu *s, aia_real x, aia_real p2)
+{
+    return p2 * s->a_p - s->f_bias - s->p.k_load * x;
+}
+
+static aia_real clamp_x(const aia_pneu *s, aia_real x)
+{
+    if (x < 0) {
+        return 0;
+    }
+    if (x > s->p.stroke) {
+        return s->p.stroke;
+    }
+    return x;
+}
+
+/* Sliding-mode derivatives with friction direction dir (fixed over a step). */
+static void deriv_slide(const aia_pneu *s, aia_real x, aia_real v, aia_real p2, aia_real dir,
+                        int in, int out, aia_real *dv, aia_real *dp)
+{
+    const aia_pneu_params *p = &s->p;
+    aia_real xc = clamp_x(s, x);
+    aia_real vol = p->v_dead2 + s->a_p * xc;
+    aia_real mdot = net_flow(s, p2, in, out);
+    aia_real ff = p->f_coulomb;
+    aia_real q = v * v * s->inv_vs2;
+    if (q < STRIBECK_CUT) {
+        ff += (p->f_static - p->f_coulomb) * P_EXP(-q);
+    }
+    *dv = (applied_force(s, xc, p2) - dir * ff - p->c_viscous * v) * s->inv_mass;
+    *dp = (s->nrt * mdot - s->n_ap * p2 * v) / vol;
+}
+
+/* Break-away test of a stuck piston: returns the direction (+1/-1) or 0 (stays). */
+static int breakaway(const aia_pneu *s)
+{
+    aia_real f = applied_force(s, s->x, s->p2);
+    aia_real fs = s->p.f_static;
+    if (f > fs && s->x < s->p.stroke) {
+        return 1;
+    }
+    if (f < -fs && s->x > 0) {
+        return -1;
+    }
+    return 0;
+}
+
+/* One RK4 step of length h, sliding. Then end stops and stick detection. */
+static void step_slide(aia_pneu *s, aia_real h, int in, int out)
+{
+    aia_real x = s->x, v = s->v, p2 = s->p2, dir = (aia_real)s->dir;
+    aia_real a1, a2, a3, a4, q1, q2, q3, q4, v2, v3, v4;
+    aia_real hh = R_(0.5) * h;
+    deriv_slide(s, x, v, p2, dir, in, out, &a1, &q1);
+    v2 = v + hh * a1;
+    deriv_slide(s, x + hh * v, v2, p2 + hh * q1, dir, in, out, &a2, &q2);
+    v3 = v + hh * a2;
+    deriv_slide(s, x + hh * v2, v3, p2 + hh * q2, dir, in, out, &a3, &q3);
+    v4 = v + h * a3;
+    deriv_slide(s, x + h * v3, v4, p2 + h * q3, dir, in, out, &a4, &q4);
+    s->x = x + (h / 6) * (v + 2 * v2 + 2 * v3 + v4);
+    s->v = v + (h / 6) * (a1 + 2 * a2 + 2 * a3 + a4);
+    s->p2 = p2 + (h / 6) * (q1 + 2 * q2 + 2 * q3 + q4);
+
+    /* inelastic end stops */
+    if (s->x <= 0) {
+        s->x = 0;
+        if (s->v <= 0) {
+            s->v = 0;
+            s->stuck = 1;
+        }
+    } else if (s->x >= s->p.stroke) {
+        s->x = s->p.stroke;
+        if (s->v >= 0) {
+            s->v = 0;
+            s->stuck = 1;
+        }
+    }
+    if (!s->stuck) {
+        /* Karnopp: inside the stick band, or crossing v = 0, the piston sticks
+         * unless the applied force exceeds break-away. */
+        if (s->v * dir <= 0 || P_FABS(s->v) < s->p.v_stick) {
+            aia_real f = applied_force(s, s->x, s->p2);
+            if (P_FABS(f) <= s->p.f_static) {
+                s->v = 0;
+                s->stuck = 1;
+            } else if (P_FABS(s->v) >= s->p.v_stick) {
+                s->dir = s->v > 0 ? 1 : -1;
+            } else {
+                s->dir = f > 0 ? 1 : -1;
+            }
+        }
+    }
+    if (s->stuck) {
+        int d = breakaway(s);
+        if (d != 0) {
+            s->stuck = 0;
+            s->dir = d;
+            s->n_breakaway++;
+        }
+    }
+}
+
+/* Stuck piston: only P2 evolves (fixed volume). One RK4 step of length h. */
+static void step_stuck_p2(aia_pneu *s, aia_real h, int in, int out)
+{
+    aia_real vol = s->p.v_dead2 + s->a_p * s->x;
+    aia_real g = s->nrt / vol;
+    aia_real p2 = s->p2, q1, q2, q3, q4, hh = R_(0.5) * h;
+    q1 = g * net_flow(s, p2, in, out);
+    q2 = g * net_flow(s, p2 + hh * q1, in, out);
+    q3 = g * net_flow(s, p2 + hh * q2, in, out);
+    q4 = g * net_flow(s, p2 + h * q3, in, out);
+    s->p2 = p2 + (h / 6) * (q1 + 2 * q2 + 2 * q3 + q4);
+}
+
+/* Integrate over h_seg with the physical valve states constant. */
+static void integrate(aia_pneu *s, aia_real h_seg)
+{
+    const aia_real dt = s->p.dt_int;
+    const aia_real tol = s->tol_t;
+    int in = s->open_in, out = s->open_out;
+    while (h_seg > tol) {
+        aia_real h;
+        if (s->stuck) {
+            int d;
+            if (!in && !out) {
+                aia_real p_save;
+                if (s->k_leak <= 0) {
+                    return; /* nothing moves, nothing flows */
+                }
+                /* leak only: slow; take a long step, redo finely if it breaks away */
+                h = dt * SLOW_FACTOR;
+                if (h > h_seg) {
+                    h = h_seg;
+                }
+                p_save = s->p2;
+                step_stuck_p2(s, h, in, out);
+                if (breakaway(s) == 0) {
+                    h_seg -= h;
+                    continue;
+                }
+                s->p2 = p_save;
+            }
+            h = dt < h_seg ? dt : h_seg;
+            step_stuck_p2(s, h, in, out);
+            d = breakaway(s);
+            if (d != 0) {
+                s->stuck = 0;
+                s->dir = d;
+                s->v = 0;
+                s->n_breakaway++;
+            }
+        } else {
+            h = dt < h_seg ? dt : h_seg;
+            step_slide(s, h, in, out);
+        }
+        h_seg -= h;
+    }
+}
+
+/* ------------------------------------------------------------ valves/PWM */
+
+static void set_cmd(aia_pneu *s, int is_in, int cmd)
+{
+    int *c = is_in ? &s->cmd_in : &s->cmd_out;
+    int *o = is_in ? &s->open_in : &s->open_out;
+    aia_real *pend = is_in ? &s->pend_in : &s->pend_out;
+    if (*c == cmd) {
+        return;
+    }
+    *c = cmd;
+    if (cmd == *o) {
+        *pend = 0; /* the pulse was shorter than the delay: swallowed */
+        return;
+    }
+    *pend = cmd ? s->p.t_open : s->p.t_close;
+    if (*pend <= s->tol_t) {
+        *pend = 0;
+        *o = cmd;
+    }
+}
+
+static void latch(aia_pneu *s, aia_real duty)
+{
+    aia_real on = P_FABS(duty) * s->p.t_pwm;
+    int active = on > s->tol_t;
+    s->duty = active ? duty : 0;
+    set_cmd(s, 1, active && duty > 0);
+    set_cmd(s, 0, active && duty < 0);
+}
+
+/* Time of the current period's falling command edge, or a large value if none. */
+static aia_real falling_edge(const aia_pneu *s)
+{
+    aia_real on = P_FABS(s->duty) * s->p.t_pwm;
+    if ((s->cmd_in || s->cmd_out) && on < s->p.t_pwm - s->tol_t) {
+        return on;
+    }
+    return R_(2.0) * s->p.t_pwm + R_(1.0);
+}
+
+/* -------------------------------------------------------------- lifecycle */
+
+aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm)
+{
+    aia_status st;
+    aia_real a_rod, a_ann, zi, zo, k0;
+    if (s == NULL || prm == NULL) {
+        return AIA_ERR_NULL;
+    }
+    st = aia_pneu_params_check(prm, NULL);
+    if (st != AIA_OK) {
+        return st;
+    }
+    memset(s, 0, sizeof *s);
+    s->p = *prm;
+    s->a_p = R_(0.25 * 3.14159265358979323846) * prm->bore * prm->bore;
+    a_rod = R_(0.25 * 3.14159265358979323846) * prm->rod * prm->rod;
+    a_ann = s->a_p - a_rod;
+    s->f_bias = prm->p_chamber1 * a_ann + prm->p_atm * a_rod + prm->f_load;
+    k0 = R_(AIA_PNEU_RHO_REF) * P_SQRT(R_(AIA_PNEU_T_REF) / prm->t_supply);
+    s->k_in = prm->c_in * k0;
+    s->k_out = prm->c_out * k0;
+    s->k_leak = prm->c_leak * k0;
+    s->inv_1mb_in = R_(1.0) / (R_(1.0) - prm->b_in);
+    s->inv_1mb_out = R_(1.0) / (R_(1.0) - prm->b_out);
+    zi = (prm->r_lam - prm->b_in) * s->inv_1mb_in;
+    zo = (prm->r_lam - prm->b_out) * s->inv_1mb_out;
+    s->lam_in = P_SQRT(R_(1.0) - zi * zi) / (R_(1.0) - prm->r_lam);
+    s->lam_out = P_SQRT(R_(1.0) - zo * zo) / (R_(1.0) - prm->r_lam);
+    s->inv_p_supply = R_(1.0) / prm->p_supply;
+    s->nrt = prm->n_poly * R_(AIA_PNEU_R_AIR) * prm->t_supply;
+    s->n_ap = prm->n_poly * s->a_p;
+    s->inv_mass = R_(1.0) / prm->mass;
+    s->inv_vs2 = R_(1.0) / (prm->v_stribeck * prm->v_stribeck);
+    s->tol_t = R_(1e-4) * prm->dt_int;
+    s->magic = AIA_PNEU_MAGIC;
+    return aia_pneu_reset(s);
+}
+
+aia_status aia_pneu_reset(aia_pneu *s)
+{
+    if (s == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->magic != AIA_PNEU_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    s->x = s->p.x_init;
+    s->v = 0;
+    if (s->p.p2_init > 0) {
+        s->p2 = s->p.p2_init;
+    } else {
+        aia_real pb = (s->f_bias + s->p.k_load * s->x) / s->a_p;
+        if (pb < s->p.p_atm) {
+            pb = s->p.p_atm;
+        }
+        if (pb > s->p.p_supply) {
+            pb = s->p.p_supply;
+        }
+        s->p2 = pb;
+    }
+    s->tau = 0;
+    s->duty = 0;
+    s->pend_in = 0;
+    s->pend_out = 0;
+    s->time = 0;
+    s->stuck = 1;
+    s->dir = 1;
+    s->need_latch = 1;
+    s->cmd_in = s->cmd_out = 0;
+    s->open_in = s->open_out = 0;
+    s->n_breakaway = 0;
+    {
+        int d = breakaway(s);
+        if (d != 0) {
+            s->stuck = 0;
+            s->dir = d;
+        }
+    }
+    return AIA_OK;
+}
+
+aia_real aia_pneu_output(const aia_pneu *s)
+{
+    if (s == NULL || s->magic != AIA_PNEU_MAGIC) {
+        return (aia_real)NAN;
+    }
+    return s->x * R_(1000.0);
+}
+
+aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
+{
+    aia_status ret = AIA_OK;
+    aia_real duty, rem, tol;
+    if (s == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->magic != AIA_PNEU_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    if (!isfinite(dt) || dt <= 0) {
+        return AIA_ERR_DT;
+    }
+    if (!isfinite(u)) {
+        duty = 0;
+        ret = AIA_WARN_NONFINITE_INPUT;
+    } else {
+        duty = u > 100 ? R_(1.0) : (u < -100 ? R_(-1.0) : u * R_(0.01));
+    }
+    tol = s->tol_t;
+    if (s->need_latch) {
+        latch(s, duty);
+        s->need_latch = 0;
+    }
+    rem = dt;
+    while (rem > tol) {
+        aia_real t_pwm = s->p.t_pwm;
+        aia_real h = t_pwm - s->tau;
+        aia_real fe = falling_edge(s) - s->tau;
+        if (fe > 0 && fe < h) {
+            h = fe;
+        }
+        if (s->cmd_in != s->open_in && s->pend_in < h) {
+            h = s->pend_in;
+        }
+        if (s->cmd_out != s->open_out && s->pend_out < h) {
+            h = s->pend_out;
+        }
+        if (h > rem) {
+            h = rem;
+        }
+        if (h > tol) {
+            integrate(s, h);
+        } else if (h < 0) {
+            h = 0;
+        }
+        s->tau += h;
+        rem -= h;
+        /* events at this instant: valve completions, command edge, period end */
+        if (s->cmd_in != s->open_in) {
+            s->pend_in -= h;
+            if (s->pend_in <= tol) {
+                s->pend_in = 0;
+                s->open_in = s->cmd_in;
+            }
+        }
+        if (s->cmd_out != s->open_out) {
+            s->pend_out -= h;
+            if (s->pend_out <= tol) {
+                s->pend_out = 0;
+                s->open_out = s->cmd_out;
+            }
+        }
+        if (s->tau >= falling_edge(s) - tol) {
+            set_cmd(s, 1, 0);
+            set_cmd(s, 0, 0);
+        }
+        if (s->tau >= t_pwm - tol) {
+            s->tau = 0;
+            if (rem > tol) {
+                latch(s, duty);
+            } else {
+                s->need_latch = 1;
+            }
+        }
+    }
+    s->time += dt;
+    return ret;
+}
+
+/* ----------------------------------------------------------- diagnostics */
+
+aia_status aia_pneu_balance_pressure(const aia_pneu *s, aia_real x, aia_real *p2)
+{
+    if (s == NULL || p2 == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->magic != AIA_PNEU_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    *p2 = (s->f_bias + s->p.k_load * x) / s->a_p;
+    return AIA_OK;
+}
+
+aia_status aia_pneu_air_mass(const aia_pneu *s, aia_real *m)
+{
+    aia_real vol, rho_s;
+    if (s == NULL || m == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->magic != AIA_PNEU_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    vol = s->p.v_dead2 + s->a_p * s->x;
+    rho_s = s->p.p_supply / (R_(AIA_PNEU_R_AIR) * s->p.t_supply);
+    *m = rho_s * P_POW(s->p2 / s->p.p_supply, R_(1.0) / s->p.n_poly) * vol;
+    return AIA_OK;
+}
+
+aia_status aia_pneu_mass_flow(const aia_pneu *s, aia_real *mdot)
+{
+    if (s == NULL || mdot == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->magic != AIA_PNEU_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    *mdot = net_flow(s, s->p2, s->open_in, s->open_out);
+    return AIA_OK;
+}

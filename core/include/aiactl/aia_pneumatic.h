@@ -1,10 +1,38 @@
 /**
  * @file aia_pneumatic.h
- * @brief Physics-based model of the intelligent pneumatic actuator (IPA).
+ * @brief Physics-based model of the intelligent pneumatic actuator (IPA):
+ *        a double-acting cylinder whose rod-side chamber 1 is held at supply
+ *        pressure and whose cap-side chamber 2 is charged and exhausted by two
+ *        PWM-driven on/off valves.
  *
- * PLACEHOLDER INTERFACE: the full model (PWM on/off valves, ISO 6358 flow,
- * compressible chamber 2, Karnopp friction, end stops) is being written in
- * aia_pneumatic.c; the names below are the contract the simulator relies on.
+ * Full equations, units, default values and their sources: docs/pneumatic-model.md.
+ *
+ * ## Summary
+ * - Position x in [0, stroke] (m; the output is in mm), x = 0 fully retracted.
+ *   Chamber 2 is the cap side (full bore A_p), chamber 1 the rod side
+ *   (annulus A_p - A_r).  A higher chamber-2 pressure pushes the rod out
+ *   (x grows); a positive command opens the inlet, so it raises the position.
+ * - m a = P2 A_p - P1 (A_p - A_r) - P_atm A_r - f_load - k_load x - F_friction,
+ *   with Karnopp stick/slip friction (static, Coulomb, Stribeck, viscous) and
+ *   inelastic end stops.
+ * - dP2/dt = n_poly / V2 (R T_s mdot_net - P2 A_p v), V2 = v_dead2 + A_p x.
+ * - Valve and leak mass flows by ISO 6358 (sonic conductance C, critical
+ *   ratio b) with a linear laminar region for Pd/Pu > r_lam; flow reverses
+ *   if the pressures do.
+ * - Command u in [-100, 100] % (clipped): u > 0 opens the inlet (supply ->
+ *   chamber 2) for u % of each PWM period, u < 0 the exhaust (chamber 2 ->
+ *   atmosphere) for |u| %.  Valves switch t_open / t_close after their command
+ *   edges; a command pulse shorter than the delay is swallowed (dead zone near
+ *   0 %, full opening near 100 %).
+ * - PWM: a free-running carrier of period t_pwm with phase 0 at reset.  The
+ *   duty of a period is latched at the period's start from the command held at
+ *   that instant (the command passed to the aia_pneu_advance() call whose
+ *   interval [t, t + dt) contains the start).  With dt == t_pwm every new
+ *   command therefore starts a new PWM period at the control instant.
+ * - Fixed-step RK4 with step dt_int, cut at every valve/PWM edge so edges are
+ *   honoured exactly; aia_pneu_advance() advances exactly dt.
+ *
+ * All functions are reentrant; the caller owns every struct; no heap.
  */
 #ifndef AIACTL_AIA_PNEUMATIC_H
 #define AIACTL_AIA_PNEUMATIC_H
@@ -15,24 +43,133 @@
 extern "C" {
 #endif
 
-/** Parameters of the pneumatic plant (SI units inside; position output in mm). */
+/** Specific gas constant of dry air, J/(kg K). */
+#define AIA_PNEU_R_AIR 287.05
+/** ISO 8778 reference (ANR) temperature of ISO 6358 sonic conductance, K. */
+#define AIA_PNEU_T_REF 293.15
+/** ISO 8778 reference (ANR) air density of ISO 6358 sonic conductance, kg/m^3. */
+#define AIA_PNEU_RHO_REF 1.185
+
+/**
+ * Parameters of the pneumatic plant, SI units (Pa absolute, m, kg, s, N).
+ * The field order is the order of aiactl.pneumatic_params.C_FIELDS.
+ */
 typedef struct {
-    aia_real dt_int;     /**< integration step, s */
+    /* air supply and surroundings */
+    aia_real p_supply;   /**< supply pressure at the inlet valve, Pa abs (0.6 MPa gauge = 701325) */
+    aia_real p_chamber1; /**< constant chamber-1 (rod side) pressure, Pa abs (= p_supply) */
+    aia_real p_atm;      /**< atmospheric pressure, Pa abs (101325) */
+    aia_real t_supply;   /**< supply and chamber air temperature, K (293.15) */
+    aia_real n_poly;     /**< polytropic exponent of chamber 2, 1 (isothermal) .. 1.4 (adiabatic) */
+    /* cylinder and load */
+    aia_real bore;       /**< piston diameter, m */
+    aia_real rod;        /**< rod diameter (rod in chamber 1), m, 0 <= rod < bore */
+    aia_real stroke;     /**< stroke, m; the piston stays in [0, stroke] */
+    aia_real v_dead2;    /**< chamber-2 dead volume at x = 0 (ports, valve cavity), m^3 */
+    aia_real mass;       /**< moving mass: piston, rod and load, kg */
+    aia_real f_load;     /**< constant external force opposing extension, N (may be < 0) */
+    aia_real k_load;     /**< stiffness of an elastic load, N/m: adds k_load x opposing extension */
+    /* friction (Karnopp with Stribeck curve) */
+    aia_real f_static;   /**< break-away (static) friction force, N, >= f_coulomb */
+    aia_real f_coulomb;  /**< Coulomb friction force, N, >= 0 */
+    aia_real c_viscous;  /**< viscous friction coefficient, N s/m, >= 0 */
+    aia_real v_stribeck; /**< Stribeck velocity, m/s, > 0 */
+    aia_real v_stick;    /**< Karnopp stick band half-width, m/s, > 0 */
+    /* valves (ISO 6358) */
+    aia_real c_in;       /**< inlet valve sonic conductance, m^3/(s Pa) */
+    aia_real b_in;       /**< inlet valve critical pressure ratio, 0 <= b < r_lam */
+    aia_real c_out;      /**< exhaust valve sonic conductance, m^3/(s Pa) */
+    aia_real b_out;      /**< exhaust valve critical pressure ratio (also used for the leak) */
+    aia_real c_leak;     /**< leak conductance chamber 2 -> atmosphere, m^3/(s Pa), >= 0 */
+    aia_real r_lam;      /**< pressure ratio above which the flow is laminar (linear), < 1 */
+    /* PWM and valve timing */
+    aia_real t_pwm;      /**< PWM period, s */
+    aia_real t_open;     /**< valve opening delay after the command's rising edge, s */
+    aia_real t_close;    /**< valve closing delay after the command's falling edge, s */
+    /* numerics and initial state */
+    aia_real dt_int;     /**< RK4 integration step, s */
+    aia_real x_init;     /**< initial position, m, in [0, stroke] */
+    aia_real p2_init;    /**< initial chamber-2 pressure, Pa abs; 0 = the force balance at x_init */
 } aia_pneu_params;
 
-/** State of the pneumatic plant. */
+/** Number of fields of aia_pneu_params (all aia_real). */
+#define AIA_PNEU_N_PARAMS 29
+
+/** The pneumatic plant: parameters, derived constants and state (read-only for users). */
 typedef struct {
     aia_pneu_params p;
+    /* derived constants (set by aia_pneu_init) */
+    aia_real a_p;        /**< piston area, m^2 */
+    aia_real f_bias;     /**< p_chamber1 A_ann + p_atm A_rod + f_load, N */
+    aia_real k_in, k_out, k_leak; /**< C rho_ref sqrt(T_ref / T_s), kg/(s Pa) */
+    aia_real inv_1mb_in, inv_1mb_out;    /**< 1 / (1 - b) */
+    aia_real lam_in, lam_out;            /**< laminar slope sqrt(1-z_lam^2)/(1-r_lam) */
+    aia_real inv_p_supply;               /**< 1 / p_supply */
+    aia_real nrt;        /**< n_poly R T_s, J/kg */
+    aia_real n_ap;       /**< n_poly a_p, m^2 */
+    aia_real inv_mass;   /**< 1 / mass */
+    aia_real inv_vs2;    /**< 1 / v_stribeck^2 */
+    aia_real tol_t;      /**< time tolerance of event handling, s */
+    /* state */
     aia_real x;          /**< piston position, m */
+    aia_real v;          /**< piston velocity, m/s */
+    aia_real p2;         /**< chamber-2 pressure, Pa abs */
+    aia_real tau;        /**< time since the start of the current PWM period, s */
+    aia_real duty;       /**< latched duty of the current period, -1..1 */
+    aia_real pend_in, pend_out; /**< time left until the valve follows its command, s */
+    aia_real time;       /**< simulated time since reset, s */
+    int stuck;           /**< 1: piston stuck (friction) or held at an end stop; v == 0 */
+    int dir;             /**< sliding direction of the friction, +1 or -1 */
+    int need_latch;      /**< 1: a PWM period starts now; the next advance latches its command */
+    int cmd_in, cmd_out; /**< commanded valve states (1 = open) */
+    int open_in, open_out; /**< physical valve states (1 = open) */
+    int n_breakaway;     /**< number of stuck -> sliding transitions since reset */
+    unsigned int magic;  /**< set by aia_pneu_init */
 } aia_pneu;
 
+/** Defaults (docs/pneumatic-model.md): Ø20/Ø8 mm x 200 mm cylinder, 0.6 MPa gauge. */
 aia_status aia_pneu_params_default(aia_pneu_params *prm);
+
+/** Presets: 0 = default, 1 = light (no payload), 2 = heavy (payload and load force). */
+typedef enum {
+    AIA_PNEU_PRESET_DEFAULT = 0,
+    AIA_PNEU_PRESET_LIGHT = 1,
+    AIA_PNEU_PRESET_HEAVY = 2
+} aia_pneu_preset;
+aia_status aia_pneu_params_preset(aia_pneu_params *prm, int preset);
+
+/**
+ * Check parameters.  Returns AIA_OK or AIA_ERR_PNEU_PARAM; on error
+ * *bad_field (if not NULL) names the first offending field.
+ */
+aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_field);
+
+/** Name of field i (0 .. AIA_PNEU_N_PARAMS-1) in struct order; *name = NULL if out of range. */
+aia_status aia_pneu_param_name(int i, const char **name);
+
+/** Check prm, derive the constants and reset the state (at rest at x_init). */
 aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm);
+/** Back to the initial state: x_init, v = 0, p2_init, stuck, valves closed, PWM phase 0. */
 aia_status aia_pneu_reset(aia_pneu *s);
-/** Piston position in mm at the current instant. */
+/** Piston position in mm at the current instant (NaN if s is NULL or not initialised). */
 aia_real aia_pneu_output(const aia_pneu *s);
-/** Advance dt seconds with the command u held (u: valve command, see the model docs). */
+/**
+ * Advance exactly dt seconds with the command u (percent duty, clipped to
+ * [-100, 100]) held.  A non-finite u closes both valves for this interval and
+ * returns AIA_WARN_NONFINITE_INPUT; dt must be finite and > 0.
+ */
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt);
+
+/** Chamber-2 pressure balancing the forces at position x (no friction), Pa abs. */
+aia_status aia_pneu_balance_pressure(const aia_pneu *s, aia_real x, aia_real *p2);
+/**
+ * Air in chamber 2 as the polytropic invariant m = rho_s (P2 / p_supply)^(1/n) V2,
+ * rho_s = p_supply / (R T_s), kg: constant while both valves are closed and
+ * there is no leak (exact ideal-gas mass at T_s when n_poly = 1).
+ */
+aia_status aia_pneu_air_mass(const aia_pneu *s, aia_real *m);
+/** Net mass flow into chamber 2 for the current valve states and pressure, kg/s. */
+aia_status aia_pneu_mass_flow(const aia_pneu *s, aia_real *mdot);
 
 #ifdef __cplusplus
 }

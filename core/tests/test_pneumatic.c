@@ -1,0 +1,546 @@
+/*
+ * Tests of the physics-based pneumatic actuator model (aia_pneumatic.c):
+ * parameter checks, PWM/valve timing, physical invariants under random
+ * commands, air-mass conservation, orifice fill/exhaust rates against
+ * independent formulas, sticking below break-away, end stops, and
+ * convergence in the integration step.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "aia_test.h"
+
+/* ------------------------------------------------------------ helpers */
+
+static void params(aia_pneu_params *p, int preset)
+{
+    AIA_CHECK_EQ_INT(aia_pneu_params_preset(p, preset), AIA_OK);
+}
+
+static void init_ok(aia_pneu *s, const aia_pneu_params *p)
+{
+    AIA_CHECK_EQ_INT(aia_pneu_init(s, p), AIA_OK);
+}
+
+/* Independent ISO 6358 (choked / subsonic / laminar) mass flow pu -> pd, kg/s (double). */
+static double ref_iso(double c, double b, double rlam, double pu, double pd, double ts)
+{
+    double k = c * 1.185 * sqrt(293.15 / ts);
+    double r = pd / pu;
+    if (r <= b) {
+        return k * pu;
+    }
+    if (r < rlam) {
+        double z = (r - b) / (1.0 - b);
+        return k * pu * sqrt(1.0 - z * z);
+    }
+    {
+        double zl = (rlam - b) / (1.0 - b);
+        return k * pu * sqrt(1.0 - zl * zl) * (1.0 - r) / (1.0 - rlam);
+    }
+}
+
+/* --------------------------------------------------------------- tests */
+
+static void test_params(void)
+{
+    aia_pneu_params p, q;
+    aia_pneu s;
+    const char *bad = NULL, *name = NULL;
+    int i;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    AIA_CHECK_EQ_INT(aia_pneu_params_check(&p, &bad), AIA_OK);
+    AIA_CHECK(bad == NULL);
+    AIA_CHECK_NEAR(p.p_supply - p.p_atm, 0.6e6, 1e-9); /* 0.6 MPa gauge */
+    params(&q, AIA_PNEU_PRESET_LIGHT);
+    AIA_CHECK(q.mass < p.mass);
+    params(&q, AIA_PNEU_PRESET_HEAVY);
+    AIA_CHECK(q.mass > p.mass && q.f_load > 0);
+    AIA_CHECK_EQ_INT(aia_pneu_params_preset(&q, 7), AIA_ERR_PNEU_PARAM);
+    AIA_CHECK_EQ_INT(aia_pneu_params_default(NULL), AIA_ERR_NULL);
+
+    for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
+        AIA_CHECK_EQ_INT(aia_pneu_param_name(i, &name), AIA_OK);
+        AIA_CHECK(name != NULL && name[0] != '\0');
+    }
+    AIA_CHECK_EQ_INT(aia_pneu_param_name(AIA_PNEU_N_PARAMS, &name), AIA_ERR_PNEU_PARAM);
+    AIA_CHECK(name == NULL);
+    AIA_CHECK(sizeof(aia_pneu_params) == AIA_PNEU_N_PARAMS * sizeof(aia_real));
+
+    /* every field rejected when NaN, and named */
+    for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
+        aia_real *f = &q.p_supply;
+        q = p;
+        f[i] = (aia_real)NAN;
+        AIA_CHECK_EQ_INT(aia_pneu_params_check(&q, &bad), AIA_ERR_PNEU_PARAM);
+        aia_pneu_param_name(i, &name);
+        AIA_CHECK_MSG(bad != NULL && strcmp(bad, name) == 0, "field %d: bad=%s", i,
+                      bad ? bad : "(null)");
+    }
+    /* range rules */
+#define BAD(field, value)                                                      \
+    do {                                                                       \
+        q = p;                                                                 \
+        q.field = (aia_real)(value);                                           \
+        AIA_CHECK_EQ_INT(aia_pneu_params_check(&q, &bad), AIA_ERR_PNEU_PARAM); \
+        AIA_CHECK_MSG(bad != NULL && strcmp(bad, #field) == 0, "%s -> %s",   \
+                      #field, bad ? bad : "(null)");                           \
+        AIA_CHECK_EQ_INT(aia_pneu_init(&s, &q), AIA_ERR_PNEU_PARAM);           \
+    } while (0)
+    BAD(p_supply, 9e4);
+    BAD(n_poly, 1.5);
+    BAD(rod, 0.02);
+    BAD(stroke, 0);
+    BAD(mass, -1);
+    BAD(f_static, 1);
+    BAD(v_stick, 0);
+    BAD(b_in, 0.999);
+    BAD(c_out, -1e-10);
+    BAD(t_open, 0.01);
+    BAD(dt_int, 0.02);
+    BAD(x_init, 0.3);
+    BAD(p2_init, -1);
+#undef BAD
+
+    /* state checks */
+    memset(&s, 0, sizeof s);
+    AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 10, (aia_real)0.01), AIA_ERR_STATE);
+    AIA_CHECK_EQ_INT(aia_pneu_reset(&s), AIA_ERR_STATE);
+    AIA_CHECK(isnan(aia_pneu_output(&s)));
+    AIA_CHECK_EQ_INT(aia_pneu_init(NULL, &p), AIA_ERR_NULL);
+    AIA_CHECK_EQ_INT(aia_pneu_advance(NULL, 0, 1), AIA_ERR_NULL);
+    init_ok(&s, &p);
+    AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 10, 0), AIA_ERR_DT);
+    AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 10, (aia_real)NAN), AIA_ERR_DT);
+    AIA_CHECK_EQ_INT(aia_pneu_advance(&s, (aia_real)NAN, (aia_real)0.01),
+                     AIA_WARN_NONFINITE_INPUT);
+    AIA_CHECK(s.open_in == 0 && s.open_out == 0 && s.cmd_in == 0 && s.cmd_out == 0);
+}
+
+static void test_reset_state(void)
+{
+    aia_pneu_params p;
+    aia_pneu s;
+    aia_real pb, y1, y2;
+    int k;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.x_init = (aia_real)0.05;
+    init_ok(&s, &p);
+    AIA_CHECK_NEAR(aia_pneu_output(&s), 50.0, 1e-5);
+    AIA_CHECK_EQ_INT(aia_pneu_balance_pressure(&s, s.x, &pb), AIA_OK);
+    AIA_CHECK_NEAR(s.p2, pb, 1e-6);
+    AIA_CHECK(s.stuck == 1 && s.v == 0);
+    /* 0.6 MPa on the annulus of a 20/8 mm cylinder: ~0.605 MPa abs balances */
+    AIA_CHECK_NEAR(pb, 605.3e3, 1e-3);
+    /* reset reproduces a run bit for bit */
+    for (k = 0; k < 200; k++) {
+        aia_pneu_advance(&s, (aia_real)(k % 7 == 0 ? 60 : -35), (aia_real)0.01);
+    }
+    y1 = aia_pneu_output(&s);
+    AIA_CHECK_EQ_INT(aia_pneu_reset(&s), AIA_OK);
+    AIA_CHECK_NEAR(aia_pneu_output(&s), 50.0, 1e-5);
+    for (k = 0; k < 200; k++) {
+        aia_pneu_advance(&s, (aia_real)(k % 7 == 0 ? 60 : -35), (aia_real)0.01);
+    }
+    y2 = aia_pneu_output(&s);
+    AIA_CHECK(aia_test_same_bits(y1, y2));
+}
+
+/* Valve timing: open t_open after the rising edge, close t_close after the
+ * falling edge; pulses shorter than the delays are swallowed. */
+static void test_pwm_timing(void)
+{
+    aia_pneu_params p;
+    aia_pneu s;
+    const aia_real h = (aia_real)1e-4;
+    int k, n_open, first_open, last_open, always;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.f_static = p.f_coulomb = 1e5; /* piston held: only valves matter */
+
+    /* 50 %: command on 0..5 ms, valve open 2.0 .. 6.5 ms */
+    init_ok(&s, &p);
+    n_open = 0;
+    first_open = last_open = -1;
+    for (k = 0; k < 100; k++) {
+        AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 50, h), AIA_OK);
+        if (s.open_in) {
+            n_open++;
+            if (first_open < 0) {
+                first_open = k;
+            }
+            last_open = k;
+        }
+        AIA_CHECK(s.open_out == 0);
+    }
+    /* open at the end of sub-interval k means t = (k+1) h in [2.0, 6.5) ms */
+    AIA_CHECK_EQ_INT(first_open, 19);
+    AIA_CHECK_EQ_INT(last_open, 63);
+    AIA_CHECK_EQ_INT(n_open, 45);
+
+    /* dead zone: 19 % < t_open / t_pwm = 20 % never opens */
+    init_ok(&s, &p);
+    for (k = 0; k < 500; k++) {
+        aia_pneu_advance(&s, 19, h);
+        AIA_CHECK(s.open_in == 0);
+    }
+    /* saturation: off time 1 ms < t_close = 1.5 ms: after the first opening the
+     * valve never closes */
+    init_ok(&s, &p);
+    always = 1;
+    for (k = 0; k < 500; k++) {
+        aia_pneu_advance(&s, 90, h);
+        if (k >= 20 && !s.open_in) {
+            always = 0;
+        }
+    }
+    AIA_CHECK(always);
+    /* negative command drives the exhaust only */
+    init_ok(&s, &p);
+    for (k = 0; k < 100; k++) {
+        aia_pneu_advance(&s, -50, h);
+        AIA_CHECK(s.open_in == 0);
+        if (k == 30) {
+            AIA_CHECK(s.open_out == 1);
+        }
+    }
+    /* clipping: 150 behaves as 100 (bit-identical) */
+    {
+        aia_pneu s2;
+        init_ok(&s, &p);
+        init_ok(&s2, &p);
+        for (k = 0; k < 50; k++) {
+            aia_pneu_advance(&s, 150, (aia_real)0.01);
+            aia_pneu_advance(&s2, 100, (aia_real)0.01);
+        }
+        AIA_CHECK(aia_test_same_bits(s.p2, s2.p2));
+    }
+    /* latch rule: with 1 ms calls, the duty changes only at period starts */
+    init_ok(&s, &p);
+    for (k = 0; k < 30; k++) {
+        aia_pneu_advance(&s, (aia_real)(k < 13 ? 40 : -40), (aia_real)1e-3);
+        if (k < 20) {
+            AIA_CHECK(s.duty > 0);
+        } else {
+            AIA_CHECK(s.duty < 0);
+        }
+    }
+    /* dt == t_pwm: each call latches its own command at its start */
+    init_ok(&s, &p);
+    for (k = 0; k < 20; k++) {
+        aia_real u = (aia_real)((k % 3) * 30 - 30);
+        aia_pneu_advance(&s, u, p.t_pwm);
+        AIA_CHECK_NEAR(s.duty, u / 100, 1e-6);
+        AIA_CHECK(s.need_latch == 1 && s.tau == 0);
+    }
+}
+
+/* Random command sequences: pressure bounds, stroke bounds, finiteness. */
+static void test_invariants_random(void)
+{
+    aia_rng g;
+    int preset, run, seg, i;
+    for (preset = 0; preset < 3; preset++) {
+        aia_pneu_params p;
+        params(&p, preset);
+        for (run = 0; run < 4; run++) {
+            aia_pneu s;
+            double pmin = 1e30, pmax = -1e30;
+            int ok_x = 1, ok_fin = 1, ok_stuck = 1;
+            aia_rng_seed(&g, (uint64_t)(100 * preset + run + 1));
+            p.x_init = (aia_real)aia_rng_range(&g, 0, 0.2);
+            init_ok(&s, &p);
+            for (seg = 0; seg < 40; seg++) {
+                aia_real u = (aia_real)aia_rng_range(&g, -130, 130);
+                aia_real dt = (aia_rng_int(&g, 2) == 0) ? (aia_real)0.01 : (aia_real)0.001;
+                int n = 1 + aia_rng_int(&g, dt > (aia_real)0.005 ? 60 : 300);
+                for (i = 0; i < n; i++) {
+                    aia_status st = aia_pneu_advance(&s, u, dt);
+                    if (st != AIA_OK) {
+                        AIA_CHECK_EQ_INT(st, AIA_OK);
+                    }
+                    if (!(isfinite(s.x) && isfinite(s.v) && isfinite(s.p2))) {
+                        ok_fin = 0;
+                    }
+                    if (s.x < 0 || s.x > p.stroke) {
+                        ok_x = 0;
+                    }
+                    if (s.stuck && s.v != 0) {
+                        ok_stuck = 0;
+                    }
+                    if (s.p2 < pmin) {
+                        pmin = s.p2;
+                    }
+                    if (s.p2 > pmax) {
+                        pmax = s.p2;
+                    }
+                }
+            }
+            AIA_CHECK(ok_fin);
+            AIA_CHECK(ok_x);
+            AIA_CHECK(ok_stuck);
+            AIA_CHECK_MSG(pmin >= p.p_atm - 1.0, "preset %d: p2 min %.3f", preset, pmin);
+            if (preset == AIA_PNEU_PRESET_HEAVY) {
+                /* A heavy moving mass can compress the closed chamber above the
+                 * supply (air cushion); physical, bounded well below 1.2 p_s. */
+                AIA_CHECK_MSG(pmax <= 1.2 * p.p_supply, "heavy: p2 max %.1f", pmax);
+            } else {
+                AIA_CHECK_MSG(pmax <= p.p_supply + 1.0, "preset %d: p2 max %.3f", preset, pmax);
+            }
+        }
+    }
+}
+
+/* Valves closed, no leak: the polytropic air mass is constant while the piston
+ * oscillates on the air spring. */
+static void test_mass_conservation(void)
+{
+    int pass;
+    for (pass = 0; pass < 2; pass++) {
+        aia_pneu_params p;
+        aia_pneu s;
+        aia_real m0, m1, xmin = 1, xmax = 0;
+        double worst = 0;
+        int k;
+        params(&p, AIA_PNEU_PRESET_DEFAULT);
+        p.c_leak = 0;
+        p.f_static = p.f_coulomb = (aia_real)0.5;
+        p.c_viscous = 2;
+        p.n_poly = pass == 0 ? (aia_real)1.2 : (aia_real)1.0;
+        p.x_init = (aia_real)0.1;
+        p.p2_init = (aia_real)5.0e5; /* below balance: the piston retracts and rings */
+        init_ok(&s, &p);
+        AIA_CHECK_EQ_INT(aia_pneu_air_mass(&s, &m0), AIA_OK);
+        for (k = 0; k < 1000; k++) {
+            aia_pneu_advance(&s, 0, (aia_real)1e-3);
+            AIA_CHECK_EQ_INT(aia_pneu_air_mass(&s, &m1), AIA_OK);
+            if (fabs((double)(m1 - m0)) / (double)m0 > worst) {
+                worst = fabs((double)(m1 - m0)) / (double)m0;
+            }
+            if (s.x < xmin) {
+                xmin = s.x;
+            }
+            if (s.x > xmax) {
+                xmax = s.x;
+            }
+        }
+        AIA_CHECK_MSG(xmax - xmin > (aia_real)0.005, "piston moved %g m", (double)(xmax - xmin));
+        AIA_CHECK_MSG(worst < AIA_TOL(1e-9, 2e-5), "n=%g: relative mass drift %.3g",
+                      (double)p.n_poly, worst);
+        /* ideal gas at T_s when isothermal */
+        if (pass == 1) {
+            double vol = (double)p.v_dead2 + (double)s.a_p * (double)s.x;
+            double m_ideal = (double)s.p2 * vol / (287.05 * (double)p.t_supply);
+            AIA_CHECK_NEAR(m1, m_ideal, AIA_TOL(1e-12, 1e-5));
+        }
+    }
+}
+
+/* Piston held: filling and exhausting follow the orifice equation. */
+static void test_fill_exhaust_rates(void)
+{
+    aia_pneu_params p;
+    aia_pneu s;
+    double vol, nrt, rate, p_ref;
+    int k;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.f_static = p.f_coulomb = (aia_real)1e6; /* held */
+    p.c_leak = 0;
+    p.x_init = (aia_real)0.1;
+    p.p2_init = p.p_atm;
+    init_ok(&s, &p);
+    vol = (double)p.v_dead2 + (double)s.a_p * (double)p.x_init;
+    nrt = (double)p.n_poly * 287.05 * (double)p.t_supply;
+    /* inlet opens at t_open; choked while P2 < b P_s: dP/dt constant */
+    rate = nrt * ref_iso((double)p.c_in, (double)p.b_in, (double)p.r_lam, (double)p.p_supply,
+                         (double)p.p_atm, (double)p.t_supply) / vol;
+    aia_pneu_advance(&s, 100, (aia_real)0.003); /* 1 ms of flow */
+    AIA_CHECK_NEAR(s.p2, (double)p.p_atm + rate * 1e-3, AIA_TOL(1e-9, 2e-6));
+    /* independent integration (RK4 at 10 us, double) of the subsonic fill */
+    p_ref = (double)s.p2;
+    for (k = 0; k < 100; k++) {
+        aia_pneu_advance(&s, 100, (aia_real)1e-2); /* 1 s with the inlet open */
+    }
+    {
+        int j;
+        for (j = 0; j < 100000; j++) {
+            const double h = 1e-5;
+            double q1, q2, q3, q4;
+            double c = (double)p.c_in, b = (double)p.b_in, rl = (double)p.r_lam;
+            double ps = (double)p.p_supply, ts = (double)p.t_supply;
+            q1 = nrt * ref_iso(c, b, rl, ps, p_ref, ts) / vol;
+            q2 = nrt * ref_iso(c, b, rl, ps, p_ref + 0.5 * h * q1, ts) / vol;
+            q3 = nrt * ref_iso(c, b, rl, ps, p_ref + 0.5 * h * q2, ts) / vol;
+            q4 = nrt * ref_iso(c, b, rl, ps, p_ref + h * q3, ts) / vol;
+            p_ref += h / 6 * (q1 + 2 * q2 + 2 * q3 + q4);
+        }
+    }
+    AIA_CHECK_NEAR(s.p2, p_ref, AIA_TOL(1e-6, 1e-5));
+    AIA_CHECK(p_ref > 0.5 * (double)p.p_supply); /* the subsonic range was covered */
+    /* long: approaches supply */
+    for (k = 0; k < 200; k++) {
+        aia_pneu_advance(&s, 100, (aia_real)0.01);
+    }
+    AIA_CHECK_NEAR(s.p2, p.p_supply, AIA_TOL(1e-6, 5e-5)); /* float: P2 ulp ~0.06 Pa stalls the last Pa */
+    AIA_CHECK(s.x == p.x_init);
+
+    /* exhaust from supply: choked while P2 > P_atm / b: exponential decay */
+    p.p2_init = p.p_supply;
+    init_ok(&s, &p);
+    aia_pneu_advance(&s, -100, p.t_open); /* valve opens now */
+    AIA_CHECK(s.open_out == 1);
+    {
+        double k_out = (double)p.c_out * 1.185 * sqrt(293.15 / (double)p.t_supply);
+        double lam = nrt * k_out / vol;
+        aia_pneu_advance(&s, -100, (aia_real)0.004);
+        AIA_CHECK_NEAR(s.p2, (double)p.p_supply * exp(-lam * 0.004), AIA_TOL(1e-8, 2e-6));
+        AIA_CHECK((double)s.p2 > (double)p.p_atm / (double)p.b_out); /* still choked */
+    }
+    for (k = 0; k < 300; k++) {
+        aia_pneu_advance(&s, -100, (aia_real)0.01);
+    }
+    AIA_CHECK_NEAR(s.p2, p.p_atm, AIA_TOL(1e-6, 5e-5));
+    AIA_CHECK(s.p2 >= p.p_atm - (aia_real)0.01);
+}
+
+/* Below break-away nothing moves; just above, it does. */
+static void test_breakaway(void)
+{
+    aia_pneu_params p;
+    aia_pneu s;
+    aia_real pb;
+    int k, side;
+    for (side = -1; side <= 1; side += 2) {
+        params(&p, AIA_PNEU_PRESET_DEFAULT);
+        p.c_leak = 0;
+        p.x_init = (aia_real)0.1;
+        init_ok(&s, &p);
+        aia_pneu_balance_pressure(&s, p.x_init, &pb);
+        p.p2_init = pb + (aia_real)side * (aia_real)0.95 * p.f_static / s.a_p;
+        init_ok(&s, &p);
+        for (k = 0; k < 300; k++) {
+            aia_pneu_advance(&s, (aia_real)(k % 2 ? 19 : -19), (aia_real)0.01); /* dead zone */
+        }
+        AIA_CHECK(s.x == p.x_init && s.v == 0 && s.stuck == 1 && s.n_breakaway == 0);
+        /* 5 % above break-away: moves in the direction of the force */
+        p.p2_init = pb + (aia_real)side * (aia_real)1.05 * p.f_static / s.a_p;
+        init_ok(&s, &p);
+        for (k = 0; k < 10; k++) {
+            aia_pneu_advance(&s, 0, (aia_real)0.01);
+        }
+        AIA_CHECK_MSG((s.x - p.x_init) * (aia_real)side > (aia_real)1e-5, "side %d moved %g", side,
+                      (double)(s.x - p.x_init));
+    }
+    /* leak only: a stuck piston stays until the leak lowers P2 past break-away */
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.x_init = (aia_real)0.1;
+    p.c_leak = (aia_real)2e-12;
+    init_ok(&s, &p);
+    for (k = 0; k < 100; k++) {
+        aia_pneu_advance(&s, 0, (aia_real)0.01);
+    }
+    AIA_CHECK(s.x == p.x_init && s.p2 < p.p_supply);
+}
+
+/* Sign convention, end stops, direction of travel. */
+static void test_direction_and_stops(void)
+{
+    aia_pneu_params p;
+    aia_pneu s;
+    aia_plant plant;
+    aia_real y0, y;
+    int k;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.x_init = (aia_real)0.1;
+    init_ok(&s, &p);
+    y0 = aia_pneu_output(&s);
+    for (k = 0; k < 100; k++) {
+        aia_pneu_advance(&s, 50, (aia_real)0.01);
+    }
+    AIA_CHECK(aia_pneu_output(&s) > y0 + 5);
+    init_ok(&s, &p);
+    for (k = 0; k < 100; k++) {
+        aia_pneu_advance(&s, -50, (aia_real)0.01);
+    }
+    AIA_CHECK(aia_pneu_output(&s) < y0 - 5);
+    /* full extension: clamped at the stroke, at rest, pressure -> supply */
+    init_ok(&s, &p);
+    for (k = 0; k < 800; k++) {
+        aia_pneu_advance(&s, 100, (aia_real)0.01);
+        AIA_CHECK(s.x <= p.stroke);
+    }
+    AIA_CHECK(s.x == p.stroke && s.v == 0 && s.stuck == 1);
+    AIA_CHECK(s.p2 > (aia_real)0.99 * p.p_supply);
+    /* full retraction */
+    for (k = 0; k < 800; k++) {
+        aia_pneu_advance(&s, -100, (aia_real)0.01);
+        AIA_CHECK(s.x >= 0);
+    }
+    AIA_CHECK(s.x == 0 && s.v == 0 && s.stuck == 1);
+    AIA_CHECK(s.p2 < (aia_real)1.01 * p.p_atm);
+
+    /* through the plant dispatcher */
+    init_ok(&s, &p);
+    AIA_CHECK_EQ_INT(aia_plant_from_pneu(&plant, &s), AIA_OK);
+    for (k = 0; k < 50; k++) {
+        AIA_CHECK_EQ_INT(aia_plant_advance(&plant, 60, (aia_real)0.01), AIA_OK);
+        aia_pneu_advance(&s, 60, (aia_real)0.01);
+    }
+    AIA_CHECK_EQ_INT(aia_plant_output(&plant, 60, &y), AIA_OK);
+    AIA_CHECK(aia_test_same_bits(y, aia_pneu_output(&s)));
+    AIA_CHECK_EQ_INT(aia_plant_reset(&plant), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_output(&plant, 0, &y), AIA_OK);
+    AIA_CHECK_NEAR(y, 100.0, 1e-5);
+}
+
+/* Halving dt_int changes a 5 s open-loop response by little. */
+static void run_seq(aia_real dt_int, int preset, aia_real *y, int n)
+{
+    static const aia_real useq[] = {55, 0, -40, 25, 100, -70, 35, -25, 80, -100};
+    aia_pneu_params p;
+    aia_pneu s;
+    int k;
+    params(&p, preset);
+    p.x_init = (aia_real)0.05;
+    p.dt_int = dt_int;
+    init_ok(&s, &p);
+    for (k = 0; k < n; k++) {
+        y[k] = aia_pneu_output(&s);
+        aia_pneu_advance(&s, useq[(k / 50) % 10], (aia_real)0.01);
+    }
+}
+
+static void test_step_convergence(void)
+{
+    enum { N = 500 };
+    static aia_real y1[N], y2[N];
+    int preset, k;
+    for (preset = 0; preset < 3; preset++) {
+        double d = 0;
+        run_seq((aia_real)1e-4, preset, y1, N);
+        run_seq((aia_real)5e-5, preset, y2, N);
+        for (k = 0; k < N; k++) {
+            double e = fabs((double)(y1[k] - y2[k]));
+            if (e > d) {
+                d = e;
+            }
+        }
+        /* stated tolerance: 0.02 mm (2 sensor counts) over 5 s */
+        AIA_CHECK_MSG(d < 0.02, "preset %d: max |dy| = %.4g mm", preset, d);
+        AIA_CHECK(fabs((double)(y1[N - 1] - y1[0])) > 1.0); /* it did move */
+    }
+}
+
+int main(void)
+{
+    AIA_RUN(test_params);
+    AIA_RUN(test_reset_state);
+    AIA_RUN(test_pwm_timing);
+    AIA_RUN(test_invariants_random);
+    AIA_RUN(test_mass_conservation);
+    AIA_RUN(test_fill_exhaust_rates);
+    AIA_RUN(test_breakaway);
+    AIA_RUN(test_direction_and_stops);
+    AIA_RUN(test_step_convergence);
+    return AIA_TEST_END();
+}
