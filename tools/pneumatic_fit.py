@@ -218,7 +218,7 @@ def main(argv=None) -> int:
         print(f"  poles {d['poles']} zeros {d['zeros']} DC gain {d['dc_gain']:.4g} mm/unit")
         f = d["full"]
         print(f"  full-record fit: poles {f['poles']} zeros {f['zeros']} DC gain {f['dc_gain']:.4g}, fit {f['fit']:.2f} %")
-        print(f"  fit est {d['fit_est']:.2f} %  val {d['fit_val']:.2f} % (nan: validation data constant)  all {d['fit_all']:.2f} %"
+        print(f"  fit est {d['fit_est']:.2f} %  val {d['fit_val']:.2f} %{' (validation data constant: piston at the stop)' if math.isnan(d['fit_val']) else ''}  all {d['fit_all']:.2f} %"
               f"  | paper G*u on this data: {d['paper_fit_to_data']:.1f} %")
     return 0
 

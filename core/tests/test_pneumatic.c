@@ -526,6 +526,7 @@ static void test_step_convergence(void)
             }
         }
         /* stated tolerance: 0.02 mm (2 sensor counts) over 5 s */
+        printf("    preset %d: max |dy| with dt_int halved = %.2g mm\n", preset, d);
         AIA_CHECK_MSG(d < 0.02, "preset %d: max |dy| = %.4g mm", preset, d);
         AIA_CHECK(fabs((double)(y1[N - 1] - y1[0])) > 1.0); /* it did move */
     }

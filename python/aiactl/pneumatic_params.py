@@ -33,6 +33,7 @@ __all__ = [
     "PneumaticParams",
     "presets",
     "preset",
+    "from_toml",
     "SENSOR_Y_QUANTUM_MM",
     "P_ATM",
     "R_AIR",
@@ -265,3 +266,8 @@ def preset(name: str = "default") -> PneumaticParams:
     if name not in all_presets:
         raise ConfigError(f"unknown pneumatic preset {name!r}; available: {sorted(all_presets)}", "preset")
     return all_presets[name]
+
+
+def from_toml(table: Mapping[str, Any], source: str = "[plant.params]") -> PneumaticParams:
+    """Module-level alias of :meth:`PneumaticParams.from_toml`."""
+    return PneumaticParams.from_toml(table, source)
