@@ -1,0 +1,99 @@
+"""The physics-based pneumatic actuator as a plant of the simulator.
+
+The model itself (PWM on/off valves, ISO 6358 flow, polytropic chamber 2,
+Karnopp friction, end stops) is in C (``core/src/aia_pneumatic.c``,
+documented in ``docs/pneumatic-model.md``); this module wraps its parameters
+(:class:`~aiactl.pneumatic_params.PneumaticParams`) as a plant that
+:func:`aiactl.simulate`, :func:`aiactl.simulate_batch`, ``tune`` and
+``reproduce`` accept wherever a transfer function is accepted.
+
+Input: valve command u in percent duty, clipped to [-100, 100] (u > 0 opens
+the inlet for u % of each PWM period, u < 0 the exhaust); output: piston
+position in mm.  The encoder (0.01 mm) is applied by the simulator's sensor
+options: pass ``sensor=plant.recommended_sensor`` or set ``Sensor(quantum=0.01)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from ._core import Core, check
+from .errors import ConfigError
+from .pneumatic_params import C_FIELDS, SENSOR_Y_QUANTUM_MM, PneumaticParams, preset
+
+__all__ = ["PneumaticPlant", "pneumatic_plant", "pneumatic_plant_from_toml"]
+
+
+@dataclass(frozen=True)
+class PneumaticPlant:
+    """Physics-based IPA model as a simulator plant.
+
+    Parameters
+    ----------
+    params : PneumaticParams
+        Model parameters (SI units); see ``docs/pneumatic-model.md``.
+    name : str
+        Label used in reports.
+    """
+
+    params: PneumaticParams = field(default_factory=PneumaticParams)
+    name: str = "pneumatic"
+    input_unit: str = "% duty"
+    output_unit: str = "mm"
+
+    @property
+    def recommended_sensor(self) -> Any:
+        """The IPA's encoder: quantisation 0.01 mm."""
+        from .simulate import Sensor
+        return Sensor(quantum=SENSOR_Y_QUANTUM_MM)
+
+    def c_plant(self, core: Core, dt: float, substeps: int, y0: float) -> tuple[Any, float]:
+        """An initialised ``aia_plant *`` resting at position y0 (mm), and its holding command (0)."""
+        ffi, lib = core.ffi, core.lib
+        prm = ffi.new("aia_pneu_params *")
+        for name in C_FIELDS:
+            setattr(prm, name, float(getattr(self.params, name)))
+        if y0 != 0.0:
+            x0 = y0 / 1000.0
+            if not 0.0 <= x0 <= self.params.stroke:
+                raise ConfigError(f"initial position {y0:g} mm is outside the stroke [0, {self.params.stroke * 1e3:g}] mm")
+            prm.x_init = x0
+            prm.p2_init = 0.0  # force balance at x0: the piston rests there with both valves closed
+        bad = ffi.new("const char **")
+        st = lib.aia_pneu_params_check(prm, bad)
+        if st != 0:
+            name = ffi.string(bad[0]).decode() if bad[0] != ffi.NULL else "?"
+            raise ConfigError(f"pneumatic parameter {name} out of range: {core.message(st)}")
+        s = ffi.new("aia_pneu *")
+        check(core, lib.aia_pneu_init(s, prm), "aia_pneu_init")
+        p = ffi.new("aia_plant *")
+        check(core, lib.aia_plant_from_pneu(p, s), "aia_plant_from_pneu")
+        return p, 0.0
+
+    def to_toml_table(self) -> dict[str, Any]:
+        """``[plant]`` table: kind = "pneumatic" with every parameter in ``params``."""
+        return {"kind": "pneumatic", "name": self.name, "params": self.params.to_toml_table()}
+
+    def describe(self) -> str:
+        p = self.params
+        return (f"pneumatic IPA model: bore {p.bore * 1e3:g} mm, rod {p.rod * 1e3:g} mm, stroke "
+                f"{p.stroke * 1e3:g} mm, mass {p.mass:g} kg, PWM {p.t_pwm * 1e3:g} ms")
+
+
+def pneumatic_plant(name: str = "default") -> PneumaticPlant:
+    """A preset pneumatic plant: "default", "light" or "heavy"."""
+    return PneumaticPlant(preset(name), name="pneumatic" if name == "default" else f"pneumatic:{name}")
+
+
+def pneumatic_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> PneumaticPlant:
+    """``[plant] kind = "pneumatic"`` with optional ``preset`` and a ``[plant.params]`` table of overrides."""
+    extra = set(table) - {"kind", "name", "preset", "params", "input_unit", "output_unit"}
+    if extra:
+        raise ConfigError(f"unknown key(s) {sorted(extra)} for kind = 'pneumatic'; accepted: preset, params, name", source)
+    params_table = dict(table.get("params", {}))
+    if "preset" in table:
+        params_table.setdefault("preset", table["preset"])
+    params = PneumaticParams.from_toml(params_table, f"{source}.params")
+    return PneumaticPlant(params, name=str(table.get("name", "pneumatic")))
