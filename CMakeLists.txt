@@ -81,7 +81,9 @@ if(AIACTL_PYTHON)
   install(DIRECTORY core/include/aiactl/ DESTINATION aiactl/include/aiactl)
   # the experiment definitions travel with the package so `aiactl reproduce`
   # works from any installation
-  install(DIRECTORY experiments/ DESTINATION aiactl/experiments)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/experiments)
+    install(DIRECTORY experiments/ DESTINATION aiactl/experiments)
+  endif()
 else()
   install(TARGETS aiactl aiactl_static LIBRARY DESTINATION lib ARCHIVE DESTINATION lib)
   install(DIRECTORY core/include/aiactl DESTINATION include)
