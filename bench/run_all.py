@@ -1,0 +1,56 @@
+"""`make bench`: every benchmark of aiactl, side by side, one after the other.
+
+Each benchmark prints its own table (ratios measured in the same run) and writes
+JSON into build/bench/.  Figures are recorded in docs/performance.md with the
+command that gives them.  Missing optional parts (the Cortex-M tool chain) are
+reported, not fatal.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "build" / "bench"
+
+
+def run(title: str, cmd: list[str]) -> int:
+    print(f"\n=== {title}\n$ {' '.join(cmd)}", flush=True)
+    return subprocess.call(cmd, cwd=ROOT)
+
+
+def main() -> int:
+    OUT.mkdir(parents=True, exist_ok=True)
+    py = sys.executable
+    failures = 0
+    for prec in ("double", "float"):
+        exe = ROOT / "build" / prec / "bench_core"
+        if exe.exists():
+            failures += run(f"C core ({prec})", [str(exe), "--json", str(OUT / f"core_{prec}.json")]) != 0
+        else:
+            print(f"\n=== C core ({prec}): {exe} not built (make test-c builds it)")
+    failures += run("Python API vs python-control and plain Python",
+                    [py, "bench/bench_python.py", "--json", str(OUT / "python.json")]) != 0
+    if (ROOT / "bench" / "bench_tune.py").exists():
+        failures += run("PSO tuning (Table 3 workload)", [py, "bench/bench_tune.py", "--json", str(OUT / "tune.json")]) != 0
+    if (ROOT / "bench" / "bench_pneumatic.py").exists():
+        failures += run("Pneumatic physics plant", [py, "bench/bench_pneumatic.py", "--json", str(OUT / "pneumatic.json")]) != 0
+    if (ROOT / "bench" / "bench_reproduce.py").exists():
+        failures += run("aiactl reproduce", [py, "bench/bench_reproduce.py", "--json", str(OUT / "reproduce.json")]) != 0
+    emb = ROOT / "embedded" / "bench.sh"
+    if emb.exists():
+        if shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm"):
+            failures += run("Cortex-M3 instructions per step", ["bash", str(emb), str(OUT / "embedded.json")]) != 0
+        else:
+            print("\n=== Cortex-M3: arm-none-eabi-gcc / qemu-system-arm not installed "
+                  "(make test installs them via tests/test_embedded.py)")
+    print(f"\nJSON in {OUT}", flush=True)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
