@@ -1,0 +1,132 @@
+"""PNG plots of identification results (matplotlib, Agg canvas, no pyplot state)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ._data import IOData
+from ._models import DiscreteModel, TFModel, fit_percent
+from ._validate import IC, ResidualAnalysis, compare, residual_analysis
+
+__all__ = ["plot_fit", "plot_residuals"]
+
+
+def _figure(width: float, height: float):  # type: ignore[no-untyped-def]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig, path: str | Path) -> Path:  # type: ignore[no-untyped-def]
+    p = Path(path)
+    if p.parent and not p.parent.exists():
+        raise FileNotFoundError(f"directory {p.parent} does not exist; create it before plotting to {p}")
+    fig.savefig(p, format="png")
+    return p
+
+
+def plot_fit(
+    model: TFModel | DiscreteModel,
+    data: IOData,
+    path: str | Path,
+    *,
+    title: str | None = None,
+    initial_condition: IC = "model",
+) -> Path:
+    """Measured vs simulated output, estimation/validation regions marked.
+
+    When ``data`` is the record the model was fitted to (same length as
+    ``n_est + n_val``), the two regions are shaded and the fit of each is
+    shown; otherwise one fit over the whole record is shown.
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
+    yhat, fit_all = compare(model, data, initial_condition=initial_condition)
+    fig = _figure(9.0, 5.0)
+    ax, ax_e = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
+    t = data.t
+    ne, nv = model.n_est, model.n_val
+    same = len(data) == ne + nv and nv > 0
+    if same:
+        t_split = t[ne]
+        ax.axvspan(t[0], t_split, color="tab:blue", alpha=0.07, lw=0)
+        ax.axvspan(t_split, t[-1], color="tab:orange", alpha=0.09, lw=0)
+        for a in (ax, ax_e):
+            a.axvline(t_split, color="0.4", lw=0.8, ls="--")
+        fe = fit_percent(data.y[:ne], yhat[:ne])
+        fv = fit_percent(data.y[ne:], yhat[ne:])
+        ax.text(0.01, 0.97, f"estimation: fit {fe:.2f} %", transform=ax.transAxes, va="top", color="tab:blue")
+        ax.text(0.99, 0.97, f"validation: fit {fv:.2f} %", transform=ax.transAxes, va="top", ha="right",
+                color="tab:orange")
+    else:
+        ax.text(0.01, 0.97, f"fit {fit_all:.2f} %", transform=ax.transAxes, va="top")
+    ax.plot(t, data.y, color="0.25", lw=0.8, label=f"measured {data.output_name}")
+    ax.plot(t, yhat, color="tab:red", lw=1.2, label="model (simulated)")
+    ax.set_ylabel(data.output_name)
+    ax.legend(loc="lower right", fontsize=8)
+    if isinstance(model, TFModel):
+        default_title = f"{model.n_poles} poles, {model.n_zeros} zeros ({model.method})"
+    else:
+        default_title = f"{model.kind.upper()} model, {model.a.size - 1} poles, nk = {model.nk}"
+    ax.set_title(title or default_title, fontsize=10)
+    ax_e.plot(t, data.y - yhat, color="tab:purple", lw=0.7)
+    ax_e.axhline(0.0, color="0.5", lw=0.6)
+    ax_e.set_ylabel("error")
+    ax_e.set_xlabel(f"{data.time_name} (s)")
+    return _save(fig, path)
+
+
+def plot_residuals(
+    model: TFModel | DiscreteModel,
+    data: IOData,
+    path: str | Path,
+    *,
+    max_lag: int = 25,
+    initial_condition: IC = "model",
+    analysis: ResidualAnalysis | None = None,
+) -> Path:
+    """Residual autocorrelation and input-residual cross-correlation with 99 % bounds.
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
+    ra = analysis or residual_analysis(model, data, max_lag, initial_condition=initial_condition)
+    fig = _figure(8.0, 5.5)
+    ax1, ax2 = fig.subplots(2, 1)
+    ax1.axhspan(-ra.bound, ra.bound, color="tab:blue", alpha=0.12, lw=0)
+    ax1.vlines(ra.lags[1:], 0, ra.autocorr[1:], color="tab:blue")
+    ax1.plot(ra.lags[1:], ra.autocorr[1:], "o", color="tab:blue", ms=3)
+    ax1.axhline(0, color="0.4", lw=0.6)
+    verdict = "white" if ra.white else "NOT white"
+    ax1.set_title(
+        f"residual autocorrelation: {verdict} (Ljung-Box {ra.ljung_box:.1f} vs {ra.ljung_box_threshold:.1f}), "
+        f"{ra.n_outside}/{ra.lags.size - 1} lags outside +-{ra.bound:.3f}",
+        fontsize=9,
+    )
+    ax1.set_xlabel("lag (samples)")
+    if np.all(np.isfinite(ra.crosscorr)):
+        ax2.axhspan(-ra.cross_bound, ra.cross_bound, color="tab:orange", alpha=0.15, lw=0)
+        ax2.vlines(ra.cross_lags, 0, ra.crosscorr, color="tab:orange")
+        ax2.plot(ra.cross_lags, ra.crosscorr, "o", color="tab:orange", ms=3)
+        v2 = "independent" if ra.independent else "CORRELATED"
+        ax2.set_title(
+            f"input-residual cross-correlation: {v2} ({ra.cross_stat:.1f} vs {ra.cross_threshold:.1f}), "
+            f"{ra.n_cross_outside}/{ra.cross_lags.size} lags outside +-{ra.cross_bound:.3f}",
+            fontsize=9,
+        )
+    else:
+        ax2.text(0.5, 0.5, "input is constant: cross-correlation test not applicable",
+                 ha="center", va="center", transform=ax2.transAxes)
+    ax2.axhline(0, color="0.4", lw=0.6)
+    ax2.set_xlabel("lag (samples; > 0: residual after input)")
+    return _save(fig, path)

@@ -1,0 +1,32 @@
+"""System identification of the actuator plant from input/output data.
+
+Reproduces and generalises section 2.1 of the paper: a continuous-time
+transfer function is fitted to sampled step/PRBS data (2000 samples at
+Ts = 0.01 s, first 1200 for estimation, last 800 for validation) and judged
+by the MATLAB-style fit percentage.  See ``docs/identification.md``.
+
+Typical use::
+
+    from aiactl import identify as ident
+    data = ident.load_csv("step.csv")                # t,u,y columns
+    model = ident.fit_tf(data, n_poles=3, n_zeros=2)  # OE fit, SRIVC start
+    print(model.fit_est, model.fit_val, model.poles, model.warnings)
+    sel = ident.compare_orders(data)                  # order table + pick
+    open("plant.toml", "w").write(sel.best.to_toml())
+    ident.plot_fit(model, data, "fit.png")
+
+Public API
+----------
+Data: :class:`IOData`, :func:`load_csv`, :class:`DataError`.
+Signals: :func:`step_signal`, :func:`multistep_signal`, :func:`prbs_signal`,
+:func:`make_data`, :func:`simulate_tf`.
+Models: :func:`fit_tf` -> :class:`TFModel`; :func:`fit_arx`, :func:`fit_oe`
+-> :class:`DiscreteModel`; :func:`d2c`, :func:`simulate_model`.
+Validation: :func:`fit_percent`, :func:`compare`, :func:`residual_analysis`,
+:func:`compare_orders`, :func:`plot_fit`, :func:`plot_residuals`.
+"""
+
+from __future__ import annotations
+
+from .ident import *  # noqa: F403
+from .ident import __all__ as __all__
