@@ -1,0 +1,68 @@
+"""`aiactl identify` from the command line: CSV errors, plant data, and the model TOML feeding other verbs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from aiactl import ipa_paper, load_plant
+from aiactl.cli import main
+from aiactl.ident.cli import open_loop
+
+
+def write_csv(path, rows, header="t,u,y"):
+    path.write_text(header + "\n" + "\n".join(rows) + "\n")
+    return path
+
+
+GOOD = [f"{k * 0.01:.2f},1,{0.1 * k}" for k in range(50)]
+
+
+@pytest.mark.parametrize("case,rows,header,pattern", [
+    ("missing_column", GOOD, "t,u,pos", "y"),
+    ("text_value", GOOD[:10] + ["0.10,1,abc"] + GOOD[11:], "t,u,y", ":12"),
+    ("non_uniform", GOOD[:20] + ["0.205,1,2.0"] + GOOD[21:], "t,u,y", ":22"),
+    ("nan", GOOD[:5] + ["0.05,nan,0.5"] + GOOD[6:], "t,u,y", ":7"),
+])
+def test_bad_csv_exit_2_with_clear_message(case, rows, header, pattern, tmp_path, capsys):
+    f = write_csv(tmp_path / f"{case}.csv", rows, header)
+    code = main(["identify", str(f), "--orders", ""])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert pattern in err and "Traceback" not in err
+
+
+def test_open_loop_data_matches_the_simulator():
+    G = ipa_paper()
+    u = np.ones(300)
+    y = open_loop(G, u, 0.01)
+    A, B, C, D = G.discretize(0.01)
+    x = np.zeros(3)
+    ref = []
+    for _ in range(300):
+        ref.append(C @ x)
+        x = A @ x + B
+    np.testing.assert_allclose(y, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_identify_plant_writes_a_model_other_verbs_accept(tmp_path, capsys):
+    out = tmp_path / "id"
+    code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--samples", "4000",
+                 "--orders", "", "--out", str(out), "--json"])
+    assert code == 0, capsys.readouterr().err
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["fit_val"] > 99.0
+    assert payload["dc_gain"] == pytest.approx(ipa_paper().dc_gain(), rel=1e-3)
+    for f in ("model.toml", "fit.png", "residuals.png", "identify.json"):
+        assert (out / f).exists()
+    plant = load_plant(out / "model.toml")
+    assert plant.order == 3
+    code = main(["simulate", "--plant", str(out / "model.toml"), "--t-end", "1"])
+    assert code == 0
+
+
+def test_identify_needs_exactly_one_data_source(capsys):
+    assert main(["identify"]) == 2
+    assert "either a CSV" in capsys.readouterr().err
