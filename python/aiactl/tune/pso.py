@@ -16,7 +16,7 @@ import dataclasses
 import math
 import os
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Literal
 
@@ -238,18 +238,27 @@ class PSOResult:
     names: tuple[str, ...]
     options: PSOOptions
 
-    def history_csv(self, path: str | os.PathLike[str]) -> Path:
+    def history_csv(
+        self,
+        path: str | os.PathLike[str],
+        extra: Mapping[str, Sequence[object]] | None = None,
+    ) -> Path:
         """Write the history as CSV, atomically (temporary file, then rename).
 
-        Columns: ``iteration, best_cost, n_invalid``, the best position
-        (one column per parameter name) and ``cost_0 .. cost_{n-1}`` (every
-        particle's cost).  One row per iteration, row 0 = initial swarm.
-        Floats are written with ``repr`` so they read back exactly.
+        Columns: ``iteration, best_cost, n_invalid``, then the ``extra``
+        columns if any, the best position (one column per parameter name)
+        and ``cost_0 .. cost_{n-1}`` (every particle's cost).  One row per
+        iteration, row 0 = initial swarm.  Floats are written with ``repr``
+        so they read back exactly.
 
         Parameters
         ----------
         path : str or os.PathLike
             Destination; its directory must exist.
+        extra : mapping of str to sequence, optional
+            Additional per-iteration columns (one value per row), e.g. the
+            number of diverged simulations counted by
+            :func:`aiactl.tune.tune`.
 
         Returns
         -------
@@ -258,7 +267,14 @@ class PSOResult:
         """
         path = Path(path)
         h = self.history
-        header = ["iteration", "best_cost", "n_invalid", *self.names]
+        n_rows = h.best_cost.shape[0]
+        extra_cols = dict(extra or {})
+        for name, col in extra_cols.items():
+            if len(col) != n_rows:
+                raise ValueError(
+                    f"extra column {name!r} has {len(col)} values, the history has {n_rows} rows"
+                )
+        header = ["iteration", "best_cost", "n_invalid", *extra_cols, *self.names]
         header += [f"cost_{i}" for i in range(h.costs.shape[1])]
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
         try:
@@ -268,6 +284,7 @@ class PSOResult:
                 for k in range(h.best_cost.shape[0]):
                     w.writerow(
                         [k, repr(float(h.best_cost[k])), int(h.n_invalid[k])]
+                        + [_cell(col[k]) for col in extra_cols.values()]
                         + [repr(float(v)) for v in h.best_x[k]]
                         + [repr(float(v)) for v in h.costs[k]]
                     )
@@ -279,6 +296,16 @@ class PSOResult:
                 pass
             raise
         return path
+
+
+def _cell(v: object) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(int(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    return str(v)
 
 
 def _make_space(

@@ -1,0 +1,256 @@
+"""The ``aiactl tune`` verb: PSO tuning of controller fields on a plant.
+
+Example::
+
+    aiactl tune --plant ipa-paper --type pi --param kp=0:200 --param ki=0:50 \\
+        --objective itae --particles 30 --iterations 100 --seed 1 --out results/tune-pi
+
+writes ``best.toml`` (read unchanged by ``aiactl simulate --config``),
+``history.csv``, ``convergence.png``, ``response.png`` and
+``result.json`` to ``--out``, and prints a summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+from ..errors import ConfigError
+from .objectives import OBJECTIVE_NAMES, Objective
+from .pso import PSOOptions
+from .space import SearchSpace, from_toml_table
+from .tuning import DEFAULT_PARAMS, TuneResult, space_from, tune
+
+__all__ = ["add_cli", "run_cli"]
+
+_DEFAULTS_TEXT = "; ".join(f"{k}: {' '.join(v)}" for k, v in DEFAULT_PARAMS.items())
+
+
+def add_cli(subparsers: Any) -> None:
+    """Add the ``tune`` verb."""
+    from ..cli import _add_sim_options
+
+    p = subparsers.add_parser(
+        "tune", help="PSO tuning of any numeric controller field, batched through the C core",
+        description="Tune controller fields by particle-swarm optimisation: every iteration "
+        "simulates the whole swarm in one batch. Writes best.toml (a single-run config that "
+        "`aiactl simulate --config` reads), history.csv, convergence.png, response.png and "
+        "result.json to --out. Default search space if no --param: " + _DEFAULTS_TEXT + ".",
+        conflict_handler="resolve")
+    _add_sim_options(p)
+    # --seed is the PSO seed here; the sensor-noise seed moves to --noise-seed
+    t = p.add_argument_group("tuning")
+    t.add_argument("--param", action="append", metavar="NAME=LOW:HIGH[:lin|log]",
+                   help="a tuned field and its bounds, e.g. kp=0:200 or eta=1e-4:10:log "
+                   "(repeatable; default: per controller type, see above)")
+    t.add_argument("--objective", choices=OBJECTIVE_NAMES, default=None,
+                   help="cost per run (default itae)")
+    t.add_argument("--max-overshoot", type=float, default=None, metavar="PERCENT",
+                   help="penalise overshoot above this many percent")
+    t.add_argument("--max-u", type=float, default=None, metavar="U",
+                   help="penalise max |u| above this")
+    t.add_argument("--penalty-weight", type=float, default=None,
+                   help="weight of the penalties (default 100)")
+    t.add_argument("--t-unsettled", type=float, default=None, metavar="S",
+                   help="settling time charged to an unsettled run (gaing, composite; default t_end)")
+    t.add_argument("--beta", type=float, default=None, help="Gaing's beta (default 1)")
+    t.add_argument("--worst-cost", type=float, default=None,
+                   help="cost of a diverged run, also a cap (default 1e12)")
+    t.add_argument("--particles", type=int, default=None, help="swarm size (default 30)")
+    t.add_argument("--iterations", type=int, default=None, help="iterations (default 100)")
+    t.add_argument("--variant", choices=("constriction", "inertia"), default=None,
+                   help="velocity update (default constriction)")
+    t.add_argument("--seed", dest="pso_seed", type=int, default=None,
+                   help="PSO seed (default: drawn and recorded in best.toml)")
+    t.add_argument("--patience", type=int, default=None,
+                   help="stop after this many iterations without improvement (default off)")
+    t.add_argument("--scenario", action="append", default=None, metavar="[PLANT]@STEP",
+                   help="also evaluate on this plant (preset or TOML; empty = --plant) and step "
+                   "size, e.g. @50 or pneumatic:light@100 (repeatable)")
+    t.add_argument("--combine", choices=("mean", "worst"), default=None,
+                   help="merge the scenarios' costs (default mean)")
+    p.add_argument("--noise-seed", dest="seed", type=int, default=None, help="sensor noise seed")
+    p.add_argument("--out", default=None, help="output folder (best.toml, history.csv, "
+                   "convergence.png, response.png, result.json)")
+    p.add_argument("--no-plots", action="store_true", help="skip convergence.png and response.png")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _tune_table(args: argparse.Namespace) -> dict[str, Any]:
+    """The [tune] table of --config, if any (e.g. a best.toml written by a previous run)."""
+    if not getattr(args, "config", None):
+        return {}
+    from .._toml import read_toml
+
+    doc = read_toml(args.config)
+    t = doc.get("tune", {})
+    if not isinstance(t, dict):
+        raise ConfigError("[tune] must be a table", str(args.config))
+    return t
+
+
+def _objective(args: argparse.Namespace, table: dict[str, Any], t_end: float, step: float) -> Objective:
+    name = args.objective or table.get("objective", "itae")
+    opts: dict[str, Any] = {}
+    if args.objective is None or args.objective == table.get("objective"):
+        opts.update(table.get("objective_options", {}) or {})
+    if name == "gaing":
+        opts.setdefault("ess_scale", abs(step) if step else 1.0)
+    if name in ("gaing", "composite"):
+        opts.setdefault("t_unsettled", t_end)
+    for flag, key in (("max_overshoot", "max_overshoot"), ("max_u", "max_abs_u"),
+                      ("penalty_weight", "penalty_weight"), ("t_unsettled", "t_unsettled"),
+                      ("beta", "beta"), ("worst_cost", "worst_cost")):
+        v = getattr(args, flag)
+        if v is not None:
+            opts[key] = v
+    try:
+        return Objective(name, **opts)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(str(exc), "objective") from None
+
+
+def _options(args: argparse.Namespace, table: dict[str, Any]) -> PSOOptions:
+    kw: dict[str, Any] = {}
+    for flag, key, tkey in (("particles", "n_particles", "particles"),
+                            ("iterations", "n_iterations", "iterations"),
+                            ("variant", "variant", "variant"), ("patience", "patience", "patience")):
+        v = getattr(args, flag)
+        if v is None:
+            v = table.get(tkey)
+        if v is not None:
+            kw[key] = v
+    try:
+        return PSOOptions(**kw)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(str(exc), "PSO options") from None
+
+
+def _space(args: argparse.Namespace, table: dict[str, Any], controller: Any) -> SearchSpace:
+    if args.param or "params" not in table:
+        return space_from(args.param, controller)
+    try:
+        space = from_toml_table(table["params"])
+    except ValueError as exc:
+        raise ConfigError(str(exc), f"{args.config}: [tune.params]") from None
+    from .tuning import _check_space
+
+    _check_space(space, controller)
+    return space
+
+
+def _scenarios(args: argparse.Namespace, plant: Any, reference: Any) -> list[tuple[Any, Any]] | None:
+    if not args.scenario:
+        return None
+    from ..plants import load_plant
+    from ..references import Step
+
+    out = [(plant, reference)]
+    for text in args.scenario:
+        spec, sep, step = text.rpartition("@")
+        if not sep:
+            raise ConfigError(f"expected [PLANT]@STEP, e.g. @50 or pneumatic:light@100, got {text!r}",
+                              "--scenario")
+        try:
+            final = float(step)
+        except ValueError:
+            raise ConfigError(f"step {step!r} is not a number in {text!r}", "--scenario") from None
+        p = load_plant(spec) if spec else plant
+        out.append((p, Step(final=final, initial=getattr(reference, "r_initial", 0.0))))
+    return out
+
+
+def _fmt(v: Any, nd: int = 4) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.{nd}g}" if isinstance(v, float) else str(v)
+
+
+def summary_text(res: TuneResult) -> str:
+    """The human-readable summary printed by ``aiactl tune``."""
+    o = res.pso.options
+    lines = [
+        f"tune: {res.best.TYPE} on {getattr(res.plant, 'name', 'plant')}, "
+        f"{res.reference.describe()}, objective {res.objective.name}, "
+        f"{o.n_particles} particles x {o.n_iterations} iterations ({o.variant}), seed {res.seed}",
+        f"  dt = {res.simulation['dt']:g} s, t_end = {res.simulation['t_end']:g} s"
+        + (f", {len(res.scenarios)} scenarios ({res.combine})" if len(res.scenarios) > 1 else ""),
+        f"  {'parameter':<14}{'bounds':<24}{'start':>12}{'tuned':>14}",
+    ]
+    for s in res.space.specs:
+        b = f"{s.low:g} .. {s.high:g} ({s.scale})"
+        lines.append(f"  {s.name:<14}{b:<24}{res.start_params[s.name]:>12.6g}"
+                     f"{res.best_params[s.name]:>14.6g}")
+    lines.append(f"  cost {res.best_cost:.6g} (start {res.start_cost:.6g}); "
+                 f"{res.n_evaluations} evaluations, {res.pso.n_iterations} iterations "
+                 f"({res.pso.stop_reason}); {int(res.n_diverged.sum())} diverged runs, "
+                 f"{int(res.n_worst.sum())} worst-cost particles")
+    lines.append(f"  {res.wall_time:.2f} s (simulation and objective {res.sim_time:.2f} s, "
+                 f"building configurations {res.build_time:.3f} s)")
+    b, s0 = res.best_summary, res.start_summary
+    lines.append(f"  {'':<14}{'overshoot %':>12}{'settling s':>12}{'final err':>12}"
+                 f"{'ITAE':>12}{'max |u|':>12}")
+    for lab, m in (("tuned", b), ("start", s0)):
+        lines.append(f"  {lab:<14}" + "".join(
+            f"{_fmt(m.get(k)):>12}" for k in ("overshoot", "settling_time", "final_error",
+                                              "itae", "max_abs_u")))
+    return "\n".join(lines)
+
+
+def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
+            progress: Callable[..., Any]) -> int:
+    """Run ``aiactl tune``; returns the exit code."""
+    from ..cli import sim_inputs
+
+    table = _tune_table(args)
+    inp = sim_inputs(args)
+    ctrl = inp["controller"]
+    space = _space(args, table, ctrl)
+    ref = inp["reference"]
+    step = (ref.r_final - ref.r_initial) if getattr(ref, "is_step", False) else 1.0
+    objective = _objective(args, table, inp["t_end"], step)
+    options = _options(args, table)
+    seed = args.pso_seed if args.pso_seed is not None else table.get("seed")
+    scenarios = _scenarios(args, inp["plant"], ref)
+    combine = args.combine or table.get("combine") or "mean"
+    res = tune(inp["plant"], ctrl, space, objective, reference=ref, t_end=inp["t_end"],
+               dt=inp["dt"], substeps=inp["substeps"], sensor=inp["sensor"],
+               scenarios=scenarios, combine=combine, options=options, seed=seed,
+               progress=progress, settle_band=inp["settle_band"],
+               diverge_limit=inp["diverge_limit"], precision=inp["precision"])
+    files: list[str] = []
+    if args.out:
+        from .._toml import atomic_write_text
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        res.write_toml(out / "best.toml")
+        res.history_csv(out / "history.csv")
+        files += ["best.toml", "history.csv"]
+        if not args.no_plots:
+            import matplotlib.pyplot as plt
+
+            plt.close(res.plot_convergence(out / "convergence.png"))
+            plt.close(res.plot_response(out / "response.png"))
+            files += ["convergence.png", "response.png"]
+        payload = res.as_dict()
+        payload["files"] = files + ["result.json"]
+        atomic_write_text(out / "result.json", json.dumps(payload, indent=2) + "\n")
+        files.append("result.json")
+    ok = res.best_cost < objective.worst_cost
+    if args.json:
+        payload = res.as_dict()
+        payload["out"] = args.out
+        payload["files"] = files
+        emit(json.dumps(payload, indent=2))
+    else:
+        emit(summary_text(res))
+        if args.out:
+            emit(f"wrote {args.out}/" + ", ".join(files))
+        if not ok:
+            emit("no configuration with a finite cost was found: every particle diverged or was "
+                 "rejected; narrow the bounds")
+    return 0 if ok else 1
