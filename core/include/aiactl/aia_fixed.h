@@ -1,0 +1,180 @@
+/**
+ * @file aia_fixed.h
+ * @brief Fixed-point (integer only) PI, AIA PI and nonlinear AIA PI for
+ *        microcontrollers without an FPU (Cortex-M0/M3, PSoC 5LP).
+ *
+ * aia_fx_step() uses only integer arithmetic: no float, no libm, no libgcc
+ * soft-float routine, no division.  It follows the discretisation of
+ * aia_controller.h (steps 2, 4-8) for the subset below.  The results are not
+ * bit-identical to the floating-point controller; the deviation is measured
+ * in core/tests/test_fixed.c and docs/embedded.md.
+ *
+ * ## Supported subset
+ *  - structure PI only (no derivative term);
+ *  - adaptation NONE (PI), FIXED (AIA PI, constant eta) and NONLINEAR
+ *    (eta = cosh(k_n ebar)), both readings (signal, branch), both clip rules;
+ *  - output limits with anti-windup NONE or CONDITIONAL;
+ *  - gain bounds (projection), sigma-leakage, adaptation dead-zone.
+ * Not supported (aia_fx_config_from_real() refuses them): PID, back-calculation
+ * anti-windup, slew limit, integral limit, dt >= 1 s.  There is no non-finite
+ * input in integers, so the fault policy does not apply.
+ *
+ * ## Number formats
+ *  - ::aia_q16, Q16.16 in int32_t (value = raw / 2^16, range
+ *    [-32768, 32768 - 2^-16], resolution 2^-16 = 1.53e-5): r, y, e, u, the
+ *    output limits, the P and I terms, k_n, e_max, leakage, dead-zone.
+ *    With the IPA (mm, valve %) this is 15 um resolution over +-32 m.
+ *  - ::aia_q32, Q32.32 in int64_t (value = raw / 2^32, range +-2^31,
+ *    resolution 2.3e-10): the integral state I, the gains K_p and K_i and
+ *    their bounds, eta.  Slow adaptation (dK per sample ~ 1e-7) is not lost.
+ *  - dt: Q0.32 in uint32_t (value = raw / 2^32, 0 < dt < 1 s; 0.01 s is
+ *    stored with a relative error of 2e-8).
+ *
+ * ## Arithmetic
+ * Products are formed exactly in 64 bits (Q16.16 x Q16.16) or in 96 bits
+ * split into two 32x32->64 multiplications (Q32.32 x Q16.16, Q32.32 x Q0.32),
+ * then rounded to nearest (ties towards +infinity) and saturated to the
+ * destination format.  Sums saturate.  Any saturation of a signal or a gain
+ * sets ::AIA_FX_FLAG_SATURATED in the step's flags, so a wrong scaling is
+ * visible.  Gains enter the products rounded to Q16.16.  The right shift of
+ * negative integers must be arithmetic (GCC, Clang, IAR, Keil: yes; checked at
+ * compile time).
+ *
+ * ## cosh
+ * aia_fx_cosh(): x = n ln2 + r with 0 <= r < ln2, e^r and e^-r by their
+ * degree-9 Taylor polynomials in Q2.30 (truncation < 1.1e-8 relative), then
+ * shifted by n; the result saturates at the Q16.16 maximum for
+ * |x| >= ln(2^16) = 11.09.  Error bound against cosh() of the same input:
+ * |aia_fx_cosh(x) - cosh(x)| <= 1 LSB (2^-16) + 3e-8 cosh(x); the measured
+ * maximum is in test_fixed.c.
+ */
+#ifndef AIACTL_AIA_FIXED_H
+#define AIACTL_AIA_FIXED_H
+
+#include <stdint.h>
+
+#include "aia_types.h"
+#include "aia_controller.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Q16.16 fixed-point number in an int32_t. */
+typedef int32_t aia_q16;
+/** Q32.32 fixed-point number in an int64_t. */
+typedef int64_t aia_q32;
+
+#define AIA_Q16_ONE ((aia_q16)65536)
+#define AIA_Q16_MAX ((aia_q16)INT32_MAX)
+#define AIA_Q16_MIN ((aia_q16)INT32_MIN)
+#define AIA_Q32_MAX ((aia_q32)INT64_MAX)
+#define AIA_Q32_MIN ((aia_q32)INT64_MIN)
+
+/**
+ * Constant-expression conversions for static initialisers (round half away
+ * from zero).  The argument must be inside the format's range: |x| < 32768
+ * for AIA_Q16, |x| < 2^31 for AIA_Q32, 0 <= x < 1 for AIA_UQ32.
+ */
+#define AIA_Q16(x) ((aia_q16)((x) * 65536.0 + ((x) >= 0 ? 0.5 : -0.5)))
+#define AIA_Q32(x) ((aia_q32)((x) * 4294967296.0 + ((x) >= 0 ? 0.5 : -0.5)))
+#define AIA_UQ32(x) ((uint32_t)((x) * 4294967296.0 + 0.5))
+
+/** Flag of aia_fx_ctrl::flags (fixed-point only): a value was saturated to its format's range. */
+#define AIA_FX_FLAG_SATURATED 0x8000u
+
+/**
+ * Fixed-point controller configuration.  Fill it with aia_fx_config_default()
+ * (a PI, kp = 1, everything off) or aia_fx_config_from_real(), or with a
+ * static initialiser using AIA_Q16() etc.  "No limit" is the format's extreme.
+ */
+typedef struct {
+    uint32_t dt;             /**< sample period, Q0.32 s, > 0 (dt < 1 s) */
+    aia_q32 kp;              /**< initial K_p, Q32.32 */
+    aia_q32 ki;              /**< initial K_i, Q32.32 (1/s) */
+    int adapt;               /**< aia_adapt_mode: NONE, FIXED or NONLINEAR */
+    int reading;             /**< aia_reading */
+    aia_q32 eta;             /**< fixed adaptation gain, Q32.32, >= 0 */
+    aia_q16 k_n;             /**< rate of eta(e), Q16.16 */
+    aia_q16 e_max;           /**< range of eta(e), Q16.16, > 0 */
+    int clip_rule;           /**< aia_clip_rule */
+    aia_q16 u_min, u_max;    /**< output limits, Q16.16 (AIA_Q16_MIN/MAX = none) */
+    int antiwindup;          /**< AIA_AW_NONE or AIA_AW_CONDITIONAL */
+    aia_q32 kp_min, kp_max;  /**< projection bounds of K_p (AIA_Q32_MIN/MAX = none) */
+    aia_q32 ki_min, ki_max;  /**< projection bounds of K_i */
+    aia_q16 leakage;         /**< sigma-leakage, Q16.16 1/s, >= 0 */
+    aia_q16 adapt_deadzone;  /**< no gradient step while |e| <= this, Q16.16, >= 0 */
+    aia_q16 u_initial;       /**< output before the first sample, Q16.16 */
+} aia_fx_config;
+
+/** Fixed-point controller state (caller-owned; initialise with aia_fx_init()). */
+typedef struct {
+    aia_fx_config cfg;  /**< validated copy of the configuration */
+    aia_q32 kp, ki;     /**< current gains (used by the next step), Q32.32 */
+    aia_q32 integ;      /**< integral state I, Q32.32 */
+    aia_q32 eta;        /**< eta used by the last step, Q32.32 (0 without adaptation) */
+    aia_q16 e;          /**< error of the last step */
+    aia_q16 p_term;     /**< K_p e of the last step */
+    aia_q16 i_term;     /**< K_i I of the last step */
+    aia_q16 u_unsat;    /**< output before limits of the last step */
+    aia_q16 u;          /**< output of the last step */
+    aia_q16 clip_lim;   /**< ebar outside +-e_max: e_max or sqrt(e_max) */
+    unsigned int flags; /**< AIA_FLAG_* and AIA_FX_FLAG_SATURATED of the last step */
+    unsigned long n_steps; /**< samples since init/reset */
+    int initialised;    /**< magic set by aia_fx_init() */
+} aia_fx_ctrl;
+
+/** A PI with kp = 1, ki = 0, dt = 0.001 s and everything off. */
+aia_status aia_fx_config_default(aia_fx_config *cfg);
+
+/** Check a fixed-point configuration; the status names the bad field. */
+aia_status aia_fx_config_validate(const aia_fx_config *cfg);
+
+/**
+ * Convert a floating-point configuration (validated first) into the fixed
+ * formats.  Refuses what the fixed controller does not implement: a PID
+ * (AIA_ERR_STRUCTURE), back-calculation (AIA_ERR_ANTIWINDUP), a slew limit
+ * (AIA_ERR_SLEW), an integral limit (AIA_ERR_INTEGRAL_LIMIT), dt >= 1 s
+ * (AIA_ERR_DT), a gain outside +-2^31 (AIA_ERR_GAIN), k_n, e_max, leakage or
+ * the dead-zone outside the Q16.16 range (their own codes).  Output limits
+ * beyond the Q16.16 range mean "no limit".  Uses aia_real arithmetic (soft
+ * float on an FPU-less target): call it once at start-up, or generate the
+ * initialiser on the host (`aiactl export --fixed`).
+ */
+aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg);
+
+/** Validate cfg, copy it into c and reset c.  On error c is untouched. */
+aia_status aia_fx_init(aia_fx_ctrl *c, const aia_fx_config *cfg);
+
+/** Gains back to their initial values, integral and history cleared. */
+aia_status aia_fx_reset(aia_fx_ctrl *c);
+
+/** One sample: r, y (Q16.16) -> *u (Q16.16).  AIA_OK, or an error for NULL / not initialised. */
+aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u);
+
+/** cosh of a Q16.16 number, Q16.16 result (saturates at AIA_Q16_MAX). */
+aia_q16 aia_fx_cosh(aia_q16 x);
+
+/** eta(e) = cosh(k_n ebar) of the fixed-point controller (Q16.16 in and out). */
+aia_q16 aia_fx_nonlinear_eta(aia_q16 e, aia_q16 k_n, aia_q16 e_max, int clip_rule);
+
+/** Square root of a non-negative Q16.16 number (rounded down); 0 for x <= 0. */
+aia_q16 aia_fx_sqrt(aia_q16 x);
+
+/** aia_real -> Q16.16, round to nearest, saturating; NaN gives 0. */
+aia_q16 aia_fx_from_real(aia_real x);
+
+/** Q16.16 -> aia_real (exact in double, rounded in float). */
+aia_real aia_fx_to_real(aia_q16 x);
+
+/** aia_real -> Q32.32, round to nearest, saturating; NaN gives 0. */
+aia_q32 aia_fx_q32_from_real(aia_real x);
+
+/** Q32.32 -> aia_real. */
+aia_real aia_fx_q32_to_real(aia_q32 x);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* AIACTL_AIA_FIXED_H */

@@ -1,0 +1,576 @@
+/*
+ * Fixed-point PI, AIA PI and nonlinear AIA PI (see aiactl/aia_fixed.h for
+ * the formats, the subset and the error bounds).  aia_fx_step() and
+ * aia_fx_cosh() use integer arithmetic only; the conversions from aia_real
+ * (aia_fx_config_from_real, aia_fx_from_real) are for start-up or the host.
+ */
+#include <stdint.h>
+#include <string.h>
+#include <math.h>
+
+#include "aiactl/aia_fixed.h"
+
+#define AIA_FX_MAGIC 0x41494651
+
+/* The right shift of a negative integer must be arithmetic (floor). */
+typedef char aia_fx_asr_is_arithmetic[(((int32_t)-3) >> 1) == -2 ? 1 : -1];
+
+/* ------------------------------------------------------------ primitives */
+
+static aia_q16 fx_sat32(int64_t v, unsigned int *fl)
+{
+    if (v > INT32_MAX) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT32_MAX;
+    }
+    if (v < INT32_MIN) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT32_MIN;
+    }
+    return (aia_q16)v;
+}
+
+static int64_t fx_add64(int64_t a, int64_t b, unsigned int *fl)
+{
+    if (b > 0 && a > INT64_MAX - b) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT64_MAX;
+    }
+    if (b < 0 && a < INT64_MIN - b) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT64_MIN;
+    }
+    return a + b;
+}
+
+static int64_t fx_sub64(int64_t a, int64_t b, unsigned int *fl)
+{
+    if (b < 0 && a > INT64_MAX + b) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT64_MAX;
+    }
+    if (b > 0 && a < INT64_MIN + b) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT64_MIN;
+    }
+    return a - b;
+}
+
+/* round(x / 2^s), ties towards +infinity, without overflow: floor(x/2^s + 1/2) */
+#define FX_RSHR(x, s) (((x) >> (s)) + (((x) >> ((s) - 1)) & 1))
+
+/* Q16.16 x Q16.16 -> Q16.16 */
+static aia_q16 fx_mul_q16(aia_q16 a, aia_q16 b, unsigned int *fl)
+{
+    int64_t p = (int64_t)a * b;
+    return fx_sat32(FX_RSHR(p, 16), fl);
+}
+
+/* Q32.32 x Q16.16 -> Q32.32: round(a b / 2^16) with a 96-bit product
+ * a b = ah b 2^32 + al b (ah signed high word, al unsigned low word). */
+static aia_q32 fx_mul_w16(aia_q32 a, aia_q16 b, unsigned int *fl)
+{
+    int64_t hi = (int64_t)(int32_t)(a >> 32) * b;
+    int64_t lo = (int64_t)(uint32_t)a * b;
+    if (hi > (INT64_MAX >> 16)) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT64_MAX;
+    }
+    if (hi < (INT64_MIN >> 16)) {
+        *fl |= AIA_FX_FLAG_SATURATED;
+        return INT64_MIN;
+    }
+    return fx_add64(hi * 65536, FX_RSHR(lo, 16), fl);
+}
+
+/* Q32.32 x Q16.16 -> Q16.16: round(a b / 2^32) */
+static aia_q16 fx_mul_w16_q16(aia_q32 a, aia_q16 b, unsigned int *fl)
+{
+    int64_t hi = (int64_t)(int32_t)(a >> 32) * b;
+    int64_t lo = (int64_t)(uint32_t)a * b;
+    return fx_sat32(hi + FX_RSHR(lo, 32), fl);
+}
+
+/* Q32.32 x Q0.32 -> Q32.32: round(a dt / 2^32); |result| <= |a|, no overflow */
+static aia_q32 fx_mul_dt(aia_q32 a, uint32_t dt)
+{
+    int64_t hi = (int64_t)(int32_t)(a >> 32) * (int64_t)dt;
+    uint64_t lo = (uint64_t)(uint32_t)a * dt;
+    return hi + (int64_t)((lo >> 32) + ((lo >> 31) & 1u));
+}
+
+/* Q32.32 -> Q16.16, rounded, saturating */
+static aia_q16 fx_q32_to_q16(aia_q32 a, unsigned int *fl)
+{
+    return fx_sat32(FX_RSHR(a, 16), fl);
+}
+
+static aia_q16 fx_abs16(aia_q16 x)
+{
+    if (x == INT32_MIN) {
+        return INT32_MAX;
+    }
+    return x < 0 ? -x : x;
+}
+
+static int fx_sign64(int64_t x)
+{
+    return (x > 0) - (x < 0);
+}
+
+/* ------------------------------------------------------------------ cosh */
+
+#define FX_LN2_Q30 744261118LL     /* round(ln 2 * 2^30) */
+#define FX_INVLN2_Q30 1549082005LL /* round(2^30 / ln 2) */
+#define FX_COSH_XSAT 726818        /* cosh(x) > 32768 for x >= this (Q16.16) */
+
+/* 2^30 / k!, k = 0..9 (Taylor coefficients of exp in Q2.30) */
+static const int32_t fx_exp_coef[10] = {
+    1073741824, 1073741824, 536870912, 178956971, 44739243,
+    8947849, 1491308, 213044, 26631, 2959
+};
+
+/* exp(r) in Q2.30 for r (Q2.30) in about [-ln2/2^16, ln2] */
+static int64_t fx_exp_poly(int64_t r30)
+{
+    int64_t p = fx_exp_coef[9];
+    int k;
+    for (k = 8; k >= 0; k--) {
+        p = FX_RSHR(p * r30, 30) + fx_exp_coef[k];
+    }
+    return p;
+}
+
+aia_q16 aia_fx_cosh(aia_q16 x)
+{
+    int32_t ax = fx_abs16(x);
+    int64_t n, r30, ep, em, sum;
+    if (ax >= FX_COSH_XSAT) {
+        return AIA_Q16_MAX;
+    }
+    /* ax = n ln2 + r, n = floor(ax / ln2) (ax < 2^20: the product fits) */
+    n = (int64_t)(((uint64_t)ax * (uint64_t)FX_INVLN2_Q30) >> 46);
+    r30 = (int64_t)ax * 16384 - n * FX_LN2_Q30;
+    ep = fx_exp_poly(r30);      /* e^r, Q2.30, in [1, 2] */
+    em = fx_exp_poly(-r30);     /* e^-r, Q2.30, in [1/2, 1] */
+    /* Q32.32: e^ax = e^r 2^n, e^-ax = e^-r 2^-n (n <= 15: e^ax < 2^48) */
+    em *= 4;
+    sum = ep * ((int64_t)4 << n) + (n == 0 ? em : FX_RSHR(em, n));
+    /* cosh = sum / 2, Q32.32 -> Q16.16 */
+    sum = FX_RSHR(sum, 17);
+    return sum > INT32_MAX ? AIA_Q16_MAX : (aia_q16)sum;
+}
+
+aia_q16 aia_fx_sqrt(aia_q16 x)
+{
+    /* sqrt(x / 2^16) 2^16 = sqrt(x 2^16): integer square root, bit by bit */
+    uint64_t v, res = 0, bit = (uint64_t)1 << 46;
+    if (x <= 0) {
+        return 0;
+    }
+    v = (uint64_t)x << 16;
+    while (bit > v) {
+        bit >>= 2;
+    }
+    while (bit != 0) {
+        if (v >= res + bit) {
+            v -= res + bit;
+            res = (res >> 1) + bit;
+        } else {
+            res >>= 1;
+        }
+        bit >>= 2;
+    }
+    return (aia_q16)res;
+}
+
+static aia_q16 fx_clip_limit(const aia_fx_config *cfg)
+{
+    return cfg->clip_rule == AIA_CLIP_SQRT_EMAX ? aia_fx_sqrt(cfg->e_max) : cfg->e_max;
+}
+
+static aia_q16 fx_eta_of(aia_q16 e, aia_q16 k_n, aia_q16 e_max, aia_q16 lim, unsigned int *fl)
+{
+    aia_q16 eb = e;
+    if (fx_abs16(e) > e_max) {
+        eb = e > 0 ? lim : -lim;
+    }
+    return aia_fx_cosh(fx_mul_q16(k_n, eb, fl));
+}
+
+aia_q16 aia_fx_nonlinear_eta(aia_q16 e, aia_q16 k_n, aia_q16 e_max, int clip_rule)
+{
+    unsigned int fl = 0;
+    aia_q16 lim = clip_rule == AIA_CLIP_SQRT_EMAX ? aia_fx_sqrt(e_max) : e_max;
+    return fx_eta_of(e, k_n, e_max, lim, &fl);
+}
+
+/* ------------------------------------------------------------ conversions */
+
+#if AIA_REAL_IS_FLOAT
+#define FX_EXACT_INT ((aia_real)8388608.0)   /* 2^23: above, every float is an integer */
+#else
+#define FX_EXACT_INT ((aia_real)4503599627370496.0) /* 2^52 */
+#endif
+
+/* round half away from zero of a value already known to fit the target */
+static aia_real fx_round_real(aia_real v)
+{
+    if (v >= 0) {
+        return v < FX_EXACT_INT ? v + (aia_real)0.5 : v;
+    }
+    return v > -FX_EXACT_INT ? v - (aia_real)0.5 : v;
+}
+
+aia_q16 aia_fx_from_real(aia_real x)
+{
+    aia_real v;
+    if (x != x) {
+        return 0;
+    }
+    v = x * (aia_real)65536.0;
+    if (v >= (aia_real)2147483647.0) {
+        return AIA_Q16_MAX;
+    }
+    if (v <= (aia_real)-2147483648.0) {
+        return AIA_Q16_MIN;
+    }
+    return (aia_q16)fx_round_real(v);
+}
+
+aia_real aia_fx_to_real(aia_q16 x)
+{
+    return (aia_real)x * (aia_real)(1.0 / 65536.0);
+}
+
+aia_q32 aia_fx_q32_from_real(aia_real x)
+{
+    aia_real v;
+    if (x != x) {
+        return 0;
+    }
+    v = x * (aia_real)4294967296.0;
+    if (v >= (aia_real)9223372036854775807.0) {
+        return AIA_Q32_MAX;
+    }
+    if (v <= (aia_real)-9223372036854775807.0) {
+        return AIA_Q32_MIN;
+    }
+    return (aia_q32)fx_round_real(v);
+}
+
+aia_real aia_fx_q32_to_real(aia_q32 x)
+{
+    return (aia_real)x * (aia_real)(1.0 / 4294967296.0);
+}
+
+/* ---------------------------------------------------------- configuration */
+
+aia_status aia_fx_config_default(aia_fx_config *cfg)
+{
+    if (cfg == NULL) {
+        return AIA_ERR_NULL;
+    }
+    memset(cfg, 0, sizeof *cfg);
+    cfg->dt = AIA_UQ32(0.001);
+    cfg->kp = AIA_Q32(1.0);
+    cfg->ki = 0;
+    cfg->adapt = AIA_ADAPT_NONE;
+    cfg->reading = AIA_READING_SIGNAL;
+    cfg->eta = 0;
+    cfg->k_n = 0;
+    cfg->e_max = AIA_Q16_ONE;
+    cfg->clip_rule = AIA_CLIP_EMAX;
+    cfg->u_min = AIA_Q16_MIN;
+    cfg->u_max = AIA_Q16_MAX;
+    cfg->antiwindup = AIA_AW_CONDITIONAL;
+    cfg->kp_min = AIA_Q32_MIN;
+    cfg->kp_max = AIA_Q32_MAX;
+    cfg->ki_min = AIA_Q32_MIN;
+    cfg->ki_max = AIA_Q32_MAX;
+    cfg->leakage = 0;
+    cfg->adapt_deadzone = 0;
+    cfg->u_initial = 0;
+    return AIA_OK;
+}
+
+aia_status aia_fx_config_validate(const aia_fx_config *cfg)
+{
+    if (cfg == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (cfg->dt == 0) {
+        return AIA_ERR_DT;
+    }
+    if ((cfg->adapt != AIA_ADAPT_NONE && cfg->adapt != AIA_ADAPT_FIXED &&
+         cfg->adapt != AIA_ADAPT_NONLINEAR) ||
+        (cfg->reading != AIA_READING_SIGNAL && cfg->reading != AIA_READING_BRANCH)) {
+        return AIA_ERR_ADAPT;
+    }
+    if (cfg->eta < 0) {
+        return AIA_ERR_ETA;
+    }
+    if (cfg->e_max <= 0 || (cfg->clip_rule != AIA_CLIP_EMAX && cfg->clip_rule != AIA_CLIP_SQRT_EMAX)) {
+        return AIA_ERR_NONLINEAR;
+    }
+    if (!(cfg->u_min < cfg->u_max)) {
+        return AIA_ERR_OUTPUT_LIMITS;
+    }
+    if (cfg->antiwindup != AIA_AW_NONE && cfg->antiwindup != AIA_AW_CONDITIONAL) {
+        return AIA_ERR_ANTIWINDUP;
+    }
+    if (!(cfg->kp_min <= cfg->kp && cfg->kp <= cfg->kp_max) ||
+        !(cfg->ki_min <= cfg->ki && cfg->ki <= cfg->ki_max)) {
+        return AIA_ERR_GAIN_BOUNDS;
+    }
+    if (cfg->leakage < 0) {
+        return AIA_ERR_LEAKAGE;
+    }
+    if (cfg->adapt_deadzone < 0) {
+        return AIA_ERR_DEADZONE;
+    }
+    return AIA_OK;
+}
+
+/* |v| < lim (NaN is refused by the validated configuration already) */
+static int fx_fits(aia_real v, aia_real lim)
+{
+    return v < lim && v > -lim;
+}
+
+static aia_q32 fx_bound_q32(aia_real v)
+{
+    return aia_fx_q32_from_real(v); /* saturates: +-inf -> "no bound" */
+}
+
+aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg)
+{
+    aia_fx_config out;
+    aia_status st;
+    const aia_real q16_lim = (aia_real)32768.0;
+    const aia_real q32_lim = (aia_real)2147483648.0;
+    aia_real v;
+    if (fx == NULL || cfg == NULL) {
+        return AIA_ERR_NULL;
+    }
+    st = aia_ctrl_config_validate(cfg);
+    if (st != AIA_OK) {
+        return st;
+    }
+    if (cfg->deriv != AIA_DERIV_NONE) {
+        return AIA_ERR_STRUCTURE;
+    }
+    if (cfg->antiwindup == AIA_AW_BACKCALC) {
+        return AIA_ERR_ANTIWINDUP;
+    }
+    if (cfg->slew_rate < INFINITY) {
+        return AIA_ERR_SLEW;
+    }
+    if (cfg->i_term_max < INFINITY) {
+        return AIA_ERR_INTEGRAL_LIMIT;
+    }
+    if (!(cfg->dt < 1)) {
+        return AIA_ERR_DT;
+    }
+    if (!fx_fits(cfg->kp, q32_lim) || !fx_fits(cfg->ki, q32_lim)) {
+        return AIA_ERR_GAIN;
+    }
+    if (!fx_fits(cfg->eta, q32_lim)) {
+        return AIA_ERR_ETA;
+    }
+    if (!fx_fits(cfg->k_n, q16_lim) || !fx_fits(cfg->e_max, q16_lim)) {
+        return AIA_ERR_NONLINEAR;
+    }
+    if (!fx_fits(cfg->leakage, q16_lim)) {
+        return AIA_ERR_LEAKAGE;
+    }
+    if (!fx_fits(cfg->adapt_deadzone, q16_lim)) {
+        return AIA_ERR_DEADZONE;
+    }
+    memset(&out, 0, sizeof out);
+    v = fx_round_real(cfg->dt * (aia_real)4294967296.0);
+    if (!(v >= 1)) {
+        return AIA_ERR_DT;
+    }
+    out.dt = (uint32_t)v;
+    out.kp = aia_fx_q32_from_real(cfg->kp);
+    out.ki = aia_fx_q32_from_real(cfg->ki);
+    out.adapt = cfg->adapt;
+    out.reading = cfg->reading;
+    out.eta = aia_fx_q32_from_real(cfg->eta);
+    out.k_n = aia_fx_from_real(cfg->k_n);
+    out.e_max = aia_fx_from_real(cfg->e_max);
+    if (out.e_max <= 0) {
+        return AIA_ERR_NONLINEAR;
+    }
+    out.clip_rule = cfg->clip_rule;
+    out.u_min = aia_fx_from_real(cfg->u_min); /* saturates: beyond the range = no limit */
+    out.u_max = aia_fx_from_real(cfg->u_max);
+    out.antiwindup = cfg->antiwindup;
+    out.kp_min = fx_bound_q32(cfg->kp_min);
+    out.kp_max = fx_bound_q32(cfg->kp_max);
+    out.ki_min = fx_bound_q32(cfg->ki_min);
+    out.ki_max = fx_bound_q32(cfg->ki_max);
+    out.leakage = aia_fx_from_real(cfg->leakage);
+    out.adapt_deadzone = aia_fx_from_real(cfg->adapt_deadzone);
+    out.u_initial = aia_fx_from_real(cfg->u_initial);
+    st = aia_fx_config_validate(&out);
+    if (st != AIA_OK) {
+        return st;
+    }
+    *fx = out;
+    return AIA_OK;
+}
+
+aia_status aia_fx_init(aia_fx_ctrl *c, const aia_fx_config *cfg)
+{
+    aia_status st;
+    if (c == NULL || cfg == NULL) {
+        return AIA_ERR_NULL;
+    }
+    st = aia_fx_config_validate(cfg);
+    if (st != AIA_OK) {
+        return st;
+    }
+    memset(c, 0, sizeof *c);
+    c->cfg = *cfg;
+    c->initialised = AIA_FX_MAGIC;
+    return aia_fx_reset(c);
+}
+
+aia_status aia_fx_reset(aia_fx_ctrl *c)
+{
+    if (c == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (c->initialised != AIA_FX_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    c->kp = c->cfg.kp;
+    c->ki = c->cfg.ki;
+    c->integ = 0;
+    c->eta = 0;
+    c->e = 0;
+    c->p_term = 0;
+    c->i_term = 0;
+    c->u_unsat = c->cfg.u_initial;
+    c->u = c->cfg.u_initial;
+    c->clip_lim = fx_clip_limit(&c->cfg);
+    c->flags = 0;
+    c->n_steps = 0;
+    return AIA_OK;
+}
+
+/* ------------------------------------------------------------------- step */
+
+static aia_q16 fx_limit(const aia_fx_config *cfg, aia_q16 v, unsigned int *fl)
+{
+    if (v > cfg->u_max) {
+        *fl |= AIA_FLAG_SAT_HIGH;
+        return cfg->u_max;
+    }
+    if (v < cfg->u_min) {
+        *fl |= AIA_FLAG_SAT_LOW;
+        return cfg->u_min;
+    }
+    return v;
+}
+
+static aia_q32 fx_adapt(aia_q32 k, aia_q32 k0, aia_q32 g_y, uint32_t dt, aia_q16 leakage,
+                        aia_q32 kmin, aia_q32 kmax, unsigned int *fl)
+{
+    aia_q32 rate = g_y, kn;
+    if (leakage > 0) {
+        rate = fx_sub64(g_y, fx_mul_w16(fx_sub64(k, k0, fl), leakage, fl), fl);
+    }
+    kn = fx_add64(k, fx_mul_dt(rate, dt), fl);
+    if (kn > kmax) {
+        kn = kmax;
+        *fl |= AIA_FLAG_GAIN_BOUND;
+    } else if (kn < kmin) {
+        kn = kmin;
+        *fl |= AIA_FLAG_GAIN_BOUND;
+    }
+    return kn;
+}
+
+aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
+{
+    const aia_fx_config *cfg;
+    unsigned int fl = 0;
+    aia_q16 e, kp16, ki16, p, iterm, u_unsat, u;
+    aia_q32 integ, eta = 0;
+
+    if (c == NULL || u_out == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (c->initialised != AIA_FX_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    cfg = &c->cfg;
+
+    /* 2. error */
+    e = fx_sat32((int64_t)r - y, &fl);
+    /* 4. integral, rectangle rule: I += dt e (Q16.16 x Q0.32 = Q16.48 -> Q32.32) */
+    integ = fx_add64(c->integ, FX_RSHR((int64_t)e * (int64_t)cfg->dt, 16), &fl);
+    /* 5. unsaturated output with the gains rounded to Q16.16 */
+    kp16 = fx_q32_to_q16(c->kp, &fl);
+    ki16 = fx_q32_to_q16(c->ki, &fl);
+    p = fx_mul_q16(kp16, e, &fl);
+    iterm = fx_mul_w16_q16(integ, ki16, &fl);
+    u_unsat = fx_sat32((int64_t)p + iterm, &fl);
+    /* 6. output limits */
+    u = fx_limit(cfg, u_unsat, &fl);
+    /* 7. conditional integration: undo step 4 if K_i e pushes further into the limit */
+    if (u != u_unsat && cfg->antiwindup == AIA_AW_CONDITIONAL &&
+        fx_sign64((int64_t)u_unsat - u) * fx_sign64(c->ki) * fx_sign64(e) > 0) {
+        integ = c->integ;
+        fl |= AIA_FLAG_INT_HELD;
+        iterm = fx_mul_w16_q16(integ, ki16, &fl);
+        u_unsat = fx_sat32((int64_t)p + iterm, &fl);
+        fl &= ~(unsigned int)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW);
+        u = fx_limit(cfg, u_unsat, &fl);
+    }
+    /* 8. adaptation: gains of the next sample */
+    if (cfg->adapt != AIA_ADAPT_NONE) {
+        aia_q32 g;
+        aia_q16 yp, yi, ae = fx_abs16(e);
+        int branch = cfg->reading == AIA_READING_BRANCH;
+        if (cfg->adapt == AIA_ADAPT_FIXED) {
+            eta = cfg->eta;
+        } else {
+            aia_q16 eta16 = fx_eta_of(e, cfg->k_n, cfg->e_max, c->clip_lim, &fl);
+            if (eta16 == AIA_Q16_MAX) {
+                fl |= AIA_FX_FLAG_SATURATED;
+            }
+            if (ae > cfg->e_max) {
+                fl |= AIA_FLAG_ETA_CLIPPED;
+            }
+            eta = (aia_q32)eta16 * 65536;
+        }
+        if (cfg->adapt_deadzone > 0 && ae <= cfg->adapt_deadzone) {
+            g = 0;
+            fl |= AIA_FLAG_DEADZONE;
+        } else {
+            g = fx_mul_w16(eta, e, &fl);
+        }
+        yp = branch ? p : e;
+        yi = branch ? iterm : fx_q32_to_q16(integ, &fl);
+        c->kp = fx_adapt(c->kp, cfg->kp, fx_mul_w16(g, yp, &fl), cfg->dt, cfg->leakage,
+                         cfg->kp_min, cfg->kp_max, &fl);
+        c->ki = fx_adapt(c->ki, cfg->ki, fx_mul_w16(g, yi, &fl), cfg->dt, cfg->leakage,
+                         cfg->ki_min, cfg->ki_max, &fl);
+    }
+    /* 9. store */
+    c->integ = integ;
+    c->e = e;
+    c->p_term = p;
+    c->i_term = iterm;
+    c->u_unsat = u_unsat;
+    c->u = u;
+    c->eta = eta;
+    c->flags = fl;
+    c->n_steps++;
+    *u_out = u;
+    return AIA_OK;
+}

@@ -1,0 +1,29 @@
+/*
+ * golden_types.h - layout of the golden vectors written by aiactl.golden
+ * (python -m aiactl.golden) and replayed by golden_main.c.
+ */
+#ifndef AIACTL_GOLDEN_TYPES_H
+#define AIACTL_GOLDEN_TYPES_H
+
+#include <stddef.h>
+
+#include "aiactl/aia_controller.h"
+
+#define GV_CMP_DOUBLE 1u /* compare with the double build within the stated bound */
+#define GV_FIXED 2u      /* also run the fixed-point controller (aia_fixed.h) */
+#define GV_PID 4u        /* kd arrays present */
+#define GV_ADAPT 8u      /* eta array present */
+
+typedef struct {
+    const char *name;
+    unsigned int opts;
+    unsigned int n;
+    aia_ctrl_config cfg;            /* float build */
+    const float *r, *y;             /* inputs */
+    const float *u, *kp, *ki, *kd, *eta; /* host float, after each step (kd, eta may be NULL: 0) */
+    const unsigned short *flags;    /* host float aia_ctrl::flags */
+    const signed char *status;      /* host float aia_ctrl_step() status */
+    const double *u_d, *kp_d, *ki_d, *kd_d; /* host double (kd_d may be NULL: 0) */
+} gv_case;
+
+#endif /* AIACTL_GOLDEN_TYPES_H */
