@@ -99,6 +99,8 @@ fw_semihost:
 /* void fw_calib_100(void): exactly 100 NOPs and the return, 101 instructions
  * (102 with the caller's BL): the benchmark measures it to check the
  * instruction counting of QEMU -icount. */
+    .section .text.fw_calib_100, "ax", %progbits
+    .align 2
     .thumb_func
     .globl fw_calib_100
     .type fw_calib_100, %function

@@ -184,32 +184,45 @@ def size_of(ctx: Ctx, elf: Path) -> dict[str, int]:
     return {"text": text, "data": data, "bss": bss, "flash": text + data, "ram": data + bss}
 
 
+def _symbol_group(name: str) -> str:
+    if name.startswith(("aia_", "fx_")):
+        return "aiactl core"
+    if name in ("sqrtf", "fabsf", "__errno", "impure_data", "_impure_ptr") or name.startswith(("__ieee754", "__math_")):
+        return "libm"
+    if name in ("memset", "memcpy", "memmove"):
+        return "libc"
+    if name.startswith("__") and not name.startswith("__isr"):
+        return "libgcc (soft float, 64-bit)"
+    return "runtime + probe"
+
+
 def symbol_groups(ctx: Ctx, elf: Path) -> dict[str, Any]:
-    """Flash bytes of the linked image by origin: core, soft-float/libgcc, libm, libc, runtime."""
+    """Flash bytes of the linked image by origin: core, soft-float/libgcc, libm, libc, runtime.
+
+    Code symbols are mapped onto address intervals, so aliases (__aeabi_fmul =
+    __mulsf3) and nested entry points (__aeabi_fsub inside __addsf3) count once.
+    """
     res = ctx.run([NM, "--size-sort", "-S", "-t", "d", elf])
-    groups: dict[str, int] = {}
-    top: list[tuple[str, int]] = []
-    seen: set[int] = set()
+    syms = []
     for line in res.stdout.splitlines():
         parts = line.split()
         if len(parts) < 4 or parts[2].lower() not in ("t", "r", "w"):
             continue
-        addr, size, name = int(parts[0]), int(parts[1]), parts[3]
-        if addr in seen:  # an alias (__aeabi_fmul = __mulsf3, weak handlers)
+        syms.append((int(parts[0]), int(parts[1]), parts[3]))
+    # larger symbols first at equal addresses, so the enclosing routine names the bytes
+    syms.sort(key=lambda t: (t[0], -t[1]))
+    groups: dict[str, int] = {}
+    top: list[tuple[str, int]] = []
+    covered = -1
+    for addr, size, name in syms:
+        end = addr + size
+        own = end - max(addr, covered + 1) if end - 1 > covered else 0
+        if own <= 0:
             continue
-        seen.add(addr)
-        if name.startswith(("aia_", "fx_")):
-            g = "aiactl core"
-        elif name.startswith(("__aeabi_", "__arm_", "__")) and not name.startswith("__isr"):
-            g = "libgcc (soft float, 64-bit)"
-        elif name in ("sqrtf", "__ieee754_sqrtf", "fabsf", "__errno", "__math_invalidf") or name.startswith("__ieee754"):
-            g = "libm"
-        elif name in ("memset", "memcpy", "memmove", "impure_data", "_impure_ptr"):
-            g = "libc"
-        else:
-            g = "runtime + probe"
-        groups[g] = groups.get(g, 0) + size
-        top.append((name, size))
+        covered = end - 1
+        g = _symbol_group(name)
+        groups[g] = groups.get(g, 0) + own
+        top.append((name, own))
     top.sort(key=lambda t: -t[1])
     return {"groups": groups, "largest": [{"symbol": n, "bytes": s} for n, s in top[:12]]}
 
