@@ -1,0 +1,232 @@
+"""``aiactl reproduce``: claims that hold by construction, the quick pipeline, the report."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from aiactl.controllers import AIA, NonlinearAIA, PI
+from aiactl.errors import ConfigError
+from aiactl.experiment import experiments_dir, load_experiment, run_experiment
+from aiactl.report.doc import fmt
+from aiactl.report.verdicts import verdict_of
+from aiactl.simulate import simulate_batch
+
+PAPER_DIR = experiments_dir()
+SETTINGS = ("paper", "hardware")
+
+
+def _traces_equal(a, b, i, j):
+    from aiactl.simulate import FLAGS
+    same = all(np.array_equal(a.traces[k][i], b.traces[k][j], equal_nan=True)
+               for k in ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term"))
+    # flags too, except eta_clipped, which only reports that |e| > e_max in eta(e)
+    mask = ~np.uint32(FLAGS["eta_clipped"])
+    return same and np.array_equal(a.traces["flags"][i] & mask, b.traces["flags"][j] & mask)
+
+
+@pytest.mark.parametrize("name", ["table1-paper.toml", "table1-hardware.toml"])
+def test_by_construction_nonlinear_kn0_is_eta1_and_eta0_is_pi(name):
+    exp = load_experiment(PAPER_DIR / name)
+    nl = exp.entry("NonL AIA PI").config
+    one = exp.entry("AIA PI, η = 1").config
+    pi = exp.entry("PI").config
+    # same fields as the PI (limits, anti-windup), adaptation switched off by eta = 0
+    aia0 = AIA(**{f.name: getattr(pi, f.name) for f in dataclasses.fields(pi)}, eta=0.0)
+    cfgs = [nl.replace(k_n=0.0), one, aia0, pi]
+    b = simulate_batch(exp.plant, cfgs, exp.reference, 2.0, exp.dt, sensor=exp.sensor, traces=True)
+    assert _traces_equal(b, b, 0, 1), "NonlinearAIA(k_n = 0) differs from AIA(eta = 1)"
+    assert _traces_equal(b, b, 2, 3), "AIA(eta = 0) differs from PI"
+
+
+def test_pi_overshoot_matches_exact_linear_closed_loop():
+    exp = load_experiment(PAPER_DIR / "table1-paper.toml").with_quick()
+    res = run_experiment(exp, sensitivity=False, grid=False)
+    pi = exp.entry("PI").config
+    G = exp.plant
+    num = np.polymul([pi.kp, pi.ki], G.num)
+    den = np.polyadd(np.polymul([1.0, 0.0], G.den), num)
+    t = np.linspace(0.0, 2.0, 200001)
+    _, y = scipy.signal.step(scipy.signal.TransferFunction(num, den), T=t)
+    os_exact = 100.0 * (y.max() - 1.0)
+    assert os_exact == pytest.approx(6.61, abs=0.01)
+    assert abs(res.row("PI").os - os_exact) < 0.05
+    # the paper's 6.6 % and our row agree
+    assert abs(res.row("PI").os - 6.6) < 0.05
+
+
+def test_verdict_rule():
+    assert verdict_of(3, 3) == "reproduced"
+    assert verdict_of(2, 4) == "partly"
+    assert verdict_of(1, 4) == "not reproduced"
+    assert verdict_of(0, 0) == "n/a"
+
+
+def _md_table(md: str, title_start: str) -> list[list[str]]:
+    """Body rows of the first Markdown table after a bold title starting with title_start."""
+    i = md.index(f"**{title_start}")
+    lines = md[i:].splitlines()[2:]
+    rows = []
+    for ln in lines[2:]:
+        if not ln.startswith("|"):
+            break
+        rows.append([c.strip().replace("\\|", "|") for c in ln.strip("|").split(" | ")])
+    return rows
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    from aiactl.reproduce import reproduce
+    out = tmp_path_factory.mktemp("rep") / "results"
+    rr = reproduce(settings=SETTINGS, out=out, quick=True, table3=False, command="aiactl reproduce --quick")
+    return out, rr
+
+
+def test_quick_pipeline_writes_every_table_figure_and_report(quick_run):
+    out, rr = quick_run
+    assert rr.failures == ()
+    for f in ("report.md", "report.html", "results.json", "run.json", ".aiactl-results", "tables/summary.csv"):
+        assert (out / f).is_file(), f
+    for s in SETTINGS:
+        for t in ("table1", "table1_indices", "table2", "verdicts", "sensitivity", "robustness", "grid",
+                  "grid_itae_ratio", "sens_horizon_ess_ess", "sens_settle_band_ts", "sens_dt_os",
+                  "sens_reading_os", "sens_clip_os"):
+            assert (out / "tables" / s / f"{t}.csv").is_file(), (s, t)
+            assert (out / "tables" / s / f"{t}.json").is_file(), (s, t)
+        for fig in ("fig6_output", "fig7_error", "fig8_indices", "gains", "control", "grid"):
+            for ext in ("png", "svg"):
+                p = out / "figures" / s / f"{fig}.{ext}"
+                assert p.is_file() and p.stat().st_size > 1000, p
+        traces = sorted((out / "traces" / s).glob("*.csv"))
+        assert len(traces) == 7
+        head = traces[0].read_text().splitlines()[0]
+        assert head == "t,r,y,ym,u,e,kp,ki,kd,eta,i_term,flags"
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 12
+    assert 'src="figures/' not in html and "<script" not in html
+    md = (out / "report.md").read_text()
+    assert "aiactl reproduce --quick" in md and "0.1" in md
+    assert list(out.parent.glob(".results.*")) == []  # no staging left behind
+
+
+def test_report_numbers_equal_json(quick_run):
+    out, _ = quick_run
+    md = (out / "report.md").read_text()
+    doc = json.loads((out / "results.json").read_text())
+    for name, s in (("table1-paper", "paper"), ("table1-hardware", "hardware")):
+        t1 = doc["settings"][name]["tables"]["table1"]
+        keys = [c["key"] for c in t1["columns"]]
+        md_rows = _md_table(md, f"Table 1 ({s})")
+        assert len(md_rows) == len(t1["rows"])
+        for mrow, jrow in zip(md_rows, t1["rows"]):
+            assert mrow == [fmt(jrow[k]) for k in keys]
+        t2 = doc["settings"][name]["tables"]["table2"]
+        for mrow, jrow in zip(_md_table(md, f"Table 2 ({s})"), t2["rows"]):
+            assert mrow == [fmt(jrow[c["key"]]) for c in t2["columns"]]
+        # the CSV carries the same numbers at full precision
+        rows = list(csv.DictReader(io.StringIO((out / "tables" / s / "table1.csv").read_text())))
+        ess = [float(x["ess"]) for x in rows]
+        assert ess == pytest.approx([r["ess"] for r in t1["rows"]], rel=0, abs=0)
+
+
+def test_verdicts_are_computed_not_fixed(quick_run):
+    out, rr = quick_run
+    doc = json.loads((out / "results.json").read_text())
+    paper_v = {v["key"]: v for v in doc["settings"]["table1-paper"]["verdicts"]}
+    assert {"table1_values", "aia_beats_pi_pid", "larger_eta_better", "nonl_matches_eta1",
+            "nonl_beats_fixed", "nonl_best_indices", "table2"} <= set(paper_v)
+    for v in paper_v.values():
+        h, t = v["holds"], v["total"]
+        assert v["verdict"] == verdict_of(h, t) or v["key"] == "table2"
+    # the nonlinear gain is never slower than eta = 1 (eta(e) >= 1): holds by construction
+    assert paper_v["nonl_beats_fixed"]["verdict"] == "reproduced"
+
+
+def test_rerun_gives_identical_numbers(quick_run, tmp_path):
+    from aiactl.reproduce import reproduce
+    out, _ = quick_run
+    out2 = tmp_path / "again"
+    reproduce(settings=SETTINGS, out=out2, quick=True, table3=False, command="aiactl reproduce --quick")
+    assert (out2 / "results.json").read_bytes() == (out / "results.json").read_bytes()
+    for s in SETTINGS:
+        for p in (out / "traces" / s).glob("*.csv"):
+            assert (out2 / "traces" / s / p.name).read_bytes() == p.read_bytes()
+    # an earlier results folder is replaced in place
+    reproduce(settings=("hardware",), out=out2, quick=True, grid=False, sensitivity=False, table3=False)
+    assert not (out2 / "tables" / "paper").exists()
+
+
+def test_refuses_foreign_folder(tmp_path):
+    from aiactl.reproduce import reproduce
+    (tmp_path / "mine.txt").write_text("keep me")
+    with pytest.raises(ConfigError, match="not written by aiactl"):
+        reproduce(settings=("hardware",), out=tmp_path, quick=True, grid=False, sensitivity=False, table3=False)
+    assert (tmp_path / "mine.txt").read_text() == "keep me"
+
+
+def test_physics_setting_skipped_with_note_and_table3_hook(tmp_path, monkeypatch):
+    import aiactl.reproduce as rp
+    exps = tmp_path / "exps"
+    exps.mkdir()
+    shutil.copy(PAPER_DIR / "table1-hardware.toml", exps)
+    text = (PAPER_DIR / "table1-physics.toml").read_text()
+    text = text.replace('preset = "default"', 'preset = "not-built-yet"')
+    (exps / "table1-physics.toml").write_text(text)
+    calls = []
+
+    def fake_table3(experiment, *, quick):
+        calls.append((experiment.name, quick))
+        return [{"label": "PSO PI", "ts": 1.0, "os": 20.0, "ess": 0.00023, "params": "kp=1"},
+                {"label": "PSO AIA", "ts": 0.3, "os": 0.5, "ess": 0.01433}]
+
+    monkeypatch.setattr(rp, "table3_function", lambda: fake_table3)
+    out = tmp_path / "out"
+    rr = rp.reproduce(settings=("hardware", "physics"), experiments=exps, out=out, quick=True, grid=False)
+    assert calls == [("table1-hardware", True)]
+    phys = [r for r in rr.results if r.experiment.setting == "physics"][0]
+    assert phys.skipped and "plant unavailable" in phys.skipped
+    md = (out / "report.md").read_text()
+    assert "**Skipped.**" in md and "table1-physics.toml" in md
+    assert (out / "tables" / "hardware" / "table3.csv").is_file()
+    doc = json.loads((out / "results.json").read_text())
+    keys = {v["key"] for v in doc["settings"]["table1-hardware"]["verdicts"]}
+    assert {"table3_pso_pi", "table3_pso_aia"} <= keys
+    assert doc["summary"]["rows"][0]["physics"] == "skipped"
+
+
+def test_cli_reproduce_quick(tmp_path, capsys):
+    from aiactl.cli import main
+    out = tmp_path / "cli"
+    rc = main(["reproduce", "--quick", "--no-grid", "--no-table3", "--settings", "paper", "--out", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "Ess paper" in text and "finished in" in text and ("[partly]" in text or "[reproduced]" in text)
+    assert main(["reproduce", "--settings", "lab", "--out", str(out)]) == 2
+    rc = main(["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--settings", "hardware", "--json",
+               "--out", str(out)])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert "table1-hardware" in doc["settings"] and doc["run"]["aiactl_version"]
+
+
+def test_installed_table3_hook_integrates(tmp_path):
+    """The real tuning helper, if installed, returns rows the report can use (quick, hardware)."""
+    from aiactl.reproduce import reproduce, table3_function
+    if table3_function() is None:
+        pytest.skip("aiactl.tune.table3 is not installed")
+    out = tmp_path / "t3"
+    rr = reproduce(settings=("hardware",), out=out, quick=True, grid=False, sensitivity=False)
+    assert rr.failures == ()
+    rows = rr.table3["table1-hardware"]
+    assert {r["label"] for r in rows} == {"PSO PI", "PSO PID", "PSO AIA"}
+    assert all(isinstance(r["os"], float) for r in rows)
+    assert (out / "tables" / "hardware" / "table3.csv").is_file()
