@@ -101,3 +101,21 @@ def test_argparse_errors_exit_2(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--kp", "abc"])
     assert exc.value.code == 2
+
+
+def test_run_accepts_a_single_run_file(tmp_path, capsys):
+    cfg = tmp_path / "one.toml"
+    cfg.write_text("[simulation]\ndt = 0.001\nt_end = 1.0\n[controller]\ntype = 'pi'\nkp = 27.0\nki = 3.5\n")
+    code, out, err = run(["run", str(cfg), "--json"], capsys)
+    assert code == 0, err
+    assert json.loads(out)["controller"]["kp"] == 27.0
+
+
+def test_written_files_are_not_private(tmp_path, capsys):
+    import os
+    import stat
+    code, _, _ = run(["simulate", "--t-end", "0.5", "--out", str(tmp_path)], capsys)
+    mode = stat.S_IMODE(os.stat(tmp_path / "metrics.json").st_mode)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert mode == 0o666 & ~umask

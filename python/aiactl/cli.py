@@ -360,6 +360,13 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable[..., int
     return parser, handlers
 
 
+def _is_single_run(path: str) -> bool:
+    """True for a TOML with a [controller] table and no [[controllers]] (single-run format)."""
+    from ._toml import read_toml
+    doc = read_toml(path)
+    return "controller" in doc and "controllers" not in doc
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``aiactl`` command; returns the exit code."""
     parser, handlers = build_parser()
@@ -368,6 +375,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        if args.verb == "run" and _is_single_run(args.file):
+            # a single-run file (e.g. tune's best.toml): run it as `simulate --config`
+            sim_argv = ["simulate", "--config", args.file] + (["--out", args.out] if args.out else []) + \
+                (["--json"] if args.json else [])
+            args = parser.parse_args(sim_argv)
         return int(handlers[args.verb](args) or 0)
     except ConfigError as exc:
         sys.stderr.write(f"aiactl {args.verb}: error: {exc}\n")
