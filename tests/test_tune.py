@@ -152,6 +152,11 @@ def test_toml_round_trips_through_aiactl_simulate_to_the_same_cost(tmp_path, cap
     assert code == 0
     summary = summary_with_diverged(json.loads(out)["summary"])
     assert obj.evaluate(summary)[0] == res.best_cost
+    # `aiactl run` accepts the same file unchanged
+    code = main(["run", str(path), "--json"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert obj.evaluate(summary_with_diverged(json.loads(out)["summary"]))[0] == res.best_cost
 
 
 def test_same_seed_gives_bit_for_bit_the_same_result():
