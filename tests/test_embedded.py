@@ -119,9 +119,8 @@ def build(toolchain: None, tmp_path_factory: pytest.TempPathFactory, request: py
 def check(build: Path) -> dict:
     res = _run("check.sh", build, "--no-build")
     (build / "check.out").write_text(res.stdout + res.stderr)
-    doc = json.loads((build / "check.json").read_text())
     assert res.returncode == 0, res.stdout + res.stderr
-    return doc
+    return json.loads((build / "check.json").read_text())
 
 
 # ------------------------------------------------------------------- build
