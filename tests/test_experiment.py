@@ -49,7 +49,7 @@ def test_paper_files_are_found_and_cover_the_settings():
     names = {p.name for p in FILES}
     assert {"table1-paper.toml", "table1-hardware.toml", "table1-physics.toml"} <= names
     settings = {load_experiment(p, require_plant=False).setting for p in FILES}
-    assert settings == {"paper", "hardware", "physics"}
+    assert settings == {"paper", "hardware", "physics", "identified"}
 
 
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
@@ -118,7 +118,7 @@ def test_wrong_type_names_the_key(tmp_path):
     with pytest.raises(ConfigError, match=r"exp\.toml:4: \[experiment\] dt: must be a number"):
         load_experiment(p)
     p = _write(tmp_path, MINIMAL.replace('setting = "paper"', 'setting = "lab"'))
-    with pytest.raises(ConfigError, match=r"setting: must be one of \['paper', 'hardware', 'physics'\]"):
+    with pytest.raises(ConfigError, match=r"setting: must be one of \['paper', 'hardware', 'physics', 'identified'\]"):
         load_experiment(p)
 
 

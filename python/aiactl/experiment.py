@@ -109,7 +109,7 @@ __all__ = [
 ]
 
 #: Known settings of the paper reproduction.
-SETTINGS: tuple[str, ...] = ("paper", "hardware", "physics")
+SETTINGS: tuple[str, ...] = ("paper", "hardware", "physics", "identified")
 #: Definitions of the steady-state error.
 ESS_DEFINITIONS: tuple[str, ...] = ("final", "mean")
 

@@ -283,6 +283,8 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
         kind = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0
         kind = "preset" ; name = "ipa-paper"
         kind = "pneumatic" ; preset = "default" ; [plant.params] overrides
+        kind = "identified"; source = {...}; signal, amplitude, samples, dt, n_est, poles, zeros
+                           (the paper's identification run on a plant of ours; see aiactl.ident.pipeline)
 
     Optional: name, input_unit, output_unit.
     """
@@ -321,7 +323,10 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
     if kind == "pneumatic":
         from .pneumatic import pneumatic_plant_from_toml
         return pneumatic_plant_from_toml(table, source)
-    raise ConfigError(f"kind must be 'tf', 'ss', 'preset' or 'pneumatic', got {kind!r}", source)
+    if kind == "identified":
+        from .ident.pipeline import identified_plant_from_toml
+        return identified_plant_from_toml(table, source)
+    raise ConfigError(f"kind must be 'tf', 'ss', 'preset', 'pneumatic' or 'identified', got {kind!r}", source)
 
 
 def load_plant(spec: str | Path) -> Any:

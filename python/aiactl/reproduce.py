@@ -151,7 +151,7 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
         try:
             res = run_experiment(e, sensitivity=sensitivity, grid=grid, tick=tick)
         except (AiactlError, ImportError, NotImplementedError, ArithmeticError) as exc:
-            if e.setting != "physics":
+            if e.setting not in ("physics", "identified"):
                 raise
             res = SettingResult(e, skipped=f"the physics plant failed: {type(exc).__name__}: {exc}")
         results.append(res)
