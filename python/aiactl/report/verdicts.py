@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 __all__ = ["Verdict", "MATCH_TOL", "roles", "setting_verdicts", "claims_from_rows", "verdict_of",
            "table1_cells", "table2_rows", "table3_verdicts", "PAPER_TABLE3", "LETTERS"]
@@ -115,43 +115,49 @@ def roles(entries: Sequence[Any]) -> Roles:
 Values = Mapping[str, Mapping[str, float]]   # label -> metric -> value
 
 
-def _c1(v: Values, ro: Roles) -> tuple[int, int, list[str]]:
+Tally = tuple[int, int, list[str]]   # comparisons that hold, comparisons made, why the others fail
+
+
+def _tally(cases: Iterable[tuple[bool, str]]) -> Tally:
+    """Count the comparisons ``(holds, why_not)`` that were made."""
+    made = list(cases)
+    fails = [why for ok, why in made if not ok]
+    return len(made) - len(fails), len(made), fails
+
+
+def _unknown(x: float, ref: float, *states: Any) -> bool:
+    """Neither value is a number and no run diverged: the comparison is not made."""
+    return not math.isfinite(x) and not math.isfinite(ref) and "diverged" not in states
+
+
+def _c1(v: Values, ro: Roles) -> Tally:
     """AIA (fixed and nonlinear) better than both PI and PID on Ess, Ts, OS."""
     base = [b for b in (ro.pi, ro.pid) if b is not None and b in v]
     adapt = [lab for _, lab in ro.fixed] + ([ro.nonlinear] if ro.nonlinear else [])
     adapt = [a for a in adapt if a in v]
-    holds, total, fails = 0, 0, []
     if not base or not adapt:
         return 0, 0, []
+    cases = []
     for m in ("ess", "ts", "os"):
         ref = min(_v(v[b].get(m)) for b in base)
         if not math.isfinite(ref):
             continue
         for a in adapt:
-            total += 1
             x = _v(v[a].get(m))
-            if _lt(x, ref):
-                holds += 1
-            else:
-                fails.append(f"{a} {_NAMES[m]} {_g(x)} ≥ {_g(ref)}")
-    return holds, total, fails
+            cases.append((_lt(x, ref), f"{a} {_NAMES[m]} {_g(x)} ≥ {_g(ref)}"))
+    return _tally(cases)
 
 
-def _c2(v: Values, ro: Roles) -> tuple[int, int, list[str]]:
+def _c2(v: Values, ro: Roles) -> Tally:
     """Ess, Ts, OS decrease as eta grows."""
     labs = [lab for _, lab in ro.fixed if lab in v]
-    holds, total, fails = 0, 0, []
+    cases = []
     for m in ("ess", "ts", "os"):
         for a, b in zip(labs, labs[1:]):
             xa, xb = _v(v[a].get(m)), _v(v[b].get(m))
-            if not math.isfinite(xa) and not math.isfinite(xb) and "diverged" not in (v[a].get("_state"), v[b].get("_state")):
-                continue
-            total += 1
-            if _lt(xb, xa):
-                holds += 1
-            else:
-                fails.append(f"{_NAMES[m]}: {b} {_g(xb)} ≥ {a} {_g(xa)}")
-    return holds, total, fails
+            if not _unknown(xa, xb, v[a].get("_state"), v[b].get("_state")):
+                cases.append((_lt(xb, xa), f"{_NAMES[m]}: {b} {_g(xb)} ≥ {a} {_g(xa)}"))
+    return _tally(cases)
 
 
 def _close(m: str, x: float, ref: float) -> bool:
@@ -159,70 +165,47 @@ def _close(m: str, x: float, ref: float) -> bool:
     return math.isfinite(x) and math.isfinite(ref) and abs(x - ref) <= max(rel * abs(ref), ab)
 
 
-def _c3(v: Values, ro: Roles) -> tuple[int, int, list[str]]:
+def _c3(v: Values, ro: Roles) -> Tally:
     """Nonlinear AIA close to eta = 1 (within the Table 1 match tolerances)."""
     one = next((lab for eta, lab in ro.fixed if eta == 1.0), None)
     if ro.nonlinear is None or one is None or ro.nonlinear not in v or one not in v:
         return 0, 0, []
-    holds, total, fails = 0, 0, []
+    cases = []
     for m in ("ess", "ts", "os"):
         x, ref = _v(v[ro.nonlinear].get(m)), _v(v[one].get(m))
-        if not math.isfinite(ref) and not math.isfinite(x) and v[one].get("_state") != "diverged":
+        if _unknown(x, ref, v[one].get("_state")):
             continue
-        total += 1
-        if _close(m, x, ref):
-            holds += 1
-        else:
-            d = f"{100 * (x / ref - 1):+.0f} %" if math.isfinite(x) and math.isfinite(ref) and ref else "—"
-            fails.append(f"{_NAMES[m]} {_g(x)} vs {_g(ref)} ({d})")
-    return holds, total, fails
+        d = f"{100 * (x / ref - 1):+.0f} %" if math.isfinite(x) and math.isfinite(ref) and ref else "—"
+        cases.append((_close(m, x, ref), f"{_NAMES[m]} {_g(x)} vs {_g(ref)} ({d})"))
+    return _tally(cases)
 
 
-def _c4(v: Values, ro: Roles, metrics: Sequence[str] = ("ess", "ts", "os")) -> tuple[int, int, list[str]]:
-    """Nonlinear AIA no worse than each fixed eta."""
+def _nonl_no_worse(v: Values, ro: Roles, others: Sequence[str], metrics: Sequence[str]) -> Tally:
+    """Nonlinear AIA no worse than each of ``others`` on each metric (one a row has)."""
     if ro.nonlinear is None or ro.nonlinear not in v:
         return 0, 0, []
-    holds, total, fails = 0, 0, []
+    cases = []
     for m in metrics:
         x = _v(v[ro.nonlinear].get(m))
-        for eta, lab in ro.fixed:
-            if lab not in v:
-                continue
-            ref = _v(v[lab].get(m))
-            if not math.isfinite(ref) and not math.isfinite(x) and v[lab].get("_state") != "diverged":
-                continue
-            total += 1
-            if _le(x, ref):
-                holds += 1
-            else:
-                fails.append(f"{_NAMES[m]} {_g(x)} > {lab} {_g(ref)}")
-    return holds, total, fails
-
-
-def _c5(v: Values, ro: Roles) -> tuple[int, int, list[str]]:
-    """Nonlinear AIA has the lowest Ess, IAE, ITAE of all controllers (Fig. 8)."""
-    if ro.nonlinear is None or ro.nonlinear not in v:
-        return 0, 0, []
-    holds, total, fails = 0, 0, []
-    for m in ("ess", "iae", "itae"):
-        x = _v(v[ro.nonlinear].get(m))
-        for lab, row in v.items():
-            if lab == ro.nonlinear:
-                continue
+        for lab in others:
+            row = v[lab]
             ref = _v(row.get(m))
-            if not math.isfinite(ref) and not math.isfinite(x) and row.get("_state") != "diverged":
-                continue
-            if m not in row:
-                continue
-            total += 1
-            if _le(x, ref):
-                holds += 1
-            else:
-                fails.append(f"{_NAMES[m]} {_g(x)} > {lab} {_g(ref)}")
-    return holds, total, fails
+            if m in row and not _unknown(x, ref, row.get("_state")):
+                cases.append((_le(x, ref), f"{_NAMES[m]} {_g(x)} > {lab} {_g(ref)}"))
+    return _tally(cases)
 
 
-_CLAIMS: tuple[tuple[str, str, Callable[[Values, Roles], tuple[int, int, list[str]]]], ...] = (
+def _c4(v: Values, ro: Roles, metrics: Sequence[str] = ("ess", "ts", "os")) -> Tally:
+    """Nonlinear AIA no worse than each fixed eta."""
+    return _nonl_no_worse(v, ro, [lab for _, lab in ro.fixed if lab in v], metrics)
+
+
+def _c5(v: Values, ro: Roles) -> Tally:
+    """Nonlinear AIA has the lowest Ess, IAE, ITAE of all controllers (Fig. 8)."""
+    return _nonl_no_worse(v, ro, [lab for lab in v if lab != ro.nonlinear], ("ess", "iae", "itae"))
+
+
+_CLAIMS: tuple[tuple[str, str, Callable[[Values, Roles], Tally]], ...] = (
     ("aia_beats_pi_pid", "AIA PI (every η and the nonlinear gain) beats PI and PID on Ess, Ts and OS", _c1),
     ("larger_eta_better", "Larger η is better: Ess, Ts and OS fall from η = 0.001 to 1", _c2),
     ("nonl_matches_eta1", "The nonlinear AIA matches η = 1 (Ess, Ts, OS within the Table 1 match tolerance)", _c3),
