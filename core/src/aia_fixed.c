@@ -222,20 +222,30 @@ static aia_real fx_round_real(aia_real v)
     return v > -FX_EXACT_INT ? v - (aia_real)0.5 : v;
 }
 
+/* *v = x * scale rounded (0 for NaN), returning 0; or +1 / -1 where
+ * x * scale is at or beyond hi / lo: the caller saturates */
+static int fx_scale_real(aia_real x, aia_real scale, aia_real hi, aia_real lo, aia_real *v)
+{
+    if (x != x) {
+        *v = 0;
+        return 0;
+    }
+    *v = x * scale;
+    if (*v >= hi) {
+        return 1;
+    }
+    if (*v <= lo) {
+        return -1;
+    }
+    *v = fx_round_real(*v);
+    return 0;
+}
+
 aia_q16 aia_fx_from_real(aia_real x)
 {
     aia_real v;
-    if (x != x) {
-        return 0;
-    }
-    v = x * (aia_real)65536.0;
-    if (v >= (aia_real)2147483647.0) {
-        return AIA_Q16_MAX;
-    }
-    if (v <= (aia_real)-2147483648.0) {
-        return AIA_Q16_MIN;
-    }
-    return (aia_q16)fx_round_real(v);
+    int over = fx_scale_real(x, (aia_real)65536.0, (aia_real)2147483647.0, (aia_real)-2147483648.0, &v);
+    return over > 0 ? AIA_Q16_MAX : over < 0 ? AIA_Q16_MIN : (aia_q16)v;
 }
 
 aia_real aia_fx_to_real(aia_q16 x)
@@ -246,17 +256,9 @@ aia_real aia_fx_to_real(aia_q16 x)
 aia_q32 aia_fx_q32_from_real(aia_real x)
 {
     aia_real v;
-    if (x != x) {
-        return 0;
-    }
-    v = x * (aia_real)4294967296.0;
-    if (v >= (aia_real)9223372036854775807.0) {
-        return AIA_Q32_MAX;
-    }
-    if (v <= (aia_real)-9223372036854775807.0) {
-        return AIA_Q32_MIN;
-    }
-    return (aia_q32)fx_round_real(v);
+    int over = fx_scale_real(x, (aia_real)4294967296.0, (aia_real)9223372036854775807.0,
+                             (aia_real)-9223372036854775807.0, &v);
+    return over > 0 ? AIA_Q32_MAX : over < 0 ? AIA_Q32_MIN : (aia_q32)v;
 }
 
 aia_real aia_fx_q32_to_real(aia_q32 x)
