@@ -129,26 +129,24 @@ def _round_away(v: float) -> int:
     return int(math.floor(v + 0.5)) if v >= 0 else -int(math.floor(-v + 0.5))
 
 
-def _q16(x: float) -> int:
+def _fixed(x: float, scale: float, hi: float, lo: float, q_max: int, q_min: int) -> int:
+    """round(x scale), q_max at or above hi, q_min at or below lo, 0 for NaN (aia_fixed.c's fx_scale_real)."""
     if math.isnan(x):
         return 0
-    v = x * 65536.0
-    if v >= 2147483647.0:
-        return 2**31 - 1
-    if v <= -2147483648.0:
-        return -(2**31)
+    v = x * scale
+    if v >= hi:
+        return q_max
+    if v <= lo:
+        return q_min
     return _round_away(v)
+
+
+def _q16(x: float) -> int:
+    return _fixed(x, 65536.0, 2147483647.0, -2147483648.0, 2**31 - 1, -(2**31))
 
 
 def _q32(x: float) -> int:
-    if math.isnan(x):
-        return 0
-    v = x * 4294967296.0
-    if v >= 9223372036854775807.0:
-        return 2**63 - 1
-    if v <= -9223372036854775807.0:
-        return -(2**63)
-    return _round_away(v)
+    return _fixed(x, 4294967296.0, 9223372036854775807.0, -9223372036854775807.0, 2**63 - 1, -(2**63))
 
 
 def fixed_supported(config: Any) -> str | None:
