@@ -11,7 +11,7 @@ from typing import Any, Mapping
 
 from .errors import ConfigError
 
-__all__ = ["read_toml", "loads", "dumps", "atomic_write_text", "atomic_write_bytes"]
+__all__ = ["read_toml", "read_text", "loads", "dumps", "atomic_write_text", "atomic_write_bytes"]
 
 
 def loads(text: str, source: str = "<string>") -> dict[str, Any]:
@@ -22,16 +22,20 @@ def loads(text: str, source: str = "<string>") -> dict[str, Any]:
         raise ConfigError(f"malformed TOML: {exc}", source) from None
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; missing file or bad syntax give a ConfigError naming the file and line."""
+def read_text(path: str | Path, what: str = "file") -> str:
+    """A UTF-8 file's text; a missing or unreadable file is a ConfigError naming it ("<what> not found")."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ConfigError("file not found", str(p)) from None
+        raise ConfigError(f"{what} not found", str(p)) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read the file: {exc}", str(p)) from None
-    return loads(text, str(p))
+        raise ConfigError(f"cannot read the {what}: {exc}", str(p)) from None
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; missing file or bad syntax give a ConfigError naming the file and line."""
+    return loads(read_text(path), str(Path(path)))
 
 
 def _scalar(v: Any) -> str:

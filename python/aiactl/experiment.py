@@ -438,14 +438,9 @@ def load_experiment(path: str | Path, *, require_plant: bool = True) -> Experime
         Bad syntax (with the line), unknown table or key, wrong type or value,
         missing required key or table; the message names file, line, table and key.
     """
+    from ._toml import loads, read_text
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("experiment file not found", str(p)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read the experiment file: {exc}", str(p)) from None
-    from ._toml import loads
+    text = read_text(p, "experiment file")
     doc = loads(text, str(p))
     return parse_experiment(doc, str(p), text, require_plant=require_plant)
 

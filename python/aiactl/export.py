@@ -223,17 +223,12 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
 
 def _load_config(config: Any, dt: float | None) -> tuple[Any, float, str, str]:
     """(controller, dt, source text, source label) from a config object, a table or a TOML file."""
-    from ._toml import dumps, loads
+    from ._toml import dumps, loads, read_text
     from .controllers import controller_from_toml
 
     if isinstance(config, (str, Path)):
         p = Path(config)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ConfigError("file not found", str(p)) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"cannot read the file: {exc}", str(p)) from None
+        text = read_text(p)
         doc = loads(text, str(p))
         if "controller" not in doc:
             raise ConfigError("no [controller] table", str(p))
