@@ -62,6 +62,29 @@ static void report(const char *tag, const char *name, uint32_t n, uint32_t sum_h
     fw_puts("\n");
 }
 
+/* Times `call` on each of the case's g->n steps (u of type U; r, y of type R
+ * from the arrays rs, ys) into sum, mn and mx.  A macro, not a function: the
+ * compiler schedules the loop, and so what falls between the two counter
+ * reads, as in a loop written out. */
+#define TIME_STEPS(U, R, rs, ys, call)          \
+    do {                                        \
+        sum = 0;                                \
+        mn = 0xFFFFFFFFu;                       \
+        mx = 0;                                 \
+        for (k = 0; k < g->n; k++) {            \
+            U u;                                \
+            R r = (rs)[k], y = (ys)[k];         \
+            uint32_t a, b, d;                   \
+            a = FW_SYST_CVR;                    \
+            call;                               \
+            b = FW_SYST_CVR;                    \
+            d = systick_delta(a, b) - ovh;      \
+            sum += d;                           \
+            mn = d < mn ? d : mn;               \
+            mx = d > mx ? d : mx;               \
+        }                                       \
+    } while (0)
+
 int main(void)
 {
     unsigned int i, k;
@@ -82,24 +105,13 @@ int main(void)
     }
     for (i = 0; i < GV_N_CASES; i++) {
         const gv_case *g = &gv_cases[i];
-        uint64_t sum = 0;
-        uint32_t mn = 0xFFFFFFFFu, mx = 0;
+        uint64_t sum;
+        uint32_t mn, mx;
         if (aia_ctrl_init(&ctl, &g->cfg) != AIA_OK) {
             fw_puts("BENCH_INIT_FAILED\n");
             return 1;
         }
-        for (k = 0; k < g->n; k++) {
-            aia_real u;
-            float r = g->r[k], y = g->y[k];
-            uint32_t a, b, d;
-            a = FW_SYST_CVR;
-            aia_ctrl_step(&ctl, r, y, &u);
-            b = FW_SYST_CVR;
-            d = systick_delta(a, b) - ovh;
-            sum += d;
-            mn = d < mn ? d : mn;
-            mx = d > mx ? d : mx;
-        }
+        TIME_STEPS(aia_real, float, g->r, g->y, aia_ctrl_step(&ctl, r, y, &u));
         report("BENCH", g->name, g->n, (uint32_t)(sum >> 32), (uint32_t)sum, mn, mx, ovh);
         if ((g->opts & GV_FIXED) && g->n <= 1024u) {
             aia_fx_config fcfg;
@@ -111,20 +123,7 @@ int main(void)
                 rq[k] = aia_fx_from_real(g->r[k]);
                 yq[k] = aia_fx_from_real(g->y[k]);
             }
-            sum = 0;
-            mn = 0xFFFFFFFFu;
-            mx = 0;
-            for (k = 0; k < g->n; k++) {
-                aia_q16 u, r = rq[k], y = yq[k];
-                uint32_t a, b, d;
-                a = FW_SYST_CVR;
-                aia_fx_step(&fx, r, y, &u);
-                b = FW_SYST_CVR;
-                d = systick_delta(a, b) - ovh;
-                sum += d;
-                mn = d < mn ? d : mn;
-                mx = d > mx ? d : mx;
-            }
+            TIME_STEPS(aia_q16, aia_q16, rq, yq, aia_fx_step(&fx, r, y, &u));
             report("BENCHFX", g->name, g->n, (uint32_t)(sum >> 32), (uint32_t)sum, mn, mx, ovh);
         }
     }
