@@ -92,63 +92,47 @@ def test_minimal_file_uses_defaults_and_records_them(tmp_path):
     assert exp.sensitivity is None and exp.grid is None
 
 
-def test_bad_toml_syntax_names_the_line(tmp_path):
-    p = _write(tmp_path, MINIMAL.replace("dt = 1e-3", "dt = = 1e-3"))
-    with pytest.raises(ConfigError, match=r"exp\.toml.*line 4"):
-        load_experiment(p)
+_AIA_GAIN_OVER_BOUND = MINIMAL.replace('type = "pi"', 'type = "aia"').replace("ki = 3.5", "ki = 3.5\nkp_max = 10.0")
+_SINE = MINIMAL.replace('kind = "step"\nfinal = 100.0', 'kind = "sine"\namplitude = 1.0\nfrequency = 1.0')
+_GRID_ON_PI = MINIMAL + '\n[grid]\ncontroller = "PI"\nbaseline = "PI"\nk_n = [0.0]\ne_max = [1.0]\n'
+
+#: (file text, the ConfigError's message): bad syntax names the line; unknown keys and wrong types
+#: name file, line, table and key; missing parts; cross-checks between tables.
+BAD_FILES = [
+    pytest.param(MINIMAL.replace("dt = 1e-3", "dt = = 1e-3"), r"exp\.toml.*line 4", id="syntax-line"),
+    pytest.param(MINIMAL.replace("t_end = 1.0", "t_end = 1.0\nhorizon = 3.0"),
+                 r"exp\.toml:6: \[experiment\] horizon: unknown key 'horizon'", id="unknown-key"),
+    pytest.param(MINIMAL.replace("ki = 3.5", "ki = 3.5\netta = 1.0"),
+                 r"exp\.toml:20: \[\[controllers\]\] #1 \('PI'\) etta: unknown key", id="unknown-controller-key"),
+    pytest.param(MINIMAL + "\n[extras]\nx = 1\n", r"unknown table or key 'extras'", id="unknown-table"),
+    pytest.param(MINIMAL.replace("kp = 27.0", 'kp = "27"'),
+                 r"exp\.toml:18: \[\[controllers\]\] #1 \('PI'\) kp: kp must be a number", id="type-controller"),
+    pytest.param(MINIMAL.replace("dt = 1e-3", 'dt = "fast"'), r"exp\.toml:4: \[experiment\] dt: must be a number",
+                 id="type-experiment"),
+    pytest.param(MINIMAL.replace('setting = "paper"', 'setting = "lab"'),
+                 r"setting: must be one of \['paper', 'hardware', 'physics', 'identified'\]", id="choice"),
+    pytest.param(MINIMAL.replace('[plant]\nkind = "preset"\npreset = "ipa-paper"\n', ""),
+                 r"exp\.toml: missing table \[plant\]", id="missing-plant"),
+    pytest.param(MINIMAL.replace("dt = 1e-3\n", ""), r"missing key 'dt'", id="missing-dt"),
+    pytest.param(MINIMAL.split("[[controllers]]")[0], r"missing \[\[controllers\]\]", id="missing-controllers"),
+    pytest.param(MINIMAL + '\n[[controllers]]\nlabel = "PI"\ntype = "pi"\n', r"duplicate label 'PI'",
+                 id="duplicate-label"),
+    pytest.param(_GRID_ON_PI, r"\[grid\] controller: must be the label of a nonlinear_aia", id="grid-controller"),
+    pytest.param(_AIA_GAIN_OVER_BOUND, r"need kp_min <= kp <= kp_max", id="gain-bounds"),
+    pytest.param(_SINE, r"step reference", id="step-reference"),
+    pytest.param(MINIMAL + "paper = { oss = 1.0 }\n", r"paper.*unknown key 'oss'", id="paper-key"),
+]
 
 
-def test_unknown_key_names_key_and_line(tmp_path):
-    p = _write(tmp_path, MINIMAL.replace("t_end = 1.0", "t_end = 1.0\nhorizon = 3.0"))
-    with pytest.raises(ConfigError, match=r"exp\.toml:6: \[experiment\] horizon: unknown key 'horizon'"):
-        load_experiment(p)
-    p = _write(tmp_path, MINIMAL.replace("ki = 3.5", "ki = 3.5\netta = 1.0"))
-    with pytest.raises(ConfigError, match=r"exp\.toml:20: \[\[controllers\]\] #1 \('PI'\) etta: unknown key"):
-        load_experiment(p)
-    p = _write(tmp_path, MINIMAL + "\n[extras]\nx = 1\n")
-    with pytest.raises(ConfigError, match=r"unknown table or key 'extras'"):
-        load_experiment(p)
-
-
-def test_wrong_type_names_the_key(tmp_path):
-    p = _write(tmp_path, MINIMAL.replace("kp = 27.0", 'kp = "27"'))
-    with pytest.raises(ConfigError, match=r"exp\.toml:18: \[\[controllers\]\] #1 \('PI'\) kp: kp must be a number"):
-        load_experiment(p)
-    p = _write(tmp_path, MINIMAL.replace("dt = 1e-3", 'dt = "fast"'))
-    with pytest.raises(ConfigError, match=r"exp\.toml:4: \[experiment\] dt: must be a number"):
-        load_experiment(p)
-    p = _write(tmp_path, MINIMAL.replace('setting = "paper"', 'setting = "lab"'))
-    with pytest.raises(ConfigError, match=r"setting: must be one of \['paper', 'hardware', 'physics', 'identified'\]"):
-        load_experiment(p)
-
-
-def test_missing_plant_and_other_required_parts(tmp_path):
-    text = MINIMAL.replace('[plant]\nkind = "preset"\npreset = "ipa-paper"\n', "")
-    with pytest.raises(ConfigError, match=r"exp\.toml: missing table \[plant\]"):
+@pytest.mark.parametrize("text, match", BAD_FILES)
+def test_bad_file_is_refused_naming_the_problem(tmp_path, text, match):
+    with pytest.raises(ConfigError, match=match):
         load_experiment(_write(tmp_path, text))
-    with pytest.raises(ConfigError, match=r"missing key 'dt'"):
-        load_experiment(_write(tmp_path, MINIMAL.replace("dt = 1e-3\n", "")))
-    with pytest.raises(ConfigError, match=r"missing \[\[controllers\]\]"):
-        load_experiment(_write(tmp_path, MINIMAL.split("[[controllers]]")[0]))
+
+
+def test_missing_file(tmp_path):
     with pytest.raises(ConfigError, match=r"experiment file not found"):
         load_experiment(tmp_path / "nope.toml")
-
-
-def test_cross_checks(tmp_path):
-    dup = MINIMAL + '\n[[controllers]]\nlabel = "PI"\ntype = "pi"\n'
-    with pytest.raises(ConfigError, match=r"duplicate label 'PI'"):
-        load_experiment(_write(tmp_path, dup))
-    grid = MINIMAL + '\n[grid]\ncontroller = "PI"\nbaseline = "PI"\nk_n = [0.0]\ne_max = [1.0]\n'
-    with pytest.raises(ConfigError, match=r"\[grid\] controller: must be the label of a nonlinear_aia"):
-        load_experiment(_write(tmp_path, grid))
-    with pytest.raises(ConfigError, match=r"need kp_min <= kp <= kp_max"):
-        load_experiment(_write(tmp_path, MINIMAL.replace('type = "pi"', 'type = "aia"').replace(
-            "ki = 3.5", "ki = 3.5\nkp_max = 10.0")))
-    with pytest.raises(ConfigError, match=r"step reference"):
-        load_experiment(_write(tmp_path, MINIMAL.replace('kind = "step"\nfinal = 100.0',
-                                                         'kind = "sine"\namplitude = 1.0\nfrequency = 1.0')))
-    with pytest.raises(ConfigError, match=r"paper.*unknown key 'oss'"):
-        load_experiment(_write(tmp_path, MINIMAL + "paper = { oss = 1.0 }\n"))
 
 
 def test_physics_plant_error_is_recorded_not_raised(tmp_path):
