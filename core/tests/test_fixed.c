@@ -109,6 +109,25 @@ static void real_default(aia_ctrl_config *c)
     c->ki = (aia_real)3.5;
 }
 
+/* real_default with a fixed eta, read from `reading` */
+static void real_fixed(aia_ctrl_config *c, int reading, aia_real eta)
+{
+    real_default(c);
+    c->adapt = AIA_ADAPT_FIXED;
+    c->reading = reading;
+    c->eta = eta;
+}
+
+/* real_default with the nonlinear gain, branch reading */
+static void real_nonlinear(aia_ctrl_config *c, aia_real k_n, aia_real e_max)
+{
+    real_default(c);
+    c->adapt = AIA_ADAPT_NONLINEAR;
+    c->reading = AIA_READING_BRANCH;
+    c->k_n = k_n;
+    c->e_max = e_max;
+}
+
 static void test_config(void)
 {
     aia_ctrl_config c;
@@ -232,10 +251,7 @@ static void test_one_step_vs_real(void)
     aia_q16 u;
     int reading, k;
     for (reading = 0; reading < 2; reading++) {
-        real_default(&rc);
-        rc.adapt = AIA_ADAPT_FIXED;
-        rc.reading = reading;
-        rc.eta = (aia_real)0.01;
+        real_fixed(&rc, reading, (aia_real)0.01);
         rc.leakage = (aia_real)0.2;
         AIA_CHECK_EQ_INT(aia_ctrl_init(&rctl, &rc), AIA_OK);
         AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &rc), AIA_OK);
@@ -342,38 +358,20 @@ static void test_closed_loop(void)
     real_default(&c);
     cl_case("pi", &c);
 
-    real_default(&c);
-    c.adapt = AIA_ADAPT_FIXED;
-    c.reading = AIA_READING_BRANCH;
-    c.eta = (aia_real)0.01;
+    real_fixed(&c, AIA_READING_BRANCH, (aia_real)0.01);
     cl_case("aia_branch", &c);
 
-    real_default(&c);
-    c.adapt = AIA_ADAPT_FIXED;
-    c.reading = AIA_READING_SIGNAL;
-    c.eta = (aia_real)0.05;
+    real_fixed(&c, AIA_READING_SIGNAL, (aia_real)0.05);
     cl_case("aia_signal", &c);
 
-    real_default(&c);
-    c.adapt = AIA_ADAPT_NONLINEAR;
-    c.reading = AIA_READING_BRANCH;
-    c.k_n = (aia_real)0.05;
-    c.e_max = 10;
+    real_nonlinear(&c, (aia_real)0.05, 10);
     cl_case("nlaia_emax", &c);
 
-    real_default(&c);
-    c.adapt = AIA_ADAPT_NONLINEAR;
-    c.reading = AIA_READING_BRANCH;
-    c.k_n = (aia_real)0.05;
-    c.e_max = 4;
+    real_nonlinear(&c, (aia_real)0.05, 4);
     c.clip_rule = AIA_CLIP_SQRT_EMAX;
     cl_case("nlaia_sqrt_emax", &c);
 
-    real_default(&c);
-    c.adapt = AIA_ADAPT_NONLINEAR;
-    c.reading = AIA_READING_BRANCH;
-    c.k_n = (aia_real)0.05;
-    c.e_max = 10;
+    real_nonlinear(&c, (aia_real)0.05, 10);
     c.u_min = -100;
     c.u_max = 100;
     c.kp_max = 150;

@@ -48,6 +48,31 @@ static void trace_bind(aia_trace *t, trace_buf *b)
     t->flags = b->flags;
 }
 
+static void pi_config(aia_ctrl_config *cfg, aia_real dt, aia_real kp, aia_real ki)
+{
+    aia_ctrl_config_default(cfg);
+    cfg->dt = dt;
+    cfg->kp = kp;
+    cfg->ki = ki;
+}
+
+/* cfg on the plant above with output C, D and x0 over r (N samples, step from
+ * y_initial = 0); every signal into tb */
+static void run_traced(const aia_ctrl_config *cfg, const aia_real *C, aia_real D, const aia_real *x0,
+                       const aia_real *r, trace_buf *tb, aia_summary *s)
+{
+    aia_ctrl c;
+    aia_plant p;
+    aia_sim_opts o;
+    aia_trace tr;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, cfg), AIA_OK);
+    make_lss_plant(&p, C, D, x0);
+    aia_sim_opts_default(&o, N, cfg->dt);
+    o.y_initial = 0;
+    trace_bind(&tr, tb);
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, s), AIA_OK);
+}
+
 /* The exact closed loop of a PI (no safeguards) on the plant above.
  * Augmented state z_k = [x_k (2); I_{k-1}; u_{k-1}], a = kp + ki dt:
  *   y_k = C x_k + D u_{k-1},  e_k = r_k - y_k,
@@ -117,10 +142,6 @@ static void test_closed_loop_exact(void)
     int variant;
     for (variant = 0; variant < 2; variant++) {
         aia_ctrl_config cfg;
-        aia_ctrl c;
-        aia_plant p;
-        aia_sim_opts o;
-        aia_trace tr;
         aia_summary s;
         const aia_real *Cp = variant ? C2b : C2a;
         const aia_real D = variant ? (aia_real)0.1 : 0;
@@ -131,16 +152,9 @@ static void test_closed_loop_exact(void)
         for (k = 0; k < N; k++) {
             r[k] = (k < N / 2) ? 1 : (aia_real)-0.5; /* a step and a step back */
         }
-        aia_ctrl_config_default(&cfg);
-        cfg.dt = (aia_real)0.01;
-        cfg.kp = 2;
-        cfg.ki = 1;
+        pi_config(&cfg, (aia_real)0.01, 2, 1);
         cfg.u_initial = variant ? (aia_real)0.3 : 0;
-        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
-        make_lss_plant(&p, Cp, D, x0r);
-        aia_sim_opts_default(&o, N, cfg.dt);
-        trace_bind(&tr, &tb);
-        AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, &s), AIA_OK);
+        run_traced(&cfg, Cp, D, x0r, r, &tb, &s);
         exact_closed_loop(Cp, (double)D, (double)cfg.kp, (double)cfg.ki, (double)cfg.dt, x0,
                           (double)cfg.u_initial, r, ye, ue);
         for (k = 0; k < N; k++) {
@@ -175,10 +189,6 @@ static void test_summary(void)
     int variant;
     for (variant = 0; variant < 2; variant++) {
         aia_ctrl_config cfg;
-        aia_ctrl c;
-        aia_plant p;
-        aia_sim_opts o;
-        aia_trace tr;
         aia_summary s;
         double dt, y0 = 0, rf, delta, sg, band;
         double iae = 0, ise = 0, itae = 0, itse = 0, os = 0, maxu = 0;
@@ -187,10 +197,7 @@ static void test_summary(void)
         int k;
         const double tol = AIA_TOL(1e-12, 2e-4);
 
-        aia_ctrl_config_default(&cfg);
-        cfg.dt = (aia_real)0.01;
-        cfg.kp = 3;
-        cfg.ki = 2;
+        pi_config(&cfg, (aia_real)0.01, 3, 2);
         if (variant == 1) { /* AIA with saturation, a negative step */
             cfg.adapt = AIA_ADAPT_FIXED;
             cfg.eta = (aia_real)0.2;
@@ -201,12 +208,7 @@ static void test_summary(void)
         for (k = 0; k < N; k++) {
             r[k] = variant ? (aia_real)-2 : 1;
         }
-        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
-        make_lss_plant(&p, C2a, 0, NULL);
-        aia_sim_opts_default(&o, N, cfg.dt);
-        o.y_initial = 0;
-        trace_bind(&tr, &tb);
-        AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, &tr, &s), AIA_OK);
+        run_traced(&cfg, C2a, 0, NULL, r, &tb, &s);
 
         /* the figures from the trace, in double, following the definitions
          * of aia_sim.h (trapezoidal rule, t_k = k dt) */
@@ -387,10 +389,7 @@ static void sensor_run(const aia_sim_opts *o, aia_real *y, aia_real *ym, aia_rea
     for (k = 0; k < o->n_steps; k++) {
         r[k] = 1;
     }
-    aia_ctrl_config_default(&cfg);
-    cfg.dt = o->dt;
-    cfg.kp = 2;
-    cfg.ki = 1;
+    pi_config(&cfg, o->dt, 2, 1);
     aia_ctrl_init(&c, &cfg);
     make_lss_plant(&p, C2a, 0, NULL);
     memset(&tr, 0, sizeof tr);
@@ -541,10 +540,7 @@ static void test_reference_fault(void)
     }
     r[100] = (aia_real)NAN;
     r[101] = (aia_real)INFINITY;
-    aia_ctrl_config_default(&cfg);
-    cfg.dt = (aia_real)0.01;
-    cfg.kp = 2;
-    cfg.ki = 1;
+    pi_config(&cfg, (aia_real)0.01, 2, 1);
     aia_ctrl_init(&c, &cfg);
     make_lss_plant(&p, C2a, 0, NULL);
     aia_sim_opts_default(&o, 500, cfg.dt);
