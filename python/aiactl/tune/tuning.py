@@ -248,6 +248,17 @@ class TuneResult:
         """Values of the tuned fields in the starting configuration."""
         return {n: float(_get_path(self.base, n)) for n in self.space.names}
 
+    def _counts(self) -> dict[str, Any]:
+        """Evaluations, runs, iterations, why the swarm stopped, diverged and worst-cost runs."""
+        return {
+            "n_evaluations": self.n_evaluations,
+            "n_runs": self.n_runs,
+            "n_iterations": self.pso.n_iterations,
+            "stop_reason": self.pso.stop_reason,
+            "n_diverged": int(self.n_diverged.sum()),
+            "n_worst": int(self.n_worst.sum()),
+        }
+
     def tune_table(self) -> dict[str, Any]:
         """The ``[tune]`` table written by :meth:`to_toml` (objective, bounds, seed, PSO, result)."""
         opts = self.pso.options
@@ -277,12 +288,7 @@ class TuneResult:
                 "best_cost": self.best_cost,
                 "best": self.best_params,
                 "start": self.start_params,
-                "n_evaluations": self.n_evaluations,
-                "n_runs": self.n_runs,
-                "n_iterations": self.pso.n_iterations,
-                "stop_reason": self.pso.stop_reason,
-                "n_diverged": int(self.n_diverged.sum()),
-                "n_worst": int(self.n_worst.sum()),
+                **self._counts(),
                 "wall_time_s": round(self.wall_time, 6),
             },
         }
@@ -432,8 +438,10 @@ class TuneResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (NaN/inf as None)."""
+        from ..report.doc import jsonable
+
         t = self.tune_table()
-        return _jsonable({
+        return jsonable({
             "controller": self.best.to_toml_table(),
             "start": self.base.to_toml_table(),
             "objective": t["objective"],
@@ -447,12 +455,7 @@ class TuneResult:
             "best_summary": self.best_summary,
             "start_cost": self.start_cost,
             "start_summary": self.start_summary,
-            "n_evaluations": self.n_evaluations,
-            "n_runs": self.n_runs,
-            "n_iterations": self.pso.n_iterations,
-            "stop_reason": self.pso.stop_reason,
-            "n_diverged": int(self.n_diverged.sum()),
-            "n_worst": int(self.n_worst.sum()),
+            **self._counts(),
             "wall_time_s": self.wall_time,
             "build_time_s": self.build_time,
             "sim_time_s": self.sim_time,
@@ -461,23 +464,6 @@ class TuneResult:
             "combine": self.combine,
             "history_best_cost": list(self.pso.history.best_cost),
         })
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, Mapping):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return [_jsonable(x) for x in v.tolist()]
-    if isinstance(v, (np.bool_, bool)):
-        return bool(v)
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        x = float(v)
-        return x if math.isfinite(x) else None
-    return v
 
 
 def _get_path(config: Any, name: str) -> Any:
