@@ -224,6 +224,15 @@ def _as_1d(name: str, value: ArrayLike, n: int | None = None) -> NDArray[np.floa
     return arr
 
 
+def _float_pair(name: str, value: Any, what: str = "a pair") -> tuple[float, float]:
+    """Two floats (lo, hi) from `value`; TypeError naming `name` if it is not a pair of numbers."""
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be {what} (lo, hi), got {value!r}.") from exc
+    return lo, hi
+
+
 def _check_scalar(name: str, value: float) -> float:
     try:
         out = float(value)
@@ -432,12 +441,7 @@ def step_metrics(
             f"settling_band must be > 0 (a fraction of the step size, e.g. "
             f"0.02 for 2 %), got {band_frac!r}."
         )
-    try:
-        lo_frac, hi_frac = (float(v) for v in rise_limits)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(
-            f"rise_limits must be a pair of fractions (lo, hi), got {rise_limits!r}."
-        ) from exc
+    lo_frac, hi_frac = _float_pair("rise_limits", rise_limits, "a pair of fractions")
     if not (0.0 <= lo_frac < hi_frac <= 1.0):
         raise ValueError(
             f"rise_limits must satisfy 0 <= lo < hi <= 1 (fractions of the "
@@ -465,12 +469,7 @@ def step_metrics(
     u_arr = None if u is None else _as_1d("u", u, n)
     limits: tuple[float, float] | None = None
     if u_limits is not None:
-        try:
-            u_lo, u_hi = (float(v) for v in u_limits)
-        except (TypeError, ValueError) as exc:
-            raise TypeError(
-                f"u_limits must be a pair (lo, hi), got {u_limits!r}."
-            ) from exc
+        u_lo, u_hi = _float_pair("u_limits", u_limits)
         if not (math.isfinite(u_lo) and math.isfinite(u_hi) and u_lo < u_hi):
             raise ValueError(
                 f"u_limits must be finite with lo < hi, got {u_limits!r}."
