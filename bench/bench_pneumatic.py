@@ -8,20 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
-import time
 
 from aiactl import PI, NonlinearAIA, Sensor, simulate, simulate_batch
 from aiactl.pneumatic import pneumatic_plant
 
-
-def med(fn, n):
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+from _timing import median_time
 
 
 def main() -> None:
@@ -34,10 +25,10 @@ def main() -> None:
     pi = PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)
     simulate(P, pi, 100.0, 10.0, 1e-3, sensor=s)
     rows = [
-        ("one run, PI (10 s, 1 ms control, 0.1 ms RK4)", med(lambda: simulate(P, pi, 100.0, 10.0, 1e-3, sensor=s), 7), 5e-3),
-        ("one run, bounded nonlinear AIA PI", med(lambda: simulate(P, cfg, 100.0, 10.0, 1e-3, sensor=s), 7), 5e-3),
+        ("one run, PI (10 s, 1 ms control, 0.1 ms RK4)", median_time(lambda: simulate(P, pi, 100.0, 10.0, 1e-3, sensor=s), 7), 5e-3),
+        ("one run, bounded nonlinear AIA PI", median_time(lambda: simulate(P, cfg, 100.0, 10.0, 1e-3, sensor=s), 7), 5e-3),
         ("batch of 30 runs (PI, different gains)",
-         med(lambda: simulate_batch(P, [pi.replace(kp=1.0 + 0.1 * i) for i in range(30)], 100.0, 10.0, 1e-3, sensor=s), 3), 0.1),
+         median_time(lambda: simulate_batch(P, [pi.replace(kp=1.0 + 0.1 * i) for i in range(30)], 100.0, 10.0, 1e-3, sensor=s), 3), 0.1),
     ]
     print(f"{'case':50s} {'time':>10s} {'real-time factor':>17s} {'target':>10s}")
     for name, t, tgt in rows:

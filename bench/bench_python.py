@@ -13,25 +13,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import statistics
 import time
 
 import numpy as np
 
 from aiactl import NonlinearAIA, ipa_paper, simulate, simulate_batch
 
+from _timing import median_time
+
 G = ipa_paper()
 CFG = NonlinearAIA(kp=27.0, ki=3.5, k_n=0.02, e_max=50.0, reading="signal")
 DT, T_END, R = 1e-3, 10.0, 100.0
-
-
-def median_time(fn, repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
 
 
 class PlainAIA:
