@@ -114,6 +114,15 @@ def fig6_output(responses: Sequence[Any], title: str, unit: str = "mm") -> Any:
     return fig
 
 
+def _time_axes(ax: Any, ylabel: str, title: str) -> None:
+    """Labels, title, grid and legend of a plot against time with many lines."""
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7.5, ncol=2)
+
+
 def fig7_error(responses: Sequence[Any], title: str, unit: str = "mm") -> Any:
     fig = _figure(8, 4.2)
     ax = fig.subplots()
@@ -125,11 +134,7 @@ def fig7_error(responses: Sequence[Any], title: str, unit: str = "mm") -> Any:
         e = np.abs(resp.r[idx] - resp.y[idx])
         ax.plot(resp.t[idx], np.maximum(e, 1e-7), color=c, lw=1.1, label=resp.label)
     ax.set_yscale("log")
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel(f"|r − y| ({unit})")
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7.5, ncol=2)
+    _time_axes(ax, f"|r − y| ({unit})", title)
     return fig
 
 
@@ -213,11 +218,7 @@ def fig_control(responses: Sequence[Any], title: str, unit: str = "command", log
         ax.set_xscale("log")
     if umax > 1e3:
         ax.set_yscale("symlog", linthresh=10.0)
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel(f"control u ({unit})")
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7.5, ncol=2)
+    _time_axes(ax, f"control u ({unit})", title)
     return fig
 
 
