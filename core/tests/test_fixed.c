@@ -178,15 +178,21 @@ static void test_config(void)
     AIA_CHECK_EQ_INT(aia_fx_config_validate(&f), AIA_ERR_GAIN_BOUNDS);
 }
 
+/* the default fixed-point configuration, dt = 0.01 s, gains kp and ki */
+static void fx_pi(aia_fx_config *f, aia_q32 kp, aia_q32 ki)
+{
+    aia_fx_config_default(f);
+    f->dt = AIA_UQ32(0.01);
+    f->kp = kp;
+    f->ki = ki;
+}
+
 static void test_step_basics(void)
 {
     aia_fx_config f;
     aia_fx_ctrl c;
     aia_q16 u;
-    aia_fx_config_default(&f);
-    f.dt = AIA_UQ32(0.01);
-    f.kp = AIA_Q32(2.0);
-    f.ki = AIA_Q32(1.0);
+    fx_pi(&f, AIA_Q32(2.0), AIA_Q32(1.0));
     AIA_CHECK_EQ_INT(aia_fx_step(&c, 0, 0, &u), AIA_ERR_STATE);
     AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
     AIA_CHECK_EQ_INT(aia_fx_step(&c, AIA_Q16_ONE, 0, &u), AIA_OK);
@@ -200,10 +206,7 @@ static void test_step_basics(void)
     AIA_CHECK(u == AIA_Q16_MAX);
 
     /* conditional anti-windup holds the integral at the limit */
-    aia_fx_config_default(&f);
-    f.dt = AIA_UQ32(0.01);
-    f.kp = AIA_Q32(1.0);
-    f.ki = AIA_Q32(10.0);
+    fx_pi(&f, AIA_Q32(1.0), AIA_Q32(10.0));
     f.u_max = AIA_Q16(1.0);
     aia_fx_init(&c, &f);
     aia_fx_step(&c, AIA_Q16(5.0), 0, &u);
@@ -218,10 +221,7 @@ static void test_step_basics(void)
     AIA_CHECK(fabs(q32d(c.integ) - 0.05) < 1e-9);
 
     /* adaptation: gain bound, dead-zone, eta clip flags */
-    aia_fx_config_default(&f);
-    f.dt = AIA_UQ32(0.01);
-    f.kp = AIA_Q32(27.0);
-    f.ki = AIA_Q32(3.5);
+    fx_pi(&f, AIA_Q32(27.0), AIA_Q32(3.5));
     f.adapt = AIA_ADAPT_NONLINEAR;
     f.reading = AIA_READING_BRANCH;
     f.k_n = AIA_Q16(0.05);
