@@ -31,6 +31,15 @@ def save_figure(fig: Any, path: str | Path) -> Path:
     return atomic_write_bytes(p, buf.getvalue())
 
 
+def _finish(fig: Any, title: str, path: str | Path | None) -> Any:
+    """Title and tight layout; saved to path if given.  Returns the figure."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
 def plot_response(resp: Any, path: str | Path | None = None, *, title: str | None = None) -> Any:
     """Output and reference, control output, and gains/eta of one response.
 
@@ -70,8 +79,4 @@ def plot_response(resp: Any, path: str | Path | None = None, *, title: str | Non
         ax[2].grid(alpha=0.3)
     ax[-1].set_xlabel("time [s]")
     ctl = resp.controller
-    fig.suptitle(title or f"{resp.label or ctl.TYPE}: {resp.reference.describe()}, dt = {resp.dt:g} s")
-    fig.tight_layout()
-    if path is not None:
-        save_figure(fig, path)
-    return fig
+    return _finish(fig, title or f"{resp.label or ctl.TYPE}: {resp.reference.describe()}, dt = {resp.dt:g} s", path)

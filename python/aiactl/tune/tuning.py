@@ -368,7 +368,7 @@ class TuneResult:
 
     def plot_convergence(self, path: str | Path | None = None) -> Any:
         """Best cost per iteration, every particle's cost, and diverged runs; returns the Figure."""
-        from ..plotting import _plt, save_figure
+        from ..plotting import _finish, _plt
 
         plt = _plt()
         h = self.pso.history
@@ -392,16 +392,12 @@ class TuneResult:
         ax[1].set_xlabel("iteration")
         ax[1].legend(loc="upper right")
         ax[1].grid(alpha=0.3)
-        fig.suptitle(f"PSO convergence: {self.best.TYPE}, {self.objective.name}, "
-                     f"best {self.best_cost:.6g}, seed {self.seed}")
-        fig.tight_layout()
-        if path is not None:
-            save_figure(fig, path)
-        return fig
+        return _finish(fig, f"PSO convergence: {self.best.TYPE}, {self.objective.name}, "
+                       f"best {self.best_cost:.6g}, seed {self.seed}", path)
 
     def plot_response(self, path: str | Path | None = None) -> Any:
         """Step response (output and control) of the tuned against the starting configuration."""
-        from ..plotting import _plt, save_figure
+        from ..plotting import _finish, _plt
 
         plt = _plt()
         tuned, start = self.responses()
@@ -429,12 +425,8 @@ class TuneResult:
         ax[0, 0].set_ylabel(f"output [{yu}]" if yu else "output")
         ax[1, 0].set_ylabel(f"u [{uu}]" if uu else "u")
         ax[0, 1].legend(loc="lower right", fontsize=8)
-        fig.suptitle(f"{self.best.TYPE} on {getattr(self.plant, 'name', 'plant')}: tuned vs start "
-                     f"({self.objective.name} {self.best_cost:.4g} vs {self.start_cost:.4g})")
-        fig.tight_layout()
-        if path is not None:
-            save_figure(fig, path)
-        return fig
+        return _finish(fig, f"{self.best.TYPE} on {getattr(self.plant, 'name', 'plant')}: tuned vs start "
+                       f"({self.objective.name} {self.best_cost:.4g} vs {self.start_cost:.4g})", path)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (NaN/inf as None)."""
