@@ -72,6 +72,24 @@ def _emit(text: str) -> None:
     sys.stdout.write(text if text.endswith("\n") else text + "\n")
 
 
+def json_text(obj: Any) -> str:
+    """Strict JSON (no NaN/Infinity tokens): non-finite floats become the strings
+    "inf", "-inf" or "nan" (so "no limit" stays readable), NumPy scalars plain numbers."""
+    def clean(x: Any) -> Any:
+        if isinstance(x, dict):
+            return {str(k): clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if hasattr(x, "item") and not isinstance(x, (str, bytes)):
+            x = x.item()
+        if isinstance(x, float) and not math.isfinite(x):
+            return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+        if isinstance(x, (str, int, float, bool)) or x is None:
+            return x
+        return str(x)
+    return json.dumps(clean(obj), indent=2, allow_nan=False)
+
+
 def _parse_value(text: str) -> Any:
     """A TOML value ('1e-3', 'inf', '"x"', 'true'), or the bare text as a string."""
     import tomllib
@@ -111,8 +129,10 @@ def load_run_config(path: str | Path) -> dict[str, Any]:
 
     p = Path(path)
     doc = read_toml(p)
-    known = {"controller", "plant", "reference", "sensor", "simulation", "tune", "experiment",
-             "controllers", "paper", "provenance"}
+    if "controllers" in doc or "experiment" in doc:
+        raise ConfigError("this is an experiment file ([experiment], [[controllers]]); run it with "
+                          "`aiactl run FILE`", str(p))
+    known = {"controller", "plant", "reference", "sensor", "simulation", "tune", "provenance"}
     extra = set(doc) - known
     if extra:
         raise ConfigError(f"unknown table(s) {sorted(extra)}; accepted: [controller], [plant], "
@@ -138,7 +158,18 @@ def load_run_config(path: str | Path) -> dict[str, Any]:
         allowed = {"dt", "t_end", "substeps", "settle_band", "diverge_limit", "precision"}
         if not isinstance(s, dict) or set(s) - allowed:
             raise ConfigError(f"[simulation] accepts {sorted(allowed)}, got {sorted(s) if isinstance(s, dict) else s!r}", str(p))
-        out["simulation"] = dict(s)
+        sim = dict(s)
+        for k, v in sim.items():
+            where = f"{p}: [simulation] {k}"
+            if k == "precision":
+                if v not in ("double", "float"):
+                    raise ConfigError(f"must be 'double' or 'float', got {v!r}", where)
+            elif k == "substeps":
+                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                    raise ConfigError(f"must be an integer >= 1, got {v!r}", where)
+            elif isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(float(v)):
+                raise ConfigError(f"must be a number, got {v!r}", where)
+        out["simulation"] = sim
     return out
 
 
@@ -154,7 +185,13 @@ def run_config_toml(controller: Any, plant: Any = None, reference: Any = None, s
         doc["simulation"] = simulation
     if plant is not None:
         doc["plant"] = loads(plant_to_toml(plant))["plant"]
-    if reference is not None:
+    if reference is not None and type(reference).__name__ == "ArrayReference":
+        src = Path(reference.source)
+        if src.is_file():
+            doc["reference"] = {"kind": "file", "path": str(src.resolve())}
+        else:
+            doc["reference"] = {"kind": "array", "t": reference.t.tolist(), "r": reference.r.tolist()}
+    elif reference is not None:
         ref = asdict(reference)
         kind = type(reference).__name__.lower()
         if kind == "multistep":
@@ -277,14 +314,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         from ._toml import atomic_write_text
         out = Path(args.out)
         resp.to_csv(out / "response.csv")
-        atomic_write_text(out / "metrics.json", json.dumps(payload, indent=2, default=str) + "\n")
+        atomic_write_text(out / "metrics.json", json_text(payload) + "\n")
         resp.plot(out / "response.png")
         atomic_write_text(out / "config.toml", run_config_toml(
             inp["controller"], inp["plant"], inp["reference"], inp["sensor"],
             {"dt": inp["dt"], "t_end": inp["t_end"], "substeps": inp["substeps"],
-             "settle_band": inp["settle_band"]}, header=f"aiactl {__version__} simulate"))
+             "settle_band": inp["settle_band"], "precision": inp["precision"],
+             "diverge_limit": inp["diverge_limit"]}, header=f"aiactl {__version__} simulate"))
     if args.json:
-        _emit(json.dumps(payload, indent=2, default=str))
+        _emit(json_text(payload))
     else:
         _emit(f"plant: {payload['plant']}  controller: {inp['controller'].TYPE}  reference: {payload['reference']}  "
               f"dt = {inp['dt']:g} s, t_end = {inp['t_end']:g} s")
@@ -387,10 +425,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("aiactl: interrupted\n")
         return 1
-    except (AiactlError, OSError) as exc:
+    except OSError as exc:
+        # almost always a path given on the command line (missing, unwritable, a folder)
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        sys.stderr.write(f"aiactl {args.verb}: error: cannot use{where}: {exc.strerror or exc}\n")
+        return 2
+    except MemoryError:
+        sys.stderr.write(f"aiactl {args.verb}: error: not enough memory for this run; "
+                         "shorten t_end, enlarge dt or run fewer configurations\n")
+        return 2
+    except Exception as exc:  # noqa: BLE001 - the CLI never shows a traceback
         if os.environ.get("AIACTL_DEBUG"):
             raise
-        sys.stderr.write(f"aiactl {args.verb}: failed: {exc}\n")
+        sys.stderr.write(f"aiactl {args.verb}: failed: {type(exc).__name__}: {exc} "
+                         "(set AIACTL_DEBUG=1 for a traceback)\n")
         return 1
 
 

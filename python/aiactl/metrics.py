@@ -335,8 +335,8 @@ def step_metrics(
         the settling band for ``settling_time`` to be defined. Default: 10 %
         of the horizon ``t[-1] - t[0]``.
     u_limits : (float, float), optional
-        Actuator limits ``(lo, hi)`` with ``lo < hi``. Needed for
-        ``time_saturated``.
+        Actuator limits ``(lo, hi)`` with ``lo < hi``; one side may be
+        infinite (a one-sided limit). Needed for ``time_saturated``.
 
     Returns
     -------
@@ -382,7 +382,8 @@ def step_metrics(
       with ``t >= t[-1] - ess_window`` (``|e[-1]|`` if that is one sample);
     * ``time_saturated``: time during which the linear interpolant of
       ``u`` is ``>= hi - tol`` or ``<= lo + tol``,
-      ``tol = 1e-12*max(|lo|, |hi|)``.
+      ``tol = 1e-12*max(|lo|, |hi|)`` over the finite sides (a one-sided
+      limit counts only that side).
 
     If ``y`` has a non-finite value, or ``|y - r_final| > 1e3*|delta|``
     anywhere, the response is marked ``diverged`` and every metric except
@@ -470,9 +471,10 @@ def step_metrics(
     limits: tuple[float, float] | None = None
     if u_limits is not None:
         u_lo, u_hi = _float_pair("u_limits", u_limits)
-        if not (math.isfinite(u_lo) and math.isfinite(u_hi) and u_lo < u_hi):
+        if math.isnan(u_lo) or math.isnan(u_hi) or not u_lo < u_hi or (math.isinf(u_lo) and math.isinf(u_hi)):
             raise ValueError(
-                f"u_limits must be finite with lo < hi, got {u_limits!r}."
+                f"u_limits must satisfy lo < hi with at least one finite side "
+                f"(use -inf or inf for a one-sided limit), got {u_limits!r}."
             )
         limits = (u_lo, u_hi)
 
@@ -598,10 +600,13 @@ def step_metrics(
             reasons["time_saturated"] = "no u_limits were given"
         else:
             u_lo, u_hi = limits
-            tol = _SAT_RTOL * max(abs(u_lo), abs(u_hi))
-            values["time_saturated"] = _time_beyond(
-                tt, u_arr - (u_hi - tol)
-            ) + _time_beyond(tt, (u_lo + tol) - u_arr)
+            tol = _SAT_RTOL * max(abs(v) for v in limits if math.isfinite(v))
+            total = 0.0
+            if math.isfinite(u_hi):
+                total += _time_beyond(tt, u_arr - (u_hi - tol))
+            if math.isfinite(u_lo):
+                total += _time_beyond(tt, (u_lo + tol) - u_arr)
+            values["time_saturated"] = total
 
     return StepMetrics(**values, diverged=False, reasons=reasons)
 

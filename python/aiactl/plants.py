@@ -29,6 +29,7 @@ __all__ = [
     "plant_from_toml",
     "load_plant",
     "plant_to_toml",
+    "as_plant",
 ]
 
 
@@ -209,8 +210,9 @@ class TransferFunction:
 
     def _as_state_space(self) -> StateSpace:
         if self.order == 0:
+            # a static gain: one decoupled stable state keeps the C plant's n >= 1
             k = self.num[-1] / self.den[0]
-            return StateSpace(((0.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit)
+            return StateSpace(((-1.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit)
         A, B, C, D = scipy.signal.tf2ss(self.num, self.den)
         return StateSpace(
             tuple(map(tuple, A)), tuple(B.ravel()), tuple(C.ravel()), float(D.ravel()[0]),
@@ -253,6 +255,32 @@ def _tf2ss_cached(num: tuple, den: tuple, name: str, iu: str, ou: str) -> StateS
 
 
 LinearPlant = Union[TransferFunction, StateSpace]
+
+
+def as_plant(obj: Any) -> Any:
+    """A plant of aiactl from ours or from a python-control SISO system (continuous time).
+
+    Raises
+    ------
+    ConfigError
+        For anything else, or a discrete-time / MIMO python-control system.
+    """
+    if isinstance(obj, (TransferFunction, StateSpace)) or hasattr(obj, "c_plant"):
+        return obj
+    if type(obj).__module__.split(".")[0] == "control":
+        if getattr(obj, "dt", 0) not in (0, None):
+            raise ConfigError("a discrete-time python-control system was given; aiactl discretises "
+                              "the continuous model itself: pass the continuous-time system")
+        if getattr(obj, "ninputs", 1) != 1 or getattr(obj, "noutputs", 1) != 1:
+            raise ConfigError("only SISO python-control systems are supported")
+        name = str(getattr(obj, "name", "plant") or "plant")
+        if hasattr(obj, "A"):
+            return StateSpace(np.asarray(obj.A, dtype=float), np.asarray(obj.B, dtype=float).ravel(),
+                              np.asarray(obj.C, dtype=float).ravel(), float(np.asarray(obj.D).ravel()[0]), name=name)
+        num, den = obj.num[0][0], obj.den[0][0]  # SISO: one polynomial each
+        return TransferFunction(np.asarray(num, dtype=float).ravel(), np.asarray(den, dtype=float).ravel(), name=name)
+    raise ConfigError(f"unsupported plant {type(obj).__name__}: give a TransferFunction, StateSpace, "
+                      "a python-control SISO system or a PneumaticPlant")
 
 
 def ipa_paper() -> TransferFunction:

@@ -7,7 +7,9 @@ is a step, the step's initial and final values used by the step metrics.
 from __future__ import annotations
 
 import csv
+import io
 import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Union
@@ -226,12 +228,15 @@ class ArrayReference:
         """Read a CSV with a header; a bad row raises ConfigError naming file and line."""
         p = Path(path)
         try:
-            fh = p.open(newline="", encoding="utf-8")
+            text = p.read_text(encoding="utf-8-sig")
         except OSError as exc:
             raise ConfigError(f"cannot open: {exc.strerror}", str(p)) from None
+        except UnicodeDecodeError as exc:
+            line = text_line_of(p.read_bytes(), exc.start)
+            raise ConfigError(f"not UTF-8 text (byte {exc.start}); save the CSV as UTF-8", f"{p}:{line}") from None
         ts: list[float] = []
         rs: list[float] = []
-        with fh:
+        with io.StringIO(text, newline="") as fh:
             rd = csv.reader(fh)
             header = next(rd, None)
             if header is None:
@@ -260,17 +265,23 @@ class ArrayReference:
 Reference = Union[Step, MultiStep, Ramp, Sine, ArrayReference]
 
 
+def text_line_of(data: bytes, offset: int) -> int:
+    """1-based line number of a byte offset (for error messages)."""
+    return data.count(b"\n", 0, offset) + 1
+
+
 def as_reference(ref: Any) -> Reference:
     """A number is a step from 0 to it; a Reference is returned as is."""
     if isinstance(ref, (Step, MultiStep, Ramp, Sine, ArrayReference)):
         return ref
-    if isinstance(ref, (int, float)) and not isinstance(ref, bool):
+    if isinstance(ref, numbers.Real) and not isinstance(ref, bool):
         return Step(final=float(ref))
-    raise ConfigError(f"reference must be a number (step size) or a Step/MultiStep/Ramp/Sine/ArrayReference, got {ref!r}")
+    raise ConfigError("reference must be a number (a step from 0 to it) or a Step/MultiStep/Ramp/Sine/"
+                      f"ArrayReference (for samples: ArrayReference(t, r)), got {type(ref).__name__}")
 
 
 def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", base: Path | None = None) -> Reference:
-    """Reference from a TOML table: kind = step | multistep | ramp | sine | file."""
+    """Reference from a TOML table: kind = step | multistep | ramp | sine | file | array (t, r lists)."""
     if not isinstance(table, Mapping):
         raise ConfigError("the reference must be a table", source)
     kind = table.get("kind", "step")
@@ -280,6 +291,7 @@ def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", b
         "ramp": {"slope", "initial", "t_start", "final"},
         "sine": {"amplitude", "frequency", "offset", "phase"},
         "file": {"path", "time_col", "value_col"},
+        "array": {"t", "r"},
     }
     if kind not in allowed:
         raise ConfigError(f"kind must be one of {sorted(allowed)}, got {kind!r}", source)
@@ -300,6 +312,15 @@ def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", b
                 if k not in table:
                     raise ConfigError(f"missing key {k!r}")
             return Sine(**{k: table[k] for k in allowed["sine"] if k in table})
+        if kind == "array":
+            for k in ("t", "r"):
+                if k not in table:
+                    raise ConfigError(f"missing key {k!r}")
+            try:
+                return ArrayReference(np.asarray(table["t"], dtype=float), np.asarray(table["r"], dtype=float),
+                                      source=source)
+            except (TypeError, ValueError):
+                raise ConfigError("t and r must be lists of numbers") from None
         if "path" not in table:
             raise ConfigError("missing key 'path'")
         p = Path(table["path"])

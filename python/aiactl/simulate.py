@@ -14,6 +14,7 @@ import csv
 import functools
 import io
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -39,6 +40,9 @@ SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settl
                   "final_kd", "n_faults", "diverged_at")
 
 _TRACE_FIELDS = ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term")
+
+#: Largest number of samples of one run (the trace arrays of a run are held in memory).
+MAX_SAMPLES = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -96,7 +100,11 @@ def _grid(t_end: float, dt: float) -> tuple[int, np.ndarray]:
         raise ConfigError(f"dt must be finite and > 0, got {dt}")
     if not (math.isfinite(t_end) and t_end > 0):
         raise ConfigError(f"t_end must be finite and > 0, got {t_end}")
-    n = int(round(t_end / dt)) + 1
+    steps = t_end / dt
+    if not steps < MAX_SAMPLES:
+        raise ConfigError(f"t_end / dt = {steps:.3g} samples is more than {MAX_SAMPLES:.0e} per run; "
+                          "shorten t_end or enlarge dt")
+    n = int(round(steps)) + 1
     if n < 2:
         raise ConfigError(f"t_end = {t_end} s is shorter than one step dt = {dt} s")
     return n, np.arange(n) * dt
@@ -194,6 +202,7 @@ class Response:
     plant: Any
     dt: float
     label: str = ""
+    settle_band: float = 0.02
 
     @property
     def e(self) -> np.ndarray:
@@ -213,7 +222,9 @@ class Response:
         """Step metrics of this response (:func:`aiactl.metrics.step_metrics`).
 
         Keyword arguments are passed on (settling_band, rise_limits, ess_window).
-        The step is the reference's initial -> final value; u limits come from the controller.
+        The step is the reference's initial -> final value, and times are measured
+        from the step instant (``t_step``); the settling band defaults to the one
+        given to :func:`simulate`; u limits come from the controller.
         """
         from .metrics import step_metrics
         ref = self.reference
@@ -222,8 +233,14 @@ class Response:
         c = self.controller
         lims = (c.u_min, c.u_max) if (math.isfinite(c.u_min) or math.isfinite(c.u_max)) else None
         kwargs.setdefault("u_limits", lims)
-        return step_metrics(self.t, self.y, r_initial=ref.r_initial, r_final=ref.r_final,
-                            u=self.u, r=self.r, **kwargs)
+        kwargs.setdefault("settling_band", self.settle_band)
+        t_step = float(getattr(ref, "t_step", 0.0) or getattr(ref, "times", (0.0,))[0])
+        k0 = int(np.searchsorted(self.t, t_step - 1e-9 * self.dt))
+        if k0 >= self.t.size - 1:
+            raise ConfigError(f"the step at t = {t_step:g} s is at or after the end of the run")
+        sl = slice(k0, None)
+        return step_metrics(self.t[sl] - self.t[k0], self.y[sl], r_initial=ref.r_initial, r_final=ref.r_final,
+                            u=self.u[sl], r=self.r[sl], **kwargs)
 
     def to_csv(self, path: str | Path) -> Path:
         """Write t, r, y, ym, u, e, kp, ki, kd, eta, i_term, flags as CSV (atomically)."""
@@ -267,6 +284,7 @@ class BatchResult:
     controllers: list[Any]
     plants: list[Any]
     dt: float
+    settle_band: float = 0.02
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -280,7 +298,8 @@ class BatchResult:
         summ = {k: float(v[i]) for k, v in self.summary.items()}
         return Response(self.t, r, tr["y"][i], tr["ym"][i], tr["u"][i], tr["kp"][i], tr["ki"][i],
                         tr["kd"][i], tr["eta"][i], tr["i_term"][i], tr["flags"][i], summ,
-                        self.references[i], self.controllers[i], self.plants[i], self.dt, self.labels[i])
+                        self.references[i], self.controllers[i], self.plants[i], self.dt, self.labels[i],
+                        self.settle_band)
 
     def table(self, fields: Sequence[str] = ("overshoot", "settling_time", "final_error", "iae", "itae", "max_abs_u")) -> str:
         """Aligned text table of summary figures."""
@@ -337,9 +356,9 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     Examples
     --------
     >>> from aiactl import PI, ipa_paper, simulate
-    >>> resp = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, dt=0.001)
-    >>> round(float(resp.summary["overshoot"]), 2)
-    6.6
+    >>> resp = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, dt=1e-4)
+    >>> round(resp.metrics().overshoot, 2)
+    6.62
     """
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
@@ -368,15 +387,19 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ffi, lib = core.ffi, core.lib
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
-    if not isinstance(substeps, int) or substeps < 1:
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or substeps < 1:
         raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
+    substeps = int(substeps)
+    if not isinstance(controllers, (list, tuple)) and not hasattr(controllers, "c_config"):
+        controllers = list(controllers)  # any iterable of configurations
     ctrls_list = list(controllers) if isinstance(controllers, (list, tuple)) else [controllers]
     if not ctrls_list:
         raise ConfigError("no controllers given")
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
-    plants_list = _broadcast(plants, n_runs, "plants")
+    from .plants import as_plant
+    plants_list = [as_plant(p) for p in _broadcast(plants, n_runs, "plants")]
     refs = [as_reference(r) for r in _broadcast(references, n_runs, "references")]
     sensors = [s or Sensor() for s in _broadcast(sensor, n_runs, "sensor")]
     labels = list(labels) if labels is not None else [f"run{i}" for i in range(n_runs)]
@@ -465,5 +488,10 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                for k in SUMMARY_FIELDS}
     if trace_arrays is not None and core.dtype != np.float64:
         pass  # float traces stay float32: they are the C core's exact values
+    # the C core's step figures only mean something for a step reference
+    for i, ref in enumerate(refs):
+        if not ref.is_step:
+            for k in ("overshoot", "rise_time", "settling_time"):
+                summary[k][i] = math.nan
     return BatchResult(summary, t, trace_arrays, labels,
-                       np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt)
+                       np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt, float(settle_band))
