@@ -110,3 +110,31 @@ def test_numpy_numbers_and_iterables_are_accepted():
     assert r.reference.r_final == 50.0
     res = simulate_batch(G, (PI(kp=k) for k in (1.0, 2.0)), 10.0, 0.5, 1e-3)
     assert len(res) == 2
+
+
+def test_more_bad_input_exits_2(tmp_path, capsys):
+    assert main(["tune", "--seed", "-1", "--iterations", "1", "--particles", "2", "--t-end", "0.2"]) == 2
+    f = tmp_path / "d.csv"
+    f.write_text("t,u,y\n" + "\n".join(f"{k * 0.01:.2f},1,{0.1 * k}" for k in range(40)) + "\n")
+    assert main(["identify", str(f), "--delay", "-1", "--orders", ""]) == 2
+    g = tmp_path / "latin.csv"
+    g.write_bytes(b"t,u,y\n0,0,0\n0.01,1,\xe9\n")
+    assert main(["identify", str(g), "--orders", ""]) == 2
+    assert f"{g}:3" in capsys.readouterr().err
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[controller]\ntype = 'pi'\n")
+    assert main(["export", "--config", str(cfg), "--dt", "0.01", "--out", str(tmp_path)]) == 2
+    assert main(["export", "--config", str(cfg), "--dt", "0.01", "--name", "int",
+                 "--out", str(tmp_path / "p.h")]) == 2
+    err = capsys.readouterr().err
+    assert "folder" in err and "C identifier" in err and "Traceback" not in err
+
+
+def test_saved_plot_leaves_pyplot_alone(tmp_path):
+    import matplotlib
+    import matplotlib.pyplot as plt
+    backend = matplotlib.get_backend()
+    before = plt.get_fignums()
+    simulate(G, PI(), 100.0, 1.0, 1e-3).plot(tmp_path / "r.png")
+    assert plt.get_fignums() == before and matplotlib.get_backend() == backend
+    assert (tmp_path / "r.png").stat().st_size > 0

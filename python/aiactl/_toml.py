@@ -102,6 +102,8 @@ def dumps(doc: Mapping[str, Any], header: str = "") -> str:
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write to a temporary file in the same folder, then rename: never a half-written file."""
     p = Path(path)
+    if p.is_dir():
+        raise ConfigError("is a folder; give a file name to write", str(p))
     p.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
     try:

@@ -407,6 +407,7 @@ def _is_single_run(path: str) -> bool:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``aiactl`` command; returns the exit code."""
+    os.environ.setdefault("MPLBACKEND", "Agg")  # the command line only writes image files
     parser, handlers = build_parser()
     args = parser.parse_args(argv)
     if not args.verb:

@@ -358,6 +358,12 @@ static inline aia_status {name}_fx_init(aia_fx_ctrl *c)
     return out
 
 
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int "
+    "long register restrict return short signed sizeof static struct switch typedef union unsigned void "
+    "volatile while _Bool _Complex _Imaginary".split())
+
+
 def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: str = "aia_params",
                   fixed: bool = False) -> Path:
     """Write a C header with a validated ``aia_ctrl_config`` initialiser.
@@ -387,6 +393,9 @@ def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: 
     ConfigError
         If the configuration, dt or name is invalid, or the C core rejects it.
     """
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or name in _C_KEYWORDS:
+        raise ConfigError(f"--name {name!r} is not a usable C identifier (letters, digits, '_', "
+                          "not starting with a digit, not a C keyword)")
     from ._toml import atomic_write_text
 
     p = Path(out_path)

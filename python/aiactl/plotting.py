@@ -1,4 +1,9 @@
-"""Plots of responses (matplotlib, Agg backend unless one is already chosen)."""
+"""Plots of responses.
+
+A figure saved to a path is built without pyplot (no global state, nothing to
+close, the user's backend untouched); without a path, pyplot is used so the
+figure can be shown interactively.
+"""
 
 from __future__ import annotations
 
@@ -11,14 +16,19 @@ __all__ = ["plot_response", "save_figure"]
 
 
 def _plt() -> Any:
-    import matplotlib
-    if matplotlib.get_backend().lower() not in ("agg", "svg", "pdf") and "inline" not in matplotlib.get_backend():
-        try:
-            matplotlib.use("Agg")
-        except Exception:  # pragma: no cover - backend already fixed by the user
-            pass
+    """pyplot, with whatever backend the user has (never switched here)."""
     import matplotlib.pyplot as plt
     return plt
+
+
+def new_figure(nrows: int, ncols: int = 1, *, figsize: tuple[float, float], interactive: bool,
+               **kw: Any) -> tuple[Any, Any]:
+    """(figure, axes): a pyplot figure if interactive, else a standalone Figure for saving."""
+    if interactive:
+        return _plt().subplots(nrows, ncols, figsize=figsize, **kw)
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kw)
 
 
 def save_figure(fig: Any, path: str | Path) -> Path:
@@ -54,10 +64,9 @@ def plot_response(resp: Any, path: str | Path | None = None, *, title: str | Non
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
     adaptive = bool(np.any(resp.kp != resp.kp[0]) or np.any(resp.ki != resp.ki[0]))
     rows = 3 if adaptive else 2
-    fig, ax = plt.subplots(rows, 1, sharex=True, figsize=(8, 2.6 * rows))
+    fig, ax = new_figure(rows, 1, sharex=True, figsize=(8, 2.6 * rows), interactive=path is None)
     yu = getattr(resp.plant, "output_unit", "")
     uu = getattr(resp.plant, "input_unit", "")
     ax[0].plot(resp.t, resp.r, "k--", lw=1, label="reference r")

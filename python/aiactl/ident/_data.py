@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -206,9 +207,13 @@ def load_csv(
     p = Path(path)
     name = str(p)
     try:
-        fh = p.open(newline="", encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise DataError(f"{name}: cannot open ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        line = p.read_bytes().count(b"\n", 0, exc.start) + 1
+        raise DataError(f"{name}:{line}: not UTF-8 text (byte {exc.start}); save the CSV as UTF-8") from None
+    fh = io.StringIO(text, newline="")
     wanted = (time_col, input_col, output_col)
     rows: list[tuple[float, float, float]] = []
     lines: list[int] = []

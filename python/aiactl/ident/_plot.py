@@ -26,8 +26,8 @@ def _save(fig, path: str | Path) -> Path:  # type: ignore[no-untyped-def]
     p = Path(path)
     if p.parent and not p.parent.exists():
         raise FileNotFoundError(f"directory {p.parent} does not exist; create it before plotting to {p}")
-    fig.savefig(p, format="png")
-    return p
+    from ..plotting import save_figure
+    return save_figure(fig, p)
 
 
 def plot_fit(

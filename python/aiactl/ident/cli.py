@@ -26,9 +26,9 @@ def add_cli(sub: Any) -> None:
         "test signal; print the model, its fit on estimation and validation data and an order "
         "comparison; write model.toml (a plant every verb accepts), fit.png and residuals.png to --out.")
     p.add_argument("csv", nargs="?", default=None, help="CSV with a header; columns --time-col, --input-col, --output-col")
-    p.add_argument("--time-col", default="t")
-    p.add_argument("--input-col", default="u")
-    p.add_argument("--output-col", default="y")
+    p.add_argument("--time-col", default="t", help="time column of the CSV (default t)")
+    p.add_argument("--input-col", default="u", help="input (command) column (default u)")
+    p.add_argument("--output-col", default="y", help="output (position) column (default y)")
     g = p.add_argument_group("data from a plant instead of a CSV")
     g.add_argument("--plant", default=None, help="ipa-paper, pneumatic[:light|heavy] or a plant TOML")
     g.add_argument("--signal", choices=("step", "multistep", "prbs"), default="step",
@@ -45,7 +45,8 @@ def add_cli(sub: Any) -> None:
     m.add_argument("--zeros", type=int, default=2, help="number of zeros (default 2)")
     m.add_argument("--n-est", type=int, default=None, help="estimation samples (default 1200 of 2000, else 60 %%)")
     m.add_argument("--delay", default="0", help="input delay in s, or 'estimate'")
-    m.add_argument("--initial-condition", choices=("zero", "estimate"), default="zero")
+    m.add_argument("--initial-condition", choices=("zero", "estimate"), default="zero",
+                   help="initial state of the model: zero (at rest, default) or estimated")
     m.add_argument("--orders", default="1:0,2:1,3:2,4:3,5:4",
                    help="orders to compare, as poles:zeros pairs (default 1:0,2:1,3:2,4:3,5:4); '' = none")
     p.add_argument("--out", default=None, help="output folder")
@@ -124,6 +125,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
             delay = float(delay)
         except ValueError:
             raise ConfigError(f"--delay must be seconds or 'estimate', got {args.delay!r}") from None
+        if not (math.isfinite(delay) and delay >= 0):
+            raise ConfigError(f"--delay must be >= 0 s (or 'estimate'), got {args.delay!r}")
     try:
         if args.csv is not None:
             data = load_csv(args.csv, args.time_col, args.input_col, args.output_col)

@@ -214,6 +214,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
     objective = _objective(args, table, inp["t_end"], step)
     options = _options(args, table)
     seed = args.pso_seed if args.pso_seed is not None else table.get("seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
     scenarios = _scenarios(args, inp["plant"], ref)
     combine = args.combine or table.get("combine") or "mean"
     res = tune(inp["plant"], ctrl, space, objective, reference=ref, t_end=inp["t_end"],
