@@ -31,52 +31,57 @@
 /* Stuck piston with both valves closed: RK4 steps this many times dt_int. */
 #define SLOW_FACTOR 16
 
-static const char *const aia_pneu_names[AIA_PNEU_N_PARAMS] = {
-    "p_supply", "p_chamber1", "p_atm", "t_supply", "n_poly",
-    "bore", "rod", "stroke", "v_dead2", "mass", "f_load", "k_load",
-    "f_static", "f_coulomb", "c_viscous", "v_stribeck", "v_stick",
-    "c_in", "b_in", "c_out", "b_out", "c_leak", "r_lam",
-    "t_pwm", "t_open", "t_close",
-    "dt_int", "x_init", "p2_init"
-};
-
 /* ------------------------------------------------------------ parameters */
+
+/* The fields of aia_pneu_params in struct order: name and default (the
+ * "default" preset). */
+static const struct {
+    const char *name;
+    aia_real value;
+} aia_pneu_fields[AIA_PNEU_N_PARAMS] = {
+    {"p_supply", R_(701325.0)},    /* 0.6 MPa gauge + 101325 Pa */
+    {"p_chamber1", R_(701325.0)},  /* chamber 1 connected to the supply */
+    {"p_atm", R_(101325.0)},
+    {"t_supply", R_(293.15)},
+    {"n_poly", R_(1.2)},
+    {"bore", R_(0.020)},
+    {"rod", R_(0.008)},
+    {"stroke", R_(0.200)},
+    {"v_dead2", R_(2.0e-6)},
+    {"mass", R_(0.5)},
+    {"f_load", R_(0.0)},
+    {"k_load", R_(0.0)},
+    {"f_static", R_(8.0)},
+    {"f_coulomb", R_(5.0)},
+    {"c_viscous", R_(15.0)},
+    {"v_stribeck", R_(0.01)},
+    {"v_stick", R_(5.0e-4)},
+    {"c_in", R_(3.0e-10)},
+    {"b_in", R_(0.4)},
+    {"c_out", R_(3.0e-10)},
+    {"b_out", R_(0.4)},
+    {"c_leak", R_(2.0e-13)},
+    {"r_lam", R_(0.995)},
+    {"t_pwm", R_(0.010)},
+    {"t_open", R_(0.0020)},
+    {"t_close", R_(0.0015)},
+    {"dt_int", R_(1.0e-4)},
+    {"x_init", R_(0.0)},
+    {"p2_init", R_(0.0)},
+};
 
 aia_status aia_pneu_params_default(aia_pneu_params *prm)
 {
+    aia_real *f;
+    int i;
     if (prm == NULL) {
         return AIA_ERR_NULL;
     }
     memset(prm, 0, sizeof *prm);
-    prm->p_supply = R_(701325.0);   /* 0.6 MPa gauge + 101325 Pa */
-    prm->p_chamber1 = R_(701325.0); /* chamber 1 connected to the supply */
-    prm->p_atm = R_(101325.0);
-    prm->t_supply = R_(293.15);
-    prm->n_poly = R_(1.2);
-    prm->bore = R_(0.020);
-    prm->rod = R_(0.008);
-    prm->stroke = R_(0.200);
-    prm->v_dead2 = R_(2.0e-6);
-    prm->mass = R_(0.5);
-    prm->f_load = R_(0.0);
-    prm->k_load = R_(0.0);
-    prm->f_static = R_(8.0);
-    prm->f_coulomb = R_(5.0);
-    prm->c_viscous = R_(15.0);
-    prm->v_stribeck = R_(0.01);
-    prm->v_stick = R_(5.0e-4);
-    prm->c_in = R_(3.0e-10);
-    prm->b_in = R_(0.4);
-    prm->c_out = R_(3.0e-10);
-    prm->b_out = R_(0.4);
-    prm->c_leak = R_(2.0e-13);
-    prm->r_lam = R_(0.995);
-    prm->t_pwm = R_(0.010);
-    prm->t_open = R_(0.0020);
-    prm->t_close = R_(0.0015);
-    prm->dt_int = R_(1.0e-4);
-    prm->x_init = R_(0.0);
-    prm->p2_init = R_(0.0);
+    f = &prm->p_supply;
+    for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
+        f[i] = aia_pneu_fields[i].value;
+    }
     return AIA_OK;
 }
 
@@ -110,7 +115,7 @@ aia_status aia_pneu_param_name(int i, const char **name)
         *name = NULL;
         return AIA_ERR_PNEU_PARAM;
     }
-    *name = aia_pneu_names[i];
+    *name = aia_pneu_fields[i].name;
     return AIA_OK;
 }
 
@@ -136,7 +141,7 @@ aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_fi
     }
     f = &prm->p_supply;
     for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
-        CHECK(isfinite(f[i]), aia_pneu_names[i]);
+        CHECK(isfinite(f[i]), aia_pneu_fields[i].name);
     }
     CHECK(prm->p_atm > 0, "p_atm");
     CHECK(prm->p_supply > prm->p_atm, "p_supply");
