@@ -138,3 +138,14 @@ def test_saved_plot_leaves_pyplot_alone(tmp_path):
     simulate(G, PI(), 100.0, 1.0, 1e-3).plot(tmp_path / "r.png")
     assert plt.get_fignums() == before and matplotlib.get_backend() == backend
     assert (tmp_path / "r.png").stat().st_size > 0
+
+
+def test_a_tie_is_not_the_lowest():
+    from aiactl.report.verdicts import Roles, _c4, _c5
+    ro = Roles(pi="PI", pid=None, fixed=((1.0, "AIA"),), nonlinear="NonL")
+    row = {"ess": 0.1, "iae": 2.0, "itae": 3.0, "ts": 1.0, "os": 0.5, "_state": "ok"}
+    v = {"PI": {**row, "ess": 0.2, "iae": 3.0, "itae": 4.0}, "AIA": dict(row), "NonL": dict(row)}
+    holds, total, _ = _c5(v, ro)[:3]
+    assert total == 6 and holds == 3   # strictly below PI, tied with AIA
+    holds4, total4, _ = _c4(v, ro)[:3]
+    assert holds4 == total4 == 3       # "at least as good" accepts the tie

@@ -180,8 +180,9 @@ def _c3(v: Values, ro: Roles) -> Tally:
     return _tally(cases)
 
 
-def _nonl_no_worse(v: Values, ro: Roles, others: Sequence[str], metrics: Sequence[str]) -> Tally:
-    """Nonlinear AIA no worse than each of ``others`` on each metric (one a row has)."""
+def _nonl_no_worse(v: Values, ro: Roles, others: Sequence[str], metrics: Sequence[str],
+                   strict: bool = False) -> Tally:
+    """Nonlinear AIA no worse than (``strict``: better than) each of ``others`` on each metric."""
     if ro.nonlinear is None or ro.nonlinear not in v:
         return 0, 0, []
     cases = []
@@ -191,7 +192,8 @@ def _nonl_no_worse(v: Values, ro: Roles, others: Sequence[str], metrics: Sequenc
             row = v[lab]
             ref = _v(row.get(m))
             if m in row and not _unknown(x, ref, row.get("_state")):
-                cases.append((_le(x, ref), f"{_NAMES[m]} {_g(x)} > {lab} {_g(ref)}"))
+                ok = _lt(x, ref) if strict else _le(x, ref)
+                cases.append((ok, f"{_NAMES[m]} {_g(x)} {'≥' if strict else '>'} {lab} {_g(ref)}"))
     return _tally(cases)
 
 
@@ -201,8 +203,8 @@ def _c4(v: Values, ro: Roles, metrics: Sequence[str] = ("ess", "ts", "os")) -> T
 
 
 def _c5(v: Values, ro: Roles) -> Tally:
-    """Nonlinear AIA has the lowest Ess, IAE, ITAE of all controllers (Fig. 8)."""
-    return _nonl_no_worse(v, ro, [lab for lab in v if lab != ro.nonlinear], ("ess", "iae", "itae"))
+    """Nonlinear AIA has the lowest Ess, IAE, ITAE of all controllers (Fig. 8): a tie is not 'lowest'."""
+    return _nonl_no_worse(v, ro, [lab for lab in v if lab != ro.nonlinear], ("ess", "iae", "itae"), strict=True)
 
 
 _CLAIMS: tuple[tuple[str, str, Callable[[Values, Roles], Tally]], ...] = (
