@@ -191,8 +191,18 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
             rows3.append({"label": r.get("label"), "ts_paper": p.get("ts"), "ts": r.get("ts"),
                           "os_paper": p.get("os"), "os": r.get("os"), "ess_paper": p.get("ess"),
                           "ess": r.get("ess"), "params": str(r.get("params", "")), "note": str(r.get("note", ""))})
+        first = dict(table3[0]) if table3 else {}
+        tn = first.get("tune") or {}
+        setup = ""
+        if first.get("objective"):
+            bounds = "; ".join(f"{lab}: " + ", ".join(f"{k} ∈ [{b[0]:g}, {b[1]:g}]{' log' if b[2] == 'log' else ''}"
+                                                      for k, b in (r.get("bounds") or {}).items())
+                               for lab, r in ((r.get("label"), r) for r in table3))
+            setup = (f" — PSO set-up: objective {first['objective']}, {tn.get('particles', '?')} particles × "
+                     f"{tn.get('iterations', '?')} iterations, seed {first.get('seed')}, tuned at dt = "
+                     f"{tn.get('dt', float('nan')):g} s over {tn.get('t_end', float('nan')):g} s; bounds {bounds}")
         out["table3"] = Table(
-            "table3", f"Table 3 ({exp.setting}): PSO-tuned controllers vs the nonlinear AIA",
+            "table3", f"Table 3 ({exp.setting}): PSO-tuned controllers vs the nonlinear AIA{setup}",
             (Column("label", "Controller"), Column("ts_paper", "Ts paper"), Column("ts", "Ts ours"),
              Column("os_paper", "OS paper"), Column("os", "OS ours"), Column("ess_paper", "Ess paper"),
              Column("ess", "Ess ours"), Column("params", "parameters"), Column("note", "note")),
