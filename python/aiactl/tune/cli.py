@@ -255,4 +255,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
         if not ok:
             emit("no configuration with a finite cost was found: every particle diverged or was "
                  "rejected; narrow the bounds")
+        elif res.best_cost > res.start_cost:
+            emit(f"warning: the tuned configuration is worse than the starting one (cost {res.best_cost:.6g} > "
+                 f"{res.start_cost:.6g}); the start lies outside the bounds or the swarm was too small: "
+                 "widen the bounds or raise --particles/--iterations")
     return 0 if ok else 1
