@@ -66,3 +66,11 @@ def test_identify_plant_writes_a_model_other_verbs_accept(tmp_path, capsys):
 def test_identify_needs_exactly_one_data_source(capsys):
     assert main(["identify"]) == 2
     assert "either a CSV" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("model", ["arx", "oe"])
+def test_discrete_models_from_the_cli(model, capsys):
+    code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--model", model, "--json"])
+    assert code == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["fit_val"] > 99.0 and len(payload["a"]) == 4

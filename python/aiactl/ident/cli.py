@@ -41,6 +41,12 @@ def add_cli(sub: Any) -> None:
     g.add_argument("--seed", type=int, default=0, help="seed of the noise and the PRBS")
     g.add_argument("--quantum", type=float, default=None, help="output quantisation (default 0.01 mm for pneumatic)")
     m = p.add_argument_group("model")
+    m.add_argument("--model", choices=("tf", "arx", "oe"), default="tf",
+                   help="tf: continuous transfer function (default); arx / oe: discrete ARX or OE "
+                   "models with --na/--nb/--nk (printed; the plant TOML needs a tf)")
+    m.add_argument("--na", type=int, default=3, help="arx: A order; oe: F order (default 3)")
+    m.add_argument("--nb", type=int, default=3, help="B order (default 3)")
+    m.add_argument("--nk", type=int, default=1, help="input delay in samples (default 1)")
     m.add_argument("--poles", type=int, default=3, help="number of poles (default 3)")
     m.add_argument("--zeros", type=int, default=2, help="number of zeros (default 2)")
     m.add_argument("--n-est", type=int, default=None, help="estimation samples (default 1200 of 2000, else 60 %%)")
@@ -97,6 +103,36 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
     return y
 
 
+def _discrete(args: argparse.Namespace, data: IOData, emit: Callable[[str], None]) -> int:
+    """Fit and print a discrete ARX or OE model."""
+    from . import fit_arx, fit_oe
+    if args.na < 1 or args.nb < 1 or args.nk < 0:
+        raise ConfigError(f"need --na >= 1, --nb >= 1, --nk >= 0, got {args.na}, {args.nb}, {args.nk}")
+    if args.model == "arx":
+        model = fit_arx(data, args.na, args.nb, args.nk, n_est=args.n_est)
+    else:
+        model = fit_oe(data, args.nb, args.na, args.nk, n_est=args.n_est)
+    payload = {"model": args.model, "a": [float(v) for v in model.a], "b": [float(v) for v in model.b],
+               "nk": model.nk, "dt": model.dt, "fit_est": float(model.fit_est),
+               "fit_val": None if math.isnan(model.fit_val) else float(model.fit_val),
+               "warnings": list(model.warnings)}
+    if args.out:
+        from .._toml import atomic_write_text
+        atomic_write_text(Path(args.out) / "identify.json", json.dumps(payload, indent=2) + "\n")
+    if args.json:
+        emit(json.dumps(payload, indent=2))
+        return 0
+    name = "A(q) y = B(q) q^-nk u" if args.model == "arx" else "y = B(q)/F(q) q^-nk u"
+    emit(f"{args.model.upper()} model {name}, dt = {model.dt:g} s, nk = {model.nk}")
+    emit(f"  {'A' if args.model == 'arx' else 'F'} = {[round(float(v), 8) for v in model.a]}")
+    emit(f"  B = {[round(float(v), 8) for v in model.b]}")
+    fv = "n/a" if math.isnan(model.fit_val) else f"{model.fit_val:.2f} %"
+    emit(f"fit: estimation {model.fit_est:.2f} %, validation {fv}")
+    for w in model.warnings:
+        emit(f"warning: {w}")
+    return 0
+
+
 def _orders(text: str) -> list[tuple[int, int]]:
     out = []
     for item in filter(None, (s.strip() for s in text.split(","))):
@@ -137,6 +173,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
             quantum = args.quantum if args.quantum is not None else (0.01 if pneu else 0.0)
             data = plant_data(plant, args.signal, args.samples, args.dt, amp, noise=args.noise,
                               seed=args.seed, quantum=quantum)
+        if args.model != "tf":
+            return _discrete(args, data, emit)
         orders = _orders(args.orders)
         bar = progress(1 + len(orders), "identify")
         model = fit_tf(data, args.poles, args.zeros, n_est=args.n_est, delay=delay,
