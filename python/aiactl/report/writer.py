@@ -67,7 +67,8 @@ METHOD_NOTES: tuple[str, ...] = (
     "Ess = |r_final − y(t_end)| ('final') or the mean of |e| over the last ess_window seconds ('mean').",
     "Main tables use aiactl.metrics.step_metrics on the full traces; the control-step sweep and the "
     "nonlinear-gain grid use the C core's summary figures (Ess = |e(t_end)|, Ts = first sample after "
-    "the last one outside the band), which differ from the former by less than one step.",
+    "the last one outside the band, no final-window rule), which differ from the former by less than one "
+    "step where both are defined.",
     "A run whose |r − y| exceeds diverge_limit is stopped: its metrics are '—' and it is marked diverged; "
     "a diverged run never counts as better in a verdict.",
     "Verdict rule: a claim is split into elementary comparisons; all hold in our numbers → reproduced, "
