@@ -431,6 +431,19 @@ static aia_real falling_edge(const aia_pneu *s)
 
 /* -------------------------------------------------------------- lifecycle */
 
+/* AIA_ERR_NULL for a NULL plant s or output out (out = s where there is
+ * none), AIA_ERR_STATE for a plant aia_pneu_init() has not set up, else AIA_OK */
+static aia_status pneu_check(const aia_pneu *s, const void *out)
+{
+    if (s == NULL || out == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->magic != AIA_PNEU_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    return AIA_OK;
+}
+
 aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm)
 {
     aia_status st;
@@ -470,11 +483,9 @@ aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm)
 
 aia_status aia_pneu_reset(aia_pneu *s)
 {
-    if (s == NULL) {
-        return AIA_ERR_NULL;
-    }
-    if (s->magic != AIA_PNEU_MAGIC) {
-        return AIA_ERR_STATE;
+    aia_status st = pneu_check(s, s);
+    if (st != AIA_OK) {
+        return st;
     }
     s->x = s->p.x_init;
     s->v = 0;
@@ -521,13 +532,10 @@ aia_real aia_pneu_output(const aia_pneu *s)
 
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
 {
-    aia_status ret = AIA_OK;
+    aia_status ret = pneu_check(s, s);
     aia_real duty, rem, tol;
-    if (s == NULL) {
-        return AIA_ERR_NULL;
-    }
-    if (s->magic != AIA_PNEU_MAGIC) {
-        return AIA_ERR_STATE;
+    if (ret != AIA_OK) {
+        return ret;
     }
     if (!isfinite(dt) || dt <= 0) {
         return AIA_ERR_DT;
@@ -603,11 +611,9 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
 
 aia_status aia_pneu_balance_pressure(const aia_pneu *s, aia_real x, aia_real *p2)
 {
-    if (s == NULL || p2 == NULL) {
-        return AIA_ERR_NULL;
-    }
-    if (s->magic != AIA_PNEU_MAGIC) {
-        return AIA_ERR_STATE;
+    aia_status st = pneu_check(s, p2);
+    if (st != AIA_OK) {
+        return st;
     }
     *p2 = (s->f_bias + s->p.k_load * x) / s->a_p;
     return AIA_OK;
@@ -616,11 +622,9 @@ aia_status aia_pneu_balance_pressure(const aia_pneu *s, aia_real x, aia_real *p2
 aia_status aia_pneu_air_mass(const aia_pneu *s, aia_real *m)
 {
     aia_real vol, rho_s;
-    if (s == NULL || m == NULL) {
-        return AIA_ERR_NULL;
-    }
-    if (s->magic != AIA_PNEU_MAGIC) {
-        return AIA_ERR_STATE;
+    aia_status st = pneu_check(s, m);
+    if (st != AIA_OK) {
+        return st;
     }
     vol = s->p.v_dead2 + s->a_p * s->x;
     rho_s = s->p.p_supply / (R_(AIA_PNEU_R_AIR) * s->p.t_supply);
@@ -630,11 +634,9 @@ aia_status aia_pneu_air_mass(const aia_pneu *s, aia_real *m)
 
 aia_status aia_pneu_mass_flow(const aia_pneu *s, aia_real *mdot)
 {
-    if (s == NULL || mdot == NULL) {
-        return AIA_ERR_NULL;
-    }
-    if (s->magic != AIA_PNEU_MAGIC) {
-        return AIA_ERR_STATE;
+    aia_status st = pneu_check(s, mdot);
+    if (st != AIA_OK) {
+        return st;
     }
     *mdot = net_flow(s, s->p2, s->open_in, s->open_out);
     return AIA_OK;
