@@ -46,6 +46,18 @@ __all__ = ["MARKER", "METHOD_NOTES", "setting_tables", "write_results", "slug", 
 MARKER = ".aiactl-results"
 
 
+def _column_keys(labels: Sequence[str]) -> list[str]:
+    """CSV-friendly unique column keys from variant labels ("dt = 1e-4 s" -> "dt_1e_4_s")."""
+    import re
+    keys: list[str] = []
+    for i, lab in enumerate(labels):
+        k = re.sub(r"[^0-9A-Za-z]+", "_", lab).strip("_").lower() or f"v{i}"
+        while k in keys:
+            k += f"_{i}"
+        keys.append(k)
+    return keys
+
+
 def _umask() -> int:
     m = os.umask(0)
     os.umask(m)
@@ -226,13 +238,14 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
             tuple(long_rows))
     for gname, vs in groups.items():
         for m in _SENS_METRICS.get(gname, ("ess", "ts", "os")):
-            cols = [Column("label", "Controller")] + [Column(f"v{i}", v.label) for i, v in enumerate(vs)]
+            keys = _column_keys([v.label for v in vs])
+            cols = [Column("label", "Controller")] + [Column(k, v.label) for k, v in zip(keys, vs)]
             trs = []
             for j, e in enumerate(exp.controllers):
                 row: dict[str, Any] = {"label": e.label}
-                for i, v in enumerate(vs):
+                for k, v in zip(keys, vs):
                     r = v.rows[j]
-                    row[f"v{i}"] = "div." if r.diverged else getattr(r, m)
+                    row[k] = "div." if r.diverged else getattr(r, m)
                 trs.append(row)
             out[f"sens_{gname}_{m}"] = Table(
                 f"sens_{gname}_{m}", f"Sensitivity ({exp.setting}) to the {_GROUP_TITLES.get(gname, gname)}: "
