@@ -20,6 +20,16 @@ set(AIACTL_WARN -Wall -Wextra -Werror -pedantic -ffp-contract=off)
 
 file(GLOB AIACTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/*.c)
 
+# The batch kernel in aia_sim.c is vectorised by GCC across runs; turning its
+# conditions into selects (if-conversion) needs -fno-trapping-math, which only
+# lets the compiler evaluate floating-point operations that may raise an
+# exception flag unconditionally: every result is the same IEEE value
+# (unlike -ffast-math, which is never used).  See docs/performance.md.
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/aia_sim.c
+                              PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+endif()
+
 # Link-time optimisation lets the simulator inline the controller step and the
 # plant update across files (the hot loop of every run).
 include(CheckIPOSupported)

@@ -1,14 +1,19 @@
 /*
  * bench_core: timing of the aiactl C core (not a test).
  *
- *   build/double/bench_core [--json FILE] [--quick]
+ *   build/double/bench_core [--json FILE] [--quick] [--cpu]
  *
- * Prints a table of medians over repeated runs (clock_gettime(CLOCK_MONOTONIC)):
+ * Prints a table of medians over repeated runs (clock_gettime(CLOCK_MONOTONIC),
+ * or with --cpu CLOCK_THREAD_CPUTIME_ID, which ignores time the thread spends
+ * descheduled and so gives stable figures on a shared machine):
  *  - ns per aia_ctrl_step for each controller type;
  *  - ns per closed-loop step of one aia_sim_run (nonlinear AIA PI on the
  *    paper's third-order plant, 10,000 steps of 1 ms), summary only and with
  *    full traces;
- *  - ns per run-step of aia_sim_batch with 30 and 3,000 runs (summary only);
+ *  - ns per run-step of aia_sim_batch with 30 and 3,000 runs (summary only),
+ *    and with 1 run (what the Python simulate() does);
+ *  - the fixed cost of a call of aia_sim_batch (runs of one sample): per call
+ *    for 30 runs, per run for 3,000 runs;
  *  - for scale, the same closed loop as a plain inline C loop.
  *
  * The plant is the zero-order-hold discretisation at dt = 1 ms of
@@ -18,7 +23,7 @@
  *   Ad, Bd, Cd, Dd, _ = scipy.signal.cont2discrete((A, B, C, D), 1e-3, method="zoh")
  * and printed with repr() (17 significant digits).
  */
-#define _POSIX_C_SOURCE 199309L
+#define _POSIX_C_SOURCE 200112L
 
 #include <math.h>
 #include <stdio.h>
@@ -39,10 +44,12 @@ static const aia_real PC[3] = {0.3149, 3.325, 0.6925};
 #define DT ((aia_real)0.001)
 #define N_CL 10000
 
+static int use_cpu_clock = 0;
+
 static double now_ns(void)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(use_cpu_clock ? CLOCK_THREAD_CPUTIME_ID : CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
 }
 
@@ -221,7 +228,10 @@ static aia_summary bench_closed_loop(int quick)
     return s;
 }
 
-static void bench_batch(size_t n_runs, int reps)
+/* n_runs runs of n_steps samples; the time of a call is divided by divisor
+ * (0: n_runs * n_steps, i.e. ns per run-step) */
+static void bench_batch_n(size_t n_runs, long n_steps, int reps, const char *label_fmt,
+                          long divisor)
 {
     aia_ctrl *c0 = malloc(n_runs * sizeof *c0), *c = malloc(n_runs * sizeof *c);
     aia_plant *p0 = malloc(n_runs * sizeof *p0), *p = malloc(n_runs * sizeof *p);
@@ -236,7 +246,7 @@ static void bench_batch(size_t n_runs, int reps)
         fprintf(stderr, "out of memory\n");
         exit(1);
     }
-    aia_sim_opts_default(&o, N_CL, DT);
+    aia_sim_opts_default(&o, n_steps, DT);
     for (i = 0; i < n_runs; i++) { /* a PSO-like population around the nominal gains */
         aia_ctrl_config cfg = nl_aia_pi();
         double f = (double)i / (double)n_runs;
@@ -257,12 +267,19 @@ static void bench_batch(size_t n_runs, int reps)
     for (i = 0; i < n_runs; i++) {
         diverged += s[i].diverged_at >= 0;
     }
-    snprintf(label, sizeof label, "aia_sim_batch, %zu runs, per run-step", n_runs);
-    add_result(label, t, reps, (long)n_runs * N_CL);
+    snprintf(label, sizeof label, label_fmt, n_runs);
+    add_result(label, t, reps, divisor > 0 ? divisor : (long)n_runs * n_steps);
     if (diverged) {
         printf("  (%ld of %zu runs diverged)\n", diverged, n_runs);
     }
     free(c0); free(c); free(p0); free(p); free(s);
+}
+
+static void bench_batch(size_t n_runs, int reps)
+{
+    bench_batch_n(n_runs, N_CL, reps,
+                  n_runs == 1 ? "aia_sim_batch, %zu run, per step" : "aia_sim_batch, %zu runs, per run-step",
+                  0);
 }
 
 /* The same closed loop written inline in plain C (libm cosh, no safeguards,
@@ -333,7 +350,8 @@ static void write_json(const char *path)
 #ifdef __VERSION__
     fprintf(f, "  \"compiler\": \"%s\",\n", __VERSION__);
 #endif
-    fprintf(f, "  \"clock\": \"CLOCK_MONOTONIC\",\n  \"results\": [\n");
+    fprintf(f, "  \"clock\": \"%s\",\n  \"results\": [\n",
+            use_cpu_clock ? "CLOCK_THREAD_CPUTIME_ID" : "CLOCK_MONOTONIC");
     for (i = 0; i < n_results; i++) {
         fprintf(f,
                 "    {\"name\": \"%s\", \"ns_per_step\": %.4f, \"min_ns_per_step\": %.4f, "
@@ -355,16 +373,19 @@ int main(int argc, char **argv)
             json = argv[++i];
         } else if (strcmp(argv[i], "--quick") == 0) {
             quick = 1;
+        } else if (strcmp(argv[i], "--cpu") == 0) {
+            use_cpu_clock = 1;
         } else {
-            fprintf(stderr, "usage: %s [--json FILE] [--quick]\n", argv[0]);
+            fprintf(stderr, "usage: %s [--json FILE] [--quick] [--cpu]\n", argv[0]);
             return 2;
         }
     }
     for (i = 0; i < N_CL; i++) {
         R[i] = 1; /* unit step */
     }
-    printf("aiactl %s bench, aia_real = %s\n", aia_version(),
-           AIA_REAL_IS_FLOAT ? "float" : "double");
+    printf("aiactl %s bench, aia_real = %s, clock %s\n", aia_version(),
+           AIA_REAL_IS_FLOAT ? "float" : "double",
+           use_cpu_clock ? "CLOCK_THREAD_CPUTIME_ID" : "CLOCK_MONOTONIC");
     printf("%-46s %9s %9s %6s %10s\n", "case", "median ns", "min ns", "reps", "steps/rep");
     bench_controllers(quick);
     s = bench_closed_loop(quick);
@@ -373,6 +394,9 @@ int main(int argc, char **argv)
     }
     bench_batch(30, quick ? 3 : 21);
     bench_batch(3000, quick ? 1 : 5);
+    bench_batch(1, quick ? 3 : 21);
+    bench_batch_n(30, 1, quick ? 11 : 51, "aia_sim_batch call, %zu runs x 1 sample, per call", 1);
+    bench_batch_n(3000, 1, quick ? 3 : 21, "aia_sim_batch call, %zu runs x 1 sample, per run", 3000);
     bench_plain(quick, &s);
     if (json) {
         write_json(json);

@@ -8,89 +8,13 @@
 #include <stdint.h>
 
 #include "aiactl/aia_controller.h"
-
-#define AIA_CTRL_MAGIC 0x41494131
-
-#if AIA_REAL_IS_FLOAT
-#define AIA_FABS(x) fabsf(x)
-#define AIA_SQRT(x) sqrtf(x)
-#else
-#define AIA_FABS(x) fabs(x)
-#define AIA_SQRT(x) sqrt(x)
-#endif
+#include "aia_internal.h"
 
 /* ------------------------------------------------------------------ cosh */
 
-/*
- * exp(x) for 0 <= x <= AIA_EXP_XMAX without branches: x = n ln2 + r with
- * |r| <= ln2/2 (n by the round-to-nearest "shifter" trick, ln2 split in a
- * high part with trailing zero bits and a low part, as in fdlibm), exp(r) by
- * its Taylor polynomial (degree 13 in double, 7 in float; truncation error
- * below 1e-17 and 6e-9 relative), 2^n by building the exponent bits.
- */
-#if AIA_REAL_IS_FLOAT
-#define AIA_EXP_XMAX 88.0f
-static float aia_exp_nonneg(float x)
-{
-    const float shifter = 12582912.0f; /* 1.5 * 2^23 */
-    float t = x * 1.44269504088896341f + shifter;
-    float n = t - shifter;
-    float r = (x - n * 6.9313812256e-01f) - n * 9.0580006145e-06f;
-    float p = 1.0f / 5040.0f;
-    float scale;
-    uint32_t bits;
-    p = p * r + 1.0f / 720.0f;
-    p = p * r + 1.0f / 120.0f;
-    p = p * r + 1.0f / 24.0f;
-    p = p * r + 1.0f / 6.0f;
-    p = p * r + 0.5f;
-    p = p * r + 1.0f;
-    p = p * r + 1.0f;
-    bits = (uint32_t)((int32_t)n + 127) << 23;
-    memcpy(&scale, &bits, sizeof scale);
-    return p * scale;
-}
-#else
-#define AIA_EXP_XMAX 708.0
-static double aia_exp_nonneg(double x)
-{
-    const double shifter = 6755399441055744.0; /* 1.5 * 2^52 */
-    double t = x * 1.44269504088896338700e+00 + shifter;
-    double n = t - shifter;
-    double r = (x - n * 6.93147180369123816490e-01) - n * 1.90821492927058770002e-10;
-    double p = 1.0 / 6227020800.0;
-    double scale;
-    uint64_t bits;
-    p = p * r + 1.0 / 479001600.0;
-    p = p * r + 1.0 / 39916800.0;
-    p = p * r + 1.0 / 3628800.0;
-    p = p * r + 1.0 / 362880.0;
-    p = p * r + 1.0 / 40320.0;
-    p = p * r + 1.0 / 5040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
-    bits = (uint64_t)((int64_t)n + 1023) << 52;
-    memcpy(&scale, &bits, sizeof scale);
-    return p * scale;
-}
-#endif
-
 aia_real aia_cosh(aia_real x)
 {
-    aia_real ax = AIA_FABS(x);
-    aia_real ex;
-    /* saturate instead of overflowing; NaN propagates through the compare */
-    ax = ax > (aia_real)AIA_EXP_XMAX ? (aia_real)AIA_EXP_XMAX : ax;
-    if (ax != ax) {
-        return ax;
-    }
-    ex = aia_exp_nonneg(ax);
-    return (aia_real)0.5 * (ex + (aia_real)1 / ex);
+    return aia_cosh_scalar(x);
 }
 
 aia_real aia_nonlinear_eta(aia_real e, aia_real k_n, aia_real e_max, int clip_rule)
@@ -282,89 +206,13 @@ aia_status aia_ctrl_reset(aia_ctrl *c)
 
 /* ------------------------------------------------------------------- step */
 
-/* Step 6: output limits, then slew limit relative to the last output. */
-static aia_real aia_limit_output(const aia_ctrl *c, aia_real v, unsigned int *flags)
-{
-    const aia_ctrl_config *cfg = &c->cfg;
-    if (v > cfg->u_max) {
-        v = cfg->u_max;
-        *flags |= AIA_FLAG_SAT_HIGH;
-    } else if (v < cfg->u_min) {
-        v = cfg->u_min;
-        *flags |= AIA_FLAG_SAT_LOW;
-    }
-    if (cfg->slew_rate < INFINITY) {
-        aia_real du = cfg->slew_rate * cfg->dt;
-        if (v > c->u + du) {
-            v = c->u + du;
-            *flags |= AIA_FLAG_SLEW;
-        } else if (v < c->u - du) {
-            v = c->u - du;
-            *flags |= AIA_FLAG_SLEW;
-        }
-    }
-    return v;
-}
-
-/* Step 4, integral limit: |ki I| <= i_term_max. */
-static aia_real aia_limit_integral(const aia_ctrl *c, aia_real integ, unsigned int *flags)
-{
-    if (c->cfg.i_term_max < INFINITY && c->ki != 0) {
-        aia_real lim = c->cfg.i_term_max / AIA_FABS(c->ki);
-        if (integ > lim) {
-            integ = lim;
-            *flags |= AIA_FLAG_INT_LIMIT;
-        } else if (integ < -lim) {
-            integ = -lim;
-            *flags |= AIA_FLAG_INT_LIMIT;
-        }
-    }
-    return integ;
-}
-
-/* Step 8: one gain update with leakage, overflow rejection and projection. */
-static aia_real aia_adapt_gain(aia_real k, aia_real k0, aia_real g_y, aia_real dt,
-                               aia_real leakage, aia_real kmin, aia_real kmax,
-                               unsigned int *flags)
-{
-    aia_real kn;
-    if (leakage > 0) {
-        kn = k + dt * (g_y - leakage * (k - k0));
-    } else {
-        kn = k + dt * g_y;
-    }
-    if (!isfinite(kn)) {
-        *flags |= AIA_FLAG_GAIN_OVERFLOW;
-        kn = k;
-    }
-    if (kn > kmax) {
-        kn = kmax;
-        *flags |= AIA_FLAG_GAIN_BOUND;
-    } else if (kn < kmin) {
-        kn = kmin;
-        *flags |= AIA_FLAG_GAIN_BOUND;
-    }
-    return kn;
-}
-
-#define AIA_LIMIT_FLAGS ((unsigned int)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW | AIA_FLAG_SLEW))
-
-/* Internal overflow (finite r, y but a non-finite u_unsat): handled like a
- * non-finite input, with the fault policy, and the state is kept. */
-static aia_status aia_step_overflow(aia_ctrl *c, aia_real *u_out)
-{
-    c->flags = AIA_FLAG_FAULT | AIA_FLAG_GAIN_OVERFLOW;
-    c->n_faults++;
-    *u_out = (c->cfg.fault_policy == AIA_FAULT_SAFE) ? c->cfg.u_safe : c->u;
-    return AIA_WARN_NONFINITE_INPUT;
-}
-
+/* The sample itself is aia_ctrl_body.h, shared with aia_sim_run() and the
+ * batch kernel; here it reads and writes the fields of *c. */
 aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
 {
     const aia_ctrl_config *cfg;
-    aia_real dt, e, d = 0, integ, p, iterm, dterm = 0, u_unsat, u, eta = 0;
-    unsigned int flags = 0;
-    int pid;
+    aia_real uo;
+    int fault;
 
     if (c == NULL || u_out == NULL) {
         return AIA_ERR_NULL;
@@ -374,126 +222,37 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
     }
     cfg = &c->cfg;
 
-    /* 1. non-finite input: hold or safe output, no other state change (c->u
-     * keeps u_{k-1}, so the next finite sample, its slew limit included,
-     * continues as if this sample had never happened) */
-    if (!isfinite(r) || !isfinite(y)) {
-        c->flags = AIA_FLAG_FAULT;
-        c->n_faults++;
-        *u_out = (cfg->fault_policy == AIA_FAULT_SAFE) ? cfg->u_safe : c->u;
-        return AIA_WARN_NONFINITE_INPUT;
-    }
+#define AIA_B_CF(f) (cfg->f)
+#define AIA_B_ST(f) (c->f)
+#define AIA_B_R r
+#define AIA_B_Y y
+#define AIA_B_FIRST (c->n_steps == 0)
+#define AIA_B_LIVE 1
+#define AIA_B_SQRT_EMAX AIA_SQRT(cfg->e_max)
+#define AIA_B_FINITE(x) isfinite(x)
+#define AIA_B_COSH(x) aia_cosh_scalar(x)
+#define AIA_B_GATE(feature, cond) (cond)
+#define AIA_B_FLAGS_T unsigned int
+#define AIA_B_BOOL int
+#define AIA_B_AND(a, b) ((a) && (b))
+#define AIA_B_OR(a, b) ((a) || (b))
+#define AIA_B_COMMIT(ok) if (ok)
+#define AIA_B_SET(f, v) (c->f = (v))
+#define AIA_B_COUNT(ok, bad)                                                             \
+    do {                                                                                 \
+        if (ok) {                                                                        \
+            c->n_steps++;                                                                \
+        } else if (bad) {                                                                \
+            c->n_faults++;                                                               \
+        }                                                                                \
+    } while (0)
+#define AIA_B_UOUT uo
+#define AIA_B_FAULT fault
+#include "aia_ctrl_body.h"
+#include "aia_ctrl_body_undef.h"
 
-    dt = cfg->dt;
-    pid = cfg->deriv != AIA_DERIV_NONE;
-
-    /* 2. error */
-    e = r - y;
-
-    /* 3. derivative (PID) */
-    if (pid) {
-        aia_real v = 0;
-        if (c->n_steps > 0) {
-            v = (cfg->deriv == AIA_DERIV_MEASUREMENT) ? -(y - c->prev_y) / dt
-                                                       : (e - c->prev_e) / dt;
-        }
-        d = (c->tau > 0) ? (c->tau * c->deriv + dt * v) / (c->tau + dt) : v;
-    }
-
-    /* 4. integral */
-    integ = aia_limit_integral(c, c->integ + dt * e, &flags);
-
-    /* 5. unsaturated output */
-    p = c->kp * e;
-    iterm = c->ki * integ;
-    u_unsat = p + iterm;
-    if (pid) {
-        dterm = c->kd * d;
-        u_unsat = u_unsat + dterm;
-    }
-    if (!isfinite(u_unsat)) {
-        return aia_step_overflow(c, u_out);
-    }
-
-    /* 6. limits */
-    u = aia_limit_output(c, u_unsat, &flags);
-
-    /* 7. anti-windup */
-    if (u != u_unsat) {
-        if (cfg->antiwindup == AIA_AW_CONDITIONAL) {
-            if ((u_unsat - u) * (c->ki * e) > 0) {
-                flags &= ~AIA_FLAG_INT_LIMIT; /* the clipped I_k was discarded */
-                integ = aia_limit_integral(c, c->integ, &flags);
-                flags |= AIA_FLAG_INT_HELD;
-                iterm = c->ki * integ;
-                u_unsat = p + iterm;
-                if (pid) {
-                    u_unsat = u_unsat + dterm;
-                }
-                if (!isfinite(u_unsat)) {
-                    /* K_i I_{k-1} can overflow where K_i I_k did not */
-                    return aia_step_overflow(c, u_out);
-                }
-                flags &= ~AIA_LIMIT_FLAGS;
-                u = aia_limit_output(c, u_unsat, &flags);
-            }
-        } else if (cfg->antiwindup == AIA_AW_BACKCALC && c->ki != 0) {
-            /* with K_i of this sample; u_k is not recomputed (acts on the next
-             * sample), the adaptation of step 8 sees the corrected I_k */
-            aia_real tt = (cfg->aw_tt > 0) ? cfg->aw_tt : dt;
-            aia_real corr = integ + dt * (u - u_unsat) / (c->ki * tt);
-            if (isfinite(corr)) {
-                integ = corr;
-            }
-        }
-    }
-
-    /* 8. adaptation: gains for the next sample */
-    if (cfg->adapt != AIA_ADAPT_NONE) {
-        aia_real g, yp, yi;
-        int branch = cfg->reading == AIA_READING_BRANCH;
-        if (cfg->adapt == AIA_ADAPT_FIXED) {
-            eta = cfg->eta;
-        } else {
-            eta = aia_nonlinear_eta(e, cfg->k_n, cfg->e_max, cfg->clip_rule);
-            if (AIA_FABS(e) > cfg->e_max) {
-                flags |= AIA_FLAG_ETA_CLIPPED;
-            }
-        }
-        g = eta * e;
-        if (cfg->adapt_deadzone > 0 && AIA_FABS(e) <= cfg->adapt_deadzone) {
-            g = 0;
-            flags |= AIA_FLAG_DEADZONE;
-        }
-        yp = branch ? p : e;
-        yi = branch ? c->ki * integ : integ; /* == iterm unless back-calculation corrected I_k */
-        if (pid) {
-            aia_real yd = branch ? dterm : d;
-            c->kd = aia_adapt_gain(c->kd, cfg->kd, g * yd, dt, cfg->leakage,
-                                   cfg->kd_min, cfg->kd_max, &flags);
-        }
-        c->kp = aia_adapt_gain(c->kp, cfg->kp, g * yp, dt, cfg->leakage,
-                               cfg->kp_min, cfg->kp_max, &flags);
-        c->ki = aia_adapt_gain(c->ki, cfg->ki, g * yi, dt, cfg->leakage,
-                               cfg->ki_min, cfg->ki_max, &flags);
-    }
-
-    /* 9. store */
-    c->integ = integ;
-    c->deriv = d;
-    c->e = e;
-    c->p_term = p;
-    c->i_term = iterm;
-    c->d_term = dterm;
-    c->u_unsat = u_unsat;
-    c->u = u;
-    c->eta = eta;
-    c->prev_y = y;
-    c->prev_e = e;
-    c->flags = flags;
-    c->n_steps++;
-    *u_out = u;
-    return AIA_OK;
+    *u_out = uo;
+    return fault ? AIA_WARN_NONFINITE_INPUT : AIA_OK;
 }
 
 /* --------------------------------------------------------------- setters */

@@ -1,14 +1,47 @@
-/* Closed-loop simulation: one run and batches (see aiactl/aia_sim.h). */
+/*
+ * Closed-loop simulation: one run and batches (see aiactl/aia_sim.h).
+ *
+ * One controller sample is aia_ctrl_body.h and one summary update is
+ * aia_sum_body.h, the same text in every path, so a batch run equals
+ * aia_sim_run() which equals aia_ctrl_step() + the plant, bit for bit:
+ *  - aia_sim_run() keeps the controller (and a linear plant of order <= 4)
+ *    in local variables for the whole run, so the loop-carried chains
+ *    e -> eta -> K -> u -> x -> y stay in registers;
+ *  - aia_sim_batch() steps blocks of AIA_BLK runs in lockstep, as a
+ *    structure of arrays, in one loop over the lanes that GCC vectorises
+ *    (see aia_kern_steps and docs/performance.md).  Runs the kernel does not
+ *    model (pneumatic plant, sensor noise or delay, anything invalid) take
+ *    aia_sim_run().
+ */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "aiactl/aia_sim.h"
+#include "aia_internal.h"
 
-#if AIA_REAL_IS_FLOAT
 #define AIA_NAN ((aia_real)NAN)
+
+#if defined(__GNUC__)
+#define AIA_INLINE static inline __attribute__((always_inline))
 #else
-#define AIA_NAN ((aia_real)NAN)
+#define AIA_INLINE static inline
 #endif
+
+/*
+ * IEEE 754 leaves the sign and payload of a NaN result unspecified, and the
+ * compiler may commute the operands of an addition: the scalar loop and the
+ * vector kernel can produce NaNs of different signs from the same inputs.
+ * The NaNs a run reports (summary figures, e.g. the IAE of a NaN reference,
+ * and the state of an overflowed linear plant) are therefore canonicalised,
+ * so every path gives the same bits.
+ */
+#define AIA_CANON(v)                                                                     \
+    do {                                                                                 \
+        if ((v) != (v)) {                                                                \
+            (v) = AIA_NAN;                                                               \
+        }                                                                                \
+    } while (0)
 
 aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt)
 {
@@ -66,6 +99,121 @@ static double aia_gauss(uint64_t *s)
     return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
 }
 
+/*
+ * round() (half away from zero) of an aia_real, as straight-line code that
+ * vectorises; equal to (aia_real)round((double)v) for every v (in float the
+ * result of round() of a float is a float).  For |v| < 2^52 (2^23), adding
+ * and subtracting 2^52 rounds |v| to nearest-even exactly; f - |v| is exact
+ * (Sterbenz), and a tie rounded down to even is moved up.  Larger |v| are
+ * integers (or Inf/NaN) already.
+ */
+AIA_INLINE aia_real aia_round_away(aia_real v)
+{
+#if AIA_REAL_IS_FLOAT
+    const float big = 8388608.0f; /* 2^23 */
+    const float av = fabsf(v);
+    float f = (av + big) - big;
+    f = (f - av == -0.5f) ? f + 1.0f : f;
+    return av < big ? copysignf(f, v) : v;
+#else
+    const double big = 4503599627370496.0; /* 2^52 */
+    const double av = fabs(v);
+    double f = (av + big) - big;
+    f = (f - av == -0.5) ? f + 1.0 : f;
+    return av < big ? copysign(f, v) : v;
+#endif
+}
+
+/* Rise time interpolation between samples k-1 and k (aia_sim.h). */
+#define AIA_RISE_TIME(k, t, dt, lvl, py, y)                                              \
+    ((k) == 0 ? (aia_real)0 : (t) - (dt) + (dt) * ((lvl) - (py)) / ((y) - (py)))
+
+/* Constants of a run's summary (aia_sim.h). */
+typedef struct {
+    aia_real r_final, delta, sgn, band, lvl10, lvl90;
+    aia_real srf, s10, s90; /* sgn r_final, sgn lvl10, sgn lvl90 (aia_sum_body.h) */
+} aia_run_consts;
+
+static void aia_run_consts_init(aia_run_consts *c, const aia_sim_opts *o, const aia_real *r)
+{
+    const aia_real y0 = o->y_initial;
+    c->r_final = r[o->n_steps - 1];
+    c->delta = c->r_final - y0;
+    c->sgn = (c->delta >= 0) ? (aia_real)1 : (aia_real)-1;
+    c->band = o->settle_band * (c->delta >= 0 ? c->delta : -c->delta);
+    c->lvl10 = y0 + (aia_real)0.1 * c->delta;
+    c->lvl90 = y0 + (aia_real)0.9 * c->delta;
+    c->srf = c->sgn * c->r_final;
+    c->s10 = c->sgn * c->lvl10;
+    c->s90 = c->sgn * c->lvl90;
+}
+
+/* Summary accumulators at the end of a run. */
+typedef struct {
+    aia_real iae, ise, itae, itse, os, t10, t90, maxu, y_last;
+    long last_out, n_sat, n_faults, diverged_at;
+} aia_run_acc;
+
+static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_run_acc *a,
+                           const aia_sim_opts *o, const aia_real *r, const aia_ctrl *ctrl)
+{
+    const long n = o->n_steps;
+    const aia_real dt = o->dt;
+    if (sum == NULL) {
+        return;
+    }
+    sum->n_faults = a->n_faults;
+    sum->diverged_at = a->diverged_at;
+    sum->final_kp = ctrl->kp;
+    sum->final_ki = ctrl->ki;
+    sum->final_kd = ctrl->kd;
+    if (a->diverged_at >= 0) {
+        sum->iae = sum->ise = sum->itae = sum->itse = AIA_NAN;
+        sum->overshoot = sum->rise_time = sum->settling_time = AIA_NAN;
+        sum->final_error = sum->max_abs_u = sum->time_saturated = AIA_NAN;
+    } else {
+        aia_real fe = r[n - 1] - a->y_last;
+        sum->iae = a->iae;
+        sum->ise = a->ise;
+        sum->itae = a->itae;
+        sum->itse = a->itse;
+        sum->final_error = fe >= 0 ? fe : -fe;
+        sum->max_abs_u = a->maxu;
+        sum->time_saturated = (aia_real)a->n_sat * dt;
+        if (c->delta == 0) {
+            sum->overshoot = sum->rise_time = sum->settling_time = AIA_NAN;
+        } else {
+            sum->overshoot = (aia_real)100 * a->os / (c->sgn * c->delta);
+            sum->rise_time = a->t90 - a->t10;
+            if (a->last_out == n - 1) {
+                sum->settling_time = AIA_NAN;
+            } else {
+                sum->settling_time = (aia_real)(a->last_out + 1) * dt;
+            }
+        }
+    }
+    AIA_CANON(sum->iae);
+    AIA_CANON(sum->ise);
+    AIA_CANON(sum->itae);
+    AIA_CANON(sum->itse);
+    AIA_CANON(sum->overshoot);
+    AIA_CANON(sum->rise_time);
+    AIA_CANON(sum->settling_time);
+    AIA_CANON(sum->final_error);
+    AIA_CANON(sum->max_abs_u);
+    AIA_CANON(sum->time_saturated);
+}
+
+static void aia_lss_canon(aia_plant *p)
+{
+    int i;
+    if (p->kind == AIA_PLANT_LSS && p->m.lss.n >= 1 && p->m.lss.n <= AIA_MAX_ORDER) {
+        for (i = 0; i < p->m.lss.n; i++) {
+            AIA_CANON(p->m.lss.x[i]);
+        }
+    }
+}
+
 static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
 {
     long k;
@@ -85,19 +233,272 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
     }
 }
 
+/* |r - y| > limit, as the header defines it (compared in double) */
+#define AIA_DIVERGED(r, y, lim) (!isfinite(y) || fabs((double)((r) - (y))) > (double)(lim))
+
+/* ============================================================ single run */
+
+/* Largest linear plant order aia_sim_run keeps in registers. */
+#define AIA_RUN_NREG 4
+
+/*
+ * The loop of aia_sim_run.  N > 0: a linear plant of order N, held in local
+ * variables (the arithmetic of aia_lss_output / aia_lss_advance in
+ * aia_plant.c, term for term); N == 0: any plant, through aia_plant_output /
+ * aia_plant_advance.  The controller state lives in locals s_* for the run
+ * and is written back on every exit.
+ */
+AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                                   const aia_real *r, aia_trace *tr, aia_summary *sum,
+                                   const int N)
+{
+    const aia_ctrl_config cf = ctrl->cfg;
+    const long n = opts->n_steps;
+    const aia_real dt = opts->dt;
+    const int dl = opts->delay_samples;
+    const aia_real noise = opts->noise_std, yq = opts->y_quantum, dlim = opts->diverge_limit;
+    aia_real ring[AIA_MAX_DELAY + 1];
+    aia_real pa[AIA_RUN_NREG * AIA_RUN_NREG], pb[AIA_RUN_NREG], pc[AIA_RUN_NREG];
+    aia_real px[AIA_RUN_NREG], pd = 0;
+    aia_real u_held = ctrl->u, y_first = 0, y = 0;
+    aia_run_consts rc;
+    aia_run_acc acc;
+    aia_real a_iae = 0, a_ise = 0, a_itae = 0, a_itse = 0, a_pabs = 0, a_psq = 0, a_os = 0;
+    aia_real a_t10 = AIA_NAN, a_t90 = AIA_NAN, a_py = 0, a_maxu = 0;
+    long k, a_last_out = -1, a_n_sat = 0, n_faults = 0, diverged_at = -1;
+    uint64_t rs = opts->noise_seed;
+    aia_status st = AIA_OK;
+    int i, jj, substeps = 1;
+    const int sensor = dl > 0 || noise > 0 || yq > 0;
+    const int lim_on = dlim < INFINITY;
+    /* controller state */
+    aia_real s_kp = ctrl->kp, s_ki = ctrl->ki, s_kd = ctrl->kd, s_integ = ctrl->integ;
+    aia_real s_deriv = ctrl->deriv, s_e = ctrl->e, s_p_term = ctrl->p_term;
+    aia_real s_i_term = ctrl->i_term, s_d_term = ctrl->d_term, s_u_unsat = ctrl->u_unsat;
+    aia_real s_u = ctrl->u, s_eta = ctrl->eta, s_prev_y = ctrl->prev_y, s_prev_e = ctrl->prev_e;
+    const aia_real s_tau = ctrl->tau;
+    unsigned int s_flags = ctrl->flags;
+    unsigned long s_n_steps = ctrl->n_steps, s_n_faults = ctrl->n_faults;
+
+    if (N > 0) {
+        const aia_lss *l = &plant->m.lss;
+        substeps = l->substeps;
+        for (i = 0; i < N; i++) {
+            for (jj = 0; jj < N; jj++) {
+                pa[i * N + jj] = l->A[i * N + jj];
+            }
+            pb[i] = l->B[i];
+            pc[i] = l->C[i];
+            px[i] = l->x[i];
+        }
+        pd = l->D;
+    }
+    aia_run_consts_init(&rc, opts, r);
+
+    for (k = 0; k < n; k++) {
+        const aia_real t = (aia_real)k * dt;
+        aia_real ym, u;
+        int fault;
+        /* 1. plant output */
+        if (N > 0) {
+            aia_real a = 0;
+            for (i = 0; i < N; i++) {
+                a += pc[i] * px[i];
+            }
+            y = a + pd * u_held;
+        } else {
+            st = aia_plant_output(plant, u_held, &y);
+            if (st != AIA_OK) {
+                break;
+            }
+        }
+        /* a non-finite r_k is not a divergence: the controller reports it as a fault */
+        if (!isfinite(y) || (lim_on && AIA_DIVERGED(r[k], y, dlim))) {
+            diverged_at = k;
+            break;
+        }
+        /* 2. sensor */
+        ym = y;
+        if (sensor) {
+            if (k == 0) {
+                y_first = y;
+            }
+            if (dl > 0) {
+                ring[k % (dl + 1)] = y;
+                ym = (k >= dl) ? ring[(k - dl) % (dl + 1)] : y_first;
+            }
+            if (noise > 0) {
+                ym = ym + (aia_real)((double)noise * aia_gauss(&rs));
+            }
+            if (yq > 0) {
+                ym = yq * aia_round_away(ym / yq);
+            }
+        }
+        /* 3. controller */
+#define AIA_B_CF(f) (cf.f)
+#define AIA_B_ST(f) (s_##f)
+#define AIA_B_R r[k]
+#define AIA_B_Y ym
+#define AIA_B_FIRST (s_n_steps == 0)
+#define AIA_B_LIVE 1
+#define AIA_B_SQRT_EMAX AIA_SQRT(cf.e_max)
+#define AIA_B_FINITE(x) isfinite(x)
+#define AIA_B_COSH(x) aia_cosh_scalar(x)
+#define AIA_B_GATE(feature, cond) (cond)
+#define AIA_B_FLAGS_T unsigned int
+#define AIA_B_BOOL int
+#define AIA_B_AND(a, b) ((a) && (b))
+#define AIA_B_OR(a, b) ((a) || (b))
+#define AIA_B_COMMIT(ok) if (ok)
+#define AIA_B_SET(f, v) (s_##f = (v))
+#define AIA_B_COUNT(ok, bad)                                                             \
+    do {                                                                                 \
+        s_n_steps += (unsigned long)(ok);                                                \
+        s_n_faults += (unsigned long)(bad);                                              \
+    } while (0)
+#define AIA_B_UOUT u
+#define AIA_B_FAULT fault
+#include "aia_ctrl_body.h"
+#include "aia_ctrl_body_undef.h"
+        n_faults += fault;
+        /* 4. trace */
+        if (tr != NULL) {
+            if (tr->y) tr->y[k] = y;
+            if (tr->ym) tr->ym[k] = ym;
+            if (tr->u) tr->u[k] = u;
+            if (tr->kp) tr->kp[k] = s_kp;
+            if (tr->ki) tr->ki[k] = s_ki;
+            if (tr->kd) tr->kd[k] = s_kd;
+            if (tr->eta) tr->eta[k] = s_eta;
+            if (tr->i_term) tr->i_term[k] = s_i_term;
+            if (tr->flags) tr->flags[k] = s_flags;
+        }
+        /* 5. summary */
+#define AIA_S(f) (a_##f)
+#define AIA_S_LIVE 1
+#define AIA_S_T t
+#define AIA_S_DT dt
+#define AIA_S_RK r[k]
+#define AIA_S_YK y
+#define AIA_S_UK u
+#define AIA_S_SAT (s_flags & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW))
+#define AIA_S_C(f) (rc.f)
+#define AIA_S_HDT ((aia_real)0.5 * dt)
+#define AIA_S_OUT() (a_last_out = k)
+#define AIA_S_NSAT() (a_n_sat++)
+#define AIA_S_RISE(b)                                                                    \
+    do {                                                                                 \
+        if ((b) == 1) {                                                                  \
+            a_t10 = AIA_RISE_TIME(k, t, dt, rc.lvl10, a_py, y);                          \
+        } else {                                                                         \
+            a_t90 = AIA_RISE_TIME(k, t, dt, rc.lvl90, a_py, y);                          \
+        }                                                                                \
+    } while (0)
+#include "aia_sum_body.h"
+#include "aia_sum_body_undef.h"
+        /* 6. plant */
+        if (N > 0) {
+            int s;
+            for (s = 0; s == 0 || s < substeps; s++) {
+                aia_real xn[AIA_RUN_NREG];
+                for (i = 0; i < N; i++) {
+                    aia_real a = 0;
+                    for (jj = 0; jj < N; jj++) {
+                        a += pa[i * N + jj] * px[jj];
+                    }
+                    xn[i] = a + pb[i] * u;
+                }
+                for (i = 0; i < N; i++) {
+                    px[i] = xn[i];
+                }
+            }
+        } else {
+            st = aia_plant_advance(plant, u, dt);
+            if (st != AIA_OK) {
+                break;
+            }
+        }
+        u_held = u;
+    }
+
+    /* write back */
+    ctrl->kp = s_kp;
+    ctrl->ki = s_ki;
+    ctrl->kd = s_kd;
+    ctrl->integ = s_integ;
+    ctrl->deriv = s_deriv;
+    ctrl->e = s_e;
+    ctrl->p_term = s_p_term;
+    ctrl->i_term = s_i_term;
+    ctrl->d_term = s_d_term;
+    ctrl->u_unsat = s_u_unsat;
+    ctrl->u = s_u;
+    ctrl->eta = s_eta;
+    ctrl->prev_y = s_prev_y;
+    ctrl->prev_e = s_prev_e;
+    ctrl->flags = s_flags;
+    ctrl->n_steps = s_n_steps;
+    ctrl->n_faults = s_n_faults;
+    if (N > 0) {
+        for (i = 0; i < N; i++) {
+            plant->m.lss.x[i] = px[i];
+        }
+    }
+    aia_lss_canon(plant);
+    if (st != AIA_OK) {
+        return st; /* a plant error: the run stops where it happened */
+    }
+
+    if (diverged_at >= 0) {
+        aia_trace_fill_nan(tr, diverged_at, n);
+    }
+    acc.iae = a_iae;
+    acc.ise = a_ise;
+    acc.itae = a_itae;
+    acc.itse = a_itse;
+    acc.os = a_os;
+    acc.t10 = a_t10;
+    acc.t90 = a_t90;
+    acc.maxu = a_maxu;
+    acc.y_last = y;
+    acc.last_out = a_last_out;
+    acc.n_sat = a_n_sat;
+    acc.n_faults = n_faults;
+    acc.diverged_at = diverged_at;
+    aia_sum_finish(sum, &rc, &acc, opts, r, ctrl);
+    return diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
+}
+
+static aia_status aia_run_any(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o, const aia_real *r,
+                              aia_trace *tr, aia_summary *s)
+{
+    return aia_run_loop(c, p, o, r, tr, s, 0);
+}
+static aia_status aia_run_lss1(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
+                               const aia_real *r, aia_trace *tr, aia_summary *s)
+{
+    return aia_run_loop(c, p, o, r, tr, s, 1);
+}
+static aia_status aia_run_lss2(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
+                               const aia_real *r, aia_trace *tr, aia_summary *s)
+{
+    return aia_run_loop(c, p, o, r, tr, s, 2);
+}
+static aia_status aia_run_lss3(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
+                               const aia_real *r, aia_trace *tr, aia_summary *s)
+{
+    return aia_run_loop(c, p, o, r, tr, s, 3);
+}
+static aia_status aia_run_lss4(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
+                               const aia_real *r, aia_trace *tr, aia_summary *s)
+{
+    return aia_run_loop(c, p, o, r, tr, s, 4);
+}
+
 aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
                        const aia_real *r, aia_trace *tr, aia_summary *sum)
 {
-    aia_real ring[AIA_MAX_DELAY + 1];
-    aia_real dt, u_held, y_first = 0, r_final, y0, delta, sgn, band;
-    aia_real lvl10, lvl90, prev_y = 0, prev_abs = 0, prev_sq = 0;
-    aia_real iae = 0, ise = 0, itae = 0, itse = 0, os = 0, max_u = 0;
-    aia_real t_rise10 = AIA_NAN, t_rise90 = AIA_NAN, y = 0;
-    long n, k, last_out = -1, n_sat = 0, n_faults = 0, diverged_at = -1;
-    uint64_t rs;
-    int dl;
     aia_status st;
-
     if (ctrl == NULL || plant == NULL || opts == NULL || r == NULL) {
         return AIA_ERR_NULL;
     }
@@ -111,142 +512,725 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
     if (plant->kind != AIA_PLANT_LSS && plant->kind != AIA_PLANT_PNEUMATIC) {
         return AIA_ERR_PLANT_KIND;
     }
-
-    n = opts->n_steps;
-    dt = opts->dt;
-    dl = opts->delay_samples;
-    rs = opts->noise_seed;
-    u_held = ctrl->u;
-    r_final = r[n - 1];
-    y0 = opts->y_initial;
-    delta = r_final - y0;
-    sgn = (delta >= 0) ? (aia_real)1 : (aia_real)-1;
-    band = opts->settle_band * (delta >= 0 ? delta : -delta);
-    lvl10 = y0 + (aia_real)0.1 * delta;
-    lvl90 = y0 + (aia_real)0.9 * delta;
-
-    for (k = 0; k < n; k++) {
-        aia_real t = (aia_real)k * dt, ym, u, e, ae, dev;
-        st = aia_plant_output(plant, u_held, &y);
+    if (ctrl->initialised != AIA_CTRL_MAGIC) {
+        /* the first sample meets the controller's error, unless y_0 already
+         * stops the run */
+        aia_run_consts rc;
+        aia_run_acc acc;
+        aia_real y = 0;
+        st = aia_plant_output(plant, ctrl->u, &y);
         if (st != AIA_OK) {
             return st;
         }
-        /* a non-finite r_k is not a divergence: the controller reports it as a fault */
-        if (!isfinite(y) || fabs((double)(r[k] - y)) > (double)opts->diverge_limit) {
-            diverged_at = k;
-            break;
+        if (!AIA_DIVERGED(r[0], y, opts->diverge_limit)) {
+            return AIA_ERR_STATE;
         }
-        /* sensor */
-        if (k == 0) {
-            y_first = y;
+        aia_trace_fill_nan(tr, 0, opts->n_steps);
+        aia_run_consts_init(&rc, opts, r);
+        memset(&acc, 0, sizeof acc);
+        acc.diverged_at = 0;
+        aia_sum_finish(sum, &rc, &acc, opts, r, ctrl);
+        return AIA_WARN_DIVERGED;
+    }
+    if (plant->kind == AIA_PLANT_LSS && plant->m.lss.substeps >= 1) {
+        switch (plant->m.lss.n) {
+        case 1: return aia_run_lss1(ctrl, plant, opts, r, tr, sum);
+        case 2: return aia_run_lss2(ctrl, plant, opts, r, tr, sum);
+        case 3: return aia_run_lss3(ctrl, plant, opts, r, tr, sum);
+        case 4: return aia_run_lss4(ctrl, plant, opts, r, tr, sum);
+        default: break;
         }
-        if (dl > 0) {
-            ring[k % (dl + 1)] = y;
-            ym = (k >= dl) ? ring[(k - dl) % (dl + 1)] : y_first;
+    }
+    return aia_run_any(ctrl, plant, opts, r, tr, sum);
+}
+
+/* ================================================================= batch */
+
+/*
+ * The batch kernel.  Runs whose plant is linear (order <= AIA_KN_TOP) and
+ * whose sensor has no noise and no delay are packed into blocks of AIA_BLK
+ * lanes, a structure of arrays (aia_blk), and stepped in lockstep: one
+ * sample of the block is a loop over the lanes whose body is the plant
+ * output, the divergence test, the quantiser, aia_ctrl_body.h,
+ * aia_sum_body.h and the plant update.  GCC vectorises that loop: the
+ * conditions become selects (if-conversion; -fno-trapping-math for this
+ * file, see CMakeLists.txt), a lane whose run has stopped (diverged, or
+ * n_steps reached) is frozen by a mask.  To leave no conditional memory
+ * access (which would need masked loads and stores, absent from SSE2), the
+ * block is a local variable of the kernel (so every access is known to be in
+ * bounds), and every field of a lane is read first and written last.
+ * Lanes of a lower plant order are padded with zeros, which is exact: the
+ * accumulations start from +0, so they are never -0 and adding +0 products
+ * changes nothing, and padded states are held at +0.
+ * Each kernel is compiled for one plant order class and one feature set
+ * (AIA_KF_*: work no lane of the block needs is left out at compile time),
+ * and, with GCC on x86-64, cloned for AVX-512F, AVX2 and the baseline with
+ * an ifunc (target_clones): the same IEEE operations on wider vectors.
+ * Stack: one aia_blk (24 KB in double, 12 KB in float, AIA_BLK = 16).
+ */
+#if AIA_REAL_IS_FLOAT
+typedef int32_t aia_lint; /* lane integers as wide as aia_real: one vector type */
+typedef uint32_t aia_luint;
+#else
+typedef int64_t aia_lint;
+typedef uint64_t aia_luint;
+#endif
+#if AIA_REAL_IS_FLOAT
+typedef uint32_t aia_rbits; /* the bits of an aia_real */
+#else
+typedef uint64_t aia_rbits;
+#endif
+/* samples per kernel chunk: the lane counters stay far from overflow */
+#define AIA_KCHUNK 1048576L
+
+#ifndef AIA_BLK
+#define AIA_BLK 16
+#endif
+/* fewer runs than this in a block take aia_sim_run instead */
+#define AIA_BLK_MIN 5
+#if AIA_MAX_ORDER < 8
+#define AIA_KN_TOP AIA_MAX_ORDER
+#else
+#define AIA_KN_TOP 8
+#endif
+#if AIA_KN_TOP < 3
+#define AIA_KN_LOW AIA_KN_TOP
+#else
+#define AIA_KN_LOW 3
+#endif
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(AIA_NO_CLONES)
+#define AIA_KERNEL_CLONES 1
+#define AIA_KERNEL_ATTR __attribute__((target_clones("avx512f", "avx2", "default")))
+/*
+ * GCC does not always put a vzeroupper on the way out of the AVX clones
+ * (seen with GCC 12 without LTO): the upper halves of the vector registers
+ * then stay dirty and every legacy-SSE instruction after the call (glibc's
+ * cosh, for one) pays a false dependency, 8x slower here.  The dispatcher
+ * clears them itself.
+ */
+__attribute__((target("avx"))) static void aia_avx_upper_clear(void)
+{
+    __builtin_ia32_vzeroupper();
+}
+#else
+#define AIA_KERNEL_ATTR
+#endif
+
+/* what a sample of the kernel updates, per lane */
+typedef struct {
+    aia_real s_kp[AIA_BLK], s_ki[AIA_BLK], s_kd[AIA_BLK], s_integ[AIA_BLK], s_deriv[AIA_BLK];
+    aia_real s_e[AIA_BLK], s_p_term[AIA_BLK], s_i_term[AIA_BLK], s_d_term[AIA_BLK];
+    aia_real s_u_unsat[AIA_BLK], s_u[AIA_BLK], s_eta[AIA_BLK], s_prev_y[AIA_BLK];
+    aia_real s_prev_e[AIA_BLK];
+    aia_luint s_flags[AIA_BLK];
+    aia_lint first[AIA_BLK], nfault[AIA_BLK], live[AIA_BLK], adv[AIA_BLK];
+    aia_lint lastrel[AIA_BLK], divrel[AIA_BLK], nsat[AIA_BLK], ev[AIA_BLK];
+    aia_real px[AIA_KN_TOP][AIA_BLK], uheld[AIA_BLK];
+    aia_real iae[AIA_BLK], ise[AIA_BLK], itae[AIA_BLK], itse[AIA_BLK], pabs[AIA_BLK];
+    aia_real psq[AIA_BLK], os[AIA_BLK], t10[AIA_BLK], t90[AIA_BLK], py[AIA_BLK];
+    aia_real maxu[AIA_BLK], evp[AIA_BLK], tym[AIA_BLK];
+} aia_lanes;
+
+typedef struct {
+    /* controller configuration (and the filter constant) */
+    aia_real c_dt[AIA_BLK], c_kp[AIA_BLK], c_ki[AIA_BLK], c_kd[AIA_BLK], c_eta[AIA_BLK];
+    aia_real c_k_n[AIA_BLK], c_e_max[AIA_BLK], c_sqrt_emax[AIA_BLK];
+    aia_real c_u_min[AIA_BLK], c_u_max[AIA_BLK], c_aw_tt[AIA_BLK], c_slew_rate[AIA_BLK];
+    aia_real c_i_term_max[AIA_BLK], c_kp_min[AIA_BLK], c_kp_max[AIA_BLK];
+    aia_real c_ki_min[AIA_BLK], c_ki_max[AIA_BLK], c_kd_min[AIA_BLK], c_kd_max[AIA_BLK];
+    aia_real c_leakage[AIA_BLK], c_adapt_deadzone[AIA_BLK], c_u_safe[AIA_BLK], c_tau[AIA_BLK];
+    aia_real c_elim[AIA_BLK], c_dz[AIA_BLK], c_tt[AIA_BLK], c_du[AIA_BLK]; /* AIA_B_ELIM ... */
+    aia_lint c_deriv[AIA_BLK], c_adapt[AIA_BLK], c_reading[AIA_BLK], c_clip_rule[AIA_BLK];
+    aia_lint c_antiwindup[AIA_BLK], c_fault_policy[AIA_BLK];
+    /* plant (A last: aia_blk_load clears only the rows the order class uses) */
+    aia_real pB[AIA_KN_TOP][AIA_BLK];
+    aia_real pC[AIA_KN_TOP][AIA_BLK], pD[AIA_BLK];
+    aia_lint psub[AIA_BLK];
+    aia_rbits pmask[AIA_KN_TOP][AIA_BLK]; /* all ones for the rows of the lane's order */
+    /* run */
+    aia_real dlim[AIA_BLK], yq[AIA_BLK], rk[AIA_BLK];
+    aia_lint nrem[AIA_BLK];
+    aia_real sgn[AIA_BLK], band[AIA_BLK], lvl10[AIA_BLK], lvl90[AIA_BLK], hdt[AIA_BLK];
+    aia_real srf[AIA_BLK], s10[AIA_BLK], s90[AIA_BLK];
+    aia_lanes st;
+    /* scalar bookkeeping */
+    long last_out[AIA_BLK], div_at[AIA_BLK], n_sat[AIA_BLK], n_fault[AIA_BLK];
+    long n_steps[AIA_BLK];
+    const aia_real *rp[AIA_BLK];
+    aia_trace *tr[AIA_BLK];
+    long nmax, max_sub;
+    int n_lanes, shared_r, any_trace;
+    aia_real pA[AIA_KN_TOP * AIA_KN_TOP][AIA_BLK];
+} aia_blk;
+
+/* the runs of one block */
+typedef struct {
+    int n_lanes, shared_r;
+    aia_ctrl *c[AIA_BLK];
+    aia_plant *p[AIA_BLK];
+    const aia_sim_opts *o[AIA_BLK];
+    const aia_real *r[AIA_BLK];
+    aia_trace *tr[AIA_BLK];
+    aia_summary *s[AIA_BLK];
+} aia_blk_src;
+
+/* Copy the runs into a zeroed block, padding plants to order N. */
+static void aia_blk_load(aia_blk *K, const aia_blk_src *src, int N)
+{
+    aia_lanes *S = &K->st;
+    int l, i, j;
+    memset(K, 0, offsetof(aia_blk, pA) + (size_t)(N * N) * sizeof K->pA[0]);
+    K->n_lanes = src->n_lanes;
+    K->shared_r = src->shared_r;
+    K->max_sub = 1;
+    for (l = 0; l < src->n_lanes; l++) {
+        const aia_ctrl *c = src->c[l];
+        const aia_ctrl_config *g = &c->cfg;
+        const aia_lss *p = &src->p[l]->m.lss;
+        const aia_sim_opts *o = src->o[l];
+        aia_run_consts rc;
+        const int n = p->n;
+        K->c_dt[l] = g->dt;
+        K->c_kp[l] = g->kp;
+        K->c_ki[l] = g->ki;
+        K->c_kd[l] = g->kd;
+        K->c_eta[l] = g->eta;
+        K->c_k_n[l] = g->k_n;
+        K->c_e_max[l] = g->e_max;
+        K->c_sqrt_emax[l] = AIA_SQRT(g->e_max);
+        K->c_u_min[l] = g->u_min;
+        K->c_u_max[l] = g->u_max;
+        K->c_aw_tt[l] = g->aw_tt;
+        K->c_slew_rate[l] = g->slew_rate;
+        K->c_i_term_max[l] = g->i_term_max;
+        K->c_kp_min[l] = g->kp_min;
+        K->c_kp_max[l] = g->kp_max;
+        K->c_ki_min[l] = g->ki_min;
+        K->c_ki_max[l] = g->ki_max;
+        K->c_kd_min[l] = g->kd_min;
+        K->c_kd_max[l] = g->kd_max;
+        K->c_leakage[l] = g->leakage;
+        K->c_adapt_deadzone[l] = g->adapt_deadzone;
+        K->c_u_safe[l] = g->u_safe;
+        K->c_tau[l] = c->tau;
+        /* the defaults of aia_ctrl_body.h, once per run */
+        K->c_elim[l] = (g->clip_rule == AIA_CLIP_SQRT_EMAX) ? K->c_sqrt_emax[l] : g->e_max;
+        K->c_dz[l] = (g->adapt_deadzone > 0) ? g->adapt_deadzone : -INFINITY;
+        K->c_tt[l] = g->aw_tt > 0 ? g->aw_tt : g->dt;
+        K->c_du[l] = g->slew_rate * g->dt;
+        K->hdt[l] = (aia_real)0.5 * g->dt;
+        K->c_deriv[l] = g->deriv;
+        K->c_adapt[l] = g->adapt;
+        K->c_reading[l] = g->reading;
+        K->c_clip_rule[l] = g->clip_rule;
+        K->c_antiwindup[l] = g->antiwindup;
+        K->c_fault_policy[l] = g->fault_policy;
+        S->s_kp[l] = c->kp;
+        S->s_ki[l] = c->ki;
+        S->s_kd[l] = c->kd;
+        S->s_integ[l] = c->integ;
+        S->s_deriv[l] = c->deriv;
+        S->s_e[l] = c->e;
+        S->s_p_term[l] = c->p_term;
+        S->s_i_term[l] = c->i_term;
+        S->s_d_term[l] = c->d_term;
+        S->s_u_unsat[l] = c->u_unsat;
+        S->s_u[l] = c->u;
+        S->s_eta[l] = c->eta;
+        S->s_prev_y[l] = c->prev_y;
+        S->s_prev_e[l] = c->prev_e;
+        S->s_flags[l] = c->flags;
+        S->first[l] = c->n_steps == 0;
+        for (i = 0; i < n; i++) {
+            for (j = 0; j < n; j++) {
+                K->pA[i * N + j][l] = p->A[i * n + j];
+            }
+            K->pB[i][l] = p->B[i];
+            K->pC[i][l] = p->C[i];
+            S->px[i][l] = p->x[i];
+        }
+        K->pD[l] = p->D;
+        for (i = 0; i < n; i++) {
+            K->pmask[i][l] = ~(aia_rbits)0;
+        }
+        K->psub[l] = p->substeps;
+        if (p->substeps > K->max_sub) {
+            K->max_sub = p->substeps;
+        }
+        K->dlim[l] = o->diverge_limit;
+        K->yq[l] = o->y_quantum;
+        S->uheld[l] = c->u;
+        aia_run_consts_init(&rc, o, src->r[l]);
+        K->sgn[l] = rc.sgn;
+        K->srf[l] = rc.srf;
+        K->s10[l] = rc.s10;
+        K->s90[l] = rc.s90;
+        K->band[l] = rc.band;
+        K->lvl10[l] = rc.lvl10;
+        K->lvl90[l] = rc.lvl90;
+        S->t10[l] = AIA_NAN;
+        S->t90[l] = AIA_NAN;
+        K->rp[l] = src->r[l];
+        K->tr[l] = src->tr[l];
+        K->any_trace |= src->tr[l] != NULL;
+        K->n_steps[l] = o->n_steps;
+        if (o->n_steps > K->nmax) {
+            K->nmax = o->n_steps;
+        }
+        K->last_out[l] = K->div_at[l] = -1;
+    }
+}
+
+/* Lane counters of a chunk starting at sample k0. */
+static void aia_blk_chunk_begin(aia_blk *K, long k0)
+{
+    aia_lanes *S = &K->st;
+    int l;
+    for (l = 0; l < K->n_lanes; l++) {
+        const long rem = K->n_steps[l] - k0;
+        K->nrem[l] = (aia_lint)(rem < 0 ? 0 : (rem > AIA_KCHUNK ? AIA_KCHUNK + 1 : rem));
+        S->live[l] = K->div_at[l] < 0 && rem > 0;
+        S->lastrel[l] = -1;
+        S->divrel[l] = -1;
+        S->nsat[l] = S->nfault[l] = 0;
+    }
+}
+
+static void aia_blk_chunk_end(aia_blk *K, long k0)
+{
+    const aia_lanes *S = &K->st;
+    int l;
+    for (l = 0; l < K->n_lanes; l++) {
+        if (S->lastrel[l] >= 0) {
+            K->last_out[l] = k0 + (long)S->lastrel[l];
+        }
+        if (S->divrel[l] >= 0) {
+            K->div_at[l] = k0 + (long)S->divrel[l];
+        }
+        K->n_sat[l] += (long)S->nsat[l];
+        K->n_fault[l] += (long)S->nfault[l];
+    }
+}
+
+/* Store every lane back: controller, plant, traces after a divergence, summary. */
+static void aia_blk_store(const aia_blk *K, const aia_blk_src *src)
+{
+    const aia_lanes *S = &K->st;
+    int l, i;
+    for (l = 0; l < K->n_lanes; l++) {
+        aia_ctrl *c = src->c[l];
+        aia_lss *p = &src->p[l]->m.lss;
+        const aia_sim_opts *o = src->o[l];
+        aia_run_consts rc;
+        aia_run_acc acc;
+        c->kp = S->s_kp[l];
+        c->ki = S->s_ki[l];
+        c->kd = S->s_kd[l];
+        c->integ = S->s_integ[l];
+        c->deriv = S->s_deriv[l];
+        c->e = S->s_e[l];
+        c->p_term = S->s_p_term[l];
+        c->i_term = S->s_i_term[l];
+        c->d_term = S->s_d_term[l];
+        c->u_unsat = S->s_u_unsat[l];
+        c->u = S->s_u[l];
+        c->eta = S->s_eta[l];
+        c->prev_y = S->s_prev_y[l];
+        c->prev_e = S->s_prev_e[l];
+        c->flags = (unsigned int)S->s_flags[l];
+        /* samples stepped: up to the divergence or all; the others faulted */
+        c->n_steps += (unsigned long)((K->div_at[l] >= 0 ? K->div_at[l] : K->n_steps[l]) -
+                                      K->n_fault[l]);
+        c->n_faults += (unsigned long)K->n_fault[l];
+        for (i = 0; i < p->n; i++) {
+            p->x[i] = S->px[i][l];
+        }
+        aia_lss_canon(src->p[l]);
+        if (K->div_at[l] >= 0) {
+            aia_trace_fill_nan(src->tr[l], K->div_at[l], o->n_steps);
+        }
+        aia_run_consts_init(&rc, o, src->r[l]);
+        acc.iae = S->iae[l];
+        acc.ise = S->ise[l];
+        acc.itae = S->itae[l];
+        acc.itse = S->itse[l];
+        acc.os = S->os[l];
+        acc.t10 = S->t10[l];
+        acc.t90 = S->t90[l];
+        acc.maxu = S->maxu[l];
+        acc.y_last = S->py[l]; /* y of the last sample stepped (aia_sum_body.h) */
+        acc.last_out = K->last_out[l];
+        acc.n_sat = K->n_sat[l];
+        acc.n_faults = K->n_fault[l];
+        acc.diverged_at = K->div_at[l];
+        aia_sum_finish(src->s[l], &rc, &acc, o, src->r[l], c);
+    }
+}
+
+/* x if m is all ones, +0 if m is 0 (bitwise: exact, and no branch) */
+AIA_INLINE aia_real aia_keep(aia_real x, aia_rbits m)
+{
+    aia_rbits b;
+    memcpy(&b, &x, sizeof b);
+    b &= m;
+    memcpy(&x, &b, sizeof x);
+    return x;
+}
+
+/*
+ * The plant update x <- A x + B u of a lane, padded rows held at +0.  At the
+ * first sub-step of a stepped lane x is finite (else y would not be) and u is
+ * finite, so a padded row is 0 + 0 x_0 + ... + 0 u = +0 by itself; later
+ * sub-steps may start from an overflowed state, so there the padded rows are
+ * cleared (mask != 0).
+ */
+#define AIA_K_PLANT_ADVANCE(x_in, x_out, u_, go, mask)                                   \
+    do {                                                                                 \
+        aia_real xn_[AIA_KN_TOP];                                                        \
+        for (i = 0; i < N; i++) {                                                        \
+            aia_real a_ = 0;                                                             \
+            for (j = 0; j < N; j++) {                                                    \
+                a_ += K->pA[i * N + j][l] * (x_in)[j];                                   \
+            }                                                                            \
+            xn_[i] = a_ + K->pB[i][l] * (u_);                                            \
+        }                                                                                \
+        for (i = 0; i < N; i++) {                                                        \
+            (x_out)[i] = (go) ? ((mask) ? aia_keep(xn_[i], K->pmask[i][l]) : xn_[i])      \
+                              : (x_in)[i];                                               \
+        }                                                                                \
+    } while (0)
+
+/*
+ * Samples k0 <= k < k1 of a block (k1 - k0 <= AIA_KCHUNK): one loop over the
+ * lanes per sample, then the rare scalar parts (rise-time events, extra
+ * plant sub-steps, traces).
+ */
+AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const unsigned FEAT)
+{
+    long k;
+    int l, i, j;
+    for (k = k0; k < k1; k++) {
+        const aia_real tk = (aia_real)k;
+        const aia_lint kr = (aia_lint)(k - k0);
+        aia_lanes *const S = &K->st;
+        aia_lint anyev = 0;
+        if (K->shared_r) {
+            const aia_real rv = K->rp[0][k];
+            for (l = 0; l < AIA_BLK; l++) {
+                K->rk[l] = rv;
+            }
         } else {
+            for (l = 0; l < AIA_BLK; l++) {
+                K->rk[l] = S->live[l] ? K->rp[l][k] : 0;
+            }
+        }
+
+        for (l = 0; l < AIA_BLK; l++) {
+#define AIA_K_LOAD_C(f) const aia_real c_##f = K->c_##f[l];
+#define AIA_K_LOAD_CI(f) const aia_lint c_##f = K->c_##f[l];
+#define AIA_K_LOAD_S(f) aia_real s_##f = S->s_##f[l];
+#define AIA_K_STORE_S(f) S->s_##f[l] = s_##f;
+#define AIA_K_LOAD_A(f) aia_real a_##f = S->f[l];
+#define AIA_K_STORE_A(f) S->f[l] = a_##f;
+            AIA_K_LOAD_C(dt) AIA_K_LOAD_C(kp) AIA_K_LOAD_C(ki) AIA_K_LOAD_C(kd)
+            AIA_K_LOAD_C(eta) AIA_K_LOAD_C(k_n) AIA_K_LOAD_C(e_max)
+            AIA_K_LOAD_C(u_min) AIA_K_LOAD_C(u_max)
+            AIA_K_LOAD_C(i_term_max) AIA_K_LOAD_C(kp_min) AIA_K_LOAD_C(kp_max)
+            AIA_K_LOAD_C(ki_min) AIA_K_LOAD_C(ki_max) AIA_K_LOAD_C(kd_min) AIA_K_LOAD_C(kd_max)
+            AIA_K_LOAD_C(leakage) AIA_K_LOAD_C(u_safe)
+            AIA_K_LOAD_CI(deriv) AIA_K_LOAD_CI(adapt) AIA_K_LOAD_CI(reading)
+            AIA_K_LOAD_CI(antiwindup) AIA_K_LOAD_CI(fault_policy)
+            const aia_real s_tau = K->c_tau[l];
+            AIA_K_LOAD_S(kp) AIA_K_LOAD_S(ki) AIA_K_LOAD_S(kd) AIA_K_LOAD_S(integ)
+            AIA_K_LOAD_S(deriv) AIA_K_LOAD_S(e) AIA_K_LOAD_S(p_term) AIA_K_LOAD_S(i_term)
+            AIA_K_LOAD_S(d_term) AIA_K_LOAD_S(u_unsat) AIA_K_LOAD_S(u) AIA_K_LOAD_S(eta)
+            AIA_K_LOAD_S(prev_y) AIA_K_LOAD_S(prev_e)
+            AIA_K_LOAD_A(iae) AIA_K_LOAD_A(ise) AIA_K_LOAD_A(itae) AIA_K_LOAD_A(itse)
+            AIA_K_LOAD_A(pabs) AIA_K_LOAD_A(psq) AIA_K_LOAD_A(os) AIA_K_LOAD_A(t10)
+            AIA_K_LOAD_A(t90) AIA_K_LOAD_A(py) AIA_K_LOAD_A(maxu)
+            const aia_lint live = S->live[l];
+            const aia_real rk = K->rk[l], uheld = S->uheld[l];
+            const aia_real a_py_old = a_py;
+            aia_luint s_flags = S->s_flags[l];
+            aia_lint first = S->first[l], nfault = S->nfault[l];
+            aia_lint lastrel = S->lastrel[l], divrel = S->divrel[l], nsat = S->nsat[l];
+            aia_lint ev = 0, adv, fault;
+            aia_real x[AIA_KN_TOP], xo[AIA_KN_TOP];
+            aia_real y, ym, u;
+            for (i = 0; i < N; i++) {
+                x[i] = S->px[i][l];
+            }
+            /* 1. plant output */
+            {
+                aia_real a = 0;
+                for (i = 0; i < N; i++) {
+                    a += K->pC[i][l] * x[i];
+                }
+                y = a + K->pD[l] * uheld;
+            }
+            /* stop at a divergence (the test of AIA_DIVERGED) */
+            {
+                const aia_real dv = rk - y;
+                const aia_lint div = !(y - y == 0) | ((dv >= 0 ? dv : -dv) > K->dlim[l]);
+                divrel = (live & div) ? kr : divrel;
+                adv = live & !div;
+            }
+            /* 2. sensor: quantiser */
             ym = y;
+            if (FEAT & AIA_KF_QUANT) {
+                const aia_real q = K->yq[l];
+                const aia_real qv = q * aia_round_away(ym / (q > 0 ? q : (aia_real)1));
+                ym = (q > 0) ? qv : ym;
+            }
+            /* 3. controller */
+#define AIA_B_CF(f) (c_##f)
+#define AIA_B_ST(f) (s_##f)
+#define AIA_B_R rk
+#define AIA_B_Y ym
+#define AIA_B_FIRST (first)
+#define AIA_B_LIVE adv
+#define AIA_B_SQRT_EMAX (K->c_sqrt_emax[l])
+#define AIA_B_ELIM (K->c_elim[l])
+#define AIA_B_DZ (K->c_dz[l])
+#define AIA_B_TT (K->c_tt[l])
+#define AIA_B_DU (K->c_du[l])
+#define AIA_B_FINITE(x) ((x) - (x) == 0)
+#define AIA_B_COSH(x) aia_cosh_inline(x)
+#define AIA_B_GATE(feature, cond) ((FEAT & (feature)) != 0)
+#define AIA_B_FLAGS_T aia_luint
+#define AIA_B_BOOL aia_lint
+#define AIA_B_AND(a, b) ((a) & (b))
+#define AIA_B_OR(a, b) ((a) | (b))
+#define AIA_B_COMMIT(ok) if (1)
+#define AIA_B_SET(f, v) (s_##f = b_commit ? (v) : s_##f)
+#define AIA_B_COUNT(ok, bad)                                                             \
+    do {                                                                                 \
+        nfault += (bad);                                                                 \
+        if (FEAT & AIA_KF_PID) {                                                         \
+            first = first & !(ok);                                                       \
+        }                                                                                \
+    } while (0)
+#define AIA_B_UOUT u
+#define AIA_B_FAULT fault
+#include "aia_ctrl_body.h"
+#include "aia_ctrl_body_undef.h"
+            (void)fault;
+            /* 5. summary */
+#define AIA_S(f) (a_##f)
+#define AIA_S_LIVE adv
+#define AIA_S_T (tk * c_dt)
+#define AIA_S_DT c_dt
+#define AIA_S_RK rk
+#define AIA_S_YK y
+#define AIA_S_UK u
+#define AIA_S_SAT ((s_flags & (aia_luint)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) != 0)
+#define AIA_S_C(f) (K->f[l])
+#define AIA_S_HDT (K->hdt[l])
+#define AIA_S_OUT() (lastrel = kr)
+#define AIA_S_NSAT() (nsat = nsat + 1)
+#define AIA_S_RISE(b) (ev = ev | (b))
+#include "aia_sum_body.h"
+#include "aia_sum_body_undef.h"
+            /* 6. plant, first sub-step */
+            AIA_K_PLANT_ADVANCE(x, xo, u, adv, 0);
+            /* write the lane */
+            for (i = 0; i < N; i++) {
+                S->px[i][l] = xo[i];
+            }
+            AIA_K_STORE_S(kp) AIA_K_STORE_S(ki) AIA_K_STORE_S(kd) AIA_K_STORE_S(integ)
+            AIA_K_STORE_S(deriv) AIA_K_STORE_S(e) AIA_K_STORE_S(p_term) AIA_K_STORE_S(i_term)
+            AIA_K_STORE_S(d_term) AIA_K_STORE_S(u_unsat) AIA_K_STORE_S(u) AIA_K_STORE_S(eta)
+            AIA_K_STORE_S(prev_y) AIA_K_STORE_S(prev_e)
+            AIA_K_STORE_A(iae) AIA_K_STORE_A(ise) AIA_K_STORE_A(itae) AIA_K_STORE_A(itse)
+            AIA_K_STORE_A(pabs) AIA_K_STORE_A(psq) AIA_K_STORE_A(os) AIA_K_STORE_A(t10)
+            AIA_K_STORE_A(t90) AIA_K_STORE_A(py) AIA_K_STORE_A(maxu)
+#undef AIA_K_LOAD_C
+#undef AIA_K_LOAD_CI
+#undef AIA_K_LOAD_S
+#undef AIA_K_STORE_S
+#undef AIA_K_LOAD_A
+#undef AIA_K_STORE_A
+            S->s_flags[l] = s_flags;
+            if (FEAT & AIA_KF_PID) {
+                S->first[l] = first;
+            }
+            S->nfault[l] = nfault;
+            S->lastrel[l] = lastrel;
+            S->divrel[l] = divrel;
+            S->nsat[l] = nsat;
+            S->ev[l] = ev;
+            S->evp[l] = a_py_old;
+            /* this sample, read only for stepped lanes (traces, rise events:
+             * y is S->py, u is S->uheld); the held input of a stopped lane is
+             * never used again */
+            if (FEAT & AIA_KF_QUANT) {
+                S->tym[l] = ym;
+            }
+            S->uheld[l] = u;
+            S->adv[l] = adv;
+            S->live[l] = adv & (kr + 1 < K->nrem[l]);
         }
-        if (opts->noise_std > 0) {
-            ym = ym + (aia_real)((double)opts->noise_std * aia_gauss(&rs));
-        }
-        if (opts->y_quantum > 0) {
-            ym = opts->y_quantum * (aia_real)round((double)(ym / opts->y_quantum));
-        }
-        /* controller */
-        st = aia_ctrl_step(ctrl, r[k], ym, &u);
-        if (st < 0) {
-            return st;
-        }
-        if (st == AIA_WARN_NONFINITE_INPUT) {
-            n_faults++;
-        }
-        if (tr != NULL) {
-            if (tr->y) tr->y[k] = y;
-            if (tr->ym) tr->ym[k] = ym;
-            if (tr->u) tr->u[k] = u;
-            if (tr->kp) tr->kp[k] = ctrl->kp;
-            if (tr->ki) tr->ki[k] = ctrl->ki;
-            if (tr->kd) tr->kd[k] = ctrl->kd;
-            if (tr->eta) tr->eta[k] = ctrl->eta;
-            if (tr->i_term) tr->i_term[k] = ctrl->i_term;
-            if (tr->flags) tr->flags[k] = ctrl->flags;
-        }
-        /* summary */
-        e = r[k] - y;
-        ae = e >= 0 ? e : -e;
-        if (k > 0) {
-            aia_real tp = t - dt;
-            iae += (aia_real)0.5 * dt * (prev_abs + ae);
-            ise += (aia_real)0.5 * dt * (prev_sq + e * e);
-            itae += (aia_real)0.5 * dt * (tp * prev_abs + t * ae);
-            itse += (aia_real)0.5 * dt * (tp * prev_sq + t * e * e);
-        }
-        prev_abs = ae;
-        prev_sq = e * e;
-        dev = sgn * (y - r_final);
-        if (dev > os) {
-            os = dev;
-        }
-        if ((y - r_final > band) || (r_final - y > band)) {
-            last_out = k;
-        }
-        if (t_rise10 != t_rise10 && sgn * (y - lvl10) >= 0) {
-            t_rise10 = (k == 0) ? 0 : t - dt + dt * (lvl10 - prev_y) / (y - prev_y);
-        }
-        if (t_rise90 != t_rise90 && sgn * (y - lvl90) >= 0) {
-            t_rise90 = (k == 0) ? 0 : t - dt + dt * (lvl90 - prev_y) / (y - prev_y);
-        }
-        prev_y = y;
-        if ((u >= 0 ? u : -u) > max_u) {
-            max_u = u >= 0 ? u : -u;
-        }
-        if (ctrl->flags & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) {
-            n_sat++;
-        }
-        /* plant */
-        st = aia_plant_advance(plant, u, dt);
-        if (st != AIA_OK) {
-            return st;
-        }
-        u_held = u;
-    }
-
-    if (diverged_at >= 0) {
-        aia_trace_fill_nan(tr, diverged_at, n);
-    }
-    if (sum != NULL) {
-        sum->n_faults = n_faults;
-        sum->diverged_at = diverged_at;
-        sum->final_kp = ctrl->kp;
-        sum->final_ki = ctrl->ki;
-        sum->final_kd = ctrl->kd;
-        if (diverged_at >= 0) {
-            sum->iae = sum->ise = sum->itae = sum->itse = AIA_NAN;
-            sum->overshoot = sum->rise_time = sum->settling_time = AIA_NAN;
-            sum->final_error = sum->max_abs_u = sum->time_saturated = AIA_NAN;
-        } else {
-            aia_real fe = r[n - 1] - y;
-            sum->iae = iae;
-            sum->ise = ise;
-            sum->itae = itae;
-            sum->itse = itse;
-            sum->final_error = fe >= 0 ? fe : -fe;
-            sum->max_abs_u = max_u;
-            sum->time_saturated = (aia_real)n_sat * dt;
-            if (delta == 0) {
-                sum->overshoot = sum->rise_time = sum->settling_time = AIA_NAN;
-            } else {
-                sum->overshoot = (aia_real)100 * os / (sgn * delta);
-                sum->rise_time = t_rise90 - t_rise10;
-                if (last_out == n - 1) {
-                    sum->settling_time = AIA_NAN;
-                } else {
-                    sum->settling_time = (aia_real)(last_out + 1) * dt;
+        /* further plant sub-steps */
+        if (K->max_sub > 1) {
+            aia_lint s;
+            for (s = 1; s < K->max_sub; s++) {
+                for (l = 0; l < AIA_BLK; l++) {
+                    aia_real x[AIA_KN_TOP], xo[AIA_KN_TOP];
+                    for (i = 0; i < N; i++) {
+                        x[i] = S->px[i][l];
+                    }
+                    AIA_K_PLANT_ADVANCE(x, xo, S->uheld[l], S->adv[l] & (s < K->psub[l]), 1);
+                    for (i = 0; i < N; i++) {
+                        S->px[i][l] = xo[i];
+                    }
                 }
             }
         }
+        /* rise-time events: the interpolation of aia_sum_body.h, in scalar */
+        for (l = 0; l < AIA_BLK; l++) {
+            anyev |= S->ev[l];
+        }
+        if (anyev) {
+            for (l = 0; l < AIA_BLK; l++) {
+                const aia_real dtl = K->c_dt[l], t = tk * dtl;
+                if (S->ev[l] & 1) {
+                    S->t10[l] = AIA_RISE_TIME(k, t, dtl, K->lvl10[l], S->evp[l], S->py[l]);
+                }
+                if (S->ev[l] & 2) {
+                    S->t90[l] = AIA_RISE_TIME(k, t, dtl, K->lvl90[l], S->evp[l], S->py[l]);
+                }
+            }
+        }
+        /* traces */
+        if (K->any_trace) {
+            for (l = 0; l < K->n_lanes; l++) {
+                aia_trace *tr = K->tr[l];
+                if (tr == NULL || !S->adv[l]) {
+                    continue;
+                }
+                if (tr->y) tr->y[k] = S->py[l];
+                if (tr->ym) tr->ym[k] = (FEAT & AIA_KF_QUANT) ? S->tym[l] : S->py[l];
+                if (tr->u) tr->u[k] = S->uheld[l];
+                if (tr->kp) tr->kp[k] = S->s_kp[l];
+                if (tr->ki) tr->ki[k] = S->s_ki[l];
+                if (tr->kd) tr->kd[k] = S->s_kd[l];
+                if (tr->eta) tr->eta[k] = S->s_eta[l];
+                if (tr->i_term) tr->i_term[k] = S->s_i_term[l];
+                if (tr->flags) tr->flags[k] = (unsigned int)S->s_flags[l];
+            }
+        }
     }
-    return diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
+}
+
+/* One block from load to store; the block is a local variable (see above). */
+AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned FEAT)
+{
+    aia_blk K;
+    long k0;
+    aia_blk_load(&K, src, N);
+    for (k0 = 0; k0 < K.nmax; k0 += AIA_KCHUNK) {
+        const long k1 = (K.nmax - k0 < AIA_KCHUNK) ? K.nmax : k0 + AIA_KCHUNK;
+        aia_blk_chunk_begin(&K, k0);
+        aia_kern_steps(&K, k0, k1, N, FEAT);
+        aia_blk_chunk_end(&K, k0);
+    }
+    aia_blk_store(&K, src);
+}
+
+/* kernel variants: plant order classes AIA_KN_LOW (orders 1-3) and
+ * AIA_KN_TOP (up to 8), and two feature sets: "lean" (fixed or nonlinear
+ * adaptation, no safeguard, no PID, no quantiser: the PSO populations of the
+ * paper) and "full" (anything) */
+#define AIA_KF_LEAN (AIA_KF_ADAPT | AIA_KF_NL)
+#define AIA_KF_FULL 0xFFu
+
+#define AIA_KERNEL_DEF(name, N, FEAT)                                                    \
+    AIA_KERNEL_ATTR static void name(const aia_blk_src *src)                             \
+    {                                                                                    \
+        aia_kern_run(src, N, FEAT);                                                      \
+    }
+AIA_KERNEL_DEF(aia_kern_low_lean, AIA_KN_LOW, AIA_KF_LEAN)
+AIA_KERNEL_DEF(aia_kern_low_full, AIA_KN_LOW, AIA_KF_FULL)
+AIA_KERNEL_DEF(aia_kern_top_lean, AIA_KN_TOP, AIA_KF_LEAN)
+AIA_KERNEL_DEF(aia_kern_top_full, AIA_KN_TOP, AIA_KF_FULL)
+
+/* plant order class of an order n (0: not for the kernel) */
+static int aia_kn_class(int n)
+{
+    if (n < 1 || n > AIA_KN_TOP) {
+        return 0;
+    }
+    return n <= AIA_KN_LOW ? AIA_KN_LOW : AIA_KN_TOP;
+}
+
+/* features a lane may need (a superset of every condition its AIA_B_GATEs test) */
+static unsigned aia_lane_features(const aia_ctrl_config *c, const aia_sim_opts *o)
+{
+    unsigned f = 0;
+    if (c->deriv != AIA_DERIV_NONE) f |= AIA_KF_PID;
+    if (c->i_term_max < INFINITY) f |= AIA_KF_ILIM;
+    if (c->u_min > -INFINITY || c->u_max < INFINITY || c->slew_rate < INFINITY) f |= AIA_KF_LIMITS;
+    if (c->antiwindup == AIA_AW_BACKCALC) f |= AIA_KF_BACKCALC;
+    if (c->adapt != AIA_ADAPT_NONE) f |= AIA_KF_ADAPT;
+    if (c->adapt == AIA_ADAPT_NONLINEAR) f |= AIA_KF_NL;
+    if (c->leakage > 0) f |= AIA_KF_LEAK;
+    if (o->y_quantum > 0) f |= AIA_KF_QUANT;
+    /* a NaN in a field the gates test: take every path (the lane's own
+     * conditions then decide, as in the scalar code) */
+    if (c->i_term_max != c->i_term_max || c->u_min != c->u_min || c->u_max != c->u_max ||
+        c->slew_rate != c->slew_rate || c->leakage != c->leakage) {
+        f = AIA_KF_FULL;
+    }
+    return f;
+}
+
+/* May the kernel take this run?  (otherwise aia_sim_run, which also
+ * reports its errors) */
+static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_sim_opts *o)
+{
+    return aia_sim_opts_check(o) == AIA_OK && c->initialised == AIA_CTRL_MAGIC &&
+           c->cfg.dt == o->dt && p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
+           p->m.lss.substeps >= 1 && o->noise_std == 0 && o->delay_samples == 0;
+}
+
+static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
+{
+    const int lean = (feat & ~AIA_KF_LEAN) == 0;
+    if (cls == AIA_KN_LOW) {
+        if (lean) {
+            aia_kern_low_lean(src);
+        } else {
+            aia_kern_low_full(src);
+        }
+    } else {
+        if (lean) {
+            aia_kern_top_lean(src);
+        } else {
+            aia_kern_top_full(src);
+        }
+    }
+#ifdef AIA_KERNEL_CLONES
+    if (__builtin_cpu_supports("avx")) {
+        aia_avx_upper_clear();
+    }
+#endif
+}
+
+/* Step a collected block: the kernel, or one by one if it holds few runs. */
+static void aia_blk_flush(aia_blk_src *src, int cls, unsigned feat)
+{
+    int l;
+    if (src->n_lanes >= AIA_BLK_MIN) {
+        aia_blk_dispatch(src, cls, feat);
+    } else {
+        /* a block costs AIA_BLK lanes whatever it holds: a few runs are
+         * faster one by one (same results) */
+        for (l = 0; l < src->n_lanes; l++) {
+            (void)aia_sim_run(src->c[l], src->p[l], src->o[l], src->r[l], src->tr[l], src->s[l]);
+        }
+    }
+    src->n_lanes = 0;
 }
 
 aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
@@ -254,20 +1238,57 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
                          const aia_real *r, size_t r_stride,
                          aia_trace *traces, aia_summary *sums)
 {
+    /* one block under construction per plant order class */
+    aia_blk_src src[2];
+    unsigned feat[2] = {0, 0};
+    aia_status ret = AIA_OK;
     size_t i;
+    int b;
+
     if (n_runs == 0) {
         return AIA_OK;
     }
     if (ctrls == NULL || plants == NULL || opts == NULL || r == NULL) {
         return AIA_ERR_NULL;
     }
+    for (b = 0; b < 2; b++) {
+        src[b].n_lanes = 0;
+        src[b].shared_r = r_stride == 0;
+    }
+    /* In index order: a run the kernel does not take is stepped at once by
+     * aia_sim_run; the others are collected into blocks, stepped when full.
+     * The first error stops the batch; the runs before it (in pending blocks
+     * too) are completed, the runs after it are not touched. */
     for (i = 0; i < n_runs; i++) {
         const aia_sim_opts *o = opts + i * opts_stride;
-        aia_status st = aia_sim_run(&ctrls[i], &plants[i], o, r + i * r_stride,
-                                    traces ? &traces[i] : NULL, sums ? &sums[i] : NULL);
-        if (st < 0) {
-            return st;
+        aia_blk_src *q;
+        if (!aia_kernel_eligible(&ctrls[i], &plants[i], o)) {
+            ret = aia_sim_run(&ctrls[i], &plants[i], o, r + i * r_stride,
+                              traces ? &traces[i] : NULL, sums ? &sums[i] : NULL);
+            if (ret < 0) {
+                break;
+            }
+            ret = AIA_OK;
+            continue;
+        }
+        b = aia_kn_class(plants[i].m.lss.n) == AIA_KN_LOW ? 0 : 1;
+        q = &src[b];
+        feat[b] |= aia_lane_features(&ctrls[i].cfg, o);
+        q->c[q->n_lanes] = &ctrls[i];
+        q->p[q->n_lanes] = &plants[i];
+        q->o[q->n_lanes] = o;
+        q->r[q->n_lanes] = r + i * r_stride;
+        q->tr[q->n_lanes] = traces ? &traces[i] : NULL;
+        q->s[q->n_lanes] = sums ? &sums[i] : NULL;
+        if (++q->n_lanes == AIA_BLK) {
+            aia_blk_flush(q, b == 0 ? AIA_KN_LOW : AIA_KN_TOP, feat[b]);
+            feat[b] = 0;
         }
     }
-    return AIA_OK;
+    for (b = 0; b < 2; b++) {
+        if (src[b].n_lanes > 0) {
+            aia_blk_flush(&src[b], b == 0 ? AIA_KN_LOW : AIA_KN_TOP, feat[b]);
+        }
+    }
+    return ret;
 }

@@ -1,0 +1,24 @@
+/* Private: forget the accessor macros of aia_ctrl_body.h (no include guard). */
+#undef AIA_B_CF
+#undef AIA_B_ST
+#undef AIA_B_R
+#undef AIA_B_Y
+#undef AIA_B_FIRST
+#undef AIA_B_LIVE
+#undef AIA_B_SQRT_EMAX
+#undef AIA_B_GATE
+#undef AIA_B_FLAGS_T
+#undef AIA_B_BOOL
+#undef AIA_B_COMMIT
+#undef AIA_B_SET
+#undef AIA_B_COUNT
+#undef AIA_B_UOUT
+#undef AIA_B_FAULT
+#undef AIA_B_FINITE
+#undef AIA_B_ELIM
+#undef AIA_B_DZ
+#undef AIA_B_TT
+#undef AIA_B_DU
+#undef AIA_B_AND
+#undef AIA_B_OR
+#undef AIA_B_COSH
