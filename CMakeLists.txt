@@ -24,10 +24,17 @@ file(GLOB AIACTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/
 # conditions into selects (if-conversion) needs -fno-trapping-math, which only
 # lets the compiler evaluate floating-point operations that may raise an
 # exception flag unconditionally: every result is the same IEEE value
-# (unlike -ffast-math, which is never used).  See docs/performance.md.
+# (unlike -ffast-math, which is never used).  The file is also compiled
+# without LTO: it needs no cross-file inlining (the controller sample is
+# included into it), and its code then no longer depends on the options of
+# the final link (with LTO they are merged, -ftrapping-math wins, and an -O2
+# link halves the speed of aia_sim_run), and with -fno-semantic-interposition
+# (in -fPIC code, calls between its global functions may then be inlined;
+# 7 % of aia_sim_run).  All three are value-safe.  See docs/performance.md.
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/core/src/aia_sim.c
-                              PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+  set_source_files_properties(
+    ${CMAKE_CURRENT_SOURCE_DIR}/core/src/aia_sim.c
+    PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-lto;-fno-semantic-interposition")
 endif()
 
 # Link-time optimisation lets the simulator inline the controller step and the

@@ -111,17 +111,25 @@ AIA_INLINE aia_real aia_round_away(aia_real v)
 {
 #if AIA_REAL_IS_FLOAT
     const float big = 8388608.0f; /* 2^23 */
+    const uint32_t sign = UINT32_C(0x80000000);
     const float av = fabsf(v);
     float f = (av + big) - big;
+    uint32_t fb, vb;
     f = (f - av == -0.5f) ? f + 1.0f : f;
-    return av < big ? copysignf(f, v) : v;
 #else
     const double big = 4503599627370496.0; /* 2^52 */
+    const uint64_t sign = UINT64_C(0x8000000000000000);
     const double av = fabs(v);
     double f = (av + big) - big;
+    uint64_t fb, vb;
     f = (f - av == -0.5) ? f + 1.0 : f;
-    return av < big ? copysign(f, v) : v;
 #endif
+    /* copysign(f, v) for f >= +0, with bits (a call would block if-conversion) */
+    memcpy(&fb, &f, sizeof fb);
+    memcpy(&vb, &v, sizeof vb);
+    fb |= vb & sign;
+    memcpy(&f, &fb, sizeof f);
+    return av < big ? f : v;
 }
 
 /* Rise time interpolation between samples k-1 and k (aia_sim.h). */
@@ -566,7 +574,7 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
  * (AIA_KF_*: work no lane of the block needs is left out at compile time),
  * and, with GCC on x86-64, cloned for AVX-512F, AVX2 and the baseline with
  * an ifunc (target_clones): the same IEEE operations on wider vectors.
- * Stack: one aia_blk (24 KB in double, 12 KB in float, AIA_BLK = 16).
+ * Stack: one aia_blk (24 KB in double, 25 KB in float).
  */
 #if AIA_REAL_IS_FLOAT
 typedef int32_t aia_lint; /* lane integers as wide as aia_real: one vector type */
@@ -583,8 +591,14 @@ typedef uint64_t aia_rbits;
 /* samples per kernel chunk: the lane counters stay far from overflow */
 #define AIA_KCHUNK 1048576L
 
+/* lanes of a block: two AVX-512 vectors of aia_real (independent work for
+ * the out-of-order core; more lanes measured no faster) */
 #ifndef AIA_BLK
+#if AIA_REAL_IS_FLOAT
+#define AIA_BLK 32
+#else
 #define AIA_BLK 16
+#endif
 #endif
 /* fewer runs than this in a block take aia_sim_run instead */
 #define AIA_BLK_MIN 5
@@ -926,6 +940,22 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             }
         }
 
+        /* 2. the quantised measurement of this sample, in a loop of its own
+         * (the plant output is computed again below, with the same
+         * operations; in the main loop GCC would not if-convert it) */
+        if (FEAT & AIA_KF_QUANT) {
+            for (l = 0; l < AIA_BLK; l++) {
+                const aia_real q = K->yq[l], uh = S->uheld[l];
+                aia_real a = 0, y, qv;
+                for (i = 0; i < N; i++) {
+                    a += K->pC[i][l] * S->px[i][l];
+                }
+                y = a + K->pD[l] * uh;
+                qv = q * aia_round_away(y / (q > 0 ? q : (aia_real)1));
+                S->tym[l] = (q > 0) ? qv : y;
+            }
+        }
+
         for (l = 0; l < AIA_BLK; l++) {
 #define AIA_K_LOAD_C(f) const aia_real c_##f = K->c_##f[l];
 #define AIA_K_LOAD_CI(f) const aia_lint c_##f = K->c_##f[l];
@@ -976,13 +1006,8 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
                 divrel = (live & div) ? kr : divrel;
                 adv = live & !div;
             }
-            /* 2. sensor: quantiser */
-            ym = y;
-            if (FEAT & AIA_KF_QUANT) {
-                const aia_real q = K->yq[l];
-                const aia_real qv = q * aia_round_away(ym / (q > 0 ? q : (aia_real)1));
-                ym = (q > 0) ? qv : ym;
-            }
+            /* 2. sensor: quantiser (computed by the loop above) */
+            ym = (FEAT & AIA_KF_QUANT) ? S->tym[l] : y;
             /* 3. controller */
 #define AIA_B_CF(f) (c_##f)
 #define AIA_B_ST(f) (s_##f)
@@ -1064,9 +1089,6 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             /* this sample, read only for stepped lanes (traces, rise events:
              * y is S->py, u is S->uheld); the held input of a stopped lane is
              * never used again */
-            if (FEAT & AIA_KF_QUANT) {
-                S->tym[l] = ym;
-            }
             S->uheld[l] = u;
             S->adv[l] = adv;
             S->live[l] = adv & (kr + 1 < K->nrem[l]);
