@@ -600,8 +600,10 @@ typedef uint64_t aia_rbits;
 #define AIA_BLK 16
 #endif
 #endif
-/* fewer runs than this in a block take aia_sim_run instead */
+/* fewer runs than this in a block, or runs all shorter than this, take
+ * aia_sim_run instead */
 #define AIA_BLK_MIN 5
+#define AIA_BLK_MIN_STEPS 16
 #if AIA_MAX_ORDER < 8
 #define AIA_KN_TOP AIA_MAX_ORDER
 #else
@@ -1239,15 +1241,23 @@ static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
 #endif
 }
 
-/* Step a collected block: the kernel, or one by one if it holds few runs. */
+/* Step a collected block: the kernel, or one by one if it holds few or
+ * short runs. */
 static void aia_blk_flush(aia_blk_src *src, int cls, unsigned feat)
 {
+    long nmax = 0;
     int l;
-    if (src->n_lanes >= AIA_BLK_MIN) {
+    for (l = 0; l < src->n_lanes; l++) {
+        if (src->o[l]->n_steps > nmax) {
+            nmax = src->o[l]->n_steps;
+        }
+    }
+    if (src->n_lanes >= AIA_BLK_MIN && nmax >= AIA_BLK_MIN_STEPS) {
         aia_blk_dispatch(src, cls, feat);
     } else {
-        /* a block costs AIA_BLK lanes whatever it holds: a few runs are
-         * faster one by one (same results) */
+        /* a block costs AIA_BLK lanes whatever it holds, and about 2 us to
+         * set up: a few runs, or runs of a few samples, are faster one by one
+         * (same results) */
         for (l = 0; l < src->n_lanes; l++) {
             (void)aia_sim_run(src->c[l], src->p[l], src->o[l], src->r[l], src->tr[l], src->s[l]);
         }
