@@ -199,7 +199,8 @@ aia_status aia_ctrl_set_last_output(aia_ctrl *c, aia_real u);
 /** eta(e) of the nonlinear gain for a given error (pure function, for plots and tests). */
 aia_real aia_nonlinear_eta(aia_real e, aia_real k_n, aia_real e_max, int clip_rule);
 
-/** cosh used by the controller: a branch-free exp-based cosh, within 2 ulp of libm. */
+/** cosh used by the controller: exp(+-r) from even/odd Estrin polynomials, no division, within 2 ulp of libm
+ *  (the batch kernel evaluates the same formula without branches; same values). */
 aia_real aia_cosh(aia_real x);
 
 #ifdef __cplusplus
