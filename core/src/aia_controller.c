@@ -227,16 +227,8 @@ aia_status aia_ctrl_step(aia_ctrl *c, aia_real r, aia_real y, aia_real *u_out)
 #define AIA_B_R r
 #define AIA_B_Y y
 #define AIA_B_FIRST (c->n_steps == 0)
-#define AIA_B_LIVE 1
 #define AIA_B_SQRT_EMAX AIA_SQRT(cfg->e_max)
-#define AIA_B_FINITE(x) isfinite(x)
-#define AIA_B_COSH(x) aia_cosh_scalar(x)
-#define AIA_B_GATE(feature, cond) (cond)
-#define AIA_B_FLAGS_T unsigned int
-#define AIA_B_BOOL int
-#define AIA_B_AND(a, b) ((a) && (b))
-#define AIA_B_OR(a, b) ((a) || (b))
-#define AIA_B_COMMIT(ok) if (ok)
+#include "aia_ctrl_body_scalar.h"
 #define AIA_B_SET(f, v) (c->f = (v))
 #define AIA_B_COUNT(ok, bad)                                                             \
     do {                                                                                 \

@@ -348,16 +348,8 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
 #define AIA_B_R r[k]
 #define AIA_B_Y ym
 #define AIA_B_FIRST (s_n_steps == 0)
-#define AIA_B_LIVE 1
 #define AIA_B_SQRT_EMAX AIA_SQRT(cf.e_max)
-#define AIA_B_FINITE(x) isfinite(x)
-#define AIA_B_COSH(x) aia_cosh_scalar(x)
-#define AIA_B_GATE(feature, cond) (cond)
-#define AIA_B_FLAGS_T unsigned int
-#define AIA_B_BOOL int
-#define AIA_B_AND(a, b) ((a) && (b))
-#define AIA_B_OR(a, b) ((a) || (b))
-#define AIA_B_COMMIT(ok) if (ok)
+#include "aia_ctrl_body_scalar.h"
 #define AIA_B_SET(f, v) (s_##f = (v))
 #define AIA_B_COUNT(ok, bad)                                                             \
     do {                                                                                 \
