@@ -321,12 +321,8 @@ def test_cli_verb(tmp_path: Path) -> None:
     toml = tmp_path / "tuned.toml"
     toml.write_text('[simulation]\ndt = 0.01\n[controller]\ntype = "aia"\n')
     out = tmp_path / "h" / "aiactl_params.h"
-    try:
-        parser, handlers = cli.build_parser()
-    except Exception as exc:  # pragma: no cover - the CLI is another module's business
-        pytest.skip(f"aiactl.cli.build_parser unavailable: {exc}")
-    if "export" not in handlers:
-        pytest.skip("the CLI does not wire `aiactl export` yet")
+    parser, handlers = cli.build_parser()
+    assert "export" in handlers
     assert cli.main(["export", "--config", str(toml), "--out", str(out)]) == 0
     assert out.is_file()
     assert cli.main(["export", "--config", str(tmp_path / "nope.toml"), "--out", str(out)]) == 2

@@ -219,10 +219,9 @@ def test_cli_reproduce_quick(tmp_path, capsys):
 
 
 def test_installed_table3_hook_integrates(tmp_path):
-    """The real tuning helper, if installed, returns rows the report can use (quick, hardware)."""
+    """The real tuning helper returns rows the report can use (quick, hardware)."""
     from aiactl.reproduce import reproduce, table3_function
-    if table3_function() is None:
-        pytest.skip("aiactl.tune.table3 is not installed")
+    assert table3_function() is not None
     out = tmp_path / "t3"
     rr = reproduce(settings=("hardware",), out=out, quick=True, grid=False, sensitivity=False)
     assert rr.failures == ()
