@@ -48,13 +48,13 @@ def _write(tmp_path: Path, text: str, name: str = "exp.toml") -> Path:
 def test_paper_files_are_found_and_cover_the_settings():
     names = {p.name for p in FILES}
     assert {"table1-paper.toml", "table1-hardware.toml", "table1-physics.toml"} <= names
-    settings = {load_experiment(p, require_plant=False).setting for p in FILES}
+    settings = {load_experiment(p).setting for p in FILES}
     assert settings == {"paper", "hardware", "physics", "identified"}
 
 
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
 def test_each_experiment_file_loads_and_validates(path):
-    exp = load_experiment(path, require_plant=False)
+    exp = load_experiment(path)
     assert isinstance(exp, Experiment)
     assert exp.controllers and len(set(exp.labels)) == len(exp.labels)
     # every parameter is written out in the paper's files
@@ -135,15 +135,11 @@ def test_missing_file(tmp_path):
         load_experiment(tmp_path / "nope.toml")
 
 
-def test_physics_plant_error_is_recorded_not_raised(tmp_path):
+def test_bad_physics_plant_names_the_key(tmp_path):
     text = MINIMAL.replace('setting = "paper"', 'setting = "physics"').replace(
         'kind = "preset"\npreset = "ipa-paper"', 'kind = "pneumatic"\npreset = "no-such-preset"')
     p = _write(tmp_path, text)
-    exp = load_experiment(p, require_plant=False)
-    assert exp.plant is None and exp.plant_error
-    res = run_experiment(exp)
-    assert res.skipped and not res.rows
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"\[plant\].*preset must be one of"):
         load_experiment(p)
 
 

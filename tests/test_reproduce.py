@@ -173,14 +173,11 @@ def test_refuses_foreign_folder(tmp_path):
     assert (tmp_path / "mine.txt").read_text() == "keep me"
 
 
-def test_physics_setting_skipped_with_note_and_table3_hook(tmp_path, monkeypatch):
+def test_table3_hook_rows_reach_the_report(tmp_path, monkeypatch):
     import aiactl.reproduce as rp
     exps = tmp_path / "exps"
     exps.mkdir()
     shutil.copy(PAPER_DIR / "table1-hardware.toml", exps)
-    text = (PAPER_DIR / "table1-physics.toml").read_text()
-    text = text.replace('preset = "default"', 'preset = "not-built-yet"')
-    (exps / "table1-physics.toml").write_text(text)
     calls = []
 
     def fake_table3(experiment, *, quick):
@@ -190,17 +187,25 @@ def test_physics_setting_skipped_with_note_and_table3_hook(tmp_path, monkeypatch
 
     monkeypatch.setattr(rp, "table3_function", lambda: fake_table3)
     out = tmp_path / "out"
-    rr = rp.reproduce(settings=("hardware", "physics"), experiments=exps, out=out, quick=True, grid=False)
+    rp.reproduce(settings=("hardware",), experiments=exps, out=out, quick=True, grid=False)
     assert calls == [("table1-hardware", True)]
-    phys = [r for r in rr.results if r.experiment.setting == "physics"][0]
-    assert phys.skipped and "plant unavailable" in phys.skipped
-    md = (out / "report.md").read_text()
-    assert "**Skipped.**" in md and "table1-physics.toml" in md
     assert (out / "tables" / "hardware" / "table3.csv").is_file()
     doc = json.loads((out / "results.json").read_text())
     keys = {v["key"] for v in doc["settings"]["table1-hardware"]["verdicts"]}
     assert {"table3_pso_pi", "table3_pso_aia"} <= keys
-    assert doc["summary"]["rows"][0]["physics"] == "skipped"
+
+
+def test_bad_physics_plant_is_an_error_and_writes_nothing(tmp_path):
+    import aiactl.reproduce as rp
+    exps = tmp_path / "exps"
+    exps.mkdir()
+    shutil.copy(PAPER_DIR / "table1-hardware.toml", exps)
+    text = (PAPER_DIR / "table1-physics.toml").read_text().replace('preset = "default"', 'preset = "not-a-preset"')
+    (exps / "table1-physics.toml").write_text(text)
+    out = tmp_path / "out"
+    with pytest.raises(ConfigError, match=r"table1-physics.toml:\d+: \[plant\].*preset"):
+        rp.reproduce(settings=("hardware", "physics"), experiments=exps, out=out, quick=True, grid=False)
+    assert not out.exists()
 
 
 def test_cli_reproduce_quick(tmp_path, capsys):

@@ -78,7 +78,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .controllers import CONTROLLER_TYPES, AIA, NonlinearAIA, controller_from_toml
-from .errors import AiactlError, ConfigError
+from .errors import ConfigError
 from .references import reference_from_toml
 from .simulate import Response, Sensor, simulate_batch
 
@@ -336,7 +336,6 @@ class Experiment:
     precision: str
     plant_table: Mapping[str, Any]
     plant: Any
-    plant_error: str | None
     reference: Any
     sensor: Sensor
     controllers: tuple[ControllerEntry, ...]
@@ -416,17 +415,13 @@ def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
 
 # --------------------------------------------------------------------------- loading
 
-def load_experiment(path: str | Path, *, require_plant: bool = True) -> Experiment:
+def load_experiment(path: str | Path) -> Experiment:
     """Read and validate an experiment file.
 
     Parameters
     ----------
     path : str or Path
         The TOML file.
-    require_plant : bool
-        If False, a plant that cannot be built (e.g. the physics plant is not
-        available in this installation) is recorded in ``plant_error`` instead
-        of raising; everything else is still validated.
 
     Returns
     -------
@@ -442,11 +437,10 @@ def load_experiment(path: str | Path, *, require_plant: bool = True) -> Experime
     p = Path(path)
     text = read_text(p, "experiment file")
     doc = loads(text, str(p))
-    return parse_experiment(doc, str(p), text, require_plant=require_plant)
+    return parse_experiment(doc, str(p), text)
 
 
-def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text: str = "",
-                     *, require_plant: bool = True) -> Experiment:
+def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text: str = "") -> Experiment:
     """Validate a parsed experiment document (see :func:`load_experiment`)."""
     loc = _Locator(text, source)
     extra = [k for k in doc if k not in _TOP_TABLES]
@@ -504,19 +498,8 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
     plant_table = doc["plant"]
     if not isinstance(plant_table, Mapping):
         raise ConfigError("must be a table", loc.where("plant"))
-    plant, plant_error = None, None
     from .plants import plant_from_toml
-    try:
-        plant = plant_from_toml(plant_table, loc.where("plant"))
-    except ConfigError as exc:
-        if require_plant or plant_table.get("kind") != "pneumatic":
-            raise
-        plant_error = str(exc)
-    except (ImportError, AttributeError, NotImplementedError, AiactlError) as exc:
-        msg = f"the plant cannot be built in this installation ({type(exc).__name__}: {exc})"
-        if require_plant:
-            raise ConfigError(msg, loc.where("plant")) from None
-        plant_error = msg
+    plant = plant_from_toml(plant_table, loc.where("plant"))
 
     # [reference]
     if "reference" not in doc:
@@ -676,7 +659,7 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
         name=name, title=title, setting=setting, description=description, assumptions=assumptions,
         dt=dt, t_end=t_end, substeps=int(sub), settle_band=band, ess=ess, ess_window=ess_window,
         diverge_limit=diverge_limit, precision=precision, plant_table=dict(plant_table), plant=plant,
-        plant_error=plant_error, reference=reference, sensor=sensor, controllers=tuple(entries),
+        reference=reference, sensor=sensor, controllers=tuple(entries),
         sensitivity=sens, grid=grid, quick=quick, source=source, text=text, implicit=tuple(implicit),
     )
 
@@ -834,8 +817,6 @@ class SettingResult:
     grid : GridResult or None
     timings : dict
         Wall-clock seconds per stage.
-    skipped : str or None
-        Why the experiment was not run (the rest is then empty).
     """
 
     experiment: Experiment
@@ -844,7 +825,6 @@ class SettingResult:
     variants: tuple[Variant, ...] = ()
     grid: GridResult | None = None
     timings: Mapping[str, float] = field(default_factory=dict)
-    skipped: str | None = None
 
     def row(self, label: str) -> Row:
         """The main row of a controller."""
@@ -964,10 +944,7 @@ def run_experiment(exp: Experiment, *, sensitivity: bool = True, grid: bool = Tr
     Returns
     -------
     SettingResult
-        ``skipped`` is set (and nothing run) when the plant is unavailable.
     """
-    if exp.plant is None:
-        return SettingResult(exp, skipped=exp.plant_error or "the plant is not available")
     tick = tick or (lambda s: None)
     timings: dict[str, float] = {}
     cfgs = [c.config for c in exp.controllers]
@@ -1136,7 +1113,7 @@ def add_cli(subparsers: Any) -> None:
 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
     """Handler of ``aiactl run``; returns the exit code (1 if a run diverged)."""
-    exp = load_experiment(args.file, require_plant=True)
+    exp = load_experiment(args.file)
     if getattr(args, "quick", False):
         exp = exp.with_quick()
     do_sens = not getattr(args, "no_sensitivity", False) and exp.sensitivity is not None

@@ -6,8 +6,7 @@ For each setting (``paper``: the idealised loop the paper describes;
 ``experiments/paper/`` are loaded and run (:func:`aiactl.experiment.run_experiment`):
 Table 1 and 2 side by side with the paper's numbers, the sensitivity sweeps,
 the nonlinear-gain grid, the figures, and the verdicts on the paper's claims
-(:mod:`aiactl.report.verdicts`).  A setting whose plant cannot be built (the
-physics plant while it is not available) is skipped with a note in the report.
+(:mod:`aiactl.report.verdicts`).
 
 Table 3 (PSO) hook
 ------------------
@@ -30,7 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from . import __version__
-from .errors import AiactlError, ConfigError
+from .errors import ConfigError
 from .experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, list_experiments, load_experiment,
                          run_experiment)
 
@@ -49,7 +48,7 @@ class ReproduceResult:
     Attributes
     ----------
     results : tuple of SettingResult
-        One per experiment file run (or skipped).
+        One per experiment file run.
     table3 : dict
         Experiment name -> rows from the Table 3 hook (or None).
     table3_notes : dict
@@ -74,10 +73,10 @@ class ReproduceResult:
 def select_experiments(folder: str | Path, settings: Sequence[str]) -> list[Experiment]:
     """Experiment files of ``folder`` whose setting is in ``settings``, in the order of ``settings``.
 
-    Files are validated completely; a plant that cannot be built is recorded
-    (``plant_error``) rather than raised, so that setting can be skipped.
+    Files are validated completely; a plant that cannot be built raises, like
+    any other error in the file.
     """
-    exps = [load_experiment(p, require_plant=False) for p in list_experiments(folder)]
+    exps = [load_experiment(p) for p in list_experiments(folder)]
     out = []
     for s in settings:
         out += [e for e in exps if e.setting == s]
@@ -144,19 +143,8 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
     failures: list[str] = []
     for exp in exps:
         e = exp.with_quick() if quick else exp
-        if e.plant is None:
-            results.append(SettingResult(e, skipped=f"plant unavailable: {e.plant_error}"))
-            tick("skip")
-            continue
-        try:
-            res = run_experiment(e, sensitivity=sensitivity, grid=grid, tick=tick)
-        except (AiactlError, ImportError, NotImplementedError, ArithmeticError) as exc:
-            if e.setting not in ("physics", "identified"):
-                raise
-            res = SettingResult(e, skipped=f"the physics plant failed: {type(exc).__name__}: {exc}")
+        res = run_experiment(e, sensitivity=sensitivity, grid=grid, tick=tick)
         results.append(res)
-        if res.skipped:
-            continue
         if not table3:
             notes[e.name] = "Not run (--no-table3)."
             continue
@@ -203,7 +191,7 @@ def add_cli(subparsers: Any) -> None:
         "reproduce", help="reproduce the paper's tables and figures, with verdicts",
         description="Run the paper's experiments (experiments/paper/*.toml) in each setting — paper "
         "(idealised), hardware (10 ms control, limited valve, 0.01 mm sensor), physics (nonlinear "
-        "pneumatic plant; skipped while unavailable) — and write report.md, a self-contained "
+        "pneumatic plant), identified (the physics plant identified the paper's way) — and write report.md, a self-contained "
         "report.html, CSV/JSON of every table, traces and figures into --out.  Prints Table 1 beside "
         "the paper's numbers and the verdicts.  Re-running gives identical numbers.")
     p.add_argument("--out", default="results", metavar="DIR", help="results folder (default: results/); "
@@ -246,9 +234,6 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     else:
         emit(rr.text)
         emit("")
-        for res in rr.results:
-            if res.skipped:
-                emit(f"note: setting '{res.experiment.setting}' skipped: {res.skipped}")
         emit(f"report: {Path(args.out) / 'report.html'} (and report.md, results.json, tables/, figures/, traces/)")
         emit(f"finished in {rr.runtime:.1f} s (aiactl {__version__})")
     for f in rr.failures:

@@ -270,7 +270,7 @@ def fig_grid(g: Any, title: str) -> Any:
 
 def setting_figures(res: Any) -> dict[str, tuple[bytes, bytes]]:
     """All figures of one :class:`~aiactl.experiment.SettingResult`: name -> (png, svg)."""
-    if res.skipped or not res.responses:
+    if not res.responses:
         return {}
     exp = res.experiment
     unit = getattr(exp.plant, "output_unit", "mm")

@@ -347,8 +347,6 @@ def table3_verdicts(rows3: Sequence[Mapping[str, Any]] | None, nonl_row: Any | N
 
 def setting_verdicts(res: Any, table3_rows: Sequence[Mapping[str, Any]] | None = None) -> list[Verdict]:
     """All verdicts for one setting's result (:class:`aiactl.experiment.SettingResult`)."""
-    if res.skipped:
-        return []
     entries = res.experiment.controllers
     ro = roles(entries)
     ours = _values_from_rows(res.rows)

@@ -160,8 +160,6 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
     """Every table of one setting, keyed by file name."""
     exp = res.experiment
     out: dict[str, Table] = {}
-    if res.skipped:
-        return out
     paper = {c.label: c.paper for c in exp.controllers}
     cells = {(c["label"], c["metric"]): c for c in table1_cells(res.rows, exp.controllers)}
     rows = []
@@ -303,7 +301,7 @@ def summary_table(results: Sequence[Any], verdicts: Mapping[str, Sequence[Verdic
         row: dict[str, Any] = {"claim": text}
         for r in results:
             vs = {v.key: v for v in verdicts.get(r.experiment.name, ())}
-            row[r.experiment.setting] = ("skipped" if r.skipped else vs[key].verdict if key in vs else "n/a")
+            row[r.experiment.setting] = vs[key].verdict if key in vs else "n/a"
         rows.append(row)
     return Table("summary", "Which of the paper's claims survive in each setting", tuple(cols), tuple(rows))
 
@@ -316,10 +314,6 @@ def _setting_blocks(res: Any, tables: Mapping[str, Table], figs: Mapping[str, st
     blocks: list[Block] = [Heading(level, f"Setting “{exp.setting}”: {exp.title}")]
     if exp.description:
         blocks.append(Para(exp.description.replace("\n", " ")))
-    if res.skipped:
-        blocks.append(Para(f"**Skipped.** {res.skipped}. The experiment file `{Path(exp.source).name}` is "
-                           "ready; the setting runs as soon as its plant can be built."))
-        return blocks
     s = exp.sensor
     blocks.append(Bullets((
         f"experiment file: `{Path(exp.source).name}` (copied to `experiments/`)",
@@ -455,14 +449,11 @@ def write_results(results: Sequence[Any], out: str | Path, *, command: str, quic
                 files.append(f"traces/{name}/{s}.csv")
             body += _setting_blocks(res, tables, figs, pngs, table3_notes.get(exp.name))
             per_setting[exp.name] = {
-                "experiment": exp.describe(), "skipped": res.skipped,
+                "experiment": exp.describe(),
                 "tables": {k: t.to_json() for k, t in tables.items()},
                 "verdicts": [v.as_dict() for v in verdicts],
             }
             text.append(f"== {exp.title} [{exp.setting}] ==")
-            if res.skipped:
-                text.append(f"skipped: {res.skipped}")
-                continue
             text.append(tables["table1"].to_text())
             if "table2" in tables:
                 text.append(tables["table2"].to_text())
