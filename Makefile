@@ -2,6 +2,9 @@
 #   make reproduce   set everything up, then run `aiactl reproduce` (report in results/)
 #   make test        set everything up, then run every test (C float + double, pytest)
 #   make bench       the benchmarks (tables printed, JSON in build/bench/)
+#   make lock        regenerate requirements/lock.txt from pyproject.toml (uv pip compile)
+#   make test-latest the Python tests against the newest releases pyproject.toml allows;
+#                    reports drift from the lock, never fails (build/latest/drift.txt)
 
 PYTHON ?= python3
 VENV   ?= .venv
@@ -11,7 +14,10 @@ CMAKE  ?= cmake
 GEN    := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 OUT    ?= results
 
-.PHONY: all setup reproduce test test-c test-py bench clean
+LOCK    = requirements/lock.txt
+UV_VERSION = 0.13.15
+
+.PHONY: all setup reproduce test test-c test-py test-latest bench lock clean
 
 all: test
 
@@ -19,12 +25,30 @@ all: test
 # and the test dependencies.  Re-run whenever sources change: pip rebuilds.
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
+	@# pip itself comes from the lock (setup)
 
+# Every Python dependency of build, run, test, docs and bench comes from the lock, with hashes;
+# pyproject.toml keeps ranges for people who `pip install` the package.
 setup: $(VENV)/bin/python
-	$(PY) -m pip install -q "scikit-build-core>=0.10" "cffi>=1.16" "numpy>=1.26" "scipy>=1.11" \
-	    "matplotlib>=3.8" "pytest>=7.4" "control>=0.10"
-	$(PY) -m pip install -q --no-build-isolation ".[test]"
+	$(PY) -m pip install -q --require-hashes -r $(LOCK)
+	$(PY) -m pip install -q --no-build-isolation --no-deps .
+
+# The lock: universal (every platform and Python >= 3.11), hashes, all extras and the build
+# requirements (requirements/build.in).  uv is pinned so that the lock is made the same way.
+lock: $(VENV)/bin/python
+	$(PY) -m pip install -q "uv==$(UV_VERSION)"
+	$(VENV)/bin/uv pip compile pyproject.toml requirements/build.in --all-extras --universal \
+	    --python-version 3.11 --generate-hashes --custom-compile-command "make lock" -o $(LOCK)
+
+# The newest releases pyproject.toml allows, in a venv of their own: drift is reported
+# (versions that differ from the lock, and the tests that fail with them), main is not failed.
+test-latest:
+	$(PYTHON) -m venv .venv-latest
+	.venv-latest/bin/python -m pip install -q --upgrade pip
+	.venv-latest/bin/python -m pip install -q --upgrade "scikit-build-core>=0.10" "cffi>=1.16"
+	.venv-latest/bin/python -m pip install -q --upgrade --upgrade-strategy eager --no-build-isolation ".[test]"
+	.venv-latest/bin/python tools/drift.py --lock $(LOCK) --out build/latest -- \
+	    .venv-latest/bin/python -m pytest -q tests
 
 reproduce: setup
 	$(AIACTL) reproduce --out $(OUT)
@@ -50,4 +74,4 @@ bench: setup build/double/CMakeCache.txt
 	$(PY) bench/run_all.py
 
 clean:
-	rm -rf build $(OUT)
+	rm -rf build $(OUT) .venv-latest
