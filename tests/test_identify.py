@@ -17,7 +17,8 @@ Tolerances (and the worst value seen over 8 noise seeds while they were set):
   fit >= true-model fit - 8 points (-6.6): the validation segment is the nearly flat
   tail of the step, so its fit % is dominated by the noise; DC gain unreliable.
 * always with noise: the estimation cost is <= the cost of the true parameters
-  (the output-error optimum was found, not a worse local minimum).
+  (the output-error optimum was found, not a worse local minimum), within COST_RTOL = 1e-6,
+  and it is the best of the global search's refined starts.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
+from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
 from aiactl import identify as ident
 from aiactl.identify import DataError, IOData
 
@@ -40,6 +42,9 @@ POLES = np.sort_complex(np.roots(DEN).astype(complex))
 ZEROS = np.sort_complex(np.roots(NUM).astype(complex))
 K_DC = NUM[-1] / DEN[-1]
 DT = 0.01
+#: Relative tolerance on output-error costs: rounding of the criterion (sums of ~1e3 squares
+#: of order-one numbers, recomputed from the returned coefficients) is far below it.
+COST_RTOL = 1e-6
 
 
 def true_sim(u: np.ndarray) -> np.ndarray:
@@ -343,7 +348,7 @@ def test_noisy_long_prbs_recovers_poles_zeros_gain(seed: int) -> None:
     assert rel_err(m.poles, POLES) < 0.10
     assert rel_err(m.zeros, ZEROS) < 0.15
     assert m.fit_val >= f_true - 0.05
-    assert m.cost <= c_true
+    assert m.cost <= c_true * (1 + COST_RTOL)
     assert m.stable and m.warnings == ()
 
 
@@ -353,17 +358,25 @@ def test_noisy_paper_length_prbs_recovers_the_response(seed: int) -> None:
     m = fitted("prbs", 0.01, seed)
     f_true, c_true = true_model_stats(d)
     assert m.fit_val >= f_true - 0.3
-    assert m.cost <= c_true
+    assert m.cost <= c_true * (1 + COST_RTOL)
     rms = float(np.sqrt(np.mean((m.simulate(d.u) - true_sim(d.u)) ** 2)))
     assert rms <= 0.3 * 0.01
 
 
-@pytest.mark.parametrize("seed", [0, 1, 3])
+@pytest.mark.parametrize("seed", [0, 1, 3, 4])
 def test_noisy_step_recovers_the_response_not_the_dipole(seed: int) -> None:
+    """What the global search guarantees, on several seeds of the paper's own kind of data.
+
+    The fit refines many starts and returns the best: its cost is the best of its starts'
+    refined costs, and (because the true parameters are one point of the search space) a
+    cost above the true model's would be a local minimum -- the defect this test catches.
+    """
     d = dataset("step", 0.01, seed)
     m = fitted("step", 0.01, seed)
     f_true, c_true = true_model_stats(d)
-    assert m.cost <= c_true
+    assert m.search is not None and m.search.n_starts >= 8
+    assert m.cost <= m.search.best_cost * (1 + COST_RTOL)
+    assert m.cost <= c_true * (1 + COST_RTOL)
     assert m.fit_val >= f_true - 8.0
     rms = float(np.sqrt(np.mean((m.simulate(d.u) - true_sim(d.u)) ** 2)))
     assert rms <= 0.01
@@ -541,3 +554,155 @@ def test_fit_tf_argument_errors() -> None:
         ident.compare(fitted("prbs", 0.01, 0), IOData(d.t * 2, d.u, d.y))
     m = ident.fit_tf(d, 3, 2, n_est=len(d))
     assert math.isnan(m.fit_val) and m.n_val == 0
+
+
+# --------------------------------------------------------------------------- global search
+
+
+@pytest.mark.parametrize("kind", ["step", "prbs"])
+def test_search_report_is_consistent_with_the_returned_model(kind: str) -> None:
+    m = fitted(kind, 0.01, 0)
+    rep = m.search
+    assert rep is not None and rep.n_starts == len(rep.labels) == len(rep.refined_costs) >= 8
+    finite = [c for c in rep.refined_costs if math.isfinite(c)]
+    assert rep.best_cost == min(finite) and m.cost == pytest.approx(rep.best_cost, rel=COST_RTOL)
+    lo, med, hi = rep.spread
+    assert lo <= med <= hi and 1 <= rep.n_at_best <= rep.n_starts
+    # refinement never makes a start worse
+    assert all(r <= s * (1 + 1e-12) for s, r in zip(rep.start_costs, rep.refined_costs, strict=True)
+               if math.isfinite(r))
+    assert rep.best in rep.labels and f"{rep.n_starts} starts" in m.method
+    # the reference (ARX of the same order, simulated) is no better than the fit
+    assert not math.isfinite(rep.reference_cost) or m.cost <= rep.reference_cost * (1 + COST_RTOL)
+    assert rep.to_dict()["n_starts"] == rep.n_starts
+
+
+def test_search_finds_the_optimum_a_start_at_the_truth_finds() -> None:
+    """Cross-check with an independent start: refining from the TRUE poles cannot find a lower cost."""
+    d = dataset("step", 0.01, 0)
+    m = fitted("step", 0.01, 0)
+    at_truth = ident.fit_tf(d, 3, 2, start_poles=POLES, n_spread=0, init="arx", diagnose=False)
+    assert m.cost <= at_truth.cost * (1 + COST_RTOL)
+
+
+# --------------------------------------------------------------------------- identifiability
+
+
+def test_identifiability_warning_for_a_step_with_three_poles_not_for_prbs() -> None:
+    """The paper's plant has a near pole-zero cancellation (pole -0.2465, zero -0.2125): a
+    single step cannot separate its poles; a 60 s PRBS of the same plant can."""
+    step = fitted("step", 0.01, 1)
+    idf = step.identifiability
+    assert idf is not None and idf.pe_order == 1 and idf.pe_required == 6 and not idf.determined
+    assert any("cannot separate the 3 requested poles" in w or "nearly cancel" in w for w in step.warnings)
+    assert any("PRBS with bits of" in w for w in step.warnings)  # the better experiment
+    prbs = fitted("prbs_long", 0.01, 0)
+    p_idf = prbs.identifiability
+    assert p_idf is not None and p_idf.determined and p_idf.pe_order == 6
+    assert not any("separate" in w or "cancel" in w or "determine" in w for w in prbs.warnings)
+
+
+def test_parameter_std_matches_the_spread_over_noise_seeds() -> None:
+    """The Jacobian standard deviation of the DC gain agrees with its spread over seeds
+    (independent estimate: refits on 3 fresh noise records; a factor-3 agreement is what
+    3 samples allow)."""
+    fits = [fitted("prbs_long", 0.01, s) for s in (0, 1, 2)]
+    predicted = float(np.mean([f.identifiability.dc_gain_std for f in fits]))
+    observed = float(np.sqrt(np.mean([(f.dc_gain - K_DC) ** 2 for f in fits])))
+    assert predicted / 3 <= observed <= 3 * predicted
+    # the true DC gain lies within each fit's 99 % interval
+    assert all(abs(f.dc_gain - K_DC) <= 2.5758 * f.identifiability.dc_gain_std for f in fits)
+
+
+def test_noise_free_model_is_determined_and_has_a_tight_band() -> None:
+    m = fitted("step", 0.0, 0)
+    idf = m.identifiability
+    assert idf is not None and idf.determined and idf.rank == 6
+    band = m.response_band()
+    assert band is not None and band.t.size == 4000
+    y_true = true_sim(np.ones(4000))
+    assert np.max(np.abs(band.step - y_true)) < 1e-6
+    assert np.max(band.step_std) < 1e-6 and np.all(band.mag_db_std >= 0)
+
+
+def test_pe_order() -> None:
+    assert ident.pe_order(np.ones(500), 6) == 1
+    t = np.arange(2000) * DT
+    two_sines = np.sin(50.0 * t) + np.sin(150.0 * t)  # 0.5 and 1.5 rad per sample
+    assert ident.pe_order(two_sines, 8) == 4
+    assert ident.pe_order(inputs("prbs"), 6) == 6
+    assert ident.pe_order(np.zeros(10), 3) == 0
+
+
+# --------------------------------------------------------------------------- discrete OE
+
+
+def _sampled_paper_plant() -> tuple[np.ndarray, np.ndarray]:
+    sysd = control.sample_system(control.tf(NUM, DEN), DT, "zoh")
+    bz = np.asarray(sysd.num[0][0], float)
+    return np.asarray(sysd.den[0][0], float), np.r_[0.0, bz]  # B with nk = 1
+
+
+def test_discrete_oe_recovers_f_and_b_of_a_noise_free_third_order_system() -> None:
+    f_true, b_true = _sampled_paper_plant()
+    u = ident.prbs_signal(2000, DT, 1.0, order=7, clock_period=50, seed=0, levels="unipolar")
+    d = IOData(np.arange(u.size) * DT, u, ident.discrete_sim(b_true, f_true, u))
+    m = ident.fit_oe(d, 3, 3, 1)
+    assert np.max(np.abs(m.a - f_true)) < 1e-6
+    assert np.max(np.abs(m.b - b_true)) < 1e-6 * np.max(np.abs(b_true))
+    assert m.fit_val > 99.999 and m.warnings == () and m.search is not None
+
+
+@pytest.mark.parametrize("kind", ["prbs", "step"])
+def test_discrete_oe_at_least_as_good_as_the_continuous_fit(kind: str) -> None:
+    """ZOH sampling maps the 3-pole/2-zero continuous model into the OE(3,3,1) structure, so
+    the global optimum of the discrete fit can only be lower."""
+    d = dataset(kind, 0.01, 0)
+    oe = ident.fit_oe(d, 3, 3, 1)
+    assert oe.cost <= fitted(kind, 0.01, 0).cost * (1 + COST_RTOL)
+    assert oe.cost <= oe.search.reference_cost * (1 + COST_RTOL)
+
+
+def test_steiglitz_mcbride_is_exact_on_noise_free_data() -> None:
+    f_true, b_true = _sampled_paper_plant()
+    u = inputs("prbs")
+    y = ident.discrete_sim(b_true, f_true, u)
+    f, b, it = ident.steiglitz_mcbride(u, y, 3, 3, 1, [1.0, -2.5, 2.0, -0.5])
+    assert np.max(np.abs(f - f_true)) < 1e-6 and it >= 1
+
+
+# --------------------------------------------------------------------------- bad data
+
+
+def test_bad_records_are_data_errors_with_reasons() -> None:
+    d = dataset("prbs", 0.0, 0)
+    with pytest.raises(DataError, match="output is constant"):
+        ident.fit_tf(IOData(d.t, d.u, np.full(len(d), 2.5)), 2, 1)
+    with pytest.raises(DataError, match="the record has 2 samples, too few"):
+        ident.fit_tf(IOData(d.t[:2], d.u[:2], d.y[:2]), 3, 2)
+    with pytest.raises(DataError, match="overflow"):
+        ident.fit_tf(IOData(d.t, d.u, d.y * 1e300), 3, 2)
+    with pytest.raises(DataError, match="too small"):
+        ident.fit_oe(IOData(d.t, d.u, d.y * 1e-300), 3, 3)
+
+
+def test_scaled_data_give_the_scaled_model() -> None:
+    """The fit is invariant to units: y * 1e120 gives num * 1e120, the same poles (no num = 0)."""
+    d = dataset("prbs", 0.0, 0)
+    big = ident.fit_tf(IOData(d.t, d.u, d.y * 1e120), 3, 2)
+    assert rel_err(big.poles, POLES) < 1e-6
+    assert np.allclose(big.num / 1e120, NUM, rtol=1e-6)
+
+
+def test_validation_fit_reason() -> None:
+    d = dataset("prbs", 0.0, 0)
+    m = ident.fit_tf(d, 3, 2, n_est=len(d), diagnose=False)
+    assert math.isnan(m.fit_val) and "no validation samples" in m.fit_val_reason
+    assert fitted("prbs", 0.01, 0).fit_val_reason == ""
+
+
+def test_compare_orders_any_requested_set() -> None:
+    sel = ident.compare_orders(dataset("prbs", 0.0, 0), orders=[(3, 1), (2, 0), (3, 2)])
+    assert [(r.n_poles, r.n_zeros) for r in sel.rows] == [(2, 0), (3, 1), (3, 2)]
+    assert sel.recommended == (3, 2)
+    assert all(math.isfinite(r.aic) and math.isfinite(r.bic) for r in sel.rows)

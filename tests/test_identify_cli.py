@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
 from aiactl import ipa_paper, load_plant
 from aiactl.cli import main
 from aiactl.ident.cli import open_loop
@@ -31,7 +32,7 @@ def test_bad_csv_exit_2_with_clear_message(case, rows, header, pattern, tmp_path
     code = main(["identify", str(f), "--orders", ""])
     err = capsys.readouterr().err
     assert code == 2, err
-    assert pattern in err and "Traceback" not in err
+    assert pattern in err and "Traceback" not in err and "Warning" not in err
 
 
 def test_open_loop_data_matches_the_simulator():
@@ -55,7 +56,7 @@ def test_identify_plant_writes_a_model_other_verbs_accept(tmp_path, capsys):
     payload = json.loads(capsys.readouterr().out)
     assert payload["fit_val"] > 99.0
     assert payload["dc_gain"] == pytest.approx(ipa_paper().dc_gain(), rel=1e-3)
-    for f in ("model.toml", "fit.png", "residuals.png", "identify.json"):
+    for f in ("model.toml", "fit.png", "residuals.png", "response.png", "identify.json"):
         assert (out / f).exists()
     plant = load_plant(out / "model.toml")
     assert plant.order == 3
@@ -72,5 +73,43 @@ def test_identify_needs_exactly_one_data_source(capsys):
 def test_discrete_models_from_the_cli(model, capsys):
     code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--model", model, "--json"])
     assert code == 0
-    payload = json.loads(capsys.readouterr().out)
+    cap = capsys.readouterr()
+    payload = json.loads(cap.out)
     assert payload["fit_val"] > 99.0 and len(payload["a"]) == 4
+    assert "Warning" not in cap.err and payload["warnings"] == []
+
+
+@pytest.mark.parametrize("case,rows,pattern", [
+    ("constant_y", [f"{k * 0.01:.2f},1,5" for k in range(100)], "output is constant"),
+    ("two_rows", ["0,1,0", "0.01,1,0.1"], "the record has 2 samples, too few"),
+    ("huge", [f"{k * 0.01:.2f},1,{1e300 * k}" for k in range(100)], "overflow"),
+])
+def test_bad_records_exit_2_with_a_reason(case, rows, pattern, tmp_path, capsys):
+    f = write_csv(tmp_path / f"{case}.csv", rows)
+    code = main(["identify", str(f), "--orders", ""])
+    cap = capsys.readouterr()
+    assert code == 2, cap.out + cap.err
+    assert pattern in cap.err and "Traceback" not in cap.err and "Warning" not in cap.err
+
+
+def test_text_output_mentions_no_file_without_out_and_says_why_validation_is_undefined(capsys):
+    code = main(["identify", "--plant", "ipa-paper", "--signal", "step", "--noise", "0.01", "--orders", "",
+                 "--n-est", "2000"])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    assert ".png" not in cap.out and "wrote" not in cap.out
+    assert "validation n/a (no validation samples" in cap.out
+    assert "starts" in cap.out and "excitation: input persistently exciting of order 1" in cap.out
+    assert "Warning" not in cap.err
+
+
+def test_order_table_includes_the_requested_order(capsys):
+    code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--poles", "3", "--zeros", "1", "--json"])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    payload = json.loads(cap.out)
+    assert [3, 1] in [[r["n_poles"], r["n_zeros"]] for r in payload["orders"]]
+    idf = payload["identifiability"]
+    assert payload["search"]["n_starts"] >= 8 and idf["pe_order"] == idf["pe_required"] == 5
+    band = payload["band"]
+    assert len(band["step"]["t"]) == len(band["step"]["std"]) <= 200

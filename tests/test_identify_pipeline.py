@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
 from aiactl import ipa_paper, plant_from_toml
 from aiactl.errors import ConfigError
 from aiactl.experiment import experiments_dir, load_experiment

@@ -9,8 +9,9 @@ Typical use::
 
     from aiactl import identify as ident
     data = ident.load_csv("step.csv")                # t,u,y columns
-    model = ident.fit_tf(data, n_poles=3, n_zeros=2)  # OE fit, SRIVC start
+    model = ident.fit_tf(data, n_poles=3, n_zeros=2)  # OE fit, global multi-start search
     print(model.fit_est, model.fit_val, model.poles, model.warnings)
+    print(model.search.summary(), model.identifiability.pole_std)
     sel = ident.compare_orders(data)                  # order table + pick
     open("plant.toml", "w").write(sel.best.to_toml())
     ident.plot_fit(model, data, "fit.png")
@@ -23,7 +24,11 @@ Signals: :func:`step_signal`, :func:`multistep_signal`, :func:`prbs_signal`,
 Models: :func:`fit_tf` -> :class:`TFModel`; :func:`fit_arx`, :func:`fit_oe`
 -> :class:`DiscreteModel`; :func:`d2c`, :func:`simulate_model`.
 Validation: :func:`fit_percent`, :func:`compare`, :func:`residual_analysis`,
-:func:`compare_orders`, :func:`plot_fit`, :func:`plot_residuals`.
+:func:`compare_orders`, :func:`plot_fit`, :func:`plot_residuals`, :func:`plot_response`.
+Search and diagnostics: :class:`SearchReport` (``model.search``), :class:`Identifiability`
+(``model.identifiability``), :class:`ResponseBand` (``model.response_band()``),
+:func:`pe_order`, :func:`experiment_suggestion`; discrete OE helpers :func:`steiglitz_mcbride`,
+:func:`discrete_sim`.
 """
 
 from __future__ import annotations

@@ -1,8 +1,12 @@
 """Implementation package of :mod:`aiactl.identify` (import from there)."""
 
 from ._data import DT_RTOL, DataError, IOData, default_n_est, load_csv
-from ._models import DiscreteModel, TFModel, d2c, fit_arx, fit_oe, fit_percent, fit_tf, simulate_model
-from ._plot import plot_fit, plot_residuals
+from ._ctfit import fit_tf
+from ._diagnostics import Identifiability, ResponseBand, experiment_suggestion, pe_order
+from ._models import DiscreteModel, TFModel, d2c, discrete_sim, fit_arx, fit_percent, simulate_model
+from ._oefit import fit_oe, steiglitz_mcbride
+from ._search import SearchReport
+from ._plot import plot_fit, plot_residuals, plot_response
 from ._signals import PRBS_TAPS, make_data, multistep_signal, prbs_signal, simulate_tf, step_signal
 from ._validate import (
     DEFAULT_ORDERS,
@@ -21,13 +25,18 @@ __all__ = [
     "DataError",
     "DiscreteModel",
     "IOData",
+    "Identifiability",
     "OrderRow",
     "OrderSelection",
     "ResidualAnalysis",
+    "ResponseBand",
+    "SearchReport",
     "TFModel",
     "compare",
     "compare_orders",
     "d2c",
+    "discrete_sim",
+    "experiment_suggestion",
     "default_n_est",
     "fit_arx",
     "fit_oe",
@@ -35,12 +44,15 @@ __all__ = [
     "fit_tf",
     "load_csv",
     "make_data",
+    "pe_order",
     "multistep_signal",
     "plot_fit",
     "plot_residuals",
+    "plot_response",
     "prbs_signal",
     "residual_analysis",
     "simulate_model",
     "simulate_tf",
+    "steiglitz_mcbride",
     "step_signal",
 ]

@@ -20,11 +20,12 @@ All functions here work in *scaled time* ``s' = s / omega``; callers choose
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import fftconvolve
+from scipy.fft import irfft, next_fast_len, rfft
 
 FloatArray = NDArray[np.float64]
 
@@ -35,6 +36,8 @@ __all__ = [
     "delay_split",
     "foh_filter",
     "matrix_powers",
+    "simulate_model",
+    "power_sequence",
     "shift",
     "time_scale",
 ]
@@ -116,7 +119,7 @@ def matrix_powers(Phi: FloatArray, n_steps: int) -> FloatArray:
         while length < n_steps:
             step = P[length - 1] @ Phi  # Phi**length
             m = min(length, n_steps - length)
-            P[length : length + m] = np.einsum("ij,kjl->kil", step, P[:m])
+            np.matmul(step, P[:m], out=P[length : length + m])
             length += m
     return P
 
@@ -142,18 +145,52 @@ def delay_split(delay: float, h: float) -> tuple[int, float]:
     return m, eps
 
 
-def _forced_states(P: FloatArray, gammas: list[FloatArray], inputs: list[FloatArray]) -> FloatArray:
+def power_sequence(Phi: FloatArray, V: FloatArray, n_steps: int) -> FloatArray:
+    """Return ``S`` with ``S[k] = Phi**k @ V`` for ``k = 0 .. n_steps-1`` (doubling).
+
+    ``S[L:2L] = Phi**L @ S[0:L]`` with ``Phi**L`` formed by repeated squaring: the same
+    rounding behaviour as :func:`matrix_powers` at a fraction of its cost when ``V`` has
+    fewer columns than ``Phi``.
+    """
+    n, r = V.shape
+    S = np.empty((n_steps, n, r))
+    S[0] = V
+    length = 1
+    PhiL = Phi
+    with np.errstate(over="ignore", invalid="ignore"):
+        while length < n_steps:
+            m = min(length, n_steps - length)
+            np.matmul(PhiL, S[:m], out=S[length : length + m])
+            length += m
+            if length < n_steps:
+                PhiL = PhiL @ PhiL
+    return S
+
+
+def _forced_states(Phi: FloatArray, gammas: list[FloatArray], inputs: list[FloatArray]) -> FloatArray:
     """States ``x[k] = sum_i<k Phi^(k-1-i) sum_l Gamma_l w_l[i]`` with x[0] = 0."""
     N = inputs[0].size
-    n = P.shape[1]
+    n = Phi.shape[0]
     X = np.zeros((N, n))
-    for gamma, w in zip(gammas, inputs, strict=True):
-        if not np.any(gamma) or not np.any(w):
-            continue
-        imp = np.zeros((N, n))
-        imp[1:] = P[: N - 1] @ gamma
-        X += fftconvolve(imp, w[:, None], axes=0)[:N]
-    return X
+    used = [(g, w) for g, w in zip(gammas, inputs, strict=True) if np.any(g) and np.any(w)]
+    if not used or N < 2:
+        return X
+    S = power_sequence(Phi, np.column_stack([g for g, _ in used]), N - 1)
+    nfft = next_fast_len(2 * N - 1, real=True)
+    spec = np.zeros((nfft // 2 + 1, n), dtype=complex)
+    for col, (_, w) in enumerate(used):
+        # imp[k] = S[k-1]: the one-sample shift is a phase factor on the input's spectrum
+        spec += rfft(S[:, :, col], n=nfft, axis=0) * _input_spectrum(w.tobytes(), nfft)[:, None]
+    return irfft(spec, n=nfft, axis=0)[:N]
+
+
+@functools.lru_cache(maxsize=64)
+def _input_spectrum(w_bytes: bytes, nfft: int) -> NDArray[np.complex128]:
+    """``rfft`` of the input delayed by one sample (cached: an estimator filters the same input
+    through many denominators)."""
+    w = np.frombuffer(w_bytes, dtype=np.float64)
+    W = rfft(w, n=nfft)
+    return W * np.exp(-2j * np.pi * np.arange(W.size) / nfft)
 
 
 @dataclass(frozen=True)
@@ -207,13 +244,15 @@ def compute_basis(a: FloatArray, h: float, u: FloatArray, delay: float = 0.0, *,
         gammas = [g1, Phi1 @ g_eps]
         ins = [shift(u, m), shift(u, m + 1)]
         direct = ins[1]
-    P = matrix_powers(Phi, N)
     with np.errstate(over="ignore", invalid="ignore"):
-        X = _forced_states(P, gammas, ins)
+        X = _forced_states(Phi, gammas, ins)
         forced = np.empty((N, n + 1))
         forced[:, :n] = X
         forced[:, n] = X @ A[-1, :] + direct
-    free_cols = P[:, 0, :].copy() if free else np.zeros((N, 0))
+    if free:  # row 0 of Phi**k: the output y = x_0 of the free motion from each unit state
+        free_cols = power_sequence(Phi.T, np.eye(n, 1), N)[:, :, 0]
+    else:
+        free_cols = np.zeros((N, 0))
     return Basis(forced=forced, free=free_cols)
 
 
@@ -234,13 +273,61 @@ def foh_filter(a: FloatArray, h: float, v: FloatArray) -> FloatArray:
     Phi = E[:n, :n]
     g0 = E[:n, n]
     g1 = E[:n, n + 1]
-    P = matrix_powers(Phi, N)
     v_next = np.empty_like(v)
     v_next[:-1] = v[1:]
     v_next[-1] = v[-1]
     with np.errstate(over="ignore", invalid="ignore"):
-        X = _forced_states(P, [g0 - g1 / h, g1 / h], [v, v_next])
+        X = _forced_states(Phi, [g0 - g1 / h, g1 / h], [v, v_next])
         out = np.empty((N, n + 1))
         out[:, :n] = X
         out[:, n] = X @ A[-1, :] + v
     return out
+
+
+def simulate_model(
+    num: ArrayLike,
+    den: ArrayLike,
+    u: ArrayLike,
+    dt: float,
+    *,
+    delay: float = 0.0,
+    free_ic: ArrayLike | None = None,
+) -> FloatArray:
+    """Exact ZOH simulation of ``num/den`` with delay and free response.
+
+    Parameters
+    ----------
+    num, den : array_like
+        Descending coefficients, ``len(num) <= len(den)``, ``den[0] != 0``.
+    u : array_like
+        Input samples (held between samples; zero before the first).
+    dt : float
+        Sample time (s).
+    delay : float
+        Input delay (s), any value >= 0.
+    free_ic : array_like, optional
+        ``y(0), y'(0), ..., y^(n-1)(0)`` of the added free response.
+    """
+    den_a = np.asarray(den, dtype=float).reshape(-1)
+    num_a = np.asarray(num, dtype=float).reshape(-1)
+    u_a = np.asarray(u, dtype=float).reshape(-1)
+    if den_a.size < 2 or den_a[0] == 0 or num_a.size > den_a.size:
+        raise ValueError(f"need a proper transfer function of order >= 1, got num {num_a}, den {den_a}")
+    if delay < 0:
+        raise ValueError(f"delay must be >= 0, got {delay!r}")
+    n = den_a.size - 1
+    num_a = num_a / den_a[0]
+    den_a = den_a / den_a[0]
+    omega = time_scale(np.roots(den_a), dt, u_a.size)
+    powers = omega ** np.arange(n + 1)
+    a_s = den_a / powers
+    num_pad = np.concatenate([np.zeros(n + 1 - num_a.size), num_a])
+    b_s = num_pad[::-1] / omega ** (n - np.arange(n + 1))  # ascending power j
+    basis = compute_basis(a_s, omega * dt, u_a, delay * omega, free=free_ic is not None)
+    y = basis.forced @ b_s
+    if free_ic is not None:
+        c = np.asarray(free_ic, dtype=float).reshape(-1)
+        if c.size != n:
+            raise ValueError(f"free_ic needs {n} values (y and its first {n - 1} derivatives), got {c.size}")
+        y = y + basis.free @ (c / powers[:n])
+    return y

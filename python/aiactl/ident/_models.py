@@ -11,11 +11,13 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import logm
-from scipy.optimize import least_squares, minimize_scalar
-from scipy.signal import BadCoefficients, lfilter, ss2tf, tf2ss
+from scipy.signal import BadCoefficients, lfilter, sosfilt, ss2tf, tf2ss
 
-from ._ctsim import compute_basis, foh_filter, time_scale
+from ._ctsim import simulate_model
 from ._data import DataError, IOData, default_n_est
+from ._diagnostics import Identifiability, ResponseBand, response_band
+from ._search import SearchReport
+
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -23,11 +25,11 @@ ComplexArray = NDArray[np.complex128]
 __all__ = [
     "DiscreteModel",
     "TFModel",
+    "allpole_sos",
     "d2c",
+    "discrete_sim",
     "fit_arx",
-    "fit_oe",
     "fit_percent",
-    "fit_tf",
     "simulate_model",
 ]
 
@@ -193,9 +195,17 @@ class TFModel:
         Anything the user must know: instability, no convergence, near
         pole-zero cancellations.  Never empty for an unstable model.
     nfev : int
-        Number of output-error evaluations spent by the optimiser.
+        Number of output-error evaluations spent by the optimiser (all starts).
     delay_estimated : bool
         Whether ``delay`` was estimated (it then counts as a parameter).
+    search : SearchReport or None
+        The multi-start search: number of starts, their refined costs, the best start and
+        the simple reference model the fit was checked against.
+    fit_val_reason : str
+        Why ``fit_val`` is NaN ("" when it is defined).
+    identifiability : Identifiability or None
+        What the data determine: persistence of excitation, parameter, pole, zero and DC-gain
+        standard deviations, warnings and a suggested experiment.
     """
 
     num: FloatArray
@@ -216,6 +226,9 @@ class TFModel:
     warnings: tuple[str, ...] = ()
     nfev: int = 0
     delay_estimated: bool = False
+    search: SearchReport | None = None
+    fit_val_reason: str = ""
+    identifiability: Identifiability | None = None
 
     @property
     def poles(self) -> ComplexArray:
@@ -257,6 +270,24 @@ class TFModel:
         if self.delay_estimated:
             d += 1
         return d
+
+    @property
+    def param_std(self) -> FloatArray | None:
+        """Standard deviations of ``[den[1:], num]`` (None without diagnostics)."""
+        if self.identifiability is None:
+            return None
+        return self.identifiability.param_std[: self.n_poles + self.n_zeros + 1]
+
+    def response_band(self, n_samples: int | None = None) -> ResponseBand | None:
+        """Step and frequency responses with their 99 % band (None when the parameters are
+        not determined or there are no diagnostics); the step over ``n_samples`` samples,
+        default twice the fitted record."""
+        idf = self.identifiability
+        if idf is None or idf.rank < idf.params.size:
+            return None
+        k = self.n_poles + self.n_zeros + 1
+        ns = 2 * (self.n_est + self.n_val) if n_samples is None else int(n_samples)
+        return response_band(np.asarray(self.num), np.asarray(self.den), idf.cov[:k, :k], self.dt, ns)
 
     def simulate(
         self, u: ArrayLike, *, initial_condition: Literal["model", "zero"] = "model"
@@ -318,55 +349,6 @@ class TFModel:
         return "\n".join(lines) + "\n"
 
 
-def simulate_model(
-    num: ArrayLike,
-    den: ArrayLike,
-    u: ArrayLike,
-    dt: float,
-    *,
-    delay: float = 0.0,
-    free_ic: ArrayLike | None = None,
-) -> FloatArray:
-    """Exact ZOH simulation of ``num/den`` with delay and free response.
-
-    Parameters
-    ----------
-    num, den : array_like
-        Descending coefficients, ``len(num) <= len(den)``, ``den[0] != 0``.
-    u : array_like
-        Input samples (held between samples; zero before the first).
-    dt : float
-        Sample time (s).
-    delay : float
-        Input delay (s), any value >= 0.
-    free_ic : array_like, optional
-        ``y(0), y'(0), ..., y^(n-1)(0)`` of the added free response.
-    """
-    den_a = np.asarray(den, dtype=float).reshape(-1)
-    num_a = np.asarray(num, dtype=float).reshape(-1)
-    u_a = np.asarray(u, dtype=float).reshape(-1)
-    if den_a.size < 2 or den_a[0] == 0 or num_a.size > den_a.size:
-        raise ValueError(f"need a proper transfer function of order >= 1, got num {num_a}, den {den_a}")
-    if delay < 0:
-        raise ValueError(f"delay must be >= 0, got {delay!r}")
-    n = den_a.size - 1
-    num_a = num_a / den_a[0]
-    den_a = den_a / den_a[0]
-    omega = time_scale(np.roots(den_a), dt, u_a.size)
-    powers = omega ** np.arange(n + 1)
-    a_s = den_a / powers
-    num_pad = np.concatenate([np.zeros(n + 1 - num_a.size), num_a])
-    b_s = num_pad[::-1] / omega ** (n - np.arange(n + 1))  # ascending power j
-    basis = compute_basis(a_s, omega * dt, u_a, delay * omega, free=free_ic is not None)
-    y = basis.forced @ b_s
-    if free_ic is not None:
-        c = np.asarray(free_ic, dtype=float).reshape(-1)
-        if c.size != n:
-            raise ValueError(f"free_ic needs {n} values (y and its first {n - 1} derivatives), got {c.size}")
-        y = y + basis.free @ (c / powers[:n])
-    return y
-
-
 @dataclass(frozen=True, eq=False)
 class DiscreteModel:
     """A discrete-time polynomial model ``A(q) y = B(q) u + e`` (ARX) or
@@ -393,6 +375,8 @@ class DiscreteModel:
     n_est, n_val : int
     source : str
     warnings : tuple of str
+    search : SearchReport or None
+        The multi-start search of an OE fit (None for ARX).
     """
 
     a: FloatArray
@@ -407,6 +391,7 @@ class DiscreteModel:
     n_val: int
     source: str = ""
     warnings: tuple[str, ...] = ()
+    search: SearchReport | None = None
 
     @property
     def poles(self) -> ComplexArray:
@@ -425,12 +410,41 @@ class DiscreteModel:
         return float(np.sum(self.b)) / s if s != 0 else math.inf
 
     def simulate(self, u: ArrayLike) -> FloatArray:
-        """Noise-free simulated output ``B(q)/A(q) u`` from rest."""
-        return lfilter(self.b, self.a, np.asarray(u, dtype=float).reshape(-1))
+        """Noise-free simulated output ``B(q)/A(q) u`` from rest (:func:`discrete_sim`)."""
+        return discrete_sim(self.b, self.a, u)
 
     def to_continuous(self) -> tuple[FloatArray, FloatArray, float]:
         """ZOH-equivalent continuous model ``(num, den, delay)``, see :func:`d2c`."""
         return d2c(self.b, self.a, self.dt)
+
+
+def allpole_sos(theta: ArrayLike, n: int) -> FloatArray:
+    """Second-order sections of ``1/F(q)`` for the factored ``F`` of :func:`_group_roots`
+    coefficients (factors ``1 + alpha q^-1 + beta q^-2`` and ``1 + gamma q^-1``)."""
+    th = np.asarray(theta, dtype=float)
+    q = n // 2
+    rows = [[1.0, 0.0, 0.0, 1.0, th[2 * i], th[2 * i + 1]] for i in range(q)]
+    if n % 2:
+        rows.append([1.0, 0.0, 0.0, 1.0, th[2 * q], 0.0])
+    return np.asarray(rows, dtype=float).reshape(-1, 6)
+
+
+def discrete_sim(b: ArrayLike, a: ArrayLike, u: ArrayLike) -> FloatArray:
+    """``B(q)/A(q) u`` from rest, as an FIR filter followed by a cascade of all-pole sections.
+
+    The cascade is built from the roots of ``A`` so that poles crowding near ``z = 1`` (fast
+    sampling) do not lose the digits the expanded polynomial form of ``lfilter`` loses.
+    """
+    b_a = np.asarray(b, dtype=float).reshape(-1)
+    a_a = np.asarray(a, dtype=float).reshape(-1)
+    u_a = np.asarray(u, dtype=float).reshape(-1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        v = lfilter(b_a / a_a[0], [1.0], u_a)
+        n = a_a.size - 1
+        if n < 1:
+            return v
+        sos = allpole_sos(_group_roots(np.roots(a_a / a_a[0])), n)
+        return np.asarray(sosfilt(sos, v), dtype=float)
 
 
 def d2c(b: ArrayLike, a: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray, float]:
@@ -510,8 +524,14 @@ def d2c(b: ArrayLike, a: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray, 
 # ---------------------------------------------------------------------------
 
 
-def _split_counts(data: IOData, n_est: int | None) -> tuple[int, int]:
+def _split_counts(data: IOData, n_est: int | None, *, need: int = 2, what: str = "the model"
+                  ) -> tuple[int, int]:
+    """``(n_est, n_val)``; a record too short for ``need`` estimation samples is refused with
+    a message that says so (rather than one about the split)."""
     n = len(data)
+    if n < need:
+        raise DataError(f"the record has {n} samples, too few: {what} need at least {need} estimation samples "
+                        f"(default split: the first 60 %, so at least {-(-need * 5 // 3)} samples in all)")
     ne = default_n_est(n) if n_est is None else int(n_est)
     if not (2 <= ne <= n):
         raise DataError(f"n_est = {ne} is not in 2..{n} (the number of samples)")
@@ -527,6 +547,20 @@ def _sim_fits(y: FloatArray, yhat: FloatArray, ne: int) -> tuple[float, float]:
     fe = safe(y[:ne], yhat[:ne])
     fv = safe(y[ne:], yhat[ne:]) if y.size > ne else math.nan
     return fe, fv
+
+
+def fit_val_reason(y: FloatArray, yhat: FloatArray, ne: int) -> str:
+    """Why the validation fit of :func:`_sim_fits` is undefined ("" when it is defined)."""
+    yv = y[ne:]
+    if yv.size == 0:
+        return "no validation samples (n_est = all samples)"
+    if yv.size < 2:
+        return "only 1 validation sample"
+    if np.ptp(yv) == 0:
+        return "the validation output is constant, and fit % is normalised by its spread"
+    if not np.all(np.isfinite(yhat[ne:])):
+        return "the simulated validation output is not finite (unstable model)"
+    return ""
 
 
 def _check_orders(**kw: int) -> None:
@@ -578,407 +612,10 @@ def fit_arx(data: IOData, na: int, nb: int, nk: int = 1, *, n_est: int | None = 
         raise ValueError(f"need na >= 1 and nb >= 1, got na={na}, nb={nb}")
     ne, nv = _split_counts(data, n_est)
     a, b, cost = _arx_ls(data.u[:ne], data.y[:ne], na, nb, nk)
-    yhat = lfilter(b, a, data.u)
+    yhat = discrete_sim(b, a, data.u)
     fe, fv = _sim_fits(data.y, yhat, ne)
     m = DiscreteModel(_readonly(a), _readonly(b), nk, data.dt, "arx", fe, fv, cost, ne, nv, data.source)
     warns = [] if m.stable else [
         f"ARX model is unstable: poles {np.round(m.poles, 6).tolist()} are on or outside the unit circle"
     ]
     return DiscreteModel(m.a, m.b, nk, data.dt, "arx", fe, fv, cost, ne, nv, data.source, tuple(warns))
-
-
-def fit_oe(
-    data: IOData, nb: int, nf: int, nk: int = 1, *, n_est: int | None = None, max_nfev: int | None = None
-) -> DiscreteModel:
-    """Discrete output-error model ``y = B(q)/F(q) q^-nk u + e``.
-
-    Minimises the simulation error (zero initial conditions) with
-    ``scipy.optimize.least_squares`` over the factored coefficients of
-    ``F``; ``B`` enters linearly and is eliminated (variable projection).
-    Started from an ARX(nf, nb, nk) estimate with unstable poles mirrored.
-    """
-    _check_orders(nb=nb, nf=nf, nk=nk)
-    if nb < 1 or nf < 1:
-        raise ValueError(f"need nb >= 1 and nf >= 1, got nb={nb}, nf={nf}")
-    ne, nv = _split_counts(data, n_est)
-    u, y = data.u[:ne], data.y[:ne]
-    a0, _, _ = _arx_ls(u, y, nf, nb, nk)
-    zp = np.roots(a0).astype(complex)
-    mag = np.abs(zp)
-    zp = np.where(mag >= 0.999, zp / np.maximum(mag, 1e-12) * 0.99, zp)
-    theta0 = _group_roots(zp)
-
-    def regress(theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        f = _theta_to_poly(theta, nf)
-        with np.errstate(over="ignore", invalid="ignore"):
-            base = lfilter([1.0], f, u)
-            X = np.column_stack([np.concatenate([np.zeros(nk + j), base[: ne - nk - j]]) for j in range(nb)])
-        return f, X
-
-    def resid(theta: FloatArray) -> FloatArray:
-        _, X = regress(theta)
-        if not np.all(np.isfinite(X)):
-            return np.full(ne, 1e100)
-        s = np.linalg.norm(X, axis=0)
-        s[s == 0] = 1.0
-        c, *_ = np.linalg.lstsq(X / s, y, rcond=None)
-        return y - (X / s) @ c
-
-    res = least_squares(resid, theta0, method="trf", x_scale="jac", ftol=1e-12, xtol=1e-12,
-                        gtol=1e-12, max_nfev=max_nfev or 200 * (nf + 1))
-    f, X = regress(res.x)
-    s = np.linalg.norm(X, axis=0)
-    s[s == 0] = 1.0
-    c, *_ = np.linalg.lstsq(X / s, y, rcond=None)
-    bcoef = np.concatenate([np.zeros(nk), c / s])
-    yhat = lfilter(bcoef, f, data.u)
-    fe, fv = _sim_fits(data.y, yhat, ne)
-    cost = float(np.mean((y - yhat[:ne]) ** 2))
-    m = DiscreteModel(_readonly(f), _readonly(bcoef), nk, data.dt, "oe", fe, fv, cost, ne, nv, data.source)
-    warns = []
-    if not m.stable:
-        warns.append(f"OE model is unstable: poles {np.round(m.poles, 6).tolist()} are on or outside the unit circle")
-    if res.status == 0:
-        warns.append(f"optimiser stopped at the evaluation limit ({res.nfev}) before converging")
-    return DiscreteModel(m.a, m.b, nk, data.dt, "oe", fe, fv, cost, ne, nv, data.source, tuple(warns))
-
-
-# ---------------------------------------------------------------------------
-# continuous-time output-error estimator
-# ---------------------------------------------------------------------------
-
-
-class _CTProblem:
-    """Separable output-error problem in scaled time ``s' = s/omega``."""
-
-    def __init__(self, u: FloatArray, y: FloatArray, dt: float, omega: float,
-                 n: int, m: int, estimate_ic: bool) -> None:
-        self.u, self.y, self.dt, self.omega = u, y, dt, omega
-        self.h = omega * dt
-        self.n, self.m, self.estimate_ic = n, m, estimate_ic
-
-    def regressors(self, a_s: FloatArray, delay: float) -> FloatArray:
-        basis = compute_basis(a_s, self.h, self.u, delay * self.omega, free=self.estimate_ic)
-        cols = basis.forced[:, : self.m + 1]
-        if self.estimate_ic:
-            cols = np.hstack([cols, basis.free])
-        return cols
-
-    def solve(self, a_s: FloatArray, delay: float) -> tuple[FloatArray, FloatArray]:
-        """Linear parameters ``[b'_0..b'_m, c'_0..]`` and residual."""
-        with np.errstate(over="ignore", invalid="ignore"):
-            return self._solve(a_s, delay)
-
-    def _solve(self, a_s: FloatArray, delay: float) -> tuple[FloatArray, FloatArray]:
-        X = self.regressors(a_s, delay)
-        if not np.all(np.isfinite(X)):
-            return np.full(X.shape[1], np.nan), np.full(self.y.size, 1e100)
-        s = np.linalg.norm(X, axis=0)
-        s[s == 0] = 1.0
-        c, *_ = np.linalg.lstsq(X / s, self.y, rcond=None)
-        lin = c / s
-        return lin, self.y - X @ lin
-
-    def cost(self, a_s: FloatArray, delay: float) -> float:
-        return float(np.sum(self.solve(a_s, delay)[1] ** 2))
-
-
-def _srivc(prob: _CTProblem, a_s: FloatArray, delay: float, max_iter: int = 30, tol: float = 1e-9
-           ) -> tuple[FloatArray, int]:
-    """Simplified refined instrumental variable iterations (Young; Garnier).
-
-    Prefilters ``u`` and ``y`` by ``1/A(s)`` of the current estimate,
-    builds instruments from the noise-free auxiliary model output and solves
-    the IV normal equations for the continuous coefficients; repeats.
-    Returns the scaled denominator and the number of iterations done.
-    """
-    n, m, h = prob.n, prob.m, prob.h
-    u, y = prob.u, prob.y
-    b, _ = prob.solve(a_s, delay)
-    b = b[: m + 1]
-    theta_old = np.concatenate([a_s[1:], b])
-    it = 0
-    while it < max_iter:
-        it += 1
-        Uf = compute_basis(a_s, h, u, delay * prob.omega).forced  # s^j/A u
-        Yf = foh_filter(a_s, h, y)  # s^j/A y
-        A2 = np.convolve(a_s, a_s)
-        U2 = compute_basis(A2, h, u, delay * prob.omega).forced  # s^k/A^2 u, k=0..2n
-        # auxiliary-model instruments: s^j/A * (B/A u) = sum_i b_i s^(i+j)/A^2 u
-        Xf = np.column_stack([U2[:, j : j + m + 1] @ b for j in range(n)])
-        phi = np.hstack([-Yf[:, n - 1 :: -1], Uf[:, m::-1]])
-        zeta = np.hstack([-Xf[:, ::-1], Uf[:, m::-1]])
-        target = Yf[:, n]
-        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(zeta))):
-            break
-        sc = np.linalg.norm(phi, axis=0)
-        sc[sc == 0] = 1.0
-        Mzp = zeta.T @ (phi / sc)
-        try:
-            th = np.linalg.solve(Mzp, zeta.T @ target) / sc
-        except np.linalg.LinAlgError:
-            th, *_ = np.linalg.lstsq(Mzp, zeta.T @ target, rcond=None)
-            th = th / sc
-        if not np.all(np.isfinite(th)):
-            break
-        a_new = np.concatenate([[1.0], th[:n]])
-        b = th[n:][::-1]  # ascending powers
-        roots = np.roots(a_new)
-        if np.any(roots.real >= 0):
-            a_new = np.real(np.poly(_stabilise(roots)))
-        a_s = a_new
-        theta = np.concatenate([a_s[1:], b])
-        if float(np.linalg.norm(theta - theta_old)) <= tol * max(float(np.linalg.norm(theta)), 1e-300):
-            break
-        theta_old = theta
-    return a_s, it
-
-
-def fit_tf(
-    data: IOData,
-    n_poles: int,
-    n_zeros: int,
-    *,
-    n_est: int | None = None,
-    delay: float | Literal["estimate"] = 0.0,
-    init: Literal["srivc", "arx"] = "srivc",
-    initial_condition: Literal["zero", "estimate"] = "zero",
-    stability: Literal["enforce", "free"] = "enforce",
-    start_poles: ArrayLike | None = None,
-    max_delay: float | None = None,
-    max_nfev: int | None = None,
-) -> TFModel:
-    """Fit a continuous-time transfer function by output-error minimisation.
-
-    The model output is simulated exactly for an input held constant between
-    samples (ZOH) at the data's sample time, and the sum of squared output
-    errors on the estimation samples is minimised with
-    ``scipy.optimize.least_squares``.  The numerator coefficients (and the
-    initial state, if estimated) enter linearly and are eliminated by linear
-    least squares at every evaluation (variable projection), so the
-    optimiser only sees the denominator: the coefficients of its real
-    quadratic/linear factors in time scaled by ``omega`` (the geometric mean
-    of the starting pole magnitudes), plus the delay when estimated.
-
-    Parameters
-    ----------
-    data : IOData
-        The record.  The first ``n_est`` samples are used for estimation,
-        the rest for validation.
-    n_poles, n_zeros : int
-        Model order, ``1 <= n_poles``, ``0 <= n_zeros <= n_poles``.
-    n_est : int, optional
-        Estimation samples; default first 60 % (1200 of 2000, as the paper).
-        ``n_est = len(data)`` uses everything and leaves ``fit_val`` NaN.
-    delay : float or "estimate"
-        Known input delay (s), or ``"estimate"``: scan whole-sample delays
-        up to ``max_delay`` and refine a fractional delay jointly.
-    init : {"srivc", "arx"}
-        Starting estimate: SRIVC (continuous instrumental variable
-        iterations, started from ARX poles) or just the ARX least-squares
-        poles mapped by ``s = log(z)/dt``.
-    initial_condition : {"zero", "estimate"}
-        ``"zero"``: the plant is at rest at the first sample and the input
-        was zero before it.  ``"estimate"``: additionally fit the free
-        response (initial state) at the first sample.
-    stability : {"enforce", "free"}
-        ``"enforce"`` (default) bounds every factor coefficient of the
-        denominator at >= 0, which is exactly the set of models with no pole
-        in the open right half plane (a pole may reach the imaginary axis:
-        integrators stay representable; a warning says so).  ``"free"``
-        lets the fit go unstable; the result then carries a warning.
-    start_poles : array_like, optional
-        Extra starting poles (``n_poles`` values, conjugate pairs complete),
-        tried alongside the automatic starts; e.g. a lower-order model's
-        poles plus one more.
-    max_delay : float, optional
-        Upper bound for the estimated delay (s); default 10 % of the
-        estimation record.
-    max_nfev : int, optional
-        Evaluation limit for the optimiser (default ``300*(params+1)``).
-
-    Returns
-    -------
-    TFModel
-
-    Raises
-    ------
-    ValueError
-        On invalid orders or options.
-    DataError
-        If the record is too short for the requested order or the input is
-        identically zero.
-    """
-    _check_orders(n_poles=n_poles, n_zeros=n_zeros)
-    if n_poles < 1 or n_zeros > n_poles:
-        raise ValueError(f"need n_poles >= 1 and 0 <= n_zeros <= n_poles, got {n_poles} and {n_zeros}")
-    if init not in ("srivc", "arx"):
-        raise ValueError(f"init must be 'srivc' or 'arx', got {init!r}")
-    if initial_condition not in ("zero", "estimate"):
-        raise ValueError(f"initial_condition must be 'zero' or 'estimate', got {initial_condition!r}")
-    if stability not in ("enforce", "free"):
-        raise ValueError(f"stability must be 'enforce' or 'free', got {stability!r}")
-    estimate_delay = isinstance(delay, str)
-    if estimate_delay and delay != "estimate":
-        raise ValueError(f"delay must be a number of seconds >= 0 or 'estimate', got {delay!r}")
-    if not estimate_delay and not (float(delay) >= 0 and math.isfinite(float(delay))):  # type: ignore[arg-type]
-        raise ValueError(f"delay must be >= 0 s, got {delay!r}")
-    n, m = int(n_poles), int(n_zeros)
-    ne, nv = _split_counts(data, n_est)
-    n_lin = m + 1 + (n if initial_condition == "estimate" else 0)
-    if ne < 4 * (n + n_lin) + 10:
-        raise DataError(
-            f"{ne} estimation samples are too few for {n} poles and {m} zeros; "
-            f"use at least {4 * (n + n_lin) + 10}"
-        )
-    u, y, dt = data.u[:ne], data.y[:ne], data.dt
-    if not np.any(u):
-        raise DataError("the input is identically zero on the estimation samples; nothing to identify")
-    warns: list[str] = []
-    tau_max = (0.1 * ne * dt if max_delay is None else float(max_delay)) if estimate_delay else 0.0
-    tau = 0.0 if estimate_delay else float(delay)  # type: ignore[arg-type]
-
-    # --- starting poles: ARX (na = nb = n, the ZOH-sampled structure) mapped
-    # by s = log(z)/dt, and poles spread log-uniformly over the band the
-    # record resolves; SRIVC from each, keep the lowest output-error cost ---
-    estimate_ic = initial_condition == "estimate"
-    nk0 = 1 + round(tau / dt)
-    a_arx, _, _ = _arx_ls(u, y, n, n, nk0)
-    p_arx = _stabilise(_z_to_s(np.roots(a_arx), dt))
-    band = (1.0 / (ne * dt), math.pi / (10.0 * dt))
-    p_band = -np.geomspace(band[0], band[1], n + 2)[1:-1].astype(complex)
-    starts = [("arx", p_arx)] + ([("band", p_band)] if init == "srivc" else [])
-    if start_poles is not None:
-        p_user = np.asarray(start_poles, dtype=complex).reshape(-1)
-        if p_user.size != n or not np.all(np.isfinite(p_user)):
-            raise ValueError(f"start_poles must hold {n} finite poles, got {p_user.size}")
-        if not np.allclose(np.sort_complex(p_user), np.sort_complex(p_user.conj()), rtol=1e-9, atol=1e-12):
-            raise ValueError("start_poles must be closed under complex conjugation")
-        starts.append(("given", _stabilise(p_user)))
-
-    def problem(p: ComplexArray) -> _CTProblem:
-        return _CTProblem(u, y, dt, time_scale(p, dt, ne), n, m, estimate_ic)
-
-    m_max = max(int(tau_max / dt), 0)
-
-    def scan_delay(pr: _CTProblem, a_s: FloatArray, centre: float | None) -> float:
-        """Whole-sample scan (centre None) or 1-D refinement around ``centre``."""
-        if centre is None:
-            grid = np.arange(m_max + 1) * dt
-            return float(grid[int(np.argmin([pr.cost(a_s, float(g)) for g in grid]))])
-        lo_, hi_ = max(0.0, centre - dt), min(tau_max, centre + dt)
-        if hi_ <= lo_:
-            return centre
-        r = minimize_scalar(lambda t_: pr.cost(a_s, float(t_)), bounds=(lo_, hi_), method="bounded",
-                            options={"xatol": 1e-6 * dt})
-        return float(r.x) if r.fun <= pr.cost(a_s, centre) else centre
-
-    candidates: list[tuple[float, str, ComplexArray, float]] = []
-    for label, p in starts:
-        pr = problem(p)
-        a0 = np.real(np.poly(p / pr.omega))
-        tau_c = scan_delay(pr, a0, None) if estimate_delay else tau
-        candidates.append((pr.cost(a0, tau_c), f"{label} poles", p, tau_c))
-        if init != "srivc":
-            continue
-        try:
-            a_sr, iters = _srivc(pr, a0, tau_c)
-            # alternate SRIVC and a 1-D delay refinement (delay-SRIVC)
-            for _ in range(3 if estimate_delay else 0):
-                tau_new = scan_delay(pr, a_sr, None)
-                tau_new = scan_delay(pr, a_sr, tau_new)
-                if abs(tau_new - tau_c) <= 1e-9 * dt:
-                    break
-                tau_c = tau_new
-                a_sr, it2 = _srivc(pr, a_sr, tau_c)
-                iters += it2
-            c = pr.cost(a_sr, tau_c)
-            if np.isfinite(c):
-                candidates.append((c, f"srivc from {label} poles, {iters} it",
-                                   np.asarray(np.roots(a_sr) * pr.omega, dtype=np.complex128), tau_c))
-        except (np.linalg.LinAlgError, ValueError):
-            pass
-    candidates.sort(key=lambda c: c[0])
-    _, start_note, p_start, tau = candidates[0]
-    if init == "srivc" and not start_note.startswith("srivc"):
-        warns.append(f"SRIVC did not improve on the plain starting poles; started from {start_note}")
-    p_start = _stabilise(p_start)
-    prob = problem(p_start)
-    omega = prob.omega
-    a_start = np.real(np.poly(p_start / omega))
-    method = f"oe-ct (start: {start_note})"
-    if estimate_delay:
-        method += ", delay estimated"
-
-    theta0 = _group_roots(np.roots(a_start))
-    th_lb = np.zeros(theta0.size) if stability == "enforce" else np.full(theta0.size, -np.inf)
-    if estimate_delay:
-        x0 = np.concatenate([theta0, [tau / dt]])
-        lb = np.concatenate([th_lb, [0.0]])
-        ub = np.concatenate([np.full(theta0.size, np.inf), [max(tau_max / dt, 1e-9)]])
-        x0[-1] = min(max(x0[-1], lb[-1]), ub[-1])
-    else:
-        x0, lb, ub = theta0, th_lb, np.full(theta0.size, np.inf)
-
-    def unpack(x: FloatArray) -> tuple[FloatArray, float]:
-        if estimate_delay:
-            return _theta_to_poly(x[:-1], n), float(x[-1]) * dt
-        return _theta_to_poly(x, n), tau
-
-    def resid(x: FloatArray) -> FloatArray:
-        a_s, d = unpack(x)
-        return prob.solve(a_s, d)[1]
-
-    res = least_squares(
-        resid, x0, bounds=(lb, ub), method="trf", x_scale="jac",
-        ftol=1e-13, xtol=1e-13, gtol=1e-13, max_nfev=max_nfev or 300 * (x0.size + 1),
-    )
-    a_s, tau = unpack(res.x)
-    lin, _ = prob.solve(a_s, tau)
-    if res.status == 0:
-        warns.append(f"optimiser stopped at the evaluation limit ({res.nfev} evaluations) before converging")
-    if not np.all(np.isfinite(lin)):
-        raise DataError("the output-error fit broke down (non-finite model output); check the data")
-    powers = omega ** np.arange(n + 1)
-    den = a_s * powers
-    b_s = lin[: m + 1]
-    num = (b_s * omega ** (n - np.arange(m + 1)))[::-1]
-    free_ic = lin[m + 1 :] * powers[:n] if initial_condition == "estimate" else np.zeros(n)
-    if num.size > 1 and num[0] == 0.0:
-        warns.append("leading numerator coefficient is exactly zero: a zero went to infinity")
-
-    yhat = simulate_model(num, den, data.u, dt, delay=tau, free_ic=free_ic if initial_condition == "estimate" else None)
-    fe, fv = _sim_fits(data.y, yhat, ne)
-    cost = float(np.mean((y - yhat[:ne]) ** 2))
-
-    model = TFModel(_readonly(num), _readonly(den), dt, tau, n, m, initial_condition,
-                    _readonly(free_ic), fe, fv, cost, method, ne, nv, data.source, (), int(res.nfev),
-                    estimate_delay)
-    poles, zeros = model.poles, model.zeros
-    if not model.stable:
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(poles))))
-        bad = [complex(round(p.real, 6), round(p.imag, 6)) for p in poles if p.real >= -tol]
-        warns.insert(0, f"model is UNSTABLE (or marginally stable): pole(s) {bad} have real part >= "
-                        f"{-tol:.1e}; "
-                        "do not use it for simulation or tuning without care (try another order, "
-                        "a longer record or a richer input)")
-    th_opt = res.x[: theta0.size]
-    if stability == "enforce" and np.any(th_opt <= 1e-10 * max(1.0, float(np.max(np.abs(th_opt))))):
-        warns.append("the stability constraint is active: a pole sits on the imaginary axis "
-                     "(an integrator or undamped mode); the data may want an unstable model, "
-                     "try stability='free' to see it")
-    nyq = math.pi / dt
-    fast = [complex(p) for p in poles if abs(p) > nyq] + [complex(z) for z in zeros if abs(z) > nyq]
-    if fast:
-        warns.append(f"pole/zero magnitudes above the Nyquist frequency pi/dt = {nyq:.4g} rad/s "
-                     f"({', '.join(f'{c:.4g}' for c in fast)}) are not resolved by the data; "
-                     "the model acts like a lower-order one there")
-    for p in poles:
-        for z in zeros:
-            if abs(p - z) < 1e-2 * max(abs(p), abs(z), 1e-12):
-                warns.append(f"pole {p:.6g} and zero {z:.6g} nearly cancel: the order is probably "
-                             "higher than the data support")
-    if estimate_delay and tau_max > 0 and tau >= 0.999 * tau_max:
-        warns.append(f"estimated delay {tau:g} s is at the upper bound max_delay = {tau_max:g} s; raise max_delay")
-    return TFModel(model.num, model.den, dt, tau, n, m, initial_condition, model.free_ic, fe, fv,
-                   cost, method, ne, nv, data.source, tuple(warns), int(res.nfev), estimate_delay)

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._data import IOData
-from ._models import DiscreteModel, TFModel, fit_percent
+from ._diagnostics import ResponseBand
+from ._models import DiscreteModel, TFModel, fit_percent, simulate_model
 from ._validate import IC, ResidualAnalysis, compare, residual_analysis
 
-__all__ = ["plot_fit", "plot_residuals"]
+__all__ = ["plot_fit", "plot_residuals", "plot_response"]
 
 
 def _figure(width: float, height: float):  # type: ignore[no-untyped-def]
@@ -129,4 +132,53 @@ def plot_residuals(
                  ha="center", va="center", transform=ax2.transAxes)
     ax2.axhline(0, color="0.4", lw=0.6)
     ax2.set_xlabel("lag (samples; > 0: residual after input)")
+    return _save(fig, path)
+
+
+def plot_response(model: TFModel, path: str | Path, *, band: ResponseBand | None = None,
+                  true: tuple[ArrayLike, ArrayLike] | None = None) -> Path:
+    """Step response and Bode plot of ``model`` with the 99 % confidence band.
+
+    ``band`` defaults to :meth:`TFModel.response_band` (over twice the record).  ``true``
+    optionally overlays a reference ``(num, den)``.  Without a band (parameters not
+    determined) the plot says so.
+
+    Returns
+    -------
+    Path
+        The PNG written.
+    """
+    b = band if band is not None else model.response_band()
+    fig = _figure(9.0, 7.0)
+    ax_s, ax_m, ax_p = fig.subplots(3, 1, height_ratios=[1.3, 1, 1])
+    if b is None:
+        for ax in (ax_s, ax_m, ax_p):
+            ax.text(0.5, 0.5, "the data do not determine the parameters: no confidence band",
+                    ha="center", va="center", transform=ax.transAxes)
+        return _save(fig, path)
+    ax_s.fill_between(b.t, b.step - b.z * b.step_std, b.step + b.z * b.step_std, color="tab:red", alpha=0.2,
+                      lw=0, label="99 % band")
+    ax_s.plot(b.t, b.step, color="tab:red", lw=1.2, label="model")
+    ax_m.fill_between(b.w, b.mag_db - b.z * b.mag_db_std, b.mag_db + b.z * b.mag_db_std, color="tab:red",
+                      alpha=0.2, lw=0)
+    ax_m.semilogx(b.w, b.mag_db, color="tab:red", lw=1.2)
+    ax_p.fill_between(b.w, b.phase_deg - b.z * b.phase_deg_std, b.phase_deg + b.z * b.phase_deg_std,
+                      color="tab:red", alpha=0.2, lw=0)
+    ax_p.semilogx(b.w, b.phase_deg, color="tab:red", lw=1.2)
+    if true is not None:
+        num_t, den_t = (np.asarray(v, dtype=float) for v in true)
+        ax_s.plot(b.t, simulate_model(num_t, den_t, np.ones(b.t.size), model.dt), "k--", lw=0.9, label="true")
+        g = np.polyval(num_t, 1j * b.w) / np.polyval(den_t, 1j * b.w)
+        ax_m.semilogx(b.w, 20 * np.log10(np.abs(g)), "k--", lw=0.9)
+        ax_p.semilogx(b.w, np.degrees(np.unwrap(np.angle(g))), "k--", lw=0.9)
+    ax_s.axvline(model.n_est * model.dt, color="0.5", lw=0.7, ls=":")
+    ax_s.set_title(f"unit-step response, 99 % band (estimation record ends at {model.n_est * model.dt:g} s)",
+                   fontsize=9)
+    ax_s.set_xlabel("t (s)")
+    ax_s.legend(loc="lower right", fontsize=8)
+    ax_m.set_ylabel("|G| (dB)")
+    ax_p.set_ylabel("phase (deg)")
+    ax_p.set_xlabel("frequency (rad/s)")
+    for ax in (ax_m, ax_p):
+        ax.axvline(math.pi / model.dt, color="0.5", lw=0.7, ls=":")
     return _save(fig, path)

@@ -14,7 +14,8 @@ from scipy.stats import chi2
 
 from ._ctsim import compute_basis, time_scale
 from ._data import DataError, IOData
-from ._models import DiscreteModel, TFModel, fit_percent, fit_tf
+from ._ctfit import fit_tf
+from ._models import DiscreteModel, TFModel, fit_percent
 
 FloatArray = NDArray[np.float64]
 

@@ -5,14 +5,21 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
 from ..errors import ConfigError
-from . import (DataError, IOData, compare_orders, fit_tf, load_csv, make_data, multistep_signal, plot_fit,
-               plot_residuals, prbs_signal, residual_analysis, step_signal)
+from ._ctfit import fit_tf
+from ._data import DataError, IOData, load_csv
+from ._models import DiscreteModel, TFModel, fit_arx, fit_val_reason
+from ._oefit import fit_oe
+from ._plot import plot_fit, plot_residuals, plot_response
+from ._signals import make_data, multistep_signal, prbs_signal, step_signal
+from ._validate import DEFAULT_ORDERS, OrderSelection, compare_orders, residual_analysis
 
 __all__ = ["add_cli", "run_cli", "plant_data"]
 
@@ -21,10 +28,13 @@ def add_cli(sub: Any) -> None:
     """Register the ``identify`` verb."""
     p = sub.add_parser(
         "identify", help="identify a transfer function from data (CSV or a plant of ours)",
-        description="Fit a continuous-time transfer function by output-error minimisation (SRIVC/ARX "
-        "start, least-squares refinement) from a CSV (columns t,u,y) or from a plant of ours driven by a "
-        "test signal; print the model, its fit on estimation and validation data and an order "
-        "comparison; write model.toml (a plant every verb accepts), fit.png and residuals.png to --out.")
+        description="Fit a continuous-time transfer function by output-error minimisation (global "
+        "multi-start search: SRIVC, ARX and spread starts, least-squares refinement) from a CSV (columns t,u,y) "
+        "or from a plant of ours driven by a test signal; print the model, its fit on estimation and "
+        "validation data, the search (starts, spread of their costs), parameter uncertainty, what the data "
+        "do not determine (with a better experiment) and an order comparison; write model.toml (a plant "
+        "every verb accepts), fit.png, residuals.png, response.png (step and Bode with 99 %% bands) and "
+        "identify.json to --out.")
     p.add_argument("csv", nargs="?", default=None, help="CSV with a header; columns --time-col, --input-col, --output-col")
     p.add_argument("--time-col", default="t", help="time column of the CSV (default t)")
     p.add_argument("--input-col", default="u", help="input (command) column (default u)")
@@ -40,6 +50,9 @@ def add_cli(sub: Any) -> None:
     g.add_argument("--noise", type=float, default=0.0, help="output noise standard deviation")
     g.add_argument("--seed", type=int, default=0, help="seed of the noise and the PRBS")
     g.add_argument("--quantum", type=float, default=None, help="output quantisation (default 0.01 mm for pneumatic)")
+    g.add_argument("--prbs-bit", type=float, default=0.5, help="prbs: bit (clock) time, s (default 0.5)")
+    g.add_argument("--prbs-order", type=int, default=7,
+                   help="prbs: register order, period (2^order - 1) bits (default 7)")
     m = p.add_argument_group("model")
     m.add_argument("--model", choices=("tf", "arx", "oe"), default="tf",
                    help="tf: continuous transfer function (default); arx / oe: discrete ARX or OE "
@@ -53,19 +66,28 @@ def add_cli(sub: Any) -> None:
     m.add_argument("--delay", default="0", help="input delay in s, or 'estimate'")
     m.add_argument("--initial-condition", choices=("zero", "estimate"), default="zero",
                    help="initial state of the model: zero (at rest, default) or estimated")
-    m.add_argument("--orders", default="1:0,2:1,3:2,4:3,5:4",
-                   help="orders to compare, as poles:zeros pairs (default 1:0,2:1,3:2,4:3,5:4); '' = none")
+    m.add_argument("--orders", default=None,
+                   help="orders to compare, as poles:zeros pairs (default 1:0,2:1,3:2,4:3,5:4 and the "
+                   "requested --poles:--zeros); '' = none")
     p.add_argument("--out", default=None, help="output folder")
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
 def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, noise: float = 0.0,
-               seed: int = 0, quantum: float = 0.0) -> IOData:
+               seed: int = 0, quantum: float = 0.0, prbs_bit: float = 0.5, prbs_order: int = 7) -> IOData:
     """Open-loop data from a plant of ours driven by a test signal (exact ZOH, C core for the physics plant)."""
     if n < 10:
         raise ConfigError(f"--samples must be >= 10, got {n}")
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError(f"--dt must be > 0, got {dt}")
+    if not (math.isfinite(amplitude) and amplitude != 0 and abs(amplitude) <= 1e150):
+        raise ConfigError(f"--amplitude must be a finite non-zero number up to 1e150, got {amplitude}")
+    if not (math.isfinite(noise) and noise >= 0):
+        raise ConfigError(f"--noise must be >= 0, got {noise}")
+    if not (math.isfinite(prbs_bit) and prbs_bit > 0):
+        raise ConfigError(f"--prbs-bit must be > 0 s, got {prbs_bit}")
+    if prbs_order not in range(2, 25):
+        raise ConfigError(f"--prbs-order must be in 2..24, got {prbs_order}")
     if signal == "step":
         u = step_signal(n, dt, amplitude)
     elif signal == "multistep":
@@ -73,8 +95,8 @@ def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, 
         times = np.linspace(0.0, n * dt, len(levels), endpoint=False)
         u = multistep_signal(n, dt, levels, times)
     else:
-        u = prbs_signal(n, dt, amplitude, order=7, clock_period=max(1, int(round(0.5 / dt))), seed=seed,
-                        levels="unipolar")
+        u = prbs_signal(n, dt, amplitude, order=prbs_order, clock_period=max(1, int(round(prbs_bit / dt))),
+                        seed=seed, levels="unipolar")
 
     def run(u_arr: np.ndarray) -> np.ndarray:
         return open_loop(plant, u_arr, dt, quantum)
@@ -100,40 +122,50 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
         held = float(u[k])
     if quantum > 0:
         y = quantum * np.round(y / quantum)
+    if not np.all(np.isfinite(y)):
+        k = int(np.flatnonzero(~np.isfinite(y))[0])
+        raise ConfigError(f"the plant's output is not finite from sample {k} (t = {k * dt:g} s) on: "
+                          "the plant is unstable or the amplitude too large for it")
     return y
 
 
-def _discrete(args: argparse.Namespace, data: IOData, emit: Callable[[str], None]) -> int:
-    """Fit and print a discrete ARX or OE model."""
-    from . import fit_arx, fit_oe
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _fit_val_text(fit_val: float, reason: str) -> str:
+    return f"{fit_val:.2f} %" if math.isfinite(fit_val) else f"n/a ({reason or 'undefined'})"
+
+
+def _discrete(args: argparse.Namespace, data: IOData) -> tuple[dict[str, Any], list[str], DiscreteModel]:
+    """Fit a discrete ARX or OE model; the JSON payload and the text lines."""
     if args.na < 1 or args.nb < 1 or args.nk < 0:
         raise ConfigError(f"need --na >= 1, --nb >= 1, --nk >= 0, got {args.na}, {args.nb}, {args.nk}")
     if args.model == "arx":
         model = fit_arx(data, args.na, args.nb, args.nk, n_est=args.n_est)
     else:
         model = fit_oe(data, args.nb, args.na, args.nk, n_est=args.n_est)
-    payload = {"model": args.model, "a": [float(v) for v in model.a], "b": [float(v) for v in model.b],
-               "nk": model.nk, "dt": model.dt, "fit_est": float(model.fit_est),
-               "fit_val": None if math.isnan(model.fit_val) else float(model.fit_val),
-               "warnings": list(model.warnings)}
-    if args.out:
-        from .._toml import atomic_write_text
-        atomic_write_text(Path(args.out) / "identify.json", json.dumps(payload, indent=2) + "\n")
-    if args.json:
-        emit(json.dumps(payload, indent=2))
-        return 0
+    reason = fit_val_reason(data.y, model.simulate(data.u), model.n_est)
+    payload: dict[str, Any] = {
+        "model": args.model, "a": [float(v) for v in model.a], "b": [float(v) for v in model.b],
+        "nk": model.nk, "dt": model.dt, "fit_est": _num(model.fit_est), "fit_val": _num(model.fit_val),
+        "fit_val_reason": reason, "cost": _num(model.cost), "stable": model.stable,
+        "search": None if model.search is None else model.search.to_dict(), "warnings": list(model.warnings)}
     name = "A(q) y = B(q) q^-nk u" if args.model == "arx" else "y = B(q)/F(q) q^-nk u"
-    emit(f"{args.model.upper()} model {name}, dt = {model.dt:g} s, nk = {model.nk}")
-    emit(f"  {'A' if args.model == 'arx' else 'F'} = {[round(float(v), 8) for v in model.a]}")
-    emit(f"  B = {[round(float(v), 8) for v in model.b]}")
-    fv = "n/a" if math.isnan(model.fit_val) else f"{model.fit_val:.2f} %"
-    emit(f"fit: estimation {model.fit_est:.2f} %, validation {fv}")
-    for w in model.warnings:
-        emit(f"warning: {w}")
-    return 0
+    lines = [f"{args.model.upper()} model {name}, dt = {model.dt:g} s, nk = {model.nk}",
+             f"  {'A' if args.model == 'arx' else 'F'} = {[round(float(v), 8) for v in model.a]}",
+             f"  B = {[round(float(v), 8) for v in model.b]}",
+             f"fit: estimation {model.fit_est:.2f} %, validation {_fit_val_text(model.fit_val, reason)}"]
+    if model.search is not None:
+        lines.append(f"search: {model.search.summary()}")
+    return payload, lines, model
 
 
-def _orders(text: str) -> list[tuple[int, int]]:
+def _orders(text: str | None, requested: tuple[int, int]) -> list[tuple[int, int]]:
+    """Orders of the comparison: ``text`` ("" = none), default the standard set plus the
+    requested order."""
+    if text is None:
+        return sorted(set(DEFAULT_ORDERS) | {requested})
     out = []
     for item in filter(None, (s.strip() for s in text.split(","))):
         a, sep, b = item.partition(":")
@@ -146,11 +178,76 @@ def _orders(text: str) -> list[tuple[int, int]]:
     return out
 
 
+def _library_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
+    """Our own warnings for numerical warnings numpy/scipy raised during the fit (they never
+    reach stderr as library text)."""
+    seen: dict[str, int] = {}
+    for w in caught:
+        key = f"{w.category.__name__}: {str(w.message).splitlines()[0][:120]}"
+        seen[key] = seen.get(key, 0) + 1
+    return [f"numerical warning during the fit ({k}, {c}x): the result was checked for finite values, but "
+            "treat it with care and report it if it looks wrong" for k, c in seen.items()]
+
+
+def _tf_payload(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None) -> dict[str, Any]:
+    idf = model.identifiability
+    band = model.response_band()
+    return {
+        "source": data.source, "samples": len(data), "dt": data.dt,
+        "n_poles": model.n_poles, "n_zeros": model.n_zeros,
+        "num": [float(v) for v in model.num], "den": [float(v) for v in model.den],
+        "poles": [str(complex(p)) for p in model.poles], "zeros": [str(complex(z)) for z in model.zeros],
+        "dc_gain": _num(model.dc_gain), "stable": bool(model.stable), "delay": float(model.delay),
+        "fit_est": _num(model.fit_est), "fit_val": _num(model.fit_val), "fit_val_reason": model.fit_val_reason,
+        "cost": _num(model.cost), "n_est": model.n_est, "n_val": model.n_val, "method": model.method,
+        "warnings": list(model.warnings),
+        "residuals_white": None if res is None else bool(res.passed),
+        "search": None if model.search is None else model.search.to_dict(),
+        "identifiability": None if idf is None else idf.to_dict(),
+        "band": None if band is None else band.to_dict(),
+        "orders": None if sel is None else [
+            {"n_poles": r.n_poles, "n_zeros": r.n_zeros, "n_params": r.n_params, "fit_est": _num(r.fit_est),
+             "fit_val": _num(r.fit_val), "fit_val_reason": r.model.fit_val_reason, "cost_val": _num(r.cost_val),
+             "aic": _num(r.aic), "bic": _num(r.bic), "stable": r.stable} for r in sel.rows],
+        "recommended": None if sel is None else list(sel.recommended),
+        "order_rule": None if sel is None else sel.rule,
+    }
+
+
+def _tf_lines(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None, out: str | None) -> list[str]:
+    lines = [f"data: {data.source}, {len(data)} samples at dt = {data.dt:g} s "
+             f"({model.n_est} estimation / {model.n_val} validation)",
+             f"G(s) = {_poly(model.num)} / {_poly(model.den)}" + (f" * exp(-{model.delay:g} s)" if model.delay else "")]
+    idf = model.identifiability
+    pstd = "" if idf is None else "  (99 %: " + ", ".join(
+        f"{_c(p)} +- {2.5758 * s:.3g}" for p, s in zip(model.poles, idf.pole_std, strict=True)) + ")"
+    lines.append(f"poles: {', '.join(_c(p) for p in model.poles)}; zeros: "
+                 f"{', '.join(_c(z) for z in model.zeros) or 'none'}; DC gain {model.dc_gain:.6g}"
+                 + ("" if idf is None or not math.isfinite(idf.dc_gain_std) else f" +- {2.5758 * idf.dc_gain_std:.3g}")
+                 + f"; {'stable' if model.stable else 'NOT STABLE'}")
+    if pstd:
+        lines.append(f"pole uncertainty{pstd}")
+    lines.append(f"fit: estimation {model.fit_est:.2f} %, validation {_fit_val_text(model.fit_val, model.fit_val_reason)}"
+                 " (100 (1 - |y - yhat| / |y - mean y|))")
+    if model.search is not None:
+        lines.append(f"search: {model.search.summary()}")
+    if idf is not None:
+        lines.append(f"excitation: input persistently exciting of order {idf.pe_order} "
+                     f"(a stationary input needs {idf.pe_required}); "
+                     f"model {'determined' if idf.determined else 'NOT determined'} by the data")
+    if res is not None:
+        lines.append(f"residuals: {'white' if res.passed else 'NOT white'} at 99 %"
+                     + (" (see residuals.png)" if out else ""))
+    for w in model.warnings:
+        lines.append(f"warning: {w}")
+    if sel is not None:
+        lines.append("order comparison:")
+        lines.append(sel.table())
+    return lines
+
+
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Any) -> int:
     """Handler of ``aiactl identify``."""
-    from .._toml import atomic_write_text
-    from ..plants import load_plant
-
     if (args.csv is None) == (args.plant is None):
         raise ConfigError("give either a CSV file or --plant (with --signal) to make data")
     if args.poles < 1 or not 0 <= args.zeros <= args.poles:
@@ -163,71 +260,85 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
             raise ConfigError(f"--delay must be seconds or 'estimate', got {args.delay!r}") from None
         if not (math.isfinite(delay) and delay >= 0):
             raise ConfigError(f"--delay must be >= 0 s (or 'estimate'), got {args.delay!r}")
-    try:
-        if args.csv is not None:
-            data = load_csv(args.csv, args.time_col, args.input_col, args.output_col)
-        else:
-            plant = load_plant(args.plant)
-            pneu = hasattr(plant, "params")
-            amp = args.amplitude if args.amplitude is not None else (30.0 if pneu else 1.0)
-            quantum = args.quantum if args.quantum is not None else (0.01 if pneu else 0.0)
-            data = plant_data(plant, args.signal, args.samples, args.dt, amp, noise=args.noise,
-                              seed=args.seed, quantum=quantum)
-        if args.model != "tf":
-            return _discrete(args, data, emit)
-        orders = _orders(args.orders)
-        bar = progress(1 + len(orders), "identify")
-        model = fit_tf(data, args.poles, args.zeros, n_est=args.n_est, delay=delay,
-                       initial_condition=args.initial_condition)
-        bar.update(1)
-        sel = None
-        if orders:
-            sel = compare_orders(data, orders, n_est=args.n_est, initial_condition=args.initial_condition)
-            bar.update(len(orders))
-        bar.close()
-        res = residual_analysis(model, data)
-    except DataError as exc:
-        raise ConfigError(str(exc)) from None
-    payload = {
-        "source": data.source, "samples": len(data), "dt": data.dt,
-        "n_poles": model.n_poles, "n_zeros": model.n_zeros,
-        "num": [float(v) for v in model.num], "den": [float(v) for v in model.den],
-        "poles": [str(complex(p)) for p in model.poles], "zeros": [str(complex(z)) for z in model.zeros],
-        "dc_gain": float(model.dc_gain), "stable": bool(model.stable), "delay": float(model.delay),
-        "fit_est": float(model.fit_est), "fit_val": None if math.isnan(model.fit_val) else float(model.fit_val),
-        "n_est": model.n_est, "n_val": model.n_val, "method": model.method, "warnings": list(model.warnings),
-        "residuals_white": bool(res.passed) if hasattr(res, "passed") else None,
-        "orders": None if sel is None else [
-            {"n_poles": r.n_poles, "n_zeros": r.n_zeros, "fit_est": r.fit_est,
-             "fit_val": None if math.isnan(r.fit_val) else r.fit_val, "aic": r.aic, "bic": r.bic,
-             "stable": r.stable} for r in sel.rows],
-        "recommended": None if sel is None else list(sel.recommended),
-    }
-    if args.out:
-        out = Path(args.out)
-        atomic_write_text(out / "model.toml", model.to_toml())
-        plot_fit(model, data, out / "fit.png")
-        plot_residuals(model, data, out / "residuals.png", analysis=res)
-        atomic_write_text(out / "identify.json", json.dumps(payload, indent=2) + "\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            data = _load(args)
+            if args.model != "tf":
+                payload, lines, dmodel = _discrete(args, data)
+                extra = _library_warnings(caught)
+                payload["warnings"] += extra
+                lines += [f"warning: {w}" for w in list(dmodel.warnings) + extra]
+                files: dict[str, Any] = {"identify.json": payload}
+            else:
+                orders = _orders(args.orders, (args.poles, args.zeros))
+                bar = progress(1 + len(orders), "identify")
+                model = fit_tf(data, args.poles, args.zeros, n_est=args.n_est, delay=delay,
+                               initial_condition=args.initial_condition)
+                bar.update(1)
+                sel = None
+                if orders:
+                    sel = compare_orders(data, orders, n_est=args.n_est, initial_condition=args.initial_condition)
+                    bar.update(len(orders))
+                bar.close()
+                try:
+                    res = residual_analysis(model, data)
+                except DataError:
+                    res = None  # a perfect fit: the correlation tests are undefined
+                extra = _library_warnings(caught)
+                if extra:
+                    model = replace(model, warnings=model.warnings + tuple(extra))
+                payload = _tf_payload(data, model, res, sel)
+                lines = _tf_lines(data, model, res, sel, args.out)
+                files = {"model.toml": model.to_toml(), "fit.png": (plot_fit, model, data),
+                         "residuals.png": (plot_residuals, model, data, res),
+                         "response.png": (plot_response, model), "identify.json": payload}
+        except DataError as exc:
+            raise ConfigError(str(exc)) from None
+        if args.out:
+            written = _write_out(Path(args.out), files)
+            lines.append(f"wrote {args.out}/: {', '.join(written)}"
+                         + (f" (use: --plant {args.out}/model.toml)" if "model.toml" in written else ""))
     if args.json:
         emit(json.dumps(payload, indent=2))
         return 0
-    emit(f"data: {data.source}, {len(data)} samples at dt = {data.dt:g} s "
-         f"({model.n_est} estimation / {model.n_val} validation)")
-    emit(f"G(s) = {_poly(model.num)} / {_poly(model.den)}" + (f" * exp(-{model.delay:g} s)" if model.delay else ""))
-    emit(f"poles: {', '.join(_c(p) for p in model.poles)}; zeros: {', '.join(_c(z) for z in model.zeros) or 'none'}; "
-         f"DC gain {model.dc_gain:.6g}; {'stable' if model.stable else 'NOT STABLE'}")
-    fv = "n/a" if math.isnan(model.fit_val) else f"{model.fit_val:.2f} %"
-    emit(f"fit: estimation {model.fit_est:.2f} %, validation {fv} (100 (1 - |y - yhat| / |y - mean y|))")
-    emit(f"residuals: {'white' if payload['residuals_white'] else 'NOT white'} at 99 % (see residuals.png)")
-    for w in model.warnings:
-        emit(f"warning: {w}")
-    if sel is not None:
-        emit("order comparison:")
-        emit(sel.table())
-    if args.out:
-        emit(f"wrote {args.out}/model.toml (use: --plant {args.out}/model.toml), fit.png, residuals.png, identify.json")
+    for line in lines:
+        emit(line)
     return 0
+
+
+def _load(args: argparse.Namespace) -> IOData:
+    from ..plants import load_plant
+    if args.csv is not None:
+        return load_csv(args.csv, args.time_col, args.input_col, args.output_col)
+    plant = load_plant(args.plant)
+    pneu = hasattr(plant, "params")
+    amp = args.amplitude if args.amplitude is not None else (30.0 if pneu else 1.0)
+    quantum = args.quantum if args.quantum is not None else (0.01 if pneu else 0.0)
+    return plant_data(plant, args.signal, args.samples, args.dt, amp, noise=args.noise, seed=args.seed,
+                      quantum=quantum, prbs_bit=args.prbs_bit, prbs_order=args.prbs_order)
+
+
+def _write_out(out: Path, files: dict[str, Any]) -> list[str]:
+    """Write the result files into ``out``; a tuple value is ``(plot function, *args)``."""
+    from .._toml import atomic_write_text
+    written = []
+    for name, content in files.items():
+        target = out / name
+        if isinstance(content, tuple):
+            fn, *rest = content
+            if fn is plot_residuals:
+                if rest[2] is None:
+                    continue
+                fn(rest[0], rest[1], target, analysis=rest[2])
+            else:
+                fn(*rest, target)
+        elif isinstance(content, dict):
+            atomic_write_text(target, json.dumps(content, indent=2) + "\n")
+        else:
+            atomic_write_text(target, content)
+        written.append(name)
+    return written
 
 
 def _c(z: complex) -> str:
