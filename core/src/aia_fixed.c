@@ -241,10 +241,19 @@ static int fx_scale_real(aia_real x, aia_real scale, aia_real hi, aia_real lo, a
     return 0;
 }
 
+/* Range of the rounded values the casts below accept: exactly the values
+ * fx_scale_real() lets through (|v| below the limit it compares against,
+ * rounded half away from zero), all representable in the target type. */
+#define FX_Q16_FITS(v) ((v) > (aia_real)-2147483648.5 && (v) < (aia_real)2147483647.5)
+#define FX_Q32_FITS(v) ((v) > (aia_real)-9223372036854775807.0 && (v) < (aia_real)9223372036854775807.0)
+
 aia_q16 aia_fx_from_real(aia_real x)
 {
     aia_real v;
     int over = fx_scale_real(x, (aia_real)65536.0, (aia_real)2147483647.0, (aia_real)-2147483648.0, &v);
+    if (over == 0 && !FX_Q16_FITS(v)) {
+        over = v > 0 ? 1 : -1; /* not reached: defensive, the cast below is never UB */
+    }
     return over > 0 ? AIA_Q16_MAX : over < 0 ? AIA_Q16_MIN : (aia_q16)v;
 }
 
@@ -258,6 +267,9 @@ aia_q32 aia_fx_q32_from_real(aia_real x)
     aia_real v;
     int over = fx_scale_real(x, (aia_real)4294967296.0, (aia_real)9223372036854775807.0,
                              (aia_real)-9223372036854775807.0, &v);
+    if (over == 0 && !FX_Q32_FITS(v)) {
+        over = v > 0 ? 1 : -1; /* not reached: defensive, the cast below is never UB */
+    }
     return over > 0 ? AIA_Q32_MAX : over < 0 ? AIA_Q32_MIN : (aia_q32)v;
 }
 
@@ -390,10 +402,13 @@ aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg
         return AIA_ERR_DEADZONE;
     }
     memset(&out, 0, sizeof out);
-    v = fx_round_real(cfg->dt * (aia_real)4294967296.0);
-    if (!(v >= 1)) {
+    /* dt as UQ0.32 in [1, 2^32 - 1]: range-checked before the conversion
+     * (dt just below 1 s rounds to 2^32, which a uint32_t cannot hold) */
+    v = cfg->dt * (aia_real)4294967296.0;
+    if (!(v >= (aia_real)0.5 && v < (aia_real)4294967295.5)) {
         return AIA_ERR_DT;
     }
+    v = fx_round_real(v); /* in [1, 2^32): the conversion truncates it to [1, 2^32 - 1] */
     out.dt = (uint32_t)v;
     out.kp = aia_fx_q32_from_real(cfg->kp);
     out.ki = aia_fx_q32_from_real(cfg->ki);

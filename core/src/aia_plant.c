@@ -4,6 +4,25 @@
 
 #include "aiactl/aia_plant.h"
 
+#define AIA_LSS_MAGIC 0x4C535331u /* "LSS1" */
+
+/* A linear plant set up by aia_lss_init() whose structure is intact: the
+ * marker first (AIA_ERR_STATE), then n and substeps, so that no loop bound
+ * or index is taken from a struct aia_lss_init() did not check. */
+static aia_status lss_check(const aia_lss *p)
+{
+    if (p->magic != AIA_LSS_MAGIC) {
+        return AIA_ERR_STATE;
+    }
+    if (p->n < 1 || p->n > AIA_MAX_ORDER) {
+        return AIA_ERR_PLANT_ORDER;
+    }
+    if (p->substeps < 1 || p->substeps > AIA_MAX_SUBSTEPS) {
+        return AIA_ERR_SUBSTEPS;
+    }
+    return AIA_OK;
+}
+
 aia_status aia_lss_init(aia_lss *p, int n, const aia_real *A, const aia_real *B,
                         const aia_real *C, aia_real D, const aia_real *x0, int substeps)
 {
@@ -14,7 +33,7 @@ aia_status aia_lss_init(aia_lss *p, int n, const aia_real *A, const aia_real *B,
     if (n < 1 || n > AIA_MAX_ORDER) {
         return AIA_ERR_PLANT_ORDER;
     }
-    if (substeps < 1) {
+    if (substeps < 1 || substeps > AIA_MAX_SUBSTEPS) {
         return AIA_ERR_SUBSTEPS;
     }
     for (i = 0; i < n; i++) {
@@ -43,17 +62,20 @@ aia_status aia_lss_init(aia_lss *p, int n, const aia_real *A, const aia_real *B,
         p->x[i] = p->x0[i];
     }
     p->D = D;
+    p->magic = AIA_LSS_MAGIC;
     return AIA_OK;
 }
 
 aia_status aia_lss_reset(aia_lss *p)
 {
     int i;
+    aia_status st;
     if (p == NULL) {
         return AIA_ERR_NULL;
     }
-    if (p->n < 1 || p->n > AIA_MAX_ORDER) {
-        return AIA_ERR_PLANT_ORDER;
+    st = lss_check(p);
+    if (st != AIA_OK) {
+        return st;
     }
     for (i = 0; i < p->n; i++) {
         p->x[i] = p->x0[i];
@@ -91,11 +113,13 @@ static void aia_lss_advance(aia_lss *p, aia_real u)
 
 aia_status aia_plant_from_lss(aia_plant *p, const aia_lss *lss)
 {
+    aia_status st;
     if (p == NULL || lss == NULL) {
         return AIA_ERR_NULL;
     }
-    if (lss->n < 1 || lss->n > AIA_MAX_ORDER) {
-        return AIA_ERR_PLANT_ORDER;
+    st = lss_check(lss);
+    if (st != AIA_OK) {
+        return st;
     }
     memset(p, 0, sizeof *p);
     p->kind = AIA_PLANT_LSS;
@@ -105,8 +129,13 @@ aia_status aia_plant_from_lss(aia_plant *p, const aia_lss *lss)
 
 aia_status aia_plant_from_pneu(aia_plant *p, const aia_pneu *pneu)
 {
+    aia_status st;
     if (p == NULL || pneu == NULL) {
         return AIA_ERR_NULL;
+    }
+    st = aia_pneu_check(pneu);
+    if (st != AIA_OK) {
+        return st;
     }
     memset(p, 0, sizeof *p);
     p->kind = AIA_PLANT_PNEUMATIC;
@@ -114,10 +143,41 @@ aia_status aia_plant_from_pneu(aia_plant *p, const aia_pneu *pneu)
     return AIA_OK;
 }
 
+/* The structure of a plant (aia_plant_check without dt). */
+static aia_status plant_valid(const aia_plant *p)
+{
+    switch (p->kind) {
+    case AIA_PLANT_LSS:
+        return lss_check(&p->m.lss);
+    case AIA_PLANT_PNEUMATIC:
+        return aia_pneu_check(&p->m.pneu);
+    default:
+        return AIA_ERR_PLANT_KIND;
+    }
+}
+
+aia_status aia_plant_check(const aia_plant *p, aia_real dt)
+{
+    aia_status st;
+    if (p == NULL) {
+        return AIA_ERR_NULL;
+    }
+    st = plant_valid(p);
+    if (st == AIA_OK && p->kind == AIA_PLANT_PNEUMATIC) {
+        st = aia_pneu_check_dt(&p->m.pneu, dt);
+    }
+    return st;
+}
+
 aia_status aia_plant_output(const aia_plant *p, aia_real u_held, aia_real *y)
 {
+    aia_status st;
     if (p == NULL || y == NULL) {
         return AIA_ERR_NULL;
+    }
+    st = plant_valid(p);
+    if (st != AIA_OK) {
+        return st;
     }
     switch (p->kind) {
     case AIA_PLANT_LSS:
@@ -133,8 +193,13 @@ aia_status aia_plant_output(const aia_plant *p, aia_real u_held, aia_real *y)
 
 aia_status aia_plant_advance(aia_plant *p, aia_real u, aia_real dt)
 {
+    aia_status st;
     if (p == NULL) {
         return AIA_ERR_NULL;
+    }
+    st = plant_valid(p);
+    if (st != AIA_OK) {
+        return st;
     }
     switch (p->kind) {
     case AIA_PLANT_LSS:

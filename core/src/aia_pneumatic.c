@@ -33,41 +33,44 @@
 
 /* ------------------------------------------------------------ parameters */
 
-/* The fields of aia_pneu_params in struct order: name and default (the
- * "default" preset). */
+/* The fields of aia_pneu_params in struct order: name, default (the
+ * "default" preset) and the sane physical range [lo, hi] every value must be
+ * in (docs/pneumatic-model.md).  The ranges keep every derived constant and
+ * intermediate far from overflow and underflow in float as in double; the
+ * relations between fields and the stability of RK4 are checked after. */
 static const struct {
     const char *name;
-    aia_real value;
+    aia_real value, lo, hi;
 } aia_pneu_fields[AIA_PNEU_N_PARAMS] = {
-    {"p_supply", R_(701325.0)},    /* 0.6 MPa gauge + 101325 Pa */
-    {"p_chamber1", R_(701325.0)},  /* chamber 1 connected to the supply */
-    {"p_atm", R_(101325.0)},
-    {"t_supply", R_(293.15)},
-    {"n_poly", R_(1.2)},
-    {"bore", R_(0.020)},
-    {"rod", R_(0.008)},
-    {"stroke", R_(0.200)},
-    {"v_dead2", R_(2.0e-6)},
-    {"mass", R_(0.5)},
-    {"f_load", R_(0.0)},
-    {"k_load", R_(0.0)},
-    {"f_static", R_(8.0)},
-    {"f_coulomb", R_(5.0)},
-    {"c_viscous", R_(15.0)},
-    {"v_stribeck", R_(0.01)},
-    {"v_stick", R_(5.0e-4)},
-    {"c_in", R_(3.0e-10)},
-    {"b_in", R_(0.4)},
-    {"c_out", R_(3.0e-10)},
-    {"b_out", R_(0.4)},
-    {"c_leak", R_(2.0e-13)},
-    {"r_lam", R_(0.995)},
-    {"t_pwm", R_(0.010)},
-    {"t_open", R_(0.0020)},
-    {"t_close", R_(0.0015)},
-    {"dt_int", R_(1.0e-4)},
-    {"x_init", R_(0.0)},
-    {"p2_init", R_(0.0)},
+    {"p_supply", R_(701325.0), R_(1.0), R_(1e8)},    /* 0.6 MPa gauge + 101325 Pa */
+    {"p_chamber1", R_(701325.0), R_(1.0), R_(1e8)},  /* chamber 1 connected to the supply */
+    {"p_atm", R_(101325.0), R_(1.0), R_(1e8)},
+    {"t_supply", R_(293.15), R_(1.0), R_(1e4)},
+    {"n_poly", R_(1.2), R_(1.0), R_(1.4)},
+    {"bore", R_(0.020), R_(1e-4), R_(10.0)},
+    {"rod", R_(0.008), R_(0.0), R_(10.0)},
+    {"stroke", R_(0.200), R_(1e-6), R_(100.0)},
+    {"v_dead2", R_(2.0e-6), R_(1e-12), R_(1e3)},
+    {"mass", R_(0.5), R_(1e-6), R_(1e6)},
+    {"f_load", R_(0.0), R_(-1e8), R_(1e8)},
+    {"k_load", R_(0.0), R_(0.0), R_(1e12)},
+    {"f_static", R_(8.0), R_(0.0), R_(1e8)},
+    {"f_coulomb", R_(5.0), R_(0.0), R_(1e8)},
+    {"c_viscous", R_(15.0), R_(0.0), R_(1e9)},
+    {"v_stribeck", R_(0.01), R_(1e-9), R_(1e3)},
+    {"v_stick", R_(5.0e-4), R_(1e-12), R_(1e3)},
+    {"c_in", R_(3.0e-10), R_(0.0), R_(1e-3)},
+    {"b_in", R_(0.4), R_(0.0), R_(1.0)},
+    {"c_out", R_(3.0e-10), R_(0.0), R_(1e-3)},
+    {"b_out", R_(0.4), R_(0.0), R_(1.0)},
+    {"c_leak", R_(2.0e-13), R_(0.0), R_(1e-3)},
+    {"r_lam", R_(0.995), R_(0.0), R_(1.0)},
+    {"t_pwm", R_(0.010), R_(1e-9), R_(1e3)},
+    {"t_open", R_(0.0020), R_(0.0), R_(1e3)},
+    {"t_close", R_(0.0015), R_(0.0), R_(1e3)},
+    {"dt_int", R_(1.0e-4), R_(1e-9), R_(1e3)},
+    {"x_init", R_(0.0), R_(0.0), R_(100.0)},
+    {"p2_init", R_(0.0), R_(0.0), R_(1e8)},
 };
 
 aia_status aia_pneu_params_default(aia_pneu_params *prm)
@@ -129,6 +132,64 @@ aia_status aia_pneu_param_name(int i, const char **name)
         }                               \
     } while (0)
 
+/* Steepest slope |d f / d r| of the ISO 6358 flow function f(r) of a valve
+ * with critical ratio b: the subsonic ellipse is steepest at r_lam, the
+ * laminar line has slope lam (both as in aia_pneu_init). */
+static double flow_slope(double b, double r_lam)
+{
+    double z = (r_lam - b) / (1.0 - b);
+    double q = sqrt(1.0 - z * z);
+    double ell = z / (q * (1.0 - b));
+    double lam = q / (1.0 - r_lam);
+    return ell > lam ? ell : lam;
+}
+
+/*
+ * RK4 at dt_int is stable for a linear mode lambda when |lambda| dt_int <=
+ * 2.78 (real) / 2.83 (imaginary axis); each stiffness estimate of the plant
+ * must stay below AIA_PNEU_RK4_LIMIT (docs/pneumatic-model.md).  Computed in
+ * double from parameters already in their ranges (no overflow).
+ */
+static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **bad_field)
+{
+    const double pi = 3.14159265358979323846;
+    const double h = (double)prm->dt_int, m = (double)prm->mass, lim = AIA_PNEU_RK4_LIMIT;
+    const double a_p = 0.25 * pi * (double)prm->bore * (double)prm->bore;
+    const double a_rod = 0.25 * pi * (double)prm->rod * (double)prm->rod;
+    const double f_bias = (double)prm->p_chamber1 * (a_p - a_rod) + (double)prm->p_atm * a_rod +
+                          (double)prm->f_load;
+    const double k0 = AIA_PNEU_RHO_REF * sqrt(AIA_PNEU_T_REF / (double)prm->t_supply);
+    const double s_in = flow_slope((double)prm->b_in, (double)prm->r_lam);
+    const double s_out = flow_slope((double)prm->b_out, (double)prm->r_lam);
+    const double k_spring = (double)prm->n_poly * a_p * a_p / (double)prm->v_dead2;
+    double p_max = (double)prm->p_supply, pb, k_air, g, t_in, t_out, t_leak;
+    /* the stiffest air spring k_spring p_max: the highest pressure chamber 2
+     * is likely to see (supply, chamber 1, the initial pressure, twice the
+     * force balance at the far end) at its smallest volume; first without the
+     * elastic load (a failure is then the mass's), then with it */
+    if ((double)prm->p_chamber1 > p_max) p_max = (double)prm->p_chamber1;
+    if ((double)prm->p2_init > p_max) p_max = (double)prm->p2_init;
+    pb = 2.0 * fabs(f_bias) / a_p;
+    k_air = k_spring * (pb > p_max ? pb : p_max);
+    CHECK(sqrt(k_air / m) * h <= lim, "mass");
+    pb = 2.0 * fabs(f_bias + (double)prm->k_load * (double)prm->stroke) / a_p;
+    k_air = k_spring * (pb > p_max ? pb : p_max);
+    CHECK(sqrt(((double)prm->k_load + k_air) / m) * h <= lim, "k_load");
+    CHECK((double)prm->c_viscous / m * h <= lim, "c_viscous");
+    /* pressure: d(dP2/dt)/dP2 = (n R T / V) d(mdot)/dP2, |d mdot / dP2| <=
+     * k (1 + S) for either flow direction (f <= 1, r <= 1) */
+    g = (double)prm->n_poly * AIA_PNEU_R_AIR * (double)prm->t_supply / (double)prm->v_dead2 * h;
+    t_in = g * (double)prm->c_in * k0 * (1.0 + s_in);
+    t_out = g * (double)prm->c_out * k0 * (1.0 + s_out);
+    t_leak = g * (double)prm->c_leak * k0 * (1.0 + s_out);
+    if (!(t_in + t_out + t_leak <= lim)) {
+        CHECK(!(t_in >= t_out && t_in >= t_leak), "c_in");
+        CHECK(!(t_out >= t_leak), "c_out");
+        CHECK(0, "c_leak");
+    }
+    return AIA_OK;
+}
+
 aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_field)
 {
     const aia_real *f;
@@ -142,6 +203,10 @@ aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_fi
     f = &prm->p_supply;
     for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
         CHECK(isfinite(f[i]), aia_pneu_fields[i].name);
+    }
+    for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
+        CHECK(f[i] >= aia_pneu_fields[i].lo && f[i] <= aia_pneu_fields[i].hi,
+              aia_pneu_fields[i].name);
     }
     CHECK(prm->p_atm > 0, "p_atm");
     CHECK(prm->p_supply > prm->p_atm, "p_supply");
@@ -171,7 +236,7 @@ aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_fi
     CHECK(prm->dt_int > 0 && prm->dt_int <= prm->t_pwm, "dt_int");
     CHECK(prm->x_init >= 0 && prm->x_init <= prm->stroke, "x_init");
     CHECK(prm->p2_init == 0 || prm->p2_init > 0, "p2_init");
-    return AIA_OK;
+    return rk4_stability_check(prm, bad_field);
 }
 
 #undef CHECK
@@ -343,20 +408,31 @@ static void step_stuck_p2(aia_pneu *s, aia_real h, int in, int out)
     s->p2 = p2 + (h / 6) * (q1 + 2 * q2 + 2 * q3 + q4);
 }
 
-/* Integrate over h_seg with the physical valve states constant. */
-static void integrate(aia_pneu *s, aia_real h_seg)
+/*
+ * Integrate over h_seg with the physical valve states constant.  Every RK4
+ * step (a slow step that is redone counts too) takes one unit of *budget; 0
+ * is returned when it runs out before h_seg is done (the caller restores the
+ * plant), 1 otherwise.  The loop runs at most *budget times: it terminates
+ * on any input, and with the budget aia_pneu_advance() gives it, it is never
+ * cut short for an accepted dt (h_seg <= AIA_PNEU_MAX_STEPS dt_int).
+ */
+static int integrate(aia_pneu *s, aia_real h_seg, long *budget)
 {
     const aia_real dt = s->p.dt_int;
     const aia_real tol = s->tol_t;
     int in = s->open_in, out = s->open_out;
     while (h_seg > tol) {
         aia_real h;
+        if (*budget <= 0) {
+            return 0;
+        }
+        --*budget;
         if (s->stuck) {
             int d;
             if (!in && !out) {
                 aia_real p_save;
                 if (s->k_leak <= 0) {
-                    return; /* nothing moves, nothing flows */
+                    return 1; /* nothing moves, nothing flows */
                 }
                 /* leak only: slow; take a long step, redo finely if it breaks away */
                 h = dt * SLOW_FACTOR;
@@ -370,6 +446,10 @@ static void integrate(aia_pneu *s, aia_real h_seg)
                     continue;
                 }
                 s->p2 = p_save;
+                if (*budget <= 0) {
+                    return 0;
+                }
+                --*budget;
             }
             h = dt < h_seg ? dt : h_seg;
             step_stuck_p2(s, h, in, out);
@@ -386,6 +466,7 @@ static void integrate(aia_pneu *s, aia_real h_seg)
         }
         h_seg -= h;
     }
+    return 1;
 }
 
 /* ------------------------------------------------------------ valves/PWM */
@@ -431,6 +512,8 @@ static aia_real falling_edge(const aia_pneu *s)
 
 /* -------------------------------------------------------------- lifecycle */
 
+#define PNEU_IS_SET_UP(s) ((s)->magic == AIA_PNEU_MAGIC)
+
 /* AIA_ERR_NULL for a NULL plant s or output out (out = s where there is
  * none), AIA_ERR_STATE for a plant aia_pneu_init() has not set up, else AIA_OK */
 static aia_status pneu_check(const aia_pneu *s, const void *out)
@@ -438,8 +521,29 @@ static aia_status pneu_check(const aia_pneu *s, const void *out)
     if (s == NULL || out == NULL) {
         return AIA_ERR_NULL;
     }
-    if (s->magic != AIA_PNEU_MAGIC) {
+    if (!PNEU_IS_SET_UP(s)) {
         return AIA_ERR_STATE;
+    }
+    return AIA_OK;
+}
+
+aia_status aia_pneu_check(const aia_pneu *s)
+{
+    return pneu_check(s, s);
+}
+
+aia_status aia_pneu_check_dt(const aia_pneu *s, aia_real dt)
+{
+    aia_status st = pneu_check(s, s);
+    if (st != AIA_OK) {
+        return st;
+    }
+    if (!isfinite(dt) || dt <= 0) {
+        return AIA_ERR_DT;
+    }
+    /* in double: dt_int * 1e6 cannot overflow, the ratio is exact enough */
+    if (!((double)dt <= (double)AIA_PNEU_MAX_STEPS * (double)s->p.dt_int)) {
+        return AIA_ERR_PNEU_STEPS;
     }
     return AIA_OK;
 }
@@ -524,21 +628,36 @@ aia_status aia_pneu_reset(aia_pneu *s)
 
 aia_real aia_pneu_output(const aia_pneu *s)
 {
-    if (s == NULL || s->magic != AIA_PNEU_MAGIC) {
+    if (s == NULL || !PNEU_IS_SET_UP(s)) {
         return (aia_real)NAN;
     }
     return s->x * R_(1000.0);
 }
 
+/*
+ * Bounds of one aia_pneu_advance() call (the proof that it returns).  dt <=
+ * AIA_PNEU_MAX_STEPS dt_int and dt_int <= t_pwm, so the call spans at most
+ * n_per = dt / t_pwm + 2 PWM periods (partial ones at both ends).  Each pass
+ * of the event loop ends at the nearest event, or at the end of dt; a period
+ * has at most four events (two valve completions, the falling command edge,
+ * its end), and rounding can split an event over two passes: 8 passes a
+ * period.  PASS_FACTOR = 32 leaves a factor 4 for float, where one pass's
+ * rem -= h rounds by up to 2^-24 rem <= t_pwm / 16.  The RK4 steps of the
+ * call: ceil(h / dt_int) per pass, so at most dt / dt_int + passes, twice
+ * that where a slow step of the leak-only mode is redone.  Reaching either
+ * bound (not seen for any accepted input: the fuzz target checks it) returns
+ * AIA_ERR_PNEU_STEPS with the plant restored.
+ */
+#define PASS_FACTOR 32
+
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
 {
-    aia_status ret = pneu_check(s, s);
+    aia_status ret = aia_pneu_check_dt(s, dt);
     aia_real duty, rem, tol;
+    aia_pneu save;
+    long pass, max_pass, budget;
     if (ret != AIA_OK) {
         return ret;
-    }
-    if (!isfinite(dt) || dt <= 0) {
-        return AIA_ERR_DT;
     }
     if (!isfinite(u)) {
         duty = 0;
@@ -546,16 +665,24 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
     } else {
         duty = u > 100 ? R_(1.0) : (u < -100 ? R_(-1.0) : u * R_(0.01));
     }
+    save = *s;
+    /* both <= 32 (1e6 + 2) and 2 (1e6 + 1 + 3.2e7): no overflow of a 32-bit long */
+    max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2);
+    budget = 2 * ((long)((double)dt / (double)s->p.dt_int) + 1 + max_pass);
     tol = s->tol_t;
     if (s->need_latch) {
         latch(s, duty);
         s->need_latch = 0;
     }
     rem = dt;
-    while (rem > tol) {
+    for (pass = 0; rem > tol; pass++) {
         aia_real t_pwm = s->p.t_pwm;
         aia_real h = t_pwm - s->tau;
         aia_real fe = falling_edge(s) - s->tau;
+        if (pass >= max_pass) {
+            *s = save;
+            return AIA_ERR_PNEU_STEPS;
+        }
         if (fe > 0 && fe < h) {
             h = fe;
         }
@@ -569,7 +696,10 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
             h = rem;
         }
         if (h > tol) {
-            integrate(s, h);
+            if (!integrate(s, h, &budget)) {
+                *s = save;
+                return AIA_ERR_PNEU_STEPS;
+            }
         } else if (h < 0) {
             h = 0;
         }
@@ -602,6 +732,12 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
                 s->need_latch = 1;
             }
         }
+    }
+    /* NaN and Inf never poison the state: an unstable integration is an
+     * error, and the plant stays as it was */
+    if (!isfinite(s->x) || !isfinite(s->v) || !isfinite(s->p2)) {
+        *s = save;
+        return AIA_ERR_PNEU_DIVERGED;
     }
     s->time += dt;
     return ret;

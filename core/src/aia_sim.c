@@ -509,8 +509,9 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
     if (ctrl->cfg.dt != opts->dt) {
         return AIA_ERR_DT_MISMATCH;
     }
-    if (plant->kind != AIA_PLANT_LSS && plant->kind != AIA_PLANT_PNEUMATIC) {
-        return AIA_ERR_PLANT_KIND;
+    st = aia_plant_check(plant, opts->dt); /* a struct aia_plant_from_* did not build is refused */
+    if (st != AIA_OK) {
+        return st;
     }
     if (ctrl->initialised != AIA_CTRL_MAGIC) {
         /* the first sample meets the controller's error, unless y_0 already
@@ -1206,7 +1207,8 @@ static unsigned aia_lane_features(const aia_ctrl_config *c, const aia_sim_opts *
 static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_sim_opts *o)
 {
     return aia_sim_opts_check(o) == AIA_OK && c->initialised == AIA_CTRL_MAGIC &&
-           c->cfg.dt == o->dt && p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
+           c->cfg.dt == o->dt && aia_plant_check(p, o->dt) == AIA_OK &&
+           p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
            p->m.lss.substeps >= 1 && o->noise_std == 0 && o->delay_samples == 0;
 }
 

@@ -11,7 +11,7 @@ const char *aia_status_message(aia_status status)
     case AIA_WARN_NONFINITE_INPUT: return "non-finite r or y: output held (or u_safe), state untouched";
     case AIA_WARN_DIVERGED: return "simulation stopped: the output diverged (non-finite or |r - y| > diverge_limit)";
     case AIA_ERR_NULL: return "a required pointer is NULL";
-    case AIA_ERR_DT: return "dt must be finite and > 0";
+    case AIA_ERR_DT: return "dt must be finite and > 0 (fixed point: 2^-32 s <= dt < 1 s)";
     case AIA_ERR_GAIN: return "kp, ki and kd must be finite";
     case AIA_ERR_STRUCTURE: return "deriv must be AIA_DERIV_NONE, AIA_DERIV_MEASUREMENT or AIA_DERIV_ERROR";
     case AIA_ERR_FILTER: return "d_filter_tau and d_filter_n must be finite and >= 0, not both > 0; d_filter_n needs kp != 0";
@@ -29,11 +29,13 @@ const char *aia_status_message(aia_status status)
     case AIA_ERR_PLANT_ORDER: return "plant order must be between 1 and AIA_MAX_ORDER";
     case AIA_ERR_PLANT_VALUE: return "plant matrices and initial state must be finite";
     case AIA_ERR_PLANT_KIND: return "unknown plant kind";
-    case AIA_ERR_SUBSTEPS: return "plant substeps must be >= 1";
+    case AIA_ERR_SUBSTEPS: return "plant substeps must be between 1 and AIA_MAX_SUBSTEPS (10000)";
     case AIA_ERR_SIM_OPTIONS: return "bad simulation options: need n_steps >= 1, y_quantum >= 0, noise_std >= 0, 0 <= delay_samples <= AIA_MAX_DELAY, diverge_limit > 0, settle_band > 0";
     case AIA_ERR_DT_MISMATCH: return "the controller's dt differs from the simulation dt";
-    case AIA_ERR_PNEU_PARAM: return "a pneumatic plant parameter is out of range";
-    case AIA_ERR_STATE: return "the object was not initialised";
+    case AIA_ERR_PNEU_PARAM: return "a pneumatic plant parameter is out of range, or makes the RK4 step dt_int too long for the plant's stiffness (see aia_pneumatic.h)";
+    case AIA_ERR_STATE: return "the object was not initialised (or its structure was changed after initialisation)";
+    case AIA_ERR_PNEU_STEPS: return "dt is too long for the pneumatic plant: one advance may take at most AIA_PNEU_MAX_STEPS (1000000) RK4 steps of dt_int";
+    case AIA_ERR_PNEU_DIVERGED: return "the pneumatic plant's state became non-finite (integrator unstable for these parameters); the plant was left as before the call";
     }
     return "unknown status code";
 }

@@ -32,6 +32,24 @@
  * - Fixed-step RK4 with step dt_int, cut at every valve/PWM edge so edges are
  *   honoured exactly; aia_pneu_advance() advances exactly dt.
  *
+ * ## Limits (the promises of the numerics)
+ * - aia_pneu_params_check() accepts only parameters inside sane physical
+ *   ranges (pressures <= 1e8 Pa, ...: docs/pneumatic-model.md) whose stiffness
+ *   keeps RK4 at dt_int well inside its stability region: each of
+ *   (c_viscous / mass) dt_int, sqrt((k_load + k_air) / mass) dt_int and the
+ *   pressure-flow rate (n R T / v_dead2) sum(k (1 + S)) dt_int must be
+ *   <= AIA_PNEU_RK4_LIMIT (1.0; RK4 is stable to 2.78 on the negative real axis
+ *   and 2.83 on the imaginary axis), with k_air = n_poly p_max A_p^2 / v_dead2
+ *   the stiffest air spring (p_max the largest of the supply, chamber-1,
+ *   initial and force-balance pressures) and S the steepest slope of the
+ *   ISO 6358 flow function.
+ * - One aia_pneu_advance() takes at most AIA_PNEU_MAX_STEPS RK4 steps of
+ *   dt_int: dt > AIA_PNEU_MAX_STEPS dt_int is refused (AIA_ERR_PNEU_STEPS).
+ *   Every loop of the integrator is bounded by a count derived from that, so a
+ *   call always returns.
+ * - If the state ever became non-finite, aia_pneu_advance() returns
+ *   AIA_ERR_PNEU_DIVERGED and leaves the plant as it was before the call.
+ *
  * All functions are reentrant; the caller owns every struct; no heap.
  */
 #ifndef AIACTL_AIA_PNEUMATIC_H
@@ -95,6 +113,11 @@ typedef struct {
 /** Number of fields of aia_pneu_params (all aia_real). */
 #define AIA_PNEU_N_PARAMS 29
 
+/** Most RK4 steps of dt_int in one aia_pneu_advance() call (an enum: the cffi binding reads it). */
+enum { AIA_PNEU_MAX_STEPS = 1000000 };
+/** Largest |lambda| dt_int aia_pneu_params_check() accepts for each stiffness estimate. */
+#define AIA_PNEU_RK4_LIMIT 1.0
+
 /** The pneumatic plant: parameters, derived constants and state (read-only for users). */
 typedef struct {
     aia_pneu_params p;
@@ -139,8 +162,11 @@ typedef enum {
 aia_status aia_pneu_params_preset(aia_pneu_params *prm, int preset);
 
 /**
- * Check parameters.  Returns AIA_OK or AIA_ERR_PNEU_PARAM; on error
- * *bad_field (if not NULL) names the first offending field.
+ * Check parameters: finite, inside the sane range of each field, the
+ * relations between fields, and the RK4 stability of dt_int (see Limits
+ * above).  Returns AIA_OK or AIA_ERR_PNEU_PARAM; on error *bad_field (if not
+ * NULL) names the first offending field (for a stability limit the field
+ * whose term dominates: mass, k_load, c_viscous, c_in, c_out or c_leak).
  */
 aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_field);
 
@@ -151,12 +177,22 @@ aia_status aia_pneu_param_name(int i, const char **name);
 aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm);
 /** Back to the initial state: x_init, v = 0, p2_init, stuck, valves closed, PWM phase 0. */
 aia_status aia_pneu_reset(aia_pneu *s);
+/** AIA_OK if s was set up by aia_pneu_init(); AIA_ERR_NULL or AIA_ERR_STATE otherwise. */
+aia_status aia_pneu_check(const aia_pneu *s);
+/**
+ * AIA_OK if aia_pneu_advance(s, u, dt) accepts dt: aia_pneu_check(s), then
+ * dt finite and > 0 (AIA_ERR_DT) and dt <= AIA_PNEU_MAX_STEPS dt_int
+ * (AIA_ERR_PNEU_STEPS).
+ */
+aia_status aia_pneu_check_dt(const aia_pneu *s, aia_real dt);
 /** Piston position in mm at the current instant (NaN if s is NULL or not initialised). */
 aia_real aia_pneu_output(const aia_pneu *s);
 /**
  * Advance exactly dt seconds with the command u (percent duty, clipped to
  * [-100, 100]) held.  A non-finite u closes both valves for this interval and
- * returns AIA_WARN_NONFINITE_INPUT; dt must be finite and > 0.
+ * returns AIA_WARN_NONFINITE_INPUT; dt must pass aia_pneu_check_dt().  Errors
+ * leave the plant unchanged; AIA_ERR_PNEU_DIVERGED if the state would have
+ * become non-finite.
  */
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt);
 

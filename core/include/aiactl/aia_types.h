@@ -63,11 +63,13 @@ typedef enum {
     AIA_ERR_PLANT_ORDER = -17,     /**< plant order must be 1..AIA_MAX_ORDER */
     AIA_ERR_PLANT_VALUE = -18,     /**< plant matrices and state must be finite */
     AIA_ERR_PLANT_KIND = -19,      /**< unknown plant kind */
-    AIA_ERR_SUBSTEPS = -20,        /**< substeps must be >= 1 */
+    AIA_ERR_SUBSTEPS = -20,        /**< substeps must be 1..AIA_MAX_SUBSTEPS */
     AIA_ERR_SIM_OPTIONS = -21,     /**< bad simulation options (n_steps, sensor, limits) */
     AIA_ERR_DT_MISMATCH = -22,     /**< controller dt differs from the simulation dt */
     AIA_ERR_PNEU_PARAM = -23,      /**< a pneumatic plant parameter is out of range */
-    AIA_ERR_STATE = -24            /**< the object was not initialised */
+    AIA_ERR_STATE = -24,           /**< the object was not initialised */
+    AIA_ERR_PNEU_STEPS = -25,      /**< dt needs more than AIA_PNEU_MAX_STEPS RK4 steps of dt_int */
+    AIA_ERR_PNEU_DIVERGED = -26    /**< the pneumatic state became non-finite: plant left as before the call */
 } aia_status;
 
 /** Flags recorded by a controller step (bitwise OR in aia_ctrl::flags). */
