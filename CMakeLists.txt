@@ -5,6 +5,8 @@ option(AIACTL_USE_FLOAT "aia_real is float instead of double" OFF)
 option(AIACTL_BUILD_TESTS "Build the C tests (ctest)" ON)
 option(AIACTL_BUILD_BENCH "Build the C benchmark" ON)
 option(AIACTL_PYTHON "Install the shared library into the Python package (scikit-build-core)" OFF)
+option(AIACTL_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer (abort on the first report)" OFF)
+option(AIACTL_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; implies coverage instrumentation of the core)" OFF)
 
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -19,6 +21,26 @@ endif()
 set(AIACTL_WARN -Wall -Wextra -Werror -pedantic -ffp-contract=off)
 
 file(GLOB AIACTL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/src/*.c)
+
+# Sanitizers (make test builds build/asan-double and build/asan-float with
+# them): every target, the core included.  float-cast-overflow is named
+# because GCC's -fsanitize=undefined leaves it out.  No LTO: the sanitizers
+# need no cross-file inlining and link faster without it.
+set(AIACTL_SANITIZERS "address,undefined,float-cast-overflow" CACHE STRING
+    "the -fsanitize= list of AIACTL_SANITIZE")
+if(AIACTL_SANITIZE)
+  set(AIACTL_SAN_FLAGS -fsanitize=${AIACTL_SANITIZERS} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_compile_options(${AIACTL_SAN_FLAGS} -g)
+  add_link_options(${AIACTL_SAN_FLAGS})
+endif()
+# libFuzzer (make fuzz, clang only): the core is instrumented for coverage,
+# each fuzz target links the fuzzer's main.
+if(AIACTL_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "AIACTL_FUZZ needs clang (CC=clang)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 # The batch kernel in aia_sim.c is vectorised by GCC across runs; turning its
 # conditions into selects (if-conversion) needs -fno-trapping-math, which only
@@ -36,11 +58,20 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
     ${CMAKE_CURRENT_SOURCE_DIR}/core/src/aia_sim.c
     PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-lto;-fno-semantic-interposition")
 endif()
+if(AIACTL_FUZZ)
+  # the batch kernel's lane loops are all integer compares: tracing them
+  # (trace-cmp) made the closed-loop target several times slower, for no coverage
+  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/core/src/aia_sim.c APPEND PROPERTY
+               COMPILE_OPTIONS "-fno-sanitize-coverage=trace-cmp")
+endif()
 
 # Link-time optimisation lets the simulator inline the controller step and the
 # plant update across files (the hot loop of every run).
 include(CheckIPOSupported)
 check_ipo_supported(RESULT AIACTL_IPO OUTPUT _ipo_msg LANGUAGES C)
+if(AIACTL_SANITIZE OR AIACTL_FUZZ)
+  set(AIACTL_IPO FALSE)
+endif()
 
 function(aiactl_target name type)
   add_library(${name} ${type} ${AIACTL_SOURCES})
@@ -115,6 +146,35 @@ if(AIACTL_BUILD_TESTS AND NOT AIACTL_PYTHON)
     target_compile_options(${tname} PRIVATE ${AIACTL_WARN})
     target_link_libraries(${tname} PRIVATE aiactl_static)
     add_test(NAME ${tname} COMMAND ${tname})
+  endforeach()
+endif()
+
+# The fuzz targets of fuzz/: with AIACTL_FUZZ the libFuzzer binaries
+# (fuzz_<name>, make fuzz); always (with the tests) a replay binary per
+# target that runs every input of the committed corpus fuzz/corpus/<name>
+# once, as a ctest (fuzz_replay_<name>): make test replays the corpus in
+# every build, sanitized ones included.
+if(NOT AIACTL_PYTHON AND (AIACTL_FUZZ OR AIACTL_BUILD_TESTS))
+  file(GLOB AIACTL_FUZZERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_*.c)
+  foreach(src ${AIACTL_FUZZERS})
+    get_filename_component(fname ${src} NAME_WE)
+    string(REGEX REPLACE "^fuzz_" "" corpus ${fname})
+    if(AIACTL_FUZZ)
+      add_executable(${fname} ${src})
+      target_compile_options(${fname} PRIVATE ${AIACTL_WARN})
+      target_link_libraries(${fname} PRIVATE aiactl_static)
+      target_link_options(${fname} PRIVATE -fsanitize=fuzzer)
+    endif()
+    if(AIACTL_BUILD_TESTS)
+      add_executable(${fname}_replay ${src} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/replay.c)
+      target_compile_options(${fname}_replay PRIVATE ${AIACTL_WARN})
+      target_link_libraries(${fname}_replay PRIVATE aiactl_static)
+      if(AIACTL_FUZZ)
+        target_link_options(${fname}_replay PRIVATE -fsanitize=fuzzer-no-link)
+      endif()
+      add_test(NAME fuzz_replay_${corpus}
+               COMMAND ${fname}_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${corpus})
+    endif()
   endforeach()
 endif()
 

@@ -1,6 +1,9 @@
 # aiactl: the two commands a newcomer types.
 #   make reproduce   set everything up, then run `aiactl reproduce` (report in results/)
-#   make test        set everything up, then run every test (C float + double, pytest)
+#   make test        set everything up, then run every test (C float + double, the same
+#                    under ASan/UBSan, the fuzz corpus replayed, pytest)
+#   make fuzz        libFuzzer on every target of fuzz/ for FUZZ_SECONDS each (installs
+#                    clang from Debian's packages when missing); findings in build/fuzz/
 #   make bench       the benchmarks (tables printed, JSON in build/bench/)
 #   make lock        regenerate requirements/lock.txt from pyproject.toml (uv pip compile)
 #   make test-latest the Python tests against the newest releases pyproject.toml allows;
@@ -17,7 +20,7 @@ OUT    ?= results
 LOCK    = requirements/lock.txt
 UV_VERSION = 0.13.15
 
-.PHONY: all setup reproduce test test-c test-py test-latest bench lock clean
+.PHONY: all setup reproduce test test-c test-asan test-py test-latest bench lock clean fuzz fuzz-clang
 
 all: test
 
@@ -64,10 +67,59 @@ test-c: build/double/CMakeCache.txt build/float/CMakeCache.txt
 	ctest --test-dir build/double --output-on-failure
 	ctest --test-dir build/float --output-on-failure
 
+# The C tests (and the fuzz corpus replay) built with -fsanitize=address,undefined in
+# both precisions: any report aborts the test.
+build/asan-double/CMakeCache.txt:
+	$(CMAKE) -S . -B build/asan-double $(GEN) -DCMAKE_BUILD_TYPE=Release -DAIACTL_SANITIZE=ON \
+	    -DAIACTL_BUILD_BENCH=OFF >/dev/null
+build/asan-float/CMakeCache.txt:
+	$(CMAKE) -S . -B build/asan-float $(GEN) -DCMAKE_BUILD_TYPE=Release -DAIACTL_SANITIZE=ON \
+	    -DAIACTL_BUILD_BENCH=OFF -DAIACTL_USE_FLOAT=ON >/dev/null
+
+test-asan: build/asan-double/CMakeCache.txt build/asan-float/CMakeCache.txt
+	$(CMAKE) --build build/asan-double
+	$(CMAKE) --build build/asan-float
+	ctest --test-dir build/asan-double --output-on-failure
+	ctest --test-dir build/asan-float --output-on-failure
+
+# libFuzzer (clang): each target of fuzz/ runs FUZZ_SECONDS, in both precisions, starting
+# from the committed seed corpus fuzz/corpus/<target> (read only); new inputs go to
+# build/fuzz/corpus-<prec>/<target>, a finding to build/fuzz/<target>-crash-*, and the run
+# stops with exit 1.  Add a finding to fuzz/corpus/<target>/ once fixed: make test replays it.
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS ?= controller closed_loop pneumatic fixed
+FUZZ_PRECISIONS ?= double float
+FUZZ_FLAGS ?=
+CLANG ?= clang
+
+fuzz-clang:
+	@command -v $(CLANG) >/dev/null 2>&1 || { \
+	    echo "make fuzz: installing clang (apt-get)" >&2; \
+	    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends clang; }
+
+build/fuzz-double/CMakeCache.txt: | fuzz-clang
+	CC=$(CLANG) $(CMAKE) -S . -B build/fuzz-double $(GEN) -DCMAKE_BUILD_TYPE=Release \
+	    -DAIACTL_FUZZ=ON -DAIACTL_SANITIZE=ON -DAIACTL_BUILD_TESTS=OFF -DAIACTL_BUILD_BENCH=OFF >/dev/null
+build/fuzz-float/CMakeCache.txt: | fuzz-clang
+	CC=$(CLANG) $(CMAKE) -S . -B build/fuzz-float $(GEN) -DCMAKE_BUILD_TYPE=Release -DAIACTL_USE_FLOAT=ON \
+	    -DAIACTL_FUZZ=ON -DAIACTL_SANITIZE=ON -DAIACTL_BUILD_TESTS=OFF -DAIACTL_BUILD_BENCH=OFF >/dev/null
+
+fuzz: $(foreach p,$(FUZZ_PRECISIONS),build/fuzz-$(p)/CMakeCache.txt)
+	@set -e; for p in $(FUZZ_PRECISIONS); do $(CMAKE) --build build/fuzz-$$p; done; \
+	for p in $(FUZZ_PRECISIONS); do for t in $(FUZZ_TARGETS); do \
+	    mkdir -p build/fuzz/corpus-$$p/$$t; \
+	    echo "== fuzz_$$t ($$p, $(FUZZ_SECONDS) s)" >&2; \
+	    nice -n 10 build/fuzz-$$p/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
+	        -artifact_prefix=build/fuzz/$$t-$$p- $(FUZZ_FLAGS) build/fuzz/corpus-$$p/$$t fuzz/corpus/$$t \
+	        2>&1 | grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|==[0-9]+==|broken promise|SUMMARY|artifact)" >&2 \
+	        || true; \
+	    if ls build/fuzz/$$t-$$p-* >/dev/null 2>&1; then echo "make fuzz: finding in build/fuzz/$$t-$$p-*" >&2; exit 1; fi; \
+	done; done
+
 test-py: setup
 	$(PY) -m pytest -q tests
 
-test: test-c test-py
+test: test-c test-asan test-py
 
 bench: setup build/double/CMakeCache.txt
 	$(CMAKE) --build build/double

@@ -213,13 +213,21 @@ aia_q16 aia_fx_nonlinear_eta(aia_q16 e, aia_q16 k_n, aia_q16 e_max, int clip_rul
 #define FX_EXACT_INT ((aia_real)4503599627370496.0) /* 2^52 */
 #endif
 
-/* round half away from zero of a value already known to fit the target */
+/* Round half away from zero of a value already known to fit the target,
+ * returned as an integer-valued aia_real (the conversion that follows is then
+ * exact).  v - trunc(v) is exact below 2^52 (2^23), so the tie test is exact:
+ * adding 0.5 instead would round 0.49999999999999994 up to 1. */
 static aia_real fx_round_real(aia_real v)
 {
-    if (v >= 0) {
-        return v < FX_EXACT_INT ? v + (aia_real)0.5 : v;
+    aia_real a = v >= 0 ? v : -v, t;
+    if (!(a < FX_EXACT_INT)) {
+        return v; /* an integer already */
     }
-    return v > -FX_EXACT_INT ? v - (aia_real)0.5 : v;
+    t = (aia_real)(int64_t)a;
+    if (a - t >= (aia_real)0.5) {
+        t += 1;
+    }
+    return v >= 0 ? t : -t;
 }
 
 /* *v = x * scale rounded (0 for NaN), returning 0; or +1 / -1 where
@@ -408,7 +416,7 @@ aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg
     if (!(v >= (aia_real)0.5 && v < (aia_real)4294967295.5)) {
         return AIA_ERR_DT;
     }
-    v = fx_round_real(v); /* in [1, 2^32): the conversion truncates it to [1, 2^32 - 1] */
+    v = fx_round_real(v); /* an integer in [1, 2^32 - 1] */
     out.dt = (uint32_t)v;
     out.kp = aia_fx_q32_from_real(cfg->kp);
     out.ki = aia_fx_q32_from_real(cfg->ki);

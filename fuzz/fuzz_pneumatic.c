@@ -1,0 +1,122 @@
+/*
+ * libFuzzer target: the pneumatic plant.  A preset with some fields
+ * replaced (scaled over 2^+-16 or set to NaN, +-Inf, huge, tiny, denormal
+ * values), then a stream of (u, dt) calls.  Promises checked:
+ *  - aia_pneu_init accepts exactly what aia_pneu_params_check accepts, which
+ *    names a field on refusal;
+ *  - aia_pneu_check_dt refuses exactly a non-finite or non-positive dt
+ *    (AIA_ERR_DT) and dt > AIA_PNEU_MAX_STEPS dt_int (AIA_ERR_PNEU_STEPS),
+ *    and aia_pneu_advance then returns that status with the state unchanged;
+ *  - on an accepted plant and dt every advance returns (the bounded loops:
+ *    the internal bounds are never reached) with AIA_OK, or
+ *    AIA_WARN_NONFINITE_INPUT exactly for a non-finite u; never
+ *    AIA_ERR_PNEU_DIVERGED (the parameter check keeps RK4 stable), and the
+ *    state stays finite with 0 <= x <= stroke.
+ * The work of one input is bounded (about 500 RK4 steps) so that the
+ * fuzzer stays fast; calls that would take more are only checked by
+ * aia_pneu_check_dt.
+ */
+#include "fuzz_common.h"
+
+#define WORK_BUDGET 500.0
+
+static int same_state(const aia_pneu *a, const aia_pneu *b)
+{
+    return fz_same(a->x, b->x) && fz_same(a->v, b->v) && fz_same(a->p2, b->p2) &&
+           fz_same(a->tau, b->tau) && fz_same(a->time, b->time) && fz_same(a->duty, b->duty) &&
+           fz_same(a->pend_in, b->pend_in) && fz_same(a->pend_out, b->pend_out) &&
+           a->stuck == b->stuck && a->dir == b->dir && a->need_latch == b->need_latch &&
+           a->cmd_in == b->cmd_in && a->cmd_out == b->cmd_out && a->open_in == b->open_in &&
+           a->open_out == b->open_out && a->n_breakaway == b->n_breakaway;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    fz_in in = {data, size};
+    aia_pneu_params p;
+    aia_pneu s, before;
+    aia_real *f = &p.p_supply;
+    const char *bad = NULL;
+    aia_status st, pre;
+    double work = 0;
+    int i, n_over, k;
+
+    st = aia_pneu_params_preset(&p, fz_int(&in, 0, 3));
+    if (st != AIA_OK) {
+        FZ_PROMISE(st == AIA_ERR_PNEU_PARAM);
+        return 0;
+    }
+    n_over = fz_int(&in, 0, 6);
+    for (i = 0; i < n_over; i++) {
+        const int field = fz_int(&in, 0, AIA_PNEU_N_PARAMS - 1);
+        const unsigned how = fz_u8(&in);
+        if (how < 160) {
+            f[field] = (aia_real)ldexp((double)f[field], (int)(how % 33u) - 16);
+        } else if (how < 200) {
+            f[field] = (aia_real)((double)f[field] * (1.0 + fz_moderate(&in) / 16.0));
+        } else {
+            f[field] = fz_wild(&in);
+        }
+    }
+    st = aia_pneu_params_check(&p, &bad);
+    FZ_PROMISE(aia_pneu_init(&s, &p) == st);
+    if (st != AIA_OK) {
+        const char *name = NULL;
+        int known = 0;
+        FZ_PROMISE(st == AIA_ERR_PNEU_PARAM && bad != NULL);
+        for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
+            aia_pneu_param_name(i, &name);
+            known |= strcmp(name, bad) == 0;
+        }
+        FZ_PROMISE(known);
+        return 0;
+    }
+    FZ_PROMISE(bad == NULL);
+    for (k = 0; k < 16 && in.n > 0; k++) {
+        const unsigned sel = fz_u8(&in);
+        aia_real u = (sel & 1u) ? fz_wild(&in) : (aia_real)fz_int(&in, -130, 130);
+        aia_real dt;
+        double cost;
+        switch ((sel >> 1) & 7u) {
+        case 0: dt = p.t_pwm; break;
+        case 1: dt = p.t_pwm * (aia_real)fz_int(&in, 1, 8); break;
+        case 2: dt = p.dt_int * (aia_real)fz_int(&in, 1, 300); break;
+        case 3: dt = p.t_pwm * (aia_real)(fz_moderate(&in) / 4.0); break;
+        case 4: dt = fz_wild(&in); break;
+        case 5: dt = (aia_real)((double)AIA_PNEU_MAX_STEPS * (double)p.dt_int *
+                                (1.0 + (double)fz_int(&in, -3, 3) * 1e-7)); break;
+        default: dt = (aia_real)(fz_moderate(&in) * 1e-3); break;
+        }
+        pre = aia_pneu_check_dt(&s, dt);
+        if (!(isfinite(dt) && dt > 0)) {
+            FZ_PROMISE(pre == AIA_ERR_DT);
+        } else if (!((double)dt <= (double)AIA_PNEU_MAX_STEPS * (double)p.dt_int)) {
+            FZ_PROMISE(pre == AIA_ERR_PNEU_STEPS);
+        } else {
+            FZ_PROMISE(pre == AIA_OK);
+        }
+        before = s;
+        if (pre != AIA_OK) {
+            FZ_PROMISE(aia_pneu_advance(&s, u, dt) == pre);
+            FZ_PROMISE(same_state(&s, &before));
+            continue;
+        }
+        /* RK4 steps, and event passes (periods) of this call */
+        cost = (double)dt / (double)p.dt_int + 4.0 * (double)dt / (double)p.t_pwm;
+        if (work + cost > WORK_BUDGET) {
+            continue;
+        }
+        work += cost;
+        st = aia_pneu_advance(&s, u, dt);
+        FZ_PROMISE(st == (isfinite(u) ? AIA_OK : AIA_WARN_NONFINITE_INPUT));
+        FZ_PROMISE(isfinite(s.x) && isfinite(s.v) && isfinite(s.p2));
+        FZ_PROMISE(s.x >= 0 && s.x <= p.stroke);
+        FZ_PROMISE(fz_same(s.time, before.time + dt));
+        FZ_PROMISE(fz_same(aia_pneu_output(&s), s.x * (aia_real)1000.0));
+    }
+    FZ_PROMISE(aia_pneu_reset(&s) == AIA_OK);
+    FZ_PROMISE(fz_same(s.x, p.x_init) && s.time == 0);
+    return 0;
+}
