@@ -213,13 +213,21 @@ aia_q16 aia_fx_nonlinear_eta(aia_q16 e, aia_q16 k_n, aia_q16 e_max, int clip_rul
 #define FX_EXACT_INT ((aia_real)4503599627370496.0) /* 2^52 */
 #endif
 
-/* round half away from zero of a value already known to fit the target */
+/* Round half away from zero of a value already known to fit the target,
+ * returned as an integer-valued aia_real (the conversion that follows is then
+ * exact).  v - trunc(v) is exact below 2^52 (2^23), so the tie test is exact:
+ * adding 0.5 instead would round 0.49999999999999994 up to 1. */
 static aia_real fx_round_real(aia_real v)
 {
-    if (v >= 0) {
-        return v < FX_EXACT_INT ? v + (aia_real)0.5 : v;
+    aia_real a = v >= 0 ? v : -v, t;
+    if (!(a < FX_EXACT_INT)) {
+        return v; /* an integer already */
     }
-    return v > -FX_EXACT_INT ? v - (aia_real)0.5 : v;
+    t = (aia_real)(int64_t)a;
+    if (a - t >= (aia_real)0.5) {
+        t += 1;
+    }
+    return v >= 0 ? t : -t;
 }
 
 /* *v = x * scale rounded (0 for NaN), returning 0; or +1 / -1 where
@@ -241,10 +249,19 @@ static int fx_scale_real(aia_real x, aia_real scale, aia_real hi, aia_real lo, a
     return 0;
 }
 
+/* Range of the rounded values the casts below accept: exactly the values
+ * fx_scale_real() lets through (|v| below the limit it compares against,
+ * rounded half away from zero), all representable in the target type. */
+#define FX_Q16_FITS(v) ((v) > (aia_real)-2147483648.5 && (v) < (aia_real)2147483647.5)
+#define FX_Q32_FITS(v) ((v) > (aia_real)-9223372036854775807.0 && (v) < (aia_real)9223372036854775807.0)
+
 aia_q16 aia_fx_from_real(aia_real x)
 {
     aia_real v;
     int over = fx_scale_real(x, (aia_real)65536.0, (aia_real)2147483647.0, (aia_real)-2147483648.0, &v);
+    if (over == 0 && !FX_Q16_FITS(v)) {
+        over = v > 0 ? 1 : -1; /* not reached: defensive, the cast below is never UB */
+    }
     return over > 0 ? AIA_Q16_MAX : over < 0 ? AIA_Q16_MIN : (aia_q16)v;
 }
 
@@ -258,6 +275,9 @@ aia_q32 aia_fx_q32_from_real(aia_real x)
     aia_real v;
     int over = fx_scale_real(x, (aia_real)4294967296.0, (aia_real)9223372036854775807.0,
                              (aia_real)-9223372036854775807.0, &v);
+    if (over == 0 && !FX_Q32_FITS(v)) {
+        over = v > 0 ? 1 : -1; /* not reached: defensive, the cast below is never UB */
+    }
     return over > 0 ? AIA_Q32_MAX : over < 0 ? AIA_Q32_MIN : (aia_q32)v;
 }
 
@@ -390,10 +410,13 @@ aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg
         return AIA_ERR_DEADZONE;
     }
     memset(&out, 0, sizeof out);
-    v = fx_round_real(cfg->dt * (aia_real)4294967296.0);
-    if (!(v >= 1)) {
+    /* dt as UQ0.32 in [1, 2^32 - 1]: range-checked before the conversion
+     * (dt just below 1 s rounds to 2^32, which a uint32_t cannot hold) */
+    v = cfg->dt * (aia_real)4294967296.0;
+    if (!(v >= (aia_real)0.5 && v < (aia_real)4294967295.5)) {
         return AIA_ERR_DT;
     }
+    v = fx_round_real(v); /* an integer in [1, 2^32 - 1] */
     out.dt = (uint32_t)v;
     out.kp = aia_fx_q32_from_real(cfg->kp);
     out.ki = aia_fx_q32_from_real(cfg->ki);
