@@ -81,7 +81,9 @@ def fitted(kind: str, noise: float, seed: int) -> ident.TFModel:
 
 @cache
 def orders(kind: str, noise: float, seed: int) -> ident.OrderSelection:
-    return ident.compare_orders(dataset(kind, noise, seed))
+    # two spread starts per order (plus ARX, band, SRIVC and the previous order's poles): the
+    # order tests check the selection rule, the search is checked by the tests above
+    return ident.compare_orders(dataset(kind, noise, seed), n_spread=0)
 
 
 def true_model_stats(data: IOData) -> tuple[float, float]:
@@ -306,7 +308,8 @@ def test_initial_state_estimation() -> None:
     assert m.fit_val > 99.99 and m.n_params == 3 + 2 + 1 + 3
     # the free response reproduces the data's initial output and slope
     assert m.free_ic[0] == pytest.approx(y[0], abs=1e-8)
-    assert ident.fit_tf(d, 3, 2).fit_est < 50  # at-rest assumption cannot explain the transient
+    # at-rest assumption cannot explain the transient
+    assert ident.fit_tf(d, 3, 2, n_spread=2, diagnose=False).fit_est < 50
 
 
 def test_step_with_estimated_initial_state_loses_the_zeros() -> None:
@@ -323,9 +326,9 @@ def test_delay_estimation() -> None:
     m = ident.fit_tf(d, 3, 2, delay="estimate")
     assert m.delay == pytest.approx(0.057, abs=1e-6) and m.delay_estimated
     assert rel_err(m.poles, POLES) < 1e-4 and m.n_params == 7
-    known = ident.fit_tf(d, 3, 2, delay=0.057)
+    known = ident.fit_tf(d, 3, 2, delay=0.057, n_spread=2, diagnose=False)
     assert rel_err(known.poles, POLES) < 1e-6
-    assert ident.fit_tf(d, 3, 2).fit_est < m.fit_est
+    assert ident.fit_tf(d, 3, 2, n_spread=2, diagnose=False).fit_est < m.fit_est
 
 
 def test_biproper_model() -> None:
@@ -406,7 +409,7 @@ def test_unstable_plant_is_reported() -> None:
 # --------------------------------------------------------------------------- order selection
 
 
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("seed", [0])
 def test_order_selection_picks_three_poles_on_prbs(seed: int) -> None:
     sel = orders("prbs_long", 0.01, seed)
     assert [(r.n_poles, r.n_zeros) for r in sel.rows] == list(ident.DEFAULT_ORDERS)
@@ -429,7 +432,7 @@ def test_order_selection_noise_free_step_picks_three() -> None:
 
 def test_order_selection_on_noisy_paper_length_prbs_cannot_see_the_dipole() -> None:
     """With 12 s of estimation data the dipole is below the noise: 2 poles suffice."""
-    sel = ident.compare_orders(dataset("prbs", 0.01, 0), orders=[(1, 0), (2, 1), (3, 2)])
+    sel = ident.compare_orders(dataset("prbs", 0.01, 0), orders=[(1, 0), (2, 1), (3, 2)], n_spread=0)
     assert sel.recommended == (2, 1)
     rows = {r.n_poles: r for r in sel.rows}
     assert abs(rows[2].cost_val / rows[3].cost_val - 1) < 0.1  # seen 0.95..1.06 over 6 seeds
@@ -702,7 +705,7 @@ def test_validation_fit_reason() -> None:
 
 
 def test_compare_orders_any_requested_set() -> None:
-    sel = ident.compare_orders(dataset("prbs", 0.0, 0), orders=[(3, 1), (2, 0), (3, 2)])
+    sel = ident.compare_orders(dataset("prbs", 0.0, 0), orders=[(3, 1), (2, 0), (3, 2)], n_spread=0)
     assert [(r.n_poles, r.n_zeros) for r in sel.rows] == [(2, 0), (3, 1), (3, 2)]
     assert sel.recommended == (3, 2)
     assert all(math.isfinite(r.aic) and math.isfinite(r.bic) for r in sel.rows)

@@ -10,7 +10,8 @@ import pytest
 from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
 from aiactl import ipa_paper, load_plant
 from aiactl.cli import main
-from aiactl.ident.cli import open_loop
+from aiactl.ident.cli import _orders, open_loop
+from aiactl.identify import DEFAULT_ORDERS
 
 
 def write_csv(path, rows, header="t,u,y"):
@@ -104,11 +105,14 @@ def test_text_output_mentions_no_file_without_out_and_says_why_validation_is_und
 
 
 def test_order_table_includes_the_requested_order(capsys):
-    code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--poles", "3", "--zeros", "1", "--json"])
+    assert (3, 1) in _orders(None, (3, 1)) and set(DEFAULT_ORDERS) <= set(_orders(None, (3, 1)))
+    assert _orders("", (3, 1)) == [] and _orders("2:1, 3:1", (3, 2)) == [(2, 1), (3, 1)]
+    code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--poles", "3", "--zeros", "1",
+                 "--orders", "2:1,3:1", "--json"])
     cap = capsys.readouterr()
     assert code == 0, cap.err
     payload = json.loads(cap.out)
-    assert [3, 1] in [[r["n_poles"], r["n_zeros"]] for r in payload["orders"]]
+    assert [[r["n_poles"], r["n_zeros"]] for r in payload["orders"]] == [[2, 1], [3, 1]]
     idf = payload["identifiability"]
     assert payload["search"]["n_starts"] >= 8 and idf["pe_order"] == idf["pe_required"] == 5
     band = payload["band"]

@@ -11,7 +11,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import LinAlgError, qr, solve_triangular
 from scipy.optimize import minimize_scalar
-from scipy.signal import lfilter
 from scipy.stats import chi2
 
 from ._ctsim import compute_basis, foh_filter, time_scale
@@ -29,6 +28,7 @@ from ._models import (
     _stabilise,
     _theta_to_poly,
     _z_to_s,
+    discrete_sim,
     simulate_model,
 )
 from ._search import SearchReport, Start, global_search, refine_lsq, spread_poles
@@ -405,12 +405,18 @@ def fit_tf(
             return _theta_to_poly(x[:-1], n), float(x[-1]) * dt
         return _theta_to_poly(x, n), tau
 
+    tau_scan: list[float] = []  # the whole-sample delay scan, done once (from the ARX start)
+
     def make_start(label: str, p: ComplexArray, tau_c: float | None = None) -> Start:
         p = _stabilise(p)
         pr = problem(p)
         a0 = np.real(np.poly(p / pr.omega))
-        if tau_c is None:
-            tau_c = scan_delay(pr, a0, None) if estimate_delay else tau
+        if tau_c is None and estimate_delay:
+            if not tau_scan:
+                tau_scan.append(scan_delay(pr, a0, None))
+            tau_c = tau_scan[0]
+        elif tau_c is None:
+            tau_c = tau
         theta0 = _group_roots(np.roots(a0))
         x0 = np.concatenate([theta0, [tau_c / dt]]) if estimate_delay else theta0
         x0 = np.minimum(np.maximum(x0, lb), ub)
@@ -484,8 +490,7 @@ def fit_tf(
     cost = float(np.mean((y_raw - yhat[:ne]) ** 2))
 
     # --- the simple reference: the ARX model of the same order, simulated from rest ---------
-    with np.errstate(over="ignore", invalid="ignore"):
-        y_arx = lfilter(b_arx, a_arx, u) * sy
+    y_arx = discrete_sim(b_arx, a_arx, u) * sy
     arx_stable = bool(np.all(np.abs(np.roots(a_arx)) < 1)) if a_arx.size > 1 else True
     ref_cost = float(np.mean((y_raw - y_arx) ** 2)) if arx_stable and np.all(np.isfinite(y_arx)) else math.nan
     ref_label = f"ARX({n},{n},{nk0}) simulated"
@@ -563,7 +568,7 @@ def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_
         if n_red < 1 or m_red < 0:
             continue
         red = fit_tf(data, n_red, m_red, n_est=n_est, delay=delay, initial_condition=initial_condition,  # type: ignore[arg-type]
-                     stability=stability, start_poles=keep, n_spread=2, diagnose=False)  # type: ignore[arg-type]
+                     stability=stability, start_poles=keep, n_spread=0, init="arx", diagnose=False)  # type: ignore[arg-type]
         lr = ne * math.log(max(red.cost, 1e-300) / max(model.cost, 1e-300))
         if lr < thr:
             warns.append(f"pole {_fmt_c(poles[i])} and zero {_fmt_c(zeros[j])} nearly cancel and the data do not "

@@ -298,12 +298,19 @@ class OrderSelection:
         head = (f" {'poles':>5} {'zeros':>5} {'fit_est%':>9} {'fit_val%':>9} {'mse_val':>11} "
                 f"{'AIC':>11} {'BIC':>11} {'stable':>6}")
         out = [head]
+        reasons: list[str] = []
         for r in self.rows:
             mark = "*" if (r.n_poles, r.n_zeros) == self.recommended else " "
+            fv = f"{r.fit_val:9.3f}" if math.isfinite(r.fit_val) else f"{'n/a':>9}"
+            cv = f"{r.cost_val:11.4e}" if math.isfinite(r.cost_val) else f"{'n/a':>11}"
             out.append(
-                f"{mark}{r.n_poles:5d} {r.n_zeros:5d} {r.fit_est:9.3f} {r.fit_val:9.3f} "
-                f"{r.cost_val:11.4e} {r.aic:11.1f} {r.bic:11.1f} {r.stable!s:>6}"
+                f"{mark}{r.n_poles:5d} {r.n_zeros:5d} {r.fit_est:9.3f} {fv} "
+                f"{cv} {r.aic:11.1f} {r.bic:11.1f} {r.stable!s:>6}"
             )
+            why = r.model.fit_val_reason
+            if not math.isfinite(r.fit_val) and why and why not in reasons:
+                reasons.append(why)
+        out += [f"validation n/a: {why}" for why in reasons]
         out.append(f"recommended: {self.recommended[0]} poles, {self.recommended[1]} zeros ({self.rule})")
         return "\n".join(out)
 
@@ -369,6 +376,8 @@ def compare_orders(
             ne_ = prev.n_est
             extra = -np.geomspace(1.0 / (ne_ * data.dt), math.pi / (10.0 * data.dt), np_ - prev.n_poles + 2)[1:-1]
             kw["start_poles"] = np.concatenate([prev.poles, extra])
+        elif not user_start and prev is not None and prev.n_poles == np_:
+            kw["start_poles"] = prev.poles  # same poles, one zero more: the previous optimum is a start
         model = fit_tf(data, np_, nz, n_est=n_est, **kw)
         ne = model.n_est
         y_est, y_val = data.y[:ne], data.y[ne:]

@@ -86,7 +86,7 @@ def _identify(src: Any, opts_frozen: Any, source: str) -> Any:
     n_poles, n_zeros = int(opts.get("poles", 3)), int(opts.get("zeros", 2))
     if n_poles < 1 or not 0 <= n_zeros <= n_poles:
         raise ConfigError(f"need poles >= 1 and 0 <= zeros <= poles, got {n_poles}, {n_zeros}", source)
-    model = fit_tf(data, n_poles, n_zeros, n_est=opts.get("n_est"))
+    model = fit_tf(data, n_poles, n_zeros, n_est=opts.get("n_est"), diagnose=False)  # the plant keeps no warnings
     tf = TransferFunction(tuple(float(v) for v in model.num), tuple(float(v) for v in model.den),
                           input_unit=getattr(plant, "input_unit", "command"), output_unit="mm")
     fv = "n/a" if math.isnan(model.fit_val) else f"{model.fit_val:.2f} %"
