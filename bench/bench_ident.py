@@ -6,7 +6,8 @@ value) it fits, at the true orders:
 
 * aiactl ``fit_tf`` (continuous output error, global multi-start search; the delay plant with
   ``delay="estimate"``);
-* ``nfoursid`` (N4SID, the ``bench`` extra), state dimension = true order (+ the delay in samples);
+* ``nfoursid`` (N4SID, the ``bench`` extra), state dimension = true order (+ the delay in samples),
+  40 block rows;
 * ARX by ``numpy.linalg.lstsq`` (na = nb = order, nk = 1 + delay samples).
 
 and reports, per data set and method: the distribution (median, 95th percentile, max) of the
@@ -46,6 +47,10 @@ N_EST = 1200
 HORIZON = 2 * N
 NOISE_REL = 0.01
 COST_TOL = 0.01
+#: Block rows of N4SID's Hankel matrices.  At Ts = 0.01 s the poles sit near z = 1 and 10 rows
+#: (a common default) cost N4SID most of its accuracy (damped2/PRBS: 27 % step-response error
+#: with 10 rows, 2.1 % with 20, 1.2 % with 40, at 0.8 / 1.1 / 3.3 s of CPU); 40 is the fair choice.
+N4SID_BLOCK_ROWS = 40
 
 
 @dataclass(frozen=True)
@@ -113,7 +118,7 @@ def _arx(p: Plant, d: ident.IOData) -> tuple[np.ndarray, np.ndarray]:
 def _n4sid(p: Plant, d: ident.IOData) -> tuple[np.ndarray, ...]:
     rank = p.n_poles + round(p.delay / DT)
     df = pd.DataFrame({"u": d.u[:N_EST], "y": d.y[:N_EST]})
-    sid = NFourSID(df, output_columns=["y"], input_columns=["u"], num_block_rows=max(10, 2 * rank))
+    sid = NFourSID(df, output_columns=["y"], input_columns=["u"], num_block_rows=N4SID_BLOCK_ROWS)
     sid.subspace_identification()
     ss, _ = sid.system_identification(rank=rank)
     return ss.a, ss.b, ss.c, ss.d
@@ -236,9 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plants", default=",".join(p.key for p in PLANTS), help="comma-separated plant keys")
     ap.add_argument("--json", default=None, help="write raw results and the summary here")
     ap.add_argument("--report", default=None, help="only print the table of a JSON written by a run")
+    ap.add_argument("--markdown", action="store_true", help="with --report: the table in Markdown")
     args = ap.parse_args(argv)
     if args.report:
-        return report(args.report)
+        return report(args.report, args.markdown)
     seeds = 5 if args.quick else args.seeds
     keys = [k for k in args.plants.split(",") if k]
     # seed-major order: an interrupted run still covers every data set evenly
@@ -276,11 +282,32 @@ def _write_json(path: str, seeds: int, jobs: int, wall: float, results: list[dic
     tmp.replace(p)
 
 
-def report(path: str) -> int:
+def markdown(rows: list[dict[str, object]]) -> str:
+    """The summary as the Markdown table of docs/identification.md."""
+    out = ["| plant | input | seeds | aiactl error median / p95 / max (%) | local minima | determined | "
+           "aiactl fit_val | N4SID error median / p95 (%) | N4SID fit_val | ARX error median / p95 (%) | "
+           "ARX fit_val | CPU per fit aiactl / N4SID / ARX (s) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        a, n4, ax = r["aiactl"], r["n4sid"], r["arx"]  # type: ignore[index]
+        ea, en, ex = a["resp_err"], n4["resp_err"], ax["resp_err"]
+        out.append(f"| {r['plant']} | {r['signal']} | {r['seeds']} | {_fmt(ea['median'])} / {_fmt(ea['p95'])} / "
+                   f"{_fmt(ea['max'])} | {100 * a['local_min_fraction']:.0f} % | {100 * a['determined_fraction']:.0f} % | "
+                   f"{a['fit_val_median']:.2f} | {_fmt(en['median'])} / {_fmt(en['p95'])} | {n4['fit_val_median']:.2f} | "
+                   f"{_fmt(ex['median'])} / {_fmt(ex['p95'])} | {ax['fit_val_median']:.2f} | "
+                   f"{a['cpu_mean']:.2f} / {n4['cpu_mean']:.2f} / {ax['cpu_mean']:.4f} |")
+    return "\n".join(out)
+
+
+def report(path: str, as_markdown: bool = False) -> int:
     """Print the table of a (possibly partial) JSON written by a run."""
     doc = json.loads(Path(path).read_text())
+    rows = summarise(doc["results"])
+    if as_markdown:
+        print(markdown(rows))
+        return 0
     print(f"{len(doc['results'])} data sets{' (partial run)' if doc.get('partial') else ''}")
-    print_table(summarise(doc["results"]))
+    print_table(rows)
     return 0
 
 

@@ -228,7 +228,7 @@ def _tf_lines(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None
     if pstd:
         lines.append(f"pole uncertainty{pstd}")
     lines.append(f"fit: estimation {model.fit_est:.2f} %, validation {_fit_val_text(model.fit_val, model.fit_val_reason)}"
-                 " (100 (1 - |y - yhat| / |y - mean y|))")
+                 "; fit % = 100 (1 - |y - yhat| / |y - mean y|)")
     if model.search is not None:
         lines.append(f"search: {model.search.summary()}")
     if idf is not None:
