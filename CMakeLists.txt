@@ -32,6 +32,9 @@ if(AIACTL_SANITIZE)
   set(AIACTL_SAN_FLAGS -fsanitize=${AIACTL_SANITIZERS} -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_compile_options(${AIACTL_SAN_FLAGS} -g)
   add_link_options(${AIACTL_SAN_FLAGS})
+  # one batch kernel per variant instead of three ISA clones (the same C
+  # source): the sanitized aia_sim.c compiles three times faster
+  add_compile_definitions(AIA_NO_CLONES)
 endif()
 # libFuzzer (make fuzz, clang only): the core is instrumented for coverage,
 # each fuzz target links the fuzzer's main.
@@ -90,6 +93,10 @@ aiactl_target(aiactl_static STATIC)
 set_target_properties(aiactl_static PROPERTIES OUTPUT_NAME aiactl POSITION_INDEPENDENT_CODE ON)
 aiactl_target(aiactl SHARED)
 set_target_properties(aiactl PROPERTIES OUTPUT_NAME aiactl_core)
+if(AIACTL_SANITIZE OR AIACTL_FUZZ)
+  # the tests and fuzz targets link the static library: the shared one is not built by default
+  set_target_properties(aiactl PROPERTIES EXCLUDE_FROM_ALL TRUE)
+endif()
 
 if(AIACTL_PYTHON)
   # scikit-build-core: both precisions of the shared library go inside the

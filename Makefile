@@ -68,13 +68,14 @@ test-c: build/double/CMakeCache.txt build/float/CMakeCache.txt
 	ctest --test-dir build/float --output-on-failure
 
 # The C tests (and the fuzz corpus replay) built with -fsanitize=address,undefined in
-# both precisions: any report aborts the test.
+# both precisions: any report aborts the test.  -O1: the sanitized build compiles
+# several times faster than at -O3 and the tests still take seconds.
+ASAN_CMAKE = $(GEN) -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g" \
+    -DAIACTL_SANITIZE=ON -DAIACTL_BUILD_BENCH=OFF
 build/asan-double/CMakeCache.txt:
-	$(CMAKE) -S . -B build/asan-double $(GEN) -DCMAKE_BUILD_TYPE=Release -DAIACTL_SANITIZE=ON \
-	    -DAIACTL_BUILD_BENCH=OFF >/dev/null
+	$(CMAKE) -S . -B build/asan-double $(ASAN_CMAKE) >/dev/null
 build/asan-float/CMakeCache.txt:
-	$(CMAKE) -S . -B build/asan-float $(GEN) -DCMAKE_BUILD_TYPE=Release -DAIACTL_SANITIZE=ON \
-	    -DAIACTL_BUILD_BENCH=OFF -DAIACTL_USE_FLOAT=ON >/dev/null
+	$(CMAKE) -S . -B build/asan-float $(ASAN_CMAKE) -DAIACTL_USE_FLOAT=ON >/dev/null
 
 test-asan: build/asan-double/CMakeCache.txt build/asan-float/CMakeCache.txt
 	$(CMAKE) --build build/asan-double

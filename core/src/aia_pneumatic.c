@@ -177,12 +177,13 @@ static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **b
     CHECK(sqrt(((double)prm->k_load + k_air) / m) * h <= lim, "k_load");
     CHECK((double)prm->c_viscous / m * h <= lim, "c_viscous");
     /* pressure: d(dP2/dt)/dP2 = (n R T / V) d(mdot)/dP2, |d mdot / dP2| <=
-     * k (1 + S) for either flow direction (f <= 1, r <= 1) */
+     * k (1 + S) for either flow direction (f <= 1, r <= 1); the inlet and the
+     * exhaust are never open together, the leak always is */
     g = (double)prm->n_poly * AIA_PNEU_R_AIR * (double)prm->t_supply / (double)prm->v_dead2 * h;
     t_in = g * (double)prm->c_in * k0 * (1.0 + s_in);
     t_out = g * (double)prm->c_out * k0 * (1.0 + s_out);
     t_leak = g * (double)prm->c_leak * k0 * (1.0 + s_out);
-    if (!(t_in + t_out + t_leak <= lim)) {
+    if (!((t_in > t_out ? t_in : t_out) + t_leak <= lim)) {
         CHECK(!(t_in >= t_out && t_in >= t_leak), "c_in");
         CHECK(!(t_out >= t_leak), "c_out");
         CHECK(0, "c_leak");

@@ -37,7 +37,7 @@
  *   ranges (pressures <= 1e8 Pa, ...: docs/pneumatic-model.md) whose stiffness
  *   keeps RK4 at dt_int well inside its stability region: each of
  *   (c_viscous / mass) dt_int, sqrt((k_load + k_air) / mass) dt_int and the
- *   pressure-flow rate (n R T / v_dead2) sum(k (1 + S)) dt_int must be
+ *   pressure-flow rate (n R T / v_dead2) (max(k_in, k_out) + k_leak) (1 + S) dt_int must be
  *   <= AIA_PNEU_RK4_LIMIT (1.0; RK4 is stable to 2.78 on the negative real axis
  *   and 2.83 on the imaginary axis), with k_air = n_poly p_max A_p^2 / v_dead2
  *   the stiffest air spring (p_max the largest of the supply, chamber-1,
