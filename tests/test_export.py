@@ -256,6 +256,7 @@ def test_toml_source_comment_and_sha(tmp_path: Path) -> None:
     text = ("# tuned by hand */ with a comment terminator inside\n[simulation]\ndt = 0.01\n\n"
             "[controller]\ntype = \"aia\"\nkp = 30.0\nki = 4.0\neta = 0.02\n")
     toml.write_text(text)
+    (tmp_path / "out").mkdir()  # the header's folder must exist (issue 11, defect 7)
     hdr = export_header(toml, None, tmp_path / "out" / "aiactl_params.h", name="ipa_ctrl")
     h = hdr.read_text()
     sha = hashlib.sha256(text.encode()).hexdigest()
@@ -321,6 +322,7 @@ def test_cli_verb(tmp_path: Path) -> None:
     toml = tmp_path / "tuned.toml"
     toml.write_text('[simulation]\ndt = 0.01\n[controller]\ntype = "aia"\n')
     out = tmp_path / "h" / "aiactl_params.h"
+    out.parent.mkdir()  # the header's folder must exist (issue 11, defect 7)
     parser, handlers = cli.build_parser()
     assert "export" in handlers
     assert cli.main(["export", "--config", str(toml), "--out", str(out)]) == 0

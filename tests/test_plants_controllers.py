@@ -136,8 +136,8 @@ def test_binding_declarations_are_the_headers(tmp_path):
     fake = tmp_path
     for h in ("stddef.h", "stdint.h"):
         (fake / h).write_text("")
-    src = fake / "in.h"
-    src.write_text('#include "aiactl/aiactl.h"\n')
+    src = fake / "in.h"  # the generator's input (aiactl.h and aia_fixed.h), against the installed headers
+    src.write_text((Path(__file__).resolve().parents[1] / "core" / "cffi" / "cdef_input.h").read_text())
     for prec, defs in (("double", []), ("float", ["-DAIA_USE_FLOAT=1"])):
         out = subprocess.run([cc, "-E", "-P", "-nostdinc", f"-I{fake}", f"-I{pkg / 'include'}", *defs, str(src)],
                              check=True, capture_output=True, text=True).stdout

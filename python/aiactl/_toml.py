@@ -3,39 +3,68 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import tomllib
 from pathlib import Path
 from typing import Any, Mapping
 
+from . import _files
+from ._atomic import atomic_write_bytes, atomic_write_text
 from .errors import ConfigError
 
-__all__ = ["read_toml", "read_text", "loads", "dumps", "atomic_write_text", "atomic_write_bytes"]
+__all__ = ["read_toml", "read_text", "loads", "dumps", "atomic_write_text", "atomic_write_bytes", "MAX_DEPTH",
+           "check_toml_tree"]
+
+#: Deepest nesting of tables and arrays accepted in a TOML document (ours need 4).
+MAX_DEPTH = 32
+_INT64 = 2**63
+
+
+def check_toml_tree(doc: Any, source: str) -> None:
+    """Refuse nesting deeper than MAX_DEPTH and integers outside TOML's 64-bit range (iteratively)."""
+    stack: list[tuple[Any, str, int]] = [(doc, "", 0)]
+    while stack:
+        v, key, depth = stack.pop()
+        if isinstance(v, dict):
+            items = [(f"{key}.{k}" if key else str(k), x) for k, x in v.items()]
+        elif isinstance(v, list):
+            items = [(f"{key}[{i}]", x) for i, x in enumerate(v)]
+        else:
+            if isinstance(v, int) and not isinstance(v, bool) and not -_INT64 <= v < _INT64:
+                raise ConfigError(f"the integer is outside TOML's 64-bit range; write a float such as "
+                                  f"{'-' if v < 0 else ''}1e{len(str(abs(v))) - 1} if that is meant", f"{source}: {key}")
+            continue
+        if depth >= MAX_DEPTH and items:
+            raise ConfigError(f"tables or arrays nested more than {MAX_DEPTH} deep", f"{source}: {key or 'top level'}")
+        stack.extend((x, k, depth + 1) for k, x in items)
 
 
 def loads(text: str, source: str = "<string>") -> dict[str, Any]:
-    """Parse TOML text; a syntax error becomes a ConfigError naming source and line."""
+    """Parse TOML text; a syntax error becomes a ConfigError naming source and line.
+
+    A leading byte-order mark is ignored; nesting deeper than :data:`MAX_DEPTH`
+    and integers outside the 64-bit range TOML defines are refused.
+    """
+    if text.startswith("\ufeff"):
+        text = text[1:]
     try:
-        return tomllib.loads(text)
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"malformed TOML: {exc}", source) from None
+    except RecursionError:
+        raise ConfigError(f"arrays or inline tables nested too deeply (more than {MAX_DEPTH} levels)",
+                          source) from None
+    check_toml_tree(doc, source)
+    return doc
 
 
-def read_text(path: str | Path, what: str = "file") -> str:
-    """A UTF-8 file's text; a missing or unreadable file is a ConfigError naming it ("<what> not found")."""
-    p = Path(path)
-    try:
-        return p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{what} not found", str(p)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read the {what}: {exc}", str(p)) from None
+def read_text(path: str | Path, what: str = "file", limit: int = _files.TOML_LIMIT) -> str:
+    """A UTF-8 text file (regular file, at most `limit` bytes); anything else is a ConfigError naming it."""
+    return _files.read_text(path, what, limit)
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
+def read_toml(path: str | Path, what: str = "TOML file") -> dict[str, Any]:
     """Read a TOML file; missing file or bad syntax give a ConfigError naming the file and line."""
-    return loads(read_text(path), str(Path(path)))
+    return loads(read_text(path, what), str(Path(path)))
 
 
 def _scalar(v: Any) -> str:
@@ -97,32 +126,3 @@ def dumps(doc: Mapping[str, Any], header: str = "") -> str:
 
     emit(doc, "")
     return "\n".join(lines).lstrip("\n") + "\n"
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write to a temporary file in the same folder, then rename: never a half-written file."""
-    p = Path(path)
-    if p.is_dir():
-        raise ConfigError("is a folder; give a file name to write", str(p))
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
-    try:
-        # mkstemp makes the file private (0600); give it the mode a plain open() would
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return p
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
-    return atomic_write_bytes(path, text.encode("utf-8"))

@@ -13,13 +13,18 @@ import importlib
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
+import tomllib
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from . import __version__
-from .errors import AiactlError, ConfigError
+from ._atomic import maybe_output_folder
+from ._toml import check_toml_tree
+from .errors import ConfigError
 
 __all__ = ["main", "Progress", "load_run_config", "build_parser"]
 
@@ -90,13 +95,14 @@ def json_text(obj: Any) -> str:
     return json.dumps(clean(obj), indent=2, allow_nan=False)
 
 
-def _parse_value(text: str) -> Any:
+def _parse_value(text: str, flag: str = "--set") -> Any:
     """A TOML value ('1e-3', 'inf', '"x"', 'true'), or the bare text as a string."""
-    import tomllib
     try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+        doc = tomllib.loads(f"v = {text}")
+    except (tomllib.TOMLDecodeError, RecursionError):
         return text
+    check_toml_tree(doc, flag)
+    return doc["v"]
 
 
 def _kv(items: Sequence[str] | None, flag: str) -> dict[str, Any]:
@@ -105,7 +111,7 @@ def _kv(items: Sequence[str] | None, flag: str) -> dict[str, Any]:
         key, sep, val = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"{flag} expects KEY=VALUE, got {item!r}")
-        out[key.strip()] = _parse_value(val.strip())
+        out[key.strip()] = _parse_value(val.strip(), f"{flag} {key.strip()}")
     return out
 
 
@@ -165,8 +171,8 @@ def load_run_config(path: str | Path) -> dict[str, Any]:
                 if v not in ("double", "float"):
                     raise ConfigError(f"must be 'double' or 'float', got {v!r}", where)
             elif k == "substeps":
-                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                    raise ConfigError(f"must be an integer >= 1, got {v!r}", where)
+                if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 2**31 - 1:
+                    raise ConfigError(f"must be an integer in 1..2147483647, got {v!r}", where)
             elif isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(float(v)):
                 raise ConfigError(f"must be a number, got {v!r}", where)
         out["simulation"] = sim
@@ -174,8 +180,15 @@ def load_run_config(path: str | Path) -> dict[str, Any]:
 
 
 def run_config_toml(controller: Any, plant: Any = None, reference: Any = None, sensor: Any = None,
-                    simulation: dict[str, Any] | None = None, header: str = "") -> str:
-    """TOML text of a single-run configuration that ``aiactl simulate --config`` reads."""
+                    simulation: dict[str, Any] | None = None, header: str = "",
+                    reference_file: str | None = None) -> str:
+    """TOML text of a single-run configuration that ``aiactl simulate --config`` reads.
+
+    A reference of samples (:class:`~aiactl.references.ArrayReference`) is
+    written inline (``kind = "array"``), or, with `reference_file`, as a
+    reference to that CSV (a path relative to the TOML's folder: the writer
+    puts the CSV beside it, since file references must stay inside that folder).
+    """
     from dataclasses import asdict
     from ._toml import dumps
     from .plants import plant_to_toml
@@ -186,9 +199,8 @@ def run_config_toml(controller: Any, plant: Any = None, reference: Any = None, s
     if plant is not None:
         doc["plant"] = loads(plant_to_toml(plant))["plant"]
     if reference is not None and type(reference).__name__ == "ArrayReference":
-        src = Path(reference.source)
-        if src.is_file():
-            doc["reference"] = {"kind": "file", "path": str(src.resolve())}
+        if reference_file is not None:
+            doc["reference"] = {"kind": "file", "path": reference_file}
         else:
             doc["reference"] = {"kind": "array", "t": reference.t.tolist(), "r": reference.r.tolist()}
     elif reference is not None:
@@ -290,37 +302,66 @@ def sim_inputs(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def reference_csv(reference: Any) -> str:
+    """CSV text (t,r, exact floats) of a reference of samples, as ArrayReference.from_csv reads it."""
+    return "t,r\n" + "".join(f"{float(t)!r},{float(r)!r}\n" for t, r in zip(reference.t, reference.r))
+
+
+def fault_text(n_faults: int, n_samples: int) -> str | None:
+    """The line that reports faulted samples (None when there are none)."""
+    if n_faults <= 0:
+        return None
+    return (f"faults: {n_faults} of {n_samples} samples faulted (non-finite reference or measurement, or a "
+            "non-finite controller value; the output was held or set safe there)")
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from ._provenance import run_info, versions
     from .metrics import metrics_table
     from .simulate import simulate
 
     inp = sim_inputs(args)
-    resp = simulate(inp["plant"], inp["controller"], inp["reference"], inp["t_end"], inp["dt"],
-                    substeps=inp["substeps"], sensor=inp["sensor"], settle_band=inp["settle_band"],
-                    diverge_limit=inp["diverge_limit"], precision=inp["precision"],
-                    label=inp["controller"].TYPE)
-    m = resp.metrics(settling_band=inp["settle_band"]) if inp["reference"].is_step else None
-    payload = {
-        "version": __version__,
-        "plant": getattr(inp["plant"], "name", type(inp["plant"]).__name__),
-        "controller": inp["controller"].to_toml_table(),
-        "reference": inp["reference"].describe(),
-        "dt": inp["dt"], "t_end": inp["t_end"], "substeps": inp["substeps"],
-        "metrics": m.as_dict(nan_to_none=True) if m is not None else None,
-        "summary": {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                    for k, v in resp.summary.items()},
-    }
-    if args.out:
-        from ._toml import atomic_write_text
-        out = Path(args.out)
-        resp.to_csv(out / "response.csv")
-        atomic_write_text(out / "metrics.json", json_text(payload) + "\n")
-        resp.plot(out / "response.png")
-        atomic_write_text(out / "config.toml", run_config_toml(
-            inp["controller"], inp["plant"], inp["reference"], inp["sensor"],
-            {"dt": inp["dt"], "t_end": inp["t_end"], "substeps": inp["substeps"],
-             "settle_band": inp["settle_band"], "precision": inp["precision"],
-             "diverge_limit": inp["diverge_limit"]}, header=f"aiactl {__version__} simulate"))
+    # the output folder is locked for the run, staged, and swapped in whole at the end
+    with maybe_output_folder(args.out) as dest:
+        resp = simulate(inp["plant"], inp["controller"], inp["reference"], inp["t_end"], inp["dt"],
+                        substeps=inp["substeps"], sensor=inp["sensor"], settle_band=inp["settle_band"],
+                        diverge_limit=inp["diverge_limit"], precision=inp["precision"],
+                        label=inp["controller"].TYPE)
+        n_samples = int(resp.t.size) if not resp.diverged else int(resp.summary["diverged_at"]) + 1
+        n_faults = int(resp.summary["n_faults"])
+        all_faulted = n_faults >= n_samples
+        m = resp.metrics(settling_band=inp["settle_band"]) if inp["reference"].is_step and not all_faulted else None
+        payload = {
+            "version": __version__,
+            "plant": getattr(inp["plant"], "name", type(inp["plant"]).__name__),
+            "controller": inp["controller"].to_toml_table(),
+            "reference": inp["reference"].describe(),
+            "dt": inp["dt"], "t_end": inp["t_end"], "substeps": inp["substeps"],
+            "precision": inp["precision"],
+            "metrics": m.as_dict(nan_to_none=True) if m is not None else None,
+            "summary": {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                        for k, v in resp.summary.items()},
+            "samples": n_samples, "faulted_samples": n_faults,
+            "versions": versions(),
+        }
+        files = ["response.csv", "metrics.json", "response.png", "config.toml", "run.json"]
+        if dest is not None:
+            ref_file = None
+            if type(inp["reference"]).__name__ == "ArrayReference":
+                ref_file = "reference.csv"
+                (dest.path / ref_file).write_text(reference_csv(inp["reference"]), encoding="utf-8")
+                files.append(ref_file)
+            resp.to_csv(dest.path / "response.csv")
+            (dest.path / "metrics.json").write_text(json_text(payload) + "\n", encoding="utf-8")
+            resp.plot(dest.path / "response.png")
+            (dest.path / "config.toml").write_text(run_config_toml(
+                inp["controller"], inp["plant"], inp["reference"], inp["sensor"],
+                {"dt": inp["dt"], "t_end": inp["t_end"], "substeps": inp["substeps"],
+                 "settle_band": inp["settle_band"], "precision": inp["precision"],
+                 "diverge_limit": inp["diverge_limit"]}, header=f"aiactl {__version__} simulate",
+                reference_file=ref_file), encoding="utf-8")
+            (dest.path / "run.json").write_text(json_text(run_info()) + "\n", encoding="utf-8")
+    faults = fault_text(n_faults, n_samples)
     if args.json:
         _emit(json_text(payload))
     else:
@@ -332,14 +373,24 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                 _emit(f"  {k}: {v}")
         s = resp.summary
         _emit(f"final gains: Kp = {s['final_kp']:.6g}, Ki = {s['final_ki']:.6g}, Kd = {s['final_kd']:.6g}")
+        if faults:
+            _emit(faults)
         if args.out:
-            _emit(f"wrote {args.out}/response.csv, metrics.json, response.png, config.toml")
+            _emit(f"wrote {args.out}/" + ", ".join(files))
+    if all_faulted:
+        sys.stderr.write(f"aiactl simulate: failed: every one of the {n_samples} samples faulted: the controller "
+                         "produced no valid output (check the gains and the reference against the precision's "
+                         "range)\n")
+        return 1
     return 1 if resp.diverged else 0
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from ._core import load
-    info: dict[str, Any] = {"version": __version__, "python": sys.version.split()[0]}
+    from ._provenance import LIBRARIES, versions
+    v = versions()
+    info: dict[str, Any] = {"version": __version__, "python": sys.version.split()[0],
+                            "libraries": {k: v[k] for k in LIBRARIES}, "c_compiler": v["c_compiler"]}
     for prec in ("double", "float"):
         core = load(prec)  # type: ignore[arg-type]
         info[prec] = {"build": core.ffi.string(core.lib.aia_build_info()).decode(),
@@ -349,6 +400,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
         _emit(json.dumps(info, indent=2))
     else:
         _emit(f"aiactl {info['version']} (Python {info['python']})")
+        _emit("  " + ", ".join(f"{k} {ver or 'not installed'}" for k, ver in info["libraries"].items()))
+        _emit(f"  C compiler: {info['c_compiler']}")
         for prec in ("double", "float"):
             d = info[prec]
             _emit(f"  {prec:6s}: {d['build']}; AIA_MAX_ORDER = {d['max_order']}; {d['library']}")
@@ -405,14 +458,38 @@ def _is_single_run(path: str) -> bool:
     return "controller" in doc and "controllers" not in doc
 
 
+class Terminated(BaseException):
+    """SIGTERM received (raised in the main thread, so that output folders are cleaned up)."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``aiactl`` command; returns the exit code."""
+    """Entry point of the ``aiactl`` command; returns the exit code.
+
+    Exit codes: 0 ok, 1 failure, 2 bad input, 130 interrupted (Ctrl-C),
+    143 terminated (SIGTERM); an interrupted run leaves no staging folder and
+    any earlier output folder as it was.
+    """
     os.environ.setdefault("MPLBACKEND", "Agg")  # the command line only writes image files
     parser, handlers = build_parser()
     args = parser.parse_args(argv)
     if not args.verb:
         parser.print_help()
         return 2
+    old_term = None
+    if threading.current_thread() is threading.main_thread():  # only it may install handlers
+        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _run(parser, handlers, args)
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+
+
+def _run(parser: argparse.ArgumentParser, handlers: dict[str, Callable[..., int]], args: argparse.Namespace) -> int:
     try:
         if args.verb == "run" and _is_single_run(args.file):
             # a single-run file (e.g. tune's best.toml): run it as `simulate --config`
@@ -424,12 +501,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"aiactl {args.verb}: error: {exc}\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write("aiactl: interrupted\n")
-        return 1
+        sys.stderr.write(f"aiactl {args.verb}: interrupted; nothing was written\n")
+        return 130
+    except Terminated:
+        sys.stderr.write(f"aiactl {args.verb}: terminated; nothing was written\n")
+        return 143
     except OSError as exc:
-        # almost always a path given on the command line (missing, unwritable, a folder)
+        # almost always a path given on the command line (missing, unwritable, a folder, a full disk)
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        sys.stderr.write(f"aiactl {args.verb}: error: cannot use{where}: {exc.strerror or exc}\n")
+        sys.stderr.write(f"aiactl {args.verb}: error: cannot use{where}: {exc.strerror or exc}; "
+                         "nothing was written\n")
+        return 2
+    except RecursionError:
+        sys.stderr.write(f"aiactl {args.verb}: error: the input is nested too deeply\n")
         return 2
     except MemoryError:
         sys.stderr.write(f"aiactl {args.verb}: error: not enough memory for this run; "

@@ -46,7 +46,10 @@ def _num(name: str, v: Any, *, finite: bool = True, low: float | None = None,
          low_open: bool = False, allow_inf: bool = False) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) and not hasattr(v, "__float__"):
         raise ConfigError(f"{name} must be a number, got {v!r}")
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:
+        raise ConfigError(f"{name} = {v!r} is beyond the float range (about 1.8e308)") from None
     if math.isnan(x):
         raise ConfigError(f"{name} must not be NaN")
     if finite and not allow_inf and math.isinf(x):

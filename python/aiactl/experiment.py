@@ -77,6 +77,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from ._atomic import maybe_output_folder
 from .controllers import CONTROLLER_TYPES, AIA, NonlinearAIA, controller_from_toml
 from .errors import ConfigError
 from .references import reference_from_toml
@@ -1121,12 +1122,14 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     bar = progress(1 + 3 * do_sens + do_grid + (1 if args.out else 0), f"run {exp.name}")
     t0 = time.perf_counter()
     try:
-        res = run_experiment(exp, sensitivity=do_sens, grid=do_grid, tick=lambda s: bar.update(1))
-        if args.out:
-            from .report import write_results
-            write_results([res], args.out, command=_command(), quick=exp.quick_applied,
-                          full_traces=getattr(args, "full_traces", False), runtime=time.perf_counter() - t0)
-            bar.update(1)
+        # the output folder is locked for the whole run and swapped in whole at the end
+        with maybe_output_folder(args.out) as dest:
+            res = run_experiment(exp, sensitivity=do_sens, grid=do_grid, tick=lambda s: bar.update(1))
+            if dest is not None:
+                from .report import write_results
+                write_results([res], dest, command=_command(), quick=exp.quick_applied,
+                              full_traces=getattr(args, "full_traces", False), runtime=time.perf_counter() - t0)
+                bar.update(1)
     finally:
         bar.close()
     from .report.verdicts import setting_verdicts

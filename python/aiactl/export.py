@@ -24,13 +24,16 @@ True
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any, Mapping
 
 from . import __version__
+from ._atomic import atomic_write_text
 from ._core import Core, load
 from .errors import ConfigError
 
@@ -42,6 +45,7 @@ __all__ = [
     "config_initializer",
     "fixed_config_fields",
     "fixed_supported",
+    "check_c_name",
     "add_cli",
     "run_cli",
 ]
@@ -124,29 +128,8 @@ def config_initializer(cfg: Any, core: Core, *, style: str = "real", indent: str
 
 # ----------------------------------------------------------- fixed point
 
-def _round_away(v: float) -> int:
-    """Round half away from zero, as aia_fixed.c's fx_round_real in double."""
-    return int(math.floor(v + 0.5)) if v >= 0 else -int(math.floor(-v + 0.5))
-
-
-def _fixed(x: float, scale: float, hi: float, lo: float, q_max: int, q_min: int) -> int:
-    """round(x scale), q_max at or above hi, q_min at or below lo, 0 for NaN (aia_fixed.c's fx_scale_real)."""
-    if math.isnan(x):
-        return 0
-    v = x * scale
-    if v >= hi:
-        return q_max
-    if v <= lo:
-        return q_min
-    return _round_away(v)
-
-
-def _q16(x: float) -> int:
-    return _fixed(x, 65536.0, 2147483647.0, -2147483648.0, 2**31 - 1, -(2**31))
-
-
-def _q32(x: float) -> int:
-    return _fixed(x, 4294967296.0, 9223372036854775807.0, -9223372036854775807.0, 2**63 - 1, -(2**63))
+_Q16_EXTREMES = {2**31 - 1: "AIA_Q16_MAX", -(2**31): "AIA_Q16_MIN"}
+_Q32_EXTREMES = {2**63 - 1: "AIA_Q32_MAX", -(2**63): "AIA_Q32_MIN"}
 
 
 def fixed_supported(config: Any) -> str | None:
@@ -165,58 +148,36 @@ def fixed_supported(config: Any) -> str | None:
 def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
     """(field, C literal, comment) of the ``aia_fx_config`` that aia_fx_config_from_real() makes.
 
-    `cfg` is a validated double ``aia_ctrl_config *``.  Raises ConfigError for
-    what the fixed-point core does not implement or cannot represent.
+    `cfg` is a validated double ``aia_ctrl_config *``; the conversion is the C
+    core's own ``aia_fx_config_from_real`` (called through cffi), so the
+    header holds exactly what firmware converting at start-up would get.
+    Raises ConfigError for what the fixed-point core does not implement or
+    cannot represent (the C status message says which field).
     """
-    def num(name: str) -> float:
-        return float(getattr(cfg, name))
-
-    if int(cfg.deriv) != 0:
-        raise ConfigError("fixed point: PI structure only")
-    if int(cfg.antiwindup) == 2:
-        raise ConfigError("fixed point: no back-calculation anti-windup")
-    if math.isfinite(num("slew_rate")) or math.isfinite(num("i_term_max")):
-        raise ConfigError("fixed point: no slew limit and no integral limit")
-    dt = num("dt")
-    if not dt < 1.0:
-        raise ConfigError(f"fixed point: dt must be < 1 s (Q0.32), got {dt}")
-    for n, lim in (("kp", 2.0**31), ("ki", 2.0**31), ("eta", 2.0**31), ("k_n", 32768.0),
-                   ("e_max", 32768.0), ("leakage", 32768.0), ("adapt_deadzone", 32768.0)):
-        if not abs(num(n)) < lim:
-            raise ConfigError(f"fixed point: {n} = {num(n):g} is outside the range +-{lim:g}")
-    dtq = _round_away(dt * 4294967296.0)
-    emax = _q16(num("e_max"))
-    if emax <= 0:
-        raise ConfigError("fixed point: e_max is below one Q16.16 LSB")
-    umin, umax = _q16(num("u_min")), _q16(num("u_max"))
-    if not umin < umax:
-        raise ConfigError("fixed point: u_min and u_max coincide in Q16.16")
-
-    def q16(n: str) -> tuple[str, str, str]:
-        return (n, f"{_q16(num(n))}", f"/* Q16.16 of {num(n)!r} */")
-
-    def q32(n: str, v: float | None = None) -> tuple[str, str, str]:
-        x = num(n) if v is None else v
-        q = _q32(x)
-        lit = "AIA_Q32_MAX" if q == 2**63 - 1 else "AIA_Q32_MIN" if q == -(2**63) else f"INT64_C({q})"
-        return (n, lit, f"/* Q32.32 of {x!r} */")
-
-    def q16_lim(name: str, q: int) -> tuple[str, str, str]:
-        lit = "AIA_Q16_MAX" if q == 2**31 - 1 else "AIA_Q16_MIN" if q == -(2**31) else str(q)
-        return (name, lit, f"/* Q16.16 of {num(name)!r} */")
-
-    return [
-        ("dt", f"{dtq}u", f"/* Q0.32 of {dt!r} s */"),
-        q32("kp"), q32("ki"),
-        ("adapt", ENUM_NAMES["adapt"][int(cfg.adapt)], ""),
-        ("reading", ENUM_NAMES["reading"][int(cfg.reading)], ""),
-        q32("eta"), q16("k_n"), ("e_max", str(emax), f"/* Q16.16 of {num('e_max')!r} */"),
-        ("clip_rule", ENUM_NAMES["clip_rule"][int(cfg.clip_rule)], ""),
-        q16_lim("u_min", umin), q16_lim("u_max", umax),
-        ("antiwindup", ENUM_NAMES["antiwindup"][int(cfg.antiwindup)], ""),
-        q32("kp_min"), q32("kp_max"), q32("ki_min"), q32("ki_max"),
-        q16("leakage"), q16("adapt_deadzone"), q16("u_initial"),
-    ]
+    dt = float(cfg.dt)
+    if not dt < 1.0 - 2.0**-33:  # rounds to 2^32 in Q0.32 (out of range of uint32_t)
+        raise ConfigError(f"fixed point: dt must be < 1 s (Q0.32 rounds {dt!r} s up to 1 s)")
+    fx = core.ffi.new("aia_fx_config *")
+    st = core.lib.aia_fx_config_from_real(fx, cfg)
+    if st != 0:
+        raise ConfigError(f"fixed point: the C core refuses the conversion: {core.message(st)}")
+    st = core.lib.aia_fx_config_validate(fx)
+    if st != 0:
+        raise ConfigError(f"fixed point: the converted configuration is invalid: {core.message(st)}")
+    out = []
+    for name, f in core.ffi.typeof("aia_fx_config").fields:
+        q = int(getattr(fx, name))
+        real = float(getattr(cfg, name))
+        ctype = f.type.cname
+        if ctype == "uint32_t":  # dt, Q0.32
+            out.append((name, f"{q}u", f"/* Q0.32 of {real!r} s */"))
+        elif ctype == "int64_t":
+            out.append((name, _Q32_EXTREMES.get(q, f"INT64_C({q})"), f"/* Q32.32 of {real!r} */"))
+        elif ctype == "int32_t":
+            out.append((name, _Q16_EXTREMES.get(q, str(q)), f"/* Q16.16 of {real!r} */"))
+        else:  # an enumeration
+            out.append((name, ENUM_NAMES.get(name, {}).get(q, str(q)), ""))
+    return out
 
 
 # ------------------------------------------------------------------ export
@@ -265,16 +226,115 @@ def _check_dt(dt: Any) -> float:
 
 
 def _comment_safe(text: str) -> str:
-    return text.replace("*/", "* /").replace("/*", "/ *")
+    """Text that is inert inside a C block comment, in printable ASCII.
+
+    ``*/`` and ``/*`` are broken up, ``??`` (which starts a trigraph such as
+    ``??/``) becomes ``? ?``, and every character outside printable ASCII
+    is written as ``<U+XXXX>`` (tabs become spaces, CR LF a newline).
+    """
+    out = []
+    for ch in text.replace("\r\n", "\n").replace("\t", "    "):
+        o = ord(ch)
+        out.append(ch if ch == "\n" or 0x20 <= o < 0x7F else f"<U+{o:04X}>")
+    t = "".join(out)
+    while "??" in t:
+        t = t.replace("??", "? ?")
+    return t.replace("*/", "* /").replace("/*", "/ *")
+
+
+# ------------------------------------------------------------- C names
+
+_C_KEYWORDS = frozenset(
+    # C99, C11 and C23 keywords (and C++ ones a firmware build may meet)
+    "auto break case char const continue default do double else enum extern float for goto if inline int "
+    "long register restrict return short signed sizeof static struct switch typedef union unsigned void "
+    "volatile while _Bool _Complex _Imaginary _Alignas _Alignof _Atomic _Generic _Noreturn _Static_assert "
+    "_Thread_local _BitInt _Decimal32 _Decimal64 _Decimal128 alignas alignof bool constexpr false nullptr "
+    "static_assert thread_local true typeof typeof_unqual class namespace template this new delete operator "
+    "private protected public virtual friend mutable explicit try catch throw".split())
+
+_MATH = ("acos asin atan atan2 cos sin tan acosh asinh atanh cosh sinh tanh exp exp2 expm1 frexp ilogb ldexp "
+         "log log10 log1p log2 logb modf scalbn scalbln cbrt fabs hypot pow sqrt erf erfc lgamma tgamma ceil "
+         "floor nearbyint rint lrint llrint round lround llround trunc fmod remainder remquo copysign nan "
+         "nextafter nexttoward fdim fmax fmin fma").split()
+_STD_NAMES = frozenset(
+    [f + sfx for f in _MATH for sfx in ("", "f", "l")]
+    + "NAN INFINITY HUGE_VAL HUGE_VALF HUGE_VALL FP_NAN FP_INFINITE FP_ZERO FP_NORMAL FP_SUBNORMAL FP_FAST_FMA "
+      "FP_ILOGB0 FP_ILOGBNAN MATH_ERRNO MATH_ERREXCEPT math_errhandling fpclassify isfinite isinf isnan isnormal "
+      "signbit isgreater isgreaterequal isless islessequal islessgreater isunordered float_t double_t M_PI M_E "
+      "NULL offsetof size_t ptrdiff_t wchar_t max_align_t errno assert main "
+      "INTMAX_C UINTMAX_C INTMAX_MAX INTMAX_MIN UINTMAX_MAX INTPTR_MAX INTPTR_MIN UINTPTR_MAX PTRDIFF_MAX "
+      "PTRDIFF_MIN SIZE_MAX SIG_ATOMIC_MAX SIG_ATOMIC_MIN WCHAR_MAX WCHAR_MIN WINT_MAX WINT_MIN".split()
+    + [f"{p}int{n}_t" for p in ("", "u") for n in (8, 16, 32, 64)]
+    + [f"{p}int_{k}{n}_t" for p in ("", "u") for k in ("least", "fast") for n in (8, 16, 32, 64)]
+    + ["intmax_t", "uintmax_t", "intptr_t", "uintptr_t"]
+    + [f"{p}INT{n}_{m}" for p in ("", "U") for n in (8, 16, 32, 64) for m in ("MAX", "MIN", "C")]
+    + [f"{p}INT_{k}{n}_{m}" for p in ("", "U") for k in ("LEAST", "FAST") for n in (8, 16, 32, 64)
+       for m in ("MAX", "MIN")])
+
+
+@functools.cache
+def _api_names() -> frozenset[str]:
+    """Every name the aiactl C API declares: functions, types, enumerators and header macros."""
+    names: set[str] = set()
+    for prec in ("double", "float"):
+        core = load(prec)  # type: ignore[arg-type]
+        typedefs, structs, unions = core.ffi.list_types()
+        names.update(typedefs, structs, unions, dir(core.lib))
+    here = Path(__file__).resolve().parent
+    for inc in (here / "include" / "aiactl", here.parents[1] / "core" / "include" / "aiactl"):
+        for h in sorted(inc.glob("*.h")) if inc.is_dir() else ():
+            names.update(re.findall(r"^\s*#\s*define\s+([A-Za-z_]\w*)", h.read_text(), re.M))
+    return frozenset(names)
+
+
+def check_c_name(name: Any) -> str:
+    """`name` if it can name the exported initialiser, else a ConfigError saying why.
+
+    Refused: what is not a C identifier or is longer than 63 characters; C
+    keywords; reserved identifiers (a leading underscore; names ending in
+    ``_t``, reserved by POSIX); ``main``; names of the standard headers the
+    header includes (``math.h``, ``stdint.h``, ``stddef.h``: ``NAN``,
+    ``INFINITY``, ``uint32_t``, ``sqrt`` ...); and names of the aiactl API
+    (``aia_ctrl_init``, ``aia_real``, ``AIA_OK`` ...) -- for the name itself
+    and for every name derived from it (``<name>_init``, ``<name>_fx``,
+    ``<name>_fx_init``, ``<NAME>_DT``, ``<NAME>_RATE_HZ``, ``<NAME>_SHA256``).
+    """
+    if not isinstance(name, str) or not _IDENT.match(name):
+        raise ConfigError(f"--name {name!r} is not a C identifier (letters, digits and '_', not starting "
+                          "with a digit)")
+    if len(name) > 63:
+        raise ConfigError(f"--name is not a usable C identifier: {len(name)} characters long; C guarantees "
+                          "63 significant characters")
+    if name.startswith("_"):
+        raise ConfigError(f"--name {name!r} is not a usable C identifier: a leading '_' is reserved for the C "
+                          "implementation")
+    if name.endswith("_t"):
+        raise ConfigError(f"--name {name!r} is not a usable C identifier: names ending in '_t' are reserved "
+                          "(POSIX types)")
+    up = name.upper()
+    derived = [name, f"{name}_init", f"{name}_fx", f"{name}_fx_init", f"{up}_DT", f"{up}_RATE_HZ", f"{up}_SHA256"]
+    for n in derived:
+        why = ("a C keyword" if n in _C_KEYWORDS else "a name of the C standard library" if n in _STD_NAMES
+               else "a name of the aiactl C API" if n in _api_names() else None)
+        if why:
+            what = "" if n == name else f" (the header would define {n})"
+            raise ConfigError(f"--name {name!r} is not a usable C identifier{what}: {n!r} is {why}; choose "
+                              "another name, e.g. ipa_params")
+    return name
 
 
 def render_header(config: Any, dt: float | None = None, *, name: str = "aia_params",
                   guard: str | None = None, fixed: bool = False) -> str:
     """The header text (see :func:`export_header`); validates with the C core."""
-    if not isinstance(name, str) or not _IDENT.match(name):
-        raise ConfigError(f"name must be a C identifier, got {name!r}")
+    check_c_name(name)
     ctrl, dt, text, label = _load_config(config, dt)
     dt = _check_dt(dt)
+    rate = round(1.0 / dt)
+    if not 1 <= rate <= 2**32 - 1:
+        raise ConfigError(f"dt = {dt!r} s gives a sample rate of {1.0 / dt:.6g} Hz, which the header's "
+                          f"integer RATE_HZ (1 .. 2^32 - 1 Hz) cannot hold; give dt in seconds between "
+                          f"{1 / (2**32 - 0.5):.3g} and 2 s")
     sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
     core_d = load("double")
     core_f = load("float")
@@ -292,7 +352,7 @@ def render_header(config: Any, dt: float | None = None, *, name: str = "aia_para
     up = name.upper()
     guard = guard or f"{up}_H"
     body = config_initializer(cfg_d, core_d, style="real")
-    src = "\n".join(f" *   {ln}".rstrip() for ln in _comment_safe(text).rstrip("\n").splitlines())
+    src = "\n".join(f" *   {ln}".rstrip() for ln in _comment_safe(text).rstrip("\n").split("\n"))
     kind = {"pi": "PI", "pid": "PID", "aia": "AIA (fixed eta)", "nonlinear_aia": "nonlinear AIA"}[ctrl.TYPE]
     struct = "PID" if ctrl.is_pid else "PI"
     out = f"""/*
@@ -322,7 +382,7 @@ def render_header(config: Any, dt: float | None = None, *, name: str = "aia_para
 /** Sample period the parameters were validated for, s. */
 #define {up}_DT ((aia_real){_hex(dt)}) /* {dt!r} s */
 /** Sample rate, Hz (rounded). */
-#define {up}_RATE_HZ {int(round(1.0 / dt))}u
+#define {up}_RATE_HZ {rate}u
 /** SHA-256 of the source configuration text. */
 #define {up}_SHA256 "{sha}"
 
@@ -358,12 +418,6 @@ static inline aia_status {name}_fx_init(aia_fx_ctrl *c)
     return out
 
 
-_C_KEYWORDS = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if inline int "
-    "long register restrict return short signed sizeof static struct switch typedef union unsigned void "
-    "volatile while _Bool _Complex _Imaginary".split())
-
-
 def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: str = "aia_params",
                   fixed: bool = False) -> Path:
     """Write a C header with a validated ``aia_ctrl_config`` initialiser.
@@ -377,7 +431,9 @@ def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: 
     dt : float or None
         Sample period, s; None takes ``[simulation] dt`` from the file.
     out_path : path
-        Header to write (atomically; folders are created).
+        Header to write (atomically).  Its folder must exist; a symbolic
+        link is written through (the file it points to is replaced, the link
+        kept), so a firmware tree linking to the header sees the new one.
     name : str
         C identifier of the initialiser; the macros are its upper-case form
         (``AIA_PARAMS_DT``, ``AIA_PARAMS_SHA256``).
@@ -393,16 +449,28 @@ def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: 
     ConfigError
         If the configuration, dt or name is invalid, or the C core rejects it.
     """
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or name in _C_KEYWORDS:
-        raise ConfigError(f"--name {name!r} is not a usable C identifier (letters, digits, '_', "
-                          "not starting with a digit, not a C keyword)")
-    from ._toml import atomic_write_text
-
-    p = Path(out_path)
+    check_c_name(name)
+    p = _header_path(out_path)
     stem = re.sub(r"[^A-Za-z0-9]", "_", p.name).upper()
-    guard = f"AIACTL_EXPORT_{stem}" if stem[0].isalpha() else f"AIACTL_EXPORT__{stem}"
+    guard = f"AIACTL_EXPORT_{stem}"
     text = render_header(config, dt, name=name, guard=guard, fixed=fixed)
-    return atomic_write_text(p, text)
+    return atomic_write_text(p, text, parents=False)
+
+
+def _header_path(out_path: Any) -> Path:
+    """The header file to write: a file name whose folder exists (a symbolic link is written through)."""
+    if out_path is None or str(out_path) == "":
+        raise ConfigError("--out is empty; give the header file to write, e.g. aiactl_params.h")
+    p = Path(out_path)
+    if str(out_path).endswith(("/", "\\")) or p.name in ("", ".", "..") or p.is_dir():
+        raise ConfigError("is a folder; give the header file to write, e.g. DIR/aiactl_params.h", str(out_path))
+    real = Path(os.path.realpath(p))
+    if real.is_dir():
+        raise ConfigError(f"is a link to the folder {real}; give a header file to write", str(out_path))
+    if not real.parent.is_dir():
+        raise ConfigError(f"the folder {real.parent} does not exist; create it first (aiactl does not create "
+                          "folders for a header)", str(out_path))
+    return p
 
 
 # --------------------------------------------------------------------- CLI

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Union
@@ -130,11 +131,28 @@ def _zoh_cached(A: tuple, B: tuple, dt: float, substeps: int) -> tuple[np.ndarra
     n = A_.shape[0]
     h = dt / substeps
     M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = A_ * h
-    M[:n, n] = B_ * h
-    E = scipy.linalg.expm(M)
+    with np.errstate(all="ignore"):
+        M[:n, :n] = A_ * h
+        M[:n, n] = B_ * h
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # overflow is reported below, in our words
+        E = scipy.linalg.expm(M) if np.all(np.isfinite(M)) else M
     Ad = E[:n, :n].copy()
     Bd = E[:n, n].copy()
+    if not (np.all(np.isfinite(Ad)) and np.all(np.isfinite(Bd))):
+        with np.errstate(all="ignore"):
+            poles = np.linalg.eigvals(A_) if np.all(np.isfinite(A_)) else np.array([np.inf])
+        fast = float(np.max(np.real(poles))) if poles.size and np.all(np.isfinite(poles)) else math.inf
+        if fast * h > 700:
+            why = (f"the largest pole real part is {fast:.4g} 1/s, so the state would grow by exp({fast * h:.4g}) "
+                   "per sub-step: the plant is too unstable for this step; use a smaller dt or more substeps")
+        else:
+            mags = np.abs(np.concatenate([A_.ravel(), B_]))
+            mags = mags[(mags > 0) & np.isfinite(mags)]
+            span = math.log10(float(mags.max())) - math.log10(float(mags.min())) if mags.size else math.inf
+            why = (f"the coefficients span {span:.0f} orders of magnitude and exp(A h) overflows in double: the "
+                   "plant is too badly scaled; rescale its coefficients (or its time unit)")
+        raise ConfigError(f"the plant cannot be discretised at the sub-step h = {h:g} s: {why}")
     Ad.setflags(write=False)
     Bd.setflags(write=False)
     return Ad, Bd
@@ -145,7 +163,10 @@ def _zoh(ss: StateSpace, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarr
         raise ConfigError(f"dt must be finite and > 0, got {dt}")
     if substeps < 1:
         raise ConfigError(f"substeps must be >= 1, got {substeps}")
-    Ad, Bd = _zoh_cached(ss.A, ss.B, dt, substeps)
+    try:
+        Ad, Bd = _zoh_cached(ss.A, ss.B, dt, substeps)
+    except ConfigError as exc:
+        raise ConfigError(str(exc), ss.source or f"plant {ss.name!r}") from None
     return Ad, Bd, np.array(ss.C), float(ss.D)
 
 
@@ -206,17 +227,27 @@ class TransferFunction:
 
     def as_state_space(self) -> StateSpace:
         """Controllable-canonical state-space realisation (order >= 1)."""
-        return _tf2ss_cached(self.num, self.den, self.name, self.input_unit, self.output_unit)
+        return _tf2ss_cached(self.num, self.den, self.name, self.input_unit, self.output_unit, self.source)
 
     def _as_state_space(self) -> StateSpace:
         if self.order == 0:
             # a static gain: one decoupled stable state keeps the C plant's n >= 1
             k = self.num[-1] / self.den[0]
-            return StateSpace(((-1.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit)
-        A, B, C, D = scipy.signal.tf2ss(self.num, self.den)
+            return StateSpace(((-1.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit,
+                              source=self.source)
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            # BadCoefficients: scipy drops leading numerator coefficients below 1e-14 of the rest (exact
+            # to rounding); a realisation that overflows is refused below, in our words
+            warnings.simplefilter("ignore")
+            A, B, C, D = scipy.signal.tf2ss(self.num, self.den)
+        if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
+            raise ConfigError(
+                f"the transfer function is too badly scaled for a state-space realisation (den[0] = "
+                f"{self.den[0]:g} against coefficients up to {max(map(abs, self.den)):g}: dividing by den[0] "
+                "overflows); rescale num and den", self.source)
         return StateSpace(
             tuple(map(tuple, A)), tuple(B.ravel()), tuple(C.ravel()), float(D.ravel()[0]),
-            self.name, self.input_unit, self.output_unit,
+            self.name, self.input_unit, self.output_unit, source=self.source,
         )
 
     def dc_gain(self) -> float:
@@ -250,8 +281,8 @@ class TransferFunction:
 
 
 @functools.lru_cache(maxsize=256)
-def _tf2ss_cached(num: tuple, den: tuple, name: str, iu: str, ou: str) -> StateSpace:
-    return TransferFunction(num, den, name, iu, ou)._as_state_space()
+def _tf2ss_cached(num: tuple, den: tuple, name: str, iu: str, ou: str, source: str | None = None) -> StateSpace:
+    return TransferFunction(num, den, name, iu, ou, source=source)._as_state_space()
 
 
 LinearPlant = Union[TransferFunction, StateSpace]

@@ -6,16 +6,16 @@ is a step, the step's initial and final values used by the step metrics.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import numbers
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Union
 
 import numpy as np
 
+from ._files import CSV_LIMIT, confine, csv_rows, read_text
 from .errors import ConfigError
 
 __all__ = ["Step", "MultiStep", "Ramp", "Sine", "ArrayReference", "Reference",
@@ -27,8 +27,8 @@ def _f(name: str, v: Any) -> float:
         raise ConfigError(f"{name} must be a number, got {v!r}")
     try:
         x = float(v)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be a number, got {v!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"{name} must be a number within the float range, got {v!r}") from None
     if not math.isfinite(x):
         raise ConfigError(f"{name} must be finite, got {v!r}")
     return x
@@ -225,49 +225,60 @@ class ArrayReference:
 
     @classmethod
     def from_csv(cls, path: str | Path, time_col: str = "t", value_col: str = "r") -> "ArrayReference":
-        """Read a CSV with a header; a bad row raises ConfigError naming file and line."""
+        """Read a CSV with a header; a bad row raises ConfigError naming file and line.
+
+        The file must be a regular file of at most :data:`aiactl._files.CSV_LIMIT`
+        bytes.  Messages name the line and column, never echo a line's text
+        (so a wrong path cannot print another file's content).
+        """
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8-sig")
-        except OSError as exc:
-            raise ConfigError(f"cannot open: {exc.strerror}", str(p)) from None
-        except UnicodeDecodeError as exc:
-            line = text_line_of(p.read_bytes(), exc.start)
-            raise ConfigError(f"not UTF-8 text (byte {exc.start}); save the CSV as UTF-8", f"{p}:{line}") from None
+        text = read_text(p, "reference CSV", CSV_LIMIT)
         ts: list[float] = []
         rs: list[float] = []
-        with io.StringIO(text, newline="") as fh:
-            rd = csv.reader(fh)
-            header = next(rd, None)
-            if header is None:
-                raise ConfigError("empty file; expected a header line", str(p))
-            header = [h.strip() for h in header]
-            for col in (time_col, value_col):
-                if col not in header:
-                    raise ConfigError(f"no column {col!r} in the header (found {header})", f"{p}:1")
-            it, ir = header.index(time_col), header.index(value_col)
-            for lineno, row in enumerate(rd, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
+        rows = csv_rows(text, str(p))
+        first = next(rows, None)
+        if first is None:
+            raise ConfigError("empty file; expected a header line", str(p))
+        header = [h.strip() for h in first[1]]
+        for col in (time_col, value_col):
+            if col not in header:
+                found = f"found {header}" if _looks_like_header(header) else \
+                    f"the first line is not a CSV header ({len(header)} column{'s' * (len(header) != 1)})"
+                raise ConfigError(f"no column {col!r} in the header; {found}", f"{p}:1")
+        it, ir = header.index(time_col), header.index(value_col)
+        for lineno, row in rows:
+            if not row or all(not c.strip() for c in row):
+                continue
+            vals = []
+            for col, i in ((time_col, it), (value_col, ir)):
+                if i >= len(row):
+                    raise ConfigError(f"the row has {len(row)} cells, no value in column {col!r}", f"{p}:{lineno}")
                 try:
-                    tv, rv = float(row[it]), float(row[ir])
-                except (ValueError, IndexError):
-                    raise ConfigError(f"bad row {row!r}: need numbers in columns {time_col!r}, {value_col!r}", f"{p}:{lineno}") from None
-                if not (math.isfinite(tv) and math.isfinite(rv)):
-                    raise ConfigError(f"non-finite value in row {row!r}", f"{p}:{lineno}")
-                ts.append(tv)
-                rs.append(rv)
+                    v = float(row[i])
+                except ValueError:
+                    raise ConfigError(f"column {col!r} is not a number", f"{p}:{lineno}") from None
+                if not math.isfinite(v):
+                    raise ConfigError(f"column {col!r} is not finite ({v})", f"{p}:{lineno}")
+                vals.append(v)
+            ts.append(vals[0])
+            rs.append(vals[1])
         if not ts:
             raise ConfigError("no data rows", str(p))
         return cls(np.array(ts), np.array(rs), source=str(p))
 
 
+_HEADER_NAME = re.compile(r"^[\w .%()\[\]/-]{0,40}$")
+
+
+def _looks_like_header(names: list[str]) -> bool:
+    """True if a first line looks like CSV column names (safe to repeat in a message)."""
+    return len(names) >= 2 and all(_HEADER_NAME.match(n) for n in names)
+
+
 Reference = Union[Step, MultiStep, Ramp, Sine, ArrayReference]
 
 
-def text_line_of(data: bytes, offset: int) -> int:
-    """1-based line number of a byte offset (for error messages)."""
-    return data.count(b"\n", 0, offset) + 1
+
 
 
 def as_reference(ref: Any) -> Reference:
@@ -317,15 +328,18 @@ def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", b
                 if k not in table:
                     raise ConfigError(f"missing key {k!r}")
             try:
-                return ArrayReference(np.asarray(table["t"], dtype=float), np.asarray(table["r"], dtype=float),
-                                      source=source)
-            except (TypeError, ValueError):
+                t_arr = np.asarray(table["t"], dtype=float)
+                r_arr = np.asarray(table["r"], dtype=float)
+            except (TypeError, ValueError, OverflowError):
                 raise ConfigError("t and r must be lists of numbers") from None
+            return ArrayReference(t_arr, r_arr, source=source)
         if "path" not in table:
             raise ConfigError("missing key 'path'")
+        if not isinstance(table["path"], str) or not table["path"]:
+            raise ConfigError(f"path must be a file name, got {table['path']!r}")
         p = Path(table["path"])
-        if base is not None and not p.is_absolute():
-            p = base / p
+        if base is not None:
+            p = confine(p, base, source, "reference path")
         return ArrayReference.from_csv(p, table.get("time_col", "t"), table.get("value_col", "r"))
     except ConfigError as exc:
         if exc.source:

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from . import __version__
+from ._atomic import OutputFolder, maybe_output_folder
 from .errors import ConfigError
 from .experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, list_experiments, load_experiment,
                          run_experiment)
@@ -135,6 +136,15 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
     t0 = time.perf_counter()
     folder = experiments_dir(experiments)
     exps = select_experiments(folder, settings)
+    # the output folder is locked for the whole run: a second writer to it fails now, not at the end
+    with maybe_output_folder(out) as dest:
+        return _reproduce(exps, folder, dest, t0, quick=quick, grid=grid, sensitivity=sensitivity,
+                          full_traces=full_traces, table3=table3, command=command, tick=tick)
+
+
+def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | None, t0: float, *, quick: bool,
+               grid: bool, sensitivity: bool, full_traces: bool, table3: bool, command: str,
+               tick: Callable[[str], None] | None) -> ReproduceResult:
     tick = tick or (lambda s: None)
     hook = table3_function() if table3 else None
     results: list[SettingResult] = []
@@ -165,14 +175,14 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
             t3[e.name] = [dict(r) for r in rows]
     runtime = time.perf_counter() - t0
     written = None
-    if out is not None:
+    if dest is not None:
         from .report import write_results
         from .report.doc import Para
         intro = [Para(f"Reproduction of *{PAPER_TITLE}* (its Tables 1–3 and Figs. 6–8) with aiactl's C core, "
                       "in the settings below. Every number is computed in this run; the verdicts follow from "
                       "the numbers by the rule stated under *Method and definitions*. "
                       "Assumptions, findings and disagreements are discussed in docs/reproduction.md.")]
-        written = write_results(results, out, command=command, quick=quick, full_traces=full_traces,
+        written = write_results(results, dest, command=command, quick=quick, full_traces=full_traces,
                                 runtime=runtime, table3=t3, table3_notes=notes,
                                 title="Reproduction: nonlinear adaptive AIA PI for the pneumatic actuator",
                                 intro=intro, extra_meta={"simulate_runtime_s": runtime,

@@ -15,7 +15,9 @@ import functools
 import io
 import math
 import numbers
-from dataclasses import dataclass, field
+import os
+import threading
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -27,7 +29,8 @@ from .errors import ConfigError
 from .plants import StateSpace, TransferFunction
 from .references import Reference, as_reference
 
-__all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS"]
+__all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
+           "MAX_SAMPLES", "MAX_SUBSTEPS", "MEMORY_BUDGET", "memory_budget", "memory_estimate"]
 
 FLAGS: dict[str, int] = {
     "sat_high": 0x0001, "sat_low": 0x0002, "slew": 0x0004, "int_held": 0x0008,
@@ -43,6 +46,80 @@ _TRACE_FIELDS = ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term")
 
 #: Largest number of samples of one run (the trace arrays of a run are held in memory).
 MAX_SAMPLES = 50_000_000
+#: Largest number of plant sub-steps per control sample (the C core's ``int``).
+MAX_SUBSTEPS = 2**31 - 1
+#: Memory one :func:`simulate_batch` call may allocate, bytes (environment variable
+#: ``AIACTL_MEMORY_BUDGET`` overrides it: bytes, or a number with K, M, G, T).
+MEMORY_BUDGET = 4 * 2**30
+#: Work (runs x samples x sub-steps) above which the C call runs in a worker thread so that
+#: Ctrl-C interrupts it (cffi releases the GIL during the call); below it the call is direct.
+_THREAD_WORK = 2_000_000
+
+
+def memory_budget() -> int:
+    """The memory budget of a batch, bytes: ``AIACTL_MEMORY_BUDGET`` if set, else :data:`MEMORY_BUDGET`."""
+    text = os.environ.get("AIACTL_MEMORY_BUDGET", "").strip()
+    if not text:
+        return MEMORY_BUDGET
+    mult = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}.get(text[-1].upper(), 1)
+    try:
+        v = float(text[:-1] if mult > 1 else text) * mult
+    except ValueError:
+        raise ConfigError(f"AIACTL_MEMORY_BUDGET must be bytes or a number with K, M, G or T, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ConfigError(f"AIACTL_MEMORY_BUDGET must be > 0, got {text!r}")
+    return int(v)
+
+
+def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shared_reference: bool) -> int:
+    """Bytes :func:`simulate_batch` allocates for `n_runs` runs of `n_steps` samples (before it does).
+
+    Counts the C structs of each run (plant, controller, options, summary,
+    trace pointers), the reference samples, the summary arrays, the time grid
+    and, with traces, the eight trace arrays and the flags.
+    """
+    ffi = core.ffi
+    item = core.dtype.itemsize
+    per_run = sum(ffi.sizeof(t) for t in ("aia_plant", "aia_ctrl", "aia_sim_opts", "aia_summary", "aia_trace"))
+    per_run += 8 * (len(SUMMARY_FIELDS) + 1) + 512  # summary arrays, Python objects of the run
+    ref = n_steps * item if shared_reference else n_runs * n_steps * (item + 8)  # + the float64 copy kept
+    tr = n_runs * n_steps * (len(_TRACE_FIELDS) * item + 4) if traces else 0
+    return n_runs * per_run + ref + tr + 8 * n_steps
+
+
+def _check_memory(core: Core, n_runs: int, n_steps: int, traces: bool, shared: bool) -> None:
+    need = memory_estimate(core, n_runs, n_steps, traces=traces, shared_reference=shared)
+    budget = memory_budget()
+    if need > budget:
+        raise ConfigError(
+            f"this batch needs about {need / 2**30:.3g} GiB ({n_runs} run(s) x {n_steps} samples"
+            f"{', with traces' if traces else ''}), more than the memory budget of {budget / 2**30:.3g} GiB; "
+            "run fewer configurations at once, shorten t_end, enlarge dt"
+            f"{', drop traces' if traces else ''} or raise AIACTL_MEMORY_BUDGET")
+
+
+def _call_interruptibly(work: int, keep: Any, fn: Any, *args: Any) -> Any:
+    """fn(*args) for a long C call: in a worker thread, waited for interruptibly (Ctrl-C raises here).
+
+    cffi releases the GIL during the call, so the main thread can take the
+    KeyboardInterrupt; the call itself runs on to its end in the background
+    and its result is dropped.  `keep` holds every buffer the call writes
+    (pointers made by ``ffi.cast`` do not keep their memory alive): the
+    worker references it until the call returns.  Short calls, and calls
+    from other threads, are made directly.
+    """
+    if work < _THREAD_WORK or threading.current_thread() is not threading.main_thread():
+        return fn(*args)
+    out: list[Any] = []
+
+    def run(buffers: Any = keep) -> None:
+        out.append(fn(*args))
+        del buffers
+
+    worker = threading.Thread(target=run, name="aiactl-core", daemon=True)
+    worker.start()
+    worker.join()  # interruptible: a KeyboardInterrupt leaves the worker running detached
+    return out[0]
 
 
 @dataclass(frozen=True)
@@ -116,10 +193,11 @@ def _plant_struct(core: Core, plant: Any, dt: float, substeps: int, y0: float) -
         return plant.c_plant(core, dt, substeps, y0)
     if not isinstance(plant, (TransferFunction, StateSpace)):
         raise ConfigError(f"unsupported plant {plant!r}: give a TransferFunction, StateSpace or PneumaticPlant")
+    # the order is checked before any conversion (a realisation of order n costs O(n^2) memory, O(n^3) time)
+    if max(plant.order, 1) > core.max_order:
+        raise ConfigError(f"plant order {plant.order} exceeds the C core's AIA_MAX_ORDER = {core.max_order}")
     ss = plant.as_state_space()
     n = ss.order
-    if n > core.max_order:
-        raise ConfigError(f"plant order {n} exceeds the C core's AIA_MAX_ORDER = {core.max_order}")
     Ad, Bd, C, D = ss.discretize(dt, substeps)
     x0 = np.zeros(n)
     u0 = 0.0
@@ -320,6 +398,35 @@ def _broadcast(x: Any, n: int, what: str) -> list[Any]:
     return [x] * n
 
 
+_CONTROLLER_HINT = ("give a controller configuration such as PI(kp=27, ki=3.5), PID, AIA or NonlinearAIA "
+                    "(from a TOML table: aiactl.controllers.controller_from_toml)")
+
+
+def _is_controller(c: Any) -> bool:
+    return isinstance(c, ControllerConfig) or hasattr(c, "c_config")
+
+
+def _not_controller(c: Any, what: str) -> TypeError:
+    return TypeError(f"{what} must be a controller configuration, got {type(c).__name__} {c!r:.60}; "
+                     f"{_CONTROLLER_HINT}")
+
+
+def _controller_list(controllers: Any) -> list[ControllerConfig]:
+    """The controllers of a batch as a list; anything that is not a configuration is a TypeError."""
+    if _is_controller(controllers):
+        items: list[Any] = [controllers]
+    elif isinstance(controllers, (str, bytes, dict)) or not hasattr(controllers, "__iter__"):
+        raise _not_controller(controllers, "controllers")
+    else:
+        items = list(controllers)
+    if not items:
+        raise ConfigError("no controllers given")
+    for i, c in enumerate(items):
+        if not _is_controller(c):
+            raise _not_controller(c, f"controller {i}")
+    return items
+
+
 def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t_end: float = 10.0,
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
@@ -360,6 +467,8 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     >>> round(resp.metrics().overshoot, 2)
     6.62
     """
+    if not _is_controller(controller):
+        raise _not_controller(controller, "controller")
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
                          traces=True, labels=[label or getattr(controller, "TYPE", "run")])
@@ -387,16 +496,14 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ffi, lib = core.ffi, core.lib
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or substeps < 1:
-        raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= MAX_SUBSTEPS:
+        raise ConfigError(f"substeps must be an integer in 1..{MAX_SUBSTEPS}, got {substeps!r}")
     substeps = int(substeps)
-    if not isinstance(controllers, (list, tuple)) and not hasattr(controllers, "c_config"):
-        controllers = list(controllers)  # any iterable of configurations
-    ctrls_list = list(controllers) if isinstance(controllers, (list, tuple)) else [controllers]
-    if not ctrls_list:
-        raise ConfigError("no controllers given")
+    ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
+    shared_guess = not isinstance(references, (list, tuple)) or len(set(map(id, references))) <= 1
+    _check_memory(core, n_runs, n_steps, bool(traces), shared_guess)
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
     from .plants import as_plant
     plants_list = [as_plant(p) for p in _broadcast(plants, n_runs, "plants")]
@@ -409,15 +516,26 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     # references on the grid (shared when identical objects)
     shared_ref = all(r is refs[0] or r == refs[0] for r in refs) if not any(
         isinstance(r, np.ndarray) for r in refs) else False
-    if shared_ref:
-        r_arr = np.ascontiguousarray(refs[0].values(t), dtype=core.dtype)
-        r_stride = 0
-    else:
-        r_arr = np.ascontiguousarray(np.stack([r.values(t) for r in refs]), dtype=core.dtype)
-        r_stride = n_steps
+    with np.errstate(over="ignore"):  # a value beyond float's range becomes inf: refused just below
+        if shared_ref:
+            r_arr = np.ascontiguousarray(refs[0].values(t), dtype=core.dtype)
+            r_stride = 0
+        else:
+            r_arr = np.ascontiguousarray(np.stack([r.values(t) for r in refs]), dtype=core.dtype)
+            r_stride = n_steps
+    if not np.all(np.isfinite(r_arr)):
+        big = float(np.max(np.abs(np.stack([r.values(t) for r in refs[:1 if shared_ref else None]]))))
+        raise ConfigError(f"the reference reaches {big:g}, beyond the range of the {precision} build of the C core "
+                          f"(largest finite {float(np.finfo(core.dtype).max):.4g}); scale the problem or use "
+                          "precision 'double'")
 
+    # the default divergence limit of each run comes from that run's own reference (never its neighbours')
     if diverge_limit is None:
-        diverge_limit = 1000.0 * max(1.0, float(np.max(np.abs(r_arr))))
+        rows = r_arr.reshape(1 if shared_ref else n_runs, -1)
+        run_limits = 1000.0 * np.maximum(1.0, np.max(np.abs(rows.astype(float)), axis=1))
+        limits = [float(run_limits[0 if shared_ref else i]) for i in range(n_runs)]
+    else:
+        limits = [diverge_limit] * n_runs
 
     # plants: build each distinct (plant, y0) once, then copy the bytes
     plants_c = ffi.new("aia_plant[]", n_runs)
@@ -460,7 +578,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     opts_c = ffi.new("aia_sim_opts[]", n_runs)
     oarr = np.frombuffer(ffi.buffer(opts_c), dtype=odt)
     for i in range(n_runs):
-        for k, v in _opts(core, n_steps, dt, sensors[i], refs[i].r_initial, settle_band, diverge_limit).items():
+        for k, v in _opts(core, n_steps, dt, sensors[i], refs[i].r_initial, settle_band, limits[i]).items():
             oarr[k][i] = v
 
     # traces
@@ -481,7 +599,10 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
 
     sums_c = ffi.new("aia_summary[]", n_runs)
     r_ptr = ffi.cast(f"{core.real} *", ffi.from_buffer(r_arr))
-    st = lib.aia_sim_batch(n_runs, ctrls_c, plants_c, opts_c, 1, r_ptr, r_stride, traces_c, sums_c)
+    work = n_runs * n_steps * max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
+    keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c)
+    st = _call_interruptibly(work, keep, lib.aia_sim_batch, n_runs, ctrls_c, plants_c, opts_c, 1, r_ptr, r_stride,
+                             traces_c, sums_c)
     check(core, st, "aia_sim_batch")
     sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
     summary = {k: (sarr[k].astype(float) if k not in ("n_faults", "diverged_at") else sarr[k].astype(np.int64))

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .. import _files
+from ..errors import ConfigError
 
 FloatArray = NDArray[np.float64]
 
@@ -21,6 +26,16 @@ DT_RTOL = 1e-6
 
 class DataError(ValueError):
     """Raised when input/output data are malformed (bad file, row, column or grid)."""
+
+
+@contextlib.contextmanager
+def _csv_errors(name: str, fh: io.StringIO) -> Iterator[None]:
+    """A malformed CSV record (e.g. a field over the csv module's limit) as a DataError naming the line."""
+    try:
+        yield
+    except csv.Error as exc:
+        line = fh.getvalue().count("\n", 0, fh.tell()) + 1
+        raise DataError(f"{name}:{line}: malformed CSV: {exc}") from None
 
 
 def default_n_est(n: int) -> int:
@@ -206,18 +221,15 @@ def load_csv(
     """
     p = Path(path)
     name = str(p)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise DataError(f"{name}: cannot open ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        line = p.read_bytes().count(b"\n", 0, exc.start) + 1
-        raise DataError(f"{name}:{line}: not UTF-8 text (byte {exc.start}); save the CSV as UTF-8") from None
+    try:  # a regular file of at most CSV_LIMIT bytes (not /dev/zero, a FIFO or a folder)
+        text = _files.read_text(p, "data CSV", _files.CSV_LIMIT)
+    except ConfigError as exc:
+        raise DataError(str(exc)) from None
     fh = io.StringIO(text, newline="")
     wanted = (time_col, input_col, output_col)
     rows: list[tuple[float, float, float]] = []
     lines: list[int] = []
-    with fh:
+    with fh, _csv_errors(name, fh):
         reader = csv.reader(fh)
         header: list[str] | None = None
         idx: list[int] = []

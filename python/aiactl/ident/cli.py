@@ -247,7 +247,13 @@ def _tf_lines(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None
 
 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Any) -> int:
-    """Handler of ``aiactl identify``."""
+    """Handler of ``aiactl identify``: --out is written as a whole (locked for the run, staged, swapped in)."""
+    from .._atomic import maybe_output_folder
+    with maybe_output_folder(args.out) as dest:
+        return _run_cli(args, emit, progress, dest.path if dest is not None else None)
+
+
+def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: Any, dest: Path | None) -> int:
     if (args.csv is None) == (args.plant is None):
         raise ConfigError("give either a CSV file or --plant (with --signal) to make data")
     if args.poles < 1 or not 0 <= args.zeros <= args.poles:
@@ -295,8 +301,11 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
                          "response.png": (plot_response, model), "identify.json": payload}
         except DataError as exc:
             raise ConfigError(str(exc)) from None
-        if args.out:
-            written = _write_out(Path(args.out), files)
+        if dest is not None:
+            from .._provenance import run_info, versions
+            files["identify.json"] = {**files["identify.json"], "versions": versions()}
+            files["run.json"] = run_info()
+            written = _write_out(dest, files)
             lines.append(f"wrote {args.out}/: {', '.join(written)}"
                          + (f" (use: --plant {args.out}/model.toml)" if "model.toml" in written else ""))
     if args.json:

@@ -11,9 +11,10 @@ Layout of a results folder::
     experiments/<name>.toml       the experiment files used
     .aiactl-results               marker: a folder aiactl may replace
 
-The folder is assembled in a hidden staging folder next to it and renamed into
-place at the end, so a reader never sees a half-written result; an existing
-folder is replaced only if it carries the marker (or is empty).
+The folder is written by :class:`aiactl._atomic.OutputFolder`: assembled in a
+hidden staging folder next to it and swapped into place at the end, under a
+lock, so a reader never sees a half-written result; an existing folder is
+replaced only if it carries the marker (or is empty).
 """
 
 from __future__ import annotations
@@ -21,11 +22,7 @@ from __future__ import annotations
 import dataclasses
 import datetime as _dt
 import math
-import os
-import platform
 import re
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -33,8 +30,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .. import __version__
-from .._toml import atomic_write_bytes, atomic_write_text
-from ..errors import ConfigError
+from .._atomic import MARKER, OutputFolder, atomic_write_bytes, atomic_write_text
+from .._provenance import run_info
 from .doc import (Block, Bullets, Code, Column, FigureBlock, Heading, Para, Table, TableBlock, dumps_json, fmt,
                   to_html, to_markdown)
 from .figures import FIGURE_CAPTIONS, setting_figures
@@ -42,8 +39,6 @@ from .verdicts import LETTERS, Verdict, claims_from_rows, setting_verdicts, tabl
 
 __all__ = ["MARKER", "METHOD_NOTES", "setting_tables", "write_results", "slug", "thin_response", "Written",
            "verdict_table", "summary_table"]
-
-MARKER = ".aiactl-results"
 
 
 def _column_keys(labels: Sequence[str]) -> list[str]:
@@ -56,17 +51,6 @@ def _column_keys(labels: Sequence[str]) -> list[str]:
             k += f"_{i}"
         keys.append(k)
     return keys
-
-
-def _umask() -> int:
-    m = os.umask(0)
-    os.umask(m)
-    return m
-
-
-_UMASK = _umask()
-_FILE_MODE = 0o666 & ~_UMASK
-_DIR_MODE = 0o777 & ~_UMASK
 
 #: Definitions and global choices stated in every report.
 METHOD_NOTES: tuple[str, ...] = (
@@ -374,141 +358,124 @@ class Written:
     text: str
 
 
-def _check_out(out: Path) -> None:
-    if out.exists():
-        if not out.is_dir():
-            raise ConfigError("exists and is not a folder", str(out))
-        if any(out.iterdir()) and not (out / MARKER).exists():
-            raise ConfigError("is not empty and was not written by aiactl (no .aiactl-results marker); "
-                              "choose a new or empty folder", str(out))
-
-
-def write_results(results: Sequence[Any], out: str | Path, *, command: str, quick: bool = False,
+def write_results(results: Sequence[Any], out: str | Path | OutputFolder, *, command: str, quick: bool = False,
                   full_traces: bool = False, runtime: float | None = None,
                   table3: Mapping[str, Sequence[Mapping[str, Any]] | None] | None = None,
                   table3_notes: Mapping[str, str] | None = None, title: str | None = None,
                   intro: Sequence[Block] = (), extra_meta: Mapping[str, Any] | None = None) -> Written:
     """Write the results of one or more settings into ``out`` (atomically, see the module docstring).
 
+    Parameters
+    ----------
+    out : path or OutputFolder
+        The results folder; an open :class:`~aiactl._atomic.OutputFolder`
+        (taken at the start of a long run, so that its lock covers the run)
+        is written into and swapped in by its owner.
+
     Returns
     -------
     Written
         Paths, and the terminal text (side-by-side tables and verdicts).
     """
-    out = Path(out)
-    _check_out(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
+    if not isinstance(out, OutputFolder):
+        with OutputFolder(out) as folder:
+            return write_results(results, folder, command=command, quick=quick, full_traces=full_traces,
+                                 runtime=runtime, table3=table3, table3_notes=table3_notes, title=title,
+                                 intro=intro, extra_meta=extra_meta)
+    stage = out.path
     table3 = table3 or {}
     table3_notes = table3_notes or {}
-    try:
-        files: list[str] = []
+    files: list[str] = []
 
-        def put(rel: str, data: bytes | str) -> None:
-            p = stage / rel
-            if isinstance(data, str):
-                atomic_write_text(p, data)
-            else:
-                atomic_write_bytes(p, data)
-            os.chmod(p, _FILE_MODE)
-            files.append(rel)
+    def put(rel: str, data: bytes | str) -> None:
+        p = stage / rel
+        if isinstance(data, str):
+            atomic_write_text(p, data)
+        else:
+            atomic_write_bytes(p, data)
+        files.append(rel)
 
-        all_verdicts: dict[str, list[Verdict]] = {}
-        per_setting: dict[str, Any] = {}
-        body: list[Block] = []
-        text: list[str] = []
-        for res in results:
-            exp = res.experiment
-            name = exp.setting
-            t3 = table3.get(exp.name)
-            verdicts = setting_verdicts(res, t3)
-            all_verdicts[exp.name] = verdicts
-            tables = setting_tables(res, verdicts, t3)
-            put(f"experiments/{Path(exp.source).name}", exp.text or "")
-            for k, t in tables.items():
-                put(f"tables/{name}/{k}.csv", t.to_csv())
-                put(f"tables/{name}/{k}.json", dumps_json(t.to_json()))
-            figs: dict[str, str] = {}
-            pngs: dict[str, bytes] = {}
-            for fname, (png, svg) in setting_figures(res).items():
-                put(f"figures/{name}/{fname}.png", png)
-                put(f"figures/{name}/{fname}.svg", svg)
-                figs[fname] = f"figures/{name}/{fname}.png"
-                pngs[fname] = png
-            used: set[str] = set()
-            for resp in res.responses:
-                s = slug(resp.label)
-                while s in used:
-                    s += "_"
-                used.add(s)
-                r = resp if full_traces else thin_response(resp, exp.dt)
-                p = stage / f"traces/{name}/{s}.csv"
-                p.parent.mkdir(parents=True, exist_ok=True)
-                r.to_csv(p)
-                os.chmod(p, _FILE_MODE)
-                files.append(f"traces/{name}/{s}.csv")
-            body += _setting_blocks(res, tables, figs, pngs, table3_notes.get(exp.name))
-            per_setting[exp.name] = {
-                "experiment": exp.describe(),
-                "tables": {k: t.to_json() for k, t in tables.items()},
-                "verdicts": [v.as_dict() for v in verdicts],
-            }
-            text.append(f"== {exp.title} [{exp.setting}] ==")
-            text.append(tables["table1"].to_text())
-            if "table2" in tables:
-                text.append(tables["table2"].to_text())
-            for v in verdicts:
-                text.append(f"  [{v.verdict}] {v.claim} — {v.reason}")
-        summ = summary_table(results, all_verdicts)
-        put("tables/summary.csv", summ.to_csv())
-        put("tables/summary.json", dumps_json(summ.to_json()))
-        doc_results = {"aiactl_version": __version__, "quick": quick,
-                       "settings": per_setting, "summary": summ.to_json()}
-        put("results.json", dumps_json(doc_results))
-        now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)
-        meta = {"aiactl_version": __version__, "command": command, "date": now.isoformat(),
-                "runtime_s": runtime, "quick": quick, "python": platform.python_version(),
-                "numpy": np.__version__, "platform": platform.platform(),
-                "timings_s": {r.experiment.name: dict(r.timings) for r in results},
-                **(dict(extra_meta) if extra_meta else {})}
-        put("run.json", dumps_json(meta))
-        ttl = title or "aiactl results"
-        head: list[Block] = [
-            Heading(1, ttl),
-            Para(f"aiactl {__version__} · {now.strftime('%Y-%m-%d %H:%M UTC')}"
-                 + (f" · simulations and metrics {runtime:.1f} s (figures and files not included)"
-                    if runtime is not None else "") + (" · **quick mode**" if quick else "")),
-            Code(command),
-            *intro,
-            TableBlock(summ),
-            Heading(2, "Method and definitions"),
-            Bullets(METHOD_NOTES),
-        ]
-        blocks = head + body + [
-            Heading(2, "Files"),
-            Para("`results.json` holds every table and verdict (identical on a re-run); `run.json` the command, "
-                 "version, date and timings; `tables/<setting>/` CSV and JSON of each table; "
-                 "`figures/<setting>/` PNG and SVG; `traces/<setting>/` one CSV per controller "
-                 "(columns t, r, y, ym, u, e, kp, ki, kd, eta, i_term, flags"
-                 + ("" if full_traces else "; every sample up to 1 s, then one per 10 ms") + "); "
-                 "`experiments/` the experiment files used."),
-        ]
-        put("report.md", to_markdown(blocks))
-        put("report.html", to_html(blocks, ttl))
-        put(MARKER, f"aiactl {__version__} results\n")
-        for d in [stage, *(q for q in stage.rglob("*") if q.is_dir())]:
-            os.chmod(d, _DIR_MODE)
-        # swap into place
-        old = None
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.rmdir(old)
-            os.replace(out, old)
-        os.replace(stage, out)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    return Written(out, out / "report.md", out / "report.html", out / "results.json", tuple(files),
+    all_verdicts: dict[str, list[Verdict]] = {}
+    per_setting: dict[str, Any] = {}
+    body: list[Block] = []
+    text: list[str] = []
+    for res in results:
+        exp = res.experiment
+        name = exp.setting
+        t3 = table3.get(exp.name)
+        verdicts = setting_verdicts(res, t3)
+        all_verdicts[exp.name] = verdicts
+        tables = setting_tables(res, verdicts, t3)
+        put(f"experiments/{Path(exp.source).name}", exp.text or "")
+        for k, t in tables.items():
+            put(f"tables/{name}/{k}.csv", t.to_csv())
+            put(f"tables/{name}/{k}.json", dumps_json(t.to_json()))
+        figs: dict[str, str] = {}
+        pngs: dict[str, bytes] = {}
+        for fname, (png, svg) in setting_figures(res).items():
+            put(f"figures/{name}/{fname}.png", png)
+            put(f"figures/{name}/{fname}.svg", svg)
+            figs[fname] = f"figures/{name}/{fname}.png"
+            pngs[fname] = png
+        used: set[str] = set()
+        for resp in res.responses:
+            s = slug(resp.label)
+            while s in used:
+                s += "_"
+            used.add(s)
+            r = resp if full_traces else thin_response(resp, exp.dt)
+            p = stage / f"traces/{name}/{s}.csv"
+            p.parent.mkdir(parents=True, exist_ok=True)
+            r.to_csv(p)
+            files.append(f"traces/{name}/{s}.csv")
+        body += _setting_blocks(res, tables, figs, pngs, table3_notes.get(exp.name))
+        per_setting[exp.name] = {
+            "experiment": exp.describe(),
+            "tables": {k: t.to_json() for k, t in tables.items()},
+            "verdicts": [v.as_dict() for v in verdicts],
+        }
+        text.append(f"== {exp.title} [{exp.setting}] ==")
+        text.append(tables["table1"].to_text())
+        if "table2" in tables:
+            text.append(tables["table2"].to_text())
+        for v in verdicts:
+            text.append(f"  [{v.verdict}] {v.claim} — {v.reason}")
+    summ = summary_table(results, all_verdicts)
+    put("tables/summary.csv", summ.to_csv())
+    put("tables/summary.json", dumps_json(summ.to_json()))
+    doc_results = {"aiactl_version": __version__, "quick": quick,
+                   "settings": per_setting, "summary": summ.to_json()}
+    put("results.json", dumps_json(doc_results))
+    meta = run_info(command)
+    now = _dt.datetime.fromisoformat(meta["date"])
+    meta.update({"runtime_s": runtime, "quick": quick, "python": meta["versions"]["python"],
+                 "numpy": meta["versions"]["numpy"],
+                 "timings_s": {r.experiment.name: dict(r.timings) for r in results},
+                 **(dict(extra_meta) if extra_meta else {})})
+    put("run.json", dumps_json(meta))
+    ttl = title or "aiactl results"
+    head: list[Block] = [
+        Heading(1, ttl),
+        Para(f"aiactl {__version__} · {now.strftime('%Y-%m-%d %H:%M UTC')}"
+             + (f" · simulations and metrics {runtime:.1f} s (figures and files not included)"
+                if runtime is not None else "") + (" · **quick mode**" if quick else "")),
+        Code(command),
+        *intro,
+        TableBlock(summ),
+        Heading(2, "Method and definitions"),
+        Bullets(METHOD_NOTES),
+    ]
+    blocks = head + body + [
+        Heading(2, "Files"),
+        Para("`results.json` holds every table and verdict (identical on a re-run); `run.json` the command, "
+             "version, date and timings; `tables/<setting>/` CSV and JSON of each table; "
+             "`figures/<setting>/` PNG and SVG; `traces/<setting>/` one CSV per controller "
+             "(columns t, r, y, ym, u, e, kp, ki, kd, eta, i_term, flags"
+             + ("" if full_traces else "; every sample up to 1 s, then one per 10 ms") + "); "
+             "`experiments/` the experiment files used."),
+    ]
+    put("report.md", to_markdown(blocks))
+    put("report.html", to_html(blocks, ttl))
+    dst = out.out
+    return Written(dst, dst / "report.md", dst / "report.html", dst / "results.json", tuple(files),
                    "\n".join(text))

@@ -15,9 +15,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
 from typing import Any, Callable
 
+from .._atomic import maybe_output_folder
+from .._provenance import run_info, versions
 from ..errors import ConfigError
 from .objectives import OBJECTIVE_NAMES, Objective
 from .pso import PSOOptions
@@ -218,30 +219,31 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
         raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
     scenarios = _scenarios(args, inp["plant"], ref)
     combine = args.combine or table.get("combine") or "mean"
-    res = tune(inp["plant"], ctrl, space, objective, reference=ref, t_end=inp["t_end"],
-               dt=inp["dt"], substeps=inp["substeps"], sensor=inp["sensor"],
-               scenarios=scenarios, combine=combine, options=options, seed=seed,
-               progress=progress, settle_band=inp["settle_band"],
-               diverge_limit=inp["diverge_limit"], precision=inp["precision"])
     files: list[str] = []
-    if args.out:
-        from .._toml import atomic_write_text
+    # the output folder is locked for the run, staged, and swapped in whole at the end
+    with maybe_output_folder(args.out) as dest:
+        res = tune(inp["plant"], ctrl, space, objective, reference=ref, t_end=inp["t_end"],
+                   dt=inp["dt"], substeps=inp["substeps"], sensor=inp["sensor"],
+                   scenarios=scenarios, combine=combine, options=options, seed=seed,
+                   progress=progress, settle_band=inp["settle_band"],
+                   diverge_limit=inp["diverge_limit"], precision=inp["precision"])
+        if dest is not None:
+            out = dest.path
+            res.write_toml(out / "best.toml")
+            res.history_csv(out / "history.csv")
+            files += ["best.toml", "history.csv"]
+            if not args.no_plots:
+                import matplotlib.pyplot as plt
 
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        res.write_toml(out / "best.toml")
-        res.history_csv(out / "history.csv")
-        files += ["best.toml", "history.csv"]
-        if not args.no_plots:
-            import matplotlib.pyplot as plt
-
-            plt.close(res.plot_convergence(out / "convergence.png"))
-            plt.close(res.plot_response(out / "response.png"))
-            files += ["convergence.png", "response.png"]
-        payload = res.as_dict()
-        payload["files"] = files + ["result.json"]
-        atomic_write_text(out / "result.json", json.dumps(payload, indent=2) + "\n")
-        files.append("result.json")
+                plt.close(res.plot_convergence(out / "convergence.png"))
+                plt.close(res.plot_response(out / "response.png"))
+                files += ["convergence.png", "response.png"]
+            payload = res.as_dict()
+            payload["files"] = files + ["result.json", "run.json"]
+            payload["versions"] = versions()
+            (out / "result.json").write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+            (out / "run.json").write_text(json.dumps(run_info(), indent=2) + "\n", encoding="utf-8")
+            files += ["result.json", "run.json"]
     ok = res.best_cost < objective.worst_cost
     if args.json:
         payload = res.as_dict()

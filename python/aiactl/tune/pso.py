@@ -23,6 +23,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._atomic import file_mode
 from .space import ParamSpec, Scale, SearchSpace
 
 __all__ = ["PSOOptions", "PSOHistory", "PSOResult", "pso_minimize"]
@@ -278,6 +279,7 @@ class PSOResult:
         header += [f"cost_{i}" for i in range(h.costs.shape[1])]
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
         try:
+            os.fchmod(fd, file_mode())  # mkstemp makes it 0600; the other files are 0666 less the umask
             with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
                 w = csv.writer(fh)
                 w.writerow(header)
