@@ -118,6 +118,21 @@ def test_quick_pipeline_writes_every_table_figure_and_report(quick_run):
     assert list(out.parent.glob(".results.*")) == []  # no staging left behind
 
 
+def test_defect4_reproduce_folder_modes_and_versions(quick_run):
+    """Issue 11: one mode for every file (0666 less the umask), run.json records the set-up's versions."""
+    import os
+    import stat
+    out, _ = quick_run
+    umask = os.umask(0o022)
+    os.umask(umask)
+    modes = {stat.S_IMODE(p.stat().st_mode) for p in out.rglob("*") if p.is_file()}
+    assert modes == {0o666 & ~umask}
+    v = json.loads((out / "run.json").read_text())["versions"]
+    for lib in ("numpy", "scipy", "matplotlib", "cffi", "pyarrow", "c_compiler"):
+        assert v[lib], lib
+    assert list(out.parent.glob(f".{out.name}.*")) == []  # no staging folder, no lock file
+
+
 def test_report_numbers_equal_json(quick_run):
     out, _ = quick_run
     md = (out / "report.md").read_text()

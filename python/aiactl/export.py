@@ -501,5 +501,6 @@ def run_cli(args: Any, *, emit: Any = print, progress: Any = None) -> int:
     if getattr(args, "json", False):
         emit(json.dumps(info, indent=2))
     else:
-        emit(f"wrote {out} ({args.name}, source SHA-256 {info['sha256']})")
+        via = f" (through the link to {os.path.realpath(out)})" if out.is_symlink() else ""
+        emit(f"wrote {out}{via} ({args.name}, source SHA-256 {info['sha256']})")
     return 0

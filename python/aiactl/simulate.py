@@ -536,6 +536,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         limits = [float(run_limits[0 if shared_ref else i]) for i in range(n_runs)]
     else:
         limits = [diverge_limit] * n_runs
+    big = float(np.finfo(core.dtype).max)
+    limits = [math.inf if lim > big else lim for lim in limits]  # beyond the build's range: no limit
 
     # plants: build each distinct (plant, y0) once, then copy the bytes
     plants_c = ffi.new("aia_plant[]", n_runs)
