@@ -343,7 +343,7 @@ def controller_from_toml(table: Mapping[str, Any], source: str = "[controller]")
     if not isinstance(table, Mapping):
         raise ConfigError("the controller must be a table", source)
     kind = table.get("type")
-    if kind not in CONTROLLER_TYPES:
+    if not isinstance(kind, str) or kind not in CONTROLLER_TYPES:
         raise ConfigError(f"type must be one of {sorted(CONTROLLER_TYPES)}, got {kind!r}", source)
     cls = CONTROLLER_TYPES[kind]
     names = {f.name for f in fields(cls)}

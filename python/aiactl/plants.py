@@ -373,7 +373,7 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
     if kind == "preset":
         reject_unknown({"preset"} | {"name"})
         name = table.get("preset", table.get("name"))
-        if name in PRESETS:
+        if isinstance(name, str) and name in PRESETS:
             return PRESETS[name]()
         if isinstance(name, str) and name.startswith("pneumatic"):
             from .pneumatic import pneumatic_plant

@@ -304,7 +304,7 @@ def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", b
         "file": {"path", "time_col", "value_col"},
         "array": {"t", "r"},
     }
-    if kind not in allowed:
+    if not isinstance(kind, str) or kind not in allowed:
         raise ConfigError(f"kind must be one of {sorted(allowed)}, got {kind!r}", source)
     extra = set(table) - allowed[kind] - {"kind"}
     if extra:
