@@ -171,8 +171,8 @@ def load_run_config(path: str | Path) -> dict[str, Any]:
                 if v not in ("double", "float"):
                     raise ConfigError(f"must be 'double' or 'float', got {v!r}", where)
             elif k == "substeps":
-                if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 2**31 - 1:
-                    raise ConfigError(f"must be an integer in 1..2147483647, got {v!r}", where)
+                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                    raise ConfigError(f"must be an integer >= 1, got {v!r}", where)
             elif isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(float(v)):
                 raise ConfigError(f"must be a number, got {v!r}", where)
         out["simulation"] = sim

@@ -30,7 +30,7 @@ from .plants import StateSpace, TransferFunction
 from .references import Reference, as_reference
 
 __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
-           "MAX_SAMPLES", "MAX_SUBSTEPS", "MEMORY_BUDGET", "memory_budget", "memory_estimate"]
+           "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate"]
 
 FLAGS: dict[str, int] = {
     "sat_high": 0x0001, "sat_low": 0x0002, "slew": 0x0004, "int_held": 0x0008,
@@ -46,8 +46,6 @@ _TRACE_FIELDS = ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term")
 
 #: Largest number of samples of one run (the trace arrays of a run are held in memory).
 MAX_SAMPLES = 50_000_000
-#: Largest number of plant sub-steps per control sample (the C core's ``int``).
-MAX_SUBSTEPS = 2**31 - 1
 #: Memory one :func:`simulate_batch` call may allocate, bytes (environment variable
 #: ``AIACTL_MEMORY_BUDGET`` overrides it: bytes, or a number with K, M, G, T).
 MEMORY_BUDGET = 4 * 2**30
@@ -496,8 +494,9 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ffi, lib = core.ffi, core.lib
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= MAX_SUBSTEPS:
-        raise ConfigError(f"substeps must be an integer in 1..{MAX_SUBSTEPS}, got {substeps!r}")
+    max_sub = int(lib.AIA_MAX_SUBSTEPS)  # the C core's bound (aia_plant.h)
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:
+        raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
     substeps = int(substeps)
     ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
@@ -605,6 +604,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c)
     st = _call_interruptibly(work, keep, lib.aia_sim_batch, n_runs, ctrls_c, plants_c, opts_c, 1, r_ptr, r_stride,
                              traces_c, sums_c)
+    if st == lib.AIA_ERR_PNEU_STEPS:  # an input the plant cannot take: bad input, not a failure of the run
+        raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
     check(core, st, "aia_sim_batch")
     sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
     summary = {k: (sarr[k].astype(float) if k not in ("n_faults", "diverged_at") else sarr[k].astype(np.int64))
