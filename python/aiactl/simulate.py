@@ -458,6 +458,19 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     -------
     Response
 
+    Raises
+    ------
+    TypeError
+        If `controller` is not a controller configuration (None, a number, a string, a dict).
+    ConfigError
+        For bad input, including a run beyond the memory budget (see :func:`simulate_batch`).
+
+    Notes
+    -----
+    A long run honours Ctrl-C: the C call runs in a worker thread while the
+    calling (main) thread waits interruptibly, so KeyboardInterrupt is raised
+    at once (the abandoned C call finishes in the background).
+
     Examples
     --------
     >>> from aiactl import PI, ipa_paper, simulate
@@ -485,10 +498,24 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     (shared by every run) or a sequence with one item per run.  Every run
     gives exactly (bit for bit) what :func:`simulate` gives it.
 
+    The default divergence limit of each run is computed from that run's own
+    reference, as :func:`simulate` does.  Before anything is allocated the
+    memory the batch needs is estimated (:func:`memory_estimate`) and a batch
+    beyond :func:`memory_budget` (4 GiB unless ``AIACTL_MEMORY_BUDGET`` says
+    otherwise) is refused.  In the float build a reference beyond float's
+    range is refused.
+
     Returns
     -------
     BatchResult
         Summary figures per run, and traces if ``traces=True``.
+
+    Raises
+    ------
+    TypeError
+        If a controller is not a controller configuration.
+    ConfigError
+        For bad input (grid, substeps, references, plants, sensors, memory budget).
     """
     core = load(precision)  # type: ignore[arg-type]
     ffi, lib = core.ffi, core.lib
