@@ -388,6 +388,7 @@ def _bad_inputs(tmp: Path) -> dict[str, list]:
         "--substeps 2^31": (["simulate", "--substeps", "2147483648"], "substeps"),
         "[simulation] substeps 2^31": (["simulate", "--config", _sim(tmp, "substeps = 2147483648")], "substeps"),
         "huge CSV field": (["simulate", "--reference-file", tmp / "field.csv"], "field.csv:2"),
+        "huge CSV field (identify)": (["identify", tmp / "field.csv", "--orders", ""], "field.csv:2"),
         "unstable plant": (["simulate", "--plant", tmp / "unstable.toml", "--t-end", "1"], "too unstable"),
         "badly scaled plant": (["simulate", "--plant", tmp / "scaled.toml", "--t-end", "1"], "badly scaled"),
         "leading coefficient 1e-300": (["simulate", "--plant", tmp / "tiny.toml", "--t-end", "1"], "badly scaled"),

@@ -34,7 +34,8 @@ def _csv_errors(name: str, fh: io.StringIO) -> Iterator[None]:
     try:
         yield
     except csv.Error as exc:
-        line = fh.getvalue().count("\n", 0, fh.tell()) + 1
+        text, pos = fh.getvalue(), fh.tell()  # just after the bad record
+        line = text.count("\n", 0, pos) + (0 if pos and text[pos - 1] == "\n" else 1)
         raise DataError(f"{name}:{line}: malformed CSV: {exc}") from None
 
 
