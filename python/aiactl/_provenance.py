@@ -11,6 +11,7 @@ import datetime as _dt
 import functools
 import importlib.metadata
 import platform
+import shlex
 import sys
 from typing import Any
 
@@ -58,5 +59,5 @@ def run_info(command: str | None = None) -> dict[str, Any]:
     """The ``run.json`` record of a verb: command, UTC date, platform and :func:`versions`."""
     now = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0)
     return {"aiactl_version": __version__,
-            "command": command if command is not None else " ".join(["aiactl", *sys.argv[1:]]),
+            "command": command if command is not None else "aiactl " + shlex.join(sys.argv[1:]),
             "date": now.isoformat(), "platform": platform.platform(), "versions": versions()}
