@@ -44,9 +44,15 @@ def _run(args, capsys):
     return code, cap.out, cap.err
 
 
+def _default_sigint() -> None:
+    # as in a terminal: a test run started in the background (nohup, `make test &`) ignores SIGINT,
+    # and children inherit that; aiactl rightly keeps an ignored SIGINT ignored
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _aiactl(*args: str, cwd: Path) -> subprocess.Popen:
     env = dict(os.environ, AIACTL_NO_PROGRESS="1")
-    return subprocess.Popen([sys.executable, "-m", "aiactl", *args], cwd=cwd, env=env,
+    return subprocess.Popen([sys.executable, "-m", "aiactl", *args], cwd=cwd, env=env, preexec_fn=_default_sigint,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
