@@ -54,7 +54,7 @@ def read_bytes(path: str | Path, what: str = "file", limit: int = TOML_LIMIT) ->
         # O_NONBLOCK: opening a FIFO must not wait for a writer
         fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise ConfigError(f"{what} not found", str(p)) from None
+        raise ConfigError(f"{what} not found (cannot open it)", str(p)) from None
     except IsADirectoryError:
         raise ConfigError(f"is a folder, not a {what}", str(p)) from None
     except OSError as exc:
