@@ -178,15 +178,31 @@ def _orders(text: str | None, requested: tuple[int, int]) -> list[tuple[int, int
     return out
 
 
+_NUMERICAL = ("RuntimeWarning", "BadCoefficients", "LinAlgWarning", "OptimizeWarning", "ComplexWarning")
+
+
 def _library_warnings(caught: list[warnings.WarningMessage]) -> list[str]:
     """Our own warnings for numerical warnings numpy/scipy raised during the fit (they never
-    reach stderr as library text)."""
+    reach stderr as library text); other warnings stay in ``caught`` for :func:`_pass_on`."""
     seen: dict[str, int] = {}
-    for w in caught:
+    for w in _numerical(caught):
         key = f"{w.category.__name__}: {str(w.message).splitlines()[0][:120]}"
         seen[key] = seen.get(key, 0) + 1
     return [f"numerical warning during the fit ({k}, {c}x): the result was checked for finite values, but "
             "treat it with care and report it if it looks wrong" for k, c in seen.items()]
+
+
+def _numerical(caught: list[warnings.WarningMessage]) -> list[warnings.WarningMessage]:
+    return [w for w in caught
+            if any(part in w.filename for part in ("numpy", "scipy")) or w.category.__name__ in _NUMERICAL]
+
+
+def _pass_on(caught: list[warnings.WarningMessage]) -> None:
+    """Re-issue the warnings that are not numerical library ones (after the recording block)."""
+    numerical = _numerical(caught)
+    for w in caught:
+        if w not in numerical:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def _tf_payload(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None) -> dict[str, Any]:
@@ -308,6 +324,7 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
             written = _write_out(dest, files)
             lines.append(f"wrote {args.out}/: {', '.join(written)}"
                          + (f" (use: --plant {args.out}/model.toml)" if "model.toml" in written else ""))
+    _pass_on(caught)
     if args.json:
         emit(json.dumps(payload, indent=2))
         return 0
