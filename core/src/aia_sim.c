@@ -58,6 +58,7 @@ aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt)
     opts->diverge_limit = INFINITY;
     opts->y_initial = 0;
     opts->settle_band = (aia_real)0.02;
+    opts->win_start = 0;
     return AIA_OK;
 }
 
@@ -66,7 +67,8 @@ static aia_status aia_sim_opts_check(const aia_sim_opts *o)
     if (o->n_steps < 1 || !(o->y_quantum >= 0) || !isfinite(o->y_quantum) ||
         !(o->noise_std >= 0) || !isfinite(o->noise_std) || o->delay_samples < 0 ||
         o->delay_samples > AIA_MAX_DELAY || !(o->diverge_limit > 0) ||
-        !(o->settle_band > 0) || !isfinite(o->settle_band) || !isfinite(o->y_initial)) {
+        !(o->settle_band > 0) || !isfinite(o->settle_band) || !isfinite(o->y_initial) ||
+        o->win_start < 0) {
         return AIA_ERR_SIM_OPTIONS;
     }
     if (!isfinite(o->dt) || !(o->dt > 0)) {
@@ -140,6 +142,7 @@ AIA_INLINE aia_real aia_round_away(aia_real v)
 typedef struct {
     aia_real r_final, delta, sgn, band, lvl10, lvl90;
     aia_real srf, s10, s90; /* sgn r_final, sgn lvl10, sgn lvl90 (aia_sum_body.h) */
+    aia_real w0;            /* (aia_real)win_start */
 } aia_run_consts;
 
 static void aia_run_consts_init(aia_run_consts *c, const aia_sim_opts *o, const aia_real *r)
@@ -154,12 +157,14 @@ static void aia_run_consts_init(aia_run_consts *c, const aia_sim_opts *o, const 
     c->srf = c->sgn * c->r_final;
     c->s10 = c->sgn * c->lvl10;
     c->s90 = c->sgn * c->lvl90;
+    c->w0 = (aia_real)o->win_start;
 }
 
 /* Summary accumulators at the end of a run. */
 typedef struct {
     aia_real iae, ise, itae, itse, os, t10, t90, maxu, y_last;
-    long last_out, n_sat, n_faults, diverged_at;
+    aia_real wmax, wmin, wsae, mkp, mki, mkd;
+    long last_out, n_sat, n_faults, diverged_at, n_rev;
 } aia_run_acc;
 
 static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_run_acc *a,
@@ -175,6 +180,15 @@ static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_
     sum->final_kp = ctrl->kp;
     sum->final_ki = ctrl->ki;
     sum->final_kd = ctrl->kd;
+    sum->max_kp = a->mkp;
+    sum->max_ki = a->mki;
+    sum->max_kd = a->mkd;
+    sum->n_reversals = a->n_rev;
+    sum->hunt_pp = sum->hunt_mean_abs_e = AIA_NAN;
+    if (a->diverged_at < 0 && o->win_start < n) {
+        sum->hunt_pp = a->wmax - a->wmin;
+        sum->hunt_mean_abs_e = a->wsae / (aia_real)(n - o->win_start);
+    }
     if (a->diverged_at >= 0) {
         sum->iae = sum->ise = sum->itae = sum->itse = AIA_NAN;
         sum->overshoot = sum->rise_time = sum->settling_time = AIA_NAN;
@@ -210,6 +224,11 @@ static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_
     AIA_CANON(sum->final_error);
     AIA_CANON(sum->max_abs_u);
     AIA_CANON(sum->time_saturated);
+    AIA_CANON(sum->hunt_pp);
+    AIA_CANON(sum->hunt_mean_abs_e);
+    AIA_CANON(sum->max_kp);
+    AIA_CANON(sum->max_ki);
+    AIA_CANON(sum->max_kd);
 }
 
 static void aia_lss_canon(aia_plant *p)
@@ -273,7 +292,9 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     aia_run_acc acc;
     aia_real a_iae = 0, a_ise = 0, a_itae = 0, a_itse = 0, a_pabs = 0, a_psq = 0, a_os = 0;
     aia_real a_t10 = AIA_NAN, a_t90 = AIA_NAN, a_py = 0, a_maxu = 0;
-    long k, a_last_out = -1, a_n_sat = 0, n_faults = 0, diverged_at = -1;
+    aia_real a_wmax = -INFINITY, a_wmin = INFINITY, a_wsae = 0, a_pdu = 0;
+    aia_real a_mkp = 0, a_mki = 0, a_mkd = 0;
+    long k, a_last_out = -1, a_n_sat = 0, a_n_rev = 0, n_faults = 0, diverged_at = -1;
     uint64_t rs = opts->noise_seed;
     aia_status st = AIA_OK;
     int i, jj, substeps = 1;
@@ -381,11 +402,17 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
 #define AIA_S_RK r[k]
 #define AIA_S_YK y
 #define AIA_S_UK u
+#define AIA_S_UP u_held
+#define AIA_S_KR ((aia_real)k)
+#define AIA_S_KP s_kp
+#define AIA_S_KI s_ki
+#define AIA_S_KD s_kd
 #define AIA_S_SAT (s_flags & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW))
 #define AIA_S_C(f) (rc.f)
 #define AIA_S_HDT ((aia_real)0.5 * dt)
 #define AIA_S_OUT() (a_last_out = k)
 #define AIA_S_NSAT() (a_n_sat++)
+#define AIA_S_NREV() (a_n_rev++)
 #define AIA_S_RISE(b)                                                                    \
     do {                                                                                 \
         if ((b) == 1) {                                                                  \
@@ -461,6 +488,13 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     acc.t90 = a_t90;
     acc.maxu = a_maxu;
     acc.y_last = y;
+    acc.wmax = a_wmax;
+    acc.wmin = a_wmin;
+    acc.wsae = a_wsae;
+    acc.mkp = a_mkp;
+    acc.mki = a_mki;
+    acc.mkd = a_mkd;
+    acc.n_rev = a_n_rev;
     acc.last_out = a_last_out;
     acc.n_sat = a_n_sat;
     acc.n_faults = n_faults;
@@ -634,11 +668,13 @@ typedef struct {
     aia_real s_prev_e[AIA_BLK];
     aia_luint s_flags[AIA_BLK];
     aia_lint first[AIA_BLK], nfault[AIA_BLK], live[AIA_BLK], adv[AIA_BLK];
-    aia_lint lastrel[AIA_BLK], divrel[AIA_BLK], nsat[AIA_BLK], ev[AIA_BLK];
+    aia_lint lastrel[AIA_BLK], divrel[AIA_BLK], nsat[AIA_BLK], ev[AIA_BLK], nrev[AIA_BLK];
     aia_real px[AIA_KN_TOP][AIA_BLK], uheld[AIA_BLK];
     aia_real iae[AIA_BLK], ise[AIA_BLK], itae[AIA_BLK], itse[AIA_BLK], pabs[AIA_BLK];
     aia_real psq[AIA_BLK], os[AIA_BLK], t10[AIA_BLK], t90[AIA_BLK], py[AIA_BLK];
     aia_real maxu[AIA_BLK], evp[AIA_BLK], tym[AIA_BLK];
+    aia_real wmax[AIA_BLK], wmin[AIA_BLK], wsae[AIA_BLK], pdu[AIA_BLK];
+    aia_real mkp[AIA_BLK], mki[AIA_BLK], mkd[AIA_BLK];
 } aia_lanes;
 
 typedef struct {
@@ -661,10 +697,10 @@ typedef struct {
     aia_real dlim[AIA_BLK], yq[AIA_BLK], rk[AIA_BLK];
     aia_lint nrem[AIA_BLK];
     aia_real sgn[AIA_BLK], band[AIA_BLK], lvl10[AIA_BLK], lvl90[AIA_BLK], hdt[AIA_BLK];
-    aia_real srf[AIA_BLK], s10[AIA_BLK], s90[AIA_BLK];
+    aia_real srf[AIA_BLK], s10[AIA_BLK], s90[AIA_BLK], w0[AIA_BLK];
     aia_lanes st;
     /* scalar bookkeeping */
-    long last_out[AIA_BLK], div_at[AIA_BLK], n_sat[AIA_BLK], n_fault[AIA_BLK];
+    long last_out[AIA_BLK], div_at[AIA_BLK], n_sat[AIA_BLK], n_fault[AIA_BLK], n_rev[AIA_BLK];
     long n_steps[AIA_BLK];
     const aia_real *rp[AIA_BLK];
     aia_trace *tr[AIA_BLK];
@@ -778,8 +814,11 @@ static void aia_blk_load(aia_blk *K, const aia_blk_src *src, int N)
         K->band[l] = rc.band;
         K->lvl10[l] = rc.lvl10;
         K->lvl90[l] = rc.lvl90;
+        K->w0[l] = rc.w0;
         S->t10[l] = AIA_NAN;
         S->t90[l] = AIA_NAN;
+        S->wmax[l] = -INFINITY;
+        S->wmin[l] = INFINITY;
         K->rp[l] = src->r[l];
         K->tr[l] = src->tr[l];
         K->any_trace |= src->tr[l] != NULL;
@@ -802,7 +841,7 @@ static void aia_blk_chunk_begin(aia_blk *K, long k0)
         S->live[l] = K->div_at[l] < 0 && rem > 0;
         S->lastrel[l] = -1;
         S->divrel[l] = -1;
-        S->nsat[l] = S->nfault[l] = 0;
+        S->nsat[l] = S->nfault[l] = S->nrev[l] = 0;
     }
 }
 
@@ -819,6 +858,7 @@ static void aia_blk_chunk_end(aia_blk *K, long k0)
         }
         K->n_sat[l] += (long)S->nsat[l];
         K->n_fault[l] += (long)S->nfault[l];
+        K->n_rev[l] += (long)S->nrev[l];
     }
 }
 
@@ -869,6 +909,13 @@ static void aia_blk_store(const aia_blk *K, const aia_blk_src *src)
         acc.t90 = S->t90[l];
         acc.maxu = S->maxu[l];
         acc.y_last = S->py[l]; /* y of the last sample stepped (aia_sum_body.h) */
+        acc.wmax = S->wmax[l];
+        acc.wmin = S->wmin[l];
+        acc.wsae = S->wsae[l];
+        acc.mkp = S->mkp[l];
+        acc.mki = S->mki[l];
+        acc.mkd = S->mkd[l];
+        acc.n_rev = K->n_rev[l];
         acc.last_out = K->last_out[l];
         acc.n_sat = K->n_sat[l];
         acc.n_faults = K->n_fault[l];
@@ -974,12 +1021,15 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             AIA_K_LOAD_A(iae) AIA_K_LOAD_A(ise) AIA_K_LOAD_A(itae) AIA_K_LOAD_A(itse)
             AIA_K_LOAD_A(pabs) AIA_K_LOAD_A(psq) AIA_K_LOAD_A(os) AIA_K_LOAD_A(t10)
             AIA_K_LOAD_A(t90) AIA_K_LOAD_A(py) AIA_K_LOAD_A(maxu)
+            AIA_K_LOAD_A(wmax) AIA_K_LOAD_A(wmin) AIA_K_LOAD_A(wsae) AIA_K_LOAD_A(pdu)
+            AIA_K_LOAD_A(mkp) AIA_K_LOAD_A(mki) AIA_K_LOAD_A(mkd)
             const aia_lint live = S->live[l];
             const aia_real rk = K->rk[l], uheld = S->uheld[l];
             const aia_real a_py_old = a_py;
             aia_luint s_flags = S->s_flags[l];
             aia_lint first = S->first[l], nfault = S->nfault[l];
             aia_lint lastrel = S->lastrel[l], divrel = S->divrel[l], nsat = S->nsat[l];
+            aia_lint nrev = S->nrev[l];
             aia_lint ev = 0, adv, fault;
             aia_real x[AIA_KN_TOP], xo[AIA_KN_TOP];
             aia_real y, ym, u;
@@ -1044,11 +1094,17 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
 #define AIA_S_RK rk
 #define AIA_S_YK y
 #define AIA_S_UK u
+#define AIA_S_UP uheld
+#define AIA_S_KR tk
+#define AIA_S_KP s_kp
+#define AIA_S_KI s_ki
+#define AIA_S_KD s_kd
 #define AIA_S_SAT ((s_flags & (aia_luint)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) != 0)
 #define AIA_S_C(f) (K->f[l])
 #define AIA_S_HDT (K->hdt[l])
 #define AIA_S_OUT() (lastrel = kr)
 #define AIA_S_NSAT() (nsat = nsat + 1)
+#define AIA_S_NREV() (nrev = nrev + 1)
 #define AIA_S_RISE(b) (ev = ev | (b))
 #include "aia_sum_body.h"
 #include "aia_sum_body_undef.h"
@@ -1065,6 +1121,8 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             AIA_K_STORE_A(iae) AIA_K_STORE_A(ise) AIA_K_STORE_A(itae) AIA_K_STORE_A(itse)
             AIA_K_STORE_A(pabs) AIA_K_STORE_A(psq) AIA_K_STORE_A(os) AIA_K_STORE_A(t10)
             AIA_K_STORE_A(t90) AIA_K_STORE_A(py) AIA_K_STORE_A(maxu)
+            AIA_K_STORE_A(wmax) AIA_K_STORE_A(wmin) AIA_K_STORE_A(wsae) AIA_K_STORE_A(pdu)
+            AIA_K_STORE_A(mkp) AIA_K_STORE_A(mki) AIA_K_STORE_A(mkd)
 #undef AIA_K_LOAD_C
 #undef AIA_K_LOAD_CI
 #undef AIA_K_LOAD_S
@@ -1079,6 +1137,7 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             S->lastrel[l] = lastrel;
             S->divrel[l] = divrel;
             S->nsat[l] = nsat;
+            S->nrev[l] = nrev;
             S->ev[l] = ev;
             S->evp[l] = a_py_old;
             /* this sample, read only for stepped lanes (traces, rise events:

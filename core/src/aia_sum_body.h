@@ -8,17 +8,25 @@
  * The includer defines:
  *   AIA_S(f)       accumulator lvalue: iae ise itae itse pabs psq (last |e| and
  *                  e^2) os (max deviation) t10 t90 (rise levels crossed, NaN
- *                  until then) py (last y) maxu
+ *                  until then) py (last y) maxu; wmax wmin wsae (max e, min e,
+ *                  sum |e| over the hunting window; -inf, +inf, 0 at first)
+ *                  pdu (sign of the last non-zero u step, 0 at first) mkp mki
+ *                  mkd (max |gain|)
  *   AIA_S_LIVE     nonzero if this sample counts (a stopped kernel lane: 0)
  *   AIA_S_T        (aia_real)k * dt for sample k
  *   AIA_S_DT       dt
  *   AIA_S_RK, AIA_S_YK, AIA_S_UK  r_k, y_k (true output), u_k
+ *   AIA_S_UP       u_{k-1} (the held input; the controller's u before the run)
+ *   AIA_S_KR       (aia_real)k
+ *   AIA_S_KP, AIA_S_KI, AIA_S_KD  the gains after the step
  *   AIA_S_SAT      nonzero if the step's flags have SAT_HIGH or SAT_LOW
  *   AIA_S_C(f)     run constants (aia_run_consts): band, and srf s10 s90, the
- *                  final value and the 10 % / 90 % levels multiplied by sgn
+ *                  final value and the 10 % / 90 % levels multiplied by sgn,
+ *                  w0 (aia_real)win_start
  *   AIA_S_HDT      (aia_real)0.5 * dt
  *   AIA_S_OUT()    statement: sample k is outside the settling band
  *   AIA_S_NSAT()   statement: one more saturated sample
+ *   AIA_S_NREV()   statement: one more command reversal
  *   AIA_S_RISE(b)  statement: first crossing of the 10 % (b = 1) or 90 %
  *                  (b = 2) level; the time is AIA_RISE_TIME(...) with the
  *                  previous AIA_S(py), computed there (scalar) or in a scalar
@@ -45,6 +53,11 @@
     const aia_real s_dev = s_sy - AIA_S_C(srf);
     const aia_real s_adev = AIA_FABS(s_dev);
     const aia_real s_au = AIA_FABS(s_u);
+    const aia_real s_du = s_u - (AIA_S_UP);
+    const aia_real s_akp = AIA_FABS(AIA_S_KP);
+    const aia_real s_aki = AIA_FABS(AIA_S_KI);
+    const aia_real s_akd = AIA_FABS(AIA_S_KD);
+    const aia_real s_pdu = AIA_S(pdu);
     const aia_real s_tp = s_t - s_dt;
     const aia_real s_hdt = (AIA_S_HDT);
     const aia_real s_iae = AIA_S(iae) + s_hdt * (AIA_S(pabs) + s_ae);
@@ -80,6 +93,35 @@
         }
         if (AIA_S_SAT) {
             AIA_S_NSAT();
+        }
+        /* hunting window: k >= win_start (both sides exact integers in aia_real) */
+        if ((AIA_S_KR >= AIA_S_C(w0)) & (s_e > AIA_S(wmax))) {
+            AIA_S(wmax) = s_e;
+        }
+        if ((AIA_S_KR >= AIA_S_C(w0)) & (s_e < AIA_S(wmin))) {
+            AIA_S(wmin) = s_e;
+        }
+        if (AIA_S_KR >= AIA_S_C(w0)) {
+            AIA_S(wsae) = AIA_S(wsae) + s_ae;
+        }
+        /* a reversal: a non-zero u step against the last non-zero one */
+        if (((s_du > 0) & (s_pdu < 0)) | ((s_du < 0) & (s_pdu > 0))) {
+            AIA_S_NREV();
+        }
+        if (s_du > 0) {
+            AIA_S(pdu) = (aia_real)1;
+        }
+        if (s_du < 0) {
+            AIA_S(pdu) = (aia_real)-1;
+        }
+        if (s_akp > AIA_S(mkp)) {
+            AIA_S(mkp) = s_akp;
+        }
+        if (s_aki > AIA_S(mki)) {
+            AIA_S(mki) = s_aki;
+        }
+        if (s_akd > AIA_S(mkd)) {
+            AIA_S(mkd) = s_akd;
         }
     }
 }

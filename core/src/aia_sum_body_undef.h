@@ -12,3 +12,9 @@
 #undef AIA_S_NSAT
 #undef AIA_S_RISE
 #undef AIA_S_HDT
+#undef AIA_S_UP
+#undef AIA_S_KR
+#undef AIA_S_KP
+#undef AIA_S_KI
+#undef AIA_S_KD
+#undef AIA_S_NREV

@@ -640,11 +640,138 @@ static void test_substeps_reset(void)
     AIA_CHECK(y1 == 0);
 }
 
+/* ---------------------------------------------------------------- hunting */
+
+/* Hand-checked hunting figures: a plant whose output stays 0 (B = 0), so
+ * e_k = r_k, and a P controller (kp = 1, ki = 0): u_k = r_k.
+ *   r = 0 1 3 2 2 5 1 1 4, win_start = 5: window e = 5 1 1 4
+ *   hunt_pp = 5 - 1 = 4, hunt_mean_abs_e = 11 / 4 = 2.75
+ *   du (u_{-1} = 0) = 0 +1 +2 -1 0 +3 -4 0 +3: reversals at -1, +3, -4, +3 = 4
+ * and an empty window (win_start = n) gives NaN. */
+static void test_hunting_hand(void)
+{
+    static const aia_real A1[1] = {0.5}, B1[1] = {0}, C1[1] = {1};
+    static const aia_real r[9] = {0, 1, 3, 2, 2, 5, 1, 1, 4};
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_lss l;
+    aia_plant p;
+    aia_sim_opts o;
+    aia_summary s;
+    int w;
+    for (w = 0; w < 3; w++) {
+        pi_config(&cfg, (aia_real)0.1, 1, 0);
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_lss_init(&l, 1, A1, B1, C1, 0, NULL, 1), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+        aia_sim_opts_default(&o, 9, cfg.dt);
+        AIA_CHECK_EQ_INT(o.win_start, 0);
+        o.win_start = w == 0 ? 5 : (w == 1 ? 0 : 9);
+        AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+        AIA_CHECK_EQ_INT(s.n_reversals, 4);
+        AIA_CHECK_NEAR(s.max_kp, 1, 0);
+        AIA_CHECK_NEAR(s.max_ki, 0, 0);
+        if (w == 0) {
+            AIA_CHECK_NEAR(s.hunt_pp, 4, 0);
+            AIA_CHECK_NEAR(s.hunt_mean_abs_e, 2.75, 0);
+        } else if (w == 1) { /* whole run: e = 0..5, sum 19 over 9 */
+            AIA_CHECK_NEAR(s.hunt_pp, 5, 0);
+            AIA_CHECK_NEAR(s.hunt_mean_abs_e, 19.0 / 9.0, AIA_TOL(1e-15, 1e-6));
+        } else {
+            AIA_CHECK(isnan(s.hunt_pp) && isnan(s.hunt_mean_abs_e));
+        }
+    }
+    o.win_start = -1;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+}
+
+/* The hunting figures of the batch kernel equal aia_sim_run's bit for bit
+ * (enough lanes and samples for the kernel: AIA_BLK_MIN, AIA_BLK_MIN_STEPS),
+ * and equal the figures computed here from the traces. */
+#define NH 21
+static void test_hunting_batch(void)
+{
+    static aia_ctrl cb[NH], cs[NH];
+    static aia_plant pb[NH], ps[NH];
+    static aia_sim_opts o[NH];
+    static aia_real r[NBS];
+    static aia_real ys[NH][NBS], us[NH][NBS], ks[NH][NBS];
+    aia_trace ts[NH];
+    aia_summary sb[NH], ss[NH];
+    int i, k;
+    for (k = 0; k < NBS; k++) {
+        r[k] = (aia_real)((k < NBS / 2) ? 1 : 0.25);
+    }
+    memset(ts, 0, sizeof ts);
+    for (i = 0; i < NH; i++) {
+        aia_ctrl_config cfg;
+        aia_real x0[2] = {0, 0};
+        aia_ctrl_config_default(&cfg);
+        cfg.dt = (aia_real)0.01;
+        cfg.kp = (aia_real)(2 + 0.5 * i);
+        cfg.ki = (aia_real)(1 + 0.2 * i);
+        cfg.adapt = i % 3;
+        cfg.eta = (aia_real)0.5;
+        cfg.k_n = (aia_real)0.3;
+        cfg.e_max = 2;
+        cfg.u_min = -2;
+        cfg.u_max = 2;
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&cb[i], &cfg), AIA_OK);
+        make_lss_plant(&pb[i], C2a, 0, x0);
+        aia_sim_opts_default(&o[i], NBS, cfg.dt);
+        o[i].win_start = (i % 4 == 3) ? NBS + 1 : 100 * (i % 4);
+        o[i].y_quantum = (i % 2) ? (aia_real)0.01 : 0;
+        ts[i].y = ys[i];
+        ts[i].u = us[i];
+        ts[i].kp = ks[i];
+    }
+    memcpy(cs, cb, sizeof cb);
+    memcpy(ps, pb, sizeof pb);
+    memset(sb, 0, sizeof sb);
+    memset(ss, 0, sizeof ss);
+    AIA_CHECK_EQ_INT(aia_sim_batch(NH, cb, pb, o, 1, r, 0, NULL, sb), AIA_OK);
+    for (i = 0; i < NH; i++) {
+        AIA_CHECK_EQ_INT(aia_sim_run(&cs[i], &ps[i], &o[i], r, &ts[i], &ss[i]), AIA_OK);
+    }
+    AIA_CHECK(memcmp(sb, ss, sizeof sb) == 0);
+    for (i = 0; i < NH; i++) {
+        double wmax = -INFINITY, wmin = INFINITY, sae = 0, mkp = 0, pdu = 0, up = 0;
+        long nrev = 0;
+        const long w0 = o[i].win_start;
+        for (k = 0; k < NBS; k++) {
+            const double e = (double)r[k] - (double)ys[i][k], du = (double)us[i][k] - up;
+            if (k >= w0) {
+                wmax = e > wmax ? e : wmax;
+                wmin = e < wmin ? e : wmin;
+                sae += fabs(e);
+            }
+            if ((du > 0 && pdu < 0) || (du < 0 && pdu > 0)) nrev++;
+            if (du != 0) pdu = du;
+            up = (double)us[i][k];
+            if (fabs((double)ks[i][k]) > mkp) mkp = fabs((double)ks[i][k]);
+        }
+        AIA_CHECK_EQ_INT(ss[i].n_reversals, nrev);
+        AIA_CHECK_NEAR(ss[i].max_kp, mkp, 0);
+        if (w0 >= NBS) {
+            AIA_CHECK(isnan(ss[i].hunt_pp) && isnan(ss[i].hunt_mean_abs_e));
+        } else {
+            AIA_CHECK_NEAR(ss[i].hunt_pp, wmax - wmin, AIA_TOL(1e-14, 1e-6));
+            AIA_CHECK_NEAR(ss[i].hunt_mean_abs_e, sae / (double)(NBS - w0), AIA_TOL(1e-12, 1e-5));
+        }
+    }
+    /* the step back down gives at least one reversal, and the adaptive runs
+     * raise their Kp */
+    AIA_CHECK(ss[0].n_reversals >= 1);
+    AIA_CHECK(ss[1].max_kp > (double)cb[1].cfg.kp);
+}
+
 int main(void)
 {
     AIA_RUN(test_closed_loop_exact);
     AIA_RUN(test_summary);
     AIA_RUN(test_batch);
+    AIA_RUN(test_hunting_hand);
+    AIA_RUN(test_hunting_batch);
     AIA_RUN(test_sensor);
     AIA_RUN(test_divergence);
     AIA_RUN(test_reference_fault);

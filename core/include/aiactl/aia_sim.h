@@ -24,6 +24,16 @@
  * settling_time: t_{j+1}, j the last sample with |y_j - r_final| > settle_band |delta|
  *   (0 if none); NaN if the last sample is outside the band.
  * final_error: |r_{n-1} - y_{n-1}|.
+ *
+ * ## Hunting figures (the "last part" of the run: samples k >= win_start)
+ * hunt_pp: max_k e_k - min_k e_k over the window (peak-to-peak of the error,
+ *   the amplitude of a limit cycle around a constant reference);
+ * hunt_mean_abs_e: (sum_k |e_k|) / (n_steps - win_start), the sample mean;
+ * both NaN if the window is empty (win_start >= n_steps) or the run diverged.
+ * n_reversals: command reversals over the whole run: samples k where
+ *   du_k = u_k - u_{k-1} (u_{-1} the controller's output before the run) is
+ *   non-zero and of the opposite sign of the last non-zero du before it.
+ * max_kp, max_ki, max_kd: max |gain| after each step, up to the divergence.
  */
 #ifndef AIACTL_AIA_SIM_H
 #define AIACTL_AIA_SIM_H
@@ -52,6 +62,7 @@ typedef struct {
     aia_real diverge_limit; /**< stop when |r - y| exceeds this (INFINITY = never) */
     aia_real y_initial;     /**< start value of the step, for the summary */
     aia_real settle_band;   /**< settling band as a fraction of |step|, > 0 (0.02) */
+    long win_start;         /**< first sample of the hunting window, >= 0 (0 = whole run) */
 } aia_sim_opts;
 
 /** Caller-provided trace buffers, each NULL or of length n_steps. */
@@ -77,9 +88,14 @@ typedef struct {
     aia_real final_kp, final_ki, final_kd;
     long n_faults;           /**< samples with a non-finite input */
     long diverged_at;        /**< sample where the run stopped, -1 if it did not */
+    aia_real hunt_pp;        /**< max e - min e over samples k >= win_start */
+    aia_real hunt_mean_abs_e; /**< mean |e| over samples k >= win_start */
+    aia_real max_kp, max_ki, max_kd; /**< max |gain| over the run */
+    long n_reversals;        /**< sign changes of u_k - u_{k-1} (zero steps skipped) */
 } aia_summary;
 
-/** Fill opts with n_steps samples of dt, no sensor effects, no divergence limit, 2 % band. */
+/** Fill opts with n_steps samples of dt, no sensor effects, no divergence limit, 2 % band,
+ *  hunting window = the whole run. */
 aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt);
 
 /**
