@@ -413,7 +413,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 # Modules that add their own verbs: each has add_cli(subparsers) and
 # run_cli(args, *, emit, progress) -> int.
 _VERB_MODULES = ("aiactl.experiment", "aiactl.reproduce", "aiactl.tune.cli",
-                 "aiactl.ident.cli", "aiactl.export")
+                 "aiactl.ident.cli", "aiactl.export", "aiactl.sweep.cli")
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable[..., int]]]:

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "count_reversals",
     "DEFAULT_TABLE_FIELDS",
     "DIVERGENCE_FACTOR",
     "METRIC_FIELDS",
@@ -66,6 +67,9 @@ METRIC_FIELDS: tuple[str, ...] = (
     "time_saturated",
     "final_value",
     "horizon",
+    "hunt_pp",
+    "hunt_mean_abs_e",
+    "reversal_rate",
 )
 
 #: Columns printed by :func:`metrics_table` when ``fields`` is not given.
@@ -82,7 +86,7 @@ DEFAULT_TABLE_FIELDS: tuple[str, ...] = (
 )
 
 _RESPONSE_FIELDS: tuple[str, ...] = tuple(f for f in METRIC_FIELDS if f != "horizon")
-_U_FIELDS: tuple[str, ...] = ("effort", "max_abs_u", "time_saturated")
+_U_FIELDS: tuple[str, ...] = ("effort", "max_abs_u", "time_saturated", "reversal_rate")
 
 _NAN = math.nan
 
@@ -129,6 +133,16 @@ class StepMetrics:
         ``y[-1]``.
     horizon : float
         ``t[-1] - t[0]``.
+    hunt_pp : float
+        Hunting amplitude: ``max(e) - min(e)`` over the final window
+        (``ess_window``), peak to peak of the error.
+    hunt_mean_abs_e : float
+        Sample mean of ``|e|`` over the final window (``ess_mean`` is the
+        trapezoidal time-average of the same samples).
+    reversal_rate : float
+        Command reversals per unit of time: the number of samples at which
+        ``u[k] - u[k-1]`` is non-zero and of the other sign than the last
+        non-zero difference before it, divided by ``horizon`` (valve wear).
     diverged : bool
         True when the response diverged; every response metric is then NaN.
     reasons : Mapping[str, str]
@@ -160,6 +174,9 @@ class StepMetrics:
     time_saturated: float
     final_value: float
     horizon: float
+    hunt_pp: float = _NAN
+    hunt_mean_abs_e: float = _NAN
+    reversal_rate: float = _NAN
     diverged: bool = False
     reasons: Mapping[str, str] = field(
         default_factory=lambda: MappingProxyType({}), hash=False
@@ -282,6 +299,28 @@ def _fmt_t(x: float) -> str:
     return f"{x:.6g}"
 
 
+def count_reversals(u: ArrayLike, u_before: float | None = None) -> int:
+    """Number of command reversals of ``u``.
+
+    A reversal is a sample ``k`` whose step ``u[k] - u[k-1]`` is non-zero and
+    of the other sign than the last non-zero step before it (zero steps are
+    skipped).  With ``u_before`` (the command before ``u[0]``), the step into
+    ``u[0]`` counts too, as in the C summary's ``n_reversals``.
+
+    Examples
+    --------
+    >>> count_reversals([0, 1, 3, 2, 2, 5, 1, 1, 4])
+    4
+    """
+    arr = np.asarray(u, dtype=float).ravel()
+    if u_before is not None:
+        arr = np.concatenate(([float(u_before)], arr))
+    du = np.diff(arr)
+    sg = np.sign(du[du != 0])
+    sg = sg[~np.isnan(sg)]
+    return int(np.count_nonzero(sg[1:] != sg[:-1]))
+
+
 def step_metrics(
     t: ArrayLike,
     y: ArrayLike,
@@ -380,6 +419,11 @@ def step_metrics(
     * IAE, ISE, ITAE, ITSE, effort: trapezoidal rule on the sample grid;
     * ``ess_mean``: trapezoidal time-average of ``|e|`` over the samples
       with ``t >= t[-1] - ess_window`` (``|e[-1]|`` if that is one sample);
+    * ``hunt_pp``, ``hunt_mean_abs_e``: ``max e - min e`` and the sample mean
+      of ``|e|`` over those same samples (the C summary's ``hunt_pp`` and
+      ``hunt_mean_abs_e`` with ``win_start`` at the first of them);
+    * ``reversal_rate``: sign changes of the non-zero steps of ``u``
+      (zero steps skipped), per unit of time of the horizon;
     * ``time_saturated``: time during which the linear interpolant of
       ``u`` is ``>= hi - tol`` or ``<= lo + tol``,
       ``tol = 1e-12*max(|lo|, |hi|)`` over the finite sides (a one-sided
@@ -574,6 +618,8 @@ def step_metrics(
         values["ess_mean"] = _trapz(ae[in_win], tw) / float(tw[-1] - tw[0])
     else:
         values["ess_mean"] = float(ae[-1])
+    values["hunt_pp"] = float(np.max(e[in_win]) - np.min(e[in_win]))
+    values["hunt_mean_abs_e"] = float(np.mean(ae[in_win]))
 
     # ---- integral criteria ----------------------------------------------
     e2 = e * e
@@ -596,6 +642,7 @@ def step_metrics(
         au = np.abs(u_arr)
         values["effort"] = _trapz(au, tt)
         values["max_abs_u"] = float(np.max(au))
+        values["reversal_rate"] = count_reversals(u_arr) / horizon
         if limits is None:
             reasons["time_saturated"] = "no u_limits were given"
         else:

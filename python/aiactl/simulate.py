@@ -40,7 +40,23 @@ FLAGS: dict[str, int] = {
 
 SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settling_time",
                   "final_error", "max_abs_u", "time_saturated", "final_kp", "final_ki",
-                  "final_kd", "n_faults", "diverged_at")
+                  "final_kd", "n_faults", "diverged_at", "hunt_pp", "hunt_mean_abs_e",
+                  "max_kp", "max_ki", "max_kd", "n_reversals")
+
+#: Integer-valued summary fields.
+_INT_SUMMARY = ("n_faults", "diverged_at", "n_reversals")
+
+
+def window_start(n: int, dt: float, window: float | None) -> int:
+    """First sample of the hunting window: the samples :func:`aiactl.metrics.step_metrics`
+    puts in its final window (``t >= horizon - window``, default 10 % of the horizon)."""
+    t = np.arange(n) * dt
+    horizon = float(t[-1])
+    w = 0.1 * horizon if window is None else float(window)
+    if not (math.isfinite(w) and 0 < w <= horizon):
+        raise ConfigError(f"the hunting window must be in (0, t_end] = (0, {horizon:g}] s, got {w!r}")
+    in_win = t >= (horizon - w) - 1e-12 * max(horizon, 1.0)
+    return int(np.argmax(in_win))
 
 _TRACE_FIELDS = ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term")
 
@@ -235,14 +251,15 @@ def _init_ctrl(core: Core, dst: Any, cfg: ControllerConfig, dt: float, u0: float
         check(core, core.lib.aia_ctrl_set_last_output(dst, u0), "aia_ctrl_set_last_output")
 
 
-def _opts(core: Core, n: int, dt: float, sensor: Sensor, y0: float, band: float, limit: float) -> dict[str, Any]:
+def _opts(core: Core, n: int, dt: float, sensor: Sensor, y0: float, band: float, limit: float,
+          win_start: int = 0) -> dict[str, Any]:
     if not (math.isfinite(band) and band > 0):
         raise ConfigError(f"settling band must be > 0 (a fraction such as 0.02), got {band}")
     if not limit > 0:
         raise ConfigError(f"diverge_limit must be > 0, got {limit}")
     return {"n_steps": n, "dt": dt, "y_quantum": sensor.quantum, "noise_std": sensor.noise_std,
             "noise_seed": sensor.seed, "delay_samples": sensor.delay, "diverge_limit": limit,
-            "y_initial": y0, "settle_band": band}
+            "y_initial": y0, "settle_band": band, "win_start": win_start}
 
 
 @dataclass(frozen=True, eq=False)
@@ -428,7 +445,7 @@ def _controller_list(controllers: Any) -> list[ControllerConfig]:
 def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t_end: float = 10.0,
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
-             precision: str = "double", label: str = "") -> Response:
+             precision: str = "double", label: str = "", window: float | None = None) -> Response:
     """Simulate one closed loop in the C core.
 
     Parameters
@@ -453,6 +470,10 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         default 1000 * max(1, max |r|).  ``math.inf`` never stops.
     precision : {"double", "float"}
         Build of the C core to run.
+    window : float, optional
+        Length (s) of the last part of the run over which the summary's hunting
+        figures (``hunt_pp``, ``hunt_mean_abs_e``) are taken; default 10 % of
+        t_end, the default final window of :func:`aiactl.metrics.step_metrics`.
 
     Returns
     -------
@@ -482,7 +503,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         raise _not_controller(controller, "controller")
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
-                         traces=True, labels=[label or getattr(controller, "TYPE", "run")])
+                         traces=True, labels=[label or getattr(controller, "TYPE", "run")], window=window)
     return res.response(0)
 
 
@@ -491,12 +512,13 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    substeps: int = 1, sensor: Sensor | Sequence[Sensor] | None = None,
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
-                   labels: Sequence[str] | None = None) -> BatchResult:
+                   labels: Sequence[str] | None = None, window: float | None = None) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
     (shared by every run) or a sequence with one item per run.  Every run
-    gives exactly (bit for bit) what :func:`simulate` gives it.
+    gives exactly (bit for bit) what :func:`simulate` gives it.  ``window``
+    is the hunting window of the summary (see :func:`simulate`).
 
     The default divergence limit of each run is computed from that run's own
     reference, as :func:`simulate` does.  Before anything is allocated the
@@ -521,6 +543,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ffi, lib = core.ffi, core.lib
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
+    w0 = window_start(n_steps, dt, window)
     max_sub = int(lib.AIA_MAX_SUBSTEPS)  # the C core's bound (aia_plant.h)
     if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:
         raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
@@ -606,7 +629,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     opts_c = ffi.new("aia_sim_opts[]", n_runs)
     oarr = np.frombuffer(ffi.buffer(opts_c), dtype=odt)
     for i in range(n_runs):
-        for k, v in _opts(core, n_steps, dt, sensors[i], refs[i].r_initial, settle_band, limits[i]).items():
+        for k, v in _opts(core, n_steps, dt, sensors[i], refs[i].r_initial, settle_band, limits[i],
+                          w0).items():
             oarr[k][i] = v
 
     # traces
@@ -635,7 +659,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
     check(core, st, "aia_sim_batch")
     sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
-    summary = {k: (sarr[k].astype(float) if k not in ("n_faults", "diverged_at") else sarr[k].astype(np.int64))
+    summary = {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64))
                for k in SUMMARY_FIELDS}
     if trace_arrays is not None and core.dtype != np.float64:
         pass  # float traces stay float32: they are the C core's exact values

@@ -1,0 +1,344 @@
+"""Running a sweep: chunks of runs through the C core, one Parquet file per chunk.
+
+A chunk is a fixed range of run indices (``SweepSpec.chunk_range``); its
+table depends on the spec alone, so chunks can run in any order, in any
+process or on any Dask worker, and the concatenated table is the same.  Each
+chunk is written atomically (temporary file, fsync, rename, fsync of the
+folder): an interrupted sweep keeps every chunk it finished, and
+``resume=True`` runs only the missing ones.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import io
+import json
+import math
+import multiprocessing
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..controllers import AIA, NonlinearAIA
+from ..errors import ConfigError
+from ..simulate import simulate_batch
+from .spec import SweepSpec
+
+__all__ = ["METRIC_COLUMNS", "FAILURES", "run_chunk", "run", "load", "failure_causes", "Progress"]
+
+#: Metric columns of the result table (the C summary's figures; see docs/sweeps.md).
+METRIC_COLUMNS: tuple[str, ...] = (
+    "overshoot", "rise_time", "settling_time", "ess_final", "iae", "ise", "itae", "itse",
+    "max_abs_u", "time_saturated", "hunt_pp", "hunt_mean_abs_e", "n_reversals", "reversal_rate",
+    "final_kp", "final_ki", "final_kd", "max_kp", "max_ki", "max_kd", "n_faults", "diverged_at",
+)
+#: Failure causes, in the order they are tested ("" = none).
+FAILURES: tuple[str, ...] = ("diverged", "non_finite", "saturated", "never_settled", "gain_bound")
+
+_SUMMARY_OF = {"ess_final": "final_error"}
+_INT_COLS = ("n_reversals", "n_faults", "diverged_at")
+_MANIFEST = "sweep.json"
+_CHUNKS = "chunks"
+
+#: A progress callback: (runs done, runs in total, chunk index just finished, its wall time in s).
+Progress = Callable[[int, int, int, float], None]
+
+
+def _bound_hit(cfg: Any, kp: float, ki: float) -> bool:
+    if not isinstance(cfg, (AIA, NonlinearAIA)):
+        return False
+    lim = [(kp, cfg.kp_max), (ki, cfg.ki_max)]
+    return any(math.isfinite(b) and m >= b * (1 - 1e-12) for m, b in lim)
+
+
+def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], horizon: float,
+                   dt: float) -> list[str]:
+    """Failure cause of each run from its C summary ("" if none; see :data:`FAILURES`).
+
+    diverged: the run stopped (non-finite output or |r - y| above the limit);
+    non_finite: a non-finite input reached the controller, or a gain is not finite;
+    saturated: the output sat at a limit for the whole run;
+    never_settled: outside the settling band at the end (settling time NaN);
+    gain_bound: an adaptive gain reached its upper bound (kp_max or ki_max).
+    """
+    out = []
+    for i, cfg in enumerate(controllers):
+        if summary["diverged_at"][i] >= 0:
+            out.append("diverged")
+        elif summary["n_faults"][i] > 0 or not (math.isfinite(summary["final_kp"][i])
+                                               and math.isfinite(summary["final_ki"][i])):
+            out.append("non_finite")
+        elif summary["time_saturated"][i] >= horizon + dt * (1 - 1e-9):
+            out.append("saturated")
+        elif math.isnan(summary["settling_time"][i]):
+            out.append("never_settled")
+        elif _bound_hit(cfg, summary["max_kp"][i], summary["max_ki"][i]):
+            out.append("gain_bound")
+        else:
+            out.append("")
+    return out
+
+
+def run_chunk(spec: SweepSpec, k: int) -> pa.Table:
+    """The result table of chunk k (any process; depends on the spec and k only)."""
+    runs = spec.runs(spec.chunk_range(k))
+    return _table(spec, runs)
+
+
+def _table(spec: SweepSpec, runs: Sequence[Any]) -> pa.Table:
+    b = spec.base
+    res = simulate_batch([r.plant for r in runs], [r.controller for r in runs], [r.reference for r in runs],
+                         b.t_end, b.dt, substeps=b.substeps, sensor=[r.sensor for r in runs],
+                         settle_band=b.settle_band, diverge_limit=_limit(spec), precision=b.precision,
+                         labels=[f"run{r.index}" for r in runs], window=spec.window)
+    s = res.summary
+    horizon = float(res.t[-1])
+    cols: dict[str, Any] = {
+        "run": pa.array([r.index for r in runs], pa.int64()),
+        "scenario": pa.array([r.scenario for r in runs], pa.int64()),
+        "controller": pa.array([r.label for r in runs], pa.string()),
+    }
+    for name in spec.input_columns():
+        vals = [r.inputs.get(name) for r in runs]
+        if name == "step.direction":
+            cols[name] = pa.array(vals, pa.string())
+        else:
+            cols[name] = pa.array([math.nan if v is None else float(v) for v in vals], pa.float64())
+    cols["r_initial"] = pa.array([r.reference.r_initial for r in runs], pa.float64())
+    cols["r_final"] = pa.array([r.reference.r_final for r in runs], pa.float64())
+    cols["sensor.seed"] = pa.array([r.sensor.seed for r in runs], pa.uint64())
+    for name in METRIC_COLUMNS:
+        if name == "reversal_rate":
+            cols[name] = pa.array(s["n_reversals"].astype(float) / horizon, pa.float64())
+            continue
+        v = s[_SUMMARY_OF.get(name, name)]
+        cols[name] = pa.array(v, pa.int64() if name in _INT_COLS else pa.float64())
+    cols["failure"] = pa.array(failure_causes(s, [r.controller for r in runs], horizon, b.dt), pa.string())
+    return pa.table(cols)
+
+
+def _limit(spec: SweepSpec) -> float | None:
+    lim = spec.base.diverge_limit
+    return None if math.isinf(lim) else lim
+
+
+# ----------------------------------------------------------------------------- files
+
+def _fsync_dir(d: Path) -> None:
+    try:
+        fd = os.open(d, os.O_RDONLY)
+    except OSError:  # pragma: no cover - platforms without directory fds
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Temporary file in the same folder, fsync, rename, fsync the folder (durable on power loss)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    _fsync_dir(path.parent)
+
+
+def _parquet_bytes(table: pa.Table) -> bytes:
+    buf = io.BytesIO()
+    pq.write_table(table, buf, compression="zstd")
+    return buf.getvalue()
+
+
+def _chunk_path(out: Path, k: int) -> Path:
+    return out / _CHUNKS / f"chunk-{k:06d}.parquet"
+
+
+def _manifest(spec: SweepSpec) -> dict[str, Any]:
+    return {"name": spec.name, "digest": spec.digest, "n_runs": spec.n_runs, "chunk": spec.chunk,
+            "n_chunks": spec.n_chunks, "source": spec.source}
+
+
+def _prepare(spec: SweepSpec, out: Path, resume: bool) -> list[int]:
+    """Check or create the output folder; the chunks still to run."""
+    man = out / _MANIFEST
+    if man.exists():
+        old = json.loads(man.read_text())
+        if not resume:
+            raise ConfigError("already holds a sweep; pass --resume to continue it or choose another --out", str(out))
+        if old.get("digest") != spec.digest or old.get("n_runs") != spec.n_runs or old.get("chunk") != spec.chunk:
+            raise ConfigError(f"holds another sweep ({old.get('name')!r}, digest {old.get('digest')}); "
+                              f"this file has digest {spec.digest}: --resume needs the same sweep file", str(out))
+    else:
+        if out.exists() and any(out.iterdir()):
+            raise ConfigError("exists and is not empty (and holds no sweep); choose another --out", str(out))
+        out.mkdir(parents=True, exist_ok=True)
+        if spec.text:
+            write_atomic(out / "sweep.toml", spec.text.encode())
+        write_atomic(man, (json.dumps(_manifest(spec), indent=2) + "\n").encode())
+    return [k for k in range(spec.n_chunks) if not _chunk_path(out, k).exists()]
+
+
+# ----------------------------------------------------------------------------- executors
+
+_WORKER_SPEC: SweepSpec | None = None
+
+
+def _init_worker(spec: SweepSpec) -> None:
+    global _WORKER_SPEC
+    _WORKER_SPEC = spec
+
+
+def _work(k: int) -> tuple[int, bytes, float]:
+    t0 = time.perf_counter()
+    assert _WORKER_SPEC is not None
+    tab = run_chunk(_WORKER_SPEC, k)
+    return k, _parquet_bytes(tab), time.perf_counter() - t0
+
+
+def _work_spec(spec: SweepSpec, k: int) -> tuple[int, bytes, float]:
+    t0 = time.perf_counter()
+    tab = run_chunk(spec, k)
+    return k, _parquet_bytes(tab), time.perf_counter() - t0
+
+
+def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str) -> Iterable[tuple[int, bytes, float]]:
+    if workers <= 1 or len(pending) <= 1:
+        for k in pending:
+            yield _work_spec(spec, k)
+        return
+    if executor == "thread":
+        with cf.ThreadPoolExecutor(max_workers=workers) as ex:
+            futs = [ex.submit(_work_spec, spec, k) for k in pending]
+            for f in cf.as_completed(futs):
+                yield f.result()
+        return
+    ctx = multiprocessing.get_context("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                                      else "spawn")
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                initargs=(spec,)) as ex:
+        futs = [ex.submit(_work, k) for k in pending]
+        try:
+            for f in cf.as_completed(futs):
+                yield f.result()
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+
+
+def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int) -> Iterable[tuple[int, bytes, float]]:
+    # dask is an optional, heavy dependency: imported only for --dask
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if address == "local":
+        cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None, silence_logs=40)
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        sfut = client.scatter(spec, broadcast=True)
+        futs = [client.submit(_work_spec, sfut, k, pure=False) for k in pending]
+        for f in as_completed(futs):
+            yield f.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None = None, dask: str | None = None,
+        resume: bool = False, executor: str = "process", progress: Progress | None = None) -> pa.Table:
+    """Run a sweep and return its table (one row per run, in run order).
+
+    Parameters
+    ----------
+    spec : SweepSpec or str or Path
+        The sweep (a file name is loaded with :func:`~aiactl.sweep.spec.load_spec`).
+    out : str or Path, optional
+        Folder of the chunk files (``chunks/chunk-NNNNNN.parquet``), the manifest and
+        ``results.parquet``; without it the sweep runs in memory.
+    workers : int, optional
+        Parallel workers; default every core (``os.cpu_count()``).
+    dask : str, optional
+        ``"local"`` (a LocalCluster on 127.0.0.1 with `workers` processes) or the
+        address of a Dask scheduler; the table is the same as a local run.
+    resume : bool
+        Continue the sweep already in `out` (same file): only missing chunks run.
+    executor : {"process", "thread"}
+        Local parallelism over chunks (see docs/performance.md for the measurements).
+    progress : callable, optional
+        Called after each chunk with (runs done, runs in total, chunk index, chunk seconds).
+
+    Returns
+    -------
+    pyarrow.Table
+    """
+    if not isinstance(spec, SweepSpec):
+        from .spec import load_spec
+        spec = load_spec(spec)
+    if executor not in ("process", "thread"):
+        raise ConfigError(f"executor must be 'process' or 'thread', got {executor!r}")
+    n_workers = int(workers) if workers is not None else (os.cpu_count() or 1)
+    if n_workers < 1:
+        raise ConfigError(f"workers must be >= 1, got {workers!r}")
+    outp = Path(out) if out is not None else None
+    pending = _prepare(spec, outp, resume) if outp is not None else list(range(spec.n_chunks))
+    done = spec.n_runs - sum(len(spec.chunk_range(k)) for k in pending)
+    tables: dict[int, bytes] = {}
+    src = (_dask(spec, pending, dask, n_workers) if dask else _local(spec, pending, n_workers, executor))
+    for k, data, secs in src:
+        if outp is not None:
+            write_atomic(_chunk_path(outp, k), data)
+        else:
+            tables[k] = data
+        done += len(spec.chunk_range(k))
+        if progress is not None:
+            progress(done, spec.n_runs, k, secs)
+    if outp is None:
+        parts = [pq.read_table(io.BytesIO(tables[k])) for k in range(spec.n_chunks)]
+        return pa.concat_tables(parts) if parts else pa.table({})
+    table = _gather(outp, spec.n_chunks)
+    write_atomic(outp / "results.parquet", _parquet_bytes(table))
+    return table
+
+
+def _gather(out: Path, n_chunks: int) -> pa.Table:
+    missing = [k for k in range(n_chunks) if not _chunk_path(out, k).exists()]
+    if missing:
+        raise ConfigError(f"{len(missing)} of {n_chunks} chunks are missing (first: {missing[0]}); "
+                          "run the sweep again with --resume", str(out))
+    return pa.concat_tables([pq.read_table(_chunk_path(out, k)) for k in range(n_chunks)])
+
+
+def load(out: str | Path) -> pa.Table:
+    """The table of a sweep folder: ``results.parquet``, or the chunks finished so far."""
+    p = Path(out)
+    if (p / "results.parquet").exists():
+        return pq.read_table(p / "results.parquet")
+    man = p / _MANIFEST
+    if not man.exists():
+        raise ConfigError("is not a sweep folder (no sweep.json)", str(p))
+    files = sorted((p / _CHUNKS).glob("chunk-*.parquet"))
+    if not files:
+        raise ConfigError("holds no finished chunk yet", str(p))
+    return pa.concat_tables([pq.read_table(f) for f in files])

@@ -1,0 +1,803 @@
+"""Sweep files: parsing, validation, and the inputs of run i (reproducible from (seed, i) alone).
+
+The format is documented in ``docs/sweeps.md``.  In short::
+
+    [sweep]                    # name, seed, samples, chunk, dt, t_end, window, ...
+    [plant] [reference] [sensor] [controller_defaults] [[controllers]]   # the base set-up,
+                               # exactly as in an experiment file (docs/reproduction.md)
+    [vary.plant]               # mass = { dist = "uniform", rel = 0.3 }, friction = {...},
+                               # den = { dist = "normal", rel = 0.05 }, poles = {...}, ...
+    [vary.step]                # size, start, direction; bounds = [lo, hi]
+    [vary.sensor]              # quantum, noise_std, delay
+    [vary.controllers."LABEL"] # any field of that controller
+
+An axis is ``{ values = [...] }`` (a grid axis: the runs are the product of the
+grid axes, times ``samples``) or ``{ dist = ..., ... }`` (a random axis, drawn
+per run).  Random draws are a counter-based generator (SplitMix64 of the seed,
+the axis and the index), so the values of run i depend on (seed, i) alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import scipy.special
+
+from ..errors import ConfigError
+from ..experiment import Experiment, _Locator, parse_experiment
+from ..plants import StateSpace, TransferFunction
+from ..pneumatic import PneumaticPlant
+from ..pneumatic_params import C_FIELDS
+from ..references import Step
+from ..simulate import Sensor
+
+__all__ = ["Axis", "SweepSpec", "RunInput", "load_spec", "parse_spec", "uniforms", "DISTS"]
+
+#: Distributions of a random axis.
+DISTS: tuple[str, ...] = ("uniform", "normal", "loguniform", "choice")
+
+_SWEEP_KEYS = ("name", "title", "description", "seed", "samples", "chunk", "dt", "t_end", "substeps",
+               "settle_band", "diverge_limit", "window", "precision", "worst")
+_SWEEP_DEFAULTS: dict[str, Any] = {"seed": 0, "samples": 1, "chunk": 256, "substeps": 1, "settle_band": 0.02,
+                                   "diverge_limit": math.inf, "precision": "double", "worst": 3}
+_TOP = ("sweep", "plant", "reference", "sensor", "controller_defaults", "controllers", "vary")
+_AXIS_KEYS = ("values", "dist", "low", "high", "rel", "mean", "std", "clip")
+_LINEAR_AXES = ("num", "den", "poles", "zeros", "gain")
+_STEP_AXES = ("size", "start", "direction")
+_SENSOR_AXES = ("quantum", "noise_std", "delay")
+#: Pneumatic friction factor: scales these three together (keeps f_static >= f_coulomb).
+FRICTION_FIELDS = ("f_static", "f_coulomb", "c_viscous")
+_TRUNC = 3.0  # normal draws are truncated at +-3 sigma
+
+
+# ----------------------------------------------------------------------------- random numbers
+
+_U64 = np.uint64
+
+
+def _mix(z: np.ndarray) -> np.ndarray:
+    """SplitMix64 finaliser (Steele, Lea & Flood 2014) on uint64 arrays (wrapping arithmetic)."""
+    z = (z ^ (z >> _U64(30))) * _U64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> _U64(27))) * _U64(0x94D049BB133111EB)
+    return z ^ (z >> _U64(31))
+
+
+def _key(seed: int, stream: int, slot: int) -> np.ndarray:
+    a = np.array([seed & 0xFFFFFFFFFFFFFFFF], dtype=np.uint64)
+    b = np.array([(stream * 0x100000001B3 + slot * 0x9E3779B1 + 1) & 0xFFFFFFFFFFFFFFFF], dtype=np.uint64)
+    return _mix(a ^ _mix(b))
+
+
+def uniforms(seed: int, stream: int, slot: int, index: np.ndarray) -> np.ndarray:
+    """Uniform numbers in [0, 1) for the given indices: a function of (seed, stream, slot, index) only.
+
+    SplitMix64 is counter-based: the value at index i is the finaliser of
+    ``key + (i + 1) * golden``, so any subset of runs is re-drawn exactly.
+    """
+    idx = np.asarray(index, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        z = _key(seed, stream, slot) + (idx + _U64(1)) * _U64(0x9E3779B97F4A7C15)
+        z = _mix(z)
+    return (z >> _U64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
+def seed64(seed: int, stream: int, slot: int, index: np.ndarray) -> np.ndarray:
+    """63-bit integer seeds (sensor noise) from (seed, stream, slot, index)."""
+    idx = np.asarray(index, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        z = _mix(_key(seed, stream, slot) + (idx + _U64(1)) * _U64(0x9E3779B97F4A7C15))
+    return (z >> _U64(1)).astype(np.int64)
+
+
+# ----------------------------------------------------------------------------- axes
+
+@dataclass(frozen=True)
+class Axis:
+    """One varied quantity.
+
+    Attributes
+    ----------
+    group : str
+        'plant', 'step', 'sensor' or 'controller'.
+    name : str
+        Parameter name (``mass``, ``den``, ``size``, ``kp``, ...).
+    values : tuple or None
+        Grid values (``values = [...]``) or the options of ``dist = "choice"``.
+    dist : str or None
+        None for a grid axis, else one of :data:`DISTS`.
+    low, high, rel, mean, std : float or None
+        Distribution parameters: absolute bounds, a relative spread of the base
+        value (uniform: ±rel, normal: σ = rel), or a normal's mean and σ.
+    clip : tuple or None
+        Bounds applied after drawing.
+    where : str
+        File, line and key (for messages).
+    """
+
+    group: str
+    name: str
+    values: tuple[Any, ...] | None
+    dist: str | None
+    low: float | None = None
+    high: float | None = None
+    rel: float | None = None
+    mean: float | None = None
+    std: float | None = None
+    clip: tuple[float, float] | None = None
+    where: str = ""
+    label: str = ""
+
+    @property
+    def grid(self) -> bool:
+        """True for a grid axis (``values`` without ``dist``)."""
+        return self.dist is None
+
+    @property
+    def relative(self) -> bool:
+        """True when the draws are factors of the base value (``rel``)."""
+        return self.rel is not None
+
+    def draw(self, u: np.ndarray, base: float | None = None) -> np.ndarray:
+        """Values for uniforms u (a random axis); relative axes give base * factor."""
+        if self.dist == "choice":
+            assert self.values is not None
+            k = np.minimum((u * len(self.values)).astype(np.int64), len(self.values) - 1)
+            return np.asarray(self.values, dtype=object)[k]
+        if self.dist == "uniform":
+            if self.rel is not None:
+                x = 1.0 + self.rel * (2.0 * u - 1.0)
+            else:
+                x = self.low + (self.high - self.low) * u  # type: ignore[operator]
+        elif self.dist == "loguniform":
+            lo, hi = math.log(self.low), math.log(self.high)  # type: ignore[arg-type]
+            x = np.exp(lo + (hi - lo) * u)
+        else:  # normal, truncated at +-3 sigma by the inverse CDF
+            p0 = scipy.special.ndtr(-_TRUNC)
+            z = scipy.special.ndtri(p0 + (1.0 - 2.0 * p0) * u)
+            x = 1.0 + self.rel * z if self.rel is not None else self.mean + self.std * z  # type: ignore[operator]
+        if self.rel is not None and base is not None:
+            x = base * x
+        if self.clip is not None:
+            x = np.clip(x, self.clip[0], self.clip[1])
+        return np.asarray(x, dtype=float)
+
+    def extremes(self, base: float | None = None) -> list[Any]:
+        """The smallest and largest values the axis can give (for validation)."""
+        if self.values is not None:
+            if self.dist is None or self.dist == "choice":
+                return list(self.values)
+        return list(self.draw(np.array([0.0, 1.0 - 2.0**-53]), base))
+
+
+def _axis(group: str, name: str, t: Any, where: str, *, label: str = "") -> Axis:
+    if not isinstance(t, Mapping):
+        raise ConfigError("must be an inline table such as { dist = \"uniform\", rel = 0.1 } or "
+                          "{ values = [1, 2] }", where)
+    extra = [k for k in t if k not in _AXIS_KEYS]
+    if extra:
+        raise ConfigError(f"unknown key {extra[0]!r}; accepted: {list(_AXIS_KEYS)}", where)
+
+    def num(k: str, **kw: Any) -> float | None:
+        if k not in t:
+            return None
+        v = t[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise ConfigError(f"{k} must be a finite number, got {v!r}", where)
+        x = float(v)
+        if kw.get("positive") and not x > 0:
+            raise ConfigError(f"{k} must be > 0, got {x:g}", where)
+        return x
+
+    dist = t.get("dist")
+    values = t.get("values")
+    if values is not None:
+        if not isinstance(values, list) or not values:
+            raise ConfigError("values must be a non-empty list (zero samples)", where)
+        values = tuple(values)
+    if dist is None:
+        if values is None:
+            raise ConfigError("give values = [...] (a grid axis) or dist = one of " + str(list(DISTS)), where)
+        if len(t) > 1:
+            raise ConfigError(f"a grid axis takes only values, got {sorted(t)}", where)
+        return Axis(group, name, values, None, where=where, label=label)
+    if dist not in DISTS:
+        raise ConfigError(f"dist must be one of {list(DISTS)}, got {dist!r}", where)
+    clip = None
+    if "clip" in t:
+        c = t["clip"]
+        if (not isinstance(c, list) or len(c) != 2 or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                                                          for x in c) or not c[0] < c[1]):
+            raise ConfigError(f"clip must be [low, high] with low < high, got {c!r}", where)
+        clip = (float(c[0]), float(c[1]))
+    if dist == "choice":
+        if values is None or set(t) - {"dist", "values"}:
+            raise ConfigError("dist = \"choice\" takes values = [...] only", where)
+        return Axis(group, name, values, "choice", where=where, label=label)
+    if values is not None:
+        raise ConfigError(f"values go with a grid axis or dist = \"choice\", not dist = {dist!r}", where)
+    rel, low, high, mean, std = num("rel", positive=True), num("low"), num("high"), num("mean"), num("std")
+    if dist in ("uniform", "loguniform"):
+        if dist == "uniform" and rel is not None:
+            if low is not None or high is not None:
+                raise ConfigError("give rel (a relative spread) or low and high, not both", where)
+        else:
+            if low is None or high is None or not low < high:
+                raise ConfigError(f"dist = {dist!r} needs low < high" + (" (or rel)" if dist == "uniform" else ""),
+                                  where)
+            if dist == "loguniform" and not low > 0:
+                raise ConfigError("dist = \"loguniform\" needs low > 0", where)
+        if mean is not None or std is not None:
+            raise ConfigError(f"mean and std go with dist = \"normal\", not {dist!r}", where)
+    else:  # normal
+        if rel is None and (mean is None or std is None):
+            raise ConfigError("dist = \"normal\" needs rel (σ relative to the base value) or mean and std", where)
+        if rel is not None and (mean is not None or std is not None):
+            raise ConfigError("give rel or mean and std, not both", where)
+        if std is not None and not std > 0:
+            raise ConfigError(f"std must be > 0, got {std:g}", where)
+        if low is not None or high is not None:
+            raise ConfigError("a normal axis is bounded with clip = [low, high]", where)
+    return Axis(group, name, None, dist, low, high, rel, mean, std, clip, where, label)
+
+
+# ----------------------------------------------------------------------------- the spec
+
+@dataclass(frozen=True)
+class RunInput:
+    """Everything one run needs, and the varied inputs as table columns."""
+
+    index: int
+    scenario: int
+    label: str
+    plant: Any
+    controller: Any
+    reference: Step
+    sensor: Sensor
+    inputs: Mapping[str, Any]
+
+
+@dataclass(frozen=True, eq=False)
+class SweepSpec:
+    """A validated sweep file (see the module docstring and docs/sweeps.md)."""
+
+    name: str
+    title: str
+    description: str
+    seed: int
+    samples: int
+    chunk: int
+    window: float
+    worst: int
+    base: Experiment
+    plant_axes: tuple[Axis, ...]
+    step_axes: tuple[Axis, ...]
+    sensor_axes: tuple[Axis, ...]
+    ctrl_axes: Mapping[str, tuple[Axis, ...]]
+    bounds: tuple[float, float] | None
+    source: str
+    text: str
+    digest: str = field(default="")
+
+    # -- sizes ---------------------------------------------------------------
+    @property
+    def labels(self) -> list[str]:
+        """Controller labels in file order."""
+        return self.base.labels
+
+    @property
+    def dt(self) -> float:
+        return self.base.dt
+
+    @property
+    def t_end(self) -> float:
+        return self.base.t_end
+
+    def _scen_axes(self) -> tuple[Axis, ...]:
+        return self.plant_axes + self.step_axes + self.sensor_axes
+
+    def _scen_grid(self) -> list[tuple[Any, ...]]:
+        return list(itertools.product(*[a.values for a in self._scen_axes() if a.grid]))  # type: ignore[misc]
+
+    def _ctrl_grid(self, label: str) -> list[tuple[Any, ...]]:
+        return list(itertools.product(*[a.values for a in self.ctrl_axes.get(label, ()) if a.grid]))  # type: ignore[misc]
+
+    @property
+    def n_scenarios(self) -> int:
+        """Scenarios (plant, step, sensor): the grid points times ``samples``."""
+        return len(self._scen_grid()) * self.samples
+
+    @property
+    def block(self) -> int:
+        """Runs per scenario: one per controller and controller grid point."""
+        return sum(len(self._ctrl_grid(c)) for c in self.labels)
+
+    @property
+    def n_runs(self) -> int:
+        return self.n_scenarios * self.block
+
+    @property
+    def n_chunks(self) -> int:
+        return (self.n_runs + self.chunk - 1) // self.chunk
+
+    def chunk_range(self, k: int) -> range:
+        """Run indices of chunk k."""
+        return range(k * self.chunk, min(self.n_runs, (k + 1) * self.chunk))
+
+    def input_columns(self) -> list[str]:
+        """Names of the varied-input columns of the table, in order."""
+        cols: list[str] = []
+        for a in self.plant_axes:
+            cols += self._plant_cols(a)
+        cols += [f"step.{a.name}" for a in self.step_axes]
+        cols += [f"sensor.{a.name}" for a in self.sensor_axes]
+        seen: set[str] = set()
+        for lab in self.labels:
+            for a in self.ctrl_axes.get(lab, ()):
+                if f"ctrl.{a.name}" not in seen:
+                    seen.add(f"ctrl.{a.name}")
+                    cols.append(f"ctrl.{a.name}")
+        return cols
+
+    def _plant_cols(self, a: Axis) -> list[str]:
+        if a.name in ("num", "den"):
+            n = len(getattr(self.base.plant, a.name))
+            return [f"plant.{a.name}[{j}]" for j in range(n)]
+        if a.name in ("poles", "zeros"):
+            n = len(self._roots(a.name))
+            return [f"plant.{a.name[:-1]}[{j}]" for j in range(n)]
+        return [f"plant.{a.name}"]
+
+    def _roots(self, which: str) -> np.ndarray:
+        p = self.base.plant
+        return np.roots(p.den if which == "poles" else p.num)
+
+    # -- the inputs of runs ----------------------------------------------------
+    def runs(self, indices: Sequence[int] | range) -> list[RunInput]:
+        """The inputs of the given runs (any subset, any order: each depends on (seed, index) only)."""
+        idx = np.asarray(list(indices), dtype=np.int64)
+        if idx.size and (idx.min() < 0 or idx.max() >= self.n_runs):
+            raise ConfigError(f"run index out of range 0..{self.n_runs - 1}")
+        B = self.block
+        scen = idx // B
+        off = idx % B
+        scen_vals = self._scenario_values(scen)
+        # controller of each offset
+        owners: list[tuple[str, int, tuple[Any, ...]]] = []
+        for ci, lab in enumerate(self.labels):
+            for g in self._ctrl_grid(lab):
+                owners.append((lab, ci, g))
+        ctrl_vals = self._ctrl_values(idx, off, owners)
+        out = []
+        plant_cache: dict[tuple, Any] = {}
+        for j, i in enumerate(idx.tolist()):
+            sv = {k: v[j] for k, v in scen_vals.items()}
+            lab, ci, _ = owners[int(off[j])]
+            cv = ctrl_vals[j]
+            plant, pcols = self._plant(sv, plant_cache)
+            ref, scols = self._step(sv)
+            sensor, ncols = self._sensor(sv)
+            entry = self.base.controllers[ci]
+            cfg = entry.config
+            if cv:
+                try:
+                    cfg = cfg.replace(**cv)
+                except (ConfigError, TypeError) as exc:
+                    axes = self.ctrl_axes[lab]
+                    raise ConfigError(f"run {i}: controller {lab!r} rejects {cv}: {exc}", axes[0].where) from None
+            inputs: dict[str, Any] = {**pcols, **scols, **ncols, **{f"ctrl.{k}": v for k, v in cv.items()}}
+            out.append(RunInput(i, int(scen[j]), lab, plant, cfg, ref, sensor, inputs))
+        return out
+
+    def _scenario_values(self, scen: np.ndarray) -> dict[str, np.ndarray]:
+        axes = self._scen_axes()
+        grid = self._scen_grid()
+        gpt = scen // self.samples
+        vals: dict[str, np.ndarray] = {}
+        gi = 0
+        for slot, a in enumerate(axes):
+            key = f"{a.group}.{a.name}"
+            if a.grid:
+                col = np.asarray([g[gi] for g in grid], dtype=object)
+                vals[key] = col[gpt]
+                gi += 1
+            else:
+                n = self._n_draws(a)
+                base = self._base_value(a)
+                if n == 1:
+                    vals[key] = a.draw(uniforms(self.seed, 0, slot * 64, scen), base)
+                else:
+                    vals[key] = np.stack([a.draw(uniforms(self.seed, 0, slot * 64 + k, scen), 1.0 if a.rel else None)
+                                          for k in range(n)], axis=1)
+        noisy = self.base.sensor.noise_std > 0 or any(a.name == "noise_std" for a in self.sensor_axes)
+        if noisy:
+            vals["sensor.seed"] = seed64(self.seed, 0, 10_000, scen)
+        return vals
+
+    def _ctrl_values(self, idx: np.ndarray, off: np.ndarray, owners: list) -> list[dict[str, Any]]:
+        res: list[dict[str, Any]] = [dict() for _ in range(idx.size)]
+        for ci, lab in enumerate(self.labels):
+            axes = self.ctrl_axes.get(lab, ())
+            if not axes:
+                continue
+            rows = [j for j in range(idx.size) if owners[int(off[j])][0] == lab]
+            if not rows:
+                continue
+            sel = idx[rows]
+            base_cfg = self.base.controllers[ci].config
+            gi = 0
+            for slot, a in enumerate(axes):
+                if a.grid:
+                    for j in rows:
+                        res[j][a.name] = owners[int(off[j])][2][gi]
+                    gi += 1
+                else:
+                    v = a.draw(uniforms(self.seed, 1 + ci, slot, sel), getattr(base_cfg, a.name, None)
+                               if a.rel else None)
+                    for j, x in zip(rows, v):
+                        res[j][a.name] = x.item() if hasattr(x, "item") else x
+        return res
+
+    def _n_draws(self, a: Axis) -> int:
+        if a.group == "plant" and a.name in ("num", "den"):
+            return len(getattr(self.base.plant, a.name))
+        if a.group == "plant" and a.name in ("poles", "zeros"):
+            return len(self._roots(a.name))
+        return 1
+
+    def _base_value(self, a: Axis) -> float | None:
+        if not a.relative:
+            return None
+        if a.group == "plant":
+            p = self.base.plant
+            if a.name in ("gain", "friction"):
+                return 1.0
+            if isinstance(p, PneumaticPlant):
+                return float(getattr(p.params, a.name))
+        if a.group == "sensor":
+            return float(getattr(self.base.sensor, a.name))
+        if a.group == "step":
+            r = self.base.reference
+            return {"size": abs(r.r_final - r.r_initial), "start": r.r_initial}.get(a.name)
+        return None
+
+    def _plant(self, sv: Mapping[str, Any], cache: dict) -> tuple[Any, dict[str, Any]]:
+        base = self.base.plant
+        if not self.plant_axes:
+            return base, {}
+        cols: dict[str, Any] = {}
+        if isinstance(base, PneumaticPlant):
+            ch: dict[str, float] = {}
+            fric = 1.0
+            for a in self.plant_axes:
+                v = float(sv[f"plant.{a.name}"])
+                cols[f"plant.{a.name}"] = v
+                if a.name == "friction":
+                    fric = v
+                else:
+                    ch[a.name] = v
+            if fric != 1.0:
+                for f in FRICTION_FIELDS:
+                    ch[f] = ch.get(f, getattr(base.params, f)) * fric
+            key = tuple(sorted(ch.items()))
+            if key not in cache:
+                cache[key] = dataclasses.replace(base, params=base.params.replace(**ch))
+            return cache[key], cols
+        num = np.array(base.num, dtype=float)
+        den = np.array(base.den, dtype=float)
+        for a in self.plant_axes:
+            v = sv[f"plant.{a.name}"]
+            if a.name in ("num", "den"):
+                f = np.asarray(v, dtype=float)
+                tgt = num if a.name == "num" else den
+                tgt *= f
+                for j, x in enumerate(tgt):
+                    cols[f"plant.{a.name}[{j}]"] = float(x)
+            elif a.name in ("poles", "zeros"):
+                f = np.asarray(v, dtype=float)
+                roots = _scale_roots(self._roots(a.name), f)
+                lead = num[0] if a.name == "zeros" else den[0]
+                poly = lead * np.real(np.poly(roots))
+                if a.name == "zeros":
+                    num = poly
+                else:
+                    den = poly
+                for j, x in enumerate(f):
+                    cols[f"plant.{a.name[:-1]}[{j}]"] = float(x)
+            elif a.name == "gain":
+                num = num * float(v)
+                cols["plant.gain"] = float(v)
+        key = (tuple(num), tuple(den))
+        if key not in cache:
+            cache[key] = TransferFunction(tuple(num), tuple(den), name=base.name, input_unit=base.input_unit,
+                                          output_unit=base.output_unit)
+        return cache[key], cols
+
+    def _step(self, sv: Mapping[str, Any]) -> tuple[Step, dict[str, Any]]:
+        r = self.base.reference
+        if not self.step_axes:
+            return r, {}
+        up = r.r_final >= r.r_initial
+        size = abs(r.r_final - r.r_initial)
+        start = r.r_initial
+        cols: dict[str, Any] = {}
+        if "step.size" in sv:
+            size = float(sv["step.size"])
+            cols["step.size"] = size
+        if "step.direction" in sv:
+            d = str(sv["step.direction"])
+            up = d == "up"
+            cols["step.direction"] = d
+        if "step.start" in sv:
+            start = float(sv["step.start"])
+            cols["step.start"] = start
+        if self.bounds is not None:
+            lo, hi = self.bounds
+            # keep start and target inside the stroke: move the start, never the size
+            start = min(max(start, lo), hi)
+            if up and start + size > hi:
+                start = hi - size
+            if not up and start - size < lo:
+                start = lo + size
+        final = start + size if up else start - size
+        return Step(final=final, initial=start, t_step=r.t_step), cols
+
+    def _sensor(self, sv: Mapping[str, Any]) -> tuple[Sensor, dict[str, Any]]:
+        s = self.base.sensor
+        ch: dict[str, Any] = {}
+        cols: dict[str, Any] = {}
+        for a in self.sensor_axes:
+            v = sv[f"sensor.{a.name}"]
+            ch[a.name] = int(v) if a.name == "delay" else float(v)
+            cols[f"sensor.{a.name}"] = ch[a.name]
+        if "sensor.seed" in sv:
+            ch["seed"] = int(sv["sensor.seed"])
+        return (dataclasses.replace(s, **ch) if ch else s), cols
+
+
+def _scale_roots(roots: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Roots scaled by factors; a complex pair shares the factor of its first member."""
+    out = roots.astype(complex).copy()
+    used = np.zeros(len(out), bool)
+    for j, r in enumerate(roots):
+        if used[j]:
+            continue
+        out[j] = r * f[j]
+        used[j] = True
+        if abs(np.imag(r)) > 0:
+            for k in range(j + 1, len(roots)):
+                if not used[k] and abs(roots[k] - np.conj(r)) <= 1e-9 * abs(r):
+                    out[k] = np.conj(out[j])
+                    used[k] = True
+                    break
+    return out
+
+
+# ----------------------------------------------------------------------------- parsing
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file; ConfigError names file, line and key."""
+    from .._toml import loads, read_text
+    p = Path(path)
+    text = read_text(p, "sweep file")
+    return parse_spec(loads(text, str(p)), str(p), text)
+
+
+def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") -> SweepSpec:
+    """Validate a parsed sweep document (see :func:`load_spec`)."""
+    loc = _Locator(text, source)
+    extra = [k for k in doc if k not in _TOP]
+    if extra:
+        raise ConfigError(f"unknown table or key {extra[0]!r}; accepted tables: {['[' + t + ']' for t in _TOP]}",
+                          loc.where(extra[0]))
+    if "sweep" not in doc or not isinstance(doc["sweep"], Mapping):
+        raise ConfigError("missing table [sweep]", source)
+    sw = dict(doc["sweep"])
+    bad = [k for k in sw if k not in _SWEEP_KEYS]
+    if bad:
+        raise ConfigError(f"unknown key {bad[0]!r}; accepted: {list(_SWEEP_KEYS)}", loc.where("sweep", key=bad[0]))
+    for req in ("name", "dt", "t_end"):
+        if req not in sw:
+            raise ConfigError(f"missing key {req!r}", loc.where("sweep") + f" {req}")
+    for k, v in _SWEEP_DEFAULTS.items():
+        sw.setdefault(k, v)
+
+    def W(k: str) -> str:
+        return loc.where("sweep", key=k)
+
+    def integer(k: str, low: int) -> int:
+        v = sw[k]
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            raise ConfigError(f"must be an integer >= {low}, got {v!r}" + (" (zero samples)" if k == "samples" else ""),
+                              W(k))
+        return v
+
+    seed = integer("seed", 0)
+    samples = integer("samples", 1)
+    chunk = integer("chunk", 1)
+    worst = integer("worst", 0)
+    for k in ("dt", "t_end"):
+        v = sw[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+            raise ConfigError(f"must be a finite number > 0, got {v!r}", W(k))
+    t_end = float(sw["t_end"])
+    win = sw.get("window", 0.1 * t_end)
+    if isinstance(win, bool) or not isinstance(win, (int, float)) or not (0 < float(win) < t_end):
+        raise ConfigError(f"the hunting window must be a number of seconds in (0, t_end = {t_end:g}), got {win!r}",
+                          W("window"))
+    exp_doc: dict[str, Any] = {
+        "experiment": {"name": _name(sw["name"], W("name")), "setting": "physics", "dt": sw["dt"], "t_end": t_end,
+                       "substeps": sw["substeps"], "settle_band": sw["settle_band"], "ess": "mean",
+                       "ess_window": float(win), "diverge_limit": sw["diverge_limit"],
+                       "precision": sw["precision"]},
+    }
+    for k in ("plant", "reference", "sensor", "controller_defaults", "controllers"):
+        if k in doc:
+            exp_doc[k] = doc[k]
+    try:
+        base = parse_experiment(exp_doc, source, text)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("[experiment]", "[sweep]")) from None
+    if not isinstance(base.plant, (PneumaticPlant, TransferFunction, StateSpace)):
+        raise ConfigError("a sweep needs a tf, preset or pneumatic plant", loc.where("plant"))
+
+    vary = doc.get("vary", {})
+    if not isinstance(vary, Mapping):
+        raise ConfigError("must be a table [vary]", loc.where("vary"))
+    badv = [k for k in vary if k not in ("plant", "step", "sensor", "controllers")]
+    if badv:
+        raise ConfigError(f"unknown table [vary.{badv[0]}]; accepted: [vary.plant], [vary.step], [vary.sensor], "
+                          "[vary.controllers.\"LABEL\"]", loc.where("vary." + badv[0]))
+    pneu = isinstance(base.plant, PneumaticPlant)
+    plant_axes = []
+    for name, t in (vary.get("plant") or {}).items():
+        where = loc.where("vary.plant", key=name)
+        if pneu:
+            if name not in C_FIELDS and name != "friction":
+                raise ConfigError(f"unknown pneumatic parameter {name!r}; accepted: 'friction' and {list(C_FIELDS)}",
+                                  where)
+        else:
+            if not isinstance(base.plant, TransferFunction):
+                raise ConfigError("plant spreads of a state-space plant are not supported; give it as kind = \"tf\"",
+                                  where)
+            if name not in _LINEAR_AXES:
+                raise ConfigError(f"unknown parameter {name!r} of a linear plant; accepted: {list(_LINEAR_AXES)}",
+                                  where)
+        a = _axis("plant", name, t, where)
+        if (not pneu or name == "friction") and not a.grid and not a.relative and a.dist != "choice":
+            raise ConfigError(f"{name} is varied by a relative spread: give rel (or values = [factors])", where)
+        if not pneu and name in ("num", "den", "poles", "zeros") and a.grid:
+            raise ConfigError(f"{name} takes a random relative spread (dist and rel), one draw per coefficient",
+                              where)
+        plant_axes.append(a)
+    step = dict(vary.get("step") or {})
+    bounds = None
+    if "bounds" in step:
+        b = step.pop("bounds")
+        if (not isinstance(b, list) or len(b) != 2 or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                                                          for x in b) or not b[0] < b[1]):
+            raise ConfigError(f"must be [low, high] with low < high, got {b!r}", loc.where("vary.step", key="bounds"))
+        bounds = (float(b[0]), float(b[1]))
+    elif pneu:
+        bounds = (0.0, base.plant.params.stroke * 1000.0)
+    step_axes = []
+    for name, t in step.items():
+        where = loc.where("vary.step", key=name)
+        if name not in _STEP_AXES:
+            raise ConfigError(f"unknown key {name!r}; accepted: {list(_STEP_AXES) + ['bounds']}", where)
+        a = _axis("step", name, t, where)
+        if name == "direction" and any(v not in ("up", "down") for v in (a.values or ())) or (
+                name == "direction" and a.values is None):
+            raise ConfigError("direction takes values (or dist = \"choice\") among \"up\" and \"down\"", where)
+        step_axes.append(a)
+    sensor_axes = []
+    for name, t in (vary.get("sensor") or {}).items():
+        where = loc.where("vary.sensor", key=name)
+        if name not in _SENSOR_AXES:
+            raise ConfigError(f"unknown key {name!r}; accepted: {list(_SENSOR_AXES)}", where)
+        a = _axis("sensor", name, t, where)
+        if name == "delay" and a.values is None:
+            raise ConfigError("delay (samples) takes values = [...] or dist = \"choice\"", where)
+        sensor_axes.append(a)
+    ctrl_axes: dict[str, tuple[Axis, ...]] = {}
+    ctabs = vary.get("controllers") or {}
+    if not isinstance(ctabs, Mapping):
+        raise ConfigError("must be tables [vary.controllers.\"LABEL\"]", loc.where("vary.controllers"))
+    for lab, t in ctabs.items():
+        tname = _ctrl_table(loc, lab)
+        if lab not in base.labels:
+            raise ConfigError(f"no controller labelled {lab!r}; labels: {base.labels}", loc.where(tname))
+        if not isinstance(t, Mapping):
+            raise ConfigError("must be a table of axes", loc.where(tname))
+        cfg = base.entry(lab).config
+        names = {f.name for f in dataclasses.fields(cfg)}
+        axes = []
+        for name, at in t.items():
+            where = loc.where(tname, key=name)
+            if name not in names:
+                raise ConfigError(f"unknown field {name!r} of controller {lab!r} (type {cfg.TYPE!r}); "
+                                  f"accepted: {sorted(names)}", where)
+            axes.append(_axis("controller", name, at, where, label=lab))
+        ctrl_axes[lab] = tuple(axes)
+
+    spec = SweepSpec(name=base.name, title=str(sw.get("title", base.name)), description=str(sw.get("description", "")),
+                     seed=seed, samples=samples, chunk=chunk, window=float(win), worst=worst, base=base,
+                     plant_axes=tuple(plant_axes), step_axes=tuple(step_axes), sensor_axes=tuple(sensor_axes),
+                     ctrl_axes=ctrl_axes, bounds=bounds, source=source, text=text)
+    _check_extremes(spec)
+    digest = hashlib.sha256(repr((text if text else repr(doc))).encode()).hexdigest()[:16]
+    return dataclasses.replace(spec, digest=digest)
+
+
+def _name(v: Any, where: str) -> str:
+    if not isinstance(v, str):
+        raise ConfigError(f"must be a string, got {v!r}", where)
+    return v
+
+
+def _ctrl_table(loc: _Locator, lab: str) -> str:
+    for form in (f'vary.controllers."{lab}"', f"vary.controllers.'{lab}'", f"vary.controllers.{lab}"):
+        if loc.line(form) is not None:
+            return form
+    return f'vary.controllers."{lab}"'
+
+
+def _check_extremes(spec: SweepSpec) -> None:
+    """Every axis at each of its extreme values (the others at base) must give a valid set-up."""
+    base = spec.base
+    p = base.plant
+    for a in spec.plant_axes:
+        for x in a.extremes(spec._base_value(a)):
+            try:
+                if isinstance(p, PneumaticPlant):
+                    fx = float(x)
+                    if a.name == "friction":
+                        p.params.replace(**{f: getattr(p.params, f) * fx for f in FRICTION_FIELDS})
+                    else:
+                        p.params.replace(**{a.name: fx})
+                else:
+                    num, den = np.array(p.num, float), np.array(p.den, float)
+                    fx = float(x)
+                    if a.name == "num":
+                        num = num * fx
+                    elif a.name == "den":
+                        den = den * fx
+                    elif a.name == "gain":
+                        num = num * fx
+                    elif a.name == "poles" and fx == 0:
+                        raise ConfigError("a factor of 0 puts a pole at the origin")
+                    if not fx > 0 and a.name in ("num", "den", "poles", "zeros", "gain"):
+                        raise ConfigError(f"the spread reaches a factor of {fx:g}: a coefficient changes sign or "
+                                          "vanishes (the leading denominator coefficient 0 makes the plant improper)")
+                    TransferFunction(tuple(num), tuple(den))
+            except ConfigError as exc:
+                raise ConfigError(f"the spread gives an invalid plant at {x!r}: {exc}", a.where) from None
+    for a in spec.step_axes:
+        if a.name == "size":
+            lo = min(float(v) for v in a.extremes(spec._base_value(a)))
+            if not lo > 0:
+                raise ConfigError(f"step sizes must be > 0, the axis reaches {lo:g}", a.where)
+            if spec.bounds is not None:
+                hi = max(float(v) for v in a.extremes(spec._base_value(a)))
+                if hi > spec.bounds[1] - spec.bounds[0]:
+                    raise ConfigError(f"step size {hi:g} exceeds the stroke bounds {list(spec.bounds)}", a.where)
+    for a in spec.sensor_axes:
+        for x in a.extremes(spec._base_value(a)):
+            try:
+                Sensor(**{a.name: int(x) if a.name == "delay" else float(x)})
+            except (ConfigError, TypeError, ValueError) as exc:
+                raise ConfigError(f"invalid sensor value {x!r}: {exc}", a.where) from None
+    for lab, axes in spec.ctrl_axes.items():
+        cfg = base.entry(lab).config
+        for a in axes:
+            for x in a.extremes(getattr(cfg, a.name, None) if a.relative else None):
+                try:
+                    cfg.replace(**{a.name: x.item() if hasattr(x, "item") else x})
+                except (ConfigError, TypeError, ValueError) as exc:
+                    raise ConfigError(f"controller {lab!r} rejects {a.name} = {x!r}: {exc}", a.where) from None
