@@ -230,8 +230,9 @@ def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str)
             for f in cf.as_completed(futs):
                 yield f.result()
         return
-    ctx = multiprocessing.get_context("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
-                                      else "spawn")
+    # fork where there is one: the workers start with the C core and every module loaded (spawned
+    # workers import numpy, scipy and pyarrow again: seconds on a loaded machine)
+    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
                                 initargs=(spec,)) as ex:
         futs = [ex.submit(_work, k) for k in pending]
@@ -244,14 +245,15 @@ def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str)
             raise
 
 
-def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int) -> Iterable[tuple[int, bytes, float]]:
+def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int,
+          processes: bool = True) -> Iterable[tuple[int, bytes, float]]:
     # dask is an optional, heavy dependency: imported only for --dask
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if address == "local":
-        cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None, silence_logs=40)
+        cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=processes,
+                               protocol="tcp", host="127.0.0.1", dashboard_address=None, silence_logs=40)
         client = Client(cluster)
     else:
         client = Client(address)
@@ -267,7 +269,8 @@ def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int) -
 
 
 def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None = None, dask: str | None = None,
-        resume: bool = False, executor: str = "process", progress: Progress | None = None) -> pa.Table:
+        resume: bool = False, executor: str = "process", progress: Progress | None = None,
+        dask_processes: bool = True) -> pa.Table:
     """Run a sweep and return its table (one row per run, in run order).
 
     Parameters
@@ -288,6 +291,9 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
         Local parallelism over chunks (see docs/performance.md for the measurements).
     progress : callable, optional
         Called after each chunk with (runs done, runs in total, chunk index, chunk seconds).
+    dask_processes : bool
+        With ``dask="local"``: worker processes (default) or worker threads of this process
+        (still over TCP on 127.0.0.1; quicker to start, used by the tests).
 
     Returns
     -------
@@ -305,7 +311,8 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
     pending = _prepare(spec, outp, resume) if outp is not None else list(range(spec.n_chunks))
     done = spec.n_runs - sum(len(spec.chunk_range(k)) for k in pending)
     tables: dict[int, bytes] = {}
-    src = (_dask(spec, pending, dask, n_workers) if dask else _local(spec, pending, n_workers, executor))
+    src = (_dask(spec, pending, dask, n_workers, dask_processes) if dask
+           else _local(spec, pending, n_workers, executor))
     for k, data, secs in src:
         if outp is not None:
             write_atomic(_chunk_path(outp, k), data)

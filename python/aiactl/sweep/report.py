@@ -187,6 +187,27 @@ def fig_vs_params(table: pa.Table, params: Sequence[str], metric: str = "itae") 
     return fig
 
 
+def fig_gains(responses: Sequence[Any], labels: Sequence[str], points: int = 2000) -> Figure:
+    """Kp(t) and Ki(t) of every run (a single-scenario sweep, e.g. the drift study), thinned to `points`."""
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    axs = fig.subplots(1, 2)
+    for resp, lab, c in zip(responses, labels, _colors(len(responses))):
+        step = max(1, len(resp.t) // points)
+        sl = slice(0, None, step)
+        axs[0].plot(resp.t[sl], resp.kp[sl], lw=1.0, color=c, label=lab)
+        axs[1].plot(resp.t[sl], resp.ki[sl], lw=1.0, color=c, label=lab)
+    for ax, name in zip(axs, ("Kp", "Ki")):
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        vals = np.concatenate([np.abs(getattr(r, name.lower())) for r in responses])
+        vals = vals[np.isfinite(vals) & (vals > 0)]
+        if vals.size and vals.max() / vals.min() > 50:
+            ax.set_yscale("log")
+    axs[0].legend(fontsize=6)
+    return fig
+
+
 def fig_worst(responses: Sequence[Any], titles: Sequence[str]) -> Figure:
     """Worst-case responses re-simulated with traces: position and command."""
     fig = Figure(figsize=(11, 2.6 * max(1, len(responses))), layout="constrained")
@@ -299,6 +320,10 @@ def write_report(spec: SweepSpec, table: pa.Table, out: str | Path, *, figures: 
             figs["vs_params"] = (fp, "ITAE against each swept input")
         if responses:
             figs["worst"] = (fig_worst(responses, titles), "Worst run of each controller, re-simulated with traces")
+        if spec.n_scenarios == 1 and spec.n_runs <= 32:
+            runs = list(range(spec.n_runs))
+            figs["gains"] = (fig_gains([rerun(spec, i) for i in runs], [spec.runs([i])[0].label for i in runs]),
+                             "Gains over time of every run (one scenario), re-simulated with traces")
         blocks.append(Heading(2, "Figures"))
         for key, (fig, cap) in figs.items():
             png, svg = render(fig)
