@@ -46,6 +46,9 @@ def main() -> int:
         seeds = os.environ.get("IDENT_SEEDS", "20")
         failures += run("Identification vs N4SID and ARX (5 plants x step/PRBS)",
                         [py, "bench/bench_ident.py", "--seeds", seeds, "--json", str(OUT / "ident.json")]) != 0
+    if (ROOT / "bench" / "bench_sweep.py").exists():
+        failures += run("aiactl sweep (100,000 linear runs, 10,000 physics runs)",
+                        [py, "bench/bench_sweep.py", "--json", str(OUT / "sweep.json")]) != 0
     emb = ROOT / "embedded" / "bench.sh"
     if emb.exists():
         if shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm"):

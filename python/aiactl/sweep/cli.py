@@ -13,7 +13,6 @@ from tqdm import tqdm
 
 from ..report.doc import jsonable
 from .engine import run
-from .report import summarize, write_report
 from .spec import load_spec
 
 __all__ = ["add_cli", "run_cli", "ChunkProgress"]
@@ -72,6 +71,8 @@ def add_cli(subparsers: Any) -> None:
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
     """Handler of ``aiactl sweep``; returns the exit code."""
     del progress  # this verb draws its own (per chunk)
+    # the report pulls in matplotlib (seconds): imported when a sweep runs, not at every aiactl start
+    from .report import summarize, write_report
     spec = load_spec(args.file)
     if args.resume and not args.out:
         from ..errors import ConfigError
