@@ -9,6 +9,7 @@ rates only.  The worst runs are written as single-run TOML files that
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -200,10 +201,14 @@ def fig_gains(responses: Sequence[Any], labels: Sequence[str], points: int = 200
         ax.set_xlabel("t [s]")
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
-        vals = np.concatenate([np.abs(getattr(r, name.lower())) for r in responses])
-        vals = vals[np.isfinite(vals) & (vals > 0)]
+        raw = np.concatenate([getattr(r, name.lower()) for r in responses])
+        raw = raw[np.isfinite(raw)]
+        vals = np.abs(raw[raw != 0])
         if vals.size and vals.max() / vals.min() > 50:
-            ax.set_yscale("log")
+            if np.all(raw > 0):
+                ax.set_yscale("log")
+            else:  # a gain that changes sign: log scale away from 0
+                ax.set_yscale("symlog", linthresh=max(float(np.percentile(vals, 5)), 1e-12))
     axs[0].legend(fontsize=6)
     return fig
 
@@ -350,4 +355,5 @@ def _fmtv(v: Any) -> str:
 
 
 def _slug(text: str) -> str:
-    return "".join(ch if ch.isalnum() else "-" for ch in text).strip("-").lower() or "ctrl"
+    """ASCII file-name form of a label ("AIA PI, η = 0.01" -> "aia-pi-0-01")."""
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "ctrl"
