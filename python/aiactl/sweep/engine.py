@@ -144,20 +144,17 @@ def _fsync_dir(d: Path) -> None:
 def write_atomic(path: Path, data: bytes) -> None:
     """Temporary file in the same folder, fsync, rename, fsync the folder (durable on power loss)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    fh = tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.", delete=False)
+    tmp = Path(fh.name)
     try:
-        with os.fdopen(fd, "wb") as fh:
+        with fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    finally:
+        tmp.unlink(missing_ok=True)  # gone after the rename; left only by a failed write
     _fsync_dir(path.parent)
 
 
