@@ -31,5 +31,6 @@
 #define AIA_KF_NL 0x20u       /* nonlinear eta(e) (cosh) */
 #define AIA_KF_LEAK 0x40u     /* leakage of the adaptive gains */
 #define AIA_KF_QUANT 0x80u    /* sensor quantisation (simulator, division) */
+#define AIA_KF_HUNT 0x100u    /* hunting figures of the summary (simulator) */
 
 #endif /* AIACTL_AIA_INTERNAL_H */

@@ -59,6 +59,7 @@ aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt)
     opts->y_initial = 0;
     opts->settle_band = (aia_real)0.02;
     opts->win_start = 0;
+    opts->hunt = 0;
     return AIA_OK;
 }
 
@@ -68,7 +69,7 @@ static aia_status aia_sim_opts_check(const aia_sim_opts *o)
         !(o->noise_std >= 0) || !isfinite(o->noise_std) || o->delay_samples < 0 ||
         o->delay_samples > AIA_MAX_DELAY || !(o->diverge_limit > 0) ||
         !(o->settle_band > 0) || !isfinite(o->settle_band) || !isfinite(o->y_initial) ||
-        o->win_start < 0) {
+        o->win_start < 0 || (o->hunt != 0 && o->hunt != 1)) {
         return AIA_ERR_SIM_OPTIONS;
     }
     if (!isfinite(o->dt) || !(o->dt > 0)) {
@@ -180,12 +181,12 @@ static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_
     sum->final_kp = ctrl->kp;
     sum->final_ki = ctrl->ki;
     sum->final_kd = ctrl->kd;
-    sum->max_kp = a->mkp;
-    sum->max_ki = a->mki;
-    sum->max_kd = a->mkd;
-    sum->n_reversals = a->n_rev;
+    sum->max_kp = o->hunt ? a->mkp : AIA_NAN;
+    sum->max_ki = o->hunt ? a->mki : AIA_NAN;
+    sum->max_kd = o->hunt ? a->mkd : AIA_NAN;
+    sum->n_reversals = o->hunt ? a->n_rev : -1;
     sum->hunt_pp = sum->hunt_mean_abs_e = AIA_NAN;
-    if (a->diverged_at < 0 && o->win_start < n) {
+    if (o->hunt && a->diverged_at < 0 && o->win_start < n) {
         sum->hunt_pp = a->wmax - a->wmin;
         sum->hunt_mean_abs_e = a->wsae / (aia_real)(n - o->win_start);
     }
@@ -277,7 +278,7 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
  */
 AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
                                    const aia_real *r, aia_trace *tr, aia_summary *sum,
-                                   const int N)
+                                   const int N, const int H)
 {
     const aia_ctrl_config cf = ctrl->cfg;
     const long n = opts->n_steps;
@@ -413,6 +414,7 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
 #define AIA_S_OUT() (a_last_out = k)
 #define AIA_S_NSAT() (a_n_sat++)
 #define AIA_S_NREV() (a_n_rev++)
+#define AIA_S_HUNT H
 #define AIA_S_RISE(b)                                                                    \
     do {                                                                                 \
         if ((b) == 1) {                                                                  \
@@ -503,31 +505,23 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     return diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
-static aia_status aia_run_any(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o, const aia_real *r,
-                              aia_trace *tr, aia_summary *s)
-{
-    return aia_run_loop(c, p, o, r, tr, s, 0);
-}
-static aia_status aia_run_lss1(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
-                               const aia_real *r, aia_trace *tr, aia_summary *s)
-{
-    return aia_run_loop(c, p, o, r, tr, s, 1);
-}
-static aia_status aia_run_lss2(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
-                               const aia_real *r, aia_trace *tr, aia_summary *s)
-{
-    return aia_run_loop(c, p, o, r, tr, s, 2);
-}
-static aia_status aia_run_lss3(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
-                               const aia_real *r, aia_trace *tr, aia_summary *s)
-{
-    return aia_run_loop(c, p, o, r, tr, s, 3);
-}
-static aia_status aia_run_lss4(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,
-                               const aia_real *r, aia_trace *tr, aia_summary *s)
-{
-    return aia_run_loop(c, p, o, r, tr, s, 4);
-}
+/* the loop for each plant order class (0: any plant) and hunting on (H = 1) or off */
+#define AIA_RUN_DEF(name, N, H)                                                          \
+    static aia_status name(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,             \
+                           const aia_real *r, aia_trace *tr, aia_summary *s)             \
+    {                                                                                    \
+        return aia_run_loop(c, p, o, r, tr, s, N, H);                                    \
+    }
+AIA_RUN_DEF(aia_run_any, 0, 0)
+AIA_RUN_DEF(aia_run_lss1, 1, 0)
+AIA_RUN_DEF(aia_run_lss2, 2, 0)
+AIA_RUN_DEF(aia_run_lss3, 3, 0)
+AIA_RUN_DEF(aia_run_lss4, 4, 0)
+AIA_RUN_DEF(aia_run_any_h, 0, 1)
+AIA_RUN_DEF(aia_run_lss1_h, 1, 1)
+AIA_RUN_DEF(aia_run_lss2_h, 2, 1)
+AIA_RUN_DEF(aia_run_lss3_h, 3, 1)
+AIA_RUN_DEF(aia_run_lss4_h, 4, 1)
 
 aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
                        const aia_real *r, aia_trace *tr, aia_summary *sum)
@@ -568,15 +562,16 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
         return AIA_WARN_DIVERGED;
     }
     if (plant->kind == AIA_PLANT_LSS && plant->m.lss.substeps >= 1) {
+        const int h = opts->hunt;
         switch (plant->m.lss.n) {
-        case 1: return aia_run_lss1(ctrl, plant, opts, r, tr, sum);
-        case 2: return aia_run_lss2(ctrl, plant, opts, r, tr, sum);
-        case 3: return aia_run_lss3(ctrl, plant, opts, r, tr, sum);
-        case 4: return aia_run_lss4(ctrl, plant, opts, r, tr, sum);
+        case 1: return (h ? aia_run_lss1_h : aia_run_lss1)(ctrl, plant, opts, r, tr, sum);
+        case 2: return (h ? aia_run_lss2_h : aia_run_lss2)(ctrl, plant, opts, r, tr, sum);
+        case 3: return (h ? aia_run_lss3_h : aia_run_lss3)(ctrl, plant, opts, r, tr, sum);
+        case 4: return (h ? aia_run_lss4_h : aia_run_lss4)(ctrl, plant, opts, r, tr, sum);
         default: break;
         }
     }
-    return aia_run_any(ctrl, plant, opts, r, tr, sum);
+    return (opts->hunt ? aia_run_any_h : aia_run_any)(ctrl, plant, opts, r, tr, sum);
 }
 
 /* ================================================================= batch */
@@ -1105,6 +1100,7 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
 #define AIA_S_OUT() (lastrel = kr)
 #define AIA_S_NSAT() (nsat = nsat + 1)
 #define AIA_S_NREV() (nrev = nrev + 1)
+#define AIA_S_HUNT ((FEAT & AIA_KF_HUNT) != 0)
 #define AIA_S_RISE(b) (ev = ev | (b))
 #include "aia_sum_body.h"
 #include "aia_sum_body_undef.h"
@@ -1219,7 +1215,8 @@ AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned
  * adaptation, no safeguard, no PID, no quantiser: the PSO populations of the
  * paper) and "full" (anything) */
 #define AIA_KF_LEAN (AIA_KF_ADAPT | AIA_KF_NL)
-#define AIA_KF_FULL 0xFFu
+#define AIA_KF_LEANH (AIA_KF_LEAN | AIA_KF_HUNT)
+#define AIA_KF_FULL 0x1FFu
 
 #define AIA_KERNEL_DEF(name, N, FEAT)                                                    \
     AIA_KERNEL_ATTR static void name(const aia_blk_src *src)                             \
@@ -1230,6 +1227,8 @@ AIA_KERNEL_DEF(aia_kern_low_lean, AIA_KN_LOW, AIA_KF_LEAN)
 AIA_KERNEL_DEF(aia_kern_low_full, AIA_KN_LOW, AIA_KF_FULL)
 AIA_KERNEL_DEF(aia_kern_top_lean, AIA_KN_TOP, AIA_KF_LEAN)
 AIA_KERNEL_DEF(aia_kern_top_full, AIA_KN_TOP, AIA_KF_FULL)
+AIA_KERNEL_DEF(aia_kern_low_leanh, AIA_KN_LOW, AIA_KF_LEANH)
+AIA_KERNEL_DEF(aia_kern_top_leanh, AIA_KN_TOP, AIA_KF_LEANH)
 
 /* plant order class of an order n (0: not for the kernel) */
 static int aia_kn_class(int n)
@@ -1252,6 +1251,7 @@ static unsigned aia_lane_features(const aia_ctrl_config *c, const aia_sim_opts *
     if (c->adapt == AIA_ADAPT_NONLINEAR) f |= AIA_KF_NL;
     if (c->leakage > 0) f |= AIA_KF_LEAK;
     if (o->y_quantum > 0) f |= AIA_KF_QUANT;
+    if (o->hunt) f |= AIA_KF_HUNT;
     /* a NaN in a field the gates test: take every path (the lane's own
      * conditions then decide, as in the scalar code) */
     if (c->i_term_max != c->i_term_max || c->u_min != c->u_min || c->u_max != c->u_max ||
@@ -1273,16 +1273,20 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
 
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
 {
-    const int lean = (feat & ~AIA_KF_LEAN) == 0;
+    const int lean = (feat & ~AIA_KF_LEAN) == 0, leanh = (feat & ~AIA_KF_LEANH) == 0;
     if (cls == AIA_KN_LOW) {
         if (lean) {
             aia_kern_low_lean(src);
+        } else if (leanh) {
+            aia_kern_low_leanh(src);
         } else {
             aia_kern_low_full(src);
         }
     } else {
         if (lean) {
             aia_kern_top_lean(src);
+        } else if (leanh) {
+            aia_kern_top_leanh(src);
         } else {
             aia_kern_top_full(src);
         }

@@ -27,6 +27,8 @@
  *   AIA_S_OUT()    statement: sample k is outside the settling band
  *   AIA_S_NSAT()   statement: one more saturated sample
  *   AIA_S_NREV()   statement: one more command reversal
+ *   AIA_S_HUNT     nonzero (a compile-time constant) if the hunting figures,
+ *                  reversals and max gains are accumulated
  *   AIA_S_RISE(b)  statement: first crossing of the 10 % (b = 1) or 90 %
  *                  (b = 2) level; the time is AIA_RISE_TIME(...) with the
  *                  previous AIA_S(py), computed there (scalar) or in a scalar
@@ -94,6 +96,8 @@
         if (AIA_S_SAT) {
             AIA_S_NSAT();
         }
+    }
+    if (AIA_S_HUNT && AIA_S_LIVE) {
         /* hunting window: k >= win_start (both sides exact integers in aia_real) */
         if ((AIA_S_KR >= AIA_S_C(w0)) & (s_e > AIA_S(wmax))) {
             AIA_S(wmax) = s_e;

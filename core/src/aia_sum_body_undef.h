@@ -18,3 +18,4 @@
 #undef AIA_S_KI
 #undef AIA_S_KD
 #undef AIA_S_NREV
+#undef AIA_S_HUNT

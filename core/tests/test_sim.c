@@ -7,6 +7,7 @@
  * divergence detection, faults in the reference and the plant/sim validation.
  */
 #include <float.h>
+#include <stddef.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -666,7 +667,9 @@ static void test_hunting_hand(void)
         AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
         aia_sim_opts_default(&o, 9, cfg.dt);
         AIA_CHECK_EQ_INT(o.win_start, 0);
+        AIA_CHECK_EQ_INT(o.hunt, 0);
         o.win_start = w == 0 ? 5 : (w == 1 ? 0 : 9);
+        o.hunt = 1;
         AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
         AIA_CHECK_EQ_INT(s.n_reversals, 4);
         AIA_CHECK_NEAR(s.max_kp, 1, 0);
@@ -681,7 +684,27 @@ static void test_hunting_hand(void)
             AIA_CHECK(isnan(s.hunt_pp) && isnan(s.hunt_mean_abs_e));
         }
     }
+    /* hunt = 0 (the default): none of it, the other figures unchanged */
+    {
+        aia_summary s0;
+        pi_config(&cfg, (aia_real)0.1, 1, 0);
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+        memset(&s, 0, sizeof s); /* the padding of the float build too */
+        memset(&s0, 0, sizeof s0);
+        AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+        o.hunt = 0;
+        AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s0), AIA_OK);
+        AIA_CHECK(isnan(s0.hunt_pp) && isnan(s0.hunt_mean_abs_e) && isnan(s0.max_kp) && isnan(s0.max_ki));
+        AIA_CHECK_EQ_INT(s0.n_reversals, -1);
+        AIA_CHECK(memcmp(&s0, &s, offsetof(aia_summary, hunt_pp)) == 0);
+    }
     o.win_start = -1;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+    o.win_start = 0;
+    o.hunt = 2;
     AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
 }
 
@@ -720,6 +743,7 @@ static void test_hunting_batch(void)
         make_lss_plant(&pb[i], C2a, 0, x0);
         aia_sim_opts_default(&o[i], NBS, cfg.dt);
         o[i].win_start = (i % 4 == 3) ? NBS + 1 : 100 * (i % 4);
+        o[i].hunt = 1;
         o[i].y_quantum = (i % 2) ? (aia_real)0.01 : 0;
         ts[i].y = ys[i];
         ts[i].u = us[i];

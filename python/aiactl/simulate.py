@@ -252,14 +252,14 @@ def _init_ctrl(core: Core, dst: Any, cfg: ControllerConfig, dt: float, u0: float
 
 
 def _opts(core: Core, n: int, dt: float, sensor: Sensor, y0: float, band: float, limit: float,
-          win_start: int = 0) -> dict[str, Any]:
+          win_start: int = 0, hunt: bool = False) -> dict[str, Any]:
     if not (math.isfinite(band) and band > 0):
         raise ConfigError(f"settling band must be > 0 (a fraction such as 0.02), got {band}")
     if not limit > 0:
         raise ConfigError(f"diverge_limit must be > 0, got {limit}")
     return {"n_steps": n, "dt": dt, "y_quantum": sensor.quantum, "noise_std": sensor.noise_std,
             "noise_seed": sensor.seed, "delay_samples": sensor.delay, "diverge_limit": limit,
-            "y_initial": y0, "settle_band": band, "win_start": win_start}
+            "y_initial": y0, "settle_band": band, "win_start": win_start, "hunt": int(hunt)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -445,7 +445,8 @@ def _controller_list(controllers: Any) -> list[ControllerConfig]:
 def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t_end: float = 10.0,
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
-             precision: str = "double", label: str = "", window: float | None = None) -> Response:
+             precision: str = "double", label: str = "", window: float | None = None,
+             hunting: bool = True) -> Response:
     """Simulate one closed loop in the C core.
 
     Parameters
@@ -474,6 +475,10 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         Length (s) of the last part of the run over which the summary's hunting
         figures (``hunt_pp``, ``hunt_mean_abs_e``) are taken; default 10 % of
         t_end, the default final window of :func:`aiactl.metrics.step_metrics`.
+    hunting : bool
+        Compute the summary's hunting figures, command reversals and max gains
+        (``hunt_pp``, ``hunt_mean_abs_e``, ``n_reversals``, ``max_kp`` ...); off,
+        they are NaN (``n_reversals`` -1) and the C loop does none of that work.
 
     Returns
     -------
@@ -503,7 +508,8 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         raise _not_controller(controller, "controller")
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
-                         traces=True, labels=[label or getattr(controller, "TYPE", "run")], window=window)
+                         traces=True, labels=[label or getattr(controller, "TYPE", "run")], window=window,
+                         hunting=hunting)
     return res.response(0)
 
 
@@ -512,13 +518,16 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    substeps: int = 1, sensor: Sensor | Sequence[Sensor] | None = None,
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
-                   labels: Sequence[str] | None = None, window: float | None = None) -> BatchResult:
+                   labels: Sequence[str] | None = None, window: float | None = None,
+                   hunting: bool = False) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
     (shared by every run) or a sequence with one item per run.  Every run
     gives exactly (bit for bit) what :func:`simulate` gives it.  ``window``
-    is the hunting window of the summary (see :func:`simulate`).
+    and ``hunting`` are the summary's hunting figures (see :func:`simulate`;
+    off by default here: a batch of PSO evaluations does not need them and
+    runs faster without).
 
     The default divergence limit of each run is computed from that run's own
     reference, as :func:`simulate` does.  Before anything is allocated the
@@ -630,7 +639,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     oarr = np.frombuffer(ffi.buffer(opts_c), dtype=odt)
     for i in range(n_runs):
         for k, v in _opts(core, n_steps, dt, sensors[i], refs[i].r_initial, settle_band, limits[i],
-                          w0).items():
+                          w0, hunting).items():
             oarr[k][i] = v
 
     # traces

@@ -25,7 +25,9 @@
  *   (0 if none); NaN if the last sample is outside the band.
  * final_error: |r_{n-1} - y_{n-1}|.
  *
- * ## Hunting figures (the "last part" of the run: samples k >= win_start)
+ * ## Hunting figures (opts.hunt = 1; the "last part" of the run: samples k >= win_start)
+ * With hunt = 0 (the default: the loop does none of this work) the five
+ * figures below are NaN and n_reversals is -1.
  * hunt_pp: max_k e_k - min_k e_k over the window (peak-to-peak of the error,
  *   the amplitude of a limit cycle around a constant reference);
  * hunt_mean_abs_e: (sum_k |e_k|) / (n_steps - win_start), the sample mean;
@@ -63,6 +65,7 @@ typedef struct {
     aia_real y_initial;     /**< start value of the step, for the summary */
     aia_real settle_band;   /**< settling band as a fraction of |step|, > 0 (0.02) */
     long win_start;         /**< first sample of the hunting window, >= 0 (0 = whole run) */
+    int hunt;               /**< 1: hunting figures, reversals, max gains; 0: none (NaN, -1) */
 } aia_sim_opts;
 
 /** Caller-provided trace buffers, each NULL or of length n_steps. */
@@ -95,7 +98,7 @@ typedef struct {
 } aia_summary;
 
 /** Fill opts with n_steps samples of dt, no sensor effects, no divergence limit, 2 % band,
- *  hunting window = the whole run. */
+ *  no hunting figures (hunt = 0; window = the whole run when they are switched on). */
 aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt);
 
 /**

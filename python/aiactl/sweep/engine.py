@@ -96,7 +96,7 @@ def _table(spec: SweepSpec, runs: Sequence[Any]) -> pa.Table:
     res = simulate_batch([r.plant for r in runs], [r.controller for r in runs], [r.reference for r in runs],
                          b.t_end, b.dt, substeps=b.substeps, sensor=[r.sensor for r in runs],
                          settle_band=b.settle_band, diverge_limit=_limit(spec), precision=b.precision,
-                         labels=[f"run{r.index}" for r in runs], window=spec.window)
+                         labels=[f"run{r.index}" for r in runs], window=spec.window, hunting=True)
     s = res.summary
     horizon = float(res.t[-1])
     cols: dict[str, Any] = {
