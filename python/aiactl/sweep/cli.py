@@ -53,17 +53,16 @@ def add_cli(subparsers: Any) -> None:
         description="Run a sweep file (format in docs/sweeps.md): every run's drawn inputs come from "
         "(seed, run index) alone. Results: one row per run in Parquet, written chunk by chunk "
         "(each atomically; --resume continues an interrupted sweep), then a summary per controller "
-        "(summary.md, report.html, summary.json, figures/, worst/*.toml).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        "(summary.md, report.html, summary.json, figures/, worst/*.toml).")
     p.add_argument("file", metavar="FILE.toml", help="sweep file, e.g. experiments/sweeps/paper-spread.toml")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: run in memory, print the summary)")
-    p.add_argument("--resume", action="store_true", help="continue the sweep already in --out")
+    p.add_argument("--resume", action="store_true", help="continue the sweep already in --out (default: refuse a folder holding a sweep)")
     p.add_argument("--workers", type=int, default=None, help="parallel workers (default: every core)")
     p.add_argument("--executor", choices=("process", "thread"), default="process",
-                   help="local parallelism over chunks")
+                   help="local parallelism over chunks (default: process)")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="run the chunks on a Dask cluster: a scheduler address, or 'local' for a LocalCluster "
-                   "on 127.0.0.1")
+                   "on 127.0.0.1 (default: local processes)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures (and the re-simulated worst runs)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
