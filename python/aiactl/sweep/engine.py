@@ -25,6 +25,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from .._atomic import _Lock
 from ..controllers import AIA, NonlinearAIA
 from ..errors import ConfigError
 from ..simulate import simulate_batch
@@ -305,6 +306,21 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
     if n_workers < 1:
         raise ConfigError(f"workers must be >= 1, got {workers!r}")
     outp = Path(out) if out is not None else None
+    lock = None
+    if outp is not None:
+        # one writer per folder (the shared lock of the output folders; a killed run's lock is free)
+        outp.parent.mkdir(parents=True, exist_ok=True)
+        lock = _Lock(outp.parent / f".{outp.name}.lock", "--out")
+        lock.acquire()
+    try:
+        return _run(spec, outp, n_workers, dask, resume, executor, progress, dask_processes)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run(spec: SweepSpec, outp: Path | None, n_workers: int, dask: str | None, resume: bool, executor: str,
+         progress: Progress | None, dask_processes: bool) -> pa.Table:
     pending = _prepare(spec, outp, resume) if outp is not None else list(range(spec.n_chunks))
     done = spec.n_runs - sum(len(spec.chunk_range(k)) for k in pending)
     tables: dict[int, bytes] = {}
