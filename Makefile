@@ -5,6 +5,7 @@
 #   make fuzz        libFuzzer on every target of fuzz/ for FUZZ_SECONDS each (installs
 #                    clang from Debian's packages when missing); findings in build/fuzz/
 #   make bench       the benchmarks (tables printed, JSON in build/bench/)
+#   make docs        the documentation site -> build/docs/html (warnings are errors)
 #   make lock        regenerate requirements/lock.txt from pyproject.toml (uv pip compile)
 #   make test-latest the Python tests against the newest releases pyproject.toml allows;
 #                    reports drift from the lock, never fails (build/latest/drift.txt)
@@ -20,7 +21,7 @@ OUT    ?= results
 LOCK    = requirements/lock.txt
 UV_VERSION = 0.13.15
 
-.PHONY: all setup reproduce test test-c test-asan test-py test-latest bench lock clean fuzz fuzz-clang
+.PHONY: all setup reproduce test test-c test-asan test-py test-latest bench docs lock clean fuzz fuzz-clang
 
 all: test
 
@@ -126,5 +127,11 @@ bench: setup build/double/CMakeCache.txt
 	$(CMAKE) --build build/double
 	$(PY) bench/run_all.py
 
+# The site: user guide (docs/*.md), gallery (examples/python, run), API reference (docstrings),
+# CLI reference (argparse).  Everything it needs is in the lock (the docs extra): setup installs it.
+docs: setup
+	$(PY) -m sphinx -b html -W --keep-going -n -q docs build/docs/html
+	@echo "site: build/docs/html/index.html"
+
 clean:
-	rm -rf build $(OUT) .venv-latest
+	rm -rf build $(OUT) .venv-latest docs/api docs/cli.rst docs/auto_examples

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, Mapping
 
 from ._core import Core, check, load
+from ._docfields import document
 from .errors import ConfigError
 
 __all__ = [
@@ -67,6 +68,63 @@ def _choice(name: str, v: Any, key: str) -> str:
     return v
 
 
+#: The documentation of every controller field, once.  The ``Parameters`` section of each
+#: configuration class (what ``help(PI)`` and the API reference show) is generated from it
+#: by ``_document``, with the type, the choices and the default taken from the class.
+#: Units: "error units" are those of r and y (mm for the IPA), "command units" those of u
+#: (% valve duty on hardware).
+_FIELD_DOCS: dict[str, str] = {
+    "kp": "Proportional gain, command units per error unit (the initial value for adaptive "
+          "controllers).",
+    "ki": "Integral gain, command units per error unit per second (the initial value for "
+          "adaptive controllers).",
+    "kd": "Derivative gain, command units per error unit times seconds (the initial value for "
+          "adaptive controllers); used by the PID structure only.",
+    "u_min": "Lower output limit, command units; ``-inf`` = none.",
+    "u_max": "Upper output limit, command units; ``inf`` = none.",
+    "antiwindup": "What the integrator does while the output is limited: ``'none'``, "
+                  "``'conditional'`` (integration held while saturated and the error drives further "
+                  "into the limit) or ``'backcalc'`` (back-calculation with ``aw_tt``).",
+    "aw_tt": "Back-calculation tracking time constant, s (0 = one control step).",
+    "slew_rate": "Maximum ``|du/dt|``, command units per second; ``inf`` = none.",
+    "i_term_max": "Bound on ``|Ki * integral|``, command units; ``inf`` = none.",
+    "fault_policy": "On a non-finite r or y: ``'hold'`` the last output, or output ``u_safe`` "
+                    "(``'safe'``).  The state is never updated with a non-finite value.",
+    "u_safe": "Output on a fault with ``fault_policy = 'safe'``, command units; must lie within "
+              "[u_min, u_max].",
+    "u_initial": "Output assumed before the first sample (for the slew limit and ``'hold'``), "
+                 "command units.",
+    "derivative": "Derivative of the measurement (``'measurement'``: -dy/dt, no kick on reference "
+                  "steps) or of the error (``'error'``).",
+    "d_filter_tau": "Time constant of the first-order derivative filter, s (0 = none).",
+    "d_filter_n": "Alternative filter setting N: tau = kd / (kp N) (0 = unused; not with "
+                  "``d_filter_tau``).",
+    "structure": "``'pi'`` adapts Kp and Ki; ``'pid'`` adds the derivative term and adapts Kd too.",
+    "reading": "The signals y_p, y_i of the laws dK/dt = eta e y (Eq. 19): ``'branch'`` (the "
+               "paper's text: y_p = Kp e, y_i = Ki int e) or ``'signal'`` (the "
+               "adaptive-interaction framework: y_p = e, y_i = int e).",
+    "kp_min": "Lower bound of the adapted Kp (projection); ``-inf`` = none.",
+    "kp_max": "Upper bound of the adapted Kp (projection); ``inf`` = none.",
+    "ki_min": "Lower bound of the adapted Ki; ``-inf`` = none.",
+    "ki_max": "Upper bound of the adapted Ki; ``inf`` = none.",
+    "kd_min": "Lower bound of the adapted Kd; ``-inf`` = none.",
+    "kd_max": "Upper bound of the adapted Kd; ``inf`` = none.",
+    "leakage": "Sigma-leakage lambda, 1/s: dK/dt -= lambda (K - K0) pulls each gain back towards "
+               "its initial value (0 = off).",
+    "adapt_deadzone": "No adaptation while ``|e|`` <= this, error units (0 = off).",
+    "eta": "Adaptation gain eta >= 0 (fixed), per (error unit)^2 per second with "
+           "``reading='branch'``.",
+    "k_n": "Rate of variation of eta(e) = cosh(k_n ebar), per error unit.",
+    "e_max": "Range of variation of eta(e): ebar is e clipped at +-e_max, error units (> 0).",
+    "clip": "``'emax'`` (ebar = e clipped at +-e_max: continuous) or ``'sqrt_emax'`` (the paper "
+            "as printed: sign(e) sqrt(e_max) outside the range, which makes eta jump at e_max).",
+}
+
+
+#: The decorator that writes the generated ``Parameters`` section (see :mod:`aiactl._docfields`).
+_document = document(_FIELD_DOCS, _ENUMS)
+
+
 @dataclass(frozen=True, kw_only=True)
 class _Base:
     """Fields shared by every controller (gains and output-side safeguards)."""
@@ -74,27 +132,16 @@ class _Base:
     TYPE: ClassVar[str] = ""
 
     kp: float = 27.0
-    """Proportional gain (initial value for adaptive controllers)."""
     ki: float = 3.5
-    """Integral gain, per second (initial value for adaptive controllers)."""
     u_min: float = -inf
-    """Lower output limit; -inf = none."""
     u_max: float = inf
-    """Upper output limit; +inf = none."""
     antiwindup: str = "conditional"
-    """'none', 'conditional' (conditional integration) or 'backcalc' (back-calculation)."""
     aw_tt: float = 0.0
-    """Back-calculation tracking time constant, s (0 = one control step)."""
     slew_rate: float = inf
-    """Maximum |du/dt| in output units per second; +inf = none."""
     i_term_max: float = inf
-    """Bound on |Ki * integral| in output units; +inf = none."""
     fault_policy: str = "hold"
-    """On a non-finite r or y: 'hold' the last output or output 'safe' (u_safe)."""
     u_safe: float = 0.0
-    """Output on a fault with fault_policy = 'safe'."""
     u_initial: float = 0.0
-    """Output assumed before the first sample (slew limit, hold)."""
 
     def __post_init__(self) -> None:
         self._validate()
@@ -129,7 +176,28 @@ class _Base:
         return False
 
     def replace(self, **changes: Any) -> "ControllerConfig":
-        """A copy with fields replaced (validated)."""
+        """A copy with fields replaced (validated).
+
+        Parameters
+        ----------
+        **changes
+            Field names and their new values.
+
+        Returns
+        -------
+        PI | PID | AIA | NonlinearAIA
+            A new configuration of the same type.
+
+        Raises
+        ------
+        ConfigError
+            If a new value is invalid; TypeError for an unknown field.
+
+        Examples
+        --------
+        >>> PI(kp=27, ki=3.5).replace(u_min=-100, u_max=100).u_max
+        100.0
+        """
         return dataclasses.replace(self, **changes)
 
     def to_toml_table(self) -> dict[str, Any]:
@@ -159,7 +227,25 @@ class _Base:
         c.u_initial = self.u_initial
 
     def c_config(self, dt: float, core: Core | None = None) -> Any:
-        """A validated ``aia_ctrl_config *`` for the C core at sample period dt."""
+        """A validated ``aia_ctrl_config *`` (cffi) for the C core.
+
+        Parameters
+        ----------
+        dt : float
+            Sample period, s.
+        core : Core, optional
+            Loaded C core (default: the double build).
+
+        Returns
+        -------
+        cffi pointer
+            ``aia_ctrl_config *``, validated by ``aia_ctrl_config_validate``.
+
+        Raises
+        ------
+        ConfigError
+            If the C core rejects the configuration at this dt.
+        """
         core = core or load()
         cfg = core.ffi.new("aia_ctrl_config *")
         core.lib.aia_ctrl_config_default(cfg)
@@ -170,14 +256,26 @@ class _Base:
         return cfg
 
 
+@_document
 @dataclass(frozen=True, kw_only=True)
 class PI(_Base):
     """PI controller u = Kp e + Ki int e dt, e = r - y.
+
+    A frozen configuration: every field is validated on construction, and
+    :meth:`replace` gives a modified copy.  Run it with :func:`aiactl.simulate`
+    or step it yourself with :class:`Controller`.
+
+    Raises
+    ------
+    ConfigError
+        If a field is out of range (the message names it).
 
     Examples
     --------
     >>> PI(kp=27, ki=3.5).kp
     27.0
+    >>> PI(kp=27, ki=3.5, u_min=-100, u_max=100).to_toml_table()["u_max"]
+    100.0
     """
 
     TYPE: ClassVar[str] = "pi"
@@ -186,13 +284,9 @@ class PI(_Base):
 @dataclass(frozen=True, kw_only=True)
 class _DerivMixin(_Base):
     kd: float = 0.0
-    """Derivative gain, s (initial value for adaptive controllers)."""
     derivative: str = "measurement"
-    """'measurement' (derivative of -y: no kick) or 'error'."""
     d_filter_tau: float = 0.0
-    """First-order derivative filter time constant, s (0 = none)."""
     d_filter_n: float = 0.0
-    """Alternative filter setting: tau = kd / (kp N) (0 = unused)."""
 
     def _validate(self) -> None:
         super()._validate()
@@ -214,24 +308,40 @@ class _DerivMixin(_Base):
             c.d_filter_n = self.d_filter_n
 
 
+@_document
 @dataclass(frozen=True, kw_only=True)
 class PID(_DerivMixin):
-    """PID controller with derivative on measurement (default) or error and a first-order filter."""
+    """PID controller with derivative on measurement (default) or error and a first-order filter.
+
+    u = Kp e + Ki int e dt + Kd d, d = -dy/dt (``derivative='measurement'``: no
+    kick on a reference step) or de/dt, filtered by 1 / (tau s + 1).
+
+    Raises
+    ------
+    ConfigError
+        If a field is out of range (the message names it).
+
+    Examples
+    --------
+    >>> from aiactl import ipa_paper, simulate
+    >>> pid = PID(kp=27, ki=3.5, kd=0.01, d_filter_tau=0.001)
+    >>> resp = simulate(ipa_paper(), pid, 100.0, t_end=5.0, dt=1e-3)
+    >>> bool(resp.metrics().overshoot < 10)
+    True
+    """
 
     TYPE: ClassVar[str] = "pid"
 
     @property
     def is_pid(self) -> bool:
+        """True: a PID always has the derivative term."""
         return True
 
 
 @dataclass(frozen=True, kw_only=True)
 class _Adaptive(_DerivMixin):
     structure: str = "pi"
-    """'pi' (adapt Kp, Ki) or 'pid' (also Kd)."""
     reading: str = "branch"
-    """y_p, y_i of dK/dt = eta e y: 'branch' (paper's text: y_p = Kp e, y_i = Ki int e)
-    or 'signal' (adaptive-interaction framework: y_p = e, y_i = int e)."""
     kp_min: float = -inf
     kp_max: float = inf
     ki_min: float = -inf
@@ -239,12 +349,11 @@ class _Adaptive(_DerivMixin):
     kd_min: float = -inf
     kd_max: float = inf
     leakage: float = 0.0
-    """Sigma-leakage lambda, 1/s: dK/dt -= lambda (K - K0)."""
     adapt_deadzone: float = 0.0
-    """No gradient step while |e| <= this."""
 
     @property
     def is_pid(self) -> bool:
+        """True for ``structure = 'pid'``."""
         return self.structure == "pid"
 
     def _validate(self) -> None:
@@ -272,13 +381,31 @@ class _Adaptive(_DerivMixin):
         c.adapt_deadzone = self.adapt_deadzone
 
 
+@_document
 @dataclass(frozen=True, kw_only=True)
 class AIA(_Adaptive):
-    """Adaptive-interaction PI/PID with fixed eta: dKp/dt = eta e y_p, dKi/dt = eta e y_i (Eq. 19)."""
+    """Adaptive-interaction PI/PID with fixed eta: dKp/dt = eta e y_p, dKi/dt = eta e y_i (Eq. 19).
+
+    The gains start at ``kp``, ``ki`` (``kd``) and follow the gradient laws;
+    with e = r - y and eta > 0 they descend e^2.  Without gain bounds or
+    output limits (the defaults, the paper's setting) the gains can grow
+    without bound: see the safeguard fields.
+
+    Raises
+    ------
+    ConfigError
+        If a field is out of range (the message names it).
+
+    Examples
+    --------
+    >>> from aiactl import ipa_paper, simulate
+    >>> resp = simulate(ipa_paper(), AIA(eta=0.1), 100.0, t_end=2.0, dt=1e-4)
+    >>> bool(resp.kp[-1] > resp.kp[0])      # Kp adapted upwards from 27
+    True
+    """
 
     TYPE: ClassVar[str] = "aia"
     eta: float = 0.01
-    """Adaptation gain, >= 0."""
 
     def _validate(self) -> None:
         super()._validate()
@@ -290,21 +417,30 @@ class AIA(_Adaptive):
         c.eta = self.eta
 
 
+@_document
 @dataclass(frozen=True, kw_only=True)
 class NonlinearAIA(_Adaptive):
     """AIA PI/PID with eta(e) = cosh(k_n ebar), ebar = e clipped at +-e_max (Eq. 20).
 
     ``clip = 'sqrt_emax'`` uses the paper's printed rule ebar = sign(e) sqrt(e_max)
-    outside the range, which makes eta jump at |e| = e_max.  eta(0) = 1.
+    outside the range, which makes eta jump at ``|e| = e_max``.  eta(0) = 1.
+
+    Raises
+    ------
+    ConfigError
+        If a field is out of range (the message names it).
+
+    Examples
+    --------
+    >>> ctl = NonlinearAIA(kp=27, ki=3.5, k_n=0.02, e_max=50)
+    >>> ctl.eta_of([0.0, 50.0, 100.0]).round(4)     # cosh(0.02 * min(|e|, 50))
+    array([1.    , 1.5431, 1.5431])
     """
 
     TYPE: ClassVar[str] = "nonlinear_aia"
     k_n: float = 0.05
-    """Rate of variation of eta(e), 1/(error unit)."""
     e_max: float = 10.0
-    """Range of variation of eta(e), error units (> 0)."""
     clip: str = "emax"
-    """'emax' (continuous) or 'sqrt_emax' (the paper as printed)."""
 
     def _validate(self) -> None:
         super()._validate()
@@ -320,7 +456,18 @@ class NonlinearAIA(_Adaptive):
         c.clip_rule = _ENUMS["clip"][self.clip]
 
     def eta_of(self, e: Any) -> Any:
-        """eta(e) for an array of errors (same cosh as the C core)."""
+        """eta(e) for an array of errors, computed by the C core's cosh.
+
+        Parameters
+        ----------
+        e : array_like
+            Errors r - y, error units.
+
+        Returns
+        -------
+        ndarray
+            eta for each error (same shape).
+        """
         import numpy as np
         core = load()
         e = np.asarray(e, dtype=float)
@@ -335,10 +482,27 @@ CONTROLLER_TYPES: dict[str, type] = {"pi": PI, "pid": PID, "aia": AIA, "nonlinea
 def controller_from_toml(table: Mapping[str, Any], source: str = "[controller]") -> ControllerConfig:
     """Build a controller from a ``[controller]`` table with a ``type`` key.
 
+    Parameters
+    ----------
+    table : Mapping
+        ``type`` (``"pi"``, ``"pid"``, ``"aia"`` or ``"nonlinear_aia"``) and any
+        fields of that class; an optional ``label`` is ignored.
+    source : str
+        Where the table came from, for error messages (file and table name).
+
+    Returns
+    -------
+    PI | PID | AIA | NonlinearAIA
+
     Raises
     ------
     ConfigError
         Naming the table and the key that is missing, unknown or invalid.
+
+    Examples
+    --------
+    >>> controller_from_toml({"type": "nonlinear_aia", "k_n": 0.02, "e_max": 50}).e_max
+    50.0
     """
     if not isinstance(table, Mapping):
         raise ConfigError("the controller must be a table", source)
@@ -387,7 +551,18 @@ class Controller:
         self._u = self._core.ffi.new(f"{self._core.real} *")
 
     def step(self, r: float, y: float) -> float:
-        """One sample: reference r, measurement y -> control output u."""
+        """One sample: reference r, measurement y -> control output u.
+
+        Parameters
+        ----------
+        r, y : float
+            Reference and measurement at this sample, error units.
+
+        Returns
+        -------
+        float
+            The control output u, command units (held until the next step).
+        """
         check(self._core, self._core.lib.aia_ctrl_step(self._c, r, y, self._u), "aia_ctrl_step")
         return float(self._u[0])
 
@@ -396,15 +571,33 @@ class Controller:
         check(self._core, self._core.lib.aia_ctrl_reset(self._c), "aia_ctrl_reset")
 
     def set_gains(self, kp: float, ki: float, kd: float = 0.0) -> None:
-        """Set the current gains (bumpless: the integral term is preserved)."""
+        """Set the current gains (bumpless: the integral term is preserved).
+
+        Parameters
+        ----------
+        kp, ki, kd : float
+            New gains (same units as the configuration's).
+        """
         check(self._core, self._core.lib.aia_ctrl_set_gains(self._c, kp, ki, kd), "aia_ctrl_set_gains")
 
     def set_integral_term(self, i_term: float) -> None:
-        """Set the integral state so that Ki * integral = i_term."""
+        """Set the integral state so that Ki * integral = i_term.
+
+        Parameters
+        ----------
+        i_term : float
+            Integral term, command units (e.g. the command that holds the plant).
+        """
         check(self._core, self._core.lib.aia_ctrl_set_integral_term(self._c, i_term), "aia_ctrl_set_integral_term")
 
     def set_last_output(self, u: float) -> None:
-        """Set the output assumed before the next sample."""
+        """Set the output assumed before the next sample.
+
+        Parameters
+        ----------
+        u : float
+            Output, command units (used by the slew limit and ``fault_policy='hold'``).
+        """
         check(self._core, self._core.lib.aia_ctrl_set_last_output(self._c, u), "aia_ctrl_set_last_output")
 
     @property

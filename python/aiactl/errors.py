@@ -23,6 +23,17 @@ class ConfigError(AiactlError, ValueError):
         What is wrong and what would be accepted.
     source : str, optional
         File (and line) or field the message is about; prefixed to the message.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> try:
+    ...     PI(kp=float("nan"))
+    ... except ConfigError as exc:
+    ...     print(exc)
+    kp must not be NaN
+    >>> print(ConfigError("no [plant] table", "rig.toml"))
+    rig.toml: no [plant] table
     """
 
     def __init__(self, message: str, source: str | None = None) -> None:
@@ -31,4 +42,10 @@ class ConfigError(AiactlError, ValueError):
 
 
 class CoreError(AiactlError, RuntimeError):
-    """The C core refused a call (its status message is included)."""
+    """The C core refused a call (its status message is included).
+
+    Examples
+    --------
+    >>> issubclass(CoreError, RuntimeError)
+    True
+    """

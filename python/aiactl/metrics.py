@@ -141,6 +141,16 @@ class StepMetrics:
     unequal (as ``nan != nan``); compare fields with
     ``numpy.testing.assert_allclose`` or ``math.isnan`` instead. The hash
     ignores ``reasons``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 5.0, 501)
+    >>> m = step_metrics(t, 1.0 - np.exp(-t), r_initial=0.0, r_final=1.0)
+    >>> round(m.rise_time, 3), round(m.settling_time, 3), m.overshoot   # ln 9, ln 50
+    (2.197, 3.912, 0.0)
+    >>> m.reasons["time_saturated"]
+    'no control signal u was given'
     """
 
     overshoot: float

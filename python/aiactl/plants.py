@@ -56,6 +56,19 @@ class StateSpace:
         n x n, n, n and scalar; finite.
     name, input_unit, output_unit : str
         Labels used in reports and plots.
+    source : str, optional
+        Where the model came from (a file and table), named in error messages.
+
+    Raises
+    ------
+    ConfigError
+        For non-numeric or non-finite matrices or mismatched shapes.
+
+    Examples
+    --------
+    >>> G = StateSpace(A=[[-1.0]], B=[1.0], C=[2.0])
+    >>> G.dc_gain(), G.order
+    (2.0, 1)
     """
 
     A: tuple[tuple[float, ...], ...]
@@ -115,6 +128,13 @@ class StateSpace:
 
     def discretize(self, dt: float, substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """Exact ZOH discretisation at h = dt / substeps.
+
+        Parameters
+        ----------
+        dt : float
+            Control period, s.
+        substeps : int
+            Plant sub-steps per control period.
 
         Returns
         -------
@@ -182,6 +202,14 @@ class TransferFunction:
         (deg num <= deg den).
     name, input_unit, output_unit : str
         Labels used in reports and plots.
+    source : str, optional
+        Where the model came from (a file and table), named in error messages.
+
+    Raises
+    ------
+    ConfigError
+        For non-finite coefficients, a zero leading denominator coefficient, a
+        zero numerator or an improper function.
 
     Examples
     --------
@@ -265,7 +293,20 @@ class TransferFunction:
         return np.roots(self.num)
 
     def discretize(self, dt: float, substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """Exact ZOH discretisation of the state-space realisation (see StateSpace.discretize)."""
+        """Exact ZOH discretisation of the state-space realisation at h = dt / substeps.
+
+        Parameters
+        ----------
+        dt : float
+            Control period, s.
+        substeps : int
+            Plant sub-steps per control period.
+
+        Returns
+        -------
+        Ad, Bd, C, D
+            x[j+1] = Ad x[j] + Bd u, y = C x + D u (see :meth:`StateSpace.discretize`).
+        """
         return self.as_state_space().discretize(dt, substeps)
 
     def __str__(self) -> str:
@@ -323,6 +364,16 @@ def ipa_paper() -> TransferFunction:
     fit).  Input: valve command (the paper's units, here "command"); output:
     cylinder position in mm.  DC gain 3.215 mm per command unit; poles
     -5.384, -0.2465, -0.1623; zeros -10.35, -0.2125.
+
+    Returns
+    -------
+    TransferFunction
+
+    Examples
+    --------
+    >>> G = ipa_paper()
+    >>> round(G.dc_gain(), 3), G.order
+    (3.215, 3)
     """
     return TransferFunction(
         (0.3149, 3.325, 0.6925), (1.0, 5.793, 2.241, 0.2154),
@@ -346,6 +397,27 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
                            (the paper's identification run on a plant of ours; see aiactl.ident.pipeline)
 
     Optional: name, input_unit, output_unit.
+
+    Parameters
+    ----------
+    table : Mapping
+        The ``[plant]`` table, as read from TOML.
+    source : str
+        Where the table came from, named in error messages.
+
+    Returns
+    -------
+    TransferFunction | StateSpace | PneumaticPlant
+
+    Raises
+    ------
+    ConfigError
+        Naming the table and the key that is missing, unknown or invalid.
+
+    Examples
+    --------
+    >>> plant_from_toml({"kind": "tf", "num": [2.0], "den": [0.5, 1.0]}).dc_gain()
+    2.0
     """
     if not isinstance(table, Mapping):
         raise ConfigError("the plant must be a table ([plant])", source)
@@ -389,7 +461,31 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
 
 
 def load_plant(spec: str | Path) -> Any:
-    """Plant from a preset name (``ipa-paper``, ``pneumatic``, ``pneumatic:light``) or a TOML file."""
+    """Plant from a preset name (``ipa-paper``, ``pneumatic``, ``pneumatic:light``) or a TOML file.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A preset name, or a TOML file with a ``[plant]`` table (see
+        :func:`plant_from_toml`).
+
+    Returns
+    -------
+    TransferFunction | StateSpace | PneumaticPlant
+
+    Raises
+    ------
+    ConfigError
+        For an unknown preset, a file without ``[plant]`` or a bad table.
+
+    Examples
+    --------
+    >>> load_plant("ipa-paper").name
+    'ipa-paper'
+    >>> _ = open("my_rig.toml", "w").write('[plant]\\nkind = "tf"\\nnum = [2.0]\\nden = [0.5, 1.5, 1.0]\\n')
+    >>> load_plant("my_rig.toml").poles()
+    array([-2., -1.])
+    """
     text = str(spec)
     if text in PRESETS:
         return PRESETS[text]()

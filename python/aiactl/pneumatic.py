@@ -23,7 +23,7 @@ from ._core import Core, check
 from .errors import ConfigError
 from .pneumatic_params import C_FIELDS, SENSOR_Y_QUANTUM_MM, PneumaticParams, preset
 
-__all__ = ["PneumaticPlant", "pneumatic_plant", "pneumatic_plant_from_toml"]
+__all__ = ["PneumaticPlant", "PneumaticParams", "pneumatic_plant", "pneumatic_plant_from_toml"]
 
 
 @dataclass(frozen=True)
@@ -33,9 +33,19 @@ class PneumaticPlant:
     Parameters
     ----------
     params : PneumaticParams
-        Model parameters (SI units); see ``docs/pneumatic-model.md``.
+        Model parameters (SI units); see :doc:`/pneumatic-model`.
     name : str
         Label used in reports.
+    input_unit, output_unit : str
+        Units of u (% PWM duty) and y (mm), for reports and plots.
+
+    Examples
+    --------
+    >>> from aiactl import PI, simulate
+    >>> plant = PneumaticPlant(PneumaticParams(), name="my cylinder")
+    >>> resp = simulate(plant, PI(kp=27, ki=3.5, u_min=-100, u_max=100), 20.0, t_end=3.0, dt=0.01)
+    >>> bool(abs(resp.y[-1] - 20.0) < 1.0)
+    True
     """
 
     params: PneumaticParams = field(default_factory=PneumaticParams)
@@ -50,7 +60,31 @@ class PneumaticPlant:
         return Sensor(quantum=SENSOR_Y_QUANTUM_MM)
 
     def c_plant(self, core: Core, dt: float, substeps: int, y0: float) -> tuple[Any, float]:
-        """An initialised ``aia_plant *`` resting at position y0 (mm), and its holding command (0)."""
+        """An initialised ``aia_plant *`` resting at position y0, and its holding command (0).
+
+        Used by the simulator; you do not need to call it.
+
+        Parameters
+        ----------
+        core : Core
+            Loaded C core.
+        dt : float
+            Control period, s.
+        substeps : int
+            Unused: the model integrates internally (RK4 at its own step).
+        y0 : float
+            Initial position, mm (within the stroke).
+
+        Returns
+        -------
+        tuple
+            (``aia_plant *``, 0.0).
+
+        Raises
+        ------
+        ConfigError
+            If y0 is outside the stroke or a parameter is out of range.
+        """
         ffi, lib = core.ffi, core.lib
         prm = ffi.new("aia_pneu_params *")
         for name in C_FIELDS:
@@ -77,18 +111,57 @@ class PneumaticPlant:
         return {"kind": "pneumatic", "name": self.name, "params": self.params.to_toml_table()}
 
     def describe(self) -> str:
+        """One line of text for reports: bore, rod, stroke, mass, PWM period."""
         p = self.params
         return (f"pneumatic IPA model: bore {p.bore * 1e3:g} mm, rod {p.rod * 1e3:g} mm, stroke "
                 f"{p.stroke * 1e3:g} mm, mass {p.mass:g} kg, PWM {p.t_pwm * 1e3:g} ms")
 
 
 def pneumatic_plant(name: str = "default") -> PneumaticPlant:
-    """A preset pneumatic plant: "default", "light" or "heavy"."""
+    """A preset pneumatic plant: "default", "light" or "heavy".
+
+    Parameters
+    ----------
+    name : {"default", "light", "heavy"}
+        The preset (see :doc:`/pneumatic-model`).
+
+    Returns
+    -------
+    PneumaticPlant
+
+    Examples
+    --------
+    >>> pneumatic_plant("light").name
+    'pneumatic:light'
+    """
     return PneumaticPlant(preset(name), name="pneumatic" if name == "default" else f"pneumatic:{name}")
 
 
 def pneumatic_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> PneumaticPlant:
-    """``[plant] kind = "pneumatic"`` with optional ``preset`` and a ``[plant.params]`` table of overrides."""
+    """``[plant] kind = "pneumatic"`` with optional ``preset`` and a ``[plant.params]`` table of overrides.
+
+    Parameters
+    ----------
+    table : Mapping
+        The ``[plant]`` table: ``kind``, optional ``name``, ``preset`` and ``params``.
+    source : str
+        Where the table came from, named in error messages.
+
+    Returns
+    -------
+    PneumaticPlant
+
+    Raises
+    ------
+    ConfigError
+        For an unknown key or a parameter out of range (named).
+
+    Examples
+    --------
+    >>> p = pneumatic_plant_from_toml({"kind": "pneumatic", "preset": "heavy", "params": {"mass": 3.0}})
+    >>> p.params.mass
+    3.0
+    """
     extra = set(table) - {"kind", "name", "preset", "params", "input_unit", "output_unit"}
     if extra:
         raise ConfigError(f"unknown key(s) {sorted(extra)} for kind = 'pneumatic'; accepted: preset, params, name", source)

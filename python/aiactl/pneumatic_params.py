@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from ._docfields import document
 from .errors import ConfigError
 
 __all__ = [
@@ -94,6 +95,8 @@ T_REF = 293.15        #: K, ISO 8778 reference temperature, AIA_PNEU_T_REF
 RHO_REF = 1.185       #: kg/m^3, ISO 8778 reference density, AIA_PNEU_RHO_REF
 
 
+@document({k: (v.partition("; ")[2][:1].upper() + v.partition("; ")[2][1:] + ", " + v.partition("; ")[0] + ".")
+           .replace(", -.", ".") for k, v in FIELD_DOCS.items()})
 @dataclass(frozen=True)
 class PneumaticParams:
     """Parameters of the pneumatic actuator model; defaults = the "default" preset.
@@ -101,6 +104,12 @@ class PneumaticParams:
     Construct with keywords (``PneumaticParams(mass=1.0)``), from a preset
     (:func:`preset`) or from TOML (:meth:`from_toml`).  Invalid values raise
     :class:`aiactl.errors.ConfigError` naming the field.
+
+    Examples
+    --------
+    >>> p = PneumaticParams(mass=1.0)
+    >>> round(p.piston_area * 1e6, 2)      # mm^2, 20 mm bore
+    314.16
     """
 
     p_supply: float = 701325.0
@@ -193,7 +202,17 @@ class PneumaticParams:
         return math.pi * self.rod**2 / 4
 
     def balance_pressure(self, x: float = 0.0) -> float:
-        """Chamber-2 pressure (Pa abs) balancing the forces at position x, no friction."""
+        """Chamber-2 pressure (Pa abs) balancing the forces at position x, no friction.
+
+        Parameters
+        ----------
+        x : float
+            Piston position, m.
+
+        Returns
+        -------
+        float
+        """
         a_p, a_r = self.piston_area, self.rod_area
         return (self.p_chamber1 * (a_p - a_r) + self.p_atm * a_r + self.f_load + self.k_load * x) / a_p
 
@@ -204,7 +223,17 @@ class PneumaticParams:
 
     # ------------------------------------------------------------ copies and TOML
     def replace(self, **changes: float) -> "PneumaticParams":
-        """A copy with some fields changed (validated)."""
+        """A copy with some fields changed (validated).
+
+        Parameters
+        ----------
+        **changes : float
+            Field names (:data:`C_FIELDS`) and new values.
+
+        Returns
+        -------
+        PneumaticParams
+        """
         bad = sorted(set(changes) - set(C_FIELDS))
         if bad:
             raise ConfigError(f"unknown field(s) {bad}; accepted: {list(C_FIELDS)}", "PneumaticParams")
@@ -223,6 +252,17 @@ class PneumaticParams:
         """Parameters from a TOML table: optional ``preset`` base, then field overrides.
 
         Unknown keys, non-numbers and out-of-range values raise ConfigError naming them.
+
+        Parameters
+        ----------
+        table : Mapping
+            ``preset`` (optional: "default", "light", "heavy") and field overrides.
+        source : str
+            Where the table came from, named in error messages.
+
+        Returns
+        -------
+        PneumaticParams
         """
         if not isinstance(table, Mapping):
             raise ConfigError("the pneumatic parameters must be a table", source)

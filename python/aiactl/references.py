@@ -34,9 +34,68 @@ def _f(name: str, v: Any) -> float:
     return x
 
 
+class _ReferenceInterface:
+    """What every reference provides to the simulator and the step metrics (documented once)."""
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        """The reference on a time grid.
+
+        Parameters
+        ----------
+        t : ndarray
+            Sample instants, s.
+
+        Returns
+        -------
+        ndarray
+            r(t_k), same shape as `t`.
+        """
+        raise NotImplementedError
+
+    @property
+    def r_initial(self) -> float:
+        """Value before the reference starts moving (the plant starts at rest there)."""
+        raise NotImplementedError
+
+    @property
+    def r_final(self) -> float:
+        """Final value (NaN for a reference without one, such as a sine)."""
+        raise NotImplementedError
+
+    @property
+    def is_step(self) -> bool:
+        """True if the step metrics apply (one step from r_initial to r_final)."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """One line of text for reports."""
+        raise NotImplementedError
+
+
 @dataclass(frozen=True)
-class Step:
-    """Step from `initial` to `final` at `t_step` (s); the plant starts at rest at `initial`."""
+class Step(_ReferenceInterface):
+    """Step from `initial` to `final` at `t_step` (s); the plant starts at rest at `initial`.
+
+    Parameters
+    ----------
+    final : float
+        Value after the step, error units (mm for the IPA).
+    initial : float
+        Value before the step; a non-zero value starts the plant at rest there.
+    t_step : float
+        Instant of the step, s (>= 0).
+
+    Raises
+    ------
+    ConfigError
+        For non-finite values, ``t_step < 0`` or ``final == initial``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Step(final=150.0, initial=50.0, t_step=1.0).values(np.array([0.0, 1.0, 2.0]))
+    array([ 50., 150., 150.])
+    """
 
     final: float = 100.0
     initial: float = 0.0
@@ -53,7 +112,6 @@ class Step:
             raise ConfigError("a step needs final != initial")
 
     def values(self, t: np.ndarray) -> np.ndarray:
-        """Reference on the grid t."""
         return np.where(t >= self.t_step - 1e-12, self.final, self.initial)
 
     @property
@@ -73,8 +131,29 @@ class Step:
 
 
 @dataclass(frozen=True)
-class MultiStep:
-    """Piecewise-constant reference: `values[i]` from `times[i]` on, `initial` before `times[0]`."""
+class MultiStep(_ReferenceInterface):
+    """Piecewise-constant reference: `values_[i]` from `times[i]` on, `initial` before `times[0]`.
+
+    Parameters
+    ----------
+    times : sequence of float
+        Switching instants, s: >= 0 and increasing.
+    values_ : sequence of float
+        Value from each instant on (as many as `times`); ``values`` in TOML.
+    initial : float
+        Value before ``times[0]``.
+
+    Raises
+    ------
+    ConfigError
+        For mismatched lengths, non-increasing times or non-finite values.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> MultiStep(times=(0.0, 2.0), values_=(50.0, 100.0)).values(np.array([1.0, 3.0]))
+    array([ 50., 100.])
+    """
 
     times: tuple[float, ...]
     values_: tuple[float, ...]
@@ -113,8 +192,26 @@ class MultiStep:
 
 
 @dataclass(frozen=True)
-class Ramp:
-    """Ramp of `slope` per second from `initial` starting at `t_start`, held at `final` if given."""
+class Ramp(_ReferenceInterface):
+    """Ramp of `slope` per second from `initial` starting at `t_start`, held at `final` if given.
+
+    Parameters
+    ----------
+    slope : float
+        Rate, error units per second.
+    initial : float
+        Value until `t_start`.
+    t_start : float
+        Start of the ramp, s.
+    final : float or None
+        Value at which the ramp stops and holds; None = no end.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Ramp(slope=10.0, final=15.0).values(np.array([0.0, 1.0, 2.0]))
+    array([ 0., 10., 15.])
+    """
 
     slope: float
     initial: float = 0.0
@@ -151,8 +248,26 @@ class Ramp:
 
 
 @dataclass(frozen=True)
-class Sine:
-    """offset + amplitude sin(2 pi frequency t + phase)."""
+class Sine(_ReferenceInterface):
+    """offset + amplitude sin(2 pi frequency t + phase).
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude, error units.
+    frequency : float
+        Frequency, Hz (> 0).
+    offset : float
+        Mean value, error units.
+    phase : float
+        Phase at t = 0, rad.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Sine(amplitude=10.0, frequency=0.25, offset=50.0).values(np.array([0.0, 1.0])).round(6)
+    array([50., 60.])
+    """
 
     amplitude: float
     frequency: float
@@ -185,8 +300,30 @@ class Sine:
 
 
 @dataclass(frozen=True, eq=False)
-class ArrayReference:
-    """Samples (t, r), held between samples (zero-order hold) onto the simulation grid."""
+class ArrayReference(_ReferenceInterface):
+    """Samples (t, r), held between samples (zero-order hold) onto the simulation grid.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample instants, s, increasing.
+    r : array_like
+        Reference values at those instants (same length), finite.
+    source : str
+        Where the samples came from, for messages and reports.
+
+    Raises
+    ------
+    ConfigError
+        For mismatched lengths, non-increasing times or non-finite values.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ref = ArrayReference(np.array([0.0, 1.0]), np.array([0.0, 20.0]))
+    >>> ref.values(np.array([0.5, 1.5]))
+    array([ 0., 20.])
+    """
 
     t: np.ndarray
     r: np.ndarray
@@ -225,11 +362,27 @@ class ArrayReference:
 
     @classmethod
     def from_csv(cls, path: str | Path, time_col: str = "t", value_col: str = "r") -> "ArrayReference":
-        """Read a CSV with a header; a bad row raises ConfigError naming file and line.
+        """Read a CSV with a header (extra columns are ignored).
 
-        The file must be a regular file of at most :data:`aiactl._files.CSV_LIMIT`
+        The file must be a regular file of at most ``aiactl._files.CSV_LIMIT``
         bytes.  Messages name the line and column, never echo a line's text
         (so a wrong path cannot print another file's content).
+
+        Parameters
+        ----------
+        path : str or Path
+            The CSV file.
+        time_col, value_col : str
+            Header names of the time (s) and the reference columns.
+
+        Returns
+        -------
+        ArrayReference
+
+        Raises
+        ------
+        ConfigError
+            Naming the file and the line of a missing column or a bad row.
         """
         p = Path(path)
         text = read_text(p, "reference CSV", CSV_LIMIT)

@@ -32,6 +32,8 @@ from .references import Reference, as_reference
 __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
            "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate"]
 
+#: Bits of :attr:`Response.faults` (the C core's ``AIA_FLAG_*``): what limited or changed
+#: the controller at each sample (saturation, slew, held integration, gain bounds, faults, ...).
 FLAGS: dict[str, int] = {
     "sat_high": 0x0001, "sat_low": 0x0002, "slew": 0x0004, "int_held": 0x0008,
     "int_limit": 0x0010, "gain_bound": 0x0020, "deadzone": 0x0040, "fault": 0x0080,
@@ -134,6 +136,14 @@ class Sensor:
         Seed of the C core's noise generator (splitmix64 + Box-Muller); same seed, same noise.
     delay : int
         Measurement delay in control samples (0..64).
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper, simulate
+    >>> enc = Sensor(quantum=0.01, noise_std=0.005, seed=1)
+    >>> resp = simulate(ipa_paper(), PI(), 100.0, t_end=1.0, dt=0.01, sensor=enc)
+    >>> bool(abs(resp.ym[-1] * 100 - round(resp.ym[-1] * 100)) < 1e-9)   # whole counts
+    True
     """
 
     quantum: float = 0.0
@@ -259,6 +269,21 @@ class Response:
         AIA_FLAG_* bits of each step (see :data:`FLAGS`).
     summary : dict
         The C core's summary figures (see :data:`SUMMARY_FIELDS`).
+    reference, controller, plant
+        What was simulated.
+    dt : float
+        Control period, s.
+    label : str
+        Name of the run.
+    settle_band : float
+        Settling band used by the summary and :meth:`metrics`.
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper, simulate
+    >>> resp = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, dt=1e-3)
+    >>> float(resp.t[-1]), resp.y.shape, float(resp.e[0])
+    (5.0, (5001,), 100.0)
     """
 
     t: np.ndarray
@@ -291,16 +316,40 @@ class Response:
         return int(self.summary["diverged_at"]) >= 0
 
     def flag_count(self, name: str) -> int:
-        """Number of samples with a flag set (name from :data:`FLAGS`)."""
+        """Number of samples with a flag set.
+
+        Parameters
+        ----------
+        name : str
+            A key of :data:`FLAGS`, e.g. ``"sat_high"``.
+
+        Returns
+        -------
+        int
+        """
         return int(np.count_nonzero(self.faults & FLAGS[name]))
 
     def metrics(self, **kwargs: Any) -> Any:
         """Step metrics of this response (:func:`aiactl.metrics.step_metrics`).
 
-        Keyword arguments are passed on (settling_band, rise_limits, ess_window).
         The step is the reference's initial -> final value, and times are measured
         from the step instant (``t_step``); the settling band defaults to the one
         given to :func:`simulate`; u limits come from the controller.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed on to :func:`~aiactl.metrics.step_metrics` (``settling_band``,
+            ``rise_limits``, ``ess_window``, ``u_limits``).
+
+        Returns
+        -------
+        StepMetrics
+
+        Raises
+        ------
+        ConfigError
+            If the reference is not a step, or steps at or after the end.
         """
         from .metrics import step_metrics
         ref = self.reference
@@ -319,7 +368,17 @@ class Response:
                             u=self.u[sl], r=self.r[sl], **kwargs)
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write t, r, y, ym, u, e, kp, ki, kd, eta, i_term, flags as CSV (atomically)."""
+        """Write t, r, y, ym, u, e, kp, ki, kd, eta, i_term, flags as CSV (atomically).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+
+        Returns
+        -------
+        Path
+        """
         from ._toml import atomic_write_text
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -331,7 +390,19 @@ class Response:
         return atomic_write_text(path, buf.getvalue())
 
     def plot(self, path: str | Path | None = None, *, title: str | None = None) -> Any:
-        """Output, control and gains against time; returns the matplotlib Figure (saved if path given)."""
+        """Output, control and gains against time.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Save the figure there.
+        title : str, optional
+            Figure title.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
         from .plotting import plot_response
         return plot_response(self, path, title=title)
 
@@ -349,6 +420,25 @@ class BatchResult:
     traces : dict of ndarray or None
         (n_runs, n_steps) arrays y, ym, u, kp, ki, kd, eta, i_term, flags.
     labels : list of str
+        Name of each run.
+    r : ndarray
+        The reference on the grid: (n_steps,) if shared, else (n_runs, n_steps).
+    references, controllers, plants : list
+        What each run simulated.
+    dt : float
+        Control period, s.
+    settle_band : float
+        Settling band of the summary figures.
+
+    Examples
+    --------
+    >>> from aiactl import AIA, PI, ipa_paper, simulate_batch
+    >>> res = simulate_batch(ipa_paper(), [PI(), AIA(eta=0.1)], 100.0, t_end=5.0, dt=1e-3,
+    ...                      labels=["PI", "AIA"])
+    >>> len(res), sorted(res.summary)[:3]
+    (2, ['diverged_at', 'final_error', 'final_kd'])
+    >>> bool(res.summary["overshoot"][1] < res.summary["overshoot"][0])
+    True
     """
 
     summary: dict[str, np.ndarray]
@@ -366,7 +456,17 @@ class BatchResult:
         return len(self.labels)
 
     def response(self, i: int) -> Response:
-        """Run i as a :class:`Response` (needs traces=True)."""
+        """Run i as a :class:`Response` (needs ``traces=True``).
+
+        Parameters
+        ----------
+        i : int
+            Index of the run.
+
+        Returns
+        -------
+        Response
+        """
         if self.traces is None:
             raise ConfigError("this batch was run without traces; use simulate_batch(..., traces=True)")
         tr = self.traces
@@ -378,7 +478,17 @@ class BatchResult:
                         self.settle_band)
 
     def table(self, fields: Sequence[str] = ("overshoot", "settling_time", "final_error", "iae", "itae", "max_abs_u")) -> str:
-        """Aligned text table of summary figures."""
+        """Aligned text table of summary figures, one row per run.
+
+        Parameters
+        ----------
+        fields : sequence of str
+            Keys of :attr:`summary` to show.
+
+        Returns
+        -------
+        str
+        """
         w = max([len(s) for s in self.labels] + [5])
         lines = ["run".ljust(w) + "".join(f"{f:>15}" for f in fields)]
         for i, lab in enumerate(self.labels):
@@ -453,6 +563,8 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         default 1000 * max(1, max |r|).  ``math.inf`` never stops.
     precision : {"double", "float"}
         Build of the C core to run.
+    label : str
+        Name of the run (default: the controller type).
 
     Returns
     -------
@@ -505,6 +617,31 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     otherwise) is refused.  In the float build a reference beyond float's
     range is refused.
 
+    Parameters
+    ----------
+    plants : plant or sequence of plants
+        TransferFunction, StateSpace, PneumaticPlant or python-control systems.
+    controllers : configuration or sequence of configurations
+        PI, PID, AIA or NonlinearAIA.
+    references : float, Reference or sequence of them
+        A number is a step from 0 to it.
+    t_end, dt : float
+        Horizon and control period, s (the same for every run).
+    substeps : int
+        Plant sub-steps per control sample.
+    sensor : Sensor or sequence of Sensor, optional
+        Measurement model per run.
+    settle_band : float
+        Settling band of the summary, fraction of the step size.
+    diverge_limit : float, optional
+        As in :func:`simulate`.
+    precision : {"double", "float"}
+        Build of the C core to run.
+    traces : bool
+        Also return every run's traces (memory: 9 arrays of n_runs x n_steps).
+    labels : sequence of str, optional
+        Name of each run (default run0, run1, ...).
+
     Returns
     -------
     BatchResult
@@ -516,6 +653,13 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         If a controller is not a controller configuration.
     ConfigError
         For bad input (grid, substeps, references, plants, sensors, memory budget).
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper, simulate_batch
+    >>> res = simulate_batch(ipa_paper(), [PI(kp=k) for k in (10, 27, 50)], 100.0, t_end=5.0)
+    >>> res.summary["iae"].shape
+    (3,)
     """
     core = load(precision)  # type: ignore[arg-type]
     ffi, lib = core.ffi, core.lib

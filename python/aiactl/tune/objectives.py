@@ -34,7 +34,9 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = ["OBJECTIVE_NAMES", "SUMMARY_KEYS", "Objective", "combine", "stack_summaries"]
 
 ObjectiveName = Literal["iae", "ise", "itae", "itse", "gaing", "composite"]
+#: Names accepted by :class:`Objective` (and ``aiactl tune --objective``).
 OBJECTIVE_NAMES: tuple[str, ...] = ("iae", "ise", "itae", "itse", "gaing", "composite")
+#: Summary keys an objective may read (see :meth:`Objective.required_keys`).
 SUMMARY_KEYS: tuple[str, ...] = (
     "iae",
     "ise",
@@ -96,6 +98,15 @@ class Objective:
     :meth:`evaluate` always returns finite costs in ``[0, worst_cost]``
     provided the metrics are non-negative.  Negative overshoot is counted
     as 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> obj = Objective("itae", max_overshoot=2.0)     # ITAE, + 100 per % above 2 %
+    >>> summary = {"itae": np.array([1.0, 1.0]), "overshoot": np.array([0.5, 3.0]),
+    ...            "diverged": np.array([False, False])}
+    >>> obj.evaluate(summary)
+    array([  1., 101.])
     """
 
     name: ObjectiveName = "itae"
@@ -268,6 +279,13 @@ def combine(
     Returns
     -------
     ndarray, shape (n_runs,)
+
+    Examples
+    --------
+    >>> combine([[1.0, 4.0], [3.0, 2.0]], "mean")
+    array([2., 3.])
+    >>> combine([[1.0, 4.0], [3.0, 2.0]], "worst")
+    array([3., 4.])
     """
     C = np.asarray(costs_per_scenario, dtype=float)
     if C.ndim == 1:
@@ -305,6 +323,11 @@ def stack_summaries(runs: Iterable[Mapping[str, float | bool]]) -> dict[str, NDA
     -------
     dict of str to ndarray
         ``diverged`` is returned as bool, the rest as float.
+
+    Examples
+    --------
+    >>> stack_summaries([{"iae": 1.0, "diverged": False}, {"iae": 2.0, "diverged": True}])["iae"]
+    array([1., 2.])
     """
     runs = list(runs)
     if not runs:

@@ -86,6 +86,12 @@ class PSOOptions:
     seed : int or None
         Seed of ``numpy.random.default_rng`` if :func:`pso_minimize` gets no
         ``rng``.  ``None`` draws fresh entropy (not reproducible).
+
+    Examples
+    --------
+    >>> opts = PSOOptions(n_particles=20, n_iterations=50, seed=1)
+    >>> round(opts.chi, 4)          # Clerc-Kennedy constriction factor for c1 = c2 = 2.05
+    0.7298
     """
 
     n_particles: int = 30
@@ -163,7 +169,17 @@ class PSOOptions:
         return 2.0 / abs(2.0 - phi - math.sqrt(phi * phi - 4.0 * phi))
 
     def inertia(self, iteration: int) -> float:
-        """Inertia weight at ``iteration`` (1-based) for the ``"inertia"`` variant."""
+        """Inertia weight at an iteration, for the ``"inertia"`` variant.
+
+        Parameters
+        ----------
+        iteration : int
+            1-based iteration; the weight goes linearly from ``w_start`` to ``w_end``.
+
+        Returns
+        -------
+        float
+        """
         if self.n_iterations <= 1:
             return self.w_start
         frac = (iteration - 1) / (self.n_iterations - 1)
@@ -197,6 +213,16 @@ class PSOHistory:
         were replaced (so all finite).
     n_invalid : ndarray of int, shape (n_iterations + 1,)
         How many costs of each iteration were non-finite and replaced.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> res = pso_minimize(lambda X: np.sum(X**2, axis=1), [-1, -1], [1, 1],
+    ...                    PSOOptions(n_particles=8, n_iterations=5, seed=1))
+    >>> res.history.costs.shape          # (iterations + 1, particles)
+    (6, 8)
+    >>> bool(np.all(np.diff(res.history.best_cost) <= 0))
+    True
     """
 
     best_cost: NDArray[np.float64]
@@ -227,6 +253,16 @@ class PSOResult:
         Parameter names used as CSV column headers.
     options : PSOOptions
         The options used.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> res = pso_minimize(lambda X: np.sum((X - 0.3)**2, axis=1), [-1, -1], [1, 1],
+    ...                    PSOOptions(n_particles=10, n_iterations=30, seed=1), names=["a", "b"])
+    >>> res.names, res.n_evaluations
+    (('a', 'b'), 310)
+    >>> bool(np.allclose(res.best_x, 0.3, atol=0.05))
+    True
     """
 
     best_x: NDArray[np.float64]
@@ -413,6 +449,15 @@ def pso_minimize(
     bit-for-bit identical, history included.  Random numbers are drawn in a
     fixed order: initial positions ``(n, d)``, then per iteration ``r1`` and
     ``r2`` ``(n, d)`` each.  Initial velocities are zero.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def sphere(X):                      # X: (n_particles, n_dims), one cost per row
+    ...     return np.sum((X - 0.5) ** 2, axis=1)
+    >>> res = pso_minimize(sphere, [0.0, 0.0], [2.0, 2.0], PSOOptions(n_particles=10, n_iterations=40, seed=1))
+    >>> bool(res.best_cost < 1e-4)
+    True
     """
     opts = PSOOptions() if options is None else options
     if not isinstance(opts, PSOOptions):

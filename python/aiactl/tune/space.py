@@ -67,6 +67,11 @@ class ParamSpec:
         If the name is not an identifier (or dotted identifiers), the bounds
         are not finite, ``low >= high``, the scale is unknown, or a log
         scale has ``low <= 0``.
+
+    Examples
+    --------
+    >>> ParamSpec("eta", 1e-4, 10.0, "log")
+    ParamSpec(name='eta', low=0.0001, high=10.0, scale='log')
     """
 
     name: str
@@ -186,6 +191,12 @@ def numeric_fields(config: Any) -> list[str]:
     Returns
     -------
     list of str
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> numeric_fields(PI())[:4]
+    ['kp', 'ki', 'u_min', 'u_max']
     """
     out: list[str] = []
     if not (dataclasses.is_dataclass(config) and not isinstance(config, type)):
@@ -262,6 +273,15 @@ class SearchSpace:
     :meth:`from_unit` clips its output to ``[low, high]`` so rounding can
     never leave the bounds, and returns ``low`` / ``high`` exactly for
     ``u <= 0`` / ``u >= 1``.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> space = SearchSpace.from_strings(["kp=0:200", "ki=0:50"])
+    >>> space.names, space.n_dims
+    (('kp', 'ki'), 2)
+    >>> space.apply(PI(), [100.0, 10.0]).kp
+    100.0
     """
 
     specs: tuple[ParamSpec, ...]
@@ -285,7 +305,17 @@ class SearchSpace:
     # -- constructors -------------------------------------------------------
     @classmethod
     def from_strings(cls, texts: Iterable[str]) -> SearchSpace:
-        """Build from strings such as ``["kp=0:200", "eta=1e-4:10:log"]``."""
+        """Build from strings such as ``["kp=0:200", "eta=1e-4:10:log"]``.
+
+        Parameters
+        ----------
+        texts : iterable of str
+            ``NAME=LOW:HIGH[:lin|log]`` each (see :func:`parse_param`).
+
+        Returns
+        -------
+        SearchSpace
+        """
         return cls(tuple(parse_param(t) for t in texts))
 
     # -- properties ---------------------------------------------------------
@@ -421,7 +451,17 @@ class SearchSpace:
         return cfg
 
     def as_dict(self, x: ArrayLike) -> dict[str, float]:
-        """Return ``{name: value}`` for a point ``x`` of shape ``(n_dims,)``."""
+        """Return ``{name: value}`` for a point ``x`` of shape ``(n_dims,)``.
+
+        Parameters
+        ----------
+        x : array_like
+            A point of the space, physical units.
+
+        Returns
+        -------
+        dict of float
+        """
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n_dims,):
             raise ValueError(f"x must have shape ({self.n_dims},), got shape {x.shape}")
@@ -485,6 +525,11 @@ def from_toml_table(table: Mapping[str, Any]) -> SearchSpace:
     ------
     ValueError
         If a value has an unsupported form or invalid bounds.
+
+    Examples
+    --------
+    >>> from_toml_table({"kp": [0.0, 200.0], "eta": [1e-4, 10.0, "log"]}).names
+    ('kp', 'eta')
     """
     if not isinstance(table, Mapping):
         raise ValueError(f"[tune.params] must be a table, got {type(table).__name__}")

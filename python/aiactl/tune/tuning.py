@@ -58,7 +58,28 @@ ProgressFactory = Callable[[int, str], Any]
 
 
 def default_space(controller: Any) -> SearchSpace:
-    """The default search space of a controller (see :data:`DEFAULT_PARAMS`)."""
+    """The default search space of a controller (see :data:`DEFAULT_PARAMS`).
+
+    Parameters
+    ----------
+    controller : PI | PID | AIA | NonlinearAIA
+        Its type selects the space.
+
+    Returns
+    -------
+    SearchSpace
+
+    Raises
+    ------
+    ConfigError
+        For a controller type without a default space.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> default_space(PI()).names
+    ('kp', 'ki')
+    """
     kind = getattr(controller, "TYPE", None)
     if kind not in DEFAULT_PARAMS:
         raise ConfigError(
@@ -74,6 +95,20 @@ def summary_with_diverged(summary: Mapping[str, Any]) -> dict[str, NDArray[Any]]
     ``diverged`` is ``diverged_at >= 0``.  Scalars (a single run, as in the
     ``summary`` of ``aiactl simulate --json``) are turned into length-1 arrays;
     ``None`` (JSON for NaN) becomes NaN.
+
+    Parameters
+    ----------
+    summary : Mapping
+        Summary figures, one array (or scalar) per key, with ``diverged_at``.
+
+    Returns
+    -------
+    dict of ndarray
+
+    Examples
+    --------
+    >>> summary_with_diverged({"iae": 1.5, "diverged_at": -1})["diverged"]
+    array([False])
     """
     out: dict[str, NDArray[Any]] = {}
     for k, v in summary.items():
@@ -211,6 +246,16 @@ class TuneResult:
         (``[(plant, reference), ...]``, first = nominal), ``"mean"`` or
         ``"worst"``, and the simulation options (dt, t_end, substeps,
         settle_band, diverge_limit, precision).
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper
+    >>> res = tune(ipa_paper(), PI(), ["kp=0:100", "ki=0:20"], "itae", t_end=3.0, dt=1e-2,
+    ...            options=PSOOptions(n_particles=6, n_iterations=3, seed=1))
+    >>> res.space.names, res.n_runs, res.pso.history.costs.shape
+    (('kp', 'ki'), 24, (4, 6))
+    >>> sorted(res.best_summary)[:2]
+    ['diverged', 'diverged_at']
     """
 
     best: Any
@@ -343,13 +388,33 @@ class TuneResult:
         return text + "\n" + dumps({"tune": self.tune_table()})
 
     def write_toml(self, path: str | Path) -> Path:
-        """Write :meth:`to_toml` atomically."""
+        """Write :meth:`to_toml` atomically.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file (``best.toml`` in ``aiactl tune --out``).
+
+        Returns
+        -------
+        Path
+        """
         from .._toml import atomic_write_text
 
         return atomic_write_text(path, self.to_toml())
 
     def history_csv(self, path: str | Path) -> Path:
-        """PSO history as CSV, with ``n_diverged`` and ``n_worst`` columns."""
+        """PSO history as CSV, with ``n_diverged`` and ``n_worst`` columns.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file, written atomically (see :meth:`PSOResult.history_csv`).
+
+        Returns
+        -------
+        Path
+        """
         return self.pso.history_csv(
             path, extra={"n_diverged": list(self.n_diverged), "n_worst": list(self.n_worst)}
         )
@@ -367,7 +432,17 @@ class TuneResult:
         return res.response(0), res.response(1)
 
     def plot_convergence(self, path: str | Path | None = None) -> Any:
-        """Best cost per iteration, every particle's cost, and diverged runs; returns the Figure."""
+        """Best cost per iteration, every particle's cost, and diverged runs.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Save the figure there.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
         from ..plotting import _finish, _plt
 
         plt = _plt()
@@ -396,7 +471,17 @@ class TuneResult:
                        f"best {self.best_cost:.6g}, seed {self.seed}", path)
 
     def plot_response(self, path: str | Path | None = None) -> Any:
-        """Step response (output and control) of the tuned against the starting configuration."""
+        """Step response (output and control) of the tuned against the starting configuration.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Save the figure there.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
         from ..plotting import _finish, _plt
 
         plt = _plt()
@@ -528,10 +613,14 @@ def tune(
         Random source of the PSO: ``rng`` if given, else ``seed``, else
         ``options.seed``, else a fresh seed (drawn and recorded, so the run
         can be repeated).
+    scenario_weights : sequence of float, optional
+        Weights of the scenarios for ``combine="mean"`` (default equal).
     progress : callable, optional
         ``progress(total, desc)`` returning an object with
         ``update(n=1, postfix=str)`` and ``close()`` (e.g. ``aiactl.cli.Progress``);
         updated once per iteration with the best cost.
+    desc : str
+        Label of the progress bar.
 
     Returns
     -------
@@ -547,6 +636,18 @@ def tune(
     diverges or has a NaN metric.  Both are counted (``n_worst``,
     ``n_diverged``).  With the same seed two calls give bit-for-bit the
     same result.
+
+    Examples
+    --------
+    >>> from aiactl import PI, TransferFunction
+    >>> plant = TransferFunction([2.0], [0.5, 1.5, 1.0], input_unit="% duty")
+    >>> res = tune(plant, PI(u_min=-100, u_max=100), ["kp=0:20", "ki=0:20"],
+    ...            Objective("itae", max_overshoot=2.0), reference=50.0, t_end=5.0, dt=1e-2,
+    ...            options=PSOOptions(n_particles=8, n_iterations=5, seed=1))
+    >>> bool(0 <= res.best.kp <= 20 and 0 <= res.best.ki <= 20), res.n_evaluations
+    (True, 48)
+    >>> print(res.to_toml().splitlines()[0])
+    # aiactl 0.1.0 tune: best pi configuration
     """
     t_start = time.perf_counter()
     if isinstance(objective, str):

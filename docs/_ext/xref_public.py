@@ -1,0 +1,110 @@
+"""Sphinx extension: cross-references to where a name is documented.
+
+Docstrings may name an object by the module that defines it
+(``:class:`~aiactl.controllers.Controller```) or relative to the module being
+read (``:data:`FLAGS``` in ``aiactl.simulate``); the reference documents each
+object once, under its public namespace (``aiactl.Controller``).  A
+reference that Sphinx cannot resolve is looked up here by object identity and
+redirected to the documented name, so nitpicky builds stay strict (a
+reference to something that is not documented at all is still an error).
+
+Members inherited from builtins (``Exception.args``, ``tuple.count``) are
+left out of the class pages.
+"""
+
+from __future__ import annotations
+
+import builtins
+import importlib
+from typing import Any
+
+import api_pages
+
+_BUILTIN_TYPES = tuple(v for v in vars(builtins).values() if isinstance(v, type))
+
+
+def _resolve(path: str) -> Any:
+    """The object at a dotted path (module, then attributes), or None."""
+    parts = path.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj: Any = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return None
+        return obj
+    return None
+
+
+def _documented() -> dict[int, str]:
+    """id(object) -> documented full name, for every public name and its members."""
+    out: dict[int, str] = {}
+    for mod, name, obj in api_pages.public_objects():
+        if isinstance(obj, (int, float, str, bool, tuple)) or obj is None:
+            continue  # immutable constants: identity is not meaningful
+        out.setdefault(id(obj), f"{mod}.{name}")
+    return out
+
+
+def _candidates(target: str, node: Any) -> list[str]:
+    mod = node.get("py:module") or ""
+    cls = node.get("py:class") or ""
+    out = [target]
+    if mod:
+        out.append(f"{mod}.{target}")
+        if cls:
+            out.append(f"{mod}.{cls}.{target}")
+    return out
+
+
+#: Prefixes of names outside aiactl.  The site is built offline (no intersphinx
+#: inventories), so types such as ``int`` or ``numpy.ndarray`` in a numpydoc
+#: ``Parameters`` section are shown as plain text instead of links.
+EXTERNAL = ("python:", "numpy:", "numpy.", "np.", "scipy.", "matplotlib.", "pathlib.", "os.", "typing.",
+            "collections.", "control.", "argparse.", "dask.")
+
+
+def missing_reference(app: Any, env: Any, node: Any, contnode: Any) -> Any:
+    """Redirect a Python reference to the public name of the same object."""
+    target = node.get("reftarget", "")
+    if node.get("refdomain") == "std" and node.get("reftype") == "term" and ":" in target:
+        return contnode  # numpydoc's glossary terms (numpy:array_like, python:sequence)
+    if node.get("refdomain") != "py":
+        return None
+    if target.startswith(EXTERNAL):
+        return contnode
+    table = env.app.builder.env.__dict__.setdefault("_aiactl_documented", _documented())
+    for cand in _candidates(target, node):
+        head, _, tail = cand.rpartition(".")
+        obj = _resolve(cand)
+        public = table.get(id(obj)) if obj is not None else None
+        if public is None and head:
+            owner = _resolve(head)  # a member of a class documented under another name
+            owner_public = table.get(id(owner)) if owner is not None else None
+            if owner_public and hasattr(owner, tail):
+                public = f"{owner_public}.{tail}"
+        if public and public != target:
+            domain = env.get_domain("py")
+            for typ in (node["reftype"], "obj"):
+                res = domain.resolve_xref(env, node["refdoc"], app.builder, typ, public, node, contnode)
+                if res is not None:
+                    return res
+    return None
+
+
+def skip_member(app: Any, what: str, name: str, obj: Any, skip: bool, options: Any) -> bool | None:
+    """Leave out members a class inherits from a builtin type."""
+    owner = getattr(obj, "__objclass__", None)
+    if owner is not None and owner in _BUILTIN_TYPES:
+        return True
+    return None
+
+
+def setup(app: Any) -> dict[str, Any]:
+    app.connect("missing-reference", missing_reference)
+    app.connect("autodoc-skip-member", skip_member)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
