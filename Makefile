@@ -129,7 +129,10 @@ bench: setup build/double/CMakeCache.txt
 
 # The site: user guide (docs/*.md), gallery (examples/python, run), API reference (docstrings),
 # CLI reference (argparse).  Everything it needs is in the lock (the docs extra): setup installs it.
+# A clean build every time: the gallery is re-run (sphinx-gallery would otherwise keep outputs
+# of an earlier run, e.g. one in fast mode), the generated pages are rewritten.
 docs: setup
+	rm -rf build/docs docs/api docs/cli.rst docs/auto_examples docs/sg_execution_times.rst
 	$(PY) -m sphinx -b html -W --keep-going -n -q docs build/docs/html
 	@echo "site: build/docs/html/index.html"
 

@@ -59,7 +59,6 @@ autosummary_generate = True
 autosummary_imported_members = True
 autodoc_typehints = "none"          # the numpydoc sections carry the types
 autodoc_member_order = "bysource"
-autodoc_default_options = {"members": True, "inherited-members": True}
 numpydoc_show_class_members = False  # autodoc lists the members; no second table
 numpydoc_class_members_toctree = False
 numpydoc_attributes_as_param_list = True
@@ -71,14 +70,13 @@ numpydoc_xref_aliases = xref_aliases = {
 }
 # part of what tests/test_docstrings.py enforces, also reported by the build (PR01 is checked
 # by the test, which lets record classes document their fields as Attributes)
-numpydoc_validation_checks = {"GL08", "PR02"}
+numpydoc_validation_checks = {"PR02"}
 
 # -- MyST: the user guide
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 4
 
 # -- sphinx-gallery: examples/python, run on every build, figures in the site
-_fast = bool(os.environ.get("AIACTL_GALLERY_FAST"))
 sphinx_gallery_conf = {
     "examples_dirs": str(HERE.parent / "examples" / "python"),
     "gallery_dirs": "auto_examples",

@@ -65,14 +65,14 @@ def _candidates(target: str, node: Any) -> list[str]:
 #: inventories), so types such as ``int`` or ``numpy.ndarray`` in a numpydoc
 #: ``Parameters`` section are shown as plain text instead of links.
 EXTERNAL = ("python:", "numpy:", "numpy.", "np.", "scipy.", "matplotlib.", "pathlib.", "os.", "typing.",
-            "collections.", "control.", "argparse.", "dask.")
+            "collections.", "control.", "argparse.", "dask.", "dataclasses.", "functools.", "math.")
 
 
 def missing_reference(app: Any, env: Any, node: Any, contnode: Any) -> Any:
     """Redirect a Python reference to the public name of the same object."""
     target = node.get("reftarget", "")
-    if node.get("refdomain") == "std" and node.get("reftype") == "term" and ":" in target:
-        return contnode  # numpydoc's glossary terms (numpy:array_like, python:sequence)
+    if node.get("refdomain") == "std" and node.get("reftype") in ("term", "ref") and ":" in target:
+        return contnode  # numpydoc's links into Python's docs (numpy:array_like, python:bltin-...)
     if node.get("refdomain") != "py":
         return None
     if target.startswith(EXTERNAL):

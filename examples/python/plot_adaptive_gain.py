@@ -52,7 +52,7 @@ ax_y.legend(fontsize=8)
 # %%
 # η as a function of the error: the C core's cosh, with the two clipping
 # rules (``clip="emax"`` is continuous; ``"sqrt_emax"`` is the paper's rule
-# as printed, which makes η jump at |e| = e_max).
+# as printed, which makes η jump at ``|e| = e_max``).
 e = np.linspace(-150, 150, 601)
 for clip in ("emax", "sqrt_emax"):
     ax_curve.plot(e, base.replace(clip=clip).eta_of(e), label=f'clip="{clip}"')

@@ -18,12 +18,12 @@ from .controllers import AIA, PI, PID, Controller, NonlinearAIA, controller_from
 from .errors import ConfigError, CoreError  # noqa: E402
 from .plants import StateSpace, TransferFunction, ipa_paper, load_plant, plant_from_toml  # noqa: E402
 from .references import ArrayReference, MultiStep, Ramp, Sine, Step  # noqa: E402
-from .simulate import FLAGS, BatchResult, Response, Sensor, simulate, simulate_batch  # noqa: E402
+from .simulate import FLAGS, SUMMARY_FIELDS, BatchResult, Response, Sensor, simulate, simulate_batch  # noqa: E402
 
 __all__ = [
     "__version__", "PI", "PID", "AIA", "NonlinearAIA", "Controller", "controller_from_toml",
     "TransferFunction", "StateSpace", "ipa_paper", "load_plant", "plant_from_toml",
     "Step", "MultiStep", "Ramp", "Sine", "ArrayReference",
-    "Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "FLAGS",
+    "Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "FLAGS", "SUMMARY_FIELDS",
     "ConfigError", "CoreError",
 ]

@@ -102,7 +102,7 @@ class PneumaticParams:
     """Parameters of the pneumatic actuator model; defaults = the "default" preset.
 
     Construct with keywords (``PneumaticParams(mass=1.0)``), from a preset
-    (:func:`preset`) or from TOML (:meth:`from_toml`).  Invalid values raise
+    (``preset(name)``) or from TOML (:meth:`from_toml`).  Invalid values raise
     :class:`aiactl.errors.ConfigError` naming the field.
 
     Examples
@@ -228,7 +228,7 @@ class PneumaticParams:
         Parameters
         ----------
         **changes : float
-            Field names (:data:`C_FIELDS`) and new values.
+            Field names (``C_FIELDS``) and new values.
 
         Returns
         -------

@@ -40,6 +40,9 @@ FLAGS: dict[str, int] = {
     "gain_overflow": 0x0100, "eta_clipped": 0x0200,
 }
 
+#: Keys of the C core's summary of a run (:attr:`Response.summary`, :attr:`BatchResult.summary`):
+#: integral criteria, step figures, final error and gains, faults, and ``diverged_at`` (the sample
+#: at which the run stopped, -1 if it did not).
 SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settling_time",
                   "final_error", "max_abs_u", "time_saturated", "final_kp", "final_ki",
                   "final_kd", "n_faults", "diverged_at")
@@ -483,7 +486,7 @@ class BatchResult:
         Parameters
         ----------
         fields : sequence of str
-            Keys of :attr:`summary` to show.
+            Keys of ``summary`` to show.
 
         Returns
         -------
@@ -559,8 +562,8 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     settle_band : float
         Settling band of the summary, fraction of the step size.
     diverge_limit : float, optional
-        Stop the run (and report it diverged) when |r - y| exceeds this;
-        default 1000 * max(1, max |r|).  ``math.inf`` never stops.
+        Stop the run (and report it diverged) when ``|r - y|`` exceeds this;
+        default 1000 * max(1, max ``|r|``).  ``math.inf`` never stops.
     precision : {"double", "float"}
         Build of the C core to run.
     label : str
