@@ -19,8 +19,8 @@ site and these checks cover the same names.
 
 from __future__ import annotations
 
-import doctest
 import dataclasses
+import doctest
 import importlib
 import importlib.util
 import inspect
@@ -30,11 +30,16 @@ import sys
 from pathlib import Path
 from typing import Any, Iterator
 
-import numpydoc.docscrape
 import pytest
-from sphinx.pycode import ModuleAnalyzer
 
 import aiactl
+
+# numpydoc and Sphinx come with the docs extra (in the lock, so `make test` has them);
+# `make test-latest` installs only the test extra
+numpydoc = pytest.importorskip("numpydoc")
+pytest.importorskip("sphinx")
+import numpydoc.docscrape  # noqa: E402
+from sphinx.pycode import ModuleAnalyzer  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "_ext"))

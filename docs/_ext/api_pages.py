@@ -81,7 +81,11 @@ def namespaces() -> list[tuple[str, str, str]]:
 def public_names(modname: str) -> list[str]:
     """The documented names of a namespace: its ``__all__`` minus CLI plumbing and dunders."""
     mod = importlib.import_module(modname)
-    return [n for n in mod.__all__ if n not in CLI_PLUMBING and not n.startswith("__")]
+    names = getattr(mod, "__all__", None)
+    if names is None:  # no __all__: what the module defines itself, without a leading underscore
+        names = [n for n, v in vars(mod).items() if not n.startswith("_")
+                 and getattr(v, "__module__", modname) == modname and not inspect.ismodule(v)]
+    return [n for n in names if n not in CLI_PLUMBING and not n.startswith("__")]
 
 
 def public_objects() -> list[tuple[str, str, Any]]:

@@ -8,6 +8,11 @@ reference that Sphinx cannot resolve is looked up here by object identity and
 redirected to the documented name, so nitpicky builds stay strict (a
 reference to something that is not documented at all is still an error).
 
+In the user guide (the Markdown pages), an inline code span that names a
+public object -- ``simulate_batch``, ``aiactl.tune.tune``, ``PI``,
+``step_metrics()`` -- becomes a link to its reference page, so the guide and
+the reference are cross-linked without markup in the Markdown.
+
 Members inherited from builtins (``Exception.args``, ``tuple.count``) are
 left out of the class pages.
 """
@@ -16,7 +21,11 @@ from __future__ import annotations
 
 import builtins
 import importlib
+import re
 from typing import Any
+
+from docutils import nodes
+from sphinx import addnodes
 
 import api_pages
 
@@ -104,7 +113,51 @@ def skip_member(app: Any, what: str, name: str, obj: Any, skip: bool, options: A
     return None
 
 
+_CODE_NAME = re.compile(r"^[A-Za-z_][\w.]*(\(\))?$")
+
+
+def _linkable_names() -> dict[str, str]:
+    """Text of a code span -> documented name, for full names and unambiguous short names."""
+    full: dict[str, str] = {}
+    short: dict[str, set[str]] = {}
+    for mod, name, obj in api_pages.public_objects():
+        target = f"{mod}.{name}"
+        full[target] = target
+        short.setdefault(name, set()).add(target)
+        if mod != "aiactl":
+            full[f"{mod.rpartition('.')[2]}.{name}"] = target  # tune.tune, metrics.step_metrics
+    for name, targets in short.items():
+        # bare names only when unambiguous and unlikely to be an ordinary word
+        if len(targets) == 1 and ("_" in name or name[:1].isupper()) and name not in full:
+            full[name] = next(iter(targets))
+    return full
+
+
+def link_code_spans(app: Any, doctree: Any) -> None:
+    """In Markdown pages, turn code spans naming a public object into references."""
+    env = app.env
+    if not str(env.doc2path(env.docname)).endswith(".md"):
+        return
+    table = _linkable_names()
+    for lit in list(doctree.findall(nodes.literal)):
+        if isinstance(lit.parent, (addnodes.pending_xref, nodes.reference)):
+            continue
+        text = lit.astext()
+        if not _CODE_NAME.match(text):
+            continue
+        target = table.get(text.removesuffix("()"))
+        if target is None and text.endswith("()"):
+            target = table.get(text[:-2].rpartition(".")[2])
+        if target is None:
+            continue
+        ref = addnodes.pending_xref("", refdomain="py", reftype="obj", reftarget=target,
+                                    refexplicit=True, refwarn=True, refdoc=env.docname)
+        lit.replace_self(ref)
+        ref += lit
+
+
 def setup(app: Any) -> dict[str, Any]:
     app.connect("missing-reference", missing_reference)
+    app.connect("doctree-read", link_code_spans)
     app.connect("autodoc-skip-member", skip_member)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -20,6 +20,14 @@ Below, the same nonlinear AIA on the paper's plant three ways:
 * **limited + gain bound + leakage** — also ``kp_max = 200`` (projection)
   and σ-leakage ``leakage = 0.5`` 1/s, which pulls the gains back towards
   their initial values once the error is small.
+
+The outputs of the two limited variants coincide: while the valve is
+saturated the gains do not matter.  What differs is the state the controller
+is left in — a Kp of 10³⁰⁷ versus one that stays near its bound and decays
+— which decides how the loop reacts to the next disturbance or set-point.
+The bottom-right panel is η(e) itself, for the two clipping rules
+(``clip="emax"`` is continuous; ``"sqrt_emax"``, the paper's rule as
+printed, makes η jump at ``|e| = e_max``).
 """
 
 import matplotlib.pyplot as plt
@@ -49,10 +57,9 @@ ax_kp.set(ylim=(0, 8), xlabel="t (s)", ylabel="log10 Kp",
 ax_eta.set(xlabel="t (s)", ylabel="η", title="η(t) = cosh(k_n ē), ē clipped at ±e_max")
 ax_y.legend(fontsize=8)
 
-# %%
 # η as a function of the error: the C core's cosh, with the two clipping
-# rules (``clip="emax"`` is continuous; ``"sqrt_emax"`` is the paper's rule
-# as printed, which makes η jump at ``|e| = e_max``).
+# rules (clip="emax" is continuous; "sqrt_emax" is the paper's rule as
+# printed, which makes η jump at |e| = e_max).
 e = np.linspace(-150, 150, 601)
 for clip in ("emax", "sqrt_emax"):
     ax_curve.plot(e, base.replace(clip=clip).eta_of(e), label=f'clip="{clip}"')

@@ -78,6 +78,13 @@ print(f"tuned on the model: kp = {tuned.best.kp:.3f}, ki = {tuned.best.ki:.3f}")
 # %%
 # 5. Check on the physics plant (10 ms control, 0.01 mm encoder)
 # --------------------------------------------------------------
+# This is where the pipeline earns its keep.  At full size (the figure
+# below) the swarm pushes Kp high, which is right for the linear model, and
+# the same PI limit-cycles on the physics plant: the model knows nothing of
+# the PWM valves or of stick-slip friction.  The untuned PI settles there,
+# with a small offset held by friction.  Tune with a limit on the command
+# activity (``Objective(max_abs_u=...)``), narrower bounds, or on the
+# physics plant itself (``tune(rig, ...)``, ``--scenario``).
 fig, (ax_id, ax_cl) = plt.subplots(1, 2, figsize=(11, 4))
 ax_id.plot(data.t, data.y, lw=0.8, label="rig (CSV)")
 ax_id.plot(data.t, yhat, "--", label=f"model, fit {fit:.1f} %")
@@ -88,6 +95,8 @@ for label, p, ctl in (("model, tuned PI", plant, tuned.best), ("physics plant, t
                       ("physics plant, start PI", rig, start)):
     r = simulate(p, ctl, 20.0, t_end=10.0, dt=0.01, sensor=Sensor(quantum=0.01))
     m = r.metrics()
+    print(f"{label:26s} overshoot {m.overshoot:6.2f} %, settling time {m.settling_time:.2f} s, "
+          f"|e| at the end {m.ess_final:.3f} mm")
     ax_cl.plot(r.t, r.y, label=f"{label}: OS {m.overshoot:.2f} %, Ts {m.settling_time:.2f} s")
 ax_cl.set(xlabel="t (s)", ylabel="y (mm)", title="20 mm step")
 ax_cl.legend(fontsize=8)
