@@ -164,7 +164,7 @@ def _signature_parameters(obj: Any) -> list[str]:
 
 #: Public names whose numpydoc parameters do not match their signature yet, in files other
 #: helpers were editing while the docs were written (python/aiactl/ident/, export.py).  The
-#: list may only shrink: a name that passes must be removed (the test fails otherwise).
+#: list may only shrink: a name that passes must be removed (a test fails otherwise).
 PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
     "aiactl.export.config_fields",
     "aiactl.export.config_initializer",
@@ -188,35 +188,40 @@ PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
 })
 
 
-@pytest.mark.parametrize("dotted", API_NAMES)
-def test_numpydoc_parameters_match_the_signature(dotted: str) -> None:
-    """Every parameter of the signature is documented and every documented one exists.
+def _parameter_problems(dotted: str) -> list[str]:
+    """What is wrong with the numpydoc parameters of a public name (empty: nothing).
 
+    Every parameter of the signature must be documented and every documented one must exist.
     A record class (a dataclass whose fields are results, e.g. Response) may document its
     fields under ``Attributes`` instead of ``Parameters``: it is built by aiactl, not by you.
     """
     obj = API_OBJECTS[dotted]
-    if isinstance(obj, property):
-        assert (inspect.getdoc(obj) or "").strip(), f"{dotted}: property without a docstring"
-        return
-    assert (inspect.getdoc(obj) or "").strip(), f"{dotted}: no docstring"
-    if inspect.isclass(obj) and issubclass(obj, BaseException):
-        return  # exceptions take the message; nothing to document
+    if not (inspect.getdoc(obj) or "").strip():
+        return ["no docstring"]
+    if isinstance(obj, property) or (inspect.isclass(obj) and issubclass(obj, BaseException)):
+        return []  # a property has no parameters; an exception takes its message
     params, attrs = _documented_parameters(obj)
     sig = _signature_parameters(obj)
     accepted = set(params) | (attrs if inspect.isclass(obj) and dataclasses.is_dataclass(obj) else set())
-    missing = [p for p in sig if p not in accepted]
-    unknown = [p for p in params if p not in sig]
-    ok = not missing and not unknown
-    if dotted in PARAMS_NOT_DOCUMENTED_YET:
-        assert not ok, f"{dotted} is documented now: remove it from PARAMS_NOT_DOCUMENTED_YET"
-        pytest.skip(f"{dotted}: parameters not documented yet (PARAMS_NOT_DOCUMENTED_YET)")
-    assert not missing, f"{dotted}: parameters of the signature not documented: {missing}"
-    assert not unknown, f"{dotted}: documented parameters not in the signature: {unknown}"
+    out = [f"parameter {p!r} of the signature is not documented" for p in sig if p not in accepted]
+    out += [f"documented parameter {p!r} is not in the signature" for p in params if p not in sig]
+    return out
+
+
+@pytest.mark.parametrize("dotted", [n for n in API_NAMES if n not in PARAMS_NOT_DOCUMENTED_YET])
+def test_numpydoc_parameters_match_the_signature(dotted: str) -> None:
+    problems = _parameter_problems(dotted)
+    assert not problems, f"{dotted}: {problems}"
+
+
+def test_names_listed_as_not_documented_yet_are_still_not() -> None:
+    assert PARAMS_NOT_DOCUMENTED_YET <= set(API_NAMES), PARAMS_NOT_DOCUMENTED_YET - set(API_NAMES)
+    fixed = sorted(n for n in PARAMS_NOT_DOCUMENTED_YET if not _parameter_problems(n))
+    assert not fixed, f"documented now, remove from PARAMS_NOT_DOCUMENTED_YET: {fixed}"
 
 
 #: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
-#: that gains an example must be removed from it (the test below fails otherwise).
+#: that gains an example must be removed from it (a test below fails otherwise).
 NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.export.c_real_literal",
     "aiactl.export.config_fields",
@@ -253,17 +258,26 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
 })
 
 
-@pytest.mark.parametrize("namespace,name", [(m, n) for m, n, o in PUBLIC if _is_api(o)],
-                         ids=[f"{m}.{n}" for m, n, o in PUBLIC if _is_api(o)])
-def test_public_function_or_class_has_an_example(namespace: str, name: str) -> None:
+def _has_example(namespace: str, name: str) -> bool:
     obj = getattr(importlib.import_module(namespace), name)
     doc = numpydoc.docscrape.ClassDoc(obj) if inspect.isclass(obj) else numpydoc.docscrape.FunctionDoc(obj)
-    has = any(">>>" in line for line in doc["Examples"])
-    full = f"{namespace}.{name}"
-    if full in NO_EXAMPLE_YET:
-        assert not has, f"{full} has an example now: remove it from NO_EXAMPLE_YET"
-        pytest.skip(f"{full}: no example yet (NO_EXAMPLE_YET)")
-    assert has, f"{full} has no Examples section with a doctest"
+    return any(">>>" in line for line in doc["Examples"])
+
+
+_CALLABLES = [(m, n) for m, n, o in PUBLIC if _is_api(o)]
+
+
+@pytest.mark.parametrize("namespace,name", [(m, n) for m, n in _CALLABLES if f"{m}.{n}" not in NO_EXAMPLE_YET],
+                         ids=[f"{m}.{n}" for m, n in _CALLABLES if f"{m}.{n}" not in NO_EXAMPLE_YET])
+def test_public_function_or_class_has_an_example(namespace: str, name: str) -> None:
+    assert _has_example(namespace, name), f"{namespace}.{name} has no Examples section with a doctest"
+
+
+def test_names_listed_without_example_still_have_none() -> None:
+    names = {f"{m}.{n}" for m, n in _CALLABLES}
+    assert NO_EXAMPLE_YET <= names, NO_EXAMPLE_YET - names
+    fixed = sorted(n for n in NO_EXAMPLE_YET if _has_example(*n.rsplit(".", 1)))
+    assert not fixed, f"these have an example now, remove them from NO_EXAMPLE_YET: {fixed}"
 
 
 def test_help_shows_the_parameters_of_a_configuration() -> None:

@@ -113,7 +113,8 @@ def skip_member(app: Any, what: str, name: str, obj: Any, skip: bool, options: A
     return None
 
 
-_CODE_NAME = re.compile(r"^[A-Za-z_][\w.]*(\(\))?$")
+#: A code span naming an object: ``name``, ``name()`` or a call ``Name(args)``.
+_CODE_NAME = re.compile(r"^([A-Za-z_][\w.]*)(\(.*\))?$", re.S)
 
 
 def _linkable_names() -> dict[str, str]:
@@ -142,12 +143,13 @@ def link_code_spans(app: Any, doctree: Any) -> None:
     for lit in list(doctree.findall(nodes.literal)):
         if isinstance(lit.parent, (addnodes.pending_xref, nodes.reference)):
             continue
-        text = lit.astext()
-        if not _CODE_NAME.match(text):
+        m = _CODE_NAME.match(lit.astext())
+        if not m:
             continue
-        target = table.get(text.removesuffix("()"))
-        if target is None and text.endswith("()"):
-            target = table.get(text[:-2].rpartition(".")[2])
+        name = m.group(1)
+        target = table.get(name)
+        if target is None and m.group(2):
+            target = table.get(name.rpartition(".")[2])  # resp.metrics() is not linked; tune.tune() is
         if target is None:
             continue
         ref = addnodes.pending_xref("", refdomain="py", reftype="obj", reftarget=target,
