@@ -77,15 +77,22 @@ EXTERNAL = ("python:", "numpy:", "numpy.", "np.", "scipy.", "matplotlib.", "path
             "collections.", "control.", "argparse.", "dask.", "dataclasses.", "functools.", "math.")
 
 
+def _plain(contnode: Any) -> Any:
+    """The text of an unresolvable external reference, without its inventory prefix."""
+    text = contnode.astext()
+    text = text.split(":", 1)[1] if ":" in text else text
+    return nodes.inline(text, text)
+
+
 def missing_reference(app: Any, env: Any, node: Any, contnode: Any) -> Any:
     """Redirect a Python reference to the public name of the same object."""
     target = node.get("reftarget", "")
     if node.get("refdomain") == "std" and node.get("reftype") in ("term", "ref") and ":" in target:
-        return contnode  # numpydoc's links into Python's docs (numpy:array_like, python:bltin-...)
+        return _plain(contnode)  # numpydoc's links into Python's docs (numpy:array_like, ...)
     if node.get("refdomain") != "py":
         return None
     if target.startswith(EXTERNAL):
-        return contnode
+        return _plain(contnode)
     table = env.app.builder.env.__dict__.setdefault("_aiactl_documented", _documented())
     for cand in _candidates(target, node):
         head, _, tail = cand.rpartition(".")
