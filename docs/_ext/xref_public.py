@@ -67,6 +67,8 @@ def _candidates(target: str, node: Any) -> list[str]:
         out.append(f"{mod}.{target}")
         if cls:
             out.append(f"{mod}.{cls}.{target}")
+    # a name relative to a public namespace (TFModel.fit_val written in aiactl.ident._models)
+    out += [f"{ns}.{target}" for ns, _, _ in api_pages.namespaces()]
     return out
 
 
@@ -98,15 +100,20 @@ def missing_reference(app: Any, env: Any, node: Any, contnode: Any) -> Any:
         head, _, tail = cand.rpartition(".")
         obj = _resolve(cand)
         public = table.get(id(obj)) if obj is not None else None
+        owner_public = None
         if public is None and head:
             owner = _resolve(head)  # a member of a class documented under another name
             owner_public = table.get(id(owner)) if owner is not None else None
-            if owner_public and hasattr(owner, tail):
+            fields = getattr(owner, "__dataclass_fields__", {})
+            if owner_public and (hasattr(owner, tail) or tail in fields):
                 public = f"{owner_public}.{tail}"
         if public and public != target:
             domain = env.get_domain("py")
-            for typ in (node["reftype"], "obj"):
-                res = domain.resolve_xref(env, node["refdoc"], app.builder, typ, public, node, contnode)
+            # the member itself; else its class (a field documented in the class's Attributes)
+            for name, typ in ((public, node["reftype"]), (public, "obj"), (owner_public, "class")):
+                if name is None:
+                    continue
+                res = domain.resolve_xref(env, node["refdoc"], app.builder, typ, name, node, contnode)
                 if res is not None:
                     return res
     return None
