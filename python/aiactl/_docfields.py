@@ -26,7 +26,7 @@ def _fmt_default(v: Any) -> str:
 
 
 def document(docs: Mapping[str, str], choices: Mapping[str, Iterable[str]] | None = None,
-             ) -> Callable[[type], type]:
+             raises: str | None = None) -> Callable[[type], type]:
     """A class decorator adding a ``Parameters`` section for every dataclass field.
 
     Parameters
@@ -35,6 +35,8 @@ def document(docs: Mapping[str, str], choices: Mapping[str, Iterable[str]] | Non
         Field name -> description (units included).  Every field needs one.
     choices : Mapping, optional
         Field name -> accepted strings, shown as numpydoc's ``{'a', 'b'}`` type.
+    raises : str, optional
+        Body of a ``Raises`` section added after ``Parameters`` (shared by the classes).
 
     Returns
     -------
@@ -56,6 +58,8 @@ def document(docs: Mapping[str, str], choices: Mapping[str, Iterable[str]] | Non
             text = textwrap.fill(docs[f.name], 76, initial_indent="    ", subsequent_indent="    ")
             entries.append(f"{f.name} : {kind}, default {_fmt_default(f.default)}\n{text}")
         section = "Parameters\n----------\n" + "\n".join(entries) + "\n\n"
+        if raises:
+            section += "Raises\n------\n" + raises + "\n\n"
         doc = inspect.cleandoc(cls.__doc__ or "") + "\n"
         first = re.search(r"^[A-Z][A-Za-z ]*\n-{3,}\n", doc, flags=re.M)
         at = first.start() if first else len(doc)

@@ -122,7 +122,7 @@ _FIELD_DOCS: dict[str, str] = {
 
 
 #: The decorator that writes the generated ``Parameters`` section (see :mod:`aiactl._docfields`).
-_document = document(_FIELD_DOCS, _ENUMS)
+_document = document(_FIELD_DOCS, _ENUMS, raises="ConfigError\n    If a field is out of range (the message names it).")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -265,11 +265,6 @@ class PI(_Base):
     :meth:`replace` gives a modified copy.  Run it with :func:`aiactl.simulate`
     or step it yourself with :class:`Controller`.
 
-    Raises
-    ------
-    ConfigError
-        If a field is out of range (the message names it).
-
     Examples
     --------
     >>> PI(kp=27, ki=3.5).kp
@@ -315,11 +310,6 @@ class PID(_DerivMixin):
 
     u = Kp e + Ki int e dt + Kd d, d = -dy/dt (``derivative='measurement'``: no
     kick on a reference step) or de/dt, filtered by 1 / (tau s + 1).
-
-    Raises
-    ------
-    ConfigError
-        If a field is out of range (the message names it).
 
     Examples
     --------
@@ -391,11 +381,6 @@ class AIA(_Adaptive):
     output limits (the defaults, the paper's setting) the gains can grow
     without bound: see the safeguard fields.
 
-    Raises
-    ------
-    ConfigError
-        If a field is out of range (the message names it).
-
     Examples
     --------
     >>> from aiactl import ipa_paper, simulate
@@ -424,11 +409,6 @@ class NonlinearAIA(_Adaptive):
 
     ``clip = 'sqrt_emax'`` uses the paper's printed rule ebar = sign(e) sqrt(e_max)
     outside the range, which makes eta jump at ``|e| = e_max``.  eta(0) = 1.
-
-    Raises
-    ------
-    ConfigError
-        If a field is out of range (the message names it).
 
     Examples
     --------
