@@ -615,8 +615,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
 
     The default divergence limit of each run is computed from that run's own
     reference, as :func:`simulate` does.  Before anything is allocated the
-    memory the batch needs is estimated (:func:`memory_estimate`) and a batch
-    beyond :func:`memory_budget` (4 GiB unless ``AIACTL_MEMORY_BUDGET`` says
+    memory the batch needs is estimated (``aiactl.simulate.memory_estimate``) and a batch
+    beyond ``aiactl.simulate.memory_budget()`` (4 GiB unless ``AIACTL_MEMORY_BUDGET`` says
     otherwise) is refused.  In the float build a reference beyond float's
     range is refused.
 
