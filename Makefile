@@ -112,7 +112,7 @@ fuzz: $(foreach p,$(FUZZ_PRECISIONS),build/fuzz-$(p)/CMakeCache.txt)
 	    echo "== fuzz_$$t ($$p, $(FUZZ_SECONDS) s)" >&2; \
 	    nice -n 10 build/fuzz-$$p/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
 	        -artifact_prefix=build/fuzz/$$t-$$p- $(FUZZ_FLAGS) build/fuzz/corpus-$$p/$$t fuzz/corpus/$$t \
-	        2>&1 | grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|==[0-9]+==|broken promise|SUMMARY|artifact)" >&2 \
+	        2>&1 | grep -E "^(#[0-9]+[[:space:]]+DONE|stat::number_of_executed_units|==[0-9]+==|broken promise|SUMMARY|artifact)" >&2 \
 	        || true; \
 	    if ls build/fuzz/$$t-$$p-* >/dev/null 2>&1; then echo "make fuzz: finding in build/fuzz/$$t-$$p-*" >&2; exit 1; fi; \
 	done; done
