@@ -65,6 +65,10 @@ aia_status aia_ctrl_config_default(aia_ctrl_config *cfg)
     cfg->fault_policy = AIA_FAULT_HOLD;
     cfg->u_safe = 0;
     cfg->u_initial = 0;
+    cfg->r_rate = INFINITY;
+    cfg->band = 0;
+    cfg->band_exit = 0;
+    cfg->u_dz = 0;
     return AIA_OK;
 }
 
@@ -151,6 +155,10 @@ aia_status aia_ctrl_config_validate(const aia_ctrl_config *cfg)
          !(cfg->u_min <= cfg->u_safe && cfg->u_safe <= cfg->u_max))) {
         return AIA_ERR_FAULT_POLICY;
     }
+    if (!(cfg->r_rate > 0) || !aia_nonneg_finite(cfg->band) || !aia_nonneg_finite(cfg->band_exit) ||
+        !aia_nonneg_finite(cfg->u_dz)) {
+        return AIA_ERR_POSITIONING;
+    }
     return AIA_OK;
 }
 
@@ -198,6 +206,8 @@ aia_status aia_ctrl_reset(aia_ctrl *c)
     c->eta = 0;
     c->prev_y = 0;
     c->prev_e = 0;
+    c->r_f = 0;
+    c->in_band = 0;
     c->flags = 0;
     c->n_steps = 0;
     c->n_faults = 0;

@@ -84,13 +84,47 @@
     const AIA_B_BOOL b_adapt = AIA_B_CF(adapt) != AIA_ADAPT_NONE;
     /* step 4 bounds |K_i I| only with a finite bound and K_i != 0 */
     const AIA_B_BOOL b_ilim = AIA_B_AND(AIA_B_CF(i_term_max) < INFINITY, b_ki != 0);
+    /* positioning features (1b, 2b, 5b); the batch kernel never meets them */
+    const AIA_B_BOOL b_rlim = AIA_B_CF(r_rate) < INFINITY;
+    const AIA_B_BOOL b_bon = AIA_B_CF(band) > 0;
+    const AIA_B_BOOL b_dzon = AIA_B_CF(u_dz) > 0;
+    AIA_B_BOOL b_inb = 0;
+    aia_real b_rf = b_r;
     aia_real b_e, b_d, b_in, b_p, b_it, b_dterm, b_uu, b_u, b_eta, b_ilm;
     aia_real b_kpn, b_kin, b_kdn;
     AIA_B_FLAGS_T b_fl = 0;
     AIA_B_BOOL b_inok, b_ok, b_commit;
 
+    /* 1b. reference rate limit around r'_{k-1} (y_0 on the first sample) */
+    if (AIA_B_GATE(AIA_KF_POS, b_rlim)) {
+        const aia_real ro = AIA_B_FIRST ? b_y : AIA_B_ST(r_f);
+        const aia_real dr = AIA_B_CF(r_rate) * b_dt;
+        aia_real rf = b_r;
+        if (rf > ro + dr) {
+            rf = ro + dr;
+        } else if (rf < ro - dr) {
+            rf = ro - dr;
+        }
+        if (b_rlim) {
+            b_rf = rf;
+        }
+    }
+
     /* 2. error */
-    b_e = b_r - b_y;
+    b_e = b_rf - b_y;
+
+    /* 2b. error dead-band with hysteresis: enter at |e| <= band once r' = r,
+     * leave at |e| > max(band, band_exit) */
+    if (AIA_B_GATE(AIA_KF_POS, b_bon)) {
+        const aia_real ae = AIA_FABS(b_e);
+        const aia_real bx = AIA_B_CF(band_exit) > AIA_B_CF(band) ? AIA_B_CF(band_exit) : AIA_B_CF(band);
+        const AIA_B_BOOL stay = AIA_B_AND(AIA_B_ST(in_band) != 0, ae <= bx);
+        const AIA_B_BOOL enter = AIA_B_AND(ae <= AIA_B_CF(band), b_rf == b_r);
+        if (AIA_B_AND(b_bon, AIA_B_OR(stay, enter))) {
+            b_inb = 1;
+            b_fl |= AIA_FLAG_BAND;
+        }
+    }
 
     /* 3. derivative (PID): raw rate, v_0 = 0, backward-Euler filter */
     b_d = 0;
@@ -118,6 +152,11 @@
 
     /* 4. integral, rectangle rule, optional bound |K_i I_k| <= i_term_max */
     b_in = b_io + b_dt * b_e;
+    if (AIA_B_GATE(AIA_KF_POS, b_inb)) {
+        if (b_inb) {
+            b_in = b_io; /* held in the band */
+        }
+    }
     b_ilm = 0;
     if (AIA_B_GATE(AIA_KF_ILIM, b_ilim)) {
         const aia_real aki = AIA_FABS(b_ki);
@@ -131,8 +170,13 @@
         }
     }
 
-    /* 5. unsaturated output */
+    /* 5. unsaturated output (no proportional action in the band) */
     b_p = b_kp * b_e;
+    if (AIA_B_GATE(AIA_KF_POS, b_inb)) {
+        if (b_inb) {
+            b_p = 0;
+        }
+    }
     b_it = b_ki * b_in;
     b_uu = b_p + b_it;
     b_dterm = 0;
@@ -143,6 +187,18 @@
             b_uu = b_uu + dt_;
         }
     }
+    /* 5b. dead-zone compensation: sign(u) u_dz added outside the band */
+#define AIA_B_DZ_COMP(v)                                                                 \
+    do {                                                                                 \
+        if (AIA_B_GATE(AIA_KF_POS, b_dzon)) {                                            \
+            const aia_real dz_ = AIA_B_CF(u_dz);                                         \
+            const aia_real off_ = (v) > 0 ? dz_ : ((v) < 0 ? -dz_ : (aia_real)0);         \
+            if (AIA_B_AND(b_dzon, !b_inb)) {                                             \
+                (v) = (v) + off_;                                                        \
+            }                                                                            \
+        }                                                                                \
+    } while (0)
+    AIA_B_DZ_COMP(b_uu);
     /* an overflow of u_unsat is a fault (state kept) */
     b_ok = AIA_B_FINITE(b_uu);
 
@@ -204,6 +260,7 @@
                     uu2 = s_;
                 }
             }
+            AIA_B_DZ_COMP(uu2);
             u2 = uu2;
             AIA_B_LIMIT_OUTPUT(u2, fl2);
             if (cond) {
@@ -217,6 +274,7 @@
             }
         }
 #undef AIA_B_LIMIT_OUTPUT
+#undef AIA_B_DZ_COMP
         cond = AIA_B_AND(AIA_B_AND(changed, aw == AIA_AW_BACKCALC), b_ki != 0);
         if (AIA_B_GATE(AIA_KF_BACKCALC, cond)) {
             /* back-calculation with this sample's K_i; u_k is not recomputed,
@@ -262,6 +320,11 @@
         if (ae <= AIA_B_DZ) {
             g = 0;
             fla |= AIA_FLAG_DEADZONE;
+        }
+        if (AIA_B_GATE(AIA_KF_POS, b_inb)) {
+            if (b_inb) {
+                g = 0; /* no gradient step in the error dead-band */
+            }
         }
         yp = branch ? b_p : b_e;
         yi = branch ? b_ki * b_in : b_in; /* == K_i I_k unless back-calculation corrected I_k */
@@ -329,6 +392,10 @@
         AIA_B_SET(eta, b_eta);
         AIA_B_SET(prev_y, b_y);
         AIA_B_SET(prev_e, b_e);
+        if (AIA_B_GATE(AIA_KF_POS, AIA_B_OR(b_rlim, b_bon))) {
+            AIA_B_SET(r_f, b_rf);
+            AIA_B_SET(in_band, b_inb);
+        }
         if (AIA_B_GATE(AIA_KF_ADAPT, b_adapt)) { /* the gains change only if adaptive */
             AIA_B_SET(kp, b_kpn);
             AIA_B_SET(ki, b_kin);

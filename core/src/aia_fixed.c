@@ -9,6 +9,7 @@
 #include <math.h>
 
 #include "aiactl/aia_fixed.h"
+#include "aia_internal.h"
 
 #define AIA_FX_MAGIC 0x41494651
 
@@ -390,6 +391,9 @@ aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg
     }
     if (cfg->i_term_max < INFINITY) {
         return AIA_ERR_INTEGRAL_LIMIT;
+    }
+    if (AIA_POS_ON(cfg)) {
+        return AIA_ERR_POSITIONING; /* r_rate, band, u_dz: floating point only */
     }
     if (!(cfg->dt < 1)) {
         return AIA_ERR_DT;

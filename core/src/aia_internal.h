@@ -31,5 +31,9 @@
 #define AIA_KF_NL 0x20u       /* nonlinear eta(e) (cosh) */
 #define AIA_KF_LEAK 0x40u     /* leakage of the adaptive gains */
 #define AIA_KF_QUANT 0x80u    /* sensor quantisation (simulator, division) */
+#define AIA_KF_POS 0x100u     /* positioning features (r_rate, band, u_dz): never in a kernel */
+
+/* 1 if a configuration uses a positioning feature (aia_ctrl_body.h steps 1b, 2b, 5b) */
+#define AIA_POS_ON(cfg) ((cfg)->r_rate < INFINITY || (cfg)->band > 0 || (cfg)->u_dz > 0)
 
 #endif /* AIACTL_AIA_INTERNAL_H */

@@ -285,6 +285,8 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     aia_real s_i_term = ctrl->i_term, s_d_term = ctrl->d_term, s_u_unsat = ctrl->u_unsat;
     aia_real s_u = ctrl->u, s_eta = ctrl->eta, s_prev_y = ctrl->prev_y, s_prev_e = ctrl->prev_e;
     const aia_real s_tau = ctrl->tau;
+    aia_real s_r_f = ctrl->r_f;
+    int s_in_band = ctrl->in_band;
     unsigned int s_flags = ctrl->flags;
     unsigned long s_n_steps = ctrl->n_steps, s_n_faults = ctrl->n_faults;
 
@@ -436,6 +438,8 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     ctrl->eta = s_eta;
     ctrl->prev_y = s_prev_y;
     ctrl->prev_e = s_prev_e;
+    ctrl->r_f = s_r_f;
+    ctrl->in_band = s_in_band;
     ctrl->flags = s_flags;
     ctrl->n_steps = s_n_steps;
     ctrl->n_faults = s_n_faults;
@@ -967,6 +971,11 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             AIA_K_LOAD_CI(deriv) AIA_K_LOAD_CI(adapt) AIA_K_LOAD_CI(reading)
             AIA_K_LOAD_CI(antiwindup) AIA_K_LOAD_CI(fault_policy)
             const aia_real s_tau = K->c_tau[l];
+            /* the positioning features are never on in a kernel lane (see
+             * aia_kernel_eligible): constants, their code is compiled out */
+            const aia_real c_r_rate = INFINITY, c_band = 0, c_band_exit = 0, c_u_dz = 0;
+            aia_real s_r_f = 0;
+            aia_lint s_in_band = 0;
             AIA_K_LOAD_S(kp) AIA_K_LOAD_S(ki) AIA_K_LOAD_S(kd) AIA_K_LOAD_S(integ)
             AIA_K_LOAD_S(deriv) AIA_K_LOAD_S(e) AIA_K_LOAD_S(p_term) AIA_K_LOAD_S(i_term)
             AIA_K_LOAD_S(d_term) AIA_K_LOAD_S(u_unsat) AIA_K_LOAD_S(u) AIA_K_LOAD_S(eta)
@@ -1209,7 +1218,8 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
     return aia_sim_opts_check(o) == AIA_OK && c->initialised == AIA_CTRL_MAGIC &&
            c->cfg.dt == o->dt && aia_plant_check(p, o->dt) == AIA_OK &&
            p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
-           p->m.lss.substeps >= 1 && o->noise_std == 0 && o->delay_samples == 0;
+           p->m.lss.substeps >= 1 && o->noise_std == 0 && o->delay_samples == 0 &&
+           !AIA_POS_ON(&c->cfg);
 }
 
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)

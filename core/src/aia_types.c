@@ -36,6 +36,7 @@ const char *aia_status_message(aia_status status)
     case AIA_ERR_STATE: return "the object was not initialised (or its structure was changed after initialisation)";
     case AIA_ERR_PNEU_STEPS: return "dt is too long for the pneumatic plant: one advance may take at most AIA_PNEU_MAX_STEPS (1000000) RK4 steps of dt_int";
     case AIA_ERR_PNEU_DIVERGED: return "the pneumatic plant's state became non-finite (integrator unstable for these parameters); the plant was left as before the call";
+    case AIA_ERR_POSITIONING: return "r_rate must be > 0 (infinity = off); band, band_exit and u_dz finite and >= 0";
     }
     return "unknown status code";
 }

@@ -95,6 +95,17 @@ class _Base:
     """Output on a fault with fault_policy = 'safe'."""
     u_initial: float = 0.0
     """Output assumed before the first sample (slew limit, hold)."""
+    r_rate: float = inf
+    """Reference rate limit in output-of-plant units per second (mm/s); +inf = none."""
+    band: float = 0.0
+    """Error dead-band: once |e| <= band (and the rate-limited reference has arrived) the
+    integral, the proportional action, the dead-zone compensation and the adaptation are held;
+    0 = none."""
+    band_exit: float = 0.0
+    """The hold ends when |e| > max(band, band_exit) (hysteresis); 0 = band."""
+    u_dz: float = 0.0
+    """Valve dead-zone compensation: sign(u) * u_dz is added to a non-zero command outside the
+    band; 0 = none."""
 
     def __post_init__(self) -> None:
         self._validate()
@@ -112,6 +123,9 @@ class _Base:
         object.__setattr__(self, "u_max", u_max)
         object.__setattr__(self, "slew_rate", _num("slew_rate", self.slew_rate, allow_inf=True, low=0.0, low_open=True))
         object.__setattr__(self, "i_term_max", _num("i_term_max", self.i_term_max, allow_inf=True, low=0.0, low_open=True))
+        object.__setattr__(self, "r_rate", _num("r_rate", self.r_rate, allow_inf=True, low=0.0, low_open=True))
+        for name in ("band", "band_exit", "u_dz"):
+            object.__setattr__(self, name, _num(name, getattr(self, name), low=0.0))
         _choice("antiwindup", self.antiwindup, "antiwindup")
         _choice("fault_policy", self.fault_policy, "fault_policy")
         if self.fault_policy == "safe" and not (u_min <= self.u_safe <= u_max):
@@ -157,6 +171,10 @@ class _Base:
         c.fault_policy = _ENUMS["fault_policy"][self.fault_policy]
         c.u_safe = self.u_safe
         c.u_initial = self.u_initial
+        c.r_rate = self.r_rate
+        c.band = self.band
+        c.band_exit = self.band_exit
+        c.u_dz = self.u_dz
 
     def c_config(self, dt: float, core: Core | None = None) -> Any:
         """A validated ``aia_ctrl_config *`` for the C core at sample period dt."""

@@ -36,6 +36,7 @@ FLAGS: dict[str, int] = {
     "sat_high": 0x0001, "sat_low": 0x0002, "slew": 0x0004, "int_held": 0x0008,
     "int_limit": 0x0010, "gain_bound": 0x0020, "deadzone": 0x0040, "fault": 0x0080,
     "gain_overflow": 0x0100, "eta_clipped": 0x0200,
+    "band": 0x0400,
 }
 
 SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settling_time",

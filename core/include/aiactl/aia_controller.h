@@ -16,7 +16,17 @@
  *  1. If r_k or y_k is not finite: set AIA_FLAG_FAULT, output u_{k-1} (policy
  *     AIA_FAULT_HOLD) or u_safe (AIA_FAULT_SAFE), change no other state,
  *     return AIA_WARN_NONFINITE_INPUT.
- *  2. e_k = r_k - y_k.
+ *  1b. Reference rate limit (r_rate finite): r'_k = clip(r_k, r'_{k-1} - r_rate dt,
+ *     r'_{k-1} + r_rate dt), with r'_{-1} = y_0 (the first measurement); every
+ *     later step uses r'_k in place of r_k.  Off: r'_k = r_k.
+ *  2. e_k = r'_k - y_k.
+ *  2b. Error dead-band (band > 0): the hold is entered when |e_k| <= band and
+ *     r'_k = r_k (the rate-limited reference has arrived), and left when
+ *     |e_k| > max(band, band_exit) (hysteresis).  While held (flag
+ *     AIA_FLAG_BAND): no integration (I_k = I_{k-1}), no proportional action
+ *     (K_p e_k is taken as 0), no dead-zone compensation and no gradient step
+ *     (step 8, g = 0): the output is K_i I + K_d d, the integral (holding)
+ *     command plus the damping of the derivative.
  *  3. Derivative signal d_k (PID only).  Raw rate: on measurement
  *     v_k = -(y_k - y_{k-1})/dt, on error v_k = (e_k - e_{k-1})/dt; v_0 = 0 on
  *     the first sample after init/reset (no kick).  Filter (tau > 0, backward
@@ -25,6 +35,10 @@
  *     I_k = I_{k-1} + dt e_k.  If i_term_max is finite, I_k is clipped so that
  *     |K_i I_k| <= i_term_max.
  *  5. u_unsat = K_p e_k + K_i I_k + K_d d_k.
+ *  5b. Dead-zone compensation (u_dz > 0, not while held): u_unsat +=
+ *     sign(u_unsat) u_dz (0 stays 0), so any non-zero command opens a valve
+ *     whose dead zone is u_dz wide.  The conditional anti-windup of step 7
+ *     recomputes u_unsat with the same rule.
  *  6. Output limits then slew limit: u_k = clip(u_unsat, u_min, u_max), then
  *     clip(u_k, u_{k-1} - slew_rate dt, u_{k-1} + slew_rate dt).
  *  7. Anti-windup (only acts when 6 changed the output):
@@ -51,7 +65,7 @@
  *     (the paper's Eq. 13 drops this sign; Eq. 19 is what is implemented).
  *  9. Store u_k, y_k, e_k, d_k for the next sample.
  *
- * With every safeguard off (aia_ctrl_config_default()) steps 4, 6 and 7 are
+ * With every safeguard off (aia_ctrl_config_default()) steps 1b, 2b, 4, 5b, 6 and 7 are
  * exact no-ops, so the paper's idealised loop is reproduced bit for bit.
  */
 #ifndef AIACTL_AIA_CONTROLLER_H
@@ -138,6 +152,12 @@ typedef struct {
     int fault_policy;        /**< aia_fault_policy */
     aia_real u_safe;         /**< output on a fault with AIA_FAULT_SAFE, finite */
     aia_real u_initial;      /**< output assumed before the first sample (slew and HOLD), finite */
+
+    /* positioning features (steps 1b, 2b, 5b), all off by default */
+    aia_real r_rate;         /**< reference rate limit, units/s, > 0 (INFINITY = none) */
+    aia_real band;           /**< error dead-band: hold once |e| <= band, >= 0 (0 = none) */
+    aia_real band_exit;      /**< leave the hold once |e| > max(band, band_exit), >= 0 (hysteresis) */
+    aia_real u_dz;           /**< valve dead-zone compensation: u += sign(u) u_dz outside the band, >= 0 */
 } aia_ctrl_config;
 
 /**
@@ -165,6 +185,8 @@ typedef struct {
     unsigned long n_steps;  /**< finite samples processed since init/reset */
     unsigned long n_faults; /**< non-finite samples since init/reset */
     int initialised;      /**< magic set by aia_ctrl_init() */
+    aia_real r_f;         /**< rate-limited reference of the last step (r_rate) */
+    int in_band;          /**< 1 while the error dead-band holds the controller (band) */
 } aia_ctrl;
 
 /** Fill cfg with a PI controller (kp = 1, ki = 0, dt = 0.001) and every safeguard off. */

@@ -69,7 +69,8 @@ typedef enum {
     AIA_ERR_PNEU_PARAM = -23,      /**< a pneumatic plant parameter is out of range */
     AIA_ERR_STATE = -24,           /**< the object was not initialised */
     AIA_ERR_PNEU_STEPS = -25,      /**< dt needs more than AIA_PNEU_MAX_STEPS RK4 steps of dt_int */
-    AIA_ERR_PNEU_DIVERGED = -26    /**< the pneumatic state became non-finite: plant left as before the call */
+    AIA_ERR_PNEU_DIVERGED = -26,   /**< the pneumatic state became non-finite: plant left as before the call */
+    AIA_ERR_POSITIONING = -27      /**< r_rate must be > 0; band, band_exit, u_dz finite and >= 0 */
 } aia_status;
 
 /** Flags recorded by a controller step (bitwise OR in aia_ctrl::flags). */
@@ -83,7 +84,8 @@ typedef enum {
     AIA_FLAG_DEADZONE = 0x0040,      /**< |e| inside the adaptation dead-zone: no gradient step */
     AIA_FLAG_FAULT = 0x0080,         /**< non-finite r or y (or internal overflow): output held or u_safe */
     AIA_FLAG_GAIN_OVERFLOW = 0x0100, /**< a gain update or the output was non-finite and was rejected */
-    AIA_FLAG_ETA_CLIPPED = 0x0200    /**< |e| > e_max in the nonlinear gain */
+    AIA_FLAG_ETA_CLIPPED = 0x0200,   /**< |e| > e_max in the nonlinear gain */
+    AIA_FLAG_BAND = 0x0400           /**< inside the error dead-band: integral, P action and adaptation held */
 } aia_flag;
 
 /** Human-readable text for a status code (never NULL). */
