@@ -1,0 +1,439 @@
+"""Robust tuning over a spread of scenarios (positioning on the pneumatic plant).
+
+A *scenario* is one closed-loop run: a plant (the pneumatic model with its load
+mass, supply pressure and friction scaled), a step from rest somewhere in the
+stroke, and a sensor (encoder quantum, noise with its own seed).
+:class:`ScenarioSpread` draws a reproducible set of them from a seed;
+:func:`positioning_metrics` measures each run (settling, overshoot and the
+hunting figures over the last part of the run); :class:`RobustObjective` turns
+the figures into one cost per run (a metric plus penalties) and aggregates the
+costs over the scenarios (mean, worst case or CVaR); :func:`robust_tune` runs
+the PSO on that cost and :func:`evaluate` reports a configuration on another
+(held-out) set.
+
+The hunting figures are computed here from the traces (``y`` and ``u``):
+
+- ``ss_mean_abs_e``: mean of |r - y| over the last ``window`` seconds (true position);
+- ``hunt_pp``: peak-to-peak of y over the same window;
+- ``valve_reversals``: sign changes per second between successive commands that
+  open a valve (|u| >= ``u_open``, the valves' dead zone), over the whole run;
+- ``settle_ratio``: settling time / ``travel_time`` of the scenario, the first
+  arrival of the full-command open loop (``u = +-u_limit``) from the same rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..controllers import PI, ControllerConfig
+from ..errors import ConfigError
+from ..pneumatic import PneumaticPlant
+from ..references import Step
+from ..simulate import Sensor, simulate_batch
+from .pso import PSOOptions, PSOResult, pso_minimize
+from .space import SearchSpace
+
+__all__ = [
+    "Scenario",
+    "ScenarioSpread",
+    "POSITIONING_KEYS",
+    "positioning_metrics",
+    "travel_time",
+    "RobustObjective",
+    "RobustTuneResult",
+    "robust_tune",
+    "evaluate",
+    "quantiles",
+    "check_disjoint",
+]
+
+#: Per-run figures of :func:`positioning_metrics`.
+POSITIONING_KEYS = ("ss_mean_abs_e", "hunt_pp", "valve_reversals", "overshoot", "settling_time",
+                    "settle_ratio", "itae", "max_abs_u", "time_saturated", "final_error", "diverged")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run of a spread: plant, step from rest, sensor, and the drawn factors."""
+
+    plant: Any
+    reference: Step
+    sensor: Sensor
+    factors: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def step(self) -> float:
+        """Signed step size r_final - r_initial."""
+        return self.reference.final - self.reference.initial
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioSpread:
+    """A reproducible spread of positioning scenarios (the ``[tune.scenarios]`` table).
+
+    Parameters
+    ----------
+    n : int
+        Number of scenarios.
+    seed : int
+        Seed of the draw (steps, start positions, factors, noise seeds).
+    step_min, step_max : float
+        Step sizes, uniform in [step_min, step_max] (plant output units, mm).
+    directions : {"both", "up", "down"}
+        Step directions (``both``: each direction with probability 1/2).
+    margin : float
+        Start and target stay at least this far from the end stops (mm).
+    mass, supply, friction : float
+        Relative spreads: load mass x U(1 - mass, 1 + mass); supply (and chamber-1)
+        gauge pressure x U(1 - supply, 1 + supply); static, Coulomb and viscous
+        friction x U(1 - friction, 1 + friction), one factor for the three.
+    quantum, noise_std : float
+        Encoder quantum and sensor noise (each scenario has its own noise seed).
+    """
+
+    n: int = 16
+    seed: int = 1
+    step_min: float = 10.0
+    step_max: float = 150.0
+    directions: str = "both"
+    margin: float = 5.0
+    mass: float = 0.3
+    supply: float = 0.1
+    friction: float = 0.3
+    quantum: float = 0.01
+    noise_std: float = 0.005
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
+            raise ConfigError(f"scenarios n must be an integer >= 1, got {self.n!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"scenarios seed must be an integer >= 0, got {self.seed!r}")
+        for name in ("step_min", "step_max", "margin", "mass", "supply", "friction", "quantum", "noise_std"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ConfigError(f"scenarios {name} must be a finite number >= 0, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if not 0 < self.step_min <= self.step_max:
+            raise ConfigError(f"scenarios need 0 < step_min <= step_max, got {self.step_min:g}, {self.step_max:g}")
+        if self.directions not in ("both", "up", "down"):
+            raise ConfigError(f"scenarios directions must be 'both', 'up' or 'down', got {self.directions!r}")
+        for name in ("mass", "supply", "friction"):
+            if getattr(self, name) >= 1:
+                raise ConfigError(f"scenarios {name} is a relative spread and must be < 1, got {getattr(self, name):g}")
+
+    @classmethod
+    def from_toml(cls, table: Mapping[str, Any], source: str = "[tune.scenarios]") -> "ScenarioSpread":
+        """Build from a TOML table with the field names as keys (unknown keys are errors)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        extra = set(table) - names
+        if extra:
+            raise ConfigError(f"unknown key(s) {sorted(extra)}; accepted: {', '.join(sorted(names))}", source)
+        try:
+            return cls(**dict(table))
+        except ConfigError as exc:
+            raise ConfigError(str(exc), source) from None
+
+    def to_toml_table(self) -> dict[str, Any]:
+        """The ``[tune.scenarios]`` table."""
+        return dataclasses.asdict(self)
+
+    def draw(self, plant: Any) -> tuple[Scenario, ...]:
+        """The scenarios on `plant` (a :class:`~aiactl.pneumatic.PneumaticPlant`), in a fixed order."""
+        if not isinstance(plant, PneumaticPlant):
+            raise ConfigError("scenario spreads need the pneumatic plant (kind = 'pneumatic')")
+        base = plant.params
+        stroke = base.stroke * 1e3
+        if self.step_max > stroke - 2 * self.margin:
+            raise ConfigError(f"step_max {self.step_max:g} mm does not fit the stroke {stroke:g} mm "
+                              f"with margins of {self.margin:g} mm")
+        rng = np.random.default_rng(self.seed)
+        out = []
+        for _ in range(self.n):
+            size = float(rng.uniform(self.step_min, self.step_max))
+            up = {"both": bool(rng.random() < 0.5), "up": True, "down": False}[self.directions]
+            lo, hi = self.margin, stroke - self.margin
+            x0 = float(rng.uniform(lo, hi - size) if up else rng.uniform(lo + size, hi))
+            fm, fp, ff = (float(rng.uniform(1 - s, 1 + s)) for s in (self.mass, self.supply, self.friction))
+            noise_seed = int(rng.integers(0, 2**63))
+            pa = base.p_atm
+            params = dataclasses.replace(
+                base, mass=base.mass * fm,
+                p_supply=(base.p_supply - pa) * fp + pa, p_chamber1=(base.p_chamber1 - pa) * fp + pa,
+                f_static=base.f_static * ff, f_coulomb=base.f_coulomb * ff, c_viscous=base.c_viscous * ff)
+            x1 = x0 + size if up else x0 - size
+            out.append(Scenario(PneumaticPlant(params, name=plant.name), Step(initial=x0, final=x1),
+                                Sensor(quantum=self.quantum, noise_std=self.noise_std, seed=noise_seed),
+                                {"mass": fm, "supply": fp, "friction": ff}))
+        return tuple(out)
+
+
+def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
+    """Raise ``ValueError`` if a scenario of `a` also occurs in `b` (same step, factors and noise seed)."""
+    def key(s: Scenario) -> tuple:
+        return (s.reference.initial, s.reference.final, s.sensor.seed, tuple(sorted(s.factors.items())))
+    common = {key(s) for s in a} & {key(s) for s in b}
+    if common:
+        raise ValueError(f"{len(common)} scenario(s) occur in both sets; draw the held-out set with another seed")
+
+
+def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
+         precision: str, chunk: int = 96) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
+    """Every configuration on every scenario (configuration-major); summary, y, u traces and t."""
+    runs = [(c, s) for c in configs for s in scenarios]
+    summ: dict[str, list[np.ndarray]] = {}
+    ys, us = [], []
+    t = np.empty(0)
+    for i in range(0, len(runs), chunk):
+        part = runs[i:i + chunk]
+        res = simulate_batch([s.plant for _, s in part], [c for c, _ in part], [s.reference for _, s in part],
+                             t_end, dt, sensor=[s.sensor for _, s in part], traces=True,
+                             diverge_limit=1e4, precision=precision)
+        for k, v in res.summary.items():
+            summ.setdefault(k, []).append(np.asarray(v, dtype=float))
+        ys.append(res.traces["y"])
+        us.append(res.traces["u"])
+        t = res.t
+    return ({k: np.concatenate(v) for k, v in summ.items()}, np.concatenate(ys), np.concatenate(us), t)
+
+
+def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: float = 100.0,
+                t_max: float = 10.0, precision: str = "double") -> np.ndarray:
+    """Valve-limited travel time of each scenario (s): first arrival at the target of the full-command
+    open loop, u = +-u_limit, from the same rest (NaN if not reached within t_max)."""
+    bang = PI(kp=1e9, ki=0.0, u_min=-u_limit, u_max=u_limit)
+    _, y, _, t = _run([bang], scenarios, t_max, dt, precision)
+    out = np.full(len(scenarios), np.nan)
+    for i, s in enumerate(scenarios):
+        reached = np.sign(s.step) * (y[i] - s.reference.final) >= 0
+        if reached.any():
+            out[i] = t[int(np.argmax(reached))]
+    return out
+
+
+def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.ndarray, t: np.ndarray,
+                        scenarios: Sequence[Scenario], t_travel: np.ndarray, *, window: float = 3.0,
+                        u_open: float = 20.0) -> dict[str, np.ndarray]:
+    """The figures of :data:`POSITIONING_KEYS` for runs laid out configuration-major over `scenarios`."""
+    n_runs = y.shape[0]
+    ns = len(scenarios)
+    reps = n_runs // ns
+    r1 = np.tile(np.array([s.reference.final for s in scenarios]), reps)
+    last = t >= t[-1] - window + 1e-9
+    yl = y[:, last]
+    with np.errstate(invalid="ignore"):
+        ss = np.mean(np.abs(r1[:, None] - yl), axis=1)
+        pp = np.max(yl, axis=1) - np.min(yl, axis=1)
+    opens = np.where(np.abs(u) >= u_open, np.sign(u), 0.0)
+    rev = np.empty(n_runs)
+    for i in range(n_runs):
+        nz = opens[i][opens[i] != 0]
+        rev[i] = np.count_nonzero(np.diff(nz)) / max(t[-1], dt_of(t))
+    diverged = np.asarray(summary["diverged_at"]) >= 0
+    ts = np.asarray(summary["settling_time"], dtype=float)
+    return {
+        "ss_mean_abs_e": ss, "hunt_pp": pp, "valve_reversals": rev,
+        "overshoot": np.asarray(summary["overshoot"], dtype=float), "settling_time": ts,
+        "settle_ratio": ts / np.tile(t_travel, reps), "itae": np.asarray(summary["itae"], dtype=float),
+        "max_abs_u": np.asarray(summary["max_abs_u"], dtype=float),
+        "time_saturated": np.asarray(summary["time_saturated"], dtype=float),
+        "final_error": np.asarray(summary["final_error"], dtype=float), "diverged": diverged,
+    }
+
+
+def dt_of(t: np.ndarray) -> float:
+    """Sample period of a time grid (1 for a single sample)."""
+    return float(t[1] - t[0]) if len(t) > 1 else 1.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobustObjective:
+    """Cost of a configuration over scenarios: a per-run metric plus penalties, aggregated.
+
+    Parameters
+    ----------
+    metric : str
+        ``"composite"`` (``ss_mean_abs_e + hunt_pp``, mm) or any key of :data:`POSITIONING_KEYS`
+        except ``diverged`` (a NaN settling time or ratio counts as ``t_unsettled`` or
+        ``ratio_unsettled``).
+    aggregate : {"mean", "worst", "cvar"}
+        Over the scenarios: mean, maximum, or CVaR = mean of the worst ``alpha`` fraction.
+    alpha : float
+        CVaR fraction, 0 < alpha <= 1 (``ceil(alpha n)`` worst runs).
+    max_overshoot, max_hunt_pp, max_u, max_saturation, max_settle_ratio : float or None
+        Constraints as penalties ``penalty_weight * max(0, value - limit)`` (overshoot in
+        percentage points, hunting in mm, u relative to the limit, saturation in s).
+    worst_cost : float
+        Cost of a diverged run (and cap of every cost).
+    """
+
+    metric: str = "composite"
+    aggregate: str = "cvar"
+    alpha: float = 0.25
+    max_overshoot: float | None = 1.0
+    max_hunt_pp: float | None = None
+    max_u: float | None = None
+    max_saturation: float | None = None
+    max_settle_ratio: float | None = 1.2
+    penalty_weight: float = 0.2
+    t_unsettled: float = 10.0
+    ratio_unsettled: float = 10.0
+    worst_cost: float = 1e3
+
+    def __post_init__(self) -> None:
+        if self.metric != "composite" and self.metric not in POSITIONING_KEYS or self.metric == "diverged":
+            raise ConfigError(f"objective metric must be 'composite' or one of {list(POSITIONING_KEYS[:-1])}, "
+                              f"got {self.metric!r}")
+        if self.aggregate not in ("mean", "worst", "cvar"):
+            raise ConfigError(f"objective aggregate must be 'mean', 'worst' or 'cvar', got {self.aggregate!r}")
+        if not (isinstance(self.alpha, (int, float)) and 0 < self.alpha <= 1):
+            raise ConfigError(f"objective alpha must be in (0, 1], got {self.alpha!r}")
+        for name in ("max_overshoot", "max_hunt_pp", "max_u", "max_saturation", "max_settle_ratio"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"objective {name} must be a finite number >= 0 or unset, got {v!r}")
+        if not (self.penalty_weight >= 0 and self.worst_cost > 0):
+            raise ConfigError("objective penalty_weight must be >= 0 and worst_cost > 0")
+
+    def per_run(self, m: Mapping[str, np.ndarray]) -> np.ndarray:
+        """One finite cost per run."""
+        ts = np.nan_to_num(m["settling_time"], nan=self.t_unsettled)
+        ratio = np.nan_to_num(m["settle_ratio"], nan=self.ratio_unsettled)
+        if self.metric == "composite":
+            base = m["ss_mean_abs_e"] + m["hunt_pp"]
+        elif self.metric == "settling_time":
+            base = ts
+        elif self.metric == "settle_ratio":
+            base = ratio
+        else:
+            base = np.asarray(m[self.metric], dtype=float)
+        pen = np.zeros_like(base)
+        os_ = np.nan_to_num(m["overshoot"], nan=100.0)
+        if self.max_overshoot is not None:
+            pen += np.maximum(0.0, os_ - self.max_overshoot)
+        if self.max_hunt_pp is not None:
+            pen += np.maximum(0.0, m["hunt_pp"] - self.max_hunt_pp)
+        if self.max_u is not None and self.max_u > 0:
+            pen += np.maximum(0.0, m["max_abs_u"] - self.max_u) / self.max_u
+        if self.max_saturation is not None:
+            pen += np.maximum(0.0, m["time_saturated"] - self.max_saturation)
+        if self.max_settle_ratio is not None:
+            pen += np.maximum(0.0, ratio - self.max_settle_ratio)
+        with np.errstate(invalid="ignore", over="ignore"):
+            cost = base + self.penalty_weight * pen
+        bad = m["diverged"] | ~np.isfinite(cost)
+        return np.where(bad, self.worst_cost, np.minimum(cost, self.worst_cost))
+
+    def combine(self, costs: np.ndarray) -> np.ndarray:
+        """(n_configs, n_scenarios) costs -> one cost per configuration."""
+        c = np.atleast_2d(costs)
+        if self.aggregate == "mean":
+            return c.mean(axis=1)
+        if self.aggregate == "worst":
+            return c.max(axis=1)
+        k = max(1, int(math.ceil(self.alpha * c.shape[1] - 1e-12)))
+        return np.sort(c, axis=1)[:, -k:].mean(axis=1)
+
+    def to_toml_table(self) -> dict[str, Any]:
+        """The objective as a TOML table (unset limits left out)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+
+
+@dataclass(frozen=True)
+class RobustTuneResult:
+    """Result of :func:`robust_tune`: the tuned configuration, its cost and the search record."""
+
+    best: ControllerConfig
+    best_cost: float
+    start_cost: float
+    pso: PSOResult
+    space: SearchSpace
+    objective: RobustObjective
+    spread: ScenarioSpread | None
+    n_scenarios: int
+    seed: int
+    t_end: float
+    dt: float
+
+
+def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
+                   t_end: float, dt: float, window: float, precision: str) -> dict[str, np.ndarray]:
+    summary, y, u, t = _run(configs, scenarios, t_end, dt, precision)
+    return positioning_metrics(summary, y, u, t, scenarios, t_travel, window=window)
+
+
+def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scenarios: Sequence[Scenario] | None = None,
+                objective: RobustObjective | None = None, *, plant: Any = None,
+                spread: ScenarioSpread | None = None, t_end: float = 10.0, dt: float = 1e-3,
+                window: float = 3.0, options: PSOOptions | None = None, seed: int = 1,
+                precision: str = "double", progress: Callable[[int, float], Any] | None = None) -> RobustTuneResult:
+    """Tune `base` by PSO on the aggregated cost over a set of scenarios.
+
+    Give either `scenarios` or `spread` and `plant` (``spread.draw(plant)``).  A position the
+    controller's validation refuses gets the objective's worst cost.  Same seed, same result
+    (bit for bit): the swarm's random numbers come from ``seed`` and the scenarios from the
+    spread's own seed.
+    """
+    objective = objective or RobustObjective()
+    if scenarios is None:
+        if spread is None or plant is None:
+            raise ConfigError("robust_tune needs scenarios, or a spread and a plant")
+        scenarios = spread.draw(plant)
+    scenarios = tuple(scenarios)
+    if not isinstance(space, SearchSpace):
+        space = SearchSpace.from_strings(list(space))
+    options = options or PSOOptions()
+    t_travel = travel_time(scenarios, dt=dt, precision=precision)
+
+    def f_batch(X: np.ndarray) -> np.ndarray:
+        configs: list[ControllerConfig | None] = []
+        for x in X:
+            try:
+                configs.append(space.apply(base, x))
+            except (ConfigError, ValueError):
+                configs.append(None)
+        ok = [c for c in configs if c is not None]
+        out = np.full(len(configs), objective.worst_cost)
+        if ok:
+            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, window, precision)
+            costs = objective.combine(objective.per_run(m).reshape(len(ok), len(scenarios)))
+            idx = [i for i, c in enumerate(configs) if c is not None]
+            out[idx] = costs
+        return out
+
+    res = pso_minimize(f_batch, space.lower, space.upper, options, rng=seed, scale=space.scales,
+                       names=space.names, callback=(lambda i, b: bool(progress(i, b))) if progress else None)
+    best = space.apply(base, res.best_x)
+    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, window, precision)
+    start_cost = float(objective.combine(objective.per_run(m0).reshape(1, -1))[0])
+    return RobustTuneResult(best, float(res.best_cost), start_cost, res, space, objective, spread,
+                            len(scenarios), int(seed), float(t_end), float(dt))
+
+
+def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: Sequence[Scenario], *,
+             t_end: float = 10.0, dt: float = 1e-3, window: float = 3.0, precision: str = "double",
+             t_travel: np.ndarray | None = None) -> list[dict[str, np.ndarray]]:
+    """Figures of :data:`POSITIONING_KEYS` of each configuration on every scenario (one dict each)."""
+    configs = [configs] if hasattr(configs, "c_config") else list(configs)
+    scenarios = tuple(scenarios)
+    tt = travel_time(scenarios, dt=dt, precision=precision) if t_travel is None else t_travel
+    m = _evaluate_many(configs, scenarios, tt, t_end, dt, window, precision)
+    ns = len(scenarios)
+    return [{k: v[i * ns:(i + 1) * ns] for k, v in m.items()} for i in range(len(configs))]
+
+
+def quantiles(m: Mapping[str, np.ndarray], qs: Sequence[float] = (50.0, 95.0)) -> dict[str, dict[str, float]]:
+    """Percentiles of each figure over the scenarios; a NaN (unsettled) counts as +inf."""
+    out: dict[str, dict[str, float]] = {}
+    for k, v in m.items():
+        if k == "diverged":
+            out[k] = {"count": float(np.count_nonzero(v))}
+            continue
+        x = np.where(np.isnan(v), np.inf, np.asarray(v, dtype=float))
+        out[k] = {f"p{q:g}": float(np.percentile(x, q, method="higher")) for q in qs}
+        out[k]["max"] = float(np.max(x))
+    return out
