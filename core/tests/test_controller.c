@@ -886,6 +886,254 @@ static void test_setters(void)
     AIA_CHECK(u2 == (aia_real)(1 + 2 * (aia_real)0.001));
 }
 
+/* ------------------------------------------------- positioning features */
+
+/* u of one sample */
+static aia_real pos_step(aia_ctrl *c, aia_real r, aia_real y)
+{
+    aia_real u = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_step(c, r, y, &u), AIA_OK);
+    return u;
+}
+
+static void test_positioning_hand(void)
+{
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_real u;
+    int k;
+
+    /* reference rate limit: dt = 0.01, r_rate = 10 -> 0.1 per sample from y_0 */
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = (aia_real)0.01;
+    cfg.kp = 2;
+    cfg.r_rate = 10;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    for (k = 1; k <= 12; k++) {
+        const double rf = k <= 10 ? 0.1 * k : 1.0;
+        u = pos_step(&c, 1, 0);
+        AIA_CHECK_NEAR(c.r_f, rf, AIA_TOL(1e-14, 1e-6));
+        AIA_CHECK_NEAR(u, 2 * rf, AIA_TOL(1e-14, 1e-6));
+    }
+    /* it starts from the first measurement, and limits downward too */
+    AIA_CHECK_EQ_INT(aia_ctrl_reset(&c), AIA_OK);
+    u = pos_step(&c, 0, 5);
+    AIA_CHECK_NEAR(c.r_f, 4.9, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK_NEAR(u, 2 * (4.9 - 5), AIA_TOL(1e-13, 1e-5));
+
+    /* dead-band 0.5, exit 1.0: kp = 2, ki = 1, dt = 0.1 */
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = (aia_real)0.1;
+    cfg.kp = 2;
+    cfg.ki = 1;
+    cfg.band = (aia_real)0.5;
+    cfg.band_exit = 1;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    u = pos_step(&c, 2, 0); /* e = 2, outside: I = 0.2, u = 4 + 0.2 */
+    AIA_CHECK_NEAR(u, 4.2, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK(!(c.flags & AIA_FLAG_BAND) && c.in_band == 0);
+    u = pos_step(&c, 2, (aia_real)1.6); /* e = 0.4 <= 0.5: enter, I held, no P: u = Ki I */
+    AIA_CHECK_NEAR(u, 0.2, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK((c.flags & AIA_FLAG_BAND) && c.in_band == 1);
+    AIA_CHECK_NEAR(c.integ, 0.2, AIA_TOL(1e-15, 1e-7));
+    u = pos_step(&c, 2, (aia_real)1.2); /* e = 0.8 <= exit 1.0: stays held */
+    AIA_CHECK_NEAR(u, 0.2, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK(c.in_band == 1);
+    u = pos_step(&c, 2, (aia_real)0.8); /* e = 1.2 > 1.0: leaves; I = 0.32, u = 2.4 + 0.32 */
+    AIA_CHECK_NEAR(u, 2.72, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK(c.in_band == 0 && !(c.flags & AIA_FLAG_BAND));
+    u = pos_step(&c, 2, (aia_real)1.2); /* e = 0.8 > band 0.5: not re-entered; I = 0.4, u = 1.6 + 0.4 */
+    AIA_CHECK_NEAR(u, 2.0, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK(c.in_band == 0);
+    /* a fault does not change the hold state */
+    u = pos_step(&c, 2, (aia_real)1.7);
+    AIA_CHECK(c.in_band == 1);
+    AIA_CHECK_EQ_INT(aia_ctrl_step(&c, 2, (aia_real)NAN, &u), AIA_WARN_NONFINITE_INPUT);
+    AIA_CHECK(c.in_band == 1);
+
+    /* the band is entered only once the rate-limited reference has arrived */
+    cfg.dt = (aia_real)0.125;
+    cfg.r_rate = 2; /* 0.25 per sample, exact in binary */
+    cfg.ki = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    u = pos_step(&c, 1, 0); /* r' = 0.25, e = 0.25 <= band but r' != r */
+    AIA_CHECK(c.in_band == 0);
+    AIA_CHECK(u == (aia_real)0.5);
+    for (k = 2; k <= 5; k++) {
+        u = pos_step(&c, 1, (aia_real)(0.25 * (k - 1)));
+        AIA_CHECK(c.in_band == (k >= 4));
+    }
+
+    /* dead-zone compensation 20: u = kp e + sign(u) 20, 0 stays 0, limits after */
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = (aia_real)0.01;
+    cfg.kp = 1;
+    cfg.u_dz = 20;
+    cfg.u_min = -100;
+    cfg.u_max = 100;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK_NEAR(pos_step(&c, 3, 0), 23.0, 1e-12);
+    AIA_CHECK_NEAR(pos_step(&c, -2, 0), -22.0, 1e-12);
+    AIA_CHECK(pos_step(&c, 0, 0) == 0);
+    AIA_CHECK(pos_step(&c, 90, 0) == 100 && (c.flags & AIA_FLAG_SAT_HIGH));
+    /* not in the band: band 0.5, e = 0.3 gives exactly 0 (no P, no offset) */
+    cfg.band = (aia_real)0.5;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, (aia_real)0.3, 0) == 0);
+    AIA_CHECK(pos_step(&c, 3, 0) == 23); /* left the band (exit = band) */
+    /* conditional anti-windup recomputes the compensated output: kp = ki = dt = 1,
+     * u_max = 50, e = 40: 40 + 40 + 20 = 100 clipped, so the integration is undone
+     * and 40 + 0 + 20 = 60 is clipped to 50 with I = 0 */
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = 1;
+    cfg.kp = 1;
+    cfg.ki = 1;
+    cfg.u_dz = 20;
+    cfg.u_min = -50;
+    cfg.u_max = 50;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    u = pos_step(&c, 40, 0);
+    AIA_CHECK(u == 50 && c.integ == 0 && (c.flags & AIA_FLAG_INT_HELD));
+    AIA_CHECK_NEAR(c.u_unsat, 60.0, 1e-12);
+
+    /* no gradient step in the band */
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = (aia_real)0.01;
+    cfg.kp = 1;
+    cfg.ki = (aia_real)0.5;
+    cfg.adapt = AIA_ADAPT_FIXED;
+    cfg.eta = (aia_real)0.3;
+    cfg.band = 1;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    for (k = 0; k < 50; k++) {
+        pos_step(&c, 1, (aia_real)0.5);
+    }
+    AIA_CHECK(c.kp == 1 && c.ki == (aia_real)0.5 && c.in_band == 1);
+
+    /* validation */
+    aia_ctrl_config_default(&cfg);
+    cfg.r_rate = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
+    cfg.r_rate = (aia_real)NAN;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
+    aia_ctrl_config_default(&cfg);
+    cfg.band = -1;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
+    aia_ctrl_config_default(&cfg);
+    cfg.band_exit = (aia_real)NAN;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
+    aia_ctrl_config_default(&cfg);
+    cfg.u_dz = (aia_real)INFINITY;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
+    aia_ctrl_config_default(&cfg);
+    AIA_CHECK(cfg.r_rate == (aia_real)INFINITY && cfg.band == 0 && cfg.band_exit == 0 && cfg.u_dz == 0);
+}
+
+/* A feature that never acts is an exact no-op: outputs and gains bit-identical to the
+ * configuration without it, for every controller family (random r, y sequences). */
+static void test_positioning_noop(void)
+{
+    aia_rng g;
+    int trial, k;
+    aia_rng_seed(&g, 77);
+    for (trial = 0; trial < 24; trial++) {
+        aia_ctrl_config a, b;
+        aia_ctrl ca, cb;
+        aia_real ua[300], ub[300], ka[300], kb[300];
+        aia_ctrl_config_default(&a);
+        a.dt = (aia_real)0.01;
+        a.kp = (aia_real)(1 + 3 * aia_rng_unif(&g));
+        a.ki = (aia_real)(2 * aia_rng_unif(&g));
+        a.kd = (aia_real)(0.1 * aia_rng_unif(&g));
+        a.deriv = trial % 3;
+        a.adapt = (trial / 3) % 3;
+        a.eta = (aia_real)0.05;
+        a.k_n = (aia_real)0.2;
+        a.e_max = 3;
+        if (trial % 2) {
+            a.u_min = -5;
+            a.u_max = 5;
+        }
+        b = a;
+        switch (trial % 4) {
+        case 0: b.r_rate = (aia_real)1e30; break;   /* never limits */
+        case 1: b.band = (aia_real)1e-30; break;    /* |e| never that small */
+        case 2: b.band = (aia_real)1e-30; b.band_exit = (aia_real)1e-29; break;
+        default: b.r_rate = (aia_real)1e30; b.band = (aia_real)1e-30; break;
+        }
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&ca, &a), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&cb, &b), AIA_OK);
+        for (k = 0; k < 300; k++) {
+            const aia_real r = (aia_real)(k < 100 ? 1.0 : -0.5);
+            const aia_real y = (aia_real)(0.3 + 2 * aia_rng_unif(&g));
+            aia_ctrl_step(&ca, r, y, &ua[k]);
+            aia_ctrl_step(&cb, r, y, &ub[k]);
+            ka[k] = ca.kp;
+            kb[k] = cb.kp;
+        }
+        AIA_CHECK_MSG(memcmp(ua, ub, sizeof ua) == 0 && memcmp(ka, kb, sizeof ka) == 0,
+                      "inactive positioning feature changed the law, trial %d", trial);
+    }
+}
+
+/* aia_sim_run (controller state in locals) equals aia_ctrl_step + the plant, bit for bit,
+ * with every positioning feature on. */
+static void test_positioning_sim(void)
+{
+    static const aia_real A[4] = {1.0, 0.01, 0.0, 0.95};
+    static const aia_real B[2] = {0.0, 0.01};
+    static const aia_real C[2] = {1.0, 0.0};
+    static const aia_real x0[2] = {0, 0};
+    enum { NS = 1500 };
+    static aia_real r[NS], ys[NS], us[NS], um[NS];
+    aia_ctrl_config cfg;
+    aia_ctrl c1, c2;
+    aia_lss l1, l2;
+    aia_plant p1, p2;
+    aia_sim_opts o;
+    aia_trace tr;
+    aia_summary sum;
+    int k, same = 1, held = 0;
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = (aia_real)0.01;
+    cfg.kp = 3;
+    cfg.ki = (aia_real)0.5;
+    cfg.kd = (aia_real)0.2;
+    cfg.deriv = AIA_DERIV_MEASUREMENT;
+    cfg.d_filter_tau = (aia_real)0.02;
+    cfg.u_min = -4;
+    cfg.u_max = 4;
+    cfg.r_rate = 2;
+    cfg.band = (aia_real)0.01;
+    cfg.band_exit = (aia_real)0.05;
+    cfg.u_dz = (aia_real)0.3;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c1, &cfg), AIA_OK);
+    c2 = c1;
+    AIA_CHECK_EQ_INT(aia_lss_init(&l1, 2, A, B, C, 0, x0, 1), AIA_OK);
+    l2 = l1;
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p1, &l1), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p2, &l2), AIA_OK);
+    for (k = 0; k < NS; k++) {
+        r[k] = (aia_real)(k < NS / 2 ? 1.0 : 0.25);
+    }
+    aia_sim_opts_default(&o, NS, cfg.dt);
+    memset(&tr, 0, sizeof tr);
+    tr.y = ys;
+    tr.u = us;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c1, &p1, &o, r, &tr, &sum), AIA_OK);
+    for (k = 0; k < NS; k++) {
+        aia_real y;
+        AIA_CHECK_EQ_INT(aia_plant_output(&p2, c2.u, &y), AIA_OK);
+        aia_ctrl_step(&c2, r[k], y, &um[k]);
+        same = same && aia_test_same_bits(y, ys[k]);
+        held += (c2.flags & AIA_FLAG_BAND) != 0;
+        AIA_CHECK_EQ_INT(aia_plant_advance(&p2, um[k], cfg.dt), AIA_OK);
+    }
+    AIA_CHECK(same && memcmp(us, um, sizeof us) == 0);
+    AIA_CHECK(c1.r_f == c2.r_f && c1.in_band == c2.in_band && c1.integ == c2.integ);
+    AIA_CHECK(held > 0); /* the band acted */
+}
+
 int main(void)
 {
     AIA_RUN(test_hand_pi_pid);
@@ -900,5 +1148,8 @@ int main(void)
     AIA_RUN(test_slew_itm);
     AIA_RUN(test_faults);
     AIA_RUN(test_setters);
+    AIA_RUN(test_positioning_hand);
+    AIA_RUN(test_positioning_noop);
+    AIA_RUN(test_positioning_sim);
     return AIA_TEST_END();
 }
