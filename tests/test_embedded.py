@@ -184,7 +184,7 @@ def test_golden_cover_every_type_and_safeguard(build: Path) -> None:
     for need in ("pi", "pid_meas", "pid_err_n", "aia_signal", "aia_branch", "aia_pid", "nlaia_emax",
                  "nlaia_sqrt_emax", "nlaia_pid", "sat_aw_none", "sat_aw_cond", "sat_aw_backcalc", "slew",
                  "int_limit", "gain_bounds", "leakage", "deadzone", "nonfinite_hold", "nonfinite_safe",
-                 "edge_random_all", "edge_emax_emax", "edge_emax_sqrt_emax", "edge_subnormal", "edge_overflow"):
+                 "positioning", "positioning_aia", "edge_random_all", "edge_emax_emax", "edge_emax_sqrt_emax", "edge_subnormal", "edge_overflow"):
         assert need in names
     header = (build / "golden" / "golden_vectors.h").read_text()
     assert "static const float gv0_r[" in header and "static const gv_case gv_cases[]" in header

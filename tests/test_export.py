@@ -310,7 +310,7 @@ def test_cli_functions(tmp_path: Path) -> None:
     sub = ap.add_subparsers(dest="verb")
     add_cli(sub)
     out = tmp_path / "aiactl_params.h"
-    args = ap.parse_args(["export", "--config", str(toml), "--out", str(out), "--fixed"])
+    args = ap.parse_args(["export", "--config", str(toml), "--out", str(out), "--fixed", "--allow-unbounded"])
     lines: list[str] = []
     assert run_cli(args, emit=lines.append) == 0
     assert out.is_file() and "wrote" in lines[0]
@@ -325,6 +325,7 @@ def test_cli_verb(tmp_path: Path) -> None:
     out.parent.mkdir()  # the header's folder must exist (issue 11, defect 7)
     parser, handlers = cli.build_parser()
     assert "export" in handlers
-    assert cli.main(["export", "--config", str(toml), "--out", str(out)]) == 0
+    assert cli.main(["export", "--config", str(toml), "--out", str(out)]) == 2  # unbounded: refused
+    assert cli.main(["export", "--config", str(toml), "--out", str(out), "--allow-unbounded"]) == 0
     assert out.is_file()
     assert cli.main(["export", "--config", str(tmp_path / "nope.toml"), "--out", str(out)]) == 2

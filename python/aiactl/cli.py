@@ -25,6 +25,7 @@ from . import __version__
 from ._atomic import maybe_output_folder
 from ._toml import check_toml_tree
 from .errors import ConfigError
+from .guards import GAIN_FACTOR, run_warnings
 
 __all__ = ["main", "Progress", "load_run_config", "build_parser"]
 
@@ -377,6 +378,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             _emit(faults)
         if args.out:
             _emit(f"wrote {args.out}/" + ", ".join(files))
+    for w in run_warnings(inp["controller"], resp.summary, plant=inp["plant"], gain_factor=args.warn_gain_factor):
+        sys.stderr.write(f"aiactl simulate: warning: {w}\n")
     if all_faulted:
         sys.stderr.write(f"aiactl simulate: failed: every one of the {n_samples} samples faulted: the controller "
                          "produced no valid output (check the gains and the reference against the precision's "
@@ -431,6 +434,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable[..., int
     _add_sim_options(p)
     p.add_argument("--out", default=None, help="output folder")
     p.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    p.add_argument("--warn-gain-factor", type=float, default=GAIN_FACTOR,
+                   help="warn when an adaptive gain grows by more than this factor (default %(default)g)")
     handlers["simulate"] = _cmd_simulate
 
     p = sub.add_parser("info", help="version and build options", description="Version and build options of the C core.")

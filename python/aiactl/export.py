@@ -36,6 +36,7 @@ from . import __version__
 from ._atomic import atomic_write_text
 from ._core import Core, load
 from .errors import ConfigError
+from .guards import bounds_comment, unbounded_reasons
 
 __all__ = [
     "export_header",
@@ -142,6 +143,8 @@ def fixed_supported(config: Any) -> str | None:
         return "the fixed-point controller has no slew limit"
     if math.isfinite(config.i_term_max):
         return "the fixed-point controller has no integral limit"
+    if math.isfinite(config.r_rate) or config.band > 0 or config.u_dz > 0:
+        return "the fixed-point controller has no positioning features (r_rate, band, u_dz)"
     return None
 
 
@@ -325,7 +328,7 @@ def check_c_name(name: Any) -> str:
 
 
 def render_header(config: Any, dt: float | None = None, *, name: str = "aia_params",
-                  guard: str | None = None, fixed: bool = False) -> str:
+                  guard: str | None = None, fixed: bool = False, allow_unbounded: bool = True) -> str:
     """The header text (see :func:`export_header`); validates with the C core."""
     check_c_name(name)
     ctrl, dt, text, label = _load_config(config, dt)
@@ -335,6 +338,10 @@ def render_header(config: Any, dt: float | None = None, *, name: str = "aia_para
         raise ConfigError(f"dt = {dt!r} s gives a sample rate of {1.0 / dt:.6g} Hz, which the header's "
                           f"integer RATE_HZ (1 .. 2^32 - 1 Hz) cannot hold; give dt in seconds between "
                           f"{1 / (2**32 - 0.5):.3g} and 2 s")
+    unbounded = unbounded_reasons(ctrl)
+    if unbounded and not allow_unbounded:
+        raise ConfigError("refusing to export an unbounded controller: " + "; ".join(unbounded) +
+                          " (set the bounds, or pass --allow-unbounded)")
     sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
     core_d = load("double")
     core_f = load("float")
@@ -360,6 +367,7 @@ def render_header(config: Any, dt: float | None = None, *, name: str = "aia_para
  * Do not edit; regenerate from the source configuration below.
  *
  * Controller: {kind}, {struct} structure; sample period dt = {dt!r} s.
+ * {_comment_safe(bounds_comment(ctrl))}
  * Validated by the C core (aia_ctrl_config_validate) in the double and the
  * float build.  Every field of aia_ctrl_config is given, in struct order, as
  * an exact hexadecimal literal cast to aia_real (rounded to nearest in a
@@ -419,7 +427,7 @@ static inline aia_status {name}_fx_init(aia_fx_ctrl *c)
 
 
 def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: str = "aia_params",
-                  fixed: bool = False) -> Path:
+                  fixed: bool = False, allow_unbounded: bool = True) -> Path:
     """Write a C header with a validated ``aia_ctrl_config`` initialiser.
 
     Parameters
@@ -439,6 +447,10 @@ def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: 
         (``AIA_PARAMS_DT``, ``AIA_PARAMS_SHA256``).
     fixed : bool
         Also write an ``aia_fx_config`` initialiser (fixed-point core).
+    allow_unbounded : bool
+        If False, refuse an adaptive controller without finite gain bounds and any controller
+        without output limits (``aiactl export`` does, unless ``--allow-unbounded``); the
+        header comment states the bounds either way.
 
     Returns
     -------
@@ -453,7 +465,7 @@ def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: 
     p = _header_path(out_path)
     stem = re.sub(r"[^A-Za-z0-9]", "_", p.name).upper()
     guard = f"AIACTL_EXPORT_{stem}"
-    text = render_header(config, dt, name=name, guard=guard, fixed=fixed)
+    text = render_header(config, dt, name=name, guard=guard, fixed=fixed, allow_unbounded=allow_unbounded)
     return atomic_write_text(p, text, parents=False)
 
 
@@ -486,6 +498,8 @@ def add_cli(subparsers: Any) -> None:
     p.add_argument("--dt", type=float, default=None, help="sample period, s (default: [simulation] dt of the file)")
     p.add_argument("--name", default="aia_params", help="C identifier of the initialiser (default aia_params)")
     p.add_argument("--fixed", action="store_true", help="also write the fixed-point (aia_fixed.h) initialiser")
+    p.add_argument("--allow-unbounded", action="store_true",
+                   help="export an adaptive controller without gain bounds or a controller without output limits")
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -493,7 +507,8 @@ def run_cli(args: Any, *, emit: Any = print, progress: Any = None) -> int:
     """Run ``aiactl export``; returns the exit code (errors raise ConfigError)."""
     import json
 
-    out = export_header(args.config, args.dt, args.out, name=args.name, fixed=args.fixed)
+    out = export_header(args.config, args.dt, args.out, name=args.name, fixed=args.fixed,
+                        allow_unbounded=getattr(args, "allow_unbounded", False))
     text = out.read_text()
     sha = re.search(r'_SHA256 "([0-9a-f]{64})"', text)
     info = {"out": str(out), "name": args.name, "sha256": sha.group(1) if sha else None,

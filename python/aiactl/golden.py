@@ -219,6 +219,12 @@ def default_cases() -> list[GoldenCase]:
     cl("nonfinite_safe", PI(**base, **lim, fault_policy="safe", u_safe=5.0),
        faults={10: inf, 11: -inf, 250: nan}, r_faults={60: nan, 61: inf},
        desc="PI with limits, non-finite r and y, safe policy u_safe = 5")
+    cl("positioning", PID(**base, **lim, kd=0.8, d_filter_tau=0.02, r_rate=50.0, band=0.05, band_exit=0.2,
+                          u_dz=5.0),
+       desc="positioning PID: reference rate limit, dead-band with hysteresis, dead-zone compensation")
+    cl("positioning_aia", AIA(**base, **lim, eta=0.01, kp_max=60.0, ki_max=10.0, band=0.05, band_exit=0.1,
+                              u_dz=2.0),
+       desc="AIA PI in a dead-band (adaptation held) with dead-zone compensation")
     cl("slew_hold_initial", PI(**base, slew_rate=500.0, u_initial=3.0),
        faults={0: nan, 1: nan, 50: inf},
        desc="slew limit from u_initial = 3, hold on NaN at the first samples")

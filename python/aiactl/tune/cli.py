@@ -15,11 +15,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from typing import Any, Callable
 
 from .._atomic import maybe_output_folder
 from .._provenance import run_info, versions
 from ..errors import ConfigError
+from ..guards import run_warnings
 from .objectives import OBJECTIVE_NAMES, Objective
 from .pso import PSOOptions
 from .space import SearchSpace, from_toml_table
@@ -261,4 +263,6 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
             emit(f"warning: the tuned configuration is worse than the starting one (cost {res.best_cost:.6g} > "
                  f"{res.start_cost:.6g}); the start lies outside the bounds or the swarm was too small: "
                  "widen the bounds or raise --particles/--iterations")
+    for w in run_warnings(res.best, res.best_summary, plant=res.plant):
+        sys.stderr.write(f"aiactl tune: warning (tuned configuration): {w}\n")
     return 0 if ok else 1

@@ -358,6 +358,8 @@ class RobustTuneResult:
     seed: int
     t_end: float
     dt: float
+    kept_start: bool = False
+    """True if no particle beat the starting configuration, which is then returned as ``best``."""
 
 
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
@@ -410,8 +412,9 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     best = space.apply(base, res.best_x)
     m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, window, precision)
     start_cost = float(objective.combine(objective.per_run(m0).reshape(1, -1))[0])
-    return RobustTuneResult(best, float(res.best_cost), start_cost, res, space, objective, spread,
-                            len(scenarios), int(seed), float(t_end), float(dt))
+    kept = start_cost < res.best_cost
+    return RobustTuneResult(base if kept else best, min(start_cost, float(res.best_cost)), start_cost, res, space,
+                            objective, spread, len(scenarios), int(seed), float(t_end), float(dt), kept)
 
 
 def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: Sequence[Scenario], *,

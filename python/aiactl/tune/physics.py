@@ -1,0 +1,239 @@
+"""The realistic comparison: every controller tuned by the same robust PSO on the physics plant.
+
+Each controller family of the paper (PI, PID, AIA PI, nonlinear AIA PI, the
+adaptive ones with their safeguards as tuned fields) and the positioning PID
+(dead-band with hold and hysteresis, valve dead-zone compensation, reference
+rate limit) is tuned by :func:`~aiactl.tune.robust.robust_tune` with the same
+budget on the same tuning scenarios (:data:`TUNING_SPREAD`) and evaluated on a
+held-out set drawn with another seed (:data:`HELDOUT_SPREAD`).  The tuned
+configurations are committed as single-run TOML files under
+``experiments/physics-tuned/`` (``aiactl simulate --config`` reads them);
+:func:`evaluate_cached` evaluates them, :func:`tune_all` re-tunes them
+(``python tools/real_actuator_study.py --tune``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from .._toml import dumps, read_toml
+from ..controllers import AIA, PI, PID, ControllerConfig, NonlinearAIA, controller_from_toml
+from ..errors import ConfigError
+from ..pneumatic import PneumaticPlant, pneumatic_plant
+from .pso import PSOOptions
+from .robust import (RobustObjective, RobustTuneResult, Scenario, ScenarioSpread, check_disjoint, evaluate,
+                     quantiles, robust_tune, travel_time)
+
+__all__ = ["FAMILIES", "LABELS", "TUNING_SPREAD", "HELDOUT_SPREAD", "OBJECTIVE", "BUDGET", "TUNE_T_END",
+           "EVAL_T_END", "tune_all", "write_tuned", "load_tuned", "evaluate_cached", "StudyResult",
+           "format_table", "verdicts", "ablation"]
+
+_LIM: dict[str, Any] = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
+
+#: family -> (starting configuration, search space); every family gets the same budget.
+FAMILIES: dict[str, tuple[ControllerConfig, list[str]]] = {
+    "pi": (PI(kp=27.0, ki=3.5, **_LIM), ["kp=0:200", "ki=0:50"]),
+    "pid": (PID(kp=27.0, ki=3.5, kd=0.01, d_filter_tau=0.001, **_LIM),
+            ["kp=0:200", "ki=0:50", "kd=0:5", "d_filter_tau=0.0005:0.02:log"]),
+    "aia": (AIA(kp=27.0, ki=3.5, eta=0.001, reading="branch", kp_min=0.0, kp_max=200.0, ki_min=0.0,
+                ki_max=50.0, **_LIM),
+            ["kp=0:200", "ki=0:50", "eta=1e-8:0.1:log", "kp_max=200:2000:log", "ki_max=50:500:log",
+             "leakage=0:5", "adapt_deadzone=0:2"]),
+    "nonlinear_aia": (NonlinearAIA(kp=27.0, ki=3.5, k_n=0.02, e_max=50.0, reading="branch", kp_min=0.0,
+                                   kp_max=200.0, ki_min=0.0, ki_max=50.0, **_LIM),
+                      ["kp=0:200", "ki=0:50", "k_n=1e-4:1:log", "e_max=0.1:100:log", "kp_max=200:2000:log",
+                       "ki_max=50:500:log", "leakage=0:5", "adapt_deadzone=0:2"]),
+    "positioning": (PID(kp=30.0, ki=0.0, kd=1.0, d_filter_tau=0.002, u_dz=10.0, band=0.1, band_exit=2.0, **_LIM),
+                    ["kp=0:200", "ki=0:20", "kd=0:5", "d_filter_tau=0.0005:0.02:log", "u_dz=0:30",
+                     "band=0.005:1:log", "band_exit=0.01:20:log", "r_rate=20:2000:log"]),
+}
+
+LABELS = {"pi": "PI", "pid": "PID", "aia": "AIA PI (bounded)", "nonlinear_aia": "NonL AIA PI (bounded)",
+          "positioning": "positioning PID"}
+
+#: The tuning scenarios and the held-out ones (another seed: different draws, asserted).
+TUNING_SPREAD = ScenarioSpread(n=16, seed=1)
+HELDOUT_SPREAD = ScenarioSpread(n=64, seed=2)
+#: Cost: CVaR(0.25) of (steady mean |e| + hunting peak-to-peak, mm) with overshoot > 1 % and
+#: settling > 1.2 x the travel time penalised.
+OBJECTIVE = RobustObjective(metric="composite", aggregate="cvar", alpha=0.25, max_overshoot=1.0,
+                            max_settle_ratio=1.2, penalty_weight=0.2)
+BUDGET = PSOOptions(n_particles=16, n_iterations=20)
+TUNE_T_END = 6.0   # s; the hunting window is the last 3 s
+EVAL_T_END = 10.0  # s; the issue's held-out runs
+DT = 1e-3
+
+
+def tune_all(families: Sequence[str] | None = None, *, seed: int = 1, options: PSOOptions = BUDGET,
+             spread: ScenarioSpread = TUNING_SPREAD, plant: PneumaticPlant | None = None,
+             progress: Callable[[str, int, float], Any] | None = None) -> dict[str, RobustTuneResult]:
+    """Tune each family by the same robust PSO (same budget, scenarios and seed)."""
+    plant = plant or pneumatic_plant()
+    scen = spread.draw(plant)
+    out = {}
+    for name in families or list(FAMILIES):
+        base, space = FAMILIES[name]
+        cb = (lambda i, b, name=name: progress(name, i, b)) if progress else None
+        out[name] = robust_tune(base, space, scen, OBJECTIVE, t_end=TUNE_T_END, dt=DT, options=options,
+                                seed=seed, progress=cb)
+        out[name] = _with_spread(out[name], spread)
+    return out
+
+
+def _with_spread(r: RobustTuneResult, spread: ScenarioSpread) -> RobustTuneResult:
+    from dataclasses import replace
+    return replace(r, spread=spread)
+
+
+def write_tuned(directory: str | Path, name: str, result: RobustTuneResult) -> Path:
+    """A single-run TOML (``aiactl simulate --config``) with the tuned controller and a ``[tune]`` record."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    doc = {
+        "simulation": {"dt": result.dt, "t_end": EVAL_T_END},
+        "plant": {"kind": "pneumatic", "preset": "default"},
+        "reference": {"kind": "step", "initial": 20.0, "final": 120.0, "t_step": 0.0},
+        "sensor": {"quantum": 0.01, "noise_std": 0.005, "seed": 1},
+        "controller": result.best.to_toml_table(),
+        "tune": {
+            "family": name, "seed": result.seed, "particles": result.pso.options.n_particles,
+            "iterations": result.pso.n_iterations, "t_end": result.t_end, "best_cost": result.best_cost,
+            "start_cost": result.start_cost, "kept_start": result.kept_start,
+            "params": list(result.space.names),
+            "objective": result.objective.to_toml_table(),
+            "scenarios": result.spread.to_toml_table() if result.spread else {},
+        },
+    }
+    head = (f"# {LABELS.get(name, name)} tuned by robust PSO on the physics plant (aiactl.tune.physics).\n"
+            f"# Cost: {result.objective.aggregate} (alpha {result.objective.alpha:g}) of {result.objective.metric}"
+            f" over {result.n_scenarios} scenarios (seed {result.spread.seed if result.spread else '?'}),"
+            f" {result.pso.options.n_particles} particles x {result.pso.n_iterations} iterations, PSO seed"
+            f" {result.seed}.\n# Re-tune: python tools/real_actuator_study.py --tune\n")
+    path = d / f"{name}.toml"
+    tmp = path.with_suffix(".toml.tmp")
+    tmp.write_text(head + dumps(doc))
+    tmp.replace(path)
+    return path
+
+
+def load_tuned(directory: str | Path) -> dict[str, ControllerConfig]:
+    """The tuned configurations of a directory written by :func:`write_tuned`, in :data:`FAMILIES` order."""
+    d = Path(directory)
+    out = {}
+    for name in FAMILIES:
+        p = d / f"{name}.toml"
+        if p.is_file():
+            out[name] = controller_from_toml(read_toml(p)["controller"], f"{p}: [controller]")
+    if not out:
+        raise ConfigError(f"no tuned controller files ({', '.join(FAMILIES)}.toml) in {d}")
+    return out
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Held-out figures of each configuration: per-scenario arrays and their percentiles."""
+
+    names: tuple[str, ...]
+    per_run: Mapping[str, Mapping[str, np.ndarray]]
+    stats: Mapping[str, Mapping[str, Mapping[str, float]]]
+    scenarios: tuple[Scenario, ...]
+    t_travel: np.ndarray
+
+
+def evaluate_cached(configs: Mapping[str, ControllerConfig], *, spread: ScenarioSpread = HELDOUT_SPREAD,
+                    plant: PneumaticPlant | None = None, t_end: float = EVAL_T_END,
+                    tuning_spread: ScenarioSpread = TUNING_SPREAD) -> StudyResult:
+    """Every configuration on the held-out scenarios (asserted disjoint from the tuning ones)."""
+    plant = plant or pneumatic_plant()
+    scen = spread.draw(plant)
+    check_disjoint(scen, tuning_spread.draw(plant))
+    tt = travel_time(scen, dt=DT)
+    names = tuple(configs)
+    ms = evaluate([configs[n] for n in names], scen, t_end=t_end, dt=DT, t_travel=tt)
+    per = dict(zip(names, ms))
+    return StudyResult(names, per, {n: quantiles(per[n]) for n in names}, scen, tt)
+
+
+_COLS = (("ss_mean_abs_e", "steady mean |e| mm", 4), ("hunt_pp", "hunting p-p mm", 4),
+         ("overshoot", "OS %", 2), ("settle_ratio", "Ts / travel", 2), ("settling_time", "Ts s", 2),
+         ("itae", "ITAE", 1), ("valve_reversals", "reversals/s", 2))
+
+
+def _fmt(v: float, nd: int) -> str:
+    return "unsettled" if math.isinf(v) else f"{v:.{nd}f}"
+
+
+def format_table(res: StudyResult, labels: Mapping[str, str] | None = None) -> str:
+    """Markdown table: median / 95th percentile of each figure, and the divergence count."""
+    labels = {**LABELS, **(labels or {})}
+    head = "| controller | " + " | ".join(f"{t} (p50 / p95)" for _, t, _ in _COLS) + " | diverged |"
+    lines = [head, "|" + "---|" * (len(_COLS) + 2)]
+    for n in res.names:
+        st = res.stats[n]
+        cells = [f"{_fmt(st[k]['p50'], nd)} / {_fmt(st[k]['p95'], nd)}" for k, _, nd in _COLS]
+        lines.append(f"| {labels.get(n, n)} | " + " | ".join(cells) + f" | {int(st['diverged']['count'])} |")
+    return "\n".join(lines)
+
+
+#: The issue's targets for the recommended controller.
+TARGETS = {"ss_mean_abs_e": 0.02, "hunt_pp": 0.02, "overshoot": 1.0, "settle_ratio": 1.2}
+
+
+def target_check(res: StudyResult, name: str) -> list[str]:
+    """One line per target: met or missed, with the p95 figure."""
+    st = res.stats[name]
+    out = []
+    for k, lim in TARGETS.items():
+        v = st[k]["p95"] if k in ("ss_mean_abs_e", "hunt_pp") else st[k]["max"]
+        what = "p95" if k in ("ss_mean_abs_e", "hunt_pp") else "max"
+        out.append(f"{k} {what} {_fmt(v, 4)} (target <= {lim:g}): {'met' if v <= lim else 'MISSED'}")
+    n_div = int(st["diverged"]["count"])
+    out.append(f"diverged runs {n_div} (target 0): {'met' if n_div == 0 else 'MISSED'}")
+    return out
+
+
+def verdicts(res: StudyResult) -> list[str]:
+    """The paper's claims in this setting, judged on the held-out medians and 95th percentiles."""
+    st = res.stats
+    out = []
+
+    def better(a: str, b: str, key: str) -> str:
+        pa, pb = st[a][key]["p50"], st[b][key]["p50"]
+        qa, qb = st[a][key]["p95"], st[b][key]["p95"]
+        word = "yes" if (pa < pb and qa <= qb) else ("no" if (pa > pb and qa >= qb) else "mixed")
+        return f"{word} (p50 {_fmt(pa, 4)} vs {_fmt(pb, 4)}, p95 {_fmt(qa, 4)} vs {_fmt(qb, 4)})"
+
+    for ada in ("aia", "nonlinear_aia"):
+        if ada not in st:
+            continue
+        for fixed in ("pi", "pid"):
+            if fixed in st:
+                out.append(f"{LABELS[ada]} beats {LABELS[fixed]} on steady error: "
+                           f"{better(ada, fixed, 'ss_mean_abs_e')}; on overshoot: {better(ada, fixed, 'overshoot')};"
+                           f" on ITAE: {better(ada, fixed, 'itae')}")
+    if "nonlinear_aia" in st and "aia" in st:
+        out.append(f"NonL AIA matches or beats AIA (steady error): {better('nonlinear_aia', 'aia', 'ss_mean_abs_e')}")
+    if "positioning" in st:
+        for other in ("pi", "pid", "aia", "nonlinear_aia"):
+            if other in st:
+                out.append(f"positioning PID beats {LABELS[other]} on steady error: "
+                           f"{better('positioning', other, 'ss_mean_abs_e')}; on hunting: "
+                           f"{better('positioning', other, 'hunt_pp')}")
+    return out
+
+
+def ablation(config: ControllerConfig) -> dict[str, ControllerConfig]:
+    """The configuration with each positioning feature switched off in turn (what each one buys)."""
+    return {
+        "all features": config,
+        "no dead-band": config.replace(band=0.0, band_exit=0.0),
+        "no hysteresis": config.replace(band_exit=0.0),
+        "no dead-zone compensation": config.replace(u_dz=0.0),
+        "no rate limit": config.replace(r_rate=math.inf),
+        "none (plain PID)": config.replace(band=0.0, band_exit=0.0, u_dz=0.0, r_rate=math.inf),
+    }

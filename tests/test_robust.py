@@ -1,0 +1,157 @@
+"""Robust tuning over scenario spreads (aiactl.tune.robust) and the physics-tuned study files."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aiactl import PI, PID
+from aiactl.errors import ConfigError
+from aiactl.pneumatic import pneumatic_plant
+from aiactl.tune import PSOOptions
+from aiactl.tune import physics
+from aiactl.tune.robust import (RobustObjective, ScenarioSpread, check_disjoint, evaluate, positioning_metrics,
+                                quantiles, robust_tune, travel_time)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_spread_is_reproducible_and_within_the_stroke() -> None:
+    plant = pneumatic_plant()
+    a = ScenarioSpread(n=12, seed=5).draw(plant)
+    b = ScenarioSpread(n=12, seed=5).draw(plant)
+    assert a == b
+    for s in a:
+        lo, hi = sorted((s.reference.initial, s.reference.final))
+        assert 5.0 <= lo and hi <= 195.0
+        assert 10.0 <= abs(s.step) <= 150.0
+        assert 0.7 <= s.factors["mass"] <= 1.3 and 0.9 <= s.factors["supply"] <= 1.1
+        assert 0.7 <= s.factors["friction"] <= 1.3
+        p = s.plant.params
+        assert math.isclose(p.mass, 0.5 * s.factors["mass"])
+        assert math.isclose(p.f_static / p.f_coulomb, 8.0 / 5.0)
+        assert p.p_chamber1 == p.p_supply
+    assert {np.sign(s.step) for s in a} == {-1.0, 1.0}
+
+
+def test_heldout_draws_differ_from_tuning_draws() -> None:
+    plant = pneumatic_plant()
+    tune_set = physics.TUNING_SPREAD.draw(plant)
+    held = physics.HELDOUT_SPREAD.draw(plant)
+    assert physics.TUNING_SPREAD.seed != physics.HELDOUT_SPREAD.seed
+    check_disjoint(tune_set, held)
+    with pytest.raises(ValueError, match="both sets"):
+        check_disjoint(tune_set, tune_set[:3])
+
+
+def test_spread_validation_names_the_key() -> None:
+    with pytest.raises(ConfigError, match="unknown key"):
+        ScenarioSpread.from_toml({"n": 4, "masss": 0.1})
+    with pytest.raises(ConfigError, match="mass"):
+        ScenarioSpread(mass=1.5)
+    with pytest.raises(ConfigError, match="step_max"):
+        ScenarioSpread(step_min=20.0, step_max=195.0).draw(pneumatic_plant())
+    assert ScenarioSpread.from_toml(ScenarioSpread(n=3).to_toml_table()) == ScenarioSpread(n=3)
+
+
+def test_objective_aggregates_by_hand() -> None:
+    c = np.array([[1.0, 2.0, 3.0, 10.0], [4.0, 4.0, 4.0, 4.0]])
+    assert RobustObjective(aggregate="mean").combine(c).tolist() == [4.0, 4.0]
+    assert RobustObjective(aggregate="worst").combine(c).tolist() == [10.0, 4.0]
+    assert RobustObjective(aggregate="cvar", alpha=0.5).combine(c).tolist() == [6.5, 4.0]
+    assert RobustObjective(aggregate="cvar", alpha=0.25).combine(c).tolist() == [10.0, 4.0]
+    assert RobustObjective(aggregate="cvar", alpha=1.0).combine(c).tolist() == [4.0, 4.0]
+
+
+def _m(**kw: float) -> dict[str, np.ndarray]:
+    base = dict(ss_mean_abs_e=0.1, hunt_pp=0.2, valve_reversals=0.0, overshoot=0.0, settling_time=1.0,
+                settle_ratio=1.0, itae=3.0, max_abs_u=100.0, time_saturated=0.5, final_error=0.1)
+    base.update(kw)
+    out = {k: np.array([v]) for k, v in base.items()}
+    out["diverged"] = np.array([False])
+    return out
+
+
+def test_objective_penalties_are_monotone_and_diverged_is_worst() -> None:
+    ob = RobustObjective(max_overshoot=1.0, max_hunt_pp=0.5, max_settle_ratio=1.2, penalty_weight=2.0)
+    assert ob.per_run(_m())[0] == pytest.approx(0.3)
+    assert ob.per_run(_m(overshoot=3.0))[0] == pytest.approx(0.3 + 2 * 2.0)
+    assert ob.per_run(_m(overshoot=3.0, hunt_pp=1.0))[0] == pytest.approx(1.1 + 2 * (2.0 + 0.5))
+    assert ob.per_run(_m(settle_ratio=float("nan")))[0] == pytest.approx(0.3 + 2 * (10.0 - 1.2))
+    assert ob.per_run(_m(settle_ratio=1.5))[0] > ob.per_run(_m(settle_ratio=1.3))[0] > ob.per_run(_m())[0]
+    d = _m()
+    d["diverged"] = np.array([True])
+    assert ob.per_run(d)[0] == ob.worst_cost
+    assert RobustObjective(metric="itae", max_overshoot=None, max_settle_ratio=None).per_run(_m())[0] == 3.0
+    with pytest.raises(ConfigError, match="metric"):
+        RobustObjective(metric="diverged")
+
+
+def test_positioning_metrics_by_hand() -> None:
+    plant = pneumatic_plant()
+    sc = ScenarioSpread(n=1, seed=3).draw(plant)
+    t = np.arange(0, 6.001, 0.5)
+    r1 = sc[0].reference.final
+    y = np.full((1, t.size), r1)
+    y[0, -4:] = [r1 + 0.1, r1 - 0.2, r1, r1 + 0.05]  # samples at 4.5, 5, 5.5, 6 s
+    u = np.zeros((1, t.size))
+    u[0, :6] = [100, 50, -30, -10, 25, 40]  # opening commands: + + - (skip -10) + + -> 2 reversals
+    summ = {"diverged_at": np.array([-1]), "settling_time": np.array([2.0]), "overshoot": np.array([0.0]),
+            "itae": np.array([1.0]), "max_abs_u": np.array([100.0]), "time_saturated": np.array([0.5]),
+            "final_error": np.array([0.05])}
+    m = positioning_metrics(summ, y, u, t, sc, np.array([1.6]), window=3.0, u_open=20.0)
+    last = np.abs(y[0, t > 3.0] - r1)  # the window is (t_end - 3, t_end]
+    assert m["ss_mean_abs_e"][0] == pytest.approx(last.mean())
+    assert m["hunt_pp"][0] == pytest.approx(0.3)
+    assert m["valve_reversals"][0] == pytest.approx(2 / 6.0)
+    assert m["settle_ratio"][0] == pytest.approx(2.0 / 1.6)
+
+
+def test_travel_time_grows_with_the_step() -> None:
+    plant = pneumatic_plant()
+    short = ScenarioSpread(n=3, seed=4, step_min=20.0, step_max=20.0, directions="up").draw(plant)
+    long_ = ScenarioSpread(n=3, seed=4, step_min=120.0, step_max=120.0, directions="up").draw(plant)
+    ts, tl = travel_time(short), travel_time(long_)
+    assert np.all(ts > 0.05) and np.all(tl > ts)
+    # at most the stroke at the slowest plausible full-command speed (40 mm/s) plus the pressure build-up
+    assert np.all(tl < 120.0 / 40.0 + 0.5)
+
+
+def test_robust_tune_same_seed_is_bit_identical_and_improves() -> None:
+    plant = pneumatic_plant()
+    sc = ScenarioSpread(n=2, seed=11, step_min=20.0, step_max=40.0).draw(plant)
+    base = PI(kp=5.0, ki=0.0, u_min=-100.0, u_max=100.0)
+    kw = dict(t_end=1.5, window=0.5, options=PSOOptions(n_particles=4, n_iterations=2), seed=3)
+    ob = RobustObjective(metric="itae", aggregate="worst", max_settle_ratio=None)
+    a = robust_tune(base, ["kp=1:60"], sc, ob, **kw)
+    b = robust_tune(base, ["kp=1:60"], sc, ob, **kw)
+    assert a.best == b.best and a.best_cost == b.best_cost
+    assert np.array_equal(a.pso.history.costs, b.pso.history.costs)
+    c = robust_tune(base, ["kp=1:60"], sc, ob, **{**kw, "seed": 4})
+    assert not np.array_equal(a.pso.history.costs, c.pso.history.costs)
+    assert a.best_cost <= a.start_cost
+    # the reported cost is the objective of the best configuration on the same scenarios
+    m = evaluate(a.best, sc, t_end=1.5, window=0.5)[0]
+    assert ob.combine(ob.per_run(m)[None, :])[0] == a.best_cost
+
+
+def test_committed_study_files_load_and_simulate() -> None:
+    from aiactl.cli import load_run_config
+    configs = physics.load_tuned(ROOT / "experiments" / "physics-tuned")
+    assert set(configs) == set(physics.FAMILIES)
+    for name, cfg in configs.items():
+        assert cfg.u_min == -100.0 and cfg.u_max == 100.0, name
+        if name in ("aia", "nonlinear_aia"):
+            assert math.isfinite(cfg.kp_max) and math.isfinite(cfg.ki_max), name
+    rec = load_run_config(ROOT / "experiments" / "recommended" / "controller.toml")
+    assert isinstance(rec["controller"], PID)
+    assert rec["controller"].band > 0 and math.isfinite(rec["controller"].u_max)
+
+
+def test_quantiles_count_unsettled_as_inf() -> None:
+    q = quantiles({"settling_time": np.array([1.0, np.nan, 2.0]), "diverged": np.array([False, True, False])})
+    assert q["settling_time"]["max"] == math.inf and q["settling_time"]["p50"] == 2.0
+    assert q["diverged"]["count"] == 1.0
