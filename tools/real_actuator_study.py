@@ -3,6 +3,7 @@
     python tools/real_actuator_study.py            # evaluate experiments/physics-tuned/*.toml on the held-out set
     python tools/real_actuator_study.py --tune     # re-tune every family (same robust PSO budget), then evaluate
     python tools/real_actuator_study.py --out DIR  # also write table.md, verdicts and figures to DIR
+    python tools/real_actuator_study.py --recommend positioning   # write experiments/recommended/
 
 Tuning: aiactl.tune.physics (16 tuning scenarios, seed 1; 16 particles x 20 iterations, PSO seed 1;
 CVaR(0.25) of steady mean |e| + hunting p-p with overshoot and settling penalties).
@@ -31,6 +32,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--families", default=",".join(physics.FAMILIES), help="families to tune (default all)")
     ap.add_argument("--dir", default=str(TUNED), help="directory of the tuned TOML files (default %(default)s)")
     ap.add_argument("--out", default=None, help="write table.md, results.json and figures here")
+    ap.add_argument("--recommend", default=None, metavar="FAMILY",
+                    help="copy FAMILY's tuned file to experiments/recommended/ with its header and figures")
     a = ap.parse_args(argv)
     if a.tune:
         t0 = time.time()
@@ -55,12 +58,60 @@ def main(argv: list[str] | None = None) -> int:
         abl = physics.evaluate_cached(physics.ablation(configs["positioning"]))
         print("\nwhat each feature buys (positioning PID with one feature off):")
         print(physics.format_table(abl))
+    if a.recommend:
+        recommend(a.recommend, Path(a.dir), res)
     if a.out:
         out = Path(a.out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "table.md").write_text(physics.format_table(res) + "\n")
         (out / "results.json").write_text(json.dumps({n: res.stats[n] for n in res.names}, indent=1))
     return 0
+
+
+def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
+    """experiments/recommended/: controller.toml, aiactl_params.h, heldout.md, heldout.png."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from aiactl.export import export_header
+    from aiactl.tune.robust import _run
+
+    rec = ROOT / "experiments" / "recommended"
+    rec.mkdir(parents=True, exist_ok=True)
+    src = (tuned_dir / f"{family}.toml").read_text()
+    (rec / "controller.toml").write_text(
+        f"# The controller this study recommends for the default physics plant (docs/real-actuator.md).\n"
+        f"# Copied from experiments/physics-tuned/{family}.toml by tools/real_actuator_study.py --recommend.\n"
+        f"# Run: aiactl simulate --config experiments/recommended/controller.toml\n" + src)
+    export_header(rec / "controller.toml", None, rec / "aiactl_params.h", name="aia_params", allow_unbounded=False)
+    lines = [f"# Held-out Monte Carlo of the recommended controller ({physics.LABELS.get(family, family)})", "",
+             f"{len(res.scenarios)} held-out scenarios (seed {physics.HELDOUT_SPREAD.seed}), 10 s runs from rest, "
+             "1 ms control, valve limits, 0.01 mm encoder, noise 0.005 mm.", "",
+             physics.format_table(res), "", "Targets:", ""]
+    lines += [f"- {t}" for t in physics.target_check(res, family)]
+    (rec / "heldout.md").write_text("\n".join(lines) + "\n")
+    cfg = physics.load_tuned(tuned_dir)[family]
+    m = res.per_run[family]
+    _, y, u, t = _run([cfg], res.scenarios, physics.EVAL_T_END, physics.DT, "double")
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    for i, s in enumerate(res.scenarios):
+        ax[0, 0].plot(t, (y[i] - s.reference.initial) / s.step * 100, lw=0.6)
+        ax[0, 1].plot(t, y[i] - s.reference.final, lw=0.6)
+    ax[0, 0].set(xlabel="t (s)", ylabel="progress (% of the step)", title="held-out steps, normalised")
+    ax[0, 1].set(xlabel="t (s)", ylabel="y - r (mm)", ylim=(-1.5, 1.5), title="position error, zoom +-1.5 mm")
+    ax[1, 0].hist(m["ss_mean_abs_e"], bins=20)
+    ax[1, 0].axvline(0.02, color="r", ls="--", label="target 0.02 mm")
+    ax[1, 0].set(xlabel="steady mean |e| over the last 3 s (mm)", ylabel="runs")
+    ax[1, 0].legend()
+    ax[1, 1].scatter(res.t_travel, m["settling_time"], s=10)
+    mx = float(np.nanmax(res.t_travel))
+    ax[1, 1].plot([0, mx], [0, 1.2 * mx], "r--", label="1.2 x travel time")
+    ax[1, 1].set(xlabel="valve-limited travel time (s)", ylabel="settling time, 2 % band (s)")
+    ax[1, 1].legend()
+    fig.tight_layout()
+    fig.savefig(rec / "heldout.png", dpi=90)
+    print(f"wrote {rec}/controller.toml, aiactl_params.h, heldout.md, heldout.png", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -34,12 +34,55 @@ from .errors import ConfigError
 from .experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, list_experiments, load_experiment,
                          run_experiment)
 
-__all__ = ["TABLE3_HOOK", "PAPER_TITLE", "ReproduceResult", "select_experiments", "table3_function", "reproduce",
+__all__ = ["TABLE3_HOOK", "PAPER_TITLE", "PHYSICS_TUNED", "ALL_SETTINGS", "physics_tuned_blocks",
+           "ReproduceResult", "select_experiments", "table3_function", "reproduce",
            "add_cli", "run_cli"]
 
 #: Module and function of the optional Table 3 (PSO) helper.
 TABLE3_HOOK = "aiactl.tune.table3:table3"
 PAPER_TITLE = "Development of Nonlinear Adaptive PI Controller For Improved Pneumatic Actuator System"
+#: The realistic setting: every controller tuned by the same robust PSO on the physics plant
+#: (committed under experiments/physics-tuned/, evaluated here on the held-out scenarios).
+PHYSICS_TUNED = "physics-tuned"
+ALL_SETTINGS: tuple[str, ...] = SETTINGS + (PHYSICS_TUNED,)
+
+
+def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any], str, dict[str, Any]]:
+    """Report blocks, terminal text and JSON of the physics-tuned setting (docs/real-actuator.md)."""
+    from dataclasses import replace
+
+    from .report.doc import Bullets, Code, Heading, Para
+    from .tune import physics
+
+    tuned = folder.parent / "physics-tuned"
+    if not tuned.is_dir():  # a custom experiments folder: the installed study files
+        tuned = experiments_dir(None).parent / "physics-tuned"
+    configs = physics.load_tuned(tuned)
+    spread = replace(physics.HELDOUT_SPREAD, n=6) if quick else physics.HELDOUT_SPREAD
+    res = physics.evaluate_cached(configs, spread=spread, t_end=4.0 if quick else physics.EVAL_T_END)
+    table = physics.format_table(res)
+    verdicts = physics.verdicts(res)
+    targets = physics.target_check(res, "positioning") if "positioning" in configs else []
+    setup = (f"Setting {PHYSICS_TUNED}: the default physics plant, 1 ms control, valve command limited to "
+             "+-100 %, 0.01 mm encoder with noise 0.005 mm. Each controller family was tuned by the same "
+             f"robust PSO ({physics.BUDGET.n_particles} particles x {physics.BUDGET.n_iterations} iterations, "
+             f"seed 1) on {physics.TUNING_SPREAD.n} scenarios (seed {physics.TUNING_SPREAD.seed}: steps of "
+             "10-150 mm both ways anywhere in the stroke, load mass +-30 %, supply +-10 %, friction +-30 %), "
+             "cost CVaR(0.25) of steady mean |e| + hunting peak-to-peak with overshoot > 1 % and settling > "
+             "1.2 x the valve-limited travel time penalised; the tuned files are committed in "
+             f"experiments/physics-tuned/ (re-tune: python tools/real_actuator_study.py --tune). Evaluated here "
+             f"on {spread.n} held-out scenarios (seed {spread.seed}, different draws, asserted), "
+             f"{'4' if quick else '10'} s runs; figures over the last 3 s. Medians / 95th percentiles.")
+    blocks = [Heading(2, "Physics-tuned setting: every controller robustly tuned on the physics plant"),
+              Para(setup), Code(table), Para("Verdicts on the paper's claims in this setting:"),
+              Bullets(tuple(verdicts))]
+    if targets:
+        blocks += [Para("The issue's targets, for the positioning PID (the recommended controller):"),
+                   Bullets(tuple(targets))]
+    text = "\n".join([f"== {PHYSICS_TUNED} ==", table, "", *("- " + v for v in verdicts),
+                      *(["", "targets (positioning PID):"] + ["- " + t for t in targets] if targets else [])])
+    js = {"setup": setup, "stats": {n: res.stats[n] for n in res.names}, "verdicts": verdicts, "targets": targets}
+    return blocks, text, js
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,21 +173,26 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
     -------
     ReproduceResult
     """
-    bad = [s for s in settings if s not in SETTINGS]
+    bad = [s for s in settings if s not in ALL_SETTINGS]
     if bad:
-        raise ConfigError(f"unknown setting(s) {bad}; choose from {list(SETTINGS)}")
+        raise ConfigError(f"unknown setting(s) {bad}; choose from {list(ALL_SETTINGS)}")
     t0 = time.perf_counter()
     folder = experiments_dir(experiments)
-    exps = select_experiments(folder, settings)
+    exp_settings = [s for s in settings if s != PHYSICS_TUNED]
+    if not exp_settings:
+        raise ConfigError(f"the {PHYSICS_TUNED} setting runs with at least one other setting, e.g. "
+                          f"--settings physics,{PHYSICS_TUNED}")
+    exps = select_experiments(folder, exp_settings)
     # the output folder is locked for the whole run: a second writer to it fails now, not at the end
     with maybe_output_folder(out) as dest:
         return _reproduce(exps, folder, dest, t0, quick=quick, grid=grid, sensitivity=sensitivity,
-                          full_traces=full_traces, table3=table3, command=command, tick=tick)
+                          full_traces=full_traces, table3=table3, command=command, tick=tick,
+                          physics_tuned=PHYSICS_TUNED in settings)
 
 
 def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | None, t0: float, *, quick: bool,
                grid: bool, sensitivity: bool, full_traces: bool, table3: bool, command: str,
-               tick: Callable[[str], None] | None) -> ReproduceResult:
+               tick: Callable[[str], None] | None, physics_tuned: bool = False) -> ReproduceResult:
     tick = tick or (lambda s: None)
     hook = table3_function() if table3 else None
     results: list[SettingResult] = []
@@ -173,6 +221,11 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
             notes[e.name] = "The Table 3 hook returned nothing for this setting."
         else:
             t3[e.name] = [dict(r) for r in rows]
+    pt_blocks: list[Any] = []
+    pt_text = ""
+    if physics_tuned:
+        pt_blocks, pt_text, _ = physics_tuned_blocks(folder, quick=quick)
+        tick(PHYSICS_TUNED)
     runtime = time.perf_counter() - t0
     written = None
     if dest is not None:
@@ -185,12 +238,14 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
         written = write_results(results, dest, command=command, quick=quick, full_traces=full_traces,
                                 runtime=runtime, table3=t3, table3_notes=notes,
                                 title="Reproduction: nonlinear adaptive AIA PI for the pneumatic actuator",
-                                intro=intro, extra_meta={"simulate_runtime_s": runtime,
+                                intro=intro + pt_blocks, extra_meta={"simulate_runtime_s": runtime,
                                                          "experiments_dir": str(folder)})
         tick("write")
         runtime = time.perf_counter() - t0
-    return ReproduceResult(tuple(results), t3, notes, written, runtime, tuple(failures),
-                           written.text if written is not None else "")
+    text = written.text if written is not None else ""
+    if pt_text:
+        text = f"{text}\n\n{pt_text}" if text else pt_text
+    return ReproduceResult(tuple(results), t3, notes, written, runtime, tuple(failures), text)
 
 
 # ----------------------------------------------------------------------------- CLI
@@ -210,8 +265,9 @@ def add_cli(subparsers: Any) -> None:
     p.add_argument("--no-grid", action="store_true", help="skip the (k_n, e_max) grid of the nonlinear gain")
     p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity sweeps")
     p.add_argument("--no-table3", action="store_true", help="skip the Table 3 PSO tunings (aiactl.tune.table3)")
-    p.add_argument("--settings", default=",".join(SETTINGS), metavar="LIST",
-                   help=f"comma-separated settings to run (default: {','.join(SETTINGS)})")
+    p.add_argument("--settings", default=",".join(ALL_SETTINGS), metavar="LIST",
+                   help=f"comma-separated settings to run (default: {','.join(ALL_SETTINGS)}); "
+                   f"{PHYSICS_TUNED} evaluates the committed robustly tuned controllers on held-out scenarios")
     p.add_argument("--experiments", default=None, metavar="DIR",
                    help="folder of experiment files (default: the installed aiactl/experiments/paper)")
     p.add_argument("--quick", action="store_true", help="short horizons and small sweeps (tests)")
@@ -223,11 +279,13 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     from .experiment import _command
     settings = [s.strip() for s in str(args.settings).split(",") if s.strip()]
     if not settings:
-        raise ConfigError("--settings needs at least one of " + ",".join(SETTINGS))
-    bad = [s for s in settings if s not in SETTINGS]
+        raise ConfigError("--settings needs at least one of " + ",".join(ALL_SETTINGS))
+    bad = [s for s in settings if s not in ALL_SETTINGS]
     if bad:
-        raise ConfigError(f"--settings: unknown setting(s) {bad}; choose from {list(SETTINGS)}")
-    n_units = len(settings) * (1 + (0 if args.no_sensitivity else 3) + (0 if args.no_grid else 1)) + 1
+        raise ConfigError(f"--settings: unknown setting(s) {bad}; choose from {list(ALL_SETTINGS)}")
+    n_exp = len([s for s in settings if s != PHYSICS_TUNED])
+    n_units = n_exp * (1 + (0 if args.no_sensitivity else 3) + (0 if args.no_grid else 1)) + 1 + \
+        (PHYSICS_TUNED in settings)
     bar = progress(n_units, "reproduce")
     try:
         rr = reproduce(settings=settings, experiments=args.experiments, out=args.out, quick=args.quick,

@@ -197,15 +197,34 @@ def target_check(res: StudyResult, name: str) -> list[str]:
     return out
 
 
+def _close(a: float, b: float, rel: float = 0.02) -> bool:
+    """Equal within `rel` (relative), or both infinite."""
+    if math.isinf(a) or math.isinf(b):
+        return a == b
+    return abs(a - b) <= rel * max(abs(a), abs(b))
+
+
 def verdicts(res: StudyResult) -> list[str]:
-    """The paper's claims in this setting, judged on the held-out medians and 95th percentiles."""
+    """The paper's claims in this setting, judged on the held-out medians and 95th percentiles.
+
+    "yes": neither the median nor the 95th percentile is worse and one is better; "no": the reverse;
+    "tie": both equal within 2 % (relative); "mixed": one better, one worse.
+    """
     st = res.stats
     out = []
 
     def better(a: str, b: str, key: str) -> str:
         pa, pb = st[a][key]["p50"], st[b][key]["p50"]
         qa, qb = st[a][key]["p95"], st[b][key]["p95"]
-        word = "yes" if (pa < pb and qa <= qb) else ("no" if (pa > pb and qa >= qb) else "mixed")
+        ca, cb = _close(pa, pb), _close(qa, qb)
+        if ca and cb:
+            word = "tie"
+        elif (ca or pa < pb) and (cb or qa < qb):
+            word = "yes"
+        elif (ca or pa > pb) and (cb or qa > qb):
+            word = "no"
+        else:
+            word = "mixed"
         return f"{word} (p50 {_fmt(pa, 4)} vs {_fmt(pb, 4)}, p95 {_fmt(qa, 4)} vs {_fmt(qb, 4)})"
 
     for ada in ("aia", "nonlinear_aia"):
