@@ -155,3 +155,14 @@ def test_quantiles_count_unsettled_as_inf() -> None:
     q = quantiles({"settling_time": np.array([1.0, np.nan, 2.0]), "diverged": np.array([False, True, False])})
     assert q["settling_time"]["max"] == math.inf and q["settling_time"]["p50"] == 2.0
     assert q["diverged"]["count"] == 1.0
+
+
+def test_reproduce_physics_tuned_section() -> None:
+    from aiactl.experiment import experiments_dir
+    from aiactl.reproduce import physics_tuned_blocks
+    blocks, text, js = physics_tuned_blocks(experiments_dir(), quick=True)
+    assert "positioning PID" in text and "targets (positioning PID)" in text
+    assert set(js["stats"]) == set(physics.FAMILIES)
+    assert any("beats" in v for v in js["verdicts"])
+    assert js["stats"]["positioning"]["hunt_pp"]["p95"] == 0.0  # the dead-band holds without hunting
+    assert js["stats"]["positioning"]["diverged"]["count"] == 0
