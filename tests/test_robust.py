@@ -166,3 +166,53 @@ def test_reproduce_physics_tuned_section() -> None:
     assert any("beats" in v for v in js["verdicts"])
     assert js["stats"]["positioning"]["hunt_pp"]["p95"] == 0.0  # the dead-band holds without hunting
     assert js["stats"]["positioning"]["diverged"]["count"] == 0
+
+
+_ROBUST_TOML = """
+[simulation]
+dt = 0.001
+t_end = 1.5
+[plant]
+kind = "pneumatic"
+[reference]
+kind = "step"
+initial = 20.0
+final = 40.0
+[controller]
+type = "pi"
+kp = 10.0
+ki = 0.0
+u_min = -100.0
+u_max = 100.0
+[tune]
+particles = 3
+iterations = 1
+seed = 3
+[tune.params]
+kp = [1, 60]
+[tune.scenarios]
+n = 2
+seed = 5
+step_min = 10.0
+step_max = 30.0
+[tune.robust]
+metric = "itae"
+aggregate = "worst"
+[tune.heldout]
+n = 2
+"""
+
+
+def test_tune_cli_robust_mode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from aiactl.cli import load_run_config, main
+    cfg = tmp_path / "r.toml"
+    cfg.write_text(_ROBUST_TOML)
+    assert main(["tune", "--config", str(cfg), "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "robust tune: pi, worst" in out and "held-out: 2 scenarios (seed 6)" in out
+    assert isinstance(load_run_config(tmp_path / "o" / "best.toml")["controller"], PI)
+    cfg.write_text(_ROBUST_TOML.replace("step_min = 10.0", "step_mni = 10.0"))
+    assert main(["tune", "--config", str(cfg)]) == 2
+    assert "[tune.scenarios]" in capsys.readouterr().err
+    cfg.write_text(_ROBUST_TOML.replace("n = 2\n\"\"\"", "").replace("[tune.heldout]\nn = 2", "[tune.heldout]\nseed = 5"))
+    assert main(["tune", "--config", str(cfg)]) == 2

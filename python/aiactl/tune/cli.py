@@ -203,6 +203,54 @@ def summary_text(res: TuneResult) -> str:
     return "\n".join(lines)
 
 
+def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, Any], space: SearchSpace,
+                options: PSOOptions, seed: int | None, emit: Callable[[str], None]) -> int:
+    """Robust tuning: ``[tune.scenarios]`` (a ScenarioSpread), ``[tune.robust]`` (a RobustObjective),
+    ``[tune.heldout]`` (fields of the held-out spread, default seed = tuning seed + 1)."""
+    from dataclasses import replace
+
+    from .physics import write_tuned
+    from .robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate, quantiles, robust_tune
+
+    src = f"{args.config}: [tune.scenarios]"
+    spread = ScenarioSpread.from_toml(table["scenarios"], src)
+    robust = table.get("robust", {}) or {}
+    known = {"metric", "aggregate", "alpha", "max_overshoot", "max_hunt_pp", "max_u", "max_saturation",
+             "max_settle_ratio", "penalty_weight", "t_unsettled", "ratio_unsettled", "worst_cost"}
+    if not isinstance(robust, dict) or set(robust) - known:
+        raise ConfigError(f"[tune.robust] accepts {sorted(known)}", str(args.config))
+    objective = RobustObjective(**robust)
+    held_over = dict(table.get("heldout", {}) or {})
+    held_over.setdefault("seed", spread.seed + 1)
+    try:
+        held = replace(spread, **held_over)
+    except TypeError as exc:
+        raise ConfigError(f"[tune.heldout]: {exc}", str(args.config)) from None
+    plant = inp["plant"]
+    tune_set, held_set = spread.draw(plant), held.draw(plant)
+    try:
+        check_disjoint(tune_set, held_set)
+    except ValueError as exc:
+        raise ConfigError(str(exc), f"{args.config}: [tune.heldout]") from None
+    res = robust_tune(inp["controller"], space, tune_set, objective, t_end=inp["t_end"], dt=inp["dt"],
+                      options=options, seed=seed if seed is not None else 1, precision=inp["precision"])
+    res = replace(res, spread=spread)
+    q = quantiles(evaluate(res.best, held_set, t_end=inp["t_end"], dt=inp["dt"], precision=inp["precision"])[0])
+    emit(f"robust tune: {res.best.TYPE}, {objective.aggregate} (alpha {objective.alpha:g}) of {objective.metric} "
+         f"over {spread.n} scenarios (seed {spread.seed}); cost {res.best_cost:.6g} (start {res.start_cost:.6g})"
+         + (" - no particle beat the start, kept" if res.kept_start else ""))
+    for name in res.space.names:
+        emit(f"  {name:<16}{getattr(res.best, name.split('.')[-1], float('nan')):>14.6g}")
+    emit(f"held-out: {held.n} scenarios (seed {held.seed}); p50 / p95:")
+    for k in ("ss_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio", "itae", "valve_reversals"):
+        emit(f"  {k:<16}{q[k]['p50']:>12.6g}{q[k]['p95']:>12.6g}")
+    emit(f"  diverged        {int(q['diverged']['count'])}")
+    if args.out:
+        path = write_tuned(args.out, "best", res, plant=plant)
+        emit(f"wrote {path}")
+    return 0
+
+
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
             progress: Callable[..., Any]) -> int:
     """Run ``aiactl tune``; returns the exit code."""
@@ -219,6 +267,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
     seed = args.pso_seed if args.pso_seed is not None else table.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
+    if "scenarios" in table:
+        return _run_robust(args, table, inp, space, options, seed, emit)
     scenarios = _scenarios(args, inp["plant"], ref)
     combine = args.combine or table.get("combine") or "mean"
     files: list[str] = []

@@ -90,13 +90,14 @@ def _with_spread(r: RobustTuneResult, spread: ScenarioSpread) -> RobustTuneResul
     return replace(r, spread=spread)
 
 
-def write_tuned(directory: str | Path, name: str, result: RobustTuneResult) -> Path:
-    """A single-run TOML (``aiactl simulate --config``) with the tuned controller and a ``[tune]`` record."""
+def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, plant: Any = None) -> Path:
+    """A single-run TOML (``aiactl simulate --config``) with the tuned controller and a ``[tune]`` record
+    (`plant`: the plant table to record, default the preset ``default``)."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     doc = {
         "simulation": {"dt": result.dt, "t_end": EVAL_T_END},
-        "plant": {"kind": "pneumatic", "preset": "default"},
+        "plant": plant.to_toml_table() if plant is not None else {"kind": "pneumatic", "preset": "default"},
         "reference": {"kind": "step", "initial": 20.0, "final": 120.0, "t_step": 0.0},
         "sensor": {"quantum": 0.01, "noise_std": 0.005, "seed": 1},
         "controller": result.best.to_toml_table(),
@@ -113,7 +114,7 @@ def write_tuned(directory: str | Path, name: str, result: RobustTuneResult) -> P
             f"# Cost: {result.objective.aggregate} (alpha {result.objective.alpha:g}) of {result.objective.metric}"
             f" over {result.n_scenarios} scenarios (seed {result.spread.seed if result.spread else '?'}),"
             f" {result.pso.options.n_particles} particles x {result.pso.n_iterations} iterations, PSO seed"
-            f" {result.seed}.\n# Re-tune: python tools/real_actuator_study.py --tune\n")
+            f" {result.seed}.\n" + ("# Re-tune: python tools/real_actuator_study.py --tune\n" if name in FAMILIES else ""))
     path = d / f"{name}.toml"
     tmp = path.with_suffix(".toml.tmp")
     tmp.write_text(head + dumps(doc))
