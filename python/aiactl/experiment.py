@@ -70,6 +70,7 @@ import importlib.resources
 import json
 import math
 import re
+import sys
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -1132,7 +1133,10 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
                 bar.update(1)
     finally:
         bar.close()
+    from .guards import response_warnings
     from .report.verdicts import setting_verdicts
+    for w in response_warnings(res.responses):
+        sys.stderr.write(f"aiactl run: warning: {w}\n")
     verdicts = setting_verdicts(res)
     if args.json:
         payload = {"experiment": exp.describe(), "rows": [r.as_dict() for r in res.rows],

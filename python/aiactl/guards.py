@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-__all__ = ["GAIN_FACTOR", "U_FACTOR", "run_warnings", "unbounded_reasons", "bounds_comment", "input_range"]
+__all__ = ["GAIN_FACTOR", "U_FACTOR", "run_warnings", "response_warnings", "unbounded_reasons", "bounds_comment",
+           "input_range"]
 
 #: Default factor: warn when a gain ends above this multiple of its initial value.
 GAIN_FACTOR = 100.0
@@ -53,6 +54,15 @@ def run_warnings(controller: Any, summary: Mapping[str, Any], *, plant: Any = No
     if rng is not None and isinstance(umax, (int, float)) and (not math.isfinite(umax) or umax > u_factor * rng):
         out.append(f"the command reached |u| = {umax:.6g}, more than {u_factor:g}x the actuator's range "
                    f"(+-{rng:g}); set u_min/u_max (the valves clip at +-{rng:g})")
+    return out
+
+
+def response_warnings(responses: Any, *, gain_factor: float = GAIN_FACTOR, u_factor: float = U_FACTOR) -> list[str]:
+    """:func:`run_warnings` of every :class:`~aiactl.simulate.Response`, each prefixed by its label."""
+    out = []
+    for r in responses:
+        for w in run_warnings(r.controller, r.summary, plant=r.plant, gain_factor=gain_factor, u_factor=u_factor):
+            out.append(f"{r.label}: {w}")
     return out
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -304,6 +305,10 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         emit("")
         emit(f"report: {Path(args.out) / 'report.html'} (and report.md, results.json, tables/, figures/, traces/)")
         emit(f"finished in {rr.runtime:.1f} s (aiactl {__version__})")
+    from .guards import response_warnings
+    for res in rr.results:
+        for w in response_warnings(res.responses):
+            sys.stderr.write(f"aiactl reproduce: warning ({res.experiment.name}): {w}\n")
     for f in rr.failures:
         emit(f"failure: {f}")
     return 1 if rr.failures else 0
