@@ -79,3 +79,13 @@ def test_export_states_the_bounds(tmp_path: Path) -> None:
     assert main(["export", "--config", str(RECOMMENDED), "--out", str(out)]) == 0
     text = out.read_text()
     assert " * Bounds: u in [-100, 100]" in text and "UNBOUNDED" not in text
+
+
+def test_recommended_header_is_current() -> None:
+    import hashlib
+    import re
+    text = RECOMMENDED.read_text()
+    header = (RECOMMENDED.parent / "aiactl_params.h").read_text()
+    sha = re.search(r'_SHA256 "([0-9a-f]{64})"', header)
+    assert sha and sha.group(1) == hashlib.sha256(text.encode("utf-8")).hexdigest(), \
+        "regenerate: aiactl export --config experiments/recommended/controller.toml --out experiments/recommended/aiactl_params.h"

@@ -10,7 +10,7 @@
  * float build, exactly as the Python side rounds it).
  *
  * Source: controller.toml
- * SHA-256 of the source text: 473f4d130f30e032f36c04d5e18cf102ed0ca4e31f9218763d4af40317fb91ff
+ * SHA-256 of the source text: 8835ce54d501519898c8a4a9b2e97a61b9cd921daddf20fb58b9251e1055c4f5
  * ---- source configuration ----
  *   # The controller this study recommends for the default physics plant (docs/real-actuator.md).
  *   # Copied from experiments/physics-tuned/positioning.toml by tools/real_actuator_study.py --recommend.
@@ -67,9 +67,8 @@
  *   t_end = 6.0
  *   best_cost = 0.35437492108261465
  *   start_cost = 2.831437196283476
- *   params = ["kp", "ki", "kd", "d_filter_tau", "u_dz", "band", "band_exit", "r_rate"]
  *
- *   [tune.objective]
+ *   [tune.robust]
  *   metric = "composite"
  *   aggregate = "cvar"
  *   alpha = 0.25
@@ -92,6 +91,16 @@
  *   friction = 0.3
  *   quantum = 0.01
  *   noise_std = 0.005
+ *
+ *   [tune.params]
+ *   kp = [0.0, 200.0, "lin"]
+ *   ki = [0.0, 20.0, "lin"]
+ *   kd = [0.0, 5.0, "lin"]
+ *   d_filter_tau = [0.0005, 0.02, "log"]
+ *   u_dz = [0.0, 30.0, "lin"]
+ *   band = [0.005, 1.0, "log"]
+ *   band_exit = [0.01, 20.0, "log"]
+ *   r_rate = [20.0, 2000.0, "log"]
  * ------------------------------
  */
 #ifndef AIACTL_EXPORT_AIACTL_PARAMS_H
@@ -107,7 +116,7 @@
 /** Sample rate, Hz (rounded). */
 #define AIA_PARAMS_RATE_HZ 1000u
 /** SHA-256 of the source configuration text. */
-#define AIA_PARAMS_SHA256 "473f4d130f30e032f36c04d5e18cf102ed0ca4e31f9218763d4af40317fb91ff"
+#define AIA_PARAMS_SHA256 "8835ce54d501519898c8a4a9b2e97a61b9cd921daddf20fb58b9251e1055c4f5"
 
 static const aia_ctrl_config aia_params = {
     .dt = (aia_real)0x1.0624dd2f1a9fcp-10, /* 0.001 */

@@ -261,14 +261,14 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
     ctrl = inp["controller"]
     space = _space(args, table, ctrl)
     ref = inp["reference"]
-    step = (ref.r_final - ref.r_initial) if getattr(ref, "is_step", False) else 1.0
-    objective = _objective(args, table, inp["t_end"], step)
     options = _options(args, table)
     seed = args.pso_seed if args.pso_seed is not None else table.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
     if "scenarios" in table:
         return _run_robust(args, table, inp, space, options, seed, emit)
+    step = (ref.r_final - ref.r_initial) if getattr(ref, "is_step", False) else 1.0
+    objective = _objective(args, table, inp["t_end"], step)
     scenarios = _scenarios(args, inp["plant"], ref)
     combine = args.combine or table.get("combine") or "mean"
     files: list[str] = []

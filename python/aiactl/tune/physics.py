@@ -105,8 +105,8 @@ def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, p
             "family": name, "seed": result.seed, "particles": result.pso.options.n_particles,
             "iterations": result.pso.n_iterations, "t_end": result.t_end, "best_cost": result.best_cost,
             "start_cost": result.start_cost, "kept_start": result.kept_start,
-            "params": list(result.space.names),
-            "objective": result.objective.to_toml_table(),
+            "params": {sp.name: [sp.low, sp.high, sp.scale] for sp in result.space.specs},
+            "robust": result.objective.to_toml_table(),
             "scenarios": result.spread.to_toml_table() if result.spread else {},
         },
     }
