@@ -317,6 +317,18 @@ def count_reversals(u: ArrayLike, u_before: float | None = None) -> int:
     skipped).  With ``u_before`` (the command before ``u[0]``), the step into
     ``u[0]`` counts too, as in the C summary's ``n_reversals``.
 
+    Parameters
+    ----------
+    u : array_like
+        Command samples.
+    u_before : float, optional
+        The command before ``u[0]``.
+
+    Returns
+    -------
+    int
+        The number of reversals.
+
     Examples
     --------
     >>> count_reversals([0, 1, 3, 2, 2, 5, 1, 1, 4])

@@ -676,6 +676,12 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         Also return every run's traces (memory: 9 arrays of n_runs x n_steps).
     labels : sequence of str, optional
         Name of each run (default run0, run1, ...).
+    window : float, optional
+        Length (s) of the last part of the runs over which the hunting figures are taken;
+        default 10 % of t_end (as in :func:`simulate`).
+    hunting : bool
+        Compute the hunting figures, command reversals and max gains of the summary (off by
+        default here, so that large batches such as PSO swarms keep their speed).
 
     Returns
     -------

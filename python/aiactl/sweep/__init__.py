@@ -1,8 +1,8 @@
 """Sweeps: Monte Carlo and grid studies over plants, steps, sensors and controllers.
 
 >>> import aiactl.sweep as sw                                    # doctest: +SKIP
->>> table = sw.run("experiments/sweeps/paper-spread.toml", out="results/spread")
->>> sw.summarize(table)["PI"]["metrics"]["itae"]["median"]
+>>> table = sw.run("experiments/sweeps/paper-spread.toml", out="results/spread")  # doctest: +SKIP
+>>> sw.summarize(table)["PI"]["metrics"]["itae"]["median"]                   # doctest: +SKIP
 
 * :func:`run` runs a sweep (all cores, or a Dask cluster) and returns a pyarrow Table;
 * :func:`load` reads the table of a sweep folder;
