@@ -62,7 +62,7 @@ def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], h
                    dt: float) -> list[str]:
     """Failure cause of each run from its C summary ("" if none; see :data:`FAILURES`).
 
-    diverged: the run stopped (non-finite output or |r - y| above the limit);
+    diverged: the run stopped (non-finite output or ``|r - y|`` above the limit);
     non_finite: a non-finite input reached the controller, or a gain is not finite;
     saturated: the output sat at a limit for the whole run;
     never_settled: outside the settling band at the end (settling time NaN);

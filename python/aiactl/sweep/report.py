@@ -269,7 +269,7 @@ def _failure_table(summ: Mapping[str, Any]) -> Table:
 
 def write_report(spec: SweepSpec, table: pa.Table, out: str | Path, *, figures: bool = True,
                  engine: str = "") -> dict[str, Any]:
-    """Write summary.json, summary.md, report.html, figures/ and worst/*.toml into `out`.
+    """Write summary.json, summary.md, report.html, figures/ and the worst runs (``worst/*.toml``) into ``out``.
 
     Returns
     -------

@@ -111,7 +111,7 @@ class Axis:
     values : tuple or None
         Grid values (``values = [...]``) or the options of ``dist = "choice"``.
     dist : str or None
-        None for a grid axis, else one of :data:`DISTS`.
+        None for a grid axis, else one of ``aiactl.sweep.spec.DISTS``.
     low, high, rel, mean, std : float or None
         Distribution parameters: absolute bounds, a relative spread of the base
         value (uniform: ±rel, normal: σ = rel), or a normal's mean and σ.
