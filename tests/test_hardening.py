@@ -147,7 +147,7 @@ def test_defect3_batch_divergence_does_not_depend_on_neighbours():
     G = TransferFunction([1.0], [1.0, -1.0])
     c = PI(kp=0.5, ki=0.0)
     single = simulate(G, c, 1.0, 20.0, 1e-3)
-    batch = simulate_batch(G, c, [1.0, 500.0], 20.0, 1e-3, traces=True)
+    batch = simulate_batch(G, c, [1.0, 500.0], 20.0, 1e-3, traces=True, hunting=True)
     k = int(single.summary["diverged_at"])
     assert k >= 0 and abs(k * 1e-3 - 2 * math.log(1002.0)) < 0.01
     assert int(batch.summary["diverged_at"][0]) == k
@@ -318,14 +318,14 @@ def test_defect5_export_q32_rounding_equals_exact_rounding(tmp_path, capsys):
     for kp in (1048576.0000000002328306, 3.0000000000000004, 2.0**31 - 2.0**-21, 0.1):
         cfg = _cfg(tmp_path, f"kp = {kp!r}\nki = 1.0\n")
         out = tmp_path / "p.h"
-        assert _run(["export", "--config", cfg, "--fixed", "--out", out], capsys)[0] == 0
+        assert _run(["export", "--allow-unbounded", "--config", cfg, "--fixed", "--out", out], capsys)[0] == 0
         line = next(ln for ln in out.read_text().split("aia_params_fx")[1].splitlines() if ".kp = " in ln)
         assert f"INT64_C({_q32_exact(kp)})" in line, (kp, line)
 
 
 def test_defect5_export_dt_just_below_one_second_is_refused(tmp_path, capsys):
     cfg = _cfg(tmp_path)
-    code, _, err = _run(["export", "--config", cfg, "--fixed", "--dt", "0.9999999999", "--out", tmp_path / "p.h"],
+    code, _, err = _run(["export", "--allow-unbounded", "--config", cfg, "--fixed", "--dt", "0.9999999999", "--out", tmp_path / "p.h"],
                         capsys)
     assert code == 2 and "dt" in err and not (tmp_path / "p.h").exists()
 
@@ -333,7 +333,7 @@ def test_defect5_export_dt_just_below_one_second_is_refused(tmp_path, capsys):
 @pytest.mark.parametrize("name", ["aia_ctrl_init", "aia_real", "AIA_OK", "NAN", "INFINITY", "uint32_t", "main",
                                   "int", "_Bool", "sqrt", "_reserved", "__x", "size_t", "aia_ctrl", "aia"])
 def test_defect7_export_refuses_unusable_names(name, tmp_path, capsys):
-    code, _, err = _run(["export", "--config", _cfg(tmp_path), "--name", name, "--out", tmp_path / "p.h"], capsys)
+    code, _, err = _run(["export", "--allow-unbounded", "--config", _cfg(tmp_path), "--name", name, "--out", tmp_path / "p.h"], capsys)
     assert code == 2 and "not a usable C identifier" in err and not (tmp_path / "p.h").exists()
 
 
@@ -341,22 +341,22 @@ def test_defect7_export_refuses_unusable_names(name, tmp_path, capsys):
 def test_defect7_export_refuses_folders_as_out(out, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "sub").mkdir()
-    code, _, err = _run(["export", "--config", _cfg(tmp_path), "--out", out], capsys)
+    code, _, err = _run(["export", "--allow-unbounded", "--config", _cfg(tmp_path), "--out", out], capsys)
     assert code == 2 and "Traceback" not in err and "IndexError" not in err
 
 
 def test_defect7_export_missing_folder_symlink_rate_and_comments(tmp_path, capsys):
     cfg = _cfg(tmp_path, comment="# tuned ??/ and ??= and \u00e9 */ /*\n")
-    code, _, err = _run(["export", "--config", cfg, "--out", tmp_path / "no" / "p.h"], capsys)
+    code, _, err = _run(["export", "--allow-unbounded", "--config", cfg, "--out", tmp_path / "no" / "p.h"], capsys)
     assert code == 2 and "does not exist" in err and not (tmp_path / "no").exists()
-    code, _, err = _run(["export", "--config", cfg, "--dt", "1e30", "--out", tmp_path / "p.h"], capsys)
+    code, _, err = _run(["export", "--allow-unbounded", "--config", cfg, "--dt", "1e30", "--out", tmp_path / "p.h"], capsys)
     assert code == 2 and "RATE_HZ" in err
     fw = tmp_path / "fw"
     fw.mkdir()
     (fw / "params.h").write_text("stale")
     link = tmp_path / "link.h"
     link.symlink_to("fw/params.h")
-    code, out, err = _run(["export", "--config", cfg, "--fixed", "--out", link], capsys)
+    code, out, err = _run(["export", "--allow-unbounded", "--config", cfg, "--fixed", "--out", link], capsys)
     assert code == 0, err
     assert link.is_symlink() and "through the link" in out
     text = (fw / "params.h").read_text()

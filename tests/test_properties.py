@@ -96,7 +96,7 @@ sensors = st.builds(Sensor, quantum=st.sampled_from([0.0, 0.01]), noise_std=st.s
 def test_batch_equals_single_for_any_mix_of_runs(runs, precision):
     t_end, dt = 0.5, 1e-3
     pl, cs, rs, ss = (list(x) for x in zip(*runs))
-    batch = simulate_batch(pl, cs, rs, t_end, dt, sensor=ss, precision=precision, traces=True)
+    batch = simulate_batch(pl, cs, rs, t_end, dt, sensor=ss, precision=precision, traces=True, hunting=True)
     for i, (p, c, r, s) in enumerate(runs):
         one = simulate(p, c, r, t_end, dt, sensor=s, precision=precision)
         got = batch.response(i)

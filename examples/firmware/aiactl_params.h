@@ -3,6 +3,7 @@
  * Do not edit; regenerate from the source configuration below.
  *
  * Controller: nonlinear AIA, PI structure; sample period dt = 0.01 s.
+ * Bounds: u in [-100, 100], kp in [0, 150], ki in [0, 10]
  * Validated by the C core (aia_ctrl_config_validate) in the double and the
  * float build.  Every field of aia_ctrl_config is given, in struct order, as
  * an exact hexadecimal literal cast to aia_real (rounded to nearest in a
@@ -83,6 +84,10 @@ static const aia_ctrl_config aia_params = {
     .fault_policy = AIA_FAULT_HOLD,
     .u_safe = (aia_real)0x0p+0, /* 0.0 */
     .u_initial = (aia_real)0x0p+0, /* 0.0 */
+    .r_rate = INFINITY, /* inf */
+    .band = (aia_real)0x0p+0, /* 0.0 */
+    .band_exit = (aia_real)0x0p+0, /* 0.0 */
+    .u_dz = (aia_real)0x0p+0, /* 0.0 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */
