@@ -6,7 +6,7 @@
 #                    clang from Debian's packages when missing); findings in build/fuzz/
 #   make bench       the benchmarks (tables printed, JSON in build/bench/)
 #   make docs        the documentation site -> build/docs/html (warnings are errors)
-#   make lock        regenerate requirements/lock.txt from pyproject.toml (uv pip compile)
+#   make lock        regenerate requirements.lock from pyproject.toml (uv pip compile)
 #   make test-latest the Python tests against the newest releases pyproject.toml allows;
 #                    reports drift from the lock, never fails (build/latest/drift.txt)
 
@@ -18,7 +18,7 @@ CMAKE  ?= cmake
 GEN    := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 OUT    ?= results
 
-LOCK    = requirements/lock.txt
+LOCK    = requirements.lock
 UV_VERSION = 0.13.15
 
 .PHONY: all setup reproduce test test-c test-asan test-py test-latest bench docs lock clean fuzz fuzz-clang

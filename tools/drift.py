@@ -2,7 +2,7 @@
 
 Run inside the ``.venv-latest`` interpreter::
 
-    python tools/drift.py --lock requirements/lock.txt --out build/latest -- python -m pytest -q tests
+    python tools/drift.py --lock requirements.lock --out build/latest -- python -m pytest -q tests
 
 It lists every installed distribution whose version differs from the one the lock pins for
 this interpreter, runs the command after ``--`` (the test suite), and writes both to

@@ -2,7 +2,7 @@
 
 :func:`versions` is shown by ``aiactl info`` and recorded in every ``run.json``
 and result file a verb writes, so a number can be traced to the set-up that
-computed it (``requirements/lock.txt`` pins the libraries).
+computed it (``requirements.lock`` pins the libraries).
 """
 
 from __future__ import annotations

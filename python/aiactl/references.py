@@ -6,6 +6,8 @@ is a step, the step's initial and final values used by the step metrics.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import math
 import numbers
 import re
@@ -34,9 +36,10 @@ def _f(name: str, v: Any) -> float:
     return x
 
 
-class _ReferenceInterface:
+class _ReferenceInterface(ABC):
     """What every reference provides to the simulator and the step metrics (documented once)."""
 
+    @abstractmethod
     def values(self, t: np.ndarray) -> np.ndarray:
         """The reference on a time grid.
 
@@ -50,26 +53,30 @@ class _ReferenceInterface:
         ndarray
             r(t_k), same shape as `t`.
         """
-        raise NotImplementedError
+        ...
 
     @property
+    @abstractmethod
     def r_initial(self) -> float:
         """Value before the reference starts moving (the plant starts at rest there)."""
-        raise NotImplementedError
+        ...
 
     @property
+    @abstractmethod
     def r_final(self) -> float:
         """Final value (NaN for a reference without one, such as a sine)."""
-        raise NotImplementedError
+        ...
 
     @property
+    @abstractmethod
     def is_step(self) -> bool:
         """True if the step metrics apply (one step from r_initial to r_final)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def describe(self) -> str:
         """One line of text for reports."""
-        raise NotImplementedError
+        ...
 
 
 @dataclass(frozen=True)
