@@ -5,7 +5,7 @@ Output folders (every verb's ``--out DIR``)
 :class:`OutputFolder` writes a folder as a whole:
 
 * it is assembled in a hidden staging folder beside the target
-  (``.DIR.staging-XXXX``) and swapped in at the end -- with one atomic
+  (``.DIR.staging-<random>``) and swapped in at the end -- with one atomic
   ``renameat2(RENAME_EXCHANGE)`` where the file system has it (Linux), else
   with two renames after which an interrupted swap is repaired by the next
   run -- so a reader sees the old folder or the new one, never a mixture, and a

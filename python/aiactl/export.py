@@ -233,7 +233,7 @@ def _comment_safe(text: str) -> str:
 
     ``*/`` and ``/*`` are broken up, ``??`` (which starts a trigraph such as
     ``??/``) becomes ``? ?``, and every character outside printable ASCII
-    is written as ``<U+XXXX>`` (tabs become spaces, CR LF a newline).
+    is written as ``<U+hhhh>`` (tabs become spaces, CR LF a newline).
     """
     out = []
     for ch in text.replace("\r\n", "\n").replace("\t", "    "):
