@@ -2,7 +2,7 @@
 
 The public names are those of the API reference (``docs/_ext/api_pages.py``:
 the ``__all__`` of aiactl, aiactl.metrics, aiactl.tune, aiactl.identify,
-aiactl.pneumatic, aiactl.export and, once it exists, aiactl.sweep), so the
+aiactl.pneumatic, aiactl.export and aiactl.sweep), so the
 site and these checks cover the same names.
 
 * every doctest of the package runs and passes;
@@ -192,27 +192,6 @@ PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",
     "aiactl.identify.steiglitz_mcbride",
-    # aiactl.sweep landed on main at the end of session 2, after these lists were written
-    "aiactl.sweep.Axis",
-    "aiactl.sweep.Axis.draw",
-    "aiactl.sweep.Axis.extremes",
-    "aiactl.sweep.RunInput",
-    "aiactl.sweep.SweepSpec",
-    "aiactl.sweep.SweepSpec.chunk_range",
-    "aiactl.sweep.SweepSpec.dt",
-    "aiactl.sweep.SweepSpec.n_chunks",
-    "aiactl.sweep.SweepSpec.n_runs",
-    "aiactl.sweep.SweepSpec.runs",
-    "aiactl.sweep.SweepSpec.t_end",
-    "aiactl.sweep.failure_causes",
-    "aiactl.sweep.load",
-    "aiactl.sweep.load_spec",
-    "aiactl.sweep.parse_spec",
-    "aiactl.sweep.rerun",
-    "aiactl.sweep.run_chunk",
-    "aiactl.sweep.summarize",
-    "aiactl.sweep.worst_runs",
-    "aiactl.sweep.write_report",
 })
 
 
@@ -292,20 +271,6 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.identify.simulate_tf",
     "aiactl.identify.steiglitz_mcbride",
     "aiactl.identify.step_signal",
-    # aiactl.sweep landed on main at the end of session 2, after these lists were written
-    "aiactl.sweep.Axis",
-    "aiactl.sweep.RunInput",
-    "aiactl.sweep.SweepSpec",
-    "aiactl.sweep.failure_causes",
-    "aiactl.sweep.load",
-    "aiactl.sweep.load_spec",
-    "aiactl.sweep.parse_spec",
-    "aiactl.sweep.rerun",
-    "aiactl.sweep.run",
-    "aiactl.sweep.run_chunk",
-    "aiactl.sweep.summarize",
-    "aiactl.sweep.worst_runs",
-    "aiactl.sweep.write_report",
 })
 
 

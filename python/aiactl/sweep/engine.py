@@ -67,6 +67,37 @@ def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], h
     saturated: the output sat at a limit for the whole run;
     never_settled: outside the settling band at the end (settling time NaN);
     gain_bound: an adaptive gain reached its upper bound (kp_max or ki_max).
+    The first that applies is the cause.
+
+    Parameters
+    ----------
+    summary : dict of str to numpy.ndarray
+        The C summary of the runs, one value per run (``BatchResult.summary``): at least
+        ``diverged_at``, ``n_faults``, ``final_kp``, ``final_ki``, ``time_saturated``,
+        ``settling_time``, ``max_kp`` and ``max_ki``.
+    controllers : sequence
+        The controller configuration of each run (for the gain bounds).
+    horizon : float
+        Length of the runs in s.
+    dt : float
+        Control period in s.
+
+    Returns
+    -------
+    list of str
+        One cause per run, "" for a run that did not fail.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl import PI
+    >>> from aiactl.sweep import failure_causes
+    >>> summary = {"diverged_at": np.array([-1, 120, -1]), "n_faults": np.zeros(3, int),
+    ...            "final_kp": np.full(3, 27.0), "final_ki": np.full(3, 3.5),
+    ...            "time_saturated": np.zeros(3), "settling_time": np.array([0.8, np.nan, np.nan]),
+    ...            "max_kp": np.full(3, 27.0), "max_ki": np.full(3, 3.5)}
+    >>> failure_causes(summary, [PI(kp=27.0, ki=3.5)] * 3, horizon=2.0, dt=0.001)
+    ['', 'diverged', 'never_settled']
     """
     out = []
     for i, cfg in enumerate(controllers):
@@ -87,7 +118,32 @@ def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], h
 
 
 def run_chunk(spec: SweepSpec, k: int) -> pa.Table:
-    """The result table of chunk k (any process; depends on the spec and k only)."""
+    """The result table of one chunk (any process; depends on the spec and k only).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    k : int
+        Chunk index, 0 … ``spec.n_chunks`` − 1.
+
+    Returns
+    -------
+    pyarrow.Table
+        One row per run of the chunk, the same rows :func:`run` gives for them.
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> sw.run_chunk(spec, 0).num_rows
+    4
+    """
     runs = spec.runs(spec.chunk_range(k))
     return _table(spec, runs)
 
@@ -296,6 +352,26 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
     Returns
     -------
     pyarrow.Table
+        Every varied input, every metric and the failure cause (docs/sweeps.md, Results).
+
+    Raises
+    ------
+    aiactl.ConfigError
+        A bad sweep file, `workers` or `executor`, or an `out` folder another sweep writes.
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> table = sw.run(spec, workers=1, executor="thread")
+    >>> table.num_rows, table.column("controller").to_pylist()
+    (4, ['PI', 'PI', 'PI', 'PI'])
+    >>> table = sw.run("experiments/sweeps/paper-spread.toml", out="results/spread")   # doctest: +SKIP
     """
     if not isinstance(spec, SweepSpec):
         from .spec import load_spec
@@ -351,7 +427,35 @@ def _gather(out: Path, n_chunks: int) -> pa.Table:
 
 
 def load(out: str | Path) -> pa.Table:
-    """The table of a sweep folder: ``results.parquet``, or the chunks finished so far."""
+    """The table of a sweep folder: ``results.parquet``, or the chunks finished so far.
+
+    Parameters
+    ----------
+    out : str or Path
+        The folder given to :func:`run` (``aiactl sweep --out``).
+
+    Returns
+    -------
+    pyarrow.Table
+
+    Raises
+    ------
+    aiactl.ConfigError
+        The folder is not a sweep folder or holds no finished chunk.
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> _ = sw.run(spec, out="demo-sweep", workers=1, executor="thread")
+    >>> sw.load("demo-sweep").num_rows
+    4
+    """
     p = Path(out)
     if (p / "results.parquet").exists():
         return pq.read_table(p / "results.parquet")

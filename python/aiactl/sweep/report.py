@@ -43,12 +43,33 @@ def _col(table: pa.Table, name: str) -> np.ndarray:
 def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict[str, Any]:
     """Per-controller statistics of a sweep table.
 
+    Parameters
+    ----------
+    table : pyarrow.Table
+        A sweep table (:func:`run` or :func:`load`).
+    metrics : sequence of str
+        Metric columns to summarise (default :data:`SUMMARY_METRICS`); NaN values
+        (e.g. the settling time of a run that never settled) are left out of the percentiles.
+
     Returns
     -------
     dict
         ``{label: {"runs": n, "failures": {cause: count}, "failure_rate": {cause: fraction},
         "metrics": {name: {"n": finite count, "p5": .., "median": .., "p95": ..}}}}``
         in the order the controllers first appear.
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> s = sw.summarize(sw.run_chunk(spec, 0))
+    >>> s["PI"]["runs"], s["PI"]["failures"]["diverged"], s["PI"]["metrics"]["itae"]["n"]
+    (4, 0, 4)
     """
     labels = _col(table, "controller")
     fail = _col(table, "failure")
@@ -73,8 +94,38 @@ def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict
 
 
 def worst_runs(table: pa.Table, k: int, metric: str = "itae") -> dict[str, list[int]]:
-    """Run indices of the k worst runs per controller: failed runs (diverged, non-finite) first,
-    then the largest `metric` (NaN last)."""
+    """Run indices of the k worst runs per controller.
+
+    Failed runs (diverged, non-finite) come first, then the largest `metric` (NaN last);
+    ties go to the lower run index.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        A sweep table.
+    k : int
+        Runs per controller.
+    metric : str
+        The metric column that ranks the runs.
+
+    Returns
+    -------
+    dict of str to list of int
+        Run indices by controller label.
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> worst = sw.worst_runs(sw.run_chunk(spec, 0), 2)
+    >>> list(worst), len(worst["PI"])
+    (['PI'], 2)
+    """
     labels = _col(table, "controller")
     runs = _col(table, "run")
     fail = _col(table, "failure")
@@ -89,8 +140,34 @@ def worst_runs(table: pa.Table, k: int, metric: str = "itae") -> dict[str, list[
     return out
 
 
-def rerun(spec: SweepSpec, index: int, *, traces: bool = True) -> Any:
-    """Run ``index`` again through :func:`aiactl.simulate` (same inputs, same summary bit for bit)."""
+def rerun(spec: SweepSpec, index: int) -> Any:
+    """Run one run of a sweep again through :func:`aiactl.simulate` (same inputs, same summary bit for bit).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    index : int
+        Run index (the table's ``run`` column).
+
+    Returns
+    -------
+    aiactl.Response
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> row = sw.run_chunk(spec, 0).slice(1, 1).to_pylist()[0]
+    >>> resp = sw.rerun(spec, 1)
+    >>> resp.summary["itae"] == row["itae"]
+    True
+    """
     r = spec.runs([index])[0]
     b = spec.base
     return simulate(r.plant, r.controller, r.reference, b.t_end, b.dt, substeps=b.substeps, sensor=r.sensor,
@@ -271,10 +348,36 @@ def write_report(spec: SweepSpec, table: pa.Table, out: str | Path, *, figures: 
                  engine: str = "") -> dict[str, Any]:
     """Write summary.json, summary.md, report.html, figures/ and the worst runs (``worst/*.toml``) into ``out``.
 
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    table : pyarrow.Table
+        Its table.
+    out : str or Path
+        The report folder (each file is written atomically).
+    figures : bool
+        Draw the figures (box plots, CDFs, metric against each parameter, worst responses).
+    engine : str
+        How the sweep ran (e.g. ``"2 processes"``), stated in the report.
+
     Returns
     -------
     dict
         The summary (as in summary.json).
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> summary = sw.write_report(spec, sw.run_chunk(spec, 0), "demo-report", figures=False)
+    >>> import os; sorted(f for f in os.listdir("demo-report") if "." in f)
+    ['report.html', 'summary.json', 'summary.md']
     """
     outp = Path(out)
     summ = summarize(table)

@@ -119,6 +119,20 @@ class Axis:
         Bounds applied after drawing.
     where : str
         File, line and key (for messages).
+    label : str
+        The controller label of a controller axis ("" for the other groups).
+
+    Examples
+    --------
+    A relative uniform spread of ±10 % around a base value of 2.0:
+
+    >>> import numpy as np
+    >>> from aiactl.sweep import Axis
+    >>> ax = Axis("plant", "mass", None, "uniform", rel=0.1)
+    >>> ax.draw(np.array([0.0, 0.5, 1.0]), base=2.0)
+    array([1.8, 2. , 2.2])
+    >>> [float(v) for v in ax.extremes(base=2.0)]
+    [1.8, 2.2]
     """
 
     group: str
@@ -145,7 +159,28 @@ class Axis:
         return self.rel is not None
 
     def draw(self, u: np.ndarray, base: float | None = None) -> np.ndarray:
-        """Values for uniforms u (a random axis); relative axes give base * factor."""
+        """Values of a random axis for uniform variates.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Uniform variates in [0, 1), one per value (the sweep draws them from
+            (seed, run index)).
+        base : float, optional
+            The base value a relative axis (``rel``) multiplies; ignored otherwise.
+
+        Returns
+        -------
+        numpy.ndarray
+            Floats, or objects for ``dist = "choice"``; clipped to ``clip`` if given.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aiactl.sweep import Axis
+        >>> Axis("step", "size", None, "uniform", low=10.0, high=150.0).draw(np.array([0.0, 0.5]))
+        array([10., 80.])
+        """
         if self.dist == "choice":
             assert self.values is not None
             k = np.minimum((u * len(self.values)).astype(np.int64), len(self.values) - 1)
@@ -169,7 +204,18 @@ class Axis:
         return np.asarray(x, dtype=float)
 
     def extremes(self, base: float | None = None) -> list[Any]:
-        """The smallest and largest values the axis can give (for validation)."""
+        """The smallest and largest values the axis can give (for validation).
+
+        Parameters
+        ----------
+        base : float, optional
+            The base value of a relative axis.
+
+        Returns
+        -------
+        list
+            Every value of a grid or choice axis, else the values at u = 0 and u → 1.
+        """
         if self.values is not None:
             if self.dist is None or self.dist == "choice":
                 return list(self.values)
@@ -251,7 +297,40 @@ def _axis(group: str, name: str, t: Any, where: str, *, label: str = "") -> Axis
 
 @dataclass(frozen=True)
 class RunInput:
-    """Everything one run needs, and the varied inputs as table columns."""
+    """Everything one run needs, and the varied inputs as table columns.
+
+    Parameters
+    ----------
+    index : int
+        Run index in the sweep (the table's ``run`` column).
+    scenario : int
+        Scenario index (plant, step and sensor draw); every controller runs every scenario.
+    label : str
+        Controller label.
+    plant : object
+        The plant of the run (``aiactl.plants.Plant`` or ``aiactl.pneumatic.PneumaticPlant``).
+    controller : object
+        The controller configuration (``aiactl.PI``, ``aiactl.AIA``, ...).
+    reference : aiactl.references.Step
+        The step of the run.
+    sensor : aiactl.Sensor
+        Quantisation, noise (with the run's seed) and delay.
+    inputs : Mapping[str, object]
+        The drawn values, keyed by table column (``plant.mass``, ``step.size``, ...).
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> r = spec.runs([2])[0]
+    >>> r.index, r.label, sorted(r.inputs)[:2]
+    (2, 'PI', ['plant.den[0]', 'plant.den[1]'])
+    """
 
     index: int
     scenario: int
@@ -265,7 +344,51 @@ class RunInput:
 
 @dataclass(frozen=True, eq=False)
 class SweepSpec:
-    """A validated sweep file (see the module docstring and docs/sweeps.md)."""
+    """A validated sweep file (format in docs/sweeps.md); build it with :func:`load_spec` or :func:`parse_spec`.
+
+    Parameters
+    ----------
+    name, title, description : str
+        From the ``[sweep]`` table.
+    seed : int
+        Seed of every draw: run i's inputs depend on (seed, i) only.
+    samples : int
+        Monte Carlo scenarios per grid point of the scenario axes.
+    chunk : int
+        Runs per chunk (the unit of parallel work, of the chunk files and of ``--resume``).
+    window : float
+        Length in s of the last part of the run over which the hunting figures are taken.
+    worst : int
+        Worst runs per controller written by the report.
+    base : aiactl.experiment.Experiment
+        The base set-up (plant, reference, horizon, sensor, controllers).
+    plant_axes, step_axes, sensor_axes : tuple of Axis
+        The varied plant, step and sensor quantities.
+    ctrl_axes : Mapping[str, tuple of Axis]
+        Varied controller fields, by controller label.
+    bounds : tuple of float or None
+        The stroke ``[low, high]`` steps must stay within.
+    source : str
+        The file name (for messages).
+    text : str
+        The file's text (for line numbers in messages).
+    digest : str
+        SHA-256 of the text (``--resume`` refuses a different file).
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> spec.n_runs, spec.n_chunks, spec.dt, spec.t_end
+    (4, 1, 0.001, 2.0)
+    >>> spec.chunk_range(0)
+    range(0, 4)
+    """
 
     name: str
     title: str
@@ -293,10 +416,12 @@ class SweepSpec:
 
     @property
     def dt(self) -> float:
+        """Control period in s."""
         return self.base.dt
 
     @property
     def t_end(self) -> float:
+        """Horizon of every run in s."""
         return self.base.t_end
 
     def _scen_axes(self) -> tuple[Axis, ...]:
@@ -320,14 +445,26 @@ class SweepSpec:
 
     @property
     def n_runs(self) -> int:
+        """Runs in the sweep: scenarios times runs per scenario."""
         return self.n_scenarios * self.block
 
     @property
     def n_chunks(self) -> int:
+        """Chunks of ``chunk`` runs (the last may be shorter)."""
         return (self.n_runs + self.chunk - 1) // self.chunk
 
     def chunk_range(self, k: int) -> range:
-        """Run indices of chunk k."""
+        """Run indices of a chunk.
+
+        Parameters
+        ----------
+        k : int
+            Chunk index, 0 … ``n_chunks`` − 1.
+
+        Returns
+        -------
+        range
+        """
         return range(k * self.chunk, min(self.n_runs, (k + 1) * self.chunk))
 
     def input_columns(self) -> list[str]:
@@ -360,7 +497,22 @@ class SweepSpec:
 
     # -- the inputs of runs ----------------------------------------------------
     def runs(self, indices: Sequence[int] | range) -> list[RunInput]:
-        """The inputs of the given runs (any subset, any order: each depends on (seed, index) only)."""
+        """The inputs of the given runs (any subset, any order: each depends on (seed, index) only).
+
+        Parameters
+        ----------
+        indices : sequence of int or range
+            Run indices, 0 … ``n_runs`` − 1.
+
+        Returns
+        -------
+        list of RunInput
+
+        Raises
+        ------
+        aiactl.ConfigError
+            An index is out of range.
+        """
         idx = np.asarray(list(indices), dtype=np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= self.n_runs):
             raise ConfigError(f"run index out of range 0..{self.n_runs - 1}")
@@ -582,7 +734,31 @@ def _scale_roots(roots: np.ndarray, f: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- parsing
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep file; ConfigError names file, line and key."""
+    """Read and validate a sweep file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML sweep file (docs/sweeps.md).
+
+    Returns
+    -------
+    SweepSpec
+
+    Raises
+    ------
+    aiactl.ConfigError
+        A bad file, key or value: the message names the file, line and key.
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> spec = sw.load_spec("experiments/sweeps/paper-spread.toml")   # doctest: +SKIP
+    >>> sw.load_spec("missing.toml")
+    Traceback (most recent call last):
+    ...
+    aiactl...ConfigError: ...missing.toml...
+    """
     from .._toml import loads, read_text
     p = Path(path)
     text = read_text(p, "sweep file")
@@ -590,7 +766,43 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 
 def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") -> SweepSpec:
-    """Validate a parsed sweep document (see :func:`load_spec`)."""
+    """Validate a parsed sweep document (the tables of a sweep file, as a mapping).
+
+    Parameters
+    ----------
+    doc : Mapping[str, object]
+        The parsed TOML (``[sweep]``, ``[plant]``, ``[reference]``, ``[[controllers]]``, ``[vary.*]``).
+    source : str
+        Name used in messages (the file name).
+    text : str
+        The file's text, so messages can give line numbers.
+
+    Returns
+    -------
+    SweepSpec
+
+    Raises
+    ------
+    aiactl.ConfigError
+        Naming the key (and the line, when `text` is given).
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
+    >>> spec = sw.parse_spec(doc)
+    >>> spec.n_runs
+    4
+    >>> sw.parse_spec({"sweep": {"name": "x"}, "plant": {"kind": "preset", "preset": "ipa-paper"},
+    ...                "typo": {}})
+    Traceback (most recent call last):
+    ...
+    aiactl...ConfigError: <sweep>: [typo]: unknown table or key 'typo'...
+    """
     loc = _Locator(text, source)
     extra = [k for k in doc if k not in _TOP]
     if extra:
