@@ -166,12 +166,6 @@ def _signature_parameters(obj: Any) -> list[str]:
 #: helpers were editing while the docs were written (python/aiactl/ident/, export.py).  The
 #: list may only shrink: a name that passes must be removed (a test fails otherwise).
 PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
-    "aiactl.export.check_c_name",
-    "aiactl.export.config_fields",
-    "aiactl.export.config_initializer",
-    "aiactl.export.fixed_config_fields",
-    "aiactl.export.fixed_supported",
-    "aiactl.export.render_header",
     "aiactl.identify.DiscreteModel.simulate",
     "aiactl.identify.IOData.segment",
     "aiactl.identify.OrderRow",
@@ -230,14 +224,6 @@ def test_names_listed_as_not_documented_yet_are_still_not() -> None:
 #: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
 #: that gains an example must be removed from it (a test below fails otherwise).
 NO_EXAMPLE_YET: frozenset[str] = frozenset({
-    "aiactl.export.check_c_name",
-    "aiactl.export.c_real_literal",
-    "aiactl.export.config_fields",
-    "aiactl.export.config_initializer",
-    "aiactl.export.export_header",
-    "aiactl.export.fixed_config_fields",
-    "aiactl.export.fixed_supported",
-    "aiactl.export.render_header",
     "aiactl.identify.DataError",
     "aiactl.identify.DiscreteModel",
     "aiactl.identify.IOData",

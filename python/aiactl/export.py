@@ -83,12 +83,26 @@ def c_real_literal(v: float, style: str = "real") -> str:
     Parameters
     ----------
     v : float
+        The value.
     style : {"real", "float", "double"}
         ``"real"``: ``(aia_real)<hex double>`` (exact in double; rounded to
         nearest in a float build, the same rounding cffi applies when the
         Python side fills a float struct); ``"float"``: a float literal
         (``f`` suffix, `v` must be a float32 value); ``"double"``: a double
         literal.  Infinities and NaN use ``INFINITY`` and ``NAN`` (math.h).
+
+    Returns
+    -------
+    str
+        The literal (hexadecimal, so no digit is lost).
+
+    Examples
+    --------
+    >>> from aiactl.export import c_real_literal
+    >>> c_real_literal(0.1)
+    '(aia_real)0x1.999999999999ap-4'
+    >>> c_real_literal(0.5, "float"), c_real_literal(float("inf"))
+    ('0x1p-1f', 'INFINITY')
     """
     x = float(v)
     if math.isnan(x):
@@ -104,7 +118,28 @@ def c_real_literal(v: float, style: str = "real") -> str:
 
 
 def config_fields(cfg: Any, core: Core) -> list[tuple[str, str, Any]]:
-    """(name, C type, value) of every field of a filled ``aia_ctrl_config *``, in struct order."""
+    """(name, C type, value) of every field of a filled ``aia_ctrl_config *``, in struct order.
+
+    Parameters
+    ----------
+    cfg : cffi pointer
+        A filled ``aia_ctrl_config *`` (e.g. from ``PI(...).c_config(dt, core)``).
+    core : aiactl._core.Core
+        The loaded C core `cfg` belongs to (its declarations give the field order and types).
+
+    Returns
+    -------
+    list of tuple of (str, str, object)
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl._core import load
+    >>> from aiactl.export import config_fields
+    >>> core = load("double")
+    >>> config_fields(PI(kp=27, ki=3.5).c_config(0.001, core), core)[:3]
+    [('dt', 'double', 0.001), ('kp', 'double', 27.0), ('ki', 'double', 3.5)]
+    """
     ct = core.ffi.typeof("aia_ctrl_config")
     out = []
     for name, f in ct.fields:
@@ -113,7 +148,34 @@ def config_fields(cfg: Any, core: Core) -> list[tuple[str, str, Any]]:
 
 
 def config_initializer(cfg: Any, core: Core, *, style: str = "real", indent: str = "    ") -> str:
-    """Designated-initialiser lines (``.field = value,``) of an ``aia_ctrl_config``, in struct order."""
+    """Designated-initialiser lines (``.field = value,``) of an ``aia_ctrl_config``, in struct order.
+
+    Parameters
+    ----------
+    cfg : cffi pointer
+        A filled ``aia_ctrl_config *``.
+    core : aiactl._core.Core
+        The loaded C core `cfg` belongs to.
+    style : {"real", "float", "double"}
+        Literal style of the real fields (:func:`c_real_literal`); enumerations are written
+        by their C names.
+    indent : str
+        Prefix of each line.
+
+    Returns
+    -------
+    str
+        One line per field, each real value followed by its decimal form as a comment.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl._core import load
+    >>> from aiactl.export import config_initializer
+    >>> core = load("double")
+    >>> print(config_initializer(PI(kp=27, ki=3.5).c_config(0.001, core), core).splitlines()[1])
+        .kp = (aia_real)0x1.bp+4, /* 27.0 */
+    """
     lines = []
     for name, ctype, value in config_fields(cfg, core):
         if ctype in ("float", "double"):
@@ -134,7 +196,26 @@ _Q32_EXTREMES = {2**63 - 1: "AIA_Q32_MAX", -(2**63): "AIA_Q32_MIN"}
 
 
 def fixed_supported(config: Any) -> str | None:
-    """None if the fixed-point core implements `config`, else the reason."""
+    """None if the fixed-point core implements `config`, else the reason.
+
+    Parameters
+    ----------
+    config : PI | PID | AIA | NonlinearAIA
+        The controller configuration.
+
+    Returns
+    -------
+    str or None
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.export import fixed_supported
+    >>> fixed_supported(PI(kp=27, ki=3.5)) is None
+    True
+    >>> fixed_supported(PI(kp=27, ki=3.5, slew_rate=100.0))
+    'the fixed-point controller has no slew limit'
+    """
     if getattr(config, "is_pid", False):
         return "the fixed-point controller is PI only (structure = 'pi', no PID)"
     if config.antiwindup == "backcalc":
@@ -156,6 +237,27 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
     header holds exactly what firmware converting at start-up would get.
     Raises ConfigError for what the fixed-point core does not implement or
     cannot represent (the C status message says which field).
+
+    Parameters
+    ----------
+    cfg : cffi pointer
+        A validated double ``aia_ctrl_config *``.
+    core : aiactl._core.Core
+        The double build of the C core.
+
+    Returns
+    -------
+    list of tuple of (str, str, str)
+        (field, C literal, comment) in the order of ``aia_fx_config``.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl._core import load
+    >>> from aiactl.export import fixed_config_fields
+    >>> core = load("double")
+    >>> fixed_config_fields(PI(kp=27, ki=3.5).c_config(0.001, core), core)[:2]
+    [('dt', '4294967u', '/* Q0.32 of 0.001 s */'), ('kp', 'INT64_C(115964116992)', '/* Q32.32 of 27.0 */')]
     """
     dt = float(cfg.dt)
     if not dt < 1.0 - 2.0**-33:  # rounds to 2^32 in Q0.32 (out of range of uint32_t)
@@ -302,6 +404,31 @@ def check_c_name(name: Any) -> str:
     (``aia_ctrl_init``, ``aia_real``, ``AIA_OK`` ...) -- for the name itself
     and for every name derived from it (``<name>_init``, ``<name>_fx``,
     ``<name>_fx_init``, ``<NAME>_DT``, ``<NAME>_RATE_HZ``, ``<NAME>_SHA256``).
+
+    Parameters
+    ----------
+    name : str
+        The proposed name (``aiactl export --name``).
+
+    Returns
+    -------
+    str
+        `name`, unchanged.
+
+    Raises
+    ------
+    aiactl.ConfigError
+        Saying why the name cannot be used.
+
+    Examples
+    --------
+    >>> from aiactl.export import check_c_name
+    >>> check_c_name("ipa_params")
+    'ipa_params'
+    >>> check_c_name("main")
+    Traceback (most recent call last):
+    ...
+    aiactl.errors.ConfigError: --name 'main' is not a usable C identifier: 'main' is a name of the C standard library; choose another name, e.g. ipa_params
     """
     if not isinstance(name, str) or not _IDENT.match(name):
         raise ConfigError(f"--name {name!r} is not a C identifier (letters, digits and '_', not starting "
@@ -329,7 +456,40 @@ def check_c_name(name: Any) -> str:
 
 def render_header(config: Any, dt: float | None = None, *, name: str = "aia_params",
                   guard: str | None = None, fixed: bool = False, allow_unbounded: bool = True) -> str:
-    """The header text (see :func:`export_header`); validates with the C core."""
+    """The header text :func:`export_header` writes; validates with the C core (double and float builds).
+
+    Parameters
+    ----------
+    config : PI | PID | AIA | NonlinearAIA, Mapping or path
+        The controller (as for :func:`export_header`).
+    dt : float or None
+        Sample period, s; None takes ``[simulation] dt`` from the file.
+    name : str
+        C identifier of the initialiser (:func:`check_c_name`).
+    guard : str or None
+        Include-guard macro; default ``<NAME>_H``.
+    fixed : bool
+        Also write the ``aia_fx_config`` initialiser.
+    allow_unbounded : bool
+        If False, refuse an unbounded controller (see :func:`export_header`).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    aiactl.ConfigError
+        If the configuration, dt or name is invalid, or the C core rejects it.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.export import render_header
+    >>> text = render_header(PI(kp=27, ki=3.5, u_min=-100, u_max=100), 0.001, name="ipa_params")
+    >>> [ln for ln in text.splitlines() if ln.startswith("#define IPA_PARAMS_RATE_HZ")]
+    ['#define IPA_PARAMS_RATE_HZ 1000u']
+    """
     check_c_name(name)
     ctrl, dt, text, label = _load_config(config, dt)
     dt = _check_dt(dt)
@@ -460,6 +620,13 @@ def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: 
     ------
     ConfigError
         If the configuration, dt or name is invalid, or the C core rejects it.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.export import export_header
+    >>> export_header(PI(kp=27, ki=3.5, u_min=-100, u_max=100), 0.001, "ipa_params.h", name="ipa_params")
+    PosixPath('ipa_params.h')
     """
     check_c_name(name)
     p = _header_path(out_path)
