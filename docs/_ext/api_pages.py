@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 #: The public namespaces of aiactl, in the order of the reference, with a title
-#: and a short introduction.  ``aiactl.sweep`` is added when it exists.
+#: and a short introduction.
 NAMESPACES: tuple[tuple[str, str, str], ...] = (
     ("aiactl", "aiactl: controllers, plants, simulation",
      "Everything needed to simulate a closed loop: controller configurations, "
@@ -29,6 +29,10 @@ NAMESPACES: tuple[tuple[str, str, str], ...] = (
     ("aiactl.tune", "aiactl.tune: PSO tuning",
      "Particle-swarm tuning of any numeric controller field, batched through "
      "the C core (user guide: :doc:`/tuning`)."),
+    ("aiactl.tune.robust", "aiactl.tune.robust: robust tuning over scenarios",
+     "Tuning over a reproducible spread of scenarios (load, supply pressure, friction, "
+     "steps over the stroke, encoder and noise) with mean, worst-case or CVaR objectives, "
+     "and evaluation on a held-out set (user guide: :doc:`/real-actuator`)."),
     ("aiactl.identify", "aiactl.identify: system identification",
      "Transfer-function identification from sampled input/output data "
      "(user guide: :doc:`/identification`)."),

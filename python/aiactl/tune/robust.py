@@ -59,7 +59,29 @@ POSITIONING_KEYS = ("ss_mean_abs_e", "hunt_pp", "valve_reversals", "overshoot", 
 
 @dataclass(frozen=True)
 class Scenario:
-    """One run of a spread: plant, step from rest, sensor, and the drawn factors."""
+    """One run of a spread: plant, step from rest, sensor, and the drawn factors.
+
+    Parameters
+    ----------
+    plant : aiactl.pneumatic.PneumaticPlant
+        The plant with the scenario's load mass, supply pressure and friction.
+    reference : aiactl.Step
+        The step, from rest at ``reference.initial`` (mm).
+    sensor : aiactl.Sensor
+        Encoder quantum and noise, with the scenario's own noise seed.
+    factors : Mapping[str, float]
+        The drawn relative factors (``mass``, ``supply``, ``friction``).
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune.robust import ScenarioSpread
+    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> s = scenarios[0]
+    >>> round(s.step, 3), sorted(s.factors)
+    (13.426, ['friction', 'mass', 'supply'])
+    """
 
     plant: Any
     reference: Step
@@ -94,6 +116,22 @@ class ScenarioSpread:
         friction x U(1 - friction, 1 + friction), one factor for the three.
     quantum, noise_std : float
         Encoder quantum and sensor noise (each scenario has its own noise seed).
+
+    Raises
+    ------
+    aiactl.ConfigError
+        A value out of range (naming the field).
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune.robust import ScenarioSpread
+    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> len(scenarios), scenarios[0].sensor.quantum
+    (2, 0.01)
+    >>> ScenarioSpread.from_toml({"n": 4, "seed": 2}).to_toml_table()["n"]
+    4
     """
 
     n: int = 16
@@ -128,7 +166,24 @@ class ScenarioSpread:
 
     @classmethod
     def from_toml(cls, table: Mapping[str, Any], source: str = "[tune.scenarios]") -> "ScenarioSpread":
-        """Build from a TOML table with the field names as keys (unknown keys are errors)."""
+        """Build from a TOML table with the field names as keys (unknown keys are errors).
+
+        Parameters
+        ----------
+        table : Mapping[str, object]
+            The ``[tune.scenarios]`` table.
+        source : str
+            Where the table came from (for messages).
+
+        Returns
+        -------
+        ScenarioSpread
+
+        Raises
+        ------
+        aiactl.ConfigError
+            An unknown key or a bad value, naming `source`.
+        """
         names = {f.name for f in dataclasses.fields(cls)}
         extra = set(table) - names
         if extra:
@@ -143,7 +198,22 @@ class ScenarioSpread:
         return dataclasses.asdict(self)
 
     def draw(self, plant: Any) -> tuple[Scenario, ...]:
-        """The scenarios on `plant` (a :class:`~aiactl.pneumatic.PneumaticPlant`), in a fixed order."""
+        """The scenarios on a plant, in a fixed order (the same for the same spread).
+
+        Parameters
+        ----------
+        plant : aiactl.pneumatic.PneumaticPlant
+            The nominal plant; each scenario scales its load mass, gauge pressures and friction.
+
+        Returns
+        -------
+        tuple of Scenario
+
+        Raises
+        ------
+        aiactl.ConfigError
+            `plant` is not the pneumatic plant, or ``step_max`` does not fit its stroke.
+        """
         if not isinstance(plant, PneumaticPlant):
             raise ConfigError("scenario spreads need the pneumatic plant (kind = 'pneumatic')")
         base = plant.params
@@ -173,7 +243,31 @@ class ScenarioSpread:
 
 
 def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
-    """Raise ``ValueError`` if a scenario of `a` also occurs in `b` (same step, factors and noise seed)."""
+    """Raise ``ValueError`` if a scenario of `a` also occurs in `b` (same step, factors and noise seed).
+
+    Parameters
+    ----------
+    a, b : sequence of Scenario
+        The tuning set and the held-out set.
+
+    Raises
+    ------
+    ValueError
+        Saying how many scenarios the sets share.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune.robust import ScenarioSpread
+    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> held_out = ScenarioSpread(n=2, seed=4, step_max=50.0).draw(PneumaticPlant())
+    >>> check_disjoint(scenarios, held_out)     # no output: the sets are disjoint
+    >>> check_disjoint(scenarios, scenarios)
+    Traceback (most recent call last):
+    ...
+    ValueError: 2 scenario(s) occur in both sets; draw the held-out set with another seed
+    """
     def key(s: Scenario) -> tuple:
         return (s.reference.initial, s.reference.final, s.sensor.seed, tuple(sorted(s.factors.items())))
     common = {key(s) for s in a} & {key(s) for s in b}
@@ -204,7 +298,36 @@ def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_e
 def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: float = 100.0,
                 t_max: float = 10.0, precision: str = "double") -> np.ndarray:
     """Valve-limited travel time of each scenario (s): first arrival at the target of the full-command
-    open loop, u = +-u_limit, from the same rest (NaN if not reached within t_max)."""
+    open loop, u = ±u_limit, from the same rest (NaN if not reached within t_max).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        The scenarios.
+    dt : float
+        Control period, s.
+    u_limit : float
+        The full command (valve duty, %).
+    t_max : float
+        Longest run, s.
+    precision : {"double", "float"}
+        Build of the C core.
+
+    Returns
+    -------
+    numpy.ndarray
+        One time per scenario, s.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune.robust import ScenarioSpread
+    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl.tune.robust import travel_time
+    >>> travel_time(scenarios, t_max=2.0).round(3)
+    array([0.285, 0.188])
+    """
     bang = PI(kp=1e9, ki=0.0, u_min=-u_limit, u_max=u_limit)
     _, y, _, t = _run([bang], scenarios, t_max, dt, precision)
     out = np.full(len(scenarios), np.nan)
@@ -218,7 +341,48 @@ def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: flo
 def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.ndarray, t: np.ndarray,
                         scenarios: Sequence[Scenario], t_travel: np.ndarray, *, window: float = 3.0,
                         u_open: float = 20.0) -> dict[str, np.ndarray]:
-    """The figures of :data:`POSITIONING_KEYS` for runs laid out configuration-major over `scenarios`."""
+    """The figures of :data:`POSITIONING_KEYS` for runs laid out configuration-major over `scenarios`.
+
+    Parameters
+    ----------
+    summary : Mapping[str, numpy.ndarray]
+        The C summary of the runs (``BatchResult.summary``), one value per run.
+    y, u : numpy.ndarray
+        Output and command traces, shape (runs, samples).
+    t : numpy.ndarray
+        The time grid, s.
+    scenarios : sequence of Scenario
+        The scenarios; run i is scenario ``i % len(scenarios)``.
+    t_travel : numpy.ndarray
+        :func:`travel_time` of each scenario, s.
+    window : float
+        Length of the last part of the run for ``ss_mean_abs_e`` and ``hunt_pp``, s.
+    u_open : float
+        |u| from which a command opens a valve (the dead zone, %), for ``valve_reversals``.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One array per key of :data:`POSITIONING_KEYS`, one value per run.
+
+    Examples
+    --------
+    :func:`evaluate` runs the scenarios and calls this; the same figures directly:
+
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune.robust import ScenarioSpread
+    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl import simulate_batch
+    >>> from aiactl.tune.robust import positioning_metrics, travel_time
+    >>> res = simulate_batch([s.plant for s in scenarios], [PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)] * 2,
+    ...                      [s.reference for s in scenarios], 2.0, 1e-3, sensor=[s.sensor for s in scenarios],
+    ...                      traces=True)
+    >>> m = positioning_metrics(res.summary, res.traces["y"], res.traces["u"], res.t, scenarios,
+    ...                         travel_time(scenarios, t_max=2.0), window=0.5)
+    >>> m["hunt_pp"].round(3)
+    array([0.   , 1.219])
+    """
     n_runs = y.shape[0]
     ns = len(scenarios)
     reps = n_runs // ns
@@ -267,8 +431,31 @@ class RobustObjective:
     max_overshoot, max_hunt_pp, max_u, max_saturation, max_settle_ratio : float or None
         Constraints as penalties ``penalty_weight * max(0, value - limit)`` (overshoot in
         percentage points, hunting in mm, u relative to the limit, saturation in s).
+    penalty_weight : float
+        Weight of the constraint penalties against the metric.
+    t_unsettled, ratio_unsettled : float
+        The settling time (s) and settling ratio a run that never settles counts as.
     worst_cost : float
         Cost of a diverged run (and cap of every cost).
+
+    Raises
+    ------
+    aiactl.ConfigError
+        A bad metric, aggregate or limit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl.tune.robust import RobustObjective
+    >>> obj = RobustObjective(aggregate="worst", max_overshoot=1.0)
+    >>> m = {"ss_mean_abs_e": np.array([0.1, 0.2]), "hunt_pp": np.array([0.0, 0.5]),
+    ...      "settling_time": np.array([0.5, np.nan]), "settle_ratio": np.array([1.0, np.nan]),
+    ...      "overshoot": np.array([0.0, 6.0]), "max_abs_u": np.array([100.0, 100.0]),
+    ...      "time_saturated": np.array([0.1, 0.1]), "diverged": np.array([False, False])}
+    >>> obj.per_run(m)          # run 2: 0.7 + 0.2 * (5 percentage points + ratio 10 - 1.2)
+    array([0.1 , 3.46])
+    >>> obj.combine(obj.per_run(m)[None, :])
+    array([3.46])
     """
 
     metric: str = "composite"
@@ -300,7 +487,19 @@ class RobustObjective:
             raise ConfigError("objective penalty_weight must be >= 0 and worst_cost > 0")
 
     def per_run(self, m: Mapping[str, np.ndarray]) -> np.ndarray:
-        """One finite cost per run."""
+        """One finite cost per run.
+
+        Parameters
+        ----------
+        m : Mapping[str, numpy.ndarray]
+            Figures of :func:`positioning_metrics`.
+
+        Returns
+        -------
+        numpy.ndarray
+            The metric plus the weighted penalties, capped at ``worst_cost`` (a diverged or
+            non-finite run costs ``worst_cost``).
+        """
         ts = np.nan_to_num(m["settling_time"], nan=self.t_unsettled)
         ratio = np.nan_to_num(m["settle_ratio"], nan=self.ratio_unsettled)
         if self.metric == "composite":
@@ -329,7 +528,18 @@ class RobustObjective:
         return np.where(bad, self.worst_cost, np.minimum(cost, self.worst_cost))
 
     def combine(self, costs: np.ndarray) -> np.ndarray:
-        """(n_configs, n_scenarios) costs -> one cost per configuration."""
+        """One cost per configuration from the per-run costs.
+
+        Parameters
+        ----------
+        costs : numpy.ndarray
+            Shape (n_configs, n_scenarios) (a 1-D array is one configuration).
+
+        Returns
+        -------
+        numpy.ndarray
+            Mean, maximum or CVaR over the scenarios, one per configuration.
+        """
         c = np.atleast_2d(costs)
         if self.aggregate == "mean":
             return c.mean(axis=1)
@@ -345,7 +555,43 @@ class RobustObjective:
 
 @dataclass(frozen=True)
 class RobustTuneResult:
-    """Result of :func:`robust_tune`: the tuned configuration, its cost and the search record."""
+    """Result of :func:`robust_tune`: the tuned configuration, its cost and the search record.
+
+    Parameters
+    ----------
+    best : ControllerConfig
+        The tuned configuration (the start if no particle beat it).
+    best_cost, start_cost : float
+        Aggregated cost of `best` and of the starting configuration.
+    pso : aiactl.tune.PSOResult
+        The swarm's record.
+    space : aiactl.tune.SearchSpace
+        The tuned fields and their bounds.
+    objective : RobustObjective
+        The cost.
+    spread : ScenarioSpread or None
+        The spread the scenarios came from (None if they were given).
+    n_scenarios : int
+        Scenarios tuned on.
+    seed : int
+        Seed of the swarm.
+    t_end, dt : float
+        Run length and control period, s.
+    kept_start : bool
+        True if no particle beat the starting configuration, which is then returned as ``best``.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune import PSOOptions
+    >>> from aiactl.tune.robust import ScenarioSpread, robust_tune
+    >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5"], plant=PneumaticPlant(),
+    ...                   spread=ScenarioSpread(n=1, seed=3, step_max=20.0), t_end=0.5, window=0.2,
+    ...                   options=PSOOptions(n_particles=2, n_iterations=1, seed=1))
+    >>> type(res.best).__name__, res.space.names, res.n_scenarios
+    ('PI', ('kp',), 1)
+    """
 
     best: ControllerConfig
     best_cost: float
@@ -359,7 +605,6 @@ class RobustTuneResult:
     t_end: float
     dt: float
     kept_start: bool = False
-    """True if no particle beat the starting configuration, which is then returned as ``best``."""
 
 
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
@@ -379,6 +624,54 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     controller's validation refuses gets the objective's worst cost.  Same seed, same result
     (bit for bit): the swarm's random numbers come from ``seed`` and the scenarios from the
     spread's own seed.
+
+    Parameters
+    ----------
+    base : ControllerConfig
+        The starting configuration; its other fields stay as they are.
+    space : SearchSpace or sequence of str
+        The tuned fields (``"kp=0.5:5"``, ``"eta=1e-4:1:log"``, ...).
+    scenarios : sequence of Scenario, optional
+        The tuning scenarios.
+    objective : RobustObjective, optional
+        Default ``RobustObjective()`` (CVaR of the composite, overshoot ≤ 1 %).
+    plant : aiactl.pneumatic.PneumaticPlant, optional
+        With `spread`, instead of `scenarios`.
+    spread : ScenarioSpread, optional
+        With `plant`, instead of `scenarios`.
+    t_end, dt : float
+        Run length and control period, s.
+    window : float
+        Last part of the run for the hunting figures, s.
+    options : aiactl.tune.PSOOptions, optional
+        Swarm size, iterations and the rest.
+    seed : int
+        Seed of the swarm.
+    precision : {"double", "float"}
+        Build of the C core.
+    progress : callable, optional
+        ``progress(iteration, best_cost)``; a true return value stops the search.
+
+    Returns
+    -------
+    RobustTuneResult
+
+    Raises
+    ------
+    aiactl.ConfigError
+        Neither `scenarios` nor `spread` and `plant` given, or a bad search space.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune import PSOOptions
+    >>> from aiactl.tune.robust import ScenarioSpread, robust_tune
+    >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5", "ki=0:2"],
+    ...                   plant=PneumaticPlant(), spread=ScenarioSpread(n=2, seed=3, step_max=50.0),
+    ...                   t_end=1.0, window=0.3, options=PSOOptions(n_particles=4, n_iterations=2, seed=1))
+    >>> res.best_cost <= res.start_cost, res.n_scenarios
+    (True, 2)
     """
     objective = objective or RobustObjective()
     if scenarios is None:
@@ -420,7 +713,39 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
 def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: Sequence[Scenario], *,
              t_end: float = 10.0, dt: float = 1e-3, window: float = 3.0, precision: str = "double",
              t_travel: np.ndarray | None = None) -> list[dict[str, np.ndarray]]:
-    """Figures of :data:`POSITIONING_KEYS` of each configuration on every scenario (one dict each)."""
+    """Figures of :data:`POSITIONING_KEYS` of each configuration on every scenario (one dict each).
+
+    Parameters
+    ----------
+    configs : ControllerConfig or sequence of ControllerConfig
+        The configurations.
+    scenarios : sequence of Scenario
+        The scenarios (for a held-out evaluation: drawn with another seed than tuning's).
+    t_end, dt : float
+        Run length and control period, s.
+    window : float
+        Last part of the run for the hunting figures, s.
+    precision : {"double", "float"}
+        Build of the C core.
+    t_travel : numpy.ndarray, optional
+        :func:`travel_time` of the scenarios, if already computed.
+
+    Returns
+    -------
+    list of dict of str to numpy.ndarray
+        For each configuration, one array per key of :data:`POSITIONING_KEYS`.
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl.pneumatic import PneumaticPlant
+    >>> from aiactl.tune.robust import ScenarioSpread
+    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl.tune.robust import evaluate, quantiles
+    >>> (m,) = evaluate(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), scenarios, t_end=2.0, window=0.5)
+    >>> m["hunt_pp"].round(3)
+    array([0.   , 1.219])
+    """
     configs = [configs] if hasattr(configs, "c_config") else list(configs)
     scenarios = tuple(scenarios)
     tt = travel_time(scenarios, dt=dt, precision=precision) if t_travel is None else t_travel
@@ -430,7 +755,28 @@ def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: 
 
 
 def quantiles(m: Mapping[str, np.ndarray], qs: Sequence[float] = (50.0, 95.0)) -> dict[str, dict[str, float]]:
-    """Percentiles of each figure over the scenarios; a NaN (unsettled) counts as +inf."""
+    """Percentiles of each figure over the scenarios; a NaN (unsettled) counts as +inf.
+
+    Parameters
+    ----------
+    m : Mapping[str, numpy.ndarray]
+        Figures of one configuration (an item of :func:`evaluate`).
+    qs : sequence of float
+        Percentiles (0–100); each is a value of the data (``method="higher"``), never an
+        interpolation.
+
+    Returns
+    -------
+    dict of str to dict of str to float
+        ``{figure: {"p50": ..., "p95": ..., "max": ...}}``, and ``{"count": n}`` for ``diverged``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl.tune.robust import quantiles
+    >>> quantiles({"hunt_pp": np.array([0.0, 1.0, np.nan]), "diverged": np.array([False, False, True])})
+    {'hunt_pp': {'p50': 1.0, 'p95': inf, 'max': inf}, 'diverged': {'count': 1.0}}
+    """
     out: dict[str, dict[str, float]] = {}
     for k, v in m.items():
         if k == "diverged":
