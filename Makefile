@@ -21,6 +21,9 @@ OUT    ?= results
 LOCK    = requirements.lock
 UV_VERSION = 0.13.15
 
+# ctest runs the C tests on every core (each test is a process of its own)
+CTEST_J ?= -j $(shell nproc 2>/dev/null || echo 2)
+
 .PHONY: all setup reproduce test test-c test-asan test-py test-latest bench docs lock clean fuzz fuzz-clang
 
 all: test
@@ -65,8 +68,8 @@ build/float/CMakeCache.txt:
 test-c: build/double/CMakeCache.txt build/float/CMakeCache.txt
 	$(CMAKE) --build build/double
 	$(CMAKE) --build build/float
-	ctest --test-dir build/double --output-on-failure
-	ctest --test-dir build/float --output-on-failure
+	ctest $(CTEST_J) --test-dir build/double --output-on-failure
+	ctest $(CTEST_J) --test-dir build/float --output-on-failure
 
 # The C tests (and the fuzz corpus replay) built with -fsanitize=address,undefined in
 # both precisions: any report aborts the test.  -O1: the sanitized build compiles
@@ -81,8 +84,8 @@ build/asan-float/CMakeCache.txt:
 test-asan: build/asan-double/CMakeCache.txt build/asan-float/CMakeCache.txt
 	$(CMAKE) --build build/asan-double
 	$(CMAKE) --build build/asan-float
-	ctest --test-dir build/asan-double --output-on-failure
-	ctest --test-dir build/asan-float --output-on-failure
+	ctest $(CTEST_J) --test-dir build/asan-double --output-on-failure
+	ctest $(CTEST_J) --test-dir build/asan-float --output-on-failure
 
 # libFuzzer (clang): each target of fuzz/ runs FUZZ_SECONDS, in both precisions, starting
 # from the committed seed corpus fuzz/corpus/<target> (read only); new inputs go to
