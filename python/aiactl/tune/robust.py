@@ -13,10 +13,10 @@ the PSO on that cost and :func:`evaluate` reports a configuration on another
 
 The hunting figures are computed here from the traces (``y`` and ``u``):
 
-- ``ss_mean_abs_e``: mean of |r - y| over the last ``window`` seconds (true position);
+- ``ss_mean_abs_e``: mean of ``|r - y|`` over the last ``window`` seconds (true position);
 - ``hunt_pp``: peak-to-peak of y over the same window;
 - ``valve_reversals``: sign changes per second between successive commands that
-  open a valve (|u| >= ``u_open``, the valves' dead zone), over the whole run;
+  open a valve (``|u| >= u_open``, the valves' dead zone), over the whole run;
 - ``settle_ratio``: settling time / ``travel_time`` of the scenario, the first
   arrival of the full-command open loop (``u = +-u_limit``) from the same rest.
 """
@@ -358,7 +358,7 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     window : float
         Length of the last part of the run for ``ss_mean_abs_e`` and ``hunt_pp``, s.
     u_open : float
-        |u| from which a command opens a valve (the dead zone, %), for ``valve_reversals``.
+        ``|u|`` from which a command opens a valve (the dead zone, %), for ``valve_reversals``.
 
     Returns
     -------
