@@ -167,7 +167,6 @@ def _signature_parameters(obj: Any) -> list[str]:
 #: list may only shrink: a name that passes must be removed (a test fails otherwise).
 PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
     "aiactl.identify.DiscreteModel.simulate",
-    "aiactl.identify.IOData.segment",
     "aiactl.identify.OrderRow",
     "aiactl.identify.OrderSelection",
     "aiactl.identify.OrderSelection.reselect",
@@ -175,7 +174,6 @@ PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
     "aiactl.identify.TFModel.response_band",
     "aiactl.identify.TFModel.simulate",
     "aiactl.identify.TFModel.to_toml",
-    "aiactl.identify.default_n_est",
     "aiactl.identify.discrete_sim",
     "aiactl.identify.experiment_suggestion",
     "aiactl.identify.fit_percent",
@@ -224,9 +222,7 @@ def test_names_listed_as_not_documented_yet_are_still_not() -> None:
 #: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
 #: that gains an example must be removed from it (a test below fails otherwise).
 NO_EXAMPLE_YET: frozenset[str] = frozenset({
-    "aiactl.identify.DataError",
     "aiactl.identify.DiscreteModel",
-    "aiactl.identify.IOData",
     "aiactl.identify.Identifiability",
     "aiactl.identify.OrderRow",
     "aiactl.identify.OrderSelection",
@@ -237,14 +233,12 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.identify.compare",
     "aiactl.identify.compare_orders",
     "aiactl.identify.d2c",
-    "aiactl.identify.default_n_est",
     "aiactl.identify.discrete_sim",
     "aiactl.identify.experiment_suggestion",
     "aiactl.identify.fit_arx",
     "aiactl.identify.fit_oe",
     "aiactl.identify.fit_percent",
     "aiactl.identify.fit_tf",
-    "aiactl.identify.load_csv",
     "aiactl.identify.make_data",
     "aiactl.identify.multistep_signal",
     "aiactl.identify.pe_order",

@@ -25,7 +25,20 @@ DT_RTOL = 1e-6
 
 
 class DataError(ValueError):
-    """Raised when input/output data are malformed (bad file, row, column or grid)."""
+    """Raised when input/output data are malformed (bad file, row, column or grid).
+
+    A subclass of :class:`ValueError`.  The message says what is wrong and where: the
+    file and 1-based line number for a CSV, the index for an array.
+
+    Examples
+    --------
+    >>> from aiactl.identify import DataError, IOData
+    >>> try:
+    ...     IOData([0.0, 0.1, 0.2, 0.4], [0.0, 1.0, 1.0, 1.0], [0.0, 0.5, 0.8, 0.9])
+    ... except DataError as exc:
+    ...     print(str(exc)[:52])
+    non-uniform time step at index 3: t[2] = 0.2 -> t[3]
+    """
 
 
 @contextlib.contextmanager
@@ -40,7 +53,24 @@ def _csv_errors(name: str, fh: io.StringIO) -> Iterator[None]:
 
 
 def default_n_est(n: int) -> int:
-    """Number of estimation samples used by default: the first 60 % (1200 of 2000)."""
+    """Number of estimation samples used by default: the first 60 % (1200 of 2000).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples of the record.
+
+    Returns
+    -------
+    int
+        ``floor(3 n / 5)``; the remaining ``n - default_n_est(n)`` samples validate.
+
+    Examples
+    --------
+    >>> from aiactl.identify import default_n_est
+    >>> default_n_est(2000), default_n_est(10)
+    (1200, 6)
+    """
     return (3 * n) // 5
 
 
@@ -85,10 +115,35 @@ class IOData:
     source : str
         Where the data came from (file path or a description).
 
+    Attributes
+    ----------
+    dt : float
+        Sample time (s), ``(t[-1] - t[0]) / (N - 1)``; computed, not a parameter.
+
+    Raises
+    ------
+    DataError
+        If an array is not 1-D or holds NaN or inf (the message gives the index),
+        the lengths differ, there are fewer than 2 samples, or the time step is not
+        uniform (the message names the first bad step).
+
     Notes
     -----
     The arrays are copied and made read-only.  The input is interpreted as
     held constant between samples (zero-order hold) by every estimator.
+    ``len(data)`` is the number of samples.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl.identify import IOData
+    >>> t = np.arange(10) * 0.01
+    >>> data = IOData(t, np.ones(10), 1.0 - np.exp(-t), source="example")
+    >>> len(data), round(data.dt, 6), data.output_name
+    (10, 0.01, 'y')
+    >>> est, val = data.split()
+    >>> len(est), len(val)
+    (6, 4)
     """
 
     t: FloatArray
@@ -129,7 +184,35 @@ class IOData:
         return int(self.t.size)
 
     def segment(self, start: int, stop: int | None = None) -> IOData:
-        """Samples ``start:stop`` as a new record (time stamps are kept)."""
+        """Samples ``start:stop`` as a new record (time stamps are kept).
+
+        Parameters
+        ----------
+        start : int
+            First sample index (0-based, included).
+        stop : int, optional
+            Index after the last sample (excluded); default: the end of the record.
+
+        Returns
+        -------
+        IOData
+            The samples ``[start, stop)`` with the same names and source.
+
+        Raises
+        ------
+        DataError
+            If ``0 <= start < stop <= len(self)`` does not hold or the segment has
+            fewer than 2 samples (negative indices are not accepted).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aiactl.identify import IOData
+        >>> data = IOData(np.arange(5) * 0.5, np.ones(5), np.arange(5.0))
+        >>> seg = data.segment(2)
+        >>> seg.t.tolist(), seg.y.tolist()
+        ([1.0, 1.5, 2.0], [2.0, 3.0, 4.0])
+        """
         n = len(self)
         stop = n if stop is None else stop
         if not (0 <= start < stop <= n) or stop - start < 2:
@@ -161,6 +244,20 @@ class IOData:
         est, val : IOData
             ``est`` is samples ``[0, n_est)``, ``val`` is ``[n_est, N)``.
             ``val`` continues ``est`` in time, so its first state is not at rest.
+
+        Raises
+        ------
+        DataError
+            If ``n_est`` leaves fewer than 2 samples on either side.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aiactl.identify import IOData
+        >>> data = IOData(np.arange(2000) * 0.01, np.ones(2000), np.zeros(2000))
+        >>> est, val = data.split()
+        >>> len(est), len(val), float(val.t[0])
+        (1200, 800, 12.0)
         """
         n = len(self)
         n_est = default_n_est(n) if n_est is None else int(n_est)
@@ -219,6 +316,18 @@ def load_csv(
         the offending text), or the time step is not uniform within a
         relative tolerance of 1e-6 of the median step (the message names the
         line).
+
+    Examples
+    --------
+    The doctests run in a temporary folder, so the file is written there:
+
+    >>> from pathlib import Path
+    >>> from aiactl.identify import load_csv
+    >>> _ = Path("step.csv").write_text("# a step test\\ntime,valve,pos\\n"
+    ...                                 "0.00,0,0.0\\n0.01,1,0.2\\n0.02,1,0.5\\n0.03,1,0.7\\n")
+    >>> data = load_csv("step.csv", time_col="time", input_col="valve", output_col="pos")
+    >>> len(data), round(data.dt, 6), data.output_name, data.y.tolist()
+    (4, 0.01, 'pos', [0.0, 0.2, 0.5, 0.7])
     """
     p = Path(path)
     name = str(p)
