@@ -177,8 +177,6 @@ PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
     "aiactl.identify.discrete_sim",
     "aiactl.identify.experiment_suggestion",
     "aiactl.identify.fit_percent",
-    "aiactl.identify.make_data",
-    "aiactl.identify.multistep_signal",
     "aiactl.identify.pe_order",
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
@@ -239,18 +237,13 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.identify.fit_oe",
     "aiactl.identify.fit_percent",
     "aiactl.identify.fit_tf",
-    "aiactl.identify.make_data",
-    "aiactl.identify.multistep_signal",
     "aiactl.identify.pe_order",
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",
-    "aiactl.identify.prbs_signal",
     "aiactl.identify.residual_analysis",
     "aiactl.identify.simulate_model",
-    "aiactl.identify.simulate_tf",
     "aiactl.identify.steiglitz_mcbride",
-    "aiactl.identify.step_signal",
 })
 
 

@@ -63,6 +63,17 @@ def step_signal(n: int, dt: float, amplitude: float = 1.0, t_step: float = 0.0) 
     Returns
     -------
     ndarray, shape (n,)
+
+    Raises
+    ------
+    ValueError
+        If ``n`` is not a positive integer or ``dt`` is not a positive finite number.
+
+    Examples
+    --------
+    >>> from aiactl.identify import step_signal
+    >>> step_signal(6, 0.1, 2.0, t_step=0.2).tolist()
+    [0.0, 0.0, 2.0, 2.0, 2.0, 2.0]
     """
     _check_n_dt(n, dt)
     u = np.zeros(int(n))
@@ -78,9 +89,34 @@ def multistep_signal(
     The signal is 0 before ``step_times[0]``.  ``step_times`` must be
     non-decreasing and have the same length as ``levels``.
 
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    dt : float
+        Sample time (s); sample ``k`` is at ``t = k*dt``.
+    levels : sequence of float
+        Input level of each stair, in the unit of the input.
+    step_times : sequence of float
+        Time (s) at which each level starts: the first sample ``k`` with
+        ``k*dt >= step_times[i]``.  A time beyond the record is allowed (that
+        level never appears).
+
     Returns
     -------
     ndarray, shape (n,)
+
+    Raises
+    ------
+    ValueError
+        If ``levels`` and ``step_times`` are empty or of different lengths, the
+        times decrease, ``n`` is not a positive integer or ``dt`` is not positive.
+
+    Examples
+    --------
+    >>> from aiactl.identify import multistep_signal
+    >>> multistep_signal(8, 0.5, levels=[1.0, 3.0, -1.0], step_times=[0.5, 1.5, 3.0]).tolist()
+    [0.0, 1.0, 1.0, 3.0, 3.0, 3.0, -1.0, -1.0]
     """
     _check_n_dt(n, dt)
     if len(levels) != len(step_times) or len(levels) == 0:
@@ -139,6 +175,25 @@ def prbs_signal(
     Returns
     -------
     ndarray, shape (n,)
+
+    Raises
+    ------
+    ValueError
+        If ``order`` is not a key of :data:`PRBS_TAPS`, ``clock_period`` is not a
+        positive integer, ``levels`` is not one of the two choices, ``n`` is not a
+        positive integer or ``dt`` is not positive.
+
+    Examples
+    --------
+    A register of order 3 repeats every 7 bits; each bit is held for 2 samples:
+
+    >>> import numpy as np
+    >>> from aiactl.identify import prbs_signal
+    >>> u = prbs_signal(28, 0.01, 0.5, order=3, clock_period=2, seed=1)
+    >>> sorted(set(u.tolist()))
+    [-0.5, 0.5]
+    >>> bool(np.array_equal(u[:14], u[14:])), bool(np.all(u[0::2] == u[1::2]))
+    (True, True)
     """
     _check_n_dt(n, dt)
     if order not in PRBS_TAPS:
@@ -185,6 +240,23 @@ def simulate_tf(num: ArrayLike, den: ArrayLike, u: ArrayLike, dt: float) -> Floa
     -------
     ndarray
         Output samples at ``t_k = k*dt``, same length as ``u``.
+
+    Raises
+    ------
+    ValueError
+        If ``u`` is not 1-D, the transfer function is improper or ``den[0] == 0``,
+        or ``dt`` is not positive.
+
+    Examples
+    --------
+    The unit-step response of ``1/(s + 1)`` sampled at 0.5 s is ``1 - exp(-t)``
+    exactly at the samples:
+
+    >>> import numpy as np
+    >>> from aiactl.identify import simulate_tf
+    >>> y = simulate_tf([1.0], [1.0, 1.0], np.ones(5), 0.5)
+    >>> np.round(y, 4).tolist()
+    [0.0, 0.3935, 0.6321, 0.7769, 0.8647]
     """
     num_a = np.atleast_1d(np.asarray(num, dtype=float))
     den_a = np.atleast_1d(np.asarray(den, dtype=float))
@@ -229,12 +301,37 @@ def make_data(
         Standard deviation of white Gaussian measurement noise added to the
         output.
     seed : int or None
-        Seed of ``numpy.random.default_rng`` for the noise.
+        Seed of ``numpy.random.default_rng`` for the noise (None: a fresh seed,
+        not reproducible).
+    source : str
+        Description stored in the record's ``source``.
+    input_name, output_name : str
+        Signal names stored in the record (shown in plots).
 
     Returns
     -------
     IOData
         ``t = k*dt``, ``u`` and the noisy ``y``.
+
+    Raises
+    ------
+    ValueError
+        If ``u`` is not 1-D, ``dt`` is not positive or ``noise_std`` is negative.
+    DataError
+        If ``simulate_fn`` returns an array of another shape than ``u``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl.identify import make_data, simulate_tf, step_signal
+    >>> u = step_signal(100, 0.05)
+    >>> def plant(v):  # 2/(s + 1)
+    ...     return simulate_tf([2.0], [1.0, 1.0], v, 0.05)
+    >>> data = make_data(plant, u, 0.05, noise_std=0.01, seed=0, output_name="position")
+    >>> len(data), round(data.dt, 6), data.output_name, round(float(data.y[-1]), 1)
+    (100, 0.05, 'position', 2.0)
+    >>> bool(np.array_equal(make_data(plant, u, 0.05, noise_std=0.01, seed=0).y, data.y))
+    True
     """
     u_a: FloatArray = np.asarray(u, dtype=np.float64)
     if u_a.ndim != 1:
