@@ -242,7 +242,6 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",
     "aiactl.identify.residual_analysis",
-    "aiactl.identify.simulate_model",
     "aiactl.identify.steiglitz_mcbride",
 })
 

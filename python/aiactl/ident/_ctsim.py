@@ -307,6 +307,29 @@ def simulate_model(
         Input delay (s), any value >= 0.
     free_ic : array_like, optional
         ``y(0), y'(0), ..., y^(n-1)(0)`` of the added free response.
+
+    Returns
+    -------
+    ndarray
+        Output samples at ``t_k = k*dt``, one per input sample.
+
+    Raises
+    ------
+    ValueError
+        If the transfer function is improper, of order 0 or has ``den[0] == 0``, the
+        delay is negative, or ``free_ic`` does not hold ``len(den) - 1`` values.
+
+    Examples
+    --------
+    The step response of ``1/(s + 1)`` delayed by 0.25 s (half a sample), and the free
+    response of the same plant from ``y(0) = 1``:
+
+    >>> import numpy as np
+    >>> from aiactl.identify import simulate_model
+    >>> np.round(simulate_model([1.0], [1.0, 1.0], np.ones(4), 0.5, delay=0.25), 4).tolist()
+    [0.0, 0.2212, 0.5276, 0.7135]
+    >>> np.round(simulate_model([1.0], [1.0, 1.0], np.zeros(3), 0.5, free_ic=[1.0]), 4).tolist()
+    [1.0, 0.6065, 0.3679]
     """
     den_a = np.asarray(den, dtype=float).reshape(-1)
     num_a = np.asarray(num, dtype=float).reshape(-1)
