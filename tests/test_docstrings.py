@@ -166,17 +166,11 @@ def _signature_parameters(obj: Any) -> list[str]:
 #: helpers were editing while the docs were written (python/aiactl/ident/, export.py).  The
 #: list may only shrink: a name that passes must be removed (a test fails otherwise).
 PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
-    "aiactl.identify.DiscreteModel.simulate",
     "aiactl.identify.OrderRow",
     "aiactl.identify.OrderSelection",
     "aiactl.identify.OrderSelection.reselect",
     "aiactl.identify.ResponseBand.to_dict",
-    "aiactl.identify.TFModel.response_band",
-    "aiactl.identify.TFModel.simulate",
-    "aiactl.identify.TFModel.to_toml",
-    "aiactl.identify.discrete_sim",
     "aiactl.identify.experiment_suggestion",
-    "aiactl.identify.fit_percent",
     "aiactl.identify.pe_order",
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
@@ -220,22 +214,16 @@ def test_names_listed_as_not_documented_yet_are_still_not() -> None:
 #: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
 #: that gains an example must be removed from it (a test below fails otherwise).
 NO_EXAMPLE_YET: frozenset[str] = frozenset({
-    "aiactl.identify.DiscreteModel",
     "aiactl.identify.Identifiability",
     "aiactl.identify.OrderRow",
     "aiactl.identify.OrderSelection",
     "aiactl.identify.ResidualAnalysis",
     "aiactl.identify.ResponseBand",
     "aiactl.identify.SearchReport",
-    "aiactl.identify.TFModel",
     "aiactl.identify.compare",
     "aiactl.identify.compare_orders",
-    "aiactl.identify.d2c",
-    "aiactl.identify.discrete_sim",
     "aiactl.identify.experiment_suggestion",
-    "aiactl.identify.fit_arx",
     "aiactl.identify.fit_oe",
-    "aiactl.identify.fit_percent",
     "aiactl.identify.fit_tf",
     "aiactl.identify.pe_order",
     "aiactl.identify.plot_fit",

@@ -45,11 +45,33 @@ def fit_percent(y: ArrayLike, yhat: ArrayLike) -> float:
     a perfect match, 0 is no better than the mean of ``y``, and the value can
     be negative.
 
+    Parameters
+    ----------
+    y : array_like
+        Measured output (any unit); flattened.
+    yhat : array_like
+        Model output, same number of samples and unit as ``y``.
+
+    Returns
+    -------
+    float
+        The fit (%), at most 100.
+
     Raises
     ------
     ValueError
-        If the shapes differ, the arrays are empty or non-finite, or ``y`` is
+        If the sizes differ, the arrays are empty or non-finite, or ``y`` is
         constant (the fit is then undefined).
+
+    Examples
+    --------
+    >>> from aiactl.identify import fit_percent
+    >>> fit_percent([0.0, 1.0, 2.0, 3.0], [0.0, 1.0, 2.0, 3.0])
+    100.0
+    >>> round(fit_percent([0.0, 1.0, 2.0, 3.0], [0.5, 1.0, 2.0, 2.5]), 3)
+    68.377
+    >>> fit_percent([0.0, 1.0, 2.0, 3.0], [1.5, 1.5, 1.5, 1.5])  # the mean of y
+    0.0
     """
     y_a = np.asarray(y, dtype=float).reshape(-1)
     h_a = np.asarray(yhat, dtype=float).reshape(-1)
@@ -206,6 +228,27 @@ class TFModel:
     identifiability : Identifiability or None
         What the data determine: persistence of excitation, parameter, pole, zero and DC-gain
         standard deviations, warnings and a suggested experiment.
+
+    See Also
+    --------
+    fit_tf : the estimator that returns a TFModel.
+
+    Examples
+    --------
+    A first-order plant ``2/(s + 1)`` (valve command to position, mm) excited by a PRBS
+    and measured with 0.01 mm of noise (``n_spread=0`` keeps the example fast):
+
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, n_poles=1, n_zeros=0, n_spread=0)
+    >>> model.num.round(2).tolist(), model.den.round(2).tolist(), round(model.dc_gain, 2)
+    ([2.0], [1.0, 1.0], 2.01)
+    >>> model.n_est, model.n_val, model.stable, model.n_params, model.warnings
+    (120, 80, True, 2, ())
+    >>> round(model.fit_est), round(model.fit_val)
+    (97, 96)
     """
 
     num: FloatArray
@@ -279,9 +322,35 @@ class TFModel:
         return self.identifiability.param_std[: self.n_poles + self.n_zeros + 1]
 
     def response_band(self, n_samples: int | None = None) -> ResponseBand | None:
-        """Step and frequency responses with their 99 % band (None when the parameters are
-        not determined or there are no diagnostics); the step over ``n_samples`` samples,
-        default twice the fitted record."""
+        """Step and frequency responses with their 99 % band.
+
+        The bands propagate the covariance of ``[den[1:], num]`` from
+        :attr:`identifiability` to first order (see :class:`ResponseBand`).
+
+        Parameters
+        ----------
+        n_samples : int, optional
+            Length of the unit-step response in samples of ``dt``; default twice the
+            fitted record (``2 * (n_est + n_val)``).
+
+        Returns
+        -------
+        ResponseBand or None
+            None when the model has no diagnostics (``fit_tf(..., diagnose=False)``) or
+            the data do not determine its parameters (rank-deficient Jacobian).
+
+        Examples
+        --------
+        >>> from aiactl import identify as ident
+        >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+        >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+        ...                        u, 0.05, noise_std=0.01, seed=1)
+        >>> band = ident.fit_tf(data, 1, 0, n_spread=0).response_band(n_samples=100)
+        >>> band.t.size, round(float(band.t[-1]), 2), round(float(band.step[-1]), 1)
+        (100, 4.95, 2.0)
+        >>> bool(0 < band.step_std[-1] < 0.05)
+        True
+        """
         idf = self.identifiability
         if idf is None or idf.rank < idf.params.size:
             return None
@@ -294,9 +363,39 @@ class TFModel:
     ) -> FloatArray:
         """Simulated output for input samples ``u`` at this model's ``dt``.
 
-        Exact for an input held constant between samples.  ``"model"`` adds
-        this model's free response (``free_ic``), which is right when ``u``
-        starts at the first estimation sample; ``"zero"`` starts at rest.
+        Exact for an input held constant between samples, including the input
+        delay (:func:`simulate_model`).
+
+        Parameters
+        ----------
+        u : array_like
+            Input samples at the model's sample time ``dt`` (s), zero before the
+            first one; flattened.
+        initial_condition : {"model", "zero"}
+            ``"model"`` adds this model's free response (``free_ic``), which is right
+            when ``u`` starts at the first estimation sample; ``"zero"`` starts at
+            rest.  The two agree for a model fitted with ``initial_condition="zero"``.
+
+        Returns
+        -------
+        ndarray
+            Output samples at ``k*dt``, one per input sample, in the unit of the
+            fitted output.
+
+        Raises
+        ------
+        ValueError
+            If ``initial_condition`` is not one of the two choices.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aiactl import identify as ident
+        >>> u = ident.step_signal(100, 0.05)
+        >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05), u, 0.05)
+        >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+        >>> np.round(model.simulate(np.ones(4)), 4).tolist()   # 2 (1 - exp(-t))
+        [0.0, 0.0975, 0.1903, 0.2786]
         """
         u_a = np.asarray(u, dtype=float).reshape(-1)
         ic = self.free_ic if initial_condition == "model" else None
@@ -311,7 +410,49 @@ class TFModel:
         input_unit: str = "command",
         output_unit: str = "mm",
     ) -> str:
-        """Plant TOML (``[plant]`` kind "tf") with identification provenance."""
+        """Plant TOML (``[plant]`` kind "tf") with identification provenance.
+
+        The text can be saved as a plant file of the simulator, the tuner and the CLI.
+        A ``[plant.identification]`` table records the data source, method, fits,
+        order, sample time, split and warnings; the warnings and a fitted input delay
+        (which the tf plant does not contain) are also repeated as comments.
+
+        Parameters
+        ----------
+        name : str
+            Plant name written to ``name``.
+        input_unit, output_unit : str
+            Units of the plant's input and output, written to the TOML as they are
+            (the model is in the units of the fitted data).
+
+        Returns
+        -------
+        str
+            The TOML document, ending with a newline.
+
+        Examples
+        --------
+        >>> from aiactl import identify as ident
+        >>> u = ident.step_signal(100, 0.05)
+        >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05), u, 0.05)
+        >>> text = ident.fit_tf(data, 1, 0, n_spread=0).to_toml(name="valve", output_unit="mm")
+        >>> print(text)  # doctest: +ELLIPSIS
+        # Plant identified by aiactl.identify (continuous-time output-error fit).
+        [plant]
+        kind = "tf"
+        name = "valve"
+        num = [...]
+        den = [1.0, ...]
+        input_unit = "command"
+        output_unit = "mm"
+        <BLANKLINE>
+        [plant.identification]
+        data = "simulated"
+        ...
+        stable = true
+        warnings = []
+        <BLANKLINE>
+        """
         lines = [
             "# Plant identified by aiactl.identify (continuous-time output-error fit).",
         ]
@@ -366,6 +507,7 @@ class DiscreteModel:
     dt : float
         Sample time (s).
     kind : {"arx", "oe"}
+        The estimator: :func:`fit_arx` or :func:`fit_oe`.
     fit_est, fit_val : float
         Simulation fit in percent on the estimation and validation samples
         (NaN when there is no validation data).
@@ -373,10 +515,25 @@ class DiscreteModel:
         Mean squared criterion on the estimation samples: one-step
         prediction error for ARX, output (simulation) error for OE.
     n_est, n_val : int
+        Estimation and validation sample counts.
     source : str
+        Data source (file path or description).
     warnings : tuple of str
+        Anything the user must know (e.g. an unstable model).
     search : SearchReport or None
         The multi-start search of an OE fit (None for ARX).
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> m = ident.fit_arx(data, na=1, nb=1)
+    >>> m.kind, m.nk, m.a.round(3).tolist(), m.b.round(3).tolist()
+    ('arx', 1, [1.0, -0.951], [0.0, 0.098])
+    >>> m.stable, round(m.dc_gain, 2), m.poles.real.round(3).tolist()
+    (True, 2.01, [0.951])
     """
 
     a: FloatArray
@@ -410,7 +567,27 @@ class DiscreteModel:
         return float(np.sum(self.b)) / s if s != 0 else math.inf
 
     def simulate(self, u: ArrayLike) -> FloatArray:
-        """Noise-free simulated output ``B(q)/A(q) u`` from rest (:func:`discrete_sim`)."""
+        """Noise-free simulated output ``B(q)/A(q) u`` from rest (:func:`discrete_sim`).
+
+        Parameters
+        ----------
+        u : array_like
+            Input samples at the model's sample time ``dt``; flattened.
+
+        Returns
+        -------
+        ndarray
+            Output samples, one per input sample.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aiactl.identify import DiscreteModel
+        >>> m = DiscreteModel(a=np.array([1.0, -0.5]), b=np.array([0.0, 1.0]), nk=1, dt=0.1,
+        ...                   kind="arx", fit_est=100.0, fit_val=100.0, cost=0.0, n_est=10, n_val=0)
+        >>> m.simulate(np.ones(4)).tolist()   # y[k] = 0.5 y[k-1] + u[k-1]
+        [0.0, 1.0, 1.5, 1.75]
+        """
         return discrete_sim(self.b, self.a, u)
 
     def to_continuous(self) -> tuple[FloatArray, FloatArray, float]:
@@ -434,6 +611,28 @@ def discrete_sim(b: ArrayLike, a: ArrayLike, u: ArrayLike) -> FloatArray:
 
     The cascade is built from the roots of ``A`` so that poles crowding near ``z = 1`` (fast
     sampling) do not lose the digits the expanded polynomial form of ``lfilter`` loses.
+
+    Parameters
+    ----------
+    b : array_like
+        Numerator in powers of ``q^-1`` (leading zeros are the input delay in samples).
+    a : array_like
+        Denominator in powers of ``q^-1``, ``a[0] != 0`` (both are divided by ``a[0]``).
+    u : array_like
+        Input samples; flattened.
+
+    Returns
+    -------
+    ndarray
+        Output samples, one per input sample; an unstable ``A`` gives growing (possibly
+        inf or NaN) values, without a warning.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl.identify import discrete_sim
+    >>> discrete_sim([0.0, 1.0], [1.0, -0.5], np.ones(5)).tolist()
+    [0.0, 1.0, 1.5, 1.75, 1.875]
     """
     b_a = np.asarray(b, dtype=float).reshape(-1)
     a_a = np.asarray(a, dtype=float).reshape(-1)
@@ -469,6 +668,20 @@ def d2c(b: ArrayLike, a: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray, 
         If a discrete pole is at the origin or on the negative real axis
         (no real continuous equivalent exists), or the numerator is longer
         than the denominator allows.
+
+    Examples
+    --------
+    The ZOH discretisation of ``2/(s + 1)`` at 0.1 s is ``b = [0, 2 (1 - e^-0.1)]``,
+    ``a = [1, -e^-0.1]``; d2c inverts it:
+
+    >>> import numpy as np
+    >>> from aiactl.identify import d2c
+    >>> p = np.exp(-0.1)
+    >>> num, den, delay = d2c([0.0, 2.0 * (1.0 - p)], [1.0, -p], 0.1)
+    >>> num.round(9).tolist(), den.round(9).tolist(), delay
+    ([2.0], [1.0, 1.0], 0.0)
+    >>> d2c([0.0, 0.0, 0.0, 2.0 * (1.0 - p)], [1.0, -p], 0.1)[2]   # two extra samples of delay
+    0.2
     """
     b_a = np.asarray(b, dtype=float).reshape(-1)
     a_a = np.asarray(a, dtype=float).reshape(-1)
@@ -594,6 +807,7 @@ def fit_arx(data: IOData, na: int, nb: int, nk: int = 1, *, n_est: int | None = 
     Parameters
     ----------
     data : IOData
+        The record: the first ``n_est`` samples estimate, the rest validate.
     na, nb : int
         Numbers of ``a`` and ``b`` coefficients.
     nk : int
@@ -605,7 +819,29 @@ def fit_arx(data: IOData, na: int, nb: int, nk: int = 1, *, n_est: int | None = 
     Returns
     -------
     DiscreteModel
-        ``cost`` is the one-step prediction MSE; the fits are simulation fits.
+        ``kind = "arx"``; ``cost`` is the one-step prediction MSE; the fits are
+        simulation fits.  An unstable model carries a warning.
+
+    Raises
+    ------
+    ValueError
+        If an order is not a non-negative integer, or ``na < 1`` or ``nb < 1``.
+    DataError
+        If ``n_est`` is not in ``2..len(data)`` or the estimation samples are too
+        few for the order.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> m = ident.fit_arx(data, na=1, nb=1, nk=1)
+    >>> m.a.round(3).tolist(), m.b.round(3).tolist(), round(m.fit_val)
+    ([1.0, -0.951], [0.0, 0.098], 96)
+    >>> num, den, delay = m.to_continuous()
+    >>> num.round(1).tolist(), den.round(1).tolist(), delay
+    ([2.0], [1.0, 1.0], 0.0)
     """
     _check_orders(na=na, nb=nb, nk=nk)
     if na < 1 or nb < 1:
