@@ -169,9 +169,6 @@ PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
     "aiactl.identify.OrderRow",
     "aiactl.identify.OrderSelection",
     "aiactl.identify.OrderSelection.reselect",
-    "aiactl.identify.ResponseBand.to_dict",
-    "aiactl.identify.experiment_suggestion",
-    "aiactl.identify.pe_order",
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",
@@ -214,18 +211,14 @@ def test_names_listed_as_not_documented_yet_are_still_not() -> None:
 #: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
 #: that gains an example must be removed from it (a test below fails otherwise).
 NO_EXAMPLE_YET: frozenset[str] = frozenset({
-    "aiactl.identify.Identifiability",
     "aiactl.identify.OrderRow",
     "aiactl.identify.OrderSelection",
     "aiactl.identify.ResidualAnalysis",
-    "aiactl.identify.ResponseBand",
     "aiactl.identify.SearchReport",
     "aiactl.identify.compare",
     "aiactl.identify.compare_orders",
-    "aiactl.identify.experiment_suggestion",
     "aiactl.identify.fit_oe",
     "aiactl.identify.fit_tf",
-    "aiactl.identify.pe_order",
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",

@@ -44,6 +44,37 @@ def pe_order(u: ArrayLike, n_max: int, rtol: float = 1e-9) -> int:
     non-singular: eigenvalues above ``rtol`` times the largest.  A constant (a step from
     t = 0) is of order 1, a sum of k sinusoids of order 2k, white noise or a PRBS of period
     P of order >= min(P, n_max).
+
+    Parameters
+    ----------
+    u : array_like
+        Input samples; flattened.
+    n_max : int
+        Largest order tested; capped at ``len(u) // 2``.
+    rtol : float
+        Relative eigenvalue threshold below which ``R_n`` counts as singular.
+
+    Returns
+    -------
+    int
+        The order, between 0 (an input identically zero) and ``n_max``.  The test stops
+        at the first singular ``R_n``.
+
+    Notes
+    -----
+    The test is meant for stationary inputs: a step that starts inside the record is
+    not stationary and comes out of a high order (its switching instant is seen at
+    every lag), so read the result of a non-stationary input with care.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl.identify import pe_order, prbs_signal
+    >>> k = np.arange(400)
+    >>> pe_order(np.ones(400), 6), pe_order(np.sin(0.3 * k), 6), pe_order(np.sin(0.3 * k) + np.sin(1.1 * k), 6)
+    (1, 2, 4)
+    >>> pe_order(prbs_signal(400, 0.01, order=3), 10)   # period 7
+    7
     """
     x = np.asarray(u, dtype=float).reshape(-1)
     n_max = int(min(n_max, max(x.size // 2, 1)))
@@ -113,6 +144,29 @@ class ResponseBand:
         Frequency response (rad/s, dB, degrees) and standard deviations.
     z : float
         Band half-width in standard deviations (2.576, 99 %).
+
+    Notes
+    -----
+    Built by :meth:`TFModel.response_band`.  The standard deviations propagate the
+    parameter covariance of :class:`Identifiability` to first order (finite-difference
+    Jacobian of the step response, analytic derivatives of ``G(jw)``).  The frequencies
+    are 120 points log-spaced from a thirtieth of the slowest pole magnitude to the
+    Nyquist frequency ``pi/dt``.  The step is in the units of the fitted output per unit
+    of input.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> band = ident.fit_tf(data, 1, 0, n_spread=0).response_band(n_samples=100)
+    >>> band.t.size, band.w.size, round(band.z, 3), round(float(band.w[-1]), 2)  # w ends at pi/dt
+    (100, 120, 2.576, 62.83)
+    >>> lo = band.step - band.z * band.step_std
+    >>> hi = band.step + band.z * band.step_std
+    >>> bool(lo[-1] < 2.0 < hi[-1]), round(float(band.mag_db[0]), 1)   # true DC gain 2 = 6.0 dB
+    (True, 6.0)
     """
 
     t: FloatArray
@@ -126,7 +180,33 @@ class ResponseBand:
     z: float = Z99
 
     def to_dict(self, max_points: int = 200) -> dict[str, object]:
-        """JSON-ready form, the step response thinned to at most ``max_points`` samples."""
+        """JSON-ready form, the step response thinned to at most ``max_points`` samples.
+
+        Parameters
+        ----------
+        max_points : int
+            Largest number of step-response samples kept (every ``k``-th sample,
+            ``k = ceil(len(t) / max_points)``); the frequency response is not thinned.
+
+        Returns
+        -------
+        dict
+            ``{"z", "level", "step": {"t", "y", "std"}, "frequency": {"w", "mag_db",
+            "mag_db_std", "phase_deg", "phase_deg_std"}}`` with lists of floats
+            (None for a non-finite value).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aiactl.identify import ResponseBand
+        >>> t = np.arange(10) * 0.1
+        >>> w = np.array([1.0, 10.0])
+        >>> band = ResponseBand(t, 1 - np.exp(-t), np.full(10, 0.01), w, np.zeros(2),
+        ...                     np.zeros(2), np.zeros(2), np.array([0.0, np.inf]))
+        >>> d = band.to_dict(max_points=4)
+        >>> d["level"], d["step"]["t"], d["frequency"]["phase_deg_std"]
+        (0.99, [0.0, 0.30000000000000004, 0.6000000000000001, 0.9], [0.0, None])
+        """
         k = max(1, -(-self.t.size // max_points))
 
         def lst(a: FloatArray) -> list[float | None]:
@@ -175,6 +255,26 @@ class Identifiability:
         ``(pole index, zero index)`` pairs whose difference is within its 99 % uncertainty;
         :func:`fit_tf` tests each by refitting without the pair (likelihood ratio) and warns
         when the data do not need it.
+
+    Notes
+    -----
+    Built by :func:`fit_tf` (``diagnose=True``) and attached as ``model.identifiability``.
+    Standard deviations are in the units of the quantity (poles and zeros in rad/s,
+    ``sigma`` in the unit of the output); the 99 % half-width is ``2.576`` times them.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> idf = ident.fit_tf(data, 1, 0, n_spread=0).identifiability
+    >>> idf.param_names, idf.params.round(2).tolist(), idf.rank, idf.determined
+    (('a1', 'b0'), [1.0, 2.0], 2, True)
+    >>> idf.pe_order, idf.pe_required, round(idf.sigma, 2)     # sigma: about the noise, 0.01
+    (2, 2, 0.01)
+    >>> bool(idf.pole_std[0] < 0.02), idf.warnings, idf.suggestion
+    (True, (), '')
     """
 
     pe_order: int
@@ -213,6 +313,38 @@ def experiment_suggestion(poles: ArrayLike, dt: float, n_samples: int, worst_rel
     Bits of about twice the fastest resolved time constant, a period of at least five of the
     slowest time constants, a record of two periods (so the 60 % estimation part holds one);
     parameter standard deviations scale like ``noise / (amplitude * sqrt(samples))``.
+
+    Parameters
+    ----------
+    poles : array_like
+        Poles of the fitted model (rad/s); only their magnitudes are used, clipped to
+        the band the record resolves, ``[3/T, pi/(10 dt)]`` with ``T = n_samples*dt``
+        (the fastest one from ``1/(10 T)``).
+    dt : float
+        Sample time (s) of the experiment; the suggested bit time is a whole number of
+        samples.
+    n_samples : int
+        Length of the current record (samples).
+    worst_rel : float
+        99 % half-width of the worst pole relative to its magnitude (0.5:
+        +-50 %).  Above 0.1 the text says how much more amplitude or data would reach
+        +-10 %; above 10 it says the input must be richer instead.
+
+    Returns
+    -------
+    str
+        One sentence, to follow "try" (``fit_tf`` adds it to the model's warnings).
+
+    Examples
+    --------
+    >>> from aiactl.identify import experiment_suggestion
+    >>> text = experiment_suggestion([-1.0, -10.0], 0.01, 2000, 0.5)
+    >>> print(text[:83])
+    a PRBS with bits of 0.2 s (clock_period=20 samples, about twice the fastest time co
+    >>> print(text[text.index("register"):text.index(", around")])
+    register order 5 (period 6.2 s, five times the slowest time constant 1 s), at least 1240 samples (12.4 s, two periods)
+    >>> print(text[text.index("so reaching"):])
+    so reaching +-10 % with the same input needs 5x the amplitude or 25x the samples
     """
     p = np.abs(np.asarray(poles, dtype=complex))
     T = n_samples * dt
