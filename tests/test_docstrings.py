@@ -214,7 +214,6 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.identify.OrderRow",
     "aiactl.identify.OrderSelection",
     "aiactl.identify.ResidualAnalysis",
-    "aiactl.identify.SearchReport",
     "aiactl.identify.compare",
     "aiactl.identify.compare_orders",
     "aiactl.identify.fit_oe",

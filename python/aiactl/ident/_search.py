@@ -161,7 +161,28 @@ class SearchReport:
     reference : str
         The simple reference model the fit is checked against (e.g. ``"ARX(3,3,1)"``).
     reference_cost : float
-        Its mean squared output error (simulation from rest) on the estimation samples.
+        Its mean squared output error (simulation from rest) on the estimation samples
+        (NaN when the reference model is unstable).
+
+    Notes
+    -----
+    Costs are in the squared unit of the output.  Built by :func:`fit_tf` and
+    :func:`fit_oe` and attached as ``model.search``.  A robust optimum is one that
+    several starts reach (``n_at_best > 1``).
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> search = ident.fit_tf(data, 1, 0, n_spread=0).search
+    >>> search.n_starts, search.n_at_best, search.reference
+    (4, 4, 'ARX(1,1,1) simulated')
+    >>> search.labels
+    ('arx poles', 'srivc from arx poles, 4 it', 'band poles', 'srivc from band poles, 4 it')
+    >>> print(search.summary())  # doctest: +ELLIPSIS
+    4 starts, 4 reached the best cost 7.15...e-05 (median ..., worst ...); best from ...
     """
 
     labels: tuple[str, ...]
