@@ -172,7 +172,6 @@ PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",
-    "aiactl.identify.steiglitz_mcbride",
 })
 
 
@@ -216,13 +215,11 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.identify.ResidualAnalysis",
     "aiactl.identify.compare",
     "aiactl.identify.compare_orders",
-    "aiactl.identify.fit_oe",
     "aiactl.identify.fit_tf",
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",
     "aiactl.identify.residual_analysis",
-    "aiactl.identify.steiglitz_mcbride",
 })
 
 

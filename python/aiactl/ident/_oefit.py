@@ -59,10 +59,40 @@ def steiglitz_mcbride(u: ArrayLike, y: ArrayLike, nb: int, nf: int, nk: int, f0:
     equation error of the filtered data is the output error, so the iterations approach the
     output-error estimate; on noise-free data they are exact after one step.
 
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output samples of a record that starts at rest; flattened.
+    nb, nf : int
+        Numbers of ``B`` and ``F`` coefficients (``F`` monic).
+    nk : int
+        Input delay in samples.
+    f0 : array_like
+        Starting ``F``: ``[1, f_1..f_nf]`` (``nf + 1`` values; e.g. ARX poles).  Poles
+        outside the unit circle are mirrored in before filtering.
+    max_iter : int
+        Iteration limit.
+    tol : float
+        Stop when the change of ``f`` is at most ``tol`` relative to its norm.
+
     Returns
     -------
     f, b, iterations : ndarray, ndarray, int
-        ``f = [1, f_1..f_nf]``, ``b = [0]*nk + [b_1..b_nb]``.
+        ``f = [1, f_1..f_nf]``, ``b = [0]*nk + [b_1..b_nb]``, and the number of
+        iterations done (fewer than ``max_iter`` when converged or when the filtered
+        data stopped being finite).
+
+    Examples
+    --------
+    On noise-free data from ``y = 0.5 q^-1 / (1 - 0.8 q^-1) u`` the first iteration is
+    exact and the second confirms it:
+
+    >>> from aiactl.identify import discrete_sim, prbs_signal, steiglitz_mcbride
+    >>> u = prbs_signal(100, 0.1, order=5)
+    >>> y = discrete_sim([0.0, 0.5], [1.0, -0.8], u)
+    >>> f, b, iterations = steiglitz_mcbride(u, y, nb=1, nf=1, nk=1, f0=[1.0, 0.0])
+    >>> f.round(9).tolist(), b.round(9).tolist(), iterations
+    ([1.0, -0.8], [0.0, 0.5], 2)
     """
     u_a = np.asarray(u, dtype=float).reshape(-1)
     y_a = np.asarray(y, dtype=float).reshape(-1)
@@ -115,6 +145,7 @@ def fit_oe(
     Parameters
     ----------
     data : IOData
+        The record: the first ``n_est`` samples estimate (from rest), the rest validate.
     nb, nf : int
         Numbers of ``B`` and ``F`` coefficients (``F`` monic).
     nk : int
@@ -132,6 +163,30 @@ def fit_oe(
     -------
     DiscreteModel
         ``kind = "oe"``; ``cost`` is the output-error mean square on the estimation samples.
+        Warnings: an unstable model, the evaluation limit reached, or the ARX reference
+        simulating the data better (the search missed the optimum).
+
+    Raises
+    ------
+    ValueError
+        On invalid orders, ``n_spread`` or ``start_poles``.
+    DataError
+        If the record is too short for the order (at least ``3*(nb + nf) + nk + 10``
+        estimation samples), the input is identically zero, the output is constant or
+        the values are too large to square.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> m = ident.fit_oe(data, nb=1, nf=1, n_spread=0)
+    >>> m.kind, m.a.round(3).tolist(), m.b.round(3).tolist(), round(m.fit_val), m.warnings
+    ('oe', [1.0, -0.951], [0.0, 0.098], 96, ())
+    >>> num, den, delay = m.to_continuous()   # the ZOH equivalent of 2/(s + 1)
+    >>> num.round(1).tolist(), den.round(1).tolist()
+    ([2.0], [1.0, 1.0])
     """
     _check_orders(nb=nb, nf=nf, nk=nk)
     if nb < 1 or nf < 1:
