@@ -215,7 +215,6 @@ NO_EXAMPLE_YET: frozenset[str] = frozenset({
     "aiactl.identify.ResidualAnalysis",
     "aiactl.identify.compare",
     "aiactl.identify.compare_orders",
-    "aiactl.identify.fit_tf",
     "aiactl.identify.plot_fit",
     "aiactl.identify.plot_residuals",
     "aiactl.identify.plot_response",

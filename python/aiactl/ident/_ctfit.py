@@ -330,6 +330,28 @@ def fit_tf(
         If the record is too short for the requested order, the input is
         identically zero, the output is constant, or the values are too large
         to square.
+
+    See Also
+    --------
+    compare_orders : fit several orders and pick one.
+    compare, residual_analysis, plot_fit : check the model.
+
+    Examples
+    --------
+    A first-order plant ``2/(s + 1)`` (valve command to position, mm) sampled at 0.05 s
+    under a PRBS, with 0.01 mm of measurement noise:
+
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, n_poles=1, n_zeros=0)
+    >>> model.num.round(2).tolist(), model.den.round(2).tolist(), model.poles.real.round(2).tolist()
+    ([2.0], [1.0, 1.0], [-1.0])
+    >>> round(model.fit_est), round(model.fit_val), model.warnings
+    (97, 96, ())
+    >>> model.search.n_starts, model.identifiability.determined
+    (9, True)
     """
     _check_orders(n_poles=n_poles, n_zeros=n_zeros)
     if n_poles < 1 or n_zeros > n_poles:
