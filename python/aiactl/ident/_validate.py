@@ -54,6 +54,7 @@ def compare(model: TFModel | DiscreteModel, data: IOData, *, initial_condition: 
     Parameters
     ----------
     model : TFModel or DiscreteModel
+        The model to simulate.
     data : IOData
         Must have the model's sample time.
     initial_condition : {"model", "zero", "estimate"}
@@ -67,8 +68,36 @@ def compare(model: TFModel | DiscreteModel, data: IOData, *, initial_condition: 
     Returns
     -------
     yhat : ndarray
+        Simulated output, one sample per sample of ``data``, in the unit of ``data.y``.
     fit : float
-        :func:`fit_percent` of ``yhat`` against ``data.y``.
+        :func:`fit_percent` of ``yhat`` against ``data.y`` (%).
+
+    Raises
+    ------
+    DataError
+        If the sample times differ (relative tolerance 1e-6).
+    ValueError
+        If ``initial_condition`` is not one of the three choices, or ``data.y`` is
+        constant (:func:`fit_percent`).
+
+    Examples
+    --------
+    The validation segment continues the estimation record, so it does not start at
+    rest: simulating it from rest is unfair, estimating its initial state is not.
+
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> est, val = data.split()
+    >>> yhat, fit = ident.compare(model, data)          # the whole record, from its start
+    >>> yhat.shape, round(fit)
+    ((200,), 97)
+    >>> round(ident.compare(model, val, initial_condition="zero")[1])
+    91
+    >>> round(ident.compare(model, val, initial_condition="estimate")[1])
+    96
     """
     if not math.isclose(model.dt, data.dt, rel_tol=1e-6):
         raise DataError(
@@ -136,6 +165,26 @@ class ResidualAnalysis:
         from t = 0), where the test has no meaning.
     n_outside, n_cross_outside : int
         Lags (tau >= 1, resp. all cross lags) outside the bounds.
+
+    Notes
+    -----
+    Built by :func:`residual_analysis`; ``passed`` is True when both tests pass (the
+    cross test counts as passed when it does not apply).
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> ra = ident.residual_analysis(model, data, max_lag=10)
+    >>> ra.lags.tolist() == list(range(11)), ra.cross_lags.size, float(ra.autocorr[0])
+    (True, 21, 1.0)
+    >>> round(ra.bound, 3)   # 2.576 / sqrt(200)
+    0.182
+    >>> ra.white, ra.independent, ra.passed
+    (True, True, True)
     """
 
     residuals: FloatArray
@@ -180,11 +229,12 @@ def residual_analysis(
     Parameters
     ----------
     model : TFModel or DiscreteModel
+        The model to test.
     data : IOData
         Typically the validation segment (with ``initial_condition=
         "estimate"``) or the whole record (``"model"``).
     max_lag : int
-        Largest lag tested.
+        Largest lag tested (samples), ``1 <= max_lag < len(data) // 2``.
     initial_condition : {"model", "zero", "estimate"}
         See :func:`compare`.
 
@@ -192,12 +242,39 @@ def residual_analysis(
     -------
     ResidualAnalysis
 
+    Raises
+    ------
+    ValueError
+        If ``max_lag`` is not an integer in ``1..len(data)//2 - 1``, or as
+        :func:`compare`.
+    DataError
+        If the residuals are identically zero (a perfect fit: the correlations are
+        undefined), or as :func:`compare`.
+
     Notes
     -----
     For an output-error model the residuals are white only if the output
     disturbance is white; coloured sensor noise fails the whiteness test
     even with the right plant model, while the cross-correlation test
     still checks the plant model.
+
+    Examples
+    --------
+    The right model on data with white noise passes both tests; a model of the
+    wrong gain leaves input-correlated residuals:
+
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> ra = ident.residual_analysis(model, data, max_lag=10)
+    >>> ra.white, ra.independent, ra.ljung_box < ra.ljung_box_threshold
+    (True, True, True)
+    >>> wrong = ident.fit_arx(data, 1, 1)
+    >>> wrong = ident.DiscreteModel(wrong.a, 1.2 * wrong.b, 1, wrong.dt, "arx", 0.0, 0.0, 0.0, 120, 80)
+    >>> ident.residual_analysis(wrong, data, max_lag=10).independent
+    False
     """
     N = len(data)
     if int(max_lag) != max_lag or not (1 <= max_lag < N // 2):
@@ -251,6 +328,39 @@ class OrderRow:
     ``bic = N ln V + d ln N`` and ``fpe = V (1 + d/N)/(1 - d/N)`` use the
     estimation cost ``V`` (floored, see :func:`compare_orders`), ``N``
     estimation samples and ``d = n_params`` estimated parameters.
+
+    Attributes
+    ----------
+    n_poles, n_zeros : int
+        The order.
+    n_params : int
+        Estimated parameters ``d`` (:attr:`TFModel.n_params`: coefficients, initial
+        state and delay when estimated).
+    fit_est, fit_val : float
+        Fits (%) on the estimation and validation samples (``fit_val`` NaN without
+        validation data).
+    cost, cost_val : float
+        Mean squared output errors on the estimation and validation samples (squared
+        unit of the output; ``cost_val`` NaN without validation data).
+    aic, bic, fpe : float
+        Akaike and Bayesian information criteria and final prediction error (``fpe``
+        is inf when ``d >= N``).
+    stable : bool
+        Whether the model is stable (only stable models are recommended, if any).
+    model : TFModel
+        The fitted model.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> row = ident.compare_orders(data, orders=[(1, 0)], n_spread=0).rows[0]
+    >>> row.n_poles, row.n_zeros, row.n_params, row.stable, round(row.fit_val)
+    (1, 0, 2, True, 96)
+    >>> round(row.bic - row.aic, 3)   # d (ln N - 2), N = 120 estimation samples
+    5.575
     """
 
     n_poles: int
@@ -269,7 +379,45 @@ class OrderRow:
 
 @dataclass(frozen=True, eq=False)
 class OrderSelection:
-    """Result of :func:`compare_orders`: the table and the recommendation."""
+    """Result of :func:`compare_orders`: the table and the recommendation.
+
+    Attributes
+    ----------
+    rows : tuple of OrderRow
+        One row per order tried, in increasing order.
+    recommended : tuple of (int, int)
+        ``(n_poles, n_zeros)`` of the recommended model (:attr:`OrderSelection.best`).
+    criterion : {"val", "fit", "aic", "bic"}
+        The criterion actually used ("bic" when "val" or "fit" was asked for without
+        validation data; ``rule`` then says so).
+    tolerance : float
+        The tolerance used by "val" (relative) or "fit" (percentage points); NaN for
+        "aic" and "bic" when none was given.
+    rule : str
+        The selection rule in words, with any fallback.
+    n_val : int
+        Validation samples.
+    y_val_std : float
+        Standard deviation of the validation output (sets the floor of the mean
+        squared errors); NaN without validation data.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> sel = ident.compare_orders(data, orders=[(1, 0), (2, 0)], n_spread=0, init="arx")
+    >>> sel.recommended, sel.criterion, sel.n_val, [r.n_params for r in sel.rows]
+    ((1, 0), 'val', 80, [2, 3])
+    >>> sel.best.n_poles, sel.reselect("bic").recommended
+    (1, (1, 0))
+    >>> print(sel.table())  # doctest: +ELLIPSIS
+     poles zeros  fit_est%  fit_val%     mse_val         AIC         BIC stable
+    *    1     0    97.174    96.414  1.0863e-04     -1141.4     -1135.9   True
+         2     0    97.185    96.385  1.1038e-04     -1140.4     -1132.0   True
+    recommended: 1 poles, 0 zeros (fewest parameters with validation MSE within x(1 + 0.4073) ...)
+    """
 
     rows: tuple[OrderRow, ...]
     recommended: tuple[int, int]
@@ -282,7 +430,25 @@ class OrderSelection:
     def reselect(
         self, criterion: Literal["val", "fit", "aic", "bic"], tolerance: float | None = None
     ) -> OrderSelection:
-        """The same table with the recommendation made by another rule (no refitting)."""
+        """The same table with the recommendation made by another rule (no refitting).
+
+        Parameters
+        ----------
+        criterion : {"val", "fit", "aic", "bic"}
+            The rule, as in :func:`compare_orders`.
+        tolerance : float, optional
+            As in :func:`compare_orders` (default: that criterion's default).
+
+        Returns
+        -------
+        OrderSelection
+            The same rows, a new recommendation.
+
+        Raises
+        ------
+        ValueError
+            If ``criterion`` is not one of the four choices.
+        """
         return _select(self.rows, criterion, tolerance, self.n_val, self.y_val_std)
 
     @property
@@ -329,7 +495,10 @@ def compare_orders(
     Parameters
     ----------
     data : IOData
+        The record: the first ``n_est`` samples estimate, the rest validate.
     orders : sequence of (n_poles, n_zeros)
+        The orders to fit (duplicates are fitted once, in increasing order); default
+        :data:`DEFAULT_ORDERS`.
     n_est : int, optional
         Estimation samples (default first 60 %); the rest validate.
     criterion : {"val", "fit", "aic", "bic"}
@@ -355,12 +524,37 @@ def compare_orders(
     -------
     OrderSelection
 
+    Raises
+    ------
+    ValueError
+        If ``criterion`` is unknown or ``orders`` is empty, or as :func:`fit_tf`.
+    DataError
+        As :func:`fit_tf` (e.g. a record too short for the highest order).
+
     Notes
     -----
     Each order is also started from the poles of the previous (lower)
     order plus poles spread over the data's band, besides
     :func:`fit_tf`'s own starts, so that a higher order is rarely worse
     than a lower one because of a local minimum.
+
+    Examples
+    --------
+    On data from a first-order plant, a second pole does not improve the validation
+    error beyond its sampling spread, so the first order is recommended
+    (``n_spread=0, init="arx"`` only keep the example fast):
+
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> sel = ident.compare_orders(data, orders=[(1, 0), (2, 1)], n_spread=0, init="arx")
+    >>> sel.recommended, round(sel.tolerance, 3), [r.stable for r in sel.rows]
+    ((1, 0), 0.407, [True, True])
+    >>> print(sel.rule)
+    fewest parameters with validation MSE within x(1 + 0.4073) of the best 0.0001086, among stable models
+    >>> sel.best.den.round(2).tolist()
+    [1.0, 1.0]
     """
     if criterion not in ("val", "fit", "aic", "bic"):
         raise ValueError(f"criterion must be 'val', 'fit', 'aic' or 'bic', got {criterion!r}")
