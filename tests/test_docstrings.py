@@ -166,9 +166,6 @@ def _signature_parameters(obj: Any) -> list[str]:
 #: helpers were editing while the docs were written (python/aiactl/ident/, export.py).  The
 #: list may only shrink: a name that passes must be removed (a test fails otherwise).
 PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
-    "aiactl.identify.plot_fit",
-    "aiactl.identify.plot_residuals",
-    "aiactl.identify.plot_response",
 })
 
 
@@ -207,9 +204,6 @@ def test_names_listed_as_not_documented_yet_are_still_not() -> None:
 #: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
 #: that gains an example must be removed from it (a test below fails otherwise).
 NO_EXAMPLE_YET: frozenset[str] = frozenset({
-    "aiactl.identify.plot_fit",
-    "aiactl.identify.plot_residuals",
-    "aiactl.identify.plot_response",
 })
 
 

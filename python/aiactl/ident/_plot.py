@@ -45,12 +45,47 @@ def plot_fit(
 
     When ``data`` is the record the model was fitted to (same length as
     ``n_est + n_val``), the two regions are shaded and the fit of each is
-    shown; otherwise one fit over the whole record is shown.
+    shown; otherwise one fit over the whole record is shown.  A lower panel
+    shows the error ``y - yhat``.
+
+    Parameters
+    ----------
+    model : TFModel or DiscreteModel
+        The model, simulated with :func:`compare`.
+    data : IOData
+        The record (the model's sample time); its signal names label the axes.
+    path : str or Path
+        The image file; the format follows the suffix (``.png``, ``.svg``, ...).  It is
+        written atomically; its folder must exist.
+    title : str, optional
+        Figure title; default: the model's order and method.
+    initial_condition : {"model", "zero", "estimate"}
+        How the simulation starts, see :func:`compare`.
 
     Returns
     -------
     Path
-        The PNG written.
+        The image written.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder of ``path`` does not exist.
+    DataError
+        If the sample times of ``model`` and ``data`` differ.
+
+    Examples
+    --------
+    The doctests run in a temporary folder, so the figure is written there:
+
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> out = ident.plot_fit(model, data, "fit.png", title="valve to position")
+    >>> out.name, out.stat().st_size > 0
+    ('fit.png', True)
     """
     yhat, fit_all = compare(model, data, initial_condition=initial_condition)
     fig = _figure(9.0, 5.0)
@@ -98,10 +133,46 @@ def plot_residuals(
 ) -> Path:
     """Residual autocorrelation and input-residual cross-correlation with 99 % bounds.
 
+    The titles state the verdicts of the whiteness (Ljung-Box) and independence tests
+    of :func:`residual_analysis`.
+
+    Parameters
+    ----------
+    model : TFModel or DiscreteModel
+        The model whose residuals are tested.
+    data : IOData
+        The record the residuals are computed on.
+    path : str or Path
+        The image file (format from the suffix, written atomically; its folder must
+        exist).
+    max_lag : int
+        Largest lag (samples), as in :func:`residual_analysis`.
+    initial_condition : {"model", "zero", "estimate"}
+        How the simulation starts, see :func:`compare`.
+    analysis : ResidualAnalysis, optional
+        An analysis already computed; when given, ``model``, ``data``, ``max_lag``
+        and ``initial_condition`` are not used.
+
     Returns
     -------
     Path
-        The PNG written.
+        The image written.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder of ``path`` does not exist.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> ra = ident.residual_analysis(model, data, max_lag=10)
+    >>> ident.plot_residuals(model, data, "residuals.png", analysis=ra).name
+    'residuals.png'
     """
     ra = analysis or residual_analysis(model, data, max_lag, initial_condition=initial_condition)
     fig = _figure(8.0, 5.5)
@@ -143,10 +214,39 @@ def plot_response(model: TFModel, path: str | Path, *, band: ResponseBand | None
     optionally overlays a reference ``(num, den)``.  Without a band (parameters not
     determined) the plot says so.
 
+    Parameters
+    ----------
+    model : TFModel
+        The model; its ``dt`` and ``n_est`` mark the Nyquist frequency and the end of
+        the estimation record.
+    path : str or Path
+        The image file (format from the suffix, written atomically; its folder must
+        exist).
+    band : ResponseBand, optional
+        The responses to draw; default ``model.response_band()``.
+    true : tuple of (array_like, array_like), optional
+        ``(num, den)`` of a reference transfer function (descending powers of ``s``)
+        drawn dashed, e.g. the true plant of simulated data.
+
     Returns
     -------
     Path
-        The PNG written.
+        The image written.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder of ``path`` does not exist.
+
+    Examples
+    --------
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
+    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> ident.plot_response(model, "response.png", true=([2.0], [1.0, 1.0])).name
+    'response.png'
     """
     b = band if band is not None else model.response_band()
     fig = _figure(9.0, 7.0)
