@@ -343,8 +343,7 @@ def fit_tf(
 
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, n_poles=1, n_zeros=0)
     >>> model.num.round(2).tolist(), model.den.round(2).tolist(), model.poles.real.round(2).tolist()
     ([2.0], [1.0, 1.0], [-1.0])

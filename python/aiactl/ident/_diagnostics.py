@@ -156,11 +156,13 @@ class ResponseBand:
 
     Examples
     --------
+    The band of a first-order fit holds the true plant's DC gain:
+
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
-    >>> band = ident.fit_tf(data, 1, 0, n_spread=0).response_band(n_samples=100)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> band = model.response_band(n_samples=100)
     >>> band.t.size, band.w.size, round(band.z, 3), round(float(band.w[-1]), 2)  # w ends at pi/dt
     (100, 120, 2.576, 62.83)
     >>> lo = band.step - band.z * band.step_std
@@ -266,8 +268,7 @@ class Identifiability:
     --------
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> idf = ident.fit_tf(data, 1, 0, n_spread=0).identifiability
     >>> idf.param_names, idf.params.round(2).tolist(), idf.rank, idf.determined
     (('a1', 'b0'), [1.0, 2.0], 2, True)

@@ -240,8 +240,7 @@ class TFModel:
 
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, n_poles=1, n_zeros=0, n_spread=0)
     >>> model.num.round(2).tolist(), model.den.round(2).tolist(), round(model.dc_gain, 2)
     ([2.0], [1.0, 1.0], 2.01)
@@ -343,8 +342,7 @@ class TFModel:
         --------
         >>> from aiactl import identify as ident
         >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-        >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-        ...                        u, 0.05, noise_std=0.01, seed=1)
+        >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
         >>> band = ident.fit_tf(data, 1, 0, n_spread=0).response_band(n_samples=100)
         >>> band.t.size, round(float(band.t[-1]), 2), round(float(band.step[-1]), 1)
         (100, 4.95, 2.0)
@@ -527,8 +525,7 @@ class DiscreteModel:
     --------
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> m = ident.fit_arx(data, na=1, nb=1)
     >>> m.kind, m.nk, m.a.round(3).tolist(), m.b.round(3).tolist()
     ('arx', 1, [1.0, -0.951], [0.0, 0.098])
@@ -832,10 +829,11 @@ def fit_arx(data: IOData, na: int, nb: int, nk: int = 1, *, n_est: int | None = 
 
     Examples
     --------
+    ``2/(s + 1)`` sampled at 0.05 s is ``0.0975 q^-1 / (1 - 0.951 q^-1)``:
+
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> m = ident.fit_arx(data, na=1, nb=1, nk=1)
     >>> m.a.round(3).tolist(), m.b.round(3).tolist(), round(m.fit_val)
     ([1.0, -0.951], [0.0, 0.098], 96)

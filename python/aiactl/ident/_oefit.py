@@ -179,11 +179,12 @@ def fit_oe(
     --------
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> m = ident.fit_oe(data, nb=1, nf=1, n_spread=0)
-    >>> m.kind, m.a.round(3).tolist(), m.b.round(3).tolist(), round(m.fit_val), m.warnings
-    ('oe', [1.0, -0.951], [0.0, 0.098], 96, ())
+    >>> print(m.kind, m.warnings, round(m.fit_val))
+    oe () 96
+    >>> m.a.round(3).tolist(), m.b.round(3).tolist()
+    ([1.0, -0.951], [0.0, 0.098])
     >>> num, den, delay = m.to_continuous()   # the ZOH equivalent of 2/(s + 1)
     >>> num.round(1).tolist(), den.round(1).tolist()
     ([2.0], [1.0, 1.0])

@@ -80,8 +80,7 @@ def plot_fit(
 
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
     >>> out = ident.plot_fit(model, data, "fit.png", title="valve to position")
     >>> out.name, out.stat().st_size > 0
@@ -165,13 +164,13 @@ def plot_residuals(
 
     Examples
     --------
+    The residuals of the right model: both titles say the tests pass.
+
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
-    >>> ra = ident.residual_analysis(model, data, max_lag=10)
-    >>> ident.plot_residuals(model, data, "residuals.png", analysis=ra).name
+    >>> ident.plot_residuals(model, data, "residuals.png", max_lag=10).name
     'residuals.png'
     """
     ra = analysis or residual_analysis(model, data, max_lag, initial_condition=initial_condition)
@@ -231,22 +230,25 @@ def plot_response(model: TFModel, path: str | Path, *, band: ResponseBand | None
     Returns
     -------
     Path
-        The image written.
+        The image written (``path``).
 
     Raises
     ------
     FileNotFoundError
-        If the folder of ``path`` does not exist.
+        If ``path`` names a folder that does not exist (folders are not
+        created).
 
     Examples
     --------
+    The model and the true plant ``2/(s + 1)`` (dashed) in one figure:
+
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
-    >>> ident.plot_response(model, "response.png", true=([2.0], [1.0, 1.0])).name
-    'response.png'
+    >>> path = ident.plot_response(model, "response.png", true=([2.0], [1.0, 1.0]))
+    >>> path.name, path.exists()
+    ('response.png', True)
     """
     b = band if band is not None else model.response_band()
     fig = _figure(9.0, 7.0)

@@ -91,10 +91,8 @@ def multistep_signal(
 
     Parameters
     ----------
-    n : int
-        Number of samples.
-    dt : float
-        Sample time (s); sample ``k`` is at ``t = k*dt``.
+    n, dt : int, float
+        Number of samples and sample time (s); sample ``k`` is at ``t = k*dt``.
     levels : sequence of float
         Input level of each stair, in the unit of the input.
     step_times : sequence of float

@@ -87,8 +87,7 @@ def compare(model: TFModel | DiscreteModel, data: IOData, *, initial_condition: 
 
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
     >>> est, val = data.split()
     >>> yhat, fit = ident.compare(model, data)          # the whole record, from its start
@@ -173,10 +172,11 @@ class ResidualAnalysis:
 
     Examples
     --------
+    The correlations of a first-order fit to first-order data, up to lag 10:
+
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
     >>> ra = ident.residual_analysis(model, data, max_lag=10)
     >>> ra.lags.tolist() == list(range(11)), ra.cross_lags.size, float(ra.autocorr[0])
@@ -265,8 +265,7 @@ def residual_analysis(
 
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
     >>> ra = ident.residual_analysis(model, data, max_lag=10)
     >>> ra.white, ra.independent, ra.ljung_box < ra.ljung_box_threshold
@@ -354,8 +353,7 @@ class OrderRow:
     --------
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> row = ident.compare_orders(data, orders=[(1, 0)], n_spread=0).rows[0]
     >>> row.n_poles, row.n_zeros, row.n_params, row.stable, round(row.fit_val)
     (1, 0, 2, True, 96)
@@ -405,8 +403,7 @@ class OrderSelection:
     --------
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> sel = ident.compare_orders(data, orders=[(1, 0), (2, 0)], n_spread=0, init="arx")
     >>> sel.recommended, sel.criterion, sel.n_val, [r.n_params for r in sel.rows]
     ((1, 0), 'val', 80, [2, 3])
@@ -546,8 +543,7 @@ def compare_orders(
 
     >>> from aiactl import identify as ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
-    >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05),
-    ...                        u, 0.05, noise_std=0.01, seed=1)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> sel = ident.compare_orders(data, orders=[(1, 0), (2, 1)], n_spread=0, init="arx")
     >>> sel.recommended, round(sel.tolerance, 3), [r.stable for r in sel.rows]
     ((1, 0), 0.407, [True, True])
