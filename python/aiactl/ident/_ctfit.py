@@ -349,8 +349,8 @@ def fit_tf(
     ([2.0], [1.0, 1.0], [-1.0])
     >>> round(model.fit_est), round(model.fit_val), model.warnings
     (97, 96, ())
-    >>> model.search.n_starts, model.identifiability.determined
-    (9, True)
+    >>> model.search.n_at_best > 1, model.identifiability.determined   # several starts agree
+    (True, True)
     """
     _check_orders(n_poles=n_poles, n_zeros=n_zeros)
     if n_poles < 1 or n_zeros > n_poles:
