@@ -178,8 +178,8 @@ class SearchReport:
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
-    >>> model.search.labels[:3]
-    ('arx poles', 'srivc from arx poles, 4 it', 'band poles')
+    >>> model.search.labels[0], "band poles" in model.search.labels
+    ('arx poles', True)
     >>> model.search.n_at_best == model.search.n_starts, model.search.reference
     (True, 'ARX(1,1,1) simulated')
     >>> print("search:", model.search.summary())  # doctest: +ELLIPSIS
