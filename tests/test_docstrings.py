@@ -166,26 +166,6 @@ def _signature_parameters(obj: Any) -> list[str]:
 #: helpers were editing while the docs were written (python/aiactl/ident/, export.py).  The
 #: list may only shrink: a name that passes must be removed (a test fails otherwise).
 PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
-    "aiactl.identify.DiscreteModel.simulate",
-    "aiactl.identify.IOData.segment",
-    "aiactl.identify.OrderRow",
-    "aiactl.identify.OrderSelection",
-    "aiactl.identify.OrderSelection.reselect",
-    "aiactl.identify.ResponseBand.to_dict",
-    "aiactl.identify.TFModel.response_band",
-    "aiactl.identify.TFModel.simulate",
-    "aiactl.identify.TFModel.to_toml",
-    "aiactl.identify.default_n_est",
-    "aiactl.identify.discrete_sim",
-    "aiactl.identify.experiment_suggestion",
-    "aiactl.identify.fit_percent",
-    "aiactl.identify.make_data",
-    "aiactl.identify.multistep_signal",
-    "aiactl.identify.pe_order",
-    "aiactl.identify.plot_fit",
-    "aiactl.identify.plot_residuals",
-    "aiactl.identify.plot_response",
-    "aiactl.identify.steiglitz_mcbride",
 })
 
 
@@ -224,39 +204,6 @@ def test_names_listed_as_not_documented_yet_are_still_not() -> None:
 #: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
 #: that gains an example must be removed from it (a test below fails otherwise).
 NO_EXAMPLE_YET: frozenset[str] = frozenset({
-    "aiactl.identify.DataError",
-    "aiactl.identify.DiscreteModel",
-    "aiactl.identify.IOData",
-    "aiactl.identify.Identifiability",
-    "aiactl.identify.OrderRow",
-    "aiactl.identify.OrderSelection",
-    "aiactl.identify.ResidualAnalysis",
-    "aiactl.identify.ResponseBand",
-    "aiactl.identify.SearchReport",
-    "aiactl.identify.TFModel",
-    "aiactl.identify.compare",
-    "aiactl.identify.compare_orders",
-    "aiactl.identify.d2c",
-    "aiactl.identify.default_n_est",
-    "aiactl.identify.discrete_sim",
-    "aiactl.identify.experiment_suggestion",
-    "aiactl.identify.fit_arx",
-    "aiactl.identify.fit_oe",
-    "aiactl.identify.fit_percent",
-    "aiactl.identify.fit_tf",
-    "aiactl.identify.load_csv",
-    "aiactl.identify.make_data",
-    "aiactl.identify.multistep_signal",
-    "aiactl.identify.pe_order",
-    "aiactl.identify.plot_fit",
-    "aiactl.identify.plot_residuals",
-    "aiactl.identify.plot_response",
-    "aiactl.identify.prbs_signal",
-    "aiactl.identify.residual_analysis",
-    "aiactl.identify.simulate_model",
-    "aiactl.identify.simulate_tf",
-    "aiactl.identify.steiglitz_mcbride",
-    "aiactl.identify.step_signal",
 })
 
 

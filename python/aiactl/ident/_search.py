@@ -161,7 +161,29 @@ class SearchReport:
     reference : str
         The simple reference model the fit is checked against (e.g. ``"ARX(3,3,1)"``).
     reference_cost : float
-        Its mean squared output error (simulation from rest) on the estimation samples.
+        Its mean squared output error (simulation from rest) on the estimation samples
+        (NaN when the reference model is unstable).
+
+    Notes
+    -----
+    Costs are in the squared unit of the output.  Built by :func:`fit_tf` and
+    :func:`fit_oe` and attached as ``model.search``.  A robust optimum is one that
+    several starts reach (``n_at_best > 1``).
+
+    Examples
+    --------
+    Every start of a well-posed first-order fit reaches the same optimum:
+
+    >>> from aiactl import identify as ident
+    >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
+    >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
+    >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
+    >>> model.search.labels[0], "band poles" in model.search.labels
+    ('arx poles', True)
+    >>> model.search.n_at_best == model.search.n_starts, model.search.reference
+    (True, 'ARX(1,1,1) simulated')
+    >>> print("search:", model.search.summary())  # doctest: +ELLIPSIS
+    search: ... starts, ... reached the best cost 7.15...e-05 (median ..., worst ...); best from ...
     """
 
     labels: tuple[str, ...]
