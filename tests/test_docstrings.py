@@ -162,13 +162,6 @@ def _signature_parameters(obj: Any) -> list[str]:
     return [p.name for p in sig.parameters.values() if p.name not in ("self", "cls")]
 
 
-#: Public names whose numpydoc parameters do not match their signature yet, in files other
-#: helpers were editing while the docs were written (python/aiactl/ident/, export.py).  The
-#: list may only shrink: a name that passes must be removed (a test fails otherwise).
-PARAMS_NOT_DOCUMENTED_YET: frozenset[str] = frozenset({
-})
-
-
 def _parameter_problems(dotted: str) -> list[str]:
     """What is wrong with the numpydoc parameters of a public name (empty: nothing).
 
@@ -189,22 +182,10 @@ def _parameter_problems(dotted: str) -> list[str]:
     return out
 
 
-@pytest.mark.parametrize("dotted", [n for n in API_NAMES if n not in PARAMS_NOT_DOCUMENTED_YET])
+@pytest.mark.parametrize("dotted", API_NAMES)
 def test_numpydoc_parameters_match_the_signature(dotted: str) -> None:
     problems = _parameter_problems(dotted)
     assert not problems, f"{dotted}: {problems}"
-
-
-def test_names_listed_as_not_documented_yet_are_still_not() -> None:
-    assert PARAMS_NOT_DOCUMENTED_YET <= set(API_NAMES), PARAMS_NOT_DOCUMENTED_YET - set(API_NAMES)
-    fixed = sorted(n for n in PARAMS_NOT_DOCUMENTED_YET if not _parameter_problems(n))
-    assert not fixed, f"documented now, remove from PARAMS_NOT_DOCUMENTED_YET: {fixed}"
-
-
-#: Public names whose docstring has no Examples section yet.  The list may only shrink: a name
-#: that gains an example must be removed from it (a test below fails otherwise).
-NO_EXAMPLE_YET: frozenset[str] = frozenset({
-})
 
 
 def _has_example(namespace: str, name: str) -> bool:
@@ -216,17 +197,9 @@ def _has_example(namespace: str, name: str) -> bool:
 _CALLABLES = [(m, n) for m, n, o in PUBLIC if _is_api(o)]
 
 
-@pytest.mark.parametrize("namespace,name", [(m, n) for m, n in _CALLABLES if f"{m}.{n}" not in NO_EXAMPLE_YET],
-                         ids=[f"{m}.{n}" for m, n in _CALLABLES if f"{m}.{n}" not in NO_EXAMPLE_YET])
+@pytest.mark.parametrize("namespace,name", _CALLABLES, ids=[f"{m}.{n}" for m, n in _CALLABLES])
 def test_public_function_or_class_has_an_example(namespace: str, name: str) -> None:
     assert _has_example(namespace, name), f"{namespace}.{name} has no Examples section with a doctest"
-
-
-def test_names_listed_without_example_still_have_none() -> None:
-    names = {f"{m}.{n}" for m, n in _CALLABLES}
-    assert NO_EXAMPLE_YET <= names, NO_EXAMPLE_YET - names
-    fixed = sorted(n for n in NO_EXAMPLE_YET if _has_example(*n.rsplit(".", 1)))
-    assert not fixed, f"these have an example now, remove them from NO_EXAMPLE_YET: {fixed}"
 
 
 def test_help_shows_the_parameters_of_a_configuration() -> None:
