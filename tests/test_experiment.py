@@ -110,7 +110,7 @@ BAD_FILES = [
     pytest.param(MINIMAL.replace("dt = 1e-3", 'dt = "fast"'), r"exp\.toml:4: \[experiment\] dt: must be a number",
                  id="type-experiment"),
     pytest.param(MINIMAL.replace('setting = "paper"', 'setting = "lab"'),
-                 r"setting: must be one of \['paper', 'hardware', 'physics', 'identified'\]", id="choice"),
+                 r"setting: must be one of \['paper', 'hardware', 'physics', 'identified', 'custom'\]", id="choice"),
     pytest.param(MINIMAL.replace('[plant]\nkind = "preset"\npreset = "ipa-paper"\n', ""),
                  r"exp\.toml: missing table \[plant\]", id="missing-plant"),
     pytest.param(MINIMAL.replace("dt = 1e-3\n", ""), r"missing key 'dt'", id="missing-dt"),

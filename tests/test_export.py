@@ -20,7 +20,8 @@ import pytest
 from aiactl import AIA, PI, PID, NonlinearAIA
 from aiactl._core import load
 from aiactl.errors import ConfigError
-from aiactl.export import add_cli, export_header, render_header, run_cli
+from aiactl.cli.export import add_cli, run_cli
+from aiactl.export import export_header, render_header
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "core"

@@ -176,7 +176,7 @@ def test_defect4_simulate_out_atomic_after_kill9(tmp_path, capsys):
         # defect 4 also: a second writer to the folder is refused while the first runs (the lock)
         code, _, err = _run(["simulate", "--t-end", "0.5", "--out", out], capsys)
         assert code == 2 and "another aiactl" in err and f"process {proc.pid}" in err
-        from aiactl.reproduce import reproduce
+        from aiactl.paper.reproduce import reproduce
         with pytest.raises(ConfigError, match="another aiactl"):
             reproduce(settings=["paper"], out=out, quick=True, table3=False)
     finally:

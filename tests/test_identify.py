@@ -517,7 +517,7 @@ def test_to_toml_round_trip() -> None:
 
 
 def test_to_toml_is_accepted_by_plant_loader() -> None:
-    plants = pytest.importorskip("aiactl.plants")
+    plants = pytest.importorskip("aiactl.plant_io")
     m = fitted("step", 0.0, 0)
     plant = plants.plant_from_toml(tomllib.loads(m.to_toml())["plant"])
     assert rel_err(np.asarray(plant.poles()), m.poles) < 1e-9

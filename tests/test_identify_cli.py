@@ -10,7 +10,8 @@ import pytest
 from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
 from aiactl import ipa_paper, load_plant
 from aiactl.cli import main
-from aiactl.ident.cli import _orders, open_loop
+from aiactl.cli.identify_run import _orders
+from aiactl.simulate import open_loop
 from aiactl.identify import DEFAULT_ORDERS
 
 

@@ -245,8 +245,12 @@ class TestAnalytic:
         # interpolation makes the error second order in dt, far below dt
         assert abs(m.settling_time - tau * np.log(50.0)) < 1e-3 * dt
         # 5 % band
-        m5 = step_metrics(t, y, r_initial=0.0, r_final=1.0, settling_band=0.05)
+        m5 = step_metrics(t, y, r_initial=0.0, r_final=1.0, settle_band=0.05)
         assert abs(m5.settling_time - tau * np.log(20.0)) <= dt
+        # the former keyword still works for one release, with a DeprecationWarning
+        with pytest.warns(DeprecationWarning, match="settle_band"):
+            old = step_metrics(t, y, r_initial=0.0, r_final=1.0, settling_band=0.05)
+        assert old.settling_time == m5.settling_time
 
     def test_ess_window(self):
         t = np.linspace(0.0, 10.0, 10001)
@@ -386,7 +390,7 @@ class TestValidation:
             ({"t": np.r_[np.nan, np.arange(1, 11) / 10]}, "t contains non-finite"),
             ({"r": np.full(11, np.nan)}, "r contains non-finite"),
             ({"r_final": np.inf}, "r_final must be finite"),
-            ({"settling_band": 0.0}, "settling_band must be > 0"),
+            ({"settle_band": 0.0}, "settle_band must be > 0"),
             ({"rise_limits": (0.9, 0.1)}, "0 <= lo < hi <= 1"),
             ({"ess_window": 5.0}, "ess_window must be in"),
             ({"ess_window": 0.0}, "ess_window must be in"),

@@ -17,7 +17,8 @@ from aiactl import AIA, PI, PID, NonlinearAIA, StateSpace, TransferFunction, con
 from aiactl._core import load
 from aiactl._toml import loads
 from aiactl.errors import ConfigError
-from aiactl.plants import plant_from_toml, plant_to_toml
+from aiactl.plant_io import plant_from_toml
+from aiactl.plants import plant_to_toml
 
 
 def test_paper_plant_poles_zeros_dc_gain():

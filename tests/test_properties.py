@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from aiactl import AIA, PI, PID, NonlinearAIA, TransferFunction, ipa_paper, simulate, simulate_batch
 from aiactl._toml import loads, read_toml
-from aiactl.cli import load_run_config
+from aiactl.runfile import load_run_config
 from aiactl.controllers import Controller
 from aiactl.errors import ConfigError
 from aiactl.ident import DataError, load_csv
@@ -201,7 +201,7 @@ def test_metrics_scale_with_the_step_and_ignore_its_sign(resp, scale):
 @given(resp=responses(), band=gain(0.001, 0.5))
 def test_times_never_exceed_the_horizon(resp, band):
     t, y, final = resp
-    m = step_metrics(t, y * final, r_initial=0.0, r_final=final, settling_band=band)
+    m = step_metrics(t, y * final, r_initial=0.0, r_final=final, settle_band=band)
     for f in ("settling_time", "rise_time", "peak_time"):
         v = getattr(m, f)
         assert math.isnan(v) or 0.0 <= v <= m.horizon, (f, v, m.horizon)

@@ -18,7 +18,7 @@ from aiactl.controllers import AIA, NonlinearAIA, PI
 from aiactl.errors import ConfigError
 from aiactl.experiment import experiments_dir, load_experiment, run_experiment
 from aiactl.report.doc import fmt
-from aiactl.report.verdicts import verdict_of
+from aiactl.paper.verdicts import verdict_of
 from aiactl.simulate import simulate_batch
 
 PAPER_DIR = experiments_dir()
@@ -85,7 +85,7 @@ def _md_table(md: str, title_start: str) -> list[list[str]]:
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    from aiactl.reproduce import reproduce
+    from aiactl.paper.reproduce import reproduce
     out = tmp_path_factory.mktemp("rep") / "results"
     rr = reproduce(settings=SETTINGS, out=out, quick=True, table3=False, command="aiactl reproduce --quick")
     return out, rr
@@ -167,7 +167,7 @@ def test_verdicts_are_computed_not_fixed(quick_run):
 
 
 def test_rerun_gives_identical_numbers(quick_run, tmp_path):
-    from aiactl.reproduce import reproduce
+    from aiactl.paper.reproduce import reproduce
     out, _ = quick_run
     out2 = tmp_path / "again"
     reproduce(settings=SETTINGS, out=out2, quick=True, table3=False, command="aiactl reproduce --quick")
@@ -181,7 +181,7 @@ def test_rerun_gives_identical_numbers(quick_run, tmp_path):
 
 
 def test_refuses_foreign_folder(tmp_path):
-    from aiactl.reproduce import reproduce
+    from aiactl.paper.reproduce import reproduce
     (tmp_path / "mine.txt").write_text("keep me")
     with pytest.raises(ConfigError, match="not written by aiactl"):
         reproduce(settings=("hardware",), out=tmp_path, quick=True, grid=False, sensitivity=False, table3=False)
@@ -189,7 +189,7 @@ def test_refuses_foreign_folder(tmp_path):
 
 
 def test_table3_hook_rows_reach_the_report(tmp_path, monkeypatch):
-    import aiactl.reproduce as rp
+    import aiactl.paper.reproduce as rp
     exps = tmp_path / "exps"
     exps.mkdir()
     shutil.copy(PAPER_DIR / "table1-hardware.toml", exps)
@@ -200,7 +200,7 @@ def test_table3_hook_rows_reach_the_report(tmp_path, monkeypatch):
         return [{"label": "PSO PI", "ts": 1.0, "os": 20.0, "ess": 0.00023, "params": "kp=1"},
                 {"label": "PSO AIA", "ts": 0.3, "os": 0.5, "ess": 0.01433}]
 
-    monkeypatch.setattr(rp, "table3_function", lambda: fake_table3)
+    monkeypatch.setattr(rp, "table3_rows", fake_table3)
     out = tmp_path / "out"
     rp.reproduce(settings=("hardware",), experiments=exps, out=out, quick=True, grid=False)
     assert calls == [("table1-hardware", True)]
@@ -211,7 +211,7 @@ def test_table3_hook_rows_reach_the_report(tmp_path, monkeypatch):
 
 
 def test_bad_physics_plant_is_an_error_and_writes_nothing(tmp_path):
-    import aiactl.reproduce as rp
+    import aiactl.paper.reproduce as rp
     exps = tmp_path / "exps"
     exps.mkdir()
     shutil.copy(PAPER_DIR / "table1-hardware.toml", exps)
@@ -240,8 +240,7 @@ def test_cli_reproduce_quick(tmp_path, capsys):
 
 def test_installed_table3_hook_integrates(tmp_path):
     """The real tuning helper returns rows the report can use (quick, hardware)."""
-    from aiactl.reproduce import reproduce, table3_function
-    assert table3_function() is not None
+    from aiactl.paper.reproduce import reproduce
     out = tmp_path / "t3"
     rr = reproduce(settings=("hardware",), out=out, quick=True, grid=False, sensitivity=False)
     assert rr.failures == ()

@@ -141,7 +141,7 @@ def test_saved_plot_leaves_pyplot_alone(tmp_path):
 
 
 def test_a_tie_is_not_the_lowest():
-    from aiactl.report.verdicts import Roles, _c4, _c5
+    from aiactl.paper.verdicts import Roles, _c4, _c5
     ro = Roles(pi="PI", pid=None, fixed=((1.0, "AIA"),), nonlinear="NonL")
     row = {"ess": 0.1, "iae": 2.0, "itae": 3.0, "ts": 1.0, "os": 0.5, "_state": "ok"}
     v = {"PI": {**row, "ess": 0.2, "iae": 3.0, "itae": 4.0}, "AIA": dict(row), "NonL": dict(row)}

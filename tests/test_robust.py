@@ -139,7 +139,7 @@ def test_robust_tune_same_seed_is_bit_identical_and_improves() -> None:
 
 
 def test_committed_study_files_load_and_simulate() -> None:
-    from aiactl.cli import load_run_config
+    from aiactl.runfile import load_run_config
     configs = physics.load_tuned(ROOT / "experiments" / "physics-tuned")
     assert set(configs) == set(physics.FAMILIES)
     for name, cfg in configs.items():
@@ -159,7 +159,7 @@ def test_quantiles_count_unsettled_as_inf() -> None:
 
 def test_reproduce_physics_tuned_section() -> None:
     from aiactl.experiment import experiments_dir
-    from aiactl.reproduce import physics_tuned_blocks
+    from aiactl.paper.reproduce import physics_tuned_blocks
     blocks, text, js = physics_tuned_blocks(experiments_dir(), quick=True)
     assert "positioning PID" in text and "targets (positioning PID)" in text
     assert set(js["stats"]) == set(physics.FAMILIES)
@@ -204,7 +204,8 @@ n = 2
 
 
 def test_tune_cli_robust_mode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from aiactl.cli import load_run_config, main
+    from aiactl.cli import main
+    from aiactl.runfile import load_run_config
     cfg = tmp_path / "r.toml"
     cfg.write_text(_ROBUST_TOML)
     assert main(["tune", "--config", str(cfg), "--out", str(tmp_path / "o")]) == 0

@@ -1,4 +1,4 @@
-"""aiactl.tune.tune, the `aiactl tune` verb and Table 3 (aiactl.tune.paper).
+"""aiactl.tune.tune, the `aiactl tune` verb and Table 3 (aiactl.paper.table3).
 
 The PSO core itself is tested in tests/test_pso.py.
 """
@@ -15,7 +15,7 @@ import pytest
 
 import importlib
 from aiactl import AIA, PI, PID, NonlinearAIA, Sensor, ipa_paper
-from aiactl.cli import load_run_config, main
+from aiactl.cli import main
 from aiactl.simulate import simulate_batch
 from aiactl.tune import (
     DEFAULT_PARAMS,
@@ -25,14 +25,9 @@ from aiactl.tune import (
     summary_with_diverged,
     tune,
 )
-from aiactl.tune.paper import (
-    PAPER_OS_REDUCTION,
-    PAPER_TABLE3,
-    format_table3,
-    nonl_row,
-    table3,
-    table3_verdicts,
-)
+from aiactl.paper.numbers import PAPER_OS_REDUCTION, PAPER_TABLE3
+from aiactl.paper.table3 import format_table3, nonl_row, os_reduction_verdicts, table3, table3_rows
+from aiactl.runfile import load_run_config
 
 T_SHORT = 2.0  # s: short horizon that keeps the plant-level tests fast
 DT = 1e-3
@@ -274,7 +269,7 @@ def test_table3_quick(setting):
     else:
         assert rows[0]["evaluation"]["dt"] == 0.01 and rows[0]["config"]["u_max"] == 100.0
     nl = nonl_row(setting, quick=True)
-    verdicts = table3_verdicts(rows, nl)
+    verdicts = os_reduction_verdicts(rows, nl)
     assert [v["versus"] for v in verdicts] == list(PAPER_OS_REDUCTION)
     for v in verdicts:
         assert v["verdict"] in ("reproduced", "partly", "not reproduced") and v["reason"]
@@ -287,10 +282,10 @@ def test_table3_verdict_rules():
         return {"controller": name, "OS": os_}
 
     nl = {"controller": "NonL AIA", "OS": 0.28}
-    v = table3_verdicts([row("PSO PI", 20.0), row("PSO PID", 3.0), row("PSO AIA", 0.1)], nl)
+    v = os_reduction_verdicts([row("PSO PI", 20.0), row("PSO PID", 3.0), row("PSO AIA", 0.1)], nl)
     assert [x["verdict"] for x in v] == ["reproduced", "partly", "not reproduced"]
     assert v[0]["ours"] == pytest.approx(19.72)
-    v = table3_verdicts([row("PSO PI", 0.3)], nl)
+    v = os_reduction_verdicts([row("PSO PI", 0.3)], nl)
     assert v[0]["verdict"] == "not reproduced" and "negligible" in v[0]["reason"]
     assert v[1]["verdict"] == "not reproduced" and "no PSO PID row" in v[1]["reason"]
 
@@ -299,7 +294,6 @@ def test_reproduction_hook_takes_the_set_up_from_the_experiment():
     from types import SimpleNamespace
 
     from aiactl.references import Step
-    from aiactl.tune.table3 import table3 as hook
 
     lim = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
     entries = [SimpleNamespace(label=lab, config=c) for lab, c in (
@@ -311,10 +305,10 @@ def test_reproduction_hook_takes_the_set_up_from_the_experiment():
         settle_band=0.02, diverge_limit=1e4, precision="double", ess="final", ess_window=0.3,
         plant=ipa_paper(), reference=Step(final=100.0), sensor=Sensor(quantum=0.01),
         controllers=entries, plant_name=lambda: "ipa-paper")
-    rows = hook(exp, quick=True)
+    rows = table3_rows(exp, quick=True)
     assert [r["label"] for r in rows] == ["PSO PI", "PSO PID", "PSO AIA"]
     assert all(r["config"]["u_max"] == 100.0 for r in rows)
     assert rows[1]["config"]["kd"] != 0.01 and rows[0]["evaluation"] == {
         "dt": 0.01, "t_end": 3.0, "metrics": "aiactl.metrics.step_metrics", "ess": "final"}
     assert all(isinstance(r[k], float) for r in rows for k in ("ts", "os", "ess"))
-    assert hook(SimpleNamespace(setting="physics"), quick=True) is None
+    assert table3_rows(SimpleNamespace(setting="physics"), quick=True) is None

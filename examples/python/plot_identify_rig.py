@@ -27,7 +27,7 @@ import numpy as np
 
 from aiactl import PI, Sensor, TransferFunction, simulate
 from aiactl import identify as ident
-from aiactl.ident.cli import plant_data
+from aiactl.ident.opendata import plant_data
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.tune import Objective, PSOOptions, tune
 

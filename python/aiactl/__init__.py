@@ -12,11 +12,12 @@ Examples
 (5001,)
 """
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 from .controllers import AIA, PI, PID, Controller, NonlinearAIA, controller_from_toml  # noqa: E402
 from .errors import ConfigError, CoreError  # noqa: E402
-from .plants import StateSpace, TransferFunction, ipa_paper, load_plant, plant_from_toml  # noqa: E402
+from .plant_io import load_plant, plant_from_toml  # noqa: E402
+from .plants import StateSpace, TransferFunction, ipa_paper  # noqa: E402
 from .references import ArrayReference, MultiStep, Ramp, Sine, Step  # noqa: E402
 from .simulate import FLAGS, SUMMARY_FIELDS, BatchResult, Response, Sensor, simulate, simulate_batch  # noqa: E402
 

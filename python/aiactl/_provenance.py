@@ -15,7 +15,7 @@ import shlex
 import sys
 from typing import Any
 
-from . import __version__
+from ._version import __version__
 
 __all__ = ["LIBRARIES", "versions", "c_compiler", "run_info"]
 

@@ -32,7 +32,7 @@ import re
 from pathlib import Path
 from typing import Any, Mapping
 
-from . import __version__
+from ._version import __version__
 from ._atomic import atomic_write_text
 from ._core import Core, load
 from .errors import ConfigError
@@ -47,8 +47,6 @@ __all__ = [
     "fixed_config_fields",
     "fixed_supported",
     "check_c_name",
-    "add_cli",
-    "run_cli",
 ]
 
 # Enumerated int fields of aia_ctrl_config and the names of their values.
@@ -653,36 +651,3 @@ def _header_path(out_path: Any) -> Path:
 
 
 # --------------------------------------------------------------------- CLI
-
-def add_cli(subparsers: Any) -> None:
-    """Add the ``export`` verb to an argparse subparsers object."""
-    p = subparsers.add_parser(
-        "export", help="write a C header with the controller's parameters for firmware",
-        description="Write a C header with a static, validated aia_ctrl_config initialiser "
-        "(and optionally an aia_fx_config for the fixed-point core) for firmware.")
-    p.add_argument("--config", required=True, help="TOML with a [controller] table (e.g. written by `aiactl tune`)")
-    p.add_argument("--out", default="aiactl_params.h", help="header to write (default aiactl_params.h)")
-    p.add_argument("--dt", type=float, default=None, help="sample period, s (default: [simulation] dt of the file)")
-    p.add_argument("--name", default="aia_params", help="C identifier of the initialiser (default aia_params)")
-    p.add_argument("--fixed", action="store_true", help="also write the fixed-point (aia_fixed.h) initialiser")
-    p.add_argument("--allow-unbounded", action="store_true",
-                   help="export an adaptive controller without gain bounds or a controller without output limits")
-    p.add_argument("--json", action="store_true", help="print JSON")
-
-
-def run_cli(args: Any, *, emit: Any = print, progress: Any = None) -> int:
-    """Run ``aiactl export``; returns the exit code (errors raise ConfigError)."""
-    import json
-
-    out = export_header(args.config, args.dt, args.out, name=args.name, fixed=args.fixed,
-                        allow_unbounded=getattr(args, "allow_unbounded", False))
-    text = out.read_text()
-    sha = re.search(r'_SHA256 "([0-9a-f]{64})"', text)
-    info = {"out": str(out), "name": args.name, "sha256": sha.group(1) if sha else None,
-            "fixed": bool(args.fixed)}
-    if getattr(args, "json", False):
-        emit(json.dumps(info, indent=2))
-    else:
-        via = f" (through the link to {os.path.realpath(out)})" if out.is_symlink() else ""
-        emit(f"wrote {out}{via} ({args.name}, source SHA-256 {info['sha256']})")
-    return 0

@@ -23,6 +23,7 @@ Conventions, in brief (``docs/metrics.md`` has the full definitions):
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -110,7 +111,7 @@ class StepMetrics:
         Time from the lower to the upper rise limit (default 10 % to 90 %),
         crossings interpolated linearly between samples.
     settling_time : float
-        Time after which ``|y - r_final| <= settling_band*|delta|`` holds up
+        Time after which ``|y - r_final| <= settle_band*|delta|`` holds up
         to the last sample, interpolated at the last exit from the band.
     peak : float
         Extreme value of ``y`` in the step direction.
@@ -352,10 +353,11 @@ def step_metrics(
     u: ArrayLike | None = None,
     r: ArrayLike | None = None,
     y_initial: float | None = None,
-    settling_band: float = 0.02,
+    settle_band: float = 0.02,
     rise_limits: tuple[float, float] = (0.1, 0.9),
     ess_window: float | None = None,
     u_limits: tuple[float, float] | None = None,
+    settling_band: float | None = None,
 ) -> StepMetrics:
     """Compute step-response metrics from sampled data.
 
@@ -384,9 +386,10 @@ def step_metrics(
         time and the baseline for undershoot. Default ``r_initial`` (plant
         at rest on the initial reference). Must lie on the ``r_initial``
         side of ``r_final``.
-    settling_band : float, default 0.02
+    settle_band : float, default 0.02
         Half-width of the settling band as a fraction of the step size
-        ``|delta|`` (not of the final value).
+        ``|delta|`` (not of the final value); the name :func:`~aiactl.simulate`,
+        the experiment files and ``--settle-band`` use.
     rise_limits : (float, float), default (0.1, 0.9)
         Fractions of the rise ``r_final - y_initial`` between which the
         rise time is measured, ``0 <= lo < hi <= 1``.
@@ -398,6 +401,8 @@ def step_metrics(
     u_limits : (float, float), optional
         Actuator limits ``(lo, hi)`` with ``lo < hi``; one side may be
         infinite (a one-sided limit). Needed for ``time_saturated``.
+    settling_band : float, optional
+        Deprecated alias of `settle_band` (removed in the next release).
 
     Returns
     -------
@@ -431,7 +436,7 @@ def step_metrics(
       (``control.step_info`` instead takes the first whole sample at or
       beyond each level);
     * settling time: let ``k`` be the last sample with
-      ``|y - r_final| > settling_band*|delta|``; the settling time is the
+      ``|y - r_final| > settle_band*|delta|``; the settling time is the
       interpolated time between ``t[k]`` and ``t[k+1]`` at which the linear
       interpolant re-enters the band. It is NaN if the response is outside
       the band at the last sample, never enters it, or last leaves it
@@ -502,10 +507,14 @@ def step_metrics(
             "the same direction as the step. Omit y_initial to use r_initial."
         )
 
-    band_frac = _check_scalar("settling_band", settling_band)
+    if settling_band is not None:
+        warnings.warn("step_metrics(settling_band=...) is now settle_band=... (as in simulate() and the "
+                      "experiment files); the old name goes in the next release", DeprecationWarning, stacklevel=2)
+        settle_band = settling_band
+    band_frac = _check_scalar("settle_band", settle_band)
     if band_frac <= 0:
         raise ValueError(
-            f"settling_band must be > 0 (a fraction of the step size, e.g. "
+            f"settle_band must be > 0 (a fraction of the step size, e.g. "
             f"0.02 for 2 %), got {band_frac!r}."
         )
     lo_frac, hi_frac = _float_pair("rise_limits", rise_limits, "a pair of fractions")

@@ -12,13 +12,11 @@ import functools
 import math
 import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Mapping, Union
+from typing import Any, Union
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
+from ._toml import dumps
 from .errors import ConfigError
 
 __all__ = [
@@ -27,8 +25,6 @@ __all__ = [
     "LinearPlant",
     "ipa_paper",
     "PRESETS",
-    "plant_from_toml",
-    "load_plant",
     "plant_to_toml",
     "as_plant",
 ]
@@ -156,6 +152,8 @@ def _zoh_cached(A: tuple, B: tuple, dt: float, substeps: int) -> tuple[np.ndarra
         M[:n, n] = B_ * h
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # overflow is reported below, in our words
+        # scipy.linalg takes ~0.3 s to import: loaded on the first discretisation, not by `import aiactl`
+        import scipy.linalg
         E = scipy.linalg.expm(M) if np.all(np.isfinite(M)) else M
     Ad = E[:n, :n].copy()
     Bd = E[:n, n].copy()
@@ -267,6 +265,8 @@ class TransferFunction:
             # BadCoefficients: scipy drops leading numerator coefficients below 1e-14 of the rest (exact
             # to rounding); a realisation that overflows is refused below, in our words
             warnings.simplefilter("ignore")
+            # scipy.signal takes ~0.2 s to import: loaded on the first realisation, not by `import aiactl`
+            import scipy.signal
             A, B, C, D = scipy.signal.tf2ss(self.num, self.den)
         if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
             raise ConfigError(
@@ -384,125 +384,8 @@ def ipa_paper() -> TransferFunction:
 PRESETS: dict[str, Any] = {"ipa-paper": ipa_paper}
 
 
-def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
-    """Build a plant from a TOML ``[plant]`` table.
-
-    Accepted shapes::
-
-        kind = "tf"     ; num = [...]; den = [...]
-        kind = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0
-        kind = "preset" ; name = "ipa-paper"
-        kind = "pneumatic" ; preset = "default" ; [plant.params] overrides
-        kind = "identified"; source = {...}; signal, amplitude, samples, dt, n_est, poles, zeros
-                           (the paper's identification run on a plant of ours; see aiactl.ident.pipeline)
-
-    Optional: name, input_unit, output_unit.
-
-    Parameters
-    ----------
-    table : Mapping
-        The ``[plant]`` table, as read from TOML.
-    source : str
-        Where the table came from, named in error messages.
-
-    Returns
-    -------
-    TransferFunction | StateSpace | PneumaticPlant
-
-    Raises
-    ------
-    ConfigError
-        Naming the table and the key that is missing, unknown or invalid.
-
-    Examples
-    --------
-    >>> plant_from_toml({"kind": "tf", "num": [2.0], "den": [0.5, 1.0]}).dc_gain()
-    2.0
-    """
-    if not isinstance(table, Mapping):
-        raise ConfigError("the plant must be a table ([plant])", source)
-    kind = table.get("kind")
-    labels = {k: str(table[k]) for k in ("name", "input_unit", "output_unit") if k in table}
-
-    def need(key: str) -> Any:
-        if key not in table:
-            raise ConfigError(f"missing key '{key}' for kind = {kind!r}", source)
-        return table[key]
-
-    def reject_unknown(allowed: set[str]) -> None:
-        extra = set(table) - allowed - {"kind", "name", "input_unit", "output_unit", "identification"}
-        if extra:
-            raise ConfigError(
-                f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed)}", source
-            )
-
-    if kind == "tf":
-        reject_unknown({"num", "den"})
-        return TransferFunction(need("num"), need("den"), source=source, **labels)
-    if kind == "ss":
-        reject_unknown({"A", "B", "C", "D"})
-        return StateSpace(need("A"), need("B"), need("C"), table.get("D", 0.0), source=source, **labels)
-    if kind == "preset":
-        reject_unknown({"preset"} | {"name"})
-        name = table.get("preset", table.get("name"))
-        if isinstance(name, str) and name in PRESETS:
-            return PRESETS[name]()
-        if isinstance(name, str) and name.startswith("pneumatic"):
-            from .pneumatic import pneumatic_plant
-            return pneumatic_plant(name.partition(":")[2] or "default")
-        raise ConfigError(f"unknown preset {name!r}; available: {sorted(PRESETS)} or 'pneumatic[:default|light|heavy]'", source)
-    if kind == "pneumatic":
-        from .pneumatic import pneumatic_plant_from_toml
-        return pneumatic_plant_from_toml(table, source)
-    if kind == "identified":
-        from .ident.pipeline import identified_plant_from_toml
-        return identified_plant_from_toml(table, source)
-    raise ConfigError(f"kind must be 'tf', 'ss', 'preset', 'pneumatic' or 'identified', got {kind!r}", source)
-
-
-def load_plant(spec: str | Path) -> Any:
-    """Plant from a preset name (``ipa-paper``, ``pneumatic``, ``pneumatic:light``) or a TOML file.
-
-    Parameters
-    ----------
-    spec : str or Path
-        A preset name, or a TOML file with a ``[plant]`` table (see
-        :func:`plant_from_toml`).
-
-    Returns
-    -------
-    TransferFunction | StateSpace | PneumaticPlant
-
-    Raises
-    ------
-    ConfigError
-        For an unknown preset, a file without ``[plant]`` or a bad table.
-
-    Examples
-    --------
-    >>> load_plant("ipa-paper").name
-    'ipa-paper'
-    >>> _ = open("my_rig.toml", "w").write('[plant]\\nkind = "tf"\\nnum = [2.0]\\nden = [0.5, 1.5, 1.0]\\n')
-    >>> load_plant("my_rig.toml").poles()
-    array([-2., -1.])
-    """
-    text = str(spec)
-    if text in PRESETS:
-        return PRESETS[text]()
-    if text.startswith("pneumatic") and not text.endswith(".toml"):
-        from .pneumatic import pneumatic_plant
-        return pneumatic_plant(text.partition(":")[2] or "default")
-    from ._toml import read_toml
-    path = Path(text)
-    doc = read_toml(path)
-    if "plant" not in doc:
-        raise ConfigError("no [plant] table", str(path))
-    return plant_from_toml(doc["plant"], f"{path}: [plant]")
-
-
 def plant_to_toml(plant: Any) -> str:
-    """TOML text of a ``[plant]`` table that :func:`plant_from_toml` reads back."""
-    from ._toml import dumps
+    """TOML text of a ``[plant]`` table that :func:`aiactl.plant_io.plant_from_toml` reads back."""
     if isinstance(plant, TransferFunction):
         t = {"kind": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
              "input_unit": plant.input_unit, "output_unit": plant.output_unit}
@@ -514,3 +397,15 @@ def plant_to_toml(plant: Any) -> str:
     else:
         raise ConfigError(f"cannot write a plant of type {type(plant).__name__} as TOML")
     return dumps({"plant": t})
+
+
+def __getattr__(name: str) -> Any:
+    # deprecated aliases (one release): the readers of plant files moved to aiactl.plant_io,
+    # which reads every kind (also "identified", built by aiactl.ident) -- imported on use only,
+    # since aiactl.plant_io imports this module
+    if name in ("plant_from_toml", "load_plant"):
+        warnings.warn(f"aiactl.plants.{name} moved to aiactl.plant_io.{name} (also aiactl.{name}); "
+                      "the old name goes in the next release", DeprecationWarning, stacklevel=2)
+        from . import plant_io
+        return getattr(plant_io, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

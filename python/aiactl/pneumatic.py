@@ -21,6 +21,7 @@ from typing import Any, Mapping
 
 from ._core import Core, check
 from .errors import ConfigError
+from .sensor import Sensor
 from .pneumatic_params import C_FIELDS, SENSOR_Y_QUANTUM_MM, PneumaticParams, preset
 
 __all__ = ["PneumaticPlant", "PneumaticParams", "pneumatic_plant", "pneumatic_plant_from_toml"]
@@ -56,7 +57,6 @@ class PneumaticPlant:
     @property
     def recommended_sensor(self) -> Any:
         """The IPA's encoder: quantisation 0.01 mm."""
-        from .simulate import Sensor
         return Sensor(quantum=SENSOR_Y_QUANTUM_MM)
 
     def c_plant(self, core: Core, dt: float, substeps: int, y0: float) -> tuple[Any, float]:

@@ -11,6 +11,7 @@ from abc import ABC, abstractmethod
 import math
 import numbers
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Union
@@ -137,49 +138,69 @@ class Step(_ReferenceInterface):
         return f"step {self.initial:g} -> {self.final:g} at t = {self.t_step:g} s"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class MultiStep(_ReferenceInterface):
-    """Piecewise-constant reference: `values_[i]` from `times[i]` on, `initial` before `times[0]`.
+    """Piecewise-constant reference: `values[i]` from `times[i]` on, `initial` before `times[0]`.
 
     Parameters
     ----------
     times : sequence of float
         Switching instants, s: >= 0 and increasing.
-    values_ : sequence of float
-        Value from each instant on (as many as `times`); ``values`` in TOML.
+    values : sequence of float
+        Value from each instant on (as many as `times`), as in TOML; kept as
+        the attribute :attr:`levels` (``values(t)`` is the reference's method).
     initial : float
         Value before ``times[0]``.
+    values_ : sequence of float, optional
+        Deprecated name of `values` (removed in the next release).
 
     Raises
     ------
     ConfigError
         For mismatched lengths, non-increasing times or non-finite values.
+    TypeError
+        When both `values` and `values_` are given, or neither.
 
     Examples
     --------
     >>> import numpy as np
-    >>> MultiStep(times=(0.0, 2.0), values_=(50.0, 100.0)).values(np.array([1.0, 3.0]))
-    array([ 50., 100.])
+    >>> ms = MultiStep(times=(0.0, 2.0), values=(50.0, 100.0))
+    >>> ms.values(np.array([1.0, 3.0])), ms.levels
+    (array([ 50., 100.]), (50.0, 100.0))
     """
 
     times: tuple[float, ...]
-    values_: tuple[float, ...]
+    levels: tuple[float, ...]
     initial: float = 0.0
 
-    def __post_init__(self) -> None:
-        t = tuple(_f("times", v) for v in self.times)
-        v = tuple(_f("values", x) for x in self.values_)
+    def __init__(self, times: Any, values: Any = None, initial: float = 0.0, *, values_: Any = None) -> None:
+        if values_ is not None:
+            if values is not None:
+                raise TypeError("MultiStep: give values (values_ is its deprecated name), not both")
+            warnings.warn("MultiStep(values_=...) is now MultiStep(values=...); the old keyword goes in the "
+                          "next release", DeprecationWarning, stacklevel=2)
+            values = values_
+        if values is None:
+            raise TypeError("MultiStep() missing the values, e.g. MultiStep(times=(0, 2), values=(50, 100))")
+        t = tuple(_f("times", v) for v in times)
+        v = tuple(_f("values", x) for x in values)
         if len(t) != len(v) or not t:
             raise ConfigError("multistep needs as many times as values (at least one)")
         if any(b <= a for a, b in zip(t, t[1:])) or t[0] < 0:
             raise ConfigError(f"multistep times must be >= 0 and increasing, got {list(t)}")
         object.__setattr__(self, "times", t)
-        object.__setattr__(self, "values_", v)
-        object.__setattr__(self, "initial", _f("initial", self.initial))
+        object.__setattr__(self, "levels", v)
+        object.__setattr__(self, "initial", _f("initial", initial))
+
+    @property
+    def values_(self) -> tuple[float, ...]:
+        """Deprecated alias of :attr:`levels` (removed in the next release)."""
+        warnings.warn("MultiStep.values_ is now MultiStep.levels", DeprecationWarning, stacklevel=2)
+        return self.levels
 
     def values(self, t: np.ndarray) -> np.ndarray:
         idx = np.searchsorted(np.asarray(self.times), t + 1e-12, side="right")
-        table = np.concatenate([[self.initial], self.values_])
+        table = np.concatenate([[self.initial], self.levels])
         return table[idx]
 
     @property
@@ -188,14 +209,14 @@ class MultiStep(_ReferenceInterface):
 
     @property
     def r_final(self) -> float:
-        return self.values_[-1]
+        return self.levels[-1]
 
     @property
     def is_step(self) -> bool:
         return len(self.times) == 1
 
     def describe(self) -> str:
-        return "multistep " + ", ".join(f"{v:g} at {t:g} s" for t, v in zip(self.times, self.values_))
+        return "multistep " + ", ".join(f"{v:g} at {t:g} s" for t, v in zip(self.times, self.levels))
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ import math
 import numbers
 import os
 import threading
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -26,13 +27,15 @@ import numpy as np
 from ._core import Core, check, load
 from .controllers import ControllerConfig
 from .errors import ConfigError
+from .metrics import step_metrics
 from .plants import StateSpace, TransferFunction
 from .references import Reference, as_reference
+from .sensor import Sensor
 
 __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
-           "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate"]
+           "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate", "open_loop"]
 
-#: Bits of :attr:`Response.faults` (the C core's ``AIA_FLAG_*``): what limited or changed
+#: Bits of :attr:`Response.flags` (the C core's ``AIA_FLAG_*``): what limited or changed
 #: the controller at each sample (saturation, slew, held integration, gain bounds, faults, ...).
 FLAGS: dict[str, int] = {
     "sat_high": 0x0001, "sat_low": 0x0002, "slew": 0x0004, "int_held": 0x0008,
@@ -142,47 +145,6 @@ def _call_interruptibly(work: int, keep: Any, fn: Any, *args: Any) -> Any:
     return out[0]
 
 
-@dataclass(frozen=True)
-class Sensor:
-    """Measurement model applied by the simulator.
-
-    Parameters
-    ----------
-    quantum : float
-        Quantisation step (round to nearest), e.g. 0.01 mm for the IPA's encoder; 0 = none.
-    noise_std : float
-        Standard deviation of additive Gaussian noise (before quantisation); 0 = none.
-    seed : int
-        Seed of the C core's noise generator (splitmix64 + Box-Muller); same seed, same noise.
-    delay : int
-        Measurement delay in control samples (0..64).
-
-    Examples
-    --------
-    >>> from aiactl import PI, ipa_paper, simulate
-    >>> enc = Sensor(quantum=0.01, noise_std=0.005, seed=1)
-    >>> resp = simulate(ipa_paper(), PI(), 100.0, t_end=1.0, dt=0.01, sensor=enc)
-    >>> bool(abs(resp.ym[-1] * 100 - round(resp.ym[-1] * 100)) < 1e-9)   # whole counts
-    True
-    """
-
-    quantum: float = 0.0
-    noise_std: float = 0.0
-    seed: int = 0
-    delay: int = 0
-
-    def __post_init__(self) -> None:
-        for n in ("quantum", "noise_std"):
-            v = float(getattr(self, n))
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"sensor {n} must be finite and >= 0, got {v}")
-            object.__setattr__(self, n, v)
-        if not isinstance(self.seed, int) or self.seed < 0 or self.seed >= 2**64:
-            raise ConfigError(f"sensor seed must be an integer in [0, 2^64), got {self.seed!r}")
-        if not isinstance(self.delay, int) or not 0 <= self.delay <= 64:
-            raise ConfigError(f"sensor delay must be an integer number of samples in 0..64, got {self.delay!r}")
-
-
 @functools.lru_cache(maxsize=None)
 def _struct_dtype(core: Core, cname: str) -> np.dtype:
     """NumPy structured dtype with the exact layout of a C struct of primitive fields."""
@@ -286,8 +248,10 @@ class Response:
         Time (s), reference, true plant output, measurement, control output, error r - y.
     kp, ki, kd, eta, i_term : ndarray
         Gains after each step, eta used by each step, integral term.
-    faults : ndarray of uint32
-        AIA_FLAG_* bits of each step (see :data:`FLAGS`).
+    flags : ndarray of uint32
+        AIA_FLAG_* bits of each step (see :data:`FLAGS`); the ``flags`` column of
+        :meth:`to_csv` and the ``flags`` trace of :class:`BatchResult`.  (``faults``
+        is a deprecated alias, removed in the next release.)
     summary : dict
         The C core's summary figures (see :data:`SUMMARY_FIELDS`).
     reference, controller, plant
@@ -317,7 +281,7 @@ class Response:
     kd: np.ndarray
     eta: np.ndarray
     i_term: np.ndarray
-    faults: np.ndarray
+    flags: np.ndarray
     summary: Mapping[str, float]
     reference: Any
     controller: Any
@@ -325,6 +289,21 @@ class Response:
     dt: float
     label: str = ""
     settle_band: float = 0.02
+
+    def __repr__(self) -> str:
+        # shapes, not arrays (the arrays are thousands of samples)
+        ctrl = getattr(self.controller, "TYPE", type(self.controller).__name__)
+        plant = getattr(self.plant, "name", type(self.plant).__name__)
+        state = f", diverged at t = {self.t[int(self.summary['diverged_at'])]:g} s" if self.diverged else ""
+        return (f"Response(label={self.label!r}, controller={ctrl!r}, plant={plant!r}, n={self.t.size}, "
+                f"dt={self.dt:g}, t_end={float(self.t[-1]) if self.t.size else 0.0:g}{state})")
+
+    @property
+    def faults(self) -> np.ndarray:
+        """Deprecated alias of :attr:`flags` (removed in the next release)."""
+        warnings.warn("Response.faults is now Response.flags (the name of the CSV column and the "
+                      "batch trace); the old name goes in the next release", DeprecationWarning, stacklevel=2)
+        return self.flags
 
     @property
     def e(self) -> np.ndarray:
@@ -348,7 +327,7 @@ class Response:
         -------
         int
         """
-        return int(np.count_nonzero(self.faults & FLAGS[name]))
+        return int(np.count_nonzero(self.flags & FLAGS[name]))
 
     def metrics(self, **kwargs: Any) -> Any:
         """Step metrics of this response (:func:`aiactl.metrics.step_metrics`).
@@ -360,7 +339,7 @@ class Response:
         Parameters
         ----------
         **kwargs
-            Passed on to :func:`~aiactl.metrics.step_metrics` (``settling_band``,
+            Passed on to :func:`~aiactl.metrics.step_metrics` (``settle_band``,
             ``rise_limits``, ``ess_window``, ``u_limits``).
 
         Returns
@@ -372,14 +351,14 @@ class Response:
         ConfigError
             If the reference is not a step, or steps at or after the end.
         """
-        from .metrics import step_metrics
         ref = self.reference
         if not ref.is_step:
             raise ConfigError(f"step metrics need a step reference, this run used {ref.describe()}")
         c = self.controller
         lims = (c.u_min, c.u_max) if (math.isfinite(c.u_min) or math.isfinite(c.u_max)) else None
         kwargs.setdefault("u_limits", lims)
-        kwargs.setdefault("settling_band", self.settle_band)
+        if "settling_band" not in kwargs:  # the deprecated name is passed on (and warns there)
+            kwargs.setdefault("settle_band", self.settle_band)
         t_step = float(getattr(ref, "t_step", 0.0) or getattr(ref, "times", (0.0,))[0])
         k0 = int(np.searchsorted(self.t, t_step - 1e-9 * self.dt))
         if k0 >= self.t.size - 1:
@@ -406,7 +385,7 @@ class Response:
         cols = ["t", "r", "y", "ym", "u", "e", "kp", "ki", "kd", "eta", "i_term"]
         w.writerow(cols + ["flags"])
         data = np.column_stack([getattr(self, c) for c in cols])
-        for row, fl in zip(data, self.faults):
+        for row, fl in zip(data, self.flags):
             w.writerow([repr(float(v)) for v in row] + [int(fl)])
         return atomic_write_text(path, buf.getvalue())
 
@@ -475,6 +454,13 @@ class BatchResult:
 
     def __len__(self) -> int:
         return len(self.labels)
+
+    def __repr__(self) -> str:
+        # shapes, not arrays
+        n_div = int(np.sum(np.asarray(self.summary["diverged_at"]) >= 0)) if "diverged_at" in self.summary else 0
+        traces = f"traces {sorted(self.traces)}" if self.traces is not None else "no traces"
+        return (f"BatchResult(n_runs={len(self)}, n_steps={self.t.size}, dt={self.dt:g}, {traces}, "
+                f"diverged={n_div})")
 
     def response(self, i: int) -> Response:
         """Run i as a :class:`Response` (needs ``traces=True``).
@@ -833,3 +819,55 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                 summary[k][i] = math.nan
     return BatchResult(summary, t, trace_arrays, labels,
                        np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt, float(settle_band))
+
+
+def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.ndarray:
+    """Open-loop response: output samples of a plant for input samples held over each period.
+
+    Parameters
+    ----------
+    plant : TransferFunction, StateSpace or PneumaticPlant
+        The plant, at rest at t = 0.
+    u : ndarray
+        Input samples u_k, each held over [t_k, t_k + dt).
+    dt : float
+        Sample period, s.
+    quantum : float
+        Output quantisation (round to nearest); 0 = none.
+
+    Returns
+    -------
+    ndarray
+        y_k, measured at t_k = k dt with u_{k-1} held (y_0 at rest).
+
+    Raises
+    ------
+    ConfigError
+        When the output is not finite (unstable plant or too large an input).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aiactl import TransferFunction
+    >>> y = open_loop(TransferFunction([1.0], [1.0, 1.0]), np.ones(3), 1.0)
+    >>> [round(float(v), 6) for v in y]
+    [0.0, 0.632121, 0.864665]
+    """
+    core = load("double")
+    p, _ = _plant_struct(core, plant, dt, 1, 0.0)
+    y = np.empty(u.size)
+    out = core.ffi.new("double *")
+    lib = core.lib
+    held = 0.0
+    for k in range(u.size):
+        lib.aia_plant_output(p, held, out)
+        y[k] = out[0]
+        lib.aia_plant_advance(p, float(u[k]), dt)
+        held = float(u[k])
+    if quantum > 0:
+        y = quantum * np.round(y / quantum)
+    if not np.all(np.isfinite(y)):
+        k = int(np.flatnonzero(~np.isfinite(y))[0])
+        raise ConfigError(f"the plant's output is not finite from sample {k} (t = {k * dt:g} s) on: "
+                          "the plant is unstable or the amplitude too large for it")
+    return y

@@ -25,9 +25,12 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from ..errors import ConfigError
+from ..plants import TransferFunction
+from ._ctfit import fit_tf
+from .opendata import plant_data
 
 __all__ = ["identified_plant_from_toml", "IDENTIFIED_KEYS"]
 
@@ -49,8 +52,14 @@ def _thaw(x: Any) -> Any:
     return x
 
 
-def identified_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
-    """Identify a plant the paper's way and return the fitted :class:`~aiactl.plants.TransferFunction`."""
+def identified_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]", *,
+                               read_plant: Callable[[Mapping[str, Any], str], Any]) -> Any:
+    """Identify a plant the paper's way and return the fitted :class:`~aiactl.plants.TransferFunction`.
+
+    `read_plant` builds the source plant from its table (:func:`aiactl.plant_io.plant_from_toml`,
+    which calls this function for ``kind = "identified"``: passed in, so that this package
+    does not import the reader of plant files).
+    """
     extra = set(table) - IDENTIFIED_KEYS
     if extra:
         raise ConfigError(f"unknown key(s) {sorted(extra)} for kind = 'identified'; accepted: "
@@ -66,17 +75,13 @@ def identified_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]"
         if k in opts and (isinstance(opts[k], bool) or not isinstance(opts[k], (int, float))
                           or not math.isfinite(float(opts[k]))):
             raise ConfigError(f"{k} must be a finite number, got {opts[k]!r}", f"{source}.{k}")
-    return _identify(_freeze(dict(table["source"])), _freeze(opts), source)
+    return _identify(_freeze(dict(table["source"])), _freeze(opts), source, read_plant)
 
 
 @functools.lru_cache(maxsize=16)
-def _identify(src: Any, opts_frozen: Any, source: str) -> Any:
-    from ..plants import TransferFunction, plant_from_toml
-    from . import fit_tf
-    from .cli import plant_data
-
+def _identify(src: Any, opts_frozen: Any, source: str, read_plant: Callable[[Mapping[str, Any], str], Any]) -> Any:
     opts = dict(_thaw(opts_frozen)) if opts_frozen else {}
-    plant = plant_from_toml(_thaw(src), f"{source}.source")
+    plant = read_plant(_thaw(src), f"{source}.source")
     signal = opts.get("signal", "step")
     if signal not in ("step", "multistep", "prbs"):
         raise ConfigError(f"signal must be step, multistep or prbs, got {signal!r}", f"{source}.signal")

@@ -25,17 +25,18 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from .._atomic import MARKER, OutputFolder, atomic_write_bytes, atomic_write_text
 from .._provenance import run_info
 from .doc import (Block, Bullets, Code, Column, FigureBlock, Heading, Para, Table, TableBlock, dumps_json, fmt,
                   to_html, to_markdown)
 from .figures import FIGURE_CAPTIONS, setting_figures
-from .verdicts import LETTERS, Verdict, claims_from_rows, setting_verdicts, table1_cells, table2_rows
+from ..paper.numbers import PAPER_TABLE3
+from ..paper.verdicts import LETTERS, Verdict, claims_from_rows, table1_cells, table2_rows
 
 __all__ = ["MARKER", "METHOD_NOTES", "setting_tables", "write_results", "slug", "thin_response", "Written",
            "verdict_table", "summary_table"]
@@ -116,7 +117,7 @@ def thin_response(resp: Any, dt: float, full_until: float = 1.0, every: float = 
         return resp
     return dataclasses.replace(resp, t=resp.t[idx], r=resp.r[idx], y=resp.y[idx], ym=resp.ym[idx],
                                u=resp.u[idx], kp=resp.kp[idx], ki=resp.ki[idx], kd=resp.kd[idx],
-                               eta=resp.eta[idx], i_term=resp.i_term[idx], faults=resp.faults[idx])
+                               eta=resp.eta[idx], i_term=resp.i_term[idx], flags=resp.flags[idx])
 
 
 # ----------------------------------------------------------------------------- tables
@@ -179,7 +180,6 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
             (Column("label", "Controller"), Column("paper", "paper"), Column("ours", "ours"), Column("status", "status")),
             tuple(t2))
     if table3:
-        from .verdicts import PAPER_TABLE3
         rows3 = []
         for r in table3:
             p = PAPER_TABLE3.get(str(r.get("label")), {})
@@ -348,7 +348,7 @@ def _setting_blocks(res: Any, tables: Mapping[str, Table], figs: Mapping[str, st
 
 @dataclass(frozen=True)
 class Written:
-    """Paths written by :func:`write_results`."""
+    """Paths written by :func:`write_document`."""
 
     out: Path
     report_md: Path
@@ -358,44 +358,73 @@ class Written:
     text: str
 
 
-def write_results(results: Sequence[Any], out: str | Path | OutputFolder, *, command: str, quick: bool = False,
-                  full_traces: bool = False, runtime: float | None = None,
-                  table3: Mapping[str, Sequence[Mapping[str, Any]] | None] | None = None,
-                  table3_notes: Mapping[str, str] | None = None, title: str | None = None,
-                  intro: Sequence[Block] = (), extra_meta: Mapping[str, Any] | None = None) -> Written:
-    """Write the results of one or more settings into ``out`` (atomically, see the module docstring).
+@dataclass(frozen=True, eq=False)
+class Document:
+    """A results folder before it is written: every file's content, in writing order.
+
+    Attributes
+    ----------
+    entries : tuple of (str, bytes | str | Response)
+        Relative path and content; a trace is the response itself (written
+        by its ``to_csv``).
+    results : dict
+        The content of ``results.json`` (deterministic: same input, same bytes).
+    run : dict
+        The content of ``run.json`` (command, version, date, timings).
+    text : str
+        The terminal text: side-by-side tables and verdicts.
+    """
+
+    entries: tuple[tuple[str, Any], ...]
+    results: Mapping[str, Any]
+    run: Mapping[str, Any]
+    text: str
+
+
+def build_document(results: Sequence[Any], *, verdicts: Mapping[str, Sequence[Verdict]], command: str,
+                   quick: bool = False, full_traces: bool = False, runtime: float | None = None,
+                   table3: Mapping[str, Sequence[Mapping[str, Any]] | None] | None = None,
+                   table3_notes: Mapping[str, str] | None = None, title: str | None = None,
+                   intro: Sequence[Block] = (), extra_meta: Mapping[str, Any] | None = None,
+                   tick: Callable[[str], None] | None = None) -> Document:
+    """The document of one or more settings' results: tables, figures, traces, report text.
 
     Parameters
     ----------
-    out : path or OutputFolder
-        The results folder; an open :class:`~aiactl._atomic.OutputFolder`
-        (taken at the start of a long run, so that its lock covers the run)
-        is written into and swapped in by its owner.
+    results : sequence of SettingResult
+        One per experiment.
+    verdicts : mapping
+        Experiment name -> its verdicts (:func:`aiactl.paper.verdicts.setting_verdicts`;
+        empty for an experiment outside the paper's settings).
+    command : str
+        The command line recorded in the report.
+    quick, full_traces : bool
+        Quick mode (recorded); every sample in the trace CSVs.
+    runtime : float, optional
+        Seconds of simulation, recorded.
+    table3, table3_notes : mapping, optional
+        Experiment name -> Table 3 rows, or why there are none.
+    title : str, optional
+        Title of the report.
+    intro : sequence of Block
+        Blocks after the title.
+    extra_meta : mapping, optional
+        More entries of ``run.json``.
+    tick : callable, optional
+        Called with a stage name after each setting's figures and after the report text.
 
     Returns
     -------
-    Written
-        Paths, and the terminal text (side-by-side tables and verdicts).
+    Document
     """
-    if not isinstance(out, OutputFolder):
-        with OutputFolder(out) as folder:
-            return write_results(results, folder, command=command, quick=quick, full_traces=full_traces,
-                                 runtime=runtime, table3=table3, table3_notes=table3_notes, title=title,
-                                 intro=intro, extra_meta=extra_meta)
-    stage = out.path
     table3 = table3 or {}
     table3_notes = table3_notes or {}
-    files: list[str] = []
+    tick = tick or (lambda s: None)
+    entries: list[tuple[str, Any]] = []
 
-    def put(rel: str, data: bytes | str) -> None:
-        p = stage / rel
-        if isinstance(data, str):
-            atomic_write_text(p, data)
-        else:
-            atomic_write_bytes(p, data)
-        files.append(rel)
+    def put(rel: str, data: Any) -> None:
+        entries.append((rel, data))
 
-    all_verdicts: dict[str, list[Verdict]] = {}
     per_setting: dict[str, Any] = {}
     body: list[Block] = []
     text: list[str] = []
@@ -403,9 +432,8 @@ def write_results(results: Sequence[Any], out: str | Path | OutputFolder, *, com
         exp = res.experiment
         name = exp.setting
         t3 = table3.get(exp.name)
-        verdicts = setting_verdicts(res, t3)
-        all_verdicts[exp.name] = verdicts
-        tables = setting_tables(res, verdicts, t3)
+        setting_v = list(verdicts.get(exp.name, ()))
+        tables = setting_tables(res, setting_v, t3)
         put(f"experiments/{Path(exp.source).name}", exp.text or "")
         for k, t in tables.items():
             put(f"tables/{name}/{k}.csv", t.to_csv())
@@ -423,24 +451,21 @@ def write_results(results: Sequence[Any], out: str | Path | OutputFolder, *, com
             while s in used:
                 s += "_"
             used.add(s)
-            r = resp if full_traces else thin_response(resp, exp.dt)
-            p = stage / f"traces/{name}/{s}.csv"
-            p.parent.mkdir(parents=True, exist_ok=True)
-            r.to_csv(p)
-            files.append(f"traces/{name}/{s}.csv")
+            put(f"traces/{name}/{s}.csv", resp if full_traces else thin_response(resp, exp.dt))
         body += _setting_blocks(res, tables, figs, pngs, table3_notes.get(exp.name))
         per_setting[exp.name] = {
             "experiment": exp.describe(),
             "tables": {k: t.to_json() for k, t in tables.items()},
-            "verdicts": [v.as_dict() for v in verdicts],
+            "verdicts": [v.as_dict() for v in setting_v],
         }
         text.append(f"== {exp.title} [{exp.setting}] ==")
         text.append(tables["table1"].to_text())
         if "table2" in tables:
             text.append(tables["table2"].to_text())
-        for v in verdicts:
+        for v in setting_v:
             text.append(f"  [{v.verdict}] {v.claim} — {v.reason}")
-    summ = summary_table(results, all_verdicts)
+        tick(f"figures and tables of {exp.name}")
+    summ = summary_table(results, verdicts)
     put("tables/summary.csv", summ.to_csv())
     put("tables/summary.json", dumps_json(summ.to_json()))
     doc_results = {"aiactl_version": __version__, "quick": quick,
@@ -476,6 +501,65 @@ def write_results(results: Sequence[Any], out: str | Path | OutputFolder, *, com
     ]
     put("report.md", to_markdown(blocks))
     put("report.html", to_html(blocks, ttl))
+    tick("report.md and report.html")
+    return Document(tuple(entries), doc_results, meta, "\n".join(text))
+
+
+def write_document(doc: Document, out: str | Path | OutputFolder) -> Written:
+    """Write a document's files into ``out`` (atomically, see the module docstring).
+
+    Parameters
+    ----------
+    doc : Document
+        As :func:`build_document` made it.
+    out : path or OutputFolder
+        The results folder; an open :class:`~aiactl._atomic.OutputFolder`
+        (taken at the start of a long run, so that its lock covers the run)
+        is written into and swapped in by its owner.
+
+    Returns
+    -------
+    Written
+        Paths, and the terminal text.
+    """
+    if not isinstance(out, OutputFolder):
+        with OutputFolder(out) as folder:
+            return write_document(doc, folder)
+    stage = out.path
+    files: list[str] = []
+    for rel, data in doc.entries:
+        p = stage / rel
+        if isinstance(data, str):
+            atomic_write_text(p, data)
+        elif isinstance(data, bytes):
+            atomic_write_bytes(p, data)
+        else:  # a Response: its trace CSV
+            p.parent.mkdir(parents=True, exist_ok=True)
+            data.to_csv(p)
+        files.append(rel)
     dst = out.out
-    return Written(dst, dst / "report.md", dst / "report.html", dst / "results.json", tuple(files),
-                   "\n".join(text))
+    return Written(dst, dst / "report.md", dst / "report.html", dst / "results.json", tuple(files), doc.text)
+
+
+def write_results(results: Sequence[Any], out: str | Path | OutputFolder, *,
+                  verdicts: Mapping[str, Sequence[Verdict]], command: str, **options: Any) -> Written:
+    """:func:`build_document` then :func:`write_document` (the options as for the former).
+
+    Parameters
+    ----------
+    results : sequence of SettingResult
+        One per experiment.
+    out : path or OutputFolder
+        The results folder.
+    verdicts : mapping
+        Experiment name -> its verdicts.
+    command : str
+        The command line recorded in the report.
+    **options
+        Keywords of :func:`build_document`.
+
+    Returns
+    -------
+    Written
+    """
+    return write_document(build_document(results, verdicts=verdicts, command=command, **options), out)

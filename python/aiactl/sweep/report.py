@@ -17,8 +17,8 @@ import numpy as np
 import pyarrow as pa
 from matplotlib.figure import Figure
 
-from .. import __version__
-from ..cli import run_config_toml
+from .._version import __version__
+from ..runfile import run_config_toml
 from ..report.doc import Bullets, Column, FigureBlock, Heading, Para, Table, TableBlock, dumps_json, to_html, to_markdown
 from ..report.figures import _colors, render
 from ..simulate import simulate

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.special
 
 from ..errors import ConfigError
-from ..experiment import Experiment, _Locator, parse_experiment
+from ..experiment.schema import Experiment, _Locator, parse_experiment
 from ..plants import StateSpace, TransferFunction
 from ..pneumatic import PneumaticPlant
 from ..pneumatic_params import C_FIELDS

@@ -340,7 +340,7 @@ class TuneResult:
 
     def header(self) -> str:
         """Comment block of the TOML: objective, bounds, seed, PSO options and cost."""
-        from .. import __version__
+        from .._version import __version__
 
         opts = self.pso.options
         obj = self.objective
@@ -379,7 +379,7 @@ class TuneResult:
         unchanged: the ``[tune]`` table is accepted and ignored there.
         """
         from .._toml import dumps
-        from ..cli import run_config_toml
+        from ..runfile import run_config_toml
 
         sim = {k: v for k, v in self.simulation.items() if v is not None}
         text = run_config_toml(

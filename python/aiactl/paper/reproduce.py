@@ -8,40 +8,38 @@ Table 1 and 2 side by side with the paper's numbers, the sensitivity sweeps,
 the nonlinear-gain grid, the figures, and the verdicts on the paper's claims
 (:mod:`aiactl.report.verdicts`).
 
-Table 3 (PSO) hook
-------------------
-If a module :data:`TABLE3_HOOK` (``aiactl.tune.table3``) exists and defines
-``table3(experiment, *, quick) -> list[dict] | None``, it is called for each
-setting that ran; each returned row has ``label`` (``"PSO PI"``, ``"PSO PID"``,
-``"PSO AIA"``), ``ts`` (s), ``os`` (%), ``ess`` (mm) and optionally ``params``
-(text) and ``note``.  The rows are tabulated beside the paper's Table 3 and
-judged against the nonlinear AIA's row.  ``None`` means "not for this setting".
+Table 3 (PSO) is redone by :func:`aiactl.paper.table3.table3_rows` for the
+settings of the linear IPA model ("paper", "hardware"), tabulated beside the
+paper's Table 3 and judged against the nonlinear AIA's row
+(:func:`aiactl.paper.verdicts.table3_verdicts`).
+
+The report is built in two steps: the verdicts and the document (tables,
+figures, text: :func:`aiactl.report.build_document`), then its files
+(:func:`aiactl.report.write_document`); :class:`ReproduceResult` keeps the
+document, so ``--json`` prints it without reading the folder back.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import json
-import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from . import __version__
-from ._atomic import OutputFolder, maybe_output_folder
-from .errors import ConfigError
-from .experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, list_experiments, load_experiment,
-                         run_experiment)
+from .._atomic import OutputFolder, maybe_output_folder
+from ..errors import ConfigError
+from ..experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, list_experiments, load_experiment,
+                          run_experiment)
+from ..report import Document, build_document, write_document
+from ..report.doc import Bullets, Code, Heading, Para
+from ..tune import physics
+from .numbers import PAPER_TITLE
+from .table3 import table3_rows
+from .verdicts import setting_verdicts
 
-__all__ = ["TABLE3_HOOK", "PAPER_TITLE", "PHYSICS_TUNED", "ALL_SETTINGS", "physics_tuned_blocks",
-           "ReproduceResult", "select_experiments", "table3_function", "reproduce",
-           "add_cli", "run_cli"]
+__all__ = ["PHYSICS_TUNED", "ALL_SETTINGS", "physics_tuned_blocks", "ReproduceResult", "select_experiments",
+           "reproduce"]
 
-#: Module and function of the optional Table 3 (PSO) helper.
-TABLE3_HOOK = "aiactl.tune.table3:table3"
-PAPER_TITLE = "Development of Nonlinear Adaptive PI Controller For Improved Pneumatic Actuator System"
 #: The realistic setting: every controller tuned by the same robust PSO on the physics plant
 #: (committed under experiments/physics-tuned/, evaluated here on the held-out scenarios).
 PHYSICS_TUNED = "physics-tuned"
@@ -50,11 +48,6 @@ ALL_SETTINGS: tuple[str, ...] = SETTINGS + (PHYSICS_TUNED,)
 
 def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any], str, dict[str, Any]]:
     """Report blocks, terminal text and JSON of the physics-tuned setting (docs/real-actuator.md)."""
-    from dataclasses import replace
-
-    from .report.doc import Bullets, Code, Heading, Para
-    from .tune import physics
-
     tuned = folder.parent / "physics-tuned"
     if not tuned.is_dir():  # a custom experiments folder: the installed study files
         tuned = experiments_dir(None).parent / "physics-tuned"
@@ -95,11 +88,15 @@ class ReproduceResult:
     results : tuple of SettingResult
         One per experiment file run.
     table3 : dict
-        Experiment name -> rows from the Table 3 hook (or None).
+        Experiment name -> Table 3 rows (:func:`aiactl.paper.table3.table3_rows`).
     table3_notes : dict
         Experiment name -> why there is no Table 3.
     written : Written or None
         The results folder, if one was written.
+    text : str
+        The terminal text (tables and verdicts).
+    document : Document
+        The report's content (``results.json`` and ``run.json`` as dicts).
     runtime : float
         Wall-clock seconds of the whole run.
     failures : tuple of str
@@ -113,6 +110,7 @@ class ReproduceResult:
     runtime: float
     failures: tuple[str, ...] = ()
     text: str = ""
+    document: Document | None = None
 
 
 def select_experiments(folder: str | Path, settings: Sequence[str]) -> list[Experiment]:
@@ -130,29 +128,17 @@ def select_experiments(folder: str | Path, settings: Sequence[str]) -> list[Expe
     return out
 
 
-def table3_function() -> Callable[..., Any] | None:
-    """The Table 3 hook function, or None if the tuning helper is not installed."""
-    mod_name, _, fn_name = TABLE3_HOOK.partition(":")
-    try:
-        mod = importlib.import_module(mod_name)
-    except ModuleNotFoundError as exc:
-        if exc.name and mod_name.startswith(exc.name):
-            return None
-        raise
-    fn = getattr(mod, fn_name, None)
-    return fn if callable(fn) else None
-
-
 def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | None = None,
               out: str | Path | None = "results", quick: bool = False, grid: bool = True,
               sensitivity: bool = True, full_traces: bool = False, table3: bool = True,
-              command: str = "aiactl reproduce", tick: Callable[[str], None] | None = None) -> ReproduceResult:
+              command: str = "aiactl reproduce", tick: Callable[[str], None] | None = None,
+              stage: Callable[[str], None] | None = None) -> ReproduceResult:
     """Run every selected setting and (if ``out``) write the results folder.
 
     Parameters
     ----------
     settings : sequence of str
-        Among ``paper``, ``hardware``, ``physics``.
+        Among ``paper``, ``hardware``, ``physics``, ``identified`` and ``physics-tuned``.
     experiments : path, optional
         Folder of experiment files (default :func:`aiactl.experiment.experiments_dir`).
     out : path or None
@@ -164,11 +150,15 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
     full_traces : bool
         Write every sample to the trace CSVs.
     table3 : bool
-        Call the Table 3 (PSO) hook if it is installed.
+        Redo Table 3's PSO tunings (settings paper and hardware).
     command : str
         The command line recorded in the report.
     tick : callable, optional
-        Progress callback, called with a stage name.
+        Progress callback, called with a stage name after each unit of work
+        (per setting: the main runs, 3 sensitivity groups, the grid, its figures;
+        then the report text).
+    stage : callable, optional
+        Called with the name of a long step before it starts (Table 3, writing).
 
     Returns
     -------
@@ -187,15 +177,15 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
     # the output folder is locked for the whole run: a second writer to it fails now, not at the end
     with maybe_output_folder(out) as dest:
         return _reproduce(exps, folder, dest, t0, quick=quick, grid=grid, sensitivity=sensitivity,
-                          full_traces=full_traces, table3=table3, command=command, tick=tick,
+                          full_traces=full_traces, table3=table3, command=command, tick=tick, stage=stage,
                           physics_tuned=PHYSICS_TUNED in settings)
 
 
 def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | None, t0: float, *, quick: bool,
                grid: bool, sensitivity: bool, full_traces: bool, table3: bool, command: str,
-               tick: Callable[[str], None] | None, physics_tuned: bool = False) -> ReproduceResult:
+               tick: Callable[[str], None] | None, stage: Callable[[str], None] | None = None,
+               physics_tuned: bool = False) -> ReproduceResult:
     tick = tick or (lambda s: None)
-    hook = table3_function() if table3 else None
     results: list[SettingResult] = []
     t3: dict[str, Any] = {}
     notes: dict[str, str] = {}
@@ -207,108 +197,51 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
         if not table3:
             notes[e.name] = "Not run (--no-table3)."
             continue
-        if hook is None:
-            notes[e.name] = (f"No tuning helper yet: the hook `{TABLE3_HOOK}` (table3(experiment, *, quick) → rows) "
-                             "is not installed; the paper's Table 3 and its claims are listed in "
-                             "docs/reproduction.md.")
-            continue
+        if stage is not None:
+            stage(f"Table 3 (PSO) of {e.name}")
         try:
-            rows = hook(e, quick=quick)
-        except Exception as exc:  # a failing helper must not hide Tables 1-2
-            notes[e.name] = f"The Table 3 hook failed: {type(exc).__name__}: {exc}"
-            failures.append(f"{e.name}: Table 3 hook failed: {exc}")
+            rows = table3_rows(e, quick=quick)
+        except Exception as exc:  # a failing tuning must not hide Tables 1-2
+            notes[e.name] = f"The Table 3 tuning failed: {type(exc).__name__}: {exc}"
+            failures.append(f"{e.name}: Table 3 tuning failed: {exc}")
             continue
         if rows is None:
-            notes[e.name] = "The Table 3 hook returned nothing for this setting."
+            notes[e.name] = ("Not redone in this setting: Table 3's PSO tunings are redone on the paper's "
+                             "linear IPA model (settings paper and hardware).")
         else:
             t3[e.name] = [dict(r) for r in rows]
     pt_blocks: list[Any] = []
     pt_text = ""
     if physics_tuned:
+        if stage is not None:
+            stage(f"{PHYSICS_TUNED}: held-out scenarios")
         pt_blocks, pt_text, _ = physics_tuned_blocks(folder, quick=quick)
         tick(PHYSICS_TUNED)
     runtime = time.perf_counter() - t0
+    verdicts = {r.experiment.name: setting_verdicts(r, t3.get(r.experiment.name)) for r in results}
     written = None
+    document = None
     if dest is not None:
-        from .report import write_results
-        from .report.doc import Para
         intro = [Para(f"Reproduction of *{PAPER_TITLE}* (its Tables 1–3 and Figs. 6–8) with aiactl's C core, "
                       "in the settings below. Every number is computed in this run; the verdicts follow from "
                       "the numbers by the rule stated under *Method and definitions*. "
                       "Assumptions, findings and disagreements are discussed in docs/reproduction.md.")]
-        written = write_results(results, dest, command=command, quick=quick, full_traces=full_traces,
-                                runtime=runtime, table3=t3, table3_notes=notes,
-                                title="Reproduction: nonlinear adaptive AIA PI for the pneumatic actuator",
-                                intro=intro + pt_blocks, extra_meta={"simulate_runtime_s": runtime,
-                                                         "experiments_dir": str(folder)})
-        tick("write")
-        runtime = time.perf_counter() - t0
-    text = written.text if written is not None else ""
+        if stage is not None:
+            stage("figures and tables")
+        document = build_document(results, verdicts=verdicts, command=command, quick=quick,
+                                  full_traces=full_traces, runtime=runtime, table3=t3, table3_notes=notes,
+                                  title="Reproduction: nonlinear adaptive AIA PI for the pneumatic actuator",
+                                  intro=intro + pt_blocks, extra_meta={"simulate_runtime_s": runtime,
+                                                                       "experiments_dir": str(folder)},
+                                  tick=tick)
+        if stage is not None:
+            stage("writing the files")
+        written = write_document(document, dest)
+    runtime = time.perf_counter() - t0
+    text = document.text if document is not None else ""
     if pt_text:
         text = f"{text}\n\n{pt_text}" if text else pt_text
-    return ReproduceResult(tuple(results), t3, notes, written, runtime, tuple(failures), text)
+    return ReproduceResult(tuple(results), t3, notes, written, runtime, tuple(failures), text, document)
 
 
 # ----------------------------------------------------------------------------- CLI
-
-def add_cli(subparsers: Any) -> None:
-    """Register the ``reproduce`` verb."""
-    p = subparsers.add_parser(
-        "reproduce", help="reproduce the paper's tables and figures, with verdicts",
-        description="Run the paper's experiments (experiments/paper/*.toml) in each setting — paper "
-        "(idealised), hardware (10 ms control, limited valve, 0.01 mm sensor), physics (nonlinear "
-        "pneumatic plant), identified (the physics plant identified the paper's way) — and write report.md, a self-contained "
-        "report.html, CSV/JSON of every table, traces and figures into --out.  Prints Table 1 beside "
-        "the paper's numbers and the verdicts.  Re-running gives identical numbers.")
-    p.add_argument("--out", default="results", metavar="DIR", help="results folder (default: results/); "
-                   "replaced atomically; must be new, empty or an earlier aiactl results folder")
-    p.add_argument("--json", action="store_true", help="print results JSON (tables, verdicts) instead of the tables")
-    p.add_argument("--no-grid", action="store_true", help="skip the (k_n, e_max) grid of the nonlinear gain")
-    p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity sweeps")
-    p.add_argument("--no-table3", action="store_true", help="skip the Table 3 PSO tunings (aiactl.tune.table3)")
-    p.add_argument("--settings", default=",".join(ALL_SETTINGS), metavar="LIST",
-                   help=f"comma-separated settings to run (default: {','.join(ALL_SETTINGS)}); "
-                   f"{PHYSICS_TUNED} evaluates the committed robustly tuned controllers on held-out scenarios")
-    p.add_argument("--experiments", default=None, metavar="DIR",
-                   help="folder of experiment files (default: the installed aiactl/experiments/paper)")
-    p.add_argument("--quick", action="store_true", help="short horizons and small sweeps (tests)")
-    p.add_argument("--full-traces", action="store_true", help="write every sample to the trace CSVs (large)")
-
-
-def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
-    """Handler of ``aiactl reproduce``: 0 ok, 1 failure (ConfigError for bad input)."""
-    from .experiment import _command
-    settings = [s.strip() for s in str(args.settings).split(",") if s.strip()]
-    if not settings:
-        raise ConfigError("--settings needs at least one of " + ",".join(ALL_SETTINGS))
-    bad = [s for s in settings if s not in ALL_SETTINGS]
-    if bad:
-        raise ConfigError(f"--settings: unknown setting(s) {bad}; choose from {list(ALL_SETTINGS)}")
-    n_exp = len([s for s in settings if s != PHYSICS_TUNED])
-    n_units = n_exp * (1 + (0 if args.no_sensitivity else 3) + (0 if args.no_grid else 1)) + 1 + \
-        (PHYSICS_TUNED in settings)
-    bar = progress(n_units, "reproduce")
-    try:
-        rr = reproduce(settings=settings, experiments=args.experiments, out=args.out, quick=args.quick,
-                       grid=not args.no_grid, sensitivity=not args.no_sensitivity,
-                       full_traces=args.full_traces, table3=not args.no_table3, command=_command(),
-                       tick=lambda s: bar.update(1))
-    finally:
-        bar.close()
-    if args.json:
-        from .report.doc import jsonable
-        doc = json.loads((Path(args.out) / "results.json").read_text(encoding="utf-8"))
-        doc["run"] = json.loads((Path(args.out) / "run.json").read_text(encoding="utf-8"))
-        emit(json.dumps(jsonable(doc), indent=2, ensure_ascii=False, allow_nan=False))
-    else:
-        emit(rr.text)
-        emit("")
-        emit(f"report: {Path(args.out) / 'report.html'} (and report.md, results.json, tables/, figures/, traces/)")
-        emit(f"finished in {rr.runtime:.1f} s (aiactl {__version__})")
-    from .guards import response_warnings
-    for res in rr.results:
-        for w in response_warnings(res.responses):
-            sys.stderr.write(f"aiactl reproduce: warning ({res.experiment.name}): {w}\n")
-    for f in rr.failures:
-        emit(f"failure: {f}")
-    return 1 if rr.failures else 0

@@ -1,4 +1,4 @@
-"""``aiactl identify``: transfer-function identification from a CSV or one of our plants."""
+"""The work of ``aiactl identify`` (:mod:`aiactl.cli.identify`): fit, diagnose, print and write."""
 
 from __future__ import annotations
 
@@ -10,123 +10,16 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
-
 from ..errors import ConfigError
-from ._ctfit import fit_tf
-from ._data import DataError, IOData, load_csv
-from ._models import DiscreteModel, TFModel, fit_arx, fit_val_reason
-from ._oefit import fit_oe
-from ._plot import plot_fit, plot_residuals, plot_response
-from ._signals import make_data, multistep_signal, prbs_signal, step_signal
-from ._validate import DEFAULT_ORDERS, OrderSelection, compare_orders, residual_analysis
+from ..ident._ctfit import fit_tf
+from ..ident._data import DataError, IOData, load_csv
+from ..ident._models import DiscreteModel, TFModel, fit_arx, fit_val_reason
+from ..ident._oefit import fit_oe
+from ..ident._plot import plot_fit, plot_residuals, plot_response
+from ..ident.opendata import plant_data
+from ..ident._validate import DEFAULT_ORDERS, OrderSelection, compare_orders, residual_analysis
 
-__all__ = ["add_cli", "run_cli", "plant_data"]
-
-
-def add_cli(sub: Any) -> None:
-    """Register the ``identify`` verb."""
-    p = sub.add_parser(
-        "identify", help="identify a transfer function from data (CSV or a plant of ours)",
-        description="Fit a continuous-time transfer function by output-error minimisation (global "
-        "multi-start search: SRIVC, ARX and spread starts, least-squares refinement) from a CSV (columns t,u,y) "
-        "or from a plant of ours driven by a test signal; print the model, its fit on estimation and "
-        "validation data, the search (starts, spread of their costs), parameter uncertainty, what the data "
-        "do not determine (with a better experiment) and an order comparison; write model.toml (a plant "
-        "every verb accepts), fit.png, residuals.png, response.png (step and Bode with 99 %% bands) and "
-        "identify.json to --out.")
-    p.add_argument("csv", nargs="?", default=None, help="CSV with a header; columns --time-col, --input-col, --output-col")
-    p.add_argument("--time-col", default="t", help="time column of the CSV (default t)")
-    p.add_argument("--input-col", default="u", help="input (command) column (default u)")
-    p.add_argument("--output-col", default="y", help="output (position) column (default y)")
-    g = p.add_argument_group("data from a plant instead of a CSV")
-    g.add_argument("--plant", default=None, help="ipa-paper, pneumatic[:light|heavy] or a plant TOML")
-    g.add_argument("--signal", choices=("step", "multistep", "prbs"), default="step",
-                   help="test signal (default step, as the paper)")
-    g.add_argument("--amplitude", type=float, default=None,
-                   help="signal amplitude in command units (default 1 for linear plants, 30 %% duty for pneumatic)")
-    g.add_argument("--samples", type=int, default=2000, help="number of samples (default 2000, as the paper)")
-    g.add_argument("--dt", type=float, default=0.01, help="sample time, s (default 0.01, as the paper)")
-    g.add_argument("--noise", type=float, default=0.0, help="output noise standard deviation")
-    g.add_argument("--seed", type=int, default=0, help="seed of the noise and the PRBS")
-    g.add_argument("--quantum", type=float, default=None, help="output quantisation (default 0.01 mm for pneumatic)")
-    g.add_argument("--prbs-bit", type=float, default=0.5, help="prbs: bit (clock) time, s (default 0.5)")
-    g.add_argument("--prbs-order", type=int, default=7,
-                   help="prbs: register order, period (2^order - 1) bits (default 7)")
-    m = p.add_argument_group("model")
-    m.add_argument("--model", choices=("tf", "arx", "oe"), default="tf",
-                   help="tf: continuous transfer function (default); arx / oe: discrete ARX or OE "
-                   "models with --na/--nb/--nk (printed; the plant TOML needs a tf)")
-    m.add_argument("--na", type=int, default=3, help="arx: A order; oe: F order (default 3)")
-    m.add_argument("--nb", type=int, default=3, help="B order (default 3)")
-    m.add_argument("--nk", type=int, default=1, help="input delay in samples (default 1)")
-    m.add_argument("--poles", type=int, default=3, help="number of poles (default 3)")
-    m.add_argument("--zeros", type=int, default=2, help="number of zeros (default 2)")
-    m.add_argument("--n-est", type=int, default=None, help="estimation samples (default 1200 of 2000, else 60 %%)")
-    m.add_argument("--delay", default="0", help="input delay in s, or 'estimate'")
-    m.add_argument("--initial-condition", choices=("zero", "estimate"), default="zero",
-                   help="initial state of the model: zero (at rest, default) or estimated")
-    m.add_argument("--orders", default=None,
-                   help="orders to compare, as poles:zeros pairs (default 1:0,2:1,3:2,4:3,5:4 and the "
-                   "requested --poles:--zeros); '' = none")
-    p.add_argument("--out", default=None, help="output folder")
-    p.add_argument("--json", action="store_true", help="print JSON")
-
-
-def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, noise: float = 0.0,
-               seed: int = 0, quantum: float = 0.0, prbs_bit: float = 0.5, prbs_order: int = 7) -> IOData:
-    """Open-loop data from a plant of ours driven by a test signal (exact ZOH, C core for the physics plant)."""
-    if n < 10:
-        raise ConfigError(f"--samples must be >= 10, got {n}")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ConfigError(f"--dt must be > 0, got {dt}")
-    if not (math.isfinite(amplitude) and amplitude != 0 and abs(amplitude) <= 1e150):
-        raise ConfigError(f"--amplitude must be a finite non-zero number up to 1e150, got {amplitude}")
-    if not (math.isfinite(noise) and noise >= 0):
-        raise ConfigError(f"--noise must be >= 0, got {noise}")
-    if not (math.isfinite(prbs_bit) and prbs_bit > 0):
-        raise ConfigError(f"--prbs-bit must be > 0 s, got {prbs_bit}")
-    if prbs_order not in range(2, 25):
-        raise ConfigError(f"--prbs-order must be in 2..24, got {prbs_order}")
-    if signal == "step":
-        u = step_signal(n, dt, amplitude)
-    elif signal == "multistep":
-        levels = amplitude * np.array([1.0, 0.5, 1.5, 0.25, 1.0])
-        times = np.linspace(0.0, n * dt, len(levels), endpoint=False)
-        u = multistep_signal(n, dt, levels, times)
-    else:
-        u = prbs_signal(n, dt, amplitude, order=prbs_order, clock_period=max(1, int(round(prbs_bit / dt))),
-                        seed=seed, levels="unipolar")
-
-    def run(u_arr: np.ndarray) -> np.ndarray:
-        return open_loop(plant, u_arr, dt, quantum)
-
-    data = make_data(run, u, dt, noise_std=noise, seed=seed)
-    return IOData(data.t, data.u, data.y, "t", "u", "y", source=f"{getattr(plant, 'name', 'plant')} {signal}")
-
-
-def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.ndarray:
-    """Output samples y_k of a plant of ours for input samples u_k held over [t_k, t_k+dt)."""
-    from .._core import load
-    from ..simulate import _plant_struct
-    core = load("double")
-    p, _ = _plant_struct(core, plant, dt, 1, 0.0)
-    y = np.empty(u.size)
-    out = core.ffi.new("double *")
-    lib = core.lib
-    held = 0.0
-    for k in range(u.size):
-        lib.aia_plant_output(p, held, out)
-        y[k] = out[0]
-        lib.aia_plant_advance(p, float(u[k]), dt)
-        held = float(u[k])
-    if quantum > 0:
-        y = quantum * np.round(y / quantum)
-    if not np.all(np.isfinite(y)):
-        k = int(np.flatnonzero(~np.isfinite(y))[0])
-        raise ConfigError(f"the plant's output is not finite from sample {k} (t = {k * dt:g} s) on: "
-                          "the plant is unstable or the amplitude too large for it")
-    return y
+__all__ = ["run_cli"]
 
 
 def _num(x: float) -> float | None:
@@ -334,7 +227,7 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
 
 
 def _load(args: argparse.Namespace) -> IOData:
-    from ..plants import load_plant
+    from ..plant_io import load_plant
     if args.csv is not None:
         return load_csv(args.csv, args.time_col, args.input_col, args.output_col)
     plant = load_plant(args.plant)

@@ -19,8 +19,10 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
+from .numbers import PAPER_TABLE3
+
 __all__ = ["Verdict", "MATCH_TOL", "roles", "setting_verdicts", "claims_from_rows", "verdict_of",
-           "table1_cells", "table2_rows", "table3_verdicts", "PAPER_TABLE3", "LETTERS"]
+           "table1_cells", "table2_rows", "table3_verdicts", "LETTERS"]
 
 REPRODUCED, PARTLY, NOT, NA = "reproduced", "partly", "not reproduced", "n/a"
 LETTERS = {REPRODUCED: "R", PARTLY: "P", NOT: "N", NA: "–"}
@@ -29,13 +31,6 @@ LETTERS = {REPRODUCED: "R", PARTLY: "P", NOT: "N", NA: "–"}
 #: (the paper rounds Ts to 0.01 s and OS to 0.1 point).
 MATCH_TOL: dict[str, tuple[float, float]] = {"ess": (0.10, 5e-4), "ts": (0.10, 0.01), "os": (0.10, 0.05)}
 
-#: Table 3 of the paper (PSO comparison): label -> (Ts s, OS %, Ess).
-PAPER_TABLE3: dict[str, dict[str, float]] = {
-    "NonL AIA": {"ts": 0.015, "os": 0.28, "ess": 0.00647},
-    "PSO AIA": {"ts": 0.3, "os": 0.5, "ess": 0.01433},
-    "PSO PID": {"ts": 1.5, "os": 12.0, "ess": 0.000151},
-    "PSO PI": {"ts": 1.0, "os": 20.0, "ess": 0.00023},
-}
 
 _NAMES = {"ess": "Ess", "ts": "Ts", "os": "OS", "iae": "IAE", "itae": "ITAE"}
 
@@ -320,7 +315,7 @@ def _table2_verdict(t2: Sequence[Mapping[str, Any]]) -> tuple[str, int, int]:
 def table3_verdicts(rows3: Sequence[Mapping[str, Any]] | None, nonl_row: Any | None) -> list[Verdict]:
     """Claims of Table 3 (PSO) from the rows a tuning hook returned (empty if none).
 
-    Each row: ``label`` (as in :data:`PAPER_TABLE3`, e.g. "PSO PI"), ``ts``, ``os``, ``ess``.
+    Each row: ``label`` (as in :data:`aiactl.paper.numbers.PAPER_TABLE3`, e.g. "PSO PI"), ``ts``, ``os``, ``ess``.
     """
     if not rows3 or nonl_row is None:
         return []

@@ -1,49 +1,18 @@
-"""``aiactl sweep FILE.toml --out DIR``: the command-line verb (registered in aiactl.cli)."""
+"""``aiactl sweep FILE.toml --out DIR``: Monte Carlo and grid studies (:mod:`aiactl.sweep`)."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import sys
 import time
 from typing import Any, Callable
 
-from tqdm import tqdm
+from .._json import dumps
+from ..errors import ConfigError
+from .paths import folder_text
+from .progress import ChunkProgress
 
-from ..report.doc import jsonable
-from .engine import run
-from .spec import load_spec
-
-__all__ = ["add_cli", "run_cli", "ChunkProgress"]
-
-
-class ChunkProgress:
-    """Progress of a sweep on stderr: a tqdm bar on a terminal, else one status line per chunk."""
-
-    def __init__(self, total: int, desc: str) -> None:
-        self.total = total
-        self.t0 = time.perf_counter()
-        self.first: int | None = None
-        self.tty = sys.stderr.isatty() and not os.environ.get("AIACTL_NO_PROGRESS")
-        self.bar = tqdm(total=total, desc=desc, unit="run", file=sys.stderr, dynamic_ncols=True) if self.tty else None
-
-    def __call__(self, done: int, total: int, chunk: int, secs: float) -> None:
-        if self.first is None:
-            self.first = done - 0
-        if self.bar is not None:
-            self.bar.update(done - self.bar.n)
-            return
-        el = time.perf_counter() - self.t0
-        rate = done / el if el > 0 else 0.0
-        left = (total - done) / rate if rate > 0 else float("nan")
-        sys.stderr.write(f"sweep: chunk {chunk} done in {secs:.2f} s; {done}/{total} runs, "
-                         f"{rate:.0f} runs/s, {left:.0f} s left\n")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+__all__ = ["add_cli", "run_cli"]
 
 
 def add_cli(subparsers: Any) -> None:
@@ -70,11 +39,14 @@ def add_cli(subparsers: Any) -> None:
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
     """Handler of ``aiactl sweep``; returns the exit code."""
     del progress  # this verb draws its own (per chunk)
-    # the report pulls in matplotlib (seconds): imported when a sweep runs, not at every aiactl start
-    from .report import summarize, write_report
+    # the sweep package pulls in pyarrow, scipy.special and matplotlib (seconds): imported when a
+    # sweep runs, so that `aiactl --help` and the other verbs start fast
+    from ..sweep.engine import run
+    from ..sweep.report import summarize, write_report
+    from ..sweep.spec import load_spec
+
     spec = load_spec(args.file)
     if args.resume and not args.out:
-        from ..errors import ConfigError
         raise ConfigError("--resume needs --out DIR (the folder of the interrupted sweep)")
     bar = ChunkProgress(spec.n_runs, f"sweep {spec.name}")
     t0 = time.perf_counter()
@@ -92,8 +64,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     else:
         summ = summarize(table)
     if args.json:
-        emit(json.dumps(jsonable({"name": spec.name, "n_runs": spec.n_runs, "seconds": secs, "controllers": summ}),
-                        indent=2, allow_nan=False))
+        emit(dumps({"name": spec.name, "n_runs": spec.n_runs, "seconds": secs, "controllers": summ},
+                   newline=False))
         return 0
     emit(f"sweep {spec.name}: {spec.n_runs} runs in {secs:.1f} s ({where})")
     emit(f"{'controller':<22}{'runs':>7}{'failed':>8}{'ITAE p50':>11}{'ITAE p95':>11}{'Ts p50':>9}"
@@ -104,5 +76,5 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         emit(f"{lab:<22}{s['runs']:>7}{nf:>8}{m['itae']['median']:>11.4g}{m['itae']['p95']:>11.4g}"
              f"{m['settling_time']['median']:>9.4g}{m['settling_time']['p95']:>9.4g}{m['hunt_pp']['p95']:>10.4g}")
     if args.out:
-        emit(f"wrote {args.out}/results.parquet, summary.md, report.html, summary.json, figures/, worst/")
+        emit(f"wrote {folder_text(args.out)}results.parquet, summary.md, report.html, summary.json, figures/, worst/")
     return 0

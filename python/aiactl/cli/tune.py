@@ -13,19 +13,21 @@ writes ``best.toml`` (read unchanged by ``aiactl simulate --config``),
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import Any, Callable
 
 from .._atomic import maybe_output_folder
+from .._json import dumps
 from .._provenance import run_info, versions
 from ..errors import ConfigError
 from ..guards import run_warnings
-from .objectives import OBJECTIVE_NAMES, Objective
-from .pso import PSOOptions
-from .space import SearchSpace, from_toml_table
-from .tuning import DEFAULT_PARAMS, TuneResult, space_from, tune
+from ..tune.objectives import OBJECTIVE_NAMES, Objective
+from ..tune.pso import PSOOptions
+from ..tune.space import SearchSpace, from_toml_table
+from ..tune.tuning import DEFAULT_PARAMS, TuneResult, _check_space, space_from, tune
+from .paths import folder_text
+from .sim_options import add_sim_options, sim_inputs
 
 __all__ = ["add_cli", "run_cli"]
 
@@ -34,8 +36,6 @@ _DEFAULTS_TEXT = "; ".join(f"{k}: {' '.join(v)}" for k, v in DEFAULT_PARAMS.item
 
 def add_cli(subparsers: Any) -> None:
     """Add the ``tune`` verb."""
-    from ..cli import _add_sim_options
-
     p = subparsers.add_parser(
         "tune", help="PSO tuning of any numeric controller field, batched through the C core",
         description="Tune controller fields by particle-swarm optimisation: every iteration "
@@ -43,7 +43,7 @@ def add_cli(subparsers: Any) -> None:
         "`aiactl simulate --config` reads), history.csv, convergence.png, response.png and "
         "result.json to --out. Default search space if no --param: " + _DEFAULTS_TEXT + ".",
         conflict_handler="resolve")
-    _add_sim_options(p)
+    add_sim_options(p)
     # --seed is the PSO seed here; the sensor-noise seed moves to --noise-seed
     t = p.add_argument_group("tuning")
     t.add_argument("--param", action="append", metavar="NAME=LOW:HIGH[:lin|log]",
@@ -139,8 +139,6 @@ def _space(args: argparse.Namespace, table: dict[str, Any], controller: Any) -> 
         space = from_toml_table(table["params"])
     except ValueError as exc:
         raise ConfigError(str(exc), f"{args.config}: [tune.params]") from None
-    from .tuning import _check_space
-
     _check_space(space, controller)
     return space
 
@@ -148,7 +146,7 @@ def _space(args: argparse.Namespace, table: dict[str, Any], controller: Any) -> 
 def _scenarios(args: argparse.Namespace, plant: Any, reference: Any) -> list[tuple[Any, Any]] | None:
     if not args.scenario:
         return None
-    from ..plants import load_plant
+    from ..plant_io import load_plant
     from ..references import Step
 
     out = [(plant, reference)]
@@ -209,8 +207,8 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
     ``[tune.heldout]`` (fields of the held-out spread, default seed = tuning seed + 1)."""
     from dataclasses import replace
 
-    from .physics import write_tuned
-    from .robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate, quantiles, robust_tune
+    from ..tune.physics import write_tuned
+    from ..tune.robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate, quantiles, robust_tune
 
     src = f"{args.config}: [tune.scenarios]"
     spread = ScenarioSpread.from_toml(table["scenarios"], src)
@@ -254,8 +252,6 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
             progress: Callable[..., Any]) -> int:
     """Run ``aiactl tune``; returns the exit code."""
-    from ..cli import sim_inputs
-
     table = _tune_table(args)
     inp = sim_inputs(args)
     ctrl = inp["controller"]
@@ -293,19 +289,19 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
             payload = res.as_dict()
             payload["files"] = files + ["result.json", "run.json"]
             payload["versions"] = versions()
-            (out / "result.json").write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
-            (out / "run.json").write_text(json.dumps(run_info(), indent=2) + "\n", encoding="utf-8")
+            (out / "result.json").write_text(dumps(payload, "text"), encoding="utf-8")
+            (out / "run.json").write_text(dumps(run_info(), "text"), encoding="utf-8")
             files += ["result.json", "run.json"]
     ok = res.best_cost < objective.worst_cost
     if args.json:
         payload = res.as_dict()
         payload["out"] = args.out
         payload["files"] = files
-        emit(json.dumps(payload, indent=2))
+        emit(dumps(payload, "text", newline=False))
     else:
         emit(summary_text(res))
         if args.out:
-            emit(f"wrote {args.out}/" + ", ".join(files))
+            emit(f"wrote {folder_text(args.out)}" + ", ".join(files))
         if not ok:
             emit("no configuration with a finite cost was found: every particle diverged or was "
                  "rejected; narrow the bounds")

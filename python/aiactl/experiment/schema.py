@@ -1,4 +1,4 @@
-"""Experiment files: loading, validation, and running one experiment (``aiactl run``).
+"""Experiment files: the format, loading and validation (``aiactl run FILE``).
 
 An *experiment* is one TOML file that fixes everything a comparison of
 controllers needs: the plant, the reference, the sensor, the control step and
@@ -14,7 +14,9 @@ Format (every key; ``[sensor]``, ``[controller_defaults]``, ``[sensitivity]``,
     [experiment]
     name = "table1-paper"          # identifier (file names, JSON keys)
     title = "Table 1, idealised"   # human title
-    setting = "paper"              # paper | hardware | physics
+    setting = "paper"              # paper | hardware | physics | identified: one of the paper's
+                                   # (compared with its numbers, verdicts on its claims);
+                                   # default "custom": your own experiment, compared neutrally
     description = "..."            # optional free text
     assumptions = ["...", ...]     # optional, listed in the report
     dt = 1e-4                      # control step, s
@@ -64,28 +66,24 @@ it can be found) and the table and key.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import importlib.resources
-import json
 import math
 import re
-import sys
-import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
-import numpy as np
-
-from ._atomic import maybe_output_folder
-from .controllers import CONTROLLER_TYPES, AIA, NonlinearAIA, controller_from_toml
-from .errors import ConfigError
-from .references import reference_from_toml
-from .simulate import Response, Sensor, simulate_batch
+from .._toml import loads, read_text
+from ..controllers import CONTROLLER_TYPES, AIA, NonlinearAIA, controller_from_toml
+from ..errors import ConfigError
+from ..plant_io import plant_from_toml
+from ..references import reference_from_toml
+from ..sensor import Sensor
 
 __all__ = [
     "SETTINGS",
+    "USER_SETTING",
     "ESS_DEFINITIONS",
     "PaperRow",
     "ControllerEntry",
@@ -93,25 +91,17 @@ __all__ = [
     "GridSpec",
     "QuickSpec",
     "Experiment",
-    "Row",
-    "Variant",
-    "GridResult",
-    "SettingResult",
     "load_experiment",
     "parse_experiment",
     "experiments_dir",
     "list_experiments",
-    "run_experiment",
-    "rows_from_responses",
-    "row_from_response",
-    "row_from_summary",
-    "format_rows",
-    "add_cli",
-    "run_cli",
 ]
 
 #: Known settings of the paper reproduction.
 SETTINGS: tuple[str, ...] = ("paper", "hardware", "physics", "identified")
+#: The setting of a user's own experiment (the default): compared neutrally, without the
+#: paper's numbers or verdicts on its claims.
+USER_SETTING = "custom"
 #: Definitions of the steady-state error.
 ESS_DEFINITIONS: tuple[str, ...] = ("final", "mean")
 
@@ -323,6 +313,11 @@ class QuickSpec:
 class Experiment:
     """A validated experiment file (see the module docstring for the format)."""
 
+    @property
+    def is_paper_setting(self) -> bool:
+        """True when the setting is one of the paper's (its numbers and claims apply)."""
+        return self.setting in SETTINGS
+
     name: str
     title: str
     setting: str
@@ -435,7 +430,6 @@ def load_experiment(path: str | Path) -> Experiment:
         Bad syntax (with the line), unknown table or key, wrong type or value,
         missing required key or table; the message names file, line, table and key.
     """
-    from ._toml import loads, read_text
     p = Path(path)
     text = read_text(p, "experiment file")
     doc = loads(text, str(p))
@@ -459,7 +453,7 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
     def W(key: str) -> str:
         return loc.where("experiment", key=key)
 
-    for req in ("name", "setting", "dt", "t_end"):
+    for req in ("name", "dt", "t_end"):
         if req not in ex:
             raise ConfigError(f"missing key {req!r}", loc.where("experiment") + f" {req}")
     for k, v in _EXPERIMENT_DEFAULTS.items():
@@ -472,7 +466,7 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
         raise ConfigError(f"must contain only letters, digits, '_', '-', '.', got {name!r}", W("name"))
     title = _string(ex.get("title", name), W("title"))
-    setting = _string(ex["setting"], W("setting"), SETTINGS)
+    setting = _string(ex.get("setting", USER_SETTING), W("setting"), SETTINGS + (USER_SETTING,))
     description = _string(ex.get("description", ""), W("description"))
     assumptions = tuple(_string(a, W("assumptions")) for a in ex.get("assumptions", []) or [])
     if "assumptions" in ex and not isinstance(ex["assumptions"], list):
@@ -500,7 +494,6 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
     plant_table = doc["plant"]
     if not isinstance(plant_table, Mapping):
         raise ConfigError("must be a table", loc.where("plant"))
-    from .plants import plant_from_toml
     plant = plant_from_toml(plant_table, loc.where("plant"))
 
     # [reference]
@@ -689,7 +682,7 @@ def experiments_dir(override: str | Path | None = None) -> Path:
             return Path(str(res))
     except (ModuleNotFoundError, TypeError):  # pragma: no cover
         pass
-    repo = Path(__file__).resolve().parents[2] / "experiments" / "paper"
+    repo = Path(__file__).resolve().parents[3] / "experiments" / "paper"
     if repo.is_dir():
         return repo
     raise ConfigError("no experiments/paper folder found in the package or the source tree; "
@@ -699,465 +692,3 @@ def experiments_dir(override: str | Path | None = None) -> Path:
 def list_experiments(folder: str | Path) -> list[Path]:
     """The ``*.toml`` files of a folder, sorted by name."""
     return sorted(Path(folder).glob("*.toml"))
-
-
-# --------------------------------------------------------------------------- results
-
-@dataclass(frozen=True)
-class Row:
-    """Metrics of one controller in one run (NaN where undefined).
-
-    Attributes
-    ----------
-    label, type : str
-        Controller label and type.
-    eta : float or None
-        Fixed eta of an AIA controller (None otherwise).
-    ess, ts, os : float
-        Steady-state error (mm), settling time (s), overshoot (%).
-    iae, ise, itae : float
-        Integral criteria of e = r - y (true output).
-    rise : float
-        10-90 % rise time, s.
-    kp, ki, kd, eta_final : float
-        Gains and eta at the end of the run.
-    max_abs_u, time_saturated : float
-        Largest |u| and time spent at a u limit (s; 0 without limits).
-    u_tv : float
-        Total variation sum |u_k - u_{k-1}| (chatter of the command; NaN from a summary).
-    n_faults, gain_overflow : int
-        Fault count and samples with the gain-overflow flag.
-    diverged_at : float or None
-        Time (s) at which the run stopped, None if it did not.
-    ess_def, horizon, band : str, float, float
-        The metric definition used.
-    """
-
-    label: str
-    type: str
-    eta: float | None
-    ess: float
-    ts: float
-    os: float
-    iae: float
-    ise: float
-    itae: float
-    rise: float
-    kp: float
-    ki: float
-    kd: float
-    eta_final: float
-    max_abs_u: float
-    time_saturated: float
-    u_tv: float
-    n_faults: int
-    gain_overflow: int
-    diverged_at: float | None
-    ess_def: str
-    horizon: float
-    band: float
-
-    @property
-    def diverged(self) -> bool:
-        """True if the run stopped early."""
-        return self.diverged_at is not None
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain dict; NaN becomes None (strict JSON)."""
-        out = dataclasses.asdict(self)
-        for k, v in out.items():
-            if isinstance(v, float) and not math.isfinite(v):
-                out[k] = None
-        return out
-
-
-@dataclass(frozen=True)
-class Variant:
-    """Rows of all controllers under one alternative choice (a sensitivity case)."""
-
-    group: str
-    label: str
-    params: Mapping[str, Any]
-    rows: tuple[Row, ...]
-
-
-@dataclass(frozen=True, eq=False)
-class GridResult:
-    """Summary figures of the nonlinear AIA over a (k_n, e_max) grid.
-
-    Arrays have shape (len(k_n), len(e_max)); NaN where the run diverged.
-    ``baseline`` holds the same figures of the baseline controller.
-    """
-
-    controller: str
-    baseline_label: str
-    k_n: np.ndarray
-    e_max: np.ndarray
-    itae: np.ndarray
-    iae: np.ndarray
-    os: np.ndarray
-    ts: np.ndarray
-    ess: np.ndarray
-    diverged: np.ndarray
-    baseline: Mapping[str, float]
-    runtime: float
-
-
-@dataclass(frozen=True, eq=False)
-class SettingResult:
-    """Everything one experiment produced.
-
-    Attributes
-    ----------
-    experiment : Experiment
-    responses : tuple of Response
-        Main run, one per controller (full traces).
-    rows : tuple of Row
-        Main metrics (Table 1), one per controller.
-    variants : tuple of Variant
-        Sensitivity cases.
-    grid : GridResult or None
-    timings : dict
-        Wall-clock seconds per stage.
-    """
-
-    experiment: Experiment
-    responses: tuple[Response, ...] = ()
-    rows: tuple[Row, ...] = ()
-    variants: tuple[Variant, ...] = ()
-    grid: GridResult | None = None
-    timings: Mapping[str, float] = field(default_factory=dict)
-
-    def row(self, label: str) -> Row:
-        """The main row of a controller."""
-        for r in self.rows:
-            if r.label == label:
-                return r
-        raise KeyError(label)
-
-
-def _eta_of(cfg: Any) -> float | None:
-    return float(cfg.eta) if isinstance(cfg, AIA) else None
-
-
-def row_from_response(resp: Response, cfg: Any, label: str, *, ess_def: str, band: float,
-                      ess_window: float) -> Row:
-    """Metrics of one response by :func:`aiactl.metrics.step_metrics` (interpolated crossings).
-
-    ``ess_def`` "final" is |r_final - y(t_end)|; "mean" the time-mean of |e|
-    over the last ``ess_window`` seconds.
-    """
-    n_ok = len(resp.t)
-    div_at = int(resp.summary.get("diverged_at", -1))
-    if div_at >= 0:
-        n_ok = div_at
-    horizon = float(resp.t[-1] - resp.t[0])
-    if div_at >= 0:
-        nan = math.nan
-        return Row(label, cfg.TYPE, _eta_of(cfg), nan, nan, nan, nan, nan, nan, nan,
-                   float(resp.kp[max(n_ok - 1, 0)]), float(resp.ki[max(n_ok - 1, 0)]),
-                   float(resp.kd[max(n_ok - 1, 0)]), float(resp.eta[max(n_ok - 1, 0)]),
-                   float(np.nanmax(np.abs(resp.u[:max(n_ok, 1)]))), nan, nan,
-                   int(resp.summary.get("n_faults", 0)), resp.flag_count("gain_overflow"),
-                   float(resp.t[div_at]), ess_def, horizon, band)
-    m = resp.metrics(settling_band=band, ess_window=min(ess_window, horizon))
-    ts = m.time_saturated
-    if math.isnan(ts) and not (math.isfinite(cfg.u_min) or math.isfinite(cfg.u_max)):
-        ts = 0.0
-    ess = m.ess_final if ess_def == "final" else m.ess_mean
-    return Row(label, cfg.TYPE, _eta_of(cfg), ess, m.settling_time, m.overshoot, m.iae, m.ise, m.itae,
-               m.rise_time, float(resp.kp[-1]), float(resp.ki[-1]), float(resp.kd[-1]), float(resp.eta[-1]),
-               m.max_abs_u, ts, float(np.sum(np.abs(np.diff(resp.u)))),
-               int(resp.summary.get("n_faults", 0)), resp.flag_count("gain_overflow"),
-               None, ess_def, horizon, band)
-
-
-def row_from_summary(summary: Mapping[str, Any], i: int, cfg: Any, label: str, *, dt: float,
-                     horizon: float, band: float) -> Row:
-    """Metrics of run ``i`` of a batch from the C core's summary (no traces needed).
-
-    Ess is |e(t_end)|; the settling time is the core's t_{j+1} definition.
-    """
-    g = {k: float(np.asarray(v)[i]) for k, v in summary.items()}
-    div = int(g["diverged_at"])
-    return Row(label, cfg.TYPE, _eta_of(cfg), g["final_error"], g["settling_time"], g["overshoot"],
-               g["iae"], g["ise"], g["itae"], g["rise_time"], g["final_kp"], g["final_ki"], g["final_kd"],
-               math.nan, g["max_abs_u"], g["time_saturated"], math.nan, int(g["n_faults"]), 0,
-               div * dt if div >= 0 else None, "final", horizon, band)
-
-
-def _truncate(resp: Response, n: int) -> Response:
-    """The first n samples of a response (the summary is left as is: use the metrics)."""
-    sl = slice(0, n)
-    div = int(resp.summary.get("diverged_at", -1))
-    summ = dict(resp.summary)
-    if div >= n:
-        summ["diverged_at"] = -1
-    return dataclasses.replace(resp, t=resp.t[sl], r=resp.r[sl], y=resp.y[sl], ym=resp.ym[sl], u=resp.u[sl],
-                               kp=resp.kp[sl], ki=resp.ki[sl], kd=resp.kd[sl], eta=resp.eta[sl],
-                               i_term=resp.i_term[sl], faults=resp.faults[sl], summary=summ)
-
-
-def rows_from_responses(responses: Sequence[Response], exp: Experiment, configs: Sequence[Any] | None = None, *,
-                        ess_def: str | None = None, band: float | None = None,
-                        horizon: float | None = None) -> tuple[Row, ...]:
-    """Rows of a set of responses (optionally cut to a shorter horizon)."""
-    cfgs = configs if configs is not None else [c.config for c in exp.controllers]
-    out = []
-    for resp, cfg in zip(responses, cfgs):
-        r = resp
-        if horizon is not None:
-            n = int(round(horizon / exp.dt)) + 1
-            if n < len(resp.t):
-                r = _truncate(resp, n)
-        out.append(row_from_response(r, cfg, resp.label, ess_def=ess_def or exp.ess,
-                                     band=band if band is not None else exp.settle_band,
-                                     ess_window=exp.ess_window))
-    return tuple(out)
-
-
-# --------------------------------------------------------------------------- running
-
-def _batch(exp: Experiment, configs: Sequence[Any], labels: Sequence[str], *, t_end: float | None = None,
-           dt: float | None = None, traces: bool = True) -> Any:
-    return simulate_batch(exp.plant, list(configs), exp.reference, t_end or exp.t_end, dt or exp.dt,
-                          substeps=exp.substeps, sensor=exp.sensor, settle_band=exp.settle_band,
-                          diverge_limit=exp.diverge_limit, precision=exp.precision, traces=traces,
-                          labels=list(labels))
-
-
-def _responses(batch: Any) -> tuple[Response, ...]:
-    return tuple(batch.response(i) for i in range(len(batch)))
-
-
-def run_experiment(exp: Experiment, *, sensitivity: bool = True, grid: bool = True,
-                   tick: Callable[[str], None] | None = None) -> SettingResult:
-    """Run an experiment: the main comparison, the sensitivity sweeps and the grid.
-
-    Parameters
-    ----------
-    exp : Experiment
-        A loaded experiment (apply :meth:`Experiment.with_quick` first for a short run).
-    sensitivity, grid : bool
-        Run the ``[sensitivity]`` sweeps and the ``[grid]``, if the file has them.
-    tick : callable, optional
-        Called with a stage name after each stage (progress reporting).
-
-    Returns
-    -------
-    SettingResult
-    """
-    tick = tick or (lambda s: None)
-    timings: dict[str, float] = {}
-    cfgs = [c.config for c in exp.controllers]
-    labels = exp.labels
-    t0 = time.perf_counter()
-    main = _responses(_batch(exp, cfgs, labels))
-    rows = rows_from_responses(main, exp)
-    timings["main"] = time.perf_counter() - t0
-    tick("main")
-    variants: list[Variant] = []
-    sens = exp.sensitivity if sensitivity else None
-    if sens is not None:
-        t1 = time.perf_counter()
-        variants += _sens_horizon(exp, main, sens)
-        for b in sens.settle_bands:
-            variants.append(Variant("settle_band", f"band {100 * b:g} %", {"settle_band": b},
-                                    rows_from_responses(main, exp, band=b)))
-        timings["horizon_band"] = time.perf_counter() - t1
-        tick("horizon")
-        t1 = time.perf_counter()
-        for d in sens.dts:
-            if d == exp.dt:
-                rr = tuple(row_from_summary(_summary_of(main), i, c, lab, dt=d, horizon=exp.t_end,
-                                            band=exp.settle_band) for i, (c, lab) in enumerate(zip(cfgs, labels)))
-            else:
-                b = _batch(exp, cfgs, labels, dt=d, traces=False)
-                rr = tuple(row_from_summary(b.summary, i, c, lab, dt=d, horizon=exp.t_end, band=exp.settle_band)
-                           for i, (c, lab) in enumerate(zip(cfgs, labels)))
-            variants.append(Variant("dt", f"dt = {d:g} s", {"dt": d}, rr))
-        timings["dt"] = time.perf_counter() - t1
-        tick("dt")
-        t1 = time.perf_counter()
-        for rd in sens.readings:
-            alt = [c.replace(reading=rd) if isinstance(c, (AIA, NonlinearAIA)) else c for c in cfgs]
-            if all(a == c for a, c in zip(alt, cfgs)):
-                rr = rows
-            else:
-                rr = rows_from_responses(_responses(_batch(exp, alt, labels)), exp, alt)
-            variants.append(Variant("reading", f"reading = {rd}", {"reading": rd}, rr))
-        for cr in sens.clip_rules:
-            idx = [i for i, c in enumerate(cfgs) if isinstance(c, NonlinearAIA)]
-            alt = [cfgs[i].replace(clip=cr) for i in idx]
-            if all(a == cfgs[i] for a, i in zip(alt, idx)):
-                rr = rows
-            else:
-                new = rows_from_responses(_responses(_batch(exp, alt, [labels[i] for i in idx])), exp, alt)
-                lst = list(rows)
-                for i, r in zip(idx, new):
-                    lst[i] = r
-                rr = tuple(lst)
-            variants.append(Variant("clip", f"clip = {cr}", {"clip": cr}, rr))
-        timings["reading_clip"] = time.perf_counter() - t1
-        tick("reading")
-    gres = None
-    if grid and exp.grid is not None:
-        gres = run_grid(exp)
-        timings["grid"] = gres.runtime
-        tick("grid")
-    return SettingResult(exp, main, rows, tuple(variants), gres, timings)
-
-
-def _summary_of(responses: Sequence[Response]) -> dict[str, np.ndarray]:
-    keys = responses[0].summary.keys()
-    return {k: np.array([r.summary[k] for r in responses]) for k in keys}
-
-
-def _sens_horizon(exp: Experiment, main: Sequence[Response], sens: SensitivitySpec) -> list[Variant]:
-    if not sens.horizons:
-        return []
-    defs = sens.ess or (exp.ess,)
-    hmax = max(sens.horizons)
-    if hmax <= exp.t_end + 1e-12:
-        long = main
-    else:
-        long = _responses(_batch(exp, [c.config for c in exp.controllers], exp.labels, t_end=hmax))
-    out = []
-    for h in sens.horizons:
-        for d in defs:
-            out.append(Variant("horizon_ess", f"t_end = {h:g} s, Ess {d}", {"horizon": h, "ess": d},
-                               rows_from_responses(long, exp, ess_def=d, horizon=h)))
-    return out
-
-
-def run_grid(exp: Experiment) -> GridResult:
-    """The (k_n, e_max) grid of the nonlinear AIA and its baseline, in one ``simulate_batch`` call.
-
-    Figures are the C core's summary (ITAE, IAE, overshoot, settling, |e(t_end)|).
-    """
-    g = exp.grid
-    if g is None:
-        raise ConfigError("the experiment has no [grid] table", exp.source)
-    base = exp.entry(g.controller).config
-    ref = exp.entry(g.baseline).config
-    cfgs = [base.replace(k_n=k, e_max=e) for k in g.k_n for e in g.e_max] + [ref]
-    labels = [f"k_n={k:g},e_max={e:g}" for k in g.k_n for e in g.e_max] + [g.baseline]
-    t0 = time.perf_counter()
-    b = _batch(exp, cfgs, labels, traces=False)
-    rt = time.perf_counter() - t0
-    s = b.summary
-    shape = (len(g.k_n), len(g.e_max))
-
-    def arr(key: str) -> np.ndarray:
-        return np.asarray(s[key][:-1], dtype=float).reshape(shape)
-
-    div = (np.asarray(s["diverged_at"][:-1]) >= 0).reshape(shape)
-    baseline = {"itae": float(s["itae"][-1]), "iae": float(s["iae"][-1]), "os": float(s["overshoot"][-1]),
-                "ts": float(s["settling_time"][-1]), "ess": float(s["final_error"][-1]),
-                "diverged": bool(s["diverged_at"][-1] >= 0)}
-    return GridResult(g.controller, g.baseline, np.array(g.k_n), np.array(g.e_max), arr("itae"), arr("iae"),
-                      arr("overshoot"), arr("settling_time"), arr("final_error"), div, baseline, rt)
-
-
-# --------------------------------------------------------------------------- text output
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        x = float(v)
-        return "—" if not math.isfinite(x) else f"{x:.4g}"
-    return str(v)
-
-
-def format_rows(rows: Sequence[Row], paper: Mapping[str, PaperRow | None] | None = None) -> str:
-    """Aligned text table of rows, with the paper's Ess, Ts, OS beside ours when given."""
-    paper = paper or {}
-    head = ["controller", "Ess", "(paper)", "Ts s", "(paper)", "OS %", "(paper)", "IAE", "ITAE", "Kp end",
-            "max|u|", "note"]
-    body = []
-    for r in rows:
-        p = paper.get(r.label)
-        note = f"diverged at {r.diverged_at:.4g} s" if r.diverged else ("gain overflow" if r.gain_overflow else "")
-        body.append([r.label, _fmt(r.ess), _fmt(p.ess if p else None), _fmt(r.ts), _fmt(p.ts if p else None),
-                     _fmt(r.os), _fmt(p.os if p else None), _fmt(r.iae), _fmt(r.itae), _fmt(r.kp),
-                     _fmt(r.max_abs_u), note])
-    w = [max(len(x[j]) for x in [head] + body) for j in range(len(head))]
-    lines = ["  ".join(h.ljust(w[0]) if j == 0 else h.rjust(w[j]) for j, h in enumerate(head)).rstrip()]
-    lines.append("  ".join("-" * x for x in w))
-    for b in body:
-        lines.append("  ".join(c.ljust(w[0]) if j == 0 else c.rjust(w[j]) for j, c in enumerate(b)).rstrip())
-    return "\n".join(lines)
-
-
-# --------------------------------------------------------------------------- CLI
-
-def add_cli(subparsers: Any) -> None:
-    """Register the ``run`` verb."""
-    p = subparsers.add_parser(
-        "run", help="run one experiment file (controllers side by side)",
-        description="Run one experiment TOML (plant, reference, sensor, controllers, optional paper "
-        "numbers, sensitivity sweeps and a nonlinear-gain grid; format in docs/reproduction.md). "
-        "Prints the comparison table; with --out writes the tables (CSV, JSON), traces, figures "
-        "and report.md / report.html.")
-    p.add_argument("file", metavar="FILE.toml", help="experiment file, e.g. experiments/paper/table1-paper.toml")
-    p.add_argument("--out", default=None, metavar="DIR", help="write results into DIR (created or replaced)")
-    p.add_argument("--json", action="store_true", help="print machine-readable JSON instead of the table")
-    p.add_argument("--quick", action="store_true", help="short horizons and a small grid (tests)")
-    p.add_argument("--no-grid", action="store_true", help="skip the (k_n, e_max) grid")
-    p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity sweeps")
-    p.add_argument("--full-traces", action="store_true", help="write every sample to the trace CSVs (large)")
-
-
-def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
-    """Handler of ``aiactl run``; returns the exit code (1 if a run diverged)."""
-    exp = load_experiment(args.file)
-    if getattr(args, "quick", False):
-        exp = exp.with_quick()
-    do_sens = not getattr(args, "no_sensitivity", False) and exp.sensitivity is not None
-    do_grid = not getattr(args, "no_grid", False) and exp.grid is not None
-    bar = progress(1 + 3 * do_sens + do_grid + (1 if args.out else 0), f"run {exp.name}")
-    t0 = time.perf_counter()
-    try:
-        # the output folder is locked for the whole run and swapped in whole at the end
-        with maybe_output_folder(args.out) as dest:
-            res = run_experiment(exp, sensitivity=do_sens, grid=do_grid, tick=lambda s: bar.update(1))
-            if dest is not None:
-                from .report import write_results
-                write_results([res], dest, command=_command(), quick=exp.quick_applied,
-                              full_traces=getattr(args, "full_traces", False), runtime=time.perf_counter() - t0)
-                bar.update(1)
-    finally:
-        bar.close()
-    from .guards import response_warnings
-    from .report.verdicts import setting_verdicts
-    for w in response_warnings(res.responses):
-        sys.stderr.write(f"aiactl run: warning: {w}\n")
-    verdicts = setting_verdicts(res)
-    if args.json:
-        payload = {"experiment": exp.describe(), "rows": [r.as_dict() for r in res.rows],
-                   "variants": [{"group": v.group, "label": v.label, "params": dict(v.params),
-                                 "rows": [r.as_dict() for r in v.rows]} for v in res.variants],
-                   "verdicts": [v.as_dict() for v in verdicts]}
-        emit(json.dumps(payload, indent=2, allow_nan=False, default=str))
-    else:
-        emit(f"{exp.title}  [{exp.source}]")
-        emit(f"plant {exp.plant_name()}, {exp.reference.describe()}, dt = {exp.dt:g} s, t_end = {exp.t_end:g} s, "
-             f"Ess = {exp.ess}, band {100 * exp.settle_band:g} %")
-        emit(format_rows(res.rows, {c.label: c.paper for c in exp.controllers}))
-        for v in verdicts:
-            emit(f"  [{v.verdict}] {v.claim}: {v.reason}")
-        if args.out:
-            emit(f"wrote {args.out}/report.md, report.html, tables/, traces/, figures/")
-    return 0
-
-
-def _command() -> str:
-    import shlex
-    import sys
-    argv = sys.argv[1:] if sys.argv and Path(sys.argv[0]).name in ("aiactl", "__main__.py", "cli.py") else sys.argv[1:]
-    return "aiactl " + shlex.join(argv)

@@ -1,0 +1,78 @@
+"""``aiactl reproduce``: the paper's tables and figures in every setting, with verdicts (:mod:`aiactl.paper`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, Callable
+
+from .._json import dumps
+from .._version import __version__
+from ..errors import ConfigError
+from ..guards import response_warnings
+from ..paper.reproduce import ALL_SETTINGS, PHYSICS_TUNED, reproduce
+from .paths import folder_text
+from .run import command_line
+
+__all__ = ["add_cli", "run_cli"]
+
+
+def add_cli(subparsers: Any) -> None:
+    """Register the ``reproduce`` verb."""
+    p = subparsers.add_parser(
+        "reproduce", help="reproduce the paper's tables and figures, with verdicts",
+        description="Run the paper's experiments (experiments/paper/*.toml) in each setting — paper "
+        "(idealised), hardware (10 ms control, limited valve, 0.01 mm sensor), physics (nonlinear "
+        "pneumatic plant), identified (the physics plant identified the paper's way) — and write report.md, a self-contained "
+        "report.html, CSV/JSON of every table, traces and figures into --out.  Prints Table 1 beside "
+        "the paper's numbers and the verdicts.  Re-running gives identical numbers.")
+    p.add_argument("--out", default="results", metavar="DIR", help="results folder (default: results/); "
+                   "replaced atomically; must be new, empty or an earlier aiactl results folder")
+    p.add_argument("--json", action="store_true", help="print results JSON (tables, verdicts) instead of the tables")
+    p.add_argument("--no-grid", action="store_true", help="skip the (k_n, e_max) grid of the nonlinear gain")
+    p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity sweeps")
+    p.add_argument("--no-table3", action="store_true", help="skip the Table 3 PSO tunings (aiactl.tune.table3)")
+    p.add_argument("--settings", default=",".join(ALL_SETTINGS), metavar="LIST",
+                   help=f"comma-separated settings to run (default: {','.join(ALL_SETTINGS)}); "
+                   f"{PHYSICS_TUNED} evaluates the committed robustly tuned controllers on held-out scenarios")
+    p.add_argument("--experiments", default=None, metavar="DIR",
+                   help="folder of experiment files (default: the installed aiactl/experiments/paper)")
+    p.add_argument("--quick", action="store_true", help="short horizons and small sweeps (tests)")
+    p.add_argument("--full-traces", action="store_true", help="write every sample to the trace CSVs (large)")
+
+
+def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
+    """Handler of ``aiactl reproduce``: 0 ok, 1 failure (ConfigError for bad input)."""
+    settings = [s.strip() for s in str(args.settings).split(",") if s.strip()]
+    if not settings:
+        raise ConfigError("--settings needs at least one of " + ",".join(ALL_SETTINGS))
+    bad = [s for s in settings if s not in ALL_SETTINGS]
+    if bad:
+        raise ConfigError(f"--settings: unknown setting(s) {bad}; choose from {list(ALL_SETTINGS)}")
+    n_exp = len([s for s in settings if s != PHYSICS_TUNED])
+    # per setting: the main runs, 3 sensitivity groups, the grid, its figures; then the report text
+    n_units = n_exp * (2 + (0 if args.no_sensitivity else 3) + (0 if args.no_grid else 1)) + 1 + \
+        (PHYSICS_TUNED in settings)
+    bar = progress(n_units, "reproduce")
+    try:
+        rr = reproduce(settings=settings, experiments=args.experiments, out=args.out, quick=args.quick,
+                       grid=not args.no_grid, sensitivity=not args.no_sensitivity,
+                       full_traces=args.full_traces, table3=not args.no_table3, command=command_line(),
+                       tick=lambda s: bar.update(1, s), stage=bar.stage)
+    finally:
+        bar.close()
+    if args.json:
+        doc = dict(rr.document.results)
+        doc["run"] = rr.document.run
+        emit(dumps(doc, newline=False))
+    else:
+        emit(rr.text)
+        emit("")
+        emit(f"report: {folder_text(args.out)}report.html (and report.md, results.json, tables/, figures/, traces/)")
+        emit(f"finished in {rr.runtime:.1f} s (aiactl {__version__})")
+    for res in rr.results:
+        for w in response_warnings(res.responses):
+            sys.stderr.write(f"aiactl reproduce: warning ({res.experiment.name}): {w}\n")
+    for f in rr.failures:
+        emit(f"failure: {f}")
+    return 1 if rr.failures else 0

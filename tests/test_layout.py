@@ -1,0 +1,88 @@
+"""The package's layout: every module imports on its own, the import graph has no cycle and is the
+one docs/architecture.md lists, and ``import aiactl`` (and the command line's parser) stays light."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import aiactl
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("import_graph", ROOT / "tools" / "import_graph.py")
+assert _spec is not None and _spec.loader is not None
+import_graph = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(import_graph)
+
+# the graph is computed from the sources next to the installed package (the same files in a
+# development tree; an installed wheel holds the same sources)
+PACKAGE = Path(aiactl.__file__).resolve().parent
+
+
+def _run(code: str) -> str:
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def test_every_module_imports_in_isolation():
+    # one interpreter; before each module every aiactl module is dropped from sys.modules, so each
+    # import starts from nothing of ours (third-party modules stay loaded: they are not under test)
+    names = sorted(m for m in import_graph.modules(PACKAGE) if not m.endswith("__main__"))
+    code = f"""
+import importlib, json, sys, warnings
+warnings.simplefilter("ignore", DeprecationWarning)  # the deprecated alias modules warn on import
+failed = {{}}
+for name in {names!r}:
+    for k in [k for k in sys.modules if k == "aiactl" or k.startswith("aiactl.")]:
+        del sys.modules[k]
+    try:
+        importlib.import_module(name)
+    except Exception as exc:  # noqa: BLE001 - reported below
+        failed[name] = f"{{type(exc).__name__}}: {{exc}}"
+print(json.dumps(failed))
+"""
+    failed = json.loads(_run(code).strip().splitlines()[-1])
+    assert failed == {}, failed
+    assert len(names) > 50  # the walk found the package
+
+
+def test_the_import_graph_has_no_cycle():
+    g = import_graph.graph(PACKAGE)
+    assert import_graph.cycles(g) == []
+    # the check itself finds a cycle when there is one
+    assert import_graph.cycles({"a": ["b"], "b": ["c"], "c": ["a"], "d": ["a"]}) == [["a", "b", "c"]]
+
+
+def test_docs_architecture_lists_the_module_dependencies():
+    listed = import_graph.documented(ROOT / "docs" / "architecture.md")
+    assert listed == import_graph.listing(import_graph.graph(PACKAGE)), (
+        "docs/architecture.md is out of date: run `python tools/import_graph.py --write`")
+
+
+def test_library_packages_never_import_the_command_line():
+    g = import_graph.graph(PACKAGE)
+    bad = {m: [d for d in deps if d == "aiactl.cli" or d.startswith("aiactl.cli.")]
+           for m, deps in g.items() if not (m == "aiactl.cli" or m.startswith("aiactl.cli.") or m == "aiactl.__main__")}
+    assert {m: d for m, d in bad.items() if d} == {}
+
+
+HEAVY = ("matplotlib", "scipy.signal", "scipy.linalg", "scipy.optimize", "scipy.stats", "pyarrow")
+
+
+def test_import_aiactl_and_the_parser_load_no_heavy_library():
+    code = f"""
+import json, sys
+import aiactl
+light = [m for m in {HEAVY!r} if m in sys.modules]
+from aiactl.cli import build_parser
+build_parser()
+parser = [m for m in {HEAVY!r} if m in sys.modules]
+print(json.dumps([light, parser]))
+"""
+    light, parser = json.loads(_run(code).strip().splitlines()[-1])
+    assert light == [], f"import aiactl loads {light}"
+    assert parser == [], f"building the aiactl parser (--help, --version, info) loads {parser}"
