@@ -119,3 +119,73 @@ def test_written_files_are_not_private(tmp_path, capsys):
     umask = os.umask(0)
     os.umask(umask)
     assert mode == 0o666 & ~umask
+
+
+# ---- regressions found in review (formerly tests/test_review_fixes.py)
+
+def test_json_output_is_strict(capsys):
+    assert main(["simulate", "--t-end", "1", "--json"]) == 0
+    out = capsys.readouterr().out
+    data = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-standard JSON token {c}"))
+    assert data["controller"]["u_max"] == "inf"
+
+
+def test_reference_file_survives_the_written_config(tmp_path, capsys):
+    ref = tmp_path / "ref.csv"
+    ref.write_text("t,r\n0,0\n0.5,20\n1.0,40\n")
+    out = tmp_path / "o"
+    assert main(["simulate", "--reference-file", str(ref), "--t-end", "2", "--out", str(out), "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)["summary"]["iae"]
+    assert main(["simulate", "--config", str(out / "config.toml"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["summary"]["iae"] == first
+
+
+@pytest.mark.parametrize("line", ['t_end = "x"', 'settle_band = "a"', 'diverge_limit = "a"', "substeps = 2.5",
+                                  'precision = "quad"'])
+def test_bad_simulation_values_exit_2(line, tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text(f"[simulation]\n{line}\n[controller]\ntype = 'pi'\n")
+    assert main(["simulate", "--config", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "[simulation]" in err and "Traceback" not in err
+
+
+def test_experiment_file_given_to_simulate_is_refused(tmp_path, capsys):
+    f = tmp_path / "e.toml"
+    f.write_text("[experiment]\nname = 'x'\n[[controllers]]\ntype = 'pi'\n")
+    assert main(["simulate", "--config", str(f)]) == 2
+    assert "aiactl run" in capsys.readouterr().err
+
+
+def test_huge_grid_and_bad_paths_exit_2(tmp_path, capsys):
+    assert main(["simulate", "--t-end", "1e6", "--dt", "1e-6"]) == 2
+    assert "samples" in capsys.readouterr().err
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["simulate", "--t-end", "0.5", "--out", str(blocker / "sub")]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_non_utf8_reference_csv_names_the_line(tmp_path, capsys):
+    f = tmp_path / "latin.csv"
+    f.write_bytes(b"t,r\n0,0\n1,\xe9\n")
+    assert main(["simulate", "--reference-file", str(f)]) == 2
+    assert f"{f}:3" in capsys.readouterr().err
+
+
+def test_more_bad_input_exits_2(tmp_path, capsys):
+    assert main(["tune", "--seed", "-1", "--iterations", "1", "--particles", "2", "--t-end", "0.2"]) == 2
+    f = tmp_path / "d.csv"
+    f.write_text("t,u,y\n" + "\n".join(f"{k * 0.01:.2f},1,{0.1 * k}" for k in range(40)) + "\n")
+    assert main(["identify", str(f), "--delay", "-1", "--orders", ""]) == 2
+    g = tmp_path / "latin.csv"
+    g.write_bytes(b"t,u,y\n0,0,0\n0.01,1,\xe9\n")
+    assert main(["identify", str(g), "--orders", ""]) == 2
+    assert f"{g}:3" in capsys.readouterr().err
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[controller]\ntype = 'pi'\n")
+    assert main(["export", "--config", str(cfg), "--dt", "0.01", "--out", str(tmp_path)]) == 2
+    assert main(["export", "--config", str(cfg), "--dt", "0.01", "--name", "int",
+                 "--out", str(tmp_path / "p.h")]) == 2
+    err = capsys.readouterr().err
+    assert "folder" in err and "C identifier" in err and "Traceback" not in err

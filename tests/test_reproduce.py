@@ -248,3 +248,16 @@ def test_installed_table3_hook_integrates(tmp_path):
     assert {r["label"] for r in rows} == {"PSO PI", "PSO PID", "PSO AIA"}
     assert all(isinstance(r["os"], float) for r in rows)
     assert (out / "tables" / "hardware" / "table3.csv").is_file()
+
+
+# ---- regressions found in review (formerly tests/test_review_fixes.py)
+
+def test_a_tie_is_not_the_lowest():
+    from aiactl.paper.verdicts import Roles, _c4, _c5
+    ro = Roles(pi="PI", pid=None, fixed=((1.0, "AIA"),), nonlinear="NonL")
+    row = {"ess": 0.1, "iae": 2.0, "itae": 3.0, "ts": 1.0, "os": 0.5, "_state": "ok"}
+    v = {"PI": {**row, "ess": 0.2, "iae": 3.0, "itae": 4.0}, "AIA": dict(row), "NonL": dict(row)}
+    holds, total, _ = _c5(v, ro)[:3]
+    assert total == 6 and holds == 3   # strictly below PI, tied with AIA
+    holds4, total4, _ = _c4(v, ro)[:3]
+    assert holds4 == total4 == 3       # "at least as good" accepts the tie

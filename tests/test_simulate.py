@@ -10,6 +10,7 @@ import scipy.signal
 
 from aiactl import (AIA, PI, PID, Controller, MultiStep, NonlinearAIA, Ramp, Sensor, Sine, Step,
                     StateSpace, TransferFunction, ipa_paper, simulate, simulate_batch)
+from aiactl.cli import main
 from aiactl.errors import ConfigError
 
 G = ipa_paper()
@@ -158,3 +159,63 @@ def test_batch_with_many_plants_and_references():
     for i, pl in enumerate(plants):
         single = simulate(pl, PI(kp=2, ki=1), Step(float(i + 1)), 2.0, 1e-3)
         assert single.summary["iae"] == res.summary["iae"][i]
+
+
+# ---- regressions found in review (formerly tests/test_review_fixes.py)
+
+def test_one_sided_output_limit_gives_metrics():
+    r = simulate(G, PI(u_min=0.0), 100.0, 2.0, 1e-3)
+    m = r.metrics()
+    assert m.time_saturated > 0 and math.isfinite(m.overshoot)
+    assert main(["simulate", "--u-min", "0", "--t-end", "1"]) == 0
+
+
+def test_metrics_are_measured_from_the_step_instant():
+    at0 = simulate(G, PI(), Step(100.0), 6.0, 1e-3).metrics()
+    late = simulate(G, PI(), Step(100.0, 0.0, 1.0), 7.0, 1e-3).metrics()
+    assert late.settling_time == pytest.approx(at0.settling_time, abs=1e-9)
+    assert late.peak_time == pytest.approx(at0.peak_time, abs=1e-9)
+    assert late.itae == pytest.approx(at0.itae, rel=1e-9)
+
+
+def test_metrics_default_to_the_simulation_band():
+    r = simulate(G, PI(), 100.0, 10.0, 1e-3, settle_band=0.05)
+    assert r.metrics().settling_time == pytest.approx(r.summary["settling_time"], abs=1e-3)
+
+
+def test_summary_step_figures_are_nan_for_a_non_step_reference():
+    res = simulate_batch(G, PI(), Sine(5.0, 0.5, offset=50.0), 4.0, 1e-3)
+    assert math.isnan(res.summary["overshoot"][0]) and math.isnan(res.summary["rise_time"][0])
+    assert math.isfinite(res.summary["iae"][0])
+
+
+def test_python_control_systems_and_static_gains_are_plants():
+    control = pytest.importorskip("control")
+    sys_tf = control.tf(list(G.num), list(G.den))
+    a = simulate(sys_tf, PI(), 100.0, 1.0, 1e-3)
+    b = simulate(G, PI(), 100.0, 1.0, 1e-3)
+    np.testing.assert_allclose(a.y, b.y, rtol=1e-12, atol=1e-12)
+    c = simulate(control.tf2ss(sys_tf), PI(), 100.0, 1.0, 1e-3)
+    np.testing.assert_allclose(c.y, b.y, rtol=1e-9, atol=1e-9)
+    k = TransferFunction([2.0], [1.0])
+    assert k.as_state_space().dc_gain() == 2.0
+    r = simulate(k, PI(kp=0.1, ki=5.0), Step(initial=1.0, final=2.0), 2.0, 1e-3)
+    assert r.y[0] == pytest.approx(1.0)
+    assert r.y[-1] == pytest.approx(2.0, abs=1e-3)
+
+
+def test_numpy_numbers_and_iterables_are_accepted():
+    r = simulate(G, PI(), np.float64(50.0), 1.0, 1e-3, substeps=np.int64(2))
+    assert r.reference.r_final == 50.0
+    res = simulate_batch(G, (PI(kp=k) for k in (1.0, 2.0)), 10.0, 0.5, 1e-3)
+    assert len(res) == 2
+
+
+def test_saved_plot_leaves_pyplot_alone(tmp_path):
+    import matplotlib
+    import matplotlib.pyplot as plt
+    backend = matplotlib.get_backend()
+    before = plt.get_fignums()
+    simulate(G, PI(), 100.0, 1.0, 1e-3).plot(tmp_path / "r.png")
+    assert plt.get_fignums() == before and matplotlib.get_backend() == backend
+    assert (tmp_path / "r.png").stat().st_size > 0

@@ -52,6 +52,8 @@ CLI_PLUMBING = frozenset({"add_cli", "run_cli"})
 SECTIONS: dict[str, str] = {
     "aiactl.controllers": "Controllers",
     "aiactl.plants": "Plants",
+    "aiactl.plant_io": "Plant files",
+    "aiactl.sensor": "The sensor model",
     "aiactl.references": "References",
     "aiactl.simulate": "Simulation",
     "aiactl.errors": "Errors",

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..errors import ConfigError
+from .paths import folder_text
 from ..ident._ctfit import fit_tf
 from ..ident._data import DataError, IOData, load_csv
 from ..ident._models import DiscreteModel, TFModel, fit_arx, fit_val_reason
@@ -215,8 +216,8 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
             files["identify.json"] = {**files["identify.json"], "versions": versions()}
             files["run.json"] = run_info()
             written = _write_out(dest, files)
-            lines.append(f"wrote {args.out}/: {', '.join(written)}"
-                         + (f" (use: --plant {args.out}/model.toml)" if "model.toml" in written else ""))
+            lines.append(f"wrote {folder_text(args.out)}: {', '.join(written)}"
+                         + (f" (use: --plant {folder_text(args.out)}model.toml)" if "model.toml" in written else ""))
     _pass_on(caught)
     if args.json:
         emit(json.dumps(payload, indent=2))

@@ -61,7 +61,9 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         # the output folder is locked for the whole run and swapped in whole at the end
         with maybe_output_folder(args.out) as dest:
             res = run_experiment(exp, sensitivity=do_sens, grid=do_grid, tick=lambda s: bar.update(1, s))
-            verdicts = setting_verdicts(res)
+            # the paper's claims are judged only in the paper's settings; a user's own experiment
+            # (setting "custom") gets a neutral comparison
+            verdicts = setting_verdicts(res) if exp.is_paper_setting else []
             if dest is not None:
                 bar.stage("writing the report")
                 write_results([res], dest, command=command_line(), quick=exp.quick_applied,
@@ -80,7 +82,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         emit(dumps(payload, "text", newline=False))
     else:
         emit(f"{exp.title}  [{exp.source}]")
-        emit(f"plant {exp.plant_name()}, {exp.reference.describe()}, dt = {exp.dt:g} s, t_end = {exp.t_end:g} s, "
+        emit(f"plant: {exp.plant_name()}; reference: {exp.reference.describe()}; dt = {exp.dt:g} s, t_end = {exp.t_end:g} s, "
              f"Ess = {exp.ess}, band {100 * exp.settle_band:g} %")
         emit(format_rows(res.rows, {c.label: c.paper for c in exp.controllers} if exp.is_paper_setting else None))
         for v in verdicts:

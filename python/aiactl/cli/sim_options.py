@@ -4,6 +4,7 @@ reference, sensor, simulation and controller flags, and their reading into objec
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import tomllib
 from dataclasses import replace
@@ -57,25 +58,39 @@ _CTRL_FLAGS = {"kp": float, "ki": float, "kd": float, "eta": float, "k_n": float
                "derivative": str, "antiwindup": str}
 
 
+def _field_defaults(name: str) -> str:
+    """The default of a controller field per type, as --help states it (from the dataclasses)."""
+    per = {}
+    for t, cls in CONTROLLER_TYPES.items():
+        for f in dataclasses.fields(cls):
+            if f.name == name and f.default is not dataclasses.MISSING:
+                per[t] = f.default
+    if not per:
+        return "the type's"
+    if len(set(map(repr, per.values()))) == 1:
+        return f"{next(iter(per.values()))!s}" + ("" if len(per) == len(CONTROLLER_TYPES) else f" ({', '.join(per)})")
+    return ", ".join(f"{t} {v!s}" for t, v in per.items())
+
+
 def add_sim_options(p: argparse.ArgumentParser, *, controller: bool = True) -> None:
     g = p.add_argument_group("plant and reference")
     g.add_argument("--plant", default=None, help="preset (ipa-paper, pneumatic, pneumatic:light|heavy) "
                    "or a plant TOML file; default ipa-paper")
     g.add_argument("--step", type=float, default=None, help="step reference final value (default 100)")
     g.add_argument("--initial", type=float, default=None, help="step initial value (default 0)")
-    g.add_argument("--reference-file", default=None, help="CSV with columns t,r for the reference")
+    g.add_argument("--reference-file", default=None, help="CSV with columns t,r for the reference (default: a step, see --step)")
     s = p.add_argument_group("simulation")
     s.add_argument("--t-end", type=float, default=None, help="horizon, s (default 10)")
     s.add_argument("--dt", type=float, default=None, help="control period, s (default 0.001)")
     s.add_argument("--substeps", type=int, default=None, help="plant sub-steps per control sample (default 1)")
     s.add_argument("--settle-band", type=float, default=None, help="settling band, fraction of the step (default 0.02)")
-    s.add_argument("--quantum", type=float, default=None, help="sensor quantisation, e.g. 0.01 (mm)")
+    s.add_argument("--quantum", type=float, default=None, help="sensor quantisation, e.g. 0.01 (mm) (default 0: none; the pneumatic plants: 0.01)")
     s.add_argument("--noise-std", "--noise", dest="noise", type=float, default=None, action=_NoiseStd,
                    help="sensor noise standard deviation, as [sensor] noise_std (default 0; --noise is its "
                    "deprecated name)")
-    s.add_argument("--seed", type=int, default=None, help="sensor noise seed")
-    s.add_argument("--delay", type=int, default=None, help="sensor delay, samples")
-    s.add_argument("--precision", choices=("double", "float"), default=None, help="C core build to run")
+    s.add_argument("--seed", type=int, default=None, help="sensor noise seed (default 0)")
+    s.add_argument("--delay", type=int, default=None, help="sensor delay, samples (default 0)")
+    s.add_argument("--precision", choices=("double", "float"), default=None, help="C core build to run (default double)")
     if controller:
         c = p.add_argument_group("controller (flags override --config)")
         c.add_argument("--config", default=None, help="TOML with [controller] and optionally [plant], "
@@ -84,7 +99,7 @@ def add_sim_options(p: argparse.ArgumentParser, *, controller: bool = True) -> N
                        help="controller type (default pi)")
         for name, typ in _CTRL_FLAGS.items():
             c.add_argument(f"--{name.replace('_', '-')}", dest=f"c_{name}", type=typ, default=None, metavar=name.upper(),
-                           help=f"controller field {name}")
+                           help=f"controller field {name} (default {_field_defaults(name)})")
         c.add_argument("--set", action="append", metavar="FIELD=VALUE",
                        help="any controller field, e.g. --set leakage=0.1 (repeatable)")
 

@@ -26,21 +26,52 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _dash_reasons(r: Row) -> list[str]:
+    """Why each "—" of our columns is there (empty when there is none)."""
+    if r.diverged:
+        return [f"diverged at {r.diverged_at:.4g} s: the run stopped, its metrics are undefined"]
+    out = []
+    if not math.isfinite(r.ts):
+        out.append(f"Ts —: still outside the {100 * r.band:g} % band in the final window, not settled")
+    for name, v in (("Ess", r.ess), ("OS", r.os), ("IAE", r.iae), ("ITAE", r.itae), ("Kp end", r.kp),
+                    ("max|u|", r.max_abs_u)):
+        if not math.isfinite(v):
+            out.append(f"{name} —: not finite (a non-finite output or gain)")
+    if r.gain_overflow:
+        out.append(f"gain overflow ({r.gain_overflow} samples)")
+    return out
+
+
 def format_rows(rows: Sequence[Row], paper: Mapping[str, PaperRow | None] | None = None) -> str:
-    """Aligned text table of rows, with the paper's Ess, Ts, OS beside ours when given."""
+    """Aligned text table of rows; with `paper`, the paper's Ess, Ts, OS beside ours.
+
+    Every "—" is explained: in the note of its row (our numbers), or under the
+    table (a number the paper does not give).  Without `paper` (an experiment
+    outside the paper's settings) there are no paper columns.
+    """
+    show_paper = paper is not None
     paper = paper or {}
-    head = ["controller", "Ess", "(paper)", "Ts s", "(paper)", "OS %", "(paper)", "IAE", "ITAE", "Kp end",
-            "max|u|", "note"]
+    head = ["controller", "Ess"] + (["(paper)"] if show_paper else []) + ["Ts s"] + \
+        (["(paper)"] if show_paper else []) + ["OS %"] + (["(paper)"] if show_paper else []) + \
+        ["IAE", "ITAE", "Kp end", "max|u|", "note"]
     body = []
+    no_paper = []
     for r in rows:
         p = paper.get(r.label)
-        note = f"diverged at {r.diverged_at:.4g} s" if r.diverged else ("gain overflow" if r.gain_overflow else "")
-        body.append([r.label, _fmt(r.ess), _fmt(p.ess if p else None), _fmt(r.ts), _fmt(p.ts if p else None),
-                     _fmt(r.os), _fmt(p.os if p else None), _fmt(r.iae), _fmt(r.itae), _fmt(r.kp),
-                     _fmt(r.max_abs_u), note])
+        cells = [r.label]
+        for key in ("ess", "ts", "os"):
+            cells.append(_fmt(getattr(r, key)))
+            if show_paper:
+                cells.append(_fmt(getattr(p, key) if p else None))
+        if show_paper and (p is None or any(getattr(p, k) is None for k in ("ess", "ts", "os"))):
+            no_paper.append(r.label)
+        cells += [_fmt(r.iae), _fmt(r.itae), _fmt(r.kp), _fmt(r.max_abs_u), "; ".join(_dash_reasons(r))]
+        body.append(cells)
     w = [max(len(x[j]) for x in [head] + body) for j in range(len(head))]
     lines = ["  ".join(h.ljust(w[0]) if j == 0 else h.rjust(w[j]) for j, h in enumerate(head)).rstrip()]
     lines.append("  ".join("-" * x for x in w))
     for b in body:
         lines.append("  ".join(c.ljust(w[0]) if j == 0 else c.rjust(w[j]) for j, c in enumerate(b)).rstrip())
+    if no_paper:
+        lines.append(f"(paper) —: the paper gives no number for {', '.join(no_paper)}")
     return "\n".join(lines)

@@ -357,9 +357,12 @@ class Experiment:
         raise ConfigError(f"no controller labelled {label!r}; labels: {self.labels}", self.source)
 
     def plant_name(self) -> str:
-        """Plant name for reports."""
+        """Plant name for reports (an unnamed linear plant: its kind and transfer function)."""
         if self.plant is not None:
-            return str(getattr(self.plant, "name", type(self.plant).__name__))
+            name = str(getattr(self.plant, "name", type(self.plant).__name__))
+            if name == "plant":  # the default name of a tf/ss table without one
+                return f"{self.plant_table.get('kind', 'tf')} {self.plant}"
+            return name
         return str(self.plant_table.get("preset", self.plant_table.get("name", self.plant_table.get("kind", "?"))))
 
     def with_quick(self) -> "Experiment":

@@ -158,14 +158,21 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
         rows.append({"label": r.label, "ess_paper": p.ess if p else None, "ess": r.ess,
                      "ts_paper": p.ts if p else None, "ts": r.ts, "os_paper": p.os if p else None, "os": r.os,
                      "match": " ".join(marks) if marks else "", "note": _note(r)})
-    out["table1"] = Table(
-        "table1", f"Table 1 ({exp.setting}): paper vs ours — Ess (mm), Ts (s, {100 * exp.settle_band:g} % band), OS (%)",
-        (Column("label", "Controller"), Column("ess_paper", "Ess paper"), Column("ess", "Ess ours"),
-         Column("ts_paper", "Ts paper"), Column("ts", "Ts ours"), Column("os_paper", "OS paper"),
-         Column("os", "OS ours"), Column("match", "match"), Column("note", "note")),
-        tuple(rows),
-        (f"Ess = {'|e(t_end)|' if exp.ess == 'final' else f'mean |e| over the last {exp.ess_window:g} s'}, "
-         f"t_end = {exp.t_end:g} s, dt = {exp.dt:g} s.",))
+    ess_note = (f"Ess = {'|e(t_end)|' if exp.ess == 'final' else f'mean |e| over the last {exp.ess_window:g} s'}, "
+                f"t_end = {exp.t_end:g} s, dt = {exp.dt:g} s.",)
+    if exp.is_paper_setting:
+        out["table1"] = Table(
+            "table1", f"Table 1 ({exp.setting}): paper vs ours — Ess (mm), Ts (s, {100 * exp.settle_band:g} % band), OS (%)",
+            (Column("label", "Controller"), Column("ess_paper", "Ess paper"), Column("ess", "Ess ours"),
+             Column("ts_paper", "Ts paper"), Column("ts", "Ts ours"), Column("os_paper", "OS paper"),
+             Column("os", "OS ours"), Column("match", "match"), Column("note", "note")),
+            tuple(rows), ess_note)
+    else:  # a user's own experiment: a neutral comparison, no paper columns
+        out["table1"] = Table(
+            "table1", f"Comparison ({exp.setting}): Ess, Ts (s, {100 * exp.settle_band:g} % band), OS (%)",
+            (Column("label", "Controller"), Column("ess", "Ess"), Column("ts", "Ts"), Column("os", "OS"),
+             Column("note", "note")),
+            tuple({k: r[k] for k in ("label", "ess", "ts", "os", "note")} for r in rows), ess_note)
     out["table1_indices"] = Table(
         "table1_indices", f"Table 1b ({exp.setting}): error indices, final gains and control effort",
         (Column("label", "Controller"), Column("iae", "IAE (mm·s)"), Column("ise", "ISE (mm²·s)"),
@@ -314,9 +321,10 @@ def _setting_blocks(res: Any, tables: Mapping[str, Table], figs: Mapping[str, st
     for key in ("table1", "table1_indices", "table2", "table3"):
         if key in tables:
             blocks.append(TableBlock(tables[key]))
-    if "table3" not in tables:
-        blocks.append(Para(f"**Table 3 (PSO).** {table3_note or 'Not available in this build.'}"))
-    blocks.append(TableBlock(tables["verdicts"]))
+    if "table3" not in tables and exp.is_paper_setting:
+        blocks.append(Para(f"**Table 3 (PSO).** {table3_note or 'Not run.'}"))
+    if exp.is_paper_setting or tables["verdicts"].rows:
+        blocks.append(TableBlock(tables["verdicts"]))
     for name in ("fig6_output", "fig7_error", "fig8_indices", "gains", "control"):
         if name in figs:
             blocks.append(FigureBlock(figs[name], figs[name][:-4] + ".svg", fig_png[name], FIGURE_CAPTIONS[name]))
