@@ -33,7 +33,7 @@ import numpy as np
 
 from aiactl import ipa_paper
 from aiactl.tune import Objective, PSOOptions, SearchSpace, tune
-from aiactl.tune.paper import TABLE3_BOUNDS, setting_setup, table3
+from aiactl.paper.table3 import TABLE3_BOUNDS, setting_setup, table3
 
 T_END, DT = 10.0, 1e-3
 

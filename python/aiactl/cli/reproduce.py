@@ -31,7 +31,7 @@ def add_cli(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print results JSON (tables, verdicts) instead of the tables")
     p.add_argument("--no-grid", action="store_true", help="skip the (k_n, e_max) grid of the nonlinear gain")
     p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity sweeps")
-    p.add_argument("--no-table3", action="store_true", help="skip the Table 3 PSO tunings (aiactl.tune.table3)")
+    p.add_argument("--no-table3", action="store_true", help="skip the Table 3 PSO tunings (aiactl.paper.table3)")
     p.add_argument("--settings", default=",".join(ALL_SETTINGS), metavar="LIST",
                    help=f"comma-separated settings to run (default: {','.join(ALL_SETTINGS)}); "
                    f"{PHYSICS_TUNED} evaluates the committed robustly tuned controllers on held-out scenarios")
