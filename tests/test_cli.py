@@ -189,3 +189,28 @@ def test_more_bad_input_exits_2(tmp_path, capsys):
                  "--out", str(tmp_path / "p.h")]) == 2
     err = capsys.readouterr().err
     assert "folder" in err and "C identifier" in err and "Traceback" not in err
+
+
+def test_noise_std_flag_and_its_deprecated_name(capsys):
+    assert main(["simulate", "--t-end", "0.5", "--noise-std", "0.01", "--seed", "3", "--json"]) == 0
+    new = json.loads(capsys.readouterr().out)["summary"]["iae"]
+    assert main(["simulate", "--t-end", "0.5", "--noise", "0.01", "--seed", "3", "--json"]) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)["summary"]["iae"] == new and "--noise-std" in out.err
+
+
+def test_help_states_every_default():
+    import argparse
+
+    from aiactl.cli import build_parser
+    parser, _ = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    missing = []
+    for verb, p in sub.choices.items():
+        fmt = p._get_formatter()
+        for action in p._actions:
+            if action.nargs == 0 or not action.option_strings:  # switches (off unless given), positionals
+                continue
+            if "default" not in fmt._expand_help(action):
+                missing.append(f"aiactl {verb} {action.option_strings[0]}")
+    assert missing == []

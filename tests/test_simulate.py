@@ -219,3 +219,32 @@ def test_saved_plot_leaves_pyplot_alone(tmp_path):
     simulate(G, PI(), 100.0, 1.0, 1e-3).plot(tmp_path / "r.png")
     assert plt.get_fignums() == before and matplotlib.get_backend() == backend
     assert (tmp_path / "r.png").stat().st_size > 0
+
+
+# ---- one vocabulary (issue 12): the new names, and the old ones for one release
+
+def test_short_reprs_show_shapes_not_arrays():
+    resp = simulate(G, PI(), 100.0, 1.0, 1e-3, label="pi")
+    text = repr(resp)
+    assert text.startswith("Response(") and "n=1001" in text and "'pi'" in text and "array" not in text
+    res = simulate_batch(G, [PI(), PI(kp=10.0)], 100.0, 0.5, 1e-3, traces=True)
+    text = repr(res)
+    assert "n_runs=2" in text and "n_steps=501" in text and "array" not in text and len(text) < 300
+
+
+def test_flags_is_the_name_and_faults_its_deprecated_alias():
+    resp = simulate(G, PI(u_max=1.0), 100.0, 0.5, 1e-3)
+    assert resp.flag_count("sat_high") > 0
+    with pytest.warns(DeprecationWarning, match="flags"):
+        old = resp.faults
+    assert old is resp.flags
+
+
+def test_multistep_takes_values_and_warns_for_values_():
+    ms = MultiStep(times=(0.0, 1.0), values=(20.0, 40.0))
+    assert ms.levels == (20.0, 40.0) and ms.r_final == 40.0
+    with pytest.warns(DeprecationWarning, match="values="):
+        old = MultiStep(times=(0.0, 1.0), values_=(20.0, 40.0))
+    assert old == ms
+    with pytest.raises(TypeError):
+        MultiStep(times=(0.0,), values=(1.0,), values_=(1.0,))
