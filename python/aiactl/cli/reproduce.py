@@ -10,7 +10,8 @@ from .._json import dumps
 from .._version import __version__
 from ..errors import ConfigError
 from ..guards import response_warnings
-from ..paper.reproduce import ALL_SETTINGS, PHYSICS_TUNED, reproduce
+from ..experiment import experiments_dir, stage_count
+from ..paper.reproduce import ALL_SETTINGS, PHYSICS_TUNED, reproduce, select_experiments
 from .paths import folder_text
 from .run import command_line
 
@@ -49,10 +50,13 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     bad = [s for s in settings if s not in ALL_SETTINGS]
     if bad:
         raise ConfigError(f"--settings: unknown setting(s) {bad}; choose from {list(ALL_SETTINGS)}")
-    n_exp = len([s for s in settings if s != PHYSICS_TUNED])
-    # per setting: the main runs, 3 sensitivity groups, the grid, its figures; then the report text
-    n_units = n_exp * (2 + (0 if args.no_sensitivity else 3) + (0 if args.no_grid else 1)) + 1 + \
-        (PHYSICS_TUNED in settings)
+    # the bar's total: per experiment its stages and its figures, then physics-tuned and the report
+    exp_settings = [s for s in settings if s != PHYSICS_TUNED]
+    exps = select_experiments(experiments_dir(args.experiments), exp_settings) if exp_settings else []
+    if args.quick:
+        exps = [e.with_quick() for e in exps]
+    n_units = sum(stage_count(e, sensitivity=not args.no_sensitivity, grid=not args.no_grid) + 1 for e in exps) \
+        + 1 + (PHYSICS_TUNED in settings)
     bar = progress(n_units, "reproduce")
     try:
         rr = reproduce(settings=settings, experiments=args.experiments, out=args.out, quick=args.quick,

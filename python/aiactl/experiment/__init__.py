@@ -10,7 +10,7 @@ from __future__ import annotations
 from .formatting import format_rows
 from .results import (GridResult, Row, SettingResult, Variant, row_from_response, row_from_summary,
                       rows_from_responses)
-from .runner import run_experiment, run_grid
+from .runner import run_experiment, run_grid, stage_count
 from .schema import (ESS_DEFINITIONS, SETTINGS, USER_SETTING, ControllerEntry, Experiment, GridSpec, PaperRow,
                      QuickSpec, SensitivitySpec, experiments_dir, list_experiments, load_experiment,
                      parse_experiment)
@@ -18,6 +18,6 @@ from .schema import (ESS_DEFINITIONS, SETTINGS, USER_SETTING, ControllerEntry, E
 __all__ = [
     "SETTINGS", "USER_SETTING", "ESS_DEFINITIONS", "PaperRow", "ControllerEntry", "SensitivitySpec", "GridSpec",
     "QuickSpec", "Experiment", "Row", "Variant", "GridResult", "SettingResult", "load_experiment",
-    "parse_experiment", "experiments_dir", "list_experiments", "run_experiment", "run_grid",
+    "parse_experiment", "experiments_dir", "list_experiments", "run_experiment", "run_grid", "stage_count",
     "rows_from_responses", "row_from_response", "row_from_summary", "format_rows",
 ]

@@ -13,7 +13,32 @@ from ..simulate import Response, simulate_batch
 from .results import GridResult, SettingResult, Variant, row_from_summary, rows_from_responses
 from .schema import Experiment, SensitivitySpec
 
-__all__ = ["run_experiment", "run_grid"]
+__all__ = ["run_experiment", "run_grid", "stage_count"]
+
+
+def stage_count(exp: Experiment, *, sensitivity: bool = True, grid: bool = True) -> int:
+    """How many times :func:`run_experiment` calls its ``tick`` for `exp` (progress totals).
+
+    Parameters
+    ----------
+    exp : Experiment
+        The experiment.
+    sensitivity, grid : bool
+        As given to :func:`run_experiment`.
+
+    Returns
+    -------
+    int
+        1 (the main runs) + 3 (the sensitivity groups) + 1 (the grid), for the parts it has.
+
+    Examples
+    --------
+    >>> from aiactl.experiment import experiments_dir, load_experiment
+    >>> stage_count(load_experiment(experiments_dir() / "table1-paper.toml"))
+    5
+    """
+    return 1 + (3 if sensitivity and exp.sensitivity is not None else 0) + \
+        (1 if grid and exp.grid is not None else 0)
 
 
 def _batch(exp: Experiment, configs: Sequence[Any], labels: Sequence[str], *, t_end: float | None = None,

@@ -74,6 +74,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from .._json import jsonable
 from .._toml import loads, read_text
 from ..controllers import CONTROLLER_TYPES, AIA, NonlinearAIA, controller_from_toml
 from ..errors import ConfigError
@@ -396,21 +397,11 @@ class Experiment:
             "diverge_limit": None if math.isinf(self.diverge_limit) else self.diverge_limit,
             "precision": self.precision,
             "sensor": {"quantum": s.quantum, "noise_std": s.noise_std, "seed": s.seed, "delay": s.delay},
-            "controllers": [{"label": c.label, **_jsonable(c.config.to_toml_table()),
+            "controllers": [{"label": c.label, **jsonable(c.config.to_toml_table(), "text"),
                              "paper": c.paper.as_dict() if c.paper else None} for c in self.controllers],
             "assumptions": list(self.assumptions), "implicit": list(self.implicit),
             "quick": self.quick_applied,
         }
-
-
-def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, float) and math.isinf(v):
-            out[k] = "inf" if v > 0 else "-inf"
-        else:
-            out[k] = v
-    return out
 
 
 # --------------------------------------------------------------------------- loading

@@ -10,13 +10,14 @@ import base64
 import csv
 import html
 import io
-import json
 import math
 import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
+
+from .._json import dumps, jsonable
 
 __all__ = ["fmt", "Column", "Table", "Heading", "Para", "Bullets", "Code", "TableBlock", "FigureBlock",
            "Block", "to_markdown", "to_html", "jsonable"]
@@ -38,24 +39,6 @@ def fmt(v: Any) -> str:
             return "∞" if x > 0 else "−∞"
         return f"{x:.4g}"
     return str(v)
-
-
-def jsonable(v: Any) -> Any:
-    """Value for strict JSON: NaN/inf -> None, NumPy scalars and arrays -> Python."""
-    if isinstance(v, Mapping):
-        return {str(k): jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return jsonable(v.tolist())
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        x = float(v)
-        return x if math.isfinite(x) else None
-    return v
 
 
 @dataclass(frozen=True)
@@ -264,5 +247,5 @@ def to_html(blocks: Sequence[Block], title: str) -> str:
 
 
 def dumps_json(obj: Any) -> str:
-    """Strict, stable JSON text."""
-    return json.dumps(jsonable(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    """Strict, stable JSON text of a report file (:func:`aiactl._json.dumps`, NaN/inf as null)."""
+    return dumps(obj)

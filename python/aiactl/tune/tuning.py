@@ -515,7 +515,7 @@ class TuneResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (NaN/inf as None)."""
-        from ..report.doc import jsonable
+        from .._json import jsonable
 
         t = self.tune_table()
         return jsonable({
