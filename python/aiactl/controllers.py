@@ -19,6 +19,7 @@ from typing import Any, ClassVar, Mapping
 from ._core import Core, check, load
 from ._docfields import document
 from .errors import ConfigError
+from ._toml import dumps
 
 __all__ = [
     "PI",
@@ -224,7 +225,6 @@ class _Base:
 
     def to_toml(self) -> str:
         """TOML text with a ``[controller]`` table."""
-        from ._toml import dumps
         return dumps({"controller": self.to_toml_table()})
 
     def _fill(self, c: Any, dt: float) -> None:

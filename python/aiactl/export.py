@@ -37,6 +37,8 @@ from ._atomic import atomic_write_text
 from ._core import Core, load
 from .errors import ConfigError
 from .guards import bounds_comment, unbounded_reasons
+from ._toml import dumps, loads, read_text
+from .controllers import controller_from_toml
 
 __all__ = [
     "export_header",
@@ -287,8 +289,6 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
 
 def _load_config(config: Any, dt: float | None) -> tuple[Any, float, str, str]:
     """(controller, dt, source text, source label) from a config object, a table or a TOML file."""
-    from ._toml import dumps, loads, read_text
-    from .controllers import controller_from_toml
 
     if isinstance(config, (str, Path)):
         p = Path(config)

@@ -40,6 +40,9 @@ import numpy as np
 from ._core import Core, load
 from .controllers import AIA, PI, PID, NonlinearAIA
 from .export import c_real_literal, config_initializer
+from .plants import ipa_paper
+from .simulate import Sensor, simulate
+from ._toml import atomic_write_text
 
 __all__ = [
     "GoldenCase",
@@ -141,8 +144,6 @@ class GoldenVector:
 def closed_loop_inputs(controller: Any, ref: float, t_end: float, dt: float, *,
                        quantum: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     """(r, y) of the paper's closed loop: IPA plant, step to `ref`, encoder quantum (double sim)."""
-    from .plants import ipa_paper
-    from .simulate import Sensor, simulate
 
     resp = simulate(ipa_paper(), controller, float(ref), t_end=t_end, dt=dt,
                     sensor=Sensor(quantum=quantum), precision="double")
@@ -372,7 +373,6 @@ def render_header(vectors: Sequence[GoldenVector], core_float: Core | None = Non
 
 def write_header(vectors: Sequence[GoldenVector], path: str | Path, core_float: Core | None = None) -> Path:
     """Write :func:`render_header` atomically."""
-    from ._toml import atomic_write_text
     return atomic_write_text(path, render_header(vectors, core_float))
 
 
@@ -405,7 +405,6 @@ def main(argv: Sequence[str] | None = None, *, core_float: Core | None = None,
     vecs = generate(core_float=core_float, core_double=core_double)
     write_header(vecs, a.out, core_float)
     if a.json:
-        from ._toml import atomic_write_text
         doc = cases_json(vecs)
         text = json.dumps(_clean(doc), indent=1)
         atomic_write_text(a.json, text + "\n")

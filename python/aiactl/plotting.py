@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from ._toml import atomic_write_bytes
 
 __all__ = ["plot_response", "save_figure"]
 
@@ -34,7 +35,6 @@ def new_figure(nrows: int, ncols: int = 1, *, figsize: tuple[float, float], inte
 def save_figure(fig: Any, path: str | Path) -> Path:
     """Save a figure atomically (temp file, then rename); format from the suffix."""
     import io
-    from ._toml import atomic_write_bytes
     p = Path(path)
     buf = io.BytesIO()
     fig.savefig(buf, format=p.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")

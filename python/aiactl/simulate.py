@@ -28,9 +28,11 @@ from ._core import Core, check, load
 from .controllers import ControllerConfig
 from .errors import ConfigError
 from .metrics import step_metrics
-from .plants import StateSpace, TransferFunction
+from .plants import StateSpace, TransferFunction, as_plant
 from .references import Reference, as_reference
 from .sensor import Sensor
+from ._toml import atomic_write_text
+from .plotting import plot_response
 
 __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
            "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate", "open_loop"]
@@ -379,7 +381,6 @@ class Response:
         -------
         Path
         """
-        from ._toml import atomic_write_text
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         cols = ["t", "r", "y", "ym", "u", "e", "kp", "ki", "kd", "eta", "i_term"]
@@ -403,7 +404,6 @@ class Response:
         -------
         matplotlib.figure.Figure
         """
-        from .plotting import plot_response
         return plot_response(self, path, title=title)
 
 
@@ -703,7 +703,6 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     shared_guess = not isinstance(references, (list, tuple)) or len(set(map(id, references))) <= 1
     _check_memory(core, n_runs, n_steps, bool(traces), shared_guess)
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
-    from .plants import as_plant
     plants_list = [as_plant(p) for p in _broadcast(plants, n_runs, "plants")]
     refs = [as_reference(r) for r in _broadcast(references, n_runs, "references")]
     sensors = [s or Sensor() for s in _broadcast(sensor, n_runs, "sensor")]

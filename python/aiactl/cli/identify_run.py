@@ -19,6 +19,10 @@ from ..ident._oefit import fit_oe
 from ..ident._plot import plot_fit, plot_residuals, plot_response
 from ..ident.opendata import plant_data
 from ..ident._validate import DEFAULT_ORDERS, OrderSelection, compare_orders, residual_analysis
+from .._atomic import maybe_output_folder
+from ..plant_io import load_plant
+from .._toml import atomic_write_text
+from .._provenance import run_info, versions
 
 __all__ = ["run_cli"]
 
@@ -158,7 +162,6 @@ def _tf_lines(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None
 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Any) -> int:
     """Handler of ``aiactl identify``: --out is written as a whole (locked for the run, staged, swapped in)."""
-    from .._atomic import maybe_output_folder
     with maybe_output_folder(args.out) as dest:
         return _run_cli(args, emit, progress, dest.path if dest is not None else None)
 
@@ -212,7 +215,6 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
         except DataError as exc:
             raise ConfigError(str(exc)) from None
         if dest is not None:
-            from .._provenance import run_info, versions
             files["identify.json"] = {**files["identify.json"], "versions": versions()}
             files["run.json"] = run_info()
             written = _write_out(dest, files)
@@ -228,7 +230,6 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
 
 
 def _load(args: argparse.Namespace) -> IOData:
-    from ..plant_io import load_plant
     if args.csv is not None:
         return load_csv(args.csv, args.time_col, args.input_col, args.output_col)
     plant = load_plant(args.plant)
@@ -241,7 +242,6 @@ def _load(args: argparse.Namespace) -> IOData:
 
 def _write_out(out: Path, files: dict[str, Any]) -> list[str]:
     """Write the result files into ``out``; a tuple value is ``(plot function, *args)``."""
-    from .._toml import atomic_write_text
     written = []
     for name, content in files.items():
         target = out / name

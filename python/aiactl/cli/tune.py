@@ -28,6 +28,11 @@ from ..tune.space import SearchSpace, from_toml_table
 from ..tune.tuning import DEFAULT_PARAMS, TuneResult, _check_space, space_from, tune
 from .paths import folder_text
 from .sim_options import add_sim_options, sim_inputs
+from .._toml import read_toml
+from ..plant_io import load_plant
+from ..references import Step
+from ..tune.physics import write_tuned
+from ..tune.robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate, quantiles, robust_tune
 
 __all__ = ["add_cli", "run_cli"]
 
@@ -86,7 +91,6 @@ def _tune_table(args: argparse.Namespace) -> dict[str, Any]:
     """The [tune] table of --config, if any (e.g. a best.toml written by a previous run)."""
     if not getattr(args, "config", None):
         return {}
-    from .._toml import read_toml
 
     doc = read_toml(args.config)
     t = doc.get("tune", {})
@@ -146,8 +150,6 @@ def _space(args: argparse.Namespace, table: dict[str, Any], controller: Any) -> 
 def _scenarios(args: argparse.Namespace, plant: Any, reference: Any) -> list[tuple[Any, Any]] | None:
     if not args.scenario:
         return None
-    from ..plant_io import load_plant
-    from ..references import Step
 
     out = [(plant, reference)]
     for text in args.scenario:
@@ -207,8 +209,6 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
     ``[tune.heldout]`` (fields of the held-out spread, default seed = tuning seed + 1)."""
     from dataclasses import replace
 
-    from ..tune.physics import write_tuned
-    from ..tune.robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate, quantiles, robust_tune
 
     src = f"{args.config}: [tune.scenarios]"
     spread = ScenarioSpread.from_toml(table["scenarios"], src)

@@ -37,6 +37,7 @@ from ..pneumatic import PneumaticPlant
 from ..pneumatic_params import C_FIELDS
 from ..references import Step
 from ..simulate import Sensor
+from .._toml import loads, read_text
 
 __all__ = ["Axis", "SweepSpec", "RunInput", "load_spec", "parse_spec", "uniforms", "DISTS"]
 
@@ -759,7 +760,6 @@ def load_spec(path: str | Path) -> SweepSpec:
     ...
     aiactl...ConfigError: ...missing.toml...
     """
-    from .._toml import loads, read_text
     p = Path(path)
     text = read_text(p, "sweep file")
     return parse_spec(loads(text, str(p)), str(p), text)

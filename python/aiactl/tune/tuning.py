@@ -30,10 +30,19 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .._core import load
+from .._json import jsonable
+from .._toml import atomic_write_text, dumps
+from .._version import __version__
 from ..errors import ConfigError
+from ..plotting import _finish, _plt
+from ..references import as_reference
+from ..runfile import run_config_toml
+from ..sensor import Sensor
+from ..simulate import simulate_batch
 from .objectives import Objective, combine
 from .pso import PSOOptions, PSOResult, pso_minimize
-from .space import ParamSpec, SearchSpace, numeric_fields
+from .space import ParamSpec, SearchSpace, numeric_fields, parse_param
 
 __all__ = [
     "DEFAULT_PARAMS",
@@ -132,15 +141,12 @@ def _simulate_robust(
 ) -> tuple[dict[str, NDArray[Any]], NDArray[np.bool_]]:
     """One simulate_batch call; a configuration the C core rejects is replaced by
     ``fallback`` and flagged (a rare case, e.g. an invalid derived setting)."""
-    from ..simulate import simulate_batch
 
     rejected = np.zeros(len(controllers), dtype=bool)
     try:
         res = simulate_batch(plants, controllers, references, **sim)
     except ConfigError:
-        from .._core import load
 
-        from ..references import as_reference
 
         core = load(sim.get("precision", "double"))  # type: ignore[arg-type]
         refs = references if isinstance(references, (list, tuple)) else [references] * len(controllers)
@@ -340,7 +346,6 @@ class TuneResult:
 
     def header(self) -> str:
         """Comment block of the TOML: objective, bounds, seed, PSO options and cost."""
-        from .._version import __version__
 
         opts = self.pso.options
         obj = self.objective
@@ -378,8 +383,6 @@ class TuneResult:
         ``aiactl simulate --config`` (and ``load_run_config``) read it
         unchanged: the ``[tune]`` table is accepted and ignored there.
         """
-        from .._toml import dumps
-        from ..runfile import run_config_toml
 
         sim = {k: v for k, v in self.simulation.items() if v is not None}
         text = run_config_toml(
@@ -399,7 +402,6 @@ class TuneResult:
         -------
         Path
         """
-        from .._toml import atomic_write_text
 
         return atomic_write_text(path, self.to_toml())
 
@@ -421,7 +423,6 @@ class TuneResult:
 
     def responses(self) -> tuple[Any, Any]:
         """Traced runs of the best and the starting configuration (nominal scenario)."""
-        from ..simulate import simulate_batch
 
         sim = self.simulation
         res = simulate_batch(self.plant, [self.best, self.base], self.reference, sim["t_end"],
@@ -443,7 +444,6 @@ class TuneResult:
         -------
         matplotlib.figure.Figure
         """
-        from ..plotting import _finish, _plt
 
         plt = _plt()
         h = self.pso.history
@@ -482,7 +482,6 @@ class TuneResult:
         -------
         matplotlib.figure.Figure
         """
-        from ..plotting import _finish, _plt
 
         plt = _plt()
         tuned, start = self.responses()
@@ -515,7 +514,6 @@ class TuneResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (NaN/inf as None)."""
-        from .._json import jsonable
 
         t = self.tune_table()
         return jsonable({
@@ -663,8 +661,6 @@ def tune(
     if combine not in ("mean", "worst"):
         raise ConfigError(f"combine must be 'mean' or 'worst', got {combine!r}")
 
-    from ..references import as_reference
-    from ..simulate import Sensor
 
     reference = as_reference(reference)
     sensor = sensor if sensor is not None else Sensor()
@@ -790,7 +786,6 @@ def space_from(params: Sequence[str] | None, controller: Any) -> SearchSpace:
     if not params:
         return default_space(controller)
     specs: list[ParamSpec] = []
-    from .space import parse_param
 
     for text in params:
         try:
