@@ -152,7 +152,7 @@ def test_defect3_batch_divergence_does_not_depend_on_neighbours():
     assert k >= 0 and abs(k * 1e-3 - 2 * math.log(1002.0)) < 0.01
     assert int(batch.summary["diverged_at"][0]) == k
     run0 = batch.response(0)
-    for f in ("y", "u", "kp", "ki", "faults"):
+    for f in ("y", "u", "kp", "ki", "flags"):
         np.testing.assert_array_equal(getattr(run0, f), getattr(single, f))
     for key, v in single.summary.items():
         np.testing.assert_equal(batch.summary[key][0], v, err_msg=key)

@@ -100,7 +100,7 @@ def test_batch_equals_single_for_any_mix_of_runs(runs, precision):
     for i, (p, c, r, s) in enumerate(runs):
         one = simulate(p, c, r, t_end, dt, sensor=s, precision=precision)
         got = batch.response(i)
-        for f in ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term", "faults"):
+        for f in ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term", "flags"):
             np.testing.assert_array_equal(getattr(got, f), getattr(one, f), err_msg=f"run {i} {f}")
         for k, v in one.summary.items():
             np.testing.assert_equal(batch.summary[k][i], v, err_msg=f"run {i} {k}")

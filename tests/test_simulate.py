@@ -75,7 +75,7 @@ def test_stepping_object_simulate_and_batch_agree_bit_for_bit(cfg, precision):
     batch = simulate_batch(G, [PI(), cfg, PI(kp=5, ki=1)], 100.0, t_end, dt, sensor=sensor,
                            precision=precision, traces=True)
     b = batch.response(1)
-    for name in ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term", "faults"):
+    for name in ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term", "flags"):
         np.testing.assert_array_equal(getattr(resp, name), getattr(b, name), err_msg=name)
     # the stepping object, fed the same measurements, gives the same outputs
     ctl = Controller(cfg, dt, precision=precision)
