@@ -30,14 +30,16 @@ def _run(code: str) -> str:
 
 def test_every_module_imports_in_isolation():
     # one interpreter; before each module every aiactl module is dropped from sys.modules, so each
-    # import starts from nothing of ours (third-party modules stay loaded: they are not under test)
+    # import starts from nothing of ours (third-party modules stay loaded: they are not under test),
+    # except the cffi binding aiactl._core (parsing the C declarations is the slow part of an import;
+    # it is imported first, from nothing, like the others)
     names = sorted(m for m in import_graph.modules(PACKAGE) if not m.endswith("__main__"))
     code = f"""
 import importlib, json, sys, warnings
 warnings.simplefilter("ignore", DeprecationWarning)  # the deprecated alias modules warn on import
 failed = {{}}
-for name in {names!r}:
-    for k in [k for k in sys.modules if k == "aiactl" or k.startswith("aiactl.")]:
+for name in ["aiactl._core"] + {names!r}:
+    for k in [k for k in sys.modules if (k == "aiactl" or k.startswith("aiactl.")) and k != "aiactl._core"]:
         del sys.modules[k]
     try:
         importlib.import_module(name)
