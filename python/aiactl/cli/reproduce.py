@@ -9,9 +9,7 @@ from typing import Any, Callable
 from .._json import dumps
 from .._version import __version__
 from ..errors import ConfigError
-from ..guards import response_warnings
-from ..experiment import experiments_dir, stage_count
-from ..paper.reproduce import ALL_SETTINGS, PHYSICS_TUNED, reproduce, select_experiments
+from ..paper.numbers import ALL_SETTINGS, PHYSICS_TUNED
 from .paths import folder_text
 from .run import command_line
 
@@ -44,6 +42,12 @@ def add_cli(subparsers: Any) -> None:
 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
     """Handler of ``aiactl reproduce``: 0 ok, 1 failure (ConfigError for bad input)."""
+    # the reproduction (experiments, PSO, report, figures) is imported when the verb runs, so that
+    # `aiactl --help` and `--version` start fast
+    from ..experiment import experiments_dir, stage_count
+    from ..guards import response_warnings
+    from ..paper.reproduce import reproduce, select_experiments
+
     settings = [s.strip() for s in str(args.settings).split(",") if s.strip()]
     if not settings:
         raise ConfigError("--settings needs at least one of " + ",".join(ALL_SETTINGS))

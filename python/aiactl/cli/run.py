@@ -12,16 +12,9 @@ import sys
 import time
 from typing import Any, Callable
 
-from .._atomic import maybe_output_folder
 from .._json import dumps
-from ..experiment import format_rows, load_experiment, run_experiment
-from ..guards import GAIN_FACTOR, response_warnings
-from ..paper.verdicts import setting_verdicts
-from ..report import write_results
-from ..runfile import is_single_run
+from ..guards import GAIN_FACTOR
 from .paths import folder_text
-from .sim_options import sim_defaults, sim_inputs
-from .simulate import run_single
 
 __all__ = ["add_cli", "run_cli", "command_line"]
 
@@ -46,6 +39,17 @@ def add_cli(subparsers: Any) -> None:
 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
     """Handler of ``aiactl run``; returns the exit code (1 if a run diverged)."""
+    # the experiment runner, the report and the verdicts are imported when the verb runs, so that
+    # `aiactl --help` and `--version` start fast
+    from .._atomic import maybe_output_folder
+    from ..experiment import format_rows, load_experiment, run_experiment
+    from ..guards import response_warnings
+    from ..paper.verdicts import setting_verdicts
+    from ..report import write_results
+    from ..runfile import is_single_run
+    from .sim_options import sim_defaults, sim_inputs
+    from .simulate import run_single
+
     if is_single_run(args.file):
         inp = sim_inputs(sim_defaults(config=args.file))
         return run_single(inp, out=args.out, as_json=args.json, warn_gain_factor=GAIN_FACTOR, emit=emit,

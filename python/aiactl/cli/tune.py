@@ -31,8 +31,6 @@ from .sim_options import add_sim_options, sim_inputs
 from .._toml import read_toml
 from ..plant_io import load_plant
 from ..references import Step
-from ..tune.physics import write_tuned
-from ..tune.robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate, quantiles, robust_tune
 
 __all__ = ["add_cli", "run_cli"]
 
@@ -207,6 +205,10 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
                 options: PSOOptions, seed: int | None, emit: Callable[[str], None]) -> int:
     """Robust tuning: ``[tune.scenarios]`` (a ScenarioSpread), ``[tune.robust]`` (a RobustObjective),
     ``[tune.heldout]`` (fields of the held-out spread, default seed = tuning seed + 1)."""
+    # robust tuning over scenarios (and the physics study's writer) is imported when asked for
+    from ..tune.physics import write_tuned
+    from ..tune.robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate, quantiles, robust_tune
+
     from dataclasses import replace
 
 

@@ -78,6 +78,7 @@ from .._json import jsonable
 from .._toml import loads, read_text
 from ..controllers import CONTROLLER_TYPES, AIA, NonlinearAIA, controller_from_toml
 from ..errors import ConfigError
+from ..paper.numbers import SETTINGS
 from ..plant_io import plant_from_toml
 from ..references import reference_from_toml
 from ..sensor import Sensor
@@ -98,8 +99,6 @@ __all__ = [
     "list_experiments",
 ]
 
-#: Known settings of the paper reproduction.
-SETTINGS: tuple[str, ...] = ("paper", "hardware", "physics", "identified")
 #: The setting of a user's own experiment (the default): compared neutrally, without the
 #: paper's numbers or verdicts on its claims.
 USER_SETTING = "custom"

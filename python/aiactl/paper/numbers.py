@@ -1,4 +1,5 @@
-"""The paper's numbers, stated once: its title, Table 3 and the overshoot reductions it claims.
+"""The paper's numbers and settings, stated once: its title, Table 3, the overshoot reductions it
+claims, and the settings the reproduction runs it in.
 
 Tables 1 and 2 of the paper sit beside the set-ups they belong to, in the
 experiment files (``[controllers.paper]`` of ``experiments/paper/*.toml``);
@@ -8,7 +9,17 @@ everything else the reproduction compares with is here.  Keys are lower case
 
 from __future__ import annotations
 
-__all__ = ["PAPER_TITLE", "PAPER_TABLE3", "PAPER_OS_REDUCTION", "TABLE3_LABELS"]
+__all__ = ["PAPER_TITLE", "PAPER_TABLE3", "PAPER_OS_REDUCTION", "TABLE3_LABELS", "SETTINGS", "PHYSICS_TUNED",
+           "ALL_SETTINGS"]
+
+#: Settings of the paper reproduction (the ``setting`` of an experiment file): the idealised loop,
+#: the IPA's hardware, the nonlinear physics plant, the physics plant identified the paper's way.
+SETTINGS: tuple[str, ...] = ("paper", "hardware", "physics", "identified")
+#: The realistic setting: every controller tuned by the same robust PSO on the physics plant
+#: (committed under experiments/physics-tuned/, evaluated on held-out scenarios).
+PHYSICS_TUNED = "physics-tuned"
+#: Every setting ``aiactl reproduce --settings`` accepts.
+ALL_SETTINGS: tuple[str, ...] = SETTINGS + (PHYSICS_TUNED,)
 
 #: Title of the reproduced paper.
 PAPER_TITLE = "Development of Nonlinear Adaptive PI Controller For Improved Pneumatic Actuator System"

@@ -33,17 +33,13 @@ from ..experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, 
 from ..report import Document, build_document, write_document
 from ..report.doc import Bullets, Code, Heading, Para
 from ..tune import physics
-from .numbers import PAPER_TITLE
+from .numbers import ALL_SETTINGS, PAPER_TITLE, PHYSICS_TUNED
 from .table3 import table3_rows
 from .verdicts import setting_verdicts
 
 __all__ = ["PHYSICS_TUNED", "ALL_SETTINGS", "physics_tuned_blocks", "ReproduceResult", "select_experiments",
            "reproduce"]
 
-#: The realistic setting: every controller tuned by the same robust PSO on the physics plant
-#: (committed under experiments/physics-tuned/, evaluated here on the held-out scenarios).
-PHYSICS_TUNED = "physics-tuned"
-ALL_SETTINGS: tuple[str, ...] = SETTINGS + (PHYSICS_TUNED,)
 
 
 def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any], str, dict[str, Any]]:
