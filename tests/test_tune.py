@@ -74,14 +74,14 @@ def test_pso_pi_matches_dense_grid_and_differential_evolution():
 
 def test_each_iteration_is_one_simulate_batch_call(monkeypatch):
     calls = []
-    sim_module = importlib.import_module("aiactl.simulate")  # aiactl.simulate is the function
-    real = sim_module.simulate_batch
+    tuning = importlib.import_module("aiactl.tune.tuning")  # aiactl.tune.tune is the function
+    real = tuning.simulate_batch
 
     def counting(plants, controllers, *a, **k):
         calls.append(len(controllers))
         return real(plants, controllers, *a, **k)
 
-    monkeypatch.setattr(sim_module, "simulate_batch", counting)
+    monkeypatch.setattr(tuning, "simulate_batch", counting)  # the name tune() calls
     opts = PSOOptions(n_particles=12, n_iterations=5)
     res = tune(ipa_paper(), PI(), ["kp=0:200", "ki=0:50"], "itae", t_end=0.5, options=opts, seed=3)
     # initial swarm + 5 iterations, one call each with the whole swarm, then one call
