@@ -261,3 +261,20 @@ def test_a_tie_is_not_the_lowest():
     assert total == 6 and holds == 3   # strictly below PI, tied with AIA
     holds4, total4, _ = _c4(v, ro)[:3]
     assert holds4 == total4 == 3       # "at least as good" accepts the tie
+
+
+def test_drift_setting_adds_its_section_figure_and_text(tmp_path, capsys):
+    """--settings hardware,drift: the drift study's table, figure and findings are in the report and the
+    terminal text; results.json (the paper's tables) is the same as without it."""
+    from aiactl.cli import main
+    common = ["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--out"]
+    assert main(common + [str(tmp_path / "d"), "--settings", "hardware,drift"]) == 0
+    text = capsys.readouterr().out
+    assert "== drift ==" in text and "NonL AIA PI, leakage" in text
+    md = (tmp_path / "d" / "report.md").read_text()
+    assert "## Drift: adaptive gains over a long hold" in md and "figures/drift/gains.png" in md
+    assert (tmp_path / "d" / "figures" / "drift" / "gains.png").read_bytes().startswith(b"\x89PNG")
+    assert main(common + [str(tmp_path / "n"), "--settings", "hardware"]) == 0
+    a, b = (json.loads((tmp_path / x / "results.json").read_text()) for x in ("d", "n"))
+    assert a["settings"] == b["settings"]
+    assert main(common + [str(tmp_path / "e"), "--settings", "drift"]) == 2   # needs an experiment setting

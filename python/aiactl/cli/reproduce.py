@@ -9,7 +9,7 @@ from typing import Any, Callable
 from .._json import dumps
 from .._version import __version__
 from ..errors import ConfigError
-from ..paper.numbers import ALL_SETTINGS, PHYSICS_TUNED
+from ..paper.numbers import ALL_SETTINGS, DRIFT, EXTRA_SETTINGS, PHYSICS_TUNED
 from .paths import folder_text
 from .run import command_line
 
@@ -33,7 +33,8 @@ def add_cli(subparsers: Any) -> None:
     p.add_argument("--no-table3", action="store_true", help="skip the Table 3 PSO tunings (aiactl.paper.table3)")
     p.add_argument("--settings", default=",".join(ALL_SETTINGS), metavar="LIST",
                    help=f"comma-separated settings to run (default: {','.join(ALL_SETTINGS)}); "
-                   f"{PHYSICS_TUNED} evaluates the committed robustly tuned controllers on held-out scenarios")
+                   f"{PHYSICS_TUNED} evaluates the committed robustly tuned controllers on held-out scenarios; "
+                   f"{DRIFT} holds 100 mm for ten minutes with each adaptive controller and safeguard")
     p.add_argument("--experiments", default=None, metavar="DIR",
                    help="folder of experiment files (default: the installed aiactl/experiments/paper)")
     p.add_argument("--quick", action="store_true", help="short horizons and small sweeps (tests)")
@@ -55,12 +56,12 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     if bad:
         raise ConfigError(f"--settings: unknown setting(s) {bad}; choose from {list(ALL_SETTINGS)}")
     # the bar's total: per experiment its stages and its figures, then physics-tuned and the report
-    exp_settings = [s for s in settings if s != PHYSICS_TUNED]
+    exp_settings = [s for s in settings if s not in EXTRA_SETTINGS]
     exps = select_experiments(experiments_dir(args.experiments), exp_settings) if exp_settings else []
     if args.quick:
         exps = [e.with_quick() for e in exps]
     n_units = sum(stage_count(e, sensitivity=not args.no_sensitivity, grid=not args.no_grid) + 1 for e in exps) \
-        + 1 + (PHYSICS_TUNED in settings)
+        + 1 + (PHYSICS_TUNED in settings) + (DRIFT in settings)
     bar = progress(n_units, "reproduce")
     try:
         rr = reproduce(settings=settings, experiments=args.experiments, out=args.out, quick=args.quick,

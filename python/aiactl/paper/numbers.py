@@ -10,7 +10,7 @@ everything else the reproduction compares with is here.  Keys are lower case
 from __future__ import annotations
 
 __all__ = ["PAPER_TITLE", "PAPER_TABLE3", "PAPER_OS_REDUCTION", "TABLE3_LABELS", "SETTINGS", "PHYSICS_TUNED",
-           "ALL_SETTINGS"]
+           "DRIFT", "EXTRA_SETTINGS", "ALL_SETTINGS"]
 
 #: Settings of the paper reproduction (the ``setting`` of an experiment file): the idealised loop,
 #: the IPA's hardware, the nonlinear physics plant, the physics plant identified the paper's way.
@@ -18,8 +18,13 @@ SETTINGS: tuple[str, ...] = ("paper", "hardware", "physics", "identified")
 #: The realistic setting: every controller tuned by the same robust PSO on the physics plant
 #: (committed under experiments/physics-tuned/, evaluated on held-out scenarios).
 PHYSICS_TUNED = "physics-tuned"
+#: What the paper does not test: each adaptive controller holding a setpoint for ten minutes under
+#: encoder noise, without and with each safeguard (experiments/sweeps/drift*.toml).
+DRIFT = "drift"
+#: The settings that are not experiment files: they run beside at least one that is.
+EXTRA_SETTINGS: tuple[str, ...] = (PHYSICS_TUNED, DRIFT)
 #: Every setting ``aiactl reproduce --settings`` accepts.
-ALL_SETTINGS: tuple[str, ...] = SETTINGS + (PHYSICS_TUNED,)
+ALL_SETTINGS: tuple[str, ...] = SETTINGS + EXTRA_SETTINGS
 
 #: Title of the reproduced paper.
 PAPER_TITLE = "Development of Nonlinear Adaptive PI Controller For Improved Pneumatic Actuator System"

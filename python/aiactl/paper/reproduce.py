@@ -32,14 +32,19 @@ from ..experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, 
                           run_experiment)
 from ..report import Document, build_document, write_document
 from ..report.doc import Bullets, Code, Heading, Para
+from ..sweep.drift import drift_blocks, drift_study
 from ..tune import physics
-from .numbers import ALL_SETTINGS, PAPER_TITLE, PHYSICS_TUNED
+from .numbers import ALL_SETTINGS, DRIFT, EXTRA_SETTINGS, PAPER_TITLE, PHYSICS_TUNED
 from .table3 import table3_rows
 from .verdicts import setting_verdicts
 
-__all__ = ["PHYSICS_TUNED", "ALL_SETTINGS", "physics_tuned_blocks", "ReproduceResult", "select_experiments",
+__all__ = ["PHYSICS_TUNED", "DRIFT", "ALL_SETTINGS", "physics_tuned_blocks", "ReproduceResult", "select_experiments",
            "reproduce"]
 
+
+
+#: Where the drift study's figure goes in the results folder.
+DRIFT_FIGURE = "figures/drift/gains.png"
 
 
 def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any], str, dict[str, Any]]:
@@ -165,22 +170,22 @@ def reproduce(*, settings: Sequence[str] = SETTINGS, experiments: str | Path | N
         raise ConfigError(f"unknown setting(s) {bad}; choose from {list(ALL_SETTINGS)}")
     t0 = time.perf_counter()
     folder = experiments_dir(experiments)
-    exp_settings = [s for s in settings if s != PHYSICS_TUNED]
+    exp_settings = [s for s in settings if s not in EXTRA_SETTINGS]
     if not exp_settings:
-        raise ConfigError(f"the {PHYSICS_TUNED} setting runs with at least one other setting, e.g. "
-                          f"--settings physics,{PHYSICS_TUNED}")
+        raise ConfigError(f"the {' and '.join(EXTRA_SETTINGS)} settings run with at least one experiment setting, "
+                          f"e.g. --settings physics,{PHYSICS_TUNED}")
     exps = select_experiments(folder, exp_settings)
     # the output folder is locked for the whole run: a second writer to it fails now, not at the end
     with maybe_output_folder(out) as dest:
         return _reproduce(exps, folder, dest, t0, quick=quick, grid=grid, sensitivity=sensitivity,
                           full_traces=full_traces, table3=table3, command=command, tick=tick, stage=stage,
-                          physics_tuned=PHYSICS_TUNED in settings)
+                          physics_tuned=PHYSICS_TUNED in settings, drift=DRIFT in settings)
 
 
 def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | None, t0: float, *, quick: bool,
                grid: bool, sensitivity: bool, full_traces: bool, table3: bool, command: str,
                tick: Callable[[str], None] | None, stage: Callable[[str], None] | None = None,
-               physics_tuned: bool = False) -> ReproduceResult:
+               physics_tuned: bool = False, drift: bool = False) -> ReproduceResult:
     tick = tick or (lambda s: None)
     results: list[SettingResult] = []
     t3: dict[str, Any] = {}
@@ -213,6 +218,14 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
             stage(f"{PHYSICS_TUNED}: held-out scenarios")
         pt_blocks, pt_text, _ = physics_tuned_blocks(folder, quick=quick)
         tick(PHYSICS_TUNED)
+    drift_figure = b""
+    if drift:
+        if stage is not None:
+            stage(f"{DRIFT}: ten minutes of each adaptive controller holding 100 mm" + (" (quick: 60 s)" if quick else ""))
+        d_blocks, drift_figure, d_text = drift_blocks(drift_study(quick=quick), DRIFT_FIGURE)
+        pt_blocks = pt_blocks + d_blocks
+        pt_text = f"{pt_text}\n\n{d_text}" if pt_text else d_text
+        tick(DRIFT)
     runtime = time.perf_counter() - t0
     verdicts = {r.experiment.name: setting_verdicts(r, t3.get(r.experiment.name)) for r in results}
     written = None
@@ -230,6 +243,8 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
                                   intro=intro + pt_blocks, extra_meta={"simulate_runtime_s": runtime,
                                                                        "experiments_dir": str(folder)},
                                   tick=tick)
+        if drift_figure:
+            document = replace(document, entries=document.entries + ((DRIFT_FIGURE, drift_figure),))
         if stage is not None:
             stage("writing the files")
         written = write_document(document, dest)
