@@ -219,6 +219,35 @@ def test_cli_tune_writes_all_files(tmp_path, capsys):
     assert again["best_cost"] == payload["best_cost"]
 
 
+def test_unmet_constraint_and_start_outside_bounds_are_reported(capsys):
+    """The constraints are penalties: a result that breaks one says so (API, JSON, CLI warning), and a
+    start outside the bounds is named; a result that meets its constraint says nothing."""
+    obj = Objective("itae", max_overshoot=2.0, max_abs_u=50.0)
+    assert obj.violations({"overshoot": 2.0, "max_abs_u": 50.0}) == []
+    assert obj.violations({"overshoot": 2.5, "max_abs_u": 10.0}) == ["overshoot 2.5 % > max_overshoot 2 %"]
+    assert obj.violations({"overshoot": math.nan, "max_abs_u": 60.0})[0].startswith("overshoot is undefined")
+    assert len(obj.violations({"overshoot": math.nan, "max_abs_u": 60.0})) == 2
+    res = tune(ipa_paper(), PI(kp=27.0, ki=3.5), ["kp=0:20", "ki=0:5"], Objective("itae", max_overshoot=1e-3),
+               t_end=1.0, dt=DT, options=PSOOptions(n_particles=4, n_iterations=2, seed=1))
+    os_best = res.best_summary["overshoot"]
+    assert (res.violations != []) == (not os_best <= 1e-3)
+    assert res.start_outside_bounds == ["kp"]
+    d = res.as_dict()
+    assert d["constraints_met"] is (not res.violations) and d["start_outside_bounds"] == ["kp"]
+    code = main(["tune", "--plant", "ipa-paper", "--type", "pi", "--param", "kp=0:20", "--param", "ki=0:5",
+                 "--objective", "itae", "--max-overshoot", "1e-3", "--particles", "4", "--iterations", "2",
+                 "--seed", "1", "--t-end", "1"])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert ("does not meet its constraints" in err) == bool(res.violations)
+    assert "start value of kp (27) lies outside its bounds 0 .. 20" in err
+    code = main(["tune", "--plant", "ipa-paper", "--type", "pi", "--kp", "10", "--param", "kp=0:20",
+                 "--param", "ki=0:5", "--objective", "itae", "--particles", "4", "--iterations", "2",
+                 "--seed", "1", "--t-end", "1"])
+    err = capsys.readouterr().err
+    assert code == 0 and "constraints" not in err and "outside its bounds" not in err
+
+
 @pytest.mark.parametrize("param,pattern", [
     ("kp=0:abc", r"HIGH 'abc' is not a number; accepted syntax: NAME=LOW:HIGH"),
     ("kp", r"missing 'NAME='"),

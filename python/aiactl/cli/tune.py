@@ -311,6 +311,24 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
             emit(f"warning: the tuned configuration is worse than the starting one (cost {res.best_cost:.6g} > "
                  f"{res.start_cost:.6g}); the start lies outside the bounds or the swarm was too small: "
                  "widen the bounds or raise --particles/--iterations")
+    for w in tune_warnings(res):
+        sys.stderr.write(f"aiactl tune: warning: {w}\n")
     for w in run_warnings(res.best, res.best_summary, plant=res.plant):
         sys.stderr.write(f"aiactl tune: warning (tuned configuration): {w}\n")
     return 0 if ok else 1
+
+
+def tune_warnings(res: Any) -> list[str]:
+    """What a user must know about a tuning result before using it: unmet constraints, a start
+    outside the bounds."""
+    out = []
+    if res.violations:
+        out.append("the tuned configuration does not meet its constraints (they are penalties in the cost): "
+                   + "; ".join(res.violations) + ". Widen the bounds, raise --particles/--iterations or "
+                   "--penalty-weight, or relax the constraint")
+    for name in res.start_outside_bounds:
+        s = next(x for x in res.space.specs if x.name == name)
+        out.append(f"the start value of {name} ({res.start_params[name]:g}) lies outside its bounds "
+                   f"{s.low:g} .. {s.high:g}: it is simulated for comparison but is not a candidate; give a start "
+                   f"inside the bounds (--{name.replace('_', '-')} or --set {name}=...)")
+    return out

@@ -26,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -166,6 +166,42 @@ class Objective:
         if self.max_abs_u is not None:
             keys.append("max_abs_u")
         return tuple(keys)
+
+    def violations(self, summary: Mapping[str, Any]) -> list[str]:
+        """The constraints (``max_overshoot``, ``max_abs_u``) one run does not meet.
+
+        The constraints are penalties in the cost; this says whether the tuned run meets them.
+
+        Parameters
+        ----------
+        summary : mapping of str to float
+            The figures of one run (e.g. ``TuneResult.best_summary``).
+
+        Returns
+        -------
+        list of str
+            One sentence per unmet constraint (empty: all met, or none set); an undefined
+            figure (NaN) does not meet its constraint.
+
+        Examples
+        --------
+        >>> from aiactl.tune import Objective
+        >>> Objective("itae", max_overshoot=2.0).violations({"overshoot": 52.0, "max_abs_u": 100.0})
+        ['overshoot 52 % > max_overshoot 2 %']
+        >>> Objective("itae", max_overshoot=2.0).violations({"overshoot": 1.5})
+        []
+        """
+        out = []
+        for limit, key, unit in ((self.max_overshoot, "overshoot", " %"), (self.max_abs_u, "max_abs_u", "")):
+            if limit is None:
+                continue
+            v = float(summary.get(key, math.nan))
+            if not v <= limit:
+                name = "max_overshoot" if key == "overshoot" else "max_abs_u"
+                what = "max |u|" if key == "max_abs_u" else key
+                out.append(f"{what} {v:.6g}{unit} > {name} {limit:g}{unit}" if math.isfinite(v)
+                           else f"{what} is undefined (NaN), so {name} {limit:g}{unit} is not met")
+        return out
 
     def evaluate(self, summary: Mapping[str, ArrayLike]) -> NDArray[np.float64]:
         """Cost of each run in ``summary``.

@@ -290,6 +290,24 @@ class TuneResult:
 
     # -- views ----------------------------------------------------------------
     @property
+    def violations(self) -> list[str]:
+        """The constraints of the objective the tuned configuration does not meet (nominal run).
+
+        The constraints (``max_overshoot``, ``max_abs_u``) are penalties, so a swarm can end on
+        a configuration that breaks them; check this before using the result.
+        """
+        return self.objective.violations(self.best_summary)
+
+    @property
+    def start_outside_bounds(self) -> list[str]:
+        """Tuned fields whose starting value lies outside the search bounds.
+
+        The start is simulated for comparison only; outside the bounds it is not a candidate.
+        """
+        return [s.name for s in self.space.specs
+                if not s.low <= float(_get_path(self.base, s.name)) <= s.high]
+
+    @property
     def best_params(self) -> dict[str, float]:
         """Tuned values of the best configuration, by parameter name."""
         return {n: float(v) for n, v in zip(self.space.names, self.pso.best_x)}
@@ -530,6 +548,9 @@ class TuneResult:
             "best_summary": self.best_summary,
             "start_cost": self.start_cost,
             "start_summary": self.start_summary,
+            "constraints_met": not self.violations,
+            "violations": self.violations,
+            "start_outside_bounds": self.start_outside_bounds,
             **self._counts(),
             "wall_time_s": self.wall_time,
             "build_time_s": self.build_time,
