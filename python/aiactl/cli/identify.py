@@ -22,7 +22,7 @@ def add_cli(sub: Any) -> None:
         "or from a plant of ours driven by a test signal; print the model, its fit on estimation and "
         "validation data, the search (starts, spread of their costs), parameter uncertainty, what the data "
         "do not determine (with a better experiment) and an order comparison; write model.toml (a plant "
-        "every verb accepts), fit.png, residuals.png, response.png (step and Bode with 99 %% bands) and "
+        "every verb accepts), fit.png, residuals.png, response.png (step and Bode with 99 % bands) and "
         "identify.json to --out.")
     p.add_argument("csv", nargs="?", default=None, help="CSV with a header; columns --time-col, --input-col, --output-col")
     p.add_argument("--time-col", default="t", help="time column of the CSV (default t)")
