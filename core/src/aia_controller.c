@@ -35,40 +35,69 @@ aia_status aia_ctrl_config_default(aia_ctrl_config *cfg)
         return AIA_ERR_NULL;
     }
     memset(cfg, 0, sizeof *cfg);
-    cfg->dt = (aia_real)0.001;
-    cfg->kp = 1;
-    cfg->ki = 0;
-    cfg->kd = 0;
-    cfg->deriv = AIA_DERIV_NONE;
-    cfg->d_filter_tau = 0;
-    cfg->d_filter_n = 0;
-    cfg->adapt = AIA_ADAPT_NONE;
-    cfg->reading = AIA_READING_SIGNAL;
-    cfg->eta = 0;
-    cfg->k_n = 0;
-    cfg->e_max = 1;
-    cfg->clip_rule = AIA_CLIP_EMAX;
-    cfg->u_min = -INFINITY;
-    cfg->u_max = INFINITY;
-    cfg->antiwindup = AIA_AW_CONDITIONAL;
-    cfg->aw_tt = 0;
-    cfg->slew_rate = INFINITY;
-    cfg->i_term_max = INFINITY;
-    cfg->kp_min = -INFINITY;
-    cfg->kp_max = INFINITY;
-    cfg->ki_min = -INFINITY;
-    cfg->ki_max = INFINITY;
-    cfg->kd_min = -INFINITY;
-    cfg->kd_max = INFINITY;
-    cfg->leakage = 0;
-    cfg->adapt_deadzone = 0;
-    cfg->fault_policy = AIA_FAULT_HOLD;
-    cfg->u_safe = 0;
-    cfg->u_initial = 0;
-    cfg->r_rate = INFINITY;
-    cfg->band = 0;
-    cfg->band_exit = 0;
-    cfg->u_dz = 0;
+#define AIA_DEFAULT_R(name, dflt) cfg->name = (aia_real)(dflt);
+#define AIA_DEFAULT_E(name, type, dflt) cfg->name = (dflt);
+    AIA_CTRL_CONFIG_FIELDS(AIA_DEFAULT_R, AIA_DEFAULT_E)
+#undef AIA_DEFAULT_R
+#undef AIA_DEFAULT_E
+    return AIA_OK;
+}
+
+aia_status aia_ctrl_config_preset(aia_ctrl_config *cfg, int preset)
+{
+    aia_status st;
+    if (preset < AIA_CTRL_PRESET_PI || preset > AIA_CTRL_PRESET_NONLINEAR_AIA) {
+        return cfg == NULL ? AIA_ERR_NULL : AIA_ERR_ADAPT;
+    }
+    st = aia_ctrl_config_default(cfg);
+    if (st != AIA_OK) {
+        return st;
+    }
+    switch (preset) {
+    case AIA_CTRL_PRESET_PID:
+        cfg->deriv = AIA_DERIV_MEASUREMENT;
+        break;
+    case AIA_CTRL_PRESET_AIA:
+        cfg->adapt = AIA_ADAPT_FIXED;
+        cfg->reading = AIA_READING_BRANCH;  /* the paper's text (Eq. 19) */
+        cfg->eta = (aia_real)0.01;
+        break;
+    case AIA_CTRL_PRESET_NONLINEAR_AIA:
+        cfg->adapt = AIA_ADAPT_NONLINEAR;
+        cfg->reading = AIA_READING_BRANCH;
+        cfg->k_n = (aia_real)0.02;          /* the reproduction's choice: eta in [1, cosh(1)] */
+        cfg->e_max = 50;
+        break;
+    default:
+        break;
+    }
+    return AIA_OK;
+}
+
+/* The field table of aia_ctrl_config_field(), from the X-macro. */
+static const struct {
+    const char *name;
+    const char *enum_type;
+} aia_ctrl_fields[AIA_CTRL_N_FIELDS] = {
+#define AIA_FIELD_R(name, dflt) {#name, NULL},
+#define AIA_FIELD_E(name, type, dflt) {#name, #type},
+    AIA_CTRL_CONFIG_FIELDS(AIA_FIELD_R, AIA_FIELD_E)
+#undef AIA_FIELD_R
+#undef AIA_FIELD_E
+};
+
+aia_status aia_ctrl_config_field(int i, const char **name, const char **enum_type)
+{
+    if (name == NULL || enum_type == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (i < 0 || i >= AIA_CTRL_N_FIELDS) {
+        *name = NULL;
+        *enum_type = NULL;
+        return AIA_ERR_FIELD_INDEX;
+    }
+    *name = aia_ctrl_fields[i].name;
+    *enum_type = aia_ctrl_fields[i].enum_type;
     return AIA_OK;
 }
 
@@ -83,83 +112,85 @@ static int aia_nonneg_finite(aia_real v)
     return isfinite(v) && v >= 0;
 }
 
-aia_status aia_ctrl_config_validate(const aia_ctrl_config *cfg)
+/* One rule: if cond fails, name the field and return the status. */
+#define CHECK(cond, status, field)      \
+    do {                                \
+        if (!(cond)) {                  \
+            if (bad_field != NULL) {    \
+                *bad_field = (field);   \
+            }                           \
+            return (status);            \
+        }                               \
+    } while (0)
+
+/* k_min <= k0 <= k_max; comparisons are false for NaN, so NaN bounds are rejected */
+#define CHECK_BOUNDS(k)                                                             \
+    do {                                                                            \
+        CHECK(cfg->k##_min <= cfg->k, AIA_ERR_GAIN_BOUNDS, #k "_min");              \
+        CHECK(cfg->k <= cfg->k##_max, AIA_ERR_GAIN_BOUNDS, #k "_max");              \
+    } while (0)
+
+aia_status aia_ctrl_config_check(const aia_ctrl_config *cfg, const char **bad_field)
 {
+    if (bad_field != NULL) {
+        *bad_field = NULL;
+    }
     if (cfg == NULL) {
         return AIA_ERR_NULL;
     }
-    if (!isfinite(cfg->dt) || !(cfg->dt > 0)) {
-        return AIA_ERR_DT;
-    }
-    if (!isfinite(cfg->kp) || !isfinite(cfg->ki) || !isfinite(cfg->kd)) {
-        return AIA_ERR_GAIN;
-    }
-    if (cfg->deriv != AIA_DERIV_NONE && cfg->deriv != AIA_DERIV_MEASUREMENT &&
-        cfg->deriv != AIA_DERIV_ERROR) {
-        return AIA_ERR_STRUCTURE;
-    }
-    if (!aia_nonneg_finite(cfg->d_filter_tau) || !aia_nonneg_finite(cfg->d_filter_n) ||
-        (cfg->d_filter_tau > 0 && cfg->d_filter_n > 0)) {
-        return AIA_ERR_FILTER;
-    }
+    CHECK(isfinite(cfg->dt) && cfg->dt > 0, AIA_ERR_DT, "dt");
+    CHECK(isfinite(cfg->kp), AIA_ERR_GAIN, "kp");
+    CHECK(isfinite(cfg->ki), AIA_ERR_GAIN, "ki");
+    CHECK(isfinite(cfg->kd), AIA_ERR_GAIN, "kd");
+    CHECK(cfg->deriv == AIA_DERIV_NONE || cfg->deriv == AIA_DERIV_MEASUREMENT ||
+          cfg->deriv == AIA_DERIV_ERROR, AIA_ERR_STRUCTURE, "deriv");
+    CHECK(aia_nonneg_finite(cfg->d_filter_tau), AIA_ERR_FILTER, "d_filter_tau");
+    CHECK(aia_nonneg_finite(cfg->d_filter_n), AIA_ERR_FILTER, "d_filter_n");
+    CHECK(!(cfg->d_filter_tau > 0 && cfg->d_filter_n > 0), AIA_ERR_FILTER, "d_filter_n");
     if (cfg->d_filter_n > 0 && cfg->deriv != AIA_DERIV_NONE) {
-        aia_real tau;
-        if (cfg->kp == 0) {
-            return AIA_ERR_FILTER;
-        }
-        tau = cfg->kd / (cfg->kp * cfg->d_filter_n);
-        if (!aia_nonneg_finite(tau)) {
-            return AIA_ERR_FILTER;
-        }
+        CHECK(cfg->kp != 0, AIA_ERR_FILTER, "d_filter_n");
+        CHECK(aia_nonneg_finite(cfg->kd / (cfg->kp * cfg->d_filter_n)), AIA_ERR_FILTER, "d_filter_n");
     }
-    if ((cfg->adapt != AIA_ADAPT_NONE && cfg->adapt != AIA_ADAPT_FIXED &&
-         cfg->adapt != AIA_ADAPT_NONLINEAR) ||
-        (cfg->reading != AIA_READING_SIGNAL && cfg->reading != AIA_READING_BRANCH)) {
-        return AIA_ERR_ADAPT;
-    }
-    if (!aia_nonneg_finite(cfg->eta)) {
-        return AIA_ERR_ETA;
-    }
-    if (!isfinite(cfg->k_n) || !isfinite(cfg->e_max) || !(cfg->e_max > 0) ||
-        (cfg->clip_rule != AIA_CLIP_EMAX && cfg->clip_rule != AIA_CLIP_SQRT_EMAX)) {
-        return AIA_ERR_NONLINEAR;
-    }
-    if (!(cfg->u_min < cfg->u_max)) {
-        return AIA_ERR_OUTPUT_LIMITS;
-    }
-    if ((cfg->antiwindup != AIA_AW_NONE && cfg->antiwindup != AIA_AW_CONDITIONAL &&
-         cfg->antiwindup != AIA_AW_BACKCALC) ||
-        !aia_nonneg_finite(cfg->aw_tt)) {
-        return AIA_ERR_ANTIWINDUP;
-    }
-    if (!(cfg->slew_rate > 0)) {
-        return AIA_ERR_SLEW;
-    }
-    if (!(cfg->i_term_max > 0)) {
-        return AIA_ERR_INTEGRAL_LIMIT;
-    }
-    if (!aia_bounds_ok(cfg->kp_min, cfg->kp, cfg->kp_max) ||
-        !aia_bounds_ok(cfg->ki_min, cfg->ki, cfg->ki_max) ||
-        !aia_bounds_ok(cfg->kd_min, cfg->kd, cfg->kd_max)) {
-        return AIA_ERR_GAIN_BOUNDS;
-    }
-    if (!aia_nonneg_finite(cfg->leakage)) {
-        return AIA_ERR_LEAKAGE;
-    }
-    if (!aia_nonneg_finite(cfg->adapt_deadzone)) {
-        return AIA_ERR_DEADZONE;
-    }
-    if ((cfg->fault_policy != AIA_FAULT_HOLD && cfg->fault_policy != AIA_FAULT_SAFE) ||
-        !isfinite(cfg->u_safe) || !isfinite(cfg->u_initial) ||
-        (cfg->fault_policy == AIA_FAULT_SAFE &&
-         !(cfg->u_min <= cfg->u_safe && cfg->u_safe <= cfg->u_max))) {
-        return AIA_ERR_FAULT_POLICY;
-    }
-    if (!(cfg->r_rate > 0) || !aia_nonneg_finite(cfg->band) || !aia_nonneg_finite(cfg->band_exit) ||
-        !aia_nonneg_finite(cfg->u_dz)) {
-        return AIA_ERR_POSITIONING;
-    }
+    CHECK(cfg->adapt == AIA_ADAPT_NONE || cfg->adapt == AIA_ADAPT_FIXED ||
+          cfg->adapt == AIA_ADAPT_NONLINEAR, AIA_ERR_ADAPT, "adapt");
+    CHECK(cfg->reading == AIA_READING_SIGNAL || cfg->reading == AIA_READING_BRANCH,
+          AIA_ERR_ADAPT, "reading");
+    CHECK(aia_nonneg_finite(cfg->eta), AIA_ERR_ETA, "eta");
+    CHECK(isfinite(cfg->k_n), AIA_ERR_NONLINEAR, "k_n");
+    CHECK(isfinite(cfg->e_max) && cfg->e_max > 0, AIA_ERR_NONLINEAR, "e_max");
+    CHECK(cfg->clip_rule == AIA_CLIP_EMAX || cfg->clip_rule == AIA_CLIP_SQRT_EMAX,
+          AIA_ERR_NONLINEAR, "clip_rule");
+    CHECK(!isnan(cfg->u_min), AIA_ERR_OUTPUT_LIMITS, "u_min");
+    CHECK(cfg->u_min < cfg->u_max, AIA_ERR_OUTPUT_LIMITS, "u_max");
+    CHECK(cfg->antiwindup == AIA_AW_NONE || cfg->antiwindup == AIA_AW_CONDITIONAL ||
+          cfg->antiwindup == AIA_AW_BACKCALC, AIA_ERR_ANTIWINDUP, "antiwindup");
+    CHECK(aia_nonneg_finite(cfg->aw_tt), AIA_ERR_ANTIWINDUP, "aw_tt");
+    CHECK(cfg->slew_rate > 0, AIA_ERR_SLEW, "slew_rate");
+    CHECK(cfg->i_term_max > 0, AIA_ERR_INTEGRAL_LIMIT, "i_term_max");
+    CHECK_BOUNDS(kp);
+    CHECK_BOUNDS(ki);
+    CHECK_BOUNDS(kd);
+    CHECK(aia_nonneg_finite(cfg->leakage), AIA_ERR_LEAKAGE, "leakage");
+    CHECK(aia_nonneg_finite(cfg->adapt_deadzone), AIA_ERR_DEADZONE, "adapt_deadzone");
+    CHECK(cfg->fault_policy == AIA_FAULT_HOLD || cfg->fault_policy == AIA_FAULT_SAFE,
+          AIA_ERR_FAULT_POLICY, "fault_policy");
+    CHECK(isfinite(cfg->u_safe), AIA_ERR_FAULT_POLICY, "u_safe");
+    CHECK(isfinite(cfg->u_initial), AIA_ERR_FAULT_POLICY, "u_initial");
+    CHECK(cfg->fault_policy != AIA_FAULT_SAFE ||
+          (cfg->u_min <= cfg->u_safe && cfg->u_safe <= cfg->u_max), AIA_ERR_FAULT_POLICY, "u_safe");
+    CHECK(cfg->r_rate > 0, AIA_ERR_POSITIONING, "r_rate");
+    CHECK(aia_nonneg_finite(cfg->band), AIA_ERR_POSITIONING, "band");
+    CHECK(aia_nonneg_finite(cfg->band_exit), AIA_ERR_POSITIONING, "band_exit");
+    CHECK(aia_nonneg_finite(cfg->u_dz), AIA_ERR_POSITIONING, "u_dz");
     return AIA_OK;
+}
+
+#undef CHECK_BOUNDS
+#undef CHECK
+
+aia_status aia_ctrl_config_validate(const aia_ctrl_config *cfg)
+{
+    return aia_ctrl_config_check(cfg, NULL);
 }
 
 aia_status aia_ctrl_init(aia_ctrl *c, const aia_ctrl_config *cfg)

@@ -22,7 +22,7 @@ const char *aia_status_message(aia_status status)
     case AIA_ERR_ANTIWINDUP: return "antiwindup must be NONE, CONDITIONAL or BACKCALC and aw_tt finite and >= 0";
     case AIA_ERR_SLEW: return "slew_rate must be > 0 (+inf for no limit)";
     case AIA_ERR_INTEGRAL_LIMIT: return "i_term_max must be > 0 (+inf for no limit)";
-    case AIA_ERR_GAIN_BOUNDS: return "gain bounds need k_min <= initial gain <= k_max for kp, ki and kd, not NaN";
+    case AIA_ERR_GAIN_BOUNDS: return "gain bounds need kp_min <= kp <= kp_max (and the same for ki and kd), not NaN";
     case AIA_ERR_LEAKAGE: return "leakage must be finite and >= 0";
     case AIA_ERR_DEADZONE: return "adapt_deadzone must be finite and >= 0";
     case AIA_ERR_FAULT_POLICY: return "fault_policy must be HOLD or SAFE, u_safe and u_initial finite";
@@ -37,6 +37,7 @@ const char *aia_status_message(aia_status status)
     case AIA_ERR_PNEU_STEPS: return "dt is too long for the pneumatic plant: one advance may take at most AIA_PNEU_MAX_STEPS (1000000) RK4 steps of dt_int";
     case AIA_ERR_PNEU_DIVERGED: return "the pneumatic plant's state became non-finite (integrator unstable for these parameters); the plant was left as before the call";
     case AIA_ERR_POSITIONING: return "r_rate must be > 0 (infinity = off); band, band_exit and u_dz finite and >= 0";
+    case AIA_ERR_FIELD_INDEX: return "field index out of range (0 .. number of fields - 1)";
     }
     return "unknown status code";
 }

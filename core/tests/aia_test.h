@@ -91,6 +91,18 @@ static inline int aia_test_same_bits(aia_real a, aia_real b)
         printf("%-44s %s\n", #fn, aia_test_failures == aia_f0_ ? "ok" : "FAILED"); \
     } while (0)
 
+/* aia_ctrl_config_default() with kp = 1, ki = 0: the unit-gain PI the hand-computed
+ * tests are written against (the default itself is the paper's PI, kp = 27, ki = 3.5). */
+static inline aia_status aia_test_unit_pi(aia_ctrl_config *cfg)
+{
+    aia_status st = aia_ctrl_config_default(cfg);
+    if (st == AIA_OK) {
+        cfg->kp = 1;
+        cfg->ki = 0;
+    }
+    return st;
+}
+
 static inline int aia_test_end(void)
 {
     printf("%ld checks, %ld failures (aia_real = %s)\n", aia_test_checks,

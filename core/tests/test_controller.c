@@ -25,7 +25,7 @@ static const aia_real Y3[3] = {0, 0.5, 0.75};
 static aia_ctrl_config hand_cfg(void)
 {
     aia_ctrl_config cfg;
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = 0.25;
     cfg.kp = 2;
     cfg.ki = 0.5;
@@ -279,7 +279,7 @@ static void test_equivalences(void)
     aia_rng_seed(&g, 7);
     for (trial = 0; trial < 24; trial++) {
         aia_ctrl_config a, b;
-        aia_ctrl_config_default(&a);
+        aia_test_unit_pi(&a);
         a.dt = (aia_real)0.001;
         a.kp = (aia_real)aia_rng_range(&g, 0.1, 3);
         a.ki = (aia_real)aia_rng_range(&g, 0, 5);
@@ -470,7 +470,7 @@ MUT(m_slewnan, c->slew_rate = (aia_real)NAN)
 MUT(m_itm0, c->i_term_max = 0)
 MUT(m_itmneg, c->i_term_max = -1)
 MUT(m_itmnan, c->i_term_max = (aia_real)NAN)
-MUT(m_kpmin, c->kp_min = 2)
+MUT(m_kpmin, c->kp_min = c->kp + 1)
 MUT(m_kimax, c->ki = 1; c->ki_max = (aia_real)0.5)
 MUT(m_kdnanb, c->kd_min = (aia_real)NAN)
 MUT(m_kdrev, c->kd = 0; c->kd_min = 1; c->kd_max = -1)
@@ -531,7 +531,7 @@ static void test_validation(void)
     AIA_CHECK_EQ_INT(aia_ctrl_init(&c, NULL), AIA_ERR_NULL);
 
     for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-        aia_ctrl_config_default(&cfg);
+        aia_test_unit_pi(&cfg);
         cases[i].f(&cfg);
         AIA_CHECK_MSG(aia_ctrl_config_validate(&cfg) == cases[i].want, "%s: got %d want %d",
                       cases[i].name, (int)aia_ctrl_config_validate(&cfg), (int)cases[i].want);
@@ -542,7 +542,7 @@ static void test_validation(void)
         AIA_CHECK(memcmp(&c, &before, sizeof c) == 0);
     }
     /* valid corner cases */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.u_min = 0; /* one-sided limit */
     AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_OK);
     cfg.d_filter_n = 10; /* N ignored by a PI */
@@ -555,7 +555,7 @@ static void test_validation(void)
     AIA_CHECK_EQ_INT(aia_ctrl_reset(&c), AIA_ERR_STATE);
     AIA_CHECK_EQ_INT(aia_ctrl_set_gains(&c, 1, 0, 0), AIA_ERR_STATE);
     AIA_CHECK_EQ_INT(aia_ctrl_step(NULL, 0, 0, &u), AIA_ERR_NULL);
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     aia_ctrl_init(&c, &cfg);
     AIA_CHECK_EQ_INT(aia_ctrl_step(&c, 0, 0, NULL), AIA_ERR_NULL);
 
@@ -582,7 +582,7 @@ static long aw_recovery(int aw, aia_real tt, long n_sat, aia_ctrl *c_out)
     aia_ctrl c;
     aia_real u;
     long k;
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.kp = 1;
     cfg.ki = 10;
     cfg.u_min = -1;
@@ -613,7 +613,7 @@ static void test_antiwindup(void)
     long k, rec_none, rec_cond, rec_bc1, rec_bc50;
     const double tol = AIA_TOL(1e-12, 2e-5);
 
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.kp = 1;
     cfg.ki = 10;
     cfg.u_min = -1;
@@ -718,7 +718,7 @@ static void test_leakage_deadzone(void)
     const aia_real lam = 2, dt = (aia_real)0.01;
     int k, exact = 1;
 
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = dt;
     cfg.kp = 1;
     cfg.ki = (aia_real)0.5;
@@ -777,7 +777,7 @@ static void test_slew_itm(void)
     aia_ctrl c;
     aia_real u;
     int k;
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = (aia_real)0.001;
     cfg.kp = 1;
     cfg.slew_rate = 100; /* 0.1 a sample */
@@ -793,7 +793,7 @@ static void test_slew_itm(void)
     AIA_CHECK(u == 5 && !(c.flags & AIA_FLAG_SLEW));
 
     /* |K_i I| <= i_term_max: ki = 2, limit 1 -> I clipped at 0.5 */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.ki = 2;
     cfg.i_term_max = 1;
     aia_ctrl_init(&c, &cfg);
@@ -813,7 +813,7 @@ static void test_faults(void)
     aia_real ua, ub;
     int policy, k;
     for (policy = 0; policy < 2; policy++) {
-        aia_ctrl_config_default(&cfg);
+        aia_test_unit_pi(&cfg);
         cfg.kp = (aia_real)0.8;
         cfg.ki = 3;
         cfg.kd = (aia_real)0.01;
@@ -861,7 +861,7 @@ static void test_setters(void)
     aia_ctrl_config cfg;
     aia_ctrl c;
     aia_real u, u2;
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.kp = 1;
     cfg.ki = 2;
     cfg.ki_max = 10;
@@ -904,7 +904,7 @@ static void test_positioning_hand(void)
     int k;
 
     /* reference rate limit: dt = 0.01, r_rate = 10 -> 0.1 per sample from y_0 */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = (aia_real)0.01;
     cfg.kp = 2;
     cfg.r_rate = 10;
@@ -922,7 +922,7 @@ static void test_positioning_hand(void)
     AIA_CHECK_NEAR(u, 2 * (4.9 - 5), AIA_TOL(1e-13, 1e-5));
 
     /* dead-band 0.5, exit 1.0: kp = 2, ki = 1, dt = 0.1 */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = (aia_real)0.1;
     cfg.kp = 2;
     cfg.ki = 1;
@@ -965,7 +965,7 @@ static void test_positioning_hand(void)
     }
 
     /* dead-zone compensation 20: u = kp e + sign(u) 20, 0 stays 0, limits after */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = (aia_real)0.01;
     cfg.kp = 1;
     cfg.u_dz = 20;
@@ -984,7 +984,7 @@ static void test_positioning_hand(void)
     /* conditional anti-windup recomputes the compensated output: kp = ki = dt = 1,
      * u_max = 50, e = 40: 40 + 40 + 20 = 100 clipped, so the integration is undone
      * and 40 + 0 + 20 = 60 is clipped to 50 with I = 0 */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = 1;
     cfg.kp = 1;
     cfg.ki = 1;
@@ -997,7 +997,7 @@ static void test_positioning_hand(void)
     AIA_CHECK_NEAR(c.u_unsat, 60.0, 1e-12);
 
     /* no gradient step in the band */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = (aia_real)0.01;
     cfg.kp = 1;
     cfg.ki = (aia_real)0.5;
@@ -1011,21 +1011,21 @@ static void test_positioning_hand(void)
     AIA_CHECK(c.kp == 1 && c.ki == (aia_real)0.5 && c.in_band == 1);
 
     /* validation */
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.r_rate = 0;
     AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
     cfg.r_rate = (aia_real)NAN;
     AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.band = -1;
     AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.band_exit = (aia_real)NAN;
     AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.u_dz = (aia_real)INFINITY;
     AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_ERR_POSITIONING);
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     AIA_CHECK(cfg.r_rate == (aia_real)INFINITY && cfg.band == 0 && cfg.band_exit == 0 && cfg.u_dz == 0);
 }
 
@@ -1040,7 +1040,7 @@ static void test_positioning_noop(void)
         aia_ctrl_config a, b;
         aia_ctrl ca, cb;
         aia_real ua[300], ub[300], ka[300], kb[300];
-        aia_ctrl_config_default(&a);
+        aia_test_unit_pi(&a);
         a.dt = (aia_real)0.01;
         a.kp = (aia_real)(1 + 3 * aia_rng_unif(&g));
         a.ki = (aia_real)(2 * aia_rng_unif(&g));
@@ -1094,7 +1094,7 @@ static void test_positioning_sim(void)
     aia_trace tr;
     aia_summary sum;
     int k, same = 1, held = 0;
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.dt = (aia_real)0.01;
     cfg.kp = 3;
     cfg.ki = (aia_real)0.5;
@@ -1134,6 +1134,87 @@ static void test_positioning_sim(void)
     AIA_CHECK(held > 0); /* the band acted */
 }
 
+/* ------------------------------------------- schema: field table, names, presets */
+
+static int field_index(const char *name)
+{
+    int i;
+    const char *n, *e;
+    for (i = 0; i < AIA_CTRL_N_FIELDS; i++) {
+        if (aia_ctrl_config_field(i, &n, &e) == AIA_OK && strcmp(n, name) == 0) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+static void test_schema(void)
+{
+    static const struct {
+        cfg_mut f;
+        const char *field;
+    } named[] = {
+        {m_dt0, "dt"}, {m_kiinf, "ki"}, {m_kdnan, "kd"}, {m_deriv3, "deriv"}, {m_taun, "d_filter_tau"},
+        {m_both, "d_filter_n"}, {m_nkp0, "d_filter_n"}, {m_reading, "reading"}, {m_etaneg, "eta"},
+        {m_emax0, "e_max"}, {m_clip, "clip_rule"}, {m_ueq, "u_max"}, {m_unan, "u_min"},
+        {m_aw, "antiwindup"}, {m_awtt, "aw_tt"}, {m_slew0, "slew_rate"}, {m_itm0, "i_term_max"},
+        {m_kpmin, "kp_min"}, {m_kimax, "ki_max"}, {m_kdnanb, "kd_min"}, {m_leakneg, "leakage"},
+        {m_dzneg, "adapt_deadzone"}, {m_fp, "fault_policy"}, {m_uinit, "u_initial"},
+        {m_usafe_out, "u_safe"},
+    };
+    aia_ctrl_config cfg, def;
+    const char *bad = "x", *name, *etype;
+    size_t i;
+    int j, n_enum = 0;
+
+    /* the check names the field, with the status of aia_ctrl_config_validate */
+    for (i = 0; i < sizeof named / sizeof named[0]; i++) {
+        aia_ctrl_config_default(&cfg);
+        named[i].f(&cfg);
+        AIA_CHECK(aia_ctrl_config_check(&cfg, &bad) == aia_ctrl_config_validate(&cfg));
+        AIA_CHECK_MSG(bad != NULL && strcmp(bad, named[i].field) == 0, "got %s want %s",
+                      bad ? bad : "NULL", named[i].field);
+        AIA_CHECK(field_index(bad) >= 0 || strcmp(bad, "dt") == 0);
+    }
+    aia_ctrl_config_default(&cfg);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_OK);
+    AIA_CHECK(bad == NULL);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(NULL, &bad), AIA_ERR_NULL);
+
+    /* field table: every name once, enum types known, the index range enforced */
+    for (j = 0; j < AIA_CTRL_N_FIELDS; j++) {
+        AIA_CHECK_EQ_INT(aia_ctrl_config_field(j, &name, &etype), AIA_OK);
+        AIA_CHECK(field_index(name) == j);
+        n_enum += etype != NULL;
+    }
+    AIA_CHECK_EQ_INT(n_enum, 6);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_field(AIA_CTRL_N_FIELDS, &name, &etype), AIA_ERR_FIELD_INDEX);
+    AIA_CHECK(name == NULL && etype == NULL);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_field(-1, &name, &etype), AIA_ERR_FIELD_INDEX);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_field(0, NULL, &etype), AIA_ERR_NULL);
+
+    /* defaults: the paper's PI; the presets are valid and differ from it only where stated */
+    aia_ctrl_config_default(&def);
+    AIA_CHECK(def.kp == 27 && def.ki == (aia_real)3.5 && def.dt == (aia_real)0.001);
+    AIA_CHECK(def.deriv == AIA_DERIV_NONE && def.adapt == AIA_ADAPT_NONE && isinf(def.u_max));
+    AIA_CHECK_EQ_INT(aia_ctrl_config_preset(&cfg, AIA_CTRL_PRESET_PI), AIA_OK);
+    AIA_CHECK(memcmp(&cfg, &def, sizeof cfg) == 0);
+    for (j = AIA_CTRL_PRESET_PI; j <= AIA_CTRL_PRESET_NONLINEAR_AIA; j++) {
+        AIA_CHECK_EQ_INT(aia_ctrl_config_preset(&cfg, j), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_ctrl_config_validate(&cfg), AIA_OK);
+        AIA_CHECK(cfg.kp == def.kp && cfg.ki == def.ki && cfg.u_min == def.u_min);
+    }
+    aia_ctrl_config_preset(&cfg, AIA_CTRL_PRESET_PID);
+    AIA_CHECK(cfg.deriv == AIA_DERIV_MEASUREMENT && cfg.adapt == AIA_ADAPT_NONE);
+    aia_ctrl_config_preset(&cfg, AIA_CTRL_PRESET_AIA);
+    AIA_CHECK(cfg.adapt == AIA_ADAPT_FIXED && cfg.eta == (aia_real)0.01 && cfg.reading == AIA_READING_BRANCH);
+    aia_ctrl_config_preset(&cfg, AIA_CTRL_PRESET_NONLINEAR_AIA);
+    AIA_CHECK(cfg.adapt == AIA_ADAPT_NONLINEAR && cfg.k_n == (aia_real)0.02 && cfg.e_max == 50);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_preset(&cfg, 4), AIA_ERR_ADAPT);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_preset(&cfg, -1), AIA_ERR_ADAPT);
+    AIA_CHECK_EQ_INT(aia_ctrl_config_preset(NULL, 0), AIA_ERR_NULL);
+}
+
 int main(void)
 {
     AIA_RUN(test_hand_pi_pid);
@@ -1143,6 +1224,7 @@ int main(void)
     AIA_RUN(test_cosh);
     AIA_RUN(test_nonlinear_eta);
     AIA_RUN(test_validation);
+    AIA_RUN(test_schema);
     AIA_RUN(test_antiwindup);
     AIA_RUN(test_leakage_deadzone);
     AIA_RUN(test_slew_itm);

@@ -51,7 +51,7 @@ static void trace_bind(aia_trace *t, trace_buf *b)
 
 static void pi_config(aia_ctrl_config *cfg, aia_real dt, aia_real kp, aia_real ki)
 {
-    aia_ctrl_config_default(cfg);
+    aia_test_unit_pi(cfg);
     cfg->dt = dt;
     cfg->kp = kp;
     cfg->ki = ki;
@@ -273,7 +273,7 @@ static void setup_batch(aia_ctrl *c, aia_plant *p, aia_sim_opts *o, aia_real *r)
     for (i = 0; i < NB; i++) {
         aia_ctrl_config cfg;
         aia_real x0[2];
-        aia_ctrl_config_default(&cfg);
+        aia_test_unit_pi(&cfg);
         cfg.dt = (aia_real)0.01;
         cfg.kp = (aia_real)(1 + 0.5 * i);
         cfg.ki = (aia_real)(0.5 + 0.3 * i);
@@ -484,7 +484,7 @@ static void test_divergence(void)
     for (k = 0; k < 200; k++) {
         r[k] = 0;
     }
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     cfg.kp = 0; /* open loop: u = 0 */
     aia_ctrl_init(&c, &cfg);
     /* x_{k+1} = 1.1 x_k, x_0 = 1: |r - y| = 1.1^k > 100 first at k = 49
@@ -567,7 +567,7 @@ static void test_sim_validation(void)
     aia_real Abad[4] = {1, 0, 0, 1}, Bv[2] = {0, 1}, Cv[2] = {1, 0};
     aia_real y;
     memset(r, 0, sizeof r);
-    aia_ctrl_config_default(&cfg);
+    aia_test_unit_pi(&cfg);
     aia_ctrl_init(&c, &cfg);
     AIA_CHECK_EQ_INT(aia_lss_init(&l, 0, Abad, Bv, Cv, 0, NULL, 1), AIA_ERR_PLANT_ORDER);
     AIA_CHECK_EQ_INT(aia_lss_init(&l, AIA_MAX_ORDER + 1, Abad, Bv, Cv, 0, NULL, 1),
@@ -729,7 +729,7 @@ static void test_hunting_batch(void)
     for (i = 0; i < NH; i++) {
         aia_ctrl_config cfg;
         aia_real x0[2] = {0, 0};
-        aia_ctrl_config_default(&cfg);
+        aia_test_unit_pi(&cfg);
         cfg.dt = (aia_real)0.01;
         cfg.kp = (aia_real)(2 + 0.5 * i);
         cfg.ki = (aia_real)(1 + 0.2 * i);

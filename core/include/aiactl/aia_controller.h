@@ -117,48 +117,79 @@ typedef enum {
 } aia_fault_policy;
 
 /**
- * Controller configuration.  Fill it with aia_ctrl_config_default() (a PI with
- * every safeguard off), then set the fields you need.  Infinite limits mean
- * "off"; zero leakage / dead-zone mean "off".
+ * The fields of aia_ctrl_config, in struct order: the one list of them
+ * (X-macro).  The struct below, aia_ctrl_config_default(), the field table of
+ * aia_ctrl_config_field() (which the Python binding reads) and
+ * AIA_CTRL_N_FIELDS are generated from it.  Each entry is
+ *   R(name, default)             an aia_real field, or
+ *   E(name, enum type, default)  an int field holding a value of that enum.
+ * Adding a field: one line here (docs/contributing.md walks through it).
+ * Infinite limits mean "off"; zero leakage / dead-zone mean "off".
+ */
+#define AIA_CTRL_CONFIG_FIELDS(R, E) \
+    R(dt, 0.001)              /* sample period, s, finite, > 0 */ \
+    R(kp, 27)                 /* initial proportional gain K_p0, finite (the paper's PI: 27) */ \
+    R(ki, 3.5)                /* initial integral gain K_i0 (1/s units), finite (the paper's PI: 3.5) */ \
+    R(kd, 0)                  /* initial derivative gain K_d0 (s units), finite; ignored for PI */ \
+    E(deriv, aia_deriv_mode, AIA_DERIV_NONE) /* AIA_DERIV_NONE = PI */ \
+    R(d_filter_tau, 0)        /* derivative filter time constant, s, >= 0 (0 = unfiltered) */ \
+    R(d_filter_n, 0)          /* alternative: N > 0 sets tau = kd/(kp N) at init (0 = unused) */ \
+    E(adapt, aia_adapt_mode, AIA_ADAPT_NONE) /* adaptation of the gains */ \
+    E(reading, aia_reading, AIA_READING_SIGNAL) /* y_p / y_i of the AIA laws */ \
+    R(eta, 0)                 /* fixed adaptation gain, >= 0 (AIA_ADAPT_FIXED) */ \
+    R(k_n, 0)                 /* rate of variation of eta(e), finite (AIA_ADAPT_NONLINEAR) */ \
+    R(e_max, 1)               /* range of variation of eta(e), > 0, same unit as e */ \
+    E(clip_rule, aia_clip_rule, AIA_CLIP_EMAX) /* error clipping of eta(e) */ \
+    /* safeguards, all off by default */ \
+    R(u_min, -INFINITY)       /* lower output limit (-INFINITY = none) */ \
+    R(u_max, INFINITY)        /* upper output limit (+INFINITY = none) */ \
+    E(antiwindup, aia_antiwindup, AIA_AW_CONDITIONAL) /* anti-windup scheme */ \
+    R(aw_tt, 0)               /* back-calculation tracking time constant, s, >= 0 (0 = dt) */ \
+    R(slew_rate, INFINITY)    /* max |du/dt|, units/s, > 0 (INFINITY = none) */ \
+    R(i_term_max, INFINITY)   /* bound on |K_i I|, output units, > 0 (INFINITY = none) */ \
+    R(kp_min, -INFINITY)      /* projection bounds of adaptive K_p (+-INFINITY = none) */ \
+    R(kp_max, INFINITY) \
+    R(ki_min, -INFINITY)      /* projection bounds of adaptive K_i */ \
+    R(ki_max, INFINITY) \
+    R(kd_min, -INFINITY)      /* projection bounds of adaptive K_d */ \
+    R(kd_max, INFINITY) \
+    R(leakage, 0)             /* sigma-leakage lambda, 1/s, >= 0: dK/dt -= lambda (K - K0) */ \
+    R(adapt_deadzone, 0)      /* no gradient step while |e| <= this, >= 0 */ \
+    E(fault_policy, aia_fault_policy, AIA_FAULT_HOLD) /* output on a non-finite r or y */ \
+    R(u_safe, 0)              /* output on a fault with AIA_FAULT_SAFE, finite */ \
+    R(u_initial, 0)           /* output assumed before the first sample (slew and HOLD), finite */ \
+    /* positioning features (steps 1b, 2b, 5b), all off by default */ \
+    R(r_rate, INFINITY)       /* reference rate limit, units/s, > 0 (INFINITY = none) */ \
+    R(band, 0)                /* error dead-band: hold once |e| <= band, >= 0 (0 = none) */ \
+    R(band_exit, 0)           /* leave the hold once |e| > max(band, band_exit), >= 0 (hysteresis) */ \
+    R(u_dz, 0)                /* valve dead-zone compensation: u += sign(u) u_dz outside the band, >= 0 */
+
+/** @cond */
+#define AIA_CTRL_DECL_R(name, dflt) aia_real name;
+#define AIA_CTRL_DECL_E(name, type, dflt) int name;
+#define AIA_CTRL_COUNT_R(name, dflt) +1
+#define AIA_CTRL_COUNT_E(name, type, dflt) +1
+/** @endcond */
+
+/**
+ * Controller configuration (fields: AIA_CTRL_CONFIG_FIELDS above).  Fill it
+ * with aia_ctrl_config_default() (the paper's PI with every safeguard off) or
+ * aia_ctrl_config_preset(), then set the fields you need.
  */
 typedef struct {
-    aia_real dt;             /**< sample period, s, finite, > 0 */
-    aia_real kp;             /**< initial proportional gain K_p0, finite */
-    aia_real ki;             /**< initial integral gain K_i0 (1/s units), finite */
-    aia_real kd;             /**< initial derivative gain K_d0 (s units), finite; ignored for PI */
-    int deriv;               /**< aia_deriv_mode; AIA_DERIV_NONE = PI */
-    aia_real d_filter_tau;   /**< derivative filter time constant, s, >= 0 (0 = unfiltered) */
-    aia_real d_filter_n;     /**< alternative: N > 0 sets tau = kd/(kp N) at init (0 = unused) */
-
-    int adapt;               /**< aia_adapt_mode */
-    int reading;             /**< aia_reading */
-    aia_real eta;            /**< fixed adaptation gain, >= 0 (AIA_ADAPT_FIXED) */
-    aia_real k_n;            /**< rate of variation of eta(e), finite (AIA_ADAPT_NONLINEAR) */
-    aia_real e_max;          /**< range of variation of eta(e), > 0, same unit as e */
-    int clip_rule;           /**< aia_clip_rule */
-
-    /* safeguards, all off by default */
-    aia_real u_min;          /**< lower output limit (-INFINITY = none) */
-    aia_real u_max;          /**< upper output limit (+INFINITY = none) */
-    int antiwindup;          /**< aia_antiwindup, default AIA_AW_CONDITIONAL */
-    aia_real aw_tt;          /**< back-calculation tracking time constant, s, >= 0 (0 = dt) */
-    aia_real slew_rate;      /**< max |du/dt|, units/s, > 0 (INFINITY = none) */
-    aia_real i_term_max;     /**< bound on |K_i I|, output units, > 0 (INFINITY = none) */
-    aia_real kp_min, kp_max; /**< projection bounds of adaptive K_p (+-INFINITY = none) */
-    aia_real ki_min, ki_max; /**< projection bounds of adaptive K_i */
-    aia_real kd_min, kd_max; /**< projection bounds of adaptive K_d */
-    aia_real leakage;        /**< sigma-leakage lambda, 1/s, >= 0: dK/dt -= lambda (K - K0) */
-    aia_real adapt_deadzone; /**< no gradient step while |e| <= this, >= 0 */
-    int fault_policy;        /**< aia_fault_policy */
-    aia_real u_safe;         /**< output on a fault with AIA_FAULT_SAFE, finite */
-    aia_real u_initial;      /**< output assumed before the first sample (slew and HOLD), finite */
-
-    /* positioning features (steps 1b, 2b, 5b), all off by default */
-    aia_real r_rate;         /**< reference rate limit, units/s, > 0 (INFINITY = none) */
-    aia_real band;           /**< error dead-band: hold once |e| <= band, >= 0 (0 = none) */
-    aia_real band_exit;      /**< leave the hold once |e| > max(band, band_exit), >= 0 (hysteresis) */
-    aia_real u_dz;           /**< valve dead-zone compensation: u += sign(u) u_dz outside the band, >= 0 */
+    AIA_CTRL_CONFIG_FIELDS(AIA_CTRL_DECL_R, AIA_CTRL_DECL_E)
 } aia_ctrl_config;
+
+/** Number of fields of aia_ctrl_config (an enum: the cffi binding reads it). */
+enum { AIA_CTRL_N_FIELDS = 0 AIA_CTRL_CONFIG_FIELDS(AIA_CTRL_COUNT_R, AIA_CTRL_COUNT_E) };
+
+/** Presets of aia_ctrl_config_preset(): the defaults of each controller type of aiactl. */
+typedef enum {
+    AIA_CTRL_PRESET_PI = 0,           /**< aia_ctrl_config_default(): PI, kp = 27, ki = 3.5 */
+    AIA_CTRL_PRESET_PID = 1,          /**< + derivative on the measurement (kd = 0 until set) */
+    AIA_CTRL_PRESET_AIA = 2,          /**< PI + fixed-eta AIA, eta = 0.01, branch reading */
+    AIA_CTRL_PRESET_NONLINEAR_AIA = 3 /**< PI + nonlinear AIA, k_n = 0.02, e_max = 50, branch reading */
+} aia_ctrl_preset;
 
 /**
  * Controller state.  The caller owns it (static, stack or inside another
@@ -189,11 +220,31 @@ typedef struct {
     int in_band;          /**< 1 while the error dead-band holds the controller (band) */
 } aia_ctrl;
 
-/** Fill cfg with a PI controller (kp = 1, ki = 0, dt = 0.001) and every safeguard off. */
+/** Fill cfg with the defaults of AIA_CTRL_CONFIG_FIELDS: the paper's PI (kp = 27, ki = 3.5,
+ *  dt = 0.001) with every safeguard off. */
 aia_status aia_ctrl_config_default(aia_ctrl_config *cfg);
 
-/** Check a configuration without touching any state; the status names the bad field. */
+/** Fill cfg with the defaults of one controller type (aia_ctrl_preset); AIA_ERR_ADAPT for an unknown preset. */
+aia_status aia_ctrl_config_preset(aia_ctrl_config *cfg, int preset);
+
+/** Check a configuration without touching any state; the status names the rule (aia_status_message). */
 aia_status aia_ctrl_config_validate(const aia_ctrl_config *cfg);
+
+/**
+ * aia_ctrl_config_validate() that also names the field: on error *bad_field
+ * (if not NULL) is the name of the first offending field (for a rule between
+ * fields, the one the rule is stated for: u_max for u_min < u_max, kp_min or
+ * kp_max for the bounds of kp, ...); NULL on success.
+ */
+aia_status aia_ctrl_config_check(const aia_ctrl_config *cfg, const char **bad_field);
+
+/**
+ * Field i (0 .. AIA_CTRL_N_FIELDS-1, struct order) of aia_ctrl_config, for
+ * bindings: *name its name, *enum_type the name of its enum type (an int
+ * field) or NULL (an aia_real field).  AIA_ERR_NULL, or (i out of
+ * range: AIA_ERR_FIELD_INDEX, outputs set to NULL).
+ */
+aia_status aia_ctrl_config_field(int i, const char **name, const char **enum_type);
 
 /** Validate cfg, copy it into c and reset c.  On error c is left untouched. */
 aia_status aia_ctrl_init(aia_ctrl *c, const aia_ctrl_config *cfg);
