@@ -42,35 +42,9 @@ static const struct {
     const char *name;
     aia_real value, lo, hi;
 } aia_pneu_fields[AIA_PNEU_N_PARAMS] = {
-    {"p_supply", R_(701325.0), R_(1.0), R_(1e8)},    /* 0.6 MPa gauge + 101325 Pa */
-    {"p_chamber1", R_(701325.0), R_(1.0), R_(1e8)},  /* chamber 1 connected to the supply */
-    {"p_atm", R_(101325.0), R_(1.0), R_(1e8)},
-    {"t_supply", R_(293.15), R_(1.0), R_(1e4)},
-    {"n_poly", R_(1.2), R_(1.0), R_(1.4)},
-    {"bore", R_(0.020), R_(1e-4), R_(10.0)},
-    {"rod", R_(0.008), R_(0.0), R_(10.0)},
-    {"stroke", R_(0.200), R_(1e-6), R_(100.0)},
-    {"v_dead2", R_(2.0e-6), R_(1e-12), R_(1e3)},
-    {"mass", R_(0.5), R_(1e-6), R_(1e6)},
-    {"f_load", R_(0.0), R_(-1e8), R_(1e8)},
-    {"k_load", R_(0.0), R_(0.0), R_(1e12)},
-    {"f_static", R_(8.0), R_(0.0), R_(1e8)},
-    {"f_coulomb", R_(5.0), R_(0.0), R_(1e8)},
-    {"c_viscous", R_(15.0), R_(0.0), R_(1e9)},
-    {"v_stribeck", R_(0.01), R_(1e-9), R_(1e3)},
-    {"v_stick", R_(5.0e-4), R_(1e-12), R_(1e3)},
-    {"c_in", R_(3.0e-10), R_(0.0), R_(1e-3)},
-    {"b_in", R_(0.4), R_(0.0), R_(1.0)},
-    {"c_out", R_(3.0e-10), R_(0.0), R_(1e-3)},
-    {"b_out", R_(0.4), R_(0.0), R_(1.0)},
-    {"c_leak", R_(2.0e-13), R_(0.0), R_(1e-3)},
-    {"r_lam", R_(0.995), R_(0.0), R_(1.0)},
-    {"t_pwm", R_(0.010), R_(1e-9), R_(1e3)},
-    {"t_open", R_(0.0020), R_(0.0), R_(1e3)},
-    {"t_close", R_(0.0015), R_(0.0), R_(1e3)},
-    {"dt_int", R_(1.0e-4), R_(1e-9), R_(1e3)},
-    {"x_init", R_(0.0), R_(0.0), R_(100.0)},
-    {"p2_init", R_(0.0), R_(0.0), R_(1e8)},
+#define AIA_PNEU_ROW(name, dflt, lo, hi) {#name, R_(dflt), R_(lo), R_(hi)},
+    AIA_PNEU_PARAMS_FIELDS(AIA_PNEU_ROW)
+#undef AIA_PNEU_ROW
 };
 
 aia_status aia_pneu_params_default(aia_pneu_params *prm)
@@ -122,11 +96,14 @@ aia_status aia_pneu_param_name(int i, const char **name)
     return AIA_OK;
 }
 
-#define CHECK(cond, field)              \
+#define CHECK(cond, field, why)         \
     do {                                \
         if (!(cond)) {                  \
             if (bad_field != NULL) {    \
                 *bad_field = (field);   \
+            }                           \
+            if (reason != NULL) {       \
+                *reason = (why);        \
             }                           \
             return AIA_ERR_PNEU_PARAM;  \
         }                               \
@@ -150,7 +127,8 @@ static double flow_slope(double b, double r_lam)
  * must stay below AIA_PNEU_RK4_LIMIT (docs/pneumatic-model.md).  Computed in
  * double from parameters already in their ranges (no overflow).
  */
-static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **bad_field)
+static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **bad_field,
+                                       const char **reason)
 {
     const double pi = 3.14159265358979323846;
     const double h = (double)prm->dt_int, m = (double)prm->mass, lim = AIA_PNEU_RK4_LIMIT;
@@ -171,11 +149,11 @@ static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **b
     if ((double)prm->p2_init > p_max) p_max = (double)prm->p2_init;
     pb = 2.0 * fabs(f_bias) / a_p;
     k_air = k_spring * (pb > p_max ? pb : p_max);
-    CHECK(sqrt(k_air / m) * h <= lim, "mass");
+    CHECK(sqrt(k_air / m) * h <= lim, "mass", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
     pb = 2.0 * fabs(f_bias + (double)prm->k_load * (double)prm->stroke) / a_p;
     k_air = k_spring * (pb > p_max ? pb : p_max);
-    CHECK(sqrt(((double)prm->k_load + k_air) / m) * h <= lim, "k_load");
-    CHECK((double)prm->c_viscous / m * h <= lim, "c_viscous");
+    CHECK(sqrt(((double)prm->k_load + k_air) / m) * h <= lim, "k_load", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
+    CHECK((double)prm->c_viscous / m * h <= lim, "c_viscous", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
     /* pressure: d(dP2/dt)/dP2 = (n R T / V) d(mdot)/dP2, |d mdot / dP2| <=
      * k (1 + S) for either flow direction (f <= 1, r <= 1); the inlet and the
      * exhaust are never open together, the leak always is */
@@ -184,60 +162,88 @@ static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **b
     t_out = g * (double)prm->c_out * k0 * (1.0 + s_out);
     t_leak = g * (double)prm->c_leak * k0 * (1.0 + s_out);
     if (!((t_in > t_out ? t_in : t_out) + t_leak <= lim)) {
-        CHECK(!(t_in >= t_out && t_in >= t_leak), "c_in");
-        CHECK(!(t_out >= t_leak), "c_out");
-        CHECK(0, "c_leak");
+        CHECK(!(t_in >= t_out && t_in >= t_leak), "c_in", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
+        CHECK(!(t_out >= t_leak), "c_out", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
+        CHECK(0, "c_leak", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
     }
     return AIA_OK;
 }
 
-aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_field)
+aia_status aia_pneu_params_explain(const aia_pneu_params *prm, const char **bad_field, const char **reason)
 {
     const aia_real *f;
     int i;
     if (bad_field != NULL) {
         *bad_field = NULL;
     }
+    if (reason != NULL) {
+        *reason = NULL;
+    }
     if (prm == NULL) {
         return AIA_ERR_NULL;
     }
     f = &prm->p_supply;
     for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
-        CHECK(isfinite(f[i]), aia_pneu_fields[i].name);
+        CHECK(isfinite(f[i]), aia_pneu_fields[i].name, "must be finite");
     }
     for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
         CHECK(f[i] >= aia_pneu_fields[i].lo && f[i] <= aia_pneu_fields[i].hi,
-              aia_pneu_fields[i].name);
+              aia_pneu_fields[i].name, "is outside its accepted range (aia_pneu_param_info)");
     }
-    CHECK(prm->p_atm > 0, "p_atm");
-    CHECK(prm->p_supply > prm->p_atm, "p_supply");
-    CHECK(prm->p_chamber1 > 0, "p_chamber1");
-    CHECK(prm->t_supply > 0, "t_supply");
-    CHECK(prm->n_poly >= 1 && prm->n_poly <= R_(1.4), "n_poly");
-    CHECK(prm->bore > 0, "bore");
-    CHECK(prm->rod >= 0 && prm->rod < prm->bore, "rod");
-    CHECK(prm->stroke > 0, "stroke");
-    CHECK(prm->v_dead2 > 0, "v_dead2");
-    CHECK(prm->mass > 0, "mass");
-    CHECK(prm->k_load >= 0, "k_load");
-    CHECK(prm->f_coulomb >= 0, "f_coulomb");
-    CHECK(prm->f_static >= prm->f_coulomb, "f_static");
-    CHECK(prm->c_viscous >= 0, "c_viscous");
-    CHECK(prm->v_stribeck > 0, "v_stribeck");
-    CHECK(prm->v_stick > 0, "v_stick");
-    CHECK(prm->r_lam > 0 && prm->r_lam < 1, "r_lam");
-    CHECK(prm->c_in >= 0, "c_in");
-    CHECK(prm->b_in >= 0 && prm->b_in < prm->r_lam, "b_in");
-    CHECK(prm->c_out >= 0, "c_out");
-    CHECK(prm->b_out >= 0 && prm->b_out < prm->r_lam, "b_out");
-    CHECK(prm->c_leak >= 0, "c_leak");
-    CHECK(prm->t_pwm > 0, "t_pwm");
-    CHECK(prm->t_open >= 0 && prm->t_open < prm->t_pwm, "t_open");
-    CHECK(prm->t_close >= 0 && prm->t_close < prm->t_pwm, "t_close");
-    CHECK(prm->dt_int > 0 && prm->dt_int <= prm->t_pwm, "dt_int");
-    CHECK(prm->x_init >= 0 && prm->x_init <= prm->stroke, "x_init");
-    CHECK(prm->p2_init == 0 || prm->p2_init > 0, "p2_init");
-    return rk4_stability_check(prm, bad_field);
+    CHECK(prm->p_atm > 0, "p_atm", "must be > 0 Pa");
+    CHECK(prm->p_supply > prm->p_atm, "p_supply", "must exceed p_atm (absolute pressures)");
+    CHECK(prm->p_chamber1 > 0, "p_chamber1", "must be > 0 Pa (absolute)");
+    CHECK(prm->t_supply > 0, "t_supply", "must be > 0 K");
+    CHECK(prm->n_poly >= 1 && prm->n_poly <= R_(1.4), "n_poly", "must be in [1, 1.4]");
+    CHECK(prm->bore > 0, "bore", "must be > 0 m");
+    CHECK(prm->rod >= 0 && prm->rod < prm->bore, "rod", "must satisfy 0 <= rod < bore");
+    CHECK(prm->stroke > 0, "stroke", "must be > 0 m");
+    CHECK(prm->v_dead2 > 0, "v_dead2", "must be > 0 m^3");
+    CHECK(prm->mass > 0, "mass", "must be > 0 kg");
+    CHECK(prm->k_load >= 0, "k_load", "must be >= 0 N/m");
+    CHECK(prm->f_coulomb >= 0, "f_coulomb", "must be >= 0 N");
+    CHECK(prm->f_static >= prm->f_coulomb, "f_static", "must be >= f_coulomb");
+    CHECK(prm->c_viscous >= 0, "c_viscous", "must be >= 0 N s/m");
+    CHECK(prm->v_stribeck > 0, "v_stribeck", "must be > 0 m/s");
+    CHECK(prm->v_stick > 0, "v_stick", "must be > 0 m/s");
+    CHECK(prm->r_lam > 0 && prm->r_lam < 1, "r_lam", "must be in (0, 1)");
+    CHECK(prm->c_in >= 0, "c_in", "must be >= 0");
+    CHECK(prm->b_in >= 0 && prm->b_in < prm->r_lam, "b_in", "must satisfy 0 <= b_in < r_lam");
+    CHECK(prm->c_out >= 0, "c_out", "must be >= 0");
+    CHECK(prm->b_out >= 0 && prm->b_out < prm->r_lam, "b_out", "must satisfy 0 <= b_out < r_lam");
+    CHECK(prm->c_leak >= 0, "c_leak", "must be >= 0");
+    CHECK(prm->t_pwm > 0, "t_pwm", "must be > 0 s");
+    CHECK(prm->t_open >= 0 && prm->t_open < prm->t_pwm, "t_open", "must satisfy 0 <= t_open < t_pwm");
+    CHECK(prm->t_close >= 0 && prm->t_close < prm->t_pwm, "t_close", "must satisfy 0 <= t_close < t_pwm");
+    CHECK(prm->dt_int > 0 && prm->dt_int <= prm->t_pwm, "dt_int", "must satisfy 0 < dt_int <= t_pwm");
+    CHECK(prm->x_init >= 0 && prm->x_init <= prm->stroke, "x_init", "must be in [0, stroke]");
+    CHECK(prm->p2_init == 0 || prm->p2_init > 0, "p2_init", "must be 0 (force balance) or > 0 Pa abs");
+    return rk4_stability_check(prm, bad_field, reason);
+}
+
+aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_field)
+{
+    return aia_pneu_params_explain(prm, bad_field, NULL);
+}
+
+aia_status aia_pneu_param_info(int i, const char **name, aia_real *lo, aia_real *hi)
+{
+    if (i < 0 || i >= AIA_PNEU_N_PARAMS) {
+        if (name != NULL) {
+            *name = NULL;
+        }
+        return AIA_ERR_FIELD_INDEX;
+    }
+    if (name != NULL) {
+        *name = aia_pneu_fields[i].name;
+    }
+    if (lo != NULL) {
+        *lo = aia_pneu_fields[i].lo;
+    }
+    if (hi != NULL) {
+        *hi = aia_pneu_fields[i].hi;
+    }
+    return AIA_OK;
 }
 
 #undef CHECK

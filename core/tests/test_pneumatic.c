@@ -78,6 +78,32 @@ static void test_params(void)
         AIA_CHECK_MSG(bad != NULL && strcmp(bad, name) == 0, "field %d: bad=%s", i,
                       bad ? bad : "(null)");
     }
+
+    /* explain: the same field as check, and a reason; info: the range the check applies */
+    {
+        const char *why = "x", *bad2 = NULL;
+        aia_real lo, hi;
+        AIA_CHECK_EQ_INT(aia_pneu_params_explain(&p, &bad2, &why), AIA_OK);
+        AIA_CHECK(bad2 == NULL && why == NULL);
+        q = p;
+        q.p_supply = q.p_atm;
+        AIA_CHECK_EQ_INT(aia_pneu_params_explain(&q, &bad2, &why), AIA_ERR_PNEU_PARAM);
+        AIA_CHECK(strcmp(bad2, "p_supply") == 0 && strstr(why, "p_atm") != NULL);
+        q = p;
+        q.dt_int = (aia_real)0.005; /* too long for the air spring of the default plant */
+        AIA_CHECK_EQ_INT(aia_pneu_params_explain(&q, &bad2, &why), AIA_ERR_PNEU_PARAM);
+        AIA_CHECK(strstr(why, "RK4") != NULL);
+        for (i = 0; i < AIA_PNEU_N_PARAMS; i++) {
+            aia_real *f = &q.p_supply;
+            AIA_CHECK_EQ_INT(aia_pneu_param_info(i, &name, &lo, &hi), AIA_OK);
+            q = p;
+            f[i] = hi * 2 + 1;
+            AIA_CHECK_EQ_INT(aia_pneu_params_explain(&q, &bad2, &why), AIA_ERR_PNEU_PARAM);
+            AIA_CHECK(strcmp(bad2, name) == 0 && strstr(why, "range") != NULL);
+        }
+        AIA_CHECK_EQ_INT(aia_pneu_param_info(AIA_PNEU_N_PARAMS, &name, NULL, NULL), AIA_ERR_FIELD_INDEX);
+        AIA_CHECK(name == NULL);
+    }
     /* range rules */
 #define BAD(field, value)                                                      \
     do {                                                                       \

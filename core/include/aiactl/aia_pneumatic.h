@@ -69,49 +69,63 @@ extern "C" {
 #define AIA_PNEU_RHO_REF 1.185
 
 /**
- * Parameters of the pneumatic plant, SI units (Pa absolute, m, kg, s, N).
- * The field order is the order of aiactl.pneumatic_params.C_FIELDS.
+ * The fields of aia_pneu_params, in struct order: the one list of them
+ * (X-macro).  X(name, default, lo, hi): an aia_real in SI units (Pa absolute,
+ * m, kg, s, N), its default (the "default" preset, docs/pneumatic-model.md)
+ * and the sane physical range [lo, hi] every value must lie in.  The struct,
+ * the defaults, the ranges of aia_pneu_params_check(), aia_pneu_param_name()
+ * and AIA_PNEU_N_PARAMS are generated from it; the Python binding
+ * (aiactl.pneumatic_params) reads them through those functions.
  */
+#define AIA_PNEU_PARAMS_FIELDS(X) \
+    /* air supply and surroundings */ \
+    X(p_supply, 701325.0, 1.0, 1e8) /* supply pressure at the inlet valve, Pa abs (0.6 MPa gauge = 701325) */ \
+    X(p_chamber1, 701325.0, 1.0, 1e8) /* constant chamber-1 (rod side) pressure, Pa abs (= p_supply) */ \
+    X(p_atm, 101325.0, 1.0, 1e8) /* atmospheric pressure, Pa abs (101325) */ \
+    X(t_supply, 293.15, 1.0, 1e4) /* supply and chamber air temperature, K (293.15) */ \
+    X(n_poly, 1.2, 1.0, 1.4) /* polytropic exponent of chamber 2, 1 (isothermal) .. 1.4 (adiabatic) */ \
+    /* cylinder and load */ \
+    X(bore, 0.020, 1e-4, 10.0) /* piston diameter, m */ \
+    X(rod, 0.008, 0.0, 10.0) /* rod diameter (rod in chamber 1), m, 0 <= rod < bore */ \
+    X(stroke, 0.200, 1e-6, 100.0) /* stroke, m; the piston stays in [0, stroke] */ \
+    X(v_dead2, 2.0e-6, 1e-12, 1e3) /* chamber-2 dead volume at x = 0 (ports, valve cavity), m^3 */ \
+    X(mass, 0.5, 1e-6, 1e6) /* moving mass: piston, rod and load, kg */ \
+    X(f_load, 0.0, -1e8, 1e8) /* constant external force opposing extension, N (may be < 0) */ \
+    X(k_load, 0.0, 0.0, 1e12) /* stiffness of an elastic load, N/m: adds k_load x opposing extension */ \
+    /* friction (Karnopp with Stribeck curve) */ \
+    X(f_static, 8.0, 0.0, 1e8) /* break-away (static) friction force, N, >= f_coulomb */ \
+    X(f_coulomb, 5.0, 0.0, 1e8) /* Coulomb friction force, N, >= 0 */ \
+    X(c_viscous, 15.0, 0.0, 1e9) /* viscous friction coefficient, N s/m, >= 0 */ \
+    X(v_stribeck, 0.01, 1e-9, 1e3) /* Stribeck velocity, m/s, > 0 */ \
+    X(v_stick, 5.0e-4, 1e-12, 1e3) /* Karnopp stick band half-width, m/s, > 0 */ \
+    /* valves (ISO 6358) */ \
+    X(c_in, 3.0e-10, 0.0, 1e-3) /* inlet valve sonic conductance, m^3/(s Pa) */ \
+    X(b_in, 0.4, 0.0, 1.0) /* inlet valve critical pressure ratio, 0 <= b < r_lam */ \
+    X(c_out, 3.0e-10, 0.0, 1e-3) /* exhaust valve sonic conductance, m^3/(s Pa) */ \
+    X(b_out, 0.4, 0.0, 1.0) /* exhaust valve critical pressure ratio (also used for the leak) */ \
+    X(c_leak, 2.0e-13, 0.0, 1e-3) /* leak conductance chamber 2 -> atmosphere, m^3/(s Pa), >= 0 */ \
+    X(r_lam, 0.995, 0.0, 1.0) /* pressure ratio above which the flow is laminar (linear), < 1 */ \
+    /* PWM and valve timing */ \
+    X(t_pwm, 0.010, 1e-9, 1e3) /* PWM period, s */ \
+    X(t_open, 0.0020, 0.0, 1e3) /* valve opening delay after the command's rising edge, s */ \
+    X(t_close, 0.0015, 0.0, 1e3) /* valve closing delay after the command's falling edge, s */ \
+    /* numerics and initial state */ \
+    X(dt_int, 1.0e-4, 1e-9, 1e3) /* RK4 integration step, s */ \
+    X(x_init, 0.0, 0.0, 100.0) /* initial position, m, in [0, stroke] */ \
+    X(p2_init, 0.0, 0.0, 1e8) /* initial chamber-2 pressure, Pa abs; 0 = the force balance at x_init */
+
+/** @cond */
+#define AIA_PNEU_DECL(name, dflt, lo, hi) aia_real name;
+#define AIA_PNEU_COUNT(name, dflt, lo, hi) +1
+/** @endcond */
+
+/** Parameters of the pneumatic plant (fields: AIA_PNEU_PARAMS_FIELDS above). */
 typedef struct {
-    /* air supply and surroundings */
-    aia_real p_supply;   /**< supply pressure at the inlet valve, Pa abs (0.6 MPa gauge = 701325) */
-    aia_real p_chamber1; /**< constant chamber-1 (rod side) pressure, Pa abs (= p_supply) */
-    aia_real p_atm;      /**< atmospheric pressure, Pa abs (101325) */
-    aia_real t_supply;   /**< supply and chamber air temperature, K (293.15) */
-    aia_real n_poly;     /**< polytropic exponent of chamber 2, 1 (isothermal) .. 1.4 (adiabatic) */
-    /* cylinder and load */
-    aia_real bore;       /**< piston diameter, m */
-    aia_real rod;        /**< rod diameter (rod in chamber 1), m, 0 <= rod < bore */
-    aia_real stroke;     /**< stroke, m; the piston stays in [0, stroke] */
-    aia_real v_dead2;    /**< chamber-2 dead volume at x = 0 (ports, valve cavity), m^3 */
-    aia_real mass;       /**< moving mass: piston, rod and load, kg */
-    aia_real f_load;     /**< constant external force opposing extension, N (may be < 0) */
-    aia_real k_load;     /**< stiffness of an elastic load, N/m: adds k_load x opposing extension */
-    /* friction (Karnopp with Stribeck curve) */
-    aia_real f_static;   /**< break-away (static) friction force, N, >= f_coulomb */
-    aia_real f_coulomb;  /**< Coulomb friction force, N, >= 0 */
-    aia_real c_viscous;  /**< viscous friction coefficient, N s/m, >= 0 */
-    aia_real v_stribeck; /**< Stribeck velocity, m/s, > 0 */
-    aia_real v_stick;    /**< Karnopp stick band half-width, m/s, > 0 */
-    /* valves (ISO 6358) */
-    aia_real c_in;       /**< inlet valve sonic conductance, m^3/(s Pa) */
-    aia_real b_in;       /**< inlet valve critical pressure ratio, 0 <= b < r_lam */
-    aia_real c_out;      /**< exhaust valve sonic conductance, m^3/(s Pa) */
-    aia_real b_out;      /**< exhaust valve critical pressure ratio (also used for the leak) */
-    aia_real c_leak;     /**< leak conductance chamber 2 -> atmosphere, m^3/(s Pa), >= 0 */
-    aia_real r_lam;      /**< pressure ratio above which the flow is laminar (linear), < 1 */
-    /* PWM and valve timing */
-    aia_real t_pwm;      /**< PWM period, s */
-    aia_real t_open;     /**< valve opening delay after the command's rising edge, s */
-    aia_real t_close;    /**< valve closing delay after the command's falling edge, s */
-    /* numerics and initial state */
-    aia_real dt_int;     /**< RK4 integration step, s */
-    aia_real x_init;     /**< initial position, m, in [0, stroke] */
-    aia_real p2_init;    /**< initial chamber-2 pressure, Pa abs; 0 = the force balance at x_init */
+    AIA_PNEU_PARAMS_FIELDS(AIA_PNEU_DECL)
 } aia_pneu_params;
 
-/** Number of fields of aia_pneu_params (all aia_real). */
-#define AIA_PNEU_N_PARAMS 29
+/** Number of fields of aia_pneu_params (all aia_real; an enum: the cffi binding reads it). */
+enum { AIA_PNEU_N_PARAMS = 0 AIA_PNEU_PARAMS_FIELDS(AIA_PNEU_COUNT) };
 
 /** Most RK4 steps of dt_int in one aia_pneu_advance() call (an enum: the cffi binding reads it). */
 enum { AIA_PNEU_MAX_STEPS = 1000000 };
@@ -172,6 +186,20 @@ aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_fi
 
 /** Name of field i (0 .. AIA_PNEU_N_PARAMS-1) in struct order; *name = NULL if out of range. */
 aia_status aia_pneu_param_name(int i, const char **name);
+
+/**
+ * Field i of aia_pneu_params (struct order): *name, the accepted range
+ * [*lo, *hi] of aia_pneu_params_check() (any output may be NULL).  Out of
+ * range: AIA_ERR_FIELD_INDEX, *name = NULL.
+ */
+aia_status aia_pneu_param_info(int i, const char **name, aia_real *lo, aia_real *hi);
+
+/**
+ * aia_pneu_params_check() that also says why: on error *bad_field names the
+ * field and *reason (if not NULL) states the rule it breaks ("must exceed
+ * p_atm", "outside its accepted range", ...); both NULL on success.
+ */
+aia_status aia_pneu_params_explain(const aia_pneu_params *prm, const char **bad_field, const char **reason);
 
 /** Check prm, derive the constants and reset the state (at rest at x_init). */
 aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm);
