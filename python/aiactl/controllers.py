@@ -18,6 +18,7 @@ from typing import Any, ClassVar, Mapping
 
 from ._core import Core, check, load
 from ._docfields import document
+from ._schema import CORE, ctrl_check, ctrl_enums, ctrl_preset
 from .errors import ConfigError
 from ._toml import dumps
 
@@ -33,19 +34,39 @@ __all__ = [
 ]
 
 inf = math.inf
+_lib = CORE.lib
 
-_ENUMS: dict[str, dict[str, int]] = {
-    "derivative": {"measurement": 1, "error": 2},
-    "antiwindup": {"none": 0, "conditional": 1, "backcalc": 2},
-    "fault_policy": {"hold": 0, "safe": 1},
-    "reading": {"signal": 0, "branch": 1},
-    "clip": {"emax": 0, "sqrt_emax": 1},
-    "structure": {"pi": 0, "pid": 1},
+#: The one table between the Python fields and the C struct ``aia_ctrl_config``: Python field ->
+#: C field where the names differ (None: no C field).  Every other Python field fills the C field
+#: of the same name; a C field the class has no Python field for keeps its C default.  Two C
+#: fields have no Python field: ``dt`` (the ``dt`` argument of :meth:`~PI.c_config`) and
+#: ``adapt`` (the class).  ``tests/test_schema.py`` fails if a field of either side has no
+#: counterpart on the other.
+C_FIELD: dict[str, str | None] = {"derivative": "deriv", "clip": "clip_rule", "structure": None}
+#: C fields of aia_ctrl_config set by something else than a Python field of the same name.
+C_ONLY: dict[str, str] = {"dt": "the dt argument of c_config", "adapt": "the class (AIA_ADAPT_*)"}
+#: Fields that reach the C struct only with a PID structure (C ignores them for a PI).
+_PID_ONLY = ("kd", "derivative", "d_filter_tau", "d_filter_n")
+
+#: C field -> {Python name: value} of every enumerated field, read from the C enums.
+_C_ENUMS: dict[str, dict[str, int]] = ctrl_enums()
+#: Accepted strings of each enumerated Python field (the derivative's "none" is structure = "pi").
+_CHOICES: dict[str, dict[str, int]] = {
+    py: dict(_C_ENUMS[c]) for py, c in
+    ((py, C_FIELD.get(py, py)) for py in ("derivative", "reading", "clip", "antiwindup", "fault_policy"))
 }
+del _CHOICES["derivative"]["none"]
+_CHOICES["structure"] = {"pi": 0, "pid": 1}
+
+#: Defaults of each controller type: ``aia_ctrl_config_preset`` (C field -> value).
+_PI = ctrl_preset(_lib.AIA_CTRL_PRESET_PI)
+_PID = ctrl_preset(_lib.AIA_CTRL_PRESET_PID)
+_AIA = ctrl_preset(_lib.AIA_CTRL_PRESET_AIA)
+_NL = ctrl_preset(_lib.AIA_CTRL_PRESET_NONLINEAR_AIA)
 
 
-def _num(name: str, v: Any, *, finite: bool = True, low: float | None = None,
-         low_open: bool = False, allow_inf: bool = False) -> float:
+def _num(name: str, v: Any) -> float:
+    """`v` as a float (a number, not NaN); every range rule is the C core's."""
     if isinstance(v, bool) or not isinstance(v, (int, float)) and not hasattr(v, "__float__"):
         raise ConfigError(f"{name} must be a number, got {v!r}")
     try:
@@ -54,16 +75,11 @@ def _num(name: str, v: Any, *, finite: bool = True, low: float | None = None,
         raise ConfigError(f"{name} = {v!r} is beyond the float range (about 1.8e308)") from None
     if math.isnan(x):
         raise ConfigError(f"{name} must not be NaN")
-    if finite and not allow_inf and math.isinf(x):
-        raise ConfigError(f"{name} must be finite, got {x}")
-    if low is not None and (x < low or (low_open and x == low)):
-        op = ">" if low_open else ">="
-        raise ConfigError(f"{name} must be {op} {low:g}, got {x:g}")
     return x
 
 
-def _choice(name: str, v: Any, key: str) -> str:
-    options = _ENUMS[key]
+def _choice(name: str, v: Any) -> str:
+    options = _CHOICES[name]
     if v not in options:
         raise ConfigError(f"{name} must be one of {sorted(options)}, got {v!r}")
     return v
@@ -131,54 +147,64 @@ _FIELD_DOCS: dict[str, str] = {
 
 
 #: The decorator that writes the generated ``Parameters`` section (see :mod:`aiactl._docfields`).
-_document = document(_FIELD_DOCS, _ENUMS, raises="ConfigError\n    If a field is out of range (the message names it).")
+_document = document(_FIELD_DOCS, _CHOICES, raises="ConfigError\n    If a field is out of range (the message names it).")
 
 
 @dataclass(frozen=True, kw_only=True)
 class _Base:
-    """Fields shared by every controller (gains and output-side safeguards)."""
+    """Fields shared by every controller (gains and output-side safeguards).
+
+    Defaults: ``aia_ctrl_config_preset`` of the C core (the PI preset here; each class its own).
+    Checks: the C core's ``aia_ctrl_config_check``, on construction (at the C default dt) and in
+    :meth:`c_config` (at the given dt); Python only converts the values (numbers, not NaN; the
+    names of the enumerations).
+    """
 
     TYPE: ClassVar[str] = ""
+    #: ``AIA_ADAPT_*`` of the class.
+    _ADAPT: ClassVar[int] = _lib.AIA_ADAPT_NONE
 
-    kp: float = 27.0
-    ki: float = 3.5
-    u_min: float = -inf
-    u_max: float = inf
-    antiwindup: str = "conditional"
-    aw_tt: float = 0.0
-    slew_rate: float = inf
-    i_term_max: float = inf
-    fault_policy: str = "hold"
-    u_safe: float = 0.0
-    u_initial: float = 0.0
-    r_rate: float = inf
-    band: float = 0.0
-    band_exit: float = 0.0
-    u_dz: float = 0.0
+    kp: float = _PI["kp"]
+    ki: float = _PI["ki"]
+    u_min: float = _PI["u_min"]
+    u_max: float = _PI["u_max"]
+    antiwindup: str = _PI["antiwindup"]
+    aw_tt: float = _PI["aw_tt"]
+    slew_rate: float = _PI["slew_rate"]
+    i_term_max: float = _PI["i_term_max"]
+    fault_policy: str = _PI["fault_policy"]
+    u_safe: float = _PI["u_safe"]
+    u_initial: float = _PI["u_initial"]
+    r_rate: float = _PI["r_rate"]
+    band: float = _PI["band"]
+    band_exit: float = _PI["band_exit"]
+    u_dz: float = _PI["u_dz"]
 
     def __post_init__(self) -> None:
         self._validate()
 
     # -- validation --------------------------------------------------------
     def _validate(self) -> None:
-        for name in ("kp", "ki", "aw_tt", "u_safe", "u_initial"):
-            object.__setattr__(self, name, _num(name, getattr(self, name)))
-        _num("aw_tt", self.aw_tt, low=0.0)
-        u_min = _num("u_min", self.u_min, allow_inf=True)
-        u_max = _num("u_max", self.u_max, allow_inf=True)
-        if not u_min < u_max:
-            raise ConfigError(f"need u_min < u_max, got u_min = {u_min:g}, u_max = {u_max:g}")
-        object.__setattr__(self, "u_min", u_min)
-        object.__setattr__(self, "u_max", u_max)
-        object.__setattr__(self, "slew_rate", _num("slew_rate", self.slew_rate, allow_inf=True, low=0.0, low_open=True))
-        object.__setattr__(self, "i_term_max", _num("i_term_max", self.i_term_max, allow_inf=True, low=0.0, low_open=True))
-        object.__setattr__(self, "r_rate", _num("r_rate", self.r_rate, allow_inf=True, low=0.0, low_open=True))
-        for name in ("band", "band_exit", "u_dz"):
-            object.__setattr__(self, name, _num(name, getattr(self, name), low=0.0))
-        _choice("antiwindup", self.antiwindup, "antiwindup")
-        _choice("fault_policy", self.fault_policy, "fault_policy")
-        if self.fault_policy == "safe" and not (u_min <= self.u_safe <= u_max):
-            raise ConfigError(f"u_safe = {self.u_safe:g} must lie within [u_min, u_max] = [{u_min:g}, {u_max:g}]")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in _CHOICES:
+                _choice(f.name, v)
+            else:
+                object.__setattr__(self, f.name, _num(f.name, v))
+        core = load()
+        cfg = core.ffi.new("aia_ctrl_config *")
+        core.lib.aia_ctrl_config_default(cfg)
+        self._fill(cfg, float(cfg.dt), pid_fields=True)
+        self._raise_if_rejected(cfg, core)
+
+    def _raise_if_rejected(self, cfg: Any, core: Core, context: str = "") -> None:
+        bad = ctrl_check(cfg, core)
+        if bad is None:
+            return
+        c_name, msg = bad
+        py = next((p for p, c in C_FIELD.items() if c == c_name), c_name)
+        value = getattr(self, py) if hasattr(self, py) else getattr(cfg, c_name)
+        raise ConfigError(f"{py} = {value!r}{context} is rejected by the C core: {msg}")
 
     # -- conversion --------------------------------------------------------
     @property
@@ -227,23 +253,21 @@ class _Base:
         """TOML text with a ``[controller]`` table."""
         return dumps({"controller": self.to_toml_table()})
 
-    def _fill(self, c: Any, dt: float) -> None:
+    def _fill(self, c: Any, dt: float, *, pid_fields: bool = False) -> None:
+        """Copy the fields into an ``aia_ctrl_config`` through :data:`C_FIELD`.
+
+        The PID-only fields reach it with a PID structure, or with `pid_fields` (the check on
+        construction, which so sees every value the user gave); ``deriv`` only with a PID.
+        """
         c.dt = dt
-        c.kp = self.kp
-        c.ki = self.ki
-        c.u_min = self.u_min
-        c.u_max = self.u_max
-        c.antiwindup = _ENUMS["antiwindup"][self.antiwindup]
-        c.aw_tt = self.aw_tt
-        c.slew_rate = self.slew_rate
-        c.i_term_max = self.i_term_max
-        c.fault_policy = _ENUMS["fault_policy"][self.fault_policy]
-        c.u_safe = self.u_safe
-        c.u_initial = self.u_initial
-        c.r_rate = self.r_rate
-        c.band = self.band
-        c.band_exit = self.band_exit
-        c.u_dz = self.u_dz
+        c.adapt = self._ADAPT
+        for f in fields(self):
+            c_name = C_FIELD.get(f.name, f.name)
+            if c_name is None or (f.name in _PID_ONLY and not self.is_pid and
+                                  (not pid_fields or c_name == "deriv")):
+                continue
+            v = getattr(self, f.name)
+            setattr(c, c_name, _C_ENUMS[c_name][v] if c_name in _C_ENUMS else v)
 
     def c_config(self, dt: float, core: Core | None = None) -> Any:
         """A validated ``aia_ctrl_config *`` (cffi) for the C core.
@@ -269,9 +293,7 @@ class _Base:
         cfg = core.ffi.new("aia_ctrl_config *")
         core.lib.aia_ctrl_config_default(cfg)
         self._fill(cfg, float(dt))
-        st = core.lib.aia_ctrl_config_validate(cfg)
-        if st != 0:
-            raise ConfigError(f"{self.TYPE} controller rejected by the C core: {core.message(st)}")
+        self._raise_if_rejected(cfg, core, f" (dt = {float(dt)!r} s, {core.precision} build)")
         return cfg
 
 
@@ -297,29 +319,10 @@ class PI(_Base):
 
 @dataclass(frozen=True, kw_only=True)
 class _DerivMixin(_Base):
-    kd: float = 0.0
-    derivative: str = "measurement"
-    d_filter_tau: float = 0.0
-    d_filter_n: float = 0.0
-
-    def _validate(self) -> None:
-        super()._validate()
-        object.__setattr__(self, "kd", _num("kd", self.kd))
-        object.__setattr__(self, "d_filter_tau", _num("d_filter_tau", self.d_filter_tau, low=0.0))
-        object.__setattr__(self, "d_filter_n", _num("d_filter_n", self.d_filter_n, low=0.0))
-        _choice("derivative", self.derivative, "derivative")
-        if self.d_filter_tau > 0 and self.d_filter_n > 0:
-            raise ConfigError("set d_filter_tau or d_filter_n, not both")
-        if self.is_pid and self.d_filter_n > 0 and (self.kp == 0 or self.kd / (self.kp * self.d_filter_n) < 0):
-            raise ConfigError("d_filter_n needs kd / kp >= 0 and kp != 0 (tau = kd / (kp N))")
-
-    def _fill(self, c: Any, dt: float) -> None:
-        super()._fill(c, dt)
-        if self.is_pid:
-            c.deriv = _ENUMS["derivative"][self.derivative]
-            c.kd = self.kd
-            c.d_filter_tau = self.d_filter_tau
-            c.d_filter_n = self.d_filter_n
+    kd: float = _PID["kd"]
+    derivative: str = _PID["deriv"]
+    d_filter_tau: float = _PID["d_filter_tau"]
+    d_filter_n: float = _PID["d_filter_n"]
 
 
 @_document
@@ -349,45 +352,21 @@ class PID(_DerivMixin):
 
 @dataclass(frozen=True, kw_only=True)
 class _Adaptive(_DerivMixin):
-    structure: str = "pi"
-    reading: str = "branch"
-    kp_min: float = -inf
-    kp_max: float = inf
-    ki_min: float = -inf
-    ki_max: float = inf
-    kd_min: float = -inf
-    kd_max: float = inf
-    leakage: float = 0.0
-    adapt_deadzone: float = 0.0
+    structure: str = "pi" if _AIA["deriv"] == "none" else "pid"
+    reading: str = _AIA["reading"]
+    kp_min: float = _AIA["kp_min"]
+    kp_max: float = _AIA["kp_max"]
+    ki_min: float = _AIA["ki_min"]
+    ki_max: float = _AIA["ki_max"]
+    kd_min: float = _AIA["kd_min"]
+    kd_max: float = _AIA["kd_max"]
+    leakage: float = _AIA["leakage"]
+    adapt_deadzone: float = _AIA["adapt_deadzone"]
 
     @property
     def is_pid(self) -> bool:
         """True for ``structure = 'pid'``."""
         return self.structure == "pid"
-
-    def _validate(self) -> None:
-        _choice("structure", self.structure, "structure")
-        super()._validate()
-        _choice("reading", self.reading, "reading")
-        for g in ("kp", "ki", "kd"):
-            lo = _num(f"{g}_min", getattr(self, f"{g}_min"), allow_inf=True)
-            hi = _num(f"{g}_max", getattr(self, f"{g}_max"), allow_inf=True)
-            k0 = getattr(self, g)
-            if not lo <= k0 <= hi:
-                raise ConfigError(f"need {g}_min <= {g} <= {g}_max, got {lo:g} <= {k0:g} <= {hi:g}")
-            object.__setattr__(self, f"{g}_min", lo)
-            object.__setattr__(self, f"{g}_max", hi)
-        object.__setattr__(self, "leakage", _num("leakage", self.leakage, low=0.0))
-        object.__setattr__(self, "adapt_deadzone", _num("adapt_deadzone", self.adapt_deadzone, low=0.0))
-
-    def _fill(self, c: Any, dt: float) -> None:
-        super()._fill(c, dt)
-        c.reading = _ENUMS["reading"][self.reading]
-        c.kp_min, c.kp_max = self.kp_min, self.kp_max
-        c.ki_min, c.ki_max = self.ki_min, self.ki_max
-        c.kd_min, c.kd_max = self.kd_min, self.kd_max
-        c.leakage = self.leakage
-        c.adapt_deadzone = self.adapt_deadzone
 
 
 @_document
@@ -409,16 +388,8 @@ class AIA(_Adaptive):
     """
 
     TYPE: ClassVar[str] = "aia"
-    eta: float = 0.01
-
-    def _validate(self) -> None:
-        super()._validate()
-        object.__setattr__(self, "eta", _num("eta", self.eta, low=0.0))
-
-    def _fill(self, c: Any, dt: float) -> None:
-        super()._fill(c, dt)
-        c.adapt = 1
-        c.eta = self.eta
+    _ADAPT: ClassVar[int] = _lib.AIA_ADAPT_FIXED
+    eta: float = _AIA["eta"]
 
 
 @_document
@@ -437,22 +408,10 @@ class NonlinearAIA(_Adaptive):
     """
 
     TYPE: ClassVar[str] = "nonlinear_aia"
-    k_n: float = 0.05
-    e_max: float = 10.0
-    clip: str = "emax"
-
-    def _validate(self) -> None:
-        super()._validate()
-        object.__setattr__(self, "k_n", _num("k_n", self.k_n))
-        object.__setattr__(self, "e_max", _num("e_max", self.e_max, low=0.0, low_open=True))
-        _choice("clip", self.clip, "clip")
-
-    def _fill(self, c: Any, dt: float) -> None:
-        super()._fill(c, dt)
-        c.adapt = 2
-        c.k_n = self.k_n
-        c.e_max = self.e_max
-        c.clip_rule = _ENUMS["clip"][self.clip]
+    _ADAPT: ClassVar[int] = _lib.AIA_ADAPT_NONLINEAR
+    k_n: float = _NL["k_n"]
+    e_max: float = _NL["e_max"]
+    clip: str = _NL["clip_rule"]
 
     def eta_of(self, e: Any) -> Any:
         """eta(e) for an array of errors, computed by the C core's cosh.
@@ -470,8 +429,9 @@ class NonlinearAIA(_Adaptive):
         import numpy as np
         core = load()
         e = np.asarray(e, dtype=float)
-        f = np.frompyfunc(lambda x: core.lib.aia_nonlinear_eta(x, self.k_n, self.e_max, _ENUMS["clip"][self.clip]), 1, 1)
+        f = np.frompyfunc(lambda x: core.lib.aia_nonlinear_eta(x, self.k_n, self.e_max, _CHOICES["clip"][self.clip]), 1, 1)
         return f(e).astype(float)
+
 
 
 ControllerConfig = PI | PID | AIA | NonlinearAIA

@@ -35,6 +35,7 @@ from typing import Any, Mapping
 from ._version import __version__
 from ._atomic import atomic_write_text
 from ._core import Core, load
+from ._schema import ctrl_fields, enum_names
 from .errors import ConfigError
 from .guards import bounds_comment, unbounded_reasons
 from ._toml import dumps, loads, read_text
@@ -51,15 +52,9 @@ __all__ = [
     "check_c_name",
 ]
 
-# Enumerated int fields of aia_ctrl_config and the names of their values.
-ENUM_NAMES: dict[str, dict[int, str]] = {
-    "deriv": {0: "AIA_DERIV_NONE", 1: "AIA_DERIV_MEASUREMENT", 2: "AIA_DERIV_ERROR"},
-    "adapt": {0: "AIA_ADAPT_NONE", 1: "AIA_ADAPT_FIXED", 2: "AIA_ADAPT_NONLINEAR"},
-    "reading": {0: "AIA_READING_SIGNAL", 1: "AIA_READING_BRANCH"},
-    "clip_rule": {0: "AIA_CLIP_EMAX", 1: "AIA_CLIP_SQRT_EMAX"},
-    "antiwindup": {0: "AIA_AW_NONE", 1: "AIA_AW_CONDITIONAL", 2: "AIA_AW_BACKCALC"},
-    "fault_policy": {0: "AIA_FAULT_HOLD", 1: "AIA_FAULT_SAFE"},
-}
+#: Enumerated int fields of aia_ctrl_config -> value -> the C name of the value, read from the
+#: C core (aia_ctrl_config_field and the enums of aia_controller.h).
+ENUM_NAMES: dict[str, dict[int, str]] = {f: enum_names(t) for f, t in ctrl_fields().items() if t is not None}
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 

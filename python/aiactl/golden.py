@@ -190,11 +190,12 @@ def default_cases() -> list[GoldenCase]:
        desc="nonlinear AIA PI, clip rule emax (eta clipped while |e| > 5)", fixed=True)
     cl("nlaia_sqrt_emax", NonlinearAIA(**base, k_n=0.05, e_max=4.0, clip="sqrt_emax"),
        desc="nonlinear AIA PI, the paper's sqrt(e_max) clip rule", fixed=True)
-    cl("nlaia_pid", NonlinearAIA(**base, structure="pid", kd=0.8, d_filter_tau=0.02, reading="signal",
-                                 kd_min=0.0, kd_max=2.0),
+    cl("nlaia_pid", NonlinearAIA(**base, k_n=0.05, e_max=10.0, structure="pid", kd=0.8, d_filter_tau=0.02,
+                                 reading="signal", kd_min=0.0, kd_max=2.0),
        desc="nonlinear AIA PID, signal reading, K_d bounded to [0, 2]")
     cl("pi_dt_1ms", PI(**base), t_end=1.0, step_dt=0.001, desc="PI at 1 kHz", fixed=True)
-    cl("nlaia_large_error", NonlinearAIA(**base, u_min=-1000.0, u_max=1000.0, kp_max=200.0, ki_max=20.0),
+    cl("nlaia_large_error", NonlinearAIA(**base, k_n=0.05, e_max=10.0, u_min=-1000.0, u_max=1000.0,
+                                         kp_max=200.0, ki_max=20.0),
        ref=100.0, desc="nonlinear AIA, 100 mm step: eta clipped, output and gain bounds hit", fixed=True)
 
     # safeguards

@@ -1,15 +1,16 @@
-"""Parameters of the physics-based pneumatic actuator model (pure Python).
+"""Parameters of the physics-based pneumatic actuator model.
 
-:class:`PneumaticParams` mirrors the C struct ``aia_pneu_params``
-(core/include/aiactl/aia_pneumatic.h) field by field: same names, same order
-(:data:`C_FIELDS`), SI units (pressures in Pa *absolute*, lengths in m, masses
-in kg, forces in N, times in s).  The checks in :meth:`PneumaticParams.validate`
-mirror ``aia_pneu_params_check()``, so a value accepted here is accepted by the
-C core.  The model and the source of every default are in
-docs/pneumatic-model.md.
+:class:`PneumaticParams` is the C struct ``aia_pneu_params``
+(``AIA_PNEU_PARAMS_FIELDS`` in core/include/aiactl/aia_pneumatic.h) field by
+field: same names, same order (:data:`C_FIELDS`, read from the C core), SI
+units (pressures in Pa *absolute*, lengths in m, masses in kg, forces in N,
+times in s).  The defaults are ``aia_pneu_params_default()``'s and
+:meth:`PneumaticParams.validate` is ``aia_pneu_params_check()`` itself (through
+cffi), so a value accepted here is accepted by the C core.  The model and the
+source of every default are in docs/pneumatic-model.md.
 
-No C binding lives here: the binding copies a :class:`PneumaticParams` into
-the C struct by field name (``for name in C_FIELDS: setattr(c, name, ...)``).
+The simulator copies a :class:`PneumaticParams` into the C struct by field
+name (``for name in C_FIELDS: setattr(c, name, ...)``).
 
 TOML form (``[plant.params]`` or any table)::
 
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from ._docfields import document
+from ._schema import enum_members, pneu_defaults, pneu_explain, pneu_fields, pneu_preset
 from .errors import ConfigError
 
 __all__ = [
@@ -42,15 +44,10 @@ __all__ = [
     "RHO_REF",
 ]
 
-#: Field names of the C struct ``aia_pneu_params``, in struct order.
-C_FIELDS: tuple[str, ...] = (
-    "p_supply", "p_chamber1", "p_atm", "t_supply", "n_poly",
-    "bore", "rod", "stroke", "v_dead2", "mass", "f_load", "k_load",
-    "f_static", "f_coulomb", "c_viscous", "v_stribeck", "v_stick",
-    "c_in", "b_in", "c_out", "b_out", "c_leak", "r_lam",
-    "t_pwm", "t_open", "t_close",
-    "dt_int", "x_init", "p2_init",
-)
+#: Field names of the C struct ``aia_pneu_params``, in struct order (read from the C core).
+C_FIELDS: tuple[str, ...] = tuple(pneu_fields())
+#: ``aia_pneu_params_default()``: the "default" preset.
+_D: dict[str, float] = pneu_defaults()
 
 #: Unit and meaning of each field.
 FIELD_DOCS: dict[str, str] = {
@@ -89,8 +86,8 @@ FIELD_DOCS: dict[str, str] = {
 #: sensor, 0.01 mm pitch); applied by the simulator options, not by the plant.
 SENSOR_Y_QUANTUM_MM = 0.01
 
-P_ATM = 101325.0      #: Pa, standard atmosphere
-R_AIR = 287.05        #: J/(kg K), AIA_PNEU_R_AIR
+P_ATM = _D["p_atm"]   #: Pa, standard atmosphere (the default p_atm)
+R_AIR = 287.05        #: J/(kg K), AIA_PNEU_R_AIR (a #define: not visible through cffi)
 T_REF = 293.15        #: K, ISO 8778 reference temperature, AIA_PNEU_T_REF
 RHO_REF = 1.185       #: kg/m^3, ISO 8778 reference density, AIA_PNEU_RHO_REF
 
@@ -112,35 +109,35 @@ class PneumaticParams:
     314.16
     """
 
-    p_supply: float = 701325.0
-    p_chamber1: float = 701325.0
-    p_atm: float = P_ATM
-    t_supply: float = 293.15
-    n_poly: float = 1.2
-    bore: float = 0.020
-    rod: float = 0.008
-    stroke: float = 0.200
-    v_dead2: float = 2.0e-6
-    mass: float = 0.5
-    f_load: float = 0.0
-    k_load: float = 0.0
-    f_static: float = 8.0
-    f_coulomb: float = 5.0
-    c_viscous: float = 15.0
-    v_stribeck: float = 0.01
-    v_stick: float = 5.0e-4
-    c_in: float = 3.0e-10
-    b_in: float = 0.4
-    c_out: float = 3.0e-10
-    b_out: float = 0.4
-    c_leak: float = 2.0e-13
-    r_lam: float = 0.995
-    t_pwm: float = 0.010
-    t_open: float = 0.0020
-    t_close: float = 0.0015
-    dt_int: float = 1.0e-4
-    x_init: float = 0.0
-    p2_init: float = 0.0
+    p_supply: float = _D["p_supply"]
+    p_chamber1: float = _D["p_chamber1"]
+    p_atm: float = _D["p_atm"]
+    t_supply: float = _D["t_supply"]
+    n_poly: float = _D["n_poly"]
+    bore: float = _D["bore"]
+    rod: float = _D["rod"]
+    stroke: float = _D["stroke"]
+    v_dead2: float = _D["v_dead2"]
+    mass: float = _D["mass"]
+    f_load: float = _D["f_load"]
+    k_load: float = _D["k_load"]
+    f_static: float = _D["f_static"]
+    f_coulomb: float = _D["f_coulomb"]
+    c_viscous: float = _D["c_viscous"]
+    v_stribeck: float = _D["v_stribeck"]
+    v_stick: float = _D["v_stick"]
+    c_in: float = _D["c_in"]
+    b_in: float = _D["b_in"]
+    c_out: float = _D["c_out"]
+    b_out: float = _D["b_out"]
+    c_leak: float = _D["c_leak"]
+    r_lam: float = _D["r_lam"]
+    t_pwm: float = _D["t_pwm"]
+    t_open: float = _D["t_open"]
+    t_close: float = _D["t_close"]
+    dt_int: float = _D["dt_int"]
+    x_init: float = _D["x_init"]
+    p2_init: float = _D["p2_init"]
 
     def __post_init__(self) -> None:
         for name in C_FIELDS:
@@ -152,43 +149,15 @@ class PneumaticParams:
 
     # ------------------------------------------------------------ checks
     def validate(self) -> None:
-        """Raise ConfigError naming the first bad field (same order and rules as the C check)."""
-        for name in C_FIELDS:
-            if not math.isfinite(getattr(self, name)):
-                raise ConfigError(f"must be finite, got {getattr(self, name)!r}", name)
-        rules: list[tuple[bool, str, str]] = [
-            (self.p_atm > 0, "p_atm", "must be > 0 Pa"),
-            (self.p_supply > self.p_atm, "p_supply", "must exceed p_atm (absolute pressures)"),
-            (self.p_chamber1 > 0, "p_chamber1", "must be > 0 Pa (absolute)"),
-            (self.t_supply > 0, "t_supply", "must be > 0 K"),
-            (1.0 <= self.n_poly <= 1.4, "n_poly", "must be in [1, 1.4]"),
-            (self.bore > 0, "bore", "must be > 0 m"),
-            (0 <= self.rod < self.bore, "rod", "must satisfy 0 <= rod < bore"),
-            (self.stroke > 0, "stroke", "must be > 0 m"),
-            (self.v_dead2 > 0, "v_dead2", "must be > 0 m^3"),
-            (self.mass > 0, "mass", "must be > 0 kg"),
-            (self.k_load >= 0, "k_load", "must be >= 0 N/m"),
-            (self.f_coulomb >= 0, "f_coulomb", "must be >= 0 N"),
-            (self.f_static >= self.f_coulomb, "f_static", "must be >= f_coulomb"),
-            (self.c_viscous >= 0, "c_viscous", "must be >= 0 N s/m"),
-            (self.v_stribeck > 0, "v_stribeck", "must be > 0 m/s"),
-            (self.v_stick > 0, "v_stick", "must be > 0 m/s"),
-            (0 < self.r_lam < 1, "r_lam", "must be in (0, 1)"),
-            (self.c_in >= 0, "c_in", "must be >= 0"),
-            (0 <= self.b_in < self.r_lam, "b_in", "must satisfy 0 <= b_in < r_lam"),
-            (self.c_out >= 0, "c_out", "must be >= 0"),
-            (0 <= self.b_out < self.r_lam, "b_out", "must satisfy 0 <= b_out < r_lam"),
-            (self.c_leak >= 0, "c_leak", "must be >= 0"),
-            (self.t_pwm > 0, "t_pwm", "must be > 0 s"),
-            (0 <= self.t_open < self.t_pwm, "t_open", "must satisfy 0 <= t_open < t_pwm"),
-            (0 <= self.t_close < self.t_pwm, "t_close", "must satisfy 0 <= t_close < t_pwm"),
-            (0 < self.dt_int <= self.t_pwm, "dt_int", "must satisfy 0 < dt_int <= t_pwm"),
-            (0 <= self.x_init <= self.stroke, "x_init", "must be in [0, stroke]"),
-            (self.p2_init >= 0, "p2_init", "must be 0 (force balance) or > 0 Pa abs"),
-        ]
-        for ok, name, msg in rules:
-            if not ok:
-                raise ConfigError(f"{msg}, got {getattr(self, name)!r}", name)
+        """Raise ConfigError naming the first bad field: ``aia_pneu_params_check()`` of the C core.
+
+        The message states the rule the C core applies (its ranges, the relations between
+        fields and the stability of RK4 at dt_int).
+        """
+        bad = pneu_explain(self.to_toml_table())
+        if bad is not None:
+            name, why = bad
+            raise ConfigError(f"{why}, got {getattr(self, name)!r} ({FIELD_DOCS[name]})", name)
 
     # ------------------------------------------------------------ derived
     @property
@@ -292,12 +261,7 @@ class PneumaticParams:
 
 def presets() -> dict[str, PneumaticParams]:
     """The named parameter sets: "default", "light" (no payload), "heavy" (payload and load force)."""
-    d = PneumaticParams()
-    return {
-        "default": d,
-        "light": d.replace(mass=0.2),
-        "heavy": d.replace(mass=2.0, f_load=10.0),
-    }
+    return {name: PneumaticParams(**pneu_preset(v)) for name, v in enum_members("aia_pneu_preset").items()}
 
 
 def preset(name: str = "default") -> PneumaticParams:

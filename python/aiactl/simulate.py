@@ -25,6 +25,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ._core import Core, check, load
+from ._schema import flags
 from .controllers import ControllerConfig
 from .errors import ConfigError
 from .metrics import step_metrics
@@ -39,12 +40,7 @@ __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "S
 
 #: Bits of :attr:`Response.flags` (the C core's ``AIA_FLAG_*``): what limited or changed
 #: the controller at each sample (saturation, slew, held integration, gain bounds, faults, ...).
-FLAGS: dict[str, int] = {
-    "sat_high": 0x0001, "sat_low": 0x0002, "slew": 0x0004, "int_held": 0x0008,
-    "int_limit": 0x0010, "gain_bound": 0x0020, "deadzone": 0x0040, "fault": 0x0080,
-    "gain_overflow": 0x0100, "eta_clipped": 0x0200,
-    "band": 0x0400,
-}
+FLAGS: dict[str, int] = flags()  # read from the C enum aia_flag: {"sat_high": 0x0001, ...}
 
 #: Keys of the C core's summary of a run (:attr:`Response.summary`, :attr:`BatchResult.summary`):
 #: integral criteria, step figures, final error and gains, faults, and ``diverged_at`` (the sample
