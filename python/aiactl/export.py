@@ -190,8 +190,22 @@ _Q16_EXTREMES = {2**31 - 1: "AIA_Q16_MAX", -(2**31): "AIA_Q16_MIN"}
 _Q32_EXTREMES = {2**63 - 1: "AIA_Q32_MAX", -(2**63): "AIA_Q32_MIN"}
 
 
+#: What the fixed-point core lacks, by the status ``aia_fx_config_from_real()`` refuses it with.
+_FX_UNSUPPORTED: dict[str, str] = {
+    "AIA_ERR_STRUCTURE": "the fixed-point controller is PI only (structure = 'pi', no PID)",
+    "AIA_ERR_ANTIWINDUP": "the fixed-point controller has no back-calculation anti-windup",
+    "AIA_ERR_SLEW": "the fixed-point controller has no slew limit",
+    "AIA_ERR_INTEGRAL_LIMIT": "the fixed-point controller has no integral limit",
+    "AIA_ERR_POSITIONING": "the fixed-point controller has no positioning features (r_rate, band, u_dz)",
+}
+
+
 def fixed_supported(config: Any) -> str | None:
     """None if the fixed-point core implements `config`, else the reason.
+
+    The C core decides: ``aia_fx_config_from_real()`` (at dt = 1 ms) refuses the features
+    the fixed-point controller does not have; a value it cannot represent is reported by
+    :func:`fixed_config_fields` at the real dt.
 
     Parameters
     ----------
@@ -211,17 +225,10 @@ def fixed_supported(config: Any) -> str | None:
     >>> fixed_supported(PI(kp=27, ki=3.5, slew_rate=100.0))
     'the fixed-point controller has no slew limit'
     """
-    if getattr(config, "is_pid", False):
-        return "the fixed-point controller is PI only (structure = 'pi', no PID)"
-    if config.antiwindup == "backcalc":
-        return "the fixed-point controller has no back-calculation anti-windup"
-    if math.isfinite(config.slew_rate):
-        return "the fixed-point controller has no slew limit"
-    if math.isfinite(config.i_term_max):
-        return "the fixed-point controller has no integral limit"
-    if math.isfinite(config.r_rate) or config.band > 0 or config.u_dz > 0:
-        return "the fixed-point controller has no positioning features (r_rate, band, u_dz)"
-    return None
+    core = load()
+    fx = core.ffi.new("aia_fx_config *")
+    st = core.lib.aia_fx_config_from_real(fx, config.c_config(0.001, core))
+    return next((why for name, why in _FX_UNSUPPORTED.items() if st == getattr(core.lib, name)), None)
 
 
 def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
