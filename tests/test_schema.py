@@ -130,12 +130,15 @@ def test_controller_range_errors_come_from_c_and_name_the_field(kwargs, field):
     with pytest.raises(ConfigError, match=rf"^{field} = .* rejected by the C core: ") as exc:
         PI(**kwargs)
     core = load()
-    # the message is the C status message of the same configuration
+    # the message is the rule aia_ctrl_config_explain states for the same configuration
     cfg = core.ffi.new("aia_ctrl_config *")
     core.lib.aia_ctrl_config_default(cfg)
     for k, v in kwargs.items():
         setattr(cfg, k, C._C_ENUMS[k][v] if k in C._C_ENUMS else v)
-    assert str(exc.value).endswith(core.message(core.lib.aia_ctrl_config_validate(cfg)))
+    bad, why = core.ffi.new("const char **"), core.ffi.new("const char **")
+    assert core.lib.aia_ctrl_config_explain(cfg, bad, why) == core.lib.aia_ctrl_config_validate(cfg) < 0
+    assert core.ffi.string(bad[0]).decode() == field
+    assert str(exc.value).endswith(f"{field} {core.ffi.string(why[0]).decode()}")
 
 
 def test_python_names_are_reported_for_renamed_c_fields():

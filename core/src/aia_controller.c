@@ -112,76 +112,93 @@ static int aia_nonneg_finite(aia_real v)
     return isfinite(v) && v >= 0;
 }
 
-/* One rule: if cond fails, name the field and return the status. */
-#define CHECK(cond, status, field)      \
+/* One rule: if cond fails, name the field and the rule, and return the status. */
+#define CHECK(cond, status, field, why) \
     do {                                \
         if (!(cond)) {                  \
             if (bad_field != NULL) {    \
                 *bad_field = (field);   \
+            }                           \
+            if (reason != NULL) {       \
+                *reason = (why);        \
             }                           \
             return (status);            \
         }                               \
     } while (0)
 
 /* k_min <= k0 <= k_max; comparisons are false for NaN, so NaN bounds are rejected */
-#define CHECK_BOUNDS(k)                                                             \
-    do {                                                                            \
-        CHECK(cfg->k##_min <= cfg->k, AIA_ERR_GAIN_BOUNDS, #k "_min");              \
-        CHECK(cfg->k <= cfg->k##_max, AIA_ERR_GAIN_BOUNDS, #k "_max");              \
+#define CHECK_BOUNDS(k)                                                                        \
+    do {                                                                                       \
+        CHECK(cfg->k##_min <= cfg->k, AIA_ERR_GAIN_BOUNDS, #k "_min",                          \
+              "needs " #k "_min <= " #k " <= " #k "_max (-inf/+inf for no bound), not NaN");   \
+        CHECK(cfg->k <= cfg->k##_max, AIA_ERR_GAIN_BOUNDS, #k "_max",                          \
+              "needs " #k "_min <= " #k " <= " #k "_max (-inf/+inf for no bound), not NaN");   \
     } while (0)
 
 aia_status aia_ctrl_config_check(const aia_ctrl_config *cfg, const char **bad_field)
 {
+    return aia_ctrl_config_explain(cfg, bad_field, NULL);
+}
+
+aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_field, const char **reason)
+{
     if (bad_field != NULL) {
         *bad_field = NULL;
+    }
+    if (reason != NULL) {
+        *reason = NULL;
     }
     if (cfg == NULL) {
         return AIA_ERR_NULL;
     }
-    CHECK(isfinite(cfg->dt) && cfg->dt > 0, AIA_ERR_DT, "dt");
-    CHECK(isfinite(cfg->kp), AIA_ERR_GAIN, "kp");
-    CHECK(isfinite(cfg->ki), AIA_ERR_GAIN, "ki");
-    CHECK(isfinite(cfg->kd), AIA_ERR_GAIN, "kd");
+    CHECK(isfinite(cfg->dt) && cfg->dt > 0, AIA_ERR_DT, "dt", "must be finite and > 0 s");
+    CHECK(isfinite(cfg->kp), AIA_ERR_GAIN, "kp", "must be finite");
+    CHECK(isfinite(cfg->ki), AIA_ERR_GAIN, "ki", "must be finite");
+    CHECK(isfinite(cfg->kd), AIA_ERR_GAIN, "kd", "must be finite");
     CHECK(cfg->deriv == AIA_DERIV_NONE || cfg->deriv == AIA_DERIV_MEASUREMENT ||
-          cfg->deriv == AIA_DERIV_ERROR, AIA_ERR_STRUCTURE, "deriv");
-    CHECK(aia_nonneg_finite(cfg->d_filter_tau), AIA_ERR_FILTER, "d_filter_tau");
-    CHECK(aia_nonneg_finite(cfg->d_filter_n), AIA_ERR_FILTER, "d_filter_n");
-    CHECK(!(cfg->d_filter_tau > 0 && cfg->d_filter_n > 0), AIA_ERR_FILTER, "d_filter_n");
+          cfg->deriv == AIA_DERIV_ERROR, AIA_ERR_STRUCTURE, "deriv", "must be NONE, MEASUREMENT or ERROR");
+    CHECK(aia_nonneg_finite(cfg->d_filter_tau), AIA_ERR_FILTER, "d_filter_tau", "must be finite and >= 0 s");
+    CHECK(aia_nonneg_finite(cfg->d_filter_n), AIA_ERR_FILTER, "d_filter_n", "must be finite and >= 0");
+    CHECK(!(cfg->d_filter_tau > 0 && cfg->d_filter_n > 0), AIA_ERR_FILTER, "d_filter_n",
+          "set d_filter_tau or d_filter_n, not both");
     if (cfg->d_filter_n > 0 && cfg->deriv != AIA_DERIV_NONE) {
-        CHECK(cfg->kp != 0, AIA_ERR_FILTER, "d_filter_n");
-        CHECK(aia_nonneg_finite(cfg->kd / (cfg->kp * cfg->d_filter_n)), AIA_ERR_FILTER, "d_filter_n");
+        CHECK(cfg->kp != 0, AIA_ERR_FILTER, "d_filter_n", "needs kp != 0 (tau = kd / (kp N))");
+        CHECK(aia_nonneg_finite(cfg->kd / (cfg->kp * cfg->d_filter_n)), AIA_ERR_FILTER, "d_filter_n",
+              "needs kd / kp >= 0 (tau = kd / (kp N) finite and >= 0)");
     }
     CHECK(cfg->adapt == AIA_ADAPT_NONE || cfg->adapt == AIA_ADAPT_FIXED ||
-          cfg->adapt == AIA_ADAPT_NONLINEAR, AIA_ERR_ADAPT, "adapt");
+          cfg->adapt == AIA_ADAPT_NONLINEAR, AIA_ERR_ADAPT, "adapt", "must be NONE, FIXED or NONLINEAR");
     CHECK(cfg->reading == AIA_READING_SIGNAL || cfg->reading == AIA_READING_BRANCH,
-          AIA_ERR_ADAPT, "reading");
-    CHECK(aia_nonneg_finite(cfg->eta), AIA_ERR_ETA, "eta");
-    CHECK(isfinite(cfg->k_n), AIA_ERR_NONLINEAR, "k_n");
-    CHECK(isfinite(cfg->e_max) && cfg->e_max > 0, AIA_ERR_NONLINEAR, "e_max");
+          AIA_ERR_ADAPT, "reading", "must be SIGNAL or BRANCH");
+    CHECK(aia_nonneg_finite(cfg->eta), AIA_ERR_ETA, "eta", "must be finite and >= 0");
+    CHECK(isfinite(cfg->k_n), AIA_ERR_NONLINEAR, "k_n", "must be finite");
+    CHECK(isfinite(cfg->e_max) && cfg->e_max > 0, AIA_ERR_NONLINEAR, "e_max", "must be finite and > 0");
     CHECK(cfg->clip_rule == AIA_CLIP_EMAX || cfg->clip_rule == AIA_CLIP_SQRT_EMAX,
-          AIA_ERR_NONLINEAR, "clip_rule");
-    CHECK(!isnan(cfg->u_min), AIA_ERR_OUTPUT_LIMITS, "u_min");
-    CHECK(cfg->u_min < cfg->u_max, AIA_ERR_OUTPUT_LIMITS, "u_max");
+          AIA_ERR_NONLINEAR, "clip_rule", "must be EMAX or SQRT_EMAX");
+    CHECK(!isnan(cfg->u_min), AIA_ERR_OUTPUT_LIMITS, "u_min", "must not be NaN (-inf for no limit)");
+    CHECK(cfg->u_min < cfg->u_max, AIA_ERR_OUTPUT_LIMITS, "u_max",
+          "needs u_min < u_max (-inf/+inf for no limit), not NaN");
     CHECK(cfg->antiwindup == AIA_AW_NONE || cfg->antiwindup == AIA_AW_CONDITIONAL ||
-          cfg->antiwindup == AIA_AW_BACKCALC, AIA_ERR_ANTIWINDUP, "antiwindup");
-    CHECK(aia_nonneg_finite(cfg->aw_tt), AIA_ERR_ANTIWINDUP, "aw_tt");
-    CHECK(cfg->slew_rate > 0, AIA_ERR_SLEW, "slew_rate");
-    CHECK(cfg->i_term_max > 0, AIA_ERR_INTEGRAL_LIMIT, "i_term_max");
+          cfg->antiwindup == AIA_AW_BACKCALC, AIA_ERR_ANTIWINDUP, "antiwindup", "must be NONE, CONDITIONAL or BACKCALC");
+    CHECK(aia_nonneg_finite(cfg->aw_tt), AIA_ERR_ANTIWINDUP, "aw_tt", "must be finite and >= 0 s (0 = dt)");
+    CHECK(cfg->slew_rate > 0, AIA_ERR_SLEW, "slew_rate", "must be > 0 (+inf for no limit)");
+    CHECK(cfg->i_term_max > 0, AIA_ERR_INTEGRAL_LIMIT, "i_term_max", "must be > 0 (+inf for no limit)");
     CHECK_BOUNDS(kp);
     CHECK_BOUNDS(ki);
     CHECK_BOUNDS(kd);
-    CHECK(aia_nonneg_finite(cfg->leakage), AIA_ERR_LEAKAGE, "leakage");
-    CHECK(aia_nonneg_finite(cfg->adapt_deadzone), AIA_ERR_DEADZONE, "adapt_deadzone");
+    CHECK(aia_nonneg_finite(cfg->leakage), AIA_ERR_LEAKAGE, "leakage", "must be finite and >= 0");
+    CHECK(aia_nonneg_finite(cfg->adapt_deadzone), AIA_ERR_DEADZONE, "adapt_deadzone", "must be finite and >= 0");
     CHECK(cfg->fault_policy == AIA_FAULT_HOLD || cfg->fault_policy == AIA_FAULT_SAFE,
-          AIA_ERR_FAULT_POLICY, "fault_policy");
-    CHECK(isfinite(cfg->u_safe), AIA_ERR_FAULT_POLICY, "u_safe");
-    CHECK(isfinite(cfg->u_initial), AIA_ERR_FAULT_POLICY, "u_initial");
+          AIA_ERR_FAULT_POLICY, "fault_policy", "must be HOLD or SAFE");
+    CHECK(isfinite(cfg->u_safe), AIA_ERR_FAULT_POLICY, "u_safe", "must be finite");
+    CHECK(isfinite(cfg->u_initial), AIA_ERR_FAULT_POLICY, "u_initial", "must be finite");
     CHECK(cfg->fault_policy != AIA_FAULT_SAFE ||
-          (cfg->u_min <= cfg->u_safe && cfg->u_safe <= cfg->u_max), AIA_ERR_FAULT_POLICY, "u_safe");
-    CHECK(cfg->r_rate > 0, AIA_ERR_POSITIONING, "r_rate");
-    CHECK(aia_nonneg_finite(cfg->band), AIA_ERR_POSITIONING, "band");
-    CHECK(aia_nonneg_finite(cfg->band_exit), AIA_ERR_POSITIONING, "band_exit");
-    CHECK(aia_nonneg_finite(cfg->u_dz), AIA_ERR_POSITIONING, "u_dz");
+          (cfg->u_min <= cfg->u_safe && cfg->u_safe <= cfg->u_max), AIA_ERR_FAULT_POLICY, "u_safe",
+          "must lie within [u_min, u_max] with the SAFE fault policy");
+    CHECK(cfg->r_rate > 0, AIA_ERR_POSITIONING, "r_rate", "must be > 0 (+inf for no limit)");
+    CHECK(aia_nonneg_finite(cfg->band), AIA_ERR_POSITIONING, "band", "must be finite and >= 0 (0 = none)");
+    CHECK(aia_nonneg_finite(cfg->band_exit), AIA_ERR_POSITIONING, "band_exit", "must be finite and >= 0");
+    CHECK(aia_nonneg_finite(cfg->u_dz), AIA_ERR_POSITIONING, "u_dz", "must be finite and >= 0 (0 = none)");
     return AIA_OK;
 }
 

@@ -1172,6 +1172,8 @@ static void test_schema(void)
         aia_ctrl_config_default(&cfg);
         named[i].f(&cfg);
         AIA_CHECK(aia_ctrl_config_check(&cfg, &bad) == aia_ctrl_config_validate(&cfg));
+        AIA_CHECK(aia_ctrl_config_explain(&cfg, &name, &etype) == aia_ctrl_config_validate(&cfg));
+        AIA_CHECK(name == bad && etype != NULL && etype[0] != '\0'); /* etype: the reason here */
         AIA_CHECK_MSG(bad != NULL && strcmp(bad, named[i].field) == 0, "got %s want %s",
                       bad ? bad : "NULL", named[i].field);
         AIA_CHECK(field_index(bad) >= 0 || strcmp(bad, "dt") == 0);

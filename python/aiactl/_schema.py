@@ -145,7 +145,7 @@ def ctrl_preset(preset: int) -> dict[str, Any]:
 
 
 def ctrl_check(cfg: Any, core: Core | None = None) -> tuple[str, str] | None:
-    """None if ``aia_ctrl_config_check`` accepts `cfg`, else (C field, C status message).
+    """None if ``aia_ctrl_config_check`` accepts `cfg`, else (C field, the rule it breaks).
 
     Parameters
     ----------
@@ -157,21 +157,23 @@ def ctrl_check(cfg: Any, core: Core | None = None) -> tuple[str, str] | None:
     Returns
     -------
     tuple or None
+        The field and ``aia_ctrl_config_explain``'s reason, read after the field name.
 
     Examples
     --------
     >>> cfg = CORE.ffi.new("aia_ctrl_config *")
     >>> _ = CORE.lib.aia_ctrl_config_default(cfg)
     >>> cfg.slew_rate = 0.0
-    >>> ctrl_check(cfg)[0]
-    'slew_rate'
+    >>> ctrl_check(cfg)
+    ('slew_rate', 'must be > 0 (+inf for no limit)')
     """
     core = core or CORE
-    bad = core.ffi.new("const char **")
-    st = core.lib.aia_ctrl_config_check(cfg, bad)
+    bad, why = core.ffi.new("const char **"), core.ffi.new("const char **")
+    st = core.lib.aia_ctrl_config_explain(cfg, bad, why)
     if st == core.lib.AIA_OK:
         return None
-    return (core.ffi.string(bad[0]).decode() if bad[0] != core.ffi.NULL else "?"), core.message(st)
+    return (core.ffi.string(bad[0]).decode() if bad[0] != core.ffi.NULL else "?",
+            core.ffi.string(why[0]).decode() if why[0] != core.ffi.NULL else core.message(st))
 
 
 def flags() -> dict[str, int]:

@@ -204,7 +204,7 @@ class _Base:
         c_name, msg = bad
         py = next((p for p, c in C_FIELD.items() if c == c_name), c_name)
         value = getattr(self, py) if hasattr(self, py) else getattr(cfg, c_name)
-        raise ConfigError(f"{py} = {value!r}{context} is rejected by the C core: {msg}")
+        raise ConfigError(f"{py} = {value!r}{context} is rejected by the C core: {py} {msg}")
 
     # -- conversion --------------------------------------------------------
     @property

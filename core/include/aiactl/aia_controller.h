@@ -238,6 +238,10 @@ aia_status aia_ctrl_config_validate(const aia_ctrl_config *cfg);
  */
 aia_status aia_ctrl_config_check(const aia_ctrl_config *cfg, const char **bad_field);
 
+/** aia_ctrl_config_check() that also states the rule: *reason (if not NULL), e.g. "must be > 0
+ *  (+inf for no limit)", read after the field name; NULL on success. */
+aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_field, const char **reason);
+
 /**
  * Field i (0 .. AIA_CTRL_N_FIELDS-1, struct order) of aia_ctrl_config, for
  * bindings: *name its name, *enum_type the name of its enum type (an int
