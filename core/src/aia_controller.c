@@ -127,12 +127,12 @@ static int aia_nonneg_finite(aia_real v)
     } while (0)
 
 /* k_min <= k0 <= k_max; comparisons are false for NaN, so NaN bounds are rejected */
-#define CHECK_BOUNDS(k)                                                                        \
-    do {                                                                                       \
-        CHECK(cfg->k##_min <= cfg->k, AIA_ERR_GAIN_BOUNDS, #k "_min",                          \
-              "needs " #k "_min <= " #k " <= " #k "_max (-inf/+inf for no bound), not NaN");   \
-        CHECK(cfg->k <= cfg->k##_max, AIA_ERR_GAIN_BOUNDS, #k "_max",                          \
-              "needs " #k "_min <= " #k " <= " #k "_max (-inf/+inf for no bound), not NaN");   \
+#define AIA_BOUNDS_WHY(k) \
+    "breaks the gain bounds: need " #k "_min <= " #k " <= " #k "_max (-inf/+inf: none), not NaN"
+#define CHECK_BOUNDS(k)                                                                   \
+    do {                                                                                  \
+        CHECK(cfg->k##_min <= cfg->k, AIA_ERR_GAIN_BOUNDS, #k "_min", AIA_BOUNDS_WHY(k)); \
+        CHECK(cfg->k <= cfg->k##_max, AIA_ERR_GAIN_BOUNDS, #k "_max", AIA_BOUNDS_WHY(k)); \
     } while (0)
 
 aia_status aia_ctrl_config_check(const aia_ctrl_config *cfg, const char **bad_field)
@@ -177,7 +177,7 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
           AIA_ERR_NONLINEAR, "clip_rule", "must be EMAX or SQRT_EMAX");
     CHECK(!isnan(cfg->u_min), AIA_ERR_OUTPUT_LIMITS, "u_min", "must not be NaN (-inf for no limit)");
     CHECK(cfg->u_min < cfg->u_max, AIA_ERR_OUTPUT_LIMITS, "u_max",
-          "needs u_min < u_max (-inf/+inf for no limit), not NaN");
+          "must exceed u_min: need u_min < u_max (-inf/+inf for no limit), not NaN");
     CHECK(cfg->antiwindup == AIA_AW_NONE || cfg->antiwindup == AIA_AW_CONDITIONAL ||
           cfg->antiwindup == AIA_AW_BACKCALC, AIA_ERR_ANTIWINDUP, "antiwindup", "must be NONE, CONDITIONAL or BACKCALC");
     CHECK(aia_nonneg_finite(cfg->aw_tt), AIA_ERR_ANTIWINDUP, "aw_tt", "must be finite and >= 0 s (0 = dt)");
@@ -203,6 +203,7 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
 }
 
 #undef CHECK_BOUNDS
+#undef AIA_BOUNDS_WHY
 #undef CHECK
 
 aia_status aia_ctrl_config_validate(const aia_ctrl_config *cfg)
