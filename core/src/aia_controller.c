@@ -9,6 +9,7 @@
 
 #include "aiactl/aia_controller.h"
 #include "aia_internal.h"
+#include "aia_rule.h"
 
 /* ------------------------------------------------------------------ cosh */
 
@@ -113,18 +114,7 @@ static int aia_nonneg_finite(aia_real v)
 }
 
 /* One rule: if cond fails, name the field and the rule, and return the status. */
-#define CHECK(cond, status, field, why) \
-    do {                                \
-        if (!(cond)) {                  \
-            if (bad_field != NULL) {    \
-                *bad_field = (field);   \
-            }                           \
-            if (reason != NULL) {       \
-                *reason = (why);        \
-            }                           \
-            return (status);            \
-        }                               \
-    } while (0)
+#define CHECK AIA_RULE
 
 /* k_min <= k0 <= k_max; comparisons are false for NaN, so NaN bounds are rejected */
 #define AIA_BOUNDS_WHY(k) \
@@ -179,7 +169,8 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK(cfg->u_min < cfg->u_max, AIA_ERR_OUTPUT_LIMITS, "u_max",
           "must exceed u_min: need u_min < u_max (-inf/+inf for no limit), not NaN");
     CHECK(cfg->antiwindup == AIA_AW_NONE || cfg->antiwindup == AIA_AW_CONDITIONAL ||
-          cfg->antiwindup == AIA_AW_BACKCALC, AIA_ERR_ANTIWINDUP, "antiwindup", "must be NONE, CONDITIONAL or BACKCALC");
+          cfg->antiwindup == AIA_AW_BACKCALC, AIA_ERR_ANTIWINDUP, "antiwindup",
+          "must be NONE, CONDITIONAL or BACKCALC");
     CHECK(aia_nonneg_finite(cfg->aw_tt), AIA_ERR_ANTIWINDUP, "aw_tt", "must be finite and >= 0 s (0 = dt)");
     CHECK(cfg->slew_rate > 0, AIA_ERR_SLEW, "slew_rate", "must be > 0 (+inf for no limit)");
     CHECK(cfg->i_term_max > 0, AIA_ERR_INTEGRAL_LIMIT, "i_term_max", "must be > 0 (+inf for no limit)");
@@ -187,7 +178,8 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK_BOUNDS(ki);
     CHECK_BOUNDS(kd);
     CHECK(aia_nonneg_finite(cfg->leakage), AIA_ERR_LEAKAGE, "leakage", "must be finite and >= 0");
-    CHECK(aia_nonneg_finite(cfg->adapt_deadzone), AIA_ERR_DEADZONE, "adapt_deadzone", "must be finite and >= 0");
+    CHECK(aia_nonneg_finite(cfg->adapt_deadzone), AIA_ERR_DEADZONE, "adapt_deadzone",
+          "must be finite and >= 0");
     CHECK(cfg->fault_policy == AIA_FAULT_HOLD || cfg->fault_policy == AIA_FAULT_SAFE,
           AIA_ERR_FAULT_POLICY, "fault_policy", "must be HOLD or SAFE");
     CHECK(isfinite(cfg->u_safe), AIA_ERR_FAULT_POLICY, "u_safe", "must be finite");

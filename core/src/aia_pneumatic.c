@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "aiactl/aia_pneumatic.h"
+#include "aia_rule.h"
 
 #define AIA_PNEU_MAGIC 0x504E4555u /* "PNEU" */
 
@@ -96,18 +97,10 @@ aia_status aia_pneu_param_name(int i, const char **name)
     return AIA_OK;
 }
 
-#define CHECK(cond, field, why)         \
-    do {                                \
-        if (!(cond)) {                  \
-            if (bad_field != NULL) {    \
-                *bad_field = (field);   \
-            }                           \
-            if (reason != NULL) {       \
-                *reason = (why);        \
-            }                           \
-            return AIA_ERR_PNEU_PARAM;  \
-        }                               \
-    } while (0)
+#define CHECK(cond, field, why) AIA_RULE(cond, AIA_ERR_PNEU_PARAM, field, why)
+/* the reason of a stability limit (the field named is the one whose term dominates) */
+#define RK4_WHY \
+    "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int"
 
 /* Steepest slope |d f / d r| of the ISO 6358 flow function f(r) of a valve
  * with critical ratio b: the subsonic ellipse is steepest at r_lam, the
@@ -149,11 +142,11 @@ static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **b
     if ((double)prm->p2_init > p_max) p_max = (double)prm->p2_init;
     pb = 2.0 * fabs(f_bias) / a_p;
     k_air = k_spring * (pb > p_max ? pb : p_max);
-    CHECK(sqrt(k_air / m) * h <= lim, "mass", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
+    CHECK(sqrt(k_air / m) * h <= lim, "mass", RK4_WHY);
     pb = 2.0 * fabs(f_bias + (double)prm->k_load * (double)prm->stroke) / a_p;
     k_air = k_spring * (pb > p_max ? pb : p_max);
-    CHECK(sqrt(((double)prm->k_load + k_air) / m) * h <= lim, "k_load", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
-    CHECK((double)prm->c_viscous / m * h <= lim, "c_viscous", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
+    CHECK(sqrt(((double)prm->k_load + k_air) / m) * h <= lim, "k_load", RK4_WHY);
+    CHECK((double)prm->c_viscous / m * h <= lim, "c_viscous", RK4_WHY);
     /* pressure: d(dP2/dt)/dP2 = (n R T / V) d(mdot)/dP2, |d mdot / dP2| <=
      * k (1 + S) for either flow direction (f <= 1, r <= 1); the inlet and the
      * exhaust are never open together, the leak always is */
@@ -162,9 +155,9 @@ static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **b
     t_out = g * (double)prm->c_out * k0 * (1.0 + s_out);
     t_leak = g * (double)prm->c_leak * k0 * (1.0 + s_out);
     if (!((t_in > t_out ? t_in : t_out) + t_leak <= lim)) {
-        CHECK(!(t_in >= t_out && t_in >= t_leak), "c_in", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
-        CHECK(!(t_out >= t_leak), "c_out", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
-        CHECK(0, "c_leak", "makes RK4 at dt_int unstable (stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
+        CHECK(!(t_in >= t_out && t_in >= t_leak), "c_in", RK4_WHY);
+        CHECK(!(t_out >= t_leak), "c_out", RK4_WHY);
+        CHECK(0, "c_leak", RK4_WHY);
     }
     return AIA_OK;
 }
@@ -247,6 +240,7 @@ aia_status aia_pneu_param_info(int i, const char **name, aia_real *lo, aia_real 
 }
 
 #undef CHECK
+#undef RK4_WHY
 
 /* ------------------------------------------------------------------ flow */
 
