@@ -147,8 +147,8 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK(isfinite(cfg->kd), AIA_ERR_GAIN, "kd", "must be finite");
     CHECK(cfg->deriv == AIA_DERIV_NONE || cfg->deriv == AIA_DERIV_MEASUREMENT ||
           cfg->deriv == AIA_DERIV_ERROR, AIA_ERR_STRUCTURE, "deriv", "must be NONE, MEASUREMENT or ERROR");
-    CHECK(aia_nonneg_finite(cfg->d_filter_tau), AIA_ERR_FILTER, "d_filter_tau", "must be finite and >= 0 s");
-    CHECK(aia_nonneg_finite(cfg->d_filter_n), AIA_ERR_FILTER, "d_filter_n", "must be finite and >= 0");
+    CHECK(aia_nonneg_finite(cfg->d_filter_tau), AIA_ERR_FILTER, "d_filter_tau", "must be >= 0 s and finite");
+    CHECK(aia_nonneg_finite(cfg->d_filter_n), AIA_ERR_FILTER, "d_filter_n", "must be >= 0 and finite");
     CHECK(!(cfg->d_filter_tau > 0 && cfg->d_filter_n > 0), AIA_ERR_FILTER, "d_filter_n",
           "set d_filter_tau or d_filter_n, not both");
     if (cfg->d_filter_n > 0 && cfg->deriv != AIA_DERIV_NONE) {
@@ -160,7 +160,7 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
           cfg->adapt == AIA_ADAPT_NONLINEAR, AIA_ERR_ADAPT, "adapt", "must be NONE, FIXED or NONLINEAR");
     CHECK(cfg->reading == AIA_READING_SIGNAL || cfg->reading == AIA_READING_BRANCH,
           AIA_ERR_ADAPT, "reading", "must be SIGNAL or BRANCH");
-    CHECK(aia_nonneg_finite(cfg->eta), AIA_ERR_ETA, "eta", "must be finite and >= 0");
+    CHECK(aia_nonneg_finite(cfg->eta), AIA_ERR_ETA, "eta", "must be >= 0 and finite");
     CHECK(isfinite(cfg->k_n), AIA_ERR_NONLINEAR, "k_n", "must be finite");
     CHECK(isfinite(cfg->e_max) && cfg->e_max > 0, AIA_ERR_NONLINEAR, "e_max", "must be finite and > 0");
     CHECK(cfg->clip_rule == AIA_CLIP_EMAX || cfg->clip_rule == AIA_CLIP_SQRT_EMAX,
@@ -171,15 +171,15 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK(cfg->antiwindup == AIA_AW_NONE || cfg->antiwindup == AIA_AW_CONDITIONAL ||
           cfg->antiwindup == AIA_AW_BACKCALC, AIA_ERR_ANTIWINDUP, "antiwindup",
           "must be NONE, CONDITIONAL or BACKCALC");
-    CHECK(aia_nonneg_finite(cfg->aw_tt), AIA_ERR_ANTIWINDUP, "aw_tt", "must be finite and >= 0 s (0 = dt)");
+    CHECK(aia_nonneg_finite(cfg->aw_tt), AIA_ERR_ANTIWINDUP, "aw_tt", "must be >= 0 s and finite (0 = dt)");
     CHECK(cfg->slew_rate > 0, AIA_ERR_SLEW, "slew_rate", "must be > 0 (+inf for no limit)");
     CHECK(cfg->i_term_max > 0, AIA_ERR_INTEGRAL_LIMIT, "i_term_max", "must be > 0 (+inf for no limit)");
     CHECK_BOUNDS(kp);
     CHECK_BOUNDS(ki);
     CHECK_BOUNDS(kd);
-    CHECK(aia_nonneg_finite(cfg->leakage), AIA_ERR_LEAKAGE, "leakage", "must be finite and >= 0");
+    CHECK(aia_nonneg_finite(cfg->leakage), AIA_ERR_LEAKAGE, "leakage", "must be >= 0 and finite");
     CHECK(aia_nonneg_finite(cfg->adapt_deadzone), AIA_ERR_DEADZONE, "adapt_deadzone",
-          "must be finite and >= 0");
+          "must be >= 0 and finite");
     CHECK(cfg->fault_policy == AIA_FAULT_HOLD || cfg->fault_policy == AIA_FAULT_SAFE,
           AIA_ERR_FAULT_POLICY, "fault_policy", "must be HOLD or SAFE");
     CHECK(isfinite(cfg->u_safe), AIA_ERR_FAULT_POLICY, "u_safe", "must be finite");
@@ -188,9 +188,9 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
           (cfg->u_min <= cfg->u_safe && cfg->u_safe <= cfg->u_max), AIA_ERR_FAULT_POLICY, "u_safe",
           "must lie within [u_min, u_max] with the SAFE fault policy");
     CHECK(cfg->r_rate > 0, AIA_ERR_POSITIONING, "r_rate", "must be > 0 (+inf for no limit)");
-    CHECK(aia_nonneg_finite(cfg->band), AIA_ERR_POSITIONING, "band", "must be finite and >= 0 (0 = none)");
-    CHECK(aia_nonneg_finite(cfg->band_exit), AIA_ERR_POSITIONING, "band_exit", "must be finite and >= 0");
-    CHECK(aia_nonneg_finite(cfg->u_dz), AIA_ERR_POSITIONING, "u_dz", "must be finite and >= 0 (0 = none)");
+    CHECK(aia_nonneg_finite(cfg->band), AIA_ERR_POSITIONING, "band", "must be >= 0 and finite (0 = none)");
+    CHECK(aia_nonneg_finite(cfg->band_exit), AIA_ERR_POSITIONING, "band_exit", "must be >= 0 and finite");
+    CHECK(aia_nonneg_finite(cfg->u_dz), AIA_ERR_POSITIONING, "u_dz", "must be >= 0 and finite (0 = none)");
     return AIA_OK;
 }
 
