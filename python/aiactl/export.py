@@ -35,6 +35,7 @@ from typing import Any, Mapping
 from ._version import __version__
 from ._atomic import atomic_write_text
 from ._core import Core, load
+from ._schema import ctrl_fields, enum_names
 from .errors import ConfigError
 from .guards import bounds_comment, unbounded_reasons
 from ._toml import dumps, loads, read_text
@@ -51,15 +52,9 @@ __all__ = [
     "check_c_name",
 ]
 
-# Enumerated int fields of aia_ctrl_config and the names of their values.
-ENUM_NAMES: dict[str, dict[int, str]] = {
-    "deriv": {0: "AIA_DERIV_NONE", 1: "AIA_DERIV_MEASUREMENT", 2: "AIA_DERIV_ERROR"},
-    "adapt": {0: "AIA_ADAPT_NONE", 1: "AIA_ADAPT_FIXED", 2: "AIA_ADAPT_NONLINEAR"},
-    "reading": {0: "AIA_READING_SIGNAL", 1: "AIA_READING_BRANCH"},
-    "clip_rule": {0: "AIA_CLIP_EMAX", 1: "AIA_CLIP_SQRT_EMAX"},
-    "antiwindup": {0: "AIA_AW_NONE", 1: "AIA_AW_CONDITIONAL", 2: "AIA_AW_BACKCALC"},
-    "fault_policy": {0: "AIA_FAULT_HOLD", 1: "AIA_FAULT_SAFE"},
-}
+#: Enumerated int fields of aia_ctrl_config -> value -> the C name of the value, read from the
+#: C core (aia_ctrl_config_field and the enums of aia_controller.h).
+ENUM_NAMES: dict[str, dict[int, str]] = {f: enum_names(t) for f, t in ctrl_fields().items() if t is not None}
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -195,8 +190,22 @@ _Q16_EXTREMES = {2**31 - 1: "AIA_Q16_MAX", -(2**31): "AIA_Q16_MIN"}
 _Q32_EXTREMES = {2**63 - 1: "AIA_Q32_MAX", -(2**63): "AIA_Q32_MIN"}
 
 
+#: What the fixed-point core lacks, by the status ``aia_fx_config_from_real()`` refuses it with.
+_FX_UNSUPPORTED: dict[str, str] = {
+    "AIA_ERR_STRUCTURE": "the fixed-point controller is PI only (structure = 'pi', no PID)",
+    "AIA_ERR_ANTIWINDUP": "the fixed-point controller has no back-calculation anti-windup",
+    "AIA_ERR_SLEW": "the fixed-point controller has no slew limit",
+    "AIA_ERR_INTEGRAL_LIMIT": "the fixed-point controller has no integral limit",
+    "AIA_ERR_POSITIONING": "the fixed-point controller has no positioning features (r_rate, band, u_dz)",
+}
+
+
 def fixed_supported(config: Any) -> str | None:
     """None if the fixed-point core implements `config`, else the reason.
+
+    The C core decides: ``aia_fx_config_from_real()`` (at dt = 1 ms) refuses the features
+    the fixed-point controller does not have; a value it cannot represent is reported by
+    :func:`fixed_config_fields` at the real dt.
 
     Parameters
     ----------
@@ -216,17 +225,10 @@ def fixed_supported(config: Any) -> str | None:
     >>> fixed_supported(PI(kp=27, ki=3.5, slew_rate=100.0))
     'the fixed-point controller has no slew limit'
     """
-    if getattr(config, "is_pid", False):
-        return "the fixed-point controller is PI only (structure = 'pi', no PID)"
-    if config.antiwindup == "backcalc":
-        return "the fixed-point controller has no back-calculation anti-windup"
-    if math.isfinite(config.slew_rate):
-        return "the fixed-point controller has no slew limit"
-    if math.isfinite(config.i_term_max):
-        return "the fixed-point controller has no integral limit"
-    if math.isfinite(config.r_rate) or config.band > 0 or config.u_dz > 0:
-        return "the fixed-point controller has no positioning features (r_rate, band, u_dz)"
-    return None
+    core = load()
+    fx = core.ffi.new("aia_fx_config *")
+    st = core.lib.aia_fx_config_from_real(fx, config.c_config(0.001, core))
+    return next((why for name, why in _FX_UNSUPPORTED.items() if st == getattr(core.lib, name)), None)
 
 
 def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
