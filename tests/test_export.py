@@ -19,7 +19,7 @@ import pytest
 
 from aiactl import AIA, PI, PID, NonlinearAIA
 from aiactl._core import load
-from aiactl.errors import ConfigError
+from aiactl.errors import AiactlWarning, ConfigError
 from aiactl.cli.export import add_cli, run_cli
 from aiactl.export import export_header, render_header
 
@@ -137,7 +137,7 @@ int main(void)
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_header_compiles_and_steps_like_python(tmp_path: Path, key: str, precision: str) -> None:
     config, dt = CONFIGS[key]
-    hdr = export_header(config, dt, tmp_path / "aiactl_params.h")
+    hdr = export_header(config, dt, tmp_path / "aiactl_params.h", allow_unbounded=True)
     r, y = _inputs()
     src = STEP_PROGRAM.format(header=hdr.name, r=", ".join(_lit(float(v)) for v in r),
                               y=", ".join(_lit(float(v)) for v in y))
@@ -179,7 +179,7 @@ int main(void)
 def test_every_field_in_struct_order(tmp_path: Path, precision: str) -> None:
     config, dt = CONFIGS["aia"]
     core = load(precision)
-    hdr = export_header(config, dt, tmp_path / "p.h")
+    hdr = export_header(config, dt, tmp_path / "p.h", allow_unbounded=True)
     text = hdr.read_text()
     fields = core.ffi.typeof("aia_ctrl_config").fields
     # designated initialisers for every field, in struct order
@@ -238,7 +238,7 @@ def test_fixed_initialiser_matches_c_conversion(tmp_path: Path, key: str) -> Non
                                   kp_max=150.0, ki_min=0.0, leakage=0.05, adapt_deadzone=0.01), 0.01
     else:
         config, dt = CONFIGS[key]
-    hdr = export_header(config, dt, tmp_path / "params_fx.h", fixed=True)
+    hdr = export_header(config, dt, tmp_path / "params_fx.h", fixed=True, allow_unbounded=True)
     assert "static const aia_fx_config aia_params_fx" in hdr.read_text()
     out = _compile_run(tmp_path, f"fx_{key}", FIXED_PROGRAM.format(header=hdr.name), "double",
                        [CORE / "src" / f for f in ("aia_controller.c", "aia_types.c", "aia_fixed.c")])
@@ -248,7 +248,7 @@ def test_fixed_initialiser_matches_c_conversion(tmp_path: Path, key: str) -> Non
 def test_fixed_refuses_unsupported(tmp_path: Path) -> None:
     for config, dt in (CONFIGS["pid"], CONFIGS["nlaia"], CONFIGS["nlaia_pid"]):
         with pytest.raises(ConfigError, match="fixed"):
-            export_header(config, dt, tmp_path / "x.h", fixed=True)
+            export_header(config, dt, tmp_path / "x.h", fixed=True, allow_unbounded=True)
     assert not (tmp_path / "x.h").exists()
 
 
@@ -258,7 +258,7 @@ def test_toml_source_comment_and_sha(tmp_path: Path) -> None:
             "[controller]\ntype = \"aia\"\nkp = 30.0\nki = 4.0\neta = 0.02\n")
     toml.write_text(text)
     (tmp_path / "out").mkdir()  # the header's folder must exist (issue 11, defect 7)
-    hdr = export_header(toml, None, tmp_path / "out" / "aiactl_params.h", name="ipa_ctrl")
+    hdr = export_header(toml, None, tmp_path / "out" / "aiactl_params.h", name="ipa_ctrl", allow_unbounded=True)
     h = hdr.read_text()
     sha = hashlib.sha256(text.encode()).hexdigest()
     assert f'#define IPA_CTRL_SHA256 "{sha}"' in h
@@ -270,37 +270,38 @@ def test_toml_source_comment_and_sha(tmp_path: Path) -> None:
     assert "#define IPA_CTRL_DT ((aia_real)0x1.47ae147ae147bp-7)" in h
     assert "#define IPA_CTRL_RATE_HZ 100u" in h
     # dt given explicitly wins over the file
-    h2 = render_header(toml, 0.005, name="x")
+    with pytest.warns(AiactlWarning, match=r"exporting at dt = 0.005 s, but the file's \[simulation\] dt is 0.01 s"):
+        h2 = render_header(toml, 0.005, name="x", allow_unbounded=True)
     assert "#define X_RATE_HZ 200u" in h2
 
 
 def test_refuses_bad_input_before_writing(tmp_path: Path) -> None:
     out = tmp_path / "p.h"
     with pytest.raises(ConfigError, match="C identifier"):
-        export_header(PI(), 0.01, out, name="1bad")
+        export_header(PI(), 0.01, out, name="1bad", allow_unbounded=True)
     with pytest.raises(ConfigError, match="dt"):
-        export_header(PI(), 0.0, out)
+        export_header(PI(), 0.0, out, allow_unbounded=True)
     with pytest.raises(ConfigError, match="dt"):
-        export_header(PI(), float("nan"), out)
+        export_header(PI(), float("nan"), out, allow_unbounded=True)
     with pytest.raises(ConfigError, match="dt"):
-        export_header(PI(), None, out)
+        export_header(PI(), None, out, allow_unbounded=True)
     toml = tmp_path / "c.toml"
     toml.write_text('[controller]\ntype = "pi"\nkp = 1.0\n')
     with pytest.raises(ConfigError, match="sample period"):
-        export_header(toml, None, out)
+        export_header(toml, None, out, allow_unbounded=True)
     toml.write_text('[controller]\ntype = "pi"\nkp = "fast"\n')
     with pytest.raises(ConfigError):
-        export_header(toml, 0.01, out)
+        export_header(toml, 0.01, out, allow_unbounded=True)
     with pytest.raises(ConfigError, match="not found"):
-        export_header(tmp_path / "missing.toml", 0.01, out)
+        export_header(tmp_path / "missing.toml", 0.01, out, allow_unbounded=True)
     # valid in double, but both limits round to +inf in float: the float build refuses it
     with pytest.raises(ConfigError, match="float"):
-        export_header(PI(u_min=1e39, u_max=2e39), 0.01, out)
+        export_header(PI(u_min=1e39, u_max=2e39), 0.01, out, allow_unbounded=True)
     assert not out.exists()
 
 
 def test_mapping_input(tmp_path: Path) -> None:
-    p = export_header({"type": "nonlinear_aia", "kp": 27.0, "ki": 3.5}, 0.01, tmp_path / "m.h")
+    p = export_header({"type": "nonlinear_aia", "kp": 27.0, "ki": 3.5}, 0.01, tmp_path / "m.h", allow_unbounded=True)
     assert ".adapt = AIA_ADAPT_NONLINEAR," in p.read_text()
 
 
@@ -330,3 +331,27 @@ def test_cli_verb(tmp_path: Path) -> None:
     assert cli.main(["export", "--config", str(toml), "--out", str(out), "--allow-unbounded"]) == 0
     assert out.is_file()
     assert cli.main(["export", "--config", str(tmp_path / "nope.toml"), "--out", str(out)]) == 2
+
+
+def test_the_python_api_refuses_unbounded_like_the_cli(tmp_path):
+    """export_header's default is the CLI's: an adaptive controller without both gain bounds, or any
+    controller without output limits, is refused unless allow_unbounded=True."""
+    from aiactl import NonlinearAIA
+    bounded = dict(u_min=-100.0, u_max=100.0, kp_min=0.0, kp_max=60.0, ki_min=0.0, ki_max=10.0)
+    assert export_header(NonlinearAIA(**bounded), 0.001, tmp_path / "ok.h").exists()
+    for bad in (dict(bounded, kp_min=-math.inf), dict(bounded, u_max=math.inf)):
+        with pytest.raises(ConfigError, match="refusing to export an unbounded controller"):
+            export_header(NonlinearAIA(**bad), 0.001, tmp_path / "no.h")
+        assert not (tmp_path / "no.h").exists()
+    assert "UNBOUNDED" in render_header(NonlinearAIA(**dict(bounded, kp_min=-math.inf)), 0.001, allow_unbounded=True)
+
+
+def test_cli_warns_when_exporting_at_another_dt(tmp_path, capsys):
+    from aiactl import cli
+    toml = tmp_path / "c.toml"
+    toml.write_text('[simulation]\ndt = 0.001\n[controller]\ntype = "pi"\nkp = 1.0\nki = 0.5\n'
+                    'u_min = -100.0\nu_max = 100.0\n')
+    assert cli.main(["export", "--config", str(toml), "--out", str(tmp_path / "a.h")]) == 0
+    assert "warning" not in capsys.readouterr().err
+    assert cli.main(["export", "--config", str(toml), "--dt", "0.01", "--out", str(tmp_path / "b.h")]) == 0
+    assert "aiactl export: warning: " in capsys.readouterr().err

@@ -30,8 +30,9 @@ from aiactl import NonlinearAIA, TransferFunction, simulate
 from aiactl.export import export_header
 
 DT, K, TAU, R, N = 0.01, 3.0, 0.5, 20.0, 300
+# every bound set (output, and both bounds of each adaptive gain): export refuses less
 ctl = NonlinearAIA(kp=2.0, ki=1.0, k_n=0.05, e_max=10.0, u_min=-100.0, u_max=100.0,
-                   kp_max=20.0, ki_max=20.0)
+                   kp_min=0.0, kp_max=20.0, ki_min=0.0, ki_max=20.0)
 work = Path(tempfile.mkdtemp())
 header = export_header(ctl, DT, work / "aiactl_params.h")
 print("\n".join(header.read_text().splitlines()[:12]))

@@ -7,7 +7,7 @@ would be accepted.  The CLI turns these into exit code 2 without a traceback.
 
 from __future__ import annotations
 
-__all__ = ["AiactlError", "ConfigError", "CoreError"]
+__all__ = ["AiactlError", "ConfigError", "CoreError", "AiactlWarning"]
 
 
 class AiactlError(Exception):
@@ -39,6 +39,20 @@ class ConfigError(AiactlError, ValueError):
     def __init__(self, message: str, source: str | None = None) -> None:
         self.source = source
         super().__init__(f"{source}: {message}" if source else message)
+
+
+class AiactlWarning(UserWarning):
+    """Something a user should know about a result that is still valid (the CLI prints it on stderr).
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     warnings.warn("exported at another dt", AiactlWarning)
+    >>> caught[0].category.__name__
+    'AiactlWarning'
+    """
 
 
 class CoreError(AiactlError, RuntimeError):

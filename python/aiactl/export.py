@@ -29,6 +29,7 @@ import hashlib
 import math
 import os
 import re
+import warnings
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -36,7 +37,7 @@ from ._version import __version__
 from ._atomic import atomic_write_text
 from ._core import Core, load
 from ._schema import ctrl_fields, enum_names
-from .errors import ConfigError
+from .errors import AiactlWarning, ConfigError
 from .guards import bounds_comment, unbounded_reasons
 from ._toml import dumps, loads, read_text
 from .controllers import controller_from_toml
@@ -299,12 +300,17 @@ def _load_config(config: Any, dt: float | None) -> tuple[Any, float, str, str]:
         if "controller" not in doc:
             raise ConfigError("no [controller] table", str(p))
         ctrl = controller_from_toml(doc["controller"], f"{p}: [controller]")
+        sim = doc.get("simulation", {})
+        file_dt = sim.get("dt") if isinstance(sim, Mapping) else None
         if dt is None:
-            sim = doc.get("simulation", {})
-            if isinstance(sim, Mapping) and "dt" in sim:
-                dt = sim["dt"]
-            else:
+            if file_dt is None:
                 raise ConfigError("no sample period: give dt (--dt) or a [simulation] dt", str(p))
+            dt = file_dt
+        elif isinstance(file_dt, (int, float)) and not isinstance(file_dt, bool) and float(dt) != float(file_dt):
+            warnings.warn(f"{p}: exporting at dt = {float(dt):g} s, but the file's [simulation] dt is "
+                          f"{float(file_dt):g} s: gains tuned (or simulated) at one sample period are not the same "
+                          "controller at another; re-tune or re-simulate at the firmware's period",
+                          AiactlWarning, stacklevel=3)
         return ctrl, dt, text, p.name
     if isinstance(config, Mapping):
         ctrl = controller_from_toml(config)
@@ -455,7 +461,7 @@ def check_c_name(name: Any) -> str:
 
 
 def render_header(config: Any, dt: float | None = None, *, name: str = "aia_params",
-                  guard: str | None = None, fixed: bool = False, allow_unbounded: bool = True) -> str:
+                  guard: str | None = None, fixed: bool = False, allow_unbounded: bool = False) -> str:
     """The header text :func:`export_header` writes; validates with the C core (double and float builds).
 
     Parameters
@@ -471,7 +477,7 @@ def render_header(config: Any, dt: float | None = None, *, name: str = "aia_para
     fixed : bool
         Also write the ``aia_fx_config`` initialiser.
     allow_unbounded : bool
-        If False, refuse an unbounded controller (see :func:`export_header`).
+        Export an unbounded controller anyway (see :func:`export_header`); default False.
 
     Returns
     -------
@@ -587,7 +593,7 @@ static inline aia_status {name}_fx_init(aia_fx_ctrl *c)
 
 
 def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: str = "aia_params",
-                  fixed: bool = False, allow_unbounded: bool = True) -> Path:
+                  fixed: bool = False, allow_unbounded: bool = False) -> Path:
     """Write a C header with a validated ``aia_ctrl_config`` initialiser.
 
     Parameters
@@ -608,9 +614,16 @@ def export_header(config: Any, dt: float | None, out_path: str | Path, *, name: 
     fixed : bool
         Also write an ``aia_fx_config`` initialiser (fixed-point core).
     allow_unbounded : bool
-        If False, refuse an adaptive controller without finite gain bounds and any controller
-        without output limits (``aiactl export`` does, unless ``--allow-unbounded``); the
-        header comment states the bounds either way.
+        Default False: refuse an adaptive controller without finite gain bounds (both
+        ``kp_min``/``kp_max`` and ``ki_min``/``ki_max``) and any controller without output
+        limits, as ``aiactl export`` does unless ``--allow-unbounded``. True exports it anyway;
+        the header comment states the bounds either way.
+
+    Warns
+    -----
+    AiactlWarning
+        When `dt` differs from the ``[simulation] dt`` of the file: gains tuned at one period
+        are not the same controller at another.
 
     Returns
     -------

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import os
 import re
+import sys
+import warnings
 from typing import Any
 
 from .._json import dumps
+from ..errors import AiactlWarning
 from ..export import export_header
 
 __all__ = ["add_cli", "run_cli"]
@@ -30,8 +33,15 @@ def add_cli(subparsers: Any) -> None:
 
 def run_cli(args: Any, *, emit: Any = print, progress: Any = None) -> int:
     """Run ``aiactl export``; returns the exit code (errors raise ConfigError)."""
-    out = export_header(args.config, args.dt, args.out, name=args.name, fixed=args.fixed,
-                        allow_unbounded=getattr(args, "allow_unbounded", False))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AiactlWarning)
+        out = export_header(args.config, args.dt, args.out, name=args.name, fixed=args.fixed,
+                            allow_unbounded=getattr(args, "allow_unbounded", False))
+    for w in caught:
+        if issubclass(w.category, AiactlWarning):
+            sys.stderr.write(f"aiactl export: warning: {w.message}\n")
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     text = out.read_text()
     sha = re.search(r'_SHA256 "([0-9a-f]{64})"', text)
     info = {"out": str(out), "name": args.name, "sha256": sha.group(1) if sha else None,
