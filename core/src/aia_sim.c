@@ -161,10 +161,21 @@ static void aia_run_consts_init(aia_run_consts *c, const aia_sim_opts *o, const 
     c->w0 = (aia_real)o->win_start;
 }
 
+/*
+ * The summary accumulators AIA_S(f) of aia_sum_body.h, listed once
+ * (X-macros; X(f) is applied to each name): AIA_ACC_OUT those that end in
+ * aia_run_acc under their own name, AIA_ACC_AUX those only the per-sample
+ * update reads back (the last |e|, e^2, y and the sign of the last u step).
+ */
+#define AIA_ACC_OUT(X) X(iae) X(ise) X(itae) X(itse) X(os) X(t10) X(t90) X(maxu) \
+    X(wmax) X(wmin) X(wsae) X(mkp) X(mki) X(mkd)
+#define AIA_ACC_AUX(X) X(pabs) X(psq) X(py) X(pdu)
+#define AIA_X_REAL(f) aia_real f;
+
 /* Summary accumulators at the end of a run. */
 typedef struct {
-    aia_real iae, ise, itae, itse, os, t10, t90, maxu, y_last;
-    aia_real wmax, wmin, wsae, mkp, mki, mkd;
+    AIA_ACC_OUT(AIA_X_REAL)
+    aia_real y_last;
     long last_out, n_sat, n_faults, diverged_at, n_rev;
 } aia_run_acc;
 
@@ -485,21 +496,10 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     if (diverged_at >= 0) {
         aia_trace_fill_nan(tr, diverged_at, n);
     }
-    acc.iae = a_iae;
-    acc.ise = a_ise;
-    acc.itae = a_itae;
-    acc.itse = a_itse;
-    acc.os = a_os;
-    acc.t10 = a_t10;
-    acc.t90 = a_t90;
-    acc.maxu = a_maxu;
+#define AIA_X_ACC_SET(f) acc.f = a_##f;
+    AIA_ACC_OUT(AIA_X_ACC_SET)
+#undef AIA_X_ACC_SET
     acc.y_last = y;
-    acc.wmax = a_wmax;
-    acc.wmin = a_wmin;
-    acc.wsae = a_wsae;
-    acc.mkp = a_mkp;
-    acc.mki = a_mki;
-    acc.mkd = a_mkd;
     acc.n_rev = a_n_rev;
     acc.last_out = a_last_out;
     acc.n_sat = a_n_sat;
@@ -659,34 +659,52 @@ __attribute__((target("avx"))) static void aia_avx_upper_clear(void)
 #define AIA_KERNEL_ATTR
 #endif
 
+/*
+ * The fields of a kernel lane, listed once (X-macros): each list generates
+ * the block's arrays (aia_blk, aia_lanes), their load from the runs
+ * (aia_blk_load), the lane-local variables of a sample (aia_kern_steps) and
+ * the store back (aia_blk_store).
+ *  - AIA_K_CFG(R, I): the aia_ctrl_config fields aia_ctrl_body.h reads
+ *    through AIA_B_CF in a kernel lane, R a real, I an enumeration (kept as
+ *    an aia_lint, one vector type); lane array c_f, local c_f.  A field the
+ *    body reads only through a per-run constant (aw_tt, slew_rate,
+ *    adapt_deadzone, clip_rule: AIA_B_TT, AIA_B_DU, AIA_B_DZ, AIA_B_ELIM) is
+ *    not here but in AIA_K_DERIVED; a local no body reads fails the build
+ *    (-Wunused-variable), so the list cannot grow stale.
+ *  - AIA_K_DERIVED(R): per-run constants computed in aia_blk_load (the
+ *    defaults of aia_ctrl_body.h) and read as K->c_f[l].
+ *  - AIA_K_STATE(R): the aia_ctrl state fields f of the controller body,
+ *    lane array s_f, local s_f (AIA_B_ST).
+ *  - AIA_ACC_OUT and AIA_ACC_AUX (above): the summary accumulators, lane
+ *    array f, local a_f (AIA_S).
+ */
+#define AIA_K_CFG(R, I) R(dt) R(kp) R(ki) R(kd) R(eta) R(k_n) R(e_max) R(u_min) R(u_max) \
+    R(i_term_max) R(kp_min) R(kp_max) R(ki_min) R(ki_max) R(kd_min) R(kd_max) R(leakage) \
+    R(u_safe) I(deriv) I(adapt) I(reading) I(antiwindup) I(fault_policy)
+#define AIA_K_DERIVED(R) R(sqrt_emax) R(elim) R(dz) R(tt) R(du) R(tau)
+#define AIA_K_STATE(R) R(kp) R(ki) R(kd) R(integ) R(deriv) R(e) R(p_term) R(i_term) \
+    R(d_term) R(u_unsat) R(u) R(eta) R(prev_y) R(prev_e)
+#define AIA_X_LANE_C(f) aia_real c_##f[AIA_BLK];
+#define AIA_X_LANE_CI(f) aia_lint c_##f[AIA_BLK];
+#define AIA_X_LANE_S(f) aia_real s_##f[AIA_BLK];
+#define AIA_X_LANE_A(f) aia_real f[AIA_BLK];
+
 /* what a sample of the kernel updates, per lane */
 typedef struct {
-    aia_real s_kp[AIA_BLK], s_ki[AIA_BLK], s_kd[AIA_BLK], s_integ[AIA_BLK], s_deriv[AIA_BLK];
-    aia_real s_e[AIA_BLK], s_p_term[AIA_BLK], s_i_term[AIA_BLK], s_d_term[AIA_BLK];
-    aia_real s_u_unsat[AIA_BLK], s_u[AIA_BLK], s_eta[AIA_BLK], s_prev_y[AIA_BLK];
-    aia_real s_prev_e[AIA_BLK];
+    AIA_K_STATE(AIA_X_LANE_S)
     aia_luint s_flags[AIA_BLK];
     aia_lint first[AIA_BLK], nfault[AIA_BLK], live[AIA_BLK], adv[AIA_BLK];
     aia_lint lastrel[AIA_BLK], divrel[AIA_BLK], nsat[AIA_BLK], ev[AIA_BLK], nrev[AIA_BLK];
     aia_real px[AIA_KN_TOP][AIA_BLK], uheld[AIA_BLK];
-    aia_real iae[AIA_BLK], ise[AIA_BLK], itae[AIA_BLK], itse[AIA_BLK], pabs[AIA_BLK];
-    aia_real psq[AIA_BLK], os[AIA_BLK], t10[AIA_BLK], t90[AIA_BLK], py[AIA_BLK];
-    aia_real maxu[AIA_BLK], evp[AIA_BLK], tym[AIA_BLK];
-    aia_real wmax[AIA_BLK], wmin[AIA_BLK], wsae[AIA_BLK], pdu[AIA_BLK];
-    aia_real mkp[AIA_BLK], mki[AIA_BLK], mkd[AIA_BLK];
+    AIA_ACC_OUT(AIA_X_LANE_A)
+    AIA_ACC_AUX(AIA_X_LANE_A)
+    aia_real evp[AIA_BLK], tym[AIA_BLK];
 } aia_lanes;
 
 typedef struct {
-    /* controller configuration (and the filter constant) */
-    aia_real c_dt[AIA_BLK], c_kp[AIA_BLK], c_ki[AIA_BLK], c_kd[AIA_BLK], c_eta[AIA_BLK];
-    aia_real c_k_n[AIA_BLK], c_e_max[AIA_BLK], c_sqrt_emax[AIA_BLK];
-    aia_real c_u_min[AIA_BLK], c_u_max[AIA_BLK], c_aw_tt[AIA_BLK], c_slew_rate[AIA_BLK];
-    aia_real c_i_term_max[AIA_BLK], c_kp_min[AIA_BLK], c_kp_max[AIA_BLK];
-    aia_real c_ki_min[AIA_BLK], c_ki_max[AIA_BLK], c_kd_min[AIA_BLK], c_kd_max[AIA_BLK];
-    aia_real c_leakage[AIA_BLK], c_adapt_deadzone[AIA_BLK], c_u_safe[AIA_BLK], c_tau[AIA_BLK];
-    aia_real c_elim[AIA_BLK], c_dz[AIA_BLK], c_tt[AIA_BLK], c_du[AIA_BLK]; /* AIA_B_ELIM ... */
-    aia_lint c_deriv[AIA_BLK], c_adapt[AIA_BLK], c_reading[AIA_BLK], c_clip_rule[AIA_BLK];
-    aia_lint c_antiwindup[AIA_BLK], c_fault_policy[AIA_BLK];
+    /* controller configuration, its per-run constants (and the filter constant) */
+    AIA_K_CFG(AIA_X_LANE_C, AIA_X_LANE_CI)
+    AIA_K_DERIVED(AIA_X_LANE_C)
     /* plant (A last: aia_blk_load clears only the rows the order class uses) */
     aia_real pB[AIA_KN_TOP][AIA_BLK];
     aia_real pC[AIA_KN_TOP][AIA_BLK], pD[AIA_BLK];
@@ -735,55 +753,20 @@ static void aia_blk_load(aia_blk *K, const aia_blk_src *src, int N)
         const aia_sim_opts *o = src->o[l];
         aia_run_consts rc;
         const int n = p->n;
-        K->c_dt[l] = g->dt;
-        K->c_kp[l] = g->kp;
-        K->c_ki[l] = g->ki;
-        K->c_kd[l] = g->kd;
-        K->c_eta[l] = g->eta;
-        K->c_k_n[l] = g->k_n;
-        K->c_e_max[l] = g->e_max;
+#define AIA_X_LOAD_C(f) K->c_##f[l] = g->f;
+#define AIA_X_LOAD_S(f) S->s_##f[l] = c->f;
+        AIA_K_CFG(AIA_X_LOAD_C, AIA_X_LOAD_C)
+        AIA_K_STATE(AIA_X_LOAD_S)
+#undef AIA_X_LOAD_C
+#undef AIA_X_LOAD_S
+        /* AIA_K_DERIVED: the defaults of aia_ctrl_body.h, once per run */
         K->c_sqrt_emax[l] = AIA_SQRT(g->e_max);
-        K->c_u_min[l] = g->u_min;
-        K->c_u_max[l] = g->u_max;
-        K->c_aw_tt[l] = g->aw_tt;
-        K->c_slew_rate[l] = g->slew_rate;
-        K->c_i_term_max[l] = g->i_term_max;
-        K->c_kp_min[l] = g->kp_min;
-        K->c_kp_max[l] = g->kp_max;
-        K->c_ki_min[l] = g->ki_min;
-        K->c_ki_max[l] = g->ki_max;
-        K->c_kd_min[l] = g->kd_min;
-        K->c_kd_max[l] = g->kd_max;
-        K->c_leakage[l] = g->leakage;
-        K->c_adapt_deadzone[l] = g->adapt_deadzone;
-        K->c_u_safe[l] = g->u_safe;
         K->c_tau[l] = c->tau;
-        /* the defaults of aia_ctrl_body.h, once per run */
         K->c_elim[l] = (g->clip_rule == AIA_CLIP_SQRT_EMAX) ? K->c_sqrt_emax[l] : g->e_max;
         K->c_dz[l] = (g->adapt_deadzone > 0) ? g->adapt_deadzone : -INFINITY;
         K->c_tt[l] = g->aw_tt > 0 ? g->aw_tt : g->dt;
         K->c_du[l] = g->slew_rate * g->dt;
         K->hdt[l] = (aia_real)0.5 * g->dt;
-        K->c_deriv[l] = g->deriv;
-        K->c_adapt[l] = g->adapt;
-        K->c_reading[l] = g->reading;
-        K->c_clip_rule[l] = g->clip_rule;
-        K->c_antiwindup[l] = g->antiwindup;
-        K->c_fault_policy[l] = g->fault_policy;
-        S->s_kp[l] = c->kp;
-        S->s_ki[l] = c->ki;
-        S->s_kd[l] = c->kd;
-        S->s_integ[l] = c->integ;
-        S->s_deriv[l] = c->deriv;
-        S->s_e[l] = c->e;
-        S->s_p_term[l] = c->p_term;
-        S->s_i_term[l] = c->i_term;
-        S->s_d_term[l] = c->d_term;
-        S->s_u_unsat[l] = c->u_unsat;
-        S->s_u[l] = c->u;
-        S->s_eta[l] = c->eta;
-        S->s_prev_y[l] = c->prev_y;
-        S->s_prev_e[l] = c->prev_e;
         S->s_flags[l] = c->flags;
         S->first[l] = c->n_steps == 0;
         for (i = 0; i < n; i++) {
@@ -872,20 +855,9 @@ static void aia_blk_store(const aia_blk *K, const aia_blk_src *src)
         const aia_sim_opts *o = src->o[l];
         aia_run_consts rc;
         aia_run_acc acc;
-        c->kp = S->s_kp[l];
-        c->ki = S->s_ki[l];
-        c->kd = S->s_kd[l];
-        c->integ = S->s_integ[l];
-        c->deriv = S->s_deriv[l];
-        c->e = S->s_e[l];
-        c->p_term = S->s_p_term[l];
-        c->i_term = S->s_i_term[l];
-        c->d_term = S->s_d_term[l];
-        c->u_unsat = S->s_u_unsat[l];
-        c->u = S->s_u[l];
-        c->eta = S->s_eta[l];
-        c->prev_y = S->s_prev_y[l];
-        c->prev_e = S->s_prev_e[l];
+#define AIA_X_STORE_S(f) c->f = S->s_##f[l];
+#define AIA_X_STORE_ACC(f) acc.f = S->f[l];
+        AIA_K_STATE(AIA_X_STORE_S)
         c->flags = (unsigned int)S->s_flags[l];
         /* samples stepped: up to the divergence or all; the others faulted */
         c->n_steps += (unsigned long)((K->div_at[l] >= 0 ? K->div_at[l] : K->n_steps[l]) -
@@ -899,21 +871,10 @@ static void aia_blk_store(const aia_blk *K, const aia_blk_src *src)
             aia_trace_fill_nan(src->tr[l], K->div_at[l], o->n_steps);
         }
         aia_run_consts_init(&rc, o, src->r[l]);
-        acc.iae = S->iae[l];
-        acc.ise = S->ise[l];
-        acc.itae = S->itae[l];
-        acc.itse = S->itse[l];
-        acc.os = S->os[l];
-        acc.t10 = S->t10[l];
-        acc.t90 = S->t90[l];
-        acc.maxu = S->maxu[l];
+        AIA_ACC_OUT(AIA_X_STORE_ACC)
+#undef AIA_X_STORE_S
+#undef AIA_X_STORE_ACC
         acc.y_last = S->py[l]; /* y of the last sample stepped (aia_sum_body.h) */
-        acc.wmax = S->wmax[l];
-        acc.wmin = S->wmin[l];
-        acc.wsae = S->wsae[l];
-        acc.mkp = S->mkp[l];
-        acc.mki = S->mki[l];
-        acc.mkd = S->mkd[l];
         acc.n_rev = K->n_rev[l];
         acc.last_out = K->last_out[l];
         acc.n_sat = K->n_sat[l];
@@ -1004,29 +965,16 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
 #define AIA_K_STORE_S(f) S->s_##f[l] = s_##f;
 #define AIA_K_LOAD_A(f) aia_real a_##f = S->f[l];
 #define AIA_K_STORE_A(f) S->f[l] = a_##f;
-            AIA_K_LOAD_C(dt) AIA_K_LOAD_C(kp) AIA_K_LOAD_C(ki) AIA_K_LOAD_C(kd)
-            AIA_K_LOAD_C(eta) AIA_K_LOAD_C(k_n) AIA_K_LOAD_C(e_max)
-            AIA_K_LOAD_C(u_min) AIA_K_LOAD_C(u_max)
-            AIA_K_LOAD_C(i_term_max) AIA_K_LOAD_C(kp_min) AIA_K_LOAD_C(kp_max)
-            AIA_K_LOAD_C(ki_min) AIA_K_LOAD_C(ki_max) AIA_K_LOAD_C(kd_min) AIA_K_LOAD_C(kd_max)
-            AIA_K_LOAD_C(leakage) AIA_K_LOAD_C(u_safe)
-            AIA_K_LOAD_CI(deriv) AIA_K_LOAD_CI(adapt) AIA_K_LOAD_CI(reading)
-            AIA_K_LOAD_CI(antiwindup) AIA_K_LOAD_CI(fault_policy)
+            AIA_K_CFG(AIA_K_LOAD_C, AIA_K_LOAD_CI)
             const aia_real s_tau = K->c_tau[l];
             /* the positioning features are never on in a kernel lane (see
              * aia_kernel_eligible): constants, their code is compiled out */
             const aia_real c_r_rate = INFINITY, c_band = 0, c_band_exit = 0, c_u_dz = 0;
             aia_real s_r_f = 0;
             aia_lint s_in_band = 0;
-            AIA_K_LOAD_S(kp) AIA_K_LOAD_S(ki) AIA_K_LOAD_S(kd) AIA_K_LOAD_S(integ)
-            AIA_K_LOAD_S(deriv) AIA_K_LOAD_S(e) AIA_K_LOAD_S(p_term) AIA_K_LOAD_S(i_term)
-            AIA_K_LOAD_S(d_term) AIA_K_LOAD_S(u_unsat) AIA_K_LOAD_S(u) AIA_K_LOAD_S(eta)
-            AIA_K_LOAD_S(prev_y) AIA_K_LOAD_S(prev_e)
-            AIA_K_LOAD_A(iae) AIA_K_LOAD_A(ise) AIA_K_LOAD_A(itae) AIA_K_LOAD_A(itse)
-            AIA_K_LOAD_A(pabs) AIA_K_LOAD_A(psq) AIA_K_LOAD_A(os) AIA_K_LOAD_A(t10)
-            AIA_K_LOAD_A(t90) AIA_K_LOAD_A(py) AIA_K_LOAD_A(maxu)
-            AIA_K_LOAD_A(wmax) AIA_K_LOAD_A(wmin) AIA_K_LOAD_A(wsae) AIA_K_LOAD_A(pdu)
-            AIA_K_LOAD_A(mkp) AIA_K_LOAD_A(mki) AIA_K_LOAD_A(mkd)
+            AIA_K_STATE(AIA_K_LOAD_S)
+            AIA_ACC_OUT(AIA_K_LOAD_A)
+            AIA_ACC_AUX(AIA_K_LOAD_A)
             const aia_lint live = S->live[l];
             const aia_real rk = K->rk[l], uheld = S->uheld[l];
             const aia_real a_py_old = a_py;
@@ -1119,15 +1067,9 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             for (i = 0; i < N; i++) {
                 S->px[i][l] = xo[i];
             }
-            AIA_K_STORE_S(kp) AIA_K_STORE_S(ki) AIA_K_STORE_S(kd) AIA_K_STORE_S(integ)
-            AIA_K_STORE_S(deriv) AIA_K_STORE_S(e) AIA_K_STORE_S(p_term) AIA_K_STORE_S(i_term)
-            AIA_K_STORE_S(d_term) AIA_K_STORE_S(u_unsat) AIA_K_STORE_S(u) AIA_K_STORE_S(eta)
-            AIA_K_STORE_S(prev_y) AIA_K_STORE_S(prev_e)
-            AIA_K_STORE_A(iae) AIA_K_STORE_A(ise) AIA_K_STORE_A(itae) AIA_K_STORE_A(itse)
-            AIA_K_STORE_A(pabs) AIA_K_STORE_A(psq) AIA_K_STORE_A(os) AIA_K_STORE_A(t10)
-            AIA_K_STORE_A(t90) AIA_K_STORE_A(py) AIA_K_STORE_A(maxu)
-            AIA_K_STORE_A(wmax) AIA_K_STORE_A(wmin) AIA_K_STORE_A(wsae) AIA_K_STORE_A(pdu)
-            AIA_K_STORE_A(mkp) AIA_K_STORE_A(mki) AIA_K_STORE_A(mkd)
+            AIA_K_STATE(AIA_K_STORE_S)
+            AIA_ACC_OUT(AIA_K_STORE_A)
+            AIA_ACC_AUX(AIA_K_STORE_A)
 #undef AIA_K_LOAD_C
 #undef AIA_K_LOAD_CI
 #undef AIA_K_LOAD_S
