@@ -248,3 +248,25 @@ def test_multistep_takes_values_and_warns_for_values_():
     assert old == ms
     with pytest.raises(TypeError):
         MultiStep(times=(0.0,), values=(1.0,), values_=(1.0,))
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_batch_of_steps_from_many_starts_equals_each_run_alone(precision):
+    """The batch builds the references per switching instant and each linear plant once (its state
+    at rest written per start): every run, and its plant's final state, as simulate gives it."""
+    g2 = TransferFunction([2.0], [1.0, 3.0])
+    refs = [Step(final=f, initial=s, t_step=ts) for f, s, ts in
+            [(150.0, 20.0, 0.0), (10.0, 190.0, 0.0), (80.0, -5.0, 0.1), (60.0, 0.0, 0.1), (-30.0, 40.0, 0.0),
+             (5.0, 100.0, 0.25)]]
+    plants = [G, G, g2, G, g2, G]
+    cfgs = [NonlinearAIA(kp=27, ki=3.5, reading="signal", k_n=0.02 * i, e_max=50) for i in range(len(refs))]
+    res = simulate_batch(plants, cfgs, refs, 0.5, 1e-3, precision=precision, traces=True, hunting=True,
+                         diverge_limit=None)
+    for i in range(len(refs)):
+        one = simulate(plants[i], cfgs[i], refs[i], 0.5, 1e-3, precision=precision)
+        assert np.array_equal(res.r[i], one.r)
+        # at rest at the start: y_0 is the initial value (the state written per run is the equilibrium)
+        assert res.traces["y"][i][0] == pytest.approx(refs[i].initial, rel=1e-5, abs=1e-5)
+        assert np.array_equal(res.traces["y"][i].view(np.uint8), one.y.astype(res.traces["y"].dtype).view(np.uint8))
+        for k, v in one.summary.items():
+            assert np.array_equal(np.float64(res.summary[k][i]), np.float64(v), equal_nan=True), (i, k)

@@ -30,7 +30,7 @@ from .controllers import ControllerConfig
 from .errors import ConfigError
 from .metrics import step_metrics
 from .plants import StateSpace, TransferFunction, as_plant
-from .references import Reference, as_reference
+from .references import Reference, Step, as_reference
 from .sensor import Sensor
 from ._toml import atomic_write_text
 from .plotting import plot_response
@@ -175,32 +175,50 @@ def _grid(t_end: float, dt: float) -> tuple[int, np.ndarray]:
     return n, np.arange(n) * dt
 
 
-def _plant_struct(core: Core, plant: Any, dt: float, substeps: int, y0: float) -> tuple[Any, float]:
-    """An initialised ``aia_plant *`` at rest with output y0, and the input that holds it there."""
-    if hasattr(plant, "c_plant"):
-        return plant.c_plant(core, dt, substeps, y0)
+def _lss_matrices(core: Core, plant: Any, dt: float, substeps: int) -> tuple[np.ndarray, ...]:
+    """(Ad, Bd, C, D) of a linear plant discretised (ZOH) at dt / substeps."""
     if not isinstance(plant, (TransferFunction, StateSpace)):
         raise ConfigError(f"unsupported plant {plant!r}: give a TransferFunction, StateSpace or PneumaticPlant")
     # the order is checked before any conversion (a realisation of order n costs O(n^2) memory, O(n^3) time)
     if max(plant.order, 1) > core.max_order:
         raise ConfigError(f"plant order {plant.order} exceeds the C core's AIA_MAX_ORDER = {core.max_order}")
-    ss = plant.as_state_space()
-    n = ss.order
-    Ad, Bd, C, D = ss.discretize(dt, substeps)
+    return tuple(plant.as_state_space().discretize(dt, substeps))
+
+
+def _rest_gain(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any) -> tuple[np.ndarray, float]:
+    """(g, dc): the state at rest under a unit input, and the static gain (a plant at rest at y0 has
+    input u0 = y0 / dc and state g * u0)."""
+    # equilibrium of the sub-step map: x = Ad x + Bd u  ->  y = (C (I-Ad)^-1 Bd + D) u
+    try:
+        g = np.linalg.solve(np.eye(Ad.shape[0]) - Ad, Bd)
+    except np.linalg.LinAlgError:
+        raise ConfigError("the plant has an integrator: it cannot start at rest at a non-zero output; "
+                          "use a reference starting at 0") from None
+    dc = float(C @ g + D)
+    if not math.isfinite(dc) or abs(dc) < 1e-300:
+        raise ConfigError("the plant's static gain is zero or infinite: it cannot rest at a non-zero output")
+    return g, dc
+
+
+def _plant_struct(core: Core, plant: Any, dt: float, substeps: int, y0: float) -> tuple[Any, float]:
+    """An initialised ``aia_plant *`` at rest with output y0, and the input that holds it there."""
+    if hasattr(plant, "c_plant"):
+        return plant.c_plant(core, dt, substeps, y0)
+    Ad, Bd, C, D = _lss_matrices(core, plant, dt, substeps)
+    n = Ad.shape[0]
     x0 = np.zeros(n)
     u0 = 0.0
     if y0 != 0.0:
-        # equilibrium of the sub-step map: x = Ad x + Bd u  ->  y = (C (I-Ad)^-1 Bd + D) u
-        try:
-            g = np.linalg.solve(np.eye(n) - Ad, Bd)
-        except np.linalg.LinAlgError:
-            raise ConfigError("the plant has an integrator: it cannot start at rest at a non-zero output; "
-                              "use a reference starting at 0") from None
-        dc = float(C @ g + D)
-        if not math.isfinite(dc) or abs(dc) < 1e-300:
-            raise ConfigError("the plant's static gain is zero or infinite: it cannot rest at a non-zero output")
+        g, dc = _rest_gain(Ad, Bd, C, D)
         u0 = y0 / dc
         x0 = g * u0
+    return _lss_plant(core, Ad, Bd, C, D, x0, substeps), u0
+
+
+def _lss_plant(core: Core, Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any, x0: np.ndarray,
+               substeps: int) -> Any:
+    """``aia_plant *`` of a discretised linear plant with state x0 (aia_lss_init checks the values)."""
+    n = Ad.shape[0]
     ffi = core.ffi
     lss = ffi.new("aia_lss *")
     A_ = ffi.new(f"{core.real}[]", [float(v) for v in Ad.ravel()])
@@ -210,7 +228,85 @@ def _plant_struct(core: Core, plant: Any, dt: float, substeps: int, y0: float) -
     check(core, core.lib.aia_lss_init(lss, n, A_, B_, C_, D, X_, substeps), "aia_lss_init")
     p = ffi.new("aia_plant *")
     check(core, core.lib.aia_plant_from_lss(p, lss), "aia_plant_from_lss")
-    return p, u0
+    return p
+
+
+def _fill_plants(core: Core, plants: Sequence[Any], y0s: np.ndarray, dt: float, substeps: int,
+                 pbuf: np.ndarray) -> np.ndarray:
+    """Write the ``aia_plant`` of every run into the rows of pbuf (bytes); the equilibrium inputs.
+
+    Each distinct plant object is discretised once.  A linear plant's struct is
+    built once (at rest at 0) and its state written per run: g * (y0 / dc), the
+    same operations as :func:`_plant_struct` (so the same bits).  Any other plant
+    is built once per distinct y0.
+    """
+    ffi = core.ffi
+    item = core.dtype.itemsize
+    off_x = ffi.offsetof("aia_plant", "m") + ffi.offsetof("aia_lss", "x")
+    off_x0 = ffi.offsetof("aia_plant", "m") + ffi.offsetof("aia_lss", "x0")
+    u0s = np.zeros(len(plants))
+    groups: dict[int, list[int]] = {}
+    for i, pl in enumerate(plants):
+        groups.setdefault(id(pl), []).append(i)
+    for rows in groups.values():
+        pl = plants[rows[0]]
+        if hasattr(pl, "c_plant"):
+            cache: dict[float, tuple[np.ndarray, float]] = {}
+            for i in rows:
+                y0 = float(y0s[i])
+                if y0 not in cache:
+                    p, u0 = pl.c_plant(core, dt, substeps, y0)
+                    cache[y0] = (np.frombuffer(bytes(ffi.buffer(p)), dtype=np.uint8), u0)
+                pbuf[i], u0s[i] = cache[y0]
+            continue
+        Ad, Bd, C, D = _lss_matrices(core, pl, dt, substeps)
+        n = Ad.shape[0]
+        pbuf[rows] = np.frombuffer(bytes(ffi.buffer(_lss_plant(core, Ad, Bd, C, D, np.zeros(n), substeps))),
+                                   dtype=np.uint8)
+        idx = np.asarray(rows)
+        idx = idx[y0s[idx] != 0.0]
+        if idx.size == 0:
+            continue
+        g, dc = _rest_gain(Ad, Bd, C, D)
+        u0 = y0s[idx] / dc
+        with np.errstate(over="ignore", invalid="ignore"):
+            x0 = g[None, :] * u0[:, None]
+            xr = x0.astype(core.dtype)
+        bad = ~np.all(np.isfinite(xr), axis=1)
+        if bad.any():  # aia_lss_init refuses it: the error of the one-run path
+            _plant_struct(core, pl, dt, substeps, float(y0s[idx[bad][0]]))
+        xb = np.ascontiguousarray(xr).view(np.uint8).reshape(idx.size, n * item)
+        pbuf[idx, off_x:off_x + n * item] = xb
+        pbuf[idx, off_x0:off_x0 + n * item] = xb
+        u0s[idx] = u0
+    return u0s
+
+
+def _reference_rows(refs: Sequence[Reference], t: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    """The references on the grid, one row per run, in the core's type.
+
+    Steps are evaluated together, per switching instant (the expression of
+    :meth:`~aiactl.references.Step.values`); any other reference by its own ``values``.
+    """
+    out = np.empty((len(refs), t.size), dtype=dtype)
+    steps: dict[float, list[int]] = {}
+    for i, r in enumerate(refs):
+        if type(r) is Step:
+            steps.setdefault(r.t_step, []).append(i)
+        else:
+            out[i] = r.values(t)
+    for ts, rows in steps.items():
+        mask = t >= ts - 1e-12
+        fin = np.array([refs[i].final for i in rows], dtype=float).astype(dtype)[:, None]
+        ini = np.array([refs[i].initial for i in rows], dtype=float).astype(dtype)[:, None]
+        k0 = int(np.argmax(mask)) if mask.any() else t.size
+        sel: Any = slice(rows[0], rows[-1] + 1) if rows[-1] - rows[0] + 1 == len(rows) else rows
+        if mask[k0:].all():  # t increases: initial before the step, final from it on (two fills)
+            out[sel, :k0] = ini
+            out[sel, k0:] = fin
+        else:
+            out[sel] = np.where(mask[None, :], fin, ini)
+    return out
 
 
 def _init_ctrl(core: Core, dst: Any, cfg: ControllerConfig, dt: float, u0: float) -> None:
@@ -714,7 +810,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
             r_arr = np.ascontiguousarray(refs[0].values(t), dtype=core.dtype)
             r_stride = 0
         else:
-            r_arr = np.ascontiguousarray(np.stack([r.values(t) for r in refs]), dtype=core.dtype)
+            r_arr = _reference_rows(refs, t, core.dtype)
             r_stride = n_steps
     if not np.all(np.isfinite(r_arr)):
         big = float(np.max(np.abs(np.stack([r.values(t) for r in refs[:1 if shared_ref else None]]))))
@@ -725,27 +821,21 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     # the default divergence limit of each run comes from that run's own reference (never its neighbours')
     if diverge_limit is None:
         rows = r_arr.reshape(1 if shared_ref else n_runs, -1)
-        run_limits = 1000.0 * np.maximum(1.0, np.max(np.abs(rows.astype(float)), axis=1))
-        limits = [float(run_limits[0 if shared_ref else i]) for i in range(n_runs)]
+        # max |r| of each row: an element of the row, exact in either type
+        run_limits = 1000.0 * np.maximum(1.0, np.max(np.abs(rows), axis=1).astype(float))
+        limits = np.broadcast_to(run_limits, (n_runs,)).astype(float)
     else:
-        limits = [diverge_limit] * n_runs
+        limits = np.full(n_runs, diverge_limit, dtype=float)
     big = float(np.finfo(core.dtype).max)
-    limits = [math.inf if lim > big else lim for lim in limits]  # beyond the build's range: no limit
+    limits[limits > big] = math.inf  # beyond the build's range: no limit
 
     # plants: build each distinct (plant, y0) once, then copy the bytes
     plants_c = ffi.new("aia_plant[]", n_runs)
     ctrls_c = ffi.new("aia_ctrl[]", n_runs)
     psize = ffi.sizeof("aia_plant")
     pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, psize)
-    cache: dict[tuple[int, float], tuple[bytes, float]] = {}
-    u0s = np.zeros(n_runs)
-    for i, (pl, ref) in enumerate(zip(plants_list, refs)):
-        key = (id(pl), ref.r_initial)
-        if key not in cache:
-            p, u0 = _plant_struct(core, pl, dt, substeps, ref.r_initial)
-            cache[key] = (bytes(ffi.buffer(p)), u0)
-        raw, u0s[i] = cache[key]
-        pbuf[i] = np.frombuffer(raw, dtype=np.uint8)
+    y0s = np.array([ref.r_initial for ref in refs], dtype=float)
+    u0s = _fill_plants(core, plants_list, y0s, dt, substeps, pbuf)
     # controllers: a validated C config per distinct configuration
     cfg_cache: dict[Any, Any] = {}
     for i, cfg in enumerate(ctrls_list):
@@ -772,10 +862,14 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     odt = _struct_dtype(core, "aia_sim_opts")
     opts_c = ffi.new("aia_sim_opts[]", n_runs)
     oarr = np.frombuffer(ffi.buffer(opts_c), dtype=odt)
-    for i in range(n_runs):
-        for k, v in _opts(core, n_steps, dt, sensors[i], refs[i].r_initial, settle_band, limits[i],
-                          w0, hunting).items():
-            oarr[k][i] = v
+    cols: dict[str, Any] = _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, 1.0, w0, hunting)
+    if not np.all(limits > 0):
+        _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, float(limits[~(limits > 0)][0]), w0, hunting)
+    cols.update({"y_quantum": [s.quantum for s in sensors], "noise_std": [s.noise_std for s in sensors],
+                 "delay_samples": [s.delay for s in sensors], "diverge_limit": limits, "y_initial": y0s})
+    cols["noise_seed"] = np.array([s.seed for s in sensors], dtype=np.uint64)
+    for k, v in cols.items():  # the keys of _opts, one column each (the per-run assignment's casts)
+        oarr[k] = v
 
     # traces
     trace_arrays: dict[str, np.ndarray] | None = None

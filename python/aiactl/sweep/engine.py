@@ -51,11 +51,11 @@ _CHUNKS = "chunks"
 Progress = Callable[[int, int, int, float], None]
 
 
-def _bound_hit(cfg: Any, kp: float, ki: float) -> bool:
+def _gain_bounds(cfg: Any) -> tuple[float, float]:
+    """(kp_max, ki_max) of an adaptive configuration; (inf, inf) for a fixed-gain one."""
     if not isinstance(cfg, (AIA, NonlinearAIA)):
-        return False
-    lim = [(kp, cfg.kp_max), (ki, cfg.ki_max)]
-    return any(math.isfinite(b) and m >= b * (1 - 1e-12) for m, b in lim)
+        return math.inf, math.inf
+    return float(cfg.kp_max), float(cfg.ki_max)
 
 
 def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], horizon: float,
@@ -99,22 +99,30 @@ def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], h
     >>> failure_causes(summary, [PI(kp=27.0, ki=3.5)] * 3, horizon=2.0, dt=0.001)
     ['', 'diverged', 'never_settled']
     """
-    out = []
+    n = len(controllers)
+    bounds = {}
+    kp_max = np.empty(n)
+    ki_max = np.empty(n)
     for i, cfg in enumerate(controllers):
-        if summary["diverged_at"][i] >= 0:
-            out.append("diverged")
-        elif summary["n_faults"][i] > 0 or not (math.isfinite(summary["final_kp"][i])
-                                               and math.isfinite(summary["final_ki"][i])):
-            out.append("non_finite")
-        elif summary["time_saturated"][i] >= horizon + dt * (1 - 1e-9):
-            out.append("saturated")
-        elif math.isnan(summary["settling_time"][i]):
-            out.append("never_settled")
-        elif _bound_hit(cfg, summary["max_kp"][i], summary["max_ki"][i]):
-            out.append("gain_bound")
-        else:
-            out.append("")
-    return out
+        b = bounds.get(id(cfg))
+        if b is None:
+            b = bounds[id(cfg)] = _gain_bounds(cfg)
+        kp_max[i], ki_max[i] = b
+    with np.errstate(invalid="ignore"):
+        tests = [
+            np.asarray(summary["diverged_at"][:n]) >= 0,
+            (np.asarray(summary["n_faults"][:n]) > 0)
+            | ~(np.isfinite(summary["final_kp"][:n]) & np.isfinite(summary["final_ki"][:n])),
+            np.asarray(summary["time_saturated"][:n]) >= horizon + dt * (1 - 1e-9),
+            np.isnan(summary["settling_time"][:n]),
+            (np.isfinite(kp_max) & (summary["max_kp"][:n] >= kp_max * (1 - 1e-12)))
+            | (np.isfinite(ki_max) & (summary["max_ki"][:n] >= ki_max * (1 - 1e-12))),
+        ]
+    cause = np.full(n, len(FAILURES))
+    for j in range(len(FAILURES) - 1, -1, -1):  # the first test that holds wins
+        cause[tests[j]] = j
+    names = (*FAILURES, "")
+    return [names[c] for c in cause]
 
 
 def run_chunk(spec: SweepSpec, k: int) -> pa.Table:
