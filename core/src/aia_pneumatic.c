@@ -651,6 +651,19 @@ aia_real aia_pneu_output(const aia_pneu *s)
  */
 #define PASS_FACTOR 32
 
+/*
+ * What aia_pneu_advance() changes: the state fields, from x to the end of
+ * aia_pneu (the parameters and derived constants before them are only read).
+ * An error restores them from a copy taken on entry (a copy of the state
+ * alone: a fifth of the struct, measurable at one call per control sample).
+ */
+#define PNEU_STATE_OFF offsetof(aia_pneu, x)
+#define PNEU_STATE_SIZE (sizeof(aia_pneu) - offsetof(aia_pneu, x))
+#define PNEU_SAVE(s, save) memcpy((unsigned char *)&(save) + PNEU_STATE_OFF, \
+                                  (const unsigned char *)(s) + PNEU_STATE_OFF, PNEU_STATE_SIZE)
+#define PNEU_RESTORE(s, save) memcpy((unsigned char *)(s) + PNEU_STATE_OFF, \
+                                     (const unsigned char *)&(save) + PNEU_STATE_OFF, PNEU_STATE_SIZE)
+
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
 {
     aia_status ret = aia_pneu_check_dt(s, dt);
@@ -666,7 +679,7 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
     } else {
         duty = u > 100 ? R_(1.0) : (u < -100 ? R_(-1.0) : u * R_(0.01));
     }
-    save = *s;
+    PNEU_SAVE(s, save);
     /* both <= 32 (1e6 + 2) and 2 (1e6 + 1 + 3.2e7): no overflow of a 32-bit long */
     max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2);
     budget = 2 * ((long)((double)dt / (double)s->p.dt_int) + 1 + max_pass);
@@ -681,7 +694,7 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
         aia_real h = t_pwm - s->tau;
         aia_real fe = falling_edge(s) - s->tau;
         if (pass >= max_pass) {
-            *s = save;
+            PNEU_RESTORE(s, save);
             return AIA_ERR_PNEU_STEPS;
         }
         if (fe > 0 && fe < h) {
@@ -698,7 +711,7 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
         }
         if (h > tol) {
             if (!integrate(s, h, &budget)) {
-                *s = save;
+                PNEU_RESTORE(s, save);
                 return AIA_ERR_PNEU_STEPS;
             }
         } else if (h < 0) {
@@ -737,7 +750,7 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
     /* NaN and Inf never poison the state: an unstable integration is an
      * error, and the plant stays as it was */
     if (!isfinite(s->x) || !isfinite(s->v) || !isfinite(s->p2)) {
-        *s = save;
+        PNEU_RESTORE(s, save);
         return AIA_ERR_PNEU_DIVERGED;
     }
     s->time += dt;

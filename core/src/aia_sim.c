@@ -24,8 +24,10 @@
 
 #if defined(__GNUC__)
 #define AIA_INLINE static inline __attribute__((always_inline))
+#define AIA_UNLIKELY(c) __builtin_expect(!!(c), 0)
 #else
 #define AIA_INLINE static inline
+#define AIA_UNLIKELY(c) (c)
 #endif
 
 /*
@@ -277,19 +279,198 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
 
 /* ============================================================ single run */
 
+/* Features (AIA_KF_* of aia_internal.h) and the two feature sets compiled for
+ * the single run and the batch kernel: "lean" (fixed or nonlinear adaptation,
+ * no safeguard, no PID, no quantiser: the PSO populations of the paper) and
+ * "full" (anything a kernel lane may need; the single run adds AIA_KF_POS) */
+#define AIA_KF_LEAN (AIA_KF_ADAPT | AIA_KF_NL)
+#define AIA_KF_LEANH (AIA_KF_LEAN | AIA_KF_HUNT)
+#define AIA_KF_FULL 0x1FFu
+
+/* features a lane may need (a superset of every condition its AIA_B_GATEs test) */
+static unsigned aia_lane_features(const aia_ctrl_config *c, const aia_sim_opts *o)
+{
+    unsigned f = 0;
+    if (c->deriv != AIA_DERIV_NONE) f |= AIA_KF_PID;
+    if (c->i_term_max < INFINITY) f |= AIA_KF_ILIM;
+    if (c->u_min > -INFINITY || c->u_max < INFINITY || c->slew_rate < INFINITY) f |= AIA_KF_LIMITS;
+    if (c->antiwindup == AIA_AW_BACKCALC) f |= AIA_KF_BACKCALC;
+    if (c->adapt != AIA_ADAPT_NONE) f |= AIA_KF_ADAPT;
+    if (c->adapt == AIA_ADAPT_NONLINEAR) f |= AIA_KF_NL;
+    if (c->leakage > 0) f |= AIA_KF_LEAK;
+    if (o->y_quantum > 0) f |= AIA_KF_QUANT;
+    if (o->hunt) f |= AIA_KF_HUNT;
+    /* a NaN in a field the gates test: take every path (the lane's own
+     * conditions then decide, as in the scalar code) */
+    if (c->i_term_max != c->i_term_max || c->u_min != c->u_min || c->u_max != c->u_max ||
+        c->slew_rate != c->slew_rate || c->leakage != c->leakage) {
+        f = AIA_KF_FULL;
+    }
+    return f;
+}
+
+/*
+ * Instruction sets: with GCC on x86-64 the loops of aia_sim_run and the batch
+ * kernels are compiled for AVX-512F, AVX2 and the baseline (target_clones,
+ * an ifunc picks one at load time): the same IEEE operations (no FMA with
+ * -ffp-contract=off), in VEX/EVEX encoding (three operands, no register
+ * copies; 32 registers with AVX-512) and, in the kernels, on wider vectors.
+ * -DAIA_NO_CLONES compiles the baseline only.
+ */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(AIA_NO_CLONES)
+#define AIA_CLONE_ATTR __attribute__((target_clones("avx512f", "avx2", "default")))
+/*
+ * GCC does not always put a vzeroupper on the way out of the AVX clones
+ * (seen with GCC 12 without LTO): the upper halves of the vector registers
+ * then stay dirty and every legacy-SSE instruction after the call (glibc's
+ * cosh, for one) pays a false dependency, 8x slower.  The callers of the
+ * clones clear them themselves (AIA_AFTER_CLONE).
+ */
+__attribute__((target("avx"))) static void aia_avx_upper_clear(void)
+{
+    __builtin_ia32_vzeroupper();
+}
+#define AIA_AFTER_CLONE()                                                                \
+    do {                                                                                 \
+        if (__builtin_cpu_supports("avx")) {                                             \
+            aia_avx_upper_clear();                                                       \
+        }                                                                                \
+    } while (0)
+#else
+#define AIA_CLONE_ATTR
+#define AIA_AFTER_CLONE() ((void)0)
+#endif
+
 /* Largest linear plant order aia_sim_run keeps in registers. */
 #define AIA_RUN_NREG 4
+/* GCC's straight-line (SLP) vectoriser packs scalars of the run loop into
+ * vectors through the stack, on the loop-carried chains (value-safe, but
+ * aia_sim_run took 1.2x as long on AMD Zen 3); the batch kernel is
+ * vectorised by the loop vectoriser and keeps it */
+#if defined(__GNUC__) && !defined(__clang__)
+#define AIA_RUN_ATTR __attribute__((optimize("no-tree-slp-vectorize")))
+#else
+#define AIA_RUN_ATTR
+#endif
+/* Samples per chunk of aia_sim_run (closed loop, then the chunk's summary). */
+#define AIA_RUN_SUMBLK 64
+
+/* Accumulators of a run's summary in aia_sim_run (aia_sum_body.h). */
+typedef struct {
+    AIA_ACC_OUT(AIA_X_REAL)
+    AIA_ACC_AUX(AIA_X_REAL)
+    long last_out, n_sat, n_rev;
+} aia_run_sumacc;
+
+/* What the summary of sample k0 + j reads (aia_sum_body.h), recorded by the
+ * closed loop of a chunk: y_k, the saturation flag and the gains after the
+ * step at [j]; u_k at u[j + 1], the held input u_{k-1} at u[j]. */
+typedef struct {
+    aia_real y[AIA_RUN_SUMBLK], u[AIA_RUN_SUMBLK + 1];
+    aia_real kp[AIA_RUN_SUMBLK], ki[AIA_RUN_SUMBLK], kd[AIA_RUN_SUMBLK];
+    unsigned char sat[AIA_RUN_SUMBLK];
+} aia_run_sumbuf;
+
+/*
+ * Step 5 of aia_sim.h (aia_sum_body.h) for the samples k0 <= k < k1 of a run.
+ * Functions of their own (with and without the hunting figures): their loop
+ * has the registers to itself.
+ */
+AIA_INLINE void aia_run_sum_loop(aia_run_sumacc *acc, const aia_run_consts *rc,
+                                 const aia_real *r, const aia_run_sumbuf *b, long k0, long k1,
+                                 aia_real dt, const int H)
+{
+#define AIA_X_LOCAL(f) aia_real a_##f = acc->f;
+    AIA_ACC_OUT(AIA_X_LOCAL)
+    AIA_ACC_AUX(AIA_X_LOCAL)
+#undef AIA_X_LOCAL
+    long a_last_out = acc->last_out, a_n_sat = acc->n_sat, a_n_rev = acc->n_rev, k;
+    for (k = k0; k < k1; k++) {
+        const aia_real t = (aia_real)k * dt;
+        const long j = k - k0;
+#define AIA_S(f) (a_##f)
+#define AIA_S_LIVE 1
+#define AIA_S_T t
+#define AIA_S_DT dt
+#define AIA_S_RK r[k]
+#define AIA_S_YK b->y[j]
+#define AIA_S_UK b->u[j + 1]
+#define AIA_S_UP b->u[j]
+#define AIA_S_KR ((aia_real)k)
+#define AIA_S_KP b->kp[j]
+#define AIA_S_KI b->ki[j]
+#define AIA_S_KD b->kd[j]
+#define AIA_S_SAT b->sat[j]
+#define AIA_S_C(f) (rc->f)
+#define AIA_S_HDT ((aia_real)0.5 * dt)
+#define AIA_S_OUT() (a_last_out = k)
+#define AIA_S_NSAT() (a_n_sat++)
+#define AIA_S_NREV() (a_n_rev++)
+#define AIA_S_HUNT H
+#define AIA_S_RISE(bb)                                                                   \
+    do {                                                                                 \
+        if ((bb) == 1) {                                                                 \
+            a_t10 = AIA_RISE_TIME(k, t, dt, rc->lvl10, a_py, b->y[j]);                   \
+        } else {                                                                         \
+            a_t90 = AIA_RISE_TIME(k, t, dt, rc->lvl90, a_py, b->y[j]);                   \
+        }                                                                                \
+    } while (0)
+#include "aia_sum_body.h"
+#include "aia_sum_body_undef.h"
+    }
+#define AIA_X_BACK(f) acc->f = a_##f;
+    AIA_ACC_OUT(AIA_X_BACK)
+    AIA_ACC_AUX(AIA_X_BACK)
+#undef AIA_X_BACK
+    acc->last_out = a_last_out;
+    acc->n_sat = a_n_sat;
+    acc->n_rev = a_n_rev;
+}
+
+#if defined(__GNUC__)
+#define AIA_NOINLINE __attribute__((noinline))
+#else
+#define AIA_NOINLINE
+#endif
+#define AIA_SUM_DEF(name, H)                                                             \
+    AIA_NOINLINE AIA_CLONE_ATTR AIA_RUN_ATTR static void name(                           \
+        aia_run_sumacc *acc, const aia_run_consts *rc, const aia_real *r,                \
+        const aia_run_sumbuf *b, long k0, long k1, aia_real dt)                          \
+    {                                                                                    \
+        aia_run_sum_loop(acc, rc, r, b, k0, k1, dt, H);                                  \
+    }
+AIA_SUM_DEF(aia_run_sum_chunk, 0)
+AIA_SUM_DEF(aia_run_sum_chunk_h, 1)
+
+/* x <- A x + B u on the plant held in locals (aia_lss_advance, term for term) */
+#define AIA_RUN_LSS_ADVANCE()                                                            \
+    do {                                                                                 \
+        aia_real xn[AIA_RUN_NREG];                                                       \
+        for (i = 0; i < N; i++) {                                                        \
+            aia_real a = 0;                                                              \
+            for (jj = 0; jj < N; jj++) {                                                 \
+                a += pa[i * N + jj] * px[jj];                                            \
+            }                                                                            \
+            xn[i] = a + pb[i] * u;                                                       \
+        }                                                                                \
+        for (i = 0; i < N; i++) {                                                        \
+            px[i] = xn[i];                                                               \
+        }                                                                                \
+    } while (0)
 
 /*
  * The loop of aia_sim_run.  N > 0: a linear plant of order N, held in local
  * variables (the arithmetic of aia_lss_output / aia_lss_advance in
  * aia_plant.c, term for term); N == 0: any plant, through aia_plant_output /
  * aia_plant_advance.  The controller state lives in locals s_* for the run
- * and is written back on every exit.
+ * and is written back on every exit.  FEAT: the AIA_B_GATEs compiled in (a
+ * gate of a feature not in FEAT is false: the caller knows the run does not
+ * need it, aia_lane_features).
  */
-AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
-                                   const aia_real *r, aia_trace *tr, aia_summary *sum,
-                                   const int N, const int H)
+AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant,
+                                                const aia_sim_opts *opts, const aia_real *r,
+                                                aia_trace *tr, aia_summary *sum, const int N,
+                                                const unsigned FEAT)
 {
     const aia_ctrl_config cf = ctrl->cfg;
     const long n = opts->n_steps;
@@ -302,11 +483,9 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     aia_real u_held = ctrl->u, y_first = 0, y = 0;
     aia_run_consts rc;
     aia_run_acc acc;
-    aia_real a_iae = 0, a_ise = 0, a_itae = 0, a_itse = 0, a_pabs = 0, a_psq = 0, a_os = 0;
-    aia_real a_t10 = AIA_NAN, a_t90 = AIA_NAN, a_py = 0, a_maxu = 0;
-    aia_real a_wmax = -INFINITY, a_wmin = INFINITY, a_wsae = 0, a_pdu = 0;
-    aia_real a_mkp = 0, a_mki = 0, a_mkd = 0;
-    long k, a_last_out = -1, a_n_sat = 0, a_n_rev = 0, n_faults = 0, diverged_at = -1;
+    aia_run_sumacc sa;
+    aia_run_sumbuf sb;
+    long k, k0, n_faults = 0, diverged_at = -1;
     uint64_t rs = opts->noise_seed;
     aia_status st = AIA_OK;
     int i, jj, substeps = 1;
@@ -323,6 +502,11 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     unsigned int s_flags = ctrl->flags;
     unsigned long s_n_steps = ctrl->n_steps, s_n_faults = ctrl->n_faults;
 
+    memset(&sa, 0, sizeof sa);
+    sa.t10 = sa.t90 = AIA_NAN;
+    sa.wmax = -INFINITY;
+    sa.wmin = INFINITY;
+    sa.last_out = -1;
     if (N > 0) {
         const aia_lss *l = &plant->m.lss;
         substeps = l->substeps;
@@ -338,46 +522,57 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     }
     aia_run_consts_init(&rc, opts, r);
 
-    for (k = 0; k < n; k++) {
-        const aia_real t = (aia_real)k * dt;
-        aia_real ym, u;
-        int fault;
-        /* 1. plant output */
-        if (N > 0) {
-            aia_real a = 0;
-            for (i = 0; i < N; i++) {
-                a += pc[i] * px[i];
+    /* The samples are stepped in chunks of at most AIA_RUN_SUMBLK: first the
+     * closed loop (steps 1-4 and 6 of aia_sim.h), which records what the
+     * summary reads (aia_run_sumbuf), then the summary (step 5) of the chunk
+     * in a loop of its own.  The accumulators see the same values in the
+     * same order as in one fused loop, so the figures are the same bits; the
+     * loop-carried chains of the closed loop (x -> y -> e -> K -> u -> x) no
+     * longer share the registers with two dozen accumulators (on AMD Zen 3
+     * they were spilled to the stack and every step paid store-to-load
+     * forwarding on its critical path). */
+    for (k0 = 0; k0 < n && diverged_at < 0 && st == AIA_OK; k0 = k) {
+        const long k1 = (n - k0 < AIA_RUN_SUMBLK) ? n : k0 + AIA_RUN_SUMBLK;
+        sb.u[0] = u_held;
+        for (k = k0; k < k1; k++) {
+            aia_real ym, u;
+            int fault;
+            /* 1. plant output */
+            if (N > 0) {
+                aia_real a = 0;
+                for (i = 0; i < N; i++) {
+                    a += pc[i] * px[i];
+                }
+                y = a + pd * u_held;
+            } else {
+                st = aia_plant_output(plant, u_held, &y);
+                if (st != AIA_OK) {
+                    break;
+                }
             }
-            y = a + pd * u_held;
-        } else {
-            st = aia_plant_output(plant, u_held, &y);
-            if (st != AIA_OK) {
+            /* a non-finite r_k is not a divergence: the controller reports it as a fault */
+            if (!isfinite(y) || (lim_on && AIA_DIVERGED(r[k], y, dlim))) {
+                diverged_at = k;
                 break;
             }
-        }
-        /* a non-finite r_k is not a divergence: the controller reports it as a fault */
-        if (!isfinite(y) || (lim_on && AIA_DIVERGED(r[k], y, dlim))) {
-            diverged_at = k;
-            break;
-        }
-        /* 2. sensor */
-        ym = y;
-        if (sensor) {
-            if (k == 0) {
-                y_first = y;
+            /* 2. sensor */
+            ym = y;
+            if (sensor) {
+                if (k == 0) {
+                    y_first = y;
+                }
+                if (dl > 0) {
+                    ring[k % (dl + 1)] = y;
+                    ym = (k >= dl) ? ring[(k - dl) % (dl + 1)] : y_first;
+                }
+                if (noise > 0) {
+                    ym = ym + (aia_real)((double)noise * aia_gauss(&rs));
+                }
+                if (yq > 0) {
+                    ym = yq * aia_round_away(ym / yq);
+                }
             }
-            if (dl > 0) {
-                ring[k % (dl + 1)] = y;
-                ym = (k >= dl) ? ring[(k - dl) % (dl + 1)] : y_first;
-            }
-            if (noise > 0) {
-                ym = ym + (aia_real)((double)noise * aia_gauss(&rs));
-            }
-            if (yq > 0) {
-                ym = yq * aia_round_away(ym / yq);
-            }
-        }
-        /* 3. controller */
+            /* 3. controller */
 #define AIA_B_CF(f) (cf.f)
 #define AIA_B_ST(f) (s_##f)
 #define AIA_B_R r[k]
@@ -385,6 +580,8 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
 #define AIA_B_FIRST (s_n_steps == 0)
 #define AIA_B_SQRT_EMAX AIA_SQRT(cf.e_max)
 #include "aia_ctrl_body_scalar.h"
+#undef AIA_B_GATE
+#define AIA_B_GATE(feature, cond) ((((FEAT) & (feature)) != 0) && (cond))
 #define AIA_B_SET(f, v) (s_##f = (v))
 #define AIA_B_COUNT(ok, bad)                                                             \
     do {                                                                                 \
@@ -395,72 +592,50 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
 #define AIA_B_FAULT fault
 #include "aia_ctrl_body.h"
 #include "aia_ctrl_body_undef.h"
-        n_faults += fault;
-        /* 4. trace */
-        if (tr != NULL) {
-            if (tr->y) tr->y[k] = y;
-            if (tr->ym) tr->ym[k] = ym;
-            if (tr->u) tr->u[k] = u;
-            if (tr->kp) tr->kp[k] = s_kp;
-            if (tr->ki) tr->ki[k] = s_ki;
-            if (tr->kd) tr->kd[k] = s_kd;
-            if (tr->eta) tr->eta[k] = s_eta;
-            if (tr->i_term) tr->i_term[k] = s_i_term;
-            if (tr->flags) tr->flags[k] = s_flags;
-        }
-        /* 5. summary */
-#define AIA_S(f) (a_##f)
-#define AIA_S_LIVE 1
-#define AIA_S_T t
-#define AIA_S_DT dt
-#define AIA_S_RK r[k]
-#define AIA_S_YK y
-#define AIA_S_UK u
-#define AIA_S_UP u_held
-#define AIA_S_KR ((aia_real)k)
-#define AIA_S_KP s_kp
-#define AIA_S_KI s_ki
-#define AIA_S_KD s_kd
-#define AIA_S_SAT (s_flags & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW))
-#define AIA_S_C(f) (rc.f)
-#define AIA_S_HDT ((aia_real)0.5 * dt)
-#define AIA_S_OUT() (a_last_out = k)
-#define AIA_S_NSAT() (a_n_sat++)
-#define AIA_S_NREV() (a_n_rev++)
-#define AIA_S_HUNT H
-#define AIA_S_RISE(b)                                                                    \
-    do {                                                                                 \
-        if ((b) == 1) {                                                                  \
-            a_t10 = AIA_RISE_TIME(k, t, dt, rc.lvl10, a_py, y);                          \
-        } else {                                                                         \
-            a_t90 = AIA_RISE_TIME(k, t, dt, rc.lvl90, a_py, y);                          \
-        }                                                                                \
-    } while (0)
-#include "aia_sum_body.h"
-#include "aia_sum_body_undef.h"
-        /* 6. plant */
-        if (N > 0) {
-            int s;
-            for (s = 0; s == 0 || s < substeps; s++) {
-                aia_real xn[AIA_RUN_NREG];
-                for (i = 0; i < N; i++) {
-                    aia_real a = 0;
-                    for (jj = 0; jj < N; jj++) {
-                        a += pa[i * N + jj] * px[jj];
+            n_faults += fault;
+            /* 4. trace */
+            if (tr != NULL) {
+                if (tr->y) tr->y[k] = y;
+                if (tr->ym) tr->ym[k] = ym;
+                if (tr->u) tr->u[k] = u;
+                if (tr->kp) tr->kp[k] = s_kp;
+                if (tr->ki) tr->ki[k] = s_ki;
+                if (tr->kd) tr->kd[k] = s_kd;
+                if (tr->eta) tr->eta[k] = s_eta;
+                if (tr->i_term) tr->i_term[k] = s_i_term;
+                if (tr->flags) tr->flags[k] = s_flags;
+            }
+            /* what the summary of this sample reads */
+            sb.y[k - k0] = y;
+            sb.u[k - k0 + 1] = u;
+            sb.kp[k - k0] = s_kp;
+            sb.ki[k - k0] = s_ki;
+            sb.kd[k - k0] = s_kd;
+            sb.sat[k - k0] = (s_flags & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) != 0;
+            /* 6. plant */
+            if (N > 0) {
+                int s;
+                AIA_RUN_LSS_ADVANCE();
+                if (AIA_UNLIKELY(substeps > 1)) {
+                    for (s = 1; s < substeps; s++) {
+                        AIA_RUN_LSS_ADVANCE();
                     }
-                    xn[i] = a + pb[i] * u;
                 }
-                for (i = 0; i < N; i++) {
-                    px[i] = xn[i];
+            } else {
+                st = aia_plant_advance(plant, u, dt);
+                if (st != AIA_OK) {
+                    k++; /* sample k is complete but for the plant: it is summarised */
+                    break;
                 }
             }
-        } else {
-            st = aia_plant_advance(plant, u, dt);
-            if (st != AIA_OK) {
-                break;
-            }
+            u_held = u;
         }
-        u_held = u;
+        /* 5. summary of the samples k0 .. k-1 of this chunk */
+        if (opts->hunt) {
+            aia_run_sum_chunk_h(&sa, &rc, r, &sb, k0, k, dt);
+        } else {
+            aia_run_sum_chunk(&sa, &rc, r, &sb, k0, k, dt);
+        }
     }
 
     /* write back */
@@ -496,36 +671,71 @@ AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     if (diverged_at >= 0) {
         aia_trace_fill_nan(tr, diverged_at, n);
     }
-#define AIA_X_ACC_SET(f) acc.f = a_##f;
+#define AIA_X_ACC_SET(f) acc.f = sa.f;
     AIA_ACC_OUT(AIA_X_ACC_SET)
 #undef AIA_X_ACC_SET
     acc.y_last = y;
-    acc.n_rev = a_n_rev;
-    acc.last_out = a_last_out;
-    acc.n_sat = a_n_sat;
+    acc.n_rev = sa.n_rev;
+    acc.last_out = sa.last_out;
+    acc.n_sat = sa.n_sat;
     acc.n_faults = n_faults;
     acc.diverged_at = diverged_at;
     aia_sum_finish(sum, &rc, &acc, opts, r, ctrl);
     return diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
-/* the loop for each plant order class (0: any plant) and hunting on (H = 1) or off */
-#define AIA_RUN_DEF(name, N, H)                                                          \
-    static aia_status name(aia_ctrl *c, aia_plant *p, const aia_sim_opts *o,             \
-                           const aia_real *r, aia_trace *tr, aia_summary *s)             \
+/* Variants of the loop: plant order (0: any plant, through aia_plant.h) and
+ * features (as in the kernel, an AIA_B_GATE of a feature no configuration of
+ * the variant needs is compiled out: fewer branches, fewer live values).
+ * The hunting figures are a run-time choice of the summary (the loop only
+ * records the gains). */
+#define AIA_RUN_FULL ((AIA_KF_FULL | AIA_KF_POS) & ~AIA_KF_HUNT)
+#define AIA_RUN_DEF(name, N, FEAT, ATTR)                                                 \
+    ATTR AIA_RUN_ATTR static aia_status name(aia_ctrl *c, aia_plant *p,                   \
+                                             const aia_sim_opts *o, const aia_real *r,   \
+                                             aia_trace *tr, aia_summary *s)              \
     {                                                                                    \
-        return aia_run_loop(c, p, o, r, tr, s, N, H);                                    \
+        return aia_run_loop(c, p, o, r, tr, s, N, FEAT);                                 \
     }
-AIA_RUN_DEF(aia_run_any, 0, 0)
-AIA_RUN_DEF(aia_run_lss1, 1, 0)
-AIA_RUN_DEF(aia_run_lss2, 2, 0)
-AIA_RUN_DEF(aia_run_lss3, 3, 0)
-AIA_RUN_DEF(aia_run_lss4, 4, 0)
-AIA_RUN_DEF(aia_run_any_h, 0, 1)
-AIA_RUN_DEF(aia_run_lss1_h, 1, 1)
-AIA_RUN_DEF(aia_run_lss2_h, 2, 1)
-AIA_RUN_DEF(aia_run_lss3_h, 3, 1)
-AIA_RUN_DEF(aia_run_lss4_h, 4, 1)
+#define AIA_NO_ATTR
+/* any plant (the pneumatic plant's own code dominates): the baseline only */
+AIA_RUN_DEF(aia_run_any, 0, AIA_RUN_FULL, AIA_NO_ATTR)
+AIA_RUN_DEF(aia_run_lss1, 1, AIA_RUN_FULL, AIA_CLONE_ATTR)
+AIA_RUN_DEF(aia_run_lss2, 2, AIA_RUN_FULL, AIA_CLONE_ATTR)
+AIA_RUN_DEF(aia_run_lss3, 3, AIA_RUN_FULL, AIA_CLONE_ATTR)
+AIA_RUN_DEF(aia_run_lss4, 4, AIA_RUN_FULL, AIA_CLONE_ATTR)
+AIA_RUN_DEF(aia_run_lss1_lean, 1, AIA_KF_LEAN, AIA_CLONE_ATTR)
+AIA_RUN_DEF(aia_run_lss2_lean, 2, AIA_KF_LEAN, AIA_CLONE_ATTR)
+AIA_RUN_DEF(aia_run_lss3_lean, 3, AIA_KF_LEAN, AIA_CLONE_ATTR)
+AIA_RUN_DEF(aia_run_lss4_lean, 4, AIA_KF_LEAN, AIA_CLONE_ATTR)
+
+/* The loop variant for a valid, initialised run. */
+static aia_status aia_run_dispatch(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                                   const aia_real *r, aia_trace *tr, aia_summary *sum)
+{
+    /* the quantiser is not gated in the scalar loop, the hunting figures are
+     * chosen at run time */
+    const unsigned f = aia_lane_features(&ctrl->cfg, opts) & ~(AIA_KF_QUANT | AIA_KF_HUNT);
+    const int lean = (f & ~AIA_KF_LEAN) == 0 && !AIA_POS_ON(&ctrl->cfg);
+    aia_status (*run)(aia_ctrl *, aia_plant *, const aia_sim_opts *, const aia_real *,
+                      aia_trace *, aia_summary *);
+    aia_status st;
+    if (plant->kind == AIA_PLANT_LSS && plant->m.lss.substeps >= 1 && plant->m.lss.n >= 1 &&
+        plant->m.lss.n <= AIA_RUN_NREG) {
+        switch (plant->m.lss.n) {
+        case 1: run = lean ? aia_run_lss1_lean : aia_run_lss1; break;
+        case 2: run = lean ? aia_run_lss2_lean : aia_run_lss2; break;
+        case 3: run = lean ? aia_run_lss3_lean : aia_run_lss3; break;
+        default: run = lean ? aia_run_lss4_lean : aia_run_lss4; break;
+        }
+        st = run(ctrl, plant, opts, r, tr, sum);
+        AIA_AFTER_CLONE();
+        return st;
+    }
+    st = aia_run_any(ctrl, plant, opts, r, tr, sum);
+    AIA_AFTER_CLONE(); /* its summary chunks are clones */
+    return st;
+}
 
 aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
                        const aia_real *r, aia_trace *tr, aia_summary *sum)
@@ -565,17 +775,7 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
         aia_sum_finish(sum, &rc, &acc, opts, r, ctrl);
         return AIA_WARN_DIVERGED;
     }
-    if (plant->kind == AIA_PLANT_LSS && plant->m.lss.substeps >= 1) {
-        const int h = opts->hunt;
-        switch (plant->m.lss.n) {
-        case 1: return (h ? aia_run_lss1_h : aia_run_lss1)(ctrl, plant, opts, r, tr, sum);
-        case 2: return (h ? aia_run_lss2_h : aia_run_lss2)(ctrl, plant, opts, r, tr, sum);
-        case 3: return (h ? aia_run_lss3_h : aia_run_lss3)(ctrl, plant, opts, r, tr, sum);
-        case 4: return (h ? aia_run_lss4_h : aia_run_lss4)(ctrl, plant, opts, r, tr, sum);
-        default: break;
-        }
-    }
-    return (opts->hunt ? aia_run_any_h : aia_run_any)(ctrl, plant, opts, r, tr, sum);
+    return aia_run_dispatch(ctrl, plant, opts, r, tr, sum);
 }
 
 /* ================================================================= batch */
@@ -641,23 +841,7 @@ typedef uint64_t aia_rbits;
 #define AIA_KN_LOW 3
 #endif
 
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(AIA_NO_CLONES)
-#define AIA_KERNEL_CLONES 1
-#define AIA_KERNEL_ATTR __attribute__((target_clones("avx512f", "avx2", "default")))
-/*
- * GCC does not always put a vzeroupper on the way out of the AVX clones
- * (seen with GCC 12 without LTO): the upper halves of the vector registers
- * then stay dirty and every legacy-SSE instruction after the call (glibc's
- * cosh, for one) pays a false dependency, 8x slower here.  The dispatcher
- * clears them itself.
- */
-__attribute__((target("avx"))) static void aia_avx_upper_clear(void)
-{
-    __builtin_ia32_vzeroupper();
-}
-#else
-#define AIA_KERNEL_ATTR
-#endif
+#define AIA_KERNEL_ATTR AIA_CLONE_ATTR
 
 /*
  * The fields of a kernel lane, listed once (X-macros): each list generates
@@ -1165,10 +1349,6 @@ AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned
  * AIA_KN_TOP (up to 8), and two feature sets: "lean" (fixed or nonlinear
  * adaptation, no safeguard, no PID, no quantiser: the PSO populations of the
  * paper) and "full" (anything) */
-#define AIA_KF_LEAN (AIA_KF_ADAPT | AIA_KF_NL)
-#define AIA_KF_LEANH (AIA_KF_LEAN | AIA_KF_HUNT)
-#define AIA_KF_FULL 0x1FFu
-
 #define AIA_KERNEL_DEF(name, N, FEAT)                                                    \
     AIA_KERNEL_ATTR static void name(const aia_blk_src *src)                             \
     {                                                                                    \
@@ -1188,28 +1368,6 @@ static int aia_kn_class(int n)
         return 0;
     }
     return n <= AIA_KN_LOW ? AIA_KN_LOW : AIA_KN_TOP;
-}
-
-/* features a lane may need (a superset of every condition its AIA_B_GATEs test) */
-static unsigned aia_lane_features(const aia_ctrl_config *c, const aia_sim_opts *o)
-{
-    unsigned f = 0;
-    if (c->deriv != AIA_DERIV_NONE) f |= AIA_KF_PID;
-    if (c->i_term_max < INFINITY) f |= AIA_KF_ILIM;
-    if (c->u_min > -INFINITY || c->u_max < INFINITY || c->slew_rate < INFINITY) f |= AIA_KF_LIMITS;
-    if (c->antiwindup == AIA_AW_BACKCALC) f |= AIA_KF_BACKCALC;
-    if (c->adapt != AIA_ADAPT_NONE) f |= AIA_KF_ADAPT;
-    if (c->adapt == AIA_ADAPT_NONLINEAR) f |= AIA_KF_NL;
-    if (c->leakage > 0) f |= AIA_KF_LEAK;
-    if (o->y_quantum > 0) f |= AIA_KF_QUANT;
-    if (o->hunt) f |= AIA_KF_HUNT;
-    /* a NaN in a field the gates test: take every path (the lane's own
-     * conditions then decide, as in the scalar code) */
-    if (c->i_term_max != c->i_term_max || c->u_min != c->u_min || c->u_max != c->u_max ||
-        c->slew_rate != c->slew_rate || c->leakage != c->leakage) {
-        f = AIA_KF_FULL;
-    }
-    return f;
 }
 
 /* May the kernel take this run?  (otherwise aia_sim_run, which also
@@ -1243,11 +1401,7 @@ static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
             aia_kern_top_full(src);
         }
     }
-#ifdef AIA_KERNEL_CLONES
-    if (__builtin_cpu_supports("avx")) {
-        aia_avx_upper_clear();
-    }
-#endif
+    AIA_AFTER_CLONE();
 }
 
 /* Step a collected block: the kernel, or one by one if it holds few or
