@@ -337,6 +337,41 @@ static void bench_plain(int quick, const aia_summary *ref)
            (double)ref->iae);
 }
 
+/* aia_sim_run against the plain loop, timed alternately (one of each per
+ * repeat), so that both see the same load on a shared machine: the ratio of
+ * the fastest repeats, and of the medians. */
+static void bench_ratio(int quick)
+{
+    const int reps = quick ? 7 : 51;
+    double tr_[64], tp[64], yf = 0, mr, mp;
+    aia_ctrl_config cfg = nl_aia_pi();
+    aia_sim_opts o;
+    aia_summary s;
+    int rep;
+    aia_sim_opts_default(&o, N_CL, DT);
+    for (rep = 0; rep < reps; rep++) {
+        aia_ctrl c;
+        aia_plant p;
+        double t0;
+        aia_ctrl_init(&c, &cfg);
+        make_plant(&p);
+        t0 = now_ns();
+        aia_sim_run(&c, &p, &o, R, NULL, &s);
+        tr_[rep] = now_ns() - t0;
+        t0 = now_ns();
+        sink = plain_loop(&yf);
+        tp[rep] = now_ns() - t0;
+    }
+    mr = tr_[0];
+    mp = tp[0];
+    for (rep = 1; rep < reps; rep++) {
+        if (tr_[rep] < mr) mr = tr_[rep];
+        if (tp[rep] < mp) mp = tp[rep];
+    }
+    printf("  (aia_sim_run / plain loop, alternating: %.2fx fastest, %.2fx median)\n", mr / mp,
+           median(tr_, reps) / median(tp, reps));
+}
+
 static void write_json(const char *path)
 {
     FILE *f = fopen(path, "w");
@@ -398,6 +433,7 @@ int main(int argc, char **argv)
     bench_batch_n(30, 1, quick ? 11 : 51, "aia_sim_batch call, %zu runs x 1 sample, per call", 1);
     bench_batch_n(3000, 1, quick ? 3 : 21, "aia_sim_batch call, %zu runs x 1 sample, per run", 3000);
     bench_plain(quick, &s);
+    bench_ratio(quick);
     if (json) {
         write_json(json);
         printf("wrote %s\n", json);

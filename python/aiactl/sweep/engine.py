@@ -26,6 +26,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .._atomic import _Lock
+from .._core import load as load_core
 from ..controllers import AIA, NonlinearAIA
 from ..errors import ConfigError
 from ..simulate import simulate_batch
@@ -281,7 +282,18 @@ def _work_spec(spec: SweepSpec, k: int) -> tuple[int, bytes, float]:
     return k, _parquet_bytes(tab), time.perf_counter() - t0
 
 
+def _warm(spec: SweepSpec) -> None:
+    """Load once, in this process, what every chunk needs: the C core (its cffi declarations are
+    parsed on first use) and pyarrow's pandas shim (pyarrow imports pandas on its first array).
+    Forked workers then start with both instead of each loading them (seconds on a loaded
+    machine); this process needs them anyway for the final table."""
+    load_core(spec.base.precision)  # type: ignore[arg-type]
+    pa.array(np.zeros(1))
+
+
 def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str) -> Iterable[tuple[int, bytes, float]]:
+    if pending:
+        _warm(spec)
     if workers <= 1 or len(pending) <= 1:
         for k in pending:
             yield _work_spec(spec, k)
