@@ -198,6 +198,20 @@ static aia_real TR_Y[N_CL], TR_YM[N_CL], TR_U[N_CL], TR_KP[N_CL], TR_KI[N_CL], T
     TR_ETA[N_CL], TR_IT[N_CL];
 static unsigned int TR_FL[N_CL];
 
+/* ns of one aia_sim_run of the benchmark's closed loop (a fresh controller and plant) */
+static double time_one_run(const aia_ctrl_config *cfg, const aia_sim_opts *o, aia_trace *tr,
+                           aia_summary *s)
+{
+    aia_ctrl c;
+    aia_plant p;
+    double t0;
+    aia_ctrl_init(&c, cfg);
+    make_plant(&p);
+    t0 = now_ns();
+    aia_sim_run(&c, &p, o, R, tr, s);
+    return now_ns() - t0;
+}
+
 static aia_summary bench_closed_loop(int quick)
 {
     const int reps = quick ? 7 : 51;
@@ -212,14 +226,7 @@ static aia_summary bench_closed_loop(int quick)
     tr.eta = TR_ETA; tr.i_term = TR_IT; tr.flags = TR_FL;
     for (withtr = 0; withtr < 2; withtr++) {
         for (rep = 0; rep < reps; rep++) {
-            aia_ctrl c;
-            aia_plant p;
-            double t0;
-            aia_ctrl_init(&c, &cfg);
-            make_plant(&p);
-            t0 = now_ns();
-            aia_sim_run(&c, &p, &o, R, withtr ? &tr : NULL, &s);
-            t[rep] = now_ns() - t0;
+            t[rep] = time_one_run(&cfg, &o, withtr ? &tr : NULL, &s);
         }
         add_result(withtr ? "closed loop (aia_sim_run), full traces"
                           : "closed loop (aia_sim_run), summary only",
@@ -350,14 +357,8 @@ static void bench_ratio(int quick)
     int rep;
     aia_sim_opts_default(&o, N_CL, DT);
     for (rep = 0; rep < reps; rep++) {
-        aia_ctrl c;
-        aia_plant p;
         double t0;
-        aia_ctrl_init(&c, &cfg);
-        make_plant(&p);
-        t0 = now_ns();
-        aia_sim_run(&c, &p, &o, R, NULL, &s);
-        tr_[rep] = now_ns() - t0;
+        tr_[rep] = time_one_run(&cfg, &o, NULL, &s);
         t0 = now_ns();
         sink = plain_loop(&yf);
         tp[rep] = now_ns() - t0;

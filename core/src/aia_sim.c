@@ -255,6 +255,20 @@ static void aia_lss_canon(aia_plant *p)
     }
 }
 
+/* Sample k of a trace (each array only if the caller asked for it). */
+#define AIA_TRACE_PUT(tr, k, y_, ym_, u_, kp_, ki_, kd_, eta_, it_, fl_)                  \
+    do {                                                                                 \
+        if ((tr)->y) (tr)->y[k] = (y_);                                                  \
+        if ((tr)->ym) (tr)->ym[k] = (ym_);                                               \
+        if ((tr)->u) (tr)->u[k] = (u_);                                                  \
+        if ((tr)->kp) (tr)->kp[k] = (kp_);                                               \
+        if ((tr)->ki) (tr)->ki[k] = (ki_);                                               \
+        if ((tr)->kd) (tr)->kd[k] = (kd_);                                               \
+        if ((tr)->eta) (tr)->eta[k] = (eta_);                                            \
+        if ((tr)->i_term) (tr)->i_term[k] = (it_);                                       \
+        if ((tr)->flags) (tr)->flags[k] = (fl_);                                         \
+    } while (0)
+
 static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
 {
     long k;
@@ -262,15 +276,8 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
         return;
     }
     for (k = from; k < n; k++) {
-        if (tr->y) tr->y[k] = AIA_NAN;
-        if (tr->ym) tr->ym[k] = AIA_NAN;
-        if (tr->u) tr->u[k] = AIA_NAN;
-        if (tr->kp) tr->kp[k] = AIA_NAN;
-        if (tr->ki) tr->ki[k] = AIA_NAN;
-        if (tr->kd) tr->kd[k] = AIA_NAN;
-        if (tr->eta) tr->eta[k] = AIA_NAN;
-        if (tr->i_term) tr->i_term[k] = AIA_NAN;
-        if (tr->flags) tr->flags[k] = 0;
+        AIA_TRACE_PUT(tr, k, AIA_NAN, AIA_NAN, AIA_NAN, AIA_NAN, AIA_NAN, AIA_NAN, AIA_NAN,
+                      AIA_NAN, 0);
     }
 }
 
@@ -595,15 +602,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
             n_faults += fault;
             /* 4. trace */
             if (tr != NULL) {
-                if (tr->y) tr->y[k] = y;
-                if (tr->ym) tr->ym[k] = ym;
-                if (tr->u) tr->u[k] = u;
-                if (tr->kp) tr->kp[k] = s_kp;
-                if (tr->ki) tr->ki[k] = s_ki;
-                if (tr->kd) tr->kd[k] = s_kd;
-                if (tr->eta) tr->eta[k] = s_eta;
-                if (tr->i_term) tr->i_term[k] = s_i_term;
-                if (tr->flags) tr->flags[k] = s_flags;
+                AIA_TRACE_PUT(tr, k, y, ym, u, s_kp, s_ki, s_kd, s_eta, s_i_term, s_flags);
             }
             /* what the summary of this sample reads */
             sb.y[k - k0] = y;
@@ -1316,15 +1315,9 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
                 if (tr == NULL || !S->adv[l]) {
                     continue;
                 }
-                if (tr->y) tr->y[k] = S->py[l];
-                if (tr->ym) tr->ym[k] = (FEAT & AIA_KF_QUANT) ? S->tym[l] : S->py[l];
-                if (tr->u) tr->u[k] = S->uheld[l];
-                if (tr->kp) tr->kp[k] = S->s_kp[l];
-                if (tr->ki) tr->ki[k] = S->s_ki[l];
-                if (tr->kd) tr->kd[k] = S->s_kd[l];
-                if (tr->eta) tr->eta[k] = S->s_eta[l];
-                if (tr->i_term) tr->i_term[k] = S->s_i_term[l];
-                if (tr->flags) tr->flags[k] = (unsigned int)S->s_flags[l];
+                AIA_TRACE_PUT(tr, k, S->py[l], (FEAT & AIA_KF_QUANT) ? S->tym[l] : S->py[l],
+                              S->uheld[l], S->s_kp[l], S->s_ki[l], S->s_kd[l], S->s_eta[l],
+                              S->s_i_term[l], (unsigned int)S->s_flags[l]);
             }
         }
     }
