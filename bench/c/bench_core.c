@@ -198,6 +198,20 @@ static aia_real TR_Y[N_CL], TR_YM[N_CL], TR_U[N_CL], TR_KP[N_CL], TR_KI[N_CL], T
     TR_ETA[N_CL], TR_IT[N_CL];
 static unsigned int TR_FL[N_CL];
 
+/* ns of one aia_sim_run of the benchmark's closed loop (a fresh controller and plant) */
+static double time_one_run(const aia_ctrl_config *cfg, const aia_sim_opts *o, aia_trace *tr,
+                           aia_summary *s)
+{
+    aia_ctrl c;
+    aia_plant p;
+    double t0;
+    aia_ctrl_init(&c, cfg);
+    make_plant(&p);
+    t0 = now_ns();
+    aia_sim_run(&c, &p, o, R, tr, s);
+    return now_ns() - t0;
+}
+
 static aia_summary bench_closed_loop(int quick)
 {
     const int reps = quick ? 7 : 51;
@@ -212,14 +226,7 @@ static aia_summary bench_closed_loop(int quick)
     tr.eta = TR_ETA; tr.i_term = TR_IT; tr.flags = TR_FL;
     for (withtr = 0; withtr < 2; withtr++) {
         for (rep = 0; rep < reps; rep++) {
-            aia_ctrl c;
-            aia_plant p;
-            double t0;
-            aia_ctrl_init(&c, &cfg);
-            make_plant(&p);
-            t0 = now_ns();
-            aia_sim_run(&c, &p, &o, R, withtr ? &tr : NULL, &s);
-            t[rep] = now_ns() - t0;
+            t[rep] = time_one_run(&cfg, &o, withtr ? &tr : NULL, &s);
         }
         add_result(withtr ? "closed loop (aia_sim_run), full traces"
                           : "closed loop (aia_sim_run), summary only",
@@ -337,6 +344,35 @@ static void bench_plain(int quick, const aia_summary *ref)
            (double)ref->iae);
 }
 
+/* aia_sim_run against the plain loop, timed alternately (one of each per
+ * repeat), so that both see the same load on a shared machine: the ratio of
+ * the fastest repeats, and of the medians. */
+static void bench_ratio(int quick)
+{
+    const int reps = quick ? 7 : 51;
+    double tr_[64], tp[64], yf = 0, mr, mp;
+    aia_ctrl_config cfg = nl_aia_pi();
+    aia_sim_opts o;
+    aia_summary s;
+    int rep;
+    aia_sim_opts_default(&o, N_CL, DT);
+    for (rep = 0; rep < reps; rep++) {
+        double t0;
+        tr_[rep] = time_one_run(&cfg, &o, NULL, &s);
+        t0 = now_ns();
+        sink = plain_loop(&yf);
+        tp[rep] = now_ns() - t0;
+    }
+    mr = tr_[0];
+    mp = tp[0];
+    for (rep = 1; rep < reps; rep++) {
+        if (tr_[rep] < mr) mr = tr_[rep];
+        if (tp[rep] < mp) mp = tp[rep];
+    }
+    printf("  (aia_sim_run / plain loop, alternating: %.2fx fastest, %.2fx median)\n", mr / mp,
+           median(tr_, reps) / median(tp, reps));
+}
+
 static void write_json(const char *path)
 {
     FILE *f = fopen(path, "w");
@@ -398,6 +434,7 @@ int main(int argc, char **argv)
     bench_batch_n(30, 1, quick ? 11 : 51, "aia_sim_batch call, %zu runs x 1 sample, per call", 1);
     bench_batch_n(3000, 1, quick ? 3 : 21, "aia_sim_batch call, %zu runs x 1 sample, per run", 3000);
     bench_plain(quick, &s);
+    bench_ratio(quick);
     if (json) {
         write_json(json);
         printf("wrote %s\n", json);
