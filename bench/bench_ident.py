@@ -35,11 +35,16 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
-from nfoursid.nfoursid import NFourSID
+# One BLAS thread per worker: the fits are small, and on a shared 2-core machine a threaded BLAS
+# only adds contention (process time then counts the spinning threads); set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from aiactl import identify as ident
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from nfoursid.nfoursid import NFourSID  # noqa: E402
+
+from aiactl import identify as ident  # noqa: E402
 
 DT = 0.01
 N = 2000
@@ -155,10 +160,13 @@ def run_case(task: tuple[str, str, int]) -> dict[str, object]:
         t1, c1 = time.perf_counter(), time.process_time()
         out["aiactl"] = {
             "time": t1 - t0, "cpu": c1 - c0, "resp_err": _resp_err(m.simulate(step, initial_condition="zero"), y_step),
+            "resp_err_rec": _resp_err(m.recommended.simulate(step, initial_condition="zero"), y_step),
+            "rec_order": [m.recommended.n_poles, m.recommended.n_zeros],
             "fit_val": m.fit_val, "local_min": bool(m.cost > c_true * (1 + COST_TOL)),
             "cost_ratio": m.cost / c_true, "n_starts": m.search.n_starts if m.search else 0,
             "n_at_best": m.search.n_at_best if m.search else 0,
-            "determined": bool(m.identifiability.determined) if m.identifiability else None}
+            "determined": bool(m.identifiability.determined) if m.identifiability else None,
+            "response_halfwidth": float(m.identifiability.response_halfwidth) if m.identifiability else math.nan}
         t0, c0 = time.perf_counter(), time.process_time()
         b, a = _arx(p, d)
         t1, c1 = time.perf_counter(), time.process_time()
@@ -203,6 +211,11 @@ def summarise(results: list[dict[str, object]]) -> list[dict[str, object]]:
             row["aiactl"]["local_min_fraction"] = float(np.mean([m["local_min"] for m in ai]))  # type: ignore[index]
             row["aiactl"]["determined_fraction"] = float(np.mean([bool(m["determined"]) for m in ai]))  # type: ignore[index]
             row["aiactl"]["n_starts"] = int(np.median([m["n_starts"] for m in ai]))  # type: ignore[index]
+            row["aiactl"]["resp_err_rec"] = _stats([m.get("resp_err_rec", m["resp_err"]) for m in ai])  # type: ignore
+            row["aiactl"]["reduced_fraction"] = float(np.mean([  # type: ignore[index]
+                m.get("resp_err_rec", m["resp_err"]) != m["resp_err"] for m in ai]))  # type: ignore[union-attr]
+            det = [m["resp_err"] for m in ai if m["determined"]]  # type: ignore[index]
+            row["aiactl"]["resp_err_determined"] = _stats(det) if det else None  # type: ignore[index]
             rows.append(row)
     return rows
 
@@ -217,7 +230,8 @@ def print_table(rows: list[dict[str, object]]) -> None:
     print(f"step-response error over {HORIZON * DT:g} s (max |y_id - y_true| in % of max |y_true|): "
           "median / p95 / max; fit_val = median validation fit %; t = mean CPU time per fit (s, process time: "
           "the wall time on a shared machine is in the JSON)")
-    head = (f"{'plant':<11}{'input':<6}{'seeds':>5} | {'aiactl err med/p95/max':>24} {'locmin':>6} {'det':>5} "
+    head = (f"{'plant':<11}{'input':<6}{'seeds':>5} | {'aiactl err med/p95/max':>24} {'rec med/p95':>14} "
+            f"{'locmin':>6} {'det':>5} "
             f"{'fit':>6} {'t':>6} | {'n4sid err med/p95':>18} {'fit':>6} {'t':>6} | {'arx err med/p95':>18} "
             f"{'fit':>6} {'t':>6}")
     print(head)
@@ -227,6 +241,7 @@ def print_table(rows: list[dict[str, object]]) -> None:
         ea, en, ex = a["resp_err"], n4["resp_err"], ax["resp_err"]
         print(f"{r['plant']:<11}{r['signal']:<6}{r['seeds']:>5} | "
               f"{_fmt(ea['median']) + ' / ' + _fmt(ea['p95']) + ' / ' + _fmt(ea['max']):>24} "
+              f"{_fmt(a.get('resp_err_rec', ea)['median']) + ' / ' + _fmt(a.get('resp_err_rec', ea)['p95']):>14} "
               f"{100 * a['local_min_fraction']:5.1f}% {100 * a['determined_fraction']:4.0f}% "
               f"{a['fit_val_median']:6.2f} {a['cpu_mean']:6.3f} | "
               f"{_fmt(en['median']) + ' / ' + _fmt(en['p95']):>18} {n4['fit_val_median']:6.2f} {n4['cpu_mean']:6.3f} | "
@@ -284,15 +299,20 @@ def _write_json(path: str, seeds: int, jobs: int, wall: float, results: list[dic
 
 def markdown(rows: list[dict[str, object]]) -> str:
     """The summary as the Markdown table of docs/identification.md."""
-    out = ["| plant | input | seeds | aiactl error median / p95 / max (%) | local minima | determined | "
-           "aiactl fit_val | N4SID error median / p95 (%) | N4SID fit_val | ARX error median / p95 (%) | "
-           "ARX fit_val | CPU per fit aiactl / N4SID / ARX (s) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| plant | input | seeds | aiactl error median / p95 / max (%) | aiactl recommended median / p95 (%) "
+           "[reduced] | local minima | determined | aiactl p95 where determined (%) | aiactl fit_val | "
+           "N4SID error median / p95 (%) | N4SID fit_val | ARX error median / p95 (%) | ARX fit_val | "
+           "CPU per fit aiactl / N4SID / ARX (s) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         a, n4, ax = r["aiactl"], r["n4sid"], r["arx"]  # type: ignore[index]
         ea, en, ex = a["resp_err"], n4["resp_err"], ax["resp_err"]
+        dd = a.get("resp_err_determined")
+        er = a.get("resp_err_rec", ea)
         out.append(f"| {r['plant']} | {r['signal']} | {r['seeds']} | {_fmt(ea['median'])} / {_fmt(ea['p95'])} / "
-                   f"{_fmt(ea['max'])} | {100 * a['local_min_fraction']:.0f} % | {100 * a['determined_fraction']:.0f} % | "
+                   f"{_fmt(ea['max'])} | {_fmt(er['median'])} / {_fmt(er['p95'])} "
+                   f"[{100 * a.get('reduced_fraction', 0.0):.0f} %] | {100 * a['local_min_fraction']:.0f} % | {100 * a['determined_fraction']:.0f} % | "
+                   f"{'-' if not dd else _fmt(dd['p95'])} | "
                    f"{a['fit_val_median']:.2f} | {_fmt(en['median'])} / {_fmt(en['p95'])} | {n4['fit_val_median']:.2f} | "
                    f"{_fmt(ex['median'])} / {_fmt(ex['p95'])} | {ax['fit_val_median']:.2f} | "
                    f"{a['cpu_mean']:.2f} / {n4['cpu_mean']:.2f} / {ax['cpu_mean']:.4f} |")

@@ -557,7 +557,7 @@ def fit_tf(
                              "higher than the data support")
     if estimate_delay and tau_max > 0 and tau >= 0.999 * tau_max:
         warns.append(f"estimated delay {tau:g} s is at the upper bound max_delay = {tau_max:g} s; raise max_delay")
-    ident = _assess(model, u_raw, y_raw) if diagnose else None
+    ident = _assess(model, u_raw, y_raw, 2 * len(data)) if diagnose else None
     if ident is not None and ident.cancel_candidates:
         ident = _test_cancellations(ident, model, data, n_est, delay, initial_condition, stability)
     if ident is None:
@@ -574,13 +574,16 @@ def fit_tf(
 
 def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_est: int | None,
                         delay: float | str, initial_condition: str, stability: str) -> Identifiability:
-    """Refit without each pole-zero pair the uncertainty cannot separate; warn when the
-    likelihood ratio ``N ln(V_reduced / V)`` is below its chi-square(2) 99 % point, i.e. the
-    data do not need the pair."""
+    """Refit without each pole-zero pair the uncertainty cannot separate (or both slower than
+    the record resolves); warn when the likelihood ratio ``N ln(V_reduced / V)`` is below the
+    larger of its chi-square(2) 99 % point and the BIC price of the pair's two parameters
+    (``2 ln N``), i.e. the data do not need the pair; the reduced fit is kept as
+    ``Identifiability.reduced``."""
     ne = model.n_est
-    thr = float(chi2.ppf(0.99, 2))
+    thr = max(float(chi2.ppf(0.99, 2)), 2.0 * math.log(ne))
     poles, zeros = model.poles, model.zeros
     warns = list(ident.warnings)
+    reduced = None
     for i, j in ident.cancel_candidates:
         keep = np.delete(poles, [i] + ([k for k in range(poles.size) if k != i and poles[k] == np.conj(poles[i])
                                         and poles[i].imag != 0][:1]))
@@ -594,13 +597,15 @@ def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_
         if lr < thr:
             warns.append(f"pole {_fmt_c(poles[i])} and zero {_fmt_c(zeros[j])} nearly cancel and the data do not "
                          f"need the pair: without it ({n_red} poles, {m_red} zeros) the fit is as good "
-                         f"(likelihood ratio {lr:.3g} < {thr:.3g}, chi-square 99 %); the order is probably "
-                         "higher than the data support")
+                         f"(likelihood ratio {lr:.3g} < {thr:.3g}, the larger of chi-square 99 % and BIC's "
+                         "2 ln N); the order is probably "
+                         "higher than the data support (TFModel.recommended is that model)")
+            reduced = red
             break
     suggestion = ident.suggestion
     if len(warns) > len(ident.warnings) and not suggestion:
         suggestion = experiment_suggestion(poles, model.dt, ne, 0.0)
-    return replace(ident, warnings=tuple(warns), suggestion=suggestion)
+    return replace(ident, warnings=tuple(warns), suggestion=suggestion, reduced=reduced)
 
 
 def _fmt_c(z: complex) -> str:
@@ -608,7 +613,7 @@ def _fmt_c(z: complex) -> str:
     return f"{z.real:.4g}" if abs(z.imag) < 1e-12 else f"{z.real:.4g}{z.imag:+.4g}j"
 
 
-def _assess(model: TFModel, u: FloatArray, y: FloatArray) -> Identifiability:
+def _assess(model: TFModel, u: FloatArray, y: FloatArray, horizon: int | None = None) -> Identifiability:
     """:func:`~._diagnostics.assess` for a fitted :class:`TFModel` on its estimation data."""
     n, m = model.n_poles, model.n_zeros
     est_ic = model.initial_condition == "estimate"
@@ -624,4 +629,4 @@ def _assess(model: TFModel, u: FloatArray, y: FloatArray) -> Identifiability:
         return simulate_model(num, den, uu, model.dt, delay=max(d, 0.0), free_ic=ic)
 
     return assess(sim, np.asarray(model.num), np.asarray(model.den), extra, names, u, y, model.dt,
-                  model.poles, model.zeros)
+                  model.poles, model.zeros, horizon)

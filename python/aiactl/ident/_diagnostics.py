@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,6 +35,14 @@ Z99 = 2.5758293035489004
 
 #: A pole counts as determined when its 99 % half-width is at most this fraction of |p|.
 POLE_REL_LIMIT = 0.5
+
+#: The step response counts as determined when its 99 % band over the response horizon
+#: (twice the estimation record) is at most this fraction of its peak.
+RESPONSE_REL_LIMIT = 0.02
+
+#: The response horizon, in estimation records: the model is used (simulated, tuned on) over
+#: longer runs than the record, so "determined" is asked of twice the record.
+RESPONSE_HORIZON = 2
 
 
 def pe_order(u: ArrayLike, n_max: int, rtol: float = 1e-9) -> int:
@@ -249,7 +258,9 @@ class Identifiability:
         Standard deviations of ``model.poles`` and ``model.zeros`` (same order).
     dc_gain_std : float
     determined : bool
-        Full rank, and every pole's 99 % half-width is at most half its magnitude.
+        Full rank, every pole's 99 % half-width at most half its magnitude
+        (``POLE_REL_LIMIT``), and the step response determined over the horizon
+        (``response_determined``).
     warnings : tuple of str
     suggestion : str
         The experiment that would determine the model better ("" when it is determined).
@@ -257,6 +268,20 @@ class Identifiability:
         ``(pole index, zero index)`` pairs whose difference is within its 99 % uncertainty;
         :func:`fit_tf` tests each by refitting without the pair (likelihood ratio) and warns
         when the data do not need it.
+    response_horizon : float
+        The horizon (s) over which the step response is assessed: ``RESPONSE_HORIZON``
+        (2) times the estimation record.
+    response_halfwidth : float
+        The largest 99 % half-width of the unit-step response over that horizon, as a
+        fraction of the response's peak magnitude (first-order, from ``cov``).
+    response_determined : bool
+        ``response_halfwidth <= RESPONSE_REL_LIMIT`` (2 %).  A step on a slow plant (a
+        near-integrator, a slow dipole) can determine the poles well enough and still leave
+        the response beyond the record an extrapolation: this says whether it does.
+    reduced : TFModel or None
+        When a near pole-zero cancellation is not needed by the data (likelihood-ratio test
+        of :func:`fit_tf`), the lower-order model fitted without the pair: the model the data
+        support (``TFModel.recommended``).  None otherwise.
 
     Notes
     -----
@@ -294,6 +319,10 @@ class Identifiability:
     warnings: tuple[str, ...]
     suggestion: str
     cancel_candidates: tuple[tuple[int, int], ...] = ()
+    response_horizon: float = math.nan
+    response_halfwidth: float = math.nan
+    response_determined: bool = False
+    reduced: Any = None
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form (the response band is :meth:`TFModel.response_band`)."""
@@ -305,6 +334,11 @@ class Identifiability:
                            for n, v, s in zip(self.param_names, self.params, self.param_std, strict=True)},
                 "pole_std": [f(v) for v in self.pole_std], "zero_std": [f(v) for v in self.zero_std],
                 "dc_gain_std": f(self.dc_gain_std), "determined": self.determined,
+                "response": {"horizon_s": f(self.response_horizon), "halfwidth_rel": f(self.response_halfwidth),
+                             "determined": self.response_determined},
+                "reduced": None if self.reduced is None else {
+                    "n_poles": self.reduced.n_poles, "n_zeros": self.reduced.n_zeros,
+                    "num": [float(v) for v in self.reduced.num], "den": [float(v) for v in self.reduced.den]},
                 "warnings": list(self.warnings), "suggestion": self.suggestion}
 
 
@@ -382,11 +416,15 @@ def assess(
     simulate: Callable[[FloatArray, FloatArray], FloatArray],
     num: FloatArray, den: FloatArray, extra: FloatArray, extra_names: tuple[str, ...],
     u_est: FloatArray, y_est: FloatArray, dt: float, poles: ComplexArray, zeros: ComplexArray,
+    horizon: int | None = None,
 ) -> Identifiability:
     """Diagnostics of a fitted ``num/den`` (see :class:`Identifiability`).
 
     ``simulate(params, u)`` returns the model output for the parameter vector
     ``[den[1:], num, extra]`` on input ``u`` (``extra``: initial state, delay).
+    ``horizon`` (samples) is where the step response is assessed, default
+    ``RESPONSE_HORIZON`` times the estimation samples (:func:`fit_tf` passes twice the
+    whole record).
     """
     n, m = den.size - 1, num.size - 1
     names = tuple(f"a{i}" for i in range(1, n + 1)) + tuple(f"b{j}" for j in range(m + 1)) + extra_names
@@ -418,13 +456,15 @@ def assess(
     pole_std = _prop_std(_root_gradients(den, poles)[:, 1:], Ca) if rank == d else np.full(poles.size, math.inf)
     zero_std = (_prop_std(_root_gradients(num, zeros), Cb) if rank == d and zeros.size
                 else np.full(zeros.size, math.inf if rank < d else 0.0))
+    dc_std = math.inf
     if rank == d and den[-1] != 0:
-        g = np.zeros(d)
-        g[n - 1] = -num[-1] / den[-1] ** 2
-        g[n + m] = 1.0 / den[-1]
-        dc_std = math.sqrt(max(float(g @ cov @ g), 0.0))
-    else:
-        dc_std = math.inf
+        with np.errstate(all="ignore"):
+            g = np.zeros(d)
+            g[n - 1] = -num[-1] / den[-1] ** 2
+            g[n + m] = 1.0 / den[-1]
+            v = float(g @ cov @ g)
+        if math.isfinite(v):
+            dc_std = math.sqrt(max(v, 0.0))
 
     pe_req = n + m + 1
     pe = pe_order(u_est, pe_req)
@@ -432,7 +472,15 @@ def assess(
     rel = np.array([Z99 * s / abs(p) if abs(p) > 0 else math.inf for p, s in zip(poles, pole_std, strict=True)])
     worst = float(np.max(rel)) if rel.size else 0.0
     bad = [k for k in range(poles.size) if not rel[k] <= POLE_REL_LIMIT]
-    determined = rank == d and not bad
+    horizon = RESPONSE_HORIZON * N if horizon is None else int(horizon)
+    if rank == d:
+        band = response_band(num, den, cov[: n + m + 1, : n + m + 1], dt, horizon, w=np.ones(1))
+        peak = float(np.max(np.abs(band.step)))
+        resp_hw = Z99 * float(np.max(band.step_std)) / peak if peak > 0 else math.inf
+    else:
+        resp_hw = math.inf
+    resp_ok = bool(resp_hw <= RESPONSE_REL_LIMIT)
+    determined = rank == d and not bad and resp_ok
     pe_note = (f"; the input is persistently exciting of order {pe} only (a stationary input needs "
                f"order {pe_req} for {n} poles and {m} zeros{', a step is of order 1' if pe <= 1 else ''})"
                if pe < pe_req else "")
@@ -445,16 +493,26 @@ def assess(
         warns.append(f"the data cannot separate the {n} requested poles: 99 % intervals {lst} are wider than "
                      f"half the pole magnitude{pe_note}; the response on this record may still be right, but "
                      "the poles (and the model outside the record) are not")
+    if rank == d and not bad and not resp_ok:
+        warns.append(f"the data determine the poles but not the response beyond the record: over "
+                     f"{horizon * dt:g} s (twice the estimation record) the 99 % band of the step response is "
+                     f"+-{100 * resp_hw:.3g} % of its peak (more than {100 * RESPONSE_REL_LIMIT:g} %); the slowest "
+                     f"pole ({_fmt(poles[int(np.argmin(np.abs(poles)))])}) is extrapolated; a longer record or a "
+                     "richer input at low frequency would determine it")
     cancel: list[tuple[int, int]] = []
+    slow = 1.0 / (N * dt)  # slower than this, the record cannot tell a pole (or zero) from DC
     if rank == d:
         for i, p in enumerate(poles):
             for j, z in enumerate(zeros):
-                if i not in bad and abs(p - z) <= Z99 * math.hypot(pole_std[i], zero_std[j]) \
-                        and abs(p - z) < 0.5 * max(abs(p), abs(z)) and p.imag >= 0:
+                both_slow = abs(p) < slow and abs(z) < slow
+                close = (i not in bad and abs(p - z) <= Z99 * math.hypot(pole_std[i], zero_std[j])
+                         and abs(p - z) < 0.5 * max(abs(p), abs(z)))
+                if (close or both_slow) and p.imag >= 0:
                     cancel.append((i, j))
     suggestion = experiment_suggestion(poles, dt, N, worst) if warns else ""
     return Identifiability(pe, pe_req, sigma, names, p0, std, cov, rank, condition, pole_std, zero_std,
-                           dc_std, determined, tuple(warns), suggestion, tuple(cancel))
+                           dc_std, determined, tuple(warns), suggestion, tuple(cancel), horizon * dt, resp_hw,
+                           resp_ok)
 
 
 def response_band(num: FloatArray, den: FloatArray, cov: FloatArray, dt: float, n_samples: int,

@@ -320,6 +320,24 @@ class TFModel:
             return None
         return self.identifiability.param_std[: self.n_poles + self.n_zeros + 1]
 
+    @property
+    def recommended(self) -> TFModel:
+        """The model the data support: the lower-order refit without a near pole-zero
+        cancellation the data do not need (``identifiability.reduced``), else this model.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aiactl import identify as ident
+        >>> u = ident.prbs_signal(600, 0.01, 1.0, clock_period=10)
+        >>> d = ident.IOData(np.arange(600) * 0.01, u, ident.simulate_tf([2.0], [1.0, 2.0], u, 0.01))
+        >>> m = ident.fit_tf(d, 1, 0)
+        >>> m.recommended is m
+        True
+        """
+        idf = self.identifiability
+        return self if idf is None or idf.reduced is None else idf.reduced
+
     def response_band(self, n_samples: int | None = None) -> ResponseBand | None:
         """Step and frequency responses with their 99 % band.
 
