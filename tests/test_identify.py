@@ -323,7 +323,8 @@ def test_step_with_estimated_initial_state_loses_the_zeros() -> None:
 def test_delay_estimation() -> None:
     u = inputs("prbs")
     d = IOData(np.arange(u.size) * DT, u, ident.simulate_model(NUM, DEN, u, DT, delay=0.057))
-    m = ident.fit_tf(d, 3, 2, delay="estimate")
+    # noise-free: the delay scan and delay-SRIVC find it; two spread starts (not 7) keep it quick
+    m = ident.fit_tf(d, 3, 2, delay="estimate", n_spread=2, diagnose=False)
     assert m.delay == pytest.approx(0.057, abs=1e-6) and m.delay_estimated
     assert rel_err(m.poles, POLES) < 1e-4 and m.n_params == 7
     known = ident.fit_tf(d, 3, 2, delay=0.057, n_spread=2, diagnose=False)

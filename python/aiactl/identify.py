@@ -23,6 +23,8 @@ Signals: :func:`step_signal`, :func:`multistep_signal`, :func:`prbs_signal`,
 :func:`make_data`, :func:`simulate_tf`.
 Models: :func:`fit_tf` -> :class:`TFModel`; :func:`fit_arx`, :func:`fit_oe`
 -> :class:`DiscreteModel`; :func:`d2c`, :func:`simulate_model`.
+Closed-loop data: :func:`fit_closed_loop` (plant under a known P/PI controller, indirect or
+direct), :func:`closed_loop_tf`.
 Validation: :func:`fit_percent`, :func:`compare`, :func:`residual_analysis`,
 :func:`compare_orders`, :func:`plot_fit`, :func:`plot_residuals`, :func:`plot_response`.
 Search and diagnostics: :class:`SearchReport` (``model.search``), :class:`Identifiability`

@@ -58,6 +58,14 @@ def add_cli(sub: Any) -> None:
     m.add_argument("--orders", default=None,
                    help="orders to compare, as poles:zeros pairs (default 1:0,2:1,3:2,4:3,5:4 and the "
                    "requested --poles:--zeros); '' = none")
+    c = p.add_argument_group("closed-loop data (a CSV taken under a known P or PI controller)")
+    c.add_argument("--closed-loop", default=None, metavar="KP[:KI]",
+                   help="the data were taken under u = KP e + KI int e, e = r - y: fit the plant through the "
+                   "loop from the reference column (default: open-loop data)")
+    c.add_argument("--reference-col", default="r", help="closed loop: reference column of the CSV (default r)")
+    c.add_argument("--closed-loop-method", choices=("indirect", "direct"), default="indirect",
+                   help="closed loop: indirect (fit r -> y through the known controller, consistent; default) "
+                   "or direct (fit u -> y ignoring the loop, biased by the noise fed back)")
     p.add_argument("--out", default=None, help="output folder")
     p.add_argument("--json", action="store_true", help="print JSON")
 

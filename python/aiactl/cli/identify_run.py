@@ -12,6 +12,7 @@ from typing import Any, Callable
 
 from ..errors import ConfigError
 from .paths import folder_text
+from ..ident._closedloop import fit_closed_loop
 from ..ident._ctfit import fit_tf
 from ..ident._data import DataError, IOData, load_csv
 from ..ident._models import DiscreteModel, TFModel, fit_arx, fit_val_reason
@@ -148,7 +149,9 @@ def _tf_lines(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None
     if idf is not None:
         lines.append(f"excitation: input persistently exciting of order {idf.pe_order} "
                      f"(a stationary input needs {idf.pe_required}); "
-                     f"model {'determined' if idf.determined else 'NOT determined'} by the data")
+                     f"model {'determined' if idf.determined else 'NOT determined'} by the data"
+                     + (f"; step response over {idf.response_horizon:g} s known to +-{100 * idf.response_halfwidth:.3g} %"
+                        " of its peak (99 %)" if math.isfinite(idf.response_halfwidth) else ""))
     if res is not None:
         lines.append(f"residuals: {'white' if res.passed else 'NOT white'} at 99 %"
                      + (" (see residuals.png)" if out else ""))
@@ -183,7 +186,9 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
         warnings.simplefilter("always")
         try:
             data = _load(args)
-            if args.model != "tf":
+            if args.closed_loop is not None:
+                payload, lines, files = _closed_loop(args, data)
+            elif args.model != "tf":
                 payload, lines, dmodel = _discrete(args, data)
                 extra = _library_warnings(caught)
                 payload["warnings"] += extra
@@ -227,6 +232,37 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
     for line in lines:
         emit(line)
     return 0
+
+
+def _closed_loop(args: argparse.Namespace, data: IOData) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
+    """``--closed-loop KP[:KI]``: the plant fitted through the known loop (:func:`fit_closed_loop`)."""
+    if args.csv is None:
+        raise ConfigError("--closed-loop needs a CSV with the reference column (--reference-col); to make "
+                          "closed-loop data from a plant of ours, see tools/closed_loop_ident_study.py")
+    if args.model != "tf":
+        raise ConfigError("--closed-loop fits a transfer function (--model tf)")
+    kp_text, _, ki_text = args.closed_loop.partition(":")
+    try:
+        kp, ki = float(kp_text), float(ki_text or 0.0)
+    except ValueError:
+        raise ConfigError(f"--closed-loop expects KP or KP:KI, got {args.closed_loop!r}") from None
+    if not (math.isfinite(kp) and math.isfinite(ki)) or (kp == 0 and ki == 0):
+        raise ConfigError(f"--closed-loop: need finite gains, not both zero, got {args.closed_loop!r}")
+    if args.zeros >= args.poles:
+        raise ConfigError(f"--closed-loop needs a strictly proper plant (--zeros < --poles), got {args.poles} "
+                          f"poles, {args.zeros} zeros")
+    ref = load_csv(args.csv, args.time_col, args.reference_col, args.output_col).u
+    model = fit_closed_loop(data, ref, args.poles, args.zeros, kp=kp, ki=ki, method=args.closed_loop_method,
+                            n_est=args.n_est)
+    payload = _tf_payload(data, model, None, None)
+    payload["closed_loop"] = {"kp": kp, "ki": ki, "method": args.closed_loop_method, "reference_col": args.reference_col}
+    lines = _tf_lines(data, model, None, None, args.out)
+    lines.insert(1, f"closed loop: u = {kp:g} e + {ki:g} int e, e = {args.reference_col} - y; "
+                    + ("plant fitted through the loop from the reference (indirect)" if args.closed_loop_method
+                       == "indirect" else "plant fitted from u -> y ignoring the loop (direct: biased by the noise "
+                       "fed back)") + "; fit % is of the closed-loop output")
+    files = {"model.toml": model.to_toml(), "response.png": (plot_response, model), "identify.json": payload}
+    return payload, lines, files
 
 
 def _load(args: argparse.Namespace) -> IOData:

@@ -2,6 +2,7 @@
 
 from ._data import DT_RTOL, DataError, IOData, default_n_est, load_csv
 from ._ctfit import fit_tf
+from ._closedloop import closed_loop_tf, fit_closed_loop
 from ._diagnostics import Identifiability, ResponseBand, experiment_suggestion, pe_order
 from ._models import DiscreteModel, TFModel, d2c, discrete_sim, fit_arx, fit_percent, simulate_model
 from ._oefit import fit_oe, steiglitz_mcbride
@@ -32,6 +33,7 @@ __all__ = [
     "ResponseBand",
     "SearchReport",
     "TFModel",
+    "closed_loop_tf",
     "compare",
     "compare_orders",
     "d2c",
@@ -39,6 +41,7 @@ __all__ = [
     "experiment_suggestion",
     "default_n_est",
     "fit_arx",
+    "fit_closed_loop",
     "fit_oe",
     "fit_percent",
     "fit_tf",
