@@ -114,7 +114,7 @@ def data_closed_prbs(plant: object, kp: float = KP_ID) -> tuple[ident.IOData, np
 def tune_pid(plant: object, options: PSOOptions, *, linear: bool) -> tuple[PID, float]:
     base = PID(kp=27.0, ki=3.5, kd=0.01, d_filter_tau=1e-3, **LIMITS)
     ref = Step(final=STEP[1] - STEP[0]) if linear else Step(initial=STEP[0], final=STEP[1])
-    res = tune(plant, base, ["kp", "ki", "kd"], "itae", reference=ref, t_end=T_END, dt=DT_CTRL,
+    res = tune(plant, base, None, "itae", reference=ref, t_end=T_END, dt=DT_CTRL,
                sensor=None if linear else SENSOR, options=options, seed=1)
     return res.best, float(res.best_cost)
 
@@ -143,9 +143,9 @@ def main(argv: list[str] | None = None) -> int:
     d, note = data_open_step(plant)
     m = ident.fit_tf(d, 3, 2)
     models.append(("open-loop step (paper's way), 3 poles 2 zeros", m, note))
-    d, note = data_open_prbs(plant, 10.0)
+    d, note = data_open_prbs(plant, 30.0)
     m = ident.fit_tf(d, *ORDER, initial_condition="estimate")
-    models.append((f"open-loop PRBS +-10 % at {Y_OP:g} mm", m, note))
+    models.append((f"open-loop PRBS +-30 % at {Y_OP:g} mm", m, note))
     d, r, note = data_closed_prbs(plant)
     models.append(("closed-loop PRBS, indirect", ident.fit_closed_loop(d, r, *ORDER, kp=KP_ID), note))
     models.append(("closed-loop PRBS, direct u->y", ident.fit_closed_loop(d, r, *ORDER, kp=KP_ID, method="direct"),
