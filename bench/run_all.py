@@ -43,7 +43,7 @@ def main() -> int:
         failures += run("aiactl reproduce", [py, "bench/bench_reproduce.py", "--json", str(OUT / "reproduce.json")]) != 0
     if (ROOT / "bench" / "bench_ident.py").exists():
         # IDENT_SEEDS: noise seeds per data set (the documented figures: see docs/identification.md)
-        seeds = os.environ.get("IDENT_SEEDS", "20")
+        seeds = os.environ.get("IDENT_SEEDS", "100")
         failures += run("Identification vs N4SID and ARX (5 plants x step/PRBS)",
                         [py, "bench/bench_ident.py", "--seeds", seeds, "--json", str(OUT / "ident.json")]) != 0
     if (ROOT / "bench" / "bench_sweep.py").exists():

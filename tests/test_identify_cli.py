@@ -52,7 +52,7 @@ def test_open_loop_data_matches_the_simulator():
 
 def test_identify_plant_writes_a_model_other_verbs_accept(tmp_path, capsys):
     out = tmp_path / "id"
-    code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--samples", "4000",
+    code = main(["identify", "--plant", "ipa-paper", "--signal", "prbs", "--samples", "2000",
                  "--orders", "", "--out", str(out), "--json"])
     assert code == 0, capsys.readouterr().err
     payload = json.loads(capsys.readouterr().out)
