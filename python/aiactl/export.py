@@ -17,7 +17,7 @@ Examples
 --------
 >>> from aiactl import PI
 >>> from aiactl.export import export_header
->>> p = export_header(PI(kp=27, ki=3.5), 0.01, "/tmp/aiactl_params_doctest.h")
+>>> p = export_header(PI(kp=27, ki=3.5, u_min=-100, u_max=100), 0.01, "aiactl_params.h")
 >>> "static const aia_ctrl_config aia_params" in p.read_text()
 True
 """
