@@ -58,6 +58,30 @@ _CHOICES: dict[str, dict[str, int]] = {
 del _CHOICES["derivative"]["none"]
 _CHOICES["structure"] = {"pi": 0, "pid": 1}
 
+
+def field_choices(name: str) -> tuple[str, ...]:
+    """The accepted strings of an enumerated controller field (read from the C enums).
+
+    Parameters
+    ----------
+    name : str
+        Python field name (``reading``, ``clip``, ``derivative``, ``antiwindup``,
+        ``fault_policy``, ``structure``).
+
+    Returns
+    -------
+    tuple of str
+        Empty for a field that is not enumerated.
+
+    Examples
+    --------
+    >>> field_choices("reading")
+    ('signal', 'branch')
+    >>> field_choices("kp")
+    ()
+    """
+    return tuple(_CHOICES.get(name, ()))
+
 #: Defaults of each controller type: ``aia_ctrl_config_preset`` (C field -> value).
 _PI = ctrl_preset(_lib.AIA_CTRL_PRESET_PI)
 _PID = ctrl_preset(_lib.AIA_CTRL_PRESET_PID)

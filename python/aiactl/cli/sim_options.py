@@ -11,7 +11,7 @@ from dataclasses import replace
 from typing import Any, Sequence
 
 from .._toml import check_toml_tree
-from ..controllers import CONTROLLER_TYPES, controller_from_toml
+from ..controllers import CONTROLLER_TYPES, controller_from_toml, field_choices
 from ..errors import ConfigError
 from ..plant_io import load_plant
 from ..plants import ipa_paper
@@ -99,7 +99,9 @@ def add_sim_options(p: argparse.ArgumentParser, *, controller: bool = True) -> N
                        help="controller type (default pi)")
         for name, typ in _CTRL_FLAGS.items():
             c.add_argument(f"--{name.replace('_', '-')}", dest=f"c_{name}", type=typ, default=None, metavar=name.upper(),
-                           help=f"controller field {name} (default {_field_defaults(name)})")
+                           help=f"controller field {name}"
+                           + (f": one of {', '.join(field_choices(name))}" if field_choices(name) else "")
+                           + f" (default {_field_defaults(name)})")
         c.add_argument("--set", action="append", metavar="FIELD=VALUE",
                        help="any controller field, e.g. --set leakage=0.1 (repeatable)")
 
