@@ -272,7 +272,7 @@ def drift_verdicts(res: DriftResult) -> list[str]:
     Parameters
     ----------
     res : DriftResult
-        The study.
+        The study, both plants (from :func:`drift_study`).
 
     Returns
     -------

@@ -144,12 +144,7 @@ def run_chunk(spec: SweepSpec, k: int) -> pa.Table:
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> sw.run_chunk(spec, 0).num_rows
     4
     """
@@ -382,12 +377,7 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> table = sw.run(spec, workers=1, executor="thread")
     >>> table.num_rows, table.column("controller").to_pylist()
     (4, ['PI', 'PI', 'PI', 'PI'])
@@ -466,12 +456,7 @@ def load(out: str | Path) -> pa.Table:
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> _ = sw.run(spec, out="demo-sweep", workers=1, executor="thread")
     >>> sw.load("demo-sweep").num_rows
     4

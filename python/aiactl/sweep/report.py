@@ -61,12 +61,7 @@ def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> s = sw.summarize(sw.run_chunk(spec, 0))
     >>> s["PI"]["runs"], s["PI"]["failures"]["diverged"], s["PI"]["metrics"]["itae"]["n"]
     (4, 0, 4)
@@ -116,12 +111,7 @@ def worst_runs(table: pa.Table, k: int, metric: str = "itae") -> dict[str, list[
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> worst = sw.worst_runs(sw.run_chunk(spec, 0), 2)
     >>> list(worst), len(worst["PI"])
     (['PI'], 2)
@@ -157,12 +147,7 @@ def rerun(spec: SweepSpec, index: int) -> Any:
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> row = sw.run_chunk(spec, 0).slice(1, 1).to_pylist()[0]
     >>> resp = sw.rerun(spec, 1)
     >>> resp.summary["itae"] == row["itae"]
@@ -369,12 +354,7 @@ def write_report(spec: SweepSpec, table: pa.Table, out: str | Path, *, figures: 
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> summary = sw.write_report(spec, sw.run_chunk(spec, 0), "demo-report", figures=False)
     >>> import os; sorted(f for f in os.listdir("demo-report") if "." in f)
     ['report.html', 'summary.json', 'summary.md']

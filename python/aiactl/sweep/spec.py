@@ -97,6 +97,17 @@ def seed64(seed: int, stream: int, slot: int, index: np.ndarray) -> np.ndarray:
     return (z >> _U64(1)).astype(np.int64)
 
 
+#: A small sweep document (the parsed form of a sweep file) for the examples and for trying the
+#: API: the paper's plant with a ±10 % spread of its denominator, one PI, four 2 s runs.
+EXAMPLE_SWEEP: dict[str, Any] = {
+    "sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
+    "plant": {"kind": "preset", "preset": "ipa-paper"},
+    "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
+    "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}},
+}
+
+
 # ----------------------------------------------------------------------------- axes
 
 @dataclass(frozen=True)
@@ -322,12 +333,7 @@ class RunInput:
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> r = spec.runs([2])[0]
     >>> r.index, r.label, sorted(r.inputs)[:2]
     (2, 'PI', ['plant.den[0]', 'plant.den[1]'])
@@ -379,12 +385,7 @@ class SweepSpec:
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> spec.n_runs, spec.n_chunks, spec.dt, spec.t_end
     (4, 1, 0.001, 2.0)
     >>> spec.chunk_range(0)
@@ -789,12 +790,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
     Examples
     --------
     >>> import aiactl.sweep as sw
-    >>> doc = {"sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    ...        "plant": {"kind": "preset", "preset": "ipa-paper"},
-    ...        "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
-    ...        "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
-    ...        "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}}}
-    >>> spec = sw.parse_spec(doc)
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> spec.n_runs
     4
     >>> sw.parse_spec({"sweep": {"name": "x"}, "plant": {"kind": "preset", "preset": "ipa-paper"},

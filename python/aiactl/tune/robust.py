@@ -74,10 +74,8 @@ class Scenario:
 
     Examples
     --------
-    >>> from aiactl import PI
-    >>> from aiactl.pneumatic import PneumaticPlant
-    >>> from aiactl.tune.robust import ScenarioSpread
-    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl import PI, pneumatic, tune
+    >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> s = scenarios[0]
     >>> round(s.step, 3), sorted(s.factors)
     (13.426, ['friction', 'mass', 'supply'])
@@ -124,13 +122,11 @@ class ScenarioSpread:
 
     Examples
     --------
-    >>> from aiactl import PI
-    >>> from aiactl.pneumatic import PneumaticPlant
-    >>> from aiactl.tune.robust import ScenarioSpread
-    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl import PI, pneumatic, tune
+    >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> len(scenarios), scenarios[0].sensor.quantum
     (2, 0.01)
-    >>> ScenarioSpread.from_toml({"n": 4, "seed": 2}).to_toml_table()["n"]
+    >>> tune.robust.ScenarioSpread.from_toml({"n": 4, "seed": 2}).to_toml_table()["n"]
     4
     """
 
@@ -257,11 +253,9 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
 
     Examples
     --------
-    >>> from aiactl import PI
-    >>> from aiactl.pneumatic import PneumaticPlant
-    >>> from aiactl.tune.robust import ScenarioSpread
-    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
-    >>> held_out = ScenarioSpread(n=2, seed=4, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl import PI, pneumatic, tune
+    >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
+    >>> held_out = tune.robust.ScenarioSpread(n=2, seed=4, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> check_disjoint(scenarios, held_out)     # no output: the sets are disjoint
     >>> check_disjoint(scenarios, scenarios)
     Traceback (most recent call last):
@@ -320,10 +314,8 @@ def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: flo
 
     Examples
     --------
-    >>> from aiactl import PI
-    >>> from aiactl.pneumatic import PneumaticPlant
-    >>> from aiactl.tune.robust import ScenarioSpread
-    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl import PI, pneumatic, tune
+    >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> from aiactl.tune.robust import travel_time
     >>> travel_time(scenarios, t_max=2.0).round(3)
     array([0.285, 0.188])
@@ -369,10 +361,8 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     --------
     :func:`evaluate` runs the scenarios and calls this; the same figures directly:
 
-    >>> from aiactl import PI
-    >>> from aiactl.pneumatic import PneumaticPlant
-    >>> from aiactl.tune.robust import ScenarioSpread
-    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl import PI, pneumatic, tune
+    >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> from aiactl import simulate_batch
     >>> from aiactl.tune.robust import positioning_metrics, travel_time
     >>> res = simulate_batch([s.plant for s in scenarios], [PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)] * 2,
@@ -737,10 +727,8 @@ def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: 
 
     Examples
     --------
-    >>> from aiactl import PI
-    >>> from aiactl.pneumatic import PneumaticPlant
-    >>> from aiactl.tune.robust import ScenarioSpread
-    >>> scenarios = ScenarioSpread(n=2, seed=3, step_max=50.0).draw(PneumaticPlant())
+    >>> from aiactl import PI, pneumatic, tune
+    >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> from aiactl.tune.robust import evaluate, quantiles
     >>> (m,) = evaluate(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), scenarios, t_end=2.0, window=0.5)
     >>> m["hunt_pp"].round(3)
