@@ -42,11 +42,12 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
     Returns
     -------
     TransferFunction | StateSpace | PneumaticPlant
+        The plant the table describes (its ``name`` and units included).
 
     Raises
     ------
     ConfigError
-        Naming the table and the key that is missing, unknown or invalid.
+        For a key that is missing, unknown or invalid; the message names the table and the key.
 
     Examples
     --------
@@ -105,6 +106,7 @@ def load_plant(spec: str | Path) -> Any:
     Returns
     -------
     TransferFunction | StateSpace | PneumaticPlant
+        The preset, or the plant of the file's ``[plant]`` table.
 
     Raises
     ------

@@ -125,7 +125,7 @@ def is_single_run(path: str | Path) -> bool:
     Parameters
     ----------
     path : str or Path
-        The TOML file.
+        A TOML file: a single-run file or an experiment file.
 
     Returns
     -------

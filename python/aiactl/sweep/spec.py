@@ -781,6 +781,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
     Returns
     -------
     SweepSpec
+        The validated sweep (its ``source`` and ``text`` are the arguments).
 
     Raises
     ------

@@ -572,13 +572,10 @@ class RobustTuneResult:
 
     Examples
     --------
-    >>> from aiactl import PI
-    >>> from aiactl.pneumatic import PneumaticPlant
-    >>> from aiactl.tune import PSOOptions
-    >>> from aiactl.tune.robust import ScenarioSpread, robust_tune
-    >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5"], plant=PneumaticPlant(),
+    >>> from aiactl import PI, pneumatic, tune
+    >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5"], plant=pneumatic.PneumaticPlant(),
     ...                   spread=ScenarioSpread(n=1, seed=3, step_max=20.0), t_end=0.5, window=0.2,
-    ...                   options=PSOOptions(n_particles=2, n_iterations=1, seed=1))
+    ...                   options=tune.PSOOptions(n_particles=2, n_iterations=1, seed=1))
     >>> type(res.best).__name__, res.space.names, res.n_scenarios
     ('PI', ('kp',), 1)
     """
