@@ -118,3 +118,21 @@ def test_order_table_includes_the_requested_order(capsys):
     assert payload["search"]["n_starts"] >= 8 and idf["pe_order"] == idf["pe_required"] == 5
     band = payload["band"]
     assert len(band["step"]["t"]) == len(band["step"]["std"]) <= 200
+
+
+def test_order_table_uses_the_requested_delay_treatment(tmp_path, capsys):
+    """With --delay estimate the order comparison estimates the delay too, so the row of the requested
+    order is the model that was fitted (not a delay-free fit that zeros stand in for)."""
+    from aiactl import identify as ident
+    dt, d = 0.01, 3
+    u = ident.prbs_signal(1200, dt, order=8, clock_period=4, amplitude=10.0)
+    y = ident.simulate_tf([12.0], [1.0, 7.0, 12.0], np.concatenate([np.zeros(d), u[:-d]]), dt)
+    noisy = y + np.random.default_rng(3).normal(0, 0.002, y.size)
+    rows = [f"{k * dt:.2f},{a!r},{b!r}" for k, (a, b) in enumerate(zip(u.tolist(), noisy.tolist()))]
+    f = write_csv(tmp_path / "d.csv", rows)
+    assert main(["identify", str(f), "--poles", "2", "--zeros", "0", "--delay", "estimate", "--orders", "1:0,2:0",
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert abs(doc["delay"] - d * dt) < 0.5 * dt
+    row = next(r for r in doc["orders"] if (r["n_poles"], r["n_zeros"]) == (2, 0))
+    assert row["fit_est"] == pytest.approx(doc["fit_est"], abs=0.05)

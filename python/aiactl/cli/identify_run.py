@@ -202,7 +202,9 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
                 bar.update(1)
                 sel = None
                 if orders:
-                    sel = compare_orders(data, orders, n_est=args.n_est, initial_condition=args.initial_condition)
+                    # the same delay treatment as the model fitted above, so the rows compare like with like
+                    sel = compare_orders(data, orders, n_est=args.n_est, initial_condition=args.initial_condition,
+                                         delay=delay)
                     bar.update(len(orders))
                 bar.close()
                 try:
