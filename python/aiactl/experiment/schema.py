@@ -168,6 +168,17 @@ class _Locator:
         return f"{loc}: {tab}" + (f" {key}" if key else "")
 
 
+def _at_key(exc: ConfigError, loc: _Locator, table: str) -> ConfigError:
+    """`exc` with its line moved to the key's, when its source is ``<where(table)> <key>`` (the
+    readers of sub-tables, e.g. an identified plant, name the key but know only the table's line)."""
+    head = loc.where(table)
+    src = exc.source or ""
+    key = src[len(head) + 1:] if src.startswith(head + " ") else ""
+    if not re.fullmatch(r"[A-Za-z0-9_]+", key):
+        return exc
+    return ConfigError(str(exc)[len(src) + 2:], loc.where(table, key=key))
+
+
 # --------------------------------------------------------------------------- value checks
 
 def _number(v: Any, src: str, *, positive: bool = False, nonneg: bool = False, allow_inf: bool = False) -> float:
@@ -487,7 +498,10 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
     plant_table = doc["plant"]
     if not isinstance(plant_table, Mapping):
         raise ConfigError("must be a table", loc.where("plant"))
-    plant = plant_from_toml(plant_table, loc.where("plant"))
+    try:
+        plant = plant_from_toml(plant_table, loc.where("plant"))
+    except ConfigError as exc:
+        raise _at_key(exc, loc, "plant") from None
 
     # [reference]
     if "reference" not in doc:
