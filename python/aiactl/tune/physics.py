@@ -31,7 +31,7 @@ from .robust import (RobustObjective, RobustTuneResult, Scenario, ScenarioSpread
 
 __all__ = ["FAMILIES", "LABELS", "TUNING_SPREAD", "HELDOUT_SPREAD", "OBJECTIVE", "BUDGET", "TUNE_T_END",
            "EVAL_T_END", "tune_all", "write_tuned", "load_tuned", "evaluate_cached", "StudyResult",
-           "format_table", "verdicts", "ablation"]
+           "format_table", "verdicts", "compare", "study", "ablation"]
 
 _LIM: dict[str, Any] = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
 
@@ -71,15 +71,17 @@ DT = 1e-3
 
 def tune_all(families: Sequence[str] | None = None, *, seed: int = 1, options: PSOOptions = BUDGET,
              spread: ScenarioSpread = TUNING_SPREAD, plant: PneumaticPlant | None = None,
-             progress: Callable[[str, int, float], Any] | None = None) -> dict[str, RobustTuneResult]:
-    """Tune each family by the same robust PSO (same budget, scenarios and seed)."""
+             progress: Callable[[str, int, float], Any] | None = None,
+             scenarios: Sequence[Scenario] | None = None, t_end: float = TUNE_T_END) -> dict[str, RobustTuneResult]:
+    """Tune each family by the same robust PSO (same budget, scenarios and seed); `scenarios`
+    replaces ``spread.draw(plant)`` (e.g. the same scenarios moved to an identified model)."""
     plant = plant or pneumatic_plant()
-    scen = spread.draw(plant)
+    scen = spread.draw(plant) if scenarios is None else tuple(scenarios)
     out = {}
     for name in families or list(FAMILIES):
         base, space = FAMILIES[name]
         cb = (lambda i, b, name=name: progress(name, i, b)) if progress else None
-        out[name] = robust_tune(base, space, scen, OBJECTIVE, t_end=TUNE_T_END, dt=DT, options=options,
+        out[name] = robust_tune(base, space, scen, OBJECTIVE, t_end=t_end, dt=DT, options=options,
                                 seed=seed, progress=cb)
         out[name] = _with_spread(out[name], spread)
     return out
@@ -90,14 +92,20 @@ def _with_spread(r: RobustTuneResult, spread: ScenarioSpread) -> RobustTuneResul
     return replace(r, spread=spread)
 
 
-def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, plant: Any = None) -> Path:
+def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, plant: Any = None,
+                plant_table: Mapping[str, Any] | None = None,
+                retune: str = "python tools/real_actuator_study.py --tune") -> Path:
     """A single-run TOML (``aiactl simulate --config``) with the tuned controller and a ``[tune]`` record
-    (`plant`: the plant table to record, default the preset ``default``)."""
+    (`plant`: the plant whose table to record, or `plant_table` itself; default the preset ``default``;
+    `retune`: the command named in the header)."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
+    on = "the physics plant" if plant_table is None else "the model of [plant]"
+    if plant_table is None:
+        plant_table = plant.to_toml_table() if plant is not None else {"kind": "pneumatic", "preset": "default"}
     doc = {
         "simulation": {"dt": result.dt, "t_end": EVAL_T_END},
-        "plant": plant.to_toml_table() if plant is not None else {"kind": "pneumatic", "preset": "default"},
+        "plant": dict(plant_table),
         "reference": {"kind": "step", "initial": 20.0, "final": 120.0, "t_step": 0.0},
         "sensor": {"quantum": 0.01, "noise_std": 0.005, "seed": 1},
         "controller": result.best.to_toml_table(),
@@ -110,11 +118,11 @@ def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, p
             "scenarios": result.spread.to_toml_table() if result.spread else {},
         },
     }
-    head = (f"# {LABELS.get(name, name)} tuned by robust PSO on the physics plant (aiactl.tune.physics).\n"
+    head = (f"# {LABELS.get(name, name)} tuned by robust PSO on {on} (aiactl.tune.physics).\n"
             f"# Cost: {result.objective.aggregate} (alpha {result.objective.alpha:g}) of {result.objective.metric}"
             f" over {result.n_scenarios} scenarios (seed {result.spread.seed if result.spread else '?'}),"
             f" {result.pso.options.n_particles} particles x {result.pso.n_iterations} iterations, PSO seed"
-            f" {result.seed}.\n" + ("# Re-tune: python tools/real_actuator_study.py --tune\n" if name in FAMILIES else ""))
+            f" {result.seed}.\n" + (f"# Re-tune: {retune}\n" if name in FAMILIES else ""))
     path = d / f"{name}.toml"
     tmp = path.with_suffix(".toml.tmp")
     tmp.write_text(head + dumps(doc))
@@ -153,6 +161,13 @@ def evaluate_cached(configs: Mapping[str, ControllerConfig], *, spread: Scenario
     plant = plant or pneumatic_plant()
     scen = spread.draw(plant)
     check_disjoint(scen, tuning_spread.draw(plant))
+    return study(configs, scen, t_end=t_end)
+
+
+def study(configs: Mapping[str, ControllerConfig], scenarios: Sequence[Scenario], *,
+          t_end: float = EVAL_T_END) -> StudyResult:
+    """Every configuration on the given scenarios (their travel times computed on their own plants)."""
+    scen = tuple(scenarios)
     tt = travel_time(scen, dt=DT)
     names = tuple(configs)
     ms = evaluate([configs[n] for n in names], scen, t_end=t_end, dt=DT, t_travel=tt)
@@ -205,6 +220,27 @@ def _close(a: float, b: float, rel: float = 0.02) -> bool:
     return abs(a - b) <= rel * max(abs(a), abs(b))
 
 
+def compare(res: StudyResult, a: str, b: str, key: str) -> str:
+    """Is `a` better (lower) than `b` on figure `key`: "yes", "no", "tie" or "mixed", with the numbers.
+
+    "yes": neither the median nor the 95th percentile is worse and one is better; "no": the reverse;
+    "tie": both equal within 2 % (relative); "mixed": one better, one worse.
+    """
+    st = res.stats
+    pa, pb = st[a][key]["p50"], st[b][key]["p50"]
+    qa, qb = st[a][key]["p95"], st[b][key]["p95"]
+    ca, cb = _close(pa, pb), _close(qa, qb)
+    if ca and cb:
+        word = "tie"
+    elif (ca or pa < pb) and (cb or qa < qb):
+        word = "yes"
+    elif (ca or pa > pb) and (cb or qa > qb):
+        word = "no"
+    else:
+        word = "mixed"
+    return f"{word} (p50 {_fmt(pa, 4)} vs {_fmt(pb, 4)}, p95 {_fmt(qa, 4)} vs {_fmt(qb, 4)})"
+
+
 def verdicts(res: StudyResult) -> list[str]:
     """The paper's claims in this setting, judged on the held-out medians and 95th percentiles.
 
@@ -215,18 +251,7 @@ def verdicts(res: StudyResult) -> list[str]:
     out = []
 
     def better(a: str, b: str, key: str) -> str:
-        pa, pb = st[a][key]["p50"], st[b][key]["p50"]
-        qa, qb = st[a][key]["p95"], st[b][key]["p95"]
-        ca, cb = _close(pa, pb), _close(qa, qb)
-        if ca and cb:
-            word = "tie"
-        elif (ca or pa < pb) and (cb or qa < qb):
-            word = "yes"
-        elif (ca or pa > pb) and (cb or qa > qb):
-            word = "no"
-        else:
-            word = "mixed"
-        return f"{word} (p50 {_fmt(pa, 4)} vs {_fmt(pb, 4)}, p95 {_fmt(qa, 4)} vs {_fmt(qb, 4)})"
+        return compare(res, a, b, key)
 
     for ada in ("aia", "nonlinear_aia"):
         if ada not in st:
