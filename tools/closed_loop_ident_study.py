@@ -20,6 +20,11 @@ physics plant.
 
     .venv/bin/python tools/closed_loop_ident_study.py            # the figures of docs/real-actuator.md
     .venv/bin/python tools/closed_loop_ident_study.py --quick    # a small PSO budget (smoke run)
+    .venv/bin/python tools/closed_loop_ident_study.py --tune     # re-tune experiments/identified-tuned/
+
+``--tune`` re-tunes the controllers the ``identified`` setting of ``aiactl reproduce`` deploys: each
+paper family tuned on the setting's closed-loop model and on the paper's open-loop step model by
+the robust PSO of the physics-tuned setting (aiactl.paper.identified.retune, about 60 s of CPU).
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ import numpy as np
 from aiactl import PID, simulate
 from aiactl import identify as ident
 from aiactl._core import load
+from aiactl.experiment import load_experiment
+from aiactl.paper.identified import retune
 from aiactl.plants import TransferFunction
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.references import ArrayReference, Step
@@ -133,7 +140,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="PSO 8 particles x 6 iterations (smoke run)")
     ap.add_argument("--json", default=None, help="write the figures here")
+    ap.add_argument("--tune", action="store_true", help="re-tune experiments/identified-tuned/ and exit")
     args = ap.parse_args(argv)
+    if args.tune:
+        exp = load_experiment(Path(__file__).resolve().parents[1] / "experiments" / "paper" / "table1-identified.toml")
+        for p in retune(exp, progress=lambda fam, i, b: print(f"{fam}: iteration {i}, cost {b:.4g}", file=sys.stderr,
+                                                              flush=True)):
+            print(p)
+        return 0
     opts = PSOOptions(n_particles=8, n_iterations=6) if args.quick else PSOOptions(n_particles=16, n_iterations=20)
     plant = pneumatic_plant("default")
     t0 = time.perf_counter()

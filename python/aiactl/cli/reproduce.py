@@ -61,7 +61,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     if args.quick:
         exps = [e.with_quick() for e in exps]
     n_units = sum(stage_count(e, sensitivity=not args.no_sensitivity, grid=not args.no_grid) + 1 for e in exps) \
-        + 1 + (PHYSICS_TUNED in settings) + (DRIFT in settings)
+        + 1 + (PHYSICS_TUNED in settings) + (DRIFT in settings) + sum(e.setting == "identified" for e in exps)
     bar = progress(n_units, "reproduce")
     try:
         rr = reproduce(settings=settings, experiments=args.experiments, out=args.out, quick=args.quick,

@@ -31,9 +31,10 @@ from ..errors import ConfigError
 from ..experiment import (SETTINGS, Experiment, SettingResult, experiments_dir, list_experiments, load_experiment,
                           run_experiment)
 from ..report import Document, build_document, write_document
-from ..report.doc import Bullets, Code, Heading, Para
+from ..report.doc import Bullets, Code, Heading, Para, dumps_json
 from ..sweep.drift import drift_blocks, drift_study
 from ..tune import physics
+from .identified import identified_blocks
 from .numbers import ALL_SETTINGS, DRIFT, EXTRA_SETTINGS, PAPER_TITLE, PHYSICS_TUNED
 from .table3 import table3_rows
 from .verdicts import setting_verdicts
@@ -213,10 +214,19 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
             t3[e.name] = [dict(r) for r in rows]
     pt_blocks: list[Any] = []
     pt_text = ""
+    extra_files: list[tuple[str, Any]] = []
+    for e in exps:
+        if e.setting == "identified":  # the deployment: tune on the identified model, run on the physics plant
+            id_blocks, pt_text, id_js = identified_blocks(e.with_quick() if quick else e, quick=quick, stage=stage)
+            pt_blocks += id_blocks
+            extra_files.append(("tables/identified/deployment.json", dumps_json(id_js)))
+            tick("identified: deployment")
     if physics_tuned:
         if stage is not None:
             stage(f"{PHYSICS_TUNED}: held-out scenarios")
-        pt_blocks, pt_text, _ = physics_tuned_blocks(folder, quick=quick)
+        p_blocks, p_text, _ = physics_tuned_blocks(folder, quick=quick)
+        pt_blocks += p_blocks
+        pt_text = f"{pt_text}\n\n{p_text}" if pt_text else p_text
         tick(PHYSICS_TUNED)
     drift_figure = b""
     if drift:
@@ -244,7 +254,9 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
                                                                        "experiments_dir": str(folder)},
                                   tick=tick)
         if drift_figure:
-            document = replace(document, entries=document.entries + ((DRIFT_FIGURE, drift_figure),))
+            extra_files.append((DRIFT_FIGURE, drift_figure))
+        if extra_files:
+            document = replace(document, entries=document.entries + tuple(extra_files))
         if stage is not None:
             stage("writing the files")
         written = write_document(document, dest)
