@@ -27,8 +27,10 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
         kind = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0
         kind = "preset" ; name = "ipa-paper"
         kind = "pneumatic" ; preset = "default" ; [plant.params] overrides
-        kind = "identified"; source = {...}; signal, amplitude, samples, dt, n_est, poles, zeros
-                           (the paper's identification run on a plant of ours; see aiactl.ident.pipeline)
+        kind = "identified"; source = {...}; experiment = "open-loop" (signal, amplitude) or
+                           "closed-loop" (kp, reference_amplitude, bit, method, ...); samples, dt,
+                           n_est, poles, zeros (an identification experiment run on a plant of ours;
+                           see aiactl.ident.pipeline)
 
     Optional: name, input_unit, output_unit.
 
