@@ -22,7 +22,8 @@ def add_cli(subparsers: Any) -> None:
         "reproduce", help="reproduce the paper's tables and figures, with verdicts",
         description="Run the paper's experiments (experiments/paper/*.toml) in each setting — paper "
         "(idealised), hardware (10 ms control, limited valve, 0.01 mm sensor), physics (nonlinear "
-        "pneumatic plant), identified (the physics plant identified the paper's way) — and write report.md, a self-contained "
+        "pneumatic plant), identified (the physics plant identified in closed loop; the controllers tuned on the model "
+        "and deployed on the physics plant) — and write report.md, a self-contained "
         "report.html, CSV/JSON of every table, traces and figures into --out.  Prints Table 1 beside "
         "the paper's numbers and the verdicts.  Re-running gives identical numbers.")
     p.add_argument("--out", default="results", metavar="DIR", help="results folder (default: results/); "

@@ -2,11 +2,14 @@
 
 For each setting (``paper``: the idealised loop the paper describes;
 ``hardware``: 10 ms control, limited valve command, quantised noisy sensor;
-``physics``: the nonlinear pneumatic plant) the experiment files of
+``physics``: the nonlinear pneumatic plant; ``identified``: a model identified
+from the physics plant in closed loop) the experiment files of
 ``experiments/paper/`` are loaded and run (:func:`aiactl.experiment.run_experiment`):
 Table 1 and 2 side by side with the paper's numbers, the sensitivity sweeps,
 the nonlinear-gain grid, the figures, and the verdicts on the paper's claims
-(:mod:`aiactl.report.verdicts`).
+(:mod:`aiactl.report.verdicts`).  In the ``identified`` setting every paper
+controller is then tuned on the model and deployed on the physics plant
+(:func:`aiactl.paper.identified.identified_blocks`).
 
 Table 3 (PSO) is redone by :func:`aiactl.paper.table3.table3_rows` for the
 settings of the linear IPA model ("paper", "hardware"), tabulated beside the
