@@ -38,7 +38,7 @@ def test_the_identified_setting_identifies_in_closed_loop_inside_the_stroke():
     exp = load_experiment(experiments_dir() / "table1-identified.toml")
     ident = identification_from_toml(exp.plant_table, read_plant=plant_from_toml)
     assert ident.experiment == "closed-loop" and ident.plant is exp.plant   # one fit per table
-    lo, hi = (float(v) for v in re.match(r"output ([\d.]+)\.\.([\d.]+),", ident.record).groups())
+    lo, hi = (float(v) for v in re.match(r"output ([\d.]+)\.\.([\d.]+) mm,", ident.record).groups())
     assert 90.0 < lo < 100.0 < hi < 110.0            # +-5 mm around 100 mm: never near an end stop
     assert "saturated 0.0 %" in ident.record          # the controller stayed linear (the indirect method needs it)
     assert np.all(np.isreal(exp.plant.poles())) and np.all(exp.plant.poles().real < 0)

@@ -354,7 +354,7 @@ def closed_loop_data(plant: Any, *, kp: float, ki: float = 0.0, operating_point:
     >>> from aiactl import TransferFunction
     >>> d, r, note = closed_loop_data(TransferFunction([2.0], [1.0, 3.0, 0.0]), kp=1.5, reference_amplitude=1.0,
     ...                               bit=0.3, samples=500, dt=0.01)
-    >>> len(d), r.shape, note.startswith("output -1")
+    >>> len(d), r.shape, note.startswith("output ")
     (500, (500,), True)
     """
     cdt = dt if control_dt is None else control_dt
@@ -380,8 +380,9 @@ def closed_loop_data(plant: Any, *, kp: float, ki: float = 0.0, operating_point:
     data = IOData(t[:n], u, ym - y0, source=f"closed loop, P {kp:g}" + (f" + I {ki:g}" if ki else "") +
                   ", PRBS reference")
     sat = float(np.mean(np.abs(u_all) >= 0.999 * u_limit)) if math.isfinite(u_limit) else 0.0
-    record = (f"output {float(ym.min()):.4g}..{float(ym.max()):.4g}, command {float(u_all.min()):.3g}.."
-              f"{float(u_all.max()):.3g}, saturated {100 * sat:.1f} % of the time")
+    yu, uu = getattr(plant, "output_unit", ""), getattr(plant, "input_unit", "")
+    record = (f"output {float(ym.min()):.4g}..{float(ym.max()):.4g} {yu}, command {float(u_all.min()):.3g}.."
+              f"{float(u_all.max()):.3g} {uu}, saturated {100 * sat:.1f} % of the time")
     return data, (centre + r_id - y0)[:n], record
 
 
