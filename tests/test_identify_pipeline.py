@@ -119,6 +119,16 @@ def test_committed_controllers_are_used_only_for_the_model_they_were_tuned_on():
     assert load_cached(folder, other) is None      # another model: the run tunes instead
 
 
+@pytest.mark.parametrize("experiment", ["closed-loop-indirect", "open-loop-step"])
+def test_committed_controllers_run_on_their_model_as_single_run_files(capsys, experiment):
+    from aiactl.cli import main
+    from aiactl.paper.identified import TUNED_DIR
+    for path in sorted((experiments_dir().parent / TUNED_DIR / experiment).glob("*.toml")):
+        assert main(["simulate", "--config", str(path), "--json"]) == 0, path
+        doc = json.loads(capsys.readouterr().out)
+        assert doc["plant"].startswith("identified from pneumatic")
+
+
 def test_the_identified_setting_reports_its_experiment_and_the_deployment(tmp_path):
     from aiactl.paper.reproduce import reproduce
     out = tmp_path / "results"

@@ -25,7 +25,7 @@ from ..report.doc import Bullets, Code, Heading, Para
 from ..tune import PSOOptions, deploy, physics
 from ..tune.physics import StudyResult
 
-__all__ = ["identified_blocks", "load_cached", "retune", "QUICK_BUDGET", "TUNED_DIR", "RETUNE"]
+__all__ = ["identified_blocks", "load_cached", "retune", "QUICK_BUDGET", "TUNED_DIR", "RETUNE", "MODEL_STEP"]
 
 #: The PSO budget of ``--quick`` (tests): a smoke run of the chain, not a tuning.
 QUICK_BUDGET = PSOOptions(n_particles=3, n_iterations=1)
@@ -34,6 +34,8 @@ QUICK_BUDGET = PSOOptions(n_particles=3, n_iterations=1)
 #: Folder (beside experiments/paper/) of the controllers tuned on the identified models, one
 #: sub-folder per identification experiment.
 TUNED_DIR = "identified-tuned"
+#: The reference of their single-run files: a linear model runs from rest at 0.
+MODEL_STEP = {"kind": "step", "initial": 0.0, "final": 100.0, "t_step": 0.0}
 #: The command that re-tunes them.
 RETUNE = "python tools/closed_loop_ident_study.py --tune"
 
@@ -140,7 +142,7 @@ def retune(exp: Experiment, directory: str | Path | None = None,
         tuned = physics.tune_all(deploy.PAPER_FAMILIES, plant=plant, scenarios=scen, progress=progress)
         for n, r in tuned.items():
             paths.append(physics.write_tuned(base / slug, n, r, plant_table=_model_table(ident.plant),
-                                             retune=RETUNE))
+                                             retune=RETUNE, reference=MODEL_STEP))
     return paths
 
 

@@ -94,10 +94,12 @@ def _with_spread(r: RobustTuneResult, spread: ScenarioSpread) -> RobustTuneResul
 
 def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, plant: Any = None,
                 plant_table: Mapping[str, Any] | None = None,
-                retune: str = "python tools/real_actuator_study.py --tune") -> Path:
+                retune: str = "python tools/real_actuator_study.py --tune",
+                reference: Mapping[str, Any] | None = None) -> Path:
     """A single-run TOML (``aiactl simulate --config``) with the tuned controller and a ``[tune]`` record
     (`plant`: the plant whose table to record, or `plant_table` itself; default the preset ``default``;
-    `retune`: the command named in the header)."""
+    `retune`: the command named in the header; `reference`: the run's reference table, default the
+    step 20 -> 120 mm)."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     on = "the physics plant" if plant_table is None else "the model of [plant]"
@@ -106,7 +108,8 @@ def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, p
     doc = {
         "simulation": {"dt": result.dt, "t_end": EVAL_T_END},
         "plant": dict(plant_table),
-        "reference": {"kind": "step", "initial": 20.0, "final": 120.0, "t_step": 0.0},
+        "reference": dict(reference) if reference is not None else
+        {"kind": "step", "initial": 20.0, "final": 120.0, "t_step": 0.0},
         "sensor": {"quantum": 0.01, "noise_std": 0.005, "seed": 1},
         "controller": result.best.to_toml_table(),
         "tune": {
