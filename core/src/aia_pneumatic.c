@@ -114,6 +114,14 @@ static double flow_slope(double b, double r_lam)
     return ell > lam ? ell : lam;
 }
 
+/* Air-spring stiffness k_spring max(p_max, 2 |f| / a_p): the force f at twice
+ * its balance pressure or the highest pressure p_max, N/m. */
+static double air_spring(double k_spring, double p_max, double f, double a_p)
+{
+    double pb = 2.0 * fabs(f) / a_p;
+    return k_spring * (pb > p_max ? pb : p_max);
+}
+
 /*
  * RK4 at dt_int is stable for a linear mode lambda when |lambda| dt_int <=
  * 2.78 (real) / 2.83 (imaginary axis); each stiffness estimate of the plant
@@ -133,19 +141,22 @@ static aia_status rk4_stability_check(const aia_pneu_params *prm, const char **b
     const double s_in = flow_slope((double)prm->b_in, (double)prm->r_lam);
     const double s_out = flow_slope((double)prm->b_out, (double)prm->r_lam);
     const double k_spring = (double)prm->n_poly * a_p * a_p / (double)prm->v_dead2;
-    double p_max = (double)prm->p_supply, pb, k_air, g, t_in, t_out, t_leak;
+    const double f_step = (double)prm->f_step, k_far = (double)prm->k_load * (double)prm->stroke;
+    double p_max = (double)prm->p_supply, g, t_in, t_out, t_leak;
     /* the stiffest air spring k_spring p_max: the highest pressure chamber 2
      * is likely to see (supply, chamber 1, the initial pressure, twice the
      * force balance at the far end) at its smallest volume; first without the
-     * elastic load (a failure is then the mass's), then with it */
+     * elastic load (a failure is then the mass's), then with it, then both
+     * with the force after the load step (a failure only there is f_step's) */
     if ((double)prm->p_chamber1 > p_max) p_max = (double)prm->p_chamber1;
     if ((double)prm->p2_init > p_max) p_max = (double)prm->p2_init;
-    pb = 2.0 * fabs(f_bias) / a_p;
-    k_air = k_spring * (pb > p_max ? pb : p_max);
-    CHECK(sqrt(k_air / m) * h <= lim, "mass", RK4_WHY);
-    pb = 2.0 * fabs(f_bias + (double)prm->k_load * (double)prm->stroke) / a_p;
-    k_air = k_spring * (pb > p_max ? pb : p_max);
-    CHECK(sqrt(((double)prm->k_load + k_air) / m) * h <= lim, "k_load", RK4_WHY);
+    CHECK(sqrt(air_spring(k_spring, p_max, f_bias, a_p) / m) * h <= lim, "mass", RK4_WHY);
+    CHECK(sqrt(((double)prm->k_load + air_spring(k_spring, p_max, f_bias + k_far, a_p)) / m) * h <= lim,
+          "k_load", RK4_WHY);
+    CHECK(sqrt(air_spring(k_spring, p_max, f_bias + f_step, a_p) / m) * h <= lim &&
+          sqrt(((double)prm->k_load + air_spring(k_spring, p_max, f_bias + f_step + k_far, a_p)) / m) * h <= lim,
+          "f_step", "makes RK4 at dt_int unstable after the load step (the force balance f_load + f_step "
+          "stiffens the air spring; stiffness limit AIA_PNEU_RK4_LIMIT, docs/pneumatic-model.md): lower dt_int");
     CHECK((double)prm->c_viscous / m * h <= lim, "c_viscous", RK4_WHY);
     /* pressure: d(dP2/dt)/dP2 = (n R T / V) d(mdot)/dP2, |d mdot / dP2| <=
      * k (1 + S) for either flow direction (f <= 1, r <= 1); the inlet and the
@@ -194,6 +205,8 @@ aia_status aia_pneu_params_explain(const aia_pneu_params *prm, const char **bad_
     CHECK(prm->v_dead2 > 0, "v_dead2", "must be > 0 m^3");
     CHECK(prm->mass > 0, "mass", "must be > 0 kg");
     CHECK(prm->k_load >= 0, "k_load", "must be >= 0 N/m");
+    CHECK(fabs((double)prm->f_load + (double)prm->f_step) <= 1e8, "f_step",
+          "must keep f_load + f_step within f_load's accepted range [-1e8, 1e8] N");
     CHECK(prm->f_coulomb >= 0, "f_coulomb", "must be >= 0 N");
     CHECK(prm->f_static >= prm->f_coulomb, "f_static", "must be >= f_coulomb");
     CHECK(prm->c_viscous >= 0, "c_viscous", "must be >= 0 N s/m");
@@ -295,7 +308,7 @@ static aia_real net_flow(const aia_pneu *s, aia_real p2, int in, int out)
 /* Net applied force (everything but friction), N. */
 static aia_real applied_force(const aia_pneu *s, aia_real x, aia_real p2)
 {
-    return p2 * s->a_p - s->f_bias - s->p.k_load * x;
+    return p2 * s->a_p - s->f_bias_now - s->p.k_load * x;
 }
 
 static aia_real clamp_x(const aia_pneu *s, aia_real x)
@@ -511,6 +524,25 @@ static aia_real falling_edge(const aia_pneu *s)
     return R_(2.0) * s->p.t_pwm + R_(1.0);
 }
 
+/* The load step happens now: the force after it is in effect, and a stuck
+ * piston breaks away at once if that force exceeds break-away (a sliding one
+ * is re-examined by the Karnopp test at the end of its next RK4 step). */
+static void load_step(aia_pneu *s)
+{
+    int d;
+    s->load_pending = 0;
+    s->f_bias_now = s->f_bias_step;
+    if (s->stuck) {
+        d = breakaway(s);
+        if (d != 0) {
+            s->stuck = 0;
+            s->dir = d;
+            s->v = 0;
+            s->n_breakaway++;
+        }
+    }
+}
+
 /* -------------------------------------------------------------- lifecycle */
 
 #define PNEU_IS_SET_UP(s) ((s)->magic == AIA_PNEU_MAGIC)
@@ -566,6 +598,7 @@ aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm)
     a_rod = R_(0.25 * 3.14159265358979323846) * prm->rod * prm->rod;
     a_ann = s->a_p - a_rod;
     s->f_bias = prm->p_chamber1 * a_ann + prm->p_atm * a_rod + prm->f_load;
+    s->f_bias_step = s->f_bias + prm->f_step;
     k0 = R_(AIA_PNEU_RHO_REF) * P_SQRT(R_(AIA_PNEU_T_REF) / prm->t_supply);
     s->k_in = prm->c_in * k0;
     s->k_out = prm->c_out * k0;
@@ -594,10 +627,13 @@ aia_status aia_pneu_reset(aia_pneu *s)
     }
     s->x = s->p.x_init;
     s->v = 0;
+    /* the load step: pending, or (t_step == 0) in effect from the start */
+    s->load_pending = s->p.f_step != 0 && s->p.t_step > 0;
+    s->f_bias_now = (s->p.f_step != 0 && !s->load_pending) ? s->f_bias_step : s->f_bias;
     if (s->p.p2_init > 0) {
         s->p2 = s->p.p2_init;
     } else {
-        aia_real pb = (s->f_bias + s->p.k_load * s->x) / s->a_p;
+        aia_real pb = (s->f_bias_now + s->p.k_load * s->x) / s->a_p;
         if (pb < s->p.p_atm) {
             pb = s->p.p_atm;
         }
@@ -642,7 +678,7 @@ aia_real aia_pneu_output(const aia_pneu *s)
  * of the event loop ends at the nearest event, or at the end of dt; a period
  * has at most four events (two valve completions, the falling command edge,
  * its end), and rounding can split an event over two passes: 8 passes a
- * period.  PASS_FACTOR = 32 leaves a factor 4 for float, where one pass's
+ * period; the load step adds one event to one call (LOAD_PASSES).  PASS_FACTOR = 32 leaves a factor 4 for float, where one pass's
  * rem -= h rounds by up to 2^-24 rem <= t_pwm / 16.  The RK4 steps of the
  * call: ceil(h / dt_int) per pass, so at most dt / dt_int + passes, twice
  * that where a slow step of the leak-only mode is redone.  Reaching either
@@ -650,6 +686,7 @@ aia_real aia_pneu_output(const aia_pneu *s)
  * AIA_ERR_PNEU_STEPS with the plant restored.
  */
 #define PASS_FACTOR 32
+#define LOAD_PASSES 2
 
 /*
  * What aia_pneu_advance() changes: the state fields, from x to the end of
@@ -667,7 +704,7 @@ aia_real aia_pneu_output(const aia_pneu *s)
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
 {
     aia_status ret = aia_pneu_check_dt(s, dt);
-    aia_real duty, rem, tol;
+    aia_real duty, rem, tol, to_step = 0;
     aia_pneu save;
     long pass, max_pass, budget;
     if (ret != AIA_OK) {
@@ -681,12 +718,19 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
     }
     PNEU_SAVE(s, save);
     /* both <= 32 (1e6 + 2) and 2 (1e6 + 1 + 3.2e7): no overflow of a 32-bit long */
-    max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2);
+    max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2) + LOAD_PASSES;
     budget = 2 * ((long)((double)dt / (double)s->p.dt_int) + 1 + max_pass);
     tol = s->tol_t;
     if (s->need_latch) {
         latch(s, duty);
         s->need_latch = 0;
+    }
+    if (s->load_pending) {
+        /* time to the load step, counted down like the valve delays */
+        to_step = s->p.t_step - s->time;
+        if (to_step <= tol) {
+            load_step(s);
+        }
     }
     rem = dt;
     for (pass = 0; rem > tol; pass++) {
@@ -705,6 +749,9 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
         }
         if (s->cmd_out != s->open_out && s->pend_out < h) {
             h = s->pend_out;
+        }
+        if (s->load_pending && to_step < h) {
+            h = to_step;
         }
         if (h > rem) {
             h = rem;
@@ -732,6 +779,12 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
             if (s->pend_out <= tol) {
                 s->pend_out = 0;
                 s->open_out = s->cmd_out;
+            }
+        }
+        if (s->load_pending) {
+            to_step -= h;
+            if (to_step <= tol) {
+                load_step(s);
             }
         }
         if (s->tau >= falling_edge(s) - tol) {
@@ -765,7 +818,7 @@ aia_status aia_pneu_balance_pressure(const aia_pneu *s, aia_real x, aia_real *p2
     if (st != AIA_OK) {
         return st;
     }
-    *p2 = (s->f_bias + s->p.k_load * x) / s->a_p;
+    *p2 = (s->f_bias_now + s->p.k_load * x) / s->a_p;
     return AIA_OK;
 }
 

@@ -127,7 +127,30 @@ static void test_params(void)
     BAD(dt_int, 0.02);
     BAD(x_init, 0.3);
     BAD(p2_init, -1);
+    BAD(t_step, -1);
+    BAD(f_step, 1e6); /* a 1 MN step: the air spring after it is too stiff for RK4 at dt_int */
 #undef BAD
+    /* the load step: f_load + f_step stays in f_load's range; the same force as
+     * f_load fails the stability check naming mass (it is there from the start) */
+    {
+        const char *why = NULL;
+        q = p;
+        q.f_load = (aia_real)6e7;
+        q.f_step = (aia_real)6e7;
+        AIA_CHECK_EQ_INT(aia_pneu_params_explain(&q, &bad, &why), AIA_ERR_PNEU_PARAM);
+        AIA_CHECK(strcmp(bad, "f_step") == 0 && strstr(why, "f_load + f_step") != NULL);
+        q = p;
+        q.f_step = (aia_real)1e6;
+        AIA_CHECK_EQ_INT(aia_pneu_params_explain(&q, &bad, &why), AIA_ERR_PNEU_PARAM);
+        AIA_CHECK(strcmp(bad, "f_step") == 0 && strstr(why, "after the load step") != NULL);
+        q = p;
+        q.f_load = (aia_real)1e6;
+        AIA_CHECK_EQ_INT(aia_pneu_params_check(&q, &bad), AIA_ERR_PNEU_PARAM);
+        AIA_CHECK(strcmp(bad, "mass") == 0);
+        q.f_step = (aia_real)-1e6; /* a step back to none: the same check, still the mass's */
+        AIA_CHECK_EQ_INT(aia_pneu_params_check(&q, &bad), AIA_ERR_PNEU_PARAM);
+        AIA_CHECK(strcmp(bad, "mass") == 0);
+    }
 
     /* state checks */
     memset(&s, 0, sizeof s);
@@ -558,6 +581,247 @@ static void test_step_convergence(void)
     }
 }
 
+
+/* ------------------------------------------------------------ load step */
+
+/* One sample of the state (padding zeroed: compared with memcmp). */
+typedef struct {
+    aia_real x, v, p2, tau, time, duty, pend_in, pend_out;
+    int stuck, dir, n_breakaway, open_in, open_out, cmd_in, cmd_out;
+} pneu_sample;
+
+/* A varied run (random commands, two control periods, idle stretches) of the
+ * plant p, its state after each call in out[0..n-1]. */
+static void varied_run(const aia_pneu_params *p, pneu_sample *out, int n)
+{
+    aia_pneu s;
+    aia_rng g;
+    int k;
+    init_ok(&s, p);
+    aia_rng_seed(&g, 77);
+    memset(out, 0, (size_t)n * sizeof *out);
+    for (k = 0; k < n; k++) {
+        aia_real u = (k / 300) % 3 == 2 ? 0 : (aia_real)aia_rng_range(&g, -120, 120);
+        aia_real dt = k % 7 == 0 ? (aia_real)0.0037 : (aia_real)0.001;
+        AIA_CHECK_EQ_INT(aia_pneu_advance(&s, u, dt), AIA_OK);
+        out[k].x = s.x;
+        out[k].v = s.v;
+        out[k].p2 = s.p2;
+        out[k].tau = s.tau;
+        out[k].time = s.time;
+        out[k].duty = s.duty;
+        out[k].pend_in = s.pend_in;
+        out[k].pend_out = s.pend_out;
+        out[k].stuck = s.stuck;
+        out[k].dir = s.dir;
+        out[k].n_breakaway = s.n_breakaway;
+        out[k].open_in = s.open_in;
+        out[k].open_out = s.open_out;
+        out[k].cmd_in = s.cmd_in;
+        out[k].cmd_out = s.cmd_out;
+    }
+}
+
+/* f_step = 0 (whatever t_step), or a step beyond the run, leaves the
+ * trajectory of every preset bit for bit as it is without a load step; a step
+ * inside the run changes it from t_step on, not before. */
+static void test_load_step_off_is_identity(void)
+{
+    enum { N = 2400 };
+    static pneu_sample ref[N], got[N];
+    aia_pneu_params p, q;
+    int preset, k, first = -1;
+    for (preset = 0; preset < 3; preset++) {
+        params(&p, preset);
+        p.x_init = (aia_real)0.07;
+        AIA_CHECK(p.f_step == 0 && p.t_step == 0);
+        varied_run(&p, ref, N);
+        q = p;
+        q.t_step = (aia_real)0.01234;
+        varied_run(&q, got, N);
+        AIA_CHECK_MSG(memcmp(ref, got, sizeof ref) == 0, "preset %d: f_step = 0, t_step set", preset);
+        q.f_step = 25;
+        q.t_step = 1000;
+        varied_run(&q, got, N);
+        AIA_CHECK_MSG(memcmp(ref, got, sizeof ref) == 0, "preset %d: step after the run", preset);
+    }
+    /* a step inside the run: identical up to the call containing t_step */
+    params(&q, AIA_PNEU_PRESET_DEFAULT);
+    q.x_init = (aia_real)0.07;
+    varied_run(&q, ref, N);
+    q.f_step = 25;
+    q.t_step = (aia_real)1.0005;
+    varied_run(&q, got, N);
+    for (k = 0; k < N && first < 0; k++) {
+        if (memcmp(&ref[k], &got[k], sizeof ref[k]) != 0) {
+            first = k;
+        }
+    }
+    AIA_CHECK_MSG(first >= 0 && got[first].time >= q.t_step && (first == 0 || got[first - 1].time < q.t_step),
+                  "first difference at call %d (t = %g)", first, first >= 0 ? (double)got[first].time : -1.0);
+}
+
+/* x where chamber 2, closed, polytropic from (x0, p20), balances f (+ k_load x): bisection. */
+static double spring_balance(const aia_pneu *s, double x0, double p20, double f)
+{
+    double lo = 0, hi = (double)s->p.stroke, v0 = (double)s->p.v_dead2 + (double)s->a_p * x0;
+    int i;
+    for (i = 0; i < 200; i++) {
+        double x = 0.5 * (lo + hi);
+        double p2 = p20 * pow(v0 / ((double)s->p.v_dead2 + (double)s->a_p * x), (double)s->p.n_poly);
+        double net = p2 * (double)s->a_p - f - (double)s->p.k_load * x; /* > 0: pushes out */
+        if (net > 0) {
+            lo = x;
+        } else {
+            hi = x;
+        }
+    }
+    return 0.5 * (lo + hi);
+}
+
+/* Valves closed, no leak, the piston at rest on its air spring at 100 mm:
+ * a load step below break-away leaves it stuck (nothing changes but the
+ * force); above break-away it moves to the new force balance of the air
+ * spring p2 A = f_bias + f_step (+ k_load x), p2 V2^n constant. */
+static void test_load_step_analytic(void)
+{
+    aia_pneu_params p;
+    aia_pneu s;
+    aia_real pb0, pb1;
+    double x0, p20, f0, f1, xe;
+    int k, pass;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.c_leak = 0;
+    p.x_init = (aia_real)0.1;
+    p.t_step = (aia_real)0.2345;
+    /* below break-away: stuck, x and P2 unchanged bit for bit */
+    p.f_step = (aia_real)0.6 * p.f_static;
+    init_ok(&s, &p);
+    x0 = (double)s.x;
+    p20 = (double)s.p2;
+    aia_pneu_balance_pressure(&s, s.x, &pb0);
+    for (k = 0; k < 100; k++) {
+        AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 0, (aia_real)0.01), AIA_OK);
+    }
+    aia_pneu_balance_pressure(&s, s.x, &pb1);
+    AIA_CHECK(s.load_pending == 0 && s.stuck == 1 && s.v == 0 && s.n_breakaway == 0);
+    AIA_CHECK((double)s.x == x0 && (double)s.p2 == p20);
+    AIA_CHECK_NEAR((pb1 - pb0) * s.a_p, p.f_step, AIA_TOL(1e-9, 1e-2)); /* the force did change */
+
+    for (pass = 0; pass < 4; pass++) {
+        /* 0: frictionless, 1: with an elastic load, 2: with friction, 3: the step extends */
+        params(&p, AIA_PNEU_PRESET_DEFAULT);
+        p.c_leak = 0;
+        p.x_init = (aia_real)0.1;
+        p.t_step = (aia_real)0.2345;
+        p.f_step = pass == 3 ? -20 : 20; /* > f_static = 8 N */
+        if (pass != 2) {
+            p.f_static = p.f_coulomb = 0;
+        }
+        if (pass == 1) {
+            p.k_load = 100; /* 10 N at 100 mm: the initial balance stays below supply */
+        }
+        init_ok(&s, &p);
+        x0 = (double)s.x;
+        p20 = (double)s.p2;
+        f0 = (double)s.f_bias;
+        f1 = f0 + (double)p.f_step;
+        for (k = 0; k < 23; k++) { /* at rest until the step */
+            aia_pneu_advance(&s, 0, (aia_real)0.01);
+        }
+        AIA_CHECK_MSG(fabs((double)s.x - x0) < 1e-12 && s.load_pending == 1, "pass %d: before the step, moved %g", pass, (double)s.x - x0);
+        for (k = 0; k < 400; k++) { /* 4 s: the oscillation on the air spring dies out */
+            AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 0, (aia_real)0.01), AIA_OK);
+        }
+        AIA_CHECK(s.n_breakaway >= 1 || pass != 2);
+        if (pass != 2) {
+            /* the frictionless balance; with k_load = 0 in closed form */
+            xe = spring_balance(&s, x0, p20, f1);
+            if (pass != 1) {
+                double pe = f1 / (double)s.a_p;
+                double ve = ((double)p.v_dead2 + (double)s.a_p * x0) * pow(p20 / pe, 1.0 / (double)p.n_poly);
+                AIA_CHECK_NEAR(xe, (ve - (double)p.v_dead2) / (double)s.a_p, 1e-12);
+            }
+            AIA_CHECK_MSG(fabs((double)s.x - xe) <= AIA_TOL(1e-7, 2e-5), "pass %d: x %.9g, balance %.9g", pass,
+                          (double)s.x, xe);
+            AIA_CHECK_NEAR(s.p2 * s.a_p, f1 + (double)p.k_load * (double)s.x, AIA_TOL(1e-9, 1e-4));
+            AIA_CHECK(fabs(xe - x0) > 5e-3); /* it moved by millimetres */
+        } else {
+            /* stuck where |P2 A - f1| <= f_static: between the balances of f1 - f_static and f1 + f_static */
+            double xa = spring_balance(&s, x0, p20, f1 + (double)p.f_static);
+            double xb = spring_balance(&s, x0, p20, f1 - (double)p.f_static);
+            AIA_CHECK(s.stuck == 1 && s.v == 0);
+            AIA_CHECK_MSG((double)s.x >= xa - 1e-6 && (double)s.x <= xb + 1e-6, "x %.9g not in [%.9g, %.9g]",
+                          (double)s.x, xa, xb);
+            AIA_CHECK(x0 - (double)s.x > 5e-3);
+        }
+    }
+    /* t_step = 0: the force is in effect from reset, the initial balance includes it */
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.f_step = 20;
+    init_ok(&s, &p);
+    AIA_CHECK(s.load_pending == 0);
+    AIA_CHECK_NEAR(s.p2 * s.a_p, s.f_bias + 20, AIA_TOL(1e-9, 1e-4));
+}
+
+/* x(t) on the air spring (frictionless, closed valves) sampled every 1 ms
+ * from 0.1 s to 0.3 s around a 20 N load step at t_step. */
+static void spring_run(aia_real t_step, aia_real dt_int, double *x, int n)
+{
+    aia_pneu_params p;
+    aia_pneu s;
+    int k;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.c_leak = 0;
+    p.f_static = p.f_coulomb = 0;
+    p.x_init = (aia_real)0.1;
+    p.f_step = 20;
+    p.t_step = t_step;
+    p.dt_int = dt_int;
+    init_ok(&s, &p);
+    for (k = 0; k < 100; k++) {
+        aia_pneu_advance(&s, 0, (aia_real)0.001);
+    }
+    for (k = 0; k < n; k++) {
+        aia_pneu_advance(&s, 0, (aia_real)0.001);
+        x[k] = (double)s.x;
+    }
+}
+
+/* The step is an event: the trajectory does not depend on where t_step falls
+ * inside an RK4 step (dt_int halved agrees to the RK4 error wherever it
+ * falls), and the response moves with t_step linearly, not by whole steps. */
+static void test_load_step_event_time(void)
+{
+    enum { N = 200 };
+    static const double frac[] = {0.13, 0.37, 0.71};
+    static double x1[N], x2[N], xf[3][N];
+    const double h = 1e-4, t0 = 0.1201;
+    double worst = 0, shift = 0, lin = 0;
+    int i, k;
+    for (i = 0; i < 3; i++) {
+        spring_run((aia_real)(t0 + frac[i] * h), (aia_real)h, x1, N);
+        spring_run((aia_real)(t0 + frac[i] * h), (aia_real)(h / 2), x2, N);
+        memcpy(xf[i], x1, sizeof x1);
+        for (k = 0; k < N; k++) {
+            double d = fabs(x1[k] - x2[k]);
+            worst = d > worst ? d : worst;
+        }
+    }
+    /* the response shifts with t_step: x(frac) linear in frac within a dt_int */
+    for (k = 0; k < N; k++) {
+        double d = fabs(xf[2][k] - xf[0][k]);
+        double mid = xf[0][k] + (xf[2][k] - xf[0][k]) * (frac[1] - frac[0]) / (frac[2] - frac[0]);
+        shift = d > shift ? d : shift;
+        lin = fabs(xf[1][k] - mid) > lin ? fabs(xf[1][k] - mid) : lin;
+    }
+    printf("    load step: max |dx| dt_int halved %.3g m; t_step moved by 0.58 dt_int: %.3g m, "
+           "off linear %.3g m\n", worst, shift, lin);
+    AIA_CHECK_MSG(worst <= AIA_TOL(1e-9, 2e-6), "dt_int halved: %.3g m", worst);
+    AIA_CHECK_MSG(shift >= 1e-5, "moving t_step by 0.58 dt_int moved x by only %.3g m", shift);
+    AIA_CHECK_MSG(lin <= 0.02 * shift, "x(t_step) off linear by %.3g m of %.3g", lin, shift);
+}
+
 int main(void)
 {
     AIA_RUN(test_params);
@@ -569,5 +833,8 @@ int main(void)
     AIA_RUN(test_breakaway);
     AIA_RUN(test_direction_and_stops);
     AIA_RUN(test_step_convergence);
+    AIA_RUN(test_load_step_off_is_identity);
+    AIA_RUN(test_load_step_analytic);
+    AIA_RUN(test_load_step_event_time);
     return AIA_TEST_END();
 }

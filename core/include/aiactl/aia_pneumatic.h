@@ -15,6 +15,13 @@
  * - m a = P2 A_p - P1 (A_p - A_r) - P_atm A_r - f_load - k_load x - F_friction,
  *   with Karnopp stick/slip friction (static, Coulomb, Stribeck, viscous) and
  *   inelastic end stops.
+ * - Load step: from the instant the plant's clock (the state field time)
+ *   reaches t_step on, the external force is f_load + f_step (f_step = 0: no
+ *   step).  The step is an event of the integrator like a valve edge: the RK4
+ *   step is cut exactly at t_step and the stick/slip state is re-evaluated
+ *   there (a stuck piston breaks away at once if the new force exceeds
+ *   f_static).  With f_step == 0 nothing is cut: the trajectory is the one
+ *   of a plant without the fields, bit for bit.
  * - dP2/dt = n_poly / V2 (R T_s mdot_net - P2 A_p v), V2 = v_dead2 + A_p x.
  * - Valve and leak mass flows by ISO 6358 (sonic conductance C, critical
  *   ratio b) with a linear laminar region for Pd/Pu > r_lam; flow reverses
@@ -29,8 +36,9 @@
  *   that instant (the command passed to the aia_pneu_advance() call whose
  *   interval [t, t + dt) contains the start).  With dt == t_pwm every new
  *   command therefore starts a new PWM period at the control instant.
- * - Fixed-step RK4 with step dt_int, cut at every valve/PWM edge so edges are
- *   honoured exactly; aia_pneu_advance() advances exactly dt.
+ * - Fixed-step RK4 with step dt_int, cut at every valve/PWM edge and at the
+ *   load step so events are honoured exactly; aia_pneu_advance() advances
+ *   exactly dt.
  *
  * ## Limits (the promises of the numerics)
  * - aia_pneu_params_check() accepts only parameters inside sane physical
@@ -41,8 +49,9 @@
  *   <= AIA_PNEU_RK4_LIMIT (1.0; RK4 is stable to 2.78 on the negative real axis
  *   and 2.83 on the imaginary axis), with k_air = n_poly p_max A_p^2 / v_dead2
  *   the stiffest air spring (p_max the largest of the supply, chamber-1,
- *   initial and force-balance pressures) and S the steepest slope of the
- *   ISO 6358 flow function.
+ *   initial and force-balance pressures, the force balance taken both before
+ *   and after the load step) and S the steepest slope of the ISO 6358 flow
+ *   function.
  * - One aia_pneu_advance() takes at most AIA_PNEU_MAX_STEPS RK4 steps of
  *   dt_int: dt > AIA_PNEU_MAX_STEPS dt_int is refused (AIA_ERR_PNEU_STEPS).
  *   Every loop of the integrator is bounded by a count derived from that, so a
@@ -92,6 +101,8 @@ extern "C" {
     X(mass, 0.5, 1e-6, 1e6) /* moving mass: piston, rod and load, kg */ \
     X(f_load, 0.0, -1e8, 1e8) /* constant external force opposing extension, N (may be < 0) */ \
     X(k_load, 0.0, 0.0, 1e12) /* stiffness of an elastic load, N/m: adds k_load x opposing extension */ \
+    X(f_step, 0.0, -1e8, 1e8) /* load step: extra force opposing extension added to f_load from t_step on, N (0 = none; |f_load + f_step| <= 1e8) */ \
+    X(t_step, 0.0, 0.0, 1e9) /* time of the load step, s since reset (the state field time); 0 = from the start */ \
     /* friction (Karnopp with Stribeck curve) */ \
     X(f_static, 8.0, 0.0, 1e8) /* break-away (static) friction force, N, >= f_coulomb */ \
     X(f_coulomb, 5.0, 0.0, 1e8) /* Coulomb friction force, N, >= 0 */ \
@@ -137,7 +148,8 @@ typedef struct {
     aia_pneu_params p;
     /* derived constants (set by aia_pneu_init) */
     aia_real a_p;        /**< piston area, m^2 */
-    aia_real f_bias;     /**< p_chamber1 A_ann + p_atm A_rod + f_load, N */
+    aia_real f_bias;     /**< p_chamber1 A_ann + p_atm A_rod + f_load, N (before the load step) */
+    aia_real f_bias_step; /**< f_bias + f_step: the same after the load step, N */
     aia_real k_in, k_out, k_leak; /**< C rho_ref sqrt(T_ref / T_s), kg/(s Pa) */
     aia_real inv_1mb_in, inv_1mb_out;    /**< 1 / (1 - b) */
     aia_real lam_in, lam_out;            /**< laminar slope sqrt(1-z_lam^2)/(1-r_lam) */
@@ -155,12 +167,14 @@ typedef struct {
     aia_real duty;       /**< latched duty of the current period, -1..1 */
     aia_real pend_in, pend_out; /**< time left until the valve follows its command, s */
     aia_real time;       /**< simulated time since reset, s */
+    aia_real f_bias_now; /**< the force f_bias in effect: f_bias, f_bias + f_step once the load step happened, N */
     int stuck;           /**< 1: piston stuck (friction) or held at an end stop; v == 0 */
     int dir;             /**< sliding direction of the friction, +1 or -1 */
     int need_latch;      /**< 1: a PWM period starts now; the next advance latches its command */
     int cmd_in, cmd_out; /**< commanded valve states (1 = open) */
     int open_in, open_out; /**< physical valve states (1 = open) */
     int n_breakaway;     /**< number of stuck -> sliding transitions since reset */
+    int load_pending;    /**< 1: f_step != 0 and the load step (at time t_step) has not happened yet */
     unsigned int magic;  /**< set by aia_pneu_init */
 } aia_pneu;
 
@@ -180,7 +194,9 @@ aia_status aia_pneu_params_preset(aia_pneu_params *prm, int preset);
  * relations between fields, and the RK4 stability of dt_int (see Limits
  * above).  Returns AIA_OK or AIA_ERR_PNEU_PARAM; on error *bad_field (if not
  * NULL) names the first offending field (for a stability limit the field
- * whose term dominates: mass, k_load, c_viscous, c_in, c_out or c_leak).
+ * whose term dominates: mass, k_load, c_viscous, c_in, c_out or c_leak; f_step
+ * when only the force after the load step breaks it).  f_load + f_step must
+ * lie in f_load's range (the rule names f_step).
  */
 aia_status aia_pneu_params_check(const aia_pneu_params *prm, const char **bad_field);
 
@@ -224,7 +240,7 @@ aia_real aia_pneu_output(const aia_pneu *s);
  */
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt);
 
-/** Chamber-2 pressure balancing the forces at position x (no friction), Pa abs. */
+/** Chamber-2 pressure balancing the forces in effect now (f_bias_now) at position x, no friction, Pa abs. */
 aia_status aia_pneu_balance_pressure(const aia_pneu *s, aia_real x, aia_real *p2);
 /**
  * Air in chamber 2 as the polytropic invariant m = rho_s (P2 / p_supply)^(1/n) V2,
