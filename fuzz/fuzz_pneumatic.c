@@ -1,7 +1,9 @@
 /*
  * libFuzzer target: the pneumatic plant.  A preset with some fields
  * replaced (scaled over 2^+-16 or set to NaN, +-Inf, huge, tiny, denormal
- * values), then a stream of (u, dt) calls.  Promises checked:
+ * values; the load step f_step / t_step, 0 in every preset, often set to a
+ * moderate force inside the run), then a stream of (u, dt) calls.  Promises
+ * checked:
  *  - aia_pneu_init accepts exactly what aia_pneu_params_check accepts, which
  *    names a field on refusal;
  *  - aia_pneu_check_dt refuses exactly a non-finite or non-positive dt
@@ -19,6 +21,11 @@
 #include "fuzz_common.h"
 
 #define WORK_BUDGET 500.0
+#if AIA_REAL_IS_FLOAT
+#define FZ_EPS FLT_EPSILON
+#else
+#define FZ_EPS DBL_EPSILON
+#endif
 
 static int same_state(const aia_pneu *a, const aia_pneu *b)
 {
@@ -27,7 +34,8 @@ static int same_state(const aia_pneu *a, const aia_pneu *b)
            fz_same(a->pend_in, b->pend_in) && fz_same(a->pend_out, b->pend_out) &&
            a->stuck == b->stuck && a->dir == b->dir && a->need_latch == b->need_latch &&
            a->cmd_in == b->cmd_in && a->cmd_out == b->cmd_out && a->open_in == b->open_in &&
-           a->open_out == b->open_out && a->n_breakaway == b->n_breakaway;
+           a->open_out == b->open_out && a->n_breakaway == b->n_breakaway &&
+           fz_same(a->f_bias_now, b->f_bias_now) && a->load_pending == b->load_pending;
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -59,6 +67,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         } else {
             f[field] = fz_wild(&in);
         }
+    }
+    if (n_over & 1) {
+        /* a load step: a moderate force (either sign) at a moderate time, or wild */
+        const unsigned how = fz_u8(&in);
+        p.f_step = (how & 1u) ? fz_wild(&in) : (aia_real)(fz_moderate(&in) * 4.0);
+        p.t_step = (how & 2u) ? fz_wild(&in) : (aia_real)fabs(fz_moderate(&in) / 64.0);
     }
     st = aia_pneu_params_check(&p, &bad);
     FZ_PROMISE(aia_pneu_init(&s, &p) == st);
@@ -115,6 +129,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         FZ_PROMISE(s.x >= 0 && s.x <= p.stroke);
         FZ_PROMISE(fz_same(s.time, before.time + dt));
         FZ_PROMISE(fz_same(aia_pneu_output(&s), s.x * (aia_real)1000.0));
+        /* the load step happened when the clock passed t_step (up to the event
+         * tolerance and the rounding of the clock), never with f_step = 0 */
+        if (p.f_step == 0) {
+            FZ_PROMISE(!s.load_pending && fz_same(s.f_bias_now, s.f_bias));
+        } else {
+            const double slack = 4.0 * (double)s.tol_t +
+                                 2048.0 * FZ_EPS * (fabs((double)p.t_step) + fabs((double)s.time));
+            FZ_PROMISE(s.load_pending ? (double)p.t_step > (double)s.time - slack
+                                      : (double)p.t_step <= (double)s.time + slack);
+            FZ_PROMISE(fz_same(s.f_bias_now, s.load_pending ? s.f_bias : s.f_bias_step));
+        }
     }
     FZ_PROMISE(aia_pneu_reset(&s) == AIA_OK);
     FZ_PROMISE(fz_same(s.x, p.x_init) && s.time == 0);
