@@ -750,7 +750,9 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
         if (s->cmd_out != s->open_out && s->pend_out < h) {
             h = s->pend_out;
         }
-        if (s->load_pending && to_step < h) {
+        if (s->load_pending && to_step < h - tol) {
+            /* cut at the step; within tol of the end of h it is at the end (the
+             * clock's rounding must not split the step before it) */
             h = to_step;
         }
         if (h > rem) {
