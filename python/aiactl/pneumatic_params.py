@@ -17,6 +17,8 @@ TOML form (``[plant.params]`` or any table)::
     preset = "heavy"      # optional base: "default", "light" or "heavy"
     mass = 2.5            # any field of C_FIELDS overrides the base
     f_load = 12.0
+    f_step = 15.0         # a load step of 15 N more ...
+    t_step = 5.0          # ... from t = 5 s on
 """
 
 from __future__ import annotations
@@ -63,6 +65,8 @@ FIELD_DOCS: dict[str, str] = {
     "mass": "kg; moving mass (piston, rod, load)",
     "f_load": "N; constant external force opposing extension",
     "k_load": "N/m; stiffness of an elastic load (force k_load*x opposing extension)",
+    "f_step": "N; load step: extra force opposing extension added to f_load from t_step on (0 = none)",
+    "t_step": "s; time of the load step, from the start of the run (0 = from the start)",
     "f_static": "N; break-away (static) friction, >= f_coulomb",
     "f_coulomb": "N; Coulomb friction",
     "c_viscous": "N s/m; viscous friction coefficient",
@@ -121,6 +125,8 @@ class PneumaticParams:
     mass: float = _D["mass"]
     f_load: float = _D["f_load"]
     k_load: float = _D["k_load"]
+    f_step: float = _D["f_step"]
+    t_step: float = _D["t_step"]
     f_static: float = _D["f_static"]
     f_coulomb: float = _D["f_coulomb"]
     c_viscous: float = _D["c_viscous"]
@@ -170,20 +176,23 @@ class PneumaticParams:
         """Rod cross-section A_r, m^2."""
         return math.pi * self.rod**2 / 4
 
-    def balance_pressure(self, x: float = 0.0) -> float:
+    def balance_pressure(self, x: float = 0.0, after_step: bool = False) -> float:
         """Chamber-2 pressure (Pa abs) balancing the forces at position x, no friction.
 
         Parameters
         ----------
         x : float
             Piston position, m.
+        after_step : bool
+            Balance the force after the load step (``f_load + f_step``) instead of ``f_load``.
 
         Returns
         -------
         float
         """
         a_p, a_r = self.piston_area, self.rod_area
-        return (self.p_chamber1 * (a_p - a_r) + self.p_atm * a_r + self.f_load + self.k_load * x) / a_p
+        f = self.f_load + (self.f_step if after_step else 0.0)
+        return (self.p_chamber1 * (a_p - a_r) + self.p_atm * a_r + f + self.k_load * x) / a_p
 
     def max_extension_force(self) -> float:
         """Largest net extending force (P2 = p_supply, before friction and load), N."""

@@ -875,6 +875,9 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             if not isinstance(base.plant, TransferFunction):
                 raise ConfigError("plant spreads of a state-space plant are not supported; give it as kind = \"tf\"",
                                   where)
+            if name in ("f_step", "t_step"):
+                raise ConfigError(f"{name}: load steps are a parameter of the pneumatic plant only; a linear plant "
+                                  "has no load input (docs/sweeps.md, Load steps)", where)
             if name not in _LINEAR_AXES:
                 raise ConfigError(f"unknown parameter {name!r} of a linear plant; accepted: {list(_LINEAR_AXES)}",
                                   where)
