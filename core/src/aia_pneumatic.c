@@ -353,6 +353,18 @@ static int breakaway(const aia_pneu *s)
     return 0;
 }
 
+/* A stuck piston whose applied force exceeds break-away starts sliding (from v = 0). */
+static void release(aia_pneu *s)
+{
+    int d = breakaway(s);
+    if (d != 0) {
+        s->stuck = 0;
+        s->dir = d;
+        s->v = 0;
+        s->n_breakaway++;
+    }
+}
+
 /* One RK4 step of length h, sliding. Then end stops and stick detection. */
 static void step_slide(aia_pneu *s, aia_real h, int in, int out)
 {
@@ -442,7 +454,6 @@ static int integrate(aia_pneu *s, aia_real h_seg, long *budget)
         }
         --*budget;
         if (s->stuck) {
-            int d;
             if (!in && !out) {
                 aia_real p_save;
                 if (s->k_leak <= 0) {
@@ -467,13 +478,7 @@ static int integrate(aia_pneu *s, aia_real h_seg, long *budget)
             }
             h = dt < h_seg ? dt : h_seg;
             step_stuck_p2(s, h, in, out);
-            d = breakaway(s);
-            if (d != 0) {
-                s->stuck = 0;
-                s->dir = d;
-                s->v = 0;
-                s->n_breakaway++;
-            }
+            release(s);
         } else {
             h = dt < h_seg ? dt : h_seg;
             step_slide(s, h, in, out);
@@ -529,17 +534,10 @@ static aia_real falling_edge(const aia_pneu *s)
  * is re-examined by the Karnopp test at the end of its next RK4 step). */
 static void load_step(aia_pneu *s)
 {
-    int d;
     s->load_pending = 0;
     s->f_bias_now = s->f_bias_step;
     if (s->stuck) {
-        d = breakaway(s);
-        if (d != 0) {
-            s->stuck = 0;
-            s->dir = d;
-            s->v = 0;
-            s->n_breakaway++;
-        }
+        release(s);
     }
 }
 
