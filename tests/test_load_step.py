@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 import aiactl.sweep as sw
+from aiactl._core import load
 from aiactl.cli import main
+from aiactl.pneumatic_params import C_FIELDS, PneumaticParams
 from aiactl.runfile import load_run_config
 
 REPO = Path(__file__).resolve().parents[1]
@@ -29,6 +31,25 @@ def _tiny() -> str:
         assert a in text, a
         text = text.replace(a, b, 1)
     return text
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_balance_after_the_step_is_the_c_one(precision):
+    core = load(precision)
+    ffi, lib = core.ffi, core.lib
+    p = PneumaticParams(f_step=12.0, t_step=0.0, x_init=0.1)   # t_step = 0: in effect from reset
+    prm = ffi.new("aia_pneu_params *")
+    for n in C_FIELDS:
+        setattr(prm, n, getattr(p, n))
+    s = ffi.new("aia_pneu *")
+    assert lib.aia_pneu_init(s, prm) == lib.AIA_OK
+    pb = ffi.new("aia_real *")
+    assert lib.aia_pneu_balance_pressure(s, 0.1, pb) == lib.AIA_OK
+    tol = 1e-12 if precision == "double" else 1e-6
+    assert pb[0] == pytest.approx(p.balance_pressure(0.1, after_step=True), rel=tol)
+    assert s.p2 == pytest.approx(pb[0], rel=tol)                    # the initial rest includes the step
+    assert (p.balance_pressure(0.1, after_step=True) - p.balance_pressure(0.1)) * p.piston_area == \
+        pytest.approx(12.0, rel=1e-9)
 
 
 def test_recommended_controller_is_the_one_of_experiments_recommended():
