@@ -355,6 +355,15 @@ aia_status aia_fx_config_validate(const aia_fx_config *cfg)
     return AIA_OK;
 }
 
+/* name the field (if asked) and return st */
+static aia_status aia_fx_refuse(const char **bad_field, const char *name, aia_status st)
+{
+    if (bad_field != NULL) {
+        *bad_field = name;
+    }
+    return st;
+}
+
 /* |v| < lim (NaN is refused by the validated configuration already) */
 static int fx_fits(aia_real v, aia_real lim)
 {
@@ -366,34 +375,94 @@ static aia_q32 fx_bound_q32(aia_real v)
     return aia_fx_q32_from_real(v); /* saturates: +-inf -> "no bound" */
 }
 
+/*
+ * AIA_FX_FIELD_<f>: THE list of the aia_ctrl_config fields the fixed-point
+ * controller implements (converted below), or that have no meaning for a
+ * PI in fixed point (kd and the derivative fields: aia_fx_config_from_real
+ * refuses a PID, a PI ignores them as in floating point; aw_tt: only for
+ * back-calculation, refused; fault_policy, u_safe: an integer input is never
+ * non-finite).  aia_fx_config_from_real() refuses any other field at a value
+ * other than its default with AIA_ERR_FIXED_UNSUPPORTED and names it
+ * (aia_fx_config_from_real_check): implementing a field in fixed point is
+ * converting it below and listing it here.
+ */
+#define AIA_FX_FIELD_dt AIA_PP_MARK(1)
+#define AIA_FX_FIELD_kp AIA_PP_MARK(1)
+#define AIA_FX_FIELD_ki AIA_PP_MARK(1)
+#define AIA_FX_FIELD_kd AIA_PP_MARK(1)
+#define AIA_FX_FIELD_deriv AIA_PP_MARK(1)
+#define AIA_FX_FIELD_d_filter_tau AIA_PP_MARK(1)
+#define AIA_FX_FIELD_d_filter_n AIA_PP_MARK(1)
+#define AIA_FX_FIELD_adapt AIA_PP_MARK(1)
+#define AIA_FX_FIELD_reading AIA_PP_MARK(1)
+#define AIA_FX_FIELD_eta AIA_PP_MARK(1)
+#define AIA_FX_FIELD_k_n AIA_PP_MARK(1)
+#define AIA_FX_FIELD_e_max AIA_PP_MARK(1)
+#define AIA_FX_FIELD_clip_rule AIA_PP_MARK(1)
+#define AIA_FX_FIELD_u_min AIA_PP_MARK(1)
+#define AIA_FX_FIELD_u_max AIA_PP_MARK(1)
+#define AIA_FX_FIELD_antiwindup AIA_PP_MARK(1)
+#define AIA_FX_FIELD_aw_tt AIA_PP_MARK(1)
+#define AIA_FX_FIELD_kp_min AIA_PP_MARK(1)
+#define AIA_FX_FIELD_kp_max AIA_PP_MARK(1)
+#define AIA_FX_FIELD_ki_min AIA_PP_MARK(1)
+#define AIA_FX_FIELD_ki_max AIA_PP_MARK(1)
+#define AIA_FX_FIELD_kd_min AIA_PP_MARK(1)
+#define AIA_FX_FIELD_kd_max AIA_PP_MARK(1)
+#define AIA_FX_FIELD_leakage AIA_PP_MARK(1)
+#define AIA_FX_FIELD_adapt_deadzone AIA_PP_MARK(1)
+#define AIA_FX_FIELD_fault_policy AIA_PP_MARK(1)
+#define AIA_FX_FIELD_u_safe AIA_PP_MARK(1)
+#define AIA_FX_FIELD_u_initial AIA_PP_MARK(1)
+
+/* the first field outside AIA_FX_FIELD_* that is not at its default, or NULL
+ * (generated from AIA_CTRL_CONFIG_FIELDS; a NaN is never a default) */
+static const char *fx_unsupported_field(const aia_ctrl_config *cfg)
+{
+#define FX_OFF_R(name, dflt)                                                             \
+    AIA_PP_IFNOT(AIA_PP_CLASS(AIA_FX_FIELD_##name))(                                     \
+        if (!(cfg->name == (aia_real)(dflt))) return #name;)
+#define FX_OFF_E(name, type, dflt)                                                       \
+    AIA_PP_IFNOT(AIA_PP_CLASS(AIA_FX_FIELD_##name))(if (cfg->name != (dflt)) return #name;)
+    AIA_CTRL_CONFIG_FIELDS(FX_OFF_R, FX_OFF_E)
+#undef FX_OFF_R
+#undef FX_OFF_E
+    return NULL;
+}
+
 aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg)
+{
+    return aia_fx_config_from_real_check(fx, cfg, NULL);
+}
+
+aia_status aia_fx_config_from_real_check(aia_fx_config *fx, const aia_ctrl_config *cfg,
+                                         const char **bad_field)
 {
     aia_fx_config out;
     aia_status st;
     const aia_real q16_lim = (aia_real)32768.0;
     const aia_real q32_lim = (aia_real)2147483648.0;
+    const char *unsupported;
     aia_real v;
+    if (bad_field != NULL) {
+        *bad_field = NULL;
+    }
     if (fx == NULL || cfg == NULL) {
         return AIA_ERR_NULL;
     }
-    st = aia_ctrl_config_validate(cfg);
+    st = aia_ctrl_config_check(cfg, bad_field);
     if (st != AIA_OK) {
         return st;
     }
     if (cfg->deriv != AIA_DERIV_NONE) {
-        return AIA_ERR_STRUCTURE;
+        return aia_fx_refuse(bad_field, "deriv", AIA_ERR_STRUCTURE);
     }
     if (cfg->antiwindup == AIA_AW_BACKCALC) {
-        return AIA_ERR_ANTIWINDUP;
+        return aia_fx_refuse(bad_field, "antiwindup", AIA_ERR_ANTIWINDUP);
     }
-    if (cfg->slew_rate < INFINITY) {
-        return AIA_ERR_SLEW;
-    }
-    if (cfg->i_term_max < INFINITY) {
-        return AIA_ERR_INTEGRAL_LIMIT;
-    }
-    if (AIA_POS_ON(cfg)) {
-        return AIA_ERR_POSITIONING; /* r_rate, band, u_dz: floating point only */
+    unsupported = fx_unsupported_field(cfg);
+    if (unsupported != NULL) {
+        return aia_fx_refuse(bad_field, unsupported, AIA_ERR_FIXED_UNSUPPORTED);
     }
     if (!(cfg->dt < 1)) {
         return AIA_ERR_DT;

@@ -32,9 +32,30 @@
 #define AIA_KF_LEAK 0x40u     /* leakage of the adaptive gains */
 #define AIA_KF_QUANT 0x80u    /* sensor quantisation (simulator, division) */
 #define AIA_KF_HUNT 0x100u    /* hunting figures of the summary (simulator) */
-#define AIA_KF_POS 0x200u     /* positioning features (r_rate, band, u_dz): never in a kernel (not in AIA_KF_FULL) */
+#define AIA_KF_POS 0x200u     /* a feature the batch kernel does not implement (the positioning
+                               * features r_rate, band, u_dz, and any field outside the kernel's
+                               * list AIA_K_FIELD_* of aia_sim.c): never in a kernel (not in AIA_KF_FULL) */
 
-/* 1 if a configuration uses a positioning feature (aia_ctrl_body.h steps 1b, 2b, 5b) */
-#define AIA_POS_ON(cfg) ((cfg)->r_rate < INFINITY || (cfg)->band > 0 || (cfg)->u_dz > 0)
+/*
+ * Membership in a list of configuration fields, for code generated from
+ * AIA_CTRL_CONFIG_FIELDS (the batch kernel's and the fixed-point
+ * controller's lists of the fields they implement).  A list is a set of
+ * macros PREFIX##name defined as AIA_PP_MARK(c), c a class token;
+ * AIA_PP_CLASS(PREFIX##name) is c for a listed field and 0 for any other
+ * (a field not listed is not an error: it is "not implemented").  With c a
+ * 0/1 token (directly or through AIA_PP_CAT), AIA_PP_IF(c)(x) expands to x
+ * if c is 1, AIA_PP_IFNOT(c)(x) if c is 0.
+ */
+#define AIA_PP_MARK(c) ~, c
+#define AIA_PP_SECOND(a, b, ...) b
+#define AIA_PP_CLASS(...) AIA_PP_SECOND(__VA_ARGS__, 0, ~)
+#define AIA_PP_CAT(a, b) AIA_PP_CAT_(a, b)
+#define AIA_PP_CAT_(a, b) a##b
+#define AIA_PP_IF(c) AIA_PP_CAT(AIA_PP_IF_, c)
+#define AIA_PP_IF_1(x) x
+#define AIA_PP_IF_0(x)
+#define AIA_PP_IFNOT(c) AIA_PP_CAT(AIA_PP_IFNOT_, c)
+#define AIA_PP_IFNOT_1(x)
+#define AIA_PP_IFNOT_0(x) x
 
 #endif /* AIACTL_AIA_INTERNAL_H */

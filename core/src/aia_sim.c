@@ -317,6 +317,76 @@ static unsigned aia_lane_features(const aia_ctrl_config *c, const aia_sim_opts *
 }
 
 /*
+ * AIA_K_FIELD_<f>: THE list of the configuration fields the batch kernel
+ * implements (aia_internal.h, AIA_PP_MARK), by class:
+ *   L  loaded into the lanes and read every sample (AIA_K_CFG, below);
+ *   R  read once per run: into a per-run constant of AIA_K_DERIVED (aw_tt,
+ *      slew_rate, adapt_deadzone, clip_rule: AIA_B_TT, AIA_B_DU, AIA_B_DZ,
+ *      AIA_B_ELIM), or only through the state aia_ctrl_init() made of it
+ *      (d_filter_tau, d_filter_n: tau; u_initial: u).
+ * Any other field of AIA_CTRL_CONFIG_FIELDS (the positioning features, a
+ * new field) is a constant at its default in a kernel lane (AIA_K_OFF_R/E
+ * below), and a run that sets it to anything else does not enter the
+ * kernel (aia_kernel_fields_ok): the kernel cannot ignore a field.  To
+ * implement one in the kernel, list it here as L (and gate its code with
+ * a feature of AIA_KF_FULL instead of AIA_KF_POS).
+ */
+#define AIA_K_FIELD_dt AIA_PP_MARK(L)
+#define AIA_K_FIELD_kp AIA_PP_MARK(L)
+#define AIA_K_FIELD_ki AIA_PP_MARK(L)
+#define AIA_K_FIELD_kd AIA_PP_MARK(L)
+#define AIA_K_FIELD_deriv AIA_PP_MARK(L)
+#define AIA_K_FIELD_d_filter_tau AIA_PP_MARK(R)
+#define AIA_K_FIELD_d_filter_n AIA_PP_MARK(R)
+#define AIA_K_FIELD_adapt AIA_PP_MARK(L)
+#define AIA_K_FIELD_reading AIA_PP_MARK(L)
+#define AIA_K_FIELD_eta AIA_PP_MARK(L)
+#define AIA_K_FIELD_k_n AIA_PP_MARK(L)
+#define AIA_K_FIELD_e_max AIA_PP_MARK(L)
+#define AIA_K_FIELD_clip_rule AIA_PP_MARK(R)
+#define AIA_K_FIELD_u_min AIA_PP_MARK(L)
+#define AIA_K_FIELD_u_max AIA_PP_MARK(L)
+#define AIA_K_FIELD_antiwindup AIA_PP_MARK(L)
+#define AIA_K_FIELD_aw_tt AIA_PP_MARK(R)
+#define AIA_K_FIELD_slew_rate AIA_PP_MARK(R)
+#define AIA_K_FIELD_i_term_max AIA_PP_MARK(L)
+#define AIA_K_FIELD_kp_min AIA_PP_MARK(L)
+#define AIA_K_FIELD_kp_max AIA_PP_MARK(L)
+#define AIA_K_FIELD_ki_min AIA_PP_MARK(L)
+#define AIA_K_FIELD_ki_max AIA_PP_MARK(L)
+#define AIA_K_FIELD_kd_min AIA_PP_MARK(L)
+#define AIA_K_FIELD_kd_max AIA_PP_MARK(L)
+#define AIA_K_FIELD_leakage AIA_PP_MARK(L)
+#define AIA_K_FIELD_adapt_deadzone AIA_PP_MARK(R)
+#define AIA_K_FIELD_fault_policy AIA_PP_MARK(L)
+#define AIA_K_FIELD_u_safe AIA_PP_MARK(L)
+#define AIA_K_FIELD_u_initial AIA_PP_MARK(R)
+/* class of field f (L, R, or 0 if the kernel does not implement it) -> 0/1 */
+#define AIA_K_CLASS(f) AIA_PP_CLASS(AIA_K_FIELD_##f)
+#define AIA_K_LOADED(f) AIA_PP_CAT(AIA_K_LOADED_, AIA_K_CLASS(f))
+#define AIA_K_LOADED_L 1
+#define AIA_K_LOADED_R 0
+#define AIA_K_LOADED_0 0
+#define AIA_K_IN(f) AIA_PP_CAT(AIA_K_IN_, AIA_K_CLASS(f))
+#define AIA_K_IN_L 1
+#define AIA_K_IN_R 1
+#define AIA_K_IN_0 0
+
+/* 1 if every field the batch kernel does not implement is at its default
+ * (generated: AIA_K_FIELD_* above), so that the kernel and the lean run may
+ * take the configuration; a NaN is never a default */
+static int aia_kernel_fields_ok(const aia_ctrl_config *g)
+{
+    int ok = 1;
+#define AIA_K_DFLT_R(name, dflt) AIA_PP_IFNOT(AIA_K_IN(name))(ok &= g->name == (aia_real)(dflt);)
+#define AIA_K_DFLT_E(name, type, dflt) AIA_PP_IFNOT(AIA_K_IN(name))(ok &= g->name == (dflt);)
+    AIA_CTRL_CONFIG_FIELDS(AIA_K_DFLT_R, AIA_K_DFLT_E)
+#undef AIA_K_DFLT_R
+#undef AIA_K_DFLT_E
+    return ok;
+}
+
+/*
  * Instruction sets: with GCC on x86-64 the loops of aia_sim_run and the batch
  * kernels are compiled for AVX-512F, AVX2 and the baseline (target_clones,
  * an ifunc picks one at load time): the same IEEE operations (no FMA with
@@ -715,7 +785,7 @@ static aia_status aia_run_dispatch(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     /* the quantiser is not gated in the scalar loop, the hunting figures are
      * chosen at run time */
     const unsigned f = aia_lane_features(&ctrl->cfg, opts) & ~(AIA_KF_QUANT | AIA_KF_HUNT);
-    const int lean = (f & ~AIA_KF_LEAN) == 0 && !AIA_POS_ON(&ctrl->cfg);
+    const int lean = (f & ~AIA_KF_LEAN) == 0 && aia_kernel_fields_ok(&ctrl->cfg);
     aia_status (*run)(aia_ctrl *, aia_plant *, const aia_sim_opts *, const aia_real *,
                       aia_trace *, aia_summary *);
     aia_status st;
@@ -847,13 +917,12 @@ typedef uint64_t aia_rbits;
  * the block's arrays (aia_blk, aia_lanes), their load from the runs
  * (aia_blk_load), the lane-local variables of a sample (aia_kern_steps) and
  * the store back (aia_blk_store).
- *  - AIA_K_CFG(R, I): the aia_ctrl_config fields aia_ctrl_body.h reads
- *    through AIA_B_CF in a kernel lane, R a real, I an enumeration (kept as
- *    an aia_lint, one vector type); lane array c_f, local c_f.  A field the
- *    body reads only through a per-run constant (aw_tt, slew_rate,
- *    adapt_deadzone, clip_rule: AIA_B_TT, AIA_B_DU, AIA_B_DZ, AIA_B_ELIM) is
- *    not here but in AIA_K_DERIVED; a local no body reads fails the build
- *    (-Wunused-variable), so the list cannot grow stale.
+ *  - AIA_K_CFG: the aia_ctrl_config fields aia_ctrl_body.h reads through
+ *    AIA_B_CF in a kernel lane (class L of AIA_K_FIELD_* below), generated
+ *    from AIA_CTRL_CONFIG_FIELDS: AIA_K_R(f) for a real, AIA_K_I(f) for an
+ *    enumeration (kept as an aia_lint, one vector type), both defined by the
+ *    user of the list; lane array c_f, local c_f.  A local no body reads
+ *    fails the build (-Wunused-variable), so the list cannot grow stale.
  *  - AIA_K_DERIVED(R): per-run constants computed in aia_blk_load (the
  *    defaults of aia_ctrl_body.h) and read as K->c_f[l].
  *  - AIA_K_STATE(R): the aia_ctrl state fields f of the controller body,
@@ -861,9 +930,14 @@ typedef uint64_t aia_rbits;
  *  - AIA_ACC_OUT and AIA_ACC_AUX (above): the summary accumulators, lane
  *    array f, local a_f (AIA_S).
  */
-#define AIA_K_CFG(R, I) R(dt) R(kp) R(ki) R(kd) R(eta) R(k_n) R(e_max) R(u_min) R(u_max) \
-    R(i_term_max) R(kp_min) R(kp_max) R(ki_min) R(ki_max) R(kd_min) R(kd_max) R(leakage) \
-    R(u_safe) I(deriv) I(adapt) I(reading) I(antiwindup) I(fault_policy)
+#define AIA_K_CFG_R(name, dflt) AIA_PP_IF(AIA_K_LOADED(name))(AIA_K_R(name))
+#define AIA_K_CFG_E(name, type, dflt) AIA_PP_IF(AIA_K_LOADED(name))(AIA_K_I(name))
+#define AIA_K_CFG AIA_CTRL_CONFIG_FIELDS(AIA_K_CFG_R, AIA_K_CFG_E)
+/* a field the kernel does not implement: a constant at its default in a lane */
+#define AIA_K_OFF_R(name, dflt)                                                          \
+    AIA_PP_IFNOT(AIA_K_IN(name))(const aia_real c_##name = (aia_real)(dflt); (void)c_##name;)
+#define AIA_K_OFF_E(name, type, dflt)                                                    \
+    AIA_PP_IFNOT(AIA_K_IN(name))(const aia_lint c_##name = (dflt); (void)c_##name;)
 #define AIA_K_DERIVED(R) R(sqrt_emax) R(elim) R(dz) R(tt) R(du) R(tau)
 #define AIA_K_STATE(R) R(kp) R(ki) R(kd) R(integ) R(deriv) R(e) R(p_term) R(i_term) \
     R(d_term) R(u_unsat) R(u) R(eta) R(prev_y) R(prev_e)
@@ -886,7 +960,11 @@ typedef struct {
 
 typedef struct {
     /* controller configuration, its per-run constants (and the filter constant) */
-    AIA_K_CFG(AIA_X_LANE_C, AIA_X_LANE_CI)
+#define AIA_K_R AIA_X_LANE_C
+#define AIA_K_I AIA_X_LANE_CI
+    AIA_K_CFG
+#undef AIA_K_R
+#undef AIA_K_I
     AIA_K_DERIVED(AIA_X_LANE_C)
     /* plant (A last: aia_blk_load clears only the rows the order class uses) */
     aia_real pB[AIA_KN_TOP][AIA_BLK];
@@ -938,7 +1016,11 @@ static void aia_blk_load(aia_blk *K, const aia_blk_src *src, int N)
         const int n = p->n;
 #define AIA_X_LOAD_C(f) K->c_##f[l] = g->f;
 #define AIA_X_LOAD_S(f) S->s_##f[l] = c->f;
-        AIA_K_CFG(AIA_X_LOAD_C, AIA_X_LOAD_C)
+#define AIA_K_R AIA_X_LOAD_C
+#define AIA_K_I AIA_X_LOAD_C
+        AIA_K_CFG
+#undef AIA_K_R
+#undef AIA_K_I
         AIA_K_STATE(AIA_X_LOAD_S)
 #undef AIA_X_LOAD_C
 #undef AIA_X_LOAD_S
@@ -1148,11 +1230,16 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
 #define AIA_K_STORE_S(f) S->s_##f[l] = s_##f;
 #define AIA_K_LOAD_A(f) aia_real a_##f = S->f[l];
 #define AIA_K_STORE_A(f) S->f[l] = a_##f;
-            AIA_K_CFG(AIA_K_LOAD_C, AIA_K_LOAD_CI)
+#define AIA_K_R AIA_K_LOAD_C
+#define AIA_K_I AIA_K_LOAD_CI
+            AIA_K_CFG
+#undef AIA_K_R
+#undef AIA_K_I
             const aia_real s_tau = K->c_tau[l];
-            /* the positioning features are never on in a kernel lane (see
-             * aia_kernel_eligible): constants, their code is compiled out */
-            const aia_real c_r_rate = INFINITY, c_band = 0, c_band_exit = 0, c_u_dz = 0;
+            /* the fields the kernel does not implement are at their defaults
+             * in every lane (aia_kernel_fields_ok): constants, the code of
+             * their features (AIA_KF_POS) is compiled out */
+            AIA_CTRL_CONFIG_FIELDS(AIA_K_OFF_R, AIA_K_OFF_E)
             aia_real s_r_f = 0;
             aia_lint s_in_band = 0;
             AIA_K_STATE(AIA_K_LOAD_S)
@@ -1371,7 +1458,7 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
            c->cfg.dt == o->dt && aia_plant_check(p, o->dt) == AIA_OK &&
            p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
            p->m.lss.substeps >= 1 && o->noise_std == 0 && o->delay_samples == 0 &&
-           !AIA_POS_ON(&c->cfg);
+           aia_kernel_fields_ok(&c->cfg);
 }
 
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)

@@ -13,6 +13,7 @@
 #define AIACTL_AIA_TEST_H
 
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -110,6 +111,66 @@ static inline int aia_test_end(void)
     return aia_test_failures == 0 ? 0 : 1;
 }
 #define AIA_TEST_END() aia_test_end()
+
+/* ------------------------------------------------ configuration fields */
+
+/** A field of aia_ctrl_config, from AIA_CTRL_CONFIG_FIELDS: the tests that
+ *  cover every field (one added later included) walk these. */
+typedef struct {
+    const char *name;
+    size_t offset;
+    int is_enum;    /* an int holding an enum value, else an aia_real */
+    double dflt;    /* its default */
+} aia_test_field;
+
+/** Field i of aia_ctrl_config, 0 <= i < AIA_CTRL_N_FIELDS. */
+static inline const aia_test_field *aia_test_field_at(int i)
+{
+#define AIA_TF_R(name, d) {#name, offsetof(aia_ctrl_config, name), 0, (double)(d)},
+#define AIA_TF_E(name, type, d) {#name, offsetof(aia_ctrl_config, name), 1, (double)(d)},
+    static const aia_test_field t[AIA_CTRL_N_FIELDS] = {
+        AIA_CTRL_CONFIG_FIELDS(AIA_TF_R, AIA_TF_E)};
+#undef AIA_TF_R
+#undef AIA_TF_E
+    return &t[i];
+}
+
+/**
+ * Set field f of cfg to its k-th alternative (k = 0, 1, ...), a value other
+ * than the one cfg holds: for an enum the values 0..3; for a real v, v/2,
+ * 2v, -v (v finite, not 0), 0.05, 0.5, 2, -0.5 (v = 0), 2, 20, 200, 0.5
+ * (v = +inf), their negatives (v = -inf).  0 if there is no k-th one (cfg
+ * unchanged); the caller checks that the result is a valid configuration.
+ */
+static inline int aia_test_field_alt(aia_ctrl_config *cfg, const aia_test_field *f, int k)
+{
+    static const double zero[] = {0.05, 0.5, 2, -0.5}, inf[] = {2, 20, 200, 0.5};
+    char *p = (char *)cfg + f->offset;
+    if (f->is_enum) {
+        int v, cur;
+        memcpy(&cur, p, sizeof cur);
+        v = k < cur ? k : k + 1;
+        if (k < 0 || v > 3) {
+            return 0;
+        }
+        memcpy(p, &v, sizeof v);
+    } else {
+        aia_real v, cur;
+        memcpy(&cur, p, sizeof cur);
+        if (k < 0 || k >= (cur == 0 || isinf(cur) ? 4 : 3)) {
+            return 0;
+        }
+        if (cur == 0) {
+            v = (aia_real)zero[k];
+        } else if (isinf(cur)) {
+            v = (aia_real)(cur > 0 ? inf[k] : -inf[k]);
+        } else {
+            v = k == 0 ? cur / 2 : (k == 1 ? cur * 2 : -cur);
+        }
+        memcpy(p, &v, sizeof v);
+    }
+    return 1;
+}
 
 /* ---------------------------------------------------------------- random */
 

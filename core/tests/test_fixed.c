@@ -145,10 +145,22 @@ static void test_config(void)
     AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_ANTIWINDUP);
     real_default(&c);
     c.slew_rate = 100;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_SLEW);
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_FIXED_UNSUPPORTED);
+    {
+        const char *bad = "";
+        AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &c, &bad), AIA_ERR_FIXED_UNSUPPORTED);
+        AIA_CHECK(bad != NULL && strcmp(bad, "slew_rate") == 0);
+        c.slew_rate = 0; /* the floating-point rule first, named by its field */
+        AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &c, &bad), AIA_ERR_SLEW);
+        AIA_CHECK(bad != NULL && strcmp(bad, "slew_rate") == 0);
+        real_default(&c);
+        AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &c, &bad), AIA_OK);
+        AIA_CHECK(bad == NULL);
+        AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &c, NULL), AIA_OK);
+    }
     real_default(&c);
     c.i_term_max = 100;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_INTEGRAL_LIMIT);
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_FIXED_UNSUPPORTED);
     real_default(&c);
     c.dt = 1;
     AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_DT);
@@ -380,12 +392,70 @@ static void test_closed_loop(void)
     cl_case("nlaia_limited", &c);
 }
 
+/* 1 for the fields a fixed-point PI accepts at any value without using them
+ * (the derivative fields: a PI ignores them as in floating point; aw_tt:
+ * back-calculation only; the fault policy: an integer input is never
+ * non-finite) */
+static int fx_field_unused(const char *name)
+{
+    static const char *const unused[] = {"kd", "d_filter_tau", "d_filter_n", "kd_min", "kd_max",
+                                         "aw_tt", "fault_policy", "u_safe"};
+    size_t i;
+    for (i = 0; i < sizeof unused / sizeof unused[0]; i++) {
+        if (strcmp(name, unused[i]) == 0) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Every field of aia_ctrl_config (AIA_CTRL_CONFIG_FIELDS, a field added
+ * later included) set to another valid value on a PI the fixed controller
+ * takes: aia_fx_config_from_real_check() either converts it, and then the
+ * fixed configuration changes unless the field is of no use to a fixed PI,
+ * or refuses it and names exactly that field.  A field the fixed controller
+ * silently ignores cannot pass. */
+static void test_every_field(void)
+{
+    aia_ctrl_config base, c;
+    aia_fx_config fb, f;
+    int i, k, n_refused = 0;
+    real_default(&base);
+    base.u_min = -50;
+    base.u_max = 50;
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&fb, &base), AIA_OK);
+    for (i = 0; i < AIA_CTRL_N_FIELDS; i++) {
+        const char *name = aia_test_field_at(i)->name;
+        for (k = 0, c = base; aia_test_field_alt(&c, aia_test_field_at(i), k); k++, c = base) {
+            const char *bad = "";
+            aia_status st;
+            if (aia_ctrl_config_validate(&c) != AIA_OK) {
+                continue;
+            }
+            memset(&f, 0, sizeof f);
+            st = aia_fx_config_from_real_check(&f, &c, &bad);
+            if (st == AIA_OK) {
+                AIA_CHECK_MSG((memcmp(&f, &fb, sizeof f) != 0) != fx_field_unused(name),
+                              "%s (alternative %d) accepted, fixed configuration %s", name, k,
+                              fx_field_unused(name) ? "changed" : "unchanged");
+            } else {
+                n_refused++;
+                AIA_CHECK_MSG(bad != NULL && strcmp(bad, name) == 0,
+                              "%s (alternative %d): status %d names %s", name, k, (int)st,
+                              bad != NULL ? bad : "nothing");
+            }
+        }
+    }
+    AIA_CHECK(n_refused > 0);
+}
+
 int main(void)
 {
     AIA_RUN(test_conversions);
     AIA_RUN(test_sqrt);
     AIA_RUN(test_cosh);
     AIA_RUN(test_config);
+    AIA_RUN(test_every_field);
     AIA_RUN(test_step_basics);
     AIA_RUN(test_one_step_vs_real);
     AIA_RUN(test_closed_loop);

@@ -789,6 +789,124 @@ static void test_hunting_batch(void)
     AIA_CHECK(ss[1].max_kp > (double)cb[1].cfg.kp);
 }
 
+/* Every field of aia_ctrl_config (AIA_CTRL_CONFIG_FIELDS, a field added
+ * later included) set to another valid value, one run per field beside the
+ * base in one batch: each run of aia_sim_batch equals aia_sim_run bit for
+ * bit (the kernel takes the runs whose fields it implements, aia_sim_run the
+ * others), and every field changes the response of some base, so neither
+ * path can ignore a field.  The reference steps up beyond e_max, down, and
+ * is NaN for one sample (the fault policy acts). */
+#define NF (AIA_CTRL_N_FIELDS + 1)
+#define NFS 600
+#define NF_BASES 4
+
+static void every_field_base(aia_ctrl_config *c, int base)
+{
+    aia_test_unit_pi(c);
+    c->dt = (aia_real)0.01;
+    c->kp = 2;
+    c->ki = 1;
+    c->kd = (aia_real)0.05;
+    c->eta = (aia_real)0.4;
+    c->k_n = (aia_real)0.3;
+    c->e_max = 2;
+    if (base == 0) { /* PID, nonlinear AIA, signal reading, no limit */
+        c->deriv = AIA_DERIV_MEASUREMENT;
+        c->adapt = AIA_ADAPT_NONLINEAR;
+    } else if (base < 3) {
+        /* PI, fixed AIA, output limits; 1: back-calculation, safe output on
+         * a fault; 2: a slew limit (from u_initial on the first sample) */
+        c->adapt = AIA_ADAPT_FIXED;
+        c->reading = base == 1 ? AIA_READING_BRANCH : AIA_READING_SIGNAL;
+        c->u_min = -3;
+        c->u_max = 3;
+        c->antiwindup = base == 1 ? AIA_AW_BACKCALC : AIA_AW_CONDITIONAL;
+        c->fault_policy = base == 1 ? AIA_FAULT_SAFE : AIA_FAULT_HOLD;
+        c->slew_rate = base == 2 ? 20 : INFINITY;
+    } else { /* PI with an error dead-band (the scalar path only) */
+        c->band = (aia_real)0.02;
+    }
+}
+
+/* 1 for the fields no base can show: K_p only grows under the AIA laws
+ * (dK_p/dt = eta e y_p with y_p = e, or y_p = K_p e and K_p > 0), so its
+ * lower bound never acts */
+static int every_field_inert(const char *name)
+{
+    return strcmp(name, "kp_min") == 0;
+}
+
+static void test_every_field_batch(void)
+{
+    static aia_ctrl cb[NF], cs[NF];
+    static aia_plant pb[NF], ps[NF];
+    static aia_sim_opts o[NF];
+    static aia_real r[NFS];
+    static aia_real yb[NF][NFS], ub[NF][NFS], ys[NF][NFS], us[NF][NFS];
+    static aia_trace tb[NF], ts[NF];
+    static aia_summary sb[NF], ss[NF];
+    int field_of[NF], effect[AIA_CTRL_N_FIELDS];
+    int base, i, j, k, n;
+    for (k = 0; k < NFS; k++) {
+        r[k] = (aia_real)(k < NFS / 3 ? 3 : -1.5);
+    }
+    r[NFS / 2] = (aia_real)NAN;
+    memset(effect, 0, sizeof effect);
+    for (base = 0; base < NF_BASES; base++) {
+        aia_ctrl_config bc;
+        every_field_base(&bc, base);
+        for (n = 0, i = -1; i < AIA_CTRL_N_FIELDS; i++) {
+            aia_ctrl_config cfg = bc;
+            const aia_real x0[2] = {0, 0};
+            int found = i < 0;
+            for (k = 0; !found && aia_test_field_alt(&cfg, aia_test_field_at(i), k); k++) {
+                found = aia_ctrl_config_validate(&cfg) == AIA_OK;
+                if (!found) {
+                    cfg = bc;
+                }
+            }
+            if (!found) {
+                continue;
+            }
+            AIA_CHECK_EQ_INT(aia_ctrl_init(&cb[n], &cfg), AIA_OK);
+            make_lss_plant(&pb[n], C2a, 0, x0);
+            aia_sim_opts_default(&o[n], NFS, cfg.dt);
+            o[n].diverge_limit = 1e3;
+            memset(&tb[n], 0, sizeof tb[n]);
+            memset(&ts[n], 0, sizeof ts[n]);
+            tb[n].y = yb[n];
+            tb[n].u = ub[n];
+            ts[n].y = ys[n];
+            ts[n].u = us[n];
+            field_of[n++] = i;
+        }
+        AIA_CHECK(n > AIA_CTRL_N_FIELDS / 2);
+        memcpy(cs, cb, sizeof cb);
+        memcpy(ps, pb, sizeof pb);
+        memset(sb, 0, sizeof sb);
+        memset(ss, 0, sizeof ss);
+        AIA_CHECK_EQ_INT(aia_sim_batch((size_t)n, cb, pb, o, 1, r, 0, tb, sb), AIA_OK);
+        for (j = 0; j < n; j++) {
+            const char *name = field_of[j] < 0 ? "(base)" : aia_test_field_at(field_of[j])->name;
+            aia_status st = aia_sim_run(&cs[j], &ps[j], &o[j], r, &ts[j], &ss[j]);
+            AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
+            AIA_CHECK_MSG(memcmp(yb[j], ys[j], sizeof yb[j]) == 0 &&
+                              memcmp(ub[j], us[j], sizeof ub[j]) == 0 &&
+                              memcmp(&sb[j], &ss[j], sizeof sb[j]) == 0,
+                          "base %d, %s: aia_sim_batch differs from aia_sim_run", base, name);
+            if (j > 0 && (memcmp(ys[j], ys[0], sizeof ys[j]) != 0 ||
+                          memcmp(us[j], us[0], sizeof us[j]) != 0)) {
+                effect[field_of[j]] = 1;
+            }
+        }
+    }
+    for (i = 0; i < AIA_CTRL_N_FIELDS; i++) {
+        const char *name = aia_test_field_at(i)->name;
+        AIA_CHECK_MSG(effect[i] != every_field_inert(name), "%s changes %s response of the bases",
+                      name, effect[i] ? "a" : "no");
+    }
+}
+
 int main(void)
 {
     AIA_RUN(test_closed_loop_exact);
@@ -796,6 +914,7 @@ int main(void)
     AIA_RUN(test_batch);
     AIA_RUN(test_hunting_hand);
     AIA_RUN(test_hunting_batch);
+    AIA_RUN(test_every_field_batch);
     AIA_RUN(test_sensor);
     AIA_RUN(test_divergence);
     AIA_RUN(test_reference_fault);

@@ -9,7 +9,7 @@ configuration is validated by the C core (double and float builds) before
 anything is written, and the file is replaced atomically.
 
 With ``--fixed`` (controllers the fixed-point core supports: PI structure,
-no back-calculation, slew or integral limit) the header also holds an
+no back-calculation, slew or integral limit, no positioning feature) the header also holds an
 ``aia_fx_config`` initialiser for ``aia_fixed.h``, converted exactly as
 ``aia_fx_config_from_real()`` does.
 
@@ -40,7 +40,7 @@ from ._schema import ctrl_fields, enum_names
 from .errors import AiactlWarning, ConfigError
 from .guards import bounds_comment, unbounded_reasons
 from ._toml import dumps, loads, read_text
-from .controllers import controller_from_toml
+from .controllers import C_FIELD, controller_from_toml
 
 __all__ = [
     "export_header",
@@ -191,22 +191,20 @@ _Q16_EXTREMES = {2**31 - 1: "AIA_Q16_MAX", -(2**31): "AIA_Q16_MIN"}
 _Q32_EXTREMES = {2**63 - 1: "AIA_Q32_MAX", -(2**63): "AIA_Q32_MIN"}
 
 
-#: What the fixed-point core lacks, by the status ``aia_fx_config_from_real()`` refuses it with.
+#: What the fixed-point core lacks, by the status ``aia_fx_config_from_real()`` refuses it with
+#: (any other field it does not implement: ``AIA_ERR_FIXED_UNSUPPORTED``, the field named by C).
 _FX_UNSUPPORTED: dict[str, str] = {
     "AIA_ERR_STRUCTURE": "the fixed-point controller is PI only (structure = 'pi', no PID)",
     "AIA_ERR_ANTIWINDUP": "the fixed-point controller has no back-calculation anti-windup",
-    "AIA_ERR_SLEW": "the fixed-point controller has no slew limit",
-    "AIA_ERR_INTEGRAL_LIMIT": "the fixed-point controller has no integral limit",
-    "AIA_ERR_POSITIONING": "the fixed-point controller has no positioning features (r_rate, band, u_dz)",
 }
 
 
 def fixed_supported(config: Any) -> str | None:
     """None if the fixed-point core implements `config`, else the reason.
 
-    The C core decides: ``aia_fx_config_from_real()`` (at dt = 1 ms) refuses the features
-    the fixed-point controller does not have; a value it cannot represent is reported by
-    :func:`fixed_config_fields` at the real dt.
+    The C core decides: ``aia_fx_config_from_real_check()`` (at dt = 1 ms) refuses the
+    features the fixed-point controller does not have and names the field; a value it
+    cannot represent is reported by :func:`fixed_config_fields` at the real dt.
 
     Parameters
     ----------
@@ -224,11 +222,17 @@ def fixed_supported(config: Any) -> str | None:
     >>> fixed_supported(PI(kp=27, ki=3.5)) is None
     True
     >>> fixed_supported(PI(kp=27, ki=3.5, slew_rate=100.0))
-    'the fixed-point controller has no slew limit'
+    'slew_rate = 100.0: the fixed-point controller does not implement slew_rate (leave it at its default)'
     """
     core = load()
     fx = core.ffi.new("aia_fx_config *")
-    st = core.lib.aia_fx_config_from_real(fx, config.c_config(0.001, core))
+    bad = core.ffi.new("const char **")
+    st = core.lib.aia_fx_config_from_real_check(fx, config.c_config(0.001, core), bad)
+    if st == core.lib.AIA_ERR_FIXED_UNSUPPORTED:
+        c_name = core.ffi.string(bad[0]).decode()
+        py = next((p for p, c in C_FIELD.items() if c == c_name), c_name)
+        return (f"{py} = {getattr(config, py)!r}: the fixed-point controller does not implement "
+                f"{py} (leave it at its default)")
     return next((why for name, why in _FX_UNSUPPORTED.items() if st == getattr(core.lib, name)), None)
 
 

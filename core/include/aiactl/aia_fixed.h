@@ -16,7 +16,7 @@
  *  - output limits with anti-windup NONE or CONDITIONAL;
  *  - gain bounds (projection), sigma-leakage, adaptation dead-zone.
  * Not supported (aia_fx_config_from_real() refuses them): PID, back-calculation
- * anti-windup, slew limit, integral limit, dt >= 1 s.  There is no non-finite
+ * anti-windup, slew limit, integral limit, the positioning features, dt >= 1 s.  There is no non-finite
  * input in integers, so the fault policy does not apply.
  *
  * ## Number formats
@@ -133,8 +133,10 @@ aia_status aia_fx_config_validate(const aia_fx_config *cfg);
 /**
  * Convert a floating-point configuration (validated first) into the fixed
  * formats.  Refuses what the fixed controller does not implement: a PID
- * (AIA_ERR_STRUCTURE), back-calculation (AIA_ERR_ANTIWINDUP), a slew limit
- * (AIA_ERR_SLEW), an integral limit (AIA_ERR_INTEGRAL_LIMIT), dt >= 1 s
+ * (AIA_ERR_STRUCTURE), back-calculation (AIA_ERR_ANTIWINDUP), and any other
+ * field it does not implement set to a value other than its default
+ * (AIA_ERR_FIXED_UNSUPPORTED: today slew_rate, i_term_max, r_rate, band,
+ * band_exit, u_dz; aia_fx_config_from_real_check() names the field); dt >= 1 s
  * (AIA_ERR_DT), a gain outside +-2^31 (AIA_ERR_GAIN), k_n, e_max, leakage or
  * the dead-zone outside the Q16.16 range (their own codes).  Output limits
  * beyond the Q16.16 range mean "no limit".  Uses aia_real arithmetic (soft
@@ -142,6 +144,15 @@ aia_status aia_fx_config_validate(const aia_fx_config *cfg);
  * initialiser on the host (`aiactl export --fixed`).
  */
 aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg);
+
+/**
+ * aia_fx_config_from_real() that also names the field: on error *bad_field
+ * (if not NULL) is the field of cfg the status is about (a rule of
+ * aia_ctrl_config_check(), or a feature the fixed controller refuses), or
+ * NULL for a value outside the fixed-point ranges; NULL on success.
+ */
+aia_status aia_fx_config_from_real_check(aia_fx_config *fx, const aia_ctrl_config *cfg,
+                                         const char **bad_field);
 
 /** Validate cfg, copy it into c and reset c.  On error c is untouched. */
 aia_status aia_fx_init(aia_fx_ctrl *c, const aia_fx_config *cfg);
