@@ -9,8 +9,9 @@ import pytest
 
 from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
 from aiactl import ipa_paper, load_plant
-from aiactl.cli import main
+from aiactl.cli import build_parser, main
 from aiactl.cli.identify_run import _orders
+from aiactl.ident.opendata import plant_data
 from aiactl.simulate import open_loop
 from aiactl.identify import DEFAULT_ORDERS
 
@@ -95,7 +96,7 @@ def test_bad_records_exit_2_with_a_reason(case, rows, pattern, tmp_path, capsys)
 
 
 def test_text_output_mentions_no_file_without_out_and_says_why_validation_is_undefined(capsys):
-    code = main(["identify", "--plant", "ipa-paper", "--signal", "step", "--noise", "0.01", "--orders", "",
+    code = main(["identify", "--plant", "ipa-paper", "--signal", "step", "--noise-std", "0.01", "--orders", "",
                  "--n-est", "2000"])
     cap = capsys.readouterr()
     assert code == 0, cap.err
@@ -136,3 +137,15 @@ def test_order_table_uses_the_requested_delay_treatment(tmp_path, capsys):
     assert abs(doc["delay"] - d * dt) < 0.5 * dt
     row = next(r for r in doc["orders"] if (r["n_poles"], r["n_zeros"]) == (2, 0))
     assert row["fit_est"] == pytest.approx(doc["fit_est"], abs=0.05)
+
+
+def test_noise_std_flag_and_its_deprecated_names(capsys):
+    parser, _ = build_parser()
+    assert parser.parse_args(["identify", "--noise-std", "0.02"]).noise == 0.02
+    assert capsys.readouterr().err == ""
+    assert parser.parse_args(["identify", "--noise", "0.02"]).noise == 0.02
+    assert "--noise-std" in capsys.readouterr().err
+    new = plant_data(ipa_paper(), "step", 50, 0.01, 1.0, noise_std=0.01, seed=2)
+    with pytest.warns(DeprecationWarning, match="noise_std"):
+        old = plant_data(ipa_paper(), "step", 50, 0.01, 1.0, noise=0.01, seed=2)
+    assert np.array_equal(new.y, old.y) and np.std(new.y - plant_data(ipa_paper(), "step", 50, 0.01, 1.0).y) > 0

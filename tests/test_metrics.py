@@ -105,7 +105,7 @@ class TestInvariances:
         nan_equal_fields(m, base, self.FIELDS_SCALE_FREE, rtol=1e-9, atol=1e-12)
         assert m.peak == pytest.approx(50.0 + 100.0 * base.peak)
         assert m.final_value == pytest.approx(50.0 + 100.0 * base.final_value)
-        for f in ("ess_final", "ess_mean", "iae", "itae"):
+        for f in ("final_error", "ess_mean", "iae", "itae"):
             assert getattr(m, f) == pytest.approx(100.0 * getattr(base, f), rel=1e-9)
         for f in ("ise", "itse"):
             assert getattr(m, f) == pytest.approx(1e4 * getattr(base, f), rel=1e-9)
@@ -116,7 +116,7 @@ class TestInvariances:
         up = step_metrics(t, 50.0 + 100.0 * y0, r_initial=50.0, r_final=150.0)
         down = step_metrics(t, 150.0 - 100.0 * y0, r_initial=150.0, r_final=50.0)
         nan_equal_fields(down, up, self.FIELDS_SCALE_FREE, rtol=1e-9, atol=1e-12)
-        nan_equal_fields(down, up, ("iae", "ise", "itae", "itse", "ess_final"), rtol=1e-9)
+        nan_equal_fields(down, up, ("iae", "ise", "itae", "itse", "final_error"), rtol=1e-9)
         assert down.peak == pytest.approx(150.0 - 100.0 * y0.max())
         assert down.overshoot > 40.0  # zeta 0.25 -> about 44 %
 
@@ -158,7 +158,7 @@ class TestUndefinedAndDiverged:
         assert "never enters" in m.reasons["settling_time"]
         assert math.isnan(m.rise_time)
         assert "90 %" in m.reasons["rise_time"]
-        assert m.ess_final == pytest.approx(0.5, rel=1e-6)
+        assert m.final_error == pytest.approx(0.5, rel=1e-6)
 
     def test_unstable_response_diverges(self):
         t = np.linspace(0.0, 60.0, 6001)
@@ -230,7 +230,7 @@ class TestAnalytic:
         m = step_metrics(t, y, r_initial=0.0, r_final=1.0, r=r + 1.0)
         assert m.iae == pytest.approx(20.0)
         assert m.ess_mean == pytest.approx(2.0)
-        assert m.ess_final == pytest.approx(1.0)  # always vs r_final
+        assert m.final_error == pytest.approx(1.0)  # always vs r_final
 
     @pytest.mark.parametrize("tau", [0.3, 2.0])
     def test_first_order(self, tau):
@@ -256,8 +256,13 @@ class TestAnalytic:
         t = np.linspace(0.0, 10.0, 10001)
         y = np.where(t < 9.0, 1.0, 0.9)  # error 0.1 in the last 10 %
         m = step_metrics(t, y, r_initial=0.0, r_final=1.0)
-        assert m.ess_final == pytest.approx(0.1)
+        assert m.final_error == pytest.approx(0.1)
         assert m.ess_mean == pytest.approx(0.1, rel=1e-3)
+        # the former name still reads it for one release, with a DeprecationWarning
+        with pytest.warns(DeprecationWarning, match="final_error"):
+            assert m.ess_final == m.final_error
+        with pytest.warns(DeprecationWarning, match="final_error"):
+            assert metrics_table({"a": m}, fields=("ess_final",)) == metrics_table({"a": m}, fields=("final_error",))
         m = step_metrics(t, y, r_initial=0.0, r_final=1.0, ess_window=2.0)
         assert m.ess_mean == pytest.approx(0.05, rel=2e-3)
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 import aiactl.sweep as sw
@@ -152,6 +153,11 @@ def test_one_core_all_cores_threads_equal(tmp_path):
     t = sw.run(spec, tmp_path / "out", workers=2)
     same(one, t)
     same(one, sw.load(tmp_path / "out"))
+    # a table written with the former column name ess_final is read under final_error, with a warning
+    res = tmp_path / "out" / "results.parquet"
+    pq.write_table(t.rename_columns(["ess_final" if c == "final_error" else c for c in t.column_names]), res)
+    with pytest.warns(DeprecationWarning, match="final_error"):
+        same(one, sw.load(tmp_path / "out"))
 
 
 def test_dask_local_cluster_equals_local(tmp_path):
@@ -246,7 +252,7 @@ def test_rows_rerun_through_simulate(tmp_path):
             if col == "reversal_rate":
                 want = s["n_reversals"] / resp.t[-1]
             else:
-                want = s["final_error" if col == "ess_final" else col]
+                want = s[col]
             got = row[col]
             assert (math.isnan(got) and math.isnan(want)) or got == want, (i, col)
 

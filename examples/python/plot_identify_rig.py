@@ -37,7 +37,7 @@ rig = pneumatic_plant()  # the physics model: PWM valves, friction, end stops
 # %%
 # 1. The CSV of your rig
 # ----------------------
-log = plant_data(rig, "step", 2000, 0.01, 62.0, noise=0.005, seed=1, quantum=0.01)
+log = plant_data(rig, "step", 2000, 0.01, 62.0, noise_std=0.005, seed=1, quantum=0.01)
 csv = Path(tempfile.mkdtemp()) / "rig.csv"
 np.savetxt(csv, np.column_stack([log.t, log.u, log.y]), delimiter=",", header="t,u,y", comments="")
 
@@ -96,7 +96,7 @@ for label, p, ctl in (("model, tuned PI", plant, tuned.best), ("physics plant, t
     r = simulate(p, ctl, 20.0, t_end=10.0, dt=0.01, sensor=Sensor(quantum=0.01))
     m = r.metrics()
     print(f"{label:26s} overshoot {m.overshoot:6.2f} %, settling time {m.settling_time:.2f} s, "
-          f"|e| at the end {m.ess_final:.3f} mm")
+          f"|e| at the end {m.final_error:.3f} mm")
     ax_cl.plot(r.t, r.y, label=f"{label}: OS {m.overshoot:.2f} %, Ts {m.settling_time:.2f} s")
 ax_cl.set(xlabel="t (s)", ylabel="y (mm)", title="20 mm step")
 ax_cl.legend(fontsize=8)

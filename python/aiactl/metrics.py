@@ -57,7 +57,7 @@ METRIC_FIELDS: tuple[str, ...] = (
     "settling_time",
     "peak",
     "peak_time",
-    "ess_final",
+    "final_error",
     "ess_mean",
     "iae",
     "ise",
@@ -78,13 +78,16 @@ DEFAULT_TABLE_FIELDS: tuple[str, ...] = (
     "overshoot",
     "rise_time",
     "settling_time",
-    "ess_final",
+    "final_error",
     "ess_mean",
     "iae",
     "itae",
     "effort",
     "time_saturated",
 )
+
+_ESS_FINAL_MOVED = ("ess_final is now final_error (the name of the C summary, the sweep column and the "
+                    "tuning objectives); the old name goes in the next release")
 
 _RESPONSE_FIELDS: tuple[str, ...] = tuple(f for f in METRIC_FIELDS if f != "horizon")
 _U_FIELDS: tuple[str, ...] = ("effort", "max_abs_u", "time_saturated", "reversal_rate")
@@ -117,8 +120,9 @@ class StepMetrics:
         Extreme value of ``y`` in the step direction.
     peak_time : float
         Time of the first sample at which ``peak`` occurs.
-    ess_final : float
-        ``|r_final - y[-1]|``.
+    final_error : float
+        ``|r_final - y[-1]|`` (the C summary's ``final_error``; ``ess_final`` is its
+        deprecated name, removed in the next release).
     ess_mean : float
         Time-average of ``|r - y|`` over the final window.
     iae, ise, itae, itse : float
@@ -174,7 +178,7 @@ class StepMetrics:
     settling_time: float
     peak: float
     peak_time: float
-    ess_final: float
+    final_error: float
     ess_mean: float
     iae: float
     ise: float
@@ -200,6 +204,12 @@ class StepMetrics:
         for name in METRIC_FIELDS:
             object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "diverged", bool(self.diverged))
+
+    @property
+    def ess_final(self) -> float:
+        """Deprecated alias of :attr:`final_error` (removed in the next release)."""
+        warnings.warn(_ESS_FINAL_MOVED, DeprecationWarning, stacklevel=2)
+        return self.final_error
 
     def as_dict(self, *, nan_to_none: bool = False) -> dict[str, Any]:
         """Return the metrics as a plain ``dict`` (for JSON).
@@ -379,7 +389,7 @@ def step_metrics(
         Reference trace used for the error ``e = r - y`` in the integral
         criteria and in ``ess_mean`` (e.g. a filtered or ramped setpoint).
         If None, ``r = r_final`` at every sample, i.e. the reference is an
-        ideal step at ``t[0]``. Overshoot, settling and ``ess_final`` always
+        ideal step at ``t[0]``. Overshoot, settling and ``final_error`` always
         use ``r_final``.
     y_initial : float, optional
         Output level the response starts from: the 0 % level of the rise
@@ -642,7 +652,7 @@ def step_metrics(
     e = r_arr - y_arr
     ae = np.abs(e)
     values["final_value"] = float(y_arr[-1])
-    values["ess_final"] = abs(r1 - float(y_arr[-1]))
+    values["final_error"] = abs(r1 - float(y_arr[-1]))
     in_win = tt >= (horizon - window) - 1e-12 * max(horizon, 1.0)
     tw = tt[in_win]
     if tw.size >= 2:
@@ -745,6 +755,9 @@ def metrics_table(
             f"fields must be a sequence of field names, not the string {fields!r}; "
             f"write fields=({fields!r},)."
         )
+    if "ess_final" in fields:
+        warnings.warn(_ESS_FINAL_MOVED, DeprecationWarning, stacklevel=2)
+        fields = tuple("final_error" if f == "ess_final" else f for f in fields)
     allowed = (*METRIC_FIELDS, "diverged")
     unknown = [f for f in fields if f not in allowed]
     if unknown:

@@ -178,7 +178,7 @@ def row_from_response(resp: Response, cfg: Any, label: str, *, ess_def: str, ban
     ts = m.time_saturated
     if math.isnan(ts) and not (math.isfinite(cfg.u_min) or math.isfinite(cfg.u_max)):
         ts = 0.0
-    ess = m.ess_final if ess_def == "final" else m.ess_mean
+    ess = m.final_error if ess_def == "final" else m.ess_mean
     return Row(label, cfg.TYPE, _eta_of(cfg), ess, m.settling_time, m.overshoot, m.iae, m.ise, m.itae,
                m.rise_time, float(resp.kp[-1]), float(resp.ki[-1]), float(resp.kd[-1]), float(resp.eta[-1]),
                m.max_abs_u, ts, float(np.sum(np.abs(np.diff(resp.u)))),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -15,9 +16,19 @@ from ._signals import make_data, multistep_signal, prbs_signal, step_signal
 __all__ = ["plant_data", "open_loop"]
 
 
-def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, noise: float = 0.0,
-               seed: int = 0, quantum: float = 0.0, prbs_bit: float = 0.5, prbs_order: int = 7) -> IOData:
-    """Open-loop data from a plant of ours driven by a test signal (exact ZOH, C core for the physics plant)."""
+def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, noise_std: float = 0.0,
+               seed: int = 0, quantum: float = 0.0, prbs_bit: float = 0.5, prbs_order: int = 7,
+               noise: float | None = None) -> IOData:
+    """Open-loop data from a plant of ours driven by a test signal (exact ZOH, C core for the physics plant).
+
+    ``noise_std`` is the output noise standard deviation (as ``[sensor] noise_std`` and
+    ``make_data``); ``noise`` is its deprecated name, removed in the next release.
+    """
+    if noise is not None:
+        warnings.warn("plant_data(noise=...) is now noise_std=... (as [sensor] noise_std and make_data); "
+                      "the old name goes in the next release", DeprecationWarning, stacklevel=2)
+        noise_std = noise
+    noise = noise_std
     if n < 10:
         raise ConfigError(f"--samples must be >= 10, got {n}")
     if not (math.isfinite(dt) and dt > 0):
@@ -25,7 +36,7 @@ def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, 
     if not (math.isfinite(amplitude) and amplitude != 0 and abs(amplitude) <= 1e150):
         raise ConfigError(f"--amplitude must be a finite non-zero number up to 1e150, got {amplitude}")
     if not (math.isfinite(noise) and noise >= 0):
-        raise ConfigError(f"--noise must be >= 0, got {noise}")
+        raise ConfigError(f"--noise-std must be >= 0, got {noise}")
     if not (math.isfinite(prbs_bit) and prbs_bit > 0):
         raise ConfigError(f"--prbs-bit must be > 0 s, got {prbs_bit}")
     if prbs_order not in range(2, 25):

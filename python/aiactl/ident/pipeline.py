@@ -403,7 +403,7 @@ def _identify(src: Any, opts_frozen: Any, source: str,
     try:
         if experiment == "open-loop":
             signal, amp = opts.get("signal", "step"), float(opts.get("amplitude", 1.0))
-            data = plant_data(plant, signal, n, dt, amp, noise=noise, seed=seed, quantum=quantum)
+            data = plant_data(plant, signal, n, dt, amp, noise_std=noise, seed=seed, quantum=quantum)
             model = fit_tf(data, n_poles, n_zeros, n_est=opts.get("n_est"), diagnose=False)  # the plant keeps no warnings
             desc = f"open-loop {signal} {amp:g} {uu}, {len(data)} samples at {dt:g} s"
             record = f"output {float(np.min(data.y)):.4g}..{float(np.max(data.y)):.4g}"

@@ -201,7 +201,7 @@ def evaluate_rows(setup: Mapping[str, Any], controllers: Sequence[Any]) -> list[
             horizon = float(resp.t[-1] - resp.t[0])
             m = resp.metrics(settle_band=setup["settle_band"],
                              ess_window=min(setup["ess_window"], horizon))
-            ess = m.ess_final if setup["ess_def"] == "final" else m.ess_mean
+            ess = m.final_error if setup["ess_def"] == "final" else m.ess_mean
             row.update(Ts=float(m.settling_time), OS=float(m.overshoot), Ess=float(ess),
                        ITAE=float(m.itae), IAE=float(m.iae), max_abs_u=float(m.max_abs_u))
         out.append(row)

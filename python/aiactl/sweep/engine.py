@@ -18,6 +18,7 @@ import multiprocessing
 import os
 import tempfile
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
@@ -36,14 +37,13 @@ __all__ = ["METRIC_COLUMNS", "FAILURES", "run_chunk", "run", "load", "failure_ca
 
 #: Metric columns of the result table (the C summary's figures; see docs/sweeps.md).
 METRIC_COLUMNS: tuple[str, ...] = (
-    "overshoot", "rise_time", "settling_time", "ess_final", "iae", "ise", "itae", "itse",
+    "overshoot", "rise_time", "settling_time", "final_error", "iae", "ise", "itae", "itse",
     "max_abs_u", "time_saturated", "hunt_pp", "hunt_mean_abs_e", "n_reversals", "reversal_rate",
     "final_kp", "final_ki", "final_kd", "max_kp", "max_ki", "max_kd", "n_faults", "diverged_at",
 )
 #: Failure causes, in the order they are tested ("" = none).
 FAILURES: tuple[str, ...] = ("diverged", "non_finite", "saturated", "never_settled", "gain_bound")
 
-_SUMMARY_OF = {"ess_final": "final_error"}
 _INT_COLS = ("n_reversals", "n_faults", "diverged_at")
 _MANIFEST = "sweep.json"
 _CHUNKS = "chunks"
@@ -178,7 +178,7 @@ def _table(spec: SweepSpec, runs: Sequence[Any]) -> pa.Table:
         if name == "reversal_rate":
             cols[name] = pa.array(s["n_reversals"].astype(float) / horizon, pa.float64())
             continue
-        v = s[_SUMMARY_OF.get(name, name)]
+        v = s[name]
         cols[name] = pa.array(v, pa.int64() if name in _INT_COLS else pa.float64())
     cols["failure"] = pa.array(failure_causes(s, [r.controller for r in runs], horizon, b.dt), pa.string())
     return pa.table(cols)
@@ -428,12 +428,23 @@ def _run(spec: SweepSpec, outp: Path | None, n_workers: int, dask: str | None, r
     return table
 
 
+def _read(source: Any) -> pa.Table:
+    """A chunk or result table; a table written before final_error was named so gets the new name."""
+    table = pq.read_table(source)
+    if "ess_final" in table.column_names and "final_error" not in table.column_names:
+        warnings.warn("this sweep table has the column ess_final, now final_error (read under the new "
+                      "name); tables with the old name are read until the next release",
+                      DeprecationWarning, stacklevel=3)
+        table = table.rename_columns(["final_error" if c == "ess_final" else c for c in table.column_names])
+    return table
+
+
 def _gather(out: Path, n_chunks: int) -> pa.Table:
     missing = [k for k in range(n_chunks) if not _chunk_path(out, k).exists()]
     if missing:
         raise ConfigError(f"{len(missing)} of {n_chunks} chunks are missing (first: {missing[0]}); "
                           "run the sweep again with --resume", str(out))
-    return pa.concat_tables([pq.read_table(_chunk_path(out, k)) for k in range(n_chunks)])
+    return pa.concat_tables([_read(_chunk_path(out, k)) for k in range(n_chunks)])
 
 
 def load(out: str | Path) -> pa.Table:
@@ -463,11 +474,11 @@ def load(out: str | Path) -> pa.Table:
     """
     p = Path(out)
     if (p / "results.parquet").exists():
-        return pq.read_table(p / "results.parquet")
+        return _read(p / "results.parquet")
     man = p / _MANIFEST
     if not man.exists():
         raise ConfigError("is not a sweep folder (no sweep.json)", str(p))
     files = sorted((p / _CHUNKS).glob("chunk-*.parquet"))
     if not files:
         raise ConfigError("holds no finished chunk yet", str(p))
-    return pa.concat_tables([pq.read_table(f) for f in files])
+    return pa.concat_tables([_read(f) for f in files])

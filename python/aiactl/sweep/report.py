@@ -28,10 +28,10 @@ from .spec import RunInput, SweepSpec
 __all__ = ["SUMMARY_METRICS", "summarize", "worst_runs", "write_report", "rerun"]
 
 #: Metrics summarised per controller (median, 5th and 95th percentiles).
-SUMMARY_METRICS: tuple[str, ...] = ("overshoot", "rise_time", "settling_time", "ess_final", "iae", "itae",
+SUMMARY_METRICS: tuple[str, ...] = ("overshoot", "rise_time", "settling_time", "final_error", "iae", "itae",
                                     "hunt_pp", "hunt_mean_abs_e", "reversal_rate", "max_abs_u",
                                     "time_saturated", "max_kp", "final_kp")
-_UNITS = {"overshoot": "%", "rise_time": "s", "settling_time": "s", "ess_final": "mm", "iae": "mm s",
+_UNITS = {"overshoot": "%", "rise_time": "s", "settling_time": "s", "final_error": "mm", "iae": "mm s",
           "itae": "mm s²", "hunt_pp": "mm", "hunt_mean_abs_e": "mm", "reversal_rate": "1/s", "max_abs_u": "",
           "time_saturated": "s", "max_kp": "", "final_kp": ""}
 
@@ -298,12 +298,12 @@ def fig_worst(responses: Sequence[Any], titles: Sequence[str]) -> Figure:
 
 def _summary_table(summ: Mapping[str, Any]) -> Table:
     cols = [Column("controller", "controller"), Column("runs", "runs")]
-    for m in ("itae", "settling_time", "overshoot", "ess_final", "hunt_pp", "hunt_mean_abs_e", "reversal_rate"):
+    for m in ("itae", "settling_time", "overshoot", "final_error", "hunt_pp", "hunt_mean_abs_e", "reversal_rate"):
         cols += [Column(f"{m}_median", f"{m} median"), Column(f"{m}_p5", "p5"), Column(f"{m}_p95", "p95")]
     rows = []
     for lab, s in summ.items():
         row: dict[str, Any] = {"controller": lab, "runs": s["runs"]}
-        for m in ("itae", "settling_time", "overshoot", "ess_final", "hunt_pp", "hunt_mean_abs_e", "reversal_rate"):
+        for m in ("itae", "settling_time", "overshoot", "final_error", "hunt_pp", "hunt_mean_abs_e", "reversal_rate"):
             st = s["metrics"].get(m, {"median": None, "p5": None, "p95": None})
             row[f"{m}_median"], row[f"{m}_p5"], row[f"{m}_p95"] = st["median"], st["p5"], st["p95"]
         rows.append(row)
