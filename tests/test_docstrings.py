@@ -2,7 +2,7 @@
 
 The public names are those of the API reference (``docs/_ext/api_pages.py``:
 the ``__all__`` of aiactl, aiactl.metrics, aiactl.tune, aiactl.identify,
-aiactl.pneumatic, aiactl.export and aiactl.sweep), so the
+aiactl.pneumatic, aiactl.embedded.export and aiactl.sweep), so the
 site and these checks cover the same names.
 
 * every doctest of the package runs and passes;

@@ -192,7 +192,7 @@ def test_golden_cover_every_type_and_safeguard(build: Path) -> None:
 
 
 def test_float_vs_double_within_stated_bound(check: dict) -> None:
-    from aiactl.golden import DOUBLE_ABS_BOUND, DOUBLE_REL_BOUND
+    from aiactl.embedded.golden import DOUBLE_ABS_BOUND, DOUBLE_REL_BOUND
     assert DOUBLE_REL_BOUND <= 1e-4 and DOUBLE_ABS_BOUND <= 1e-6
     d = check["golden"]["configs"]["m3-O2"]["cases"]
     checked = [n for n, c in d.items() if "within_double_bound" in c]

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib
 import math
 import shutil
 import struct
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +23,9 @@ from aiactl import AIA, PI, PID, NonlinearAIA
 from aiactl._core import load
 from aiactl.errors import AiactlWarning, ConfigError
 from aiactl.cli.export import add_cli, run_cli
-from aiactl.export import export_header, render_header
+from aiactl.embedded import export as new_export
+from aiactl.embedded import golden as new_golden
+from aiactl.embedded.export import export_header, render_header
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "core"
@@ -355,3 +359,18 @@ def test_cli_warns_when_exporting_at_another_dt(tmp_path, capsys):
     assert "warning" not in capsys.readouterr().err
     assert cli.main(["export", "--config", str(toml), "--dt", "0.01", "--out", str(tmp_path / "b.h")]) == 0
     assert "aiactl export: warning: " in capsys.readouterr().err
+
+
+def test_old_module_paths_are_deprecated_aliases():
+    # aiactl.export and aiactl.golden moved to aiactl.embedded; the old paths give the same objects
+    # for one release and warn on import
+    for old, new in (("aiactl.export", new_export), ("aiactl.golden", new_golden)):
+        sys.modules.pop(old, None)
+        with pytest.warns(DeprecationWarning, match=new.__name__):
+            mod = importlib.import_module(old)
+        assert set(new.__all__) <= set(mod.__all__)
+        assert all(getattr(mod, n) is getattr(new, n) for n in new.__all__)
+    # python -m aiactl.golden still writes the header
+    out = subprocess.run([sys.executable, "-m", "aiactl.golden", "--help"], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0 and "--out" in out.stdout

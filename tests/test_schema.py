@@ -16,7 +16,7 @@ from aiactl import AIA, PI, PID, NonlinearAIA, controller_from_toml
 from aiactl import controllers as C
 from aiactl._core import load
 from aiactl.errors import ConfigError
-from aiactl.export import ENUM_NAMES
+from aiactl.embedded.export import ENUM_NAMES
 from aiactl.pneumatic_params import C_FIELDS, FIELD_DOCS, PneumaticParams, presets
 from aiactl.simulate import FLAGS
 

@@ -111,7 +111,7 @@ def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from aiactl.export import export_header
+    from aiactl.embedded.export import export_header
     from aiactl.tune.robust import _run
 
     rec = ROOT / "experiments" / "recommended"

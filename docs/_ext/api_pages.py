@@ -39,7 +39,7 @@ NAMESPACES: tuple[tuple[str, str, str], ...] = (
     ("aiactl.pneumatic", "aiactl.pneumatic: the physics plant",
      "The physics-based pneumatic actuator as a plant of the simulator "
      "(model: :doc:`/pneumatic-model`)."),
-    ("aiactl.export", "aiactl.export: C headers for firmware",
+    ("aiactl.embedded.export", "aiactl.embedded.export: C headers for firmware",
      "A validated controller initialiser for firmware (user guide: :doc:`/embedded`)."),
     ("aiactl.sweep", "aiactl.sweep: parameter sweeps",
      "Sweeps over controller, plant and reference parameters."),

@@ -1,5 +1,5 @@
 /*
- * golden_main.c - replay the golden vectors (aiactl.golden) on the target and
+ * golden_main.c - replay the golden vectors (aiactl.embedded.golden) on the target and
  * compare with the host: float bit for bit (ulp distance, flags, status), and
  * the double build (max |difference| and max |value| per channel, judged by
  * the host against the stated bound).  With GV_WITH_FIXED the fixed-point

@@ -1,6 +1,6 @@
 /*
- * golden_types.h - layout of the golden vectors written by aiactl.golden
- * (python -m aiactl.golden) and replayed by golden_main.c.
+ * golden_types.h - layout of the golden vectors written by aiactl.embedded.golden
+ * (python -m aiactl.embedded.golden) and replayed by golden_main.c.
  */
 #ifndef AIACTL_GOLDEN_TYPES_H
 #define AIACTL_GOLDEN_TYPES_H

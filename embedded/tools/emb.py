@@ -311,7 +311,7 @@ def print_size(doc: dict[str, Any]) -> None:
 
 
 def build_golden(ctx: Ctx, objs: dict[str, dict[str, Path]]) -> None:
-    from aiactl import golden
+    from aiactl.embedded import golden
     gd = ctx.build / "golden"
     gd.mkdir(parents=True, exist_ok=True)
     cf_, cd_ = host_core(ctx, "float"), host_core(ctx, "double")
@@ -336,7 +336,7 @@ def build_golden(ctx: Ctx, objs: dict[str, dict[str, Path]]) -> None:
 
 
 def build_example(ctx: Ctx, objs: dict[str, dict[str, Path]]) -> None:
-    from aiactl.export import export_header
+    from aiactl.embedded.export import export_header
     ed = ctx.build / "example"
     ed.mkdir(parents=True, exist_ok=True)
     hdr = export_header(EXAMPLE / "ipa_controller.toml", None, ed / "aiactl_params.h", fixed=True)
@@ -402,7 +402,7 @@ def parse_kv(line: str) -> dict[str, str]:
 
 
 def check_golden(ctx: Ctx) -> dict[str, Any]:
-    from aiactl.golden import double_bound_ok, DOUBLE_ABS_BOUND, DOUBLE_REL_BOUND
+    from aiactl.embedded.golden import double_bound_ok, DOUBLE_ABS_BOUND, DOUBLE_REL_BOUND
     gd = ctx.build / "golden"
     meta = {c["name"]: c for c in json.loads((gd / "cases.json").read_text())["cases"]}
     out: dict[str, Any] = {"tolerance": {

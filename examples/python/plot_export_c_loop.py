@@ -2,7 +2,7 @@
 Export the tuned controller to a firmware header and run it in a C loop
 =======================================================================
 
-``aiactl export`` (here :func:`aiactl.export.export_header`) writes a C
+``aiactl export`` (here :func:`aiactl.embedded.export.export_header`) writes a C
 header with a ``static const aia_ctrl_config`` initialiser: every field of
 the C struct as an exact hexadecimal literal, validated by the C core in the
 double and the float build.  Firmware compiles ``core/src/aia_controller.c``
@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from aiactl import NonlinearAIA, TransferFunction, simulate
-from aiactl.export import export_header
+from aiactl.embedded.export import export_header
 
 DT, K, TAU, R, N = 0.01, 3.0, 0.5, 20.0, 300
 # every bound set (output, and both bounds of each adaptive gain): export refuses less

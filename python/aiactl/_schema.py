@@ -6,7 +6,7 @@ C headers (``AIA_CTRL_CONFIG_FIELDS`` in ``aia_controller.h``,
 ``aia_types.h``); this module reads them through cffi from the double build,
 once, when the package is imported.  :mod:`aiactl.controllers`,
 :mod:`aiactl.pneumatic_params`, :mod:`aiactl.simulate` and
-:mod:`aiactl.export` take their enums, flags, defaults and checks from here.
+:mod:`aiactl.embedded.export` take their enums, flags, defaults and checks from here.
 
 The Python name of an enumerator is its C name without the enum's common
 prefix, in lower case: ``AIA_AW_BACKCALC`` -> ``"backcalc"``,

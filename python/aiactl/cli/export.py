@@ -1,4 +1,4 @@
-"""``aiactl export``: a C header with a controller's parameters for firmware (:mod:`aiactl.export`)."""
+"""``aiactl export``: a C header with a controller's parameters for firmware (:mod:`aiactl.embedded.export`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any
 
 from .._json import dumps
 from ..errors import AiactlWarning
-from ..export import export_header
+from ..embedded.export import export_header
 
 __all__ = ["add_cli", "run_cli"]
 
