@@ -19,6 +19,7 @@ aiactl fits that end in a local minimum (estimation cost above the true model's 
     .venv/bin/python bench/bench_ident.py                 # 100 seeds (the documented figures)
     .venv/bin/python bench/bench_ident.py --quick         # 5 seeds
     .venv/bin/python bench/bench_ident.py --json build/bench/ident.json --jobs 2
+    .venv/bin/python bench/bench_ident.py --plants paper --signals prbs,step   # some data sets only
 """
 
 from __future__ import annotations
@@ -254,6 +255,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="5 seeds (a smoke run; the docs quote the full run)")
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="worker processes (default 2)")
     ap.add_argument("--plants", default=",".join(p.key for p in PLANTS), help="comma-separated plant keys")
+    ap.add_argument("--signals", default=",".join(SIGNALS), help="comma-separated inputs (step, prbs)")
     ap.add_argument("--json", default=None, help="write raw results and the summary here")
     ap.add_argument("--report", default=None, help="only print the table of a JSON written by a run")
     ap.add_argument("--markdown", action="store_true", help="with --report: the table in Markdown")
@@ -262,8 +264,13 @@ def main(argv: list[str] | None = None) -> int:
         return report(args.report, args.markdown)
     seeds = 5 if args.quick else args.seeds
     keys = [k for k in args.plants.split(",") if k]
+    sigs = [s for s in args.signals.split(",") if s]
+    bad = [k for k in keys if k not in {p.key for p in PLANTS}] + [s for s in sigs if s not in SIGNALS]
+    if bad or not keys or not sigs:
+        ap.error(f"unknown or missing plant/signal {bad}; plants: {', '.join(p.key for p in PLANTS)}; "
+                 f"signals: {', '.join(SIGNALS)}")
     # seed-major order: an interrupted run still covers every data set evenly
-    tasks = [(k, s, seed) for seed in range(seeds) for k in keys for s in SIGNALS]
+    tasks = [(k, s, seed) for seed in range(seeds) for k in keys for s in sigs]
     t0 = time.perf_counter()
     results: list[dict[str, object]] = []
     with mp.get_context("spawn").Pool(args.jobs) as pool:
@@ -276,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
                     _write_json(args.json, seeds, args.jobs, time.perf_counter() - t0, results, partial=True)
     wall = time.perf_counter() - t0
     rows = summarise(results)
-    print(f"identification benchmark: {len(keys)} plants x {len(SIGNALS)} inputs x {seeds} seeds, "
+    print(f"identification benchmark: {len(keys)} plants x {len(sigs)} inputs x {seeds} seeds, "
           f"{N} samples at {DT} s ({N_EST} estimation), noise {100 * NOISE_REL:g} % of max |y|; "
           f"{args.jobs} workers, wall {wall:.0f} s")
     print_table(rows)

@@ -15,7 +15,7 @@ from scipy.stats import chi2
 
 from ._ctsim import compute_basis, foh_filter, time_scale
 from ._data import DataError, IOData
-from ._diagnostics import Identifiability, assess, experiment_suggestion
+from ._diagnostics import LR_REGION, Identifiability, assess, experiment_suggestion, with_alternatives
 from ._models import (
     TFModel,
     _arx_ls,
@@ -126,6 +126,32 @@ class _CTProblem:
                 col = col + Q @ solve_triangular(R, dxtr / s, trans="T")
             J[:, k] = -col
         return J
+
+
+def _unshift_theta(x: FloatArray, n: int, c: float) -> FloatArray:
+    """Factor coefficients of ``A(s)`` from those ``x`` of ``A(s - c)`` (scaled time).
+
+    ``s^2 + a s + b`` with ``a = a~ + 2c``, ``b = b~ + a~ c + c^2``; ``s + g`` with
+    ``g = g~ + c``.  ``x >= 0`` is then exactly "every root of A has real part <= -c".
+    """
+    if c == 0.0:
+        return x
+    th = np.array(x, dtype=float, copy=True)
+    q = n // 2
+    for i in range(q):
+        th[2 * i] = x[2 * i] + 2.0 * c
+        th[2 * i + 1] = x[2 * i + 1] + x[2 * i] * c + c * c
+    if n % 2:
+        th[2 * q] = x[2 * q] + c
+    return th
+
+
+def _shift_jacobian(n: int, c: float) -> FloatArray:
+    """``d theta / d x`` of :func:`_unshift_theta` (constant)."""
+    M = np.eye(n // 2 * 2 + n % 2)
+    for i in range(n // 2):
+        M[2 * i + 1, 2 * i] = c
+    return M
 
 
 def _factor_gradients(theta: FloatArray, n: int) -> list[FloatArray]:
@@ -251,6 +277,7 @@ def fit_tf(
     max_nfev: int | None = None,
     n_spread: int | None = None,
     diagnose: bool = True,
+    stability_margin: float = 0.0,
 ) -> TFModel:
     """Fit a continuous-time transfer function by output-error minimisation (global search).
 
@@ -317,6 +344,12 @@ def fit_tf(
         Compute :attr:`TFModel.identifiability` (parameter standard deviations, persistence
         of excitation, separability of the poles, near cancellations tested by a refit
         without the pair) and add its warnings (default True).
+    stability_margin : float
+        With ``stability="enforce"``: every pole is constrained to a real part of at most
+        ``-stability_margin`` (rad/s; default 0, the imaginary axis).  Exact, as a bound on
+        the factor coefficients of ``A(s - stability_margin)``.  A warning says when the
+        bound is active.  :func:`fit_tf` uses it itself, at ``1/T_est``, to test whether a
+        pole-zero pair slower than the record resolves is needed there.
 
     Returns
     -------
@@ -361,6 +394,11 @@ def fit_tf(
         raise ValueError(f"initial_condition must be 'zero' or 'estimate', got {initial_condition!r}")
     if stability not in ("enforce", "free"):
         raise ValueError(f"stability must be 'enforce' or 'free', got {stability!r}")
+    margin = float(stability_margin)
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"stability_margin must be a finite number >= 0 (rad/s), got {stability_margin!r}")
+    if margin > 0.0 and stability != "enforce":
+        raise ValueError("stability_margin needs stability='enforce'")
     estimate_delay = isinstance(delay, str)
     if estimate_delay and delay != "estimate":
         raise ValueError(f"delay must be a number of seconds >= 0 or 'estimate', got {delay!r}")
@@ -421,15 +459,16 @@ def fit_tf(
     else:
         lb, ub = th_lb, np.full(theta_size, np.inf)
 
-    def unpack(x: FloatArray) -> tuple[FloatArray, float]:
-        if estimate_delay:
-            return _theta_to_poly(x[:-1], n), float(x[-1]) * dt
-        return _theta_to_poly(x, n), tau
+    def unpack(x: FloatArray, omega: float) -> tuple[FloatArray, float]:
+        th = _unshift_theta(x[:theta_size], n, margin / omega)
+        return _theta_to_poly(th, n), (float(x[-1]) * dt if estimate_delay else tau)
 
     tau_scan: list[float] = []  # the whole-sample delay scan, done once (from the ARX start)
 
     def make_start(label: str, p: ComplexArray, tau_c: float | None = None) -> Start:
         p = _stabilise(p)
+        if margin > 0.0:  # start strictly inside the margin
+            p.real = np.minimum(p.real, -1.1 * margin)
         pr = problem(p)
         a0 = np.real(np.poly(p / pr.omega))
         if tau_c is None and estimate_delay:
@@ -438,7 +477,7 @@ def fit_tf(
             tau_c = tau_scan[0]
         elif tau_c is None:
             tau_c = tau
-        theta0 = _group_roots(np.roots(a0))
+        theta0 = _group_roots(np.roots(a0) + margin / pr.omega)
         x0 = np.concatenate([theta0, [tau_c / dt]]) if estimate_delay else theta0
         x0 = np.minimum(np.maximum(x0, lb), ub)
         return Start(label, x0, pr.cost(a0, tau_c) / ne, pr)
@@ -474,15 +513,17 @@ def fit_tf(
         pr: _CTProblem = st.payload
 
         def resid(x: FloatArray) -> FloatArray:
-            a_s, d = unpack(x)
+            a_s, d = unpack(x, pr.omega)
             return pr.solve(a_s, d)[1]
 
+        c = margin / pr.omega
+        M = _shift_jacobian(n, c)
         jac: Callable[[FloatArray], FloatArray] | str = (
-            (lambda x: pr.jacobian(x, tau)) if analytic else "2-point")
+            (lambda x: pr.jacobian(_unshift_theta(x, n, c), tau) @ M) if analytic else "2-point")
         refine_lsq(st, resid, jac, (lb, ub), budget, tol)
 
     def key(st: Start) -> FloatArray:
-        return np.sort_complex(np.roots(unpack(st.x)[0]) * st.payload.omega).view(float)
+        return np.sort_complex(np.roots(unpack(st.x, st.payload.omega)[0]) * st.payload.omega).view(float)
 
     n_x = theta_size + (1 if estimate_delay else 0)
     scout = 5 * (n_x + 1) if analytic else 4 * (n_x + 1)
@@ -491,16 +532,14 @@ def fit_tf(
     best = starts[best_i]
     prob: _CTProblem = best.payload
     omega = prob.omega
-    a_s, tau = unpack(best.x)
+    a_s, tau = unpack(best.x, omega)
     lin, _ = prob.solve(a_s, tau)
     if best_i in polished and best.status == 0:
         warns.append(f"optimiser stopped at the evaluation limit ({final_budget} evaluations) before converging")
     if not np.all(np.isfinite(lin)):
         raise DataError("the output-error fit broke down (non-finite model output); check the data")
+    num, den = _unscale(a_s, lin[: m + 1], omega, sy / su)
     powers = omega ** np.arange(n + 1)
-    den = a_s * powers
-    b_s = lin[: m + 1]
-    num = (b_s * omega ** (n - np.arange(m + 1)))[::-1] * (sy / su)
     free_ic = lin[m + 1 :] * powers[:n] * sy if estimate_ic else np.zeros(n)
     if num.size > 1 and num[0] == 0.0:
         warns.append("leading numerator coefficient is exactly zero: a zero went to infinity")
@@ -526,6 +565,8 @@ def fit_tf(
                      "too restrictive for the data, or the search missed the optimum; try other orders")
 
     method = f"oe-ct, {report.n_starts} starts (best: {best.label})"
+    if margin > 0.0:
+        method += f", poles at real part <= -{margin:.4g} rad/s"
     if estimate_delay:
         method += ", delay estimated"
     model = TFModel(_readonly(num), _readonly(den), dt, tau, n, m, initial_condition,
@@ -540,7 +581,11 @@ def fit_tf(
                         "do not use it for simulation or tuning without care (try another order, "
                         "a longer record or a richer input)")
     th_opt = best.x[:theta_size]
-    if stability == "enforce" and np.any(th_opt <= 1e-10 * max(1.0, float(np.max(np.abs(th_opt))))):
+    th_active = stability == "enforce" and np.any(th_opt <= 1e-10 * max(1.0, float(np.max(np.abs(th_opt)))))
+    if th_active and margin > 0.0:
+        warns.append(f"the stability margin is active: a pole sits at real part -{margin:.4g} rad/s "
+                     "(stability_margin); the data may want a slower pole")
+    elif th_active:
         warns.append("the stability constraint is active: a pole sits on the imaginary axis "
                      "(an integrator or undamped mode); the data may want an unstable model, "
                      "try stability='free' to see it")
@@ -559,7 +604,18 @@ def fit_tf(
         warns.append(f"estimated delay {tau:g} s is at the upper bound max_delay = {tau_max:g} s; raise max_delay")
     ident = _assess(model, u_raw, y_raw, 2 * len(data)) if diagnose else None
     if ident is not None and ident.cancel_candidates:
-        ident = _test_cancellations(ident, model, data, n_est, delay, initial_condition, stability)
+        ident = _test_cancellations(ident, model, data, n_est, delay, initial_condition, stability, margin)
+    if ident is not None:
+        # other fits inside the likelihood region: refined starts, and the refits without a pair
+        alts = []
+        for st in starts:
+            if st is not best and math.isfinite(st.cost) and ne * math.log(max(st.cost, 1e-300) / best.cost) <= LR_REGION:
+                a_i, tau_i = unpack(st.x, st.payload.omega)
+                alts.append(_unscale(a_i, st.payload.solve(a_i, tau_i)[0][: m + 1], st.payload.omega, sy / su))
+        for alt in (ident.reduced, ident.bounded):
+            if alt is not None and ne * math.log(max(alt.cost, 1e-300) / max(cost, 1e-300)) <= LR_REGION:
+                alts.append((np.asarray(alt.num), np.asarray(alt.den)))
+        ident = with_alternatives(ident, num, den, dt, [a for a in alts if np.all(np.isfinite(a[0]))], poles, ne)
     if ident is None:
         return TFModel(model.num, model.den, dt, tau, n, m, initial_condition, model.free_ic, fe, fv,
                        cost, method, ne, nv, data.source, tuple(warns), model.nfev, estimate_delay, report,
@@ -573,17 +629,25 @@ def fit_tf(
 
 
 def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_est: int | None,
-                        delay: float | str, initial_condition: str, stability: str) -> Identifiability:
+                        delay: float | str, initial_condition: str, stability: str,
+                        margin: float) -> Identifiability:
     """Refit without each pole-zero pair the uncertainty cannot separate (or both slower than
     the record resolves); warn when the likelihood ratio ``N ln(V_reduced / V)`` is below the
     larger of its chi-square(2) 99 % point and the BIC price of the pair's two parameters
     (``2 ln N``), i.e. the data do not need the pair; the reduced fit is kept as
-    ``Identifiability.reduced``."""
+    ``Identifiability.reduced``.
+
+    When the data need the pair but it is slower than the record resolves, refit the same
+    order with every pole at least ``1/T_est`` fast (``stability_margin``); when that is as
+    good by the same test, the data do not need the pair *that slow*, and the bounded fit is
+    kept as ``Identifiability.bounded``."""
     ne = model.n_est
     thr = max(float(chi2.ppf(0.99, 2)), 2.0 * math.log(ne))
     poles, zeros = model.poles, model.zeros
     warns = list(ident.warnings)
-    reduced = None
+    reduced = bounded = None
+    slow = 1.0 / (ne * model.dt)
+    slow_pairs = []
     for i, j in ident.cancel_candidates:
         keep = np.delete(poles, [i] + ([k for k in range(poles.size) if k != i and poles[k] == np.conj(poles[i])
                                         and poles[i].imag != 0][:1]))
@@ -592,8 +656,11 @@ def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_
         if n_red < 1 or m_red < 0:
             continue
         red = fit_tf(data, n_red, m_red, n_est=n_est, delay=delay, initial_condition=initial_condition,  # type: ignore[arg-type]
-                     stability=stability, start_poles=keep, n_spread=0, init="arx", diagnose=False)  # type: ignore[arg-type]
+                     stability=stability, start_poles=keep, n_spread=0, init="arx", diagnose=False,  # type: ignore[arg-type]
+                     stability_margin=margin)
         lr = ne * math.log(max(red.cost, 1e-300) / max(model.cost, 1e-300))
+        if abs(poles[i]) < slow and abs(zeros[j]) < slow:
+            slow_pairs.append((i, j, lr))
         if lr < thr:
             warns.append(f"pole {_fmt_c(poles[i])} and zero {_fmt_c(zeros[j])} nearly cancel and the data do not "
                          f"need the pair: without it ({n_red} poles, {m_red} zeros) the fit is as good "
@@ -602,10 +669,38 @@ def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_
                          "higher than the data support (TFModel.recommended is that model)")
             reduced = red
             break
+    if reduced is None and slow_pairs and stability == "enforce" and margin < slow:
+        i, j, lr_red = slow_pairs[0]
+        bnd = fit_tf(data, model.n_poles, model.n_zeros, n_est=n_est, delay=delay,  # type: ignore[arg-type]
+                     initial_condition=initial_condition, stability="enforce", stability_margin=slow,  # type: ignore[arg-type]
+                     start_poles=poles, diagnose=False)
+        lr = ne * math.log(max(bnd.cost, 1e-300) / max(model.cost, 1e-300))
+        keep_txt = (f"pole {_fmt_c(poles[i])} and zero {_fmt_c(zeros[j])} are both slower than the record resolves "
+                    f"(1/T_est = {slow:.3g} rad/s) and the data need the pair (without it the likelihood ratio is "
+                    f"{lr_red:.3g} >= {thr:.3g})")
+        if lr < thr:
+            warns.append(f"{keep_txt}, but not that slow: with every pole at least {slow:.3g} rad/s fast the fit is "
+                         f"as good (likelihood ratio {lr:.3g} < {thr:.3g}); the record cannot place the slow pole, so "
+                         "its response beyond the record is a guess either way: TFModel.recommended is the bounded "
+                         "fit, whose slow mode settles instead of drifting")
+            bounded = bnd
+        else:
+            warns.append(f"{keep_txt}, and a pole slower than {slow:.3g} rad/s (likelihood ratio {lr:.3g} >= "
+                         f"{thr:.3g} with every pole at least that fast): the response beyond the record is an "
+                         "extrapolation of a pole the record cannot place")
     suggestion = ident.suggestion
     if len(warns) > len(ident.warnings) and not suggestion:
         suggestion = experiment_suggestion(poles, model.dt, ne, 0.0)
-    return replace(ident, warnings=tuple(warns), suggestion=suggestion, reduced=reduced)
+    return replace(ident, warnings=tuple(warns), suggestion=suggestion, reduced=reduced, bounded=bounded)
+
+
+def _unscale(a_s: FloatArray, b_s: FloatArray, omega: float, gain: float) -> tuple[FloatArray, FloatArray]:
+    """``(num, den)`` in seconds from the scaled-time ``a_s`` and numerator ``b_s``
+    (ascending, of the scaled output per scaled input; ``gain = sy/su``)."""
+    n, m = a_s.size - 1, b_s.size - 1
+    den = a_s * omega ** np.arange(n + 1)
+    num = (b_s * omega ** (n - np.arange(m + 1)))[::-1] * gain
+    return num, den
 
 
 def _fmt_c(z: complex) -> str:

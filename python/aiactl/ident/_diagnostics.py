@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -282,6 +282,21 @@ class Identifiability:
         When a near pole-zero cancellation is not needed by the data (likelihood-ratio test
         of :func:`fit_tf`), the lower-order model fitted without the pair: the model the data
         support (``TFModel.recommended``).  None otherwise.
+    bounded : TFModel or None
+        When the pair is needed but is slower than the record resolves (both magnitudes below
+        ``1/T_est``) and a fit of the same order with every pole at least that fast
+        (``stability_margin = 1/T_est``) is as good (same likelihood-ratio test): that fit,
+        whose response settles instead of extrapolating a pole the record cannot place
+        (``TFModel.recommended`` when ``reduced`` is None).  None otherwise.
+    response_spread : float
+        The largest difference, over the response horizon and as a fraction of the peak,
+        between this model's unit-step response and that of any other fit found on the same
+        data (refined starts of the search, ``reduced``, ``bounded``) whose estimation cost
+        is inside the 99 % likelihood region of the response (``N ln(V_i/V) <= 6.63``, the
+        chi-square(1) 99 % point).  0 when there is none.  Unlike ``response_halfwidth`` it
+        is not a linearisation: two fits the data cannot tell apart that extrapolate
+        differently show the response is not determined, whatever the local band says.
+        ``response_determined`` requires it to be at most ``RESPONSE_REL_LIMIT`` too.
 
     Notes
     -----
@@ -323,6 +338,8 @@ class Identifiability:
     response_halfwidth: float = math.nan
     response_determined: bool = False
     reduced: Any = None
+    bounded: Any = None
+    response_spread: float = 0.0
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form (the response band is :meth:`TFModel.response_band`)."""
@@ -335,11 +352,54 @@ class Identifiability:
                 "pole_std": [f(v) for v in self.pole_std], "zero_std": [f(v) for v in self.zero_std],
                 "dc_gain_std": f(self.dc_gain_std), "determined": self.determined,
                 "response": {"horizon_s": f(self.response_horizon), "halfwidth_rel": f(self.response_halfwidth),
-                             "determined": self.response_determined},
-                "reduced": None if self.reduced is None else {
-                    "n_poles": self.reduced.n_poles, "n_zeros": self.reduced.n_zeros,
-                    "num": [float(v) for v in self.reduced.num], "den": [float(v) for v in self.reduced.den]},
+                             "spread_rel": f(self.response_spread), "determined": self.response_determined},
+                "reduced": _model_dict(self.reduced), "bounded": _model_dict(self.bounded),
                 "warnings": list(self.warnings), "suggestion": self.suggestion}
+
+
+def _model_dict(m: Any) -> dict[str, object] | None:
+    if m is None:
+        return None
+    return {"n_poles": m.n_poles, "n_zeros": m.n_zeros, "num": [float(v) for v in m.num],
+            "den": [float(v) for v in m.den]}
+
+
+#: Likelihood-ratio radius of the 99 % region of one function of the parameters (the step
+#: response at one instant): the chi-square(1) 99 % point.
+LR_REGION = 6.634896601021214
+
+
+def with_alternatives(ident: Identifiability, num: FloatArray, den: FloatArray, dt: float,
+                      alternatives: list[tuple[FloatArray, FloatArray]], poles: ComplexArray,
+                      n_est: int) -> Identifiability:
+    """``ident`` with ``response_spread`` over ``alternatives`` (``(num, den)`` of other fits
+    inside the likelihood region) and the verdicts and warnings it implies."""
+    if not alternatives:
+        return ident
+    n_h = int(round(ident.response_horizon / dt)) if math.isfinite(ident.response_horizon) else 0
+    if n_h < 1:
+        return ident
+    u = np.ones(n_h)
+    with np.errstate(over="ignore", invalid="ignore"):
+        y = simulate_model(num, den, u, dt)
+        peak = float(np.max(np.abs(y)))
+        spread = 0.0
+        for nm, dn in alternatives:
+            ya = simulate_model(nm, dn, u, dt)
+            d = float(np.max(np.abs(ya - y))) / peak if peak > 0 else math.inf
+            spread = max(spread, d if math.isfinite(d) else math.inf)
+    if spread <= RESPONSE_REL_LIMIT:
+        return replace(ident, response_spread=spread)
+    warns = list(ident.warnings)
+    if ident.response_determined:
+        warns.append(f"the data do not determine the response beyond the record: another fit as good on the "
+                     f"estimation data (likelihood ratio <= {LR_REGION:.3g}, chi-square(1) 99 %) differs from this "
+                     f"one by {100 * spread:.3g} % of the peak over {ident.response_horizon:g} s (more than "
+                     f"{100 * RESPONSE_REL_LIMIT:g} %); the first-order band (+-{100 * ident.response_halfwidth:.3g} %) "
+                     "is too optimistic here; a longer record or a richer input would determine it")
+    suggestion = ident.suggestion or experiment_suggestion(poles, dt, n_est, 0.0)
+    return replace(ident, response_spread=spread, response_determined=False, determined=False,
+                   warnings=tuple(warns), suggestion=suggestion)
 
 
 def experiment_suggestion(poles: ArrayLike, dt: float, n_samples: int, worst_rel: float) -> str:

@@ -168,6 +168,34 @@ def _toml_str(s: str) -> str:
 # ---------------------------------------------------------------------------
 
 
+def _static_gain(g: float, den_asc: FloatArray, *, at_one: bool = False) -> float:
+    """``g / D(p)`` at ``p = 0`` (``at_one=False``: ``den_asc`` ascending in s) or at
+    ``x = 1`` (``den_asc`` ascending in x = q^-1), signed infinity for a root there.
+
+    For a root of multiplicity ``k`` the result is ``+-inf`` with the sign of ``g/C(p)``,
+    where ``D = (s - 0)^k C`` (continuous) or ``D = (1 - x)^k C`` (discrete); NaN when
+    ``g`` is 0 too, or when no derivative of ``D`` is non-zero there.
+    """
+    d = np.asarray(den_asc, dtype=float)
+    if not at_one:
+        if d[0] != 0.0:
+            return g / float(d[0])
+        if g == 0.0:
+            return math.nan
+        nz = np.flatnonzero(d)
+        return math.copysign(math.inf, g * float(d[nz[0]])) if nz.size else math.nan
+    if g == 0.0:
+        return math.nan
+    P = d[::-1]  # descending in x
+    scale = float(np.sum(np.abs(d)))
+    for k in range(1, d.size):
+        P = np.polyder(P)
+        v = float(np.polyval(P, 1.0))
+        if abs(v) > 1e-12 * scale * math.factorial(k) * d.size**k:
+            return math.copysign(math.inf, g * v * (-1.0) ** k)
+    return math.nan
+
+
 def _readonly(x: ArrayLike) -> FloatArray:
     a = np.array(x, dtype=float, copy=True).reshape(-1)
     a.flags.writeable = False
@@ -285,12 +313,25 @@ class TFModel:
 
     @property
     def dc_gain(self) -> float:
-        """Static gain ``num(0)/den(0)`` (inf for a pole at the origin)."""
-        d0 = float(self.den[-1])
-        n0 = float(self.num[-1])
-        if d0 == 0.0:
-            return math.copysign(math.inf, n0) if n0 else math.nan
-        return n0 / d0
+        """Static gain ``num(0)/den(0)``.
+
+        For a pole at the origin (``den(0) = 0``) the gain is infinite, with the sign of
+        the step response's drift: ``den = s^k D(s)`` gives ``y(t) ~ num(0)/D(0) t^k/k!``,
+        so ``+inf`` or ``-inf`` by the sign of ``num(0)/D(0)``; NaN when ``num(0)`` is 0 too
+        (a zero at the origin cancels the pole).
+
+        Examples
+        --------
+        >>> from aiactl.identify import TFModel
+        >>> def m(num, den):
+        ...     return TFModel(num, den, 0.01, 0.0, len(den) - 1, len(num) - 1, "zero", [0.0] * (len(den) - 1),
+        ...                    100.0, 100.0, 0.0, "given", 1, 0)
+        >>> m([2.0], [1.0, 4.0]).dc_gain, m([2.0], [1.0, 1.0, 0.0]).dc_gain, m([-2.0], [1.0, 1.0, 0.0]).dc_gain
+        (0.5, inf, -inf)
+        >>> m([2.0], [1.0, -1.0, 0.0]).dc_gain   # s(s - 1): the step response drifts to -inf
+        -inf
+        """
+        return _static_gain(float(self.num[-1]), np.asarray(self.den, dtype=float)[::-1])
 
     @property
     def stable(self) -> bool:
@@ -323,7 +364,9 @@ class TFModel:
     @property
     def recommended(self) -> TFModel:
         """The model the data support: the lower-order refit without a near pole-zero
-        cancellation the data do not need (``identifiability.reduced``), else this model.
+        cancellation the data do not need (``identifiability.reduced``), else the refit with
+        every pole at least ``1/T_est`` fast when the data need the pair but not that slow
+        (``identifiability.bounded``), else this model.
 
         Examples
         --------
@@ -336,7 +379,9 @@ class TFModel:
         True
         """
         idf = self.identifiability
-        return self if idf is None or idf.reduced is None else idf.reduced
+        if idf is None:
+            return self
+        return idf.reduced if idf.reduced is not None else idf.bounded if idf.bounded is not None else self
 
     def response_band(self, n_samples: int | None = None) -> ResponseBand | None:
         """Step and frequency responses with their 99 % band.
@@ -577,9 +622,26 @@ class DiscreteModel:
 
     @property
     def dc_gain(self) -> float:
-        """Static gain ``B(1)/A(1)``."""
-        s = float(np.sum(self.a))
-        return float(np.sum(self.b)) / s if s != 0 else math.inf
+        """Static gain ``B(1)/A(1)``.
+
+        For a pole at ``z = 1`` (``A(1) = 0``) the gain is infinite, with the sign of the
+        step response's drift: ``A(q^-1) = (1 - q^-1)^k C(q^-1)`` gives a drift like
+        ``B(1)/C(1) t^k/k!``, so ``+inf`` or ``-inf`` by the sign of ``B(1)/C(1)``; NaN when
+        ``B(1)`` is 0 too.
+
+        Examples
+        --------
+        >>> from aiactl.identify import DiscreteModel
+        >>> def m(b, a):
+        ...     return DiscreteModel(a, b, 1, 0.01, "arx", 100.0, 100.0, 0.0, 1, 0)
+        >>> m([0.0, 0.5], [1.0, -0.5]).dc_gain, m([0.0, 0.5], [1.0, -1.0]).dc_gain, m([0.0, -0.5], [1.0, -1.0]).dc_gain
+        (1.0, inf, -inf)
+        """
+        a = np.asarray(self.a, dtype=float)
+        s = float(np.sum(a))
+        if s != 0.0:
+            return float(np.sum(self.b)) / s
+        return _static_gain(float(np.sum(self.b)), a, at_one=True)
 
     def simulate(self, u: ArrayLike) -> FloatArray:
         """Noise-free simulated output ``B(q)/A(q) u`` from rest (:func:`discrete_sim`).

@@ -68,8 +68,8 @@ def steiglitz_mcbride(u: ArrayLike, y: ArrayLike, nb: int, nf: int, nk: int, f0:
     nk : int
         Input delay in samples.
     f0 : array_like
-        Starting ``F``: ``[1, f_1..f_nf]`` (``nf + 1`` values; e.g. ARX poles).  Poles
-        outside the unit circle are mirrored in before filtering.
+        Starting ``F``: ``[1, f_1..f_nf]`` (``nf + 1`` finite values, monic, every root
+        strictly inside the unit circle; e.g. the ARX poles mirrored in).
     max_iter : int
         Iteration limit.
     tol : float
@@ -81,6 +81,13 @@ def steiglitz_mcbride(u: ArrayLike, y: ArrayLike, nb: int, nf: int, nk: int, f0:
         ``f = [1, f_1..f_nf]``, ``b = [0]*nk + [b_1..b_nb]``, and the number of
         iterations done (fewer than ``max_iter`` when converged or when the filtered
         data stopped being finite).
+
+    Raises
+    ------
+    ValueError
+        If the orders are not integers (``nb, nf >= 1``, ``nk >= 0``), ``u`` and ``y``
+        differ in length or are not finite, or ``f0`` is not a finite, monic, stable
+        polynomial of ``nf + 1`` coefficients.
 
     Examples
     --------
@@ -96,7 +103,13 @@ def steiglitz_mcbride(u: ArrayLike, y: ArrayLike, nb: int, nf: int, nk: int, f0:
     """
     u_a = np.asarray(u, dtype=float).reshape(-1)
     y_a = np.asarray(y, dtype=float).reshape(-1)
-    f = np.asarray(f0, dtype=float).reshape(-1)
+    return _sm_iterate(u_a, y_a, nb, nf, nk, _check_sm_args(u_a, y_a, nb, nf, nk, f0), max_iter, tol)
+
+
+def _sm_iterate(u_a: FloatArray, y_a: FloatArray, nb: int, nf: int, nk: int, f: FloatArray,
+                max_iter: int, tol: float) -> tuple[FloatArray, FloatArray, int]:
+    """The iterations of :func:`steiglitz_mcbride` on checked arguments (a start ``f`` on or
+    just outside the unit circle by rounding is mirrored in)."""
     b = np.zeros(nk + nb)
     it = 0
     with np.errstate(over="ignore", invalid="ignore"):
@@ -116,6 +129,29 @@ def steiglitz_mcbride(u: ArrayLike, y: ArrayLike, nb: int, nf: int, nk: int, f0:
             if done:
                 break
     return f, b, it
+
+
+def _check_sm_args(u: FloatArray, y: FloatArray, nb: int, nf: int, nk: int, f0: ArrayLike) -> FloatArray:
+    """The starting ``F`` of :func:`steiglitz_mcbride` as floats, after checking every argument."""
+    for name, v, low in (("nb", nb, 1), ("nf", nf, 1), ("nk", nk, 0)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+    if u.size != y.size:
+        raise ValueError(f"u and y must have the same length, got {u.size} and {y.size}")
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
+        raise ValueError("u and y must be finite")
+    f = np.asarray(f0, dtype=float).reshape(-1)
+    if f.size != nf + 1:
+        raise ValueError(f"f0 must hold nf + 1 = {nf + 1} coefficients [1, f_1..f_{nf}], got {f.size}")
+    if not np.all(np.isfinite(f)):
+        raise ValueError(f"f0 must be finite, got {f.tolist()}")
+    if f[0] != 1.0:
+        raise ValueError(f"f0 must be monic (f0[0] = 1), got f0[0] = {f[0]!r}")
+    r = np.abs(np.roots(f))
+    if r.size and not float(np.max(r)) < 1.0:
+        raise ValueError(f"f0 must be stable (every root strictly inside the unit circle); its largest root "
+                         f"magnitude is {float(np.max(r)):.6g}")
+    return f
 
 
 def fit_oe(
@@ -227,7 +263,7 @@ def fit_oe(
     starts: list[Start] = []
     for label, zp in raw:
         starts.append(make(label, zp))
-        f_sm, _, it = steiglitz_mcbride(u, y, nb, nf, nk, np.real(np.poly(zp)))
+        f_sm, _, it = _sm_iterate(u, y, nb, nf, nk, np.real(np.poly(zp)), 30, 1e-10)
         if np.all(np.isfinite(f_sm)):
             starts.append(make(f"steiglitz-mcbride from {label}, {it} it", _mirror(np.roots(f_sm))))
 

@@ -126,8 +126,8 @@ def plot_residuals(
     data: IOData,
     path: str | Path,
     *,
-    max_lag: int = 25,
-    initial_condition: IC = "model",
+    max_lag: int | None = None,
+    initial_condition: IC | None = None,
     analysis: ResidualAnalysis | None = None,
 ) -> Path:
     """Residual autocorrelation and input-residual cross-correlation with 99 % bounds.
@@ -144,13 +144,17 @@ def plot_residuals(
     path : str or Path
         The image file (format from the suffix, written atomically; its folder must
         exist).
-    max_lag : int
-        Largest lag (samples), as in :func:`residual_analysis`.
-    initial_condition : {"model", "zero", "estimate"}
-        How the simulation starts, see :func:`compare`.
+    max_lag : int, optional
+        Largest lag (samples), as in :func:`residual_analysis` (default 25, or that of
+        ``analysis``).
+    initial_condition : {"model", "zero", "estimate"}, optional
+        How the simulation starts, see :func:`compare` (default ``"model"``).  Not with
+        ``analysis``, which already fixed it.
     analysis : ResidualAnalysis, optional
-        An analysis already computed; when given, ``model``, ``data``, ``max_lag``
-        and ``initial_condition`` are not used.
+        The analysis of ``model`` on ``data`` already computed by
+        :func:`residual_analysis` (it is then drawn, not recomputed).  It must cover
+        ``data`` (one residual per sample) and, when ``max_lag`` is given, have that
+        largest lag.
 
     Returns
     -------
@@ -161,6 +165,9 @@ def plot_residuals(
     ------
     FileNotFoundError
         If the folder of ``path`` does not exist.
+    ValueError
+        If ``analysis`` does not match ``data`` or ``max_lag``, or comes with
+        ``initial_condition``.
 
     Examples
     --------
@@ -173,7 +180,19 @@ def plot_residuals(
     >>> ident.plot_residuals(model, data, "residuals.png", max_lag=10).name
     'residuals.png'
     """
-    ra = analysis or residual_analysis(model, data, max_lag, initial_condition=initial_condition)
+    if analysis is None:
+        ra = residual_analysis(model, data, 25 if max_lag is None else max_lag,
+                               initial_condition="model" if initial_condition is None else initial_condition)
+    else:
+        ra = analysis
+        if initial_condition is not None:
+            raise ValueError("initial_condition cannot be given with analysis=: the analysis already fixed it "
+                             "(pass it to residual_analysis)")
+        if max_lag is not None and max_lag != ra.lags.size - 1:
+            raise ValueError(f"max_lag = {max_lag} does not match the analysis, computed up to lag {ra.lags.size - 1}")
+        if ra.residuals.size != len(data):
+            raise ValueError(f"the analysis holds {ra.residuals.size} residuals but the data have {len(data)} "
+                             "samples: it was computed on another record")
     fig = _figure(8.0, 5.5)
     ax1, ax2 = fig.subplots(2, 1)
     ax1.axhspan(-ra.bound, ra.bound, color="tab:blue", alpha=0.12, lw=0)

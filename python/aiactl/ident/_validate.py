@@ -389,8 +389,8 @@ class OrderSelection:
         The criterion actually used ("bic" when "val" or "fit" was asked for without
         validation data; ``rule`` then says so).
     tolerance : float
-        The tolerance used by "val" (relative) or "fit" (percentage points); NaN for
-        "aic" and "bic" when none was given.
+        The tolerance used: relative for "val", percentage points for "fit", criterion
+        units for "aic" and "bic" (0 by default there: the minimum itself).
     rule : str
         The selection rule in words, with any fallback.
     n_val : int
@@ -444,7 +444,7 @@ class OrderSelection:
         Raises
         ------
         ValueError
-            If ``criterion`` is not one of the four choices.
+            If ``criterion`` is not one of the four choices, or ``tolerance`` is negative or not finite.
         """
         return _select(self.rows, criterion, tolerance, self.n_val, self.y_val_std)
 
@@ -508,12 +508,14 @@ def compare_orders(
         the validation data cannot tell apart count as equal.
         ``"fit"``: the fewest parameters whose validation fit is within
         ``tolerance`` percentage points (default 0.5) of the best.
-        ``"aic"``/``"bic"``: the minimum of the criterion.
+        ``"aic"``/``"bic"``: the fewest parameters whose criterion is within
+        ``tolerance`` (default 0: the minimum itself; e.g. 2 for "AIC differences
+        below 2 are not evidence", Burnham and Anderson) of the minimum.
         Ties go to the better validation error.  Mean squared errors are
         floored at ``(1e-6 * std(y))**2`` so that the rounding-level errors
         of exact fits to noise-free data tie instead of favouring an order.
     tolerance : float, optional
-        See ``criterion``.
+        See ``criterion``; a finite number >= 0.
     **fit_kwargs
         Passed to :func:`fit_tf` (``init``, ``delay``, ``initial_condition``...).
 
@@ -524,7 +526,8 @@ def compare_orders(
     Raises
     ------
     ValueError
-        If ``criterion`` is unknown or ``orders`` is empty, or as :func:`fit_tf`.
+        If ``criterion`` is unknown, ``tolerance`` negative or not finite, or ``orders`` is empty, or as
+        :func:`fit_tf`.
     DataError
         As :func:`fit_tf` (e.g. a record too short for the highest order).
 
@@ -591,6 +594,8 @@ def _select(rows: tuple[OrderRow, ...], criterion: str, tolerance: float | None,
             n_val: int, y_val_std: float) -> OrderSelection:
     if criterion not in ("val", "fit", "aic", "bic"):
         raise ValueError(f"criterion must be 'val', 'fit', 'aic' or 'bic', got {criterion!r}")
+    if tolerance is not None and not (math.isfinite(float(tolerance)) and float(tolerance) >= 0.0):
+        raise ValueError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
     pool = [r for r in rows if r.stable] or rows
     note = "" if any(r.stable for r in rows) else " (no stable model: chosen among unstable ones)"
     has_val = n_val > 0 and all(math.isfinite(r.cost_val) for r in pool)
@@ -614,8 +619,11 @@ def _select(rows: tuple[OrderRow, ...], criterion: str, tolerance: float | None,
         rule = (f"fewest parameters with validation fit within {tol:g} points of the best "
                 f"{best_fit:.3f} %, among stable models")
     else:
-        tol = math.nan if tolerance is None else float(tolerance)
+        tol = 0.0 if tolerance is None else float(tolerance)
         key = (lambda r: r.aic) if crit == "aic" else (lambda r: r.bic)
-        pick = min(pool, key=lambda r: (key(r), r.cost_val if math.isfinite(r.cost_val) else 0.0))
-        rule = f"minimum {crit.upper()} among stable models"
+        low = min(key(r) for r in pool)
+        ok = [r for r in pool if key(r) <= low + tol]
+        pick = min(ok, key=lambda r: (r.n_params, key(r), r.cost_val if math.isfinite(r.cost_val) else 0.0))
+        rule = (f"minimum {crit.upper()} among stable models" if tol == 0.0 else
+                f"fewest parameters with {crit.upper()} within {tol:g} of the minimum {low:.1f}, among stable models")
     return OrderSelection(rows, (pick.n_poles, pick.n_zeros), crit, tol, rule + note, n_val, y_val_std)
