@@ -38,6 +38,9 @@ ComplexArray = NDArray[np.complex128]
 
 __all__ = ["fit_tf"]
 
+#: Relative resolution of the decay-rate bound of a bounded refit (see ``_test_cancellations``).
+BOUND_RTOL = 0.1
+
 #: Largest magnitude of a data value accepted: squares of larger values overflow the criterion.
 MAX_ABS_VALUE = 1e150
 
@@ -671,18 +674,34 @@ def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_
             break
     if reduced is None and slow_pairs and stability == "enforce" and margin < slow:
         i, j, lr_red = slow_pairs[0]
-        bnd = fit_tf(data, model.n_poles, model.n_zeros, n_est=n_est, delay=delay,  # type: ignore[arg-type]
-                     initial_condition=initial_condition, stability="enforce", stability_margin=slow,  # type: ignore[arg-type]
-                     start_poles=poles, diagnose=False)
-        lr = ne * math.log(max(bnd.cost, 1e-300) / max(model.cost, 1e-300))
+
+        def bounded_fit(rate: float, start: ComplexArray, quick: bool) -> tuple[TFModel, float]:
+            fit = fit_tf(data, model.n_poles, model.n_zeros, n_est=n_est, delay=delay,  # type: ignore[arg-type]
+                         initial_condition=initial_condition, stability="enforce",  # type: ignore[arg-type]
+                         stability_margin=rate, start_poles=start, diagnose=False,
+                         **({"n_spread": 0, "init": "arx"} if quick else {}))  # type: ignore[arg-type]
+            return fit, ne * math.log(max(fit.cost, 1e-300) / max(model.cost, 1e-300))
+
+        bnd, lr = bounded_fit(slow, poles, False)
         keep_txt = (f"pole {_fmt_c(poles[i])} and zero {_fmt_c(zeros[j])} are both slower than the record resolves "
                     f"(1/T_est = {slow:.3g} rad/s) and the data need the pair (without it the likelihood ratio is "
                     f"{lr_red:.3g} >= {thr:.3g})")
         if lr < thr:
-            warns.append(f"{keep_txt}, but not that slow: with every pole at least {slow:.3g} rad/s fast the fit is "
-                         f"as good (likelihood ratio {lr:.3g} < {thr:.3g}); the record cannot place the slow pole, so "
-                         "its response beyond the record is a guess either way: TFModel.recommended is the bounded "
-                         "fit, whose slow mode settles instead of drifting")
+            # the discrepancy principle: the fastest decay-rate bound the data accept (the cost rises
+            # with the bound, so bisect it on a log scale to within BOUND_RTOL)
+            lo, hi = slow, math.pi / (10.0 * model.dt)
+            while hi > lo * (1.0 + BOUND_RTOL):
+                mid = math.sqrt(lo * hi)
+                fit, lr_mid = bounded_fit(mid, bnd.poles, True)
+                if lr_mid < thr:
+                    lo, bnd, lr = mid, fit, lr_mid
+                else:
+                    hi = mid
+            warns.append(f"{keep_txt}, but not that slow: with every pole at least {lo:.3g} rad/s fast (the fastest "
+                         f"such bound the data accept) the fit is as good (likelihood ratio {lr:.3g} < {thr:.3g}); the "
+                         "record cannot place the slow pole, so its response beyond the record is a guess either way: "
+                         "TFModel.recommended is the bounded fit, whose slow mode settles as fast as the data allow "
+                         "instead of drifting")
             bounded = bnd
         else:
             warns.append(f"{keep_txt}, and a pole slower than {slow:.3g} rad/s (likelihood ratio {lr:.3g} >= "
