@@ -671,7 +671,7 @@ def test_steiglitz_mcbride_is_exact_on_noise_free_data() -> None:
     f_true, b_true = _sampled_paper_plant()
     u = inputs("prbs")
     y = ident.discrete_sim(b_true, f_true, u)
-    f, b, it = ident.steiglitz_mcbride(u, y, 3, 3, 1, [1.0, -2.5, 2.0, -0.5])
+    f, b, it = ident.steiglitz_mcbride(u, y, 3, 3, 1, np.poly([0.9, 0.8, 0.5]))  # any stable start
     assert np.max(np.abs(f - f_true)) < 1e-6 and it >= 1
 
 

@@ -59,3 +59,32 @@ def test_an_undetermined_dipole_is_reduced_to_the_model_the_data_support() -> No
         return float(np.max(np.abs(model.simulate(step, initial_condition="zero") - y_true)) / np.max(y_true))
 
     assert err(rec) < 0.5 * err(m)
+
+
+def test_a_slow_pair_the_data_need_but_cannot_place_is_bounded_not_extrapolated() -> None:
+    """The same data set, noise seed 51: the integrator/zero pair passes the reduction test (the
+    data need the slow creep), but not its slowness: the fit with every pole at least as fast as
+    the fastest bound the data accept is as good, and it is the recommended model."""
+    num, den = [0.3149, 3.325, 0.6925], [1.0, 5.793, 2.241, 0.2154]
+    d, _ = _data(num, den, ident.prbs_signal(N, DT, 1.0, order=7, clock_period=20, seed=1), 51)
+    m = ident.fit_tf(d, 3, 2)
+    idf = m.identifiability
+    assert idf is not None and idf.reduced is None and idf.bounded is not None
+    bnd = m.recommended
+    assert bnd is idf.bounded and (bnd.n_poles, bnd.n_zeros) == (3, 2)
+    t_est = m.n_est * DT
+    # what the method guarantees: a bound of at least 1/T_est holds exactly, and the fit is as good
+    # by the same likelihood-ratio test as the reduction (chi-square(2) 99 % / BIC's 2 ln N)
+    rate = -float(np.max(bnd.poles.real))
+    assert rate >= (1.0 / t_est) * (1 - 1e-9)
+    thr = max(9.2103, 2.0 * np.log(m.n_est))
+    assert m.n_est * np.log(bnd.cost / m.cost) < thr
+    assert any("but not that slow" in w for w in m.warnings)
+    assert not idf.determined
+    step = np.ones(2 * N)
+    y_true = ident.simulate_tf(np.array(num), np.array(den), step, DT)
+
+    def err(model: ident.TFModel) -> float:
+        return float(np.max(np.abs(model.simulate(step, initial_condition="zero") - y_true)) / np.max(y_true))
+
+    assert err(bnd) < 0.5 * err(m)  # on this record: 0.5 % against 18 %
