@@ -307,7 +307,7 @@ def _write_json(path: str, seeds: int, jobs: int, wall: float, results: list[dic
 def markdown(rows: list[dict[str, object]]) -> str:
     """The summary as the Markdown table of docs/identification.md."""
     out = ["| plant | input | seeds | aiactl error median / p95 / max (%) | aiactl recommended median / p95 (%) "
-           "[reduced] | local minima | determined | aiactl p95 where determined (%) | aiactl fit_val | "
+           "[reduced or bounded] | local minima | determined | aiactl p95 where determined (%) | aiactl fit_val | "
            "N4SID error median / p95 (%) | N4SID fit_val | ARX error median / p95 (%) | ARX fit_val | "
            "CPU per fit aiactl / N4SID / ARX (s) |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -14,6 +14,7 @@ from ..errors import ConfigError
 from .paths import folder_text
 from ..ident._closedloop import fit_closed_loop
 from ..ident._ctfit import fit_tf
+from ..ident._diagnostics import RESPONSE_REL_LIMIT
 from ..ident._data import DataError, IOData, load_csv
 from ..ident._models import DiscreteModel, TFModel, fit_arx, fit_val_reason
 from ..ident._oefit import fit_oe
@@ -151,7 +152,9 @@ def _tf_lines(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None
                      f"(a stationary input needs {idf.pe_required}); "
                      f"model {'determined' if idf.determined else 'NOT determined'} by the data"
                      + (f"; step response over {idf.response_horizon:g} s known to +-{100 * idf.response_halfwidth:.3g} %"
-                        " of its peak (99 %)" if math.isfinite(idf.response_halfwidth) else ""))
+                        " of its peak (99 %)" if math.isfinite(idf.response_halfwidth) else "")
+                     + (f", but another fit as good differs by {100 * idf.response_spread:.3g} %"
+                        if idf.response_spread > RESPONSE_REL_LIMIT else ""))
     if res is not None:
         lines.append(f"residuals: {'white' if res.passed else 'NOT white'} at 99 %"
                      + (" (see residuals.png)" if out else ""))

@@ -315,10 +315,11 @@ class TFModel:
     def dc_gain(self) -> float:
         """Static gain ``num(0)/den(0)``.
 
-        For a pole at the origin (``den(0) = 0``) the gain is infinite, with the sign of
-        the step response's drift: ``den = s^k D(s)`` gives ``y(t) ~ num(0)/D(0) t^k/k!``,
-        so ``+inf`` or ``-inf`` by the sign of ``num(0)/D(0)``; NaN when ``num(0)`` is 0 too
-        (a zero at the origin cancels the pole).
+        For a pole at the origin (``den(0) = 0``) the gain is infinite, signed like the
+        ramp term of the step response: ``den = s^k D(s)`` gives a term
+        ``num(0)/D(0) t^k/k!``, so ``+inf`` or ``-inf`` by the sign of ``num(0)/D(0)`` (the
+        direction the response drifts when the other poles are stable); NaN when
+        ``num(0)`` is 0 too (a zero at the origin cancels the pole).
 
         Examples
         --------
@@ -328,8 +329,8 @@ class TFModel:
         ...                    100.0, 100.0, 0.0, "given", 1, 0)
         >>> m([2.0], [1.0, 4.0]).dc_gain, m([2.0], [1.0, 1.0, 0.0]).dc_gain, m([-2.0], [1.0, 1.0, 0.0]).dc_gain
         (0.5, inf, -inf)
-        >>> m([2.0], [1.0, -1.0, 0.0]).dc_gain   # s(s - 1): the step response drifts to -inf
-        -inf
+        >>> m([2.0], [1.0, 3.0, 0.0]).dc_gain, m([1.0, 0.0], [1.0, 1.0, 0.0]).dc_gain
+        (inf, nan)
         """
         return _static_gain(float(self.num[-1]), np.asarray(self.den, dtype=float)[::-1])
 
@@ -624,10 +625,11 @@ class DiscreteModel:
     def dc_gain(self) -> float:
         """Static gain ``B(1)/A(1)``.
 
-        For a pole at ``z = 1`` (``A(1) = 0``) the gain is infinite, with the sign of the
-        step response's drift: ``A(q^-1) = (1 - q^-1)^k C(q^-1)`` gives a drift like
-        ``B(1)/C(1) t^k/k!``, so ``+inf`` or ``-inf`` by the sign of ``B(1)/C(1)``; NaN when
-        ``B(1)`` is 0 too.
+        For a pole at ``z = 1`` (``A(1) = 0`` exactly) the gain is infinite, signed like the
+        ramp term of the step response: ``A(q^-1) = (1 - q^-1)^k C(q^-1)`` gives a term
+        ``B(1)/C(1) t^k/k!``, so ``+inf`` or ``-inf`` by the sign of ``B(1)/C(1)`` (the
+        direction the response drifts when the other poles are stable); NaN when ``B(1)``
+        is 0 too.
 
         Examples
         --------
