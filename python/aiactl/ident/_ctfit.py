@@ -351,8 +351,8 @@ def fit_tf(
         With ``stability="enforce"``: every pole is constrained to a real part of at most
         ``-stability_margin`` (rad/s; default 0, the imaginary axis).  Exact, as a bound on
         the factor coefficients of ``A(s - stability_margin)``.  A warning says when the
-        bound is active.  :func:`fit_tf` uses it itself, at ``1/T_est``, to test whether a
-        pole-zero pair slower than the record resolves is needed there.
+        bound is active.  :func:`fit_tf` uses it itself for the bounded refit of a pole-zero
+        pair slower than the record resolves (``Identifiability.bounded``).
 
     Returns
     -------
@@ -521,8 +521,11 @@ def fit_tf(
 
         c = margin / pr.omega
         M = _shift_jacobian(n, c)
-        jac: Callable[[FloatArray], FloatArray] | str = (
-            (lambda x: pr.jacobian(_unshift_theta(x, n, c), tau) @ M) if analytic else "2-point")
+        jac: Callable[[FloatArray], FloatArray] | str = "2-point"
+        if analytic and c == 0.0:
+            jac = lambda x: pr.jacobian(x, tau)  # noqa: E731
+        elif analytic:
+            jac = lambda x: pr.jacobian(_unshift_theta(x, n, c), tau) @ M  # noqa: E731
         refine_lsq(st, resid, jac, (lb, ub), budget, tol)
 
     def key(st: Start) -> FloatArray:
@@ -612,7 +615,7 @@ def fit_tf(
         # other fits inside the likelihood region: refined starts, and the refits without a pair
         alts = []
         for st in starts:
-            if st is not best and math.isfinite(st.cost) and ne * math.log(max(st.cost, 1e-300) / best.cost) <= LR_REGION:
+            if st is not best and math.isfinite(st.cost) and ne * math.log(max(st.cost, 1e-300) / max(best.cost, 1e-300)) <= LR_REGION:
                 a_i, tau_i = unpack(st.x, st.payload.omega)
                 alts.append(_unscale(a_i, st.payload.solve(a_i, tau_i)[0][: m + 1], st.payload.omega, sy / su))
         for alt in (ident.reduced, ident.bounded):
@@ -642,8 +645,9 @@ def _test_cancellations(ident: Identifiability, model: TFModel, data: IOData, n_
 
     When the data need the pair but it is slower than the record resolves, refit the same
     order with every pole at least ``1/T_est`` fast (``stability_margin``); when that is as
-    good by the same test, the data do not need the pair *that slow*, and the bounded fit is
-    kept as ``Identifiability.bounded``."""
+    good by the same test, the data do not need the pair *that slow*: the bound is raised to
+    the fastest one the data accept (bisection to ``BOUND_RTOL``) and that fit is kept as
+    ``Identifiability.bounded``."""
     ne = model.n_est
     thr = max(float(chi2.ppf(0.99, 2)), 2.0 * math.log(ne))
     poles, zeros = model.poles, model.zeros

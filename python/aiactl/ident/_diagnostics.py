@@ -285,9 +285,10 @@ class Identifiability:
     bounded : TFModel or None
         When the pair is needed but is slower than the record resolves (both magnitudes below
         ``1/T_est``) and a fit of the same order with every pole at least that fast
-        (``stability_margin = 1/T_est``) is as good (same likelihood-ratio test): that fit,
-        whose response settles instead of extrapolating a pole the record cannot place
-        (``TFModel.recommended`` when ``reduced`` is None).  None otherwise.
+        (``stability_margin = 1/T_est``) is as good (same likelihood-ratio test): the fit
+        with the fastest such bound the data accept (the discrepancy principle, bisected to
+        10 %), whose response settles instead of extrapolating a pole the record cannot
+        place (``TFModel.recommended`` when ``reduced`` is None).  None otherwise.
     response_spread : float
         The largest difference, over the response horizon and as a fraction of the peak,
         between this model's unit-step response and that of any other fit found on the same

@@ -366,8 +366,9 @@ class TFModel:
     def recommended(self) -> TFModel:
         """The model the data support: the lower-order refit without a near pole-zero
         cancellation the data do not need (``identifiability.reduced``), else the refit with
-        every pole at least ``1/T_est`` fast when the data need the pair but not that slow
-        (``identifiability.bounded``), else this model.
+        every pole behind the fastest decay-rate bound the data accept, when they need a pair
+        slower than the record resolves but not that slow (``identifiability.bounded``), else
+        this model.
 
         Examples
         --------
