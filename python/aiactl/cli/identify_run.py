@@ -153,7 +153,7 @@ def _tf_lines(data: IOData, model: TFModel, res: Any, sel: OrderSelection | None
                      f"model {'determined' if idf.determined else 'NOT determined'} by the data"
                      + (f"; step response over {idf.response_horizon:g} s known to +-{100 * idf.response_halfwidth:.3g} %"
                         " of its peak (99 %)" if math.isfinite(idf.response_halfwidth) else "")
-                     + (f", but another fit as good differs by {100 * idf.response_spread:.3g} %"
+                     + (f"; another fit as good on the data differs from it by {100 * idf.response_spread:.3g} %"
                         if idf.response_spread > RESPONSE_REL_LIMIT else ""))
     if res is not None:
         lines.append(f"residuals: {'white' if res.passed else 'NOT white'} at 99 %"
