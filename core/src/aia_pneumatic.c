@@ -31,6 +31,8 @@
 #define STRIBECK_CUT R_(40.0)
 /* Stuck piston with both valves closed: RK4 steps this many times dt_int. */
 #define SLOW_FACTOR 16
+/* Most sub-steps one sliding RK4 step is split into (split_count) */
+#define MAX_SPLIT 64
 
 /* ------------------------------------------------------------ parameters */
 
@@ -421,6 +423,64 @@ static void step_slide(aia_pneu *s, aia_real h, int in, int out)
     }
 }
 
+static void step_stuck_p2(aia_pneu *s, aia_real h, int in, int out);
+
+/*
+ * Number of equal sub-steps for one sliding step of length h.  The check of
+ * the parameters bounds the stiffness of the plant at the speeds and
+ * pressures it normally sees; a piston thrown into an end stop (say by a
+ * chamber-1 pressure far above the supply) can reach speeds and chamber-2
+ * pressures beyond those bounds, where RK4 at dt_int is unstable.  Estimated
+ * at the start of the step, over what the step can reach: the speed
+ * |v| + h |a|max, the smallest volume, and the pressure term
+ * n A |v| / V of dP2/dt and the air spring sqrt(n P2 A^2 / (V m)).  Returns 1
+ * (the step taken as before, bit for bit) whenever both are below
+ * AIA_PNEU_RK4_LIMIT, else the count that brings them below it, at most
+ * MAX_SPLIT.
+ */
+static int split_count(const aia_pneu *s, aia_real h)
+{
+    const aia_pneu_params *p = &s->p;
+    const aia_real lim = R_(AIA_PNEU_RK4_LIMIT);
+    aia_real v = P_FABS(s->v);
+    aia_real acc = (P_FABS(applied_force(s, s->x, s->p2)) + p->f_static + p->c_viscous * v) * s->inv_mass;
+    aia_real ve = v + h * acc;
+    aia_real vol = p->v_dead2 + s->a_p * clamp_x(s, s->x - ve * h);
+    aia_real lc = h * s->n_ap * ve / vol;
+    aia_real lk2 = h * h * s->n_ap * s->a_p * s->p2 / (vol * p->mass);
+    aia_real l, n;
+    if (lc <= lim && lk2 <= lim * lim) {
+        return 1;
+    }
+    l = lk2 > lc * lc ? P_SQRT(lk2) : lc;
+    n = l / lim + 1;
+    if (!(n < (aia_real)MAX_SPLIT)) { /* also NaN */
+        return MAX_SPLIT;
+    }
+    return (int)n;
+}
+
+/* One sliding step of length h, split (split_count) where it must be; a
+ * piston that sticks on the way spends the rest of h stuck. */
+static void step_slide_split(aia_pneu *s, aia_real h, int in, int out)
+{
+    int n = split_count(s, h), j;
+    aia_real hs;
+    if (n == 1) {
+        step_slide(s, h, in, out);
+        return;
+    }
+    hs = h / (aia_real)n;
+    for (j = 0; j < n; j++) {
+        if (s->stuck) {
+            step_stuck_p2(s, hs, in, out);
+            release(s);
+        } else {
+            step_slide(s, hs, in, out);
+        }
+    }
+}
+
 /* Stuck piston: only P2 evolves (fixed volume). One RK4 step of length h. */
 static void step_stuck_p2(aia_pneu *s, aia_real h, int in, int out)
 {
@@ -481,7 +541,7 @@ static int integrate(aia_pneu *s, aia_real h_seg, long *budget)
             release(s);
         } else {
             h = dt < h_seg ? dt : h_seg;
-            step_slide(s, h, in, out);
+            step_slide_split(s, h, in, out);
         }
         h_seg -= h;
     }

@@ -121,6 +121,30 @@ static void test_defect1_pneu_long_call_within_bounds(void)
     }
 }
 
+/* fuzz_pneumatic (10^7 campaign, 9.8 M executions): an accepted plant whose
+ * chamber 1 is at 128 times the supply throws the piston from x = 199 mm into
+ * the end stop at about 100 m/s; the compression term n A v / V of dP2/dt
+ * (beyond what the parameter check bounds) made RK4 at dt_int diverge
+ * (AIA_ERR_PNEU_DIVERGED).  Such steps are split now (split_count). */
+static void test_defect7_pneu_slam_into_end_stop(void)
+{
+    aia_pneu s;
+    aia_pneu_params p;
+    int k;
+    AIA_CHECK_EQ_INT(aia_pneu_params_default(&p), AIA_OK);
+    p.p_chamber1 = p.p_supply * 128;
+    p.v_dead2 = p.v_dead2 / 4;
+    p.c_viscous = p.c_viscous / 65536;
+    p.x_init = (aia_real)0.19901657104492188;
+    AIA_CHECK_EQ_INT(aia_pneu_params_check(&p, NULL), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_pneu_init(&s, &p), AIA_OK);
+    for (k = 0; k < 50; k++) {
+        AIA_CHECK_EQ_INT(aia_pneu_advance(&s, -97, (aia_real)0.01), AIA_OK);
+        AIA_CHECK(isfinite(s.x) && isfinite(s.v) && isfinite(s.p2));
+        AIA_CHECK(s.x >= 0 && s.x <= p.stroke && s.p2 > 0);
+    }
+}
+
 /* substeps had no upper bound (10^7 sub-steps a sample: > 30 s a call). */
 static void test_defect1_lss_substeps_bounded(void)
 {
@@ -292,5 +316,6 @@ int main(void)
     AIA_RUN(test_defect2_pneu_nonfinite_state_is_an_error);
     AIA_RUN(test_defect5_fx_dt_below_one_second);
     AIA_RUN(test_defect6_lss_struct_not_built_by_init);
+    AIA_RUN(test_defect7_pneu_slam_into_end_stop);
     return AIA_TEST_END();
 }
