@@ -317,42 +317,57 @@ aia_status aia_fx_config_default(aia_fx_config *cfg)
     return AIA_OK;
 }
 
-aia_status aia_fx_config_validate(const aia_fx_config *cfg)
+/* the first failing rule: its status and the field it is stated for */
+#define FX_CHECK(cond, status, field)                                                    \
+    do {                                                                                 \
+        if (!(cond)) {                                                                   \
+            if (bad_field != NULL) {                                                     \
+                *bad_field = (field);                                                    \
+            }                                                                            \
+            return (status);                                                             \
+        }                                                                                \
+    } while (0)
+
+aia_status aia_fx_config_check(const aia_fx_config *cfg, const char **bad_field)
 {
+    if (bad_field != NULL) {
+        *bad_field = NULL;
+    }
     if (cfg == NULL) {
         return AIA_ERR_NULL;
     }
-    if (cfg->dt == 0) {
-        return AIA_ERR_DT;
-    }
-    if ((cfg->adapt != AIA_ADAPT_NONE && cfg->adapt != AIA_ADAPT_FIXED &&
-         cfg->adapt != AIA_ADAPT_NONLINEAR) ||
-        (cfg->reading != AIA_READING_SIGNAL && cfg->reading != AIA_READING_BRANCH)) {
-        return AIA_ERR_ADAPT;
-    }
-    if (cfg->eta < 0) {
-        return AIA_ERR_ETA;
-    }
-    if (cfg->e_max <= 0 || (cfg->clip_rule != AIA_CLIP_EMAX && cfg->clip_rule != AIA_CLIP_SQRT_EMAX)) {
-        return AIA_ERR_NONLINEAR;
-    }
-    if (!(cfg->u_min < cfg->u_max)) {
-        return AIA_ERR_OUTPUT_LIMITS;
-    }
-    if (cfg->antiwindup != AIA_AW_NONE && cfg->antiwindup != AIA_AW_CONDITIONAL) {
-        return AIA_ERR_ANTIWINDUP;
-    }
-    if (!(cfg->kp_min <= cfg->kp && cfg->kp <= cfg->kp_max) ||
-        !(cfg->ki_min <= cfg->ki && cfg->ki <= cfg->ki_max)) {
-        return AIA_ERR_GAIN_BOUNDS;
-    }
-    if (cfg->leakage < 0) {
-        return AIA_ERR_LEAKAGE;
-    }
-    if (cfg->adapt_deadzone < 0) {
-        return AIA_ERR_DEADZONE;
-    }
+    FX_CHECK(cfg->dt != 0, AIA_ERR_DT, "dt");
+    FX_CHECK(cfg->adapt == AIA_ADAPT_NONE || cfg->adapt == AIA_ADAPT_FIXED ||
+             cfg->adapt == AIA_ADAPT_NONLINEAR, AIA_ERR_ADAPT, "adapt");
+    FX_CHECK(cfg->reading == AIA_READING_SIGNAL || cfg->reading == AIA_READING_BRANCH,
+             AIA_ERR_ADAPT, "reading");
+    FX_CHECK(cfg->eta >= 0, AIA_ERR_ETA, "eta");
+    FX_CHECK(cfg->e_max > 0, AIA_ERR_NONLINEAR, "e_max");
+    FX_CHECK(cfg->clip_rule == AIA_CLIP_EMAX || cfg->clip_rule == AIA_CLIP_SQRT_EMAX,
+             AIA_ERR_NONLINEAR, "clip_rule");
+    FX_CHECK(cfg->u_min < cfg->u_max, AIA_ERR_OUTPUT_LIMITS, "u_max");
+    FX_CHECK(cfg->antiwindup == AIA_AW_NONE || cfg->antiwindup == AIA_AW_CONDITIONAL,
+             AIA_ERR_ANTIWINDUP, "antiwindup");
+    FX_CHECK(cfg->kp_min <= cfg->kp, AIA_ERR_GAIN_BOUNDS, "kp_min");
+    FX_CHECK(cfg->kp <= cfg->kp_max, AIA_ERR_GAIN_BOUNDS, "kp_max");
+    FX_CHECK(cfg->ki_min <= cfg->ki, AIA_ERR_GAIN_BOUNDS, "ki_min");
+    FX_CHECK(cfg->ki <= cfg->ki_max, AIA_ERR_GAIN_BOUNDS, "ki_max");
+    FX_CHECK(cfg->leakage >= 0, AIA_ERR_LEAKAGE, "leakage");
+    FX_CHECK(cfg->adapt_deadzone >= 0, AIA_ERR_DEADZONE, "adapt_deadzone");
+    /* a rate limit must move r' by at least one Q32.32 LSB per sample */
+    FX_CHECK(cfg->r_rate == 0 || (cfg->r_rate > 0 && fx_mul_dt(cfg->r_rate, cfg->dt) > 0),
+             AIA_ERR_POSITIONING, "r_rate");
+    FX_CHECK(cfg->band >= 0, AIA_ERR_POSITIONING, "band");
+    FX_CHECK(cfg->band_exit >= 0, AIA_ERR_POSITIONING, "band_exit");
+    FX_CHECK(cfg->u_dz >= 0, AIA_ERR_POSITIONING, "u_dz");
     return AIA_OK;
+}
+
+#undef FX_CHECK
+
+aia_status aia_fx_config_validate(const aia_fx_config *cfg)
+{
+    return aia_fx_config_check(cfg, NULL);
 }
 
 /* name the field (if asked) and return st */
@@ -414,6 +429,10 @@ static aia_q32 fx_bound_q32(aia_real v)
 #define AIA_FX_FIELD_fault_policy AIA_PP_MARK(1)
 #define AIA_FX_FIELD_u_safe AIA_PP_MARK(1)
 #define AIA_FX_FIELD_u_initial AIA_PP_MARK(1)
+#define AIA_FX_FIELD_r_rate AIA_PP_MARK(1)
+#define AIA_FX_FIELD_band AIA_PP_MARK(1)
+#define AIA_FX_FIELD_band_exit AIA_PP_MARK(1)
+#define AIA_FX_FIELD_u_dz AIA_PP_MARK(1)
 
 /* the first field outside AIA_FX_FIELD_* that is not at its default, or NULL
  * (generated from AIA_CTRL_CONFIG_FIELDS; a NaN is never a default) */
@@ -428,6 +447,40 @@ static const char *fx_unsupported_field(const aia_ctrl_config *cfg)
 #undef FX_OFF_R
 #undef FX_OFF_E
     return NULL;
+}
+
+/* The positioning features (cfg validated): r_rate (INFINITY = off -> 0),
+ * band, band_exit, u_dz.  Refuses (AIA_ERR_POSITIONING) a value beyond the
+ * format, and a feature that is on in cfg but would round to off. */
+static aia_status fx_pos_from_real(aia_fx_config *out, const aia_ctrl_config *cfg, const char **bad_field)
+{
+    const aia_real q16_lim = (aia_real)32768.0;
+    out->r_rate = 0;
+    if (cfg->r_rate < INFINITY) {
+        out->r_rate = aia_fx_q32_from_real(cfg->r_rate);
+        if (!fx_fits(cfg->r_rate, (aia_real)2147483648.0) || out->r_rate <= 0) {
+            return aia_fx_refuse(bad_field, "r_rate", AIA_ERR_POSITIONING);
+        }
+    }
+    if (!fx_fits(cfg->band, q16_lim)) {
+        return aia_fx_refuse(bad_field, "band", AIA_ERR_POSITIONING);
+    }
+    if (!fx_fits(cfg->band_exit, q16_lim)) {
+        return aia_fx_refuse(bad_field, "band_exit", AIA_ERR_POSITIONING);
+    }
+    if (!fx_fits(cfg->u_dz, q16_lim)) {
+        return aia_fx_refuse(bad_field, "u_dz", AIA_ERR_POSITIONING);
+    }
+    out->band = aia_fx_from_real(cfg->band);
+    out->band_exit = aia_fx_from_real(cfg->band_exit);
+    out->u_dz = aia_fx_from_real(cfg->u_dz);
+    if (cfg->band > 0 && out->band == 0) {
+        return aia_fx_refuse(bad_field, "band", AIA_ERR_POSITIONING);
+    }
+    if (cfg->u_dz > 0 && out->u_dz == 0) {
+        return aia_fx_refuse(bad_field, "u_dz", AIA_ERR_POSITIONING);
+    }
+    return AIA_OK;
 }
 
 aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg)
@@ -512,6 +565,10 @@ aia_status aia_fx_config_from_real_check(aia_fx_config *fx, const aia_ctrl_confi
     out.leakage = aia_fx_from_real(cfg->leakage);
     out.adapt_deadzone = aia_fx_from_real(cfg->adapt_deadzone);
     out.u_initial = aia_fx_from_real(cfg->u_initial);
+    st = fx_pos_from_real(&out, cfg, bad_field);
+    if (st != AIA_OK) {
+        return st;
+    }
     st = aia_fx_config_validate(&out);
     if (st != AIA_OK) {
         return st;
@@ -556,6 +613,8 @@ aia_status aia_fx_reset(aia_fx_ctrl *c)
     c->clip_lim = fx_clip_limit(&c->cfg);
     c->flags = 0;
     c->n_steps = 0;
+    c->r_f = 0;
+    c->in_band = 0;
     return AIA_OK;
 }
 
@@ -592,12 +651,26 @@ static aia_q32 fx_adapt(aia_q32 k, aia_q32 k0, aia_q32 g_y, uint32_t dt, aia_q16
     return kn;
 }
 
+/* steps 5 and 5b: u_unsat = P + I, plus sign(P + I) u_dz outside the band, saturated once
+ * (the offset goes the way of the sum: saturating before it would give the same value) */
+static aia_q16 fx_u_unsat(const aia_fx_config *cfg, int in_band, aia_q16 p, aia_q16 iterm, unsigned int *fl)
+{
+    int64_t s = (int64_t)p + iterm;
+    if (cfg->u_dz > 0 && !in_band) {
+        s += s > 0 ? cfg->u_dz : (s < 0 ? -(int64_t)cfg->u_dz : 0);
+    }
+    return fx_sat32(s, fl);
+}
+
 aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
 {
     const aia_fx_config *cfg;
     unsigned int fl = 0;
-    aia_q16 e, kp16, ki16, p, iterm, u_unsat, u;
+    aia_q16 e, kp16, ki16, p, iterm, u_unsat, u, rf16 = r;
     aia_q32 integ, eta = 0;
+    const aia_q32 rq = (aia_q32)r * 65536; /* r in Q32.32 */
+    aia_q32 rf = rq;
+    int in_band = 0;
 
     if (c == NULL || u_out == NULL) {
         return AIA_ERR_NULL;
@@ -607,16 +680,38 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     }
     cfg = &c->cfg;
 
+    /* 1b. reference rate limit: r' = clip(r, r'_{k-1} -+ r_rate dt) in Q32.32,
+     * r'_{-1} = y_0 (|r|, |r'| < 2^47: the differences cannot overflow) */
+    if (cfg->r_rate > 0) {
+        const aia_q32 ro = c->n_steps == 0 ? (aia_q32)y * 65536 : c->r_f;
+        const aia_q32 dr = fx_mul_dt(cfg->r_rate, cfg->dt);
+        if (rq - ro > dr) {
+            rf = ro + dr;
+        } else if (rq - ro < -dr) {
+            rf = ro - dr;
+        }
+        rf16 = fx_sat32(FX_RSHR(rf, 16), &fl); /* inside [r, r'_{k-1}]: no saturation */
+    }
     /* 2. error */
-    e = fx_sat32((int64_t)r - y, &fl);
-    /* 4. integral, rectangle rule: I += dt e (Q16.16 x Q0.32 = Q16.48 -> Q32.32) */
-    integ = fx_add64(c->integ, FX_RSHR((int64_t)e * (int64_t)cfg->dt, 16), &fl);
-    /* 5. unsaturated output with the gains rounded to Q16.16 */
+    e = fx_sat32((int64_t)rf16 - y, &fl);
+    /* 2b. error dead-band with hysteresis: enter at |e| <= band once r' = r,
+     * leave at |e| > max(band, band_exit) */
+    if (cfg->band > 0) {
+        const aia_q16 ae = fx_abs16(e);
+        const aia_q16 bx = cfg->band_exit > cfg->band ? cfg->band_exit : cfg->band;
+        if ((c->in_band && ae <= bx) || (ae <= cfg->band && rf == rq)) {
+            in_band = 1;
+            fl |= AIA_FLAG_BAND;
+        }
+    }
+    /* 4. integral, rectangle rule: I += dt e (Q16.16 x Q0.32 = Q16.48 -> Q32.32); held in the band */
+    integ = in_band ? c->integ : fx_add64(c->integ, FX_RSHR((int64_t)e * (int64_t)cfg->dt, 16), &fl);
+    /* 5. unsaturated output with the gains rounded to Q16.16 (no P action in the band), 5b */
     kp16 = fx_q32_to_q16(c->kp, &fl);
     ki16 = fx_q32_to_q16(c->ki, &fl);
-    p = fx_mul_q16(kp16, e, &fl);
+    p = in_band ? 0 : fx_mul_q16(kp16, e, &fl);
     iterm = fx_mul_w16_q16(integ, ki16, &fl);
-    u_unsat = fx_sat32((int64_t)p + iterm, &fl);
+    u_unsat = fx_u_unsat(cfg, in_band, p, iterm, &fl);
     /* 6. output limits */
     u = fx_limit(cfg, u_unsat, &fl);
     /* 7. conditional integration: undo step 4 if K_i e pushes further into the limit */
@@ -625,7 +720,7 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
         integ = c->integ;
         fl |= AIA_FLAG_INT_HELD;
         iterm = fx_mul_w16_q16(integ, ki16, &fl);
-        u_unsat = fx_sat32((int64_t)p + iterm, &fl);
+        u_unsat = fx_u_unsat(cfg, in_band, p, iterm, &fl);
         fl &= ~(unsigned int)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW);
         u = fx_limit(cfg, u_unsat, &fl);
     }
@@ -652,6 +747,9 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
         } else {
             g = fx_mul_w16(eta, e, &fl);
         }
+        if (in_band) {
+            g = 0; /* no gradient step in the error dead-band */
+        }
         yp = branch ? p : e;
         yi = branch ? iterm : fx_q32_to_q16(integ, &fl);
         c->kp = fx_adapt(c->kp, cfg->kp, fx_mul_w16(g, yp, &fl), cfg->dt, cfg->leakage,
@@ -669,6 +767,8 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     c->eta = eta;
     c->flags = fl;
     c->n_steps++;
+    c->r_f = rf;
+    c->in_band = in_band;
     *u_out = u;
     return AIA_OK;
 }

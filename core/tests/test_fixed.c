@@ -390,6 +390,45 @@ static void test_closed_loop(void)
     c.ki_max = 10;
     c.leakage = (aia_real)0.05;
     cl_case("nlaia_limited", &c);
+
+    /* the positioning features (thresholds off the grid of the error's values
+     * where a decision could flip on the last bit; see docs/embedded.md) */
+    real_default(&c);
+    c.band = (aia_real)0.055;
+    c.band_exit = (aia_real)0.155;
+    cl_case("pos_band", &c);
+
+    real_default(&c);
+    c.u_min = -100;
+    c.u_max = 100;
+    c.u_dz = 5;
+    cl_case("pos_u_dz", &c);
+
+    real_default(&c);
+    c.r_rate = 20;
+    cl_case("pos_r_rate", &c);
+
+    real_fixed(&c, AIA_READING_BRANCH, (aia_real)0.01);
+    c.u_min = -100;
+    c.u_max = 100;
+    c.kp_max = 60;
+    c.ki_max = 10;
+    c.r_rate = 20;
+    c.band = (aia_real)0.055;
+    c.band_exit = (aia_real)0.155;
+    c.u_dz = 2;
+    cl_case("pos_all_aia", &c);
+
+    real_nonlinear(&c, (aia_real)0.05, 10);
+    c.u_min = -100;
+    c.u_max = 100;
+    c.kp_max = 150;
+    c.ki_max = 10;
+    c.r_rate = 20;
+    c.band = (aia_real)0.055;
+    c.band_exit = (aia_real)0.155;
+    c.u_dz = 2;
+    cl_case("pos_all_nlaia", &c);
 }
 
 /* 1 for the fields a fixed-point PI accepts at any value without using them

@@ -5,7 +5,7 @@
  *
  * aia_fx_step() uses only integer arithmetic: no float, no libm, no libgcc
  * soft-float routine, no division.  It follows the discretisation of
- * aia_controller.h (steps 2, 4-8) for the subset below.  The results are not
+ * aia_controller.h (steps 1b, 2, 2b, 4, 5, 5b, 6-8) for the subset below.  The results are not
  * bit-identical to the floating-point controller; the deviation is measured
  * in core/tests/test_fixed.c and docs/embedded.md.
  *
@@ -14,7 +14,11 @@
  *  - adaptation NONE (PI), FIXED (AIA PI, constant eta) and NONLINEAR
  *    (eta = cosh(k_n ebar)), both readings (signal, branch), both clip rules;
  *  - output limits with anti-windup NONE or CONDITIONAL;
- *  - gain bounds (projection), sigma-leakage, adaptation dead-zone.
+ *  - gain bounds (projection), sigma-leakage, adaptation dead-zone;
+ *  - the positioning features (steps 1b, 2b, 5b of aia_controller.h, in the
+ *    same order and with the same rules): reference rate limit r_rate, error
+ *    dead-band band / band_exit with integrator hold and hysteresis (flag
+ *    AIA_FLAG_BAND), valve dead-zone compensation u_dz.
  * Not supported (aia_fx_config_from_real() refuses them): PID, back-calculation
  * anti-windup, slew limit, integral limit, the positioning features, dt >= 1 s.  There is no non-finite
  * input in integers, so the fault policy does not apply.
@@ -29,6 +33,14 @@
  *    their bounds, eta.  Slow adaptation (dK per sample ~ 1e-7) is not lost.
  *  - dt: Q0.32 in uint32_t (value = raw / 2^32, 0 < dt < 1 s; 0.01 s is
  *    stored with a relative error of 2e-8).
+ *  - Positioning features: band, band_exit (error units) and u_dz (output
+ *    units) in Q16.16; r_rate in Q32.32 units/s, and the rate-limited
+ *    reference r' in Q32.32 too (aia_fx_ctrl::r_f), so a ramp of less than
+ *    one Q16.16 LSB per sample still advances exactly: r' moves by
+ *    round(r_rate dt) (Q32.32) per sample, and the error is
+ *    e = round(r' to Q16.16) - y.  Zero is "off" for all four (also r_rate,
+ *    unlike the floating-point INFINITY): a configuration initialised before
+ *    these fields existed, with the new fields zero, is the old controller.
  *
  * ## Arithmetic
  * Products are formed exactly in 64 bits (Q16.16 x Q16.16) or in 96 bits
@@ -105,6 +117,11 @@ typedef struct {
     aia_q16 leakage;         /**< sigma-leakage, Q16.16 1/s, >= 0 */
     aia_q16 adapt_deadzone;  /**< no gradient step while |e| <= this, Q16.16, >= 0 */
     aia_q16 u_initial;       /**< output before the first sample, Q16.16 */
+    /* positioning features (aia_controller.h steps 1b, 2b, 5b), 0 = off */
+    aia_q32 r_rate;          /**< reference rate limit, Q32.32 units/s, >= 0 (0 = none) */
+    aia_q16 band;            /**< error dead-band: hold once |e| <= band, Q16.16, >= 0 (0 = none) */
+    aia_q16 band_exit;       /**< leave the hold once |e| > max(band, band_exit), Q16.16, >= 0 */
+    aia_q16 u_dz;            /**< valve dead-zone compensation u += sign(u) u_dz, Q16.16, >= 0 (0 = none) */
 } aia_fx_config;
 
 /** Fixed-point controller state (caller-owned; initialise with aia_fx_init()). */
@@ -122,23 +139,36 @@ typedef struct {
     unsigned int flags; /**< AIA_FLAG_* and AIA_FX_FLAG_SATURATED of the last step */
     unsigned long n_steps; /**< samples since init/reset */
     int initialised;    /**< magic set by aia_fx_init() */
+    aia_q32 r_f;        /**< rate-limited reference r' of the last step, Q32.32 (r_rate) */
+    int in_band;        /**< 1 while the error dead-band holds the controller (band) */
 } aia_fx_ctrl;
 
 /** A PI with kp = 1, ki = 0, dt = 0.001 s and everything off. */
 aia_status aia_fx_config_default(aia_fx_config *cfg);
 
-/** Check a fixed-point configuration; the status names the bad field. */
+/** Check a fixed-point configuration; the status names the rule (aia_status_message). */
 aia_status aia_fx_config_validate(const aia_fx_config *cfg);
+
+/**
+ * aia_fx_config_validate() that also names the field: on error *bad_field
+ * (if not NULL) is the name of the first offending field of aia_fx_config
+ * (for a rule between fields, the one it is stated for: u_max for
+ * u_min < u_max, ...); NULL on success.
+ */
+aia_status aia_fx_config_check(const aia_fx_config *cfg, const char **bad_field);
 
 /**
  * Convert a floating-point configuration (validated first) into the fixed
  * formats.  Refuses what the fixed controller does not implement: a PID
  * (AIA_ERR_STRUCTURE), back-calculation (AIA_ERR_ANTIWINDUP), and any other
  * field it does not implement set to a value other than its default
- * (AIA_ERR_FIXED_UNSUPPORTED: today slew_rate, i_term_max, r_rate, band,
- * band_exit, u_dz; aia_fx_config_from_real_check() names the field); dt >= 1 s
+ * (AIA_ERR_FIXED_UNSUPPORTED: today slew_rate, i_term_max;
+ * aia_fx_config_from_real_check() names the field); dt >= 1 s
  * (AIA_ERR_DT), a gain outside +-2^31 (AIA_ERR_GAIN), k_n, e_max, leakage or
- * the dead-zone outside the Q16.16 range (their own codes).  Output limits
+ * the dead-zone outside the Q16.16 range (their own codes), a positioning
+ * field fixed point cannot hold (AIA_ERR_POSITIONING: band, band_exit or u_dz
+ * beyond the Q16.16 range, a finite r_rate beyond 2^31 or whose step
+ * r_rate dt rounds to 0, a band or u_dz > 0 that rounds to 0).  Output limits
  * beyond the Q16.16 range mean "no limit".  Uses aia_real arithmetic (soft
  * float on an FPU-less target): call it once at start-up, or generate the
  * initialiser on the host (`aiactl export --fixed`).
@@ -148,8 +178,9 @@ aia_status aia_fx_config_from_real(aia_fx_config *fx, const aia_ctrl_config *cfg
 /**
  * aia_fx_config_from_real() that also names the field: on error *bad_field
  * (if not NULL) is the field of cfg the status is about (a rule of
- * aia_ctrl_config_check(), or a feature the fixed controller refuses), or
- * NULL for a value outside the fixed-point ranges; NULL on success.
+ * aia_ctrl_config_check(), a feature the fixed controller refuses, or a
+ * positioning field it cannot hold), or NULL for another value outside the
+ * fixed-point ranges; NULL on success.
  */
 aia_status aia_fx_config_from_real_check(aia_fx_config *fx, const aia_ctrl_config *cfg,
                                          const char **bad_field);
