@@ -364,6 +364,19 @@ static void cl_case(const char *name, const aia_ctrl_config *rc)
     AIA_CHECK_MSG(fabs(f.final_err - r.final_err) < 1e-3, "%s: final error", name);
 }
 
+/* output limits, gain bounds (kp_max, ki_max = 10) and every positioning feature */
+static void all_positioning(aia_ctrl_config *c, aia_real kp_max)
+{
+    c->u_min = -100;
+    c->u_max = 100;
+    c->kp_max = kp_max;
+    c->ki_max = 10;
+    c->r_rate = 20;
+    c->band = (aia_real)0.055;
+    c->band_exit = (aia_real)0.155;
+    c->u_dz = 2;
+}
+
 static void test_closed_loop(void)
 {
     aia_ctrl_config c;
@@ -409,25 +422,11 @@ static void test_closed_loop(void)
     cl_case("pos_r_rate", &c);
 
     real_fixed(&c, AIA_READING_BRANCH, (aia_real)0.01);
-    c.u_min = -100;
-    c.u_max = 100;
-    c.kp_max = 60;
-    c.ki_max = 10;
-    c.r_rate = 20;
-    c.band = (aia_real)0.055;
-    c.band_exit = (aia_real)0.155;
-    c.u_dz = 2;
+    all_positioning(&c, 60);
     cl_case("pos_all_aia", &c);
 
     real_nonlinear(&c, (aia_real)0.05, 10);
-    c.u_min = -100;
-    c.u_max = 100;
-    c.kp_max = 150;
-    c.ki_max = 10;
-    c.r_rate = 20;
-    c.band = (aia_real)0.055;
-    c.band_exit = (aia_real)0.155;
-    c.u_dz = 2;
+    all_positioning(&c, 150);
     cl_case("pos_all_nlaia", &c);
 }
 

@@ -409,61 +409,73 @@ static void test_validation(void)
     AIA_CHECK(bad == NULL);
 }
 
-static void real_pos(aia_ctrl_config *c)
+/* the recommended positioning settings (docs/real-actuator.md) in a PI at 1 ms: features
+ * 1 band/band_exit, 2 u_dz, 4 r_rate */
+static void pos_pi(aia_ctrl_config *c, int features)
 {
     aia_ctrl_config_default(c);
-    c->dt = (aia_real)0.01;
+    c->dt = (aia_real)0.001;
+    c->kp = (aia_real)135.5;
+    c->ki = (aia_real)11.25;
     c->u_min = -100;
     c->u_max = 100;
-    c->r_rate = 50;
-    c->band = (aia_real)0.05;
-    c->band_exit = (aia_real)0.2;
-    c->u_dz = 5;
+    if (features & 1) {
+        c->band = (aia_real)0.354;
+        c->band_exit = (aia_real)6.5;
+    }
+    if (features & 2) {
+        c->u_dz = (aia_real)2.1;
+    }
+    if (features & 4) {
+        c->r_rate = (aia_real)112.0;
+    }
 }
 
 static void test_from_real(void)
 {
     aia_ctrl_config c;
     aia_fx_config f;
-    real_pos(&c);
+    const struct {
+        aia_real *field;
+        aia_real value;
+        aia_status status;
+    } bad[] = {
+        {&c.r_rate, (aia_real)3e9, AIA_ERR_POSITIONING},   /* beyond Q32.32 */
+        {&c.r_rate, (aia_real)1e-12, AIA_ERR_POSITIONING}, /* rounds to 0 in Q32.32 */
+        {&c.r_rate, (aia_real)1e-7, AIA_ERR_POSITIONING},  /* 429 LSB /s: r_rate dt (1 ms) rounds to 0 */
+        {&c.band, (aia_real)1e5, AIA_ERR_POSITIONING},     /* beyond Q16.16 */
+        {&c.band, (aia_real)1e-7, AIA_ERR_POSITIONING},    /* on, but 0 in Q16.16 */
+        {&c.u_dz, (aia_real)1e-7, AIA_ERR_POSITIONING},
+        {&c.u_dz, (aia_real)4e4, AIA_ERR_POSITIONING},
+        {&c.band_exit, (aia_real)4e4, AIA_ERR_POSITIONING},
+        {&c.band_exit, (aia_real)-1, AIA_ERR_POSITIONING}, /* the floating-point validation first */
+        {&c.kd, (aia_real)1, AIA_OK},                      /* kd of a PI is ignored */
+        {&c.slew_rate, (aia_real)100, AIA_ERR_SLEW},
+        {&c.i_term_max, (aia_real)100, AIA_ERR_INTEGRAL_LIMIT},
+    };
+    int i;
+    pos_pi(&c, 7);
     AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_OK);
-    AIA_CHECK(f.r_rate == AIA_Q32(50.0));
-    AIA_CHECK_EQ_INT(f.band, aia_fx_from_real((aia_real)0.05));
-    AIA_CHECK_EQ_INT(f.band, 3277); /* 0.05 * 2^16 = 3276.8 */
-    AIA_CHECK_EQ_INT(f.band_exit, 13107);
-    AIA_CHECK_EQ_INT(f.u_dz, AIA_Q16(5.0));
+    AIA_CHECK(f.r_rate == AIA_Q32(112.0));
+    AIA_CHECK_EQ_INT(f.band, aia_fx_from_real((aia_real)0.354));
+    AIA_CHECK_EQ_INT(f.band, 23200); /* 0.354 * 2^16 = 23199.7 */
+    AIA_CHECK_EQ_INT(f.band_exit, AIA_Q16(6.5));
+    AIA_CHECK_EQ_INT(f.u_dz, 137626); /* 2.1 * 2^16 = 137625.6 */
     c.r_rate = INFINITY; /* off: 0 in fixed point */
     AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_OK);
     AIA_CHECK(f.r_rate == 0);
-    /* what fixed point cannot hold is refused, naming the positioning features */
-    c.r_rate = (aia_real)3e9;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    c.r_rate = (aia_real)1e-12; /* rounds to 0 in Q32.32 */
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    c.r_rate = (aia_real)1e-9; /* 4 LSB /s: the step r_rate dt rounds to 0 */
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    real_pos(&c);
-    c.band = (aia_real)1e5;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    c.band = (aia_real)1e-7; /* on, but 0 in Q16.16 */
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    real_pos(&c);
-    c.u_dz = (aia_real)1e-7;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    c.u_dz = (aia_real)4e4;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    real_pos(&c);
+    c.deriv = AIA_DERIV_MEASUREMENT; /* a PID: the fixed controller is PI only */
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_STRUCTURE);
+    /* what fixed point cannot hold is refused, naming the positioning features;
+     * what it does not implement is still refused */
+    for (i = 0; i < (int)(sizeof bad / sizeof bad[0]); i++) {
+        pos_pi(&c, 7);
+        *bad[i].field = bad[i].value;
+        AIA_CHECK_MSG(aia_fx_config_from_real(&f, &c) == bad[i].status, "case %d", i);
+    }
+    pos_pi(&c, 7);
     c.band_exit = (aia_real)1e-7; /* below band: max(band, band_exit) = band either way */
     AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_OK);
-    c.band_exit = (aia_real)-1; /* the floating-point validation first */
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_POSITIONING);
-    /* what fixed point does not implement is still refused */
-    real_pos(&c);
-    c.deriv = AIA_DERIV_MEASUREMENT;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_STRUCTURE);
-    real_pos(&c);
-    c.slew_rate = 100;
-    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &c), AIA_ERR_SLEW);
 }
 
 /* --------------------------------------------- physics plant closed loop */
@@ -535,26 +547,6 @@ static void pneu_run(const aia_ctrl_config *rc, pneu_cmp *out)
     out->y_end[1] = aia_pneu_output(&pf);
     out->band_end[0] = cr.in_band;
     out->band_end[1] = cf.in_band;
-}
-
-static void pos_pi(aia_ctrl_config *c, int features)
-{
-    aia_ctrl_config_default(c);
-    c->dt = (aia_real)0.001;
-    c->kp = (aia_real)135.5;
-    c->ki = (aia_real)11.25;
-    c->u_min = -100;
-    c->u_max = 100;
-    if (features & 1) {
-        c->band = (aia_real)0.354;
-        c->band_exit = (aia_real)6.5;
-    }
-    if (features & 2) {
-        c->u_dz = (aia_real)2.1;
-    }
-    if (features & 4) {
-        c->r_rate = (aia_real)112.0;
-    }
 }
 
 static void test_physics_closed_loop(void)
