@@ -184,7 +184,9 @@ def test_golden_cover_every_type_and_safeguard(build: Path) -> None:
     for need in ("pi", "pid_meas", "pid_err_n", "aia_signal", "aia_branch", "aia_pid", "nlaia_emax",
                  "nlaia_sqrt_emax", "nlaia_pid", "sat_aw_none", "sat_aw_cond", "sat_aw_backcalc", "slew",
                  "int_limit", "gain_bounds", "leakage", "deadzone", "nonfinite_hold", "nonfinite_safe",
-                 "positioning", "positioning_aia", "edge_random_all", "edge_emax_emax", "edge_emax_sqrt_emax", "edge_subnormal", "edge_overflow"):
+                 "positioning", "positioning_aia", "fx_positioning", "fx_positioning_aia", "fx_positioning_nlaia",
+                 "edge_random_all", "edge_emax_emax", "edge_emax_sqrt_emax", "edge_fx_band", "edge_fx_ramp",
+                 "edge_subnormal", "edge_overflow"):
         assert need in names
     header = (build / "golden" / "golden_vectors.h").read_text()
     assert "static const float gv0_r[" in header and "static const gv_case gv_cases[]" in header
@@ -204,14 +206,17 @@ def test_float_vs_double_within_stated_bound(check: dict) -> None:
 
 
 def test_fixed_point_on_golden_vectors(check: dict) -> None:
-    d = check["golden"]["configs"]["m3-O2"]["cases"]
-    fx = {n: c["fixed"] for n, c in d.items() if "fixed" in c}
-    assert {"pi", "aia_branch", "nlaia_emax", "nlaia_sqrt_emax", "sat_aw_cond"} <= set(fx)
-    for n, f in fx.items():
-        assert f["init"] == 0, n
-        if n.startswith("edge_emax"):
-            continue  # e within float rounding of e_max: the clip decision may differ (see docs)
-        assert f["max_abs_du"] <= 2e-5 * f["scale_u"] + 1e-2, (n, f)
+    for cfg, conf in check["golden"]["configs"].items():
+        d = conf["cases"]
+        fx = {n: c["fixed"] for n, c in d.items() if "fixed" in c}
+        assert {"pi", "aia_branch", "nlaia_emax", "nlaia_sqrt_emax", "sat_aw_cond", "fx_positioning",
+                "fx_positioning_aia", "fx_positioning_nlaia", "edge_fx_band", "edge_fx_ramp"} <= set(fx), cfg
+        for n, f in fx.items():
+            # bit for bit against the host's fixed point (u, kp, ki, flags of every step)
+            assert f["init"] == 0 and f["bad_steps"] == 0, (cfg, n, f)
+            if n.startswith("edge_"):
+                continue  # e at a threshold (e_max, band, band_exit): a decision may differ from double (see docs)
+            assert f["max_abs_du"] <= 2e-5 * f["scale_u"] + 1e-2, (cfg, n, f)
 
 
 def test_fixed_point_closed_loop_host(check: dict) -> None:

@@ -10,9 +10,11 @@
  * float in hex):
  *   GV <name> n=<n> init=<status> ulp_u=.. ulp_kp=.. ulp_ki=.. ulp_kd=.. ulp_eta=..
  *      bad_flags=.. bad_status=.. d_u=.. s_u=.. d_kp=.. s_kp=.. d_ki=.. s_ki=.. d_kd=.. s_kd=..
- *      [fx=<status> fx_u=.. fx_kp=.. fx_ki=..]
+ *      [fx=<status> fx_bad=.. fx_u=.. fx_kp=.. fx_ki=..]
+ * (fx_bad: steps where the fixed-point u, kp, ki or flags differ from the
+ * host's, bit for bit; fx_u, fx_kp, fx_ki: max |difference| from double)
  * then "GV_END cases=<n> exact=<m>"; the exit status is the number of cases
- * that are not bit-exact.
+ * that are not bit-exact (float, and fixed point where the case has it).
  */
 #include <math.h>
 #include <string.h>
@@ -103,6 +105,7 @@ int main(void)
         uint32_t bad_flags = 0, bad_status = 0;
         gv_dev dev[4];
         aia_status init;
+        int is_exact;
         memset(dev, 0, sizeof dev);
         init = aia_ctrl_init(&ctl, &g->cfg);
         if (init == AIA_OK) {
@@ -128,9 +131,7 @@ int main(void)
                 gv_dev_add(&dev[3], ctl.kd, gv_atd(g->kd_d, k));
             }
         }
-        if (init == AIA_OK && (ulp[0] | ulp[1] | ulp[2] | ulp[3] | ulp[4] | bad_flags | bad_status) == 0) {
-            exact++;
-        }
+        is_exact = init == AIA_OK && (ulp[0] | ulp[1] | ulp[2] | ulp[3] | ulp[4] | bad_flags | bad_status) == 0;
         fw_puts("GV ");
         fw_puts(g->name);
         gv_put_kv_u("n", g->n);
@@ -156,6 +157,7 @@ int main(void)
             static aia_fx_ctrl fx;
             aia_fx_config fcfg;
             gv_dev fdev[3];
+            uint32_t fx_bad = 0;
             aia_status fst = aia_fx_config_from_real(&fcfg, &g->cfg);
             memset(fdev, 0, sizeof fdev);
             if (fst == AIA_OK) {
@@ -168,16 +170,21 @@ int main(void)
                     gv_dev_add(&fdev[0], (double)u / 65536.0, g->u_d[k]);
                     gv_dev_add(&fdev[1], (double)fx.kp / 4294967296.0, g->kp_d[k]);
                     gv_dev_add(&fdev[2], (double)fx.ki / 4294967296.0, g->ki_d[k]);
+                    fx_bad += g->fx_u == NULL || u != g->fx_u[k] || fx.kp != g->fx_kp[k] ||
+                              fx.ki != g->fx_ki[k] || fx.flags != g->fx_flags[k];
                 }
             }
             fw_puts(" fx=");
             fw_put_i32(fst);
+            gv_put_kv_u("fx_bad", fx_bad);
+            is_exact = is_exact && fst == AIA_OK && fx_bad == 0;
             gv_put_kv_f("fx_u", fdev[0].dmax);
             gv_put_kv_f("fx_kp", fdev[1].dmax);
             gv_put_kv_f("fx_ki", fdev[2].dmax);
         }
 #endif
         fw_puts("\n");
+        exact += is_exact;
     }
     fw_puts("GV_END cases=");
     fw_put_u32(GV_N_CASES);

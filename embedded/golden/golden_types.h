@@ -6,6 +6,7 @@
 #define AIACTL_GOLDEN_TYPES_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "aiactl/aia_controller.h"
 
@@ -24,6 +25,10 @@ typedef struct {
     const unsigned short *flags;    /* host float aia_ctrl::flags */
     const signed char *status;      /* host float aia_ctrl_step() status */
     const double *u_d, *kp_d, *ki_d, *kd_d; /* host double (kd_d may be NULL: 0) */
+    /* host fixed point (GV_FIXED cases, else NULL): aia_fx_ctrl u (Q16.16), kp, ki (Q32.32), flags */
+    const int32_t *fx_u;
+    const int64_t *fx_kp, *fx_ki;
+    const unsigned short *fx_flags;
 } gv_case;
 
 #endif /* AIACTL_GOLDEN_TYPES_H */

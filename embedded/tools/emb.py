@@ -239,11 +239,11 @@ def host_core(ctx: Ctx, precision: str) -> Any:
     hd.mkdir(parents=True, exist_ok=True)
     defs = ["-DAIA_USE_FLOAT=1"] if precision == "float" else []
     lib = hd / f"libaiactl_ref_{precision}.so"
-    srcs = [CORE_SRC / "aia_controller.c", CORE_SRC / "aia_types.c"]
+    srcs = [CORE_SRC / f for f in CORE_FILES]
     ctx.run([HOST_CC, "-O2", "-shared", "-fPIC", *STRICT, *defs, f"-I{CORE_INC}", *srcs, "-lm", "-o", lib])
     pre = subprocess.run([HOST_CC, "-E", "-P", "-nostdinc", f"-I{ROOT / 'core' / 'cffi' / 'fakeinc'}",
                           f"-I{CORE_INC}", *defs, "-x", "c", "-"],
-                         input='#include "aiactl/aia_controller.h"\n', capture_output=True, text=True, check=True)
+                         input='#include "aiactl/aia_controller.h"\n#include "aiactl/aia_fixed.h"\n', capture_output=True, text=True, check=True)
     ffi = cffi.FFI()
     ffi.cdef(pre.stdout)
     handle = ffi.dlopen(str(lib))
@@ -407,6 +407,7 @@ def check_golden(ctx: Ctx) -> dict[str, Any]:
     meta = {c["name"]: c for c in json.loads((gd / "cases.json").read_text())["cases"]}
     out: dict[str, Any] = {"tolerance": {
         "float_target_vs_host": "0 ulp (bit for bit) for u, kp, ki, kd, eta; flags and status equal",
+        "fixed_target_vs_host": "bit for bit: u (Q16.16), kp, ki (Q32.32) and flags of every step",
         "float_vs_double": f"max|x_f - x_d| <= {DOUBLE_REL_BOUND:g} max|x_d| + {DOUBLE_ABS_BOUND:g}, "
                            "per channel u, kp, ki, kd, cases with cmp_double"}, "configs": {}}
     ok_all = True
@@ -434,8 +435,11 @@ def check_golden(ctx: Ctx) -> dict[str, Any]:
                 if not rec["within_double_bound"]:
                     failures.append(f"{name}: float vs double outside the bound {dev}")
             if "fx" in kv:
-                rec["fixed"] = {"init": int(kv["fx"]), "max_abs_du": f32(kv["fx_u"]), "max_abs_dkp": f32(kv["fx_kp"]),
-                                "max_abs_dki": f32(kv["fx_ki"]), "scale_u": dev["u"]["scale"]}
+                rec["fixed"] = {"init": int(kv["fx"]), "bad_steps": int(kv["fx_bad"]), "max_abs_du": f32(kv["fx_u"]),
+                                "max_abs_dkp": f32(kv["fx_kp"]), "max_abs_dki": f32(kv["fx_ki"]),
+                                "scale_u": dev["u"]["scale"]}
+                if rec["fixed"]["init"] != 0 or rec["fixed"]["bad_steps"]:
+                    failures.append(f"{name}: fixed point not bit-exact against the host {rec['fixed']}")
             if rec["init"] != 0 or any(ulps.values()) or rec["bad_flags"] or rec["bad_status"]:
                 failures.append(f"{name}: not bit-exact {rec}")
             cases[name] = rec

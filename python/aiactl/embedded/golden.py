@@ -20,7 +20,12 @@ Comparisons (docs/embedded.md):
 - target float against host float: bit for bit (0 ulp), flags and status equal;
 - host or target float against double, for cases with ``cmp_double``:
   ``max_k |x_f - x_d| <= DOUBLE_REL_BOUND * max_k |x_d| + DOUBLE_ABS_BOUND``
-  per channel (u, kp, ki, kd), see :func:`double_bound_ok`.
+  per channel (u, kp, ki, kd), see :func:`double_bound_ok`;
+- the fixed-point controller (cases with ``fixed``), converted from the float
+  configuration by ``aia_fx_config_from_real`` on the host float build and on
+  the target: u (Q16.16), K_p, K_i (Q32.32) and the flags of every step bit
+  for bit against the host (integer arithmetic: no tolerance), and its
+  deviation from double reported.
 
 ``python -m aiactl.embedded.golden --out golden_vectors.h [--json cases.json]``
 """
@@ -50,6 +55,7 @@ __all__ = [
     "default_cases",
     "closed_loop_inputs",
     "run_case",
+    "run_fixed_case",
     "generate",
     "render_header",
     "write_header",
@@ -123,6 +129,7 @@ class GoldenVector:
 
     case: GoldenCase
     out: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    # out['fixed'] (cases with ``fixed``): u (int32, Q16.16), kp, ki (int64, Q32.32), flags
 
     def float_vs_double(self) -> dict[str, dict[str, float]]:
         """Per channel: max |float - double| and max |double| over the steps."""
@@ -227,6 +234,15 @@ def default_cases() -> list[GoldenCase]:
     cl("positioning_aia", AIA(**base, **lim, eta=0.01, kp_max=60.0, ki_max=10.0, band=0.05, band_exit=0.1,
                               u_dz=2.0),
        desc="AIA PI in a dead-band (adaptation held) with dead-zone compensation")
+    # positioning features in fixed point too (thresholds off the 0.01 mm grid of e, see docs/embedded.md)
+    pos = dict(r_rate=20.0, band=0.055, band_exit=0.155, u_dz=2.0)
+    cl("fx_positioning", PI(**base, **lim, **pos), fixed=True,
+       desc="PI, rate limit, dead-band with hysteresis and dead-zone compensation (also fixed point)")
+    cl("fx_positioning_aia", AIA(**base, **lim, **pos, eta=0.01, kp_max=60.0, ki_max=10.0), fixed=True,
+       desc="AIA PI with every positioning feature (also fixed point)")
+    cl("fx_positioning_nlaia", NonlinearAIA(**base, **lim, **pos, k_n=0.05, e_max=10.0, kp_max=150.0,
+                                            ki_max=10.0, leakage=0.05), fixed=True,
+       desc="nonlinear AIA PI with every positioning feature and leakage (also fixed point)")
     cl("slew_hold_initial", PI(**base, slew_rate=500.0, u_initial=3.0),
        faults={0: nan, 1: nan, 50: inf},
        desc="slew limit from u_initial = 3, hold on NaN at the first samples")
@@ -258,6 +274,7 @@ def default_cases() -> list[GoldenCase]:
             f"edge_emax_{clip}", NonlinearAIA(**base, k_n=0.4, e_max=emax, clip=clip, kp_min=0.0, kp_max=100.0,
                                               ki_min=0.0, ki_max=10.0),
             dt, rr, yy, f"nonlinear AIA, e at and around +-e_max, clip rule {clip}", cmp_double=True, fixed=True))
+    cases.extend(_positioning_edge_cases(base))
     tiny = np.array([1e-38, -1e-38, 1e-40, -1e-42, 1.4e-45, 0.0, 3e-39, -2e-44], dtype=np.float32)
     yt = np.tile(tiny, 30)
     cases.append(GoldenCase("edge_subnormal", AIA(kp=1e-3, ki=1e-3, eta=1e-3, reading="signal"), dt,
@@ -268,6 +285,32 @@ def default_cases() -> list[GoldenCase]:
                             np.zeros_like(yb), yb, "AIA overflowing float: rejected gain updates, internal overflow "
                             "handled as a fault", cmp_double=False))
     return cases
+
+
+def _positioning_edge_cases(base: dict[str, float]) -> list[GoldenCase]:
+    """The band's thresholds hit exactly, the dead-zone offset at the limits and near 0, and a ramp of
+    less than one Q16.16 LSB per sample (decisions at exact thresholds: no double comparison)."""
+    dt = 0.01
+    band, bexit = 0.125, 0.25
+    lsb = 2.0 ** -16
+    es = [1.0, band, -band, bexit, -bexit, bexit + lsb, band + lsb, band, 0.0, -bexit - lsb, 0.5, -band,
+          30.0, -30.0, lsb, -lsb, 0.0, 2.0]
+    e = np.array([es[k % len(es)] for k in range(360)], dtype=np.float32)
+    r = np.repeat(np.array([0.0, 7.5, -3.25, 12.0], dtype=np.float32), 90)
+    y = (r - e).astype(np.float32)
+    band_case = GoldenCase(
+        "edge_fx_band", AIA(**base, eta=0.02, u_min=-100.0, u_max=100.0, kp_max=40.0, ki_max=5.0,
+                            band=band, band_exit=bexit, u_dz=1.5, adapt_deadzone=0.0625),
+        dt, r, y, "AIA PI, e exactly at band and band_exit and one LSB beyond, dead-zone offset at the limits",
+        cmp_double=False, fixed=True)
+    n = 400
+    rr = np.where(np.arange(n) < 150, np.float32(5e-4), np.float32(-5e-4)).astype(np.float32)
+    yy = (rr - np.float32(5e-5)).astype(np.float32)  # |e| <= band during the ramps too: held only on arrival
+    ramp_case = GoldenCase(
+        "edge_fx_ramp", PI(kp=1000.0, ki=0.0, r_rate=5e-4, band=1e-4, band_exit=3e-4), dt, rr, yy,
+        "PI, reference ramps of 0.33 Q16.16 LSB per sample (5e-4 /s at 100 Hz), the band entered on arrival",
+        cmp_double=False, fixed=True)
+    return [band_case, ramp_case]
 
 
 # ------------------------------------------------------------------ running
@@ -299,6 +342,56 @@ def run_case(case: GoldenCase, core: Core) -> dict[str, np.ndarray]:
     return out
 
 
+def run_fixed_case(case: GoldenCase, core: Core) -> dict[str, np.ndarray]:
+    """Step the case through the fixed-point controller of `core` (configuration converted from
+    `core`'s precision by ``aia_fx_config_from_real``, inputs by ``aia_fx_from_real``); arrays u
+    (int32, Q16.16), kp, ki (int64, Q32.32), flags (uint16), one entry per step.
+
+    Parameters
+    ----------
+    case : GoldenCase
+        A case the fixed-point core implements (``case.fixed``).
+    core : aiactl._core.Core
+        The build of the C core (the firmware's: float).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> from aiactl._core import load
+    >>> from aiactl.golden import GoldenCase, run_fixed_case
+    >>> case = GoldenCase("band", PI(kp=2.0, ki=1.0, band=0.125), 0.01, [1.0, 1.0], [0.0, 0.9375])
+    >>> out = run_fixed_case(case, load("float"))
+    >>> [int(u) for u in out["u"]], [int(f) for f in out["flags"]]   # 2 e + I (Q16.16), then held
+    [131727, 655], [0, 1024]
+    """
+    ffi, lib = core.ffi, core.lib
+    fcfg = ffi.new("aia_fx_config *")
+    st = lib.aia_fx_config_from_real(fcfg, case.controller.c_config(case.dt, core))
+    if st != 0:
+        raise ValueError(f"{case.name}: aia_fx_config_from_real: {core.message(st)}")
+    c = ffi.new("aia_fx_ctrl *")
+    st = lib.aia_fx_init(c, fcfg)
+    if st != 0:
+        raise ValueError(f"{case.name}: aia_fx_init: {core.message(st)}")
+    n = case.n
+    out = {"u": np.empty(n, dtype=np.int32), "kp": np.empty(n, dtype=np.int64), "ki": np.empty(n, dtype=np.int64),
+           "flags": np.empty(n, dtype=np.uint16)}
+    u = ffi.new("int32_t *")
+    r = case.r.astype(core.dtype)
+    y = case.y.astype(core.dtype)
+    for k in range(n):
+        lib.aia_fx_step(c, lib.aia_fx_from_real(float(r[k])), lib.aia_fx_from_real(float(y[k])), u)
+        out["u"][k] = u[0]
+        out["kp"][k] = c.kp
+        out["ki"][k] = c.ki
+        out["flags"][k] = c.flags
+    return out
+
+
 def generate(cases: Sequence[GoldenCase] | None = None, *, core_float: Core | None = None,
              core_double: Core | None = None) -> list[GoldenVector]:
     """Run every case in float and double (default: the package's C core)."""
@@ -307,7 +400,11 @@ def generate(cases: Sequence[GoldenCase] | None = None, *, core_float: Core | No
     cd = core_double or load("double")
     if cf.precision != "float" or cd.precision != "double":
         raise ValueError("core_float must be a float build and core_double a double build")
-    return [GoldenVector(c, {"float": run_case(c, cf), "double": run_case(c, cd)}) for c in cases]
+    vecs = [GoldenVector(c, {"float": run_case(c, cf), "double": run_case(c, cd)}) for c in cases]
+    for v in vecs:
+        if v.case.fixed:
+            v.out["fixed"] = run_fixed_case(v.case, cf)
+    return vecs
 
 
 # ------------------------------------------------------------------ header
@@ -333,7 +430,7 @@ def render_header(vectors: Sequence[GoldenVector], core_float: Core | None = Non
         "/* Golden vectors generated by aiactl.embedded.golden (python -m aiactl.embedded.golden); do not edit.\n"
         " * Expected outputs of the host C core in float (bit for bit) and double. */\n",
         "#ifndef AIACTL_GOLDEN_VECTORS_H\n#define AIACTL_GOLDEN_VECTORS_H\n\n",
-        "#include <math.h>\n#include \"golden_types.h\"\n\n",
+        "#include <math.h>\n#include <stdint.h>\n#include \"golden_types.h\"\n\n",
         "#if !AIA_REAL_IS_FLOAT && !defined(GV_ALLOW_DOUBLE)\n#error \"the golden vectors are for the float build (AIA_USE_FLOAT=1)\"\n#endif\n\n",
     ]
     entries = []
@@ -354,6 +451,12 @@ def render_header(vectors: Sequence[GoldenVector], core_float: Core | None = Non
             if ch == "kd" and not c.opts & GV_PID:
                 continue
             parts.append(_array("double", p + ch + "_d", d[ch], _f64, 4))
+        fx = v.out.get("fixed")
+        if fx is not None:
+            parts.append(_array("int32_t", p + "fx_u", fx["u"], lambda x: f"INT32_C({int(x)})", 6))
+            for ch in ("kp", "ki"):
+                parts.append(_array("int64_t", p + "fx_" + ch, fx[ch], lambda x: f"INT64_C({int(x)})", 4))
+            parts.append(_array("unsigned short", p + "fx_flags", fx["flags"], lambda x: f"0x{int(x):04x}", 10))
         parts.append("\n")
         cfg = c.controller.c_config(c.dt, cf)
         init = config_initializer(cfg, cf, style="float", indent="        ")
@@ -365,7 +468,9 @@ def render_header(vectors: Sequence[GoldenVector], core_float: Core | None = Non
         entries.append(
             f"    {{ \"{c.name}\", {c.opts}u, {c.n}u,\n      {{\n{init}\n      }},\n"
             f"      {p}r, {p}y, {p}u, {p}kp, {p}ki, {ref('kd')}, {ref('eta')}, {p}flags, {p}status,\n"
-            f"      {p}u_d, {p}kp_d, {p}ki_d, {ref('kd', '_d')} }}"
+            f"      {p}u_d, {p}kp_d, {p}ki_d, {ref('kd', '_d')},\n"
+            + (f"      {p}fx_u, {p}fx_kp, {p}fx_ki, {p}fx_flags }}" if fx is not None else
+               "      NULL, NULL, NULL, NULL }")
         )
     parts.append("static const gv_case gv_cases[] = {\n" + ",\n".join(entries) + "\n};\n")
     parts.append(f"#define GV_N_CASES {len(vectors)}u\n\n#endif /* AIACTL_GOLDEN_VECTORS_H */\n")
