@@ -226,6 +226,7 @@ int main(void)
     SAME(dt) SAME(kp) SAME(ki) SAME(adapt) SAME(reading) SAME(eta) SAME(k_n) SAME(e_max)
     SAME(clip_rule) SAME(u_min) SAME(u_max) SAME(antiwindup) SAME(kp_min) SAME(kp_max)
     SAME(ki_min) SAME(ki_max) SAME(leakage) SAME(adapt_deadzone) SAME(u_initial)
+    SAME(r_rate) SAME(band) SAME(band_exit) SAME(u_dz)
     if (aia_params_fx_init(&c) != AIA_OK || aia_fx_step(&c, AIA_Q16(10.0), 0, &u) != AIA_OK) {{
         return 3;
     }}
@@ -235,25 +236,37 @@ int main(void)
 """
 
 
-@pytest.mark.parametrize("key", ["pi", "aia", "nlaia_fixed"])
+@pytest.mark.parametrize("key", ["pi", "aia", "nlaia_fixed", "positioning"])
 def test_fixed_initialiser_matches_c_conversion(tmp_path: Path, key: str) -> None:
     if key == "nlaia_fixed":
         config, dt = NonlinearAIA(kp=27.0, ki=3.5, k_n=0.05, e_max=10.0, u_min=-100.0, u_max=100.0,
                                   kp_max=150.0, ki_min=0.0, leakage=0.05, adapt_deadzone=0.01), 0.01
+    elif key == "positioning":  # the recommended positioning settings in a PI (fixed point has no PID)
+        config, dt = PI(kp=135.5, ki=11.25, u_min=-100.0, u_max=100.0, band=0.354, band_exit=6.5, u_dz=2.1,
+                        r_rate=112.0), 0.001
     else:
         config, dt = CONFIGS[key]
     hdr = export_header(config, dt, tmp_path / "params_fx.h", fixed=True, allow_unbounded=True)
-    assert "static const aia_fx_config aia_params_fx" in hdr.read_text()
+    text = hdr.read_text()
+    assert "static const aia_fx_config aia_params_fx" in text
+    if key == "positioning":
+        assert ".r_rate = INT64_C(481036337152), /* Q32.32 of 112.0 */" in text  # 112 * 2^32
+        assert ".band = 23200, /* Q16.16 of 0.354 */" in text and ".u_dz = 137626," in text
+    else:
+        assert ".r_rate = 0, /* inf: none (0 = off in fixed point) */" in text and ".u_dz = 0," in text
     out = _compile_run(tmp_path, f"fx_{key}", FIXED_PROGRAM.format(header=hdr.name), "double",
                        [CORE / "src" / f for f in ("aia_controller.c", "aia_types.c", "aia_fixed.c")])
     assert out.startswith("u ")
 
 
 def test_fixed_refuses_unsupported(tmp_path: Path) -> None:
-    for config, dt in (CONFIGS["pid"], CONFIGS["nlaia"], CONFIGS["nlaia_pid"]):
+    beyond = PI(kp=27.0, ki=3.5, u_min=-100.0, u_max=100.0, band=1e5)  # band beyond Q16.16
+    for config, dt in (CONFIGS["pid"], CONFIGS["nlaia"], CONFIGS["nlaia_pid"], (beyond, 0.01)):
         with pytest.raises(ConfigError, match="fixed"):
             export_header(config, dt, tmp_path / "x.h", fixed=True, allow_unbounded=True)
     assert not (tmp_path / "x.h").exists()
+    with pytest.raises(ConfigError, match="band, band_exit and u_dz must be below 32768"):
+        export_header(beyond, 0.01, tmp_path / "x.h", fixed=True, allow_unbounded=True)
 
 
 def test_toml_source_comment_and_sha(tmp_path: Path) -> None:

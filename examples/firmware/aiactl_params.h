@@ -120,6 +120,10 @@ static const aia_fx_config aia_params_fx = {
     .leakage = 0, /* Q16.16 of 0.0 */
     .adapt_deadzone = 0, /* Q16.16 of 0.0 */
     .u_initial = 0, /* Q16.16 of 0.0 */
+    .r_rate = 0, /* inf: none (0 = off in fixed point) */
+    .band = 0, /* Q16.16 of 0.0 */
+    .band_exit = 0, /* Q16.16 of 0.0 */
+    .u_dz = 0, /* Q16.16 of 0.0 */
 };
 
 /** aia_fx_init(c, &aia_params_fx). */

@@ -270,6 +270,10 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
         raise ConfigError(f"fixed point: dt must be < 1 s (Q0.32 rounds {dt!r} s up to 1 s)")
     fx = core.ffi.new("aia_fx_config *")
     st = core.lib.aia_fx_config_from_real(fx, cfg)
+    if st == core.lib.AIA_ERR_POSITIONING:
+        raise ConfigError("fixed point: a positioning field cannot be held in fixed point: band, band_exit and "
+                          "u_dz must be below 32768 (Q16.16) and band, u_dz > 0 at least 2^-17; r_rate below 2^31 "
+                          "(Q32.32) with r_rate dt of at least 2^-33 per sample")
     if st != 0:
         raise ConfigError(f"fixed point: the C core refuses the conversion: {core.message(st)}")
     st = core.lib.aia_fx_config_validate(fx)
@@ -282,6 +286,8 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
         ctype = f.type.cname
         if ctype == "uint32_t":  # dt, Q0.32
             out.append((name, f"{q}u", f"/* Q0.32 of {real!r} s */"))
+        elif ctype == "int64_t" and q == 0 and not math.isfinite(real):  # r_rate = inf: 0 is "none"
+            out.append((name, "0", f"/* {real!r}: none (0 = off in fixed point) */"))
         elif ctype == "int64_t":
             out.append((name, _Q32_EXTREMES.get(q, f"INT64_C({q})"), f"/* Q32.32 of {real!r} */"))
         elif ctype == "int32_t":
