@@ -38,7 +38,7 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Collection, Sequence
 
 import numpy as np
 
@@ -166,8 +166,24 @@ def _inject(y: np.ndarray, at: dict[int, float]) -> np.ndarray:
     return y
 
 
-def default_cases() -> list[GoldenCase]:
-    """Every controller type and safeguard, on the paper's closed loop and on edge cases."""
+def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
+    """Every controller type and safeguard, on the paper's closed loop and on edge cases.
+
+    Parameters
+    ----------
+    only : collection of str, optional
+        Build only the cases of these names (the closed loops of the others are not simulated).
+
+    Returns
+    -------
+    list of GoldenCase
+
+    Examples
+    --------
+    >>> from aiactl.golden import default_cases
+    >>> [c.name for c in default_cases(only={"fx_positioning", "edge_fx_ramp"})]
+    ['fx_positioning', 'edge_fx_ramp']
+    """
     dt = 0.01
     T = 4.0
     base = dict(kp=27.0, ki=3.5)
@@ -176,6 +192,8 @@ def default_cases() -> list[GoldenCase]:
     def cl(name: str, ctrl: Any, ref: float = 10.0, *, t_end: float = T, step_dt: float = dt,
            desc: str = "", fixed: bool = False, cmp_double: bool = True,
            faults: dict[int, float] | None = None, r_faults: dict[int, float] | None = None) -> None:
+        if only is not None and name not in only:
+            return
         r, y = closed_loop_inputs(ctrl, ref, t_end, step_dt)
         if faults:
             y = _inject(y, faults)
@@ -284,7 +302,7 @@ def default_cases() -> list[GoldenCase]:
     cases.append(GoldenCase("edge_overflow", AIA(kp=1e3, ki=1e4, eta=1e6, reading="branch"), dt,
                             np.zeros_like(yb), yb, "AIA overflowing float: rejected gain updates, internal overflow "
                             "handled as a fault", cmp_double=False))
-    return cases
+    return cases if only is None else [c for c in cases if c.name in only]
 
 
 def _positioning_edge_cases(base: dict[str, float]) -> list[GoldenCase]:
