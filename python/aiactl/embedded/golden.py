@@ -384,7 +384,7 @@ def run_fixed_case(case: GoldenCase, core: Core) -> dict[str, np.ndarray]:
     >>> case = GoldenCase("band", PI(kp=2.0, ki=1.0, band=0.125), 0.01, [1.0, 1.0], [0.0, 0.9375])
     >>> out = run_fixed_case(case, load("float"))
     >>> [int(u) for u in out["u"]], [int(f) for f in out["flags"]]   # 2 e + I (Q16.16), then held
-    [131727, 655], [0, 1024]
+    ([131727, 655], [0, 1024])
     """
     ffi, lib = core.ffi, core.lib
     fcfg = ffi.new("aia_fx_config *")
