@@ -1,6 +1,6 @@
 """The fixed-point golden vectors on the host (the Cortex-M replay is in test_embedded.py).
 
-The host's fixed-point outputs (aiactl.golden.run_fixed_case) are what the target must reproduce
+The host's fixed-point outputs (aiactl.embedded.golden.run_fixed_case) are what the target must reproduce
 bit for bit; here they are checked against the floating-point controller of the same case.
 """
 

@@ -180,7 +180,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
 
     Examples
     --------
-    >>> from aiactl.golden import default_cases
+    >>> from aiactl.embedded.golden import default_cases
     >>> [c.name for c in default_cases(only={"fx_positioning", "edge_fx_ramp"})]
     ['fx_positioning', 'edge_fx_ramp']
     """
@@ -380,7 +380,7 @@ def run_fixed_case(case: GoldenCase, core: Core) -> dict[str, np.ndarray]:
     --------
     >>> from aiactl import PI
     >>> from aiactl._core import load
-    >>> from aiactl.golden import GoldenCase, run_fixed_case
+    >>> from aiactl.embedded.golden import GoldenCase, run_fixed_case
     >>> case = GoldenCase("band", PI(kp=2.0, ki=1.0, band=0.125), 0.01, [1.0, 1.0], [0.0, 0.9375])
     >>> out = run_fixed_case(case, load("float"))
     >>> [int(u) for u in out["u"]], [int(f) for f in out["flags"]]   # 2 e + I (Q16.16), then held
