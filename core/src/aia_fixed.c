@@ -569,7 +569,7 @@ aia_status aia_fx_config_from_real_check(aia_fx_config *fx, const aia_ctrl_confi
     if (st != AIA_OK) {
         return st;
     }
-    st = aia_fx_config_validate(&out);
+    st = aia_fx_config_check(&out, bad_field); /* the fields of aia_fx_config have the same names */
     if (st != AIA_OK) {
         return st;
     }

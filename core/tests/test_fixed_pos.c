@@ -439,19 +439,20 @@ static void test_from_real(void)
         aia_real *field;
         aia_real value;
         aia_status status;
+        const char *name; /* the field aia_fx_config_from_real_check names */
     } bad[] = {
-        {&c.r_rate, (aia_real)3e9, AIA_ERR_POSITIONING},   /* beyond Q32.32 */
-        {&c.r_rate, (aia_real)1e-12, AIA_ERR_POSITIONING}, /* rounds to 0 in Q32.32 */
-        {&c.r_rate, (aia_real)1e-7, AIA_ERR_POSITIONING},  /* 429 LSB /s: r_rate dt (1 ms) rounds to 0 */
-        {&c.band, (aia_real)1e5, AIA_ERR_POSITIONING},     /* beyond Q16.16 */
-        {&c.band, (aia_real)1e-7, AIA_ERR_POSITIONING},    /* on, but 0 in Q16.16 */
-        {&c.u_dz, (aia_real)1e-7, AIA_ERR_POSITIONING},
-        {&c.u_dz, (aia_real)4e4, AIA_ERR_POSITIONING},
-        {&c.band_exit, (aia_real)4e4, AIA_ERR_POSITIONING},
-        {&c.band_exit, (aia_real)-1, AIA_ERR_POSITIONING}, /* the floating-point validation first */
-        {&c.kd, (aia_real)1, AIA_OK},                      /* kd of a PI is ignored */
-        {&c.slew_rate, (aia_real)100, AIA_ERR_SLEW},
-        {&c.i_term_max, (aia_real)100, AIA_ERR_INTEGRAL_LIMIT},
+        {&c.r_rate, (aia_real)3e9, AIA_ERR_POSITIONING, "r_rate"},   /* beyond Q32.32 */
+        {&c.r_rate, (aia_real)1e-12, AIA_ERR_POSITIONING, "r_rate"}, /* rounds to 0 in Q32.32 */
+        {&c.r_rate, (aia_real)1e-7, AIA_ERR_POSITIONING, "r_rate"},  /* 429 LSB /s: r_rate dt (1 ms) rounds to 0 */
+        {&c.band, (aia_real)1e5, AIA_ERR_POSITIONING, "band"},       /* beyond Q16.16 */
+        {&c.band, (aia_real)1e-7, AIA_ERR_POSITIONING, "band"},      /* on, but 0 in Q16.16 */
+        {&c.u_dz, (aia_real)1e-7, AIA_ERR_POSITIONING, "u_dz"},
+        {&c.u_dz, (aia_real)4e4, AIA_ERR_POSITIONING, "u_dz"},
+        {&c.band_exit, (aia_real)4e4, AIA_ERR_POSITIONING, "band_exit"},
+        {&c.band_exit, (aia_real)-1, AIA_ERR_POSITIONING, "band_exit"}, /* the floating-point validation first */
+        {&c.kd, (aia_real)1, AIA_OK, NULL},                          /* kd of a PI is ignored */
+        {&c.slew_rate, (aia_real)100, AIA_ERR_FIXED_UNSUPPORTED, "slew_rate"},
+        {&c.i_term_max, (aia_real)100, AIA_ERR_FIXED_UNSUPPORTED, "i_term_max"},
     };
     int i;
     pos_pi(&c, 7);
@@ -471,7 +472,11 @@ static void test_from_real(void)
     for (i = 0; i < (int)(sizeof bad / sizeof bad[0]); i++) {
         pos_pi(&c, 7);
         *bad[i].field = bad[i].value;
+        const char *name = "unset";
         AIA_CHECK_MSG(aia_fx_config_from_real(&f, &c) == bad[i].status, "case %d", i);
+        AIA_CHECK_MSG(aia_fx_config_from_real_check(&f, &c, &name) == bad[i].status, "case %d", i);
+        AIA_CHECK_MSG(bad[i].name == NULL ? name == NULL : (name != NULL && strcmp(name, bad[i].name) == 0),
+                      "case %d: named %s", i, name ? name : "NULL");
     }
     pos_pi(&c, 7);
     c.band_exit = (aia_real)1e-7; /* below band: max(band, band_exit) = band either way */
