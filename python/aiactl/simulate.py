@@ -296,17 +296,23 @@ def _reference_rows(refs: Sequence[Reference], t: np.ndarray, dtype: np.dtype) -
         else:
             out[i] = r.values(t)
     for ts, rows in steps.items():
-        mask = t >= ts - 1e-12
-        fin = np.array([refs[i].final for i in rows], dtype=float).astype(dtype)[:, None]
-        ini = np.array([refs[i].initial for i in rows], dtype=float).astype(dtype)[:, None]
-        k0 = int(np.argmax(mask)) if mask.any() else t.size
         sel: Any = slice(rows[0], rows[-1] + 1) if rows[-1] - rows[0] + 1 == len(rows) else rows
-        if mask[k0:].all():  # t increases: initial before the step, final from it on (two fills)
-            out[sel, :k0] = ini
-            out[sel, k0:] = fin
-        else:
-            out[sel] = np.where(mask[None, :], fin, ini)
+        _fill_steps(out, sel, np.array([refs[i].initial for i in rows], dtype=float),
+                    np.array([refs[i].final for i in rows], dtype=float), ts, t)
     return out
+
+
+def _fill_steps(out: np.ndarray, sel: Any, ini: np.ndarray, fin: np.ndarray, t_step: float, t: np.ndarray) -> None:
+    """Rows `sel` of `out`: steps from ini to fin at t_step (the expression of ``Step.values``)."""
+    mask = t >= t_step - 1e-12
+    fin_ = fin.astype(out.dtype)[:, None]
+    ini_ = ini.astype(out.dtype)[:, None]
+    k0 = int(np.argmax(mask)) if mask.any() else t.size
+    if mask[k0:].all():  # t increases: initial before the step, final from it on (two fills)
+        out[sel, :k0] = ini_
+        out[sel, k0:] = fin_
+    else:
+        out[sel] = np.where(mask[None, :], fin_, ini_)
 
 
 def _init_ctrl(core: Core, dst: Any, cfg: ControllerConfig, dt: float, u0: float) -> None:
@@ -781,14 +787,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     (3,)
     """
     core = load(precision)  # type: ignore[arg-type]
-    ffi, lib = core.ffi, core.lib
-    n_steps, t = _grid(float(t_end), float(dt))
-    dt = float(dt)
-    w0 = window_start(n_steps, dt, window)
-    max_sub = int(lib.AIA_MAX_SUBSTEPS)  # the C core's bound (aia_plant.h)
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:
-        raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
-    substeps = int(substeps)
+    n_steps, t, dt, w0, substeps = _batch_grid(core, t_end, dt, window, substeps)
     ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
@@ -808,19 +807,65 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     with np.errstate(over="ignore"):  # a value beyond float's range becomes inf: refused just below
         if shared_ref:
             r_arr = np.ascontiguousarray(refs[0].values(t), dtype=core.dtype)
-            r_stride = 0
         else:
             r_arr = _reference_rows(refs, t, core.dtype)
-            r_stride = n_steps
-    if not np.all(np.isfinite(r_arr)):
-        big = float(np.max(np.abs(np.stack([r.values(t) for r in refs[:1 if shared_ref else None]]))))
-        raise ConfigError(f"the reference reaches {big:g}, beyond the range of the {precision} build of the C core "
-                          f"(largest finite {float(np.finfo(core.dtype).max):.4g}); scale the problem or use "
-                          "precision 'double'")
+    _check_reference(core, r_arr, lambda: float(np.max(np.abs(np.stack([r.values(t) for r in
+                                                                         refs[:1 if shared_ref else None]])))))
+    limits = _run_limits(core, r_arr, n_runs, diverge_limit)
+    y0s = np.array([ref.r_initial for ref in refs], dtype=float)
 
-    # the default divergence limit of each run comes from that run's own reference (never its neighbours')
+    # controllers: a validated C config per distinct configuration, one row per run
+    cfgs = np.empty(n_runs, dtype=_struct_dtype(core, "aia_ctrl_config"))
+    groups: dict[Any, list[int]] = {}
+    for i, cfg in enumerate(ctrls_list):
+        try:
+            groups.setdefault(cfg, []).append(i)
+        except TypeError:  # an unhashable configuration: a group of its own
+            groups.setdefault(id(cfg), []).append(i)
+    for rows in groups.values():
+        cfgs[rows] = np.frombuffer(core.ffi.buffer(ctrls_list[rows[0]].c_config(dt, core)), dtype=cfgs.dtype)[0]
+
+    def rejected(i: int, st: int) -> None:
+        raise ConfigError(f"controller {labels[i]} rejected: {core.message(st)}")
+
+    sens = {"quantum": [s.quantum for s in sensors], "noise_std": [s.noise_std for s in sensors],
+            "delay": [s.delay for s in sensors], "seed": np.array([s.seed for s in sensors], dtype=np.uint64)}
+    summary, trace_arrays = _run_batch(core, plants_list, cfgs, np.array([c.ki for c in ctrls_list], dtype=float),
+                                       rejected, y0s, r_arr, limits, sens, n_steps, dt, substeps, settle_band, w0,
+                                       hunting, traces)
+    # the C core's step figures only mean something for a step reference
+    for i, ref in enumerate(refs):
+        if not ref.is_step:
+            for k in ("overshoot", "rise_time", "settling_time"):
+                summary[k][i] = math.nan
+    return BatchResult(summary, t, trace_arrays, labels,
+                       np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt, float(settle_band))
+
+
+def _batch_grid(core: Core, t_end: float, dt: float, window: float | None,
+                substeps: Any) -> tuple[int, np.ndarray, float, int, int]:
+    """(n_steps, t, dt, first sample of the hunting window, substeps) of a batch, checked."""
+    n_steps, t = _grid(float(t_end), float(dt))
+    dt = float(dt)
+    w0 = window_start(n_steps, dt, window)
+    max_sub = int(core.lib.AIA_MAX_SUBSTEPS)  # the C core's bound (aia_plant.h)
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:
+        raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
+    return n_steps, t, dt, w0, int(substeps)
+
+
+def _check_reference(core: Core, r_arr: np.ndarray, largest: Any) -> None:
+    """Refuse a reference beyond the build's range (`largest()`: its largest |value|, for the message)."""
+    if not np.all(np.isfinite(r_arr)):
+        raise ConfigError(f"the reference reaches {largest():g}, beyond the range of the {core.precision} build of "
+                          f"the C core (largest finite {float(np.finfo(core.dtype).max):.4g}); scale the problem or "
+                          "use precision 'double'")
+
+
+def _run_limits(core: Core, r_arr: np.ndarray, n_runs: int, diverge_limit: float | None) -> np.ndarray:
+    """The divergence limit of each run: the given one, or from the run's own reference (a 1-D r_arr is shared)."""
     if diverge_limit is None:
-        rows = r_arr.reshape(1 if shared_ref else n_runs, -1)
+        rows = r_arr.reshape(1 if r_arr.ndim == 1 else n_runs, -1)
         # max |r| of each row: an element of the row, exact in either type
         run_limits = 1000.0 * np.maximum(1.0, np.max(np.abs(rows), axis=1).astype(float))
         limits = np.broadcast_to(run_limits, (n_runs,)).astype(float)
@@ -828,35 +873,43 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         limits = np.full(n_runs, diverge_limit, dtype=float)
     big = float(np.finfo(core.dtype).max)
     limits[limits > big] = math.inf  # beyond the build's range: no limit
+    return limits
 
+
+def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,
+               y0s: np.ndarray, r_arr: np.ndarray, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
+               dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
+               traces: bool) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
+    """The C batch of runs given as arrays: (summary, traces or None).
+
+    cfgs holds one ``aia_ctrl_config`` per run (rows of :func:`_struct_dtype`), validated here
+    by ``aia_ctrl_init`` (`rejected(i, status)` raises for run i); ki their integral gains (a
+    run starting away from 0 needs one); r_arr one reference row per run, or one shared row
+    (1-D); sensors the columns ``quantum``, ``noise_std``, ``delay`` and ``seed``.
+    """
+    ffi, lib = core.ffi, core.lib
+    n_runs = len(cfgs)
+    r_stride = 0 if r_arr.ndim == 1 else n_steps
     # plants: build each distinct (plant, y0) once, then copy the bytes
     plants_c = ffi.new("aia_plant[]", n_runs)
     ctrls_c = ffi.new("aia_ctrl[]", n_runs)
     psize = ffi.sizeof("aia_plant")
     pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, psize)
-    y0s = np.array([ref.r_initial for ref in refs], dtype=float)
     u0s = _fill_plants(core, plants_list, y0s, dt, substeps, pbuf)
-    # controllers: a validated C config per distinct configuration
-    cfg_cache: dict[Any, Any] = {}
-    for i, cfg in enumerate(ctrls_list):
-        try:
-            cc = cfg_cache.get(cfg)
-        except TypeError:
-            cc = None
-        if cc is None:
-            cc = cfg.c_config(dt, core)
-            try:
-                cfg_cache[cfg] = cc
-            except TypeError:
-                pass
-        st = lib.aia_ctrl_init(ctrls_c + i, cc)
+    cfgs = np.ascontiguousarray(cfgs)
+    cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cfgs))
+    init, set_i, set_u = lib.aia_ctrl_init, lib.aia_ctrl_set_integral_term, lib.aia_ctrl_set_last_output
+    for i in range(n_runs):
+        st = init(ctrls_c + i, cfg_p + i)
         if st != 0:
-            raise ConfigError(f"controller {labels[i]} rejected: {core.message(st)}")
-        if u0s[i] != 0.0:
-            if cfg.ki == 0:
+            rejected(i, st)
+        u0 = u0s[i]
+        if u0 != 0.0:
+            # bumpless start at the equilibrium: the integral term carries u0
+            if ki[i] == 0:
                 raise ConfigError("a reference starting away from 0 needs ki != 0 to hold the plant there")
-            check(core, lib.aia_ctrl_set_integral_term(ctrls_c + i, u0s[i]), "aia_ctrl_set_integral_term")
-            check(core, lib.aia_ctrl_set_last_output(ctrls_c + i, u0s[i]), "aia_ctrl_set_last_output")
+            check(core, set_i(ctrls_c + i, u0), "aia_ctrl_set_integral_term")
+            check(core, set_u(ctrls_c + i, u0), "aia_ctrl_set_last_output")
 
     # options, one per run
     odt = _struct_dtype(core, "aia_sim_opts")
@@ -865,9 +918,9 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     cols: dict[str, Any] = _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, 1.0, w0, hunting)
     if not np.all(limits > 0):
         _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, float(limits[~(limits > 0)][0]), w0, hunting)
-    cols.update({"y_quantum": [s.quantum for s in sensors], "noise_std": [s.noise_std for s in sensors],
-                 "delay_samples": [s.delay for s in sensors], "diverge_limit": limits, "y_initial": y0s})
-    cols["noise_seed"] = np.array([s.seed for s in sensors], dtype=np.uint64)
+    cols.update({"y_quantum": sensors["quantum"], "noise_std": sensors["noise_std"],
+                 "delay_samples": sensors["delay"], "diverge_limit": limits, "y_initial": y0s,
+                 "noise_seed": sensors["seed"]})
     for k, v in cols.items():  # the keys of _opts, one column each (the per-run assignment's casts)
         oarr[k] = v
 
@@ -890,7 +943,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     sums_c = ffi.new("aia_summary[]", n_runs)
     r_ptr = ffi.cast(f"{core.real} *", ffi.from_buffer(r_arr))
     work = n_runs * n_steps * max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
-    keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c)
+    keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cfgs)
     st = _call_interruptibly(work, keep, lib.aia_sim_batch, n_runs, ctrls_c, plants_c, opts_c, 1, r_ptr, r_stride,
                              traces_c, sums_c)
     if st == lib.AIA_ERR_PNEU_STEPS:  # an input the plant cannot take: bad input, not a failure of the run
@@ -899,15 +952,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
     summary = {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64))
                for k in SUMMARY_FIELDS}
-    if trace_arrays is not None and core.dtype != np.float64:
-        pass  # float traces stay float32: they are the C core's exact values
-    # the C core's step figures only mean something for a step reference
-    for i, ref in enumerate(refs):
-        if not ref.is_step:
-            for k in ("overshoot", "rise_time", "settling_time"):
-                summary[k][i] = math.nan
-    return BatchResult(summary, t, trace_arrays, labels,
-                       np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt, float(settle_band))
+    return summary, trace_arrays
 
 
 def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.ndarray:

@@ -12,8 +12,8 @@
 
 from .engine import FAILURES, METRIC_COLUMNS, failure_causes, load, run, run_chunk
 from .report import SUMMARY_METRICS, rerun, summarize, worst_runs, write_report
-from .spec import EXAMPLE_SWEEP, Axis, RunInput, SweepSpec, load_spec, parse_spec
+from .spec import EXAMPLE_SWEEP, Axis, RunBatch, RunInput, SweepSpec, load_spec, parse_spec
 
 __all__ = ["run", "load", "load_spec", "parse_spec", "summarize", "worst_runs", "write_report", "rerun",
-           "run_chunk", "failure_causes", "SweepSpec", "Axis", "RunInput", "FAILURES", "METRIC_COLUMNS",
+           "run_chunk", "failure_causes", "SweepSpec", "Axis", "RunInput", "RunBatch", "FAILURES", "METRIC_COLUMNS",
            "SUMMARY_METRICS", "EXAMPLE_SWEEP"]

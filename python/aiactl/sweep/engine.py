@@ -19,7 +19,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 import pyarrow as pa
@@ -27,10 +27,10 @@ import pyarrow.parquet as pq
 
 from .._atomic import _Lock
 from .._core import load as load_core
-from ..controllers import AIA, NonlinearAIA
+from ..controllers import _C_ENUMS, _PID_ONLY, AIA, C_FIELD, NonlinearAIA, _choice, _num
 from ..errors import ConfigError
-from ..simulate import simulate_batch
-from .spec import SweepSpec
+from ..simulate import _batch_grid, _check_memory, _check_reference, _fill_steps, _run_batch, _run_limits, _struct_dtype
+from .spec import RunBatch, SweepSpec
 
 __all__ = ["METRIC_COLUMNS", "FAILURES", "run_chunk", "run", "load", "failure_causes", "Progress"]
 
@@ -109,6 +109,13 @@ def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], h
         if b is None:
             b = bounds[id(cfg)] = _gain_bounds(cfg)
         kp_max[i], ki_max[i] = b
+    return _causes(summary, kp_max, ki_max, horizon, dt)
+
+
+def _causes(summary: dict[str, np.ndarray], kp_max: np.ndarray, ki_max: np.ndarray, horizon: float,
+            dt: float) -> list[str]:
+    """:func:`failure_causes` with the gain bounds of each run as arrays."""
+    n = kp_max.size
     with np.errstate(invalid="ignore"):
         tests = [
             np.asarray(summary["diverged_at"][:n]) >= 0,
@@ -148,40 +155,144 @@ def run_chunk(spec: SweepSpec, k: int) -> pa.Table:
     >>> sw.run_chunk(spec, 0).num_rows
     4
     """
-    runs = spec.runs(spec.chunk_range(k))
-    return _table(spec, runs)
+    return _table(spec, spec.batch(spec.chunk_range(k)))
 
 
-def _table(spec: SweepSpec, runs: Sequence[Any]) -> pa.Table:
-    b = spec.base
-    res = simulate_batch([r.plant for r in runs], [r.controller for r in runs], [r.reference for r in runs],
-                         b.t_end, b.dt, substeps=b.substeps, sensor=[r.sensor for r in runs],
-                         settle_band=b.settle_band, diverge_limit=_limit(spec), precision=b.precision,
-                         labels=[f"run{r.index}" for r in runs], window=spec.window, hunting=True)
-    s = res.summary
-    horizon = float(res.t[-1])
+def _table(spec: SweepSpec, b: RunBatch) -> pa.Table:
+    """The result table of a batch of runs: the arrays of the batch into the C structs, one C batch."""
+    base = spec.base
+    core = load_core(base.precision)  # type: ignore[arg-type]
+    n_steps, t, dt, w0, substeps = _batch_grid(core, base.t_end, base.dt, spec.window, base.substeps)
+    n = len(b)
+    _check_memory(core, n, n_steps, False, not b.varies_step)
+    ref = b.base_reference
+    with np.errstate(over="ignore"):  # a value beyond float's range becomes inf: refused just below
+        if b.varies_step:
+            r_arr = np.empty((n, n_steps), dtype=core.dtype)
+            _fill_steps(r_arr, slice(None), b.r_initial, b.r_final, ref.t_step, t)
+        else:
+            r_arr = np.ascontiguousarray(ref.values(t), dtype=core.dtype)
+
+    def largest() -> float:
+        r64 = np.empty((n, n_steps)) if b.varies_step else ref.values(t)
+        if b.varies_step:
+            _fill_steps(r64, slice(None), b.r_initial, b.r_final, ref.t_step, t)
+        return float(np.max(np.abs(r64)))
+
+    _check_reference(core, r_arr, largest)
+    cfgs, ki, kp_max, ki_max = _configs(spec, b, core, dt)
+
+    def rejected(j: int, st: int) -> None:  # the message of the run's configuration, else the C core's
+        ci = int(b.ctrl[j])
+        spec.config(int(b.index[j]), ci, b.ctrl_changes(j)).c_config(dt, core)
+        raise ConfigError(f"run {int(b.index[j])}: controller {spec.labels[ci]!r} rejected: {core.message(st)}")
+
+    s, _ = _run_batch(core, b.plants, cfgs, ki, rejected, b.r_initial, r_arr, _run_limits(core, r_arr, n, _limit(spec)),
+                      b.sensor, n_steps, dt, substeps, base.settle_band, w0, True, False)
+    if not (b.varies_step or ref.is_step):  # the C core's step figures only mean something for a step
+        for k in ("overshoot", "rise_time", "settling_time"):
+            s[k][:] = math.nan
+    horizon = float(t[-1])
     cols: dict[str, Any] = {
-        "run": pa.array([r.index for r in runs], pa.int64()),
-        "scenario": pa.array([r.scenario for r in runs], pa.int64()),
-        "controller": pa.array([r.label for r in runs], pa.string()),
+        "run": pa.array(b.index, pa.int64()),
+        "scenario": pa.array(b.scenario, pa.int64()),
+        "controller": pa.array(np.array(spec.labels, dtype=object)[b.ctrl], pa.string()),
     }
     for name in spec.input_columns():
-        vals = [r.inputs.get(name) for r in runs]
         if name == "step.direction":
-            cols[name] = pa.array(vals, pa.string())
+            cols[name] = pa.array(b.inputs[name], pa.string())
+        elif name in b.inputs:
+            cols[name] = pa.array(np.asarray(b.inputs[name], dtype=float), pa.float64())
         else:
-            cols[name] = pa.array([math.nan if v is None else float(v) for v in vals], pa.float64())
-    cols["r_initial"] = pa.array([r.reference.r_initial for r in runs], pa.float64())
-    cols["r_final"] = pa.array([r.reference.r_final for r in runs], pa.float64())
-    cols["sensor.seed"] = pa.array([r.sensor.seed for r in runs], pa.uint64())
+            cols[name] = _ctrl_column(spec, b, name[len("ctrl."):])
+    cols["r_initial"] = pa.array(b.r_initial, pa.float64())
+    cols["r_final"] = pa.array(b.r_final, pa.float64())
+    cols["sensor.seed"] = pa.array(b.sensor["seed"], pa.uint64())
     for name in METRIC_COLUMNS:
         if name == "reversal_rate":
             cols[name] = pa.array(s["n_reversals"].astype(float) / horizon, pa.float64())
             continue
         v = s[_SUMMARY_OF.get(name, name)]
         cols[name] = pa.array(v, pa.int64() if name in _INT_COLS else pa.float64())
-    cols["failure"] = pa.array(failure_causes(s, [r.controller for r in runs], horizon, b.dt), pa.string())
+    cols["failure"] = pa.array(_causes(s, kp_max, ki_max, horizon, dt), pa.string())
     return pa.table(cols)
+
+
+def _ctrl_column(spec: SweepSpec, b: RunBatch, field: str) -> pa.Array:
+    """The column of a varied controller field: the value of each run whose controller varies it, else
+    null (NaN for a number).  Strings when an axis of the field takes strings (an enumerated field)."""
+    parts = [(b.ctrl_rows[ci], v[field]) for ci, v in b.ctrl_values.items() if field in v]
+    if any(isinstance(x, str) for axes in spec.ctrl_axes.values() for a in axes if a.name == field
+           for x in a.values or ()):
+        col = np.full(len(b), None, dtype=object)
+        for rows, v in parts:
+            col[rows] = v
+        return pa.array(col, pa.string())
+    out = np.full(len(b), math.nan)
+    for rows, v in parts:
+        out[rows] = np.asarray(v, dtype=float)
+    return pa.array(out, pa.float64())
+
+
+def _configs(spec: SweepSpec, b: RunBatch, core: Any, dt: float
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The C configuration of each run (rows of ``aia_ctrl_config``, validated later by
+    ``aia_ctrl_init``), its ki, and the gain bounds kp_max and ki_max (inf: none).
+
+    The base configuration of each controller is converted once; a varied field is written as a
+    column.  A field the base configuration does not carry to C as given (``structure``, a PID field
+    of a PI structure) or a value the conversion refuses takes the run's configuration object
+    instead (:meth:`SweepSpec.config`: the same bytes, and the same message for a bad value).
+    """
+    n = len(b)
+    cfgs = np.empty(n, dtype=_struct_dtype(core, "aia_ctrl_config"))
+    ki = np.empty(n)
+    kp_max = np.empty(n)
+    ki_max = np.empty(n)
+    for ci in np.unique(b.ctrl).tolist():
+        rows = np.flatnonzero(b.ctrl == ci)
+        cfg = spec.base.controllers[ci].config
+        cfgs[rows] = np.frombuffer(core.ffi.buffer(cfg.c_config(dt, core)), dtype=cfgs.dtype)[0]
+        ki[rows] = cfg.ki
+        kp_max[rows], ki_max[rows] = _gain_bounds(cfg)
+        changes = b.ctrl_values.get(ci, {})
+        cols = _field_columns(cfg, changes)
+        if cols is None:  # one configuration object per run
+            for j in rows.tolist():
+                c = spec.config(int(b.index[j]), ci, b.ctrl_changes(j))
+                cfgs[j] = np.frombuffer(core.ffi.buffer(c.c_config(dt, core)), dtype=cfgs.dtype)[0]
+                ki[j] = c.ki
+                kp_max[j], ki_max[j] = _gain_bounds(c)
+            continue
+        for name, (c_name, x) in cols.items():
+            with np.errstate(over="ignore"):  # beyond float's range: inf, which aia_ctrl_init refuses
+                cfgs[c_name][rows] = x
+            for tgt, field in ((ki, "ki"), (kp_max, "kp_max"), (ki_max, "ki_max")):
+                if name == field:
+                    tgt[rows] = x
+    return cfgs, ki, kp_max, ki_max
+
+
+def _field_columns(cfg: Any, changes: Mapping[str, np.ndarray]) -> dict[str, tuple[str, np.ndarray]] | None:
+    """Field -> (C field, the values in C's form) of the varied fields; None when a field or a value
+    needs the configuration object (see :func:`_configs`)."""
+    out = {}
+    for name, v in changes.items():
+        c_name = C_FIELD.get(name, name)
+        if c_name is None or (name in _PID_ONLY and not cfg.is_pid):
+            return None
+        if v.dtype.kind == "f":
+            out[name] = (c_name, v)
+            continue
+        conv: dict[Any, Any] = {}
+        try:
+            for x in v.tolist():
+                if x not in conv:
+                    conv[x] = _C_ENUMS[c_name][_choice(name, x)] if c_name in _C_ENUMS else _num(name, x)
+        except (ConfigError, TypeError):
+            return None
+        out[name] = (c_name, np.array([conv[x] for x in v.tolist()]))
+    return out
 
 
 def _limit(spec: SweepSpec) -> float | None:

@@ -39,7 +39,7 @@ from ..references import Step
 from ..simulate import Sensor
 from .._toml import loads, read_text
 
-__all__ = ["Axis", "SweepSpec", "RunInput", "load_spec", "parse_spec", "uniforms", "DISTS"]
+__all__ = ["Axis", "SweepSpec", "RunInput", "RunBatch", "load_spec", "parse_spec", "uniforms", "DISTS"]
 
 #: Distributions of a random axis.
 DISTS: tuple[str, ...] = ("uniform", "normal", "loguniform", "choice")
@@ -515,39 +515,107 @@ class SweepSpec:
         aiactl.ConfigError
             An index is out of range.
         """
-        idx = np.asarray(list(indices), dtype=np.int64)
+        b = self.batch(indices)
+        out = []
+        for j, i in enumerate(b.index.tolist()):
+            ci = int(b.ctrl[j])
+            cv = b.ctrl_changes(j)
+            inputs: dict[str, Any] = {k: _py(v[j]) for k, v in b.inputs.items()}
+            inputs.update({f"ctrl.{k}": v for k, v in cv.items()})
+            out.append(RunInput(i, int(b.scenario[j]), self.labels[ci], b.plants[j], self.config(i, ci, cv),
+                                b._reference(j), b._sensor(j), inputs))
+        return out
+
+    def config(self, index: int, ci: int, changes: Mapping[str, Any]) -> Any:
+        """The validated controller configuration of a run (the base one with the run's changes).
+
+        Parameters
+        ----------
+        index : int
+            Run index (for the message).
+        ci : int
+            The controller's position in the file (``labels[ci]``).
+        changes : Mapping[str, object]
+            The run's values of the varied fields (:meth:`RunBatch.ctrl_changes`).
+
+        Returns
+        -------
+        PI | PID | AIA | NonlinearAIA
+
+        Raises
+        ------
+        aiactl.ConfigError
+            The controller rejects the values: the message names the run, the field and the
+            ``[vary.controllers."LABEL"]`` table.
+
+        Examples
+        --------
+        >>> import aiactl.sweep as sw
+        >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
+        >>> spec.config(0, 0, {"kp": 30.0}).kp
+        30.0
+        """
+        cfg = self.base.controllers[ci].config
+        if not changes:
+            return cfg
+        lab = self.labels[ci]
+        try:
+            return cfg.replace(**changes)
+        except (ConfigError, TypeError) as exc:
+            axes = self.ctrl_axes[lab]
+            raise ConfigError(f"run {index}: controller {lab!r} rejects {dict(changes)}: {exc}",
+                              axes[0].where) from None
+
+    def batch(self, indices: Sequence[int] | range | np.ndarray) -> "RunBatch":
+        """The inputs of the given runs as arrays, one entry per run (no object per run).
+
+        The same values as :meth:`runs` (which is built on it); the controller
+        configurations are left as the base configuration and the run's changes
+        (:meth:`RunBatch.ctrl_changes`), to be validated by the C core per run.
+
+        Parameters
+        ----------
+        indices : sequence of int, range or numpy.ndarray
+            Run indices, 0 … ``n_runs`` − 1.
+
+        Returns
+        -------
+        RunBatch
+
+        Raises
+        ------
+        aiactl.ConfigError
+            An index is out of range, or a drawn step or sensor value is invalid.
+
+        Examples
+        --------
+        >>> import aiactl.sweep as sw
+        >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
+        >>> b = spec.batch(range(4))
+        >>> len(b), b.inputs["plant.den[0]"].shape
+        (4, (4,))
+        """
+        idx = np.asarray(indices if isinstance(indices, np.ndarray) else list(indices), dtype=np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= self.n_runs):
             raise ConfigError(f"run index out of range 0..{self.n_runs - 1}")
         B = self.block
         scen = idx // B
         off = idx % B
-        scen_vals = self._scenario_values(scen)
-        # controller of each offset
-        owners: list[tuple[str, int, tuple[Any, ...]]] = []
-        for ci, lab in enumerate(self.labels):
-            for g in self._ctrl_grid(lab):
-                owners.append((lab, ci, g))
-        ctrl_vals = self._ctrl_values(idx, off, owners)
-        out = []
-        plant_cache: dict[tuple, Any] = {}
-        for j, i in enumerate(idx.tolist()):
-            sv = {k: v[j] for k, v in scen_vals.items()}
-            lab, ci, _ = owners[int(off[j])]
-            cv = ctrl_vals[j]
-            plant, pcols = self._plant(sv, plant_cache)
-            ref, scols = self._step(sv)
-            sensor, ncols = self._sensor(sv)
-            entry = self.base.controllers[ci]
-            cfg = entry.config
-            if cv:
-                try:
-                    cfg = cfg.replace(**cv)
-                except (ConfigError, TypeError) as exc:
-                    axes = self.ctrl_axes[lab]
-                    raise ConfigError(f"run {i}: controller {lab!r} rejects {cv}: {exc}", axes[0].where) from None
-            inputs: dict[str, Any] = {**pcols, **scols, **ncols, **{f"ctrl.{k}": v for k, v in cv.items()}}
-            out.append(RunInput(i, int(scen[j]), lab, plant, cfg, ref, sensor, inputs))
-        return out
+        sv = self._scenario_values(scen)
+        owners = self._owners()
+        ctrl = np.array([o[1] for o in owners], dtype=np.int64)[off] if idx.size else np.zeros(0, np.int64)
+        plants, inputs = self._plants(sv, idx.size)
+        ini, fin, scols = self._steps(sv, idx.size)
+        inputs.update(scols)
+        sens, ncols = self._sensors(sv, idx.size)
+        inputs.update(ncols)
+        rows, changes = self._ctrl_arrays(idx, off, ctrl, owners)
+        return RunBatch(idx, scen, ctrl, plants, ini, fin, sens, inputs, rows, changes, self.base.reference,
+                        self.base.sensor)
+
+    def _owners(self) -> list[tuple[str, int, tuple[Any, ...]]]:
+        """(label, controller position, grid point) of each offset in a block of runs."""
+        return [(lab, ci, g) for ci, lab in enumerate(self.labels) for g in self._ctrl_grid(lab)]
 
     def _scenario_values(self, scen: np.ndarray) -> dict[str, np.ndarray]:
         axes = self._scen_axes()
@@ -574,29 +642,34 @@ class SweepSpec:
             vals["sensor.seed"] = seed64(self.seed, 0, 10_000, scen)
         return vals
 
-    def _ctrl_values(self, idx: np.ndarray, off: np.ndarray, owners: list) -> list[dict[str, Any]]:
-        res: list[dict[str, Any]] = [dict() for _ in range(idx.size)]
+    def _ctrl_arrays(self, idx: np.ndarray, off: np.ndarray, ctrl: np.ndarray, owners: list
+                     ) -> tuple[dict[int, np.ndarray], dict[int, dict[str, np.ndarray]]]:
+        """Per controller with varied fields: the positions of its runs, and each field's values there."""
+        rows_of: dict[int, np.ndarray] = {}
+        changes: dict[int, dict[str, np.ndarray]] = {}
         for ci, lab in enumerate(self.labels):
             axes = self.ctrl_axes.get(lab, ())
             if not axes:
                 continue
-            rows = [j for j in range(idx.size) if owners[int(off[j])][0] == lab]
-            if not rows:
+            rows = np.flatnonzero(ctrl == ci)
+            if not rows.size:
                 continue
             sel = idx[rows]
             base_cfg = self.base.controllers[ci].config
+            vals: dict[str, np.ndarray] = {}
             gi = 0
             for slot, a in enumerate(axes):
                 if a.grid:
-                    for j in rows:
-                        res[j][a.name] = owners[int(off[j])][2][gi]
+                    col = np.empty(len(owners), dtype=object)
+                    col[:] = [o[2][gi] if o[1] == ci else None for o in owners]
+                    vals[a.name] = col[off[rows]]
                     gi += 1
                 else:
-                    v = a.draw(uniforms(self.seed, 1 + ci, slot, sel), getattr(base_cfg, a.name, None)
-                               if a.rel else None)
-                    for j, x in zip(rows, v):
-                        res[j][a.name] = x.item() if hasattr(x, "item") else x
-        return res
+                    vals[a.name] = a.draw(uniforms(self.seed, 1 + ci, slot, sel), getattr(base_cfg, a.name, None)
+                                          if a.rel else None)
+            rows_of[ci] = rows
+            changes[ci] = vals
+        return rows_of, changes
 
     def _n_draws(self, a: Axis) -> int:
         if a.group == "plant" and a.name in ("num", "den"):
@@ -673,46 +746,180 @@ class SweepSpec:
                                           output_unit=base.output_unit)
         return cache[key], cols
 
-    def _step(self, sv: Mapping[str, Any]) -> tuple[Step, dict[str, Any]]:
+    def _plants(self, sv: Mapping[str, np.ndarray], n: int) -> tuple[list[Any], dict[str, np.ndarray]]:
+        """The plant of each run (one object per distinct plant) and the plant input columns."""
+        if not self.plant_axes:
+            return [self.base.plant] * n, {}
+        cache: dict[tuple, Any] = {}
+        plants = []
+        rows: list[dict[str, Any]] = []
+        for j in range(n):
+            p, cols = self._plant({k: v[j] for k, v in sv.items()}, cache)
+            plants.append(p)
+            rows.append(cols)
+        names = list(rows[0]) if rows else [c for a in self.plant_axes for c in self._plant_cols(a)]
+        return plants, {k: np.array([r[k] for r in rows], dtype=float) for k in names}
+
+    def _steps(self, sv: Mapping[str, np.ndarray], n: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """Start and target of each run's step (kept in the stroke), and the step input columns.
+
+        The operations of one run, on arrays: the start moves, never the size.
+        """
         r = self.base.reference
+        cols: dict[str, np.ndarray] = {}
         if not self.step_axes:
-            return r, {}
-        up = r.r_final >= r.r_initial
-        size = abs(r.r_final - r.r_initial)
-        start = r.r_initial
-        cols: dict[str, Any] = {}
+            return np.full(n, float(r.r_initial)), np.full(n, float(r.r_final)), cols
+        up = np.full(n, r.r_final >= r.r_initial)
+        size = np.full(n, abs(r.r_final - r.r_initial))
+        start = np.full(n, float(r.r_initial))
         if "step.size" in sv:
-            size = float(sv["step.size"])
+            size = np.asarray(sv["step.size"], dtype=float)
             cols["step.size"] = size
         if "step.direction" in sv:
-            d = str(sv["step.direction"])
+            d = np.array([str(x) for x in sv["step.direction"]], dtype=object)
             up = d == "up"
             cols["step.direction"] = d
         if "step.start" in sv:
-            start = float(sv["step.start"])
+            start = np.asarray(sv["step.start"], dtype=float)
             cols["step.start"] = start
         if self.bounds is not None:
             lo, hi = self.bounds
-            # keep start and target inside the stroke: move the start, never the size
-            start = min(max(start, lo), hi)
-            if up and start + size > hi:
-                start = hi - size
-            if not up and start - size < lo:
-                start = lo + size
-        final = start + size if up else start - size
-        return Step(final=final, initial=start, t_step=r.t_step), cols
+            # min(max(start, lo), hi) of Python floats, exactly (including which zero)
+            start = np.where(lo > start, lo, start)
+            start = np.where(hi < start, hi, start)
+            start = np.where(up & (start + size > hi), hi - size, start)
+            start = np.where(~up & (start - size < lo), lo + size, start)
+        final = np.where(up, start + size, start - size)
+        bad = ~(np.isfinite(start) & np.isfinite(final) & (final != start))
+        if bad.any():  # the message of the run's Step
+            j = int(np.argmax(bad))
+            Step(final=float(final[j]), initial=float(start[j]), t_step=r.t_step)
+        return start, final, cols
 
-    def _sensor(self, sv: Mapping[str, Any]) -> tuple[Sensor, dict[str, Any]]:
+    def _sensors(self, sv: Mapping[str, np.ndarray], n: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The sensor of each run as columns (quantum, noise_std, delay, seed), and its input columns."""
         s = self.base.sensor
-        ch: dict[str, Any] = {}
-        cols: dict[str, Any] = {}
+        cols: dict[str, np.ndarray] = {}
+        out = {"quantum": np.full(n, s.quantum), "noise_std": np.full(n, s.noise_std),
+               "delay": np.full(n, s.delay, dtype=np.int64), "seed": np.full(n, s.seed, dtype=np.uint64)}
         for a in self.sensor_axes:
             v = sv[f"sensor.{a.name}"]
-            ch[a.name] = int(v) if a.name == "delay" else float(v)
-            cols[f"sensor.{a.name}"] = ch[a.name]
+            if a.name == "delay":
+                x = np.array([int(d) for d in v], dtype=np.int64)
+                for d in np.unique(x):  # Sensor's rule and message, once per distinct value
+                    Sensor(delay=int(d))
+            else:
+                x = np.asarray(v, dtype=float)
+                bad = ~(np.isfinite(x) & (x >= 0))
+                if bad.any():
+                    Sensor(**{a.name: float(x[np.argmax(bad)])})
+            out[a.name] = x
+            cols[f"sensor.{a.name}"] = x
         if "sensor.seed" in sv:
-            ch["seed"] = int(sv["sensor.seed"])
-        return (dataclasses.replace(s, **ch) if ch else s), cols
+            out["seed"] = np.asarray(sv["sensor.seed"]).astype(np.uint64)
+        return out, cols
+
+
+@dataclass(frozen=True, eq=False)
+class RunBatch:
+    """The inputs of a set of runs as arrays (:meth:`SweepSpec.batch`), one entry per run.
+
+    Parameters
+    ----------
+    index, scenario : numpy.ndarray
+        Run and scenario indices (int64).
+    ctrl : numpy.ndarray
+        Position of each run's controller in the file (``SweepSpec.labels``).
+    plants : list
+        The plant of each run (runs with the same plant share one object).
+    r_initial, r_final : numpy.ndarray
+        Start and target of each run's step.
+    sensor : Mapping[str, numpy.ndarray]
+        ``quantum``, ``noise_std``, ``delay`` (int64) and ``seed`` (uint64) of each run.
+    inputs : Mapping[str, numpy.ndarray]
+        The drawn plant, step and sensor values by table column (floats; ``step.direction``
+        strings).
+    ctrl_rows : Mapping[int, numpy.ndarray]
+        For each controller with varied fields, the positions of its runs in the batch.
+    ctrl_values : Mapping[int, Mapping[str, numpy.ndarray]]
+        For each such controller, each varied field's values at those positions (floats, or
+        objects for grid and choice axes).
+    base_reference : object
+        The sweep's reference (the runs' reference when no step is varied).
+    base_sensor : aiactl.Sensor
+        The sweep's sensor.
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
+    >>> b = spec.batch([3, 1])
+    >>> b.index.tolist(), float(b.r_final[0]), b.ctrl_changes(0)
+    ([3, 1], 10.0, {})
+    """
+
+    index: np.ndarray
+    scenario: np.ndarray
+    ctrl: np.ndarray
+    plants: list[Any]
+    r_initial: np.ndarray
+    r_final: np.ndarray
+    sensor: Mapping[str, np.ndarray]
+    inputs: Mapping[str, np.ndarray]
+    ctrl_rows: Mapping[int, np.ndarray]
+    ctrl_values: Mapping[int, Mapping[str, np.ndarray]]
+    base_reference: Any
+    base_sensor: Sensor
+
+    def __len__(self) -> int:
+        return int(self.index.size)
+
+    @property
+    def varies_step(self) -> bool:
+        """True when a step is drawn per run (else every run has the base reference)."""
+        return any(k.startswith("step.") for k in self.inputs)
+
+    def ctrl_changes(self, j: int) -> dict[str, Any]:
+        """The varied controller fields of the run at position j, as Python values.
+
+        Parameters
+        ----------
+        j : int
+            Position in the batch.
+
+        Returns
+        -------
+        dict
+            Field name -> value (empty when the run's controller has no varied field).
+        """
+        ci = int(self.ctrl[j])
+        rows = self.ctrl_rows.get(ci)
+        if rows is None:
+            return {}
+        k = int(np.searchsorted(rows, j))
+        return {name: _py(v[k]) for name, v in self.ctrl_values[ci].items()}
+
+    def _reference(self, j: int) -> Any:
+        """The reference of the run at position j (a Step, or the base reference)."""
+        if not self.varies_step:
+            return self.base_reference
+        return Step(final=float(self.r_final[j]), initial=float(self.r_initial[j]), t_step=self.base_reference.t_step)
+
+    def _sensor(self, j: int) -> Sensor:
+        """The sensor of the run at position j."""
+        s = self.base_sensor
+        ch: dict[str, Any] = {}
+        for k in ("quantum", "noise_std", "delay"):
+            if f"sensor.{k}" in self.inputs:
+                ch[k] = int(self.sensor[k][j]) if k == "delay" else float(self.sensor[k][j])
+        if int(self.sensor["seed"][j]) != s.seed or ch:
+            ch["seed"] = int(self.sensor["seed"][j])
+        return dataclasses.replace(s, **ch) if ch else s
+
+
+def _py(x: Any) -> Any:
+    """A NumPy scalar as the Python value (float, int or str); anything else unchanged."""
+    return x.item() if hasattr(x, "item") else x
 
 
 def _scale_roots(roots: np.ndarray, f: np.ndarray) -> np.ndarray:
