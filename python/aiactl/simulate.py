@@ -877,19 +877,21 @@ def _run_limits(core: Core, r_arr: np.ndarray, n_runs: int, diverge_limit: float
 
 
 def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,
-               y0s: np.ndarray, r_arr: np.ndarray, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
+               y0s: np.ndarray, refs: Any, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
                traces: bool) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
     """The C batch of runs given as arrays: (summary, traces or None).
 
     cfgs holds one ``aia_ctrl_config`` per run (rows of :func:`_struct_dtype`), validated here
     by ``aia_ctrl_init`` (`rejected(i, status)` raises for run i); ki their integral gains (a
-    run starting away from 0 needs one); r_arr one reference row per run, or one shared row
-    (1-D); sensors the columns ``quantum``, ``noise_std``, ``delay`` and ``seed``.
+    run starting away from 0 needs one); refs one reference row per run (2-D), one shared row
+    (1-D), or ``(rows, block)``: ``rows(lo, hi)`` gives the rows of runs lo..hi-1, and the
+    runs go to C `block` at a time (a buffer that stays in the cache instead of one row per run
+    of the whole batch in memory; every run gives the same bits in any batch); sensors the
+    columns ``quantum``, ``noise_std``, ``delay`` and ``seed``.
     """
     ffi, lib = core.ffi, core.lib
     n_runs = len(cfgs)
-    r_stride = 0 if r_arr.ndim == 1 else n_steps
     # plants: build each distinct (plant, y0) once, then copy the bytes
     plants_c = ffi.new("aia_plant[]", n_runs)
     ctrls_c = ffi.new("aia_ctrl[]", n_runs)
@@ -941,14 +943,19 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.
             tr.flags = fbase + off
 
     sums_c = ffi.new("aia_summary[]", n_runs)
-    r_ptr = ffi.cast(f"{core.real} *", ffi.from_buffer(r_arr))
-    work = n_runs * n_steps * max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
-    keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cfgs)
-    st = _call_interruptibly(work, keep, lib.aia_sim_batch, n_runs, ctrls_c, plants_c, opts_c, 1, r_ptr, r_stride,
-                             traces_c, sums_c)
-    if st == lib.AIA_ERR_PNEU_STEPS:  # an input the plant cannot take: bad input, not a failure of the run
-        raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
-    check(core, st, "aia_sim_batch")
+    rows, block = refs if isinstance(refs, tuple) else ((lambda lo, hi: refs), max(n_runs, 1))
+    for lo in range(0, n_runs, block):
+        hi = min(n_runs, lo + block)
+        r_arr = rows(lo, hi)
+        r_ptr = ffi.cast(f"{core.real} *", ffi.from_buffer(r_arr))
+        work = (hi - lo) * n_steps * max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
+        keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cfgs)
+        st = _call_interruptibly(work, keep, lib.aia_sim_batch, hi - lo, ctrls_c + lo, plants_c + lo, opts_c + lo, 1,
+                                 r_ptr, 0 if r_arr.ndim == 1 else n_steps, traces_c + lo if traces else traces_c,
+                                 sums_c + lo)
+        if st == lib.AIA_ERR_PNEU_STEPS:  # an input the plant cannot take: bad input, not a failure of the run
+            raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
+        check(core, st, "aia_sim_batch")
     sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
     summary = {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64))
                for k in SUMMARY_FIELDS}

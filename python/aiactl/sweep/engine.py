@@ -46,6 +46,8 @@ FAILURES: tuple[str, ...] = ("diverged", "non_finite", "saturated", "never_settl
 _SUMMARY_OF = {"ess_final": "final_error"}
 _INT_COLS = ("n_reversals", "n_faults", "diverged_at")
 _MANIFEST = "sweep.json"
+#: Reference rows per C call of a chunk: about this many bytes (a buffer that stays in the cache).
+_R_BLOCK_BYTES = 4 << 20
 _CHUNKS = "chunks"
 
 #: A progress callback: (runs done, runs in total, chunk index just finished, its wall time in s).
@@ -166,20 +168,26 @@ def _table(spec: SweepSpec, b: RunBatch) -> pa.Table:
     n = len(b)
     _check_memory(core, n, n_steps, False, not b.varies_step)
     ref = b.base_reference
-    with np.errstate(over="ignore"):  # a value beyond float's range becomes inf: refused just below
-        if b.varies_step:
-            r_arr = np.empty((n, n_steps), dtype=core.dtype)
-            _fill_steps(r_arr, slice(None), b.r_initial, b.r_final, ref.t_step, t)
-        else:
-            r_arr = np.ascontiguousarray(ref.values(t), dtype=core.dtype)
+    if b.varies_step:
+        # each row holds the start before t_step and the target from it on: its first and last
+        # samples are its values (for the range check and the default divergence limits), and the
+        # rows go to C a block at a time from one buffer
+        ends = t[[0, -1]]
 
-    def largest() -> float:
-        r64 = np.empty((n, n_steps)) if b.varies_step else ref.values(t)
-        if b.varies_step:
-            _fill_steps(r64, slice(None), b.r_initial, b.r_final, ref.t_step, t)
-        return float(np.max(np.abs(r64)))
+        def steps(r: np.ndarray, lo: int, hi: int, tt: np.ndarray) -> np.ndarray:
+            with np.errstate(over="ignore"):  # a value beyond float's range becomes inf: refused below
+                _fill_steps(r, slice(None), b.r_initial[lo:hi], b.r_final[lo:hi], ref.t_step, tt)
+            return r
 
-    _check_reference(core, r_arr, largest)
+        r_chk = steps(np.empty((n, 2), dtype=core.dtype), 0, n, ends)
+        block = max(1, _R_BLOCK_BYTES // (n_steps * core.dtype.itemsize))
+        buf = np.empty((min(n, block), n_steps), dtype=core.dtype)
+        refs: Any = (lambda lo, hi: steps(buf[:hi - lo], lo, hi, t)), block
+        _check_reference(core, r_chk, lambda: float(np.max(np.abs(steps(np.empty((n, 2)), 0, n, ends)))))
+    else:
+        with np.errstate(over="ignore"):
+            r_chk = refs = np.ascontiguousarray(ref.values(t), dtype=core.dtype)
+        _check_reference(core, r_chk, lambda: float(np.max(np.abs(ref.values(t)))))
     cfgs, ki, kp_max, ki_max = _configs(spec, b, core, dt)
 
     def rejected(j: int, st: int) -> None:  # the message of the run's configuration, else the C core's
@@ -187,7 +195,7 @@ def _table(spec: SweepSpec, b: RunBatch) -> pa.Table:
         spec.config(int(b.index[j]), ci, b.ctrl_changes(j)).c_config(dt, core)
         raise ConfigError(f"run {int(b.index[j])}: controller {spec.labels[ci]!r} rejected: {core.message(st)}")
 
-    s, _ = _run_batch(core, b.plants, cfgs, ki, rejected, b.r_initial, r_arr, _run_limits(core, r_arr, n, _limit(spec)),
+    s, _ = _run_batch(core, b.plants, cfgs, ki, rejected, b.r_initial, refs, _run_limits(core, r_chk, n, _limit(spec)),
                       b.sensor, n_steps, dt, substeps, base.settle_band, w0, True, False)
     if not (b.varies_step or ref.is_step):  # the C core's step figures only mean something for a step
         for k in ("overshoot", "rise_time", "settling_time"):
