@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -19,110 +20,10 @@ from aiactl.sweep.engine import _INT_COLS, _SUMMARY_OF
 
 from test_sweep import same
 
-COMMON = """
-[sweep]
-name = "{name}"
-seed = 7
-samples = {samples}
-chunk = 5
-dt = 0.001
-t_end = 1.0
-window = 0.2
-diverge_limit = 1e4
-"""
-LIN = COMMON.format(name="lin", samples=4) + """
-[plant]
-kind = "preset"
-preset = "ipa-paper"
-[reference]
-kind = "step"
-initial = 0.0
-final = 100.0
-[sensor]
-quantum = 0.01
-[[controllers]]
-label = "PI"
-type = "pi"
-kp = 27.0
-ki = 3.5
-u_min = -100.0
-[[controllers]]
-label = "NonL"
-type = "nonlinear_aia"
-reading = "signal"
-k_n = 0.02
-e_max = 50.0
-kp_max = 60.0
-[[controllers]]
-label = "AIA"
-type = "aia"
-eta = 0.001
-[[controllers]]
-label = "PID"
-type = "pid"
-kp = 27.0
-ki = 3.5
-kd = 0.1
-d_filter_tau = 0.002
-[vary.plant]
-den = { dist = "uniform", rel = 0.1 }
-gain = { dist = "uniform", rel = 0.05 }
-[vary.step]
-bounds = [0.0, 200.0]
-size = { dist = "uniform", low = 10.0, high = 150.0 }
-start = { dist = "uniform", low = 0.0, high = 200.0 }
-direction = { dist = "choice", values = ["up", "down"] }
-[vary.sensor]
-delay = { values = [0, 2] }
-[vary.controllers."PI"]
-u_max = { dist = "uniform", low = 50.0, high = 200.0 }
-ki = { values = [2, 3.5] }
-[vary.controllers."NonL"]
-k_n = { values = [0.01, 0.03] }
-kp_max = { dist = "uniform", rel = 0.2 }
-[vary.controllers."AIA"]
-kd = { dist = "uniform", low = 0.0, high = 1.0 }
-eta = { dist = "uniform", low = 1e-4, high = 2e-3 }
-[vary.controllers."PID"]
-d_filter_tau = { values = [0.001, 0.004] }
-kd = { dist = "uniform", low = 0.0, high = 0.5 }
-"""
-POLES = COMMON.format(name="poles", samples=6) + """
-[plant]
-kind = "preset"
-preset = "ipa-paper"
-[reference]
-kind = "step"
-initial = 20.0
-final = 100.0
-[[controllers]]
-label = "PI"
-type = "pi"
-[vary.plant]
-poles = { dist = "uniform", rel = 0.2 }
-"""
-PNEU = COMMON.format(name="pneu", samples=3).replace("t_end = 1.0", "t_end = 0.3").replace("window = 0.2", "window = 0.1") + """
-[plant]
-kind = "pneumatic"
-preset = "default"
-[reference]
-kind = "step"
-final = 50.0
-[sensor]
-quantum = 0.01
-[[controllers]]
-label = "PI"
-type = "pi"
-u_min = -100.0
-u_max = 100.0
-[vary.plant]
-mass = { dist = "uniform", rel = 0.3 }
-friction = { dist = "uniform", rel = 0.3 }
-[vary.step]
-size = { dist = "uniform", low = 10.0, high = 100.0 }
-start = { dist = "uniform", low = 0.0, high = 100.0 }
-"""
-SPECS = {"lin": LIN, "poles": POLES, "pneu": PNEU}
+DATA = Path(__file__).resolve().parent / "data" / "sweeps"
+#: The three sweeps (tests/data/sweeps): the paper's plant with four controllers and every kind of
+#: axis but the normal and log-uniform ones, a pole spread, and the pneumatic plant.
+SPECS = {name: (DATA / f"{name}.toml").read_text() for name in ("lin", "poles", "pneu")}
 
 #: Hashes of the input columns of the three sweeps above, recorded with the per-run code before the
 #: array path (main at 8835742).  They hold the draws, the steps kept in the stroke, the grid and the
