@@ -18,6 +18,7 @@ pyarrow).  Every variant's table is asserted bit-identical to the 1-core one.
 
     python bench/bench_sweep.py [--runs-linear N] [--runs-physics N] [--variants 1,2p,2t,dask]
                                 [--overhead-runs N] [--json FILE] [--no-dask]
+    python bench/bench_sweep.py --profile N     # cProfile of N linear runs in process (chunks + Parquet)
 
 The defaults are the issue's sizes; smaller sizes give the per-run cost (printed as runs/s).
 """
@@ -25,9 +26,11 @@ The defaults are the issue's sizes; smaller sizes give the per-run cost (printed
 from __future__ import annotations
 
 import argparse
+import cProfile
 import json
 import os
 import platform
+import pstats
 import resource
 import shutil
 import tempfile
@@ -154,7 +157,12 @@ def main() -> None:
                     help="comma-separated: 1 (one core), 2p (2 processes), 2t (2 threads), dask")
     ap.add_argument("--no-dask", action="store_true")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--profile", type=int, default=0, metavar="N",
+                    help="only profile N linear runs in this process (cProfile: where the time goes)")
     a = ap.parse_args()
+    if a.profile:
+        profile(spec_of(LINEAR.format(samples=a.profile), "linear"))
+        return
     chosen = [v for v in a.variants.split(",") if v and not (a.no_dask and v == "dask")]
     bad = [v for v in chosen if v not in VARIANTS]
     if bad:
@@ -199,6 +207,19 @@ def main() -> None:
         with open(a.json, "w") as fh:
             json.dump({"cpu": platform.processor(), "cores": os.cpu_count(), "load": os.getloadavg()[0],
                        "rows": rows}, fh, indent=2)
+
+
+def profile(spec: sw.SweepSpec) -> None:
+    """cProfile of every chunk of `spec` run in this process and written to Parquet bytes."""
+    sw.run_chunk(spec_of(short(LINEAR).format(samples=2), "warm-up"), 0)
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    for k in range(spec.n_chunks):
+        sw.engine._parquet_bytes(sw.run_chunk(spec, k))
+    prof.disable()
+    print(f"{spec.n_runs} runs in {time.perf_counter() - t0:.2f} s (profiled); load average {os.getloadavg()[0]:.1f}")
+    pstats.Stats(prof).sort_stats("cumulative").print_stats(20)
 
 
 def _same_bits(x: object, y: object) -> bool:
