@@ -16,7 +16,7 @@ import aiactl.sweep as sw
 from aiactl._toml import loads
 from aiactl.errors import ConfigError
 from aiactl.simulate import simulate_batch
-from aiactl.sweep.engine import _INT_COLS, _SUMMARY_OF
+from aiactl.sweep.engine import _INT_COLS
 
 from test_sweep import same
 
@@ -96,7 +96,7 @@ def object_path(spec: sw.SweepSpec) -> pa.Table:
         if name == "reversal_rate":
             cols[name] = pa.array(s["n_reversals"].astype(float) / horizon, pa.float64())
         else:
-            cols[name] = pa.array(s[_SUMMARY_OF.get(name, name)], pa.int64() if name in _INT_COLS else pa.float64())
+            cols[name] = pa.array(s[name], pa.int64() if name in _INT_COLS else pa.float64())
     cols["failure"] = pa.array(sw.failure_causes(s, [r.controller for r in runs], horizon, b.dt), pa.string())
     return pa.table(cols)
 
