@@ -204,6 +204,7 @@ def main() -> None:
         rows.append({"case": f"{name}: Python part (2-sample runs, 1 core)", "runs": n, **r})
         print(row_line(f"{name}: Python part (2-sample runs, 1 core)", n, r, "-"), flush=True)
     if a.json:
+        os.makedirs(os.path.dirname(a.json) or ".", exist_ok=True)
         with open(a.json, "w") as fh:
             json.dump({"cpu": platform.processor(), "cores": os.cpu_count(), "load": os.getloadavg()[0],
                        "rows": rows}, fh, indent=2)
