@@ -446,12 +446,14 @@ static int split_count(const aia_pneu *s, aia_real h)
     aia_real acc = (P_FABS(applied_force(s, s->x, s->p2)) + p->f_static + p->c_viscous * v) * s->inv_mass;
     aia_real ve = v + h * acc;
     aia_real vol = p->v_dead2 + s->a_p * clamp_x(s, s->x - ve * h);
-    aia_real lc = h * s->n_ap * ve / vol;
-    aia_real lk2 = h * h * s->n_ap * s->a_p * s->p2 / (vol * p->mass);
-    aia_real l, n;
-    if (lc <= lim && lk2 <= lim * lim) {
-        return 1;
+    aia_real wc = h * s->n_ap * ve;                  /* lc = wc / vol */
+    aia_real wk = h * h * s->n_ap * s->a_p * s->p2;  /* lk^2 = wk / (vol mass) */
+    aia_real lc, lk2, l, n;
+    if (wc <= lim * vol && wk <= lim * lim * vol * p->mass) {
+        return 1; /* the common case: no division on the RK4 loop's path */
     }
+    lc = wc / vol;
+    lk2 = wk / (vol * p->mass);
     l = lk2 > lc * lc ? P_SQRT(lk2) : lc;
     n = l / lim + 1;
     if (!(n < (aia_real)MAX_SPLIT)) { /* also NaN */
