@@ -10,6 +10,7 @@
 
 #include "aiactl/aia_fixed.h"
 #include "aia_internal.h"
+#include "aia_rule.h"
 
 #define AIA_FX_MAGIC 0x41494651
 
@@ -317,19 +318,13 @@ aia_status aia_fx_config_default(aia_fx_config *cfg)
     return AIA_OK;
 }
 
-/* the first failing rule: its status and the field it is stated for */
-#define FX_CHECK(cond, status, field)                                                    \
-    do {                                                                                 \
-        if (!(cond)) {                                                                   \
-            if (bad_field != NULL) {                                                     \
-                *bad_field = (field);                                                    \
-            }                                                                            \
-            return (status);                                                             \
-        }                                                                                \
-    } while (0)
+/* the first failing rule: its status and the field it is stated for (the
+ * shared rule of aia_rule.h; the fixed-point checks give no reason text) */
+#define FX_CHECK(cond, status, field) AIA_RULE(cond, status, field, "")
 
 aia_status aia_fx_config_check(const aia_fx_config *cfg, const char **bad_field)
 {
+    const char **const reason = NULL;
     if (bad_field != NULL) {
         *bad_field = NULL;
     }
