@@ -148,10 +148,10 @@ typedef struct {
     aia_real w0;            /* (aia_real)win_start */
 } aia_run_consts;
 
-static void aia_run_consts_init(aia_run_consts *c, const aia_sim_opts *o, const aia_real *r)
+static void aia_run_consts_init(aia_run_consts *c, const aia_sim_opts *o, aia_real r_final)
 {
     const aia_real y0 = o->y_initial;
-    c->r_final = r[o->n_steps - 1];
+    c->r_final = r_final;
     c->delta = c->r_final - y0;
     c->sgn = (c->delta >= 0) ? (aia_real)1 : (aia_real)-1;
     c->band = o->settle_band * (c->delta >= 0 ? c->delta : -c->delta);
@@ -182,7 +182,7 @@ typedef struct {
 } aia_run_acc;
 
 static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_run_acc *a,
-                           const aia_sim_opts *o, const aia_real *r, const aia_ctrl *ctrl)
+                           const aia_sim_opts *o, const aia_ctrl *ctrl)
 {
     const long n = o->n_steps;
     const aia_real dt = o->dt;
@@ -208,7 +208,7 @@ static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_
         sum->overshoot = sum->rise_time = sum->settling_time = AIA_NAN;
         sum->final_error = sum->max_abs_u = sum->time_saturated = AIA_NAN;
     } else {
-        aia_real fe = r[n - 1] - a->y_last;
+        aia_real fe = c->r_final - a->y_last; /* r_{n-1} - y_{n-1} */
         sum->iae = a->iae;
         sum->ise = a->ise;
         sum->itae = a->itae;
@@ -443,6 +443,7 @@ typedef struct {
  * closed loop of a chunk: y_k, the saturation flag and the gains after the
  * step at [j]; u_k at u[j + 1], the held input u_{k-1} at u[j]. */
 typedef struct {
+    aia_real r[AIA_RUN_SUMBLK]; /* r_k, generated for the chunk (aia_ref_fill) */
     aia_real y[AIA_RUN_SUMBLK], u[AIA_RUN_SUMBLK + 1];
     aia_real kp[AIA_RUN_SUMBLK], ki[AIA_RUN_SUMBLK], kd[AIA_RUN_SUMBLK];
     unsigned char sat[AIA_RUN_SUMBLK];
@@ -454,7 +455,7 @@ typedef struct {
  * has the registers to itself.
  */
 AIA_INLINE void aia_run_sum_loop(aia_run_sumacc *acc, const aia_run_consts *rc,
-                                 const aia_real *r, const aia_run_sumbuf *b, long k0, long k1,
+                                 const aia_run_sumbuf *b, long k0, long k1,
                                  aia_real dt, const int H)
 {
 #define AIA_X_LOCAL(f) aia_real a_##f = acc->f;
@@ -469,7 +470,7 @@ AIA_INLINE void aia_run_sum_loop(aia_run_sumacc *acc, const aia_run_consts *rc,
 #define AIA_S_LIVE 1
 #define AIA_S_T t
 #define AIA_S_DT dt
-#define AIA_S_RK r[k]
+#define AIA_S_RK b->r[j]
 #define AIA_S_YK b->y[j]
 #define AIA_S_UK b->u[j + 1]
 #define AIA_S_UP b->u[j]
@@ -511,10 +512,10 @@ AIA_INLINE void aia_run_sum_loop(aia_run_sumacc *acc, const aia_run_consts *rc,
 #endif
 #define AIA_SUM_DEF(name, H)                                                             \
     AIA_NOINLINE AIA_CLONE_ATTR AIA_RUN_ATTR static void name(                           \
-        aia_run_sumacc *acc, const aia_run_consts *rc, const aia_real *r,                \
+        aia_run_sumacc *acc, const aia_run_consts *rc,                                   \
         const aia_run_sumbuf *b, long k0, long k1, aia_real dt)                          \
     {                                                                                    \
-        aia_run_sum_loop(acc, rc, r, b, k0, k1, dt, H);                                  \
+        aia_run_sum_loop(acc, rc, b, k0, k1, dt, H);                                     \
     }
 AIA_SUM_DEF(aia_run_sum_chunk, 0)
 AIA_SUM_DEF(aia_run_sum_chunk_h, 1)
@@ -545,7 +546,7 @@ AIA_SUM_DEF(aia_run_sum_chunk_h, 1)
  * need it, aia_lane_features).
  */
 AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant,
-                                                const aia_sim_opts *opts, const aia_real *r,
+                                                const aia_sim_opts *opts, const aia_ref *ref,
                                                 aia_trace *tr, aia_summary *sum, const int N,
                                                 const unsigned FEAT)
 {
@@ -562,7 +563,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     aia_run_acc acc;
     aia_run_sumacc sa;
     aia_run_sumbuf sb;
-    long k, k0, n_faults = 0, diverged_at = -1;
+    long k, k0, n_faults = 0, diverged_at = -1, rcur = 0;
     uint64_t rs = opts->noise_seed;
     aia_status st = AIA_OK;
     int i, jj, substeps = 1;
@@ -597,7 +598,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
         }
         pd = l->D;
     }
-    aia_run_consts_init(&rc, opts, r);
+    aia_run_consts_init(&rc, opts, aia_ref_at(ref, n - 1));
 
     /* The samples are stepped in chunks of at most AIA_RUN_SUMBLK: first the
      * closed loop (steps 1-4 and 6 of aia_sim.h), which records what the
@@ -611,6 +612,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     for (k0 = 0; k0 < n && diverged_at < 0 && st == AIA_OK; k0 = k) {
         const long k1 = (n - k0 < AIA_RUN_SUMBLK) ? n : k0 + AIA_RUN_SUMBLK;
         sb.u[0] = u_held;
+        (void)aia_ref_fill(ref, &rcur, k0, k1 - k0, sb.r, 1);
         for (k = k0; k < k1; k++) {
             aia_real ym, u;
             int fault;
@@ -628,7 +630,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
                 }
             }
             /* a non-finite r_k is not a divergence: the controller reports it as a fault */
-            if (!isfinite(y) || (lim_on && AIA_DIVERGED(r[k], y, dlim))) {
+            if (!isfinite(y) || (lim_on && AIA_DIVERGED(sb.r[k - k0], y, dlim))) {
                 diverged_at = k;
                 break;
             }
@@ -652,7 +654,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
             /* 3. controller */
 #define AIA_B_CF(f) (cf.f)
 #define AIA_B_ST(f) (s_##f)
-#define AIA_B_R r[k]
+#define AIA_B_R sb.r[k - k0]
 #define AIA_B_Y ym
 #define AIA_B_FIRST (s_n_steps == 0)
 #define AIA_B_SQRT_EMAX AIA_SQRT(cf.e_max)
@@ -701,9 +703,9 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
         }
         /* 5. summary of the samples k0 .. k-1 of this chunk */
         if (opts->hunt) {
-            aia_run_sum_chunk_h(&sa, &rc, r, &sb, k0, k, dt);
+            aia_run_sum_chunk_h(&sa, &rc, &sb, k0, k, dt);
         } else {
-            aia_run_sum_chunk(&sa, &rc, r, &sb, k0, k, dt);
+            aia_run_sum_chunk(&sa, &rc, &sb, k0, k, dt);
         }
     }
 
@@ -749,7 +751,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     acc.n_sat = sa.n_sat;
     acc.n_faults = n_faults;
     acc.diverged_at = diverged_at;
-    aia_sum_finish(sum, &rc, &acc, opts, r, ctrl);
+    aia_sum_finish(sum, &rc, &acc, opts, ctrl);
     return diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
@@ -761,7 +763,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
 #define AIA_RUN_FULL ((AIA_KF_FULL | AIA_KF_POS) & ~AIA_KF_HUNT)
 #define AIA_RUN_DEF(name, N, FEAT, ATTR)                                                 \
     ATTR AIA_RUN_ATTR static aia_status name(aia_ctrl *c, aia_plant *p,                   \
-                                             const aia_sim_opts *o, const aia_real *r,   \
+                                             const aia_sim_opts *o, const aia_ref *r,    \
                                              aia_trace *tr, aia_summary *s)              \
     {                                                                                    \
         return aia_run_loop(c, p, o, r, tr, s, N, FEAT);                                 \
@@ -780,13 +782,13 @@ AIA_RUN_DEF(aia_run_lss4_lean, 4, AIA_KF_LEAN, AIA_CLONE_ATTR)
 
 /* The loop variant for a valid, initialised run. */
 static aia_status aia_run_dispatch(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
-                                   const aia_real *r, aia_trace *tr, aia_summary *sum)
+                                   const aia_ref *r, aia_trace *tr, aia_summary *sum)
 {
     /* the quantiser is not gated in the scalar loop, the hunting figures are
      * chosen at run time */
     const unsigned f = aia_lane_features(&ctrl->cfg, opts) & ~(AIA_KF_QUANT | AIA_KF_HUNT);
     const int lean = (f & ~AIA_KF_LEAN) == 0 && aia_kernel_fields_ok(&ctrl->cfg);
-    aia_status (*run)(aia_ctrl *, aia_plant *, const aia_sim_opts *, const aia_real *,
+    aia_status (*run)(aia_ctrl *, aia_plant *, const aia_sim_opts *, const aia_ref *,
                       aia_trace *, aia_summary *);
     aia_status st;
     if (plant->kind == AIA_PLANT_LSS && plant->m.lss.substeps >= 1 && plant->m.lss.n >= 1 &&
@@ -806,14 +808,18 @@ static aia_status aia_run_dispatch(aia_ctrl *ctrl, aia_plant *plant, const aia_s
     return st;
 }
 
-aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
-                       const aia_real *r, aia_trace *tr, aia_summary *sum)
+aia_status aia_sim_run_ref(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                           const aia_ref *r, aia_trace *tr, aia_summary *sum)
 {
     aia_status st;
     if (ctrl == NULL || plant == NULL || opts == NULL || r == NULL) {
         return AIA_ERR_NULL;
     }
     st = aia_sim_opts_check(opts);
+    if (st != AIA_OK) {
+        return st;
+    }
+    st = aia_ref_check(r, opts->dt);
     if (st != AIA_OK) {
         return st;
     }
@@ -834,17 +840,39 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
         if (st != AIA_OK) {
             return st;
         }
-        if (!AIA_DIVERGED(r[0], y, opts->diverge_limit)) {
+        if (!AIA_DIVERGED(aia_ref_at(r, 0), y, opts->diverge_limit)) {
             return AIA_ERR_STATE;
         }
         aia_trace_fill_nan(tr, 0, opts->n_steps);
-        aia_run_consts_init(&rc, opts, r);
+        aia_run_consts_init(&rc, opts, aia_ref_at(r, opts->n_steps - 1));
         memset(&acc, 0, sizeof acc);
         acc.diverged_at = 0;
-        aia_sum_finish(sum, &rc, &acc, opts, r, ctrl);
+        aia_sum_finish(sum, &rc, &acc, opts, ctrl);
         return AIA_WARN_DIVERGED;
     }
     return aia_run_dispatch(ctrl, plant, opts, r, tr, sum);
+}
+
+/* the caller's array of samples as a reference of the run's period */
+static aia_ref aia_ref_of_samples(const aia_real *r, aia_real dt)
+{
+    aia_ref ref;
+    memset(&ref, 0, sizeof ref);
+    ref.kind = AIA_REF_SAMPLES;
+    ref.dt = (double)dt;
+    ref.samples = r;
+    return ref;
+}
+
+aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                       const aia_real *r, aia_trace *tr, aia_summary *sum)
+{
+    aia_ref ref;
+    if (ctrl == NULL || plant == NULL || opts == NULL || r == NULL) {
+        return AIA_ERR_NULL;
+    }
+    ref = aia_ref_of_samples(r, opts->dt);
+    return aia_sim_run_ref(ctrl, plant, opts, &ref, tr, sum);
 }
 
 /* ================================================================= batch */
@@ -885,6 +913,8 @@ typedef uint64_t aia_rbits;
 #endif
 /* samples per kernel chunk: the lane counters stay far from overflow */
 #define AIA_KCHUNK 1048576L
+/* samples of the references generated at a time for the lanes of a block (aia_ref_fill) */
+#define AIA_RBLK 128
 
 /* lanes of a block: two AVX-512 vectors of aia_real (independent work for
  * the out-of-order core; more lanes measured no faster) */
@@ -980,10 +1010,13 @@ typedef struct {
     /* scalar bookkeeping */
     long last_out[AIA_BLK], div_at[AIA_BLK], n_sat[AIA_BLK], n_fault[AIA_BLK], n_rev[AIA_BLK];
     long n_steps[AIA_BLK];
-    const aia_real *rp[AIA_BLK];
+    const aia_ref *rf[AIA_BLK];
+    long rcur[AIA_BLK]; /* the generators' cursors */
     aia_trace *tr[AIA_BLK];
-    long nmax, max_sub;
+    long nmax, max_sub, rb0;
     int n_lanes, shared_r, any_trace;
+    /* r of samples rb0 + j of lane l (lane 0 only for a shared reference) */
+    aia_real rbuf[AIA_RBLK][AIA_BLK];
     aia_real pA[AIA_KN_TOP * AIA_KN_TOP][AIA_BLK];
 } aia_blk;
 
@@ -993,7 +1026,7 @@ typedef struct {
     aia_ctrl *c[AIA_BLK];
     aia_plant *p[AIA_BLK];
     const aia_sim_opts *o[AIA_BLK];
-    const aia_real *r[AIA_BLK];
+    aia_ref ref[AIA_BLK];
     aia_trace *tr[AIA_BLK];
     aia_summary *s[AIA_BLK];
 } aia_blk_src;
@@ -1053,7 +1086,7 @@ static void aia_blk_load(aia_blk *K, const aia_blk_src *src, int N)
         K->dlim[l] = o->diverge_limit;
         K->yq[l] = o->y_quantum;
         S->uheld[l] = c->u;
-        aia_run_consts_init(&rc, o, src->r[l]);
+        aia_run_consts_init(&rc, o, aia_ref_at(&src->ref[l], o->n_steps - 1));
         K->sgn[l] = rc.sgn;
         K->srf[l] = rc.srf;
         K->s10[l] = rc.s10;
@@ -1066,7 +1099,8 @@ static void aia_blk_load(aia_blk *K, const aia_blk_src *src, int N)
         S->t90[l] = AIA_NAN;
         S->wmax[l] = -INFINITY;
         S->wmin[l] = INFINITY;
-        K->rp[l] = src->r[l];
+        K->rf[l] = &src->ref[l];
+        K->rcur[l] = 0;
         K->tr[l] = src->tr[l];
         K->any_trace |= src->tr[l] != NULL;
         K->n_steps[l] = o->n_steps;
@@ -1074,6 +1108,20 @@ static void aia_blk_load(aia_blk *K, const aia_blk_src *src, int N)
             K->nmax = o->n_steps;
         }
         K->last_out[l] = K->div_at[l] = -1;
+    }
+}
+
+/* The references of samples ka <= k < kz (kz - ka <= AIA_RBLK) of the lanes
+ * that reach them, into rbuf. */
+static void aia_blk_ref_fill(aia_blk *K, long ka, long kz)
+{
+    int l;
+    K->rb0 = ka;
+    for (l = 0; l < (K->shared_r ? 1 : K->n_lanes); l++) {
+        const long end = K->shared_r ? kz : (kz < K->n_steps[l] ? kz : K->n_steps[l]);
+        if (end > ka) {
+            (void)aia_ref_fill(K->rf[l], &K->rcur[l], ka, end - ka, &K->rbuf[0][l], AIA_BLK);
+        }
     }
 }
 
@@ -1135,7 +1183,7 @@ static void aia_blk_store(const aia_blk *K, const aia_blk_src *src)
         if (K->div_at[l] >= 0) {
             aia_trace_fill_nan(src->tr[l], K->div_at[l], o->n_steps);
         }
-        aia_run_consts_init(&rc, o, src->r[l]);
+        aia_run_consts_init(&rc, o, aia_ref_at(&src->ref[l], o->n_steps - 1));
         AIA_ACC_OUT(AIA_X_STORE_ACC)
 #undef AIA_X_STORE_S
 #undef AIA_X_STORE_ACC
@@ -1145,7 +1193,7 @@ static void aia_blk_store(const aia_blk *K, const aia_blk_src *src)
         acc.n_sat = K->n_sat[l];
         acc.n_faults = K->n_fault[l];
         acc.diverged_at = K->div_at[l];
-        aia_sum_finish(src->s[l], &rc, &acc, o, src->r[l], c);
+        aia_sum_finish(src->s[l], &rc, &acc, o, c);
     }
 }
 
@@ -1187,23 +1235,25 @@ AIA_INLINE aia_real aia_keep(aia_real x, aia_rbits m)
  * lanes per sample, then the rare scalar parts (rise-time events, extra
  * plant sub-steps, traces).
  */
-AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const unsigned FEAT)
+AIA_INLINE void aia_kern_steps(aia_blk *K, long kc, long k0, long k1, const int N,
+                               const unsigned FEAT)
 {
     long k;
     int l, i, j;
     for (k = k0; k < k1; k++) {
         const aia_real tk = (aia_real)k;
-        const aia_lint kr = (aia_lint)(k - k0);
+        const aia_lint kr = (aia_lint)(k - kc);
+        const long kb = k - K->rb0;
         aia_lanes *const S = &K->st;
         aia_lint anyev = 0;
         if (K->shared_r) {
-            const aia_real rv = K->rp[0][k];
+            const aia_real rv = K->rbuf[kb][0];
             for (l = 0; l < AIA_BLK; l++) {
                 K->rk[l] = rv;
             }
         } else {
             for (l = 0; l < AIA_BLK; l++) {
-                K->rk[l] = S->live[l] ? K->rp[l][k] : 0;
+                K->rk[l] = S->live[l] ? K->rbuf[kb][l] : 0;
             }
         }
 
@@ -1414,12 +1464,16 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
 AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned FEAT)
 {
     aia_blk K;
-    long k0;
+    long k0, ka;
     aia_blk_load(&K, src, N);
     for (k0 = 0; k0 < K.nmax; k0 += AIA_KCHUNK) {
         const long k1 = (K.nmax - k0 < AIA_KCHUNK) ? K.nmax : k0 + AIA_KCHUNK;
         aia_blk_chunk_begin(&K, k0);
-        aia_kern_steps(&K, k0, k1, N, FEAT);
+        for (ka = k0; ka < k1; ka += AIA_RBLK) {
+            const long kz = (k1 - ka < AIA_RBLK) ? k1 : ka + AIA_RBLK;
+            aia_blk_ref_fill(&K, ka, kz);
+            aia_kern_steps(&K, k0, ka, kz, N, FEAT);
+        }
         aia_blk_chunk_end(&K, k0);
     }
     aia_blk_store(&K, src);
@@ -1502,16 +1556,19 @@ static void aia_blk_flush(aia_blk_src *src, int cls, unsigned feat)
          * set up: a few runs, or runs of a few samples, are faster one by one
          * (same results) */
         for (l = 0; l < src->n_lanes; l++) {
-            (void)aia_sim_run(src->c[l], src->p[l], src->o[l], src->r[l], src->tr[l], src->s[l]);
+            (void)aia_sim_run_ref(src->c[l], src->p[l], src->o[l], &src->ref[l], src->tr[l],
+                                  src->s[l]);
         }
     }
     src->n_lanes = 0;
 }
 
-aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
-                         const aia_sim_opts *opts, size_t opts_stride,
-                         const aia_real *r, size_t r_stride,
-                         aia_trace *traces, aia_summary *sums)
+/* The batch of runs of aia_sim_batch (r: samples, refs NULL) or
+ * aia_sim_batch_ref (refs, r NULL). */
+static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
+                                    const aia_sim_opts *opts, size_t opts_stride,
+                                    const aia_ref *refs, const aia_real *r, size_t r_stride,
+                                    aia_trace *traces, aia_summary *sums)
 {
     /* one block under construction per plant order class */
     aia_blk_src src[2];
@@ -1523,7 +1580,7 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
     if (n_runs == 0) {
         return AIA_OK;
     }
-    if (ctrls == NULL || plants == NULL || opts == NULL || r == NULL) {
+    if (ctrls == NULL || plants == NULL || opts == NULL || (r == NULL && refs == NULL)) {
         return AIA_ERR_NULL;
     }
     for (b = 0; b < 2; b++) {
@@ -1536,10 +1593,11 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
      * too) are completed, the runs after it are not touched. */
     for (i = 0; i < n_runs; i++) {
         const aia_sim_opts *o = opts + i * opts_stride;
+        const aia_ref ri = refs ? refs[i * r_stride] : aia_ref_of_samples(r + i * r_stride, o->dt);
         aia_blk_src *q;
-        if (!aia_kernel_eligible(&ctrls[i], &plants[i], o)) {
-            ret = aia_sim_run(&ctrls[i], &plants[i], o, r + i * r_stride,
-                              traces ? &traces[i] : NULL, sums ? &sums[i] : NULL);
+        if (!aia_kernel_eligible(&ctrls[i], &plants[i], o) || aia_ref_check(&ri, o->dt) != AIA_OK) {
+            ret = aia_sim_run_ref(&ctrls[i], &plants[i], o, &ri,
+                                  traces ? &traces[i] : NULL, sums ? &sums[i] : NULL);
             if (ret < 0) {
                 break;
             }
@@ -1552,7 +1610,7 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
         q->c[q->n_lanes] = &ctrls[i];
         q->p[q->n_lanes] = &plants[i];
         q->o[q->n_lanes] = o;
-        q->r[q->n_lanes] = r + i * r_stride;
+        q->ref[q->n_lanes] = ri;
         q->tr[q->n_lanes] = traces ? &traces[i] : NULL;
         q->s[q->n_lanes] = sums ? &sums[i] : NULL;
         if (++q->n_lanes == AIA_BLK) {
@@ -1566,4 +1624,28 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
         }
     }
     return ret;
+}
+
+aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
+                         const aia_sim_opts *opts, size_t opts_stride,
+                         const aia_real *r, size_t r_stride,
+                         aia_trace *traces, aia_summary *sums)
+{
+    if (n_runs > 0 && r == NULL) {
+        return AIA_ERR_NULL;
+    }
+    return aia_sim_batch_any(n_runs, ctrls, plants, opts, opts_stride, NULL, r, r_stride, traces,
+                             sums);
+}
+
+aia_status aia_sim_batch_ref(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
+                             const aia_sim_opts *opts, size_t opts_stride,
+                             const aia_ref *refs, size_t ref_stride,
+                             aia_trace *traces, aia_summary *sums)
+{
+    if (n_runs > 0 && refs == NULL) {
+        return AIA_ERR_NULL;
+    }
+    return aia_sim_batch_any(n_runs, ctrls, plants, opts, opts_stride, refs, NULL, ref_stride,
+                             traces, sums);
 }

@@ -45,6 +45,7 @@
 #include "aia_types.h"
 #include "aia_controller.h"
 #include "aia_plant.h"
+#include "aia_ref.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -110,6 +111,15 @@ aia_status aia_sim_run(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opt
                        const aia_real *r, aia_trace *tr, aia_summary *sum);
 
 /**
+ * aia_sim_run() with the reference generated per sample from ref (aia_ref.h):
+ * no array of samples.  The same result as aia_sim_run() of the samples
+ * aia_ref_fill() gives, bit for bit.  A reference that fails aia_ref_check()
+ * for opts->dt is refused (nothing is changed).
+ */
+aia_status aia_sim_run_ref(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                           const aia_ref *ref, aia_trace *tr, aia_summary *sum);
+
+/**
  * A batch of n_runs independent runs in one call.  ctrls[i], plants[i] and
  * opts[i * opts_stride] belong to run i (opts_stride 0 shares one options
  * struct); run i's reference starts at r + i * r_stride (r_stride 0 shares
@@ -122,6 +132,16 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
                          const aia_sim_opts *opts, size_t opts_stride,
                          const aia_real *r, size_t r_stride,
                          aia_trace *traces, aia_summary *sums);
+
+/**
+ * aia_sim_batch() with run i's reference generated from refs[i * ref_stride]
+ * (ref_stride 0 shares one reference): memory per run, none per sample.
+ * Every run gives exactly the result aia_sim_run_ref() would give it.
+ */
+aia_status aia_sim_batch_ref(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
+                             const aia_sim_opts *opts, size_t opts_stride,
+                             const aia_ref *refs, size_t ref_stride,
+                             aia_trace *traces, aia_summary *sums);
 
 #ifdef __cplusplus
 }

@@ -13,6 +13,7 @@
 #include "aia_controller.h"
 #include "aia_pneumatic.h"
 #include "aia_plant.h"
+#include "aia_ref.h"
 #include "aia_sim.h"
 
 #endif /* AIACTL_AIACTL_H */
