@@ -4,6 +4,8 @@ object path (``SweepSpec.runs``: one validated configuration, Step and Sensor pe
 
 from __future__ import annotations
 
+import sys
+
 import hashlib
 import math
 from pathlib import Path
@@ -106,8 +108,7 @@ def object_path(spec: sw.SweepSpec) -> pa.Table:
 def test_array_path_equals_object_path_and_the_old_inputs(name, rows_per_call, monkeypatch):
     spec = spec_of(name)
     if rows_per_call is not None:  # the chunks' runs go to C two at a time (a chunk is 5 runs)
-        n_steps = round(spec.t_end / spec.dt) + 1
-        monkeypatch.setattr(sw.engine, "_R_BLOCK_BYTES", rows_per_call * n_steps * 8)
+        monkeypatch.setattr(sys.modules["aiactl.simulate"], "_CHUNK_MAX", rows_per_call)
     table = sw.run(spec, workers=1)
     same(table, object_path(spec))
     assert {c: col_hash(table, c) for c in GOLDEN_INPUTS[name]} == GOLDEN_INPUTS[name]

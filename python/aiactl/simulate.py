@@ -30,7 +30,7 @@ from .controllers import ControllerConfig
 from .errors import ConfigError
 from .metrics import step_metrics
 from .plants import StateSpace, TransferFunction, as_plant
-from .references import Reference, Step, as_reference
+from .references import ArrayReference, MultiStep, Ramp, Reference, Sine, Step, as_reference
 from .sensor import Sensor
 from ._toml import atomic_write_text
 from .plotting import plot_response
@@ -95,17 +95,37 @@ def memory_budget() -> int:
 def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shared_reference: bool) -> int:
     """Bytes :func:`simulate_batch` allocates for `n_runs` runs of `n_steps` samples (before it does).
 
-    Counts the C structs of each run (plant, controller, options, summary,
-    trace pointers), the reference samples, the summary arrays, the time grid
-    and, with traces, the eight trace arrays and the flags.
+    Without traces the memory grows with the runs only: the summary arrays,
+    the per-run columns (start, limit, gains, seeds) and the Python objects
+    of a run, plus the C structs of the chunks in flight (plant, controller,
+    options, reference, summary: :data:`_CHUNK_MAX` runs per worker).  The
+    references are generated in the C core sample by sample.  With traces it
+    adds the eight trace arrays, the flags and the reference samples
+    (``BatchResult.r``: one row per run unless the reference is shared).
     """
     ffi = core.ffi
     item = core.dtype.itemsize
-    per_run = sum(ffi.sizeof(t) for t in ("aia_plant", "aia_ctrl", "aia_sim_opts", "aia_summary", "aia_trace"))
-    per_run += 8 * (len(SUMMARY_FIELDS) + 1) + 512  # summary arrays, Python objects of the run
-    ref = n_steps * item if shared_reference else n_runs * n_steps * (item + 8)  # + the float64 copy kept
-    tr = n_runs * n_steps * (len(_TRACE_FIELDS) * item + 4) if traces else 0
-    return n_runs * per_run + ref + tr + 8 * n_steps
+    per_c = sum(ffi.sizeof(t) for t in ("aia_plant", "aia_ctrl", "aia_sim_opts", "aia_summary", "aia_trace",
+                                         "aia_ref"))
+    per_run = 8 * (len(SUMMARY_FIELDS) + 8) + 256  # summary arrays, per-run columns, Python objects of the run
+    in_flight = min(n_runs, _CHUNK_MAX * _default_workers()) * (per_c + ffi.sizeof("aia_ctrl_config"))
+    tr = 0
+    if traces:
+        tr = n_runs * n_steps * (len(_TRACE_FIELDS) * item + 4)
+        tr += n_steps * 8 if shared_reference else n_runs * n_steps * (item + 8)  # BatchResult.r
+    return n_runs * per_run + in_flight + tr + 8 * n_steps
+
+
+#: Most runs of one C call (a chunk): its structs stay small (about 2 KB a run) whatever the batch.
+_CHUNK_MAX = 4096
+
+
+def _default_workers() -> int:
+    """Every core this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 def _check_memory(core: Core, n_runs: int, n_steps: int, traces: bool, shared: bool) -> None:
@@ -152,6 +172,11 @@ def _struct_dtype(core: Core, cname: str) -> np.dtype:
             "unsigned int": "u4", "uint64_t": "u8", "size_t": f"u{ffi.sizeof('size_t')}"}
     names, formats, offsets = [], [], []
     for name, f in ct.fields:
+        if f.type.kind == "pointer":  # an address (numpy's ctypes.data)
+            names.append(name)
+            formats.append(f"u{ffi.sizeof('void *')}")
+            offsets.append(f.offset)
+            continue
         if f.type.kind != "primitive":
             raise TypeError(f"{cname}.{name} is not primitive")
         names.append(name)
@@ -231,88 +256,193 @@ def _lss_plant(core: Core, Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any
     return p
 
 
-def _fill_plants(core: Core, plants: Sequence[Any], y0s: np.ndarray, dt: float, substeps: int,
-                 pbuf: np.ndarray) -> np.ndarray:
-    """Write the ``aia_plant`` of every run into the rows of pbuf (bytes); the equilibrium inputs.
+class _PlantRows:
+    """Writes the ``aia_plant`` of runs into rows of bytes, chunk by chunk (any thread).
 
-    Each distinct plant object is discretised once.  A linear plant's struct is
-    built once (at rest at 0) and its state written per run: g * (y0 / dc), the
-    same operations as :func:`_plant_struct` (so the same bits).  Any other plant
-    is built once per distinct y0.
+    Each distinct plant object is discretised once for the whole batch.  A
+    linear plant's struct is built once (at rest at 0) and its state written
+    per run: g * (y0 / dc), the same operations as :func:`_plant_struct` (so
+    the same bits).  Any other plant is built once per distinct y0.
     """
-    ffi = core.ffi
-    item = core.dtype.itemsize
-    off_x = ffi.offsetof("aia_plant", "m") + ffi.offsetof("aia_lss", "x")
-    off_x0 = ffi.offsetof("aia_plant", "m") + ffi.offsetof("aia_lss", "x0")
-    u0s = np.zeros(len(plants))
-    groups: dict[int, list[int]] = {}
-    for i, pl in enumerate(plants):
-        groups.setdefault(id(pl), []).append(i)
-    for rows in groups.values():
-        pl = plants[rows[0]]
-        if hasattr(pl, "c_plant"):
-            cache: dict[float, tuple[np.ndarray, float]] = {}
-            for i in rows:
-                y0 = float(y0s[i])
-                if y0 not in cache:
-                    p, u0 = pl.c_plant(core, dt, substeps, y0)
-                    cache[y0] = (np.frombuffer(bytes(ffi.buffer(p)), dtype=np.uint8), u0)
-                pbuf[i], u0s[i] = cache[y0]
-            continue
-        Ad, Bd, C, D = _lss_matrices(core, pl, dt, substeps)
-        n = Ad.shape[0]
-        pbuf[rows] = np.frombuffer(bytes(ffi.buffer(_lss_plant(core, Ad, Bd, C, D, np.zeros(n), substeps))),
-                                   dtype=np.uint8)
-        idx = np.asarray(rows)
-        idx = idx[y0s[idx] != 0.0]
-        if idx.size == 0:
-            continue
-        g, dc = _rest_gain(Ad, Bd, C, D)
-        u0 = y0s[idx] / dc
-        with np.errstate(over="ignore", invalid="ignore"):
-            x0 = g[None, :] * u0[:, None]
-            xr = x0.astype(core.dtype)
-        bad = ~np.all(np.isfinite(xr), axis=1)
-        if bad.any():  # aia_lss_init refuses it: the error of the one-run path
-            _plant_struct(core, pl, dt, substeps, float(y0s[idx[bad][0]]))
-        xb = np.ascontiguousarray(xr).view(np.uint8).reshape(idx.size, n * item)
-        pbuf[idx, off_x:off_x + n * item] = xb
-        pbuf[idx, off_x0:off_x0 + n * item] = xb
-        u0s[idx] = u0
-    return u0s
+
+    def __init__(self, core: Core, plants: Sequence[Any], dt: float, substeps: int) -> None:
+        self.core, self.plants, self.dt, self.substeps = core, plants, dt, substeps
+        self._lss: dict[int, tuple[np.ndarray, Any]] = {}
+        self._other: dict[tuple[int, float], tuple[np.ndarray, float]] = {}
+        self._lock = threading.Lock()
+
+    def _linear(self, pl: Any) -> tuple[np.ndarray, Any]:
+        got = self._lss.get(id(pl))
+        if got is None:
+            core = self.core
+            Ad, Bd, C, D = _lss_matrices(core, pl, self.dt, self.substeps)
+            n = Ad.shape[0]
+            row = np.frombuffer(bytes(core.ffi.buffer(_lss_plant(core, Ad, Bd, C, D, np.zeros(n), self.substeps))),
+                                dtype=np.uint8)
+            rest: Any = None
+            try:
+                rest = _rest_gain(Ad, Bd, C, D)
+            except ConfigError as exc:  # raised only if a run starts away from 0
+                rest = exc
+            got = (row, rest)
+            with self._lock:
+                self._lss[id(pl)] = got
+        return got
+
+    def fill(self, lo: int, hi: int, y0s: np.ndarray, pbuf: np.ndarray) -> np.ndarray:
+        """Rows of runs lo..hi-1 into pbuf (hi - lo rows of bytes); their equilibrium inputs."""
+        core = self.core
+        ffi = core.ffi
+        item = core.dtype.itemsize
+        off_x = ffi.offsetof("aia_plant", "m") + ffi.offsetof("aia_lss", "x")
+        off_x0 = ffi.offsetof("aia_plant", "m") + ffi.offsetof("aia_lss", "x0")
+        u0s = np.zeros(hi - lo)
+        groups: dict[int, list[int]] = {}
+        plants = self.plants
+        for j in range(hi - lo):
+            groups.setdefault(id(plants[lo + j]), []).append(j)
+        for rows in groups.values():
+            pl = plants[lo + rows[0]]
+            if hasattr(pl, "c_plant"):
+                for j in rows:
+                    y0 = float(y0s[j])
+                    key = (id(pl), y0)
+                    got = self._other.get(key)
+                    if got is None:
+                        p, u0 = pl.c_plant(core, self.dt, self.substeps, y0)
+                        got = (np.frombuffer(bytes(ffi.buffer(p)), dtype=np.uint8), u0)
+                        with self._lock:
+                            self._other[key] = got
+                    pbuf[j], u0s[j] = got
+                continue
+            row, rest = self._linear(pl)
+            pbuf[rows] = row
+            idx = np.asarray(rows)
+            idx = idx[y0s[idx] != 0.0]
+            if idx.size == 0:
+                continue
+            if isinstance(rest, ConfigError):
+                raise rest
+            g, dc = rest
+            n = g.size
+            u0 = y0s[idx] / dc
+            with np.errstate(over="ignore", invalid="ignore"):
+                x0 = g[None, :] * u0[:, None]
+                xr = x0.astype(core.dtype)
+            bad = ~np.all(np.isfinite(xr), axis=1)
+            if bad.any():  # aia_lss_init refuses it: the error of the one-run path
+                _plant_struct(core, pl, self.dt, self.substeps, float(y0s[idx[bad][0]]))
+            xb = np.ascontiguousarray(xr).view(np.uint8).reshape(idx.size, n * item)
+            pbuf[idx, off_x:off_x + n * item] = xb
+            pbuf[idx, off_x0:off_x0 + n * item] = xb
+            u0s[idx] = u0
+        return u0s
 
 
-def _reference_rows(refs: Sequence[Reference], t: np.ndarray, dtype: np.dtype) -> np.ndarray:
-    """The references on the grid, one row per run, in the core's type.
+@dataclass(frozen=True, eq=False)
+class _RefTable:
+    """The references of a batch as C ``aia_ref`` rows (one per run, or one shared) and the arrays
+    they point into (kept alive with the rows)."""
 
-    Steps are evaluated together, per switching instant (the expression of
-    :meth:`~aiactl.references.Step.values`); any other reference by its own ``values``.
+    rows: np.ndarray
+    keep: tuple[Any, ...]
+
+    @property
+    def shared(self) -> bool:
+        return self.rows.size == 1
+
+    def chunk(self, lo: int, hi: int) -> np.ndarray:
+        """The rows of runs lo..hi-1 (the shared row for a shared reference)."""
+        return self.rows if self.shared else self.rows[lo:hi]
+
+
+def _ref_table(core: Core, refs: Sequence[Reference], dt: float, t: np.ndarray) -> _RefTable:
+    """The C references of `refs` on the grid of period dt (``aia_ref.h``): the parameters of each kind.
+
+    A step, multi-step, ramp or sine is generated by the C core from its parameters, an
+    :class:`~aiactl.references.ArrayReference` is held between its own samples there (its arrays,
+    not the grid); any other reference type (a subclass) gives its ``values`` on the grid `t`.
     """
-    out = np.empty((len(refs), t.size), dtype=dtype)
-    steps: dict[float, list[int]] = {}
+    lib = core.lib
+    rows = np.zeros(len(refs), dtype=_struct_dtype(core, "aia_ref"))
+    rows["dt"] = dt
+    keep: list[Any] = []
+    kinds: dict[type, list[int]] = {}
     for i, r in enumerate(refs):
-        if type(r) is Step:
-            steps.setdefault(r.t_step, []).append(i)
+        kinds.setdefault(type(r), []).append(i)
+
+    def col(idx: list[int], attr: str) -> np.ndarray:
+        return np.fromiter((getattr(refs[i], attr) for i in idx), dtype=float, count=len(idx))
+
+    for typ, idx in kinds.items():
+        sel = np.asarray(idx)
+        if typ is Step:
+            rows["kind"][sel] = lib.AIA_REF_STEP
+            rows["initial"][sel], rows["final"][sel], rows["t0"][sel] = (col(idx, a) for a in ("initial", "final",
+                                                                                               "t_step"))
+        elif typ is Ramp:
+            rows["kind"][sel] = lib.AIA_REF_RAMP
+            rows["initial"][sel], rows["slope"][sel], rows["t0"][sel] = (col(idx, a) for a in ("initial", "slope",
+                                                                                               "t_start"))
+            fin = [refs[i].final for i in idx]  # type: ignore[union-attr]
+            rows["has_final"][sel] = [f is not None for f in fin]
+            rows["final"][sel] = [0.0 if f is None else f for f in fin]
+        elif typ is Sine:
+            rows["kind"][sel] = lib.AIA_REF_SINE
+            for field, attr in (("initial", "offset"), ("slope", "amplitude"), ("frequency", "frequency"),
+                                ("phase", "phase")):
+                rows[field][sel] = col(idx, attr)
+        elif typ is MultiStep or typ is ArrayReference:
+            # piecewise constant: a multi-step's levels, or an array's samples held between its instants
+            for i in idx:
+                r = refs[i]
+                if isinstance(r, MultiStep):
+                    tm, vl, ini = np.array(r.times, dtype=float), np.array(r.levels, dtype=float), r.initial
+                else:
+                    tm, vl = np.ascontiguousarray(r.t, dtype=float), np.ascontiguousarray(r.r, dtype=float)
+                    ini = float(vl[0])
+                keep += [tm, vl]
+                rows["kind"][i] = lib.AIA_REF_PIECEWISE
+                rows["initial"][i] = ini
+                rows["n_points"][i] = tm.size
+                rows["times"][i] = tm.ctypes.data
+                rows["values"][i] = vl.ctypes.data
         else:
-            out[i] = r.values(t)
-    for ts, rows in steps.items():
-        sel: Any = slice(rows[0], rows[-1] + 1) if rows[-1] - rows[0] + 1 == len(rows) else rows
-        _fill_steps(out, sel, np.array([refs[i].initial for i in rows], dtype=float),
-                    np.array([refs[i].final for i in rows], dtype=float), ts, t)
+            for i in idx:  # a type of the user's: its samples on the grid
+                with np.errstate(over="ignore"):  # beyond float's range: inf, refused by the range check
+                    v = np.ascontiguousarray(refs[i].values(t), dtype=core.dtype)
+                keep.append(v)
+                rows["kind"][i] = lib.AIA_REF_SAMPLES
+                rows["samples"][i] = v.ctypes.data
+    return _RefTable(rows, tuple(keep))
+
+
+def _ref_ptr(core: Core, rows: np.ndarray) -> Any:
+    rows = np.ascontiguousarray(rows)
+    return core.ffi.cast("aia_ref *", core.ffi.from_buffer(rows)), rows
+
+
+def _ref_absmax(core: Core, rows: np.ndarray, n_steps: int) -> np.ndarray:
+    """max |r_k| of each reference over the run (the C core's samples, in its type; inf if one is not finite)."""
+    out = np.empty(rows.size)
+    ptr, keep = _ref_ptr(core, rows)
+    check(core, core.lib.aia_ref_absmax_batch(rows.size, ptr, 1, n_steps,
+                                              core.ffi.cast("double *", core.ffi.from_buffer(out))),
+          "aia_ref_absmax_batch")
+    del keep
     return out
 
 
-def _fill_steps(out: np.ndarray, sel: Any, ini: np.ndarray, fin: np.ndarray, t_step: float, t: np.ndarray) -> None:
-    """Rows `sel` of `out`: steps from ini to fin at t_step (the expression of ``Step.values``)."""
-    mask = t >= t_step - 1e-12
-    fin_ = fin.astype(out.dtype)[:, None]
-    ini_ = ini.astype(out.dtype)[:, None]
-    k0 = int(np.argmax(mask)) if mask.any() else t.size
-    if mask[k0:].all():  # t increases: initial before the step, final from it on (two fills)
-        out[sel, :k0] = ini_
-        out[sel, k0:] = fin_
-    else:
-        out[sel] = np.where(mask[None, :], fin_, ini_)
+def _ref_samples(core: Core, rows: np.ndarray, n_steps: int) -> np.ndarray:
+    """The samples of each reference on the grid, (len(rows), n_steps) in the core's type (aia_ref_fill)."""
+    out = np.empty((rows.size, n_steps), dtype=core.dtype)
+    ptr, keep = _ref_ptr(core, rows)
+    cur = core.ffi.new("long *")
+    for i in range(rows.size):
+        cur[0] = 0
+        check(core, core.lib.aia_ref_fill(ptr + i, cur, 0, n_steps, core.ptr(out[i]), 1), "aia_ref_fill")
+    del keep
+    return out
 
 
 def _init_ctrl(core: Core, dst: Any, cfg: ControllerConfig, dt: float, u0: float) -> None:
@@ -520,7 +650,8 @@ class BatchResult:
     labels : list of str
         Name of each run.
     r : ndarray
-        The reference on the grid: (n_steps,) if shared, else (n_runs, n_steps).
+        The reference on the grid: (n_steps,) if shared, else (n_runs, n_steps).  Without
+        traces it is generated (by the C core, the samples the runs saw) when first read.
     references, controllers, plants : list
         What each run simulated.
     dt : float
@@ -543,12 +674,19 @@ class BatchResult:
     t: np.ndarray
     traces: dict[str, np.ndarray] | None
     labels: list[str]
-    r: np.ndarray
+    r_source: Any  # the samples, or a function giving them (BatchResult.r)
     references: list[Any]
     controllers: list[Any]
     plants: list[Any]
     dt: float
     settle_band: float = 0.02
+
+    @property
+    def r(self) -> np.ndarray:
+        """The reference on the grid: (n_steps,) if shared, else (n_runs, n_steps), float64."""
+        if callable(self.r_source):
+            object.__setattr__(self, "r_source", self.r_source())
+        return self.r_source  # type: ignore[no-any-return]
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -719,7 +857,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
                    labels: Sequence[str] | None = None, window: float | None = None,
-                   hunting: bool = False) -> BatchResult:
+                   hunting: bool = False, workers: int | None = None) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
@@ -729,6 +867,12 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     off by default here: a batch of PSO evaluations does not need them and
     runs faster without).
 
+    The references are generated by the C core sample by sample from their
+    parameters (step, multi-step, ramp, sine; an ``ArrayReference`` is held
+    between its own samples there), and the runs go to C in chunks of at most
+    a few thousand, spread over `workers` threads (the C core releases the
+    GIL): without traces the memory grows with the number of runs only, never
+    with runs x samples, and each run gives the same bits in any split.
     The default divergence limit of each run is computed from that run's own
     reference, as :func:`simulate` does.  Before anything is allocated the
     memory the batch needs is estimated (``aiactl.simulate.memory_estimate``) and a batch
@@ -766,6 +910,9 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     hunting : bool
         Compute the hunting figures, command reversals and max gains of the summary (off by
         default here, so that large batches such as PSO swarms keep their speed).
+    workers : int, optional
+        Threads the runs are spread over; default every core of the process.  The
+        results do not depend on it.
 
     Returns
     -------
@@ -801,45 +948,55 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     if len(labels) != n_runs:
         raise ConfigError(f"{len(labels)} labels for {n_runs} runs")
 
-    # references on the grid (shared when identical objects)
+    # references: C parameters, shared when identical objects
     shared_ref = all(r is refs[0] or r == refs[0] for r in refs) if not any(
         isinstance(r, np.ndarray) for r in refs) else False
-    with np.errstate(over="ignore"):  # a value beyond float's range becomes inf: refused just below
-        if shared_ref:
-            r_arr = np.ascontiguousarray(refs[0].values(t), dtype=core.dtype)
-        else:
-            r_arr = _reference_rows(refs, t, core.dtype)
-    _check_reference(core, r_arr, lambda: float(np.max(np.abs(np.stack([r.values(t) for r in
-                                                                         refs[:1 if shared_ref else None]])))))
-    limits = _run_limits(core, r_arr, n_runs, diverge_limit)
-    y0s = np.array([ref.r_initial for ref in refs], dtype=float)
+    table = _ref_table(core, refs[:1] if shared_ref else refs, dt, t)
+    absmax = _ref_absmax(core, table.rows, n_steps)
+    bad = np.flatnonzero(~np.isfinite(absmax))
+    if bad.size:
+        _check_reference(core, np.array([math.inf]), lambda: float(np.max(np.abs(refs[int(bad[0])].values(t)))))
+    limits = _limits(core, absmax, n_runs, diverge_limit)
+    y0s = np.fromiter((ref.r_initial for ref in refs), dtype=float, count=n_runs)
 
-    # controllers: a validated C config per distinct configuration, one row per run
-    cfgs = np.empty(n_runs, dtype=_struct_dtype(core, "aia_ctrl_config"))
-    groups: dict[Any, list[int]] = {}
+    # controllers: a validated C config per distinct configuration, the index of each run's
+    cfg_index = np.empty(n_runs, dtype=np.int64)
+    distinct: dict[Any, int] = {}
+    firsts: list[int] = []
     for i, cfg in enumerate(ctrls_list):
         try:
-            groups.setdefault(cfg, []).append(i)
+            key: Any = cfg
+            g = distinct.setdefault(key, len(firsts))
         except TypeError:  # an unhashable configuration: a group of its own
-            groups.setdefault(id(cfg), []).append(i)
-    for rows in groups.values():
-        cfgs[rows] = np.frombuffer(core.ffi.buffer(ctrls_list[rows[0]].c_config(dt, core)), dtype=cfgs.dtype)[0]
+            g = len(firsts)
+        if g == len(firsts):
+            firsts.append(i)
+        cfg_index[i] = g
+    cfg_rows = np.empty(len(firsts), dtype=_struct_dtype(core, "aia_ctrl_config"))
+    for g, i in enumerate(firsts):
+        cfg_rows[g] = np.frombuffer(core.ffi.buffer(ctrls_list[i].c_config(dt, core)), dtype=cfg_rows.dtype)[0]
 
     def rejected(i: int, st: int) -> None:
         raise ConfigError(f"controller {labels[i]} rejected: {core.message(st)}")
 
-    sens = {"quantum": [s.quantum for s in sensors], "noise_std": [s.noise_std for s in sensors],
-            "delay": [s.delay for s in sensors], "seed": np.array([s.seed for s in sensors], dtype=np.uint64)}
-    summary, trace_arrays = _run_batch(core, plants_list, cfgs, np.array([c.ki for c in ctrls_list], dtype=float),
-                                       rejected, y0s, r_arr, limits, sens, n_steps, dt, substeps, settle_band, w0,
-                                       hunting, traces)
+    sens = {"quantum": np.fromiter((s.quantum for s in sensors), float, n_runs),
+            "noise_std": np.fromiter((s.noise_std for s in sensors), float, n_runs),
+            "delay": np.fromiter((s.delay for s in sensors), np.int64, n_runs),
+            "seed": np.fromiter((s.seed for s in sensors), np.uint64, n_runs)}
+    ki = np.fromiter((c.ki for c in ctrls_list), dtype=float, count=n_runs)
+    summary, trace_arrays = _run_batch(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table, limits,
+                                       sens, n_steps, dt, substeps, settle_band, w0, hunting, traces, workers)
     # the C core's step figures only mean something for a step reference
-    for i, ref in enumerate(refs):
-        if not ref.is_step:
-            for k in ("overshoot", "rise_time", "settling_time"):
-                summary[k][i] = math.nan
-    return BatchResult(summary, t, trace_arrays, labels,
-                       np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt, float(settle_band))
+    not_step = np.fromiter((not ref.is_step for ref in refs), dtype=bool, count=n_runs)
+    for k in ("overshoot", "rise_time", "settling_time"):
+        summary[k][not_step] = math.nan
+
+    def r_samples() -> np.ndarray:
+        r = _ref_samples(core, table.rows, n_steps).astype(float)
+        return r[0] if table.shared else r
+
+    return BatchResult(summary, t, trace_arrays, labels, r_samples() if traces else r_samples, refs, ctrls_list,
+                       plants_list, dt, float(settle_band))
 
 
 def _batch_grid(core: Core, t_end: float, dt: float, window: float | None,
@@ -862,13 +1019,11 @@ def _check_reference(core: Core, r_arr: np.ndarray, largest: Any) -> None:
                           "use precision 'double'")
 
 
-def _run_limits(core: Core, r_arr: np.ndarray, n_runs: int, diverge_limit: float | None) -> np.ndarray:
-    """The divergence limit of each run: the given one, or from the run's own reference (a 1-D r_arr is shared)."""
+def _limits(core: Core, absmax: np.ndarray, n_runs: int, diverge_limit: float | None) -> np.ndarray:
+    """The divergence limit of each run: the given one, or 1000 max(1, max |r|) of the run's own reference
+    (`absmax`: one value per run, or one shared)."""
     if diverge_limit is None:
-        rows = r_arr.reshape(1 if r_arr.ndim == 1 else n_runs, -1)
-        # max |r| of each row: an element of the row, exact in either type
-        run_limits = 1000.0 * np.maximum(1.0, np.max(np.abs(rows), axis=1).astype(float))
-        limits = np.broadcast_to(run_limits, (n_runs,)).astype(float)
+        limits = np.broadcast_to(1000.0 * np.maximum(1.0, absmax), (n_runs,)).astype(float)
     else:
         limits = np.full(n_runs, diverge_limit, dtype=float)
     big = float(np.finfo(core.dtype).max)
@@ -876,89 +1031,160 @@ def _run_limits(core: Core, r_arr: np.ndarray, n_runs: int, diverge_limit: float
     return limits
 
 
-def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,
-               y0s: np.ndarray, refs: Any, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
+def _chunk_runs(core: Core, n_runs: int, work_per_run: int, workers: int) -> int:
+    """Runs per C call: about four chunks per worker (load balance), each worth at least ~1 ms of C
+    work, whole kernel blocks, at most :data:`_CHUNK_MAX`."""
+    if workers <= 1:
+        return min(n_runs, _CHUNK_MAX) or 1
+    lanes = 32 if core.precision == "float" else 16  # AIA_BLK: a chunk of whole blocks
+    size = max(-(-n_runs // (4 * workers)), -(-60_000 // max(work_per_run, 1)))
+    size = -(-size // lanes) * lanes
+    return max(1, min(size, _CHUNK_MAX, n_runs))
+
+
+def _run_chunks(n_chunks: int, workers: int, fn: Any) -> None:
+    """fn(c) for c in 0 .. n_chunks - 1 on up to `workers` threads, in index order per thread.
+
+    The first error in index order is raised (no chunk after a failed one is started), after every
+    started chunk is finished.  Ctrl-C in the calling thread starts no further chunk and raises at
+    once (the C calls in progress finish in the background, on buffers their threads hold).
+    """
+    if workers <= 1 or n_chunks <= 1:
+        for c in range(n_chunks):
+            fn(c)
+        return
+    lock = threading.Lock()
+    state = {"next": 0, "stop": n_chunks}
+    errors: dict[int, BaseException] = {}
+
+    def worker() -> None:
+        while True:
+            with lock:
+                c = state["next"]
+                if c >= state["stop"]:
+                    return
+                state["next"] = c + 1
+            try:
+                fn(c)
+            except BaseException as exc:  # handed to the calling thread
+                with lock:
+                    errors[c] = exc
+                    state["stop"] = min(state["stop"], c)
+                return
+
+    threads = [threading.Thread(target=worker, name=f"aiactl-batch-{i}", daemon=True)
+               for i in range(min(workers, n_chunks))]
+    for th in threads:
+        th.start()
+    try:
+        for th in threads:
+            th.join()  # interruptible
+    except BaseException:
+        with lock:
+            state["stop"] = 0
+        raise
+    if errors:
+        raise errors[min(errors)]
+
+
+def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray, rejected: Any,
+               y0s: np.ndarray, refs: _RefTable, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
-               traces: bool) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
+               traces: bool, workers: int | None = None
+               ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
     """The C batch of runs given as arrays: (summary, traces or None).
 
-    cfgs holds one ``aia_ctrl_config`` per run (rows of :func:`_struct_dtype`), validated here
-    by ``aia_ctrl_init`` (`rejected(i, status)` raises for run i); ki their integral gains (a
-    run starting away from 0 needs one); refs one reference row per run (2-D), one shared row
-    (1-D), or ``(rows, block)``: ``rows(lo, hi)`` gives the rows of runs lo..hi-1, and the
-    runs go to C `block` at a time (a buffer that stays in the cache instead of one row per run
-    of the whole batch in memory; every run gives the same bits in any batch); sensors the
-    columns ``quantum``, ``noise_std``, ``delay`` and ``seed``.
+    cfgs holds one ``aia_ctrl_config`` per run (rows of :func:`_struct_dtype`), or (rows, index):
+    run i takes ``rows[index[i]]``; each is validated by ``aia_ctrl_init`` (`rejected(i, status)`
+    raises for run i); ki their integral gains (a run starting away from 0 needs one); refs the C
+    references (:func:`_ref_table`: one per run, or one shared); sensors the columns ``quantum``,
+    ``noise_std``, ``delay`` and ``seed``.  The runs go to C in chunks (:func:`_chunk_runs`) on
+    `workers` threads (default every core): the C structs exist for the chunks in flight only, and
+    every run gives the same bits in any split.
     """
     ffi, lib = core.ffi, core.lib
-    n_runs = len(cfgs)
-    # plants: build each distinct (plant, y0) once, then copy the bytes
-    plants_c = ffi.new("aia_plant[]", n_runs)
-    ctrls_c = ffi.new("aia_ctrl[]", n_runs)
+    n_runs = len(ki)
+    workers = _default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise ConfigError(f"workers must be >= 1, got {workers}")
+    cfg_rows, cfg_index = cfgs if isinstance(cfgs, tuple) else (cfgs, None)
+    cfg_rows = np.ascontiguousarray(cfg_rows)
+    plant_rows = _PlantRows(core, plants_list, dt, substeps)
     psize = ffi.sizeof("aia_plant")
-    pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, psize)
-    u0s = _fill_plants(core, plants_list, y0s, dt, substeps, pbuf)
-    cfgs = np.ascontiguousarray(cfgs)
-    cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cfgs))
     init, set_i, set_u = lib.aia_ctrl_init, lib.aia_ctrl_set_integral_term, lib.aia_ctrl_set_last_output
-    for i in range(n_runs):
-        st = init(ctrls_c + i, cfg_p + i)
-        if st != 0:
-            rejected(i, st)
-        u0 = u0s[i]
-        if u0 != 0.0:
-            # bumpless start at the equilibrium: the integral term carries u0
-            if ki[i] == 0:
-                raise ConfigError("a reference starting away from 0 needs ki != 0 to hold the plant there")
-            check(core, set_i(ctrls_c + i, u0), "aia_ctrl_set_integral_term")
-            check(core, set_u(ctrls_c + i, u0), "aia_ctrl_set_last_output")
 
-    # options, one per run
+    # options: checked once, then one column per field
     odt = _struct_dtype(core, "aia_sim_opts")
-    opts_c = ffi.new("aia_sim_opts[]", n_runs)
-    oarr = np.frombuffer(ffi.buffer(opts_c), dtype=odt)
     cols: dict[str, Any] = _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, 1.0, w0, hunting)
     if not np.all(limits > 0):
         _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, float(limits[~(limits > 0)][0]), w0, hunting)
-    cols.update({"y_quantum": sensors["quantum"], "noise_std": sensors["noise_std"],
-                 "delay_samples": sensors["delay"], "diverge_limit": limits, "y_initial": y0s,
-                 "noise_seed": sensors["seed"]})
-    for k, v in cols.items():  # the keys of _opts, one column each (the per-run assignment's casts)
-        oarr[k] = v
+    per_run = {"y_quantum": sensors["quantum"], "noise_std": sensors["noise_std"],
+               "delay_samples": sensors["delay"], "diverge_limit": limits, "y_initial": y0s,
+               "noise_seed": sensors["seed"]}
+    for k in per_run:
+        cols.pop(k, None)
 
-    # traces
+    # results: the summary columns (and the traces, on request) of the whole batch
+    summary = {k: np.empty(n_runs, dtype=np.int64 if k in _INT_SUMMARY else float) for k in SUMMARY_FIELDS}
+    sdt = _struct_dtype(core, "aia_summary")
     trace_arrays: dict[str, np.ndarray] | None = None
-    traces_c = ffi.NULL
     if traces:
         trace_arrays = {k: np.empty((n_runs, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS}
         trace_arrays["flags"] = np.zeros((n_runs, n_steps), dtype=np.uint32)
-        traces_c = ffi.new("aia_trace[]", n_runs)
-        base = {k: ffi.cast(f"{core.real} *", ffi.from_buffer(a)) for k, a in trace_arrays.items() if k != "flags"}
-        fbase = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
-        for i in range(n_runs):
-            tr = traces_c[i]
-            off = i * n_steps
-            for k in _TRACE_FIELDS:
-                setattr(tr, k, base[k] + off)
-            tr.flags = fbase + off
+    sub = max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
+    chunk = _chunk_runs(core, n_runs, n_steps * sub, workers)
+    n_chunks = -(-n_runs // chunk)
 
-    sums_c = ffi.new("aia_summary[]", n_runs)
-    rows, block = refs if isinstance(refs, tuple) else ((lambda lo, hi: refs), max(n_runs, 1))
-    for lo in range(0, n_runs, block):
-        hi = min(n_runs, lo + block)
-        r_arr = rows(lo, hi)
-        r_ptr = ffi.cast(f"{core.real} *", ffi.from_buffer(r_arr))
-        work = (hi - lo) * n_steps * max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
-        keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cfgs)
-        st = _call_interruptibly(work, keep, lib.aia_sim_batch, hi - lo, ctrls_c + lo, plants_c + lo, opts_c + lo, 1,
-                                 r_ptr, 0 if r_arr.ndim == 1 else n_steps, traces_c + lo if traces else traces_c,
-                                 sums_c + lo)
+    def run_chunk(c: int) -> None:
+        lo, hi = c * chunk, min(n_runs, (c + 1) * chunk)
+        m = hi - lo
+        plants_c = ffi.new("aia_plant[]", m)
+        ctrls_c = ffi.new("aia_ctrl[]", m)
+        pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(m, psize)
+        u0s = plant_rows.fill(lo, hi, y0s[lo:hi], pbuf)
+        cf = cfg_rows[cfg_index[lo:hi]] if cfg_index is not None else cfg_rows[lo:hi]
+        cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cf))
+        for j in range(m):
+            st = init(ctrls_c + j, cfg_p + j)
+            if st != 0:
+                rejected(lo + j, st)
+            u0 = u0s[j]
+            if u0 != 0.0:
+                # bumpless start at the equilibrium: the integral term carries u0
+                if ki[lo + j] == 0:
+                    raise ConfigError("a reference starting away from 0 needs ki != 0 to hold the plant there")
+                check(core, set_i(ctrls_c + j, u0), "aia_ctrl_set_integral_term")
+                check(core, set_u(ctrls_c + j, u0), "aia_ctrl_set_last_output")
+        opts_c = ffi.new("aia_sim_opts[]", m)
+        oarr = np.frombuffer(ffi.buffer(opts_c), dtype=odt)
+        for k, v in cols.items():  # the keys of _opts, one column each (the per-run assignment's casts)
+            oarr[k] = v
+        for k, v in per_run.items():
+            oarr[k] = v[lo:hi]
+        traces_c = ffi.NULL
+        if trace_arrays is not None:
+            traces_c = ffi.new("aia_trace[]", m)
+            base = {k: ffi.cast(f"{core.real} *", ffi.from_buffer(a)) for k, a in trace_arrays.items() if k != "flags"}
+            fbase = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
+            for j in range(m):
+                tr = traces_c[j]
+                off = (lo + j) * n_steps
+                for k in _TRACE_FIELDS:
+                    setattr(tr, k, base[k] + off)
+                tr.flags = fbase + off
+        ref_ptr, ref_rows = _ref_ptr(core, refs.chunk(lo, hi))
+        sums_c = ffi.new("aia_summary[]", m)
+        keep = (ref_rows, refs, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cf)
+        st = _call_interruptibly(m * n_steps * sub, keep, lib.aia_sim_batch_ref, m, ctrls_c, plants_c, opts_c, 1,
+                                 ref_ptr, 0 if refs.shared else 1, traces_c, sums_c)
         if st == lib.AIA_ERR_PNEU_STEPS:  # an input the plant cannot take: bad input, not a failure of the run
             raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
-        check(core, st, "aia_sim_batch")
-    sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
-    summary = {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64))
-               for k in SUMMARY_FIELDS}
+        check(core, st, "aia_sim_batch_ref")
+        sarr = np.frombuffer(ffi.buffer(sums_c), dtype=sdt)
+        for k in SUMMARY_FIELDS:
+            summary[k][lo:hi] = sarr[k]
+
+    _run_chunks(n_chunks, workers, run_chunk)
     return summary, trace_arrays
 
 

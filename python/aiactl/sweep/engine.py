@@ -30,7 +30,8 @@ from .._atomic import _Lock
 from .._core import load as load_core
 from ..controllers import _C_ENUMS, _PID_ONLY, AIA, C_FIELD, NonlinearAIA, _choice, _num
 from ..errors import ConfigError
-from ..simulate import _batch_grid, _check_memory, _check_reference, _fill_steps, _run_batch, _run_limits, _struct_dtype
+from ..simulate import (_RefTable, _batch_grid, _check_memory, _check_reference, _limits, _ref_absmax, _ref_table,
+                        _run_batch, _struct_dtype)
 from .spec import RunBatch, SweepSpec
 
 __all__ = ["METRIC_COLUMNS", "FAILURES", "run_chunk", "run", "load", "failure_causes", "Progress"]
@@ -46,8 +47,6 @@ FAILURES: tuple[str, ...] = ("diverged", "non_finite", "saturated", "never_settl
 
 _INT_COLS = ("n_reversals", "n_faults", "diverged_at")
 _MANIFEST = "sweep.json"
-#: Reference rows per C call of a chunk: about this many bytes (a buffer that stays in the cache).
-_R_BLOCK_BYTES = 4 << 20
 _CHUNKS = "chunks"
 
 #: A progress callback: (runs done, runs in total, chunk index just finished, its wall time in s).
@@ -168,26 +167,20 @@ def _table(spec: SweepSpec, b: RunBatch) -> pa.Table:
     n = len(b)
     _check_memory(core, n, n_steps, False, not b.varies_step)
     ref = b.base_reference
+    table = _ref_table(core, [ref], dt, t)
     if b.varies_step:
-        # each row holds the start before t_step and the target from it on: its first and last
-        # samples are its values (for the range check and the default divergence limits), and the
-        # rows go to C a block at a time from one buffer
-        ends = t[[0, -1]]
-
-        def steps(r: np.ndarray, lo: int, hi: int, tt: np.ndarray) -> np.ndarray:
-            with np.errstate(over="ignore"):  # a value beyond float's range becomes inf: refused below
-                _fill_steps(r, slice(None), b.r_initial[lo:hi], b.r_final[lo:hi], ref.t_step, tt)
-            return r
-
-        r_chk = steps(np.empty((n, 2), dtype=core.dtype), 0, n, ends)
-        block = max(1, _R_BLOCK_BYTES // (n_steps * core.dtype.itemsize))
-        buf = np.empty((min(n, block), n_steps), dtype=core.dtype)
-        refs: Any = (lambda lo, hi: steps(buf[:hi - lo], lo, hi, t)), block
-        _check_reference(core, r_chk, lambda: float(np.max(np.abs(steps(np.empty((n, 2)), 0, n, ends)))))
-    else:
-        with np.errstate(over="ignore"):
-            r_chk = refs = np.ascontiguousarray(ref.values(t), dtype=core.dtype)
-        _check_reference(core, r_chk, lambda: float(np.max(np.abs(ref.values(t)))))
+        # one C step per run (start and target of the run, the base reference's instant): generated
+        # sample by sample in the C core, no row of samples
+        rows = np.repeat(table.rows, n)
+        rows["initial"] = b.r_initial
+        rows["final"] = b.r_final
+        table = _RefTable(rows, table.keep)
+    absmax = _ref_absmax(core, table.rows, n_steps)
+    bad = np.flatnonzero(~np.isfinite(absmax))
+    if bad.size:
+        j = int(bad[0])
+        _check_reference(core, absmax[bad], lambda: max(abs(float(b.r_initial[j])), abs(float(b.r_final[j])))
+                         if b.varies_step else float(np.max(np.abs(ref.values(t)))))
     cfgs, ki, kp_max, ki_max = _configs(spec, b, core, dt)
 
     def rejected(j: int, st: int) -> None:  # the message of the run's configuration, else the C core's
@@ -195,8 +188,9 @@ def _table(spec: SweepSpec, b: RunBatch) -> pa.Table:
         spec.config(int(b.index[j]), ci, b.ctrl_changes(j)).c_config(dt, core)
         raise ConfigError(f"run {int(b.index[j])}: controller {spec.labels[ci]!r} rejected: {core.message(st)}")
 
-    s, _ = _run_batch(core, b.plants, cfgs, ki, rejected, b.r_initial, refs, _run_limits(core, r_chk, n, _limit(spec)),
-                      b.sensor, n_steps, dt, substeps, base.settle_band, w0, True, False)
+    # one thread: the sweep spreads its chunks over the workers itself
+    s, _ = _run_batch(core, b.plants, cfgs, ki, rejected, b.r_initial, table, _limits(core, absmax, n, _limit(spec)),
+                      b.sensor, n_steps, dt, substeps, base.settle_band, w0, True, False, workers=1)
     if not (b.varies_step or ref.is_step):  # the C core's step figures only mean something for a step
         for k in ("overshoot", "rise_time", "settling_time"):
             s[k][:] = math.nan
