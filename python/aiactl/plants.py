@@ -261,13 +261,9 @@ class TransferFunction:
             k = self.num[-1] / self.den[0]
             return StateSpace(((-1.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit,
                               source=self.source)
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            # BadCoefficients: scipy drops leading numerator coefficients below 1e-14 of the rest (exact
-            # to rounding); a realisation that overflows is refused below, in our words
-            warnings.simplefilter("ignore")
-            # scipy.signal takes ~0.2 s to import: loaded on the first realisation, not by `import aiactl`
-            import scipy.signal
-            A, B, C, D = scipy.signal.tf2ss(self.num, self.den)
+        with np.errstate(all="ignore"):
+            # a realisation that overflows is refused below, in our words
+            A, B, C, D = _tf2ss(self.num, self.den)
         if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
             raise ConfigError(
                 f"the transfer function is too badly scaled for a state-space realisation (den[0] = "
@@ -319,6 +315,31 @@ class TransferFunction:
                 terms.append(s)
             return " + ".join(terms).replace("+ -", "- ")
         return f"({poly(self.num)}) / ({poly(self.den)})"
+
+
+def _tf2ss(num: tuple, den: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``scipy.signal.tf2ss`` of a SISO transfer function: the same operations, so the same bits
+    (tests/test_batch_refs.py checks it against SciPy), without importing scipy.signal (seconds on a
+    busy machine, in the first simulation of a process).
+
+    Normalised by den[0]; leading numerator coefficients of magnitude <= 1e-14 are dropped (at least
+    one is kept); controllable canonical form A = [-den[1:]; I 0], B = e_1, C = num[1:] - num[0] den[1:],
+    D = num[0] (num padded to the length of den).
+    """
+    d = np.asarray(den, dtype=float)
+    d = d[int(np.flatnonzero(d != 0)[0]):] if np.any(d != 0) else d
+    n = np.asarray(num, dtype=float) / d[0]
+    d = d / d[0]
+    lead = 0
+    while lead < n.size and abs(n[lead]) <= 1e-14:
+        lead += 1
+    n = n[min(lead, n.size - 1):]
+    k = d.size
+    n = np.concatenate((np.zeros(k - n.size), n))
+    A = np.vstack((-d[1:][None, :], np.eye(k - 2, k - 1)))
+    B = np.eye(k - 1, 1)
+    C = (n[1:] - n[0] * d[1:])[None, :]
+    return A, B, C, np.array([[n[0]]])
 
 
 @functools.lru_cache(maxsize=256)
