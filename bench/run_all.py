@@ -35,6 +35,9 @@ def main() -> int:
             print(f"\n=== C core ({prec}): {exe} not built (make test-c builds it)")
     failures += run("Python API vs python-control and plain Python",
                     [py, "bench/bench_python.py", "--json", str(OUT / "python.json")]) != 0
+    if (ROOT / "bench" / "bench_batch.py").exists():
+        failures += run("simulate_batch: first call, memory, threads, Numba peer",
+                        [py, "bench/bench_batch.py", "--json", str(OUT / "batch.json")]) != 0
     if (ROOT / "bench" / "bench_tune.py").exists():
         failures += run("PSO tuning (Table 3 workload)", [py, "bench/bench_tune.py", "--json", str(OUT / "tune.json")]) != 0
     if (ROOT / "bench" / "bench_pneumatic.py").exists():
