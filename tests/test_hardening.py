@@ -495,12 +495,12 @@ def test_defect10_batch_beyond_the_memory_budget_is_refused_before_allocating(mo
 
 
 def test_defect10_transfer_function_order_is_checked_before_any_conversion(monkeypatch):
-    import scipy.signal
+    import aiactl.plants
 
     def forbidden(*a, **k):
         raise AssertionError("tf2ss was called before the order check")
 
-    monkeypatch.setattr(scipy.signal, "tf2ss", forbidden)
+    monkeypatch.setattr(aiactl.plants, "_tf2ss", forbidden)
     G = TransferFunction([1.0], [1.0] + [0.0] * 2999 + [1.0])
     with pytest.raises(ConfigError, match="order 3000 exceeds"):
         simulate(G, PI(), 1.0, 1.0, 1e-3)

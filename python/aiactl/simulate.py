@@ -256,6 +256,24 @@ def _lss_plant(core: Core, Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any
     return p
 
 
+def _linear_row(core: Core, pl: Any, dt: float, substeps: int) -> tuple[np.ndarray, Any]:
+    """The ``aia_plant`` of a linear plant at rest at 0 (bytes), and its rest gain (g, dc) or the
+    ConfigError of a plant that cannot rest away from 0 (raised only if a run starts there)."""
+    Ad, Bd, C, D = _lss_matrices(core, pl, dt, substeps)
+    n = Ad.shape[0]
+    row = np.frombuffer(bytes(core.ffi.buffer(_lss_plant(core, Ad, Bd, C, D, np.zeros(n), substeps))),
+                        dtype=np.uint8)
+    rest: Any
+    try:
+        rest = _rest_gain(Ad, Bd, C, D)
+    except ConfigError as exc:
+        rest = exc
+    return row, rest
+
+
+_linear_row_cached = functools.lru_cache(maxsize=256)(_linear_row)
+
+
 class _PlantRows:
     """Writes the ``aia_plant`` of runs into rows of bytes, chunk by chunk (any thread).
 
@@ -274,17 +292,10 @@ class _PlantRows:
     def _linear(self, pl: Any) -> tuple[np.ndarray, Any]:
         got = self._lss.get(id(pl))
         if got is None:
-            core = self.core
-            Ad, Bd, C, D = _lss_matrices(core, pl, self.dt, self.substeps)
-            n = Ad.shape[0]
-            row = np.frombuffer(bytes(core.ffi.buffer(_lss_plant(core, Ad, Bd, C, D, np.zeros(n), self.substeps))),
-                                dtype=np.uint8)
-            rest: Any = None
             try:
-                rest = _rest_gain(Ad, Bd, C, D)
-            except ConfigError as exc:  # raised only if a run starts away from 0
-                rest = exc
-            got = (row, rest)
+                got = _linear_row_cached(self.core, pl, self.dt, self.substeps)
+            except TypeError:  # an unhashable plant
+                got = _linear_row(self.core, pl, self.dt, self.substeps)
             with self._lock:
                 self._lss[id(pl)] = got
         return got
@@ -415,6 +426,22 @@ def _ref_table(core: Core, refs: Sequence[Reference], dt: float, t: np.ndarray) 
                 rows["kind"][i] = lib.AIA_REF_SAMPLES
                 rows["samples"][i] = v.ctypes.data
     return _RefTable(rows, tuple(keep))
+
+
+def _config_row(core: Core, cfg: Any, dt: float) -> np.ndarray:
+    """The validated ``aia_ctrl_config`` of a configuration at dt as a row of bytes (cached: a small
+    batch, such as one run or a PSO swarm around the same few configurations, converts each once)."""
+    try:
+        return _config_row_cached(core, cfg, dt)
+    except TypeError:  # an unhashable configuration
+        return _config_row_of(core, cfg, dt)
+
+
+def _config_row_of(core: Core, cfg: Any, dt: float) -> np.ndarray:
+    return np.frombuffer(core.ffi.buffer(cfg.c_config(dt, core)), dtype=_struct_dtype(core, "aia_ctrl_config"))[0]
+
+
+_config_row_cached = functools.lru_cache(maxsize=1024)(_config_row_of)
 
 
 def _ref_ptr(core: Core, rows: np.ndarray) -> Any:
@@ -974,7 +1001,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         cfg_index[i] = g
     cfg_rows = np.empty(len(firsts), dtype=_struct_dtype(core, "aia_ctrl_config"))
     for g, i in enumerate(firsts):
-        cfg_rows[g] = np.frombuffer(core.ffi.buffer(ctrls_list[i].c_config(dt, core)), dtype=cfg_rows.dtype)[0]
+        cfg_rows[g] = _config_row(core, ctrls_list[i], dt)
 
     def rejected(i: int, st: int) -> None:
         raise ConfigError(f"controller {labels[i]} rejected: {core.message(st)}")
