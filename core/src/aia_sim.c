@@ -857,10 +857,7 @@ aia_status aia_sim_run_ref(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts 
 static aia_ref aia_ref_of_samples(const aia_real *r, aia_real dt)
 {
     aia_ref ref;
-    memset(&ref, 0, sizeof ref);
-    ref.kind = AIA_REF_SAMPLES;
-    ref.dt = (double)dt;
-    ref.samples = r;
+    (void)aia_ref_samples(&ref, r, (double)dt);
     return ref;
 }
 

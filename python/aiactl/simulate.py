@@ -970,7 +970,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
     plants_list = [as_plant(p) for p in _broadcast(plants, n_runs, "plants")]
     refs = [as_reference(r) for r in _broadcast(references, n_runs, "references")]
-    sensors = [s or Sensor() for s in _broadcast(sensor, n_runs, "sensor")]
+    no_sensor = Sensor()
+    sensors = [s or no_sensor for s in _broadcast(sensor, n_runs, "sensor")]
     labels = list(labels) if labels is not None else [f"run{i}" for i in range(n_runs)]
     if len(labels) != n_runs:
         raise ConfigError(f"{len(labels)} labels for {n_runs} runs")
