@@ -45,7 +45,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from nfoursid.nfoursid import NFourSID  # noqa: E402
 
-from aiactl import identify as ident  # noqa: E402
+from aiactl import ident  # noqa: E402
 
 DT = 0.01
 N = 2000

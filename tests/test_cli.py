@@ -191,12 +191,12 @@ def test_more_bad_input_exits_2(tmp_path, capsys):
     assert "folder" in err and "C identifier" in err and "Traceback" not in err
 
 
-def test_noise_std_flag_and_its_deprecated_name(capsys):
+def test_noise_std_flag_sets_the_sensor_noise(capsys):
     assert main(["simulate", "--t-end", "0.5", "--noise-std", "0.01", "--seed", "3", "--json"]) == 0
-    new = json.loads(capsys.readouterr().out)["summary"]["iae"]
-    assert main(["simulate", "--t-end", "0.5", "--noise", "0.01", "--seed", "3", "--json"]) == 0
-    out = capsys.readouterr()
-    assert json.loads(out.out)["summary"]["iae"] == new and "--noise-std" in out.err
+    noisy = json.loads(capsys.readouterr().out)["summary"]["iae"]
+    assert main(["simulate", "--t-end", "0.5", "--seed", "3", "--json"]) == 0
+    clean = json.loads(capsys.readouterr().out)["summary"]["iae"]
+    assert noisy != clean
 
 
 def test_help_states_every_default():

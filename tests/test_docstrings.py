@@ -1,7 +1,7 @@
 """Docstrings that are tested: doctests, numpydoc sections against signatures, the CLI reference.
 
 The public names are those of the API reference (``docs/_ext/api_pages.py``:
-the ``__all__`` of aiactl, aiactl.metrics, aiactl.tune, aiactl.identify,
+the ``__all__`` of aiactl, aiactl.metrics, aiactl.tune, aiactl.ident,
 aiactl.pneumatic, aiactl.embedded.export and aiactl.sweep), so the
 site and these checks cover the same names.
 

@@ -374,16 +374,14 @@ def test_cli_warns_when_exporting_at_another_dt(tmp_path, capsys):
     assert "aiactl export: warning: " in capsys.readouterr().err
 
 
-def test_old_module_paths_are_deprecated_aliases():
-    # aiactl.export and aiactl.golden moved to aiactl.embedded; the old paths give the same objects
-    # for one release and warn on import
-    for old, new in (("aiactl.export", new_export), ("aiactl.golden", new_golden)):
+def test_the_embedded_modules_have_one_path():
+    # aiactl.embedded.export and aiactl.embedded.golden are the only paths (no alias modules)
+    for old in ("aiactl.export", "aiactl.golden"):
         sys.modules.pop(old, None)
-        with pytest.warns(DeprecationWarning, match=new.__name__):
-            mod = importlib.import_module(old)
-        assert set(new.__all__) <= set(mod.__all__)
-        assert all(getattr(mod, n) is getattr(new, n) for n in new.__all__)
-    # python -m aiactl.golden still writes the header
-    out = subprocess.run([sys.executable, "-m", "aiactl.golden", "--help"], capture_output=True, text=True,
+        with pytest.raises(ModuleNotFoundError):
+            importlib.import_module(old)
+    assert new_export.__name__ == "aiactl.embedded.export" and new_golden.__name__ == "aiactl.embedded.golden"
+    # python -m aiactl.embedded.golden writes the header
+    out = subprocess.run([sys.executable, "-m", "aiactl.embedded.golden", "--help"], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0 and "--out" in out.stdout

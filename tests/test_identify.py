@@ -1,4 +1,4 @@
-"""Tests of aiactl.identify on data simulated from the paper's plant (eq. 1).
+"""Tests of aiactl.ident on data simulated from the paper's plant (eq. 1).
 
 G(s) = (0.3149 s^2 + 3.325 s + 0.6925) / (s^3 + 5.793 s^2 + 2.241 s + 0.2154)
 poles -5.384, -0.2465, -0.1623; zeros -10.35, -0.2125; DC gain 3.2149.
@@ -33,8 +33,8 @@ import control
 import numpy as np
 import pytest
 from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
-from aiactl import identify as ident
-from aiactl.identify import DataError, IOData
+from aiactl import ident
+from aiactl.ident import DataError, IOData
 
 NUM = np.array([0.3149, 3.325, 0.6925])
 DEN = np.array([1.0, 5.793, 2.241, 0.2154])

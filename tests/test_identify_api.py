@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
-from aiactl import identify as ident
+from aiactl import ident
 from aiactl.ident._diagnostics import LR_REGION, RESPONSE_REL_LIMIT, with_alternatives
 
 DT = 0.05

@@ -13,7 +13,7 @@ from aiactl.cli import build_parser, main
 from aiactl.cli.identify_run import _orders
 from aiactl.ident.opendata import plant_data
 from aiactl.simulate import open_loop
-from aiactl.identify import DEFAULT_ORDERS
+from aiactl.ident import DEFAULT_ORDERS
 
 
 def write_csv(path, rows, header="t,u,y"):
@@ -124,7 +124,7 @@ def test_order_table_includes_the_requested_order(capsys):
 def test_order_table_uses_the_requested_delay_treatment(tmp_path, capsys):
     """With --delay estimate the order comparison estimates the delay too, so the row of the requested
     order is the model that was fitted (not a delay-free fit that zeros stand in for)."""
-    from aiactl import identify as ident
+    from aiactl import ident
     dt, d = 0.01, 3
     u = ident.prbs_signal(1200, dt, order=8, clock_period=4, amplitude=10.0)
     y = ident.simulate_tf([12.0], [1.0, 7.0, 12.0], np.concatenate([np.zeros(d), u[:-d]]), dt)
@@ -139,13 +139,10 @@ def test_order_table_uses_the_requested_delay_treatment(tmp_path, capsys):
     assert row["fit_est"] == pytest.approx(doc["fit_est"], abs=0.05)
 
 
-def test_noise_std_flag_and_its_deprecated_names(capsys):
+def test_noise_std_flag_and_plant_data_noise_std(capsys):
     parser, _ = build_parser()
-    assert parser.parse_args(["identify", "--noise-std", "0.02"]).noise == 0.02
+    assert parser.parse_args(["identify", "--noise-std", "0.02"]).noise_std == 0.02
     assert capsys.readouterr().err == ""
-    assert parser.parse_args(["identify", "--noise", "0.02"]).noise == 0.02
-    assert "--noise-std" in capsys.readouterr().err
-    new = plant_data(ipa_paper(), "step", 50, 0.01, 1.0, noise_std=0.01, seed=2)
-    with pytest.warns(DeprecationWarning, match="noise_std"):
-        old = plant_data(ipa_paper(), "step", 50, 0.01, 1.0, noise=0.01, seed=2)
-    assert np.array_equal(new.y, old.y) and np.std(new.y - plant_data(ipa_paper(), "step", 50, 0.01, 1.0).y) > 0
+    noisy = plant_data(ipa_paper(), "step", 50, 0.01, 1.0, noise_std=0.01, seed=2)
+    again = plant_data(ipa_paper(), "step", 50, 0.01, 1.0, noise_std=0.01, seed=2)
+    assert np.array_equal(noisy.y, again.y) and np.std(noisy.y - plant_data(ipa_paper(), "step", 50, 0.01, 1.0).y) > 0

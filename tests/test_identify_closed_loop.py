@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
-from aiactl import identify as ident
+from aiactl import ident
 from aiactl.cli import main
 
 DT, N = 0.01, 2000

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from _clean_output import no_library_warnings  # noqa: F401  (autouse: no numpy/scipy warning escapes)
-from aiactl import identify as ident
+from aiactl import ident
 from aiactl.ident._diagnostics import RESPONSE_REL_LIMIT
 
 DT, N = 0.01, 2000

@@ -35,8 +35,7 @@ def test_every_module_imports_in_isolation():
     # it is imported first, from nothing, like the others)
     names = sorted(m for m in import_graph.modules(PACKAGE) if not m.endswith("__main__"))
     code = f"""
-import importlib, json, sys, warnings
-warnings.simplefilter("ignore", DeprecationWarning)  # the deprecated alias modules warn on import
+import importlib, json, sys
 failed = {{}}
 for name in ["aiactl._core"] + {names!r}:
     for k in [k for k in sys.modules if (k == "aiactl" or k.startswith("aiactl.")) and k != "aiactl._core"]:
@@ -57,6 +56,30 @@ def test_the_import_graph_has_no_cycle():
     assert import_graph.cycles(g) == []
     # the check itself finds a cycle when there is one
     assert import_graph.cycles({"a": ["b"], "b": ["c"], "c": ["a"], "d": ["a"]}) == [["a", "b", "c"]]
+
+
+def test_the_graph_counts_imports_in_functions_and_module_getattr(tmp_path):
+    # a circle closed only by an import inside a function and one inside a module-level
+    # __getattr__ (the two places that run late) is still a circle
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("def __getattr__(name):\n    from . import b\n    return getattr(b, name)\n")
+    (pkg / "b.py").write_text("def f():\n    from .c import g\n    return g()\n")
+    (pkg / "c.py").write_text("import pkg.a\n\ndef g():\n    return 1\n")
+    (pkg / "d.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from . import a\n")
+    g = import_graph.graph(pkg)
+    assert g["pkg.a"] == ["pkg.b"] and g["pkg.b"] == ["pkg.c"] and g["pkg.d"] == []
+    assert import_graph.cycles(g) == [["pkg.a", "pkg.b", "pkg.c"]]
+
+
+def test_no_module_level_getattr_aliases():
+    # one path per public name: no module of the package resolves names lazily through __getattr__
+    import ast
+    found = [m for m, path in import_graph.modules(PACKAGE).items()
+             if any(isinstance(n, ast.FunctionDef) and n.name == "__getattr__"
+                    for n in ast.parse(path.read_text(encoding="utf-8")).body)]
+    assert found == []
 
 
 def test_docs_architecture_lists_the_module_dependencies():

@@ -247,10 +247,9 @@ class TestAnalytic:
         # 5 % band
         m5 = step_metrics(t, y, r_initial=0.0, r_final=1.0, settle_band=0.05)
         assert abs(m5.settling_time - tau * np.log(20.0)) <= dt
-        # the former keyword still works for one release, with a DeprecationWarning
-        with pytest.warns(DeprecationWarning, match="settle_band"):
-            old = step_metrics(t, y, r_initial=0.0, r_final=1.0, settling_band=0.05)
-        assert old.settling_time == m5.settling_time
+        # one name for the band (no alias keyword)
+        with pytest.raises(TypeError):
+            step_metrics(t, y, r_initial=0.0, r_final=1.0, settling_band=0.05)  # type: ignore[call-arg]
 
     def test_ess_window(self):
         t = np.linspace(0.0, 10.0, 10001)
@@ -258,11 +257,9 @@ class TestAnalytic:
         m = step_metrics(t, y, r_initial=0.0, r_final=1.0)
         assert m.final_error == pytest.approx(0.1)
         assert m.ess_mean == pytest.approx(0.1, rel=1e-3)
-        # the former name still reads it for one release, with a DeprecationWarning
-        with pytest.warns(DeprecationWarning, match="final_error"):
-            assert m.ess_final == m.final_error
-        with pytest.warns(DeprecationWarning, match="final_error"):
-            assert metrics_table({"a": m}, fields=("ess_final",)) == metrics_table({"a": m}, fields=("final_error",))
+        assert not hasattr(m, "ess_final")  # one name: final_error, as the C summary
+        with pytest.raises(ValueError):
+            metrics_table({"a": m}, fields=("ess_final",))
         m = step_metrics(t, y, r_initial=0.0, r_final=1.0, ess_window=2.0)
         assert m.ess_mean == pytest.approx(0.05, rel=2e-3)
 

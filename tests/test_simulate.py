@@ -221,7 +221,7 @@ def test_saved_plot_leaves_pyplot_alone(tmp_path):
     assert (tmp_path / "r.png").stat().st_size > 0
 
 
-# ---- one vocabulary (issue 12): the new names, and the old ones for one release
+# ---- one vocabulary: one name for each concept (docs/architecture.md, glossary)
 
 def test_short_reprs_show_shapes_not_arrays():
     resp = simulate(G, PI(), 100.0, 1.0, 1e-3, label="pi")
@@ -232,22 +232,19 @@ def test_short_reprs_show_shapes_not_arrays():
     assert "n_runs=2" in text and "n_steps=501" in text and "array" not in text and len(text) < 300
 
 
-def test_flags_is_the_name_and_faults_its_deprecated_alias():
+def test_flags_is_the_one_name_of_the_flag_trace():
     resp = simulate(G, PI(u_max=1.0), 100.0, 0.5, 1e-3)
     assert resp.flag_count("sat_high") > 0
-    with pytest.warns(DeprecationWarning, match="flags"):
-        old = resp.faults
-    assert old is resp.flags
+    assert not hasattr(resp, "faults")
 
 
-def test_multistep_takes_values_and_warns_for_values_():
+def test_multistep_takes_values_kept_as_levels():
     ms = MultiStep(times=(0.0, 1.0), values=(20.0, 40.0))
     assert ms.levels == (20.0, 40.0) and ms.r_final == 40.0
-    with pytest.warns(DeprecationWarning, match="values="):
-        old = MultiStep(times=(0.0, 1.0), values_=(20.0, 40.0))
-    assert old == ms
     with pytest.raises(TypeError):
-        MultiStep(times=(0.0,), values=(1.0,), values_=(1.0,))
+        MultiStep(times=(0.0,), values_=(1.0,))  # type: ignore[call-arg]
+    with pytest.raises(TypeError):
+        MultiStep(times=(0.0,))
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])

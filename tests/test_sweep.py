@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 import pytest
 
 import aiactl.sweep as sw
@@ -153,11 +152,6 @@ def test_one_core_all_cores_threads_equal(tmp_path):
     t = sw.run(spec, tmp_path / "out", workers=2)
     same(one, t)
     same(one, sw.load(tmp_path / "out"))
-    # a table written with the former column name ess_final is read under final_error, with a warning
-    res = tmp_path / "out" / "results.parquet"
-    pq.write_table(t.rename_columns(["ess_final" if c == "final_error" else c for c in t.column_names]), res)
-    with pytest.warns(DeprecationWarning, match="final_error"):
-        same(one, sw.load(tmp_path / "out"))
 
 
 def test_dask_local_cluster_equals_local(tmp_path):

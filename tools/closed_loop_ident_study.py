@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from aiactl import PID, simulate
-from aiactl import identify as ident
+from aiactl import ident
 from aiactl._core import load
 from aiactl.experiment import load_experiment
 from aiactl.paper.identified import retune

@@ -1,9 +1,8 @@
 """The intra-package import graph of aiactl, computed from the sources (ast).
 
 Every ``import`` / ``from ... import`` statement anywhere in a module counts
-(at module top, in a function, in a try block), except those under
-``if TYPE_CHECKING:`` and those in a module-level ``__getattr__`` (the deprecated
-aliases of moved names, resolved on access only); an import of a package counts as an edge to its
+(at module top, in a function or method, in a module-level ``__getattr__``, in a
+try block), except those under ``if TYPE_CHECKING:`` (never run); an import of a package counts as an edge to its
 ``__init__``, ``from pkg import name`` as an edge to ``pkg.name`` when that is
 a module and to ``pkg`` otherwise.  Implicit parent-package imports (Python
 runs ``aiactl/__init__.py`` before ``aiactl.x``) are not edges.
@@ -53,9 +52,7 @@ def _is_type_checking(node: ast.If) -> bool:
 def _imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
     found: list[ast.Import | ast.ImportFrom] = []
 
-    def visit(node: ast.AST, top: bool = False) -> None:
-        if top and isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
-            return  # deprecated aliases of moved names
+    def visit(node: ast.AST) -> None:
         if isinstance(node, ast.If) and _is_type_checking(node):
             for child in node.orelse:
                 visit(child)
@@ -63,7 +60,7 @@ def _imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
         if isinstance(node, (ast.Import, ast.ImportFrom)):
             found.append(node)
         for child in ast.iter_child_nodes(node):
-            visit(child, top=isinstance(node, ast.Module))
+            visit(child)
 
     visit(tree)
     return found

@@ -33,7 +33,7 @@ NAMESPACES: tuple[tuple[str, str, str], ...] = (
      "Tuning over a reproducible spread of scenarios (load, supply pressure, friction, "
      "steps over the stroke, encoder and noise) with mean, worst-case or CVaR objectives, "
      "and evaluation on a held-out set (user guide: :doc:`/real-actuator`)."),
-    ("aiactl.identify", "aiactl.identify: system identification",
+    ("aiactl.ident", "aiactl.ident: system identification",
      "Transfer-function identification from sampled input/output data "
      "(user guide: :doc:`/identification`)."),
     ("aiactl.pneumatic", "aiactl.pneumatic: the physics plant",

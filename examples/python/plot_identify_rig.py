@@ -7,7 +7,7 @@ The paper's pipeline, end to end, on data you could have logged yourself:
 1. a CSV from the rig: a 62 % valve step, 2000 samples at 0.01 s, columns
    ``t,u,y`` (here made by aiactl's physics plant, with the 0.01 mm encoder
    and a little noise, standing in for your rig);
-2. :func:`aiactl.identify.load_csv` and :func:`aiactl.identify.fit_tf`
+2. :func:`aiactl.ident.load_csv` and :func:`aiactl.ident.fit_tf`
    (3 poles, 2 zeros, 1200 samples for estimation and 800 for validation);
 3. check the model: its fit on the validation samples, on the whole record,
    and a residual analysis;
@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from aiactl import PI, Sensor, TransferFunction, simulate
-from aiactl import identify as ident
+from aiactl import ident
 from aiactl.ident.opendata import plant_data
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.tune import Objective, PSOOptions, tune

@@ -23,7 +23,6 @@ Conventions, in brief (``docs/metrics.md`` has the full definitions):
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -86,9 +85,6 @@ DEFAULT_TABLE_FIELDS: tuple[str, ...] = (
     "time_saturated",
 )
 
-_ESS_FINAL_MOVED = ("ess_final is now final_error (the name of the C summary, the sweep column and the "
-                    "tuning objectives); the old name goes in the next release")
-
 _RESPONSE_FIELDS: tuple[str, ...] = tuple(f for f in METRIC_FIELDS if f != "horizon")
 _U_FIELDS: tuple[str, ...] = ("effort", "max_abs_u", "time_saturated", "reversal_rate")
 
@@ -121,8 +117,7 @@ class StepMetrics:
     peak_time : float
         Time of the first sample at which ``peak`` occurs.
     final_error : float
-        ``|r_final - y[-1]|`` (the C summary's ``final_error``; ``ess_final`` is its
-        deprecated name, removed in the next release).
+        ``|r_final - y[-1]|`` (the C summary's ``final_error``).
     ess_mean : float
         Time-average of ``|r - y|`` over the final window.
     iae, ise, itae, itse : float
@@ -204,12 +199,6 @@ class StepMetrics:
         for name in METRIC_FIELDS:
             object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "diverged", bool(self.diverged))
-
-    @property
-    def ess_final(self) -> float:
-        """Deprecated alias of :attr:`final_error` (removed in the next release)."""
-        warnings.warn(_ESS_FINAL_MOVED, DeprecationWarning, stacklevel=2)
-        return self.final_error
 
     def as_dict(self, *, nan_to_none: bool = False) -> dict[str, Any]:
         """Return the metrics as a plain ``dict`` (for JSON).
@@ -367,7 +356,6 @@ def step_metrics(
     rise_limits: tuple[float, float] = (0.1, 0.9),
     ess_window: float | None = None,
     u_limits: tuple[float, float] | None = None,
-    settling_band: float | None = None,
 ) -> StepMetrics:
     """Compute step-response metrics from sampled data.
 
@@ -411,8 +399,6 @@ def step_metrics(
     u_limits : (float, float), optional
         Actuator limits ``(lo, hi)`` with ``lo < hi``; one side may be
         infinite (a one-sided limit). Needed for ``time_saturated``.
-    settling_band : float, optional
-        Deprecated alias of `settle_band` (removed in the next release).
 
     Returns
     -------
@@ -517,10 +503,6 @@ def step_metrics(
             "the same direction as the step. Omit y_initial to use r_initial."
         )
 
-    if settling_band is not None:
-        warnings.warn("step_metrics(settling_band=...) is now settle_band=... (as in simulate() and the "
-                      "experiment files); the old name goes in the next release", DeprecationWarning, stacklevel=2)
-        settle_band = settling_band
     band_frac = _check_scalar("settle_band", settle_band)
     if band_frac <= 0:
         raise ValueError(
@@ -755,9 +737,6 @@ def metrics_table(
             f"fields must be a sequence of field names, not the string {fields!r}; "
             f"write fields=({fields!r},)."
         )
-    if "ess_final" in fields:
-        warnings.warn(_ESS_FINAL_MOVED, DeprecationWarning, stacklevel=2)
-        fields = tuple("final_error" if f == "ess_final" else f for f in fields)
     allowed = (*METRIC_FIELDS, "diverged")
     unknown = [f for f in fields if f not in allowed]
     if unknown:

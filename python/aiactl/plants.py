@@ -397,15 +397,3 @@ def plant_to_toml(plant: Any) -> str:
     else:
         raise ConfigError(f"cannot write a plant of type {type(plant).__name__} as TOML")
     return dumps({"plant": t})
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated aliases (one release): the readers of plant files moved to aiactl.plant_io,
-    # which reads every kind (also "identified", built by aiactl.ident) -- imported on use only,
-    # since aiactl.plant_io imports this module
-    if name in ("plant_from_toml", "load_plant"):
-        warnings.warn(f"aiactl.plants.{name} moved to aiactl.plant_io.{name} (also aiactl.{name}); "
-                      "the old name goes in the next release", DeprecationWarning, stacklevel=2)
-        from . import plant_io
-        return getattr(plant_io, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -11,7 +11,6 @@ from abc import ABC, abstractmethod
 import math
 import numbers
 import re
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Union
@@ -151,15 +150,13 @@ class MultiStep(_ReferenceInterface):
         the attribute :attr:`levels` (``values(t)`` is the reference's method).
     initial : float
         Value before ``times[0]``.
-    values_ : sequence of float, optional
-        Deprecated name of `values` (removed in the next release).
 
     Raises
     ------
     ConfigError
         For mismatched lengths, non-increasing times or non-finite values.
     TypeError
-        When both `values` and `values_` are given, or neither.
+        When `values` is not given.
 
     Examples
     --------
@@ -173,13 +170,7 @@ class MultiStep(_ReferenceInterface):
     levels: tuple[float, ...]
     initial: float = 0.0
 
-    def __init__(self, times: Any, values: Any = None, initial: float = 0.0, *, values_: Any = None) -> None:
-        if values_ is not None:
-            if values is not None:
-                raise TypeError("MultiStep: give values (values_ is its deprecated name), not both")
-            warnings.warn("MultiStep(values_=...) is now MultiStep(values=...); the old keyword goes in the "
-                          "next release", DeprecationWarning, stacklevel=2)
-            values = values_
+    def __init__(self, times: Any, values: Any = None, initial: float = 0.0) -> None:
         if values is None:
             raise TypeError("MultiStep() missing the values, e.g. MultiStep(times=(0, 2), values=(50, 100))")
         t = tuple(_f("times", v) for v in times)
@@ -191,12 +182,6 @@ class MultiStep(_ReferenceInterface):
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "levels", v)
         object.__setattr__(self, "initial", _f("initial", initial))
-
-    @property
-    def values_(self) -> tuple[float, ...]:
-        """Deprecated alias of :attr:`levels` (removed in the next release)."""
-        warnings.warn("MultiStep.values_ is now MultiStep.levels", DeprecationWarning, stacklevel=2)
-        return self.levels
 
     def values(self, t: np.ndarray) -> np.ndarray:
         idx = np.searchsorted(np.asarray(self.times), t + 1e-12, side="right")

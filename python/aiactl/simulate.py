@@ -17,7 +17,6 @@ import math
 import numbers
 import os
 import threading
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -350,8 +349,7 @@ class Response:
         Gains after each step, eta used by each step, integral term.
     flags : ndarray of uint32
         AIA_FLAG_* bits of each step (see :data:`FLAGS`); the ``flags`` column of
-        :meth:`to_csv` and the ``flags`` trace of :class:`BatchResult`.  (``faults``
-        is a deprecated alias, removed in the next release.)
+        :meth:`to_csv` and the ``flags`` trace of :class:`BatchResult`.
     summary : dict
         The C core's summary figures (see :data:`SUMMARY_FIELDS`).
     reference, controller, plant
@@ -397,13 +395,6 @@ class Response:
         state = f", diverged at t = {self.t[int(self.summary['diverged_at'])]:g} s" if self.diverged else ""
         return (f"Response(label={self.label!r}, controller={ctrl!r}, plant={plant!r}, n={self.t.size}, "
                 f"dt={self.dt:g}, t_end={float(self.t[-1]) if self.t.size else 0.0:g}{state})")
-
-    @property
-    def faults(self) -> np.ndarray:
-        """Deprecated alias of :attr:`flags` (removed in the next release)."""
-        warnings.warn("Response.faults is now Response.flags (the name of the CSV column and the "
-                      "batch trace); the old name goes in the next release", DeprecationWarning, stacklevel=2)
-        return self.flags
 
     @property
     def e(self) -> np.ndarray:
@@ -457,8 +448,7 @@ class Response:
         c = self.controller
         lims = (c.u_min, c.u_max) if (math.isfinite(c.u_min) or math.isfinite(c.u_max)) else None
         kwargs.setdefault("u_limits", lims)
-        if "settling_band" not in kwargs:  # the deprecated name is passed on (and warns there)
-            kwargs.setdefault("settle_band", self.settle_band)
+        kwargs.setdefault("settle_band", self.settle_band)
         t_step = float(getattr(ref, "t_step", 0.0) or getattr(ref, "times", (0.0,))[0])
         k0 = int(np.searchsorted(self.t, t_step - 1e-9 * self.dt))
         if k0 >= self.t.size - 1:

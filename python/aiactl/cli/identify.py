@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 from typing import Any, Callable
 
-from .sim_options import _NoiseStd
 
 __all__ = ["add_cli", "run_cli"]
 
@@ -38,9 +37,8 @@ def add_cli(sub: Any) -> None:
                    help="signal amplitude in command units (default 1 for linear plants, 30 %% duty for pneumatic)")
     g.add_argument("--samples", type=int, default=2000, help="number of samples (default 2000, as the paper)")
     g.add_argument("--dt", type=float, default=0.01, help="sample time, s (default 0.01, as the paper)")
-    g.add_argument("--noise-std", "--noise", dest="noise", type=float, default=0.0, action=_NoiseStd,
-                   help="output noise standard deviation, as [sensor] noise_std (default 0; --noise is its "
-                   "deprecated name)")
+    g.add_argument("--noise-std", type=float, default=0.0,
+                   help="output noise standard deviation, as [sensor] noise_std (default 0)")
     g.add_argument("--seed", type=int, default=0, help="seed of the noise and the PRBS")
     g.add_argument("--quantum", type=float, default=None, help="output quantisation (default 0.01 mm for pneumatic)")
     g.add_argument("--prbs-bit", type=float, default=0.5, help="prbs: bit (clock) time, s (default 0.5)")

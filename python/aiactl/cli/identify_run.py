@@ -277,7 +277,7 @@ def _load(args: argparse.Namespace) -> IOData:
     pneu = hasattr(plant, "params")
     amp = args.amplitude if args.amplitude is not None else (30.0 if pneu else 1.0)
     quantum = args.quantum if args.quantum is not None else (0.01 if pneu else 0.0)
-    return plant_data(plant, args.signal, args.samples, args.dt, amp, noise_std=args.noise, seed=args.seed,
+    return plant_data(plant, args.signal, args.samples, args.dt, amp, noise_std=args.noise_std, seed=args.seed,
                       quantum=quantum, prbs_bit=args.prbs_bit, prbs_order=args.prbs_order)
 
 

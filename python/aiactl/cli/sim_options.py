@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 import tomllib
 from dataclasses import replace
 from typing import Any, Sequence
@@ -20,17 +19,6 @@ from ..runfile import load_run_config
 from ..sensor import Sensor
 
 __all__ = ["add_sim_options", "sim_inputs", "sim_defaults", "parse_value", "key_values"]
-
-
-class _NoiseStd(argparse.Action):
-    """``--noise-std`` (the name of the [sensor] key); ``--noise`` still works, with a warning."""
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
-                 option_string: str | None = None) -> None:
-        if option_string == "--noise":
-            sys.stderr.write(f"{parser.prog}: warning: --noise is now --noise-std (as [sensor] noise_std); "
-                             "the old name goes in the next release\n")
-        setattr(namespace, self.dest, values)
 
 
 def parse_value(text: str, flag: str = "--set") -> Any:
@@ -85,9 +73,8 @@ def add_sim_options(p: argparse.ArgumentParser, *, controller: bool = True) -> N
     s.add_argument("--substeps", type=int, default=None, help="plant sub-steps per control sample (default 1)")
     s.add_argument("--settle-band", type=float, default=None, help="settling band, fraction of the step (default 0.02)")
     s.add_argument("--quantum", type=float, default=None, help="sensor quantisation, e.g. 0.01 (mm) (default 0: none; the pneumatic plants: 0.01)")
-    s.add_argument("--noise-std", "--noise", dest="noise", type=float, default=None, action=_NoiseStd,
-                   help="sensor noise standard deviation, as [sensor] noise_std (default 0; --noise is its "
-                   "deprecated name)")
+    s.add_argument("--noise-std", type=float, default=None,
+                   help="sensor noise standard deviation, as [sensor] noise_std (default 0)")
     s.add_argument("--seed", type=int, default=None, help="sensor noise seed (default 0)")
     s.add_argument("--delay", type=int, default=None, help="sensor delay, samples (default 0)")
     s.add_argument("--precision", choices=("double", "float"), default=None, help="C core build to run (default double)")
@@ -134,7 +121,7 @@ def sim_inputs(args: argparse.Namespace) -> dict[str, Any]:
         initial = args.initial if args.initial is not None else 0.0
         ref = Step(final=final, initial=initial)
     sensor = cfg.get("sensor", Sensor())
-    s_over = {k: v for k, v in (("quantum", args.quantum), ("noise_std", args.noise), ("seed", args.seed),
+    s_over = {k: v for k, v in (("quantum", args.quantum), ("noise_std", args.noise_std), ("seed", args.seed),
                                 ("delay", args.delay)) if v is not None}
     if s_over:
         sensor = replace(sensor, **s_over)

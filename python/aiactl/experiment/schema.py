@@ -28,7 +28,7 @@ Format (every key; ``[sensor]``, ``[controller_defaults]``, ``[sensitivity]``,
     diverge_limit = 1e4            # stop a run when |r - y| exceeds this
     precision = "double"           # double | float (C core build)
 
-    [plant]                        # as aiactl.plants.plant_from_toml
+    [plant]                        # as aiactl.plant_io.plant_from_toml
     [reference]                    # as aiactl.references.reference_from_toml (a step)
     [sensor]                       # quantum, noise_std, seed, delay
     [controller_defaults]          # fields applied to every controller that has them

@@ -139,7 +139,7 @@ def fit_closed_loop(
     Examples
     --------
     >>> import numpy as np
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> dt, n = 0.01, 2000
     >>> r = ident.prbs_signal(n, dt, 1.0, order=7, clock_period=30, seed=1)
     >>> num_t, den_t = closed_loop_tf([2.0], [1.0, 3.0, 0.0], kp=1.5)

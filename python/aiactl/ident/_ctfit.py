@@ -377,7 +377,7 @@ def fit_tf(
     A first-order plant ``2/(s + 1)`` (valve command to position, mm) sampled at 0.05 s
     under a PRBS, with 0.01 mm of measurement noise:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, n_poles=1, n_zeros=0)

@@ -325,7 +325,7 @@ def simulate_model(
     response of the same plant from ``y(0) = 1``:
 
     >>> import numpy as np
-    >>> from aiactl.identify import simulate_model
+    >>> from aiactl.ident import simulate_model
     >>> np.round(simulate_model([1.0], [1.0, 1.0], np.ones(4), 0.5, delay=0.25), 4).tolist()
     [0.0, 0.2212, 0.5276, 0.7135]
     >>> np.round(simulate_model([1.0], [1.0, 1.0], np.zeros(3), 0.5, free_ic=[1.0]), 4).tolist()

@@ -32,7 +32,7 @@ class DataError(ValueError):
 
     Examples
     --------
-    >>> from aiactl.identify import DataError, IOData
+    >>> from aiactl.ident import DataError, IOData
     >>> try:
     ...     IOData([0.0, 0.1, 0.2, 0.4], [0.0, 1.0, 1.0, 1.0], [0.0, 0.5, 0.8, 0.9])
     ... except DataError as exc:
@@ -67,7 +67,7 @@ def default_n_est(n: int) -> int:
 
     Examples
     --------
-    >>> from aiactl.identify import default_n_est
+    >>> from aiactl.ident import default_n_est
     >>> default_n_est(2000), default_n_est(10)
     (1200, 6)
     """
@@ -136,7 +136,7 @@ class IOData:
     Examples
     --------
     >>> import numpy as np
-    >>> from aiactl.identify import IOData
+    >>> from aiactl.ident import IOData
     >>> t = np.arange(10) * 0.01
     >>> data = IOData(t, np.ones(10), 1.0 - np.exp(-t), source="example")
     >>> len(data), round(data.dt, 6), data.output_name
@@ -207,7 +207,7 @@ class IOData:
         Examples
         --------
         >>> import numpy as np
-        >>> from aiactl.identify import IOData
+        >>> from aiactl.ident import IOData
         >>> data = IOData(np.arange(5) * 0.5, np.ones(5), np.arange(5.0))
         >>> seg = data.segment(2)
         >>> seg.t.tolist(), seg.y.tolist()
@@ -253,7 +253,7 @@ class IOData:
         Examples
         --------
         >>> import numpy as np
-        >>> from aiactl.identify import IOData
+        >>> from aiactl.ident import IOData
         >>> data = IOData(np.arange(2000) * 0.01, np.ones(2000), np.zeros(2000))
         >>> est, val = data.split()
         >>> len(est), len(val), float(val.t[0])
@@ -322,7 +322,7 @@ def load_csv(
     The doctests run in a temporary folder, so the file is written there:
 
     >>> from pathlib import Path
-    >>> from aiactl.identify import load_csv
+    >>> from aiactl.ident import load_csv
     >>> _ = Path("step.csv").write_text("# a step test\\ntime,valve,pos\\n"
     ...                                 "0.00,0,0.0\\n0.01,1,0.2\\n0.02,1,0.5\\n0.03,1,0.7\\n")
     >>> data = load_csv("step.csv", time_col="time", input_col="valve", output_col="pos")

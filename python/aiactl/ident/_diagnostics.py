@@ -78,7 +78,7 @@ def pe_order(u: ArrayLike, n_max: int, rtol: float = 1e-9) -> int:
     Examples
     --------
     >>> import numpy as np
-    >>> from aiactl.identify import pe_order, prbs_signal
+    >>> from aiactl.ident import pe_order, prbs_signal
     >>> k = np.arange(400)
     >>> pe_order(np.ones(400), 6), pe_order(np.sin(0.3 * k), 6), pe_order(np.sin(0.3 * k) + np.sin(1.1 * k), 6)
     (1, 2, 4)
@@ -167,7 +167,7 @@ class ResponseBand:
     --------
     The band of a first-order fit holds the true plant's DC gain:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -209,7 +209,7 @@ class ResponseBand:
         Examples
         --------
         >>> import numpy as np
-        >>> from aiactl.identify import ResponseBand
+        >>> from aiactl.ident import ResponseBand
         >>> t = np.arange(10) * 0.1
         >>> w = np.array([1.0, 10.0])
         >>> band = ResponseBand(t, 1 - np.exp(-t), np.full(10, 0.01), w, np.zeros(2),
@@ -307,7 +307,7 @@ class Identifiability:
 
     Examples
     --------
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> idf = ident.fit_tf(data, 1, 0, n_spread=0).identifiability
@@ -433,7 +433,7 @@ def experiment_suggestion(poles: ArrayLike, dt: float, n_samples: int, worst_rel
 
     Examples
     --------
-    >>> from aiactl.identify import experiment_suggestion
+    >>> from aiactl.ident import experiment_suggestion
     >>> text = experiment_suggestion([-1.0, -10.0], 0.01, 2000, 0.5)
     >>> print(text[:83])
     a PRBS with bits of 0.2 s (clock_period=20 samples, about twice the fastest time co

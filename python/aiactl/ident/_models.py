@@ -65,7 +65,7 @@ def fit_percent(y: ArrayLike, yhat: ArrayLike) -> float:
 
     Examples
     --------
-    >>> from aiactl.identify import fit_percent
+    >>> from aiactl.ident import fit_percent
     >>> fit_percent([0.0, 1.0, 2.0, 3.0], [0.0, 1.0, 2.0, 3.0])
     100.0
     >>> round(fit_percent([0.0, 1.0, 2.0, 3.0], [0.5, 1.0, 2.0, 2.5]), 3)
@@ -266,7 +266,7 @@ class TFModel:
     A first-order plant ``2/(s + 1)`` (valve command to position, mm) excited by a PRBS
     and measured with 0.01 mm of noise (``n_spread=0`` keeps the example fast):
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, n_poles=1, n_zeros=0, n_spread=0)
@@ -323,7 +323,7 @@ class TFModel:
 
         Examples
         --------
-        >>> from aiactl.identify import TFModel
+        >>> from aiactl.ident import TFModel
         >>> def m(num, den):
         ...     return TFModel(num, den, 0.01, 0.0, len(den) - 1, len(num) - 1, "zero", [0.0] * (len(den) - 1),
         ...                    100.0, 100.0, 0.0, "given", 1, 0)
@@ -373,7 +373,7 @@ class TFModel:
         Examples
         --------
         >>> import numpy as np
-        >>> from aiactl import identify as ident
+        >>> from aiactl import ident
         >>> u = ident.prbs_signal(600, 0.01, 1.0, clock_period=10)
         >>> d = ident.IOData(np.arange(600) * 0.01, u, ident.simulate_tf([2.0], [1.0, 2.0], u, 0.01))
         >>> m = ident.fit_tf(d, 1, 0)
@@ -405,7 +405,7 @@ class TFModel:
 
         Examples
         --------
-        >>> from aiactl import identify as ident
+        >>> from aiactl import ident
         >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
         >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
         >>> band = ident.fit_tf(data, 1, 0, n_spread=0).response_band(n_samples=100)
@@ -453,7 +453,7 @@ class TFModel:
         Examples
         --------
         >>> import numpy as np
-        >>> from aiactl import identify as ident
+        >>> from aiactl import ident
         >>> u = ident.step_signal(100, 0.05)
         >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05), u, 0.05)
         >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -495,12 +495,12 @@ class TFModel:
 
         Examples
         --------
-        >>> from aiactl import identify as ident
+        >>> from aiactl import ident
         >>> u = ident.step_signal(100, 0.05)
         >>> data = ident.make_data(lambda v: ident.simulate_tf([2.0], [1.0, 1.0], v, 0.05), u, 0.05)
         >>> text = ident.fit_tf(data, 1, 0, n_spread=0).to_toml(name="valve", output_unit="mm")
         >>> print(text)  # doctest: +ELLIPSIS
-        # Plant identified by aiactl.identify (continuous-time output-error fit).
+        # Plant identified by aiactl.ident (continuous-time output-error fit).
         [plant]
         kind = "tf"
         name = "valve"
@@ -517,7 +517,7 @@ class TFModel:
         <BLANKLINE>
         """
         lines = [
-            "# Plant identified by aiactl.identify (continuous-time output-error fit).",
+            "# Plant identified by aiactl.ident (continuous-time output-error fit).",
         ]
         if self.delay > 0:
             lines.append(
@@ -588,7 +588,7 @@ class DiscreteModel:
 
     Examples
     --------
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> m = ident.fit_arx(data, na=1, nb=1)
@@ -634,7 +634,7 @@ class DiscreteModel:
 
         Examples
         --------
-        >>> from aiactl.identify import DiscreteModel
+        >>> from aiactl.ident import DiscreteModel
         >>> def m(b, a):
         ...     return DiscreteModel(a, b, 1, 0.01, "arx", 100.0, 100.0, 0.0, 1, 0)
         >>> m([0.0, 0.5], [1.0, -0.5]).dc_gain, m([0.0, 0.5], [1.0, -1.0]).dc_gain, m([0.0, -0.5], [1.0, -1.0]).dc_gain
@@ -662,7 +662,7 @@ class DiscreteModel:
         Examples
         --------
         >>> import numpy as np
-        >>> from aiactl.identify import DiscreteModel
+        >>> from aiactl.ident import DiscreteModel
         >>> m = DiscreteModel(a=np.array([1.0, -0.5]), b=np.array([0.0, 1.0]), nk=1, dt=0.1,
         ...                   kind="arx", fit_est=100.0, fit_val=100.0, cost=0.0, n_est=10, n_val=0)
         >>> m.simulate(np.ones(4)).tolist()   # y[k] = 0.5 y[k-1] + u[k-1]
@@ -710,7 +710,7 @@ def discrete_sim(b: ArrayLike, a: ArrayLike, u: ArrayLike) -> FloatArray:
     Examples
     --------
     >>> import numpy as np
-    >>> from aiactl.identify import discrete_sim
+    >>> from aiactl.ident import discrete_sim
     >>> discrete_sim([0.0, 1.0], [1.0, -0.5], np.ones(5)).tolist()
     [0.0, 1.0, 1.5, 1.75, 1.875]
     """
@@ -755,7 +755,7 @@ def d2c(b: ArrayLike, a: ArrayLike, dt: float) -> tuple[FloatArray, FloatArray, 
     ``a = [1, -e^-0.1]``; d2c inverts it:
 
     >>> import numpy as np
-    >>> from aiactl.identify import d2c
+    >>> from aiactl.ident import d2c
     >>> p = np.exp(-0.1)
     >>> num, den, delay = d2c([0.0, 2.0 * (1.0 - p)], [1.0, -p], 0.1)
     >>> num.round(9).tolist(), den.round(9).tolist(), delay
@@ -914,7 +914,7 @@ def fit_arx(data: IOData, na: int, nb: int, nk: int = 1, *, n_est: int | None = 
     --------
     ``2/(s + 1)`` sampled at 0.05 s is ``0.0975 q^-1 / (1 - 0.951 q^-1)``:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> m = ident.fit_arx(data, na=1, nb=1, nk=1)

@@ -94,7 +94,7 @@ def steiglitz_mcbride(u: ArrayLike, y: ArrayLike, nb: int, nf: int, nk: int, f0:
     On noise-free data from ``y = 0.5 q^-1 / (1 - 0.8 q^-1) u`` the first iteration is
     exact and the second confirms it:
 
-    >>> from aiactl.identify import discrete_sim, prbs_signal, steiglitz_mcbride
+    >>> from aiactl.ident import discrete_sim, prbs_signal, steiglitz_mcbride
     >>> u = prbs_signal(100, 0.1, order=5)
     >>> y = discrete_sim([0.0, 0.5], [1.0, -0.8], u)
     >>> f, b, iterations = steiglitz_mcbride(u, y, nb=1, nf=1, nk=1, f0=[1.0, 0.0])
@@ -213,7 +213,7 @@ def fit_oe(
 
     Examples
     --------
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> m = ident.fit_oe(data, nb=1, nf=1, n_spread=0)

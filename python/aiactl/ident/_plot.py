@@ -78,7 +78,7 @@ def plot_fit(
     --------
     The doctests run in a temporary folder, so the figure is written there:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -173,7 +173,7 @@ def plot_residuals(
     --------
     The residuals of the right model: both titles say the tests pass.
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -261,7 +261,7 @@ def plot_response(model: TFModel, path: str | Path, *, band: ResponseBand | None
     --------
     The model and the true plant ``2/(s + 1)`` (dashed) in one figure:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)

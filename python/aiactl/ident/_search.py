@@ -174,7 +174,7 @@ class SearchReport:
     --------
     Every start of a well-posed first-order fit reaches the same optimum:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)

@@ -71,7 +71,7 @@ def step_signal(n: int, dt: float, amplitude: float = 1.0, t_step: float = 0.0) 
 
     Examples
     --------
-    >>> from aiactl.identify import step_signal
+    >>> from aiactl.ident import step_signal
     >>> step_signal(6, 0.1, 2.0, t_step=0.2).tolist()
     [0.0, 0.0, 2.0, 2.0, 2.0, 2.0]
     """
@@ -112,7 +112,7 @@ def multistep_signal(
 
     Examples
     --------
-    >>> from aiactl.identify import multistep_signal
+    >>> from aiactl.ident import multistep_signal
     >>> multistep_signal(8, 0.5, levels=[1.0, 3.0, -1.0], step_times=[0.5, 1.5, 3.0]).tolist()
     [0.0, 1.0, 1.0, 3.0, 3.0, 3.0, -1.0, -1.0]
     """
@@ -186,7 +186,7 @@ def prbs_signal(
     A register of order 3 repeats every 7 bits; each bit is held for 2 samples:
 
     >>> import numpy as np
-    >>> from aiactl.identify import prbs_signal
+    >>> from aiactl.ident import prbs_signal
     >>> u = prbs_signal(28, 0.01, 0.5, order=3, clock_period=2, seed=1)
     >>> sorted(set(u.tolist()))
     [-0.5, 0.5]
@@ -251,7 +251,7 @@ def simulate_tf(num: ArrayLike, den: ArrayLike, u: ArrayLike, dt: float) -> Floa
     exactly at the samples:
 
     >>> import numpy as np
-    >>> from aiactl.identify import simulate_tf
+    >>> from aiactl.ident import simulate_tf
     >>> y = simulate_tf([1.0], [1.0, 1.0], np.ones(5), 0.5)
     >>> np.round(y, 4).tolist()
     [0.0, 0.3935, 0.6321, 0.7769, 0.8647]
@@ -321,7 +321,7 @@ def make_data(
     Examples
     --------
     >>> import numpy as np
-    >>> from aiactl.identify import make_data, simulate_tf, step_signal
+    >>> from aiactl.ident import make_data, simulate_tf, step_signal
     >>> u = step_signal(100, 0.05)
     >>> def plant(v):  # 2/(s + 1)
     ...     return simulate_tf([2.0], [1.0, 1.0], v, 0.05)

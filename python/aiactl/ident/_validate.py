@@ -85,7 +85,7 @@ def compare(model: TFModel | DiscreteModel, data: IOData, *, initial_condition: 
     The validation segment continues the estimation record, so it does not start at
     rest: simulating it from rest is unfair, estimating its initial state is not.
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -174,7 +174,7 @@ class ResidualAnalysis:
     --------
     The correlations of a first-order fit to first-order data, up to lag 10:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -263,7 +263,7 @@ def residual_analysis(
     The right model on data with white noise passes both tests; a model of the
     wrong gain leaves input-correlated residuals:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -351,7 +351,7 @@ class OrderRow:
 
     Examples
     --------
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> row = ident.compare_orders(data, orders=[(1, 0)], n_spread=0).rows[0]
@@ -401,7 +401,7 @@ class OrderSelection:
 
     Examples
     --------
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> sel = ident.compare_orders(data, orders=[(1, 0), (2, 0)], n_spread=0, init="arx")
@@ -544,7 +544,7 @@ def compare_orders(
     error beyond its sampling spread, so the first order is recommended
     (``n_spread=0, init="arx"`` only keep the example fast):
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> sel = ident.compare_orders(data, orders=[(1, 0), (2, 1)], n_spread=0, init="arx")

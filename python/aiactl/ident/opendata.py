@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 from typing import Any
 
 import numpy as np
@@ -17,26 +16,20 @@ __all__ = ["plant_data", "open_loop"]
 
 
 def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, noise_std: float = 0.0,
-               seed: int = 0, quantum: float = 0.0, prbs_bit: float = 0.5, prbs_order: int = 7,
-               noise: float | None = None) -> IOData:
+               seed: int = 0, quantum: float = 0.0, prbs_bit: float = 0.5, prbs_order: int = 7) -> IOData:
     """Open-loop data from a plant of ours driven by a test signal (exact ZOH, C core for the physics plant).
 
     ``noise_std`` is the output noise standard deviation (as ``[sensor] noise_std`` and
-    ``make_data``); ``noise`` is its deprecated name, removed in the next release.
+    ``make_data``).
     """
-    if noise is not None:
-        warnings.warn("plant_data(noise=...) is now noise_std=... (as [sensor] noise_std and make_data); "
-                      "the old name goes in the next release", DeprecationWarning, stacklevel=2)
-        noise_std = noise
-    noise = noise_std
     if n < 10:
         raise ConfigError(f"--samples must be >= 10, got {n}")
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError(f"--dt must be > 0, got {dt}")
     if not (math.isfinite(amplitude) and amplitude != 0 and abs(amplitude) <= 1e150):
         raise ConfigError(f"--amplitude must be a finite non-zero number up to 1e150, got {amplitude}")
-    if not (math.isfinite(noise) and noise >= 0):
-        raise ConfigError(f"--noise-std must be >= 0, got {noise}")
+    if not (math.isfinite(noise_std) and noise_std >= 0):
+        raise ConfigError(f"--noise-std must be >= 0, got {noise_std}")
     if not (math.isfinite(prbs_bit) and prbs_bit > 0):
         raise ConfigError(f"--prbs-bit must be > 0 s, got {prbs_bit}")
     if prbs_order not in range(2, 25):
@@ -54,5 +47,5 @@ def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, 
     def run(u_arr: np.ndarray) -> np.ndarray:
         return open_loop(plant, u_arr, dt, quantum)
 
-    data = make_data(run, u, dt, noise_std=noise, seed=seed)
+    data = make_data(run, u, dt, noise_std=noise_std, seed=seed)
     return IOData(data.t, data.u, data.y, "t", "u", "y", source=f"{getattr(plant, 'name', 'plant')} {signal}")

@@ -18,7 +18,6 @@ import multiprocessing
 import os
 import tempfile
 import time
-import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -548,14 +547,8 @@ def _run(spec: SweepSpec, outp: Path | None, n_workers: int, dask: str | None, r
 
 
 def _read(source: Any) -> pa.Table:
-    """A chunk or result table; a table written before final_error was named so gets the new name."""
-    table = pq.read_table(source)
-    if "ess_final" in table.column_names and "final_error" not in table.column_names:
-        warnings.warn("this sweep table has the column ess_final, now final_error (read under the new "
-                      "name); tables with the old name are read until the next release",
-                      DeprecationWarning, stacklevel=3)
-        table = table.rename_columns(["final_error" if c == "ess_final" else c for c in table.column_names])
-    return table
+    """A chunk or result table."""
+    return pq.read_table(source)
 
 
 def _gather(out: Path, n_chunks: int) -> pa.Table:

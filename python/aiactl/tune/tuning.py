@@ -14,7 +14,7 @@
 The result, :class:`TuneResult`, holds the best configuration, the PSO
 history, counts of diverged runs per iteration, timings, and writes a
 single-run TOML (:meth:`TuneResult.to_toml`) that ``aiactl simulate
---config`` (:func:`aiactl.cli.load_run_config`) accepts unchanged.
+--config`` (:func:`aiactl.runfile.load_run_config`) accepts unchanged.
 """
 
 from __future__ import annotations
