@@ -171,3 +171,38 @@ def test_toml_errors_name_the_source_and_the_field():
 def test_pneumatic_errors_come_from_c(field, value, named, why):
     with pytest.raises(ConfigError, match=rf"^{named}: .*{why}"):
         PneumaticParams(**{field: value})
+
+
+# ---- the field documentation lives once, in the C X-macro (D("...") of AIA_CTRL_CONFIG_FIELDS_DOC)
+
+def _tool(name: str):
+    import importlib.util
+    from pathlib import Path
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[1] / "tools" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_field_docs_come_from_the_c_x_macro():
+    from aiactl._schema import ctrl_field_docs, ctrl_fields
+    docs = ctrl_field_docs()
+    assert list(docs) == list(ctrl_fields())
+    # every Python field with a C counterpart shows the C text, and nothing else is documented
+    for cls in CLASSES:
+        for f in dataclasses.fields(cls):
+            c_name = C.C_FIELD.get(f.name, f.name)
+            if c_name is None:
+                continue
+            assert C._FIELD_DOCS[f.name] == docs[c_name], f.name
+            assert " ".join(docs[c_name].split()[:3]) in " ".join((cls.__doc__ or "").split())
+    # the one Python-only entry: structure (no C field)
+    assert {k for k in C._FIELD_DOCS if C.C_FIELD.get(k, k) is None} == {"structure"}
+    assert {C.C_FIELD.get(k, k) for k in C._FIELD_DOCS} - {None} == set(docs) - set(C.C_ONLY)
+
+
+def test_docs_core_md_lists_every_field_with_its_c_doc():
+    field_table = _tool("field_table")
+    assert field_table.documented() == field_table.table(), (
+        "docs/core.md is out of date: run `python tools/field_table.py --write`")

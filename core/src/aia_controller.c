@@ -79,12 +79,15 @@ aia_status aia_ctrl_config_preset(aia_ctrl_config *cfg, int preset)
 static const struct {
     const char *name;
     const char *enum_type;
+    const char *doc;
 } aia_ctrl_fields[AIA_CTRL_N_FIELDS] = {
-#define AIA_FIELD_R(name, dflt) {#name, NULL},
-#define AIA_FIELD_E(name, type, dflt) {#name, #type},
-    AIA_CTRL_CONFIG_FIELDS(AIA_FIELD_R, AIA_FIELD_E)
+#define AIA_FIELD_R(name, dflt) {#name, NULL,
+#define AIA_FIELD_E(name, type, dflt) {#name, #type,
+#define AIA_FIELD_D(doc) doc},
+    AIA_CTRL_CONFIG_FIELDS_DOC(AIA_FIELD_R, AIA_FIELD_E, AIA_FIELD_D)
 #undef AIA_FIELD_R
 #undef AIA_FIELD_E
+#undef AIA_FIELD_D
 };
 
 aia_status aia_ctrl_config_field(int i, const char **name, const char **enum_type)
@@ -99,6 +102,19 @@ aia_status aia_ctrl_config_field(int i, const char **name, const char **enum_typ
     }
     *name = aia_ctrl_fields[i].name;
     *enum_type = aia_ctrl_fields[i].enum_type;
+    return AIA_OK;
+}
+
+aia_status aia_ctrl_config_field_doc(int i, const char **doc)
+{
+    if (doc == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (i < 0 || i >= AIA_CTRL_N_FIELDS) {
+        *doc = NULL;
+        return AIA_ERR_FIELD_INDEX;
+    }
+    *doc = aia_ctrl_fields[i].doc;
     return AIA_OK;
 }
 

@@ -1194,6 +1194,18 @@ static void test_schema(void)
     AIA_CHECK(name == NULL && etype == NULL);
     AIA_CHECK_EQ_INT(aia_ctrl_config_field(-1, &name, &etype), AIA_ERR_FIELD_INDEX);
     AIA_CHECK_EQ_INT(aia_ctrl_config_field(0, NULL, &etype), AIA_ERR_NULL);
+    /* every field has its documentation (D("...") of the X-macro), a sentence */
+    for (j = 0; j < AIA_CTRL_N_FIELDS; j++) {
+        const char *doc = NULL;
+        AIA_CHECK_EQ_INT(aia_ctrl_config_field_doc(j, &doc), AIA_OK);
+        AIA_CHECK(doc != NULL && strlen(doc) > 10 && doc[strlen(doc) - 1] == '.');
+    }
+    {
+        const char *doc = "x";
+        AIA_CHECK_EQ_INT(aia_ctrl_config_field_doc(AIA_CTRL_N_FIELDS, &doc), AIA_ERR_FIELD_INDEX);
+        AIA_CHECK(doc == NULL);
+        AIA_CHECK_EQ_INT(aia_ctrl_config_field_doc(0, NULL), AIA_ERR_NULL);
+    }
 
     /* defaults: the paper's PI; the presets are valid and differ from it only where stated */
     aia_ctrl_config_default(&def);

@@ -98,6 +98,30 @@ def ctrl_fields() -> dict[str, str | None]:
     return out
 
 
+def ctrl_field_docs() -> dict[str, str]:
+    """Fields of ``aia_ctrl_config`` in struct order -> their documentation.
+
+    Returns
+    -------
+    dict
+        Read from ``aia_ctrl_config_field_doc``: the ``D("...")`` of each entry of
+        ``AIA_CTRL_CONFIG_FIELDS_DOC``, the one copy of each field's description.
+
+    Examples
+    --------
+    >>> ctrl_field_docs()["dt"]
+    'Sample period, s; finite, > 0.'
+    """
+    ffi, lib = CORE.ffi, CORE.lib
+    doc = ffi.new("const char **")
+    out: dict[str, str] = {}
+    for i, name in enumerate(ctrl_fields()):
+        if lib.aia_ctrl_config_field_doc(i, doc) != lib.AIA_OK:
+            raise RuntimeError(f"aia_ctrl_config_field_doc({i}) failed")
+        out[name] = _str(doc[0]) or ""
+    return out
+
+
 def ctrl_enums() -> dict[str, dict[str, int]]:
     """C field of ``aia_ctrl_config`` -> Python name -> value, for every enumerated field.
 

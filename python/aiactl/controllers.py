@@ -18,7 +18,7 @@ from typing import Any, ClassVar, Mapping
 
 from ._core import Core, check, load
 from ._docfields import document
-from ._schema import CORE, ctrl_check, ctrl_enums, ctrl_preset
+from ._schema import CORE, ctrl_check, ctrl_enums, ctrl_field_docs, ctrl_preset
 from .errors import ConfigError
 from ._toml import dumps
 
@@ -109,64 +109,17 @@ def _choice(name: str, v: Any) -> str:
     return v
 
 
-#: The documentation of every controller field, once.  The ``Parameters`` section of each
-#: configuration class (what ``help(PI)`` and the API reference show) is generated from it
-#: by ``_document``, with the type, the choices and the default taken from the class.
-#: Units: "error units" are those of r and y (mm for the IPA), "command units" those of u
-#: (% valve duty on hardware).
+#: The documentation of every controller field: the ``D("...")`` of its entry in the C X-macro
+#: ``AIA_CTRL_CONFIG_FIELDS_DOC`` (core/include/aiactl/aia_controller.h, the one copy), under
+#: its Python name (:data:`C_FIELD`); ``structure``, which has no C field, is documented here.
+#: The ``Parameters`` section of each configuration class (what ``help(PI)`` and the API
+#: reference show) is generated from it by ``_document``, with the type, the choices and the
+#: default taken from the class.  Units: "error units" are those of r and y (mm for the IPA),
+#: "command units" those of u (% valve duty on hardware).
+_PY_NAME: dict[str, str] = {c: py for py, c in C_FIELD.items() if c is not None}
 _FIELD_DOCS: dict[str, str] = {
-    "kp": "Proportional gain, command units per error unit (the initial value for adaptive "
-          "controllers).",
-    "ki": "Integral gain, command units per error unit per second (the initial value for "
-          "adaptive controllers).",
-    "kd": "Derivative gain, command units per error unit times seconds (the initial value for "
-          "adaptive controllers); used by the PID structure only.",
-    "u_min": "Lower output limit, command units; ``-inf`` = none.",
-    "u_max": "Upper output limit, command units; ``inf`` = none.",
-    "antiwindup": "What the integrator does while the output is limited: ``'none'``, "
-                  "``'conditional'`` (integration held while saturated and the error drives further "
-                  "into the limit) or ``'backcalc'`` (back-calculation with ``aw_tt``).",
-    "aw_tt": "Back-calculation tracking time constant, s (0 = one control step).",
-    "slew_rate": "Maximum ``|du/dt|``, command units per second; ``inf`` = none.",
-    "i_term_max": "Bound on ``|Ki * integral|``, command units; ``inf`` = none.",
-    "fault_policy": "On a non-finite r or y: ``'hold'`` the last output, or output ``u_safe`` "
-                    "(``'safe'``).  The state is never updated with a non-finite value.",
-    "u_safe": "Output on a fault with ``fault_policy = 'safe'``, command units; must lie within "
-              "[u_min, u_max].",
-    "u_initial": "Output assumed before the first sample (for the slew limit and ``'hold'``), "
-                 "command units.",
-    "r_rate": "Reference rate limit, output units (mm) per second; ``inf`` = none.",
-    "band": "Error dead-band: once ``|e|`` <= band (and the rate-limited reference has arrived) "
-            "the integral, the proportional action, the dead-zone compensation and the "
-            "adaptation are held, output units; 0 = none.",
-    "band_exit": "The hold ends when ``|e|`` > max(band, band_exit) (hysteresis), output units; "
-                 "0 = band.",
-    "u_dz": "Valve dead-zone compensation: sign(u) * u_dz is added to a non-zero command "
-            "outside the band, command units; 0 = none.",
-    "derivative": "Derivative of the measurement (``'measurement'``: -dy/dt, no kick on reference "
-                  "steps) or of the error (``'error'``).",
-    "d_filter_tau": "Time constant of the first-order derivative filter, s (0 = none).",
-    "d_filter_n": "Alternative filter setting N: tau = kd / (kp N) (0 = unused; not with "
-                  "``d_filter_tau``).",
+    **{_PY_NAME.get(c, c): doc for c, doc in ctrl_field_docs().items() if c not in C_ONLY},
     "structure": "``'pi'`` adapts Kp and Ki; ``'pid'`` adds the derivative term and adapts Kd too.",
-    "reading": "The signals y_p, y_i of the laws dK/dt = eta e y (Eq. 19): ``'branch'`` (the "
-               "paper's text: y_p = Kp e, y_i = Ki int e) or ``'signal'`` (the "
-               "adaptive-interaction framework: y_p = e, y_i = int e).",
-    "kp_min": "Lower bound of the adapted Kp (projection); ``-inf`` = none.",
-    "kp_max": "Upper bound of the adapted Kp (projection); ``inf`` = none.",
-    "ki_min": "Lower bound of the adapted Ki; ``-inf`` = none.",
-    "ki_max": "Upper bound of the adapted Ki; ``inf`` = none.",
-    "kd_min": "Lower bound of the adapted Kd; ``-inf`` = none.",
-    "kd_max": "Upper bound of the adapted Kd; ``inf`` = none.",
-    "leakage": "Sigma-leakage lambda, 1/s: dK/dt -= lambda (K - K0) pulls each gain back towards "
-               "its initial value (0 = off).",
-    "adapt_deadzone": "No adaptation while ``|e|`` <= this, error units (0 = off).",
-    "eta": "Adaptation gain eta >= 0 (fixed), per (error unit)^2 per second with "
-           "``reading='branch'``.",
-    "k_n": "Rate of variation of eta(e) = cosh(k_n ebar), per error unit.",
-    "e_max": "Range of variation of eta(e): ebar is e clipped at +-e_max, error units (> 0).",
-    "clip": "``'emax'`` (ebar = e clipped at +-e_max: continuous) or ``'sqrt_emax'`` (the paper "
-            "as printed: sign(e) sqrt(e_max) outside the range, which makes eta jump at e_max).",
 }
 
 

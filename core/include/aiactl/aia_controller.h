@@ -121,48 +121,92 @@ typedef enum {
  * (X-macro).  The struct below, aia_ctrl_config_default(), the field table of
  * aia_ctrl_config_field() (which the Python binding reads) and
  * AIA_CTRL_N_FIELDS are generated from it.  Each entry is
- *   R(name, default)             an aia_real field, or
- *   E(name, enum type, default)  an int field holding a value of that enum.
- * Adding a field: one line here (docs/contributing.md walks through it).
+ *   R(name, default) D("doc")             an aia_real field, or
+ *   E(name, enum type, default) D("doc")  an int field holding a value of that enum;
+ * D("doc") is the field's documentation, its one copy: aia_ctrl_config_field_doc()
+ * returns it, and the Python docstrings (help(PI)), the API reference and the field
+ * table of docs/core.md are generated from it.  AIA_CTRL_CONFIG_FIELDS(R, E) is the
+ * same list with D expanding to nothing.
+ * Adding a field: one entry here (docs/contributing.md walks through it).
  * Infinite limits mean "off"; zero leakage / dead-zone mean "off".
  */
-#define AIA_CTRL_CONFIG_FIELDS(R, E) \
-    R(dt, 0.001)              /* sample period, s, finite, > 0 */ \
-    R(kp, 27)                 /* initial proportional gain K_p0, finite (the paper's PI: 27) */ \
-    R(ki, 3.5)                /* initial integral gain K_i0 (1/s units), finite (the paper's PI: 3.5) */ \
-    R(kd, 0)                  /* initial derivative gain K_d0 (s units), finite; ignored for PI */ \
-    E(deriv, aia_deriv_mode, AIA_DERIV_NONE) /* AIA_DERIV_NONE = PI */ \
-    R(d_filter_tau, 0)        /* derivative filter time constant, s, >= 0 (0 = unfiltered) */ \
-    R(d_filter_n, 0)          /* alternative: N > 0 sets tau = kd/(kp N) at init (0 = unused) */ \
-    E(adapt, aia_adapt_mode, AIA_ADAPT_NONE) /* adaptation of the gains */ \
-    E(reading, aia_reading, AIA_READING_SIGNAL) /* y_p / y_i of the AIA laws */ \
-    R(eta, 0)                 /* fixed adaptation gain, >= 0 (AIA_ADAPT_FIXED) */ \
-    R(k_n, 0)                 /* rate of variation of eta(e), finite (AIA_ADAPT_NONLINEAR) */ \
-    R(e_max, 1)               /* range of variation of eta(e), > 0, same unit as e */ \
-    E(clip_rule, aia_clip_rule, AIA_CLIP_EMAX) /* error clipping of eta(e) */ \
+#define AIA_CTRL_CONFIG_FIELDS_DOC(R, E, D) \
+    R(dt, 0.001) \
+        D("Sample period, s; finite, > 0.") \
+    R(kp, 27) \
+        D("Proportional gain, command units per error unit (the initial value K_p0 for adaptive controllers; the paper's PI: 27).") \
+    R(ki, 3.5) \
+        D("Integral gain, command units per error unit per second (the initial value K_i0 for adaptive controllers; the paper's PI: 3.5).") \
+    R(kd, 0) \
+        D("Derivative gain, command units per error unit times seconds (the initial value K_d0 for adaptive controllers); used by the PID structure only.") \
+    E(deriv, aia_deriv_mode, AIA_DERIV_NONE) \
+        D("Derivative of the measurement (``'measurement'``: -dy/dt, no kick on reference steps) or of the error (``'error'``); ``'none'`` (AIA_DERIV_NONE) is the PI.") \
+    R(d_filter_tau, 0) \
+        D("Time constant of the first-order derivative filter, s, >= 0 (0 = none).") \
+    R(d_filter_n, 0) \
+        D("Alternative filter setting N > 0: tau = kd / (kp N) at init (0 = unused; not with ``d_filter_tau``).") \
+    E(adapt, aia_adapt_mode, AIA_ADAPT_NONE) \
+        D("Adaptation of the gains: ``'none'`` (PI / PID), ``'fixed'`` (AIA, constant eta) or ``'nonlinear'`` (eta(e) = cosh(k_n ebar)).") \
+    E(reading, aia_reading, AIA_READING_SIGNAL) \
+        D("The signals y_p, y_i of the laws dK/dt = eta e y (Eq. 19): ``'branch'`` (the paper's text: y_p = Kp e, y_i = Ki int e) or ``'signal'`` (the adaptive-interaction framework: y_p = e, y_i = int e).") \
+    R(eta, 0) \
+        D("Adaptation gain eta >= 0 (fixed-eta AIA), per (error unit)^2 per second with ``reading='branch'``.") \
+    R(k_n, 0) \
+        D("Rate of variation of eta(e) = cosh(k_n ebar), per error unit; finite.") \
+    R(e_max, 1) \
+        D("Range of variation of eta(e): ebar is e clipped at +-e_max, error units (> 0).") \
+    E(clip_rule, aia_clip_rule, AIA_CLIP_EMAX) \
+        D("``'emax'`` (ebar = e clipped at +-e_max: continuous) or ``'sqrt_emax'`` (the paper as printed: sign(e) sqrt(e_max) outside the range, which makes eta jump at e_max).") \
     /* safeguards, all off by default */ \
-    R(u_min, -INFINITY)       /* lower output limit (-INFINITY = none) */ \
-    R(u_max, INFINITY)        /* upper output limit (+INFINITY = none) */ \
-    E(antiwindup, aia_antiwindup, AIA_AW_CONDITIONAL) /* anti-windup scheme */ \
-    R(aw_tt, 0)               /* back-calculation tracking time constant, s, >= 0 (0 = dt) */ \
-    R(slew_rate, INFINITY)    /* max |du/dt|, units/s, > 0 (INFINITY = none) */ \
-    R(i_term_max, INFINITY)   /* bound on |K_i I|, output units, > 0 (INFINITY = none) */ \
-    R(kp_min, -INFINITY)      /* projection bounds of adaptive K_p (+-INFINITY = none) */ \
+    R(u_min, -INFINITY) \
+        D("Lower output limit, command units; ``-inf`` = none.") \
+    R(u_max, INFINITY) \
+        D("Upper output limit, command units; ``inf`` = none.") \
+    E(antiwindup, aia_antiwindup, AIA_AW_CONDITIONAL) \
+        D("What the integrator does while the output is limited: ``'none'``, ``'conditional'`` (integration held while saturated and the error drives further into the limit) or ``'backcalc'`` (back-calculation with ``aw_tt``).") \
+    R(aw_tt, 0) \
+        D("Back-calculation tracking time constant, s, >= 0 (0 = one control step).") \
+    R(slew_rate, INFINITY) \
+        D("Maximum ``|du/dt|``, command units per second, > 0; ``inf`` = none.") \
+    R(i_term_max, INFINITY) \
+        D("Bound on ``|Ki * integral|``, command units, > 0; ``inf`` = none.") \
+    R(kp_min, -INFINITY) \
+        D("Lower bound of the adapted Kp (projection); ``-inf`` = none.") \
     R(kp_max, INFINITY) \
-    R(ki_min, -INFINITY)      /* projection bounds of adaptive K_i */ \
+        D("Upper bound of the adapted Kp (projection); ``inf`` = none.") \
+    R(ki_min, -INFINITY) \
+        D("Lower bound of the adapted Ki; ``-inf`` = none.") \
     R(ki_max, INFINITY) \
-    R(kd_min, -INFINITY)      /* projection bounds of adaptive K_d */ \
+        D("Upper bound of the adapted Ki; ``inf`` = none.") \
+    R(kd_min, -INFINITY) \
+        D("Lower bound of the adapted Kd; ``-inf`` = none.") \
     R(kd_max, INFINITY) \
-    R(leakage, 0)             /* sigma-leakage lambda, 1/s, >= 0: dK/dt -= lambda (K - K0) */ \
-    R(adapt_deadzone, 0)      /* no gradient step while |e| <= this, >= 0 */ \
-    E(fault_policy, aia_fault_policy, AIA_FAULT_HOLD) /* output on a non-finite r or y */ \
-    R(u_safe, 0)              /* output on a fault with AIA_FAULT_SAFE, finite */ \
-    R(u_initial, 0)           /* output assumed before the first sample (slew and HOLD), finite */ \
+        D("Upper bound of the adapted Kd; ``inf`` = none.") \
+    R(leakage, 0) \
+        D("Sigma-leakage lambda, 1/s, >= 0: dK/dt -= lambda (K - K0) pulls each gain back towards its initial value (0 = off).") \
+    R(adapt_deadzone, 0) \
+        D("No adaptation while ``|e|`` <= this, error units, >= 0 (0 = off).") \
+    E(fault_policy, aia_fault_policy, AIA_FAULT_HOLD) \
+        D("On a non-finite r or y: ``'hold'`` the last output, or output ``u_safe`` (``'safe'``).  The state is never updated with a non-finite value.") \
+    R(u_safe, 0) \
+        D("Output on a fault with ``fault_policy = 'safe'``, command units; must lie within [u_min, u_max].") \
+    R(u_initial, 0) \
+        D("Output assumed before the first sample (for the slew limit and ``'hold'``), command units; finite.") \
     /* positioning features (steps 1b, 2b, 5b), all off by default */ \
-    R(r_rate, INFINITY)       /* reference rate limit, units/s, > 0 (INFINITY = none) */ \
-    R(band, 0)                /* error dead-band: hold once |e| <= band, >= 0 (0 = none) */ \
-    R(band_exit, 0)           /* leave the hold once |e| > max(band, band_exit), >= 0 (hysteresis) */ \
-    R(u_dz, 0)                /* valve dead-zone compensation: u += sign(u) u_dz outside the band, >= 0 */
+    R(r_rate, INFINITY) \
+        D("Reference rate limit, output units (mm) per second, > 0; ``inf`` = none.") \
+    R(band, 0) \
+        D("Error dead-band: once ``|e|`` <= band (and the rate-limited reference has arrived) the integral, the proportional action, the dead-zone compensation and the adaptation are held, output units, >= 0; 0 = none.") \
+    R(band_exit, 0) \
+        D("The hold ends when ``|e|`` > max(band, band_exit) (hysteresis), output units, >= 0; 0 = band.") \
+    R(u_dz, 0) \
+        D("Valve dead-zone compensation: sign(u) * u_dz is added to a non-zero command outside the band, command units, >= 0; 0 = none.")
+
+/** The fields without their docs: R(name, default), E(name, enum type, default). */
+#define AIA_CTRL_CONFIG_FIELDS(R, E) AIA_CTRL_CONFIG_FIELDS_DOC(R, E, AIA_CTRL_NO_DOC)
+/** @cond */
+#define AIA_CTRL_NO_DOC(doc)
+/** @endcond */
 
 /** @cond */
 #define AIA_CTRL_DECL_R(name, dflt) aia_real name;
@@ -249,6 +293,10 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
  * range: AIA_ERR_FIELD_INDEX, outputs set to NULL).
  */
 aia_status aia_ctrl_config_field(int i, const char **name, const char **enum_type);
+
+/** The documentation of field i (its D("...") in AIA_CTRL_CONFIG_FIELDS_DOC): *doc, or NULL and
+ *  AIA_ERR_FIELD_INDEX for i out of range; AIA_ERR_NULL if doc is NULL. */
+aia_status aia_ctrl_config_field_doc(int i, const char **doc);
 
 /** Validate cfg, copy it into c and reset c.  On error c is left untouched. */
 aia_status aia_ctrl_init(aia_ctrl *c, const aia_ctrl_config *cfg);
