@@ -73,6 +73,13 @@ def test_the_graph_counts_imports_in_functions_and_module_getattr(tmp_path):
     assert import_graph.cycles(g) == [["pkg.a", "pkg.b", "pkg.c"]]
 
 
+def test_no_deprecation_shims():
+    # nothing in the package warns of a deprecated name: renamed things simply change (CHANGELOG.md)
+    hits = [m for m, path in import_graph.modules(PACKAGE).items()
+            if "DeprecationWarning" in path.read_text(encoding="utf-8")]
+    assert hits == []
+
+
 def test_no_module_level_getattr_aliases():
     # one path per public name: no module of the package resolves names lazily through __getattr__
     import ast

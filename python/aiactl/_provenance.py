@@ -48,7 +48,7 @@ def versions() -> dict[str, Any]:
             out[name] = None
     builds = {}
     for prec in ("double", "float"):
-        core = load(prec)  # type: ignore[arg-type]
+        core = load(prec)
         builds[prec] = core.ffi.string(core.lib.aia_build_info()).decode()
     out["c_compiler"] = c_compiler(builds["double"])
     out["c_build"] = builds

@@ -109,7 +109,7 @@ def dumps(doc: Mapping[str, Any], header: str = "") -> str:
             if isinstance(v, Mapping):
                 subs.append((k, v))
             elif isinstance(v, (list, tuple)) and v and all(isinstance(x, Mapping) for x in v):
-                subs.append((k, list(v)))
+                subs.append((k, list(v)))  # type: ignore[arg-type]
             else:
                 lines.append(f"{_key(k)} = {_scalar(v)}")
         for k, v in subs:

@@ -52,7 +52,7 @@ _PID_ONLY = ("kd", "derivative", "d_filter_tau", "d_filter_n")
 _C_ENUMS: dict[str, dict[str, int]] = ctrl_enums()
 #: Accepted strings of each enumerated Python field (the derivative's "none" is structure = "pi").
 _CHOICES: dict[str, dict[str, int]] = {
-    py: dict(_C_ENUMS[c]) for py, c in
+    py: dict(_C_ENUMS[c]) for py, c in  # type: ignore[index]
     ((py, C_FIELD.get(py, py)) for py in ("derivative", "reading", "clip", "antiwindup", "fault_policy"))
 }
 del _CHOICES["derivative"]["none"]
@@ -217,7 +217,7 @@ class _Base:
         >>> PI(kp=27, ki=3.5).replace(u_min=-100, u_max=100).u_max
         100.0
         """
-        return dataclasses.replace(self, **changes)
+        return dataclasses.replace(self, **changes)  # type: ignore[return-value]
 
     def to_toml_table(self) -> dict[str, Any]:
         """The ``[controller]`` table: ``type`` and every field."""

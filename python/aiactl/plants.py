@@ -347,10 +347,10 @@ def as_plant(obj: Any) -> Any:
             raise ConfigError("only SISO python-control systems are supported")
         name = str(getattr(obj, "name", "plant") or "plant")
         if hasattr(obj, "A"):
-            return StateSpace(np.asarray(obj.A, dtype=float), np.asarray(obj.B, dtype=float).ravel(),
-                              np.asarray(obj.C, dtype=float).ravel(), float(np.asarray(obj.D).ravel()[0]), name=name)
+            return StateSpace(np.asarray(obj.A, dtype=float), np.asarray(obj.B, dtype=float).ravel(),  # type: ignore[arg-type]
+                              np.asarray(obj.C, dtype=float).ravel(), float(np.asarray(obj.D).ravel()[0]), name=name)  # type: ignore[arg-type]
         num, den = obj.num[0][0], obj.den[0][0]  # SISO: one polynomial each
-        return TransferFunction(np.asarray(num, dtype=float).ravel(), np.asarray(den, dtype=float).ravel(), name=name)
+        return TransferFunction(np.asarray(num, dtype=float).ravel(), np.asarray(den, dtype=float).ravel(), name=name)  # type: ignore[arg-type]
     raise ConfigError(f"unsupported plant {type(obj).__name__}: give a TransferFunction, StateSpace, "
                       "a python-control SISO system or a PneumaticPlant")
 
@@ -391,7 +391,7 @@ def plant_to_toml(plant: Any) -> str:
              "input_unit": plant.input_unit, "output_unit": plant.output_unit}
     elif isinstance(plant, StateSpace):
         t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
-             "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}
+             "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}  # type: ignore[dict-item]
     elif hasattr(plant, "to_toml_table"):
         t = plant.to_toml_table()
     else:

@@ -181,7 +181,7 @@ def _lss_matrices(core: Core, plant: Any, dt: float, substeps: int) -> tuple[np.
     # the order is checked before any conversion (a realisation of order n costs O(n^2) memory, O(n^3) time)
     if max(plant.order, 1) > core.max_order:
         raise ConfigError(f"plant order {plant.order} exceeds the C core's AIA_MAX_ORDER = {core.max_order}")
-    return tuple(plant.as_state_space().discretize(dt, substeps))
+    return tuple(plant.as_state_space().discretize(dt, substeps))  # type: ignore[arg-type]
 
 
 def _rest_gain(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any) -> tuple[np.ndarray, float]:
@@ -296,8 +296,8 @@ def _reference_rows(refs: Sequence[Reference], t: np.ndarray, dtype: np.dtype) -
             out[i] = r.values(t)
     for ts, rows in steps.items():
         sel: Any = slice(rows[0], rows[-1] + 1) if rows[-1] - rows[0] + 1 == len(rows) else rows
-        _fill_steps(out, sel, np.array([refs[i].initial for i in rows], dtype=float),
-                    np.array([refs[i].final for i in rows], dtype=float), ts, t)
+        _fill_steps(out, sel, np.array([refs[i].initial for i in rows], dtype=float),  # type: ignore[union-attr]
+                    np.array([refs[i].final for i in rows], dtype=float), ts, t)  # type: ignore[union-attr]
     return out
 
 
@@ -839,7 +839,7 @@ def _batch_grid(core: Core, t_end: float, dt: float, window: float | None,
     dt = float(dt)
     w0 = window_start(n_steps, dt, window)
     max_sub = int(core.lib.AIA_MAX_SUBSTEPS)  # the C core's bound (aia_plant.h)
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:  # type: ignore[operator]
         raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
     return n_steps, t, dt, w0, int(substeps)
 

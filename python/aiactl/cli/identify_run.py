@@ -196,7 +196,7 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
                 extra = _library_warnings(caught)
                 payload["warnings"] += extra
                 lines += [f"warning: {w}" for w in list(dmodel.warnings) + extra]
-                files: dict[str, Any] = {"identify.json": payload}
+                files: dict[str, Any] = {"identify.json": payload}  # type: ignore[no-redef]
             else:
                 orders = _orders(args.orders, (args.poles, args.zeros))
                 bar = progress(1 + len(orders), "identify")

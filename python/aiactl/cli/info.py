@@ -26,7 +26,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     info: dict[str, Any] = {"version": __version__, "python": sys.version.split()[0],
                             "libraries": {k: v[k] for k in LIBRARIES}, "c_compiler": v["c_compiler"]}
     for prec in ("double", "float"):
-        core = load(prec)  # type: ignore[arg-type]
+        core = load(prec)
         info[prec] = {"build": core.ffi.string(core.lib.aia_build_info()).decode(),
                       "sizeof_real": core.lib.aia_real_size(), "max_order": core.max_order,
                       "library": core.path}

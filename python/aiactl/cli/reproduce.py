@@ -72,6 +72,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     finally:
         bar.close()
     if args.json:
+        assert rr.document is not None  # reproduce() always returns its document
         doc = dict(rr.document.results)
         doc["run"] = rr.document.run
         emit(dumps(doc, newline=False))

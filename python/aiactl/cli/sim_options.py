@@ -107,8 +107,8 @@ def sim_inputs(args: argparse.Namespace) -> dict[str, Any]:
         base = ctrl.to_toml_table() if ctrl is not None else {}
         base.pop("type", None)
         cls = CONTROLLER_TYPES[ctype or (ctrl.TYPE if ctrl else "pi")]
-        names = {f for f in cls.__dataclass_fields__}
-        table = {"type": cls.TYPE, **{k: v for k, v in base.items() if k in names}, **flags}
+        names = {f for f in cls.__dataclass_fields__}  # type: ignore[attr-defined]
+        table = {"type": cls.TYPE, **{k: v for k, v in base.items() if k in names}, **flags}  # type: ignore[attr-defined]
         ctrl = controller_from_toml(table, "command-line controller")
     elif flags:
         table = {**ctrl.to_toml_table(), **flags}

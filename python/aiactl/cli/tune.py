@@ -191,10 +191,9 @@ def summary_text(res: TuneResult) -> str:
                  f"{int(res.n_worst.sum())} worst-cost particles")
     lines.append(f"  {res.wall_time:.2f} s (simulation and objective {res.sim_time:.2f} s, "
                  f"building configurations {res.build_time:.3f} s)")
-    b, s0 = res.best_summary, res.start_summary
     lines.append(f"  {'':<14}{'overshoot %':>12}{'settling s':>12}{'final err':>12}"
                  f"{'ITAE':>12}{'max |u|':>12}")
-    for lab, m in (("tuned", b), ("start", s0)):
+    for lab, m in (("tuned", res.best_summary), ("start", res.start_summary)):
         lines.append(f"  {lab:<14}" + "".join(
             f"{_fmt(m.get(k)):>12}" for k in ("overshoot", "settling_time", "final_error",
                                               "itae", "max_abs_u")))
@@ -268,7 +267,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
     step = (ref.r_final - ref.r_initial) if getattr(ref, "is_step", False) else 1.0
     objective = _objective(args, table, inp["t_end"], step)
     scenarios = _scenarios(args, inp["plant"], ref)
-    combine = args.combine or table.get("combine") or "mean"
+    combine: Any = args.combine or table.get("combine") or "mean"
     files: list[str] = []
     # the output folder is locked for the run, staged, and swapped in whole at the end
     with maybe_output_folder(args.out) as dest:

@@ -398,7 +398,7 @@ def _api_names() -> frozenset[str]:
     """Every name the aiactl C API declares: functions, types, enumerators and header macros."""
     names: set[str] = set()
     for prec in ("double", "float"):
-        core = load(prec)  # type: ignore[arg-type]
+        core = load(prec)
         typedefs, structs, unions = core.ffi.list_types()
         names.update(typedefs, structs, unions, dir(core.lib))
     here = Path(__file__).resolve().parent

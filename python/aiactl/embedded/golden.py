@@ -186,7 +186,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
     """
     dt = 0.01
     T = 4.0
-    base = dict(kp=27.0, ki=3.5)
+    base: dict[str, Any] = dict(kp=27.0, ki=3.5)
     cases: list[GoldenCase] = []
 
     def cl(name: str, ctrl: Any, ref: float = 10.0, *, t_end: float = T, step_dt: float = dt,
@@ -224,7 +224,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
        ref=100.0, desc="nonlinear AIA, 100 mm step: eta clipped, output and gain bounds hit", fixed=True)
 
     # safeguards
-    lim = dict(u_min=-100.0, u_max=100.0)
+    lim: dict[str, Any] = dict(u_min=-100.0, u_max=100.0)
     cl("sat_aw_none", PI(**base, **lim, antiwindup="none"), desc="output limits, no anti-windup", fixed=True)
     cl("sat_aw_cond", PI(**base, **lim, antiwindup="conditional"),
        desc="output limits, conditional integration", fixed=True)
@@ -253,7 +253,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
                               u_dz=2.0),
        desc="AIA PI in a dead-band (adaptation held) with dead-zone compensation")
     # positioning features in fixed point too (thresholds off the 0.01 mm grid of e, see docs/embedded.md)
-    pos = dict(r_rate=20.0, band=0.055, band_exit=0.155, u_dz=2.0)
+    pos: dict[str, Any] = dict(r_rate=20.0, band=0.055, band_exit=0.155, u_dz=2.0)
     cl("fx_positioning", PI(**base, **lim, **pos), fixed=True,
        desc="PI, rate limit, dead-band with hysteresis and dead-zone compensation (also fixed point)")
     cl("fx_positioning_aia", AIA(**base, **lim, **pos, eta=0.01, kp_max=60.0, ki_max=10.0), fixed=True,
@@ -305,7 +305,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
     return cases if only is None else [c for c in cases if c.name in only]
 
 
-def _positioning_edge_cases(base: dict[str, float]) -> list[GoldenCase]:
+def _positioning_edge_cases(base: dict[str, Any]) -> list[GoldenCase]:
     """The band's thresholds hit exactly, the dead-zone offset at the limits and near 0, and a ramp of
     less than one Q16.16 LSB per sample (decisions at exact thresholds: no double comparison)."""
     dt = 0.01
@@ -396,7 +396,7 @@ def run_fixed_case(case: GoldenCase, core: Core) -> dict[str, np.ndarray]:
     if st != 0:
         raise ValueError(f"{case.name}: aia_fx_init: {core.message(st)}")
     n = case.n
-    out = {"u": np.empty(n, dtype=np.int32), "kp": np.empty(n, dtype=np.int64), "ki": np.empty(n, dtype=np.int64),
+    out: dict[str, np.ndarray] = {"u": np.empty(n, dtype=np.int32), "kp": np.empty(n, dtype=np.int64), "ki": np.empty(n, dtype=np.int64),
            "flags": np.empty(n, dtype=np.uint16)}
     u = ffi.new("int32_t *")
     r = case.r.astype(core.dtype)

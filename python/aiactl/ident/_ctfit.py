@@ -405,7 +405,7 @@ def fit_tf(
     estimate_delay = isinstance(delay, str)
     if estimate_delay and delay != "estimate":
         raise ValueError(f"delay must be a number of seconds >= 0 or 'estimate', got {delay!r}")
-    if not estimate_delay and not (float(delay) >= 0 and math.isfinite(float(delay))):  # type: ignore[arg-type]
+    if not estimate_delay and not (float(delay) >= 0 and math.isfinite(float(delay))):
         raise ValueError(f"delay must be >= 0 s, got {delay!r}")
     if n_spread is not None and (int(n_spread) != n_spread or n_spread < 0):
         raise ValueError(f"n_spread must be a non-negative integer, got {n_spread!r}")
@@ -416,7 +416,7 @@ def fit_tf(
     u, y = u_raw / su, y_raw / sy
     warns: list[str] = []
     tau_max = (0.1 * ne * dt if max_delay is None else float(max_delay)) if estimate_delay else 0.0
-    tau = 0.0 if estimate_delay else float(delay)  # type: ignore[arg-type]
+    tau = 0.0 if estimate_delay else float(delay)
     estimate_ic = initial_condition == "estimate"
     analytic = not estimate_delay and not estimate_ic
 

@@ -612,7 +612,7 @@ def response_band(num: FloatArray, den: FloatArray, cov: FloatArray, dt: float, 
     var_arg = np.einsum("ij,jk,ik->i", rel.imag, cov, rel.imag)
     mag_db = 20.0 * np.log10(np.abs(G))
     phase = np.degrees(np.unwrap(np.angle(G)))
-    return ResponseBand(np.arange(n_samples) * dt, y, s_std, w, mag_db,
+    return ResponseBand(np.arange(n_samples) * dt, y, s_std, w, mag_db,  # type: ignore[arg-type]
                         20.0 / math.log(10.0) * np.sqrt(np.maximum(var_ln_mag, 0.0)),
                         phase, np.degrees(np.sqrt(np.maximum(var_arg, 0.0))))
 

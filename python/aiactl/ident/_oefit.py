@@ -268,7 +268,7 @@ def fit_oe(
             starts.append(make(f"steiglitz-mcbride from {label}, {it} it", _mirror(np.roots(f_sm))))
 
     def refine(st: Start, budget: int, tol: float) -> None:
-        refine_lsq(st, resid, "2-point", (-np.inf, np.inf), budget, tol)
+        refine_lsq(st, resid, "2-point", (-np.inf, np.inf), budget, tol)  # type: ignore[arg-type]
 
     def key(st: Start) -> FloatArray:
         return np.sort_complex(np.roots(_theta_to_poly(st.x, nf))).view(float)

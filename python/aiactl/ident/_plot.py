@@ -16,7 +16,7 @@ from ._validate import IC, ResidualAnalysis, compare, residual_analysis
 __all__ = ["plot_fit", "plot_residuals", "plot_response"]
 
 
-def _figure(width: float, height: float):  # type: ignore[no-untyped-def]
+def _figure(width: float, height: float):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -25,7 +25,7 @@ def _figure(width: float, height: float):  # type: ignore[no-untyped-def]
     return fig
 
 
-def _save(fig, path: str | Path) -> Path:  # type: ignore[no-untyped-def]
+def _save(fig, path: str | Path) -> Path:
     p = Path(path)
     if p.parent and not p.parent.exists():
         raise FileNotFoundError(f"directory {p.parent} does not exist; create it before plotting to {p}")

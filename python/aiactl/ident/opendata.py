@@ -39,7 +39,7 @@ def plant_data(plant: Any, signal: str, n: int, dt: float, amplitude: float, *, 
     elif signal == "multistep":
         levels = amplitude * np.array([1.0, 0.5, 1.5, 0.25, 1.0])
         times = np.linspace(0.0, n * dt, len(levels), endpoint=False)
-        u = multistep_signal(n, dt, levels, times)
+        u = multistep_signal(n, dt, levels, times)  # type: ignore[arg-type]
     else:
         u = prbs_signal(n, dt, amplitude, order=prbs_order, clock_period=max(1, int(round(prbs_bit / dt))),
                         seed=seed, levels="unipolar")

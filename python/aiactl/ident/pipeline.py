@@ -132,7 +132,7 @@ def _whole(ratio: float) -> bool:
     return round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio
 
 
-def _check(table: Mapping[str, Any], source: str) -> None:
+def _check(table: Mapping[str, Any], source: str) -> tuple[Any, dict[str, Any]]:
     extra = set(table) - IDENTIFIED_KEYS
     if extra:
         k = sorted(extra)[0]
@@ -377,7 +377,7 @@ def closed_loop_data(plant: Any, *, kp: float, ki: float = 0.0, operating_point:
     u = u_all[: n * k].reshape(n, k).mean(axis=1)       # the command held over each log interval, averaged
     ym = np.asarray(resp.ym)[: n * k: k]                 # the measurement at each log instant
     y0 = float(resp.y[0])                                # the loop starts at rest at r[0]
-    data = IOData(t[:n], u, ym - y0, source=f"closed loop, P {kp:g}" + (f" + I {ki:g}" if ki else "") +
+    data = IOData(t[:n], u, ym - y0, source=f"closed loop, P {kp:g}" + (f" + I {ki:g}" if ki else "") +  # type: ignore[arg-type]
                   ", PRBS reference")
     sat = float(np.mean(np.abs(u_all) >= 0.999 * u_limit)) if math.isfinite(u_limit) else 0.0
     yu, uu = getattr(plant, "output_unit", ""), getattr(plant, "input_unit", "")

@@ -102,7 +102,7 @@ def failure_causes(summary: dict[str, np.ndarray], controllers: Sequence[Any], h
     ['', 'diverged', 'never_settled']
     """
     n = len(controllers)
-    bounds = {}
+    bounds: dict[Any, Any] = {}
     kp_max = np.empty(n)
     ki_max = np.empty(n)
     for i, cfg in enumerate(controllers):

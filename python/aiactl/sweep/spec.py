@@ -208,7 +208,7 @@ class Axis:
         else:  # normal, truncated at +-3 sigma by the inverse CDF
             p0 = scipy.special.ndtr(-_TRUNC)
             z = scipy.special.ndtri(p0 + (1.0 - 2.0 * p0) * u)
-            x = 1.0 + self.rel * z if self.rel is not None else self.mean + self.std * z  # type: ignore[operator]
+            x = 1.0 + self.rel * z if self.rel is not None else self.mean + self.std * z
         if self.rel is not None and base is not None:
             x = base * x
         if self.clip is not None:
@@ -430,10 +430,10 @@ class SweepSpec:
         return self.plant_axes + self.step_axes + self.sensor_axes
 
     def _scen_grid(self) -> list[tuple[Any, ...]]:
-        return list(itertools.product(*[a.values for a in self._scen_axes() if a.grid]))  # type: ignore[misc]
+        return list(itertools.product(*[a.values for a in self._scen_axes() if a.grid]))  # type: ignore[arg-type]
 
     def _ctrl_grid(self, label: str) -> list[tuple[Any, ...]]:
-        return list(itertools.product(*[a.values for a in self.ctrl_axes.get(label, ()) if a.grid]))  # type: ignore[misc]
+        return list(itertools.product(*[a.values for a in self.ctrl_axes.get(label, ()) if a.grid]))  # type: ignore[arg-type]
 
     @property
     def n_scenarios(self) -> int:
@@ -721,14 +721,14 @@ class SweepSpec:
         for a in self.plant_axes:
             v = sv[f"plant.{a.name}"]
             if a.name in ("num", "den"):
-                f = np.asarray(v, dtype=float)
+                f = np.asarray(v, dtype=float)  # type: ignore[assignment]
                 tgt = num if a.name == "num" else den
                 tgt *= f
                 for j, x in enumerate(tgt):
                     cols[f"plant.{a.name}[{j}]"] = float(x)
             elif a.name in ("poles", "zeros"):
-                f = np.asarray(v, dtype=float)
-                roots = _scale_roots(self._roots(a.name), f)
+                f = np.asarray(v, dtype=float)  # type: ignore[assignment]
+                roots = _scale_roots(self._roots(a.name), f)  # type: ignore[arg-type]
                 lead = num[0] if a.name == "zeros" else den[0]
                 poly = lead * np.real(np.poly(roots))
                 if a.name == "zeros":
@@ -812,7 +812,7 @@ class SweepSpec:
                 x = np.asarray(v, dtype=float)
                 bad = ~(np.isfinite(x) & (x >= 0))
                 if bad.any():
-                    Sensor(**{a.name: float(x[np.argmax(bad)])})
+                    Sensor(**{a.name: float(x[np.argmax(bad)])})  # type: ignore[arg-type]
             out[a.name] = x
             cols[f"sensor.{a.name}"] = x
         if "sensor.seed" in sv:
@@ -1104,7 +1104,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             raise ConfigError(f"must be [low, high] with low < high, got {b!r}", loc.where("vary.step", key="bounds"))
         bounds = (float(b[0]), float(b[1]))
     elif pneu:
-        bounds = (0.0, base.plant.params.stroke * 1000.0)
+        bounds = (0.0, base.plant.params.stroke * 1000.0)  # type: ignore[union-attr]
     step_axes = []
     for name, t in step.items():
         where = loc.where("vary.step", key=name)
@@ -1209,7 +1209,7 @@ def _check_extremes(spec: SweepSpec) -> None:
     for a in spec.sensor_axes:
         for x in a.extremes(spec._base_value(a)):
             try:
-                Sensor(**{a.name: int(x) if a.name == "delay" else float(x)})
+                Sensor(**{a.name: int(x) if a.name == "delay" else float(x)})  # type: ignore[arg-type]
             except (ConfigError, TypeError, ValueError) as exc:
                 raise ConfigError(f"invalid sensor value {x!r}: {exc}", a.where) from None
     for lab, axes in spec.ctrl_axes.items():

@@ -283,8 +283,8 @@ def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_e
                              diverge_limit=1e4, precision=precision)
         for k, v in res.summary.items():
             summ.setdefault(k, []).append(np.asarray(v, dtype=float))
-        ys.append(res.traces["y"])
-        us.append(res.traces["u"])
+        ys.append(res.traces["y"])  # type: ignore[index]
+        us.append(res.traces["u"])  # type: ignore[index]
         t = res.t
     return ({k: np.concatenate(v) for k, v in summ.items()}, np.concatenate(ys), np.concatenate(us), t)
 
@@ -731,7 +731,7 @@ def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: 
     >>> m["hunt_pp"].round(3)
     array([0.   , 1.219])
     """
-    configs = [configs] if hasattr(configs, "c_config") else list(configs)
+    configs = [configs] if hasattr(configs, "c_config") else list(configs)  # type: ignore[list-item]
     scenarios = tuple(scenarios)
     tt = travel_time(scenarios, dt=dt, precision=precision) if t_travel is None else t_travel
     m = _evaluate_many(configs, scenarios, tt, t_end, dt, window, precision)

@@ -148,7 +148,7 @@ def _simulate_robust(
     except ConfigError:
 
 
-        core = load(sim.get("precision", "double"))  # type: ignore[arg-type]
+        core = load(sim.get("precision", "double"))
         refs = references if isinstance(references, (list, tuple)) else [references] * len(controllers)
         fixed = []
         for i, c in enumerate(controllers):
@@ -203,7 +203,7 @@ def evaluate_configs(
     costs = combine(per_run.reshape(S, n), how=combine_how, weights=weights)
     rej = rejected.reshape(S, n).any(axis=0)
     costs = np.where(rej, objective.worst_cost, costs)
-    return np.asarray(costs, dtype=float), summary, rej
+    return np.asarray(costs, dtype=float), summary, rej  # type: ignore[return-value]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
