@@ -48,7 +48,7 @@ samples = {samples}
 chunk = 500
 dt = 0.001
 t_end = 10.0
-window = 3.0
+ess_window = 3.0
 diverge_limit = 1e4
 [plant]
 kind = "preset"
@@ -81,7 +81,7 @@ samples = {samples}
 chunk = 100
 dt = 0.001
 t_end = 10.0
-window = 3.0
+ess_window = 3.0
 [plant]
 kind = "pneumatic"
 preset = "default"
@@ -139,7 +139,7 @@ VARIANTS = {"1": ("1 core (in process)", {"workers": 1}),
 
 def short(text: str) -> str:
     """The sweep with a 2-sample horizon (t_end = 2 dt): what is left is the Python part of a run."""
-    return text.replace("t_end = 10.0", "t_end = 0.002").replace("window = 3.0", "window = 0.001")
+    return text.replace("t_end = 10.0", "t_end = 0.002").replace("ess_window = 3.0", "ess_window = 0.001")
 
 
 def row_line(name: str, n: int, r: dict[str, float], target: str) -> str:

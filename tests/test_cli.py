@@ -174,7 +174,7 @@ def test_non_utf8_reference_csv_names_the_line(tmp_path, capsys):
 
 
 def test_more_bad_input_exits_2(tmp_path, capsys):
-    assert main(["tune", "--seed", "-1", "--iterations", "1", "--particles", "2", "--t-end", "0.2"]) == 2
+    assert main(["tune", "--pso-seed", "-1", "--iterations", "1", "--particles", "2", "--t-end", "0.2"]) == 2
     f = tmp_path / "d.csv"
     f.write_text("t,u,y\n" + "\n".join(f"{k * 0.01:.2f},1,{0.1 * k}" for k in range(40)) + "\n")
     assert main(["identify", str(f), "--delay", "-1", "--orders", ""]) == 2

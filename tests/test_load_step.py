@@ -22,7 +22,7 @@ STUDY = REPO / "experiments" / "sweeps" / "load_step.toml"
 def _tiny() -> str:
     """load_step.toml cut to 3 scenarios of 1 s (step at 0.5 s), no mass/friction spread, no noise."""
     text = STUDY.read_text()
-    edits = [("samples = 8 ", "samples = 1 "), ("t_end = 10.0", "t_end = 1.0"), ("window = 3.0", "window = 0.3"),
+    edits = [("samples = 8 ", "samples = 1 "), ("t_end = 10.0", "t_end = 1.0"), ("ess_window = 3.0", "ess_window = 0.3"),
              ("t_step = 5.0", "t_step = 0.5"), ("initial = 50.0", "initial = 99.0"),
              ("noise_std = 0.005", "noise_std = 0.0"),
              ("values = [-20.0, -10.0, -5.0, 0.0, 5.0, 10.0, 20.0]", "values = [-15.0, 0.0, 15.0]"),

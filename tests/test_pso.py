@@ -474,15 +474,15 @@ def test_gaing_formula():
     np.testing.assert_allclose(Objective("gaing", beta=beta).evaluate(_summary()), expected)
     # Ess normalised by the step size.
     np.testing.assert_allclose(
-        Objective("gaing", ess_scale=0.5).evaluate(_summary(final_error=np.full(4, 0.05))),
+        Objective("gaing", final_scale=0.5).evaluate(_summary(final_error=np.full(4, 0.05))),
         (1 - e) * (0.10 + 0.1) + e * 0.6,
     )
 
 
 def test_composite_formula():
-    obj = Objective("composite", w_os=0.1, w_ts=2.0, w_ess=10.0, w_itae=0.5)
+    obj = Objective("composite", w_os=0.1, w_ts=2.0, w_final=10.0, w_itae=0.5)
     np.testing.assert_allclose(obj.evaluate(_summary()), 0.1 * 10 + 2 * 0.8 + 10 * 0.05 + 0.5 * 3)
-    only_os = Objective("composite", w_os=1.0, w_ts=0, w_ess=0, w_itae=0)
+    only_os = Objective("composite", w_os=1.0, w_ts=0, w_final=0, w_itae=0)
     assert only_os.required_keys == ("diverged", "overshoot")
     np.testing.assert_allclose(only_os.evaluate({"overshoot": [5.0, -1.0], "diverged": [0, 0]}), [5.0, 0.0])
 
@@ -534,7 +534,7 @@ def test_objective_errors():
     with pytest.raises(ValueError, match="unknown objective 'foo'; choose one of"):
         Objective("foo")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="at least one weight"):
-        Objective("composite", w_os=0, w_ts=0, w_ess=0, w_itae=0)
+        Objective("composite", w_os=0, w_ts=0, w_final=0, w_itae=0)
     with pytest.raises(ValueError, match="max_abs_u"):
         Objective(max_abs_u=0.0)
     with pytest.raises(KeyError, match="needs summary key"):

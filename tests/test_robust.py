@@ -67,7 +67,7 @@ def test_objective_aggregates_by_hand() -> None:
 
 
 def _m(**kw: float) -> dict[str, np.ndarray]:
-    base = dict(ss_mean_abs_e=0.1, hunt_pp=0.2, valve_reversals=0.0, overshoot=0.0, settling_time=1.0,
+    base = dict(hunt_mean_abs_e=0.1, hunt_pp=0.2, valve_reversals=0.0, overshoot=0.0, settling_time=1.0,
                 settle_ratio=1.0, itae=3.0, max_abs_u=100.0, time_saturated=0.5, final_error=0.1)
     base.update(kw)
     out = {k: np.array([v]) for k, v in base.items()}
@@ -102,9 +102,9 @@ def test_positioning_metrics_by_hand() -> None:
     summ = {"diverged_at": np.array([-1]), "settling_time": np.array([2.0]), "overshoot": np.array([0.0]),
             "itae": np.array([1.0]), "max_abs_u": np.array([100.0]), "time_saturated": np.array([0.5]),
             "final_error": np.array([0.05])}
-    m = positioning_metrics(summ, y, u, t, sc, np.array([1.6]), window=3.0, u_open=20.0)
+    m = positioning_metrics(summ, y, u, t, sc, np.array([1.6]), ess_window=3.0, u_open=20.0)
     last = np.abs(y[0, t > 3.0] - r1)  # the window is (t_end - 3, t_end]
-    assert m["ss_mean_abs_e"][0] == pytest.approx(last.mean())
+    assert m["hunt_mean_abs_e"][0] == pytest.approx(last.mean())
     assert m["hunt_pp"][0] == pytest.approx(0.3)
     assert m["valve_reversals"][0] == pytest.approx(2 / 6.0)
     assert m["settle_ratio"][0] == pytest.approx(2.0 / 1.6)
@@ -124,7 +124,7 @@ def test_robust_tune_same_seed_is_bit_identical_and_improves() -> None:
     plant = pneumatic_plant()
     sc = ScenarioSpread(n=2, seed=11, step_min=20.0, step_max=40.0).draw(plant)
     base = PI(kp=5.0, ki=0.0, u_min=-100.0, u_max=100.0)
-    kw = dict(t_end=1.5, window=0.5, options=PSOOptions(n_particles=4, n_iterations=2), seed=3)
+    kw = dict(t_end=1.5, ess_window=0.5, options=PSOOptions(n_particles=4, n_iterations=2), seed=3)
     ob = RobustObjective(metric="itae", aggregate="worst", max_settle_ratio=None)
     a = robust_tune(base, ["kp=1:60"], sc, ob, **kw)
     b = robust_tune(base, ["kp=1:60"], sc, ob, **kw)
@@ -134,7 +134,7 @@ def test_robust_tune_same_seed_is_bit_identical_and_improves() -> None:
     assert not np.array_equal(a.pso.history.costs, c.pso.history.costs)
     assert a.best_cost <= a.start_cost
     # the reported cost is the objective of the best configuration on the same scenarios
-    m = evaluate(a.best, sc, t_end=1.5, window=0.5)[0]
+    m = evaluate(a.best, sc, t_end=1.5, ess_window=0.5)[0]
     assert ob.combine(ob.per_run(m)[None, :])[0] == a.best_cost
 
 

@@ -33,7 +33,7 @@ samples = {samples}
 chunk = {chunk}
 dt = 0.001
 t_end = {t_end}
-window = 0.5
+ess_window = 0.5
 diverge_limit = 1e4
 
 [plant]
@@ -280,7 +280,7 @@ def test_drift_study_gains():
     """A shortened drift.toml (60 s): without a safeguard Kp keeps growing under encoder noise;
     the bounds hold it below kp_max, leakage pulls it back to its start value."""
     text = (REPO / "experiments/sweeps/drift.toml").read_text()
-    text = text.replace("t_end = 600.0", "t_end = 60.0").replace("window = 60.0", "window = 10.0")
+    text = text.replace("t_end = 600.0", "t_end = 60.0").replace("ess_window = 60.0", "ess_window = 10.0")
     spec = sw.parse_spec(__import__("tomllib").loads(text), "drift60", text)
     kp = {}
     for i, lab in enumerate(spec.labels):
@@ -335,7 +335,7 @@ def test_hunting_summary_against_traces(case):
     else:
         plant, ctrl, ref = pneumatic_plant(), PI(kp=27, ki=3.5, u_min=-100, u_max=100), 100.0
         sensor = Sensor(quantum=0.01, noise_std=0.005, seed=5)
-    resp = simulate(plant, ctrl, ref, t_end=4.0, dt=1e-3, sensor=sensor, window=1.0)
+    resp = simulate(plant, ctrl, ref, t_end=4.0, dt=1e-3, sensor=sensor, ess_window=1.0)
     s = resp.summary
     k0 = window_start(len(resp.t), 1e-3, 1.0)
     e = resp.r - resp.y

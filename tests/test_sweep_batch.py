@@ -77,7 +77,7 @@ def object_path(spec: sw.SweepSpec) -> pa.Table:
     res = simulate_batch([r.plant for r in runs], [r.controller for r in runs], [r.reference for r in runs],
                          b.t_end, b.dt, substeps=b.substeps, sensor=[r.sensor for r in runs],
                          settle_band=b.settle_band, diverge_limit=None if math.isinf(b.diverge_limit) else
-                         b.diverge_limit, precision=b.precision, window=spec.window, hunting=True)
+                         b.diverge_limit, precision=b.precision, ess_window=spec.ess_window, hunting=True)
     s = res.summary
     horizon = float(res.t[-1])
     cols = {"run": pa.array([r.index for r in runs], pa.int64()),

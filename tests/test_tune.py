@@ -133,7 +133,7 @@ def test_rejected_configurations_get_the_worst_cost():
 def test_toml_round_trips_through_aiactl_simulate_to_the_same_cost(tmp_path, capsys):
     sensor = Sensor(quantum=0.01, noise_std=0.005, seed=11)
     base = PID(kp=27, ki=3.5, u_min=-100, u_max=100, antiwindup="conditional")
-    obj = Objective("gaing", ess_scale=100.0, t_unsettled=3.0, max_overshoot=5.0)
+    obj = Objective("gaing", final_scale=100.0, t_unsettled=3.0, max_overshoot=5.0)
     res = tune(ipa_paper(), base, ["kp=0:200", "ki=0:50", "kd=0:5"], obj, t_end=3.0, dt=0.01,
                sensor=sensor, options=PSOOptions(n_particles=10, n_iterations=8), seed=4)
     path = res.write_toml(tmp_path / "best.toml")
@@ -200,7 +200,7 @@ def test_cli_tune_writes_all_files(tmp_path, capsys):
     out = tmp_path / "t"
     code = main(["tune", "--plant", "ipa-paper", "--type", "pi", "--param", "kp=0:200",
                  "--param", "ki=0:50", "--objective", "itae", "--particles", "6",
-                 "--iterations", "4", "--seed", "9", "--t-end", "1", "--out", str(out)])
+                 "--iterations", "4", "--pso-seed", "9", "--t-end", "1", "--out", str(out)])
     text = capsys.readouterr().out
     assert code == 0
     assert "tune: pi on ipa-paper" in text and "cost" in text and "wrote" in text
@@ -236,14 +236,14 @@ def test_unmet_constraint_and_start_outside_bounds_are_reported(capsys):
     assert d["constraints_met"] is (not res.violations) and d["start_outside_bounds"] == ["kp"]
     code = main(["tune", "--plant", "ipa-paper", "--type", "pi", "--param", "kp=0:20", "--param", "ki=0:5",
                  "--objective", "itae", "--max-overshoot", "1e-3", "--particles", "4", "--iterations", "2",
-                 "--seed", "1", "--t-end", "1"])
+                 "--pso-seed", "1", "--t-end", "1"])
     err = capsys.readouterr().err
     assert code == 0
     assert ("does not meet its constraints" in err) == bool(res.violations)
     assert "start value of kp (27) lies outside its bounds 0 .. 20" in err
     code = main(["tune", "--plant", "ipa-paper", "--type", "pi", "--kp", "10", "--param", "kp=0:20",
                  "--param", "ki=0:5", "--objective", "itae", "--particles", "4", "--iterations", "2",
-                 "--seed", "1", "--t-end", "1"])
+                 "--pso-seed", "1", "--t-end", "1"])
     err = capsys.readouterr().err
     assert code == 0 and "constraints" not in err and "outside its bounds" not in err
 

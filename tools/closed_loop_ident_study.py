@@ -128,7 +128,7 @@ def tune_pid(plant: object, options: PSOOptions, *, linear: bool) -> tuple[PID, 
 
 def deploy(plant: object, c: PID) -> dict[str, float]:
     resp = simulate(plant, c, Step(initial=STEP[0], final=STEP[1]), t_end=T_END, dt=DT_CTRL, sensor=SENSOR,
-                    window=1.0)
+                    ess_window=1.0)
     m = resp.metrics()
     s = resp.summary
     return {"itae": float(m.itae), "overshoot": float(m.overshoot), "ts": float(m.settling_time),

@@ -10,9 +10,9 @@ the same summary as the sweep's table) and measured after the load step at ``t_s
 * peak deviation: max |r - y| from t_step to the end, mm;
 * recovery time: from t_step until |r - y| stays inside the settling band (``settle_band`` x step size:
   1 mm for the 50 mm step of load_step.toml) to the end; 0 if the step never pushes it out; "not
-  recovered" if it is outside the band anywhere in the last ``window`` seconds (hunting or an offset);
+  recovered" if it is outside the band anywhere in the last ``ess_window`` seconds (hunting or an offset);
 * steady error: mean |r - y| and mean r - y (the offset the load leaves) over the sweep's window (the
-  last ``window`` seconds).
+  last ``ess_window`` seconds).
 
 Printed as a Markdown table per controller and load step (median and 95th percentile over the
 scenarios of the mass and friction spread).
@@ -35,12 +35,12 @@ DEFAULT = ROOT / "experiments" / "sweeps" / "load_step.toml"
 
 
 def after_step(t: np.ndarray, y: np.ndarray, r: np.ndarray, t_step: float, band: float,
-               window: float) -> dict[str, float]:
+               ess_window: float) -> dict[str, float]:
     """Peak deviation, recovery time and steady error of one response after the load step at t_step."""
     e = r - y
     post = t >= t_step
     out_of_band = np.nonzero(post & (np.abs(e) > band))[0]
-    last = t > t[-1] - window
+    last = t > t[-1] - ess_window
     if out_of_band.size == 0:
         rec = 0.0
     elif last[out_of_band[-1]]:
@@ -59,7 +59,7 @@ def study(spec: sw.SweepSpec) -> dict[tuple[str, float], list[dict[str, float]]]
         run = spec.runs([i])[0]
         resp = sw.rerun(spec, i)
         band = spec.base.settle_band * abs(run.reference.r_final - run.reference.r_initial)
-        m = after_step(np.asarray(resp.t), np.asarray(resp.y), np.asarray(resp.r), t_step, band, spec.window)
+        m = after_step(np.asarray(resp.t), np.asarray(resp.y), np.asarray(resp.r), t_step, band, spec.ess_window)
         m["run"] = i
         m["settling_time"] = float(resp.summary["settling_time"])
         groups[(run.label, float(run.plant.params.f_step))].append(m)
@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         if bad:
             return 1
     print(f"{spec.title}: {spec.n_runs} runs ({spec.n_scenarios} scenarios, seed {spec.seed}), load step at "
-          f"t = {float(spec.base.plant.params.t_step):g} s, window {spec.window:g} s\n")
+          f"t = {float(spec.base.plant.params.t_step):g} s, ess_window {spec.ess_window:g} s\n")
     print(table(spec, groups))
     return 0
 

@@ -137,7 +137,7 @@ def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
         ax[0, 1].plot(t, y[i] - s.reference.final, lw=0.6)
     ax[0, 0].set(xlabel="t (s)", ylabel="progress (% of the step)", title="held-out steps, normalised")
     ax[0, 1].set(xlabel="t (s)", ylabel="y - r (mm)", ylim=(-1.5, 1.5), title="position error, zoom +-1.5 mm")
-    ax[1, 0].hist(m["ss_mean_abs_e"], bins=20)
+    ax[1, 0].hist(m["hunt_mean_abs_e"], bins=20)
     ax[1, 0].axvline(0.02, color="r", ls="--", label="target 0.02 mm")
     ax[1, 0].set(xlabel="steady mean |e| over the last 3 s (mm)", ylabel="runs")
     ax[1, 0].legend()

@@ -53,12 +53,12 @@ SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settl
 _INT_SUMMARY = ("n_faults", "diverged_at", "n_reversals")
 
 
-def window_start(n: int, dt: float, window: float | None) -> int:
+def window_start(n: int, dt: float, ess_window: float | None) -> int:
     """First sample of the hunting window: the samples :func:`aiactl.metrics.step_metrics`
-    puts in its final window (``t >= horizon - window``, default 10 % of the horizon)."""
+    puts in its final window (``t >= horizon - ess_window``, default 10 % of the horizon)."""
     t = np.arange(n) * dt
     horizon = float(t[-1])
-    w = 0.1 * horizon if window is None else float(window)
+    w = 0.1 * horizon if ess_window is None else float(ess_window)
     if not (math.isfinite(w) and 0 < w <= horizon):
         raise ConfigError(f"the hunting window must be in (0, t_end] = (0, {horizon:g}] s, got {w!r}")
     in_win = t >= (horizon - w) - 1e-12 * max(horizon, 1.0)
@@ -633,7 +633,7 @@ def _controller_list(controllers: Any) -> list[ControllerConfig]:
 def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t_end: float = 10.0,
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
-             precision: str = "double", label: str = "", window: float | None = None,
+             precision: str = "double", label: str = "", ess_window: float | None = None,
              hunting: bool = True) -> Response:
     """Simulate one closed loop in the C core.
 
@@ -661,7 +661,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         Build of the C core to run.
     label : str
         Name of the run (default: the controller type).
-    window : float, optional
+    ess_window : float, optional
         Length (s) of the last part of the run over which the summary's hunting
         figures (``hunt_pp``, ``hunt_mean_abs_e``) are taken; default 10 % of
         t_end, the default final window of :func:`aiactl.metrics.step_metrics`.
@@ -698,7 +698,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         raise _not_controller(controller, "controller")
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
-                         traces=True, labels=[label or getattr(controller, "TYPE", "run")], window=window,
+                         traces=True, labels=[label or getattr(controller, "TYPE", "run")], ess_window=ess_window,
                          hunting=hunting)
     return res.response(0)
 
@@ -708,13 +708,13 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    substeps: int = 1, sensor: Sensor | Sequence[Sensor] | None = None,
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
-                   labels: Sequence[str] | None = None, window: float | None = None,
+                   labels: Sequence[str] | None = None, ess_window: float | None = None,
                    hunting: bool = False) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
     (shared by every run) or a sequence with one item per run.  Every run
-    gives exactly (bit for bit) what :func:`simulate` gives it.  ``window``
+    gives exactly (bit for bit) what :func:`simulate` gives it.  ``ess_window``
     and ``hunting`` are the summary's hunting figures (see :func:`simulate`;
     off by default here: a batch of PSO evaluations does not need them and
     runs faster without).
@@ -750,7 +750,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         Also return every run's traces (memory: 9 arrays of n_runs x n_steps).
     labels : sequence of str, optional
         Name of each run (default run0, run1, ...).
-    window : float, optional
+    ess_window : float, optional
         Length (s) of the last part of the runs over which the hunting figures are taken;
         default 10 % of t_end (as in :func:`simulate`).
     hunting : bool
@@ -777,7 +777,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     (3,)
     """
     core = load(precision)  # type: ignore[arg-type]
-    n_steps, t, dt, w0, substeps = _batch_grid(core, t_end, dt, window, substeps)
+    n_steps, t, dt, w0, substeps = _batch_grid(core, t_end, dt, ess_window, substeps)
     ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
@@ -832,12 +832,12 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                        np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt, float(settle_band))
 
 
-def _batch_grid(core: Core, t_end: float, dt: float, window: float | None,
+def _batch_grid(core: Core, t_end: float, dt: float, ess_window: float | None,
                 substeps: Any) -> tuple[int, np.ndarray, float, int, int]:
     """(n_steps, t, dt, first sample of the hunting window, substeps) of a batch, checked."""
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
-    w0 = window_start(n_steps, dt, window)
+    w0 = window_start(n_steps, dt, ess_window)
     max_sub = int(core.lib.AIA_MAX_SUBSTEPS)  # the C core's bound (aia_plant.h)
     if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:  # type: ignore[operator]
         raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")

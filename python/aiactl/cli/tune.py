@@ -3,7 +3,7 @@
 Example::
 
     aiactl tune --plant ipa-paper --type pi --param kp=0:200 --param ki=0:50 \\
-        --objective itae --particles 30 --iterations 100 --seed 1 --out results/tune-pi
+        --objective itae --particles 30 --iterations 100 --pso-seed 1 --out results/tune-pi
 
 writes ``best.toml`` (read unchanged by ``aiactl simulate --config``),
 ``history.csv``, ``convergence.png``, ``response.png`` and
@@ -44,10 +44,8 @@ def add_cli(subparsers: Any) -> None:
         description="Tune controller fields by particle-swarm optimisation: every iteration "
         "simulates the whole swarm in one batch. Writes best.toml (a single-run config that "
         "`aiactl simulate --config` reads), history.csv, convergence.png, response.png and "
-        "result.json to --out. Default search space if no --param: " + _DEFAULTS_TEXT + ".",
-        conflict_handler="resolve")
-    add_sim_options(p)
-    # --seed is the PSO seed here; the sensor-noise seed moves to --noise-seed
+        "result.json to --out. Default search space if no --param: " + _DEFAULTS_TEXT + ".")
+    add_sim_options(p)  # --seed is the sensor-noise seed, as in simulate; the PSO seed is --pso-seed
     t = p.add_argument_group("tuning")
     t.add_argument("--param", action="append", metavar="NAME=LOW:HIGH[:lin|log]",
                    help="a tuned field and its bounds, e.g. kp=0:200 or eta=1e-4:10:log "
@@ -69,7 +67,7 @@ def add_cli(subparsers: Any) -> None:
     t.add_argument("--iterations", type=int, default=None, help="iterations (default 100)")
     t.add_argument("--variant", choices=("constriction", "inertia"), default=None,
                    help="velocity update (default constriction)")
-    t.add_argument("--seed", dest="pso_seed", type=int, default=None,
+    t.add_argument("--pso-seed", type=int, default=None,
                    help="PSO seed (default: drawn and recorded in best.toml)")
     t.add_argument("--patience", type=int, default=None,
                    help="stop after this many iterations without improvement (default off)")
@@ -78,10 +76,9 @@ def add_cli(subparsers: Any) -> None:
                    "size, e.g. @50 or pneumatic:light@100 (repeatable)")
     t.add_argument("--combine", choices=("mean", "worst"), default=None,
                    help="merge the scenarios' costs (default mean)")
-    p.add_argument("--noise-seed", dest="seed", type=int, default=None, help="sensor noise seed")
     p.add_argument("--out", default=None, help="output folder (best.toml, history.csv, "
                    "convergence.png, response.png, result.json)")
-    p.add_argument("--no-plots", action="store_true", help="skip convergence.png and response.png")
+    p.add_argument("--no-figures", action="store_true", help="skip convergence.png and response.png")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -103,7 +100,7 @@ def _objective(args: argparse.Namespace, table: dict[str, Any], t_end: float, st
     if args.objective is None or args.objective == table.get("objective"):
         opts.update(table.get("objective_options", {}) or {})
     if name == "gaing":
-        opts.setdefault("ess_scale", abs(step) if step else 1.0)
+        opts.setdefault("final_scale", abs(step) if step else 1.0)
     if name in ("gaing", "composite"):
         opts.setdefault("t_unsettled", t_end)
     for flag, key in (("max_overshoot", "max_overshoot"), ("max_u", "max_abs_u"),
@@ -241,7 +238,7 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
     for name in res.space.names:
         emit(f"  {name:<16}{getattr(res.best, name.split('.')[-1], float('nan')):>14.6g}")
     emit(f"held-out: {held.n} scenarios (seed {held.seed}); p50 / p95:")
-    for k in ("ss_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio", "itae", "valve_reversals"):
+    for k in ("hunt_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio", "itae", "valve_reversals"):
         emit(f"  {k:<16}{q[k]['p50']:>12.6g}{q[k]['p95']:>12.6g}")
     emit(f"  diverged        {int(q['diverged']['count'])}")
     if args.out:
@@ -281,7 +278,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
             res.write_toml(out / "best.toml")
             res.history_csv(out / "history.csv")
             files += ["best.toml", "history.csv"]
-            if not args.no_plots:
+            if not args.no_figures:
                 import matplotlib.pyplot as plt
 
                 plt.close(res.plot_convergence(out / "convergence.png"))

@@ -154,7 +154,7 @@ def _which_works(a: deploy.Deployment, b: deploy.Deployment) -> list[str]:
                          {f"{k}:{n}": d.on_plant.stats[n] for k, d in (("a", a), ("b", b)) for n in names},
                          a.on_plant.scenarios, a.on_plant.t_travel)
     return [f"{physics.LABELS[n]}: tuned on the {a.label} model beats tuned on the {b.label} model, on the plant; "
-            f"steady error: {physics.compare(merged, f'a:{n}', f'b:{n}', 'ss_mean_abs_e')}; hunting: "
+            f"steady error: {physics.compare(merged, f'a:{n}', f'b:{n}', 'hunt_mean_abs_e')}; hunting: "
             f"{physics.compare(merged, f'a:{n}', f'b:{n}', 'hunt_pp')}; ITAE: "
             f"{physics.compare(merged, f'a:{n}', f'b:{n}', 'itae')}" for n in names]
 

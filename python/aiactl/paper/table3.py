@@ -167,7 +167,7 @@ def _objective(name: str, t_end: float) -> Objective:
     if name == "itae":
         return Objective("itae")
     if name == "gaing":
-        return Objective("gaing", ess_scale=100.0, t_unsettled=t_end)
+        return Objective("gaing", final_scale=100.0, t_unsettled=t_end)
     raise ConfigError(f"Table 3 objective must be 'itae' or 'gaing', got {name!r}")
 
 

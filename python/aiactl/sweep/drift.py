@@ -49,7 +49,7 @@ class DriftRun:
     kp_tenth : float
         Kp at one tenth of the run (after the step's transient).
     hunt_pp : float
-        Peak-to-peak of y over the sweep's last ``window`` seconds (mm).
+        Peak-to-peak of y over the sweep's last ``ess_window`` seconds (mm).
     kp_bound : float
         The controller's ``kp_max`` (inf without gain bounds).
     t : numpy.ndarray
@@ -89,7 +89,7 @@ class DriftResult:
         Every controller of both files, paper's model first.
     t_end : float
         Length of the runs, s.
-    window : Mapping[str, float]
+    ess_window : Mapping[str, float]
         The hunting window of each plant's file, s.
     quick : bool
         True for the shortened study (60 s instead of 600 s).
@@ -101,7 +101,7 @@ class DriftResult:
 
     runs: tuple[DriftRun, ...]
     t_end: float
-    window: Mapping[str, float]
+    ess_window: Mapping[str, float]
     quick: bool = False
 
     def run(self, plant: str, label: str) -> DriftRun:
@@ -148,7 +148,7 @@ def _spec(path: Path, t_end: float | None) -> SweepSpec:
     doc = loads(text, str(path))
     if t_end is not None:
         doc["sweep"]["t_end"] = t_end
-        doc["sweep"]["window"] = min(float(doc["sweep"].get("window", 0.2)), t_end / 10)
+        doc["sweep"]["ess_window"] = min(float(doc["sweep"].get("ess_window", 0.2)), t_end / 10)
     return parse_spec(doc, str(path), text)
 
 
@@ -183,11 +183,11 @@ def drift_study(folder: str | Path | None = None, *, t_end: float | None = None,
         t_end = 60.0
     d = _sweeps_dir(folder)
     runs: list[DriftRun] = []
-    window: dict[str, float] = {}
+    ess_window: dict[str, float] = {}
     horizon = math.nan
     for plant, fname in DRIFT_FILES:
         spec = _spec(d / fname, t_end)
-        window[plant] = spec.window
+        ess_window[plant] = spec.ess_window
         horizon = spec.t_end
         for i in range(spec.n_runs):
             inp = spec.runs([i])[0]
@@ -201,7 +201,7 @@ def drift_study(folder: str | Path | None = None, *, t_end: float | None = None,
                                  float(kp[min(tenth, len(kp) - 1)]), float(s.get("hunt_pp", math.nan)),
                                  float(getattr(inp.controller, "kp_max", math.inf)),
                                  t[::step].copy(), kp[::step].copy()))
-    return DriftResult(tuple(runs), horizon, window, quick)
+    return DriftResult(tuple(runs), horizon, ess_window, quick)
 
 
 def _figure(res: DriftResult) -> bytes:
@@ -262,7 +262,7 @@ def drift_table(res: DriftResult) -> Table:
             Column("p_kpmax", "paper: max Kp"), Column("p_growth", "paper: Kp growth after t/10"),
             Column("p_ki", f"paper: Ki at {res.t_end:g} s"), Column("q_kp", f"physics: Kp at {res.t_end:g} s"),
             Column("q_kpmax", "physics: max Kp"), Column("q_growth", "physics: Kp growth after t/10"),
-            Column("q_hunt", f"physics: hunting p-p, last {res.window['physics']:g} s [mm]"))
+            Column("q_hunt", f"physics: hunting p-p, last {res.ess_window['physics']:g} s [mm]"))
     return Table("drift", "Drift: adaptive gains holding 100 mm", cols, tuple(rows))
 
 

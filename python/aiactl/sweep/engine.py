@@ -163,7 +163,7 @@ def _table(spec: SweepSpec, b: RunBatch) -> pa.Table:
     """The result table of a batch of runs: the arrays of the batch into the C structs, one C batch."""
     base = spec.base
     core = load_core(base.precision)  # type: ignore[arg-type]
-    n_steps, t, dt, w0, substeps = _batch_grid(core, base.t_end, base.dt, spec.window, base.substeps)
+    n_steps, t, dt, w0, substeps = _batch_grid(core, base.t_end, base.dt, spec.ess_window, base.substeps)
     n = len(b)
     _check_memory(core, n, n_steps, False, not b.varies_step)
     ref = b.base_reference

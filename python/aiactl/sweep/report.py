@@ -157,7 +157,7 @@ def rerun(spec: SweepSpec, index: int) -> Any:
     b = spec.base
     return simulate(r.plant, r.controller, r.reference, b.t_end, b.dt, substeps=b.substeps, sensor=r.sensor,
                     settle_band=b.settle_band, diverge_limit=None if math.isinf(b.diverge_limit) else b.diverge_limit,
-                    precision=b.precision, label=r.label, window=spec.window)
+                    precision=b.precision, label=r.label, ess_window=spec.ess_window)
 
 
 def run_toml(spec: SweepSpec, r: RunInput) -> str:
@@ -169,7 +169,7 @@ def run_toml(spec: SweepSpec, r: RunInput) -> str:
         sim["diverge_limit"] = b.diverge_limit
     head = (f"aiactl {__version__} sweep {spec.name!r}: run {r.index} (scenario {r.scenario}, controller "
             f"{r.label!r}), seed {spec.seed}\nre-run: aiactl simulate --config THIS_FILE\n"
-            f"hunting figures of the sweep: last {spec.window:g} s (simulate --config: last 10 % of t_end)")
+            f"hunting figures of the sweep: last {spec.ess_window:g} s (simulate --config: last 10 % of t_end)")
     return run_config_toml(r.controller, r.plant, r.reference, r.sensor, sim, header=head)
 
 
@@ -378,14 +378,14 @@ def write_report(spec: SweepSpec, table: pa.Table, out: str | Path, *, figures: 
                 responses.append(rerun(spec, i))
                 titles.append(f"{lab}: run {i} (worst), {row['failure'] or 'ITAE ' + _fmtv(row['itae'])}")
     payload = {"name": spec.name, "source": spec.source, "digest": spec.digest, "seed": spec.seed,
-               "n_runs": spec.n_runs, "window": spec.window, "engine": engine, "controllers": summ,
+               "n_runs": spec.n_runs, "ess_window": spec.ess_window, "engine": engine, "controllers": summ,
                "worst": worst}
     write_atomic(outp / "summary.json", dumps_json(payload).encode())
     blocks: list[Any] = [
         Heading(1, f"Sweep: {spec.title}"),
         Para(f"`{spec.source}` (digest `{spec.digest}`), seed {spec.seed}: {spec.n_scenarios} scenarios × "
              f"{spec.block} controller runs = {spec.n_runs} runs of {spec.base.t_end:g} s at dt = {spec.base.dt:g} s "
-             f"on {spec.base.plant_name()}; hunting window: the last {spec.window:g} s. {engine}"),
+             f"on {spec.base.plant_name()}; hunting window: the last {spec.ess_window:g} s. {engine}"),
     ]
     if spec.description:
         blocks.append(Para(spec.description))

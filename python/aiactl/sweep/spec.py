@@ -2,7 +2,7 @@
 
 The format is documented in ``docs/sweeps.md``.  In short::
 
-    [sweep]                    # name, seed, samples, chunk, dt, t_end, window, ...
+    [sweep]                    # name, seed, samples, chunk, dt, t_end, ess_window, ...
     [plant] [reference] [sensor] [controller_defaults] [[controllers]]   # the base set-up,
                                # exactly as in an experiment file (docs/reproduction.md)
     [vary.plant]               # mass = { dist = "uniform", rel = 0.3 }, friction = {...},
@@ -45,7 +45,7 @@ __all__ = ["Axis", "SweepSpec", "RunInput", "RunBatch", "load_spec", "parse_spec
 DISTS: tuple[str, ...] = ("uniform", "normal", "loguniform", "choice")
 
 _SWEEP_KEYS = ("name", "title", "description", "seed", "samples", "chunk", "dt", "t_end", "substeps",
-               "settle_band", "diverge_limit", "window", "precision", "worst")
+               "settle_band", "diverge_limit", "ess_window", "precision", "worst")
 _SWEEP_DEFAULTS: dict[str, Any] = {"seed": 0, "samples": 1, "chunk": 256, "substeps": 1, "settle_band": 0.02,
                                    "diverge_limit": math.inf, "precision": "double", "worst": 3}
 _TOP = ("sweep", "plant", "reference", "sensor", "controller_defaults", "controllers", "vary")
@@ -363,7 +363,7 @@ class SweepSpec:
         Monte Carlo scenarios per grid point of the scenario axes.
     chunk : int
         Runs per chunk (the unit of parallel work, of the chunk files and of ``--resume``).
-    window : float
+    ess_window : float
         Length in s of the last part of the run over which the hunting figures are taken.
     worst : int
         Worst runs per controller written by the report.
@@ -398,7 +398,7 @@ class SweepSpec:
     seed: int
     samples: int
     chunk: int
-    window: float
+    ess_window: float
     worst: int
     base: Experiment
     plant_axes: tuple[Axis, ...]
@@ -1043,10 +1043,10 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
             raise ConfigError(f"must be a finite number > 0, got {v!r}", W(k))
     t_end = float(sw["t_end"])
-    win = sw.get("window", 0.1 * t_end)
+    win = sw.get("ess_window", 0.1 * t_end)
     if isinstance(win, bool) or not isinstance(win, (int, float)) or not (0 < float(win) < t_end):
         raise ConfigError(f"the hunting window must be a number of seconds in (0, t_end = {t_end:g}), got {win!r}",
-                          W("window"))
+                          W("ess_window"))
     exp_doc: dict[str, Any] = {
         "experiment": {"name": _name(sw["name"], W("name")), "setting": "physics", "dt": sw["dt"], "t_end": t_end,
                        "substeps": sw["substeps"], "settle_band": sw["settle_band"], "ess": "mean",
@@ -1146,7 +1146,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         ctrl_axes[lab] = tuple(axes)
 
     spec = SweepSpec(name=base.name, title=str(sw.get("title", base.name)), description=str(sw.get("description", "")),
-                     seed=seed, samples=samples, chunk=chunk, window=float(win), worst=worst, base=base,
+                     seed=seed, samples=samples, chunk=chunk, ess_window=float(win), worst=worst, base=base,
                      plant_axes=tuple(plant_axes), step_axes=tuple(step_axes), sensor_axes=tuple(sensor_axes),
                      ctrl_axes=ctrl_axes, bounds=bounds, source=source, text=text)
     _check_extremes(spec)

@@ -194,7 +194,7 @@ def survival_table(deployments: Sequence[Deployment], reference: physics.StudyRe
                 cells.append(_f(reference.stats[n]["itae"]["p50"], 1) if n in reference.stats else "-")
             unsettled = int(sum(1 for v in d.on_plant.per_run[n]["settling_time"] if not math.isfinite(v)))
             cells += [f"{_f(m[k][q], nd)} / {_f(p[k][q], nd)}" for k, q, nd in
-                      (("ss_mean_abs_e", "p50", 3), ("ss_mean_abs_e", "p95", 3), ("overshoot", "p95", 2),
+                      (("hunt_mean_abs_e", "p50", 3), ("hunt_mean_abs_e", "p95", 3), ("overshoot", "p95", 2),
                        ("hunt_pp", "p95", 3))]
             cells.append(f"{unsettled} of {len(d.on_plant.scenarios)}")
             lines.append("| " + " | ".join(cells) + " |")
@@ -235,6 +235,6 @@ def claims(res: physics.StudyResult) -> list[str]:
                    f"{physics.compare(res, nl, n, 'overshoot')}; reduction p50 {red[0]:+.2f}, p95 {red[1]:+.2f} points")
     for n in others:
         parts = "; ".join(f"on {what}: {physics.compare(res, nl, n, key)}" for key, what in
-                          (("settling_time", "Ts"), ("overshoot", "OS"), ("ss_mean_abs_e", "steady error")))
+                          (("settling_time", "Ts"), ("overshoot", "OS"), ("hunt_mean_abs_e", "steady error")))
         out.append(f"Table 3: NonL AIA beats PSO {physics.LABELS[n]} {parts}")
     return out

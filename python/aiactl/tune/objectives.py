@@ -61,16 +61,16 @@ class Objective:
         Base criterion.  The integral names use the matching summary key.
         ``"gaing"`` is ``(1 - e^-beta) (Mp + Ess) + e^-beta (ts - tr)``
         with ``Mp = overshoot / 100`` (a fraction) and
-        ``Ess = final_error / ess_scale``.
-        ``"composite"`` is ``w_os OS + w_ts ts + w_ess Ess + w_itae ITAE``
+        ``Ess = final_error / final_scale``.
+        ``"composite"`` is ``w_os OS + w_ts ts + w_final Ess + w_itae ITAE``
         with ``OS`` in %, ``ts`` in s, ``Ess = final_error`` (output
         units) and terms of zero weight skipped.
     beta : float
         Gaing weighting factor, default 1.0.
-    ess_scale : float
+    final_scale : float
         Divisor of ``final_error`` in the Gaing criterion (set it to the
         step amplitude to get Gaing's per-unit error).  Default 1.0.
-    w_os, w_ts, w_ess, w_itae : float
+    w_os, w_ts, w_final, w_itae : float
         Composite weights (>= 0, not all zero).  Default 1.0 each.
     t_unsettled : float or None
         Settling time charged to a run whose ``settling_time`` is NaN
@@ -111,10 +111,10 @@ class Objective:
 
     name: ObjectiveName = "itae"
     beta: float = 1.0
-    ess_scale: float = 1.0
+    final_scale: float = 1.0
     w_os: float = 1.0
     w_ts: float = 1.0
-    w_ess: float = 1.0
+    w_final: float = 1.0
     w_itae: float = 1.0
     t_unsettled: float | None = None
     max_overshoot: float | None = None
@@ -128,11 +128,11 @@ class Objective:
                 f"unknown objective {self.name!r}; choose one of {', '.join(OBJECTIVE_NAMES)}"
             )
         _check(self.beta, "beta", lo=0.0)
-        _check(self.ess_scale, "ess_scale", lo=0.0, strict=True)
-        for w in ("w_os", "w_ts", "w_ess", "w_itae"):
+        _check(self.final_scale, "final_scale", lo=0.0, strict=True)
+        for w in ("w_os", "w_ts", "w_final", "w_itae"):
             _check(getattr(self, w), w, lo=0.0)
         if self.name == "composite" and not any(
-            getattr(self, w) > 0 for w in ("w_os", "w_ts", "w_ess", "w_itae")
+            getattr(self, w) > 0 for w in ("w_os", "w_ts", "w_final", "w_itae")
         ):
             raise ValueError("composite objective needs at least one weight > 0")
         if self.t_unsettled is not None:
@@ -156,7 +156,7 @@ class Objective:
             for w, k in (
                 ("w_os", "overshoot"),
                 ("w_ts", "settling_time"),
-                ("w_ess", "final_error"),
+                ("w_final", "final_error"),
                 ("w_itae", "itae"),
             ):
                 if getattr(self, w) > 0:
@@ -258,7 +258,7 @@ class Objective:
             elif self.name == "gaing":
                 assert ts is not None
                 mp = np.maximum(m["overshoot"], 0.0) / 100.0
-                ess = m["final_error"] / self.ess_scale
+                ess = m["final_error"] / self.final_scale
                 tr = np.where(np.isnan(m["rise_time"]), 0.0, m["rise_time"])
                 eb = math.exp(-self.beta)
                 base = (1.0 - eb) * (mp + ess) + eb * (ts - tr)
@@ -269,8 +269,8 @@ class Objective:
                 if self.w_ts > 0:
                     assert ts is not None
                     base = base + self.w_ts * ts
-                if self.w_ess > 0:
-                    base = base + self.w_ess * m["final_error"]
+                if self.w_final > 0:
+                    base = base + self.w_final * m["final_error"]
                 if self.w_itae > 0:
                     base = base + self.w_itae * m["itae"]
 

@@ -178,7 +178,7 @@ def study(configs: Mapping[str, ControllerConfig], scenarios: Sequence[Scenario]
     return StudyResult(names, per, {n: quantiles(per[n]) for n in names}, scen, tt)
 
 
-_COLS = (("ss_mean_abs_e", "steady mean |e| mm", 4), ("hunt_pp", "hunting p-p mm", 4),
+_COLS = (("hunt_mean_abs_e", "steady mean |e| mm", 4), ("hunt_pp", "hunting p-p mm", 4),
          ("overshoot", "OS %", 2), ("settle_ratio", "Ts / travel", 2), ("settling_time", "Ts s", 2),
          ("itae", "ITAE", 1), ("valve_reversals", "reversals/s", 2))
 
@@ -200,7 +200,7 @@ def format_table(res: StudyResult, labels: Mapping[str, str] | None = None) -> s
 
 
 #: The issue's targets for the recommended controller.
-TARGETS = {"ss_mean_abs_e": 0.02, "hunt_pp": 0.02, "overshoot": 1.0, "settle_ratio": 1.2}
+TARGETS = {"hunt_mean_abs_e": 0.02, "hunt_pp": 0.02, "overshoot": 1.0, "settle_ratio": 1.2}
 
 
 def target_check(res: StudyResult, name: str) -> list[str]:
@@ -208,8 +208,8 @@ def target_check(res: StudyResult, name: str) -> list[str]:
     st = res.stats[name]
     out = []
     for k, lim in TARGETS.items():
-        v = st[k]["p95"] if k in ("ss_mean_abs_e", "hunt_pp") else st[k]["max"]
-        what = "p95" if k in ("ss_mean_abs_e", "hunt_pp") else "max"
+        v = st[k]["p95"] if k in ("hunt_mean_abs_e", "hunt_pp") else st[k]["max"]
+        what = "p95" if k in ("hunt_mean_abs_e", "hunt_pp") else "max"
         out.append(f"{k} {what} {_fmt(v, 4)} (target <= {lim:g}): {'met' if v <= lim else 'MISSED'}")
     n_div = int(st["diverged"]["count"])
     out.append(f"diverged runs {n_div} (target 0): {'met' if n_div == 0 else 'MISSED'}")
@@ -262,15 +262,15 @@ def verdicts(res: StudyResult) -> list[str]:
         for fixed in ("pi", "pid"):
             if fixed in st:
                 out.append(f"{LABELS[ada]} beats {LABELS[fixed]} on steady error: "
-                           f"{better(ada, fixed, 'ss_mean_abs_e')}; on overshoot: {better(ada, fixed, 'overshoot')};"
+                           f"{better(ada, fixed, 'hunt_mean_abs_e')}; on overshoot: {better(ada, fixed, 'overshoot')};"
                            f" on ITAE: {better(ada, fixed, 'itae')}")
     if "nonlinear_aia" in st and "aia" in st:
-        out.append(f"NonL AIA matches or beats AIA (steady error): {better('nonlinear_aia', 'aia', 'ss_mean_abs_e')}")
+        out.append(f"NonL AIA matches or beats AIA (steady error): {better('nonlinear_aia', 'aia', 'hunt_mean_abs_e')}")
     if "positioning" in st:
         for other in ("pi", "pid", "aia", "nonlinear_aia"):
             if other in st:
                 out.append(f"positioning PID beats {LABELS[other]} on steady error: "
-                           f"{better('positioning', other, 'ss_mean_abs_e')}; on hunting: "
+                           f"{better('positioning', other, 'hunt_mean_abs_e')}; on hunting: "
                            f"{better('positioning', other, 'hunt_pp')}")
     return out
 

@@ -13,7 +13,7 @@ the PSO on that cost and :func:`evaluate` reports a configuration on another
 
 The hunting figures are computed here from the traces (``y`` and ``u``):
 
-- ``ss_mean_abs_e``: mean of ``|r - y|`` over the last ``window`` seconds (true position);
+- ``hunt_mean_abs_e``: mean of ``|r - y|`` over the last ``ess_window`` seconds (true position);
 - ``hunt_pp``: peak-to-peak of y over the same window;
 - ``valve_reversals``: sign changes per second between successive commands that
   open a valve (``|u| >= u_open``, the valves' dead zone), over the whole run;
@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 #: Per-run figures of :func:`positioning_metrics`.
-POSITIONING_KEYS = ("ss_mean_abs_e", "hunt_pp", "valve_reversals", "overshoot", "settling_time",
+POSITIONING_KEYS = ("hunt_mean_abs_e", "hunt_pp", "valve_reversals", "overshoot", "settling_time",
                     "settle_ratio", "itae", "max_abs_u", "time_saturated", "final_error", "diverged")
 
 
@@ -331,7 +331,7 @@ def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: flo
 
 
 def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.ndarray, t: np.ndarray,
-                        scenarios: Sequence[Scenario], t_travel: np.ndarray, *, window: float = 3.0,
+                        scenarios: Sequence[Scenario], t_travel: np.ndarray, *, ess_window: float = 3.0,
                         u_open: float = 20.0) -> dict[str, np.ndarray]:
     """The figures of :data:`POSITIONING_KEYS` for runs laid out configuration-major over `scenarios`.
 
@@ -347,8 +347,8 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
         The scenarios; run i is scenario ``i % len(scenarios)``.
     t_travel : numpy.ndarray
         :func:`travel_time` of each scenario, s.
-    window : float
-        Length of the last part of the run for ``ss_mean_abs_e`` and ``hunt_pp``, s.
+    ess_window : float
+        Length of the last part of the run for ``hunt_mean_abs_e`` and ``hunt_pp``, s.
     u_open : float
         ``|u|`` from which a command opens a valve (the dead zone, %), for ``valve_reversals``.
 
@@ -369,7 +369,7 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     ...                      [s.reference for s in scenarios], 2.0, 1e-3, sensor=[s.sensor for s in scenarios],
     ...                      traces=True)
     >>> m = positioning_metrics(res.summary, res.traces["y"], res.traces["u"], res.t, scenarios,
-    ...                         travel_time(scenarios, t_max=2.0), window=0.5)
+    ...                         travel_time(scenarios, t_max=2.0), ess_window=0.5)
     >>> m["hunt_pp"].round(3)
     array([0.   , 1.219])
     """
@@ -377,7 +377,7 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     ns = len(scenarios)
     reps = n_runs // ns
     r1 = np.tile(np.array([s.reference.final for s in scenarios]), reps)
-    last = t >= t[-1] - window + 1e-9
+    last = t >= t[-1] - ess_window + 1e-9
     yl = y[:, last]
     with np.errstate(invalid="ignore"):
         ss = np.mean(np.abs(r1[:, None] - yl), axis=1)
@@ -390,7 +390,7 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     diverged = np.asarray(summary["diverged_at"]) >= 0
     ts = np.asarray(summary["settling_time"], dtype=float)
     return {
-        "ss_mean_abs_e": ss, "hunt_pp": pp, "valve_reversals": rev,
+        "hunt_mean_abs_e": ss, "hunt_pp": pp, "valve_reversals": rev,
         "overshoot": np.asarray(summary["overshoot"], dtype=float), "settling_time": ts,
         "settle_ratio": ts / np.tile(t_travel, reps), "itae": np.asarray(summary["itae"], dtype=float),
         "max_abs_u": np.asarray(summary["max_abs_u"], dtype=float),
@@ -411,7 +411,7 @@ class RobustObjective:
     Parameters
     ----------
     metric : str
-        ``"composite"`` (``ss_mean_abs_e + hunt_pp``, mm) or any key of :data:`POSITIONING_KEYS`
+        ``"composite"`` (``hunt_mean_abs_e + hunt_pp``, mm) or any key of :data:`POSITIONING_KEYS`
         except ``diverged`` (a NaN settling time or ratio counts as ``t_unsettled`` or
         ``ratio_unsettled``).
     aggregate : {"mean", "worst", "cvar"}
@@ -438,7 +438,7 @@ class RobustObjective:
     >>> import numpy as np
     >>> from aiactl.tune.robust import RobustObjective
     >>> obj = RobustObjective(aggregate="worst", max_overshoot=1.0)
-    >>> m = {"ss_mean_abs_e": np.array([0.1, 0.2]), "hunt_pp": np.array([0.0, 0.5]),
+    >>> m = {"hunt_mean_abs_e": np.array([0.1, 0.2]), "hunt_pp": np.array([0.0, 0.5]),
     ...      "settling_time": np.array([0.5, np.nan]), "settle_ratio": np.array([1.0, np.nan]),
     ...      "overshoot": np.array([0.0, 6.0]), "max_abs_u": np.array([100.0, 100.0]),
     ...      "time_saturated": np.array([0.1, 0.1]), "diverged": np.array([False, False])}
@@ -493,7 +493,7 @@ class RobustObjective:
         ts = np.nan_to_num(m["settling_time"], nan=self.t_unsettled)
         ratio = np.nan_to_num(m["settle_ratio"], nan=self.ratio_unsettled)
         if self.metric == "composite":
-            base = m["ss_mean_abs_e"] + m["hunt_pp"]
+            base = m["hunt_mean_abs_e"] + m["hunt_pp"]
         elif self.metric == "settling_time":
             base = ts
         elif self.metric == "settle_ratio":
@@ -574,7 +574,7 @@ class RobustTuneResult:
     --------
     >>> from aiactl import PI, pneumatic, tune
     >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5"], plant=pneumatic.PneumaticPlant(),
-    ...                   spread=ScenarioSpread(n=1, seed=3, step_max=20.0), t_end=0.5, window=0.2,
+    ...                   spread=ScenarioSpread(n=1, seed=3, step_max=20.0), t_end=0.5, ess_window=0.2,
     ...                   options=tune.PSOOptions(n_particles=2, n_iterations=1, seed=1))
     >>> type(res.best).__name__, res.space.names, res.n_scenarios
     ('PI', ('kp',), 1)
@@ -595,15 +595,15 @@ class RobustTuneResult:
 
 
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
-                   t_end: float, dt: float, window: float, precision: str) -> dict[str, np.ndarray]:
+                   t_end: float, dt: float, ess_window: float, precision: str) -> dict[str, np.ndarray]:
     summary, y, u, t = _run(configs, scenarios, t_end, dt, precision)
-    return positioning_metrics(summary, y, u, t, scenarios, t_travel, window=window)
+    return positioning_metrics(summary, y, u, t, scenarios, t_travel, ess_window=ess_window)
 
 
 def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scenarios: Sequence[Scenario] | None = None,
                 objective: RobustObjective | None = None, *, plant: Any = None,
                 spread: ScenarioSpread | None = None, t_end: float = 10.0, dt: float = 1e-3,
-                window: float = 3.0, options: PSOOptions | None = None, seed: int = 1,
+                ess_window: float = 3.0, options: PSOOptions | None = None, seed: int = 1,
                 precision: str = "double", progress: Callable[[int, float], Any] | None = None) -> RobustTuneResult:
     """Tune `base` by PSO on the aggregated cost over a set of scenarios.
 
@@ -628,7 +628,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         With `plant`, instead of `scenarios`.
     t_end, dt : float
         Run length and control period, s.
-    window : float
+    ess_window : float
         Last part of the run for the hunting figures, s.
     options : aiactl.tune.PSOOptions, optional
         Swarm size, iterations and the rest.
@@ -656,7 +656,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     >>> from aiactl.tune.robust import ScenarioSpread, robust_tune
     >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5", "ki=0:2"],
     ...                   plant=PneumaticPlant(), spread=ScenarioSpread(n=2, seed=3, step_max=50.0),
-    ...                   t_end=1.0, window=0.3, options=PSOOptions(n_particles=4, n_iterations=2, seed=1))
+    ...                   t_end=1.0, ess_window=0.3, options=PSOOptions(n_particles=4, n_iterations=2, seed=1))
     >>> res.best_cost <= res.start_cost, res.n_scenarios
     (True, 2)
     """
@@ -681,7 +681,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         ok = [c for c in configs if c is not None]
         out = np.full(len(configs), objective.worst_cost)
         if ok:
-            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, window, precision)
+            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, ess_window, precision)
             costs = objective.combine(objective.per_run(m).reshape(len(ok), len(scenarios)))
             idx = [i for i, c in enumerate(configs) if c is not None]
             out[idx] = costs
@@ -690,7 +690,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     res = pso_minimize(f_batch, space.lower, space.upper, options, rng=seed, scale=space.scales,
                        names=space.names, callback=(lambda i, b: bool(progress(i, b))) if progress else None)
     best = space.apply(base, res.best_x)
-    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, window, precision)
+    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, ess_window, precision)
     start_cost = float(objective.combine(objective.per_run(m0).reshape(1, -1))[0])
     kept = start_cost < res.best_cost
     return RobustTuneResult(base if kept else best, min(start_cost, float(res.best_cost)), start_cost, res, space,
@@ -698,7 +698,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
 
 
 def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: Sequence[Scenario], *,
-             t_end: float = 10.0, dt: float = 1e-3, window: float = 3.0, precision: str = "double",
+             t_end: float = 10.0, dt: float = 1e-3, ess_window: float = 3.0, precision: str = "double",
              t_travel: np.ndarray | None = None) -> list[dict[str, np.ndarray]]:
     """Figures of :data:`POSITIONING_KEYS` of each configuration on every scenario (one dict each).
 
@@ -710,7 +710,7 @@ def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: 
         The scenarios (for a held-out evaluation: drawn with another seed than tuning's).
     t_end, dt : float
         Run length and control period, s.
-    window : float
+    ess_window : float
         Last part of the run for the hunting figures, s.
     precision : {"double", "float"}
         Build of the C core.
@@ -727,14 +727,14 @@ def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: 
     >>> from aiactl import PI, pneumatic, tune
     >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> from aiactl.tune.robust import evaluate, quantiles
-    >>> (m,) = evaluate(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), scenarios, t_end=2.0, window=0.5)
+    >>> (m,) = evaluate(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), scenarios, t_end=2.0, ess_window=0.5)
     >>> m["hunt_pp"].round(3)
     array([0.   , 1.219])
     """
     configs = [configs] if hasattr(configs, "c_config") else list(configs)  # type: ignore[list-item]
     scenarios = tuple(scenarios)
     tt = travel_time(scenarios, dt=dt, precision=precision) if t_travel is None else t_travel
-    m = _evaluate_many(configs, scenarios, tt, t_end, dt, window, precision)
+    m = _evaluate_many(configs, scenarios, tt, t_end, dt, ess_window, precision)
     ns = len(scenarios)
     return [{k: v[i * ns:(i + 1) * ns] for k, v in m.items()} for i in range(len(configs))]
 
