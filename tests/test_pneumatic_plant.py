@@ -79,3 +79,31 @@ def test_adaptive_gain_runs_away_on_the_physics_plant_without_safeguards():
                        100.0, 5.0, 1e-3, sensor=Sensor(quantum=0.01))
     assert free.kp[-1] > 1e6
     assert bounded.kp.max() <= 200.0
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_error_controlled_plant_batch_equals_single_runs(precision):
+    """Integration by error (rk_tol > 0) is a field of the plant: a batch of such plants (and of
+    fixed-step ones among them) gives each run's bits alone, in both precisions, and stays within
+    0.05 mm of the fixed-step RK4 run on the same closed loop."""
+    import dataclasses
+    base = [pneumatic_plant(n) for n in ("default", "light", "heavy")]
+    plants = [PneumaticPlant(dataclasses.replace(p.params, rk_tol=1e-6)) for p in base] + base[:1]
+    s = Sensor(quantum=0.01, noise_std=0.005, seed=3)
+    pi = PI(kp=27.0, ki=3.5, u_min=-100, u_max=100)
+    res = simulate_batch(plants, pi, 100.0, 2.0, 1e-3, sensor=s, traces=True, precision=precision)
+    for i, pl in enumerate(plants):
+        single = simulate(pl, pi, 100.0, 2.0, 1e-3, sensor=s, precision=precision)
+        np.testing.assert_array_equal(single.y, res.response(i).y)
+        np.testing.assert_array_equal(single.u, res.response(i).u)
+    # the first 0.3 s (the stroke, before the quantiser's chatter can part the runs): same motion
+    np.testing.assert_allclose(res.response(0).y[:300], res.response(3).y[:300], atol=0.05)
+
+
+def test_rk_tol_is_a_checked_field():
+    assert "rk_tol" in C_FIELDS and PneumaticParams().rk_tol == 0.0
+    assert PneumaticParams(rk_tol=1e-6).rk_tol == 1e-6
+    with pytest.raises(ConfigError, match="rk_tol"):
+        PneumaticParams(rk_tol=-1.0)
+    p = plant_from_toml({"kind": "pneumatic", "params": {"rk_tol": 1e-6}})
+    assert p.params.rk_tol == 1e-6

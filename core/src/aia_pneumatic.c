@@ -4,6 +4,7 @@
  *
  * C99, no heap, no globals (only constant tables), reentrant.
  */
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -18,11 +19,13 @@
 #define P_EXP(x) expf(x)
 #define P_FABS(x) fabsf(x)
 #define P_POW(x, y) powf(x, y)
+#define AIA_PNEU_EPS FLT_EPSILON
 #else
 #define P_SQRT(x) sqrt(x)
 #define P_EXP(x) exp(x)
 #define P_FABS(x) fabs(x)
 #define P_POW(x, y) pow(x, y)
+#define AIA_PNEU_EPS DBL_EPSILON
 #endif
 
 #define R_(x) ((aia_real)(x))
@@ -367,23 +370,10 @@ static void release(aia_pneu *s)
     }
 }
 
-/* One RK4 step of length h, sliding. Then end stops and stick detection. */
-static void step_slide(aia_pneu *s, aia_real h, int in, int out)
+/* After a sliding step with friction direction dir: the inelastic end stops,
+ * the Karnopp stick test and the break-away of a piston that stuck. */
+static void after_slide(aia_pneu *s, aia_real dir)
 {
-    aia_real x = s->x, v = s->v, p2 = s->p2, dir = (aia_real)s->dir;
-    aia_real a1, a2, a3, a4, q1, q2, q3, q4, v2, v3, v4;
-    aia_real hh = R_(0.5) * h;
-    deriv_slide(s, x, v, p2, dir, in, out, &a1, &q1);
-    v2 = v + hh * a1;
-    deriv_slide(s, x + hh * v, v2, p2 + hh * q1, dir, in, out, &a2, &q2);
-    v3 = v + hh * a2;
-    deriv_slide(s, x + hh * v2, v3, p2 + hh * q2, dir, in, out, &a3, &q3);
-    v4 = v + h * a3;
-    deriv_slide(s, x + h * v3, v4, p2 + h * q3, dir, in, out, &a4, &q4);
-    s->x = x + (h / 6) * (v + 2 * v2 + 2 * v3 + v4);
-    s->v = v + (h / 6) * (a1 + 2 * a2 + 2 * a3 + a4);
-    s->p2 = p2 + (h / 6) * (q1 + 2 * q2 + 2 * q3 + q4);
-
     /* inelastic end stops */
     if (s->x <= 0) {
         s->x = 0;
@@ -421,6 +411,26 @@ static void step_slide(aia_pneu *s, aia_real h, int in, int out)
             s->n_breakaway++;
         }
     }
+}
+
+/* One RK4 step of length h, sliding. Then end stops and stick detection. */
+static void step_slide(aia_pneu *s, aia_real h, int in, int out)
+{
+    aia_real x = s->x, v = s->v, p2 = s->p2, dir = (aia_real)s->dir;
+    aia_real a1, a2, a3, a4, q1, q2, q3, q4, v2, v3, v4;
+    aia_real hh = R_(0.5) * h;
+    deriv_slide(s, x, v, p2, dir, in, out, &a1, &q1);
+    v2 = v + hh * a1;
+    deriv_slide(s, x + hh * v, v2, p2 + hh * q1, dir, in, out, &a2, &q2);
+    v3 = v + hh * a2;
+    deriv_slide(s, x + hh * v2, v3, p2 + hh * q2, dir, in, out, &a3, &q3);
+    v4 = v + h * a3;
+    deriv_slide(s, x + h * v3, v4, p2 + h * q3, dir, in, out, &a4, &q4);
+    s->x = x + (h / 6) * (v + 2 * v2 + 2 * v3 + v4);
+    s->v = v + (h / 6) * (a1 + 2 * a2 + 2 * a3 + a4);
+    s->p2 = p2 + (h / 6) * (q1 + 2 * q2 + 2 * q3 + q4);
+
+    after_slide(s, dir);
 }
 
 static void step_stuck_p2(aia_pneu *s, aia_real h, int in, int out);
@@ -545,6 +555,228 @@ static int integrate(aia_pneu *s, aia_real h_seg, long *budget)
             h = dt < h_seg ? dt : h_seg;
             step_slide_split(s, h, in, out);
         }
+        h_seg -= h;
+    }
+    return 1;
+}
+
+/* ------------------------------------------------- integration by error */
+
+/*
+ * rk_tol > 0: the embedded Dormand-Prince 5(4) pair (Dormand & Prince 1980;
+ * Hairer, Norsett & Wanner, Solving ODE I, II.5), advancing the 5th-order
+ * solution (local extrapolation), first stage of a step = last of the one
+ * before when nothing changed in between (FSAL).  State (x, v, P2): sliding
+ * with the friction direction fixed over a step, or stuck (x and v held, P2
+ * alone).  Error norm: the largest of |err_x| / (rk_tol stroke),
+ * |err_v| / (rk_tol stroke / t_pwm), |err_p| / (rk_tol p_supply).
+ */
+#define DP_NS 7
+static const aia_real dp_a[DP_NS][DP_NS - 1] = {
+    {R_(0.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0)},
+    {R_(1.0 / 5.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0)},
+    {R_(3.0 / 40.0), R_(9.0 / 40.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0)},
+    {R_(44.0 / 45.0), R_(-56.0 / 15.0), R_(32.0 / 9.0), R_(0.0), R_(0.0), R_(0.0)},
+    {R_(19372.0 / 6561.0), R_(-25360.0 / 2187.0), R_(64448.0 / 6561.0), R_(-212.0 / 729.0), R_(0.0), R_(0.0)},
+    {R_(9017.0 / 3168.0), R_(-355.0 / 33.0), R_(46732.0 / 5247.0), R_(49.0 / 176.0), R_(-5103.0 / 18656.0),
+     R_(0.0)},
+    /* the 5th-order weights: stage 7 is evaluated at the new state */
+    {R_(35.0 / 384.0), R_(0.0), R_(500.0 / 1113.0), R_(125.0 / 192.0), R_(-2187.0 / 6784.0), R_(11.0 / 84.0)},
+};
+/* 5th- minus 4th-order weights: the local error estimate */
+static const aia_real dp_e[DP_NS] = {
+    R_(71.0 / 57600.0), R_(0.0), R_(-71.0 / 16695.0), R_(71.0 / 1920.0), R_(-17253.0 / 339200.0),
+    R_(22.0 / 525.0), R_(-1.0 / 40.0)};
+/* step factor: 0.9 (1 / err)^(1/4) (two square roots: cheaper than pow,
+ * a little more cautious than the exponent 1/5), within [DP_FAC_MIN, DP_FAC_MAX] */
+#define DP_FAC_MIN R_(0.2)
+#define DP_FAC_MAX R_(5.0)
+
+/* Derivative of (x, v, P2): sliding with friction direction dir, or stuck. */
+static void deriv_any(const aia_pneu *s, const aia_real *y, aia_real dir, int stuck, int in, int out,
+                      aia_real *k)
+{
+    if (stuck) {
+        k[0] = 0;
+        k[1] = 0;
+        k[2] = s->nrt * net_flow(s, y[2], in, out) / (s->p.v_dead2 + s->a_p * y[0]);
+    } else {
+        k[0] = y[1];
+        deriv_slide(s, y[0], y[1], y[2], dir, in, out, &k[1], &k[2]);
+    }
+}
+
+/* One trial step of length h from the state of s, k[0] = the derivative
+ * there: the new state in y1, the error norm returned (NaN stays NaN). */
+static aia_real dp_trial(const aia_pneu *s, aia_real h, aia_real dir, int stuck, int in, int out,
+                         aia_real k[DP_NS][3], aia_real *y1)
+{
+    const aia_real y0[3] = {s->x, s->v, s->p2};
+    const int c0 = stuck ? 2 : 0; /* stuck: x and v are constants */
+    aia_real yi[3], e[3] = {0, 0, 0}, n;
+    int i, j, c;
+    yi[0] = y0[0];
+    yi[1] = y0[1];
+    for (i = 1; i < DP_NS; i++) {
+        for (c = c0; c < 3; c++) {
+            aia_real a = 0;
+            for (j = 0; j < i; j++) {
+                a += dp_a[i][j] * k[j][c];
+            }
+            yi[c] = y0[c] + h * a;
+        }
+        deriv_any(s, yi, dir, stuck, in, out, k[i]);
+    }
+    for (c = 0; c < 3; c++) {
+        y1[c] = yi[c];
+    }
+    for (c = c0; c < 3; c++) {
+        aia_real a = 0;
+        for (j = 0; j < DP_NS; j++) {
+            a += dp_e[j] * k[j][c];
+        }
+        e[c] = P_FABS(h * a);
+    }
+    n = e[0] * s->inv_ex;
+    if (!(e[1] * s->inv_ev <= n)) {
+        n = e[1] * s->inv_ev; /* also NaN */
+    }
+    if (!(e[2] * s->inv_ep <= n)) {
+        n = e[2] * s->inv_ep;
+    }
+    return n;
+}
+
+/* Where in a trial step (0 .. 1) the first event lies that changes the mode:
+ * a stop reached, the piston sticking or its friction turning, a stuck piston
+ * breaking away (linear interpolation); 2 if none.  *h_loc: the length of a
+ * step over the event that is accepted: dt_int, dt_int / 1000 for a stop (a
+ * piston that hits it at speed compresses chamber 2 fast until it is there:
+ * ~3e7 Pa/s at 0.3 m/s for the default plant). */
+static aia_real event_frac(const aia_pneu *s, const aia_real *y1, aia_real dir, int stuck, aia_real *h_loc)
+{
+    const aia_pneu_params *p = &s->p;
+    aia_real fr = 2;
+    *h_loc = p->dt_int;
+    if (stuck) {
+        aia_real f0 = applied_force(s, s->x, s->p2), f1 = applied_force(s, s->x, y1[2]);
+        if (f1 > p->f_static && s->x < p->stroke) {
+            fr = (p->f_static - f0) / (f1 - f0);
+        } else if (f1 < -p->f_static && s->x > 0) {
+            fr = (-p->f_static - f0) / (f1 - f0);
+        }
+    } else if (y1[0] <= 0) {
+        fr = s->x / (s->x - y1[0]);
+        *h_loc = R_(1e-3) * p->dt_int;
+    } else if (y1[0] >= p->stroke) {
+        fr = (p->stroke - s->x) / (y1[0] - s->x);
+        *h_loc = R_(1e-3) * p->dt_int;
+    } else if (y1[1] * dir <= 0 || P_FABS(y1[1]) < p->v_stick) {
+        aia_real f = applied_force(s, y1[0], y1[2]);
+        aia_real nd = P_FABS(y1[1]) >= p->v_stick ? (y1[1] > 0 ? 1 : -1) : (f > 0 ? 1 : -1);
+        if (P_FABS(f) <= p->f_static || nd != dir) {
+            aia_real w0 = s->v * dir - p->v_stick, w1 = y1[1] * dir - p->v_stick;
+            fr = w0 > 0 ? w0 / (w0 - w1) : 0;
+        }
+    }
+    if (!(fr >= 0)) {
+        fr = 0; /* also NaN */
+    }
+    return fr;
+}
+
+/*
+ * Integrate over h_seg with the physical valve states constant, by error
+ * (rk_tol > 0).  Each trial step takes one unit of *budget (0 returned when
+ * it runs out: the caller restores the plant); a step is at least
+ * dt_int / MAX_SPLIT (accepted there whatever its error) and a trial step
+ * longer than dt_int that crosses an event is retried shorter (ending before
+ * the event, or in a step of at most dt_int over it), so every accepted step
+ * advances by at least dt_int / MAX_SPLIT and the loop terminates.
+ */
+static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
+{
+    const aia_real dt = s->p.dt_int, tol = s->tol_t;
+    const aia_real h_min = dt / (aia_real)MAX_SPLIT;
+    const int in = s->open_in, out = s->open_out;
+    aia_real k[DP_NS][3], y1[3], h_cut = 0;
+    int have_k1 = 0, c;
+    while (h_seg > tol) {
+        const int stuck = s->stuck;
+        const aia_real dir = (aia_real)s->dir;
+        aia_real h = s->h_next, err, fac;
+        if (stuck && !in && !out && s->k_leak <= 0) {
+            return 1; /* nothing moves, nothing flows */
+        }
+        if (*budget <= 0) {
+            return 0;
+        }
+        --*budget;
+        if (!(h >= h_min)) {
+            h = h_min;
+        }
+        if (h_cut > 0 && h_cut < h) {
+            h = h_cut; /* locating an event: may be below h_min */
+        } else if (h > h_seg - h_min) {
+            h = h_seg; /* no sliver left before the segment's end */
+        }
+        if (h > h_seg) {
+            h = h_seg;
+        }
+        if (!have_k1) {
+            const aia_real y0[3] = {s->x, s->v, s->p2};
+            deriv_any(s, y0, dir, stuck, in, out, k[0]);
+        }
+        have_k1 = 1; /* k[0] stays the derivative at the state of s until a step is accepted */
+        err = dp_trial(s, h, dir, stuck, in, out, k, y1);
+        if (err <= R_(1.0)) {
+            fac = err > 0 ? R_(0.9) / P_SQRT(P_SQRT(err)) : DP_FAC_MAX;
+            if (fac > DP_FAC_MAX) {
+                fac = DP_FAC_MAX;
+            }
+        } else {
+            fac = err == err ? R_(0.9) / P_SQRT(P_SQRT(err)) : DP_FAC_MIN;
+            if (fac < DP_FAC_MIN) {
+                fac = DP_FAC_MIN;
+            }
+            if (h > h_min) {
+                /* rejected */
+                s->h_next = h * fac;
+                h_cut = 0;
+                continue;
+            }
+        }
+        if (h > h_min) {
+            aia_real h_loc, fr = event_frac(s, y1, dir, stuck, &h_loc);
+            if (fr < 1 && h > h_loc) {
+                /* an event inside: retry ending a quarter of h_loc before it,
+                 * or (near) just past it in a step of at most h_loc */
+                aia_real hr = fr * h;
+                hr = hr > R_(0.5) * h_loc ? hr - R_(0.25) * h_loc : hr + R_(0.5) * h_loc;
+                h_cut = hr < h ? hr : R_(0.5) * h;
+                continue;
+            }
+        }
+        /* accepted */
+        s->x = y1[0];
+        s->v = y1[1];
+        s->p2 = y1[2];
+        if (stuck) {
+            release(s);
+        } else {
+            after_slide(s, dir);
+        }
+        if (s->stuck == stuck && (aia_real)s->dir == dir && s->x == y1[0] && s->v == y1[1]) {
+            for (c = 0; c < 3; c++) {
+                k[0][c] = k[DP_NS - 1][c]; /* FSAL */
+            }
+        } else {
+            have_k1 = 0;
+        }
+        /* a step cut short (segment end, event) keeps the step it was cut from
+         * unless its error asks for less */
+        s->h_next = (h < s->h_next && s->h_next < h * fac) ? s->h_next : h * fac;
+        h_cut = 0;
         h_seg -= h;
     }
     return 1;
@@ -675,6 +907,13 @@ aia_status aia_pneu_init(aia_pneu *s, const aia_pneu_params *prm)
     s->inv_mass = R_(1.0) / prm->mass;
     s->inv_vs2 = R_(1.0) / (prm->v_stribeck * prm->v_stribeck);
     s->tol_t = R_(1e-4) * prm->dt_int;
+    {
+        /* the error scales of integration by error; rk_tol is floored at 64 ulp */
+        const aia_real tol = prm->rk_tol > R_(64.0) * AIA_PNEU_EPS ? prm->rk_tol : R_(64.0) * AIA_PNEU_EPS;
+        s->inv_ex = R_(1.0) / (tol * prm->stroke);
+        s->inv_ev = prm->t_pwm / (tol * prm->stroke);
+        s->inv_ep = R_(1.0) / (tol * prm->p_supply);
+    }
     s->magic = AIA_PNEU_MAGIC;
     return aia_pneu_reset(s);
 }
@@ -707,6 +946,7 @@ aia_status aia_pneu_reset(aia_pneu *s)
     s->pend_in = 0;
     s->pend_out = 0;
     s->time = 0;
+    s->h_next = s->p.dt_int;
     s->stuck = 1;
     s->dir = 1;
     s->need_latch = 1;
@@ -780,6 +1020,12 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
     /* both <= 32 (1e6 + 2) and 2 (1e6 + 1 + 3.2e7): no overflow of a 32-bit long */
     max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2) + LOAD_PASSES;
     budget = 2 * ((long)((double)dt / (double)s->p.dt_int) + 1 + max_pass);
+    if (s->p.rk_tol > 0) {
+        /* integration by error: steps down to dt_int / MAX_SPLIT, rejected
+         * and event trials (bounded in double: at most 2^30) */
+        double b = (double)budget * (4.0 * MAX_SPLIT);
+        budget = b < 1073741824.0 ? (long)b : 1073741824L;
+    }
     tol = s->tol_t;
     if (s->need_latch) {
         latch(s, duty);
@@ -819,7 +1065,7 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
             h = rem;
         }
         if (h > tol) {
-            if (!integrate(s, h, &budget)) {
+            if (!(s->p.rk_tol > 0 ? integrate_err(s, h, &budget) : integrate(s, h, &budget))) {
                 PNEU_RESTORE(s, save);
                 return AIA_ERR_PNEU_STEPS;
             }

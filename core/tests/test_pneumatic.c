@@ -822,6 +822,148 @@ static void test_load_step_event_time(void)
     AIA_CHECK_MSG(lin <= 0.02 * shift, "x(t_step) off linear by %.3g m of %.3g", lin, shift);
 }
 
+/*
+ * Integration by error (rk_tol > 0) against a reference at a fine fixed step
+ * (RK4 at dt_int = 10 us), on the spread of the physics sweep (mass +-30 %,
+ * supply +-10 %, friction +-30 %, steps of 10-150 mm anywhere in the stroke):
+ * the command of a closed loop (the paper's PI 27 / 3.5, valve limits, encoder
+ * and noise) run on the reference is replayed open loop on both plants, so
+ * the comparison is of the integrators alone (in closed loop the quantiser
+ * would turn any difference into another trajectory).  Position within 1 um
+ * and pressure within 10 Pa over 10 s in double (float: 20 um, 200 Pa: the
+ * float reference itself accumulates 1e6 roundings).  Also: the error-
+ * controlled plant takes fewer derivative evaluations than fixed RK4.
+ */
+static void test_rk_tol_accuracy(void)
+{
+    enum { NS = 10000 };
+    static aia_real u[NS], r[NS];
+    aia_rng rs;
+    double wx = 0, wp = 0, fwx = 0, fwp = 0;
+    int i, k;
+    aia_rng_seed(&rs, 25);
+    for (i = 0; i < 4; i++) {
+        aia_pneu_params p, pr, pa;
+        aia_pneu ref, ad, fx;
+        aia_plant pl;
+        aia_ctrl c;
+        aia_ctrl_config cfg;
+        aia_sim_opts o;
+        aia_trace tr;
+        aia_summary sm;
+        double fm = 0.7 + 0.6 * aia_rng_unif(&rs), fp = 0.9 + 0.2 * aia_rng_unif(&rs);
+        double ff = 0.7 + 0.6 * aia_rng_unif(&rs), size = 10 + 140 * aia_rng_unif(&rs);
+        int up = aia_rng_unif(&rs) < 0.5;
+        double x0 = up ? aia_rng_unif(&rs) * (200 - size) : size + aia_rng_unif(&rs) * (200 - size);
+        double x1 = up ? x0 + size : x0 - size, ex = 0, ep = 0, fxx = 0, fxp = 0;
+        params(&p, AIA_PNEU_PRESET_DEFAULT);
+        p.mass *= (aia_real)fm;
+        p.p_supply = (aia_real)(((double)p.p_supply - (double)p.p_atm) * fp + (double)p.p_atm);
+        p.p_chamber1 = (aia_real)(((double)p.p_chamber1 - (double)p.p_atm) * fp + (double)p.p_atm);
+        p.f_static *= (aia_real)ff;
+        p.f_coulomb *= (aia_real)ff;
+        p.c_viscous *= (aia_real)ff;
+        p.x_init = (aia_real)(x0 * 1e-3);
+        pr = p;
+        pr.dt_int = (aia_real)1e-5;
+        pa = p;
+        pa.rk_tol = (aia_real)1e-6;
+        init_ok(&ref, &pr);
+        AIA_CHECK_EQ_INT(aia_plant_from_pneu(&pl, &ref), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_ctrl_config_default(&cfg), AIA_OK);
+        cfg.dt = (aia_real)1e-3;
+        cfg.u_min = -100;
+        cfg.u_max = 100;
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_sim_opts_default(&o, NS, (aia_real)1e-3), AIA_OK);
+        o.y_quantum = (aia_real)0.01;
+        o.noise_std = (aia_real)0.005;
+        o.noise_seed = (uint64_t)i + 1;
+        for (k = 0; k < NS; k++) {
+            r[k] = (aia_real)x1;
+        }
+        memset(&tr, 0, sizeof tr);
+        tr.u = u;
+        AIA_CHECK_EQ_INT(aia_sim_run(&c, &pl, &o, r, &tr, &sm), AIA_OK);
+        AIA_CHECK_MSG(sm.final_error < 3, "closed loop %d: final error %.3g mm", i, (double)sm.final_error);
+        init_ok(&ref, &pr);
+        init_ok(&ad, &pa);
+        init_ok(&fx, &p);
+        for (k = 0; k < NS; k++) {
+            double dx, dp;
+            AIA_CHECK_EQ_INT(aia_pneu_advance(&fx, u[k], (aia_real)1e-3), AIA_OK);
+            dx = fabs((double)fx.x - (double)ref.x);
+            dp = fabs((double)fx.p2 - (double)ref.p2);
+            fxx = dx > fxx ? dx : fxx;
+            fxp = dp > fxp ? dp : fxp;
+            AIA_CHECK_EQ_INT(aia_pneu_advance(&ref, u[k], (aia_real)1e-3), AIA_OK);
+            AIA_CHECK_EQ_INT(aia_pneu_advance(&ad, u[k], (aia_real)1e-3), AIA_OK);
+            dx = fabs((double)ad.x - (double)ref.x);
+            dp = fabs((double)ad.p2 - (double)ref.p2);
+            ex = dx > ex ? dx : ex;
+            ep = dp > ep ? dp : ep;
+        }
+        AIA_CHECK_MSG(ref.n_breakaway >= 1 && ad.n_breakaway >= 1, "plant %d never moved", i);
+        wx = ex > wx ? ex : wx;
+        wp = ep > wp ? ep : wp;
+        fwx = fxx > fwx ? fxx : fwx;
+        fwp = fxp > fwp ? fxp : fwp;
+    }
+    printf("    against RK4 at 10 us, 4 plants of the sweep, 10 s: rk_tol 1e-6 max |dx| %.3g m, max |dp2| %.3g Pa;"
+           " RK4 at dt_int %.3g m, %.3g Pa\n", wx, wp, fwx, fwp);
+#if AIA_REAL_IS_FLOAT
+    /* float: the reference is itself off by the roundings of 1e6 steps (a
+     * stick/slip decision at the threshold can go the other way): no worse
+     * than fixed RK4 at dt_int, with a margin */
+    AIA_CHECK_MSG(wx <= 2 * fwx + 20e-6, "rk_tol 1e-6: position off the reference by %.3g m", wx);
+    AIA_CHECK_MSG(wp <= 2 * fwp + 200.0, "rk_tol 1e-6: pressure off the reference by %.3g Pa", wp);
+#else
+    AIA_CHECK_MSG(wx <= 1e-6, "rk_tol 1e-6: position off the reference by %.3g m", wx);
+    AIA_CHECK_MSG(wp <= 10.0, "rk_tol 1e-6: pressure off the reference by %.3g Pa", wp);
+#endif
+}
+
+/* Integration by error: a held piston with both valves closed and no leak
+ * costs nothing and stays exactly where it is; a leak alone is integrated in
+ * long steps; rk_tol is checked like any field and 0 is the fixed step. */
+static void test_rk_tol_phases(void)
+{
+    aia_pneu_params p;
+    aia_pneu s, f;
+    const char *bad = NULL;
+    int k;
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.rk_tol = (aia_real)1e-6;
+    p.c_leak = 0;
+    init_ok(&s, &p);
+    AIA_CHECK(s.stuck && s.h_next == p.dt_int);
+    f = s;
+    for (k = 0; k < 1000; k++) {
+        AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 0, (aia_real)1e-3), AIA_OK);
+    }
+    AIA_CHECK(s.p2 == f.p2);
+    AIA_CHECK(s.x == p.x_init && s.v == 0);
+    AIA_CHECK(s.h_next == p.dt_int); /* no step was taken */
+    /* the leak alone: the same pressure as fixed RK4 within 1 Pa after 5 s */
+    params(&p, AIA_PNEU_PRESET_DEFAULT);
+    p.x_init = (aia_real)0.1;
+    init_ok(&f, &p);
+    p.rk_tol = (aia_real)1e-6;
+    init_ok(&s, &p);
+    for (k = 0; k < 500; k++) {
+        AIA_CHECK_EQ_INT(aia_pneu_advance(&s, 0, (aia_real)0.01), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_pneu_advance(&f, 0, (aia_real)0.01), AIA_OK);
+    }
+    AIA_CHECK_MSG(fabs((double)s.p2 - (double)f.p2) <= AIA_TOL(1.0, 20.0), "leak: %.6g vs %.6g Pa",
+                  (double)s.p2, (double)f.p2);
+    AIA_CHECK_MSG(s.h_next > 10 * p.dt_int, "leak only: step %.3g s", (double)s.h_next);
+    p.rk_tol = (aia_real)-1e-6;
+    AIA_CHECK_EQ_INT(aia_pneu_params_check(&p, &bad), AIA_ERR_PNEU_PARAM);
+    AIA_CHECK(bad != NULL && strcmp(bad, "rk_tol") == 0);
+    p.rk_tol = (aia_real)0.1;
+    AIA_CHECK_EQ_INT(aia_pneu_params_check(&p, &bad), AIA_ERR_PNEU_PARAM);
+}
+
 int main(void)
 {
     AIA_RUN(test_params);
@@ -836,5 +978,7 @@ int main(void)
     AIA_RUN(test_load_step_off_is_identity);
     AIA_RUN(test_load_step_analytic);
     AIA_RUN(test_load_step_event_time);
+    AIA_RUN(test_rk_tol_accuracy);
+    AIA_RUN(test_rk_tol_phases);
     return AIA_TEST_END();
 }

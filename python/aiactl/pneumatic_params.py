@@ -84,6 +84,8 @@ FIELD_DOCS: dict[str, str] = {
     "dt_int": "s; RK4 integration step",
     "x_init": "m; initial position in [0, stroke]",
     "p2_init": "Pa abs; initial chamber-2 pressure, 0 = force balance at x_init",
+    "rk_tol": "-; integration by error: 0 = fixed-step RK4 at dt_int, > 0 = Dormand-Prince 5(4) with this "
+              "local error tolerance per step (relative to stroke, p_supply and stroke / t_pwm)",
 }
 
 #: Recommended sensor quantisation for simulations of this plant (KOGANEI optical
@@ -144,6 +146,7 @@ class PneumaticParams:
     dt_int: float = _D["dt_int"]
     x_init: float = _D["x_init"]
     p2_init: float = _D["p2_init"]
+    rk_tol: float = _D["rk_tol"]
 
     def __post_init__(self) -> None:
         for name in C_FIELDS:

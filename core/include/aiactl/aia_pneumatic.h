@@ -36,9 +36,17 @@
  *   that instant (the command passed to the aia_pneu_advance() call whose
  *   interval [t, t + dt) contains the start).  With dt == t_pwm every new
  *   command therefore starts a new PWM period at the control instant.
- * - Fixed-step RK4 with step dt_int, cut at every valve/PWM edge and at the
- *   load step so events are honoured exactly; aia_pneu_advance() advances
- *   exactly dt.
+ * - Fixed-step RK4 with step dt_int (rk_tol == 0, the default), cut at every
+ *   valve/PWM edge and at the load step so events are honoured exactly;
+ *   aia_pneu_advance() advances exactly dt.
+ * - Integration by error (rk_tol > 0): an embedded Dormand-Prince 5(4) pair,
+ *   the step chosen so that the local error estimate stays below rk_tol
+ *   (relative to stroke, p_supply and stroke / t_pwm), between dt_int / 64 and
+ *   the next event; the stick/slip transitions, the end stops and the
+ *   break-away of a stuck piston are located to within dt_int (a trial step
+ *   that crosses one is retried shorter).  A stuck piston integrates P2 alone
+ *   and a stuck piston with both valves closed and no leak costs nothing.
+ *   docs/pneumatic-model.md states its accuracy against a fine fixed step.
  *
  * ## Limits (the promises of the numerics)
  * - aia_pneu_params_check() accepts only parameters inside sane physical
@@ -123,7 +131,8 @@ extern "C" {
     /* numerics and initial state */ \
     X(dt_int, 1.0e-4, 1e-9, 1e3) /* RK4 integration step, s */ \
     X(x_init, 0.0, 0.0, 100.0) /* initial position, m, in [0, stroke] */ \
-    X(p2_init, 0.0, 0.0, 1e8) /* initial chamber-2 pressure, Pa abs; 0 = the force balance at x_init */
+    X(p2_init, 0.0, 0.0, 1e8) /* initial chamber-2 pressure, Pa abs; 0 = the force balance at x_init */ \
+    X(rk_tol, 0.0, 0.0, 1e-2) /* integration by error: 0 = fixed-step RK4 at dt_int; > 0 = Dormand-Prince 5(4) with this local error tolerance per step, relative to stroke, p_supply and stroke / t_pwm */
 
 /** @cond */
 #define AIA_PNEU_DECL(name, dflt, lo, hi) aia_real name;
@@ -159,6 +168,7 @@ typedef struct {
     aia_real inv_mass;   /**< 1 / mass */
     aia_real inv_vs2;    /**< 1 / v_stribeck^2 */
     aia_real tol_t;      /**< time tolerance of event handling, s */
+    aia_real inv_ex, inv_ev, inv_ep; /**< integration by error: 1 / the error scales of x, v and P2 */
     /* state */
     aia_real x;          /**< piston position, m */
     aia_real v;          /**< piston velocity, m/s */
@@ -168,6 +178,7 @@ typedef struct {
     aia_real pend_in, pend_out; /**< time left until the valve follows its command, s */
     aia_real time;       /**< simulated time since reset, s */
     aia_real f_bias_now; /**< the force f_bias in effect: f_bias, f_bias + f_step once the load step happened, N */
+    aia_real h_next;     /**< integration by error (rk_tol > 0): the next trial step, s (dt_int at reset) */
     int stuck;           /**< 1: piston stuck (friction) or held at an end stop; v == 0 */
     int dir;             /**< sliding direction of the friction, +1 or -1 */
     int need_latch;      /**< 1: a PWM period starts now; the next advance latches its command */
