@@ -37,6 +37,7 @@ import errno
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from types import TracebackType
 from typing import Iterator
@@ -48,7 +49,7 @@ try:  # POSIX; elsewhere the lock is an O_EXCL file
 except ImportError:  # pragma: no cover - not on Linux
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["MARKER", "OutputFolder", "atomic_write_bytes", "atomic_write_text", "file_mode", "dir_mode"]
+__all__ = ["MARKER", "OutputFolder", "lock_target", "atomic_write_bytes", "atomic_write_text", "file_mode", "dir_mode"]
 
 #: Marker file of a folder written by aiactl (such a folder may be replaced).
 MARKER = ".aiactl-results"
@@ -156,8 +157,85 @@ def _exchange(a: Path, b: Path) -> bool:
 
 # ------------------------------------------------------------------ the lock
 
+def lock_target(out: str | Path) -> Path:
+    """The folder a lock on `out` protects: the path with every symbolic link and ``..`` resolved.
+
+    Two names of one folder (a link, ``a/../b``) take the same lock.
+
+    Parameters
+    ----------
+    out : path
+        The output folder as the user gave it (it need not exist).
+
+    Returns
+    -------
+    Path
+        Absolute, resolved path.
+
+    Examples
+    --------
+    >>> import os, tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> (d / "real").mkdir(); os.symlink(d / "real", d / "link")
+    >>> lock_target(d / "link") == lock_target(d / "x" / ".." / "real")
+    True
+    """
+    return Path(os.path.realpath(os.path.abspath(out)))
+
+
+def _start_time(pid: int) -> str | None:
+    """The start time of a process (clock ticks since boot, /proc/PID/stat field 22); None if it is
+    not running or the system has no /proc (then only the pid is compared)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as fh:
+            stat = fh.read()
+    except FileNotFoundError:
+        return None
+    except OSError:  # pragma: no cover - no /proc
+        return ""
+    return stat.rsplit(")", 1)[-1].split()[19]
+
+
+def _alive(pid: int, start: str) -> bool:
+    """True while the process `pid` started at `start` runs (a recycled pid does not count)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - another user's process
+        return True
+    now = _start_time(pid)
+    if now is None:
+        return False
+    return not start or not now or now == start
+
+
+#: file descriptors of the locks this process holds; closed in every forked child (a child must
+#: never keep a lock alive after its parent is gone: O_CLOEXEC does not apply to fork)
+_HELD: set[int] = set()
+
+
+def _close_held_in_child() -> None:
+    for fd in list(_HELD):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _HELD.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_close_held_in_child)
+
+
 class _Lock:
-    """An exclusive, non-blocking lock file (flock); removed when released."""
+    """An exclusive, non-blocking lock file (flock); removed when released.
+
+    The file holds the holder's pid and start time.  A lock whose holder is gone (killed with
+    ``kill -9``: the kernel drops the flock with its last descriptor) is free again; a file whose
+    recorded holder no longer runs while the flock is still taken (a descriptor kept by an orphan)
+    is stale: it is removed and the lock taken afresh.
+    """
 
     def __init__(self, path: Path, what: str) -> None:
         self.path = path
@@ -174,13 +252,19 @@ class _Lock:
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 except OSError as exc:
-                    holder = self._holder(fd)
+                    pid, start = self._holder(fd)
                     os.close(fd)
-                    if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                        raise ConfigError(
-                            f"another aiactl{holder} is writing this folder (lock {self.path}); wait for it "
-                            f"to finish or choose another {self.what}", str(self.path.parent)) from None
-                    raise
+                    if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                        raise
+                    if pid is not None and not _alive(pid, start) and self._still(pid, start):
+                        # stale: the recorded holder is gone; whoever keeps the descriptor is not it
+                        with contextlib.suppress(FileNotFoundError):
+                            os.unlink(self.path)
+                        continue
+                    holder = f" (process {pid})" if pid is not None else ""
+                    raise ConfigError(
+                        f"another aiactl{holder} is writing this folder (lock {self.path}); wait for it "
+                        f"to finish or choose another {self.what}", str(self.path.parent)) from None
                 # the holder before us may have removed the file after we opened it: lock the current one
                 try:
                     same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
@@ -190,8 +274,10 @@ class _Lock:
                     os.close(fd)
                     continue
             os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()}\n".encode())
+            pid = os.getpid()
+            os.write(fd, f"{pid} {_start_time(pid) or ''}\n".encode())
             self.fd = fd
+            _HELD.add(fd)
             return
         raise ConfigError(f"cannot take the lock {self.path}", str(self.path.parent))  # pragma: no cover
 
@@ -202,19 +288,34 @@ class _Lock:
             raise ConfigError(f"another aiactl is writing this folder (lock {self.path}; remove it if no "
                               "aiactl is running)", str(self.path.parent)) from None
 
-    @staticmethod
-    def _holder(fd: int) -> str:
+    def _still(self, pid: int, start: str) -> bool:
+        """The file still names the same (gone) holder a moment later: not a new holder that has
+        taken the flock and not yet written its pid."""
+        time.sleep(0.1)
         try:
-            pid = int(os.pread(fd, 32, 0).decode().strip())
-        except (OSError, ValueError):
-            return ""
-        return f" (process {pid})"
+            fd = os.open(self.path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+        except FileNotFoundError:
+            return False
+        try:
+            return self._holder(fd) == (pid, start)
+        finally:
+            os.close(fd)
+
+    @staticmethod
+    def _holder(fd: int) -> tuple[int | None, str]:
+        """(pid, start time) recorded in the lock file; (None, "") if unreadable."""
+        try:
+            parts = os.pread(fd, 64, 0).decode().split()
+            return int(parts[0]), parts[1] if len(parts) > 1 else ""
+        except (OSError, ValueError, IndexError):
+            return None, ""
 
     def release(self) -> None:
         if self.fd is None:
             return
         with contextlib.suppress(OSError):
             os.unlink(self.path)  # while still holding it: see acquire
+        _HELD.discard(self.fd)
         os.close(self.fd)
         self.fd = None
 
@@ -246,7 +347,7 @@ class OutputFolder:
             raise ConfigError(f"{what} is empty; give a folder to write")
         self.out = Path(out)
         self.what = what
-        target = Path(os.path.realpath(self.out)) if self.out.is_symlink() else Path(os.path.abspath(self.out))
+        target = lock_target(self.out)
         if target.parent == target:
             raise ConfigError(f"{what} {str(out)!r} is the root folder; give a folder to write", str(out))
         cwd = Path.cwd().resolve()

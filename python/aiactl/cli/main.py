@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import threading
 from types import ModuleType
@@ -22,6 +21,7 @@ from .._version import __version__
 from ..errors import ConfigError
 from . import export, identify, info, reproduce, run, simulate, sweep, tune
 from .progress import Progress, emit
+from .stop import Terminated, handling_stops, rearm
 
 __all__ = ["main", "build_parser", "VERBS"]
 
@@ -85,14 +85,6 @@ class _Subparsers:
         return self._sub.add_parser(name, **kw)
 
 
-class Terminated(BaseException):
-    """SIGTERM received (raised in the main thread, so that output folders are cleaned up)."""
-
-
-def _on_sigterm(signum: int, frame: Any) -> None:
-    raise Terminated()
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``aiactl`` command; returns the exit code.
 
@@ -120,14 +112,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.verb:
         parser.print_help()
         return 2
-    old_term = None
-    if threading.current_thread() is threading.main_thread():  # only it may install handlers
-        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        return _dispatch(handlers[args.verb], args)
-    finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+    with handling_stops(args.verb):
+        code = _dispatch(handlers[args.verb], args)
+    if code in (130, 143) and threading.current_thread() is threading.main_thread() and (
+            argv is None or _stray_threads()):
+        # stopped: the process ends now.  A C call may still run in a worker thread (it cannot be
+        # interrupted, and the interpreter would wait for it at exit; its result is dropped), and
+        # the interpreter's own finalisation (libraries' exit handlers, the signal handlers reset
+        # to the default) would leave a further Ctrl-C a window to kill the process mid-way
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _stray_threads() -> bool:
+    return any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.current_thread())
 
 
 def _dispatch(handler: Any, args: argparse.Namespace) -> int:
@@ -136,11 +136,13 @@ def _dispatch(handler: Any, args: argparse.Namespace) -> int:
     except ConfigError as exc:
         sys.stderr.write(f"aiactl {args.verb}: error: {exc}\n")
         return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"aiactl {args.verb}: interrupted; nothing was written\n")
+    except KeyboardInterrupt as exc:
+        rearm()
+        sys.stderr.write(f"aiactl {args.verb}: interrupted; {getattr(exc, 'written', 'nothing was written')}\n")
         return 130
-    except Terminated:
-        sys.stderr.write(f"aiactl {args.verb}: terminated; nothing was written\n")
+    except Terminated as exc:
+        rearm()
+        sys.stderr.write(f"aiactl {args.verb}: terminated; {getattr(exc, 'written', 'nothing was written')}\n")
         return 143
     except OSError as exc:
         # almost always a path given on the command line (missing, unwritable, a folder, a full disk)

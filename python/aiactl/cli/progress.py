@@ -135,6 +135,14 @@ class ChunkProgress:
                          f"{rate:.0f} runs/s, {left:.0f} s left\n")
         sys.stderr.flush()
 
+    def write(self, text: str) -> None:
+        """A line of text on stderr (above the bar on a terminal)."""
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            sys.stderr.write(text + "\n")
+            sys.stderr.flush()
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()

@@ -10,10 +10,10 @@
 * :func:`summarize` gives per-controller percentiles and failure counts.
 """
 
-from .engine import FAILURES, METRIC_COLUMNS, failure_causes, load, run, run_chunk
+from .engine import FAILURES, MAX_RUNS, METRIC_COLUMNS, estimate, failure_causes, load, run, run_chunk, verify_chunk
 from .report import SUMMARY_METRICS, rerun, summarize, worst_runs, write_report
 from .spec import EXAMPLE_SWEEP, Axis, RunBatch, RunInput, SweepSpec, load_spec, parse_spec
 
 __all__ = ["run", "load", "load_spec", "parse_spec", "summarize", "worst_runs", "write_report", "rerun",
            "run_chunk", "failure_causes", "SweepSpec", "Axis", "RunInput", "RunBatch", "FAILURES", "METRIC_COLUMNS",
-           "SUMMARY_METRICS", "EXAMPLE_SWEEP"]
+           "SUMMARY_METRICS", "EXAMPLE_SWEEP", "MAX_RUNS", "estimate", "verify_chunk"]

@@ -11,12 +11,19 @@ folder): an interrupted sweep keeps every chunk it finished, and
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
+import ctypes
+import hashlib
 import io
+import itertools
 import json
 import math
 import multiprocessing
 import os
+import shutil
+import signal
 import tempfile
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -26,14 +33,16 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .._atomic import _Lock
+from .._atomic import _Lock, lock_target
 from .._core import load as load_core
 from ..controllers import _C_ENUMS, _PID_ONLY, AIA, C_FIELD, NonlinearAIA, _choice, _num
 from ..errors import ConfigError
-from ..simulate import _batch_grid, _check_memory, _check_reference, _fill_steps, _run_batch, _run_limits, _struct_dtype
+from ..simulate import (_batch_grid, _check_memory, _check_reference, _fill_steps, _run_batch, _run_limits, _struct_dtype,
+                        memory_budget, memory_estimate)
 from .spec import RunBatch, SweepSpec
 
-__all__ = ["METRIC_COLUMNS", "FAILURES", "run_chunk", "run", "load", "failure_causes", "Progress"]
+__all__ = ["METRIC_COLUMNS", "FAILURES", "MAX_RUNS", "run_chunk", "run", "load", "failure_causes", "Progress",
+           "estimate", "verify_chunk"]
 
 #: Metric columns of the result table (the C summary's figures; see docs/sweeps.md).
 METRIC_COLUMNS: tuple[str, ...] = (
@@ -52,6 +61,10 @@ _CHUNKS = "chunks"
 
 #: A progress callback: (runs done, runs in total, chunk index just finished, its wall time in s).
 Progress = Callable[[int, int, int, float], None]
+#: Runs a sweep may have unless the caller raises the limit (``max_runs``, ``aiactl sweep --max-runs``).
+MAX_RUNS = 10_000_000
+#: Key of a chunk file's Parquet key-value metadata: the sweep's digest, the chunk, its runs, its checksum.
+_META_KEY = b"aiactl.sweep.chunk"
 
 
 def _gain_bounds(cfg: Any) -> tuple[float, float]:
@@ -340,8 +353,96 @@ def write_atomic(path: Path, data: bytes) -> None:
 
 def _parquet_bytes(table: pa.Table) -> bytes:
     buf = io.BytesIO()
-    pq.write_table(table, buf, compression="zstd")
+    pq.write_table(table, buf, compression="zstd", write_page_checksum=True)
     return buf.getvalue()
+
+
+def _checksum(table: pa.Table) -> str:
+    """SHA-256 (first 32 hex digits) of a table's values: column names, types and every value, bit
+    for bit (NaN payloads included), independent of how the table is split in memory or on disk."""
+    h = hashlib.sha256()
+    for name in table.column_names:
+        col = table.column(name)
+        h.update(f"{name}\0{col.type}\0{len(col)}\0".encode())
+        x = col.to_numpy(zero_copy_only=False)
+        if x.dtype == object:
+            h.update(json.dumps(x.tolist()).encode())
+        else:
+            h.update(np.ascontiguousarray(x).tobytes())
+    return h.hexdigest()[:32]
+
+
+def _chunk_meta(spec: SweepSpec, k: int, table: pa.Table) -> dict[str, Any]:
+    r = spec.chunk_range(k)
+    return {"digest": spec.digest, "chunk": k, "runs": [r.start, r.stop], "rows": table.num_rows,
+            "checksum": _checksum(table)}
+
+
+def _chunk_bytes(spec: SweepSpec, k: int, table: pa.Table) -> bytes:
+    """A chunk's Parquet file: the table, and in its key-value metadata the sweep's digest, the chunk,
+    its run range and the checksum of its values (:func:`verify_chunk` checks them on resume)."""
+    meta = json.dumps(_chunk_meta(spec, k, table)).encode()
+    return _parquet_bytes(table.replace_schema_metadata({_META_KEY: meta}))
+
+
+def verify_chunk(spec: SweepSpec, k: int, source: Any) -> tuple[pa.Table | None, str]:
+    """Read a chunk file and check that it is chunk `k` of this sweep, whole and unchanged.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep the chunk must belong to.
+    k : int
+        The chunk it must be.
+    source : path or file-like
+        The chunk file.
+
+    Returns
+    -------
+    table : pyarrow.Table or None
+        The chunk's table (without the metadata) when it passes, else None.
+    reason : str
+        "" when it passes, else why not (unreadable, another sweep, another chunk, wrong runs,
+        checksum mismatch).
+
+    Examples
+    --------
+    >>> import io
+    >>> import aiactl.sweep as sw
+    >>> from aiactl.sweep.engine import _chunk_bytes
+    >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
+    >>> data = _chunk_bytes(spec, 0, sw.run_chunk(spec, 0))
+    >>> sw.verify_chunk(spec, 0, io.BytesIO(data))[1]
+    ''
+    >>> bad = bytearray(data); bad[len(bad) // 3] ^= 0x10
+    >>> sw.verify_chunk(spec, 0, io.BytesIO(bytes(bad)))[1] != ''
+    True
+    """
+    try:
+        table = pq.read_table(source, page_checksum_verification=True)
+    except Exception as exc:  # noqa: BLE001 - any failure to read is a damaged file
+        return None, f"unreadable ({type(exc).__name__})"
+    raw = (table.schema.metadata or {}).get(_META_KEY)
+    if raw is None:
+        return None, "has no aiactl chunk record (not written by this version, or not a chunk)"
+    try:
+        meta = json.loads(raw)
+        table = table.replace_schema_metadata(None)
+        if meta.get("digest") != spec.digest:
+            return None, f"belongs to another sweep (digest {meta.get('digest')}, this one {spec.digest})"
+        if meta.get("chunk") != k:
+            return None, f"is chunk {meta.get('chunk')}, not {k}"
+        r = spec.chunk_range(k)
+        if meta.get("runs") != [r.start, r.stop] or table.num_rows != len(r) or meta.get("rows") != len(r):
+            return None, f"holds runs {meta.get('runs')} ({table.num_rows} rows), not [{r.start}, {r.stop}]"
+        runs = table.column("run").to_numpy()
+        if not np.array_equal(runs, np.arange(r.start, r.stop)):
+            return None, "its run column is not the chunk's runs"
+        if meta.get("checksum") != _checksum(table):
+            return None, "checksum mismatch (the file was changed or damaged)"
+    except Exception as exc:  # noqa: BLE001 - a damaged record
+        return None, f"damaged chunk record ({type(exc).__name__})"
+    return table, ""
 
 
 def _chunk_path(out: Path, k: int) -> Path:
@@ -353,14 +454,27 @@ def _manifest(spec: SweepSpec) -> dict[str, Any]:
             "n_chunks": spec.n_chunks, "source": spec.source}
 
 
-def _prepare(spec: SweepSpec, out: Path, resume: bool) -> list[int]:
-    """Check or create the output folder; the chunks still to run."""
+def _read_manifest(man: Path) -> dict[str, Any] | None:
+    """The manifest, or None when it is damaged (truncated, not JSON, not an object)."""
+    try:
+        old = json.loads(man.read_bytes())
+    except (ValueError, UnicodeDecodeError):
+        return None
+    return old if isinstance(old, dict) else None
+
+
+def _prepare(spec: SweepSpec, out: Path, resume: bool, notice: Callable[[str], None]) -> list[int]:
+    """Check or create the output folder; the chunks still to run (a damaged or foreign chunk is
+    removed and run again, with a notice)."""
     man = out / _MANIFEST
     if man.exists():
-        old = json.loads(man.read_text())
+        old = _read_manifest(man)
         if not resume:
             raise ConfigError("already holds a sweep; pass --resume to continue it or choose another --out", str(out))
-        if old.get("digest") != spec.digest or old.get("n_runs") != spec.n_runs or old.get("chunk") != spec.chunk:
+        if old is None:
+            notice(f"{man} is damaged; written again from the sweep file (every chunk is checked against it)")
+            write_atomic(man, (json.dumps(_manifest(spec), indent=2) + "\n").encode())
+        elif old.get("digest") != spec.digest or old.get("n_runs") != spec.n_runs or old.get("chunk") != spec.chunk:
             raise ConfigError(f"holds another sweep ({old.get('name')!r}, digest {old.get('digest')}); "
                               f"this file has digest {spec.digest}: --resume needs the same sweep file", str(out))
     else:
@@ -370,30 +484,128 @@ def _prepare(spec: SweepSpec, out: Path, resume: bool) -> list[int]:
         if spec.text:
             write_atomic(out / "sweep.toml", spec.text.encode())
         write_atomic(man, (json.dumps(_manifest(spec), indent=2) + "\n").encode())
-    return [k for k in range(spec.n_chunks) if not _chunk_path(out, k).exists()]
+    chunks = out / _CHUNKS
+    if chunks.is_dir():  # temporary files of writes a kill interrupted (we hold the lock)
+        for tmp in chunks.glob(".chunk-*"):
+            tmp.unlink(missing_ok=True)
+    pending = []
+    bad = 0
+    for k in range(spec.n_chunks):
+        path = _chunk_path(out, k)
+        if not path.exists():
+            pending.append(k)
+            continue
+        if resume:
+            _, why = verify_chunk(spec, k, path)
+            if why:
+                bad += 1
+                notice(f"chunk {k} ({path.name}) {why}: removed, it runs again")
+                path.unlink()
+                pending.append(k)
+    if resume:
+        notice(f"resuming: {spec.n_chunks - len(pending)} of {spec.n_chunks} chunks on disk pass their checks"
+               + (f", {bad} failed" if bad else "") + f"; {len(pending)} to run")
+    return pending
+
+
+def estimate(spec: SweepSpec, workers: int = 1) -> dict[str, int]:
+    """Sizes of a sweep before it runs: runs, chunks, and the memory it needs.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    workers : int
+        Parallel workers (each holds one chunk's batch).
+
+    Returns
+    -------
+    dict
+        ``runs``, ``chunks``, ``table_bytes`` (the result table the main process assembles at
+        the end: about 8 bytes per column per run), ``chunk_bytes`` (one chunk's C batch, in each
+        worker) and ``bytes`` (the table plus one chunk per worker).
+
+    Examples
+    --------
+    >>> import aiactl.sweep as sw
+    >>> e = sw.estimate(sw.parse_spec(sw.EXAMPLE_SWEEP))
+    >>> e["runs"], e["chunks"], e["bytes"] > 0
+    (4, 1, True)
+    """
+    core = load_core(spec.base.precision)  # type: ignore[arg-type]
+    n_steps = int(round(spec.base.t_end / spec.base.dt)) + 1
+    n_cols = 7 + len(spec.input_columns()) + len(METRIC_COLUMNS)
+    table = spec.n_runs * (n_cols * 8 + 16)
+    per_chunk = memory_estimate(core, min(spec.chunk, spec.n_runs), n_steps, traces=False,
+                                shared_reference=not spec.step_axes)
+    chunk = per_chunk + min(spec.chunk, spec.n_runs) * n_cols * 8 * 3
+    return {"runs": spec.n_runs, "chunks": spec.n_chunks, "table_bytes": table, "chunk_bytes": chunk,
+            "bytes": table + max(1, workers) * chunk}
+
+
+def check_size(spec: SweepSpec, workers: int, max_runs: int | None) -> dict[str, int]:
+    """:func:`estimate`, refusing a sweep of more than `max_runs` runs (default :data:`MAX_RUNS`) or whose
+    memory exceeds the budget (``AIACTL_MEMORY_BUDGET``)."""
+    limit = MAX_RUNS if max_runs is None else int(max_runs)
+    n = spec.n_runs
+    if n > limit:
+        raise ConfigError(f"this sweep has {n:,} runs ({spec.n_scenarios:,} scenarios x {spec.block} runs each), "
+                          f"more than the limit of {limit:,}; lower samples or the grid, or raise the limit "
+                          "with --max-runs", spec.source)
+    est = estimate(spec, workers)
+    budget = memory_budget()
+    if est["bytes"] > budget:
+        raise ConfigError(f"this sweep needs about {est['bytes'] / 2**30:.3g} GiB ({n:,} runs: a table of "
+                          f"{est['table_bytes'] / 2**30:.3g} GiB, {est['chunk_bytes'] / 2**20:.3g} MiB per worker), "
+                          f"more than the memory budget of {budget / 2**30:.3g} GiB; run fewer runs, smaller "
+                          "chunks, or raise AIACTL_MEMORY_BUDGET", spec.source)
+    return est
 
 
 # ----------------------------------------------------------------------------- executors
 
 _WORKER_SPEC: SweepSpec | None = None
+_PR_SET_PDEATHSIG = 1
 
 
-def _init_worker(spec: SweepSpec) -> None:
+def _watch_parent(parent: int) -> None:
+    """In a worker process: exit when the sweep's process is gone (killed with kill -9 included).
+
+    Linux: the kernel sends SIGKILL when the parent dies (PR_SET_PDEATHSIG); everywhere: a daemon
+    thread polls the parent pid twice a second.  Ctrl-C is the parent's to handle: the worker
+    ignores SIGINT (the terminal sends it to the whole process group) and dies on SIGTERM.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+    def poll() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=poll, name="aiactl-parent-watch", daemon=True).start()
+
+
+def _init_worker(spec: SweepSpec, parent: int) -> None:
     global _WORKER_SPEC
+    _watch_parent(parent)
     _WORKER_SPEC = spec
 
 
 def _work(k: int) -> tuple[int, bytes, float]:
     t0 = time.perf_counter()
     assert _WORKER_SPEC is not None
-    tab = run_chunk(_WORKER_SPEC, k)
-    return k, _parquet_bytes(tab), time.perf_counter() - t0
+    return k, _chunk_bytes(_WORKER_SPEC, k, run_chunk(_WORKER_SPEC, k)), time.perf_counter() - t0
 
 
 def _work_spec(spec: SweepSpec, k: int) -> tuple[int, bytes, float]:
     t0 = time.perf_counter()
-    tab = run_chunk(spec, k)
-    return k, _parquet_bytes(tab), time.perf_counter() - t0
+    return k, _chunk_bytes(spec, k, run_chunk(spec, k)), time.perf_counter() - t0
 
 
 def _warm(spec: SweepSpec) -> None:
@@ -405,6 +617,57 @@ def _warm(spec: SweepSpec) -> None:
     pa.array(np.zeros(1))
 
 
+@contextlib.contextmanager
+def _signals_held() -> Iterable[None]:
+    """SIGINT and SIGTERM ignored while a stop is cleaned up (a second Ctrl-C must not interrupt the
+    clean-up halfway, nor print a traceback); the handlers are restored afterwards."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _windowed(submit: Callable[[int], cf.Future], pending: Sequence[int], depth: int
+              ) -> Iterable[tuple[int, bytes, float]]:
+    """Results of ``submit(k)`` for every pending chunk, at most `depth` in flight: a finished
+    future is dropped once its result is taken, so memory does not grow with the chunk count."""
+    it = iter(pending)
+    live: set[cf.Future] = set()
+    for k in it:
+        live.add(submit(k))
+        if len(live) >= depth:
+            break
+    while live:
+        done, _ = cf.wait(live, return_when=cf.FIRST_COMPLETED)
+        for f in done:
+            live.discard(f)
+            res = f.result()
+            del f
+            for k in it:
+                live.add(submit(k))
+                break
+            yield res
+        del done
+
+
+def _stop_pool(ex: cf.Executor) -> None:
+    """End a process pool at once: kill its workers (they hold nothing: chunks are written by this
+    process), then let the executor's threads finish."""
+    procs = list(getattr(ex, "_processes", {}).values())
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.kill()
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.join(2.0)
+
+
 def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str) -> Iterable[tuple[int, bytes, float]]:
     if pending:
         _warm(spec)
@@ -412,32 +675,36 @@ def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str)
         for k in pending:
             yield _work_spec(spec, k)
         return
+    depth = 2 * workers
     if executor == "thread":
-        with cf.ThreadPoolExecutor(max_workers=workers) as ex:
-            futs = [ex.submit(_work_spec, spec, k) for k in pending]
-            for f in cf.as_completed(futs):
-                yield f.result()
+        tex = cf.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="aiactl-sweep")
+        try:
+            yield from _windowed(lambda k: tex.submit(_work_spec, spec, k), pending, depth)
+        except BaseException:
+            with _signals_held():  # the running C calls end by themselves; nothing more is started
+                tex.shutdown(wait=False, cancel_futures=True)
+            raise
+        tex.shutdown(wait=True)
         return
     # fork where there is one: the workers start with the C core and every module loaded (spawned
     # workers import numpy, scipy and pyarrow again: seconds on a loaded machine)
     ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                                initargs=(spec,)) as ex:
-        futs = [ex.submit(_work, k) for k in pending]
-        try:
-            for f in cf.as_completed(futs):
-                yield f.result()
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+    pex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(spec, os.getpid()))
+    try:
+        yield from _windowed(lambda k: pex.submit(_work, k), pending, depth)
+    except BaseException:
+        with _signals_held():
+            _stop_pool(pex)
+        raise
+    pex.shutdown(wait=True)
 
 
-def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int,
-          processes: bool = True) -> Iterable[tuple[int, bytes, float]]:
-    # dask is an optional, heavy dependency: imported only for --dask
-    from dask.distributed import Client, LocalCluster, as_completed
-
+def _dask_client(address: str, workers: int, processes: bool) -> tuple[Any, Any]:
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError("--dask needs Dask, an optional extra: pip install 'aiactl[dask]'") from None
     cluster = None
     if address == "local":
         cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=processes,
@@ -445,20 +712,49 @@ def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int,
         client = Client(cluster)
     else:
         client = Client(address)
+    return client, cluster
+
+
+def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int,
+          processes: bool = True) -> Iterable[tuple[int, bytes, float]]:
+    # dask is an optional, heavy dependency: imported only for --dask
+    from dask.distributed import as_completed
+
+    client, cluster = _dask_client(address, workers, processes)
     try:
         sfut = client.scatter(spec, broadcast=True)
-        futs = [client.submit(_work_spec, sfut, k, pure=False) for k in pending]
-        for f in as_completed(futs):
-            yield f.result()
+        it = iter(pending)
+        first = [client.submit(_work_spec, sfut, k, pure=False) for k in itertools.islice(it, 2 * max(1, workers))]
+        ac = as_completed(first)
+        del first
+        for f in ac:
+            res = f.result()
+            f.release()
+            del f
+            for k in it:
+                ac.add(client.submit(_work_spec, sfut, k, pure=False))
+                break
+            yield res
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        with _signals_held():
+            with contextlib.suppress(Exception):
+                client.close(timeout=2)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=2)
+
+
+def _need_dask() -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("dask") is None or importlib.util.find_spec("distributed") is None:
+        raise ConfigError("--dask needs Dask, an optional extra: pip install 'aiactl[dask]'")
 
 
 def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None = None, dask: str | None = None,
         resume: bool = False, executor: str = "process", progress: Progress | None = None,
-        dask_processes: bool = True) -> pa.Table:
+        dask_processes: bool = True, max_runs: int | None = None,
+        notice: Callable[[str], None] | None = None) -> pa.Table:
     """Run a sweep and return its table (one row per run, in run order).
 
     Parameters
@@ -474,7 +770,8 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
         ``"local"`` (a LocalCluster on 127.0.0.1 with `workers` processes) or the
         address of a Dask scheduler; the table is the same as a local run.
     resume : bool
-        Continue the sweep already in `out` (same file): only missing chunks run.
+        Continue the sweep already in `out` (same file): every chunk on disk is checked
+        (:func:`verify_chunk`); missing, damaged and foreign ones run.
     executor : {"process", "thread"}
         Local parallelism over chunks (see docs/performance.md for the measurements).
     progress : callable, optional
@@ -482,6 +779,10 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
     dask_processes : bool
         With ``dask="local"``: worker processes (default) or worker threads of this process
         (still over TCP on 127.0.0.1; quicker to start, used by the tests).
+    max_runs : int, optional
+        Refuse a sweep of more runs (default :data:`MAX_RUNS`).
+    notice : callable, optional
+        Called with a line of text for what resume finds (chunks that fail their checks).
 
     Returns
     -------
@@ -491,7 +792,8 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
     Raises
     ------
     aiactl.ConfigError
-        A bad sweep file, `workers` or `executor`, or an `out` folder another sweep writes.
+        A bad sweep file, `workers` or `executor`, a sweep beyond `max_runs` or the memory
+        budget, Dask missing for `dask`, or an `out` folder another sweep writes.
 
     Examples
     --------
@@ -510,39 +812,52 @@ def run(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None =
     n_workers = int(workers) if workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ConfigError(f"workers must be >= 1, got {workers!r}")
-    outp = Path(out) if out is not None else None
+    check_size(spec, n_workers, max_runs)
+    if dask:
+        _need_dask()
+    say = notice if notice is not None else (lambda text: None)
+    outp = lock_target(out) if out is not None else None
     lock = None
+    created = False
     if outp is not None:
-        # one writer per folder (the shared lock of the output folders; a killed run's lock is free)
+        # one writer per folder (the shared lock of the output folders, on the resolved path; a
+        # killed run's lock is free, or recognised as stale)
         outp.parent.mkdir(parents=True, exist_ok=True)
         lock = _Lock(outp.parent / f".{outp.name}.lock", "--out")
         lock.acquire()
+        created = not (outp / _MANIFEST).exists() and not (outp.exists() and any(outp.iterdir()))
     try:
-        return _run(spec, outp, n_workers, dask, resume, executor, progress, dask_processes)
+        return _run(spec, outp, n_workers, dask, resume, executor, progress, dask_processes, say)
+    except BaseException:
+        if created and outp is not None and not any((outp / _CHUNKS).glob("chunk-*.parquet")):
+            with _signals_held():  # a start that failed leaves no folder to block the next run
+                shutil.rmtree(outp, ignore_errors=True)
+        raise
     finally:
         if lock is not None:
             lock.release()
 
 
 def _run(spec: SweepSpec, outp: Path | None, n_workers: int, dask: str | None, resume: bool, executor: str,
-         progress: Progress | None, dask_processes: bool) -> pa.Table:
-    pending = _prepare(spec, outp, resume) if outp is not None else list(range(spec.n_chunks))
+         progress: Progress | None, dask_processes: bool, notice: Callable[[str], None]) -> pa.Table:
+    pending = _prepare(spec, outp, resume, notice) if outp is not None else list(range(spec.n_chunks))
     done = spec.n_runs - sum(len(spec.chunk_range(k)) for k in pending)
     tables: dict[int, bytes] = {}
     src = (_dask(spec, pending, dask, n_workers, dask_processes) if dask
            else _local(spec, pending, n_workers, executor))
-    for k, data, secs in src:
-        if outp is not None:
-            write_atomic(_chunk_path(outp, k), data)
-        else:
-            tables[k] = data
-        done += len(spec.chunk_range(k))
-        if progress is not None:
-            progress(done, spec.n_runs, k, secs)
+    with contextlib.closing(src):  # an interrupt here stops the workers at once (the generator's clean-up)
+        for k, data, secs in src:
+            if outp is not None:
+                write_atomic(_chunk_path(outp, k), data)
+            else:
+                tables[k] = data
+            done += len(spec.chunk_range(k))
+            if progress is not None:
+                progress(done, spec.n_runs, k, secs)
     if outp is None:
-        parts = [pq.read_table(io.BytesIO(tables[k])) for k in range(spec.n_chunks)]
+        parts = [_read(io.BytesIO(tables[k])) for k in range(spec.n_chunks)]
         return pa.concat_tables(parts) if parts else pa.table({})
-    table = _gather(outp, spec.n_chunks)
+    table = _gather(spec, outp)
     write_atomic(outp / "results.parquet", _parquet_bytes(table))
     return table
 
@@ -550,6 +865,7 @@ def _run(spec: SweepSpec, outp: Path | None, n_workers: int, dask: str | None, r
 def _read(source: Any) -> pa.Table:
     """A chunk or result table; a table written before final_error was named so gets the new name."""
     table = pq.read_table(source)
+    table = table.replace_schema_metadata(None)
     if "ess_final" in table.column_names and "final_error" not in table.column_names:
         warnings.warn("this sweep table has the column ess_final, now final_error (read under the new "
                       "name); tables with the old name are read until the next release",
@@ -558,12 +874,20 @@ def _read(source: Any) -> pa.Table:
     return table
 
 
-def _gather(out: Path, n_chunks: int) -> pa.Table:
+def _gather(spec: SweepSpec, out: Path) -> pa.Table:
+    n_chunks = spec.n_chunks
     missing = [k for k in range(n_chunks) if not _chunk_path(out, k).exists()]
     if missing:
         raise ConfigError(f"{len(missing)} of {n_chunks} chunks are missing (first: {missing[0]}); "
                           "run the sweep again with --resume", str(out))
-    return pa.concat_tables([_read(_chunk_path(out, k)) for k in range(n_chunks)])
+    parts = []
+    for k in range(n_chunks):
+        table, why = verify_chunk(spec, k, _chunk_path(out, k))
+        if table is None:
+            raise ConfigError(f"chunk {k} {why}; run the sweep again with --resume (it runs that chunk again)",
+                              str(_chunk_path(out, k)))
+        parts.append(table)
+    return pa.concat_tables(parts)
 
 
 def load(out: str | Path) -> pa.Table:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -429,21 +428,21 @@ class SweepSpec:
     def _scen_axes(self) -> tuple[Axis, ...]:
         return self.plant_axes + self.step_axes + self.sensor_axes
 
-    def _scen_grid(self) -> list[tuple[Any, ...]]:
-        return list(itertools.product(*[a.values for a in self._scen_axes() if a.grid]))  # type: ignore[misc]
+    def _scen_sizes(self) -> list[int]:
+        return [len(a.values) for a in self._scen_axes() if a.grid]  # type: ignore[arg-type]
 
-    def _ctrl_grid(self, label: str) -> list[tuple[Any, ...]]:
-        return list(itertools.product(*[a.values for a in self.ctrl_axes.get(label, ()) if a.grid]))  # type: ignore[misc]
+    def _ctrl_sizes(self, label: str) -> list[int]:
+        return [len(a.values) for a in self.ctrl_axes.get(label, ()) if a.grid]  # type: ignore[arg-type]
 
     @property
     def n_scenarios(self) -> int:
         """Scenarios (plant, step, sensor): the grid points times ``samples``."""
-        return len(self._scen_grid()) * self.samples
+        return math.prod(self._scen_sizes()) * self.samples
 
     @property
     def block(self) -> int:
         """Runs per scenario: one per controller and controller grid point."""
-        return sum(len(self._ctrl_grid(c)) for c in self.labels)
+        return sum(math.prod(self._ctrl_sizes(c)) for c in self.labels)
 
     @property
     def n_runs(self) -> int:
@@ -603,7 +602,8 @@ class SweepSpec:
         off = idx % B
         sv = self._scenario_values(scen)
         owners = self._owners()
-        ctrl = np.array([o[1] for o in owners], dtype=np.int64)[off] if idx.size else np.zeros(0, np.int64)
+        ctrl = (np.searchsorted(owners[1], off, side="right") - 1).astype(np.int64) if idx.size \
+            else np.zeros(0, np.int64)
         plants, inputs = self._plants(sv, idx.size)
         ini, fin, scols = self._steps(sv, idx.size)
         inputs.update(scols)
@@ -613,21 +613,25 @@ class SweepSpec:
         return RunBatch(idx, scen, ctrl, plants, ini, fin, sens, inputs, rows, changes, self.base.reference,
                         self.base.sensor)
 
-    def _owners(self) -> list[tuple[str, int, tuple[Any, ...]]]:
-        """(label, controller position, grid point) of each offset in a block of runs."""
-        return [(lab, ci, g) for ci, lab in enumerate(self.labels) for g in self._ctrl_grid(lab)]
+    def _owners(self) -> tuple[np.ndarray, np.ndarray]:
+        """(controller position, first offset) of each controller's runs in a block of runs: offset
+        o belongs to the controller ``ci[j]`` with the largest ``start[j] <= o`` (its grid point is
+        ``o - start[j]``, decoded by :func:`_grid_index`)."""
+        sizes = [math.prod(self._ctrl_sizes(lab)) for lab in self.labels]
+        start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        return np.arange(len(self.labels), dtype=np.int64), start
 
     def _scenario_values(self, scen: np.ndarray) -> dict[str, np.ndarray]:
         axes = self._scen_axes()
-        grid = self._scen_grid()
         gpt = scen // self.samples
+        sizes = self._scen_sizes()
         vals: dict[str, np.ndarray] = {}
         gi = 0
         for slot, a in enumerate(axes):
             key = f"{a.group}.{a.name}"
             if a.grid:
-                col = np.asarray([g[gi] for g in grid], dtype=object)
-                vals[key] = col[gpt]
+                col = np.asarray(a.values, dtype=object)
+                vals[key] = col[_grid_index(gpt, sizes, gi)]
                 gi += 1
             else:
                 n = self._n_draws(a)
@@ -642,7 +646,7 @@ class SweepSpec:
             vals["sensor.seed"] = seed64(self.seed, 0, 10_000, scen)
         return vals
 
-    def _ctrl_arrays(self, idx: np.ndarray, off: np.ndarray, ctrl: np.ndarray, owners: list
+    def _ctrl_arrays(self, idx: np.ndarray, off: np.ndarray, ctrl: np.ndarray, owners: tuple[np.ndarray, np.ndarray]
                      ) -> tuple[dict[int, np.ndarray], dict[int, dict[str, np.ndarray]]]:
         """Per controller with varied fields: the positions of its runs, and each field's values there."""
         rows_of: dict[int, np.ndarray] = {}
@@ -658,11 +662,12 @@ class SweepSpec:
             base_cfg = self.base.controllers[ci].config
             vals: dict[str, np.ndarray] = {}
             gi = 0
+            local = off[rows] - owners[1][ci]
+            sizes = self._ctrl_sizes(lab)
             for slot, a in enumerate(axes):
                 if a.grid:
-                    col = np.empty(len(owners), dtype=object)
-                    col[:] = [o[2][gi] if o[1] == ci else None for o in owners]
-                    vals[a.name] = col[off[rows]]
+                    col = np.asarray(a.values, dtype=object)
+                    vals[a.name] = col[_grid_index(local, sizes, gi)]
                     gi += 1
                 else:
                     vals[a.name] = a.draw(uniforms(self.seed, 1 + ci, slot, sel), getattr(base_cfg, a.name, None)
@@ -915,6 +920,13 @@ class RunBatch:
         if int(self.sensor["seed"][j]) != s.seed or ch:
             ch["seed"] = int(self.sensor["seed"][j])
         return dataclasses.replace(s, **ch) if ch else s
+
+
+def _grid_index(point: np.ndarray, sizes: Sequence[int], j: int) -> np.ndarray:
+    """Index along grid axis j of grid points numbered as ``itertools.product`` lists them (the last
+    axis fastest): the grid is indexed, never built."""
+    inner = math.prod(sizes[j + 1:])
+    return (np.asarray(point, dtype=np.int64) // inner) % sizes[j]
 
 
 def _py(x: Any) -> Any:

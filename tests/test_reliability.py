@@ -1,0 +1,524 @@
+"""Sweeps under signals, kills and damaged folders: nothing lost, nothing hung, nothing misleading.
+
+* Ctrl-C (SIGINT to the whole process group, as a terminal sends it), SIGTERM and a second Ctrl-C
+  at random moments of a busy physics sweep: exit 130/143 within seconds, no traceback, no process
+  left, and the message states exactly the chunks on disk;
+* kill -9 of the sweep's main process: the workers exit by themselves, the folder lock is free
+  (or recognised as stale), ``--resume`` completes the table bit for bit;
+* a kill/corrupt suite: random damage to a finished sweep folder (bit flips, truncation, chunks
+  copied over others or from another sweep, a damaged manifest), then ``resume``: the table equals
+  the uninterrupted one, NaN-aware and bit-exact.  ``AIACTL_SOAK=1`` (``make soak``) runs more.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import random
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+import weakref
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+import aiactl.sweep as sw
+from aiactl.errors import ConfigError
+from aiactl.sweep import engine
+
+SOAK = bool(os.environ.get("AIACTL_SOAK"))
+AIACTL = [sys.executable, "-m", "aiactl"]
+
+PHYSICS = """
+[sweep]
+name = "busy"
+seed = {seed}
+samples = {samples}
+chunk = {chunk}
+dt = 0.001
+t_end = {t_end}
+diverge_limit = 1e4
+
+[plant]
+kind = "pneumatic"
+preset = "default"
+
+[reference]
+kind = "step"
+initial = 0.0
+final = 50.0
+
+[sensor]
+quantum = 0.01
+noise_std = 0.005
+
+[[controllers]]
+label = "PI"
+type = "pi"
+kp = 27.0
+ki = 3.5
+
+[[controllers]]
+label = "NonL"
+type = "nonlinear_aia"
+kp = 27.0
+ki = 3.5
+k_n = 0.02
+e_max = 50.0
+kp_max = 60.0
+
+[vary.plant]
+mass = {{ dist = "uniform", rel = 0.2 }}
+
+[vary.step]
+size = {{ dist = "uniform", low = 10.0, high = 100.0 }}
+start = {{ dist = "uniform", low = 0.0, high = 200.0 }}
+"""
+
+
+def physics(tmp: Path, name: str = "p.toml", **kw: object) -> Path:
+    p = dict(seed=1, samples=200, chunk=8, t_end=5.0)
+    p.update(kw)
+    f = tmp / name
+    f.write_text(PHYSICS.format(**p))
+    return f
+
+
+def same(a: pa.Table, b: pa.Table) -> None:
+    """Equal schemas and bit-identical columns (NaNs included)."""
+    assert a.schema.equals(b.schema)
+    assert a.num_rows == b.num_rows
+    for name in a.column_names:
+        x = a.column(name).to_numpy(zero_copy_only=False)
+        y = b.column(name).to_numpy(zero_copy_only=False)
+        if x.dtype.kind == "f":
+            assert np.array_equal(x.view(np.uint64), y.view(np.uint64)), name
+        else:
+            assert (x == y).all(), name
+
+
+def group_members(pgid: int) -> list[int]:
+    """Live processes (not zombies) of a process group."""
+    out = []
+    for stat in glob.glob("/proc/[0-9]*/stat"):
+        try:
+            text = open(stat).read()
+        except OSError:
+            continue
+        f = text.rsplit(")", 1)[1].split()
+        if int(f[2]) == pgid and f[0] != "Z":
+            out.append(int(stat.split("/")[2]))
+    return out
+
+
+def wait_gone(pgid: int, timeout: float) -> list[int]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        left = group_members(pgid)
+        if not left:
+            return []
+        time.sleep(0.05)
+    return group_members(pgid)
+
+
+def start_sweep(cwd: Path, *extra: str, out: str = "o") -> subprocess.Popen:
+    env = dict(os.environ, AIACTL_NO_PROGRESS="1")
+    return subprocess.Popen([*AIACTL, "sweep", "p.toml", "--out", out, "--no-figures", *extra], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def wait_started(proc: subprocess.Popen, folder: Path, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not (folder / "sweep.json").exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the sweep did not start"
+        time.sleep(0.01)
+
+
+_STATED = re.compile(r"(\d+) of (\d+) chunks \(([\d,]+) of ([\d,]+) runs\) are in (\S+); continue with: (.+)$")
+
+
+def check_statement(err: str, folder: Path) -> None:
+    """The last line says exactly what is on disk."""
+    last = err.strip().splitlines()[-1]
+    files = sorted((folder / "chunks").glob("chunk-*.parquet")) if (folder / "chunks").is_dir() else []
+    m = _STATED.search(last)
+    if m is None:
+        assert not files, last
+        assert re.search(r"(nothing was written|no chunk was written)", last), last
+        return
+    assert int(m.group(1)) == len(files), (last, len(files))
+    assert "--resume" in m.group(6)
+
+
+# ----------------------------------------------------------------------------- signals
+
+def _trial(tmp: Path, rng: random.Random, executor: str, sig: int, second: bool) -> tuple[float, str]:
+    proc = start_sweep(tmp, "--workers", "2", "--executor", executor)
+    wait_started(proc, tmp / "o")
+    time.sleep(rng.uniform(0.0, 1.5))           # pool start-up, busy workers, writing chunks
+    t0 = time.monotonic()
+    try:
+        os.killpg(proc.pid, sig)
+        if second:
+            time.sleep(rng.uniform(0.0, 0.3))
+            os.killpg(proc.pid, signal.SIGINT)
+    except ProcessLookupError:
+        pass
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("the sweep did not stop")
+    secs = time.monotonic() - t0
+    left = wait_gone(proc.pid, 5.0)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"processes left running: {left}"
+    if proc.returncode == 0:  # finished before the signal arrived
+        return secs, err
+    assert proc.returncode == (143 if sig == signal.SIGTERM and not second else 130) or (
+        second and proc.returncode in (130, 143)), err
+    assert "Traceback" not in err and "Error" not in err, err
+    check_statement(err, tmp / "o")
+    return secs, err
+
+
+def test_ctrl_c_to_the_process_group_of_a_busy_sweep_20_of_20(tmp_path):
+    """SIGINT to the process group at random moments (a quarter of them followed by a second one),
+    four trials at a time: 20 of 20 stop with exit 130, no traceback, nothing left running, and the
+    chunks the message names are the chunks on disk.  Beside them, in the same batches: SIGTERM to
+    a process pool, and SIGINT, a second SIGINT and SIGTERM to a thread pool."""
+    n = 60 if SOAK else 20
+    rng = random.Random(26)
+    plans = [("process", signal.SIGINT, rng.random() < 0.25) for _ in range(n)]
+    plans += [("process", signal.SIGTERM, False), ("thread", signal.SIGINT, False), ("thread", signal.SIGINT, True),
+              ("thread", signal.SIGTERM, False)]
+    results: list[tuple[str, float, str]] = []
+    errors: list[BaseException] = []
+
+    def one(i: int, executor: str, sig: int, second: bool) -> None:
+        d = tmp_path / f"t{i}"
+        d.mkdir()
+        physics(d)
+        try:
+            results.append((executor, *_trial(d, random.Random(i), executor, sig, second)))
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    for k in range(0, len(plans), 4):
+        ts = [threading.Thread(target=one, args=(i, *plans[i])) for i in range(k, min(k + 4, len(plans)))]
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+    if errors:
+        raise errors[0]
+    assert len(results) == len(plans)
+    stopped = [s for ex, s, err in results if ex == "process" and "interrupted" in err]
+    assert len(stopped) >= n // 2, "most trials must interrupt a running sweep"
+    assert max(stopped) < 15.0  # 2 s on a quiet machine; the margin is for a loaded one
+
+
+def test_dask_local_stops_on_ctrl_c(tmp_path):
+    pytest.importorskip("distributed")
+    physics(tmp_path)
+    proc = start_sweep(tmp_path, "--workers", "2", "--dask", "local")
+    wait_started(proc, tmp_path / "o")
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    left = wait_gone(proc.pid, 10.0)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left and proc.returncode == 130 and "Traceback" not in err, err
+    check_statement(err, tmp_path / "o")
+
+
+def test_kill_9_of_the_main_process_workers_exit_and_resume_completes(tmp_path):
+    """kill -9 of the main process only: its forked workers watch it and exit; the lock they inherited
+    is not kept; --resume (a new process) then completes the table bit for bit."""
+    f = physics(tmp_path, samples=60)
+    proc = start_sweep(tmp_path, "--workers", "2")
+    out = tmp_path / "o"
+    deadline = time.monotonic() + 120
+    while len(list((out / "chunks").glob("chunk-*.parquet"))) < 2 if (out / "chunks").is_dir() else True:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate()
+    left = wait_gone(proc.pid, 10.0)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"workers outlived their parent: {left}"
+    spec = sw.load_spec(f)
+    notes: list[str] = []
+    resumed = sw.run(spec, out, workers=1, resume=True, notice=notes.append)
+    assert any("resuming" in n for n in notes)
+    same(sw.run(spec, workers=1, executor="thread"), resumed)
+
+
+def test_a_stale_lock_is_recognised(tmp_path):
+    """The lock file names a process that is gone while another process (an orphan of it) keeps the
+    flock: the lock is stale, taken afresh, and the sweep runs."""
+    f = physics(tmp_path, samples=2, t_end=1.0)
+    out = tmp_path / "o"
+    lock = tmp_path / ".o.lock"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import fcntl, os, sys, time\n"
+        f"fd = os.open({str(lock)!r}, os.O_RDWR | os.O_CREAT)\n"
+        "fcntl.flock(fd, fcntl.LOCK_EX)\n"
+        f"os.write(fd, b'{dead.pid} 1\\n')\n"
+        "print('held', flush=True)\n"
+        "time.sleep(60)\n")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        table = sw.run(sw.load_spec(f), out, workers=1)
+        assert table.num_rows == sw.load_spec(f).n_runs
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def test_a_live_holder_is_named_and_symlinks_share_the_lock(tmp_path):
+    """Two names of one folder (a symbolic link, a path through '..') take the same lock: while one
+    sweep writes, the other is refused naming the process, and the first one's table stands."""
+    f = physics(tmp_path, samples=4, t_end=1.0, chunk=2)
+    spec = sw.load_spec(f)
+    (tmp_path / "real").mkdir()
+    os.symlink(tmp_path / "real", tmp_path / "L")
+    gate = threading.Event()
+    release = threading.Event()
+
+    def hold(done: int, total: int, k: int, secs: float) -> None:
+        gate.set()
+        release.wait(30)
+
+    res: list[object] = []
+    t = threading.Thread(target=lambda: res.append(sw.run(spec, tmp_path / "real" / "X", workers=1, progress=hold)))
+    t.start()
+    try:
+        assert gate.wait(60)
+        for other in (tmp_path / "L" / "X", tmp_path / "L" / ".." / "real" / "X"):
+            with pytest.raises(ConfigError, match=rf"another aiactl \(process {os.getpid()}\)"):
+                sw.run(spec, other, workers=1)
+    finally:
+        release.set()
+        t.join()
+    same(res[0], sw.load(tmp_path / "L" / "X"))
+
+
+# ----------------------------------------------------------------------------- integrity
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A finished sweep folder, its spec and table, and a chunk of another sweep."""
+    tmp = tmp_path_factory.mktemp("finished")
+    spec = sw.load_spec(physics(tmp, samples=6, chunk=3, t_end=1.0))
+    other = sw.load_spec(physics(tmp, "q.toml", seed=2, samples=6, chunk=3, t_end=1.0))
+    table = sw.run(spec, tmp / "ref", workers=1)
+    sw.run(other, tmp / "other", workers=1)
+    return tmp, spec, table
+
+
+def _damage(rng: random.Random, folder: Path, base: Path, spec: sw.SweepSpec) -> str:
+    chunks = sorted((folder / "chunks").glob("chunk-*.parquet"))
+    k = rng.randrange(len(chunks))
+    c = chunks[k]
+    kind = rng.choice(["bitflip", "bitflip", "truncate", "copy", "foreign", "delete", "manifest", "garbage",
+                       "results", "tmpfile"])
+    if kind == "bitflip":
+        data = bytearray(c.read_bytes())
+        i = rng.randrange(len(data))
+        data[i] ^= 1 << rng.randrange(8)
+        c.write_bytes(bytes(data))
+    elif kind == "truncate":
+        data = c.read_bytes()
+        c.write_bytes(data[:rng.randrange(len(data))])
+    elif kind == "copy":
+        src = chunks[(k + 1 + rng.randrange(len(chunks) - 1)) % len(chunks)]
+        shutil.copyfile(src, c)
+    elif kind == "foreign":
+        shutil.copyfile(base / "other" / "chunks" / c.name, c)
+    elif kind == "delete":
+        c.unlink()
+    elif kind == "manifest":
+        m = folder / "sweep.json"
+        text = m.read_bytes()
+        m.write_bytes(text[:rng.randrange(len(text))])
+    elif kind == "garbage":
+        c.write_bytes(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 2000))))
+    elif kind == "results":
+        (folder / "results.parquet").write_bytes(b"PAR1 broken")
+    else:  # a temporary file a killed write left
+        (folder / "chunks" / f".{c.name}.abc123").write_bytes(b"partial")
+    (folder / "results.parquet").unlink(missing_ok=True) if kind != "results" else None
+    return kind
+
+
+def test_kill_corrupt_suite_resume_gives_the_same_table(finished, tmp_path):
+    """50 random damages of a finished folder (200 with AIACTL_SOAK=1): resume detects each damaged or
+    foreign chunk, says so, runs it again, and the table is bit-identical to the uninterrupted one."""
+    base, spec, ref = finished
+    rng = random.Random(2612)
+    n = 200 if SOAK else 50
+    kinds: dict[str, int] = {}
+    for trial in range(n):
+        folder = tmp_path / f"d{trial}"
+        shutil.copytree(base / "ref", folder)
+        kind = _damage(rng, folder, base, spec)
+        kinds[kind] = kinds.get(kind, 0) + 1
+        notes: list[str] = []
+        table = sw.run(spec, folder, workers=1, resume=True, notice=notes.append)
+        same(ref, table)
+        same(ref, sw.load(folder))
+        if kind in ("truncate", "copy", "foreign", "garbage"):
+            assert any("runs again" in x for x in notes), (kind, notes)
+        assert not list((folder / "chunks").glob(".chunk-*"))
+        shutil.rmtree(folder)
+    assert len(kinds) >= 8, kinds
+
+
+def test_a_bit_flip_anywhere_in_a_chunk_never_passes_silently(finished):
+    """Every single-bit flip of a chunk file is either caught by the checks or leaves the values
+    (and so the checksum) unchanged: a changed value is never accepted."""
+    base, spec, ref = finished
+    path = base / "ref" / "chunks" / "chunk-000001.parquet"
+    data = path.read_bytes()
+    good, why = sw.verify_chunk(spec, 1, path)
+    assert why == ""
+    rng = random.Random(5)
+    for _ in range(400 if SOAK else 120):
+        bad = bytearray(data)
+        i = rng.randrange(len(bad))
+        bad[i] ^= 1 << rng.randrange(8)
+        import io
+        table, why = sw.verify_chunk(spec, 1, io.BytesIO(bytes(bad)))
+        if table is not None:
+            same(good, table)
+
+
+def test_chunks_record_their_sweep_range_and_checksum(finished):
+    base, spec, _ = finished
+    import json
+
+    import pyarrow.parquet as pq
+    meta = json.loads(pq.read_schema(base / "ref" / "chunks" / "chunk-000002.parquet").metadata[engine._META_KEY])
+    r = spec.chunk_range(2)
+    assert meta["digest"] == spec.digest and meta["chunk"] == 2 and meta["runs"] == [r.start, r.stop]
+    assert len(meta["checksum"]) == 32
+    # a copy of chunk 1 over chunk 0: refused by its record (the old code gave 600 rows of 400 runs)
+    assert "is chunk 1, not 0" in sw.verify_chunk(spec, 0, base / "ref" / "chunks" / "chunk-000001.parquet")[1]
+    assert "another sweep" in sw.verify_chunk(spec, 2, base / "other" / "chunks" / "chunk-000002.parquet")[1]
+
+
+def test_damaged_manifest_without_resume_is_exit_2(finished, tmp_path, capsys):
+    base, spec, _ = finished
+    folder = tmp_path / "d"
+    shutil.copytree(base / "ref", folder)
+    (folder / "sweep.json").write_text('{"name": "busy", "dig')
+    from aiactl.cli import main
+    code = main(["sweep", spec.source, "--out", str(folder), "--no-figures"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--resume" in err and "Traceback" not in err, err
+
+
+# ----------------------------------------------------------------------------- sizes
+
+
+def test_run_count_and_memory_are_stated_and_huge_sweeps_refused(tmp_path, capsys):
+    from aiactl.cli import main
+    f = physics(tmp_path, samples=10**15)
+    t0 = time.monotonic()
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "2,000,000,000,000,000 runs" in err and "--max-runs" in err, err
+    assert time.monotonic() - t0 < 30 and not (tmp_path / "o").exists()
+    g = physics(tmp_path, "g.toml", samples=3, t_end=0.5)
+    assert main(["sweep", str(g), "--max-runs", "5"]) == 2
+    assert "more than the limit of 5" in capsys.readouterr().err
+    assert main(["sweep", str(g), "--no-figures"]) == 0
+    err = capsys.readouterr().err
+    assert re.search(r"6 runs in 1 chunk\(s\) of 8; memory about [\d.]+ MiB", err), err
+
+
+GRID = """
+[sweep]
+name = "huge-grid"
+dt = 0.001
+t_end = 1.0
+
+[plant]
+kind = "preset"
+preset = "ipa-paper"
+
+[reference]
+kind = "step"
+final = 10.0
+
+[[controllers]]
+label = "PI"
+type = "pi"
+kp = 27.0
+ki = 3.5
+
+[vary.controllers."PI"]
+kp = {{ values = [{kp}] }}
+ki = {{ values = [{ki}] }}
+i_term_max = {{ values = [{it}] }}
+"""
+
+
+def test_grids_are_indexed_not_built(tmp_path):
+    """Three grid axes of 1,000 values (10^9 runs): sizes and any chunk's inputs without building the
+    grid (the old code held 4 GB while loading); the indexing equals itertools.product's order."""
+    import itertools
+    import tracemalloc
+    vals = ", ".join(str(1.0 + i) for i in range(1000))
+    f = tmp_path / "g.toml"
+    f.write_text(GRID.format(kp=vals, ki=vals, it=vals))
+    tracemalloc.start()
+    spec = sw.load_spec(f)
+    assert spec.n_runs == 10**9
+    b = spec.batch(spec.chunk_range(spec.n_chunks - 1))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 200 * 2**20, peak
+    assert b.ctrl_changes(len(b) - 1) == {"kp": 1000.0, "ki": 1000.0, "i_term_max": 1000.0}
+    with pytest.raises(ConfigError, match="--max-runs"):
+        engine.check_size(spec, 1, None)
+    small = tmp_path / "s.toml"
+    small.write_text(GRID.format(kp="1, 2, 3", ki="4, 5", it="6, 7, 8, 9"))
+    s = sw.load_spec(small)
+    expect = list(itertools.product([1, 2, 3], [4, 5], [6, 7, 8, 9]))
+    got = [tuple(r.inputs[f"ctrl.{k}"] for k in ("kp", "ki", "i_term_max")) for r in s.runs(range(s.n_runs))]
+    assert got == expect
+
+
+def test_futures_are_dropped_once_taken():
+    """The main process keeps at most `depth` futures (and their Parquet bytes) alive, whatever the
+    number of chunks (the old code kept every finished chunk's bytes in its futures)."""
+    import concurrent.futures as cf
+    alive: weakref.WeakSet = weakref.WeakSet()
+    most = 0
+    with cf.ThreadPoolExecutor(2) as ex:
+        def submit(k: int) -> cf.Future:
+            f = ex.submit(lambda: (k, b"x" * 1000, 0.0))
+            alive.add(f)
+            return f
+        n = 0
+        for _ in engine._windowed(submit, range(300), 4):
+            n += 1
+            most = max(most, len(alive))
+    assert n == 300 and most <= 2 * 4 + 1  # bounded by the window, not by the 300 chunks
