@@ -522,3 +522,166 @@ def test_futures_are_dropped_once_taken():
             n += 1
             most = max(most, len(alive))
     assert n == 300 and most <= 2 * 4 + 1  # bounded by the window, not by the 300 chunks
+
+
+# ----------------------------------------------------------------------------- validation and messages
+
+_AXIS_CASES = {
+    "size_text": ('[vary.step]\nsize = { values = ["abc"] }\n', "every value must be a finite number"),
+    "delay_inf": ('[vary.sensor]\ndelay = { values = [inf] }\n', "whole number of samples"),
+    "delay_fraction": ('[vary.sensor]\ndelay = { values = [2.5] }\n', "a fractional delay is refused"),
+    "antiwindup_dist": ('[vary.controllers."PI"]\nantiwindup = { dist = "uniform", rel = 0.1 }\n',
+                        'give values = [...] or dist = "choice"'),
+    "kp_text": ('[vary.controllers."PI"]\nkp = { values = [1.0, "x"] }\n', "every value must be a finite number"),
+    "float_range": ('[vary.controllers."PI"]\nkp = { values = [1e39] }\n', "beyond the range of the float build"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(_AXIS_CASES))
+def test_bad_sweep_axes_exit_2_naming_file_line_and_key(tmp_path, capsys, case):
+    from aiactl.cli import main
+    extra, expect = _AXIS_CASES[case]
+    text = PHYSICS.format(seed=1, samples=2, chunk=8, t_end=0.5).replace("[vary.step]", "[vary.stepx]") \
+        .replace("[vary.stepx]\n", "").replace('size = { dist = "uniform", low = 10.0, high = 100.0 }\n', "") \
+        .replace('start = { dist = "uniform", low = 0.0, high = 200.0 }\n', "")
+    if case == "float_range":
+        text = text.replace("diverge_limit = 1e4", 'diverge_limit = 1e4\nprecision = "float"')
+    f = tmp_path / "s.toml"
+    f.write_text(text + extra)
+    line = (text + extra).splitlines().index(extra.splitlines()[1]) + 1
+    assert main(["sweep", str(f), "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert f"{f}:{line}:" in err and expect in err and "Traceback" not in err, err
+
+
+def test_sweep_delay_axis_records_whole_samples(tmp_path):
+    """A whole delay is run and recorded as given (the old code ran 2.5 as 2 and recorded 2.0)."""
+    text = PHYSICS.format(seed=1, samples=1, chunk=8, t_end=0.3) + '[vary.sensor]\ndelay = { values = [0, 3] }\n'
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    t = sw.run(sw.load_spec(f), workers=1)
+    assert sorted(set(t.column("sensor.delay").to_pylist())) == [0.0, 3.0]
+
+
+@pytest.mark.parametrize("key,value", [("t_unsettled", -1), ("t_unsettled", float("nan")), ("t_unsettled", float("inf")),
+                                       ("t_unsettled", [1]), ("ratio_unsettled", -1), ("ratio_unsettled", float("nan")),
+                                       ("ratio_unsettled", [1]), ("worst_cost", 1e-320), ("penalty_weight", float("inf")),
+                                       ("penalty_weight", "x"), ("alpha", 0), ("max_overshoot", -1), ("worst_cost", True)])
+def test_robust_objective_keys_are_range_checked(key, value):
+    from aiactl.tune.robust import ROBUST_RANGES, RobustObjective
+    assert key in ROBUST_RANGES
+    with pytest.raises(ConfigError, match=key):
+        RobustObjective(**{key: value})
+
+
+def test_robust_cli_refuses_rewarding_unsettled_runs_and_names_the_file(tmp_path, capsys):
+    """t_unsettled below the horizon rewarded runs that never settle (cost -0.57 instead of 0.818 with
+    metric = "settling_time"); now exit 2 naming the file and [tune.robust]."""
+    from aiactl.cli import main
+    from test_robust import _ROBUST_TOML
+    cfg = tmp_path / "r.toml"
+    for bad in ('t_unsettled = -1', 't_unsettled = 0.5', 'penalty_weight = "x"', 'worst_cost = 1e-320'):
+        cfg.write_text(_ROBUST_TOML.replace('aggregate = "worst"', f'aggregate = "worst"\n{bad}'))
+        assert main(["tune", "--config", str(cfg)]) == 2, bad
+        err = capsys.readouterr().err
+        assert str(cfg) in err and "[tune.robust]" in err and "Traceback" not in err and "done (0/" not in err, err
+
+
+def test_held_out_check_compares_the_drawn_scenarios():
+    """The same seed with step_min = 10.000001: every held-out scenario shares the tuning set's noise
+    seeds and spread factors (the old check compared exact copies only)."""
+    from aiactl.pneumatic import PneumaticPlant
+    from aiactl.tune.robust import ScenarioSpread, check_disjoint
+    plant = PneumaticPlant()
+    tune_set = ScenarioSpread(n=16, seed=3).draw(plant)
+    with pytest.raises(ValueError, match="16 of 16 held-out"):
+        check_disjoint(tune_set, ScenarioSpread(n=16, seed=3, step_min=10.000001).draw(plant))
+    with pytest.raises(ValueError, match="repeat tuning scenarios"):  # noise-free: the factors and the steps
+        check_disjoint(ScenarioSpread(n=4, seed=3, noise_std=0.0).draw(plant),
+                       ScenarioSpread(n=4, seed=3, noise_std=0.0, step_max=150.00001).draw(plant))
+    check_disjoint(tune_set, ScenarioSpread(n=16, seed=4).draw(plant))
+
+
+def test_scenario_keys_are_range_checked():
+    from aiactl.tune.robust import SCENARIO_RANGES, ScenarioSpread
+    for key, value in (("n", 10**9), ("seed", -1), ("step_max", 1e300), ("quantum", float("inf")), ("mass", 2.0)):
+        assert key in SCENARIO_RANGES
+        with pytest.raises(ConfigError, match=key):
+            ScenarioSpread(**{key: value})
+
+
+def test_controller_steps_from_two_threads_get_their_own_outputs():
+    """Two threads stepping one controller (u = kp e, stateless with ki = 0): every output is the one of
+    the caller's own (r, y) (the old code sent 6,891 of 300,000 outputs to the wrong thread)."""
+    from aiactl import PI, Controller
+    ctl = Controller(PI(kp=1.0, ki=0.0), dt=0.001)
+    wrong = [0, 0]
+
+    def work(i: int, r: float) -> None:
+        for _ in range(30_000):
+            if ctl.step(r, 0.0) != r:
+                wrong[i] += 1
+
+    ts = [threading.Thread(target=work, args=(0, 1.0)), threading.Thread(target=work, args=(1, 2.0))]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert wrong == [0, 0]
+
+
+def test_dask_without_the_extra_names_it_and_leaves_no_folder(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    from aiactl.cli import main
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name.split(".")[0] in ("dask", "distributed") else real(name, *a))
+    f = physics(tmp_path, samples=2, t_end=0.3)
+    out = tmp_path / "o"
+    assert main(["sweep", str(f), "--out", str(out), "--dask", "local", "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'aiactl[dask]'" in err and "Traceback" not in err, err
+    assert not out.exists()
+    monkeypatch.undo()
+    assert main(["sweep", str(f), "--out", str(out), "--no-figures", "--workers", "1"]) == 0
+
+
+def test_a_misspelled_flag_prints_the_verbs_usage(capsys):
+    from aiactl.cli import main
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "x.toml", "--wrokers", "2"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "usage: aiactl sweep" in err and "--wrokers" in err, err
+
+
+def test_sweep_percentiles_count_failed_runs_as_inf():
+    """135 of 200 runs diverged with small partial ITAEs: the median is +inf, not the median of the 65
+    that finished (the old summary gave ITAE p50 0.17 against PI's 6.04)."""
+    rng = np.random.default_rng(1)
+    n = 200
+    fail = np.array(["diverged"] * 135 + [""] * 65, dtype=object)
+    itae = np.where(fail == "diverged", rng.uniform(0.01, 0.2, n), rng.uniform(5, 7, n))
+    ts = np.where(fail == "diverged", np.nan, rng.uniform(1, 2, n))
+    cols = {"controller": pa.array(["AIA"] * n), "failure": pa.array(list(fail))}
+    for m in sw.SUMMARY_METRICS:
+        cols[m] = pa.array(itae if m == "itae" else ts if m == "settling_time" else rng.uniform(0, 1, n))
+    s = sw.summarize(pa.table(cols))["AIA"]
+    assert s["failures"]["diverged"] == 135
+    it = s["metrics"]["itae"]
+    assert it["failed"] == 135 and it["n"] == 65
+    assert it["median"] == np.inf and it["p95"] == np.inf
+    assert 5 <= it["p5"] <= 7
+
+
+def test_a_diverged_run_is_reported_with_its_time_not_nan():
+    """The C summary's figures are NaN from divergence on by design: the warning says "diverged at t = ...",
+    never "the command reached |u| = nan"."""
+    from aiactl import PI, TransferFunction, simulate
+    from aiactl.guards import response_warnings
+    resp = simulate(TransferFunction([1.0], [1.0, -1.0]), PI(kp=0.5, ki=0.0), 1.0, 20.0, 1e-3)
+    k = int(resp.summary["diverged_at"])
+    assert k >= 0
+    ws = response_warnings([resp])
+    assert any(f"diverged at t = {k * 1e-3:.6g} s" in w for w in ws), ws
+    assert not any("nan" in w for w in ws), ws

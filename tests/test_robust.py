@@ -43,7 +43,7 @@ def test_heldout_draws_differ_from_tuning_draws() -> None:
     held = physics.HELDOUT_SPREAD.draw(plant)
     assert physics.TUNING_SPREAD.seed != physics.HELDOUT_SPREAD.seed
     check_disjoint(tune_set, held)
-    with pytest.raises(ValueError, match="both sets"):
+    with pytest.raises(ValueError, match="repeat tuning scenarios"):
         check_disjoint(tune_set, tune_set[:3])
 
 

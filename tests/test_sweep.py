@@ -213,13 +213,21 @@ def test_summary_equals_direct_computation(tmp_path):
         for cause in sw.FAILURES:
             assert s["failures"][cause] == int(np.sum(fail[sel] == cause))
         for m in sw.SUMMARY_METRICS:
-            x = table.column(m).to_numpy(zero_copy_only=False)[sel]
-            x = x[np.isfinite(x)]
-            assert s["metrics"][m]["n"] == x.size
-            if x.size:
-                assert s["metrics"][m]["median"] == np.median(x)
-                assert s["metrics"][m]["p5"] == np.percentile(x, 5)
-                assert s["metrics"][m]["p95"] == np.percentile(x, 95)
+            x = table.column(m).to_numpy(zero_copy_only=False)[sel].astype(float)
+            bad = ~np.isfinite(x) | np.isin(fail[sel], ["diverged", "non_finite"])
+            assert s["metrics"][m]["n"] == np.count_nonzero(~bad)
+            assert s["metrics"][m]["failed"] == np.count_nonzero(bad)
+            # failed runs are +inf: sorted, the percentile's neighbours decide (inf when one is failed)
+            y = np.sort(np.where(bad, np.inf, x))
+            for key, q in (("p5", 5), ("median", 50), ("p95", 95)):
+                pos = q / 100 * (y.size - 1)
+                lo, hi = y[int(np.floor(pos))], y[int(np.ceil(pos))]
+                if np.isinf(hi) and (hi != lo or pos != int(pos)) or np.isinf(lo):
+                    assert s["metrics"][m][key] == np.inf, (c, m, key)
+                elif not bad.any():
+                    assert s["metrics"][m][key] == np.percentile(x, q)
+                else:
+                    assert s["metrics"][m][key] == pytest.approx(lo + (hi - lo) * (pos - np.floor(pos)), rel=1e-12)
 
 
 def test_gain_bound_and_divergence_failures(tmp_path):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, Mapping
 
@@ -509,6 +510,11 @@ def controller_from_toml(table: Mapping[str, Any], source: str = "[controller]")
 class Controller:
     """A controller you step yourself (hardware-in-the-loop, your own plant).
 
+    Thread-safe: every call runs under the controller's lock (the C call releases the GIL, and
+    the output buffer is the controller's), so a step from one thread never returns another
+    thread's output.  Steps from several threads still advance one controller state, in
+    whatever order they take the lock.
+
     Parameters
     ----------
     config : PI | PID | AIA | NonlinearAIA
@@ -532,6 +538,7 @@ class Controller:
         self._c = self._core.ffi.new("aia_ctrl *")
         check(self._core, self._core.lib.aia_ctrl_init(self._c, config.c_config(self.dt, self._core)), "aia_ctrl_init")
         self._u = self._core.ffi.new(f"{self._core.real} *")
+        self._lock = threading.Lock()
 
     def step(self, r: float, y: float) -> float:
         """One sample: reference r, measurement y -> control output u.
@@ -546,12 +553,14 @@ class Controller:
         float
             The control output u, command units (held until the next step).
         """
-        check(self._core, self._core.lib.aia_ctrl_step(self._c, r, y, self._u), "aia_ctrl_step")
-        return float(self._u[0])
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_step(self._c, r, y, self._u), "aia_ctrl_step")
+            return float(self._u[0])
 
     def reset(self) -> None:
         """Gains back to their initial values; integral, derivative and history cleared."""
-        check(self._core, self._core.lib.aia_ctrl_reset(self._c), "aia_ctrl_reset")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_reset(self._c), "aia_ctrl_reset")
 
     def set_gains(self, kp: float, ki: float, kd: float = 0.0) -> None:
         """Set the current gains (bumpless: the integral term is preserved).
@@ -561,7 +570,8 @@ class Controller:
         kp, ki, kd : float
             New gains (same units as the configuration's).
         """
-        check(self._core, self._core.lib.aia_ctrl_set_gains(self._c, kp, ki, kd), "aia_ctrl_set_gains")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_set_gains(self._c, kp, ki, kd), "aia_ctrl_set_gains")
 
     def set_integral_term(self, i_term: float) -> None:
         """Set the integral state so that Ki * integral = i_term.
@@ -571,7 +581,8 @@ class Controller:
         i_term : float
             Integral term, command units (e.g. the command that holds the plant).
         """
-        check(self._core, self._core.lib.aia_ctrl_set_integral_term(self._c, i_term), "aia_ctrl_set_integral_term")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_set_integral_term(self._c, i_term), "aia_ctrl_set_integral_term")
 
     def set_last_output(self, u: float) -> None:
         """Set the output assumed before the next sample.
@@ -581,7 +592,8 @@ class Controller:
         u : float
             Output, command units (used by the slew limit and ``fault_policy='hold'``).
         """
-        check(self._core, self._core.lib.aia_ctrl_set_last_output(self._c, u), "aia_ctrl_set_last_output")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_set_last_output(self._c, u), "aia_ctrl_set_last_output")
 
     @property
     def gains(self) -> tuple[float, float, float]:

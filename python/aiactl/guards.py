@@ -13,6 +13,7 @@ in the header.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Mapping
 
 __all__ = ["GAIN_FACTOR", "U_FACTOR", "run_warnings", "response_warnings", "unbounded_reasons", "bounds_comment",
@@ -34,9 +35,19 @@ def _adaptive(ctrl: Any) -> bool:
 
 
 def run_warnings(controller: Any, summary: Mapping[str, Any], *, plant: Any = None,
-                 gain_factor: float = GAIN_FACTOR, u_factor: float = U_FACTOR) -> list[str]:
-    """Warnings for one run: gain growth beyond `gain_factor`, max |u| beyond `u_factor` x the input range."""
+                 gain_factor: float = GAIN_FACTOR, u_factor: float = U_FACTOR, dt: float | None = None) -> list[str]:
+    """Warnings for one run: gain growth beyond `gain_factor`, max |u| beyond `u_factor` x the input range.
+
+    A run that diverged (the C summary's ``diverged_at`` >= 0) gets one warning saying when, "diverged
+    at t = ... s" (with `dt`, else the sample); its NaN figures (by design, from that sample on) are
+    not reported as values.
+    """
     out = []
+    k = summary.get("diverged_at")
+    if isinstance(k, numbers.Real) and not isinstance(k, bool) and math.isfinite(k) and k >= 0:
+        when = f"t = {int(k) * dt:.6g} s" if dt else f"sample {int(k)}"
+        return [f"the run diverged at {when} (|r - y| beyond the divergence limit, or a non-finite output): its "
+                "figures stop there; lower the gains, bound the adaptation (kp_max/ki_max) or set u_min/u_max"]
     if _adaptive(controller):
         gains = [("Kp", "final_kp", controller.kp), ("Ki", "final_ki", controller.ki)]
         if controller.is_pid:
@@ -61,7 +72,8 @@ def response_warnings(responses: Any, *, gain_factor: float = GAIN_FACTOR, u_fac
     """:func:`run_warnings` of every :class:`~aiactl.simulate.Response`, each prefixed by its label."""
     out = []
     for r in responses:
-        for w in run_warnings(r.controller, r.summary, plant=r.plant, gain_factor=gain_factor, u_factor=u_factor):
+        for w in run_warnings(r.controller, r.summary, plant=r.plant, gain_factor=gain_factor, u_factor=u_factor,
+                              dt=getattr(r, "dt", None)):
             out.append(f"{r.label}: {w}")
     return out
 

@@ -68,8 +68,10 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
     parser.add_argument("--version", action="version", version=f"aiactl {__version__}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     handlers: dict[str, Any] = {}
+    wrapped = _Subparsers(sub)
+    parser.set_defaults(_verb_parsers=wrapped.parsers)
     for name, mod in VERBS.items():
-        mod.add_cli(_Subparsers(sub))
+        mod.add_cli(wrapped)
         handlers[name] = lambda a, m=mod: m.run_cli(a, emit=emit, progress=Progress)
     return parser, handlers
 
@@ -79,10 +81,13 @@ class _Subparsers:
 
     def __init__(self, sub: Any) -> None:
         self._sub = sub
+        self.parsers: dict[str, argparse.ArgumentParser] = {}
 
     def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
         kw.setdefault("formatter_class", _DefaultsHelp)
-        return self._sub.add_parser(name, **kw)
+        p = self._sub.add_parser(name, **kw)
+        self.parsers[name] = p
+        return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -108,7 +113,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     os.environ.setdefault("MPLBACKEND", "Agg")  # the command line only writes image files
     parser, handlers = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # a misspelled flag: the verb's usage, not the top-level one
+        verb_parser = getattr(args, "_verb_parsers", {}).get(args.verb, parser)
+        verb_parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if not args.verb:
         parser.print_help()
         return 2

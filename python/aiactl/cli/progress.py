@@ -91,7 +91,7 @@ class Progress:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-        elif not self._tty:
+        elif not self._tty and self.n >= self.total:  # no "done" for work that stopped or was refused
             el = time.perf_counter() - self._t0
             sys.stderr.write(f"{self.desc}: done ({self.n}/{self.total}, {el:.1f} s)\n")
             sys.stderr.flush()

@@ -104,7 +104,8 @@ def run_single(inp: dict[str, Any], *, out: str | None, as_json: bool, warn_gain
             emit(faults)
         if out:
             emit(f"wrote {folder_text(out)}" + ", ".join(files))
-    for w in run_warnings(inp["controller"], resp.summary, plant=inp["plant"], gain_factor=warn_gain_factor):
+    for w in run_warnings(inp["controller"], resp.summary, plant=inp["plant"], gain_factor=warn_gain_factor,
+                          dt=inp["dt"]):
         sys.stderr.write(f"aiactl {verb}: warning: {w}\n")
     if all_faulted:
         sys.stderr.write(f"aiactl {verb}: failed: every one of the {n_samples} samples faulted: the controller "

@@ -219,12 +219,26 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
              "max_settle_ratio", "penalty_weight", "t_unsettled", "ratio_unsettled", "worst_cost"}
     if not isinstance(robust, dict) or set(robust) - known:
         raise ConfigError(f"[tune.robust] accepts {sorted(known)}", str(args.config))
-    objective = RobustObjective(**robust)
-    held_over = dict(table.get("heldout", {}) or {})
+    try:
+        objective = RobustObjective(**robust)
+    except ConfigError as exc:
+        raise ConfigError(f"[tune.robust]: {exc}", str(args.config)) from None
+    if "t_unsettled" in robust and objective.t_unsettled < inp["t_end"]:
+        raise ConfigError(f"[tune.robust]: t_unsettled = {objective.t_unsettled:g} s is below the horizon t_end = "
+                          f"{inp['t_end']:g} s: a run that never settles would cost less than one that settles late",
+                          str(args.config))
+    held_over = table.get("heldout", {}) or {}
+    if not isinstance(held_over, dict):
+        raise ConfigError("[tune.heldout] must be a table", str(args.config))
+    held_over = dict(held_over)
     held_over.setdefault("seed", spread.seed + 1)
+    names = set(spread.to_toml_table())
+    if set(held_over) - names:
+        raise ConfigError(f"[tune.heldout]: unknown key(s) {sorted(set(held_over) - names)}; accepted: "
+                          f"{', '.join(sorted(names))}", str(args.config))
     try:
         held = replace(spread, **held_over)
-    except TypeError as exc:
+    except (TypeError, ConfigError) as exc:
         raise ConfigError(f"[tune.heldout]: {exc}", str(args.config)) from None
     plant = inp["plant"]
     tune_set, held_set = spread.draw(plant), held.draw(plant)

@@ -40,6 +40,28 @@ def _col(table: pa.Table, name: str) -> np.ndarray:
     return table.column(name).to_numpy(zero_copy_only=False)
 
 
+#: Failure causes whose runs count as +inf in every percentile (the run stopped: its figures are those
+#: of a partial run).  A NaN figure (a settling time of a run that never settled) counts as +inf too.
+FAILED_INF: tuple[str, ...] = ("diverged", "non_finite")
+
+
+def _percentiles(x: np.ndarray, bad: np.ndarray) -> dict[str, float]:
+    """p5, median and p95 of `x` with the `bad` runs as +inf: a percentile that reaches into them is +inf."""
+    if not x.size:
+        return {"p5": math.nan, "median": math.nan, "p95": math.nan}
+    if not bad.any():
+        p5, p50, p95 = np.percentile(x, [5, 50, 95])
+        return {"p5": float(p5), "median": float(p50), "p95": float(p95)}
+    big = np.finfo(float).max
+    y = np.where(bad, big, x)
+    top = float(np.max(x[~bad])) if (~bad).any() else -math.inf
+    out = {}
+    for k, q in (("p5", 5), ("median", 50), ("p95", 95)):
+        v = float(np.percentile(y, q))
+        out[k] = math.inf if v > top else v
+    return out
+
+
 def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict[str, Any]:
     """Per-controller statistics of a sweep table.
 
@@ -48,14 +70,17 @@ def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict
     table : pyarrow.Table
         A sweep table (:func:`run` or :func:`load`).
     metrics : sequence of str
-        Metric columns to summarise (default :data:`SUMMARY_METRICS`); NaN values
-        (e.g. the settling time of a run that never settled) are left out of the percentiles.
+        Metric columns to summarise (default :data:`SUMMARY_METRICS`).  Failed runs count in every
+        percentile: a run that diverged or met a non-finite value (:data:`FAILED_INF`), and a NaN
+        value (the settling time of a run that never settled), count as +inf, so a percentile that
+        reaches them is +inf.
 
     Returns
     -------
     dict
         ``{label: {"runs": n, "failures": {cause: count}, "failure_rate": {cause: fraction},
-        "metrics": {name: {"n": finite count, "p5": .., "median": .., "p95": ..}}}}``
+        "metrics": {name: {"n": runs with a value, "failed": runs counted as +inf, "p5": .., "median": ..,
+        "p95": ..}}}}``
         in the order the controllers first appear.
 
     Examples
@@ -74,14 +99,12 @@ def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict
         n = int(sel.sum())
         counts = {c: int(np.count_nonzero(fail[sel] == c)) for c in FAILURES}
         ms: dict[str, Any] = {}
+        stopped = np.isin(fail[sel], FAILED_INF)
         for m in metrics:
             x = _col(table, m)[sel].astype(float)
-            x = x[np.isfinite(x)]
-            if x.size:
-                p5, p50, p95 = np.percentile(x, [5, 50, 95])
-                ms[m] = {"n": int(x.size), "p5": float(p5), "median": float(p50), "p95": float(p95)}
-            else:
-                ms[m] = {"n": 0, "p5": math.nan, "median": math.nan, "p95": math.nan}
+            bad = stopped | ~np.isfinite(x)
+            ms[m] = {"n": int(np.count_nonzero(~bad)), "failed": int(np.count_nonzero(bad)),
+                     **_percentiles(x, bad)}
         out[lab] = {"runs": n, "failures": counts,
                     "failure_rate": {c: (v / n if n else math.nan) for c, v in counts.items()},
                     "metrics": ms}
@@ -307,7 +330,7 @@ def _summary_table(summ: Mapping[str, Any]) -> Table:
             st = s["metrics"].get(m, {"median": None, "p5": None, "p95": None})
             row[f"{m}_median"], row[f"{m}_p5"], row[f"{m}_p95"] = st["median"], st["p5"], st["p95"]
         rows.append(row)
-    return Table("summary", "Per controller: median and 5th/95th percentiles over the finite runs",
+    return Table("summary", "Per controller: median and 5th/95th percentiles over every run (failed runs count as +inf)",
                  tuple(cols), tuple(rows),
                  ("ITAE mm s², settling time s (C summary: first sample after the last exit from the band), "
                   "overshoot %, Ess = |e| at the end (mm), hunting peak-to-peak and mean |e| over the window (mm), "

@@ -809,7 +809,7 @@ class SweepSpec:
                "delay": np.full(n, s.delay, dtype=np.int64), "seed": np.full(n, s.seed, dtype=np.uint64)}
         for a in self.sensor_axes:
             v = sv[f"sensor.{a.name}"]
-            if a.name == "delay":
+            if a.name == "delay":  # whole numbers of samples (checked at parsing: no fractional delay)
                 x = np.array([int(d) for d in v], dtype=np.int64)
                 for d in np.unique(x):  # Sensor's rule and message, once per distinct value
                     Sensor(delay=int(d))
@@ -1101,6 +1101,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
                 raise ConfigError(f"unknown parameter {name!r} of a linear plant; accepted: {list(_LINEAR_AXES)}",
                                   where)
         a = _axis("plant", name, t, where)
+        _check_kind(a, "number")
         if (not pneu or name == "friction") and not a.grid and not a.relative and a.dist != "choice":
             raise ConfigError(f"{name} is varied by a relative spread: give rel (or values = [factors])", where)
         if not pneu and name in ("num", "den", "poles", "zeros") and a.grid:
@@ -1123,6 +1124,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         if name not in _STEP_AXES:
             raise ConfigError(f"unknown key {name!r}; accepted: {list(_STEP_AXES) + ['bounds']}", where)
         a = _axis("step", name, t, where)
+        _check_kind(a, "string" if name == "direction" else "number")
         if name == "direction" and any(v not in ("up", "down") for v in (a.values or ())) or (
                 name == "direction" and a.values is None):
             raise ConfigError("direction takes values (or dist = \"choice\") among \"up\" and \"down\"", where)
@@ -1135,6 +1137,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         a = _axis("sensor", name, t, where)
         if name == "delay" and a.values is None:
             raise ConfigError("delay (samples) takes values = [...] or dist = \"choice\"", where)
+        _check_kind(a, "integer" if name == "delay" else "number")
         sensor_axes.append(a)
     ctrl_axes: dict[str, tuple[Axis, ...]] = {}
     ctabs = vary.get("controllers") or {}
@@ -1154,7 +1157,11 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             if name not in names:
                 raise ConfigError(f"unknown field {name!r} of controller {lab!r} (type {cfg.TYPE!r}); "
                                   f"accepted: {sorted(names)}", where)
-            axes.append(_axis("controller", name, at, where, label=lab))
+            a = _axis("controller", name, at, where, label=lab)
+            base_v = getattr(cfg, name)
+            _check_kind(a, "string" if isinstance(base_v, str) else "bool" if isinstance(base_v, bool) else
+                        "number-or-none" if base_v is None else "number")
+            axes.append(a)
         ctrl_axes[lab] = tuple(axes)
 
     spec = SweepSpec(name=base.name, title=str(sw.get("title", base.name)), description=str(sw.get("description", "")),
@@ -1164,6 +1171,32 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
     _check_extremes(spec)
     digest = hashlib.sha256(repr((text if text else repr(doc))).encode()).hexdigest()[:16]
     return dataclasses.replace(spec, digest=digest)
+
+
+#: Largest finite float (a value beyond it is inf in the float build of the C core).
+_FLT_MAX = 3.4028234663852886e38
+
+
+def _check_kind(a: Axis, kind: str) -> None:
+    """The values of an axis are of the quantity's kind: finite numbers, whole numbers of samples
+    (no fractional delay), strings (an enumerated field: values or dist = "choice" only) or booleans."""
+    if kind in ("string", "bool") and a.dist not in (None, "choice"):
+        raise ConfigError(f"takes {'names' if kind == 'string' else 'true/false'}: give values = [...] or "
+                          f"dist = \"choice\", not dist = {a.dist!r}", a.where)
+    for v in a.values or ():
+        if kind == "string":
+            ok = isinstance(v, str)
+        elif kind == "bool":
+            ok = isinstance(v, bool)
+        elif kind == "integer":
+            ok = isinstance(v, int) and not isinstance(v, bool)
+        else:
+            ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(float(v))) or (
+                kind == "number-or-none" and v is None)
+        if not ok:
+            want = {"string": "a name (string)", "bool": "true or false",
+                    "integer": "a whole number of samples (a fractional delay is refused)"}.get(kind, "a finite number")
+            raise ConfigError(f"every value must be {want}, got {v!r}", a.where)
 
 
 def _name(v: Any, where: str) -> str:
@@ -1221,9 +1254,22 @@ def _check_extremes(spec: SweepSpec) -> None:
     for a in spec.sensor_axes:
         for x in a.extremes(spec._base_value(a)):
             try:
-                Sensor(**{a.name: int(x) if a.name == "delay" else float(x)})
+                Sensor(**{a.name: x.item() if hasattr(x, "item") else x})
             except (ConfigError, TypeError, ValueError) as exc:
                 raise ConfigError(f"invalid sensor value {x!r}: {exc}", a.where) from None
+    if base.precision == "float":  # every value must fit the float build's range
+        for a in spec._scen_axes():
+            for x in (a.extremes(spec._base_value(a)) if a.name != "direction" else ()):
+                if isinstance(x, (int, float, np.number)) and abs(float(x)) > _FLT_MAX:
+                    raise ConfigError(f"the axis reaches {float(x):g}, beyond the range of the float build "
+                                      f"(|x| <= {_FLT_MAX:.4g})", a.where)
+        for lab, axes in spec.ctrl_axes.items():
+            cfg = base.entry(lab).config
+            for a in axes:
+                for x in a.extremes(getattr(cfg, a.name, None) if a.relative else None):
+                    if isinstance(x, (int, float, np.number)) and not isinstance(x, bool) and abs(float(x)) > _FLT_MAX:
+                        raise ConfigError(f"the axis reaches {float(x):g}, beyond the range of the float build "
+                                          f"(|x| <= {_FLT_MAX:.4g})", a.where)
     for lab, axes in spec.ctrl_axes.items():
         cfg = base.entry(lab).config
         for a in axes:

@@ -92,6 +92,15 @@ class Scenario:
         return self.reference.final - self.reference.initial
 
 
+#: The accepted range of each key of ``[tune.scenarios]`` / ``[tune.heldout]`` (inclusive; the relative
+#: spreads mass, supply and friction must also be < 1, step_min <= step_max).
+SCENARIO_RANGES: dict[str, tuple[float, float]] = {
+    "n": (1, 100_000), "seed": (0, 2**63 - 1), "step_min": (0.0, 1e4), "step_max": (0.0, 1e4),
+    "margin": (0.0, 1e4), "mass": (0.0, 1.0), "supply": (0.0, 1.0), "friction": (0.0, 1.0),
+    "quantum": (0.0, 100.0), "noise_std": (0.0, 100.0),
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class ScenarioSpread:
     """A reproducible spread of positioning scenarios (the ``[tune.scenarios]`` table).
@@ -143,14 +152,16 @@ class ScenarioSpread:
     noise_std: float = 0.005
 
     def __post_init__(self) -> None:
-        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
-            raise ConfigError(f"scenarios n must be an integer >= 1, got {self.n!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"scenarios seed must be an integer >= 0, got {self.seed!r}")
+        for name in ("n", "seed"):
+            v = getattr(self, name)
+            lo, hi = SCENARIO_RANGES[name]
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ConfigError(f"scenarios {name} must be an integer in [{lo:g}, {hi:g}], got {v!r}")
         for name in ("step_min", "step_max", "margin", "mass", "supply", "friction", "quantum", "noise_std"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ConfigError(f"scenarios {name} must be a finite number >= 0, got {v!r}")
+            lo, hi = SCENARIO_RANGES[name]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+                raise ConfigError(f"scenarios {name} must be a finite number in [{lo:g}, {hi:g}], got {v!r}")
             object.__setattr__(self, name, float(v))
         if not 0 < self.step_min <= self.step_max:
             raise ConfigError(f"scenarios need 0 < step_min <= step_max, got {self.step_min:g}, {self.step_max:g}")
@@ -238,8 +249,28 @@ class ScenarioSpread:
         return tuple(out)
 
 
+#: Two scenarios are the same draw when their noise seeds are equal, or when every spread factor agrees
+#: within this relative tolerance and both ends of the step within :data:`STEP_TOL` mm.
+FACTOR_TOL = 1e-3
+STEP_TOL = 0.5
+
+
+def _same_draw(s: Scenario, t: Scenario) -> bool:
+    if set(s.factors) != set(t.factors):
+        return False
+    close = all(abs(s.factors[k] - t.factors[k]) <= FACTOR_TOL * max(abs(s.factors[k]), abs(t.factors[k]), 1e-300)
+                for k in s.factors)
+    return close and abs(s.reference.initial - t.reference.initial) <= STEP_TOL and \
+        abs(s.reference.final - t.reference.final) <= STEP_TOL
+
+
 def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
-    """Raise ``ValueError`` if a scenario of `a` also occurs in `b` (same step, factors and noise seed).
+    """Raise ``ValueError`` if a scenario of `b` repeats a draw of `a`.
+
+    Compares the drawn scenarios, not the tables that drew them: a scenario repeats another when
+    they share the sensor's noise seed (with noise), or when every spread factor agrees within
+    :data:`FACTOR_TOL` (relative) and both ends of the step within :data:`STEP_TOL` mm (the same
+    seed with step_min changed in the sixth digit draws the same factors and seeds).
 
     Parameters
     ----------
@@ -249,7 +280,7 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
     Raises
     ------
     ValueError
-        Saying how many scenarios the sets share.
+        Saying how many held-out scenarios repeat tuning ones.
 
     Examples
     --------
@@ -257,16 +288,21 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
     >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> held_out = tune.robust.ScenarioSpread(n=2, seed=4, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> check_disjoint(scenarios, held_out)     # no output: the sets are disjoint
-    >>> check_disjoint(scenarios, scenarios)
+    >>> nearly = tune.robust.ScenarioSpread(n=2, seed=3, step_min=10.000001, step_max=50.0)
+    >>> check_disjoint(scenarios, nearly.draw(pneumatic.PneumaticPlant()))
     Traceback (most recent call last):
     ...
-    ValueError: 2 scenario(s) occur in both sets; draw the held-out set with another seed
+    ValueError: 2 of 2 held-out scenario(s) repeat tuning scenarios (the same noise seed, or spread factors within 0.1 % and steps within 0.5 mm); draw the held-out set with another seed
     """
-    def key(s: Scenario) -> tuple:
-        return (s.reference.initial, s.reference.final, s.sensor.seed, tuple(sorted(s.factors.items())))
-    common = {key(s) for s in a} & {key(s) for s in b}
+    seeds = {s.sensor.seed for s in a if s.sensor.noise_std > 0}
+    common = 0
+    for t in b:
+        if (t.sensor.noise_std > 0 and t.sensor.seed in seeds) or any(_same_draw(s, t) for s in a):
+            common += 1
     if common:
-        raise ValueError(f"{len(common)} scenario(s) occur in both sets; draw the held-out set with another seed")
+        raise ValueError(f"{common} of {len(b)} held-out scenario(s) repeat tuning scenarios (the same noise seed, "
+                         f"or spread factors within {FACTOR_TOL * 100:g} % and steps within {STEP_TOL:g} mm); draw the "
+                         "held-out set with another seed")
 
 
 def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
@@ -404,6 +440,18 @@ def dt_of(t: np.ndarray) -> float:
     return float(t[1] - t[0]) if len(t) > 1 else 1.0
 
 
+#: The accepted range of each number of ``[tune.robust]`` (inclusive; alpha > 0), and whether it may be
+#: unset.  A run that never settles must cost at least what one that settles does: t_unsettled and
+#: ratio_unsettled are positive (the CLI also asks t_unsettled >= t_end), and worst_cost >= 1 stays
+#: above every real cost so that failures rank last.
+ROBUST_RANGES: dict[str, tuple[float, float, bool]] = {
+    "alpha": (0.0, 1.0, False), "max_overshoot": (0.0, 1e6, True), "max_hunt_pp": (0.0, 1e6, True),
+    "max_u": (0.0, 1e9, True), "max_saturation": (0.0, 1e6, True), "max_settle_ratio": (0.0, 1e6, True),
+    "penalty_weight": (0.0, 1e6, False), "t_unsettled": (1e-9, 1e6, False), "ratio_unsettled": (1.0, 1e6, False),
+    "worst_cost": (1.0, 1e12, False),
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class RobustObjective:
     """Cost of a configuration over scenarios: a per-run metric plus penalties, aggregated.
@@ -467,14 +515,15 @@ class RobustObjective:
                               f"got {self.metric!r}")
         if self.aggregate not in ("mean", "worst", "cvar"):
             raise ConfigError(f"objective aggregate must be 'mean', 'worst' or 'cvar', got {self.aggregate!r}")
-        if not (isinstance(self.alpha, (int, float)) and 0 < self.alpha <= 1):
-            raise ConfigError(f"objective alpha must be in (0, 1], got {self.alpha!r}")
-        for name in ("max_overshoot", "max_hunt_pp", "max_u", "max_saturation", "max_settle_ratio"):
+        for name, (lo, hi, optional) in ROBUST_RANGES.items():
             v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"objective {name} must be a finite number >= 0 or unset, got {v!r}")
-        if not (self.penalty_weight >= 0 and self.worst_cost > 0):
-            raise ConfigError("objective penalty_weight must be >= 0 and worst_cost > 0")
+            if v is None and optional:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi) \
+                    or (name == "alpha" and v == 0):
+                rng = "(0, 1]" if name == "alpha" else f"[{lo:g}, {hi:g}]"
+                raise ConfigError(f"objective {name} must be a finite number in {rng}{' or unset' if optional else ''}, "
+                                  f"got {v!r}")
 
     def per_run(self, m: Mapping[str, np.ndarray]) -> np.ndarray:
         """One finite cost per run.
