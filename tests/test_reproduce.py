@@ -278,3 +278,75 @@ def test_drift_setting_adds_its_section_figure_and_text(tmp_path, capsys):
     a, b = (json.loads((tmp_path / x / "results.json").read_text()) for x in ("d", "n"))
     assert a["settings"] == b["settings"]
     assert main(common + [str(tmp_path / "e"), "--settings", "drift"]) == 2   # needs an experiment setting
+
+
+# ----------------------------------------------------------------------------- the report's first screen
+
+def _chromium(request) -> str:
+    """Debian's chromium: installed with apt-get when missing and root; else skipped (failed on CI)."""
+    import os
+    import shutil
+    import subprocess
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe:
+        return exe
+    if os.name == "posix" and os.geteuid() == 0 and shutil.which("apt-get"):
+        env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+        for cmd in (["apt-get", "install", "-y", "--no-install-recommends", "chromium"], ["apt-get", "update"],
+                    ["apt-get", "install", "-y", "--no-install-recommends", "chromium"]):
+            if subprocess.run(cmd, env=env, capture_output=True).returncode == 0 and cmd[1] == "install":
+                break
+        exe = shutil.which("chromium")
+        if exe:
+            return exe
+        pytest.fail("apt-get install chromium failed")
+    if os.environ.get("CI"):
+        pytest.fail("the report check needs Debian's chromium (apt-get install chromium), or root to install it")
+    pytest.skip("needs Debian's chromium (apt-get install chromium) or root to install it")
+
+
+_PROBE = """<script>
+window.addEventListener('load', () => {
+  const bottom = el => el ? Math.round(el.getBoundingClientRect().bottom) : -1;
+  const ps = [...document.querySelectorAll('p')];
+  const r = {h: window.innerHeight,
+             question: bottom(ps.find(p => p.textContent.startsWith('The question.'))),
+             recommended: bottom(ps.find(p => p.textContent.startsWith('Recommended controller'))),
+             verdicts: bottom(document.querySelector('table')),
+             caption: (document.querySelector('table caption') || {}).textContent || '',
+             rawTables: [...document.querySelectorAll('pre')].filter(p => p.textContent.includes('|---')).length,
+             emptySvg: [...document.querySelectorAll('figcaption')].filter(f => /SVG: \\)/.test(f.textContent)).length};
+  document.body.setAttribute('data-probe', JSON.stringify(r));
+});
+</script>"""
+
+
+def test_report_first_screen_in_headless_chromium(quick_run, request, tmp_path):
+    """In a real browser (1280 x 800): the question, the recommended controller and the claims x settings
+    table all end within the first screen; no table is shown as raw Markdown, no figure caption is empty."""
+    import html as _html
+    import json as _json
+    import subprocess
+    exe = _chromium(request)
+    out, _ = quick_run
+    page = tmp_path / "report.html"
+    page.write_text((out / "report.html").read_text(encoding="utf-8").replace("</body>", _PROBE + "</body>"),
+                    encoding="utf-8")
+    proc = subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu", "--window-size=1280,800",
+                           "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],
+                          capture_output=True, text=True, timeout=120)
+    m = re.search(r'data-probe="([^"]*)"', proc.stdout)
+    assert m, proc.stderr[-2000:]
+    r = _json.loads(_html.unescape(m.group(1)))
+    assert 0 < r["question"] < r["recommended"] < r["verdicts"] <= r["h"], r
+    assert r["caption"] == "Which of the paper's claims survive in each setting", r
+    assert r["rawTables"] == 0 and r["emptySvg"] == 0, r
+
+
+def test_headline_names_the_recommended_controller_with_held_out_figures():
+    from aiactl.paper.reproduce import headline_blocks
+    st = {k: {"p50": 0.01, "p95": 0.02} for k in ("ss_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio")}
+    st["diverged"] = {"count": 0}
+    text = headline_blocks({"stats": {"positioning": st}}, 64)[1].text
+    assert "Recommended controller: positioning PID" in text and "64 held-out scenarios" in text
+    assert "0.0100 / 0.0200 mm" in text and "0 diverged" in text

@@ -24,6 +24,7 @@ document, so ``--json`` prints it without reading the folder back.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -43,7 +44,7 @@ from .table3 import table3_rows
 from .verdicts import setting_verdicts
 
 __all__ = ["PHYSICS_TUNED", "DRIFT", "ALL_SETTINGS", "physics_tuned_blocks", "ReproduceResult", "select_experiments",
-           "reproduce"]
+           "reproduce", "headline_blocks", "QUESTION"]
 
 
 
@@ -82,6 +83,37 @@ def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any
                       *(["", "targets (positioning PID):"] + ["- " + t for t in targets] if targets else [])])
     js = {"setup": setup, "stats": {n: res.stats[n] for n in res.names}, "verdicts": verdicts, "targets": targets}
     return blocks, text, js
+
+
+#: The paper's question, first on the report's first screen.
+QUESTION = ("**The question.** Does the paper's nonlinear AIA PI (η(e) = cosh(k_n·e)) beat PI, PID and the "
+            "AIA PI with a fixed η on overshoot, settling time, steady-state error, IAE and ITAE, as its "
+            "Tables 1–3 claim? The table below gives the verdict on each claim in each setting: the paper's "
+            "linear model, the hardware-like settings and the physics plant.")
+
+
+def headline_blocks(physics_js: Mapping[str, Any] | None, n_heldout: int = 0) -> list[Any]:
+    """The report's first screen above the claims x settings table: the question, and the recommended
+    controller with its held-out figures (when the physics-tuned setting ran)."""
+    blocks: list[Any] = [Para(QUESTION)]
+    stats = (physics_js or {}).get("stats", {})
+    if "positioning" in stats:
+        st = stats["positioning"]
+
+        def pair(k: str, nd: int) -> str:
+            f = (lambda v: "unsettled" if math.isinf(v) else f"{v:.{nd}f}")
+            return f"{f(st[k]['p50'])} / {f(st[k]['p95'])}"
+
+        blocks.append(Para(
+            f"**Recommended controller: {physics.LABELS['positioning']}** (robustly tuned on the physics plant; "
+            f"its section below). On {n_heldout} held-out scenarios (p50 / p95): steady mean |e| "
+            f"{pair('ss_mean_abs_e', 4)} mm, hunting peak-to-peak {pair('hunt_pp', 4)} mm, overshoot "
+            f"{pair('overshoot', 2)} %, settling {pair('settle_ratio', 2)} × the valve-limited travel time; "
+            f"{int(st['diverged']['count'])} diverged."))
+    else:
+        blocks.append(Para("**Recommended controller:** given by the physics-tuned setting on held-out scenarios "
+                           "(not run here: `aiactl reproduce` with the default settings runs it)."))
+    return blocks
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,6 +249,8 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
             t3[e.name] = [dict(r) for r in rows]
     pt_blocks: list[Any] = []
     pt_text = ""
+    physics_js: dict[str, Any] | None = None
+    n_heldout = 0
     extra_files: list[tuple[str, Any]] = []
     for e in exps:
         if e.setting == "identified":  # the deployment: tune on the identified model, run on the physics plant
@@ -227,7 +261,8 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
     if physics_tuned:
         if stage is not None:
             stage(f"{PHYSICS_TUNED}: held-out scenarios")
-        p_blocks, p_text, _ = physics_tuned_blocks(folder, quick=quick)
+        p_blocks, p_text, physics_js = physics_tuned_blocks(folder, quick=quick)
+        n_heldout = 6 if quick else physics.HELDOUT_SPREAD.n
         pt_blocks += p_blocks
         pt_text = f"{pt_text}\n\n{p_text}" if pt_text else p_text
         tick(PHYSICS_TUNED)
@@ -255,7 +290,7 @@ def _reproduce(exps: Sequence[Experiment], folder: Path, dest: OutputFolder | No
                                   title="Reproduction: nonlinear adaptive AIA PI for the pneumatic actuator",
                                   intro=intro + pt_blocks, extra_meta={"simulate_runtime_s": runtime,
                                                                        "experiments_dir": str(folder)},
-                                  tick=tick)
+                                  tick=tick, headline=headline_blocks(physics_js, n_heldout))
         if drift_figure:
             extra_files.append((DRIFT_FIGURE, drift_figure))
         if extra_files:

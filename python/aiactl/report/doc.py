@@ -180,7 +180,10 @@ def to_markdown(blocks: Sequence[Block]) -> str:
         elif isinstance(b, Bullets):
             out.append("\n".join(f"- {x}" for x in b.items))
         elif isinstance(b, Code):
-            out.append("```\n" + b.text.rstrip("\n") + "\n```")
+            if _is_pipe_table(b.text):  # a Markdown table: shown as a table, not as code
+                out.append(_pipe_table_markdown(b.text))
+            else:
+                out.append("```\n" + b.text.rstrip("\n") + "\n```")
         elif isinstance(b, TableBlock):
             t = b.table
             parts = [f"**{t.title}**", "", t.to_markdown()]
@@ -188,7 +191,8 @@ def to_markdown(blocks: Sequence[Block]) -> str:
                 parts += [""] + [f"*{n}*" for n in t.notes]
             out.append("\n".join(parts))
         elif isinstance(b, FigureBlock):
-            out.append(f"![{b.caption}]({b.png_path})\n\n*{b.caption}* ([SVG]({b.svg_path}))")
+            svg = f" ([SVG]({b.svg_path}))" if b.svg_path else ""
+            out.append(f"![{b.caption}]({b.png_path})" + (f"\n\n*{b.caption}*{svg}" if b.caption or svg else ""))
     return "\n\n".join(out).rstrip() + "\n"
 
 
@@ -216,6 +220,44 @@ def _inline_html(text: str) -> str:
     return s
 
 
+def _is_pipe_table(text: str) -> bool:
+    """A Markdown pipe table: a header row, a |---| rule, rows; every line starts with '|'."""
+    lines = [ln for ln in text.strip().splitlines()]
+    return len(lines) >= 2 and all(ln.lstrip().startswith("|") for ln in lines) and \
+        bool(re.fullmatch(r"\|(\s*:?-+:?\s*\|)+", lines[1].strip()))
+
+
+def _pipe_cells(line: str) -> list[str]:
+    """Cells of a pipe-table row written as ``| a | b |`` (a '|' inside a cell, as in ``|e|``, is kept:
+    cells are separated by a '|' with a space on both sides)."""
+    inner = line.strip()
+    inner = inner[1:] if inner.startswith("|") else inner
+    inner = inner[:-1] if inner.endswith("|") else inner
+    return [c.strip().replace("\\|", "|") for c in re.split(r"(?<=\s)\|(?=\s)", f" {inner} ")]
+
+
+def _pipe_table_markdown(text: str) -> str:
+    """A pipe table with every '|' inside a cell escaped (so that Markdown renders it as one table)."""
+    lines = text.strip().splitlines()
+    rows = [_pipe_cells(ln) for ln in lines]
+    def row(cs: list[str]) -> str:
+        return "| " + " | ".join(c.replace("|", "\\|") for c in cs) + " |"
+    return "\n".join([row(rows[0]), lines[1].strip()] + [row(r) for r in rows[2:]])
+
+
+def _pipe_table_html(text: str) -> str:
+    """The HTML table of a Markdown pipe table (cells escaped; numeric cells right-aligned)."""
+    cells = _pipe_cells
+    lines = text.strip().splitlines()
+    head = "".join(f"<th>{_inline_html(c)}</th>" for c in cells(lines[0]))
+    body = []
+    for ln in lines[2:]:
+        tds = "".join(f'<td class="num">{_inline_html(c)}</td>' if _numlike(c.split(" / ")[0]) else
+                      f"<td>{_inline_html(c)}</td>" for c in cells(ln))
+        body.append(f"<tr>{tds}</tr>")
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+
+
 def to_html(blocks: Sequence[Block], title: str) -> str:
     """Self-contained HTML (figures embedded as base64 PNG; no external resources)."""
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
@@ -230,7 +272,10 @@ def to_html(blocks: Sequence[Block], title: str) -> str:
         elif isinstance(b, Bullets):
             out.append("<ul>" + "".join(f"<li>{_inline_html(x)}</li>" for x in b.items) + "</ul>")
         elif isinstance(b, Code):
-            out.append(f"<pre><code>{html.escape(b.text)}</code></pre>")
+            if _is_pipe_table(b.text):
+                out.append(_pipe_table_html(b.text))
+            else:
+                out.append(f"<pre><code>{html.escape(b.text)}</code></pre>")
         elif isinstance(b, TableBlock):
             t = b.table
             tab = t.to_html().replace("<table>", f"<table><caption>{html.escape(t.title)}</caption>", 1)
@@ -239,9 +284,10 @@ def to_html(blocks: Sequence[Block], title: str) -> str:
                 out.append(f'<p class="note">{_inline_html(n)}</p>')
         elif isinstance(b, FigureBlock):
             data = base64.b64encode(b.png).decode("ascii")
-            out.append(f'<figure><img alt="{html.escape(b.caption)}" src="data:image/png;base64,{data}">'
-                       f"<figcaption>{_inline_html(b.caption)} (SVG: <code>{html.escape(b.svg_path)}</code>)"
-                       "</figcaption></figure>")
+            svg = f" (SVG: <code>{html.escape(b.svg_path)}</code>)" if b.svg_path else ""
+            cap = f"<figcaption>{_inline_html(b.caption)}{svg}</figcaption>" if b.caption or svg else ""
+            out.append(f'<figure><img alt="{html.escape(b.caption or b.png_path)}" '
+                       f'src="data:image/png;base64,{data}">{cap}</figure>')
     out.append("</body></html>")
     return "\n".join(out) + "\n"
 

@@ -394,7 +394,7 @@ def build_document(results: Sequence[Any], *, verdicts: Mapping[str, Sequence[Ve
                    table3: Mapping[str, Sequence[Mapping[str, Any]] | None] | None = None,
                    table3_notes: Mapping[str, str] | None = None, title: str | None = None,
                    intro: Sequence[Block] = (), extra_meta: Mapping[str, Any] | None = None,
-                   tick: Callable[[str], None] | None = None) -> Document:
+                   tick: Callable[[str], None] | None = None, headline: Sequence[Block] = ()) -> Document:
     """The document of one or more settings' results: tables, figures, traces, report text.
 
     Parameters
@@ -415,7 +415,10 @@ def build_document(results: Sequence[Any], *, verdicts: Mapping[str, Sequence[Ve
     title : str, optional
         Title of the report.
     intro : sequence of Block
-        Blocks after the title.
+        Blocks after the first screen (the details of the settings follow them).
+    headline : sequence of Block
+        The first screen, right under the title and above the claims x settings table: the
+        question and the answer (e.g. the recommended controller with its held-out figures).
     extra_meta : mapping, optional
         More entries of ``run.json``.
     tick : callable, optional
@@ -489,12 +492,13 @@ def build_document(results: Sequence[Any], *, verdicts: Mapping[str, Sequence[Ve
     ttl = title or "aiactl results"
     head: list[Block] = [
         Heading(1, ttl),
+        *headline,
+        TableBlock(summ),
         Para(f"aiactl {__version__} · {now.strftime('%Y-%m-%d %H:%M UTC')}"
              + (f" · simulations and metrics {runtime:.1f} s (figures and files not included)"
-                if runtime is not None else "") + (" · **quick mode**" if quick else "")),
-        Code(command),
+                if runtime is not None else "") + (" · **quick mode**" if quick else "")
+             + f" · command: `{command}`"),
         *intro,
-        TableBlock(summ),
         Heading(2, "Method and definitions"),
         Bullets(METHOD_NOTES),
     ]
