@@ -13,8 +13,9 @@ in the header.
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Any, Mapping
+
+import numpy as np
 
 __all__ = ["GAIN_FACTOR", "U_FACTOR", "run_warnings", "response_warnings", "unbounded_reasons", "bounds_comment",
            "input_range"]
@@ -44,7 +45,7 @@ def run_warnings(controller: Any, summary: Mapping[str, Any], *, plant: Any = No
     """
     out = []
     k = summary.get("diverged_at")
-    if isinstance(k, numbers.Real) and not isinstance(k, bool) and math.isfinite(k) and k >= 0:
+    if isinstance(k, (int, float, np.integer, np.floating)) and not isinstance(k, bool) and math.isfinite(k) and k >= 0:
         when = f"t = {int(k) * dt:.6g} s" if dt else f"sample {int(k)}"
         return [f"the run diverged at {when} (|r - y| beyond the divergence limit, or a non-finite output): its "
                 "figures stop there; lower the gains, bound the adaptation (kp_max/ki_max) or set u_min/u_max"]

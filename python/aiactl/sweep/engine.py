@@ -26,7 +26,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Generator, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import pyarrow as pa
@@ -617,7 +617,7 @@ def _warm(spec: SweepSpec) -> None:
 
 
 @contextlib.contextmanager
-def _signals_held() -> Iterable[None]:
+def _signals_held() -> Iterator[None]:
     """SIGINT and SIGTERM ignored while a stop is cleaned up (a second Ctrl-C must not interrupt the
     clean-up halfway, nor print a traceback); the handlers are restored afterwards."""
     if threading.current_thread() is not threading.main_thread():
@@ -667,7 +667,7 @@ def _stop_pool(ex: cf.Executor) -> None:
             p.join(2.0)
 
 
-def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str) -> Iterable[tuple[int, bytes, float]]:
+def _local(spec: SweepSpec, pending: Sequence[int], workers: int, executor: str) -> Generator[tuple[int, bytes, float], None, None]:
     if pending:
         _warm(spec)
     if workers <= 1 or len(pending) <= 1:
@@ -715,7 +715,7 @@ def _dask_client(address: str, workers: int, processes: bool) -> tuple[Any, Any]
 
 
 def _dask(spec: SweepSpec, pending: Sequence[int], address: str, workers: int,
-          processes: bool = True) -> Iterable[tuple[int, bytes, float]]:
+          processes: bool = True) -> Generator[tuple[int, bytes, float], None, None]:
     # dask is an optional, heavy dependency: imported only for --dask
     from dask.distributed import as_completed
 
