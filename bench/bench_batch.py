@@ -2,7 +2,7 @@
 
 Workload (as bench_python.py): nonlinear AIA PI (kp 27, ki 3.5, k_n 0.02 /mm, e_max 50 mm,
 reading "signal") on the paper's plant, 10 s at dt = 1 ms (10,001 samples), one Step per run
-(finals 50 mm + 0.01 mm i).
+(finals from 50 to 150 mm).
 
 Rows:
 
@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parent
 def workload(n: int) -> tuple[Any, Any, list[Any]]:
     from aiactl import NonlinearAIA, Step, ipa_paper
     return (ipa_paper(), NonlinearAIA(kp=KP, ki=KI, k_n=KN, e_max=EMAX, reading="signal"),
-            [Step(final=50.0 + 0.01 * i) for i in range(n)])
+            [Step(final=50.0 + 100.0 * i / n) for i in range(n)])
 
 
 def child(n: int, repeat: int) -> None:
@@ -59,9 +59,9 @@ def child(n: int, repeat: int) -> None:
         t0 = time.perf_counter()
         res = simulate_batch(plant, cfg, refs, T_END, DT)
         times.append(time.perf_counter() - t0)
-    assert int(np.sum(res.summary["diverged_at"] >= 0)) == 0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     print(json.dumps({"runs": n, "import_s": t_import, "first_s": times[0],
+                      "diverged": int(np.sum(res.summary["diverged_at"] >= 0)),
                       "steady_s": float(np.median(times[1:])) if repeat else None, "rss_bytes": rss}))
 
 

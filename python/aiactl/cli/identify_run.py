@@ -196,7 +196,7 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
                 extra = _library_warnings(caught)
                 payload["warnings"] += extra
                 lines += [f"warning: {w}" for w in list(dmodel.warnings) + extra]
-                files: dict[str, Any] = {"identify.json": payload}
+                files: dict[str, Any] = {"identify.json": payload}  # type: ignore[no-redef]
             else:
                 orders = _orders(args.orders, (args.poles, args.zeros))
                 bar = progress(1 + len(orders), "identify")
@@ -277,7 +277,7 @@ def _load(args: argparse.Namespace) -> IOData:
     pneu = hasattr(plant, "params")
     amp = args.amplitude if args.amplitude is not None else (30.0 if pneu else 1.0)
     quantum = args.quantum if args.quantum is not None else (0.01 if pneu else 0.0)
-    return plant_data(plant, args.signal, args.samples, args.dt, amp, noise_std=args.noise, seed=args.seed,
+    return plant_data(plant, args.signal, args.samples, args.dt, amp, noise_std=args.noise_std, seed=args.seed,
                       quantum=quantum, prbs_bit=args.prbs_bit, prbs_order=args.prbs_order)
 
 

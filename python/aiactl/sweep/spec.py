@@ -2,7 +2,7 @@
 
 The format is documented in ``docs/sweeps.md``.  In short::
 
-    [sweep]                    # name, seed, samples, chunk, dt, t_end, window, ...
+    [sweep]                    # name, seed, samples, chunk, dt, t_end, ess_window, ...
     [plant] [reference] [sensor] [controller_defaults] [[controllers]]   # the base set-up,
                                # exactly as in an experiment file (docs/reproduction.md)
     [vary.plant]               # mass = { dist = "uniform", rel = 0.3 }, friction = {...},
@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,7 +44,7 @@ __all__ = ["Axis", "SweepSpec", "RunInput", "RunBatch", "load_spec", "parse_spec
 DISTS: tuple[str, ...] = ("uniform", "normal", "loguniform", "choice")
 
 _SWEEP_KEYS = ("name", "title", "description", "seed", "samples", "chunk", "dt", "t_end", "substeps",
-               "settle_band", "diverge_limit", "window", "precision", "worst")
+               "settle_band", "diverge_limit", "ess_window", "precision", "worst")
 _SWEEP_DEFAULTS: dict[str, Any] = {"seed": 0, "samples": 1, "chunk": 256, "substeps": 1, "settle_band": 0.02,
                                    "diverge_limit": math.inf, "precision": "double", "worst": 3}
 _TOP = ("sweep", "plant", "reference", "sensor", "controller_defaults", "controllers", "vary")
@@ -208,7 +207,7 @@ class Axis:
         else:  # normal, truncated at +-3 sigma by the inverse CDF
             p0 = scipy.special.ndtr(-_TRUNC)
             z = scipy.special.ndtri(p0 + (1.0 - 2.0 * p0) * u)
-            x = 1.0 + self.rel * z if self.rel is not None else self.mean + self.std * z  # type: ignore[operator]
+            x = 1.0 + self.rel * z if self.rel is not None else self.mean + self.std * z
         if self.rel is not None and base is not None:
             x = base * x
         if self.clip is not None:
@@ -363,7 +362,7 @@ class SweepSpec:
         Monte Carlo scenarios per grid point of the scenario axes.
     chunk : int
         Runs per chunk (the unit of parallel work, of the chunk files and of ``--resume``).
-    window : float
+    ess_window : float
         Length in s of the last part of the run over which the hunting figures are taken.
     worst : int
         Worst runs per controller written by the report.
@@ -398,7 +397,7 @@ class SweepSpec:
     seed: int
     samples: int
     chunk: int
-    window: float
+    ess_window: float
     worst: int
     base: Experiment
     plant_axes: tuple[Axis, ...]
@@ -429,21 +428,21 @@ class SweepSpec:
     def _scen_axes(self) -> tuple[Axis, ...]:
         return self.plant_axes + self.step_axes + self.sensor_axes
 
-    def _scen_grid(self) -> list[tuple[Any, ...]]:
-        return list(itertools.product(*[a.values for a in self._scen_axes() if a.grid]))  # type: ignore[misc]
+    def _scen_sizes(self) -> list[int]:
+        return [len(a.values) for a in self._scen_axes() if a.grid]  # type: ignore[arg-type]
 
-    def _ctrl_grid(self, label: str) -> list[tuple[Any, ...]]:
-        return list(itertools.product(*[a.values for a in self.ctrl_axes.get(label, ()) if a.grid]))  # type: ignore[misc]
+    def _ctrl_sizes(self, label: str) -> list[int]:
+        return [len(a.values) for a in self.ctrl_axes.get(label, ()) if a.grid]  # type: ignore[arg-type]
 
     @property
     def n_scenarios(self) -> int:
         """Scenarios (plant, step, sensor): the grid points times ``samples``."""
-        return len(self._scen_grid()) * self.samples
+        return math.prod(self._scen_sizes()) * self.samples
 
     @property
     def block(self) -> int:
         """Runs per scenario: one per controller and controller grid point."""
-        return sum(len(self._ctrl_grid(c)) for c in self.labels)
+        return sum(math.prod(self._ctrl_sizes(c)) for c in self.labels)
 
     @property
     def n_runs(self) -> int:
@@ -603,7 +602,8 @@ class SweepSpec:
         off = idx % B
         sv = self._scenario_values(scen)
         owners = self._owners()
-        ctrl = np.array([o[1] for o in owners], dtype=np.int64)[off] if idx.size else np.zeros(0, np.int64)
+        ctrl = (np.searchsorted(owners[1], off, side="right") - 1).astype(np.int64) if idx.size \
+            else np.zeros(0, np.int64)
         plants, inputs = self._plants(sv, idx.size)
         ini, fin, scols = self._steps(sv, idx.size)
         inputs.update(scols)
@@ -613,21 +613,25 @@ class SweepSpec:
         return RunBatch(idx, scen, ctrl, plants, ini, fin, sens, inputs, rows, changes, self.base.reference,
                         self.base.sensor)
 
-    def _owners(self) -> list[tuple[str, int, tuple[Any, ...]]]:
-        """(label, controller position, grid point) of each offset in a block of runs."""
-        return [(lab, ci, g) for ci, lab in enumerate(self.labels) for g in self._ctrl_grid(lab)]
+    def _owners(self) -> tuple[np.ndarray, np.ndarray]:
+        """(controller position, first offset) of each controller's runs in a block of runs: offset
+        o belongs to the controller ``ci[j]`` with the largest ``start[j] <= o`` (its grid point is
+        ``o - start[j]``, decoded by :func:`_grid_index`)."""
+        sizes = [math.prod(self._ctrl_sizes(lab)) for lab in self.labels]
+        start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        return np.arange(len(self.labels), dtype=np.int64), start
 
     def _scenario_values(self, scen: np.ndarray) -> dict[str, np.ndarray]:
         axes = self._scen_axes()
-        grid = self._scen_grid()
         gpt = scen // self.samples
+        sizes = self._scen_sizes()
         vals: dict[str, np.ndarray] = {}
         gi = 0
         for slot, a in enumerate(axes):
             key = f"{a.group}.{a.name}"
             if a.grid:
-                col = np.asarray([g[gi] for g in grid], dtype=object)
-                vals[key] = col[gpt]
+                col = np.asarray(a.values, dtype=object)
+                vals[key] = col[_grid_index(gpt, sizes, gi)]
                 gi += 1
             else:
                 n = self._n_draws(a)
@@ -642,7 +646,7 @@ class SweepSpec:
             vals["sensor.seed"] = seed64(self.seed, 0, 10_000, scen)
         return vals
 
-    def _ctrl_arrays(self, idx: np.ndarray, off: np.ndarray, ctrl: np.ndarray, owners: list
+    def _ctrl_arrays(self, idx: np.ndarray, off: np.ndarray, ctrl: np.ndarray, owners: tuple[np.ndarray, np.ndarray]
                      ) -> tuple[dict[int, np.ndarray], dict[int, dict[str, np.ndarray]]]:
         """Per controller with varied fields: the positions of its runs, and each field's values there."""
         rows_of: dict[int, np.ndarray] = {}
@@ -658,11 +662,12 @@ class SweepSpec:
             base_cfg = self.base.controllers[ci].config
             vals: dict[str, np.ndarray] = {}
             gi = 0
+            local = off[rows] - owners[1][ci]
+            sizes = self._ctrl_sizes(lab)
             for slot, a in enumerate(axes):
                 if a.grid:
-                    col = np.empty(len(owners), dtype=object)
-                    col[:] = [o[2][gi] if o[1] == ci else None for o in owners]
-                    vals[a.name] = col[off[rows]]
+                    col = np.asarray(a.values, dtype=object)
+                    vals[a.name] = col[_grid_index(local, sizes, gi)]
                     gi += 1
                 else:
                     vals[a.name] = a.draw(uniforms(self.seed, 1 + ci, slot, sel), getattr(base_cfg, a.name, None)
@@ -721,14 +726,14 @@ class SweepSpec:
         for a in self.plant_axes:
             v = sv[f"plant.{a.name}"]
             if a.name in ("num", "den"):
-                f = np.asarray(v, dtype=float)
+                f = np.asarray(v, dtype=float)  # type: ignore[assignment]
                 tgt = num if a.name == "num" else den
                 tgt *= f
                 for j, x in enumerate(tgt):
                     cols[f"plant.{a.name}[{j}]"] = float(x)
             elif a.name in ("poles", "zeros"):
-                f = np.asarray(v, dtype=float)
-                roots = _scale_roots(self._roots(a.name), f)
+                f = np.asarray(v, dtype=float)  # type: ignore[assignment]
+                roots = _scale_roots(self._roots(a.name), f)  # type: ignore[arg-type]
                 lead = num[0] if a.name == "zeros" else den[0]
                 poly = lead * np.real(np.poly(roots))
                 if a.name == "zeros":
@@ -804,7 +809,7 @@ class SweepSpec:
                "delay": np.full(n, s.delay, dtype=np.int64), "seed": np.full(n, s.seed, dtype=np.uint64)}
         for a in self.sensor_axes:
             v = sv[f"sensor.{a.name}"]
-            if a.name == "delay":
+            if a.name == "delay":  # whole numbers of samples (checked at parsing: no fractional delay)
                 x = np.array([int(d) for d in v], dtype=np.int64)
                 for d in np.unique(x):  # Sensor's rule and message, once per distinct value
                     Sensor(delay=int(d))
@@ -812,7 +817,7 @@ class SweepSpec:
                 x = np.asarray(v, dtype=float)
                 bad = ~(np.isfinite(x) & (x >= 0))
                 if bad.any():
-                    Sensor(**{a.name: float(x[np.argmax(bad)])})
+                    Sensor(**{a.name: float(x[np.argmax(bad)])})  # type: ignore[arg-type]
             out[a.name] = x
             cols[f"sensor.{a.name}"] = x
         if "sensor.seed" in sv:
@@ -915,6 +920,13 @@ class RunBatch:
         if int(self.sensor["seed"][j]) != s.seed or ch:
             ch["seed"] = int(self.sensor["seed"][j])
         return dataclasses.replace(s, **ch) if ch else s
+
+
+def _grid_index(point: np.ndarray, sizes: Sequence[int], j: int) -> np.ndarray:
+    """Index along grid axis j of grid points numbered as ``itertools.product`` lists them (the last
+    axis fastest): the grid is indexed, never built."""
+    inner = math.prod(sizes[j + 1:])
+    return (np.asarray(point, dtype=np.int64) // inner) % sizes[j]
 
 
 def _py(x: Any) -> Any:
@@ -1043,10 +1055,10 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
             raise ConfigError(f"must be a finite number > 0, got {v!r}", W(k))
     t_end = float(sw["t_end"])
-    win = sw.get("window", 0.1 * t_end)
+    win = sw.get("ess_window", 0.1 * t_end)
     if isinstance(win, bool) or not isinstance(win, (int, float)) or not (0 < float(win) < t_end):
         raise ConfigError(f"the hunting window must be a number of seconds in (0, t_end = {t_end:g}), got {win!r}",
-                          W("window"))
+                          W("ess_window"))
     exp_doc: dict[str, Any] = {
         "experiment": {"name": _name(sw["name"], W("name")), "setting": "physics", "dt": sw["dt"], "t_end": t_end,
                        "substeps": sw["substeps"], "settle_band": sw["settle_band"], "ess": "mean",
@@ -1089,6 +1101,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
                 raise ConfigError(f"unknown parameter {name!r} of a linear plant; accepted: {list(_LINEAR_AXES)}",
                                   where)
         a = _axis("plant", name, t, where)
+        _check_kind(a, "number")
         if (not pneu or name == "friction") and not a.grid and not a.relative and a.dist != "choice":
             raise ConfigError(f"{name} is varied by a relative spread: give rel (or values = [factors])", where)
         if not pneu and name in ("num", "den", "poles", "zeros") and a.grid:
@@ -1104,13 +1117,14 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             raise ConfigError(f"must be [low, high] with low < high, got {b!r}", loc.where("vary.step", key="bounds"))
         bounds = (float(b[0]), float(b[1]))
     elif pneu:
-        bounds = (0.0, base.plant.params.stroke * 1000.0)
+        bounds = (0.0, base.plant.params.stroke * 1000.0)  # type: ignore[union-attr]
     step_axes = []
     for name, t in step.items():
         where = loc.where("vary.step", key=name)
         if name not in _STEP_AXES:
             raise ConfigError(f"unknown key {name!r}; accepted: {list(_STEP_AXES) + ['bounds']}", where)
         a = _axis("step", name, t, where)
+        _check_kind(a, "string" if name == "direction" else "number")
         if name == "direction" and any(v not in ("up", "down") for v in (a.values or ())) or (
                 name == "direction" and a.values is None):
             raise ConfigError("direction takes values (or dist = \"choice\") among \"up\" and \"down\"", where)
@@ -1123,6 +1137,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         a = _axis("sensor", name, t, where)
         if name == "delay" and a.values is None:
             raise ConfigError("delay (samples) takes values = [...] or dist = \"choice\"", where)
+        _check_kind(a, "integer" if name == "delay" else "number")
         sensor_axes.append(a)
     ctrl_axes: dict[str, tuple[Axis, ...]] = {}
     ctabs = vary.get("controllers") or {}
@@ -1142,16 +1157,46 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             if name not in names:
                 raise ConfigError(f"unknown field {name!r} of controller {lab!r} (type {cfg.TYPE!r}); "
                                   f"accepted: {sorted(names)}", where)
-            axes.append(_axis("controller", name, at, where, label=lab))
+            a = _axis("controller", name, at, where, label=lab)
+            base_v = getattr(cfg, name)
+            _check_kind(a, "string" if isinstance(base_v, str) else "bool" if isinstance(base_v, bool) else
+                        "number-or-none" if base_v is None else "number")
+            axes.append(a)
         ctrl_axes[lab] = tuple(axes)
 
     spec = SweepSpec(name=base.name, title=str(sw.get("title", base.name)), description=str(sw.get("description", "")),
-                     seed=seed, samples=samples, chunk=chunk, window=float(win), worst=worst, base=base,
+                     seed=seed, samples=samples, chunk=chunk, ess_window=float(win), worst=worst, base=base,
                      plant_axes=tuple(plant_axes), step_axes=tuple(step_axes), sensor_axes=tuple(sensor_axes),
                      ctrl_axes=ctrl_axes, bounds=bounds, source=source, text=text)
     _check_extremes(spec)
     digest = hashlib.sha256(repr((text if text else repr(doc))).encode()).hexdigest()[:16]
     return dataclasses.replace(spec, digest=digest)
+
+
+#: Largest finite float (a value beyond it is inf in the float build of the C core).
+_FLT_MAX = 3.4028234663852886e38
+
+
+def _check_kind(a: Axis, kind: str) -> None:
+    """The values of an axis are of the quantity's kind: finite numbers, whole numbers of samples
+    (no fractional delay), strings (an enumerated field: values or dist = "choice" only) or booleans."""
+    if kind in ("string", "bool") and a.dist not in (None, "choice"):
+        raise ConfigError(f"takes {'names' if kind == 'string' else 'true/false'}: give values = [...] or "
+                          f"dist = \"choice\", not dist = {a.dist!r}", a.where)
+    for v in a.values or ():
+        if kind == "string":
+            ok = isinstance(v, str)
+        elif kind == "bool":
+            ok = isinstance(v, bool)
+        elif kind == "integer":
+            ok = isinstance(v, int) and not isinstance(v, bool)
+        else:
+            ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(float(v))) or (
+                kind == "number-or-none" and v is None)
+        if not ok:
+            want = {"string": "a name (string)", "bool": "true or false",
+                    "integer": "a whole number of samples (a fractional delay is refused)"}.get(kind, "a finite number")
+            raise ConfigError(f"every value must be {want}, got {v!r}", a.where)
 
 
 def _name(v: Any, where: str) -> str:
@@ -1209,9 +1254,22 @@ def _check_extremes(spec: SweepSpec) -> None:
     for a in spec.sensor_axes:
         for x in a.extremes(spec._base_value(a)):
             try:
-                Sensor(**{a.name: int(x) if a.name == "delay" else float(x)})
+                Sensor(**{a.name: x.item() if hasattr(x, "item") else x})
             except (ConfigError, TypeError, ValueError) as exc:
                 raise ConfigError(f"invalid sensor value {x!r}: {exc}", a.where) from None
+    if base.precision == "float":  # every value must fit the float build's range
+        for a in spec._scen_axes():
+            for x in (a.extremes(spec._base_value(a)) if a.name != "direction" else ()):
+                if isinstance(x, (int, float, np.number)) and abs(float(x)) > _FLT_MAX:
+                    raise ConfigError(f"the axis reaches {float(x):g}, beyond the range of the float build "
+                                      f"(|x| <= {_FLT_MAX:.4g})", a.where)
+        for lab, axes in spec.ctrl_axes.items():
+            cfg = base.entry(lab).config
+            for a in axes:
+                for x in a.extremes(getattr(cfg, a.name, None) if a.relative else None):
+                    if isinstance(x, (int, float, np.number)) and not isinstance(x, bool) and abs(float(x)) > _FLT_MAX:
+                        raise ConfigError(f"the axis reaches {float(x):g}, beyond the range of the float build "
+                                          f"(|x| <= {_FLT_MAX:.4g})", a.where)
     for lab, axes in spec.ctrl_axes.items():
         cfg = base.entry(lab).config
         for a in axes:

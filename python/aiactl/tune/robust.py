@@ -13,7 +13,7 @@ the PSO on that cost and :func:`evaluate` reports a configuration on another
 
 The hunting figures are computed here from the traces (``y`` and ``u``):
 
-- ``ss_mean_abs_e``: mean of ``|r - y|`` over the last ``window`` seconds (true position);
+- ``hunt_mean_abs_e``: mean of ``|r - y|`` over the last ``ess_window`` seconds (true position);
 - ``hunt_pp``: peak-to-peak of y over the same window;
 - ``valve_reversals``: sign changes per second between successive commands that
   open a valve (``|u| >= u_open``, the valves' dead zone), over the whole run;
@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 #: Per-run figures of :func:`positioning_metrics`.
-POSITIONING_KEYS = ("ss_mean_abs_e", "hunt_pp", "valve_reversals", "overshoot", "settling_time",
+POSITIONING_KEYS = ("hunt_mean_abs_e", "hunt_pp", "valve_reversals", "overshoot", "settling_time",
                     "settle_ratio", "itae", "max_abs_u", "time_saturated", "final_error", "diverged")
 
 
@@ -90,6 +90,15 @@ class Scenario:
     def step(self) -> float:
         """Signed step size r_final - r_initial."""
         return self.reference.final - self.reference.initial
+
+
+#: The accepted range of each key of ``[tune.scenarios]`` / ``[tune.heldout]`` (inclusive; the relative
+#: spreads mass, supply and friction must also be < 1, step_min <= step_max).
+SCENARIO_RANGES: dict[str, tuple[float, float]] = {
+    "n": (1, 100_000), "seed": (0, 2**63 - 1), "step_min": (0.0, 1e4), "step_max": (0.0, 1e4),
+    "margin": (0.0, 1e4), "mass": (0.0, 1.0), "supply": (0.0, 1.0), "friction": (0.0, 1.0),
+    "quantum": (0.0, 100.0), "noise_std": (0.0, 100.0),
+}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,14 +152,16 @@ class ScenarioSpread:
     noise_std: float = 0.005
 
     def __post_init__(self) -> None:
-        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
-            raise ConfigError(f"scenarios n must be an integer >= 1, got {self.n!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"scenarios seed must be an integer >= 0, got {self.seed!r}")
+        for name in ("n", "seed"):
+            v = getattr(self, name)
+            lo, hi = SCENARIO_RANGES[name]
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ConfigError(f"scenarios {name} must be an integer in [{lo:g}, {hi:g}], got {v!r}")
         for name in ("step_min", "step_max", "margin", "mass", "supply", "friction", "quantum", "noise_std"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ConfigError(f"scenarios {name} must be a finite number >= 0, got {v!r}")
+            lo, hi = SCENARIO_RANGES[name]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+                raise ConfigError(f"scenarios {name} must be a finite number in [{lo:g}, {hi:g}], got {v!r}")
             object.__setattr__(self, name, float(v))
         if not 0 < self.step_min <= self.step_max:
             raise ConfigError(f"scenarios need 0 < step_min <= step_max, got {self.step_min:g}, {self.step_max:g}")
@@ -238,8 +249,28 @@ class ScenarioSpread:
         return tuple(out)
 
 
+#: Two scenarios are the same draw when their noise seeds are equal, or when every spread factor agrees
+#: within this relative tolerance and both ends of the step within :data:`STEP_TOL` mm.
+FACTOR_TOL = 1e-3
+STEP_TOL = 0.5
+
+
+def _same_draw(s: Scenario, t: Scenario) -> bool:
+    if set(s.factors) != set(t.factors):
+        return False
+    close = all(abs(s.factors[k] - t.factors[k]) <= FACTOR_TOL * max(abs(s.factors[k]), abs(t.factors[k]), 1e-300)
+                for k in s.factors)
+    return close and abs(s.reference.initial - t.reference.initial) <= STEP_TOL and \
+        abs(s.reference.final - t.reference.final) <= STEP_TOL
+
+
 def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
-    """Raise ``ValueError`` if a scenario of `a` also occurs in `b` (same step, factors and noise seed).
+    """Raise ``ValueError`` if a scenario of `b` repeats a draw of `a`.
+
+    Compares the drawn scenarios, not the tables that drew them: a scenario repeats another when
+    they share the sensor's noise seed (with noise), or when every spread factor agrees within
+    :data:`FACTOR_TOL` (relative) and both ends of the step within :data:`STEP_TOL` mm (the same
+    seed with step_min changed in the sixth digit draws the same factors and seeds).
 
     Parameters
     ----------
@@ -249,7 +280,7 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
     Raises
     ------
     ValueError
-        Saying how many scenarios the sets share.
+        Saying how many held-out scenarios repeat tuning ones.
 
     Examples
     --------
@@ -257,16 +288,21 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
     >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> held_out = tune.robust.ScenarioSpread(n=2, seed=4, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> check_disjoint(scenarios, held_out)     # no output: the sets are disjoint
-    >>> check_disjoint(scenarios, scenarios)
+    >>> nearly = tune.robust.ScenarioSpread(n=2, seed=3, step_min=10.000001, step_max=50.0)
+    >>> check_disjoint(scenarios, nearly.draw(pneumatic.PneumaticPlant()))
     Traceback (most recent call last):
     ...
-    ValueError: 2 scenario(s) occur in both sets; draw the held-out set with another seed
+    ValueError: 2 of 2 held-out scenario(s) repeat tuning scenarios (the same noise seed, or spread factors within 0.1 % and steps within 0.5 mm); draw the held-out set with another seed
     """
-    def key(s: Scenario) -> tuple:
-        return (s.reference.initial, s.reference.final, s.sensor.seed, tuple(sorted(s.factors.items())))
-    common = {key(s) for s in a} & {key(s) for s in b}
+    seeds = {s.sensor.seed for s in a if s.sensor.noise_std > 0}
+    common = 0
+    for t in b:
+        if (t.sensor.noise_std > 0 and t.sensor.seed in seeds) or any(_same_draw(s, t) for s in a):
+            common += 1
     if common:
-        raise ValueError(f"{len(common)} scenario(s) occur in both sets; draw the held-out set with another seed")
+        raise ValueError(f"{common} of {len(b)} held-out scenario(s) repeat tuning scenarios (the same noise seed, "
+                         f"or spread factors within {FACTOR_TOL * 100:g} % and steps within {STEP_TOL:g} mm); draw the "
+                         "held-out set with another seed")
 
 
 def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
@@ -283,8 +319,8 @@ def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_e
                              diverge_limit=1e4, precision=precision)
         for k, v in res.summary.items():
             summ.setdefault(k, []).append(np.asarray(v, dtype=float))
-        ys.append(res.traces["y"])
-        us.append(res.traces["u"])
+        ys.append(res.traces["y"])  # type: ignore[index]
+        us.append(res.traces["u"])  # type: ignore[index]
         t = res.t
     return ({k: np.concatenate(v) for k, v in summ.items()}, np.concatenate(ys), np.concatenate(us), t)
 
@@ -331,7 +367,7 @@ def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: flo
 
 
 def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.ndarray, t: np.ndarray,
-                        scenarios: Sequence[Scenario], t_travel: np.ndarray, *, window: float = 3.0,
+                        scenarios: Sequence[Scenario], t_travel: np.ndarray, *, ess_window: float = 3.0,
                         u_open: float = 20.0) -> dict[str, np.ndarray]:
     """The figures of :data:`POSITIONING_KEYS` for runs laid out configuration-major over `scenarios`.
 
@@ -347,8 +383,8 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
         The scenarios; run i is scenario ``i % len(scenarios)``.
     t_travel : numpy.ndarray
         :func:`travel_time` of each scenario, s.
-    window : float
-        Length of the last part of the run for ``ss_mean_abs_e`` and ``hunt_pp``, s.
+    ess_window : float
+        Length of the last part of the run for ``hunt_mean_abs_e`` and ``hunt_pp``, s.
     u_open : float
         ``|u|`` from which a command opens a valve (the dead zone, %), for ``valve_reversals``.
 
@@ -369,7 +405,7 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     ...                      [s.reference for s in scenarios], 2.0, 1e-3, sensor=[s.sensor for s in scenarios],
     ...                      traces=True)
     >>> m = positioning_metrics(res.summary, res.traces["y"], res.traces["u"], res.t, scenarios,
-    ...                         travel_time(scenarios, t_max=2.0), window=0.5)
+    ...                         travel_time(scenarios, t_max=2.0), ess_window=0.5)
     >>> m["hunt_pp"].round(3)
     array([0.   , 1.219])
     """
@@ -377,7 +413,7 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     ns = len(scenarios)
     reps = n_runs // ns
     r1 = np.tile(np.array([s.reference.final for s in scenarios]), reps)
-    last = t >= t[-1] - window + 1e-9
+    last = t >= t[-1] - ess_window + 1e-9
     yl = y[:, last]
     with np.errstate(invalid="ignore"):
         ss = np.mean(np.abs(r1[:, None] - yl), axis=1)
@@ -390,7 +426,7 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     diverged = np.asarray(summary["diverged_at"]) >= 0
     ts = np.asarray(summary["settling_time"], dtype=float)
     return {
-        "ss_mean_abs_e": ss, "hunt_pp": pp, "valve_reversals": rev,
+        "hunt_mean_abs_e": ss, "hunt_pp": pp, "valve_reversals": rev,
         "overshoot": np.asarray(summary["overshoot"], dtype=float), "settling_time": ts,
         "settle_ratio": ts / np.tile(t_travel, reps), "itae": np.asarray(summary["itae"], dtype=float),
         "max_abs_u": np.asarray(summary["max_abs_u"], dtype=float),
@@ -404,6 +440,18 @@ def dt_of(t: np.ndarray) -> float:
     return float(t[1] - t[0]) if len(t) > 1 else 1.0
 
 
+#: The accepted range of each number of ``[tune.robust]`` (inclusive; alpha > 0), and whether it may be
+#: unset.  A run that never settles must cost at least what one that settles does: t_unsettled and
+#: ratio_unsettled are positive (the CLI also asks t_unsettled >= t_end), and worst_cost >= 1 stays
+#: above every real cost so that failures rank last.
+ROBUST_RANGES: dict[str, tuple[float, float, bool]] = {
+    "alpha": (0.0, 1.0, False), "max_overshoot": (0.0, 1e6, True), "max_hunt_pp": (0.0, 1e6, True),
+    "max_u": (0.0, 1e9, True), "max_saturation": (0.0, 1e6, True), "max_settle_ratio": (0.0, 1e6, True),
+    "penalty_weight": (0.0, 1e6, False), "t_unsettled": (1e-9, 1e6, False), "ratio_unsettled": (1.0, 1e6, False),
+    "worst_cost": (1.0, 1e12, False),
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class RobustObjective:
     """Cost of a configuration over scenarios: a per-run metric plus penalties, aggregated.
@@ -411,7 +459,7 @@ class RobustObjective:
     Parameters
     ----------
     metric : str
-        ``"composite"`` (``ss_mean_abs_e + hunt_pp``, mm) or any key of :data:`POSITIONING_KEYS`
+        ``"composite"`` (``hunt_mean_abs_e + hunt_pp``, mm) or any key of :data:`POSITIONING_KEYS`
         except ``diverged`` (a NaN settling time or ratio counts as ``t_unsettled`` or
         ``ratio_unsettled``).
     aggregate : {"mean", "worst", "cvar"}
@@ -438,7 +486,7 @@ class RobustObjective:
     >>> import numpy as np
     >>> from aiactl.tune.robust import RobustObjective
     >>> obj = RobustObjective(aggregate="worst", max_overshoot=1.0)
-    >>> m = {"ss_mean_abs_e": np.array([0.1, 0.2]), "hunt_pp": np.array([0.0, 0.5]),
+    >>> m = {"hunt_mean_abs_e": np.array([0.1, 0.2]), "hunt_pp": np.array([0.0, 0.5]),
     ...      "settling_time": np.array([0.5, np.nan]), "settle_ratio": np.array([1.0, np.nan]),
     ...      "overshoot": np.array([0.0, 6.0]), "max_abs_u": np.array([100.0, 100.0]),
     ...      "time_saturated": np.array([0.1, 0.1]), "diverged": np.array([False, False])}
@@ -467,14 +515,15 @@ class RobustObjective:
                               f"got {self.metric!r}")
         if self.aggregate not in ("mean", "worst", "cvar"):
             raise ConfigError(f"objective aggregate must be 'mean', 'worst' or 'cvar', got {self.aggregate!r}")
-        if not (isinstance(self.alpha, (int, float)) and 0 < self.alpha <= 1):
-            raise ConfigError(f"objective alpha must be in (0, 1], got {self.alpha!r}")
-        for name in ("max_overshoot", "max_hunt_pp", "max_u", "max_saturation", "max_settle_ratio"):
+        for name, (lo, hi, optional) in ROBUST_RANGES.items():
             v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"objective {name} must be a finite number >= 0 or unset, got {v!r}")
-        if not (self.penalty_weight >= 0 and self.worst_cost > 0):
-            raise ConfigError("objective penalty_weight must be >= 0 and worst_cost > 0")
+            if v is None and optional:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi) \
+                    or (name == "alpha" and v == 0):
+                rng = "(0, 1]" if name == "alpha" else f"[{lo:g}, {hi:g}]"
+                raise ConfigError(f"objective {name} must be a finite number in {rng}{' or unset' if optional else ''}, "
+                                  f"got {v!r}")
 
     def per_run(self, m: Mapping[str, np.ndarray]) -> np.ndarray:
         """One finite cost per run.
@@ -493,7 +542,7 @@ class RobustObjective:
         ts = np.nan_to_num(m["settling_time"], nan=self.t_unsettled)
         ratio = np.nan_to_num(m["settle_ratio"], nan=self.ratio_unsettled)
         if self.metric == "composite":
-            base = m["ss_mean_abs_e"] + m["hunt_pp"]
+            base = m["hunt_mean_abs_e"] + m["hunt_pp"]
         elif self.metric == "settling_time":
             base = ts
         elif self.metric == "settle_ratio":
@@ -574,7 +623,7 @@ class RobustTuneResult:
     --------
     >>> from aiactl import PI, pneumatic, tune
     >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5"], plant=pneumatic.PneumaticPlant(),
-    ...                   spread=ScenarioSpread(n=1, seed=3, step_max=20.0), t_end=0.5, window=0.2,
+    ...                   spread=ScenarioSpread(n=1, seed=3, step_max=20.0), t_end=0.5, ess_window=0.2,
     ...                   options=tune.PSOOptions(n_particles=2, n_iterations=1, seed=1))
     >>> type(res.best).__name__, res.space.names, res.n_scenarios
     ('PI', ('kp',), 1)
@@ -595,15 +644,15 @@ class RobustTuneResult:
 
 
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
-                   t_end: float, dt: float, window: float, precision: str) -> dict[str, np.ndarray]:
+                   t_end: float, dt: float, ess_window: float, precision: str) -> dict[str, np.ndarray]:
     summary, y, u, t = _run(configs, scenarios, t_end, dt, precision)
-    return positioning_metrics(summary, y, u, t, scenarios, t_travel, window=window)
+    return positioning_metrics(summary, y, u, t, scenarios, t_travel, ess_window=ess_window)
 
 
 def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scenarios: Sequence[Scenario] | None = None,
                 objective: RobustObjective | None = None, *, plant: Any = None,
                 spread: ScenarioSpread | None = None, t_end: float = 10.0, dt: float = 1e-3,
-                window: float = 3.0, options: PSOOptions | None = None, seed: int = 1,
+                ess_window: float = 3.0, options: PSOOptions | None = None, seed: int = 1,
                 precision: str = "double", progress: Callable[[int, float], Any] | None = None) -> RobustTuneResult:
     """Tune `base` by PSO on the aggregated cost over a set of scenarios.
 
@@ -628,7 +677,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         With `plant`, instead of `scenarios`.
     t_end, dt : float
         Run length and control period, s.
-    window : float
+    ess_window : float
         Last part of the run for the hunting figures, s.
     options : aiactl.tune.PSOOptions, optional
         Swarm size, iterations and the rest.
@@ -656,7 +705,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     >>> from aiactl.tune.robust import ScenarioSpread, robust_tune
     >>> res = robust_tune(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), ["kp=0.5:5", "ki=0:2"],
     ...                   plant=PneumaticPlant(), spread=ScenarioSpread(n=2, seed=3, step_max=50.0),
-    ...                   t_end=1.0, window=0.3, options=PSOOptions(n_particles=4, n_iterations=2, seed=1))
+    ...                   t_end=1.0, ess_window=0.3, options=PSOOptions(n_particles=4, n_iterations=2, seed=1))
     >>> res.best_cost <= res.start_cost, res.n_scenarios
     (True, 2)
     """
@@ -681,7 +730,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         ok = [c for c in configs if c is not None]
         out = np.full(len(configs), objective.worst_cost)
         if ok:
-            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, window, precision)
+            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, ess_window, precision)
             costs = objective.combine(objective.per_run(m).reshape(len(ok), len(scenarios)))
             idx = [i for i, c in enumerate(configs) if c is not None]
             out[idx] = costs
@@ -690,7 +739,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     res = pso_minimize(f_batch, space.lower, space.upper, options, rng=seed, scale=space.scales,
                        names=space.names, callback=(lambda i, b: bool(progress(i, b))) if progress else None)
     best = space.apply(base, res.best_x)
-    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, window, precision)
+    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, ess_window, precision)
     start_cost = float(objective.combine(objective.per_run(m0).reshape(1, -1))[0])
     kept = start_cost < res.best_cost
     return RobustTuneResult(base if kept else best, min(start_cost, float(res.best_cost)), start_cost, res, space,
@@ -698,7 +747,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
 
 
 def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: Sequence[Scenario], *,
-             t_end: float = 10.0, dt: float = 1e-3, window: float = 3.0, precision: str = "double",
+             t_end: float = 10.0, dt: float = 1e-3, ess_window: float = 3.0, precision: str = "double",
              t_travel: np.ndarray | None = None) -> list[dict[str, np.ndarray]]:
     """Figures of :data:`POSITIONING_KEYS` of each configuration on every scenario (one dict each).
 
@@ -710,7 +759,7 @@ def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: 
         The scenarios (for a held-out evaluation: drawn with another seed than tuning's).
     t_end, dt : float
         Run length and control period, s.
-    window : float
+    ess_window : float
         Last part of the run for the hunting figures, s.
     precision : {"double", "float"}
         Build of the C core.
@@ -727,14 +776,14 @@ def evaluate(configs: Sequence[ControllerConfig] | ControllerConfig, scenarios: 
     >>> from aiactl import PI, pneumatic, tune
     >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
     >>> from aiactl.tune.robust import evaluate, quantiles
-    >>> (m,) = evaluate(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), scenarios, t_end=2.0, window=0.5)
+    >>> (m,) = evaluate(PI(kp=2.0, ki=0.5, u_min=-100, u_max=100), scenarios, t_end=2.0, ess_window=0.5)
     >>> m["hunt_pp"].round(3)
     array([0.   , 1.219])
     """
-    configs = [configs] if hasattr(configs, "c_config") else list(configs)
+    configs = [configs] if hasattr(configs, "c_config") else list(configs)  # type: ignore[list-item]
     scenarios = tuple(scenarios)
     tt = travel_time(scenarios, dt=dt, precision=precision) if t_travel is None else t_travel
-    m = _evaluate_many(configs, scenarios, tt, t_end, dt, window, precision)
+    m = _evaluate_many(configs, scenarios, tt, t_end, dt, ess_window, precision)
     ns = len(scenarios)
     return [{k: v[i * ns:(i + 1) * ns] for k, v in m.items()} for i in range(len(configs))]
 
