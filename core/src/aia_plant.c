@@ -20,6 +20,11 @@ static aia_status lss_check(const aia_lss *p)
     if (p->substeps < 1 || p->substeps > AIA_MAX_SUBSTEPS) {
         return AIA_ERR_SUBSTEPS;
     }
+    if (p->delay_len != 0 &&
+        (p->delay_len < 1 || p->delay_buf == NULL || p->delay_pos < 0 || p->delay_pos >= p->delay_len ||
+         p->delay_sub < 0 || p->delay_sub >= p->substeps || (p->delay_split != 0 && p->delay_split != 1))) {
+        return AIA_ERR_PLANT_DELAY;
+    }
     return AIA_OK;
 }
 
@@ -80,6 +85,74 @@ aia_status aia_lss_reset(aia_lss *p)
     for (i = 0; i < p->n; i++) {
         p->x[i] = p->x0[i];
     }
+    if (p->delay_len > 0) {
+        long k;
+        for (k = 0; k < p->delay_len; k++) {
+            p->delay_buf[k] = p->u_before;
+        }
+        p->delay_pos = 0;
+    }
+    return AIA_OK;
+}
+
+aia_status aia_lss_set_delay(aia_lss *p, long d, int m, const aia_real *B_new, const aia_real *B_old,
+                             aia_real *buf, long buf_len, aia_real u_before)
+{
+    int i;
+    aia_status st;
+    if (p == NULL) {
+        return AIA_ERR_NULL;
+    }
+    st = lss_check(p);
+    if (st != AIA_OK) {
+        return st;
+    }
+    if (d < 0 || m < 0 || m >= p->substeps || (B_new == NULL) != (B_old == NULL)) {
+        return AIA_ERR_PLANT_DELAY;
+    }
+    if (!isfinite(u_before)) {
+        return AIA_ERR_PLANT_VALUE;
+    }
+    if (B_new != NULL) {
+        for (i = 0; i < p->n; i++) {
+            if (!isfinite(B_new[i]) || !isfinite(B_old[i])) {
+                return AIA_ERR_PLANT_VALUE;
+            }
+        }
+    }
+    if (d == 0 && m == 0 && B_new == NULL) {
+        /* no delay: the plant of aia_lss_init */
+        p->delay_len = 0;
+        p->delay_pos = 0;
+        p->delay_sub = 0;
+        p->delay_split = 0;
+        p->delay_buf = NULL;
+        p->u_before = 0;
+        for (i = 0; i < AIA_MAX_ORDER; i++) {
+            p->B_new[i] = 0;
+            p->B_old[i] = 0;
+        }
+        return AIA_OK;
+    }
+    if (buf == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (d >= buf_len) { /* d + 1 > buf_len without overflow */
+        return AIA_ERR_PLANT_DELAY;
+    }
+    p->delay_len = d + 1;
+    p->delay_sub = m;
+    p->delay_split = B_new != NULL;
+    for (i = 0; i < AIA_MAX_ORDER; i++) {
+        p->B_new[i] = (B_new != NULL && i < p->n) ? B_new[i] : 0;
+        p->B_old[i] = (B_old != NULL && i < p->n) ? B_old[i] : 0;
+    }
+    p->u_before = u_before;
+    p->delay_buf = buf;
+    for (d = 0; d < p->delay_len; d++) {
+        buf[d] = u_before;
+    }
+    p->delay_pos = 0;
     return AIA_OK;
 }
 
@@ -90,13 +163,68 @@ static aia_real aia_lss_output(const aia_lss *p, aia_real u)
     for (i = 0; i < p->n; i++) {
         y += p->C[i] * p->x[i];
     }
+    if (p->delay_len > 0) {
+        u = p->delay_buf[p->delay_pos]; /* u_{k-d-1}: the input the plant holds at t_k */
+    }
     return y + p->D * u;
+}
+
+/* x <- A x + B u (one sub-step) */
+static void lss_substep(aia_lss *p, const aia_real *B, aia_real u)
+{
+    aia_real xn[AIA_MAX_ORDER];
+    int i, j, n = p->n;
+    for (i = 0; i < n; i++) {
+        aia_real acc = 0;
+        for (j = 0; j < n; j++) {
+            acc += p->A[i * n + j] * p->x[j];
+        }
+        xn[i] = acc + B[i] * u;
+    }
+    for (i = 0; i < n; i++) {
+        p->x[i] = xn[i];
+    }
+}
+
+/* The period with a transport delay: the ring gives u_{k-d-1} (old) and,
+ * after u_k is stored, u_{k-d} (new); see aia_plant.h. */
+static void lss_advance_delayed(aia_lss *p, aia_real u)
+{
+    aia_real xn[AIA_MAX_ORDER];
+    const aia_real u_old = p->delay_buf[p->delay_pos];
+    aia_real u_new;
+    int s, i, j, n = p->n;
+    p->delay_buf[p->delay_pos] = u;
+    p->delay_pos = (p->delay_pos + 1 == p->delay_len) ? 0 : p->delay_pos + 1;
+    u_new = p->delay_buf[p->delay_pos];
+    for (s = 0; s < p->substeps; s++) {
+        if (s < p->delay_sub) {
+            lss_substep(p, p->B, u_old);
+        } else if (s == p->delay_sub && p->delay_split) {
+            for (i = 0; i < n; i++) {
+                aia_real acc = 0;
+                for (j = 0; j < n; j++) {
+                    acc += p->A[i * n + j] * p->x[j];
+                }
+                xn[i] = acc + p->B_new[i] * u_new + p->B_old[i] * u_old;
+            }
+            for (i = 0; i < n; i++) {
+                p->x[i] = xn[i];
+            }
+        } else {
+            lss_substep(p, p->B, u_new);
+        }
+    }
 }
 
 static void aia_lss_advance(aia_lss *p, aia_real u)
 {
     aia_real xn[AIA_MAX_ORDER];
     int s, i, j, n = p->n;
+    if (p->delay_len > 0) {
+        lss_advance_delayed(p, u);
+        return;
+    }
     for (s = 0; s < p->substeps; s++) {
         for (i = 0; i < n; i++) {
             aia_real acc = 0;

@@ -790,7 +790,7 @@ static aia_status aia_run_dispatch(aia_ctrl *ctrl, aia_plant *plant, const aia_s
                       aia_trace *, aia_summary *);
     aia_status st;
     if (plant->kind == AIA_PLANT_LSS && plant->m.lss.substeps >= 1 && plant->m.lss.n >= 1 &&
-        plant->m.lss.n <= AIA_RUN_NREG) {
+        plant->m.lss.n <= AIA_RUN_NREG && plant->m.lss.delay_len == 0) {
         switch (plant->m.lss.n) {
         case 1: run = lean ? aia_run_lss1_lean : aia_run_lss1; break;
         case 2: run = lean ? aia_run_lss2_lean : aia_run_lss2; break;
@@ -1457,7 +1457,7 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
     return aia_sim_opts_check(o) == AIA_OK && c->initialised == AIA_CTRL_MAGIC &&
            c->cfg.dt == o->dt && aia_plant_check(p, o->dt) == AIA_OK &&
            p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
-           p->m.lss.substeps >= 1 && o->noise_std == 0 && o->delay_samples == 0 &&
+           p->m.lss.substeps >= 1 && p->m.lss.delay_len == 0 && o->noise_std == 0 && o->delay_samples == 0 &&
            aia_kernel_fields_ok(&c->cfg);
 }
 

@@ -38,6 +38,7 @@ const char *aia_status_message(aia_status status)
     case AIA_ERR_PNEU_DIVERGED: return "the pneumatic plant's state became non-finite (integrator unstable for these parameters); the plant was left as before the call";
     case AIA_ERR_POSITIONING: return "r_rate must be > 0 (infinity = off); band, band_exit and u_dz finite and >= 0";
     case AIA_ERR_FIELD_INDEX: return "field index out of range (0 .. number of fields - 1)";
+    case AIA_ERR_PLANT_DELAY: return "bad transport delay of a linear plant: need d >= 0 whole samples, a ring buffer of at least d + 1 entries, 0 <= m < substeps sub-steps, and both split vectors or neither";
     case AIA_ERR_FIXED_UNSUPPORTED: return "the fixed-point controller does not implement this field: it must be at its default";
     }
     return "unknown status code";

@@ -72,7 +72,8 @@ typedef enum {
     AIA_ERR_PNEU_DIVERGED = -26,   /**< the pneumatic state became non-finite: plant left as before the call */
     AIA_ERR_POSITIONING = -27,     /**< r_rate must be > 0; band, band_exit, u_dz finite and >= 0 */
     AIA_ERR_FIELD_INDEX = -28,     /**< a field index (aia_ctrl_config_field, aia_pneu_param_name) out of range */
-    AIA_ERR_FIXED_UNSUPPORTED = -29 /**< a field the fixed-point controller does not implement is set (aia_fx_config_from_real_check names it) */
+    AIA_ERR_FIXED_UNSUPPORTED = -29, /**< a field the fixed-point controller does not implement is set (aia_fx_config_from_real_check names it) */
+    AIA_ERR_PLANT_DELAY = -30      /**< transport delay: need d >= 0, a buffer of d + 1 entries, 0 <= m < substeps, both split vectors or none */
 } aia_status;
 
 /** Flags recorded by a controller step (bitwise OR in aia_ctrl::flags). */
