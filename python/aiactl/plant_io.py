@@ -23,8 +23,8 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
 
     Accepted shapes::
 
-        kind = "tf"     ; num = [...]; den = [...]
-        kind = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0
+        kind = "tf"     ; num = [...]; den = [...]; delay = 0.0 (transport delay, s)
+        kind = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0; delay = 0.0
         kind = "preset" ; name = "ipa-paper"
         kind = "pneumatic" ; preset = "default" ; [plant.params] overrides
         kind = "identified"; source = {...}; experiment = "open-loop" (signal, amplitude) or
@@ -74,11 +74,12 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
             )
 
     if kind == "tf":
-        reject_unknown({"num", "den"})
-        return TransferFunction(need("num"), need("den"), source=source, **labels)
+        reject_unknown({"num", "den", "delay"})
+        return TransferFunction(need("num"), need("den"), source=source, delay=table.get("delay", 0.0), **labels)
     if kind == "ss":
-        reject_unknown({"A", "B", "C", "D"})
-        return StateSpace(need("A"), need("B"), need("C"), table.get("D", 0.0), source=source, **labels)
+        reject_unknown({"A", "B", "C", "D", "delay"})
+        return StateSpace(need("A"), need("B"), need("C"), table.get("D", 0.0), source=source,
+                          delay=table.get("delay", 0.0), **labels)
     if kind == "preset":
         reject_unknown({"preset"} | {"name"})
         name = table.get("preset", table.get("name"))

@@ -54,11 +54,16 @@ class StateSpace:
         Labels used in reports and plots.
     source : str, optional
         Where the model came from (a file and table), named in error messages.
+    delay : float
+        Transport delay of the input, s (>= 0): the plant sees u(t - delay).
+        Simulated exactly (whole samples plus the fraction by the modified
+        z-transform, :meth:`delay_parts`), any length.
 
     Raises
     ------
     ConfigError
-        For non-numeric or non-finite matrices or mismatched shapes.
+        For non-numeric or non-finite matrices, mismatched shapes or a
+        negative or non-finite delay.
 
     Examples
     --------
@@ -75,9 +80,11 @@ class StateSpace:
     input_unit: str = "command"
     output_unit: str = "mm"
     source: str | None = field(default=None, compare=False)
+    delay: float = 0.0
 
     def __post_init__(self) -> None:
         src = self.source
+        object.__setattr__(self, "delay", _delay_value(self.delay, src))
         try:
             A = np.asarray(self.A, dtype=float)
             B = np.asarray(self.B, dtype=float).reshape(-1)
@@ -122,8 +129,38 @@ class StateSpace:
         """Eigenvalues of A."""
         return np.linalg.eigvals(np.array(self.A))
 
+    def delay_parts(self, dt: float, substeps: int = 1) -> tuple[int, int, np.ndarray | None, np.ndarray | None]:
+        """The transport delay as the C core takes it (``aia_lss_set_delay``).
+
+        ``delay = d dt + m h + phi`` with ``h = dt / substeps``, ``0 <= phi < h``.
+
+        Parameters
+        ----------
+        dt : float
+            Control period, s.
+        substeps : int
+            Plant sub-steps per control period.
+
+        Returns
+        -------
+        d, m : int
+            Whole control samples and whole sub-steps of the delay.
+        B_new, B_old : ndarray or None
+            The split sub-step's input vectors of the newer and the older input
+            (``Gamma(h - phi)`` and ``Bd - Gamma(h - phi)``, ``Gamma(t) = int_0^t e^{A s} ds B``),
+            None when phi = 0.
+
+        Examples
+        --------
+        >>> G = StateSpace(A=[[-1.0]], B=[1.0], C=[1.0], delay=0.025)
+        >>> d, m, Bn, Bo = G.delay_parts(0.01)
+        >>> d, m, round(float(Bn[0] + Bo[0]), 12) == round(1 - math.exp(-0.01), 12)
+        (2, 0, True)
+        """
+        return _delay_parts(self.A, self.B, float(dt), int(substeps), self.delay)
+
     def discretize(self, dt: float, substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """Exact ZOH discretisation at h = dt / substeps.
+        """Exact ZOH discretisation at h = dt / substeps (without the delay: see :meth:`delay_parts`).
 
         Parameters
         ----------
@@ -188,6 +225,54 @@ def _zoh(ss: StateSpace, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarr
     return Ad, Bd, np.array(ss.C), float(ss.D)
 
 
+def _delay_value(v: Any, source: str | None) -> float:
+    try:
+        d = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"delay must be a number of seconds, got {v!r}", source) from None
+    if not (math.isfinite(d) and d >= 0):
+        raise ConfigError(f"delay must be finite and >= 0 s, got {d}", source)
+    return d
+
+
+def _whole(q: float) -> tuple[int, float]:
+    """(floor q, q - floor q), a q within rounding of an integer taken as that integer."""
+    n = round(q)
+    if abs(q - n) <= 1e-9 * max(1.0, abs(q)):
+        return int(n), 0.0
+    f = math.floor(q)
+    return int(f), q - f
+
+
+@functools.lru_cache(maxsize=256)
+def _delay_parts(A: tuple, B: tuple, dt: float, substeps: int,
+                 delay: float) -> tuple[int, int, np.ndarray | None, np.ndarray | None]:
+    if delay == 0.0:
+        return 0, 0, None, None
+    if not (math.isfinite(dt) and dt > 0) or substeps < 1:
+        raise ConfigError(f"dt must be finite and > 0 and substeps >= 1, got {dt}, {substeps}")
+    h = dt / substeps
+    d, frac = _whole(delay / dt)
+    m, phi_h = _whole(frac * substeps)
+    if m >= substeps:  # frac within rounding of 1
+        d, m, phi_h = d + 1, 0, 0.0
+    if phi_h == 0.0:
+        return d, m, None, None
+    A_ = np.array(A)
+    B_ = np.array(B)
+    n = A_.shape[0]
+    import scipy.linalg
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = A_ * (h * (1.0 - phi_h))
+    M[:n, n] = B_ * (h * (1.0 - phi_h))
+    Bn = scipy.linalg.expm(M)[:n, n].copy()
+    _, Bd = _zoh_cached(A, B, dt, substeps)
+    Bo = Bd - Bn
+    Bn.setflags(write=False)
+    Bo.setflags(write=False)
+    return d, m, Bn, Bo
+
+
 @dataclass(frozen=True)
 class TransferFunction:
     """Continuous-time SISO transfer function num(s)/den(s).
@@ -202,12 +287,15 @@ class TransferFunction:
         Labels used in reports and plots.
     source : str, optional
         Where the model came from (a file and table), named in error messages.
+    delay : float
+        Transport delay, s (>= 0): G(s) = num(s)/den(s) e^{-delay s}, simulated
+        exactly (see :meth:`StateSpace.delay_parts`).
 
     Raises
     ------
     ConfigError
         For non-finite coefficients, a zero leading denominator coefficient, a
-        zero numerator or an improper function.
+        zero numerator, an improper function or a negative delay.
 
     Examples
     --------
@@ -222,9 +310,11 @@ class TransferFunction:
     input_unit: str = "command"
     output_unit: str = "mm"
     source: str | None = field(default=None, compare=False)
+    delay: float = 0.0
 
     def __post_init__(self) -> None:
         src = self.source
+        object.__setattr__(self, "delay", _delay_value(self.delay, src))
         num = list(_coeffs(self.num, "num", src))
         den = list(_coeffs(self.den, "den", src))
         if den[0] == 0.0:
@@ -253,14 +343,15 @@ class TransferFunction:
 
     def as_state_space(self) -> StateSpace:
         """Controllable-canonical state-space realisation (order >= 1)."""
-        return _tf2ss_cached(self.num, self.den, self.name, self.input_unit, self.output_unit, self.source)
+        return _tf2ss_cached(self.num, self.den, self.name, self.input_unit, self.output_unit, self.source,
+                             self.delay)
 
     def _as_state_space(self) -> StateSpace:
         if self.order == 0:
             # a static gain: one decoupled stable state keeps the C plant's n >= 1
             k = self.num[-1] / self.den[0]
             return StateSpace(((-1.0,),), (0.0,), (0.0,), k, self.name, self.input_unit, self.output_unit,
-                              source=self.source)
+                              source=self.source, delay=self.delay)
         with np.errstate(all="ignore"), warnings.catch_warnings():
             # BadCoefficients: scipy drops leading numerator coefficients below 1e-14 of the rest (exact
             # to rounding); a realisation that overflows is refused below, in our words
@@ -275,7 +366,7 @@ class TransferFunction:
                 "overflows); rescale num and den", self.source)
         return StateSpace(
             tuple(map(tuple, A)), tuple(B.ravel()), tuple(C.ravel()), float(D.ravel()[0]),
-            self.name, self.input_unit, self.output_unit, source=self.source,
+            self.name, self.input_unit, self.output_unit, source=self.source, delay=self.delay,
         )
 
     def dc_gain(self) -> float:
@@ -318,12 +409,14 @@ class TransferFunction:
                 s = f"{v:.6g}" + ("" if p == 0 else (" s" if p == 1 else f" s^{p}"))
                 terms.append(s)
             return " + ".join(terms).replace("+ -", "- ")
-        return f"({poly(self.num)}) / ({poly(self.den)})"
+        text = f"({poly(self.num)}) / ({poly(self.den)})"
+        return text + (f" exp(-{self.delay:.6g} s)" if self.delay else "")
 
 
 @functools.lru_cache(maxsize=256)
-def _tf2ss_cached(num: tuple, den: tuple, name: str, iu: str, ou: str, source: str | None = None) -> StateSpace:
-    return TransferFunction(num, den, name, iu, ou, source=source)._as_state_space()
+def _tf2ss_cached(num: tuple, den: tuple, name: str, iu: str, ou: str, source: str | None = None,
+                  delay: float = 0.0) -> StateSpace:
+    return TransferFunction(num, den, name, iu, ou, source=source, delay=delay)._as_state_space()
 
 
 LinearPlant = Union[TransferFunction, StateSpace]
@@ -389,9 +482,13 @@ def plant_to_toml(plant: Any) -> str:
     if isinstance(plant, TransferFunction):
         t = {"kind": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
              "input_unit": plant.input_unit, "output_unit": plant.output_unit}
+        if plant.delay:
+            t["delay"] = plant.delay
     elif isinstance(plant, StateSpace):
         t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
              "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}
+        if plant.delay:
+            t["delay"] = plant.delay
     elif hasattr(plant, "to_toml_table"):
         t = plant.to_toml_table()
     else:

@@ -212,7 +212,31 @@ def _plant_struct(core: Core, plant: Any, dt: float, substeps: int, y0: float) -
         g, dc = _rest_gain(Ad, Bd, C, D)
         u0 = y0 / dc
         x0 = g * u0
-    return _lss_plant(core, Ad, Bd, C, D, x0, substeps), u0
+    p = _lss_plant(core, Ad, Bd, C, D, x0, substeps)
+    parts = _delay_of(plant, dt, substeps)
+    if parts is not None:
+        p = _with_delay(core, p, parts, u0)
+    return p, u0
+
+
+def _delay_of(plant: Any, dt: float, substeps: int) -> tuple[int, int, Any, Any] | None:
+    """(d, m, B_new, B_old) of a linear plant with a transport delay (see ``aia_lss_set_delay``), else None."""
+    if not getattr(plant, "delay", 0.0):
+        return None
+    parts = plant.as_state_space().delay_parts(dt, substeps)
+    return parts if parts[:2] != (0, 0) or parts[2] is not None else None
+
+
+def _with_delay(core: Core, p: Any, parts: tuple[int, int, Any, Any], u_before: float) -> Any:
+    """p with its transport delay set on a ring of its own (kept alive with the returned pointer)."""
+    ffi = core.ffi
+    d, m, Bn, Bo = parts
+    buf = ffi.new(f"{core.real}[]", d + 1)
+    Bn_ = ffi.NULL if Bn is None else ffi.new(f"{core.real}[]", [float(v) for v in Bn])
+    Bo_ = ffi.NULL if Bo is None else ffi.new(f"{core.real}[]", [float(v) for v in Bo])
+    check(core, core.lib.aia_lss_set_delay(ffi.addressof(p[0].m.lss), d, m, Bn_, Bo_, buf, d + 1, u_before),
+          "aia_lss_set_delay")
+    return ffi.gc(p, lambda _q, _keep=(p, buf): None)  # the ring lives as long as the plant
 
 
 def _lss_plant(core: Core, Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any, x0: np.ndarray,
@@ -229,6 +253,44 @@ def _lss_plant(core: Core, Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any
     p = ffi.new("aia_plant *")
     check(core, core.lib.aia_plant_from_lss(p, lss), "aia_plant_from_lss")
     return p
+
+
+def _delay_rings(core: Core, plants: Sequence[Any], u0s: np.ndarray, dt: float, substeps: int,
+                 pbuf: np.ndarray) -> list[np.ndarray]:
+    """Set the transport delay of every delayed linear plant in the rows of pbuf (bytes), each on a
+    ring of its own filled with the run's equilibrium input (the arrays returned must outlive the runs)."""
+    ffi = core.ffi
+    rings: list[np.ndarray] = []
+    groups: dict[int, list[int]] = {}
+    for i, pl in enumerate(plants):
+        if getattr(pl, "delay", 0.0):
+            groups.setdefault(id(pl), []).append(i)
+    for rows in groups.values():
+        parts = _delay_of(plants[rows[0]], dt, substeps)
+        if parts is None:
+            continue
+        # one run through the C function gives the bytes of the delay fields; the ring pointer and
+        # u_before are then written per run
+        proto = ffi.new("aia_plant *")
+        ffi.memmove(proto, pbuf[rows[0]].tobytes(), ffi.sizeof("aia_plant"))
+        _with_delay(core, proto, parts, 0.0)
+        row = np.frombuffer(bytes(ffi.buffer(proto)), dtype=np.uint8)
+        base = ffi.offsetof("aia_plant", "m")
+        lo = base + ffi.offsetof("aia_lss", "delay_len")
+        hi = base + ffi.offsetof("aia_lss", "magic")
+        idx = np.asarray(rows)
+        pbuf[idx, lo:hi] = row[lo:hi]
+        ring = np.empty((idx.size, parts[0] + 1), dtype=core.dtype)
+        ring[:] = u0s[idx, None].astype(core.dtype)
+        rings.append(ring)
+        addr = int(ffi.cast("uintptr_t", ffi.from_buffer(ring)))
+        off_buf = base + ffi.offsetof("aia_lss", "delay_buf")
+        off_ub = base + ffi.offsetof("aia_lss", "u_before")
+        ptrs = (addr + np.arange(idx.size, dtype=np.uint64) * np.uint64(ring.strides[0])).astype(np.uintp)
+        pbuf[idx, off_buf:off_buf + ptrs.itemsize] = ptrs.view(np.uint8).reshape(idx.size, ptrs.itemsize)
+        ub = u0s[idx].astype(core.dtype)
+        pbuf[idx, off_ub:off_ub + ub.itemsize] = ub.view(np.uint8).reshape(idx.size, ub.itemsize)
+    return rings
 
 
 def _fill_plants(core: Core, plants: Sequence[Any], y0s: np.ndarray, dt: float, substeps: int,
@@ -898,6 +960,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.
     psize = ffi.sizeof("aia_plant")
     pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, psize)
     u0s = _fill_plants(core, plants_list, y0s, dt, substeps, pbuf)
+    rings = _delay_rings(core, plants_list, u0s, dt, substeps, pbuf)
     cfgs = np.ascontiguousarray(cfgs)
     cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cfgs))
     init, set_i, set_u = lib.aia_ctrl_init, lib.aia_ctrl_set_integral_term, lib.aia_ctrl_set_last_output
@@ -949,7 +1012,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.
         r_arr = rows(lo, hi)
         r_ptr = ffi.cast(f"{core.real} *", ffi.from_buffer(r_arr))
         work = (hi - lo) * n_steps * max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
-        keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cfgs)
+        keep = (r_arr, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cfgs, rings)
         st = _call_interruptibly(work, keep, lib.aia_sim_batch, hi - lo, ctrls_c + lo, plants_c + lo, opts_c + lo, 1,
                                  r_ptr, 0 if r_arr.ndim == 1 else n_steps, traces_c + lo if traces else traces_c,
                                  sums_c + lo)
