@@ -11,6 +11,7 @@ from .._version import __version__
 from ..errors import ConfigError
 from ..plant_io import load_plant
 from ..plants import ipa_paper
+from ..rules import with_gains
 from ..runfile import load_run_config
 from .paths import folder_text
 
@@ -47,17 +48,6 @@ def _t_freeze(text: str | None) -> Any:
         raise ConfigError(f"--t-freeze must be a time in s, 'initial' or 'final', got {text!r}") from None
 
 
-def _with_gains(ctrl: Any, kp: float, ki: float, kd: float) -> Any:
-    """ctrl with its initial gains set to the frozen ones (bounds widened to hold them)."""
-    kw: dict[str, float] = {"kp": kp, "ki": ki}
-    for g, v in (("kp", kp), ("ki", ki)):
-        kw[f"{g}_min"] = min(v, getattr(ctrl, f"{g}_min", v))
-        kw[f"{g}_max"] = max(v, getattr(ctrl, f"{g}_max", v))
-    if getattr(ctrl, "structure", "pi") == "pid":
-        kw.update(kd=kd, kd_min=min(kd, ctrl.kd_min), kd_max=max(kd, ctrl.kd_max))
-    return ctrl.replace(**kw)
-
-
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Any) -> int:
     """Run ``aiactl analyze``; returns the exit code."""
     from .. import analysis
@@ -74,7 +64,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     # the frozen gains of an adaptive law come from CONFIG's step (from 0 to its final value)
     kp, ki, kd = analysis.frozen_gains(plant, ctrl, dt=dt, t_freeze=tf,
                                        reference=float(getattr(ref, "r_final", 100.0)) if ref is not None else 100.0)
-    frozen = _with_gains(ctrl, kp, ki, kd) if hasattr(ctrl, "structure") else ctrl
+    frozen = with_gains(ctrl, kp, ki, kd) if hasattr(ctrl, "structure") else ctrl
     m = analysis.margins(plant, frozen, dt=dt)
     payload = {"version": __version__, "plant": getattr(plant, "name", type(plant).__name__),
                "delay": float(getattr(plant, "delay", 0.0)), "controller": ctrl.TYPE,

@@ -76,6 +76,10 @@ def add_cli(subparsers: Any) -> None:
     t.add_argument("--scenario", action="append", default=None, metavar="[PLANT]@STEP",
                    help="also evaluate on this plant (preset or TOML; empty = --plant) and step "
                    "size, e.g. @50 or pneumatic:light@100 (repeatable)")
+    t.add_argument("--start", choices=("simc", "amigo", "zn", "relay"), default=None,
+                   help="start the swarm from a tuning rule's gains: simc/amigo (a FOPDT/SOPDT fitted to the "
+                   "linear plant), zn (its ultimate gain), relay (a relay experiment on any plant, "
+                   "then Ziegler-Nichols) (default: the configured gains)")
     t.add_argument("--combine", choices=("mean", "worst"), default=None,
                    help="merge the scenarios' costs (default mean)")
     p.add_argument("--noise-seed", dest="seed", type=int, default=None, help="sensor noise seed")
@@ -164,6 +168,31 @@ def _scenarios(args: argparse.Namespace, plant: Any, reference: Any) -> list[tup
     return out
 
 
+def _start(rule: str, plant: Any, ctrl: Any, dt: float, emit: Callable[[str], None]) -> Any:
+    """The controller with the gains of a tuning rule (``--start``); the rule and gains printed."""
+    from ..rules import rule_gains, with_gains
+    pid = getattr(ctrl, "structure", "pid" if hasattr(ctrl, "kd") else "pi") == "pid"
+    lim = min(abs(ctrl.u_min), abs(ctrl.u_max))
+    relay = {"d": 0.5 * lim if math.isfinite(lim) and lim > 0 else 1.0, "dt": dt} if rule == "relay" else {}
+    g = rule_gains(rule, plant, pid=pid, **relay)
+    emit(f"start: {rule} rule, kp = {g.kp:.6g}, ki = {g.ki:.6g}" + (f", kd = {g.kd:.6g}" if pid else ""))
+    return with_gains(ctrl, g.kp, g.ki, g.kd)
+
+
+def _margins_line(plant: Any, ctrl: Any) -> str | None:
+    """The frozen loop's margins in one line (a linear plant only), beside the step metrics."""
+    from ..plants import StateSpace, TransferFunction
+    if not isinstance(plant, (TransferFunction, StateSpace)):
+        return None
+    from ..analysis import margins
+    try:
+        m = margins(plant, ctrl)
+    except (ConfigError, ValueError, ArithmeticError):
+        return None
+    return (f"  margins of the tuned gains (frozen at their initial values): GM {m.gm:.4g} ({m.gm_db:.3g} dB), PM {m.pm:.4g} deg, "
+            f"delay margin {m.delay_margin:.4g} s, Ms {m.ms:.4g}, Mt {m.mt:.4g}, bandwidth {m.bandwidth:.4g} rad/s")
+
+
 def _fmt(v: Any, nd: int = 4) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-"
@@ -245,6 +274,9 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
     for k in ("ss_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio", "itae", "valve_reversals"):
         emit(f"  {k:<16}{q[k]['p50']:>12.6g}{q[k]['p95']:>12.6g}")
     emit(f"  diverged        {int(q['diverged']['count'])}")
+    line = _margins_line(plant, res.best)
+    if line:
+        emit(line)
     if args.out:
         path = write_tuned(args.out, "best", res, plant=plant)
         emit(f"wrote {path}")
@@ -256,6 +288,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
     """Run ``aiactl tune``; returns the exit code."""
     table = _tune_table(args)
     inp = sim_inputs(args)
+    if args.start:
+        inp["controller"] = _start(args.start, inp["plant"], inp["controller"], inp["dt"], emit)
     ctrl = inp["controller"]
     space = _space(args, table, ctrl)
     ref = inp["reference"]
@@ -302,6 +336,9 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None],
         emit(dumps(payload, "text", newline=False))
     else:
         emit(summary_text(res))
+        line = _margins_line(res.plant, res.best)
+        if line:
+            emit(line)
         if args.out:
             emit(f"wrote {folder_text(args.out)}" + ", ".join(files))
         if not ok:

@@ -109,9 +109,14 @@ class ScenarioSpread:
     margin : float
         Start and target stay at least this far from the end stops (mm).
     mass, supply, friction : float
-        Relative spreads: load mass x U(1 - mass, 1 + mass); supply (and chamber-1)
+        Relative spreads of the pneumatic plant: load mass x U(1 - mass, 1 + mass); supply (and chamber-1)
         gauge pressure x U(1 - supply, 1 + supply); static, Coulomb and viscous
         friction x U(1 - friction, 1 + friction), one factor for the three.
+    gain, time_constants, delay : float
+        Relative spreads of a linear (TF/SS) plant: its gain x U(1 - gain, 1 + gain); every time
+        constant x U(1 - time_constants, 1 + time_constants), one factor (G(s) -> G(f s): poles and
+        zeros / f); its dead time x U(1 - delay, 1 + delay).  A linear plant's scenario steps from rest
+        at 0 (the stroke and margin are the pneumatic plant's).
     quantum, noise_std : float
         Encoder quantum and sensor noise (each scenario has its own noise seed).
 
@@ -139,6 +144,9 @@ class ScenarioSpread:
     mass: float = 0.3
     supply: float = 0.1
     friction: float = 0.3
+    gain: float = 0.3
+    time_constants: float = 0.3
+    delay: float = 0.3
     quantum: float = 0.01
     noise_std: float = 0.005
 
@@ -147,7 +155,8 @@ class ScenarioSpread:
             raise ConfigError(f"scenarios n must be an integer >= 1, got {self.n!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"scenarios seed must be an integer >= 0, got {self.seed!r}")
-        for name in ("step_min", "step_max", "margin", "mass", "supply", "friction", "quantum", "noise_std"):
+        for name in ("step_min", "step_max", "margin", "mass", "supply", "friction", "gain", "time_constants",
+                     "delay", "quantum", "noise_std"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ConfigError(f"scenarios {name} must be a finite number >= 0, got {v!r}")
@@ -156,7 +165,7 @@ class ScenarioSpread:
             raise ConfigError(f"scenarios need 0 < step_min <= step_max, got {self.step_min:g}, {self.step_max:g}")
         if self.directions not in ("both", "up", "down"):
             raise ConfigError(f"scenarios directions must be 'both', 'up' or 'down', got {self.directions!r}")
-        for name in ("mass", "supply", "friction"):
+        for name in ("mass", "supply", "friction", "gain", "time_constants", "delay"):
             if getattr(self, name) >= 1:
                 raise ConfigError(f"scenarios {name} is a relative spread and must be < 1, got {getattr(self, name):g}")
 
@@ -193,13 +202,39 @@ class ScenarioSpread:
         """The ``[tune.scenarios]`` table."""
         return dataclasses.asdict(self)
 
+    def _draw_linear(self, plant: Any) -> tuple[Scenario, ...]:
+        """The scenarios on a TF/SS plant: gain, time constants and dead time scaled."""
+        from ..plants import TransferFunction, StateSpace
+        rng = np.random.default_rng(self.seed)
+        out = []
+        for _ in range(self.n):
+            size = float(rng.uniform(self.step_min, self.step_max))
+            up = {"both": bool(rng.random() < 0.5), "up": True, "down": False}[self.directions]
+            fk, ft, fd = (float(rng.uniform(1 - s, 1 + s)) for s in (self.gain, self.time_constants, self.delay))
+            noise_seed = int(rng.integers(0, 2**63))
+            if isinstance(plant, TransferFunction):
+                def scaled(c: tuple[float, ...]) -> tuple[float, ...]:
+                    n = len(c) - 1
+                    return tuple(v * ft ** (n - i) for i, v in enumerate(c))
+                p: Any = TransferFunction(tuple(fk * v for v in scaled(plant.num)), scaled(plant.den), plant.name,
+                                          plant.input_unit, plant.output_unit, delay=plant.delay * fd)
+            else:
+                A, B, C, D = plant.matrices()
+                p = StateSpace(A / ft, B / ft, C * fk, D * fk, plant.name, plant.input_unit, plant.output_unit,
+                               delay=plant.delay * fd)
+            out.append(Scenario(p, Step(initial=0.0, final=size if up else -size),
+                                Sensor(quantum=self.quantum, noise_std=self.noise_std, seed=noise_seed),
+                                {"gain": fk, "time_constants": ft, "delay": fd}))
+        return tuple(out)
+
     def draw(self, plant: Any) -> tuple[Scenario, ...]:
         """The scenarios on a plant, in a fixed order (the same for the same spread).
 
         Parameters
         ----------
-        plant : aiactl.pneumatic.PneumaticPlant
-            The nominal plant; each scenario scales its load mass, gauge pressures and friction.
+        plant : aiactl.pneumatic.PneumaticPlant, TransferFunction or StateSpace
+            The nominal plant; each scenario scales the pneumatic plant's load mass, gauge pressures
+            and friction, or a linear plant's gain, time constants and dead time.
 
         Returns
         -------
@@ -210,8 +245,12 @@ class ScenarioSpread:
         aiactl.ConfigError
             `plant` is not the pneumatic plant, or ``step_max`` does not fit its stroke.
         """
+        from ..plants import StateSpace, TransferFunction
+        if isinstance(plant, (TransferFunction, StateSpace)):
+            return self._draw_linear(plant)
         if not isinstance(plant, PneumaticPlant):
-            raise ConfigError("scenario spreads need the pneumatic plant (kind = 'pneumatic')")
+            raise ConfigError("scenario spreads need the pneumatic plant or a linear plant (kind = 'pneumatic', "
+                              "'tf' or 'ss')")
         base = plant.params
         stroke = base.stroke * 1e3
         if self.step_max > stroke - 2 * self.margin:
