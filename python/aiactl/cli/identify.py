@@ -56,7 +56,10 @@ def add_cli(sub: Any) -> None:
     m.add_argument("--poles", type=int, default=3, help="number of poles (default 3)")
     m.add_argument("--zeros", type=int, default=2, help="number of zeros (default 2)")
     m.add_argument("--n-est", type=int, default=None, help="estimation samples (default 1200 of 2000, else 60 %%)")
-    m.add_argument("--delay", default="0", help="input delay in s, or 'estimate'")
+    m.add_argument("--delay", default="auto",
+                   help="input (dead) time in s, 'estimate', or 'auto': fit without a delay, and when the model "
+                   "(or the recommended order) has right-half-plane zeros, compare all-pole models with an estimated "
+                   "delay by BIC and take the better one, saying so (default auto)")
     m.add_argument("--initial-condition", choices=("zero", "estimate"), default="zero",
                    help="initial state of the model: zero (at rest, default) or estimated")
     m.add_argument("--orders", default=None,

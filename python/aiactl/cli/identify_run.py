@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 import warnings
+
+import numpy as np
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable
@@ -178,7 +180,10 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
     if args.poles < 1 or not 0 <= args.zeros <= args.poles:
         raise ConfigError(f"need --poles >= 1 and 0 <= --zeros <= --poles, got {args.poles} poles, {args.zeros} zeros")
     delay: Any = args.delay
-    if delay != "estimate":
+    auto = delay == "auto"
+    if auto:
+        delay = 0.0
+    elif delay != "estimate":
         try:
             delay = float(delay)
         except ValueError:
@@ -210,6 +215,9 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
                                          delay=delay)
                     bar.update(len(orders))
                 bar.close()
+                notes: list[str] = []
+                if auto:
+                    model, notes = _dead_time_check(data, model, sel, args)
                 try:
                     res = residual_analysis(model, data)
                 except DataError:
@@ -218,7 +226,8 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
                 if extra:
                     model = replace(model, warnings=model.warnings + tuple(extra))
                 payload = _tf_payload(data, model, res, sel)
-                lines = _tf_lines(data, model, res, sel, args.out)
+                payload["warnings"] = list(payload["warnings"]) + notes
+                lines = _tf_lines(data, model, res, sel, args.out) + [f"warning: {n}" for n in notes]
                 files = {"model.toml": model.to_toml(), "fit.png": (plot_fit, model, data),
                          "residuals.png": (plot_residuals, model, data, res),
                          "response.png": (plot_response, model), "identify.json": payload}
@@ -237,6 +246,55 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
     for line in lines:
         emit(line)
     return 0
+
+
+def _rhp_zeros(model: TFModel) -> list[complex]:
+    """The zeros of a model in the right half plane (beyond rounding)."""
+    z = np.asarray(model.zeros, dtype=complex)
+    scale = max(float(np.max(np.abs(z))) if z.size else 0.0, 1e-300)
+    return [complex(v) for v in z if v.real > 1e-9 * scale]
+
+
+def _bic(model: TFModel, data: IOData) -> float:
+    """BIC of a fit on its estimation record (the order table's formula: the delay counts as a parameter)."""
+    ne = model.n_est
+    floor_e = (1e-6 * float(np.std(data.y[:ne]))) ** 2
+    return ne * math.log(max(model.cost, floor_e)) + model.n_params * math.log(ne)
+
+
+def _dead_time_check(data: IOData, model: TFModel, sel: OrderSelection | None,
+                     args: argparse.Namespace) -> tuple[TFModel, list[str]]:
+    """--delay auto: when the model or the recommended order has right-half-plane zeros, fit all-pole
+    models with an estimated delay; if one is better by BIC, it replaces the model (with a note naming
+    the options that give it); otherwise a note says the zeros are not a dead time's."""
+    rec = sel.best if sel is not None else model
+    suspects = [m for m in (model, rec) if _rhp_zeros(m)]
+    if not suspects:
+        return model, []
+    cands = []
+    for n_p in range(1, max(args.poles, 2) + 1):
+        try:
+            cands.append(fit_tf(data, n_p, 0, n_est=args.n_est, delay="estimate",
+                                initial_condition=args.initial_condition))
+        except (DataError, ValueError):
+            continue
+    cands = [c for c in cands if c.stable]
+    zs = ", ".join(_c(z) for z in _rhp_zeros(suspects[0]))
+    which = (f"the {suspects[0].n_poles}-pole, {suspects[0].n_zeros}-zero model"
+             + (" (the recommended order)" if suspects[0] is rec and rec is not model else ""))
+    if not cands:
+        return model, [f"{which} has right-half-plane zeros ({zs}); no all-pole model with a dead time could be "
+                       "fitted to compare"]
+    best = min(cands, key=lambda c: _bic(c, data))
+    worst_rhp = min(_bic(m, data) for m in suspects)
+    fix = f"--poles {best.n_poles} --zeros 0 --delay estimate"
+    if _bic(best, data) < worst_rhp:
+        note = (f"{which} has right-half-plane zeros ({zs}) that a dead time explains better: {best.n_poles} poles "
+                f"and a delay of {best.delay:.4g} s have the lower BIC ({_bic(best, data):.1f} against "
+                f"{worst_rhp:.1f}); the model printed and saved is that one ({fix}; --delay 0 keeps the rational model)")
+        return best, [note]
+    return model, [f"{which} has right-half-plane zeros ({zs}); an all-pole model with a dead time does not explain "
+                   f"the data better by BIC ({_bic(best, data):.1f} against {worst_rhp:.1f}, {fix})"]
 
 
 def _closed_loop(args: argparse.Namespace, data: IOData) -> tuple[dict[str, Any], list[str], dict[str, Any]]:

@@ -477,8 +477,8 @@ class TFModel:
 
         The text can be saved as a plant file of the simulator, the tuner and the CLI.
         A ``[plant.identification]`` table records the data source, method, fits,
-        order, sample time, split and warnings; the warnings and a fitted input delay
-        (which the tf plant does not contain) are also repeated as comments.
+        order, sample time, split and warnings (the warnings also as comments); a fitted input
+        delay is the plant's transport delay (``delay``, s).
 
         Parameters
         ----------
@@ -519,10 +519,6 @@ class TFModel:
         lines = [
             "# Plant identified by aiactl.identify (continuous-time output-error fit).",
         ]
-        if self.delay > 0:
-            lines.append(
-                f"# NOTE: the fitted input delay of {self.delay:g} s is NOT part of the tf plant below."
-            )
         for w in self.warnings:
             lines.append(f"# WARNING: {w}")
         lines += [
@@ -533,6 +529,7 @@ class TFModel:
             "den = [" + ", ".join(_fmt_float(c) for c in self.den) + "]",
             f"input_unit = {_toml_str(input_unit)}",
             f"output_unit = {_toml_str(output_unit)}",
+        ] + ([f"delay = {_fmt_float(self.delay)}"] if self.delay > 0 else []) + [
             "",
             "[plant.identification]",
             f"data = {_toml_str(self.source)}",

@@ -277,15 +277,21 @@ def plot_response(model: TFModel, path: str | Path, *, band: ResponseBand | None
             ax.text(0.5, 0.5, "the data do not determine the parameters: no confidence band",
                     ha="center", va="center", transform=ax.transAxes)
         return _save(fig, path)
-    ax_s.fill_between(b.t, b.step - b.z * b.step_std, b.step + b.z * b.step_std, color="tab:red", alpha=0.2,
+    # the model's transport delay: the step starts late, the phase lags by w delay
+    tau = float(model.delay)
+    ts = np.concatenate([[0.0], b.t + tau]) if tau > 0 else b.t
+    st, sd = ((np.concatenate([[0.0], b.step]), np.concatenate([[0.0], b.step_std])) if tau > 0
+              else (b.step, b.step_std))
+    lag = np.degrees(b.w * tau)
+    ax_s.fill_between(ts, st - b.z * sd, st + b.z * sd, color="tab:red", alpha=0.2,
                       lw=0, label="99 % band")
-    ax_s.plot(b.t, b.step, color="tab:red", lw=1.2, label="model")
+    ax_s.plot(ts, st, color="tab:red", lw=1.2, label="model" + (f" (delay {tau:g} s)" if tau > 0 else ""))
     ax_m.fill_between(b.w, b.mag_db - b.z * b.mag_db_std, b.mag_db + b.z * b.mag_db_std, color="tab:red",
                       alpha=0.2, lw=0)
     ax_m.semilogx(b.w, b.mag_db, color="tab:red", lw=1.2)
-    ax_p.fill_between(b.w, b.phase_deg - b.z * b.phase_deg_std, b.phase_deg + b.z * b.phase_deg_std,
+    ax_p.fill_between(b.w, b.phase_deg - lag - b.z * b.phase_deg_std, b.phase_deg - lag + b.z * b.phase_deg_std,
                       color="tab:red", alpha=0.2, lw=0)
-    ax_p.semilogx(b.w, b.phase_deg, color="tab:red", lw=1.2)
+    ax_p.semilogx(b.w, b.phase_deg - lag, color="tab:red", lw=1.2)
     if true is not None:
         num_t, den_t = (np.asarray(v, dtype=float) for v in true)
         ax_s.plot(b.t, simulate_model(num_t, den_t, np.ones(b.t.size), model.dt), "k--", lw=0.9, label="true")

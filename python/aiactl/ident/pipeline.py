@@ -430,10 +430,12 @@ def _identify(src: Any, opts_frozen: Any, source: str,
             raise
         raise ConfigError(f"the identification failed: {exc}", source) from None
     tf = TransferFunction(tuple(float(v) for v in model.num), tuple(float(v) for v in model.den),
-                          input_unit=getattr(plant, "input_unit", "command"), output_unit="mm")
+                          input_unit=getattr(plant, "input_unit", "command"), output_unit="mm",
+                          delay=float(model.delay))
     fv = "n/a" if math.isnan(model.fit_val) else f"{model.fit_val:.2f} %"
     name = (f"identified from {pname} ({desc}): G(s) = {tf}; DC gain {tf.dc_gain():.4g}; "
             f"fit {model.fit_est:.2f} % estimation / {fv} validation"
             + ("; NOT STABLE" if not model.stable else ""))
-    return Identification(TransferFunction(tf.num, tf.den, name=name, input_unit=tf.input_unit, output_unit="mm"),
+    return Identification(TransferFunction(tf.num, tf.den, name=name, input_unit=tf.input_unit, output_unit="mm",
+                                           delay=tf.delay),
                           model, experiment, desc, record)
