@@ -33,6 +33,12 @@ NAMESPACES: tuple[tuple[str, str, str], ...] = (
      "Tuning over a reproducible spread of scenarios (load, supply pressure, friction, "
      "steps over the stroke, encoder and noise) with mean, worst-case or CVaR objectives, "
      "and evaluation on a held-out set (user guide: :doc:`/real-actuator`)."),
+    ("aiactl.analysis", "aiactl.analysis: margins and loop shapes",
+     "Gain, phase and delay margins, Ms, Mt, bandwidth, Bode and Nyquist data of a loop with the "
+     "gains frozen, on python-control (user guide: :doc:`/analysis`)."),
+    ("aiactl.rules", "aiactl.rules: tuning rules and relay autotuning",
+     "SIMC, AMIGO and Ziegler-Nichols from a fitted FOPDT/SOPDT model or the ultimate point, and "
+     "the relay experiment on any plant (user guide: :doc:`/analysis`)."),
     ("aiactl.identify", "aiactl.identify: system identification",
      "Transfer-function identification from sampled input/output data "
      "(user guide: :doc:`/identification`)."),
