@@ -39,7 +39,7 @@ NAMESPACES: tuple[tuple[str, str, str], ...] = (
     ("aiactl.rules", "aiactl.rules: tuning rules and relay autotuning",
      "SIMC, AMIGO and Ziegler-Nichols from a fitted FOPDT/SOPDT model or the ultimate point, and "
      "the relay experiment on any plant (user guide: :doc:`/analysis`)."),
-    ("aiactl.identify", "aiactl.identify: system identification",
+    ("aiactl.ident", "aiactl.ident: system identification",
      "Transfer-function identification from sampled input/output data "
      "(user guide: :doc:`/identification`)."),
     ("aiactl.pneumatic", "aiactl.pneumatic: the physics plant",

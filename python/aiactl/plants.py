@@ -440,10 +440,10 @@ def as_plant(obj: Any) -> Any:
             raise ConfigError("only SISO python-control systems are supported")
         name = str(getattr(obj, "name", "plant") or "plant")
         if hasattr(obj, "A"):
-            return StateSpace(np.asarray(obj.A, dtype=float), np.asarray(obj.B, dtype=float).ravel(),
-                              np.asarray(obj.C, dtype=float).ravel(), float(np.asarray(obj.D).ravel()[0]), name=name)
+            return StateSpace(np.asarray(obj.A, dtype=float), np.asarray(obj.B, dtype=float).ravel(),  # type: ignore[arg-type]
+                              np.asarray(obj.C, dtype=float).ravel(), float(np.asarray(obj.D).ravel()[0]), name=name)  # type: ignore[arg-type]
         num, den = obj.num[0][0], obj.den[0][0]  # SISO: one polynomial each
-        return TransferFunction(np.asarray(num, dtype=float).ravel(), np.asarray(den, dtype=float).ravel(), name=name)
+        return TransferFunction(np.asarray(num, dtype=float).ravel(), np.asarray(den, dtype=float).ravel(), name=name)  # type: ignore[arg-type]
     raise ConfigError(f"unsupported plant {type(obj).__name__}: give a TransferFunction, StateSpace, "
                       "a python-control SISO system or a PneumaticPlant")
 
@@ -486,7 +486,7 @@ def plant_to_toml(plant: Any) -> str:
             t["delay"] = plant.delay
     elif isinstance(plant, StateSpace):
         t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
-             "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}
+             "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}  # type: ignore[dict-item]
         if plant.delay:
             t["delay"] = plant.delay
     elif hasattr(plant, "to_toml_table"):
@@ -494,15 +494,3 @@ def plant_to_toml(plant: Any) -> str:
     else:
         raise ConfigError(f"cannot write a plant of type {type(plant).__name__} as TOML")
     return dumps({"plant": t})
-
-
-def __getattr__(name: str) -> Any:
-    # deprecated aliases (one release): the readers of plant files moved to aiactl.plant_io,
-    # which reads every kind (also "identified", built by aiactl.ident) -- imported on use only,
-    # since aiactl.plant_io imports this module
-    if name in ("plant_from_toml", "load_plant"):
-        warnings.warn(f"aiactl.plants.{name} moved to aiactl.plant_io.{name} (also aiactl.{name}); "
-                      "the old name goes in the next release", DeprecationWarning, stacklevel=2)
-        from . import plant_io
-        return getattr(plant_io, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
