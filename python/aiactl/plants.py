@@ -479,6 +479,7 @@ PRESETS: dict[str, Any] = {"ipa-paper": ipa_paper}
 
 def plant_to_toml(plant: Any) -> str:
     """TOML text of a ``[plant]`` table that :func:`aiactl.plant_io.plant_from_toml` reads back."""
+    t: dict[str, Any]
     if isinstance(plant, TransferFunction):
         t = {"kind": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
              "input_unit": plant.input_unit, "output_unit": plant.output_unit}
@@ -486,7 +487,7 @@ def plant_to_toml(plant: Any) -> str:
             t["delay"] = plant.delay
     elif isinstance(plant, StateSpace):
         t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
-             "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}  # type: ignore[dict-item]
+             "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}
         if plant.delay:
             t["delay"] = plant.delay
     elif hasattr(plant, "to_toml_table"):
