@@ -102,6 +102,11 @@ SCENARIO_RANGES: dict[str, tuple[float, float]] = {
 }
 
 
+#: spreads of a linear plant's gain, time constants and dead time, and their default
+_LINEAR_SPREADS = ("gain", "time_constants", "delay")
+_LINEAR_DEFAULT = 0.3
+
+
 @dataclass(frozen=True, kw_only=True)
 class ScenarioSpread:
     """A reproducible spread of positioning scenarios (the ``[tune.scenarios]`` table).
@@ -211,8 +216,13 @@ class ScenarioSpread:
             raise ConfigError(str(exc), source) from None
 
     def to_toml_table(self) -> dict[str, Any]:
-        """The ``[tune.scenarios]`` table."""
-        return dataclasses.asdict(self)
+        """The ``[tune.scenarios]`` table (the linear-plant spreads only where they differ from their defaults,
+        so that a pneumatic spread's table is what it was before they existed)."""
+        t = dataclasses.asdict(self)
+        for name in _LINEAR_SPREADS:
+            if t[name] == _LINEAR_DEFAULT:
+                del t[name]
+        return t
 
     def _draw_linear(self, plant: Any) -> tuple[Scenario, ...]:
         """The scenarios on a TF/SS plant: gain, time constants and dead time scaled."""
