@@ -6,12 +6,10 @@
 
 The held-out scenarios of the study (aiactl.tune.physics.HELDOUT_SPREAD: 64 scenarios, seed 2,
 10 s from rest, 1 ms control, 0.01 mm encoder with noise 0.005 mm) are run in closed loop with the
-C core's physics plant, stepped here sample by sample (aia_plant_output, the sensor, the controller,
-aia_plant_advance: the order of aia_sim_run; the sensor noise is aia_sim.c's splitmix64 + Box-Muller
-with each scenario's seed, so the double runs are the simulator's runs bit for bit: checked on the
-first scenarios against simulate_batch).  The controller is the floating-point one (double build) or
-the fixed-point one (aia_fx_step, configuration converted by aia_fx_config_from_real, r and y by
-aia_fx_from_real, u back to a real for the plant).
+C core's physics plant by simulate_batch: the floating-point controller (double build) and the
+fixed-point one (simulate_batch(..., fixed=True): aia_sim_run_fx, the controller of aia_fixed.h with
+the configuration converted by aia_fx_config_from_real, r and y by aia_fx_from_real, u back to a
+real for the plant; the same loop, sensor noise and rounding as every other simulation).
 
 Controllers (the fixed-point core has no PID):
 - "positioning PI": a PI with the positioning features, tuned by the study's robust PSO (same budget,
@@ -31,7 +29,6 @@ from pathlib import Path
 import numpy as np
 
 from aiactl import PI, simulate_batch
-from aiactl._core import load
 from aiactl._toml import read_toml
 from aiactl.tune import physics
 from aiactl.controllers import controller_from_toml
@@ -40,71 +37,13 @@ from aiactl.tune.robust import quantiles, robust_tune, travel_time
 ROOT = Path(__file__).resolve().parents[1]
 TUNED = ROOT / "experiments" / "physics-tuned" / "positioning_pi.toml"
 LIM = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
-M64 = (1 << 64) - 1
 
 
-def gauss_stream(seed: int, n: int) -> np.ndarray:
-    """The simulator's sensor noise (aia_sim.c: splitmix64, Box-Muller; math.log/cos are the C library's)."""
-    s = seed
-    out = np.empty(n)
-    for k in range(n):
-        u = []
-        for _ in range(2):
-            s = (s + 0x9E3779B97F4A7C15) & M64
-            z = ((s ^ (s >> 30)) * 0xBF58476D1CE4E5B9) & M64
-            z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & M64
-            u.append(((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0))
-        u1 = u[0] if u[0] > 0.0 else 1.0 / 9007199254740992.0
-        out[k] = math.sqrt(-2.0 * math.log(u1)) * math.cos(6.283185307179586 * u[1])
-    return out
-
-
-def round_away(v: float) -> float:
-    """round() of C: half away from zero."""
-    t = float(math.trunc(v))
-    if abs(v - t) >= 0.5:
-        t += math.copysign(1.0, v)
-    return t
-
-
-def run(ctrl: PI, scenario, n: int, dt: float, fixed: bool, core) -> tuple[np.ndarray, np.ndarray]:
-    """(y, u) of one closed loop, y the true position (mm)."""
-    ffi, lib = core.ffi, core.lib
-    plant, _ = scenario.plant.c_plant(core, dt, 1, scenario.reference.initial)
-    sens = scenario.sensor
-    noise = gauss_stream(sens.seed, n) if sens.noise_std > 0 else np.zeros(n)
-    cfg = ctrl.c_config(dt, core)
-    if fixed:
-        fcfg = ffi.new("aia_fx_config *")
-        assert lib.aia_fx_config_from_real(fcfg, cfg) == 0
-        c = ffi.new("aia_fx_ctrl *")
-        assert lib.aia_fx_init(c, fcfg) == 0
-        uq = ffi.new("int32_t *")
-        rq = lib.aia_fx_from_real(scenario.reference.final)
-    else:
-        c = ffi.new("aia_ctrl *")
-        assert lib.aia_ctrl_init(c, cfg) == 0
-        ub = ffi.new("double *")
-    yb = ffi.new("double *")
-    r = scenario.reference.final
-    y_tr, u_tr = np.empty(n), np.empty(n)
-    u_held = 0.0
-    for k in range(n):
-        lib.aia_plant_output(plant, u_held, yb)
-        y = yb[0]
-        ym = y + sens.noise_std * noise[k]
-        if sens.quantum > 0:
-            ym = sens.quantum * round_away(ym / sens.quantum)
-        if fixed:
-            lib.aia_fx_step(c, rq, lib.aia_fx_from_real(ym), uq)
-            u = uq[0] / 65536.0
-        else:
-            lib.aia_ctrl_step(c, r, ym, ub)
-            u = ub[0]
-        assert lib.aia_plant_advance(plant, u, dt) == 0
-        y_tr[k], u_tr[k] = y, u
-        u_held = u
-    return y_tr, u_tr
+def runs(ctrl: PI, scen: list, t_end: float, dt: float, fixed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(y, u) traces of the closed loops, one row per scenario, y the true position (mm)."""
+    res = simulate_batch([s.plant for s in scen], ctrl, [s.reference for s in scen], t_end, dt,
+                         sensor=[s.sensor for s in scen], traces=True, fixed=fixed)
+    return np.asarray(res.traces["y"], dtype=float), np.asarray(res.traces["u"], dtype=float)
 
 
 def figures(y: np.ndarray, u: np.ndarray, t: np.ndarray, scenario, t_travel: float) -> dict[str, float]:
@@ -141,7 +80,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=64, help="number of held-out scenarios (default all 64)")
     ap.add_argument("--tune", action="store_true", help=f"re-tune the positioning PI into {TUNED.name}")
     a = ap.parse_args(argv)
-    core = load("double")
     if a.tune:
         tune_pi()
     tuned = controller_from_toml(read_toml(TUNED)["controller"], str(TUNED))
@@ -155,12 +93,6 @@ def main(argv: list[str] | None = None) -> int:
     n = int(round(t_end / dt)) + 1  # the simulator's grid: 0 .. t_end inclusive
     t = np.arange(n) * dt
     tt = travel_time(scen, dt=dt)
-    # the double loop here is the simulator's loop: the first scenarios bit for bit
-    for s in scen[:2]:
-        res = simulate_batch([s.plant], [tuned], [s.reference], t_end, dt, sensor=[s.sensor], traces=True)
-        y, _ = run(tuned, s, n, dt, False, core)
-        if not np.array_equal(res.traces["y"][0], y):
-            print("warning: the stepped double loop differs from simulate_batch", file=sys.stderr)
     print(f"{len(scen)} held-out scenarios (seed {physics.HELDOUT_SPREAD.seed}), {t_end:g} s, dt {dt:g} s; "
           "p50 / p95 (p50 / max for |fixed - double|); the figures of aiactl.tune.robust.positioning_metrics, "
           "overshoot and Ts from the trace")
@@ -169,11 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, ctrl in ctrls.items():
         figs = {}
         for prec in ("double", "fixed"):
-            rows = []
-            for i, s in enumerate(scen):
-                y, u = run(ctrl, s, n, dt, prec == "fixed", core)
-                rows.append(figures(y, u, t, s, tt[i]))
-                print(f"  {name} {prec} {i + 1}/{len(scen)}", file=sys.stderr, end="\r", flush=True)
+            print(f"  {name} {prec}", file=sys.stderr, flush=True)
+            y, u = runs(ctrl, scen, t_end, dt, prec == "fixed")
+            rows = [figures(y[i], u[i], t, s, tt[i]) for i, s in enumerate(scen)]
             figs[prec] = {k: np.array([r[k] for r in rows]) for k in rows[0]}
             q = quantiles(figs[prec])  # the study's quantiles (aiactl.tune.robust)
             cell = [f"{q[k]['p50']:.3f} / {q[k]['p95']:.3f}" for k in ("ss", "hunt", "os")]
@@ -185,7 +115,6 @@ def main(argv: list[str] | None = None) -> int:
         qd = quantiles(d)
         print(f"|   | \\|fixed - double\\| per run | {qd['ss']['p50']:.4f} / {qd['ss']['max']:.4f} "
               f"(max) | {qd['hunt']['p50']:.4f} / {qd['hunt']['max']:.4f} (max) | | | |")
-    print(file=sys.stderr)
     return 0
 
 

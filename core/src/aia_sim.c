@@ -1567,3 +1567,216 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
     }
     return ret;
 }
+
+/* ====================================================== external controller */
+
+aia_status aia_sim_ext_begin(aia_sim_ext *s, aia_plant *plant, const aia_sim_opts *opts,
+                             const aia_real *r, const aia_trace *tr, aia_real u_initial)
+{
+    aia_status st;
+    if (s == NULL || plant == NULL || opts == NULL || r == NULL || tr == NULL || tr->y == NULL ||
+        tr->u == NULL || tr->kp == NULL || tr->ki == NULL || tr->kd == NULL || tr->flags == NULL) {
+        return AIA_ERR_NULL;
+    }
+    st = aia_sim_opts_check(opts);
+    if (st != AIA_OK) {
+        return st;
+    }
+    st = aia_plant_check(plant, opts->dt);
+    if (st != AIA_OK) {
+        return st;
+    }
+    memset(s, 0, sizeof *s);
+    s->opts = *opts;
+    s->plant = plant;
+    s->r = r;
+    s->tr = *tr;
+    s->diverged_at = -1;
+    s->rng = opts->noise_seed;
+    s->u_held = s->u_start = u_initial;
+    return AIA_OK;
+}
+
+aia_status aia_sim_ext_measure(aia_sim_ext *s, aia_real *ym)
+{
+    const aia_sim_opts *o;
+    aia_real y, m;
+    aia_status st;
+    long k;
+    int dl;
+    if (s == NULL || ym == NULL) {
+        return AIA_ERR_NULL;
+    }
+    o = &s->opts;
+    k = s->k;
+    if (s->phase != 0 || k >= o->n_steps) {
+        return AIA_ERR_STATE;
+    }
+    /* 1. plant output */
+    st = aia_plant_output(s->plant, s->u_held, &y);
+    if (st != AIA_OK) {
+        return st;
+    }
+    if (!isfinite(y) || (o->diverge_limit < INFINITY && AIA_DIVERGED(s->r[k], y, o->diverge_limit))) {
+        s->diverged_at = k;
+        return AIA_WARN_DIVERGED;
+    }
+    /* 2. sensor (the arithmetic of aia_run_loop) */
+    dl = o->delay_samples;
+    m = y;
+    if (k == 0) {
+        s->y_first = y;
+    }
+    if (dl > 0) {
+        s->ring[k % (dl + 1)] = y;
+        m = (k >= dl) ? s->ring[(k - dl) % (dl + 1)] : s->y_first;
+    }
+    if (o->noise_std > 0) {
+        m = m + (aia_real)((double)o->noise_std * aia_gauss(&s->rng));
+    }
+    if (o->y_quantum > 0) {
+        m = o->y_quantum * aia_round_away(m / o->y_quantum);
+    }
+    s->y = y;
+    s->ym = m;
+    s->phase = 1;
+    *ym = m;
+    return AIA_OK;
+}
+
+aia_status aia_sim_ext_apply(aia_sim_ext *s, aia_real u, aia_real kp, aia_real ki, aia_real kd,
+                             aia_real eta, aia_real i_term, unsigned int flags, int fault)
+{
+    aia_status st;
+    long k;
+    if (s == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->phase != 1) {
+        return AIA_ERR_STATE;
+    }
+    k = s->k;
+    /* 4. trace */
+    AIA_TRACE_PUT(&s->tr, k, s->y, s->ym, u, kp, ki, kd, eta, i_term, flags);
+    s->n_faults += fault != 0;
+    s->phase = 0;
+    s->k = k + 1;
+    /* 6. plant */
+    st = aia_plant_advance(s->plant, u, s->opts.dt);
+    s->u_held = u;
+    return st;
+}
+
+aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, aia_real final_ki,
+                           aia_real final_kd)
+{
+    const aia_sim_opts *o;
+    const aia_trace *tr;
+    aia_run_consts rc;
+    aia_run_acc acc;
+    aia_run_sumacc sa;
+    aia_run_sumbuf sb;
+    aia_ctrl gains;
+    long k0, j, n_done;
+    if (s == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (s->phase == 2) {
+        return AIA_ERR_STATE;
+    }
+    o = &s->opts;
+    tr = &s->tr;
+    n_done = s->k;
+    if (s->diverged_at < 0 && n_done < o->n_steps) {
+        s->diverged_at = n_done; /* stopped by the caller */
+    }
+    s->phase = 2;
+    if (s->diverged_at >= 0) {
+        aia_trace_fill_nan(&s->tr, s->diverged_at, o->n_steps);
+    }
+    /* 5. summary: the chunks of aia_run_loop, from the trace */
+    memset(&sa, 0, sizeof sa);
+    sa.t10 = sa.t90 = AIA_NAN;
+    sa.wmax = -INFINITY;
+    sa.wmin = INFINITY;
+    sa.last_out = -1;
+    aia_run_consts_init(&rc, o, s->r);
+    for (k0 = 0; k0 < n_done; k0 += AIA_RUN_SUMBLK) {
+        const long k1 = (n_done - k0 < AIA_RUN_SUMBLK) ? n_done : k0 + AIA_RUN_SUMBLK;
+        sb.u[0] = k0 == 0 ? s->u_start : tr->u[k0 - 1];
+        for (j = 0; j < k1 - k0; j++) {
+            sb.y[j] = tr->y[k0 + j];
+            sb.u[j + 1] = tr->u[k0 + j];
+            sb.kp[j] = tr->kp[k0 + j];
+            sb.ki[j] = tr->ki[k0 + j];
+            sb.kd[j] = tr->kd[k0 + j];
+            sb.sat[j] = (tr->flags[k0 + j] & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) != 0;
+        }
+        if (o->hunt) {
+            aia_run_sum_chunk_h(&sa, &rc, s->r, &sb, k0, k1, o->dt);
+        } else {
+            aia_run_sum_chunk(&sa, &rc, s->r, &sb, k0, k1, o->dt);
+        }
+    }
+    AIA_AFTER_CLONE();
+#define AIA_X_ACC_SET(f) acc.f = sa.f;
+    AIA_ACC_OUT(AIA_X_ACC_SET)
+#undef AIA_X_ACC_SET
+    acc.y_last = n_done > 0 ? tr->y[n_done - 1] : 0;
+    acc.n_rev = sa.n_rev;
+    acc.last_out = sa.last_out;
+    acc.n_sat = sa.n_sat;
+    acc.n_faults = s->n_faults;
+    acc.diverged_at = s->diverged_at;
+    memset(&gains, 0, sizeof gains);
+    gains.kp = final_kp;
+    gains.ki = final_ki;
+    gains.kd = final_kd;
+    aia_sum_finish(sum, &rc, &acc, o, s->r, &gains);
+    return s->diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
+}
+
+aia_status aia_sim_run_fx(aia_fx_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                          const aia_real *r, aia_trace *tr, aia_summary *sum)
+{
+    aia_sim_ext s;
+    aia_status st, st2;
+    double dt_fx;
+    if (ctrl == NULL || opts == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (ctrl->initialised == 0) {
+        return AIA_ERR_STATE;
+    }
+    dt_fx = (double)ctrl->cfg.dt * (1.0 / 4294967296.0);
+    if (!(fabs(dt_fx - (double)opts->dt) <= 1e-9 * (double)opts->dt + 2.4e-10)) {
+        return AIA_ERR_DT_MISMATCH;
+    }
+    st = aia_sim_ext_begin(&s, plant, opts, r, tr, aia_fx_to_real(ctrl->u));
+    if (st != AIA_OK) {
+        return st;
+    }
+    while (s.k < opts->n_steps) {
+        aia_real ym;
+        aia_q16 u;
+        st = aia_sim_ext_measure(&s, &ym);
+        if (st != AIA_OK) {
+            break;
+        }
+        st = aia_fx_step(ctrl, aia_fx_from_real(r[s.k]), aia_fx_from_real(ym), &u);
+        if (st != AIA_OK) {
+            break;
+        }
+        st = aia_sim_ext_apply(&s, aia_fx_to_real(u), aia_fx_q32_to_real(ctrl->kp),
+                               aia_fx_q32_to_real(ctrl->ki), 0, aia_fx_q32_to_real(ctrl->eta),
+                               aia_fx_to_real(ctrl->i_term), ctrl->flags, 0);
+        if (st != AIA_OK) {
+            break;
+        }
+    }
+    st2 = aia_sim_ext_end(&s, sum, aia_fx_q32_to_real(ctrl->kp), aia_fx_q32_to_real(ctrl->ki), 0);
+    if (st < 0) {
+        return st;
+    }
+    return st2;
+}

@@ -644,7 +644,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
              precision: str = "double", label: str = "", window: float | None = None,
-             hunting: bool = True) -> Response:
+             hunting: bool = True, fixed: bool = False) -> Response:
     """Simulate one closed loop in the C core.
 
     Parameters
@@ -679,6 +679,11 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         Compute the summary's hunting figures, command reversals and max gains
         (``hunt_pp``, ``hunt_mean_abs_e``, ``n_reversals``, ``max_kp`` ...); off,
         they are NaN (``n_reversals`` -1) and the C loop does none of that work.
+    fixed : bool
+        Run the fixed-point controller of the C core (``aia_fixed.h``, what
+        ``aiactl export --fixed`` puts on a target) instead of the floating-point
+        one: ``aia_sim_run_fx``, bit for bit what the fixed-point firmware computes
+        from the same measurements (``aiactl pil --fixed`` checks it on the target).
 
     Returns
     -------
@@ -709,7 +714,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
                          traces=True, labels=[label or getattr(controller, "TYPE", "run")], window=window,
-                         hunting=hunting)
+                         hunting=hunting, fixed=fixed)
     return res.response(0)
 
 
@@ -719,7 +724,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
                    labels: Sequence[str] | None = None, window: float | None = None,
-                   hunting: bool = False) -> BatchResult:
+                   hunting: bool = False, fixed: bool = False) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
@@ -766,6 +771,11 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     hunting : bool
         Compute the hunting figures, command reversals and max gains of the summary (off by
         default here, so that large batches such as PSO swarms keep their speed).
+    fixed : bool
+        Run the C core's fixed-point controller (see :func:`simulate`); the runs are
+        stepped one after the other (``aia_sim_run_fx``), a configuration the
+        fixed-point controller does not implement (a PID, a slew limit ...) is refused
+        naming the field.
 
     Returns
     -------
@@ -830,7 +840,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
 
     sens = {"quantum": [s.quantum for s in sensors], "noise_std": [s.noise_std for s in sensors],
             "delay": [s.delay for s in sensors], "seed": np.array([s.seed for s in sensors], dtype=np.uint64)}
-    summary, trace_arrays = _run_batch(core, plants_list, cfgs, np.array([c.ki for c in ctrls_list], dtype=float),
+    run = _run_batch_fixed if fixed else _run_batch
+    summary, trace_arrays = run(core, plants_list, cfgs, np.array([c.ki for c in ctrls_list], dtype=float),
                                        rejected, y0s, r_arr, limits, sens, n_steps, dt, substeps, settle_band, w0,
                                        hunting, traces)
     # the C core's step figures only mean something for a step reference
@@ -874,6 +885,79 @@ def _run_limits(core: Core, r_arr: np.ndarray, n_runs: int, diverge_limit: float
     big = float(np.finfo(core.dtype).max)
     limits[limits > big] = math.inf  # beyond the build's range: no limit
     return limits
+
+
+def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,
+                     y0s: np.ndarray, refs: Any, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
+                     dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
+                     traces: bool) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
+    """:func:`_run_batch` with the fixed-point controller: ``aia_sim_run_fx`` run by run.
+
+    Each run's ``aia_ctrl_config`` is converted by ``aia_fx_config_from_real_check`` (a
+    feature the fixed-point controller does not implement is refused, naming the field).
+    Without ``traces`` one scratch trace is reused (the C summary is computed from it).
+    """
+    del ki  # the fixed-point controller has no bumpless start: refused below
+    ffi, lib = core.ffi, core.lib
+    n_runs = len(cfgs)
+    plants_c = ffi.new("aia_plant[]", n_runs)
+    pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, ffi.sizeof("aia_plant"))
+    u0s = _fill_plants(core, plants_list, y0s, dt, substeps, pbuf)
+    cfgs = np.ascontiguousarray(cfgs)
+    cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cfgs))
+    fxs = ffi.new("aia_fx_ctrl[]", n_runs)
+    fcfg = ffi.new("aia_fx_config *")
+    bad = ffi.new("const char **")
+    for i in range(n_runs):
+        st = lib.aia_fx_config_from_real_check(fcfg, cfg_p + i, bad)
+        if st != 0:
+            field = ffi.string(bad[0]).decode() if bad[0] != ffi.NULL else None
+            raise ConfigError(f"controller run {i}: not for the fixed-point controller: {core.message(st)}"
+                              + (f" (field {field})" if field else ""))
+        st = lib.aia_fx_init(fxs + i, fcfg)
+        if st != 0:
+            rejected(i, st)
+        if u0s[i] != 0.0:
+            raise ConfigError(f"run {i}: the plant's rest input at the reference's start is {u0s[i]:g}; the "
+                              "fixed-point controller has no bumpless start: start the reference at the plant's "
+                              "rest position (0 for a linear plant)")
+    opts_c = ffi.new("aia_sim_opts *")
+    cols: dict[str, Any] = _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, 1.0, w0, hunting)
+    names = ("quantum", "noise_std", "delay", "seed")
+    keys = ("y_quantum", "noise_std", "delay_samples", "noise_seed")
+    rows, block = refs if isinstance(refs, tuple) else ((lambda lo, hi: refs), max(n_runs, 1))
+    out_tr = ({k: np.empty((n_runs, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS} if traces else None)
+    if out_tr is not None:
+        out_tr["flags"] = np.zeros((n_runs, n_steps), dtype=np.uint32)
+    scratch = {k: np.empty(n_steps, dtype=core.dtype) for k in _TRACE_FIELDS}
+    scratch["flags"] = np.zeros(n_steps, dtype=np.uint32)
+    tr = ffi.new("aia_trace *")
+    sums_c = ffi.new("aia_summary[]", n_runs)
+    for i in range(n_runs):
+        for name, key in zip(names, keys):
+            cols[key] = sensors[name][i]
+        cols["diverge_limit"], cols["y_initial"] = float(limits[i]), float(y0s[i])
+        if not cols["diverge_limit"] > 0:
+            _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, cols["diverge_limit"], w0, hunting)
+        for k, v in cols.items():
+            setattr(opts_c, k, int(v) if k in ("noise_seed", "delay_samples", "n_steps", "win_start", "hunt")
+                    else v)
+        arrs = {k: a[i] for k, a in out_tr.items()} if out_tr is not None else scratch
+        for k in _TRACE_FIELDS:
+            setattr(tr, k, ffi.cast(f"{core.real} *", ffi.from_buffer(arrs[k])))
+        tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(arrs["flags"]))
+        lo = (i // block) * block
+        r_rows = rows(lo, min(n_runs, lo + block))
+        r_row = np.ascontiguousarray(r_rows if r_rows.ndim == 1 else r_rows[i - lo])
+        st = lib.aia_sim_run_fx(fxs + i, plants_c + i, opts_c, ffi.cast(f"{core.real} *", ffi.from_buffer(r_row)),
+                                tr, sums_c + i)
+        if st == lib.AIA_ERR_PNEU_STEPS:
+            raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
+        check(core, st, "aia_sim_run_fx")
+    sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
+    summary = {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64))
+               for k in SUMMARY_FIELDS}
+    return summary, out_tr
 
 
 def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,

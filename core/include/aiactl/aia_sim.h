@@ -45,6 +45,7 @@
 #include "aia_types.h"
 #include "aia_controller.h"
 #include "aia_plant.h"
+#include "aia_fixed.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -122,6 +123,77 @@ aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
                          const aia_sim_opts *opts, size_t opts_stride,
                          const aia_real *r, size_t r_stride,
                          aia_trace *traces, aia_summary *sums);
+
+/**
+ * A closed loop stepped sample by sample with the controller outside the
+ * simulator: on a target (processor-in-the-loop, aiactl.pil), or the
+ * fixed-point controller (aia_sim_run_fx).  The sample is the one of the top
+ * of this header: aia_sim_ext_measure() does steps 1-2 (plant output at the
+ * held input, divergence test, sensor) and gives ym_k; the caller computes
+ * u_k; aia_sim_ext_apply() does steps 4 and 6 (trace, plant over dt).
+ * aia_sim_ext_end() writes the summary (step 5, the same accumulations in
+ * the same order as aia_sim_run, from the trace).  The trace buffers y, u,
+ * kp, ki, kd and flags are required (the summary is computed from them); ym,
+ * eta and i_term may be NULL.  Ending before n_steps samples stops the run
+ * there (diverged_at = that sample, the rest of the trace NaN).
+ * All fields are the simulator's; read k, diverged_at, y and ym only.
+ */
+typedef struct {
+    aia_sim_opts opts;      /**< copy of the options */
+    aia_plant *plant;       /**< the plant (advanced in place) */
+    const aia_real *r;      /**< reference, n_steps samples */
+    aia_trace tr;           /**< the caller's trace buffers */
+    long k;                 /**< next sample */
+    long diverged_at;       /**< sample where the run stopped, -1 while it runs */
+    long n_faults;          /**< samples the caller reported as faults */
+    uint64_t rng;           /**< sensor noise generator state */
+    aia_real ring[AIA_MAX_DELAY + 1]; /**< sensor delay line */
+    aia_real y_first;       /**< y_0 (what a delayed sensor shows first) */
+    aia_real y, ym;         /**< plant output and measurement of sample k */
+    aia_real u_held;        /**< input held over the current sample */
+    aia_real u_start;       /**< the controller's output before the run (u_{-1}) */
+    int phase;              /**< 0: measure next, 1: apply next, 2: ended */
+} aia_sim_ext;
+
+/** Start a run: plant initialised, opts valid, tr's required buffers non-NULL, u_initial = u_{-1}. */
+aia_status aia_sim_ext_begin(aia_sim_ext *s, aia_plant *plant, const aia_sim_opts *opts,
+                             const aia_real *r, const aia_trace *tr, aia_real u_initial);
+
+/**
+ * Steps 1-2 of sample s->k: *ym is the measurement for the controller.
+ * AIA_OK; AIA_WARN_DIVERGED when the run stops at this sample (then call
+ * aia_sim_ext_end); AIA_ERR_STATE out of turn or after n_steps samples; a
+ * plant error.
+ */
+aia_status aia_sim_ext_measure(aia_sim_ext *s, aia_real *ym);
+
+/**
+ * Steps 4 and 6 of sample s->k with the controller's output u, its gains
+ * after the step, eta, integral term and flags; fault (0/1) counts the sample
+ * in n_faults.  AIA_OK, AIA_ERR_STATE out of turn, or a plant error (the
+ * sample is recorded, the run stops).
+ */
+aia_status aia_sim_ext_apply(aia_sim_ext *s, aia_real u, aia_real kp, aia_real ki, aia_real kd,
+                             aia_real eta, aia_real i_term, unsigned int flags, int fault);
+
+/**
+ * End the run: NaN after the last sample stepped, the summary (sum may be
+ * NULL) with the final gains given.  AIA_OK, AIA_WARN_DIVERGED if the run
+ * stopped before n_steps samples, AIA_ERR_STATE if ended already.
+ */
+aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, aia_real final_ki,
+                           aia_real final_kd);
+
+/**
+ * aia_sim_run() with the fixed-point controller (aia_fixed.h) in the loop:
+ * step 3 is u_k = aia_fx_to_real(u) of aia_fx_step(ctrl, aia_fx_from_real(r_k),
+ * aia_fx_from_real(ym_k), &u), the trace's gains are ctrl's kp, ki (Q32.32 to
+ * aia_real), kd = 0, eta, i_term and flags (AIA_FX_FLAG_SATURATED included).
+ * The run is an aia_sim_ext run, so tr must hold y, u, kp, ki, kd and flags.
+ * opts->dt must be ctrl's dt (within its Q0.32 rounding).
+ */
+aia_status aia_sim_run_fx(aia_fx_ctrl *ctrl, aia_plant *plant, const aia_sim_opts *opts,
+                          const aia_real *r, aia_trace *tr, aia_summary *sum);
 
 #ifdef __cplusplus
 }
