@@ -134,6 +134,13 @@ if(AIACTL_PYTHON)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_cdef_double.h ${CMAKE_CURRENT_BINARY_DIR}/_cdef_float.h
           DESTINATION aiactl)
   install(DIRECTORY core/include/aiactl/ DESTINATION aiactl/include/aiactl)
+  # the firmware sources `aiactl pil` builds for a target (controller core,
+  # wire protocol, link runtime, start-up), so it works from any installation
+  install(FILES core/src/aia_controller.c core/src/aia_types.c core/src/aia_fixed.c core/src/aia_link.c
+          DESTINATION aiactl/firmware/core)
+  install(DIRECTORY core/src/ DESTINATION aiactl/firmware/core FILES_MATCHING PATTERN "*.h")
+  install(DIRECTORY embedded/link/ DESTINATION aiactl/firmware/link)
+  install(DIRECTORY embedded/startup/ DESTINATION aiactl/firmware/startup)
   # the experiment definitions travel with the package so `aiactl reproduce`
   # works from any installation
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/experiments)
