@@ -206,7 +206,9 @@ def test_record_then_identify(toolchain, tmp_path, capsys) -> None:  # noqa: F81
     assert rc == 0
     text = (out / "recording.csv").read_text()
     assert "# excitation: step" in text
-    data = np.genfromtxt(out / "recording.csv", delimiter=",", names=True, comments="#")
+    rows = [ln for ln in text.splitlines() if not ln.startswith("#")]
+    assert rows[0] == "t,u,y"
+    data = np.genfromtxt(rows, delimiter=",", names=True)
     assert data.size == 301 and np.all(data["u"][data["t"] >= 0.1 + 1e-9] == 10.0)
     res = subprocess.run([sys.executable, "-m", "aiactl", "identify", str(out / "recording.csv"), "--json"],
                          capture_output=True, text=True, timeout=300)
