@@ -49,6 +49,9 @@ def main() -> int:
     if (ROOT / "bench" / "bench_sweep.py").exists():
         failures += run("aiactl sweep (100,000 linear runs, 10,000 physics runs)",
                         [py, "bench/bench_sweep.py", "--json", str(OUT / "sweep.json")]) != 0
+    if shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm"):
+        failures += run("PIL on QEMU (10 s at 1 kHz, physics plant)",
+                        [py, "bench/bench_pil.py", "--json", str(OUT / "pil.json")]) != 0
     emb = ROOT / "embedded" / "bench.sh"
     if emb.exists():
         if shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm"):

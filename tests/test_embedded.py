@@ -243,7 +243,8 @@ def test_example_firmware_settles(check: dict) -> None:
     ctrl = controller_from_toml(doc["controller"])
     sim = simulate(ipa_paper(), ctrl, 20.0, t_end=8.0, dt=0.01, sensor=Sensor(quantum=0.01))
     os_sim = float(np.max(sim.y) - 20.0) / 20.0 * 100
-    for variant in ("float", "fixed"):
+    # the board template on the Cortex-M3 and the Cortex-M0 (microbit)
+    for variant in ("float", "fixed", "m0-float", "m0-fixed"):
         e = ex[variant]
         assert e["ok"] and e["exit"] == 0, e
         assert e["ticks"] == 800

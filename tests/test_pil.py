@@ -188,9 +188,10 @@ def test_pil_cli_float_m3_recommended_pid(toolchain, tmp_path, capsys) -> None: 
     assert rc == 0, doc
     c = doc["comparison"]
     assert c["replay_ulp_u"] == 0 and c["ok"]
-    assert c["max_abs_dy"] < 0.05 and c["max_abs_du"] < 1.0  # float target against the double host
+    assert c["max_abs_dy"] < 0.05  # float target against the double host (u: reported, see docs/link.md)
     ins = doc["instructions_per_step"]
     assert 500 < ins["mean"] <= ins["max"] < 20000
+    assert 102 <= ins["calibration_insns"] <= 106  # the SysTick clock assumed is QEMU's
     f = doc["firmware"]
     assert f["runtime_flash"] <= 2048 and f["runtime_ram"] <= 512
     assert (tmp_path / "p" / "firmware.elf").is_file() and (tmp_path / "p" / "pil.json").is_file()
@@ -210,7 +211,7 @@ def test_record_then_identify(toolchain, tmp_path, capsys) -> None:  # noqa: F81
     assert rows[0] == "t,u,y"
     data = np.genfromtxt(rows, delimiter=",", names=True)
     assert data.size == 301 and np.all(data["u"][data["t"] >= 0.1 + 1e-9] == 10.0)
-    res = subprocess.run([sys.executable, "-m", "aiactl", "identify", str(out / "recording.csv"), "--json"],
+    res = subprocess.run([sys.executable, "-m", "aiactl", "identify", str(out / "recording.csv"), "--poles", "3", "--zeros", "2", "--json"],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)

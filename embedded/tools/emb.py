@@ -54,11 +54,23 @@ COMMON = STRICT + ["-DAIA_USE_FLOAT=1", "-ffunction-sections", "-fdata-sections"
 ARCH = {
     "m3": ["-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"],
     "m4f": ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"],
+    # Cortex-M0 (ARMv6-M, PSoC 4 class): no FPU, no divide instruction, Thumb-1 start-up
+    "m0": ["-mcpu=cortex-m0", "-mthumb", "-mfloat-abi=soft"],
 }
 CONFIGS = {f"{a}-{o}": (a, o) for a in ("m3", "m4f") for o in ("Os", "O2")}
-MACHINE = {"m3": ("mps2-an385", "cortex-m3"), "m4f": ("mps2-an386", "cortex-m4")}
+CONFIGS["m0-Os"] = ("m0", "Os")
+MACHINE = {"m3": ("mps2-an385", "cortex-m3"), "m4f": ("mps2-an386", "cortex-m4"), "m0": ("microbit", None)}
 LDFLAGS = ["-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections"]
 LDSCRIPT = EMB / "startup" / "mps2.ld"
+LDSCRIPTS = {"m3": LDSCRIPT, "m4f": LDSCRIPT, "m0": EMB / "startup" / "microbit.ld"}
+STARTUP = {"m3": "startup_cm.S", "m4f": "startup_cm.S", "m0": "startup_m0.S"}
+# configurations whose flash takes only the golden cases with the fixed-point controller
+SMALL_GOLDEN = ("m0-Os",)
+SMALL_STEPS = 100
+# example firmware: (variant, configuration, defines)
+EXAMPLE_VARIANTS = (("float", "m3-O2", []), ("fixed", "m3-O2", ["-DIPA_FIXED=1"]),
+                    ("m0-float", "m0-Os", ["-DHAL_CPU_HZ=16000000u"]),
+                    ("m0-fixed", "m0-Os", ["-DIPA_FIXED=1", "-DHAL_CPU_HZ=16000000u"]))
 
 PROBES = ("baseline", "pi", "pid", "aia_pi", "aia_pid", "nlaia_pi", "nlaia_pid", "all_safeguards",
           "fixed_pi", "fixed_nlaia_pi")
@@ -153,7 +165,7 @@ def compile_obj(ctx: Ctx, cfg: str, src: Path, out: Path, extra: Sequence[str] =
 
 def link(ctx: Ctx, cfg: str, objs: Sequence[Path], out: Path) -> Path:
     arch, _ = CONFIGS[cfg]
-    ctx.run([CC, *ARCH[arch], *LDFLAGS, f"-T{LDSCRIPT}", f"-Wl,-Map={out.with_suffix('.map')}", *objs,
+    ctx.run([CC, *ARCH[arch], *LDFLAGS, f"-T{LDSCRIPTS[arch]}", f"-Wl,-Map={out.with_suffix('.map')}", *objs,
              "-lm", "-o", out])
     return out
 
@@ -162,7 +174,8 @@ def core_objects(ctx: Ctx, cfg: str) -> dict[str, Path]:
     """The controller core, the runtime and the start-up for one configuration."""
     od = ctx.build / "obj" / cfg
     jobs = [(CORE_SRC / f, od / (Path(f).stem + ".o"), ["-fstack-usage"]) for f in CORE_FILES]
-    jobs += [(EMB / "startup" / "fw.c", od / "fw.o", []), (EMB / "startup" / "startup_cm.S", od / "startup.o", [])]
+    jobs += [(EMB / "startup" / "fw.c", od / "fw.o", []),
+             (EMB / "startup" / STARTUP[CONFIGS[cfg][0]], od / "startup.o", [])]
     ctx.map(lambda j: compile_obj(ctx, cfg, j[0], j[1], j[2]), jobs)
     return {p.stem: p for _, p, _ in jobs}
 
@@ -310,6 +323,17 @@ def print_size(doc: dict[str, Any]) -> None:
         for c in cfgs))
 
 
+def _prefix(v: Any, n: int) -> Any:
+    """The golden vector of the first n steps of v's case."""
+    import dataclasses
+    from aiactl.embedded import golden
+    k = v.case.n
+    case = dataclasses.replace(v.case, r=v.case.r[:n], y=v.case.y[:n])
+    out = {p: {ch: (a[:n] if hasattr(a, "shape") and a.shape[:1] == (k,) else a) for ch, a in d.items()}
+           for p, d in v.out.items()}
+    return golden.GoldenVector(case, out)
+
+
 def build_golden(ctx: Ctx, objs: dict[str, dict[str, Path]]) -> None:
     from aiactl.embedded import golden
     gd = ctx.build / "golden"
@@ -321,10 +345,16 @@ def build_golden(ctx: Ctx, objs: dict[str, dict[str, Path]]) -> None:
     write_json(gd / "cases.json", golden._clean(golden.cases_json(vecs)))
     print(f"golden: {len(vecs)} cases, {sum(v.case.n for v in vecs)} steps "
           f"({time.perf_counter() - t0:.1f} s) -> {gd / 'golden_vectors.h'}")
-    inc = [f"-I{EMB / 'golden'}", f"-I{gd}"]
+    # the Cortex-M0 part (256 KiB flash on the microbit) gets the fixed-point cases only, each its
+    # first SMALL_STEPS steps (a prefix of a run is a run: the expected outputs are the same)
+    small = [_prefix(v, SMALL_STEPS) for v in vecs if v.case.fixed]
+    (gd / "small").mkdir(exist_ok=True)
+    golden.write_header(small, gd / "small" / "golden_vectors.h", cf_)
+    write_json(gd / "small" / "cases.json", golden._clean(golden.cases_json(small)))
 
     def fw(job: tuple[str, str, Path, list[str]]) -> Path:
         cfg, name, src, extra = job
+        inc = [f"-I{EMB / 'golden'}", f"-I{gd / 'small' if cfg in SMALL_GOLDEN else gd}"]
         o = compile_obj(ctx, cfg, src, gd / cfg / f"{name}.o", [*inc, *extra])
         core = objs[cfg]
         return link(ctx, cfg, [core["startup"], core["fw"], o, core["aia_controller"], core["aia_types"],
@@ -344,9 +374,9 @@ def build_example(ctx: Ctx, objs: dict[str, dict[str, Path]]) -> None:
     if committed.read_text() != hdr.read_text():
         print(f"warning: {committed} differs from a fresh export of ipa_controller.toml; "
               "the firmware uses the fresh one", file=sys.stderr)
-    cfg = "m3-O2"
-    core = objs[cfg]
-    for variant, extra in (("float", []), ("fixed", ["-DIPA_FIXED=1"])):
+    # the board template (hal.h) for the Cortex-M3 (mps2-an385) and the Cortex-M0 (microbit, 16 MHz)
+    for variant, cfg, extra in EXAMPLE_VARIANTS:
+        core = objs[cfg]
         inc = [f"-I{ed}", f"-I{EXAMPLE}", *extra]
         a = compile_obj(ctx, cfg, EXAMPLE / "ipa_app.c", ed / variant / "ipa_app.o", inc)
         h = compile_obj(ctx, cfg, EXAMPLE / "hal_qemu.c", ed / variant / "hal_qemu.o", inc)
@@ -385,7 +415,7 @@ def cmd_build(ctx: Ctx) -> int:
 def qemu(ctx: Ctx, elf: Path, arch: str, *, icount: str | None = None, timeout: float = 60) -> tuple[int, str]:
     need_tools(QEMU)
     machine, cpu = MACHINE[arch]
-    cmd = [QEMU, "-M", machine, "-cpu", cpu, "-nographic", "-monitor", "none", "-serial", "none",
+    cmd = [QEMU, "-M", machine, *(["-cpu", cpu] if cpu else []), "-nographic", "-monitor", "none", "-serial", "none",
            "-semihosting-config", "enable=on,target=native"]
     if icount:
         cmd += ["-icount", icount]
@@ -404,7 +434,8 @@ def parse_kv(line: str) -> dict[str, str]:
 def check_golden(ctx: Ctx) -> dict[str, Any]:
     from aiactl.embedded.golden import double_bound_ok, DOUBLE_ABS_BOUND, DOUBLE_REL_BOUND
     gd = ctx.build / "golden"
-    meta = {c["name"]: c for c in json.loads((gd / "cases.json").read_text())["cases"]}
+    meta_all = {c["name"]: c for c in json.loads((gd / "cases.json").read_text())["cases"]}
+    meta_small = {c["name"]: c for c in json.loads((gd / "small" / "cases.json").read_text())["cases"]}
     out: dict[str, Any] = {"tolerance": {
         "float_target_vs_host": "0 ulp (bit for bit) for u, kp, ki, kd, eta; flags and status equal",
         "fixed_target_vs_host": "bit for bit: u (Q16.16), kp, ki (Q32.32) and flags of every step",
@@ -413,6 +444,7 @@ def check_golden(ctx: Ctx) -> dict[str, Any]:
     ok_all = True
     for cfg in CONFIGS:
         arch = CONFIGS[cfg][0]
+        meta = meta_small if cfg in SMALL_GOLDEN else meta_all
         rc, text = qemu(ctx, gd / cfg / "golden.elf", arch, timeout=60)
         cases = {}
         max_ulp = 0
@@ -463,9 +495,10 @@ def check_golden(ctx: Ctx) -> dict[str, Any]:
 def check_example(ctx: Ctx) -> dict[str, Any]:
     ed = ctx.build / "example"
     res: dict[str, Any] = {}
-    for variant in ("float", "fixed"):
+    for variant, cfg, _ in EXAMPLE_VARIANTS:
         t0 = time.perf_counter()
-        rc, text = qemu(ctx, ed / variant / "ipa_example.elf", "m3", icount="shift=0,sleep=off", timeout=60)
+        rc, text = qemu(ctx, ed / variant / "ipa_example.elf", CONFIGS[cfg][0], icount="shift=0,sleep=off",
+                        timeout=60)
         end = [ln for ln in text.splitlines() if ln.startswith("IPA_END")]
         trace = [parse_kv(ln) | {"tick": ln.split()[1]} for ln in text.splitlines() if ln.startswith("T ")]
         rec: dict[str, Any] = {"exit": rc, "seconds": round(time.perf_counter() - t0, 2)}
@@ -483,7 +516,7 @@ def check_example(ctx: Ctx) -> dict[str, Any]:
         print(f"example ({variant}): " + (f"final {rec['final_mm']:.3f} mm (set-point {rec['ref_mm']} mm), "
               f"overshoot {rec['overshoot_pct']:.2f} %, {rec['ticks']} ticks, exit {rc}, {rec['seconds']} s"
               if "final_mm" in rec else f"FAILED (exit {rc})"))
-    res["ok"] = all(res[v]["ok"] for v in ("float", "fixed"))
+    res["ok"] = all(res[v]["ok"] for v, _, _ in EXAMPLE_VARIANTS)
     return res
 
 

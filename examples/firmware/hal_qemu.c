@@ -28,7 +28,9 @@
 #ifndef IPA_BAND_MM
 #define IPA_BAND_MM 0.2
 #endif
-#define HAL_CPU_HZ 25000000u
+#ifndef HAL_CPU_HZ
+#define HAL_CPU_HZ 25000000u /* mps2-an385; the microbit (nRF51, Cortex-M0) runs at 16 MHz */
+#endif
 
 static double plant_x[IPA_PLANT_N];
 static double valve_cmd;          /* inlet - exhaust, % (the plant's command units) */

@@ -169,6 +169,9 @@ def report(inp: dict[str, Any], res: pilmod.LoopResult, fw: pilmod.Firmware | No
                     f"{pilmod.ICOUNT_SHIFT}, SysTick read around the call, minus the cost of the reads: "
                     "instructions, not cycles)",
             "mean": round(float(np.mean(insn)), 1), "max": round(float(np.max(insn)), 1),
+            "calibration": f"a call of 102 instructions measured {res.hello.calib_ticks / tpi:.2f} "
+                           f"(SysTick at {fw.target.systick_hz / 1e6:g} MHz, {tpi:g} ticks per instruction)",
+            "calibration_insns": round(res.hello.calib_ticks / tpi, 2),
             "max_at_sample": int(np.argmax(insn)),
             "at_clock": {name: {"max_us": round(float(np.max(insn)) / hz * 1e6, 2),
                                 "load_pct_of_period": round(float(np.max(insn)) / hz / dt * 100, 3)}
