@@ -172,7 +172,10 @@ def test_golden_vectors_bit_exact_on_target(check: dict) -> None:
     for cfg, d in g["configs"].items():
         assert d["exit"] == 0 and d["ok"], (cfg, d["failures"])
         assert d["max_ulp"] == 0, cfg
-        assert len(d["cases"]) >= 25
+        # the Cortex-M0 (256 KiB flash) replays the fixed-point cases only (over their first 100 steps)
+        assert len(d["cases"]) >= (19 if cfg == "m0-Os" else 25), cfg
+        if cfg == "m0-Os":
+            assert all(c.get("fixed", {}).get("bad_steps", 1) == 0 for c in d["cases"].values())
         for name, c in d["cases"].items():
             assert c["init"] == 0 and c["bad_flags"] == 0 and c["bad_status"] == 0, (cfg, name)
             assert all(v == 0 for v in c["ulp"].values()), (cfg, name, c["ulp"])

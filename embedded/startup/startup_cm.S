@@ -64,19 +64,8 @@ Reset_Handler:
 3:  b 3b
     .size Reset_Handler, . - Reset_Handler
 
-    .thumb_func
-    .weak Default_Handler
-    .type Default_Handler, %function
-Default_Handler:
-    mrs r0, ipsr
-    bl fw_fault
-4:  b 4b
-    .size Default_Handler, . - Default_Handler
+#include "fw_services.inc"
 
-    .macro weak_handler name
-    .weak \name
-    .thumb_set \name, Default_Handler
-    .endm
     weak_handler NMI_Handler
     weak_handler HardFault_Handler
     weak_handler MemManage_Handler
@@ -86,27 +75,3 @@ Default_Handler:
     weak_handler DebugMon_Handler
     weak_handler PendSV_Handler
     weak_handler SysTick_Handler
-
-/* int fw_semihost(int op, void *arg): ARM semihosting call (op in r0, arg in r1) */
-    .thumb_func
-    .globl fw_semihost
-    .type fw_semihost, %function
-fw_semihost:
-    bkpt 0xAB
-    bx lr
-    .size fw_semihost, . - fw_semihost
-
-/* void fw_calib_100(void): exactly 100 NOPs and the return, 101 instructions
- * (102 with the caller's BL): the benchmark measures it to check the
- * instruction counting of QEMU -icount. */
-    .section .text.fw_calib_100, "ax", %progbits
-    .align 2
-    .thumb_func
-    .globl fw_calib_100
-    .type fw_calib_100, %function
-fw_calib_100:
-    .rept 100
-    nop
-    .endr
-    bx lr
-    .size fw_calib_100, . - fw_calib_100

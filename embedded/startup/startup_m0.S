@@ -55,43 +55,10 @@ Reset_Handler:
 5:  b 5b
     .size Reset_Handler, . - Reset_Handler
 
-    .thumb_func
-    .weak Default_Handler
-    .type Default_Handler, %function
-Default_Handler:
-    mrs r0, ipsr
-    bl fw_fault
-6:  b 6b
-    .size Default_Handler, . - Default_Handler
+#include "fw_services.inc"
 
-    .macro weak_handler name
-    .weak \name
-    .thumb_set \name, Default_Handler
-    .endm
     weak_handler NMI_Handler
     weak_handler HardFault_Handler
     weak_handler SVC_Handler
     weak_handler PendSV_Handler
     weak_handler SysTick_Handler
-
-/* int fw_semihost(int op, void *arg) */
-    .thumb_func
-    .globl fw_semihost
-    .type fw_semihost, %function
-fw_semihost:
-    bkpt 0xAB
-    bx lr
-    .size fw_semihost, . - fw_semihost
-
-/* void fw_calib_100(void): 100 NOPs and the return (102 instructions with the caller's BL) */
-    .section .text.fw_calib_100, "ax", %progbits
-    .align 2
-    .thumb_func
-    .globl fw_calib_100
-    .type fw_calib_100, %function
-fw_calib_100:
-    .rept 100
-    nop
-    .endr
-    bx lr
-    .size fw_calib_100, . - fw_calib_100

@@ -304,6 +304,39 @@ class LoopResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+class HostLoop:
+    """The host's side of a closed loop: the plant and sensor in the C core's ``aia_sim_ext`` run.
+
+    ``ext`` is the run (``aia_sim_ext_measure`` / ``_apply`` / ``_end``), ``traces`` its trace
+    arrays (NaN where not stepped), ``u0`` the plant's rest input at y0 (the controller's u_{-1}).
+    """
+
+    def __init__(self, plant: Any, r: np.ndarray, dt: float, *, sensor: Sensor, substeps: int, y0: float,
+                 settle_band: float = 0.02, limit: float = math.inf, win_start: int = 0,
+                 hunting: bool = True) -> None:
+        core = load("double")
+        ffi, lib = core.ffi, core.lib
+        n = int(r.size)
+        self.r = np.ascontiguousarray(r, dtype=float)
+        pbuf = np.zeros((1, ffi.sizeof("aia_plant")), dtype=np.uint8)
+        self.u0 = float(_fill_plants(core, [plant], np.array([y0]), dt, substeps, pbuf)[0])
+        self._plant = ffi.new("aia_plant *")
+        ffi.memmove(self._plant, pbuf.tobytes(), pbuf.size)
+        self._opts = ffi.new("aia_sim_opts *")
+        for k, v in _opts(core, n, dt, sensor, y0, settle_band, limit, win_start, hunting).items():
+            setattr(self._opts, k, v)
+        self.traces = {k: np.full(n, np.nan) for k in _TRACE_FIELDS}
+        self.traces["flags"] = np.zeros(n, dtype=np.uint32)
+        self._tr = ffi.new("aia_trace *")
+        for k in _TRACE_FIELDS:
+            setattr(self._tr, k, ffi.cast("double *", ffi.from_buffer(self.traces[k])))
+        self._tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(self.traces["flags"]))
+        self.ext = ffi.new("aia_sim_ext *")
+        r_c = ffi.cast("double *", ffi.from_buffer(self.r))
+        check(core, lib.aia_sim_ext_begin(self.ext, self._plant, self._opts, r_c, self._tr, self.u0),
+              "aia_sim_ext_begin")
+
+
 def run_loop(link: Link, plant: Any, controller: Any, reference: Any = 100.0, t_end: float = 10.0,
              dt: float = 0.001, *, sensor: Sensor | None = None, substeps: int = 1, settle_band: float = 0.02,
              diverge_limit: float | None = None, hunting: bool = True,
@@ -339,23 +372,10 @@ def run_loop(link: Link, plant: Any, controller: Any, reference: Any = 100.0, t_
     sens = sensor or Sensor()
     r = np.ascontiguousarray(ref.values(t), dtype=float)
     limit = float(_run_limits(core, r, 1, diverge_limit)[0])
-    pbuf = np.zeros((1, ffi.sizeof("aia_plant")), dtype=np.uint8)
-    u0 = float(_fill_plants(core, [pl], np.array([ref.r_initial]), float(dt), substeps, pbuf)[0])
-    plant_c = ffi.new("aia_plant *")
-    ffi.memmove(plant_c, pbuf.tobytes(), pbuf.size)
-    opts = ffi.new("aia_sim_opts *")
     w0 = window_start(n, float(dt), None)
-    for k, v in _opts(core, n, float(dt), sens, float(ref.r_initial), settle_band, limit, w0, hunting).items():
-        setattr(opts, k, v)
-    tr_arrays = {k: np.full(n, np.nan) for k in _TRACE_FIELDS}
-    tr_arrays["flags"] = np.zeros(n, dtype=np.uint32)
-    tr = ffi.new("aia_trace *")
-    for k in _TRACE_FIELDS:
-        setattr(tr, k, ffi.cast("double *", ffi.from_buffer(tr_arrays[k])))
-    tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(tr_arrays["flags"]))
-    ext = ffi.new("aia_sim_ext *")
-    r_c = ffi.cast("double *", ffi.from_buffer(r))
-    check(core, lib.aia_sim_ext_begin(ext, plant_c, opts, r_c, tr, u0), "aia_sim_ext_begin")
+    host = HostLoop(pl, r, float(dt), sensor=sens, substeps=substeps, y0=float(ref.r_initial),
+                    settle_band=settle_band, limit=limit, win_start=w0, hunting=hunting)
+    ext, tr_arrays, u0 = host.ext, host.traces, host.u0
     ym = ffi.new("double *")
     ticks = np.zeros(n, dtype=np.int64)
     inlet = np.zeros(n, dtype=np.int32)
@@ -386,6 +406,9 @@ def run_loop(link: Link, plant: Any, controller: Any, reference: Any = 100.0, t_
                 progress(k, n)
     except LinkError as exc:
         error = exc
+    except KeyboardInterrupt:
+        link.stop(timeout=0.5)  # Ctrl-C: the valves closed before the interrupt goes on
+        raise
     wall = time.perf_counter() - t0
     stopped = link.stop(timeout=min(link.timeout, 1.0)) if (error is None or error.kind != "port") else None
     sums = ffi.new("aia_summary *")

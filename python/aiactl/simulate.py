@@ -887,6 +887,12 @@ def _run_limits(core: Core, r_arr: np.ndarray, n_runs: int, diverge_limit: float
     return limits
 
 
+def _summary_arrays(core: Core, sums_c: Any) -> dict[str, np.ndarray]:
+    """The summary figures of an ``aia_summary[]``, one array per field (ints for the counts)."""
+    sarr = np.frombuffer(core.ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
+    return {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64)) for k in SUMMARY_FIELDS}
+
+
 def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,
                      y0s: np.ndarray, refs: Any, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                      dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
@@ -954,10 +960,7 @@ def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, k
         if st == lib.AIA_ERR_PNEU_STEPS:
             raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
         check(core, st, "aia_sim_run_fx")
-    sarr = np.frombuffer(ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
-    summary = {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64))
-               for k in SUMMARY_FIELDS}
-    return summary, out_tr
+    return _summary_arrays(core, sums_c), out_tr
 
 
 def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,

@@ -104,34 +104,17 @@ def record_open_loop(link: Link, plant: Any, u_cmd: np.ndarray, dt: float, *, se
     from .._core import check, load
     from ..plants import as_plant
     from ..sensor import Sensor
-    from ..simulate import _fill_plants, _opts, _TRACE_FIELDS
 
     core = load("double")
     ffi, lib = core.ffi, core.lib
-    n = u_cmd.size
-    pl = as_plant(plant)
-    pbuf = np.zeros((1, ffi.sizeof("aia_plant")), dtype=np.uint8)
-    _fill_plants(core, [pl], np.array([0.0]), dt, substeps, pbuf)
-    plant_c = ffi.new("aia_plant *")
-    ffi.memmove(plant_c, pbuf.tobytes(), pbuf.size)
-    opts = ffi.new("aia_sim_opts *")
-    for k, v in _opts(core, n, dt, sensor or Sensor(), 0.0, 0.02, math.inf).items():
-        setattr(opts, k, v)
-    tr_arrays = {k: np.full(n, np.nan) for k in _TRACE_FIELDS}
-    tr_arrays["flags"] = np.zeros(n, dtype=np.uint32)
-    tr = ffi.new("aia_trace *")
-    for k in _TRACE_FIELDS:
-        setattr(tr, k, ffi.cast("double *", ffi.from_buffer(tr_arrays[k])))
-    tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(tr_arrays["flags"]))
-    zeros = np.zeros(n)
-    ext = ffi.new("aia_sim_ext *")
-    check(core, lib.aia_sim_ext_begin(ext, plant_c, opts, ffi.cast("double *", ffi.from_buffer(zeros)), tr, 0.0),
-          "aia_sim_ext_begin")
+    host = pilmod.HostLoop(as_plant(plant), np.zeros(u_cmd.size), dt, sensor=sensor or Sensor(), substeps=substeps,
+                           y0=0.0)
+    ext, tr_arrays = host.ext, host.traces
     ym = ffi.new("double *")
     err: LinkError | None = None
     try:
         link.reset(0.0)
-        for k in range(n):
+        for k in range(u_cmd.size):
             if lib.aia_sim_ext_measure(ext, ym) != 0:
                 break
             out = link.drive(k, float(u_cmd[k]))
@@ -139,7 +122,8 @@ def record_open_loop(link: Link, plant: Any, u_cmd: np.ndarray, dt: float, *, se
                   "aia_sim_ext_apply")
     except LinkError as exc:
         err = exc
-    link.stop(timeout=min(link.timeout, 1.0)) if (err is None or err.kind != "port") else None
+    if err is None or err.kind != "port":
+        link.stop(timeout=min(link.timeout, 1.0))
     done = int(ext.k)
     lib.aia_sim_ext_end(ext, ffi.NULL, 0.0, 0.0, 0.0)
     return {"u": tr_arrays["u"][:done], "y": tr_arrays["ym"][:done], "y_true": tr_arrays["y"][:done]}, err, done
