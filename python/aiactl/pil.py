@@ -415,10 +415,11 @@ def run_loop(link: Link, plant: Any, controller: Any, reference: Any = 100.0, t_
     lib.aia_sim_ext_end(ext, sums, kp, ki, 0.0)
     n_done = int(ext.k)
     sarr = np.frombuffer(ffi.buffer(sums), dtype=_struct_dtype(core, "aia_summary"))
-    summary = {k: (int(sarr[k][0]) if k in _INT_SUMMARY else float(sarr[k][0])) for k in SUMMARY_FIELDS}
+    summary: dict[str, float] = {f: (int(sarr[f][0]) if f in _INT_SUMMARY else float(sarr[f][0]))
+                                 for f in SUMMARY_FIELDS}
     if not ref.is_step:
-        for k in ("overshoot", "rise_time", "settling_time"):
-            summary[k] = math.nan
+        for f in ("overshoot", "rise_time", "settling_time"):
+            summary[f] = math.nan
     resp = Response(t, r, tr_arrays["y"], tr_arrays["ym"], tr_arrays["u"], tr_arrays["kp"], tr_arrays["ki"],
                     tr_arrays["kd"], tr_arrays["eta"], tr_arrays["i_term"], tr_arrays["flags"], summary, ref,
                     controller, pl, float(dt), label=f"{getattr(controller, 'TYPE', 'controller')} on target",

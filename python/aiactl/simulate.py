@@ -17,7 +17,6 @@ import math
 import numbers
 import os
 import threading
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -54,12 +53,12 @@ SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settl
 _INT_SUMMARY = ("n_faults", "diverged_at", "n_reversals")
 
 
-def window_start(n: int, dt: float, window: float | None) -> int:
+def window_start(n: int, dt: float, ess_window: float | None) -> int:
     """First sample of the hunting window: the samples :func:`aiactl.metrics.step_metrics`
-    puts in its final window (``t >= horizon - window``, default 10 % of the horizon)."""
+    puts in its final window (``t >= horizon - ess_window``, default 10 % of the horizon)."""
     t = np.arange(n) * dt
     horizon = float(t[-1])
-    w = 0.1 * horizon if window is None else float(window)
+    w = 0.1 * horizon if ess_window is None else float(ess_window)
     if not (math.isfinite(w) and 0 < w <= horizon):
         raise ConfigError(f"the hunting window must be in (0, t_end] = (0, {horizon:g}] s, got {w!r}")
     in_win = t >= (horizon - w) - 1e-12 * max(horizon, 1.0)
@@ -182,7 +181,7 @@ def _lss_matrices(core: Core, plant: Any, dt: float, substeps: int) -> tuple[np.
     # the order is checked before any conversion (a realisation of order n costs O(n^2) memory, O(n^3) time)
     if max(plant.order, 1) > core.max_order:
         raise ConfigError(f"plant order {plant.order} exceeds the C core's AIA_MAX_ORDER = {core.max_order}")
-    return tuple(plant.as_state_space().discretize(dt, substeps))
+    return tuple(plant.as_state_space().discretize(dt, substeps))  # type: ignore[arg-type]
 
 
 def _rest_gain(Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any) -> tuple[np.ndarray, float]:
@@ -297,8 +296,8 @@ def _reference_rows(refs: Sequence[Reference], t: np.ndarray, dtype: np.dtype) -
             out[i] = r.values(t)
     for ts, rows in steps.items():
         sel: Any = slice(rows[0], rows[-1] + 1) if rows[-1] - rows[0] + 1 == len(rows) else rows
-        _fill_steps(out, sel, np.array([refs[i].initial for i in rows], dtype=float),
-                    np.array([refs[i].final for i in rows], dtype=float), ts, t)
+        _fill_steps(out, sel, np.array([refs[i].initial for i in rows], dtype=float),  # type: ignore[union-attr]
+                    np.array([refs[i].final for i in rows], dtype=float), ts, t)  # type: ignore[union-attr]
     return out
 
 
@@ -350,8 +349,7 @@ class Response:
         Gains after each step, eta used by each step, integral term.
     flags : ndarray of uint32
         AIA_FLAG_* bits of each step (see :data:`FLAGS`); the ``flags`` column of
-        :meth:`to_csv` and the ``flags`` trace of :class:`BatchResult`.  (``faults``
-        is a deprecated alias, removed in the next release.)
+        :meth:`to_csv` and the ``flags`` trace of :class:`BatchResult`.
     summary : dict
         The C core's summary figures (see :data:`SUMMARY_FIELDS`).
     reference, controller, plant
@@ -397,13 +395,6 @@ class Response:
         state = f", diverged at t = {self.t[int(self.summary['diverged_at'])]:g} s" if self.diverged else ""
         return (f"Response(label={self.label!r}, controller={ctrl!r}, plant={plant!r}, n={self.t.size}, "
                 f"dt={self.dt:g}, t_end={float(self.t[-1]) if self.t.size else 0.0:g}{state})")
-
-    @property
-    def faults(self) -> np.ndarray:
-        """Deprecated alias of :attr:`flags` (removed in the next release)."""
-        warnings.warn("Response.faults is now Response.flags (the name of the CSV column and the "
-                      "batch trace); the old name goes in the next release", DeprecationWarning, stacklevel=2)
-        return self.flags
 
     @property
     def e(self) -> np.ndarray:
@@ -457,8 +448,7 @@ class Response:
         c = self.controller
         lims = (c.u_min, c.u_max) if (math.isfinite(c.u_min) or math.isfinite(c.u_max)) else None
         kwargs.setdefault("u_limits", lims)
-        if "settling_band" not in kwargs:  # the deprecated name is passed on (and warns there)
-            kwargs.setdefault("settle_band", self.settle_band)
+        kwargs.setdefault("settle_band", self.settle_band)
         t_step = float(getattr(ref, "t_step", 0.0) or getattr(ref, "times", (0.0,))[0])
         k0 = int(np.searchsorted(self.t, t_step - 1e-9 * self.dt))
         if k0 >= self.t.size - 1:
@@ -643,7 +633,7 @@ def _controller_list(controllers: Any) -> list[ControllerConfig]:
 def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t_end: float = 10.0,
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
-             precision: str = "double", label: str = "", window: float | None = None,
+             precision: str = "double", label: str = "", ess_window: float | None = None,
              hunting: bool = True, fixed: bool = False) -> Response:
     """Simulate one closed loop in the C core.
 
@@ -671,7 +661,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         Build of the C core to run.
     label : str
         Name of the run (default: the controller type).
-    window : float, optional
+    ess_window : float, optional
         Length (s) of the last part of the run over which the summary's hunting
         figures (``hunt_pp``, ``hunt_mean_abs_e``) are taken; default 10 % of
         t_end, the default final window of :func:`aiactl.metrics.step_metrics`.
@@ -713,7 +703,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         raise _not_controller(controller, "controller")
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
-                         traces=True, labels=[label or getattr(controller, "TYPE", "run")], window=window,
+                         traces=True, labels=[label or getattr(controller, "TYPE", "run")], ess_window=ess_window,
                          hunting=hunting, fixed=fixed)
     return res.response(0)
 
@@ -723,13 +713,13 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    substeps: int = 1, sensor: Sensor | Sequence[Sensor] | None = None,
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
-                   labels: Sequence[str] | None = None, window: float | None = None,
+                   labels: Sequence[str] | None = None, ess_window: float | None = None,
                    hunting: bool = False, fixed: bool = False) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
     (shared by every run) or a sequence with one item per run.  Every run
-    gives exactly (bit for bit) what :func:`simulate` gives it.  ``window``
+    gives exactly (bit for bit) what :func:`simulate` gives it.  ``ess_window``
     and ``hunting`` are the summary's hunting figures (see :func:`simulate`;
     off by default here: a batch of PSO evaluations does not need them and
     runs faster without).
@@ -765,7 +755,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         Also return every run's traces (memory: 9 arrays of n_runs x n_steps).
     labels : sequence of str, optional
         Name of each run (default run0, run1, ...).
-    window : float, optional
+    ess_window : float, optional
         Length (s) of the last part of the runs over which the hunting figures are taken;
         default 10 % of t_end (as in :func:`simulate`).
     hunting : bool
@@ -797,7 +787,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     (3,)
     """
     core = load(precision)  # type: ignore[arg-type]
-    n_steps, t, dt, w0, substeps = _batch_grid(core, t_end, dt, window, substeps)
+    n_steps, t, dt, w0, substeps = _batch_grid(core, t_end, dt, ess_window, substeps)
     ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
@@ -842,8 +832,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
             "delay": [s.delay for s in sensors], "seed": np.array([s.seed for s in sensors], dtype=np.uint64)}
     run = _run_batch_fixed if fixed else _run_batch
     summary, trace_arrays = run(core, plants_list, cfgs, np.array([c.ki for c in ctrls_list], dtype=float),
-                                       rejected, y0s, r_arr, limits, sens, n_steps, dt, substeps, settle_band, w0,
-                                       hunting, traces)
+                                rejected, y0s, r_arr, limits, sens, n_steps, dt, substeps, settle_band, w0,
+                                hunting, traces)
     # the C core's step figures only mean something for a step reference
     for i, ref in enumerate(refs):
         if not ref.is_step:
@@ -853,14 +843,14 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                        np.asarray(r_arr, dtype=float), refs, ctrls_list, plants_list, dt, float(settle_band))
 
 
-def _batch_grid(core: Core, t_end: float, dt: float, window: float | None,
+def _batch_grid(core: Core, t_end: float, dt: float, ess_window: float | None,
                 substeps: Any) -> tuple[int, np.ndarray, float, int, int]:
     """(n_steps, t, dt, first sample of the hunting window, substeps) of a batch, checked."""
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
-    w0 = window_start(n_steps, dt, window)
+    w0 = window_start(n_steps, dt, ess_window)
     max_sub = int(core.lib.AIA_MAX_SUBSTEPS)  # the C core's bound (aia_plant.h)
-    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:
+    if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:  # type: ignore[operator]
         raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
     return n_steps, t, dt, w0, int(substeps)
 

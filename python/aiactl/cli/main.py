@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import threading
 from types import ModuleType
@@ -22,6 +21,7 @@ from .._version import __version__
 from ..errors import ConfigError
 from . import export, hil, identify, info, pil, record, reproduce, run, simulate, sweep, tune
 from .progress import Progress, emit
+from .stop import Terminated, handling_stops, rearm
 
 __all__ = ["main", "build_parser", "VERBS"]
 
@@ -69,8 +69,10 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
     parser.add_argument("--version", action="version", version=f"aiactl {__version__}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     handlers: dict[str, Any] = {}
+    wrapped = _Subparsers(sub)
+    parser.set_defaults(_verb_parsers=wrapped.parsers)
     for name, mod in VERBS.items():
-        mod.add_cli(_Subparsers(sub))
+        mod.add_cli(wrapped)
         handlers[name] = lambda a, m=mod: m.run_cli(a, emit=emit, progress=Progress)
     return parser, handlers
 
@@ -80,18 +82,13 @@ class _Subparsers:
 
     def __init__(self, sub: Any) -> None:
         self._sub = sub
+        self.parsers: dict[str, argparse.ArgumentParser] = {}
 
     def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
         kw.setdefault("formatter_class", _DefaultsHelp)
-        return self._sub.add_parser(name, **kw)
-
-
-class Terminated(BaseException):
-    """SIGTERM received (raised in the main thread, so that output folders are cleaned up)."""
-
-
-def _on_sigterm(signum: int, frame: Any) -> None:
-    raise Terminated()
+        p = self._sub.add_parser(name, **kw)
+        self.parsers[name] = p
+        return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -117,18 +114,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     os.environ.setdefault("MPLBACKEND", "Agg")  # the command line only writes image files
     parser, handlers = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # a misspelled flag: the verb's usage, not the top-level one
+        verb_parser = getattr(args, "_verb_parsers", {}).get(args.verb, parser)
+        verb_parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if not args.verb:
         parser.print_help()
         return 2
-    old_term = None
-    if threading.current_thread() is threading.main_thread():  # only it may install handlers
-        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        return _dispatch(handlers[args.verb], args)
-    finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+    with handling_stops(args.verb):
+        code = _dispatch(handlers[args.verb], args)
+    if code in (130, 143) and threading.current_thread() is threading.main_thread() and (
+            argv is None or _stray_threads()):
+        # stopped: the process ends now.  A C call may still run in a worker thread (it cannot be
+        # interrupted, and the interpreter would wait for it at exit; its result is dropped), and
+        # the interpreter's own finalisation (libraries' exit handlers, the signal handlers reset
+        # to the default) would leave a further Ctrl-C a window to kill the process mid-way
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _stray_threads() -> bool:
+    return any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.current_thread())
 
 
 def _dispatch(handler: Any, args: argparse.Namespace) -> int:
@@ -137,11 +145,13 @@ def _dispatch(handler: Any, args: argparse.Namespace) -> int:
     except ConfigError as exc:
         sys.stderr.write(f"aiactl {args.verb}: error: {exc}\n")
         return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"aiactl {args.verb}: interrupted; nothing was written\n")
+    except KeyboardInterrupt as exc:
+        rearm()
+        sys.stderr.write(f"aiactl {args.verb}: interrupted; {getattr(exc, 'written', 'nothing was written')}\n")
         return 130
-    except Terminated:
-        sys.stderr.write(f"aiactl {args.verb}: terminated; nothing was written\n")
+    except Terminated as exc:
+        rearm()
+        sys.stderr.write(f"aiactl {args.verb}: terminated; {getattr(exc, 'written', 'nothing was written')}\n")
         return 143
     except OSError as exc:
         # almost always a path given on the command line (missing, unwritable, a folder, a full disk)
