@@ -207,6 +207,7 @@ def test_record_then_identify(toolchain, tmp_path, capsys) -> None:  # noqa: F81
     assert rc == 0
     text = (out / "recording.csv").read_text()
     assert "# excitation: step" in text
+    assert "# position_from: the host's plant model" in text  # the QEMU ports have no encoder
     rows = [ln for ln in text.splitlines() if not ln.startswith("#")]
     assert rows[0] == "t,u,y"
     data = np.genfromtxt(rows, delimiter=",", names=True)

@@ -190,6 +190,7 @@ static void on_sample(const aia_link_msg *m)
     int32_t v[6];
     uint16_t in, ex;
     uint32_t t0, t1;
+    uint8_t code = 0;
     if (state != ST_RUN) {
         if (state != ST_SAFE) {
             go_safe(AIA_LINK_ERR_STATE, (int32_t)m->seq);
@@ -201,15 +202,18 @@ static void on_sample(const aia_link_msg *m)
         return;
     }
     if (m->type == AIA_LINK_DRIVE) {
+        int32_t pos = 0;
         t0 = t1 = 0;
 #if defined(PIL_FIXED) && PIL_FIXED
         valves_of_q16(m->v[0], &in, &ex);
 #else
         valves_of_real(f_in(m->v[0]), &in, &ex);
 #endif
+        code = (uint8_t)(port_encoder(&pos) ? AIA_LINK_CODE_ENCODER : 0u);
         v[0] = m->v[0];
         v[2] = 0;
-        v[3] = v[4] = 0;
+        v[3] = pos; /* the encoder's position, Q16.16 mm (code AIA_LINK_CODE_ENCODER) */
+        v[4] = 0;
     } else {
 #if defined(PIL_FIXED) && PIL_FIXED
         aia_q16 u;
@@ -241,7 +245,7 @@ static void on_sample(const aia_link_msg *m)
     }
     last_done = (int32_t)m->seq;
     next_seq = m->seq + 1u;
-    send(AIA_LINK_OUTPUT, 0, m->seq, v, 6);
+    send(AIA_LINK_OUTPUT, code, m->seq, v, 6);
 }
 
 int main(void)

@@ -24,5 +24,11 @@ void port_wait(void);
 void port_putc(uint8_t c);
 /** Valve duties in 0.01 % (0..10000): inlet (extends), exhaust (retracts). */
 void port_valves(uint16_t inlet, uint16_t exhaust);
+/**
+ * The position the part's own encoder reads, in mm as Q16.16 (recording a rig:
+ * DRIVE).  Returns 1 with *pos_q16 set, or 0 if the part has no encoder (the
+ * QEMU ports: the host's plant model gives the position).
+ */
+int port_encoder(int32_t *pos_q16);
 
 #endif /* AIACTL_PIL_PORT_H */

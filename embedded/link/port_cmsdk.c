@@ -53,3 +53,9 @@ void port_valves(uint16_t inlet, uint16_t exhaust)
     port_valve_inlet = inlet;
     port_valve_exhaust = exhaust;
 }
+
+int port_encoder(int32_t *pos_q16)
+{
+    (void)pos_q16;
+    return 0; /* no encoder: the host's plant model gives the position */
+}

@@ -26,6 +26,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 import struct
 import time
 from dataclasses import dataclass
@@ -41,6 +42,8 @@ __all__ = ["LinkError", "Message", "Hello", "Output", "Link", "encode", "decode"
 RESET, SAMPLE, STOP, DRIVE = 0x01, 0x02, 0x03, 0x04
 HELLO, OUTPUT, ERROR, STOPPED = 0x81, 0x82, 0x83, 0x84
 FMT_Q16, FMT_F32 = 0, 1
+#: OUTPUT's code for DRIVE when v3 is the target's encoder position
+CODE_ENCODER = 1
 #: HELLO's target code -> name
 TARGETS = {0: "board", 3: "m3", 4: "m4f", 10: "m0"}
 #: ERROR's code -> LinkError kind
@@ -99,6 +102,8 @@ class Output:
     kp: float
     ki: float
     ticks: int
+    #: DRIVE only: the position the target's own encoder reads (mm), None without an encoder
+    position: float | None = None
 
 
 def _lib() -> Any:
@@ -269,6 +274,9 @@ class Link:
     def _output(self, m: Message) -> Output:
         v = m.values
         duty = v[1] & 0xFFFFFFFF
+        if m.code & CODE_ENCODER:  # DRIVE's answer from a target with an encoder: v3 is its position
+            return Output(m.seq, wire_to_real(v[0], self.fmt), v[0], duty >> 16, duty & 0xFFFF, v[2], math.nan,
+                          math.nan, v[5] & 0xFFFFFFFF, wire_to_real(v[3], FMT_Q16))
         return Output(m.seq, wire_to_real(v[0], self.fmt), v[0], duty >> 16, duty & 0xFFFF, v[2],
                       wire_to_real(v[3], self.fmt), wire_to_real(v[4], self.fmt), v[5] & 0xFFFFFFFF)
 

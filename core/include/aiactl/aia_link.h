@@ -31,7 +31,10 @@
  *           (real): one control step; answered by OUTPUT with the same seq.
  *   STOP    (0x03, n 0): safe stop (valves closed); answered by STOPPED.
  *   DRIVE   (0x04, n 1): seq = k, v0 = u_k (real): open loop (recording): the
- *           valves driven by u_k, no controller; answered by OUTPUT.
+ *           valves driven by u_k, no controller; answered by OUTPUT, whose code
+ *           is AIA_LINK_CODE_ENCODER when v3 is the position the target's own
+ *           encoder reads (Q16.16 mm, whatever the value format), else 0 (no
+ *           encoder: the host's plant model gives the position).
  *  target -> host
  *   HELLO   (0x81, n 6): code = value format, v0 = status of the controller's
  *           initialisation (aia_status), v1 = dt in us, v2 = the target
@@ -94,6 +97,9 @@ typedef enum {
 /** Value formats (HELLO's code). */
 #define AIA_LINK_FMT_Q16 0u
 #define AIA_LINK_FMT_F32 1u
+
+/** OUTPUT's code for DRIVE: v3 is the target's encoder position (Q16.16 mm). */
+#define AIA_LINK_CODE_ENCODER 1u
 
 /** Targets (HELLO's v2). */
 #define AIA_LINK_TARGET_BOARD 0

@@ -2,9 +2,10 @@
 
 The excitation is a valve-command step or PRBS in open loop (DRIVE messages: the target
 drives its valves with u), or a reference step or PRBS in closed loop (SAMPLE messages: the
-target's controller computes u).  The position y is the plant's measurement: the host's
-plant model stands in for the cylinder (on a board whose firmware reads its own encoder
-the host logs what the board reports).  The CSV has the columns ``t`` (s), ``u`` (valve
+target's controller computes u).  In open loop the position y is what the target's encoder
+reads when its firmware has one (``port_encoder`` of ``embedded/link/pil_port.h``: a rig),
+else the measurement of the host's plant model (the PIL target, whose plant is the host's).
+In closed loop the host's plant model closes the loop.  The CSV has the columns ``t`` (s), ``u`` (valve
 command, %), ``y`` (measured position, mm) and ``r`` (reference, mm; closed loop), with the
 excitation in ``#`` comment lines: ``aiactl identify recording.csv`` reads it as it is
 (``--closed-loop`` for a closed-loop recording).
@@ -95,7 +96,7 @@ def excitation(kind: str, t: np.ndarray, *, offset: float, amplitude: float, t_s
 
 
 def record_open_loop(link: Link, plant: Any, u_cmd: np.ndarray, dt: float, *, sensor: Any,
-                     substeps: int = 1) -> tuple[dict[str, np.ndarray], LinkError | None, int]:
+                     substeps: int = 1) -> tuple[dict[str, Any], LinkError | None, int]:
     """Drive the target with u_cmd (DRIVE), the host plant answering; (columns, error, samples done).
 
     The plant is the C core's (``aia_sim_ext``: output, sensor, advance); u is what the target
@@ -112,12 +113,15 @@ def record_open_loop(link: Link, plant: Any, u_cmd: np.ndarray, dt: float, *, se
     ext, tr_arrays = host.ext, host.traces
     ym = ffi.new("double *")
     err: LinkError | None = None
+    enc = np.full(u_cmd.size, math.nan)
     try:
         link.reset(0.0)
         for k in range(u_cmd.size):
             if lib.aia_sim_ext_measure(ext, ym) != 0:
                 break
             out = link.drive(k, float(u_cmd[k]))
+            if out.position is not None:
+                enc[k] = out.position
             check(core, lib.aia_sim_ext_apply(ext, out.u, 0.0, 0.0, 0.0, math.nan, math.nan, 0, 0),
                   "aia_sim_ext_apply")
     except LinkError as exc:
@@ -126,7 +130,11 @@ def record_open_loop(link: Link, plant: Any, u_cmd: np.ndarray, dt: float, *, se
         link.stop(timeout=min(link.timeout, 1.0))
     done = int(ext.k)
     lib.aia_sim_ext_end(ext, ffi.NULL, 0.0, 0.0, 0.0)
-    return {"u": tr_arrays["u"][:done], "y": tr_arrays["ym"][:done], "y_true": tr_arrays["y"][:done]}, err, done
+    # a target with an encoder (a rig): its positions; else the host's plant model (the PIL target)
+    rig = done > 0 and bool(np.all(np.isfinite(enc[:done])))
+    y = enc[:done] if rig else tr_arrays["ym"][:done]
+    return {"u": tr_arrays["u"][:done], "y": y, "source": "the target's encoder" if rig else
+            "the host's plant model"}, err, done
 
 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Any) -> int:
@@ -159,6 +167,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
             data, err, k = record_open_loop(link, inp["plant"], exc, dt, sensor=inp["sensor"],
                                             substeps=inp["substeps"])
             cols = {"t": t[:k], "u": data["u"], "y": data["y"]}
+            desc["position_from"] = data["source"]
         doc = {"version": __version__, "verb": "record", **desc, "samples": k, "samples_planned": n,
                "target": "board on " + args.port if args.port else f"PIL {args.target} (QEMU)",
                "plant": getattr(inp["plant"], "name", type(inp["plant"]).__name__),
