@@ -219,3 +219,9 @@ def test_record_then_identify(toolchain, tmp_path, capsys) -> None:  # noqa: F81
     # the paper's plant, whose DC gain is 0.6925 / 0.2154, identified from what the target drove
     assert doc["fit_val"] > 99.0
     assert doc["dc_gain"] == pytest.approx(0.6925 / 0.2154, rel=1e-3)
+
+
+def test_a_port_that_cannot_be_opened_is_bad_input(capsys) -> None:
+    rc = cli_main(["hil", "--port", "/dev/aiactl-no-such-port", str(POS_PI)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--port /dev/aiactl-no-such-port" in err and "Traceback" not in err

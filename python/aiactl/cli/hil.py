@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any, Callable
 
-from ..link import Link
+from ..errors import ConfigError
+from ..link import Link, LinkError
 from .pil import _inputs, add_common, experiment
 
 __all__ = ["add_cli", "run_cli"]
@@ -27,5 +28,13 @@ def add_cli(sub: Any) -> None:
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Any) -> int:
     """Run ``aiactl hil``; returns the exit code."""
     inp = _inputs(args)
-    with Link(args.port, baudrate=args.baud, timeout=args.timeout) as link:
+    with open_port(args.port, args.baud, args.timeout) as link:
         return experiment(inp, link, args, fw=None, emit=emit, verb="hil", fixed=None)
+
+
+def open_port(port: str, baud: int, timeout: float) -> Link:
+    """The link on --port; a port that cannot be opened is bad input (exit 2), naming the flag."""
+    try:
+        return Link(port, baudrate=baud, timeout=timeout)
+    except LinkError as exc:
+        raise ConfigError(f"--port {port}: {exc}") from exc

@@ -197,7 +197,8 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         return 0 if err is None and k == n else 1
 
     if args.port:
-        with Link(args.port, baudrate=args.baud, timeout=args.timeout) as link:
+        from .hil import open_port
+        with open_port(args.port, args.baud, args.timeout) as link:
             return go(link, None)
     with tempfile.TemporaryDirectory(prefix="aiactl-record-") as tmp:
         sys.stderr.write(f"aiactl record: building the firmware for {args.target}\n")
