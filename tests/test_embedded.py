@@ -172,7 +172,10 @@ def test_golden_vectors_bit_exact_on_target(check: dict) -> None:
     for cfg, d in g["configs"].items():
         assert d["exit"] == 0 and d["ok"], (cfg, d["failures"])
         assert d["max_ulp"] == 0, cfg
-        assert len(d["cases"]) >= 25
+        # the Cortex-M0 (256 KiB flash) replays the fixed-point cases only (over their first 100 steps)
+        assert len(d["cases"]) >= (19 if cfg == "m0-Os" else 25), cfg
+        if cfg == "m0-Os":
+            assert all(c.get("fixed", {}).get("bad_steps", 1) == 0 for c in d["cases"].values())
         for name, c in d["cases"].items():
             assert c["init"] == 0 and c["bad_flags"] == 0 and c["bad_status"] == 0, (cfg, name)
             assert all(v == 0 for v in c["ulp"].values()), (cfg, name, c["ulp"])
@@ -243,7 +246,8 @@ def test_example_firmware_settles(check: dict) -> None:
     ctrl = controller_from_toml(doc["controller"])
     sim = simulate(ipa_paper(), ctrl, 20.0, t_end=8.0, dt=0.01, sensor=Sensor(quantum=0.01))
     os_sim = float(np.max(sim.y) - 20.0) / 20.0 * 100
-    for variant in ("float", "fixed"):
+    # the board template on the Cortex-M3 and the Cortex-M0 (microbit)
+    for variant in ("float", "fixed", "m0-float", "m0-fixed"):
         e = ex[variant]
         assert e["ok"] and e["exit"] == 0, e
         assert e["ticks"] == 800

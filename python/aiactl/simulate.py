@@ -236,7 +236,31 @@ def _plant_struct(core: Core, plant: Any, dt: float, substeps: int, y0: float) -
         g, dc = _rest_gain(Ad, Bd, C, D)
         u0 = y0 / dc
         x0 = g * u0
-    return _lss_plant(core, Ad, Bd, C, D, x0, substeps), u0
+    p = _lss_plant(core, Ad, Bd, C, D, x0, substeps)
+    parts = _delay_of(plant, dt, substeps)
+    if parts is not None:
+        p = _with_delay(core, p, parts, u0)
+    return p, u0
+
+
+def _delay_of(plant: Any, dt: float, substeps: int) -> tuple[int, int, Any, Any] | None:
+    """(d, m, B_new, B_old) of a linear plant with a transport delay (see ``aia_lss_set_delay``), else None."""
+    if not getattr(plant, "delay", 0.0):
+        return None
+    parts = plant.as_state_space().delay_parts(dt, substeps)
+    return parts if parts[:2] != (0, 0) or parts[2] is not None else None
+
+
+def _with_delay(core: Core, p: Any, parts: tuple[int, int, Any, Any], u_before: float) -> Any:
+    """p with its transport delay set on a ring of its own (kept alive with the returned pointer)."""
+    ffi = core.ffi
+    d, m, Bn, Bo = parts
+    buf = ffi.new(f"{core.real}[]", d + 1)
+    Bn_ = ffi.NULL if Bn is None else ffi.new(f"{core.real}[]", [float(v) for v in Bn])
+    Bo_ = ffi.NULL if Bo is None else ffi.new(f"{core.real}[]", [float(v) for v in Bo])
+    check(core, core.lib.aia_lss_set_delay(ffi.addressof(p[0].m.lss), d, m, Bn_, Bo_, buf, d + 1, u_before),
+          "aia_lss_set_delay")
+    return ffi.gc(p, lambda _q, _keep=(p, buf): None)  # the ring lives as long as the plant
 
 
 def _lss_plant(core: Core, Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any, x0: np.ndarray,
@@ -268,6 +292,44 @@ def _linear_row(core: Core, pl: Any, dt: float, substeps: int) -> tuple[np.ndarr
     except ConfigError as exc:
         rest = exc
     return row, rest
+
+
+def _delay_rings(core: Core, plants: Sequence[Any], u0s: np.ndarray, dt: float, substeps: int,
+                 pbuf: np.ndarray) -> list[np.ndarray]:
+    """Set the transport delay of every delayed linear plant in the rows of pbuf (bytes), each on a
+    ring of its own filled with the run's equilibrium input (the arrays returned must outlive the runs)."""
+    ffi = core.ffi
+    rings: list[np.ndarray] = []
+    groups: dict[int, list[int]] = {}
+    for i, pl in enumerate(plants):
+        if getattr(pl, "delay", 0.0):
+            groups.setdefault(id(pl), []).append(i)
+    for rows in groups.values():
+        parts = _delay_of(plants[rows[0]], dt, substeps)
+        if parts is None:
+            continue
+        # one run through the C function gives the bytes of the delay fields; the ring pointer and
+        # u_before are then written per run
+        proto = ffi.new("aia_plant *")
+        ffi.memmove(proto, pbuf[rows[0]].tobytes(), ffi.sizeof("aia_plant"))
+        _with_delay(core, proto, parts, 0.0)
+        row = np.frombuffer(bytes(ffi.buffer(proto)), dtype=np.uint8)
+        base = ffi.offsetof("aia_plant", "m")
+        lo = base + ffi.offsetof("aia_lss", "delay_len")
+        hi = base + ffi.offsetof("aia_lss", "magic")
+        idx = np.asarray(rows)
+        pbuf[idx, lo:hi] = row[lo:hi]
+        ring = np.empty((idx.size, parts[0] + 1), dtype=core.dtype)
+        ring[:] = u0s[idx, None].astype(core.dtype)
+        rings.append(ring)
+        addr = int(ffi.cast("uintptr_t", ffi.from_buffer(ring)))
+        off_buf = base + ffi.offsetof("aia_lss", "delay_buf")
+        off_ub = base + ffi.offsetof("aia_lss", "u_before")
+        ptrs = (addr + np.arange(idx.size, dtype=np.uint64) * np.uint64(ring.strides[0])).astype(np.uintp)
+        pbuf[idx, off_buf:off_buf + ptrs.itemsize] = ptrs.view(np.uint8).reshape(idx.size, ptrs.itemsize)
+        ub = u0s[idx].astype(core.dtype)
+        pbuf[idx, off_ub:off_ub + ub.itemsize] = ub.view(np.uint8).reshape(idx.size, ub.itemsize)
+    return rings
 
 
 _linear_row_cached = functools.lru_cache(maxsize=256)(_linear_row)
@@ -802,7 +864,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
              precision: str = "double", label: str = "", ess_window: float | None = None,
-             hunting: bool = True) -> Response:
+             hunting: bool = True, fixed: bool = False) -> Response:
     """Simulate one closed loop in the C core.
 
     Parameters
@@ -837,6 +899,11 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         Compute the summary's hunting figures, command reversals and max gains
         (``hunt_pp``, ``hunt_mean_abs_e``, ``n_reversals``, ``max_kp`` ...); off,
         they are NaN (``n_reversals`` -1) and the C loop does none of that work.
+    fixed : bool
+        Run the fixed-point controller of the C core (``aia_fixed.h``, what
+        ``aiactl export --fixed`` puts on a target) instead of the floating-point
+        one: ``aia_sim_run_fx``, bit for bit what the fixed-point firmware computes
+        from the same measurements (``aiactl pil --fixed`` checks it on the target).
 
     Returns
     -------
@@ -867,7 +934,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
                          traces=True, labels=[label or getattr(controller, "TYPE", "run")], ess_window=ess_window,
-                         hunting=hunting)
+                         hunting=hunting, fixed=fixed)
     return res.response(0)
 
 
@@ -877,7 +944,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
                    labels: Sequence[str] | None = None, ess_window: float | None = None,
-                   hunting: bool = False, workers: int | None = None) -> BatchResult:
+                   hunting: bool = False, workers: int | None = None, fixed: bool = False) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
@@ -933,6 +1000,11 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     workers : int, optional
         Threads the runs are spread over; default every core of the process.  The
         results do not depend on it.
+    fixed : bool
+        Run the C core's fixed-point controller (see :func:`simulate`); the runs are
+        stepped one after the other (``aia_sim_run_fx``), a configuration the
+        fixed-point controller does not implement (a PID, a slew limit ...) is refused
+        naming the field.
 
     Returns
     -------
@@ -1005,8 +1077,9 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
             "delay": np.fromiter((s.delay for s in sensors), np.int64, n_runs),
             "seed": np.fromiter((s.seed for s in sensors), np.uint64, n_runs)}
     ki = np.fromiter((c.ki for c in ctrls_list), dtype=float, count=n_runs)
-    summary, trace_arrays = _run_batch(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table, limits,
-                                       sens, n_steps, dt, substeps, settle_band, w0, hunting, traces, workers)
+    run = _run_batch_fixed if fixed else _run_batch
+    summary, trace_arrays = run(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table, limits,
+                                sens, n_steps, dt, substeps, settle_band, w0, hunting, traces, workers)
     # the C core's step figures only mean something for a step reference
     not_step = np.fromiter((not ref.is_step for ref in refs), dtype=bool, count=n_runs)
     for k in ("overshoot", "rise_time", "settling_time"):
@@ -1050,6 +1123,84 @@ def _limits(core: Core, absmax: np.ndarray, n_runs: int, diverge_limit: float | 
     big = float(np.finfo(core.dtype).max)
     limits[limits > big] = math.inf  # beyond the build's range: no limit
     return limits
+
+
+def _summary_arrays(core: Core, sums_c: Any) -> dict[str, np.ndarray]:
+    """The summary figures of an ``aia_summary[]``, one array per field (ints for the counts)."""
+    sarr = np.frombuffer(core.ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
+    return {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64)) for k in SUMMARY_FIELDS}
+
+
+def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray, rejected: Any,
+                     y0s: np.ndarray, refs: _RefTable, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
+                     dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
+                     traces: bool, workers: int | None = None
+                     ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
+    """:func:`_run_batch` with the fixed-point controller: ``aia_sim_run_fx`` run by run.
+
+    Each run's ``aia_ctrl_config`` is converted by ``aia_fx_config_from_real_check`` (a
+    feature the fixed-point controller does not implement is refused, naming the field).
+    Without ``traces`` one scratch trace is reused (the C summary is computed from it).  The runs
+    are stepped one after the other in this thread (`workers` is not used).
+    """
+    del ki, workers  # the fixed-point controller has no bumpless start: refused below
+    ffi, lib = core.ffi, core.lib
+    cfg_rows, cfg_index = cfgs if isinstance(cfgs, tuple) else (cfgs, None)
+    cfg_all = np.ascontiguousarray(cfg_rows[cfg_index] if cfg_index is not None else cfg_rows)
+    n_runs = len(cfg_all)
+    plants_c = ffi.new("aia_plant[]", n_runs)
+    pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, ffi.sizeof("aia_plant"))
+    u0s = _PlantRows(core, plants_list, dt, substeps).fill(0, n_runs, y0s, pbuf)
+    rings = _delay_rings(core, plants_list, u0s, dt, substeps, pbuf)
+    cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cfg_all))
+    fxs = ffi.new("aia_fx_ctrl[]", n_runs)
+    fcfg = ffi.new("aia_fx_config *")
+    bad = ffi.new("const char **")
+    for i in range(n_runs):
+        st = lib.aia_fx_config_from_real_check(fcfg, cfg_p + i, bad)
+        if st != 0:
+            field = ffi.string(bad[0]).decode() if bad[0] != ffi.NULL else None
+            raise ConfigError(f"controller run {i}: not for the fixed-point controller: {core.message(st)}"
+                              + (f" (field {field})" if field else ""))
+        st = lib.aia_fx_init(fxs + i, fcfg)
+        if st != 0:
+            rejected(i, st)
+        if u0s[i] != 0.0:
+            raise ConfigError(f"run {i}: the plant's rest input at the reference's start is {u0s[i]:g}; the "
+                              "fixed-point controller has no bumpless start: start the reference at the plant's "
+                              "rest position (0 for a linear plant)")
+    opts_c = ffi.new("aia_sim_opts *")
+    cols: dict[str, Any] = _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, 1.0, w0, hunting)
+    names = ("quantum", "noise_std", "delay", "seed")
+    keys = ("y_quantum", "noise_std", "delay_samples", "noise_seed")
+    out_tr = ({k: np.empty((n_runs, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS} if traces else None)
+    if out_tr is not None:
+        out_tr["flags"] = np.zeros((n_runs, n_steps), dtype=np.uint32)
+    scratch = {k: np.empty(n_steps, dtype=core.dtype) for k in _TRACE_FIELDS}
+    scratch["flags"] = np.zeros(n_steps, dtype=np.uint32)
+    tr = ffi.new("aia_trace *")
+    sums_c = ffi.new("aia_summary[]", n_runs)
+    for i in range(n_runs):
+        for name, key in zip(names, keys):
+            cols[key] = sensors[name][i]
+        cols["diverge_limit"], cols["y_initial"] = float(limits[i]), float(y0s[i])
+        if not cols["diverge_limit"] > 0:
+            _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, cols["diverge_limit"], w0, hunting)
+        for k, v in cols.items():
+            setattr(opts_c, k, int(v) if k in ("noise_seed", "delay_samples", "n_steps", "win_start", "hunt")
+                    else v)
+        arrs = {k: a[i] for k, a in out_tr.items()} if out_tr is not None else scratch
+        for k in _TRACE_FIELDS:
+            setattr(tr, k, ffi.cast(f"{core.real} *", ffi.from_buffer(arrs[k])))
+        tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(arrs["flags"]))
+        r_row = np.ascontiguousarray(_ref_samples(core, refs.chunk(i, i + 1), n_steps)[0])
+        st = lib.aia_sim_run_fx(fxs + i, plants_c + i, opts_c, ffi.cast(f"{core.real} *", ffi.from_buffer(r_row)),
+                                tr, sums_c + i)
+        if st == lib.AIA_ERR_PNEU_STEPS:
+            raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
+        check(core, st, "aia_sim_run_fx")
+    del rings  # alive until here: the plants' delay lines
+    return _summary_arrays(core, sums_c), out_tr
 
 
 def _chunk_runs(core: Core, n_runs: int, work_per_run: int, workers: int) -> int:
@@ -1163,6 +1314,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
         ctrls_c = ffi.new("aia_ctrl[]", m)
         pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(m, psize)
         u0s = plant_rows.fill(lo, hi, y0s[lo:hi], pbuf)
+        rings = _delay_rings(core, plants_list[lo:hi], u0s, dt, substeps, pbuf)
         cf = cfg_rows[cfg_index[lo:hi]] if cfg_index is not None else cfg_rows[lo:hi]
         cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cf))
         for j in range(m):
@@ -1195,7 +1347,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
                 tr.flags = fbase + off
         ref_ptr, ref_rows = _ref_ptr(core, refs.chunk(lo, hi))
         sums_c = ffi.new("aia_summary[]", m)
-        keep = (ref_rows, refs, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cf)
+        keep = (ref_rows, refs, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cf, rings)
         st = _call_interruptibly(m * n_steps * sub, keep, lib.aia_sim_batch_ref, m, ctrls_c, plants_c, opts_c, 1,
                                  ref_ptr, 0 if refs.shared else 1, traces_c, sums_c)
         if st == lib.AIA_ERR_PNEU_STEPS:  # an input the plant cannot take: bad input, not a failure of the run
