@@ -49,6 +49,9 @@ def main() -> int:
     if (ROOT / "bench" / "bench_sweep.py").exists():
         failures += run("aiactl sweep (100,000 linear runs, 10,000 physics runs)",
                         [py, "bench/bench_sweep.py", "--json", str(OUT / "sweep.json")]) != 0
+    if (ROOT / "bench" / "bench_tuner.py").exists():
+        failures += run("aiactl tuner in headless Chromium (slider -> update latency)",
+                        [py, "bench/bench_tuner.py", "--json", str(OUT / "tuner.json")]) != 0
     emb = ROOT / "embedded" / "bench.sh"
     if emb.exists():
         if shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm"):

@@ -21,6 +21,7 @@ from typing import Any, Sequence
 from .._version import __version__
 from ..errors import ConfigError
 from . import export, identify, info, reproduce, run, simulate, sweep, tune
+from . import tuner as tuner_verb
 from .progress import Progress, emit
 
 __all__ = ["main", "build_parser", "VERBS"]
@@ -29,6 +30,7 @@ __all__ = ["main", "build_parser", "VERBS"]
 VERBS: dict[str, ModuleType] = {
     "simulate": simulate, "info": info, "run": run, "reproduce": reproduce, "tune": tune,
     "identify": identify, "export": export, "sweep": sweep,
+    "tuner": tuner_verb,
 }
 
 
