@@ -52,7 +52,7 @@ def test_bad_value_is_refused_with_the_c_rule_and_the_state_kept() -> None:
     # the page's alert has the C core's message, and the widget went back to the accepted value
     w = t.w_ctrl["slew_rate"]
     w.value = "0"
-    assert t.alert.visible and t.alert.object == str(err.value)
+    assert t.alert.visible and t.message == str(err.value)
     assert w.value == "inf" and t.setup.controller.slew_rate == math.inf
 
 
@@ -74,7 +74,7 @@ def test_plant_file_message_is_the_clis(tmp_path: Path) -> None:
     t.w_plant_file.value = str(bad)
     t.b_plant_file.clicks += 1
     assert t.alert.visible
-    assert cli.stderr.strip() == f"aiactl simulate: error: {t.alert.object}"
+    assert cli.stderr.strip() == f"aiactl simulate: error: {t.message}"
 
 
 def test_envelope_collapses_without_spread_and_orders_its_percentiles() -> None:
@@ -145,7 +145,7 @@ def test_header_export_refusal_is_exports(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as err:
         render_header(t.setup.controller, t.setup.dt)
     t._on_header()
-    assert t.alert.object.endswith(str(err.value)) and t.d_header.disabled
+    assert t.message.endswith(str(err.value)) and t.d_header.disabled
     t.w_family.value = "pi"
     t.set_field("u_min", -100.0)
     t.set_field("u_max", 100.0)

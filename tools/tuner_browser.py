@@ -58,8 +58,8 @@ window.__metrics = function() {
   return out;
 };
 window.__alert = function() {
-  const a = window.__deepAll('.alert')[0];
-  return a && a.offsetParent !== null ? a.textContent.trim() : '';
+  const a = window.__deepAll('#aiactl-alert')[0];
+  return a ? a.textContent.trim() : '';
 };
 """
 

@@ -42,9 +42,10 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         sys.stderr.write(f"aiactl tuner: serving {url} (Ctrl-C stops)\n")
         sys.stderr.flush()
 
+    from .main import Terminated
     try:
         serve(start, port=args.port, show=not args.no_browser, ready=ready)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Terminated):  # Ctrl-C or SIGTERM: the normal end of a server
         sys.stderr.write("aiactl tuner: stopped\n")
     except OSError as exc:
         raise ConfigError(f"cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}") from None

@@ -9,6 +9,8 @@ runs it through the C core and redraws.  Nothing here computes a figure itself.
 
 from __future__ import annotations
 
+import dataclasses
+import html
 import io
 import math
 import threading
@@ -51,9 +53,48 @@ CSS = """
 .aiactl-table { border-collapse: collapse; font-size: 13px; }
 .aiactl-table th, .aiactl-table td { border-bottom: 1px solid #ddd; padding: 2px 8px; text-align: right; }
 .aiactl-table th { text-align: left; }
+.aiactl-alert { background: #f8d7da; color: #58151c; border: 1px solid #f1aeb5; border-radius: 4px; padding: 6px 10px; }
 """
 _COLORS = {"y": "#1f77b4", "r": "#444444", "base": "#ff7f0e", "u": "#2ca02c", "kp": "#d62728", "ki": "#9467bd",
            "band": "#1f77b4"}
+
+
+#: Runs in the page: gives every slider handle (a focusable ``role="slider"`` div that Bokeh leaves
+#: without a name) the accessible name of its slider's title, and does so again as the controls
+#: are rebuilt (a family switched, a card opened).
+LABEL_SLIDERS_JS = """
+const deepText = (e) => {
+  let t = '';
+  const go = (n) => { if (n.nodeType === 3) t += n.textContent; if (n.shadowRoot) go(n.shadowRoot);
+                      n.childNodes.forEach(go); };
+  go(e);
+  return t.trim();
+};
+const label = () => {
+  const walk = (root) => {
+    root.querySelectorAll('button').forEach(b => {
+      if (!b.getAttribute('aria-label') && !b.textContent.trim()) {
+        const t = deepText(b); if (t) b.setAttribute('aria-label', t);
+      }
+    });
+    root.querySelectorAll('.noUi-handle').forEach(h => {
+      if (h.getAttribute('aria-label')) return;
+      const t = root.querySelector('.bk-slider-title');
+      if (t) h.setAttribute('aria-label', t.textContent.split(':')[0].trim());
+    });
+    root.querySelectorAll('*').forEach(e => { if (e.shadowRoot) walk(e.shadowRoot); });
+  };
+  walk(document);
+};
+label();
+setInterval(label, 1000);
+"""
+
+
+def label_sliders(doc: Any) -> None:
+    """Install :data:`LABEL_SLIDERS_JS` on a Bokeh document (the page of a served tuner)."""
+    from bokeh.models import CustomJS
+    doc.js_on_event("document_ready", CustomJS(code=LABEL_SLIDERS_JS))
 
 
 def _with_tip(w: Any, doc: str) -> Any:
@@ -102,6 +143,7 @@ class Tuner:
         self.last_update_s = 0.0
         self.tune_result: Any = None
         self._silent = False
+        self._message = ""
         self._doc: Any = None
         self._build()
         self._refresh()
@@ -109,7 +151,8 @@ class Tuner:
     # ------------------------------------------------------------------ widgets
     def _build(self) -> None:
         s = self.setup
-        self.alert = pn.pane.Alert("", alert_type="danger", visible=False, width=_W, name="message")
+        self.alert = pn.pane.HTML("", visible=False, sizing_mode="stretch_width", name="message",
+                                  stylesheets=[CSS])
         self.info = pn.pane.Markdown("", width=_W)
         # plant
         kind = "pneumatic" if isinstance(s.plant, PneumaticPlant) else ("ipa-paper" if s.plant_source == "ipa-paper"
@@ -275,6 +318,7 @@ class Tuner:
         self.status = pn.pane.HTML("", sizing_mode="stretch_width", name="status")
 
         self._fill_plant_box()
+        self._build_ctrl_widgets()
         self._fill_ctrl_box()
         self._show_reference_kind()
 
@@ -313,35 +357,73 @@ class Tuner:
             self.plant_box.objects = [pn.pane.Markdown("G(s) = (0.3149 s² + 3.325 s + 0.6925) / "
                                                        "(s³ + 5.793 s² + 2.241 s + 0.2154)", width=_W)]
 
-    def _fill_ctrl_box(self) -> None:
-        c = self.setup.controller
-        self.w_ctrl = {}
+    def _build_ctrl_widgets(self) -> None:
+        """One widget per field of every family, built once (a family switch only shows and hides them)."""
+        self.w_ctrl, self.ctrl_rows = {}, {}
+        owner: dict[str, Any] = {}
+        for cls in (E.FAMILIES["nonlinear_aia"], E.FAMILIES["aia"], E.FAMILIES["pid"]):
+            for f in dataclasses.fields(cls):
+                owner.setdefault(f.name, cls())
         main, more = [], []
-        for name in E.fields_of(c):
+        for name, c in owner.items():
             v = getattr(c, name)
             doc = E.field_doc(name)
             opts = E.choices(name)
             if opts:
                 w = pn.widgets.Select(label=name, options=list(opts), value=v, width=_W - 20, description=doc)
-                more.append(w)
+                row = w
+                more.append(row)
             elif name in _SLIDERS:
                 lo, hi, step = _SLIDERS[name]
                 rlo, _ = E.field_rule(c, name)
                 lo = max(lo, rlo) if math.isfinite(rlo) else lo
-                if math.isfinite(v):
-                    lo, hi = min(lo, v), max(hi, v)
-                w = pn.widgets.FloatSlider(label=name, start=lo, end=hi, step=step, value=float(v), width=_W - 40,
-                                           format="0[.]000000")
-                main.append(_with_tip(w, doc + self._rule_text(c, name)))
+                w = pn.widgets.FloatSlider(label=name, start=lo, end=hi, step=step, value=min(max(float(v), lo), hi),
+                                           width=_W - 40, format="0[.]000000")
+                row = _with_tip(w, doc + self._rule_text(c, name))
+                main.append(row)
             else:
                 w = pn.widgets.TextInput(label=name, value=_text_value(v), width=_W - 20,
                                          description=doc + self._rule_text(c, name))
-                more.append(w)
+                row = w
+                more.append(row)
             evt = "value_throttled" if isinstance(w, pn.widgets.FloatSlider) else "value"
             w.param.watch(partial(self._on_field, name), evt)
-            self.w_ctrl[name] = w
-        self.ctrl_box.objects = [*main, pn.Card(*more, title="All fields of this family", collapsed=True,
+            self.w_ctrl[name], self.ctrl_rows[name] = w, row
+        self.ctrl_box.objects = [*main, pn.Card(*more, title="All fields (greyed: not used by this family)", collapsed=True,
                                                 width=_W, header_background="#eeeeee")]
+
+    def _fill_ctrl_box(self) -> None:
+        """Show the fields the current family uses, with the configuration's values."""
+        c = self.setup.controller
+        used = set(E.fields_of(c))
+        self._silent = True
+        try:
+            self._fill_ctrl_values(c, used)
+        finally:
+            self._silent = False
+
+    def _fill_ctrl_values(self, c: Any, used: set[str]) -> None:
+        with pn.io.hold():
+            for name, w in self.w_ctrl.items():
+                off = name not in used
+                if w.disabled != off:
+                    w.disabled = off
+                if off:
+                    continue
+                v = getattr(c, name)
+                if isinstance(w, pn.widgets.FloatSlider):
+                    if math.isfinite(v):
+                        if v < w.start:
+                            w.start = v
+                        if v > w.end:
+                            w.end = v
+                    if w.value != v:
+                        w.value = float(v)
+                elif isinstance(w, pn.widgets.TextInput):
+                    if w.value != _text_value(v):
+                        w.value = _text_value(v)
+                elif w.value != v:
+                    w.value = v
 
     @staticmethod
     def _rule_text(c: Any, name: str) -> str:
@@ -360,14 +442,21 @@ class Tuner:
         self.w_multi.visible = not step
 
     # ------------------------------------------------------------------ events
+    @property
+    def message(self) -> str:
+        """The message shown on the page ("" when there is none)."""
+        return self._message if self.alert.visible else ""
+
     def _error(self, msg: str) -> None:
-        self.alert.object = msg
+        self._message = msg
+        self.alert.object = f"<div id='aiactl-alert' role='alert' class='aiactl-alert'>{html.escape(msg)}</div>"
         self.alert.visible = True
 
     def _ok(self) -> None:
         if self.alert.visible:
             self.alert.visible = False
             self.alert.object = ""
+            self._message = ""
 
     def _apply(self, setup: E.Setup) -> bool:
         """Run a new set-up; on a ConfigError keep the old one and show the message."""
@@ -648,7 +737,7 @@ class Tuner:
         for span, lim in ((self.span_lo, c.u_min), (self.span_hi, c.u_max)):
             span.visible = math.isfinite(lim)
             span.location = lim if math.isfinite(lim) else 0.0
-        self.f_k.visible = c.TYPE in ("aia", "nonlinear_aia")
+        self.f_k.title.text = "Gains Kp(t), Ki(t)" + ("" if c.TYPE in ("aia", "nonlinear_aia") else " (fixed)")
         self._refresh_table()
         self._refresh_loop()
         self.last_update_s = time.perf_counter() - t0
@@ -717,7 +806,7 @@ class Tuner:
         """
         ctrl = self.setup.controller.replace(**{name: value})
         if not self._apply(self.setup.replace(controller=ctrl)):
-            raise ConfigError(self.alert.object)
+            raise ConfigError(self._message)
         w = self.w_ctrl.get(name)
         if w is not None:
             self._silent = True

@@ -21,14 +21,16 @@ def serve(config: Any = None, *, port: int = 0, address: str = "127.0.0.1", show
     """Serve the page until interrupted (Ctrl-C or SIGTERM stop the server)."""
     import panel as pn
 
-    from .app import Tuner
+    from .app import Tuner, label_sliders
 
     start = config if isinstance(config, E.Setup) or config is None else E.setup_from_file(config)
+    Tuner(start)  # the imports (scipy.signal, python-control) and a first run, before the first visitor
     port = port or free_port(address)
     url = f"http://{address}:{port}/"
 
     def page() -> Any:
         pn.extension(notifications=False)
+        label_sliders(pn.state.curdoc)
         return Tuner(start).panel()
 
     server = pn.serve({"/": page}, port=port, address=address, show=False, start=False, title="aiactl tuner",
