@@ -63,9 +63,15 @@ poll();
 """
 
 
+def say(text: str) -> None:
+    sys.stderr.write(f"[bench_tuner {time.strftime('%H:%M:%S')}] {text}\n")
+    sys.stderr.flush()
+
+
 def moves(d, n: int, lo: float, hi: float, title: str = "kp") -> list[float]:
     vals = np.linspace(lo, hi, n)
     out = []
+    say(f"{n} moves of {title}")
     for v in vals:
         ms = d.execute_async_script(MOVE_JS, title, float(round(v, 1)), 20000)
         if ms < 0:
@@ -94,9 +100,11 @@ def main() -> int:
     d = tb.driver()
     rows: dict[str, object] = {}
     try:
+        say("page")
         tb.open_page(d, srv.url)
         moves(d, 5, 20, 30)  # warm-up (first figures, JIT of the page's scripts)
         rows["linear 10 s at 1 ms"] = stats(moves(d, a.moves, 20.0, 60.0))
+        say("envelope")
         t_env = []
         for _ in range(5):
             ms = d.execute_async_script(ENV_JS)
@@ -111,6 +119,7 @@ def main() -> int:
         during = moves(d, 20, 25.0, 45.0)
         running = not tb.js(d, "const p = window.__deepAll('#aiactl-pso')[0]; return p && p.dataset.done === '1';")
         rows["linear during a PSO"] = {**stats(during), "pso_still_running_after": bool(running)}
+        say("waiting for the PSO")
         tb.wait(d, "const p = window.__deepAll('#aiactl-pso')[0]; return p && p.dataset.done === '1';", 600, "PSO")
         # physics plant
         r = tb.run_id(d)

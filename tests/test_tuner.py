@@ -107,6 +107,19 @@ def test_margins_of_the_sampled_loop_tend_to_the_continuous_ones() -> None:
     assert coarse.delay_margin == pytest.approx(math.radians(coarse.pm) / coarse.wcp)
 
 
+def test_margins_agree_with_python_controls_own_method() -> None:
+    # the crossings read off the batched frequency response, against control.stability_margins
+    import control
+    from aiactl import PID, analysis
+    for c, dt in ((PI(kp=400.0, ki=50.0), 1e-2), (PID(kp=30.0, ki=3.0, kd=1.0, d_filter_tau=0.002), 1e-3)):
+        m = analysis.margins(ipa_paper(), c, dt=dt)
+        L = control.ss(analysis.frozen_loop(ipa_paper(), c, dt=dt))
+        w = np.logspace(-3, math.log10(math.pi / dt) - 1e-9, 4000)
+        gm, pm, _, wcg, wcp, _ = control.stability_margins(control.frd(L(np.exp(1j * w * dt)), w))
+        assert m.pm == pytest.approx(pm, rel=1e-3) and m.wcp == pytest.approx(wcp, rel=1e-3)
+        assert (math.isinf(m.gm) and math.isinf(gm)) or m.gm == pytest.approx(gm, rel=1e-3)
+
+
 def test_adaptive_gains_frozen_at_a_time() -> None:
     s = E.Setup(controller=AIA(eta=0.001), t_end=3.0)
     view = E.run(s)

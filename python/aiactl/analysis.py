@@ -142,9 +142,30 @@ def frozen_loop(plant: Any, controller: Any, *, dt: float | None = None, t_freez
 
 
 def _response(L: Any, w: np.ndarray) -> np.ndarray:
-    """L at the frequencies w (rad/s): on the unit circle for a sampled loop."""
+    """L at the frequencies w (rad/s), on the unit circle for a sampled loop: one batched solve of
+    (x I - A) X = B over every frequency (python-control's ``StateSpace.__call__`` solves them one by one)."""
     x = np.exp(1j * w * L.dt) if L.isdtime(strict=True) else 1j * w
-    return np.asarray(L(x)).ravel()
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
+    n = A.shape[0]
+    if n == 0:
+        return np.full(w.shape, complex(D[0, 0]))
+    M = x[:, None, None] * np.eye(n)[None] - A[None]
+    X = np.linalg.solve(M, np.broadcast_to(B[None].astype(complex), (x.size, n, B.shape[1])))
+    return (C[None] @ X)[:, 0, 0] + D[0, 0]
+
+
+def _crossings(w: np.ndarray, f: np.ndarray, level: float) -> list[tuple[int, float]]:
+    """(index, log-interpolated frequency) where f crosses `level` between two grid points."""
+    out = []
+    d = f - level
+    for k in np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)[0]:
+        a = d[k] / (d[k] - d[k + 1])
+        out.append((int(k), float(np.exp(np.log(w[k]) + a * (np.log(w[k + 1]) - np.log(w[k]))))))
+    return out
+
+
+def _interp(w: np.ndarray, f: np.ndarray, at: float) -> float:
+    return float(np.interp(np.log(at), np.log(w), f))
 
 
 def _freqs(L: Any, omega: Any) -> np.ndarray:
@@ -173,12 +194,22 @@ def margins(plant: Any, controller: Any, *, dt: float | None = None, t_freeze: f
     >>> bool(m.pm > 0)
     True
     """
-    control = _control()
     L = _loop(plant, controller, dt, t_freeze, as_ss=True)
     w = _freqs(L, None)
     resp = _response(L, w)
-    gm, pm, _, wcg, wcp, _ = control.stability_margins(control.frd(resp, w), returnall=False)
-    gm, pm, wcg, wcp = (float(v) for v in (gm, pm, wcg, wcp))
+    mag, ph = np.abs(resp), np.degrees(np.unwrap(np.angle(resp)))
+    pm, wcp = math.inf, math.nan                  # the smallest margin over the gain crossovers
+    for _, wc in _crossings(w, np.log(mag), 0.0):
+        p = (_interp(w, ph, wc) + 180.0) % 360.0
+        p = p - 360.0 if p > 180.0 else p
+        if abs(p) < abs(pm):
+            pm, wcp = p, wc
+    gm, wcg = math.inf, math.nan                  # the smallest over the phase crossovers (-180 - 360 k)
+    for k in range(int(np.floor((ph.min() + 180.0) / 360.0)), int(np.ceil((ph.max() + 180.0) / 360.0)) + 1):
+        for _, wc in _crossings(w, ph, -180.0 + 360.0 * k):
+            g = 1.0 / math.exp(_interp(w, np.log(mag), wc))
+            if g < gm:
+                gm, wcg = g, wc
     S = 1.0 / (1.0 + resp)
     T = resp / (1.0 + resp)
     ms, mt = float(np.max(np.abs(S))), float(np.max(np.abs(T)))

@@ -269,7 +269,8 @@ class Tuner:
         self.w_freeze = pn.widgets.FloatSlider(label="Freeze adaptive gains at t (s)", start=0.0,
                                                end=max(s.t_end, 1e-3), step=max(s.t_end / 200, 1e-3), value=0.0,
                                                width=_W)
-        self.w_freeze.param.watch(lambda e: self._refresh_loop(), "value_throttled")
+        self.w_freeze.param.watch(lambda e: (setattr(self, "_loop_stale", True), self._refresh_loop()),
+                                  "value_throttled")
         self.margins_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="margins", stylesheets=[CSS])
         self.src_bode = ColumnDataSource({k: [] for k in ("w", "db", "ph")})
         self.f_mag = figure(height=200, sizing_mode="stretch_width", x_axis_type="log", title="Loop L = C G: gain",
@@ -332,7 +333,7 @@ class Tuner:
             pn.Row(self.w_save_path, self.b_save), self.b_header, self.d_header,
             width=_W + 20,
         )
-        tabs = pn.Tabs(
+        self.tabs = tabs = pn.Tabs(
             ("Response", pn.Column(self.f_y, self.f_u, self.f_k, sizing_mode="stretch_width")),
             ("Margins and Bode", pn.Column(self.w_freeze, self.margins_pane, self.f_mag, self.f_ph,
                                            sizing_mode="stretch_width")),
@@ -343,6 +344,7 @@ class Tuner:
                                      sizing_mode="stretch_width")),
             sizing_mode="stretch_width", dynamic=False,
         )
+        tabs.param.watch(lambda e: self._refresh_loop(), "active")
         main = pn.Column(self.alert, self.status, self.metrics_pane, tabs, sizing_mode="stretch_width")
         self.layout = pn.Row(pn.Column(pn.pane.Markdown("## aiactl tuner", margin=(0, 5)), controls, self.info),
                              main, sizing_mode="stretch_width", name="aiactl tuner")
@@ -739,7 +741,9 @@ class Tuner:
             span.location = lim if math.isfinite(lim) else 0.0
         self.f_k.title.text = "Gains Kp(t), Ki(t)" + ("" if c.TYPE in ("aia", "nonlinear_aia") else " (fixed)")
         self._refresh_table()
-        self._refresh_loop()
+        self._loop_stale = True
+        if getattr(self, "tabs", None) is not None and self.tabs.active == 1:  # the margins are on show
+            self._refresh_loop()
         self.last_update_s = time.perf_counter() - t0
 
     def _refresh_table(self) -> None:
@@ -764,6 +768,9 @@ class Tuner:
             f", {self.setup.reference.describe()}, dt = {self.setup.dt:g} s; {gains}{state}</p></div>")
 
     def _refresh_loop(self) -> None:
+        if not getattr(self, "_loop_stale", True):
+            return
+        self._loop_stale = False
         if not self.setup.linear:
             self.margins_pane.object = ("<p id='aiactl-margins'>Margins and Bode need a linear plant; the "
                                         "physics plant is nonlinear (use an identified model of it).</p>")
