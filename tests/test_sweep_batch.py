@@ -4,6 +4,8 @@ object path (``SweepSpec.runs``: one validated configuration, Step and Sensor pe
 
 from __future__ import annotations
 
+import sys
+
 import hashlib
 import math
 from pathlib import Path
@@ -77,7 +79,7 @@ def object_path(spec: sw.SweepSpec) -> pa.Table:
     res = simulate_batch([r.plant for r in runs], [r.controller for r in runs], [r.reference for r in runs],
                          b.t_end, b.dt, substeps=b.substeps, sensor=[r.sensor for r in runs],
                          settle_band=b.settle_band, diverge_limit=None if math.isinf(b.diverge_limit) else
-                         b.diverge_limit, precision=b.precision, window=spec.window, hunting=True)
+                         b.diverge_limit, precision=b.precision, ess_window=spec.ess_window, hunting=True)
     s = res.summary
     horizon = float(res.t[-1])
     cols = {"run": pa.array([r.index for r in runs], pa.int64()),
@@ -106,8 +108,7 @@ def object_path(spec: sw.SweepSpec) -> pa.Table:
 def test_array_path_equals_object_path_and_the_old_inputs(name, rows_per_call, monkeypatch):
     spec = spec_of(name)
     if rows_per_call is not None:  # the chunks' runs go to C two at a time (a chunk is 5 runs)
-        n_steps = round(spec.t_end / spec.dt) + 1
-        monkeypatch.setattr(sw.engine, "_R_BLOCK_BYTES", rows_per_call * n_steps * 8)
+        monkeypatch.setattr(sys.modules["aiactl.simulate"], "_CHUNK_MAX", rows_per_call)
     table = sw.run(spec, workers=1)
     same(table, object_path(spec))
     assert {c: col_hash(table, c) for c in GOLDEN_INPUTS[name]} == GOLDEN_INPUTS[name]

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, Mapping
 
 from ._core import Core, check, load
 from ._docfields import document
-from ._schema import CORE, ctrl_check, ctrl_enums, ctrl_preset
+from ._schema import CORE, ctrl_check, ctrl_enums, ctrl_field_docs, ctrl_preset
 from .errors import ConfigError
 from ._toml import dumps
 
@@ -52,7 +53,7 @@ _PID_ONLY = ("kd", "derivative", "d_filter_tau", "d_filter_n")
 _C_ENUMS: dict[str, dict[str, int]] = ctrl_enums()
 #: Accepted strings of each enumerated Python field (the derivative's "none" is structure = "pi").
 _CHOICES: dict[str, dict[str, int]] = {
-    py: dict(_C_ENUMS[c]) for py, c in
+    py: dict(_C_ENUMS[c]) for py, c in  # type: ignore[index]
     ((py, C_FIELD.get(py, py)) for py in ("derivative", "reading", "clip", "antiwindup", "fault_policy"))
 }
 del _CHOICES["derivative"]["none"]
@@ -109,64 +110,17 @@ def _choice(name: str, v: Any) -> str:
     return v
 
 
-#: The documentation of every controller field, once.  The ``Parameters`` section of each
-#: configuration class (what ``help(PI)`` and the API reference show) is generated from it
-#: by ``_document``, with the type, the choices and the default taken from the class.
-#: Units: "error units" are those of r and y (mm for the IPA), "command units" those of u
-#: (% valve duty on hardware).
+#: The documentation of every controller field: the ``D("...")`` of its entry in the C X-macro
+#: ``AIA_CTRL_CONFIG_FIELDS_DOC`` (core/include/aiactl/aia_controller.h, the one copy), under
+#: its Python name (:data:`C_FIELD`); ``structure``, which has no C field, is documented here.
+#: The ``Parameters`` section of each configuration class (what ``help(PI)`` and the API
+#: reference show) is generated from it by ``_document``, with the type, the choices and the
+#: default taken from the class.  Units: "error units" are those of r and y (mm for the IPA),
+#: "command units" those of u (% valve duty on hardware).
+_PY_NAME: dict[str, str] = {c: py for py, c in C_FIELD.items() if c is not None}
 _FIELD_DOCS: dict[str, str] = {
-    "kp": "Proportional gain, command units per error unit (the initial value for adaptive "
-          "controllers).",
-    "ki": "Integral gain, command units per error unit per second (the initial value for "
-          "adaptive controllers).",
-    "kd": "Derivative gain, command units per error unit times seconds (the initial value for "
-          "adaptive controllers); used by the PID structure only.",
-    "u_min": "Lower output limit, command units; ``-inf`` = none.",
-    "u_max": "Upper output limit, command units; ``inf`` = none.",
-    "antiwindup": "What the integrator does while the output is limited: ``'none'``, "
-                  "``'conditional'`` (integration held while saturated and the error drives further "
-                  "into the limit) or ``'backcalc'`` (back-calculation with ``aw_tt``).",
-    "aw_tt": "Back-calculation tracking time constant, s (0 = one control step).",
-    "slew_rate": "Maximum ``|du/dt|``, command units per second; ``inf`` = none.",
-    "i_term_max": "Bound on ``|Ki * integral|``, command units; ``inf`` = none.",
-    "fault_policy": "On a non-finite r or y: ``'hold'`` the last output, or output ``u_safe`` "
-                    "(``'safe'``).  The state is never updated with a non-finite value.",
-    "u_safe": "Output on a fault with ``fault_policy = 'safe'``, command units; must lie within "
-              "[u_min, u_max].",
-    "u_initial": "Output assumed before the first sample (for the slew limit and ``'hold'``), "
-                 "command units.",
-    "r_rate": "Reference rate limit, output units (mm) per second; ``inf`` = none.",
-    "band": "Error dead-band: once ``|e|`` <= band (and the rate-limited reference has arrived) "
-            "the integral, the proportional action, the dead-zone compensation and the "
-            "adaptation are held, output units; 0 = none.",
-    "band_exit": "The hold ends when ``|e|`` > max(band, band_exit) (hysteresis), output units; "
-                 "0 = band.",
-    "u_dz": "Valve dead-zone compensation: sign(u) * u_dz is added to a non-zero command "
-            "outside the band, command units; 0 = none.",
-    "derivative": "Derivative of the measurement (``'measurement'``: -dy/dt, no kick on reference "
-                  "steps) or of the error (``'error'``).",
-    "d_filter_tau": "Time constant of the first-order derivative filter, s (0 = none).",
-    "d_filter_n": "Alternative filter setting N: tau = kd / (kp N) (0 = unused; not with "
-                  "``d_filter_tau``).",
+    **{_PY_NAME.get(c, c): doc for c, doc in ctrl_field_docs().items() if c not in C_ONLY},
     "structure": "``'pi'`` adapts Kp and Ki; ``'pid'`` adds the derivative term and adapts Kd too.",
-    "reading": "The signals y_p, y_i of the laws dK/dt = eta e y (Eq. 19): ``'branch'`` (the "
-               "paper's text: y_p = Kp e, y_i = Ki int e) or ``'signal'`` (the "
-               "adaptive-interaction framework: y_p = e, y_i = int e).",
-    "kp_min": "Lower bound of the adapted Kp (projection); ``-inf`` = none.",
-    "kp_max": "Upper bound of the adapted Kp (projection); ``inf`` = none.",
-    "ki_min": "Lower bound of the adapted Ki; ``-inf`` = none.",
-    "ki_max": "Upper bound of the adapted Ki; ``inf`` = none.",
-    "kd_min": "Lower bound of the adapted Kd; ``-inf`` = none.",
-    "kd_max": "Upper bound of the adapted Kd; ``inf`` = none.",
-    "leakage": "Sigma-leakage lambda, 1/s: dK/dt -= lambda (K - K0) pulls each gain back towards "
-               "its initial value (0 = off).",
-    "adapt_deadzone": "No adaptation while ``|e|`` <= this, error units (0 = off).",
-    "eta": "Adaptation gain eta >= 0 (fixed), per (error unit)^2 per second with "
-           "``reading='branch'``.",
-    "k_n": "Rate of variation of eta(e) = cosh(k_n ebar), per error unit.",
-    "e_max": "Range of variation of eta(e): ebar is e clipped at +-e_max, error units (> 0).",
-    "clip": "``'emax'`` (ebar = e clipped at +-e_max: continuous) or ``'sqrt_emax'`` (the paper "
-            "as printed: sign(e) sqrt(e_max) outside the range, which makes eta jump at e_max).",
 }
 
 
@@ -264,7 +218,7 @@ class _Base:
         >>> PI(kp=27, ki=3.5).replace(u_min=-100, u_max=100).u_max
         100.0
         """
-        return dataclasses.replace(self, **changes)
+        return dataclasses.replace(self, **changes)  # type: ignore[return-value]
 
     def to_toml_table(self) -> dict[str, Any]:
         """The ``[controller]`` table: ``type`` and every field."""
@@ -509,6 +463,11 @@ def controller_from_toml(table: Mapping[str, Any], source: str = "[controller]")
 class Controller:
     """A controller you step yourself (hardware-in-the-loop, your own plant).
 
+    Thread-safe: every call runs under the controller's lock (the C call releases the GIL, and
+    the output buffer is the controller's), so a step from one thread never returns another
+    thread's output.  Steps from several threads still advance one controller state, in
+    whatever order they take the lock.
+
     Parameters
     ----------
     config : PI | PID | AIA | NonlinearAIA
@@ -532,6 +491,7 @@ class Controller:
         self._c = self._core.ffi.new("aia_ctrl *")
         check(self._core, self._core.lib.aia_ctrl_init(self._c, config.c_config(self.dt, self._core)), "aia_ctrl_init")
         self._u = self._core.ffi.new(f"{self._core.real} *")
+        self._lock = threading.Lock()
 
     def step(self, r: float, y: float) -> float:
         """One sample: reference r, measurement y -> control output u.
@@ -546,12 +506,14 @@ class Controller:
         float
             The control output u, command units (held until the next step).
         """
-        check(self._core, self._core.lib.aia_ctrl_step(self._c, r, y, self._u), "aia_ctrl_step")
-        return float(self._u[0])
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_step(self._c, r, y, self._u), "aia_ctrl_step")
+            return float(self._u[0])
 
     def reset(self) -> None:
         """Gains back to their initial values; integral, derivative and history cleared."""
-        check(self._core, self._core.lib.aia_ctrl_reset(self._c), "aia_ctrl_reset")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_reset(self._c), "aia_ctrl_reset")
 
     def set_gains(self, kp: float, ki: float, kd: float = 0.0) -> None:
         """Set the current gains (bumpless: the integral term is preserved).
@@ -561,7 +523,8 @@ class Controller:
         kp, ki, kd : float
             New gains (same units as the configuration's).
         """
-        check(self._core, self._core.lib.aia_ctrl_set_gains(self._c, kp, ki, kd), "aia_ctrl_set_gains")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_set_gains(self._c, kp, ki, kd), "aia_ctrl_set_gains")
 
     def set_integral_term(self, i_term: float) -> None:
         """Set the integral state so that Ki * integral = i_term.
@@ -571,7 +534,8 @@ class Controller:
         i_term : float
             Integral term, command units (e.g. the command that holds the plant).
         """
-        check(self._core, self._core.lib.aia_ctrl_set_integral_term(self._c, i_term), "aia_ctrl_set_integral_term")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_set_integral_term(self._c, i_term), "aia_ctrl_set_integral_term")
 
     def set_last_output(self, u: float) -> None:
         """Set the output assumed before the next sample.
@@ -581,7 +545,8 @@ class Controller:
         u : float
             Output, command units (used by the slew limit and ``fault_policy='hold'``).
         """
-        check(self._core, self._core.lib.aia_ctrl_set_last_output(self._c, u), "aia_ctrl_set_last_output")
+        with self._lock:
+            check(self._core, self._core.lib.aia_ctrl_set_last_output(self._c, u), "aia_ctrl_set_last_output")
 
     @property
     def gains(self) -> tuple[float, float, float]:
