@@ -40,8 +40,10 @@ const m = window.__model(title);
 const t0 = performance.now();
 m.value = value; m.value_throttled = value;
 const poll = () => {
-  if (window.__runId() > before) { requestAnimationFrame(() => done(performance.now() - t0)); return; }
-  if (performance.now() - t0 > timeout) { done(-1); return; }
+  if (window.__runId() > before) {
+    const srv = parseFloat(window.__deepAll('#aiactl-run')[0].dataset.serverMs);
+    requestAnimationFrame(() => done([performance.now() - t0, srv])); return; }
+  if (performance.now() - t0 > timeout) { done([-1, -1]); return; }
   setTimeout(poll, 1);
 };
 poll();
@@ -73,17 +75,26 @@ def moves(d, n: int, lo: float, hi: float, title: str = "kp") -> list[float]:
     out = []
     say(f"{n} moves of {title}")
     for v in vals:
-        ms = d.execute_async_script(MOVE_JS, title, float(round(v, 1)), 20000)
+        ms, srv = d.execute_async_script(MOVE_JS, title, float(round(v, 1)), 20000)
         if ms < 0:
             raise TimeoutError("no update after a move")
         out.append(ms)
+        SERVER_MS.append(srv)
     return out
+
+
+#: The server's part of each move (the C run, the metrics, the figures' new data), ms, as the page reports it.
+SERVER_MS: list[float] = []
 
 
 def stats(xs: list[float]) -> dict[str, float]:
     a = np.asarray(xs)
-    return {"n": int(a.size), "median_ms": float(np.median(a)), "p95_ms": float(np.percentile(a, 95)),
-            "max_ms": float(a.max())}
+    srv = np.asarray(SERVER_MS[-len(xs):]) if len(SERVER_MS) >= len(xs) else np.full(1, np.nan)
+    out = {"n": int(a.size), "median_ms": float(np.median(a)), "p95_ms": float(np.percentile(a, 95)),
+           "max_ms": float(a.max()), "server_median_ms": float(np.median(srv)),
+           "server_p95_ms": float(np.percentile(srv, 95))}
+    SERVER_MS.clear()
+    return out
 
 
 def main() -> int:
@@ -102,7 +113,8 @@ def main() -> int:
     try:
         say("page")
         tb.open_page(d, srv.url)
-        moves(d, 5, 20, 30)  # warm-up (first figures, JIT of the page's scripts)
+        moves(d, 5, 20, 30)  # warm-up
+        SERVER_MS.clear() (first figures, JIT of the page's scripts)
         rows["linear 10 s at 1 ms"] = stats(moves(d, a.moves, 20.0, 60.0))
         say("envelope")
         t_env = []
@@ -110,6 +122,14 @@ def main() -> int:
             ms = d.execute_async_script(ENV_JS)
             t_env.append(ms)
         rows["envelope 64 runs"] = stats(t_env)
+        from aiactl.tuner import engine
+        srv_env = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            engine.envelope(engine.Setup(), 64)
+            srv_env.append(1e3 * (time.perf_counter() - t0))
+        rows["envelope 64 runs"].update(server_median_ms=float(np.median(srv_env)),
+                                        server_p95_ms=float(np.percentile(srv_env, 95)))
         # responsiveness while a PSO runs in the background
         tb.set_model(d, "Particles", 16)
         tb.set_model(d, "Iterations", 40)
@@ -126,6 +146,7 @@ def main() -> int:
         tb.set_model(d, "Plant", "pneumatic")
         tb.wait_run(d, r)
         moves(d, 3, 20, 25)
+        SERVER_MS.clear()
         rows["physics 3 s at 1 ms"] = stats(moves(d, a.moves, 20.0, 60.0))
     finally:
         d.quit()
@@ -133,11 +154,13 @@ def main() -> int:
     load1 = os.getloadavg()
     targets = {"linear 10 s at 1 ms": 100.0, "physics 3 s at 1 ms": 250.0, "envelope 64 runs": 2000.0}
     print(f"load average before {load0[0]:.2f}, after {load1[0]:.2f} ({os.cpu_count()} CPUs)")
-    print(f"{'case':28s} {'n':>4s} {'median ms':>10s} {'p95 ms':>9s} {'max ms':>9s} target")
+    print(f"{'case':28s} {'n':>4s} {'median ms':>10s} {'p95 ms':>9s} {'max ms':>9s} {'server p50':>10s} "
+          f"{'server p95':>10s} target")
     for k, v in rows.items():
         tgt = targets.get(k)
         verdict = "" if tgt is None else (f"<= {tgt:g} ms p95: " + ("met" if v["p95_ms"] <= tgt else "MISSED"))
-        print(f"{k:28s} {v['n']:4d} {v['median_ms']:10.1f} {v['p95_ms']:9.1f} {v['max_ms']:9.1f} {verdict}")
+        print(f"{k:28s} {v['n']:4d} {v['median_ms']:10.1f} {v['p95_ms']:9.1f} {v['max_ms']:9.1f} "
+              f"{v['server_median_ms']:10.1f} {v['server_p95_ms']:10.1f} {verdict}")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps({"rows": rows, "load_before": load0, "load_after": load1,

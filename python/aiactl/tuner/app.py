@@ -30,7 +30,8 @@ from . import engine as E
 
 try:
     import panel as pn
-    from bokeh.models import ColumnDataSource, Span
+    from bokeh.models import ColumnDataSource
+    from bokeh.models import Span  # type: ignore[attr-defined]
     from bokeh.plotting import figure
 except ImportError as exc:  # pragma: no cover - checked by the verb and aiactl.tuner
     raise ImportError("the tuner needs Panel and Bokeh: pip install 'aiactl[tuner]'") from exc
@@ -107,6 +108,11 @@ def _fmt(v: float) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "–"
     return f"{v:.6g}"
+
+
+def _val(w: Any, default: float = 0.0) -> float:
+    """A numeric widget's value (None, an emptied box, as `default`)."""
+    return default if w.value is None else float(w.value)
 
 
 def _text_value(v: Any) -> str:
@@ -215,9 +221,10 @@ class Tuner:
         self.w_noise = pn.widgets.FloatInput(label="Sensor noise std", value=s.sensor.noise_std, start=0.0,
                                              step=0.01, width=_W // 2 - 5,
                                              description="Standard deviation of Gaussian noise on the measurement")
-        for w in (self.w_ref_kind, self.w_step, self.w_start, self.w_multi, self.w_t_end, self.w_dt,
+        w_: Any
+        for w_ in (self.w_ref_kind, self.w_step, self.w_start, self.w_multi, self.w_t_end, self.w_dt,
                   self.w_quantum, self.w_noise):
-            w.param.watch(self._on_reference, "value")
+            w_.param.watch(self._on_reference, "value")
         # actions
         self.b_pin = pn.widgets.Button(label="Pin baseline", color="default", width=_W // 2 - 5,
                                        description="Keep the current response to compare against")
@@ -269,8 +276,7 @@ class Tuner:
         self.w_freeze = pn.widgets.FloatSlider(label="Freeze adaptive gains at t (s)", start=0.0,
                                                end=max(s.t_end, 1e-3), step=max(s.t_end / 200, 1e-3), value=0.0,
                                                width=_W)
-        self.w_freeze.param.watch(lambda e: (setattr(self, "_loop_stale", True), self._refresh_loop()),
-                                  "value_throttled")
+        self.w_freeze.param.watch(self._on_freeze, "value_throttled")
         self.margins_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="margins", stylesheets=[CSS])
         self.src_bode = ColumnDataSource({k: [] for k in ("w", "db", "ph")})
         self.f_mag = figure(height=200, sizing_mode="stretch_width", x_axis_type="log", title="Loop L = C G: gain",
@@ -349,6 +355,10 @@ class Tuner:
         self.layout = pn.Row(pn.Column(pn.pane.Markdown("## aiactl tuner", margin=(0, 5)), controls, self.info),
                              main, sizing_mode="stretch_width", name="aiactl tuner")
 
+    def _on_freeze(self, event: Any = None) -> None:
+        self._loop_stale = True
+        self._refresh_loop()
+
     def _fill_plant_box(self) -> None:
         kind = self.w_plant.value
         if kind == "pneumatic":
@@ -366,7 +376,10 @@ class Tuner:
         for cls in (E.FAMILIES["nonlinear_aia"], E.FAMILIES["aia"], E.FAMILIES["pid"]):
             for f in dataclasses.fields(cls):
                 owner.setdefault(f.name, cls())
-        main, more = [], []
+        main: list[Any] = []
+        more: list[Any] = []
+        w: Any
+        row: Any
         for name, c in owner.items():
             v = getattr(c, name)
             doc = E.field_doc(name)
@@ -462,6 +475,7 @@ class Tuner:
 
     def _apply(self, setup: E.Setup) -> bool:
         """Run a new set-up; on a ConfigError keep the old one and show the message."""
+        self._t_apply = time.perf_counter()
         try:
             view = E.run(setup)
         except ConfigError as exc:
@@ -521,7 +535,7 @@ class Tuner:
             knobs = {k: w.value / E.PNEUMATIC_KNOBS[k][1] for k, w in self.w_pneu.items()}
             return E.plant_for("pneumatic", knobs, self.setup.plant), "pneumatic"
         if kind == "file":
-            path = self.w_plant_file.value.strip()
+            path = (self.w_plant_file.value or '').strip()
             if not path:
                 raise ConfigError("give the path of a plant TOML and press Load")
             return E.plant_for(path), path
@@ -576,13 +590,13 @@ class Tuner:
         self._show_reference_kind()
         try:
             if self.w_ref_kind.value == "step":
-                ref: Any = Step(final=float(self.w_step.value), initial=float(self.w_start.value))
+                ref: Any = Step(final=_val(self.w_step), initial=_val(self.w_start))
             else:
-                ref = E.parse_multistep(self.w_multi.value, initial=float(self.w_start.value))
-            sensor = Sensor(quantum=float(self.w_quantum.value or 0.0), noise_std=float(self.w_noise.value or 0.0),
+                ref = E.parse_multistep(self.w_multi.value or '', initial=_val(self.w_start))
+            sensor = Sensor(quantum=_val(self.w_quantum), noise_std=_val(self.w_noise),
                             seed=self.setup.sensor.seed, delay=self.setup.sensor.delay)
-            new = self.setup.replace(reference=ref, sensor=sensor, t_end=float(self.w_t_end.value),
-                                     dt=float(self.w_dt.value))
+            new = self.setup.replace(reference=ref, sensor=sensor, t_end=_val(self.w_t_end),
+                                     dt=_val(self.w_dt))
         except (ConfigError, TypeError, ValueError) as exc:
             self._error(str(exc))
             return
@@ -601,7 +615,7 @@ class Tuner:
         return io.StringIO(E.setup_toml(self.setup))
 
     def _on_save(self, event: Any = None) -> None:
-        path = Path(self.w_save_path.value.strip() or "tuner.toml")
+        path = Path((self.w_save_path.value or '').strip() or "tuner.toml")
         try:
             self.save(path)
         except (OSError, ConfigError) as exc:
@@ -628,8 +642,8 @@ class Tuner:
     def _on_envelope(self, event: Any = None) -> None:
         t0 = time.perf_counter()
         try:
-            env = E.envelope(self.setup, int(self.w_env_n.value), plant_spread=float(self.w_env_plant.value),
-                             step_spread=float(self.w_env_step.value))
+            env = E.envelope(self.setup, int(_val(self.w_env_n)), plant_spread=_val(self.w_env_plant),
+                             step_spread=_val(self.w_env_step))
         except ConfigError as exc:
             self._error(str(exc))
             return
@@ -647,7 +661,8 @@ class Tuner:
 
     # ------------------------------------------------------------------ PSO in the background
     def _on_pso(self, event: Any = None) -> None:
-        if getattr(self, "_pso_thread", None) is not None and self._pso_thread.is_alive():
+        th: threading.Thread | None = getattr(self, "_pso_thread", None)
+        if th is not None and th.is_alive():
             return
         from ..tune import PSOOptions
         from ..tune.tuning import space_from
@@ -655,9 +670,9 @@ class Tuner:
         s = self.setup
         try:
             from ..tune.physics import FAMILIES as PHYS
-            space = PHYS[fam][1] if fam in PHYS else None
-            space = space_from(space, s.controller) if space else None
-            opts = PSOOptions(n_particles=int(self.w_pso_particles.value), n_iterations=int(self.w_pso_iter.value),
+            names = PHYS[fam][1] if fam in PHYS else None
+            space = space_from(names, s.controller) if names else None
+            opts = PSOOptions(n_particles=int(_val(self.w_pso_particles)), n_iterations=int(_val(self.w_pso_iter)),
                               seed=1)
         except (ConfigError, ValueError) as exc:
             self._error(str(exc))
@@ -667,7 +682,7 @@ class Tuner:
         self.b_pso.disabled = True
         self.b_pso_load.disabled = True
         self.pso_pane.object = "<p id='aiactl-pso'>PSO running …</p>"
-        total = int(self.w_pso_iter.value) + 1
+        total = int(_val(self.w_pso_iter)) + 1
 
         def later(fn: Callable[[], None]) -> None:
             if doc is not None and doc.session_context is not None:
@@ -684,10 +699,12 @@ class Tuner:
 
             def update(self, n: int = 1, postfix: str = "") -> None:
                 self.i += n
-                v = int(100 * self.i / self.n)
-                later(lambda: (setattr(tuner.pso_bar, "value", min(v, 100)),
-                               setattr(tuner.pso_pane, "object", f"<p id='aiactl-pso'>PSO: {self.i}/{self.n} "
-                                       f"iterations {postfix}</p>")) and None)
+                v, i, n_ = min(int(100 * self.i / self.n), 100), self.i, self.n
+
+                def show() -> None:
+                    tuner.pso_bar.value = v
+                    tuner.pso_pane.object = f"<p id='aiactl-pso'>PSO: {i}/{n_} iterations {postfix}</p>"
+                later(show)
 
             def close(self) -> None:
                 pass
@@ -699,7 +716,12 @@ class Tuner:
                            dt=s.dt, substeps=s.substeps, sensor=s.sensor, options=opts, progress=_Bar,
                            settle_band=s.settle_band)
             except Exception as exc:  # noqa: BLE001 - shown on the page, the server goes on
-                later(lambda: (self._error(f"PSO failed: {exc}"), setattr(self.b_pso, "disabled", False)) and None)
+                msg = f"PSO failed: {exc}"
+
+                def failed() -> None:
+                    self._error(msg)
+                    self.b_pso.disabled = False
+                later(failed)
                 return
             self.tune_result = res
 
@@ -739,7 +761,8 @@ class Tuner:
         for span, lim in ((self.span_lo, c.u_min), (self.span_hi, c.u_max)):
             span.visible = math.isfinite(lim)
             span.location = lim if math.isfinite(lim) else 0.0
-        self.f_k.title.text = "Gains Kp(t), Ki(t)" + ("" if c.TYPE in ("aia", "nonlinear_aia") else " (fixed)")
+        title: Any = self.f_k.title
+        title.text = "Gains Kp(t), Ki(t)" + ("" if c.TYPE in ("aia", "nonlinear_aia") else " (fixed)")
         self._refresh_table()
         self._loop_stale = True
         if getattr(self, "tabs", None) is not None and self.tabs.active == 1:  # the margins are on show
@@ -748,6 +771,7 @@ class Tuner:
 
     def _refresh_table(self) -> None:
         v, b = self.view, self.baseline
+        server_ms = 1e3 * (time.perf_counter() - getattr(self, "_t_apply", time.perf_counter()))
         head = "<tr><th>metric</th><th>current</th>" + ("<th>baseline</th><th>change</th>" if b else "") + "</tr>"
         rows = []
         for k, lab, unit in E.METRIC_ROWS:
@@ -763,7 +787,7 @@ class Tuner:
         gains = f"final Kp = {_fmt(s['final_kp'])}, Ki = {_fmt(s['final_ki'])}"
         state = " <b>diverged</b>" if v.response.diverged else ""
         self.metrics_pane.object = (
-            f"<div id='aiactl-run' data-run='{self.n_runs}'><table id='aiactl-metrics' class='aiactl-table'>{head}"
+            f"<div id='aiactl-run' data-run='{self.n_runs}' data-server-ms='{server_ms:.2f}'><table id='aiactl-metrics' class='aiactl-table'>{head}"
             f"{''.join(rows)}</table><p>{self.setup.controller.TYPE} on {getattr(self.setup.plant, 'name', 'plant')}"
             f", {self.setup.reference.describe()}, dt = {self.setup.dt:g} s; {gains}{state}</p></div>")
 
@@ -777,7 +801,7 @@ class Tuner:
             self.src_bode.data = {"w": [], "db": [], "ph": []}
             return
         try:
-            lv = E.loop(self.setup, self.view.response, float(self.w_freeze.value) if hasattr(self, "w_freeze")
+            lv = E.loop(self.setup, self.view.response, _val(self.w_freeze) if hasattr(self, "w_freeze")
                         else None)
         except (ConfigError, ValueError, np.linalg.LinAlgError) as exc:
             self.margins_pane.object = f"<p id='aiactl-margins'>No margins: {exc}</p>"

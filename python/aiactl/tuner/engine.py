@@ -383,6 +383,7 @@ def envelope(setup: Setup, n: int = 64, *, plant_spread: float = 0.2, step_sprea
     sensors = [b._sensor(j) for j in range(len(b))]
     res = simulate_batch(b.plants, setup.controller, refs, setup.t_end, setup.dt, substeps=setup.substeps,
                          sensor=sensors, settle_band=setup.settle_band, traces=True)
+    assert res.traces is not None
     y = res.traces["y"]
     r0 = np.array([r.r_initial for r in refs])[:, None]
     r1 = np.array([r.r_final for r in refs])[:, None]
@@ -449,7 +450,7 @@ def loop(setup: Setup, response: Response | None = None, t_freeze: float | None 
     cls = CONTROLLER_TYPES["pid"] if c.is_pid else CONTROLLER_TYPES["pi"]
     kw: dict[str, Any] = {"kp": kp, "ki": ki}
     if c.is_pid:
-        kw.update(kd=kd, d_filter_tau=c.d_filter_tau, d_filter_n=c.d_filter_n)
+        kw.update(kd=kd, d_filter_tau=getattr(c, "d_filter_tau"), d_filter_n=getattr(c, "d_filter_n"))
     frozen = cls(**kw)
     m = analysis.margins(setup.plant, frozen, dt=setup.dt)
     w, mag, ph = analysis.bode_data(setup.plant, frozen, dt=setup.dt)
