@@ -113,8 +113,8 @@ def main() -> int:
     try:
         say("page")
         tb.open_page(d, srv.url)
-        moves(d, 5, 20, 30)  # warm-up
-        SERVER_MS.clear() (first figures, JIT of the page's scripts)
+        moves(d, 5, 20, 30)  # warm-up (first figures, JIT of the page's scripts)
+        SERVER_MS.clear()
         rows["linear 10 s at 1 ms"] = stats(moves(d, a.moves, 20.0, 60.0))
         say("envelope")
         t_env = []
