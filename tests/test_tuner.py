@@ -100,7 +100,7 @@ def test_envelope_collapses_without_spread_and_orders_its_percentiles() -> None:
 def test_margins_of_the_sampled_loop_tend_to_the_continuous_ones() -> None:
     from aiactl import analysis
     cont = analysis.margins(ipa_paper(), PI(kp=27, ki=3.5))
-    fine = E.loop(E.Setup(dt=1e-4)).margins
+    fine = E.loop(E.Setup(dt=1e-3)).margins
     assert fine.pm == pytest.approx(cont.pm, abs=0.5)
     coarse = E.loop(E.Setup(dt=2e-2)).margins
     assert coarse.pm < fine.pm                                    # sampling costs phase
