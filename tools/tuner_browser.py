@@ -218,12 +218,12 @@ def main(argv: list[str] | None = None) -> int:
     d = driver(1500, 1000)
     try:
         open_page(d, srv.url)
-        r = run_id(d)
-        set_model(d, "Controller family", "nonlinear_aia")
-        r = wait_run(d, r)
-        click(d, "Pin baseline")
+        click(d, "Pin baseline")          # the paper's PI as the baseline
         time.sleep(1.0)
-        set_model(d, "k_n", 0.05)
+        r = run_id(d)
+        set_model(d, "kp", 45.0)
+        r = wait_run(d, r)
+        set_model(d, "ki", 6.0)
         wait_run(d, r)
         time.sleep(1.5)
         Path(a.screenshot).parent.mkdir(parents=True, exist_ok=True)
