@@ -55,6 +55,9 @@ def main() -> int:
     if shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm"):
         failures += run("PIL on QEMU (10 s at 1 kHz, physics plant)",
                         [py, "bench/bench_pil.py", "--json", str(OUT / "pil.json")]) != 0
+    if (ROOT / "bench" / "bench_tuner.py").exists():
+        failures += run("aiactl tuner in headless Chromium (slider -> update latency)",
+                        [py, "bench/bench_tuner.py", "--json", str(OUT / "tuner.json")]) != 0
     emb = ROOT / "embedded" / "bench.sh"
     if emb.exists():
         if shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm"):

@@ -173,11 +173,16 @@ def _tau(controller: Any, kp: float, kd: float) -> float:
     return tau
 
 
-def _parts(plant: Any, controller: Any, dt: float | None, t_freeze: Any) -> tuple[Any, float, float | None]:
-    """(rational loop as a control.TransferFunction, continuous delay in s to apply exactly, dt).
+def _parts(plant: Any, controller: Any, dt: float | None, t_freeze: Any
+           ) -> tuple[Any, float, float | None, Callable[[np.ndarray], np.ndarray] | None]:
+    """(rational loop as a control.TransferFunction, continuous delay in s to apply exactly, dt,
+    the rational part's frequency response or None).
 
     Discrete: the delay is whole samples z^-d times the fraction inside the rational part; the
-    continuous delay returned is d dt (applied as e^{-j w d dt} = z^-d on the unit circle).
+    continuous delay returned is d dt (applied as e^{-j w d dt} = z^-d on the unit circle).  The
+    frequency response of a sampled loop is evaluated from its state space and the controller's
+    terms in delta = z - 1 (expm1, exact near z = 1), not from the transfer function's
+    coefficients: at a short period those lose every digit near z = 1 (poles at 1 - p h).
     """
     ct = _control()
     G = _linear(plant)
@@ -190,7 +195,7 @@ def _parts(plant: Any, controller: Any, dt: float | None, t_freeze: Any) -> tupl
         C = ct.tf([kp], [1]) + ct.tf([ki], [1, 0])
         if kd:
             C = C + kd * s / (_tau(controller, kp, kd) * s + 1)
-        return C * Gr, ss.delay, None
+        return C * Gr, ss.delay, None, None
     h = float(dt)
     if not (math.isfinite(h) and h > 0):
         raise ConfigError(f"dt must be finite and > 0, got {dt}")
@@ -208,10 +213,21 @@ def _parts(plant: Any, controller: Any, dt: float | None, t_freeze: Any) -> tupl
     Gr = ct.ss2tf(ct.ss(Aa, Ba, Ca, [[0.0]], h))
     z = ct.tf([1.0, 0.0], [1.0], h)
     C = kp + ki * h * z / (z - 1)
+    tau = _tau(controller, kp, kd) if kd else 0.0
     if kd:
-        tau = _tau(controller, kp, kd)
         C = C + kd * (z - 1) / ((tau + h) * z - tau)
-    return C * Gr, d * h, h
+    ImA = np.eye(n + 1) - Aa
+
+    def ev(w: np.ndarray) -> np.ndarray:
+        dz = np.expm1(1j * np.asarray(w, dtype=float) * h)  # z - 1 on the unit circle, exact near z = 1
+        with np.errstate(all="ignore"):
+            M = dz[:, None, None] * np.eye(n + 1)[None] + ImA[None]
+            g = (Ca[None] @ np.linalg.solve(M, np.broadcast_to(Ba, (dz.size, n + 1, 1))))[:, 0, 0]
+            c = kp + ki * h * (1.0 + dz) / dz
+            if kd:
+                c = c + kd * dz / (h + (tau + h) * dz)
+        return np.asarray(c * g)
+    return C * Gr, d * h, h, ev
 
 
 def frozen_loop(plant: Any, controller: Any, *, dt: float | None = None, t_freeze: Any = None) -> Any:
@@ -243,7 +259,7 @@ def frozen_loop(plant: Any, controller: Any, *, dt: float | None = None, t_freez
     ([2.0, 1.0], [1.0, 1.0, 0.0])
     """
     ct = _control()
-    L, delay, h = _parts(plant, controller, dt, t_freeze)
+    L, delay, h, _ev = _parts(plant, controller, dt, t_freeze)
     if delay == 0:
         return L
     if h is None:
@@ -253,14 +269,17 @@ def frozen_loop(plant: Any, controller: Any, *, dt: float | None = None, t_freez
     return L * ct.tf([1.0], [1.0] + [0.0] * d, h)
 
 
-def _fr(L: Any, delay: float, h: float | None) -> Callable[[np.ndarray], np.ndarray]:
+def _fr(L: Any, delay: float, h: float | None,
+        ev: Callable[[np.ndarray], np.ndarray] | None = None) -> Callable[[np.ndarray], np.ndarray]:
     num = np.asarray(L.num[0][0], dtype=float)
     den = np.asarray(L.den[0][0], dtype=float)
 
     def f(w: np.ndarray) -> np.ndarray:
-        w = np.asarray(w, dtype=float)
-        x = 1j * w if h is None else np.exp(1j * w * h)
+        w = np.atleast_1d(np.asarray(w, dtype=float))
         with np.errstate(all="ignore"):
+            if ev is not None:
+                return ev(w) * np.exp(-1j * w * delay)
+            x = 1j * w if h is None else np.exp(1j * w * h)
             return np.polyval(num, x) / np.polyval(den, x) * np.exp(-1j * w * delay)
     return f
 
@@ -367,8 +386,8 @@ def margins(plant: Any, controller: Any, *, dt: float | None = None, t_freeze: A
     (114.47, inf, 2.0582)
     """
     ct = _control()
-    L, delay, h = _parts(plant, controller, dt, t_freeze)
-    fr = _fr(L, delay, h)
+    L, delay, h, ev = _parts(plant, controller, dt, t_freeze)
+    fr = _fr(L, delay, h, ev)
     w = _grid(L, delay, h)
     gm = math.nan
     if delay == 0 and h is None:
@@ -424,9 +443,9 @@ def frequency_response(plant: Any, controller: Any, omega: Any = None, *, dt: fl
     -------
     omega, L : ndarray
     """
-    L, delay, h = _parts(plant, controller, dt, t_freeze)
+    L, delay, h, ev = _parts(plant, controller, dt, t_freeze)
     w = _grid(L, delay, h, 1000) if omega is None else np.asarray(omega, dtype=float).ravel()
-    return w, _fr(L, delay, h)(w)
+    return w, _fr(L, delay, h, ev)(w)
 
 
 def bode_data(plant: Any, controller: Any, omega: Any = None, *, dt: float | None = None,
