@@ -51,10 +51,10 @@ t_end = 10.0
 ess_window = 3.0
 diverge_limit = 1e4
 [plant]
-kind = "preset"
+type = "preset"
 preset = "ipa-paper"
 [reference]
-kind = "step"
+type = "step"
 final = 100.0
 [[controllers]]
 label = "NonL AIA PI"
@@ -83,10 +83,10 @@ dt = 0.001
 t_end = 10.0
 ess_window = 3.0
 [plant]
-kind = "pneumatic"
+type = "pneumatic"
 preset = "default"
 [reference]
-kind = "step"
+type = "step"
 final = 100.0
 [sensor]
 quantum = 0.01

@@ -53,9 +53,9 @@ BAD_TOML = {
     "bad_type": ("[controller]\ntype = 'lqr'\n", r"type must be one of"),
     "bad_value": ("[controller]\ntype = 'aia'\neta = -1.0\n", r"eta must be >= 0"),
     "string_gain": ("[controller]\ntype = 'pi'\nkp = 'high'\n", r"kp must be a number"),
-    "improper_tf": ("[controller]\ntype='pi'\n[plant]\nkind='tf'\nnum=[1,2,3]\nden=[1,1]\n", r"\[plant\].*improper"),
-    "leading_zero": ("[controller]\ntype='pi'\n[plant]\nkind='tf'\nnum=[1]\nden=[0,1]\n", r"leading denominator"),
-    "bad_reference": ("[controller]\ntype='pi'\n[reference]\nkind='square'\n", r"\[reference\].*kind must be"),
+    "improper_tf": ("[controller]\ntype='pi'\n[plant]\ntype='tf'\nnum=[1,2,3]\nden=[1,1]\n", r"\[plant\].*improper"),
+    "leading_zero": ("[controller]\ntype='pi'\n[plant]\ntype='tf'\nnum=[1]\nden=[0,1]\n", r"leading denominator"),
+    "bad_reference": ("[controller]\ntype='pi'\n[reference]\ntype='square'\n", r"\[reference\].*type must be"),
     "bad_sensor": ("[controller]\ntype='pi'\n[sensor]\nquantum=-1\n", r"quantum must be"),
     "bad_sim": ("[controller]\ntype='pi'\n[simulation]\nhorizon=3\n", r"\[simulation\] accepts"),
 }

@@ -24,11 +24,11 @@ dt = 1e-3
 t_end = 1.0
 
 [plant]
-kind = "preset"
+type = "preset"
 preset = "ipa-paper"
 
 [reference]
-kind = "step"
+type = "step"
 final = 100.0
 
 [[controllers]]
@@ -93,7 +93,7 @@ def test_minimal_file_uses_defaults_and_records_them(tmp_path):
 
 
 _AIA_GAIN_OVER_BOUND = MINIMAL.replace('type = "pi"', 'type = "aia"').replace("ki = 3.5", "ki = 3.5\nkp_max = 10.0")
-_SINE = MINIMAL.replace('kind = "step"\nfinal = 100.0', 'kind = "sine"\namplitude = 1.0\nfrequency = 1.0')
+_SINE = MINIMAL.replace('type = "step"\nfinal = 100.0', 'type = "sine"\namplitude = 1.0\nfrequency = 1.0')
 _GRID_ON_PI = MINIMAL + '\n[grid]\ncontroller = "PI"\nbaseline = "PI"\nk_n = [0.0]\ne_max = [1.0]\n'
 
 #: (file text, the ConfigError's message): bad syntax names the line; unknown keys and wrong types
@@ -111,7 +111,7 @@ BAD_FILES = [
                  id="type-experiment"),
     pytest.param(MINIMAL.replace('setting = "paper"', 'setting = "lab"'),
                  r"setting: must be one of \['paper', 'hardware', 'physics', 'identified', 'custom'\]", id="choice"),
-    pytest.param(MINIMAL.replace('[plant]\nkind = "preset"\npreset = "ipa-paper"\n', ""),
+    pytest.param(MINIMAL.replace('[plant]\ntype = "preset"\npreset = "ipa-paper"\n', ""),
                  r"exp\.toml: missing table \[plant\]", id="missing-plant"),
     pytest.param(MINIMAL.replace("dt = 1e-3\n", ""), r"missing key 'dt'", id="missing-dt"),
     pytest.param(MINIMAL.split("[[controllers]]")[0], r"missing \[\[controllers\]\]", id="missing-controllers"),
@@ -137,7 +137,7 @@ def test_missing_file(tmp_path):
 
 def test_bad_physics_plant_names_the_key(tmp_path):
     text = MINIMAL.replace('setting = "paper"', 'setting = "physics"').replace(
-        'kind = "preset"\npreset = "ipa-paper"', 'kind = "pneumatic"\npreset = "no-such-preset"')
+        'type = "preset"\npreset = "ipa-paper"', 'type = "pneumatic"\npreset = "no-such-preset"')
     p = _write(tmp_path, text)
     with pytest.raises(ConfigError, match=r"\[plant\].*preset must be one of"):
         load_experiment(p)

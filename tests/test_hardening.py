@@ -380,13 +380,13 @@ def _bad_inputs(tmp: Path) -> dict[str, list]:
     (tmp / "deep.toml").write_text("[controller]\ntype = 'pi'\nkp = " + "[" * 1000 + "]" * 1000 + "\n")
     (tmp / "bigint.toml").write_text("[controller]\ntype = 'pi'\nkp = 1" + "0" * 400 + "\n")
     (tmp / "field.csv").write_text("t,r\n0," + "1" * 200_000 + "\n")
-    (tmp / "unstable.toml").write_text("[plant]\nkind = 'tf'\nnum = [1.0]\nden = [1.0, -1e6]\n")
-    (tmp / "scaled.toml").write_text("[plant]\nkind = 'tf'\nnum = [1.0]\nden = [1.0, 1e200, 1e-200]\n")
-    (tmp / "tiny.toml").write_text("[plant]\nkind = 'tf'\nnum = [1.0]\nden = [1e-300, 1e300, 1.0]\n")
-    (tmp / "mismatch.toml").write_text("[controller]\ntype = 'pi'\n[reference]\nkind = 'array'\nt = [0, 1]\nr = [1]\n")
-    (tmp / "nan.toml").write_text("[controller]\ntype = 'pi'\n[reference]\nkind = 'array'\nt = [0, 1]\nr = [1, nan]\n")
-    (tmp / "outside.toml").write_text("[controller]\ntype = 'pi'\n[reference]\nkind = 'file'\npath = '/etc/passwd'\n")
-    (tmp / "updir.toml").write_text("[controller]\ntype = 'pi'\n[reference]\nkind = 'file'\npath = '../x.csv'\n")
+    (tmp / "unstable.toml").write_text("[plant]\ntype = 'tf'\nnum = [1.0]\nden = [1.0, -1e6]\n")
+    (tmp / "scaled.toml").write_text("[plant]\ntype = 'tf'\nnum = [1.0]\nden = [1.0, 1e200, 1e-200]\n")
+    (tmp / "tiny.toml").write_text("[plant]\ntype = 'tf'\nnum = [1.0]\nden = [1e-300, 1e300, 1.0]\n")
+    (tmp / "mismatch.toml").write_text("[controller]\ntype = 'pi'\n[reference]\ntype = 'array'\nt = [0, 1]\nr = [1]\n")
+    (tmp / "nan.toml").write_text("[controller]\ntype = 'pi'\n[reference]\ntype = 'array'\nt = [0, 1]\nr = [1, nan]\n")
+    (tmp / "outside.toml").write_text("[controller]\ntype = 'pi'\n[reference]\ntype = 'file'\npath = '/etc/passwd'\n")
+    (tmp / "updir.toml").write_text("[controller]\ntype = 'pi'\n[reference]\ntype = 'file'\npath = '../x.csv'\n")
     return {
         "deep TOML": (["simulate", "--config", tmp / "deep.toml"], "nested"),
         "integer beyond float": (["simulate", "--config", tmp / "bigint.toml"], "64-bit"),

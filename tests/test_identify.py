@@ -505,10 +505,10 @@ def test_to_toml_round_trip() -> None:
     m = fitted("prbs", 0.01, 1)
     doc = tomllib.loads(m.to_toml())
     plant = doc["plant"]
-    assert plant["kind"] == "tf" and plant["name"] == "identified"
+    assert plant["type"] == "tf" and plant["name"] == "identified"
     assert plant["input_unit"] == "command" and plant["output_unit"] == "mm"
     assert plant["num"] == list(m.num) and plant["den"] == list(m.den)
-    assert set(plant) == {"kind", "name", "num", "den", "input_unit", "output_unit", "identification"}
+    assert set(plant) == {"type", "name", "num", "den", "input_unit", "output_unit", "identification"}
     info = plant["identification"]
     assert (info["n_poles"], info["n_zeros"], info["dt"]) == (3, 2, m.dt)
     assert info["fit_est"] == m.fit_est and info["fit_val"] == m.fit_val

@@ -16,7 +16,7 @@ from aiactl.experiment import experiments_dir, load_experiment
 
 def test_identified_plant_recovers_a_linear_source():
     G = ipa_paper()
-    p = plant_from_toml({"kind": "identified", "source": {"kind": "preset", "preset": "ipa-paper"},
+    p = plant_from_toml({"type": "identified", "source": {"type": "preset", "preset": "ipa-paper"},
                          "signal": "prbs", "amplitude": 1.0, "samples": 4000, "dt": 0.01, "n_est": 2400})
     np.testing.assert_allclose(np.sort(p.poles().real), np.sort(G.poles().real), rtol=1e-4)
     assert p.dc_gain() == pytest.approx(G.dc_gain(), rel=1e-5)
@@ -26,7 +26,7 @@ def test_identified_plant_recovers_a_linear_source():
 def test_the_papers_step_pipeline_identifies_the_end_stop():
     """experiment = "open-loop" with the paper's step (the identified setting's comparison row)."""
     from aiactl.tune.deploy import OPEN_LOOP_STEP
-    p = plant_from_toml({"kind": "identified", "source": {"kind": "pneumatic", "preset": "default"}, **OPEN_LOOP_STEP})
+    p = plant_from_toml({"type": "identified", "source": {"type": "pneumatic", "preset": "default"}, **OPEN_LOOP_STEP})
     assert p.order == 3
     assert np.all(p.poles().real < 0)
     # a step into the end stop: 'DC gain' = stroke / step, the paper's order of magnitude
@@ -46,17 +46,17 @@ def test_the_identified_setting_identifies_in_closed_loop_inside_the_stroke():
 
 def test_identified_plant_errors_name_the_key():
     with pytest.raises(ConfigError, match="needs a 'source'"):
-        plant_from_toml({"kind": "identified"})
+        plant_from_toml({"type": "identified"})
     with pytest.raises(ConfigError, match="unknown key"):
-        plant_from_toml({"kind": "identified", "source": {"kind": "preset", "preset": "ipa-paper"}, "order": 3})
+        plant_from_toml({"type": "identified", "source": {"type": "preset", "preset": "ipa-paper"}, "order": 3})
     with pytest.raises(ConfigError, match="samples must be an integer"):
-        plant_from_toml({"kind": "identified", "source": {"kind": "preset", "preset": "ipa-paper"}, "samples": 2.5})
+        plant_from_toml({"type": "identified", "source": {"type": "preset", "preset": "ipa-paper"}, "samples": 2.5})
 
 
 # ----------------------------------------------------------------------------- the closed-loop experiment
 
-TRUTH = {"kind": "tf", "num": [2.0], "den": [1.0, 3.0, 0.0]}   # an integrator and a lag, known exactly
-CLOSED = {"kind": "identified", "source": TRUTH, "experiment": "closed-loop", "kp": 1.5, "reference_amplitude": 1.0,
+TRUTH = {"type": "tf", "num": [2.0], "den": [1.0, 3.0, 0.0]}   # an integrator and a lag, known exactly
+CLOSED = {"type": "identified", "source": TRUTH, "experiment": "closed-loop", "kp": 1.5, "reference_amplitude": 1.0,
           "bit": 0.3, "samples": 3000, "dt": 0.01, "control_dt": 0.001, "poles": 2, "zeros": 0}
 
 

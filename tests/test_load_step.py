@@ -92,8 +92,8 @@ def test_tiny_load_step_sweep(tmp_path):
 
 @pytest.mark.parametrize("key", ["f_step", "t_step"])
 def test_load_step_on_a_linear_plant_exits_2(tmp_path, capsys, key):
-    text = _tiny().replace('kind = "pneumatic"\npreset = "default"\n\n[plant.params]\nt_step = 0.5',
-                           'kind = "preset"\npreset = "ipa-paper"', 1)
+    text = _tiny().replace('type = "pneumatic"\npreset = "default"\n\n[plant.params]\nt_step = 0.5',
+                           'type = "preset"\npreset = "ipa-paper"', 1)
     assert 'preset = "ipa-paper"' in text
     text = text.replace("f_step = { values", f"{key} = {{ values", 1)
     f = tmp_path / "linear.toml"

@@ -69,13 +69,13 @@ def test_plant_toml_round_trip_and_errors():
     ss = G.as_state_space()
     back = plant_from_toml(loads(plant_to_toml(ss))["plant"])
     assert back.A == ss.A
-    assert plant_from_toml({"kind": "preset", "preset": "ipa-paper"}) == G
-    with pytest.raises(ConfigError, match="kind must be"):
-        plant_from_toml({"kind": "zpk"})
+    assert plant_from_toml({"type": "preset", "preset": "ipa-paper"}) == G
+    with pytest.raises(ConfigError, match="type must be"):
+        plant_from_toml({"type": "zpk"})
     with pytest.raises(ConfigError, match="missing key 'den'"):
-        plant_from_toml({"kind": "tf", "num": [1.0]})
+        plant_from_toml({"type": "tf", "num": [1.0]})
     with pytest.raises(ConfigError, match="unknown key"):
-        plant_from_toml({"kind": "tf", "num": [1.0], "den": [1.0, 1.0], "zeros": []})
+        plant_from_toml({"type": "tf", "num": [1.0], "den": [1.0, 1.0], "zeros": []})
 
 
 @pytest.mark.parametrize("cfg", [

@@ -53,13 +53,13 @@ def test_start_at_rest_away_from_zero():
 
 
 def test_toml_and_presets():
-    p = plant_from_toml({"kind": "pneumatic", "preset": "heavy", "params": {"c_leak": 0.0}})
+    p = plant_from_toml({"type": "pneumatic", "preset": "heavy", "params": {"c_leak": 0.0}})
     assert isinstance(p, PneumaticPlant) and p.params.mass == 2.0 and p.params.c_leak == 0.0
     assert load_plant("pneumatic:light").params.mass == 0.2
     with pytest.raises(ConfigError, match="unknown key"):
-        plant_from_toml({"kind": "pneumatic", "params": {"bor": 0.02}})
+        plant_from_toml({"type": "pneumatic", "params": {"bor": 0.02}})
     with pytest.raises(ConfigError, match="preset"):
-        plant_from_toml({"kind": "pneumatic", "preset": "huge"})
+        plant_from_toml({"type": "pneumatic", "preset": "huge"})
 
 
 def test_cli_accepts_plant_pneumatic(tmp_path, capsys):

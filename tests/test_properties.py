@@ -140,7 +140,7 @@ def test_step_reference_values(initial, final, t_step):
     t = np.linspace(0.0, 2.0, 201)
     v = ref.values(t)
     assert np.all(v[t < t_step - 1e-9] == initial) and np.all(v[t > t_step + 1e-9] == final)
-    assert reference_from_toml({"kind": "step", "final": final, "initial": initial, "t_step": t_step}) == ref
+    assert reference_from_toml({"type": "step", "final": final, "initial": initial, "t_step": t_step}) == ref
 
 
 # ------------------------------------------------------------------ controllers

@@ -173,9 +173,9 @@ _ROBUST_TOML = """
 dt = 0.001
 t_end = 1.5
 [plant]
-kind = "pneumatic"
+type = "pneumatic"
 [reference]
-kind = "step"
+type = "step"
 initial = 20.0
 final = 40.0
 [controller]

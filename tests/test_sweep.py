@@ -37,11 +37,11 @@ ess_window = 0.5
 diverge_limit = 1e4
 
 [plant]
-kind = "preset"
+type = "preset"
 preset = "ipa-paper"
 
 [reference]
-kind = "step"
+type = "step"
 initial = 0.0
 final = 100.0
 

@@ -25,7 +25,7 @@ from aiactl import PI, NonlinearAIA, load_plant, simulate
 # --------------------------
 toml = """
 [plant]
-kind = "tf"
+type = "tf"
 name = "my-rig"
 num = [-0.05, 2.0]          # mm per % duty: G(s) = (2 - 0.05 s) / (0.5 s^2 + 1.5 s + 1)
 den = [0.5, 1.5, 1.0]

@@ -10,7 +10,7 @@
  * float build, exactly as the Python side rounds it).
  *
  * Source: controller.toml
- * SHA-256 of the source text: 8835ce54d501519898c8a4a9b2e97a61b9cd921daddf20fb58b9251e1055c4f5
+ * SHA-256 of the source text: 50d6d3ed779492458aad1914523148aed3e5f709a70aa0d1a27ee0fadfb8c0ab
  * ---- source configuration ----
  *   # The controller this study recommends for the default physics plant (docs/real-actuator.md).
  *   # Copied from experiments/physics-tuned/positioning.toml by tools/real_actuator_study.py --recommend.
@@ -23,11 +23,11 @@
  *   t_end = 10.0
  *
  *   [plant]
- *   kind = "pneumatic"
+ *   type = "pneumatic"
  *   preset = "default"
  *
  *   [reference]
- *   kind = "step"
+ *   type = "step"
  *   initial = 20.0
  *   final = 120.0
  *   t_step = 0.0
@@ -116,7 +116,7 @@
 /** Sample rate, Hz (rounded). */
 #define AIA_PARAMS_RATE_HZ 1000u
 /** SHA-256 of the source configuration text. */
-#define AIA_PARAMS_SHA256 "8835ce54d501519898c8a4a9b2e97a61b9cd921daddf20fb58b9251e1055c4f5"
+#define AIA_PARAMS_SHA256 "50d6d3ed779492458aad1914523148aed3e5f709a70aa0d1a27ee0fadfb8c0ab"
 
 static const aia_ctrl_config aia_params = {
     .dt = (aia_real)0x1.0624dd2f1a9fcp-10, /* 0.001 */

@@ -23,11 +23,11 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
 
     Accepted shapes::
 
-        kind = "tf"     ; num = [...]; den = [...]
-        kind = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0
-        kind = "preset" ; name = "ipa-paper"
-        kind = "pneumatic" ; preset = "default" ; [plant.params] overrides
-        kind = "identified"; source = {...}; experiment = "open-loop" (signal, amplitude) or
+        type = "tf"     ; num = [...]; den = [...]
+        type = "ss"     ; A = [[...], ...]; B = [...]; C = [...]; D = 0.0
+        type = "preset" ; name = "ipa-paper"
+        type = "pneumatic" ; preset = "default" ; [plant.params] overrides
+        type = "identified"; source = {...}; experiment = "open-loop" (signal, amplitude) or
                            "closed-loop" (kp, reference_amplitude, bit, method, ...); samples, dt,
                            n_est, poles, zeros (an identification experiment run on a plant of ours;
                            see aiactl.ident.pipeline)
@@ -53,12 +53,12 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
 
     Examples
     --------
-    >>> plant_from_toml({"kind": "tf", "num": [2.0], "den": [0.5, 1.0]}).dc_gain()
+    >>> plant_from_toml({"type": "tf", "num": [2.0], "den": [0.5, 1.0]}).dc_gain()
     2.0
     """
     if not isinstance(table, Mapping):
         raise ConfigError("the plant must be a table ([plant])", source)
-    kind = table.get("kind")
+    kind = table.get("type")
     labels = {k: str(table[k]) for k in ("name", "input_unit", "output_unit") if k in table}
 
     def need(key: str) -> Any:
@@ -67,7 +67,7 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
         return table[key]
 
     def reject_unknown(allowed: set[str]) -> None:
-        extra = set(table) - allowed - {"kind", "name", "input_unit", "output_unit", "identification"}
+        extra = set(table) - allowed - {"type", "name", "input_unit", "output_unit", "identification"}
         if extra:
             raise ConfigError(
                 f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed)}", source
@@ -93,7 +93,7 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
         # aiactl.ident pulls scipy.signal/optimize/stats (~0.5 s): imported for an identified plant only
         from .ident.pipeline import identified_plant_from_toml
         return identified_plant_from_toml(table, source, read_plant=plant_from_toml)
-    raise ConfigError(f"kind must be 'tf', 'ss', 'preset', 'pneumatic' or 'identified', got {kind!r}", source)
+    raise ConfigError(f"type must be 'tf', 'ss', 'preset', 'pneumatic' or 'identified', got {kind!r}", source)
 
 
 def load_plant(spec: str | Path) -> Any:
@@ -119,7 +119,7 @@ def load_plant(spec: str | Path) -> Any:
     --------
     >>> load_plant("ipa-paper").name
     'ipa-paper'
-    >>> _ = open("my_rig.toml", "w").write('[plant]\\nkind = "tf"\\nnum = [2.0]\\nden = [0.5, 1.5, 1.0]\\n')
+    >>> _ = open("my_rig.toml", "w").write('[plant]\\ntype = "tf"\\nnum = [2.0]\\nden = [0.5, 1.5, 1.0]\\n')
     >>> load_plant("my_rig.toml").poles()
     array([-2., -1.])
     """

@@ -387,10 +387,10 @@ PRESETS: dict[str, Any] = {"ipa-paper": ipa_paper}
 def plant_to_toml(plant: Any) -> str:
     """TOML text of a ``[plant]`` table that :func:`aiactl.plant_io.plant_from_toml` reads back."""
     if isinstance(plant, TransferFunction):
-        t = {"kind": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
+        t = {"type": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
              "input_unit": plant.input_unit, "output_unit": plant.output_unit}
     elif isinstance(plant, StateSpace):
-        t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
+        t = {"type": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
              "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}  # type: ignore[dict-item]
     elif hasattr(plant, "to_toml_table"):
         t = plant.to_toml_table()

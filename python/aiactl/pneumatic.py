@@ -107,8 +107,8 @@ class PneumaticPlant:
         return p, 0.0
 
     def to_toml_table(self) -> dict[str, Any]:
-        """``[plant]`` table: kind = "pneumatic" with every parameter in ``params``."""
-        return {"kind": "pneumatic", "name": self.name, "params": self.params.to_toml_table()}
+        """``[plant]`` table: type = "pneumatic" with every parameter in ``params``."""
+        return {"type": "pneumatic", "name": self.name, "params": self.params.to_toml_table()}
 
     def describe(self) -> str:
         """One line of text for reports: bore, rod, stroke, mass, PWM period."""
@@ -138,12 +138,12 @@ def pneumatic_plant(name: str = "default") -> PneumaticPlant:
 
 
 def pneumatic_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> PneumaticPlant:
-    """``[plant] kind = "pneumatic"`` with optional ``preset`` and a ``[plant.params]`` table of overrides.
+    """``[plant] type = "pneumatic"`` with optional ``preset`` and a ``[plant.params]`` table of overrides.
 
     Parameters
     ----------
     table : Mapping
-        The ``[plant]`` table: ``kind``, optional ``name``, ``preset`` and ``params``.
+        The ``[plant]`` table: ``type``, optional ``name``, ``preset`` and ``params``.
     source : str
         Where the table came from, named in error messages.
 
@@ -158,13 +158,13 @@ def pneumatic_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]")
 
     Examples
     --------
-    >>> p = pneumatic_plant_from_toml({"kind": "pneumatic", "preset": "heavy", "params": {"mass": 3.0}})
+    >>> p = pneumatic_plant_from_toml({"type": "pneumatic", "preset": "heavy", "params": {"mass": 3.0}})
     >>> p.params.mass
     3.0
     """
-    extra = set(table) - {"kind", "name", "preset", "params", "input_unit", "output_unit"}
+    extra = set(table) - {"type", "name", "preset", "params", "input_unit", "output_unit"}
     if extra:
-        raise ConfigError(f"unknown key(s) {sorted(extra)} for kind = 'pneumatic'; accepted: preset, params, name", source)
+        raise ConfigError(f"unknown key(s) {sorted(extra)} for type = 'pneumatic'; accepted: preset, params, name", source)
     params_table = dict(table.get("params", {}))
     if "preset" in table:
         params_table.setdefault("preset", table["preset"])

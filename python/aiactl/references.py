@@ -461,7 +461,7 @@ def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", b
     """Reference from a TOML table: kind = step | multistep | ramp | sine | file | array (t, r lists)."""
     if not isinstance(table, Mapping):
         raise ConfigError("the reference must be a table", source)
-    kind = table.get("kind", "step")
+    kind = table.get("type", "step")
     allowed = {
         "step": {"final", "initial", "t_step"},
         "multistep": {"times", "values", "initial"},
@@ -471,8 +471,8 @@ def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", b
         "array": {"t", "r"},
     }
     if not isinstance(kind, str) or kind not in allowed:
-        raise ConfigError(f"kind must be one of {sorted(allowed)}, got {kind!r}", source)
-    extra = set(table) - allowed[kind] - {"kind"}
+        raise ConfigError(f"type must be one of {sorted(allowed)}, got {kind!r}", source)
+    extra = set(table) - allowed[kind] - {"type"}
     if extra:
         raise ConfigError(f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed[kind])}", source)
     try:

@@ -87,7 +87,7 @@ def run_config_toml(controller: Any, plant: Any = None, reference: Any = None, s
     """TOML text of a single-run configuration that ``aiactl simulate --config`` reads.
 
     A reference of samples (:class:`~aiactl.references.ArrayReference`) is
-    written inline (``kind = "array"``), or, with `reference_file`, as a
+    written inline (``type = "array"``), or, with `reference_file`, as a
     reference to that CSV (a path relative to the TOML's folder: the writer
     puts the CSV beside it, since file references must stay inside that folder).
     """
@@ -98,16 +98,16 @@ def run_config_toml(controller: Any, plant: Any = None, reference: Any = None, s
         doc["plant"] = loads(plant_to_toml(plant))["plant"]
     if reference is not None and isinstance(reference, ArrayReference):
         if reference_file is not None:
-            doc["reference"] = {"kind": "file", "path": reference_file}
+            doc["reference"] = {"type": "file", "path": reference_file}
         else:
-            doc["reference"] = {"kind": "array", "t": reference.t.tolist(), "r": reference.r.tolist()}
+            doc["reference"] = {"type": "array", "t": reference.t.tolist(), "r": reference.r.tolist()}
     elif reference is not None:
         ref = asdict(reference)
         kind = type(reference).__name__.lower()
         if kind == "multistep":
             ref = {"times": list(reference.times), "values": list(reference.levels), "initial": reference.initial}
         if kind in ("step", "multistep", "ramp", "sine"):
-            doc["reference"] = {"kind": kind, **{k: v for k, v in ref.items() if v is not None}}
+            doc["reference"] = {"type": kind, **{k: v for k, v in ref.items() if v is not None}}
     if sensor is not None:
         doc["sensor"] = asdict(sensor)
     doc["controller"] = controller.to_toml_table()

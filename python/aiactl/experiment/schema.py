@@ -372,9 +372,9 @@ class Experiment:
         if self.plant is not None:
             name = str(getattr(self.plant, "name", type(self.plant).__name__))
             if name == "plant":  # the default name of a tf/ss table without one
-                return f"{self.plant_table.get('kind', 'tf')} {self.plant}"
+                return f"{self.plant_table.get('type', 'tf')} {self.plant}"
             return name
-        return str(self.plant_table.get("preset", self.plant_table.get("name", self.plant_table.get("kind", "?"))))
+        return str(self.plant_table.get("preset", self.plant_table.get("name", self.plant_table.get("type", "?"))))
 
     def with_quick(self) -> "Experiment":
         """This experiment with the ``[quick]`` overrides applied (short horizons, small grid)."""
@@ -494,7 +494,7 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
 
     # [plant]
     if "plant" not in doc:
-        raise ConfigError("missing table [plant] (e.g. kind = \"preset\", preset = \"ipa-paper\")", source)
+        raise ConfigError("missing table [plant] (e.g. type = \"preset\", preset = \"ipa-paper\")", source)
     plant_table = doc["plant"]
     if not isinstance(plant_table, Mapping):
         raise ConfigError("must be a table", loc.where("plant"))
@@ -505,7 +505,7 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
 
     # [reference]
     if "reference" not in doc:
-        raise ConfigError("missing table [reference] (e.g. kind = \"step\", final = 100.0)", source)
+        raise ConfigError("missing table [reference] (e.g. type = \"step\", final = 100.0)", source)
     reference = reference_from_toml(doc["reference"], loc.where("reference"), base=Path(source).parent)
     if not reference.is_step:
         raise ConfigError(f"the step metrics need a step reference, got {reference.describe()}",

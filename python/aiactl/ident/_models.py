@@ -473,7 +473,7 @@ class TFModel:
         input_unit: str = "command",
         output_unit: str = "mm",
     ) -> str:
-        """Plant TOML (``[plant]`` kind "tf") with identification provenance.
+        """Plant TOML (``[plant]`` type "tf") with identification provenance.
 
         The text can be saved as a plant file of the simulator, the tuner and the CLI.
         A ``[plant.identification]`` table records the data source, method, fits,
@@ -502,7 +502,7 @@ class TFModel:
         >>> print(text)  # doctest: +ELLIPSIS
         # Plant identified by aiactl.ident (continuous-time output-error fit).
         [plant]
-        kind = "tf"
+        type = "tf"
         name = "valve"
         num = [...]
         den = [1.0, ...]
@@ -527,7 +527,7 @@ class TFModel:
             lines.append(f"# WARNING: {w}")
         lines += [
             "[plant]",
-            'kind = "tf"',
+            'type = "tf"',
             f"name = {_toml_str(name)}",
             "num = [" + ", ".join(_fmt_float(c) for c in self.num) + "]",
             "den = [" + ", ".join(_fmt_float(c) for c in self.den) + "]",

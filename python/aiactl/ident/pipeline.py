@@ -1,5 +1,5 @@
 """Identification experiments as a plant: drive a plant of ours the way one would drive a rig,
-fit a transfer function, and use the fitted model as the plant (``[plant] kind = "identified"``).
+fit a transfer function, and use the fitted model as the plant (``[plant] type = "identified"``).
 
 Two experiments (the ``experiment`` key):
 
@@ -17,8 +17,8 @@ Two experiments (the ``experiment`` key):
 
 TOML (``[plant]`` of an experiment or run file)::
 
-    kind = "identified"
-    source = { kind = "pneumatic", preset = "default" }   # any [plant] table
+    type = "identified"
+    source = { type = "pneumatic", preset = "default" }   # any [plant] table
     experiment = "open-loop"   # open-loop | closed-loop
     samples = 2000             # logged samples
     dt = 0.01                  # s, logging period
@@ -71,14 +71,14 @@ from .opendata import plant_data
 __all__ = ["identified_plant_from_toml", "identification_from_toml", "Identification", "closed_loop_data",
            "IDENTIFIED_KEYS", "EXPERIMENTS"]
 
-#: The experiments of ``kind = "identified"``.
+#: The experiments of ``type = "identified"``.
 EXPERIMENTS = ("open-loop", "closed-loop")
-_COMMON = {"kind", "name", "source", "experiment", "samples", "dt", "n_est", "poles", "zeros", "quantum",
+_COMMON = {"type", "name", "source", "experiment", "samples", "dt", "n_est", "poles", "zeros", "quantum",
            "noise_std", "seed", "input_unit", "output_unit"}
 _ONLY = {"open-loop": {"signal", "amplitude"},
          "closed-loop": {"kp", "ki", "operating_point", "reference_amplitude", "bit", "method", "control_dt",
                          "u_limit"}}
-#: Every key of a ``kind = "identified"`` table.
+#: Every key of a ``type = "identified"`` table.
 IDENTIFIED_KEYS = _COMMON | _ONLY["open-loop"] | _ONLY["closed-loop"]
 _INTS = ("samples", "n_est", "poles", "zeros", "seed")
 _NUMBERS = ("amplitude", "dt", "quantum", "noise_std", "kp", "ki", "operating_point", "reference_amplitude",
@@ -108,7 +108,7 @@ class Identification:
     >>> from aiactl.ident.pipeline import identification_from_toml
     >>> from aiactl import plant_from_toml
     >>> ident = identification_from_toml(
-    ...     {"kind": "identified", "source": {"kind": "tf", "num": [2.0], "den": [1.0, 3.0, 0.0]},
+    ...     {"type": "identified", "source": {"type": "tf", "num": [2.0], "den": [1.0, 3.0, 0.0]},
     ...      "experiment": "closed-loop", "kp": 1.5, "reference_amplitude": 1.0, "bit": 0.3,
     ...      "samples": 2000, "poles": 2, "zeros": 0}, read_plant=plant_from_toml)
     >>> ident.experiment, [round(float(v), 1) for v in ident.plant.den]
@@ -136,11 +136,11 @@ def _check(table: Mapping[str, Any], source: str) -> tuple[Any, dict[str, Any]]:
     extra = set(table) - IDENTIFIED_KEYS
     if extra:
         k = sorted(extra)[0]
-        raise ConfigError(f"unknown key {k!r} for kind = 'identified'; accepted: "
-                          f"{sorted(IDENTIFIED_KEYS - {'kind'})}", _src(source, k))
+        raise ConfigError(f"unknown key {k!r} for type = 'identified'; accepted: "
+                          f"{sorted(IDENTIFIED_KEYS - {'type'})}", _src(source, k))
     if "source" not in table or not isinstance(table["source"], Mapping):
-        raise ConfigError("kind = 'identified' needs a 'source' plant table, e.g. "
-                          "source = { kind = \"pneumatic\", preset = \"default\" }", source)
+        raise ConfigError("type = 'identified' needs a 'source' plant table, e.g. "
+                          "source = { type = \"pneumatic\", preset = \"default\" }", source)
     experiment = table.get("experiment", "open-loop")
     if experiment not in EXPERIMENTS:
         raise ConfigError(f"experiment must be one of {list(EXPERIMENTS)}, got {experiment!r}",
@@ -150,7 +150,7 @@ def _check(table: Mapping[str, Any], source: str) -> tuple[Any, dict[str, Any]]:
     if wrong:
         raise ConfigError(f"{wrong[0]} is a key of experiment = {other!r}, not of {experiment!r}",
                           _src(source, wrong[0]))
-    opts = {k: table[k] for k in table if k not in ("kind", "source", "name", "input_unit", "output_unit")}
+    opts = {k: table[k] for k in table if k not in ("type", "source", "name", "input_unit", "output_unit")}
     for k in _INTS:
         if k in opts and (isinstance(opts[k], bool) or not isinstance(opts[k], int) or opts[k] < 0):
             raise ConfigError(f"{k} must be an integer >= 0, got {opts[k]!r}", _src(source, k))
@@ -202,7 +202,7 @@ def _check(table: Mapping[str, Any], source: str) -> tuple[Any, dict[str, Any]]:
 
 def identification_from_toml(table: Mapping[str, Any], source: str = "[plant]", *,
                              read_plant: Callable[[Mapping[str, Any], str], Any]) -> Identification:
-    """Run the identification experiment a ``kind = "identified"`` table describes.
+    """Run the identification experiment a ``type = "identified"`` table describes.
 
     Parameters
     ----------
@@ -212,7 +212,7 @@ def identification_from_toml(table: Mapping[str, Any], source: str = "[plant]", 
         Where the table came from, named in error messages (with the key).
     read_plant : callable
         Builds the source plant from its table (:func:`aiactl.plant_io.plant_from_toml`, which calls
-        this module for ``kind = "identified"``: passed in, so that this package does not import the
+        this module for ``type = "identified"``: passed in, so that this package does not import the
         reader of plant files).
 
     Returns
@@ -230,13 +230,13 @@ def identification_from_toml(table: Mapping[str, Any], source: str = "[plant]", 
     --------
     >>> from aiactl import plant_from_toml
     >>> ident = identification_from_toml(
-    ...     {"kind": "identified", "source": {"kind": "preset", "preset": "ipa-paper"}, "signal": "prbs",
+    ...     {"type": "identified", "source": {"type": "preset", "preset": "ipa-paper"}, "signal": "prbs",
     ...      "samples": 4000, "n_est": 2400}, read_plant=plant_from_toml)
     >>> ident.experiment, round(ident.plant.dc_gain(), 3)
     ('open-loop', 3.215)
     """
     _check(table, source)
-    opts = {k: table[k] for k in table if k not in ("kind", "source")}
+    opts = {k: table[k] for k in table if k not in ("type", "source")}
     key = (_freeze(dict(table["source"])), _freeze(opts), read_plant)  # not the source: one fit per table
     hit = _CACHE.get(key)
     if hit is None:
@@ -249,7 +249,7 @@ def identification_from_toml(table: Mapping[str, Any], source: str = "[plant]", 
 
 def identified_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]", *,
                                read_plant: Callable[[Mapping[str, Any], str], Any]) -> Any:
-    """Identify a plant as a ``kind = "identified"`` table says and return the fitted model.
+    """Identify a plant as a ``type = "identified"`` table says and return the fitted model.
 
     Parameters
     ----------
@@ -272,8 +272,8 @@ def identified_plant_from_toml(table: Mapping[str, Any], source: str = "[plant]"
     A first-order lag seen through a unit step (the paper's experiment, on a plant whose answer is known):
 
     >>> from aiactl import plant_from_toml
-    >>> lag = {"kind": "tf", "num": [2.0], "den": [0.5, 1.0]}
-    >>> g = identified_plant_from_toml({"kind": "identified", "source": lag, "poles": 1, "zeros": 0,
+    >>> lag = {"type": "tf", "num": [2.0], "den": [0.5, 1.0]}
+    >>> g = identified_plant_from_toml({"type": "identified", "source": lag, "poles": 1, "zeros": 0,
     ...                                 "samples": 500}, read_plant=plant_from_toml)
     >>> round(g.dc_gain(), 4), g.name.split(":")[0]
     (2.0, 'identified from plant (open-loop step 1 command, 500 samples at 0.01 s)')

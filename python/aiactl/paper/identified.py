@@ -35,7 +35,7 @@ QUICK_BUDGET = PSOOptions(n_particles=3, n_iterations=1)
 #: sub-folder per identification experiment.
 TUNED_DIR = "identified-tuned"
 #: The reference of their single-run files: a linear model runs from rest at 0.
-MODEL_STEP = {"kind": "step", "initial": 0.0, "final": 100.0, "t_step": 0.0}
+MODEL_STEP = {"type": "step", "initial": 0.0, "final": 100.0, "t_step": 0.0}
 #: The command that re-tunes them.
 RETUNE = "python tools/closed_loop_ident_study.py --tune"
 
@@ -61,14 +61,14 @@ def _identifications(exp: Experiment) -> list[tuple[str, str, Any]]:
         label = slug = f"open-loop-{table.get('signal', 'step')}"
     out = [(slug, label, ident)]
     if ident.experiment != "open-loop":
-        step = identification_from_toml({"kind": "identified", "source": table["source"], **deploy.OPEN_LOOP_STEP},
+        step = identification_from_toml({"type": "identified", "source": table["source"], **deploy.OPEN_LOOP_STEP},
                                         f"{exp.source}: [plant] (the paper's step)", read_plant=plant_from_toml)
         out.append(("open-loop-step", "open-loop step (the paper's)", step))
     return out
 
 
 def _model_table(plant: Any) -> dict[str, Any]:
-    return {"kind": "tf", "name": plant.name, "num": [float(v) for v in plant.num],
+    return {"type": "tf", "name": plant.name, "num": [float(v) for v in plant.num],
             "den": [float(v) for v in plant.den], "input_unit": plant.input_unit, "output_unit": plant.output_unit}
 
 
@@ -166,7 +166,7 @@ def identified_blocks(exp: Experiment, *, quick: bool = False,
     Parameters
     ----------
     exp : aiactl.experiment.Experiment
-        The setting's experiment file (its ``[plant]`` is ``kind = "identified"`` on the pneumatic plant).
+        The setting's experiment file (its ``[plant]`` is ``type = "identified"`` on the pneumatic plant).
     quick : bool
         A smoke run: 3 particles x 1 iteration on 4 tuning scenarios, 6 held-out scenarios of 4 s.
     stage : callable, optional
@@ -188,7 +188,7 @@ def identified_blocks(exp: Experiment, *, quick: bool = False,
     """
     stage = stage or (lambda s: None)
     table = exp.plant_table
-    src = table.get("source") if table.get("kind") == "identified" else None
+    src = table.get("source") if table.get("type") == "identified" else None
     plant = plant_from_toml(src, f"{exp.source}: [plant] source") if isinstance(src, dict) else None
     if not isinstance(plant, PneumaticPlant):
         note = ("The deployment (tune on the identified model, run on the physics plant) needs a model "

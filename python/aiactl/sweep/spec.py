@@ -101,8 +101,8 @@ def seed64(seed: int, stream: int, slot: int, index: np.ndarray) -> np.ndarray:
 #: API: the paper's plant with a ±10 % spread of its denominator, one PI, four 2 s runs.
 EXAMPLE_SWEEP: dict[str, Any] = {
     "sweep": {"name": "demo", "seed": 1, "samples": 4, "dt": 0.001, "t_end": 2.0},
-    "plant": {"kind": "preset", "preset": "ipa-paper"},
-    "reference": {"kind": "step", "initial": 0.0, "final": 10.0},
+    "plant": {"type": "preset", "preset": "ipa-paper"},
+    "reference": {"type": "step", "initial": 0.0, "final": 10.0},
     "controllers": [{"label": "PI", "type": "pi", "kp": 27.0, "ki": 3.5}],
     "vary": {"plant": {"den": {"dist": "uniform", "rel": 0.1}}},
 }
@@ -1001,7 +1001,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
     >>> spec = sw.parse_spec(sw.EXAMPLE_SWEEP)      # 4 runs of 2 s, see EXAMPLE_SWEEP
     >>> spec.n_runs
     4
-    >>> sw.parse_spec({"sweep": {"name": "x"}, "plant": {"kind": "preset", "preset": "ipa-paper"},
+    >>> sw.parse_spec({"sweep": {"name": "x"}, "plant": {"type": "preset", "preset": "ipa-paper"},
     ...                "typo": {}})
     Traceback (most recent call last):
     ...
@@ -1080,7 +1080,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
                                   where)
         else:
             if not isinstance(base.plant, TransferFunction):
-                raise ConfigError("plant spreads of a state-space plant are not supported; give it as kind = \"tf\"",
+                raise ConfigError("plant spreads of a state-space plant are not supported; give it as type = \"tf\"",
                                   where)
             if name in ("f_step", "t_step"):
                 raise ConfigError(f"{name}: load steps are a parameter of the pneumatic plant only; a linear plant "

@@ -26,8 +26,8 @@ __all__ = ["PAPER_FAMILIES", "OPEN_LOOP_STEP", "on_model", "Deployment", "deploy
 #: The paper's controller families, in the order of its tables.
 PAPER_FAMILIES: tuple[str, ...] = ("pi", "pid", "aia", "nonlinear_aia")
 
-#: The paper's identification experiment as the keys of a ``kind = "identified"`` plant table
-#: (add ``kind`` and ``source``): one 62 % duty step on the valve from the end stop, 2000 samples at
+#: The paper's identification experiment as the keys of a ``type = "identified"`` plant table
+#: (add ``type`` and ``source``): one 62 % duty step on the valve from the end stop, 2000 samples at
 #: 0.01 s, 1200 for estimation, 3 poles and 2 zeros, the 0.01 mm encoder.  The comparison row of
 #: the ``identified`` setting.
 OPEN_LOOP_STEP: Mapping[str, Any] = {
@@ -134,7 +134,7 @@ def deploy(identification: Any, plant: Any, *, label: str, families: Sequence[st
     >>> from aiactl.ident.pipeline import identification_from_toml
     >>> from aiactl.tune import PSOOptions
     >>> from aiactl.tune.robust import ScenarioSpread
-    >>> ident = identification_from_toml({"kind": "identified", "source": {"kind": "pneumatic"},
+    >>> ident = identification_from_toml({"type": "identified", "source": {"type": "pneumatic"},
     ...                                   **OPEN_LOOP_STEP}, read_plant=plant_from_toml)
     >>> d = deploy(ident, pneumatic.PneumaticPlant(), label="step", families=["pi"],
     ...            options=PSOOptions(n_particles=2, n_iterations=1), tuning=ScenarioSpread(n=2, seed=1),

@@ -104,12 +104,12 @@ def write_tuned(directory: str | Path, name: str, result: RobustTuneResult, *, p
     d.mkdir(parents=True, exist_ok=True)
     on = "the physics plant" if plant_table is None else "the model of [plant]"
     if plant_table is None:
-        plant_table = plant.to_toml_table() if plant is not None else {"kind": "pneumatic", "preset": "default"}
+        plant_table = plant.to_toml_table() if plant is not None else {"type": "pneumatic", "preset": "default"}
     doc = {
         "simulation": {"dt": result.dt, "t_end": EVAL_T_END},
         "plant": dict(plant_table),
         "reference": dict(reference) if reference is not None else
-        {"kind": "step", "initial": 20.0, "final": 120.0, "t_step": 0.0},
+        {"type": "step", "initial": 20.0, "final": 120.0, "t_step": 0.0},
         "sensor": {"quantum": 0.01, "noise_std": 0.005, "seed": 1},
         "controller": result.best.to_toml_table(),
         "tune": {

@@ -211,7 +211,7 @@ class ScenarioSpread:
             `plant` is not the pneumatic plant, or ``step_max`` does not fit its stroke.
         """
         if not isinstance(plant, PneumaticPlant):
-            raise ConfigError("scenario spreads need the pneumatic plant (kind = 'pneumatic')")
+            raise ConfigError("scenario spreads need the pneumatic plant (type = 'pneumatic')")
         base = plant.params
         stroke = base.stroke * 1e3
         if self.step_max > stroke - 2 * self.margin:
