@@ -75,13 +75,16 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
 
 
 class _Subparsers:
-    """The subparsers object, giving every verb's parser the help formatter that shows defaults."""
+    """The subparsers object, giving every verb's parser the help formatter that shows defaults, and
+    no abbreviated flags (a prefix such as ``--noise`` is refused, not read as ``--noise-std``: a flag
+    is spelled as the glossary of docs/architecture.md has it)."""
 
     def __init__(self, sub: Any) -> None:
         self._sub = sub
 
     def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
         kw.setdefault("formatter_class", _DefaultsHelp)
+        kw.setdefault("allow_abbrev", False)
         return self._sub.add_parser(name, **kw)
 
 
