@@ -40,13 +40,12 @@ import numpy as np
 
 from aiactl import PID, simulate
 from aiactl import ident
-from aiactl._core import load
 from aiactl.experiment import load_experiment
 from aiactl.paper.identified import retune
 from aiactl.plants import TransferFunction
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.references import ArrayReference, Step
-from aiactl.simulate import Sensor, _plant_struct
+from aiactl.simulate import Sensor, open_loop
 from aiactl.tune.pso import PSOOptions
 from aiactl.tune.tuning import tune
 
@@ -70,18 +69,8 @@ def _decimate_mean(x: np.ndarray, k: int) -> np.ndarray:
 
 
 def open_loop_around(plant: object, u: np.ndarray, dt: float, y0: float) -> np.ndarray:
-    """Position samples of the physics plant resting at y0 (mm) for valve commands u held over dt."""
-    core = load("double")
-    p, _ = _plant_struct(core, plant, dt, 1, y0)
-    out = core.ffi.new("double *")
-    y = np.empty(u.size)
-    held = 0.0
-    for k in range(u.size):
-        core.lib.aia_plant_output(p, held, out)
-        y[k] = out[0]
-        core.lib.aia_plant_advance(p, float(u[k]), dt)
-        held = float(u[k])
-    return 0.01 * np.round(y / 0.01)
+    """Position samples (0.01 mm encoder) of the physics plant resting at y0 (mm) for valve commands u held over dt."""
+    return open_loop(plant, u, dt, 0.01, y0=y0)
 
 
 def data_open_step(plant: object) -> tuple[ident.IOData, str]:

@@ -112,7 +112,7 @@ def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
     import matplotlib.pyplot as plt
 
     from aiactl.embedded.export import export_header
-    from aiactl.tune.robust import _run
+    from aiactl.tune.robust import run_scenarios
 
     rec = ROOT / "experiments" / "recommended"
     rec.mkdir(parents=True, exist_ok=True)
@@ -130,7 +130,7 @@ def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
     (rec / "heldout.md").write_text("\n".join(lines) + "\n")
     cfg = physics.load_tuned(tuned_dir)[family]
     m = res.per_run[family]
-    _, y, u, t = _run([cfg], res.scenarios, physics.EVAL_T_END, physics.DT, "double")
+    _, y, u, t = run_scenarios([cfg], res.scenarios, physics.EVAL_T_END, physics.DT, "double")
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
     for i, s in enumerate(res.scenarios):
         ax[0, 0].plot(t, (y[i] - s.reference.initial) / s.step * 100, lw=0.6)

@@ -952,7 +952,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.
     return summary, trace_arrays
 
 
-def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.ndarray:
+def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0, *, y0: float = 0.0) -> np.ndarray:
     """Open-loop response: output samples of a plant for input samples held over each period.
 
     Parameters
@@ -965,6 +965,9 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
         Sample period, s.
     quantum : float
         Output quantisation (round to nearest); 0 = none.
+    y0 : float
+        Output the plant rests at before the first input (the pneumatic plant: its position, mm;
+        a linear plant: the steady state of the input y0 / dc gain); default 0.
 
     Returns
     -------
@@ -985,7 +988,7 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
     [0.0, 0.632121, 0.864665]
     """
     core = load("double")
-    p, _ = _plant_struct(core, plant, dt, 1, 0.0)
+    p, _ = _plant_struct(core, plant, dt, 1, float(y0))
     y = np.empty(u.size)
     out = core.ffi.new("double *")
     lib = core.lib

@@ -43,6 +43,7 @@ __all__ = [
     "ScenarioSpread",
     "POSITIONING_KEYS",
     "positioning_metrics",
+    "run_scenarios",
     "travel_time",
     "RobustObjective",
     "RobustTuneResult",
@@ -269,9 +270,39 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
         raise ValueError(f"{len(common)} scenario(s) occur in both sets; draw the held-out set with another seed")
 
 
-def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
-         precision: str, chunk: int = 96) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
-    """Every configuration on every scenario (configuration-major); summary, y, u traces and t."""
+def run_scenarios(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
+                  precision: str = "double", chunk: int = 96) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
+    """Every configuration on every scenario (configuration-major), batched through the C core.
+
+    Parameters
+    ----------
+    configs : sequence of controller configurations
+    scenarios : sequence of Scenario
+    t_end, dt : float
+        Horizon and control period, s.
+    precision : {"double", "float"}
+        C core build.
+    chunk : int
+        Runs per batch.
+
+    Returns
+    -------
+    summary : dict
+        The C summary of every run (arrays, run-major).
+    y, u : ndarray, shape (n_runs, n_steps)
+        Position and command traces.
+    t : ndarray
+        Sample times, s.
+
+    Examples
+    --------
+    >>> from aiactl import PI, pneumatic
+    >>> from aiactl.tune.robust import ScenarioSpread, run_scenarios
+    >>> sc = ScenarioSpread(n=1, seed=3, step_max=20.0).draw(pneumatic.PneumaticPlant())
+    >>> summary, y, u, t = run_scenarios([PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)], sc, 0.2, 1e-3)
+    >>> y.shape, t.size
+    ((1, 201), 201)
+    """
     runs = [(c, s) for c in configs for s in scenarios]
     summ: dict[str, list[np.ndarray]] = {}
     ys, us = [], []
@@ -321,7 +352,7 @@ def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: flo
     array([0.285, 0.188])
     """
     bang = PI(kp=1e9, ki=0.0, u_min=-u_limit, u_max=u_limit)
-    _, y, _, t = _run([bang], scenarios, t_max, dt, precision)
+    _, y, _, t = run_scenarios([bang], scenarios, t_max, dt, precision)
     out = np.full(len(scenarios), np.nan)
     for i, s in enumerate(scenarios):
         reached = np.sign(s.step) * (y[i] - s.reference.final) >= 0
@@ -596,7 +627,7 @@ class RobustTuneResult:
 
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
                    t_end: float, dt: float, ess_window: float, precision: str) -> dict[str, np.ndarray]:
-    summary, y, u, t = _run(configs, scenarios, t_end, dt, precision)
+    summary, y, u, t = run_scenarios(configs, scenarios, t_end, dt, precision)
     return positioning_metrics(summary, y, u, t, scenarios, t_travel, ess_window=ess_window)
 
 
