@@ -91,7 +91,7 @@ class Progress:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-        elif not self._tty:
+        elif not self._tty and self.n >= self.total:  # no "done" for work that stopped or was refused
             el = time.perf_counter() - self._t0
             sys.stderr.write(f"{self.desc}: done ({self.n}/{self.total}, {el:.1f} s)\n")
             sys.stderr.flush()
@@ -134,6 +134,14 @@ class ChunkProgress:
         sys.stderr.write(f"sweep: chunk {chunk} done in {secs:.2f} s; {done}/{total} runs, "
                          f"{rate:.0f} runs/s, {left:.0f} s left\n")
         sys.stderr.flush()
+
+    def write(self, text: str) -> None:
+        """A line of text on stderr (above the bar on a terminal)."""
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            sys.stderr.write(text + "\n")
+            sys.stderr.flush()
 
     def close(self) -> None:
         if self.bar is not None:
