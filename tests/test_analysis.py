@@ -141,7 +141,7 @@ def test_bode_and_frozen_adaptive() -> None:
 def test_analyze_cli(tmp_path) -> None:
     from aiactl.cli import main
     cfg = tmp_path / "loop.toml"
-    cfg.write_text('[plant]\nkind = "tf"\nnum = [3.0]\nden = [0.05, 0.6, 1.0]\ndelay = 0.08\n\n'
+    cfg.write_text('[plant]\ntype = "tf"\nnum = [3.0]\nden = [0.05, 0.6, 1.0]\ndelay = 0.08\n\n'
                    '[controller]\ntype = "pi"\nkp = 0.5\nki = 2.0\n')
     out = tmp_path / "an"
     import io
@@ -155,5 +155,5 @@ def test_analyze_cli(tmp_path) -> None:
     assert got["margins"]["pm"] == m.pm and got["delay"] == 0.08
     assert {p.name for p in out.iterdir()} >= {"margins.json", "bode.png", "nyquist.png", "sensitivity.png"}
     bad = tmp_path / "bad.toml"
-    bad.write_text('[plant]\nkind = "pneumatic"\n\n[controller]\ntype = "pi"\n')
+    bad.write_text('[plant]\ntype = "pneumatic"\n\n[controller]\ntype = "pi"\n')
     assert main(["analyze", str(bad)]) == 2

@@ -86,10 +86,10 @@ def test_float_runs() -> None:
 
 
 def test_toml_round_trip_and_refusals() -> None:
-    G = plant_from_toml({"kind": "tf", "num": [3.0], "den": [0.05, 0.6, 1.0], "delay": 0.08})
+    G = plant_from_toml({"type": "tf", "num": [3.0], "den": [0.05, 0.6, 1.0], "delay": 0.08})
     assert G.delay == 0.08
     assert plant_from_toml(loads(plant_to_toml(G))["plant"]) == G
-    S = plant_from_toml({"kind": "ss", "A": [[-1.0]], "B": [1.0], "C": [1.0], "delay": 0.5})
+    S = plant_from_toml({"type": "ss", "A": [[-1.0]], "B": [1.0], "C": [1.0], "delay": 0.5})
     assert S.delay == 0.5 and G.as_state_space().delay == 0.08
     with pytest.raises(ConfigError, match="delay"):
         TransferFunction([1.0], [1.0, 1.0], delay=-0.1)

@@ -47,11 +47,11 @@ t_end = {t_end}
 diverge_limit = 1e4
 
 [plant]
-kind = "pneumatic"
+type = "pneumatic"
 preset = "default"
 
 [reference]
-kind = "step"
+type = "step"
 initial = 0.0
 final = 50.0
 
@@ -460,11 +460,11 @@ dt = 0.001
 t_end = 1.0
 
 [plant]
-kind = "preset"
+type = "preset"
 preset = "ipa-paper"
 
 [reference]
-kind = "step"
+type = "step"
 final = 10.0
 
 [[controllers]]
