@@ -32,19 +32,7 @@ def test_exact_response(tau: float, substeps: int) -> None:
     rng = np.random.default_rng(3)
     u = np.repeat(rng.uniform(-1, 1, 12), 5)
     G = TransferFunction([3.0], [0.05, 0.6, 1.0], delay=tau)
-    y = open_loop(G, u, dt) if substeps == 1 else None
-    if y is None:  # sub-steps: through the closed-loop runner with kp = 0 is not possible; compare the C plant
-        from aiactl.simulate import _plant_struct, load
-        core = load("double")
-        p, _ = _plant_struct(core, G, dt, substeps, 0.0)
-        out = core.ffi.new("double *")
-        y = np.empty(u.size)
-        held = 0.0
-        for k in range(u.size):
-            core.lib.aia_plant_output(p, held, out)
-            y[k] = out[0]
-            core.lib.aia_plant_advance(p, float(u[k]), dt)
-            held = float(u[k])
+    y = open_loop(G, u, dt, substeps=substeps)
     ref = _exact(np.arange(u.size) * dt, u, dt, tau)
     assert np.max(np.abs(y - ref)) < 1e-12
 

@@ -71,14 +71,16 @@ aia_status aia_lss_init(aia_lss *p, int n, const aia_real *A, const aia_real *B,
     return AIA_OK;
 }
 
+/* An entry point's check of its plant argument. */
+static aia_status lss_arg(const aia_lss *p)
+{
+    return p == NULL ? AIA_ERR_NULL : lss_check(p);
+}
+
 aia_status aia_lss_reset(aia_lss *p)
 {
     int i;
-    aia_status st;
-    if (p == NULL) {
-        return AIA_ERR_NULL;
-    }
-    st = lss_check(p);
+    const aia_status st = lss_arg(p);
     if (st != AIA_OK) {
         return st;
     }
@@ -99,11 +101,7 @@ aia_status aia_lss_set_delay(aia_lss *p, long d, int m, const aia_real *B_new, c
                              aia_real *buf, long buf_len, aia_real u_before)
 {
     int i;
-    aia_status st;
-    if (p == NULL) {
-        return AIA_ERR_NULL;
-    }
-    st = lss_check(p);
+    const aia_status st = lss_arg(p);
     if (st != AIA_OK) {
         return st;
     }

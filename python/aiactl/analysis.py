@@ -81,6 +81,12 @@ class Margins:
     bandwidth : float
         Closed-loop bandwidth, rad/s: the first frequency where |T| falls
         3 dB below |T(0)| (python-control's and MATLAB's ``bandwidth``; nan if it never does).
+
+    Examples
+    --------
+    >>> m = Margins(gm=2.0, pm=45.0, wcg=3.0, wcp=1.0, delay_margin=0.785, ms=1.8, mt=1.3, bandwidth=1.6)
+    >>> round(m.gm_db, 3), m.as_dict()["pm"]
+    (6.021, 45.0)
     """
 
     gm: float
@@ -135,6 +141,12 @@ def frozen_gains(plant: Any, controller: Any, *, dt: float | None = None, t_free
     -------
     kp, ki, kd : float
         kd is 0 for a PI structure.
+
+    Examples
+    --------
+    >>> from aiactl import AIA, TransferFunction
+    >>> frozen_gains(TransferFunction([1.0], [1.0, 1.0]), AIA(kp=0.5, ki=1.0))
+    (0.5, 1.0, 0.0)
     """
     has_d = getattr(controller, "structure", "pid" if hasattr(controller, "kd") else "pi") == "pid"
     kp, ki = float(controller.kp), float(controller.ki)
@@ -364,7 +376,7 @@ def margins(plant: Any, controller: Any, *, dt: float | None = None, t_freeze: A
     >>> from aiactl import PI, TransferFunction
     >>> m = margins(TransferFunction([1.0], [1.0, 1.0]), PI(kp=2.0, ki=1.0))
     >>> round(m.pm, 3), m.gm, round(m.wcp, 4)
-    (114.47, inf, 2.0582)
+    (103.439, inf, 1.8174)
     """
     ct = _control()
     L, delay, h = _parts(plant, controller, dt, t_freeze)
@@ -423,6 +435,14 @@ def frequency_response(plant: Any, controller: Any, omega: Any = None, *, dt: fl
     Returns
     -------
     omega, L : ndarray
+        Frequencies and the complex loop response there.
+
+    Examples
+    --------
+    >>> from aiactl import PI, TransferFunction
+    >>> w, L = frequency_response(TransferFunction([1.0], [1.0, 0.0], delay=0.5), PI(kp=1.0, ki=0.0), [1.0])
+    >>> round(float(abs(L[0])), 12), round(float(np.angle(L[0], deg=True)), 6)
+    (1.0, -118.64789)
     """
     L, delay, h = _parts(plant, controller, dt, t_freeze)
     w = _grid(L, delay, h, 1000) if omega is None else np.asarray(omega, dtype=float).ravel()
@@ -457,7 +477,23 @@ def bode_data(plant: Any, controller: Any, omega: Any = None, *, dt: float | Non
 
 
 def margins_table(m: Margins) -> str:
-    """The margins as aligned text lines (``aiactl analyze``, ``aiactl tune``)."""
+    """The margins as aligned text lines (``aiactl analyze``).
+
+    Parameters
+    ----------
+    m : Margins
+        The figures.
+
+    Returns
+    -------
+    str
+        One line per figure.
+
+    Examples
+    --------
+    >>> print(margins_table(Margins(2.0, 45.0, 3.0, 1.0, 0.785, 1.8, 1.3, 1.6)).splitlines()[1])
+    phase margin    45 deg at 1 rad/s
+    """
     def f(v: float, unit: str = "") -> str:
         return ("inf" if math.isinf(v) else "nan" if math.isnan(v) else f"{v:.4g}") + unit
     rows = [("gain margin", f"{f(m.gm)} ({f(m.gm_db, ' dB')}) at {f(m.wcg, ' rad/s')}"),
@@ -474,15 +510,46 @@ def _axes(path: Any, n: int = 1) -> tuple[Any, Any]:
     return new_figure(n, 1, figsize=(6.4, 3.2 * n), interactive=path is None)
 
 
+def _plot_inputs(plant: Any, controller: Any, path: Any, dt: float | None, t_freeze: Any) -> tuple[Any, ...]:
+    """(omega, L, margins, figure, axes) of a one-panel plot of the frozen loop."""
+    w, Lw = frequency_response(plant, controller, dt=dt, t_freeze=t_freeze)
+    m = margins(plant, controller, dt=dt, t_freeze=t_freeze)
+    fig, ax = _axes(path, 1)
+    return w, Lw, m, fig, ax
+
+
+def _done(fig: Any, path: Any) -> Any:
+    """The figure, saved to `path` if given."""
+    from .plotting import save_figure
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
 def plot_bode(plant: Any, controller: Any, path: Any = None, *, dt: float | None = None,
               t_freeze: Any = None) -> Any:
     """Bode plot of the frozen loop with the margins marked; saved to `path` if given.
 
+    Parameters
+    ----------
+    plant, controller
+        The loop (as :func:`frozen_loop`).
+    path : str or Path, optional
+        The image to write (format from the suffix); None: a pyplot figure, not saved.
+    dt, t_freeze
+        As :func:`frozen_loop`.
+
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from aiactl import PI, TransferFunction
+    >>> fig = plot_bode(TransferFunction([3.0], [0.05, 0.6, 1.0], delay=0.08), PI(kp=0.5, ki=2.0), "bode.png")
+    >>> len(fig.axes) >= 1
+    True
     """
-    from .plotting import save_figure
     w, mag, ph = bode_data(plant, controller, dt=dt, t_freeze=t_freeze)
     m = margins(plant, controller, dt=dt, t_freeze=t_freeze)
     fig, (a1, a2) = _axes(path, 2)
@@ -501,23 +568,34 @@ def plot_bode(plant: Any, controller: Any, path: Any = None, *, dt: float | None
     if math.isfinite(m.wcp):
         a2.legend(loc="best")
     a1.set_title("open loop L = C G (gains frozen)")
-    if path is not None:
-        save_figure(fig, path)
-    return fig
+    return _done(fig, path)
 
 
 def plot_nyquist(plant: Any, controller: Any, path: Any = None, *, dt: float | None = None,
                  t_freeze: Any = None) -> Any:
     """Nyquist plot of the frozen loop (positive frequencies and their mirror) with the Ms circle.
 
+    Parameters
+    ----------
+    plant, controller
+        The loop (as :func:`frozen_loop`).
+    path : str or Path, optional
+        The image to write (format from the suffix); None: a pyplot figure, not saved.
+    dt, t_freeze
+        As :func:`frozen_loop`.
+
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from aiactl import PI, TransferFunction
+    >>> fig = plot_nyquist(TransferFunction([3.0], [0.05, 0.6, 1.0], delay=0.08), PI(kp=0.5, ki=2.0), "nyquist.png")
+    >>> len(fig.axes) >= 1
+    True
     """
-    from .plotting import save_figure
-    w, Lw = frequency_response(plant, controller, dt=dt, t_freeze=t_freeze)
-    m = margins(plant, controller, dt=dt, t_freeze=t_freeze)
-    fig, ax = _axes(path, 1)
+    w, Lw, m, fig, ax = _plot_inputs(plant, controller, path, dt, t_freeze)
     keep = np.abs(Lw) < 20  # the integrator's branch to infinity is clipped
     ax.plot(Lw.real[keep], Lw.imag[keep], "C0")
     ax.plot(Lw.real[keep], -Lw.imag[keep], "C0", ls=":")
@@ -530,23 +608,34 @@ def plot_nyquist(plant: Any, controller: Any, path: Any = None, *, dt: float | N
     ax.set_xlabel("Re L")
     ax.set_ylabel("Im L")
     ax.legend(loc="best")
-    if path is not None:
-        save_figure(fig, path)
-    return fig
+    return _done(fig, path)
 
 
 def plot_sensitivity(plant: Any, controller: Any, path: Any = None, *, dt: float | None = None,
                      t_freeze: Any = None) -> Any:
     """|S| and |T| of the frozen loop against frequency, the peaks Ms and Mt marked.
 
+    Parameters
+    ----------
+    plant, controller
+        The loop (as :func:`frozen_loop`).
+    path : str or Path, optional
+        The image to write (format from the suffix); None: a pyplot figure, not saved.
+    dt, t_freeze
+        As :func:`frozen_loop`.
+
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from aiactl import PI, TransferFunction
+    >>> fig = plot_sensitivity(TransferFunction([3.0], [0.05, 0.6, 1.0], delay=0.08), PI(kp=0.5, ki=2.0), "sensitivity.png")
+    >>> len(fig.axes) >= 1
+    True
     """
-    from .plotting import save_figure
-    w, Lw = frequency_response(plant, controller, dt=dt, t_freeze=t_freeze)
-    m = margins(plant, controller, dt=dt, t_freeze=t_freeze)
-    fig, ax = _axes(path, 1)
+    w, Lw, m, fig, ax = _plot_inputs(plant, controller, path, dt, t_freeze)
     with np.errstate(all="ignore"):
         ax.semilogx(w, 20 * np.log10(np.abs(1 / (1 + Lw))), label=f"|S|, Ms = {m.ms:.3g}")
         ax.semilogx(w, 20 * np.log10(np.abs(Lw / (1 + Lw))), label=f"|T|, Mt = {m.mt:.3g}")
@@ -554,6 +643,4 @@ def plot_sensitivity(plant: Any, controller: Any, path: Any = None, *, dt: float
     ax.set_xlabel("frequency (rad/s)")
     ax.set_ylabel("dB")
     ax.legend(loc="best")
-    if path is not None:
-        save_figure(fig, path)
-    return fig
+    return _done(fig, path)

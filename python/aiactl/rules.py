@@ -40,7 +40,22 @@ RULES = ("simc", "amigo", "zn", "relay")
 
 @dataclass(frozen=True)
 class FOPDT:
-    """K e^{-L s} / (T s + 1): gain K, time constant T (s), dead time L (s)."""
+    """First order plus dead time, K e^{-L s} / (T s + 1).
+
+    Parameters
+    ----------
+    K : float
+        Static gain.
+    T : float
+        Time constant, s.
+    L : float
+        Dead time, s.
+
+    Examples
+    --------
+    >>> simc(FOPDT(K=2.0, T=1.0, L=0.5)).kp
+    0.5
+    """
 
     K: float
     T: float
@@ -49,7 +64,23 @@ class FOPDT:
 
 @dataclass(frozen=True)
 class SOPDT:
-    """K e^{-L s} / ((T1 s + 1)(T2 s + 1)), T1 >= T2 >= 0."""
+    """Second order plus dead time, K e^{-L s} / ((T1 s + 1)(T2 s + 1)).
+
+    Parameters
+    ----------
+    K : float
+        Static gain.
+    T1, T2 : float
+        Time constants, s, T1 >= T2 >= 0.
+    L : float
+        Dead time, s.
+
+    Examples
+    --------
+    >>> g = simc(SOPDT(K=1.0, T1=2.0, T2=0.5, L=0.5))
+    >>> g.kp, g.ki, g.kd
+    (2.5, 1.0, 1.0)
+    """
 
     K: float
     T1: float
@@ -59,7 +90,20 @@ class SOPDT:
 
 @dataclass(frozen=True)
 class Gains:
-    """Parallel-form gains of a rule: u = kp e + ki int e + kd de/dt."""
+    """Parallel-form gains of a rule: u = kp e + ki int e + kd de/dt.
+
+    Parameters
+    ----------
+    kp, ki, kd : float
+        Proportional, integral (1/s) and derivative (s) gains.
+    rule : str
+        The rule that gave them.
+
+    Examples
+    --------
+    >>> Gains(2.0, 1.0, rule="simc").as_dict()
+    {'kp': 2.0, 'ki': 1.0}
+    """
 
     kp: float
     ki: float
@@ -152,7 +196,24 @@ def fit_step(t: Any, y: Any, du: float = 1.0, *, order: int = 1) -> FOPDT | SOPD
 
 
 def fit_fopdt(plant: Any) -> FOPDT:
-    """FOPDT fitted to the step response of a linear plant (its delay included)."""
+    """FOPDT fitted by least squares to the step response of a linear plant (its delay included).
+
+    Parameters
+    ----------
+    plant : TransferFunction or StateSpace
+        A stable linear plant.
+
+    Returns
+    -------
+    FOPDT
+
+    Examples
+    --------
+    >>> from aiactl import TransferFunction
+    >>> m = fit_fopdt(TransferFunction([2.0], [1.5, 1.0], delay=0.3))
+    >>> round(m.K, 4), round(m.T, 4), round(m.L, 4)
+    (2.0, 1.5, 0.3)
+    """
     t, y = _step_of(plant)
     m = fit_step(t, y, 1.0, order=1)
     assert isinstance(m, FOPDT)
@@ -160,7 +221,24 @@ def fit_fopdt(plant: Any) -> FOPDT:
 
 
 def fit_sopdt(plant: Any) -> SOPDT:
-    """SOPDT fitted to the step response of a linear plant (its delay included)."""
+    """SOPDT fitted by least squares to the step response of a linear plant (its delay included).
+
+    Parameters
+    ----------
+    plant : TransferFunction or StateSpace
+        A stable linear plant.
+
+    Returns
+    -------
+    SOPDT
+
+    Examples
+    --------
+    >>> from aiactl import TransferFunction
+    >>> m = fit_sopdt(TransferFunction([3.0], [0.05, 0.6, 1.0], delay=0.08))
+    >>> round(m.T1, 4), round(m.T2, 4), round(m.L, 4)
+    (0.5, 0.1, 0.08)
+    """
     t, y = _step_of(plant)
     m = fit_step(t, y, 1.0, order=2)
     assert isinstance(m, SOPDT)
@@ -171,6 +249,23 @@ def ultimate(plant: Any) -> tuple[float, float]:
     """(Ku, Pu): the gain that brings a proportional loop to the stability limit, and the period there.
 
     From the phase crossover of the plant (:func:`aiactl.analysis.margins` of ``kp = 1``).
+
+    Parameters
+    ----------
+    plant : TransferFunction or StateSpace
+        A linear plant whose phase crosses -180 deg.
+
+    Returns
+    -------
+    ku, pu : float
+        Ultimate gain and period (s).
+
+    Examples
+    --------
+    >>> from aiactl import TransferFunction
+    >>> ku, pu = ultimate(TransferFunction([1.0], [1.0, 3.0, 3.0, 1.0]))
+    >>> round(ku, 9), round(pu, 6)
+    (8.0, 3.627599)
     """
     from .analysis import margins
     from .controllers import PI
@@ -215,6 +310,13 @@ def simc(model: FOPDT | SOPDT, tau_c: float | None = None) -> Gains:
 def amigo(model: FOPDT, pid: bool = False) -> Gains:
     """AMIGO rule (Åström and Hägglund 2004) for a FOPDT (L > 0), PI or PID.
 
+    Parameters
+    ----------
+    model : FOPDT
+        The model (L > 0).
+    pid : bool
+        PID gains instead of PI.
+
     Examples
     --------
     >>> g = amigo(FOPDT(K=1.0, T=1.0, L=1.0))
@@ -236,6 +338,13 @@ def amigo(model: FOPDT, pid: bool = False) -> Gains:
 
 def ziegler_nichols(ku: float, pu: float, pid: bool = False) -> Gains:
     """Ziegler-Nichols frequency-response rule from the ultimate gain and period.
+
+    Parameters
+    ----------
+    ku, pu : float
+        Ultimate gain and period (s).
+    pid : bool
+        PID gains instead of PI.
 
     Examples
     --------
@@ -264,6 +373,13 @@ class RelayResult:
         Periods measured.
     t, y, u : ndarray
         The experiment's samples.
+
+    Examples
+    --------
+    >>> from aiactl import TransferFunction
+    >>> r = relay_autotune(TransferFunction([1.0], [1.0, 2.0, 1.0], delay=0.2), dt=0.01, t_end=30.0)
+    >>> r.periods, r.y.size == r.t.size
+    (4, True)
     """
 
     ku: float
@@ -312,6 +428,13 @@ def relay_autotune(plant: Any, *, d: float = 1.0, hysteresis: float = 0.0, setpo
     ------
     ConfigError
         When no limit cycle of `periods` + 2 periods appears within t_end.
+
+    Examples
+    --------
+    >>> from aiactl import TransferFunction
+    >>> r = relay_autotune(TransferFunction([1.0], [1.0, 3.0, 3.0, 1.0]), d=1.0, dt=0.01, t_end=40.0)
+    >>> round(r.ku, 2), round(r.pu, 2)          # the exact ultimate point is 8, 3.63 s
+    (7.71, 3.7)
     """
     from .simulate import _plant_struct, load
     core = load("double")
@@ -374,6 +497,16 @@ def rule_gains(rule: str, plant: Any, *, pid: bool = False, **relay: Any) -> Gai
         PID gains instead of PI.
     **relay
         Options of :func:`relay_autotune`.
+
+    Returns
+    -------
+    Gains
+
+    Examples
+    --------
+    >>> from aiactl import TransferFunction
+    >>> round(rule_gains("zn", TransferFunction([1.0], [1.0, 3.0, 3.0, 1.0])).kp, 9)
+    3.6
     """
     if rule == "simc":
         return simc(fit_sopdt(plant) if pid else fit_fopdt(plant))
@@ -390,7 +523,25 @@ def rule_gains(rule: str, plant: Any, *, pid: bool = False, **relay: Any) -> Gai
 
 def with_gains(controller: Any, kp: float, ki: float, kd: float = 0.0) -> Any:
     """`controller` with these initial gains (an adaptive law's bounds widened to hold them; kd kept
-    out of a PI structure)."""
+    out of a PI structure).
+
+    Parameters
+    ----------
+    controller : PI, PID, AIA or NonlinearAIA
+        The configuration.
+    kp, ki, kd : float
+        The gains.
+
+    Returns
+    -------
+    ControllerConfig
+
+    Examples
+    --------
+    >>> from aiactl import PI
+    >>> with_gains(PI(), 2.0, 0.5).kp
+    2.0
+    """
     kw: dict[str, float] = {"kp": kp, "ki": ki}
     adaptive = hasattr(controller, "structure")
     if adaptive:

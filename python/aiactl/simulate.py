@@ -1015,7 +1015,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.
     return summary, trace_arrays
 
 
-def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.ndarray:
+def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0, substeps: int = 1) -> np.ndarray:
     """Open-loop response: output samples of a plant for input samples held over each period.
 
     Parameters
@@ -1028,6 +1028,8 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
         Sample period, s.
     quantum : float
         Output quantisation (round to nearest); 0 = none.
+    substeps : int
+        Plant sub-steps per sample (a linear plant: exact at any; a delay's fraction is split there).
 
     Returns
     -------
@@ -1048,7 +1050,7 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
     [0.0, 0.632121, 0.864665]
     """
     core = load("double")
-    p, _ = _plant_struct(core, plant, dt, 1, 0.0)
+    p, _ = _plant_struct(core, plant, dt, substeps, 0.0)
     y = np.empty(u.size)
     out = core.ffi.new("double *")
     lib = core.lib
