@@ -263,44 +263,6 @@ def _with_delay(core: Core, p: Any, parts: tuple[int, int, Any, Any], u_before: 
     return ffi.gc(p, lambda _q, _keep=(p, buf): None)  # the ring lives as long as the plant
 
 
-def _delay_rings(core: Core, plants: Sequence[Any], u0s: np.ndarray, dt: float, substeps: int,
-                 pbuf: np.ndarray) -> list[np.ndarray]:
-    """Set the transport delay of every delayed linear plant in the rows of pbuf (bytes), each on a
-    ring of its own filled with the run's equilibrium input (the arrays returned must outlive the runs)."""
-    ffi = core.ffi
-    rings: list[np.ndarray] = []
-    groups: dict[int, list[int]] = {}
-    for i, pl in enumerate(plants):
-        if getattr(pl, "delay", 0.0):
-            groups.setdefault(id(pl), []).append(i)
-    base = ffi.offsetof("aia_plant", "m")
-    lo = base + ffi.offsetof("aia_lss", "delay_len")
-    hi = base + ffi.offsetof("aia_lss", "magic")
-    off_buf = base + ffi.offsetof("aia_lss", "delay_buf")
-    off_ub = base + ffi.offsetof("aia_lss", "u_before")
-    for rows in groups.values():
-        parts = _delay_of(plants[rows[0]], dt, substeps)
-        if parts is None:
-            continue
-        # the C function sets the delay fields of one copy; they are copied to every run, then each
-        # run's ring pointer and u_before are written
-        proto = ffi.new("aia_plant *")
-        ffi.memmove(proto, pbuf[rows[0]].tobytes(), ffi.sizeof("aia_plant"))
-        _with_delay(core, proto, parts, 0.0)
-        row = np.frombuffer(bytes(ffi.buffer(proto)), dtype=np.uint8)
-        idx = np.asarray(rows)
-        pbuf[idx, lo:hi] = row[lo:hi]
-        ring = np.empty((idx.size, parts[0] + 1), dtype=core.dtype)
-        ring[:] = u0s[idx, None].astype(core.dtype)
-        rings.append(ring)
-        addr = int(ffi.cast("uintptr_t", ffi.from_buffer(ring)))
-        ptrs = (addr + np.arange(idx.size, dtype=np.uint64) * np.uint64(ring.strides[0])).astype(np.uintp)
-        pbuf[idx, off_buf:off_buf + ptrs.itemsize] = ptrs.view(np.uint8).reshape(idx.size, ptrs.itemsize)
-        ub = u0s[idx].astype(core.dtype)
-        pbuf[idx, off_ub:off_ub + ub.itemsize] = ub.view(np.uint8).reshape(idx.size, ub.itemsize)
-    return rings
-
-
 def _lss_plant(core: Core, Ad: np.ndarray, Bd: np.ndarray, C: np.ndarray, D: Any, x0: np.ndarray,
                substeps: int) -> Any:
     """``aia_plant *`` of a discretised linear plant with state x0 (aia_lss_init checks the values)."""
@@ -330,6 +292,44 @@ def _linear_row(core: Core, pl: Any, dt: float, substeps: int) -> tuple[np.ndarr
     except ConfigError as exc:
         rest = exc
     return row, rest
+
+
+def _delay_rings(core: Core, plants: Sequence[Any], u0s: np.ndarray, dt: float, substeps: int,
+                 pbuf: np.ndarray) -> list[np.ndarray]:
+    """Set the transport delay of every delayed linear plant in the rows of pbuf (bytes), each on a
+    ring of its own filled with the run's equilibrium input (the arrays returned must outlive the runs)."""
+    ffi = core.ffi
+    rings: list[np.ndarray] = []
+    groups: dict[int, list[int]] = {}
+    for i, pl in enumerate(plants):
+        if getattr(pl, "delay", 0.0):
+            groups.setdefault(id(pl), []).append(i)
+    for rows in groups.values():
+        parts = _delay_of(plants[rows[0]], dt, substeps)
+        if parts is None:
+            continue
+        # one run through the C function gives the bytes of the delay fields; the ring pointer and
+        # u_before are then written per run
+        proto = ffi.new("aia_plant *")
+        ffi.memmove(proto, pbuf[rows[0]].tobytes(), ffi.sizeof("aia_plant"))
+        _with_delay(core, proto, parts, 0.0)
+        row = np.frombuffer(bytes(ffi.buffer(proto)), dtype=np.uint8)
+        base = ffi.offsetof("aia_plant", "m")
+        lo = base + ffi.offsetof("aia_lss", "delay_len")
+        hi = base + ffi.offsetof("aia_lss", "magic")
+        idx = np.asarray(rows)
+        pbuf[idx, lo:hi] = row[lo:hi]
+        ring = np.empty((idx.size, parts[0] + 1), dtype=core.dtype)
+        ring[:] = u0s[idx, None].astype(core.dtype)
+        rings.append(ring)
+        addr = int(ffi.cast("uintptr_t", ffi.from_buffer(ring)))
+        off_buf = base + ffi.offsetof("aia_lss", "delay_buf")
+        off_ub = base + ffi.offsetof("aia_lss", "u_before")
+        ptrs = (addr + np.arange(idx.size, dtype=np.uint64) * np.uint64(ring.strides[0])).astype(np.uintp)
+        pbuf[idx, off_buf:off_buf + ptrs.itemsize] = ptrs.view(np.uint8).reshape(idx.size, ptrs.itemsize)
+        ub = u0s[idx].astype(core.dtype)
+        pbuf[idx, off_ub:off_ub + ub.itemsize] = ub.view(np.uint8).reshape(idx.size, ub.itemsize)
+    return rings
 
 
 _linear_row_cached = functools.lru_cache(maxsize=256)(_linear_row)
