@@ -5,6 +5,7 @@
 #   make fuzz        libFuzzer on every target of fuzz/ for FUZZ_SECONDS each (installs
 #                    clang from Debian's packages when missing); findings in build/fuzz/
 #   make bench       the benchmarks (tables printed, JSON in build/bench/)
+#   make soak        the sweep signal/kill/corruption suite with many more trials (AIACTL_SOAK=1)
 #   make docs        the documentation site -> build/docs/html (warnings are errors)
 #   make lock        regenerate requirements.lock from pyproject.toml (uv pip compile)
 #   make test-latest the Python tests against the newest releases pyproject.toml allows;
@@ -24,7 +25,7 @@ UV_VERSION = 0.13.15
 # ctest runs the C tests on every core (each test is a process of its own)
 CTEST_J ?= -j $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all setup reproduce test test-c test-asan test-py test-latest bench docs lock clean fuzz fuzz-clang
+.PHONY: all setup reproduce test test-c test-asan test-py test-latest bench docs lock clean fuzz fuzz-clang soak
 
 all: test
 
@@ -125,6 +126,10 @@ test-py: setup
 	$(PY) -m pytest -q tests
 
 test: test-c test-asan test-py
+
+# tests/test_reliability.py with 60 Ctrl-C trials, 200 random damages and 400 bit flips (minutes)
+soak: setup
+	AIACTL_SOAK=1 $(PY) -m pytest -q tests/test_reliability.py
 
 bench: setup build/double/CMakeCache.txt
 	$(CMAKE) --build build/double

@@ -85,7 +85,7 @@ def test_discrete_models_from_the_cli(model, capsys):
 @pytest.mark.parametrize("case,rows,pattern", [
     ("constant_y", [f"{k * 0.01:.2f},1,5" for k in range(100)], "output is constant"),
     ("two_rows", ["0,1,0", "0.01,1,0.1"], "the record has 2 samples, too few"),
-    ("huge", [f"{k * 0.01:.2f},1,{1e300 * k}" for k in range(100)], "overflow"),
+    ("huge", [f"{k * 0.01:.2f},1,{1e300 * k}" for k in range(100)], "rescale it"),
 ])
 def test_bad_records_exit_2_with_a_reason(case, rows, pattern, tmp_path, capsys):
     f = write_csv(tmp_path / f"{case}.csv", rows)

@@ -685,3 +685,58 @@ def test_a_diverged_run_is_reported_with_its_time_not_nan():
     ws = response_warnings([resp])
     assert any(f"diverged at t = {k * 1e-3:.6g} s" in w for w in ws), ws
     assert not any("nan" in w for w in ws), ws
+
+
+def _step_csv(path: Path, t_scale: float = 1.0, v_scale: float = 1.0, header: str = "t,u,y") -> Path:
+    t = np.arange(600) * 0.001
+    u = np.where(t > 0.05, 1.0, 0.0)
+    y = np.zeros_like(t)
+    for k in range(1, t.size):
+        y[k] = y[k - 1] + 0.001 * 5.0 * (u[k - 1] - y[k - 1])
+    rows = "\n".join(f"{a * t_scale!r},{b * v_scale!r},{c * v_scale!r}" for a, b, c in
+                     zip(t.tolist(), u.tolist(), y.tolist()))
+    path.write_text(f"{header}\n{rows}\n")
+    return path
+
+
+@pytest.mark.parametrize("case,args,expect", [
+    ("dt_tiny", dict(t_scale=1e-297), "the time step is 1e-300 s"),
+    ("dt_huge", dict(t_scale=1e303), "the time step is 1e+300 s"),
+    ("scaled", dict(v_scale=1e306), "rescale it"),
+    ("columns", dict(header="time,u,y"), "pass --time-col/--input-col/--output-col"),
+])
+def test_identify_bad_data_exits_2_naming_the_file_and_the_flags(tmp_path, capsys, case, args, expect):
+    """Time steps of 1e-300 or 1e300 s gave LinAlgError (exit 1), a reference scaled by 1e306 exit 0 with
+    'fit: estimation nan %', a missing column named the Python argument time_col."""
+    from aiactl.cli import main
+    f = _step_csv(tmp_path / "d.csv", **args)
+    assert main(["identify", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert str(f) in err and expect in err and "Traceback" not in err and "time_col" not in err, err
+
+
+def test_identify_refuses_gains_and_row_counts_beyond_the_limits(tmp_path, capsys):
+    from aiactl.cli import main
+    f = _step_csv(tmp_path / "d.csv", header="t,r,y")
+    assert main(["identify", str(f), "--closed-loop", "1e308", "--reference-col", "r", "--input-col", "r"]) == 2
+    assert "within +-1e+12" in capsys.readouterr().err
+    g = _step_csv(tmp_path / "e.csv")
+    t0 = time.monotonic()
+    assert main(["identify", str(g), "--max-rows", "100"]) == 2
+    err = capsys.readouterr().err
+    assert "more than 100 rows (the limit of --max-rows)" in err and str(g) in err, err
+    assert time.monotonic() - t0 < 10
+
+
+def test_no_numpy_runtime_warning_reaches_the_terminal(tmp_path, capsys):
+    """An overflowing sweep run: NumPy's RuntimeWarnings stay off the terminal (AIACTL_DEBUG shows them)."""
+    import warnings as _w
+
+    from aiactl.cli import main
+    with _w.catch_warnings():
+        _w.simplefilter("default")
+        f = physics(tmp_path, samples=1, t_end=0.2)
+        f.write_text(f.read_text().replace("kp = 27.0\nki = 3.5\n\n[[controllers]]", "kp = -1e6\nki = 3.5\n\n[[controllers]]"))
+        assert main(["sweep", str(f), "--no-figures"]) == 0
+        err = capsys.readouterr().err
+    assert "RuntimeWarning" not in err and "Warning:" not in err, err

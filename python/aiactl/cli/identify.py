@@ -27,6 +27,9 @@ def add_cli(sub: Any) -> None:
         "every verb accepts), fit.png, residuals.png, response.png (step and Bode with 99 % bands) and "
         "identify.json to --out.")
     p.add_argument("csv", nargs="?", default=None, help="CSV with a header; columns --time-col, --input-col, --output-col")
+    p.add_argument("--max-rows", type=int, default=200_000, metavar="N",
+                   help="refuse a CSV of more data rows (the fits' cost grows faster than the rows; decimate "
+                   "long records) (default: 200000)")
     p.add_argument("--time-col", default="t", help="time column of the CSV (default t)")
     p.add_argument("--input-col", default="u", help="input (command) column (default u)")
     p.add_argument("--output-col", default="y", help="output (position) column (default y)")

@@ -10,6 +10,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
 from ..errors import ConfigError
 from .paths import folder_text
 from ..ident._closedloop import fit_closed_loop
@@ -223,7 +225,14 @@ def _run_cli(args: argparse.Namespace, emit: Callable[[str], None], progress: An
                          "residuals.png": (plot_residuals, model, data, res),
                          "response.png": (plot_response, model), "identify.json": payload}
         except DataError as exc:
-            raise ConfigError(str(exc)) from None
+            raise ConfigError(_cli_names(str(exc))) from None
+        except (np.linalg.LinAlgError, FloatingPointError, OverflowError, ZeroDivisionError) as exc:
+            raise ConfigError(f"the data cannot be fitted ({type(exc).__name__}: {exc}); check the time step and "
+                              "the scaling of the input and output columns", str(args.csv or args.plant)) from None
+        fit = payload.get("fit_est") if isinstance(payload, dict) else None
+        if "fit_est" in payload and (fit is None or not math.isfinite(fit)):
+            raise ConfigError("the fit is not finite (estimation fit NaN): the data is badly scaled or has no "
+                              "response to the input; rescale it or give more excitation", str(args.csv or args.plant))
         if dest is not None:
             files["identify.json"] = {**files["identify.json"], "versions": versions()}
             files["run.json"] = run_info()
@@ -253,6 +262,8 @@ def _closed_loop(args: argparse.Namespace, data: IOData) -> tuple[dict[str, Any]
         raise ConfigError(f"--closed-loop expects KP or KP:KI, got {args.closed_loop!r}") from None
     if not (math.isfinite(kp) and math.isfinite(ki)) or (kp == 0 and ki == 0):
         raise ConfigError(f"--closed-loop: need finite gains, not both zero, got {args.closed_loop!r}")
+    if max(abs(kp), abs(ki)) > GAIN_MAX:
+        raise ConfigError(f"--closed-loop: gains must be within +-{GAIN_MAX:g}, got {args.closed_loop!r}")
     if args.zeros >= args.poles:
         raise ConfigError(f"--closed-loop needs a strictly proper plant (--zeros < --poles), got {args.poles} "
                           f"poles, {args.zeros} zeros")
@@ -270,9 +281,58 @@ def _closed_loop(args: argparse.Namespace, data: IOData) -> tuple[dict[str, Any]
     return payload, lines, files
 
 
+#: The ranges identification accepts (beyond them the least-squares problems overflow or lose every
+#: digit): the time step in s, |u| and |y| in their units, and the gains of --closed-loop.
+DT_RANGE = (1e-9, 1e5)
+VALUE_MAX = 1e100
+GAIN_MAX = 1e12
+
+
+def _check_scale(data: IOData, where: str) -> None:
+    dt = float(np.median(np.diff(data.t))) if data.t.size > 1 else math.nan
+    if not DT_RANGE[0] <= dt <= DT_RANGE[1]:
+        raise ConfigError(f"the time step is {dt:g} s, outside {DT_RANGE[0]:g} ... {DT_RANGE[1]:g} s: give the time "
+                          "column in seconds (--time-col)", where)
+    for name, x in (("input", data.u), ("output", data.y)):
+        m = float(np.max(np.abs(x))) if x.size else 0.0
+        if not m <= VALUE_MAX:
+            raise ConfigError(f"the {name} reaches {m:g}, beyond +-{VALUE_MAX:g}: rescale it (e.g. to mm or %)", where)
+
+
+def _check_rows(args: argparse.Namespace) -> None:
+    """Refuse, before parsing, a CSV of more lines than --max-rows (counted in 16 MiB blocks)."""
+    limit = getattr(args, "max_rows", None)
+    if limit is None:
+        return
+    if limit < 2:
+        raise ConfigError(f"--max-rows must be >= 2, got {limit}")
+    n = 0
+    try:
+        with open(args.csv, "rb") as fh:
+            while block := fh.read(16 << 20):
+                n += block.count(b"\n")
+                if n > limit + 1:  # the header aside
+                    raise ConfigError(f"has more than {limit:,} rows (the limit of --max-rows): decimate the "
+                                      "record or raise --max-rows", str(args.csv))
+    except OSError:
+        return  # the reader gives the message
+
+
+def _cli_names(text: str) -> str:
+    """A data message in the command line's words (the flags, not the Python arguments)."""
+    return text.replace("pass time_col/input_col/output_col", "pass --time-col/--input-col/--output-col") \
+        .replace("time_col", "--time-col").replace("input_col", "--input-col").replace("output_col", "--output-col")
+
+
 def _load(args: argparse.Namespace) -> IOData:
     if args.csv is not None:
-        return load_csv(args.csv, args.time_col, args.input_col, args.output_col)
+        _check_rows(args)
+        try:
+            data = load_csv(args.csv, args.time_col, args.input_col, args.output_col)
+        except DataError as exc:
+            raise ConfigError(_cli_names(str(exc))) from None
+        _check_scale(data, str(args.csv))
+        return data
     plant = load_plant(args.plant)
     pneu = hasattr(plant, "params")
     amp = args.amplitude if args.amplitude is not None else (30.0 if pneu else 1.0)

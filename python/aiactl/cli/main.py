@@ -14,6 +14,7 @@ import argparse
 import os
 import sys
 import threading
+import warnings
 from types import ModuleType
 from typing import Any, Sequence
 
@@ -120,7 +121,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.verb:
         parser.print_help()
         return 2
-    with handling_stops(args.verb):
+    with handling_stops(args.verb), warnings.catch_warnings():
+        if not os.environ.get("AIACTL_DEBUG"):
+            # NumPy's floating-point RuntimeWarnings are not messages for a user: every verb checks its
+            # results itself and says what went wrong (AIACTL_DEBUG=1 shows them)
+            warnings.simplefilter("ignore", RuntimeWarning)
         code = _dispatch(handlers[args.verb], args)
     if code in (130, 143) and threading.current_thread() is threading.main_thread() and (
             argv is None or _stray_threads()):
