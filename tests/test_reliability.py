@@ -740,3 +740,16 @@ def test_no_numpy_runtime_warning_reaches_the_terminal(tmp_path, capsys):
         assert main(["sweep", str(f), "--no-figures"]) == 0
         err = capsys.readouterr().err
     assert "RuntimeWarning" not in err and "Warning:" not in err, err
+
+
+def test_accepted_key_lists_are_complete_and_name_the_bad_key(tmp_path):
+    from aiactl.plant_io import plant_from_toml
+    from aiactl.runfile import load_run_config
+    with pytest.raises(ConfigError) as exc:
+        plant_from_toml({"kind": "tf", "num": [1.0], "den": [1.0, 1.0], "nmae": "x"})
+    for key in ("'name'", "'input_unit'", "'output_unit'", "'num'", "'den'", "'nmae'"):
+        assert key in str(exc.value), str(exc.value)
+    f = tmp_path / "r.toml"
+    f.write_text('[controller]\ntype = "pi"\nkp = 1.0\nki = 1.0\n[sensor]\nquantun = 0.01\n')
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['quantun'\]; accepted: \['delay'"):
+        load_run_config(f)

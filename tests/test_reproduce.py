@@ -226,10 +226,19 @@ def test_bad_physics_plant_is_an_error_and_writes_nothing(tmp_path):
 def test_cli_reproduce_quick(tmp_path, capsys):
     from aiactl.cli import main
     out = tmp_path / "cli"
-    rc = main(["reproduce", "--quick", "--no-grid", "--no-table3", "--settings", "paper", "--out", str(out)])
+    rc = main(["reproduce", "--quick", "--no-grid", "--no-table3", "--settings", "paper", "--out", str(out),
+               "--verbose"])
     assert rc == 0
     text = capsys.readouterr().out
     assert "Ess paper" in text and "finished in" in text and ("[partly]" in text or "[reproduced]" in text)
+    # without --verbose: a short summary (the question, the verdicts), warnings grouped by kind
+    rc = main(["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--settings", "paper",
+               "--out", str(out)])
+    cap = capsys.readouterr()
+    assert rc == 0 and "The question." in cap.out and "Which of the paper's claims survive" in cap.out
+    assert len(cap.out.splitlines()) <= 30, cap.out
+    warned = [ln for ln in cap.err.splitlines() if "warning" in ln]
+    assert all(not ln.startswith("aiactl reproduce: warning (") for ln in warned), cap.err
     assert main(["reproduce", "--settings", "lab", "--out", str(out)]) == 2
     rc = main(["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--settings", "hardware", "--json",
                "--out", str(out)])

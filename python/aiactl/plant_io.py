@@ -67,10 +67,11 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
         return table[key]
 
     def reject_unknown(allowed: set[str]) -> None:
-        extra = set(table) - allowed - {"kind", "name", "input_unit", "output_unit", "identification"}
+        common = {"kind", "name", "input_unit", "output_unit", "identification"}
+        extra = set(table) - allowed - common
         if extra:
             raise ConfigError(
-                f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed)}", source
+                f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed | common)}", source
             )
 
     if kind == "tf":

@@ -55,8 +55,11 @@ def load_run_config(path: str | Path) -> dict[str, Any]:
     if "sensor" in doc:
         s = doc["sensor"]
         allowed = {"quantum", "noise_std", "seed", "delay"}
-        if not isinstance(s, dict) or set(s) - allowed:
-            raise ConfigError(f"[sensor] accepts {sorted(allowed)}", str(p))
+        if not isinstance(s, dict):
+            raise ConfigError(f"[sensor] must be a table of {sorted(allowed)}", str(p))
+        if set(s) - allowed:
+            raise ConfigError(f"[sensor]: unknown key(s) {sorted(set(s) - allowed)}; accepted: {sorted(allowed)}",
+                              str(p))
         try:
             out["sensor"] = Sensor(**s)
         except ConfigError as exc:

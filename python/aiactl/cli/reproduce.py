@@ -40,6 +40,8 @@ def add_cli(subparsers: Any) -> None:
                    help="folder of experiment files (default: the installed aiactl/experiments/paper)")
     p.add_argument("--quick", action="store_true", help="short horizons and small sweeps (tests)")
     p.add_argument("--full-traces", action="store_true", help="write every sample to the trace CSVs (large)")
+    p.add_argument("--verbose", action="store_true",
+                   help="print every table and every warning (default: a short summary, warnings grouped)")
 
 
 def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: Callable[..., Any]) -> int:
@@ -75,14 +77,59 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         doc = dict(rr.document.results)
         doc["run"] = rr.document.run
         emit(dumps(doc, newline=False))
-    else:
+    elif args.verbose:
         emit(rr.text)
         emit("")
+    else:
+        emit(short_summary(rr))
+    if not args.json:
         emit(f"report: {folder_text(args.out)}report.html (and report.md, results.json, tables/, figures/, traces/)")
         emit(f"finished in {rr.runtime:.1f} s (aiactl {__version__})")
-    for res in rr.results:
-        for w in response_warnings(res.responses):
-            sys.stderr.write(f"aiactl reproduce: warning ({res.experiment.name}): {w}\n")
+    found = [(res.experiment.name, w) for res in rr.results for w in response_warnings(res.responses)]
+    if args.verbose:
+        for name, w in found:
+            sys.stderr.write(f"aiactl reproduce: warning ({name}): {w}\n")
+    else:
+        for line in grouped_warnings(found):
+            sys.stderr.write(line + "\n")
     for f in rr.failures:
         emit(f"failure: {f}")
     return 1 if rr.failures else 0
+
+
+def short_summary(rr: Any) -> str:
+    """The terminal's short summary: the claims x settings verdicts and the headline (the report has the rest)."""
+    res = rr.document.results if rr.document is not None else {}
+    lines = [str(x) for x in res.get("headline", [])]
+    summ = res.get("summary")
+    if summ:
+        cols = summ["columns"]
+        rows = [[str(r.get(c["key"], "")) for c in cols] for r in summ["rows"]]
+        head = [c["header"] for c in cols]
+        w = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
+        w[0] = min(w[0], 60)
+        lines += ["", summ["title"] + ":",
+                  "  ".join(h[:w[i]].ljust(w[i]) for i, h in enumerate(head))]
+        lines += ["  ".join(c[:w[i]].ljust(w[i]) for i, c in enumerate(r)) for r in rows]
+    lines += ["", "every table and warning: --verbose, or the report"]
+    return "\n".join(lines).replace("**", "")
+
+
+def grouped_warnings(found: list[tuple[str, str]]) -> list[str]:
+    """Warnings grouped by kind (numbers and the controller's label set aside), one line each."""
+    import re
+
+    if not found:
+        return []
+    kinds: dict[str, list[tuple[str, str]]] = {}
+    for name, w in found:
+        label, sep, rest = w.partition(": ")
+        text = rest if sep else w
+        key = re.sub(r"[-+]?\d[\d.]*(e[-+]?\d+)?", "#", text)
+        kinds.setdefault(key, []).append((name, label if sep else ""))
+    out = [f"aiactl reproduce: {len(found)} warning(s) of {len(kinds)} kind(s) (--verbose lists each):"]
+    for key, where in kinds.items():
+        names = sorted({f"{n}: {lab}" if lab else n for n, lab in where})
+        more = f", and {len(names) - 3} more" if len(names) > 3 else ""
+        out.append(f"  {len(where)} x {key[:160]} ({'; '.join(names[:3])}{more})")
+    return out

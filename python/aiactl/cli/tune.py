@@ -217,8 +217,11 @@ def _run_robust(args: argparse.Namespace, table: dict[str, Any], inp: dict[str, 
     robust = table.get("robust", {}) or {}
     known = {"metric", "aggregate", "alpha", "max_overshoot", "max_hunt_pp", "max_u", "max_saturation",
              "max_settle_ratio", "penalty_weight", "t_unsettled", "ratio_unsettled", "worst_cost"}
-    if not isinstance(robust, dict) or set(robust) - known:
-        raise ConfigError(f"[tune.robust] accepts {sorted(known)}", str(args.config))
+    if not isinstance(robust, dict):
+        raise ConfigError(f"[tune.robust] must be a table of {sorted(known)}", str(args.config))
+    if set(robust) - known:
+        raise ConfigError(f"[tune.robust]: unknown key(s) {sorted(set(robust) - known)}; accepted: {sorted(known)}",
+                          str(args.config))
     try:
         objective = RobustObjective(**robust)
     except ConfigError as exc:

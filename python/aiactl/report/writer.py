@@ -481,6 +481,7 @@ def build_document(results: Sequence[Any], *, verdicts: Mapping[str, Sequence[Ve
     put("tables/summary.json", dumps_json(summ.to_json()))
     doc_results = {"aiactl_version": __version__, "quick": quick,
                    "settings": per_setting, "summary": summ.to_json()}
+    doc_results["headline"] = [b.text for b in headline if isinstance(b, Para)]
     put("results.json", dumps_json(doc_results))
     meta = run_info(command)
     now = _dt.datetime.fromisoformat(meta["date"])
