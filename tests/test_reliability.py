@@ -753,3 +753,32 @@ def test_accepted_key_lists_are_complete_and_name_the_bad_key(tmp_path):
     f.write_text('[controller]\ntype = "pi"\nkp = 1.0\nki = 1.0\n[sensor]\nquantun = 0.01\n')
     with pytest.raises(ConfigError, match=r"unknown key\(s\) \['quantun'\]; accepted: \['delay'"):
         load_run_config(f)
+
+
+@pytest.mark.parametrize("verb,args,sig", [
+    ("tune", ["--plant", "pneumatic", "--step", "50", "--t-end", "5", "--particles", "40", "--iterations", "200"],
+     signal.SIGINT),
+    ("identify", ["--plant", "pneumatic", "--signal", "prbs", "--samples", "400000"], signal.SIGTERM),
+])
+def test_tune_and_identify_stop_on_a_signal_to_the_group(tmp_path, verb, args, sig):
+    """The same stop as the sweep's: exit 130/143 within seconds, no traceback, nothing left running,
+    no staging folder, and "nothing was written" is true."""
+    env = dict(os.environ, AIACTL_NO_PROGRESS="1")
+    proc = subprocess.Popen([*AIACTL, verb, *args, "--out", "o"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".o.staging-*")):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.02)
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    os.killpg(proc.pid, sig)
+    _, err = proc.communicate(timeout=60)
+    secs = time.monotonic() - t0
+    left = wait_gone(proc.pid, 5.0)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left and proc.returncode == (130 if sig == signal.SIGINT else 143), err
+    assert "nothing was written" in err and "Traceback" not in err, err
+    assert not (tmp_path / "o").exists() and not list(tmp_path.glob(".o.*"))
+    assert secs < 15.0
