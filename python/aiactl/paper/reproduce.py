@@ -93,8 +93,25 @@ QUESTION = ("**The question.** Does the paper's nonlinear AIA PI (η(e) = cosh(k
 
 
 def headline_blocks(physics_js: Mapping[str, Any] | None, n_heldout: int = 0) -> list[Any]:
-    """The report's first screen above the claims x settings table: the question, and the recommended
-    controller with its held-out figures (when the physics-tuned setting ran)."""
+    """The report's first screen above the claims x settings table.
+
+    Parameters
+    ----------
+    physics_js : mapping or None
+        The JSON of the physics-tuned setting (:func:`physics_tuned_blocks`), None when it did not run.
+    n_heldout : int
+        Held-out scenarios it was evaluated on.
+
+    Returns
+    -------
+    list of Para
+        The paper's question, then the recommended controller with its held-out figures.
+
+    Examples
+    --------
+    >>> [b.text[:14] for b in headline_blocks(None)]
+    ['**The question', '**Recommended ']
+    """
     blocks: list[Any] = [Para(QUESTION)]
     stats = (physics_js or {}).get("stats", {})
     if "positioning" in stats:
