@@ -2,7 +2,7 @@
 
 The format is documented in ``docs/sweeps.md``.  In short::
 
-    [sweep]                    # name, seed, samples, chunk, dt, t_end, window, ...
+    [sweep]                    # name, seed, samples, chunk, dt, t_end, ess_window, ...
     [plant] [reference] [sensor] [controller_defaults] [[controllers]]   # the base set-up,
                                # exactly as in an experiment file (docs/reproduction.md)
     [vary.plant]               # mass = { dist = "uniform", rel = 0.3 }, friction = {...},
@@ -44,7 +44,7 @@ __all__ = ["Axis", "SweepSpec", "RunInput", "RunBatch", "load_spec", "parse_spec
 DISTS: tuple[str, ...] = ("uniform", "normal", "loguniform", "choice")
 
 _SWEEP_KEYS = ("name", "title", "description", "seed", "samples", "chunk", "dt", "t_end", "substeps",
-               "settle_band", "diverge_limit", "window", "precision", "worst")
+               "settle_band", "diverge_limit", "ess_window", "precision", "worst")
 _SWEEP_DEFAULTS: dict[str, Any] = {"seed": 0, "samples": 1, "chunk": 256, "substeps": 1, "settle_band": 0.02,
                                    "diverge_limit": math.inf, "precision": "double", "worst": 3}
 _TOP = ("sweep", "plant", "reference", "sensor", "controller_defaults", "controllers", "vary")
@@ -207,7 +207,7 @@ class Axis:
         else:  # normal, truncated at +-3 sigma by the inverse CDF
             p0 = scipy.special.ndtr(-_TRUNC)
             z = scipy.special.ndtri(p0 + (1.0 - 2.0 * p0) * u)
-            x = 1.0 + self.rel * z if self.rel is not None else self.mean + self.std * z  # type: ignore[operator]
+            x = 1.0 + self.rel * z if self.rel is not None else self.mean + self.std * z
         if self.rel is not None and base is not None:
             x = base * x
         if self.clip is not None:
@@ -362,7 +362,7 @@ class SweepSpec:
         Monte Carlo scenarios per grid point of the scenario axes.
     chunk : int
         Runs per chunk (the unit of parallel work, of the chunk files and of ``--resume``).
-    window : float
+    ess_window : float
         Length in s of the last part of the run over which the hunting figures are taken.
     worst : int
         Worst runs per controller written by the report.
@@ -397,7 +397,7 @@ class SweepSpec:
     seed: int
     samples: int
     chunk: int
-    window: float
+    ess_window: float
     worst: int
     base: Experiment
     plant_axes: tuple[Axis, ...]
@@ -726,14 +726,14 @@ class SweepSpec:
         for a in self.plant_axes:
             v = sv[f"plant.{a.name}"]
             if a.name in ("num", "den"):
-                f = np.asarray(v, dtype=float)
+                f = np.asarray(v, dtype=float)  # type: ignore[assignment]
                 tgt = num if a.name == "num" else den
                 tgt *= f
                 for j, x in enumerate(tgt):
                     cols[f"plant.{a.name}[{j}]"] = float(x)
             elif a.name in ("poles", "zeros"):
-                f = np.asarray(v, dtype=float)
-                roots = _scale_roots(self._roots(a.name), f)
+                f = np.asarray(v, dtype=float)  # type: ignore[assignment]
+                roots = _scale_roots(self._roots(a.name), f)  # type: ignore[arg-type]
                 lead = num[0] if a.name == "zeros" else den[0]
                 poly = lead * np.real(np.poly(roots))
                 if a.name == "zeros":
@@ -817,7 +817,7 @@ class SweepSpec:
                 x = np.asarray(v, dtype=float)
                 bad = ~(np.isfinite(x) & (x >= 0))
                 if bad.any():
-                    Sensor(**{a.name: float(x[np.argmax(bad)])})
+                    Sensor(**{a.name: float(x[np.argmax(bad)])})  # type: ignore[arg-type]
             out[a.name] = x
             cols[f"sensor.{a.name}"] = x
         if "sensor.seed" in sv:
@@ -1055,10 +1055,10 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
             raise ConfigError(f"must be a finite number > 0, got {v!r}", W(k))
     t_end = float(sw["t_end"])
-    win = sw.get("window", 0.1 * t_end)
+    win = sw.get("ess_window", 0.1 * t_end)
     if isinstance(win, bool) or not isinstance(win, (int, float)) or not (0 < float(win) < t_end):
         raise ConfigError(f"the hunting window must be a number of seconds in (0, t_end = {t_end:g}), got {win!r}",
-                          W("window"))
+                          W("ess_window"))
     exp_doc: dict[str, Any] = {
         "experiment": {"name": _name(sw["name"], W("name")), "setting": "physics", "dt": sw["dt"], "t_end": t_end,
                        "substeps": sw["substeps"], "settle_band": sw["settle_band"], "ess": "mean",
@@ -1117,7 +1117,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             raise ConfigError(f"must be [low, high] with low < high, got {b!r}", loc.where("vary.step", key="bounds"))
         bounds = (float(b[0]), float(b[1]))
     elif pneu:
-        bounds = (0.0, base.plant.params.stroke * 1000.0)
+        bounds = (0.0, base.plant.params.stroke * 1000.0)  # type: ignore[union-attr]
     step_axes = []
     for name, t in step.items():
         where = loc.where("vary.step", key=name)
@@ -1165,7 +1165,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         ctrl_axes[lab] = tuple(axes)
 
     spec = SweepSpec(name=base.name, title=str(sw.get("title", base.name)), description=str(sw.get("description", "")),
-                     seed=seed, samples=samples, chunk=chunk, window=float(win), worst=worst, base=base,
+                     seed=seed, samples=samples, chunk=chunk, ess_window=float(win), worst=worst, base=base,
                      plant_axes=tuple(plant_axes), step_axes=tuple(step_axes), sensor_axes=tuple(sensor_axes),
                      ctrl_axes=ctrl_axes, bounds=bounds, source=source, text=text)
     _check_extremes(spec)
