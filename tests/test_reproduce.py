@@ -354,7 +354,7 @@ def test_report_first_screen_in_headless_chromium(quick_run, request, tmp_path):
 
 def test_headline_names_the_recommended_controller_with_held_out_figures():
     from aiactl.paper.reproduce import headline_blocks
-    st = {k: {"p50": 0.01, "p95": 0.02} for k in ("ss_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio")}
+    st = {k: {"p50": 0.01, "p95": 0.02} for k in ("hunt_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio")}
     st["diverged"] = {"count": 0}
     text = headline_blocks({"stats": {"positioning": st}}, 64)[1].text
     assert "Recommended controller: positioning PID" in text and "64 held-out scenarios" in text

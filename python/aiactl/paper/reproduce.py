@@ -124,7 +124,7 @@ def headline_blocks(physics_js: Mapping[str, Any] | None, n_heldout: int = 0) ->
         blocks.append(Para(
             f"**Recommended controller: {physics.LABELS['positioning']}** (robustly tuned on the physics plant; "
             f"its section below). On {n_heldout} held-out scenarios (p50 / p95): steady mean |e| "
-            f"{pair('ss_mean_abs_e', 4)} mm, hunting peak-to-peak {pair('hunt_pp', 4)} mm, overshoot "
+            f"{pair('hunt_mean_abs_e', 4)} mm, hunting peak-to-peak {pair('hunt_pp', 4)} mm, overshoot "
             f"{pair('overshoot', 2)} %, settling {pair('settle_ratio', 2)} × the valve-limited travel time; "
             f"{int(st['diverged']['count'])} diverged."))
     else:
