@@ -277,7 +277,7 @@ def test_drift_setting_adds_its_section_figure_and_text(tmp_path, capsys):
     terminal text; results.json (the paper's tables) is the same as without it."""
     from aiactl.cli import main
     common = ["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--out"]
-    assert main(common + [str(tmp_path / "d"), "--settings", "hardware,drift"]) == 0
+    assert main(common + [str(tmp_path / "d"), "--settings", "hardware,drift", "--verbose"]) == 0
     text = capsys.readouterr().out
     assert "== drift ==" in text and "NonL AIA PI, leakage" in text
     md = (tmp_path / "d" / "report.md").read_text()
