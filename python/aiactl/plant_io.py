@@ -63,14 +63,15 @@ def plant_from_toml(table: Mapping[str, Any], source: str = "[plant]") -> Any:
 
     def need(key: str) -> Any:
         if key not in table:
-            raise ConfigError(f"missing key '{key}' for kind = {kind!r}", source)
+            raise ConfigError(f"missing key '{key}' for type = {kind!r}", source)
         return table[key]
 
     def reject_unknown(allowed: set[str]) -> None:
-        extra = set(table) - allowed - {"type", "name", "input_unit", "output_unit", "identification"}
+        common = {"type", "name", "input_unit", "output_unit", "identification"}
+        extra = set(table) - allowed - common
         if extra:
             raise ConfigError(
-                f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed)}", source
+                f"unknown key(s) {sorted(extra)} for type = {kind!r}; accepted: {sorted(allowed | common)}", source
             )
 
     if kind == "tf":
