@@ -34,7 +34,7 @@ from .errors import AiactlError, ConfigError
 from .link import FMT_Q16, Hello, Link, LinkError
 from .references import as_reference
 from .sensor import Sensor
-from .simulate import (Response, _TRACE_FIELDS, _fill_plants, _grid, _opts, _run_limits, _struct_dtype,
+from .simulate import (Response, _TRACE_FIELDS, _plant_struct, _grid, _opts, _limits, _struct_dtype,
                        SUMMARY_FIELDS, _INT_SUMMARY, simulate, window_start)
 from .plants import as_plant
 
@@ -318,10 +318,8 @@ class HostLoop:
         ffi, lib = core.ffi, core.lib
         n = int(r.size)
         self.r = np.ascontiguousarray(r, dtype=float)
-        pbuf = np.zeros((1, ffi.sizeof("aia_plant")), dtype=np.uint8)
-        self.u0 = float(_fill_plants(core, [plant], np.array([y0]), dt, substeps, pbuf)[0])
-        self._plant = ffi.new("aia_plant *")
-        ffi.memmove(self._plant, pbuf.tobytes(), pbuf.size)
+        self._plant, u0 = _plant_struct(core, plant, dt, substeps, y0)
+        self.u0 = float(u0)
         self._opts = ffi.new("aia_sim_opts *")
         for k, v in _opts(core, n, dt, sensor, y0, settle_band, limit, win_start, hunting).items():
             setattr(self._opts, k, v)
@@ -371,7 +369,7 @@ def run_loop(link: Link, plant: Any, controller: Any, reference: Any = 100.0, t_
     pl = as_plant(plant)
     sens = sensor or Sensor()
     r = np.ascontiguousarray(ref.values(t), dtype=float)
-    limit = float(_run_limits(core, r, 1, diverge_limit)[0])
+    limit = float(_limits(core, np.array([np.max(np.abs(r))]), 1, diverge_limit)[0])
     w0 = window_start(n, float(dt), None)
     host = HostLoop(pl, r, float(dt), sensor=sens, substeps=substeps, y0=float(ref.r_initial),
                     settle_band=settle_band, limit=limit, win_start=w0, hunting=hunting)
