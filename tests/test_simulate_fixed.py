@@ -13,7 +13,7 @@ from aiactl.errors import ConfigError
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.references import Step
 from aiactl.sensor import Sensor
-from aiactl.simulate import _plant_struct
+from aiactl.simulate import _PlantRows
 
 CTRL = PI(kp=27.0, ki=3.5, u_min=-100.0, u_max=100.0, antiwindup="conditional")
 
@@ -22,7 +22,10 @@ def _stepped(plant, ctrl, r_final, n, dt):
     """The loop stepped here through the public C calls (no sensor): plant output, aia_fx_step, advance."""
     core = load("double")
     ffi, lib = core.ffi, core.lib
-    p, _ = _plant_struct(core, plant, dt, 1, 0.0)
+    pbuf = np.zeros((1, ffi.sizeof("aia_plant")), dtype=np.uint8)
+    _PlantRows(core, [plant], dt, 1).fill(0, 1, np.array([0.0]), pbuf)
+    p = ffi.new("aia_plant *")
+    ffi.memmove(p, pbuf.tobytes(), pbuf.size)
     fcfg = ffi.new("aia_fx_config *")
     assert lib.aia_fx_config_from_real(fcfg, ctrl.c_config(dt, core)) == 0
     c = ffi.new("aia_fx_ctrl *")

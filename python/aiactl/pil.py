@@ -34,7 +34,7 @@ from .errors import AiactlError, ConfigError
 from .link import FMT_Q16, Hello, Link, LinkError
 from .references import as_reference
 from .sensor import Sensor
-from .simulate import (Response, _TRACE_FIELDS, _plant_struct, _grid, _opts, _limits, _struct_dtype,
+from .simulate import (Response, _TRACE_FIELDS, _PlantRows, _delay_rings, _grid, _limits, _opts, _struct_dtype,
                        SUMMARY_FIELDS, _INT_SUMMARY, simulate, window_start)
 from .plants import as_plant
 
@@ -318,8 +318,12 @@ class HostLoop:
         ffi, lib = core.ffi, core.lib
         n = int(r.size)
         self.r = np.ascontiguousarray(r, dtype=float)
-        self._plant, u0 = _plant_struct(core, plant, dt, substeps, y0)
-        self.u0 = float(u0)
+        pbuf = np.zeros((1, ffi.sizeof("aia_plant")), dtype=np.uint8)
+        u0s = _PlantRows(core, [plant], dt, substeps).fill(0, 1, np.array([y0]), pbuf)
+        self._rings = _delay_rings(core, [plant], u0s, dt, substeps, pbuf)  # the delay line, if any
+        self.u0 = float(u0s[0])
+        self._plant = ffi.new("aia_plant *")
+        ffi.memmove(self._plant, pbuf.tobytes(), pbuf.size)
         self._opts = ffi.new("aia_sim_opts *")
         for k, v in _opts(core, n, dt, sensor, y0, settle_band, limit, win_start, hunting).items():
             setattr(self._opts, k, v)

@@ -995,15 +995,14 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     hunting : bool
         Compute the hunting figures, command reversals and max gains of the summary (off by
         default here, so that large batches such as PSO swarms keep their speed).
+    workers : int, optional
+        Threads the runs are spread over; default every core of the process.  The
+        results do not depend on it.
     fixed : bool
         Run the C core's fixed-point controller (see :func:`simulate`); the runs are
         stepped one after the other (``aia_sim_run_fx``), a configuration the
         fixed-point controller does not implement (a PID, a slew limit ...) is refused
         naming the field.
-    workers : int, optional
-        Threads the runs are spread over; default every core of the process.  The
-        results do not depend on it.  (The fixed-point runs are stepped one after the
-        other.)
 
     Returns
     -------
@@ -1075,15 +1074,9 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
             "delay": np.fromiter((s.delay for s in sensors), np.int64, n_runs),
             "seed": np.fromiter((s.seed for s in sensors), np.uint64, n_runs)}
     ki = np.fromiter((c.ki for c in ctrls_list), dtype=float, count=n_runs)
-    if fixed:
-        r_rows = np.atleast_2d(_ref_samples(core, table.rows, n_steps))
-        summary, trace_arrays = _run_batch_fixed(core, plants_list, cfg_rows[cfg_index], ki, rejected, y0s, r_rows,
-                                                 limits, sens, n_steps, dt, substeps, settle_band, w0, hunting,
-                                                 traces)
-    else:
-        summary, trace_arrays = _run_batch(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table,
-                                           limits, sens, n_steps, dt, substeps, settle_band, w0, hunting, traces,
-                                           workers)
+    run = _run_batch_fixed if fixed else _run_batch
+    summary, trace_arrays = run(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table, limits,
+                                sens, n_steps, dt, substeps, settle_band, w0, hunting, traces, workers)
     # the C core's step figures only mean something for a step reference
     not_step = np.fromiter((not ref.is_step for ref in refs), dtype=bool, count=n_runs)
     for k in ("overshoot", "rise_time", "settling_time"):
@@ -1135,26 +1128,28 @@ def _summary_arrays(core: Core, sums_c: Any) -> dict[str, np.ndarray]:
     return {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64)) for k in SUMMARY_FIELDS}
 
 
-def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, ki: np.ndarray, rejected: Any,
-                     y0s: np.ndarray, refs: Any, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
+def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray, rejected: Any,
+                     y0s: np.ndarray, refs: _RefTable, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                      dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
-                     traces: bool) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
+                     traces: bool, workers: int | None = None
+                     ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
     """:func:`_run_batch` with the fixed-point controller: ``aia_sim_run_fx`` run by run.
 
     Each run's ``aia_ctrl_config`` is converted by ``aia_fx_config_from_real_check`` (a
     feature the fixed-point controller does not implement is refused, naming the field).
-    Without ``traces`` one scratch trace is reused (the C summary is computed from it).
+    Without ``traces`` one scratch trace is reused (the C summary is computed from it).  The runs
+    are stepped one after the other in this thread (`workers` is not used).
     """
-    del ki  # the fixed-point controller has no bumpless start: refused below
+    del ki, workers  # the fixed-point controller has no bumpless start: refused below
     ffi, lib = core.ffi, core.lib
-    n_runs = len(cfgs)
-    plants_c = []
-    u0s = np.zeros(n_runs)
-    for i, pl in enumerate(plants_list):
-        p, u0s[i] = _plant_struct(core, pl, dt, substeps, float(y0s[i]))
-        plants_c.append(p)
-    cfgs = np.ascontiguousarray(cfgs)  # one aia_ctrl_config row per run; refs: reference rows (1 shared or per run)
-    cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cfgs))
+    cfg_rows, cfg_index = cfgs if isinstance(cfgs, tuple) else (cfgs, None)
+    cfg_all = np.ascontiguousarray(cfg_rows[cfg_index] if cfg_index is not None else cfg_rows)
+    n_runs = len(cfg_all)
+    plants_c = ffi.new("aia_plant[]", n_runs)
+    pbuf = np.frombuffer(ffi.buffer(plants_c), dtype=np.uint8).reshape(n_runs, ffi.sizeof("aia_plant"))
+    u0s = _PlantRows(core, plants_list, dt, substeps).fill(0, n_runs, y0s, pbuf)
+    rings = _delay_rings(core, plants_list, u0s, dt, substeps, pbuf)
+    cfg_p = ffi.cast("aia_ctrl_config *", ffi.from_buffer(cfg_all))
     fxs = ffi.new("aia_fx_ctrl[]", n_runs)
     fcfg = ffi.new("aia_fx_config *")
     bad = ffi.new("const char **")
@@ -1195,12 +1190,13 @@ def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: np.ndarray, k
         for k in _TRACE_FIELDS:
             setattr(tr, k, ffi.cast(f"{core.real} *", ffi.from_buffer(arrs[k])))
         tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(arrs["flags"]))
-        r_row = np.ascontiguousarray(refs[0] if refs.shape[0] == 1 else refs[i], dtype=core.dtype)
-        st = lib.aia_sim_run_fx(fxs + i, plants_c[i], opts_c, ffi.cast(f"{core.real} *", ffi.from_buffer(r_row)),
+        r_row = np.ascontiguousarray(_ref_samples(core, refs.chunk(i, i + 1), n_steps)[0])
+        st = lib.aia_sim_run_fx(fxs + i, plants_c + i, opts_c, ffi.cast(f"{core.real} *", ffi.from_buffer(r_row)),
                                 tr, sums_c + i)
         if st == lib.AIA_ERR_PNEU_STEPS:
             raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
         check(core, st, "aia_sim_run_fx")
+    del rings  # alive until here: the plants' delay lines
     return _summary_arrays(core, sums_c), out_tr
 
 

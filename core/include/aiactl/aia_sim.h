@@ -45,8 +45,8 @@
 #include "aia_types.h"
 #include "aia_controller.h"
 #include "aia_plant.h"
-#include "aia_fixed.h"
 #include "aia_ref.h"
+#include "aia_fixed.h"
 
 #ifdef __cplusplus
 extern "C" {
