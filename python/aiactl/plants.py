@@ -132,8 +132,14 @@ class StateSpace:
     def delay_parts(self, dt: float, substeps: int = 1) -> tuple[int, int, np.ndarray | None, np.ndarray | None]:
         """The transport delay as the C core takes it (``aia_lss_set_delay``).
 
-        ``delay = d dt + m h + phi`` with ``h = dt / substeps``, ``0 <= phi < h``; `dt` and
-        `substeps` as :meth:`discretize`.
+        ``delay = d dt + m h + phi`` with ``h = dt / substeps``, ``0 <= phi < h``.
+
+        Parameters
+        ----------
+        dt : float
+            Control period, s (as :meth:`discretize`).
+        substeps : int
+            Plant sub-steps per control period (as :meth:`discretize`).
 
         Returns
         -------

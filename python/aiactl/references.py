@@ -474,7 +474,7 @@ def reference_from_toml(table: Mapping[str, Any], source: str = "[reference]", b
         raise ConfigError(f"type must be one of {sorted(allowed)}, got {kind!r}", source)
     extra = set(table) - allowed[kind] - {"type"}
     if extra:
-        raise ConfigError(f"unknown key(s) {sorted(extra)} for kind = {kind!r}; accepted: {sorted(allowed[kind])}", source)
+        raise ConfigError(f"unknown key(s) {sorted(extra)} for type = {kind!r}; accepted: {sorted(allowed[kind])}", source)
     try:
         if kind == "step":
             return Step(**{k: table[k] for k in allowed["step"] if k in table})

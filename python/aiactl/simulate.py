@@ -729,6 +729,8 @@ class BatchResult:
         (n_runs, n_steps) arrays y, ym, u, kp, ki, kd, eta, i_term, flags.
     labels : list of str
         Name of each run.
+    r_source : ndarray or callable
+        What :attr:`r` is read from: the samples, or a function that generates them.
     r : ndarray
         The reference on the grid: (n_steps,) if shared, else (n_runs, n_steps).  Without
         traces it is generated (by the C core, the samples the runs saw) when first read.
