@@ -23,7 +23,7 @@ def _run(argv: list[str]) -> tuple[int, str]:
 
 def test_walkthrough(tmp_path: Path) -> None:
     plant = tmp_path / "rig.toml"
-    plant.write_text('[plant]\nkind = "tf"\nnum = [3.0]\nden = [0.05, 0.6, 1.0]\ndelay = 0.08\n')
+    plant.write_text('[plant]\ntype = "tf"\nnum = [3.0]\nden = [0.05, 0.6, 1.0]\ndelay = 0.08\n')
     out = tmp_path / "id"
     # the documented defaults (3 poles, 2 zeros, --delay auto) on a noisy step log
     code, text = _run(["identify", "--plant", str(plant), "--noise-std", "0.02", "--seed", "1", "--samples", "1000",

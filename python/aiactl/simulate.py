@@ -729,6 +729,8 @@ class BatchResult:
         (n_runs, n_steps) arrays y, ym, u, kp, ki, kd, eta, i_term, flags.
     labels : list of str
         Name of each run.
+    r_source : ndarray or callable
+        What :attr:`r` is read from: the samples, or a function that generates them.
     r : ndarray
         The reference on the grid: (n_steps,) if shared, else (n_runs, n_steps).  Without
         traces it is generated (by the C core, the samples the runs saw) when first read.
@@ -1358,7 +1360,8 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
     return summary, trace_arrays
 
 
-def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.ndarray:
+def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0, substeps: int = 1, *,
+              y0: float = 0.0) -> np.ndarray:
     """Open-loop response: output samples of a plant for input samples held over each period.
 
     Parameters
@@ -1371,6 +1374,11 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
         Sample period, s.
     quantum : float
         Output quantisation (round to nearest); 0 = none.
+    substeps : int
+        Plant sub-steps per sample (a linear plant: exact at any; a delay's fraction is split there).
+    y0 : float
+        Output the plant rests at before the first input (the pneumatic plant: its position, mm;
+        a linear plant: the steady state of the input y0 / dc gain); default 0.
 
     Returns
     -------
@@ -1391,7 +1399,7 @@ def open_loop(plant: Any, u: np.ndarray, dt: float, quantum: float = 0.0) -> np.
     [0.0, 0.632121, 0.864665]
     """
     core = load("double")
-    p, _ = _plant_struct(core, plant, dt, 1, 0.0)
+    p, _ = _plant_struct(core, plant, dt, substeps, float(y0))
     y = np.empty(u.size)
     out = core.ffi.new("double *")
     lib = core.lib

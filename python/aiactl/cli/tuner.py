@@ -42,7 +42,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
         sys.stderr.write(f"aiactl tuner: serving {url} (Ctrl-C stops)\n")
         sys.stderr.flush()
 
-    from .main import Terminated
+    from .stop import Terminated
     try:
         serve(start, port=args.port, show=not args.no_browser, ready=ready)
     except (KeyboardInterrupt, Terminated):  # Ctrl-C or SIGTERM: the normal end of a server

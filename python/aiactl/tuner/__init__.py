@@ -34,10 +34,19 @@ def _app() -> Any:
     return app
 
 
-def __getattr__(name: str) -> Any:
-    if name == "Tuner":
-        return _app().Tuner
-    raise AttributeError(f"module 'aiactl.tuner' has no attribute {name!r}")
+def Tuner(*args: Any, **kwargs: Any) -> Any:  # noqa: N802 (it reads as the class it makes)
+    """The tuner's page for a notebook: :class:`aiactl.tuner.app.Tuner` (Panel and Bokeh needed).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of :class:`aiactl.tuner.app.Tuner` (a starting set-up or file).
+
+    Returns
+    -------
+    aiactl.tuner.app.Tuner
+    """
+    return _app().Tuner(*args, **kwargs)
 
 
 def serve(config: Any = None, *, port: int = 0, address: str = "127.0.0.1", show: bool = False,
