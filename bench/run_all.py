@@ -39,6 +39,9 @@ def main() -> int:
         failures += run("PSO tuning (Table 3 workload)", [py, "bench/bench_tune.py", "--json", str(OUT / "tune.json")]) != 0
     if (ROOT / "bench" / "bench_pneumatic.py").exists():
         failures += run("Pneumatic physics plant", [py, "bench/bench_pneumatic.py", "--json", str(OUT / "pneumatic.json")]) != 0
+    if (ROOT / "bench" / "bench_physics.py").exists():
+        failures += run("Physics plant: the four speed targets, fixed RK4 vs integration by error",
+                        [py, "bench/bench_physics.py", "--json", str(OUT / "physics.json")]) != 0
     if (ROOT / "bench" / "bench_reproduce.py").exists():
         failures += run("aiactl reproduce", [py, "bench/bench_reproduce.py", "--json", str(OUT / "reproduce.json")]) != 0
     if (ROOT / "bench" / "bench_ident.py").exists():

@@ -2,7 +2,8 @@
  * libFuzzer target: the pneumatic plant.  A preset with some fields
  * replaced (scaled over 2^+-16 or set to NaN, +-Inf, huge, tiny, denormal
  * values; the load step f_step / t_step, 0 in every preset, often set to a
- * moderate force inside the run), then a stream of (u, dt) calls.  Promises
+ * moderate force inside the run; the integration by error, rk_tol, often
+ * set over 1e-12 .. 1e-2), then a stream of (u, dt) calls.  Promises
  * checked:
  *  - aia_pneu_init accepts exactly what aia_pneu_params_check accepts, which
  *    names a field on refusal;
@@ -35,7 +36,8 @@ static int same_state(const aia_pneu *a, const aia_pneu *b)
            a->stuck == b->stuck && a->dir == b->dir && a->need_latch == b->need_latch &&
            a->cmd_in == b->cmd_in && a->cmd_out == b->cmd_out && a->open_in == b->open_in &&
            a->open_out == b->open_out && a->n_breakaway == b->n_breakaway &&
-           fz_same(a->f_bias_now, b->f_bias_now) && a->load_pending == b->load_pending;
+           fz_same(a->f_bias_now, b->f_bias_now) && a->load_pending == b->load_pending &&
+           fz_same(a->h_next, b->h_next);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
@@ -73,6 +75,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const unsigned how = fz_u8(&in);
         p.f_step = (how & 1u) ? fz_wild(&in) : (aia_real)(fz_moderate(&in) * 4.0);
         p.t_step = (how & 2u) ? fz_wild(&in) : (aia_real)fabs(fz_moderate(&in) / 64.0);
+    }
+    if (n_over >= 4) {
+        /* integration by error: a tolerance over 1e-12 .. 1e-2, or wild */
+        const unsigned how = fz_u8(&in);
+        p.rk_tol = how < 224 ? (aia_real)ldexp(1e-2, -(int)(how % 34u)) : fz_wild(&in);
     }
     st = aia_pneu_params_check(&p, &bad);
     FZ_PROMISE(aia_pneu_init(&s, &p) == st);

@@ -571,22 +571,6 @@ static int integrate(aia_pneu *s, aia_real h_seg, long *budget)
  * alone).  Error norm: the largest of |err_x| / (rk_tol stroke),
  * |err_v| / (rk_tol stroke / t_pwm), |err_p| / (rk_tol p_supply).
  */
-#define DP_NS 7
-static const aia_real dp_a[DP_NS][DP_NS - 1] = {
-    {R_(0.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0)},
-    {R_(1.0 / 5.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0)},
-    {R_(3.0 / 40.0), R_(9.0 / 40.0), R_(0.0), R_(0.0), R_(0.0), R_(0.0)},
-    {R_(44.0 / 45.0), R_(-56.0 / 15.0), R_(32.0 / 9.0), R_(0.0), R_(0.0), R_(0.0)},
-    {R_(19372.0 / 6561.0), R_(-25360.0 / 2187.0), R_(64448.0 / 6561.0), R_(-212.0 / 729.0), R_(0.0), R_(0.0)},
-    {R_(9017.0 / 3168.0), R_(-355.0 / 33.0), R_(46732.0 / 5247.0), R_(49.0 / 176.0), R_(-5103.0 / 18656.0),
-     R_(0.0)},
-    /* the 5th-order weights: stage 7 is evaluated at the new state */
-    {R_(35.0 / 384.0), R_(0.0), R_(500.0 / 1113.0), R_(125.0 / 192.0), R_(-2187.0 / 6784.0), R_(11.0 / 84.0)},
-};
-/* 5th- minus 4th-order weights: the local error estimate */
-static const aia_real dp_e[DP_NS] = {
-    R_(71.0 / 57600.0), R_(0.0), R_(-71.0 / 16695.0), R_(71.0 / 1920.0), R_(-17253.0 / 339200.0),
-    R_(22.0 / 525.0), R_(-1.0 / 40.0)};
 /* step factor: 0.9 (1 / err)^(1/4) (two square roots: cheaper than pow,
  * a little more cautious than the exponent 1/5), within [DP_FAC_MIN, DP_FAC_MAX] */
 #define DP_FAC_MIN R_(0.2)
@@ -599,50 +583,87 @@ static void deriv_any(const aia_pneu *s, const aia_real *y, aia_real dir, int st
     if (stuck) {
         k[0] = 0;
         k[1] = 0;
-        k[2] = s->nrt * net_flow(s, y[2], in, out) / (s->p.v_dead2 + s->a_p * y[0]);
+        k[2] = s->nrt / (s->p.v_dead2 + s->a_p * y[0]) * net_flow(s, y[2], in, out);
     } else {
         k[0] = y[1];
         deriv_slide(s, y[0], y[1], y[2], dir, in, out, &k[1], &k[2]);
     }
 }
 
-/* One trial step of length h from the state of s, k[0] = the derivative
- * there: the new state in y1, the error norm returned (NaN stays NaN). */
-static aia_real dp_trial(const aia_pneu *s, aia_real h, aia_real dir, int stuck, int in, int out,
-                         aia_real k[DP_NS][3], aia_real *y1)
+/* One trial step of length h of a stuck piston (P2 alone, the volume fixed)
+ * from k1 = the derivative at the state of s: the new pressure in *p1, the
+ * derivative there in *k7 (FSAL) and the error norm returned (NaN stays NaN). */
+static aia_real dp_stuck(const aia_pneu *s, aia_real h, int in, int out, aia_real k1p, aia_real *p1,
+                         aia_real *k7p)
 {
-    const aia_real y0[3] = {s->x, s->v, s->p2};
-    const int c0 = stuck ? 2 : 0; /* stuck: x and v are constants */
-    aia_real yi[3], e[3] = {0, 0, 0}, n;
-    int i, j, c;
-    yi[0] = y0[0];
-    yi[1] = y0[1];
-    for (i = 1; i < DP_NS; i++) {
-        for (c = c0; c < 3; c++) {
-            aia_real a = 0;
-            for (j = 0; j < i; j++) {
-                a += dp_a[i][j] * k[j][c];
-            }
-            yi[c] = y0[c] + h * a;
-        }
-        deriv_any(s, yi, dir, stuck, in, out, k[i]);
+    const aia_real g = s->nrt / (s->p.v_dead2 + s->a_p * s->x), p0 = s->p2;
+    aia_real k2p, k3p, k4p, k5p, k6p, y, e;
+    k2p = g * net_flow(s, p0 + h * (R_(1.0 / 5.0) * k1p), in, out);
+    k3p = g * net_flow(s, p0 + h * (R_(3.0 / 40.0) * k1p + R_(9.0 / 40.0) * k2p), in, out);
+    k4p = g * net_flow(s, p0 + h * (R_(44.0 / 45.0) * k1p + R_(-56.0 / 15.0) * k2p +
+            R_(32.0 / 9.0) * k3p), in, out);
+    k5p = g * net_flow(s, p0 + h * (R_(19372.0 / 6561.0) * k1p + R_(-25360.0 / 2187.0) * k2p +
+            R_(64448.0 / 6561.0) * k3p + R_(-212.0 / 729.0) * k4p), in, out);
+    k6p = g * net_flow(s, p0 + h * (R_(9017.0 / 3168.0) * k1p + R_(-355.0 / 33.0) * k2p +
+            R_(46732.0 / 5247.0) * k3p + R_(49.0 / 176.0) * k4p + R_(-5103.0 / 18656.0) * k5p), in, out);
+    y = p0 + h * (R_(35.0 / 384.0) * k1p + R_(500.0 / 1113.0) * k3p + R_(125.0 / 192.0) * k4p +
+            R_(-2187.0 / 6784.0) * k5p + R_(11.0 / 84.0) * k6p);
+    *k7p = g * net_flow(s, y, in, out);
+    *p1 = y;
+    e = h * (R_(71.0 / 57600.0) * k1p + R_(-71.0 / 16695.0) * k3p + R_(71.0 / 1920.0) * k4p +
+            R_(-17253.0 / 339200.0) * k5p + R_(22.0 / 525.0) * k6p + R_(-1.0 / 40.0) * *k7p);
+    return P_FABS(e) * s->inv_ep;
+}
+
+/* The same for a sliding piston, friction direction dir: (x, v, P2). */
+static aia_real dp_slide(const aia_pneu *s, aia_real h, aia_real dir, int in, int out, const aia_real *k1,
+                         aia_real *y1, aia_real *k7)
+{
+    const aia_real x0 = s->x, v0 = s->v, p0 = s->p2;
+    const aia_real k1x = k1[0], k1v = k1[1], k1p = k1[2];
+    aia_real k2x, k2v, k2p, k3x, k3v, k3p, k4x, k4v, k4p, k5x, k5v, k5p, k6x, k6v, k6p, ex, ev, ep, n;
+    k2x = v0 + h * (R_(1.0 / 5.0) * k1v);
+    deriv_slide(s, x0 + h * (R_(1.0 / 5.0) * k1x), k2x, p0 +
+            h * (R_(1.0 / 5.0) * k1p), dir, in, out, &k2v, &k2p);
+    k3x = v0 + h * (R_(3.0 / 40.0) * k1v + R_(9.0 / 40.0) * k2v);
+    deriv_slide(s, x0 + h * (R_(3.0 / 40.0) * k1x + R_(9.0 / 40.0) * k2x), k3x, p0 + h * (R_(3.0 / 40.0) * k1p +
+            R_(9.0 / 40.0) * k2p), dir, in, out, &k3v, &k3p);
+    k4x = v0 + h * (R_(44.0 / 45.0) * k1v + R_(-56.0 / 15.0) * k2v + R_(32.0 / 9.0) * k3v);
+    deriv_slide(s, x0 + h * (R_(44.0 / 45.0) * k1x + R_(-56.0 / 15.0) * k2x + R_(32.0 / 9.0) * k3x), k4x, p0 +
+            h * (R_(44.0 / 45.0) * k1p + R_(-56.0 / 15.0) * k2p +
+            R_(32.0 / 9.0) * k3p), dir, in, out, &k4v, &k4p);
+    k5x = v0 + h * (R_(19372.0 / 6561.0) * k1v + R_(-25360.0 / 2187.0) * k2v + R_(64448.0 / 6561.0) * k3v +
+            R_(-212.0 / 729.0) * k4v);
+    deriv_slide(s, x0 + h * (R_(19372.0 / 6561.0) * k1x + R_(-25360.0 / 2187.0) * k2x +
+            R_(64448.0 / 6561.0) * k3x + R_(-212.0 / 729.0) * k4x), k5x, p0 + h * (R_(19372.0 / 6561.0) * k1p +
+            R_(-25360.0 / 2187.0) * k2p + R_(64448.0 / 6561.0) * k3p +
+            R_(-212.0 / 729.0) * k4p), dir, in, out, &k5v, &k5p);
+    k6x = v0 + h * (R_(9017.0 / 3168.0) * k1v + R_(-355.0 / 33.0) * k2v + R_(46732.0 / 5247.0) * k3v +
+            R_(49.0 / 176.0) * k4v + R_(-5103.0 / 18656.0) * k5v);
+    deriv_slide(s, x0 + h * (R_(9017.0 / 3168.0) * k1x + R_(-355.0 / 33.0) * k2x + R_(46732.0 / 5247.0) * k3x +
+            R_(49.0 / 176.0) * k4x + R_(-5103.0 / 18656.0) * k5x), k6x, p0 + h * (R_(9017.0 / 3168.0) * k1p +
+            R_(-355.0 / 33.0) * k2p + R_(46732.0 / 5247.0) * k3p + R_(49.0 / 176.0) * k4p +
+            R_(-5103.0 / 18656.0) * k5p), dir, in, out, &k6v, &k6p);
+    y1[0] = x0 + h * (R_(35.0 / 384.0) * k1x + R_(500.0 / 1113.0) * k3x + R_(125.0 / 192.0) * k4x +
+            R_(-2187.0 / 6784.0) * k5x + R_(11.0 / 84.0) * k6x);
+    y1[1] = v0 + h * (R_(35.0 / 384.0) * k1v + R_(500.0 / 1113.0) * k3v + R_(125.0 / 192.0) * k4v +
+            R_(-2187.0 / 6784.0) * k5v + R_(11.0 / 84.0) * k6v);
+    y1[2] = p0 + h * (R_(35.0 / 384.0) * k1p + R_(500.0 / 1113.0) * k3p + R_(125.0 / 192.0) * k4p +
+            R_(-2187.0 / 6784.0) * k5p + R_(11.0 / 84.0) * k6p);
+    k7[0] = y1[1];
+    deriv_slide(s, y1[0], y1[1], y1[2], dir, in, out, &k7[1], &k7[2]);
+    ex = P_FABS(h * (R_(71.0 / 57600.0) * k1x + R_(-71.0 / 16695.0) * k3x + R_(71.0 / 1920.0) * k4x +
+            R_(-17253.0 / 339200.0) * k5x + R_(22.0 / 525.0) * k6x + R_(-1.0 / 40.0) * k7[0]));
+    ev = P_FABS(h * (R_(71.0 / 57600.0) * k1v + R_(-71.0 / 16695.0) * k3v + R_(71.0 / 1920.0) * k4v +
+            R_(-17253.0 / 339200.0) * k5v + R_(22.0 / 525.0) * k6v + R_(-1.0 / 40.0) * k7[1]));
+    ep = P_FABS(h * (R_(71.0 / 57600.0) * k1p + R_(-71.0 / 16695.0) * k3p + R_(71.0 / 1920.0) * k4p +
+            R_(-17253.0 / 339200.0) * k5p + R_(22.0 / 525.0) * k6p + R_(-1.0 / 40.0) * k7[2]));
+    n = ex * s->inv_ex;
+    if (!(ev * s->inv_ev <= n)) {
+        n = ev * s->inv_ev; /* also NaN */
     }
-    for (c = 0; c < 3; c++) {
-        y1[c] = yi[c];
-    }
-    for (c = c0; c < 3; c++) {
-        aia_real a = 0;
-        for (j = 0; j < DP_NS; j++) {
-            a += dp_e[j] * k[j][c];
-        }
-        e[c] = P_FABS(h * a);
-    }
-    n = e[0] * s->inv_ex;
-    if (!(e[1] * s->inv_ev <= n)) {
-        n = e[1] * s->inv_ev; /* also NaN */
-    }
-    if (!(e[2] * s->inv_ep <= n)) {
-        n = e[2] * s->inv_ep;
+    if (!(ep * s->inv_ep <= n)) {
+        n = ep * s->inv_ep;
     }
     return n;
 }
@@ -699,7 +720,7 @@ static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
     const aia_real dt = s->p.dt_int, tol = s->tol_t;
     const aia_real h_min = dt / (aia_real)MAX_SPLIT;
     const int in = s->open_in, out = s->open_out;
-    aia_real k[DP_NS][3], y1[3], h_cut = 0;
+    aia_real k1[3], k7[3], y1[3], h_cut = 0;
     int have_k1 = 0, c;
     while (h_seg > tol) {
         const int stuck = s->stuck;
@@ -725,10 +746,17 @@ static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
         }
         if (!have_k1) {
             const aia_real y0[3] = {s->x, s->v, s->p2};
-            deriv_any(s, y0, dir, stuck, in, out, k[0]);
+            deriv_any(s, y0, dir, stuck, in, out, k1);
         }
-        have_k1 = 1; /* k[0] stays the derivative at the state of s until a step is accepted */
-        err = dp_trial(s, h, dir, stuck, in, out, k, y1);
+        have_k1 = 1; /* k1 stays the derivative at the state of s until a step is accepted */
+        if (stuck) {
+            y1[0] = s->x;
+            y1[1] = 0;
+            k7[0] = k7[1] = 0;
+            err = dp_stuck(s, h, in, out, k1[2], &y1[2], &k7[2]);
+        } else {
+            err = dp_slide(s, h, dir, in, out, k1, y1, k7);
+        }
         if (err <= R_(1.0)) {
             fac = err > 0 ? R_(0.9) / P_SQRT(P_SQRT(err)) : DP_FAC_MAX;
             if (fac > DP_FAC_MAX) {
@@ -768,7 +796,7 @@ static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
         }
         if (s->stuck == stuck && (aia_real)s->dir == dir && s->x == y1[0] && s->v == y1[1]) {
             for (c = 0; c < 3; c++) {
-                k[0][c] = k[DP_NS - 1][c]; /* FSAL */
+                k1[c] = k7[c]; /* FSAL */
             }
         } else {
             have_k1 = 0;

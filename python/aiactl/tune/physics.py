@@ -72,9 +72,11 @@ DT = 1e-3
 def tune_all(families: Sequence[str] | None = None, *, seed: int = 1, options: PSOOptions = BUDGET,
              spread: ScenarioSpread = TUNING_SPREAD, plant: PneumaticPlant | None = None,
              progress: Callable[[str, int, float], Any] | None = None,
-             scenarios: Sequence[Scenario] | None = None, t_end: float = TUNE_T_END) -> dict[str, RobustTuneResult]:
+             scenarios: Sequence[Scenario] | None = None, t_end: float = TUNE_T_END,
+             workers: int | None = None) -> dict[str, RobustTuneResult]:
     """Tune each family by the same robust PSO (same budget, scenarios and seed); `scenarios`
-    replaces ``spread.draw(plant)`` (e.g. the same scenarios moved to an identified model)."""
+    replaces ``spread.draw(plant)`` (e.g. the same scenarios moved to an identified model);
+    `workers`: threads of the C batches (default every core; same result with any number)."""
     plant = plant or pneumatic_plant()
     scen = spread.draw(plant) if scenarios is None else tuple(scenarios)
     out = {}
@@ -82,7 +84,7 @@ def tune_all(families: Sequence[str] | None = None, *, seed: int = 1, options: P
         base, space = FAMILIES[name]
         cb = (lambda i, b, name=name: progress(name, i, b)) if progress else None
         out[name] = robust_tune(base, space, scen, OBJECTIVE, t_end=t_end, dt=DT, options=options,
-                                seed=seed, progress=cb)
+                                seed=seed, progress=cb, workers=workers)
         out[name] = _with_spread(out[name], spread)
     return out
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
@@ -270,23 +271,48 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
 
 
 def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
-         precision: str, chunk: int = 96) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
-    """Every configuration on every scenario (configuration-major); summary, y, u traces and t."""
+         precision: str, chunk: int = 96, workers: int = 1
+         ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
+    """Every configuration on every scenario (configuration-major); summary, y, u traces and t.
+
+    The runs go to the C core in chunks of at most `chunk`; with ``workers > 1`` the chunks (as
+    many per worker) run in threads (the C batch releases the GIL): the same bits in any case."""
     runs = [(c, s) for c in configs for s in scenarios]
+    if workers > 1 and len(runs) > 1:
+        per = -(-len(runs) // (chunk * workers))          # rounds of `workers` chunks
+        chunk = max(1, -(-len(runs) // (per * workers)))  # equal chunks, one per worker a round
+    parts = [runs[i:i + chunk] for i in range(0, len(runs), chunk)]
+
+    def one(part: list) -> Any:
+        return simulate_batch([s.plant for _, s in part], [c for c, _ in part], [s.reference for _, s in part],
+                              t_end, dt, sensor=[s.sensor for _, s in part], traces=True,
+                              diverge_limit=1e4, precision=precision)
+
+    if workers > 1 and len(parts) > 1:
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            results = list(pool.map(one, parts))
+    else:
+        results = [one(part) for part in parts]
     summ: dict[str, list[np.ndarray]] = {}
     ys, us = [], []
     t = np.empty(0)
-    for i in range(0, len(runs), chunk):
-        part = runs[i:i + chunk]
-        res = simulate_batch([s.plant for _, s in part], [c for c, _ in part], [s.reference for _, s in part],
-                             t_end, dt, sensor=[s.sensor for _, s in part], traces=True,
-                             diverge_limit=1e4, precision=precision)
+    for res in results:
         for k, v in res.summary.items():
             summ.setdefault(k, []).append(np.asarray(v, dtype=float))
         ys.append(res.traces["y"])
         us.append(res.traces["u"])
         t = res.t
     return ({k: np.concatenate(v) for k, v in summ.items()}, np.concatenate(ys), np.concatenate(us), t)
+
+
+def _workers(workers: int | None) -> int:
+    """Threads for the C batches: `workers`, or every core (None)."""
+    if workers is None:
+        return max(1, os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1 or None, got {workers!r}")
+    return workers
 
 
 def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: float = 100.0,
@@ -595,8 +621,8 @@ class RobustTuneResult:
 
 
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
-                   t_end: float, dt: float, window: float, precision: str) -> dict[str, np.ndarray]:
-    summary, y, u, t = _run(configs, scenarios, t_end, dt, precision)
+                   t_end: float, dt: float, window: float, precision: str, workers: int = 1) -> dict[str, np.ndarray]:
+    summary, y, u, t = _run(configs, scenarios, t_end, dt, precision, workers=workers)
     return positioning_metrics(summary, y, u, t, scenarios, t_travel, window=window)
 
 
@@ -604,7 +630,8 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
                 objective: RobustObjective | None = None, *, plant: Any = None,
                 spread: ScenarioSpread | None = None, t_end: float = 10.0, dt: float = 1e-3,
                 window: float = 3.0, options: PSOOptions | None = None, seed: int = 1,
-                precision: str = "double", progress: Callable[[int, float], Any] | None = None) -> RobustTuneResult:
+                precision: str = "double", progress: Callable[[int, float], Any] | None = None,
+                workers: int | None = None) -> RobustTuneResult:
     """Tune `base` by PSO on the aggregated cost over a set of scenarios.
 
     Give either `scenarios` or `spread` and `plant` (``spread.draw(plant)``).  A position the
@@ -638,6 +665,9 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         Build of the C core.
     progress : callable, optional
         ``progress(iteration, best_cost)``; a true return value stops the search.
+    workers : int, optional
+        Threads running the C batches of a swarm iteration (default: every core); the result
+        is the same bit for bit with any number.
 
     Returns
     -------
@@ -669,6 +699,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     if not isinstance(space, SearchSpace):
         space = SearchSpace.from_strings(list(space))
     options = options or PSOOptions()
+    n_workers = _workers(workers)
     t_travel = travel_time(scenarios, dt=dt, precision=precision)
 
     def f_batch(X: np.ndarray) -> np.ndarray:
@@ -681,7 +712,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         ok = [c for c in configs if c is not None]
         out = np.full(len(configs), objective.worst_cost)
         if ok:
-            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, window, precision)
+            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, window, precision, n_workers)
             costs = objective.combine(objective.per_run(m).reshape(len(ok), len(scenarios)))
             idx = [i for i, c in enumerate(configs) if c is not None]
             out[idx] = costs
@@ -690,7 +721,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     res = pso_minimize(f_batch, space.lower, space.upper, options, rng=seed, scale=space.scales,
                        names=space.names, callback=(lambda i, b: bool(progress(i, b))) if progress else None)
     best = space.apply(base, res.best_x)
-    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, window, precision)
+    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, window, precision, n_workers)
     start_cost = float(objective.combine(objective.per_run(m0).reshape(1, -1))[0])
     kept = start_cost < res.best_cost
     return RobustTuneResult(base if kept else best, min(start_cost, float(res.best_cost)), start_cost, res, space,

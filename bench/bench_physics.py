@@ -1,0 +1,173 @@
+"""The physics plant's speed targets, fixed-step RK4 (rk_tol = 0, the default) against integration by
+error (rk_tol = 1e-6), side by side in one run:
+
+1. one 10 s closed loop, the paper's PI (27, 3.5) with valve limits +-100 %, encoder 0.01 mm and noise
+   (the valves chatter), and the bounded nonlinear AIA PI of the bars (kp_max 200): real-time factor
+   (target >= 2,000);
+2. a batch on one core: 32 such chattering runs (noise seeds differ; target >= 8,000 per core) and 32
+   runs of the sweep's spread (mass +-30 %, supply +-10 %, friction +-30 %, steps of 10-150 mm;
+   target >= 15,000 per core);
+3. one robust tuning of the PI family of `physics-tuned` (16 particles x 20 iterations x 16 scenarios
+   x 6 s) with 2 threads (target <= 30 s); ``--all-families``: every family (target <= 3 min);
+4. the 10,000-run physics sweep of bench/bench_sweep.py on 2 processes (target <= 10 s);
+   ``--sweep-runs N`` times N runs and scales to 10,000.
+
+Rows 1-2 are CPU time of the thread (``time.thread_time``: a busy machine deschedules a process, it
+does not slow its instructions much); rows 3-4 wall time on 2 cores, with the CPU time of the process
+and its children after the slash.  The load average is printed: on a shared machine compare the two
+columns of a row, measured one after the other.
+
+    python bench/bench_physics.py [--json FILE] [--all-families] [--sweep-runs N] [--skip-tune]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from aiactl import PI, NonlinearAIA, Sensor, simulate, simulate_batch
+from aiactl.pneumatic import PneumaticPlant, pneumatic_plant
+from aiactl.tune import physics
+from aiactl.tune.robust import ScenarioSpread, robust_tune
+
+import resource
+import statistics
+
+
+def cpu_time(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
+    """Median CPU time of the calling thread over `repeat` calls of fn(), s."""
+    ts = []
+    for _ in range(repeat):
+        t0 = time.thread_time()
+        fn()
+        ts.append(time.thread_time() - t0)
+    return statistics.median(ts)
+
+
+def _cpu() -> float:
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+TOL = 1e-6
+PI_PAPER = PI(kp=27.0, ki=3.5, u_min=-100.0, u_max=100.0)
+NL_BARS = NonlinearAIA(kp=27.0, ki=3.5, k_n=0.02, e_max=50.0, u_min=-100.0, u_max=100.0, kp_max=200.0,
+                       ki_max=50.0)
+
+
+def plants(tol: float) -> PneumaticPlant:
+    base = pneumatic_plant()
+    return PneumaticPlant(dataclasses.replace(base.params, rk_tol=tol)) if tol else base
+
+
+def with_tol(p: PneumaticPlant, tol: float) -> PneumaticPlant:
+    return PneumaticPlant(dataclasses.replace(p.params, rk_tol=tol), name=p.name) if tol else p
+
+
+def single(tol: float, cfg: object) -> float:
+    P = plants(tol)
+    s = Sensor(quantum=0.01, noise_std=0.005, seed=1)
+    simulate(P, cfg, 100.0, 10.0, 1e-3, sensor=s)
+    return 10.0 / cpu_time(lambda: simulate(P, cfg, 100.0, 10.0, 1e-3, sensor=s), 5)
+
+
+def batch_chatter(tol: float) -> float:
+    P = plants(tol)
+    sens = [Sensor(quantum=0.01, noise_std=0.005, seed=i + 1) for i in range(32)]
+    return 320.0 / cpu_time(lambda: simulate_batch(P, PI_PAPER, 100.0, 10.0, 1e-3, sensor=sens), 3)
+
+
+def batch_sweep(tol: float) -> float:
+    sc = ScenarioSpread(n=32, seed=7).draw(pneumatic_plant())
+    pl = [with_tol(s.plant, tol) for s in sc]
+    return 320.0 / cpu_time(lambda: simulate_batch(pl, PI_PAPER, [s.reference for s in sc], 10.0, 1e-3,
+                                                      sensor=[s.sensor for s in sc]), 3)
+
+
+CPU: dict[str, float] = {}
+
+
+def tune(tol: float, families: list[str]) -> float:
+    plant = plants(tol)
+    c0, t0 = _cpu(), time.perf_counter()
+    physics.tune_all(families, plant=plant, workers=2)
+    CPU["last"] = _cpu() - c0
+    return time.perf_counter() - t0
+
+
+def sweep(tol: float, runs: int) -> float:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_sweep as bs
+    from aiactl import sweep as sw
+    text = bs.PHYSICS.replace('preset = "default"\n', f'preset = "default"\nparams = {{ rk_tol = {tol!r} }}\n')
+    spec = bs.spec_of(text.format(samples=runs), "physics")
+    sw.run(bs.spec_of(bs.short(text).format(samples=2), "physics"), workers=1)
+    d = Path(tempfile.mkdtemp(prefix="aiactl-bench-physics-"))
+    try:
+        c0, t0 = _cpu(), time.perf_counter()
+        sw.run(spec, d / "out", workers=2)
+        CPU["last"] = (_cpu() - c0) * 10_000 / runs
+        return (time.perf_counter() - t0) * 10_000 / runs
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--all-families", action="store_true", help="also tune every family (about 10 min)")
+    ap.add_argument("--sweep-runs", type=int, default=10_000, help="runs of the sweep row (0: skip)")
+    ap.add_argument("--skip-tune", action="store_true")
+    a = ap.parse_args()
+    print(f"CPU: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
+          f"load average {os.getloadavg()[0]:.1f} at the start (shared machine: compare within a row)")
+    print(f"{'case':58s} {'RK4 (default)':>14s} {'rk_tol 1e-6':>12s} {'target':>12s}")
+    rows = []
+
+    def row(name: str, fn, unit: str, target: str, ok) -> None:  # type: ignore[no-untyped-def]
+        CPU.clear()
+        old = fn(0.0)
+        c_old = CPU.get("last")
+        new = fn(TOL)
+        c_new = CPU.get("last")
+        rows.append({"case": name, "rk4": old, "rk_tol_1e-6": new, "unit": unit, "target": target,
+                     "cpu_s": [c_old, c_new], "met": bool(ok(new)), "load": os.getloadavg()[0]})
+
+        def fmt(v: float, c: float | None) -> str:
+            return f"{v:,.0f}" if unit == "RTF" else f"{v:.1f}/{c:.0f} s"
+        print(f"{name:58s} {fmt(old, c_old):>14s} {fmt(new, c_new):>12s} {target:>12s} "
+              f"{'met' if ok(new) else 'MISSED'}", flush=True)
+
+    row("1. one 10 s run, PI 27/3.5, valve limits (real-time factor)", lambda t: single(t, PI_PAPER), "RTF",
+        ">= 2,000", lambda v: v >= 2000)
+    row("   the same, bounded nonlinear AIA PI (kp_max 200)", lambda t: single(t, NL_BARS), "RTF",
+        ">= 2,000", lambda v: v >= 2000)
+    row("2. batch of 32 chattering runs, one core (RTF per core)", batch_chatter, "RTF", ">= 8,000",
+        lambda v: v >= 8000)
+    row("   batch of 32 runs of the sweep's spread, one core", batch_sweep, "RTF", ">= 15,000",
+        lambda v: v >= 15000)
+    if not a.skip_tune:
+        row("3. robust tuning, PI family, 16 x 20 x 16 x 6 s, 2 threads", lambda t: tune(t, ["pi"]), "s",
+            "<= 30 s", lambda v: v <= 30)
+        if a.all_families:
+            row("   every family of physics-tuned, 2 threads", lambda t: tune(t, list(physics.FAMILIES)), "s",
+                "<= 180 s", lambda v: v <= 180)
+    if a.sweep_runs > 0:
+        row(f"4. physics sweep, 10,000 runs, 2 processes (from {a.sweep_runs:,})",
+            lambda t: sweep(t, a.sweep_runs), "s", "<= 10 s", lambda v: v <= 10)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        with open(a.json, "w") as fh:
+            json.dump(rows, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
