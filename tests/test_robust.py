@@ -217,3 +217,19 @@ def test_tune_cli_robust_mode(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert "[tune.scenarios]" in capsys.readouterr().err
     cfg.write_text(_ROBUST_TOML.replace("n = 2\n\"\"\"", "").replace("[tune.heldout]\nn = 2", "[tune.heldout]\nseed = 5"))
     assert main(["tune", "--config", str(cfg)]) == 2
+
+
+def test_robust_tune_threads_give_the_same_result() -> None:
+    """workers > 1 runs a swarm iteration's C batches in threads over equal chunks: the same tuning,
+    bit for bit, as one thread (here with the error-controlled plant, rk_tol > 0)."""
+    import dataclasses
+    from aiactl.pneumatic import PneumaticPlant
+    plant = PneumaticPlant(dataclasses.replace(pneumatic_plant().params, rk_tol=1e-6))
+    kw = dict(plant=plant, spread=ScenarioSpread(n=3, seed=5, step_max=60.0), t_end=0.6, window=0.2,
+              options=PSOOptions(n_particles=5, n_iterations=2, seed=2))
+    one = robust_tune(PI(kp=20.0, ki=2.0, u_min=-100, u_max=100), ["kp=1:60", "ki=0:10"], workers=1, **kw)
+    two = robust_tune(PI(kp=20.0, ki=2.0, u_min=-100, u_max=100), ["kp=1:60", "ki=0:10"], workers=2, **kw)
+    assert one.best == two.best and one.best_cost == two.best_cost
+    np.testing.assert_array_equal(one.pso.history.costs, two.pso.history.costs)
+    with pytest.raises(ConfigError, match="workers"):
+        robust_tune(PI(kp=20.0, ki=2.0), ["kp=1:60"], workers=0, **kw)

@@ -729,6 +729,9 @@ static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
         if (stuck && !in && !out && s->k_leak <= 0) {
             return 1; /* nothing moves, nothing flows */
         }
+        if (!(isfinite(s->x) && isfinite(s->v) && isfinite(s->p2))) {
+            return 1; /* aia_pneu_advance() reports it (AIA_ERR_PNEU_DIVERGED) */
+        }
         if (*budget <= 0) {
             return 0;
         }
