@@ -81,14 +81,14 @@ def single(tol: float, cfg: object) -> float:
 def batch_chatter(tol: float) -> float:
     P = plants(tol)
     sens = [Sensor(quantum=0.01, noise_std=0.005, seed=i + 1) for i in range(32)]
-    return 320.0 / cpu_time(lambda: simulate_batch(P, PI_PAPER, 100.0, 10.0, 1e-3, sensor=sens), 3)
+    return 320.0 / cpu_time(lambda: simulate_batch(P, PI_PAPER, 100.0, 10.0, 1e-3, sensor=sens, workers=1), 3)
 
 
 def batch_sweep(tol: float) -> float:
     sc = ScenarioSpread(n=32, seed=7).draw(pneumatic_plant())
     pl = [with_tol(s.plant, tol) for s in sc]
     return 320.0 / cpu_time(lambda: simulate_batch(pl, PI_PAPER, [s.reference for s in sc], 10.0, 1e-3,
-                                                      sensor=[s.sensor for s in sc]), 3)
+                                                      sensor=[s.sensor for s in sc], workers=1), 3)
 
 
 CPU: dict[str, float] = {}

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 import pytest
 
 import aiactl.sweep as sw
@@ -34,7 +33,7 @@ samples = {samples}
 chunk = {chunk}
 dt = 0.001
 t_end = {t_end}
-window = 0.5
+ess_window = 0.5
 diverge_limit = 1e4
 
 [plant]
@@ -153,11 +152,6 @@ def test_one_core_all_cores_threads_equal(tmp_path):
     t = sw.run(spec, tmp_path / "out", workers=2)
     same(one, t)
     same(one, sw.load(tmp_path / "out"))
-    # a table written with the former column name ess_final is read under final_error, with a warning
-    res = tmp_path / "out" / "results.parquet"
-    pq.write_table(t.rename_columns(["ess_final" if c == "final_error" else c for c in t.column_names]), res)
-    with pytest.warns(DeprecationWarning, match="final_error"):
-        same(one, sw.load(tmp_path / "out"))
 
 
 def test_dask_local_cluster_equals_local(tmp_path):
@@ -213,13 +207,21 @@ def test_summary_equals_direct_computation(tmp_path):
         for cause in sw.FAILURES:
             assert s["failures"][cause] == int(np.sum(fail[sel] == cause))
         for m in sw.SUMMARY_METRICS:
-            x = table.column(m).to_numpy(zero_copy_only=False)[sel]
-            x = x[np.isfinite(x)]
-            assert s["metrics"][m]["n"] == x.size
-            if x.size:
-                assert s["metrics"][m]["median"] == np.median(x)
-                assert s["metrics"][m]["p5"] == np.percentile(x, 5)
-                assert s["metrics"][m]["p95"] == np.percentile(x, 95)
+            x = table.column(m).to_numpy(zero_copy_only=False)[sel].astype(float)
+            bad = ~np.isfinite(x) | np.isin(fail[sel], ["diverged", "non_finite"])
+            assert s["metrics"][m]["n"] == np.count_nonzero(~bad)
+            assert s["metrics"][m]["failed"] == np.count_nonzero(bad)
+            # failed runs are +inf: sorted, the percentile's neighbours decide (inf when one is failed)
+            y = np.sort(np.where(bad, np.inf, x))
+            for key, q in (("p5", 5), ("median", 50), ("p95", 95)):
+                pos = q / 100 * (y.size - 1)
+                lo, hi = y[int(np.floor(pos))], y[int(np.ceil(pos))]
+                if np.isinf(hi) and (hi != lo or pos != int(pos)) or np.isinf(lo):
+                    assert s["metrics"][m][key] == np.inf, (c, m, key)
+                elif not bad.any():
+                    assert s["metrics"][m][key] == np.percentile(x, q)
+                else:
+                    assert s["metrics"][m][key] == pytest.approx(lo + (hi - lo) * (pos - np.floor(pos)), rel=1e-12)
 
 
 def test_gain_bound_and_divergence_failures(tmp_path):
@@ -286,7 +288,7 @@ def test_drift_study_gains():
     """A shortened drift.toml (60 s): without a safeguard Kp keeps growing under encoder noise;
     the bounds hold it below kp_max, leakage pulls it back to its start value."""
     text = (REPO / "experiments/sweeps/drift.toml").read_text()
-    text = text.replace("t_end = 600.0", "t_end = 60.0").replace("window = 60.0", "window = 10.0")
+    text = text.replace("t_end = 600.0", "t_end = 60.0").replace("ess_window = 60.0", "ess_window = 10.0")
     spec = sw.parse_spec(__import__("tomllib").loads(text), "drift60", text)
     kp = {}
     for i, lab in enumerate(spec.labels):
@@ -341,7 +343,7 @@ def test_hunting_summary_against_traces(case):
     else:
         plant, ctrl, ref = pneumatic_plant(), PI(kp=27, ki=3.5, u_min=-100, u_max=100), 100.0
         sensor = Sensor(quantum=0.01, noise_std=0.005, seed=5)
-    resp = simulate(plant, ctrl, ref, t_end=4.0, dt=1e-3, sensor=sensor, window=1.0)
+    resp = simulate(plant, ctrl, ref, t_end=4.0, dt=1e-3, sensor=sensor, ess_window=1.0)
     s = resp.summary
     k0 = window_start(len(resp.t), 1e-3, 1.0)
     e = resp.r - resp.y
