@@ -671,9 +671,10 @@ static aia_real dp_slide(const aia_pneu *s, aia_real h, aia_real dir, int in, in
 /* Where in a trial step (0 .. 1) the first event lies that changes the mode:
  * a stop reached, the piston sticking or its friction turning, a stuck piston
  * breaking away (linear interpolation); 2 if none.  *h_loc: the length of a
- * step over the event that is accepted: dt_int, dt_int / 1000 for a stop (a
- * piston that hits it at speed compresses chamber 2 fast until it is there:
- * ~3e7 Pa/s at 0.3 m/s for the default plant). */
+ * step over the event that is accepted: dt_int, dt_int / MAX_SPLIT for a stop
+ * (a piston that hits it at speed compresses chamber 2 fast until it is
+ * there: ~3e7 Pa/s at 0.3 m/s for the default plant).  An accepted step
+ * advances at least h_loc / 4, which bounds the steps of a call. */
 static aia_real event_frac(const aia_pneu *s, const aia_real *y1, aia_real dir, int stuck, aia_real *h_loc)
 {
     const aia_pneu_params *p = &s->p;
@@ -688,10 +689,10 @@ static aia_real event_frac(const aia_pneu *s, const aia_real *y1, aia_real dir, 
         }
     } else if (y1[0] <= 0) {
         fr = s->x / (s->x - y1[0]);
-        *h_loc = R_(1e-3) * p->dt_int;
+        *h_loc = p->dt_int / (aia_real)MAX_SPLIT;
     } else if (y1[0] >= p->stroke) {
         fr = (p->stroke - s->x) / (y1[0] - s->x);
-        *h_loc = R_(1e-3) * p->dt_int;
+        *h_loc = p->dt_int / (aia_real)MAX_SPLIT;
     } else if (y1[1] * dir <= 0 || P_FABS(y1[1]) < p->v_stick) {
         aia_real f = applied_force(s, y1[0], y1[2]);
         aia_real nd = P_FABS(y1[1]) >= p->v_stick ? (y1[1] > 0 ? 1 : -1) : (f > 0 ? 1 : -1);
@@ -739,8 +740,10 @@ static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
         if (!(h >= h_min)) {
             h = h_min;
         }
-        if (h_cut > 0 && h_cut < h) {
-            h = h_cut; /* locating an event: may be below h_min */
+        if (h_cut > 0) {
+            if (h_cut < h) {
+                h = h_cut; /* a retry; locating an event it may be below h_min */
+            }
         } else if (h > h_seg - h_min) {
             h = h_seg; /* no sliver left before the segment's end */
         }
@@ -771,9 +774,10 @@ static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
                 fac = DP_FAC_MIN;
             }
             if (h > h_min) {
-                /* rejected */
+                /* rejected: the retry is shorter (a cut, so not stretched to
+                 * the segment's end), at least h_min */
                 s->h_next = h * fac;
-                h_cut = 0;
+                h_cut = s->h_next > h_min ? s->h_next : h_min;
                 continue;
             }
         }
@@ -1052,9 +1056,11 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
     max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2) + LOAD_PASSES;
     budget = 2 * ((long)((double)dt / (double)s->p.dt_int) + 1 + max_pass);
     if (s->p.rk_tol > 0) {
-        /* integration by error: steps down to dt_int / MAX_SPLIT, rejected
-         * and event trials (bounded in double: at most 2^30) */
-        double b = (double)budget * (4.0 * MAX_SPLIT);
+        /* integration by error: accepted steps down to dt_int / (4 MAX_SPLIT)
+         * while a stop is located, and the rejected and event trials between
+         * them (at most ~25: step factors >= 0.2 and <= 0.9, halving event
+         * retries); bounded in double, at most 2^30 */
+        double b = (double)budget * (128.0 * MAX_SPLIT);
         budget = b < 1073741824.0 ? (long)b : 1073741824L;
     }
     tol = s->tol_t;
