@@ -106,7 +106,7 @@ def sweep(tol: float, runs: int) -> float:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import bench_sweep as bs
     from aiactl import sweep as sw
-    text = bs.PHYSICS.replace('preset = "default"\n', f'preset = "default"\nparams = {{ rk_tol = {tol!r} }}\n')
+    text = bs.PHYSICS.replace('preset = "default"\n', f'preset = "default"\nparams = {{{{ rk_tol = {tol!r} }}}}\n')
     spec = bs.spec_of(text.format(samples=runs), "physics")
     sw.run(bs.spec_of(bs.short(text).format(samples=2), "physics"), workers=1)
     d = Path(tempfile.mkdtemp(prefix="aiactl-bench-physics-"))
