@@ -27,6 +27,7 @@ import dataclasses
 import json
 import os
 import platform
+import resource
 import shutil
 import sys
 import tempfile
@@ -36,20 +37,14 @@ from pathlib import Path
 from aiactl import PI, NonlinearAIA, Sensor, simulate, simulate_batch
 from aiactl.pneumatic import PneumaticPlant, pneumatic_plant
 from aiactl.tune import physics
-from aiactl.tune.robust import ScenarioSpread, robust_tune
+from aiactl.tune.robust import ScenarioSpread
 
-import resource
-import statistics
+from _timing import median_time
 
 
 def cpu_time(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
     """Median CPU time of the calling thread over `repeat` calls of fn(), s."""
-    ts = []
-    for _ in range(repeat):
-        t0 = time.thread_time()
-        fn()
-        ts.append(time.thread_time() - t0)
-    return statistics.median(ts)
+    return median_time(fn, repeat, clock=time.thread_time)
 
 
 def _cpu() -> float:
