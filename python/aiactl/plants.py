@@ -132,14 +132,8 @@ class StateSpace:
     def delay_parts(self, dt: float, substeps: int = 1) -> tuple[int, int, np.ndarray | None, np.ndarray | None]:
         """The transport delay as the C core takes it (``aia_lss_set_delay``).
 
-        ``delay = d dt + m h + phi`` with ``h = dt / substeps``, ``0 <= phi < h``.
-
-        Parameters
-        ----------
-        dt : float
-            Control period, s.
-        substeps : int
-            Plant sub-steps per control period.
+        ``delay = d dt + m h + phi`` with ``h = dt / substeps``, ``0 <= phi < h``; `dt` and
+        `substeps` as :meth:`discretize`.
 
         Returns
         -------
@@ -502,12 +496,12 @@ def plant_to_toml(plant: Any) -> str:
     """TOML text of a ``[plant]`` table that :func:`aiactl.plant_io.plant_from_toml` reads back."""
     t: dict[str, Any]
     if isinstance(plant, TransferFunction):
-        t = {"kind": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
+        t = {"type": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
              "input_unit": plant.input_unit, "output_unit": plant.output_unit}
         if plant.delay:
             t["delay"] = plant.delay
     elif isinstance(plant, StateSpace):
-        t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
+        t = {"type": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
              "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}
         if plant.delay:
             t["delay"] = plant.delay

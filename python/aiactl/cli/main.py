@@ -14,12 +14,14 @@ import argparse
 import os
 import sys
 import threading
+import warnings
 from types import ModuleType
 from typing import Any, Sequence
 
 from .._version import __version__
 from ..errors import ConfigError
-from . import analyze, export, identify, info, reproduce, run, simulate, sweep, tune
+from . import analyze, export, hil, identify, info, pil, record, reproduce, run, simulate, sweep, tune
+from . import tuner as tuner_verb
 from .progress import Progress, emit
 from .stop import Terminated, handling_stops, rearm
 
@@ -29,7 +31,8 @@ __all__ = ["main", "build_parser", "VERBS"]
 VERBS: dict[str, ModuleType] = {
     "simulate": simulate, "info": info, "run": run, "reproduce": reproduce, "tune": tune,
     "identify": identify, "export": export, "sweep": sweep,
-    "analyze": analyze,
+    "analyze": analyze, "pil": pil, "hil": hil, "record": record,
+    "tuner": tuner_verb,
 }
 
 
@@ -78,7 +81,9 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
 
 
 class _Subparsers:
-    """The subparsers object, giving every verb's parser the help formatter that shows defaults."""
+    """The subparsers object, giving every verb's parser the help formatter that shows defaults, and
+    no abbreviated flags (a prefix such as ``--noise`` is refused, not read as ``--noise-std``: a flag
+    is spelled as the glossary of docs/architecture.md has it)."""
 
     def __init__(self, sub: Any) -> None:
         self._sub = sub
@@ -86,6 +91,7 @@ class _Subparsers:
 
     def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
         kw.setdefault("formatter_class", _DefaultsHelp)
+        kw.setdefault("allow_abbrev", False)
         p = self._sub.add_parser(name, **kw)
         self.parsers[name] = p
         return p
@@ -121,7 +127,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.verb:
         parser.print_help()
         return 2
-    with handling_stops(args.verb):
+    with handling_stops(args.verb), warnings.catch_warnings():
+        if not os.environ.get("AIACTL_DEBUG"):
+            # NumPy's floating-point RuntimeWarnings are not messages for a user: every verb checks its
+            # results itself and says what went wrong (AIACTL_DEBUG=1 shows them)
+            warnings.simplefilter("ignore", RuntimeWarning)
         code = _dispatch(handlers[args.verb], args)
     if code in (130, 143) and threading.current_thread() is threading.main_thread() and (
             argv is None or _stray_threads()):
