@@ -137,9 +137,9 @@ class StateSpace:
         Parameters
         ----------
         dt : float
-            Control period, s.
+            Control period, s (as :meth:`discretize`).
         substeps : int
-            Plant sub-steps per control period.
+            Plant sub-steps per control period (as :meth:`discretize`).
 
         Returns
         -------
@@ -502,12 +502,12 @@ def plant_to_toml(plant: Any) -> str:
     """TOML text of a ``[plant]`` table that :func:`aiactl.plant_io.plant_from_toml` reads back."""
     t: dict[str, Any]
     if isinstance(plant, TransferFunction):
-        t = {"kind": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
+        t = {"type": "tf", "name": plant.name, "num": list(plant.num), "den": list(plant.den),
              "input_unit": plant.input_unit, "output_unit": plant.output_unit}
         if plant.delay:
             t["delay"] = plant.delay
     elif isinstance(plant, StateSpace):
-        t = {"kind": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
+        t = {"type": "ss", "name": plant.name, "A": [list(r) for r in plant.A], "B": list(plant.B),
              "C": list(plant.C), "D": plant.D, "input_unit": plant.input_unit, "output_unit": plant.output_unit}
         if plant.delay:
             t["delay"] = plant.delay
