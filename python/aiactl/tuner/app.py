@@ -169,7 +169,7 @@ class Tuner:
                                          value=kind, width=_W, description="Which plant the loop runs on")
         self.w_plant_file = pn.widgets.TextInput(label="Plant file", placeholder="path/to/plant.toml",
                                                  value=s.plant_source if kind == "file" else "", width=_W - 80,
-                                                 description="A TOML with a [plant] table (kind = tf, ss, "
+                                                 description="A TOML with a [plant] table (type = tf, ss, "
                                                  "identified, pneumatic), as `aiactl simulate --plant` reads")
         self.b_plant_file = pn.widgets.Button(label="Load", width=70, description="Load the plant file",
                                               align="end")

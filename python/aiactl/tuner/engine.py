@@ -339,7 +339,7 @@ def sweep_doc(setup: Setup, n: int = 64, plant_spread: float = 0.2, step_spread:
         "sweep": {"name": "tuner-envelope", "seed": int(seed), "samples": int(n), "dt": s.dt, "t_end": s.t_end,
                   "substeps": s.substeps, "settle_band": s.settle_band},
         "plant": loads(plant_to_toml(s.plant))["plant"],
-        "reference": {"kind": "step", "initial": ref.r_initial, "final": ref.r_final,
+        "reference": {"type": "step", "initial": ref.r_initial, "final": ref.r_final,
                       **({"t_step": ref.t_step} if isinstance(ref, Step) else {})},
         "sensor": dataclasses.asdict(s.sensor),
         "controllers": [ctrl],
