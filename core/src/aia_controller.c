@@ -191,6 +191,13 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK(aia_nonneg_finite(cfg->band), AIA_ERR_POSITIONING, "band", "must be >= 0 and finite (0 = none)");
     CHECK(aia_nonneg_finite(cfg->band_exit), AIA_ERR_POSITIONING, "band_exit", "must be >= 0 and finite");
     CHECK(aia_nonneg_finite(cfg->u_dz), AIA_ERR_POSITIONING, "u_dz", "must be >= 0 and finite (0 = none)");
+    CHECK(cfg->r_min < INFINITY, AIA_ERR_POSITIONING, "r_min", "must be < +inf (-inf for no limit)");
+    CHECK(cfg->r_max > -INFINITY, AIA_ERR_POSITIONING, "r_max", "must be > -inf (+inf for no limit)");
+    CHECK(cfg->r_min < cfg->r_max, AIA_ERR_POSITIONING, "r_max", "must be > r_min");
+    CHECK(aia_nonneg_finite(cfg->cap_zone), AIA_ERR_POSITIONING, "cap_zone", "must be >= 0 and finite (0 = none)");
+    CHECK(aia_nonneg_finite(cfg->cap_u), AIA_ERR_POSITIONING, "cap_u", "must be >= 0 and finite");
+    CHECK(aia_nonneg_finite(cfg->band_retry), AIA_ERR_POSITIONING, "band_retry",
+          "must be >= 0 and finite (0 = never)");
     return AIA_OK;
 }
 
@@ -249,6 +256,7 @@ aia_status aia_ctrl_reset(aia_ctrl *c)
     c->prev_e = 0;
     c->r_f = 0;
     c->in_band = 0;
+    c->hold_t = 0;
     c->flags = 0;
     c->n_steps = 0;
     c->n_faults = 0;

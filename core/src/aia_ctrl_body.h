@@ -72,7 +72,7 @@
 
 {
     const aia_real b_dt = AIA_B_CF(dt);
-    const aia_real b_r = (AIA_B_R);
+    aia_real b_r = (AIA_B_R);
     const aia_real b_y = (AIA_B_Y);
     /* u_{k-1}, I_{k-1} and the gains K_k left by the last sample */
     const aia_real b_uo = AIA_B_ST(u);
@@ -89,11 +89,22 @@
     const AIA_B_BOOL b_bon = AIA_B_CF(band) > 0;
     const AIA_B_BOOL b_dzon = AIA_B_CF(u_dz) > 0;
     AIA_B_BOOL b_inb = 0;
-    aia_real b_rf = b_r;
+    aia_real b_rf, b_ht = 0;
     aia_real b_e, b_d, b_in, b_p, b_it, b_dterm, b_uu, b_u, b_eta, b_ilm;
     aia_real b_kpn, b_kin, b_kdn;
     AIA_B_FLAGS_T b_fl = 0;
     AIA_B_BOOL b_inok, b_ok, b_commit;
+
+    /* 1a. usable stroke: the reference clipped to [r_min, r_max] (a NaN r
+     * stays NaN: the fault of step 1 sees it) */
+    if (AIA_B_GATE(AIA_KF_POS, AIA_B_OR(AIA_B_CF(r_min) > -INFINITY, AIA_B_CF(r_max) < INFINITY))) {
+        if (b_r < AIA_B_CF(r_min)) {
+            b_r = AIA_B_CF(r_min);
+        } else if (b_r > AIA_B_CF(r_max)) {
+            b_r = AIA_B_CF(r_max);
+        }
+    }
+    b_rf = b_r;
 
     /* 1b. reference rate limit around r'_{k-1} (y_0 on the first sample) */
     if (AIA_B_GATE(AIA_KF_POS, b_rlim)) {
@@ -118,8 +129,19 @@
     if (AIA_B_GATE(AIA_KF_POS, b_bon)) {
         const aia_real ae = AIA_FABS(b_e);
         const aia_real bx = AIA_B_CF(band_exit) > AIA_B_CF(band) ? AIA_B_CF(band_exit) : AIA_B_CF(band);
-        const AIA_B_BOOL stay = AIA_B_AND(AIA_B_ST(in_band) != 0, ae <= bx);
+        AIA_B_BOOL stay = AIA_B_AND(AIA_B_ST(in_band) != 0, ae <= bx);
         const AIA_B_BOOL enter = AIA_B_AND(ae <= AIA_B_CF(band), b_rf == b_r);
+        /* 2c. hold retry: held with |e| > band for longer than band_retry */
+        if (AIA_B_GATE(AIA_KF_POS, AIA_B_CF(band_retry) > 0)) {
+            const aia_real ht = AIA_B_AND(stay, ae > AIA_B_CF(band)) ? AIA_B_ST(hold_t) + b_dt : (aia_real)0;
+            if (AIA_B_CF(band_retry) > 0) {
+                b_ht = ht;
+                if (ht > AIA_B_CF(band_retry)) {
+                    stay = 0;
+                    b_ht = 0;
+                }
+            }
+        }
         if (AIA_B_AND(b_bon, AIA_B_OR(stay, enter))) {
             b_inb = 1;
             b_fl |= AIA_FLAG_BAND;
@@ -205,14 +227,25 @@
     /* 6. output limits, then slew limit around u_{k-1} (an exact no-op with
      * infinite limits and slew rate) */
     b_u = b_uu;
-    if (AIA_B_GATE(AIA_KF_LIMITS, AIA_B_OR(AIA_B_OR(AIA_B_CF(u_min) > -INFINITY,
-                                                   AIA_B_CF(u_max) < INFINITY),
-                                           AIA_B_CF(slew_rate) < INFINITY))) {
-        const aia_real umin = AIA_B_CF(u_min), umax = AIA_B_CF(u_max);
+    if (AIA_B_GATE(AIA_KF_LIMITS, AIA_B_OR(AIA_B_OR(AIA_B_OR(AIA_B_CF(u_min) > -INFINITY,
+                                                            AIA_B_CF(u_max) < INFINITY),
+                                                    AIA_B_CF(slew_rate) < INFINITY),
+                                           AIA_B_CF(cap_zone) > 0))) {
+        aia_real umin = AIA_B_CF(u_min), umax = AIA_B_CF(u_max);
         const aia_real du = AIA_B_DU;
         const aia_real sup = b_uo + du, sdn = b_uo - du;
         const AIA_B_BOOL aw = AIA_B_CF(antiwindup);
         AIA_B_BOOL changed, cond;
+        /* 6b. braking near the ends of the usable stroke */
+        if (AIA_B_GATE(AIA_KF_POS, AIA_B_CF(cap_zone) > 0)) {
+            const aia_real cz = AIA_B_CF(cap_zone), cu = AIA_B_CF(cap_u);
+            if (AIA_B_AND(AIA_B_AND(cz > 0, b_y < AIA_B_CF(r_min) + cz), AIA_B_AND(umin < -cu, -cu <= umax))) {
+                umin = -cu;
+            }
+            if (AIA_B_AND(AIA_B_AND(cz > 0, b_y > AIA_B_CF(r_max) - cz), AIA_B_AND(umax > cu, cu >= umin))) {
+                umax = cu;
+            }
+        }
         /* with infinite limits and slew rate every comparison is false */
 #define AIA_B_LIMIT_OUTPUT(v, fl)                                                        \
     do {                                                                                 \
@@ -395,6 +428,7 @@
         if (AIA_B_GATE(AIA_KF_POS, AIA_B_OR(b_rlim, b_bon))) {
             AIA_B_SET(r_f, b_rf);
             AIA_B_SET(in_band, b_inb);
+            AIA_B_SET(hold_t, b_ht);
         }
         if (AIA_B_GATE(AIA_KF_ADAPT, b_adapt)) { /* the gains change only if adaptive */
             AIA_B_SET(kp, b_kpn);

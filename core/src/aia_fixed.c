@@ -315,6 +315,8 @@ aia_status aia_fx_config_default(aia_fx_config *cfg)
     cfg->leakage = 0;
     cfg->adapt_deadzone = 0;
     cfg->u_initial = 0;
+    cfg->r_min = AIA_Q16_MIN;
+    cfg->r_max = AIA_Q16_MAX;
     return AIA_OK;
 }
 
@@ -355,6 +357,9 @@ aia_status aia_fx_config_check(const aia_fx_config *cfg, const char **bad_field)
     FX_CHECK(cfg->band >= 0, AIA_ERR_POSITIONING, "band");
     FX_CHECK(cfg->band_exit >= 0, AIA_ERR_POSITIONING, "band_exit");
     FX_CHECK(cfg->u_dz >= 0, AIA_ERR_POSITIONING, "u_dz");
+    FX_CHECK(cfg->r_min <= cfg->r_max, AIA_ERR_POSITIONING, "r_max");
+    FX_CHECK(cfg->cap_zone >= 0, AIA_ERR_POSITIONING, "cap_zone");
+    FX_CHECK(cfg->cap_u >= 0, AIA_ERR_POSITIONING, "cap_u");
     return AIA_OK;
 }
 
@@ -428,6 +433,11 @@ static aia_q32 fx_bound_q32(aia_real v)
 #define AIA_FX_FIELD_band AIA_PP_MARK(1)
 #define AIA_FX_FIELD_band_exit AIA_PP_MARK(1)
 #define AIA_FX_FIELD_u_dz AIA_PP_MARK(1)
+#define AIA_FX_FIELD_r_min AIA_PP_MARK(1)
+#define AIA_FX_FIELD_r_max AIA_PP_MARK(1)
+#define AIA_FX_FIELD_cap_zone AIA_PP_MARK(1)
+#define AIA_FX_FIELD_cap_u AIA_PP_MARK(1)
+#define AIA_FX_FIELD_band_retry AIA_PP_MARK(1)
 
 /* the first field outside AIA_FX_FIELD_* that is not at its default, or NULL
  * (generated from AIA_CTRL_CONFIG_FIELDS; a NaN is never a default) */
@@ -474,6 +484,44 @@ static aia_status fx_pos_from_real(aia_fx_config *out, const aia_ctrl_config *cf
     }
     if (cfg->u_dz > 0 && out->u_dz == 0) {
         return aia_fx_refuse(bad_field, "u_dz", AIA_ERR_POSITIONING);
+    }
+    /* whole-stroke features: an infinite end is the format's extreme (off) */
+    out->r_min = AIA_Q16_MIN;
+    out->r_max = AIA_Q16_MAX;
+    if (cfg->r_min > -INFINITY) {
+        if (!fx_fits(cfg->r_min, q16_lim)) {
+            return aia_fx_refuse(bad_field, "r_min", AIA_ERR_POSITIONING);
+        }
+        out->r_min = aia_fx_from_real(cfg->r_min);
+    }
+    if (cfg->r_max < INFINITY) {
+        if (!fx_fits(cfg->r_max, q16_lim)) {
+            return aia_fx_refuse(bad_field, "r_max", AIA_ERR_POSITIONING);
+        }
+        out->r_max = aia_fx_from_real(cfg->r_max);
+    }
+    if (!fx_fits(cfg->cap_zone, q16_lim)) {
+        return aia_fx_refuse(bad_field, "cap_zone", AIA_ERR_POSITIONING);
+    }
+    if (!fx_fits(cfg->cap_u, q16_lim)) {
+        return aia_fx_refuse(bad_field, "cap_u", AIA_ERR_POSITIONING);
+    }
+    out->cap_zone = aia_fx_from_real(cfg->cap_zone);
+    out->cap_u = aia_fx_from_real(cfg->cap_u);
+    if (cfg->cap_zone > 0 && out->cap_zone == 0) {
+        return aia_fx_refuse(bad_field, "cap_zone", AIA_ERR_POSITIONING);
+    }
+    /* the hold retry counts samples: it leaves after floor(band_retry / dt) + 1 of them */
+    out->band_retry_n = 0;
+    if (cfg->band_retry > 0) {
+        const aia_real n = cfg->band_retry / cfg->dt;
+        if (!(n < (aia_real)4294967295.0)) {
+            return aia_fx_refuse(bad_field, "band_retry", AIA_ERR_POSITIONING);
+        }
+        out->band_retry_n = (uint32_t)n; /* floor: n >= 0 */
+        if (out->band_retry_n == 0) {
+            return aia_fx_refuse(bad_field, "band_retry", AIA_ERR_POSITIONING);
+        }
     }
     return AIA_OK;
 }
@@ -610,20 +658,21 @@ aia_status aia_fx_reset(aia_fx_ctrl *c)
     c->n_steps = 0;
     c->r_f = 0;
     c->in_band = 0;
+    c->hold_n = 0;
     return AIA_OK;
 }
 
 /* ------------------------------------------------------------------- step */
 
-static aia_q16 fx_limit(const aia_fx_config *cfg, aia_q16 v, unsigned int *fl)
+static aia_q16 fx_limit(aia_q16 umin, aia_q16 umax, aia_q16 v, unsigned int *fl)
 {
-    if (v > cfg->u_max) {
+    if (v > umax) {
         *fl |= AIA_FLAG_SAT_HIGH;
-        return cfg->u_max;
+        return umax;
     }
-    if (v < cfg->u_min) {
+    if (v < umin) {
         *fl |= AIA_FLAG_SAT_LOW;
-        return cfg->u_min;
+        return umin;
     }
     return v;
 }
@@ -663,9 +712,11 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     unsigned int fl = 0;
     aia_q16 e, kp16, ki16, p, iterm, u_unsat, u, rf16 = r;
     aia_q32 integ, eta = 0;
-    const aia_q32 rq = (aia_q32)r * 65536; /* r in Q32.32 */
-    aia_q32 rf = rq;
+    aia_q32 rq; /* r in Q32.32 */
+    aia_q32 rf;
+    aia_q16 umin, umax;
     int in_band = 0;
+    uint32_t hold_n = 0;
 
     if (c == NULL || u_out == NULL) {
         return AIA_ERR_NULL;
@@ -675,6 +726,17 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     }
     cfg = &c->cfg;
 
+    /* 1a. usable stroke (r_min = r_max, as a zero initialiser leaves them: none) */
+    if (cfg->r_min == cfg->r_max) {
+        /* off */
+    } else if (r < cfg->r_min) {
+        r = cfg->r_min;
+    } else if (r > cfg->r_max) {
+        r = cfg->r_max;
+    }
+    rf16 = r;
+    rq = (aia_q32)r * 65536;
+    rf = rq;
     /* 1b. reference rate limit: r' = clip(r, r'_{k-1} -+ r_rate dt) in Q32.32,
      * r'_{-1} = y_0 (|r|, |r'| < 2^47: the differences cannot overflow) */
     if (cfg->r_rate > 0) {
@@ -694,7 +756,16 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     if (cfg->band > 0) {
         const aia_q16 ae = fx_abs16(e);
         const aia_q16 bx = cfg->band_exit > cfg->band ? cfg->band_exit : cfg->band;
-        if ((c->in_band && ae <= bx) || (ae <= cfg->band && rf == rq)) {
+        int stay = c->in_band && ae <= bx;
+        /* 2c. hold retry: held with |e| > band for more than band_retry_n samples */
+        if (cfg->band_retry_n > 0 && stay && ae > cfg->band) {
+            hold_n = c->hold_n + 1;
+            if (hold_n > cfg->band_retry_n) {
+                stay = 0;
+                hold_n = 0;
+            }
+        }
+        if (stay || (ae <= cfg->band && rf == rq)) {
             in_band = 1;
             fl |= AIA_FLAG_BAND;
         }
@@ -707,8 +778,18 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     p = in_band ? 0 : fx_mul_q16(kp16, e, &fl);
     iterm = fx_mul_w16_q16(integ, ki16, &fl);
     u_unsat = fx_u_unsat(cfg, in_band, p, iterm, &fl);
-    /* 6. output limits */
-    u = fx_limit(cfg, u_unsat, &fl);
+    /* 6. output limits, 6b. braking near the ends of the usable stroke */
+    umin = cfg->u_min;
+    umax = cfg->u_max;
+    if (cfg->cap_zone > 0) {
+        if ((int64_t)y < (int64_t)cfg->r_min + cfg->cap_zone && umin < -cfg->cap_u && -cfg->cap_u <= umax) {
+            umin = -cfg->cap_u;
+        }
+        if ((int64_t)y > (int64_t)cfg->r_max - cfg->cap_zone && umax > cfg->cap_u && cfg->cap_u >= umin) {
+            umax = cfg->cap_u;
+        }
+    }
+    u = fx_limit(umin, umax, u_unsat, &fl);
     /* 7. conditional integration: undo step 4 if K_i e pushes further into the limit */
     if (u != u_unsat && cfg->antiwindup == AIA_AW_CONDITIONAL &&
         fx_sign64((int64_t)u_unsat - u) * fx_sign64(c->ki) * fx_sign64(e) > 0) {
@@ -717,7 +798,7 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
         iterm = fx_mul_w16_q16(integ, ki16, &fl);
         u_unsat = fx_u_unsat(cfg, in_band, p, iterm, &fl);
         fl &= ~(unsigned int)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW);
-        u = fx_limit(cfg, u_unsat, &fl);
+        u = fx_limit(umin, umax, u_unsat, &fl);
     }
     /* 8. adaptation: gains of the next sample */
     if (cfg->adapt != AIA_ADAPT_NONE) {
@@ -764,6 +845,7 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     c->n_steps++;
     c->r_f = rf;
     c->in_band = in_band;
+    c->hold_n = hold_n;
     *u_out = u;
     return AIA_OK;
 }

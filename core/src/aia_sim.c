@@ -576,6 +576,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     const aia_real s_tau = ctrl->tau;
     aia_real s_r_f = ctrl->r_f;
     int s_in_band = ctrl->in_band;
+    aia_real s_hold_t = ctrl->hold_t;
     unsigned int s_flags = ctrl->flags;
     unsigned long s_n_steps = ctrl->n_steps, s_n_faults = ctrl->n_faults;
 
@@ -724,6 +725,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     ctrl->prev_e = s_prev_e;
     ctrl->r_f = s_r_f;
     ctrl->in_band = s_in_band;
+    ctrl->hold_t = s_hold_t;
     ctrl->flags = s_flags;
     ctrl->n_steps = s_n_steps;
     ctrl->n_faults = s_n_faults;
@@ -1242,6 +1244,7 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long k0, long k1, const int N, const 
             AIA_CTRL_CONFIG_FIELDS(AIA_K_OFF_R, AIA_K_OFF_E)
             aia_real s_r_f = 0;
             aia_lint s_in_band = 0;
+            aia_real s_hold_t = 0;
             AIA_K_STATE(AIA_K_LOAD_S)
             AIA_ACC_OUT(AIA_K_LOAD_A)
             AIA_ACC_AUX(AIA_K_LOAD_A)

@@ -1029,6 +1029,91 @@ static void test_positioning_hand(void)
     AIA_CHECK(cfg.r_rate == (aia_real)INFINITY && cfg.band == 0 && cfg.band_exit == 0 && cfg.u_dz == 0);
 }
 
+/* The whole-stroke features by hand: usable stroke, braking near the ends, hold retry. */
+static void test_stroke_hand(void)
+{
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_real u;
+    int k;
+    const char *bad = NULL;
+
+    /* usable stroke [2, 198]: kp = 1, no integral; the reference is clipped */
+    aia_test_unit_pi(&cfg);
+    cfg.kp = 1;
+    cfg.ki = 0;
+    cfg.r_min = 2;
+    cfg.r_max = 198;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 0, 10) == -8);     /* r = 0 -> 2 */
+    AIA_CHECK(pos_step(&c, 250, 190) == 8);   /* r = 250 -> 198 */
+    AIA_CHECK(pos_step(&c, 100, 90) == 10);   /* inside: unchanged */
+    AIA_CHECK_EQ_INT(aia_ctrl_step(&c, (aia_real)NAN, 90, &u), AIA_WARN_NONFINITE_INPUT);
+
+    /* braking: zone 5 mm, |u| towards the near end <= 30, limits +-100 */
+    cfg.kp = 10;
+    cfg.u_min = -100;
+    cfg.u_max = 100;
+    cfg.cap_zone = 5;
+    cfg.cap_u = 30;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 2, 20) == -100);   /* y = 20 >= 2 + 5: full command */
+    AIA_CHECK(pos_step(&c, 2, 6) == -30 && (c.flags & AIA_FLAG_SAT_LOW)); /* y = 6 < 7: -40 -> -30 */
+    AIA_CHECK(pos_step(&c, 20, 6) == 100);    /* away from the end: not limited */
+    AIA_CHECK(pos_step(&c, 198, 195) == 30);  /* y = 195 > 193: 30 */
+    AIA_CHECK(pos_step(&c, 150, 195) == -100);
+
+    /* hold retry: band 0.5, exit 10, retry after 0.25 s at dt = 0.1 (2.5 samples -> the 3rd) */
+    aia_test_unit_pi(&cfg);
+    cfg.dt = (aia_real)0.1;
+    cfg.kp = 2;
+    cfg.ki = 0;
+    cfg.band = (aia_real)0.5;
+    cfg.band_exit = 10;
+    cfg.band_retry = (aia_real)0.25;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 0, 0) == 0 && c.in_band == 1);
+    for (k = 1; k <= 2; k++) {                /* a load step pushes the piston to 3 */
+        AIA_CHECK(pos_step(&c, 0, 3) == 0 && c.in_band == 1);
+        AIA_CHECK_NEAR(c.hold_t, 0.1 * k, AIA_TOL(1e-15, 1e-7));
+    }
+    u = pos_step(&c, 0, 3);                   /* 0.3 s > 0.25 s: the hold is left */
+    AIA_CHECK(u == -6 && c.in_band == 0 && c.hold_t == 0);
+    AIA_CHECK(pos_step(&c, 0, (aia_real)0.25) == 0 && c.in_band == 1); /* back in the band */
+    AIA_CHECK(pos_step(&c, 0, 1) == 0 && c.in_band == 1);
+    AIA_CHECK(pos_step(&c, 0, (aia_real)0.2) == 0 && c.hold_t == 0);   /* back within band: timer cleared */
+    /* without the retry the same sequence stays held */
+    cfg.band_retry = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    pos_step(&c, 0, 0);
+    for (k = 0; k < 20; k++) {
+        AIA_CHECK(pos_step(&c, 0, 3) == 0 && c.in_band == 1);
+    }
+
+    /* validation names the field */
+    aia_test_unit_pi(&cfg);
+    cfg.r_min = 5;
+    cfg.r_max = 4;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "r_max") == 0);
+    aia_test_unit_pi(&cfg);
+    cfg.r_min = (aia_real)NAN;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "r_min") == 0);
+    aia_test_unit_pi(&cfg);
+    cfg.cap_zone = -1;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "cap_zone") == 0);
+    aia_test_unit_pi(&cfg);
+    cfg.cap_u = (aia_real)INFINITY;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "cap_u") == 0);
+    aia_test_unit_pi(&cfg);
+    cfg.band_retry = -0.5;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "band_retry") == 0);
+}
+
 /* A feature that never acts is an exact no-op: outputs and gains bit-identical to the
  * configuration without it, for every controller family (random r, y sequences). */
 static void test_positioning_noop(void)
@@ -1233,6 +1318,7 @@ int main(void)
     AIA_RUN(test_faults);
     AIA_RUN(test_setters);
     AIA_RUN(test_positioning_hand);
+    AIA_RUN(test_stroke_hand);
     AIA_RUN(test_positioning_noop);
     AIA_RUN(test_positioning_sim);
     return AIA_TEST_END();

@@ -303,6 +303,84 @@ static void test_band_hand(void)
     }
 }
 
+/* the whole-stroke features in fixed point, by hand and from a real configuration */
+static void test_stroke_hand(void)
+{
+    aia_fx_config f;
+    aia_fx_ctrl c;
+    aia_ctrl_config cfg;
+    const char *bad = NULL;
+    int k;
+    /* usable stroke [2, 198], kp 1 */
+    fx_hand(&f, 1.0, 0.0);
+    f.r_min = AIA_Q16(2.0);
+    f.r_max = AIA_Q16(198.0);
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK_EQ_INT(step(&c, 0, 10), AIA_Q16(-8.0));
+    AIA_CHECK_EQ_INT(step(&c, 250, 190), AIA_Q16(8.0));
+    AIA_CHECK_EQ_INT(step(&c, 100, 90), AIA_Q16(10.0));
+    f.r_min = f.r_max = 0; /* as a zero initialiser leaves them: off */
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK_EQ_INT(step(&c, 250, 190), AIA_Q16(60.0));
+    f.r_min = AIA_Q16(2.0);
+    f.r_max = AIA_Q16(198.0);
+    /* braking: zone 5, |u| towards the near end <= 30, limits +-100, kp 10 */
+    f.kp = AIA_Q32(10.0);
+    f.u_min = AIA_Q16(-100.0);
+    f.u_max = AIA_Q16(100.0);
+    f.cap_zone = AIA_Q16(5.0);
+    f.cap_u = AIA_Q16(30.0);
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK_EQ_INT(step(&c, 2, 20), AIA_Q16(-100.0));
+    AIA_CHECK_EQ_INT(step(&c, 2, 6), AIA_Q16(-30.0));
+    AIA_CHECK(c.flags & AIA_FLAG_SAT_LOW);
+    AIA_CHECK_EQ_INT(step(&c, 20, 6), AIA_Q16(100.0));
+    AIA_CHECK_EQ_INT(step(&c, 198, 195), AIA_Q16(30.0));
+    AIA_CHECK_EQ_INT(step(&c, 150, 195), AIA_Q16(-100.0));
+    /* hold retry after 2 samples with |e| > band (the third leaves) */
+    fx_hand(&f, 2.0, 0.0);
+    f.band = AIA_Q16(0.5);
+    f.band_exit = AIA_Q16(10.0);
+    f.band_retry_n = 2;
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK(step(&c, 0, 0) == 0 && c.in_band);
+    for (k = 1; k <= 2; k++) {
+        AIA_CHECK(step(&c, 0, 3) == 0 && c.in_band && c.hold_n == (uint32_t)k);
+    }
+    AIA_CHECK_EQ_INT(step(&c, 0, 3), AIA_Q16(-6.0));
+    AIA_CHECK(!c.in_band && c.hold_n == 0);
+    AIA_CHECK(step(&c, 0, 0.25) == 0 && c.in_band);
+    /* from a real configuration: the same fields; band_retry 0.25 s at dt 0.1 s is 2 samples */
+    aia_ctrl_config_default(&cfg);
+    cfg.dt = (aia_real)0.1;
+    cfg.r_min = 2;
+    cfg.r_max = 198;
+    cfg.cap_zone = 5;
+    cfg.cap_u = 30;
+    cfg.band = (aia_real)0.5;
+    cfg.band_retry = (aia_real)0.25;
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &cfg), AIA_OK);
+    AIA_CHECK(f.r_min == AIA_Q16(2.0) && f.r_max == AIA_Q16(198.0) && f.cap_zone == AIA_Q16(5.0) &&
+              f.cap_u == AIA_Q16(30.0) && f.band_retry_n == 2);
+    aia_ctrl_config_default(&cfg);
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &cfg), AIA_OK);
+    AIA_CHECK(f.r_min == AIA_Q16_MIN && f.r_max == AIA_Q16_MAX && f.cap_zone == 0 && f.band_retry_n == 0);
+    /* refusals name the field */
+    cfg.r_max = 40000;
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "r_max") == 0);
+    aia_ctrl_config_default(&cfg);
+    cfg.band_retry = (aia_real)0.0005; /* below one sample of 1 ms */
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "band_retry") == 0);
+    /* validation */
+    fx_hand(&f, 1.0, 0.0);
+    f.r_min = AIA_Q16(5.0);
+    f.r_max = AIA_Q16(4.0);
+    AIA_CHECK_EQ_INT(aia_fx_config_check(&f, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "r_max") == 0);
+}
+
 static void test_deadzone_comp_hand(void)
 {
     aia_fx_config f;
@@ -594,6 +672,7 @@ int main(void)
     AIA_RUN(test_rate_limit_hand);
     AIA_RUN(test_band_hand);
     AIA_RUN(test_deadzone_comp_hand);
+    AIA_RUN(test_stroke_hand);
     AIA_RUN(test_validation);
     AIA_RUN(test_from_real);
     AIA_RUN(test_physics_closed_loop);

@@ -798,7 +798,7 @@ static void test_hunting_batch(void)
  * is NaN for one sample (the fault policy acts). */
 #define NF (AIA_CTRL_N_FIELDS + 1)
 #define NFS 600
-#define NF_BASES 4
+#define NF_BASES 5
 
 static void every_field_base(aia_ctrl_config *c, int base)
 {
@@ -823,8 +823,17 @@ static void every_field_base(aia_ctrl_config *c, int base)
         c->antiwindup = base == 1 ? AIA_AW_BACKCALC : AIA_AW_CONDITIONAL;
         c->fault_policy = base == 1 ? AIA_FAULT_SAFE : AIA_FAULT_HOLD;
         c->slew_rate = base == 2 ? 20 : INFINITY;
-    } else { /* PI with an error dead-band (the scalar path only) */
+    } else if (base == 3) { /* PI with an error dead-band (the scalar path only) */
         c->band = (aia_real)0.02;
+    } else { /* PI with the whole-stroke features: usable stroke [-1, 2.5] (the
+              * reference leaves it both ways), braking, a hold that retries */
+        c->r_min = -1;
+        c->r_max = (aia_real)2.5;
+        c->cap_zone = (aia_real)0.5;
+        c->cap_u = 1;
+        c->band = (aia_real)0.02;
+        c->band_exit = (aia_real)0.5;
+        c->band_retry = (aia_real)0.1;
     }
 }
 

@@ -39,7 +39,8 @@ static const aia_fx_config cfg = {
     AIA_READING_BRANCH, 0, AIA_Q16(0.05), AIA_Q16(10.0), AIA_CLIP_EMAX,
     AIA_Q16(-100.0), AIA_Q16(100.0), AIA_AW_CONDITIONAL,
     AIA_Q32_MIN, AIA_Q32_MAX, AIA_Q32_MIN, AIA_Q32_MAX, 0, 0, 0,
-    0, 0, 0, 0 /* positioning features off */
+    0, 0, 0, 0, /* positioning features off */
+    0, 0, 0, 0, 0 /* whole-stroke features off */
 };
 
 int main(void)

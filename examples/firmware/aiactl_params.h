@@ -88,6 +88,11 @@ static const aia_ctrl_config aia_params = {
     .band = (aia_real)0x0p+0, /* 0.0 */
     .band_exit = (aia_real)0x0p+0, /* 0.0 */
     .u_dz = (aia_real)0x0p+0, /* 0.0 */
+    .r_min = -INFINITY, /* -inf */
+    .r_max = INFINITY, /* inf */
+    .cap_zone = (aia_real)0x0p+0, /* 0.0 */
+    .cap_u = (aia_real)0x0p+0, /* 0.0 */
+    .band_retry = (aia_real)0x0p+0, /* 0.0 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */
@@ -124,6 +129,11 @@ static const aia_fx_config aia_params_fx = {
     .band = 0, /* Q16.16 of 0.0 */
     .band_exit = 0, /* Q16.16 of 0.0 */
     .u_dz = 0, /* Q16.16 of 0.0 */
+    .r_min = AIA_Q16_MIN, /* Q16.16 of -inf */
+    .r_max = AIA_Q16_MAX, /* Q16.16 of inf */
+    .cap_zone = 0, /* Q16.16 of 0.0 */
+    .cap_u = 0, /* Q16.16 of 0.0 */
+    .band_retry_n = 0u, /* floor(0.0 s / dt) samples */
 };
 
 /** aia_fx_init(c, &aia_params_fx). */

@@ -153,6 +153,11 @@ static const aia_ctrl_config aia_params = {
     .band = (aia_real)0x1.6a021672db014p-2, /* 0.3535235889055468 */
     .band_exit = (aia_real)0x1.a03bdcc2213bep+2, /* 6.503653707103636 */
     .u_dz = (aia_real)0x1.0c7cf0009b3c9p+1, /* 2.097562790199366 */
+    .r_min = -INFINITY, /* -inf */
+    .r_max = INFINITY, /* inf */
+    .cap_zone = (aia_real)0x0p+0, /* 0.0 */
+    .cap_u = (aia_real)0x0p+0, /* 0.0 */
+    .band_retry = (aia_real)0x0p+0, /* 0.0 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */

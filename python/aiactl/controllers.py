@@ -143,6 +143,15 @@ _FIELD_DOCS: dict[str, str] = {
                  "0 = band.",
     "u_dz": "Valve dead-zone compensation: sign(u) * u_dz is added to a non-zero command "
             "outside the band, command units; 0 = none.",
+    "r_min": "Usable stroke, low end: the reference is clipped to >= r_min, output units (mm); "
+             "``-inf`` = none.",
+    "r_max": "Usable stroke, high end: the reference is clipped to <= r_max, output units (mm); "
+             "``inf`` = none.",
+    "cap_zone": "Braking zone: while the measurement is within cap_zone of r_min (r_max), the command "
+                "towards that end is limited to cap_u, output units (mm); 0 = none.",
+    "cap_u": "Largest |command| towards the near end of the stroke inside cap_zone, command units.",
+    "band_retry": "Hold retry: the hold of the dead-band is left once |e| > band has lasted longer "
+                  "than this, s (a load step inside band_exit is corrected); 0 = never.",
     "derivative": "Derivative of the measurement (``'measurement'``: -dy/dt, no kick on reference "
                   "steps) or of the error (``'error'``).",
     "d_filter_tau": "Time constant of the first-order derivative filter, s (0 = none).",
@@ -203,6 +212,11 @@ class _Base:
     band: float = _PI["band"]
     band_exit: float = _PI["band_exit"]
     u_dz: float = _PI["u_dz"]
+    r_min: float = _PI["r_min"]
+    r_max: float = _PI["r_max"]
+    cap_zone: float = _PI["cap_zone"]
+    cap_u: float = _PI["cap_u"]
+    band_retry: float = _PI["band_retry"]
 
     def __post_init__(self) -> None:
         self._validate()

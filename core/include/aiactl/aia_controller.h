@@ -16,6 +16,8 @@
  *  1. If r_k or y_k is not finite: set AIA_FLAG_FAULT, output u_{k-1} (policy
  *     AIA_FAULT_HOLD) or u_safe (AIA_FAULT_SAFE), change no other state,
  *     return AIA_WARN_NONFINITE_INPUT.
+ *  1a. Usable stroke (r_min, r_max): r_k = clip(r_k, r_min, r_max); a target
+ *     outside the usable stroke becomes its nearest end (off: infinite bounds).
  *  1b. Reference rate limit (r_rate finite): r'_k = clip(r_k, r'_{k-1} - r_rate dt,
  *     r'_{k-1} + r_rate dt), with r'_{-1} = y_0 (the first measurement); every
  *     later step uses r'_k in place of r_k.  Off: r'_k = r_k.
@@ -27,6 +29,10 @@
  *     (K_p e_k is taken as 0), no dead-zone compensation and no gradient step
  *     (step 8, g = 0): the output is K_i I + K_d d, the integral (holding)
  *     command plus the damping of the derivative.
+ *  2c. Hold retry (band_retry > 0): while held, the time with |e_k| > band
+ *     accumulates (h_k = h_{k-1} + dt, else h_k = 0); once h_k > band_retry
+ *     the hold is left at this sample (a load step or a drift that stays
+ *     inside band_exit is corrected).
  *  3. Derivative signal d_k (PID only).  Raw rate: on measurement
  *     v_k = -(y_k - y_{k-1})/dt, on error v_k = (e_k - e_{k-1})/dt; v_0 = 0 on
  *     the first sample after init/reset (no kick).  Filter (tau > 0, backward
@@ -41,6 +47,11 @@
  *     recomputes u_unsat with the same rule.
  *  6. Output limits then slew limit: u_k = clip(u_unsat, u_min, u_max), then
  *     clip(u_k, u_{k-1} - slew_rate dt, u_{k-1} + slew_rate dt).
+ *  6b. Braking near the ends (cap_zone > 0), part of the limits of step 6:
+ *     if y_k < r_min + cap_zone the lower limit is max(u_min, -cap_u), if
+ *     y_k > r_max - cap_zone the upper limit is min(u_max, cap_u) (a positive
+ *     command extends, i.e. increases y); the anti-windup of step 7 treats
+ *     them as output limits.
  *  7. Anti-windup (only acts when 6 changed the output):
  *     - AIA_AW_CONDITIONAL: if the output is limited and K_i e_k pushes further
  *       into the limit, the integration of step 4 is undone (I_k = I_{k-1}),
@@ -65,7 +76,7 @@
  *     (the paper's Eq. 13 drops this sign; Eq. 19 is what is implemented).
  *  9. Store u_k, y_k, e_k, d_k for the next sample.
  *
- * With every safeguard off (aia_ctrl_config_default()) steps 1b, 2b, 4, 5b, 6 and 7 are
+ * With every safeguard off (aia_ctrl_config_default()) steps 1a, 1b, 2b, 2c, 4, 5b, 6, 6b and 7 are
  * exact no-ops, so the paper's idealised loop is reproduced bit for bit.
  */
 #ifndef AIACTL_AIA_CONTROLLER_H
@@ -162,7 +173,13 @@ typedef enum {
     R(r_rate, INFINITY)       /* reference rate limit, units/s, > 0 (INFINITY = none) */ \
     R(band, 0)                /* error dead-band: hold once |e| <= band, >= 0 (0 = none) */ \
     R(band_exit, 0)           /* leave the hold once |e| > max(band, band_exit), >= 0 (hysteresis) */ \
-    R(u_dz, 0)                /* valve dead-zone compensation: u += sign(u) u_dz outside the band, >= 0 */
+    R(u_dz, 0)                /* valve dead-zone compensation: u += sign(u) u_dz outside the band, >= 0 */ \
+    /* whole-stroke features (steps 1a, 2c, 6b), all off by default */ \
+    R(r_min, -INFINITY)       /* usable stroke, low end: the reference is clipped to >= r_min (-INFINITY = none) */ \
+    R(r_max, INFINITY)        /* usable stroke, high end: the reference is clipped to <= r_max (INFINITY = none) */ \
+    R(cap_zone, 0)            /* braking zone: within cap_zone of r_min (r_max) the command towards that end is limited to cap_u, >= 0 (0 = none) */ \
+    R(cap_u, 0)               /* |command| towards the near end of the stroke inside cap_zone, >= 0 */ \
+    R(band_retry, 0)          /* leave the hold after |e| > band for longer than this, s, >= 0 (0 = never) */
 
 /** @cond */
 #define AIA_CTRL_DECL_R(name, dflt) aia_real name;
@@ -218,6 +235,7 @@ typedef struct {
     int initialised;      /**< magic set by aia_ctrl_init() */
     aia_real r_f;         /**< rate-limited reference of the last step (r_rate) */
     int in_band;          /**< 1 while the error dead-band holds the controller (band) */
+    aia_real hold_t;      /**< time held with |e| > band, s (band_retry) */
 } aia_ctrl;
 
 /** Fill cfg with the defaults of AIA_CTRL_CONFIG_FIELDS: the paper's PI (kp = 27, ki = 3.5,

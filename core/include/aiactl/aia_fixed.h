@@ -122,6 +122,11 @@ typedef struct {
     aia_q16 band;            /**< error dead-band: hold once |e| <= band, Q16.16, >= 0 (0 = none) */
     aia_q16 band_exit;       /**< leave the hold once |e| > max(band, band_exit), Q16.16, >= 0 */
     aia_q16 u_dz;            /**< valve dead-zone compensation u += sign(u) u_dz, Q16.16, >= 0 (0 = none) */
+    /* whole-stroke features (aia_controller.h steps 1a, 2c, 6b) */
+    aia_q16 r_min, r_max;    /**< usable stroke: r clipped to [r_min, r_max], Q16.16 (r_min = r_max, e.g. both 0: none) */
+    aia_q16 cap_zone;        /**< braking zone next to r_min / r_max, Q16.16, >= 0 (0 = none) */
+    aia_q16 cap_u;           /**< |command| towards the near end inside cap_zone, Q16.16, >= 0 */
+    uint32_t band_retry_n;   /**< leave the hold after more than this many samples with |e| > band (0 = never) */
 } aia_fx_config;
 
 /** Fixed-point controller state (caller-owned; initialise with aia_fx_init()). */
@@ -141,6 +146,7 @@ typedef struct {
     int initialised;    /**< magic set by aia_fx_init() */
     aia_q32 r_f;        /**< rate-limited reference r' of the last step, Q32.32 (r_rate) */
     int in_band;        /**< 1 while the error dead-band holds the controller (band) */
+    uint32_t hold_n;    /**< samples held with |e| > band (band_retry_n) */
 } aia_fx_ctrl;
 
 /** A PI with kp = 1, ki = 0, dt = 0.001 s and everything off. */

@@ -273,7 +273,8 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
     if st == core.lib.AIA_ERR_POSITIONING:
         raise ConfigError("fixed point: a positioning field cannot be held in fixed point: band, band_exit and "
                           "u_dz must be below 32768 (Q16.16) and band, u_dz > 0 at least 2^-17; r_rate below 2^31 "
-                          "(Q32.32) with r_rate dt of at least 2^-33 per sample")
+                          "(Q32.32) with r_rate dt of at least 2^-33 per sample; r_min, r_max, cap_zone and cap_u "
+                          "within Q16.16 and band_retry at least one sample")
     if st != 0:
         raise ConfigError(f"fixed point: the C core refuses the conversion: {core.message(st)}")
     st = core.lib.aia_fx_config_validate(fx)
@@ -282,8 +283,11 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
     out = []
     for name, f in core.ffi.typeof("aia_fx_config").fields:
         q = int(getattr(fx, name))
-        real = float(getattr(cfg, name))
         ctype = f.type.cname
+        if name == "band_retry_n":  # a count of samples
+            out.append((name, f"{q}u", f"/* floor({float(cfg.band_retry)!r} s / dt) samples */"))
+            continue
+        real = float(getattr(cfg, name))
         if ctype == "uint32_t":  # dt, Q0.32
             out.append((name, f"{q}u", f"/* Q0.32 of {real!r} s */"))
         elif ctype == "int64_t" and q == 0 and not math.isfinite(real):  # r_rate = inf: 0 is "none"

@@ -261,6 +261,11 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
     cl("fx_positioning_nlaia", NonlinearAIA(**base, **lim, **pos, k_n=0.05, e_max=10.0, kp_max=150.0,
                                             ki_max=10.0, leakage=0.05), fixed=True,
        desc="nonlinear AIA PI with every positioning feature and leakage (also fixed point)")
+    # the whole-stroke features: the 10 mm target beyond the usable stroke [-1, 8] (clipped to 8), braking
+    # within 3 mm of its high end (|u| <= 20 towards it), a hold that retries after 0.05 s
+    stroke = dict(r_min=-1.0, r_max=8.0, cap_zone=3.0, cap_u=20.0, band=0.055, band_exit=1.5, band_retry=0.05)
+    cl("fx_stroke", PI(**base, **lim, **stroke), fixed=True,
+       desc="PI, usable stroke, braking near its end, dead-band hold with retry (also fixed point)")
     cl("slew_hold_initial", PI(**base, slew_rate=500.0, u_initial=3.0),
        faults={0: nan, 1: nan, 50: inf},
        desc="slew limit from u_initial = 3, hold on NaN at the first samples")

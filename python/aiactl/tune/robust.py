@@ -54,7 +54,17 @@ __all__ = [
 
 #: Per-run figures of :func:`positioning_metrics`.
 POSITIONING_KEYS = ("ss_mean_abs_e", "hunt_pp", "valve_reversals", "overshoot", "settling_time",
-                    "settle_ratio", "itae", "max_abs_u", "time_saturated", "final_error", "diverged")
+                    "settle_ratio", "itae", "max_abs_u", "time_saturated", "final_error",
+                    "overshoot_mm", "overshoot_excess", "settling_time_w", "settle_ratio_w", "stop_contact",
+                    "load_err", "load_recovery", "diverged")
+
+#: The whole-stroke allowances: overshoot max(1 % of the step, 0.05 mm); settling band max(2 % of the
+#: step, 0.05 mm); after a load step, back within 0.2 mm 0.5 s after it.
+OS_FRACTION, OS_FLOOR = 0.01, 0.05
+#: Figures defined only for the runs with a load step (NaN in the others).
+LOAD_KEYS = ("load_err", "load_recovery")
+BAND_FRACTION, BAND_FLOOR = 0.02, 0.05
+LOAD_TOL, LOAD_RECOVER = 0.2, 0.5
 
 
 @dataclass(frozen=True)
@@ -85,6 +95,13 @@ class Scenario:
     reference: Step
     sensor: Sensor
     factors: Mapping[str, float] = field(default_factory=dict)
+    load_step: float = 0.0
+    load_time: float = math.inf
+
+    @property
+    def has_load_step(self) -> bool:
+        """True if the plant has a load step while holding (``load_step`` N at ``load_time`` s)."""
+        return self.load_step != 0.0
 
     @property
     def step(self) -> float:
@@ -114,6 +131,25 @@ class ScenarioSpread:
         friction x U(1 - friction, 1 + friction), one factor for the three.
     quantum, noise_std : float
         Encoder quantum and sensor noise (each scenario has its own noise seed).
+    small_fraction : float
+        Probability that a scenario is a small step, uniform in [small_min, small_max] mm
+        (otherwise [step_min, step_max]).
+    small_min, small_max : float
+        Small step sizes, mm.
+    cap_fraction : float
+        Probability that the target lies within [cap_min, cap_max] mm of an end of the stroke
+        (either end with probability 1/2); the step then approaches that end (a small step
+        may also leave it).  Otherwise start and target stay ``margin`` from the stops.
+    cap_min, cap_max : float
+        Distance of a near-cap target from the cap, mm.
+    load_fraction : float
+        Probability that the scenario has a load step while holding: ``f_step`` of
+        ±U(load_min, load_max) N (either sign) at ``load_time`` s.
+    load_min, load_max, load_time : float
+        The load step's size (N) and time (s).
+
+    The scenario kinds are drawn from a second generator (seeded by ``[seed, 21]``), so a
+    spread with the three fractions at 0 draws the same scenarios as before they existed.
 
     Raises
     ------
@@ -141,13 +177,25 @@ class ScenarioSpread:
     friction: float = 0.3
     quantum: float = 0.01
     noise_std: float = 0.005
+    small_fraction: float = 0.0
+    small_min: float = 0.1
+    small_max: float = 10.0
+    cap_fraction: float = 0.0
+    cap_min: float = 2.0
+    cap_max: float = 10.0
+    load_fraction: float = 0.0
+    load_min: float = 5.0
+    load_max: float = 20.0
+    load_time: float = 6.0
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
             raise ConfigError(f"scenarios n must be an integer >= 1, got {self.n!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"scenarios seed must be an integer >= 0, got {self.seed!r}")
-        for name in ("step_min", "step_max", "margin", "mass", "supply", "friction", "quantum", "noise_std"):
+        for name in ("step_min", "step_max", "margin", "mass", "supply", "friction", "quantum", "noise_std",
+                     "small_fraction", "small_min", "small_max", "cap_fraction", "cap_min", "cap_max",
+                     "load_fraction", "load_min", "load_max", "load_time"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ConfigError(f"scenarios {name} must be a finite number >= 0, got {v!r}")
@@ -159,6 +207,14 @@ class ScenarioSpread:
         for name in ("mass", "supply", "friction"):
             if getattr(self, name) >= 1:
                 raise ConfigError(f"scenarios {name} is a relative spread and must be < 1, got {getattr(self, name):g}")
+        for name in ("small_fraction", "cap_fraction", "load_fraction"):
+            if getattr(self, name) > 1:
+                raise ConfigError(f"scenarios {name} is a probability and must be <= 1, got {getattr(self, name):g}")
+        for lo, hi in (("small_min", "small_max"), ("cap_min", "cap_max"), ("load_min", "load_max")):
+            if getattr(self, lo) > getattr(self, hi):
+                raise ConfigError(f"scenarios need {lo} <= {hi}, got {getattr(self, lo):g}, {getattr(self, hi):g}")
+        if self.small_fraction > 0 and self.small_min <= 0:
+            raise ConfigError(f"scenarios small_min must be > 0, got {self.small_min:g}")
 
     @classmethod
     def from_toml(cls, table: Mapping[str, Any], source: str = "[tune.scenarios]") -> "ScenarioSpread":
@@ -190,8 +246,14 @@ class ScenarioSpread:
             raise ConfigError(str(exc), source) from None
 
     def to_toml_table(self) -> dict[str, Any]:
-        """The ``[tune.scenarios]`` table."""
-        return dataclasses.asdict(self)
+        """The ``[tune.scenarios]`` table (the small-step, near-cap and load-step keys only when used)."""
+        d = dataclasses.asdict(self)
+        for kind, keys in (("small_fraction", ("small_min", "small_max")), ("cap_fraction", ("cap_min", "cap_max")),
+                           ("load_fraction", ("load_min", "load_max", "load_time"))):
+            if d[kind] == 0:
+                for k in (kind, *keys):
+                    del d[k]
+        return d
 
     def draw(self, plant: Any) -> tuple[Scenario, ...]:
         """The scenarios on a plant, in a fixed order (the same for the same spread).
@@ -218,6 +280,7 @@ class ScenarioSpread:
             raise ConfigError(f"step_max {self.step_max:g} mm does not fit the stroke {stroke:g} mm "
                               f"with margins of {self.margin:g} mm")
         rng = np.random.default_rng(self.seed)
+        kinds = np.random.default_rng([self.seed, 21])
         out = []
         for _ in range(self.n):
             size = float(rng.uniform(self.step_min, self.step_max))
@@ -226,15 +289,37 @@ class ScenarioSpread:
             x0 = float(rng.uniform(lo, hi - size) if up else rng.uniform(lo + size, hi))
             fm, fp, ff = (float(rng.uniform(1 - s, 1 + s)) for s in (self.mass, self.supply, self.friction))
             noise_seed = int(rng.integers(0, 2**63))
+            x1 = x0 + size if up else x0 - size
+            f_step = 0.0
+            if self.small_fraction > 0 or self.cap_fraction > 0 or self.load_fraction > 0:
+                small = bool(kinds.random() < self.small_fraction)
+                cap = bool(kinds.random() < self.cap_fraction)
+                load = bool(kinds.random() < self.load_fraction)
+                size = float(kinds.uniform(self.small_min, self.small_max)) if small else size
+                if cap:
+                    low_end = bool(kinds.random() < 0.5)
+                    d = float(kinds.uniform(self.cap_min, self.cap_max))
+                    x1 = d if low_end else stroke - d
+                    # towards the cap, or (a small step that fits) away from it
+                    away = small and bool(kinds.random() < 0.5) and d - size >= self.cap_min
+                    toward = 1.0 if low_end else -1.0
+                    x0 = x1 + toward * size * (-1.0 if away else 1.0)
+                elif small:
+                    up = bool(kinds.random() < 0.5) if self.directions == "both" else up
+                    x0 = float(kinds.uniform(lo, hi - size) if up else kinds.uniform(lo + size, hi))
+                    x1 = x0 + size if up else x0 - size
+                if load:
+                    f_step = float(kinds.uniform(self.load_min, self.load_max)) * (1.0 if kinds.random() < 0.5 else -1.0)
             pa = base.p_atm
             params = dataclasses.replace(
                 base, mass=base.mass * fm,
                 p_supply=(base.p_supply - pa) * fp + pa, p_chamber1=(base.p_chamber1 - pa) * fp + pa,
-                f_static=base.f_static * ff, f_coulomb=base.f_coulomb * ff, c_viscous=base.c_viscous * ff)
-            x1 = x0 + size if up else x0 - size
+                f_static=base.f_static * ff, f_coulomb=base.f_coulomb * ff, c_viscous=base.c_viscous * ff,
+                **({"f_step": f_step, "t_step": self.load_time} if f_step else {}))
             out.append(Scenario(PneumaticPlant(params, name=plant.name), Step(initial=x0, final=x1),
                                 Sensor(quantum=self.quantum, noise_std=self.noise_std, seed=noise_seed),
-                                {"mass": fm, "supply": fp, "friction": ff}))
+                                {"mass": fm, "supply": fp, "friction": ff}, f_step,
+                                self.load_time if f_step else math.inf))
         return tuple(out)
 
 
@@ -263,7 +348,8 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
     ValueError: 2 scenario(s) occur in both sets; draw the held-out set with another seed
     """
     def key(s: Scenario) -> tuple:
-        return (s.reference.initial, s.reference.final, s.sensor.seed, tuple(sorted(s.factors.items())))
+        return (s.reference.initial, s.reference.final, s.sensor.seed, tuple(sorted(s.factors.items())),
+                s.load_step)
     common = {key(s) for s in a} & {key(s) for s in b}
     if common:
         raise ValueError(f"{len(common)} scenario(s) occur in both sets; draw the held-out set with another seed")
@@ -376,26 +462,67 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     n_runs = y.shape[0]
     ns = len(scenarios)
     reps = n_runs // ns
+    r0 = np.tile(np.array([s.reference.initial for s in scenarios]), reps)
     r1 = np.tile(np.array([s.reference.final for s in scenarios]), reps)
-    last = t >= t[-1] - window + 1e-9
-    yl = y[:, last]
-    with np.errstate(invalid="ignore"):
-        ss = np.mean(np.abs(r1[:, None] - yl), axis=1)
-        pp = np.max(yl, axis=1) - np.min(yl, axis=1)
+    t_load = np.tile(np.array([s.load_time for s in scenarios]), reps)
+    strokes = np.tile(np.array([s.plant.params.stroke * 1e3 for s in scenarios]), reps)
+    dt = dt_of(t)
+    ss = np.empty(n_runs)
+    pp = np.empty(n_runs)
+    os_mm = np.empty(n_runs)
+    ts_w = np.empty(n_runs)
+    load_err = np.full(n_runs, np.nan)
+    load_rec = np.full(n_runs, np.nan)
     opens = np.where(np.abs(u) >= u_open, np.sign(u), 0.0)
     rev = np.empty(n_runs)
     for i in range(n_runs):
         nz = opens[i][opens[i] != 0]
-        rev[i] = np.count_nonzero(np.diff(nz)) / max(t[-1], dt_of(t))
+        rev[i] = np.count_nonzero(np.diff(nz)) / max(t[-1], dt)
+        # the positioning part: up to the load step (the whole run without one)
+        t_end_i = min(float(t[-1]), float(t_load[i]) - 1e-9)
+        pre = t <= t_end_i + 1e-12
+        yl = y[i, pre & (t >= t_end_i - window + 1e-9)]
+        with np.errstate(invalid="ignore"):
+            ss[i] = np.mean(np.abs(r1[i] - yl))
+            pp[i] = np.max(yl) - np.min(yl)
+        step = r1[i] - r0[i]
+        sgn = 1.0 if step >= 0 else -1.0
+        yp = y[i, pre]
+        with np.errstate(invalid="ignore"):
+            os_mm[i] = max(0.0, float(np.max(sgn * (yp - r1[i]))))
+        band = max(BAND_FRACTION * abs(step), BAND_FLOOR)
+        out_band = np.abs(yp - r1[i]) > band
+        if not np.all(np.isfinite(yp)) or out_band[-1]:
+            ts_w[i] = np.nan
+        else:
+            j = np.flatnonzero(out_band)
+            ts_w[i] = float(t[j[-1] + 1]) if j.size else 0.0
+        if np.isfinite(t_load[i]) and t_load[i] < t[-1]:
+            post = t >= t_load[i] + LOAD_RECOVER - 1e-9
+            e_post = np.abs(y[i, t >= t_load[i] - 1e-9] - r1[i])
+            load_err[i] = float(np.max(np.abs(y[i, post] - r1[i]))) if post.any() else np.nan
+            out_tol = e_post > LOAD_TOL
+            if not out_tol[-1]:
+                j = np.flatnonzero(out_tol)
+                load_rec[i] = float((j[-1] + 1) * dt) if j.size else 0.0
+            else:
+                load_rec[i] = np.inf
     diverged = np.asarray(summary["diverged_at"]) >= 0
     ts = np.asarray(summary["settling_time"], dtype=float)
+    allow = np.maximum(OS_FRACTION * np.abs(r1 - r0), OS_FLOOR)
+    tt = np.tile(t_travel, reps)
+    with np.errstate(invalid="ignore"):
+        contact = (np.nanmin(y, axis=1) <= 1e-6) | (np.nanmax(y, axis=1) >= strokes - 1e-6)
     return {
         "ss_mean_abs_e": ss, "hunt_pp": pp, "valve_reversals": rev,
         "overshoot": np.asarray(summary["overshoot"], dtype=float), "settling_time": ts,
-        "settle_ratio": ts / np.tile(t_travel, reps), "itae": np.asarray(summary["itae"], dtype=float),
+        "settle_ratio": ts / tt, "itae": np.asarray(summary["itae"], dtype=float),
         "max_abs_u": np.asarray(summary["max_abs_u"], dtype=float),
         "time_saturated": np.asarray(summary["time_saturated"], dtype=float),
-        "final_error": np.asarray(summary["final_error"], dtype=float), "diverged": diverged,
+        "final_error": np.asarray(summary["final_error"], dtype=float),
+        "overshoot_mm": os_mm, "overshoot_excess": np.maximum(0.0, os_mm - allow),
+        "settling_time_w": ts_w, "settle_ratio_w": ts_w / tt, "stop_contact": contact,
+        "load_err": load_err, "load_recovery": load_rec, "diverged": diverged,
     }
 
 
@@ -411,7 +538,9 @@ class RobustObjective:
     Parameters
     ----------
     metric : str
-        ``"composite"`` (``ss_mean_abs_e + hunt_pp``, mm) or any key of :data:`POSITIONING_KEYS`
+        ``"composite"`` (``ss_mean_abs_e + hunt_pp``, mm), ``"stroke"`` (the composite plus
+        ``overshoot_excess`` and, in a run with a load step, ``load_err``, mm; settling is then
+        judged by ``settle_ratio_w`` and an end-stop contact costs ``stop_cost``) or any key of :data:`POSITIONING_KEYS`
         except ``diverged`` (a NaN settling time or ratio counts as ``t_unsettled`` or
         ``ratio_unsettled``).
     aggregate : {"mean", "worst", "cvar"}
@@ -427,6 +556,8 @@ class RobustObjective:
         The settling time (s) and settling ratio a run that never settles counts as.
     worst_cost : float
         Cost of a diverged run (and cap of every cost).
+    stop_cost : float
+        Added to the cost of a run that touches an end stop (metric ``"stroke"``), mm.
 
     Raises
     ------
@@ -460,10 +591,11 @@ class RobustObjective:
     t_unsettled: float = 10.0
     ratio_unsettled: float = 10.0
     worst_cost: float = 1e3
+    stop_cost: float = 5.0
 
     def __post_init__(self) -> None:
-        if self.metric != "composite" and self.metric not in POSITIONING_KEYS or self.metric == "diverged":
-            raise ConfigError(f"objective metric must be 'composite' or one of {list(POSITIONING_KEYS[:-1])}, "
+        if self.metric not in ("composite", "stroke") and self.metric not in POSITIONING_KEYS or self.metric == "diverged":
+            raise ConfigError(f"objective metric must be 'composite', 'stroke' or one of {list(POSITIONING_KEYS[:-1])}, "
                               f"got {self.metric!r}")
         if self.aggregate not in ("mean", "worst", "cvar"):
             raise ConfigError(f"objective aggregate must be 'mean', 'worst' or 'cvar', got {self.aggregate!r}")
@@ -473,7 +605,7 @@ class RobustObjective:
             v = getattr(self, name)
             if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"objective {name} must be a finite number >= 0 or unset, got {v!r}")
-        if not (self.penalty_weight >= 0 and self.worst_cost > 0):
+        if not (self.penalty_weight >= 0 and self.worst_cost > 0 and self.stop_cost >= 0):
             raise ConfigError("objective penalty_weight must be >= 0 and worst_cost > 0")
 
     def per_run(self, m: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -491,9 +623,14 @@ class RobustObjective:
             non-finite run costs ``worst_cost``).
         """
         ts = np.nan_to_num(m["settling_time"], nan=self.t_unsettled)
-        ratio = np.nan_to_num(m["settle_ratio"], nan=self.ratio_unsettled)
+        ratio = np.nan_to_num(m["settle_ratio_w" if self.metric == "stroke" else "settle_ratio"],
+                              nan=self.ratio_unsettled)
         if self.metric == "composite":
             base = m["ss_mean_abs_e"] + m["hunt_pp"]
+        elif self.metric == "stroke":
+            load = np.nan_to_num(np.asarray(m["load_err"], dtype=float), nan=0.0, posinf=self.worst_cost)
+            base = (m["ss_mean_abs_e"] + m["hunt_pp"] + m["overshoot_excess"] + load
+                    + self.stop_cost * np.asarray(m["stop_contact"], dtype=float))
         elif self.metric == "settling_time":
             base = ts
         elif self.metric == "settle_ratio":
@@ -764,10 +901,15 @@ def quantiles(m: Mapping[str, np.ndarray], qs: Sequence[float] = (50.0, 95.0)) -
     """
     out: dict[str, dict[str, float]] = {}
     for k, v in m.items():
-        if k == "diverged":
+        if k in ("diverged", "stop_contact"):
             out[k] = {"count": float(np.count_nonzero(v))}
             continue
-        x = np.where(np.isnan(v), np.inf, np.asarray(v, dtype=float))
+        x = np.asarray(v, dtype=float)
+        if k in LOAD_KEYS:
+            x = x[~np.isnan(x)]      # the runs with a load step only (an unrecovered one is +inf)
+            if x.size == 0:
+                continue
+        x = np.where(np.isnan(x), np.inf, x)
         out[k] = {f"p{q:g}": float(np.percentile(x, q, method="higher")) for q in qs}
         out[k]["max"] = float(np.max(x))
     return out
