@@ -285,3 +285,105 @@ def ablation(config: ControllerConfig) -> dict[str, ControllerConfig]:
         "no rate limit": config.replace(r_rate=math.inf),
         "none (plain PID)": config.replace(band=0.0, band_exit=0.0, u_dz=0.0, r_rate=math.inf),
     }
+
+
+# ------------------------------------------------------------------ the whole stroke
+
+#: The whole-stroke spreads: a third of the targets within 2-10 mm of a cap, a third of the steps
+#: small (0.1-10 mm), 30 % of the runs with a load step of +-5..20 N at 6 s while holding; the rest
+#: as :data:`TUNING_SPREAD`.  Tuning seed 11 (24 scenarios), held-out seed 12 (128 scenarios);
+#: seed 13 is the design set (looked at while designing; neither tuned on nor judged on).
+_STROKE_KINDS: dict[str, Any] = dict(small_fraction=0.35, cap_fraction=0.35, load_fraction=0.3, load_time=6.0)
+STROKE_TUNING_SPREAD = ScenarioSpread(n=24, seed=11, **_STROKE_KINDS)
+STROKE_HELDOUT_SPREAD = ScenarioSpread(n=128, seed=12, **_STROKE_KINDS)
+STROKE_DESIGN_SPREAD = ScenarioSpread(n=32, seed=13, **_STROKE_KINDS)
+#: Cost: CVaR(0.25) of steady mean |e| + hunting p-p + overshoot beyond its allowance + the error
+#: left 0.5 s after a load step (mm), an end-stop contact 5 mm more; Ts beyond 1.3 x the travel time
+#: (band max(2 %, 0.05 mm)) penalised.
+STROKE_OBJECTIVE = RobustObjective(metric="stroke", aggregate="cvar", alpha=0.25, max_overshoot=None,
+                                   max_settle_ratio=1.3, penalty_weight=0.2)
+STROKE_TUNE_T_END = 8.0   # s: the load step at 6 s, its figure over 6.5-8 s
+#: The usable stroke of the default cylinder (200 mm): 2 mm from each cap.
+STROKE_LIMITS: dict[str, Any] = dict(r_min=2.0, r_max=198.0)
+_STROKE_SPACE = ["u_dz=0:30", "band=0.005:1:log", "band_exit=0.01:20:log", "r_rate=20:2000:log",
+                 "cap_zone=0:40", "cap_u=20:100", "band_retry=0:1"]
+STROKE_FAMILIES: dict[str, tuple[ControllerConfig, list[str]]] = {
+    "stroke_pi": (PI(kp=5.0, ki=6.5, u_dz=25.0, band=0.5, band_exit=8.0, r_rate=300.0, cap_zone=10.0,
+                     cap_u=40.0, band_retry=0.2, **STROKE_LIMITS, **_LIM),
+                  ["kp=0:200", "ki=0:20", *_STROKE_SPACE]),
+    "stroke_pid": (PID(kp=30.0, ki=0.0, kd=1.0, d_filter_tau=0.002, u_dz=10.0, band=0.1, band_exit=2.0,
+                       cap_zone=10.0, cap_u=40.0, band_retry=0.2, **STROKE_LIMITS, **_LIM),
+                   ["kp=0:200", "ki=0:20", "kd=0:5", "d_filter_tau=0.0005:0.02:log", *_STROKE_SPACE]),
+}
+LABELS.update({"stroke_pi": "whole-stroke PI", "stroke_pid": "whole-stroke PID"})
+
+
+def tune_stroke(families: Sequence[str] | None = None, *, seed: int = 1, options: PSOOptions = BUDGET,
+                spread: ScenarioSpread = STROKE_TUNING_SPREAD, plant: PneumaticPlant | None = None,
+                progress: Callable[[str, int, float], Any] | None = None,
+                t_end: float = STROKE_TUNE_T_END,
+                starts: Mapping[str, ControllerConfig] | None = None) -> dict[str, RobustTuneResult]:
+    """Tune the whole-stroke families (:data:`STROKE_FAMILIES`) on the whole-stroke tuning spread
+    (`starts`: other starting configurations, e.g. for another plant)."""
+    plant = plant or pneumatic_plant()
+    scen = spread.draw(plant)
+    out = {}
+    for name in families or list(STROKE_FAMILIES):
+        base, space = STROKE_FAMILIES[name]
+        base = (starts or {}).get(name, base)
+        cb = (lambda i, b, name=name: progress(name, i, b)) if progress else None
+        out[name] = _with_spread(robust_tune(base, space, scen, STROKE_OBJECTIVE, t_end=t_end, dt=DT,
+                                             options=options, seed=seed, progress=cb), spread)
+    return out
+
+
+def evaluate_stroke(configs: Mapping[str, ControllerConfig], *, spread: ScenarioSpread = STROKE_HELDOUT_SPREAD,
+                    plant: PneumaticPlant | None = None, t_end: float = EVAL_T_END,
+                    tuning_spread: ScenarioSpread = STROKE_TUNING_SPREAD) -> StudyResult:
+    """Every configuration on the whole-stroke held-out scenarios (asserted disjoint from the tuning ones)."""
+    plant = plant or pneumatic_plant()
+    scen = spread.draw(plant)
+    check_disjoint(scen, tuning_spread.draw(plant))
+    return study(configs, scen, t_end=t_end)
+
+
+_STROKE_COLS = (("ss_mean_abs_e", "steady mean \\|e\\| mm", 3), ("hunt_pp", "hunting p-p mm", 3),
+                ("overshoot_excess", "overshoot beyond allowance mm", 3), ("settle_ratio_w", "Ts / travel", 2),
+                ("load_err", "\\|e\\| 0.5 s after a load step mm", 3))
+
+#: The whole-stroke targets: figure -> (statistic, limit).
+STROKE_TARGETS = {"ss_mean_abs_e": (("max", 0.2), ("p95", 0.1)), "hunt_pp": (("p95", 0.0),),
+                  "overshoot_excess": (("max", 0.0),), "settle_ratio_w": (("p95", 1.3),),
+                  "load_err": (("max", 0.2),)}
+
+
+def format_stroke_table(res: StudyResult, labels: Mapping[str, str] | None = None) -> str:
+    """Markdown table of the whole-stroke figures: p50 / p95 / max, end-stop contacts and divergences."""
+    labels = {**LABELS, **(labels or {})}
+    head = ("| controller | " + " | ".join(f"{t} (p50 / p95 / max)" for _, t, _ in _STROKE_COLS)
+            + " | end-stop contacts | diverged |")
+    lines = [head, "|" + "---|" * (len(_STROKE_COLS) + 3)]
+    for n in res.names:
+        st = res.stats[n]
+        cells = []
+        for k, _, nd in _STROKE_COLS:
+            q = st.get(k)
+            cells.append("—" if q is None else " / ".join(_fmt(q[s], nd) for s in ("p50", "p95", "max")))
+        lines.append(f"| {labels.get(n, n)} | " + " | ".join(cells)
+                     + f" | {int(st['stop_contact']['count'])} of {len(res.scenarios)} | {int(st['diverged']['count'])} |")
+    return "\n".join(lines)
+
+
+def stroke_target_check(res: StudyResult, name: str) -> list[str]:
+    """One line per whole-stroke target: met or missed, with the figure."""
+    st = res.stats[name]
+    out = []
+    for k, checks in STROKE_TARGETS.items():
+        for stat, lim in checks:
+            v = st[k][stat] if k in st else math.nan
+            ok = v <= lim + 1e-12
+            out.append(f"{k} {stat} {_fmt(v, 4)} (target <= {lim:g}): {'met' if ok else 'MISSED'}")
+    for k in ("stop_contact", "diverged"):
+        n = int(st[k]["count"])
+        out.append(f"{k} runs {n} (target 0): {'met' if n == 0 else 'MISSED'}")
+    return out
