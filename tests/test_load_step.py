@@ -52,9 +52,9 @@ def test_balance_after_the_step_is_the_c_one(precision):
         pytest.approx(12.0, rel=1e-9)
 
 
-def test_recommended_controller_is_the_one_of_experiments_recommended():
+def test_recommended_controller_is_the_physics_tuned_positioning_pid():
     spec = sw.load_spec(STUDY)
-    rec = load_run_config(REPO / "experiments" / "recommended" / "controller.toml")["controller"]
+    rec = load_run_config(REPO / "experiments" / "physics-tuned" / "positioning.toml")["controller"]
     assert spec.base.entry("Recommended PID").config == rec
     assert spec.n_runs == 7 * 8 * 5 and float(spec.base.plant.params.t_step) == 5.0
 

@@ -10,14 +10,13 @@
  * float build, exactly as the Python side rounds it).
  *
  * Source: controller.toml
- * SHA-256 of the source text: 8835ce54d501519898c8a4a9b2e97a61b9cd921daddf20fb58b9251e1055c4f5
+ * SHA-256 of the source text: 308ae7458214c7d4313072adab4d2cefe4c1dbb018a76f5a213704ac35ff2541
  * ---- source configuration ----
- *   # The controller this study recommends for the default physics plant (docs/real-actuator.md).
- *   # Copied from experiments/physics-tuned/positioning.toml by tools/real_actuator_study.py --recommend.
+ *   # The controller this study recommends for the default physics plant (docs/real-actuator.md, section 10).
+ *   # Copied from experiments/stroke-tuned/stroke_pid.toml by tools/stroke_study.py --recommend.
  *   # Run: aiactl simulate --config experiments/recommended/controller.toml
- *   # positioning PID tuned by robust PSO on the physics plant (aiactl.tune.physics).
- *   # Cost: cvar (alpha 0.25) of composite over 16 scenarios (seed 1), 16 particles x 20 iterations, PSO seed 1.
- *   # Re-tune: python tools/real_actuator_study.py --tune
+ *   # whole-stroke PID tuned by robust PSO on the physics plant (aiactl.tune.physics).
+ *   # Cost: cvar (alpha 0.25) of stroke over 24 scenarios (seed 11), 16 particles x 20 iterations, PSO seed 1.
  *   [simulation]
  *   dt = 0.001
  *   t_end = 10.0
@@ -39,8 +38,8 @@
  *
  *   [controller]
  *   type = "pid"
- *   kp = 135.46697090007342
- *   ki = 11.252035511987861
+ *   kp = 14.98686117731366
+ *   ki = 1.6532410248195364
  *   u_min = -100.0
  *   u_max = 100.0
  *   antiwindup = "conditional"
@@ -50,47 +49,29 @@
  *   fault_policy = "hold"
  *   u_safe = 0.0
  *   u_initial = 0.0
- *   r_rate = 112.44759520048238
- *   band = 0.3535235889055468
- *   band_exit = 6.503653707103636
- *   u_dz = 2.097562790199366
- *   kd = 1.8585298199554923
+ *   r_rate = 230.05113467350418
+ *   band = 1.0
+ *   band_exit = 0.9127251450991198
+ *   u_dz = 0.579590847406674
+ *   r_min = 2.0
+ *   r_max = 198.0
+ *   cap_zone = 26.879726787402337
+ *   cap_u = 60.70485787444
+ *   band_retry = 0.3273815659559587
+ *   kd = 1.8696147711803555
  *   derivative = "measurement"
- *   d_filter_tau = 0.0012851979763089415
+ *   d_filter_tau = 0.0012602095003995503
  *   d_filter_n = 0.0
  *
  *   [tune]
- *   family = "positioning"
+ *   family = "stroke_pid"
  *   seed = 1
  *   particles = 16
  *   iterations = 20
- *   t_end = 6.0
- *   best_cost = 0.35437492108261465
- *   start_cost = 2.831437196283476
- *
- *   [tune.robust]
- *   metric = "composite"
- *   aggregate = "cvar"
- *   alpha = 0.25
- *   max_overshoot = 1.0
- *   max_settle_ratio = 1.2
- *   penalty_weight = 0.2
- *   t_unsettled = 10.0
- *   ratio_unsettled = 10.0
- *   worst_cost = 1000.0
- *
- *   [tune.scenarios]
- *   n = 16
- *   seed = 1
- *   step_min = 10.0
- *   step_max = 150.0
- *   directions = "both"
- *   margin = 5.0
- *   mass = 0.3
- *   supply = 0.1
- *   friction = 0.3
- *   quantum = 0.01
- *   noise_std = 0.005
+ *   t_end = 8.0
+ *   best_cost = 3.005400860267239
+ *   start_cost = 7.781907211173947
+ *   kept_start = false
  *
  *   [tune.params]
  *   kp = [0.0, 200.0, "lin"]
@@ -101,6 +82,43 @@
  *   band = [0.005, 1.0, "log"]
  *   band_exit = [0.01, 20.0, "log"]
  *   r_rate = [20.0, 2000.0, "log"]
+ *   cap_zone = [0.0, 40.0, "lin"]
+ *   cap_u = [20.0, 100.0, "lin"]
+ *   band_retry = [0.0, 1.0, "lin"]
+ *
+ *   [tune.robust]
+ *   metric = "stroke"
+ *   aggregate = "cvar"
+ *   alpha = 0.25
+ *   max_settle_ratio = 1.3
+ *   penalty_weight = 0.2
+ *   t_unsettled = 10.0
+ *   ratio_unsettled = 10.0
+ *   worst_cost = 1000.0
+ *   stop_cost = 5.0
+ *
+ *   [tune.scenarios]
+ *   n = 24
+ *   seed = 11
+ *   step_min = 10.0
+ *   step_max = 150.0
+ *   directions = "both"
+ *   margin = 5.0
+ *   mass = 0.3
+ *   supply = 0.1
+ *   friction = 0.3
+ *   quantum = 0.01
+ *   noise_std = 0.005
+ *   small_fraction = 0.35
+ *   small_min = 0.1
+ *   small_max = 10.0
+ *   cap_fraction = 0.35
+ *   cap_min = 2.0
+ *   cap_max = 10.0
+ *   load_fraction = 0.3
+ *   load_min = 5.0
+ *   load_max = 20.0
+ *   load_time = 6.0
  * ------------------------------
  */
 #ifndef AIACTL_EXPORT_AIACTL_PARAMS_H
@@ -116,15 +134,15 @@
 /** Sample rate, Hz (rounded). */
 #define AIA_PARAMS_RATE_HZ 1000u
 /** SHA-256 of the source configuration text. */
-#define AIA_PARAMS_SHA256 "8835ce54d501519898c8a4a9b2e97a61b9cd921daddf20fb58b9251e1055c4f5"
+#define AIA_PARAMS_SHA256 "308ae7458214c7d4313072adab4d2cefe4c1dbb018a76f5a213704ac35ff2541"
 
 static const aia_ctrl_config aia_params = {
     .dt = (aia_real)0x1.0624dd2f1a9fcp-10, /* 0.001 */
-    .kp = (aia_real)0x1.0eef16cf4fff8p+7, /* 135.46697090007342 */
-    .ki = (aia_real)0x1.6810acc72d643p+3, /* 11.252035511987861 */
-    .kd = (aia_real)0x1.dbc89c3b597fep+0, /* 1.8585298199554923 */
+    .kp = (aia_real)0x1.df945de44822ap+3, /* 14.98686117731366 */
+    .ki = (aia_real)0x1.a73acdc601641p+0, /* 1.6532410248195364 */
+    .kd = (aia_real)0x1.de9f12da5691p+0, /* 1.8696147711803555 */
     .deriv = AIA_DERIV_MEASUREMENT,
-    .d_filter_tau = (aia_real)0x1.50e82d1bc890fp-10, /* 0.0012851979763089415 */
+    .d_filter_tau = (aia_real)0x1.4a5b3a5c7e0b2p-10, /* 0.0012602095003995503 */
     .d_filter_n = (aia_real)0x0p+0, /* 0.0 */
     .adapt = AIA_ADAPT_NONE,
     .reading = AIA_READING_SIGNAL,
@@ -149,15 +167,15 @@ static const aia_ctrl_config aia_params = {
     .fault_policy = AIA_FAULT_HOLD,
     .u_safe = (aia_real)0x0p+0, /* 0.0 */
     .u_initial = (aia_real)0x0p+0, /* 0.0 */
-    .r_rate = (aia_real)0x1.c1ca56656fac7p+6, /* 112.44759520048238 */
-    .band = (aia_real)0x1.6a021672db014p-2, /* 0.3535235889055468 */
-    .band_exit = (aia_real)0x1.a03bdcc2213bep+2, /* 6.503653707103636 */
-    .u_dz = (aia_real)0x1.0c7cf0009b3c9p+1, /* 2.097562790199366 */
-    .r_min = -INFINITY, /* -inf */
-    .r_max = INFINITY, /* inf */
-    .cap_zone = (aia_real)0x0p+0, /* 0.0 */
-    .cap_u = (aia_real)0x0p+0, /* 0.0 */
-    .band_retry = (aia_real)0x0p+0, /* 0.0 */
+    .r_rate = (aia_real)0x1.cc1a2e52ecc8cp+7, /* 230.05113467350418 */
+    .band = (aia_real)0x1p+0, /* 1.0 */
+    .band_exit = (aia_real)0x1.d350b5d0e009cp-1, /* 0.9127251450991198 */
+    .u_dz = (aia_real)0x1.28c021ad585dep-1, /* 0.579590847406674 */
+    .r_min = (aia_real)0x1p+1, /* 2.0 */
+    .r_max = (aia_real)0x1.8cp+7, /* 198.0 */
+    .cap_zone = (aia_real)0x1.ae135c6554ee5p+4, /* 26.879726787402337 */
+    .cap_u = (aia_real)0x1.e5a38c8678621p+5, /* 60.70485787444 */
+    .band_retry = (aia_real)0x1.4f3d1cfc605e4p-2, /* 0.3273815659559587 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */

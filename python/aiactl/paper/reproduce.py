@@ -81,6 +81,23 @@ def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any
     text = "\n".join([f"== {PHYSICS_TUNED} ==", table, "", *("- " + v for v in verdicts),
                       *(["", "targets (positioning PID):"] + ["- " + t for t in targets] if targets else [])])
     js = {"setup": setup, "stats": {n: res.stats[n] for n in res.names}, "verdicts": verdicts, "targets": targets}
+    stroke_dir = tuned.parent / "stroke-tuned"
+    stroke = {n: c for n, c in physics.load_tuned_stroke(stroke_dir).items()} if stroke_dir.is_dir() else {}
+    if stroke:
+        sspread = replace(physics.STROKE_HELDOUT_SPREAD, n=6) if quick else physics.STROKE_HELDOUT_SPREAD
+        sres = physics.evaluate_stroke({**{n: configs[n] for n in ("positioning",) if n in configs}, **stroke},
+                                       spread=sspread, t_end=4.0 if quick else physics.EVAL_T_END)
+        stable = physics.format_stroke_table(sres)
+        rec = "stroke_pid" if "stroke_pid" in stroke else next(iter(stroke))
+        stargets = physics.stroke_target_check(sres, rec)
+        ssetup = (f"The whole stroke: {sspread.n} held-out scenarios (seed {sspread.seed}) with targets 2-10 mm "
+                  "from a cap, steps of 0.1-10 mm as well as 10-150 mm, and load steps of +-5..20 N while "
+                  "holding; the whole-stroke families of experiments/stroke-tuned/ (re-tune: python "
+                  "tools/stroke_study.py --tune) beside the positioning PID tuned on set-point steps only.")
+        blocks += [Heading(3, "The whole stroke: end stops, small steps and load steps"), Para(ssetup),
+                   Code(stable), Para(f"Targets ({physics.LABELS.get(rec, rec)}):"), Bullets(tuple(stargets))]
+        text += "\n".join(["", "", "whole stroke:", stable, "", *("- " + t for t in stargets)])
+        js["stroke"] = {"setup": ssetup, "stats": {n: sres.stats[n] for n in sres.names}, "targets": stargets}
     return blocks, text, js
 
 

@@ -31,7 +31,9 @@ from .robust import (RobustObjective, RobustTuneResult, Scenario, ScenarioSpread
 
 __all__ = ["FAMILIES", "LABELS", "TUNING_SPREAD", "HELDOUT_SPREAD", "OBJECTIVE", "BUDGET", "TUNE_T_END",
            "EVAL_T_END", "tune_all", "write_tuned", "load_tuned", "evaluate_cached", "StudyResult",
-           "format_table", "verdicts", "compare", "study", "ablation"]
+           "format_table", "verdicts", "compare", "study", "ablation", "STROKE_TUNING_SPREAD", "STROKE_HELDOUT_SPREAD",
+           "STROKE_DESIGN_SPREAD", "STROKE_OBJECTIVE", "STROKE_FAMILIES", "STROKE_TARGETS", "tune_stroke",
+           "load_tuned_stroke", "evaluate_stroke", "format_stroke_table", "stroke_target_check"]
 
 _LIM: dict[str, Any] = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
 
@@ -335,6 +337,14 @@ def tune_stroke(families: Sequence[str] | None = None, *, seed: int = 1, options
         out[name] = _with_spread(robust_tune(base, space, scen, STROKE_OBJECTIVE, t_end=t_end, dt=DT,
                                              options=options, seed=seed, progress=cb), spread)
     return out
+
+
+def load_tuned_stroke(directory: str | Path) -> dict[str, ControllerConfig]:
+    """The whole-stroke configurations of a directory written by :func:`write_tuned`
+    (:data:`STROKE_FAMILIES` order; empty if there are none)."""
+    d = Path(directory)
+    return {n: controller_from_toml(read_toml(d / f"{n}.toml")["controller"], f"{d / n}.toml: [controller]")
+            for n in STROKE_FAMILIES if (d / f"{n}.toml").is_file()}
 
 
 def evaluate_stroke(configs: Mapping[str, ControllerConfig], *, spread: ScenarioSpread = STROKE_HELDOUT_SPREAD,
