@@ -48,6 +48,7 @@ def ablation(cfg: ControllerConfig) -> dict[str, ControllerConfig]:
         "no usable-stroke limit": cfg.replace(r_min=-math.inf, r_max=math.inf),
         "no braking (cap_zone 0)": cfg.replace(cap_zone=0.0),
         "no hold retry (band_retry 0)": cfg.replace(band_retry=0.0),
+        "no hold short of a cap (cap_band 0)": cfg.replace(cap_band=0.0),
         "no dead-band": cfg.replace(band=0.0, band_exit=0.0, band_retry=0.0),
         "no dead-zone compensation": cfg.replace(u_dz=0.0),
         "no rate limit": cfg.replace(r_rate=math.inf),

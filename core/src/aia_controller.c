@@ -198,6 +198,7 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK(aia_nonneg_finite(cfg->cap_u), AIA_ERR_POSITIONING, "cap_u", "must be >= 0 and finite");
     CHECK(aia_nonneg_finite(cfg->band_retry), AIA_ERR_POSITIONING, "band_retry",
           "must be >= 0 and finite (0 = never)");
+    CHECK(aia_nonneg_finite(cfg->cap_band), AIA_ERR_POSITIONING, "cap_band", "must be >= 0 and finite (0 = none)");
     return AIA_OK;
 }
 

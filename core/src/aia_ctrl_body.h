@@ -129,11 +129,22 @@
     if (AIA_B_GATE(AIA_KF_POS, b_bon)) {
         const aia_real ae = AIA_FABS(b_e);
         const aia_real bx = AIA_B_CF(band_exit) > AIA_B_CF(band) ? AIA_B_CF(band_exit) : AIA_B_CF(band);
-        AIA_B_BOOL stay = AIA_B_AND(AIA_B_ST(in_band) != 0, ae <= bx);
-        const AIA_B_BOOL enter = AIA_B_AND(ae <= AIA_B_CF(band), b_rf == b_r);
-        /* 2c. hold retry: held with |e| > band for longer than band_retry */
+        AIA_B_BOOL near = 0; /* 2b'. short of a target next to a cap by <= cap_band, in its zone */
+        AIA_B_BOOL stay, enter;
+        if (AIA_B_GATE(AIA_KF_POS, AIA_B_AND(AIA_B_CF(cap_band) > 0, AIA_B_CF(cap_zone) > 0))) {
+            const aia_real cz = AIA_B_CF(cap_zone), cb = AIA_B_CF(cap_band);
+            const AIA_B_BOOL lo = b_y < AIA_B_CF(r_min) + cz, hi = b_y > AIA_B_CF(r_max) - cz;
+            const aia_real etw = lo ? -b_e : b_e; /* > 0: the target lies towards the near end */
+            if (AIA_B_AND(AIA_B_AND(cb > 0, cz > 0), AIA_B_AND(AIA_B_OR(lo, hi), AIA_B_AND(etw > 0, etw <= cb)))) {
+                near = 1;
+            }
+        }
+        stay = AIA_B_AND(AIA_B_ST(in_band) != 0, AIA_B_OR(ae <= bx, near));
+        enter = AIA_B_AND(AIA_B_OR(ae <= AIA_B_CF(band), near), b_rf == b_r);
+        /* 2c. hold retry: held with |e| > band for longer than band_retry (not in 2b') */
         if (AIA_B_GATE(AIA_KF_POS, AIA_B_CF(band_retry) > 0)) {
-            const aia_real ht = AIA_B_AND(stay, ae > AIA_B_CF(band)) ? AIA_B_ST(hold_t) + b_dt : (aia_real)0;
+            const aia_real ht = AIA_B_AND(AIA_B_AND(stay, ae > AIA_B_CF(band)), !near) ? AIA_B_ST(hold_t) + b_dt
+                                                                                   : (aia_real)0;
             if (AIA_B_CF(band_retry) > 0) {
                 b_ht = ht;
                 if (ht > AIA_B_CF(band_retry)) {

@@ -360,6 +360,7 @@ aia_status aia_fx_config_check(const aia_fx_config *cfg, const char **bad_field)
     FX_CHECK(cfg->r_min <= cfg->r_max, AIA_ERR_POSITIONING, "r_max");
     FX_CHECK(cfg->cap_zone >= 0, AIA_ERR_POSITIONING, "cap_zone");
     FX_CHECK(cfg->cap_u >= 0, AIA_ERR_POSITIONING, "cap_u");
+    FX_CHECK(cfg->cap_band >= 0, AIA_ERR_POSITIONING, "cap_band");
     return AIA_OK;
 }
 
@@ -438,6 +439,7 @@ static aia_q32 fx_bound_q32(aia_real v)
 #define AIA_FX_FIELD_cap_zone AIA_PP_MARK(1)
 #define AIA_FX_FIELD_cap_u AIA_PP_MARK(1)
 #define AIA_FX_FIELD_band_retry AIA_PP_MARK(1)
+#define AIA_FX_FIELD_cap_band AIA_PP_MARK(1)
 
 /* the first field outside AIA_FX_FIELD_* that is not at its default, or NULL
  * (generated from AIA_CTRL_CONFIG_FIELDS; a NaN is never a default) */
@@ -505,6 +507,13 @@ static aia_status fx_pos_from_real(aia_fx_config *out, const aia_ctrl_config *cf
     }
     if (!fx_fits(cfg->cap_u, q16_lim)) {
         return aia_fx_refuse(bad_field, "cap_u", AIA_ERR_POSITIONING);
+    }
+    if (!fx_fits(cfg->cap_band, q16_lim)) {
+        return aia_fx_refuse(bad_field, "cap_band", AIA_ERR_POSITIONING);
+    }
+    out->cap_band = aia_fx_from_real(cfg->cap_band);
+    if (cfg->cap_band > 0 && out->cap_band == 0) {
+        return aia_fx_refuse(bad_field, "cap_band", AIA_ERR_POSITIONING);
     }
     out->cap_zone = aia_fx_from_real(cfg->cap_zone);
     out->cap_u = aia_fx_from_real(cfg->cap_u);
@@ -756,16 +765,24 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     if (cfg->band > 0) {
         const aia_q16 ae = fx_abs16(e);
         const aia_q16 bx = cfg->band_exit > cfg->band ? cfg->band_exit : cfg->band;
-        int stay = c->in_band && ae <= bx;
-        /* 2c. hold retry: held with |e| > band for more than band_retry_n samples */
-        if (cfg->band_retry_n > 0 && stay && ae > cfg->band) {
+        int near = 0, stay;
+        /* 2b'. short of a target next to a cap by <= cap_band, inside its braking zone */
+        if (cfg->cap_band > 0 && cfg->cap_zone > 0) {
+            const int lo = (int64_t)y < (int64_t)cfg->r_min + cfg->cap_zone;
+            const int hi = (int64_t)y > (int64_t)cfg->r_max - cfg->cap_zone;
+            const int64_t etw = lo ? -(int64_t)e : (int64_t)e;
+            near = (lo || hi) && etw > 0 && etw <= cfg->cap_band;
+        }
+        stay = c->in_band && (ae <= bx || near);
+        /* 2c. hold retry: held with |e| > band for more than band_retry_n samples (not in 2b') */
+        if (cfg->band_retry_n > 0 && stay && ae > cfg->band && !near) {
             hold_n = c->hold_n + 1;
             if (hold_n > cfg->band_retry_n) {
                 stay = 0;
                 hold_n = 0;
             }
         }
-        if (stay || (ae <= cfg->band && rf == rq)) {
+        if (stay || ((ae <= cfg->band || near) && rf == rq)) {
             in_band = 1;
             fl |= AIA_FLAG_BAND;
         }

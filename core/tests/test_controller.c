@@ -1090,6 +1090,35 @@ static void test_stroke_hand(void)
         AIA_CHECK(pos_step(&c, 0, 3) == 0 && c.in_band == 1);
     }
 
+    /* near a cap (cap_band 1.5 in a 5 mm zone before r_max = 198): short of the target by <= 1.5 towards
+     * the cap is held, not restarted; beyond the target (e < 0) or further short, the band rules */
+    aia_test_unit_pi(&cfg);
+    cfg.kp = 10;
+    cfg.ki = 0;
+    cfg.r_min = 2;
+    cfg.r_max = 198;
+    cfg.cap_zone = 5;
+    cfg.cap_u = 100;
+    cfg.band = (aia_real)0.25;
+    cfg.cap_band = (aia_real)1.5;
+    cfg.band_retry = (aia_real)0.002;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 197, 150) == 470 && c.in_band == 0); /* outside the zone */
+    AIA_CHECK(pos_step(&c, 197, (aia_real)195.75) == 0 && c.in_band == 1); /* 1.25 short, in the zone: held */
+    for (k = 0; k < 5; k++) { /* no retry towards the cap */
+        AIA_CHECK(pos_step(&c, 197, (aia_real)195.75) == 0 && c.in_band == 1 && c.hold_t == 0);
+    }
+    AIA_CHECK(pos_step(&c, 197, (aia_real)197.5) == -5 && c.in_band == 0); /* 0.5 beyond: band 0.25 rules */
+    AIA_CHECK(pos_step(&c, 197, 195) == 20 && c.in_band == 0);  /* 2 short: > cap_band */
+    AIA_CHECK(pos_step(&c, 4, (aia_real)5.5) == 0 && c.in_band == 1); /* the low end: 1.5 short towards it */
+    cfg.cap_band = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 197, (aia_real)195.75) == (aia_real)12.5 && c.in_band == 0);
+    aia_test_unit_pi(&cfg);
+    cfg.cap_band = -1;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "cap_band") == 0);
+
     /* validation names the field */
     aia_test_unit_pi(&cfg);
     cfg.r_min = 5;

@@ -350,6 +350,24 @@ static void test_stroke_hand(void)
     AIA_CHECK_EQ_INT(step(&c, 0, 3), AIA_Q16(-6.0));
     AIA_CHECK(!c.in_band && c.hold_n == 0);
     AIA_CHECK(step(&c, 0, 0.25) == 0 && c.in_band);
+    /* near a cap: short of 197 by 1.25 inside the 5 mm zone before 198 is held, no retry */
+    fx_hand(&f, 10.0, 0.0);
+    f.r_min = AIA_Q16(2.0);
+    f.r_max = AIA_Q16(198.0);
+    f.cap_zone = AIA_Q16(5.0);
+    f.cap_u = AIA_Q16(100.0);
+    f.band = AIA_Q16(0.25);
+    f.cap_band = AIA_Q16(1.5);
+    f.band_retry_n = 2;
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK_EQ_INT(step(&c, 197, 150), AIA_Q16(470.0));
+    for (k = 0; k < 5; k++) {
+        AIA_CHECK(step(&c, 197, 195.75) == 0 && c.in_band && c.hold_n == 0);
+    }
+    AIA_CHECK_EQ_INT(step(&c, 197, 197.5), AIA_Q16(-5.0));
+    AIA_CHECK(!c.in_band);
+    AIA_CHECK_EQ_INT(step(&c, 197, 195), AIA_Q16(20.0));
+    AIA_CHECK(step(&c, 4, 5.5) == 0 && c.in_band);
     /* from a real configuration: the same fields; band_retry 0.25 s at dt 0.1 s is 2 samples */
     aia_ctrl_config_default(&cfg);
     cfg.dt = (aia_real)0.1;
@@ -359,7 +377,9 @@ static void test_stroke_hand(void)
     cfg.cap_u = 30;
     cfg.band = (aia_real)0.5;
     cfg.band_retry = (aia_real)0.25;
+    cfg.cap_band = (aia_real)1.5;
     AIA_CHECK_EQ_INT(aia_fx_config_from_real(&f, &cfg), AIA_OK);
+    AIA_CHECK(f.cap_band == AIA_Q16(1.5));
     AIA_CHECK(f.r_min == AIA_Q16(2.0) && f.r_max == AIA_Q16(198.0) && f.cap_zone == AIA_Q16(5.0) &&
               f.cap_u == AIA_Q16(30.0) && f.band_retry_n == 2);
     aia_ctrl_config_default(&cfg);

@@ -834,6 +834,7 @@ static void every_field_base(aia_ctrl_config *c, int base)
         c->band = (aia_real)0.02;
         c->band_exit = (aia_real)0.5;
         c->band_retry = (aia_real)0.1;
+        c->cap_band = (aia_real)0.3;
     }
 }
 

@@ -93,6 +93,7 @@ static const aia_ctrl_config aia_params = {
     .cap_zone = (aia_real)0x0p+0, /* 0.0 */
     .cap_u = (aia_real)0x0p+0, /* 0.0 */
     .band_retry = (aia_real)0x0p+0, /* 0.0 */
+    .cap_band = (aia_real)0x0p+0, /* 0.0 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */
@@ -134,6 +135,7 @@ static const aia_fx_config aia_params_fx = {
     .cap_zone = 0, /* Q16.16 of 0.0 */
     .cap_u = 0, /* Q16.16 of 0.0 */
     .band_retry_n = 0u, /* floor(0.0 s / dt) samples */
+    .cap_band = 0, /* Q16.16 of 0.0 */
 };
 
 /** aia_fx_init(c, &aia_params_fx). */

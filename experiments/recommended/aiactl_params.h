@@ -176,6 +176,7 @@ static const aia_ctrl_config aia_params = {
     .cap_zone = (aia_real)0x1.ae135c6554ee5p+4, /* 26.879726787402337 */
     .cap_u = (aia_real)0x1.e5a38c8678621p+5, /* 60.70485787444 */
     .band_retry = (aia_real)0x1.4f3d1cfc605e4p-2, /* 0.3273815659559587 */
+    .cap_band = (aia_real)0x0p+0, /* 0.0 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */

@@ -150,6 +150,8 @@ _FIELD_DOCS: dict[str, str] = {
     "cap_zone": "Braking zone: while the measurement is within cap_zone of r_min (r_max), the command "
                 "towards that end is limited to cap_u, output units (mm); 0 = none.",
     "cap_u": "Largest |command| towards the near end of the stroke inside cap_zone, command units.",
+    "cap_band": "Inside cap_zone, a piston short of a target towards the near end by at most cap_band "
+                "is held (and not retried): no restart towards the cap, output units (mm); 0 = none.",
     "band_retry": "Hold retry: the hold of the dead-band is left once |e| > band has lasted longer "
                   "than this, s (a load step inside band_exit is corrected); 0 = never.",
     "derivative": "Derivative of the measurement (``'measurement'``: -dy/dt, no kick on reference "
@@ -217,6 +219,7 @@ class _Base:
     cap_zone: float = _PI["cap_zone"]
     cap_u: float = _PI["cap_u"]
     band_retry: float = _PI["band_retry"]
+    cap_band: float = _PI["cap_band"]
 
     def __post_init__(self) -> None:
         self._validate()

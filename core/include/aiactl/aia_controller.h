@@ -29,6 +29,12 @@
  *     (K_p e_k is taken as 0), no dead-zone compensation and no gradient step
  *     (step 8, g = 0): the output is K_i I + K_d d, the integral (holding)
  *     command plus the damping of the derivative.
+ *  2b'. Near the ends (cap_band > 0 and cap_zone > 0): while y_k is inside
+ *     the braking zone of step 6b and the target lies towards that end, an
+ *     error of up to cap_band towards it also enters and keeps the hold (and
+ *     the retry of 2c does not act on it): a piston stopped short of a target
+ *     next to a cap is not restarted towards the cap, where a restart from
+ *     rest is a stick-slip jump.
  *  2c. Hold retry (band_retry > 0): while held, the time with |e_k| > band
  *     accumulates (h_k = h_{k-1} + dt, else h_k = 0); once h_k > band_retry
  *     the hold is left at this sample (a load step or a drift that stays
@@ -179,7 +185,8 @@ typedef enum {
     R(r_max, INFINITY)        /* usable stroke, high end: the reference is clipped to <= r_max (INFINITY = none) */ \
     R(cap_zone, 0)            /* braking zone: within cap_zone of r_min (r_max) the command towards that end is limited to cap_u, >= 0 (0 = none) */ \
     R(cap_u, 0)               /* |command| towards the near end of the stroke inside cap_zone, >= 0 */ \
-    R(band_retry, 0)          /* leave the hold after |e| > band for longer than this, s, >= 0 (0 = never) */
+    R(band_retry, 0)          /* leave the hold after |e| > band for longer than this, s, >= 0 (0 = never) */ \
+    R(cap_band, 0)            /* inside cap_zone, short of a target towards the near end by <= cap_band: held, no retry, >= 0 (0 = none) */
 
 /** @cond */
 #define AIA_CTRL_DECL_R(name, dflt) aia_real name;

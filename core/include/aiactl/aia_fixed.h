@@ -127,6 +127,7 @@ typedef struct {
     aia_q16 cap_zone;        /**< braking zone next to r_min / r_max, Q16.16, >= 0 (0 = none) */
     aia_q16 cap_u;           /**< |command| towards the near end inside cap_zone, Q16.16, >= 0 */
     uint32_t band_retry_n;   /**< leave the hold after more than this many samples with |e| > band (0 = never) */
+    aia_q16 cap_band;        /**< in cap_zone, short of a target towards the near end by <= cap_band: held, Q16.16 (0 = none) */
 } aia_fx_config;
 
 /** Fixed-point controller state (caller-owned; initialise with aia_fx_init()). */
