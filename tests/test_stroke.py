@@ -84,7 +84,7 @@ def _trace_metrics(y: np.ndarray, r0: float, r1: float, load_time: float = math.
     summ = {k: np.zeros(1) for k in ("settling_time", "overshoot", "itae", "max_abs_u", "time_saturated",
                                     "final_error")}
     summ["diverged_at"] = np.array([-1])
-    return positioning_metrics(summ, y[None, :], np.zeros((1, y.size)), t, [s], np.array([0.5]), window=1.0)
+    return positioning_metrics(summ, y[None, :], np.zeros((1, y.size)), t, [s], np.array([0.5]), ess_window=1.0)
 
 
 def test_whole_stroke_figures_by_hand() -> None:
@@ -98,7 +98,7 @@ def test_whole_stroke_figures_by_hand() -> None:
     assert m["overshoot_mm"][0] == pytest.approx(0.08)
     assert m["overshoot_excess"][0] == pytest.approx(0.03)
     assert m["settling_time_w"][0] == pytest.approx(1.2)
-    assert m["ss_mean_abs_e"][0] == pytest.approx(0.01)          # the window before the load step
+    assert m["hunt_mean_abs_e"][0] == pytest.approx(0.01)          # the window before the load step
     assert m["load_recovery"][0] == pytest.approx(0.3)
     assert m["load_err"][0] == pytest.approx(0.01)               # from 3.5 s on
     assert not m["stop_contact"][0]
@@ -111,7 +111,7 @@ def test_whole_stroke_figures_by_hand() -> None:
 
 
 def test_stroke_objective_charges_contacts_and_load_errors() -> None:
-    m = {k: np.zeros(2) for k in ("ss_mean_abs_e", "hunt_pp", "overshoot_excess", "settling_time",
+    m = {k: np.zeros(2) for k in ("hunt_mean_abs_e", "hunt_pp", "overshoot_excess", "settling_time",
                                   "settle_ratio", "settle_ratio_w", "overshoot", "max_abs_u", "time_saturated")}
     m.update(load_err=np.array([np.nan, 0.3]), stop_contact=np.array([True, False]),
              diverged=np.array([False, False]))
@@ -129,7 +129,7 @@ def test_usable_stroke_and_braking_keep_the_piston_off_the_stop() -> None:
     s = replace(s, reference=Step(initial=61.0, final=1.0))
     plain = PI(kp=200.0, ki=0.0, u_min=-100.0, u_max=100.0)
     safe = plain.replace(r_min=2.0, r_max=198.0, cap_zone=20.0, cap_u=30.0)
-    m_plain, m_safe = evaluate([plain, safe], [s], t_end=3.0, window=1.0)
+    m_plain, m_safe = evaluate([plain, safe], [s], t_end=3.0, ess_window=1.0)
     assert m_plain["stop_contact"][0]
     assert not m_safe["stop_contact"][0]
     # the same fields in the TOML table of the controller

@@ -100,8 +100,8 @@ def design_map(family: str, options: PSOOptions, n_tune: int, n_heldout: int, ou
                 st = physics.evaluate_stroke({family: res.best}, spread=held, plant=plant,
                                              tuning_spread=tune_spread).stats[family]
                 row.update(status="ok", cost=res.best_cost,
-                           ss_p50=st["ss_mean_abs_e"]["p50"], ss_p95=st["ss_mean_abs_e"]["p95"],
-                           ss_max=st["ss_mean_abs_e"]["max"], os_excess_max=st["overshoot_excess"]["max"],
+                           ss_p50=st["hunt_mean_abs_e"]["p50"], ss_p95=st["hunt_mean_abs_e"]["p95"],
+                           ss_max=st["hunt_mean_abs_e"]["max"], os_excess_max=st["overshoot_excess"]["max"],
                            ts_ratio_p95=st["settle_ratio_w"]["p95"],
                            load_err_max=st.get("load_err", {}).get("max", math.nan),
                            stop_contacts=st["stop_contact"]["count"], diverged=st["diverged"]["count"])
@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     print(physics.format_stroke_table(res))
     out_lines = [physics.format_stroke_table(res), ""]
     best = a.recommend or min((n for n in physics.STROKE_FAMILIES if n in configs),
-                              key=lambda n: res.stats[n]["ss_mean_abs_e"]["p95"], default=None)
+                              key=lambda n: res.stats[n]["hunt_mean_abs_e"]["p95"], default=None)
     if best is not None:
         print(f"\ntargets ({physics.LABELS.get(best, best)}):")
         for line in physics.stroke_target_check(res, best):

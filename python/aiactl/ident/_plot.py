@@ -16,7 +16,7 @@ from ._validate import IC, ResidualAnalysis, compare, residual_analysis
 __all__ = ["plot_fit", "plot_residuals", "plot_response"]
 
 
-def _figure(width: float, height: float):  # type: ignore[no-untyped-def]
+def _figure(width: float, height: float):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -25,7 +25,7 @@ def _figure(width: float, height: float):  # type: ignore[no-untyped-def]
     return fig
 
 
-def _save(fig, path: str | Path) -> Path:  # type: ignore[no-untyped-def]
+def _save(fig, path: str | Path) -> Path:
     p = Path(path)
     if p.parent and not p.parent.exists():
         raise FileNotFoundError(f"directory {p.parent} does not exist; create it before plotting to {p}")
@@ -78,7 +78,7 @@ def plot_fit(
     --------
     The doctests run in a temporary folder, so the figure is written there:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -173,7 +173,7 @@ def plot_residuals(
     --------
     The residuals of the right model: both titles say the tests pass.
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -261,7 +261,7 @@ def plot_response(model: TFModel, path: str | Path, *, band: ResponseBand | None
     --------
     The model and the true plant ``2/(s + 1)`` (dashed) in one figure:
 
-    >>> from aiactl import identify as ident
+    >>> from aiactl import ident
     >>> u = ident.prbs_signal(200, 0.05, order=5, clock_period=2)
     >>> data = ident.make_data(lambda v: ident.simulate_tf([2], [1, 1], v, 0.05), u, 0.05, noise_std=0.01, seed=1)
     >>> model = ident.fit_tf(data, 1, 0, n_spread=0)
@@ -277,15 +277,21 @@ def plot_response(model: TFModel, path: str | Path, *, band: ResponseBand | None
             ax.text(0.5, 0.5, "the data do not determine the parameters: no confidence band",
                     ha="center", va="center", transform=ax.transAxes)
         return _save(fig, path)
-    ax_s.fill_between(b.t, b.step - b.z * b.step_std, b.step + b.z * b.step_std, color="tab:red", alpha=0.2,
+    # the model's transport delay: the step starts late, the phase lags by w delay
+    tau = float(model.delay)
+    ts = np.concatenate([[0.0], b.t + tau]) if tau > 0 else b.t
+    st, sd = ((np.concatenate([[0.0], b.step]), np.concatenate([[0.0], b.step_std])) if tau > 0
+              else (b.step, b.step_std))
+    lag = np.degrees(b.w * tau)
+    ax_s.fill_between(ts, st - b.z * sd, st + b.z * sd, color="tab:red", alpha=0.2,
                       lw=0, label="99 % band")
-    ax_s.plot(b.t, b.step, color="tab:red", lw=1.2, label="model")
+    ax_s.plot(ts, st, color="tab:red", lw=1.2, label="model" + (f" (delay {tau:g} s)" if tau > 0 else ""))
     ax_m.fill_between(b.w, b.mag_db - b.z * b.mag_db_std, b.mag_db + b.z * b.mag_db_std, color="tab:red",
                       alpha=0.2, lw=0)
     ax_m.semilogx(b.w, b.mag_db, color="tab:red", lw=1.2)
-    ax_p.fill_between(b.w, b.phase_deg - b.z * b.phase_deg_std, b.phase_deg + b.z * b.phase_deg_std,
+    ax_p.fill_between(b.w, b.phase_deg - lag - b.z * b.phase_deg_std, b.phase_deg - lag + b.z * b.phase_deg_std,
                       color="tab:red", alpha=0.2, lw=0)
-    ax_p.semilogx(b.w, b.phase_deg, color="tab:red", lw=1.2)
+    ax_p.semilogx(b.w, b.phase_deg - lag, color="tab:red", lw=1.2)
     if true is not None:
         num_t, den_t = (np.asarray(v, dtype=float) for v in true)
         ax_s.plot(b.t, simulate_model(num_t, den_t, np.ones(b.t.size), model.dt), "k--", lw=0.9, label="true")

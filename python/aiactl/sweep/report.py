@@ -40,6 +40,28 @@ def _col(table: pa.Table, name: str) -> np.ndarray:
     return table.column(name).to_numpy(zero_copy_only=False)
 
 
+#: Failure causes whose runs count as +inf in every percentile (the run stopped: its figures are those
+#: of a partial run).  A NaN figure (a settling time of a run that never settled) counts as +inf too.
+FAILED_INF: tuple[str, ...] = ("diverged", "non_finite")
+
+
+def _percentiles(x: np.ndarray, bad: np.ndarray) -> dict[str, float]:
+    """p5, median and p95 of `x` with the `bad` runs as +inf: a percentile that reaches into them is +inf."""
+    if not x.size:
+        return {"p5": math.nan, "median": math.nan, "p95": math.nan}
+    if not bad.any():
+        p5, p50, p95 = np.percentile(x, [5, 50, 95])
+        return {"p5": float(p5), "median": float(p50), "p95": float(p95)}
+    big = np.finfo(float).max
+    y = np.where(bad, big, x)
+    top = float(np.max(x[~bad])) if (~bad).any() else -math.inf
+    out = {}
+    for k, q in (("p5", 5), ("median", 50), ("p95", 95)):
+        v = float(np.percentile(y, q))
+        out[k] = math.inf if v > top else v
+    return out
+
+
 def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict[str, Any]:
     """Per-controller statistics of a sweep table.
 
@@ -48,14 +70,17 @@ def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict
     table : pyarrow.Table
         A sweep table (:func:`run` or :func:`load`).
     metrics : sequence of str
-        Metric columns to summarise (default :data:`SUMMARY_METRICS`); NaN values
-        (e.g. the settling time of a run that never settled) are left out of the percentiles.
+        Metric columns to summarise (default :data:`SUMMARY_METRICS`).  Failed runs count in every
+        percentile: a run that diverged or met a non-finite value (:data:`FAILED_INF`), and a NaN
+        value (the settling time of a run that never settled), count as +inf, so a percentile that
+        reaches them is +inf.
 
     Returns
     -------
     dict
         ``{label: {"runs": n, "failures": {cause: count}, "failure_rate": {cause: fraction},
-        "metrics": {name: {"n": finite count, "p5": .., "median": .., "p95": ..}}}}``
+        "metrics": {name: {"n": runs with a value, "failed": runs counted as +inf, "p5": .., "median": ..,
+        "p95": ..}}}}``
         in the order the controllers first appear.
 
     Examples
@@ -74,14 +99,12 @@ def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict
         n = int(sel.sum())
         counts = {c: int(np.count_nonzero(fail[sel] == c)) for c in FAILURES}
         ms: dict[str, Any] = {}
+        stopped = np.isin(fail[sel], FAILED_INF)
         for m in metrics:
             x = _col(table, m)[sel].astype(float)
-            x = x[np.isfinite(x)]
-            if x.size:
-                p5, p50, p95 = np.percentile(x, [5, 50, 95])
-                ms[m] = {"n": int(x.size), "p5": float(p5), "median": float(p50), "p95": float(p95)}
-            else:
-                ms[m] = {"n": 0, "p5": math.nan, "median": math.nan, "p95": math.nan}
+            bad = stopped | ~np.isfinite(x)
+            ms[m] = {"n": int(np.count_nonzero(~bad)), "failed": int(np.count_nonzero(bad)),
+                     **_percentiles(x, bad)}
         out[lab] = {"runs": n, "failures": counts,
                     "failure_rate": {c: (v / n if n else math.nan) for c, v in counts.items()},
                     "metrics": ms}
@@ -157,7 +180,7 @@ def rerun(spec: SweepSpec, index: int) -> Any:
     b = spec.base
     return simulate(r.plant, r.controller, r.reference, b.t_end, b.dt, substeps=b.substeps, sensor=r.sensor,
                     settle_band=b.settle_band, diverge_limit=None if math.isinf(b.diverge_limit) else b.diverge_limit,
-                    precision=b.precision, label=r.label, window=spec.window)
+                    precision=b.precision, label=r.label, ess_window=spec.ess_window)
 
 
 def run_toml(spec: SweepSpec, r: RunInput) -> str:
@@ -169,7 +192,7 @@ def run_toml(spec: SweepSpec, r: RunInput) -> str:
         sim["diverge_limit"] = b.diverge_limit
     head = (f"aiactl {__version__} sweep {spec.name!r}: run {r.index} (scenario {r.scenario}, controller "
             f"{r.label!r}), seed {spec.seed}\nre-run: aiactl simulate --config THIS_FILE\n"
-            f"hunting figures of the sweep: last {spec.window:g} s (simulate --config: last 10 % of t_end)")
+            f"hunting figures of the sweep: last {spec.ess_window:g} s (simulate --config: last 10 % of t_end)")
     return run_config_toml(r.controller, r.plant, r.reference, r.sensor, sim, header=head)
 
 
@@ -307,7 +330,7 @@ def _summary_table(summ: Mapping[str, Any]) -> Table:
             st = s["metrics"].get(m, {"median": None, "p5": None, "p95": None})
             row[f"{m}_median"], row[f"{m}_p5"], row[f"{m}_p95"] = st["median"], st["p5"], st["p95"]
         rows.append(row)
-    return Table("summary", "Per controller: median and 5th/95th percentiles over the finite runs",
+    return Table("summary", "Per controller: median and 5th/95th percentiles over every run (failed runs count as +inf)",
                  tuple(cols), tuple(rows),
                  ("ITAE mm s², settling time s (C summary: first sample after the last exit from the band), "
                   "overshoot %, Ess = |e| at the end (mm), hunting peak-to-peak and mean |e| over the window (mm), "
@@ -378,14 +401,14 @@ def write_report(spec: SweepSpec, table: pa.Table, out: str | Path, *, figures: 
                 responses.append(rerun(spec, i))
                 titles.append(f"{lab}: run {i} (worst), {row['failure'] or 'ITAE ' + _fmtv(row['itae'])}")
     payload = {"name": spec.name, "source": spec.source, "digest": spec.digest, "seed": spec.seed,
-               "n_runs": spec.n_runs, "window": spec.window, "engine": engine, "controllers": summ,
+               "n_runs": spec.n_runs, "ess_window": spec.ess_window, "engine": engine, "controllers": summ,
                "worst": worst}
     write_atomic(outp / "summary.json", dumps_json(payload).encode())
     blocks: list[Any] = [
         Heading(1, f"Sweep: {spec.title}"),
         Para(f"`{spec.source}` (digest `{spec.digest}`), seed {spec.seed}: {spec.n_scenarios} scenarios × "
              f"{spec.block} controller runs = {spec.n_runs} runs of {spec.base.t_end:g} s at dt = {spec.base.dt:g} s "
-             f"on {spec.base.plant_name()}; hunting window: the last {spec.window:g} s. {engine}"),
+             f"on {spec.base.plant_name()}; hunting window: the last {spec.ess_window:g} s. {engine}"),
     ]
     if spec.description:
         blocks.append(Para(spec.description))
