@@ -351,10 +351,7 @@ def evaluate_stroke(configs: Mapping[str, ControllerConfig], *, spread: Scenario
                     plant: PneumaticPlant | None = None, t_end: float = EVAL_T_END,
                     tuning_spread: ScenarioSpread = STROKE_TUNING_SPREAD) -> StudyResult:
     """Every configuration on the whole-stroke held-out scenarios (asserted disjoint from the tuning ones)."""
-    plant = plant or pneumatic_plant()
-    scen = spread.draw(plant)
-    check_disjoint(scen, tuning_spread.draw(plant))
-    return study(configs, scen, t_end=t_end)
+    return evaluate_cached(configs, spread=spread, plant=plant, t_end=t_end, tuning_spread=tuning_spread)
 
 
 _STROKE_COLS = (("hunt_mean_abs_e", "steady mean \\|e\\| mm", 3), ("hunt_pp", "hunting p-p mm", 3),
@@ -389,8 +386,11 @@ def stroke_target_check(res: StudyResult, name: str) -> list[str]:
     st = res.stats[name]
     out = []
     for k, checks in STROKE_TARGETS.items():
+        if k not in st:
+            out.append(f"{k}: no run of this set has one")
+            continue
         for stat, lim in checks:
-            v = st[k][stat] if k in st else math.nan
+            v = st[k][stat]
             ok = v <= lim + 1e-12
             out.append(f"{k} {stat} {_fmt(v, 4)} (target <= {lim:g}): {'met' if ok else 'MISSED'}")
     for k in ("stop_contact", "diverged"):
