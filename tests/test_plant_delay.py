@@ -32,19 +32,7 @@ def test_exact_response(tau: float, substeps: int) -> None:
     rng = np.random.default_rng(3)
     u = np.repeat(rng.uniform(-1, 1, 12), 5)
     G = TransferFunction([3.0], [0.05, 0.6, 1.0], delay=tau)
-    y = open_loop(G, u, dt) if substeps == 1 else None
-    if y is None:  # sub-steps: through the closed-loop runner with kp = 0 is not possible; compare the C plant
-        from aiactl.simulate import _plant_struct, load
-        core = load("double")
-        p, _ = _plant_struct(core, G, dt, substeps, 0.0)
-        out = core.ffi.new("double *")
-        y = np.empty(u.size)
-        held = 0.0
-        for k in range(u.size):
-            core.lib.aia_plant_output(p, held, out)
-            y[k] = out[0]
-            core.lib.aia_plant_advance(p, float(u[k]), dt)
-            held = float(u[k])
+    y = open_loop(G, u, dt, substeps=substeps)
     ref = _exact(np.arange(u.size) * dt, u, dt, tau)
     assert np.max(np.abs(y - ref)) < 1e-12
 
@@ -86,10 +74,10 @@ def test_float_runs() -> None:
 
 
 def test_toml_round_trip_and_refusals() -> None:
-    G = plant_from_toml({"kind": "tf", "num": [3.0], "den": [0.05, 0.6, 1.0], "delay": 0.08})
+    G = plant_from_toml({"type": "tf", "num": [3.0], "den": [0.05, 0.6, 1.0], "delay": 0.08})
     assert G.delay == 0.08
     assert plant_from_toml(loads(plant_to_toml(G))["plant"]) == G
-    S = plant_from_toml({"kind": "ss", "A": [[-1.0]], "B": [1.0], "C": [1.0], "delay": 0.5})
+    S = plant_from_toml({"type": "ss", "A": [[-1.0]], "B": [1.0], "C": [1.0], "delay": 0.5})
     assert S.delay == 0.5 and G.as_state_space().delay == 0.08
     with pytest.raises(ConfigError, match="delay"):
         TransferFunction([1.0], [1.0, 1.0], delay=-0.1)

@@ -226,10 +226,19 @@ def test_bad_physics_plant_is_an_error_and_writes_nothing(tmp_path):
 def test_cli_reproduce_quick(tmp_path, capsys):
     from aiactl.cli import main
     out = tmp_path / "cli"
-    rc = main(["reproduce", "--quick", "--no-grid", "--no-table3", "--settings", "paper", "--out", str(out)])
+    rc = main(["reproduce", "--quick", "--no-grid", "--no-table3", "--settings", "paper", "--out", str(out),
+               "--verbose"])
     assert rc == 0
     text = capsys.readouterr().out
     assert "Ess paper" in text and "finished in" in text and ("[partly]" in text or "[reproduced]" in text)
+    # without --verbose: a short summary (the question, the verdicts), warnings grouped by kind
+    rc = main(["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--settings", "paper",
+               "--out", str(out)])
+    cap = capsys.readouterr()
+    assert rc == 0 and "The question." in cap.out and "Which of the paper's claims survive" in cap.out
+    assert len(cap.out.splitlines()) <= 30, cap.out
+    warned = [ln for ln in cap.err.splitlines() if "warning" in ln]
+    assert all(not ln.startswith("aiactl reproduce: warning (") for ln in warned), cap.err
     assert main(["reproduce", "--settings", "lab", "--out", str(out)]) == 2
     rc = main(["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--settings", "hardware", "--json",
                "--out", str(out)])
@@ -268,7 +277,7 @@ def test_drift_setting_adds_its_section_figure_and_text(tmp_path, capsys):
     terminal text; results.json (the paper's tables) is the same as without it."""
     from aiactl.cli import main
     common = ["reproduce", "--quick", "--no-grid", "--no-sensitivity", "--no-table3", "--out"]
-    assert main(common + [str(tmp_path / "d"), "--settings", "hardware,drift"]) == 0
+    assert main(common + [str(tmp_path / "d"), "--settings", "hardware,drift", "--verbose"]) == 0
     text = capsys.readouterr().out
     assert "== drift ==" in text and "NonL AIA PI, leakage" in text
     md = (tmp_path / "d" / "report.md").read_text()
@@ -345,7 +354,7 @@ def test_report_first_screen_in_headless_chromium(quick_run, request, tmp_path):
 
 def test_headline_names_the_recommended_controller_with_held_out_figures():
     from aiactl.paper.reproduce import headline_blocks
-    st = {k: {"p50": 0.01, "p95": 0.02} for k in ("ss_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio")}
+    st = {k: {"p50": 0.01, "p95": 0.02} for k in ("hunt_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio")}
     st["diverged"] = {"count": 0}
     text = headline_blocks({"stats": {"positioning": st}}, 64)[1].text
     assert "Recommended controller: positioning PID" in text and "64 held-out scenarios" in text

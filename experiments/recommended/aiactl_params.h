@@ -10,7 +10,7 @@
  * float build, exactly as the Python side rounds it).
  *
  * Source: controller.toml
- * SHA-256 of the source text: 308ae7458214c7d4313072adab4d2cefe4c1dbb018a76f5a213704ac35ff2541
+ * SHA-256 of the source text: 592658d86239f68be501cc86625ec57968172bc437a0c4daacdbedc0afe01ec5
  * ---- source configuration ----
  *   # The controller this study recommends for the default physics plant (docs/real-actuator.md, section 10).
  *   # Copied from experiments/stroke-tuned/stroke_pid.toml by tools/stroke_study.py --recommend.
@@ -22,11 +22,11 @@
  *   t_end = 10.0
  *
  *   [plant]
- *   kind = "pneumatic"
+ *   type = "pneumatic"
  *   preset = "default"
  *
  *   [reference]
- *   kind = "step"
+ *   type = "step"
  *   initial = 20.0
  *   final = 120.0
  *   t_step = 0.0
@@ -134,7 +134,7 @@
 /** Sample rate, Hz (rounded). */
 #define AIA_PARAMS_RATE_HZ 1000u
 /** SHA-256 of the source configuration text. */
-#define AIA_PARAMS_SHA256 "308ae7458214c7d4313072adab4d2cefe4c1dbb018a76f5a213704ac35ff2541"
+#define AIA_PARAMS_SHA256 "592658d86239f68be501cc86625ec57968172bc437a0c4daacdbedc0afe01ec5"
 
 static const aia_ctrl_config aia_params = {
     .dt = (aia_real)0x1.0624dd2f1a9fcp-10, /* 0.001 */

@@ -110,8 +110,25 @@ QUESTION = ("**The question.** Does the paper's nonlinear AIA PI (η(e) = cosh(k
 
 
 def headline_blocks(physics_js: Mapping[str, Any] | None, n_heldout: int = 0) -> list[Any]:
-    """The report's first screen above the claims x settings table: the question, and the recommended
-    controller with its held-out figures (when the physics-tuned setting ran)."""
+    """The report's first screen above the claims x settings table.
+
+    Parameters
+    ----------
+    physics_js : mapping or None
+        The JSON of the physics-tuned setting (:func:`physics_tuned_blocks`), None when it did not run.
+    n_heldout : int
+        Held-out scenarios it was evaluated on.
+
+    Returns
+    -------
+    list of Para
+        The paper's question, then the recommended controller with its held-out figures.
+
+    Examples
+    --------
+    >>> [b.text[:14] for b in headline_blocks(None)]
+    ['**The question', '**Recommended ']
+    """
     blocks: list[Any] = [Para(QUESTION)]
     stats = (physics_js or {}).get("stats", {})
     if "positioning" in stats:
@@ -124,7 +141,7 @@ def headline_blocks(physics_js: Mapping[str, Any] | None, n_heldout: int = 0) ->
         blocks.append(Para(
             f"**Recommended controller: {physics.LABELS['positioning']}** (robustly tuned on the physics plant; "
             f"its section below). On {n_heldout} held-out scenarios (p50 / p95): steady mean |e| "
-            f"{pair('ss_mean_abs_e', 4)} mm, hunting peak-to-peak {pair('hunt_pp', 4)} mm, overshoot "
+            f"{pair('hunt_mean_abs_e', 4)} mm, hunting peak-to-peak {pair('hunt_pp', 4)} mm, overshoot "
             f"{pair('overshoot', 2)} %, settling {pair('settle_ratio', 2)} × the valve-limited travel time; "
             f"{int(st['diverged']['count'])} diverged."))
     else:

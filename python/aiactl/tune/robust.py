@@ -43,6 +43,7 @@ __all__ = [
     "ScenarioSpread",
     "POSITIONING_KEYS",
     "positioning_metrics",
+    "run_scenarios",
     "travel_time",
     "RobustObjective",
     "RobustTuneResult",
@@ -336,7 +337,7 @@ class ScenarioSpread:
         if isinstance(plant, (TransferFunction, StateSpace)):
             return self._draw_linear(plant)
         if not isinstance(plant, PneumaticPlant):
-            raise ConfigError("scenario spreads need the pneumatic plant or a linear plant (kind = 'pneumatic', "
+            raise ConfigError("scenario spreads need the pneumatic plant or a linear plant (type = 'pneumatic', "
                               "'tf' or 'ss')")
         base = plant.params
         stroke = base.stroke * 1e3
@@ -443,9 +444,43 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
                          "held-out set with another seed")
 
 
-def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
-         precision: str, chunk: int = 96) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
-    """Every configuration on every scenario (configuration-major); summary, y, u traces and t."""
+def run_scenarios(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
+                  precision: str = "double", chunk: int = 96, workers: int | None = None
+                  ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
+    """Every configuration on every scenario (configuration-major), batched through the C core.
+
+    Parameters
+    ----------
+    configs : sequence of controller configurations
+    scenarios : sequence of Scenario
+    t_end, dt : float
+        Horizon and control period, s.
+    precision : {"double", "float"}
+        C core build.
+    chunk : int
+        Runs per batch.
+    workers : int, optional
+        Threads of each batch (:func:`~aiactl.simulate_batch`'s, default every core): the same
+        bits with any number.
+
+    Returns
+    -------
+    summary : dict
+        The C summary of every run (arrays, run-major).
+    y, u : ndarray, shape (n_runs, n_steps)
+        Position and command traces.
+    t : ndarray
+        Sample times, s.
+
+    Examples
+    --------
+    >>> from aiactl import PI, pneumatic
+    >>> from aiactl.tune.robust import ScenarioSpread, run_scenarios
+    >>> sc = ScenarioSpread(n=1, seed=3, step_max=20.0).draw(pneumatic.PneumaticPlant())
+    >>> summary, y, u, t = run_scenarios([PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)], sc, 0.2, 1e-3)
+    >>> y.shape, t.size
+    ((1, 201), 201)
+    """
     runs = [(c, s) for c in configs for s in scenarios]
     summ: dict[str, list[np.ndarray]] = {}
     ys, us = [], []
@@ -454,13 +489,22 @@ def _run(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_e
         part = runs[i:i + chunk]
         res = simulate_batch([s.plant for _, s in part], [c for c, _ in part], [s.reference for _, s in part],
                              t_end, dt, sensor=[s.sensor for _, s in part], traces=True,
-                             diverge_limit=1e4, precision=precision)
+                             diverge_limit=1e4, precision=precision, workers=workers)
         for k, v in res.summary.items():
             summ.setdefault(k, []).append(np.asarray(v, dtype=float))
         ys.append(res.traces["y"])  # type: ignore[index]
         us.append(res.traces["u"])  # type: ignore[index]
         t = res.t
     return ({k: np.concatenate(v) for k, v in summ.items()}, np.concatenate(ys), np.concatenate(us), t)
+
+
+def _workers(workers: int | None) -> int | None:
+    """Threads of the C batches: `workers` (checked), or None (every core)."""
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1 or None, got {workers!r}")
+    return workers
 
 
 def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: float = 100.0,
@@ -495,7 +539,7 @@ def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: flo
     array([0.285, 0.188])
     """
     bang = PI(kp=1e9, ki=0.0, u_min=-u_limit, u_max=u_limit)
-    _, y, _, t = _run([bang], scenarios, t_max, dt, precision)
+    _, y, _, t = run_scenarios([bang], scenarios, t_max, dt, precision)
     out = np.full(len(scenarios), np.nan)
     for i, s in enumerate(scenarios):
         reached = np.sign(s.step) * (y[i] - s.reference.final) >= 0
@@ -835,8 +879,9 @@ class RobustTuneResult:
 
 
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
-                   t_end: float, dt: float, ess_window: float, precision: str) -> dict[str, np.ndarray]:
-    summary, y, u, t = _run(configs, scenarios, t_end, dt, precision)
+                   t_end: float, dt: float, ess_window: float, precision: str, workers: int | None = None
+                   ) -> dict[str, np.ndarray]:
+    summary, y, u, t = run_scenarios(configs, scenarios, t_end, dt, precision, workers=workers)
     return positioning_metrics(summary, y, u, t, scenarios, t_travel, ess_window=ess_window)
 
 
@@ -844,7 +889,8 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
                 objective: RobustObjective | None = None, *, plant: Any = None,
                 spread: ScenarioSpread | None = None, t_end: float = 10.0, dt: float = 1e-3,
                 ess_window: float = 3.0, options: PSOOptions | None = None, seed: int = 1,
-                precision: str = "double", progress: Callable[[int, float], Any] | None = None) -> RobustTuneResult:
+                precision: str = "double", progress: Callable[[int, float], Any] | None = None,
+                workers: int | None = None) -> RobustTuneResult:
     """Tune `base` by PSO on the aggregated cost over a set of scenarios.
 
     Give either `scenarios` or `spread` and `plant` (``spread.draw(plant)``).  A position the
@@ -878,6 +924,9 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         Build of the C core.
     progress : callable, optional
         ``progress(iteration, best_cost)``; a true return value stops the search.
+    workers : int, optional
+        Threads of the C batches (:func:`~aiactl.simulate_batch`'s, default every core); the
+        result is the same bit for bit with any number.
 
     Returns
     -------
@@ -909,6 +958,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     if not isinstance(space, SearchSpace):
         space = SearchSpace.from_strings(list(space))
     options = options or PSOOptions()
+    n_workers = _workers(workers)
     t_travel = travel_time(scenarios, dt=dt, precision=precision)
 
     def f_batch(X: np.ndarray) -> np.ndarray:
@@ -921,7 +971,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
         ok = [c for c in configs if c is not None]
         out = np.full(len(configs), objective.worst_cost)
         if ok:
-            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, ess_window, precision)
+            m = _evaluate_many(ok, scenarios, t_travel, t_end, dt, ess_window, precision, n_workers)
             costs = objective.combine(objective.per_run(m).reshape(len(ok), len(scenarios)))
             idx = [i for i, c in enumerate(configs) if c is not None]
             out[idx] = costs
@@ -930,7 +980,7 @@ def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scen
     res = pso_minimize(f_batch, space.lower, space.upper, options, rng=seed, scale=space.scales,
                        names=space.names, callback=(lambda i, b: bool(progress(i, b))) if progress else None)
     best = space.apply(base, res.best_x)
-    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, ess_window, precision)
+    m0 = _evaluate_many([base], scenarios, t_travel, t_end, dt, ess_window, precision, n_workers)
     start_cost = float(objective.combine(objective.per_run(m0).reshape(1, -1))[0])
     kept = start_cost < res.best_cost
     return RobustTuneResult(base if kept else best, min(start_cost, float(res.best_cost)), start_cost, res, space,
