@@ -157,6 +157,12 @@ class _Base:
     band: float = _PI["band"]
     band_exit: float = _PI["band_exit"]
     u_dz: float = _PI["u_dz"]
+    r_min: float = _PI["r_min"]
+    r_max: float = _PI["r_max"]
+    cap_zone: float = _PI["cap_zone"]
+    cap_u: float = _PI["cap_u"]
+    band_retry: float = _PI["band_retry"]
+    cap_band: float = _PI["cap_band"]
 
     def __post_init__(self) -> None:
         self._validate()
