@@ -230,10 +230,13 @@ def test_ctrl_c_to_the_process_group_of_a_busy_sweep_20_of_20(tmp_path):
 
 def test_dask_local_stops_on_ctrl_c(tmp_path):
     pytest.importorskip("distributed")
-    physics(tmp_path)
+    physics(tmp_path, samples=4000)  # minutes of work: still busy when the signal comes, on any machine
     proc = start_sweep(tmp_path, "--workers", "2", "--dask", "local")
     wait_started(proc, tmp_path / "o")
-    time.sleep(1.0)
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "o" / "chunks").glob("chunk-*.parquet")):  # the workers are busy
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     left = wait_gone(proc.pid, 10.0)
@@ -746,7 +749,7 @@ def test_accepted_key_lists_are_complete_and_name_the_bad_key(tmp_path):
     from aiactl.plant_io import plant_from_toml
     from aiactl.runfile import load_run_config
     with pytest.raises(ConfigError) as exc:
-        plant_from_toml({"kind": "tf", "num": [1.0], "den": [1.0, 1.0], "nmae": "x"})
+        plant_from_toml({"type": "tf", "num": [1.0], "den": [1.0, 1.0], "nmae": "x"})
     for key in ("'name'", "'input_unit'", "'output_unit'", "'num'", "'den'", "'nmae'"):
         assert key in str(exc.value), str(exc.value)
     f = tmp_path / "r.toml"

@@ -264,8 +264,8 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
     # the whole-stroke features: the 10 mm target beyond the usable stroke [-1, 8] (clipped to 8), braking
     # within 3 mm of its high end (|u| <= 20 towards it, held when short of the target by <= 0.5 mm there),
     # a hold that retries after 0.05 s
-    stroke = dict(r_min=-1.0, r_max=8.0, cap_zone=3.0, cap_u=20.0, band=0.055, band_exit=1.5, band_retry=0.05,
-                  cap_band=0.5)
+    stroke: dict[str, Any] = dict(r_min=-1.0, r_max=8.0, cap_zone=3.0, cap_u=20.0, band=0.055, band_exit=1.5,
+                                    band_retry=0.05, cap_band=0.5)
     cl("fx_stroke", PI(**base, **lim, **stroke), fixed=True,
        desc="PI, usable stroke, braking near its end, dead-band hold with retry (also fixed point)")
     cl("slew_hold_initial", PI(**base, slew_rate=500.0, u_initial=3.0),

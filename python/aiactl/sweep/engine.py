@@ -699,8 +699,17 @@ def _dask_client(address: str, workers: int, processes: bool) -> tuple[Any, Any]
         raise ConfigError("--dask needs Dask, an optional extra: pip install 'aiactl[dask]'") from None
     cluster = None
     if address == "local":
-        cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=processes,
-                               protocol="tcp", host="127.0.0.1", dashboard_address=None, silence_logs=40)
+        # The cluster's processes are started with SIGINT ignored (inherited through exec; Python
+        # keeps an ignored SIGINT): a Ctrl-C to the terminal's process group reaches this process
+        # only, which closes the cluster, instead of every worker printing its own traceback.
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=processes,
+                                   protocol="tcp", host="127.0.0.1", dashboard_address=None, silence_logs=40)
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, old)
         client = Client(cluster)
     else:
         client = Client(address)

@@ -82,6 +82,10 @@ class Scenario:
         Encoder quantum and noise, with the scenario's own noise seed.
     factors : Mapping[str, float]
         The drawn relative factors (``mass``, ``supply``, ``friction``).
+    load_step : float
+        Load-force step while holding, N (0: none).
+    load_time : float
+        When the load step comes, s (``inf``: never).
 
     Examples
     --------
@@ -169,13 +173,15 @@ class ScenarioSpread:
     load_min, load_max, load_time : float
         The load step's size (N) and time (s).
 
-    The scenario kinds are drawn from a second generator (seeded by ``[seed, 21]``), so a
-    spread with the three fractions at 0 draws the same scenarios as before they existed.
-
     Raises
     ------
     aiactl.ConfigError
         A value out of range (naming the field).
+
+    Notes
+    -----
+    The scenario kinds are drawn from a second generator (seeded by ``[seed, 21]``), so a
+    spread with the three fractions at 0 draws the same scenarios as before they existed.
 
     Examples
     --------
@@ -241,9 +247,12 @@ class ScenarioSpread:
         for name in ("small_fraction", "cap_fraction", "load_fraction"):
             if getattr(self, name) > 1:
                 raise ConfigError(f"scenarios {name} is a probability and must be <= 1, got {getattr(self, name):g}")
-        for lo, hi in (("small_min", "small_max"), ("cap_min", "cap_max"), ("load_min", "load_max")):
-            if getattr(self, lo) > getattr(self, hi):
-                raise ConfigError(f"scenarios need {lo} <= {hi}, got {getattr(self, lo):g}, {getattr(self, hi):g}")
+        pairs: tuple[tuple[str, str], ...] = (("small_min", "small_max"), ("cap_min", "cap_max"),
+                                               ("load_min", "load_max"))
+        for key_lo, key_hi in pairs:
+            if getattr(self, key_lo) > getattr(self, key_hi):
+                raise ConfigError(f"scenarios need {key_lo} <= {key_hi}, got {getattr(self, key_lo):g}, "
+                                  f"{getattr(self, key_hi):g}")
         if self.small_fraction > 0 and self.small_min <= 0:
             raise ConfigError(f"scenarios small_min must be > 0, got {self.small_min:g}")
 
@@ -597,7 +606,9 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     r0 = np.tile(np.array([s.reference.initial for s in scenarios]), reps)
     r1 = np.tile(np.array([s.reference.final for s in scenarios]), reps)
     t_load = np.tile(np.array([s.load_time for s in scenarios]), reps)
-    strokes = np.tile(np.array([s.plant.params.stroke * 1e3 for s in scenarios]), reps)
+    # a linear plant has no end stops: an infinite stroke
+    strokes = np.tile(np.array([getattr(getattr(s.plant, "params", None), "stroke", math.inf) * 1e3
+                                for s in scenarios]), reps)
     dt = dt_of(t)
     ss = np.empty(n_runs)
     pp = np.empty(n_runs)
