@@ -63,7 +63,7 @@ class Margins:
     gm : float
         Gain margin, a factor (inf when the phase never crosses -180 deg); the
         crossing whose margin is closest to 1 (python-control's choice).
-        Crossings where |L| < 1e-8 (:data:`GM_IGNORE`) are not counted.
+        Crossings where |L| < 1e-8 (``GM_IGNORE``) are not counted.
     pm : float
         Phase margin, degrees (inf when |L| never crosses 1); the smallest in magnitude.
     wcg : float
@@ -259,7 +259,7 @@ def frozen_loop(plant: Any, controller: Any, *, dt: float | None = None, t_freez
     Returns
     -------
     control.TransferFunction
-        Continuous: a delay as a Pade approximant of order :data:`PADE_ORDER`
+        Continuous: a delay as a Pade approximant of order ``PADE_ORDER``
         (:func:`margins` and :func:`bode_data` use the exact delay); discrete:
         exact, the whole samples as ``z^-d``.
 

@@ -71,7 +71,7 @@ def summarize(table: pa.Table, metrics: Sequence[str] = SUMMARY_METRICS) -> dict
         A sweep table (:func:`run` or :func:`load`).
     metrics : sequence of str
         Metric columns to summarise (default :data:`SUMMARY_METRICS`).  Failed runs count in every
-        percentile: a run that diverged or met a non-finite value (:data:`FAILED_INF`), and a NaN
+        percentile: a run that diverged or met a non-finite value (``FAILED_INF``), and a NaN
         value (the settling time of a run that never settled), count as +inf, so a percentile that
         reaches them is +inf.
 

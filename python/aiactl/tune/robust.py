@@ -398,7 +398,7 @@ class ScenarioSpread:
 
 
 #: Two scenarios are the same draw when their noise seeds are equal, or when every spread factor agrees
-#: within this relative tolerance and both ends of the step within :data:`STEP_TOL` mm.
+#: within this relative tolerance and both ends of the step within ``STEP_TOL`` mm.
 FACTOR_TOL = 1e-3
 STEP_TOL = 0.5
 
@@ -417,7 +417,7 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
 
     Compares the drawn scenarios, not the tables that drew them: a scenario repeats another when
     they share the sensor's noise seed (with noise), or when every spread factor agrees within
-    :data:`FACTOR_TOL` (relative) and both ends of the step within :data:`STEP_TOL` mm (the same
+    ``FACTOR_TOL`` (relative) and both ends of the step within ``STEP_TOL`` mm (the same
     seed with step_min changed in the sixth digit draws the same factors and seeds).
 
     Parameters
