@@ -63,9 +63,9 @@ class Margins:
     gm : float
         Gain margin, a factor (inf when the phase never crosses -180 deg); the
         crossing whose margin is closest to 1 (python-control's choice).
-        Crossings where |L| < 1e-8 (``GM_IGNORE``) are not counted.
+        Crossings where ``|L| < 1e-8`` (``GM_IGNORE``) are not counted.
     pm : float
-        Phase margin, degrees (inf when |L| never crosses 1); the smallest in magnitude.
+        Phase margin, degrees (inf when ``|L|`` never crosses 1); the smallest in magnitude.
     wcg : float
         Frequency of the gain margin (phase crossover), rad/s (nan if none).
     wcp : float
@@ -75,12 +75,12 @@ class Margins:
         ``pm_i / wcp_i`` over the gain crossovers (0 if a phase margin is
         negative, inf without crossover).
     ms : float
-        Peak sensitivity max |1 / (1 + L)|.
+        Peak sensitivity ``max |1 / (1 + L)|``.
     mt : float
-        Peak complementary sensitivity max |L / (1 + L)|.
+        Peak complementary sensitivity ``max |L / (1 + L)|``.
     bandwidth : float
-        Closed-loop bandwidth, rad/s: the first frequency where |T| falls
-        3 dB below |T(0)| (python-control's and MATLAB's ``bandwidth``; nan if it never does).
+        Closed-loop bandwidth, rad/s: the first frequency where ``|T|`` falls
+        3 dB below ``|T(0)|`` (python-control's and MATLAB's ``bandwidth``; nan if it never does).
 
     Examples
     --------
@@ -429,7 +429,7 @@ def margins(plant: Any, controller: Any, *, dt: float | None = None, t_freeze: A
 
 
 def _t_at_zero(L: Any, h: float | None) -> float:
-    """|T| at zero frequency (1 with an integrator in the loop)."""
+    """``|T|`` at zero frequency (1 with an integrator in the loop)."""
     num = np.asarray(L.num[0][0], dtype=float)
     den = np.asarray(L.den[0][0], dtype=float)
     x = 0.0 if h is None else 1.0
@@ -482,7 +482,7 @@ def bode_data(plant: Any, controller: Any, omega: Any = None, *, dt: float | Non
     Returns
     -------
     omega, mag, phase_deg : ndarray
-        |L| (absolute, not dB) and the unwrapped phase, degrees.
+        ``|L|`` (absolute, not dB) and the unwrapped phase, degrees.
 
     Examples
     --------
@@ -632,7 +632,7 @@ def plot_nyquist(plant: Any, controller: Any, path: Any = None, *, dt: float | N
 
 def plot_sensitivity(plant: Any, controller: Any, path: Any = None, *, dt: float | None = None,
                      t_freeze: Any = None) -> Any:
-    """|S| and |T| of the frozen loop against frequency, the peaks Ms and Mt marked.
+    """``|S|`` and ``|T|`` of the frozen loop against frequency, the peaks Ms and Mt marked.
 
     Parameters
     ----------
