@@ -292,26 +292,21 @@ def test_drift_setting_adds_its_section_figure_and_text(tmp_path, capsys):
 # ----------------------------------------------------------------------------- the report's first screen
 
 def _chromium(request) -> str:
-    """Debian's chromium: installed with apt-get when missing and root; else skipped (failed on CI)."""
+    """Debian's chromium, installed with apt-get when missing and root (the tuner's browser check
+    installs it the same way, tools/tuner_browser.py); failed on CI, skipped for a developer who
+    is not root."""
     import os
-    import shutil
-    import subprocess
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    if exe:
-        return exe
-    if os.name == "posix" and os.geteuid() == 0 and shutil.which("apt-get"):
-        env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-        for cmd in (["apt-get", "install", "-y", "--no-install-recommends", "chromium"], ["apt-get", "update"],
-                    ["apt-get", "install", "-y", "--no-install-recommends", "chromium"]):
-            if subprocess.run(cmd, env=env, capture_output=True).returncode == 0 and cmd[1] == "install":
-                break
-        exe = shutil.which("chromium")
-        if exe:
-            return exe
-        pytest.fail("apt-get install chromium failed")
-    if os.environ.get("CI"):
-        pytest.fail("the report check needs Debian's chromium (apt-get install chromium), or root to install it")
-    pytest.skip("needs Debian's chromium (apt-get install chromium) or root to install it")
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import tuner_browser as tb
+    why = tb.ensure_chromium()
+    if why:
+        if os.environ.get("CI"):
+            pytest.fail(why)
+        pytest.skip(why)
+    exe = tb.find_exe(tb.CHROMIUM_CANDIDATES, "chromium")
+    assert exe is not None
+    return exe
 
 
 _PROBE = """<script>
