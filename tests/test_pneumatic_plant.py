@@ -83,12 +83,12 @@ def test_adaptive_gain_runs_away_on_the_physics_plant_without_safeguards():
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_error_controlled_plant_batch_equals_single_runs(precision):
-    """Integration by error (rk_tol > 0) is a field of the plant: a batch of such plants (and of
-    fixed-step ones among them) gives each run's bits alone, in both precisions, and stays within
-    0.05 mm of the fixed-step RK4 run on the same closed loop."""
+    """Integration by error (rk_tol > 0, the default) is a field of the plant: a batch of such plants
+    (and of fixed-step ones, rk_tol = 0, among them) gives each run's bits alone, in both precisions,
+    and stays within 0.05 mm of the fixed-step RK4 run on the same closed loop."""
     import dataclasses
-    base = [pneumatic_plant(n) for n in ("default", "light", "heavy")]
-    plants = [PneumaticPlant(dataclasses.replace(p.params, rk_tol=1e-6)) for p in base] + base[:1]
+    plants = [pneumatic_plant(n) for n in ("default", "light", "heavy")]
+    plants.append(PneumaticPlant(dataclasses.replace(plants[0].params, rk_tol=0.0)))
     s = Sensor(quantum=0.01, noise_std=0.005, seed=3)
     pi = PI(kp=27.0, ki=3.5, u_min=-100, u_max=100)
     res = simulate_batch(plants, pi, 100.0, 2.0, 1e-3, sensor=s, traces=True, precision=precision)
@@ -101,8 +101,8 @@ def test_error_controlled_plant_batch_equals_single_runs(precision):
 
 
 def test_rk_tol_is_a_checked_field():
-    assert "rk_tol" in C_FIELDS and PneumaticParams().rk_tol == 0.0
-    assert PneumaticParams(rk_tol=1e-6).rk_tol == 1e-6
+    assert "rk_tol" in C_FIELDS and PneumaticParams().rk_tol == 1e-6
+    assert PneumaticParams(rk_tol=0.0).rk_tol == 0.0
     with pytest.raises(ConfigError, match="rk_tol"):
         PneumaticParams(rk_tol=-1.0)
     p = plant_from_toml({"type": "pneumatic", "params": {"rk_tol": 1e-6}})

@@ -543,7 +543,7 @@ static void test_direction_and_stops(void)
 }
 
 /* Halving dt_int changes a 5 s open-loop response by little. */
-static void run_seq(aia_real dt_int, int preset, aia_real *y, int n)
+static void run_seq(aia_real dt_int, aia_real rk_tol, int preset, aia_real *y, int n)
 {
     static const aia_real useq[] = {55, 0, -40, 25, 100, -70, 35, -25, 80, -100};
     aia_pneu_params p;
@@ -552,6 +552,7 @@ static void run_seq(aia_real dt_int, int preset, aia_real *y, int n)
     params(&p, preset);
     p.x_init = (aia_real)0.05;
     p.dt_int = dt_int;
+    p.rk_tol = rk_tol;
     init_ok(&s, &p);
     for (k = 0; k < n; k++) {
         y[k] = aia_pneu_output(&s);
@@ -559,25 +560,33 @@ static void run_seq(aia_real dt_int, int preset, aia_real *y, int n)
     }
 }
 
+/* Both integrators: fixed RK4 (rk_tol 0) and integration by error at the
+ * default rk_tol (dt_int is then its smallest step and the resolution of the
+ * events).  Stated tolerance: 0.02 mm (2 sensor counts) over 5 s; float with
+ * integration by error 0.05 mm (its tolerance is floored at 64 ulp, 7.6e-6:
+ * a stick/slip decision of the light preset can move by a sample). */
 static void test_step_convergence(void)
 {
     enum { N = 500 };
     static aia_real y1[N], y2[N];
-    int preset, k;
-    for (preset = 0; preset < 3; preset++) {
-        double d = 0;
-        run_seq((aia_real)1e-4, preset, y1, N);
-        run_seq((aia_real)5e-5, preset, y2, N);
-        for (k = 0; k < N; k++) {
-            double e = fabs((double)(y1[k] - y2[k]));
-            if (e > d) {
-                d = e;
+    int preset, k, integ;
+    for (integ = 0; integ < 2; integ++) {
+        const aia_real tol = integ ? (aia_real)1e-6 : 0;
+        const double lim = integ ? AIA_TOL(0.02, 0.05) : 0.02;
+        for (preset = 0; preset < 3; preset++) {
+            double d = 0;
+            run_seq((aia_real)1e-4, tol, preset, y1, N);
+            run_seq((aia_real)5e-5, tol, preset, y2, N);
+            for (k = 0; k < N; k++) {
+                double e = fabs((double)(y1[k] - y2[k]));
+                if (e > d) {
+                    d = e;
+                }
             }
+            printf("    rk_tol %g, preset %d: max |dy| with dt_int halved = %.2g mm\n", (double)tol, preset, d);
+            AIA_CHECK_MSG(d < lim, "rk_tol %g, preset %d: max |dy| = %.4g mm", (double)tol, preset, d);
+            AIA_CHECK(fabs((double)(y1[N - 1] - y1[0])) > 1.0); /* it did move */
         }
-        /* stated tolerance: 0.02 mm (2 sensor counts) over 5 s */
-        printf("    preset %d: max |dy| with dt_int halved = %.2g mm\n", preset, d);
-        AIA_CHECK_MSG(d < 0.02, "preset %d: max |dy| = %.4g mm", preset, d);
-        AIA_CHECK(fabs((double)(y1[N - 1] - y1[0])) > 1.0); /* it did move */
     }
 }
 

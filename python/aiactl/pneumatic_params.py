@@ -81,11 +81,11 @@ FIELD_DOCS: dict[str, str] = {
     "t_pwm": "s; PWM period",
     "t_open": "s; valve opening delay after the command's rising edge",
     "t_close": "s; valve closing delay after the command's falling edge",
-    "dt_int": "s; RK4 integration step",
+    "dt_int": "s; RK4 step (rk_tol = 0); with rk_tol > 0 the smallest step and the events' resolution",
     "x_init": "m; initial position in [0, stroke]",
     "p2_init": "Pa abs; initial chamber-2 pressure, 0 = force balance at x_init",
-    "rk_tol": "-; integration by error: 0 = fixed-step RK4 at dt_int, > 0 = Dormand-Prince 5(4) with this "
-              "local error tolerance per step (relative to stroke, p_supply and stroke / t_pwm)",
+    "rk_tol": "-; integration by error: 0 = fixed-step RK4 at dt_int, > 0 (default 1e-6) = Dormand-Prince 5(4) "
+              "with this local error tolerance per step (relative to stroke, p_supply and stroke / t_pwm)",
 }
 
 #: Recommended sensor quantisation for simulations of this plant (KOGANEI optical

@@ -36,10 +36,11 @@
  *   that instant (the command passed to the aia_pneu_advance() call whose
  *   interval [t, t + dt) contains the start).  With dt == t_pwm every new
  *   command therefore starts a new PWM period at the control instant.
- * - Fixed-step RK4 with step dt_int (rk_tol == 0, the default), cut at every
+ * - Fixed-step RK4 with step dt_int (rk_tol == 0), cut at every
  *   valve/PWM edge and at the load step so events are honoured exactly;
  *   aia_pneu_advance() advances exactly dt.
- * - Integration by error (rk_tol > 0): an embedded Dormand-Prince 5(4) pair,
+ * - Integration by error (rk_tol > 0; the default, 1e-6, since 2026-12-24):
+ *   an embedded Dormand-Prince 5(4) pair,
  *   the step chosen so that the local error estimate stays below rk_tol
  *   (relative to stroke, p_supply and stroke / t_pwm), between dt_int / 64 and
  *   the next event; the stick/slip transitions, the end stops and the
@@ -129,10 +130,10 @@ extern "C" {
     X(t_open, 0.0020, 0.0, 1e3) /* valve opening delay after the command's rising edge, s */ \
     X(t_close, 0.0015, 0.0, 1e3) /* valve closing delay after the command's falling edge, s */ \
     /* numerics and initial state */ \
-    X(dt_int, 1.0e-4, 1e-9, 1e3) /* RK4 integration step, s */ \
+    X(dt_int, 1.0e-4, 1e-9, 1e3) /* RK4 step (rk_tol 0); with rk_tol > 0 the smallest step and the resolution of the events, s */ \
     X(x_init, 0.0, 0.0, 100.0) /* initial position, m, in [0, stroke] */ \
     X(p2_init, 0.0, 0.0, 1e8) /* initial chamber-2 pressure, Pa abs; 0 = the force balance at x_init */ \
-    X(rk_tol, 0.0, 0.0, 1e-2) /* integration by error: 0 = fixed-step RK4 at dt_int; > 0 = Dormand-Prince 5(4) with this local error tolerance per step, relative to stroke, p_supply and stroke / t_pwm */
+    X(rk_tol, 1e-6, 0.0, 1e-2) /* integration by error: 0 = fixed-step RK4 at dt_int; > 0 (default 1e-6) = Dormand-Prince 5(4) with this local error tolerance per step, relative to stroke, p_supply and stroke / t_pwm */
 
 /** @cond */
 #define AIA_PNEU_DECL(name, dflt, lo, hi) aia_real name;
