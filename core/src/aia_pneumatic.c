@@ -590,83 +590,123 @@ static void deriv_any(const aia_pneu *s, const aia_real *y, aia_real dir, int st
     }
 }
 
-/* One trial step of length h of a stuck piston (P2 alone, the volume fixed)
- * from k1 = the derivative at the state of s: the new pressure in *p1, the
- * derivative there in *k7 (FSAL) and the error norm returned (NaN stays NaN). */
-static aia_real dp_stuck(const aia_pneu *s, aia_real h, int in, int out, aia_real k1p, aia_real *p1,
-                         aia_real *k7p)
-{
-    const aia_real g = s->nrt / (s->p.v_dead2 + s->a_p * s->x), p0 = s->p2;
-    aia_real k2p, k3p, k4p, k5p, k6p, y, e;
-    k2p = g * net_flow(s, p0 + h * (R_(1.0 / 5.0) * k1p), in, out);
-    k3p = g * net_flow(s, p0 + h * (R_(3.0 / 40.0) * k1p + R_(9.0 / 40.0) * k2p), in, out);
-    k4p = g * net_flow(s, p0 + h * (R_(44.0 / 45.0) * k1p + R_(-56.0 / 15.0) * k2p +
-            R_(32.0 / 9.0) * k3p), in, out);
-    k5p = g * net_flow(s, p0 + h * (R_(19372.0 / 6561.0) * k1p + R_(-25360.0 / 2187.0) * k2p +
-            R_(64448.0 / 6561.0) * k3p + R_(-212.0 / 729.0) * k4p), in, out);
-    k6p = g * net_flow(s, p0 + h * (R_(9017.0 / 3168.0) * k1p + R_(-355.0 / 33.0) * k2p +
-            R_(46732.0 / 5247.0) * k3p + R_(49.0 / 176.0) * k4p + R_(-5103.0 / 18656.0) * k5p), in, out);
-    y = p0 + h * (R_(35.0 / 384.0) * k1p + R_(500.0 / 1113.0) * k3p + R_(125.0 / 192.0) * k4p +
-            R_(-2187.0 / 6784.0) * k5p + R_(11.0 / 84.0) * k6p);
-    *k7p = g * net_flow(s, y, in, out);
-    *p1 = y;
-    e = h * (R_(71.0 / 57600.0) * k1p + R_(-71.0 / 16695.0) * k3p + R_(71.0 / 1920.0) * k4p +
-            R_(-17253.0 / 339200.0) * k5p + R_(22.0 / 525.0) * k6p + R_(-1.0 / 40.0) * *k7p);
-    return P_FABS(e) * s->inv_ep;
-}
+/*
+ * The locals of one aia_pneu_advance() call, kept between the rounds of
+ * trial steps of aia_pneu_advance_lanes() (one aia_pneu_advance() is one
+ * lane of it).  The Dormand-Prince stages k1..k7 of (x, v, P2) are kx, kv,
+ * kp[0..6]: k1 in [0], k7 (FSAL) in [6].
+ */
+typedef struct {
+    aia_pneu *s;
+    aia_pneu save; /* the state on entry (PNEU_SAVE), restored on an error */
+    aia_real dt, duty, rem, to_step, hp;
+    long pass, max_pass, budget;
+    aia_status ret;
+    int phase; /* LANE_PASS, LANE_SEG (integrate_err's loop) or LANE_DONE */
+    /* integrate_err: the segment, the trial step */
+    aia_real h_seg, h_cut, h, dir, err, g;
+    aia_real k1[3], k7[3], y1[3], kx[7], kv[7], kp[7];
+    int have_k1, stuck, in, out;
+} pneu_lane;
 
-/* The same for a sliding piston, friction direction dir: (x, v, P2). */
-static aia_real dp_slide(const aia_pneu *s, aia_real h, aia_real dir, int in, int out, const aia_real *k1,
-                         aia_real *y1, aia_real *k7)
+enum { LANE_PASS, LANE_SEG, LANE_DONE };
+
+/* The stage sums of the Dormand-Prince 5(4) pair over k[0..6] (the zero
+ * coefficients left out, the terms in the order of the tableau). */
+#define DP_A2(k) (R_(1.0 / 5.0) * (k)[0])
+#define DP_A3(k) (R_(3.0 / 40.0) * (k)[0] + R_(9.0 / 40.0) * (k)[1])
+#define DP_A4(k) (R_(44.0 / 45.0) * (k)[0] + R_(-56.0 / 15.0) * (k)[1] + R_(32.0 / 9.0) * (k)[2])
+#define DP_A5(k) (R_(19372.0 / 6561.0) * (k)[0] + R_(-25360.0 / 2187.0) * (k)[1] + \
+                  R_(64448.0 / 6561.0) * (k)[2] + R_(-212.0 / 729.0) * (k)[3])
+#define DP_A6(k) (R_(9017.0 / 3168.0) * (k)[0] + R_(-355.0 / 33.0) * (k)[1] + R_(46732.0 / 5247.0) * (k)[2] + \
+                  R_(49.0 / 176.0) * (k)[3] + R_(-5103.0 / 18656.0) * (k)[4])
+#define DP_B(k) (R_(35.0 / 384.0) * (k)[0] + R_(500.0 / 1113.0) * (k)[2] + R_(125.0 / 192.0) * (k)[3] + \
+                 R_(-2187.0 / 6784.0) * (k)[4] + R_(11.0 / 84.0) * (k)[5])
+#define DP_E(k) (R_(71.0 / 57600.0) * (k)[0] + R_(-71.0 / 16695.0) * (k)[2] + R_(71.0 / 1920.0) * (k)[3] + \
+                 R_(-17253.0 / 339200.0) * (k)[4] + R_(22.0 / 525.0) * (k)[5] + R_(-1.0 / 40.0) * (k)[6])
+
+/* Stage J (k_{J+1}, sum A) of the trial step of every lane of ls[0..n-1]:
+ * the lanes' chains are independent, one after the other in the loop, so
+ * the out-of-order core overlaps their latencies.  A stuck piston: P2 alone
+ * at the fixed volume (the factor g = n R T / V2); sliding: (x, v, P2). */
+#define DP_STAGE(J, A)                                                                   \
+    for (l = 0; l < n; l++) {                                                            \
+        pneu_lane *L = ls[l];                                                            \
+        const aia_pneu *s = L->s;                                                        \
+        const aia_real h = L->h;                                                         \
+        if (L->stuck) {                                                                  \
+            L->kp[J] = L->g * net_flow(s, s->p2 + h * A(L->kp), L->in, L->out);         \
+        } else {                                                                         \
+            L->kx[J] = s->v + h * A(L->kv);                                              \
+            deriv_slide(s, s->x + h * A(L->kx), L->kx[J], s->p2 + h * A(L->kp), L->dir,  \
+                        L->in, L->out, &L->kv[J], &L->kp[J]);                            \
+        }                                                                                \
+    }
+
+/*
+ * The trial steps of the lanes ls[0..n-1], each from its k1 over its h: the
+ * new state in y1, its derivative in k7 (FSAL) and the error norm in err
+ * (NaN stays NaN): the largest of |err_x| / (rk_tol stroke),
+ * |err_v| / (rk_tol stroke / t_pwm), |err_p| / (rk_tol p_supply); a stuck
+ * piston keeps x and v.  Each lane's arithmetic is the same whatever the
+ * other lanes are (a batch of plants equals each plant alone, bit for bit).
+ */
+static void dp_trials(pneu_lane *const *ls, int n)
 {
-    const aia_real x0 = s->x, v0 = s->v, p0 = s->p2;
-    const aia_real k1x = k1[0], k1v = k1[1], k1p = k1[2];
-    aia_real k2x, k2v, k2p, k3x, k3v, k3p, k4x, k4v, k4p, k5x, k5v, k5p, k6x, k6v, k6p, ex, ev, ep, n;
-    k2x = v0 + h * (R_(1.0 / 5.0) * k1v);
-    deriv_slide(s, x0 + h * (R_(1.0 / 5.0) * k1x), k2x, p0 +
-            h * (R_(1.0 / 5.0) * k1p), dir, in, out, &k2v, &k2p);
-    k3x = v0 + h * (R_(3.0 / 40.0) * k1v + R_(9.0 / 40.0) * k2v);
-    deriv_slide(s, x0 + h * (R_(3.0 / 40.0) * k1x + R_(9.0 / 40.0) * k2x), k3x, p0 + h * (R_(3.0 / 40.0) * k1p +
-            R_(9.0 / 40.0) * k2p), dir, in, out, &k3v, &k3p);
-    k4x = v0 + h * (R_(44.0 / 45.0) * k1v + R_(-56.0 / 15.0) * k2v + R_(32.0 / 9.0) * k3v);
-    deriv_slide(s, x0 + h * (R_(44.0 / 45.0) * k1x + R_(-56.0 / 15.0) * k2x + R_(32.0 / 9.0) * k3x), k4x, p0 +
-            h * (R_(44.0 / 45.0) * k1p + R_(-56.0 / 15.0) * k2p +
-            R_(32.0 / 9.0) * k3p), dir, in, out, &k4v, &k4p);
-    k5x = v0 + h * (R_(19372.0 / 6561.0) * k1v + R_(-25360.0 / 2187.0) * k2v + R_(64448.0 / 6561.0) * k3v +
-            R_(-212.0 / 729.0) * k4v);
-    deriv_slide(s, x0 + h * (R_(19372.0 / 6561.0) * k1x + R_(-25360.0 / 2187.0) * k2x +
-            R_(64448.0 / 6561.0) * k3x + R_(-212.0 / 729.0) * k4x), k5x, p0 + h * (R_(19372.0 / 6561.0) * k1p +
-            R_(-25360.0 / 2187.0) * k2p + R_(64448.0 / 6561.0) * k3p +
-            R_(-212.0 / 729.0) * k4p), dir, in, out, &k5v, &k5p);
-    k6x = v0 + h * (R_(9017.0 / 3168.0) * k1v + R_(-355.0 / 33.0) * k2v + R_(46732.0 / 5247.0) * k3v +
-            R_(49.0 / 176.0) * k4v + R_(-5103.0 / 18656.0) * k5v);
-    deriv_slide(s, x0 + h * (R_(9017.0 / 3168.0) * k1x + R_(-355.0 / 33.0) * k2x + R_(46732.0 / 5247.0) * k3x +
-            R_(49.0 / 176.0) * k4x + R_(-5103.0 / 18656.0) * k5x), k6x, p0 + h * (R_(9017.0 / 3168.0) * k1p +
-            R_(-355.0 / 33.0) * k2p + R_(46732.0 / 5247.0) * k3p + R_(49.0 / 176.0) * k4p +
-            R_(-5103.0 / 18656.0) * k5p), dir, in, out, &k6v, &k6p);
-    y1[0] = x0 + h * (R_(35.0 / 384.0) * k1x + R_(500.0 / 1113.0) * k3x + R_(125.0 / 192.0) * k4x +
-            R_(-2187.0 / 6784.0) * k5x + R_(11.0 / 84.0) * k6x);
-    y1[1] = v0 + h * (R_(35.0 / 384.0) * k1v + R_(500.0 / 1113.0) * k3v + R_(125.0 / 192.0) * k4v +
-            R_(-2187.0 / 6784.0) * k5v + R_(11.0 / 84.0) * k6v);
-    y1[2] = p0 + h * (R_(35.0 / 384.0) * k1p + R_(500.0 / 1113.0) * k3p + R_(125.0 / 192.0) * k4p +
-            R_(-2187.0 / 6784.0) * k5p + R_(11.0 / 84.0) * k6p);
-    k7[0] = y1[1];
-    deriv_slide(s, y1[0], y1[1], y1[2], dir, in, out, &k7[1], &k7[2]);
-    ex = P_FABS(h * (R_(71.0 / 57600.0) * k1x + R_(-71.0 / 16695.0) * k3x + R_(71.0 / 1920.0) * k4x +
-            R_(-17253.0 / 339200.0) * k5x + R_(22.0 / 525.0) * k6x + R_(-1.0 / 40.0) * k7[0]));
-    ev = P_FABS(h * (R_(71.0 / 57600.0) * k1v + R_(-71.0 / 16695.0) * k3v + R_(71.0 / 1920.0) * k4v +
-            R_(-17253.0 / 339200.0) * k5v + R_(22.0 / 525.0) * k6v + R_(-1.0 / 40.0) * k7[1]));
-    ep = P_FABS(h * (R_(71.0 / 57600.0) * k1p + R_(-71.0 / 16695.0) * k3p + R_(71.0 / 1920.0) * k4p +
-            R_(-17253.0 / 339200.0) * k5p + R_(22.0 / 525.0) * k6p + R_(-1.0 / 40.0) * k7[2]));
-    n = ex * s->inv_ex;
-    if (!(ev * s->inv_ev <= n)) {
-        n = ev * s->inv_ev; /* also NaN */
+    int l;
+    for (l = 0; l < n; l++) {
+        pneu_lane *L = ls[l];
+        const aia_pneu *s = L->s;
+        L->kx[0] = L->k1[0];
+        L->kv[0] = L->k1[1];
+        L->kp[0] = L->k1[2];
+        if (L->stuck) {
+            L->g = s->nrt / (s->p.v_dead2 + s->a_p * s->x);
+        }
     }
-    if (!(ep * s->inv_ep <= n)) {
-        n = ep * s->inv_ep;
+    DP_STAGE(1, DP_A2)
+    DP_STAGE(2, DP_A3)
+    DP_STAGE(3, DP_A4)
+    DP_STAGE(4, DP_A5)
+    DP_STAGE(5, DP_A6)
+    for (l = 0; l < n; l++) {
+        pneu_lane *L = ls[l];
+        const aia_pneu *s = L->s;
+        const aia_real h = L->h;
+        if (L->stuck) {
+            const aia_real y = s->p2 + h * DP_B(L->kp);
+            L->kp[6] = L->g * net_flow(s, y, L->in, L->out);
+            L->y1[0] = s->x;
+            L->y1[1] = 0;
+            L->y1[2] = y;
+            L->k7[0] = L->k7[1] = 0;
+            L->k7[2] = L->kp[6];
+            L->err = P_FABS(h * DP_E(L->kp)) * s->inv_ep;
+        } else {
+            aia_real ex, ev, ep, nrm;
+            L->y1[0] = s->x + h * DP_B(L->kx);
+            L->y1[1] = s->v + h * DP_B(L->kv);
+            L->y1[2] = s->p2 + h * DP_B(L->kp);
+            L->kx[6] = L->y1[1];
+            deriv_slide(s, L->y1[0], L->y1[1], L->y1[2], L->dir, L->in, L->out, &L->kv[6], &L->kp[6]);
+            L->k7[0] = L->kx[6];
+            L->k7[1] = L->kv[6];
+            L->k7[2] = L->kp[6];
+            ex = P_FABS(h * DP_E(L->kx));
+            ev = P_FABS(h * DP_E(L->kv));
+            ep = P_FABS(h * DP_E(L->kp));
+            nrm = ex * s->inv_ex;
+            if (!(ev * s->inv_ev <= nrm)) {
+                nrm = ev * s->inv_ev; /* also NaN */
+            }
+            if (!(ep * s->inv_ep <= nrm)) {
+                nrm = ep * s->inv_ep;
+            }
+            L->err = nrm;
+        }
     }
-    return n;
 }
+#undef DP_STAGE
 
 /* Where in a trial step (0 .. 1) the first event lies that changes the mode:
  * a stop reached, the piston sticking or its friction turning, a stuck piston
@@ -708,113 +748,119 @@ static aia_real event_frac(const aia_pneu *s, const aia_real *y1, aia_real dir, 
 }
 
 /*
- * Integrate over h_seg with the physical valve states constant, by error
- * (rk_tol > 0).  Each trial step takes one unit of *budget (0 returned when
- * it runs out: the caller restores the plant); a step is at least
- * dt_int / MAX_SPLIT (accepted there whatever its error) and a trial step
- * longer than dt_int that crosses an event is retried shorter (ending before
- * the event, or in a step of at most dt_int over it), so every accepted step
- * advances by at least dt_int / MAX_SPLIT and the loop terminates.
+ * Integrate over the segment h_seg of a lane with the physical valve states
+ * constant, by error (rk_tol > 0): ie_next() sets up the next trial step
+ * (dp_trials computes it), ie_after() accepts or retries it.  Each trial step
+ * takes one unit of the lane's budget (ie_next returns -1 when it runs out:
+ * the caller restores the plant); a step is at least dt_int / MAX_SPLIT
+ * (accepted there whatever its error) and a trial step longer than dt_int
+ * that crosses an event is retried shorter (ending before the event, or in a
+ * step of at most dt_int over it), so every accepted step advances by at
+ * least dt_int / MAX_SPLIT and the segment ends.  ie_next: 1 a trial step
+ * is set up, 0 the segment is done.
  */
-static int integrate_err(aia_pneu *s, aia_real h_seg, long *budget)
+static int ie_next(pneu_lane *L)
 {
-    const aia_real dt = s->p.dt_int, tol = s->tol_t;
-    const aia_real h_min = dt / (aia_real)MAX_SPLIT;
-    const int in = s->open_in, out = s->open_out;
-    aia_real k1[3], k7[3], y1[3], h_cut = 0;
-    int have_k1 = 0, c;
-    while (h_seg > tol) {
-        const int stuck = s->stuck;
-        const aia_real dir = (aia_real)s->dir;
-        aia_real h = s->h_next, err, fac;
-        if (stuck && !in && !out && s->k_leak <= 0) {
-            return 1; /* nothing moves, nothing flows */
+    aia_pneu *s = L->s;
+    const aia_real h_min = s->p.dt_int / (aia_real)MAX_SPLIT;
+    const int stuck = s->stuck;
+    const aia_real dir = (aia_real)s->dir;
+    aia_real h = s->h_next;
+    if (!(L->h_seg > s->tol_t)) {
+        return 0;
+    }
+    if (stuck && !L->in && !L->out && s->k_leak <= 0) {
+        return 0; /* nothing moves, nothing flows */
+    }
+    if (!(isfinite(s->x) && isfinite(s->v) && isfinite(s->p2))) {
+        return 0; /* aia_pneu_advance() reports it (AIA_ERR_PNEU_DIVERGED) */
+    }
+    if (L->budget <= 0) {
+        return -1;
+    }
+    --L->budget;
+    if (!(h >= h_min)) {
+        h = h_min;
+    }
+    if (L->h_cut > 0) {
+        if (L->h_cut < h) {
+            h = L->h_cut; /* a retry; locating an event it may be below h_min */
         }
-        if (!(isfinite(s->x) && isfinite(s->v) && isfinite(s->p2))) {
-            return 1; /* aia_pneu_advance() reports it (AIA_ERR_PNEU_DIVERGED) */
+    } else if (h > L->h_seg - h_min) {
+        h = L->h_seg; /* no sliver left before the segment's end */
+    }
+    if (h > L->h_seg) {
+        h = L->h_seg;
+    }
+    if (!L->have_k1) {
+        const aia_real y0[3] = {s->x, s->v, s->p2};
+        deriv_any(s, y0, dir, stuck, L->in, L->out, L->k1);
+    }
+    L->have_k1 = 1; /* k1 stays the derivative at the state of s until a step is accepted */
+    L->h = h;
+    L->stuck = stuck;
+    L->dir = dir;
+    return 1;
+}
+
+static void ie_after(pneu_lane *L)
+{
+    aia_pneu *s = L->s;
+    const aia_real h_min = s->p.dt_int / (aia_real)MAX_SPLIT;
+    const aia_real h = L->h, err = L->err, dir = L->dir;
+    const int stuck = L->stuck;
+    aia_real fac;
+    int c;
+    if (err <= R_(1.0)) {
+        fac = err > 0 ? R_(0.9) / P_SQRT(P_SQRT(err)) : DP_FAC_MAX;
+        if (fac > DP_FAC_MAX) {
+            fac = DP_FAC_MAX;
         }
-        if (*budget <= 0) {
-            return 0;
-        }
-        --*budget;
-        if (!(h >= h_min)) {
-            h = h_min;
-        }
-        if (h_cut > 0) {
-            if (h_cut < h) {
-                h = h_cut; /* a retry; locating an event it may be below h_min */
-            }
-        } else if (h > h_seg - h_min) {
-            h = h_seg; /* no sliver left before the segment's end */
-        }
-        if (h > h_seg) {
-            h = h_seg;
-        }
-        if (!have_k1) {
-            const aia_real y0[3] = {s->x, s->v, s->p2};
-            deriv_any(s, y0, dir, stuck, in, out, k1);
-        }
-        have_k1 = 1; /* k1 stays the derivative at the state of s until a step is accepted */
-        if (stuck) {
-            y1[0] = s->x;
-            y1[1] = 0;
-            k7[0] = k7[1] = 0;
-            err = dp_stuck(s, h, in, out, k1[2], &y1[2], &k7[2]);
-        } else {
-            err = dp_slide(s, h, dir, in, out, k1, y1, k7);
-        }
-        if (err <= R_(1.0)) {
-            fac = err > 0 ? R_(0.9) / P_SQRT(P_SQRT(err)) : DP_FAC_MAX;
-            if (fac > DP_FAC_MAX) {
-                fac = DP_FAC_MAX;
-            }
-        } else {
-            fac = err == err ? R_(0.9) / P_SQRT(P_SQRT(err)) : DP_FAC_MIN;
-            if (fac < DP_FAC_MIN) {
-                fac = DP_FAC_MIN;
-            }
-            if (h > h_min) {
-                /* rejected: the retry is shorter (a cut, so not stretched to
-                 * the segment's end), at least h_min */
-                s->h_next = h * fac;
-                h_cut = s->h_next > h_min ? s->h_next : h_min;
-                continue;
-            }
+    } else {
+        fac = err == err ? R_(0.9) / P_SQRT(P_SQRT(err)) : DP_FAC_MIN;
+        if (fac < DP_FAC_MIN) {
+            fac = DP_FAC_MIN;
         }
         if (h > h_min) {
-            aia_real h_loc, fr = event_frac(s, y1, dir, stuck, &h_loc);
-            if (fr < 1 && h > h_loc) {
-                /* an event inside: retry ending a quarter of h_loc before it,
-                 * or (near) just past it in a step of at most h_loc */
-                aia_real hr = fr * h;
-                hr = hr > R_(0.5) * h_loc ? hr - R_(0.25) * h_loc : hr + R_(0.5) * h_loc;
-                h_cut = hr < h ? hr : R_(0.5) * h;
-                continue;
-            }
+            /* rejected: the retry is shorter (a cut, so not stretched to
+             * the segment's end), at least h_min */
+            s->h_next = h * fac;
+            L->h_cut = s->h_next > h_min ? s->h_next : h_min;
+            return;
         }
-        /* accepted */
-        s->x = y1[0];
-        s->v = y1[1];
-        s->p2 = y1[2];
-        if (stuck) {
-            release(s);
-        } else {
-            after_slide(s, dir);
-        }
-        if (s->stuck == stuck && (aia_real)s->dir == dir && s->x == y1[0] && s->v == y1[1]) {
-            for (c = 0; c < 3; c++) {
-                k1[c] = k7[c]; /* FSAL */
-            }
-        } else {
-            have_k1 = 0;
-        }
-        /* a step cut short (segment end, event) keeps the step it was cut from
-         * unless its error asks for less */
-        s->h_next = (h < s->h_next && s->h_next < h * fac) ? s->h_next : h * fac;
-        h_cut = 0;
-        h_seg -= h;
     }
-    return 1;
+    if (h > h_min) {
+        aia_real h_loc, fr = event_frac(s, L->y1, dir, stuck, &h_loc);
+        if (fr < 1 && h > h_loc) {
+            /* an event inside: retry ending a quarter of h_loc before it,
+             * or (near) just past it in a step of at most h_loc */
+            aia_real hr = fr * h;
+            hr = hr > R_(0.5) * h_loc ? hr - R_(0.25) * h_loc : hr + R_(0.5) * h_loc;
+            L->h_cut = hr < h ? hr : R_(0.5) * h;
+            return;
+        }
+    }
+    /* accepted */
+    s->x = L->y1[0];
+    s->v = L->y1[1];
+    s->p2 = L->y1[2];
+    if (stuck) {
+        release(s);
+    } else {
+        after_slide(s, dir);
+    }
+    if (s->stuck == stuck && (aia_real)s->dir == dir && s->x == L->y1[0] && s->v == L->y1[1]) {
+        for (c = 0; c < 3; c++) {
+            L->k1[c] = L->k7[c]; /* FSAL */
+        }
+    } else {
+        L->have_k1 = 0;
+    }
+    /* a step cut short (segment end, event) keeps the step it was cut from
+     * unless its error asks for less */
+    s->h_next = (h < s->h_next && s->h_next < h * fac) ? s->h_next : h * fac;
+    L->h_cut = 0;
+    L->h_seg -= h;
 }
 
 /* ------------------------------------------------------------ valves/PWM */
@@ -1036,54 +1082,146 @@ aia_real aia_pneu_output(const aia_pneu *s)
 #define PNEU_RESTORE(s, save) memcpy((unsigned char *)(s) + PNEU_STATE_OFF, \
                                      (const unsigned char *)&(save) + PNEU_STATE_OFF, PNEU_STATE_SIZE)
 
-aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
+/* The start of aia_pneu_advance(s, u, dt) in lane L: the checks, the copy
+ * of the state, the bounds, the latch and a load step due now. */
+static void lane_begin(pneu_lane *L, aia_pneu *s, aia_real u, aia_real dt)
 {
     aia_status ret = aia_pneu_check_dt(s, dt);
-    aia_real duty, rem, tol, to_step = 0;
-    aia_pneu save;
-    long pass, max_pass, budget;
+    L->s = s;
+    L->phase = LANE_DONE;
+    L->ret = ret;
     if (ret != AIA_OK) {
-        return ret;
+        return;
     }
     if (!isfinite(u)) {
-        duty = 0;
-        ret = AIA_WARN_NONFINITE_INPUT;
+        L->duty = 0;
+        L->ret = AIA_WARN_NONFINITE_INPUT;
     } else {
-        duty = u > 100 ? R_(1.0) : (u < -100 ? R_(-1.0) : u * R_(0.01));
+        L->duty = u > 100 ? R_(1.0) : (u < -100 ? R_(-1.0) : u * R_(0.01));
     }
-    PNEU_SAVE(s, save);
+    PNEU_SAVE(s, L->save);
     /* both <= 32 (1e6 + 2) and 2 (1e6 + 1 + 3.2e7): no overflow of a 32-bit long */
-    max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2) + LOAD_PASSES;
-    budget = 2 * ((long)((double)dt / (double)s->p.dt_int) + 1 + max_pass);
+    L->max_pass = PASS_FACTOR * ((long)((double)dt / (double)s->p.t_pwm) + 2) + LOAD_PASSES;
+    L->budget = 2 * ((long)((double)dt / (double)s->p.dt_int) + 1 + L->max_pass);
     if (s->p.rk_tol > 0) {
         /* integration by error: accepted steps down to dt_int / (4 MAX_SPLIT)
          * while a stop is located, and the rejected and event trials between
          * them (at most ~25: step factors >= 0.2 and <= 0.9, halving event
          * retries); bounded in double, at most 2^30 */
-        double b = (double)budget * (128.0 * MAX_SPLIT);
-        budget = b < 1073741824.0 ? (long)b : 1073741824L;
+        double b = (double)L->budget * (128.0 * MAX_SPLIT);
+        L->budget = b < 1073741824.0 ? (long)b : 1073741824L;
     }
-    tol = s->tol_t;
     if (s->need_latch) {
-        latch(s, duty);
+        latch(s, L->duty);
         s->need_latch = 0;
     }
+    L->to_step = 0;
     if (s->load_pending) {
         /* time to the load step, counted down like the valve delays */
-        to_step = s->p.t_step - s->time;
-        if (to_step <= tol) {
+        L->to_step = s->p.t_step - s->time;
+        if (L->to_step <= s->tol_t) {
             load_step(s);
         }
     }
-    rem = dt;
-    for (pass = 0; rem > tol; pass++) {
-        aia_real t_pwm = s->p.t_pwm;
-        aia_real h = t_pwm - s->tau;
-        aia_real fe = falling_edge(s) - s->tau;
-        if (pass >= max_pass) {
-            PNEU_RESTORE(s, save);
-            return AIA_ERR_PNEU_STEPS;
+    L->dt = dt;
+    L->rem = dt;
+    L->pass = 0;
+    L->phase = LANE_PASS;
+}
+
+/* The end of a pass of lane L that advanced by h: the events at this
+ * instant (valve completions, command edge, period end). */
+static void lane_events(pneu_lane *L, aia_real h)
+{
+    aia_pneu *s = L->s;
+    const aia_real tol = s->tol_t, t_pwm = s->p.t_pwm;
+    s->tau += h;
+    L->rem -= h;
+    if (s->cmd_in != s->open_in) {
+        s->pend_in -= h;
+        if (s->pend_in <= tol) {
+            s->pend_in = 0;
+            s->open_in = s->cmd_in;
         }
+    }
+    if (s->cmd_out != s->open_out) {
+        s->pend_out -= h;
+        if (s->pend_out <= tol) {
+            s->pend_out = 0;
+            s->open_out = s->cmd_out;
+        }
+    }
+    if (s->load_pending) {
+        L->to_step -= h;
+        if (L->to_step <= tol) {
+            load_step(s);
+        }
+    }
+    if (s->tau >= falling_edge(s) - tol) {
+        set_cmd(s, 1, 0);
+        set_cmd(s, 0, 0);
+    }
+    if (s->tau >= t_pwm - tol) {
+        s->tau = 0;
+        if (L->rem > tol) {
+            latch(s, L->duty);
+        } else {
+            s->need_latch = 1;
+        }
+    }
+    L->pass++;
+}
+
+/* An error of lane L: the plant as it was on entry. */
+static void lane_fail(pneu_lane *L, aia_status st)
+{
+    PNEU_RESTORE(L->s, L->save);
+    L->ret = st;
+    L->phase = LANE_DONE;
+}
+
+/*
+ * Run lane L until it needs a trial step of integration by error (1: set up
+ * by ie_next) or its call is complete (0; the status in L->ret).  The fixed
+ * RK4 steps (rk_tol 0) are taken here, one lane at a time.
+ */
+static int lane_run(pneu_lane *L)
+{
+    aia_pneu *s = L->s;
+    while (L->phase != LANE_DONE) {
+        const aia_real tol = s->tol_t;
+        aia_real h, fe;
+        if (L->phase == LANE_SEG) {
+            const int r = ie_next(L);
+            if (r > 0) {
+                return 1;
+            }
+            if (r < 0) {
+                lane_fail(L, AIA_ERR_PNEU_STEPS);
+                return 0;
+            }
+            L->phase = LANE_PASS;
+            lane_events(L, L->hp);
+            continue;
+        }
+        if (!(L->rem > tol)) {
+            /* NaN and Inf never poison the state: an unstable integration
+             * is an error, and the plant stays as it was */
+            if (!isfinite(s->x) || !isfinite(s->v) || !isfinite(s->p2)) {
+                lane_fail(L, AIA_ERR_PNEU_DIVERGED);
+                return 0;
+            }
+            s->time += L->dt;
+            L->phase = LANE_DONE;
+            return 0;
+        }
+        /* a pass: to the nearest event, or to the end of dt */
+        if (L->pass >= L->max_pass) {
+            lane_fail(L, AIA_ERR_PNEU_STEPS);
+            return 0;
+        }
+        h = s->p.t_pwm - s->tau;
+        fe = falling_edge(s) - s->tau;
         if (fe > 0 && fe < h) {
             h = fe;
         }
@@ -1093,66 +1231,90 @@ aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
         if (s->cmd_out != s->open_out && s->pend_out < h) {
             h = s->pend_out;
         }
-        if (s->load_pending && to_step < h - tol) {
+        if (s->load_pending && L->to_step < h - tol) {
             /* cut at the step; within tol of the end of h it is at the end (the
              * clock's rounding must not split the step before it) */
-            h = to_step;
+            h = L->to_step;
         }
-        if (h > rem) {
-            h = rem;
+        if (h > L->rem) {
+            h = L->rem;
         }
         if (h > tol) {
-            if (!(s->p.rk_tol > 0 ? integrate_err(s, h, &budget) : integrate(s, h, &budget))) {
-                PNEU_RESTORE(s, save);
-                return AIA_ERR_PNEU_STEPS;
+            if (s->p.rk_tol > 0) {
+                L->h_seg = L->hp = h;
+                L->h_cut = 0;
+                L->have_k1 = 0;
+                L->in = s->open_in;
+                L->out = s->open_out;
+                L->phase = LANE_SEG;
+                continue;
+            }
+            if (!integrate(s, h, &L->budget)) {
+                lane_fail(L, AIA_ERR_PNEU_STEPS);
+                return 0;
             }
         } else if (h < 0) {
             h = 0;
         }
-        s->tau += h;
-        rem -= h;
-        /* events at this instant: valve completions, command edge, period end */
-        if (s->cmd_in != s->open_in) {
-            s->pend_in -= h;
-            if (s->pend_in <= tol) {
-                s->pend_in = 0;
-                s->open_in = s->cmd_in;
-            }
-        }
-        if (s->cmd_out != s->open_out) {
-            s->pend_out -= h;
-            if (s->pend_out <= tol) {
-                s->pend_out = 0;
-                s->open_out = s->cmd_out;
-            }
-        }
-        if (s->load_pending) {
-            to_step -= h;
-            if (to_step <= tol) {
-                load_step(s);
-            }
-        }
-        if (s->tau >= falling_edge(s) - tol) {
-            set_cmd(s, 1, 0);
-            set_cmd(s, 0, 0);
-        }
-        if (s->tau >= t_pwm - tol) {
-            s->tau = 0;
-            if (rem > tol) {
-                latch(s, duty);
-            } else {
-                s->need_latch = 1;
+        lane_events(L, h);
+    }
+    return 0;
+}
+
+aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt)
+{
+    pneu_lane L, *w = &L;
+    lane_begin(&L, s, u, dt);
+    while (lane_run(&L)) {
+        dp_trials(&w, 1);
+        ie_after(&L);
+    }
+    return L.ret;
+}
+
+aia_status aia_pneu_advance_lanes(aia_pneu *const *s, const aia_real *u, const aia_real *dt, int n,
+                                  aia_status *st)
+{
+    pneu_lane L[AIA_PNEU_LANES], *w[AIA_PNEU_LANES];
+    int i, j;
+    if (s == NULL || u == NULL || dt == NULL || st == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (n < 1 || n > AIA_PNEU_LANES) {
+        return AIA_ERR_SIM_OPTIONS;
+    }
+    for (i = 0; i < n; i++) {
+        for (j = 0; j < i; j++) {
+            if (s[j] == s[i] && s[i] != NULL) {
+                return AIA_ERR_SIM_OPTIONS; /* one plant twice */
             }
         }
     }
-    /* NaN and Inf never poison the state: an unstable integration is an
-     * error, and the plant stays as it was */
-    if (!isfinite(s->x) || !isfinite(s->v) || !isfinite(s->p2)) {
-        PNEU_RESTORE(s, save);
-        return AIA_ERR_PNEU_DIVERGED;
+    for (i = 0; i < n; i++) {
+        lane_begin(&L[i], s[i], u[i], dt[i]);
     }
-    s->time += dt;
-    return ret;
+    /* rounds: every lane runs to its next trial step, then the trial steps
+     * of all of them are computed together; each round takes one unit of
+     * the budget of every lane in it, so the loop ends */
+    for (;;) {
+        int m = 0;
+        for (i = 0; i < n; i++) {
+            if (lane_run(&L[i])) {
+                w[m++] = &L[i];
+            }
+        }
+        if (m == 0) {
+            break;
+        }
+        dp_trials(w, m);
+        for (j = 0; j < m; j++) {
+            ie_after(w[j]);
+        }
+    }
+    for (i = 0; i < n; i++) {
+        st[i] = L[i].ret;
+    }
+    return AIA_OK;
 }
 
 /* ----------------------------------------------------------- diagnostics */

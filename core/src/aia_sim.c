@@ -1563,6 +1563,263 @@ static void aia_blk_flush(aia_blk_src *src, int cls, unsigned feat)
     src->n_lanes = 0;
 }
 
+/* ====================================================== pneumatic lanes */
+
+/*
+ * The pneumatic runs of a batch, AIA_PLANES at a time, in lockstep per
+ * control sample: each lane's sample (plant output, divergence test,
+ * sensor, controller, trace, what the summary reads) is the arithmetic of
+ * aia_run_loop (any plant, AIA_RUN_FULL) on the lane's own state, then the
+ * plants of all the lanes are advanced together by aia_pneu_advance_lanes
+ * (the Dormand-Prince stages of their trial steps interleaved, so that the
+ * latency chains of independent runs overlap), then the summary of a lane's
+ * chunk when it is complete.  A run gives the bits aia_sim_run gives it
+ * alone.  Stack: AIA_PLANES aia_plane (about 5 KB each in double).
+ */
+#define AIA_PLANES 4
+
+typedef struct {
+    aia_ctrl *ctrl;
+    aia_plant *plant;
+    const aia_sim_opts *o;
+    aia_ref ref;
+    aia_trace *tr;
+    aia_summary *sum;
+    aia_real ring[AIA_MAX_DELAY + 1];
+    aia_real u_held, y_first, y, u;
+    aia_run_consts rc;
+    aia_run_sumacc sa;
+    aia_run_sumbuf sb;
+    long k, k0, k1, n_faults, diverged_at, rcur;
+    uint64_t rs;
+    aia_status st, ret;
+    int live;
+} aia_plane;
+
+/* The lanes of a block under construction. */
+typedef struct {
+    aia_plane l[AIA_PLANES];
+    int n_lanes;
+} aia_plane_src;
+
+/* May the pneumatic lanes take this run?  (as aia_sim_run_ref would run it
+ * through aia_run_any; otherwise aia_sim_run_ref, which reports its errors) */
+static int aia_plane_eligible(const aia_ctrl *c, const aia_plant *p, const aia_sim_opts *o,
+                              const aia_ref *r)
+{
+    return aia_sim_opts_check(o) == AIA_OK && aia_ref_check(r, o->dt) == AIA_OK &&
+           c->cfg.dt == o->dt && p->kind == AIA_PLANT_PNEUMATIC && aia_plant_check(p, o->dt) == AIA_OK &&
+           c->initialised == AIA_CTRL_MAGIC;
+}
+
+/* The next chunk of samples of lane P (at most AIA_RUN_SUMBLK), from P->k0. */
+static void aia_plane_chunk(aia_plane *P)
+{
+    const long n = P->o->n_steps;
+    P->k1 = (n - P->k0 < AIA_RUN_SUMBLK) ? n : P->k0 + AIA_RUN_SUMBLK;
+    P->sb.u[0] = P->u_held;
+    (void)aia_ref_fill(&P->ref, &P->rcur, P->k0, P->k1 - P->k0, P->sb.r, 1);
+}
+
+static void aia_plane_begin(aia_plane *P)
+{
+    memset(&P->sa, 0, sizeof P->sa);
+    P->sa.t10 = P->sa.t90 = AIA_NAN;
+    P->sa.wmax = -INFINITY;
+    P->sa.wmin = INFINITY;
+    P->sa.last_out = -1;
+    aia_run_consts_init(&P->rc, P->o, aia_ref_at(&P->ref, P->o->n_steps - 1));
+    P->u_held = P->ctrl->u;
+    P->y_first = P->y = P->u = 0;
+    P->n_faults = 0;
+    P->diverged_at = -1;
+    P->rcur = 0;
+    P->rs = P->o->noise_seed;
+    P->st = P->ret = AIA_OK;
+    P->k = P->k0 = 0;
+    P->live = 1;
+    aia_plane_chunk(P);
+}
+
+/* The end of lane P's run (aia_run_loop after its loop). */
+static void aia_plane_finish(aia_plane *P)
+{
+    aia_run_acc acc;
+    P->live = 0;
+    aia_lss_canon(P->plant);
+    if (P->st != AIA_OK) {
+        P->ret = P->st; /* a plant error: the run stops where it happened */
+        return;
+    }
+    if (P->diverged_at >= 0) {
+        aia_trace_fill_nan(P->tr, P->diverged_at, P->o->n_steps);
+    }
+#define AIA_X_ACC_SET(f) acc.f = P->sa.f;
+    AIA_ACC_OUT(AIA_X_ACC_SET)
+#undef AIA_X_ACC_SET
+    acc.y_last = P->y;
+    acc.n_rev = P->sa.n_rev;
+    acc.last_out = P->sa.last_out;
+    acc.n_sat = P->sa.n_sat;
+    acc.n_faults = P->n_faults;
+    acc.diverged_at = P->diverged_at;
+    aia_sum_finish(P->sum, &P->rc, &acc, P->o, P->ctrl);
+    P->ret = P->diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
+}
+
+/* The summary of lane P's samples k0 .. k-1; then the next chunk, or the
+ * end of the run (all samples done, divergence, a plant error). */
+static void aia_plane_chunk_end(aia_plane *P)
+{
+    if (P->o->hunt) {
+        aia_run_sum_chunk_h(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
+    } else {
+        aia_run_sum_chunk(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
+    }
+    AIA_AFTER_CLONE(); /* the plant's code that follows is legacy SSE */
+    P->k0 = P->k;
+    if (P->k0 < P->o->n_steps && P->diverged_at < 0 && P->st == AIA_OK) {
+        aia_plane_chunk(P);
+    } else {
+        aia_plane_finish(P);
+    }
+}
+
+/*
+ * Steps 1-4 of sample k of lane P (aia_run_loop's arithmetic, the
+ * controller state in P->ctrl): 1 with the command for the plant in P->u,
+ * or 0 if the run stops at this sample (plant output error, divergence).
+ */
+static int aia_plane_sample(aia_plane *P)
+{
+    aia_ctrl *const ctrl = P->ctrl;
+    const aia_ctrl_config *const cfp = &ctrl->cfg;
+    const aia_sim_opts *const o = P->o;
+    const long k = P->k, k0 = P->k0;
+    const int dl = o->delay_samples;
+    aia_real ym, u, y;
+    int fault;
+    P->st = aia_plant_output(P->plant, P->u_held, &y);
+    if (P->st != AIA_OK) {
+        return 0;
+    }
+    P->y = y;
+    if (!isfinite(y) || (o->diverge_limit < INFINITY && AIA_DIVERGED(P->sb.r[k - k0], y, o->diverge_limit))) {
+        P->diverged_at = k;
+        return 0;
+    }
+    ym = y;
+    if (dl > 0 || o->noise_std > 0 || o->y_quantum > 0) {
+        if (k == 0) {
+            P->y_first = y;
+        }
+        if (dl > 0) {
+            P->ring[k % (dl + 1)] = y;
+            ym = (k >= dl) ? P->ring[(k - dl) % (dl + 1)] : P->y_first;
+        }
+        if (o->noise_std > 0) {
+            ym = ym + (aia_real)((double)o->noise_std * aia_gauss(&P->rs));
+        }
+        if (o->y_quantum > 0) {
+            ym = o->y_quantum * aia_round_away(ym / o->y_quantum);
+        }
+    }
+#define AIA_B_CF(f) (cfp->f)
+#define AIA_B_ST(f) (ctrl->f)
+#define AIA_B_R P->sb.r[k - k0]
+#define AIA_B_Y ym
+#define AIA_B_FIRST (ctrl->n_steps == 0)
+#define AIA_B_SQRT_EMAX AIA_SQRT(cfp->e_max)
+#include "aia_ctrl_body_scalar.h"
+#undef AIA_B_GATE
+#define AIA_B_GATE(feature, cond) ((((AIA_RUN_FULL) & (feature)) != 0) && (cond))
+#define AIA_B_SET(f, v) (ctrl->f = (v))
+#define AIA_B_COUNT(ok, bad)                                                             \
+    do {                                                                                 \
+        ctrl->n_steps += (unsigned long)(ok);                                            \
+        ctrl->n_faults += (unsigned long)(bad);                                          \
+    } while (0)
+#define AIA_B_UOUT u
+#define AIA_B_FAULT fault
+#include "aia_ctrl_body.h"
+#include "aia_ctrl_body_undef.h"
+    P->n_faults += fault;
+    if (P->tr != NULL) {
+        AIA_TRACE_PUT(P->tr, k, y, ym, u, ctrl->kp, ctrl->ki, ctrl->kd, ctrl->eta, ctrl->i_term, ctrl->flags);
+    }
+    P->sb.y[k - k0] = y;
+    P->sb.u[k - k0 + 1] = u;
+    P->sb.kp[k - k0] = ctrl->kp;
+    P->sb.ki[k - k0] = ctrl->ki;
+    P->sb.kd[k - k0] = ctrl->kd;
+    P->sb.sat[k - k0] = (ctrl->flags & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) != 0;
+    P->u = u;
+    return 1;
+}
+
+/*
+ * Run the lanes of a block to their ends.  Rounds: every live lane does its
+ * next sample (ending its chunk, or its run, where that sample says so),
+ * then the plants of the lanes with a command are advanced side by side.
+ * Every round advances each live lane by one sample, so the loop ends after
+ * the longest run's n_steps rounds.  Returns the first error in lane order
+ * (every lane's run is completed), else AIA_OK.
+ */
+static aia_status aia_plane_flush(aia_plane_src *src)
+{
+    aia_pneu *ps[AIA_PLANES];
+    aia_real us[AIA_PLANES], dts[AIA_PLANES];
+    aia_status sts[AIA_PLANES];
+    aia_plane *act[AIA_PLANES];
+    aia_status ret = AIA_OK;
+    const int n = src->n_lanes;
+    int i, j;
+    for (i = 0; i < n; i++) {
+        aia_plane_begin(&src->l[i]);
+    }
+    for (;;) {
+        int m = 0;
+        for (i = 0; i < n; i++) {
+            aia_plane *P = &src->l[i];
+            while (P->live) {
+                if (aia_plane_sample(P)) {
+                    act[m] = P;
+                    ps[m] = &P->plant->m.pneu;
+                    us[m] = P->u;
+                    dts[m] = P->o->dt;
+                    m++;
+                    break;
+                }
+                aia_plane_chunk_end(P); /* the run stops at this sample */
+            }
+        }
+        if (m == 0) {
+            break;
+        }
+        (void)aia_pneu_advance_lanes(ps, us, dts, m, sts);
+        for (j = 0; j < m; j++) {
+            aia_plane *P = act[j];
+            P->st = sts[j];
+            P->k++; /* sample k is complete (but for the plant, on an error): it is summarised */
+            if (P->st != AIA_OK) {
+                aia_plane_chunk_end(P);
+                continue;
+            }
+            P->u_held = P->u;
+            if (P->k == P->k1) {
+                aia_plane_chunk_end(P);
+            }
+        }
+    }
+    for (i = 0; i < n; i++) {
+        if (ret == AIA_OK && src->l[i].ret < 0) {
+            ret = src->l[i].ret;
+        }
+    }
+    src->n_lanes = 0;
+    return ret;
+}
+
 /* The batch of runs of aia_sim_batch (r: samples, refs NULL) or
  * aia_sim_batch_ref (refs, r NULL). */
 static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
@@ -1570,10 +1827,11 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
                                     const aia_ref *refs, const aia_real *r, size_t r_stride,
                                     aia_trace *traces, aia_summary *sums)
 {
-    /* one block under construction per plant order class */
+    /* one block under construction per plant order class, one of pneumatic runs */
     aia_blk_src src[2];
+    aia_plane_src psrc;
     unsigned feat[2] = {0, 0};
-    aia_status ret = AIA_OK;
+    aia_status ret = AIA_OK, pret = AIA_OK;
     size_t i;
     int b;
 
@@ -1587,6 +1845,7 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
         src[b].n_lanes = 0;
         src[b].shared_r = r_stride == 0;
     }
+    psrc.n_lanes = 0;
     /* In index order: a run the kernel does not take is stepped at once by
      * aia_sim_run; the others are collected into blocks, stepped when full.
      * The first error stops the batch; the runs before it (in pending blocks
@@ -1595,6 +1854,22 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
         const aia_sim_opts *o = opts + i * opts_stride;
         const aia_ref ri = refs ? refs[i * r_stride] : aia_ref_of_samples(r + i * r_stride, o->dt);
         aia_blk_src *q;
+        if (aia_plane_eligible(&ctrls[i], &plants[i], o, &ri)) {
+            aia_plane *P = &psrc.l[psrc.n_lanes];
+            P->ctrl = &ctrls[i];
+            P->plant = &plants[i];
+            P->o = o;
+            P->ref = ri;
+            P->tr = traces ? &traces[i] : NULL;
+            P->sum = sums ? &sums[i] : NULL;
+            if (++psrc.n_lanes == AIA_PLANES) {
+                pret = aia_plane_flush(&psrc);
+                if (pret < 0) {
+                    break;
+                }
+            }
+            continue;
+        }
         if (!aia_kernel_eligible(&ctrls[i], &plants[i], o) || aia_ref_check(&ri, o->dt) != AIA_OK) {
             ret = aia_sim_run_ref(&ctrls[i], &plants[i], o, &ri,
                                   traces ? &traces[i] : NULL, sums ? &sums[i] : NULL);
@@ -1623,7 +1898,12 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
             aia_blk_flush(&src[b], b == 0 ? AIA_KN_LOW : AIA_KN_TOP, feat[b]);
         }
     }
-    return ret;
+    if (psrc.n_lanes > 0) {
+        pret = aia_plane_flush(&psrc);
+    }
+    /* a pneumatic block's error comes first: its runs precede the run that
+     * stopped the batch */
+    return pret < 0 ? pret : ret;
 }
 
 aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,

@@ -252,6 +252,22 @@ aia_real aia_pneu_output(const aia_pneu *s);
  */
 aia_status aia_pneu_advance(aia_pneu *s, aia_real u, aia_real dt);
 
+/** Most plants one aia_pneu_advance_lanes() call advances side by side (an enum: the cffi binding reads it). */
+enum { AIA_PNEU_LANES = 8 };
+/**
+ * Advance the n distinct plants s[0..n-1] side by side (1 <= n <=
+ * AIA_PNEU_LANES): plant i by dt[i] with the command u[i], its status in
+ * st[i].  Each plant ends in the state, and st[i] is the status,
+ * aia_pneu_advance(s[i], u[i], dt[i]) gives, bit for bit; the plants that
+ * integrate by error (rk_tol > 0) have the Dormand-Prince stages of their
+ * trial steps computed together, their chains of dependent operations
+ * interleaved (docs/performance.md).  Returns AIA_ERR_NULL (s, u, dt or st
+ * NULL) or AIA_ERR_SIM_OPTIONS (n out of range, a plant twice) with nothing
+ * changed, else AIA_OK (a NULL or invalid plant: its st[i]).
+ */
+aia_status aia_pneu_advance_lanes(aia_pneu *const *s, const aia_real *u, const aia_real *dt, int n,
+                                  aia_status *st);
+
 /** Chamber-2 pressure balancing the forces in effect now (f_bias_now) at position x, no friction, Pa abs. */
 aia_status aia_pneu_balance_pressure(const aia_pneu *s, aia_real x, aia_real *p2);
 /**
