@@ -873,6 +873,7 @@ static void test_rk_tol_accuracy(void)
         p.f_coulomb *= (aia_real)ff;
         p.c_viscous *= (aia_real)ff;
         p.x_init = (aia_real)(x0 * 1e-3);
+        p.rk_tol = 0; /* the reference and the fixed step: RK4 */
         pr = p;
         pr.dt_int = (aia_real)1e-5;
         pa = p;
@@ -973,6 +974,137 @@ static void test_rk_tol_phases(void)
     AIA_CHECK_EQ_INT(aia_pneu_params_check(&p, &bad), AIA_ERR_PNEU_PARAM);
 }
 
+/* ------------------------------------------------------ plants side by side */
+
+/*
+ * aia_pneu_advance_lanes advances each plant as aia_pneu_advance alone does,
+ * bit for bit: 8 lanes of both integrators (rk_tol 0, 1e-4, 1e-6), the three
+ * presets, load steps, a leak, random commands (non-finite among them) and
+ * two control periods; every state after every call compared (memcmp).
+ * Then the arguments: NULL, n out of range, a plant twice, a NULL plant.
+ */
+static void test_advance_lanes_equal_single(void)
+{
+    enum { NL = 8, NC = 1500 };
+    aia_pneu a[NL], b[NL], *pa[NL];
+    aia_real u[NL], dt[NL];
+    aia_status st[NL];
+    aia_rng g;
+    int i, k, same = 1, moved = 0;
+    aia_rng_seed(&g, 2512);
+    for (i = 0; i < NL; i++) {
+        aia_pneu_params p;
+        params(&p, i % 3);
+        p.rk_tol = i % 3 == 0 ? 0 : (aia_real)(i % 2 ? 1e-6 : 1e-4);
+        p.x_init = (aia_real)(0.02 * (i % 5));
+        p.f_step = (aia_real)(i % 4 == 1 ? 40.0 : 0.0);
+        p.t_step = (aia_real)0.41;
+        p.c_leak = (aia_real)(i == 5 ? 2e-9 : 0.0);
+        init_ok(&a[i], &p);
+        b[i] = a[i];
+        pa[i] = &a[i];
+    }
+    for (k = 0; k < NC; k++) {
+        for (i = 0; i < NL; i++) {
+            double r = aia_rng_unif(&g);
+            u[i] = r < 0.02 ? (aia_real)NAN : (aia_real)(240 * aia_rng_unif(&g) - 120);
+            dt[i] = (aia_real)((k / 300 + i) % 2 ? 1e-3 : 2.5e-3);
+        }
+        AIA_CHECK_EQ_INT(aia_pneu_advance_lanes(pa, u, dt, NL, st), AIA_OK);
+        for (i = 0; i < NL; i++) {
+            aia_status s1 = aia_pneu_advance(&b[i], u[i], dt[i]);
+            same &= s1 == st[i] && memcmp(&a[i], &b[i], sizeof a[i]) == 0;
+        }
+    }
+    for (i = 0; i < NL; i++) {
+        moved += a[i].n_breakaway > 0;
+    }
+    AIA_CHECK_MSG(same, "a lane differs from its plant alone");
+    AIA_CHECK_MSG(moved >= NL - 2, "only %d of %d plants moved", moved, NL);
+    /* arguments */
+    AIA_CHECK_EQ_INT(aia_pneu_advance_lanes(NULL, u, dt, 1, st), AIA_ERR_NULL);
+    AIA_CHECK_EQ_INT(aia_pneu_advance_lanes(pa, u, dt, 0, st), AIA_ERR_SIM_OPTIONS);
+    AIA_CHECK_EQ_INT(aia_pneu_advance_lanes(pa, u, dt, AIA_PNEU_LANES + 1, st), AIA_ERR_SIM_OPTIONS);
+    pa[1] = &a[0];
+    AIA_CHECK_EQ_INT(aia_pneu_advance_lanes(pa, u, dt, 2, st), AIA_ERR_SIM_OPTIONS);
+    pa[1] = NULL;
+    u[0] = 10;
+    dt[0] = (aia_real)1e-3;
+    b[0] = a[0];
+    AIA_CHECK_EQ_INT(aia_pneu_advance_lanes(pa, u, dt, 2, st), AIA_OK);
+    AIA_CHECK_EQ_INT(st[1], AIA_ERR_NULL);
+    AIA_CHECK_EQ_INT(st[0], aia_pneu_advance(&b[0], u[0], dt[0]));
+    AIA_CHECK(memcmp(&a[0], &b[0], sizeof a[0]) == 0);
+}
+
+/*
+ * aia_sim_batch steps pneumatic runs in lanes (aia_pneu_advance_lanes): each
+ * run equals aia_sim_run alone, trace and summary, bit for bit.  Nine runs
+ * (two full blocks of four and one lane left), both integrators, sensor
+ * noise and quantiser, a delayed sensor, hunting figures, different lengths.
+ */
+static void test_batch_lanes_equal_single(void)
+{
+    enum { NR = 9, NS = 1500 };
+    static aia_real r[NS], ty[2][NR][NS], tu[2][NR][NS];
+    aia_ctrl c[NR], c1;
+    aia_plant pl[NR], p1;
+    aia_sim_opts o[NR];
+    aia_summary sb[NR], s1;
+    aia_trace tr[NR], t1;
+    int i, k, same = 1;
+    for (k = 0; k < NS; k++) {
+        r[k] = (aia_real)(k < 700 ? 80.0 : 30.0);
+    }
+    for (i = 0; i < NR; i++) {
+        aia_pneu_params p;
+        aia_pneu s;
+        aia_ctrl_config cfg;
+        params(&p, i % 3);
+        p.rk_tol = i % 4 == 3 ? 0 : (aia_real)1e-6;
+        init_ok(&s, &p);
+        AIA_CHECK_EQ_INT(aia_plant_from_pneu(&pl[i], &s), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_ctrl_config_default(&cfg), AIA_OK);
+        cfg.dt = (aia_real)1e-3;
+        cfg.kp = (aia_real)(20 + 3 * i);
+        cfg.ki = (aia_real)3.5;
+        cfg.u_min = -100;
+        cfg.u_max = 100;
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c[i], &cfg), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_sim_opts_default(&o[i], NS - 100 * (i % 3), (aia_real)1e-3), AIA_OK);
+        o[i].y_quantum = (aia_real)0.01;
+        o[i].noise_std = (aia_real)(i % 2 ? 0.005 : 0.0);
+        o[i].noise_seed = (uint64_t)i + 7;
+        o[i].delay_samples = i == 4 ? 3 : 0;
+        o[i].hunt = i % 2;
+        memset(&tr[i], 0, sizeof tr[i]);
+        tr[i].y = ty[0][i];
+        tr[i].u = tu[0][i];
+    }
+    for (i = 0; i < NR; i++) {
+        c1 = c[i];
+        p1 = pl[i];
+        memset(&s1, 0, sizeof s1); /* the padding too: compared with memcmp */
+        memset(&t1, 0, sizeof t1);
+        t1.y = ty[1][i];
+        t1.u = tu[1][i];
+        AIA_CHECK(aia_sim_run(&c1, &p1, &o[i], r, &t1, &s1) >= 0);
+        sb[i] = s1; /* compared below with the batch's */
+    }
+    {
+        aia_summary ss[NR];
+        memset(ss, 0, sizeof ss);
+        AIA_CHECK_EQ_INT(aia_sim_batch(NR, c, pl, o, 1, r, 0, tr, ss), AIA_OK);
+        for (i = 0; i < NR; i++) {
+            same &= memcmp(&ss[i], &sb[i], sizeof ss[i]) == 0;
+            same &= memcmp(ty[0][i], ty[1][i], sizeof(aia_real) * (size_t)o[i].n_steps) == 0;
+            same &= memcmp(tu[0][i], tu[1][i], sizeof(aia_real) * (size_t)o[i].n_steps) == 0;
+        }
+    }
+    AIA_CHECK_MSG(same, "a pneumatic run of the batch differs from aia_sim_run");
+    AIA_CHECK_MSG((double)ty[0][0][699] > 20.0, "run 0 at 0.7 s: %.4g mm", (double)ty[0][0][699]); /* it moved */
+}
+
 int main(void)
 {
     AIA_RUN(test_params);
@@ -989,5 +1121,7 @@ int main(void)
     AIA_RUN(test_load_step_event_time);
     AIA_RUN(test_rk_tol_accuracy);
     AIA_RUN(test_rk_tol_phases);
+    AIA_RUN(test_advance_lanes_equal_single);
+    AIA_RUN(test_batch_lanes_equal_single);
     return AIA_TEST_END();
 }
