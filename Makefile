@@ -102,6 +102,13 @@ fuzz-clang:
 	@command -v $(CLANG) >/dev/null 2>&1 || { \
 	    echo "make fuzz: installing clang (apt-get)" >&2; \
 	    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends clang; }
+	@# libFuzzer's runtime is a package of its own (libclang-rt-N-dev, N = clang's major version)
+	@echo 'int LLVMFuzzerTestOneInput(const char *d, unsigned long n) { (void)d; (void)n; return 0; }' | \
+	    $(CLANG) -x c -fsanitize=fuzzer,address,undefined -o /dev/null - >/dev/null 2>&1 || { \
+	    v=$$($(CLANG) -dumpversion | cut -d. -f1); \
+	    if [ "$$(id -u)" != 0 ]; then echo "make fuzz: libFuzzer's runtime is missing: install libclang-rt-$$v-dev (as root)" >&2; exit 1; fi; \
+	    echo "make fuzz: installing libclang-rt-$$v-dev (apt-get)" >&2; \
+	    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libclang-rt-$$v-dev; }
 
 build/fuzz-double/CMakeCache.txt: | fuzz-clang
 	CC=$(CLANG) $(CMAKE) -S . -B build/fuzz-double $(GEN) -DCMAKE_BUILD_TYPE=Release \

@@ -14,7 +14,10 @@
  *    the internal bounds are never reached) with AIA_OK, or
  *    AIA_WARN_NONFINITE_INPUT exactly for a non-finite u; never
  *    AIA_ERR_PNEU_DIVERGED (the parameter check keeps RK4 stable), and the
- *    state stays finite with 0 <= x <= stroke.
+ *    state stays finite with 0 <= x <= stroke;
+ *  - aia_pneu_advance_lanes gives each plant the state and status
+ *    aia_pneu_advance gives it alone (the plant beside one with the other
+ *    integrator, rk_tol 0 or 1e-6).
  * The work of one input is bounded (about 500 RK4 steps) so that the
  * fuzzer stays fast; calls that would take more are only checked by
  * aia_pneu_check_dt.
@@ -45,8 +48,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     fz_in in = {data, size};
-    aia_pneu_params p;
-    aia_pneu s, before;
+    aia_pneu_params p, p3;
+    aia_pneu s, before, s2, s3, s4, *lp[2];
+    aia_real lu[2], ld[2];
+    aia_status ls[2];
     aia_real *f = &p.p_supply;
     const char *bad = NULL;
     aia_status st, pre;
@@ -80,6 +85,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         /* integration by error: a tolerance over 1e-12 .. 1e-2, or wild */
         const unsigned how = fz_u8(&in);
         p.rk_tol = how < 224 ? (aia_real)ldexp(1e-2, -(int)(how % 34u)) : fz_wild(&in);
+    } else if (n_over & 2) {
+        p.rk_tol = 0; /* the fixed step (the default integrates by error) */
     }
     st = aia_pneu_params_check(&p, &bad);
     FZ_PROMISE(aia_pneu_init(&s, &p) == st);
@@ -94,6 +101,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         FZ_PROMISE(known);
         return 0;
     }
+    /* side by side: s2 follows s through aia_pneu_advance_lanes, beside s3,
+     * the same plant with the other integrator (s4: s3 alone) */
+    s2 = s;
+    p3 = p;
+    p3.rk_tol = p.rk_tol > 0 ? 0 : (aia_real)1e-6;
+    if (aia_pneu_init(&s3, &p3) != AIA_OK) {
+        s3 = s;
+    }
+    s4 = s3;
     FZ_PROMISE(bad == NULL);
     for (k = 0; k < 16 && in.n > 0; k++) {
         const unsigned sel = fz_u8(&in);
@@ -122,6 +138,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (pre != AIA_OK) {
             FZ_PROMISE(aia_pneu_advance(&s, u, dt) == pre);
             FZ_PROMISE(same_state(&s, &before));
+            lp[0] = &s2;
+            FZ_PROMISE(aia_pneu_advance_lanes(lp, &u, &dt, 1, ls) == AIA_OK && ls[0] == pre);
+            FZ_PROMISE(same_state(&s2, &s));
             continue;
         }
         /* RK4 steps, and event passes (periods) of this call */
@@ -132,6 +151,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         work += cost;
         st = aia_pneu_advance(&s, u, dt);
         FZ_PROMISE(st == (isfinite(u) ? AIA_OK : AIA_WARN_NONFINITE_INPUT));
+        lp[0] = &s2;
+        lp[1] = &s3;
+        lu[0] = u;
+        lu[1] = -u;
+        ld[0] = ld[1] = dt;
+        FZ_PROMISE(aia_pneu_advance_lanes(lp, lu, ld, 2, ls) == AIA_OK);
+        FZ_PROMISE(ls[0] == st && same_state(&s2, &s));
+        FZ_PROMISE(ls[1] == aia_pneu_advance(&s4, -u, dt) && same_state(&s3, &s4));
         FZ_PROMISE(isfinite(s.x) && isfinite(s.v) && isfinite(s.p2));
         FZ_PROMISE(s.x >= 0 && s.x <= p.stroke);
         FZ_PROMISE(fz_same(s.time, before.time + dt));
