@@ -1,5 +1,5 @@
-"""The physics plant's speed targets, fixed-step RK4 (rk_tol = 0, the default) against integration by
-error (rk_tol = 1e-6), side by side in one run:
+"""The physics plant's speed targets, fixed-step RK4 (rk_tol = 0) against integration by error
+(rk_tol = 1e-6, the default since 2026-12-24), side by side in one run:
 
 1. one 10 s closed loop, the paper's PI (27, 3.5) with valve limits +-100 %, encoder 0.01 mm and noise
    (the valves chatter), and the bounded nonlinear AIA PI of the bars (kp_max 200): real-time factor
@@ -8,16 +8,18 @@ error (rk_tol = 1e-6), side by side in one run:
    runs of the sweep's spread (mass +-30 %, supply +-10 %, friction +-30 %, steps of 10-150 mm;
    target >= 15,000 per core);
 3. one robust tuning of the PI family of `physics-tuned` (16 particles x 20 iterations x 16 scenarios
-   x 6 s) with 2 threads (target <= 30 s); ``--all-families``: every family (target <= 3 min);
+   x 6 s) with 2 threads (target <= 30 s), and every family (target <= 3 min; the default integrator
+   only, ``--skip-families`` leaves it out);
 4. the 10,000-run physics sweep of bench/bench_sweep.py on 2 processes (target <= 10 s);
    ``--sweep-runs N`` times N runs and scales to 10,000.
 
 Rows 1-2 are CPU time of the thread (``time.thread_time``: a busy machine deschedules a process, it
 does not slow its instructions much); rows 3-4 wall time on 2 cores, with the CPU time of the process
 and its children after the slash.  The load average is printed: on a shared machine compare the two
-columns of a row, measured one after the other.
+columns of a row, measured one after the other.  At the end the rows again as a markdown table
+(docs/performance.md's).
 
-    python bench/bench_physics.py [--json FILE] [--all-families] [--sweep-runs N] [--skip-tune]
+    python bench/bench_physics.py [--json FILE] [--skip-families] [--sweep-runs N] [--skip-tune]
 """
 
 from __future__ import annotations
@@ -59,11 +61,11 @@ NL_BARS = NonlinearAIA(kp=27.0, ki=3.5, k_n=0.02, e_max=50.0, u_min=-100.0, u_ma
 
 def plants(tol: float) -> PneumaticPlant:
     base = pneumatic_plant()
-    return PneumaticPlant(dataclasses.replace(base.params, rk_tol=tol)) if tol else base
+    return PneumaticPlant(dataclasses.replace(base.params, rk_tol=tol))
 
 
 def with_tol(p: PneumaticPlant, tol: float) -> PneumaticPlant:
-    return PneumaticPlant(dataclasses.replace(p.params, rk_tol=tol), name=p.name) if tol else p
+    return PneumaticPlant(dataclasses.replace(p.params, rk_tol=tol), name=p.name)
 
 
 def single(tol: float, cfg: object) -> float:
@@ -117,27 +119,30 @@ def sweep(tol: float, runs: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", default=None)
-    ap.add_argument("--all-families", action="store_true", help="also tune every family (about 10 min)")
+    ap.add_argument("--skip-families", action="store_true", help="do not tune every family")
     ap.add_argument("--sweep-runs", type=int, default=10_000, help="runs of the sweep row (0: skip)")
     ap.add_argument("--skip-tune", action="store_true")
     a = ap.parse_args()
     print(f"CPU: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
           f"load average {os.getloadavg()[0]:.1f} at the start (shared machine: compare within a row)")
-    print(f"{'case':58s} {'RK4 (default)':>14s} {'rk_tol 1e-6':>12s} {'target':>12s}")
+    load0 = os.getloadavg()[0]
+    print(f"{'case':58s} {'RK4 (rk_tol 0)':>14s} {'1e-6 (default)':>14s} {'target':>12s}")
     rows = []
 
-    def row(name: str, fn, unit: str, target: str, ok) -> None:  # type: ignore[no-untyped-def]
+    def fmt(v: float | None, c: float | None, unit: str) -> str:
+        if v is None:
+            return "-"
+        return f"{v:,.0f}" if unit == "RTF" else f"{v:.1f} s / {c:.0f} s"
+
+    def row(name: str, fn, unit: str, target: str, ok, both: bool = True) -> None:  # type: ignore[no-untyped-def]
         CPU.clear()
-        old = fn(0.0)
+        old = fn(0.0) if both else None
         c_old = CPU.get("last")
         new = fn(TOL)
         c_new = CPU.get("last")
         rows.append({"case": name, "rk4": old, "rk_tol_1e-6": new, "unit": unit, "target": target,
                      "cpu_s": [c_old, c_new], "met": bool(ok(new)), "load": os.getloadavg()[0]})
-
-        def fmt(v: float, c: float | None) -> str:
-            return f"{v:,.0f}" if unit == "RTF" else f"{v:.1f}/{c:.0f} s"
-        print(f"{name:58s} {fmt(old, c_old):>14s} {fmt(new, c_new):>12s} {target:>12s} "
+        print(f"{name:58s} {fmt(old, c_old, unit):>14s} {fmt(new, c_new, unit):>14s} {target:>12s} "
               f"{'met' if ok(new) else 'MISSED'}", flush=True)
 
     row("1. one 10 s run, PI 27/3.5, valve limits (real-time factor)", lambda t: single(t, PI_PAPER), "RTF",
@@ -151,13 +156,25 @@ def main() -> None:
     if not a.skip_tune:
         row("3. robust tuning, PI family, 16 x 20 x 16 x 6 s, 2 threads", lambda t: tune(t, ["pi"]), "s",
             "<= 30 s", lambda v: v <= 30)
-        if a.all_families:
+        if not a.skip_families:
             row("   every family of physics-tuned, 2 threads", lambda t: tune(t, list(physics.FAMILIES)), "s",
-                "<= 180 s", lambda v: v <= 180)
+                "<= 180 s", lambda v: v <= 180, both=False)
     if a.sweep_runs > 0:
         row(f"4. physics sweep, 10,000 runs, 2 processes (from {a.sweep_runs:,})",
             lambda t: sweep(t, a.sweep_runs), "s", "<= 10 s", lambda v: v <= 10)
-    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    load1 = os.getloadavg()[0]
+    print(f"load average {load1:.1f} at the end")
+    print()
+    print(f"Markdown (rows 1-2: real-time factor, CPU time of the thread; rows 3-4: wall / CPU; load average "
+          f"{load0:.1f} at the start, {load1:.1f} at the end; {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores):")
+    print()
+    print("| case | fixed RK4 (`rk_tol` 0) | `rk_tol` 1e-6 (default) | target | |")
+    print("|---|---:|---:|---:|---|")
+    for r in rows:
+        c_old, c_new = r["cpu_s"]
+        print(f"| {r['case'].strip()} | {fmt(r['rk4'], c_old, r['unit'])} | **{fmt(r['rk_tol_1e-6'], c_new, r['unit'])}** "
+              f"| {r['target'].replace('>=', '≥').replace('<=', '≤')} | {'**met**' if r['met'] else '**missed**'} |")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         with open(a.json, "w") as fh:
