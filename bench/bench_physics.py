@@ -13,8 +13,8 @@
 4. the 10,000-run physics sweep of bench/bench_sweep.py on 2 processes (target <= 10 s);
    ``--sweep-runs N`` times N runs and scales to 10,000.
 
-Rows 1-2 are CPU time of the thread (``time.thread_time``: a busy machine deschedules a process, it
-does not slow its instructions much); rows 3-4 wall time on 2 cores, with the CPU time of the process
+Rows 1-2 are CPU time of the process (``time.process_time``, one thread at work: a busy machine
+deschedules a process, it does not slow its instructions much); rows 3-4 wall time on 2 cores, with the CPU time of the process
 and its children after the slash.  The load average is printed: on a shared machine compare the two
 columns of a row, measured one after the other.  At the end the rows again as a markdown table
 (docs/performance.md's).
@@ -24,10 +24,14 @@ columns of a row, measured one after the other.  At the end the rows again as a 
 
 from __future__ import annotations
 
+import os
+
+# the CPU time of the process counts every thread: no idle BLAS threads spinning in it
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import dataclasses
 import json
-import os
 import platform
 import resource
 import shutil
@@ -45,8 +49,9 @@ from _timing import median_time
 
 
 def cpu_time(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
-    """Median CPU time of the calling thread over `repeat` calls of fn(), s."""
-    return median_time(fn, repeat, clock=time.thread_time)
+    """Median CPU time of the process over `repeat` calls of fn(), s.  The process's, not the calling
+    thread's: a long C call runs in a worker thread (``simulate._call_interruptibly``)."""
+    return median_time(fn, repeat, clock=time.process_time)
 
 
 def _cpu() -> float:
@@ -165,7 +170,7 @@ def main() -> None:
     load1 = os.getloadavg()[0]
     print(f"load average {load1:.1f} at the end")
     print()
-    print(f"Markdown (rows 1-2: real-time factor, CPU time of the thread; rows 3-4: wall / CPU; load average "
+    print(f"Markdown (rows 1-2: real-time factor, CPU time of the process; rows 3-4: wall / CPU; load average "
           f"{load0:.1f} at the start, {load1:.1f} at the end; {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores):")
     print()
