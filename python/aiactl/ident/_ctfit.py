@@ -265,6 +265,240 @@ def check_record(data: IOData, n_est: int | None, need: int, what: str) -> tuple
     return ne, nv, su, sy
 
 
+def _check_fit_options(n_poles: int, n_zeros: int, init: str, initial_condition: str, stability: str,
+                       stability_margin: float, delay: float | str, n_spread: int | None) -> float:
+    """Refuse invalid orders and options of :func:`fit_tf` (``ValueError``); the stability margin."""
+    _check_orders(n_poles=n_poles, n_zeros=n_zeros)
+    if n_poles < 1 or n_zeros > n_poles:
+        raise ValueError(f"need n_poles >= 1 and 0 <= n_zeros <= n_poles, got {n_poles} and {n_zeros}")
+    if init not in ("srivc", "arx"):
+        raise ValueError(f"init must be 'srivc' or 'arx', got {init!r}")
+    if initial_condition not in ("zero", "estimate"):
+        raise ValueError(f"initial_condition must be 'zero' or 'estimate', got {initial_condition!r}")
+    if stability not in ("enforce", "free"):
+        raise ValueError(f"stability must be 'enforce' or 'free', got {stability!r}")
+    margin = float(stability_margin)
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"stability_margin must be a finite number >= 0 (rad/s), got {stability_margin!r}")
+    if margin > 0.0 and stability != "enforce":
+        raise ValueError("stability_margin needs stability='enforce'")
+    estimate_delay = isinstance(delay, str)
+    if estimate_delay and delay != "estimate":
+        raise ValueError(f"delay must be a number of seconds >= 0 or 'estimate', got {delay!r}")
+    if not estimate_delay and not (float(delay) >= 0 and math.isfinite(float(delay))):
+        raise ValueError(f"delay must be >= 0 s, got {delay!r}")
+    if n_spread is not None and (int(n_spread) != n_spread or n_spread < 0):
+        raise ValueError(f"n_spread must be a non-negative integer, got {n_spread!r}")
+    return margin
+
+
+class _OESearch:
+    """The output-error search of :func:`fit_tf` on scaled data.
+
+    Holds the bounds of the optimised vector (the denominator's factor coefficients, plus
+    the delay in samples when estimated) and builds, scans and refines the starts.
+    """
+
+    def __init__(self, u: FloatArray, y: FloatArray, dt: float, ne: int, n: int, m: int, *,
+                 estimate_ic: bool, estimate_delay: bool, tau: float, tau_max: float, margin: float,
+                 stability: str) -> None:
+        self.u, self.y, self.dt, self.ne, self.n, self.m = u, y, dt, ne, n, m
+        self.estimate_ic, self.estimate_delay = estimate_ic, estimate_delay
+        self.tau, self.tau_max, self.margin = tau, tau_max, margin
+        self.analytic = not estimate_delay and not estimate_ic
+        self.m_max = max(int(tau_max / dt), 0)
+        self.theta_size = n // 2 * 2 + n % 2
+        th_lb = np.zeros(self.theta_size) if stability == "enforce" else np.full(self.theta_size, -np.inf)
+        if estimate_delay:
+            self.lb = np.concatenate([th_lb, [0.0]])
+            self.ub = np.concatenate([np.full(self.theta_size, np.inf), [max(tau_max / dt, 1e-9)]])
+        else:
+            self.lb, self.ub = th_lb, np.full(self.theta_size, np.inf)
+        self.tau_scan: list[float] = []  # the whole-sample delay scan, done once (from the ARX start)
+
+    def problem(self, p: ComplexArray) -> _CTProblem:
+        return _CTProblem(self.u, self.y, self.dt, time_scale(p, self.dt, self.ne), self.n, self.m,
+                          self.estimate_ic)
+
+    def scan_delay(self, pr: _CTProblem, a_s: FloatArray, centre: float | None) -> float:
+        """Whole-sample scan (centre None) or 1-D refinement around ``centre``."""
+        dt, tau_max = self.dt, self.tau_max
+        if centre is None:
+            grid = np.arange(self.m_max + 1) * dt
+            return float(grid[int(np.argmin([pr.cost(a_s, float(g)) for g in grid]))])
+        lo_, hi_ = max(0.0, centre - dt), min(tau_max, centre + dt)
+        if hi_ <= lo_:
+            return centre
+        r = minimize_scalar(lambda t_: pr.cost(a_s, float(t_)), bounds=(lo_, hi_), method="bounded",
+                            options={"xatol": 1e-6 * dt})
+        return float(r.x) if r.fun <= pr.cost(a_s, centre) else centre
+
+    def unpack(self, x: FloatArray, omega: float) -> tuple[FloatArray, float]:
+        th = _unshift_theta(x[:self.theta_size], self.n, self.margin / omega)
+        return _theta_to_poly(th, self.n), (float(x[-1]) * self.dt if self.estimate_delay else self.tau)
+
+    def make_start(self, label: str, p: ComplexArray, tau_c: float | None = None) -> Start:
+        p = _stabilise(p)
+        if self.margin > 0.0:  # start strictly inside the margin
+            p.real = np.minimum(p.real, -1.1 * self.margin)
+        pr = self.problem(p)
+        a0 = np.real(np.poly(p / pr.omega))
+        if tau_c is None and self.estimate_delay:
+            if not self.tau_scan:
+                self.tau_scan.append(self.scan_delay(pr, a0, None))
+            tau_c = self.tau_scan[0]
+        elif tau_c is None:
+            tau_c = self.tau
+        theta0 = _group_roots(np.roots(a0) + self.margin / pr.omega)
+        x0 = np.concatenate([theta0, [tau_c / self.dt]]) if self.estimate_delay else theta0
+        x0 = np.minimum(np.maximum(x0, self.lb), self.ub)
+        return Start(label, x0, pr.cost(a0, tau_c) / self.ne, pr)
+
+    def refine(self, st: Start, budget: int, tol: float) -> None:
+        pr: _CTProblem = st.payload
+        n, tau = self.n, self.tau
+
+        def resid(x: FloatArray) -> FloatArray:
+            a_s, d = self.unpack(x, pr.omega)
+            return pr.solve(a_s, d)[1]
+
+        c = self.margin / pr.omega
+        M = _shift_jacobian(n, c)
+        jac: Callable[[FloatArray], FloatArray] | str = "2-point"
+        if self.analytic and c == 0.0:
+            jac = lambda x: pr.jacobian(x, tau)  # noqa: E731
+        elif self.analytic:
+            jac = lambda x: pr.jacobian(_unshift_theta(x, n, c), tau) @ M  # noqa: E731
+        refine_lsq(st, resid, jac, (self.lb, self.ub), budget, tol)
+
+    def key(self, st: Start) -> FloatArray:
+        return np.sort_complex(np.roots(self.unpack(st.x, st.payload.omega)[0]) * st.payload.omega).view(float)
+
+
+def _raw_starts(a_arx: FloatArray, dt: float, ne: int, n: int, n_spread: int | None,
+                start_poles: ArrayLike | None) -> list[tuple[str, ComplexArray]]:
+    """The starting pole sets: the ARX poles, band poles, spread sets and the given poles."""
+    p_arx = _stabilise(_z_to_s(np.roots(a_arx), dt))
+    band = (1.0 / (ne * dt), math.pi / (10.0 * dt))
+    p_band = -np.geomspace(band[0], band[1], n + 2)[1:-1].astype(complex)
+    raw_starts: list[tuple[str, ComplexArray]] = [("arx poles", p_arx), ("band poles", p_band)]
+    n_sp = 4 + n if n_spread is None else int(n_spread)
+    raw_starts += [(f"spread {k + 1}", p) for k, p in enumerate(spread_poles(n, band[0], band[1], n_sp))]
+    if start_poles is not None:
+        p_user = np.asarray(start_poles, dtype=complex).reshape(-1)
+        if p_user.size != n or not np.all(np.isfinite(p_user)):
+            raise ValueError(f"start_poles must hold {n} finite poles, got {p_user.size}")
+        if not np.allclose(np.sort_complex(p_user), np.sort_complex(p_user.conj()), rtol=1e-9, atol=1e-12):
+            raise ValueError("start_poles must be closed under complex conjugation")
+        raw_starts.append(("given poles", _stabilise(p_user)))
+    return raw_starts
+
+
+def _refined_starts(search: _OESearch, raw_starts: list[tuple[str, ComplexArray]], init: str) -> list[Start]:
+    """A start per pole set, plus SRIVC (and delay-SRIVC) from the ARX and band poles."""
+    dt, estimate_delay = search.dt, search.estimate_delay
+    starts: list[Start] = []
+    for label, p in raw_starts:
+        st = search.make_start(label, p)
+        starts.append(st)
+        if init != "srivc" or label not in ("arx poles", "band poles"):
+            continue
+        pr = st.payload
+        a0 = np.real(np.poly(_stabilise(p) / pr.omega))
+        tau_c = float(st.x[-1]) * dt if estimate_delay else search.tau
+        try:
+            a_sr, iters = _srivc(pr, a0, tau_c, max_iter=15)
+            # alternate SRIVC and a 1-D delay refinement (delay-SRIVC)
+            for _ in range(3 if estimate_delay else 0):
+                tau_new = search.scan_delay(pr, a_sr, None)
+                tau_new = search.scan_delay(pr, a_sr, tau_new)
+                if abs(tau_new - tau_c) <= 1e-9 * dt:
+                    break
+                tau_c = tau_new
+                a_sr, it2 = _srivc(pr, a_sr, tau_c)
+                iters += it2
+            p_sr = np.asarray(np.roots(a_sr) * pr.omega, dtype=np.complex128)
+            if np.all(np.isfinite(p_sr)):
+                starts.append(search.make_start(f"srivc from {label}, {iters} it", p_sr, tau_c))
+        except (np.linalg.LinAlgError, LinAlgError, ValueError):
+            pass
+    return starts
+
+
+def _search_report(starts: list[Start], best: Start, n_polished: int, u: FloatArray, y_raw: FloatArray,
+                   sy: float, a_arx: FloatArray, b_arx: FloatArray, nk0: int, n: int, m: int, cost: float,
+                   warns: list[str]) -> SearchReport:
+    """The search's report, with the ARX model of the same order simulated from rest as the
+    simple reference; warns (into *warns*) when that reference simulates the data better."""
+    y_arx = discrete_sim(b_arx, a_arx, u) * sy
+    arx_stable = bool(np.all(np.abs(np.roots(a_arx)) < 1)) if a_arx.size > 1 else True
+    ref_cost = float(np.mean((y_raw - y_arx) ** 2)) if arx_stable and np.all(np.isfinite(y_arx)) else math.nan
+    ref_label = f"ARX({n},{n},{nk0}) simulated"
+    report = SearchReport(
+        labels=tuple(st.label for st in starts),
+        start_costs=tuple(st.start_cost * sy * sy for st in starts),
+        refined_costs=tuple(st.cost * sy * sy for st in starts),
+        best=best.label, n_polished=n_polished, reference=ref_label, reference_cost=ref_cost)
+    if math.isfinite(ref_cost) and cost > ref_cost * (1 + 1e-6):
+        warns.append(f"the simple reference model {ref_label} simulates the estimation data better than "
+                     f"this fit (MSE {ref_cost:.4g} < {cost:.4g}): the structure ({n} poles, {m} zeros) is "
+                     "too restrictive for the data, or the search missed the optimum; try other orders")
+    return report
+
+
+def _add_model_warnings(warns: list[str], model: TFModel, th_opt: FloatArray, stability: str, margin: float,
+                        tau: float, tau_max: float, estimate_delay: bool) -> None:
+    """Add to *warns* what the fitted model shows: instability, an active stability bound, poles or
+    zeros beyond Nyquist, near cancellations, a delay at its bound."""
+    poles, zeros = model.poles, model.zeros
+    if not model.stable:
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(poles))))
+        bad = [complex(round(p.real, 6), round(p.imag, 6)) for p in poles if p.real >= -tol]
+        warns.insert(0, f"model is UNSTABLE (or marginally stable): pole(s) {bad} have real part >= "
+                        f"{-tol:.1e}; "
+                        "do not use it for simulation or tuning without care (try another order, "
+                        "a longer record or a richer input)")
+    th_active = stability == "enforce" and np.any(th_opt <= 1e-10 * max(1.0, float(np.max(np.abs(th_opt)))))
+    if th_active and margin > 0.0:
+        warns.append(f"the stability margin is active: a pole sits at real part -{margin:.4g} rad/s "
+                     "(stability_margin); the data may want a slower pole")
+    elif th_active:
+        warns.append("the stability constraint is active: a pole sits on the imaginary axis "
+                     "(an integrator or undamped mode); the data may want an unstable model, "
+                     "try stability='free' to see it")
+    nyq = math.pi / model.dt
+    fast = [complex(p) for p in poles if abs(p) > nyq] + [complex(z) for z in zeros if abs(z) > nyq]
+    if fast:
+        warns.append(f"pole/zero magnitudes above the Nyquist frequency pi/dt = {nyq:.4g} rad/s "
+                     f"({', '.join(f'{c:.4g}' for c in fast)}) are not resolved by the data; "
+                     "the model acts like a lower-order one there")
+    for p in poles:
+        for z in zeros:
+            if abs(p - z) < 1e-2 * max(abs(p), abs(z), 1e-12):
+                warns.append(f"pole {p:.6g} and zero {z:.6g} nearly cancel: the order is probably "
+                             "higher than the data support")
+    if estimate_delay and tau_max > 0 and tau >= 0.999 * tau_max:
+        warns.append(f"estimated delay {tau:g} s is at the upper bound max_delay = {tau_max:g} s; raise max_delay")
+
+
+def _with_alternative_fits(ident: Identifiability, search: _OESearch, starts: list[Start], best: Start,
+                           cost: float, num: FloatArray, den: FloatArray, gain: float,
+                           poles: ComplexArray) -> Identifiability:
+    """*ident* with the other fits inside the likelihood region: refined starts, and the refits
+    without a pair."""
+    ne, m = search.ne, search.m
+    alts = []
+    for st in starts:
+        if st is not best and math.isfinite(st.cost) and ne * math.log(max(st.cost, 1e-300) / max(best.cost, 1e-300)) <= LR_REGION:
+            a_i, tau_i = search.unpack(st.x, st.payload.omega)
+            alts.append(_unscale(a_i, st.payload.solve(a_i, tau_i)[0][: m + 1], st.payload.omega, gain))
+    for alt in (ident.reduced, ident.bounded):
+        if alt is not None and ne * math.log(max(alt.cost, 1e-300) / max(cost, 1e-300)) <= LR_REGION:
+            alts.append((np.asarray(alt.num), np.asarray(alt.den)))
+    return with_alternatives(ident, num, den, search.dt, [a for a in alts if np.all(np.isfinite(a[0]))],
+                             poles, ne)
+
+
 def fit_tf(
     data: IOData,
     n_poles: int,
@@ -388,27 +622,9 @@ def fit_tf(
     >>> model.search.n_at_best > 1, model.identifiability.determined   # several starts agree
     (True, True)
     """
-    _check_orders(n_poles=n_poles, n_zeros=n_zeros)
-    if n_poles < 1 or n_zeros > n_poles:
-        raise ValueError(f"need n_poles >= 1 and 0 <= n_zeros <= n_poles, got {n_poles} and {n_zeros}")
-    if init not in ("srivc", "arx"):
-        raise ValueError(f"init must be 'srivc' or 'arx', got {init!r}")
-    if initial_condition not in ("zero", "estimate"):
-        raise ValueError(f"initial_condition must be 'zero' or 'estimate', got {initial_condition!r}")
-    if stability not in ("enforce", "free"):
-        raise ValueError(f"stability must be 'enforce' or 'free', got {stability!r}")
-    margin = float(stability_margin)
-    if not (math.isfinite(margin) and margin >= 0.0):
-        raise ValueError(f"stability_margin must be a finite number >= 0 (rad/s), got {stability_margin!r}")
-    if margin > 0.0 and stability != "enforce":
-        raise ValueError("stability_margin needs stability='enforce'")
+    margin = _check_fit_options(n_poles, n_zeros, init, initial_condition, stability, stability_margin,
+                                delay, n_spread)
     estimate_delay = isinstance(delay, str)
-    if estimate_delay and delay != "estimate":
-        raise ValueError(f"delay must be a number of seconds >= 0 or 'estimate', got {delay!r}")
-    if not estimate_delay and not (float(delay) >= 0 and math.isfinite(float(delay))):
-        raise ValueError(f"delay must be >= 0 s, got {delay!r}")
-    if n_spread is not None and (int(n_spread) != n_spread or n_spread < 0):
-        raise ValueError(f"n_spread must be a non-negative integer, got {n_spread!r}")
     n, m = int(n_poles), int(n_zeros)
     n_lin = m + 1 + (n if initial_condition == "estimate" else 0)
     ne, nv, su, sy = check_record(data, n_est, 4 * (n + n_lin) + 10, f"{n} poles and {m} zeros")
@@ -418,127 +634,24 @@ def fit_tf(
     tau_max = (0.1 * ne * dt if max_delay is None else float(max_delay)) if estimate_delay else 0.0
     tau = 0.0 if estimate_delay else float(delay)
     estimate_ic = initial_condition == "estimate"
-    analytic = not estimate_delay and not estimate_ic
+    search = _OESearch(u, y, dt, ne, n, m, estimate_ic=estimate_ic, estimate_delay=estimate_delay,
+                       tau=tau, tau_max=tau_max, margin=margin, stability=stability)
 
     # --- the starts ---------------------------------------------------------------------
     nk0 = 1 + round(tau / dt)
     a_arx, b_arx, _ = _arx_ls(u, y, n, n, nk0)
-    p_arx = _stabilise(_z_to_s(np.roots(a_arx), dt))
-    band = (1.0 / (ne * dt), math.pi / (10.0 * dt))
-    p_band = -np.geomspace(band[0], band[1], n + 2)[1:-1].astype(complex)
-    raw_starts: list[tuple[str, ComplexArray]] = [("arx poles", p_arx), ("band poles", p_band)]
-    n_sp = 4 + n if n_spread is None else int(n_spread)
-    raw_starts += [(f"spread {k + 1}", p) for k, p in enumerate(spread_poles(n, band[0], band[1], n_sp))]
-    if start_poles is not None:
-        p_user = np.asarray(start_poles, dtype=complex).reshape(-1)
-        if p_user.size != n or not np.all(np.isfinite(p_user)):
-            raise ValueError(f"start_poles must hold {n} finite poles, got {p_user.size}")
-        if not np.allclose(np.sort_complex(p_user), np.sort_complex(p_user.conj()), rtol=1e-9, atol=1e-12):
-            raise ValueError("start_poles must be closed under complex conjugation")
-        raw_starts.append(("given poles", _stabilise(p_user)))
-
-    def problem(p: ComplexArray) -> _CTProblem:
-        return _CTProblem(u, y, dt, time_scale(p, dt, ne), n, m, estimate_ic)
-
-    m_max = max(int(tau_max / dt), 0)
-
-    def scan_delay(pr: _CTProblem, a_s: FloatArray, centre: float | None) -> float:
-        """Whole-sample scan (centre None) or 1-D refinement around ``centre``."""
-        if centre is None:
-            grid = np.arange(m_max + 1) * dt
-            return float(grid[int(np.argmin([pr.cost(a_s, float(g)) for g in grid]))])
-        lo_, hi_ = max(0.0, centre - dt), min(tau_max, centre + dt)
-        if hi_ <= lo_:
-            return centre
-        r = minimize_scalar(lambda t_: pr.cost(a_s, float(t_)), bounds=(lo_, hi_), method="bounded",
-                            options={"xatol": 1e-6 * dt})
-        return float(r.x) if r.fun <= pr.cost(a_s, centre) else centre
-
-    theta_size = n // 2 * 2 + n % 2
-    th_lb = np.zeros(theta_size) if stability == "enforce" else np.full(theta_size, -np.inf)
-    if estimate_delay:
-        lb = np.concatenate([th_lb, [0.0]])
-        ub = np.concatenate([np.full(theta_size, np.inf), [max(tau_max / dt, 1e-9)]])
-    else:
-        lb, ub = th_lb, np.full(theta_size, np.inf)
-
-    def unpack(x: FloatArray, omega: float) -> tuple[FloatArray, float]:
-        th = _unshift_theta(x[:theta_size], n, margin / omega)
-        return _theta_to_poly(th, n), (float(x[-1]) * dt if estimate_delay else tau)
-
-    tau_scan: list[float] = []  # the whole-sample delay scan, done once (from the ARX start)
-
-    def make_start(label: str, p: ComplexArray, tau_c: float | None = None) -> Start:
-        p = _stabilise(p)
-        if margin > 0.0:  # start strictly inside the margin
-            p.real = np.minimum(p.real, -1.1 * margin)
-        pr = problem(p)
-        a0 = np.real(np.poly(p / pr.omega))
-        if tau_c is None and estimate_delay:
-            if not tau_scan:
-                tau_scan.append(scan_delay(pr, a0, None))
-            tau_c = tau_scan[0]
-        elif tau_c is None:
-            tau_c = tau
-        theta0 = _group_roots(np.roots(a0) + margin / pr.omega)
-        x0 = np.concatenate([theta0, [tau_c / dt]]) if estimate_delay else theta0
-        x0 = np.minimum(np.maximum(x0, lb), ub)
-        return Start(label, x0, pr.cost(a0, tau_c) / ne, pr)
-
-    starts: list[Start] = []
-    for label, p in raw_starts:
-        st = make_start(label, p)
-        starts.append(st)
-        if init != "srivc" or label not in ("arx poles", "band poles"):
-            continue
-        pr = st.payload
-        a0 = np.real(np.poly(_stabilise(p) / pr.omega))
-        tau_c = float(st.x[-1]) * dt if estimate_delay else tau
-        try:
-            a_sr, iters = _srivc(pr, a0, tau_c, max_iter=15)
-            # alternate SRIVC and a 1-D delay refinement (delay-SRIVC)
-            for _ in range(3 if estimate_delay else 0):
-                tau_new = scan_delay(pr, a_sr, None)
-                tau_new = scan_delay(pr, a_sr, tau_new)
-                if abs(tau_new - tau_c) <= 1e-9 * dt:
-                    break
-                tau_c = tau_new
-                a_sr, it2 = _srivc(pr, a_sr, tau_c)
-                iters += it2
-            p_sr = np.asarray(np.roots(a_sr) * pr.omega, dtype=np.complex128)
-            if np.all(np.isfinite(p_sr)):
-                starts.append(make_start(f"srivc from {label}, {iters} it", p_sr, tau_c))
-        except (np.linalg.LinAlgError, LinAlgError, ValueError):
-            pass
+    raw_starts = _raw_starts(a_arx, dt, ne, n, n_spread, start_poles)
+    starts = _refined_starts(search, raw_starts, init)
 
     # --- local refinement of every start, then polish the distinct best ----------------
-    def refine(st: Start, budget: int, tol: float) -> None:
-        pr: _CTProblem = st.payload
-
-        def resid(x: FloatArray) -> FloatArray:
-            a_s, d = unpack(x, pr.omega)
-            return pr.solve(a_s, d)[1]
-
-        c = margin / pr.omega
-        M = _shift_jacobian(n, c)
-        jac: Callable[[FloatArray], FloatArray] | str = "2-point"
-        if analytic and c == 0.0:
-            jac = lambda x: pr.jacobian(x, tau)  # noqa: E731
-        elif analytic:
-            jac = lambda x: pr.jacobian(_unshift_theta(x, n, c), tau) @ M  # noqa: E731
-        refine_lsq(st, resid, jac, (lb, ub), budget, tol)
-
-    def key(st: Start) -> FloatArray:
-        return np.sort_complex(np.roots(unpack(st.x, st.payload.omega)[0]) * st.payload.omega).view(float)
-
-    n_x = theta_size + (1 if estimate_delay else 0)
-    scout = 5 * (n_x + 1) if analytic else 4 * (n_x + 1)
+    n_x = search.theta_size + (1 if estimate_delay else 0)
+    scout = 5 * (n_x + 1) if search.analytic else 4 * (n_x + 1)
     final_budget = max_nfev or 100 * (n_x + 1)
-    best_i, polished = global_search(starts, refine, key, scout, final_budget)
+    best_i, polished = global_search(starts, search.refine, search.key, scout, final_budget)
     best = starts[best_i]
     prob: _CTProblem = best.payload
     omega = prob.omega
-    a_s, tau = unpack(best.x, omega)
+    a_s, tau = search.unpack(best.x, omega)
     lin, _ = prob.solve(a_s, tau)
     if best_i in polished and best.status == 0:
         warns.append(f"optimiser stopped at the evaluation limit ({final_budget} evaluations) before converging")
@@ -556,19 +669,7 @@ def fit_tf(
     cost = float(np.mean((y_raw - yhat[:ne]) ** 2))
 
     # --- the simple reference: the ARX model of the same order, simulated from rest ---------
-    y_arx = discrete_sim(b_arx, a_arx, u) * sy
-    arx_stable = bool(np.all(np.abs(np.roots(a_arx)) < 1)) if a_arx.size > 1 else True
-    ref_cost = float(np.mean((y_raw - y_arx) ** 2)) if arx_stable and np.all(np.isfinite(y_arx)) else math.nan
-    ref_label = f"ARX({n},{n},{nk0}) simulated"
-    report = SearchReport(
-        labels=tuple(st.label for st in starts),
-        start_costs=tuple(st.start_cost * sy * sy for st in starts),
-        refined_costs=tuple(st.cost * sy * sy for st in starts),
-        best=best.label, n_polished=len(polished), reference=ref_label, reference_cost=ref_cost)
-    if math.isfinite(ref_cost) and cost > ref_cost * (1 + 1e-6):
-        warns.append(f"the simple reference model {ref_label} simulates the estimation data better than "
-                     f"this fit (MSE {ref_cost:.4g} < {cost:.4g}): the structure ({n} poles, {m} zeros) is "
-                     "too restrictive for the data, or the search missed the optimum; try other orders")
+    report = _search_report(starts, best, len(polished), u, y_raw, sy, a_arx, b_arx, nk0, n, m, cost, warns)
 
     method = f"oe-ct, {report.n_starts} starts (best: {best.label})"
     if margin > 0.0:
@@ -578,50 +679,12 @@ def fit_tf(
     model = TFModel(_readonly(num), _readonly(den), dt, tau, n, m, initial_condition,
                     _readonly(free_ic), fe, fv, cost, method, ne, nv, data.source, (),
                     sum(st.nfev for st in starts), estimate_delay, report)
-    poles, zeros = model.poles, model.zeros
-    if not model.stable:
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(poles))))
-        bad = [complex(round(p.real, 6), round(p.imag, 6)) for p in poles if p.real >= -tol]
-        warns.insert(0, f"model is UNSTABLE (or marginally stable): pole(s) {bad} have real part >= "
-                        f"{-tol:.1e}; "
-                        "do not use it for simulation or tuning without care (try another order, "
-                        "a longer record or a richer input)")
-    th_opt = best.x[:theta_size]
-    th_active = stability == "enforce" and np.any(th_opt <= 1e-10 * max(1.0, float(np.max(np.abs(th_opt)))))
-    if th_active and margin > 0.0:
-        warns.append(f"the stability margin is active: a pole sits at real part -{margin:.4g} rad/s "
-                     "(stability_margin); the data may want a slower pole")
-    elif th_active:
-        warns.append("the stability constraint is active: a pole sits on the imaginary axis "
-                     "(an integrator or undamped mode); the data may want an unstable model, "
-                     "try stability='free' to see it")
-    nyq = math.pi / dt
-    fast = [complex(p) for p in poles if abs(p) > nyq] + [complex(z) for z in zeros if abs(z) > nyq]
-    if fast:
-        warns.append(f"pole/zero magnitudes above the Nyquist frequency pi/dt = {nyq:.4g} rad/s "
-                     f"({', '.join(f'{c:.4g}' for c in fast)}) are not resolved by the data; "
-                     "the model acts like a lower-order one there")
-    for p in poles:
-        for z in zeros:
-            if abs(p - z) < 1e-2 * max(abs(p), abs(z), 1e-12):
-                warns.append(f"pole {p:.6g} and zero {z:.6g} nearly cancel: the order is probably "
-                             "higher than the data support")
-    if estimate_delay and tau_max > 0 and tau >= 0.999 * tau_max:
-        warns.append(f"estimated delay {tau:g} s is at the upper bound max_delay = {tau_max:g} s; raise max_delay")
+    _add_model_warnings(warns, model, best.x[:search.theta_size], stability, margin, tau, tau_max, estimate_delay)
     ident = _assess(model, u_raw, y_raw, 2 * len(data)) if diagnose else None
     if ident is not None and ident.cancel_candidates:
         ident = _test_cancellations(ident, model, data, n_est, delay, initial_condition, stability, margin)
     if ident is not None:
-        # other fits inside the likelihood region: refined starts, and the refits without a pair
-        alts = []
-        for st in starts:
-            if st is not best and math.isfinite(st.cost) and ne * math.log(max(st.cost, 1e-300) / max(best.cost, 1e-300)) <= LR_REGION:
-                a_i, tau_i = unpack(st.x, st.payload.omega)
-                alts.append(_unscale(a_i, st.payload.solve(a_i, tau_i)[0][: m + 1], st.payload.omega, sy / su))
-        for alt in (ident.reduced, ident.bounded):
-            if alt is not None and ne * math.log(max(alt.cost, 1e-300) / max(cost, 1e-300)) <= LR_REGION:
-                alts.append((np.asarray(alt.num), np.asarray(alt.den)))
-        ident = with_alternatives(ident, num, den, dt, [a for a in alts if np.all(np.isfinite(a[0]))], poles, ne)
+        ident = _with_alternative_fits(ident, search, starts, best, cost, num, den, sy / su, model.poles)
     if ident is None:
         return TFModel(model.num, model.den, dt, tau, n, m, initial_condition, model.free_ic, fe, fv,
                        cost, method, ne, nv, data.source, tuple(warns), model.nfev, estimate_delay, report,
