@@ -26,10 +26,12 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
 
 __all__ = [
     "count_reversals",
@@ -343,6 +345,241 @@ def count_reversals(u: ArrayLike, u_before: float | None = None) -> int:
     return int(np.count_nonzero(sg[1:] != sg[:-1]))
 
 
+class _StepInputs(NamedTuple):
+    """The checked inputs of :func:`step_metrics`."""
+
+    t: FloatArray
+    y: FloatArray
+    r: FloatArray
+    u: FloatArray | None
+    r_final: float
+    y0: float
+    sgn: float
+    mag: float
+    band_frac: float
+    lo_frac: float
+    hi_frac: float
+    window: float
+    limits: tuple[float, float] | None
+
+
+def _checked_step_inputs(t: ArrayLike, y: ArrayLike, r_initial: float, r_final: float,
+                         u: ArrayLike | None, r: ArrayLike | None, y_initial: float | None,
+                         settle_band: float, rise_limits: tuple[float, float], ess_window: float | None,
+                         u_limits: tuple[float, float] | None) -> _StepInputs:
+    """The arguments of :func:`step_metrics` as arrays and numbers, or the ``ValueError`` it states."""
+    t_arr = _as_1d("t", t)
+    n = t_arr.size
+    if n < 2:
+        raise ValueError(f"t must have at least 2 samples, got {n}.")
+    if not np.all(np.isfinite(t_arr)):
+        raise ValueError("t contains non-finite values; pass finite sample times.")
+    dt = np.diff(t_arr)
+    if not np.all(dt > 0):
+        i = int(np.argmax(~(dt > 0)))
+        raise ValueError(
+            f"t must be strictly increasing, but t[{i}]={t_arr[i]!r} >= "
+            f"t[{i + 1}]={t_arr[i + 1]!r}; sort the data or drop duplicate samples."
+        )
+    y_arr = _as_1d("y", y, n)
+    r0 = _check_scalar("r_initial", r_initial)
+    r1 = _check_scalar("r_final", r_final)
+    delta = r1 - r0
+    if delta == 0.0:
+        raise ValueError(
+            f"r_initial and r_final are both {r0!r}, so the step size "
+            "r_final - r_initial is zero and the step metrics (which are "
+            "relative to the step size) are undefined; pass the reference "
+            "values before and after the step."
+        )
+    sgn = 1.0 if delta > 0 else -1.0
+    mag = abs(delta)
+
+    y0 = r0 if y_initial is None else _check_scalar("y_initial", y_initial)
+    if sgn * (r1 - y0) <= 0:
+        raise ValueError(
+            f"y_initial={y0!r} is not on the r_initial side of r_final={r1!r} "
+            f"(step from {r0!r}); the rise from y_initial to r_final must have "
+            "the same direction as the step. Omit y_initial to use r_initial."
+        )
+
+    band_frac = _check_scalar("settle_band", settle_band)
+    if band_frac <= 0:
+        raise ValueError(
+            f"settle_band must be > 0 (a fraction of the step size, e.g. "
+            f"0.02 for 2 %), got {band_frac!r}."
+        )
+    lo_frac, hi_frac = _float_pair("rise_limits", rise_limits, "a pair of fractions")
+    if not (0.0 <= lo_frac < hi_frac <= 1.0):
+        raise ValueError(
+            f"rise_limits must satisfy 0 <= lo < hi <= 1 (fractions of the "
+            f"rise, e.g. (0.1, 0.9)), got {rise_limits!r}."
+        )
+
+    horizon = float(t_arr[-1] - t_arr[0])
+    if ess_window is None:
+        window = 0.1 * horizon
+    else:
+        window = _check_scalar("ess_window", ess_window)
+        if not (0.0 < window <= horizon):
+            raise ValueError(
+                f"ess_window must be in (0, horizon] = (0, {horizon!r}] (seconds "
+                f"at the end of the record), got {window!r}."
+            )
+
+    if r is None:
+        r_arr = np.full(n, r1)
+    else:
+        r_arr = _as_1d("r", r, n)
+        if not np.all(np.isfinite(r_arr)):
+            raise ValueError("r contains non-finite values; pass a finite reference trace.")
+
+    u_arr = None if u is None else _as_1d("u", u, n)
+    limits: tuple[float, float] | None = None
+    if u_limits is not None:
+        u_lo, u_hi = _float_pair("u_limits", u_limits)
+        if math.isnan(u_lo) or math.isnan(u_hi) or not u_lo < u_hi or (math.isinf(u_lo) and math.isinf(u_hi)):
+            raise ValueError(
+                f"u_limits must satisfy lo < hi with at least one finite side "
+                f"(use -inf or inf for a one-sided limit), got {u_limits!r}."
+            )
+        limits = (u_lo, u_hi)
+    return _StepInputs(t_arr, y_arr, r_arr, u_arr, r1, y0, sgn, mag, band_frac, lo_frac, hi_frac,
+                       window, limits)
+
+
+def _divergence(t_arr: FloatArray, y_arr: FloatArray, r1: float, mag: float) -> str | None:
+    """Why the response counts as diverged (non-finite, or too far from r_final), else None."""
+    finite = np.isfinite(y_arr)
+    with np.errstate(invalid="ignore"):
+        bad = ~finite | (np.abs(y_arr - r1) > DIVERGENCE_FACTOR * mag)
+    if not bad.any():
+        return None
+    i = int(np.argmax(bad))
+    if not finite[i]:
+        what = f"y is {y_arr[i]} (non-finite)"
+    else:
+        what = (
+            f"|y - r_final| = {abs(y_arr[i] - r1):.6g} exceeds "
+            f"{DIVERGENCE_FACTOR:g}*|step| = {DIVERGENCE_FACTOR * mag:.6g}"
+        )
+    return (
+        f"response diverged at t={_fmt_t(t_arr[i] - t_arr[0])} "
+        f"(sample {i}): {what}; no metric is reported"
+    )
+
+
+def _rise_time(values: dict[str, float], reasons: dict[str, str], tt: FloatArray, y_arr: FloatArray,
+               c: _StepInputs) -> None:
+    """``rise_time`` into *values*, or its reason."""
+    sgn, r1, y0 = c.sgn, c.r_final, c.y0
+    rise = r1 - y0
+    lvl_lo = y0 + c.lo_frac * rise
+    lvl_hi = y0 + c.hi_frac * rise
+    t_lo = _first_crossing(tt, sgn * (y_arr - lvl_lo))
+    t_hi = _first_crossing(tt, sgn * (y_arr - lvl_hi))
+    if math.isnan(t_hi):
+        reached = 100.0 * float(np.max(sgn * (y_arr - y0))) / abs(rise)
+        which = f"{100 * c.hi_frac:g} %" if not math.isnan(t_lo) else f"{100 * c.lo_frac:g} %"
+        reasons["rise_time"] = (
+            f"response never reaches the {which} level of the rise "
+            f"(it gets to {reached:.3g} % of r_final - y_initial)"
+        )
+    else:
+        values["rise_time"] = t_hi - t_lo
+
+
+def _settling_time(values: dict[str, float], reasons: dict[str, str], tt: FloatArray, dev: FloatArray,
+                   c: _StepInputs, horizon: float) -> None:
+    """``settling_time`` into *values*, or its reason."""
+    band_frac, window = c.band_frac, c.window
+    band = band_frac * c.mag
+    outside = np.abs(dev) > band
+    band_txt = f"the ±{100 * band_frac:g} % band (|y - r_final| <= {band:.6g})"
+    if not outside.any():
+        values["settling_time"] = 0.0
+    elif outside.all():
+        reasons["settling_time"] = f"response never enters {band_txt}"
+    elif outside[-1]:
+        k_in = int(np.flatnonzero(~outside)[-1])
+        reasons["settling_time"] = (
+            f"response is outside {band_txt} at the last sample "
+            f"(t={_fmt_t(tt[-1])}, last inside at t={_fmt_t(tt[k_in])}); "
+            "it has not settled within the horizon, extend the simulation"
+        )
+    else:
+        k = int(np.flatnonzero(outside)[-1])
+        edge = band if dev[k] > 0 else -band
+        frac = (dev[k] - edge) / (dev[k] - dev[k + 1])
+        t_set = float(tt[k] + frac * (tt[k + 1] - tt[k]))
+        t_win = horizon - window
+        if t_set > t_win:
+            reasons["settling_time"] = (
+                f"response last leaves {band_txt} at t={_fmt_t(t_set)}, inside "
+                f"the final window t >= {_fmt_t(t_win)} (ess_window="
+                f"{window:.6g}); it has not been shown to settle: extend the "
+                "simulation or pass a shorter ess_window"
+            )
+        else:
+            values["settling_time"] = t_set
+
+
+def _error_metrics(values: dict[str, float], tt: FloatArray, y_arr: FloatArray, c: _StepInputs,
+                   horizon: float) -> None:
+    """The steady-state error figures and the integral criteria into *values*."""
+    # ---- steady-state error ---------------------------------------------
+    r1, window = c.r_final, c.window
+    e = c.r - y_arr
+    ae = np.abs(e)
+    values["final_value"] = float(y_arr[-1])
+    values["final_error"] = abs(r1 - float(y_arr[-1]))
+    in_win = tt >= (horizon - window) - 1e-12 * max(horizon, 1.0)
+    tw = tt[in_win]
+    if tw.size >= 2:
+        values["ess_mean"] = _trapz(ae[in_win], tw) / float(tw[-1] - tw[0])
+    else:
+        values["ess_mean"] = float(ae[-1])
+    values["hunt_pp"] = float(np.max(e[in_win]) - np.min(e[in_win]))
+    values["hunt_mean_abs_e"] = float(np.mean(ae[in_win]))
+
+    # ---- integral criteria ----------------------------------------------
+    e2 = e * e
+    values["iae"] = _trapz(ae, tt)
+    values["ise"] = _trapz(e2, tt)
+    values["itae"] = _trapz(tt * ae, tt)
+    values["itse"] = _trapz(tt * e2, tt)
+
+
+def _effort_metrics(values: dict[str, float], reasons: dict[str, str], tt: FloatArray,
+                    u_arr: FloatArray | None, limits: tuple[float, float] | None, horizon: float) -> None:
+    """The control-effort figures into *values*, or their reasons."""
+    if u_arr is None:
+        for name in _U_FIELDS:
+            reasons[name] = "no control signal u was given"
+    elif not np.all(np.isfinite(u_arr)):
+        i = int(np.argmax(~np.isfinite(u_arr)))
+        for name in _U_FIELDS:
+            reasons[name] = (
+                f"u is {u_arr[i]} (non-finite) at t={_fmt_t(tt[i])} (sample {i})"
+            )
+    else:
+        au = np.abs(u_arr)
+        values["effort"] = _trapz(au, tt)
+        values["max_abs_u"] = float(np.max(au))
+        values["reversal_rate"] = count_reversals(u_arr) / horizon
+        if limits is None:
+            reasons["time_saturated"] = "no u_limits were given"
+        else:
+            u_lo, u_hi = limits
+            tol = _SAT_RTOL * max(abs(v) for v in limits if math.isfinite(v))
+            total = 0.0
+            if math.isfinite(u_hi):
+                total += _time_beyond(tt, u_arr - (u_hi - tol))
+            if math.isfinite(u_lo):
+                total += _time_beyond(tt, (u_lo + tol) - u_arr)
+            values["time_saturated"] = total
+
+
 def step_metrics(
     t: ArrayLike,
     y: ArrayLike,
@@ -468,104 +705,18 @@ def step_metrics(
     0.0
     """
     # ---- validate inputs -------------------------------------------------
-    t_arr = _as_1d("t", t)
-    n = t_arr.size
-    if n < 2:
-        raise ValueError(f"t must have at least 2 samples, got {n}.")
-    if not np.all(np.isfinite(t_arr)):
-        raise ValueError("t contains non-finite values; pass finite sample times.")
-    dt = np.diff(t_arr)
-    if not np.all(dt > 0):
-        i = int(np.argmax(~(dt > 0)))
-        raise ValueError(
-            f"t must be strictly increasing, but t[{i}]={t_arr[i]!r} >= "
-            f"t[{i + 1}]={t_arr[i + 1]!r}; sort the data or drop duplicate samples."
-        )
-    y_arr = _as_1d("y", y, n)
-    r0 = _check_scalar("r_initial", r_initial)
-    r1 = _check_scalar("r_final", r_final)
-    delta = r1 - r0
-    if delta == 0.0:
-        raise ValueError(
-            f"r_initial and r_final are both {r0!r}, so the step size "
-            "r_final - r_initial is zero and the step metrics (which are "
-            "relative to the step size) are undefined; pass the reference "
-            "values before and after the step."
-        )
-    sgn = 1.0 if delta > 0 else -1.0
-    mag = abs(delta)
-
-    y0 = r0 if y_initial is None else _check_scalar("y_initial", y_initial)
-    if sgn * (r1 - y0) <= 0:
-        raise ValueError(
-            f"y_initial={y0!r} is not on the r_initial side of r_final={r1!r} "
-            f"(step from {r0!r}); the rise from y_initial to r_final must have "
-            "the same direction as the step. Omit y_initial to use r_initial."
-        )
-
-    band_frac = _check_scalar("settle_band", settle_band)
-    if band_frac <= 0:
-        raise ValueError(
-            f"settle_band must be > 0 (a fraction of the step size, e.g. "
-            f"0.02 for 2 %), got {band_frac!r}."
-        )
-    lo_frac, hi_frac = _float_pair("rise_limits", rise_limits, "a pair of fractions")
-    if not (0.0 <= lo_frac < hi_frac <= 1.0):
-        raise ValueError(
-            f"rise_limits must satisfy 0 <= lo < hi <= 1 (fractions of the "
-            f"rise, e.g. (0.1, 0.9)), got {rise_limits!r}."
-        )
-
+    c = _checked_step_inputs(t, y, r_initial, r_final, u, r, y_initial, settle_band, rise_limits,
+                             ess_window, u_limits)
+    t_arr, y_arr, r1, sgn, mag = c.t, c.y, c.r_final, c.sgn, c.mag
     horizon = float(t_arr[-1] - t_arr[0])
-    if ess_window is None:
-        window = 0.1 * horizon
-    else:
-        window = _check_scalar("ess_window", ess_window)
-        if not (0.0 < window <= horizon):
-            raise ValueError(
-                f"ess_window must be in (0, horizon] = (0, {horizon!r}] (seconds "
-                f"at the end of the record), got {window!r}."
-            )
-
-    if r is None:
-        r_arr = np.full(n, r1)
-    else:
-        r_arr = _as_1d("r", r, n)
-        if not np.all(np.isfinite(r_arr)):
-            raise ValueError("r contains non-finite values; pass a finite reference trace.")
-
-    u_arr = None if u is None else _as_1d("u", u, n)
-    limits: tuple[float, float] | None = None
-    if u_limits is not None:
-        u_lo, u_hi = _float_pair("u_limits", u_limits)
-        if math.isnan(u_lo) or math.isnan(u_hi) or not u_lo < u_hi or (math.isinf(u_lo) and math.isinf(u_hi)):
-            raise ValueError(
-                f"u_limits must satisfy lo < hi with at least one finite side "
-                f"(use -inf or inf for a one-sided limit), got {u_limits!r}."
-            )
-        limits = (u_lo, u_hi)
 
     reasons: dict[str, str] = {}
     values: dict[str, float] = dict.fromkeys(METRIC_FIELDS, _NAN)
     values["horizon"] = horizon
 
     # ---- divergence ------------------------------------------------------
-    finite = np.isfinite(y_arr)
-    with np.errstate(invalid="ignore"):
-        bad = ~finite | (np.abs(y_arr - r1) > DIVERGENCE_FACTOR * mag)
-    if bad.any():
-        i = int(np.argmax(bad))
-        if not finite[i]:
-            what = f"y is {y_arr[i]} (non-finite)"
-        else:
-            what = (
-                f"|y - r_final| = {abs(y_arr[i] - r1):.6g} exceeds "
-                f"{DIVERGENCE_FACTOR:g}*|step| = {DIVERGENCE_FACTOR * mag:.6g}"
-            )
-        msg = (
-            f"response diverged at t={_fmt_t(t_arr[i] - t_arr[0])} "
-            f"(sample {i}): {what}; no metric is reported"
-        )
+    msg = _divergence(t_arr, y_arr, r1, mag)
+    if msg is not None:
         reasons["diverged"] = msg
         for name in _RESPONSE_FIELDS:
             reasons[name] = msg
@@ -580,104 +731,13 @@ def step_metrics(
     values["peak"] = float(y_arr[ipk])
     values["peak_time"] = float(tt[ipk])
     values["overshoot"] = 100.0 * max(0.0, float(s_dir[ipk])) / mag
-    wrong_way = float(np.max(-sgn * (y_arr - y0)))
+    wrong_way = float(np.max(-sgn * (y_arr - c.y0)))
     values["undershoot"] = 100.0 * max(0.0, wrong_way) / mag
 
-    # ---- rise time -------------------------------------------------------
-    rise = r1 - y0
-    lvl_lo = y0 + lo_frac * rise
-    lvl_hi = y0 + hi_frac * rise
-    t_lo = _first_crossing(tt, sgn * (y_arr - lvl_lo))
-    t_hi = _first_crossing(tt, sgn * (y_arr - lvl_hi))
-    if math.isnan(t_hi):
-        reached = 100.0 * float(np.max(sgn * (y_arr - y0))) / abs(rise)
-        which = f"{100 * hi_frac:g} %" if not math.isnan(t_lo) else f"{100 * lo_frac:g} %"
-        reasons["rise_time"] = (
-            f"response never reaches the {which} level of the rise "
-            f"(it gets to {reached:.3g} % of r_final - y_initial)"
-        )
-    else:
-        values["rise_time"] = t_hi - t_lo
-
-    # ---- settling time ---------------------------------------------------
-    band = band_frac * mag
-    outside = np.abs(dev) > band
-    band_txt = f"the ±{100 * band_frac:g} % band (|y - r_final| <= {band:.6g})"
-    if not outside.any():
-        values["settling_time"] = 0.0
-    elif outside.all():
-        reasons["settling_time"] = f"response never enters {band_txt}"
-    elif outside[-1]:
-        k_in = int(np.flatnonzero(~outside)[-1])
-        reasons["settling_time"] = (
-            f"response is outside {band_txt} at the last sample "
-            f"(t={_fmt_t(tt[-1])}, last inside at t={_fmt_t(tt[k_in])}); "
-            "it has not settled within the horizon, extend the simulation"
-        )
-    else:
-        k = int(np.flatnonzero(outside)[-1])
-        edge = band if dev[k] > 0 else -band
-        frac = (dev[k] - edge) / (dev[k] - dev[k + 1])
-        t_set = float(tt[k] + frac * (tt[k + 1] - tt[k]))
-        t_win = horizon - window
-        if t_set > t_win:
-            reasons["settling_time"] = (
-                f"response last leaves {band_txt} at t={_fmt_t(t_set)}, inside "
-                f"the final window t >= {_fmt_t(t_win)} (ess_window="
-                f"{window:.6g}); it has not been shown to settle: extend the "
-                "simulation or pass a shorter ess_window"
-            )
-        else:
-            values["settling_time"] = t_set
-
-    # ---- steady-state error ---------------------------------------------
-    e = r_arr - y_arr
-    ae = np.abs(e)
-    values["final_value"] = float(y_arr[-1])
-    values["final_error"] = abs(r1 - float(y_arr[-1]))
-    in_win = tt >= (horizon - window) - 1e-12 * max(horizon, 1.0)
-    tw = tt[in_win]
-    if tw.size >= 2:
-        values["ess_mean"] = _trapz(ae[in_win], tw) / float(tw[-1] - tw[0])
-    else:
-        values["ess_mean"] = float(ae[-1])
-    values["hunt_pp"] = float(np.max(e[in_win]) - np.min(e[in_win]))
-    values["hunt_mean_abs_e"] = float(np.mean(ae[in_win]))
-
-    # ---- integral criteria ----------------------------------------------
-    e2 = e * e
-    values["iae"] = _trapz(ae, tt)
-    values["ise"] = _trapz(e2, tt)
-    values["itae"] = _trapz(tt * ae, tt)
-    values["itse"] = _trapz(tt * e2, tt)
-
-    # ---- control effort --------------------------------------------------
-    if u_arr is None:
-        for name in _U_FIELDS:
-            reasons[name] = "no control signal u was given"
-    elif not np.all(np.isfinite(u_arr)):
-        i = int(np.argmax(~np.isfinite(u_arr)))
-        for name in _U_FIELDS:
-            reasons[name] = (
-                f"u is {u_arr[i]} (non-finite) at t={_fmt_t(tt[i])} (sample {i})"
-            )
-    else:
-        au = np.abs(u_arr)
-        values["effort"] = _trapz(au, tt)
-        values["max_abs_u"] = float(np.max(au))
-        values["reversal_rate"] = count_reversals(u_arr) / horizon
-        if limits is None:
-            reasons["time_saturated"] = "no u_limits were given"
-        else:
-            u_lo, u_hi = limits
-            tol = _SAT_RTOL * max(abs(v) for v in limits if math.isfinite(v))
-            total = 0.0
-            if math.isfinite(u_hi):
-                total += _time_beyond(tt, u_arr - (u_hi - tol))
-            if math.isfinite(u_lo):
-                total += _time_beyond(tt, (u_lo + tol) - u_arr)
-            values["time_saturated"] = total
-
+    _rise_time(values, reasons, tt, y_arr, c)
+    _settling_time(values, reasons, tt, dev, c, horizon)
+    _error_metrics(values, tt, y_arr, c, horizon)
+    _effort_metrics(values, reasons, tt, c.u, c.limits, horizon)
     return StepMetrics(**values, diverged=False, reasons=reasons)
 
 
