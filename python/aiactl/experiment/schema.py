@@ -72,7 +72,7 @@ import math
 import re
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from .._json import jsonable
 from .._toml import loads, read_text
@@ -107,15 +107,6 @@ ESS_DEFINITIONS: tuple[str, ...] = ("final", "mean")
 
 _TOP_TABLES = ("experiment", "plant", "reference", "sensor", "controller_defaults", "controllers",
                "sensitivity", "grid", "quick")
-_EXPERIMENT_KEYS = ("name", "title", "setting", "description", "assumptions", "dt", "t_end", "substeps",
-                    "settle_band", "ess", "ess_window", "diverge_limit", "precision")
-_EXPERIMENT_DEFAULTS: dict[str, Any] = {"substeps": 1, "settle_band": 0.02, "ess": "final", "ess_window": 1.0,
-                                        "diverge_limit": math.inf, "precision": "double"}
-_PAPER_KEYS = ("ess", "ts", "os", "os_dev")
-_SENS_KEYS = ("horizons", "ess", "settle_bands", "dts", "readings", "clip_rules")
-_GRID_KEYS = ("controller", "baseline", "k_n", "e_max")
-_QUICK_KEYS = ("t_end", "ess_window", "horizons", "dts", "k_n", "e_max")
-
 
 # --------------------------------------------------------------------------- locating keys
 
@@ -224,6 +215,169 @@ def _table(doc: Mapping[str, Any], name: str, loc: _Locator, allowed: Sequence[s
     if extra:
         raise ConfigError(f"unknown key {extra[0]!r}; accepted: {list(allowed)}", loc.where(name, key=extra[0]))
     return dict(t)
+
+
+# --------------------------------------------------------------------------- key tables
+
+#: ``_Key.default`` of a key that must be given.
+_REQUIRED: Any = object()
+#: ``_Key.default`` of an optional key without a default: left out of the parsed table.
+_ABSENT: Any = object()
+
+
+@dataclass(frozen=True)
+class _Key:
+    """One key of a table: its name, type, reader (type and range check), default and doc.
+
+    ``read(value, source)`` returns the checked value or raises :class:`ConfigError` with
+    *source*; ``default`` is a value, a function of the keys read before it, ``_REQUIRED`` or
+    ``_ABSENT``; ``implicit`` says whether a defaulted key is listed as implicit.
+    """
+
+    name: str
+    type: str
+    read: Callable[[Any, str], Any]
+    default: Any = _ABSENT
+    doc: str = ""
+    implicit: bool = True
+
+
+def _read_keys(t: Mapping[str, Any], keys: Sequence[_Key], where: Callable[[str | None], str],
+               implicit: list[str] | None = None, table: str = "") -> dict[str, Any]:
+    """The keys of table *t* read by the key table *keys*, in its order.
+
+    A missing required key is refused (all of them before any value is read), a defaulted
+    one takes its default, an absent optional one is left out; both are listed in *implicit*
+    as ``[table] key`` (unless the key says not).  *where(key)* is the error source of a key, *where(None)* the table's.
+    """
+    for k in keys:
+        if k.default is _REQUIRED and k.name not in t:
+            raise ConfigError(f"missing key {k.name!r}", where(None) + f" {k.name}")
+    out: dict[str, Any] = {}
+    for k in keys:
+        if k.name in t:
+            out[k.name] = k.read(t[k.name], where(k.name))
+        else:
+            if implicit is not None and k.implicit:
+                implicit.append(f"[{table}] {k.name}")
+            if k.default is not _ABSENT:
+                out[k.name] = k.default(out) if callable(k.default) else k.default
+    return out
+
+
+def _num(**kw: Any) -> Callable[[Any, str], float]:
+    return lambda v, src: _number(v, src, **kw)
+
+
+def _nums(**kw: Any) -> Callable[[Any, str], tuple[float, ...]]:
+    return lambda v, src: _numbers(v, src, **kw)
+
+
+def _str(choices: Sequence[str] | None = None) -> Callable[[Any, str], str]:
+    return lambda v, src: _string(v, src, choices)
+
+
+def _strs(choices: Sequence[str]) -> Callable[[Any, str], tuple[str, ...]]:
+    return lambda v, src: _strings(v, src, choices)
+
+
+def _name(v: Any, src: str) -> str:
+    name = _string(v, src)
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise ConfigError(f"must contain only letters, digits, '_', '-', '.', got {name!r}", src)
+    return name
+
+
+def _assumptions(v: Any, src: str) -> tuple[str, ...]:
+    out = tuple(_string(a, src) for a in v or [])
+    if not isinstance(v, list):
+        raise ConfigError("must be a list of strings", src)
+    return out
+
+
+def _substeps(v: Any, src: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise ConfigError(f"must be an integer >= 1, got {v!r}", src)
+    return int(v)
+
+
+def _fraction(v: Any, src: str) -> float:
+    band = _number(v, src, positive=True)
+    if band >= 1:
+        raise ConfigError(f"is a fraction of the step (0.02 = 2 %), must be < 1, got {band:g}", src)
+    return band
+
+
+def _integer(v: Any, src: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ConfigError(f"must be an integer, got {v!r}", src)
+    return v
+
+
+def _default_ess_window(got: Mapping[str, Any]) -> float:
+    return min(1.0, 0.1 * float(got["t_end"]))
+
+
+#: The keys of ``[experiment]``.
+_EXPERIMENT: tuple[_Key, ...] = (
+    _Key("name", "string", _name, _REQUIRED, "identifier (file names, JSON keys)"),
+    _Key("title", "string", _str(), lambda got: got["name"], "human title; default the name", implicit=False),
+    _Key("setting", "string", _str(SETTINGS + (USER_SETTING,)), USER_SETTING,
+         "one of the paper's settings, or custom", implicit=False),
+    _Key("description", "string", _str(), "", "free text", implicit=False),
+    _Key("assumptions", "list of strings", _assumptions, (), "listed in the report", implicit=False),
+    _Key("dt", "number > 0", _num(positive=True), _REQUIRED, "control step, s"),
+    _Key("t_end", "number > 0", _num(positive=True), _REQUIRED, "horizon, s"),
+    _Key("substeps", "integer >= 1", _substeps, 1, "plant sub-steps per control step"),
+    _Key("settle_band", "number in (0, 1)", _fraction, 0.02, "settling band, fraction of the step"),
+    _Key("ess", "string", _str(ESS_DEFINITIONS), "final", "final: |e(t_end)|; mean: mean |e| over ess_window"),
+    _Key("ess_window", "number > 0", _num(positive=True), _default_ess_window,
+         "s, final window (Ess mean, settling check); default min(1, t_end/10)"),
+    _Key("diverge_limit", "number > 0 or inf", _num(positive=True, allow_inf=True), math.inf,
+         "stop a run when |r - y| exceeds this"),
+    _Key("precision", "string", _str(("double", "float")), "double", "C core build"),
+)
+#: The keys of ``[sensor]`` (absent ones take :class:`~aiactl.sensor.Sensor`'s defaults).
+_SENSOR: tuple[_Key, ...] = (
+    _Key("quantum", "number >= 0", _num(nonneg=True), doc="resolution of the reading"),
+    _Key("noise_std", "number >= 0", _num(nonneg=True), doc="standard deviation of the noise"),
+    _Key("seed", "integer", _integer, doc="seed of the noise"),
+    _Key("delay", "integer", _integer, doc="delay of the reading, samples"),
+)
+#: The keys of a controller's ``paper = {...}``.
+_PAPER: tuple[_Key, ...] = tuple(
+    _Key(k, "number", _num(), doc=d) for k, d in
+    (("ess", "steady-state error, mm"), ("ts", "settling time, s"), ("os", "overshoot, %"),
+     ("os_dev", "overshoot minus the nonlinear AIA's, points")))
+#: The keys of ``[sensitivity]``.
+_SENSITIVITY: tuple[_Key, ...] = (
+    _Key("horizons", "list of numbers > 0", _nums(positive=True), (), "horizons t_end, s"),
+    _Key("ess", "list of strings", _strs(ESS_DEFINITIONS), (), "definitions of Ess"),
+    _Key("settle_bands", "list of numbers > 0", _nums(positive=True), (), "settling bands, fractions"),
+    _Key("dts", "list of numbers > 0", _nums(positive=True), (), "control steps, s"),
+    _Key("readings", "list of strings", _strs(("branch", "signal")), (), "readings of the AIA law"),
+    _Key("clip_rules", "list of strings", _strs(("emax", "sqrt_emax")), (), "clip rules of the nonlinear AIA"),
+)
+#: The keys of ``[grid]``.
+_GRID: tuple[_Key, ...] = (
+    _Key("controller", "string", _str(), _REQUIRED, "label of a nonlinear_aia controller"),
+    _Key("baseline", "string", _str(), _REQUIRED, "label of the controller it is compared with"),
+    _Key("k_n", "list of numbers >= 0", _nums(nonneg=True), _REQUIRED, "k_n values"),
+    _Key("e_max", "list of numbers > 0", _nums(positive=True), _REQUIRED, "e_max values"),
+)
+#: The keys of ``[quick]`` (absent: None, keep).
+_QUICK: tuple[_Key, ...] = (
+    _Key("t_end", "number > 0", _num(positive=True), None, "horizon, s"),
+    _Key("ess_window", "number > 0", _num(positive=True), None, "final window, s"),
+    _Key("horizons", "list of numbers > 0", _nums(positive=True), None, "sensitivity horizons, s"),
+    _Key("dts", "list of numbers > 0", _nums(positive=True), None, "sensitivity control steps, s"),
+    _Key("k_n", "list of numbers >= 0", _nums(nonneg=True), None, "grid k_n values"),
+    _Key("e_max", "list of numbers > 0", _nums(positive=True), None, "grid e_max values"),
+)
+
+
+def _names(keys: Sequence[_Key]) -> tuple[str, ...]:
+    return tuple(k.name for k in keys)
 
 
 # --------------------------------------------------------------------------- specification
@@ -448,60 +602,8 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
         raise ConfigError(f"unknown table or key {extra[0]!r} at the top level; accepted tables: "
                           f"{['[' + t + ']' for t in _TOP_TABLES]}", loc.where(extra[0]))
     implicit: list[str] = []
-
-    # [experiment]
-    if "experiment" not in doc:
-        raise ConfigError("missing table [experiment]", source)
-    ex = _table(doc, "experiment", loc, _EXPERIMENT_KEYS)
-
-    def W(key: str) -> str:
-        return loc.where("experiment", key=key)
-
-    for req in ("name", "dt", "t_end"):
-        if req not in ex:
-            raise ConfigError(f"missing key {req!r}", loc.where("experiment") + f" {req}")
-    for k, v in _EXPERIMENT_DEFAULTS.items():
-        if k not in ex:
-            ex[k] = v
-            implicit.append(f"[experiment] {k}")
-    if "[experiment] ess_window" in implicit and isinstance(ex["t_end"], (int, float)):
-        ex["ess_window"] = min(1.0, 0.1 * float(ex["t_end"]))
-    name = _string(ex["name"], W("name"))
-    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
-        raise ConfigError(f"must contain only letters, digits, '_', '-', '.', got {name!r}", W("name"))
-    title = _string(ex.get("title", name), W("title"))
-    setting = _string(ex.get("setting", USER_SETTING), W("setting"), SETTINGS + (USER_SETTING,))
-    description = _string(ex.get("description", ""), W("description"))
-    assumptions = tuple(_string(a, W("assumptions")) for a in ex.get("assumptions", []) or [])
-    if "assumptions" in ex and not isinstance(ex["assumptions"], list):
-        raise ConfigError("must be a list of strings", W("assumptions"))
-    dt = _number(ex["dt"], W("dt"), positive=True)
-    t_end = _number(ex["t_end"], W("t_end"), positive=True)
-    if dt >= t_end:
-        raise ConfigError(f"dt = {dt:g} s must be shorter than t_end = {t_end:g} s", W("dt"))
-    sub = ex["substeps"]
-    if isinstance(sub, bool) or not isinstance(sub, int) or sub < 1:
-        raise ConfigError(f"must be an integer >= 1, got {sub!r}", W("substeps"))
-    band = _number(ex["settle_band"], W("settle_band"), positive=True)
-    if band >= 1:
-        raise ConfigError(f"is a fraction of the step (0.02 = 2 %), must be < 1, got {band:g}", W("settle_band"))
-    ess = _string(ex["ess"], W("ess"), ESS_DEFINITIONS)
-    ess_window = _number(ex["ess_window"], W("ess_window"), positive=True)
-    if ess_window >= t_end:
-        raise ConfigError(f"must be shorter than t_end = {t_end:g} s, got {ess_window:g}", W("ess_window"))
-    diverge_limit = _number(ex["diverge_limit"], W("diverge_limit"), positive=True, allow_inf=True)
-    precision = _string(ex["precision"], W("precision"), ("double", "float"))
-
-    # [plant]
-    if "plant" not in doc:
-        raise ConfigError("missing table [plant] (e.g. type = \"preset\", preset = \"ipa-paper\")", source)
-    plant_table = doc["plant"]
-    if not isinstance(plant_table, Mapping):
-        raise ConfigError("must be a table", loc.where("plant"))
-    try:
-        plant = plant_from_toml(plant_table, loc.where("plant"))
-    except ConfigError as exc:
-        raise _at_key(exc, loc, "plant") from None
+    ex = _parse_header(doc, loc, source, implicit)
+    plant_table, plant = _parse_plant(doc, loc, source)
 
     # [reference]
     if "reference" not in doc:
@@ -513,20 +615,8 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
 
     # [sensor]
     if "sensor" in doc:
-        st = _table(doc, "sensor", loc, ("quantum", "noise_std", "seed", "delay"))
-        kw: dict[str, Any] = {}
-        for k in ("quantum", "noise_std"):
-            if k in st:
-                kw[k] = _number(st[k], loc.where("sensor", key=k), nonneg=True)
-            else:
-                implicit.append(f"[sensor] {k}")
-        for k in ("seed", "delay"):
-            if k in st:
-                if isinstance(st[k], bool) or not isinstance(st[k], int):
-                    raise ConfigError(f"must be an integer, got {st[k]!r}", loc.where("sensor", key=k))
-                kw[k] = st[k]
-            else:
-                implicit.append(f"[sensor] {k}")
+        st = _table(doc, "sensor", loc, _names(_SENSOR))
+        kw = _read_keys(st, _SENSOR, lambda k: loc.where("sensor", key=k), implicit, "sensor")
         try:
             sensor = Sensor(**kw)
         except ConfigError as exc:
@@ -535,11 +625,57 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
         sensor = Sensor()
         implicit.append("[sensor] (ideal sensor)")
 
-    # [controller_defaults]
+    entries = _parse_controllers(doc, loc, source, implicit)
+    sens = _parse_sensitivity(doc, loc, ex["t_end"], ex["ess_window"])
+    grid = _parse_grid(doc, loc, entries)
+    quick = _parse_quick(doc, loc, ex["t_end"], ex["ess_window"])
+    return Experiment(
+        name=ex["name"], title=ex["title"], setting=ex["setting"], description=ex["description"],
+        assumptions=ex["assumptions"], dt=ex["dt"], t_end=ex["t_end"], substeps=int(ex["substeps"]),
+        settle_band=ex["settle_band"], ess=ex["ess"], ess_window=ex["ess_window"],
+        diverge_limit=ex["diverge_limit"], precision=ex["precision"], plant_table=dict(plant_table), plant=plant,
+        reference=reference, sensor=sensor, controllers=tuple(entries),
+        sensitivity=sens, grid=grid, quick=quick, source=source, text=text, implicit=tuple(implicit),
+    )
+
+
+def _parse_header(doc: Mapping[str, Any], loc: _Locator, source: str, implicit: list[str]) -> dict[str, Any]:
+    """The ``[experiment]`` table, read by ``_EXPERIMENT`` and checked across keys."""
+    if "experiment" not in doc:
+        raise ConfigError("missing table [experiment]", source)
+    ex = _table(doc, "experiment", loc, _names(_EXPERIMENT))
+
+    def W(key: str | None) -> str:
+        return loc.where("experiment", key=key)
+
+    out = _read_keys(ex, _EXPERIMENT, W, implicit, "experiment")
+    if out["dt"] >= out["t_end"]:
+        raise ConfigError(f"dt = {out['dt']:g} s must be shorter than t_end = {out['t_end']:g} s", W("dt"))
+    if out["ess_window"] >= out["t_end"]:
+        raise ConfigError(f"must be shorter than t_end = {out['t_end']:g} s, got {out['ess_window']:g}",
+                          W("ess_window"))
+    return out
+
+
+def _parse_plant(doc: Mapping[str, Any], loc: _Locator, source: str) -> tuple[Mapping[str, Any], Any]:
+    """The ``[plant]`` table and the plant it describes."""
+    if "plant" not in doc:
+        raise ConfigError("missing table [plant] (e.g. type = \"preset\", preset = \"ipa-paper\")", source)
+    plant_table = doc["plant"]
+    if not isinstance(plant_table, Mapping):
+        raise ConfigError("must be a table", loc.where("plant"))
+    try:
+        plant = plant_from_toml(plant_table, loc.where("plant"))
+    except ConfigError as exc:
+        raise _at_key(exc, loc, "plant") from None
+    return plant_table, plant
+
+
+def _parse_controllers(doc: Mapping[str, Any], loc: _Locator, source: str,
+                       implicit: list[str]) -> list[ControllerEntry]:
+    """The ``[[controllers]]`` entries, with ``[controller_defaults]`` applied."""
     all_fields = {f.name for cls in CONTROLLER_TYPES.values() for f in fields(cls)}
     defaults = _table(doc, "controller_defaults", loc, sorted(all_fields)) if "controller_defaults" in doc else {}
-
-    # [[controllers]]
     ctab = doc.get("controllers")
     if ctab is None:
         raise ConfigError("missing [[controllers]] entries", source)
@@ -555,115 +691,104 @@ def parse_experiment(doc: Mapping[str, Any], source: str = "<experiment>", text:
         if lab in seen:
             raise ConfigError(f"duplicate label {lab!r}", loc.where("controllers", i, "label"))
         seen.add(lab)
-        kind = c.get("type")
-        if kind not in CONTROLLER_TYPES:
-            raise ConfigError(f"type must be one of {sorted(CONTROLLER_TYPES)}, got {kind!r}",
-                              loc.where("controllers", i, "type", lab))
-        cls = CONTROLLER_TYPES[kind]
-        names = [f.name for f in fields(cls)]
-        for k in c:
-            if k not in names and k not in ("label", "type", "paper"):
-                raise ConfigError(f"unknown key {k!r} for type = {kind!r}; accepted: {sorted(names)}",
-                                  loc.where("controllers", i, k, lab))
-        merged = {k: v for k, v in defaults.items() if k in names}
-        merged.update({k: v for k, v in c.items() if k in names})
-        for k, v in merged.items():
-            if isinstance(v, (list, dict)):
-                raise ConfigError(f"must be a scalar, got {v!r}", loc.where("controllers", i, k, lab))
-        try:
-            cfg = controller_from_toml({"type": kind, **merged}, "")
-        except ConfigError as exc:
-            msg = str(exc)
-            m = re.match(r"(?:need )?([a-z_]+)\b", msg)
-            key = m.group(1) if m and m.group(1) in names else None
-            raise ConfigError(msg, loc.where("controllers", i, key, lab)) from None
-        paper = None
-        if "paper" in c:
-            pt = c["paper"]
-            psrc = loc.where("controllers", i, "paper", lab)
-            if not isinstance(pt, Mapping):
-                raise ConfigError("must be an inline table such as { ess = 0.0459, ts = 0.65, os = 6.6 }", psrc)
-            bad = [k for k in pt if k not in _PAPER_KEYS]
-            if bad:
-                raise ConfigError(f"unknown key {bad[0]!r}; accepted: {list(_PAPER_KEYS)}", psrc)
-            paper = PaperRow(**{k: _number(v, f"{psrc}.{k}") for k, v in pt.items()})
-        imp = tuple(n for n in names if n not in merged)
-        entries.append(ControllerEntry(lab, cfg, paper, imp))
-        implicit += [f"[[controllers]] {lab!r} {n}" for n in imp]
+        entries.append(_parse_controller(c, i, lab, defaults, loc))
+        implicit += [f"[[controllers]] {lab!r} {n}" for n in entries[-1].implicit]
+    return entries
 
-    # [sensitivity]
-    sens = None
-    if "sensitivity" in doc:
-        s = _table(doc, "sensitivity", loc, _SENS_KEYS)
 
-        def S(k: str) -> str:
-            return loc.where("sensitivity", key=k)
+def _parse_controller(c: Mapping[str, Any], i: int, lab: str, defaults: Mapping[str, Any],
+                      loc: _Locator) -> ControllerEntry:
+    """The *i*-th ``[[controllers]]`` entry, labelled *lab*."""
+    kind = c.get("type")
+    if kind not in CONTROLLER_TYPES:
+        raise ConfigError(f"type must be one of {sorted(CONTROLLER_TYPES)}, got {kind!r}",
+                          loc.where("controllers", i, "type", lab))
+    cls = CONTROLLER_TYPES[kind]
+    names = [f.name for f in fields(cls)]
+    for k in c:
+        if k not in names and k not in ("label", "type", "paper"):
+            raise ConfigError(f"unknown key {k!r} for type = {kind!r}; accepted: {sorted(names)}",
+                              loc.where("controllers", i, k, lab))
+    merged = {k: v for k, v in defaults.items() if k in names}
+    merged.update({k: v for k, v in c.items() if k in names})
+    for k, v in merged.items():
+        if isinstance(v, (list, dict)):
+            raise ConfigError(f"must be a scalar, got {v!r}", loc.where("controllers", i, k, lab))
+    try:
+        cfg = controller_from_toml({"type": kind, **merged}, "")
+    except ConfigError as exc:
+        msg = str(exc)
+        m = re.match(r"(?:need )?([a-z_]+)\b", msg)
+        key = m.group(1) if m and m.group(1) in names else None
+        raise ConfigError(msg, loc.where("controllers", i, key, lab)) from None
+    paper = None
+    if "paper" in c:
+        pt = c["paper"]
+        psrc = loc.where("controllers", i, "paper", lab)
+        if not isinstance(pt, Mapping):
+            raise ConfigError("must be an inline table such as { ess = 0.0459, ts = 0.65, os = 6.6 }", psrc)
+        bad = [k for k in pt if k not in _names(_PAPER)]
+        if bad:
+            raise ConfigError(f"unknown key {bad[0]!r}; accepted: {list(_names(_PAPER))}", psrc)
+        readers = {k.name: k.read for k in _PAPER}
+        paper = PaperRow(**{k: readers[k](v, f"{psrc}.{k}") for k, v in pt.items()})
+    imp = tuple(n for n in names if n not in merged)
+    return ControllerEntry(lab, cfg, paper, imp)
 
-        sens = SensitivitySpec(
-            horizons=_numbers(s["horizons"], S("horizons"), positive=True) if "horizons" in s else (),
-            ess=_strings(s["ess"], S("ess"), ESS_DEFINITIONS) if "ess" in s else (),
-            settle_bands=_numbers(s["settle_bands"], S("settle_bands"), positive=True) if "settle_bands" in s else (),
-            dts=_numbers(s["dts"], S("dts"), positive=True) if "dts" in s else (),
-            readings=_strings(s["readings"], S("readings"), ("branch", "signal")) if "readings" in s else (),
-            clip_rules=_strings(s["clip_rules"], S("clip_rules"), ("emax", "sqrt_emax")) if "clip_rules" in s else (),
-        )
-        for h in sens.horizons:
-            if h <= ess_window:
-                raise ConfigError(f"horizon {h:g} s must exceed ess_window = {ess_window:g} s", S("horizons"))
-        for b in sens.settle_bands:
-            if b >= 1:
-                raise ConfigError(f"bands are fractions (0.02 = 2 %), got {b:g}", S("settle_bands"))
-        for d in sens.dts:
-            if d >= t_end:
-                raise ConfigError(f"dt {d:g} s must be shorter than t_end", S("dts"))
 
-    # [grid]
-    grid = None
-    if "grid" in doc:
-        g = _table(doc, "grid", loc, _GRID_KEYS)
-        for k in _GRID_KEYS:
-            if k not in g:
-                raise ConfigError(f"missing key {k!r}", loc.where("grid") + f" {k}")
-        gc = _string(g["controller"], loc.where("grid", key="controller"))
-        gb = _string(g["baseline"], loc.where("grid", key="baseline"))
-        labels = {e.label: e for e in entries}
-        if gc not in labels or not isinstance(labels[gc].config, NonlinearAIA):
-            raise ConfigError(f"must be the label of a nonlinear_aia controller, got {gc!r}",
-                              loc.where("grid", key="controller"))
-        if gb not in labels:
-            raise ConfigError(f"must be a controller label, got {gb!r}; labels: {sorted(labels)}",
-                              loc.where("grid", key="baseline"))
-        grid = GridSpec(gc, gb, _numbers(g["k_n"], loc.where("grid", key="k_n"), nonneg=True),
-                        _numbers(g["e_max"], loc.where("grid", key="e_max"), positive=True))
+def _parse_sensitivity(doc: Mapping[str, Any], loc: _Locator, t_end: float,
+                       ess_window: float) -> SensitivitySpec | None:
+    """The ``[sensitivity]`` table, read by ``_SENSITIVITY``, or None."""
+    if "sensitivity" not in doc:
+        return None
+    s = _table(doc, "sensitivity", loc, _names(_SENSITIVITY))
 
-    # [quick]
-    quick = None
-    if "quick" in doc:
-        q = _table(doc, "quick", loc, _QUICK_KEYS)
+    def S(k: str | None) -> str:
+        return loc.where("sensitivity", key=k)
 
-        def Q(k: str) -> str:
-            return loc.where("quick", key=k)
+    sens = SensitivitySpec(**_read_keys(s, _SENSITIVITY, S))
+    for h in sens.horizons:
+        if h <= ess_window:
+            raise ConfigError(f"horizon {h:g} s must exceed ess_window = {ess_window:g} s", S("horizons"))
+    for b in sens.settle_bands:
+        if b >= 1:
+            raise ConfigError(f"bands are fractions (0.02 = 2 %), got {b:g}", S("settle_bands"))
+    for d in sens.dts:
+        if d >= t_end:
+            raise ConfigError(f"dt {d:g} s must be shorter than t_end", S("dts"))
+    return sens
 
-        quick = QuickSpec(
-            t_end=_number(q["t_end"], Q("t_end"), positive=True) if "t_end" in q else None,
-            ess_window=_number(q["ess_window"], Q("ess_window"), positive=True) if "ess_window" in q else None,
-            horizons=_numbers(q["horizons"], Q("horizons"), positive=True) if "horizons" in q else None,
-            dts=_numbers(q["dts"], Q("dts"), positive=True) if "dts" in q else None,
-            k_n=_numbers(q["k_n"], Q("k_n"), nonneg=True) if "k_n" in q else None,
-            e_max=_numbers(q["e_max"], Q("e_max"), positive=True) if "e_max" in q else None,
-        )
-        qt = quick.t_end if quick.t_end is not None else min(t_end, 2.0)
-        qw = quick.ess_window if quick.ess_window is not None else min(ess_window, 0.1 * qt)
-        if qw >= qt:
-            raise ConfigError(f"ess_window {qw:g} must be shorter than t_end {qt:g}", Q("ess_window"))
 
-    return Experiment(
-        name=name, title=title, setting=setting, description=description, assumptions=assumptions,
-        dt=dt, t_end=t_end, substeps=int(sub), settle_band=band, ess=ess, ess_window=ess_window,
-        diverge_limit=diverge_limit, precision=precision, plant_table=dict(plant_table), plant=plant,
-        reference=reference, sensor=sensor, controllers=tuple(entries),
-        sensitivity=sens, grid=grid, quick=quick, source=source, text=text, implicit=tuple(implicit),
-    )
+def _parse_grid(doc: Mapping[str, Any], loc: _Locator, entries: Sequence[ControllerEntry]) -> GridSpec | None:
+    """The ``[grid]`` table, read by ``_GRID``, its labels checked against *entries*, or None."""
+    if "grid" not in doc:
+        return None
+    g = _read_keys(_table(doc, "grid", loc, _names(_GRID)), _GRID, lambda k: loc.where("grid", key=k))
+    gc, gb = g["controller"], g["baseline"]
+    labels = {e.label: e for e in entries}
+    if gc not in labels or not isinstance(labels[gc].config, NonlinearAIA):
+        raise ConfigError(f"must be the label of a nonlinear_aia controller, got {gc!r}",
+                          loc.where("grid", key="controller"))
+    if gb not in labels:
+        raise ConfigError(f"must be a controller label, got {gb!r}; labels: {sorted(labels)}",
+                          loc.where("grid", key="baseline"))
+    return GridSpec(gc, gb, g["k_n"], g["e_max"])
+
+
+def _parse_quick(doc: Mapping[str, Any], loc: _Locator, t_end: float, ess_window: float) -> QuickSpec | None:
+    """The ``[quick]`` table, read by ``_QUICK``, or None."""
+    if "quick" not in doc:
+        return None
+
+    def Q(k: str | None) -> str:
+        return loc.where("quick", key=k)
+
+    quick = QuickSpec(**_read_keys(_table(doc, "quick", loc, _names(_QUICK)), _QUICK, Q))
+    qt = quick.t_end if quick.t_end is not None else min(t_end, 2.0)
+    qw = quick.ess_window if quick.ess_window is not None else min(ess_window, 0.1 * qt)
+    if qw >= qt:
+        raise ConfigError(f"ess_window {qw:g} must be shorter than t_end {qt:g}", Q("ess_window"))
+    return quick
 
 
 def experiments_dir(override: str | Path | None = None) -> Path:
