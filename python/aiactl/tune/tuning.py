@@ -578,6 +578,94 @@ def _check_space(space: SearchSpace, base: Any) -> None:
         )
 
 
+def _objective_and_space(objective: Objective | str, space: SearchSpace | Sequence[str] | None,
+                         base: Any) -> tuple[Objective, SearchSpace]:
+    """The objective (a name uses default options) and the search space of :func:`tune`."""
+    if isinstance(objective, str):
+        objective = Objective(objective)  # type: ignore[arg-type]
+    if not isinstance(objective, Objective):
+        raise TypeError(f"objective must be an Objective or a name, got {type(objective).__name__}")
+    if space is None:
+        space = default_space(base)
+    elif not isinstance(space, SearchSpace):
+        space = SearchSpace.from_strings(list(space))
+    _check_space(space, base)
+    return objective, space
+
+
+def _scenarios(plant: Any, reference: Any, scenarios: Sequence[tuple[Any, Any]] | None,
+               weights: Sequence[float] | None) -> tuple[tuple[Any, Any], ...]:
+    """The (plant, reference) pairs of :func:`tune`: the nominal one alone by default."""
+    if scenarios is None:
+        scen: tuple[tuple[Any, Any], ...] = ((plant, reference),)
+    else:
+        scen = tuple((p, as_reference(r)) for p, r in scenarios)
+        if not scen:
+            raise ConfigError("scenarios is empty; give at least one (plant, reference) pair")
+    if weights is not None and len(weights) != len(scen):
+        raise ConfigError(f"{len(weights)} scenario weights for {len(scen)} scenarios")
+    return scen
+
+
+def _pso_seed(rng: np.random.Generator | int | None, seed: int | None,
+              opts: PSOOptions) -> tuple[Any, int | None]:
+    """The PSO's random source and the effective seed, recorded so that every run can be repeated."""
+    if isinstance(rng, np.random.Generator):
+        return rng, None
+    used_seed = rng if rng is not None else seed if seed is not None else opts.seed
+    if used_seed is None:
+        used_seed = secrets.randbits(63)
+    used_seed = int(used_seed)
+    return used_seed, used_seed
+
+
+class _SwarmCost:
+    """The batch objective of :func:`tune`: the cost of every particle of a swarm, in one batch.
+
+    A particle the controller refuses gets the objective's worst cost without a run; the
+    diverged and worst-cost runs of each call and the build and simulation times are kept.
+    """
+
+    def __init__(self, space: SearchSpace, base: Any, objective: Objective,
+                 scen: tuple[tuple[Any, Any], ...], combine_how: Literal["mean", "worst"], weights: Sequence[float] | None,
+                 sim: Mapping[str, Any]) -> None:
+        self.space, self.base, self.objective, self.scen = space, base, objective, scen
+        self.combine_how, self.weights, self.sim = combine_how, weights, sim
+        self.n_div: list[int] = []
+        self.n_worst: list[int] = []
+        self.timers = {"build": 0.0, "sim": 0.0}
+
+    def __call__(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        space, base, objective = self.space, self.base, self.objective
+        t0 = time.perf_counter()
+        bad = None
+        try:
+            configs = [space.apply(base, x) for x in X]
+        except ValueError:  # ConfigError is a ValueError: a value the controller refuses
+            configs, bad = [], np.zeros(X.shape[0], dtype=bool)
+            for i, x in enumerate(X):
+                try:
+                    configs.append(space.apply(base, x))
+                except ValueError:
+                    configs.append(base)
+                    bad[i] = True
+        t1 = time.perf_counter()
+        costs, summary, rejected = evaluate_configs(
+            configs, objective, self.scen, combine_how=self.combine_how, weights=self.weights,
+            fallback=base, sim=self.sim)
+        if bad is not None:
+            rejected = rejected | bad
+            costs = np.where(bad, objective.worst_cost, costs)
+        div = np.asarray(summary["diverged"], dtype=bool).reshape(len(self.scen), -1)
+        if bad is not None:
+            div = div & ~bad[None, :]
+        self.n_div.append(int(div.sum()))
+        self.n_worst.append(int(np.count_nonzero(costs >= objective.worst_cost)))
+        self.timers["build"] += t1 - t0
+        self.timers["sim"] += time.perf_counter() - t1
+        return costs
+
+
 def tune(
     plant: Any,
     base_controller: Any,
@@ -669,78 +757,18 @@ def tune(
     # aiactl 0.1.0 tune: best pi configuration
     """
     t_start = time.perf_counter()
-    if isinstance(objective, str):
-        objective = Objective(objective)  # type: ignore[arg-type]
-    if not isinstance(objective, Objective):
-        raise TypeError(f"objective must be an Objective or a name, got {type(objective).__name__}")
-    if space is None:
-        space = default_space(base_controller)
-    elif not isinstance(space, SearchSpace):
-        space = SearchSpace.from_strings(list(space))
-    _check_space(space, base_controller)
+    objective, space = _objective_and_space(objective, space, base_controller)
     opts = PSOOptions() if options is None else options
     if combine not in ("mean", "worst"):
         raise ConfigError(f"combine must be 'mean' or 'worst', got {combine!r}")
-
-
     reference = as_reference(reference)
     sensor = sensor if sensor is not None else Sensor()
-    if scenarios is None:
-        scen: tuple[tuple[Any, Any], ...] = ((plant, reference),)
-    else:
-        scen = tuple((p, as_reference(r)) for p, r in scenarios)
-        if not scen:
-            raise ConfigError("scenarios is empty; give at least one (plant, reference) pair")
-    if scenario_weights is not None and len(scenario_weights) != len(scen):
-        raise ConfigError(f"{len(scenario_weights)} scenario weights for {len(scen)} scenarios")
+    scen = _scenarios(plant, reference, scenarios, scenario_weights)
     sim = {"t_end": float(t_end), "dt": float(dt), "substeps": int(substeps), "sensor": sensor,
            "settle_band": float(settle_band), "diverge_limit": diverge_limit, "precision": precision}
-
-    # the effective seed, recorded so that every run can be repeated
-    if isinstance(rng, np.random.Generator):
-        gen_or_seed: Any = rng
-        used_seed: int | None = None
-    else:
-        used_seed = rng if rng is not None else seed if seed is not None else opts.seed
-        if used_seed is None:
-            used_seed = secrets.randbits(63)
-        used_seed = int(used_seed)
-        gen_or_seed = used_seed
-
-    n_div: list[int] = []
-    n_worst: list[int] = []
-    timers = {"build": 0.0, "sim": 0.0}
+    gen_or_seed, used_seed = _pso_seed(rng, seed, opts)
     base = base_controller
-
-    def f_batch(X: NDArray[np.float64]) -> NDArray[np.float64]:
-        t0 = time.perf_counter()
-        bad = None
-        try:
-            configs = [space.apply(base, x) for x in X]
-        except ValueError:  # ConfigError is a ValueError: a value the controller refuses
-            configs, bad = [], np.zeros(X.shape[0], dtype=bool)
-            for i, x in enumerate(X):
-                try:
-                    configs.append(space.apply(base, x))
-                except ValueError:
-                    configs.append(base)
-                    bad[i] = True
-        t1 = time.perf_counter()
-        costs, summary, rejected = evaluate_configs(
-            configs, objective, scen, combine_how=combine, weights=scenario_weights,
-            fallback=base, sim=sim)
-        if bad is not None:
-            rejected = rejected | bad
-            costs = np.where(bad, objective.worst_cost, costs)
-        div = np.asarray(summary["diverged"], dtype=bool).reshape(len(scen), -1)
-        if bad is not None:
-            div = div & ~bad[None, :]
-        n_div.append(int(div.sum()))
-        n_worst.append(int(np.count_nonzero(costs >= objective.worst_cost)))
-        timers["build"] += t1 - t0
-        timers["sim"] += time.perf_counter() - t1
-        return costs
-
+    f_batch = _SwarmCost(space, base, objective, scen, combine, scenario_weights, sim)
     bar = progress(opts.n_iterations + 1, desc) if progress is not None else None
 
     def callback(k: int, best: float) -> None:
@@ -780,11 +808,11 @@ def tune(
         space=space,
         n_evaluations=res.n_evaluations,
         n_runs=res.n_evaluations * len(scen),
-        n_diverged=np.array(n_div, dtype=np.int64),
-        n_worst=np.array(n_worst, dtype=np.int64),
+        n_diverged=np.array(f_batch.n_div, dtype=np.int64),
+        n_worst=np.array(f_batch.n_worst, dtype=np.int64),
         wall_time=wall,
-        build_time=timers["build"],
-        sim_time=timers["sim"],
+        build_time=f_batch.timers["build"],
+        sim_time=f_batch.timers["sim"],
         seed=used_seed,
         best_summary=best_summary,
         start_cost=float(ends[1]),
