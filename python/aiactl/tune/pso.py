@@ -398,6 +398,74 @@ def _evaluate(
     return c
 
 
+def _generator(rng: np.random.Generator | int | None, opts: PSOOptions) -> np.random.Generator:
+    """The random source of :func:`pso_minimize`: *rng* as is, or seeded by it or ``opts.seed``."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if rng is None or _is_int(rng):
+        return np.random.default_rng(opts.seed if rng is None else int(rng))
+    raise TypeError(
+        f"rng must be a numpy.random.Generator, an int seed or None, got {type(rng).__name__}"
+    )
+
+
+class _Sanitizer:
+    """Replaces NaN or infinite costs by a finite worst cost; counts them.
+
+    The worst cost is ``worst_cost`` if given, else the largest finite cost seen so far plus
+    ten times its magnitude (at least 1), else ``_NO_FINITE_FILL``.
+    """
+
+    def __init__(self, n: int, worst_cost: float | None) -> None:
+        self.n, self.worst_cost = n, worst_cost
+        self.max_finite = -math.inf  # largest finite cost seen so far
+
+    def __call__(self, c: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
+        ok = np.isfinite(c)
+        if ok.any():
+            self.max_finite = max(self.max_finite, float(c[ok].max()))
+        n_bad = int(self.n - ok.sum())
+        if n_bad:
+            if self.worst_cost is not None:
+                fill = float(self.worst_cost)
+            elif math.isfinite(self.max_finite):
+                fill = self.max_finite + 10.0 * max(abs(self.max_finite), 1.0)
+            else:
+                fill = _NO_FINITE_FILL
+            c = np.where(ok, c, fill)
+        return c, n_bad
+
+
+def _move(U: NDArray[np.float64], V: NDArray[np.float64], P: NDArray[np.float64], g: int, k: int,
+          gen: np.random.Generator, opts: PSOOptions) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One PSO move in the unit box: new positions and velocities (draws ``r1``, then ``r2``)."""
+    n, d = U.shape
+    c1, c2 = opts.coefficients
+    vmax = opts.velocity_clamp
+    r1 = gen.random((n, d))
+    r2 = gen.random((n, d))
+    social = c2 * r2 * (P[g] - U)
+    cognitive = c1 * r1 * (P - U)
+    if opts.variant == "constriction":
+        V = opts.chi * (V + cognitive + social)
+    else:
+        V = opts.inertia(k) * V + cognitive + social
+    if vmax is not None:
+        np.clip(V, -vmax, vmax, out=V)
+    U = U + V
+    out = (U < 0.0) | (U > 1.0)
+    if out.any():
+        if opts.boundary == "clip":
+            np.clip(U, 0.0, 1.0, out=U)
+            V[out] = 0.0
+        else:
+            # Fold onto [0, 1] (a triangle wave handles any distance).
+            T = np.mod(U, 2.0)
+            U = np.where(T > 1.0, 2.0 - T, T)
+            V[out] = -V[out]
+    return U, V
+
+
 def pso_minimize(
     f_batch: Callable[[NDArray[np.float64]], ArrayLike],
     lower: ArrayLike,
@@ -465,37 +533,9 @@ def pso_minimize(
     if not callable(f_batch):
         raise TypeError("f_batch must be callable: f_batch(X[n_particles, n_dims]) -> costs")
     space = _make_space(lower, upper, scale, names)
-    if isinstance(rng, np.random.Generator):
-        gen = rng
-    elif rng is None or _is_int(rng):
-        gen = np.random.default_rng(opts.seed if rng is None else int(rng))
-    else:
-        raise TypeError(
-            f"rng must be a numpy.random.Generator, an int seed or None, got {type(rng).__name__}"
-        )
-
+    gen = _generator(rng, opts)
     n, d = opts.n_particles, space.n_dims
-    c1, c2 = opts.coefficients
-    chi = opts.chi
-    vmax = opts.velocity_clamp
-
-    max_finite = -math.inf  # largest finite cost seen so far
-
-    def sanitize(c: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
-        nonlocal max_finite
-        ok = np.isfinite(c)
-        if ok.any():
-            max_finite = max(max_finite, float(c[ok].max()))
-        n_bad = int(n - ok.sum())
-        if n_bad:
-            if opts.worst_cost is not None:
-                fill = float(opts.worst_cost)
-            elif math.isfinite(max_finite):
-                fill = max_finite + 10.0 * max(abs(max_finite), 1.0)
-            else:
-                fill = _NO_FINITE_FILL
-            c = np.where(ok, c, fill)
-        return c, n_bad
+    sanitize = _Sanitizer(n, opts.worst_cost)
 
     U = gen.random((n, d))
     V = np.zeros((n, d))
@@ -517,27 +557,7 @@ def pso_minimize(
         stop_reason = "callback"
     else:
         for k in range(1, opts.n_iterations + 1):
-            r1 = gen.random((n, d))
-            r2 = gen.random((n, d))
-            social = c2 * r2 * (P[g] - U)
-            cognitive = c1 * r1 * (P - U)
-            if opts.variant == "constriction":
-                V = chi * (V + cognitive + social)
-            else:
-                V = opts.inertia(k) * V + cognitive + social
-            if vmax is not None:
-                np.clip(V, -vmax, vmax, out=V)
-            U = U + V
-            out = (U < 0.0) | (U > 1.0)
-            if out.any():
-                if opts.boundary == "clip":
-                    np.clip(U, 0.0, 1.0, out=U)
-                    V[out] = 0.0
-                else:
-                    # Fold onto [0, 1] (a triangle wave handles any distance).
-                    T = np.mod(U, 2.0)
-                    U = np.where(T > 1.0, 2.0 - T, T)
-                    V[out] = -V[out]
+            U, V = _move(U, V, P, g, k, gen, opts)
             cost, bad = sanitize(_evaluate(f_batch, space.from_unit(U)))
             better = cost < p_cost
             P[better] = U[better]
