@@ -24,13 +24,13 @@ import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import scipy.special
 
 from ..errors import ConfigError
-from ..experiment.schema import Experiment, _Locator, parse_experiment
+from ..experiment.schema import _REQUIRED, Experiment, _Key, _Locator, _read_keys, parse_experiment
 from ..plants import StateSpace, TransferFunction
 from ..pneumatic import PneumaticPlant
 from ..pneumatic_params import C_FIELDS
@@ -43,10 +43,6 @@ __all__ = ["Axis", "SweepSpec", "RunInput", "RunBatch", "load_spec", "parse_spec
 #: Distributions of a random axis.
 DISTS: tuple[str, ...] = ("uniform", "normal", "loguniform", "choice")
 
-_SWEEP_KEYS = ("name", "title", "description", "seed", "samples", "chunk", "dt", "t_end", "substeps",
-               "settle_band", "diverge_limit", "ess_window", "precision", "worst")
-_SWEEP_DEFAULTS: dict[str, Any] = {"seed": 0, "samples": 1, "chunk": 256, "substeps": 1, "settle_band": 0.02,
-                                   "diverge_limit": math.inf, "precision": "double", "worst": 3}
 _TOP = ("sweep", "plant", "reference", "sensor", "controller_defaults", "controllers", "vary")
 _AXIS_KEYS = ("values", "dist", "low", "high", "rel", "mean", "std", "clip")
 _LINEAR_AXES = ("num", "den", "poles", "zeros", "gain")
@@ -1026,43 +1022,91 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
                           loc.where(extra[0]))
     if "sweep" not in doc or not isinstance(doc["sweep"], Mapping):
         raise ConfigError("missing table [sweep]", source)
-    sw = dict(doc["sweep"])
-    bad = [k for k in sw if k not in _SWEEP_KEYS]
+    sw = _sweep_table(doc["sweep"], loc)
+    base = _base_experiment(doc, sw, loc, source, text)
+    vary = doc.get("vary", {})
+    if not isinstance(vary, Mapping):
+        raise ConfigError("must be a table [vary]", loc.where("vary"))
+    badv = [k for k in vary if k not in ("plant", "step", "sensor", "controllers")]
+    if badv:
+        raise ConfigError(f"unknown table [vary.{badv[0]}]; accepted: [vary.plant], [vary.step], [vary.sensor], "
+                          "[vary.controllers.\"LABEL\"]", loc.where("vary." + badv[0]))
+    plant_axes = _plant_axes(vary.get("plant") or {}, base, loc)
+    bounds, step_axes = _step_axes(dict(vary.get("step") or {}), base, loc)
+    sensor_axes = _sensor_axes(vary.get("sensor") or {}, loc)
+    ctrl_axes = _ctrl_axes(vary.get("controllers") or {}, base, loc)
+    spec = SweepSpec(name=base.name, title=str(sw.get("title", base.name)), description=str(sw["description"]),
+                     seed=sw["seed"], samples=sw["samples"], chunk=sw["chunk"], ess_window=float(sw["ess_window"]),
+                     worst=sw["worst"], base=base,
+                     plant_axes=tuple(plant_axes), step_axes=tuple(step_axes), sensor_axes=tuple(sensor_axes),
+                     ctrl_axes=ctrl_axes, bounds=bounds, source=source, text=text)
+    _check_extremes(spec)
+    digest = hashlib.sha256(repr((text if text else repr(doc))).encode()).hexdigest()[:16]
+    return dataclasses.replace(spec, digest=digest)
+
+
+def _integer(low: int, what: str = "") -> Callable[[Any, str], int]:
+    def read(v: Any, src: str) -> int:
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            raise ConfigError(f"must be an integer >= {low}, got {v!r}" + what, src)
+        return v
+    return read
+
+
+def _positive(v: Any, src: str) -> Any:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+        raise ConfigError(f"must be a finite number > 0, got {v!r}", src)
+    return v
+
+
+def _as_given(v: Any, src: str) -> Any:
+    """A value passed on as it is (checked by the experiment's key table)."""
+    return v
+
+
+#: The keys of ``[sweep]``, in the order of the accepted list; ``substeps``, ``settle_band``,
+#: ``diverge_limit`` and ``precision`` are checked as the experiment's keys.
+_SWEEP: tuple[_Key, ...] = (
+    _Key("name", "string", lambda v, src: _name(v, src), _REQUIRED, "identifier (file names)"),
+    _Key("title", "string", _as_given, doc="human title; default the name"),
+    _Key("description", "string", _as_given, "", "free text"),
+    _Key("seed", "integer >= 0", _integer(0), 0, "seed of every drawn input"),
+    _Key("samples", "integer >= 1", _integer(1, " (zero samples)"), 1, "scenarios; every controller runs each"),
+    _Key("chunk", "integer >= 1", _integer(1), 256, "runs per chunk (one Parquet file)"),
+    _Key("dt", "number > 0", _positive, _REQUIRED, "control step, s"),
+    _Key("t_end", "number > 0", _positive, _REQUIRED, "horizon, s"),
+    _Key("substeps", "integer >= 1", _as_given, 1, "plant sub-steps per control step"),
+    _Key("settle_band", "number in (0, 1)", _as_given, 0.02, "settling band, fraction of the step"),
+    _Key("diverge_limit", "number > 0 or inf", _as_given, math.inf, "stop a run when |r - y| exceeds this"),
+    _Key("ess_window", "number in (0, t_end)", _as_given, lambda got: 0.1 * float(got["t_end"]),
+         "hunting window, s; default t_end/10"),
+    _Key("precision", "string", _as_given, "double", "C core build"),
+    _Key("worst", "integer >= 0", _integer(0), 3, "worst runs kept per controller"),
+)
+_SWEEP_KEYS = tuple(k.name for k in _SWEEP)
+
+
+def _sweep_table(t: Mapping[str, Any], loc: _Locator) -> dict[str, Any]:
+    """The ``[sweep]`` table read by ``_SWEEP``; the hunting window checked against the horizon."""
+    bad = [k for k in t if k not in _SWEEP_KEYS]
     if bad:
         raise ConfigError(f"unknown key {bad[0]!r}; accepted: {list(_SWEEP_KEYS)}", loc.where("sweep", key=bad[0]))
-    for req in ("name", "dt", "t_end"):
-        if req not in sw:
-            raise ConfigError(f"missing key {req!r}", loc.where("sweep") + f" {req}")
-    for k, v in _SWEEP_DEFAULTS.items():
-        sw.setdefault(k, v)
-
-    def W(k: str) -> str:
-        return loc.where("sweep", key=k)
-
-    def integer(k: str, low: int) -> int:
-        v = sw[k]
-        if isinstance(v, bool) or not isinstance(v, int) or v < low:
-            raise ConfigError(f"must be an integer >= {low}, got {v!r}" + (" (zero samples)" if k == "samples" else ""),
-                              W(k))
-        return v
-
-    seed = integer("seed", 0)
-    samples = integer("samples", 1)
-    chunk = integer("chunk", 1)
-    worst = integer("worst", 0)
-    for k in ("dt", "t_end"):
-        v = sw[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-            raise ConfigError(f"must be a finite number > 0, got {v!r}", W(k))
-    t_end = float(sw["t_end"])
-    win = sw.get("ess_window", 0.1 * t_end)
+    sw = _read_keys(t, _SWEEP, lambda k: loc.where("sweep", key=k))
+    t_end, win = float(sw["t_end"]), sw["ess_window"]
     if isinstance(win, bool) or not isinstance(win, (int, float)) or not (0 < float(win) < t_end):
         raise ConfigError(f"the hunting window must be a number of seconds in (0, t_end = {t_end:g}), got {win!r}",
-                          W("ess_window"))
+                          loc.where("sweep", key="ess_window"))
+    return sw
+
+
+def _base_experiment(doc: Mapping[str, Any], sw: Mapping[str, Any], loc: _Locator, source: str,
+                     text: str) -> Experiment:
+    """The sweep's base: an experiment of its ``[sweep]`` settings, plant, reference, sensor and
+    controllers (its messages name ``[sweep]``)."""
     exp_doc: dict[str, Any] = {
-        "experiment": {"name": _name(sw["name"], W("name")), "setting": "physics", "dt": sw["dt"], "t_end": t_end,
+        "experiment": {"name": sw["name"], "setting": "physics", "dt": sw["dt"], "t_end": float(sw["t_end"]),
                        "substeps": sw["substeps"], "settle_band": sw["settle_band"], "ess": "mean",
-                       "ess_window": float(win), "diverge_limit": sw["diverge_limit"],
+                       "ess_window": float(sw["ess_window"]), "diverge_limit": sw["diverge_limit"],
                        "precision": sw["precision"]},
     }
     for k in ("plant", "reference", "sensor", "controller_defaults", "controllers"):
@@ -1074,17 +1118,14 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
         raise ConfigError(str(exc).replace("[experiment]", "[sweep]")) from None
     if not isinstance(base.plant, (PneumaticPlant, TransferFunction, StateSpace)):
         raise ConfigError("a sweep needs a tf, preset or pneumatic plant", loc.where("plant"))
+    return base
 
-    vary = doc.get("vary", {})
-    if not isinstance(vary, Mapping):
-        raise ConfigError("must be a table [vary]", loc.where("vary"))
-    badv = [k for k in vary if k not in ("plant", "step", "sensor", "controllers")]
-    if badv:
-        raise ConfigError(f"unknown table [vary.{badv[0]}]; accepted: [vary.plant], [vary.step], [vary.sensor], "
-                          "[vary.controllers.\"LABEL\"]", loc.where("vary." + badv[0]))
+
+def _plant_axes(tables: Mapping[str, Any], base: Experiment, loc: _Locator) -> list[Axis]:
+    """The axes of ``[vary.plant]``: pneumatic parameters, or a linear plant's coefficients."""
     pneu = isinstance(base.plant, PneumaticPlant)
     plant_axes = []
-    for name, t in (vary.get("plant") or {}).items():
+    for name, t in tables.items():
         where = loc.where("vary.plant", key=name)
         if pneu:
             if name not in C_FIELDS and name != "friction":
@@ -1108,7 +1149,12 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             raise ConfigError(f"{name} takes a random relative spread (dist and rel), one draw per coefficient",
                               where)
         plant_axes.append(a)
-    step = dict(vary.get("step") or {})
+    return plant_axes
+
+
+def _step_axes(step: dict[str, Any], base: Experiment,
+               loc: _Locator) -> tuple[tuple[float, float] | None, list[Axis]]:
+    """The stroke bounds and the axes of ``[vary.step]``."""
     bounds = None
     if "bounds" in step:
         b = step.pop("bounds")
@@ -1116,8 +1162,8 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
                                                           for x in b) or not b[0] < b[1]):
             raise ConfigError(f"must be [low, high] with low < high, got {b!r}", loc.where("vary.step", key="bounds"))
         bounds = (float(b[0]), float(b[1]))
-    elif pneu:
-        bounds = (0.0, base.plant.params.stroke * 1000.0)  # type: ignore[union-attr]
+    elif isinstance(base.plant, PneumaticPlant):
+        bounds = (0.0, base.plant.params.stroke * 1000.0)
     step_axes = []
     for name, t in step.items():
         where = loc.where("vary.step", key=name)
@@ -1129,8 +1175,13 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
                 name == "direction" and a.values is None):
             raise ConfigError("direction takes values (or dist = \"choice\") among \"up\" and \"down\"", where)
         step_axes.append(a)
+    return bounds, step_axes
+
+
+def _sensor_axes(tables: Mapping[str, Any], loc: _Locator) -> list[Axis]:
+    """The axes of ``[vary.sensor]``."""
     sensor_axes = []
-    for name, t in (vary.get("sensor") or {}).items():
+    for name, t in tables.items():
         where = loc.where("vary.sensor", key=name)
         if name not in _SENSOR_AXES:
             raise ConfigError(f"unknown key {name!r}; accepted: {list(_SENSOR_AXES)}", where)
@@ -1139,8 +1190,12 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
             raise ConfigError("delay (samples) takes values = [...] or dist = \"choice\"", where)
         _check_kind(a, "integer" if name == "delay" else "number")
         sensor_axes.append(a)
+    return sensor_axes
+
+
+def _ctrl_axes(ctabs: Any, base: Experiment, loc: _Locator) -> dict[str, tuple[Axis, ...]]:
+    """The axes of each ``[vary.controllers."LABEL"]``, by label."""
     ctrl_axes: dict[str, tuple[Axis, ...]] = {}
-    ctabs = vary.get("controllers") or {}
     if not isinstance(ctabs, Mapping):
         raise ConfigError("must be tables [vary.controllers.\"LABEL\"]", loc.where("vary.controllers"))
     for lab, t in ctabs.items():
@@ -1163,15 +1218,7 @@ def parse_spec(doc: Mapping[str, Any], source: str = "<sweep>", text: str = "") 
                         "number-or-none" if base_v is None else "number")
             axes.append(a)
         ctrl_axes[lab] = tuple(axes)
-
-    spec = SweepSpec(name=base.name, title=str(sw.get("title", base.name)), description=str(sw.get("description", "")),
-                     seed=seed, samples=samples, chunk=chunk, ess_window=float(win), worst=worst, base=base,
-                     plant_axes=tuple(plant_axes), step_axes=tuple(step_axes), sensor_axes=tuple(sensor_axes),
-                     ctrl_axes=ctrl_axes, bounds=bounds, source=source, text=text)
-    _check_extremes(spec)
-    digest = hashlib.sha256(repr((text if text else repr(doc))).encode()).hexdigest()[:16]
-    return dataclasses.replace(spec, digest=digest)
-
+    return ctrl_axes
 
 #: Largest finite float (a value beyond it is inf in the float build of the C core).
 _FLT_MAX = 3.4028234663852886e38
