@@ -49,6 +49,8 @@ _PNEU_RANGE: dict[str, tuple[float, float, float]] = {
     "f_static": (0.0, 60.0, 0.5), "t_pwm": (1.0, 50.0, 0.5), "t_open": (0.0, 10.0, 0.1), "t_close": (0.0, 10.0, 0.1),
 }
 _W = 340  # width of the control column, px
+#: The tools of every figure.
+_TOOLS = "pan,box_zoom,wheel_zoom,reset,save"
 #: Style of the tables (inside each pane's shadow root).
 CSS = """
 .aiactl-table { border-collapse: collapse; font-size: 13px; }
@@ -156,174 +158,17 @@ class Tuner:
 
     # ------------------------------------------------------------------ widgets
     def _build(self) -> None:
-        s = self.setup
         self.alert = pn.pane.HTML("", visible=False, sizing_mode="stretch_width", name="message",
                                   stylesheets=[CSS])
         self.info = pn.pane.Markdown("", width=_W)
-        # plant
-        kind = "pneumatic" if isinstance(s.plant, PneumaticPlant) else ("ipa-paper" if s.plant_source == "ipa-paper"
-                                                                          else "file")
-        self.w_plant = pn.widgets.Select(label="Plant", options={"the paper's IPA model": "ipa-paper",
-                                                                "physics plant (pneumatic)": "pneumatic",
-                                                                "plant file (TF/SS/identified TOML)": "file"},
-                                         value=kind, width=_W, description="Which plant the loop runs on")
-        self.w_plant_file = pn.widgets.TextInput(label="Plant file", placeholder="path/to/plant.toml",
-                                                 value=s.plant_source if kind == "file" else "", width=_W - 80,
-                                                 description="A TOML with a [plant] table (type = tf, ss, "
-                                                 "identified, pneumatic), as `aiactl simulate --plant` reads")
-        self.b_plant_file = pn.widgets.Button(label="Load", width=70, description="Load the plant file",
-                                              align="end")
-        self.w_pneu: dict[str, Any] = {}
-        self.pneu_rows: dict[str, Any] = {}
-        base = s.plant.params if isinstance(s.plant, PneumaticPlant) else None
-        from ..pneumatic_params import PneumaticParams
-        defaults = base or PneumaticParams()
-        for k, (label, fac, unit) in E.PNEUMATIC_KNOBS.items():
-            lo, hi, step = _PNEU_RANGE[k]
-            v = float(getattr(defaults, k)) * fac
-            w = pn.widgets.FloatSlider(label=f"{label} ({unit})", start=min(lo, v), end=max(hi, v), step=step,
-                                       value=v, width=_W - 40)
-            self.pneu_rows[k] = _with_tip(w, PNEU_DOCS.get(k, k))
-            w.param.watch(self._on_plant, "value_throttled")
-            self.w_pneu[k] = w
-        self.w_plant.param.watch(self._on_plant, "value")
-        self.b_plant_file.on_click(self._on_plant)
-        self.plant_box = pn.Column(width=_W)
-        # controller
-        self.w_family = pn.widgets.Select(label="Controller family",
-                                          options={v: k for k, v in E.FAMILY_LABELS.items()},
-                                          value=E.family_of(s.controller), width=_W,
-                                          description="PI, PID, AIA (fixed eta), nonlinear AIA (eta = cosh(k_n e)) "
-                                          "or the positioning PID (band, dead-zone compensation, rate limit)")
-        self.w_family.param.watch(self._on_family, "value")
-        self.ctrl_box = pn.Column(width=_W)
-        self.w_ctrl: dict[str, Any] = {}
-        # reference and sensor
-        ref = s.reference
-        self.w_ref_kind = pn.widgets.RadioButtonGroup(label="Reference", options=["step", "multi-step"],
-                                                      value="multi-step" if isinstance(ref, MultiStep) else "step",
-                                                      width=_W, description="A step, or steps at given times")
-        self.w_step = pn.widgets.FloatInput(label="Step to (y units)", value=float(ref.r_final), width=_W // 2 - 5,
-                                            description="Final value of the step")
-        self.w_start = pn.widgets.FloatInput(label="Start (y units)", value=float(ref.r_initial), width=_W // 2 - 5,
-                                             description="Value before the step (the plant starts at rest there)")
-        ms = ", ".join(f"{t:g}:{v:g}" for t, v in zip(ref.times, ref.levels)) if isinstance(ref, MultiStep) \
-            else "0:20, 3:60, 6:30"
-        self.w_multi = pn.widgets.TextInput(label="Multi-step (time:value, ...)", value=ms, width=_W,
-                                            description="Switching times in s and the level from each on")
-        self.w_t_end = pn.widgets.FloatInput(label="Horizon t_end (s)", value=s.t_end, start=1e-3, width=_W // 2 - 5,
-                                             description="Length of the run, s")
-        self.w_dt = pn.widgets.FloatInput(label="Control period dt (s)", value=s.dt, start=1e-6, step=1e-4,
-                                          width=_W // 2 - 5, description="Sample period of the controller, s")
-        self.w_quantum = pn.widgets.FloatInput(label="Sensor quantum", value=s.sensor.quantum, start=0.0, step=0.01,
-                                               width=_W // 2 - 5, description="Quantisation step of the measurement "
-                                               "(0.01 mm for the IPA's encoder); 0 = none")
-        self.w_noise = pn.widgets.FloatInput(label="Sensor noise std", value=s.sensor.noise_std, start=0.0,
-                                             step=0.01, width=_W // 2 - 5,
-                                             description="Standard deviation of Gaussian noise on the measurement")
-        w_: Any
-        for w_ in (self.w_ref_kind, self.w_step, self.w_start, self.w_multi, self.w_t_end, self.w_dt,
-                  self.w_quantum, self.w_noise):
-            w_.param.watch(self._on_reference, "value")
-        # actions
-        self.b_pin = pn.widgets.Button(label="Pin baseline", color="default", width=_W // 2 - 5,
-                                       description="Keep the current response to compare against")
-        self.b_pin.on_click(self._on_pin)
-        self.b_unpin = pn.widgets.Button(label="Clear baseline", width=_W // 2 - 5,
-                                         description="Forget the pinned baseline")
-        self.b_unpin.on_click(self._on_unpin)
-        self.d_toml = pn.widgets.FileDownload(callback=self._toml_file, filename="tuner.toml",
-                                              label="Download set-up TOML", color="primary", width=_W,
-                                              description="The set-up as a TOML `aiactl simulate --config` reads")
-        self.w_save_path = pn.widgets.TextInput(label="Save set-up to (path on the server)", value="tuner.toml",
-                                                width=_W - 80, description="Where Save writes the TOML (atomically)")
-        self.b_save = pn.widgets.Button(label="Save", width=70, align="end", description="Write the set-up TOML")
-        self.b_save.on_click(self._on_save)
-        self.b_header = pn.widgets.Button(label="Export firmware header", width=_W,
-                                          description="Check the controller for firmware (the refusals of "
-                                          "`aiactl export`) and offer the C header")
-        self.b_header.on_click(self._on_header)
-        self.d_header = pn.widgets.FileDownload(callback=self._header_file, filename="aia_params.h",
-                                                label="Download aia_params.h", disabled=True, width=_W,
-                                                description="The exported header")
-        # plots
-        tools = "pan,box_zoom,wheel_zoom,reset,save"
-        self.src = ColumnDataSource({k: [] for k in ("t", "y", "r", "u", "kp", "ki")})
-        self.src_base = ColumnDataSource({k: [] for k in ("t", "y", "u")})
-        self.src_env = ColumnDataSource({k: [] for k in ("t", "p5", "p50", "p95")})
-        self.f_y = figure(height=250, sizing_mode="stretch_width", title="Output y and reference r",
-                          x_axis_label="t (s)", y_axis_label="y", tools=tools)
-        self.f_y.line("t", "r", source=self.src, color=_COLORS["r"], line_dash="dotted", legend_label="r")
-        self.f_y.line("t", "y", source=self.src_base, color=_COLORS["base"], line_dash="dashed",
-                      legend_label="baseline y")
-        self.f_y.line("t", "y", source=self.src, color=_COLORS["y"], line_width=2, legend_label="y")
-        self.f_y.legend.location = "bottom_right"
-        self.f_u = figure(height=190, sizing_mode="stretch_width", title="Control u and its limits",
-                          x_axis_label="t (s)", y_axis_label="u", tools=tools, x_range=self.f_y.x_range)
-        self.f_u.line("t", "u", source=self.src_base, color=_COLORS["base"], line_dash="dashed")
-        self.f_u.line("t", "u", source=self.src, color=_COLORS["u"])
-        self.span_lo = Span(location=0, dimension="width", line_color="#d62728", line_dash="dashed", visible=False)
-        self.span_hi = Span(location=0, dimension="width", line_color="#d62728", line_dash="dashed", visible=False)
-        self.f_u.add_layout(self.span_lo)
-        self.f_u.add_layout(self.span_hi)
-        self.f_k = figure(height=190, sizing_mode="stretch_width", title="Gains Kp(t), Ki(t)",
-                          x_axis_label="t (s)", y_axis_label="gain", tools=tools, x_range=self.f_y.x_range)
-        self.f_k.line("t", "kp", source=self.src, color=_COLORS["kp"], legend_label="Kp")
-        self.f_k.line("t", "ki", source=self.src, color=_COLORS["ki"], legend_label="Ki")
-        self.f_k.legend.location = "top_left"
-        self.metrics_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="metrics", stylesheets=[CSS])
-        # margins
-        self.w_freeze = pn.widgets.FloatSlider(label="Freeze adaptive gains at t (s)", start=0.0,
-                                               end=max(s.t_end, 1e-3), step=max(s.t_end / 200, 1e-3), value=0.0,
-                                               width=_W)
-        self.w_freeze.param.watch(self._on_freeze, "value_throttled")
-        self.margins_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="margins", stylesheets=[CSS])
-        self.src_bode = ColumnDataSource({k: [] for k in ("w", "db", "ph")})
-        self.f_mag = figure(height=200, sizing_mode="stretch_width", x_axis_type="log", title="Loop L = C G: gain",
-                            x_axis_label="omega (rad/s)", y_axis_label="|L| (dB)", tools=tools)
-        self.f_mag.line("w", "db", source=self.src_bode)
-        self.f_mag.add_layout(Span(location=0, dimension="width", line_dash="dotted", line_color="#888888"))
-        self.f_ph = figure(height=200, sizing_mode="stretch_width", x_axis_type="log", title="Loop L = C G: phase",
-                           x_axis_label="omega (rad/s)", y_axis_label="phase (deg)", tools=tools,
-                           x_range=self.f_mag.x_range)
-        self.f_ph.line("w", "ph", source=self.src_bode, color="#9467bd")
-        self.f_ph.add_layout(Span(location=-180, dimension="width", line_dash="dotted", line_color="#888888"))
-        # robustness
-        self.w_env_n = pn.widgets.IntInput(label="Runs", value=64, start=2, end=4096, width=100,
-                                           description="Runs of the envelope")
-        self.w_env_plant = pn.widgets.FloatInput(label="Plant spread (±fraction)", value=0.2, start=0.0, end=0.95,
-                                                 step=0.05, width=110, description="Uniform relative spread of the "
-                                                 "plant: gain and poles (linear), mass, friction, supply (physics)")
-        self.w_env_step = pn.widgets.FloatInput(label="Step spread (±fraction)", value=0.3, start=0.0, end=0.95,
-                                                step=0.05, width=110, description="Uniform relative spread of the "
-                                                "step size")
-        self.b_env = pn.widgets.Button(label="Run envelope", color="primary", width=150,
-                                       description="N runs through the sweep engine: p5-p95 band and median")
-        self.b_env.on_click(self._on_envelope)
-        self.env_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="envelope", stylesheets=[CSS])
-        self.f_env = figure(height=260, sizing_mode="stretch_width", title="Envelope of the normalised output",
-                            x_axis_label="t (s)", y_axis_label="(y - start) / step", tools=tools)
-        self.f_env.varea("t", "p5", "p95", source=self.src_env, fill_alpha=0.25, fill_color=_COLORS["band"],
-                         legend_label="p5-p95")
-        self.f_env.line("t", "p50", source=self.src_env, line_width=2, legend_label="median")
-        self.f_env.legend.location = "bottom_right"
-        # tuning
-        self.w_pso_particles = pn.widgets.IntInput(label="Particles", value=16, start=2, end=500, width=100,
-                                                   description="Swarm size")
-        self.w_pso_iter = pn.widgets.IntInput(label="Iterations", value=20, start=0, end=2000, width=100,
-                                              description="PSO iterations")
-        self.w_pso_obj = pn.widgets.Select(label="Objective", options=["itae", "iae", "ise", "itse"], value="itae",
-                                           width=100, description="Cost per run (aiactl tune's objectives)")
-        self.b_pso = pn.widgets.Button(label="Start PSO from here", color="primary", width=170,
-                                       description="aiactl tune's engine from the current point, in the background")
-        self.b_pso.on_click(self._on_pso)
-        self.b_pso_load = pn.widgets.Button(label="Load PSO result", width=150, disabled=True,
-                                            description="Set the controller to the best configuration found")
-        self.b_pso_load.on_click(self._on_pso_load)
-        self.pso_bar = pn.indicators.Progress( value=0, max=100, width=_W, bar_color="primary")
-        self.pso_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="pso", stylesheets=[CSS])
-        self.status = pn.pane.HTML("", sizing_mode="stretch_width", name="status")
-
+        self._build_plant()
+        self._build_controller()
+        self._build_reference()
+        self._build_actions()
+        self._build_plots()
+        self._build_margins()
+        self._build_robustness()
+        self._build_tuning()
         self._fill_plant_box()
         self._build_ctrl_widgets()
         self._fill_ctrl_box()
@@ -354,6 +199,191 @@ class Tuner:
         main = pn.Column(self.alert, self.status, self.metrics_pane, tabs, sizing_mode="stretch_width")
         self.layout = pn.Row(pn.Column(pn.pane.Markdown("## aiactl tuner", margin=(0, 5)), controls, self.info),
                              main, sizing_mode="stretch_width", name="aiactl tuner")
+
+    def _build_plant(self) -> None:
+        """The plant selector, the plant file and the pneumatic parameters' sliders."""
+        s = self.setup
+        kind = "pneumatic" if isinstance(s.plant, PneumaticPlant) else ("ipa-paper" if s.plant_source == "ipa-paper"
+                                                                          else "file")
+        self.w_plant = pn.widgets.Select(label="Plant", options={"the paper's IPA model": "ipa-paper",
+                                                                "physics plant (pneumatic)": "pneumatic",
+                                                                "plant file (TF/SS/identified TOML)": "file"},
+                                         value=kind, width=_W, description="Which plant the loop runs on")
+        self.w_plant_file = pn.widgets.TextInput(label="Plant file", placeholder="path/to/plant.toml",
+                                                 value=s.plant_source if kind == "file" else "", width=_W - 80,
+                                                 description="A TOML with a [plant] table (type = tf, ss, "
+                                                 "identified, pneumatic), as `aiactl simulate --plant` reads")
+        self.b_plant_file = pn.widgets.Button(label="Load", width=70, description="Load the plant file",
+                                              align="end")
+        self.w_pneu: dict[str, Any] = {}
+        self.pneu_rows: dict[str, Any] = {}
+        base = s.plant.params if isinstance(s.plant, PneumaticPlant) else None
+        from ..pneumatic_params import PneumaticParams
+        defaults = base or PneumaticParams()
+        for k, (label, fac, unit) in E.PNEUMATIC_KNOBS.items():
+            lo, hi, step = _PNEU_RANGE[k]
+            v = float(getattr(defaults, k)) * fac
+            w = pn.widgets.FloatSlider(label=f"{label} ({unit})", start=min(lo, v), end=max(hi, v), step=step,
+                                       value=v, width=_W - 40)
+            self.pneu_rows[k] = _with_tip(w, PNEU_DOCS.get(k, k))
+            w.param.watch(self._on_plant, "value_throttled")
+            self.w_pneu[k] = w
+        self.w_plant.param.watch(self._on_plant, "value")
+        self.b_plant_file.on_click(self._on_plant)
+        self.plant_box = pn.Column(width=_W)
+
+    def _build_controller(self) -> None:
+        """The controller family selector (its fields: ``_build_ctrl_widgets``)."""
+        s = self.setup
+        self.w_family = pn.widgets.Select(label="Controller family",
+                                          options={v: k for k, v in E.FAMILY_LABELS.items()},
+                                          value=E.family_of(s.controller), width=_W,
+                                          description="PI, PID, AIA (fixed eta), nonlinear AIA (eta = cosh(k_n e)) "
+                                          "or the positioning PID (band, dead-zone compensation, rate limit)")
+        self.w_family.param.watch(self._on_family, "value")
+        self.ctrl_box = pn.Column(width=_W)
+        self.w_ctrl: dict[str, Any] = {}
+
+    def _build_reference(self) -> None:
+        """The reference (step or multi-step), the horizon, the control period and the sensor."""
+        s = self.setup
+        ref = s.reference
+        self.w_ref_kind = pn.widgets.RadioButtonGroup(label="Reference", options=["step", "multi-step"],
+                                                      value="multi-step" if isinstance(ref, MultiStep) else "step",
+                                                      width=_W, description="A step, or steps at given times")
+        self.w_step = pn.widgets.FloatInput(label="Step to (y units)", value=float(ref.r_final), width=_W // 2 - 5,
+                                            description="Final value of the step")
+        self.w_start = pn.widgets.FloatInput(label="Start (y units)", value=float(ref.r_initial), width=_W // 2 - 5,
+                                             description="Value before the step (the plant starts at rest there)")
+        ms = ", ".join(f"{t:g}:{v:g}" for t, v in zip(ref.times, ref.levels)) if isinstance(ref, MultiStep) \
+            else "0:20, 3:60, 6:30"
+        self.w_multi = pn.widgets.TextInput(label="Multi-step (time:value, ...)", value=ms, width=_W,
+                                            description="Switching times in s and the level from each on")
+        self.w_t_end = pn.widgets.FloatInput(label="Horizon t_end (s)", value=s.t_end, start=1e-3, width=_W // 2 - 5,
+                                             description="Length of the run, s")
+        self.w_dt = pn.widgets.FloatInput(label="Control period dt (s)", value=s.dt, start=1e-6, step=1e-4,
+                                          width=_W // 2 - 5, description="Sample period of the controller, s")
+        self.w_quantum = pn.widgets.FloatInput(label="Sensor quantum", value=s.sensor.quantum, start=0.0, step=0.01,
+                                               width=_W // 2 - 5, description="Quantisation step of the measurement "
+                                               "(0.01 mm for the IPA's encoder); 0 = none")
+        self.w_noise = pn.widgets.FloatInput(label="Sensor noise std", value=s.sensor.noise_std, start=0.0,
+                                             step=0.01, width=_W // 2 - 5,
+                                             description="Standard deviation of Gaussian noise on the measurement")
+        w_: Any
+        for w_ in (self.w_ref_kind, self.w_step, self.w_start, self.w_multi, self.w_t_end, self.w_dt,
+                  self.w_quantum, self.w_noise):
+            w_.param.watch(self._on_reference, "value")
+
+    def _build_actions(self) -> None:
+        """Baseline pin, TOML download and save, firmware header export."""
+        self.b_pin = pn.widgets.Button(label="Pin baseline", color="default", width=_W // 2 - 5,
+                                       description="Keep the current response to compare against")
+        self.b_pin.on_click(self._on_pin)
+        self.b_unpin = pn.widgets.Button(label="Clear baseline", width=_W // 2 - 5,
+                                         description="Forget the pinned baseline")
+        self.b_unpin.on_click(self._on_unpin)
+        self.d_toml = pn.widgets.FileDownload(callback=self._toml_file, filename="tuner.toml",
+                                              label="Download set-up TOML", color="primary", width=_W,
+                                              description="The set-up as a TOML `aiactl simulate --config` reads")
+        self.w_save_path = pn.widgets.TextInput(label="Save set-up to (path on the server)", value="tuner.toml",
+                                                width=_W - 80, description="Where Save writes the TOML (atomically)")
+        self.b_save = pn.widgets.Button(label="Save", width=70, align="end", description="Write the set-up TOML")
+        self.b_save.on_click(self._on_save)
+        self.b_header = pn.widgets.Button(label="Export firmware header", width=_W,
+                                          description="Check the controller for firmware (the refusals of "
+                                          "`aiactl export`) and offer the C header")
+        self.b_header.on_click(self._on_header)
+        self.d_header = pn.widgets.FileDownload(callback=self._header_file, filename="aia_params.h",
+                                                label="Download aia_params.h", disabled=True, width=_W,
+                                                description="The exported header")
+
+    def _build_plots(self) -> None:
+        """The response figures (y and r, u and its limits, the gains) and the metrics table."""
+        tools = _TOOLS
+        self.src = ColumnDataSource({k: [] for k in ("t", "y", "r", "u", "kp", "ki")})
+        self.src_base = ColumnDataSource({k: [] for k in ("t", "y", "u")})
+        self.src_env = ColumnDataSource({k: [] for k in ("t", "p5", "p50", "p95")})
+        self.f_y = figure(height=250, sizing_mode="stretch_width", title="Output y and reference r",
+                          x_axis_label="t (s)", y_axis_label="y", tools=tools)
+        self.f_y.line("t", "r", source=self.src, color=_COLORS["r"], line_dash="dotted", legend_label="r")
+        self.f_y.line("t", "y", source=self.src_base, color=_COLORS["base"], line_dash="dashed",
+                      legend_label="baseline y")
+        self.f_y.line("t", "y", source=self.src, color=_COLORS["y"], line_width=2, legend_label="y")
+        self.f_y.legend.location = "bottom_right"
+        self.f_u = figure(height=190, sizing_mode="stretch_width", title="Control u and its limits",
+                          x_axis_label="t (s)", y_axis_label="u", tools=tools, x_range=self.f_y.x_range)
+        self.f_u.line("t", "u", source=self.src_base, color=_COLORS["base"], line_dash="dashed")
+        self.f_u.line("t", "u", source=self.src, color=_COLORS["u"])
+        self.span_lo = Span(location=0, dimension="width", line_color="#d62728", line_dash="dashed", visible=False)
+        self.span_hi = Span(location=0, dimension="width", line_color="#d62728", line_dash="dashed", visible=False)
+        self.f_u.add_layout(self.span_lo)
+        self.f_u.add_layout(self.span_hi)
+        self.f_k = figure(height=190, sizing_mode="stretch_width", title="Gains Kp(t), Ki(t)",
+                          x_axis_label="t (s)", y_axis_label="gain", tools=tools, x_range=self.f_y.x_range)
+        self.f_k.line("t", "kp", source=self.src, color=_COLORS["kp"], legend_label="Kp")
+        self.f_k.line("t", "ki", source=self.src, color=_COLORS["ki"], legend_label="Ki")
+        self.f_k.legend.location = "top_left"
+        self.metrics_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="metrics", stylesheets=[CSS])
+
+    def _build_margins(self) -> None:
+        """The freeze time, the margins table and the Bode figures of the loop."""
+        s = self.setup
+        tools = _TOOLS
+        self.w_freeze = pn.widgets.FloatSlider(label="Freeze adaptive gains at t (s)", start=0.0,
+                                               end=max(s.t_end, 1e-3), step=max(s.t_end / 200, 1e-3), value=0.0,
+                                               width=_W)
+        self.w_freeze.param.watch(self._on_freeze, "value_throttled")
+        self.margins_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="margins", stylesheets=[CSS])
+        self.src_bode = ColumnDataSource({k: [] for k in ("w", "db", "ph")})
+        self.f_mag = figure(height=200, sizing_mode="stretch_width", x_axis_type="log", title="Loop L = C G: gain",
+                            x_axis_label="omega (rad/s)", y_axis_label="|L| (dB)", tools=tools)
+        self.f_mag.line("w", "db", source=self.src_bode)
+        self.f_mag.add_layout(Span(location=0, dimension="width", line_dash="dotted", line_color="#888888"))
+        self.f_ph = figure(height=200, sizing_mode="stretch_width", x_axis_type="log", title="Loop L = C G: phase",
+                           x_axis_label="omega (rad/s)", y_axis_label="phase (deg)", tools=tools,
+                           x_range=self.f_mag.x_range)
+        self.f_ph.line("w", "ph", source=self.src_bode, color="#9467bd")
+        self.f_ph.add_layout(Span(location=-180, dimension="width", line_dash="dotted", line_color="#888888"))
+
+    def _build_robustness(self) -> None:
+        """The envelope's settings, its table and its figure."""
+        tools = _TOOLS
+        self.w_env_n = pn.widgets.IntInput(label="Runs", value=64, start=2, end=4096, width=100,
+                                           description="Runs of the envelope")
+        self.w_env_plant = pn.widgets.FloatInput(label="Plant spread (±fraction)", value=0.2, start=0.0, end=0.95,
+                                                 step=0.05, width=110, description="Uniform relative spread of the "
+                                                 "plant: gain and poles (linear), mass, friction, supply (physics)")
+        self.w_env_step = pn.widgets.FloatInput(label="Step spread (±fraction)", value=0.3, start=0.0, end=0.95,
+                                                step=0.05, width=110, description="Uniform relative spread of the "
+                                                "step size")
+        self.b_env = pn.widgets.Button(label="Run envelope", color="primary", width=150,
+                                       description="N runs through the sweep engine: p5-p95 band and median")
+        self.b_env.on_click(self._on_envelope)
+        self.env_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="envelope", stylesheets=[CSS])
+        self.f_env = figure(height=260, sizing_mode="stretch_width", title="Envelope of the normalised output",
+                            x_axis_label="t (s)", y_axis_label="(y - start) / step", tools=tools)
+        self.f_env.varea("t", "p5", "p95", source=self.src_env, fill_alpha=0.25, fill_color=_COLORS["band"],
+                         legend_label="p5-p95")
+        self.f_env.line("t", "p50", source=self.src_env, line_width=2, legend_label="median")
+        self.f_env.legend.location = "bottom_right"
+
+    def _build_tuning(self) -> None:
+        """The PSO's settings, buttons, progress and result."""
+        self.w_pso_particles = pn.widgets.IntInput(label="Particles", value=16, start=2, end=500, width=100,
+                                                   description="Swarm size")
+        self.w_pso_iter = pn.widgets.IntInput(label="Iterations", value=20, start=0, end=2000, width=100,
+                                              description="PSO iterations")
+        self.w_pso_obj = pn.widgets.Select(label="Objective", options=["itae", "iae", "ise", "itse"], value="itae",
+                                           width=100, description="Cost per run (aiactl tune's objectives)")
+        self.b_pso = pn.widgets.Button(label="Start PSO from here", color="primary", width=170,
+                                       description="aiactl tune's engine from the current point, in the background")
+        self.b_pso.on_click(self._on_pso)
+        self.b_pso_load = pn.widgets.Button(label="Load PSO result", width=150, disabled=True,
+                                            description="Set the controller to the best configuration found")
+        self.b_pso_load.on_click(self._on_pso_load)
+        self.pso_bar = pn.indicators.Progress( value=0, max=100, width=_W, bar_color="primary")
+        self.pso_pane = pn.pane.HTML("", sizing_mode="stretch_width", name="pso", stylesheets=[CSS])
+        self.status = pn.pane.HTML("", sizing_mode="stretch_width", name="status")
 
     def _on_freeze(self, event: Any = None) -> None:
         self._loop_stale = True
