@@ -38,7 +38,7 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Collection, Sequence
+from typing import Any, Callable, Collection, Sequence
 
 import numpy as np
 
@@ -201,27 +201,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
             r = _inject(r, r_faults)
         cases.append(GoldenCase(name, ctrl, step_dt, r, y, desc or name, cmp_double, fixed))
 
-    # controller types, paper's closed loop (100 Hz, 10 mm step, 0.01 mm encoder)
-    cl("pi", PI(**base), desc="PI, paper's gains", fixed=True)
-    cl("pid_meas", PID(**base, kd=0.8, derivative="measurement", d_filter_tau=0.02),
-       desc="PID, derivative on measurement, filter tau = 0.02 s")
-    cl("pid_err_n", PID(**base, kd=0.8, derivative="error", d_filter_n=10.0),
-       desc="PID, derivative on error, filter N = 10")
-    cl("aia_signal", AIA(**base, reading="signal", eta=0.05), desc="AIA PI, signal reading", fixed=True)
-    cl("aia_branch", AIA(**base, reading="branch", eta=0.01), desc="AIA PI, branch reading", fixed=True)
-    cl("aia_pid", AIA(**base, structure="pid", kd=0.8, d_filter_tau=0.02, eta=0.01),
-       desc="AIA PID, branch reading")
-    cl("nlaia_emax", NonlinearAIA(**base, k_n=0.05, e_max=5.0, clip="emax"),
-       desc="nonlinear AIA PI, clip rule emax (eta clipped while |e| > 5)", fixed=True)
-    cl("nlaia_sqrt_emax", NonlinearAIA(**base, k_n=0.05, e_max=4.0, clip="sqrt_emax"),
-       desc="nonlinear AIA PI, the paper's sqrt(e_max) clip rule", fixed=True)
-    cl("nlaia_pid", NonlinearAIA(**base, k_n=0.05, e_max=10.0, structure="pid", kd=0.8, d_filter_tau=0.02,
-                                 reading="signal", kd_min=0.0, kd_max=2.0),
-       desc="nonlinear AIA PID, signal reading, K_d bounded to [0, 2]")
-    cl("pi_dt_1ms", PI(**base), t_end=1.0, step_dt=0.001, desc="PI at 1 kHz", fixed=True)
-    cl("nlaia_large_error", NonlinearAIA(**base, k_n=0.05, e_max=10.0, u_min=-1000.0, u_max=1000.0,
-                                         kp_max=200.0, ki_max=20.0),
-       ref=100.0, desc="nonlinear AIA, 100 mm step: eta clipped, output and gain bounds hit", fixed=True)
+    _type_cases(cl, base)
 
     # safeguards
     lim: dict[str, Any] = dict(u_min=-100.0, u_max=100.0)
@@ -272,7 +252,39 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
        faults={0: nan, 1: nan, 50: inf},
        desc="slew limit from u_initial = 3, hold on NaN at the first samples")
 
-    # synthetic edge cases
+    cases.extend(_synthetic_cases(base, dt))
+    return cases if only is None else [c for c in cases if c.name in only]
+
+
+def _type_cases(cl: Callable[..., None], base: dict[str, Any]) -> None:
+    """Every controller type on the paper's closed loop, added through *cl* (``default_cases``)."""
+    # controller types, paper's closed loop (100 Hz, 10 mm step, 0.01 mm encoder)
+    cl("pi", PI(**base), desc="PI, paper's gains", fixed=True)
+    cl("pid_meas", PID(**base, kd=0.8, derivative="measurement", d_filter_tau=0.02),
+       desc="PID, derivative on measurement, filter tau = 0.02 s")
+    cl("pid_err_n", PID(**base, kd=0.8, derivative="error", d_filter_n=10.0),
+       desc="PID, derivative on error, filter N = 10")
+    cl("aia_signal", AIA(**base, reading="signal", eta=0.05), desc="AIA PI, signal reading", fixed=True)
+    cl("aia_branch", AIA(**base, reading="branch", eta=0.01), desc="AIA PI, branch reading", fixed=True)
+    cl("aia_pid", AIA(**base, structure="pid", kd=0.8, d_filter_tau=0.02, eta=0.01),
+       desc="AIA PID, branch reading")
+    cl("nlaia_emax", NonlinearAIA(**base, k_n=0.05, e_max=5.0, clip="emax"),
+       desc="nonlinear AIA PI, clip rule emax (eta clipped while |e| > 5)", fixed=True)
+    cl("nlaia_sqrt_emax", NonlinearAIA(**base, k_n=0.05, e_max=4.0, clip="sqrt_emax"),
+       desc="nonlinear AIA PI, the paper's sqrt(e_max) clip rule", fixed=True)
+    cl("nlaia_pid", NonlinearAIA(**base, k_n=0.05, e_max=10.0, structure="pid", kd=0.8, d_filter_tau=0.02,
+                                 reading="signal", kd_min=0.0, kd_max=2.0),
+       desc="nonlinear AIA PID, signal reading, K_d bounded to [0, 2]")
+    cl("pi_dt_1ms", PI(**base), t_end=1.0, step_dt=0.001, desc="PI at 1 kHz", fixed=True)
+    cl("nlaia_large_error", NonlinearAIA(**base, k_n=0.05, e_max=10.0, u_min=-1000.0, u_max=1000.0,
+                                         kp_max=200.0, ki_max=20.0),
+       ref=100.0, desc="nonlinear AIA, 100 mm step: eta clipped, output and gain bounds hit", fixed=True)
+
+
+def _synthetic_cases(base: dict[str, Any], dt: float) -> list[GoldenCase]:
+    """Synthetic edge cases: random r and y over six decades, e around e_max, the positioning
+    thresholds, subnormal and overflowing values."""
+    cases: list[GoldenCase] = []
     rng = np.random.default_rng(20240611)
     n = 400
     mag = 10.0 ** rng.uniform(-3, 3, n)
@@ -309,7 +321,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
     cases.append(GoldenCase("edge_overflow", AIA(kp=1e3, ki=1e4, eta=1e6, reading="branch"), dt,
                             np.zeros_like(yb), yb, "AIA overflowing float: rejected gain updates, internal overflow "
                             "handled as a fault", cmp_double=False))
-    return cases if only is None else [c for c in cases if c.name in only]
+    return cases
 
 
 def _positioning_edge_cases(base: dict[str, Any]) -> list[GoldenCase]:
