@@ -144,6 +144,23 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
                    table3: Sequence[Mapping[str, Any]] | None = None) -> dict[str, Table]:
     """Every table of one setting, keyed by file name."""
     exp = res.experiment
+    out: dict[str, Table] = _table1(res, exp)
+    t2 = table2_rows(res.rows, exp.controllers)
+    if t2:
+        out["table2"] = Table(
+            "table2", f"Table 2 ({exp.setting}): overshoot minus the nonlinear AIA's (points)",
+            (Column("label", "Controller"), Column("paper", "paper"), Column("ours", "ours"), Column("status", "status")),
+            tuple(t2))
+    if table3:
+        out["table3"] = _table3(exp, table3)
+    out["verdicts"] = verdict_table("verdicts", f"Verdicts ({exp.setting})", verdicts)
+    out.update(_sensitivity_tables(res, exp))
+    out.update(_grid_tables(res, exp))
+    return out
+
+
+def _table1(res: Any, exp: Any) -> dict[str, Table]:
+    """Table 1 (beside the paper's numbers in a paper setting, neutral otherwise) and its indices."""
     out: dict[str, Table] = {}
     paper = {c.label: c.paper for c in exp.controllers}
     cells = {(c["label"], c["metric"]): c for c in table1_cells(res.rows, exp.controllers)}
@@ -180,38 +197,38 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
          Column("ki", "Ki end"), Column("eta_final", "η end"), Column("max_abs_u", "max |u|"),
          Column("time_saturated", "time at u limit (s)"), Column("u_tv", "Σ|Δu| (chatter)"), Column("note", "note")),
         tuple({**r.as_dict(), "note": _note(r)} for r in res.rows))
-    t2 = table2_rows(res.rows, exp.controllers)
-    if t2:
-        out["table2"] = Table(
-            "table2", f"Table 2 ({exp.setting}): overshoot minus the nonlinear AIA's (points)",
-            (Column("label", "Controller"), Column("paper", "paper"), Column("ours", "ours"), Column("status", "status")),
-            tuple(t2))
-    if table3:
-        rows3 = []
-        for r in table3:
-            p = PAPER_TABLE3.get(str(r.get("label")), {})
-            rows3.append({"label": r.get("label"), "ts_paper": p.get("ts"), "ts": r.get("ts"),
-                          "os_paper": p.get("os"), "os": r.get("os"), "ess_paper": p.get("ess"),
-                          "ess": r.get("ess"), "params": str(r.get("params", "")), "note": str(r.get("note", ""))})
-        first = dict(table3[0]) if table3 else {}
-        tn = first.get("tune") or {}
-        setup = ""
-        if first.get("objective"):
-            bounds = "; ".join(f"{lab}: " + ", ".join(f"{k} ∈ [{b[0]:g}, {b[1]:g}]{' log' if b[2] == 'log' else ''}"
-                                                      for k, b in (r.get("bounds") or {}).items())
-                               for lab, r in ((r.get("label"), r) for r in table3))
-            setup = (f" — PSO set-up: objective {first['objective']}, {tn.get('particles', '?')} particles × "
-                     f"{tn.get('iterations', '?')} iterations, seed {first.get('seed')}, tuned at dt = "
-                     f"{tn.get('dt', float('nan')):g} s over {tn.get('t_end', float('nan')):g} s; bounds {bounds}")
-        out["table3"] = Table(
-            "table3", f"Table 3 ({exp.setting}): PSO-tuned controllers vs the nonlinear AIA{setup}",
-            (Column("label", "Controller"), Column("ts_paper", "Ts paper"), Column("ts", "Ts ours"),
-             Column("os_paper", "OS paper"), Column("os", "OS ours"), Column("ess_paper", "Ess paper"),
-             Column("ess", "Ess ours"), Column("params", "parameters"), Column("note", "note")),
-            tuple(rows3))
-    out["verdicts"] = verdict_table("verdicts", f"Verdicts ({exp.setting})", verdicts)
+    return out
 
-    # sensitivity
+
+def _table3(exp: Any, table3: Sequence[Mapping[str, Any]]) -> Table:
+    """Table 3: the PSO-tuned controllers beside the paper's, with the PSO set-up in the title."""
+    rows3 = []
+    for r in table3:
+        p = PAPER_TABLE3.get(str(r.get("label")), {})
+        rows3.append({"label": r.get("label"), "ts_paper": p.get("ts"), "ts": r.get("ts"),
+                      "os_paper": p.get("os"), "os": r.get("os"), "ess_paper": p.get("ess"),
+                      "ess": r.get("ess"), "params": str(r.get("params", "")), "note": str(r.get("note", ""))})
+    first = dict(table3[0]) if table3 else {}
+    tn = first.get("tune") or {}
+    setup = ""
+    if first.get("objective"):
+        bounds = "; ".join(f"{lab}: " + ", ".join(f"{k} ∈ [{b[0]:g}, {b[1]:g}]{' log' if b[2] == 'log' else ''}"
+                                                  for k, b in (r.get("bounds") or {}).items())
+                           for lab, r in ((r.get("label"), r) for r in table3))
+        setup = (f" — PSO set-up: objective {first['objective']}, {tn.get('particles', '?')} particles × "
+                 f"{tn.get('iterations', '?')} iterations, seed {first.get('seed')}, tuned at dt = "
+                 f"{tn.get('dt', float('nan')):g} s over {tn.get('t_end', float('nan')):g} s; bounds {bounds}")
+    return Table(
+        "table3", f"Table 3 ({exp.setting}): PSO-tuned controllers vs the nonlinear AIA{setup}",
+        (Column("label", "Controller"), Column("ts_paper", "Ts paper"), Column("ts", "Ts ours"),
+         Column("os_paper", "OS paper"), Column("os", "OS ours"), Column("ess_paper", "Ess paper"),
+         Column("ess", "Ess ours"), Column("params", "parameters"), Column("note", "note")),
+        tuple(rows3))
+
+
+def _sensitivity_tables(res: Any, exp: Any) -> dict[str, Table]:
+    """The sensitivity cases: all of them, one table per group and metric, and the verdicts under each."""
+    out: dict[str, Table] = {}
     groups: dict[str, list[Any]] = {}
     for v in res.variants:
         groups.setdefault(v.group, []).append(v)
@@ -248,8 +265,12 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
         out["robustness"] = Table(
             "robustness", f"Verdicts under each alternative choice ({exp.setting}; R reproduced, P partly, N not)",
             (Column("variant", "case"), *(Column(k, _CLAIM_SHORT[k]) for k in keys)), tuple(rob))
+    return out
 
-    # grid
+
+def _grid_tables(res: Any, exp: Any) -> dict[str, Table]:
+    """The (k_n, e_max) grid of the nonlinear gain: every point, and the ITAE ratio as a pivot."""
+    out: dict[str, Table] = {}
     g = res.grid
     if g is not None:
         b = g.baseline
@@ -269,7 +290,7 @@ def setting_tables(res: Any, verdicts: Sequence[Verdict],
                                          "itae_ratio", "os_diff")), tuple(lr))
         piv = []
         for i, k in enumerate(g.k_n):
-            row = {"k_n": float(k)}
+            row: dict[str, Any] = {"k_n": float(k)}
             for j, e in enumerate(g.e_max):
                 row[f"e{j}"] = "div." if g.diverged[i, j] else g.itae[i, j] / b["itae"]
             piv.append(row)
