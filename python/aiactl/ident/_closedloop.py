@@ -23,7 +23,7 @@ only seen through ``T``: frequencies where the loop gain is large tell little ab
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -149,6 +149,56 @@ def fit_closed_loop(
     >>> [round(float(v), 4) for v in m.den], round(float(m.num[-1]), 4)
     ([1.0, 3.0, 0.0], 2.0)
     """
+    n, m, r = _checked_closed_loop(data, reference, n_poles, n_zeros, kp, ki, method)
+    direct = fit_tf(data, n, m, n_est=n_est, stability=stability, diagnose=method == "direct")
+    if method == "direct":
+        return direct
+    if not np.any(r[: direct.n_est] != r[0]):
+        raise DataError("the reference is constant on the estimation samples: the indirect fit needs an "
+                        "external excitation (a PRBS or multistep reference)")
+    ne, dt = direct.n_est, data.dt
+    y_raw = data.y
+    fit = _IndirectFit(y_raw, r, ne, dt, n, m, kp, ki, stability)
+    labels, start_costs, refined, results = [], [], [], []
+    nfev = direct.nfev
+    for label, num0, den0 in _closed_loop_starts(data, r, direct, n, m, ne, kp, ki):
+        c0, sol, omega = fit.refine(num0, den0, max_nfev)
+        nfev += int(sol.nfev)
+        labels.append(label)
+        start_costs.append(c0 * fit.sy * fit.sy)
+        refined.append(float(np.mean(sol.fun**2)) * fit.sy * fit.sy)
+        results.append((sol, omega))
+    best = int(np.argmin(refined))
+    sol, omega = results[best]
+    num, den = fit.split(sol.x, omega)
+    yhat = fit.closed(num, den, r)
+    fe, fv = _sim_fits(y_raw, yhat, ne)
+    cost = float(np.mean((y_raw[:ne] - yhat[:ne]) ** 2))
+    report = SearchReport(labels=tuple(labels), start_costs=tuple(start_costs), refined_costs=tuple(refined),
+                          best=labels[best], n_polished=len(labels), reference="direct u->y fit simulated in the loop",
+                          reference_cost=start_costs[0])
+    model = TFModel(_readonly(num), _readonly(den), dt, 0.0, n, m, "zero", _readonly(np.zeros(n)), fe, fv, cost,
+                    f"closed-loop indirect (C = {kp:g} + {ki:g}/s), {len(labels)} starts (best: {labels[best]})",
+                    ne, len(data) - ne, data.source, (), nfev, False, report, fit_val_reason(y_raw, yhat, ne))
+
+    def sim(p: FloatArray, rr: FloatArray) -> FloatArray:
+        return fit.closed(p[n:], np.concatenate([[1.0], p[:n]]), rr)
+
+    with np.errstate(all="ignore"):
+        idf = assess(sim, num, den, np.zeros(0), (), fit.r_e, y_raw[:ne], dt, model.poles, model.zeros)
+    warns = list(idf.warnings)
+    if not model.stable:
+        warns.insert(0, f"the plant model is not stable (poles {', '.join(f'{complex(p):.4g}' for p in model.poles)}): "
+                        "an integrating or unstable plant, stabilised by the loop; tune and simulate it in closed loop only")
+    if idf.suggestion:
+        warns.append(f"for a better determined model, try {idf.suggestion} as the reference")
+    return TFModel(model.num, model.den, dt, 0.0, n, m, "zero", model.free_ic, fe, fv, cost, model.method, ne,
+                   model.n_val, data.source, tuple(warns), nfev, False, report, model.fit_val_reason, idf)
+
+
+def _checked_closed_loop(data: IOData, reference: ArrayLike, n_poles: int, n_zeros: int, kp: float, ki: float,
+                         method: str) -> tuple[int, int, FloatArray]:
+    """The orders and the reference of :func:`fit_closed_loop`, or its ``ValueError``/``DataError``."""
     if method not in ("indirect", "direct"):
         raise ValueError(f"method must be 'indirect' or 'direct', got {method!r}")
     if not (math.isfinite(kp) and math.isfinite(ki)) or (kp == 0.0 and ki == 0.0):
@@ -161,30 +211,13 @@ def fit_closed_loop(
         raise DataError(f"the reference has {r.size} samples, the record {len(data)}")
     if not np.all(np.isfinite(r)):
         raise DataError("the reference holds NaN or inf")
-    direct = fit_tf(data, n, m, n_est=n_est, stability=stability, diagnose=method == "direct")
-    if method == "direct":
-        return direct
-    if not np.any(r[: direct.n_est] != r[0]):
-        raise DataError("the reference is constant on the estimation samples: the indirect fit needs an "
-                        "external excitation (a PRBS or multistep reference)")
-    ne, dt = direct.n_est, data.dt
-    y_raw = data.y
-    sy = float(np.max(np.abs(y_raw[:ne]))) or 1.0
-    y = y_raw[:ne] / sy
-    r_e = r[:ne]
-    theta_size = n
-    lb = np.concatenate([np.zeros(theta_size) if stability == "enforce" else np.full(theta_size, -np.inf),
-                         np.full(m + 1, -np.inf)])
+    return n, m, r
 
-    def split(x: FloatArray, omega: float) -> tuple[FloatArray, FloatArray]:
-        den = _theta_to_poly(x[:theta_size], n) * omega ** np.arange(n + 1)
-        num = x[theta_size:] * sy * omega ** (n - np.arange(m, -1, -1))  # the loop sees the plant's true scale
-        return num, den
 
-    def closed(num: FloatArray, den: FloatArray, rr: FloatArray) -> FloatArray:
-        nt, dtt = closed_loop_tf(num, den, kp, ki)
-        return simulate_model(nt, dtt, rr, dt)
-
+def _closed_loop_starts(data: IOData, r: FloatArray, direct: TFModel, n: int, m: int, ne: int, kp: float,
+                        ki: float) -> list[tuple[str, FloatArray, FloatArray]]:
+    """The starts of the indirect fit: the direct fit, and under a P controller the plant solved
+    from a fit of the closed loop ``r -> y``."""
     starts: list[tuple[str, FloatArray, FloatArray]] = [("direct u->y", np.asarray(direct.num), np.asarray(direct.den))]
     if ki == 0.0:
         try:
@@ -195,55 +228,50 @@ def fit_closed_loop(
                 starts.append(("T/(kp(1-T))", nt / (kp * d_open[0]), d_open / d_open[0]))
         except (DataError, ValueError, np.linalg.LinAlgError):
             pass
-    labels, start_costs, refined, results = [], [], [], []
-    nfev = direct.nfev
-    for label, num0, den0 in starts:
+    return starts
+
+
+class _IndirectFit:
+    """The indirect criterion ``sum (y - T(G) r)^2`` on the estimation samples, in scaled time."""
+
+    def __init__(self, y_raw: FloatArray, r: FloatArray, ne: int, dt: float, n: int, m: int, kp: float,
+                 ki: float, stability: str) -> None:
+        self.sy = float(np.max(np.abs(y_raw[:ne]))) or 1.0
+        self.y = y_raw[:ne] / self.sy
+        self.r_e = r[:ne]
+        self.ne, self.dt, self.n, self.m, self.kp, self.ki = ne, dt, n, m, kp, ki
+        self.lb = np.concatenate([np.zeros(n) if stability == "enforce" else np.full(n, -np.inf),
+                                  np.full(m + 1, -np.inf)])
+
+    def split(self, x: FloatArray, omega: float) -> tuple[FloatArray, FloatArray]:
+        n, m = self.n, self.m
+        den = _theta_to_poly(x[:n], n) * omega ** np.arange(n + 1)
+        num = x[n:] * self.sy * omega ** (n - np.arange(m, -1, -1))  # the loop sees the plant's true scale
+        return num, den
+
+    def closed(self, num: FloatArray, den: FloatArray, rr: FloatArray) -> FloatArray:
+        nt, dtt = closed_loop_tf(num, den, self.kp, self.ki)
+        return simulate_model(nt, dtt, rr, self.dt)
+
+    def refine(self, num0: FloatArray, den0: FloatArray, max_nfev: int | None) -> tuple[float, Any, float]:
+        """The start's cost, the refined solution and the time scale of a start ``num0/den0``."""
+        n, m, sy, lb = self.n, self.m, self.sy, self.lb
         p0 = np.roots(den0)
         mags = np.abs(p0[np.abs(p0) > 1e-12])
-        omega = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0 / (ne * dt)
+        omega = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0 / (self.ne * self.dt)
         th0 = _group_roots(np.roots(den0 / omega ** np.arange(n + 1)))
-        th0 = np.maximum(th0, lb[:theta_size])
+        th0 = np.maximum(th0, lb[:n])
         b0 = np.asarray(num0, dtype=float)[-(m + 1):] / sy / omega ** (n - np.arange(m, -1, -1))
         b0 = np.concatenate([np.zeros(m + 1 - b0.size), b0])
         x0 = np.concatenate([th0, b0])
 
         def resid(x: FloatArray, omega: float = omega) -> FloatArray:
-            num, den = split(x, omega)
+            num, den = self.split(x, omega)
             with np.errstate(all="ignore"):
-                e = y - closed(num, den, r_e) / sy
+                e = self.y - self.closed(num, den, self.r_e) / sy
             return np.where(np.isfinite(e), e, 1e6)
 
         c0 = float(np.mean(resid(x0) ** 2))
         sol = least_squares(resid, x0, bounds=(lb, np.full(lb.size, np.inf)), method="trf", x_scale="jac",
                             xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev or 200 * (x0.size + 1))
-        nfev += int(sol.nfev)
-        labels.append(label)
-        start_costs.append(c0 * sy * sy)
-        refined.append(float(np.mean(sol.fun**2)) * sy * sy)
-        results.append((sol, omega))
-    best = int(np.argmin(refined))
-    sol, omega = results[best]
-    num, den = split(sol.x, omega)
-    yhat = closed(num, den, r)
-    fe, fv = _sim_fits(y_raw, yhat, ne)
-    cost = float(np.mean((y_raw[:ne] - yhat[:ne]) ** 2))
-    report = SearchReport(labels=tuple(labels), start_costs=tuple(start_costs), refined_costs=tuple(refined),
-                          best=labels[best], n_polished=len(labels), reference="direct u->y fit simulated in the loop",
-                          reference_cost=start_costs[0])
-    model = TFModel(_readonly(num), _readonly(den), dt, 0.0, n, m, "zero", _readonly(np.zeros(n)), fe, fv, cost,
-                    f"closed-loop indirect (C = {kp:g} + {ki:g}/s), {len(labels)} starts (best: {labels[best]})",
-                    ne, len(data) - ne, data.source, (), nfev, False, report, fit_val_reason(y_raw, yhat, ne))
-
-    def sim(p: FloatArray, rr: FloatArray) -> FloatArray:
-        return closed(p[n:], np.concatenate([[1.0], p[:n]]), rr)
-
-    with np.errstate(all="ignore"):
-        idf = assess(sim, num, den, np.zeros(0), (), r_e, y_raw[:ne], dt, model.poles, model.zeros)
-    warns = list(idf.warnings)
-    if not model.stable:
-        warns.insert(0, f"the plant model is not stable (poles {', '.join(f'{complex(p):.4g}' for p in model.poles)}): "
-                        "an integrating or unstable plant, stabilised by the loop; tune and simulate it in closed loop only")
-    if idf.suggestion:
-        warns.append(f"for a better determined model, try {idf.suggestion} as the reference")
-    return TFModel(model.num, model.den, dt, 0.0, n, m, "zero", model.free_ic, fe, fv, cost, model.method, ne,
-                   model.n_val, data.source, tuple(warns), nfev, False, report, model.fit_val_reason, idf)
+        return c0, sol, omega
