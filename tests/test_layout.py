@@ -118,3 +118,31 @@ print(json.dumps([light, parser]))
     light, parser = json.loads(_run(code).strip().splitlines()[-1])
     assert light == [], f"import aiactl loads {light}"
     assert parser == [], f"building the aiactl parser (--help, --version, info) loads {parser}"
+
+
+_spec_fl = importlib.util.spec_from_file_location("function_lengths", ROOT / "tools" / "function_lengths.py")
+assert _spec_fl is not None and _spec_fl.loader is not None
+function_lengths = importlib.util.module_from_spec(_spec_fl)
+_spec_fl.loader.exec_module(function_lengths)
+
+
+def test_no_function_over_120_lines_of_code_without_a_reason():
+    # the code of a function (its docstring not counted) fits in 120 lines, or its docstring says
+    # why not in a paragraph "Not split: ..." (python tools/function_lengths.py lists them)
+    found = function_lengths.too_long(PACKAGE)
+    assert found == [], "\n".join(f"{f.path}:{f.line} {f.name}: {f.code} lines" for f in found)
+
+
+def test_the_length_check_counts_code_not_the_docstring(tmp_path):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    body = "".join(f"    x{i} = {i}\n" for i in range(121))
+    doc = '    """Doc.\n' + "\n" * 200 + '    """\n'
+    reason = '    """Doc.\n\n    Not split: one table.\n    """\n'
+    (pkg / "a.py").write_text("def long():\n" + body + "\n\ndef documented():\n" + doc + "    return 1\n"
+                              "\n\nclass C:\n    def excused(self):\n" + reason.replace("    ", "        ")
+                              + body.replace("    ", "        "))
+    found = {f.name: f for f in function_lengths.lengths(pkg)}
+    assert found["long"].code == 122 and found["documented"].code == 2 and found["documented"].total == 204
+    assert [f.name for f in function_lengths.too_long(pkg)] == ["long"]
+    assert {f.name for f in function_lengths.too_long(pkg, with_reason=True)} == {"long", "excused"}
