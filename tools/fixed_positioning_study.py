@@ -29,9 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from aiactl import PI, simulate_batch
-from aiactl._toml import read_toml
+from aiactl.runfile import load_run_config
 from aiactl.tune import physics
-from aiactl.controllers import controller_from_toml
 from aiactl.tune.robust import quantiles, robust_tune, travel_time
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,9 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.tune:
         tune_pi()
-    tuned = controller_from_toml(read_toml(TUNED)["controller"], str(TUNED))
-    doc = read_toml(ROOT / "experiments" / "recommended" / "controller.toml")["controller"]
-    pid_pos = PI(kp=doc["kp"], ki=doc["ki"], **LIM, **{k: doc[k] for k in ("r_rate", "band", "band_exit", "u_dz")})
+    tuned = load_run_config(TUNED)["controller"]
+    rec = load_run_config(ROOT / "experiments" / "recommended" / "controller.toml")["controller"]
+    pid_pos = PI(kp=rec.kp, ki=rec.ki, **LIM, **{k: getattr(rec, k) for k in ("r_rate", "band", "band_exit", "u_dz")})
     ctrls = {"positioning PI (tuned)": tuned,
              "the same PI, no features": tuned.replace(r_rate=math.inf, band=0.0, band_exit=0.0, u_dz=0.0),
              "the positioning PID's settings in a PI": pid_pos}
