@@ -206,3 +206,19 @@ def test_docs_core_md_lists_every_field_with_its_c_doc():
     field_table = _tool("field_table")
     assert field_table.documented() == field_table.table(), (
         "docs/core.md is out of date: run `python tools/field_table.py --write`")
+
+
+def test_a_c_field_without_a_python_declaration_comes_from_the_schema():
+    # a common C field that _Base does not declare becomes a field of every class, under its C
+    # name, typed from the schema and with the C PI preset's default; a family's fields
+    # (derivative, adaptation), the C-only fields and the renamed ones are never generated
+    from aiactl import controllers as C
+    ann: dict = {"kp": "float"}
+    got = C._schema_fields(ann)
+    assert got["cap_band"] == C._PI["cap_band"] and ann["cap_band"] == "float"
+    assert got["antiwindup"] == "conditional" and ann["antiwindup"] == "str"
+    assert not {"kp", "dt", "adapt", "deriv", "clip_rule", "eta", "kd", "reading", "k_n"} & set(got)
+    # every common C field is a field of each class
+    common = set(C.ctrl_fields()) - set(C.C_ONLY) - C._FAMILY_C_FIELDS
+    for cls in (C.PI, C.PID, C.AIA, C.NonlinearAIA):
+        assert common <= {C.C_FIELD.get(f.name, f.name) for f in dataclasses.fields(cls)}, cls

@@ -19,7 +19,7 @@ from typing import Any, ClassVar, Mapping
 
 from ._core import Core, check, load
 from ._docfields import document
-from ._schema import CORE, ctrl_check, ctrl_enums, ctrl_field_docs, ctrl_preset
+from ._schema import CORE, ctrl_check, ctrl_enums, ctrl_field_docs, ctrl_fields, ctrl_preset
 from .errors import ConfigError
 from ._toml import dumps
 
@@ -56,6 +56,9 @@ _CHOICES: dict[str, dict[str, int]] = {
     py: dict(_C_ENUMS[c]) for py, c in  # type: ignore[index]
     ((py, C_FIELD.get(py, py)) for py in ("derivative", "reading", "clip", "antiwindup", "fault_policy"))
 }
+# an enumerated C field added since (under its C name): its strings from its C enum too
+_CHOICES.update({c: dict(v) for c, v in _C_ENUMS.items()
+                 if c not in C_ONLY and c not in C_FIELD.values() and c not in _CHOICES})
 del _CHOICES["derivative"]["none"]
 _CHOICES["structure"] = {"pi": 0, "pid": 1}
 
@@ -128,6 +131,27 @@ _FIELD_DOCS: dict[str, str] = {
 _document = document(_FIELD_DOCS, _CHOICES, raises="ConfigError\n    If a field is out of range (the message names it).")
 
 
+#: C fields declared on the class of a family (derivative: PID; adaptation: AIA, NonlinearAIA).
+#: Every other C field (but :data:`C_ONLY`) is common to all types: a field of ``_Base``.
+_FAMILY_C_FIELDS = frozenset(("kd", "deriv", "d_filter_tau", "d_filter_n", "reading", "kp_min", "kp_max",
+                              "ki_min", "ki_max", "kd_min", "kd_max", "leakage", "adapt_deadzone", "eta",
+                              "k_n", "e_max", "clip_rule"))
+
+
+def _schema_fields(annotations: dict[str, Any]) -> dict[str, Any]:
+    """The common C fields that ``_Base`` does not declare: added to *annotations* (``float``, or
+    ``str`` for an enumerated field), their defaults (the C PI preset's) returned.
+
+    So a field added to the C X-macro is a field of every controller class, under its C name,
+    with its C default and its ``D("...")`` documentation, without a line of Python; declaring it
+    in ``_Base`` (for static type checkers) is optional.
+    """
+    new = [c for c in ctrl_fields() if c not in C_ONLY and c not in _FAMILY_C_FIELDS
+           and c not in C_FIELD.values() and c not in annotations]
+    annotations.update({c: "str" if c in _C_ENUMS else "float" for c in new})
+    return {c: _PI[c] for c in new}
+
+
 @dataclass(frozen=True, kw_only=True)
 class _Base:
     """Fields shared by every controller (gains and output-side safeguards).
@@ -163,6 +187,8 @@ class _Base:
     cap_u: float = _PI["cap_u"]
     band_retry: float = _PI["band_retry"]
     cap_band: float = _PI["cap_band"]
+    # every other C field common to all types comes from the schema (see _schema_fields)
+    vars().update(_schema_fields(__annotations__))
 
     def __post_init__(self) -> None:
         self._validate()
