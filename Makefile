@@ -122,8 +122,11 @@ fuzz: $(foreach p,$(FUZZ_PRECISIONS),build/fuzz-$(p)/CMakeCache.txt)
 	    if ls build/fuzz/$$t-$$p-* >/dev/null 2>&1; then echo "make fuzz: finding in build/fuzz/$$t-$$p-*" >&2; exit 1; fi; \
 	done; done
 
+# The Python tests on every core: a test file runs in one worker (its module fixtures, e.g. the
+# browser page or the firmware build, are made once); PYTEST_WORKERS=0 runs them in this process.
+PYTEST_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 test-py: setup
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile tests
 
 test: test-c test-asan test-py
 

@@ -56,9 +56,14 @@ def _say(request: pytest.FixtureRequest, text: str) -> None:
         sys.stderr.write(text + "\n")
 
 
+# apt-get waits for the dpkg lock (the browser check may be installing chromium in another
+# pytest worker) instead of failing at once.
+APT_WAIT = ("-o", "DPkg::Lock::Timeout=900")
+
+
 def _apt_install(request: pytest.FixtureRequest) -> None:
     env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    cmd = ["apt-get", "install", "-y", "--no-install-recommends", *PACKAGES]
+    cmd = ["apt-get", *APT_WAIT, "install", "-y", "--no-install-recommends", *PACKAGES]
     for attempt in (1, 2):
         _say(request, f"[test_embedded] installing {' '.join(PACKAGES)} (apt-get, attempt {attempt}) ...")
         t0 = time.perf_counter()
@@ -75,7 +80,7 @@ def _apt_install(request: pytest.FixtureRequest) -> None:
             return
         if attempt == 1:
             _say(request, "[test_embedded] apt-get update ...")
-            subprocess.run(["apt-get", "update"], env=env, capture_output=True, text=True)
+            subprocess.run(["apt-get", *APT_WAIT, "update"], env=env, capture_output=True, text=True)
     raise RuntimeError("apt-get install failed:\n" + "\n".join(tail))
 
 

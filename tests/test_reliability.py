@@ -146,8 +146,16 @@ _STATED = re.compile(r"(\d+) of (\d+) chunks \(([\d,]+) of ([\d,]+) runs\) are i
 
 
 def check_statement(err: str, folder: Path) -> None:
-    """The last line says exactly what is on disk."""
-    last = err.strip().splitlines()[-1]
+    """The last line says exactly what is on disk.
+
+    multiprocessing's resource tracker (a process of its own, used by Dask's local cluster) may
+    still warn about the semaphores of the stopped workers after that line: its two lines are
+    Python's, not the sweep's, and are skipped here.
+    """
+    lines = err.strip().splitlines()
+    while len(lines) > 1 and ("resource_tracker" in lines[-1] or "warnings.warn(" in lines[-1]):
+        lines.pop()
+    last = lines[-1]
     files = sorted((folder / "chunks").glob("chunk-*.parquet")) if (folder / "chunks").is_dir() else []
     m = _STATED.search(last)
     if m is None:

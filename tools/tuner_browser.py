@@ -80,6 +80,11 @@ def missing() -> list[str]:
     return out
 
 
+# apt-get waits for the dpkg lock (another pytest worker may be installing the ARM toolchain)
+# instead of failing at once.
+APT_WAIT = ("-o", "DPkg::Lock::Timeout=900")
+
+
 def ensure_chromium(say: Callable[[str], None] = lambda s: sys.stderr.write(s + "\n")) -> str | None:
     """None when chromium and chromedriver are there (installed now if root); else why not."""
     if not missing():
@@ -90,11 +95,11 @@ def ensure_chromium(say: Callable[[str], None] = lambda s: sys.stderr.write(s + 
     env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
     for attempt in (1, 2):
         say(f"[tuner] installing {' '.join(PACKAGES)} (apt-get, attempt {attempt}) ...")
-        rc = subprocess.run(["apt-get", "install", "-y", "--no-install-recommends", *PACKAGES], env=env,
+        rc = subprocess.run(["apt-get", *APT_WAIT, "install", "-y", "--no-install-recommends", *PACKAGES], env=env,
                             capture_output=True, text=True).returncode
         if rc == 0 and not missing():
             return None
-        subprocess.run(["apt-get", "update"], env=env, capture_output=True, text=True)
+        subprocess.run(["apt-get", *APT_WAIT, "update"], env=env, capture_output=True, text=True)
     return f"apt-get install {' '.join(PACKAGES)} failed; still missing {missing()}"
 
 
