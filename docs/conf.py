@@ -44,7 +44,7 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
-exclude_patterns = ["_build", "_templates", "**/README.md", "auto_examples/*.ipynb",
+exclude_patterns = ["_build", "_templates", "_generated", "**/README.md", "auto_examples/*.ipynb",
                     "auto_examples/*.py", "auto_examples/*.zip", "auto_examples/*.md5",
                     "auto_examples/*.json"]
 templates_path = ["_templates"]
@@ -53,6 +53,11 @@ nitpicky = True
 # -- generated pages: the API reference from __all__, the CLI reference from argparse
 api_pages.write_pages(HERE / "api")
 cli_reference.write(HERE / "cli.rst")
+# the controller field table of core.md, from the C X-macro (tools/field_table.py)
+sys.path.insert(0, str(HERE.parent / "tools"))
+import field_table  # noqa: E402
+
+field_table.write(HERE / "_generated" / "controller_fields.md")
 
 # -- autodoc / autosummary / numpydoc
 autosummary_generate = True

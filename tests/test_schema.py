@@ -202,10 +202,21 @@ def test_field_docs_come_from_the_c_x_macro():
     assert {C.C_FIELD.get(k, k) for k in C._FIELD_DOCS} - {None} == set(docs) - set(C.C_ONLY)
 
 
-def test_docs_core_md_lists_every_field_with_its_c_doc():
+def test_docs_core_md_lists_every_field_with_its_c_doc(tmp_path):
+    # the table is written from the X-macro on every docs build (docs/conf.py) into the file that
+    # docs/core.md includes: one row per C field, in struct order, with its D("...") doc
+    from pathlib import Path
+    from aiactl._schema import ctrl_field_docs
+    ROOT = Path(__file__).resolve().parents[1]
     field_table = _tool("field_table")
-    assert field_table.documented() == field_table.table(), (
-        "docs/core.md is out of date: run `python tools/field_table.py --write`")
+    core_md = (ROOT / "docs" / "core.md").read_text()
+    assert "```{include} _generated/controller_fields.md" in core_md
+    assert "field_table.write(" in (ROOT / "docs" / "conf.py").read_text()
+    assert field_table.GENERATED == ROOT / "docs" / "_generated" / "controller_fields.md"
+    rows = field_table.write(tmp_path / "t.md").read_text().splitlines()[2:]
+    docs = ctrl_field_docs()
+    assert [r.split("|")[1].strip().strip("`") for r in rows] == list(docs)
+    assert all(docs[n].replace("|", "\\|") in r for n, r in zip(docs, rows))
 
 
 def test_a_c_field_without_a_python_declaration_comes_from_the_schema():

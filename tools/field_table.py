@@ -1,15 +1,18 @@
-"""The table of every field of ``aia_ctrl_config`` in docs/core.md, generated from the C X-macro.
+"""The table of every field of ``aia_ctrl_config``, generated from the C X-macro.
 
 Each row is one entry of ``AIA_CTRL_CONFIG_FIELDS_DOC`` (core/include/aiactl/aia_controller.h):
 the C name, the Python name where it differs (``aiactl.controllers.C_FIELD``), the type (an
 ``aia_real`` or the enum), the default of ``aia_ctrl_config_default()`` and the field's
 ``D("...")`` documentation, read through the installed package (``aiactl._schema``).
 
+The documentation site shows it in docs/core.md: ``docs/conf.py`` writes it on every build
+(:func:`write`, to ``docs/_generated/controller_fields.md``, which docs/core.md includes), so
+adding a field changes no committed document.
+
 Usage::
 
     python tools/field_table.py            # print the table
-    python tools/field_table.py --write    # rewrite it in docs/core.md
-    python tools/field_table.py --check    # exit 1 if docs/core.md is out of date
+    python tools/field_table.py --out F    # write it to the file F
 """
 
 from __future__ import annotations
@@ -21,8 +24,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "core.md"
-BEGIN = "<!-- BEGIN controller fields (tools/field_table.py --write) -->"
-END = "<!-- END controller fields -->"
+#: The generated table, included by docs/core.md (``{include}``; not committed).
+GENERATED = ROOT / "docs" / "_generated" / "controller_fields.md"
 
 
 def _default(v: object) -> str:
@@ -50,31 +53,19 @@ def table() -> str:
     return "\n".join(lines)
 
 
-def documented(doc: Path = DOC) -> str:
-    """The table currently in the document (between the markers)."""
-    text = doc.read_text(encoding="utf-8")
-    return text[text.index(BEGIN) + len(BEGIN):text.index(END)].strip("\n")
-
-
-def write(doc: Path = DOC) -> None:
-    """Rewrite the table in the document."""
-    text = doc.read_text(encoding="utf-8")
-    start, end = text.index(BEGIN) + len(BEGIN), text.index(END)
-    doc.write_text(text[:start] + "\n" + table() + "\n" + text[end:], encoding="utf-8")
+def write(path: Path = GENERATED) -> Path:
+    """Write the table to *path* (created with its folder) and return it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(table() + "\n", encoding="utf-8")
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--write", action="store_true", help="rewrite the table in docs/core.md")
-    ap.add_argument("--check", action="store_true", help="exit 1 when docs/core.md is out of date")
+    ap.add_argument("--out", type=Path, default=None, help="write the table to this file (default: print it)")
     args = ap.parse_args(argv)
-    if args.write:
-        write()
-    elif args.check:
-        if documented() != table():
-            sys.stderr.write("docs/core.md: the controller field table is out of date; "
-                             "run python tools/field_table.py --write\n")
-            return 1
+    if args.out is not None:
+        write(args.out)
     else:
         print(table())
     return 0
