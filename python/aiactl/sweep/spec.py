@@ -24,7 +24,7 @@ import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 import scipy.special
@@ -1164,33 +1164,40 @@ def _step_axes(step: dict[str, Any], base: Experiment,
         bounds = (float(b[0]), float(b[1]))
     elif isinstance(base.plant, PneumaticPlant):
         bounds = (0.0, base.plant.params.stroke * 1000.0)
-    step_axes = []
-    for name, t in step.items():
-        where = loc.where("vary.step", key=name)
-        if name not in _STEP_AXES:
-            raise ConfigError(f"unknown key {name!r}; accepted: {list(_STEP_AXES) + ['bounds']}", where)
-        a = _axis("step", name, t, where)
+
+    def check(name: str, a: Axis) -> None:
         _check_kind(a, "string" if name == "direction" else "number")
         if name == "direction" and any(v not in ("up", "down") for v in (a.values or ())) or (
                 name == "direction" and a.values is None):
-            raise ConfigError("direction takes values (or dist = \"choice\") among \"up\" and \"down\"", where)
-        step_axes.append(a)
-    return bounds, step_axes
+            raise ConfigError("direction takes values (or dist = \"choice\") among \"up\" and \"down\"", a.where)
+
+    return bounds, _named_axes("step", step, loc, _STEP_AXES, check, extra=("bounds",))
+
+
+def _named_axes(group: str, tables: Mapping[str, Any], loc: _Locator, accepted: Sequence[str],
+                check: Callable[[str, Axis], None], extra: Sequence[str] = ()) -> list[Axis]:
+    """The axes of ``[vary.<group>]``, key by key: an unknown key is refused (naming the accepted
+    ones and *extra*), each axis read and then checked by ``check(name, axis)``."""
+    axes = []
+    for name, t in tables.items():
+        where = loc.where(f"vary.{group}", key=name)
+        if name not in accepted:
+            raise ConfigError(f"unknown key {name!r}; accepted: {list(accepted) + list(extra)}", where)
+        a = _axis(group, name, t, where)
+        check(name, a)
+        axes.append(a)
+    return axes
 
 
 def _sensor_axes(tables: Mapping[str, Any], loc: _Locator) -> list[Axis]:
     """The axes of ``[vary.sensor]``."""
-    sensor_axes = []
-    for name, t in tables.items():
-        where = loc.where("vary.sensor", key=name)
-        if name not in _SENSOR_AXES:
-            raise ConfigError(f"unknown key {name!r}; accepted: {list(_SENSOR_AXES)}", where)
-        a = _axis("sensor", name, t, where)
+
+    def check(name: str, a: Axis) -> None:
         if name == "delay" and a.values is None:
-            raise ConfigError("delay (samples) takes values = [...] or dist = \"choice\"", where)
+            raise ConfigError("delay (samples) takes values = [...] or dist = \"choice\"", a.where)
         _check_kind(a, "integer" if name == "delay" else "number")
-        sensor_axes.append(a)
-    return sensor_axes
+
+    return _named_axes("sensor", tables, loc, _SENSOR_AXES, check)
 
 
 def _ctrl_axes(ctabs: Any, base: Experiment, loc: _Locator) -> dict[str, tuple[Axis, ...]]:
@@ -1310,18 +1317,21 @@ def _check_extremes(spec: SweepSpec) -> None:
                 if isinstance(x, (int, float, np.number)) and abs(float(x)) > _FLT_MAX:
                     raise ConfigError(f"the axis reaches {float(x):g}, beyond the range of the float build "
                                       f"(|x| <= {_FLT_MAX:.4g})", a.where)
-        for lab, axes in spec.ctrl_axes.items():
-            cfg = base.entry(lab).config
-            for a in axes:
-                for x in a.extremes(getattr(cfg, a.name, None) if a.relative else None):
-                    if isinstance(x, (int, float, np.number)) and not isinstance(x, bool) and abs(float(x)) > _FLT_MAX:
-                        raise ConfigError(f"the axis reaches {float(x):g}, beyond the range of the float build "
-                                          f"(|x| <= {_FLT_MAX:.4g})", a.where)
+        for lab, cfg, a, x in _ctrl_extremes(spec):
+            if isinstance(x, (int, float, np.number)) and not isinstance(x, bool) and abs(float(x)) > _FLT_MAX:
+                raise ConfigError(f"the axis reaches {float(x):g}, beyond the range of the float build "
+                                  f"(|x| <= {_FLT_MAX:.4g})", a.where)
+    for lab, cfg, a, x in _ctrl_extremes(spec):
+        try:
+            cfg.replace(**{a.name: x.item() if hasattr(x, "item") else x})
+        except (ConfigError, TypeError, ValueError) as exc:
+            raise ConfigError(f"controller {lab!r} rejects {a.name} = {x!r}: {exc}", a.where) from None
+
+
+def _ctrl_extremes(spec: SweepSpec) -> Iterator[tuple[str, Any, Axis, Any]]:
+    """``(label, config, axis, value)`` for each extreme value of every controller axis."""
     for lab, axes in spec.ctrl_axes.items():
-        cfg = base.entry(lab).config
+        cfg = spec.base.entry(lab).config
         for a in axes:
             for x in a.extremes(getattr(cfg, a.name, None) if a.relative else None):
-                try:
-                    cfg.replace(**{a.name: x.item() if hasattr(x, "item") else x})
-                except (ConfigError, TypeError, ValueError) as exc:
-                    raise ConfigError(f"controller {lab!r} rejects {a.name} = {x!r}: {exc}", a.where) from None
+                yield lab, cfg, a, x
