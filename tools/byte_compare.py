@@ -11,7 +11,8 @@ the one on ``PYTHONPATH``), everything the comparison covers:
 masked (any path up to the package's ``aiactl/`` folder, and the ``--out`` folder), every other
 data file of the report (tables, traces; not ``run.json``, the command, date and timings of the
 run, nor the figures and pages) byte for byte, the golden header and JSON, and each
-sweep's ``results.parquet`` and ``summary.json``. It prints one line per difference and exits 1
+sweep's ``results.parquet`` byte for byte and ``summary.json`` without its ``engine`` line (the
+workers and wall time of the run). It prints one line per difference and exits 1
 if there is any, 0 otherwise.
 
 Typical use, the base commit's package beside the working tree's::
@@ -23,6 +24,7 @@ Typical use, the base commit's package beside the working tree's::
 from __future__ import annotations
 
 import argparse
+import json
 import pathlib
 import re
 import subprocess
@@ -58,6 +60,13 @@ def masked(text: str, folder: pathlib.Path) -> str:
     return _PKG_PATH.sub("<pkg>/", text)
 
 
+def _untimed(path: pathlib.Path) -> object:
+    """A sweep's summary.json without its ``engine`` line (workers and wall time of the run)."""
+    doc = json.loads(path.read_text())
+    doc.pop("engine", None)
+    return doc
+
+
 def _files(folder: pathlib.Path) -> dict[str, pathlib.Path]:
     return {str(p.relative_to(folder)): p for p in sorted(folder.rglob("*")) if p.is_file()}
 
@@ -70,8 +79,10 @@ def compare(a: pathlib.Path, b: pathlib.Path) -> list[str]:
     for k in sorted(set(fa) ^ set(fb)):
         diffs.append(f"only in {'A' if k in fa else 'B'}: {k}")
     for k in sorted(set(fa) & set(fb)):
-        if k.endswith("results.json") or k.endswith(".md") or k.endswith(".html"):
+        if k.endswith("results.json"):
             same = masked(fa[k].read_text(), a) == masked(fb[k].read_text(), b)
+        elif k.endswith("summary.json"):
+            same = _untimed(fa[k]) == _untimed(fb[k])
         else:
             same = fa[k].read_bytes() == fb[k].read_bytes()
         if not same:
