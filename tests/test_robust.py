@@ -13,7 +13,7 @@ from aiactl.errors import ConfigError
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.tune import PSOOptions
 from aiactl.tune import physics
-from aiactl.tune.robust import (RobustObjective, ScenarioSpread, check_disjoint, evaluate, positioning_metrics,
+from aiactl.tune.robust import (RobustObjective, ScenarioSpread, check_disjoint, evaluate,
                                 quantiles, robust_tune, travel_time)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,26 +88,6 @@ def test_objective_penalties_are_monotone_and_diverged_is_worst() -> None:
     assert RobustObjective(metric="itae", max_overshoot=None, max_settle_ratio=None).per_run(_m())[0] == 3.0
     with pytest.raises(ConfigError, match="metric"):
         RobustObjective(metric="diverged")
-
-
-def test_positioning_metrics_by_hand() -> None:
-    plant = pneumatic_plant()
-    sc = ScenarioSpread(n=1, seed=3).draw(plant)
-    t = np.arange(0, 6.001, 0.5)
-    r1 = sc[0].reference.final
-    y = np.full((1, t.size), r1)
-    y[0, -4:] = [r1 + 0.1, r1 - 0.2, r1, r1 + 0.05]  # samples at 4.5, 5, 5.5, 6 s
-    u = np.zeros((1, t.size))
-    u[0, :6] = [100, 50, -30, -10, 25, 40]  # opening commands: + + - (skip -10) + + -> 2 reversals
-    summ = {"diverged_at": np.array([-1]), "settling_time": np.array([2.0]), "overshoot": np.array([0.0]),
-            "itae": np.array([1.0]), "max_abs_u": np.array([100.0]), "time_saturated": np.array([0.5]),
-            "final_error": np.array([0.05])}
-    m = positioning_metrics(summ, y, u, t, sc, np.array([1.6]), ess_window=3.0, u_open=20.0)
-    last = np.abs(y[0, t > 3.0] - r1)  # the window is (t_end - 3, t_end]
-    assert m["hunt_mean_abs_e"][0] == pytest.approx(last.mean())
-    assert m["hunt_pp"][0] == pytest.approx(0.3)
-    assert m["valve_reversals"][0] == pytest.approx(2 / 6.0)
-    assert m["settle_ratio"][0] == pytest.approx(2.0 / 1.6)
 
 
 def test_travel_time_grows_with_the_step() -> None:

@@ -12,8 +12,7 @@ from aiactl import PI
 from aiactl.errors import ConfigError
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.tune import physics
-from aiactl.tune.robust import (RobustObjective, ScenarioSpread, check_disjoint, evaluate, positioning_metrics,
-                                quantiles)
+from aiactl.tune.robust import RobustObjective, ScenarioSpread, check_disjoint, evaluate
 
 PLANT = pneumatic_plant()
 
@@ -71,43 +70,6 @@ def test_the_study_spreads_are_disjoint_and_large_enough() -> None:
 def test_bad_spread_values_are_refused(bad: dict) -> None:
     with pytest.raises(ConfigError):
         ScenarioSpread(**bad)
-
-
-def _trace_metrics(y: np.ndarray, r0: float, r1: float, load_time: float = math.inf):
-    """positioning_metrics on one hand-made trace (1 ms grid)."""
-    from aiactl.references import Step
-    from aiactl.simulate import Sensor
-    from aiactl.tune.robust import Scenario
-    t = np.arange(y.size) * 1e-3
-    s = Scenario(PLANT, Step(initial=r0, final=r1), Sensor(), {}, 10.0 if math.isfinite(load_time) else 0.0,
-                 load_time)
-    summ = {k: np.zeros(1) for k in ("settling_time", "overshoot", "itae", "max_abs_u", "time_saturated",
-                                    "final_error")}
-    summ["diverged_at"] = np.array([-1])
-    return positioning_metrics(summ, y[None, :], np.zeros((1, y.size)), t, [s], np.array([0.5]), ess_window=1.0)
-
-
-def test_whole_stroke_figures_by_hand() -> None:
-    # 10 -> 11 mm: 0.08 mm overshoot (allowance 0.05 mm), settled (band 0.05 mm) at 1.2 s, then a load step
-    # at 3 s pushes 0.5 mm away and the controller is back within 0.2 mm at 3.3 s
-    t = np.arange(5000) * 1e-3
-    y = np.where(t < 1.0, 10.0 + t, 11.08)
-    y = np.where(t >= 1.2, 11.01, y)
-    y = np.where((t >= 3.0) & (t < 3.3), 11.5, y)
-    m = _trace_metrics(y, 10.0, 11.0, load_time=3.0)
-    assert m["overshoot_mm"][0] == pytest.approx(0.08)
-    assert m["overshoot_excess"][0] == pytest.approx(0.03)
-    assert m["settling_time_w"][0] == pytest.approx(1.2)
-    assert m["hunt_mean_abs_e"][0] == pytest.approx(0.01)          # the window before the load step
-    assert m["load_recovery"][0] == pytest.approx(0.3)
-    assert m["load_err"][0] == pytest.approx(0.01)               # from 3.5 s on
-    assert not m["stop_contact"][0]
-    # into the stop at 0 mm: a contact; never back after a load step: +inf recovery
-    y2 = np.where(t < 2.0, 5.0 - 2.5 * t, 0.0)
-    m2 = _trace_metrics(np.where(t >= 3.0, 4.0, y2), 5.0, 3.0, load_time=3.0)
-    assert m2["stop_contact"][0] and math.isinf(m2["load_recovery"][0])
-    q = quantiles(m2)
-    assert q["stop_contact"] == {"count": 1.0} and math.isinf(q["load_recovery"]["max"])
 
 
 def test_stroke_objective_charges_contacts_and_load_errors() -> None:

@@ -62,6 +62,16 @@ aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt)
     opts->settle_band = (aia_real)0.02;
     opts->win_start = 0;
     opts->hunt = 0;
+    opts->pos = 0;
+    opts->load_at = -1;
+    opts->settle_floor = 0;
+    opts->os_fraction = (aia_real)0.01;
+    opts->os_floor = 0;
+    opts->u_open = 0;
+    opts->stop_lo = -INFINITY;
+    opts->stop_hi = INFINITY;
+    opts->load_tol = 0;
+    opts->load_settle = 0;
     return AIA_OK;
 }
 
@@ -72,6 +82,13 @@ static aia_status aia_sim_opts_check(const aia_sim_opts *o)
         o->delay_samples > AIA_MAX_DELAY || !(o->diverge_limit > 0) ||
         !(o->settle_band > 0) || !isfinite(o->settle_band) || !isfinite(o->y_initial) ||
         o->win_start < 0 || (o->hunt != 0 && o->hunt != 1)) {
+        return AIA_ERR_SIM_OPTIONS;
+    }
+    if ((o->pos != 0 && o->pos != 1) || o->load_at < -1 || o->load_settle < 0 ||
+        !(o->settle_floor >= 0) || !isfinite(o->settle_floor) || !(o->os_fraction >= 0) ||
+        !isfinite(o->os_fraction) || !(o->os_floor >= 0) || !isfinite(o->os_floor) ||
+        !(o->u_open >= 0) || !isfinite(o->u_open) || !(o->load_tol >= 0) ||
+        !isfinite(o->load_tol) || o->stop_lo != o->stop_lo || o->stop_hi != o->stop_hi) {
         return AIA_ERR_SIM_OPTIONS;
     }
     if (!isfinite(o->dt) || !(o->dt > 0)) {
@@ -189,6 +206,11 @@ static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_
     if (sum == NULL) {
         return;
     }
+#define AIA_X_NAN_R(name, doc) sum->name = AIA_NAN;
+#define AIA_X_NAN_L(name, doc) sum->name = -1;
+    AIA_SUMMARY_POS_FIELDS(AIA_X_NAN_R, AIA_X_NAN_L) /* aia_pos_finish, with opts.pos */
+#undef AIA_X_NAN_R
+#undef AIA_X_NAN_L
     sum->n_faults = a->n_faults;
     sum->diverged_at = a->diverged_at;
     sum->final_kp = ctrl->kp;
@@ -450,6 +472,137 @@ typedef struct {
 } aia_run_sumbuf;
 
 /*
+ * The positioning figures (aia_sim.h, opts.pos = 1): constants, accumulators,
+ * the update of the samples of a chunk and the figures at the end.  Only
+ * aia_sim_run and aia_sim_ext_end compute them (the batch kernel does not
+ * take such runs, aia_kernel_eligible).
+ */
+typedef struct {
+    aia_real srf, sgn, band_w, allow, stop_lo, stop_hi, load_tol, u_open;
+    long L, w0, kl; /* end of the positioning part, window start, first sample of load_err */
+} aia_pos_consts;
+
+typedef struct {
+    aia_real os, wmax, wmin, wsae, t_arr, lmax, pvo;
+    long last_out_w, last_out_l, n_vrev, n_stop;
+} aia_pos_acc;
+
+static void aia_pos_init(aia_pos_consts *c, aia_pos_acc *a, const aia_sim_opts *o,
+                         const aia_run_consts *rc)
+{
+    const aia_real ad = rc->delta >= 0 ? rc->delta : -rc->delta;
+    const aia_real bw = o->settle_band * ad, al = o->os_fraction * ad;
+    c->srf = rc->srf;
+    c->sgn = rc->sgn;
+    c->band_w = bw > o->settle_floor ? bw : o->settle_floor;
+    c->allow = al > o->os_floor ? al : o->os_floor;
+    c->stop_lo = o->stop_lo;
+    c->stop_hi = o->stop_hi;
+    c->load_tol = o->load_tol;
+    c->u_open = o->u_open;
+    c->L = (o->load_at >= 0 && o->load_at < o->n_steps) ? o->load_at : o->n_steps;
+    c->w0 = o->win_start;
+    c->kl = c->L + o->load_settle;
+    a->os = 0;
+    a->wmax = -INFINITY;
+    a->wmin = INFINITY;
+    a->wsae = 0;
+    a->t_arr = AIA_NAN;
+    a->lmax = -INFINITY;
+    a->pvo = 0;
+    a->last_out_w = a->last_out_l = -1;
+    a->n_vrev = a->n_stop = 0;
+}
+
+/* the samples k0 <= k < k1 (what aia_run_sumbuf holds of them) */
+static void aia_pos_chunk(aia_pos_acc *a, const aia_pos_consts *c, const aia_run_sumbuf *b,
+                          long k0, long k1, aia_real dt)
+{
+    long k;
+    for (k = k0; k < k1; k++) {
+        const long j = k - k0;
+        const aia_real y = b->y[j], u = b->u[j + 1];
+        const aia_real e = b->r[j] - y;
+        const aia_real ae = e >= 0 ? e : -e;
+        const aia_real au = u >= 0 ? u : -u;
+        if (k < c->L) {
+            const aia_real dev = c->sgn * y - c->srf;
+            if (k >= c->w0) {
+                a->wmax = e > a->wmax ? e : a->wmax;
+                a->wmin = e < a->wmin ? e : a->wmin;
+                a->wsae = a->wsae + ae;
+            }
+            if (dev > a->os) {
+                a->os = dev;
+            }
+            if ((dev >= 0 ? dev : -dev) > c->band_w) {
+                a->last_out_w = k;
+            }
+            if (a->t_arr != a->t_arr && dev >= 0) {
+                a->t_arr = (aia_real)k * dt;
+            }
+        } else {
+            if (ae > c->load_tol) {
+                a->last_out_l = k;
+            }
+            if (k >= c->kl && ae > a->lmax) {
+                a->lmax = ae;
+            }
+        }
+        if (y <= c->stop_lo || y >= c->stop_hi) {
+            a->n_stop++;
+        }
+        if (au >= c->u_open && u != 0) {
+            const aia_real sv = u > 0 ? (aia_real)1 : (aia_real)-1;
+            if (a->pvo != 0 && sv != a->pvo) {
+                a->n_vrev++;
+            }
+            a->pvo = sv;
+        }
+    }
+}
+
+/* The positioning figures into sum (after aia_sum_finish); a NULL a: none (pos = 0). */
+static void aia_pos_finish(aia_summary *sum, const aia_pos_consts *c, const aia_pos_acc *a,
+                           const aia_sim_opts *o, long diverged_at)
+{
+    const long n = o->n_steps;
+    const aia_real dt = o->dt;
+    if (sum == NULL) {
+        return;
+    }
+    if (a == NULL || !o->pos) {
+        return;
+    }
+    sum->n_valve_reversals = a->n_vrev;
+    sum->n_stop = a->n_stop;
+    sum->hunt_pp = sum->hunt_mean_abs_e = AIA_NAN;
+    if (diverged_at >= 0) {
+        return;
+    }
+    if (c->w0 < c->L) {
+        sum->hunt_pp = a->wmax - a->wmin;
+        sum->hunt_mean_abs_e = a->wsae / (aia_real)(c->L - c->w0);
+    }
+    sum->overshoot_abs = a->os;
+    sum->overshoot_excess = a->os > c->allow ? a->os - c->allow : 0;
+    sum->settling_time_w = a->last_out_w == c->L - 1 ? AIA_NAN : (aia_real)(a->last_out_w + 1) * dt;
+    sum->t_arrive = a->t_arr;
+    if (c->L < n) {
+        sum->load_err = c->kl < n ? a->lmax : AIA_NAN;
+        sum->load_recovery = a->last_out_l == n - 1   ? (aia_real)INFINITY
+                             : a->last_out_l < 0      ? (aia_real)0
+                                                      : (aia_real)(a->last_out_l - c->L + 1) * dt;
+    }
+    AIA_CANON(sum->hunt_pp);
+    AIA_CANON(sum->hunt_mean_abs_e);
+    AIA_CANON(sum->overshoot_abs);
+    AIA_CANON(sum->overshoot_excess);
+    AIA_CANON(sum->settling_time_w);
+    AIA_CANON(sum->load_err);
+}
+
+/*
  * Step 5 of aia_sim.h (aia_sum_body.h) for the samples k0 <= k < k1 of a run.
  * Functions of their own (with and without the hunting figures): their loop
  * has the registers to itself.
@@ -562,6 +715,8 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     aia_run_consts rc;
     aia_run_acc acc;
     aia_run_sumacc sa;
+    aia_pos_consts pos_c;
+    aia_pos_acc pos_a;
     aia_run_sumbuf sb;
     long k, k0, n_faults = 0, diverged_at = -1, rcur = 0;
     uint64_t rs = opts->noise_seed;
@@ -600,6 +755,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
         pd = l->D;
     }
     aia_run_consts_init(&rc, opts, aia_ref_at(ref, n - 1));
+    aia_pos_init(&pos_c, &pos_a, opts, &rc);
 
     /* The samples are stepped in chunks of at most AIA_RUN_SUMBLK: first the
      * closed loop (steps 1-4 and 6 of aia_sim.h), which records what the
@@ -708,6 +864,9 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
         } else {
             aia_run_sum_chunk(&sa, &rc, &sb, k0, k, dt);
         }
+        if (opts->pos) {
+            aia_pos_chunk(&pos_a, &pos_c, &sb, k0, k, dt);
+        }
     }
 
     /* write back */
@@ -754,6 +913,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     acc.n_faults = n_faults;
     acc.diverged_at = diverged_at;
     aia_sum_finish(sum, &rc, &acc, opts, ctrl);
+    aia_pos_finish(sum, &pos_c, &pos_a, opts, diverged_at);
     return diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
@@ -850,6 +1010,12 @@ aia_status aia_sim_run_ref(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts 
         memset(&acc, 0, sizeof acc);
         acc.diverged_at = 0;
         aia_sum_finish(sum, &rc, &acc, opts, ctrl);
+        {
+            aia_pos_consts pc;
+            aia_pos_acc pa;
+            aia_pos_init(&pc, &pa, opts, &rc);
+            aia_pos_finish(sum, &pc, &pa, opts, 0);
+        }
         return AIA_WARN_DIVERGED;
     }
     return aia_run_dispatch(ctrl, plant, opts, r, tr, sum);
@@ -1512,7 +1678,7 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
            c->cfg.dt == o->dt && aia_plant_check(p, o->dt) == AIA_OK &&
            p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
            p->m.lss.substeps >= 1 && p->m.lss.delay_len == 0 && o->noise_std == 0 && o->delay_samples == 0 &&
-           aia_kernel_fields_ok(&c->cfg);
+           o->pos == 0 && aia_kernel_fields_ok(&c->cfg);
 }
 
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
@@ -1758,6 +1924,8 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
     aia_run_acc acc;
     aia_run_sumacc sa;
     aia_run_sumbuf sb;
+    aia_pos_consts pc;
+    aia_pos_acc pa;
     aia_ctrl gains;
     long k0, j, n_done;
     if (s == NULL) {
@@ -1783,6 +1951,7 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
     sa.wmin = INFINITY;
     sa.last_out = -1;
     aia_run_consts_init(&rc, o, s->r[o->n_steps - 1]);
+    aia_pos_init(&pc, &pa, o, &rc);
     for (k0 = 0; k0 < n_done; k0 += AIA_RUN_SUMBLK) {
         const long k1 = (n_done - k0 < AIA_RUN_SUMBLK) ? n_done : k0 + AIA_RUN_SUMBLK;
         sb.u[0] = k0 == 0 ? s->u_start : tr->u[k0 - 1];
@@ -1800,6 +1969,9 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
         } else {
             aia_run_sum_chunk(&sa, &rc, &sb, k0, k1, o->dt);
         }
+        if (o->pos) {
+            aia_pos_chunk(&pa, &pc, &sb, k0, k1, o->dt);
+        }
     }
     AIA_AFTER_CLONE();
 #define AIA_X_ACC_SET(f) acc.f = sa.f;
@@ -1816,6 +1988,7 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
     gains.ki = final_ki;
     gains.kd = final_kd;
     aia_sum_finish(sum, &rc, &acc, o, &gains);
+    aia_pos_finish(sum, &pc, &pa, o, s->diverged_at);
     return s->diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 

@@ -35,6 +35,7 @@ from ._toml import atomic_write_text
 from .plotting import plot_response
 
 __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
+           "POSITIONING_FIELDS", "Positioning",
            "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate", "open_loop"]
 
 #: Bits of :attr:`Response.flags` (the C core's ``AIA_FLAG_*``): what limited or changed
@@ -49,8 +50,93 @@ SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settl
                   "final_kd", "n_faults", "diverged_at", "hunt_pp", "hunt_mean_abs_e",
                   "max_kp", "max_ki", "max_kd", "n_reversals")
 
+#: The C summary's positioning figures (``AIA_SUMMARY_POS_FIELDS`` of ``aia_sim.h``), in
+#: :attr:`BatchResult.summary` when :func:`simulate_batch` is given ``positioning``.
+POSITIONING_FIELDS = ("overshoot_abs", "overshoot_excess", "settling_time_w", "t_arrive", "load_err",
+                      "load_recovery", "n_valve_reversals", "n_stop")
+
 #: Integer-valued summary fields.
-_INT_SUMMARY = ("n_faults", "diverged_at", "n_reversals")
+_INT_SUMMARY = ("n_faults", "diverged_at", "n_reversals", "n_valve_reversals", "n_stop")
+
+
+@dataclass(frozen=True)
+class Positioning:
+    """What the C summary's positioning figures of a run need (``aia_sim_opts``, ``opts.pos``).
+
+    With it, :func:`simulate_batch` adds :data:`POSITIONING_FIELDS` to the summary and the hunting
+    window (``hunt_pp``, ``hunt_mean_abs_e``) ends at the load step.  Definitions: ``aia_sim.h``,
+    "Positioning figures".
+
+    Parameters
+    ----------
+    window : float
+        Length of the hunting window, s: the last `window` seconds before the load step (before the
+        end of the run without one), samples with ``t >= t_end' - window + 1e-9``.
+    load_time : float
+        Time of a load step, s (``inf``: none); the positioning part is ``t < load_time``.
+    settle_floor : float
+        Floor of the band of ``settling_time_w`` (units of y); the band is
+        ``max(settle_band |step|, settle_floor)``.
+    os_fraction, os_floor : float
+        Overshoot allowance ``max(os_fraction |step|, os_floor)`` of ``overshoot_excess``.
+    u_open : float
+        ``|u|`` from which a command opens a valve (``n_valve_reversals``).
+    stop_lo, stop_hi : float
+        End stops: a sample with ``y <= stop_lo`` or ``y >= stop_hi`` counts in ``n_stop``.
+    load_tol : float
+        Band of ``load_recovery`` (units of y).
+    load_settle : float
+        ``load_err`` is the max ``|e|`` from ``load_settle`` s after the load step.
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper, simulate_batch
+    >>> from aiactl.simulate import Positioning
+    >>> res = simulate_batch(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0,
+    ...                      positioning=Positioning(window=1.0, settle_floor=0.05))
+    >>> round(float(res.summary["overshoot_abs"][0]), 3), int(res.summary["n_stop"][0])
+    (6.679, 0)
+    """
+
+    window: float = 1.0
+    load_time: float = math.inf
+    settle_floor: float = 0.0
+    os_fraction: float = 0.01
+    os_floor: float = 0.0
+    u_open: float = 0.0
+    stop_lo: float = -math.inf
+    stop_hi: float = math.inf
+    load_tol: float = 0.0
+    load_settle: float = 0.0
+
+
+def _pos_columns(pos: Sequence[Positioning], t: np.ndarray) -> dict[str, np.ndarray]:
+    """The per-run ``aia_sim_opts`` columns of the positioning figures (sample indices on grid t)."""
+    n = len(pos)
+    last = float(t[-1])
+    cols: dict[str, np.ndarray] = {"pos": np.ones(n, dtype=np.int64)}
+    load_at = np.full(n, -1, dtype=np.int64)
+    w0 = np.zeros(n, dtype=np.int64)
+    settle = np.zeros(n, dtype=np.int64)
+    for i, p in enumerate(pos):
+        if not (math.isfinite(p.window) and p.window > 0):
+            raise ConfigError(f"positioning window must be a number > 0 s, got {p.window!r}")
+        for name in ("settle_floor", "os_fraction", "os_floor", "u_open", "load_tol", "load_settle"):
+            v = getattr(p, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"positioning {name} must be a finite number >= 0, got {v!r}")
+        if math.isnan(p.stop_lo) or math.isnan(p.stop_hi) or math.isnan(p.load_time):
+            raise ConfigError("positioning stop_lo, stop_hi and load_time must be numbers (inf for none)")
+        end = last
+        if math.isfinite(p.load_time) and p.load_time < last:
+            load_at[i] = int(np.searchsorted(t, p.load_time - 1e-9))
+            settle[i] = int(np.searchsorted(t, p.load_time + p.load_settle - 1e-9)) - load_at[i]
+            end = p.load_time - 1e-9
+        w0[i] = int(np.searchsorted(t, end - p.window + 1e-9))
+    cols.update(load_at=load_at, win_start=w0, load_settle=settle)
+    for name in ("settle_floor", "os_fraction", "os_floor", "u_open", "stop_lo", "stop_hi", "load_tol"):
+        cols[name] = np.fromiter((getattr(p, name) for p in pos), dtype=float, count=n)
+    return cols
 
 
 def window_start(n: int, dt: float, ess_window: float | None) -> int:
@@ -945,7 +1031,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    settle_band: float = 0.02, diverge_limit: float | None = None,
                    precision: str = "double", traces: bool = False,
                    labels: Sequence[str] | None = None, ess_window: float | None = None,
-                   hunting: bool = False, workers: int | None = None, fixed: bool = False) -> BatchResult:
+                   hunting: bool = False, workers: int | None = None, fixed: bool = False,
+                   positioning: Positioning | Sequence[Positioning] | None = None) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
@@ -1006,6 +1093,11 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         stepped one after the other (``aia_sim_run_fx``), a configuration the
         fixed-point controller does not implement (a PID, a slew limit ...) is refused
         naming the field.
+
+    positioning : Positioning or sequence of Positioning, optional
+        The C summary's positioning figures (:data:`POSITIONING_FIELDS`, per run): the summary
+        gains those keys and its hunting window is the positioning one (see :class:`Positioning`).
+        Such runs take the C core's single-run loop (not the linear batch kernel).
 
     Returns
     -------
@@ -1079,8 +1171,14 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
             "seed": np.fromiter((s.seed for s in sensors), np.uint64, n_runs)}
     ki = np.fromiter((c.ki for c in ctrls_list), dtype=float, count=n_runs)
     run = _run_batch_fixed if fixed else _run_batch
+    pos = None
+    if positioning is not None:
+        plist = _broadcast(positioning, n_runs, "positioning")
+        if not all(isinstance(p, Positioning) for p in plist):
+            raise ConfigError("positioning must be a Positioning or a sequence of them, one per run")
+        pos = _pos_columns(plist, t)
     summary, trace_arrays = run(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table, limits,
-                                sens, n_steps, dt, substeps, settle_band, w0, hunting, traces, workers)
+                                sens, n_steps, dt, substeps, settle_band, w0, hunting, traces, workers, pos=pos)
     # the C core's step figures only mean something for a step reference
     not_step = np.fromiter((not ref.is_step for ref in refs), dtype=bool, count=n_runs)
     for k in ("overshoot", "rise_time", "settling_time"):
@@ -1126,16 +1224,18 @@ def _limits(core: Core, absmax: np.ndarray, n_runs: int, diverge_limit: float | 
     return limits
 
 
-def _summary_arrays(core: Core, sums_c: Any) -> dict[str, np.ndarray]:
-    """The summary figures of an ``aia_summary[]``, one array per field (ints for the counts)."""
+def _summary_arrays(core: Core, sums_c: Any, pos: bool = False) -> dict[str, np.ndarray]:
+    """The summary figures of an ``aia_summary[]``, one array per field (ints for the counts;
+    `pos`: with :data:`POSITIONING_FIELDS`)."""
     sarr = np.frombuffer(core.ffi.buffer(sums_c), dtype=_struct_dtype(core, "aia_summary"))
-    return {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64)) for k in SUMMARY_FIELDS}
+    return {k: (sarr[k].astype(float) if k not in _INT_SUMMARY else sarr[k].astype(np.int64))
+            for k in SUMMARY_FIELDS + (POSITIONING_FIELDS if pos else ())}
 
 
 def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray, rejected: Any,
                      y0s: np.ndarray, refs: _RefTable, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                      dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
-                     traces: bool, workers: int | None = None
+                     traces: bool, workers: int | None = None, pos: Mapping[str, np.ndarray] | None = None
                      ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
     """:func:`_run_batch` with the fixed-point controller: ``aia_sim_run_fx`` run by run.
 
@@ -1190,6 +1290,8 @@ def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.n
         for k, v in cols.items():
             setattr(opts_c, k, int(v) if k in ("noise_seed", "delay_samples", "n_steps", "win_start", "hunt")
                     else v)
+        for k, a in (pos or {}).items():
+            setattr(opts_c, k, int(a[i]) if a.dtype.kind == "i" else float(a[i]))
         arrs = {k: a[i] for k, a in out_tr.items()} if out_tr is not None else scratch
         for k in _TRACE_FIELDS:
             setattr(tr, k, ffi.cast(f"{core.real} *", ffi.from_buffer(arrs[k])))
@@ -1201,7 +1303,7 @@ def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.n
             raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
         check(core, st, "aia_sim_run_fx")
     del rings  # alive until here: the plants' delay lines
-    return _summary_arrays(core, sums_c), out_tr
+    return _summary_arrays(core, sums_c, pos is not None), out_tr
 
 
 def _chunk_runs(core: Core, n_runs: int, work_per_run: int, workers: int) -> int:
@@ -1263,7 +1365,7 @@ def _run_chunks(n_chunks: int, workers: int, fn: Any) -> None:
 def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray, rejected: Any,
                y0s: np.ndarray, refs: _RefTable, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
-               traces: bool, workers: int | None = None
+               traces: bool, workers: int | None = None, pos: Mapping[str, np.ndarray] | None = None
                ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
     """The C batch of runs given as arrays: (summary, traces or None).
 
@@ -1293,12 +1395,13 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
         _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, float(limits[~(limits > 0)][0]), w0, hunting)
     per_run = {"y_quantum": sensors["quantum"], "noise_std": sensors["noise_std"],
                "delay_samples": sensors["delay"], "diverge_limit": limits, "y_initial": y0s,
-               "noise_seed": sensors["seed"]}
+               "noise_seed": sensors["seed"], **(pos or {})}
     for k in per_run:
         cols.pop(k, None)
+    fields = SUMMARY_FIELDS + (POSITIONING_FIELDS if pos is not None else ())
 
     # results: the summary columns (and the traces, on request) of the whole batch
-    summary = {k: np.empty(n_runs, dtype=np.int64 if k in _INT_SUMMARY else float) for k in SUMMARY_FIELDS}
+    summary = {k: np.empty(n_runs, dtype=np.int64 if k in _INT_SUMMARY else float) for k in fields}
     sdt = _struct_dtype(core, "aia_summary")
     trace_arrays: dict[str, np.ndarray] | None = None
     if traces:
@@ -1355,7 +1458,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
             raise ConfigError(f"{core.message(st)}: use a shorter dt (or a larger dt_int); dt = {dt:g} s")
         check(core, st, "aia_sim_batch_ref")
         sarr = np.frombuffer(ffi.buffer(sums_c), dtype=sdt)
-        for k in SUMMARY_FIELDS:
+        for k in fields:
             summary[k][lo:hi] = sarr[k]
 
     _run_chunks(n_chunks, workers, run_chunk)

@@ -36,6 +36,31 @@
  *   du_k = u_k - u_{k-1} (u_{-1} the controller's output before the run) is
  *   non-zero and of the opposite sign of the last non-zero du before it.
  * max_kp, max_ki, max_kd: max |gain| after each step, up to the divergence.
+ *
+ * ## Positioning figures (opts.pos = 1; AIA_SUMMARY_POS_FIELDS)
+ * A run positions from y_initial to r_final = r_{n-1}; with a load step at
+ * sample L = opts.load_at (0 <= L < n_steps; otherwise L = n_steps, none) the
+ * positioning part is the samples k < L and the load part k >= L.  With
+ * pos = 1 the hunting window is win_start <= k < L, so hunt_pp and
+ * hunt_mean_abs_e (above) end at the load step, whether hunt is 1 or not.
+ * The runs go through aia_sim_run (the batch kernel does not take them).
+ * dev_k = sgn(delta) (y_k - r_final) (sgn(0) = +1), e_k = r_k - y_k:
+ * overshoot_abs: max(0, max_{k<L} dev_k), units of y;
+ * overshoot_excess: max(0, overshoot_abs - max(os_fraction |delta|, os_floor));
+ * settling_time_w: t_{j+1}, j the last k < L with |dev_k| > band_w =
+ *   max(settle_band |delta|, settle_floor) (0 if none; NaN if j = L - 1);
+ * t_arrive: t_k of the first k < L with dev_k >= 0 (NaN if none): with a
+ *   full command, the valve-limited travel time;
+ * n_valve_reversals: over the whole run, the samples whose command opens a
+ *   valve (|u_k| >= u_open, u_k != 0) with the opposite sign of the last
+ *   command that opened one;
+ * n_stop: samples with y_k <= stop_lo or y_k >= stop_hi (end-stop contact);
+ * load_err: max_{k >= L + load_settle} |e_k| (NaN without a load step or
+ *   such a sample);
+ * load_recovery: t_{j+1} - t_L, j the last k >= L with |e_k| > load_tol
+ *   (0 if none; +inf if j = n_steps - 1; NaN without a load step).
+ * A diverged run has NaN reals (the counts are up to the divergence); with
+ * pos = 0 the reals are NaN and the counts -1.
  */
 #ifndef AIACTL_AIA_SIM_H
 #define AIACTL_AIA_SIM_H
@@ -68,7 +93,30 @@ typedef struct {
     aia_real settle_band;   /**< settling band as a fraction of |step|, > 0 (0.02) */
     long win_start;         /**< first sample of the hunting window, >= 0 (0 = whole run) */
     int hunt;               /**< 1: hunting figures, reversals, max gains; 0: none (NaN, -1) */
+    int pos;                /**< 1: positioning figures (AIA_SUMMARY_POS_FIELDS); 0: none (NaN, -1) */
+    long load_at;           /**< sample of a load step, -1 = none: the positioning part ends there */
+    aia_real settle_floor;  /**< floor of the band of settling_time_w, units of y, >= 0 (0) */
+    aia_real os_fraction;   /**< overshoot allowance as a fraction of |step|, >= 0 (0.01) */
+    aia_real os_floor;      /**< floor of the overshoot allowance, units of y, >= 0 (0) */
+    aia_real u_open;        /**< |u| from which a command opens a valve, >= 0 (0) */
+    aia_real stop_lo, stop_hi; /**< end stops: contact at y <= stop_lo or y >= stop_hi (-inf, +inf) */
+    aia_real load_tol;      /**< band of load_recovery, units of y, >= 0 (0) */
+    long load_settle;       /**< samples after the load step before load_err counts, >= 0 (0) */
 } aia_sim_opts;
+
+/**
+ * The positioning figures of aia_summary (opts.pos = 1; the definitions at
+ * the top of this header): R(name, doc) an aia_real, L(name, doc) a long.
+ */
+#define AIA_SUMMARY_POS_FIELDS(R, L)                                                     \
+    R(overshoot_abs, "max(0, max sgn(step) (y - r_final)) before the load step, units of y") \
+    R(overshoot_excess, "overshoot_abs beyond max(os_fraction |step|, os_floor)")            \
+    R(settling_time_w, "s, into max(settle_band |step|, settle_floor) before the load step") \
+    R(t_arrive, "s, first reaching r_final before the load step (NaN: never)")             \
+    R(load_err, "max |e| from load_settle samples after the load step to the end")         \
+    R(load_recovery, "s from the load step to the last exit from load_tol (+inf: outside)") \
+    L(n_valve_reversals, "valve-opening commands (|u| >= u_open) against the last one")     \
+    L(n_stop, "samples at an end stop (y <= stop_lo or y >= stop_hi)")
 
 /** Caller-provided trace buffers, each NULL or of length n_steps. */
 typedef struct {
@@ -97,10 +145,16 @@ typedef struct {
     aia_real hunt_mean_abs_e; /**< mean |e| over samples k >= win_start */
     aia_real max_kp, max_ki, max_kd; /**< max |gain| over the run */
     long n_reversals;        /**< sign changes of u_k - u_{k-1} (zero steps skipped) */
+#define AIA_X_SUM_R(name, doc) aia_real name;
+#define AIA_X_SUM_L(name, doc) long name;
+    AIA_SUMMARY_POS_FIELDS(AIA_X_SUM_R, AIA_X_SUM_L)
+#undef AIA_X_SUM_R
+#undef AIA_X_SUM_L
 } aia_summary;
 
 /** Fill opts with n_steps samples of dt, no sensor effects, no divergence limit, 2 % band,
- *  no hunting figures (hunt = 0; window = the whole run when they are switched on). */
+ *  no hunting figures (hunt = 0; window = the whole run when they are switched on), no
+ *  positioning figures (pos = 0, load_at -1, os_fraction 0.01, no floors, no end stops). */
 aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt);
 
 /**

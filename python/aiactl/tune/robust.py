@@ -11,10 +11,12 @@ costs over the scenarios (mean, worst case or CVaR); :func:`robust_tune` runs
 the PSO on that cost and :func:`evaluate` reports a configuration on another
 (held-out) set.
 
-The hunting figures are computed here from the traces (``y`` and ``u``):
+The figures are the C summary's (``aia_sim.h``, "Positioning figures"; :class:`aiactl.simulate.Positioning`),
+computed while the runs are stepped, without traces:
 
-- ``hunt_mean_abs_e``: mean of ``|r - y|`` over the last ``ess_window`` seconds (true position);
-- ``hunt_pp``: peak-to-peak of y over the same window;
+- ``hunt_mean_abs_e``: mean of ``|r - y|`` over the last ``ess_window`` seconds before the load step
+  (before the end of the run without one), true position;
+- ``hunt_pp``: peak-to-peak of ``r - y`` over the same window (the one definition of hunting);
 - ``valve_reversals``: sign changes per second between successive commands that
   open a valve (``|u| >= u_open``, the valves' dead zone), over the whole run;
 - ``settle_ratio``: settling time / ``travel_time`` of the scenario, the first
@@ -34,7 +36,7 @@ from ..controllers import PI, ControllerConfig
 from ..errors import ConfigError
 from ..pneumatic import PneumaticPlant
 from ..references import Step
-from ..simulate import Sensor, simulate_batch
+from ..simulate import POSITIONING_FIELDS, Positioning, Sensor, simulate_batch
 from .pso import PSOOptions, PSOResult, pso_minimize
 from .space import SearchSpace
 
@@ -43,6 +45,7 @@ __all__ = [
     "ScenarioSpread",
     "POSITIONING_KEYS",
     "positioning_metrics",
+    "positioning_of",
     "run_scenarios",
     "travel_time",
     "RobustObjective",
@@ -66,6 +69,10 @@ OS_FRACTION, OS_FLOOR = 0.01, 0.05
 LOAD_KEYS = ("load_err", "load_recovery")
 BAND_FRACTION, BAND_FLOOR = 0.02, 0.05
 LOAD_TOL, LOAD_RECOVER = 0.2, 0.5
+#: An end-stop contact: the true position within this of 0 or of the stroke, mm.
+STOP_EPS = 1e-6
+#: ``|u|`` from which a command opens a valve (the valves' dead zone, %), for ``valve_reversals``.
+U_OPEN = 20.0
 
 
 @dataclass(frozen=True)
@@ -453,10 +460,23 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
                          "held-out set with another seed")
 
 
+def positioning_of(scenario: Scenario, ess_window: float = 3.0, u_open: float = U_OPEN) -> Positioning:
+    """The C summary's positioning options of a scenario's run (:class:`aiactl.simulate.Positioning`):
+    the window, its load step, the allowances of :data:`POSITIONING_KEYS` and its plant's end stops
+    (none on a linear plant)."""
+    stroke = getattr(getattr(scenario.plant, "params", None), "stroke", math.inf) * 1e3
+    return Positioning(window=ess_window, load_time=scenario.load_time, settle_floor=BAND_FLOOR,
+                       os_fraction=OS_FRACTION, os_floor=OS_FLOOR, u_open=u_open,
+                       stop_lo=STOP_EPS if math.isfinite(stroke) else -math.inf, stop_hi=stroke - STOP_EPS,
+                       load_tol=LOAD_TOL, load_settle=LOAD_RECOVER)
+
+
 def run_scenarios(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_end: float, dt: float,
-                  precision: str = "double", chunk: int = 96, workers: int | None = None
-                  ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
-    """Every configuration on every scenario (configuration-major), batched through the C core.
+                  precision: str = "double", chunk: int | None = None, workers: int | None = None, *,
+                  traces: bool = True, ess_window: float = 3.0, u_open: float = U_OPEN
+                  ) -> tuple[dict[str, np.ndarray], np.ndarray | None, np.ndarray | None, np.ndarray]:
+    """Every configuration on every scenario (configuration-major), batched through the C core, with
+    the C summary's positioning figures.
 
     Parameters
     ----------
@@ -466,18 +486,22 @@ def run_scenarios(configs: Sequence[ControllerConfig], scenarios: Sequence[Scena
         Horizon and control period, s.
     precision : {"double", "float"}
         C core build.
-    chunk : int
-        Runs per batch.
+    chunk : int, optional
+        Runs per batch (default: all of them at once without traces, 96 with).
     workers : int, optional
         Threads of each batch (:func:`~aiactl.simulate_batch`'s, default every core): the same
         bits with any number.
+    traces : bool
+        Return the position and command traces (the summary does not need them).
+    ess_window, u_open : float
+        The hunting window (s) and the valves' dead zone (%) of the positioning figures.
 
     Returns
     -------
     summary : dict
-        The C summary of every run (arrays, run-major).
-    y, u : ndarray, shape (n_runs, n_steps)
-        Position and command traces.
+        The C summary of every run (arrays, run-major), with the positioning figures.
+    y, u : ndarray, shape (n_runs, n_steps), or None
+        Position and command traces (None without `traces`).
     t : ndarray
         Sample times, s.
 
@@ -487,24 +511,31 @@ def run_scenarios(configs: Sequence[ControllerConfig], scenarios: Sequence[Scena
     >>> from aiactl.tune.robust import ScenarioSpread, run_scenarios
     >>> sc = ScenarioSpread(n=1, seed=3, step_max=20.0).draw(pneumatic.PneumaticPlant())
     >>> summary, y, u, t = run_scenarios([PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)], sc, 0.2, 1e-3)
-    >>> y.shape, t.size
-    ((1, 201), 201)
+    >>> y.shape, t.size, int(summary["n_stop"][0])
+    ((1, 201), 201, 0)
     """
     runs = [(c, s) for c in configs for s in scenarios]
+    pos = [positioning_of(s, ess_window, u_open) for s in scenarios]
+    step = chunk or (96 if traces else max(1, len(runs)))
     summ: dict[str, list[np.ndarray]] = {}
     ys, us = [], []
     t = np.empty(0)
-    for i in range(0, len(runs), chunk):
-        part = runs[i:i + chunk]
+    for i in range(0, len(runs), step):
+        part = runs[i:i + step]
         res = simulate_batch([s.plant for _, s in part], [c for c, _ in part], [s.reference for _, s in part],
-                             t_end, dt, sensor=[s.sensor for _, s in part], traces=True,
-                             diverge_limit=1e4, precision=precision, workers=workers)
+                             t_end, dt, sensor=[s.sensor for _, s in part], traces=traces,
+                             diverge_limit=1e4, precision=precision, workers=workers,
+                             positioning=[pos[(i + j) % len(scenarios)] for j in range(len(part))])
         for k, v in res.summary.items():
-            summ.setdefault(k, []).append(np.asarray(v, dtype=float))
-        ys.append(res.traces["y"])  # type: ignore[index]
-        us.append(res.traces["u"])  # type: ignore[index]
+            summ.setdefault(k, []).append(np.asarray(v))
+        if traces:
+            ys.append(res.traces["y"])  # type: ignore[index]
+            us.append(res.traces["u"])  # type: ignore[index]
         t = res.t
-    return ({k: np.concatenate(v) for k, v in summ.items()}, np.concatenate(ys), np.concatenate(us), t)
+    out = {k: np.concatenate(v) for k, v in summ.items()}
+    if not traces:
+        return out, None, None, t
+    return out, np.concatenate(ys), np.concatenate(us), t
 
 
 def _workers(workers: int | None) -> int | None:
@@ -548,36 +579,28 @@ def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: flo
     array([0.285, 0.188])
     """
     bang = PI(kp=1e9, ki=0.0, u_min=-u_limit, u_max=u_limit)
-    _, y, _, t = run_scenarios([bang], scenarios, t_max, dt, precision)
-    out = np.full(len(scenarios), np.nan)
-    for i, s in enumerate(scenarios):
-        reached = np.sign(s.step) * (y[i] - s.reference.final) >= 0
-        if reached.any():
-            out[i] = t[int(np.argmax(reached))]
-    return out
+    # the C summary's first arrival (t_arrive); no load step in this open loop
+    plain = [dataclasses.replace(s, load_step=0.0, load_time=math.inf) for s in scenarios]
+    summary, _, _, _ = run_scenarios([bang], plain, t_max, dt, precision, traces=False, ess_window=t_max)
+    return np.asarray(summary["t_arrive"], dtype=float)
 
 
-def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.ndarray, t: np.ndarray,
-                        scenarios: Sequence[Scenario], t_travel: np.ndarray, *, ess_window: float = 3.0,
-                        u_open: float = 20.0) -> dict[str, np.ndarray]:
-    """The figures of :data:`POSITIONING_KEYS` for runs laid out configuration-major over `scenarios`.
+def positioning_metrics(summary: Mapping[str, np.ndarray], t: np.ndarray, scenarios: Sequence[Scenario],
+                        t_travel: np.ndarray) -> dict[str, np.ndarray]:
+    """The figures of :data:`POSITIONING_KEYS` from the C summary of runs laid out configuration-major
+    over `scenarios` (:func:`run_scenarios`: the positioning figures of ``aia_sim.h``).
 
     Parameters
     ----------
     summary : Mapping[str, numpy.ndarray]
-        The C summary of the runs (``BatchResult.summary``), one value per run.
-    y, u : numpy.ndarray
-        Output and command traces, shape (runs, samples).
+        The C summary of the runs with the positioning figures (``BatchResult.summary`` of a batch
+        with ``positioning``; :func:`run_scenarios`), one value per run.
     t : numpy.ndarray
         The time grid, s.
     scenarios : sequence of Scenario
         The scenarios; run i is scenario ``i % len(scenarios)``.
     t_travel : numpy.ndarray
         :func:`travel_time` of each scenario, s.
-    ess_window : float
-        Length of the last part of the run for ``hunt_mean_abs_e`` and ``hunt_pp``, s.
-    u_open : float
-        ``|u|`` from which a command opens a valve (the dead zone, %), for ``valve_reversals``.
 
     Returns
     -------
@@ -589,83 +612,37 @@ def positioning_metrics(summary: Mapping[str, np.ndarray], y: np.ndarray, u: np.
     :func:`evaluate` runs the scenarios and calls this; the same figures directly:
 
     >>> from aiactl import PI, pneumatic, tune
+    >>> from aiactl.tune.robust import positioning_metrics, run_scenarios, travel_time
     >>> scenarios = tune.robust.ScenarioSpread(n=2, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())
-    >>> from aiactl import simulate_batch
-    >>> from aiactl.tune.robust import positioning_metrics, travel_time
-    >>> res = simulate_batch([s.plant for s in scenarios], [PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)] * 2,
-    ...                      [s.reference for s in scenarios], 2.0, 1e-3, sensor=[s.sensor for s in scenarios],
-    ...                      traces=True)
-    >>> m = positioning_metrics(res.summary, res.traces["y"], res.traces["u"], res.t, scenarios,
-    ...                         travel_time(scenarios, t_max=2.0), ess_window=0.5)
+    >>> summary, _, _, t = run_scenarios([PI(kp=2.0, ki=0.5, u_min=-100, u_max=100)], scenarios, 2.0, 1e-3,
+    ...                                  traces=False, ess_window=0.5)
+    >>> m = positioning_metrics(summary, t, scenarios, travel_time(scenarios, t_max=2.0))
     >>> m["hunt_pp"].round(3)
     array([0.   , 1.219])
     """
-    n_runs = y.shape[0]
-    ns = len(scenarios)
-    reps = n_runs // ns
-    r0 = np.tile(np.array([s.reference.initial for s in scenarios]), reps)
-    r1 = np.tile(np.array([s.reference.final for s in scenarios]), reps)
-    t_load = np.tile(np.array([s.load_time for s in scenarios]), reps)
-    # a linear plant has no end stops: an infinite stroke
-    strokes = np.tile(np.array([getattr(getattr(s.plant, "params", None), "stroke", math.inf) * 1e3
-                                for s in scenarios]), reps)
+    missing = [k for k in POSITIONING_FIELDS if k not in summary]
+    if missing:
+        raise ConfigError(f"the summary has no positioning figures ({', '.join(missing)}): run the batch with "
+                          "positioning (aiactl.tune.robust.run_scenarios)")
+    n_runs = len(np.asarray(summary["diverged_at"]))
+    reps = n_runs // len(scenarios)
     dt = dt_of(t)
-    ss = np.empty(n_runs)
-    pp = np.empty(n_runs)
-    os_mm = np.empty(n_runs)
-    ts_w = np.empty(n_runs)
-    load_err = np.full(n_runs, np.nan)
-    load_rec = np.full(n_runs, np.nan)
-    opens = np.where(np.abs(u) >= u_open, np.sign(u), 0.0)
-    rev = np.empty(n_runs)
-    for i in range(n_runs):
-        nz = opens[i][opens[i] != 0]
-        rev[i] = np.count_nonzero(np.diff(nz)) / max(t[-1], dt)
-        # the positioning part: up to the load step (the whole run without one)
-        t_end_i = min(float(t[-1]), float(t_load[i]) - 1e-9)
-        pre = t <= t_end_i + 1e-12
-        yl = y[i, pre & (t >= t_end_i - ess_window + 1e-9)]
-        with np.errstate(invalid="ignore"):
-            ss[i] = np.mean(np.abs(r1[i] - yl))
-            pp[i] = np.max(yl) - np.min(yl)
-        step = r1[i] - r0[i]
-        sgn = 1.0 if step >= 0 else -1.0
-        yp = y[i, pre]
-        with np.errstate(invalid="ignore"):
-            os_mm[i] = max(0.0, float(np.max(sgn * (yp - r1[i]))))
-        band = max(BAND_FRACTION * abs(step), BAND_FLOOR)
-        out_band = np.abs(yp - r1[i]) > band
-        if not np.all(np.isfinite(yp)) or out_band[-1]:
-            ts_w[i] = np.nan
-        else:
-            j = np.flatnonzero(out_band)
-            ts_w[i] = float(t[j[-1] + 1]) if j.size else 0.0
-        if np.isfinite(t_load[i]) and t_load[i] < t[-1]:
-            post = t >= t_load[i] + LOAD_RECOVER - 1e-9
-            e_post = np.abs(y[i, t >= t_load[i] - 1e-9] - r1[i])
-            load_err[i] = float(np.max(np.abs(y[i, post] - r1[i]))) if post.any() else np.nan
-            out_tol = e_post > LOAD_TOL
-            if not out_tol[-1]:
-                j = np.flatnonzero(out_tol)
-                load_rec[i] = float((j[-1] + 1) * dt) if j.size else 0.0
-            else:
-                load_rec[i] = np.inf
+    f = {k: np.asarray(summary[k], dtype=float) for k in summary}
     diverged = np.asarray(summary["diverged_at"]) >= 0
-    ts = np.asarray(summary["settling_time"], dtype=float)
-    allow = np.maximum(OS_FRACTION * np.abs(r1 - r0), OS_FLOOR)
+    ts = f["settling_time"]
     tt = np.tile(t_travel, reps)
-    with np.errstate(invalid="ignore"):
-        contact = (np.nanmin(y, axis=1) <= 1e-6) | (np.nanmax(y, axis=1) >= strokes - 1e-6)
+    has_load = np.tile(np.array([math.isfinite(s.load_time) and s.load_time < t[-1] for s in scenarios]), reps)
     return {
-        "hunt_mean_abs_e": ss, "hunt_pp": pp, "valve_reversals": rev,
-        "overshoot": np.asarray(summary["overshoot"], dtype=float), "settling_time": ts,
-        "settle_ratio": ts / tt, "itae": np.asarray(summary["itae"], dtype=float),
-        "max_abs_u": np.asarray(summary["max_abs_u"], dtype=float),
-        "time_saturated": np.asarray(summary["time_saturated"], dtype=float),
-        "final_error": np.asarray(summary["final_error"], dtype=float),
-        "overshoot_mm": os_mm, "overshoot_excess": np.maximum(0.0, os_mm - allow),
-        "settling_time_w": ts_w, "settle_ratio_w": ts_w / tt, "stop_contact": contact,
-        "load_err": load_err, "load_recovery": load_rec, "diverged": diverged,
+        "hunt_mean_abs_e": f["hunt_mean_abs_e"], "hunt_pp": f["hunt_pp"],
+        "valve_reversals": f["n_valve_reversals"] / max(float(t[-1]), dt),
+        "overshoot": f["overshoot"], "settling_time": ts,
+        "settle_ratio": ts / tt, "itae": f["itae"], "max_abs_u": f["max_abs_u"],
+        "time_saturated": f["time_saturated"], "final_error": f["final_error"],
+        "overshoot_mm": f["overshoot_abs"], "overshoot_excess": f["overshoot_excess"],
+        "settling_time_w": f["settling_time_w"], "settle_ratio_w": f["settling_time_w"] / tt,
+        "stop_contact": np.asarray(summary["n_stop"]) > 0,
+        "load_err": np.where(has_load, f["load_err"], np.nan),
+        "load_recovery": np.where(has_load, f["load_recovery"], np.nan), "diverged": diverged,
     }
 
 
@@ -892,8 +869,9 @@ class RobustTuneResult:
 def _evaluate_many(configs: Sequence[ControllerConfig], scenarios: Sequence[Scenario], t_travel: np.ndarray,
                    t_end: float, dt: float, ess_window: float, precision: str, workers: int | None = None
                    ) -> dict[str, np.ndarray]:
-    summary, y, u, t = run_scenarios(configs, scenarios, t_end, dt, precision, workers=workers)
-    return positioning_metrics(summary, y, u, t, scenarios, t_travel, ess_window=ess_window)
+    summary, _, _, t = run_scenarios(configs, scenarios, t_end, dt, precision, workers=workers, traces=False,
+                                     ess_window=ess_window)
+    return positioning_metrics(summary, t, scenarios, t_travel)
 
 
 def robust_tune(base: ControllerConfig, space: SearchSpace | Sequence[str], scenarios: Sequence[Scenario] | None = None,
