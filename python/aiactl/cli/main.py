@@ -20,7 +20,7 @@ from typing import Any, Sequence
 
 from .._version import __version__
 from ..errors import ConfigError
-from . import analyze, export, hil, identify, info, pil, record, reproduce, run, simulate, sweep, tune
+from . import analyze, designmap, export, hil, identify, info, pil, record, reproduce, run, simulate, sweep, tune
 from . import tuner as tuner_verb
 from .progress import Progress, emit
 from .stop import Terminated, handling_stops, rearm
@@ -33,6 +33,7 @@ VERBS: dict[str, ModuleType] = {
     "identify": identify, "export": export, "sweep": sweep,
     "analyze": analyze, "pil": pil, "hil": hil, "record": record,
     "tuner": tuner_verb,
+    "designmap": designmap,
 }
 
 
