@@ -45,6 +45,9 @@ def main() -> int:
     if (ROOT / "bench" / "bench_physics.py").exists():
         failures += run("Physics plant: the four speed targets, fixed RK4 vs integration by error",
                         [py, "bench/bench_physics.py", "--json", str(OUT / "physics.json")]) != 0
+    if (ROOT / "bench" / "bench_stroke_tune.py").exists():
+        failures += run("Robust tuning at the design map's budget (<= 30 s per family)",
+                        [py, "bench/bench_stroke_tune.py", "--json", str(OUT / "stroke_tune.json")]) != 0
     if (ROOT / "bench" / "bench_reproduce.py").exists():
         failures += run("aiactl reproduce", [py, "bench/bench_reproduce.py", "--json", str(OUT / "reproduce.json")]) != 0
     if (ROOT / "bench" / "bench_ident.py").exists():

@@ -28,7 +28,8 @@ def test_cells_plants_and_feasibility() -> None:
 
 def test_designmap_verb_tiny(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "map"
-    argv = ["designmap", "--out", str(out), "--pwm", "2,10", "--delay", "2", "--friction", "1.6", "--particles", "2",
+    argv = ["designmap", "--out", str(out), "--pwm", "2", "--extra", "10/2/1.6", "--delay", "2", "--friction", "1.6",
+            "--particles", "2",
             "--iterations", "1", "--tune-n", "2", "--heldout-n", "3", "--workers", "1"]
     assert main(argv) == 0
     text = capsys.readouterr().out
@@ -59,3 +60,5 @@ def test_designmap_bad_flags(capsys: pytest.CaptureFixture[str], tmp_path: Path)
     assert "--pwm" in capsys.readouterr().err
     assert main(["designmap", "--out", str(tmp_path), "--family", "nope"]) == 2
     assert "--family" in capsys.readouterr().err
+    assert main(["designmap", "--out", str(tmp_path), "--extra", "1/0.25"]) == 2
+    assert "--extra" in capsys.readouterr().err

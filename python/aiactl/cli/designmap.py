@@ -42,6 +42,9 @@ def add_cli(subparsers: Any) -> None:
                    help="valve opening delays, ms; closing 0.75x (default: %(default)s)")
     p.add_argument("--friction", default=",".join(f"{v:g}" for v in dm.FRICTION),
                    help="F_s/F_c ratios (default: %(default)s)")
+    p.add_argument("--extra", default="", metavar="CELLS",
+                   help="more cells beyond the grid, PWM/delay/ratio (ms, ms, -) separated by commas, e.g. "
+                   "1/0.25/1.05,1/0.25/1.1 (default: none)")
     p.add_argument("--family", default=dm.FAMILY, help="family of aiactl.tune.physics.STROKE_FAMILIES (default: %(default)s)")
     p.add_argument("--particles", type=int, default=dm.BUDGET.n_particles, help="PSO particles (default: %(default)s)")
     p.add_argument("--iterations", type=int, default=dm.BUDGET.n_iterations, help="PSO iterations (default: %(default)s)")
@@ -66,6 +69,13 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     cells = dm.grid(_floats(args.pwm, "--pwm"), _floats(args.delay, "--delay"), _floats(args.friction, "--friction"))
+    for item in filter(None, (x.strip() for x in args.extra.split(","))):
+        vals = _floats(item.replace("/", ","), "--extra")
+        if len(vals) != 3:
+            raise ConfigError(f"--extra cells are PWM/delay/ratio, got {item!r}")
+        cell = dm.Cell(*vals)
+        if cell not in cells:
+            cells.append(cell)
     options = dataclasses.replace(dm.BUDGET, n_particles=args.particles, n_iterations=args.iterations)
     tune = dataclasses.replace(dm.MAP_TUNING_SPREAD, n=args.tune_n)
     held = dataclasses.replace(dm.MAP_HELDOUT_SPREAD, n=args.heldout_n)
