@@ -180,3 +180,21 @@ def test_heldout_and_tuning_sets_of_the_cross_check_are_disjoint() -> None:
     plant = pneumatic_plant()
     check_disjoint(ScenarioSpread(n=10, seed=2221, small_fraction=0.35, cap_fraction=0.35, load_fraction=0.4,
                                   load_time=2.0).draw(plant), physics.STROKE_TUNING_SPREAD.draw(plant))
+
+
+def test_fixed_point_runs_have_the_same_figures_from_their_traces() -> None:
+    # aia_sim_run_fx (the fixed-point controller) computes the summary from its trace: the same figures
+    from aiactl.tune.robust import positioning_of
+    plant = pneumatic_plant()
+    sc = ScenarioSpread(n=3, seed=2223, small_fraction=0.5, load_fraction=0.5, load_time=1.5).draw(plant)
+    pi = physics.STROKE_FAMILIES["stroke_pi"][0]
+    res = simulate_batch([s.plant for s in sc], pi, [s.reference for s in sc], 2.5, 1e-3,
+                         sensor=[s.sensor for s in sc], traces=True, fixed=True,
+                         positioning=[positioning_of(s, 1.0) for s in sc])
+    ref = _reference_figures(res.traces["y"].astype(float), res.traces["u"].astype(float), res.t, sc,
+                             np.ones(len(sc)), 1.0)
+    assert res.summary["hunt_mean_abs_e"] == pytest.approx(ref["ss"], rel=1e-9, abs=1e-12)
+    assert res.summary["overshoot_excess"] == pytest.approx(ref["os_excess"], rel=1e-9, abs=1e-12)
+    assert res.summary["settling_time_w"] == pytest.approx(ref["ts_w"], nan_ok=True, abs=1e-12)
+    assert res.summary["load_err"] == pytest.approx(ref["load_err"], nan_ok=True, rel=1e-9)
+    assert res.summary["n_valve_reversals"] / 2.5 == pytest.approx(ref["rev"])

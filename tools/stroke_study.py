@@ -4,7 +4,8 @@
                                                   # positioning controllers) on the whole-stroke held-out set
     python tools/stroke_study.py --tune           # re-tune the whole-stroke families, then evaluate
     python tools/stroke_study.py --recommend stroke_pid   # write experiments/recommended/ from the run
-    python tools/stroke_study.py --map --out DIR  # the hardware design map (PWM x valve delay x Fs/Fc)
+
+The hardware design map (PWM x valve delay x Fs/Fc) is `aiactl designmap --out DIR` (aiactl.tune.designmap).
 
 Spreads (aiactl.tune.physics): tuning STROKE_TUNING_SPREAD (24 scenarios, seed 11), held-out
 STROKE_HELDOUT_SPREAD (128 scenarios, seed 12): a third of the targets 2-10 mm from a cap, a third
@@ -15,19 +16,14 @@ of the whole-stroke composite (aiactl.tune.robust, metric "stroke").
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
 import time
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from aiactl.controllers import ControllerConfig, controller_from_toml
 from aiactl._toml import read_toml
-from aiactl.pneumatic import PneumaticPlant, pneumatic_plant
 from aiactl.tune import PSOOptions, physics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,103 +57,6 @@ def progress(t0: float):
     return cb
 
 
-# ------------------------------------------------------------------ design map
-
-PWM = (0.002, 0.005, 0.010, 0.020)
-DELAY = (0.0005, 0.001, 0.002)
-FRICTION = (1.1, 1.3, 1.6)
-
-
-def map_plant(t_pwm: float, delay: float, ratio: float) -> PneumaticPlant:
-    """The default plant with PWM period `t_pwm`, opening delay `delay` (closing 0.75 x, as the default's
-    2.0 / 1.5 ms) and F_s = ratio x F_c (F_c as today)."""
-    base = pneumatic_plant().params
-    p = dataclasses.replace(base, t_pwm=t_pwm, t_open=delay, t_close=0.75 * delay,
-                            f_static=ratio * base.f_coulomb)
-    return PneumaticPlant(p, name=f"pwm{t_pwm * 1e3:g}ms-delay{delay * 1e3:g}ms-fs{ratio:g}")
-
-
-def design_map(family: str, options: PSOOptions, n_tune: int, n_heldout: int, out: Path | None) -> list[dict[str, Any]]:
-    base, _ = physics.STROKE_FAMILIES[family]
-    tuned = TUNED / f"{family}.toml"
-    start = load(tuned) if tuned.is_file() else base
-    tune_spread = dataclasses.replace(physics.STROKE_TUNING_SPREAD, n=n_tune)
-    held = dataclasses.replace(physics.STROKE_HELDOUT_SPREAD, n=n_heldout)
-    rows = []
-    t0 = time.time()
-    for t_pwm in PWM:
-        for delay in DELAY:
-            for ratio in FRICTION:
-                row: dict[str, Any] = {"t_pwm_ms": t_pwm * 1e3, "delay_ms": delay * 1e3, "fs_fc": ratio}
-                if delay + 0.75 * delay >= t_pwm:
-                    row["status"] = "valve cannot open and close within one PWM period"
-                    rows.append(row)
-                    print(f"{row}", file=sys.stderr, flush=True)
-                    continue
-                plant = map_plant(t_pwm, delay, ratio)
-                res = physics.tune_stroke([family], options=options, spread=tune_spread, plant=plant,
-                                          starts={family: start})[family]
-                st = physics.evaluate_stroke({family: res.best}, spread=held, plant=plant,
-                                             tuning_spread=tune_spread).stats[family]
-                row.update(status="ok", cost=res.best_cost,
-                           ss_p50=st["hunt_mean_abs_e"]["p50"], ss_p95=st["hunt_mean_abs_e"]["p95"],
-                           ss_max=st["hunt_mean_abs_e"]["max"], os_excess_max=st["overshoot_excess"]["max"],
-                           ts_ratio_p95=st["settle_ratio_w"]["p95"],
-                           load_err_max=st.get("load_err", {}).get("max", math.nan),
-                           stop_contacts=st["stop_contact"]["count"], diverged=st["diverged"]["count"])
-                rows.append(row)
-                print(f"{row} ({time.time() - t0:.0f} s)", file=sys.stderr, flush=True)
-    if out is not None:
-        write_map(rows, out, family, options, n_tune, n_heldout)
-    return rows
-
-
-def _f(v: Any, nd: int = 3) -> str:
-    return "unsettled" if isinstance(v, float) and math.isinf(v) else f"{v:.{nd}f}"
-
-
-def write_map(rows: list[dict[str, Any]], out: Path, family: str, options: PSOOptions, n_tune: int,
-              n_heldout: int) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "map.json").write_text(json.dumps({"family": family, "particles": options.n_particles,
-                                              "iterations": options.n_iterations, "tuning_scenarios": n_tune,
-                                              "heldout_scenarios": n_heldout, "rows": rows}, indent=1))
-    lines = ["| PWM ms | delay ms | Fs/Fc | steady \\|e\\| mm p50 / p95 / max | overshoot beyond allowance max mm "
-             "| Ts/travel p95 | \\|e\\| after load step max mm | end-stop contacts |", "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        if r["status"] != "ok":
-            lines.append(f"| {r['t_pwm_ms']:g} | {r['delay_ms']:g} | {r['fs_fc']:g} | {r['status']} | | | | |")
-            continue
-        lines.append(f"| {r['t_pwm_ms']:g} | {r['delay_ms']:g} | {r['fs_fc']:g} | {_f(r['ss_p50'])} / {_f(r['ss_p95'])} / "
-                     f"{_f(r['ss_max'])} | {_f(r['os_excess_max'])} | {_f(r['ts_ratio_p95'], 2)} | "
-                     f"{_f(r['load_err_max'])} | {int(r['stop_contacts'])} |")
-    ok = [r for r in rows if r["status"] == "ok" and r["ss_p95"] <= 0.02]
-    cheapest = max(ok, key=lambda r: (r["t_pwm_ms"], r["delay_ms"], r["fs_fc"])) if ok else None
-    lines += ["", "Cheapest cell with p95 steady error <= 0.02 mm: " +
-              (f"PWM {cheapest['t_pwm_ms']:g} ms, delay {cheapest['delay_ms']:g} ms, Fs/Fc {cheapest['fs_fc']:g}"
-               if cheapest else "none in this map")]
-    (out / "map.md").write_text("\n".join(lines) + "\n")
-    fig, ax = plt.subplots(figsize=(8, 5))
-    for delay in DELAY:
-        for ratio in FRICTION:
-            pts = [(r["t_pwm_ms"], r["ss_p95"]) for r in rows
-                   if r["status"] == "ok" and r["delay_ms"] == delay * 1e3 and r["fs_fc"] == ratio]
-            if pts:
-                x, y = zip(*pts)
-                ax.plot(x, y, marker="o", label=f"delay {delay * 1e3:g} ms, Fs/Fc {ratio:g}")
-    ax.axhline(0.02, color="k", ls="--", lw=0.8)
-    ax.set(xlabel="PWM period (ms)", ylabel="p95 steady mean |e| (mm)", yscale="log",
-           title=f"{physics.LABELS.get(family, family)} re-tuned per cell ({options.n_particles} x "
-                 f"{options.n_iterations} PSO, {n_tune} tuning / {n_heldout} held-out scenarios)")
-    ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(out / "map.png", dpi=90)
-
-
 # ------------------------------------------------------------------ main
 
 def main(argv: list[str] | None = None) -> int:
@@ -168,16 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iterations", type=int, default=physics.BUDGET.n_iterations, help="PSO iterations (%(default)s)")
     ap.add_argument("--dir", default=str(TUNED), help="tuned TOML files (default %(default)s)")
     ap.add_argument("--recommend", default=None, metavar="FAMILY", help="write experiments/recommended/ from FAMILY")
-    ap.add_argument("--map", action="store_true", help="the hardware design map instead of the study")
-    ap.add_argument("--map-family", default="stroke_pid", help="family re-tuned per map cell (%(default)s)")
-    ap.add_argument("--map-tune", type=int, default=physics.STROKE_TUNING_SPREAD.n, help="tuning scenarios per cell")
-    ap.add_argument("--map-heldout", type=int, default=physics.STROKE_HELDOUT_SPREAD.n, help="held-out scenarios per cell")
-    ap.add_argument("--out", default=None, help="write table.md / results.json (or the map) here")
+    ap.add_argument("--out", default=None, help="write table.md / results.json here")
     a = ap.parse_args(argv)
     options = PSOOptions(n_particles=a.particles, n_iterations=a.iterations)
-    if a.map:
-        design_map(a.map_family, options, a.map_tune, a.map_heldout, Path(a.out) if a.out else None)
-        return 0
     d = Path(a.dir)
     if a.tune:
         t0 = time.time()
