@@ -46,7 +46,8 @@ source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 exclude_patterns = ["_build", "_templates", "**/README.md", "auto_examples/*.ipynb",
                     "auto_examples/*.py", "auto_examples/*.zip", "auto_examples/*.md5",
-                    "auto_examples/*.json"]
+                    "auto_examples/*.json",
+                    "figures/**/*.md"]  # generated tables, included by the pages that show them
 templates_path = ["_templates"]
 nitpicky = True
 
