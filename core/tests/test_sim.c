@@ -708,6 +708,88 @@ static void test_hunting_hand(void)
     AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
 }
 
+/* The positioning figures (opts.pos) by hand: the plant's output stays 0
+ * (B = 0), so e_k = r_k and u_k = r_k (P, kp = 1), and every figure follows
+ * from r and y_initial alone. */
+static void test_positioning_hand(void)
+{
+    static const aia_real A1[1] = {0.5}, B1[1] = {0}, C1[1] = {1};
+    static const aia_real r[9] = {0, 1, 3, -2, 2, 5, -1, 1, 4};
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    aia_lss l;
+    aia_plant p;
+    aia_sim_opts o;
+    aia_summary s;
+    pi_config(&cfg, (aia_real)0.1, 1, 0);
+    AIA_CHECK_EQ_INT(aia_lss_init(&l, 1, A1, B1, C1, 0, NULL, 1), AIA_OK);
+    aia_sim_opts_default(&o, 9, cfg.dt);
+    AIA_CHECK_EQ_INT(o.pos, 0);
+    AIA_CHECK_EQ_INT(o.load_at, -1);
+    /* pos = 0: NaN and -1 */
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK(isnan(s.overshoot_abs) && isnan(s.settling_time_w) && isnan(s.load_err));
+    AIA_CHECK_EQ_INT(s.n_stop, -1);
+    AIA_CHECK_EQ_INT(s.n_valve_reversals, -1);
+    /* r_final 4 from y_initial 2: y = 0 never arrives, 4 below the target */
+    o.pos = 1;
+    o.y_initial = 2;
+    o.load_at = 5;
+    o.win_start = 2;
+    o.settle_floor = 5;
+    o.u_open = 2;
+    o.load_tol = 4;
+    o.load_settle = 2;
+    o.stop_hi = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK_NEAR(s.hunt_pp, 5, 0);                 /* e = 3, -2, 2 at k = 2..4 */
+    AIA_CHECK_NEAR(s.hunt_mean_abs_e, 7.0 / 3.0, AIA_TOL(1e-15, 1e-6));
+    AIA_CHECK_NEAR(s.overshoot_abs, 0, 0);
+    AIA_CHECK_NEAR(s.overshoot_excess, 0, 0);
+    AIA_CHECK_NEAR(s.settling_time_w, 0, 0);         /* |y - 4| = 4 < max(0.04, 5) */
+    AIA_CHECK(isnan(s.t_arrive));
+    AIA_CHECK_NEAR(s.load_err, 4, 0);                /* max |e| at k = 7, 8 */
+    AIA_CHECK_NEAR(s.load_recovery, 0.1, AIA_TOL(1e-15, 1e-7)); /* out of 4 at k = 5 only */
+    AIA_CHECK_EQ_INT(s.n_valve_reversals, 2);        /* 3 (+), -2 (-), 2 (+), 5, 4 */
+    AIA_CHECK_EQ_INT(s.n_stop, 9);                   /* y = 0 >= stop_hi = 0 */
+    /* from y_initial 10 down to 4: y = 0 is 4 beyond; allowance max(0.06, 1) */
+    o.y_initial = 10;
+    o.settle_floor = 0;
+    o.os_floor = 1;
+    o.load_tol = 3;
+    o.stop_hi = INFINITY;
+    o.stop_lo = -1;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK_NEAR(s.overshoot_abs, 4, 0);
+    AIA_CHECK_NEAR(s.overshoot_excess, 3, 0);
+    AIA_CHECK(isnan(s.settling_time_w));              /* out of the band at k = L - 1 */
+    AIA_CHECK_NEAR(s.t_arrive, 0, 0);
+    AIA_CHECK(isinf(s.load_recovery) && s.load_recovery > 0); /* |e| = 4 > 3 at the last sample */
+    AIA_CHECK_EQ_INT(s.n_stop, 0);
+    /* no load step (load_at beyond the run): the window runs to the end, no load figures */
+    o.load_at = 9;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK_NEAR(s.hunt_pp, 7, 0);                 /* e = 3, -2, 2, 5, -1, 1, 4 */
+    AIA_CHECK(isnan(s.load_err) && isnan(s.load_recovery));
+    /* bad options are refused */
+    o.load_at = -2;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+    o.load_at = -1;
+    o.u_open = (aia_real)NAN;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+    o.u_open = 0;
+    o.pos = 2;
+    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+}
+
 /* The hunting figures of the batch kernel equal aia_sim_run's bit for bit
  * (enough lanes and samples for the kernel: AIA_BLK_MIN, AIA_BLK_MIN_STEPS),
  * and equal the figures computed here from the traces. */
@@ -924,6 +1006,7 @@ int main(void)
     AIA_RUN(test_batch);
     AIA_RUN(test_hunting_hand);
     AIA_RUN(test_hunting_batch);
+    AIA_RUN(test_positioning_hand);
     AIA_RUN(test_every_field_batch);
     AIA_RUN(test_sensor);
     AIA_RUN(test_divergence);
