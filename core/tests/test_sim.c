@@ -711,25 +711,31 @@ static void test_hunting_hand(void)
 /* The positioning figures (opts.pos) by hand: the plant's output stays 0
  * (B = 0), so e_k = r_k and u_k = r_k (P, kp = 1), and every figure follows
  * from r and y_initial alone. */
+static aia_status run_zero_output(const aia_sim_opts *o, const aia_real *r, aia_summary *s)
+{
+    static const aia_real a0[1] = {0.5}, b0[1] = {0}, c0[1] = {1};
+    aia_ctrl_config g;
+    aia_ctrl ctl;
+    aia_lss lss;
+    aia_plant pl;
+    pi_config(&g, o->dt, 1, 0);
+    if (aia_ctrl_init(&ctl, &g) != AIA_OK || aia_lss_init(&lss, 1, a0, b0, c0, 0, NULL, 1) != AIA_OK ||
+        aia_plant_from_lss(&pl, &lss) != AIA_OK) {
+        return AIA_ERR_STATE;
+    }
+    return aia_sim_run(&ctl, &pl, o, r, NULL, s);
+}
+
 static void test_positioning_hand(void)
 {
-    static const aia_real A1[1] = {0.5}, B1[1] = {0}, C1[1] = {1};
     static const aia_real r[9] = {0, 1, 3, -2, 2, 5, -1, 1, 4};
-    aia_ctrl_config cfg;
-    aia_ctrl c;
-    aia_lss l;
-    aia_plant p;
     aia_sim_opts o;
     aia_summary s;
-    pi_config(&cfg, (aia_real)0.1, 1, 0);
-    AIA_CHECK_EQ_INT(aia_lss_init(&l, 1, A1, B1, C1, 0, NULL, 1), AIA_OK);
-    aia_sim_opts_default(&o, 9, cfg.dt);
+    aia_sim_opts_default(&o, 9, (aia_real)0.1);
     AIA_CHECK_EQ_INT(o.pos, 0);
     AIA_CHECK_EQ_INT(o.load_at, -1);
     /* pos = 0: NaN and -1 */
-    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK_EQ_INT(run_zero_output(&o, r, &s), AIA_OK);
     AIA_CHECK(isnan(s.overshoot_abs) && isnan(s.settling_time_w) && isnan(s.load_err));
     AIA_CHECK_EQ_INT(s.n_stop, -1);
     AIA_CHECK_EQ_INT(s.n_valve_reversals, -1);
@@ -743,9 +749,7 @@ static void test_positioning_hand(void)
     o.load_tol = 4;
     o.load_settle = 2;
     o.stop_hi = 0;
-    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK_EQ_INT(run_zero_output(&o, r, &s), AIA_OK);
     AIA_CHECK_NEAR(s.hunt_pp, 5, 0);                 /* e = 3, -2, 2 at k = 2..4 */
     AIA_CHECK_NEAR(s.hunt_mean_abs_e, 7.0 / 3.0, AIA_TOL(1e-15, 1e-6));
     AIA_CHECK_NEAR(s.overshoot_abs, 0, 0);
@@ -763,9 +767,7 @@ static void test_positioning_hand(void)
     o.load_tol = 3;
     o.stop_hi = INFINITY;
     o.stop_lo = -1;
-    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK_EQ_INT(run_zero_output(&o, r, &s), AIA_OK);
     AIA_CHECK_NEAR(s.overshoot_abs, 4, 0);
     AIA_CHECK_NEAR(s.overshoot_excess, 3, 0);
     AIA_CHECK(isnan(s.settling_time_w));              /* out of the band at k = L - 1 */
@@ -774,20 +776,18 @@ static void test_positioning_hand(void)
     AIA_CHECK_EQ_INT(s.n_stop, 0);
     /* no load step (load_at beyond the run): the window runs to the end, no load figures */
     o.load_at = 9;
-    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_plant_from_lss(&p, &l), AIA_OK);
-    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_OK);
+    AIA_CHECK_EQ_INT(run_zero_output(&o, r, &s), AIA_OK);
     AIA_CHECK_NEAR(s.hunt_pp, 7, 0);                 /* e = 3, -2, 2, 5, -1, 1, 4 */
     AIA_CHECK(isnan(s.load_err) && isnan(s.load_recovery));
     /* bad options are refused */
     o.load_at = -2;
-    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+    AIA_CHECK_EQ_INT(run_zero_output(&o, r, &s), AIA_ERR_SIM_OPTIONS);
     o.load_at = -1;
     o.u_open = (aia_real)NAN;
-    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+    AIA_CHECK_EQ_INT(run_zero_output(&o, r, &s), AIA_ERR_SIM_OPTIONS);
     o.u_open = 0;
     o.pos = 2;
-    AIA_CHECK_EQ_INT(aia_sim_run(&c, &p, &o, r, NULL, &s), AIA_ERR_SIM_OPTIONS);
+    AIA_CHECK_EQ_INT(run_zero_output(&o, r, &s), AIA_ERR_SIM_OPTIONS);
 }
 
 /* The hunting figures of the batch kernel equal aia_sim_run's bit for bit
