@@ -462,8 +462,31 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
 
 def positioning_of(scenario: Scenario, ess_window: float = 3.0, u_open: float = U_OPEN) -> Positioning:
     """The C summary's positioning options of a scenario's run (:class:`aiactl.simulate.Positioning`):
-    the window, its load step, the allowances of :data:`POSITIONING_KEYS` and its plant's end stops
-    (none on a linear plant)."""
+    the window, its load step, the allowances of ``POSITIONING_KEYS`` and its plant's end stops
+    (none on a linear plant).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run: its plant (end stops from ``params.stroke`` when it has one) and load step.
+    ess_window : float
+        Length of the hunting window, s.
+    u_open : float
+        Command, %, beyond which a valve counts as open (valve reversals).
+
+    Returns
+    -------
+    aiactl.simulate.Positioning
+        The options of ``opts.pos``.
+
+    Examples
+    --------
+    >>> from aiactl import pneumatic, tune
+    >>> s = tune.robust.ScenarioSpread(n=1, seed=3, step_max=50.0).draw(pneumatic.PneumaticPlant())[0]
+    >>> pos = tune.robust.positioning_of(s)
+    >>> pos.window, pos.stop_lo < pos.stop_hi
+    (3.0, True)
+    """
     stroke = getattr(getattr(scenario.plant, "params", None), "stroke", math.inf) * 1e3
     return Positioning(window=ess_window, load_time=scenario.load_time, settle_floor=BAND_FLOOR,
                        os_fraction=OS_FRACTION, os_floor=OS_FLOOR, u_open=u_open,
