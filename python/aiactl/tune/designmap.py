@@ -222,7 +222,7 @@ def write_outputs(out: str | Path, rows: Sequence[Mapping[str, Any]], settings: 
              "| PWM ms | delay ms | Fs/Fc | steady mean \\|e\\| mm | hunting p-p mm | overshoot beyond allowance mm "
              "| Ts / travel | \\|e\\| 0.5 s after a load step mm | end-stop contacts | diverged |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
+    for r in sorted(rows, key=lambda r: (r["t_pwm_ms"], r["delay_ms"], r["fs_fc"])):
         head = f"| {r['t_pwm_ms']:g} | {r['delay_ms']:g} | {r['fs_fc']:g} |"
         if r["status"] != "ok":
             lines.append(f"{head} {r['status']} ({r.get('why', '')}) | | | | | | |")
