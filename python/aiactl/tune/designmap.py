@@ -254,20 +254,31 @@ def _figure(out: Path, rows: Sequence[Mapping[str, Any]], settings: Mapping[str,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 5))
-    combos = sorted({(r["delay_ms"], r["fs_fc"]) for r in rows})
-    for delay, ratio in combos:
-        pts = sorted((r["t_pwm_ms"], r["steady"][1]) for r in rows
-                     if r["status"] == "ok" and r["delay_ms"] == delay and r["fs_fc"] == ratio)
-        if pts:
-            x, y = zip(*pts)
-            ax.plot(x, y, marker="o", label=f"delay {delay:g} ms, Fs/Fc {ratio:g}")
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    delays = sorted({r["delay_ms"] for r in rows})
+    ratios = sorted({r["fs_fc"] for r in rows})
+    # colour: the friction ratio; line style and marker: the valve delay
+    cmap = plt.get_cmap("viridis")
+    colour = {f: cmap(i / max(1, len(ratios) - 1) * 0.9) for i, f in enumerate(ratios)}
+    styles = ["-", "--", ":", "-."]
+    marks = ["o", "s", "^", "D", "v"]
+    for i, delay in enumerate(delays):
+        for ratio in ratios:
+            pts = sorted((r["t_pwm_ms"], r["steady"][1]) for r in rows
+                         if r["status"] == "ok" and r["delay_ms"] == delay and r["fs_fc"] == ratio)
+            if pts:
+                x, y = zip(*pts)
+                ax.plot(x, y, ls=styles[i % len(styles)], marker=marks[i % len(marks)], color=colour[ratio],
+                        label=f"delay {delay:g} ms, Fs/Fc {ratio:g}")
     ax.axhline(TARGET, color="k", ls="--", lw=0.8, label=f"{TARGET:g} mm")
-    ax.set(xlabel="PWM period (ms)", ylabel="p95 steady mean |e| (mm), held out", yscale="log",
+    ax.set(xlabel="PWM period (ms)", ylabel="p95 steady mean |e| (mm), held out", yscale="log", xscale="log",
            title=f"{LABELS.get(settings['family'], settings['family'])} re-tuned per cell "
                  f"({settings['particles']} x {settings['iterations']} PSO, {settings['tuning']['n']} tuning / "
                  f"{settings['heldout']['n']} held-out scenarios)")
-    ax.legend(fontsize=7, ncol=2)
+    ticks = sorted({r["t_pwm_ms"] for r in rows})
+    ax.set_xticks(ticks)
+    ax.set_xticklabels([f"{t:g}" for t in ticks])
+    ax.legend(fontsize=7, ncol=3)
     fig.tight_layout()
     fig.savefig(out / "map.png.tmp.png", dpi=90)
     plt.close(fig)
