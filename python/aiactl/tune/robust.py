@@ -11,7 +11,7 @@ costs over the scenarios (mean, worst case or CVaR); :func:`robust_tune` runs
 the PSO on that cost and :func:`evaluate` reports a configuration on another
 (held-out) set.
 
-The figures are the C summary's (``aia_sim.h``, "Positioning figures"; :class:`aiactl.simulate.Positioning`),
+The figures are the C summary's (``aia_sim.h``, "Positioning figures"; :class:`aiactl.Positioning`),
 computed while the runs are stepped, without traces:
 
 - ``hunt_mean_abs_e``: mean of ``|r - y|`` over the last ``ess_window`` seconds before the load step
@@ -461,7 +461,7 @@ def check_disjoint(a: Sequence[Scenario], b: Sequence[Scenario]) -> None:
 
 
 def positioning_of(scenario: Scenario, ess_window: float = 3.0, u_open: float = U_OPEN) -> Positioning:
-    """The C summary's positioning options of a scenario's run (:class:`aiactl.simulate.Positioning`):
+    """The C summary's positioning options of a scenario's run (:class:`aiactl.Positioning`):
     the window, its load step, the allowances of ``POSITIONING_KEYS`` and its plant's end stops
     (none on a linear plant).
 
@@ -476,7 +476,7 @@ def positioning_of(scenario: Scenario, ess_window: float = 3.0, u_open: float = 
 
     Returns
     -------
-    aiactl.simulate.Positioning
+    aiactl.Positioning
         The options of ``opts.pos``.
 
     Examples
