@@ -31,33 +31,21 @@ import numpy as np
 from aiactl import PI, simulate_batch
 from aiactl.runfile import load_run_config
 from aiactl.tune import physics
-from aiactl.tune.robust import quantiles, robust_tune, travel_time
+from aiactl.tune.robust import positioning_metrics, positioning_of, quantiles, robust_tune, travel_time
 
 ROOT = Path(__file__).resolve().parents[1]
 TUNED = ROOT / "experiments" / "physics-tuned" / "positioning_pi.toml"
 LIM = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
 
 
-def runs(ctrl: PI, scen: list, t_end: float, dt: float, fixed: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(y, u) traces of the closed loops, one row per scenario, y the true position (mm)."""
+def runs(ctrl: PI, scen: list, t_end: float, dt: float, fixed: bool, tt: np.ndarray) -> dict[str, np.ndarray]:
+    """The positioning figures of the closed loops (the C summary's, aiactl.tune.robust.positioning_metrics):
+    steady mean |e| and hunting p-p over the last 3 s, overshoot %, Ts (2 %) / travel, valve reversals/s."""
     res = simulate_batch([s.plant for s in scen], ctrl, [s.reference for s in scen], t_end, dt,
-                         sensor=[s.sensor for s in scen], traces=True, fixed=fixed)
-    return np.asarray(res.traces["y"], dtype=float), np.asarray(res.traces["u"], dtype=float)
-
-
-def figures(y: np.ndarray, u: np.ndarray, t: np.ndarray, scenario, t_travel: float) -> dict[str, float]:
-    """steady mean |e| and hunting p-p over the last 3 s, overshoot %, Ts (2 %) / travel, valve reversals/s."""
-    ref, step = scenario.reference.final, scenario.step
-    last = t >= t[-1] - 3.0 + 1e-9
-    out = {"ss": float(np.mean(np.abs(ref - y[last]))), "hunt": float(np.ptp(y[last]))}
-    out["os"] = max(0.0, float(np.max(np.sign(step) * (y - ref)))) / abs(step) * 100.0
-    outside = np.nonzero(np.abs(y - ref) > 0.02 * abs(step))[0]
-    ts = 0.0 if outside.size == 0 else (math.inf if outside[-1] == len(t) - 1 else float(t[outside[-1] + 1]))
-    out["ts_ratio"] = ts / t_travel
-    opens = np.where(np.abs(u) >= 20.0, np.sign(u), 0.0)
-    nz = opens[opens != 0]
-    out["rev"] = float(np.count_nonzero(np.diff(nz))) / t[-1]
-    return out
+                         sensor=[s.sensor for s in scen], fixed=fixed, positioning=[positioning_of(s) for s in scen])
+    m = positioning_metrics(res.summary, res.t, scen, tt)
+    return {"ss": m["hunt_mean_abs_e"], "hunt": m["hunt_pp"], "os": m["overshoot"], "ts_ratio": m["settle_ratio"],
+            "rev": m["valve_reversals"]}
 
 
 def tune_pi() -> None:
@@ -89,21 +77,17 @@ def main(argv: list[str] | None = None) -> int:
              "the positioning PID's settings in a PI": pid_pos}
     scen = physics.HELDOUT_SPREAD.draw(physics.pneumatic_plant())[: a.n]
     dt, t_end = physics.DT, physics.EVAL_T_END
-    n = int(round(t_end / dt)) + 1  # the simulator's grid: 0 .. t_end inclusive
-    t = np.arange(n) * dt
     tt = travel_time(scen, dt=dt)
     print(f"{len(scen)} held-out scenarios (seed {physics.HELDOUT_SPREAD.seed}), {t_end:g} s, dt {dt:g} s; "
-          "p50 / p95 (p50 / max for |fixed - double|); the figures of aiactl.tune.robust.positioning_metrics, "
-          "overshoot and Ts from the trace")
+          "p50 / p95 (p50 / max for |fixed - double|); the figures of aiactl.tune.robust.positioning_metrics "
+          "(the C summary)")
     print("| controller | arithmetic | steady mean \\|e\\| mm | hunting p-p mm | OS % | Ts/travel | reversals/s |")
     print("|---|---|---|---|---|---|---|")
     for name, ctrl in ctrls.items():
         figs = {}
         for prec in ("double", "fixed"):
             print(f"  {name} {prec}", file=sys.stderr, flush=True)
-            y, u = runs(ctrl, scen, t_end, dt, prec == "fixed")
-            rows = [figures(y[i], u[i], t, s, tt[i]) for i, s in enumerate(scen)]
-            figs[prec] = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+            figs[prec] = runs(ctrl, scen, t_end, dt, prec == "fixed", tt)
             q = quantiles(figs[prec])  # the study's quantiles (aiactl.tune.robust)
             cell = [f"{q[k]['p50']:.3f} / {q[k]['p95']:.3f}" for k in ("ss", "hunt", "os")]
             cell.append(" / ".join("unsettled" if math.isinf(q["ts_ratio"][p]) else f"{q['ts_ratio'][p]:.2f}"
