@@ -25,6 +25,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -38,7 +39,7 @@ TUNED = ROOT / "experiments" / "physics-tuned" / "positioning_pi.toml"
 LIM = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
 
 
-def runs(ctrl: PI, scen: list, t_end: float, dt: float, fixed: bool, tt: np.ndarray) -> dict[str, np.ndarray]:
+def runs(ctrl: PI, scen: Sequence[Any], t_end: float, dt: float, fixed: bool, tt: np.ndarray) -> dict[str, np.ndarray]:
     """The positioning figures of the closed loops (the C summary's, aiactl.tune.robust.positioning_metrics):
     steady mean |e| and hunting p-p over the last 3 s, overshoot %, Ts (2 %) / travel, valve reversals/s."""
     res = simulate_batch([s.plant for s in scen], ctrl, [s.reference for s in scen], t_end, dt,
