@@ -44,15 +44,21 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
-exclude_patterns = ["_build", "_templates", "**/README.md", "auto_examples/*.ipynb",
+exclude_patterns = ["_build", "_templates", "_generated", "**/README.md", "auto_examples/*.ipynb",
                     "auto_examples/*.py", "auto_examples/*.zip", "auto_examples/*.md5",
-                    "auto_examples/*.json"]
+                    "auto_examples/*.json",
+                    "figures/**/*.md"]  # generated tables, included by the pages that show them
 templates_path = ["_templates"]
 nitpicky = True
 
 # -- generated pages: the API reference from __all__, the CLI reference from argparse
 api_pages.write_pages(HERE / "api")
 cli_reference.write(HERE / "cli.rst")
+# the controller field table of core.md, from the C X-macro (tools/field_table.py)
+sys.path.insert(0, str(HERE.parent / "tools"))
+import field_table  # noqa: E402
+
+field_table.write(HERE / "_generated" / "controller_fields.md")
 
 # -- autodoc / autosummary / numpydoc
 autosummary_generate = True
