@@ -1041,7 +1041,8 @@ static void test_advance_lanes_equal_single(void)
  * aia_sim_batch steps pneumatic runs in lanes (aia_pneu_advance_lanes): each
  * run equals aia_sim_run alone, trace and summary, bit for bit.  Nine runs
  * (two full blocks of four and one lane left), both integrators, sensor
- * noise and quantiser, a delayed sensor, hunting figures, different lengths.
+ * noise and quantiser, a delayed sensor, hunting and positioning figures,
+ * different lengths.
  */
 static void test_batch_lanes_equal_single(void)
 {
@@ -1077,6 +1078,8 @@ static void test_batch_lanes_equal_single(void)
         o[i].noise_seed = (uint64_t)i + 7;
         o[i].delay_samples = i == 4 ? 3 : 0;
         o[i].hunt = i % 2;
+        o[i].pos = i % 3 != 1; /* the positioning figures (the robust tuner's) */
+        o[i].win_start = 500;
         memset(&tr[i], 0, sizeof tr[i]);
         tr[i].y = ty[0][i];
         tr[i].u = tu[0][i];
