@@ -215,6 +215,12 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK(aia_nonneg_finite(cfg->band_retry), AIA_ERR_POSITIONING, "band_retry",
           "must be >= 0 and finite (0 = never)");
     CHECK(aia_nonneg_finite(cfg->cap_band), AIA_ERR_POSITIONING, "cap_band", "must be >= 0 and finite (0 = none)");
+    CHECK(cfg->kp_far > 0 && isfinite(cfg->kp_far), AIA_ERR_POSITIONING, "kp_far", "must be > 0 and finite (1 = none)");
+    CHECK(cfg->kd_far > 0 && isfinite(cfg->kd_far), AIA_ERR_POSITIONING, "kd_far", "must be > 0 and finite (1 = none)");
+    CHECK(aia_nonneg_finite(cfg->u_ff), AIA_ERR_POSITIONING, "u_ff", "must be >= 0 and finite (0 = none)");
+    CHECK((cfg->kp_far == 1 && cfg->kd_far == 1) || (isfinite(cfg->r_min) && isfinite(cfg->r_max)),
+          AIA_ERR_POSITIONING, cfg->kp_far != 1 ? "kp_far" : "kd_far",
+          "needs a finite r_min and r_max (the schedule runs from r_min to r_max)");
     return AIA_OK;
 }
 

@@ -90,7 +90,7 @@
     const AIA_B_BOOL b_dzon = AIA_B_CF(u_dz) > 0;
     AIA_B_BOOL b_inb = 0;
     aia_real b_rf, b_ht = 0;
-    aia_real b_e, b_d, b_in, b_p, b_it, b_dterm, b_uu, b_u, b_eta, b_ilm;
+    aia_real b_e, b_d, b_in, b_p, b_it, b_dterm, b_uu, b_u, b_eta, b_ilm, b_gd;
     aia_real b_kpn, b_kin, b_kdn;
     AIA_B_FLAGS_T b_fl = 0;
     AIA_B_BOOL b_inok, b_ok, b_commit;
@@ -210,17 +210,34 @@
             b_p = 0;
         }
     }
+    /* 5a. gains scheduled on the position: factors 1 + (k_far - 1) s, s = (y - r_min)/(r_max - r_min) in [0, 1] */
+    b_gd = 1;
+    if (AIA_B_GATE(AIA_KF_POS, AIA_B_OR(AIA_B_CF(kp_far) != 1, AIA_B_CF(kd_far) != 1))) {
+        const aia_real span = AIA_B_CF(r_max) - AIA_B_CF(r_min);
+        aia_real sp = (b_y - AIA_B_CF(r_min)) / span;
+        if (sp > 1) {
+            sp = 1;
+        } else if (!(sp > 0)) {
+            sp = 0;
+        }
+        if (AIA_B_CF(kp_far) != 1) {
+            b_p = b_p * (1 + (AIA_B_CF(kp_far) - 1) * sp);
+        }
+        if (AIA_B_CF(kd_far) != 1) {
+            b_gd = 1 + (AIA_B_CF(kd_far) - 1) * sp;
+        }
+    }
     b_it = b_ki * b_in;
     b_uu = b_p + b_it;
     b_dterm = 0;
     if (AIA_B_GATE(AIA_KF_PID, b_pid)) {
-        const aia_real dt_ = b_kd * b_d;
+        const aia_real dt_ = b_kd * b_d * b_gd;
         if (b_pid) {
             b_dterm = dt_;
             b_uu = b_uu + dt_;
         }
     }
-    /* 5b. dead-zone compensation: sign(u) u_dz added outside the band */
+    /* 5b. dead-zone compensation: sign(u) u_dz added outside the band; 5c. sign(e) u_ff */
 #define AIA_B_DZ_COMP(v)                                                                 \
     do {                                                                                 \
         if (AIA_B_GATE(AIA_KF_POS, b_dzon)) {                                            \
@@ -228,6 +245,13 @@
             const aia_real off_ = (v) > 0 ? dz_ : ((v) < 0 ? -dz_ : (aia_real)0);         \
             if (AIA_B_AND(b_dzon, !b_inb)) {                                             \
                 (v) = (v) + off_;                                                        \
+            }                                                                            \
+        }                                                                                \
+        if (AIA_B_GATE(AIA_KF_POS, AIA_B_CF(u_ff) > 0)) {                              \
+            const aia_real ff_ = AIA_B_CF(u_ff);                                         \
+            const aia_real fo_ = b_e > 0 ? ff_ : (b_e < 0 ? -ff_ : (aia_real)0);          \
+            if (AIA_B_AND(ff_ > 0, !b_inb)) {                                            \
+                (v) = (v) + fo_;                                                         \
             }                                                                            \
         }                                                                                \
     } while (0)

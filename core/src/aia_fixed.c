@@ -361,6 +361,9 @@ aia_status aia_fx_config_check(const aia_fx_config *cfg, const char **bad_field)
     FX_CHECK(cfg->cap_zone >= 0, AIA_ERR_POSITIONING, "cap_zone");
     FX_CHECK(cfg->cap_u >= 0, AIA_ERR_POSITIONING, "cap_u");
     FX_CHECK(cfg->cap_band >= 0, AIA_ERR_POSITIONING, "cap_band");
+    FX_CHECK(cfg->u_ff >= 0, AIA_ERR_POSITIONING, "u_ff");
+    FX_CHECK(cfg->kp_slope == 0 || (cfg->r_min < cfg->r_max && (int64_t)cfg->r_max - cfg->r_min < ((int64_t)1 << 31)),
+             AIA_ERR_POSITIONING, "kp_slope");
     return AIA_OK;
 }
 
@@ -440,6 +443,8 @@ static aia_q32 fx_bound_q32(aia_real v)
 #define AIA_FX_FIELD_cap_u AIA_PP_MARK(1)
 #define AIA_FX_FIELD_band_retry AIA_PP_MARK(1)
 #define AIA_FX_FIELD_cap_band AIA_PP_MARK(1)
+#define AIA_FX_FIELD_kp_far AIA_PP_MARK(1)
+#define AIA_FX_FIELD_u_ff AIA_PP_MARK(1)
 
 /* the first field outside AIA_FX_FIELD_* that is not at its default, or NULL
  * (generated from AIA_CTRL_CONFIG_FIELDS; a NaN is never a default) */
@@ -519,6 +524,26 @@ static aia_status fx_pos_from_real(aia_fx_config *out, const aia_ctrl_config *cf
     out->cap_u = aia_fx_from_real(cfg->cap_u);
     if (cfg->cap_zone > 0 && out->cap_zone == 0) {
         return aia_fx_refuse(bad_field, "cap_zone", AIA_ERR_POSITIONING);
+    }
+    if (!fx_fits(cfg->u_ff, q16_lim)) {
+        return aia_fx_refuse(bad_field, "u_ff", AIA_ERR_POSITIONING);
+    }
+    out->u_ff = aia_fx_from_real(cfg->u_ff);
+    if (cfg->u_ff > 0 && out->u_ff == 0) {
+        return aia_fx_refuse(bad_field, "u_ff", AIA_ERR_POSITIONING);
+    }
+    /* 5a. the Kp schedule as a slope per output unit (kd_far: no derivative in fixed point) */
+    out->kp_slope = 0;
+    if (cfg->kp_far != 1) {
+        const aia_real span = cfg->r_max - cfg->r_min; /* finite: aia_ctrl_config_check */
+        const aia_real slope = (cfg->kp_far - 1) / span;
+        if (!(span < q16_lim) || !fx_fits(slope, (aia_real)2147483648.0)) {
+            return aia_fx_refuse(bad_field, "kp_far", AIA_ERR_POSITIONING);
+        }
+        out->kp_slope = aia_fx_q32_from_real(slope);
+        if (out->kp_slope == 0) {
+            return aia_fx_refuse(bad_field, "kp_far", AIA_ERR_POSITIONING);
+        }
     }
     /* the hold retry counts samples: it leaves after floor(band_retry / dt) + 1 of them */
     out->band_retry_n = 0;
@@ -704,13 +729,18 @@ static aia_q32 fx_adapt(aia_q32 k, aia_q32 k0, aia_q32 g_y, uint32_t dt, aia_q16
     return kn;
 }
 
-/* steps 5 and 5b: u_unsat = P + I, plus sign(P + I) u_dz outside the band, saturated once
+/* steps 5, 5b and 5c: u_unsat = P + I, plus sign(P + I) u_dz and sign(e) u_ff outside the band, saturated once
  * (the offset goes the way of the sum: saturating before it would give the same value) */
-static aia_q16 fx_u_unsat(const aia_fx_config *cfg, int in_band, aia_q16 p, aia_q16 iterm, unsigned int *fl)
+static aia_q16 fx_u_unsat(const aia_fx_config *cfg, int in_band, aia_q16 e, aia_q16 p, aia_q16 iterm,
+                          unsigned int *fl)
 {
     int64_t s = (int64_t)p + iterm;
     if (cfg->u_dz > 0 && !in_band) {
         s += s > 0 ? cfg->u_dz : (s < 0 ? -(int64_t)cfg->u_dz : 0);
+    }
+    /* 5c. Coulomb feed-forward sign(e) u_ff */
+    if (cfg->u_ff > 0 && !in_band) {
+        s += e > 0 ? cfg->u_ff : (e < 0 ? -(int64_t)cfg->u_ff : 0);
     }
     return fx_sat32(s, fl);
 }
@@ -793,8 +823,14 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
     kp16 = fx_q32_to_q16(c->kp, &fl);
     ki16 = fx_q32_to_q16(c->ki, &fl);
     p = in_band ? 0 : fx_mul_q16(kp16, e, &fl);
+    /* 5a. Kp scheduled on the position: p (1 + kp_slope (clip(y) - r_min)), the factor in Q32.32 */
+    if (cfg->kp_slope != 0 && p != 0) {
+        const aia_q16 yc = y < cfg->r_min ? cfg->r_min : (y > cfg->r_max ? cfg->r_max : y);
+        const aia_q32 f = fx_add64((aia_q32)1 << 32, fx_mul_w16(cfg->kp_slope, (aia_q16)((int64_t)yc - cfg->r_min), &fl), &fl);
+        p = fx_mul_w16_q16(f, p, &fl);
+    }
     iterm = fx_mul_w16_q16(integ, ki16, &fl);
-    u_unsat = fx_u_unsat(cfg, in_band, p, iterm, &fl);
+    u_unsat = fx_u_unsat(cfg, in_band, e, p, iterm, &fl);
     /* 6. output limits, 6b. braking near the ends of the usable stroke */
     umin = cfg->u_min;
     umax = cfg->u_max;
@@ -813,7 +849,7 @@ aia_status aia_fx_step(aia_fx_ctrl *c, aia_q16 r, aia_q16 y, aia_q16 *u_out)
         integ = c->integ;
         fl |= AIA_FLAG_INT_HELD;
         iterm = fx_mul_w16_q16(integ, ki16, &fl);
-        u_unsat = fx_u_unsat(cfg, in_band, p, iterm, &fl);
+        u_unsat = fx_u_unsat(cfg, in_band, e, p, iterm, &fl);
         fl &= ~(unsigned int)(AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW);
         u = fx_limit(umin, umax, u_unsat, &fl);
     }

@@ -1143,6 +1143,101 @@ static void test_stroke_hand(void)
     AIA_CHECK(bad != NULL && strcmp(bad, "band_retry") == 0);
 }
 
+/* Gains scheduled on the position (kp_far, kd_far) and the Coulomb feed-forward (u_ff), by hand. */
+static void test_schedule_hand(void)
+{
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    const char *bad = NULL;
+    aia_real u;
+    /* P only, kp 2, stroke [0, 100], kp_far 3: factor 1 at y <= 0, 2 at y = 50, 3 at y >= 100 */
+    aia_test_unit_pi(&cfg);
+    cfg.kp = 2;
+    cfg.ki = 0;
+    cfg.r_min = 0;
+    cfg.r_max = 100;
+    cfg.kp_far = 3;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 1, 0) == 2);                 /* e 1, factor 1 */
+    AIA_CHECK(pos_step(&c, 51, 50) == 4);               /* e 1, factor 2 */
+    AIA_CHECK_NEAR(pos_step(&c, 100, 99), 5.96, AIA_TOL(1e-14, 1e-6)); /* e 1, factor 1 + 2 * 0.99 */
+    AIA_CHECK_NEAR(c.p_term, 5.96, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK(pos_step(&c, 100, 150) == -300);          /* beyond r_max: factor 3 (r clipped to 100: e -50) */
+    AIA_CHECK(pos_step(&c, 1, -20) == 42);              /* below r_min: factor 1 */
+    /* kd_far: PID with only the derivative (kd 1 s, dt 1 s, no filter): d = -(y_k - y_{k-1}) */
+    aia_test_unit_pi(&cfg);
+    cfg.dt = 1;
+    cfg.kp = 0;
+    cfg.ki = 0;
+    cfg.kd = 1;
+    cfg.deriv = AIA_DERIV_MEASUREMENT;
+    cfg.r_min = 0;
+    cfg.r_max = 100;
+    cfg.kd_far = (aia_real)0.5;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 0, 10) == 0);                /* first sample: no derivative */
+    u = pos_step(&c, 0, 20);                            /* d = -10, factor 1 - 0.5 * 0.2 = 0.9 */
+    AIA_CHECK_NEAR(u, -9, AIA_TOL(1e-14, 1e-6));
+    AIA_CHECK_NEAR(c.d_term, -9, AIA_TOL(1e-14, 1e-6));
+    /* off (1) is the unscheduled controller, bit for bit, and needs no stroke */
+    cfg.kd_far = 1;
+    cfg.r_min = -INFINITY;
+    cfg.r_max = INFINITY;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    pos_step(&c, 0, 10);
+    AIA_CHECK(pos_step(&c, 0, 20) == -10);
+    /* validation: > 0, finite, and a finite stroke when on */
+    cfg.kp_far = 2;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "kp_far") == 0);
+    cfg.kp_far = 1;
+    cfg.kd_far = 2;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "kd_far") == 0);
+    cfg.r_min = 0;
+    cfg.r_max = 1;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_OK);
+    cfg.kd_far = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "kd_far") == 0);
+    cfg.kd_far = 1;
+    cfg.kp_far = (aia_real)INFINITY;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "kp_far") == 0);
+
+    /* u_ff: sign(e) u_ff outside the band, after the dead-zone compensation; not while held */
+    aia_test_unit_pi(&cfg);
+    cfg.kp = 2;
+    cfg.ki = 0;
+    cfg.u_ff = 15;
+    cfg.band = (aia_real)0.5;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 3, 0) == 21);                /* 2 * 3 + 15 */
+    AIA_CHECK(pos_step(&c, 0, 2) == -19);               /* -4 - 15 */
+    AIA_CHECK(pos_step(&c, 0, (aia_real)0.25) == 0 && c.in_band == 1); /* held: nothing added */
+    cfg.band = 0;
+    cfg.u_dz = 5;
+    cfg.kd = 1;
+    cfg.deriv = AIA_DERIV_MEASUREMENT;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 0, 0) == 0);                 /* e = 0 and u = 0: nothing added */
+    u = pos_step(&c, 1, -1);   /* e 2, d = 1000 (dt 1 ms): 4 + 1000 = 1004, + u_dz 5, + u_ff 15 */
+    AIA_CHECK_NEAR(u, 1024, AIA_TOL(1e-9, 1e-2));
+    u = pos_step(&c, 1, 3);    /* e -2, d -4000: -4 - 4000 - 5 - 15 */
+    AIA_CHECK_NEAR(u, -4024, AIA_TOL(1e-9, 1e-2));
+    /* the feed-forward follows e, the dead-zone compensation the sign of 2 e + d */
+    u = pos_step(&c, 10, (aia_real)2.99);  /* e 7.01, d = 10: 14.02 + 10 + 5 + 15 */
+    AIA_CHECK_NEAR(u, 44.02, AIA_TOL(1e-9, 1e-3));
+    u = pos_step(&c, (aia_real)2.98, (aia_real)2.97); /* e 0.01 > 0, d = 20: 0.02 + 20 + 5 + 15 */
+    AIA_CHECK_NEAR(u, 40.02, AIA_TOL(1e-9, 1e-3));
+    u = pos_step(&c, (aia_real)3.01, (aia_real)3.02); /* e -0.01, d = -50: -0.02 - 50 - 5 - 15 */
+    AIA_CHECK_NEAR(u, -70.02, AIA_TOL(1e-9, 1e-3));
+    aia_test_unit_pi(&cfg);
+    cfg.u_ff = -1;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "u_ff") == 0);
+}
+
 /* A feature that never acts is an exact no-op: outputs and gains bit-identical to the
  * configuration without it, for every controller family (random r, y sequences). */
 static void test_positioning_noop(void)
@@ -1360,6 +1455,7 @@ int main(void)
     AIA_RUN(test_setters);
     AIA_RUN(test_positioning_hand);
     AIA_RUN(test_stroke_hand);
+    AIA_RUN(test_schedule_hand);
     AIA_RUN(test_positioning_noop);
     AIA_RUN(test_positioning_sim);
     return AIA_TEST_END();

@@ -454,6 +454,63 @@ static void test_deadzone_comp_hand(void)
     AIA_CHECK(c.flags == AIA_FX_FLAG_SATURATED);
 }
 
+/* gains scheduled on the position (kp_slope) and the Coulomb feed-forward (u_ff), by hand */
+static void test_schedule_ff_hand(void)
+{
+    aia_fx_config f;
+    aia_fx_ctrl c;
+    aia_ctrl_config rc;
+    const char *bad = NULL;
+    /* kp 2 on [0, 64], factor 1 + (y - 0) / 32: 1 at 0, 2 at 32, 3 at 64 and beyond */
+    fx_hand(&f, 2.0, 0.0);
+    f.r_min = 0;
+    f.r_max = AIA_Q16(64.0);
+    f.kp_slope = AIA_Q32(1.0 / 32.0);
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK_EQ_INT(step(&c, 1.0, 0.0), AIA_Q16(2.0));
+    AIA_CHECK_EQ_INT(step(&c, 33.0, 32.0), AIA_Q16(4.0));
+    AIA_CHECK_EQ_INT(step(&c, 64.0, 63.5), AIA_Q16(2.984375)); /* 2 * 0.5 * (1 + 63.5/32) */
+    AIA_CHECK_EQ_INT(step(&c, 64.0, 80.0), AIA_Q16(-96.0));    /* clipped at r_max: 2 * -16 * 3 */
+    AIA_CHECK_EQ_INT(step(&c, 1.0, -8.0), AIA_Q16(18.0));      /* below r_min: factor 1 */
+    /* u_ff: sign(e) u_ff after the dead-zone compensation, not in the band */
+    fx_hand(&f, 1.0, 64.0);
+    f.u_dz = AIA_Q16(2.0);
+    f.u_ff = AIA_Q16(8.0);
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK_EQ_INT(step(&c, 1.0, 0), AIA_Q16(12.0));    /* 1 + 1 + 2 + 8 */
+    AIA_CHECK_EQ_INT(step(&c, -0.5, 0), AIA_Q16(-8.0));   /* -0.5 + 0.5 = 0: no u_dz; e < 0: -8 */
+    AIA_CHECK_EQ_INT(step(&c, 0, 0), AIA_Q16(2.5));       /* e = 0: I term 0.5 + u_dz 2, no u_ff */
+    fx_hand(&f, 1.0, 0.0);
+    f.u_ff = AIA_Q16(8.0);
+    f.band = AIA_Q16(0.125);
+    AIA_CHECK_EQ_INT(aia_fx_init(&c, &f), AIA_OK);
+    AIA_CHECK_EQ_INT(step(&c, 0.0625, 0), 0);             /* held: nothing added */
+    AIA_CHECK_EQ_INT(step(&c, -0.25, 0), AIA_Q16(-8.25));
+    /* validation and the conversion from the real configuration */
+    fx_hand(&f, 1.0, 0.0);
+    f.kp_slope = AIA_Q32(0.5); /* r_min = r_max: no stroke to schedule on */
+    AIA_CHECK_EQ_INT(aia_fx_config_validate(&f), AIA_ERR_POSITIONING);
+    fx_hand(&f, 1.0, 0.0);
+    f.u_ff = -1;
+    AIA_CHECK_EQ_INT(aia_fx_config_validate(&f), AIA_ERR_POSITIONING);
+    aia_test_unit_pi(&rc);
+    rc.r_min = 2;
+    rc.r_max = 198;
+    rc.kp_far = 3;
+    rc.u_ff = (aia_real)12.5;
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &rc, &bad), AIA_OK);
+    /* the slope (kp_far - 1) / (r_max - r_min) in aia_real, then rounded (float: within a few LSB) */
+    AIA_CHECK(f.u_ff == AIA_Q16(12.5) && f.kp_slope - AIA_Q32(2.0 / 196.0) <= (sizeof(aia_real) == 4 ? 16 : 0) &&
+              AIA_Q32(2.0 / 196.0) - f.kp_slope <= (sizeof(aia_real) == 4 ? 16 : 0));
+    rc.kp_far = 1;
+    rc.u_ff = 0;
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &rc, &bad), AIA_OK);
+    AIA_CHECK(f.kp_slope == 0 && f.u_ff == 0);
+    rc.kd_far = 2; /* no derivative in fixed point */
+    AIA_CHECK_EQ_INT(aia_fx_config_from_real_check(&f, &rc, &bad), AIA_ERR_FIXED_UNSUPPORTED);
+    AIA_CHECK(bad != NULL && strcmp(bad, "kd_far") == 0);
+}
+
 /* ------------------------------------------- validation and conversion */
 
 static void check_bad(const aia_fx_config *f, const char *field)
@@ -693,6 +750,7 @@ int main(void)
     AIA_RUN(test_band_hand);
     AIA_RUN(test_deadzone_comp_hand);
     AIA_RUN(test_stroke_hand);
+    AIA_RUN(test_schedule_ff_hand);
     AIA_RUN(test_validation);
     AIA_RUN(test_from_real);
     AIA_RUN(test_physics_closed_loop);

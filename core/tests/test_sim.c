@@ -825,8 +825,10 @@ static void every_field_base(aia_ctrl_config *c, int base)
         c->slew_rate = base == 2 ? 20 : INFINITY;
     } else if (base == 3) { /* PI with an error dead-band (the scalar path only) */
         c->band = (aia_real)0.02;
-    } else { /* PI with the whole-stroke features: usable stroke [-1, 2.5] (the
-              * reference leaves it both ways), braking, a hold that retries */
+    } else { /* PID with the whole-stroke features: usable stroke [-1, 2.5] (the
+              * reference leaves it both ways), braking, a hold that retries,
+              * gains scheduled on the position (kp_far, kd_far at their defaults) */
+        c->deriv = AIA_DERIV_MEASUREMENT;
         c->r_min = -1;
         c->r_max = (aia_real)2.5;
         c->cap_zone = (aia_real)0.5;

@@ -163,6 +163,8 @@ class _Base:
     cap_u: float = _PI["cap_u"]
     band_retry: float = _PI["band_retry"]
     cap_band: float = _PI["cap_band"]
+    kp_far: float = _PI["kp_far"]
+    u_ff: float = _PI["u_ff"]
 
     def __post_init__(self) -> None:
         self._validate()
@@ -307,6 +309,7 @@ class _DerivMixin(_Base):
     derivative: str = _PID["deriv"]
     d_filter_tau: float = _PID["d_filter_tau"]
     d_filter_n: float = _PID["d_filter_n"]
+    kd_far: float = _PID["kd_far"]
 
 
 @_document

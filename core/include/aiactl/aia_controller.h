@@ -47,10 +47,17 @@
  *     I_k = I_{k-1} + dt e_k.  If i_term_max is finite, I_k is clipped so that
  *     |K_i I_k| <= i_term_max.
  *  5. u_unsat = K_p e_k + K_i I_k + K_d d_k.
+ *  5a. Gains scheduled on the position (kp_far != 1 or kd_far != 1): with
+ *     s_k = (y_k - r_min)/(r_max - r_min) clipped to [0, 1], the proportional
+ *     term of step 5 is (K_p e_k)(1 + (kp_far - 1) s_k) and the derivative
+ *     term (K_d d_k)(1 + (kd_far - 1) s_k); the branch reading of step 8 and
+ *     the anti-windup of step 7 see these scheduled terms.
  *  5b. Dead-zone compensation (u_dz > 0, not while held): u_unsat +=
  *     sign(u_unsat) u_dz (0 stays 0), so any non-zero command opens a valve
  *     whose dead zone is u_dz wide.  The conditional anti-windup of step 7
  *     recomputes u_unsat with the same rule.
+ *  5c. Coulomb feed-forward (u_ff > 0, not while held), after 5b: u_unsat +=
+ *     sign(e_k) u_ff (e_k = 0 adds nothing); step 7 recomputes it the same way.
  *  6. Output limits then slew limit: u_k = clip(u_unsat, u_min, u_max), then
  *     clip(u_k, u_{k-1} - slew_rate dt, u_{k-1} + slew_rate dt).
  *  6b. Braking near the ends (cap_zone > 0), part of the limits of step 6:
@@ -82,7 +89,7 @@
  *     (the paper's Eq. 13 drops this sign; Eq. 19 is what is implemented).
  *  9. Store u_k, y_k, e_k, d_k for the next sample.
  *
- * With every safeguard off (aia_ctrl_config_default()) steps 1a, 1b, 2b, 2c, 4, 5b, 6, 6b and 7 are
+ * With every safeguard off (aia_ctrl_config_default()) steps 1a, 1b, 2b, 2c, 4, 5a, 5b, 5c, 6, 6b and 7 are
  * exact no-ops, so the paper's idealised loop is reproduced bit for bit.
  */
 #ifndef AIACTL_AIA_CONTROLLER_H
@@ -230,7 +237,14 @@ typedef enum {
     R(band_retry, 0) \
         D("Hold retry: the hold of the dead-band is left once ``|e|`` > band has lasted longer than this, s, >= 0 (a load step inside band_exit is corrected); 0 = never.") \
     R(cap_band, 0) \
-        D("Inside cap_zone, a piston short of a target towards the near end by at most cap_band is held and not retried (no restart towards the cap), output units (mm), >= 0; 0 = none.")
+        D("Inside cap_zone, a piston short of a target towards the near end by at most cap_band is held and not retried (no restart towards the cap), output units (mm), >= 0; 0 = none.") \
+    /* gains scheduled on the position (step 5a), off by default */ \
+    R(kp_far, 1) \
+        D("Position-scheduled proportional gain: K_p is multiplied by 1 + (kp_far - 1) s, s = (y - r_min) / (r_max - r_min) clipped to [0, 1], so by 1 at r_min and by kp_far at r_max (the chamber-2 air spring softens towards r_max), > 0 and finite; 1 = none; needs a finite r_min and r_max when not 1.") \
+    R(kd_far, 1) \
+        D("Position-scheduled derivative gain: K_d is multiplied by 1 + (kd_far - 1) s (s as for kp_far), > 0 and finite; 1 = none; needs a finite r_min and r_max when not 1.") \
+    R(u_ff, 0) \
+        D("Coulomb (break-away) feed-forward: sign(e) * u_ff is added to the command outside the band, so the piston is pushed towards the target until it crosses it, command units, >= 0; 0 = none.")
 
 /** The fields without their docs: R(name, default), E(name, enum type, default). */
 #define AIA_CTRL_CONFIG_FIELDS(R, E) AIA_CTRL_CONFIG_FIELDS_DOC(R, E, AIA_CTRL_NO_DOC)

@@ -128,6 +128,9 @@ typedef struct {
     aia_q16 cap_u;           /**< |command| towards the near end inside cap_zone, Q16.16, >= 0 */
     uint32_t band_retry_n;   /**< leave the hold after more than this many samples with |e| > band (0 = never) */
     aia_q16 cap_band;        /**< in cap_zone, short of a target towards the near end by <= cap_band: held, Q16.16 (0 = none) */
+    /* gains scheduled on the position (aia_controller.h step 5a) */
+    aia_q16 u_ff;            /**< Coulomb feed-forward u += sign(e) u_ff outside the band, Q16.16, >= 0 (0 = none) */
+    aia_q32 kp_slope;        /**< K_p factor 1 + kp_slope (clip(y, r_min, r_max) - r_min): (kp_far - 1) / (r_max - r_min), Q32.32 per output unit (0 = none; needs r_min < r_max, r_max - r_min < 32768) */
 } aia_fx_config;
 
 /** Fixed-point controller state (caller-owned; initialise with aia_fx_init()). */

@@ -273,8 +273,9 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
     if st == core.lib.AIA_ERR_POSITIONING:
         raise ConfigError("fixed point: a positioning field cannot be held in fixed point: band, band_exit and "
                           "u_dz must be below 32768 (Q16.16) and band, u_dz > 0 at least 2^-17; r_rate below 2^31 "
-                          "(Q32.32) with r_rate dt of at least 2^-33 per sample; r_min, r_max, cap_zone and cap_u "
-                          "within Q16.16 and band_retry at least one sample")
+                          "(Q32.32) with r_rate dt of at least 2^-33 per sample; r_min, r_max, cap_zone, cap_u and u_ff "
+                          "within Q16.16, band_retry at least one sample, and a kp_far schedule over less than "
+                          "32768 output units")
     if st != 0:
         raise ConfigError(f"fixed point: the C core refuses the conversion: {core.message(st)}")
     st = core.lib.aia_fx_config_validate(fx)
@@ -286,6 +287,10 @@ def fixed_config_fields(cfg: Any, core: Core) -> list[tuple[str, str, str]]:
         ctype = f.type.cname
         if name == "band_retry_n":  # a count of samples
             out.append((name, f"{q}u", f"/* floor({float(cfg.band_retry)!r} s / dt) samples */"))
+            continue
+        if name == "kp_slope":  # the schedule of kp_far as a slope per output unit
+            slope = (float(cfg.kp_far) - 1.0) / (float(cfg.r_max) - float(cfg.r_min)) if q else 0.0
+            out.append((name, f"INT64_C({q})", f"/* Q32.32 of (kp_far - 1) / (r_max - r_min) = {slope!r} */"))
             continue
         real = float(getattr(cfg, name))
         if ctype == "uint32_t":  # dt, Q0.32

@@ -268,6 +268,13 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
                                     band_retry=0.05, cap_band=0.5)
     cl("fx_stroke", PI(**base, **lim, **stroke), fixed=True,
        desc="PI, usable stroke, braking near its end, dead-band hold with retry (also fixed point)")
+    # gains scheduled on the position over the usable stroke [-1, 8] (Kp x 1 at -1 .. x 2.5 at 8) and the
+    # Coulomb feed-forward sign(e) 4; the PID also schedules Kd (x 1 .. x 0.4)
+    sched: dict[str, Any] = dict(r_min=-1.0, r_max=8.0, kp_far=2.5, u_ff=4.0, band=0.055, band_exit=0.3)
+    cl("fx_schedule", PI(**base, **lim, **sched), fixed=True,
+       desc="PI, Kp scheduled on the position, Coulomb feed-forward, dead-band (also fixed point)")
+    cl("schedule_pid", PID(**base, **lim, **sched, kd=0.8, d_filter_tau=0.02, kd_far=0.4),
+       desc="PID, Kp and Kd scheduled on the position, Coulomb feed-forward, dead-band")
     cl("slew_hold_initial", PI(**base, slew_rate=500.0, u_initial=3.0),
        faults={0: nan, 1: nan, 50: inf},
        desc="slew limit from u_initial = 3, hold on NaN at the first samples")

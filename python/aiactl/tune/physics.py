@@ -14,6 +14,7 @@ configurations are committed as single-run TOML files under
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -319,7 +320,31 @@ STROKE_FAMILIES: dict[str, tuple[ControllerConfig, list[str]]] = {
                        cap_zone=10.0, cap_u=40.0, band_retry=0.2, **STROKE_LIMITS, **_LIM),
                    ["kp=0:200", "ki=0:20", "kd=0:5", "d_filter_tau=0.0005:0.02:log", *_STROKE_SPACE]),
 }
-LABELS.update({"stroke_pi": "whole-stroke PI", "stroke_pid": "whole-stroke PID"})
+#: Gains scheduled on the position (``kp_far``, ``kd_far``) and the hold short of a cap (``cap_band``) on
+#: top of the whole-stroke families, started from their tuned values (experiments/stroke-tuned/).
+_SCHED_SPACE = ["kp_far=0.25:4:log", "cap_band=0:3", "u_ff=0:40"]
+STROKE_FAMILIES["sched_pid"] = (
+    PID(kp=15.0, ki=1.65, kd=1.87, d_filter_tau=0.00126, u_dz=0.58, band=1.0, band_exit=0.91, r_rate=230.0,
+        cap_zone=26.9, cap_u=60.7, band_retry=0.33, **STROKE_LIMITS, **_LIM),
+    [*STROKE_FAMILIES["stroke_pid"][1], *_SCHED_SPACE, "kd_far=0.25:4:log"])
+STROKE_FAMILIES["sched_pi"] = (
+    PI(kp=11.2, ki=5.08, u_dz=1.2, band=0.006, band_exit=0.011, r_rate=722.0, cap_zone=39.7, cap_u=43.8,
+       band_retry=0.77, **STROKE_LIMITS, **_LIM),
+    [*STROKE_FAMILIES["stroke_pi"][1], *_SCHED_SPACE])
+LABELS.update({"stroke_pi": "whole-stroke PI", "stroke_pid": "whole-stroke PID",
+               "sched_pid": "scheduled whole-stroke PID", "sched_pi": "scheduled whole-stroke PI"})
+#: The integrator of the whole-stroke studies: Dormand-Prince at this tolerance (set explicitly, so the
+#: figures do not depend on the plant's default).
+STROKE_RK_TOL = 1e-6
+#: The held-out set of the scheduled families, drawn (seed 112) after they were frozen; disjoint from the
+#: tuning (11), design (13) and first held-out (12) sets.
+STROKE_FINAL_SPREAD = ScenarioSpread(n=128, seed=112, **_STROKE_KINDS)
+
+
+def stroke_plant(plant: PneumaticPlant | None = None) -> PneumaticPlant:
+    """`plant` (default: the default plant) integrated with ``rk_tol`` = :data:`STROKE_RK_TOL`."""
+    plant = plant or pneumatic_plant()
+    return PneumaticPlant(dataclasses.replace(plant.params, rk_tol=STROKE_RK_TOL), name=plant.name)
 
 
 def tune_stroke(families: Sequence[str] | None = None, *, seed: int = 1, options: PSOOptions = BUDGET,
