@@ -3,7 +3,8 @@
     python tools/stroke_study.py                  # evaluate experiments/stroke-tuned/*.toml (and the earlier
                                                   # positioning controllers) on the whole-stroke held-out set
     python tools/stroke_study.py --tune           # re-tune the whole-stroke families, then evaluate
-    python tools/stroke_study.py --recommend stroke_pid   # write experiments/recommended/ from the run
+    python tools/stroke_study.py --final --recommend stroke_pid   # write experiments/recommended/ from the
+                                                  # final held-out run (seed 112; fixed-point variant sched_pi)
     python tools/stroke_study.py --map --out DIR  # the hardware design map (PWM x valve delay x Fs/Fc)
 
 Spreads (aiactl.tune.physics): tuning STROKE_TUNING_SPREAD (24 scenarios, seed 11), held-out
@@ -45,13 +46,17 @@ def ablation(cfg: ControllerConfig) -> dict[str, ControllerConfig]:
     """The whole-stroke controller with one feature off in turn."""
     return {
         "all features": cfg,
-        "no usable-stroke limit": cfg.replace(r_min=-math.inf, r_max=math.inf),
+        "no usable-stroke limit": cfg.replace(r_min=-math.inf, r_max=math.inf, kp_far=1.0,
+                                              **({"kd_far": 1.0} if hasattr(cfg, "kd_far") else {})),
         "no braking (cap_zone 0)": cfg.replace(cap_zone=0.0),
         "no hold retry (band_retry 0)": cfg.replace(band_retry=0.0),
         "no hold short of a cap (cap_band 0)": cfg.replace(cap_band=0.0),
         "no dead-band": cfg.replace(band=0.0, band_exit=0.0, band_retry=0.0),
         "no dead-zone compensation": cfg.replace(u_dz=0.0),
         "no rate limit": cfg.replace(r_rate=math.inf),
+        **({"no position schedule (kp_far, kd_far 1)": cfg.replace(kp_far=1.0, **({"kd_far": 1.0} if hasattr(cfg, "kd_far") else {})),
+            "no Coulomb feed-forward (u_ff 0)": cfg.replace(u_ff=0.0)}
+           if cfg.kp_far != 1.0 or getattr(cfg, "kd_far", 1.0) != 1.0 or cfg.u_ff != 0.0 else {}),
     }
 
 
@@ -168,11 +173,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iterations", type=int, default=physics.BUDGET.n_iterations, help="PSO iterations (%(default)s)")
     ap.add_argument("--dir", default=str(TUNED), help="tuned TOML files (default %(default)s)")
     ap.add_argument("--recommend", default=None, metavar="FAMILY", help="write experiments/recommended/ from FAMILY")
+    ap.add_argument("--recommend-fixed", default=physics.STROKE_RECOMMENDED_FIXED, metavar="FAMILY",
+                    help="with --recommend: the fixed-point variant (a PI family; default %(default)s)")
     ap.add_argument("--map", action="store_true", help="the hardware design map instead of the study")
     ap.add_argument("--map-family", default="stroke_pid", help="family re-tuned per map cell (%(default)s)")
     ap.add_argument("--map-tune", type=int, default=physics.STROKE_TUNING_SPREAD.n, help="tuning scenarios per cell")
     ap.add_argument("--map-heldout", type=int, default=physics.STROKE_HELDOUT_SPREAD.n, help="held-out scenarios per cell")
     ap.add_argument("--out", default=None, help="write table.md / results.json (or the map) here")
+    ap.add_argument("--final", action="store_true",
+                    help="judge on the final held-out set (seed 112, drawn after the scheduled families were "
+                         "frozen) instead of the first one (seed 12)")
     a = ap.parse_args(argv)
     options = PSOOptions(n_particles=a.particles, n_iterations=a.iterations)
     if a.map:
@@ -182,12 +192,16 @@ def main(argv: list[str] | None = None) -> int:
     if a.tune:
         t0 = time.time()
         for name in a.families.split(","):
-            res = physics.tune_stroke([name], options=options, progress=progress(t0))[name]
-            path = physics.write_tuned(d, name, res, retune="python tools/stroke_study.py --tune")
+            plant = physics.stroke_plant()
+            res = physics.tune_stroke([name], options=options, plant=plant, progress=progress(t0))[name]
+            path = physics.write_tuned(d, name, res, plant=plant,
+                                       retune=f"python tools/stroke_study.py --tune --families {name}")
             print(f"{name}: cost {res.best_cost:.4f} (start {res.start_cost:.4f}) -> {path}", file=sys.stderr)
     configs: dict[str, ControllerConfig] = {n: load(p) for n, p in EARLIER.items()}
     configs.update({n: load(d / f"{n}.toml") for n in physics.STROKE_FAMILIES if (d / f"{n}.toml").is_file()})
-    res = physics.evaluate_stroke(configs)
+    spread = heldout_spread(a.final)
+    res = physics.evaluate_stroke(configs, spread=spread, plant=physics.stroke_plant())
+    print(f"held-out set: {spread.n} scenarios, seed {spread.seed}, rk_tol {physics.STROKE_RK_TOL:g}")
     print(physics.format_stroke_table(res))
     out_lines = [physics.format_stroke_table(res), ""]
     best = a.recommend or min((n for n in physics.STROKE_FAMILIES if n in configs),
@@ -196,12 +210,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\ntargets ({physics.LABELS.get(best, best)}):")
         for line in physics.stroke_target_check(res, best):
             print("-", line)
-        abl = physics.evaluate_stroke(ablation(configs[best]))
+        abl = physics.evaluate_stroke(ablation(configs[best]), spread=spread, plant=physics.stroke_plant())
         print(f"\nablation ({physics.LABELS.get(best, best)}, one feature off):")
         print(physics.format_stroke_table(abl))
         out_lines += ["ablation:", physics.format_stroke_table(abl)]
     if a.recommend:
-        recommend(a.recommend, d, res)
+        recommend(a.recommend, d, res, spread, a.recommend_fixed)
     if a.out:
         out = Path(a.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -210,8 +224,25 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
-    """experiments/recommended/: controller.toml, aiactl_params.h, heldout.md."""
+def heldout_spread(final: bool) -> physics.ScenarioSpread:
+    """The held-out spread (the final one, seed 112, or the first, seed 12), checked disjoint from the tuning
+    and design sets (and the final one from the first held-out set too)."""
+    from aiactl.tune.robust import check_disjoint
+
+    plant = physics.stroke_plant()
+    spread = physics.STROKE_FINAL_SPREAD if final else physics.STROKE_HELDOUT_SPREAD
+    held = spread.draw(plant)
+    others = [physics.STROKE_TUNING_SPREAD, physics.STROKE_DESIGN_SPREAD] + \
+        ([physics.STROKE_HELDOUT_SPREAD] if final else [])
+    for other in others:
+        check_disjoint(other.draw(plant), held)
+    return spread
+
+
+def recommend(family: str, tuned_dir: Path, res: physics.StudyResult, sp: physics.ScenarioSpread,
+              fixed_family: str | None = None) -> None:
+    """experiments/recommended/: controller.toml, aiactl_params.h, heldout.md, and the fixed-point variant
+    controller_fixed.toml, aiactl_params_fixed.h (a PI family)."""
     from aiactl.embedded.export import export_header
 
     rec = ROOT / "experiments" / "recommended"
@@ -222,14 +253,25 @@ def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
         f"# Copied from experiments/stroke-tuned/{family}.toml by tools/stroke_study.py --recommend.\n"
         "# Run: aiactl simulate --config experiments/recommended/controller.toml\n" + src)
     export_header(rec / "controller.toml", None, rec / "aiactl_params.h", name="aia_params", allow_unbounded=False)
-    sp = physics.STROKE_HELDOUT_SPREAD
     lines = [f"# Held-out Monte Carlo of the recommended controller ({physics.LABELS.get(family, family)})", "",
              f"{len(res.scenarios)} whole-stroke held-out scenarios (seed {sp.seed}: {sp.cap_fraction:.0%} of the "
              f"targets 2-10 mm from a cap, {sp.small_fraction:.0%} of the steps 0.1-10 mm, {sp.load_fraction:.0%} "
              f"with a load step of +-5..20 N at {sp.load_time:g} s), 10 s runs from rest, 1 ms control, valve "
-             "limits, 0.01 mm encoder, noise 0.005 mm. Made by `python tools/stroke_study.py --recommend "
+             f"limits, 0.01 mm encoder, noise 0.005 mm, rk_tol {physics.STROKE_RK_TOL:g}. Made by "
+             f"`python tools/stroke_study.py{' --final' if sp is physics.STROKE_FINAL_SPREAD else ''} --recommend "
              f"{family}`.", "", physics.format_stroke_table(res), "", "Targets:", ""]
     lines += [f"- {t}" for t in physics.stroke_target_check(res, family)]
+    if fixed_family:
+        fsrc = (tuned_dir / f"{fixed_family}.toml").read_text()
+        (rec / "controller_fixed.toml").write_text(
+            "# The fixed-point variant of the recommendation (an FPU-less target: aiactl export --fixed).\n"
+            f"# Copied from experiments/stroke-tuned/{fixed_family}.toml by tools/stroke_study.py --recommend.\n"
+            "# Run: aiactl simulate --config experiments/recommended/controller_fixed.toml\n" + fsrc)
+        export_header(rec / "controller_fixed.toml", None, rec / "aiactl_params_fixed.h", name="aia_params",
+                      fixed=True, allow_unbounded=False)
+        lines += ["", f"Fixed-point variant ({physics.LABELS.get(fixed_family, fixed_family)}, "
+                  "controller_fixed.toml, aiactl_params_fixed.h):", ""]
+        lines += [f"- {t}" for t in physics.stroke_target_check(res, fixed_family)]
     (rec / "heldout.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {rec}/controller.toml, aiactl_params.h, heldout.md", file=sys.stderr)
 

@@ -177,6 +177,9 @@ static const aia_ctrl_config aia_params = {
     .cap_u = (aia_real)0x1.e5a38c8678621p+5, /* 60.70485787444 */
     .band_retry = (aia_real)0x1.4f3d1cfc605e4p-2, /* 0.3273815659559587 */
     .cap_band = (aia_real)0x0p+0, /* 0.0 */
+    .kp_far = (aia_real)0x1p+0, /* 1.0 */
+    .kd_far = (aia_real)0x1p+0, /* 1.0 */
+    .u_ff = (aia_real)0x0p+0, /* 0.0 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */

@@ -341,6 +341,12 @@ STROKE_RK_TOL = 1e-6
 STROKE_FINAL_SPREAD = ScenarioSpread(n=128, seed=112, **_STROKE_KINDS)
 
 
+#: The recommendation (experiments/recommended/), re-chosen on :data:`STROKE_FINAL_SPREAD`, and its
+#: fixed-point variant (the PI family).
+STROKE_RECOMMENDED = "stroke_pid"
+STROKE_RECOMMENDED_FIXED = "sched_pi"
+
+
 def stroke_plant(plant: PneumaticPlant | None = None) -> PneumaticPlant:
     """`plant` (default: the default plant) integrated with ``rk_tol`` = :data:`STROKE_RK_TOL`."""
     plant = plant or pneumatic_plant()
