@@ -135,3 +135,35 @@ def test_usable_stroke_and_braking_keep_the_piston_off_the_stop() -> None:
     # the same fields in the TOML table of the controller
     tab = safe.to_toml_table()
     assert (tab["r_min"], tab["r_max"], tab["cap_zone"], tab["cap_u"], tab["band_retry"]) == (2.0, 198.0, 20.0, 30.0, 0.0)
+
+
+def test_the_final_heldout_set_is_new() -> None:
+    # drawn after the scheduled families were frozen: disjoint from the tuning, design and first held-out sets
+    final = physics.STROKE_FINAL_SPREAD.draw(PLANT)
+    assert len(final) >= 128 and physics.STROKE_FINAL_SPREAD.seed not in (11, 12, 13)
+    for other in (physics.STROKE_TUNING_SPREAD, physics.STROKE_DESIGN_SPREAD, physics.STROKE_HELDOUT_SPREAD):
+        check_disjoint(other.draw(PLANT), final)
+    assert physics.stroke_plant().params.rk_tol == physics.STROKE_RK_TOL > 0
+
+
+def test_schedule_and_feed_forward_in_every_arithmetic() -> None:
+    # a PI with Kp scheduled on the position and a Coulomb feed-forward on the physics plant: the double,
+    # float and fixed-point loops agree, and each field changes the run (it acts)
+    from aiactl import Step, simulate_batch
+    plant = physics.stroke_plant()
+    base = PI(kp=4.0, ki=1.0, u_min=-100.0, u_max=100.0, r_min=2.0, r_max=198.0, band=0.05, band_exit=0.5)
+    cfgs = [base, base.replace(kp_far=0.4), base.replace(u_ff=15.0), base.replace(kp_far=0.4, u_ff=15.0)]
+    refs = [Step(initial=150.0, final=185.0)] * len(cfgs)
+    out = {}
+    for prec, fixed in (("double", False), ("float", False), ("double", True)):
+        res = simulate_batch([plant] * len(cfgs), cfgs, refs, 1.5, 1e-3, traces=True, precision=prec, fixed=fixed)
+        out[(prec, fixed)] = np.asarray(res.traces["y"], dtype=float)
+    d = out[("double", False)]
+    for k in (("float", False), ("double", True)):
+        assert np.max(np.abs(out[k] - d)) < 0.05, k
+    for i in (1, 2, 3):
+        assert np.max(np.abs(d[i] - d[0])) > 0.1
+    tab = cfgs[3].to_toml_table()
+    assert (tab["kp_far"], tab["u_ff"]) == (0.4, 15.0)
+    with pytest.raises(ConfigError, match="kp_far"):
+        PI(kp_far=2.0)  # no stroke to schedule on

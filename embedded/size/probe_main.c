@@ -40,7 +40,8 @@ static const aia_fx_config cfg = {
     AIA_Q16(-100.0), AIA_Q16(100.0), AIA_AW_CONDITIONAL,
     AIA_Q32_MIN, AIA_Q32_MAX, AIA_Q32_MIN, AIA_Q32_MAX, 0, 0, 0,
     0, 0, 0, 0, /* positioning features off */
-    0, 0, 0, 0, 0, 0 /* whole-stroke features off */
+    0, 0, 0, 0, 0, 0, /* whole-stroke features off */
+    0, 0 /* Coulomb feed-forward and position schedule off */
 };
 
 int main(void)

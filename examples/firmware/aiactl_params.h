@@ -94,6 +94,9 @@ static const aia_ctrl_config aia_params = {
     .cap_u = (aia_real)0x0p+0, /* 0.0 */
     .band_retry = (aia_real)0x0p+0, /* 0.0 */
     .cap_band = (aia_real)0x0p+0, /* 0.0 */
+    .kp_far = (aia_real)0x1p+0, /* 1.0 */
+    .kd_far = (aia_real)0x1p+0, /* 1.0 */
+    .u_ff = (aia_real)0x0p+0, /* 0.0 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */
@@ -136,6 +139,8 @@ static const aia_fx_config aia_params_fx = {
     .cap_u = 0, /* Q16.16 of 0.0 */
     .band_retry_n = 0u, /* floor(0.0 s / dt) samples */
     .cap_band = 0, /* Q16.16 of 0.0 */
+    .u_ff = 0, /* Q16.16 of 0.0 */
+    .kp_slope = INT64_C(0), /* Q32.32 of (kp_far - 1) / (r_max - r_min) = 0.0 */
 };
 
 /** aia_fx_init(c, &aia_params_fx). */

@@ -85,11 +85,12 @@ def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any
     stroke_dir = tuned.parent / "stroke-tuned"
     stroke = {n: c for n, c in physics.load_tuned_stroke(stroke_dir).items()} if stroke_dir.is_dir() else {}
     if stroke:
-        sspread = replace(physics.STROKE_HELDOUT_SPREAD, n=6) if quick else physics.STROKE_HELDOUT_SPREAD
+        sspread = replace(physics.STROKE_FINAL_SPREAD, n=6) if quick else physics.STROKE_FINAL_SPREAD
         sres = physics.evaluate_stroke({**{n: configs[n] for n in ("positioning",) if n in configs}, **stroke},
-                                       spread=sspread, t_end=4.0 if quick else physics.EVAL_T_END)
+                                       spread=sspread, plant=physics.stroke_plant(),
+                                       t_end=4.0 if quick else physics.EVAL_T_END)
         stable = physics.format_stroke_table(sres)
-        rec = "stroke_pid" if "stroke_pid" in stroke else next(iter(stroke))
+        rec = physics.STROKE_RECOMMENDED if physics.STROKE_RECOMMENDED in stroke else next(iter(stroke))
         stargets = physics.stroke_target_check(sres, rec)
         ssetup = (f"The whole stroke: {sspread.n} held-out scenarios (seed {sspread.seed}) with targets 2-10 mm "
                   "from a cap, steps of 0.1-10 mm as well as 10-150 mm, and load steps of +-5..20 N while "
