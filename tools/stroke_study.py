@@ -214,6 +214,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nablation ({physics.LABELS.get(best, best)}, one feature off):")
         print(physics.format_stroke_table(abl))
         out_lines += ["ablation:", physics.format_stroke_table(abl)]
+    fx_name = a.recommend_fixed
+    if a.final and fx_name in configs:
+        for line in fixed_point_check(configs[fx_name], spread):
+            print(line)
+            out_lines.append(line)
     if a.recommend:
         recommend(a.recommend, d, res, spread, a.recommend_fixed)
     if a.out:
@@ -222,6 +227,31 @@ def main(argv: list[str] | None = None) -> int:
         (out / "table.md").write_text("\n".join(out_lines) + "\n")
         (out / "results.json").write_text(json.dumps({n: res.stats[n] for n in res.names}, indent=1))
     return 0
+
+
+def fixed_point_check(cfg: ControllerConfig, spread: physics.ScenarioSpread) -> list[str]:
+    """The fixed-point variant run in fixed point (the C core's aia_sim_run_fx) against double on the
+    held-out scenarios: steady error p50/p95/max (numpy quantiles), p95 hunting, worst overshoot beyond
+    the allowance, worst load-step error, contacts, and the largest per-run steady-error difference."""
+    from aiactl import simulate_batch
+    from aiactl.tune.robust import positioning_metrics, travel_time
+
+    sc = spread.draw(physics.stroke_plant())
+    tt = travel_time(sc)
+    lines, ss = [], {}
+    for fixed in (False, True):
+        r = simulate_batch([s.plant for s in sc], [cfg] * len(sc), [s.reference for s in sc], physics.EVAL_T_END,
+                           physics.DT, sensor=[s.sensor for s in sc], traces=True, diverge_limit=1e4, fixed=fixed)
+        m = positioning_metrics(r.summary, r.traces["y"], r.traces["u"], r.t, sc, tt)
+        ss[fixed] = m["hunt_mean_abs_e"]
+        q = np.quantile(m["hunt_mean_abs_e"], [0.5, 0.95, 1.0])
+        lines.append(f"fixed-point variant in {'fixed point' if fixed else 'double'}: steady mean |e| "
+                     f"{q[0]:.3f} / {q[1]:.3f} / {q[2]:.3f} mm, hunting p95 {np.quantile(m['hunt_pp'], 0.95):.3f} mm, "
+                     f"overshoot beyond allowance max {np.max(m['overshoot_excess']):.3f} mm, load-step error max "
+                     f"{np.nanmax(m['load_err']):.3f} mm, contacts {int(np.sum(m['stop_contact']))}")
+    lines.append(f"largest per-run difference of the steady error, fixed - double: "
+                 f"{np.max(np.abs(ss[True] - ss[False])):.4f} mm")
+    return lines
 
 
 def heldout_spread(final: bool) -> physics.ScenarioSpread:

@@ -270,7 +270,7 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
        desc="PI, usable stroke, braking near its end, dead-band hold with retry (also fixed point)")
     # gains scheduled on the position over the usable stroke [-1, 8] (Kp x 1 at -1 .. x 2.5 at 8) and the
     # Coulomb feed-forward sign(e) 4; the PID also schedules Kd (x 1 .. x 0.4)
-    sched: dict[str, Any] = dict(r_min=-1.0, r_max=8.0, kp_far=2.5, u_ff=4.0, band=0.055, band_exit=0.3)
+    sched: dict[str, Any] = dict(r_min=-1.0, r_max=8.0, kp_far=2.5, u_ff=4.0, band=0.055, band_exit=0.305)
     cl("fx_schedule", PI(**base, **lim, **sched), fixed=True,
        desc="PI, Kp scheduled on the position, Coulomb feed-forward, dead-band (also fixed point)")
     cl("schedule_pid", PID(**base, **lim, **sched, kd=0.8, d_filter_tau=0.02, kd_far=0.4),
