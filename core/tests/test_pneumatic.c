@@ -1041,7 +1041,8 @@ static void test_advance_lanes_equal_single(void)
  * aia_sim_batch steps pneumatic runs in lanes (aia_pneu_advance_lanes): each
  * run equals aia_sim_run alone, trace and summary, bit for bit.  Nine runs
  * (two full blocks of four and one lane left), both integrators, sensor
- * noise and quantiser, a delayed sensor, hunting figures, different lengths.
+ * noise and quantiser, a delayed sensor, hunting figures, the positioning
+ * figures (with and without a load step), different lengths.
  */
 static void test_batch_lanes_equal_single(void)
 {
@@ -1077,6 +1078,8 @@ static void test_batch_lanes_equal_single(void)
         o[i].noise_seed = (uint64_t)i + 7;
         o[i].delay_samples = i == 4 ? 3 : 0;
         o[i].hunt = i % 2;
+        o[i].pos = i % 3 != 2; /* the positioning figures too (most runs; a load step at 1 s in two) */
+        o[i].load_at = i % 4 == 1 ? 1000 : -1;
         memset(&tr[i], 0, sizeof tr[i]);
         tr[i].y = ty[0][i];
         tr[i].u = tu[0][i];
@@ -1102,6 +1105,7 @@ static void test_batch_lanes_equal_single(void)
         }
     }
     AIA_CHECK_MSG(same, "a pneumatic run of the batch differs from aia_sim_run");
+    AIA_CHECK(isfinite(sb[0].hunt_mean_abs_e) && sb[0].n_stop >= 0 && isfinite(sb[0].overshoot_excess));
     AIA_CHECK_MSG((double)ty[0][0][699] > 20.0, "run 0 at 0.7 s: %.4g mm", (double)ty[0][0][699]); /* it moved */
 }
 
