@@ -128,10 +128,23 @@ if(AIACTL_PYTHON)
       DEPENDS ${CDEF_IN} ${AIACTL_HEADERS}
       COMMENT "cffi declarations (${prec}) from the public headers")
   endforeach()
+  # cffi's out-of-line ABI module of each cdef (precompiled type tables: no C parsing when the
+  # package loads the core or resolves a type); _core.py falls back to the cdef without it
+  find_package(Python COMPONENTS Interpreter REQUIRED)
+  foreach(prec double float)
+    add_custom_command(
+      OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/_ffi_${prec}.py
+      COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/core/cffi/emit_ffi.py
+              ${CMAKE_CURRENT_BINARY_DIR}/_cdef_${prec}.h ${CMAKE_CURRENT_BINARY_DIR}/_ffi_${prec}.py
+      DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/_cdef_${prec}.h ${CMAKE_CURRENT_SOURCE_DIR}/core/cffi/emit_ffi.py
+      COMMENT "cffi out-of-line module (${prec})")
+  endforeach()
   add_custom_target(aiactl_cdefs ALL DEPENDS
-    ${CMAKE_CURRENT_BINARY_DIR}/_cdef_double.h ${CMAKE_CURRENT_BINARY_DIR}/_cdef_float.h)
+    ${CMAKE_CURRENT_BINARY_DIR}/_cdef_double.h ${CMAKE_CURRENT_BINARY_DIR}/_cdef_float.h
+    ${CMAKE_CURRENT_BINARY_DIR}/_ffi_double.py ${CMAKE_CURRENT_BINARY_DIR}/_ffi_float.py)
   install(TARGETS aiactl aiactl_f32 LIBRARY DESTINATION aiactl RUNTIME DESTINATION aiactl)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_cdef_double.h ${CMAKE_CURRENT_BINARY_DIR}/_cdef_float.h
+                ${CMAKE_CURRENT_BINARY_DIR}/_ffi_double.py ${CMAKE_CURRENT_BINARY_DIR}/_ffi_float.py
           DESTINATION aiactl)
   install(DIRECTORY core/include/aiactl/ DESTINATION aiactl/include/aiactl)
   # the firmware sources `aiactl pil` builds for a target (controller core,

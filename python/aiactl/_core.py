@@ -8,6 +8,7 @@ check that the loaded library's ``aia_real`` matches the declarations.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import os
 
 from dataclasses import dataclass
@@ -90,6 +91,27 @@ def load(precision: Precision = "double") -> Core:
     return _load(precision)
 
 
+def _ffi_module(path: Path) -> Any:
+    """The ``ffi`` of cffi's out-of-line module built next to the cdef (``core/cffi/emit_ffi.py``),
+    or None when it is missing or does not load (the cdef is parsed instead).
+
+    Its type tables are precompiled: loading it takes milliseconds, and resolving a type
+    by name (``ffi.new("aia_plant[]", n)``) needs no C parser, where ``cffi.FFI().cdef``
+    parses every declaration with pycparser and every new type string again.
+    """
+    if not path.is_file():
+        return None
+    spec = importlib.util.spec_from_file_location(f"aiactl._ffi_{path.stem}_{abs(hash(str(path)))}", path)
+    if spec is None or spec.loader is None:
+        return None
+    try:
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod.ffi
+    except Exception:  # a module of another cffi version: the cdef still works
+        return None
+
+
 @functools.cache
 def _load(precision: str) -> Core:
     import cffi
@@ -99,8 +121,10 @@ def _load(precision: str) -> Core:
         for name in _LIBNAMES[precision]:
             lib_path = d / name
             if cdef.is_file() and lib_path.is_file():
-                ffi = cffi.FFI()
-                ffi.cdef(cdef.read_text())
+                ffi = _ffi_module(d / f"_ffi_{precision}.py")
+                if ffi is None:
+                    ffi = cffi.FFI()
+                    ffi.cdef(cdef.read_text())
                 lib = ffi.dlopen(str(lib_path))
                 size = lib.aia_real_size()
                 want = 4 if precision == "float" else 8

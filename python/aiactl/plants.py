@@ -177,6 +177,116 @@ class StateSpace:
         return _zoh(self, float(dt), int(substeps))
 
 
+#: theta_m of Al-Mohy and Higham (2009), Table 3.1: the largest eta for which the degree-m Padé
+#: approximant of exp is accurate to double's unit roundoff.
+_EXPM_THETA = {3: 1.495585217958292e-2, 5: 2.539398330063230e-1, 7: 9.504178996162932e-1,
+               9: 2.097847961257068e0, 13: 4.25}
+_EXPM_PADE = {
+    3: (120.0, 60.0, 12.0, 1.0),
+    5: (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0),
+    7: (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0),
+    9: (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0, 2162160.0, 110880.0, 3960.0,
+        90.0, 1.0),
+    13: (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0, 129060195264000.0,
+         10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0,
+         1.0),
+}
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    """exp(A) of a small square matrix: scaling and squaring with a Padé approximant.
+
+    A. H. Al-Mohy and N. J. Higham, "A new scaling and squaring algorithm for the matrix
+    exponential", SIAM J. Matrix Anal. Appl. 31(3), 2009, Algorithm 5.1 (the algorithm of
+    ``scipy.linalg.expm``), with the norms computed exactly (the matrices are small): the
+    degree m in {3, 5, 7, 9, 13} and the scaling 2^-s from the norms of the powers of A,
+    corrected by the backward-error bound ell; U and V from the even powers,
+    (V - U) R = V + U, R squared s times.  The discretisations of the linear plants use it
+    instead of SciPy's because importing scipy.linalg takes a quarter of a second, more than a
+    batch of a thousand runs; the two agree to a few units of the last place on well-scaled
+    plants (``tests/test_first_call.py`` compares both with an extended-precision reference).
+
+    Parameters
+    ----------
+    A : ndarray
+        Square matrix of finite values.
+
+    Returns
+    -------
+    ndarray
+        exp(A).
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    if n == 1:
+        return np.exp(A)
+    eye = np.eye(n)
+    A2 = A @ A
+    A4 = A2 @ A2
+    A6 = A4 @ A2
+    d4, d6 = _norm1(A4) ** 0.25, _norm1(A6) ** (1 / 6)
+    eta1 = max(d4, d6)
+    absA = np.abs(A)
+    for m in (3, 5):
+        if eta1 <= _EXPM_THETA[m] and _expm_ell(absA, m) == 0:
+            return _pade(A, [eye, A2, A4, A6], m)
+    A8 = A4 @ A4
+    d8 = _norm1(A8) ** 0.125
+    eta3 = max(d6, d8)
+    for m in (7, 9):
+        if eta3 <= _EXPM_THETA[m] and _expm_ell(absA, m) == 0:
+            return _pade(A, [eye, A2, A4, A6, A8], m)
+    d10 = _norm1(A4 @ A6) ** 0.1
+    eta5 = min(eta3, max(d8, d10))
+    s = max(0, int(math.ceil(math.log2(eta5 / _EXPM_THETA[13])))) if eta5 > 0 else 0
+    s += _expm_ell(absA / 2.0 ** s, 13)
+    if s:
+        A, A2, A4, A6 = A / 2.0 ** s, A2 / 4.0 ** s, A4 / 16.0 ** s, A6 / 64.0 ** s
+    b = _EXPM_PADE[13]
+    U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2) + b[7] * A6 + b[5] * A4 + b[3] * A2 + b[1] * eye)
+    V = A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * eye
+    R = _pade_solve(U, V)
+    for _ in range(s):
+        R = R @ R
+    return R
+
+
+def _norm1(A: np.ndarray) -> float:
+    return float(np.max(np.sum(np.abs(A), axis=0)))
+
+
+def _expm_ell(absA: np.ndarray, m: int) -> int:
+    """Al-Mohy and Higham's ell(A, m): the extra squarings the backward-error bound of degree m asks for."""
+    p = 2 * m + 1
+    c = math.factorial(m) ** 2 / (math.factorial(2 * m) * math.factorial(p))  # |c_{2m+1}|
+    v = np.ones(absA.shape[0])
+    for _ in range(p):  # ||(|A|)^p||_1 of a non-negative matrix: the largest column sum
+        v = v @ absA
+    nrm = _norm1(absA)
+    if nrm == 0.0:
+        return 0
+    alpha = c * float(np.max(v)) / nrm
+    if alpha <= 0.0:
+        return 0
+    return max(0, int(math.ceil(math.log2(alpha / 2.0 ** -53) / (2 * m))))
+
+
+def _pade(A: np.ndarray, powers: list[np.ndarray], m: int) -> np.ndarray:
+    """The [m/m] Padé approximant of exp(A) from the even powers I, A^2, A^4, ..."""
+    b = _EXPM_PADE[m]
+    U = A @ sum(b[2 * k + 1] * powers[k] for k in range(m // 2 + 1))
+    V = sum(b[2 * k] * powers[k] for k in range(m // 2 + 1))
+    return _pade_solve(U, V)
+
+
+def _pade_solve(U: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """R of (V - U) R = V + U; NaN when V - U is singular (an overflowed input: reported by the caller)."""
+    try:
+        return np.linalg.solve(V - U, V + U)
+    except np.linalg.LinAlgError:
+        return np.full_like(U, math.nan)
+
+
 @functools.lru_cache(maxsize=256)
 def _zoh_cached(A: tuple, B: tuple, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray]:
     A_ = np.array(A)
@@ -189,9 +299,7 @@ def _zoh_cached(A: tuple, B: tuple, dt: float, substeps: int) -> tuple[np.ndarra
         M[:n, n] = B_ * h
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # overflow is reported below, in our words
-        # scipy.linalg takes ~0.3 s to import: loaded on the first discretisation, not by `import aiactl`
-        import scipy.linalg
-        E = scipy.linalg.expm(M) if np.all(np.isfinite(M)) else M
+        E = _expm(M) if np.all(np.isfinite(M)) else M
     Ad = E[:n, :n].copy()
     Bd = E[:n, n].copy()
     if not (np.all(np.isfinite(Ad)) and np.all(np.isfinite(Bd))):
@@ -261,11 +369,10 @@ def _delay_parts(A: tuple, B: tuple, dt: float, substeps: int,
     A_ = np.array(A)
     B_ = np.array(B)
     n = A_.shape[0]
-    import scipy.linalg
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = A_ * (h * (1.0 - phi_h))
     M[:n, n] = B_ * (h * (1.0 - phi_h))
-    Bn = scipy.linalg.expm(M)[:n, n].copy()
+    Bn = _expm(M)[:n, n].copy()
     _, Bd = _zoh_cached(A, B, dt, substeps)
     Bo = Bd - Bn
     Bn.setflags(write=False)
