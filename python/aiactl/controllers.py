@@ -275,10 +275,82 @@ class _Base:
         """
         core = core or load()
         cfg = core.ffi.new("aia_ctrl_config *")
-        core.lib.aia_ctrl_config_default(cfg)
-        self._fill(cfg, float(dt))
+        core.ffi.memmove(cfg, self._c_fill(float(dt), core), core.ffi.sizeof("aia_ctrl_config"))
         self._raise_if_rejected(cfg, core, f" (dt = {float(dt)!r} s, {core.precision} build)")
         return cfg
+
+    # -- fast copies (the PSO's particles) --------------------------------
+    def _c_fill(self, dt: float, core: Core) -> bytes:
+        """The bytes of this configuration's filled ``aia_ctrl_config`` at dt (before the check), cached.
+
+        A copy made by :meth:`_replaced` starts from its origin's bytes and writes the changed
+        fields only; anything else fills every field.
+        """
+        cache = self.__dict__.setdefault("_c_fills", {})
+        key = (dt, core.precision)
+        got = cache.get(key)
+        if got is None:
+            cfg = core.ffi.new("aia_ctrl_config *")
+            origin = self.__dict__.get("_c_origin")
+            if origin is None:
+                core.lib.aia_ctrl_config_default(cfg)
+                self._fill(cfg, dt)
+            else:
+                base, vals = origin
+                core.ffi.memmove(cfg, base._c_fill(dt, core), core.ffi.sizeof("aia_ctrl_config"))
+                pid = self.is_pid
+                for name, v in vals.items():
+                    c_name = C_FIELD.get(name, name)
+                    if c_name is not None and (pid or name not in _PID_ONLY):
+                        setattr(cfg, c_name, v)
+            got = cache[key] = bytes(core.ffi.buffer(cfg))
+        return got
+
+    def _replaced(self, changes: Mapping[str, Any]) -> "_Base":
+        """``dataclasses.replace(self, **changes)`` for numeric fields, checking only what changed.
+
+        The copy equals what :meth:`replace` gives (the same type and field values; the new values
+        pass the same ``_num`` conversion and the C core's ``aia_ctrl_config_explain`` on the
+        filled configuration), at a fraction of the cost: the fields that did not change are not
+        converted again and the C configuration is the origin's with the changed fields written.
+        Anything refused is handed to :meth:`replace`, which raises its own error.
+        """
+        if not all(isinstance(self.__dict__.get(k), float) for k in changes):  # not a numeric field
+            return self.replace(**changes)
+        try:
+            vals = {k: _num(k, v) for k, v in changes.items()}
+        except ConfigError:
+            return self.replace(**changes)
+        origin = self.__dict__.get("_c_origin")
+        root, merged = (self, vals) if origin is None else (origin[0], {**origin[1], **vals})
+        core = load()
+        proto = self.__dict__.get("_c_check")
+        if proto is None:  # what _validate checks: every field, the PID-only ones included
+            cfg = core.ffi.new("aia_ctrl_config *")
+            core.lib.aia_ctrl_config_default(cfg)
+            self._fill(cfg, float(cfg.dt), pid_fields=True)
+            proto = self.__dict__["_c_check"] = bytes(core.ffi.buffer(cfg))
+        cfg = core.ffi.new("aia_ctrl_config *")
+        core.ffi.memmove(cfg, proto, len(proto))
+        for name, v in vals.items():
+            c_name = C_FIELD.get(name, name)
+            if c_name is not None:
+                setattr(cfg, c_name, v)
+        if ctrl_check(cfg, core) is not None:
+            return self.replace(**changes)
+        new = object.__new__(type(self))
+        state = dict(self.__dict__)
+        for k in _C_CACHES:
+            state.pop(k, None)
+        state.update(vals)
+        state["_c_origin"] = (root, merged)
+        new.__dict__.update(state)
+        return new
+
+
+#: What a configuration caches in its ``__dict__`` besides its fields (:meth:`_Base._c_fill`,
+#: :meth:`_Base._replaced`): never copied to another configuration.
+_C_CACHES = ("_c_fills", "_c_check", "_c_origin")
 
 
 @_document

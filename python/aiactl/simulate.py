@@ -53,6 +53,7 @@ SUMMARY_FIELDS = ("iae", "ise", "itae", "itse", "overshoot", "rise_time", "settl
 _INT_SUMMARY = ("n_faults", "diverged_at", "n_reversals")
 
 
+@functools.lru_cache(maxsize=64)
 def window_start(n: int, dt: float, ess_window: float | None) -> int:
     """First sample of the hunting window: the samples :func:`aiactl.metrics.step_metrics`
     puts in its final window (``t >= horizon - ess_window``, default 10 % of the horizon)."""
@@ -333,6 +334,24 @@ def _delay_rings(core: Core, plants: Sequence[Any], u0s: np.ndarray, dt: float, 
 
 
 _linear_row_cached = functools.lru_cache(maxsize=256)(_linear_row)
+
+
+def _lss_offsets(core: Core) -> tuple[int, int]:
+    """Byte offsets of the state x and the initial state x0 of a linear plant in ``aia_plant``."""
+    ffi = core.ffi
+    base = ffi.offsetof("aia_plant", "m")
+    return base + ffi.offsetof("aia_lss", "x"), base + ffi.offsetof("aia_lss", "x0")
+
+
+class _Offsets(dict):  # type: ignore[type-arg]
+    """Precision -> :func:`_lss_offsets`, computed on first use."""
+
+    def __missing__(self, precision: str) -> tuple[int, int]:
+        v = self[precision] = _lss_offsets(load(precision))  # type: ignore[arg-type]
+        return v
+
+
+_OFF: dict[str, tuple[int, int]] = _Offsets()
 
 
 class _PlantRows:
@@ -1031,6 +1050,14 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
+    if workers is not None and not int(workers) >= 1:
+        raise ConfigError(f"workers must be >= 1, got {workers}")
+    if n_runs == 1 and not fixed:
+        one = _single_run(core, _one(plants), ctrls_list[0], _one(references), _one(sensor),
+                          labels[0] if labels is not None and len(labels) == 1 else "run0" if labels is None else None,
+                          n_steps, t, dt, substeps, w0, settle_band, diverge_limit, hunting, traces)
+        if one is not None:
+            return one
     shared_guess = not isinstance(references, (list, tuple)) or len(set(map(id, references))) <= 1
     _check_memory(core, n_runs, n_steps, bool(traces), shared_guess)
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
@@ -1092,6 +1119,127 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
 
     return BatchResult(summary, t, trace_arrays, labels, r_samples() if traces else r_samples, refs, ctrls_list,
                        plants_list, dt, float(settle_band))
+
+
+def _one(x: Any) -> Any:
+    """The item of a one-run argument (a sequence of one, or the item itself)."""
+    return x[0] if isinstance(x, (list, tuple)) and len(x) == 1 else x
+
+
+def _ref_one(core: Core, ref: Reference, dt: float, n_steps: int) -> tuple[_RefTable, float]:
+    """The C reference of one run and its largest |r_k| over the run (as in :func:`simulate_batch`)."""
+    table = _ref_table(core, [ref], dt, np.arange(n_steps) * dt)
+    return table, float(_ref_absmax(core, table.rows, n_steps)[0])
+
+
+_ref_one_cached = functools.lru_cache(maxsize=256)(_ref_one)
+
+
+def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, label: str | None, n_steps: int,
+                t: np.ndarray, dt: float, substeps: int, w0: int, settle_band: float,
+                diverge_limit: float | None, hunting: bool, traces: bool) -> BatchResult | None:
+    """One run of a linear plant straight into ``aia_sim_run_ref``, or None for the batch path.
+
+    The structs are those the batch path builds for the run (the plant's cached ``aia_plant`` at
+    rest with the same state written, the cached validated configuration, the options, the C
+    reference), so the result has the same bits (``tests/test_batch_refs.py``); what the batch
+    path spends on columns, chunks and threads is not spent.  Anything out of the ordinary (a
+    pneumatic or delayed plant, a reference beyond the build's range, a sequence of plants or
+    references given for one run with a shape the batch path checks) takes the batch path.
+    """
+    if label is None or not isinstance(plant, (TransferFunction, StateSpace)) or getattr(plant, "delay", 0.0):
+        return None
+    if not _is_controller(cfg):
+        return None
+    ref = as_reference(reference)
+    sens = sensor or _NO_SENSOR
+    if not isinstance(sens, Sensor):
+        return None
+    _check_memory(core, 1, n_steps, bool(traces), True)
+    ffi, lib = core.ffi, core.lib
+    try:
+        table, absmax = _ref_one_cached(core, ref, dt, n_steps)
+    except TypeError:  # an unhashable reference (an ArrayReference's arrays)
+        table, absmax = _ref_one(core, ref, dt, n_steps)
+    if not math.isfinite(absmax):
+        return None  # refused by the batch path, with its message
+    limit = 1000.0 * max(1.0, absmax) if diverge_limit is None else float(diverge_limit)  # as _limits
+    if limit > _BIG[core.precision]:
+        limit = math.inf
+    opts = _opts(core, n_steps, dt, sens, 0.0, settle_band, limit, w0, hunting)
+    try:
+        row, rest = _linear_row_cached(core, plant, dt, substeps)
+    except TypeError:  # an unhashable plant
+        row, rest = _linear_row(core, plant, dt, substeps)
+    p = ffi.new("aia_plant *")
+    ffi.memmove(p, row, row.size)
+    y0 = float(ref.r_initial)
+    u0 = 0.0
+    if y0 != 0.0:  # at rest at y0: the state and input of _PlantRows.fill
+        if isinstance(rest, ConfigError):
+            raise rest
+        g, dc = rest
+        u0a = np.array([y0]) / dc
+        with np.errstate(over="ignore", invalid="ignore"):
+            xr = (g[None, :] * u0a[:, None]).astype(core.dtype)
+        if not np.all(np.isfinite(xr)):
+            return None  # aia_lss_init's error, through the batch path
+        xb = xr.tobytes()
+        base = ffi.cast("char *", p)
+        ffi.memmove(base + _OFF[core.precision][0], xb, len(xb))
+        ffi.memmove(base + _OFF[core.precision][1], xb, len(xb))
+        u0 = float(u0a[0])
+    ccfg = ffi.new("aia_ctrl_config *")
+    ffi.memmove(ccfg, _config_row(core, cfg, dt).tobytes(), ffi.sizeof("aia_ctrl_config"))
+    ctrl = ffi.new("aia_ctrl *")
+    st = lib.aia_ctrl_init(ctrl, ccfg)
+    if st != 0:
+        raise ConfigError(f"controller {label} rejected: {core.message(st)}")
+    if u0 != 0.0:
+        if cfg.ki == 0:
+            raise ConfigError("a reference starting away from 0 needs ki != 0 to hold the plant there")
+        check(core, lib.aia_ctrl_set_integral_term(ctrl, u0), "aia_ctrl_set_integral_term")
+        check(core, lib.aia_ctrl_set_last_output(ctrl, u0), "aia_ctrl_set_last_output")
+    o = ffi.new("aia_sim_opts *")
+    opts["y_initial"] = y0
+    for k, v in opts.items():
+        setattr(o, k, v)
+    trace_arrays: dict[str, np.ndarray] | None = None
+    tr = ffi.NULL
+    if traces:
+        trace_arrays = {k: np.empty((1, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS}
+        trace_arrays["flags"] = np.zeros((1, n_steps), dtype=np.uint32)
+        tr = ffi.new("aia_trace *")
+        for k in _TRACE_FIELDS:
+            setattr(tr, k, ffi.cast(f"{core.real} *", ffi.from_buffer(trace_arrays[k])))
+        tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
+    ref_ptr, ref_rows = _ref_ptr(core, table.rows)
+    sm = ffi.new("aia_summary *")
+    keep = (ref_rows, table, trace_arrays, p, ctrl, o, tr, sm)
+    st = _call_interruptibly(n_steps * substeps, keep, lib.aia_sim_run_ref, ctrl, p, o, ref_ptr, tr, sm)
+    check(core, st, "aia_sim_run_ref")
+    # one array of the real figures and one of the counts, each field a one-element view
+    reals = np.array([getattr(sm, k) for k in _REAL_SUMMARY], dtype=float)
+    if not ref.is_step:  # the C core's step figures only mean something for a step reference
+        reals[_STEP_FIGURES] = math.nan
+    ints = np.array([getattr(sm, k) for k in _INT_SUMMARY], dtype=np.int64)
+    summary = {k: reals[i:i + 1] for i, k in enumerate(_REAL_SUMMARY)}
+    summary.update((k, ints[i:i + 1]) for i, k in enumerate(_INT_SUMMARY))
+    summary = {k: summary[k] for k in SUMMARY_FIELDS}
+
+    def r_samples() -> np.ndarray:
+        r: np.ndarray = _ref_samples(core, table.rows, n_steps).astype(float)[0]
+        return r
+
+    return BatchResult(summary, t, trace_arrays, [label], r_samples() if traces else r_samples, [ref], [cfg],
+                       [plant], dt, float(settle_band))
+
+
+_NO_SENSOR = Sensor()
+_REAL_SUMMARY = tuple(k for k in SUMMARY_FIELDS if k not in _INT_SUMMARY)
+_STEP_FIGURES = [_REAL_SUMMARY.index(k) for k in ("overshoot", "rise_time", "settling_time")]
+#: Largest finite value of each build (a divergence limit beyond it is no limit).
+_BIG = {"double": float(np.finfo(np.float64).max), "float": float(np.finfo(np.float32).max)}
 
 
 def _batch_grid(core: Core, t_end: float, dt: float, ess_window: float | None,

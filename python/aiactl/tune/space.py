@@ -445,6 +445,13 @@ class SearchSpace:
                 f"x must have shape ({self.n_dims},) (parameters {list(self.names)}), "
                 f"got shape {x.shape}"
             )
+        fast = getattr(base_config, "_replaced", None)
+        if fast is not None and not any("." in name for name in self.names):
+            # a controller configuration: one copy checking the changed fields only (the same
+            # object dataclasses.replace gives, field by field, at a fraction of the cost)
+            current = [getattr(base_config, name, None) for name in self.names]
+            if all(isinstance(c, float) for c in current):
+                return fast({name: float(value) for name, value in zip(self.names, x)})
         cfg = base_config
         for name, value in zip(self.names, x):
             cfg = _replace_path(cfg, name.split("."), float(value), name, base_config)
