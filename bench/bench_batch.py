@@ -11,13 +11,17 @@ Rows:
 * 3,000 runs on 1 and 2 threads (``workers=``), and the Numba peer under ``prange`` on 1 and 2
   threads (``numba.set_num_threads``), each the median of a few calls after a warm-up;
 * one run from Python: aiactl ``simulate_batch`` (summary) and ``simulate`` (traces and summary)
-  against the Numba loop asked for the same outputs, and the largest difference of the outputs.
+  against the Numba loop asked for the same outputs, and the largest difference of the outputs;
+* the three PSO tunings of Table 3 (``bench_tune.py``'s workload, 9,090 runs);
+
+then the targets, each with its figure and whether it is met.  The output is Markdown (tables
+ready to paste into docs/performance.md); ``--json`` writes the numbers.
 
 The Numba peer is what a skilled user writes instead: the same closed loop (ZOH plant, the
 controller's law, the summary's IAE/ISE/ITAE/ITSE, max |u|, overshoot, final error) hand-unrolled
 in one ``@njit`` function.  Without numba (the ``bench`` extra) its rows say so and are skipped.
 
-    python bench/bench_batch.py [--json FILE] [--quick]
+    python bench/bench_batch.py [--json FILE] [--quick] [--no-million]
 """
 
 from __future__ import annotations
@@ -59,10 +63,23 @@ def child(n: int, repeat: int) -> None:
         t0 = time.perf_counter()
         res = simulate_batch(plant, cfg, refs, T_END, DT)
         times.append(time.perf_counter() - t0)
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    rss = _peak_rss()
     print(json.dumps({"runs": n, "import_s": t_import, "first_s": times[0],
                       "diverged": int(np.sum(res.summary["diverged_at"] >= 0)),
                       "steady_s": float(np.median(times[1:])) if repeat else None, "rss_bytes": rss}))
+
+
+def _peak_rss() -> int:
+    """Peak resident set size of this process, bytes: VmHWM (getrusage's ru_maxrss keeps the parent's
+    peak across fork and exec on Linux, so a child of a large parent would report the parent's)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
 def fresh(n: int, repeat: int) -> dict[str, Any]:
@@ -149,10 +166,32 @@ def numba_peer() -> Any:
     return numba, loop, batch
 
 
+def _cpu() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next(line.split(":", 1)[1].strip() for line in fh if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return cpu
+
+
+def _timed(fn: Any, repeat: int) -> tuple[float, float]:
+    """(median wall s, median process CPU s) of `repeat` calls."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        w0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        walls.append(time.perf_counter() - w0)
+        cpus.append(time.process_time() - c0)
+    return float(np.median(walls)), float(np.median(cpus))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", default=None)
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, no 10^6-run row")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, no 10^6-run row, no Table 3")
+    ap.add_argument("--no-million", action="store_true", help="leave out the 10^6-run row (about 2 min idle)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--repeat", type=int, default=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -163,64 +202,95 @@ def main() -> int:
     from aiactl import simulate, simulate_batch
     rep = 3 if args.quick else 5
     load = os.getloadavg()
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            cpu = next(line.split(":", 1)[1].strip() for line in fh if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
+    cpu = _cpu()
     print(f"CPU: {cpu}, {os.cpu_count()} cores; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} "
           "(a busy machine gives slower absolute figures: compare the ratios of one run)")
-    print(f"workload: nonlinear AIA PI + paper plant, {T_END:g} s at dt = {DT:g} s, one Step per run")
+    print(f"workload: nonlinear AIA PI + paper plant, {T_END:g} s at dt = {DT:g} s, one Step per run\n")
     rows: dict[str, Any] = {"cpu": cpu, "cores": os.cpu_count(), "load_before": load}
-
-    # 1. first call in a fresh process, memory
-    sizes = [1000, 3000, 10_000, 30_000] + ([] if args.quick else [1_000_000])
-    print(f"\n{'runs':>10} {'first call':>11} {'repeat':>9} {'ratio':>6} {'peak RSS':>9}")
-    table = []
-    for n in sizes:
-        r = fresh(n, 0 if n >= 1_000_000 else 2)
-        table.append(r)
-        steady = r["steady_s"]
-        ratio = f"{r['first_s'] / steady:6.2f}" if steady else "     -"
-        st = f"{steady:8.3f}s" if steady else "        -"
-        print(f"{n:>10,} {r['first_s']:10.3f}s {st} {ratio} {r['rss_bytes'] / 2**20:7.0f} MB", flush=True)
-    rows["fresh"] = table
-
-    # 2. 3,000 runs on 1 and 2 threads, and the Numba peer
-    plant, cfg, refs = workload(3000)
-    simulate_batch(plant, cfg, refs[:64], T_END, DT)  # warm
-    t1 = median_time(lambda: simulate_batch(plant, cfg, refs, T_END, DT, workers=1), rep)
-    t2 = median_time(lambda: simulate_batch(plant, cfg, refs, T_END, DT, workers=2), rep)
+    targets: list[tuple[str, str, str, str, str, bool | None]] = []  # what, aiactl, peer, figure, target, met
+    peer = numba_peer()
+    plant, cfg, refs_all = workload(30_000)
     Ad, Bd, C, D = plant.discretize(DT)
     Ad, Bd, C = np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(C)
     n_steps = int(round(T_END / DT)) + 1
-    finals = np.array([r.final for r in refs])
-    peer = numba_peer()
-    rows["threads"] = {"aiactl_1": t1, "aiactl_2": t2}
-    print(f"\n3,000 runs: aiactl 1 thread {t1:.3f} s, 2 threads {t2:.3f} s: {t1 / t2:.2f}x (target >= 1.8x)")
-    if peer is None:
-        print("Numba peer: numba is not installed (pip install '.[bench]'): its rows are skipped")
-    else:
+    if peer is not None:
         numba, loop, batch = peer
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        out = np.empty((2, 7))
+        batch(Ad, Bd, C, float(D), np.array([50.0, 60.0]), KN, n_steps, DT, out)  # compile
+
+    # 1. first call in a fresh process, memory; the Numba peer on the same runs (warm, prange)
+    sizes = [1000, 3000, 10_000, 30_000] + ([] if args.quick or args.no_million else [1_000_000])
+    print("| runs | first call (fresh process) | repeat | first / repeat | peak RSS | Numba prange, same runs |")
+    print("|---:|---:|---:|---:|---:|---:|")
+    table = []
+    for n in sizes:
+        r = fresh(n, 0 if n >= 1_000_000 else 2)
+        nb = None
+        if peer is not None and n <= 30_000:
+            _, _, refs = workload(n)
+            finals = np.array([x.final for x in refs])
+            out = np.empty((n, 7))
+            nb = _timed(lambda: batch(Ad, Bd, C, float(D), finals, KN, n_steps, DT, out), 1)[0]
+        r["numba_s"] = nb
+        table.append(r)
+        steady = r["steady_s"]
+        print(f"| {n:,} | {r['first_s']:.3f} s | " + (f"{steady:.3f} s | {r['first_s'] / steady:.2f} |" if steady
+                                                     else "— | — |")
+              + f" {r['rss_bytes'] / 2**20:.0f} MB | " + (f"{nb:.3f} s |" if nb is not None else "— |"), flush=True)
+    rows["fresh"] = table
+    first = table[0]
+    targets.append(("first call / repeat, 1,000 runs, fresh process", f"{first['first_s']:.3f} s / "
+                    f"{first['steady_s']:.3f} s", "—", f"{first['first_s'] / first['steady_s']:.2f}", "≤ 1.3",
+                    first["first_s"] / first["steady_s"] <= 1.3))
+    million = next((r for r in table if r["runs"] == 1_000_000), None)
+    if million is not None:
+        targets.append(("10⁶ runs without traces: peak RSS", f"{million['rss_bytes'] / 2**20:.0f} MB", "—",
+                        f"{million['rss_bytes'] / 2**30:.2f} GiB", "≤ 1 GB", million["rss_bytes"] <= 1e9))
+
+    # 2. 3,000 runs on 1 and 2 threads, and the Numba peer
+    refs = refs_all[:3000]
+    simulate_batch(plant, cfg, refs[:64], T_END, DT)  # warm
+    t1, c1 = _timed(lambda: simulate_batch(plant, cfg, refs, T_END, DT, workers=1), rep)
+    t2, c2 = _timed(lambda: simulate_batch(plant, cfg, refs, T_END, DT, workers=2), rep)
+    rows["threads"] = {"aiactl_1": t1, "aiactl_2": t2, "aiactl_1_cpu": c1, "aiactl_2_cpu": c2}
+    finals = np.array([r.final for r in refs])
+    nt: dict[int, tuple[float, float]] = {}
+    if peer is not None:
         out = np.empty((finals.size, 7))
-        batch(Ad, Bd, C, float(D), finals, KN, n_steps, DT, out)  # compile
-        nt = {}
         for th in (1, 2):
             numba.set_num_threads(min(th, numba.config.NUMBA_NUM_THREADS))
-            nt[th] = median_time(lambda: batch(Ad, Bd, C, float(D), finals, KN, n_steps, DT, out), rep)
-        rows["threads"].update({"numba_1": nt[1], "numba_2": nt[2]})
-        print(f"3,000 runs: Numba prange 1 thread {nt[1]:.3f} s, 2 threads {nt[2]:.3f} s; "
-              f"aiactl on 2 threads is {nt[2] / t2:.2f}x faster than Numba on 2 (target >= 1.5x)")
-        # 3. one run from Python, the same outputs
+            nt[th] = _timed(lambda: batch(Ad, Bd, C, float(D), finals, KN, n_steps, DT, out), rep)
+        rows["threads"].update({"numba_1": nt[1][0], "numba_2": nt[2][0], "numba_1_cpu": nt[1][1],
+                                "numba_2_cpu": nt[2][1]})
+    nb1 = f"{nt[1][0]:.3f} s (CPU {nt[1][1]:.3f} s)" if nt else "—"
+    nb2 = f"{nt[2][0]:.3f} s (CPU {nt[2][1]:.3f} s)" if nt else "—"
+    targets.append(("3,000 runs, 2 threads against 1 (wall)", f"{t1:.3f} s → {t2:.3f} s (CPU {c1:.3f} → {c2:.3f} s)",
+                    f"{nt[1][0]:.3f} s → {nt[2][0]:.3f} s" if nt else "—", f"{t1 / t2:.2f}×", "≥ 1.8×",
+                    t1 / t2 >= 1.8))
+    if nt:
+        targets.append(("3,000 runs on 2 threads, against Numba prange on 2", f"{t2:.3f} s", nb2,
+                        f"{nt[2][0] / t2:.2f}× faster", "≥ 1.5×", nt[2][0] / t2 >= 1.5))
+        targets.append(("3,000 runs on 1 thread, against Numba on 1", f"{t1:.3f} s", nb1,
+                        f"{nt[1][0] / t1:.2f}× faster", "—", None))
+
+    # 3. one run from Python, the same outputs
+    if peer is not None:
         res = simulate_batch(plant, cfg, 100.0, T_END, DT)
         s = loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, np.empty(0), np.empty(0), np.empty(0), np.empty(0),
                  False)
         ty, tu, tkp, tki = (np.empty(n_steps) for _ in range(4))
-        t_nb = median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki, False), 21)
-        t_nbt = median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki, True), 21)
-        t_b1 = median_time(lambda: simulate_batch(plant, cfg, 100.0, T_END, DT), 21)
-        t_s1 = median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 21)
+        simulate(plant, cfg, 100.0, T_END, DT)
+        # interleaved rounds, the median of each: both see the same load
+        nb_s, ai_s, nb_t, ai_t = [], [], [], []
+        for _ in range(7):
+            nb_s.append(median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki,
+                                                 False), 7))
+            ai_s.append(median_time(lambda: simulate_batch(plant, cfg, 100.0, T_END, DT), 7))
+            nb_t.append(median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki,
+                                                 True), 7))
+            ai_t.append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 7))
+        t_nb, t_b1, t_nbt, t_s1 = (float(np.median(x)) for x in (nb_s, ai_s, nb_t, ai_t))
         resp = simulate(plant, cfg, 100.0, T_END, DT)
         dev = max(abs(res.summary[k][0] - v) / max(abs(v), 1e-300)
                   for k, v in zip(("iae", "ise", "itae", "itse", "max_abs_u"), s))
@@ -228,13 +298,33 @@ def main() -> int:
                    for a, b in ((resp.y, ty), (resp.u, tu), (resp.kp, tkp), (resp.ki, tki)))
         rows["one_run"] = {"numba_summary": t_nb, "aiactl_batch_summary": t_b1, "numba_traces": t_nbt,
                            "aiactl_simulate": t_s1, "max_rel_dev_summary": dev, "max_rel_dev_traces": tdev}
-        print(f"one run, summary:  aiactl simulate_batch {t_b1 * 1e3:.3f} ms, Numba {t_nb * 1e3:.3f} ms: "
-              f"{t_b1 / t_nb:.2f}x (target <= 1.1x)")
-        print(f"one run, traces:   aiactl simulate {t_s1 * 1e3:.3f} ms, Numba (y, u, kp, ki + summary) "
-              f"{t_nbt * 1e3:.3f} ms: {t_s1 / t_nbt:.2f}x")
-        print(f"same outputs: largest relative difference {dev:.1e} (summary), {tdev:.1e} (traces)")
+        targets.append(("one run, summary (`simulate_batch`; Numba: the same figures)", f"{t_b1 * 1e3:.3f} ms",
+                        f"{t_nb * 1e3:.3f} ms", f"{t_b1 / t_nb:.2f}×", "≤ 1.1×", t_b1 / t_nb <= 1.1))
+        targets.append(("one run, traces (`simulate`; Numba: y, u, kp, ki + figures)", f"{t_s1 * 1e3:.3f} ms",
+                        f"{t_nbt * 1e3:.3f} ms", f"{t_s1 / t_nbt:.2f}×", "≤ 1.1×", t_s1 / t_nbt <= 1.1))
+    else:
+        print("\nNumba peer: numba is not installed (pip install '.[bench]'): its rows are skipped")
+
+    # 4. Table 3: the three PSO tunings
+    if not args.quick:
+        from bench_tune import bench_tunings
+        tun = bench_tunings(30, 100, 1)
+        wall = sum(v["wall_s"] for v in tun.values())
+        rows["table3"] = tun
+        targets.append(("Table 3's three PSO tunings (30 × 100 each, 9,090 runs)", f"{wall:.3f} s", "—",
+                        f"{wall:.3f} s", "≤ 0.5 s", wall <= 0.5))
+
+    print("\n| case | aiactl | Numba peer | figure | target | met |")
+    print("|---|---:|---:|---:|---:|:---:|")
+    for what, ai, nb, fig, tgt, met in targets:
+        print(f"| {what} | {ai} | {nb} | {fig} | {tgt} | {'—' if met is None else 'yes' if met else '**no**'} |")
+    if peer is not None:
+        print(f"\nsame outputs as the Numba peer: largest relative difference {dev:.1e} (summary), "
+              f"{tdev:.1e} (traces)")
+    rows["targets"] = [dict(zip(("case", "aiactl", "numba", "figure", "target", "met"), t)) for t in targets]
     rows["load_after"] = os.getloadavg()
-    print(f"load average after: {rows['load_after'][0]:.2f} {rows['load_after'][1]:.2f} {rows['load_after'][2]:.2f}")
+    print(f"load average before {load[0]:.2f}, after {rows['load_after'][0]:.2f} {rows['load_after'][1]:.2f} "
+          f"{rows['load_after'][2]:.2f}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

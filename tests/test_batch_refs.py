@@ -162,3 +162,50 @@ def test_tf2ss_is_scipys_realisation_bit_for_bit():
         for a, b in zip(want, got):
             a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
             assert a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64)), trial
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_one_run_of_simulate_batch_is_that_run_in_a_batch_for_every_kind(precision):
+    # one run goes straight to aia_sim_run_ref (cached structs); in a batch it is a lane of the kernel
+    refs = references()
+    cfg = NonlinearAIA(kp=27, ki=3.5, reading="signal", k_n=0.015, e_max=50)
+    kw = dict(t_end=0.4, dt=DT, precision=precision, hunting=True)
+    batch = simulate_batch(G, [cfg] * len(refs), refs, workers=2, **kw)
+    for i, ref in enumerate(refs):
+        for traces in (False, True):
+            one = simulate_batch(G, cfg, ref, traces=traces, **kw)
+            for k in one.summary:
+                assert np.array_equal(one.summary[k], batch.summary[k][i:i + 1], equal_nan=True), (i, k)
+            assert one.r.shape == (401,) and np.array_equal(one.r, batch.r[i])
+            if traces:
+                assert one.traces is not None and one.traces["y"].shape == (1, 401)
+
+
+def test_batch_threads_are_kept_and_a_forked_child_starts_its_own():
+    import os
+    import threading
+
+    refs = [Step(final=10.0 + i) for i in range(64)]
+    simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=2)
+    before = {t.name for t in threading.enumerate() if t.name.startswith("aiactl-batch")}
+    for _ in range(5):
+        simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=2)
+    after = {t.name for t in threading.enumerate() if t.name.startswith("aiactl-batch")}
+    assert after == before and len(before) >= 2
+    if not hasattr(os, "fork"):
+        return
+    want = simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=1).summary["iae"]
+    r, w = os.pipe()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # Python 3.12: fork of a threaded process
+        pid = os.fork()
+    if pid == 0:  # the child: the parent's threads are gone, a batch on 2 threads still completes
+        try:
+            got = simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=2).summary["iae"]
+            os.write(w, b"1" if np.array_equal(got, want) else b"0")
+        finally:
+            os._exit(0)
+    os.close(w)
+    with os.fdopen(r, "rb") as fh:
+        assert fh.read() == b"1"
+    os.waitpid(pid, 0)

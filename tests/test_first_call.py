@@ -85,3 +85,36 @@ def test_expm_agrees_with_scipy_on_the_augmented_matrices_of_plants():
         err = float(np.max(np.abs(got - want)) / np.max(np.abs(want)))
         worst = max(worst, err)
     assert worst < 1e-12, worst
+
+
+def test_a_particle_of_the_tuner_is_the_configuration_dataclasses_replace_gives():
+    import dataclasses
+
+    from aiactl import AIA, PID, NonlinearAIA
+    from aiactl.errors import ConfigError
+    from aiactl.tune import SearchSpace
+
+    core = load("double")
+    cases = [(PID(kp=10.0, ki=2.0, kd=0.1, u_min=-100.0, u_max=100.0), ["kp=0:200", "ki=0:50", "kd=0:10"]),
+             (AIA(eta=0.5), ["eta=1e-4:10:log"]),
+             (NonlinearAIA(kp=27.0, ki=3.5, k_n=0.02, e_max=50.0, reading="signal"), ["kp=1:100", "k_n=0.001:0.1"])]
+    rng = np.random.default_rng(5)
+    for base, specs in cases:
+        space = SearchSpace.from_strings(specs)
+        for _ in range(20):
+            x = space.lower + rng.random(space.n_dims) * (space.upper - space.lower)
+            got = space.apply(base, x)
+            want = dataclasses.replace(base, **dict(zip(space.names, map(float, x))))
+            assert got == want and type(got) is type(want)
+            for dt in (1e-3, 1e-2):
+                assert bytes(core.ffi.buffer(got.c_config(dt))) == bytes(core.ffi.buffer(want.c_config(dt)))
+            again = space.apply(got, x[::-1] if space.n_dims > 1 else x)  # a copy of a copy
+            assert again == dataclasses.replace(got, **dict(zip(space.names, map(float, x[::-1] if space.n_dims > 1
+                                                                                 else x))))
+    # a value the checks refuse: the error of dataclasses.replace
+    base = AIA(eta=0.5)
+    with pytest.raises(ConfigError) as fast:
+        base._replaced({"eta": -1.0})
+    with pytest.raises(ConfigError) as slow:
+        dataclasses.replace(base, eta=-1.0)
+    assert str(fast.value) == str(slow.value)

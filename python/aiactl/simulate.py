@@ -16,6 +16,7 @@ import io
 import math
 import numbers
 import os
+import queue
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,17 +104,21 @@ def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shar
     adds the eight trace arrays, the flags and the reference samples
     (``BatchResult.r``: one row per run unless the reference is shared).
     """
-    ffi = core.ffi
     item = core.dtype.itemsize
-    per_c = sum(ffi.sizeof(t) for t in ("aia_plant", "aia_ctrl", "aia_sim_opts", "aia_summary", "aia_trace",
-                                         "aia_ref"))
     per_run = 8 * (len(SUMMARY_FIELDS) + 8) + 256  # summary arrays, per-run columns, Python objects of the run
-    in_flight = min(n_runs, _CHUNK_MAX * _default_workers()) * (per_c + ffi.sizeof("aia_ctrl_config"))
+    in_flight = min(n_runs, _CHUNK_MAX * _default_workers()) * _c_bytes_per_run(core)
     tr = 0
     if traces:
         tr = n_runs * n_steps * (len(_TRACE_FIELDS) * item + 4)
         tr += n_steps * 8 if shared_reference else n_runs * n_steps * (item + 8)  # BatchResult.r
     return n_runs * per_run + in_flight + tr + 8 * n_steps
+
+
+@functools.lru_cache(maxsize=None)
+def _c_bytes_per_run(core: Core) -> int:
+    """Bytes of the C structs of one run in flight (plant, controller, options, summary, trace, reference, config)."""
+    return sum(core.ffi.sizeof(t) for t in ("aia_plant", "aia_ctrl", "aia_sim_opts", "aia_summary", "aia_trace",
+                                            "aia_ref", "aia_ctrl_config"))
 
 
 #: Most runs of one C call (a chunk): its structs stay small (about 2 KB a run) whatever the batch.
@@ -1151,7 +1156,7 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
         return None
     if not _is_controller(cfg):
         return None
-    ref = as_reference(reference)
+    ref = _step_of(float(reference)) if type(reference) in (float, int) else as_reference(reference)
     sens = sensor or _NO_SENSOR
     if not isinstance(sens, Sensor):
         return None
@@ -1236,6 +1241,14 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
 
 
 _NO_SENSOR = Sensor()
+
+
+@functools.lru_cache(maxsize=64)
+def _step_of(final: float) -> Step:
+    """``as_reference(final)``: the step from 0 to a number (one frozen object per value)."""
+    return Step(final=final)
+
+
 _REAL_SUMMARY = tuple(k for k in SUMMARY_FIELDS if k not in _INT_SUMMARY)
 _STEP_FIGURES = [_REAL_SUMMARY.index(k) for k in ("overshoot", "rise_time", "settling_time")]
 #: Largest finite value of each build (a divergence limit beyond it is no limit).
@@ -1363,43 +1376,86 @@ def _chunk_runs(core: Core, n_runs: int, work_per_run: int, workers: int) -> int
     return max(1, min(size, _CHUNK_MAX, n_runs))
 
 
+class _Workers:
+    """The batch threads of the process: daemon threads started on first need and kept, fed
+    from one queue (a PSO's hundreds of small batches do not start two threads each)."""
+
+    def __init__(self) -> None:
+        self._reset()
+        if hasattr(os, "register_at_fork"):  # a forked child has none of the parent's threads
+            os.register_at_fork(after_in_child=self._reset)
+
+    def _reset(self) -> None:
+        self._jobs: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._threads: list[threading.Thread] = []
+        self.idents: set[int] = set()
+
+    def ensure(self, n: int) -> None:
+        """At least n threads."""
+        with self._lock:
+            while len(self._threads) < n:
+                th = threading.Thread(target=self._loop, name=f"aiactl-batch-{len(self._threads)}", daemon=True)
+                th.start()
+                self._threads.append(th)
+
+    def submit(self, job: Any) -> None:
+        self._jobs.put(job)
+
+    def _loop(self) -> None:
+        self.idents.add(threading.get_ident())
+        while True:
+            self._jobs.get()()
+
+
+_WORKERS = _Workers()
+
+
 def _run_chunks(n_chunks: int, workers: int, fn: Any) -> None:
     """fn(c) for c in 0 .. n_chunks - 1 on up to `workers` threads, in index order per thread.
 
     The first error in index order is raised (no chunk after a failed one is started), after every
     started chunk is finished.  Ctrl-C in the calling thread starts no further chunk and raises at
-    once (the C calls in progress finish in the background, on buffers their threads hold).
+    once (the C calls in progress finish in the background, on buffers their threads hold).  The
+    threads are the process's batch threads (:class:`_Workers`); a batch started from one of them
+    runs in that thread.
     """
-    if workers <= 1 or n_chunks <= 1:
+    if workers <= 1 or n_chunks <= 1 or threading.get_ident() in _WORKERS.idents:
         for c in range(n_chunks):
             fn(c)
         return
     lock = threading.Lock()
-    state = {"next": 0, "stop": n_chunks}
+    n_threads = min(workers, n_chunks)
+    state = {"next": 0, "stop": n_chunks, "active": n_threads}
     errors: dict[int, BaseException] = {}
+    done = threading.Event()
 
     def worker() -> None:
-        while True:
-            with lock:
-                c = state["next"]
-                if c >= state["stop"]:
-                    return
-                state["next"] = c + 1
-            try:
-                fn(c)
-            except BaseException as exc:  # handed to the calling thread
+        try:
+            while True:
                 with lock:
-                    errors[c] = exc
-                    state["stop"] = min(state["stop"], c)
-                return
+                    c = state["next"]
+                    if c >= state["stop"]:
+                        return
+                    state["next"] = c + 1
+                try:
+                    fn(c)
+                except BaseException as exc:  # handed to the calling thread
+                    with lock:
+                        errors[c] = exc
+                        state["stop"] = min(state["stop"], c)
+                    return
+        finally:
+            with lock:
+                state["active"] -= 1
+                if state["active"] == 0:
+                    done.set()
 
-    threads = [threading.Thread(target=worker, name=f"aiactl-batch-{i}", daemon=True)
-               for i in range(min(workers, n_chunks))]
-    for th in threads:
-        th.start()
+    _WORKERS.ensure(n_threads)
+    for _ in range(n_threads):
+        _WORKERS.submit(worker)
     try:
-        for th in threads:
-            th.join()  # interruptible
+        done.wait()  # interruptible
     except BaseException:
         with lock:
             state["stop"] = 0
