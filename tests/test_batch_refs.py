@@ -209,3 +209,24 @@ def test_batch_threads_are_kept_and_a_forked_child_starts_its_own():
     with os.fdopen(r, "rb") as fh:
         assert fh.read() == b"1"
     os.waitpid(pid, 0)
+
+
+def test_a_block_whose_runs_stop_early_gives_each_run_its_own_bits():
+    # most runs diverge at different samples, a few run to the end, some blocks stop early: every
+    # run is the run alone (the kernel stops a block once all its lanes have stopped)
+    from aiactl import AIA
+
+    # the first 20 runs diverge (a whole block of 16 among them), then stable ones, then more of each
+    cfgs = ([AIA(kp=27.0, ki=3.5, eta=float(e)) for e in np.geomspace(1.5, 20.0, 20)]
+            + [PI(kp=20.0, ki=2.0), AIA(kp=27.0, ki=3.5, eta=0.01)] * 4 + [AIA(kp=27.0, ki=3.5, eta=2.0)] * 3)
+    refs = [Step(final=100.0 + 3.0 * i) for i in range(len(cfgs))]
+    for precision in ("double", "float"):
+        kw = dict(t_end=1.0, dt=DT, precision=precision)
+        alone = [simulate_batch(G, cfgs[i], refs[i], **kw) for i in range(len(cfgs))]  # the scalar loop
+        div = np.array([int(a.summary["diverged_at"][0]) for a in alone])
+        assert np.all(div[:20] >= 0) and len(set(div[:16].tolist())) >= 2 and np.all(div[20:28] < 0)
+        for workers in (1, 2):
+            res = simulate_batch(G, cfgs, refs, workers=workers, **kw)
+            for i, one in enumerate(alone):
+                for k in one.summary:
+                    assert np.array_equal(one.summary[k], res.summary[k][i:i + 1], equal_nan=True), (precision, i, k)

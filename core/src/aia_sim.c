@@ -1460,19 +1460,38 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long kc, long k0, long k1, const int 
     }
 }
 
-/* One block from load to store; the block is a local variable (see above). */
+/* Is any lane of the block still stepping? */
+static int aia_blk_any_live(const aia_blk *K)
+{
+    aia_lint any = 0;
+    int l;
+    for (l = 0; l < K->n_lanes; l++) {
+        any |= K->st.live[l];
+    }
+    return any != 0;
+}
+
+/* One block from load to store; the block is a local variable (see above).
+ * Once every lane has stopped (diverged, or at its last sample) the block
+ * stops too: a stopped lane is frozen, so the samples left would change
+ * nothing (a PSO swarm whose block diverged early costs what it ran). */
 AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned FEAT)
 {
     aia_blk K;
     long k0, ka;
+    int stopped = 0;
     aia_blk_load(&K, src, N);
-    for (k0 = 0; k0 < K.nmax; k0 += AIA_KCHUNK) {
+    for (k0 = 0; k0 < K.nmax && !stopped; k0 += AIA_KCHUNK) {
         const long k1 = (K.nmax - k0 < AIA_KCHUNK) ? K.nmax : k0 + AIA_KCHUNK;
         aia_blk_chunk_begin(&K, k0);
         for (ka = k0; ka < k1; ka += AIA_RBLK) {
             const long kz = (k1 - ka < AIA_RBLK) ? k1 : ka + AIA_RBLK;
             aia_blk_ref_fill(&K, ka, kz);
             aia_kern_steps(&K, k0, ka, kz, N, FEAT);
+            if (!aia_blk_any_live(&K)) {
+                stopped = 1;
+                break;
+            }
         }
         aia_blk_chunk_end(&K, k0);
     }
