@@ -214,11 +214,14 @@ def test_batch_threads_are_kept_and_a_forked_child_starts_its_own():
 def test_a_block_whose_runs_stop_early_gives_each_run_its_own_bits():
     # most runs diverge at different samples, a few run to the end, some blocks stop early: every
     # run is the run alone (the kernel stops a block once all its lanes have stopped)
-    from aiactl import AIA
+    from aiactl import AIA, PID
 
     # the first 20 runs diverge (a whole block of 16 among them), then stable ones, then more of each
     cfgs = ([AIA(kp=27.0, ki=3.5, eta=float(e)) for e in np.geomspace(1.5, 20.0, 20)]
-            + [PI(kp=20.0, ki=2.0), AIA(kp=27.0, ki=3.5, eta=0.01)] * 4 + [AIA(kp=27.0, ki=3.5, eta=2.0)] * 3)
+            + [PI(kp=20.0, ki=2.0), AIA(kp=27.0, ki=3.5, eta=0.01)] * 4 + [AIA(kp=27.0, ki=3.5, eta=2.0)] * 3
+            # PIDs (the kernel's lean variant with the derivative): both derivatives, filtered or not
+            + [PID(kp=20.0 + 10.0 * i, ki=2.0, kd=0.02 * i, d_filter_tau=0.001 * (i % 3),
+                   derivative=("measurement", "error")[i % 2]) for i in range(20)])
     refs = [Step(final=100.0 + 3.0 * i) for i in range(len(cfgs))]
     for precision in ("double", "float"):
         kw = dict(t_end=1.0, dt=DT, precision=precision)

@@ -292,6 +292,8 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
  * "full" (anything a kernel lane may need; the single run adds AIA_KF_POS) */
 #define AIA_KF_LEAN (AIA_KF_ADAPT | AIA_KF_NL)
 #define AIA_KF_LEANH (AIA_KF_LEAN | AIA_KF_HUNT)
+/* the lean set with the derivative (Table 3's PSO PID; batch kernel only) */
+#define AIA_KF_LEANPID (AIA_KF_LEAN | AIA_KF_PID)
 #define AIA_KF_FULL 0x1FFu
 
 /* features a lane may need (a superset of every condition its AIA_B_GATEs test) */
@@ -1499,9 +1501,10 @@ AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned
 }
 
 /* kernel variants: plant order classes AIA_KN_LOW (orders 1-3) and
- * AIA_KN_TOP (up to 8), and two feature sets: "lean" (fixed or nonlinear
+ * AIA_KN_TOP (up to 8), and the feature sets: "lean" (fixed or nonlinear
  * adaptation, no safeguard, no PID, no quantiser: the PSO populations of the
- * paper) and "full" (anything) */
+ * paper), "leanh" (lean with the hunting figures), "leanpid" (lean with the
+ * derivative: the PSO PID of the paper) and "full" (anything) */
 #define AIA_KERNEL_DEF(name, N, FEAT)                                                    \
     AIA_KERNEL_ATTR static void name(const aia_blk_src *src)                             \
     {                                                                                    \
@@ -1513,6 +1516,8 @@ AIA_KERNEL_DEF(aia_kern_top_lean, AIA_KN_TOP, AIA_KF_LEAN)
 AIA_KERNEL_DEF(aia_kern_top_full, AIA_KN_TOP, AIA_KF_FULL)
 AIA_KERNEL_DEF(aia_kern_low_leanh, AIA_KN_LOW, AIA_KF_LEANH)
 AIA_KERNEL_DEF(aia_kern_top_leanh, AIA_KN_TOP, AIA_KF_LEANH)
+AIA_KERNEL_DEF(aia_kern_low_leanpid, AIA_KN_LOW, AIA_KF_LEANPID)
+AIA_KERNEL_DEF(aia_kern_top_leanpid, AIA_KN_TOP, AIA_KF_LEANPID)
 
 /* plant order class of an order n (0: not for the kernel) */
 static int aia_kn_class(int n)
@@ -1537,11 +1542,14 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
 {
     const int lean = (feat & ~AIA_KF_LEAN) == 0, leanh = (feat & ~AIA_KF_LEANH) == 0;
+    const int leanpid = (feat & ~AIA_KF_LEANPID) == 0;
     if (cls == AIA_KN_LOW) {
         if (lean) {
             aia_kern_low_lean(src);
         } else if (leanh) {
             aia_kern_low_leanh(src);
+        } else if (leanpid) {
+            aia_kern_low_leanpid(src);
         } else {
             aia_kern_low_full(src);
         }
@@ -1550,6 +1558,8 @@ static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
             aia_kern_top_lean(src);
         } else if (leanh) {
             aia_kern_top_leanh(src);
+        } else if (leanpid) {
+            aia_kern_top_leanpid(src);
         } else {
             aia_kern_top_full(src);
         }
