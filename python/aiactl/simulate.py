@@ -106,7 +106,8 @@ def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shar
     """
     item = core.dtype.itemsize
     per_run = 8 * (len(SUMMARY_FIELDS) + 8) + 256  # summary arrays, per-run columns, Python objects of the run
-    in_flight = min(n_runs, _CHUNK_MAX * _default_workers()) * _c_bytes_per_run(core)
+    in_flight = (n_runs if n_runs <= _CHUNK_MAX else min(n_runs, _CHUNK_MAX * _default_workers())) * \
+        _c_bytes_per_run(core)
     tr = 0
     if traces:
         tr = n_runs * n_steps * (len(_TRACE_FIELDS) * item + 4)
@@ -348,7 +349,7 @@ def _lss_offsets(core: Core) -> tuple[int, int]:
     return base + ffi.offsetof("aia_lss", "x"), base + ffi.offsetof("aia_lss", "x0")
 
 
-class _Offsets(dict):  # type: ignore[type-arg]
+class _Offsets(dict[str, tuple[int, int]]):
     """Precision -> :func:`_lss_offsets`, computed on first use."""
 
     def __missing__(self, precision: str) -> tuple[int, int]:
@@ -1152,7 +1153,7 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
     pneumatic or delayed plant, a reference beyond the build's range, a sequence of plants or
     references given for one run with a shape the batch path checks) takes the batch path.
     """
-    if label is None or not isinstance(plant, (TransferFunction, StateSpace)) or getattr(plant, "delay", 0.0):
+    if label is None or not isinstance(plant, (TransferFunction, StateSpace)) or plant.delay:
         return None
     if not _is_controller(cfg):
         return None
@@ -1211,18 +1212,24 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
         setattr(o, k, v)
     trace_arrays: dict[str, np.ndarray] | None = None
     tr = ffi.NULL
-    if traces:
-        trace_arrays = {k: np.empty((1, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS}
+    if traces:  # one block of the eight traces (each a (1, n_steps) view), and the flags
+        block = np.empty((len(_TRACE_FIELDS), 1, n_steps), dtype=core.dtype)
+        trace_arrays = {k: block[i] for i, k in enumerate(_TRACE_FIELDS)}
         trace_arrays["flags"] = np.zeros((1, n_steps), dtype=np.uint32)
         tr = ffi.new("aia_trace *")
-        for k in _TRACE_FIELDS:
-            setattr(tr, k, ffi.cast(f"{core.real} *", ffi.from_buffer(trace_arrays[k])))
+        base_p = ffi.cast(_REAL_PTR[core.precision], ffi.from_buffer(block))
+        for i, k in enumerate(_TRACE_FIELDS):
+            setattr(tr, k, base_p + i * n_steps)
         tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
     ref_ptr, ref_rows = _ref_ptr(core, table.rows)
     sm = ffi.new("aia_summary *")
     keep = (ref_rows, table, trace_arrays, p, ctrl, o, tr, sm)
-    st = _call_interruptibly(n_steps * substeps, keep, lib.aia_sim_run_ref, ctrl, p, o, ref_ptr, tr, sm)
-    check(core, st, "aia_sim_run_ref")
+    if n_steps * substeps < _THREAD_WORK:
+        st = lib.aia_sim_run_ref(ctrl, p, o, ref_ptr, tr, sm)
+    else:
+        st = _call_interruptibly(n_steps * substeps, keep, lib.aia_sim_run_ref, ctrl, p, o, ref_ptr, tr, sm)
+    if st < 0:
+        check(core, st, "aia_sim_run_ref")
     # one array of the real figures and one of the counts, each field a one-element view
     reals = np.array([getattr(sm, k) for k in _REAL_SUMMARY], dtype=float)
     if not ref.is_step:  # the C core's step figures only mean something for a step reference
@@ -1241,6 +1248,7 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
 
 
 _NO_SENSOR = Sensor()
+_REAL_PTR = {"double": "double *", "float": "float *"}
 
 
 @functools.lru_cache(maxsize=64)
@@ -1258,6 +1266,12 @@ _BIG = {"double": float(np.finfo(np.float64).max), "float": float(np.finfo(np.fl
 def _batch_grid(core: Core, t_end: float, dt: float, ess_window: float | None,
                 substeps: Any) -> tuple[int, np.ndarray, float, int, int]:
     """(n_steps, t, dt, first sample of the hunting window, substeps) of a batch, checked."""
+    if type(t_end) is float and type(dt) is float and type(substeps) is int and (
+            ess_window is None or type(ess_window) is float):
+        got = _grid_cached(core.precision, t_end, dt, ess_window, substeps)  # a repeated call: checked before
+        if got is not None:
+            n_steps, t0, w0 = got
+            return n_steps, t0.copy(), dt, w0, substeps
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
     w0 = window_start(n_steps, dt, ess_window)
@@ -1265,6 +1279,20 @@ def _batch_grid(core: Core, t_end: float, dt: float, ess_window: float | None,
     if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:  # type: ignore[operator]
         raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
     return n_steps, t, dt, w0, int(substeps)
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_cached(precision: str, t_end: float, dt: float, ess_window: float | None,
+                 substeps: int) -> tuple[int, np.ndarray, int] | None:
+    """(n_steps, t, first sample of the hunting window) of valid arguments, else None (the error is
+    raised by the checks of :func:`_batch_grid`).  Its t is never handed out: callers copy it."""
+    try:
+        # substeps as a NumPy integer: the checks of _batch_grid, not this cache again
+        n_steps, t, _, w0, _ = _batch_grid(load(precision), float(t_end), float(dt), ess_window,  # type: ignore[arg-type]
+                                           np.int64(substeps))
+    except ConfigError:
+        return None
+    return n_steps, t, w0
 
 
 def _check_reference(core: Core, r_arr: np.ndarray, largest: Any) -> None:
