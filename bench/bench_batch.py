@@ -253,7 +253,12 @@ def main() -> int:
     simulate_batch(plant, cfg, refs[:64], T_END, DT)  # warm
     t1, c1 = _timed(lambda: simulate_batch(plant, cfg, refs, T_END, DT, workers=1), rep)
     t2, c2 = _timed(lambda: simulate_batch(plant, cfg, refs, T_END, DT, workers=2), rep)
-    rows["threads"] = {"aiactl_1": t1, "aiactl_2": t2, "aiactl_1_cpu": c1, "aiactl_2_cpu": c2}
+    # the part of the call outside the C kernel (Python under the GIL: structs, columns, results), the
+    # same 3,000 runs of 2 samples: what cannot run in parallel, so the bound of 2 free cores
+    _, c_py = _timed(lambda: simulate_batch(plant, cfg, refs, 2 * DT, DT, workers=1), rep)
+    bound = c1 / (c_py + (c1 - c_py) / 2)
+    rows["threads"] = {"aiactl_1": t1, "aiactl_2": t2, "aiactl_1_cpu": c1, "aiactl_2_cpu": c2,
+                       "python_part_cpu": c_py, "bound_2_cores": bound}
     finals = np.array([r.final for r in refs])
     nt: dict[int, tuple[float, float]] = {}
     if peer is not None:
@@ -268,6 +273,9 @@ def main() -> int:
     targets.append(("3,000 runs, 2 threads against 1 (wall)", f"{t1:.3f} s → {t2:.3f} s (CPU {c1:.3f} → {c2:.3f} s)",
                     f"{nt[1][0]:.3f} s → {nt[2][0]:.3f} s" if nt else "—", f"{t1 / t2:.2f}×", "≥ 1.8×",
                     t1 / t2 >= 1.8))
+    targets.append(("3,000 runs: the serial part (outside C; CPU), and the speed-up it allows on 2 free cores",
+                    f"{c_py * 1e3:.1f} ms of {c1:.3f} s ({100 * c_py / c1:.1f} %)", "—", f"≤ {bound:.2f}×", "≥ 1.8×",
+                    bound >= 1.8))
     if nt:
         targets.append(("3,000 runs on 2 threads, against Numba prange on 2", f"{t2:.3f} s", nb2,
                         f"{nt[2][0] / t2:.2f}× faster", "≥ 1.5×", nt[2][0] / t2 >= 1.5))
@@ -291,17 +299,29 @@ def main() -> int:
                                                  True), 7))
             ai_t.append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 7))
         t_nb, t_b1, t_nbt, t_s1 = (float(np.median(x)) for x in (nb_s, ai_s, nb_t, ai_t))
+        # the same on this thread's CPU clock (a loaded machine's pre-emptions left out)
+        ck = time.thread_time
+        c_nb = median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki, False), 31, ck)
+        c_b1 = median_time(lambda: simulate_batch(plant, cfg, 100.0, T_END, DT), 31, ck)
+        c_nbt = median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki, True), 31, ck)
+        c_s1 = median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 31, ck)
         resp = simulate(plant, cfg, 100.0, T_END, DT)
         dev = max(abs(res.summary[k][0] - v) / max(abs(v), 1e-300)
                   for k, v in zip(("iae", "ise", "itae", "itse", "max_abs_u"), s))
         tdev = max(float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
                    for a, b in ((resp.y, ty), (resp.u, tu), (resp.kp, tkp), (resp.ki, tki)))
         rows["one_run"] = {"numba_summary": t_nb, "aiactl_batch_summary": t_b1, "numba_traces": t_nbt,
-                           "aiactl_simulate": t_s1, "max_rel_dev_summary": dev, "max_rel_dev_traces": tdev}
+                           "aiactl_simulate": t_s1, "max_rel_dev_summary": dev, "max_rel_dev_traces": tdev,
+                           "cpu": {"numba_summary": c_nb, "aiactl_batch_summary": c_b1, "numba_traces": c_nbt,
+                                   "aiactl_simulate": c_s1}}
         targets.append(("one run, summary (`simulate_batch`; Numba: the same figures)", f"{t_b1 * 1e3:.3f} ms",
                         f"{t_nb * 1e3:.3f} ms", f"{t_b1 / t_nb:.2f}×", "≤ 1.1×", t_b1 / t_nb <= 1.1))
         targets.append(("one run, traces (`simulate`; Numba: y, u, kp, ki + figures)", f"{t_s1 * 1e3:.3f} ms",
                         f"{t_nbt * 1e3:.3f} ms", f"{t_s1 / t_nbt:.2f}×", "≤ 1.1×", t_s1 / t_nbt <= 1.1))
+        targets.append(("one run, summary, CPU time (`time.thread_time`)", f"{c_b1 * 1e3:.3f} ms",
+                        f"{c_nb * 1e3:.3f} ms", f"{c_b1 / c_nb:.2f}×", "≤ 1.1×", c_b1 / c_nb <= 1.1))
+        targets.append(("one run, traces, CPU time", f"{c_s1 * 1e3:.3f} ms", f"{c_nbt * 1e3:.3f} ms",
+                        f"{c_s1 / c_nbt:.2f}×", "≤ 1.1×", c_s1 / c_nbt <= 1.1))
     else:
         print("\nNumba peer: numba is not installed (pip install '.[bench]'): its rows are skipped")
 
