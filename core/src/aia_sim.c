@@ -62,6 +62,16 @@ aia_status aia_sim_opts_default(aia_sim_opts *opts, long n_steps, aia_real dt)
     opts->settle_band = (aia_real)0.02;
     opts->win_start = 0;
     opts->hunt = 0;
+    opts->pos = 0;
+    opts->load_at = -1;
+    opts->settle_floor = 0;
+    opts->os_fraction = (aia_real)0.01;
+    opts->os_floor = 0;
+    opts->u_open = 0;
+    opts->stop_lo = -INFINITY;
+    opts->stop_hi = INFINITY;
+    opts->load_tol = 0;
+    opts->load_settle = 0;
     return AIA_OK;
 }
 
@@ -72,6 +82,13 @@ static aia_status aia_sim_opts_check(const aia_sim_opts *o)
         o->delay_samples > AIA_MAX_DELAY || !(o->diverge_limit > 0) ||
         !(o->settle_band > 0) || !isfinite(o->settle_band) || !isfinite(o->y_initial) ||
         o->win_start < 0 || (o->hunt != 0 && o->hunt != 1)) {
+        return AIA_ERR_SIM_OPTIONS;
+    }
+    if ((o->pos != 0 && o->pos != 1) || o->load_at < -1 || o->load_settle < 0 ||
+        !(o->settle_floor >= 0) || !isfinite(o->settle_floor) || !(o->os_fraction >= 0) ||
+        !isfinite(o->os_fraction) || !(o->os_floor >= 0) || !isfinite(o->os_floor) ||
+        !(o->u_open >= 0) || !isfinite(o->u_open) || !(o->load_tol >= 0) ||
+        !isfinite(o->load_tol) || o->stop_lo != o->stop_lo || o->stop_hi != o->stop_hi) {
         return AIA_ERR_SIM_OPTIONS;
     }
     if (!isfinite(o->dt) || !(o->dt > 0)) {
@@ -189,6 +206,11 @@ static void aia_sum_finish(aia_summary *sum, const aia_run_consts *c, const aia_
     if (sum == NULL) {
         return;
     }
+#define AIA_X_NAN_R(name, doc) sum->name = AIA_NAN;
+#define AIA_X_NAN_L(name, doc) sum->name = -1;
+    AIA_SUMMARY_POS_FIELDS(AIA_X_NAN_R, AIA_X_NAN_L) /* aia_pos_finish, with opts.pos */
+#undef AIA_X_NAN_R
+#undef AIA_X_NAN_L
     sum->n_faults = a->n_faults;
     sum->diverged_at = a->diverged_at;
     sum->final_kp = ctrl->kp;
@@ -452,6 +474,137 @@ typedef struct {
 } aia_run_sumbuf;
 
 /*
+ * The positioning figures (aia_sim.h, opts.pos = 1): constants, accumulators,
+ * the update of the samples of a chunk and the figures at the end.  Only
+ * aia_sim_run and aia_sim_ext_end compute them (the batch kernel does not
+ * take such runs, aia_kernel_eligible).
+ */
+typedef struct {
+    aia_real srf, sgn, band_w, allow, stop_lo, stop_hi, load_tol, u_open;
+    long L, w0, kl; /* end of the positioning part, window start, first sample of load_err */
+} aia_pos_consts;
+
+typedef struct {
+    aia_real os, wmax, wmin, wsae, t_arr, lmax, pvo;
+    long last_out_w, last_out_l, n_vrev, n_stop;
+} aia_pos_acc;
+
+static void aia_pos_init(aia_pos_consts *c, aia_pos_acc *a, const aia_sim_opts *o,
+                         const aia_run_consts *rc)
+{
+    const aia_real ad = rc->delta >= 0 ? rc->delta : -rc->delta;
+    const aia_real bw = o->settle_band * ad, al = o->os_fraction * ad;
+    c->srf = rc->srf;
+    c->sgn = rc->sgn;
+    c->band_w = bw > o->settle_floor ? bw : o->settle_floor;
+    c->allow = al > o->os_floor ? al : o->os_floor;
+    c->stop_lo = o->stop_lo;
+    c->stop_hi = o->stop_hi;
+    c->load_tol = o->load_tol;
+    c->u_open = o->u_open;
+    c->L = (o->load_at >= 0 && o->load_at < o->n_steps) ? o->load_at : o->n_steps;
+    c->w0 = o->win_start;
+    c->kl = c->L + o->load_settle;
+    a->os = 0;
+    a->wmax = -INFINITY;
+    a->wmin = INFINITY;
+    a->wsae = 0;
+    a->t_arr = AIA_NAN;
+    a->lmax = -INFINITY;
+    a->pvo = 0;
+    a->last_out_w = a->last_out_l = -1;
+    a->n_vrev = a->n_stop = 0;
+}
+
+/* the samples k0 <= k < k1 (what aia_run_sumbuf holds of them) */
+static void aia_pos_chunk(aia_pos_acc *a, const aia_pos_consts *c, const aia_run_sumbuf *b,
+                          long k0, long k1, aia_real dt)
+{
+    long k;
+    for (k = k0; k < k1; k++) {
+        const long j = k - k0;
+        const aia_real y = b->y[j], u = b->u[j + 1];
+        const aia_real e = b->r[j] - y;
+        const aia_real ae = e >= 0 ? e : -e;
+        const aia_real au = u >= 0 ? u : -u;
+        if (k < c->L) {
+            const aia_real dev = c->sgn * y - c->srf;
+            if (k >= c->w0) {
+                a->wmax = e > a->wmax ? e : a->wmax;
+                a->wmin = e < a->wmin ? e : a->wmin;
+                a->wsae = a->wsae + ae;
+            }
+            if (dev > a->os) {
+                a->os = dev;
+            }
+            if ((dev >= 0 ? dev : -dev) > c->band_w) {
+                a->last_out_w = k;
+            }
+            if (a->t_arr != a->t_arr && dev >= 0) {
+                a->t_arr = (aia_real)k * dt;
+            }
+        } else {
+            if (ae > c->load_tol) {
+                a->last_out_l = k;
+            }
+            if (k >= c->kl && ae > a->lmax) {
+                a->lmax = ae;
+            }
+        }
+        if (y <= c->stop_lo || y >= c->stop_hi) {
+            a->n_stop++;
+        }
+        if (au >= c->u_open && u != 0) {
+            const aia_real sv = u > 0 ? (aia_real)1 : (aia_real)-1;
+            if (a->pvo != 0 && sv != a->pvo) {
+                a->n_vrev++;
+            }
+            a->pvo = sv;
+        }
+    }
+}
+
+/* The positioning figures into sum (after aia_sum_finish); a NULL a: none (pos = 0). */
+static void aia_pos_finish(aia_summary *sum, const aia_pos_consts *c, const aia_pos_acc *a,
+                           const aia_sim_opts *o, long diverged_at)
+{
+    const long n = o->n_steps;
+    const aia_real dt = o->dt;
+    if (sum == NULL) {
+        return;
+    }
+    if (a == NULL || !o->pos) {
+        return;
+    }
+    sum->n_valve_reversals = a->n_vrev;
+    sum->n_stop = a->n_stop;
+    sum->hunt_pp = sum->hunt_mean_abs_e = AIA_NAN;
+    if (diverged_at >= 0) {
+        return;
+    }
+    if (c->w0 < c->L) {
+        sum->hunt_pp = a->wmax - a->wmin;
+        sum->hunt_mean_abs_e = a->wsae / (aia_real)(c->L - c->w0);
+    }
+    sum->overshoot_abs = a->os;
+    sum->overshoot_excess = a->os > c->allow ? a->os - c->allow : 0;
+    sum->settling_time_w = a->last_out_w == c->L - 1 ? AIA_NAN : (aia_real)(a->last_out_w + 1) * dt;
+    sum->t_arrive = a->t_arr;
+    if (c->L < n) {
+        sum->load_err = c->kl < n ? a->lmax : AIA_NAN;
+        sum->load_recovery = a->last_out_l == n - 1   ? (aia_real)INFINITY
+                             : a->last_out_l < 0      ? (aia_real)0
+                                                      : (aia_real)(a->last_out_l - c->L + 1) * dt;
+    }
+    AIA_CANON(sum->hunt_pp);
+    AIA_CANON(sum->hunt_mean_abs_e);
+    AIA_CANON(sum->overshoot_abs);
+    AIA_CANON(sum->overshoot_excess);
+    AIA_CANON(sum->settling_time_w);
+    AIA_CANON(sum->load_err);
+}
+
+/*
  * Step 5 of aia_sim.h (aia_sum_body.h) for the samples k0 <= k < k1 of a run.
  * Functions of their own (with and without the hunting figures): their loop
  * has the registers to itself.
@@ -564,6 +717,8 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     aia_run_consts rc;
     aia_run_acc acc;
     aia_run_sumacc sa;
+    aia_pos_consts pos_c;
+    aia_pos_acc pos_a;
     aia_run_sumbuf sb;
     long k, k0, n_faults = 0, diverged_at = -1, rcur = 0;
     uint64_t rs = opts->noise_seed;
@@ -602,6 +757,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
         pd = l->D;
     }
     aia_run_consts_init(&rc, opts, aia_ref_at(ref, n - 1));
+    aia_pos_init(&pos_c, &pos_a, opts, &rc);
 
     /* The samples are stepped in chunks of at most AIA_RUN_SUMBLK: first the
      * closed loop (steps 1-4 and 6 of aia_sim.h), which records what the
@@ -710,6 +866,9 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
         } else {
             aia_run_sum_chunk(&sa, &rc, &sb, k0, k, dt);
         }
+        if (opts->pos) {
+            aia_pos_chunk(&pos_a, &pos_c, &sb, k0, k, dt);
+        }
     }
 
     /* write back */
@@ -756,6 +915,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     acc.n_faults = n_faults;
     acc.diverged_at = diverged_at;
     aia_sum_finish(sum, &rc, &acc, opts, ctrl);
+    aia_pos_finish(sum, &pos_c, &pos_a, opts, diverged_at);
     return diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
@@ -852,6 +1012,12 @@ aia_status aia_sim_run_ref(aia_ctrl *ctrl, aia_plant *plant, const aia_sim_opts 
         memset(&acc, 0, sizeof acc);
         acc.diverged_at = 0;
         aia_sum_finish(sum, &rc, &acc, opts, ctrl);
+        {
+            aia_pos_consts pc;
+            aia_pos_acc pa;
+            aia_pos_init(&pc, &pa, opts, &rc);
+            aia_pos_finish(sum, &pc, &pa, opts, 0);
+        }
         return AIA_WARN_DIVERGED;
     }
     return aia_run_dispatch(ctrl, plant, opts, r, tr, sum);
@@ -1536,7 +1702,7 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
            c->cfg.dt == o->dt && aia_plant_check(p, o->dt) == AIA_OK &&
            p->kind == AIA_PLANT_LSS && aia_kn_class(p->m.lss.n) != 0 &&
            p->m.lss.substeps >= 1 && p->m.lss.delay_len == 0 && o->noise_std == 0 && o->delay_samples == 0 &&
-           aia_kernel_fields_ok(&c->cfg);
+           o->pos == 0 && aia_kernel_fields_ok(&c->cfg);
 }
 
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
@@ -1592,6 +1758,263 @@ static void aia_blk_flush(aia_blk_src *src, int cls, unsigned feat)
     src->n_lanes = 0;
 }
 
+/* ====================================================== pneumatic lanes */
+
+/*
+ * The pneumatic runs of a batch, AIA_PLANES at a time, in lockstep per
+ * control sample: each lane's sample (plant output, divergence test,
+ * sensor, controller, trace, what the summary reads) is the arithmetic of
+ * aia_run_loop (any plant, AIA_RUN_FULL) on the lane's own state, then the
+ * plants of all the lanes are advanced together by aia_pneu_advance_lanes
+ * (the Dormand-Prince stages of their trial steps interleaved, so that the
+ * latency chains of independent runs overlap), then the summary of a lane's
+ * chunk when it is complete.  A run gives the bits aia_sim_run gives it
+ * alone.  Stack: AIA_PLANES aia_plane (about 5 KB each in double).
+ */
+#define AIA_PLANES 4
+
+typedef struct {
+    aia_ctrl *ctrl;
+    aia_plant *plant;
+    const aia_sim_opts *o;
+    aia_ref ref;
+    aia_trace *tr;
+    aia_summary *sum;
+    aia_real ring[AIA_MAX_DELAY + 1];
+    aia_real u_held, y_first, y, u;
+    aia_run_consts rc;
+    aia_run_sumacc sa;
+    aia_run_sumbuf sb;
+    long k, k0, k1, n_faults, diverged_at, rcur;
+    uint64_t rs;
+    aia_status st, ret;
+    int live;
+} aia_plane;
+
+/* The lanes of a block under construction. */
+typedef struct {
+    aia_plane l[AIA_PLANES];
+    int n_lanes;
+} aia_plane_src;
+
+/* May the pneumatic lanes take this run?  (as aia_sim_run_ref would run it
+ * through aia_run_any; otherwise aia_sim_run_ref, which reports its errors) */
+static int aia_plane_eligible(const aia_ctrl *c, const aia_plant *p, const aia_sim_opts *o,
+                              const aia_ref *r)
+{
+    return aia_sim_opts_check(o) == AIA_OK && aia_ref_check(r, o->dt) == AIA_OK &&
+           c->cfg.dt == o->dt && p->kind == AIA_PLANT_PNEUMATIC && aia_plant_check(p, o->dt) == AIA_OK &&
+           c->initialised == AIA_CTRL_MAGIC;
+}
+
+/* The next chunk of samples of lane P (at most AIA_RUN_SUMBLK), from P->k0. */
+static void aia_plane_chunk(aia_plane *P)
+{
+    const long n = P->o->n_steps;
+    P->k1 = (n - P->k0 < AIA_RUN_SUMBLK) ? n : P->k0 + AIA_RUN_SUMBLK;
+    P->sb.u[0] = P->u_held;
+    (void)aia_ref_fill(&P->ref, &P->rcur, P->k0, P->k1 - P->k0, P->sb.r, 1);
+}
+
+static void aia_plane_begin(aia_plane *P)
+{
+    memset(&P->sa, 0, sizeof P->sa);
+    P->sa.t10 = P->sa.t90 = AIA_NAN;
+    P->sa.wmax = -INFINITY;
+    P->sa.wmin = INFINITY;
+    P->sa.last_out = -1;
+    aia_run_consts_init(&P->rc, P->o, aia_ref_at(&P->ref, P->o->n_steps - 1));
+    P->u_held = P->ctrl->u;
+    P->y_first = P->y = P->u = 0;
+    P->n_faults = 0;
+    P->diverged_at = -1;
+    P->rcur = 0;
+    P->rs = P->o->noise_seed;
+    P->st = P->ret = AIA_OK;
+    P->k = P->k0 = 0;
+    P->live = 1;
+    aia_plane_chunk(P);
+}
+
+/* The end of lane P's run (aia_run_loop after its loop). */
+static void aia_plane_finish(aia_plane *P)
+{
+    aia_run_acc acc;
+    P->live = 0;
+    aia_lss_canon(P->plant);
+    if (P->st != AIA_OK) {
+        P->ret = P->st; /* a plant error: the run stops where it happened */
+        return;
+    }
+    if (P->diverged_at >= 0) {
+        aia_trace_fill_nan(P->tr, P->diverged_at, P->o->n_steps);
+    }
+#define AIA_X_ACC_SET(f) acc.f = P->sa.f;
+    AIA_ACC_OUT(AIA_X_ACC_SET)
+#undef AIA_X_ACC_SET
+    acc.y_last = P->y;
+    acc.n_rev = P->sa.n_rev;
+    acc.last_out = P->sa.last_out;
+    acc.n_sat = P->sa.n_sat;
+    acc.n_faults = P->n_faults;
+    acc.diverged_at = P->diverged_at;
+    aia_sum_finish(P->sum, &P->rc, &acc, P->o, P->ctrl);
+    P->ret = P->diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
+}
+
+/* The summary of lane P's samples k0 .. k-1; then the next chunk, or the
+ * end of the run (all samples done, divergence, a plant error). */
+static void aia_plane_chunk_end(aia_plane *P)
+{
+    if (P->o->hunt) {
+        aia_run_sum_chunk_h(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
+    } else {
+        aia_run_sum_chunk(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
+    }
+    AIA_AFTER_CLONE(); /* the plant's code that follows is legacy SSE */
+    P->k0 = P->k;
+    if (P->k0 < P->o->n_steps && P->diverged_at < 0 && P->st == AIA_OK) {
+        aia_plane_chunk(P);
+    } else {
+        aia_plane_finish(P);
+    }
+}
+
+/*
+ * Steps 1-4 of sample k of lane P (aia_run_loop's arithmetic, the
+ * controller state in P->ctrl): 1 with the command for the plant in P->u,
+ * or 0 if the run stops at this sample (plant output error, divergence).
+ */
+static int aia_plane_sample(aia_plane *P)
+{
+    aia_ctrl *const ctrl = P->ctrl;
+    const aia_ctrl_config *const cfp = &ctrl->cfg;
+    const aia_sim_opts *const o = P->o;
+    const long k = P->k, k0 = P->k0;
+    const int dl = o->delay_samples;
+    aia_real ym, u, y;
+    int fault;
+    P->st = aia_plant_output(P->plant, P->u_held, &y);
+    if (P->st != AIA_OK) {
+        return 0;
+    }
+    P->y = y;
+    if (!isfinite(y) || (o->diverge_limit < INFINITY && AIA_DIVERGED(P->sb.r[k - k0], y, o->diverge_limit))) {
+        P->diverged_at = k;
+        return 0;
+    }
+    ym = y;
+    if (dl > 0 || o->noise_std > 0 || o->y_quantum > 0) {
+        if (k == 0) {
+            P->y_first = y;
+        }
+        if (dl > 0) {
+            P->ring[k % (dl + 1)] = y;
+            ym = (k >= dl) ? P->ring[(k - dl) % (dl + 1)] : P->y_first;
+        }
+        if (o->noise_std > 0) {
+            ym = ym + (aia_real)((double)o->noise_std * aia_gauss(&P->rs));
+        }
+        if (o->y_quantum > 0) {
+            ym = o->y_quantum * aia_round_away(ym / o->y_quantum);
+        }
+    }
+#define AIA_B_CF(f) (cfp->f)
+#define AIA_B_ST(f) (ctrl->f)
+#define AIA_B_R P->sb.r[k - k0]
+#define AIA_B_Y ym
+#define AIA_B_FIRST (ctrl->n_steps == 0)
+#define AIA_B_SQRT_EMAX AIA_SQRT(cfp->e_max)
+#include "aia_ctrl_body_scalar.h"
+#undef AIA_B_GATE
+#define AIA_B_GATE(feature, cond) ((((AIA_RUN_FULL) & (feature)) != 0) && (cond))
+#define AIA_B_SET(f, v) (ctrl->f = (v))
+#define AIA_B_COUNT(ok, bad)                                                             \
+    do {                                                                                 \
+        ctrl->n_steps += (unsigned long)(ok);                                            \
+        ctrl->n_faults += (unsigned long)(bad);                                          \
+    } while (0)
+#define AIA_B_UOUT u
+#define AIA_B_FAULT fault
+#include "aia_ctrl_body.h"
+#include "aia_ctrl_body_undef.h"
+    P->n_faults += fault;
+    if (P->tr != NULL) {
+        AIA_TRACE_PUT(P->tr, k, y, ym, u, ctrl->kp, ctrl->ki, ctrl->kd, ctrl->eta, ctrl->i_term, ctrl->flags);
+    }
+    P->sb.y[k - k0] = y;
+    P->sb.u[k - k0 + 1] = u;
+    P->sb.kp[k - k0] = ctrl->kp;
+    P->sb.ki[k - k0] = ctrl->ki;
+    P->sb.kd[k - k0] = ctrl->kd;
+    P->sb.sat[k - k0] = (ctrl->flags & (AIA_FLAG_SAT_HIGH | AIA_FLAG_SAT_LOW)) != 0;
+    P->u = u;
+    return 1;
+}
+
+/*
+ * Run the lanes of a block to their ends.  Rounds: every live lane does its
+ * next sample (ending its chunk, or its run, where that sample says so),
+ * then the plants of the lanes with a command are advanced side by side.
+ * Every round advances each live lane by one sample, so the loop ends after
+ * the longest run's n_steps rounds.  Returns the first error in lane order
+ * (every lane's run is completed), else AIA_OK.
+ */
+static aia_status aia_plane_flush(aia_plane_src *src)
+{
+    aia_pneu *ps[AIA_PLANES];
+    aia_real us[AIA_PLANES], dts[AIA_PLANES];
+    aia_status sts[AIA_PLANES];
+    aia_plane *act[AIA_PLANES];
+    aia_status ret = AIA_OK;
+    const int n = src->n_lanes;
+    int i, j;
+    for (i = 0; i < n; i++) {
+        aia_plane_begin(&src->l[i]);
+    }
+    for (;;) {
+        int m = 0;
+        for (i = 0; i < n; i++) {
+            aia_plane *P = &src->l[i];
+            while (P->live) {
+                if (aia_plane_sample(P)) {
+                    act[m] = P;
+                    ps[m] = &P->plant->m.pneu;
+                    us[m] = P->u;
+                    dts[m] = P->o->dt;
+                    m++;
+                    break;
+                }
+                aia_plane_chunk_end(P); /* the run stops at this sample */
+            }
+        }
+        if (m == 0) {
+            break;
+        }
+        (void)aia_pneu_advance_lanes(ps, us, dts, m, sts);
+        for (j = 0; j < m; j++) {
+            aia_plane *P = act[j];
+            P->st = sts[j];
+            P->k++; /* sample k is complete (but for the plant, on an error): it is summarised */
+            if (P->st != AIA_OK) {
+                aia_plane_chunk_end(P);
+                continue;
+            }
+            P->u_held = P->u;
+            if (P->k == P->k1) {
+                aia_plane_chunk_end(P);
+            }
+        }
+    }
+    for (i = 0; i < n; i++) {
+        if (ret == AIA_OK && src->l[i].ret < 0) {
+            ret = src->l[i].ret;
+        }
+    }
+    src->n_lanes = 0;
+    return ret;
+}
+
 /* The batch of runs of aia_sim_batch (r: samples, refs NULL) or
  * aia_sim_batch_ref (refs, r NULL). */
 static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
@@ -1599,10 +2022,11 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
                                     const aia_ref *refs, const aia_real *r, size_t r_stride,
                                     aia_trace *traces, aia_summary *sums)
 {
-    /* one block under construction per plant order class */
+    /* one block under construction per plant order class, one of pneumatic runs */
     aia_blk_src src[2];
+    aia_plane_src psrc;
     unsigned feat[2] = {0, 0};
-    aia_status ret = AIA_OK;
+    aia_status ret = AIA_OK, pret = AIA_OK;
     size_t i;
     int b;
 
@@ -1616,6 +2040,7 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
         src[b].n_lanes = 0;
         src[b].shared_r = r_stride == 0;
     }
+    psrc.n_lanes = 0;
     /* In index order: a run the kernel does not take is stepped at once by
      * aia_sim_run; the others are collected into blocks, stepped when full.
      * The first error stops the batch; the runs before it (in pending blocks
@@ -1624,6 +2049,22 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
         const aia_sim_opts *o = opts + i * opts_stride;
         const aia_ref ri = refs ? refs[i * r_stride] : aia_ref_of_samples(r + i * r_stride, o->dt);
         aia_blk_src *q;
+        if (aia_plane_eligible(&ctrls[i], &plants[i], o, &ri)) {
+            aia_plane *P = &psrc.l[psrc.n_lanes];
+            P->ctrl = &ctrls[i];
+            P->plant = &plants[i];
+            P->o = o;
+            P->ref = ri;
+            P->tr = traces ? &traces[i] : NULL;
+            P->sum = sums ? &sums[i] : NULL;
+            if (++psrc.n_lanes == AIA_PLANES) {
+                pret = aia_plane_flush(&psrc);
+                if (pret < 0) {
+                    break;
+                }
+            }
+            continue;
+        }
         if (!aia_kernel_eligible(&ctrls[i], &plants[i], o) || aia_ref_check(&ri, o->dt) != AIA_OK) {
             ret = aia_sim_run_ref(&ctrls[i], &plants[i], o, &ri,
                                   traces ? &traces[i] : NULL, sums ? &sums[i] : NULL);
@@ -1652,7 +2093,12 @@ static aia_status aia_sim_batch_any(size_t n_runs, aia_ctrl *ctrls, aia_plant *p
             aia_blk_flush(&src[b], b == 0 ? AIA_KN_LOW : AIA_KN_TOP, feat[b]);
         }
     }
-    return ret;
+    if (psrc.n_lanes > 0) {
+        pret = aia_plane_flush(&psrc);
+    }
+    /* a pneumatic block's error comes first: its runs precede the run that
+     * stopped the batch */
+    return pret < 0 ? pret : ret;
 }
 
 aia_status aia_sim_batch(size_t n_runs, aia_ctrl *ctrls, aia_plant *plants,
@@ -1787,6 +2233,8 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
     aia_run_acc acc;
     aia_run_sumacc sa;
     aia_run_sumbuf sb;
+    aia_pos_consts pc;
+    aia_pos_acc pa;
     aia_ctrl gains;
     long k0, j, n_done;
     if (s == NULL) {
@@ -1812,6 +2260,7 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
     sa.wmin = INFINITY;
     sa.last_out = -1;
     aia_run_consts_init(&rc, o, s->r[o->n_steps - 1]);
+    aia_pos_init(&pc, &pa, o, &rc);
     for (k0 = 0; k0 < n_done; k0 += AIA_RUN_SUMBLK) {
         const long k1 = (n_done - k0 < AIA_RUN_SUMBLK) ? n_done : k0 + AIA_RUN_SUMBLK;
         sb.u[0] = k0 == 0 ? s->u_start : tr->u[k0 - 1];
@@ -1829,6 +2278,9 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
         } else {
             aia_run_sum_chunk(&sa, &rc, &sb, k0, k1, o->dt);
         }
+        if (o->pos) {
+            aia_pos_chunk(&pa, &pc, &sb, k0, k1, o->dt);
+        }
     }
     AIA_AFTER_CLONE();
 #define AIA_X_ACC_SET(f) acc.f = sa.f;
@@ -1845,6 +2297,7 @@ aia_status aia_sim_ext_end(aia_sim_ext *s, aia_summary *sum, aia_real final_kp, 
     gains.ki = final_ki;
     gains.kd = final_kd;
     aia_sum_finish(sum, &rc, &acc, o, &gains);
+    aia_pos_finish(sum, &pc, &pa, o, s->diverged_at);
     return s->diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
