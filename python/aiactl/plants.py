@@ -274,8 +274,8 @@ def _expm_ell(absA: np.ndarray, m: int) -> int:
 def _pade(A: np.ndarray, powers: list[np.ndarray], m: int) -> np.ndarray:
     """The [m/m] Padé approximant of exp(A) from the even powers I, A^2, A^4, ..."""
     b = _EXPM_PADE[m]
-    U = A @ sum(b[2 * k + 1] * powers[k] for k in range(m // 2 + 1))
-    V = sum(b[2 * k] * powers[k] for k in range(m // 2 + 1))
+    U = A @ np.sum([b[2 * k + 1] * powers[k] for k in range(m // 2 + 1)], axis=0)
+    V = np.sum([b[2 * k] * powers[k] for k in range(m // 2 + 1)], axis=0)
     return _pade_solve(U, V)
 
 
