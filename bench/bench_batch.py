@@ -299,12 +299,17 @@ def main() -> int:
                                                  True), 7))
             ai_t.append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 7))
         t_nb, t_b1, t_nbt, t_s1 = (float(np.median(x)) for x in (nb_s, ai_s, nb_t, ai_t))
-        # the same on this thread's CPU clock (a loaded machine's pre-emptions left out)
+        # the same on this thread's CPU clock (a loaded machine's pre-emptions left out), interleaved too
         ck = time.thread_time
-        c_nb = median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki, False), 31, ck)
-        c_b1 = median_time(lambda: simulate_batch(plant, cfg, 100.0, T_END, DT), 31, ck)
-        c_nbt = median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki, True), 31, ck)
-        c_s1 = median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 31, ck)
+        cpu: list[list[float]] = [[], [], [], []]
+        for _ in range(7):
+            cpu[0].append(median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki,
+                                                   False), 7, ck))
+            cpu[1].append(median_time(lambda: simulate_batch(plant, cfg, 100.0, T_END, DT), 7, ck))
+            cpu[2].append(median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki,
+                                                   True), 7, ck))
+            cpu[3].append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 7, ck))
+        c_nb, c_b1, c_nbt, c_s1 = (float(np.median(x)) for x in cpu)
         resp = simulate(plant, cfg, 100.0, T_END, DT)
         dev = max(abs(res.summary[k][0] - v) / max(abs(v), 1e-300)
                   for k, v in zip(("iae", "ise", "itae", "itse", "max_abs_u"), s))

@@ -6,6 +6,8 @@ halves of defects 1, 2, 5 and 6 are checked by core/tests/.
 
 from __future__ import annotations
 
+import dataclasses
+
 import errno
 import glob
 import importlib
@@ -480,8 +482,17 @@ def test_defect10_batch_beyond_the_memory_budget_is_refused_before_allocating(mo
     assert need >= n_runs * n_steps * (8 * 8 + 4)  # the traces alone
     assert need > sim_mod.memory_budget()
     allocated = []
-    real_new = core.ffi.new
-    monkeypatch.setattr(type(core.ffi), "new", lambda self, *a: allocated.append(a) or real_new(*a), raising=False)
+
+    class Recording:  # the core's ffi, its allocations recorded (cffi's own FFI type cannot be patched)
+        def __getattr__(self, name):
+            return getattr(core.ffi, name)
+
+        def new(self, *a):
+            allocated.append(a)
+            return core.ffi.new(*a)
+
+    watched = dataclasses.replace(core, ffi=Recording())
+    monkeypatch.setattr(sim_mod, "load", lambda precision="double": watched)
     with pytest.raises(ConfigError, match="memory budget"):
         simulate_batch(ipa_paper(), [PI()] * n_runs, 100.0, 10.0, 1e-3, traces=True)
     assert not any("[]" in str(a[0]) for a in allocated)  # no per-run array was allocated

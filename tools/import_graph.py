@@ -31,11 +31,18 @@ BEGIN = "<!-- BEGIN module dependencies (tools/import_graph.py --write) -->"
 END = "<!-- END module dependencies -->"
 
 
+#: Modules written by the build into an installed package (cffi's out-of-line modules of the
+#: declarations, core/cffi/emit_ffi.py): not sources, never imported by name.
+GENERATED = ("_ffi_double.py", "_ffi_float.py")
+
+
 def modules(package: Path = PACKAGE) -> dict[str, Path]:
-    """Dotted module name -> source file, for every ``.py`` file of the package."""
+    """Dotted module name -> source file, for every ``.py`` file of the package (not the generated ones)."""
     out: dict[str, Path] = {}
     base = package.parent
     for path in sorted(package.rglob("*.py")):
+        if path.parent == package and path.name in GENERATED:
+            continue
         parts = list(path.relative_to(base).with_suffix("").parts)
         if parts[-1] == "__init__":
             parts = parts[:-1]

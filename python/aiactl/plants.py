@@ -238,6 +238,8 @@ def _expm(A: np.ndarray) -> np.ndarray:
             return _pade(A, [eye, A2, A4, A6, A8], m)
     d10 = _norm1(A4 @ A6) ** 0.1
     eta5 = min(eta3, max(d8, d10))
+    if not math.isfinite(eta5):  # the powers overflowed: exp(A) is beyond double (reported by the caller)
+        return np.full_like(A, math.nan)
     s = max(0, int(math.ceil(math.log2(eta5 / _EXPM_THETA[13])))) if eta5 > 0 else 0
     s += _expm_ell(absA / 2.0 ** s, 13)
     if s:

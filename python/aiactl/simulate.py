@@ -1150,7 +1150,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     n_runs = max([len(ctrls_list)] + list(sizes))
     if workers is not None and not int(workers) >= 1:
         raise ConfigError(f"workers must be >= 1, got {workers}")
-    if n_runs == 1 and not fixed:
+    if n_runs == 1 and not fixed and positioning is None:
         one = _single_run(core, _one(plants), ctrls_list[0], _one(references), _one(sensor),
                           labels[0] if labels is not None and len(labels) == 1 else "run0" if labels is None else None,
                           n_steps, t, dt, substeps, w0, settle_band, diverge_limit, hunting, traces)
