@@ -314,6 +314,8 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
  * "full" (anything a kernel lane may need; the single run adds AIA_KF_POS) */
 #define AIA_KF_LEAN (AIA_KF_ADAPT | AIA_KF_NL)
 #define AIA_KF_LEANH (AIA_KF_LEAN | AIA_KF_HUNT)
+/* the lean set with the derivative (Table 3's PSO PID; batch kernel only) */
+#define AIA_KF_LEANPID (AIA_KF_LEAN | AIA_KF_PID)
 #define AIA_KF_FULL 0x1FFu
 
 /* features a lane may need (a superset of every condition its AIA_B_GATEs test) */
@@ -1626,19 +1628,38 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long kc, long k0, long k1, const int 
     }
 }
 
-/* One block from load to store; the block is a local variable (see above). */
+/* Is any lane of the block still stepping? */
+static int aia_blk_any_live(const aia_blk *K)
+{
+    aia_lint any = 0;
+    int l;
+    for (l = 0; l < K->n_lanes; l++) {
+        any |= K->st.live[l];
+    }
+    return any != 0;
+}
+
+/* One block from load to store; the block is a local variable (see above).
+ * Once every lane has stopped (diverged, or at its last sample) the block
+ * stops too: a stopped lane is frozen, so the samples left would change
+ * nothing (a PSO swarm whose block diverged early costs what it ran). */
 AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned FEAT)
 {
     aia_blk K;
     long k0, ka;
+    int stopped = 0;
     aia_blk_load(&K, src, N);
-    for (k0 = 0; k0 < K.nmax; k0 += AIA_KCHUNK) {
+    for (k0 = 0; k0 < K.nmax && !stopped; k0 += AIA_KCHUNK) {
         const long k1 = (K.nmax - k0 < AIA_KCHUNK) ? K.nmax : k0 + AIA_KCHUNK;
         aia_blk_chunk_begin(&K, k0);
         for (ka = k0; ka < k1; ka += AIA_RBLK) {
             const long kz = (k1 - ka < AIA_RBLK) ? k1 : ka + AIA_RBLK;
             aia_blk_ref_fill(&K, ka, kz);
             aia_kern_steps(&K, k0, ka, kz, N, FEAT);
+            if (!aia_blk_any_live(&K)) {
+                stopped = 1;
+                break;
+            }
         }
         aia_blk_chunk_end(&K, k0);
     }
@@ -1646,9 +1667,10 @@ AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned
 }
 
 /* kernel variants: plant order classes AIA_KN_LOW (orders 1-3) and
- * AIA_KN_TOP (up to 8), and two feature sets: "lean" (fixed or nonlinear
+ * AIA_KN_TOP (up to 8), and the feature sets: "lean" (fixed or nonlinear
  * adaptation, no safeguard, no PID, no quantiser: the PSO populations of the
- * paper) and "full" (anything) */
+ * paper), "leanh" (lean with the hunting figures), "leanpid" (lean with the
+ * derivative: the PSO PID of the paper) and "full" (anything) */
 #define AIA_KERNEL_DEF(name, N, FEAT)                                                    \
     AIA_KERNEL_ATTR static void name(const aia_blk_src *src)                             \
     {                                                                                    \
@@ -1660,6 +1682,8 @@ AIA_KERNEL_DEF(aia_kern_top_lean, AIA_KN_TOP, AIA_KF_LEAN)
 AIA_KERNEL_DEF(aia_kern_top_full, AIA_KN_TOP, AIA_KF_FULL)
 AIA_KERNEL_DEF(aia_kern_low_leanh, AIA_KN_LOW, AIA_KF_LEANH)
 AIA_KERNEL_DEF(aia_kern_top_leanh, AIA_KN_TOP, AIA_KF_LEANH)
+AIA_KERNEL_DEF(aia_kern_low_leanpid, AIA_KN_LOW, AIA_KF_LEANPID)
+AIA_KERNEL_DEF(aia_kern_top_leanpid, AIA_KN_TOP, AIA_KF_LEANPID)
 
 /* plant order class of an order n (0: not for the kernel) */
 static int aia_kn_class(int n)
@@ -1684,11 +1708,14 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
 {
     const int lean = (feat & ~AIA_KF_LEAN) == 0, leanh = (feat & ~AIA_KF_LEANH) == 0;
+    const int leanpid = (feat & ~AIA_KF_LEANPID) == 0;
     if (cls == AIA_KN_LOW) {
         if (lean) {
             aia_kern_low_lean(src);
         } else if (leanh) {
             aia_kern_low_leanh(src);
+        } else if (leanpid) {
+            aia_kern_low_leanpid(src);
         } else {
             aia_kern_low_full(src);
         }
@@ -1697,6 +1724,8 @@ static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
             aia_kern_top_lean(src);
         } else if (leanh) {
             aia_kern_top_leanh(src);
+        } else if (leanpid) {
+            aia_kern_top_leanpid(src);
         } else {
             aia_kern_top_full(src);
         }
