@@ -162,3 +162,74 @@ def test_tf2ss_is_scipys_realisation_bit_for_bit():
         for a, b in zip(want, got):
             a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
             assert a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64)), trial
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_one_run_of_simulate_batch_is_that_run_in_a_batch_for_every_kind(precision):
+    # one run goes straight to aia_sim_run_ref (cached structs); in a batch it is a lane of the kernel
+    refs = references()
+    cfg = NonlinearAIA(kp=27, ki=3.5, reading="signal", k_n=0.015, e_max=50)
+    kw = dict(t_end=0.4, dt=DT, precision=precision, hunting=True)
+    batch = simulate_batch(G, [cfg] * len(refs), refs, workers=2, **kw)
+    for i, ref in enumerate(refs):
+        for traces in (False, True):
+            one = simulate_batch(G, cfg, ref, traces=traces, **kw)
+            for k in one.summary:
+                assert np.array_equal(one.summary[k], batch.summary[k][i:i + 1], equal_nan=True), (i, k)
+            assert one.r.shape == (401,) and np.array_equal(one.r, batch.r[i])
+            if traces:
+                assert one.traces is not None and one.traces["y"].shape == (1, 401)
+
+
+def test_batch_threads_are_kept_and_a_forked_child_starts_its_own():
+    import os
+    import threading
+
+    refs = [Step(final=10.0 + i) for i in range(64)]
+    simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=2)
+    before = {t.name for t in threading.enumerate() if t.name.startswith("aiactl-batch")}
+    for _ in range(5):
+        simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=2)
+    after = {t.name for t in threading.enumerate() if t.name.startswith("aiactl-batch")}
+    assert after == before and len(before) >= 2
+    if not hasattr(os, "fork"):
+        return
+    want = simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=1).summary["iae"]
+    r, w = os.pipe()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # Python 3.12: fork of a threaded process
+        pid = os.fork()
+    if pid == 0:  # the child: the parent's threads are gone, a batch on 2 threads still completes
+        try:
+            got = simulate_batch(G, PI(kp=2.0, ki=1.0), refs, 0.05, DT, workers=2).summary["iae"]
+            os.write(w, b"1" if np.array_equal(got, want) else b"0")
+        finally:
+            os._exit(0)
+    os.close(w)
+    with os.fdopen(r, "rb") as fh:
+        assert fh.read() == b"1"
+    os.waitpid(pid, 0)
+
+
+def test_a_block_whose_runs_stop_early_gives_each_run_its_own_bits():
+    # most runs diverge at different samples, a few run to the end, some blocks stop early: every
+    # run is the run alone (the kernel stops a block once all its lanes have stopped)
+    from aiactl import AIA, PID
+
+    # the first 20 runs diverge (a whole block of 16 among them), then stable ones, then more of each
+    cfgs = ([AIA(kp=27.0, ki=3.5, eta=float(e)) for e in np.geomspace(1.5, 20.0, 20)]
+            + [PI(kp=20.0, ki=2.0), AIA(kp=27.0, ki=3.5, eta=0.01)] * 4 + [AIA(kp=27.0, ki=3.5, eta=2.0)] * 3
+            # PIDs (the kernel's lean variant with the derivative): both derivatives, filtered or not
+            + [PID(kp=20.0 + 10.0 * i, ki=2.0, kd=0.02 * i, d_filter_tau=0.001 * (i % 3),
+                   derivative=("measurement", "error")[i % 2]) for i in range(20)])
+    refs = [Step(final=100.0 + 3.0 * i) for i in range(len(cfgs))]
+    for precision in ("double", "float"):
+        kw = dict(t_end=1.0, dt=DT, precision=precision)
+        alone = [simulate_batch(G, cfgs[i], refs[i], **kw) for i in range(len(cfgs))]  # the scalar loop
+        div = np.array([int(a.summary["diverged_at"][0]) for a in alone])
+        assert np.all(div[:20] >= 0) and len(set(div[:16].tolist())) >= 2 and np.all(div[20:28] < 0)
+        for workers in (1, 2):
+            res = simulate_batch(G, cfgs, refs, workers=workers, **kw)
+            for i, one in enumerate(alone):
+                for k in one.summary:
+                    assert np.array_equal(one.summary[k], res.summary[k][i:i + 1], equal_nan=True), (precision, i, k)
