@@ -48,9 +48,23 @@ def _second(signum: int) -> None:
     os._exit(code)
 
 
+#: Python functions run by ``os.fork`` around a fork (``os.register_at_fork``): an exception raised
+#: in them is printed as "Exception ignored" with a traceback and lost, so a first signal that
+#: lands there is delivered again 20 ms later instead.
+_AT_FORK = {("logging", "_acquireLock"), ("logging", "_releaseLock"), ("logging", "_at_fork_reinit"),
+            ("threading", "_after_fork"), ("random", "_inst_at_fork"), ("multiprocessing.util", "_run_after_forkers")}
+
+
+def _in_at_fork(frame: Any) -> bool:
+    return frame is not None and (frame.f_globals.get("__name__"), frame.f_code.co_name) in _AT_FORK
+
+
 def _on_signal(signum: int, frame: Any) -> None:
     if _STOPPING:
         _second(signum)
+    if _in_at_fork(frame):
+        threading.Timer(0.02, os.kill, (os.getpid(), signum)).start()
+        return
     _STOPPING.append(signum)
     if signum == signal.SIGINT:
         raise KeyboardInterrupt()
