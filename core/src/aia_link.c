@@ -59,7 +59,7 @@ size_t aia_link_encode(const aia_link_msg *m, uint8_t *out, size_t cap)
         return 0;
     }
     nv = aia_link_nvalues(m->type);
-    if (nv < 0) {
+    if (nv < 0 || nv > AIA_LINK_MAX_VALUES) {
         return 0;
     }
     pay[0] = (uint8_t)AIA_LINK_VERSION;
