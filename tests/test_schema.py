@@ -233,3 +233,17 @@ def test_a_c_field_without_a_python_declaration_comes_from_the_schema():
     common = set(C.ctrl_fields()) - set(C.C_ONLY) - C._FAMILY_C_FIELDS
     for cls in (C.PI, C.PID, C.AIA, C.NonlinearAIA):
         assert common <= {C.C_FIELD.get(f.name, f.name) for f in dataclasses.fields(cls)}, cls
+
+
+def test_pneumatic_parameter_docs_come_from_the_x_macro():
+    # the D("unit; meaning") of each AIA_PNEU_PARAMS_FIELDS_DOC entry is FIELD_DOCS, in struct order
+    from aiactl._schema import CORE, pneu_field_docs
+    docs = pneu_field_docs()
+    assert list(docs) == list(C_FIELDS) and FIELD_DOCS == docs
+    assert all("; " in d and d.split("; ", 1)[1] for d in docs.values())
+    assert docs["p_supply"].startswith("Pa abs; ")
+    doc = CORE.ffi.new("const char **")
+    assert CORE.lib.aia_pneu_param_doc(len(C_FIELDS), doc) == CORE.lib.AIA_ERR_FIELD_INDEX and doc[0] == CORE.ffi.NULL
+    assert CORE.lib.aia_pneu_param_doc(0, CORE.ffi.NULL) == CORE.lib.AIA_ERR_NULL
+    # and the docstring of PneumaticParams shows them
+    assert "Supply pressure at the inlet valve" in (PneumaticParams.__doc__ or "")

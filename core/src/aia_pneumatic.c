@@ -257,6 +257,27 @@ aia_status aia_pneu_param_info(int i, const char **name, aia_real *lo, aia_real 
     return AIA_OK;
 }
 
+/** @cond */
+#define AIA_PNEU_DOC_X(name, dflt, lo, hi)
+#define AIA_PNEU_DOC_D(doc) doc,
+/** @endcond */
+static const char *const aia_pneu_docs[AIA_PNEU_N_PARAMS] = {
+    AIA_PNEU_PARAMS_FIELDS_DOC(AIA_PNEU_DOC_X, AIA_PNEU_DOC_D)
+};
+
+aia_status aia_pneu_param_doc(int i, const char **doc)
+{
+    if (doc == NULL) {
+        return AIA_ERR_NULL;
+    }
+    if (i < 0 || i >= AIA_PNEU_N_PARAMS) {
+        *doc = NULL;
+        return AIA_ERR_FIELD_INDEX;
+    }
+    *doc = aia_pneu_docs[i];
+    return AIA_OK;
+}
+
 #undef CHECK
 #undef RK4_WHY
 

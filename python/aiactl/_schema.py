@@ -238,6 +238,30 @@ def pneu_fields() -> dict[str, tuple[float, float]]:
     return out
 
 
+def pneu_field_docs() -> dict[str, str]:
+    """Fields of ``aia_pneu_params`` in struct order -> their documentation, ``"unit; meaning"``.
+
+    Returns
+    -------
+    dict
+        Read from ``aia_pneu_param_doc`` (the ``D("...")`` of each entry of
+        ``AIA_PNEU_PARAMS_FIELDS_DOC``).
+
+    Examples
+    --------
+    >>> pneu_field_docs()["mass"]
+    'kg; moving mass (piston, rod, load)'
+    """
+    ffi, lib = CORE.ffi, CORE.lib
+    doc = ffi.new("const char **")
+    out: dict[str, str] = {}
+    for i, name in enumerate(pneu_fields()):
+        if lib.aia_pneu_param_doc(i, doc) != lib.AIA_OK:
+            raise RuntimeError(f"aia_pneu_param_doc({i}) failed")
+        out[name] = _str(doc[0]) or ""
+    return out
+
+
 def pneu_preset(preset: int) -> dict[str, float]:
     """``aia_pneu_params_preset(preset)``: field -> value, in struct order.
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from ._docfields import document
-from ._schema import enum_members, pneu_defaults, pneu_explain, pneu_fields, pneu_preset
+from ._schema import enum_members, pneu_defaults, pneu_explain, pneu_field_docs, pneu_fields, pneu_preset
 from .errors import ConfigError
 
 __all__ = [
@@ -51,42 +51,9 @@ C_FIELDS: tuple[str, ...] = tuple(pneu_fields())
 #: ``aia_pneu_params_default()``: the "default" preset.
 _D: dict[str, float] = pneu_defaults()
 
-#: Unit and meaning of each field.
-FIELD_DOCS: dict[str, str] = {
-    "p_supply": "Pa abs; supply pressure at the inlet valve (0.6 MPa gauge = 701325 Pa abs)",
-    "p_chamber1": "Pa abs; constant chamber-1 (rod side) pressure",
-    "p_atm": "Pa abs; atmospheric pressure (exhaust and leak sink)",
-    "t_supply": "K; supply and chamber air temperature",
-    "n_poly": "-; polytropic exponent of chamber 2, 1 (isothermal) .. 1.4 (adiabatic)",
-    "bore": "m; piston diameter",
-    "rod": "m; rod diameter (the rod is in chamber 1), 0 <= rod < bore",
-    "stroke": "m; stroke, the piston stays in [0, stroke]",
-    "v_dead2": "m^3; chamber-2 dead volume at x = 0",
-    "mass": "kg; moving mass (piston, rod, load)",
-    "f_load": "N; constant external force opposing extension",
-    "k_load": "N/m; stiffness of an elastic load (force k_load*x opposing extension)",
-    "f_step": "N; load step: extra force opposing extension added to f_load from t_step on (0 = none)",
-    "t_step": "s; time of the load step, from the start of the run (0 = from the start)",
-    "f_static": "N; break-away (static) friction, >= f_coulomb",
-    "f_coulomb": "N; Coulomb friction",
-    "c_viscous": "N s/m; viscous friction coefficient",
-    "v_stribeck": "m/s; Stribeck velocity",
-    "v_stick": "m/s; Karnopp stick band half-width",
-    "c_in": "m^3/(s Pa); ISO 6358 sonic conductance of the inlet valve",
-    "b_in": "-; ISO 6358 critical pressure ratio of the inlet valve",
-    "c_out": "m^3/(s Pa); ISO 6358 sonic conductance of the exhaust valve",
-    "b_out": "-; ISO 6358 critical pressure ratio of the exhaust valve (also the leak's)",
-    "c_leak": "m^3/(s Pa); leak conductance chamber 2 -> atmosphere",
-    "r_lam": "-; pressure ratio above which the valve flow is laminar (linear)",
-    "t_pwm": "s; PWM period",
-    "t_open": "s; valve opening delay after the command's rising edge",
-    "t_close": "s; valve closing delay after the command's falling edge",
-    "dt_int": "s; RK4 step (rk_tol = 0); with rk_tol > 0 the smallest step and the events' resolution",
-    "x_init": "m; initial position in [0, stroke]",
-    "p2_init": "Pa abs; initial chamber-2 pressure, 0 = force balance at x_init",
-    "rk_tol": "-; integration by error: 0 = fixed-step RK4 at dt_int, > 0 (default 1e-6) = Dormand-Prince 5(4) "
-              "with this local error tolerance per step (relative to stroke, p_supply and stroke / t_pwm)",
-}
+#: Unit and meaning of each field (``"unit; meaning"``): the ``D("...")`` of its entry in the C
+#: X-macro ``AIA_PNEU_PARAMS_FIELDS_DOC`` (core/include/aiactl/aia_pneumatic.h), the one copy.
+FIELD_DOCS: dict[str, str] = pneu_field_docs()
 
 #: Recommended sensor quantisation for simulations of this plant (KOGANEI optical
 #: sensor, 0.01 mm pitch); applied by the simulator options, not by the plant.

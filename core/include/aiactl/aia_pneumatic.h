@@ -90,50 +90,91 @@ extern "C" {
  * The fields of aia_pneu_params, in struct order: the one list of them
  * (X-macro).  X(name, default, lo, hi): an aia_real in SI units (Pa absolute,
  * m, kg, s, N), its default (the "default" preset, docs/pneumatic-model.md)
- * and the sane physical range [lo, hi] every value must lie in.  The struct,
- * the defaults, the ranges of aia_pneu_params_check(), aia_pneu_param_name()
- * and AIA_PNEU_N_PARAMS are generated from it; the Python binding
- * (aiactl.pneumatic_params) reads them through those functions.
+ * and the sane physical range [lo, hi] every value must lie in, followed by
+ * D("unit; meaning"), its documentation, the one copy of it.  The struct,
+ * the defaults, the ranges of aia_pneu_params_check(), aia_pneu_param_name(),
+ * aia_pneu_param_doc() and AIA_PNEU_N_PARAMS are generated from it; the Python
+ * binding (aiactl.pneumatic_params, its FIELD_DOCS and the docstring of
+ * PneumaticParams) reads them through those functions.  AIA_PNEU_PARAMS_FIELDS(X)
+ * is the same list with D expanding to nothing.
  */
-#define AIA_PNEU_PARAMS_FIELDS(X) \
+#define AIA_PNEU_PARAMS_FIELDS_DOC(X, D) \
     /* air supply and surroundings */ \
-    X(p_supply, 701325.0, 1.0, 1e8) /* supply pressure at the inlet valve, Pa abs (0.6 MPa gauge = 701325) */ \
-    X(p_chamber1, 701325.0, 1.0, 1e8) /* constant chamber-1 (rod side) pressure, Pa abs (= p_supply) */ \
-    X(p_atm, 101325.0, 1.0, 1e8) /* atmospheric pressure, Pa abs (101325) */ \
-    X(t_supply, 293.15, 1.0, 1e4) /* supply and chamber air temperature, K (293.15) */ \
-    X(n_poly, 1.2, 1.0, 1.4) /* polytropic exponent of chamber 2, 1 (isothermal) .. 1.4 (adiabatic) */ \
+    X(p_supply, 701325.0, 1.0, 1e8) \
+        D("Pa abs; supply pressure at the inlet valve (0.6 MPa gauge = 701325 Pa abs)") \
+    X(p_chamber1, 701325.0, 1.0, 1e8) \
+        D("Pa abs; constant chamber-1 (rod side) pressure") \
+    X(p_atm, 101325.0, 1.0, 1e8) \
+        D("Pa abs; atmospheric pressure (exhaust and leak sink)") \
+    X(t_supply, 293.15, 1.0, 1e4) \
+        D("K; supply and chamber air temperature") \
+    X(n_poly, 1.2, 1.0, 1.4) \
+        D("-; polytropic exponent of chamber 2, 1 (isothermal) .. 1.4 (adiabatic)") \
     /* cylinder and load */ \
-    X(bore, 0.020, 1e-4, 10.0) /* piston diameter, m */ \
-    X(rod, 0.008, 0.0, 10.0) /* rod diameter (rod in chamber 1), m, 0 <= rod < bore */ \
-    X(stroke, 0.200, 1e-6, 100.0) /* stroke, m; the piston stays in [0, stroke] */ \
-    X(v_dead2, 2.0e-6, 1e-12, 1e3) /* chamber-2 dead volume at x = 0 (ports, valve cavity), m^3 */ \
-    X(mass, 0.5, 1e-6, 1e6) /* moving mass: piston, rod and load, kg */ \
-    X(f_load, 0.0, -1e8, 1e8) /* constant external force opposing extension, N (may be < 0) */ \
-    X(k_load, 0.0, 0.0, 1e12) /* stiffness of an elastic load, N/m: adds k_load x opposing extension */ \
-    X(f_step, 0.0, -1e8, 1e8) /* load step: extra force opposing extension added to f_load from t_step on, N (0 = none; |f_load + f_step| <= 1e8) */ \
-    X(t_step, 0.0, 0.0, 1e9) /* time of the load step, s since reset (the state field time); 0 = from the start */ \
+    X(bore, 0.020, 1e-4, 10.0) \
+        D("m; piston diameter") \
+    X(rod, 0.008, 0.0, 10.0) \
+        D("m; rod diameter (the rod is in chamber 1), 0 <= rod < bore") \
+    X(stroke, 0.200, 1e-6, 100.0) \
+        D("m; stroke, the piston stays in [0, stroke]") \
+    X(v_dead2, 2.0e-6, 1e-12, 1e3) \
+        D("m^3; chamber-2 dead volume at x = 0") \
+    X(mass, 0.5, 1e-6, 1e6) \
+        D("kg; moving mass (piston, rod, load)") \
+    X(f_load, 0.0, -1e8, 1e8) \
+        D("N; constant external force opposing extension") \
+    X(k_load, 0.0, 0.0, 1e12) \
+        D("N/m; stiffness of an elastic load (force k_load*x opposing extension)") \
+    X(f_step, 0.0, -1e8, 1e8) \
+        D("N; load step: extra force opposing extension added to f_load from t_step on (0 = none)") \
+    X(t_step, 0.0, 0.0, 1e9) \
+        D("s; time of the load step, from the start of the run (0 = from the start)") \
     /* friction (Karnopp with Stribeck curve) */ \
-    X(f_static, 8.0, 0.0, 1e8) /* break-away (static) friction force, N, >= f_coulomb */ \
-    X(f_coulomb, 5.0, 0.0, 1e8) /* Coulomb friction force, N, >= 0 */ \
-    X(c_viscous, 15.0, 0.0, 1e9) /* viscous friction coefficient, N s/m, >= 0 */ \
-    X(v_stribeck, 0.01, 1e-9, 1e3) /* Stribeck velocity, m/s, > 0 */ \
-    X(v_stick, 5.0e-4, 1e-12, 1e3) /* Karnopp stick band half-width, m/s, > 0 */ \
+    X(f_static, 8.0, 0.0, 1e8) \
+        D("N; break-away (static) friction, >= f_coulomb") \
+    X(f_coulomb, 5.0, 0.0, 1e8) \
+        D("N; Coulomb friction") \
+    X(c_viscous, 15.0, 0.0, 1e9) \
+        D("N s/m; viscous friction coefficient") \
+    X(v_stribeck, 0.01, 1e-9, 1e3) \
+        D("m/s; Stribeck velocity") \
+    X(v_stick, 5.0e-4, 1e-12, 1e3) \
+        D("m/s; Karnopp stick band half-width") \
     /* valves (ISO 6358) */ \
-    X(c_in, 3.0e-10, 0.0, 1e-3) /* inlet valve sonic conductance, m^3/(s Pa) */ \
-    X(b_in, 0.4, 0.0, 1.0) /* inlet valve critical pressure ratio, 0 <= b < r_lam */ \
-    X(c_out, 3.0e-10, 0.0, 1e-3) /* exhaust valve sonic conductance, m^3/(s Pa) */ \
-    X(b_out, 0.4, 0.0, 1.0) /* exhaust valve critical pressure ratio (also used for the leak) */ \
-    X(c_leak, 2.0e-13, 0.0, 1e-3) /* leak conductance chamber 2 -> atmosphere, m^3/(s Pa), >= 0 */ \
-    X(r_lam, 0.995, 0.0, 1.0) /* pressure ratio above which the flow is laminar (linear), < 1 */ \
+    X(c_in, 3.0e-10, 0.0, 1e-3) \
+        D("m^3/(s Pa); ISO 6358 sonic conductance of the inlet valve") \
+    X(b_in, 0.4, 0.0, 1.0) \
+        D("-; ISO 6358 critical pressure ratio of the inlet valve") \
+    X(c_out, 3.0e-10, 0.0, 1e-3) \
+        D("m^3/(s Pa); ISO 6358 sonic conductance of the exhaust valve") \
+    X(b_out, 0.4, 0.0, 1.0) \
+        D("-; ISO 6358 critical pressure ratio of the exhaust valve (also the leak's)") \
+    X(c_leak, 2.0e-13, 0.0, 1e-3) \
+        D("m^3/(s Pa); leak conductance chamber 2 -> atmosphere") \
+    X(r_lam, 0.995, 0.0, 1.0) \
+        D("-; pressure ratio above which the valve flow is laminar (linear)") \
     /* PWM and valve timing */ \
-    X(t_pwm, 0.010, 1e-9, 1e3) /* PWM period, s */ \
-    X(t_open, 0.0020, 0.0, 1e3) /* valve opening delay after the command's rising edge, s */ \
-    X(t_close, 0.0015, 0.0, 1e3) /* valve closing delay after the command's falling edge, s */ \
+    X(t_pwm, 0.010, 1e-9, 1e3) \
+        D("s; PWM period") \
+    X(t_open, 0.0020, 0.0, 1e3) \
+        D("s; valve opening delay after the command's rising edge") \
+    X(t_close, 0.0015, 0.0, 1e3) \
+        D("s; valve closing delay after the command's falling edge") \
     /* numerics and initial state */ \
-    X(dt_int, 1.0e-4, 1e-9, 1e3) /* RK4 step (rk_tol 0); with rk_tol > 0 the smallest step and the resolution of the events, s */ \
-    X(x_init, 0.0, 0.0, 100.0) /* initial position, m, in [0, stroke] */ \
-    X(p2_init, 0.0, 0.0, 1e8) /* initial chamber-2 pressure, Pa abs; 0 = the force balance at x_init */ \
-    X(rk_tol, 1e-6, 0.0, 1e-2) /* integration by error: 0 = fixed-step RK4 at dt_int; > 0 (default 1e-6) = Dormand-Prince 5(4) with this local error tolerance per step, relative to stroke, p_supply and stroke / t_pwm */
+    X(dt_int, 1.0e-4, 1e-9, 1e3) \
+        D("s; RK4 step (rk_tol = 0); with rk_tol > 0 the smallest step and the events' resolution") \
+    X(x_init, 0.0, 0.0, 100.0) \
+        D("m; initial position in [0, stroke]") \
+    X(p2_init, 0.0, 0.0, 1e8) \
+        D("Pa abs; initial chamber-2 pressure, 0 = force balance at x_init") \
+    X(rk_tol, 1e-6, 0.0, 1e-2) \
+        D("-; integration by error: 0 = fixed-step RK4 at dt_int, > 0 (default 1e-6) = Dormand-Prince 5(4) with this local error tolerance per step (relative to stroke, p_supply and stroke / t_pwm)")
+
+/** The fields without their docs: X(name, default, lo, hi). */
+#define AIA_PNEU_PARAMS_FIELDS(X) AIA_PNEU_PARAMS_FIELDS_DOC(X, AIA_PNEU_NO_DOC)
+/** @cond */
+#define AIA_PNEU_NO_DOC(doc)
+/** @endcond */
 
 /** @cond */
 #define AIA_PNEU_DECL(name, dflt, lo, hi) aia_real name;
@@ -221,6 +262,10 @@ aia_status aia_pneu_param_name(int i, const char **name);
  * range: AIA_ERR_FIELD_INDEX, *name = NULL.
  */
 aia_status aia_pneu_param_info(int i, const char **name, aia_real *lo, aia_real *hi);
+
+/** The documentation of field i (its D("unit; meaning") in AIA_PNEU_PARAMS_FIELDS_DOC): *doc, or NULL
+ *  and AIA_ERR_FIELD_INDEX for i out of range; AIA_ERR_NULL if doc is NULL. */
+aia_status aia_pneu_param_doc(int i, const char **doc);
 
 /**
  * aia_pneu_params_check() that also says why: on error *bad_field names the
