@@ -112,12 +112,17 @@ def ctrl_field_docs() -> dict[str, str]:
     >>> ctrl_field_docs()["dt"]
     'Sample period, s; finite, > 0.'
     """
-    ffi, lib = CORE.ffi, CORE.lib
-    doc = ffi.new("const char **")
+    return _field_docs(ctrl_fields(), "aia_ctrl_config_field_doc")
+
+
+def _field_docs(names: Any, function: str) -> dict[str, str]:
+    """Field name -> the doc the C function *function* gives for field i (struct order)."""
+    doc = CORE.ffi.new("const char **")
+    get = getattr(CORE.lib, function)
     out: dict[str, str] = {}
-    for i, name in enumerate(ctrl_fields()):
-        if lib.aia_ctrl_config_field_doc(i, doc) != lib.AIA_OK:
-            raise RuntimeError(f"aia_ctrl_config_field_doc({i}) failed")
+    for i, name in enumerate(names):
+        if get(i, doc) != CORE.lib.AIA_OK:
+            raise RuntimeError(f"{function}({i}) failed")
         out[name] = _str(doc[0]) or ""
     return out
 
@@ -252,14 +257,7 @@ def pneu_field_docs() -> dict[str, str]:
     >>> pneu_field_docs()["mass"]
     'kg; moving mass (piston, rod, load)'
     """
-    ffi, lib = CORE.ffi, CORE.lib
-    doc = ffi.new("const char **")
-    out: dict[str, str] = {}
-    for i, name in enumerate(pneu_fields()):
-        if lib.aia_pneu_param_doc(i, doc) != lib.AIA_OK:
-            raise RuntimeError(f"aia_pneu_param_doc({i}) failed")
-        out[name] = _str(doc[0]) or ""
-    return out
+    return _field_docs(pneu_fields(), "aia_pneu_param_doc")
 
 
 def pneu_preset(preset: int) -> dict[str, float]:
