@@ -314,6 +314,8 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
  * "full" (anything a kernel lane may need; the single run adds AIA_KF_POS) */
 #define AIA_KF_LEAN (AIA_KF_ADAPT | AIA_KF_NL)
 #define AIA_KF_LEANH (AIA_KF_LEAN | AIA_KF_HUNT)
+/* the lean set with the derivative (Table 3's PSO PID; batch kernel only) */
+#define AIA_KF_LEANPID (AIA_KF_LEAN | AIA_KF_PID)
 #define AIA_KF_FULL 0x1FFu
 
 /* features a lane may need (a superset of every condition its AIA_B_GATEs test) */
@@ -1626,19 +1628,38 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long kc, long k0, long k1, const int 
     }
 }
 
-/* One block from load to store; the block is a local variable (see above). */
+/* Is any lane of the block still stepping? */
+static int aia_blk_any_live(const aia_blk *K)
+{
+    aia_lint any = 0;
+    int l;
+    for (l = 0; l < K->n_lanes; l++) {
+        any |= K->st.live[l];
+    }
+    return any != 0;
+}
+
+/* One block from load to store; the block is a local variable (see above).
+ * Once every lane has stopped (diverged, or at its last sample) the block
+ * stops too: a stopped lane is frozen, so the samples left would change
+ * nothing (a PSO swarm whose block diverged early costs what it ran). */
 AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned FEAT)
 {
     aia_blk K;
     long k0, ka;
+    int stopped = 0;
     aia_blk_load(&K, src, N);
-    for (k0 = 0; k0 < K.nmax; k0 += AIA_KCHUNK) {
+    for (k0 = 0; k0 < K.nmax && !stopped; k0 += AIA_KCHUNK) {
         const long k1 = (K.nmax - k0 < AIA_KCHUNK) ? K.nmax : k0 + AIA_KCHUNK;
         aia_blk_chunk_begin(&K, k0);
         for (ka = k0; ka < k1; ka += AIA_RBLK) {
             const long kz = (k1 - ka < AIA_RBLK) ? k1 : ka + AIA_RBLK;
             aia_blk_ref_fill(&K, ka, kz);
             aia_kern_steps(&K, k0, ka, kz, N, FEAT);
+            if (!aia_blk_any_live(&K)) {
+                stopped = 1;
+                break;
+            }
         }
         aia_blk_chunk_end(&K, k0);
     }
@@ -1646,9 +1667,10 @@ AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned
 }
 
 /* kernel variants: plant order classes AIA_KN_LOW (orders 1-3) and
- * AIA_KN_TOP (up to 8), and two feature sets: "lean" (fixed or nonlinear
+ * AIA_KN_TOP (up to 8), and the feature sets: "lean" (fixed or nonlinear
  * adaptation, no safeguard, no PID, no quantiser: the PSO populations of the
- * paper) and "full" (anything) */
+ * paper), "leanh" (lean with the hunting figures), "leanpid" (lean with the
+ * derivative: the PSO PID of the paper) and "full" (anything) */
 #define AIA_KERNEL_DEF(name, N, FEAT)                                                    \
     AIA_KERNEL_ATTR static void name(const aia_blk_src *src)                             \
     {                                                                                    \
@@ -1660,6 +1682,8 @@ AIA_KERNEL_DEF(aia_kern_top_lean, AIA_KN_TOP, AIA_KF_LEAN)
 AIA_KERNEL_DEF(aia_kern_top_full, AIA_KN_TOP, AIA_KF_FULL)
 AIA_KERNEL_DEF(aia_kern_low_leanh, AIA_KN_LOW, AIA_KF_LEANH)
 AIA_KERNEL_DEF(aia_kern_top_leanh, AIA_KN_TOP, AIA_KF_LEANH)
+AIA_KERNEL_DEF(aia_kern_low_leanpid, AIA_KN_LOW, AIA_KF_LEANPID)
+AIA_KERNEL_DEF(aia_kern_top_leanpid, AIA_KN_TOP, AIA_KF_LEANPID)
 
 /* plant order class of an order n (0: not for the kernel) */
 static int aia_kn_class(int n)
@@ -1684,11 +1708,14 @@ static int aia_kernel_eligible(const aia_ctrl *c, const aia_plant *p, const aia_
 static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
 {
     const int lean = (feat & ~AIA_KF_LEAN) == 0, leanh = (feat & ~AIA_KF_LEANH) == 0;
+    const int leanpid = (feat & ~AIA_KF_LEANPID) == 0;
     if (cls == AIA_KN_LOW) {
         if (lean) {
             aia_kern_low_lean(src);
         } else if (leanh) {
             aia_kern_low_leanh(src);
+        } else if (leanpid) {
+            aia_kern_low_leanpid(src);
         } else {
             aia_kern_low_full(src);
         }
@@ -1697,6 +1724,8 @@ static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
             aia_kern_top_lean(src);
         } else if (leanh) {
             aia_kern_top_leanh(src);
+        } else if (leanpid) {
+            aia_kern_top_leanpid(src);
         } else {
             aia_kern_top_full(src);
         }
@@ -1756,6 +1785,8 @@ typedef struct {
     aia_run_consts rc;
     aia_run_sumacc sa;
     aia_run_sumbuf sb;
+    aia_pos_consts pc; /* the positioning figures (opts.pos), as aia_run_loop */
+    aia_pos_acc pa;
     long k, k0, k1, n_faults, diverged_at, rcur;
     uint64_t rs;
     aia_status st, ret;
@@ -1795,6 +1826,7 @@ static void aia_plane_begin(aia_plane *P)
     P->sa.wmin = INFINITY;
     P->sa.last_out = -1;
     aia_run_consts_init(&P->rc, P->o, aia_ref_at(&P->ref, P->o->n_steps - 1));
+    aia_pos_init(&P->pc, &P->pa, P->o, &P->rc);
     P->u_held = P->ctrl->u;
     P->y_first = P->y = P->u = 0;
     P->n_faults = 0;
@@ -1830,6 +1862,7 @@ static void aia_plane_finish(aia_plane *P)
     acc.n_faults = P->n_faults;
     acc.diverged_at = P->diverged_at;
     aia_sum_finish(P->sum, &P->rc, &acc, P->o, P->ctrl);
+    aia_pos_finish(P->sum, &P->pc, &P->pa, P->o, P->diverged_at);
     P->ret = P->diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
@@ -1841,6 +1874,9 @@ static void aia_plane_chunk_end(aia_plane *P)
         aia_run_sum_chunk_h(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
     } else {
         aia_run_sum_chunk(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
+    }
+    if (P->o->pos) {
+        aia_pos_chunk(&P->pa, &P->pc, &P->sb, P->k0, P->k, P->o->dt);
     }
     AIA_AFTER_CLONE(); /* the plant's code that follows is legacy SSE */
     P->k0 = P->k;

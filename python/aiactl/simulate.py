@@ -16,6 +16,7 @@ import io
 import math
 import numbers
 import os
+import queue
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -139,6 +140,7 @@ def _pos_columns(pos: Sequence[Positioning], t: np.ndarray) -> dict[str, np.ndar
     return cols
 
 
+@functools.lru_cache(maxsize=64)
 def window_start(n: int, dt: float, ess_window: float | None) -> int:
     """First sample of the hunting window: the samples :func:`aiactl.metrics.step_metrics`
     puts in its final window (``t >= horizon - ess_window``, default 10 % of the horizon)."""
@@ -188,17 +190,22 @@ def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shar
     adds the eight trace arrays, the flags and the reference samples
     (``BatchResult.r``: one row per run unless the reference is shared).
     """
-    ffi = core.ffi
     item = core.dtype.itemsize
-    per_c = sum(ffi.sizeof(t) for t in ("aia_plant", "aia_ctrl", "aia_sim_opts", "aia_summary", "aia_trace",
-                                         "aia_ref"))
     per_run = 8 * (len(SUMMARY_FIELDS) + 8) + 256  # summary arrays, per-run columns, Python objects of the run
-    in_flight = min(n_runs, _CHUNK_MAX * _default_workers()) * (per_c + ffi.sizeof("aia_ctrl_config"))
+    in_flight = (n_runs if n_runs <= _CHUNK_MAX else min(n_runs, _CHUNK_MAX * _default_workers())) * \
+        _c_bytes_per_run(core)
     tr = 0
     if traces:
         tr = n_runs * n_steps * (len(_TRACE_FIELDS) * item + 4)
         tr += n_steps * 8 if shared_reference else n_runs * n_steps * (item + 8)  # BatchResult.r
     return n_runs * per_run + in_flight + tr + 8 * n_steps
+
+
+@functools.lru_cache(maxsize=None)
+def _c_bytes_per_run(core: Core) -> int:
+    """Bytes of the C structs of one run in flight (plant, controller, options, summary, trace, reference, config)."""
+    return sum(core.ffi.sizeof(t) for t in ("aia_plant", "aia_ctrl", "aia_sim_opts", "aia_summary", "aia_trace",
+                                            "aia_ref", "aia_ctrl_config"))
 
 
 #: Most runs of one C call (a chunk): its structs stay small (about 2 KB a run) whatever the batch.
@@ -419,6 +426,24 @@ def _delay_rings(core: Core, plants: Sequence[Any], u0s: np.ndarray, dt: float, 
 
 
 _linear_row_cached = functools.lru_cache(maxsize=256)(_linear_row)
+
+
+def _lss_offsets(core: Core) -> tuple[int, int]:
+    """Byte offsets of the state x and the initial state x0 of a linear plant in ``aia_plant``."""
+    ffi = core.ffi
+    base = ffi.offsetof("aia_plant", "m")
+    return base + ffi.offsetof("aia_lss", "x"), base + ffi.offsetof("aia_lss", "x0")
+
+
+class _Offsets(dict[str, tuple[int, int]]):
+    """Precision -> :func:`_lss_offsets`, computed on first use."""
+
+    def __missing__(self, precision: str) -> tuple[int, int]:
+        v = self[precision] = _lss_offsets(load(precision))  # type: ignore[arg-type]
+        return v
+
+
+_OFF: dict[str, tuple[int, int]] = _Offsets()
 
 
 class _PlantRows:
@@ -1123,6 +1148,14 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
+    if workers is not None and not int(workers) >= 1:
+        raise ConfigError(f"workers must be >= 1, got {workers}")
+    if n_runs == 1 and not fixed and positioning is None:
+        one = _single_run(core, _one(plants), ctrls_list[0], _one(references), _one(sensor),
+                          labels[0] if labels is not None and len(labels) == 1 else "run0" if labels is None else None,
+                          n_steps, t, dt, substeps, w0, settle_band, diverge_limit, hunting, traces)
+        if one is not None:
+            return one
     shared_guess = not isinstance(references, (list, tuple)) or len(set(map(id, references))) <= 1
     _check_memory(core, n_runs, n_steps, bool(traces), shared_guess)
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
@@ -1192,9 +1225,151 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                        plants_list, dt, float(settle_band))
 
 
+def _one(x: Any) -> Any:
+    """The item of a one-run argument (a sequence of one, or the item itself)."""
+    return x[0] if isinstance(x, (list, tuple)) and len(x) == 1 else x
+
+
+def _ref_one(core: Core, ref: Reference, dt: float, n_steps: int) -> tuple[_RefTable, float]:
+    """The C reference of one run and its largest |r_k| over the run (as in :func:`simulate_batch`)."""
+    table = _ref_table(core, [ref], dt, np.arange(n_steps) * dt)
+    return table, float(_ref_absmax(core, table.rows, n_steps)[0])
+
+
+_ref_one_cached = functools.lru_cache(maxsize=256)(_ref_one)
+
+
+def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, label: str | None, n_steps: int,
+                t: np.ndarray, dt: float, substeps: int, w0: int, settle_band: float,
+                diverge_limit: float | None, hunting: bool, traces: bool) -> BatchResult | None:
+    """One run of a linear plant straight into ``aia_sim_run_ref``, or None for the batch path.
+
+    The structs are those the batch path builds for the run (the plant's cached ``aia_plant`` at
+    rest with the same state written, the cached validated configuration, the options, the C
+    reference), so the result has the same bits (``tests/test_batch_refs.py``); what the batch
+    path spends on columns, chunks and threads is not spent.  Anything out of the ordinary (a
+    pneumatic or delayed plant, a reference beyond the build's range, a sequence of plants or
+    references given for one run with a shape the batch path checks) takes the batch path.
+    """
+    if label is None or not isinstance(plant, (TransferFunction, StateSpace)) or plant.delay:
+        return None
+    if not _is_controller(cfg):
+        return None
+    ref = _step_of(float(reference)) if type(reference) in (float, int) else as_reference(reference)
+    sens = sensor or _NO_SENSOR
+    if not isinstance(sens, Sensor):
+        return None
+    _check_memory(core, 1, n_steps, bool(traces), True)
+    ffi, lib = core.ffi, core.lib
+    try:
+        table, absmax = _ref_one_cached(core, ref, dt, n_steps)
+    except TypeError:  # an unhashable reference (an ArrayReference's arrays)
+        table, absmax = _ref_one(core, ref, dt, n_steps)
+    if not math.isfinite(absmax):
+        return None  # refused by the batch path, with its message
+    limit = 1000.0 * max(1.0, absmax) if diverge_limit is None else float(diverge_limit)  # as _limits
+    if limit > _BIG[core.precision]:
+        limit = math.inf
+    opts = _opts(core, n_steps, dt, sens, 0.0, settle_band, limit, w0, hunting)
+    try:
+        row, rest = _linear_row_cached(core, plant, dt, substeps)
+    except TypeError:  # an unhashable plant
+        row, rest = _linear_row(core, plant, dt, substeps)
+    p = ffi.new("aia_plant *")
+    ffi.memmove(p, row, row.size)
+    y0 = float(ref.r_initial)
+    u0 = 0.0
+    if y0 != 0.0:  # at rest at y0: the state and input of _PlantRows.fill
+        if isinstance(rest, ConfigError):
+            raise rest
+        g, dc = rest
+        u0a = np.array([y0]) / dc
+        with np.errstate(over="ignore", invalid="ignore"):
+            xr = (g[None, :] * u0a[:, None]).astype(core.dtype)
+        if not np.all(np.isfinite(xr)):
+            return None  # aia_lss_init's error, through the batch path
+        xb = xr.tobytes()
+        base = ffi.cast("char *", p)
+        ffi.memmove(base + _OFF[core.precision][0], xb, len(xb))
+        ffi.memmove(base + _OFF[core.precision][1], xb, len(xb))
+        u0 = float(u0a[0])
+    ccfg = ffi.new("aia_ctrl_config *")
+    ffi.memmove(ccfg, _config_row(core, cfg, dt).tobytes(), ffi.sizeof("aia_ctrl_config"))
+    ctrl = ffi.new("aia_ctrl *")
+    st = lib.aia_ctrl_init(ctrl, ccfg)
+    if st != 0:
+        raise ConfigError(f"controller {label} rejected: {core.message(st)}")
+    if u0 != 0.0:
+        if cfg.ki == 0:
+            raise ConfigError("a reference starting away from 0 needs ki != 0 to hold the plant there")
+        check(core, lib.aia_ctrl_set_integral_term(ctrl, u0), "aia_ctrl_set_integral_term")
+        check(core, lib.aia_ctrl_set_last_output(ctrl, u0), "aia_ctrl_set_last_output")
+    o = ffi.new("aia_sim_opts *")
+    opts["y_initial"] = y0
+    for k, v in opts.items():
+        setattr(o, k, v)
+    trace_arrays: dict[str, np.ndarray] | None = None
+    tr = ffi.NULL
+    if traces:  # one block of the eight traces (each a (1, n_steps) view), and the flags
+        block = np.empty((len(_TRACE_FIELDS), 1, n_steps), dtype=core.dtype)
+        trace_arrays = {k: block[i] for i, k in enumerate(_TRACE_FIELDS)}
+        trace_arrays["flags"] = np.zeros((1, n_steps), dtype=np.uint32)
+        tr = ffi.new("aia_trace *")
+        base_p = ffi.cast(_REAL_PTR[core.precision], ffi.from_buffer(block))
+        for i, k in enumerate(_TRACE_FIELDS):
+            setattr(tr, k, base_p + i * n_steps)
+        tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
+    ref_ptr, ref_rows = _ref_ptr(core, table.rows)
+    sm = ffi.new("aia_summary *")
+    keep = (ref_rows, table, trace_arrays, p, ctrl, o, tr, sm)
+    if n_steps * substeps < _THREAD_WORK:
+        st = lib.aia_sim_run_ref(ctrl, p, o, ref_ptr, tr, sm)
+    else:
+        st = _call_interruptibly(n_steps * substeps, keep, lib.aia_sim_run_ref, ctrl, p, o, ref_ptr, tr, sm)
+    if st < 0:
+        check(core, st, "aia_sim_run_ref")
+    # one array of the real figures and one of the counts, each field a one-element view
+    reals = np.array([getattr(sm, k) for k in _REAL_SUMMARY], dtype=float)
+    if not ref.is_step:  # the C core's step figures only mean something for a step reference
+        reals[_STEP_FIGURES] = math.nan
+    ints = np.array([getattr(sm, k) for k in _INT_SUMMARY], dtype=np.int64)
+    summary = {k: reals[i:i + 1] for i, k in enumerate(_REAL_SUMMARY)}
+    summary.update((k, ints[i:i + 1]) for i, k in enumerate(_INT_SUMMARY))
+    summary = {k: summary[k] for k in SUMMARY_FIELDS}
+
+    def r_samples() -> np.ndarray:
+        r: np.ndarray = _ref_samples(core, table.rows, n_steps).astype(float)[0]
+        return r
+
+    return BatchResult(summary, t, trace_arrays, [label], r_samples() if traces else r_samples, [ref], [cfg],
+                       [plant], dt, float(settle_band))
+
+
+_NO_SENSOR = Sensor()
+_REAL_PTR = {"double": "double *", "float": "float *"}
+
+
+@functools.lru_cache(maxsize=64)
+def _step_of(final: float) -> Step:
+    """``as_reference(final)``: the step from 0 to a number (one frozen object per value)."""
+    return Step(final=final)
+
+
+_REAL_SUMMARY = tuple(k for k in SUMMARY_FIELDS if k not in _INT_SUMMARY)
+_STEP_FIGURES = [_REAL_SUMMARY.index(k) for k in ("overshoot", "rise_time", "settling_time")]
+#: Largest finite value of each build (a divergence limit beyond it is no limit).
+_BIG = {"double": float(np.finfo(np.float64).max), "float": float(np.finfo(np.float32).max)}
+
+
 def _batch_grid(core: Core, t_end: float, dt: float, ess_window: float | None,
                 substeps: Any) -> tuple[int, np.ndarray, float, int, int]:
     """(n_steps, t, dt, first sample of the hunting window, substeps) of a batch, checked."""
+    if type(t_end) is float and type(dt) is float and type(substeps) is int and (
+            ess_window is None or type(ess_window) is float):
+        got = _grid_cached(core.precision, t_end, dt, ess_window, substeps)  # a repeated call: checked before
+        if got is not None:
+            n_steps, t0, w0 = got
+            return n_steps, t0.copy(), dt, w0, substeps
     n_steps, t = _grid(float(t_end), float(dt))
     dt = float(dt)
     w0 = window_start(n_steps, dt, ess_window)
@@ -1202,6 +1377,20 @@ def _batch_grid(core: Core, t_end: float, dt: float, ess_window: float | None,
     if isinstance(substeps, bool) or not isinstance(substeps, numbers.Integral) or not 1 <= substeps <= max_sub:  # type: ignore[operator]
         raise ConfigError(f"substeps must be an integer in 1..{max_sub} (AIA_MAX_SUBSTEPS), got {substeps!r}")
     return n_steps, t, dt, w0, int(substeps)
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_cached(precision: str, t_end: float, dt: float, ess_window: float | None,
+                 substeps: int) -> tuple[int, np.ndarray, int] | None:
+    """(n_steps, t, first sample of the hunting window) of valid arguments, else None (the error is
+    raised by the checks of :func:`_batch_grid`).  Its t is never handed out: callers copy it."""
+    try:
+        # substeps as a NumPy integer: the checks of _batch_grid, not this cache again
+        n_steps, t, _, w0, _ = _batch_grid(load(precision), float(t_end), float(dt), ess_window,  # type: ignore[arg-type]
+                                           np.int64(substeps))
+    except ConfigError:
+        return None
+    return n_steps, t, w0
 
 
 def _check_reference(core: Core, r_arr: np.ndarray, largest: Any) -> None:
@@ -1317,43 +1506,86 @@ def _chunk_runs(core: Core, n_runs: int, work_per_run: int, workers: int) -> int
     return max(1, min(size, _CHUNK_MAX, n_runs))
 
 
+class _Workers:
+    """The batch threads of the process: daemon threads started on first need and kept, fed
+    from one queue (a PSO's hundreds of small batches do not start two threads each)."""
+
+    def __init__(self) -> None:
+        self._reset()
+        if hasattr(os, "register_at_fork"):  # a forked child has none of the parent's threads
+            os.register_at_fork(after_in_child=self._reset)
+
+    def _reset(self) -> None:
+        self._jobs: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._threads: list[threading.Thread] = []
+        self.idents: set[int] = set()
+
+    def ensure(self, n: int) -> None:
+        """At least n threads."""
+        with self._lock:
+            while len(self._threads) < n:
+                th = threading.Thread(target=self._loop, name=f"aiactl-batch-{len(self._threads)}", daemon=True)
+                th.start()
+                self._threads.append(th)
+
+    def submit(self, job: Any) -> None:
+        self._jobs.put(job)
+
+    def _loop(self) -> None:
+        self.idents.add(threading.get_ident())
+        while True:
+            self._jobs.get()()
+
+
+_WORKERS = _Workers()
+
+
 def _run_chunks(n_chunks: int, workers: int, fn: Any) -> None:
     """fn(c) for c in 0 .. n_chunks - 1 on up to `workers` threads, in index order per thread.
 
     The first error in index order is raised (no chunk after a failed one is started), after every
     started chunk is finished.  Ctrl-C in the calling thread starts no further chunk and raises at
-    once (the C calls in progress finish in the background, on buffers their threads hold).
+    once (the C calls in progress finish in the background, on buffers their threads hold).  The
+    threads are the process's batch threads (:class:`_Workers`); a batch started from one of them
+    runs in that thread.
     """
-    if workers <= 1 or n_chunks <= 1:
+    if workers <= 1 or n_chunks <= 1 or threading.get_ident() in _WORKERS.idents:
         for c in range(n_chunks):
             fn(c)
         return
     lock = threading.Lock()
-    state = {"next": 0, "stop": n_chunks}
+    n_threads = min(workers, n_chunks)
+    state = {"next": 0, "stop": n_chunks, "active": n_threads}
     errors: dict[int, BaseException] = {}
+    done = threading.Event()
 
     def worker() -> None:
-        while True:
-            with lock:
-                c = state["next"]
-                if c >= state["stop"]:
-                    return
-                state["next"] = c + 1
-            try:
-                fn(c)
-            except BaseException as exc:  # handed to the calling thread
+        try:
+            while True:
                 with lock:
-                    errors[c] = exc
-                    state["stop"] = min(state["stop"], c)
-                return
+                    c = state["next"]
+                    if c >= state["stop"]:
+                        return
+                    state["next"] = c + 1
+                try:
+                    fn(c)
+                except BaseException as exc:  # handed to the calling thread
+                    with lock:
+                        errors[c] = exc
+                        state["stop"] = min(state["stop"], c)
+                    return
+        finally:
+            with lock:
+                state["active"] -= 1
+                if state["active"] == 0:
+                    done.set()
 
-    threads = [threading.Thread(target=worker, name=f"aiactl-batch-{i}", daemon=True)
-               for i in range(min(workers, n_chunks))]
-    for th in threads:
-        th.start()
+    _WORKERS.ensure(n_threads)
+    for _ in range(n_threads):
+        _WORKERS.submit(worker)
     try:
-        for th in threads:
-            th.join()  # interruptible
+        done.wait()  # interruptible
     except BaseException:
         with lock:
             state["stop"] = 0
