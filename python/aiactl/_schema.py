@@ -112,12 +112,17 @@ def ctrl_field_docs() -> dict[str, str]:
     >>> ctrl_field_docs()["dt"]
     'Sample period, s; finite, > 0.'
     """
-    ffi, lib = CORE.ffi, CORE.lib
-    doc = ffi.new("const char **")
+    return _field_docs(ctrl_fields(), "aia_ctrl_config_field_doc")
+
+
+def _field_docs(names: Any, function: str) -> dict[str, str]:
+    """Field name -> the doc the C function *function* gives for field i (struct order)."""
+    doc = CORE.ffi.new("const char **")
+    get = getattr(CORE.lib, function)
     out: dict[str, str] = {}
-    for i, name in enumerate(ctrl_fields()):
-        if lib.aia_ctrl_config_field_doc(i, doc) != lib.AIA_OK:
-            raise RuntimeError(f"aia_ctrl_config_field_doc({i}) failed")
+    for i, name in enumerate(names):
+        if get(i, doc) != CORE.lib.AIA_OK:
+            raise RuntimeError(f"{function}({i}) failed")
         out[name] = _str(doc[0]) or ""
     return out
 
@@ -236,6 +241,23 @@ def pneu_fields() -> dict[str, tuple[float, float]]:
             raise RuntimeError(f"aia_pneu_param_info({i}) failed")
         out[_str(name[0]) or ""] = (float(lo[0]), float(hi[0]))
     return out
+
+
+def pneu_field_docs() -> dict[str, str]:
+    """Fields of ``aia_pneu_params`` in struct order -> their documentation, ``"unit; meaning"``.
+
+    Returns
+    -------
+    dict
+        Read from ``aia_pneu_param_doc`` (the ``D("...")`` of each entry of
+        ``AIA_PNEU_PARAMS_FIELDS_DOC``).
+
+    Examples
+    --------
+    >>> pneu_field_docs()["mass"]
+    'kg; moving mass (piston, rod, load)'
+    """
+    return _field_docs(pneu_fields(), "aia_pneu_param_doc")
 
 
 def pneu_preset(preset: int) -> dict[str, float]:
