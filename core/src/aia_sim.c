@@ -473,9 +473,10 @@ typedef struct {
 
 /*
  * The positioning figures (aia_sim.h, opts.pos = 1): constants, accumulators,
- * the update of the samples of a chunk and the figures at the end.  Only
- * aia_sim_run and aia_sim_ext_end compute them (the batch kernel does not
- * take such runs, aia_kernel_eligible).
+ * the update of the samples of a chunk and the figures at the end.
+ * aia_sim_run, the pneumatic lanes of a batch (aia_plane) and
+ * aia_sim_ext_end compute them; the linear batch kernel does not take such
+ * runs (aia_kernel_eligible).
  */
 typedef struct {
     aia_real srf, sgn, band_w, allow, stop_lo, stop_hi, load_tol, u_open;
@@ -1756,6 +1757,8 @@ typedef struct {
     aia_run_consts rc;
     aia_run_sumacc sa;
     aia_run_sumbuf sb;
+    aia_pos_consts pc; /* the positioning figures (opts.pos) */
+    aia_pos_acc pa;
     long k, k0, k1, n_faults, diverged_at, rcur;
     uint64_t rs;
     aia_status st, ret;
@@ -1795,6 +1798,7 @@ static void aia_plane_begin(aia_plane *P)
     P->sa.wmin = INFINITY;
     P->sa.last_out = -1;
     aia_run_consts_init(&P->rc, P->o, aia_ref_at(&P->ref, P->o->n_steps - 1));
+    aia_pos_init(&P->pc, &P->pa, P->o, &P->rc);
     P->u_held = P->ctrl->u;
     P->y_first = P->y = P->u = 0;
     P->n_faults = 0;
@@ -1830,6 +1834,7 @@ static void aia_plane_finish(aia_plane *P)
     acc.n_faults = P->n_faults;
     acc.diverged_at = P->diverged_at;
     aia_sum_finish(P->sum, &P->rc, &acc, P->o, P->ctrl);
+    aia_pos_finish(P->sum, &P->pc, &P->pa, P->o, P->diverged_at);
     P->ret = P->diverged_at >= 0 ? AIA_WARN_DIVERGED : AIA_OK;
 }
 
@@ -1841,6 +1846,9 @@ static void aia_plane_chunk_end(aia_plane *P)
         aia_run_sum_chunk_h(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
     } else {
         aia_run_sum_chunk(&P->sa, &P->rc, &P->sb, P->k0, P->k, P->o->dt);
+    }
+    if (P->o->pos) {
+        aia_pos_chunk(&P->pa, &P->pc, &P->sb, P->k0, P->k, P->o->dt);
     }
     AIA_AFTER_CLONE(); /* the plant's code that follows is legacy SSE */
     P->k0 = P->k;
