@@ -1097,7 +1097,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     positioning : Positioning or sequence of Positioning, optional
         The C summary's positioning figures (:data:`POSITIONING_FIELDS`, per run): the summary
         gains those keys and its hunting window is the positioning one (see :class:`Positioning`).
-        Such runs take the C core's single-run loop (not the linear batch kernel).
+        The linear batch kernel leaves such runs to the C core's single-run loop.
 
     Returns
     -------

@@ -43,7 +43,8 @@
  * positioning part is the samples k < L and the load part k >= L.  With
  * pos = 1 the hunting window is win_start <= k < L, so hunt_pp and
  * hunt_mean_abs_e (above) end at the load step, whether hunt is 1 or not.
- * The runs go through aia_sim_run (the batch kernel does not take them).
+ * The linear batch kernel does not take such runs (aia_sim_run does them);
+ * the pneumatic lanes of a batch compute them as aia_sim_run does.
  * dev_k = sgn(delta) (y_k - r_final) (sgn(0) = +1), e_k = r_k - y_k:
  * overshoot_abs: max(0, max_{k<L} dev_k), units of y;
  * overshoot_excess: max(0, overshoot_abs - max(os_fraction |delta|, os_floor));
