@@ -95,6 +95,12 @@ def test_c_positioning_figures_equal_the_trace_computation(precision: str) -> No
     assert np.array_equal(m["stop_contact"], ref["contact"])
     assert m["stop_contact"].any() and not m["stop_contact"].all()   # the stiff P finds a stop
     assert np.isfinite(ref["load_err"]).sum() >= 2
+    # a run alone (aia_sim_run) gives the bits it gets in the batch (the pneumatic lanes)
+    for i in (0, len(sc) - 1):
+        alone, _, _, _ = run_scenarios(cfgs[:1], sc[i:i + 1], 3.0, 1e-3, precision, ess_window=1.0, traces=False,
+                                       workers=1)
+        for k in POSITIONING_FIELDS + ("hunt_pp", "hunt_mean_abs_e"):
+            assert np.array_equal(alone[k], summary[k][i:i + 1], equal_nan=True), k
     # the travel time from the C summary's first arrival equals the trace's
     bang = PI(kp=1e9, ki=0.0, u_min=-100.0, u_max=100.0)
     plain = [s for s in sc if not s.has_load_step]
