@@ -3,7 +3,9 @@
     python tools/stroke_study.py                  # evaluate experiments/stroke-tuned/*.toml (and the earlier
                                                   # positioning controllers) on the whole-stroke held-out set
     python tools/stroke_study.py --tune           # re-tune the whole-stroke families, then evaluate
-    python tools/stroke_study.py --recommend stroke_pid   # write experiments/recommended/ from the run
+    python tools/stroke_study.py --final          # judge on the final held-out set (seed 112) instead
+    python tools/stroke_study.py --final --recommend stroke_pid   # write experiments/recommended/ from the
+                                                  # final held-out run (fixed-point variant sched_pi)
 
 The hardware design map (PWM x valve delay x Fs/Fc) is `aiactl designmap --out DIR` (aiactl.tune.designmap).
 
@@ -41,13 +43,17 @@ def ablation(cfg: ControllerConfig) -> dict[str, ControllerConfig]:
     """The whole-stroke controller with one feature off in turn."""
     return {
         "all features": cfg,
-        "no usable-stroke limit": cfg.replace(r_min=-math.inf, r_max=math.inf),
+        "no usable-stroke limit": cfg.replace(r_min=-math.inf, r_max=math.inf, kp_far=1.0,
+                                              **({"kd_far": 1.0} if hasattr(cfg, "kd_far") else {})),
         "no braking (cap_zone 0)": cfg.replace(cap_zone=0.0),
         "no hold retry (band_retry 0)": cfg.replace(band_retry=0.0),
         "no hold short of a cap (cap_band 0)": cfg.replace(cap_band=0.0),
         "no dead-band": cfg.replace(band=0.0, band_exit=0.0, band_retry=0.0),
         "no dead-zone compensation": cfg.replace(u_dz=0.0),
         "no rate limit": cfg.replace(r_rate=math.inf),
+        **({"no position schedule (kp_far, kd_far 1)": cfg.replace(kp_far=1.0, **({"kd_far": 1.0} if hasattr(cfg, "kd_far") else {})),
+            "no Coulomb feed-forward (u_ff 0)": cfg.replace(u_ff=0.0)}
+           if cfg.kp_far != 1.0 or getattr(cfg, "kd_far", 1.0) != 1.0 or cfg.u_ff != 0.0 else {}),
     }
 
 
@@ -67,19 +73,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iterations", type=int, default=physics.BUDGET.n_iterations, help="PSO iterations (%(default)s)")
     ap.add_argument("--dir", default=str(TUNED), help="tuned TOML files (default %(default)s)")
     ap.add_argument("--recommend", default=None, metavar="FAMILY", help="write experiments/recommended/ from FAMILY")
+    ap.add_argument("--recommend-fixed", default=physics.STROKE_RECOMMENDED_FIXED, metavar="FAMILY",
+                    help="with --recommend: the fixed-point variant (a PI family; default %(default)s)")
     ap.add_argument("--out", default=None, help="write table.md / results.json here")
+    ap.add_argument("--final", action="store_true",
+                    help="judge on the final held-out set (seed 112, drawn after the scheduled families were "
+                         "frozen) instead of the first one (seed 12)")
     a = ap.parse_args(argv)
     options = PSOOptions(n_particles=a.particles, n_iterations=a.iterations)
     d = Path(a.dir)
     if a.tune:
         t0 = time.time()
         for name in a.families.split(","):
-            res = physics.tune_stroke([name], options=options, progress=progress(t0))[name]
-            path = physics.write_tuned(d, name, res, retune="python tools/stroke_study.py --tune")
+            plant = physics.stroke_plant()
+            res = physics.tune_stroke([name], options=options, plant=plant, progress=progress(t0))[name]
+            path = physics.write_tuned(d, name, res, plant=plant,
+                                       retune=f"python tools/stroke_study.py --tune --families {name}")
             print(f"{name}: cost {res.best_cost:.4f} (start {res.start_cost:.4f}) -> {path}", file=sys.stderr)
     configs: dict[str, ControllerConfig] = {n: load(p) for n, p in EARLIER.items()}
     configs.update({n: load(d / f"{n}.toml") for n in physics.STROKE_FAMILIES if (d / f"{n}.toml").is_file()})
-    res = physics.evaluate_stroke(configs)
+    spread = heldout_spread(a.final)
+    res = physics.evaluate_stroke(configs, spread=spread, plant=physics.stroke_plant())
+    print(f"held-out set: {spread.n} scenarios, seed {spread.seed}, rk_tol {physics.STROKE_RK_TOL:g}")
     print(physics.format_stroke_table(res))
     out_lines = [physics.format_stroke_table(res), ""]
     best = a.recommend or min((n for n in physics.STROKE_FAMILIES if n in configs),
@@ -88,12 +103,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\ntargets ({physics.LABELS.get(best, best)}):")
         for line in physics.stroke_target_check(res, best):
             print("-", line)
-        abl = physics.evaluate_stroke(ablation(configs[best]))
+        abl = physics.evaluate_stroke(ablation(configs[best]), spread=spread, plant=physics.stroke_plant())
         print(f"\nablation ({physics.LABELS.get(best, best)}, one feature off):")
         print(physics.format_stroke_table(abl))
         out_lines += ["ablation:", physics.format_stroke_table(abl)]
+    fx_name = a.recommend_fixed
+    if a.final and fx_name in configs:
+        for line in fixed_point_check(configs[fx_name], spread):
+            print(line)
+            out_lines.append(line)
     if a.recommend:
-        recommend(a.recommend, d, res)
+        recommend(a.recommend, d, res, spread, a.recommend_fixed)
     if a.out:
         out = Path(a.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -102,8 +122,53 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
-    """experiments/recommended/: controller.toml, aiactl_params.h, heldout.md."""
+def fixed_point_check(cfg: ControllerConfig, spread: physics.ScenarioSpread) -> list[str]:
+    """The fixed-point variant run in fixed point (the C core's aia_sim_run_fx) against double on the
+    held-out scenarios: steady error p50/p95/max (numpy quantiles), p95 hunting, worst overshoot beyond
+    the allowance, worst load-step error, contacts, and the largest per-run steady-error difference."""
+    import numpy as np
+
+    from aiactl import simulate_batch
+    from aiactl.tune.robust import U_OPEN, positioning_metrics, positioning_of, travel_time
+
+    sc = spread.draw(physics.stroke_plant())
+    tt = travel_time(sc)
+    lines, ss = [], {}
+    for fixed in (False, True):
+        r = simulate_batch([s.plant for s in sc], [cfg] * len(sc), [s.reference for s in sc], physics.EVAL_T_END,
+                           physics.DT, sensor=[s.sensor for s in sc], diverge_limit=1e4, fixed=fixed,
+                           positioning=[positioning_of(s, 3.0, U_OPEN) for s in sc])
+        m = positioning_metrics(r.summary, r.t, sc, tt)
+        ss[fixed] = m["hunt_mean_abs_e"]
+        q = np.quantile(m["hunt_mean_abs_e"], [0.5, 0.95, 1.0])
+        lines.append(f"fixed-point variant in {'fixed point' if fixed else 'double'}: steady mean |e| "
+                     f"{q[0]:.3f} / {q[1]:.3f} / {q[2]:.3f} mm, hunting p95 {np.quantile(m['hunt_pp'], 0.95):.3f} mm, "
+                     f"overshoot beyond allowance max {np.max(m['overshoot_excess']):.3f} mm, load-step error max "
+                     f"{np.nanmax(m['load_err']):.3f} mm, contacts {int(np.sum(m['stop_contact']))}")
+    lines.append(f"largest per-run difference of the steady error, fixed - double: "
+                 f"{np.max(np.abs(ss[True] - ss[False])):.4f} mm")
+    return lines
+
+
+def heldout_spread(final: bool) -> physics.ScenarioSpread:
+    """The held-out spread (the final one, seed 112, or the first, seed 12), checked disjoint from the tuning
+    and design sets (and the final one from the first held-out set too)."""
+    from aiactl.tune.robust import check_disjoint
+
+    plant = physics.stroke_plant()
+    spread = physics.STROKE_FINAL_SPREAD if final else physics.STROKE_HELDOUT_SPREAD
+    held = spread.draw(plant)
+    others = [physics.STROKE_TUNING_SPREAD, physics.STROKE_DESIGN_SPREAD] + \
+        ([physics.STROKE_HELDOUT_SPREAD] if final else [])
+    for other in others:
+        check_disjoint(other.draw(plant), held)
+    return spread
+
+
+def recommend(family: str, tuned_dir: Path, res: physics.StudyResult, sp: physics.ScenarioSpread,
+              fixed_family: str | None = None) -> None:
+    """experiments/recommended/: controller.toml, aiactl_params.h, heldout.md, and the fixed-point variant
+    controller_fixed.toml, aiactl_params_fixed.h (a PI family)."""
     from aiactl.embedded.export import export_header
 
     rec = ROOT / "experiments" / "recommended"
@@ -114,14 +179,25 @@ def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
         f"# Copied from experiments/stroke-tuned/{family}.toml by tools/stroke_study.py --recommend.\n"
         "# Run: aiactl simulate --config experiments/recommended/controller.toml\n" + src)
     export_header(rec / "controller.toml", None, rec / "aiactl_params.h", name="aia_params", allow_unbounded=False)
-    sp = physics.STROKE_HELDOUT_SPREAD
     lines = [f"# Held-out Monte Carlo of the recommended controller ({physics.LABELS.get(family, family)})", "",
              f"{len(res.scenarios)} whole-stroke held-out scenarios (seed {sp.seed}: {sp.cap_fraction:.0%} of the "
              f"targets 2-10 mm from a cap, {sp.small_fraction:.0%} of the steps 0.1-10 mm, {sp.load_fraction:.0%} "
              f"with a load step of +-5..20 N at {sp.load_time:g} s), 10 s runs from rest, 1 ms control, valve "
-             "limits, 0.01 mm encoder, noise 0.005 mm. Made by `python tools/stroke_study.py --recommend "
+             f"limits, 0.01 mm encoder, noise 0.005 mm, rk_tol {physics.STROKE_RK_TOL:g}. Made by "
+             f"`python tools/stroke_study.py{' --final' if sp is physics.STROKE_FINAL_SPREAD else ''} --recommend "
              f"{family}`.", "", physics.format_stroke_table(res), "", "Targets:", ""]
     lines += [f"- {t}" for t in physics.stroke_target_check(res, family)]
+    if fixed_family:
+        fsrc = (tuned_dir / f"{fixed_family}.toml").read_text()
+        (rec / "controller_fixed.toml").write_text(
+            "# The fixed-point variant of the recommendation (an FPU-less target: aiactl export --fixed).\n"
+            f"# Copied from experiments/stroke-tuned/{fixed_family}.toml by tools/stroke_study.py --recommend.\n"
+            "# Run: aiactl simulate --config experiments/recommended/controller_fixed.toml\n" + fsrc)
+        export_header(rec / "controller_fixed.toml", None, rec / "aiactl_params_fixed.h", name="aia_params",
+                      fixed=True, allow_unbounded=False)
+        lines += ["", f"Fixed-point variant ({physics.LABELS.get(fixed_family, fixed_family)}, "
+                  "controller_fixed.toml, aiactl_params_fixed.h):", ""]
+        lines += [f"- {t}" for t in physics.stroke_target_check(res, fixed_family)]
     (rec / "heldout.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {rec}/controller.toml, aiactl_params.h, heldout.md", file=sys.stderr)
 

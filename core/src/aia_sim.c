@@ -1757,7 +1757,7 @@ typedef struct {
     aia_run_consts rc;
     aia_run_sumacc sa;
     aia_run_sumbuf sb;
-    aia_pos_consts pc; /* the positioning figures (opts.pos) */
+    aia_pos_consts pc; /* the positioning figures (opts.pos), as aia_run_loop */
     aia_pos_acc pa;
     long k, k0, k1, n_faults, diverged_at, rcur;
     uint64_t rs;

@@ -135,7 +135,7 @@ _document = document(_FIELD_DOCS, _CHOICES, raises="ConfigError\n    If a field 
 #: Every other C field (but :data:`C_ONLY`) is common to all types: a field of ``_Base``.
 _FAMILY_C_FIELDS = frozenset(("kd", "deriv", "d_filter_tau", "d_filter_n", "reading", "kp_min", "kp_max",
                               "ki_min", "ki_max", "kd_min", "kd_max", "leakage", "adapt_deadzone", "eta",
-                              "k_n", "e_max", "clip_rule"))
+                              "k_n", "e_max", "clip_rule", "kd_far"))
 
 
 def _schema_fields(annotations: dict[str, Any]) -> dict[str, Any]:
@@ -333,6 +333,7 @@ class _DerivMixin(_Base):
     derivative: str = _PID["deriv"]
     d_filter_tau: float = _PID["d_filter_tau"]
     d_filter_n: float = _PID["d_filter_n"]
+    kd_far: float = _PID["kd_far"]
 
 
 @_document
