@@ -475,9 +475,10 @@ typedef struct {
 
 /*
  * The positioning figures (aia_sim.h, opts.pos = 1): constants, accumulators,
- * the update of the samples of a chunk and the figures at the end.  Only
- * aia_sim_run and aia_sim_ext_end compute them (the batch kernel does not
- * take such runs, aia_kernel_eligible).
+ * the update of the samples of a chunk and the figures at the end.
+ * aia_sim_run, the pneumatic lanes of a batch (aia_plane) and
+ * aia_sim_ext_end compute them; the linear batch kernel does not take such
+ * runs (aia_kernel_eligible).
  */
 typedef struct {
     aia_real srf, sgn, band_w, allow, stop_lo, stop_hi, load_tol, u_open;
