@@ -42,7 +42,7 @@ def add_cli(subparsers: Any) -> None:
                    help="valve opening delays, ms; closing 0.75x (default: %(default)s)")
     p.add_argument("--friction", default=",".join(f"{v:g}" for v in dm.FRICTION),
                    help="F_s/F_c ratios (default: %(default)s)")
-    p.add_argument("--extra", default="", metavar="CELLS",
+    p.add_argument("--extra", default=None, metavar="CELLS",
                    help="more cells beyond the grid, PWM/delay/ratio (ms, ms, -) separated by commas, e.g. "
                    "1/0.25/1.05,1/0.25/1.1 (default: none)")
     p.add_argument("--family", default=dm.FAMILY, help="family of aiactl.tune.physics.STROKE_FAMILIES (default: %(default)s)")
@@ -69,7 +69,7 @@ def run_cli(args: argparse.Namespace, *, emit: Callable[[str], None], progress: 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     cells = dm.grid(_floats(args.pwm, "--pwm"), _floats(args.delay, "--delay"), _floats(args.friction, "--friction"))
-    for item in filter(None, (x.strip() for x in args.extra.split(","))):
+    for item in filter(None, (x.strip() for x in (args.extra or "").split(","))):
         vals = _floats(item.replace("/", ","), "--extra")
         if len(vals) != 3:
             raise ConfigError(f"--extra cells are PWM/delay/ratio, got {item!r}")
