@@ -24,8 +24,8 @@ import sys
 import time
 from pathlib import Path
 
-from aiactl.controllers import ControllerConfig, controller_from_toml
-from aiactl._toml import read_toml
+from aiactl.controllers import ControllerConfig
+from aiactl.runfile import load_run_config
 from aiactl.tune import PSOOptions, physics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +36,8 @@ physics.LABELS.setdefault("positioning_pi", "positioning PI")
 
 
 def load(path: Path) -> ControllerConfig:
-    return controller_from_toml(read_toml(path)["controller"], f"{path}: [controller]")
+    config: ControllerConfig = load_run_config(path)["controller"]
+    return config
 
 
 def ablation(cfg: ControllerConfig) -> dict[str, ControllerConfig]:
