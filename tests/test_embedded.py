@@ -25,6 +25,9 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+import debian  # noqa: E402  (tools/debian.py: the one apt-get installer)
+
 EMB = ROOT / "embedded"
 PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm")
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm")
@@ -56,32 +59,10 @@ def _say(request: pytest.FixtureRequest, text: str) -> None:
         sys.stderr.write(text + "\n")
 
 
-# apt-get waits for the dpkg lock (the browser check may be installing chromium in another
-# pytest worker) instead of failing at once.
-APT_WAIT = ("-o", "DPkg::Lock::Timeout=900")
-
-
 def _apt_install(request: pytest.FixtureRequest) -> None:
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    cmd = ["apt-get", *APT_WAIT, "install", "-y", "--no-install-recommends", *PACKAGES]
-    for attempt in (1, 2):
-        _say(request, f"[test_embedded] installing {' '.join(PACKAGES)} (apt-get, attempt {attempt}) ...")
-        t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-        tail: list[str] = []
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            tail = (tail + [line.rstrip()])[-30:]
-            if line.startswith(("Get:", "Setting up", "Unpacking", "E:")):
-                _say(request, "[test_embedded]   " + line.rstrip())
-        rc = proc.wait()
-        _say(request, f"[test_embedded] apt-get exit {rc} after {time.perf_counter() - t0:.0f} s")
-        if rc == 0:
-            return
-        if attempt == 1:
-            _say(request, "[test_embedded] apt-get update ...")
-            subprocess.run(["apt-get", *APT_WAIT, "update"], env=env, capture_output=True, text=True)
-    raise RuntimeError("apt-get install failed:\n" + "\n".join(tail))
+    tail = debian.apt_install(PACKAGES, lambda text: _say(request, text), "test_embedded")
+    if tail is not None:
+        raise RuntimeError("apt-get install failed:\n" + "\n".join(tail))
 
 
 @pytest.fixture(scope="session")
@@ -90,7 +71,7 @@ def toolchain(request: pytest.FixtureRequest) -> None:
     if not miss:
         return
     must = bool(os.environ.get("CI") or os.environ.get("AIACTL_REQUIRE_EMBEDDED"))
-    if os.name != "posix" or os.geteuid() != 0 or shutil.which("apt-get") is None:
+    if not debian.can_install():
         msg = (f"embedded tests need {', '.join(miss)}: install the Debian packages {' '.join(PACKAGES)} "
                "(apt-get install -y ...), or run the tests as root so they install them")
         if must:

@@ -291,24 +291,6 @@ def test_drift_setting_adds_its_section_figure_and_text(tmp_path, capsys):
 
 # ----------------------------------------------------------------------------- the report's first screen
 
-def _chromium(request) -> str:
-    """Debian's chromium, installed with apt-get when missing and root (the tuner's browser check
-    installs it the same way, tools/tuner_browser.py); failed on CI, skipped for a developer who
-    is not root."""
-    import os
-    import sys
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    import tuner_browser as tb
-    why = tb.ensure_chromium()
-    if why:
-        if os.environ.get("CI"):
-            pytest.fail(why)
-        pytest.skip(why)
-    exe = tb.find_exe(tb.CHROMIUM_CANDIDATES, "chromium")
-    assert exe is not None
-    return exe
-
-
 _PROBE = """<script>
 window.addEventListener('load', () => {
   const bottom = el => el ? Math.round(el.getBoundingClientRect().bottom) : -1;
@@ -325,13 +307,13 @@ window.addEventListener('load', () => {
 </script>"""
 
 
-def test_report_first_screen_in_headless_chromium(quick_run, request, tmp_path):
+def test_report_first_screen_in_headless_chromium(quick_run, tmp_path, chromium):
     """In a real browser (1280 x 800): the question, the recommended controller and the claims x settings
     table all end within the first screen; no table is shown as raw Markdown, no figure caption is empty."""
     import html as _html
     import json as _json
     import subprocess
-    exe = _chromium(request)
+    exe = chromium  # tests/conftest.py: installed when missing and root, failed on CI
     out, _ = quick_run
     page = tmp_path / "report.html"
     page.write_text((out / "report.html").read_text(encoding="utf-8").replace("</body>", _PROBE + "</body>"),

@@ -7,16 +7,15 @@ family and the plant, saves the set-up as TOML from the page and re-runs it with
 ``aiactl simulate``, checks that a bad value is refused with the C core's message and that
 every control is labelled and reachable by keyboard.
 
-Chromium and chromedriver: when missing and running as root, installed with apt-get (the
-Debian packages chromium and chromium-driver); without root the test skips, unless CI or
-AIACTL_REQUIRE_BROWSER is set, where it fails.
+Chromium and chromedriver: the ``chromium`` fixture of tests/conftest.py (the Debian packages
+chromium and chromium-driver, installed with apt-get when missing and root); without root the
+test skips, unless CI or AIACTL_REQUIRE_BROWSER is set, where it fails.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -38,12 +37,7 @@ AIACTL = str(Path(sys.executable).with_name("aiactl"))
 
 
 @pytest.fixture(scope="module")
-def page(tmp_path_factory: pytest.TempPathFactory) -> object:
-    why = tb.ensure_chromium()
-    if why:
-        if os.environ.get("CI") or os.environ.get("AIACTL_REQUIRE_BROWSER"):
-            pytest.fail(why)
-        pytest.skip(why)
+def page(chromium: str, tmp_path_factory: pytest.TempPathFactory) -> object:
     work = tmp_path_factory.mktemp("tuner")
     srv = tb.Server(cwd=work)
     d = tb.driver()

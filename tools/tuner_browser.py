@@ -24,6 +24,9 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import debian  # noqa: E402  (tools/debian.py)
+
 CHROMIUM_CANDIDATES = ("/usr/bin/chromium", "/usr/bin/chromium-browser")
 DRIVER_CANDIDATES = ("/usr/bin/chromedriver", "/usr/lib/chromium/chromedriver")
 PACKAGES = ("chromium", "chromium-driver")
@@ -80,27 +83,18 @@ def missing() -> list[str]:
     return out
 
 
-# apt-get waits for the dpkg lock (another pytest worker may be installing the ARM toolchain)
-# instead of failing at once.
-APT_WAIT = ("-o", "DPkg::Lock::Timeout=900")
-
-
 def ensure_chromium(say: Callable[[str], None] = lambda s: sys.stderr.write(s + "\n")) -> str | None:
     """None when chromium and chromedriver are there (installed now if root); else why not."""
     if not missing():
         return None
-    if os.name != "posix" or os.geteuid() != 0 or shutil.which("apt-get") is None:
+    if not debian.can_install():
         return (f"the browser test needs {', '.join(missing())}: apt-get install {' '.join(PACKAGES)} "
                 "(or run the tests as root so they install it)")
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    for attempt in (1, 2):
-        say(f"[tuner] installing {' '.join(PACKAGES)} (apt-get, attempt {attempt}) ...")
-        rc = subprocess.run(["apt-get", *APT_WAIT, "install", "-y", "--no-install-recommends", *PACKAGES], env=env,
-                            capture_output=True, text=True).returncode
-        if rc == 0 and not missing():
-            return None
-        subprocess.run(["apt-get", *APT_WAIT, "update"], env=env, capture_output=True, text=True)
-    return f"apt-get install {' '.join(PACKAGES)} failed; still missing {missing()}"
+    tail = debian.apt_install(PACKAGES, say, "tuner")
+    if tail is None and not missing():
+        return None
+    return f"apt-get install {' '.join(PACKAGES)} failed; still missing {missing()}" + "".join(
+        "\n" + line for line in (tail or [])[-5:])
 
 
 class Server:
