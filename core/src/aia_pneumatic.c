@@ -769,6 +769,42 @@ static aia_real event_frac(const aia_pneu *s, const aia_real *y1, aia_real dir, 
 }
 
 /*
+ * A stuck piston with both valves closed (integration by error): P2 alone
+ * under the leak, dP2/dt = q(P2) = (n R T / V2) mdot_leak(P2) at the fixed
+ * volume, over the whole remaining segment h in one step of Heun's method
+ * (two evaluations of the flow instead of the seven of a Dormand-Prince
+ * step).  Accepted when the step is smooth: the difference between Heun's
+ * and Euler's results (Euler's local error, h^2/2 |q q'|) at most
+ * LEAK_EST rk_tol p_supply; Heun's own error is smaller than that by about
+ * |h q'| (under 1e-6 at the default leak over a 1 ms sample, where the
+ * estimate itself is about 1e-13 Pa).  The solution of a scalar autonomous
+ * equation is monotone in time, and so is the applied force in P2: the
+ * piston stays stuck over the step exactly when it does at its end, so the
+ * break-away test at the end is the test of the whole step.  Returns 1 with
+ * P2 advanced, or 0 with the plant unchanged (not smooth, a break-away
+ * inside: the Dormand-Prince steps take the segment, locating the event).
+ */
+#define LEAK_EST R_(1e-3)
+static int leak_step(aia_pneu *s, aia_real h)
+{
+    const aia_real g = s->nrt / (s->p.v_dead2 + s->a_p * s->x);
+    const aia_real p0 = s->p2;
+    const aia_real q0 = g * net_flow(s, p0, 0, 0);
+    const aia_real pe = p0 + h * q0;
+    const aia_real q1 = g * net_flow(s, pe, 0, 0);
+    const aia_real p1 = p0 + R_(0.5) * h * (q0 + q1);
+    if (!(P_FABS(p1 - pe) * s->inv_ep <= LEAK_EST)) {
+        return 0; /* also NaN */
+    }
+    s->p2 = p1;
+    if (breakaway(s) != 0) {
+        s->p2 = p0;
+        return 0;
+    }
+    return 1;
+}
+
+/*
  * Integrate over the segment h_seg of a lane with the physical valve states
  * constant, by error (rk_tol > 0): ie_next() sets up the next trial step
  * (dp_trials computes it), ie_after() accepts or retries it.  Each trial step
@@ -795,6 +831,9 @@ static int ie_next(pneu_lane *L)
     }
     if (!(isfinite(s->x) && isfinite(s->v) && isfinite(s->p2))) {
         return 0; /* aia_pneu_advance() reports it (AIA_ERR_PNEU_DIVERGED) */
+    }
+    if (stuck && !L->in && !L->out && L->h_cut <= 0 && leak_step(s, L->h_seg)) {
+        return 0; /* the rest of the segment in one step: P2 under the leak */
     }
     if (L->budget <= 0) {
         return -1;

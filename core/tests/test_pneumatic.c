@@ -966,7 +966,24 @@ static void test_rk_tol_phases(void)
     }
     AIA_CHECK_MSG(fabs((double)s.p2 - (double)f.p2) <= AIA_TOL(1.0, 20.0), "leak: %.6g vs %.6g Pa",
                   (double)s.p2, (double)f.p2);
-    AIA_CHECK_MSG(s.h_next > 10 * p.dt_int, "leak only: step %.3g s", (double)s.h_next);
+    /* the leak alone: one step of Heun's method per segment (leak_step), the
+     * step-size control untouched (it stays the last Dormand-Prince step's) */
+    AIA_CHECK_MSG(s.h_next == p.dt_int, "leak only: step %.3g s", (double)s.h_next);
+    AIA_CHECK(s.stuck && s.x == p.x_init && s.v == 0);
+    {
+        /* the choked leak is linear, dP2/dt = -(n R T / V2) k_leak P2: against
+         * its closed form P2(0) exp(-(n R T / V2) k_leak t) after 5 s (float:
+         * P2 moves by less than its rounding in a step, as with fixed RK4) */
+        aia_pneu s0;
+        double g, want;
+        init_ok(&s0, &p);
+        g = (double)s0.nrt / ((double)p.v_dead2 + (double)s0.a_p * (double)p.x_init) * (double)s0.k_leak;
+        want = (double)s0.p2 * exp(-g * 5.0);
+        AIA_CHECK((double)p.p_atm <= (double)p.b_out * (double)s.p2); /* choked throughout */
+        AIA_CHECK_MSG(fabs((double)s.p2 - want) <= AIA_TOL(1e-6, 20.0), "leak: %.17g vs %.17g Pa (closed form)",
+                      (double)s.p2, want);
+        AIA_CHECK_MSG(want < (double)s0.p2 - 0.1, "leak: %.6g Pa lost in 5 s", (double)s0.p2 - want);
+    }
     p.rk_tol = (aia_real)-1e-6;
     AIA_CHECK_EQ_INT(aia_pneu_params_check(&p, &bad), AIA_ERR_PNEU_PARAM);
     AIA_CHECK(bad != NULL && strcmp(bad, "rk_tol") == 0);
