@@ -36,7 +36,7 @@ from ._toml import atomic_write_text
 from .plotting import plot_response
 
 __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
-           "POSITIONING_FIELDS", "Positioning",
+           "POSITIONING_FIELDS", "Positioning", "TRACE_NAMES", "Traces",
            "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate", "open_loop"]
 
 #: Bits of :attr:`Response.flags` (the C core's ``AIA_FLAG_*``): what limited or changed
@@ -154,6 +154,72 @@ def window_start(n: int, dt: float, ess_window: float | None) -> int:
 
 _TRACE_FIELDS = ("y", "ym", "u", "kp", "ki", "kd", "eta", "i_term")
 
+#: The traces a run can record (``aia_trace`` of ``aia_sim.h``), the names ``outputs=`` of
+#: :func:`simulate` and :func:`simulate_batch` chooses from: true output, measurement, control
+#: output, gains after each step, eta, integral term, and the ``AIA_FLAG_*`` bits of each step.
+TRACE_NAMES = _TRACE_FIELDS + ("flags",)
+
+
+def _outputs(outputs: Any) -> tuple[str, ...]:
+    """The trace names of ``outputs=`` in :data:`TRACE_NAMES` order (None: all), checked."""
+    if outputs is None or outputs is TRACE_NAMES:
+        return TRACE_NAMES
+    if type(outputs) is tuple:
+        try:
+            return _outputs_cached(outputs)
+        except TypeError:  # an unhashable item: the checks below
+            pass
+    return _outputs_checked(outputs)
+
+
+def _outputs_checked(outputs: Any) -> tuple[str, ...]:
+    names = (outputs,) if isinstance(outputs, str) else outputs
+    try:
+        wanted = list(names)
+    except TypeError:
+        raise ConfigError(f"outputs must be trace names from {', '.join(TRACE_NAMES)}, got {outputs!r}") from None
+    bad = [n for n in wanted if not isinstance(n, str) or n not in TRACE_NAMES]
+    if bad:
+        raise ConfigError(f"unknown trace name(s) {', '.join(map(repr, bad))} in outputs; the traces are "
+                          f"{', '.join(TRACE_NAMES)}")
+    return tuple(n for n in TRACE_NAMES if n in wanted)
+
+
+_outputs_cached = functools.lru_cache(maxsize=64)(_outputs_checked)
+
+
+def _trace_list(traces: Any) -> tuple[str, ...] | None:
+    """The traces argument of the C runners: names, or a bool (True: every trace; False: none)."""
+    if traces is None or traces is False:
+        return None
+    return TRACE_NAMES if traces is True else tuple(traces)
+
+
+class Traces(dict[str, np.ndarray]):
+    """The traces of a :class:`BatchResult` by name: the ones ``outputs=`` asked for.
+
+    A dict of (n_runs, n_steps) arrays; reading a trace that was not recorded raises a
+    ``KeyError`` that names the recorded ones and how to ask for it.
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper, simulate_batch
+    >>> res = simulate_batch(ipa_paper(), PI(), 100.0, t_end=1.0, outputs=["y", "u"])
+    >>> sorted(res.traces), res.traces["y"].shape
+    (['u', 'y'], (1, 1001))
+    """
+
+    def __missing__(self, name: str) -> np.ndarray:
+        raise KeyError(_absent(name, tuple(self)))
+
+
+def _absent(name: str, have: tuple[str, ...]) -> str:
+    """The message of a trace that was not recorded."""
+    if name not in TRACE_NAMES:
+        return f"no trace named {name!r}; the traces are {', '.join(TRACE_NAMES)}"
+    return (f"the {name!r} trace was not recorded: this run has {', '.join(have) or 'no traces'} "
+            f"(outputs={list(have)!r}); add {name!r} to outputs= (the default records every trace)")
+
 #: Largest number of samples of one run (the trace arrays of a run are held in memory).
 MAX_SAMPLES = 50_000_000
 #: Memory one :func:`simulate_batch` call may allocate, bytes (environment variable
@@ -179,7 +245,8 @@ def memory_budget() -> int:
     return int(v)
 
 
-def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shared_reference: bool) -> int:
+def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shared_reference: bool,
+                    outputs: Sequence[str] | None = None) -> int:
     """Bytes :func:`simulate_batch` allocates for `n_runs` runs of `n_steps` samples (before it does).
 
     Without traces the memory grows with the runs only: the summary arrays,
@@ -187,8 +254,8 @@ def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shar
     of a run, plus the C structs of the chunks in flight (plant, controller,
     options, reference, summary: :data:`_CHUNK_MAX` runs per worker).  The
     references are generated in the C core sample by sample.  With traces it
-    adds the eight trace arrays, the flags and the reference samples
-    (``BatchResult.r``: one row per run unless the reference is shared).
+    adds the trace arrays of `outputs` (default: the eight traces and the flags, :data:`TRACE_NAMES`)
+    and the reference samples (``BatchResult.r``: one row per run unless the reference is shared).
     """
     item = core.dtype.itemsize
     per_run = 8 * (len(SUMMARY_FIELDS) + 8) + 256  # summary arrays, per-run columns, Python objects of the run
@@ -196,7 +263,8 @@ def memory_estimate(core: Core, n_runs: int, n_steps: int, *, traces: bool, shar
         _c_bytes_per_run(core)
     tr = 0
     if traces:
-        tr = n_runs * n_steps * (len(_TRACE_FIELDS) * item + 4)
+        names = _outputs(outputs)
+        tr = n_runs * n_steps * (sum(k != "flags" for k in names) * item + 4 * ("flags" in names))
         tr += n_steps * 8 if shared_reference else n_runs * n_steps * (item + 8)  # BatchResult.r
     return n_runs * per_run + in_flight + tr + 8 * n_steps
 
@@ -220,8 +288,9 @@ def _default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _check_memory(core: Core, n_runs: int, n_steps: int, traces: bool, shared: bool) -> None:
-    need = memory_estimate(core, n_runs, n_steps, traces=traces, shared_reference=shared)
+def _check_memory(core: Core, n_runs: int, n_steps: int, traces: bool, shared: bool,
+                  outputs: Sequence[str] | None = None) -> None:
+    need = memory_estimate(core, n_runs, n_steps, traces=traces, shared_reference=shared, outputs=outputs)
     budget = memory_budget()
     if need > budget:
         raise ConfigError(
@@ -681,6 +750,14 @@ class Response:
     flags : ndarray of uint32
         AIA_FLAG_* bits of each step (see :data:`FLAGS`); the ``flags`` column of
         :meth:`to_csv` and the ``flags`` trace of :class:`BatchResult`.
+    outputs : tuple of str
+        The traces this run recorded (``outputs=`` of :func:`simulate`; default all of
+        :data:`TRACE_NAMES`).  Reading another one (``y``, ``u``, ... ``flags``) raises a
+        ``ConfigError`` that says how to record it; ``e`` needs ``y``.
+    r_, y_, ym_, u_, kp_, ki_, kd_, eta_, i_term_, flags_ : ndarray or None
+        What is stored (the constructor's arguments, in this order after ``t``): each
+        trace, None for one not recorded; ``r_`` may be a function giving the reference
+        samples.  Read them as ``r``, ``y``, ... above.
     summary : dict
         The C core's summary figures (see :data:`SUMMARY_FIELDS`).
     reference, controller, plant
@@ -698,19 +775,23 @@ class Response:
     >>> resp = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, dt=1e-3)
     >>> float(resp.t[-1]), resp.y.shape, float(resp.e[0])
     (5.0, (5001,), 100.0)
+    >>> fast = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, outputs=["y", "u"])
+    >>> fast.outputs
+    ('y', 'u')
     """
 
     t: np.ndarray
-    r: np.ndarray
-    y: np.ndarray
-    ym: np.ndarray
-    u: np.ndarray
-    kp: np.ndarray
-    ki: np.ndarray
-    kd: np.ndarray
-    eta: np.ndarray
-    i_term: np.ndarray
-    flags: np.ndarray
+    r_: Any  # the reference samples, or a function that generates them (the property r)
+    # the traces: an array, or None if the run did not record it (the properties below)
+    y_: np.ndarray | None
+    ym_: np.ndarray | None
+    u_: np.ndarray | None
+    kp_: np.ndarray | None
+    ki_: np.ndarray | None
+    kd_: np.ndarray | None
+    eta_: np.ndarray | None
+    i_term_: np.ndarray | None
+    flags_: np.ndarray | None
     summary: Mapping[str, float]
     reference: Any
     controller: Any
@@ -726,6 +807,70 @@ class Response:
         state = f", diverged at t = {self.t[int(self.summary['diverged_at'])]:g} s" if self.diverged else ""
         return (f"Response(label={self.label!r}, controller={ctrl!r}, plant={plant!r}, n={self.t.size}, "
                 f"dt={self.dt:g}, t_end={float(self.t[-1]) if self.t.size else 0.0:g}{state})")
+
+    @property
+    def outputs(self) -> tuple[str, ...]:
+        """The traces this run recorded, in :data:`TRACE_NAMES` order."""
+        return tuple(k for k in TRACE_NAMES if getattr(self, k + "_") is not None)
+
+    @property
+    def r(self) -> np.ndarray:
+        """Reference samples on the grid (the C core's, generated when first read)."""
+        if callable(self.r_):
+            object.__setattr__(self, "r_", self.r_())
+        r: np.ndarray = self.r_
+        return r
+
+    def _trace(self, name: str) -> np.ndarray:
+        a: np.ndarray | None = getattr(self, name + "_")
+        if a is None:
+            raise ConfigError(_absent(name, self.outputs))
+        return a
+
+    @property
+    def y(self) -> np.ndarray:
+        """True plant output."""
+        return self._trace("y")
+
+    @property
+    def ym(self) -> np.ndarray:
+        """Measurement the controller saw."""
+        return self._trace("ym")
+
+    @property
+    def u(self) -> np.ndarray:
+        """Control output."""
+        return self._trace("u")
+
+    @property
+    def kp(self) -> np.ndarray:
+        """Proportional gain after each step."""
+        return self._trace("kp")
+
+    @property
+    def ki(self) -> np.ndarray:
+        """Integral gain after each step."""
+        return self._trace("ki")
+
+    @property
+    def kd(self) -> np.ndarray:
+        """Derivative gain after each step."""
+        return self._trace("kd")
+
+    @property
+    def eta(self) -> np.ndarray:
+        """Adaptation rate eta used by each step."""
+        return self._trace("eta")
+
+    @property
+    def i_term(self) -> np.ndarray:
+        """Integral term K_i I after each step."""
+        return self._trace("i_term")
+
+    @property
+    def flags(self) -> np.ndarray:
+        """AIA_FLAG_* bits of each step (uint32)."""
+        return self._trace("flags")
 
     @property
     def e(self) -> np.ndarray:
@@ -785,11 +930,15 @@ class Response:
         if k0 >= self.t.size - 1:
             raise ConfigError(f"the step at t = {t_step:g} s is at or after the end of the run")
         sl = slice(k0, None)
+        u = self.u_[sl] if self.u_ is not None else None  # without the u trace: no max |u|, no saturation
         return step_metrics(self.t[sl] - self.t[k0], self.y[sl], r_initial=ref.r_initial, r_final=ref.r_final,
-                            u=self.u[sl], r=self.r[sl], **kwargs)
+                            u=u, r=self.r[sl], **kwargs)
 
     def to_csv(self, path: str | Path) -> Path:
         """Write t, r, y, ym, u, e, kp, ki, kd, eta, i_term, flags as CSV (atomically).
+
+        A run that recorded only some traces (``outputs=``) writes t, r, those traces and
+        e (with y), in that order.
 
         Parameters
         ----------
@@ -802,11 +951,17 @@ class Response:
         """
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        cols = ["t", "r", "y", "ym", "u", "e", "kp", "ki", "kd", "eta", "i_term"]
-        w.writerow(cols + ["flags"])
+        have = self.outputs
+        cols = [c for c in ("t", "r", "y", "ym", "u", "e", "kp", "ki", "kd", "eta", "i_term")
+                if c in ("t", "r") or c in have or (c == "e" and "y" in have)]
+        w.writerow(cols + (["flags"] if "flags" in have else []))
         data = np.column_stack([getattr(self, c) for c in cols])
-        for row, fl in zip(data, self.flags):
-            w.writerow([repr(float(v)) for v in row] + [int(fl)])
+        if "flags" in have:
+            for row, fl in zip(data, self.flags):
+                w.writerow([repr(float(v)) for v in row] + [int(fl)])
+        else:
+            for row in data:
+                w.writerow([repr(float(v)) for v in row])
         return atomic_write_text(path, buf.getvalue())
 
     def plot(self, path: str | Path | None = None, *, title: str | None = None) -> Any:
@@ -836,8 +991,9 @@ class BatchResult:
         One array of length n_runs per entry of :data:`SUMMARY_FIELDS`.
     t : ndarray
         Time grid.
-    traces : dict of ndarray or None
-        (n_runs, n_steps) arrays y, ym, u, kp, ki, kd, eta, i_term, flags.
+    traces : Traces or None
+        (n_runs, n_steps) arrays by name: y, ym, u, kp, ki, kd, eta, i_term, flags, or the
+        ones ``outputs=`` named (:attr:`outputs`); None without traces.
     labels : list of str
         Name of each run.
     r_source : ndarray or callable
@@ -865,7 +1021,7 @@ class BatchResult:
 
     summary: dict[str, np.ndarray]
     t: np.ndarray
-    traces: dict[str, np.ndarray] | None
+    traces: Traces | None
     labels: list[str]
     r_source: Any  # the samples, or a function giving them (BatchResult.r)
     references: list[Any]
@@ -884,6 +1040,11 @@ class BatchResult:
 
     def __len__(self) -> int:
         return len(self.labels)
+
+    @property
+    def outputs(self) -> tuple[str, ...]:
+        """The traces the runs recorded, in :data:`TRACE_NAMES` order (empty without traces)."""
+        return tuple(k for k in TRACE_NAMES if k in self.traces) if self.traces is not None else ()
 
     def __repr__(self) -> str:
         # shapes, not arrays
@@ -907,12 +1068,16 @@ class BatchResult:
         if self.traces is None:
             raise ConfigError("this batch was run without traces; use simulate_batch(..., traces=True)")
         tr = self.traces
-        r = self.r[i] if self.r.ndim == 2 else self.r
+
+        def r() -> np.ndarray:
+            return self.r[i] if self.r.ndim == 2 else self.r
+
         summ = {k: float(v[i]) for k, v in self.summary.items()}
-        return Response(self.t, r, tr["y"][i], tr["ym"][i], tr["u"][i], tr["kp"][i], tr["ki"][i],
-                        tr["kd"][i], tr["eta"][i], tr["i_term"][i], tr["flags"][i], summ,
-                        self.references[i], self.controllers[i], self.plants[i], self.dt, self.labels[i],
-                        self.settle_band)
+        row = {k: tr[k][i] for k in TRACE_NAMES if k in tr}
+        g = row.get
+        return Response(self.t, r, g("y"), g("ym"), g("u"), g("kp"), g("ki"), g("kd"), g("eta"), g("i_term"),
+                        g("flags"), summ, self.references[i], self.controllers[i], self.plants[i], self.dt,
+                        self.labels[i], self.settle_band)
 
     def table(self, fields: Sequence[str] = ("overshoot", "settling_time", "final_error", "iae", "itae", "max_abs_u")) -> str:
         """Aligned text table of summary figures, one row per run.
@@ -976,7 +1141,7 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
              dt: float = 0.001, *, substeps: int = 1, sensor: Sensor | None = None,
              settle_band: float = 0.02, diverge_limit: float | None = None,
              precision: str = "double", label: str = "", ess_window: float | None = None,
-             hunting: bool = True, fixed: bool = False) -> Response:
+             hunting: bool = True, fixed: bool = False, outputs: Sequence[str] | None = None) -> Response:
     """Simulate one closed loop in the C core.
 
     Parameters
@@ -1016,6 +1181,11 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
         ``aiactl export --fixed`` puts on a target) instead of the floating-point
         one: ``aia_sim_run_fx``, bit for bit what the fixed-point firmware computes
         from the same measurements (``aiactl pil --fixed`` checks it on the target).
+    outputs : sequence of str, optional
+        The traces to record, names from :data:`TRACE_NAMES` (default: every one).  The C
+        run writes only these (the others get no buffer), so a run asked for ``y`` and ``u``
+        costs less than one with all nine; :attr:`Response.outputs` lists them and reading
+        another raises a ``ConfigError``.  The summary is complete either way.
 
     Returns
     -------
@@ -1026,7 +1196,8 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     TypeError
         If `controller` is not a controller configuration (None, a number, a string, a dict).
     ConfigError
-        For bad input, including a run beyond the memory budget (see :func:`simulate_batch`).
+        For bad input, including a run beyond the memory budget (see :func:`simulate_batch`)
+        and a name in `outputs` that is not a trace.
 
     Notes
     -----
@@ -1040,13 +1211,16 @@ def simulate(plant: Any, controller: ControllerConfig, reference: Any = 100.0, t
     >>> resp = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, dt=1e-4)
     >>> round(resp.metrics().overshoot, 2)
     6.62
+    >>> lean = simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0, outputs=["y", "u", "kp", "ki"])
+    >>> lean.outputs, bool((lean.y == simulate(ipa_paper(), PI(kp=27, ki=3.5), 100.0, t_end=5.0).y).all())
+    (('y', 'u', 'kp', 'ki'), True)
     """
     if not _is_controller(controller):
         raise _not_controller(controller, "controller")
     res = simulate_batch(plant, [controller], reference, t_end, dt, substeps=substeps, sensor=sensor,
                          settle_band=settle_band, diverge_limit=diverge_limit, precision=precision,
                          traces=True, labels=[label or getattr(controller, "TYPE", "run")], ess_window=ess_window,
-                         hunting=hunting, fixed=fixed)
+                         hunting=hunting, fixed=fixed, outputs=outputs)
     return res.response(0)
 
 
@@ -1057,7 +1231,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
                    precision: str = "double", traces: bool = False,
                    labels: Sequence[str] | None = None, ess_window: float | None = None,
                    hunting: bool = False, workers: int | None = None, fixed: bool = False,
-                   positioning: Positioning | Sequence[Positioning] | None = None) -> BatchResult:
+                   positioning: Positioning | Sequence[Positioning] | None = None,
+                   outputs: Sequence[str] | None = None) -> BatchResult:
     """Run many closed loops in one call into the C core.
 
     Each of `plants`, `controllers`, `references` and `sensor` is one item
@@ -1101,7 +1276,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     precision : {"double", "float"}
         Build of the C core to run.
     traces : bool
-        Also return every run's traces (memory: 9 arrays of n_runs x n_steps).
+        Also return every run's traces (memory: 9 arrays of n_runs x n_steps, or those of
+        `outputs`).
     labels : sequence of str, optional
         Name of each run (default run0, run1, ...).
     ess_window : float, optional
@@ -1123,6 +1299,11 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
         The C summary's positioning figures (:data:`POSITIONING_FIELDS`, per run): the summary
         gains those keys and its hunting window is the positioning one (see :class:`Positioning`).
         The linear batch kernel leaves such runs to the C core's single-run loop.
+    outputs : sequence of str, optional
+        The traces to record (names from :data:`TRACE_NAMES`; default every one); giving
+        it records traces (``traces=True`` implied).  The C core writes only these, the
+        memory estimate counts only these, and :attr:`BatchResult.traces` holds only these
+        (reading another raises a ``KeyError`` that names the recorded ones).
 
     Returns
     -------
@@ -1142,7 +1323,11 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     >>> res = simulate_batch(ipa_paper(), [PI(kp=k) for k in (10, 27, 50)], 100.0, t_end=5.0)
     >>> res.summary["iae"].shape
     (3,)
+    >>> simulate_batch(ipa_paper(), PI(), [50.0, 100.0], t_end=1.0, outputs=["y"]).outputs
+    ('y',)
     """
+    names = _outputs(outputs)
+    traces = bool(traces) or outputs is not None
     core = load(precision)  # type: ignore[arg-type]
     n_steps, t, dt, w0, substeps = _batch_grid(core, t_end, dt, ess_window, substeps)
     ctrls_list = _controller_list(controllers)
@@ -1153,11 +1338,12 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     if n_runs == 1 and not fixed and positioning is None:
         one = _single_run(core, _one(plants), ctrls_list[0], _one(references), _one(sensor),
                           labels[0] if labels is not None and len(labels) == 1 else "run0" if labels is None else None,
-                          n_steps, t, dt, substeps, w0, settle_band, diverge_limit, hunting, traces)
+                          n_steps, t, dt, substeps, w0, settle_band, diverge_limit, hunting,
+                          names if traces else None)
         if one is not None:
             return one
     shared_guess = not isinstance(references, (list, tuple)) or len(set(map(id, references))) <= 1
-    _check_memory(core, n_runs, n_steps, bool(traces), shared_guess)
+    _check_memory(core, n_runs, n_steps, traces, shared_guess, names)
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
     plants_list = [as_plant(p) for p in _broadcast(plants, n_runs, "plants")]
     refs = [as_reference(r) for r in _broadcast(references, n_runs, "references")]
@@ -1211,7 +1397,8 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
             raise ConfigError("positioning must be a Positioning or a sequence of them, one per run")
         pos = _pos_columns(plist, t)
     summary, trace_arrays = run(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table, limits,
-                                sens, n_steps, dt, substeps, settle_band, w0, hunting, traces, workers, pos=pos)
+                                sens, n_steps, dt, substeps, settle_band, w0, hunting, names if traces else None,
+                                workers, pos=pos)
     # the C core's step figures only mean something for a step reference
     not_step = np.fromiter((not ref.is_step for ref in refs), dtype=bool, count=n_runs)
     for k in ("overshoot", "rise_time", "settling_time"):
@@ -1241,7 +1428,7 @@ _ref_one_cached = functools.lru_cache(maxsize=256)(_ref_one)
 
 def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, label: str | None, n_steps: int,
                 t: np.ndarray, dt: float, substeps: int, w0: int, settle_band: float,
-                diverge_limit: float | None, hunting: bool, traces: bool) -> BatchResult | None:
+                diverge_limit: float | None, hunting: bool, traces: Sequence[str] | None) -> BatchResult | None:
     """One run of a linear plant straight into ``aia_sim_run_ref``, or None for the batch path.
 
     The structs are those the batch path builds for the run (the plant's cached ``aia_plant`` at
@@ -1259,7 +1446,7 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
     sens = sensor or _NO_SENSOR
     if not isinstance(sens, Sensor):
         return None
-    _check_memory(core, 1, n_steps, bool(traces), True)
+    _check_memory(core, 1, n_steps, traces is not None, True, traces)
     ffi, lib = core.ffi, core.lib
     try:
         table, absmax = _ref_one_cached(core, ref, dt, n_steps)
@@ -1308,17 +1495,19 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
     opts["y_initial"] = y0
     for k, v in opts.items():
         setattr(o, k, v)
-    trace_arrays: dict[str, np.ndarray] | None = None
+    trace_arrays: Traces | None = None
     tr = ffi.NULL
-    if traces:  # one block of the eight traces (each a (1, n_steps) view), and the flags
-        block = np.empty((len(_TRACE_FIELDS), 1, n_steps), dtype=core.dtype)
-        trace_arrays = {k: block[i] for i, k in enumerate(_TRACE_FIELDS)}
-        trace_arrays["flags"] = np.zeros((1, n_steps), dtype=np.uint32)
-        tr = ffi.new("aia_trace *")
+    if traces is not None:  # one block of the real traces asked for (each a (1, n_steps) view), and the flags
+        real_names = [k for k in traces if k != "flags"]
+        block = np.empty((len(real_names), 1, n_steps), dtype=core.dtype)
+        trace_arrays = Traces((k, block[i]) for i, k in enumerate(real_names))
+        tr = ffi.new("aia_trace *")  # the traces not asked for stay NULL: the C run does not write them
         base_p = ffi.cast(_REAL_PTR[core.precision], ffi.from_buffer(block))
-        for i, k in enumerate(_TRACE_FIELDS):
+        for i, k in enumerate(real_names):
             setattr(tr, k, base_p + i * n_steps)
-        tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
+        if "flags" in traces:
+            trace_arrays["flags"] = np.zeros((1, n_steps), dtype=np.uint32)
+            tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
     ref_ptr, ref_rows = _ref_ptr(core, table.rows)
     sm = ffi.new("aia_summary *")
     keep = (ref_rows, table, trace_arrays, p, ctrl, o, tr, sm)
@@ -1338,11 +1527,10 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
     summary = {k: summary[k] for k in SUMMARY_FIELDS}
 
     def r_samples() -> np.ndarray:
-        r: np.ndarray = _ref_samples(core, table.rows, n_steps).astype(float)[0]
+        r: np.ndarray = _ref_samples(core, table.rows, n_steps).astype(float, copy=False)[0]
         return r
 
-    return BatchResult(summary, t, trace_arrays, [label], r_samples() if traces else r_samples, [ref], [cfg],
-                       [plant], dt, float(settle_band))
+    return BatchResult(summary, t, trace_arrays, [label], r_samples, [ref], [cfg], [plant], dt, float(settle_band))
 
 
 _NO_SENSOR = Sensor()
@@ -1424,8 +1612,8 @@ def _summary_arrays(core: Core, sums_c: Any, pos: bool = False) -> dict[str, np.
 def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray, rejected: Any,
                      y0s: np.ndarray, refs: _RefTable, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                      dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
-                     traces: bool, workers: int | None = None, pos: Mapping[str, np.ndarray] | None = None
-                     ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
+                     traces: Sequence[str] | bool | None, workers: int | None = None,
+                     pos: Mapping[str, np.ndarray] | None = None) -> tuple[dict[str, np.ndarray], Traces | None]:
     """:func:`_run_batch` with the fixed-point controller: ``aia_sim_run_fx`` run by run.
 
     Each run's ``aia_ctrl_config`` is converted by ``aia_fx_config_from_real_check`` (a
@@ -1434,6 +1622,7 @@ def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.n
     are stepped one after the other in this thread (`workers` is not used).
     """
     del ki, workers  # the fixed-point controller has no bumpless start: refused below
+    traces = _trace_list(traces)
     ffi, lib = core.ffi, core.lib
     cfg_rows, cfg_index = cfgs if isinstance(cfgs, tuple) else (cfgs, None)
     cfg_all = np.ascontiguousarray(cfg_rows[cfg_index] if cfg_index is not None else cfg_rows)
@@ -1463,8 +1652,9 @@ def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.n
     cols: dict[str, Any] = _opts(core, n_steps, dt, Sensor(), 0.0, settle_band, 1.0, w0, hunting)
     names = ("quantum", "noise_std", "delay", "seed")
     keys = ("y_quantum", "noise_std", "delay_samples", "noise_seed")
-    out_tr = ({k: np.empty((n_runs, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS} if traces else None)
-    if out_tr is not None:
+    out_tr = (Traces((k, np.empty((n_runs, n_steps), dtype=core.dtype)) for k in traces if k != "flags")
+              if traces is not None else None)
+    if out_tr is not None and traces is not None and "flags" in traces:
         out_tr["flags"] = np.zeros((n_runs, n_steps), dtype=np.uint32)
     scratch = {k: np.empty(n_steps, dtype=core.dtype) for k in _TRACE_FIELDS}
     scratch["flags"] = np.zeros(n_steps, dtype=np.uint32)
@@ -1481,7 +1671,8 @@ def _run_batch_fixed(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.n
                     else v)
         for k, a in (pos or {}).items():
             setattr(opts_c, k, int(a[i]) if a.dtype.kind == "i" else float(a[i]))
-        arrs = {k: a[i] for k, a in out_tr.items()} if out_tr is not None else scratch
+        # the traces asked for, the scratch rows for the others (aia_sim_run_fx needs y, u, the gains, flags)
+        arrs = {**scratch, **{k: a[i] for k, a in out_tr.items()}} if out_tr is not None else scratch
         for k in _TRACE_FIELDS:
             setattr(tr, k, ffi.cast(f"{core.real} *", ffi.from_buffer(arrs[k])))
         tr.flags = ffi.cast("unsigned int *", ffi.from_buffer(arrs["flags"]))
@@ -1597,9 +1788,9 @@ def _run_chunks(n_chunks: int, workers: int, fn: Any) -> None:
 def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray, rejected: Any,
                y0s: np.ndarray, refs: _RefTable, limits: np.ndarray, sensors: Mapping[str, Any], n_steps: int,
                dt: float, substeps: int, settle_band: float, w0: int, hunting: bool,
-               traces: bool, workers: int | None = None, pos: Mapping[str, np.ndarray] | None = None
-               ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
-    """The C batch of runs given as arrays: (summary, traces or None).
+               traces: Sequence[str] | bool | None, workers: int | None = None,
+               pos: Mapping[str, np.ndarray] | None = None) -> tuple[dict[str, np.ndarray], Traces | None]:
+    """The C batch of runs given as arrays: (summary, the traces named in `traces` or None).
 
     cfgs holds one ``aia_ctrl_config`` per run (rows of :func:`_struct_dtype`), or (rows, index):
     run i takes ``rows[index[i]]``; each is validated by ``aia_ctrl_init`` (`rejected(i, status)`
@@ -1610,6 +1801,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
     every run gives the same bits in any split.
     """
     ffi, lib = core.ffi, core.lib
+    traces = _trace_list(traces)
     n_runs = len(ki)
     workers = _default_workers() if workers is None else int(workers)
     if workers < 1:
@@ -1635,10 +1827,11 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
     # results: the summary columns (and the traces, on request) of the whole batch
     summary = {k: np.empty(n_runs, dtype=np.int64 if k in _INT_SUMMARY else float) for k in fields}
     sdt = _struct_dtype(core, "aia_summary")
-    trace_arrays: dict[str, np.ndarray] | None = None
-    if traces:
-        trace_arrays = {k: np.empty((n_runs, n_steps), dtype=core.dtype) for k in _TRACE_FIELDS}
-        trace_arrays["flags"] = np.zeros((n_runs, n_steps), dtype=np.uint32)
+    trace_arrays: Traces | None = None
+    if traces is not None:  # the traces not asked for stay NULL in every aia_trace: C does not write them
+        trace_arrays = Traces((k, np.empty((n_runs, n_steps), dtype=core.dtype)) for k in traces if k != "flags")
+        if "flags" in traces:
+            trace_arrays["flags"] = np.zeros((n_runs, n_steps), dtype=np.uint32)
     sub = max(substeps, int(getattr(plants_list[0], "default_substeps", 1)))
     chunk = _chunk_runs(core, n_runs, n_steps * sub, workers)
     n_chunks = -(-n_runs // chunk)
@@ -1674,13 +1867,15 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
         if trace_arrays is not None:
             traces_c = ffi.new("aia_trace[]", m)
             base = {k: ffi.cast(f"{core.real} *", ffi.from_buffer(a)) for k, a in trace_arrays.items() if k != "flags"}
-            fbase = ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"]))
+            fbase = (ffi.cast("unsigned int *", ffi.from_buffer(trace_arrays["flags"])) if "flags" in trace_arrays
+                     else None)
             for j in range(m):
                 tr = traces_c[j]
                 off = (lo + j) * n_steps
-                for k in _TRACE_FIELDS:
-                    setattr(tr, k, base[k] + off)
-                tr.flags = fbase + off
+                for k, b in base.items():
+                    setattr(tr, k, b + off)
+                if fbase is not None:
+                    tr.flags = fbase + off
         ref_ptr, ref_rows = _ref_ptr(core, refs.chunk(lo, hi))
         sums_c = ffi.new("aia_summary[]", m)
         keep = (ref_rows, refs, trace_arrays, plants_c, ctrls_c, opts_c, traces_c, sums_c, cf, rings)
