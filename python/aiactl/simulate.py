@@ -36,7 +36,7 @@ from ._toml import atomic_write_text
 from .plotting import plot_response
 
 __all__ = ["Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "SUMMARY_FIELDS", "FLAGS",
-           "POSITIONING_FIELDS", "Positioning", "TRACE_NAMES", "Traces",
+           "POSITIONING_FIELDS", "Positioning", "TRACE_NAMES", "Traces", "BatchRunner",
            "MAX_SAMPLES", "MEMORY_BUDGET", "memory_budget", "memory_estimate", "open_loop"]
 
 #: Bits of :attr:`Response.flags` (the C core's ``AIA_FLAG_*``): what limited or changed
@@ -754,10 +754,8 @@ class Response:
         The traces this run recorded (``outputs=`` of :func:`simulate`; default all of
         :data:`TRACE_NAMES`).  Reading another one (``y``, ``u``, ... ``flags``) raises a
         ``ConfigError`` that says how to record it; ``e`` needs ``y``.
-    r_, y_, ym_, u_, kp_, ki_, kd_, eta_, i_term_, flags_ : ndarray or None
-        What is stored (the constructor's arguments, in this order after ``t``): each
-        trace, None for one not recorded; ``r_`` may be a function giving the reference
-        samples.  Read them as ``r``, ``y``, ... above.
+    The constructor takes each trace or None for one not recorded, and ``r`` or a function
+    that gives the reference samples (called when ``r`` is first read).
     summary : dict
         The C core's summary figures (see :data:`SUMMARY_FIELDS`).
     reference, controller, plant
@@ -781,17 +779,17 @@ class Response:
     """
 
     t: np.ndarray
-    r_: Any  # the reference samples, or a function that generates them (the property r)
-    # the traces: an array, or None if the run did not record it (the properties below)
-    y_: np.ndarray | None
-    ym_: np.ndarray | None
-    u_: np.ndarray | None
-    kp_: np.ndarray | None
-    ki_: np.ndarray | None
-    kd_: np.ndarray | None
-    eta_: np.ndarray | None
-    i_term_: np.ndarray | None
-    flags_: np.ndarray | None
+    r: np.ndarray  # or a function that generates the samples (when first read)
+    # the traces: an array, or None if the run did not record it (reading it raises, __getattribute__)
+    y: np.ndarray
+    ym: np.ndarray
+    u: np.ndarray
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    eta: np.ndarray
+    i_term: np.ndarray
+    flags: np.ndarray
     summary: Mapping[str, float]
     reference: Any
     controller: Any
@@ -808,69 +806,21 @@ class Response:
         return (f"Response(label={self.label!r}, controller={ctrl!r}, plant={plant!r}, n={self.t.size}, "
                 f"dt={self.dt:g}, t_end={float(self.t[-1]) if self.t.size else 0.0:g}{state})")
 
+    def __getattribute__(self, name: str) -> Any:
+        v = object.__getattribute__(self, name)
+        if name in _LAZY_FIELDS:
+            if v is None:  # a trace the run did not record
+                raise ConfigError(_absent(name, object.__getattribute__(self, "outputs")))
+            if name == "r" and callable(v):  # the reference samples, generated when first read
+                v = v()
+                object.__setattr__(self, "r", v)
+        return v
+
     @property
     def outputs(self) -> tuple[str, ...]:
         """The traces this run recorded, in :data:`TRACE_NAMES` order."""
-        return tuple(k for k in TRACE_NAMES if getattr(self, k + "_") is not None)
-
-    @property
-    def r(self) -> np.ndarray:
-        """Reference samples on the grid (the C core's, generated when first read)."""
-        if callable(self.r_):
-            object.__setattr__(self, "r_", self.r_())
-        r: np.ndarray = self.r_
-        return r
-
-    def _trace(self, name: str) -> np.ndarray:
-        a: np.ndarray | None = getattr(self, name + "_")
-        if a is None:
-            raise ConfigError(_absent(name, self.outputs))
-        return a
-
-    @property
-    def y(self) -> np.ndarray:
-        """True plant output."""
-        return self._trace("y")
-
-    @property
-    def ym(self) -> np.ndarray:
-        """Measurement the controller saw."""
-        return self._trace("ym")
-
-    @property
-    def u(self) -> np.ndarray:
-        """Control output."""
-        return self._trace("u")
-
-    @property
-    def kp(self) -> np.ndarray:
-        """Proportional gain after each step."""
-        return self._trace("kp")
-
-    @property
-    def ki(self) -> np.ndarray:
-        """Integral gain after each step."""
-        return self._trace("ki")
-
-    @property
-    def kd(self) -> np.ndarray:
-        """Derivative gain after each step."""
-        return self._trace("kd")
-
-    @property
-    def eta(self) -> np.ndarray:
-        """Adaptation rate eta used by each step."""
-        return self._trace("eta")
-
-    @property
-    def i_term(self) -> np.ndarray:
-        """Integral term K_i I after each step."""
-        return self._trace("i_term")
-
-    @property
-    def flags(self) -> np.ndarray:
-        """AIA_FLAG_* bits of each step (uint32)."""
-        return self._trace("flags")
+        d = object.__getattribute__(self, "__dict__")
+        return tuple(k for k in TRACE_NAMES if d[k] is not None)
 
     @property
     def e(self) -> np.ndarray:
@@ -930,7 +880,7 @@ class Response:
         if k0 >= self.t.size - 1:
             raise ConfigError(f"the step at t = {t_step:g} s is at or after the end of the run")
         sl = slice(k0, None)
-        u = self.u_[sl] if self.u_ is not None else None  # without the u trace: no max |u|, no saturation
+        u = self.u[sl] if "u" in self.outputs else None  # without the u trace: no max |u|, no saturation
         return step_metrics(self.t[sl] - self.t[k0], self.y[sl], r_initial=ref.r_initial, r_final=ref.r_final,
                             u=u, r=self.r[sl], **kwargs)
 
@@ -1073,9 +1023,13 @@ class BatchResult:
             return self.r[i] if self.r.ndim == 2 else self.r
 
         summ = {k: float(v[i]) for k, v in self.summary.items()}
-        row = {k: tr[k][i] for k in TRACE_NAMES if k in tr}
-        g = row.get
-        return Response(self.t, r, g("y"), g("ym"), g("u"), g("kp"), g("ki"), g("kd"), g("eta"), g("i_term"),
+        row: dict[str, Any] = {k: tr[k][i] for k in TRACE_NAMES if k in tr}
+
+        def g(name: str) -> Any:  # a trace not recorded: None
+            return row.get(name)
+
+        r_lazy: Any = r
+        return Response(self.t, r_lazy, g("y"), g("ym"), g("u"), g("kp"), g("ki"), g("kd"), g("eta"), g("i_term"),
                         g("flags"), summ, self.references[i], self.controllers[i], self.plants[i], self.dt,
                         self.labels[i], self.settle_band)
 
@@ -1345,15 +1299,59 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     shared_guess = not isinstance(references, (list, tuple)) or len(set(map(id, references))) <= 1
     _check_memory(core, n_runs, n_steps, traces, shared_guess, names)
     ctrls_list = _broadcast(ctrls_list if len(ctrls_list) > 1 else ctrls_list[0], n_runs, "controllers")
+    inp = _run_inputs(core, plants, references, sensor, n_runs, n_steps, t, dt, diverge_limit)
+    labels = list(labels) if labels is not None else [f"run{i}" for i in range(n_runs)]
+    if len(labels) != n_runs:
+        raise ConfigError(f"{len(labels)} labels for {n_runs} runs")
+    cfg_rows, cfg_index = _config_table(core, ctrls_list, dt)
+
+    def rejected(i: int, st: int) -> None:
+        raise ConfigError(f"controller {labels[i]} rejected: {core.message(st)}")
+
+    ki = np.fromiter((c.ki for c in ctrls_list), dtype=float, count=n_runs)
+    run = _run_batch_fixed if fixed else _run_batch
+    pos = None
+    if positioning is not None:
+        plist = _broadcast(positioning, n_runs, "positioning")
+        if not all(isinstance(p, Positioning) for p in plist):
+            raise ConfigError("positioning must be a Positioning or a sequence of them, one per run")
+        pos = _pos_columns(plist, t)
+    table = inp.table
+    summary, trace_arrays = run(core, inp.plants, (cfg_rows, cfg_index), ki, rejected, inp.y0s, table, inp.limits,
+                                inp.sens, n_steps, dt, substeps, settle_band, w0, hunting,
+                                names if traces else None, workers, pos=pos)
+    for k in ("overshoot", "rise_time", "settling_time"):  # the C core's step figures: for a step only
+        summary[k][inp.not_step] = math.nan
+
+    def r_samples() -> np.ndarray:
+        r = _ref_samples(core, table.rows, n_steps).astype(float)
+        return r[0] if table.shared else r
+
+    return BatchResult(summary, t, trace_arrays, labels, r_samples() if traces else r_samples, inp.refs, ctrls_list,
+                       inp.plants, dt, float(settle_band))
+
+
+@dataclass(frozen=True, eq=False)
+class _RunInputs:
+    """What the runs of a batch take besides their controllers (:func:`_run_inputs`)."""
+
+    plants: list[Any]
+    refs: list[Any]
+    table: _RefTable
+    limits: np.ndarray
+    y0s: np.ndarray
+    sens: dict[str, np.ndarray]
+    not_step: np.ndarray
+
+
+def _run_inputs(core: Core, plants: Any, references: Any, sensor: Any, n_runs: int, n_steps: int, t: np.ndarray,
+                dt: float, diverge_limit: float | None) -> _RunInputs:
+    """The plants, references (C parameters, shared when identical), divergence limits, start values
+    and sensor columns of `n_runs` runs, checked (the part of :func:`simulate_batch` before the controllers)."""
     plants_list = [as_plant(p) for p in _broadcast(plants, n_runs, "plants")]
     refs = [as_reference(r) for r in _broadcast(references, n_runs, "references")]
     no_sensor = Sensor()
     sensors = [s or no_sensor for s in _broadcast(sensor, n_runs, "sensor")]
-    labels = list(labels) if labels is not None else [f"run{i}" for i in range(n_runs)]
-    if len(labels) != n_runs:
-        raise ConfigError(f"{len(labels)} labels for {n_runs} runs")
-
-    # references: C parameters, shared when identical objects
     shared_ref = all(r is refs[0] or r == refs[0] for r in refs) if not any(
         isinstance(r, np.ndarray) for r in refs) else False
     table = _ref_table(core, refs[:1] if shared_ref else refs, dt, t)
@@ -1361,11 +1359,18 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     bad = np.flatnonzero(~np.isfinite(absmax))
     if bad.size:
         _check_reference(core, np.array([math.inf]), lambda: float(np.max(np.abs(refs[int(bad[0])].values(t)))))
-    limits = _limits(core, absmax, n_runs, diverge_limit)
-    y0s = np.fromiter((ref.r_initial for ref in refs), dtype=float, count=n_runs)
+    sens = {"quantum": np.fromiter((s.quantum for s in sensors), float, n_runs),
+            "noise_std": np.fromiter((s.noise_std for s in sensors), float, n_runs),
+            "delay": np.fromiter((s.delay for s in sensors), np.int64, n_runs),
+            "seed": np.fromiter((s.seed for s in sensors), np.uint64, n_runs)}
+    return _RunInputs(plants_list, refs, table, _limits(core, absmax, n_runs, diverge_limit),
+                      np.fromiter((ref.r_initial for ref in refs), dtype=float, count=n_runs), sens,
+                      np.fromiter((not ref.is_step for ref in refs), dtype=bool, count=n_runs))
 
-    # controllers: a validated C config per distinct configuration, the index of each run's
-    cfg_index = np.empty(n_runs, dtype=np.int64)
+
+def _config_table(core: Core, ctrls_list: Sequence[Any], dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, index): a validated C config per distinct configuration, and the row of each run's."""
+    cfg_index = np.empty(len(ctrls_list), dtype=np.int64)
     distinct: dict[Any, int] = {}
     firsts: list[int] = []
     for i, cfg in enumerate(ctrls_list):
@@ -1380,36 +1385,90 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     cfg_rows = np.empty(len(firsts), dtype=_struct_dtype(core, "aia_ctrl_config"))
     for g, i in enumerate(firsts):
         cfg_rows[g] = _config_row(core, ctrls_list[i], dt)
+    return cfg_rows, cfg_index
 
-    def rejected(i: int, st: int) -> None:
-        raise ConfigError(f"controller {labels[i]} rejected: {core.message(st)}")
 
-    sens = {"quantum": np.fromiter((s.quantum for s in sensors), float, n_runs),
-            "noise_std": np.fromiter((s.noise_std for s in sensors), float, n_runs),
-            "delay": np.fromiter((s.delay for s in sensors), np.int64, n_runs),
-            "seed": np.fromiter((s.seed for s in sensors), np.uint64, n_runs)}
-    ki = np.fromiter((c.ki for c in ctrls_list), dtype=float, count=n_runs)
-    run = _run_batch_fixed if fixed else _run_batch
-    pos = None
-    if positioning is not None:
-        plist = _broadcast(positioning, n_runs, "positioning")
-        if not all(isinstance(p, Positioning) for p in plist):
-            raise ConfigError("positioning must be a Positioning or a sequence of them, one per run")
-        pos = _pos_columns(plist, t)
-    summary, trace_arrays = run(core, plants_list, (cfg_rows, cfg_index), ki, rejected, y0s, table, limits,
-                                sens, n_steps, dt, substeps, settle_band, w0, hunting, names if traces else None,
-                                workers, pos=pos)
-    # the C core's step figures only mean something for a step reference
-    not_step = np.fromiter((not ref.is_step for ref in refs), dtype=bool, count=n_runs)
-    for k in ("overshoot", "rise_time", "settling_time"):
-        summary[k][not_step] = math.nan
+class BatchRunner:
+    """:func:`simulate_batch` called again and again on the same runs with new controllers.
 
-    def r_samples() -> np.ndarray:
-        r = _ref_samples(core, table.rows, n_steps).astype(float)
-        return r[0] if table.shared else r
+    The plants, references, sensors and options are checked and converted once (the C
+    references, divergence limits, start values, sensor columns, plant structs); each call
+    converts the controllers and runs the batch.  A call gives the summary
+    :func:`simulate_batch` gives for the same arguments, bit for bit (tested).  The PSO of
+    :func:`aiactl.tune.tune` evaluates its swarms with it.
 
-    return BatchResult(summary, t, trace_arrays, labels, r_samples() if traces else r_samples, refs, ctrls_list,
-                       plants_list, dt, float(settle_band))
+    Parameters
+    ----------
+    plants, references, t_end, dt
+        As in :func:`simulate_batch` (one item, or one per run).
+    n_runs : int
+        Runs of every call (the controllers given to a call: one per run, or one for all).
+    substeps, sensor, settle_band, diverge_limit, precision, ess_window, hunting, workers
+        As in :func:`simulate_batch`.
+
+    Examples
+    --------
+    >>> from aiactl import PI, ipa_paper, simulate_batch
+    >>> from aiactl.simulate import BatchRunner
+    >>> run = BatchRunner(ipa_paper(), 100.0, 5.0, 1e-3, n_runs=3)
+    >>> summ = run([PI(kp=k, ki=3.5) for k in (10.0, 27.0, 50.0)])
+    >>> ref = simulate_batch(ipa_paper(), [PI(kp=k, ki=3.5) for k in (10.0, 27.0, 50.0)], 100.0, 5.0)
+    >>> bool((summ["itae"] == ref.summary["itae"]).all())
+    True
+    """
+
+    def __init__(self, plants: Any, references: Any, t_end: float, dt: float = 0.001, *, n_runs: int,
+                 substeps: int = 1, sensor: Sensor | Sequence[Sensor] | None = None, settle_band: float = 0.02,
+                 diverge_limit: float | None = None, precision: str = "double", ess_window: float | None = None,
+                 hunting: bool = False, workers: int | None = None) -> None:
+        core = self.core = load(precision)  # type: ignore[arg-type]
+        t: np.ndarray
+        self.n_steps, t, self.dt, self.w0, self.substeps = _batch_grid(core, t_end, dt, ess_window, substeps)
+        if not (isinstance(n_runs, numbers.Integral) and n_runs >= 1):
+            raise ConfigError(f"n_runs must be an integer >= 1, got {n_runs!r}")
+        if workers is not None and not int(workers) >= 1:
+            raise ConfigError(f"workers must be >= 1, got {workers}")
+        self.n_runs: int = int(n_runs)
+        _check_memory(core, self.n_runs, self.n_steps, False, True)
+        self.inputs: _RunInputs = _run_inputs(core, plants, references, sensor, self.n_runs, self.n_steps, t,
+                                              self.dt, diverge_limit)
+        self.settle_band: float = float(settle_band)
+        self.hunting: bool = bool(hunting)
+        self.workers: int | None = workers
+
+    def __call__(self, controllers: Sequence[ControllerConfig] | ControllerConfig) -> dict[str, np.ndarray]:
+        """The summary of the runs with these controllers (:attr:`BatchResult.summary`).
+
+        Parameters
+        ----------
+        controllers : configuration or sequence of configurations
+            One per run, or one for every run.
+
+        Returns
+        -------
+        dict of ndarray
+            One array of length n_runs per entry of :data:`SUMMARY_FIELDS`.
+
+        Raises
+        ------
+        ConfigError
+            A configuration the C core refuses (naming the run), or a count of controllers
+            that is neither 1 nor n_runs.
+        """
+        core, inp = self.core, self.inputs
+        ctrls_list = _broadcast(_controller_list(controllers), self.n_runs, "controllers")
+        cfg_rows, cfg_index = _config_table(core, ctrls_list, self.dt)
+
+        def rejected(i: int, st: int) -> None:
+            raise ConfigError(f"controller of run {i} rejected: {core.message(st)}")
+
+        ki = np.fromiter((float(c.ki) for c in ctrls_list), dtype=np.float64, count=self.n_runs)
+        summary, _ = _run_batch(core, inp.plants, (cfg_rows, cfg_index), ki, rejected, inp.y0s, inp.table,
+                                inp.limits, inp.sens, self.n_steps, self.dt, self.substeps, self.settle_band, self.w0,
+                                self.hunting, None, self.workers)
+        for k in ("overshoot", "rise_time", "settling_time"):
+            summary[k][inp.not_step] = math.nan
+        return summary
 
 
 def _one(x: Any) -> Any:
@@ -1534,6 +1593,8 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
 
 
 _NO_SENSOR = Sensor()
+#: The fields of a Response read through its __getattribute__: the traces (None: not recorded), r (lazy).
+_LAZY_FIELDS = frozenset(TRACE_NAMES + ("r",))
 _REAL_PTR = {"double": "double *", "float": "float *"}
 
 

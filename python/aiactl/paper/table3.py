@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from dataclasses import replace
@@ -52,6 +53,7 @@ __all__ = [
     "format_table3",
     "nonl_row",
     "run_table3",
+    "tune_table3",
     "setting_setup",
     "setup_from_experiment",
     "table3",
@@ -212,6 +214,59 @@ def _params_text(params: Mapping[str, float]) -> str:
     return ", ".join(f"{k} = {v:.4g}" for k, v in params.items())
 
 
+def tune_table3(setup: Mapping[str, Any], *, quick: bool = False, progress: Any = None, seed: int = 1,
+                objective: str = "itae") -> dict[str, Any]:
+    """The three PSO tunings of Table 3 on a set-up, side by side.
+
+    The tunings are independent, so without a progress factory they run at once, one
+    thread each: the C batches of one (on the batch threads, every core) overlap the
+    Python part of the others.  Each tuning gives the result it gives alone, bit for bit
+    (its own seeded swarm; tested).  With `progress` they run one after the other (one
+    bar at a time).
+
+    Parameters
+    ----------
+    setup : mapping
+        :func:`setting_setup` or :func:`setup_from_experiment`.
+    quick : bool
+        :data:`QUICK` swarms instead of 30 particles x 100 iterations.
+    progress : callable, optional
+        As in :func:`aiactl.tune.tune`.
+    seed : int
+        Seed of every swarm.
+    objective : {"itae", "gaing"}
+        The cost.
+
+    Returns
+    -------
+    dict of str to TuneResult
+        By label of :data:`TABLE3_BOUNDS`.
+
+    Examples
+    --------
+    >>> res = tune_table3(setting_setup("hardware", quick=True), quick=True)
+    >>> list(res), res["PSO PI"].n_evaluations
+    (['PSO PI', 'PSO PID', 'PSO AIA'], 110)
+    """
+    t_dt, t_end_tune = float(setup["tune_dt"]), float(setup["tune_t_end"])
+    n, iters = (QUICK["n_particles"], QUICK["n_iterations"]) if quick else (30, 100)
+    opts = PSOOptions(n_particles=n, n_iterations=iters, seed=seed)
+    obj = _objective(objective, t_end_tune)
+
+    def one(label: str) -> Any:
+        return tune(
+            setup["plant"], setup["bases"][label], SearchSpace.from_strings(TABLE3_BOUNDS[label]), obj,
+            reference=setup["reference"], t_end=t_end_tune, dt=t_dt, substeps=setup["substeps"],
+            sensor=setup["sensor"], options=opts, seed=seed, progress=progress, settle_band=setup["settle_band"],
+            diverge_limit=setup["diverge_limit"], precision=setup["precision"], desc=f"{setup['setting']}: {label}")
+
+    if progress is not None:
+        return {label: one(label) for label in TABLE3_BOUNDS}
+    with ThreadPoolExecutor(max_workers=len(TABLE3_BOUNDS), thread_name_prefix="aiactl-table3") as pool:
+        futures = {label: pool.submit(one, label) for label in TABLE3_BOUNDS}
+        return {label: f.result() for label, f in futures.items()}
+
+
 def run_table3(setup: Mapping[str, Any], *, quick: bool = False, progress: Any = None,
                seed: int = 1, objective: str = "itae") -> list[dict[str, Any]]:
     """The three tunings of Table 3 on a set-up (:func:`setting_setup`, :func:`setup_from_experiment`)."""
@@ -219,16 +274,7 @@ def run_table3(setup: Mapping[str, Any], *, quick: bool = False, progress: Any =
     t_end_tune, t_end_eval = float(setup["tune_t_end"]), float(setup["eval_t_end"])
     n, iters = (QUICK["n_particles"], QUICK["n_iterations"]) if quick else (30, 100)
     opts = PSOOptions(n_particles=n, n_iterations=iters, seed=seed)
-    obj = _objective(objective, t_end_tune)
-    results = {}
-    for label in TABLE3_BOUNDS:
-        space = SearchSpace.from_strings(TABLE3_BOUNDS[label])
-        results[label] = tune(
-            setup["plant"], setup["bases"][label], space, obj, reference=setup["reference"],
-            t_end=t_end_tune, dt=t_dt, substeps=setup["substeps"], sensor=setup["sensor"],
-            options=opts, seed=seed, progress=progress, settle_band=setup["settle_band"],
-            diverge_limit=setup["diverge_limit"], precision=setup["precision"],
-            desc=f"{setup['setting']}: {label}")
+    results = tune_table3(setup, quick=quick, progress=progress, seed=seed, objective=objective)
     metrics = evaluate_rows(setup, [r.best for r in results.values()])
     rows: list[dict[str, Any]] = []
     for (label, res), m in zip(results.items(), metrics):

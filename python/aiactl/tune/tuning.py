@@ -39,7 +39,7 @@ from ..plotting import _finish, _plt
 from ..references import as_reference
 from ..runfile import run_config_toml
 from ..sensor import Sensor
-from ..simulate import simulate_batch
+from ..simulate import BatchRunner, simulate_batch
 from .objectives import Objective, combine
 from .pso import PSOOptions, PSOResult, pso_minimize
 from .space import ParamSpec, SearchSpace, numeric_fields, parse_param
@@ -175,8 +175,13 @@ def evaluate_configs(
     weights: Sequence[float] | None = None,
     fallback: Any = None,
     sim: Mapping[str, Any],
+    runner: Any = None,
 ) -> tuple[NDArray[np.float64], dict[str, NDArray[Any]], NDArray[np.bool_]]:
     """Cost of each configuration over the scenarios, in one simulate_batch call.
+
+    `runner`: an :class:`aiactl.simulate.BatchRunner` of these scenarios' runs (the same summary,
+    without converting the plants and references again); a configuration it refuses takes the
+    simulate_batch path, which replaces it by `fallback`.
 
     Returns
     -------
@@ -198,7 +203,14 @@ def evaluate_configs(
         refs = [r for _, r in scenarios for _ in range(n)]
         ctrls = list(controllers) * S
     fb = controllers[0] if fallback is None else fallback
-    summary, rejected = _simulate_robust(plants, ctrls, refs, fb, sim)
+    summary = None
+    if runner is not None and runner.n_runs == len(ctrls):
+        try:
+            summary, rejected = summary_with_diverged(runner(ctrls)), np.zeros(len(ctrls), dtype=bool)
+        except ConfigError:
+            summary = None
+    if summary is None:
+        summary, rejected = _simulate_robust(plants, ctrls, refs, fb, sim)
     per_run = objective.evaluate(summary)
     costs = combine(per_run.reshape(S, n), how=combine_how, weights=weights)
     rej = rejected.reshape(S, n).any(axis=0)
@@ -634,6 +646,19 @@ class _SwarmCost:
         self.n_div: list[int] = []
         self.n_worst: list[int] = []
         self.timers = {"build": 0.0, "sim": 0.0}
+        self.runner: BatchRunner | None = None
+
+    def _runner(self, n: int) -> BatchRunner | None:
+        """The BatchRunner of a swarm of n particles over the scenarios (built on the first swarm)."""
+        if self.runner is None or self.runner.n_runs != n * len(self.scen):
+            sim = {k: v for k, v in self.sim.items() if k not in ("t_end", "dt")}
+            try:
+                self.runner = BatchRunner([p for p, _ in self.scen for _ in range(n)],
+                                          [r for _, r in self.scen for _ in range(n)], self.sim["t_end"],
+                                          self.sim["dt"], n_runs=n * len(self.scen), **sim)
+            except ConfigError:  # the plain path reports it
+                return None
+        return self.runner
 
     def __call__(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         space, base, objective = self.space, self.base, self.objective
@@ -652,7 +677,7 @@ class _SwarmCost:
         t1 = time.perf_counter()
         costs, summary, rejected = evaluate_configs(
             configs, objective, self.scen, combine_how=self.combine_how, weights=self.weights,
-            fallback=base, sim=self.sim)
+            fallback=base, sim=self.sim, runner=self._runner(len(configs)))
         if bad is not None:
             rejected = rejected | bad
             costs = np.where(bad, objective.worst_cost, costs)
