@@ -10,9 +10,12 @@ Rows:
   call and of a repeat in a fresh process, peak RSS of that process;
 * 3,000 runs on 1 and 2 threads (``workers=``), and the Numba peer under ``prange`` on 1 and 2
   threads (``numba.set_num_threads``), each the median of a few calls after a warm-up;
-* one run from Python: aiactl ``simulate_batch`` (summary) and ``simulate`` (traces and summary)
-  against the Numba loop asked for the same outputs, and the largest difference of the outputs;
-* the three PSO tunings of Table 3 (``bench_tune.py``'s workload, 9,090 runs);
+* one run from Python: aiactl ``simulate_batch`` (summary) and ``simulate(outputs=["y", "u", "kp",
+  "ki"], hunting=False)`` (those four traces and the summary) against the Numba loop asked for the
+  same outputs, ``simulate`` with its defaults (nine traces, the hunting figures) beside them, and the
+  largest difference of the outputs;
+* the three PSO tunings of Table 3 (``bench_tune.py``'s workload, 9,090 runs): side by side
+  (``aiactl.paper.table3.tune_table3``, what ``aiactl reproduce`` runs) and one after the other;
 
 then the targets, each with its figure and whether it is met.  The output is Markdown (tables
 ready to paste into docs/performance.md); ``--json`` writes the numbers.
@@ -288,17 +291,20 @@ def main() -> int:
         s = loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, np.empty(0), np.empty(0), np.empty(0), np.empty(0),
                  False)
         ty, tu, tkp, tki = (np.empty(n_steps) for _ in range(4))
+        same = {"outputs": ("y", "u", "kp", "ki"), "hunting": False}  # what the Numba peer computes
+        simulate(plant, cfg, 100.0, T_END, DT, **same)
         simulate(plant, cfg, 100.0, T_END, DT)
         # interleaved rounds, the median of each: both see the same load
-        nb_s, ai_s, nb_t, ai_t = [], [], [], []
+        nb_s, ai_s, nb_t, ai_t, ai_all = [], [], [], [], []
         for _ in range(7):
             nb_s.append(median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki,
                                                  False), 7))
             ai_s.append(median_time(lambda: simulate_batch(plant, cfg, 100.0, T_END, DT), 7))
             nb_t.append(median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki,
                                                  True), 7))
-            ai_t.append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 7))
-        t_nb, t_b1, t_nbt, t_s1 = (float(np.median(x)) for x in (nb_s, ai_s, nb_t, ai_t))
+            ai_t.append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT, **same), 7))
+            ai_all.append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 7))
+        t_nb, t_b1, t_nbt, t_s1, t_all = (float(np.median(x)) for x in (nb_s, ai_s, nb_t, ai_t, ai_all))
         # the same on this thread's CPU clock (a loaded machine's pre-emptions left out), interleaved too
         ck = time.thread_time
         cpu: list[list[float]] = [[], [], [], []]
@@ -308,21 +314,25 @@ def main() -> int:
             cpu[1].append(median_time(lambda: simulate_batch(plant, cfg, 100.0, T_END, DT), 7, ck))
             cpu[2].append(median_time(lambda: loop(Ad, Bd, C, float(D), 100.0, KN, n_steps, DT, ty, tu, tkp, tki,
                                                    True), 7, ck))
-            cpu[3].append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT), 7, ck))
+            cpu[3].append(median_time(lambda: simulate(plant, cfg, 100.0, T_END, DT, **same), 7, ck))
         c_nb, c_b1, c_nbt, c_s1 = (float(np.median(x)) for x in cpu)
-        resp = simulate(plant, cfg, 100.0, T_END, DT)
+        resp = simulate(plant, cfg, 100.0, T_END, DT, **same)
         dev = max(abs(res.summary[k][0] - v) / max(abs(v), 1e-300)
                   for k, v in zip(("iae", "ise", "itae", "itse", "max_abs_u"), s))
         tdev = max(float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
                    for a, b in ((resp.y, ty), (resp.u, tu), (resp.kp, tkp), (resp.ki, tki)))
         rows["one_run"] = {"numba_summary": t_nb, "aiactl_batch_summary": t_b1, "numba_traces": t_nbt,
-                           "aiactl_simulate": t_s1, "max_rel_dev_summary": dev, "max_rel_dev_traces": tdev,
+                           "aiactl_simulate": t_s1, "aiactl_simulate_defaults": t_all,
+                           "max_rel_dev_summary": dev, "max_rel_dev_traces": tdev,
                            "cpu": {"numba_summary": c_nb, "aiactl_batch_summary": c_b1, "numba_traces": c_nbt,
                                    "aiactl_simulate": c_s1}}
         targets.append(("one run, summary (`simulate_batch`; Numba: the same figures)", f"{t_b1 * 1e3:.3f} ms",
                         f"{t_nb * 1e3:.3f} ms", f"{t_b1 / t_nb:.2f}×", "≤ 1.1×", t_b1 / t_nb <= 1.1))
-        targets.append(("one run, traces (`simulate`; Numba: y, u, kp, ki + figures)", f"{t_s1 * 1e3:.3f} ms",
-                        f"{t_nbt * 1e3:.3f} ms", f"{t_s1 / t_nbt:.2f}×", "≤ 1.1×", t_s1 / t_nbt <= 1.1))
+        targets.append(("one run, traces y, u, kp, ki (`simulate(outputs=[y, u, kp, ki], hunting=False)`; "
+                        "Numba: the same)", f"{t_s1 * 1e3:.3f} ms", f"{t_nbt * 1e3:.3f} ms", f"{t_s1 / t_nbt:.2f}×",
+                        "≤ 1.1×", t_s1 / t_nbt <= 1.1))
+        targets.append(("one run, `simulate` defaults (nine traces, hunting figures; Numba: four traces)",
+                        f"{t_all * 1e3:.3f} ms", f"{t_nbt * 1e3:.3f} ms", f"{t_all / t_nbt:.2f}×", "—", None))
         targets.append(("one run, summary, CPU time (`time.thread_time`)", f"{c_b1 * 1e3:.3f} ms",
                         f"{c_nb * 1e3:.3f} ms", f"{c_b1 / c_nb:.2f}×", "≤ 1.1×", c_b1 / c_nb <= 1.1))
         targets.append(("one run, traces, CPU time", f"{c_s1 * 1e3:.3f} ms", f"{c_nbt * 1e3:.3f} ms",
@@ -332,12 +342,14 @@ def main() -> int:
 
     # 4. Table 3: the three PSO tunings
     if not args.quick:
-        from bench_tune import bench_tunings
+        from bench_tune import bench_side_by_side, bench_tunings
         tun = bench_tunings(30, 100, 1)
-        wall = sum(v["wall_s"] for v in tun.values())
-        rows["table3"] = tun
-        targets.append(("Table 3's three PSO tunings (30 × 100 each, 9,090 runs)", f"{wall:.3f} s", "—",
-                        f"{wall:.3f} s", "≤ 0.5 s", wall <= 0.5))
+        seq = sum(v["wall_s"] for v in tun.values())
+        side = bench_side_by_side(30, 100, 1)
+        rows["table3"] = {"one_by_one": tun, "one_by_one_s": seq, "side_by_side": side}
+        targets.append(("Table 3's three PSO tunings (30 × 100 each, 9,090 runs), side by side (`tune_table3`)",
+                        f"{side['wall_s']:.3f} s (CPU {side['cpu_s']:.3f} s; one by one {seq:.3f} s)", "—",
+                        f"{side['wall_s']:.3f} s", "≤ 0.5 s", side["wall_s"] <= 0.5))
 
     print("\n| case | aiactl | Numba peer | figure | target | met |")
     print("|---|---:|---:|---:|---:|:---:|")

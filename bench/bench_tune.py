@@ -31,11 +31,90 @@ from typing import Any
 
 import numpy as np
 
-from aiactl import ipa_paper
+from aiactl import ipa_paper, simulate_batch
 from aiactl.tune import Objective, PSOOptions, SearchSpace, tune
 from aiactl.paper.table3 import TABLE3_BOUNDS, setting_setup, table3
 
 T_END, DT = 10.0, 1e-3
+
+
+def abandonment_bound(n_particles: int, n_iterations: int) -> dict[str, Any]:
+    """What an exact early abandonment of the PSO's runs could save, measured on the tunings' own swarms.
+
+    ITAE sums non-negative terms, so a run whose running ITAE exceeds its particle's personal best
+    can never become the new personal best: stopping it there changes no comparison of the swarm.
+    For every evaluation after the first swarm: the sample where the running ITAE (trapezoidal, as
+    the C summary) first exceeds the personal best, or where the run diverged.  Returned per
+    tuning: the fraction of runs that could stop, of run-steps left when every run stops alone,
+    and of lane-steps left in the kernel's 16-lane blocks (a block steps until its last lane stops).
+    """
+    from aiactl.tune import tuning as tuning_mod
+    plant = ipa_paper()
+    bases = setting_setup("paper")["bases"]
+    n = int(round(T_END / DT)) + 1
+    t = np.arange(n) * DT
+    out: dict[str, Any] = {}
+    for label in TABLE3_BOUNDS:
+        swarms: list[list[Any]] = []
+        orig = tuning_mod._SwarmCost.__call__
+
+        def spy(self: Any, X: Any, _orig: Any = orig) -> Any:
+            swarms.append([self.space.apply(self.base, x) for x in X])
+            return _orig(self, X)
+
+        tuning_mod._SwarmCost.__call__ = spy  # type: ignore[method-assign]
+        try:
+            res = tune(plant, bases[label], SearchSpace.from_strings(TABLE3_BOUNDS[label]), Objective("itae"),
+                       reference=100.0, t_end=T_END, dt=DT,
+                       options=PSOOptions(n_particles=n_particles, n_iterations=n_iterations), seed=1)
+        finally:
+            tuning_mod._SwarmCost.__call__ = orig  # type: ignore[method-assign]
+        costs = res.pso.history.costs
+        pbest = np.minimum.accumulate(costs, axis=0)
+        stops = abandoned = 0
+        lanes = blocks_full = 0
+        for k in range(1, costs.shape[0]):
+            r = simulate_batch(plant, swarms[k], 100.0, T_END, DT, outputs=["y"])
+            w = t * np.abs(100.0 - r.traces["y"])
+            run = np.concatenate([np.zeros((w.shape[0], 1)), np.cumsum(0.5 * DT * (w[:, 1:] + w[:, :-1]), axis=1)],
+                                 axis=1)
+            div = r.summary["diverged_at"]
+            stop = np.full(w.shape[0], n)
+            for i in range(w.shape[0]):
+                end = int(div[i]) if div[i] >= 0 else n
+                over = np.flatnonzero(np.nan_to_num(run[i, :end], nan=np.inf) > pbest[k - 1, i])
+                stop[i] = over[0] + 1 if over.size else end
+                abandoned += bool(over.size)
+            stops += int(stop.sum())
+            for b in range(0, w.shape[0], 16):
+                lanes += 16 * int(stop[b:b + 16].max())
+                live = div[b:b + 16]
+                blocks_full += 16 * (int(live.max()) + 1 if (live >= 0).all() else n)
+        n_eval = (costs.shape[0] - 1) * costs.shape[1]
+        out[label] = {"abandoned": abandoned / n_eval, "run_steps_left": stops / (n_eval * n),
+                      "block_lane_steps_left": lanes / blocks_full}
+    return out
+
+
+def bench_side_by_side(n_particles: int, n_iterations: int, repeat: int) -> dict[str, Any]:
+    """The three tunings at once (``tune_table3``: one thread each, what ``aiactl reproduce`` runs):
+    the best wall time of `repeat` rounds, its process CPU time, and the optima."""
+    from aiactl.paper.table3 import QUICK, tune_table3
+    setup = dict(setting_setup("paper"), tune_dt=DT, tune_t_end=T_END, plant=ipa_paper(), reference=100.0,
+                 diverge_limit=None)  # the set-up of bench_tunings (tune's default limit)
+    quick = (n_particles, n_iterations) == (QUICK["n_particles"], QUICK["n_iterations"])
+    if not quick and (n_particles, n_iterations) != (30, 100):
+        raise ValueError("tune_table3 runs 30 x 100 (or the quick swarms)")
+    best: dict[str, Any] | None = None
+    for _ in range(repeat):
+        w0, c0 = time.perf_counter(), time.process_time()
+        res = tune_table3(setup, quick=quick, seed=1)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        if best is None or wall < best["wall_s"]:
+            best = {"wall_s": wall, "cpu_s": cpu, "best": {k: r.best_params for k, r in res.items()},
+                    "best_cost": {k: r.best_cost for k, r in res.items()}}
+    assert best is not None
+    return best
 
 
 def bench_tunings(n_particles: int, n_iterations: int, repeat: int) -> dict[str, Any]:
@@ -167,10 +246,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="write the numbers to this JSON file")
     ap.add_argument("--repeat", type=int, default=2, help="rounds per tuning; the fastest is kept")
     ap.add_argument("--quick", action="store_true", help="10 particles x 10 iterations (smoke test)")
+    ap.add_argument("--abandonment", action="store_true",
+                    help="also measure what an exact early abandonment of the runs could save (re-runs the swarms)")
     args = ap.parse_args(argv)
     n_p, n_i = (10, 10) if args.quick else (30, 100)
 
     tunings = bench_tunings(n_p, n_i, args.repeat)
+    side = bench_side_by_side(n_p, n_i, args.repeat)
     total = sum(v["wall_s"] for v in tunings.values())
     total_sim = sum(v["sim_s"] for v in tunings.values())
     total_build = sum(v["build_s"] for v in tunings.values())
@@ -190,8 +272,10 @@ def main(argv: list[str] | None = None) -> int:
         best = ", ".join(f"{k} = {x:.4g}" for k, x in v["best"].items())
         print(f"{label:<10}{v['wall_s']:>9.3f}{v['sim_s']:>9.3f}{v['build_s']:>10.4f}"
               f"{v['n_runs']:>7}{v['n_diverged']:>10}{v['ns_per_run_step']:>13.1f}  {best}")
-    print(f"{'total':<10}{total:>9.3f}{total_sim:>9.3f}{total_build:>10.4f}{n_runs:>7}"
-          f"   (target <= 1 s)")
+    print(f"{'total':<10}{total:>9.3f}{total_sim:>9.3f}{total_build:>10.4f}{n_runs:>7}   (one after the other)")
+    same = all(side["best"][k] == v["best"] for k, v in tunings.items())
+    print(f"{'side by side':<10}{side['wall_s']:>9.3f}   (tune_table3: one thread each; CPU {side['cpu_s']:.3f} s; "
+          f"target <= 0.5 s: {'met' if side['wall_s'] <= 0.5 else 'missed'}; the same optima: {same})")
     print(f"table3('paper') end to end (3 tunings + re-evaluation at dt = 1e-4 s over 15 s): "
           f"{t_table3:.3f} s")
     print("building one swarm's configuration list (30 x dataclasses.replace): "
@@ -212,16 +296,22 @@ def main(argv: list[str] | None = None) -> int:
               f"{pc['estimate_s'] / total:>11.0f}x")
         print(f"  (timed on {pc['sampled_runs']} run; y(t_end) = {pc['y_end_check']:.5g}, "
               f"python-control {pc['version']})")
+    aband = abandonment_bound(n_p, n_i) if args.abandonment else None
+    if aband is not None:
+        print("\nexact early abandonment (a run stops once its running ITAE exceeds its particle's personal best):")
+        print(f"{'tuning':<10}{'runs that stop':>16}{'run-steps left':>16}{'in 16-lane blocks':>19}")
+        for label, v in aband.items():
+            print(f"{label:<10}{v['abandoned']:>16.1%}{v['run_steps_left']:>16.1%}{v['block_lane_steps_left']:>19.1%}")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"(machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"load average {load:.2f} at the end; single-threaded)")
+          f"load average {load:.2f} at the end; one after the other: each tuning's batches on the batch threads)")
     if args.json:
         payload = {
             "setting": "paper", "n_particles": n_p, "n_iterations": n_i, "t_end": T_END, "dt": DT,
-            "tunings": tunings, "total_s": total, "total_sim_s": total_sim,
+            "tunings": tunings, "total_s": total, "side_by_side": side, "total_sim_s": total_sim,
             "total_build_s": total_build, "n_runs": n_runs, "table3_paper_s": t_table3,
             "build_one_swarm_s": build, "python_loop": loop, "python_control": pc,
-            "target_s": 1.0, "load_average": load, "python": sys.version.split()[0],
+            "abandonment": aband, "target_s": 0.5, "load_average": load, "python": sys.version.split()[0],
         }
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(payload, fh, indent=2)
