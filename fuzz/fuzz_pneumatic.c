@@ -17,7 +17,12 @@
  *    state stays finite with 0 <= x <= stroke;
  *  - aia_pneu_advance_lanes gives each plant the state and status
  *    aia_pneu_advance gives it alone (the plant beside one with the other
- *    integrator, rk_tol 0 or 1e-6).
+ *    integrator, rk_tol 0 or 1e-6);
+ *  - in closed loop (one input of two), every run of an aia_sim_batch of
+ *    NB_RUNS pneumatic runs (the pneumatic lanes of the batch kernel: both
+ *    integrators, PI gains, references, sensor noise and the positioning
+ *    figures varied per run) is what aia_sim_run gives it alone: status,
+ *    summary and final plant state, bit for bit.
  * The work of one input is bounded (about 500 RK4 steps) so that the
  * fuzzer stays fast; calls that would take more are only checked by
  * aia_pneu_check_dt.
@@ -30,6 +35,27 @@
 #else
 #define FZ_EPS DBL_EPSILON
 #endif
+
+#define NB_RUNS 5
+#define NB_STEPS 48
+
+static int same_summary(const aia_summary *a, const aia_summary *b)
+{
+    const aia_real *x = &a->iae, *y = &b->iae;
+    int i;
+    for (i = 0; i < 13; i++) { /* iae .. final_kd */
+        if (!fz_same(x[i], y[i])) {
+            return 0;
+        }
+    }
+    return a->n_faults == b->n_faults && a->diverged_at == b->diverged_at && fz_same(a->hunt_pp, b->hunt_pp) &&
+           fz_same(a->hunt_mean_abs_e, b->hunt_mean_abs_e) && fz_same(a->max_kp, b->max_kp) &&
+           a->n_reversals == b->n_reversals && fz_same(a->overshoot_abs, b->overshoot_abs) &&
+           fz_same(a->overshoot_excess, b->overshoot_excess) && fz_same(a->settling_time_w, b->settling_time_w) &&
+           fz_same(a->t_arrive, b->t_arrive) && fz_same(a->load_err, b->load_err) &&
+           fz_same(a->load_recovery, b->load_recovery) && a->n_valve_reversals == b->n_valve_reversals &&
+           a->n_stop == b->n_stop;
+}
 
 static int same_state(const aia_pneu *a, const aia_pneu *b)
 {
@@ -177,5 +203,70 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     FZ_PROMISE(aia_pneu_reset(&s) == AIA_OK);
     FZ_PROMISE(fz_same(s.x, p.x_init) && s.time == 0);
+
+    /* closed loop: a batch of NB_RUNS runs of this plant (odd runs with the
+     * other integrator) equals each run alone; the work bounded as above */
+    if (in.n > 0 && (fz_u8(&in) & 1u)) {
+        aia_ctrl cb[NB_RUNS], c1;
+        aia_plant pb[NB_RUNS], p1;
+        aia_pneu q[NB_RUNS];
+        aia_sim_opts ob[NB_RUNS];
+        aia_summary sb[NB_RUNS], s1;
+        aia_status sr[NB_RUNS], want = AIA_OK;
+        static aia_real rr[NB_RUNS][NB_STEPS];
+        const int pick = fz_int(&in, 0, 3);
+        const aia_real dt = pick == 0 ? p.t_pwm : (pick == 1 ? p.t_pwm * (aia_real)0.1
+                                                             : (aia_real)(1e-3 * (double)fz_int(&in, 1, 8)));
+        const double cost = NB_STEPS * ((double)dt / (double)p.dt_int + 4.0 * (double)dt / (double)p.t_pwm);
+        if (!(cost <= 4.0 * WORK_BUDGET) || aia_pneu_check_dt(&s, dt) != AIA_OK) {
+            return 0;
+        }
+        for (i = 0; i < NB_RUNS; i++) {
+            aia_ctrl_config cfg;
+            const aia_real target = (aia_real)((double)fz_int(&in, 0, 255) / 255.0 * 1000.0 * (double)p.stroke);
+            if (aia_pneu_init(&q[i], (i & 1) ? &p3 : &p) != AIA_OK) {
+                q[i] = s; /* the other integrator refused this plant */
+            }
+            FZ_PROMISE(aia_plant_from_pneu(&pb[i], &q[i]) == AIA_OK);
+            aia_ctrl_config_default(&cfg);
+            cfg.dt = dt;
+            cfg.kp = (aia_real)fz_int(&in, 1, 64);
+            cfg.ki = (aia_real)(0.25 * fz_int(&in, 0, 32));
+            cfg.u_min = -100;
+            cfg.u_max = 100;
+            if (aia_ctrl_init(&cb[i], &cfg) != AIA_OK) {
+                return 0; /* a control period the controller refuses */
+            }
+            aia_sim_opts_default(&ob[i], NB_STEPS, dt);
+            ob[i].noise_std = (aia_real)(0.001 * fz_int(&in, 0, 10));
+            ob[i].noise_seed = (uint64_t)i + 1;
+            ob[i].y_quantum = (i & 2) ? (aia_real)0.01 : 0;
+            ob[i].y_initial = aia_pneu_output(&q[i]);
+            ob[i].hunt = i & 1;
+            ob[i].pos = i < 3;
+            for (k = 0; k < NB_STEPS; k++) {
+                rr[i][k] = target;
+            }
+        }
+        for (i = 0; i < NB_RUNS; i++) {
+            FZ_PROMISE(aia_plant_from_pneu(&p1, &q[i]) == AIA_OK);
+            c1 = cb[i];
+            sr[i] = aia_sim_run(&c1, &p1, &ob[i], rr[i], NULL, &s1);
+            FZ_PROMISE(sr[i] == AIA_OK || sr[i] == AIA_WARN_DIVERGED);
+            if (want == AIA_OK && sr[i] < 0) {
+                want = sr[i];
+            }
+            q[i] = p1.m.pneu; /* the state at the end, and its summary in sb's place */
+            memcpy(&sb[i], &s1, sizeof s1);
+        }
+        {
+            aia_summary sm[NB_RUNS];
+            FZ_PROMISE(aia_sim_batch(NB_RUNS, cb, pb, ob, 1, &rr[0][0], NB_STEPS, NULL, sm) == want);
+            for (i = 0; i < NB_RUNS; i++) {
+                FZ_PROMISE(same_summary(&sm[i], &sb[i]));
+                FZ_PROMISE(same_state(&pb[i].m.pneu, &q[i]));
+            }
+        }
+    }
     return 0;
 }
