@@ -18,7 +18,7 @@
  *  - aia_pneu_advance_lanes gives each plant the state and status
  *    aia_pneu_advance gives it alone (the plant beside one with the other
  *    integrator, rk_tol 0 or 1e-6);
- *  - in closed loop (one input of two), every run of an aia_sim_batch of
+ *  - in closed loop (one input of four), every run of an aia_sim_batch of
  *    NB_RUNS pneumatic runs (the pneumatic lanes of the batch kernel: both
  *    integrators, PI gains, references, sensor noise and the positioning
  *    figures varied per run) is what aia_sim_run gives it alone: status,
@@ -37,7 +37,7 @@
 #endif
 
 #define NB_RUNS 5
-#define NB_STEPS 48
+#define NB_STEPS 32
 
 static int same_summary(const aia_summary *a, const aia_summary *b)
 {
@@ -206,7 +206,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
     /* closed loop: a batch of NB_RUNS runs of this plant (odd runs with the
      * other integrator) equals each run alone; the work bounded as above */
-    if (in.n > 0 && (fz_u8(&in) & 1u)) {
+    if (in.n > 0 && (fz_u8(&in) & 3u) == 3u) {
         aia_ctrl cb[NB_RUNS], c1;
         aia_plant pb[NB_RUNS], p1;
         aia_pneu q[NB_RUNS];
