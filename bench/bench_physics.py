@@ -11,7 +11,9 @@
    x 6 s) with 2 threads (target <= 30 s), and every family (target <= 3 min; the default integrator
    only, ``--skip-families`` leaves it out);
 4. the 10,000-run physics sweep of bench/bench_sweep.py on 2 processes (target <= 10 s);
-   ``--sweep-runs N`` times N runs and scales to 10,000.
+   ``--sweep-runs N`` times N runs and scales to 10,000.  Then where its CPU goes: per run in the
+   worker processes, of which the C batch alone (timed in this process on 200 of the runs), and in
+   the main process, with the wall time that CPU allows on 2 free cores.
 
 Rows 1-2 are CPU time of the process (``time.process_time``, one thread at work: a busy machine
 deschedules a process, it does not slow its instructions much); rows 3-4 wall time on 2 cores, with the CPU time of the process
@@ -39,6 +41,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from aiactl import PI, NonlinearAIA, Sensor, simulate, simulate_batch
 from aiactl.pneumatic import PneumaticPlant, pneumatic_plant
@@ -54,9 +57,14 @@ def cpu_time(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
     return median_time(fn, repeat, clock=time.process_time)
 
 
-def _cpu() -> float:
+def _cpu2() -> tuple[float, float]:
+    """CPU seconds of this process and of its finished children (the sweep's worker processes)."""
     me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
+
+
+def _cpu() -> float:
+    return sum(_cpu2())
 
 TOL = 1e-6
 PI_PAPER = PI(kp=27.0, ki=3.5, u_min=-100.0, u_max=100.0)
@@ -113,12 +121,47 @@ def sweep(tol: float, runs: int) -> float:
     sw.run(bs.spec_of(bs.short(text).format(samples=2), "physics"), workers=1)
     d = Path(tempfile.mkdtemp(prefix="aiactl-bench-physics-"))
     try:
-        c0, t0 = _cpu(), time.perf_counter()
+        (m0, k0), t0 = _cpu2(), time.perf_counter()
         sw.run(spec, d / "out", workers=2)
-        CPU["last"] = (_cpu() - c0) * 10_000 / runs
-        return (time.perf_counter() - t0) * 10_000 / runs
+        wall = time.perf_counter() - t0
+        m1, k1 = _cpu2()
+        CPU["last"] = (m1 - m0 + k1 - k0) * 10_000 / runs
+        # where the CPU goes: the C batch (timed in one process on 200 of the runs) against the rest
+        # of a worker (drawing the runs, the C structs, the chunk's table and Parquet bytes) and the
+        # main process (writing the chunks, results.parquet, the summary)
+        n_c = min(runs, 200)
+        kern = _sweep_kernel_ms(spec, n_c)
+        SPLIT[tol] = {"wall_s": wall, "main_ms": (m1 - m0) / runs * 1e3, "workers_ms": (k1 - k0) / runs * 1e3,
+                      "kernel_ms": kern}
+        return wall * 10_000 / runs
     finally:
         shutil.rmtree(d, ignore_errors=True)
+
+
+SPLIT: dict[float, dict[str, float]] = {}
+
+
+def _sweep_kernel_ms(spec: Any, n: int) -> float:
+    """CPU ms per run of the C batch call alone on the sweep's first n runs (one thread, this process)."""
+    import importlib
+    from aiactl.sweep import engine
+    sim = importlib.import_module("aiactl.simulate")
+    acc = [0.0]
+    orig = getattr(sim, "_call_interruptibly")
+
+    def timed(*a: Any, **k: Any) -> Any:
+        c0 = time.process_time()
+        try:
+            return orig(*a, **k)
+        finally:
+            acc[0] += time.process_time() - c0
+
+    setattr(sim, "_call_interruptibly", timed)
+    try:
+        engine._table(spec, spec.batch(range(n)))
+    finally:
+        setattr(sim, "_call_interruptibly", orig)
+    return acc[0] / n * 1e3
 
 
 def main() -> None:
@@ -167,6 +210,10 @@ def main() -> None:
     if a.sweep_runs > 0:
         row(f"4. physics sweep, 10,000 runs, 2 processes (from {a.sweep_runs:,})",
             lambda t: sweep(t, a.sweep_runs), "s", "<= 10 s", lambda v: v <= 10)
+    for tol, sp in SPLIT.items():
+        print(f"   sweep, rk_tol {tol:g}: CPU per run {sp['workers_ms']:.3f} ms in the workers (of which the C batch "
+              f"{sp['kernel_ms']:.3f} ms), {sp['main_ms']:.3f} ms in the main process; 10,000 runs on 2 free cores "
+              f"need at least {10_000 * (sp['workers_ms'] + sp['main_ms']) / 2e3:.1f} s (target <= 10 s)")
     load1 = os.getloadavg()[0]
     print(f"load average {load1:.1f} at the end")
     print()
@@ -182,6 +229,9 @@ def main() -> None:
               f"| {r['target'].replace('>=', '≥').replace('<=', '≤')} | {'**met**' if r['met'] else '**missed**'} |")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        for r in rows:
+            if r["case"].startswith("4."):
+                r["cpu_split"] = {str(k): v for k, v in SPLIT.items()}
         with open(a.json, "w") as fh:
             json.dump(rows, fh, indent=2)
 
