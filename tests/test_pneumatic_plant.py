@@ -107,3 +107,22 @@ def test_rk_tol_is_a_checked_field():
         PneumaticParams(rk_tol=-1.0)
     p = plant_from_toml({"type": "pneumatic", "params": {"rk_tol": 1e-6}})
     assert p.params.rk_tol == 1e-6
+
+
+def test_params_replace_is_dataclasses_replace():
+    """PneumaticParams.replace (the sweep's copy per run) gives what dataclasses.replace gives, and
+    refuses what it refuses with the same message."""
+    import dataclasses
+    base = PneumaticParams(mass=0.7)
+    for ch in ({"mass": 0.9}, {"f_static": 10, "f_coulomb": 6.0, "c_viscous": 12.5}, {}, {"rk_tol": 0}):
+        a, b = base.replace(**ch), dataclasses.replace(base, **ch)
+        assert a == b and a is not base
+        assert all(type(getattr(a, n)) is float and getattr(a, n) == getattr(b, n) for n in C_FIELDS)
+    for ch in ({"mass": "1"}, {"mass": True}, {"mass": -1.0}, {"f_coulomb": 9.0}, {"b_out": 0.4, "mass": None}):
+        with pytest.raises(ConfigError) as e1:
+            base.replace(**ch)
+        with pytest.raises(ConfigError) as e2:
+            dataclasses.replace(base, **ch)
+        assert str(e1.value) == str(e2.value)
+    with pytest.raises(ConfigError, match="unknown field"):
+        base.replace(bore_x=1.0)

@@ -185,7 +185,22 @@ class PneumaticParams:
         bad = sorted(set(changes) - set(C_FIELDS))
         if bad:
             raise ConfigError(f"unknown field(s) {bad}; accepted: {list(C_FIELDS)}", "PneumaticParams")
-        return dataclasses.replace(self, **changes)
+        if type(self) is not PneumaticParams:
+            return dataclasses.replace(self, **changes)
+        # what dataclasses.replace gives, without converting and checking the unchanged fields again
+        # (they are floats of a validated copy): the changed ones as __post_init__ takes them (in
+        # field order, the same message), then the C core's check of the whole (a sweep makes one
+        # copy per run)
+        new = object.__new__(PneumaticParams)
+        new.__dict__.update(self.__dict__)
+        for name in C_FIELDS:
+            if name in changes:
+                v = changes[name]
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ConfigError(f"must be a number ({FIELD_DOCS[name]}), got {v!r}", name)
+                object.__setattr__(new, name, float(v))
+        new.validate()
+        return new
 
     def as_tuple(self) -> tuple[float, ...]:
         """Values in C struct order."""
