@@ -316,6 +316,13 @@ static void aia_trace_fill_nan(aia_trace *tr, long from, long n)
 #define AIA_KF_LEANH (AIA_KF_LEAN | AIA_KF_HUNT)
 /* the lean set with the derivative (Table 3's PSO PID; batch kernel only) */
 #define AIA_KF_LEANPID (AIA_KF_LEAN | AIA_KF_PID)
+/* batch kernel only, plant orders 1-3: no adaptation (a PI: Table 3's PSO PI), no adaptation
+ * with the derivative (PSO PID), fixed-eta adaptation without the nonlinear eta(e) (PSO AIA).
+ * In a lane the gates are compile-time (AIA_B_GATE of the kernel), so a PI in the lean kernel
+ * computed the whole adaptive law, cosh included, and selected it away: about twice the work. */
+#define AIA_KF_PLAIN 0u
+#define AIA_KF_PLAINPID AIA_KF_PID
+#define AIA_KF_FIXED AIA_KF_ADAPT
 #define AIA_KF_FULL 0x1FFu
 
 /* features a lane may need (a superset of every condition its AIA_B_GATEs test) */
@@ -1671,7 +1678,10 @@ AIA_INLINE void aia_kern_run(const aia_blk_src *src, const int N, const unsigned
  * AIA_KN_TOP (up to 8), and the feature sets: "lean" (fixed or nonlinear
  * adaptation, no safeguard, no PID, no quantiser: the PSO populations of the
  * paper), "leanh" (lean with the hunting figures), "leanpid" (lean with the
- * derivative: the PSO PID of the paper) and "full" (anything) */
+ * derivative: the PSO PID of the paper) and "full" (anything); for orders 1-3
+ * also "plain" (no adaptation), "plainpid" (no adaptation, the derivative)
+ * and "fixed" (fixed-eta adaptation): the smallest set that holds a block's
+ * features is taken (aia_blk_dispatch) */
 #define AIA_KERNEL_DEF(name, N, FEAT)                                                    \
     AIA_KERNEL_ATTR static void name(const aia_blk_src *src)                             \
     {                                                                                    \
@@ -1685,6 +1695,9 @@ AIA_KERNEL_DEF(aia_kern_low_leanh, AIA_KN_LOW, AIA_KF_LEANH)
 AIA_KERNEL_DEF(aia_kern_top_leanh, AIA_KN_TOP, AIA_KF_LEANH)
 AIA_KERNEL_DEF(aia_kern_low_leanpid, AIA_KN_LOW, AIA_KF_LEANPID)
 AIA_KERNEL_DEF(aia_kern_top_leanpid, AIA_KN_TOP, AIA_KF_LEANPID)
+AIA_KERNEL_DEF(aia_kern_low_plain, AIA_KN_LOW, AIA_KF_PLAIN)
+AIA_KERNEL_DEF(aia_kern_low_plainpid, AIA_KN_LOW, AIA_KF_PLAINPID)
+AIA_KERNEL_DEF(aia_kern_low_fixed, AIA_KN_LOW, AIA_KF_FIXED)
 
 /* plant order class of an order n (0: not for the kernel) */
 static int aia_kn_class(int n)
@@ -1711,7 +1724,13 @@ static void aia_blk_dispatch(const aia_blk_src *src, int cls, unsigned feat)
     const int lean = (feat & ~AIA_KF_LEAN) == 0, leanh = (feat & ~AIA_KF_LEANH) == 0;
     const int leanpid = (feat & ~AIA_KF_LEANPID) == 0;
     if (cls == AIA_KN_LOW) {
-        if (lean) {
+        if (feat == AIA_KF_PLAIN) {
+            aia_kern_low_plain(src);
+        } else if ((feat & ~AIA_KF_PLAINPID) == 0) {
+            aia_kern_low_plainpid(src);
+        } else if ((feat & ~AIA_KF_FIXED) == 0) {
+            aia_kern_low_fixed(src);
+        } else if (lean) {
             aia_kern_low_lean(src);
         } else if (leanh) {
             aia_kern_low_leanh(src);

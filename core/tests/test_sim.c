@@ -377,6 +377,71 @@ static void test_batch(void)
     AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, 1, r, NBS, NULL, sb), AIA_ERR_SIM_OPTIONS);
 }
 
+/* The kernels without the nonlinear adaptation (aia_blk_dispatch picks the smallest feature set
+ * of a block): blocks of PIs (no adaptation), PIDs (no adaptation) and fixed-eta AIA PIs, and a
+ * block of them mixed, each run bit for bit aia_sim_run's (traces, summary, end state). */
+#define NV 20
+static void test_kernel_variants(void)
+{
+    static aia_ctrl cb[NV], cs[NV];
+    static aia_plant pb[NV], ps[NV];
+    static aia_real r[NBS];
+    static aia_real yb[NV][NBS], ys[NV][NBS], kb[NV][NBS], ks[NV][NBS];
+    aia_trace tb[NV], ts[NV];
+    aia_summary sb[NV], ss[NV];
+    aia_sim_opts o;
+    int kind, i, k;
+    for (k = 0; k < NBS; k++) {
+        r[k] = k < 10 ? 0 : 1;
+    }
+    for (kind = 0; kind < 4; kind++) { /* PI, PID, fixed-eta AIA, the three mixed */
+        for (i = 0; i < NV; i++) {
+            aia_ctrl_config cfg;
+            const int kd = kind == 3 ? i % 3 : kind;
+            aia_real x0[2];
+            pi_config(&cfg, (aia_real)0.01, (aia_real)(1 + 0.2 * i), (aia_real)(0.5 + 0.1 * i));
+            if (kd == 1) {
+                cfg.kd = (aia_real)0.05;
+                cfg.deriv = AIA_DERIV_MEASUREMENT;
+                cfg.d_filter_tau = (aia_real)0.02;
+            } else if (kd == 2) {
+                cfg.adapt = AIA_ADAPT_FIXED;
+                cfg.eta = (aia_real)(0.05 * i);
+            }
+            AIA_CHECK_EQ_INT(aia_ctrl_init(&cb[i], &cfg), AIA_OK);
+            x0[0] = (aia_real)(0.01 * i);
+            x0[1] = 0;
+            make_lss_plant(&pb[i], i % 2 ? C2b : C2a, 0, x0);
+            memset(&tb[i], 0, sizeof tb[i]);
+            memset(&ts[i], 0, sizeof ts[i]);
+            tb[i].y = yb[i];
+            tb[i].ki = kb[i];
+            ts[i].y = ys[i];
+            ts[i].ki = ks[i];
+        }
+        memcpy(cs, cb, sizeof cb);
+        memcpy(ps, pb, sizeof pb);
+        memset(sb, 0, sizeof sb); /* the padding of the structs too */
+        memset(ss, 0, sizeof ss);
+        aia_sim_opts_default(&o, NBS, (aia_real)0.01);
+        o.diverge_limit = 50;
+        AIA_CHECK_EQ_INT(aia_sim_batch(NV, cb, pb, &o, 0, r, 0, tb, sb), AIA_OK);
+        for (i = 0; i < NV; i++) {
+            aia_status st = aia_sim_run(&cs[i], &ps[i], &o, r, &ts[i], &ss[i]);
+            AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
+        }
+        AIA_CHECK(memcmp(yb, ys, sizeof yb) == 0);
+        AIA_CHECK(memcmp(kb, ks, sizeof kb) == 0);
+        AIA_CHECK(memcmp(sb, ss, sizeof sb) == 0);
+        AIA_CHECK(memcmp(cb, cs, sizeof cb) == 0);
+        AIA_CHECK(memcmp(pb, ps, sizeof pb) == 0);
+        AIA_CHECK(isfinite(sb[3].itae) && sb[3].itae != sb[4].itae);
+        if (kind == 2) {
+            AIA_CHECK(kb[7][NBS - 1] != kb[7][0]); /* the gains adapted */
+        }
+    }
+}
+
 /* ----------------------------------------------------------------- sensor */
 
 static void sensor_run(const aia_sim_opts *o, aia_real *y, aia_real *ym, aia_real *u)
@@ -1006,6 +1071,7 @@ int main(void)
     AIA_RUN(test_closed_loop_exact);
     AIA_RUN(test_summary);
     AIA_RUN(test_batch);
+    AIA_RUN(test_kernel_variants);
     AIA_RUN(test_hunting_hand);
     AIA_RUN(test_hunting_batch);
     AIA_RUN(test_positioning_hand);
