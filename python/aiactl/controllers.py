@@ -375,8 +375,9 @@ class _Base:
 
 
 #: What a configuration caches in its ``__dict__`` besides its fields (:meth:`_Base._c_fill`,
-#: :meth:`_Base._replaced`): never copied to another configuration.
-_C_CACHES = ("_c_fills", "_c_check", "_c_origin")
+#: :meth:`_Base._replaced`, the validated rows of ``aiactl.simulate._config_row``): never copied
+#: to another configuration.
+_C_CACHES = ("_c_fills", "_c_check", "_c_origin", "_c_rows")
 
 
 @_document

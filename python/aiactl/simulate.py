@@ -670,17 +670,26 @@ def _ref_table(core: Core, refs: Sequence[Reference], dt: float, t: np.ndarray) 
     return _RefTable(rows, tuple(keep))
 
 
-def _config_row(core: Core, cfg: Any, dt: float) -> np.ndarray:
-    """The validated ``aia_ctrl_config`` of a configuration at dt as a row of bytes (cached: a small
-    batch, such as one run or a PSO swarm around the same few configurations, converts each once)."""
+def _config_row(core: Core, cfg: Any, dt: float) -> bytes:
+    """The validated ``aia_ctrl_config`` of a configuration at dt as bytes, cached on the object
+    (as its filled configuration is, ``_c_fills``), else by value: a small batch, such as one run or
+    a PSO swarm around the same few configurations, converts each once."""
+    own = getattr(cfg, "__dict__", None)
+    if own is not None:
+        rows = own.setdefault("_c_rows", {})
+        key = (dt, core.precision)
+        got = rows.get(key)
+        if got is None:
+            got = rows[key] = _config_row_of(core, cfg, dt)
+        return got
     try:
         return _config_row_cached(core, cfg, dt)
     except TypeError:  # an unhashable configuration
         return _config_row_of(core, cfg, dt)
 
 
-def _config_row_of(core: Core, cfg: Any, dt: float) -> np.ndarray:
-    return np.frombuffer(core.ffi.buffer(cfg.c_config(dt, core)), dtype=_struct_dtype(core, "aia_ctrl_config"))[0]
+def _config_row_of(core: Core, cfg: Any, dt: float) -> bytes:
+    return bytes(core.ffi.buffer(cfg.c_config(dt, core)))
 
 
 _config_row_cached = functools.lru_cache(maxsize=1024)(_config_row_of)
@@ -1369,23 +1378,25 @@ def _run_inputs(core: Core, plants: Any, references: Any, sensor: Any, n_runs: i
 
 
 def _config_table(core: Core, ctrls_list: Sequence[Any], dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """(rows, index): a validated C config per distinct configuration, and the row of each run's."""
+    """(rows, index): a validated C config per distinct configuration, and the row of each run's.
+
+    Each configuration object is converted (or looked up) once; configurations with the same C
+    configuration share a row (a million equal ones take one).
+    """
     cfg_index = np.empty(len(ctrls_list), dtype=np.int64)
-    distinct: dict[Any, int] = {}
-    firsts: list[int] = []
+    by_obj: dict[int, int] = {}
+    by_row: dict[bytes, int] = {}
+    rows: list[bytes] = []
     for i, cfg in enumerate(ctrls_list):
-        try:
-            key: Any = cfg
-            g = distinct.setdefault(key, len(firsts))
-        except TypeError:  # an unhashable configuration: a group of its own
-            g = len(firsts)
-        if g == len(firsts):
-            firsts.append(i)
+        g = by_obj.get(id(cfg))
+        if g is None:
+            row = _config_row(core, cfg, dt)
+            g = by_row.setdefault(row, len(rows))
+            if g == len(rows):
+                rows.append(row)
+            by_obj[id(cfg)] = g
         cfg_index[i] = g
-    cfg_rows = np.empty(len(firsts), dtype=_struct_dtype(core, "aia_ctrl_config"))
-    for g, i in enumerate(firsts):
-        cfg_rows[g] = _config_row(core, ctrls_list[i], dt)
-    return cfg_rows, cfg_index
+    return np.frombuffer(b"".join(rows), dtype=_struct_dtype(core, "aia_ctrl_config")), cfg_index
 
 
 class BatchRunner:
@@ -1540,7 +1551,7 @@ def _single_run(core: Core, plant: Any, cfg: Any, reference: Any, sensor: Any, l
         ffi.memmove(base + _OFF[core.precision][1], xb, len(xb))
         u0 = float(u0a[0])
     ccfg = ffi.new("aia_ctrl_config *")
-    ffi.memmove(ccfg, _config_row(core, cfg, dt).tobytes(), ffi.sizeof("aia_ctrl_config"))
+    ffi.memmove(ccfg, _config_row(core, cfg, dt), ffi.sizeof("aia_ctrl_config"))
     ctrl = ffi.new("aia_ctrl *")
     st = lib.aia_ctrl_init(ctrl, ccfg)
     if st != 0:
