@@ -19,14 +19,14 @@ from .errors import ConfigError, CoreError  # noqa: E402
 from .plant_io import load_plant, plant_from_toml  # noqa: E402
 from .plants import StateSpace, TransferFunction, ipa_paper  # noqa: E402
 from .references import ArrayReference, MultiStep, Ramp, Sine, Step  # noqa: E402
-from .simulate import (FLAGS, POSITIONING_FIELDS, SUMMARY_FIELDS, BatchResult, Positioning, Response, Sensor,  # noqa: E402
-                       simulate, simulate_batch)
+from .simulate import (FLAGS, POSITIONING_FIELDS, SUMMARY_FIELDS, TRACE_NAMES, BatchResult, BatchRunner,  # noqa: E402
+                       Positioning, Response, Sensor, Traces, simulate, simulate_batch)
 
 __all__ = [
     "__version__", "PI", "PID", "AIA", "NonlinearAIA", "Controller", "controller_from_toml",
     "TransferFunction", "StateSpace", "ipa_paper", "load_plant", "plant_from_toml",
     "Step", "MultiStep", "Ramp", "Sine", "ArrayReference",
     "Sensor", "Response", "BatchResult", "simulate", "simulate_batch", "FLAGS", "SUMMARY_FIELDS",
-    "Positioning", "POSITIONING_FIELDS",
+    "Positioning", "POSITIONING_FIELDS", "TRACE_NAMES", "Traces", "BatchRunner",
     "ConfigError", "CoreError",
 ]
