@@ -67,6 +67,28 @@ def test_tune_through_the_runner_is_the_tune_of_simulate_batch(monkeypatch):
     assert np.array_equal(fast.pso.best_x, plain.pso.best_x) and fast.best_cost == plain.best_cost
 
 
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_swarm_rows_written_straight_from_the_positions_change_nothing(monkeypatch, precision):
+    # kp beyond [kp_min, kp_max] is refused: those swarms take the slow path, which refuses the particle
+    base = AIA(kp=20, ki=3.5, eta=0.01, kp_min=1.0, kp_max=50.0)
+    space = ["kp=0.9:50.5", "ki=0:20", "eta=1e-4:1:log"]
+
+    def run():
+        return tune(ipa_paper(), base, space, "itae", t_end=1.0, precision=precision,
+                    options=PSOOptions(n_particles=12, n_iterations=12, seed=5))
+
+    used = []
+    of = tuning_mod._DirectRows.of
+    monkeypatch.setattr(tuning_mod._DirectRows, "of", lambda self, X: used.append(of(self, X)) or used[-1])
+    fast = run()
+    assert sum(r is not None for r in used) >= 3  # the rows path ran ...
+    monkeypatch.setattr(tuning_mod._DirectRows, "of", lambda self, X: None)
+    slow = run()
+    assert np.array_equal(fast.pso.history.costs, slow.pso.history.costs)
+    assert np.array_equal(fast.n_worst, slow.n_worst) and fast.best == slow.best
+    assert fast.n_worst.sum() > 0  # ... and refused particles sent swarms to the slow path
+
+
 def test_the_three_tunings_side_by_side_give_what_they_give_one_by_one():
     setup = setting_setup("hardware", quick=True)
 

@@ -82,13 +82,13 @@ def test_each_iteration_is_one_simulate_batch_call(monkeypatch):
         return real(plants, controllers, *a, **k)
 
     monkeypatch.setattr(tuning, "simulate_batch", counting)  # the name tune() calls
-    runner_call = tuning.BatchRunner.__call__
+    runner_run = tuning.BatchRunner._run
 
-    def counting_runner(self, controllers):  # the swarms go through a BatchRunner (the same batch)
-        calls.append(len(controllers))
-        return runner_call(self, controllers)
+    def counting_runner(self, cfg_rows, cfg_index, ki):  # the swarms go through a BatchRunner (the same batch)
+        calls.append(len(ki))
+        return runner_run(self, cfg_rows, cfg_index, ki)
 
-    monkeypatch.setattr(tuning.BatchRunner, "__call__", counting_runner)
+    monkeypatch.setattr(tuning.BatchRunner, "_run", counting_runner)
     opts = PSOOptions(n_particles=12, n_iterations=5)
     res = tune(ipa_paper(), PI(), ["kp=0:200", "ki=0:50"], "itae", t_end=0.5, options=opts, seed=3)
     # initial swarm + 5 iterations, one call each with the whole swarm, then one call

@@ -314,6 +314,23 @@ static void setup_batch(aia_ctrl *c, aia_plant *p, aia_sim_opts *o, aia_real *r)
     }
 }
 
+/* aia_sim_batch of n runs against aia_sim_run of each (cs, ps: copies of cb, pb): the status,
+ * the summaries, controllers and plants the same bytes (the traces are the caller's to compare) */
+static void batch_vs_runs(size_t n, aia_ctrl *cb, aia_plant *pb, aia_ctrl *cs, aia_plant *ps,
+                          const aia_sim_opts *o, size_t ostride, const aia_real *r, size_t rstride,
+                          aia_trace *tb, aia_trace *ts, aia_summary *sb, aia_summary *ss)
+{
+    size_t i;
+    AIA_CHECK_EQ_INT(aia_sim_batch(n, cb, pb, o, ostride, r, rstride, tb, sb), AIA_OK);
+    for (i = 0; i < n; i++) {
+        aia_status st = aia_sim_run(&cs[i], &ps[i], o + i * ostride, r + i * rstride, &ts[i], &ss[i]);
+        AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
+    }
+    AIA_CHECK(memcmp(sb, ss, n * sizeof *sb) == 0);
+    AIA_CHECK(memcmp(cb, cs, n * sizeof *cb) == 0);
+    AIA_CHECK(memcmp(pb, ps, n * sizeof *pb) == 0);
+}
+
 static void test_batch(void)
 {
     static aia_ctrl cb[NB], cs[NB];
@@ -345,19 +362,11 @@ static void test_batch(void)
             ts[i].ki = ks[i];
             ts[i].flags = fs[i];
         }
-        AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, ostride, r, rstride, tb, sb), AIA_OK);
-        for (i = 0; i < NB; i++) {
-            aia_status st = aia_sim_run(&cs[i], &ps[i], o + i * ostride, r + i * rstride, &ts[i],
-                                        &ss[i]);
-            AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
-        }
+        batch_vs_runs(NB, cb, pb, cs, ps, o, ostride, r, rstride, tb, ts, sb, ss);
         AIA_CHECK(memcmp(yb, ys, sizeof yb) == 0);
         AIA_CHECK(memcmp(ub, us, sizeof ub) == 0);
         AIA_CHECK(memcmp(kb, ks, sizeof kb) == 0);
         AIA_CHECK(memcmp(fb, fs, sizeof fb) == 0);
-        AIA_CHECK(memcmp(sb, ss, sizeof sb) == 0);
-        AIA_CHECK(memcmp(cb, cs, sizeof cb) == 0);
-        AIA_CHECK(memcmp(pb, ps, sizeof pb) == 0);
         /* the runs differ from each other, and run 5 diverged */
         AIA_CHECK(memcmp(yb[0], yb[1], sizeof yb[0]) != 0);
         AIA_CHECK(sb[5].diverged_at > 0 && isnan(sb[5].iae));
@@ -412,12 +421,11 @@ static void test_kernel_variants(void)
             x0[0] = (aia_real)(0.01 * i);
             x0[1] = 0;
             make_lss_plant(&pb[i], i % 2 ? C2b : C2a, 0, x0);
-            memset(&tb[i], 0, sizeof tb[i]);
-            memset(&ts[i], 0, sizeof ts[i]);
-            tb[i].y = yb[i];
-            tb[i].ki = kb[i];
-            ts[i].y = ys[i];
-            ts[i].ki = ks[i];
+        }
+        memset(tb, 0, sizeof tb); /* y and ki recorded, in the batch and one by one */
+        memset(ts, 0, sizeof ts);
+        for (i = 0; i < NV; i++) {
+            tb[i].y = yb[i], tb[i].ki = kb[i], ts[i].y = ys[i], ts[i].ki = ks[i];
         }
         memcpy(cs, cb, sizeof cb);
         memcpy(ps, pb, sizeof pb);
@@ -425,16 +433,9 @@ static void test_kernel_variants(void)
         memset(ss, 0, sizeof ss);
         aia_sim_opts_default(&o, NBS, (aia_real)0.01);
         o.diverge_limit = 50;
-        AIA_CHECK_EQ_INT(aia_sim_batch(NV, cb, pb, &o, 0, r, 0, tb, sb), AIA_OK);
-        for (i = 0; i < NV; i++) {
-            aia_status st = aia_sim_run(&cs[i], &ps[i], &o, r, &ts[i], &ss[i]);
-            AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
-        }
+        batch_vs_runs(NV, cb, pb, cs, ps, &o, 0, r, 0, tb, ts, sb, ss);
         AIA_CHECK(memcmp(yb, ys, sizeof yb) == 0);
         AIA_CHECK(memcmp(kb, ks, sizeof kb) == 0);
-        AIA_CHECK(memcmp(sb, ss, sizeof sb) == 0);
-        AIA_CHECK(memcmp(cb, cs, sizeof cb) == 0);
-        AIA_CHECK(memcmp(pb, ps, sizeof pb) == 0);
         AIA_CHECK(isfinite(sb[3].itae) && sb[3].itae != sb[4].itae);
         if (kind == 2) {
             AIA_CHECK(kb[7][NBS - 1] != kb[7][0]); /* the gains adapted */

@@ -1466,17 +1466,26 @@ class BatchRunner:
             A configuration the C core refuses (naming the run), or a count of controllers
             that is neither 1 nor n_runs.
         """
-        core, inp = self.core, self.inputs
         ctrls_list = _broadcast(_controller_list(controllers), self.n_runs, "controllers")
-        cfg_rows, cfg_index = _config_table(core, ctrls_list, self.dt)
+        cfg_rows, cfg_index = _config_table(self.core, ctrls_list, self.dt)
+        ki = np.fromiter((float(c.ki) for c in ctrls_list), dtype=np.float64, count=self.n_runs)
+        return self._run(cfg_rows, cfg_index, ki)
+
+    def _run_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """The summary of the runs with these ``aia_ctrl_config`` rows (one per run, :func:`_struct_dtype`)."""
+        if rows.shape != (self.n_runs,):
+            raise ConfigError(f"{rows.shape} configuration rows for {self.n_runs} runs")
+        return self._run(rows, None, rows["ki"].astype(np.float64))
+
+    def _run(self, cfg_rows: np.ndarray, cfg_index: np.ndarray | None, ki: np.ndarray) -> dict[str, np.ndarray]:
+        core, inp = self.core, self.inputs
 
         def rejected(i: int, st: int) -> None:
             raise ConfigError(f"controller of run {i} rejected: {core.message(st)}")
 
-        ki = np.fromiter((float(c.ki) for c in ctrls_list), dtype=np.float64, count=self.n_runs)
-        summary, _ = _run_batch(core, inp.plants, (cfg_rows, cfg_index), ki, rejected, inp.y0s, inp.table,
-                                inp.limits, inp.sens, self.n_steps, self.dt, self.substeps, self.settle_band, self.w0,
-                                self.hunting, None, self.workers)
+        summary, _ = _run_batch(core, inp.plants, (cfg_rows, cfg_index) if cfg_index is not None else cfg_rows, ki,
+                                rejected, inp.y0s, inp.table, inp.limits, inp.sens, self.n_steps, self.dt,
+                                self.substeps, self.settle_band, self.w0, self.hunting, None, self.workers)
         for k in ("overshoot", "rise_time", "settling_time"):
             summary[k][inp.not_step] = math.nan
         return summary

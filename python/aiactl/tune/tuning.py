@@ -39,7 +39,9 @@ from ..plotting import _finish, _plt
 from ..references import as_reference
 from ..runfile import run_config_toml
 from ..sensor import Sensor
-from ..simulate import BatchRunner, simulate_batch
+from .._schema import ctrl_check
+from ..controllers import _PID_ONLY, C_FIELD
+from ..simulate import BatchRunner, _config_row, _struct_dtype, simulate_batch
 from .objectives import Objective, combine
 from .pso import PSOOptions, PSOResult, pso_minimize
 from .space import ParamSpec, SearchSpace, numeric_fields, parse_param
@@ -647,6 +649,7 @@ class _SwarmCost:
         self.n_worst: list[int] = []
         self.timers = {"build": 0.0, "sim": 0.0}
         self.runner: BatchRunner | None = None
+        self.rows = _DirectRows(space, base, sim)
 
     def _runner(self, n: int) -> BatchRunner | None:
         """The BatchRunner of a swarm of n particles over the scenarios (built on the first swarm)."""
@@ -663,6 +666,18 @@ class _SwarmCost:
     def __call__(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         space, base, objective = self.space, self.base, self.objective
         t0 = time.perf_counter()
+        rows = self.rows.of(X)
+        runner = self._runner(X.shape[0])
+        if rows is not None and runner is not None:  # the swarm's C rows straight from the positions
+            t1 = time.perf_counter()
+            try:
+                summary = summary_with_diverged(runner._run_rows(np.tile(rows, len(self.scen))))
+            except ConfigError:  # a particle the C core refuses: the path below replaces it
+                summary = None
+            if summary is not None:
+                costs = combine(objective.evaluate(summary).reshape(len(self.scen), -1), how=self.combine_how,
+                                weights=self.weights)
+                return self._count(costs, summary, None, t0, t1)
         bad = None
         try:
             configs = [space.apply(base, x) for x in X]
@@ -677,18 +692,83 @@ class _SwarmCost:
         t1 = time.perf_counter()
         costs, summary, rejected = evaluate_configs(
             configs, objective, self.scen, combine_how=self.combine_how, weights=self.weights,
-            fallback=base, sim=self.sim, runner=self._runner(len(configs)))
+            fallback=base, sim=self.sim, runner=runner)
         if bad is not None:
-            rejected = rejected | bad
             costs = np.where(bad, objective.worst_cost, costs)
+        elif not rejected.any():
+            self.rows.check(X, configs)
+        return self._count(costs, summary, bad, t0, t1)
+
+    def _count(self, costs: NDArray[np.float64], summary: Mapping[str, Any], bad: NDArray[np.bool_] | None,
+               t0: float, t1: float) -> NDArray[np.float64]:
+        """Record the swarm's diverged and worst-cost runs and its times; its costs."""
         div = np.asarray(summary["diverged"], dtype=bool).reshape(len(self.scen), -1)
         if bad is not None:
             div = div & ~bad[None, :]
         self.n_div.append(int(div.sum()))
-        self.n_worst.append(int(np.count_nonzero(costs >= objective.worst_cost)))
+        self.n_worst.append(int(np.count_nonzero(costs >= self.objective.worst_cost)))
         self.timers["build"] += t1 - t0
         self.timers["sim"] += time.perf_counter() - t1
         return costs
+
+
+class _DirectRows:
+    """The C configuration rows of a swarm written straight from the positions (no configuration
+    objects), when that gives the bytes of :meth:`SearchSpace.apply` and ``c_config``.
+
+    Only for tuned fields that are plain numeric fields of a controller configuration, each its
+    own C field.  It starts off: :meth:`check` switches it on once a whole swarm built the slow
+    way (every particle accepted) has exactly the bytes these rows give.  Each swarm is also
+    checked as :meth:`SearchSpace.apply` checks a copy (``aia_ctrl_config_explain`` on the
+    configuration with every field, at the base's own dt); a swarm with a particle refused there,
+    or by the C core's ``aia_ctrl_init`` in the run, takes the slow path, which refuses it.
+    """
+
+    def __init__(self, space: SearchSpace, base: Any, sim: Mapping[str, Any]) -> None:
+        self.space, self.base, self.sim = space, base, sim
+        self.on = False
+        self.names: list[str] | None = None
+        is_pid = bool(getattr(base, "is_pid", False))
+        if hasattr(base, "_replaced") and all(
+                "." not in n and isinstance(getattr(base, n, None), float) and C_FIELD.get(n, n) is not None
+                and (is_pid or n not in _PID_ONLY) for n in space.names):
+            self.names = [str(C_FIELD.get(n, n)) for n in space.names]
+
+    def _write(self, row: bytes, X: NDArray[np.float64], core: Any) -> np.ndarray:
+        # n copies of the row's bytes, padding included (np.repeat of a struct dtype copies the fields only)
+        rows = np.frombuffer(bytearray(row * X.shape[0]), dtype=_struct_dtype(core, "aia_ctrl_config"))
+        assert self.names is not None
+        for j, c_name in enumerate(self.names):
+            rows[c_name] = X[:, j]
+        return rows
+
+    def of(self, X: NDArray[np.float64]) -> np.ndarray | None:
+        """The rows of the swarm X, or None (the slow path)."""
+        if not self.on or not np.all(np.isfinite(X)):
+            return None
+        proto = self.base.__dict__.get("_c_check")  # what SearchSpace.apply checks (the double build's struct)
+        if proto is None:
+            return None
+        dbl = load("double")
+        checks = np.ascontiguousarray(self._write(proto, X, dbl))
+        ptr = dbl.ffi.cast("aia_ctrl_config *", dbl.ffi.from_buffer(checks))
+        if any(ctrl_check(ptr + i, dbl) is not None for i in range(X.shape[0])):
+            return None
+        core = load(self.sim["precision"])
+        return self._write(_config_row(core, self.base, float(self.sim["dt"])), X, core)
+
+    def check(self, X: NDArray[np.float64], configs: Sequence[Any]) -> None:
+        """Switch on if the rows of X are the bytes of `configs` (a swarm every particle of which was accepted)."""
+        if self.on or self.names is None or not np.all(np.isfinite(X)):
+            return
+        core = load(self.sim["precision"])
+        dt = float(self.sim["dt"])
+        try:
+            slow = b"".join(_config_row(core, c, dt) for c in configs)
+            fast = self._write(_config_row(core, self.base, dt), X, core).tobytes()
+        except ConfigError:
+            return
+        self.on = fast == slow and "_c_check" in self.base.__dict__
 
 
 def tune(
