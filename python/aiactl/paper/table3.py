@@ -31,8 +31,8 @@ reproduction's report in :mod:`aiactl.paper.verdicts`.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from dataclasses import replace
@@ -262,9 +262,27 @@ def tune_table3(setup: Mapping[str, Any], *, quick: bool = False, progress: Any 
 
     if progress is not None:
         return {label: one(label) for label in TABLE3_BOUNDS}
-    with ThreadPoolExecutor(max_workers=len(TABLE3_BOUNDS), thread_name_prefix="aiactl-table3") as pool:
-        futures = {label: pool.submit(one, label) for label in TABLE3_BOUNDS}
-        return {label: f.result() for label, f in futures.items()}
+    # daemon threads, waited for interruptibly: Ctrl-C raises here at once (the tunings in progress
+    # run on in the background and are dropped), as a long C call does (aiactl.simulate)
+    out: dict[str, Any] = {}
+    errors: dict[str, BaseException] = {}
+
+    def run(label: str) -> None:
+        try:
+            out[label] = one(label)
+        except BaseException as exc:  # handed to the calling thread
+            errors[label] = exc
+
+    threads = [threading.Thread(target=run, args=(label,), name=f"aiactl-table3-{i}", daemon=True)
+               for i, label in enumerate(TABLE3_BOUNDS)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for label in TABLE3_BOUNDS:
+        if label in errors:
+            raise errors[label]
+    return {label: out[label] for label in TABLE3_BOUNDS}
 
 
 def run_table3(setup: Mapping[str, Any], *, quick: bool = False, progress: Any = None,
