@@ -314,6 +314,23 @@ static void setup_batch(aia_ctrl *c, aia_plant *p, aia_sim_opts *o, aia_real *r)
     }
 }
 
+/* aia_sim_batch of n runs against aia_sim_run of each (cs, ps: copies of cb, pb): the status,
+ * the summaries, controllers and plants the same bytes (the traces are the caller's to compare) */
+static void batch_vs_runs(size_t n, aia_ctrl *cb, aia_plant *pb, aia_ctrl *cs, aia_plant *ps,
+                          const aia_sim_opts *o, size_t ostride, const aia_real *r, size_t rstride,
+                          aia_trace *tb, aia_trace *ts, aia_summary *sb, aia_summary *ss)
+{
+    size_t i;
+    AIA_CHECK_EQ_INT(aia_sim_batch(n, cb, pb, o, ostride, r, rstride, tb, sb), AIA_OK);
+    for (i = 0; i < n; i++) {
+        aia_status st = aia_sim_run(&cs[i], &ps[i], o + i * ostride, r + i * rstride, &ts[i], &ss[i]);
+        AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
+    }
+    AIA_CHECK(memcmp(sb, ss, n * sizeof *sb) == 0);
+    AIA_CHECK(memcmp(cb, cs, n * sizeof *cb) == 0);
+    AIA_CHECK(memcmp(pb, ps, n * sizeof *pb) == 0);
+}
+
 static void test_batch(void)
 {
     static aia_ctrl cb[NB], cs[NB];
@@ -345,19 +362,11 @@ static void test_batch(void)
             ts[i].ki = ks[i];
             ts[i].flags = fs[i];
         }
-        AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, ostride, r, rstride, tb, sb), AIA_OK);
-        for (i = 0; i < NB; i++) {
-            aia_status st = aia_sim_run(&cs[i], &ps[i], o + i * ostride, r + i * rstride, &ts[i],
-                                        &ss[i]);
-            AIA_CHECK(st == AIA_OK || st == AIA_WARN_DIVERGED);
-        }
+        batch_vs_runs(NB, cb, pb, cs, ps, o, ostride, r, rstride, tb, ts, sb, ss);
         AIA_CHECK(memcmp(yb, ys, sizeof yb) == 0);
         AIA_CHECK(memcmp(ub, us, sizeof ub) == 0);
         AIA_CHECK(memcmp(kb, ks, sizeof kb) == 0);
         AIA_CHECK(memcmp(fb, fs, sizeof fb) == 0);
-        AIA_CHECK(memcmp(sb, ss, sizeof sb) == 0);
-        AIA_CHECK(memcmp(cb, cs, sizeof cb) == 0);
-        AIA_CHECK(memcmp(pb, ps, sizeof pb) == 0);
         /* the runs differ from each other, and run 5 diverged */
         AIA_CHECK(memcmp(yb[0], yb[1], sizeof yb[0]) != 0);
         AIA_CHECK(sb[5].diverged_at > 0 && isnan(sb[5].iae));
@@ -375,6 +384,63 @@ static void test_batch(void)
     AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, 1, NULL, 0, NULL, NULL), AIA_ERR_NULL);
     o[3].n_steps = 0;
     AIA_CHECK_EQ_INT(aia_sim_batch(NB, cb, pb, o, 1, r, NBS, NULL, sb), AIA_ERR_SIM_OPTIONS);
+}
+
+/* The kernels without the nonlinear adaptation (aia_blk_dispatch picks the smallest feature set
+ * of a block): blocks of PIs (no adaptation), PIDs (no adaptation) and fixed-eta AIA PIs, and a
+ * block of them mixed, each run bit for bit aia_sim_run's (traces, summary, end state). */
+#define NV 20
+static void test_kernel_variants(void)
+{
+    static aia_ctrl cb[NV], cs[NV];
+    static aia_plant pb[NV], ps[NV];
+    static aia_real r[NBS];
+    static aia_real yb[NV][NBS], ys[NV][NBS], kb[NV][NBS], ks[NV][NBS];
+    aia_trace tb[NV], ts[NV];
+    aia_summary sb[NV], ss[NV];
+    aia_sim_opts o;
+    int kind, i, k;
+    for (k = 0; k < NBS; k++) {
+        r[k] = k < 10 ? 0 : 1;
+    }
+    for (kind = 0; kind < 4; kind++) { /* PI, PID, fixed-eta AIA, the three mixed */
+        for (i = 0; i < NV; i++) {
+            aia_ctrl_config cfg;
+            const int kd = kind == 3 ? i % 3 : kind;
+            aia_real x0[2];
+            pi_config(&cfg, (aia_real)0.01, (aia_real)(1 + 0.2 * i), (aia_real)(0.5 + 0.1 * i));
+            if (kd == 1) {
+                cfg.kd = (aia_real)0.05;
+                cfg.deriv = AIA_DERIV_MEASUREMENT;
+                cfg.d_filter_tau = (aia_real)0.02;
+            } else if (kd == 2) {
+                cfg.adapt = AIA_ADAPT_FIXED;
+                cfg.eta = (aia_real)(0.05 * i);
+            }
+            AIA_CHECK_EQ_INT(aia_ctrl_init(&cb[i], &cfg), AIA_OK);
+            x0[0] = (aia_real)(0.01 * i);
+            x0[1] = 0;
+            make_lss_plant(&pb[i], i % 2 ? C2b : C2a, 0, x0);
+        }
+        memset(tb, 0, sizeof tb); /* y and ki recorded, in the batch and one by one */
+        memset(ts, 0, sizeof ts);
+        for (i = 0; i < NV; i++) {
+            tb[i].y = yb[i], tb[i].ki = kb[i], ts[i].y = ys[i], ts[i].ki = ks[i];
+        }
+        memcpy(cs, cb, sizeof cb);
+        memcpy(ps, pb, sizeof pb);
+        memset(sb, 0, sizeof sb); /* the padding of the structs too */
+        memset(ss, 0, sizeof ss);
+        aia_sim_opts_default(&o, NBS, (aia_real)0.01);
+        o.diverge_limit = 50;
+        batch_vs_runs(NV, cb, pb, cs, ps, &o, 0, r, 0, tb, ts, sb, ss);
+        AIA_CHECK(memcmp(yb, ys, sizeof yb) == 0);
+        AIA_CHECK(memcmp(kb, ks, sizeof kb) == 0);
+        AIA_CHECK(isfinite(sb[3].itae) && sb[3].itae != sb[4].itae);
+        if (kind == 2) {
+            AIA_CHECK(kb[7][NBS - 1] != kb[7][0]); /* the gains adapted */
+        }
+    }
 }
 
 /* ----------------------------------------------------------------- sensor */
@@ -1006,6 +1072,7 @@ int main(void)
     AIA_RUN(test_closed_loop_exact);
     AIA_RUN(test_summary);
     AIA_RUN(test_batch);
+    AIA_RUN(test_kernel_variants);
     AIA_RUN(test_hunting_hand);
     AIA_RUN(test_hunting_batch);
     AIA_RUN(test_positioning_hand);
