@@ -42,6 +42,8 @@ def load(path: Path) -> ControllerConfig:
 
 def ablation(cfg: ControllerConfig) -> dict[str, ControllerConfig]:
     """The whole-stroke controller with one feature off in turn."""
+    if cfg.land_zone > 0:
+        return landing_ablation(cfg)
     return {
         "all features": cfg,
         "no usable-stroke limit": cfg.replace(r_min=-math.inf, r_max=math.inf, kp_far=1.0,
@@ -55,6 +57,23 @@ def ablation(cfg: ControllerConfig) -> dict[str, ControllerConfig]:
         **({"no position schedule (kp_far, kd_far 1)": cfg.replace(kp_far=1.0, **({"kd_far": 1.0} if hasattr(cfg, "kd_far") else {})),
             "no Coulomb feed-forward (u_ff 0)": cfg.replace(u_ff=0.0)}
            if cfg.kp_far != 1.0 or getattr(cfg, "kd_far", 1.0) != 1.0 or cfg.u_ff != 0.0 else {}),
+    }
+
+
+def landing_ablation(cfg: ControllerConfig) -> dict[str, ControllerConfig]:
+    """The landing law with one of its parts off in turn."""
+    return {
+        "all features": cfg,
+        "no back-off before a short first approach (land_back 0)": cfg.replace(land_back=0.0),
+        "no back-off before a retry (land_retry 0)": cfg.replace(land_retry=0.0),
+        "no slow slide: the full command up to the cut (land_u_pos, land_u_neg 100)":
+            cfg.replace(land_u_pos=100.0, land_u_neg=100.0),
+        "no overrun prediction: the cut at the target (land_tau_*, land_taux_* 0)":
+            cfg.replace(land_tau_pos=0.0, land_tau_neg=0.0, land_taux_pos=0.0, land_taux_neg=0.0),
+        "no speed along the stroke in the prediction (land_taux_* 0)":
+            cfg.replace(land_taux_pos=0.0, land_taux_neg=0.0),
+        "no landing law (land_zone 0: the stroke PID of experiments/stroke-tuned)":
+            load(TUNED / "stroke_pid.toml"),
     }
 
 
@@ -80,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--final", action="store_true",
                     help="judge on the final held-out set (seed 112, drawn after the scheduled families were "
                          "frozen) instead of the first one (seed 12)")
+    ap.add_argument("--landing-set", action="store_true",
+                    help="judge on the held-out set drawn after the landing family was frozen (seed 212)")
     a = ap.parse_args(argv)
     options = PSOOptions(n_particles=a.particles, n_iterations=a.iterations)
     d = Path(a.dir)
@@ -93,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: cost {res.best_cost:.4f} (start {res.start_cost:.4f}) -> {path}", file=sys.stderr)
     configs: dict[str, ControllerConfig] = {n: load(p) for n, p in EARLIER.items()}
     configs.update({n: load(d / f"{n}.toml") for n in physics.STROKE_FAMILIES if (d / f"{n}.toml").is_file()})
-    spread = heldout_spread(a.final)
+    spread = heldout_spread(a.final, a.landing_set)
     res = physics.evaluate_stroke(configs, spread=spread, plant=physics.stroke_plant())
     print(f"held-out set: {spread.n} scenarios, seed {spread.seed}, rk_tol {physics.STROKE_RK_TOL:g}")
     print(physics.format_stroke_table(res))
@@ -109,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         print(physics.format_stroke_table(abl))
         out_lines += ["ablation:", physics.format_stroke_table(abl)]
     fx_name = a.recommend_fixed
-    if a.final and fx_name in configs:
+    if (a.final or a.landing_set) and fx_name in configs:
         for line in fixed_point_check(configs[fx_name], spread):
             print(line)
             out_lines.append(line)
@@ -151,19 +172,24 @@ def fixed_point_check(cfg: ControllerConfig, spread: physics.ScenarioSpread) -> 
     return lines
 
 
-def heldout_spread(final: bool) -> physics.ScenarioSpread:
-    """The held-out spread (the final one, seed 112, or the first, seed 12), checked disjoint from the tuning
-    and design sets (and the final one from the first held-out set too)."""
+def heldout_spread(final: bool, landing: bool = False) -> physics.ScenarioSpread:
+    """The held-out spread (the landing one, seed 212; the final one, seed 112; or the first, seed 12), checked
+    disjoint from the tuning and design sets (and the later ones from the earlier held-out sets too)."""
     from aiactl.tune.robust import check_disjoint
 
     plant = physics.stroke_plant()
-    spread = physics.STROKE_FINAL_SPREAD if final else physics.STROKE_HELDOUT_SPREAD
+    spread = physics.STROKE_LANDING_SPREAD if landing else \
+        (physics.STROKE_FINAL_SPREAD if final else physics.STROKE_HELDOUT_SPREAD)
     held = spread.draw(plant)
-    others = [physics.STROKE_TUNING_SPREAD, physics.STROKE_DESIGN_SPREAD] + \
-        ([physics.STROKE_HELDOUT_SPREAD] if final else [])
+    others = [physics.STROKE_TUNING_SPREAD, physics.STROKE_DESIGN_SPREAD, physics.STROKE_DESIGN2_SPREAD] + \
+        ([physics.STROKE_HELDOUT_SPREAD] if final or landing else []) + \
+        ([physics.STROKE_FINAL_SPREAD] if landing else [])
     for other in others:
         check_disjoint(other.draw(plant), held)
     return spread
+
+
+_SET_FLAG = {physics.STROKE_FINAL_SPREAD.seed: " --final", physics.STROKE_LANDING_SPREAD.seed: " --landing-set"}
 
 
 def recommend(family: str, tuned_dir: Path, res: physics.StudyResult, sp: physics.ScenarioSpread,
@@ -185,7 +211,7 @@ def recommend(family: str, tuned_dir: Path, res: physics.StudyResult, sp: physic
              f"targets 2-10 mm from a cap, {sp.small_fraction:.0%} of the steps 0.1-10 mm, {sp.load_fraction:.0%} "
              f"with a load step of +-5..20 N at {sp.load_time:g} s), 10 s runs from rest, 1 ms control, valve "
              f"limits, 0.01 mm encoder, noise 0.005 mm, rk_tol {physics.STROKE_RK_TOL:g}. Made by "
-             f"`python tools/stroke_study.py{' --final' if sp is physics.STROKE_FINAL_SPREAD else ''} --recommend "
+             f"`python tools/stroke_study.py{_SET_FLAG.get(sp.seed, '')} --recommend "
              f"{family}`.", "", physics.format_stroke_table(res), "", "Targets:", ""]
     lines += [f"- {t}" for t in physics.stroke_target_check(res, family)]
     if fixed_family:

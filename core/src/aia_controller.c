@@ -221,6 +221,29 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
     CHECK((cfg->kp_far == 1 && cfg->kd_far == 1) || (isfinite(cfg->r_min) && isfinite(cfg->r_max)),
           AIA_ERR_POSITIONING, cfg->kp_far != 1 ? "kp_far" : "kd_far",
           "needs a finite r_min and r_max (the schedule runs from r_min to r_max)");
+    CHECK(aia_nonneg_finite(cfg->land_zone), AIA_ERR_POSITIONING, "land_zone", "must be >= 0 and finite (0 = off)");
+    CHECK(cfg->land_zone == 0 || (isfinite(cfg->r_min) && isfinite(cfg->r_max)), AIA_ERR_POSITIONING, "land_zone",
+          "needs a finite r_min and r_max (the landing model runs from r_min)");
+    CHECK(cfg->land_zone == 0 || (isfinite(cfg->u_min) && isfinite(cfg->u_max)), AIA_ERR_POSITIONING, "land_zone",
+          "needs a finite u_min and u_max (the full command of an approach)");
+    CHECK(cfg->land_u_pos > 0 && isfinite(cfg->land_u_pos), AIA_ERR_POSITIONING, "land_u_pos", "must be > 0 and finite");
+    CHECK(cfg->land_u_neg > 0 && isfinite(cfg->land_u_neg), AIA_ERR_POSITIONING, "land_u_neg", "must be > 0 and finite");
+    CHECK(aia_nonneg_finite(cfg->land_tau_pos), AIA_ERR_POSITIONING, "land_tau_pos", "must be >= 0 and finite");
+    CHECK(aia_nonneg_finite(cfg->land_tau_neg), AIA_ERR_POSITIONING, "land_tau_neg", "must be >= 0 and finite");
+    CHECK(isfinite(cfg->land_taux_pos), AIA_ERR_POSITIONING, "land_taux_pos", "must be finite");
+    CHECK(isfinite(cfg->land_taux_neg), AIA_ERR_POSITIONING, "land_taux_neg", "must be finite");
+    CHECK(cfg->land_pulse_pos > 0 && isfinite(cfg->land_pulse_pos), AIA_ERR_POSITIONING, "land_pulse_pos",
+          "must be > 0 and finite");
+    CHECK(cfg->land_pulse_neg > 0 && isfinite(cfg->land_pulse_neg), AIA_ERR_POSITIONING, "land_pulse_neg",
+          "must be > 0 and finite");
+    CHECK(cfg->land_pwm > 0 && cfg->land_pwm < 1e9 * cfg->dt, AIA_ERR_POSITIONING, "land_pwm",
+          "must be > 0 and below 1e9 samples");
+    CHECK(aia_nonneg_finite(cfg->land_tau_v), AIA_ERR_POSITIONING, "land_tau_v", "must be >= 0 and finite");
+    CHECK(aia_nonneg_finite(cfg->land_back), AIA_ERR_POSITIONING, "land_back", "must be >= 0 and finite (0 = none)");
+    CHECK(aia_nonneg_finite(cfg->land_retry), AIA_ERR_POSITIONING, "land_retry", "must be >= 0 and finite (0 = direct)");
+    CHECK(aia_nonneg_finite(cfg->land_stay), AIA_ERR_POSITIONING, "land_stay", "must be >= 0 and finite");
+    CHECK(cfg->land_still > 0 && isfinite(cfg->land_still), AIA_ERR_POSITIONING, "land_still", "must be > 0 and finite");
+    CHECK(aia_nonneg_finite(cfg->land_wait), AIA_ERR_POSITIONING, "land_wait", "must be >= 0 and finite");
     return AIA_OK;
 }
 
@@ -280,6 +303,7 @@ aia_status aia_ctrl_reset(aia_ctrl *c)
     c->r_f = 0;
     c->in_band = 0;
     c->hold_t = 0;
+    memset(&c->land, 0, sizeof c->land);
     c->flags = 0;
     c->n_steps = 0;
     c->n_faults = 0;

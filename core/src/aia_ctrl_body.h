@@ -93,7 +93,8 @@
     aia_real b_e, b_d, b_in, b_p, b_it, b_dterm, b_uu, b_u, b_eta, b_ilm, b_gd;
     aia_real b_kpn, b_kin, b_kdn;
     AIA_B_FLAGS_T b_fl = 0;
-    AIA_B_BOOL b_inok, b_ok, b_commit;
+    AIA_B_BOOL b_inok, b_ok, b_commit, b_lon;
+    aia_land_state b_land;
 
     /* 1a. usable stroke: the reference clipped to [r_min, r_max] (a NaN r
      * stays NaN: the fault of step 1 sees it) */
@@ -256,6 +257,126 @@
         }                                                                                \
     } while (0)
     AIA_B_DZ_COMP(b_uu);
+    /* 5d. the landing law: it replaces u_unsat (the state machine of the header) */
+    b_lon = AIA_B_CF(land_zone) > 0;
+    b_land = AIA_B_ST(land);
+    if (AIA_B_GATE(AIA_KF_POS, b_lon)) {
+        const aia_real tg = b_r, et = tg - b_y;
+        const aia_real aet = AIA_FABS(et);
+        const aia_real bx = AIA_B_CF(band_exit) > AIA_B_CF(band) ? AIA_B_CF(band_exit) : AIA_B_CF(band);
+        const aia_real stay = AIA_B_CF(land_stay);
+        const long per_ = (long)(AIA_B_CF(land_pwm) / b_dt + (aia_real)0.5);
+        const long per = per_ > 1 ? per_ : 1;
+        aia_real lu = 0;
+        AIA_B_BOOL at;
+        if (AIA_B_FIRST) {
+            b_land.v = 0;
+            b_land.phase = 0;
+        } else {
+            const aia_real tv = AIA_B_CF(land_tau_v);
+            b_land.v = (tv * b_land.v + (b_y - AIA_B_ST(prev_y))) / (tv + b_dt);
+            b_land.phase = b_land.phase + 1 >= per ? 0 : b_land.phase + 1;
+        }
+        if (AIA_B_OR(AIA_B_FIRST, tg != b_land.tgt)) {
+            b_land.tgt = tg;
+            b_land.side = b_y > tg ? (aia_real)1 : (aia_real)-1;
+            b_land.mode = AIA_LAND_START;
+            b_land.first = 1;
+            if (AIA_B_FIRST) {
+                b_land.dist = 0;
+                b_land.t = 0;
+            }
+        }
+        at = b_land.phase == 0;
+        if (b_land.mode == AIA_LAND_HOLD) {
+            b_land.t = b_land.t + b_dt;
+            if (aet > bx) {
+                b_land.mode = AIA_LAND_START;
+                b_land.dist = b_land.t > AIA_B_CF(land_wait);
+            }
+        }
+        if (b_land.mode == AIA_LAND_START) {
+            const aia_real db = b_land.first ? AIA_B_CF(land_back) : (b_land.dist ? (aia_real)0 : AIA_B_CF(land_retry));
+            AIA_B_BOOL go = 1;
+            b_land.aim = tg;
+            if (AIA_B_AND(db > 0, AIA_B_OR(aet < db, (b_y - tg) * b_land.side < 0))) {
+                aia_real bk = tg + b_land.side * db;
+                const aia_real lo = AIA_B_CF(r_min) + stay, hi = AIA_B_CF(r_max) - stay;
+                bk = bk < lo ? lo : bk;
+                bk = bk > hi ? hi : bk;
+                if (AIA_FABS(bk - tg) >= 2 * stay) {
+                    b_land.aim = bk;
+                } else if (aet < stay) {
+                    go = 0;
+                }
+            }
+            b_land.first = 0;
+            if (go) {
+                b_land.mode = AIA_LAND_MOVE;
+            } else {
+                b_land.mode = AIA_LAND_HOLD;
+                b_land.t = 0;
+                b_land.dist = 0;
+            }
+        }
+        if (b_land.mode == AIA_LAND_MOVE) {
+            const aia_real e = b_land.aim - b_y;
+            const AIA_B_BOOL up = e > 0;
+            const aia_real sg = up ? (aia_real)1 : (aia_real)-1;
+            const aia_real w = sg * b_land.v;
+            const aia_real tau = up ? AIA_B_CF(land_tau_pos) + AIA_B_CF(land_taux_pos) * (b_y - AIA_B_CF(r_min))
+                                    : AIA_B_CF(land_tau_neg) + AIA_B_CF(land_taux_neg) * (b_y - AIA_B_CF(r_min));
+            const aia_real o = (w > 0 ? w : (aia_real)0) * tau;
+            const aia_real full = up ? AIA_B_CF(u_max) : AIA_B_CF(u_min);
+            if (b_land.aim != tg) {
+                if (sg * e <= o) {
+                    b_land.mode = AIA_LAND_WAIT;
+                    b_land.t = 0;
+                } else {
+                    lu = full;
+                }
+            } else if (AIA_FABS(e) > AIA_B_CF(land_zone)) {
+                lu = full;
+            } else {
+                const aia_real us = up ? AIA_B_CF(land_u_pos) : AIA_B_CF(land_u_neg);
+                lu = sg * us;
+                if (at) {
+                    const aia_real q = AIA_FABS(e) - o;
+                    const aia_real c = up ? AIA_B_CF(land_pulse_pos) : AIA_B_CF(land_pulse_neg);
+                    if (q <= c * us) {
+                        lu = sg * (q > 0 ? q / c : (aia_real)0);
+                        b_land.mode = AIA_LAND_CUT;
+                    }
+                }
+            }
+        } else if (b_land.mode == AIA_LAND_CUT) {
+            if (at) {
+                b_land.mode = AIA_LAND_SETTLE;
+                b_land.t = 0;
+            } else {
+                lu = b_uo;
+            }
+        } else if (AIA_B_OR(b_land.mode == AIA_LAND_SETTLE, b_land.mode == AIA_LAND_WAIT)) {
+            if (AIA_FABS(b_land.v) < AIA_B_CF(land_still)) {
+                b_land.t = b_land.t + b_dt;
+                if (b_land.t > AIA_B_CF(land_wait)) {
+                    if (b_land.mode == AIA_LAND_SETTLE) {
+                        b_land.mode = AIA_LAND_HOLD;
+                        b_land.dist = 0;
+                    } else {
+                        b_land.mode = AIA_LAND_MOVE;
+                        b_land.aim = tg;
+                    }
+                    b_land.t = 0;
+                }
+            } else {
+                b_land.t = 0;
+            }
+        }
+        if (b_lon) {
+            b_uu = lu;
+        }
+    }
     /* an overflow of u_unsat is a fault (state kept) */
     b_ok = AIA_B_FINITE(b_uu);
 
@@ -303,7 +424,7 @@
 
         /* 7. anti-windup, only when step 6 changed the output */
         changed = b_u != b_uu;
-        cond = AIA_B_AND(AIA_B_AND(changed, aw == AIA_AW_CONDITIONAL),
+        cond = AIA_B_AND(AIA_B_AND(AIA_B_AND(changed, aw == AIA_AW_CONDITIONAL), !b_lon),
                          (b_uu - b_u) * (b_ki * b_e) > 0);
         if (AIA_B_GATE(AIA_KF_LIMITS, cond)) {
             /* conditional integration: undo step 4's integration, redo 5-6 */
@@ -464,6 +585,9 @@
             AIA_B_SET(r_f, b_rf);
             AIA_B_SET(in_band, b_inb);
             AIA_B_SET(hold_t, b_ht);
+        }
+        if (AIA_B_GATE(AIA_KF_POS, b_lon)) {
+            AIA_B_SET(land, b_land);
         }
         if (AIA_B_GATE(AIA_KF_ADAPT, b_adapt)) { /* the gains change only if adaptive */
             AIA_B_SET(kp, b_kpn);

@@ -736,6 +736,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     aia_real s_r_f = ctrl->r_f;
     int s_in_band = ctrl->in_band;
     aia_real s_hold_t = ctrl->hold_t;
+    aia_land_state s_land = ctrl->land;
     unsigned int s_flags = ctrl->flags;
     unsigned long s_n_steps = ctrl->n_steps, s_n_faults = ctrl->n_faults;
 
@@ -890,6 +891,7 @@ AIA_RUN_ATTR AIA_INLINE aia_status aia_run_loop(aia_ctrl *ctrl, aia_plant *plant
     ctrl->r_f = s_r_f;
     ctrl->in_band = s_in_band;
     ctrl->hold_t = s_hold_t;
+    ctrl->land = s_land;
     ctrl->flags = s_flags;
     ctrl->n_steps = s_n_steps;
     ctrl->n_faults = s_n_faults;
@@ -1461,6 +1463,7 @@ AIA_INLINE void aia_kern_steps(aia_blk *K, long kc, long k0, long k1, const int 
             aia_real s_r_f = 0;
             aia_lint s_in_band = 0;
             aia_real s_hold_t = 0;
+            aia_land_state s_land = {0, 0, 0, 0, 0, 0, 0, 0, 0};
             AIA_K_STATE(AIA_K_LOAD_S)
             AIA_ACC_OUT(AIA_K_LOAD_A)
             AIA_ACC_AUX(AIA_K_LOAD_A)

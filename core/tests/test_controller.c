@@ -1144,6 +1144,114 @@ static void test_stroke_hand(void)
 }
 
 /* Gains scheduled on the position (kp_far, kd_far) and the Coulomb feed-forward (u_ff), by hand. */
+/* The landing law (step 5d), sample by sample by hand: dt 1 s, PWM period 2 samples,
+ * speed filter v_k = (v_{k-1} + y_k - y_{k-1}) / 2 (land_tau_v 1 s). */
+static void test_landing_hand(void)
+{
+    aia_ctrl_config cfg;
+    aia_ctrl c;
+    const char *bad = NULL;
+    const aia_real tol = AIA_TOL(1e-12, 1e-5);
+    int k;
+    aia_test_unit_pi(&cfg);
+    cfg.dt = 1;
+    cfg.kp = 0;
+    cfg.r_min = 0;
+    cfg.r_max = 100;
+    cfg.u_min = -100;
+    cfg.u_max = 100;
+    cfg.band_exit = (aia_real)0.5;
+    cfg.land_zone = 5;
+    cfg.land_u_pos = 40;
+    cfg.land_u_neg = 30;
+    cfg.land_tau_pos = (aia_real)0.5;
+    cfg.land_taux_pos = 0;
+    cfg.land_tau_neg = (aia_real)0.25;
+    cfg.land_taux_neg = (aia_real)0.01;
+    cfg.land_pulse_pos = (aia_real)0.1;
+    cfg.land_pulse_neg = (aia_real)0.05;
+    cfg.land_pwm = 2;
+    cfg.land_tau_v = 1;
+    cfg.land_back = 0;
+    cfg.land_retry = 0;
+    cfg.land_stay = 0;
+    cfg.land_still = (aia_real)0.5;
+    cfg.land_wait = 1;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 20, 0) == 100);                   /* e 20 > land_zone: full command */
+    AIA_CHECK(c.land.mode == AIA_LAND_MOVE && c.land.side == -1);
+    AIA_CHECK(pos_step(&c, 20, 10) == 100);                  /* v 5, phase 1 */
+    /* phase 0, e 4 inside the zone: o = 5.5 * 0.5 = 2.75, q = 1.25 <= 0.1 * 40: last pulse 12.5 */
+    AIA_CHECK_NEAR(pos_step(&c, 20, 16), 12.5, tol);
+    AIA_CHECK(c.land.mode == AIA_LAND_CUT);
+    AIA_CHECK_NEAR(pos_step(&c, 20, 18), 12.5, tol);         /* phase 1: the pulse's period */
+    AIA_CHECK(pos_step(&c, 20, 19) == 0);                    /* phase 0: settle */
+    AIA_CHECK(c.land.mode == AIA_LAND_SETTLE);
+    AIA_CHECK(pos_step(&c, 20, (aia_real)19.5) == 0);        /* v 1.4375: moving */
+    AIA_CHECK(pos_step(&c, 20, (aia_real)19.6) == 0);        /* v 0.769 */
+    AIA_CHECK(pos_step(&c, 20, (aia_real)19.6) == 0);        /* v 0.384: at rest, t 1 */
+    AIA_CHECK(c.land.mode == AIA_LAND_SETTLE && c.land.t == 1);
+    AIA_CHECK(pos_step(&c, 20, (aia_real)19.6) == 0);        /* t 2 > land_wait: held */
+    AIA_CHECK(c.land.mode == AIA_LAND_HOLD);
+    AIA_CHECK(pos_step(&c, 20, (aia_real)19.6) == 0);        /* |e| 0.4 <= band_exit: held, t 1 */
+    /* a disturbance (|e| 2 > 0.5 after 2 s held): a direct approach at phase 0 with v < 0: o = 0,
+     * q = 2: last pulse 20 */
+    AIA_CHECK_NEAR(pos_step(&c, 20, 18), 20, tol);
+    AIA_CHECK(c.land.mode == AIA_LAND_CUT && c.land.dist == 1);
+    /* a first approach shorter than land_back backs off (on the side the step comes from) */
+    cfg.land_back = 6;
+    cfg.land_stay = 1;
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 50, 48) == -100);                 /* |e| 2 < 6: back off to 44, full down */
+    AIA_CHECK(c.land.aim == 44);
+    AIA_CHECK(pos_step(&c, 50, 46) == -100);                 /* v -1, o = 1 * (0.25 + 0.46): 2 > 0.71 */
+    AIA_CHECK(pos_step(&c, 50, (aia_real)44.5) == 0);        /* v -1.25, o = 1.25 * 0.695 >= 0.5: wait */
+    AIA_CHECK(c.land.mode == AIA_LAND_WAIT);
+    AIA_CHECK(pos_step(&c, 50, (aia_real)44.5) == 0);        /* v -0.625: moving */
+    AIA_CHECK(pos_step(&c, 50, (aia_real)44.5) == 0);        /* at rest, t 1 */
+    AIA_CHECK(pos_step(&c, 50, (aia_real)44.5) == 0);        /* t 2: towards the target */
+    AIA_CHECK(c.land.mode == AIA_LAND_MOVE && c.land.aim == 50);
+    AIA_CHECK(pos_step(&c, 50, (aia_real)44.5) == 100);      /* e 5.5 > land_zone: full up */
+    /* no room to back off (within 2 land_stay of the target, r_max - land_stay = 99): an error
+     * below land_stay is held, without a move */
+    AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
+    AIA_CHECK(pos_step(&c, 99, (aia_real)99.5) == 0);
+    AIA_CHECK(c.land.mode == AIA_LAND_HOLD);
+    /* off (land_zone 0): the other land_* fields change nothing, bit for bit */
+    {
+        aia_ctrl a, b;
+        aia_ctrl_config ca = cfg, cb = cfg;
+        ca.land_zone = 0;
+        cb.land_zone = 0;
+        cb.land_u_pos = 1;
+        cb.land_pwm = 7;
+        cb.land_back = 0;
+        ca.kp = cb.kp = 2;
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&a, &ca), AIA_OK);
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&b, &cb), AIA_OK);
+        for (k = 0; k < 20; k++) {
+            const aia_real y = (aia_real)(3 * k % 17);
+            AIA_CHECK(pos_step(&a, 10, y) == pos_step(&b, 10, y));
+        }
+    }
+    /* validation: a finite stroke and finite output limits when on */
+    cfg.u_max = (aia_real)INFINITY;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "land_zone") == 0);
+    cfg.u_max = 100;
+    cfg.r_min = -(aia_real)INFINITY;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "land_zone") == 0);
+    cfg.r_min = 0;
+    cfg.land_pulse_neg = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "land_pulse_neg") == 0);
+    cfg.land_pulse_neg = 1;
+    cfg.land_pwm = 0;
+    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
+    AIA_CHECK(bad != NULL && strcmp(bad, "land_pwm") == 0);
+}
+
 static void test_schedule_hand(void)
 {
     aia_ctrl_config cfg;
@@ -1456,6 +1564,7 @@ int main(void)
     AIA_RUN(test_positioning_hand);
     AIA_RUN(test_stroke_hand);
     AIA_RUN(test_schedule_hand);
+    AIA_RUN(test_landing_hand);
     AIA_RUN(test_positioning_noop);
     AIA_RUN(test_positioning_sim);
     return AIA_TEST_END();

@@ -880,7 +880,7 @@ static void test_hunting_batch(void)
  * is NaN for one sample (the fault policy acts). */
 #define NF (AIA_CTRL_N_FIELDS + 1)
 #define NFS 600
-#define NF_BASES 5
+#define NF_BASES 6
 
 static void every_field_base(aia_ctrl_config *c, int base)
 {
@@ -919,6 +919,32 @@ static void every_field_base(aia_ctrl_config *c, int base)
         c->band_exit = (aia_real)0.5;
         c->band_retry = (aia_real)0.1;
         c->cap_band = (aia_real)0.3;
+        if (base == 5) { /* the landing law (the scalar path only): a first target 0.4 above the
+                          * start (a short back-off, then the slide up), then -1 (a direct approach) */
+            c->deriv = AIA_DERIV_NONE;
+            c->r_max = (aia_real)0.4;
+            c->u_min = -3;
+            c->u_max = 3;
+            c->cap_zone = 0;
+            c->band = 0;
+            c->band_exit = (aia_real)0.05;
+            c->land_zone = (aia_real)0.5;
+            c->land_u_pos = (aia_real)2.6;
+            c->land_u_neg = (aia_real)1.2;
+            c->land_tau_pos = (aia_real)0.05;
+            c->land_tau_neg = (aia_real)0.04;
+            c->land_taux_pos = (aia_real)0.01;
+            c->land_taux_neg = (aia_real)0.02;
+            c->land_pulse_pos = (aia_real)0.1;
+            c->land_pulse_neg = (aia_real)0.08;
+            c->land_pwm = (aia_real)0.04;
+            c->land_tau_v = (aia_real)0.02;
+            c->land_back = (aia_real)0.6;
+            c->land_retry = (aia_real)0.3;
+            c->land_stay = (aia_real)0.2;
+            c->land_still = 1;
+            c->land_wait = (aia_real)0.2;
+        }
     }
 }
 

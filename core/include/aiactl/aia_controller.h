@@ -58,6 +58,31 @@
  *     recomputes u_unsat with the same rule.
  *  5c. Coulomb feed-forward (u_ff > 0, not while held), after 5b: u_unsat +=
  *     sign(e_k) u_ff (e_k = 0 adds nothing); step 7 recomputes it the same way.
+ *  5d. Landing law (land_zone > 0): u_unsat is replaced by the command below
+ *     (the other steps still run; step 7's conditional integration does not
+ *     act).  T = r_k after step 1a (not rate-limited), e_t = T - y_k, v the
+ *     speed estimate v_k = (land_tau_v v_{k-1} + (y_k - y_{k-1}))/(land_tau_v + dt)
+ *     (v_0 = 0), phase p_k = p_{k-1} + 1 modulo P = max(1, round(land_pwm/dt))
+ *     (p_0 = 0), bx = max(band, band_exit), tau(y, +) = land_tau_pos +
+ *     land_taux_pos (y - r_min) (likewise -), full(+) = u_max, full(-) = u_min.
+ *     On the first sample or a change of T: side = +1 if y_k > T else -1,
+ *     mode START, first = 1.  Then, in this order, u = 0 unless set:
+ *     - HOLD: t += dt; if |e_t| > bx: START, dist = (t > land_wait).
+ *     - START: aim = T; db = land_back (first), 0 (dist) or land_retry; if db > 0
+ *       and (|e_t| < db or (y_k - T) side < 0): b = clip(T + side db,
+ *       r_min + land_stay, r_max - land_stay); aim = b if |b - T| >= 2 land_stay,
+ *       else if |e_t| < land_stay: no move (HOLD, t = 0, dist = 0).  first = 0;
+ *       otherwise MOVE.
+ *     - MOVE: e = aim - y_k, s = +1 if e > 0 else -1, w = s v, o = max(w, 0)
+ *       tau(y_k, s).  Aim at a back-off point: if s e <= o then WAIT (t = 0), else
+ *       u = full(s).  Aim at T: |e| > land_zone: u = full(s); else u = s u_s
+ *       (u_s = land_u_pos or land_u_neg) and, if p_k = 0 and q = |e| - o <=
+ *       c u_s (c = land_pulse_pos or land_pulse_neg): u = s max(q, 0)/c, CUT.
+ *     - CUT: if p_k = 0: SETTLE (t = 0), else u = u_{k-1} (the pulse's period).
+ *     - SETTLE, WAIT: if |v| < land_still: t += dt, and once t > land_wait
+ *       SETTLE becomes HOLD (t = 0, dist = 0) and WAIT becomes MOVE to aim = T
+ *       (t = 0); else t = 0.
+ *     The state (aia_land_state) is committed with the sample.
  *  6. Output limits then slew limit: u_k = clip(u_unsat, u_min, u_max), then
  *     clip(u_k, u_{k-1} - slew_rate dt, u_{k-1} + slew_rate dt).
  *  6b. Braking near the ends (cap_zone > 0), part of the limits of step 6:
@@ -89,7 +114,7 @@
  *     (the paper's Eq. 13 drops this sign; Eq. 19 is what is implemented).
  *  9. Store u_k, y_k, e_k, d_k for the next sample.
  *
- * With every safeguard off (aia_ctrl_config_default()) steps 1a, 1b, 2b, 2c, 4, 5a, 5b, 5c, 6, 6b and 7 are
+ * With every safeguard off (aia_ctrl_config_default()) steps 1a, 1b, 2b, 2c, 4, 5a, 5b, 5c, 5d, 6, 6b and 7 are
  * exact no-ops, so the paper's idealised loop is reproduced bit for bit.
  */
 #ifndef AIACTL_AIA_CONTROLLER_H
@@ -244,7 +269,40 @@ typedef enum {
     R(kd_far, 1) \
         D("Position-scheduled derivative gain: K_d is multiplied by 1 + (kd_far - 1) s (s as for kp_far), > 0 and finite; 1 = none; needs a finite r_min and r_max when not 1.") \
     R(u_ff, 0) \
-        D("Coulomb (break-away) feed-forward: sign(e) * u_ff is added to the command outside the band, so the piston is pushed towards the target until it crosses it, command units, >= 0; 0 = none.")
+        D("Coulomb (break-away) feed-forward: sign(e) * u_ff is added to the command outside the band, so the piston is pushed towards the target until it crosses it, command units, >= 0; 0 = none.") \
+    /* the landing (step 5d), off by default; the other land_* defaults are the default plant's calibration (mm, s, %) */ \
+    R(land_zone, 0) \
+        D("Landing law (step 5d): the command is the full one towards the target outside land_zone of it, a steady slide inside, and a cut at a PWM period start where the predicted stop reaches the target; it replaces the output of steps 2-5c; output units (mm), >= 0; 0 = off; needs finite r_min, r_max, u_min and u_max.") \
+    R(land_u_pos, 70) \
+        D("Landing: the command of the slide towards larger y inside land_zone (above the stick-slip range of the valves), command units, > 0.") \
+    R(land_u_neg, 62) \
+        D("Landing: the magnitude of the command of the slide towards smaller y, command units, > 0.") \
+    R(land_tau_pos, 0.00758) \
+        D("Landing: the predicted overrun after a cut is v (land_tau_pos + land_taux_pos (y - r_min)) for a motion towards larger y at speed v, s, >= 0 and finite.") \
+    R(land_tau_neg, 0.00549) \
+        D("Landing: as land_tau_pos, towards smaller y, s, >= 0 and finite.") \
+    R(land_taux_pos, 7.15e-5) \
+        D("Landing: the change of the overrun time along the stroke, towards larger y, s per output unit, finite.") \
+    R(land_taux_neg, 1.15e-4) \
+        D("Landing: as land_taux_pos, towards smaller y, s per output unit, finite.") \
+    R(land_pulse_pos, 0.0062) \
+        D("Landing: the travel per command unit of the last, partial pulse, towards larger y, output units per command unit, > 0 and finite.") \
+    R(land_pulse_neg, 0.0095) \
+        D("Landing: as land_pulse_pos, towards smaller y, output units per command unit, > 0 and finite.") \
+    R(land_pwm, 0.01) \
+        D("Landing: the PWM period of the valves, s, > 0 and finite: a cut is decided at the samples whose phase (committed samples since init, modulo round(land_pwm / dt)) is 0, the carrier's period starts.") \
+    R(land_tau_v, 0.004) \
+        D("Landing: time constant of the speed estimate (backward-Euler filter of the measurement's differences), s, >= 0 and finite.") \
+    R(land_back, 0) \
+        D("Landing: the first approach to a new target from closer than land_back (or from its far side) first backs off to land_back from it, on the side the step comes from, so the slide starts at speed; output units, >= 0 and finite; 0 = none.") \
+    R(land_retry, 0) \
+        D("Landing: the back-off of a new approach after a landing outside the hold (|e| > max(band, band_exit)), output units, >= 0 and finite; 0 = a direct approach.") \
+    R(land_stay, 0) \
+        D("Landing: a back-off point stays land_stay inside [r_min, r_max] and is used only if at least 2 land_stay from the target; without one an error below land_stay is held; output units, >= 0 and finite.") \
+    R(land_still, 3) \
+        D("Landing: the speed below which the piston counts as at rest, output units per second, > 0 and finite.") \
+    R(land_wait, 0.05) \
+        D("Landing: the time at rest that ends a landing or a back-off, s, >= 0 and finite; a hold that lasted longer when it is left is a disturbance (a direct approach).")
 
 /** The fields without their docs: R(name, default), E(name, enum type, default). */
 #define AIA_CTRL_CONFIG_FIELDS(R, E) AIA_CTRL_CONFIG_FIELDS_DOC(R, E, AIA_CTRL_NO_DOC)
@@ -285,6 +343,29 @@ typedef enum {
  * time (they are the read-out of the internal signals); change them only
  * through the functions below.
  */
+/** Modes of the landing law (aia_land_state.mode, step 5d). */
+typedef enum {
+    AIA_LAND_START = 0,  /**< plan an approach (the first sample, a new target, a hold left) */
+    AIA_LAND_MOVE = 1,   /**< moving to the aim: full command, or the slide inside land_zone */
+    AIA_LAND_CUT = 2,    /**< the last pulse is out (latched for this PWM period) */
+    AIA_LAND_SETTLE = 3, /**< valves closed, waiting for rest */
+    AIA_LAND_HOLD = 4,   /**< landed: valves closed until |e| > max(band, band_exit) */
+    AIA_LAND_WAIT = 5    /**< at a back-off point, waiting for rest */
+} aia_land_mode;
+
+/** State of the landing law (step 5d); all zero after init/reset. */
+typedef struct {
+    aia_real v;    /**< speed estimate, output units per second */
+    aia_real aim;  /**< where the current move goes (the target, or a back-off point) */
+    aia_real tgt;  /**< target of the last sample (a change starts a new approach) */
+    aia_real t;    /**< time at rest / held, s */
+    aia_real side; /**< +1 if the step came from above the target, -1 from below */
+    long phase;    /**< PWM phase of the last sample, samples since a period start */
+    int mode;      /**< aia_land_mode */
+    int first;     /**< 1: the next approach is the first to this target */
+    int dist;      /**< 1: the hold that was left had lasted longer than land_wait */
+} aia_land_state;
+
 typedef struct {
     aia_ctrl_config cfg;  /**< validated copy of the configuration */
     aia_real kp, ki, kd;  /**< current gains (used by the next step) */
@@ -307,6 +388,7 @@ typedef struct {
     aia_real r_f;         /**< rate-limited reference of the last step (r_rate) */
     int in_band;          /**< 1 while the error dead-band holds the controller (band) */
     aia_real hold_t;      /**< time held with |e| > band, s (band_retry) */
+    aia_land_state land;  /**< the landing law (land_zone) */
 } aia_ctrl;
 
 /** Fill cfg with the defaults of AIA_CTRL_CONFIG_FIELDS: the paper's PI (kp = 27, ki = 3.5,

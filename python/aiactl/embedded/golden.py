@@ -255,6 +255,17 @@ def default_cases(only: Collection[str] | None = None) -> list[GoldenCase]:
        desc="PI, Kp scheduled on the position, Coulomb feed-forward, dead-band (also fixed point)")
     cl("schedule_pid", PID(**base, **lim, **sched, kd=0.8, d_filter_tau=0.02, kd_far=0.4),
        desc="PID, Kp and Kd scheduled on the position, Coulomb feed-forward, dead-band")
+    # the landing law (step 5d) on the usable stroke [-1, 12]: the 10 mm step is shorter than land_back, so
+    # it backs off first, then approaches at the full command, slides inside 2 mm and cuts at a PWM period
+    # start (4 samples); float and double may cut at different samples (a threshold), so no float-double
+    # bound; not in fixed point (the fixed-point core has no landing law)
+    land: dict[str, Any] = dict(r_min=-1.0, r_max=12.0, band_exit=0.2, land_zone=2.0, land_u_pos=40.0,
+                                land_u_neg=35.0, land_tau_pos=0.05, land_tau_neg=0.04, land_taux_pos=0.001,
+                                land_taux_neg=0.002, land_pulse_pos=0.02, land_pulse_neg=0.03, land_pwm=0.04,
+                                land_tau_v=0.02, land_back=12.0, land_retry=1.0, land_stay=0.5, land_still=1.0,
+                                land_wait=0.05)
+    cl("landing", PI(**base, **lim, **land), cmp_double=False,
+       desc="the landing law: back-off, full approach, slide, cut at a PWM period start")
     cl("slew_hold_initial", PI(**base, slew_rate=500.0, u_initial=3.0),
        faults={0: nan, 1: nan, 50: inf},
        desc="slew limit from u_initial = 3, hold on NaN at the first samples")

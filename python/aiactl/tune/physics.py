@@ -33,7 +33,7 @@ from .robust import (RobustObjective, RobustTuneResult, Scenario, ScenarioSpread
 __all__ = ["FAMILIES", "LABELS", "TUNING_SPREAD", "HELDOUT_SPREAD", "OBJECTIVE", "BUDGET", "TUNE_T_END",
            "EVAL_T_END", "tune_all", "write_tuned", "load_tuned", "evaluate_cached", "StudyResult",
            "format_table", "verdicts", "compare", "study", "ablation", "STROKE_TUNING_SPREAD", "STROKE_HELDOUT_SPREAD",
-           "STROKE_DESIGN_SPREAD", "STROKE_OBJECTIVE", "STROKE_FAMILIES", "STROKE_TARGETS", "tune_stroke",
+           "STROKE_DESIGN_SPREAD", "STROKE_DESIGN2_SPREAD", "STROKE_LANDING_SPREAD", "STROKE_OBJECTIVE", "STROKE_FAMILIES", "STROKE_TARGETS", "tune_stroke",
            "load_tuned_stroke", "evaluate_stroke", "format_stroke_table", "stroke_target_check"]
 
 _LIM: dict[str, Any] = dict(u_min=-100.0, u_max=100.0, antiwindup="conditional")
@@ -331,14 +331,30 @@ STROKE_FAMILIES["sched_pi"] = (
     PI(kp=11.2, ki=5.08, u_dz=1.2, band=0.006, band_exit=0.011, r_rate=722.0, cap_zone=39.7, cap_u=43.8,
        band_retry=0.77, **STROKE_LIMITS, **_LIM),
     [*STROKE_FAMILIES["stroke_pi"][1], *_SCHED_SPACE])
+#: The landing law (``land_zone`` and the ``land_*`` fields, step 5d of aia_controller.h): full command
+#: outside land_zone, a steady slide inside it, a cut at a PWM period start where the predicted stop
+#: reaches the target, a back-off before a short first approach.  The start is the prototype's setting
+#: (tools/stroke_landing.py, chosen on the design draws, seeds 13 and 14); the overrun model
+#: (land_tau_*, land_taux_*, land_pulse_*) is its calibration on the default plant (the C defaults).
+#: The PID gains are not used by the landing law.
+STROKE_FAMILIES["land"] = (
+    PI(kp=1.0, ki=0.0, band_exit=1.0, land_zone=10.0, land_back=25.0, land_retry=10.0, land_stay=1.5,
+       **STROKE_LIMITS, **_LIM),
+    ["land_zone=4:20", "land_u_pos=55:95", "land_u_neg=50:90", "land_back=8:40", "land_retry=0:25",
+     "band_exit=0.2:3", "land_tau_pos=0.004:0.012", "land_tau_neg=0.003:0.010"])
 LABELS.update({"stroke_pi": "whole-stroke PI", "stroke_pid": "whole-stroke PID",
-               "sched_pid": "scheduled whole-stroke PID", "sched_pi": "scheduled whole-stroke PI"})
+               "sched_pid": "scheduled whole-stroke PID", "sched_pi": "scheduled whole-stroke PI",
+               "land": "landing law"})
 #: The integrator of the whole-stroke studies: Dormand-Prince at this tolerance (set explicitly, so the
 #: figures do not depend on the plant's default).
 STROKE_RK_TOL = 1e-6
 #: The held-out set of the scheduled families, drawn (seed 112) after they were frozen; disjoint from the
 #: tuning (11), design (13) and first held-out (12) sets.
 STROKE_FINAL_SPREAD = ScenarioSpread(n=128, seed=112, **_STROKE_KINDS)
+#: The landing law's second design draw (tools/stroke_landing.py; looked at while designing it) and the
+#: held-out set drawn after the landing family was frozen (seed 212; disjoint from 11, 12, 13, 14 and 112).
+STROKE_DESIGN2_SPREAD = ScenarioSpread(n=96, seed=14, **_STROKE_KINDS)
+STROKE_LANDING_SPREAD = ScenarioSpread(n=128, seed=212, **_STROKE_KINDS)
 
 
 #: The recommendation (experiments/recommended/), re-chosen on :data:`STROKE_FINAL_SPREAD`, and its
