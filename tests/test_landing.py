@@ -88,3 +88,15 @@ def test_landing_validation():
         PI(land_zone=5.0)  # no finite usable stroke / output limits
     with pytest.raises(ConfigError, match="land_pulse_pos"):
         LAND.replace(land_pulse_pos=0.0)
+
+
+def test_the_landing_heldout_set_is_new() -> None:
+    """Drawn after the landing family was frozen: disjoint from the tuning, design and earlier held-out sets."""
+    from aiactl.tune.robust import check_disjoint
+
+    plant = physics.stroke_plant()
+    new = physics.STROKE_LANDING_SPREAD.draw(plant)
+    assert len(new) >= 128
+    for other in (physics.STROKE_TUNING_SPREAD, physics.STROKE_DESIGN_SPREAD, physics.STROKE_DESIGN2_SPREAD,
+                  physics.STROKE_HELDOUT_SPREAD, physics.STROKE_FINAL_SPREAD):
+        check_disjoint(other.draw(plant), new)

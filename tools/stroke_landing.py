@@ -5,10 +5,12 @@ AIA_CTRL_CONFIG_FIELDS, step 5d of aia_controller.h), written from the header's 
 against the C plant and sensor (``aia_sim_ext``, the loop of the processor-in-the-loop runs), so the
 C core's landing can be replayed against an independent implementation (tests/test_landing.py).
 
-    python tools/stroke_landing.py            # the landing law against the recommended controller on
-                                              # two design draws (seed 13, 32 runs; seed 14, 96 runs)
+    python tools/stroke_landing.py            # the landing law (Python, per sample) against the
+                                              # whole-stroke PID on two design draws (seed 13, 32 runs;
+                                              # seed 14, 96 runs)
     python tools/stroke_landing.py --calibrate    # the overrun after a cut, on the C plant (the model
                                               # land_tau_*, land_taux_*, land_pulse_* is fitted to it)
+    python tools/stroke_landing.py --slide    # the slowest steady slide of the valves (below it: stick-slip)
 
 The law: outside land_zone of the target the full command towards it; inside, a steady slide at a
 fixed command (land_u_pos / land_u_neg, above the stick-slip range of the valves) and, at a PWM
@@ -227,18 +229,43 @@ def calibrate() -> list[str]:
     return lines
 
 
+def slide_table() -> list[str]:
+    """Can the piston slide steadily at a low speed?  On the C plant (nominal factors): full command for
+    0.25 s (at full speed), then a constant command u2 for 0.35 s; the speed over its last 0.25 s (mean,
+    min, max) and the time at rest in it.  Below the lowest command that keeps min > 0 the motion is
+    stick-slip, whatever the mean speed."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    from stroke_limits import _plant
+
+    lib = CORE.lib
+    lines = ["| start x mm | direction | command % | speed mean / min / max mm/s | time at rest ms |",
+             "|---:|---|---:|---|---:|"]
+    for x0, sgn in ((10.0, 1), (60.0, 1), (100.0, 1), (120.0, -1), (190.0, -1)):
+        for u2 in (100, 70, 55, 45, 35):
+            s = _plant(x0)
+            vs = []
+            for k in range(600):
+                lib.aia_pneu_advance(s, float((100 if k < 250 else u2) * sgn), DT)
+                vs.append(s.v * 1e3 * sgn)
+            seg = np.array(vs[350:600])
+            lines.append(f"| {x0:g} | {'+' if sgn > 0 else '-'} | {u2} | {seg.mean():.1f} / {seg.min():.1f} / "
+                         f"{seg.max():.1f} | {int(np.sum(seg < 0.5))} |")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--calibrate", action="store_true", help="the overrun table on the C plant")
-    ap.add_argument("--config", default=str(ROOT / "experiments" / "stroke-tuned" / "land_pid.toml"),
+    ap.add_argument("--slide", action="store_true", help="the steady-slide table on the C plant")
+    ap.add_argument("--config", default=str(ROOT / "experiments" / "stroke-tuned" / "land.toml"),
                     help="the landing controller (default %(default)s)")
     a = ap.parse_args(argv)
-    if a.calibrate:
-        print("\n".join(calibrate()))
+    if a.calibrate or a.slide:
+        print("\n".join(calibrate() if a.calibrate else slide_table()))
         return 0
     plant = physics.stroke_plant()
     cfg = load_run_config(a.config)["controller"]
-    rec = load_run_config(ROOT / "experiments" / "recommended" / "controller.toml")["controller"]
+    rec = load_run_config(ROOT / "experiments" / "stroke-tuned" / "stroke_pid.toml")["controller"]
     print("| design draw | controller | steady mean \\|e\\| mm | hunting p-p mm | overshoot beyond allowance mm | "
           "Ts / travel | \\|e\\| 0.5 s after a load step mm | end-stop contacts |")
     print("|---|---|---|---|---|---|---|---|")
@@ -248,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
             check_disjoint(other.draw(plant), sc)
         tt = travel_time(sc)
         base = physics.study({"rec": rec}, sc).per_run["rec"]
-        print(f"| seed {sp.seed}, {sp.n} runs | recommended (whole-stroke PID) {fmt(base)}")
+        print(f"| seed {sp.seed}, {sp.n} runs | whole-stroke PID (stroke-tuned/stroke_pid.toml) {fmt(base)}")
         print(f"| seed {sp.seed}, {sp.n} runs | landing law (Python, per sample) {fmt(evaluate(cfg, sc, tt))}")
     return 0
 

@@ -97,6 +97,22 @@ static const aia_ctrl_config aia_params = {
     .kp_far = (aia_real)0x1p+0, /* 1.0 */
     .kd_far = (aia_real)0x1p+0, /* 1.0 */
     .u_ff = (aia_real)0x0p+0, /* 0.0 */
+    .land_zone = (aia_real)0x0p+0, /* 0.0 */
+    .land_u_pos = (aia_real)0x1.18p+6, /* 70.0 */
+    .land_u_neg = (aia_real)0x1.fp+5, /* 62.0 */
+    .land_tau_pos = (aia_real)0x1.f0c34c1a8ac5cp-8, /* 0.00758 */
+    .land_tau_neg = (aia_real)0x1.67caea747d806p-8, /* 0.00549 */
+    .land_taux_pos = (aia_real)0x1.2be48a58b3f64p-14, /* 7.15e-05 */
+    .land_taux_neg = (aia_real)0x1.e2584f4c6e6dap-14, /* 0.000115 */
+    .land_pulse_pos = (aia_real)0x1.9652bd3c36113p-8, /* 0.0062 */
+    .land_pulse_neg = (aia_real)0x1.374bc6a7ef9dbp-7, /* 0.0095 */
+    .land_pwm = (aia_real)0x1.47ae147ae147bp-7, /* 0.01 */
+    .land_tau_v = (aia_real)0x1.0624dd2f1a9fcp-8, /* 0.004 */
+    .land_back = (aia_real)0x0p+0, /* 0.0 */
+    .land_retry = (aia_real)0x0p+0, /* 0.0 */
+    .land_stay = (aia_real)0x0p+0, /* 0.0 */
+    .land_still = (aia_real)0x1.8p+1, /* 3.0 */
+    .land_wait = (aia_real)0x1.999999999999ap-5, /* 0.05 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */

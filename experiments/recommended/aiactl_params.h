@@ -2,7 +2,7 @@
  * aia_params: controller parameters exported by `aiactl export` (aiactl 0.1.0).
  * Do not edit; regenerate from the source configuration below.
  *
- * Controller: PID, PID structure; sample period dt = 0.001 s.
+ * Controller: PI, PI structure; sample period dt = 0.001 s.
  * Bounds: u in [-100, 100]
  * Validated by the C core (aia_ctrl_config_validate) in the double and the
  * float build.  Every field of aia_ctrl_config is given, in struct order, as
@@ -10,12 +10,12 @@
  * float build, exactly as the Python side rounds it).
  *
  * Source: controller.toml
- * SHA-256 of the source text: 592658d86239f68be501cc86625ec57968172bc437a0c4daacdbedc0afe01ec5
+ * SHA-256 of the source text: 25a5fa460299f8f8e293ed1396e15ff71998128713811a6e0d46d97a69b03d1f
  * ---- source configuration ----
  *   # The controller this study recommends for the default physics plant (docs/real-actuator.md, section 10).
- *   # Copied from experiments/stroke-tuned/stroke_pid.toml by tools/stroke_study.py --recommend.
+ *   # Copied from experiments/stroke-tuned/land.toml by tools/stroke_study.py --recommend.
  *   # Run: aiactl simulate --config experiments/recommended/controller.toml
- *   # whole-stroke PID tuned by robust PSO on the physics plant (aiactl.tune.physics).
+ *   # landing law tuned by robust PSO on the physics plant (aiactl.tune.physics).
  *   # Cost: cvar (alpha 0.25) of stroke over 24 scenarios (seed 11), 16 particles x 20 iterations, PSO seed 1.
  *   [simulation]
  *   dt = 0.001
@@ -23,7 +23,41 @@
  *
  *   [plant]
  *   type = "pneumatic"
- *   preset = "default"
+ *   name = "pneumatic"
+ *
+ *   [plant.params]
+ *   p_supply = 701325.0
+ *   p_chamber1 = 701325.0
+ *   p_atm = 101325.0
+ *   t_supply = 293.15
+ *   n_poly = 1.2
+ *   bore = 0.02
+ *   rod = 0.008
+ *   stroke = 0.2
+ *   v_dead2 = 2e-06
+ *   mass = 0.5
+ *   f_load = 0.0
+ *   k_load = 0.0
+ *   f_step = 0.0
+ *   t_step = 0.0
+ *   f_static = 8.0
+ *   f_coulomb = 5.0
+ *   c_viscous = 15.0
+ *   v_stribeck = 0.01
+ *   v_stick = 0.0005
+ *   c_in = 3e-10
+ *   b_in = 0.4
+ *   c_out = 3e-10
+ *   b_out = 0.4
+ *   c_leak = 2e-13
+ *   r_lam = 0.995
+ *   t_pwm = 0.01
+ *   t_open = 0.002
+ *   t_close = 0.0015
+ *   dt_int = 0.0001
+ *   x_init = 0.0
+ *   p2_init = 0.0
+ *   rk_tol = 1e-06
  *
  *   [reference]
  *   type = "step"
@@ -37,9 +71,9 @@
  *   seed = 1
  *
  *   [controller]
- *   type = "pid"
- *   kp = 14.98686117731366
- *   ki = 1.6532410248195364
+ *   type = "pi"
+ *   kp = 1.0
+ *   ki = 0.0
  *   u_min = -100.0
  *   u_max = 100.0
  *   antiwindup = "conditional"
@@ -49,42 +83,54 @@
  *   fault_policy = "hold"
  *   u_safe = 0.0
  *   u_initial = 0.0
- *   r_rate = 230.05113467350418
- *   band = 1.0
- *   band_exit = 0.9127251450991198
- *   u_dz = 0.579590847406674
+ *   r_rate = inf
+ *   band = 0.0
+ *   band_exit = 2.8176096706107563
+ *   u_dz = 0.0
  *   r_min = 2.0
  *   r_max = 198.0
- *   cap_zone = 26.879726787402337
- *   cap_u = 60.70485787444
- *   band_retry = 0.3273815659559587
- *   kd = 1.8696147711803555
- *   derivative = "measurement"
- *   d_filter_tau = 0.0012602095003995503
- *   d_filter_n = 0.0
+ *   cap_zone = 0.0
+ *   cap_u = 0.0
+ *   band_retry = 0.0
+ *   cap_band = 0.0
+ *   kp_far = 1.0
+ *   u_ff = 0.0
+ *   land_zone = 19.983877835477088
+ *   land_u_pos = 87.47643692797402
+ *   land_u_neg = 72.05483152953435
+ *   land_tau_pos = 0.008680236035469933
+ *   land_tau_neg = 0.003677521852934557
+ *   land_taux_pos = 7.15e-05
+ *   land_taux_neg = 0.000115
+ *   land_pulse_pos = 0.0062
+ *   land_pulse_neg = 0.0095
+ *   land_pwm = 0.01
+ *   land_tau_v = 0.004
+ *   land_back = 12.899665029558541
+ *   land_retry = 0.33064189165584734
+ *   land_stay = 1.5
+ *   land_still = 3.0
+ *   land_wait = 0.05
  *
  *   [tune]
- *   family = "stroke_pid"
+ *   family = "land"
  *   seed = 1
  *   particles = 16
  *   iterations = 20
  *   t_end = 8.0
- *   best_cost = 3.005400860267239
- *   start_cost = 7.781907211173947
+ *   best_cost = 1.6976582513869325
+ *   start_cost = 7.276423059293324
  *   kept_start = false
  *
  *   [tune.params]
- *   kp = [0.0, 200.0, "lin"]
- *   ki = [0.0, 20.0, "lin"]
- *   kd = [0.0, 5.0, "lin"]
- *   d_filter_tau = [0.0005, 0.02, "log"]
- *   u_dz = [0.0, 30.0, "lin"]
- *   band = [0.005, 1.0, "log"]
- *   band_exit = [0.01, 20.0, "log"]
- *   r_rate = [20.0, 2000.0, "log"]
- *   cap_zone = [0.0, 40.0, "lin"]
- *   cap_u = [20.0, 100.0, "lin"]
- *   band_retry = [0.0, 1.0, "lin"]
+ *   land_zone = [4.0, 20.0, "lin"]
+ *   land_u_pos = [55.0, 95.0, "lin"]
+ *   land_u_neg = [50.0, 90.0, "lin"]
+ *   land_back = [8.0, 40.0, "lin"]
+ *   land_retry = [0.0, 25.0, "lin"]
+ *   band_exit = [0.2, 3.0, "lin"]
+ *   land_tau_pos = [0.004, 0.012, "lin"]
+ *   land_tau_neg = [0.003, 0.01, "lin"]
  *
  *   [tune.robust]
  *   metric = "stroke"
@@ -134,15 +180,15 @@
 /** Sample rate, Hz (rounded). */
 #define AIA_PARAMS_RATE_HZ 1000u
 /** SHA-256 of the source configuration text. */
-#define AIA_PARAMS_SHA256 "592658d86239f68be501cc86625ec57968172bc437a0c4daacdbedc0afe01ec5"
+#define AIA_PARAMS_SHA256 "25a5fa460299f8f8e293ed1396e15ff71998128713811a6e0d46d97a69b03d1f"
 
 static const aia_ctrl_config aia_params = {
     .dt = (aia_real)0x1.0624dd2f1a9fcp-10, /* 0.001 */
-    .kp = (aia_real)0x1.df945de44822ap+3, /* 14.98686117731366 */
-    .ki = (aia_real)0x1.a73acdc601641p+0, /* 1.6532410248195364 */
-    .kd = (aia_real)0x1.de9f12da5691p+0, /* 1.8696147711803555 */
-    .deriv = AIA_DERIV_MEASUREMENT,
-    .d_filter_tau = (aia_real)0x1.4a5b3a5c7e0b2p-10, /* 0.0012602095003995503 */
+    .kp = (aia_real)0x1p+0, /* 1.0 */
+    .ki = (aia_real)0x0p+0, /* 0.0 */
+    .kd = (aia_real)0x0p+0, /* 0.0 */
+    .deriv = AIA_DERIV_NONE,
+    .d_filter_tau = (aia_real)0x0p+0, /* 0.0 */
     .d_filter_n = (aia_real)0x0p+0, /* 0.0 */
     .adapt = AIA_ADAPT_NONE,
     .reading = AIA_READING_SIGNAL,
@@ -167,19 +213,35 @@ static const aia_ctrl_config aia_params = {
     .fault_policy = AIA_FAULT_HOLD,
     .u_safe = (aia_real)0x0p+0, /* 0.0 */
     .u_initial = (aia_real)0x0p+0, /* 0.0 */
-    .r_rate = (aia_real)0x1.cc1a2e52ecc8cp+7, /* 230.05113467350418 */
-    .band = (aia_real)0x1p+0, /* 1.0 */
-    .band_exit = (aia_real)0x1.d350b5d0e009cp-1, /* 0.9127251450991198 */
-    .u_dz = (aia_real)0x1.28c021ad585dep-1, /* 0.579590847406674 */
+    .r_rate = INFINITY, /* inf */
+    .band = (aia_real)0x0p+0, /* 0.0 */
+    .band_exit = (aia_real)0x1.68a76f061550ep+1, /* 2.8176096706107563 */
+    .u_dz = (aia_real)0x0p+0, /* 0.0 */
     .r_min = (aia_real)0x1p+1, /* 2.0 */
     .r_max = (aia_real)0x1.8cp+7, /* 198.0 */
-    .cap_zone = (aia_real)0x1.ae135c6554ee5p+4, /* 26.879726787402337 */
-    .cap_u = (aia_real)0x1.e5a38c8678621p+5, /* 60.70485787444 */
-    .band_retry = (aia_real)0x1.4f3d1cfc605e4p-2, /* 0.3273815659559587 */
+    .cap_zone = (aia_real)0x0p+0, /* 0.0 */
+    .cap_u = (aia_real)0x0p+0, /* 0.0 */
+    .band_retry = (aia_real)0x0p+0, /* 0.0 */
     .cap_band = (aia_real)0x0p+0, /* 0.0 */
     .kp_far = (aia_real)0x1p+0, /* 1.0 */
     .kd_far = (aia_real)0x1p+0, /* 1.0 */
     .u_ff = (aia_real)0x0p+0, /* 0.0 */
+    .land_zone = (aia_real)0x1.3fbdf6af6a224p+4, /* 19.983877835477088 */
+    .land_u_pos = (aia_real)0x1.5de7df1501054p+6, /* 87.47643692797402 */
+    .land_u_neg = (aia_real)0x1.203825c1a88f1p+6, /* 72.05483152953435 */
+    .land_tau_pos = (aia_real)0x1.1c6f18f26b72cp-7, /* 0.008680236035469933 */
+    .land_tau_neg = (aia_real)0x1.e205282d675dbp-9, /* 0.003677521852934557 */
+    .land_taux_pos = (aia_real)0x1.2be48a58b3f64p-14, /* 7.15e-05 */
+    .land_taux_neg = (aia_real)0x1.e2584f4c6e6dap-14, /* 0.000115 */
+    .land_pulse_pos = (aia_real)0x1.9652bd3c36113p-8, /* 0.0062 */
+    .land_pulse_neg = (aia_real)0x1.374bc6a7ef9dbp-7, /* 0.0095 */
+    .land_pwm = (aia_real)0x1.47ae147ae147bp-7, /* 0.01 */
+    .land_tau_v = (aia_real)0x1.0624dd2f1a9fcp-8, /* 0.004 */
+    .land_back = (aia_real)0x1.9cca0e50e9e1cp+3, /* 12.899665029558541 */
+    .land_retry = (aia_real)0x1.5293c9bd65d38p-2, /* 0.33064189165584734 */
+    .land_stay = (aia_real)0x1.8p+0, /* 1.5 */
+    .land_still = (aia_real)0x1.8p+1, /* 3.0 */
+    .land_wait = (aia_real)0x1.999999999999ap-5, /* 0.05 */
 };
 
 /** aia_ctrl_init(c, &aia_params). */

@@ -85,7 +85,7 @@ def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any
     stroke_dir = tuned.parent / "stroke-tuned"
     stroke = {n: c for n, c in physics.load_tuned_stroke(stroke_dir).items()} if stroke_dir.is_dir() else {}
     if stroke:
-        sspread = replace(physics.STROKE_FINAL_SPREAD, n=6) if quick else physics.STROKE_FINAL_SPREAD
+        sspread = replace(physics.STROKE_LANDING_SPREAD, n=6) if quick else physics.STROKE_LANDING_SPREAD
         sres = physics.evaluate_stroke({**{n: configs[n] for n in ("positioning",) if n in configs}, **stroke},
                                        spread=sspread, plant=physics.stroke_plant(),
                                        t_end=4.0 if quick else physics.EVAL_T_END)

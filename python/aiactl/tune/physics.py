@@ -357,9 +357,10 @@ STROKE_DESIGN2_SPREAD = ScenarioSpread(n=96, seed=14, **_STROKE_KINDS)
 STROKE_LANDING_SPREAD = ScenarioSpread(n=128, seed=212, **_STROKE_KINDS)
 
 
-#: The recommendation (experiments/recommended/), re-chosen on :data:`STROKE_FINAL_SPREAD`, and its
+#: The recommendation (experiments/recommended/), re-chosen on :data:`STROKE_LANDING_SPREAD` (and
+#: :data:`STROKE_FINAL_SPREAD`), and its
 #: fixed-point variant (the PI family).
-STROKE_RECOMMENDED = "stroke_pid"
+STROKE_RECOMMENDED = "land"
 STROKE_RECOMMENDED_FIXED = "sched_pi"
 
 
