@@ -236,7 +236,7 @@ aia_status aia_ctrl_config_explain(const aia_ctrl_config *cfg, const char **bad_
           "must be > 0 and finite");
     CHECK(cfg->land_pulse_neg > 0 && isfinite(cfg->land_pulse_neg), AIA_ERR_POSITIONING, "land_pulse_neg",
           "must be > 0 and finite");
-    CHECK(cfg->land_pwm > 0 && cfg->land_pwm < 1e9 * cfg->dt, AIA_ERR_POSITIONING, "land_pwm",
+    CHECK(cfg->land_pwm > 0 && cfg->land_pwm < (aia_real)1e9 * cfg->dt, AIA_ERR_POSITIONING, "land_pwm",
           "must be > 0 and below 1e9 samples");
     CHECK(aia_nonneg_finite(cfg->land_tau_v), AIA_ERR_POSITIONING, "land_tau_v", "must be >= 0 and finite");
     CHECK(aia_nonneg_finite(cfg->land_back), AIA_ERR_POSITIONING, "land_back", "must be >= 0 and finite (0 = none)");

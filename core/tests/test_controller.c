@@ -1154,29 +1154,21 @@ static void test_landing_hand(void)
     const aia_real tol = AIA_TOL(1e-12, 1e-5);
     int k;
     aia_test_unit_pi(&cfg);
-    cfg.dt = 1;
-    cfg.kp = 0;
-    cfg.r_min = 0;
-    cfg.r_max = 100;
+    cfg.dt = cfg.land_pwm = cfg.land_tau_v = cfg.land_wait = 1; /* the PWM period is set below */
+    cfg.kp = cfg.r_min = cfg.land_taux_pos = cfg.land_back = cfg.land_retry = cfg.land_stay = 0;
+    cfg.r_max = cfg.u_max = 100;
     cfg.u_min = -100;
-    cfg.u_max = 100;
     cfg.band_exit = (aia_real)0.5;
-    cfg.land_zone = 5;
-    cfg.land_u_pos = 40;
-    cfg.land_u_neg = 30;
-    cfg.land_tau_pos = (aia_real)0.5;
-    cfg.land_taux_pos = 0;
-    cfg.land_tau_neg = (aia_real)0.25;
-    cfg.land_taux_neg = (aia_real)0.01;
-    cfg.land_pulse_pos = (aia_real)0.1;
-    cfg.land_pulse_neg = (aia_real)0.05;
-    cfg.land_pwm = 2;
-    cfg.land_tau_v = 1;
-    cfg.land_back = 0;
-    cfg.land_retry = 0;
-    cfg.land_stay = 0;
-    cfg.land_still = (aia_real)0.5;
-    cfg.land_wait = 1;
+    {   /* zone 5, slide 40 / 30, overrun 0.5 s (up) and 0.25 + 0.01 (y - r_min) s (down), pulse gains
+         * 0.1 / 0.05 per command unit, PWM period 2 samples, at rest below 0.5 per s */
+        aia_real *const f[] = {&cfg.land_zone, &cfg.land_u_pos, &cfg.land_u_neg, &cfg.land_tau_pos,
+                               &cfg.land_tau_neg, &cfg.land_taux_neg, &cfg.land_pulse_pos,
+                               &cfg.land_pulse_neg, &cfg.land_pwm, &cfg.land_still};
+        static const double v[] = {5, 40, 30, 0.5, 0.25, 0.01, 0.1, 0.05, 2, 0.5};
+        for (k = 0; k < (int)(sizeof v / sizeof v[0]); k++) {
+            *f[k] = (aia_real)v[k];
+        }
+    }
     AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &cfg), AIA_OK);
     AIA_CHECK(pos_step(&c, 20, 0) == 100);                   /* e 20 > land_zone: full command */
     AIA_CHECK(c.land.mode == AIA_LAND_MOVE && c.land.side == -1);
@@ -1234,22 +1226,23 @@ static void test_landing_hand(void)
             AIA_CHECK(pos_step(&a, 10, y) == pos_step(&b, 10, y));
         }
     }
-    /* validation: a finite stroke and finite output limits when on */
-    cfg.u_max = (aia_real)INFINITY;
-    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
-    AIA_CHECK(bad != NULL && strcmp(bad, "land_zone") == 0);
-    cfg.u_max = 100;
-    cfg.r_min = -(aia_real)INFINITY;
-    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
-    AIA_CHECK(bad != NULL && strcmp(bad, "land_zone") == 0);
-    cfg.r_min = 0;
-    cfg.land_pulse_neg = 0;
-    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
-    AIA_CHECK(bad != NULL && strcmp(bad, "land_pulse_neg") == 0);
-    cfg.land_pulse_neg = 1;
-    cfg.land_pwm = 0;
-    AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_ERR_POSITIONING);
-    AIA_CHECK(bad != NULL && strcmp(bad, "land_pwm") == 0);
+    /* validation: a finite stroke and finite output limits when on, > 0 pulse gains and period */
+    {
+        aia_ctrl_config bad_cfg[4];
+        static const char *const names[4] = {"land_zone", "land_zone", "land_pulse_neg", "land_pwm"};
+        for (k = 0; k < 4; k++) {
+            bad_cfg[k] = cfg;
+        }
+        bad_cfg[0].u_max = (aia_real)INFINITY;
+        bad_cfg[1].r_min = -(aia_real)INFINITY;
+        bad_cfg[2].land_pulse_neg = 0;
+        bad_cfg[3].land_pwm = 0;
+        AIA_CHECK_EQ_INT(aia_ctrl_config_check(&cfg, &bad), AIA_OK);
+        for (k = 0; k < 4; k++) {
+            AIA_CHECK_EQ_INT(aia_ctrl_config_check(&bad_cfg[k], &bad), AIA_ERR_POSITIONING);
+            AIA_CHECK_MSG(bad != NULL && strcmp(bad, names[k]) == 0, "%s", names[k]);
+        }
+    }
 }
 
 static void test_schedule_hand(void)
