@@ -445,6 +445,23 @@ static aia_q32 fx_bound_q32(aia_real v)
 #define AIA_FX_FIELD_cap_band AIA_PP_MARK(1)
 #define AIA_FX_FIELD_kp_far AIA_PP_MARK(1)
 #define AIA_FX_FIELD_u_ff AIA_PP_MARK(1)
+/* the landing law's parameters act only with land_zone > 0, which the fixed-point core refuses
+ * (land_zone is not listed): with land_zone 0 any value of them is the law without landing */
+#define AIA_FX_FIELD_land_u_pos AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_u_neg AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_tau_pos AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_tau_neg AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_taux_pos AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_taux_neg AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_pulse_pos AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_pulse_neg AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_pwm AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_tau_v AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_back AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_retry AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_stay AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_still AIA_PP_MARK(1)
+#define AIA_FX_FIELD_land_wait AIA_PP_MARK(1)
 
 /* the first field outside AIA_FX_FIELD_* that is not at its default, or NULL
  * (generated from AIA_CTRL_CONFIG_FIELDS; a NaN is never a default) */

@@ -439,6 +439,10 @@ static int fx_field_unused(const char *name)
     static const char *const unused[] = {"kd", "d_filter_tau", "d_filter_n", "kd_min", "kd_max",
                                          "aw_tt", "fault_policy", "u_safe"};
     size_t i;
+    /* the landing law's parameters: inert without land_zone, which fixed point refuses */
+    if (strncmp(name, "land_", 5) == 0 && strcmp(name, "land_zone") != 0) {
+        return 1;
+    }
     for (i = 0; i < sizeof unused / sizeof unused[0]; i++) {
         if (strcmp(name, unused[i]) == 0) {
             return 1;
