@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aiactl import PI, PID
+from aiactl import PI
 from aiactl.errors import ConfigError
 from aiactl.pneumatic import pneumatic_plant
 from aiactl.tune import PSOOptions
@@ -127,8 +127,8 @@ def test_committed_study_files_load_and_simulate() -> None:
         if name in ("aia", "nonlinear_aia"):
             assert math.isfinite(cfg.kp_max) and math.isfinite(cfg.ki_max), name
     rec = load_run_config(ROOT / "experiments" / "recommended" / "controller.toml")
-    assert isinstance(rec["controller"], PID)
-    assert rec["controller"].band > 0 and math.isfinite(rec["controller"].u_max)
+    c = rec["controller"]  # the landing law of the whole-stroke study (tools/stroke_study.py --recommend land)
+    assert c.land_zone > 0 and math.isfinite(c.u_max) and math.isfinite(c.r_min) and math.isfinite(c.r_max)
 
 
 def test_quantiles_count_unsettled_as_inf() -> None:

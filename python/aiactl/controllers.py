@@ -187,6 +187,23 @@ class _Base:
     cap_u: float = _PI["cap_u"]
     band_retry: float = _PI["band_retry"]
     cap_band: float = _PI["cap_band"]
+    # the landing law (step 5d), declared for static type checkers
+    land_zone: float = _PI["land_zone"]
+    land_u_pos: float = _PI["land_u_pos"]
+    land_u_neg: float = _PI["land_u_neg"]
+    land_tau_pos: float = _PI["land_tau_pos"]
+    land_tau_neg: float = _PI["land_tau_neg"]
+    land_taux_pos: float = _PI["land_taux_pos"]
+    land_taux_neg: float = _PI["land_taux_neg"]
+    land_pulse_pos: float = _PI["land_pulse_pos"]
+    land_pulse_neg: float = _PI["land_pulse_neg"]
+    land_pwm: float = _PI["land_pwm"]
+    land_tau_v: float = _PI["land_tau_v"]
+    land_back: float = _PI["land_back"]
+    land_retry: float = _PI["land_retry"]
+    land_stay: float = _PI["land_stay"]
+    land_still: float = _PI["land_still"]
+    land_wait: float = _PI["land_wait"]
     # every other C field common to all types comes from the schema (see _schema_fields)
     vars().update(_schema_fields(__annotations__))
 
