@@ -172,8 +172,14 @@ def test_same_seed_gives_bit_for_bit_the_same_result():
     assert np.array_equal(a.pso.history.costs, b.pso.history.costs)
     assert np.array_equal(a.pso.history.best_x, b.pso.history.best_x)
     assert np.array_equal(a.n_diverged, b.n_diverged)
-    assert a.to_toml().split("\n[tune.result]")[0].replace(f"{a.wall_time:.3f}", "") == \
-        b.to_toml().split("\n[tune.result]")[0].replace(f"{b.wall_time:.3f}", "")
+    def without_wall_time(res: object) -> list[str]:
+        # the lines that state the wall time (the cost comment's tail, wall_time_s) are the only ones
+        # allowed to differ; dropping them, not their digits, keeps e.g. "0.0095" of another field
+        # intact when a run takes 0.009 s
+        head = res.to_toml().split("\n[tune.result]")[0]  # type: ignore[attr-defined]
+        return [ln for ln in head.split("\n") if not ln.startswith(("# cost:", "wall_time_s"))]
+
+    assert without_wall_time(a) == without_wall_time(b)
     assert not np.array_equal(a.pso.history.costs, c.pso.history.costs)
     # no seed: one is drawn and recorded, so the run can be repeated
     d = tune(*args, **kw)
