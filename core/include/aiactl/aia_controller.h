@@ -296,7 +296,7 @@ typedef enum {
     R(land_back, 0) \
         D("Landing: the first approach to a new target from closer than land_back (or from its far side) first backs off to land_back from it, on the side the step comes from, so the slide starts at speed; output units, >= 0 and finite; 0 = none.") \
     R(land_retry, 0) \
-        D("Landing: the back-off of a new approach after a landing outside the hold (|e| > max(band, band_exit)), output units, >= 0 and finite; 0 = a direct approach.") \
+        D("Landing: the back-off of a new approach after a landing outside the hold (``|e|`` > max(band, band_exit)), output units, >= 0 and finite; 0 = a direct approach.") \
     R(land_stay, 0) \
         D("Landing: a back-off point stays land_stay inside [r_min, r_max] and is used only if at least 2 land_stay from the target; without one an error below land_stay is held; output units, >= 0 and finite.") \
     R(land_still, 3) \
