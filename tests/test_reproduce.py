@@ -331,8 +331,20 @@ def test_report_first_screen_in_headless_chromium(quick_run, tmp_path, chromium)
 
 def test_headline_names_the_recommended_controller_with_held_out_figures():
     from aiactl.paper.reproduce import headline_blocks
+    from aiactl.tune import physics
     st = {k: {"p50": 0.01, "p95": 0.02} for k in ("hunt_mean_abs_e", "hunt_pp", "overshoot", "settle_ratio")}
     st["diverged"] = {"count": 0}
+    # the whole stroke ran: the recommended controller (the landing law) with its whole-stroke figures
+    sst = {k: {"p50": 0.1, "p95": 0.4, "max": 0.9} for k in ("hunt_mean_abs_e", "hunt_pp", "overshoot_excess",
+                                                           "load_err")}
+    sst["stop_contact"], sst["diverged"] = {"count": 5}, {"count": 0}
+    js = {"stats": {"positioning": st}, "stroke": {"n": 128, "stats": {physics.STROKE_RECOMMENDED: sst}}}
+    text = headline_blocks(js, 64)[1].text
+    assert f"Recommended controller: {physics.LABELS[physics.STROKE_RECOMMENDED]}" in text
+    assert "128 whole-stroke held-out scenarios" in text and "0.100 / 0.400 / 0.900 mm" in text
+    assert "5 of 128 runs touch an end stop" in text and "0 diverged" in text
+    # only the set-point evaluation ran: its figures, named as the positioning PID's, not as the recommendation's
     text = headline_blocks({"stats": {"positioning": st}}, 64)[1].text
-    assert "Recommended controller: positioning PID" in text and "64 held-out scenarios" in text
+    assert "Recommended controller:** the landing law" in text and "64 held-out scenarios" in text
+    assert "positioning PID tuned on set-point steps" in text
     assert "0.0100 / 0.0200 mm" in text and "0 diverged" in text

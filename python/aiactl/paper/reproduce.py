@@ -77,7 +77,8 @@ def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any
               Para(setup), Code(table), Para("Verdicts on the paper's claims in this setting:"),
               Bullets(tuple(verdicts))]
     if targets:
-        blocks += [Para("The issue's targets, for the positioning PID (the recommended controller):"),
+        blocks += [Para("The set-point targets, for the positioning PID (tuned on set-point steps only; the "
+                        "recommended controller is judged on the whole stroke below):"),
                    Bullets(tuple(targets))]
     text = "\n".join([f"== {PHYSICS_TUNED} ==", table, "", *("- " + v for v in verdicts),
                       *(["", "targets (positioning PID):"] + ["- " + t for t in targets] if targets else [])])
@@ -99,7 +100,8 @@ def physics_tuned_blocks(folder: Path, *, quick: bool = False) -> tuple[list[Any
         blocks += [Heading(3, "The whole stroke: end stops, small steps and load steps"), Para(ssetup),
                    Code(stable), Para(f"Targets ({physics.LABELS.get(rec, rec)}):"), Bullets(tuple(stargets))]
         text += "\n".join(["", "", "whole stroke:", stable, "", *("- " + t for t in stargets)])
-        js["stroke"] = {"setup": ssetup, "stats": {n: sres.stats[n] for n in sres.names}, "targets": stargets}
+        js["stroke"] = {"setup": ssetup, "n": sspread.n, "stats": {n: sres.stats[n] for n in sres.names},
+                        "targets": stargets}
     return blocks, text, js
 
 
@@ -117,8 +119,10 @@ def headline_blocks(physics_js: Mapping[str, Any] | None, n_heldout: int = 0) ->
     ----------
     physics_js : mapping or None
         The JSON of the physics-tuned setting (:func:`physics_tuned_blocks`), None when it did not run.
+        Its ``"stroke"`` part (the whole-stroke held-out set) gives the recommended controller's
+        figures; without it the positioning PID's set-point figures are given, named as such.
     n_heldout : int
-        Held-out scenarios it was evaluated on.
+        Held-out scenarios of the set-point evaluation.
 
     Returns
     -------
@@ -131,19 +135,39 @@ def headline_blocks(physics_js: Mapping[str, Any] | None, n_heldout: int = 0) ->
     ['**The question', '**Recommended ']
     """
     blocks: list[Any] = [Para(QUESTION)]
-    stats = (physics_js or {}).get("stats", {})
-    if "positioning" in stats:
-        st = stats["positioning"]
+    js = physics_js or {}
+    stats = js.get("stats", {})
+    stroke = js.get("stroke", {})
+    rec = physics.STROKE_RECOMMENDED
+    fmt = (lambda v, nd: "unsettled" if math.isinf(v) else f"{v:.{nd}f}")
 
-        def pair(k: str, nd: int) -> str:
-            f = (lambda v: "unsettled" if math.isinf(v) else f"{v:.{nd}f}")
-            return f"{f(st[k]['p50'])} / {f(st[k]['p95'])}"
+    def spread(st: Mapping[str, Any], k: str, nd: int, qs: tuple[str, ...]) -> str:
+        return " / ".join(fmt(st[k][q], nd) for q in qs)
 
+    if rec in stroke.get("stats", {}):
+        st = stroke["stats"][rec]
+        n = int(stroke.get("n", 0))
+        load = (f", |e| 0.5 s after a load step {spread(st, 'load_err', 2, ('p50', 'p95', 'max'))} mm"
+                if "load_err" in st else "")
         blocks.append(Para(
-            f"**Recommended controller: {physics.LABELS['positioning']}** (robustly tuned on the physics plant; "
-            f"its section below). On {n_heldout} held-out scenarios (p50 / p95): steady mean |e| "
-            f"{pair('hunt_mean_abs_e', 4)} mm, hunting peak-to-peak {pair('hunt_pp', 4)} mm, overshoot "
-            f"{pair('overshoot', 2)} %, settling {pair('settle_ratio', 2)} × the valve-limited travel time; "
+            f"**Recommended controller: {physics.LABELS.get(rec, rec)}** (experiments/recommended/, robustly "
+            "tuned on the physics plant, chosen on the whole stroke; its section below). On "
+            f"{n} whole-stroke held-out scenarios (targets 2-10 mm from a cap, small and large steps, load "
+            f"steps; p50 / p95 / max): steady mean |e| {spread(st, 'hunt_mean_abs_e', 3, ('p50', 'p95', 'max'))}"
+            f" mm, hunting peak-to-peak {spread(st, 'hunt_pp', 3, ('p50', 'p95'))} mm (p50 / p95), overshoot "
+            f"beyond the allowance at most {fmt(st['overshoot_excess']['max'], 3)} mm{load}; "
+            f"{int(st['stop_contact']['count'])} of {n} runs touch an end stop, "
+            f"{int(st['diverged']['count'])} diverged."))
+    elif "positioning" in stats:
+        st = stats["positioning"]
+        blocks.append(Para(
+            "**Recommended controller:** the landing law of experiments/recommended/, judged on the whole "
+            "stroke (experiments/stroke-tuned/ was not found here, so that part did not run). "
+            f"The {physics.LABELS['positioning']} tuned on set-point steps, on {n_heldout} held-out scenarios "
+            f"(p50 / p95): steady mean |e| {spread(st, 'hunt_mean_abs_e', 4, ('p50', 'p95'))} mm, hunting "
+            f"peak-to-peak {spread(st, 'hunt_pp', 4, ('p50', 'p95'))} mm, overshoot "
+            f"{spread(st, 'overshoot', 2, ('p50', 'p95'))} %, settling "
+            f"{spread(st, 'settle_ratio', 2, ('p50', 'p95'))} × the valve-limited travel time; "
             f"{int(st['diverged']['count'])} diverged."))
     else:
         blocks.append(Para("**Recommended controller:** given by the physics-tuned setting on held-out scenarios "
