@@ -20,7 +20,7 @@ pyarrow).  Every variant's table is asserted bit-identical to the 1-core one.
                                 [--overhead-runs N] [--json FILE] [--no-dask]
     python bench/bench_sweep.py --profile N     # cProfile of N linear runs in process (chunks + Parquet)
 
-The defaults are the issue's sizes; smaller sizes give the per-run cost (printed as runs/s).
+The defaults are the sizes of the speed targets (docs/performance.md); smaller sizes give the per-run cost (printed as runs/s).
 """
 
 from __future__ import annotations

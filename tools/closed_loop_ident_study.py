@@ -1,4 +1,4 @@
-"""The paper's pipeline on the physics plant, done properly (issue 15, item 3).
+"""The paper's pipeline on the physics plant, done properly (docs/real-actuator.md §8).
 
 identify -> tune on the identified model -> deploy on the physics plant, for three kinds of
 identification data on the default pneumatic plant (1 ms control, 0.01 mm encoder with sensor

@@ -15,7 +15,7 @@ Controllers (the fixed-point core has no PID):
 - "positioning PI": a PI with the positioning features, tuned by the study's robust PSO (same budget,
   objective and tuning scenarios as every family of aiactl.tune.physics; --tune rewrites
   experiments/physics-tuned/positioning_pi.toml), and the same PI without the features;
-- the recommended positioning PID's settings (experiments/recommended/controller.toml: gains, band,
+- the positioning PID's settings (experiments/physics-tuned/positioning.toml: gains, band,
   band_exit, u_dz, r_rate) in a PI, that is without its derivative.
 """
 
@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.tune:
         tune_pi()
     tuned = load_run_config(TUNED)["controller"]
-    rec = load_run_config(ROOT / "experiments" / "recommended" / "controller.toml")["controller"]
+    rec = load_run_config(ROOT / "experiments" / "physics-tuned" / "positioning.toml")["controller"]
     pid_pos = PI(kp=rec.kp, ki=rec.ki, **LIM, **{k: getattr(rec, k) for k in ("r_rate", "band", "band_exit", "u_dz")})
     ctrls = {"positioning PI (tuned)": tuned,
              "the same PI, no features": tuned.replace(r_rate=math.inf, band=0.0, band_exit=0.0, u_dz=0.0),

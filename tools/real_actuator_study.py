@@ -3,7 +3,6 @@
     python tools/real_actuator_study.py            # evaluate experiments/physics-tuned/*.toml on the held-out set
     python tools/real_actuator_study.py --tune     # re-tune every family (same robust PSO budget), then evaluate
     python tools/real_actuator_study.py --out DIR  # also write table.md, verdicts and figures to DIR
-    python tools/real_actuator_study.py --recommend positioning   # write experiments/recommended/
     python tools/real_actuator_study.py --band-sweep   # the positioning PID with smaller/larger bands
     python tools/real_actuator_study.py --limits       # the physical limits of docs/real-actuator.md section 4
 
@@ -20,8 +19,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from aiactl.tune import physics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,8 +31,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--families", default=",".join(physics.FAMILIES), help="families to tune (default all)")
     ap.add_argument("--dir", default=str(TUNED), help="directory of the tuned TOML files (default %(default)s)")
     ap.add_argument("--out", default=None, help="write table.md, results.json and figures here")
-    ap.add_argument("--recommend", default=None, metavar="FAMILY",
-                    help="copy FAMILY's tuned file to experiments/recommended/ with its header and figures")
     ap.add_argument("--band-sweep", action="store_true", help="also evaluate the positioning PID with other bands")
     ap.add_argument("--limits", action="store_true", help="print the physical limits (stick-slip jump, valve quanta) and exit")
     a = ap.parse_args(argv)
@@ -70,8 +65,6 @@ def main(argv: list[str] | None = None) -> int:
         sweep = physics.evaluate_cached({f"band {b:g} mm": pos.replace(band=b) for b in (0.02, 0.05, 0.1, 0.2, 0.6)})
         print("\nthe positioning PID with other dead-bands (band_exit unchanged):")
         print(physics.format_table(sweep))
-    if a.recommend:
-        recommend(a.recommend, Path(a.dir), res)
     if a.out:
         out = Path(a.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -103,52 +96,6 @@ def print_limits() -> None:
     print(f"smallest valve pulse (t_close = {p.t_close * 1e3:g} ms open): {dm:.3g} kg of air = "
           f"{dm * R_AIR * p.t_supply / (p2 * a) * 1e3:.3f} mm of travel at the balance pressure")
     print(f"one PWM period ({p.t_pwm * 1e3:g} ms) at 62 / 95 mm/s: {62 * p.t_pwm:.2f} / {95 * p.t_pwm:.2f} mm")
-
-
-def recommend(family: str, tuned_dir: Path, res: physics.StudyResult) -> None:
-    """experiments/recommended/: controller.toml, aiactl_params.h, heldout.md, heldout.png."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from aiactl.embedded.export import export_header
-    from aiactl.tune.robust import run_scenarios
-
-    rec = ROOT / "experiments" / "recommended"
-    rec.mkdir(parents=True, exist_ok=True)
-    src = (tuned_dir / f"{family}.toml").read_text()
-    (rec / "controller.toml").write_text(
-        f"# The controller this study recommends for the default physics plant (docs/real-actuator.md).\n"
-        f"# Copied from experiments/physics-tuned/{family}.toml by tools/real_actuator_study.py --recommend.\n"
-        f"# Run: aiactl simulate --config experiments/recommended/controller.toml\n" + src)
-    export_header(rec / "controller.toml", None, rec / "aiactl_params.h", name="aia_params", allow_unbounded=False)
-    lines = [f"# Held-out Monte Carlo of the recommended controller ({physics.LABELS.get(family, family)})", "",
-             f"{len(res.scenarios)} held-out scenarios (seed {physics.HELDOUT_SPREAD.seed}), 10 s runs from rest, "
-             "1 ms control, valve limits, 0.01 mm encoder, noise 0.005 mm.", "",
-             physics.format_table(res), "", "Targets:", ""]
-    lines += [f"- {t}" for t in physics.target_check(res, family)]
-    (rec / "heldout.md").write_text("\n".join(lines) + "\n")
-    cfg = physics.load_tuned(tuned_dir)[family]
-    m = res.per_run[family]
-    _, y, u, t = run_scenarios([cfg], res.scenarios, physics.EVAL_T_END, physics.DT, "double")
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
-    for i, s in enumerate(res.scenarios):
-        ax[0, 0].plot(t, (y[i] - s.reference.initial) / s.step * 100, lw=0.6)
-        ax[0, 1].plot(t, y[i] - s.reference.final, lw=0.6)
-    ax[0, 0].set(xlabel="t (s)", ylabel="progress (% of the step)", title="held-out steps, normalised")
-    ax[0, 1].set(xlabel="t (s)", ylabel="y - r (mm)", ylim=(-1.5, 1.5), title="position error, zoom +-1.5 mm")
-    ax[1, 0].hist(m["hunt_mean_abs_e"], bins=20)
-    ax[1, 0].axvline(0.02, color="r", ls="--", label="target 0.02 mm")
-    ax[1, 0].set(xlabel="steady mean |e| over the last 3 s (mm)", ylabel="runs")
-    ax[1, 0].legend()
-    ax[1, 1].scatter(res.t_travel, m["settling_time"], s=10)
-    mx = float(np.nanmax(res.t_travel))
-    ax[1, 1].plot([0, mx], [0, 1.2 * mx], "r--", label="1.2 x travel time")
-    ax[1, 1].set(xlabel="valve-limited travel time (s)", ylabel="settling time, 2 % band (s)")
-    ax[1, 1].legend()
-    fig.tight_layout()
-    fig.savefig(rec / "heldout.png", dpi=90)
-    print(f"wrote {rec}/controller.toml, aiactl_params.h, heldout.md, heldout.png", file=sys.stderr)
 
 
 if __name__ == "__main__":

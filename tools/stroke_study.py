@@ -4,8 +4,9 @@
                                                   # positioning controllers) on the whole-stroke held-out set
     python tools/stroke_study.py --tune           # re-tune the whole-stroke families, then evaluate
     python tools/stroke_study.py --final          # judge on the final held-out set (seed 112) instead
-    python tools/stroke_study.py --final --recommend stroke_pid   # write experiments/recommended/ from the
-                                                  # final held-out run (fixed-point variant sched_pi)
+    python tools/stroke_study.py --landing-set    # judge on the landing held-out set (seed 212) instead
+    python tools/stroke_study.py --landing-set --recommend land   # write experiments/recommended/ from the
+                                                  # landing held-out run (fixed-point variant sched_pi)
 
 The hardware design map (PWM x valve delay x Fs/Fc) is `aiactl designmap --out DIR` (aiactl.tune.designmap).
 

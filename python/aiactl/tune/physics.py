@@ -68,7 +68,7 @@ OBJECTIVE = RobustObjective(metric="composite", aggregate="cvar", alpha=0.25, ma
                             max_settle_ratio=1.2, penalty_weight=0.2)
 BUDGET = PSOOptions(n_particles=16, n_iterations=20)
 TUNE_T_END = 6.0   # s; the hunting window is the last 3 s
-EVAL_T_END = 10.0  # s; the held-out runs
+EVAL_T_END = 10.0  # s; the held-out runs
 DT = 1e-3
 
 
@@ -204,7 +204,7 @@ def format_table(res: StudyResult, labels: Mapping[str, str] | None = None) -> s
     return "\n".join(lines)
 
 
-#: The issue's targets for the recommended controller.
+#: The set-point targets (docs/real-actuator.md §1), checked on the positioning PID.
 TARGETS = {"hunt_mean_abs_e": 0.02, "hunt_pp": 0.02, "overshoot": 1.0, "settle_ratio": 1.2}
 
 
