@@ -52,10 +52,10 @@ def test_balance_after_the_step_is_the_c_one(precision):
         pytest.approx(12.0, rel=1e-9)
 
 
-def test_recommended_controller_is_the_physics_tuned_positioning_pid():
+def test_the_load_step_sweeps_positioning_pid_is_the_physics_tuned_one():
     spec = sw.load_spec(STUDY)
     rec = load_run_config(REPO / "experiments" / "physics-tuned" / "positioning.toml")["controller"]
-    assert spec.base.entry("Recommended PID").config == rec
+    assert spec.base.entry("positioning PID").config == rec
     assert spec.n_runs == 7 * 8 * 5 and float(spec.base.plant.params.t_step) == 5.0
 
 
