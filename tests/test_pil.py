@@ -181,7 +181,7 @@ def test_port_gone_is_a_clear_error_with_the_samples_kept(fw_m0_fixed, pi_ctrl) 
 
 
 def test_pil_cli_float_m3_recommended_pid(toolchain, tmp_path, capsys) -> None:  # noqa: F811
-    """`aiactl pil experiments/recommended/controller.toml --target m3`: the float PID, bit for bit on replay."""
+    """`aiactl pil experiments/recommended/controller.toml --target m3`: the float recommended controller, bit for bit on replay."""
     rc = cli_main(["pil", str(ROOT / "experiments" / "recommended" / "controller.toml"), "--target", "m3",
                    "--t-end", "0.5", "--json", "--out", str(tmp_path / "p")])
     doc = json.loads(capsys.readouterr().out)
