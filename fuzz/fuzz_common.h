@@ -161,6 +161,23 @@ static inline void fz_ctrl_config(fz_in *in, aia_ctrl_config *c)
     if (c->i_term_max <= 0) c->i_term_max = INFINITY;
     if (c->leakage < 0) c->leakage = -c->leakage;
     if (c->adapt_deadzone < 0) c->adapt_deadzone = -c->adapt_deadzone;
+    /* the positioning, whole-stroke and landing fields (steps 0, 2b-2d, 5b-5d of aia_controller.h),
+     * each moderate, wild or left, from a second mask read last (the bytes above keep their meaning);
+     * aia_ctrl_config_validate decides, and the fixed-point conversion refuses what it has not */
+    {
+        aia_real *pos[] = {&c->r_rate, &c->band, &c->band_exit, &c->u_dz, &c->r_min, &c->r_max,
+                           &c->cap_zone, &c->cap_u, &c->band_retry, &c->cap_band, &c->kp_far, &c->kd_far,
+                           &c->u_ff, &c->land_zone, &c->land_u_pos, &c->land_u_neg, &c->land_tau_pos,
+                           &c->land_tau_neg, &c->land_taux_pos, &c->land_taux_neg, &c->land_pulse_pos,
+                           &c->land_pulse_neg, &c->land_pwm, &c->land_tau_v, &c->land_back, &c->land_retry,
+                           &c->land_stay, &c->land_still, &c->land_wait};
+        const uint32_t set2 = (uint32_t)fz_bytes(in, 4);
+        for (i = 0; i < sizeof pos / sizeof pos[0]; i++) {
+            if (set2 & (1u << i)) {
+                *pos[i] = fz_real(in);
+            }
+        }
+    }
 }
 
 #endif /* AIACTL_FUZZ_COMMON_H */
