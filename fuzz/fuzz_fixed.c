@@ -114,7 +114,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const aia_q16 r = (aia_q16)(int32_t)fz_bytes(&in, 4);
         const aia_q16 y = (fz_u8(&in) & 1u) ? (aia_q16)(int32_t)fz_bytes(&in, 4)
                                              : (aia_q16)(int32_t)(uint32_t)((int64_t)r - (int16_t)fz_bytes(&in, 2));
-        const aia_q32 ro = c.n_steps == 0 ? (aia_q32)y * 65536 : c.r_f, rq = (aia_q32)r * 65536;
+        /* r' follows r clipped to the usable stroke [r_min, r_max] (step 1a; r_min = r_max: none) */
+        const aia_q16 rc = fx.r_min == fx.r_max ? r : (r < fx.r_min ? fx.r_min : (r > fx.r_max ? fx.r_max : r));
+        const aia_q32 ro = c.n_steps == 0 ? (aia_q32)y * 65536 : c.r_f, rq = (aia_q32)rc * 65536;
         const int was_in = c.in_band;
         aia_q16 u = 0;
         FZ_PROMISE(aia_fx_step(&c, r, y, &u) == AIA_OK);

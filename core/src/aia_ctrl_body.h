@@ -96,9 +96,11 @@
     AIA_B_BOOL b_inok, b_ok, b_commit, b_lon;
     aia_land_state b_land;
 
-    /* 1a. usable stroke: the reference clipped to [r_min, r_max] (a NaN r
-     * stays NaN: the fault of step 1 sees it) */
-    if (AIA_B_GATE(AIA_KF_POS, AIA_B_OR(AIA_B_CF(r_min) > -INFINITY, AIA_B_CF(r_max) < INFINITY))) {
+    /* 1a. usable stroke: the reference clipped to [r_min, r_max]; a non-finite r
+     * is left as it is (NaN or +-Inf: the fault of step 1 sees it, which comes
+     * first; an infinite target is not a drive to the end of the stroke) */
+    if (AIA_B_GATE(AIA_KF_POS, AIA_B_AND(AIA_B_OR(AIA_B_CF(r_min) > -INFINITY, AIA_B_CF(r_max) < INFINITY),
+                                         AIA_B_FINITE(b_r)))) {
         if (b_r < AIA_B_CF(r_min)) {
             b_r = AIA_B_CF(r_min);
         } else if (b_r > AIA_B_CF(r_max)) {
@@ -257,6 +259,9 @@
         }                                                                                \
     } while (0)
     AIA_B_DZ_COMP(b_uu);
+    /* the PI/PID part must be finite even where the landing law replaces it: its
+     * terms (I_k, the error, the derivative) are state (found by fuzz_controller) */
+    b_ok = AIA_B_FINITE(b_uu);
     /* 5d. the landing law: it replaces u_unsat (the state machine of the header) */
     b_lon = AIA_B_CF(land_zone) > 0;
     b_land = AIA_B_ST(land);
@@ -375,10 +380,13 @@
         }
         if (b_lon) {
             b_uu = lu;
+            /* and so must the landing law's own state */
+            b_ok = AIA_B_AND(b_ok, AIA_B_AND(AIA_B_AND(AIA_B_FINITE(b_land.v), AIA_B_FINITE(b_land.aim)),
+                                             AIA_B_AND(AIA_B_FINITE(b_land.t), AIA_B_FINITE(b_land.tgt))));
         }
     }
     /* an overflow of u_unsat is a fault (state kept) */
-    b_ok = AIA_B_FINITE(b_uu);
+    b_ok = AIA_B_AND(b_ok, AIA_B_FINITE(b_uu));
 
     /* 6. output limits, then slew limit around u_{k-1} (an exact no-op with
      * infinite limits and slew rate) */

@@ -1049,6 +1049,13 @@ static void test_stroke_hand(void)
     AIA_CHECK(pos_step(&c, 250, 190) == 8);   /* r = 250 -> 198 */
     AIA_CHECK(pos_step(&c, 100, 90) == 10);   /* inside: unchanged */
     AIA_CHECK_EQ_INT(aia_ctrl_step(&c, (aia_real)NAN, 90, &u), AIA_WARN_NONFINITE_INPUT);
+    /* an infinite reference is a fault (step 1 comes before the clip of 1a), not a drive to the
+     * end of the stroke: the command held (found by fuzz_controller, 2026-12-25) */
+    AIA_CHECK_EQ_INT(aia_ctrl_step(&c, (aia_real)INFINITY, 90, &u), AIA_WARN_NONFINITE_INPUT);
+    AIA_CHECK(u == 10 && (c.flags & AIA_FLAG_FAULT));
+    AIA_CHECK_EQ_INT(aia_ctrl_step(&c, (aia_real)-INFINITY, 90, &u), AIA_WARN_NONFINITE_INPUT);
+    AIA_CHECK(u == 10);
+    AIA_CHECK(pos_step(&c, 100, 90) == 10);   /* and the next finite sample as before */
 
     /* braking: zone 5 mm, |u| towards the near end <= 30, limits +-100 */
     cfg.kp = 10;
@@ -1224,6 +1231,24 @@ static void test_landing_hand(void)
         for (k = 0; k < 20; k++) {
             const aia_real y = (aia_real)(3 * k % 17);
             AIA_CHECK(pos_step(&a, 10, y) == pos_step(&b, 10, y));
+        }
+    }
+    /* the PI part overflows where the landing law replaces it (the integral of a huge error): a
+     * fault, the state kept, not an infinite integral under a finite command (found by
+     * fuzz_controller, 2026-12-25) */
+    {
+        aia_ctrl_config co = cfg;
+        const aia_real big = sizeof(aia_real) == sizeof(float) ? (aia_real)FLT_MAX : (aia_real)DBL_MAX;
+        aia_real u = 0;
+        co.ki = 1;
+        co.dt = co.land_pwm = co.land_tau_v = co.land_wait = 1000;
+        AIA_CHECK_EQ_INT(aia_ctrl_init(&c, &co), AIA_OK);
+        (void)pos_step(&c, 50, 40);
+        {
+            const aia_ctrl before = c;
+            AIA_CHECK_EQ_INT(aia_ctrl_step(&c, 50, -big, &u), AIA_WARN_NONFINITE_INPUT);
+            AIA_CHECK(u == before.u && c.integ == before.integ && c.land.v == before.land.v);
+            AIA_CHECK(isfinite(c.integ) && isfinite(c.e) && (c.flags & AIA_FLAG_FAULT));
         }
     }
     /* validation: a finite stroke and finite output limits when on, > 0 pulse gains and period */
