@@ -112,7 +112,10 @@
  *     [K_min, K_max].  An update that is not finite is rejected (gain kept,
  *     AIA_FLAG_GAIN_OVERFLOW).  With e = r - y and eta > 0 this descends e^2
  *     (the paper's Eq. 13 drops this sign; Eq. 19 is what is implemented).
- *  9. Store u_k, y_k, e_k, d_k for the next sample.
+ *  9. Store u_k, y_k, e_k, d_k for the next sample.  A sample whose u_unsat is not
+ *     finite (an overflow of K_p e, K_i I_k or the derivative) is a fault as in step 1,
+ *     the state kept; with the landing law on, so is one whose PI/PID part or
+ *     landing state is not finite, although the landing law replaced u_unsat.
  *
  * With every safeguard off (aia_ctrl_config_default()) steps 1a, 1b, 2b, 2c, 4, 5a, 5b, 5c, 5d, 6, 6b and 7 are
  * exact no-ops, so the paper's idealised loop is reproduced bit for bit.
