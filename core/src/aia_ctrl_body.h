@@ -259,8 +259,9 @@
         }                                                                                \
     } while (0)
     AIA_B_DZ_COMP(b_uu);
-    /* the PI/PID part must be finite even where the landing law replaces it: its
-     * terms (I_k, the error, the derivative) are state (found by fuzz_controller) */
+    /* an overflow of u_unsat is a fault (state kept); the PI/PID part must be finite
+     * even where the landing law replaces it: its terms (I_k, the error, the
+     * derivative) are state (found by fuzz_controller) */
     b_ok = AIA_B_FINITE(b_uu);
     /* 5d. the landing law: it replaces u_unsat (the state machine of the header) */
     b_lon = AIA_B_CF(land_zone) > 0;
@@ -380,13 +381,12 @@
         }
         if (b_lon) {
             b_uu = lu;
-            /* and so must the landing law's own state */
-            b_ok = AIA_B_AND(b_ok, AIA_B_AND(AIA_B_AND(AIA_B_FINITE(b_land.v), AIA_B_FINITE(b_land.aim)),
-                                             AIA_B_AND(AIA_B_FINITE(b_land.t), AIA_B_FINITE(b_land.tgt))));
+            /* and so must the landing law's command and its own state */
+            b_ok = AIA_B_AND(AIA_B_AND(b_ok, AIA_B_FINITE(lu)),
+                             AIA_B_AND(AIA_B_AND(AIA_B_FINITE(b_land.v), AIA_B_FINITE(b_land.aim)),
+                                       AIA_B_AND(AIA_B_FINITE(b_land.t), AIA_B_FINITE(b_land.tgt))));
         }
     }
-    /* an overflow of u_unsat is a fault (state kept) */
-    b_ok = AIA_B_AND(b_ok, AIA_B_FINITE(b_uu));
 
     /* 6. output limits, then slew limit around u_{k-1} (an exact no-op with
      * infinite limits and slew rate) */
