@@ -22,6 +22,7 @@ Prints a table; ``--json`` writes the numbers.
 from __future__ import annotations
 
 import argparse
+import heapq
 import json
 import os
 import platform
@@ -38,6 +39,19 @@ from aiactl.paper.table3 import TABLE3_BOUNDS, setting_setup, table3
 T_END, DT = 10.0, 1e-3
 
 
+def _refill_lane_steps(steps: Any, lanes: int = 16, rblk: int = 128) -> int:
+    """Lane-steps of a batch whose runs (in order, `steps` samples each) are taken by the first free
+    lane of one block, a lane freed at the next `rblk`-sample boundary after its run stops."""
+    free = [0] * lanes
+    end = 0
+    for s in steps:
+        t0 = heapq.heappop(free)
+        t1 = t0 + int(s)
+        heapq.heappush(free, -(-t1 // rblk) * rblk)
+        end = max(end, t1)
+    return lanes * end
+
+
 def abandonment_bound(n_particles: int, n_iterations: int) -> dict[str, Any]:
     """What an exact early abandonment of the PSO's runs could save, measured on the tunings' own swarms.
 
@@ -47,6 +61,10 @@ def abandonment_bound(n_particles: int, n_iterations: int) -> dict[str, Any]:
     the C summary) first exceeds the personal best, or where the run diverged.  Returned per
     tuning: the fraction of runs that could stop, of run-steps left when every run stops alone,
     and of lane-steps left in the kernel's 16-lane blocks (a block steps until its last lane stops).
+    Then the schedules a kernel could take, as fractions of today's lane-steps (16-lane blocks of
+    the swarm in order, each stepped until its last run stops, diverged or not): the lanes of a
+    swarm's batch refilled with its next run once theirs has stopped (at the next 128-sample
+    boundary, the kernel's reference block), without and with the abandonment.
     """
     from aiactl.tune import tuning as tuning_mod
     plant = ipa_paper()
@@ -72,7 +90,7 @@ def abandonment_bound(n_particles: int, n_iterations: int) -> dict[str, Any]:
         costs = res.pso.history.costs
         pbest = np.minimum.accumulate(costs, axis=0)
         stops = abandoned = 0
-        lanes = blocks_full = 0
+        lanes = blocks_full = refilled = refilled_ab = 0
         for k in range(1, costs.shape[0]):
             r = simulate_batch(plant, swarms[k], 100.0, T_END, DT, outputs=["y"])
             w = t * np.abs(100.0 - r.traces["y"])
@@ -86,13 +104,17 @@ def abandonment_bound(n_particles: int, n_iterations: int) -> dict[str, Any]:
                 stop[i] = over[0] + 1 if over.size else end
                 abandoned += bool(over.size)
             stops += int(stop.sum())
+            ends = np.where(div >= 0, div + 1, n)  # the samples each run steps today
+            refilled += _refill_lane_steps(ends)
+            refilled_ab += _refill_lane_steps(np.minimum(stop, ends))
             for b in range(0, w.shape[0], 16):
                 lanes += 16 * int(stop[b:b + 16].max())
                 live = div[b:b + 16]
                 blocks_full += 16 * (int(live.max()) + 1 if (live >= 0).all() else n)
         n_eval = (costs.shape[0] - 1) * costs.shape[1]
         out[label] = {"abandoned": abandoned / n_eval, "run_steps_left": stops / (n_eval * n),
-                      "block_lane_steps_left": lanes / blocks_full}
+                      "block_lane_steps_left": lanes / blocks_full, "refill_left": refilled / blocks_full,
+                      "refill_abandon_left": refilled_ab / blocks_full}
     return out
 
 
@@ -299,9 +321,12 @@ def main(argv: list[str] | None = None) -> int:
     aband = abandonment_bound(n_p, n_i) if args.abandonment else None
     if aband is not None:
         print("\nexact early abandonment (a run stops once its running ITAE exceeds its particle's personal best):")
-        print(f"{'tuning':<10}{'runs that stop':>16}{'run-steps left':>16}{'in 16-lane blocks':>19}")
+        print(f"{'tuning':<10}{'runs that stop':>16}{'run-steps left':>16}{'in 16-lane blocks':>19}"
+              f"{'lanes refilled':>16}{'refilled + abandoned':>22}")
         for label, v in aband.items():
-            print(f"{label:<10}{v['abandoned']:>16.1%}{v['run_steps_left']:>16.1%}{v['block_lane_steps_left']:>19.1%}")
+            print(f"{label:<10}{v['abandoned']:>16.1%}{v['run_steps_left']:>16.1%}{v['block_lane_steps_left']:>19.1%}"
+                  f"{v['refill_left']:>16.1%}{v['refill_abandon_left']:>22.1%}")
+        print("(fractions of the lane-steps of today's blocks; a refilled lane takes the swarm's next run)")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"(machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"load average {load:.2f} at the end; one after the other: each tuning's batches on the batch threads)")

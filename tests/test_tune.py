@@ -16,6 +16,7 @@ import pytest
 import importlib
 from aiactl import AIA, PI, PID, NonlinearAIA, Sensor, ipa_paper
 from aiactl.cli import main
+from aiactl.errors import ConfigError
 from aiactl.simulate import simulate_batch
 from aiactl.tune import (
     DEFAULT_PARAMS,
@@ -354,3 +355,16 @@ def test_reproduction_hook_takes_the_set_up_from_the_experiment():
         "dt": 0.01, "t_end": 3.0, "metrics": "aiactl.metrics.step_metrics", "ess": "final"}
     assert all(isinstance(r[k], float) for r in rows for k in ("ts", "os", "ess"))
     assert table3_rows(SimpleNamespace(setting="physics"), quick=True) is None
+
+
+def test_the_threads_of_the_batches_change_nothing_and_a_bad_count_is_refused():
+    # workers=1 keeps each swarm's batch on the calling thread, 2 splits it (a 24-run swarm:
+    # two kernel blocks); every run gives the same bits in any split, so the whole result does
+    args = (ipa_paper(), PI(u_min=-100, u_max=100), ["kp=0:200", "ki=0:50"], "itae")
+    kw = dict(t_end=1.0, options=PSOOptions(n_particles=24, n_iterations=4), seed=5)
+    one, two = tune(*args, workers=1, **kw), tune(*args, workers=2, **kw)
+    assert np.array_equal(one.pso.history.costs, two.pso.history.costs)
+    assert one.best == two.best and "workers" not in one.simulation
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ConfigError, match="workers must be an integer >= 1"):
+            tune(*args, workers=bad, **kw)

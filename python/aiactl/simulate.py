@@ -280,6 +280,15 @@ def _c_bytes_per_run(core: Core) -> int:
 _CHUNK_MAX = 4096
 
 
+def _check_workers(workers: Any) -> int | None:
+    """Threads of the C batches: `workers` (checked: an integer >= 1), or None (every core)."""
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1 or None, got {workers!r}")
+    return int(workers)
+
+
 def _default_workers() -> int:
     """Every core this process may run on."""
     try:

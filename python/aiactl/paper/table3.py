@@ -39,7 +39,7 @@ from dataclasses import replace
 
 from ..errors import ConfigError
 from ..experiment import experiments_dir, load_experiment
-from ..simulate import simulate_batch
+from ..simulate import _default_workers, simulate_batch
 from ..tune.objectives import Objective
 from ..tune.pso import PSOOptions
 from ..tune.space import SearchSpace
@@ -219,10 +219,13 @@ def tune_table3(setup: Mapping[str, Any], *, quick: bool = False, progress: Any 
     """The three PSO tunings of Table 3 on a set-up, side by side.
 
     The tunings are independent, so without a progress factory they run at once, one
-    thread each: the C batches of one (on the batch threads, every core) overlap the
-    Python part of the others.  Each tuning gives the result it gives alone, bit for bit
-    (its own seeded swarm; tested).  With `progress` they run one after the other (one
-    bar at a time).
+    thread each, and the C batches of one overlap the Python part of the others.  Each
+    tuning's batches run on its share of the cores (``cores // 3``, at least 1: on two
+    cores every batch stays on its tuning's thread, since a 30-run batch split over two
+    threads costs more CPU than it saves while the other tunings keep the cores busy;
+    docs/performance.md has the figures).  Each tuning gives the result
+    it gives alone, bit for bit (its own seeded swarm; tested).  With `progress` they run
+    one after the other (one bar at a time), each batch on every core.
 
     Parameters
     ----------
@@ -253,14 +256,18 @@ def tune_table3(setup: Mapping[str, Any], *, quick: bool = False, progress: Any 
     opts = PSOOptions(n_particles=n, n_iterations=iters, seed=seed)
     obj = _objective(objective, t_end_tune)
 
+    side_by_side = progress is None
+    workers = max(1, _default_workers() // len(TABLE3_BOUNDS)) if side_by_side else None
+
     def one(label: str) -> Any:
         return tune(
             setup["plant"], setup["bases"][label], SearchSpace.from_strings(TABLE3_BOUNDS[label]), obj,
             reference=setup["reference"], t_end=t_end_tune, dt=t_dt, substeps=setup["substeps"],
             sensor=setup["sensor"], options=opts, seed=seed, progress=progress, settle_band=setup["settle_band"],
-            diverge_limit=setup["diverge_limit"], precision=setup["precision"], desc=f"{setup['setting']}: {label}")
+            diverge_limit=setup["diverge_limit"], precision=setup["precision"], desc=f"{setup['setting']}: {label}",
+            workers=workers)
 
-    if progress is not None:
+    if not side_by_side:
         return {label: one(label) for label in TABLE3_BOUNDS}
     # daemon threads, waited for interruptibly: Ctrl-C raises here at once (the tunings in progress
     # run on in the background and are dropped), as a long C call does (aiactl.simulate)

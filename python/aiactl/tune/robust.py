@@ -37,6 +37,7 @@ from ..errors import ConfigError
 from ..pneumatic import PneumaticPlant
 from ..references import Step
 from ..simulate import POSITIONING_FIELDS, Positioning, Sensor, simulate_batch
+from ..simulate import _check_workers as _workers
 from .pso import PSOOptions, PSOResult, pso_minimize
 from .space import SearchSpace
 
@@ -559,15 +560,6 @@ def run_scenarios(configs: Sequence[ControllerConfig], scenarios: Sequence[Scena
     if not traces:
         return out, None, None, t
     return out, np.concatenate(ys), np.concatenate(us), t
-
-
-def _workers(workers: int | None) -> int | None:
-    """Threads of the C batches: `workers` (checked), or None (every core)."""
-    if workers is None:
-        return None
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigError(f"workers must be an integer >= 1 or None, got {workers!r}")
-    return workers
 
 
 def travel_time(scenarios: Sequence[Scenario], *, dt: float = 1e-3, u_limit: float = 100.0,

@@ -41,7 +41,7 @@ from ..runfile import run_config_toml
 from ..sensor import Sensor
 from .._schema import ctrl_check
 from ..controllers import _PID_ONLY, C_FIELD
-from ..simulate import BatchRunner, _config_row, _struct_dtype, simulate_batch
+from ..simulate import BatchRunner, _check_workers, _config_row, _struct_dtype, simulate_batch
 from .objectives import Objective, combine
 from .pso import PSOOptions, PSOResult, pso_minimize
 from .space import ParamSpec, SearchSpace, numeric_fields, parse_param
@@ -793,6 +793,7 @@ def tune(
     diverge_limit: float | None = None,
     precision: str = "double",
     desc: str = "tune",
+    workers: int | None = None,
 ) -> TuneResult:
     """Tune the fields named in ``space`` of ``base_controller`` on ``plant`` by PSO.
 
@@ -833,6 +834,10 @@ def tune(
         updated once per iteration with the best cost.
     desc : str
         Label of the progress bar.
+    workers : int, optional
+        Threads of each swarm's batch (:func:`~aiactl.simulate_batch`'s, default every core):
+        the same result with any number.  1 keeps every batch on the calling thread, for
+        several tunings run side by side (:func:`aiactl.paper.table3.tune_table3`).
 
     Returns
     -------
@@ -870,7 +875,8 @@ def tune(
     sensor = sensor if sensor is not None else Sensor()
     scen = _scenarios(plant, reference, scenarios, scenario_weights)
     sim = {"t_end": float(t_end), "dt": float(dt), "substeps": int(substeps), "sensor": sensor,
-           "settle_band": float(settle_band), "diverge_limit": diverge_limit, "precision": precision}
+           "settle_band": float(settle_band), "diverge_limit": diverge_limit, "precision": precision,
+           "workers": _check_workers(workers)}
     gen_or_seed, used_seed = _pso_seed(rng, seed, opts)
     base = base_controller
     f_batch = _SwarmCost(space, base, objective, scen, combine, scenario_weights, sim)
@@ -903,7 +909,7 @@ def tune(
         for i in (0, 1)
     )
     wall = time.perf_counter() - t_start
-    simulation = {k: v for k, v in sim.items() if k != "sensor"}
+    simulation = {k: v for k, v in sim.items() if k not in ("sensor", "workers")}
     return TuneResult(
         best=best,
         best_cost=float(res.best_cost),
