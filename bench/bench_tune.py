@@ -90,7 +90,8 @@ def abandonment_bound(n_particles: int, n_iterations: int) -> dict[str, Any]:
         costs = res.pso.history.costs
         pbest = np.minimum.accumulate(costs, axis=0)
         stops = abandoned = 0
-        lanes = blocks_full = refilled = refilled_ab = 0
+        lanes = blocks_full = refilled = refilled_ab = sorted_prev = sorted_true = 0
+        prev_stop = None
         for k in range(1, costs.shape[0]):
             r = simulate_batch(plant, swarms[k], 100.0, T_END, DT, outputs=["y"])
             w = t * np.abs(100.0 - r.traces["y"])
@@ -107,14 +108,22 @@ def abandonment_bound(n_particles: int, n_iterations: int) -> dict[str, Any]:
             ends = np.where(div >= 0, div + 1, n)  # the samples each run steps today
             refilled += _refill_lane_steps(ends)
             refilled_ab += _refill_lane_steps(np.minimum(stop, ends))
+            # the runs sorted into blocks by the sample where their particle stopped the iteration
+            # before (a predictor the PSO has), and by their own stop (an oracle)
+            by_prev = stop[np.argsort(prev_stop, kind="stable")] if prev_stop is not None else stop
+            by_true = np.sort(stop)
+            prev_stop = stop
             for b in range(0, w.shape[0], 16):
                 lanes += 16 * int(stop[b:b + 16].max())
+                sorted_prev += 16 * int(by_prev[b:b + 16].max())
+                sorted_true += 16 * int(by_true[b:b + 16].max())
                 live = div[b:b + 16]
                 blocks_full += 16 * (int(live.max()) + 1 if (live >= 0).all() else n)
         n_eval = (costs.shape[0] - 1) * costs.shape[1]
         out[label] = {"abandoned": abandoned / n_eval, "run_steps_left": stops / (n_eval * n),
                       "block_lane_steps_left": lanes / blocks_full, "refill_left": refilled / blocks_full,
-                      "refill_abandon_left": refilled_ab / blocks_full}
+                      "refill_abandon_left": refilled_ab / blocks_full, "sorted_prev_left": sorted_prev / blocks_full,
+                      "sorted_oracle_left": sorted_true / blocks_full}
     return out
 
 
@@ -322,11 +331,14 @@ def main(argv: list[str] | None = None) -> int:
     if aband is not None:
         print("\nexact early abandonment (a run stops once its running ITAE exceeds its particle's personal best):")
         print(f"{'tuning':<10}{'runs that stop':>16}{'run-steps left':>16}{'in 16-lane blocks':>19}"
-              f"{'lanes refilled':>16}{'refilled + abandoned':>22}")
+              f"{'sorted by last stop':>21}{'sorted (oracle)':>17}{'lanes refilled':>16}{'refilled + abandoned':>22}")
         for label, v in aband.items():
             print(f"{label:<10}{v['abandoned']:>16.1%}{v['run_steps_left']:>16.1%}{v['block_lane_steps_left']:>19.1%}"
+                  f"{v['sorted_prev_left']:>21.1%}{v['sorted_oracle_left']:>17.1%}"
                   f"{v['refill_left']:>16.1%}{v['refill_abandon_left']:>22.1%}")
-        print("(fractions of the lane-steps of today's blocks; a refilled lane takes the swarm's next run)")
+        print("(fractions of the lane-steps of today's blocks, which step until their last run stops: the runs that")
+        print(" could stop, abandoned in the swarm's blocks, in blocks sorted by the particle's stop one iteration")
+        print(" before or by its own; or a refilled lane taking the swarm's next run, without and with the abandonment)")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"(machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"load average {load:.2f} at the end; one after the other: each tuning's batches on the batch threads)")
