@@ -43,7 +43,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from aiactl import PI, NonlinearAIA, Sensor, simulate, simulate_batch
+from aiactl import PI, NonlinearAIA, Sensor, TransferFunction, simulate, simulate_batch
 from aiactl.pneumatic import PneumaticPlant, pneumatic_plant
 from aiactl.tune import physics
 from aiactl.tune.robust import ScenarioSpread
@@ -99,6 +99,17 @@ def batch_sweep(tol: float) -> float:
     pl = [with_tol(s.plant, tol) for s in sc]
     return 320.0 / cpu_time(lambda: simulate_batch(pl, PI_PAPER, [s.reference for s in sc], 10.0, 1e-3,
                                                       sensor=[s.sensor for s in sc], workers=1), 3)
+
+
+def floor_rtf(noise: bool) -> float:
+    """RTF per core of the sweep case's closed loop with the plant taken away: the same PI and the
+    same 32 sensors (quantiser, and the Box-Muller noise if `noise`) on a first-order linear plant,
+    one thread (``aia_sim_run``: a sensor with noise takes the scalar path).  No pneumatic run of
+    that loop can be faster: this is the controller, the sensor and the sample loop alone."""
+    sc = ScenarioSpread(n=32, seed=7).draw(pneumatic_plant())
+    sens = [s.sensor if noise else dataclasses.replace(s.sensor, noise_std=0.0) for s in sc]
+    plant = TransferFunction([1.0], [0.05, 1.0])
+    return 320.0 / cpu_time(lambda: simulate_batch(plant, PI_PAPER, 100.0, 10.0, 1e-3, sensor=sens, workers=1), 5)
 
 
 CPU: dict[str, float] = {}
@@ -201,6 +212,10 @@ def main() -> None:
         lambda v: v >= 8000)
     row("   batch of 32 runs of the sweep's spread, one core", batch_sweep, "RTF", ">= 15,000",
         lambda v: v >= 15000)
+    fl = {"noise": floor_rtf(True), "no_noise": floor_rtf(False)}
+    print(f"   floor: the sweep case's PI and sensors on a first-order linear plant, one core: RTF per core "
+          f"{fl['noise']:,.0f} ({fl['no_noise']:,.0f} without the sensor noise); no pneumatic run of that loop "
+          f"is faster (target 15,000)", flush=True)
     if not a.skip_tune:
         row("3. robust tuning, PI family, 16 x 20 x 16 x 6 s, 2 threads", lambda t: tune(t, ["pi"]), "s",
             "<= 30 s", lambda v: v <= 30)
@@ -233,7 +248,7 @@ def main() -> None:
             if r["case"].startswith("4."):
                 r["cpu_split"] = {str(k): v for k, v in SPLIT.items()}
         with open(a.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+            json.dump({"rows": rows, "floor_rtf_per_core": fl}, fh, indent=2)
 
 
 if __name__ == "__main__":
