@@ -837,7 +837,7 @@ def tune(
     workers : int, optional
         Threads of each swarm's batch (:func:`~aiactl.simulate_batch`'s, default every core):
         the same result with any number.  1 keeps every batch on the calling thread, for
-        several tunings run side by side (:func:`aiactl.paper.table3.tune_table3`).
+        several tunings run side by side (``aiactl.paper.table3.tune_table3``).
 
     Returns
     -------
