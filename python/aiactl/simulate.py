@@ -1305,8 +1305,7 @@ def simulate_batch(plants: Any, controllers: Sequence[ControllerConfig] | Contro
     ctrls_list = _controller_list(controllers)
     sizes = {len(x) for x in (plants, references, sensor) if isinstance(x, (list, tuple))}
     n_runs = max([len(ctrls_list)] + list(sizes))
-    if workers is not None and not int(workers) >= 1:
-        raise ConfigError(f"workers must be >= 1, got {workers}")
+    workers = _check_workers(workers)
     if n_runs == 1 and not fixed and positioning is None:
         one = _single_run(core, _one(plants), ctrls_list[0], _one(references), _one(sensor),
                           labels[0] if labels is not None and len(labels) == 1 else "run0" if labels is None else None,
@@ -1446,8 +1445,7 @@ class BatchRunner:
         self.n_steps, t, self.dt, self.w0, self.substeps = _batch_grid(core, t_end, dt, ess_window, substeps)
         if not (isinstance(n_runs, numbers.Integral) and n_runs >= 1):
             raise ConfigError(f"n_runs must be an integer >= 1, got {n_runs!r}")
-        if workers is not None and not int(workers) >= 1:
-            raise ConfigError(f"workers must be >= 1, got {workers}")
+        workers = _check_workers(workers)
         self.n_runs: int = int(n_runs)
         _check_memory(core, self.n_runs, self.n_steps, False, True)
         self.inputs: _RunInputs = _run_inputs(core, plants, references, sensor, self.n_runs, self.n_steps, t,
@@ -1893,9 +1891,7 @@ def _run_batch(core: Core, plants_list: Sequence[Any], cfgs: Any, ki: np.ndarray
     ffi, lib = core.ffi, core.lib
     traces = _trace_list(traces)
     n_runs = len(ki)
-    workers = _default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise ConfigError(f"workers must be >= 1, got {workers}")
+    workers = _check_workers(workers) or _default_workers()
     cfg_rows, cfg_index = cfgs if isinstance(cfgs, tuple) else (cfgs, None)
     cfg_rows = np.ascontiguousarray(cfg_rows)
     plant_rows = _PlantRows(core, plants_list, dt, substeps)
