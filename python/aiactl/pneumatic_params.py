@@ -116,12 +116,17 @@ class PneumaticParams:
     rk_tol: float = _D["rk_tol"]
 
     def __post_init__(self) -> None:
-        for name in C_FIELDS:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ConfigError(f"must be a number ({FIELD_DOCS[name]}), got {v!r}", name)
-            object.__setattr__(self, name, float(v))
+        self._set_numbers({name: getattr(self, name) for name in C_FIELDS})
         self.validate()
+
+    def _set_numbers(self, values: Mapping[str, Any]) -> None:
+        """Store these fields as floats, in field order; a value that is not a number is refused by name."""
+        for name in C_FIELDS:
+            if name in values:
+                v = values[name]
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ConfigError(f"must be a number ({FIELD_DOCS[name]}), got {v!r}", name)
+                object.__setattr__(self, name, float(v))
 
     # ------------------------------------------------------------ checks
     def validate(self) -> None:
@@ -193,12 +198,7 @@ class PneumaticParams:
         # copy per run)
         new = object.__new__(PneumaticParams)
         new.__dict__.update(self.__dict__)
-        for name in C_FIELDS:
-            if name in changes:
-                v = changes[name]
-                if isinstance(v, bool) or not isinstance(v, (int, float)):
-                    raise ConfigError(f"must be a number ({FIELD_DOCS[name]}), got {v!r}", name)
-                object.__setattr__(new, name, float(v))
+        new._set_numbers(changes)
         new.validate()
         return new
 
